@@ -1,0 +1,38 @@
+//! Generates the gRPC wire types from `proto/` without a system `protoc`:
+//! `protox` parses the protos, `tonic-prost-build` writes messages and
+//! services, and `pbjson-build` adds proto3 JSON (serde) for every message.
+//! The encoded descriptor set is written to `OUT_DIR` for server reflection.
+
+use std::{env, fs, path::PathBuf};
+
+use prost::Message;
+
+const PROTOS: &[&str] = &[
+    "fwav/v1/common.proto",
+    "fwav/v1/planning.proto",
+    "fwav/v1/flatness.proto",
+    "fwav/v1/control.proto",
+    "fwav/v1/simulation.proto",
+    "fwav/v1/evaluation.proto",
+    "fwav/v1/info.proto",
+];
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    println!("cargo:rerun-if-changed=proto");
+    let out = PathBuf::from(env::var("OUT_DIR")?);
+    let fds = protox::compile(PROTOS, ["proto"])?;
+    let descriptor_path = out.join("fwav_descriptor.bin");
+    fs::write(&descriptor_path, fds.encode_to_vec())?;
+
+    tonic_prost_build::configure()
+        .build_server(true)
+        .build_client(true)
+        .compile_fds(fds)?;
+
+    let descriptors = fs::read(&descriptor_path)?;
+    pbjson_build::Builder::new()
+        .register_descriptors(&descriptors)?
+        .preserve_proto_field_names()
+        .build(&[".fwav.v1"])?;
+    Ok(())
+}
