@@ -19,6 +19,18 @@ const PROTOS: &[&str] = &[
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto");
+    println!("cargo:rerun-if-env-changed=FWAV_GIT_COMMIT");
+    if std::env::var_os("FWAV_GIT_COMMIT").is_none() {
+        let commit = std::process::Command::new("git")
+            .args(["rev-parse", "--short=12", "HEAD"])
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .and_then(|o| String::from_utf8(o.stdout).ok());
+        if let Some(c) = commit {
+            println!("cargo:rustc-env=FWAV_GIT_COMMIT={}", c.trim());
+        }
+    }
     let out = PathBuf::from(env::var("OUT_DIR")?);
     let fds = protox::compile(PROTOS, ["proto"])?;
     let descriptor_path = out.join("fwav_descriptor.bin");

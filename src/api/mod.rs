@@ -1,6 +1,36 @@
-//! The wire layer: generated prost/tonic types, conversions to and from the
-//! core types, error mapping, and the service implementations. No other
-//! module sees prost or tonic types.
+//! The wire layer: generated prost/tonic types ([`pb`]), conversions to and
+//! from the core types ([`convert`]), the error mapping ([`status`]), and one
+//! service implementation per file. No other module sees prost or tonic
+//! types; the numerical core never depends on this module.
+//!
+//! Principal types: [`ServiceContext`] (read-only configuration shared by all
+//! services and sessions) and [`ServerLimits`] (the request limits published
+//! by `GetServerInfo` and enforced here before any work).
+//!
+//! ```
+//! use std::sync::Arc;
+//! use fwav::api::{ServiceContext, info::InfoApi};
+//! let ctx = Arc::new(ServiceContext::default());
+//! let _info = InfoApi::new(ctx.clone());
+//! assert!(ctx.limits.max_segments >= 10_000);
+//! ```
+
+pub mod control;
+pub mod convert;
+pub mod evaluation;
+pub mod flatness;
+pub mod info;
+pub mod planning;
+pub mod simulation;
+pub mod status;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::Notify;
+
+use crate::vehicle::VehicleParams;
 
 /// Generated `fwav.v1` messages, services and proto3 JSON (serde) impls.
 pub mod pb {
@@ -10,3 +40,111 @@ pub mod pb {
     /// Encoded `FileDescriptorSet` of the fwav.v1 protos (for reflection).
     pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("fwav_descriptor");
 }
+
+/// The server's request limits. Requests over them are refused with
+/// `INVALID_ARGUMENT` before any work is done.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServerLimits {
+    /// Most segments in a planning request or a trajectory.
+    pub max_segments: usize,
+    /// Most waypoints in a planning request.
+    pub max_waypoints: usize,
+    /// Most obstacles in a planning request.
+    pub max_obstacles: usize,
+    /// Most samples one flatness request may produce.
+    pub max_flatness_samples: usize,
+    /// Most concurrent TrackControl sessions.
+    pub max_control_sessions: usize,
+    /// Longest simulated flight, s.
+    pub max_simulation_duration_s: f64,
+    /// Most recorded samples in one evaluation request.
+    pub max_recorded_samples: usize,
+    /// Largest decoded request message, bytes.
+    pub max_message_bytes: usize,
+}
+
+impl Default for ServerLimits {
+    fn default() -> Self {
+        Self {
+            max_segments: 10_000,
+            max_waypoints: 10_000,
+            max_obstacles: 256,
+            max_flatness_samples: 1_000_000,
+            max_control_sessions: 64,
+            max_simulation_duration_s: 600.0,
+            max_recorded_samples: 1_000_000,
+            max_message_bytes: 64 * 1024 * 1024,
+        }
+    }
+}
+
+/// Read-only configuration shared by every service and session.
+#[derive(Debug, Clone, Default)]
+pub struct ServiceContext {
+    /// Request limits.
+    pub limits: ServerLimits,
+    /// Vehicle parameters used where a request gives none.
+    pub default_vehicle: VehicleParams,
+    /// Triggered when the server begins a graceful shutdown: long-lived
+    /// streams end themselves (with a reason) when they see it.
+    pub shutdown: Shutdown,
+}
+
+/// A one-way shutdown signal shared by the server and its sessions.
+#[derive(Debug, Clone, Default)]
+pub struct Shutdown(Arc<ShutdownInner>);
+
+#[derive(Debug, Default)]
+struct ShutdownInner {
+    triggered: AtomicBool,
+    notify: Notify,
+}
+
+impl Shutdown {
+    /// Starts the shutdown (idempotent) and wakes every waiter.
+    pub fn trigger(&self) {
+        self.0.triggered.store(true, Ordering::SeqCst);
+        self.0.notify.notify_waiters();
+    }
+
+    /// Whether shutdown has started.
+    pub fn is_triggered(&self) -> bool {
+        self.0.triggered.load(Ordering::SeqCst)
+    }
+
+    /// Resolves once shutdown has started (at once if it already has).
+    pub async fn wait(&self) {
+        loop {
+            let notified = self.0.notify.notified();
+            tokio::pin!(notified);
+            notified.as_mut().enable();
+            if self.is_triggered() {
+                return;
+            }
+            notified.await;
+        }
+    }
+}
+
+/// Fully qualified names of every RPC in the v1 API, and whether this build
+/// implements it (the value).
+pub const RPCS: &[(&str, bool)] = &[
+    (
+        "fwav.v1.PlanningService/PlanTrajectory",
+        planning::IMPLEMENTED,
+    ),
+    (
+        "fwav.v1.FlatnessService/EvaluateFlatness",
+        flatness::IMPLEMENTED,
+    ),
+    ("fwav.v1.ControlService/TrackControl", control::IMPLEMENTED),
+    (
+        "fwav.v1.SimulationService/SimulateFlight",
+        simulation::IMPLEMENTED,
+    ),
+    (
+        "fwav.v1.EvaluationService/EvaluateTracking",
+        evaluation::IMPLEMENTED,
+    ),
+    ("fwav.v1.InfoService/GetServerInfo", true),
+];

@@ -1,1 +1,218 @@
-//! Placeholder.
+//! The `fwav` command line: `serve`, `quickstart`, `info`, and offline
+//! front ends to the core (`plan`, `flatness`, `simulate`, `evaluate`) that
+//! read and write the same proto3 JSON as the wire.
+//!
+//! Principal types: [`Cli`] (the parsed command line) and [`CliError`].
+//!
+//! ```
+//! use clap::Parser;
+//! let cli = fwav::cli::Cli::try_parse_from(["fwav", "serve", "--listen", "127.0.0.1:0"]).unwrap();
+//! assert!(matches!(cli.command, fwav::cli::Command::Serve(_)));
+//! ```
+
+pub mod evaluate;
+pub mod flatness;
+pub mod plan;
+pub mod quickstart;
+pub mod serve;
+pub mod simulate;
+
+use std::path::{Path, PathBuf};
+
+use clap::{Parser, Subcommand};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use thiserror::Error;
+
+use crate::api::{convert, pb};
+use crate::error::InvalidInput;
+use crate::trajectory::Trajectory;
+
+/// fwav: minimum-snap planning, differential flatness and tracking control
+/// for flapping-wing aerial vehicles, as a gRPC service.
+#[derive(Debug, Parser)]
+#[command(name = "fwav", version, about, long_about = None)]
+pub struct Cli {
+    /// Log filter (tracing `EnvFilter` syntax), e.g. `info` or `fwav=debug`.
+    #[arg(long, global = true, env = "FWAV_LOG", default_value = "info")]
+    pub log: String,
+    /// Log format: `text` or `json`.
+    #[arg(long, global = true, env = "FWAV_LOG_FORMAT", default_value = "text")]
+    pub log_format: LogFormat,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Log output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the gRPC server.
+    Serve(serve::Args),
+    /// Start the server, send it a first planning request on an embedded
+    /// example, print the answer, and keep serving (or exit with --exit).
+    Quickstart(quickstart::Args),
+    /// Print GetServerInfo (of a running server with --addr, else of this build).
+    Info(InfoArgs),
+    /// Plan a trajectory from a PlanTrajectoryRequest in proto3 JSON.
+    Plan(plan::Args),
+    /// Evaluate the differential flatness map along a trajectory.
+    Flatness(flatness::Args),
+    /// Simulate a closed-loop flight along a trajectory.
+    Simulate(simulate::Args),
+    /// Evaluate a recorded flight against its reference trajectory.
+    Evaluate(evaluate::Args),
+}
+
+/// Arguments of `fwav info`.
+#[derive(Debug, clap::Args)]
+pub struct InfoArgs {
+    /// Server address, e.g. `http://127.0.0.1:50051`. Absent: this build's own info.
+    #[arg(long)]
+    pub addr: Option<String>,
+}
+
+/// Why a command failed.
+#[derive(Debug, Error)]
+pub enum CliError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file is not valid JSON for the expected message.
+    #[error("{path}: not a valid {what} in proto3 JSON: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The expected message.
+        what: &'static str,
+        /// The cause.
+        source: serde_json::Error,
+    },
+    /// The input is well-formed but invalid.
+    #[error("invalid input: {0}")]
+    Invalid(#[from] InvalidInput),
+    /// A remote call failed.
+    #[error("rpc failed: {0}")]
+    Rpc(#[from] tonic::Status),
+    /// The server failed.
+    #[error(transparent)]
+    Server(#[from] crate::server::ServerError),
+    /// Anything else, with a message.
+    #[error("{0}")]
+    Other(String),
+}
+
+/// Parses the command line, sets up logging and runs the command. Returns
+/// the process exit code.
+pub fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    init_logging(&cli.log, cli.log_format);
+    match run(cli.command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs one command.
+pub fn run(command: Command) -> Result<(), CliError> {
+    match command {
+        Command::Serve(a) => serve::run(a),
+        Command::Quickstart(a) => quickstart::run(a),
+        Command::Info(a) => info(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Flatness(a) => flatness::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
+    }
+}
+
+fn init_logging(filter: &str, format: LogFormat) {
+    let filter = tracing_subscriber::EnvFilter::try_new(filter)
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    // A second initialisation (tests) is harmless: keep the first.
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().try_init(),
+    };
+}
+
+fn info(args: InfoArgs) -> Result<(), CliError> {
+    let answer = match args.addr {
+        None => crate::api::info::InfoApi::new(Default::default()).info(),
+        Some(addr) => runtime()?.block_on(async move {
+            let mut client = pb::info_service_client::InfoServiceClient::connect(addr.clone())
+                .await
+                .map_err(|e| CliError::Other(format!("cannot connect to {addr}: {e}")))?;
+            Ok::<_, CliError>(
+                client
+                    .get_server_info(pb::GetServerInfoRequest {})
+                    .await?
+                    .into_inner(),
+            )
+        })?,
+    };
+    print_json(&answer)
+}
+
+/// A multi-threaded tokio runtime for commands that need one.
+pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Other(format!("cannot start the async runtime: {e}")))
+}
+
+/// Reads a proto3 JSON message (`what` names it in errors).
+pub fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| CliError::Json {
+        path: path.to_owned(),
+        what,
+        source,
+    })
+}
+
+/// Reads a trajectory file (`{"segments": [...]}`, proto3 JSON) and validates it.
+pub fn read_trajectory(path: &Path) -> Result<Trajectory, CliError> {
+    let t: pb::Trajectory = read_json(path, "Trajectory")?;
+    Ok(convert::trajectory_from_pb(&t).map_err(|e| e.within("trajectory"))?)
+}
+
+/// Prints a message as pretty proto3 JSON on stdout.
+pub fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
+    println!("{text}");
+    Ok(())
+}
+
+/// Writes text to a file, naming it in errors.
+pub fn write_file(path: &Path, contents: &str) -> Result<(), CliError> {
+    std::fs::write(path, contents).map_err(|source| CliError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}

@@ -1,1 +1,282 @@
-//! Placeholder.
+//! The gRPC server: all six fwav.v1 services plus `grpc.health.v1` and
+//! server reflection (v1 and v1alpha), request tracing, message-size limits
+//! and a graceful shutdown bounded by a timeout.
+//!
+//! Principal types: [`ServerConfig`] and [`RunningServer`].
+//!
+//! ```no_run
+//! # async fn demo() -> Result<(), fwav::server::ServerError> {
+//! use fwav::server::{ServerConfig, RunningServer};
+//! let server = RunningServer::start(ServerConfig::default()).await?;
+//! println!("listening on {}", server.local_addr());
+//! server.shutdown().await?;
+//! # Ok(()) }
+//! ```
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use thiserror::Error;
+use tokio::net::TcpListener;
+use tokio::task::JoinHandle;
+use tokio_stream::wrappers::TcpListenerStream;
+use tonic::transport::Server;
+use tracing::{info, warn};
+
+use crate::api::control::ControlApi;
+use crate::api::evaluation::EvaluationApi;
+use crate::api::flatness::FlatnessApi;
+use crate::api::info::InfoApi;
+use crate::api::pb;
+use crate::api::planning::PlanningApi;
+use crate::api::simulation::SimulationApi;
+use crate::api::{ServerLimits, ServiceContext, Shutdown};
+use crate::vehicle::VehicleParams;
+
+/// Default listen address (also `FWAV_LISTEN`).
+pub const DEFAULT_LISTEN: &str = "127.0.0.1:50051";
+
+/// Server configuration.
+#[derive(Debug, Clone)]
+pub struct ServerConfig {
+    /// Address to listen on; port 0 picks a free port.
+    pub listen: SocketAddr,
+    /// Longest wait for in-flight calls and streams after shutdown starts.
+    pub shutdown_grace: Duration,
+    /// Request limits.
+    pub limits: ServerLimits,
+    /// Default vehicle parameters.
+    pub vehicle: VehicleParams,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        Self {
+            listen: DEFAULT_LISTEN.parse().expect("constant address parses"),
+            shutdown_grace: Duration::from_secs(10),
+            limits: ServerLimits::default(),
+            vehicle: VehicleParams::default(),
+        }
+    }
+}
+
+/// Why the server could not start or stop cleanly.
+#[derive(Debug, Error)]
+pub enum ServerError {
+    /// The listen address could not be bound.
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        /// The address.
+        addr: SocketAddr,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The reflection service could not be built from the descriptors.
+    #[error("reflection service: {0}")]
+    Reflection(#[from] tonic_reflection::server::Error),
+    /// The transport failed.
+    #[error("transport: {0}")]
+    Transport(#[from] tonic::transport::Error),
+    /// In-flight calls did not finish within the grace period.
+    #[error("shutdown grace period of {0:?} expired; remaining calls were cancelled")]
+    GraceExpired(Duration),
+    /// The server task panicked or was cancelled.
+    #[error("server task failed: {0}")]
+    Task(String),
+}
+
+/// A server running on a tokio runtime.
+#[derive(Debug)]
+pub struct RunningServer {
+    addr: SocketAddr,
+    shutdown: Shutdown,
+    grace: Duration,
+    task: JoinHandle<Result<(), tonic::transport::Error>>,
+}
+
+impl RunningServer {
+    /// Binds the address and starts serving in a background task.
+    pub async fn start(config: ServerConfig) -> Result<Self, ServerError> {
+        let listener =
+            TcpListener::bind(config.listen)
+                .await
+                .map_err(|source| ServerError::Bind {
+                    addr: config.listen,
+                    source,
+                })?;
+        let addr = listener.local_addr().map_err(|source| ServerError::Bind {
+            addr: config.listen,
+            source,
+        })?;
+        let shutdown = Shutdown::default();
+        let ctx = Arc::new(ServiceContext {
+            limits: config.limits.clone(),
+            default_vehicle: config.vehicle.clone(),
+            shutdown: shutdown.clone(),
+        });
+        let router = router(ctx).await?;
+        let signal = shutdown.clone();
+        let task = tokio::spawn(async move {
+            router
+                .serve_with_incoming_shutdown(TcpListenerStream::new(listener), signal.wait())
+                .await
+        });
+        info!(%addr, "fwav server listening");
+        Ok(Self {
+            addr,
+            shutdown,
+            grace: config.shutdown_grace,
+            task,
+        })
+    }
+
+    /// The bound address.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The shutdown signal (trigger it to stop the server).
+    pub fn shutdown_signal(&self) -> Shutdown {
+        self.shutdown.clone()
+    }
+
+    /// Waits until the server stops by itself (after its signal is triggered).
+    pub async fn wait(self) -> Result<(), ServerError> {
+        let grace = self.grace;
+        let shutdown = self.shutdown.clone();
+        let mut task = self.task;
+        tokio::select! {
+            r = &mut task => return flatten(r),
+            () = shutdown.wait() => {}
+        }
+        info!(?grace, "shutting down: draining in-flight calls");
+        match tokio::time::timeout(grace, &mut task).await {
+            Ok(r) => flatten(r),
+            Err(_) => {
+                warn!(?grace, "grace period expired; cancelling remaining calls");
+                task.abort();
+                Err(ServerError::GraceExpired(grace))
+            }
+        }
+    }
+
+    /// Starts a graceful shutdown and waits for it (bounded by the grace period).
+    pub async fn shutdown(self) -> Result<(), ServerError> {
+        self.shutdown.trigger();
+        self.wait().await
+    }
+}
+
+fn flatten(
+    r: Result<Result<(), tonic::transport::Error>, tokio::task::JoinError>,
+) -> Result<(), ServerError> {
+    match r {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(e.into()),
+        Err(e) => Err(ServerError::Task(e.to_string())),
+    }
+}
+
+/// The tonic router with every service, health and reflection.
+pub async fn router(
+    ctx: Arc<ServiceContext>,
+) -> Result<tonic::transport::server::Router, ServerError> {
+    use pb::control_service_server::ControlServiceServer;
+    use pb::evaluation_service_server::EvaluationServiceServer;
+    use pb::flatness_service_server::FlatnessServiceServer;
+    use pb::info_service_server::InfoServiceServer;
+    use pb::planning_service_server::PlanningServiceServer;
+    use pb::simulation_service_server::SimulationServiceServer;
+
+    let max = ctx.limits.max_message_bytes;
+    let (health_reporter, health_service) = tonic_health::server::health_reporter();
+    health_reporter
+        .set_serving::<PlanningServiceServer<PlanningApi>>()
+        .await;
+    health_reporter
+        .set_serving::<FlatnessServiceServer<FlatnessApi>>()
+        .await;
+    health_reporter
+        .set_serving::<ControlServiceServer<ControlApi>>()
+        .await;
+    health_reporter
+        .set_serving::<SimulationServiceServer<SimulationApi>>()
+        .await;
+    health_reporter
+        .set_serving::<EvaluationServiceServer<EvaluationApi>>()
+        .await;
+    health_reporter
+        .set_serving::<InfoServiceServer<InfoApi>>()
+        .await;
+    // On shutdown, report NOT_SERVING so load balancers drain this replica.
+    {
+        let reporter = health_reporter.clone();
+        let signal = ctx.shutdown.clone();
+        tokio::spawn(async move {
+            signal.wait().await;
+            reporter
+                .set_service_status("", tonic_health::ServingStatus::NotServing)
+                .await;
+        });
+    }
+
+    let reflection_v1 = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()?;
+    let reflection_v1alpha = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1alpha()?;
+
+    Ok(Server::builder()
+        .trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()))
+        .add_service(health_service)
+        .add_service(reflection_v1)
+        .add_service(reflection_v1alpha)
+        .add_service(
+            PlanningServiceServer::new(PlanningApi::new(ctx.clone()))
+                .max_decoding_message_size(max),
+        )
+        .add_service(
+            FlatnessServiceServer::new(FlatnessApi::new(ctx.clone()))
+                .max_decoding_message_size(max),
+        )
+        .add_service(
+            ControlServiceServer::new(ControlApi::new(ctx.clone())).max_decoding_message_size(max),
+        )
+        .add_service(
+            SimulationServiceServer::new(SimulationApi::new(ctx.clone()))
+                .max_decoding_message_size(max),
+        )
+        .add_service(
+            EvaluationServiceServer::new(EvaluationApi::new(ctx.clone()))
+                .max_decoding_message_size(max),
+        )
+        .add_service(InfoServiceServer::new(InfoApi::new(ctx)).max_decoding_message_size(max)))
+}
+
+/// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM.
+pub async fn termination_signal() {
+    let ctrl_c = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => info!("SIGINT received"),
+        () = term => info!("SIGTERM received"),
+    }
+}

@@ -73,6 +73,35 @@ impl Default for VehicleParams {
 }
 
 impl VehicleParams {
+    /// Checks every value (finite; positive where physical; ranges ordered).
+    /// Field paths are the proto `VehicleParameters` names.
+    pub fn validate(&self) -> Result<(), crate::error::InvalidInput> {
+        use crate::error::{InvalidInput, require_non_negative, require_positive};
+        require_positive("mass_kg", self.mass_kg)?;
+        require_positive("gravity_mps2", self.gravity_mps2)?;
+        for (i, v) in self.inertia_kgm2.iter().enumerate() {
+            require_positive(&format!("inertia_kgm2.{}", ["x", "y", "z"][i]), *v)?;
+        }
+        require_positive(
+            "thrust_coefficient_n_per_hz2",
+            self.thrust_coefficient_n_per_hz2,
+        )?;
+        require_positive("flap_time_constant_s", self.flap_time_constant_s)?;
+        require_positive("rudder_time_constant_s", self.rudder_time_constant_s)?;
+        require_positive("elevator_time_constant_s", self.elevator_time_constant_s)?;
+        require_non_negative("flap_frequency_min_hz", self.flap_frequency_min_hz)?;
+        require_positive("flap_frequency_max_hz", self.flap_frequency_max_hz)?;
+        if self.flap_frequency_min_hz >= self.flap_frequency_max_hz {
+            return Err(InvalidInput::new(
+                "flap_frequency_min_hz",
+                "must be below flap_frequency_max_hz",
+            ));
+        }
+        require_positive("rudder_max_rad", self.rudder_max_rad)?;
+        require_positive("elevator_max_rad", self.elevator_max_rad)?;
+        Ok(())
+    }
+
     /// Diagonal inertia as a vector, kg m^2.
     pub fn inertia(&self) -> Vector3<f64> {
         Vector3::from(self.inertia_kgm2)

@@ -1,0 +1,315 @@
+//! Conversions between wire types (`pb`) and core types shared by several
+//! services. Service-specific conversions live in the service's own file.
+//!
+//! Every `*_from_pb` validates and reports bad input as [`InvalidInput`]
+//! naming the field in proto field names, relative to the message converted
+//! (callers prefix it with [`InvalidInput::within`]).
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use super::pb;
+use crate::error::InvalidInput;
+use crate::trajectory::{Segment, Trajectory};
+use crate::vehicle::VehicleParams;
+
+/// A required, finite 3-vector.
+pub fn vec3_from_pb(field: &str, v: Option<&pb::Vector3>) -> Result<Vector3<f64>, InvalidInput> {
+    match v {
+        None => Err(InvalidInput::new(field, "is required")),
+        Some(v) => finite_vec3(field, v),
+    }
+}
+
+/// An optional 3-vector: `None` when absent, finite when present.
+pub fn opt_vec3_from_pb(
+    field: &str,
+    v: Option<&pb::Vector3>,
+) -> Result<Option<Vector3<f64>>, InvalidInput> {
+    v.map(|v| finite_vec3(field, v)).transpose()
+}
+
+fn finite_vec3(field: &str, v: &pb::Vector3) -> Result<Vector3<f64>, InvalidInput> {
+    for (name, c) in [("x", v.x), ("y", v.y), ("z", v.z)] {
+        if !c.is_finite() {
+            return Err(InvalidInput::new(
+                format!("{field}.{name}"),
+                format!("must be finite, got {c}"),
+            ));
+        }
+    }
+    Ok(Vector3::new(v.x, v.y, v.z))
+}
+
+/// A core vector on the wire.
+pub fn vec3_to_pb(v: &Vector3<f64>) -> pb::Vector3 {
+    pb::Vector3 {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
+}
+
+/// A required attitude quaternion, normalised. Refused when absent,
+/// non-finite, or when its norm is further than `tolerance` from 1.
+pub fn quat_from_pb(
+    field: &str,
+    q: Option<&pb::Quaternion>,
+    tolerance: f64,
+) -> Result<UnitQuaternion<f64>, InvalidInput> {
+    let q = q.ok_or_else(|| InvalidInput::new(field, "is required"))?;
+    for (name, c) in [("w", q.w), ("x", q.x), ("y", q.y), ("z", q.z)] {
+        if !c.is_finite() {
+            return Err(InvalidInput::new(
+                format!("{field}.{name}"),
+                format!("must be finite, got {c}"),
+            ));
+        }
+    }
+    let raw = Quaternion::new(q.w, q.x, q.y, q.z);
+    let norm = raw.norm();
+    if (norm - 1.0).abs() > tolerance {
+        return Err(InvalidInput::new(
+            field,
+            format!("must be a unit quaternion (norm within {tolerance} of 1), got norm {norm}"),
+        ));
+    }
+    Ok(UnitQuaternion::from_quaternion(raw))
+}
+
+/// A core attitude on the wire (scalar first).
+pub fn quat_to_pb(q: &UnitQuaternion<f64>) -> pb::Quaternion {
+    pb::Quaternion {
+        w: q.w,
+        x: q.i,
+        y: q.j,
+        z: q.k,
+    }
+}
+
+/// A trajectory from the wire, validated (field paths like
+/// `segments[2].duration_s`; prefix with `trajectory` at the call site).
+/// An axis with no coefficients is the zero polynomial.
+pub fn trajectory_from_pb(t: &pb::Trajectory) -> Result<Trajectory, InvalidInput> {
+    Trajectory::new(
+        t.segments
+            .iter()
+            .map(|s| Segment::new(s.duration_s, [s.x.clone(), s.y.clone(), s.z.clone()]))
+            .collect(),
+    )
+}
+
+/// A required trajectory field from the wire (`field` names it in errors).
+pub fn required_trajectory(
+    field: &str,
+    t: Option<&pb::Trajectory>,
+) -> Result<Trajectory, InvalidInput> {
+    let t = t.ok_or_else(|| InvalidInput::new(field, "is required"))?;
+    trajectory_from_pb(t).map_err(|e| e.within(field))
+}
+
+/// A core trajectory on the wire.
+pub fn trajectory_to_pb(t: &Trajectory) -> pb::Trajectory {
+    pb::Trajectory {
+        segments: t
+            .segments()
+            .iter()
+            .map(|s| pb::PolynomialSegment {
+                duration_s: s.duration,
+                x: s.coeffs[0].clone(),
+                y: s.coeffs[1].clone(),
+                z: s.coeffs[2].clone(),
+            })
+            .collect(),
+    }
+}
+
+/// Vehicle parameters: the fields present in `v` override `base`; the result
+/// is validated as a whole. Field paths are the proto names (prefix with
+/// `vehicle` at the call site).
+pub fn vehicle_from_pb(
+    v: Option<&pb::VehicleParameters>,
+    base: &VehicleParams,
+) -> Result<VehicleParams, InvalidInput> {
+    let mut p = base.clone();
+    let Some(v) = v else { return Ok(p) };
+    let scalar = |dst: &mut f64, src: Option<f64>| {
+        if let Some(x) = src {
+            *dst = x;
+        }
+    };
+    let vector =
+        |field: &str, dst: &mut [f64; 3], src: Option<&pb::Vector3>| -> Result<(), InvalidInput> {
+            if let Some(x) = opt_vec3_from_pb(field, src)? {
+                *dst = [x.x, x.y, x.z];
+            }
+            Ok(())
+        };
+    scalar(&mut p.mass_kg, v.mass_kg);
+    scalar(&mut p.gravity_mps2, v.gravity_mps2);
+    vector("inertia_kgm2", &mut p.inertia_kgm2, v.inertia_kgm2.as_ref())?;
+    scalar(
+        &mut p.thrust_coefficient_n_per_hz2,
+        v.thrust_coefficient_n_per_hz2,
+    );
+    vector(
+        "body_drag_n_per_mps2",
+        &mut p.body_drag_n_per_mps2,
+        v.body_drag_n_per_mps2.as_ref(),
+    )?;
+    vector(
+        "vertical_drag_n_per_mps2",
+        &mut p.vertical_drag_n_per_mps2,
+        v.vertical_drag_n_per_mps2.as_ref(),
+    )?;
+    vector(
+        "tail_velocity_torque_nm_per_mps2_rad",
+        &mut p.tail_velocity_torque_nm_per_mps2_rad,
+        v.tail_velocity_torque_nm_per_mps2_rad.as_ref(),
+    )?;
+    vector(
+        "tail_flap_torque_nm_per_hz2_rad",
+        &mut p.tail_flap_torque_nm_per_hz2_rad,
+        v.tail_flap_torque_nm_per_hz2_rad.as_ref(),
+    )?;
+    scalar(
+        &mut p.wind_vane_nm_per_mps2_rad,
+        v.wind_vane_nm_per_mps2_rad,
+    );
+    vector(
+        "rate_damping_nm_per_radps",
+        &mut p.rate_damping_nm_per_radps,
+        v.rate_damping_nm_per_radps.as_ref(),
+    )?;
+    scalar(&mut p.flap_time_constant_s, v.flap_time_constant_s);
+    scalar(&mut p.rudder_time_constant_s, v.rudder_time_constant_s);
+    scalar(&mut p.elevator_time_constant_s, v.elevator_time_constant_s);
+    scalar(&mut p.flap_frequency_min_hz, v.flap_frequency_min_hz);
+    scalar(&mut p.flap_frequency_max_hz, v.flap_frequency_max_hz);
+    scalar(&mut p.rudder_max_rad, v.rudder_max_rad);
+    scalar(&mut p.elevator_max_rad, v.elevator_max_rad);
+    p.validate()?;
+    Ok(p)
+}
+
+/// Vehicle parameters on the wire, every field set.
+pub fn vehicle_to_pb(p: &VehicleParams) -> pb::VehicleParameters {
+    let v = |a: &[f64; 3]| {
+        Some(pb::Vector3 {
+            x: a[0],
+            y: a[1],
+            z: a[2],
+        })
+    };
+    pb::VehicleParameters {
+        mass_kg: Some(p.mass_kg),
+        gravity_mps2: Some(p.gravity_mps2),
+        inertia_kgm2: v(&p.inertia_kgm2),
+        thrust_coefficient_n_per_hz2: Some(p.thrust_coefficient_n_per_hz2),
+        body_drag_n_per_mps2: v(&p.body_drag_n_per_mps2),
+        vertical_drag_n_per_mps2: v(&p.vertical_drag_n_per_mps2),
+        tail_velocity_torque_nm_per_mps2_rad: v(&p.tail_velocity_torque_nm_per_mps2_rad),
+        tail_flap_torque_nm_per_hz2_rad: v(&p.tail_flap_torque_nm_per_hz2_rad),
+        wind_vane_nm_per_mps2_rad: Some(p.wind_vane_nm_per_mps2_rad),
+        rate_damping_nm_per_radps: v(&p.rate_damping_nm_per_radps),
+        flap_time_constant_s: Some(p.flap_time_constant_s),
+        rudder_time_constant_s: Some(p.rudder_time_constant_s),
+        elevator_time_constant_s: Some(p.elevator_time_constant_s),
+        flap_frequency_min_hz: Some(p.flap_frequency_min_hz),
+        flap_frequency_max_hz: Some(p.flap_frequency_max_hz),
+        rudder_max_rad: Some(p.rudder_max_rad),
+        elevator_max_rad: Some(p.elevator_max_rad),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trajectory_round_trip_and_field_paths() {
+        let pb_t = pb::Trajectory {
+            segments: vec![pb::PolynomialSegment {
+                duration_s: 2.0,
+                x: vec![1.0, 2.0],
+                y: vec![],
+                z: vec![3.0],
+            }],
+        };
+        let t = trajectory_from_pb(&pb_t).unwrap();
+        assert_eq!(trajectory_to_pb(&t), pb_t);
+        let bad = pb::Trajectory {
+            segments: vec![pb::PolynomialSegment {
+                duration_s: -1.0,
+                ..Default::default()
+            }],
+        };
+        let e = required_trajectory("trajectory", Some(&bad)).unwrap_err();
+        assert_eq!(e.field, "trajectory.segments[0].duration_s");
+        assert_eq!(
+            required_trajectory("trajectory", None).unwrap_err().field,
+            "trajectory"
+        );
+    }
+
+    #[test]
+    fn vectors_and_quaternions_are_checked() {
+        let e = vec3_from_pb(
+            "p",
+            Some(&pb::Vector3 {
+                x: 0.0,
+                y: f64::INFINITY,
+                z: 0.0,
+            }),
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "p.y");
+        assert!(opt_vec3_from_pb("p", None).unwrap().is_none());
+        let q = quat_from_pb(
+            "q",
+            Some(&pb::Quaternion {
+                w: 1.001,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            }),
+            0.01,
+        )
+        .unwrap();
+        assert!((q.w - 1.0).abs() < 1e-12);
+        assert!(
+            quat_from_pb(
+                "q",
+                Some(&pb::Quaternion {
+                    w: 2.0,
+                    ..Default::default()
+                }),
+                0.01
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn vehicle_overrides_and_round_trip() {
+        let base = VehicleParams::default();
+        assert_eq!(
+            vehicle_from_pb(Some(&vehicle_to_pb(&base)), &base).unwrap(),
+            base
+        );
+        let over = pb::VehicleParameters {
+            mass_kg: Some(0.05),
+            ..Default::default()
+        };
+        assert_eq!(vehicle_from_pb(Some(&over), &base).unwrap().mass_kg, 0.05);
+        let bad = pb::VehicleParameters {
+            mass_kg: Some(-1.0),
+            ..Default::default()
+        };
+        assert!(
+            vehicle_from_pb(Some(&bad), &base)
+                .unwrap_err()
+                .field
+                .contains("mass_kg")
+        );
+    }
+}

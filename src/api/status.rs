@@ -1,0 +1,91 @@
+//! The one place where core errors become gRPC statuses.
+//!
+//! | core | gRPC code |
+//! |---|---|
+//! | [`InvalidInput`] | `INVALID_ARGUMENT`, with a `google.rpc.BadRequest` field violation |
+//! | request over a published limit ([`over_limit`]) | `INVALID_ARGUMENT`, field violation |
+//! | too many concurrent sessions ([`exhausted`]) | `RESOURCE_EXHAUSTED` |
+//! | RPC not in this build ([`unimplemented`]) | `UNIMPLEMENTED`, naming what is missing |
+//! | a bug caught at the edge ([`internal`]) | `INTERNAL` |
+//!
+//! Outcomes (an infeasible plan, an out-of-range input) are *answers* and
+//! never reach this module.
+
+use tonic::{Code, Status};
+use tonic_types::{ErrorDetails, StatusExt};
+
+use crate::error::InvalidInput;
+
+impl From<InvalidInput> for Status {
+    fn from(e: InvalidInput) -> Self {
+        invalid(&e.field, &e.message)
+    }
+}
+
+/// `INVALID_ARGUMENT` naming `field`, with a BadRequest detail.
+pub fn invalid(field: &str, message: &str) -> Status {
+    Status::with_error_details(
+        Code::InvalidArgument,
+        format!("{field}: {message}"),
+        ErrorDetails::with_bad_request_violation(field, message),
+    )
+}
+
+/// `INVALID_ARGUMENT` for a request over a published server limit.
+pub fn over_limit(field: &str, count: usize, limit: usize) -> Status {
+    invalid(
+        field,
+        &format!(
+            "has {count} entries; this server accepts at most {limit} (see GetServerInfo.limits)"
+        ),
+    )
+}
+
+/// `RESOURCE_EXHAUSTED` with a reason.
+pub fn exhausted(message: &str) -> Status {
+    Status::resource_exhausted(message)
+}
+
+/// `UNIMPLEMENTED` naming the missing capability.
+pub fn unimplemented(rpc: &str, missing: &str) -> Status {
+    Status::unimplemented(format!("{rpc} is not implemented in this build: {missing}"))
+}
+
+/// `INTERNAL` for invariant breaks caught at the edge (never for bad input).
+pub fn internal(message: &str) -> Status {
+    Status::internal(message)
+}
+
+/// The field violations of a status, as `(field, description)` pairs
+/// (for clients and tests).
+pub fn field_violations(status: &Status) -> Vec<(String, String)> {
+    status
+        .get_error_details()
+        .bad_request()
+        .map(|b| {
+            b.field_violations
+                .iter()
+                .map(|v| (v.field.clone(), v.description.clone()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_input_maps_to_invalid_argument_with_field() {
+        let s: Status =
+            InvalidInput::new("trajectory.segments[0].duration_s", "must be > 0").into();
+        assert_eq!(s.code(), Code::InvalidArgument);
+        assert_eq!(
+            field_violations(&s),
+            vec![(
+                "trajectory.segments[0].duration_s".to_owned(),
+                "must be > 0".to_owned()
+            )]
+        );
+    }
+}

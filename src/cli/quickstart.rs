@@ -1,0 +1,69 @@
+//! `fwav quickstart`: start the server, send a first planning request on the
+//! embedded example `examples/quickstart-plan.json` through a real gRPC
+//! client, print the answer, and keep serving until Ctrl-C (or stop at once
+//! with `--exit`).
+
+use super::{CliError, print_json, runtime, serve};
+use crate::api::pb;
+use crate::server::{RunningServer, termination_signal};
+
+/// The embedded first request: the paper's Case (c) waypoints.
+pub const QUICKSTART_REQUEST: &str = include_str!("../../examples/quickstart-plan.json");
+
+/// Arguments of `fwav quickstart`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Server settings (as for `fwav serve`).
+    #[command(flatten)]
+    pub serve: serve::Args,
+    /// Stop after printing the answer instead of serving on.
+    #[arg(long)]
+    pub exit: bool,
+}
+
+/// Runs the quickstart.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let config = args.serve.config()?;
+    let request: pb::PlanTrajectoryRequest = serde_json::from_str(QUICKSTART_REQUEST)
+        .map_err(|e| CliError::Other(format!("embedded quickstart request: {e}")))?;
+    runtime()?.block_on(async move {
+        let server = RunningServer::start(config).await?;
+        let url = format!("http://{}", server.local_addr());
+        let mut info = pb::info_service_client::InfoServiceClient::connect(url.clone())
+            .await
+            .map_err(|e| CliError::Other(format!("cannot connect to {url}: {e}")))?;
+        let about = info
+            .get_server_info(pb::GetServerInfoRequest {})
+            .await?
+            .into_inner();
+        eprintln!(
+            "fwav {} ({}) serving {} at {url}",
+            about.server_version, about.build, about.api_version
+        );
+        let mut planner = pb::planning_service_client::PlanningServiceClient::connect(url.clone())
+            .await
+            .map_err(|e| CliError::Other(format!("cannot connect to {url}: {e}")))?;
+        eprintln!("PlanTrajectory on the embedded example (examples/quickstart-plan.json):");
+        match planner.plan_trajectory(request).await {
+            Ok(answer) => print_json(&answer.into_inner())?,
+            Err(status) => eprintln!(
+                "PlanTrajectory answered {:?}: {}",
+                status.code(),
+                status.message()
+            ),
+        }
+        if args.exit {
+            return Ok(server.shutdown().await?);
+        }
+        eprintln!(
+            "serving on {url}; try `grpcurl -plaintext {} list`; Ctrl-C to stop",
+            server.local_addr()
+        );
+        let signal = server.shutdown_signal();
+        tokio::spawn(async move {
+            termination_signal().await;
+            signal.trigger();
+        });
+        Ok(server.wait().await?)
+    })
+}

@@ -1,0 +1,121 @@
+//! Shared test harness: an in-process fwav server on a loopback port, typed
+//! clients for it, and the paths of the shared reference data.
+//!
+//! Each test binary includes it with `mod util;`. Not every binary uses
+//! every helper.
+#![allow(dead_code)]
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use fwav::api::pb;
+use fwav::server::{RunningServer, ServerConfig};
+use tonic::transport::Channel;
+
+/// A server running for the duration of a test.
+pub struct TestServer {
+    /// The running server (shut it down with `server.shutdown().await`).
+    pub server: RunningServer,
+    /// Its loopback address.
+    pub addr: SocketAddr,
+}
+
+impl TestServer {
+    /// `http://addr` for clients.
+    pub fn url(&self) -> String {
+        format!("http://{}", self.addr)
+    }
+
+    /// A connected channel.
+    pub async fn channel(&self) -> Channel {
+        Channel::from_shared(self.url())
+            .expect("valid url")
+            .connect()
+            .await
+            .expect("connect to test server")
+    }
+
+    /// A PlanningService client.
+    pub async fn planning(&self) -> pb::planning_service_client::PlanningServiceClient<Channel> {
+        pb::planning_service_client::PlanningServiceClient::new(self.channel().await)
+    }
+
+    /// A FlatnessService client.
+    pub async fn flatness(&self) -> pb::flatness_service_client::FlatnessServiceClient<Channel> {
+        pb::flatness_service_client::FlatnessServiceClient::new(self.channel().await)
+    }
+
+    /// A ControlService client.
+    pub async fn control(&self) -> pb::control_service_client::ControlServiceClient<Channel> {
+        pb::control_service_client::ControlServiceClient::new(self.channel().await)
+    }
+
+    /// A SimulationService client.
+    pub async fn simulation(
+        &self,
+    ) -> pb::simulation_service_client::SimulationServiceClient<Channel> {
+        pb::simulation_service_client::SimulationServiceClient::new(self.channel().await)
+    }
+
+    /// An EvaluationService client.
+    pub async fn evaluation(
+        &self,
+    ) -> pb::evaluation_service_client::EvaluationServiceClient<Channel> {
+        pb::evaluation_service_client::EvaluationServiceClient::new(self.channel().await)
+    }
+
+    /// An InfoService client.
+    pub async fn info(&self) -> pb::info_service_client::InfoServiceClient<Channel> {
+        pb::info_service_client::InfoServiceClient::new(self.channel().await)
+    }
+}
+
+/// Starts a server with the default configuration on a free loopback port.
+pub async fn spawn_server() -> TestServer {
+    spawn_server_with(ServerConfig::default()).await
+}
+
+/// Starts a server with `config` (its listen address is replaced by a free
+/// loopback port).
+pub async fn spawn_server_with(mut config: ServerConfig) -> TestServer {
+    config.listen = "127.0.0.1:0".parse().unwrap();
+    let server = RunningServer::start(config)
+        .await
+        .expect("test server starts");
+    let addr = server.local_addr();
+    TestServer { server, addr }
+}
+
+/// `../shared/data/<rel>` from the crate root. Panics with the path when the
+/// file is missing, so a test that needs the data fails instead of passing.
+pub fn shared_data(rel: &str) -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    assert!(
+        p.exists(),
+        "reference data missing: {} (tests read ../shared/data relative to the project root)",
+        p.display()
+    );
+    p
+}
+
+/// The four authors' trajectory files.
+pub const AUTHOR_TRAJECTORIES: &[&str] = &[
+    "trajectories/case-a-ball.json",
+    "trajectories/case-b-wall.json",
+    "trajectories/case-c-waypoints.json",
+    "trajectories/line-0p4mps.json",
+];
+
+/// Reads and parses one of the authors' trajectory files as the wire type.
+pub fn read_pb_trajectory(rel: &str) -> pb::Trajectory {
+    let path = shared_data(rel);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The field violations of a status.
+pub fn violations(status: &tonic::Status) -> Vec<(String, String)> {
+    fwav::api::status::field_violations(status)
+}
