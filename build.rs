@@ -20,6 +20,11 @@ const PROTOS: &[&str] = &[
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto");
     println!("cargo:rerun-if-env-changed=FWAV_GIT_COMMIT");
+    for git_file in [".git/HEAD", ".git/refs/heads"] {
+        if std::path::Path::new(git_file).exists() {
+            println!("cargo:rerun-if-changed={git_file}");
+        }
+    }
     if std::env::var_os("FWAV_GIT_COMMIT").is_none() {
         let commit = std::process::Command::new("git")
             .args(["rev-parse", "--short=12", "HEAD"])

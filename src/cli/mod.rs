@@ -57,12 +57,15 @@ pub enum LogFormat {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the gRPC server.
-    Serve(serve::Args),
+    Serve(serve::ServeArgs),
     /// Start the server, send it a first planning request on an embedded
     /// example, print the answer, and keep serving (or exit with --exit).
     Quickstart(quickstart::Args),
     /// Print GetServerInfo (of a running server with --addr, else of this build).
     Info(InfoArgs),
+    /// Check a running server's gRPC health (exit 0 when SERVING); for
+    /// container health checks and scripts.
+    Health(HealthArgs),
     /// Plan a trajectory from a PlanTrajectoryRequest in proto3 JSON.
     Plan(plan::Args),
     /// Evaluate the differential flatness map along a trajectory.
@@ -79,6 +82,24 @@ pub struct InfoArgs {
     /// Server address, e.g. `http://127.0.0.1:50051`. Absent: this build's own info.
     #[arg(long)]
     pub addr: Option<String>,
+}
+
+/// Arguments of `fwav health`.
+#[derive(Debug, clap::Args)]
+pub struct HealthArgs {
+    /// Server address.
+    #[arg(
+        long,
+        env = "FWAV_HEALTH_ADDR",
+        default_value = "http://127.0.0.1:50051"
+    )]
+    pub addr: String,
+    /// Service to check (empty: the server as a whole).
+    #[arg(long, default_value = "")]
+    pub service: String,
+    /// Give up after this many seconds.
+    #[arg(long, default_value_t = 3.0)]
+    pub timeout_s: f64,
 }
 
 /// Why a command failed.
@@ -136,6 +157,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Serve(a) => serve::run(a),
         Command::Quickstart(a) => quickstart::run(a),
         Command::Info(a) => info(a),
+        Command::Health(a) => health(a),
         Command::Plan(a) => plan::run(a),
         Command::Flatness(a) => flatness::run(a),
         Command::Simulate(a) => simulate::run(a),
@@ -172,6 +194,47 @@ fn info(args: InfoArgs) -> Result<(), CliError> {
         })?,
     };
     print_json(&answer)
+}
+
+fn health(args: HealthArgs) -> Result<(), CliError> {
+    use tonic_health::pb::health_check_response::ServingStatus;
+    use tonic_health::pb::{HealthCheckRequest, health_client::HealthClient};
+    if !(args.timeout_s.is_finite() && args.timeout_s > 0.0) {
+        return Err(CliError::Other(format!(
+            "--timeout-s must be finite and > 0, got {}",
+            args.timeout_s
+        )));
+    }
+    let timeout = std::time::Duration::from_secs_f64(args.timeout_s);
+    let addr = args.addr.clone();
+    let status = runtime()?.block_on(async move {
+        let check = async {
+            let channel = tonic::transport::Endpoint::from_shared(addr.clone())
+                .map_err(|e| CliError::Other(format!("bad address {addr}: {e}")))?
+                .connect()
+                .await
+                .map_err(|e| CliError::Other(format!("cannot connect to {addr}: {e}")))?;
+            let mut client = HealthClient::new(channel);
+            let r = client
+                .check(HealthCheckRequest {
+                    service: args.service.clone(),
+                })
+                .await?;
+            Ok::<_, CliError>(r.into_inner().status())
+        };
+        tokio::time::timeout(timeout, check).await.map_err(|_| {
+            CliError::Other(format!("no health answer from {addr} within {timeout:?}"))
+        })?
+    })?;
+    println!("{}", status.as_str_name());
+    if status == ServingStatus::Serving {
+        Ok(())
+    } else {
+        Err(CliError::Other(format!(
+            "server is {}",
+            status.as_str_name()
+        )))
+    }
 }
 
 /// A multi-threaded tokio runtime for commands that need one.
@@ -215,4 +278,14 @@ pub fn write_file(path: &Path, contents: &str) -> Result<(), CliError> {
         path: path.to_owned(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn command_line_definition_is_consistent() {
+        super::Cli::command().debug_assert();
+    }
 }

@@ -15,7 +15,7 @@ pub const QUICKSTART_REQUEST: &str = include_str!("../../examples/quickstart-pla
 pub struct Args {
     /// Server settings (as for `fwav serve`).
     #[command(flatten)]
-    pub serve: serve::Args,
+    pub serve: serve::ServeArgs,
     /// Stop after printing the answer instead of serving on.
     #[arg(long)]
     pub exit: bool,

@@ -10,7 +10,7 @@ use crate::vehicle::VehicleParams;
 
 /// Arguments of `fwav serve` (each also settable from the environment).
 #[derive(Debug, Clone, clap::Args)]
-pub struct Args {
+pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, env = "FWAV_LISTEN", default_value = crate::server::DEFAULT_LISTEN)]
     pub listen: SocketAddr,
@@ -26,7 +26,7 @@ pub struct Args {
     pub max_sessions: usize,
 }
 
-impl Args {
+impl ServeArgs {
     /// The server configuration these arguments describe.
     pub fn config(&self) -> Result<ServerConfig, CliError> {
         if !(self.shutdown_grace_s.is_finite() && self.shutdown_grace_s >= 0.0) {
@@ -60,7 +60,7 @@ impl Args {
 }
 
 /// Runs the server until a termination signal, then shuts down gracefully.
-pub fn run(args: Args) -> Result<(), CliError> {
+pub fn run(args: ServeArgs) -> Result<(), CliError> {
     let config = args.config()?;
     runtime()?.block_on(async move {
         let server = RunningServer::start(config).await?;
