@@ -1,0 +1,217 @@
+---
+# Source: fwav/templates/pdb.yaml
+apiVersion: policy/v1
+kind: PodDisruptionBudget
+metadata:
+  name: fwav
+  labels:
+    helm.sh/chart: fwav-0.1.0
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+    app.kubernetes.io/version: "0.1.0"
+    app.kubernetes.io/component: grpc-server
+    app.kubernetes.io/part-of: fwav
+    app.kubernetes.io/managed-by: Helm
+spec:
+  maxUnavailable: 1
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: fwav
+      app.kubernetes.io/instance: fwav
+
+---
+# Source: fwav/templates/serviceaccount.yaml
+apiVersion: v1
+kind: ServiceAccount
+metadata:
+  name: fwav
+  labels:
+    helm.sh/chart: fwav-0.1.0
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+    app.kubernetes.io/version: "0.1.0"
+    app.kubernetes.io/component: grpc-server
+    app.kubernetes.io/part-of: fwav
+    app.kubernetes.io/managed-by: Helm
+automountServiceAccountToken: false
+
+---
+# Source: fwav/templates/service.yaml
+apiVersion: v1
+kind: Service
+metadata:
+  name: fwav
+  labels:
+    helm.sh/chart: fwav-0.1.0
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+    app.kubernetes.io/version: "0.1.0"
+    app.kubernetes.io/component: grpc-server
+    app.kubernetes.io/part-of: fwav
+    app.kubernetes.io/managed-by: Helm
+spec:
+  type: ClusterIP
+  selector:
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+  ports:
+    - name: grpc
+      port: 50051
+      targetPort: grpc
+      protocol: TCP
+      appProtocol: grpc
+
+---
+# Source: fwav/templates/service.yaml
+# One DNS A record per ready pod: for client-side load balancing
+# (grpc "dns:///<name>:<port>" with the round_robin policy).
+apiVersion: v1
+kind: Service
+metadata:
+  name: fwav-headless
+  labels:
+    helm.sh/chart: fwav-0.1.0
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+    app.kubernetes.io/version: "0.1.0"
+    app.kubernetes.io/component: grpc-server
+    app.kubernetes.io/part-of: fwav
+    app.kubernetes.io/managed-by: Helm
+spec:
+  type: ClusterIP
+  clusterIP: None
+  selector:
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+  ports:
+    - name: grpc
+      port: 50051
+      targetPort: grpc
+      protocol: TCP
+      appProtocol: grpc
+
+---
+# Source: fwav/templates/deployment.yaml
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: fwav
+  labels:
+    helm.sh/chart: fwav-0.1.0
+    app.kubernetes.io/name: fwav
+    app.kubernetes.io/instance: fwav
+    app.kubernetes.io/version: "0.1.0"
+    app.kubernetes.io/component: grpc-server
+    app.kubernetes.io/part-of: fwav
+    app.kubernetes.io/managed-by: Helm
+spec:
+  replicas: 2
+  revisionHistoryLimit: 5
+  strategy:
+    type: RollingUpdate
+    rollingUpdate:
+      maxSurge: 1
+      maxUnavailable: 0
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: fwav
+      app.kubernetes.io/instance: fwav
+  template:
+    metadata:
+      labels:
+        helm.sh/chart: fwav-0.1.0
+        app.kubernetes.io/name: fwav
+        app.kubernetes.io/instance: fwav
+        app.kubernetes.io/version: "0.1.0"
+        app.kubernetes.io/component: grpc-server
+        app.kubernetes.io/part-of: fwav
+        app.kubernetes.io/managed-by: Helm
+    spec:
+      serviceAccountName: fwav
+      automountServiceAccountToken: false
+      # No service-link variables: for a Service named "fwav" they would be
+      # <NAME>_PORT, <NAME>_SERVICE_HOST, ... with the server's FWAV_ prefix.
+      enableServiceLinks: false
+      terminationGracePeriodSeconds: 20
+      securityContext:
+        runAsGroup: 10001
+        runAsNonRoot: true
+        runAsUser: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      containers:
+        - name: fwav
+          image: "fwav:0.1.0"
+          imagePullPolicy: IfNotPresent
+          args: ["serve"]
+          ports:
+            - name: grpc
+              containerPort: 50051
+              protocol: TCP
+          env:
+            - name: FWAV_LISTEN
+              value: "0.0.0.0:50051"
+            - name: FWAV_HEALTH_ADDR
+              value: "http://127.0.0.1:50051"
+            - name: FWAV_SHUTDOWN_GRACE_S
+              value: "10"
+            - name: FWAV_MAX_SESSIONS
+              value: "64"
+            - name: FWAV_LOG
+              value: "info"
+            - name: FWAV_LOG_FORMAT
+              value: "json"
+          startupProbe:
+            grpc:
+              port: 50051
+              service: ""
+            periodSeconds: 1
+            timeoutSeconds: 2
+            failureThreshold: 30
+          readinessProbe:
+            grpc:
+              port: 50051
+              service: ""
+            periodSeconds: 5
+            timeoutSeconds: 2
+            failureThreshold: 2
+          livenessProbe:
+            grpc:
+              port: 50051
+              service: "fwav.v1.InfoService"
+            periodSeconds: 10
+            timeoutSeconds: 3
+            failureThreshold: 3
+          lifecycle:
+            preStop:
+              exec:
+                command: ["sleep", "3"]
+          resources:
+            limits:
+              cpu: "2"
+              memory: 512Mi
+            requests:
+              cpu: 250m
+              memory: 64Mi
+          securityContext:
+            allowPrivilegeEscalation: false
+            capabilities:
+              drop:
+              - ALL
+            privileged: false
+            readOnlyRootFilesystem: true
+          volumeMounts:
+            - name: tmp
+              mountPath: /tmp
+      volumes:
+        - name: tmp
+          emptyDir:
+            sizeLimit: 16Mi
+      topologySpreadConstraints:
+        - maxSkew: 1
+          topologyKey: kubernetes.io/hostname
+          whenUnsatisfiable: ScheduleAnyway
+          labelSelector:
+            matchLabels:
+              app.kubernetes.io/name: fwav
+              app.kubernetes.io/instance: fwav
