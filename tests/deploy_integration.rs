@@ -380,7 +380,7 @@ fn sigterm_under_health_watch() -> (
     let replica = Replica::start(env);
     let url = replica.url();
     let rt = client_runtime();
-    let watcher = rt.block_on(async {
+    let (first, mut watch) = rt.block_on(async {
         let mut health = HealthClient::new(connect(&url).await);
         let mut watch = health
             .watch(HealthCheckRequest {
@@ -390,13 +390,14 @@ fn sigterm_under_health_watch() -> (
             .unwrap()
             .into_inner();
         let first = watch.next().await.unwrap().unwrap();
-        tokio::spawn(async move {
-            let mut seen = vec![first.status()];
-            while let Some(Ok(m)) = watch.next().await {
-                seen.push(m.status());
-            }
-            seen
-        })
+        (first, watch)
+    });
+    let watcher = rt.spawn(async move {
+        let mut seen = vec![first.status()];
+        while let Some(Ok(m)) = watch.next().await {
+            seen.push(m.status());
+        }
+        seen
     });
     let (status, took, logs) = replica.terminate(Duration::from_secs_f64(grace + 5.0));
     let seen = rt.block_on(watcher).unwrap();

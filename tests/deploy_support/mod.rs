@@ -272,9 +272,7 @@ pub fn env_names_in_help(help: &str) -> BTreeSet<String> {
     let mut names = BTreeSet::new();
     for (i, _) in help.match_indices("[env: ") {
         let tail = &help[i + 6..];
-        let end = tail
-            .find(|c: char| c == '=' || c == ']')
-            .expect("env annotation closes");
+        let end = tail.find(['=', ']']).expect("env annotation closes");
         names.insert(tail[..end].to_owned());
     }
     names
