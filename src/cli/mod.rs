@@ -12,6 +12,7 @@
 
 pub mod evaluate;
 pub mod flatness;
+pub mod load;
 pub mod plan;
 pub mod quickstart;
 pub mod serve;
@@ -74,6 +75,9 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Evaluate a recorded flight against its reference trajectory.
     Evaluate(evaluate::Args),
+    /// Load a running server with a bounded number of requests and report
+    /// throughput and latency percentiles.
+    Load(load::LoadArgs),
 }
 
 /// Arguments of `fwav info`.
@@ -162,6 +166,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Flatness(a) => flatness::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Evaluate(a) => evaluate::run(a),
+        Command::Load(a) => load::run(a),
     }
 }
 

@@ -1,0 +1,399 @@
+//! `fwav load`: a bounded load generator for a running fwav server.
+//!
+//! It sends a fixed number of requests (or TrackControl states) from a fixed
+//! number of concurrent workers, stops at `--requests` or `--max-duration-s`
+//! whichever comes first, and prints throughput and latency percentiles as
+//! JSON. Point it only at servers you run (e.g. on loopback).
+//!
+//! ```sh
+//! fwav serve --listen 127.0.0.1:50051 &
+//! fwav load --addr http://127.0.0.1:50051 --rpc plan --concurrency 4 --requests 2000
+//! fwav load --addr http://127.0.0.1:50051 --rpc track --concurrency 8 --requests 4000
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use tokio::sync::mpsc;
+use tokio_stream::StreamExt;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::transport::{Channel, Endpoint};
+
+use super::{CliError, print_json, read_json, runtime};
+use crate::api::pb;
+
+/// Which RPC to load.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadRpc {
+    /// GetServerInfo (transport overhead only).
+    Info,
+    /// PlanTrajectory with `--request` or the embedded quickstart request.
+    Plan,
+    /// EvaluateFlatness on the authors' line (10 s) at 100 Hz.
+    Flatness,
+    /// TrackControl: each worker runs one session and sends its share of
+    /// states back to back, waiting for each command (round-trip latency).
+    Track,
+}
+
+/// Arguments of `fwav load`.
+#[derive(Debug, clap::Args)]
+pub struct LoadArgs {
+    /// Server address.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    pub addr: String,
+    /// RPC to load.
+    #[arg(long, value_enum, default_value = "plan")]
+    pub rpc: LoadRpc,
+    /// Concurrent workers (each with its own HTTP/2 connection).
+    #[arg(long, default_value_t = 4)]
+    pub concurrency: usize,
+    /// Total requests (states, for `track`), 1..=10,000,000.
+    #[arg(long, default_value_t = 1000)]
+    pub requests: usize,
+    /// Stop after this many seconds even if requests remain, (0, 3600].
+    #[arg(long, default_value_t = 60.0)]
+    pub max_duration_s: f64,
+    /// PlanTrajectoryRequest in proto3 JSON, for `--rpc plan`.
+    #[arg(long)]
+    pub request: Option<PathBuf>,
+}
+
+/// The load generator's result.
+#[derive(Debug, Serialize)]
+pub struct LoadReport {
+    /// RPC loaded.
+    pub rpc: LoadRpc,
+    /// Workers.
+    pub concurrency: usize,
+    /// Calls completed (successfully or not).
+    pub completed: usize,
+    /// Calls answered OK.
+    pub ok: usize,
+    /// Non-OK answers by gRPC code name.
+    pub errors: BTreeMap<String, usize>,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Completed calls per second.
+    pub throughput_per_s: f64,
+    /// Latency percentiles of OK calls, microseconds.
+    pub latency_us: Percentiles,
+}
+
+/// Latency percentiles, microseconds.
+#[derive(Debug, Default, Serialize)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+    /// Mean.
+    pub mean: f64,
+}
+
+impl Percentiles {
+    /// Percentiles of `samples` (sorted in place).
+    pub fn of(samples: &mut [Duration]) -> Self {
+        if samples.is_empty() {
+            return Self::default();
+        }
+        samples.sort_unstable();
+        let at = |q: f64| {
+            let i = ((samples.len() as f64 - 1.0) * q).round() as usize;
+            samples[i].as_secs_f64() * 1e6
+        };
+        let mean =
+            samples.iter().map(Duration::as_secs_f64).sum::<f64>() / samples.len() as f64 * 1e6;
+        Self {
+            p50: at(0.5),
+            p90: at(0.9),
+            p99: at(0.99),
+            max: at(1.0),
+            mean,
+        }
+    }
+}
+
+#[derive(Default)]
+struct WorkerResult {
+    latencies: Vec<Duration>,
+    errors: BTreeMap<String, usize>,
+}
+
+impl WorkerResult {
+    fn record(&mut self, started: Instant, outcome: Result<(), tonic::Status>) {
+        match outcome {
+            Ok(()) => self.latencies.push(started.elapsed()),
+            Err(s) => *self.errors.entry(format!("{:?}", s.code())).or_default() += 1,
+        }
+    }
+}
+
+/// The line x = 0.4 t for 10 s, as the authors flew it.
+fn line_trajectory() -> pb::Trajectory {
+    pb::Trajectory {
+        segments: vec![pb::PolynomialSegment {
+            duration_s: 10.0,
+            x: vec![0.0, 0.4],
+            y: vec![0.0],
+            z: vec![0.0],
+        }],
+    }
+}
+
+/// Runs the load generator.
+pub fn run(args: LoadArgs) -> Result<(), CliError> {
+    if args.concurrency == 0 || args.concurrency > 1024 {
+        return Err(CliError::Other(format!(
+            "--concurrency must be in 1..=1024, got {}",
+            args.concurrency
+        )));
+    }
+    if args.requests == 0 || args.requests > 10_000_000 {
+        return Err(CliError::Other(format!(
+            "--requests must be in 1..=10000000, got {}",
+            args.requests
+        )));
+    }
+    if !(args.max_duration_s > 0.0 && args.max_duration_s <= 3600.0) {
+        return Err(CliError::Other(format!(
+            "--max-duration-s must be in (0, 3600], got {}",
+            args.max_duration_s
+        )));
+    }
+    let plan_request: pb::PlanTrajectoryRequest = match &args.request {
+        Some(path) => read_json(path, "PlanTrajectoryRequest")?,
+        None => serde_json::from_str(super::quickstart::QUICKSTART_REQUEST)
+            .map_err(|e| CliError::Other(format!("embedded request: {e}")))?,
+    };
+    let report = runtime()?.block_on(load(args, Arc::new(plan_request)))?;
+    print_json(&report)
+}
+
+async fn load(
+    args: LoadArgs,
+    plan_request: Arc<pb::PlanTrajectoryRequest>,
+) -> Result<LoadReport, CliError> {
+    let deadline = Instant::now() + Duration::from_secs_f64(args.max_duration_s);
+    let per_worker = |w: usize| {
+        args.requests / args.concurrency + usize::from(w < args.requests % args.concurrency)
+    };
+    let mut channels = Vec::with_capacity(args.concurrency);
+    for _ in 0..args.concurrency {
+        let endpoint = Endpoint::from_shared(args.addr.clone())
+            .map_err(|e| CliError::Other(format!("bad address {}: {e}", args.addr)))?;
+        channels.push(
+            endpoint
+                .connect()
+                .await
+                .map_err(|e| CliError::Other(format!("cannot connect to {}: {e}", args.addr)))?,
+        );
+    }
+    let started = Instant::now();
+    let mut tasks = Vec::with_capacity(args.concurrency);
+    for (w, channel) in channels.into_iter().enumerate() {
+        let n = per_worker(w);
+        let rpc = args.rpc;
+        let plan_request = plan_request.clone();
+        tasks.push(tokio::spawn(async move {
+            worker(rpc, channel, n, deadline, &plan_request).await
+        }));
+    }
+    let mut latencies = Vec::with_capacity(args.requests);
+    let mut errors = BTreeMap::new();
+    for t in tasks {
+        let r = t
+            .await
+            .map_err(|e| CliError::Other(format!("worker failed: {e}")))?;
+        latencies.extend(r.latencies);
+        for (k, v) in r.errors {
+            *errors.entry(k).or_default() += v;
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let ok = latencies.len();
+    let completed = ok + errors.values().sum::<usize>();
+    Ok(LoadReport {
+        rpc: args.rpc,
+        concurrency: args.concurrency,
+        completed,
+        ok,
+        errors,
+        wall_time_s: wall,
+        throughput_per_s: completed as f64 / wall.max(1e-9),
+        latency_us: Percentiles::of(&mut latencies),
+    })
+}
+
+async fn worker(
+    rpc: LoadRpc,
+    channel: Channel,
+    n: usize,
+    deadline: Instant,
+    plan_request: &pb::PlanTrajectoryRequest,
+) -> WorkerResult {
+    let mut out = WorkerResult {
+        latencies: Vec::with_capacity(n),
+        ..Default::default()
+    };
+    match rpc {
+        LoadRpc::Info => {
+            let mut c = pb::info_service_client::InfoServiceClient::new(channel);
+            for _ in 0..n {
+                if Instant::now() > deadline {
+                    break;
+                }
+                let t = Instant::now();
+                let r = c
+                    .get_server_info(pb::GetServerInfoRequest {})
+                    .await
+                    .map(|_| ());
+                out.record(t, r);
+            }
+        }
+        LoadRpc::Plan => {
+            let mut c = pb::planning_service_client::PlanningServiceClient::new(channel);
+            for _ in 0..n {
+                if Instant::now() > deadline {
+                    break;
+                }
+                let t = Instant::now();
+                let r = c.plan_trajectory(plan_request.clone()).await.map(|_| ());
+                out.record(t, r);
+            }
+        }
+        LoadRpc::Flatness => {
+            let mut c = pb::flatness_service_client::FlatnessServiceClient::new(channel);
+            let req = pb::EvaluateFlatnessRequest {
+                trajectory: Some(line_trajectory()),
+                sampling: Some(pb::Sampling {
+                    rate_hz: 100.0,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            };
+            for _ in 0..n {
+                if Instant::now() > deadline {
+                    break;
+                }
+                let t = Instant::now();
+                let r = c.evaluate_flatness(req.clone()).await.map(|_| ());
+                out.record(t, r);
+            }
+        }
+        LoadRpc::Track => track_worker(channel, n, deadline, &mut out).await,
+    }
+    out
+}
+
+/// One TrackControl session sending `n` hover states back to back.
+async fn track_worker(channel: Channel, n: usize, deadline: Instant, out: &mut WorkerResult) {
+    use pb::track_control_request::Message as Req;
+    use pb::track_control_response::Message as Resp;
+    let mut c = pb::control_service_client::ControlServiceClient::new(channel);
+    let (tx, rx) = mpsc::channel(4);
+    let start = pb::SessionStart {
+        trajectory: Some(line_trajectory()),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        watchdog_timeout_s: Some(5.0),
+        session_label: "fwav-load".into(),
+        ..Default::default()
+    };
+    if tx
+        .send(pb::TrackControlRequest {
+            message: Some(Req::Start(start)),
+        })
+        .await
+        .is_err()
+    {
+        return;
+    }
+    let mut responses = match c.track_control(ReceiverStream::new(rx)).await {
+        Ok(r) => r.into_inner(),
+        Err(s) => return out.record(Instant::now(), Err(s)),
+    };
+    // The first answer accepts the session.
+    match responses.next().await {
+        Some(Ok(pb::TrackControlResponse {
+            message: Some(Resp::Accepted(_)),
+        })) => {}
+        Some(Err(s)) => return out.record(Instant::now(), Err(s)),
+        _ => {
+            return out.record(
+                Instant::now(),
+                Err(tonic::Status::unknown("session not accepted")),
+            );
+        }
+    }
+    let hover = |seq: u64| pb::VehicleState {
+        sequence: seq,
+        sample_time_s: seq as f64 * 0.01,
+        position_m: Some(pb::Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 1.0,
+        }),
+        velocity_mps: Some(pb::Vector3::default()),
+        attitude: Some(pb::Quaternion {
+            w: 1.0,
+            ..Default::default()
+        }),
+        angular_velocity_radps: Some(pb::Vector3::default()),
+    };
+    for seq in 1..=n as u64 {
+        if Instant::now() > deadline {
+            break;
+        }
+        let t = Instant::now();
+        if tx
+            .send(pb::TrackControlRequest {
+                message: Some(Req::State(hover(seq))),
+            })
+            .await
+            .is_err()
+        {
+            break;
+        }
+        let r = match responses.next().await {
+            Some(Ok(pb::TrackControlResponse {
+                message: Some(Resp::Command(cmd)),
+            })) if cmd.sequence == seq => Ok(()),
+            Some(Ok(other)) => Err(tonic::Status::unknown(format!(
+                "unexpected answer {other:?}"
+            ))),
+            Some(Err(s)) => Err(s),
+            None => Err(tonic::Status::unknown("stream ended")),
+        };
+        let stop = r.is_err();
+        out.record(t, r);
+        if stop {
+            break;
+        }
+    }
+    drop(tx);
+    while responses.next().await.is_some() {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_known_samples() {
+        let mut s: Vec<Duration> = (1..=100).rev().map(Duration::from_micros).collect();
+        let p = Percentiles::of(&mut s);
+        assert_eq!(p.max, 100.0);
+        assert!((p.p50 - 50.0).abs() <= 1.0, "{}", p.p50);
+        assert!((p.p99 - 99.0).abs() <= 1.0, "{}", p.p99);
+        assert!((p.mean - 50.5).abs() < 1e-9);
+        assert_eq!(Percentiles::of(&mut []).max, 0.0);
+    }
+}
