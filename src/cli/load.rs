@@ -192,6 +192,7 @@ async fn load(
             .map_err(|e| CliError::Other(format!("bad address {}: {e}", args.addr)))?;
         channels.push(
             endpoint
+                .tcp_nodelay(true)
                 .connect()
                 .await
                 .map_err(|e| CliError::Other(format!("cannot connect to {}: {e}", args.addr)))?,

@@ -20,6 +20,7 @@ use std::time::Duration;
 use thiserror::Error;
 use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
+use tokio_stream::StreamExt;
 use tokio_stream::wrappers::TcpListenerStream;
 use tonic::transport::Server;
 use tracing::{info, warn};
@@ -117,9 +118,17 @@ impl RunningServer {
         });
         let router = router(ctx).await?;
         let signal = shutdown.clone();
+        // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
+        // per state) must not wait for Nagle's algorithm and delayed ACKs.
+        let incoming = TcpListenerStream::new(listener).map(|conn| {
+            if let Ok(stream) = &conn {
+                let _ = stream.set_nodelay(true);
+            }
+            conn
+        });
         let task = tokio::spawn(async move {
             router
-                .serve_with_incoming_shutdown(TcpListenerStream::new(listener), signal.wait())
+                .serve_with_incoming_shutdown(incoming, signal.wait())
                 .await
         });
         info!(%addr, "fwav server listening");
