@@ -1004,10 +1004,16 @@ fn chart_metadata_and_values_are_consistent() {
             }
         }
     }
-    // FWAV_IMAGE (compose image override) and FWAV_GIT_COMMIT (build arg)
-    // are build-side names, not server settings.
+    // Build- and CI-side names, not server settings: the compose image
+    // override, the Docker build args, the .ci/deploy switch.
+    let build_side = [
+        "FWAV_IMAGE",
+        "FWAV_GIT_COMMIT",
+        "FWAV_VERSION",
+        "FWAV_CI_SKIP_HELM",
+    ];
     for n in &mentioned {
-        if n == "FWAV_IMAGE" || n == "FWAV_GIT_COMMIT" || n == "FWAV_VERSION" {
+        if build_side.contains(&n.as_str()) {
             continue;
         }
         assert!(
