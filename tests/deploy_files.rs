@@ -39,10 +39,22 @@ fn semver(v: &str) -> (u64, u64, u64) {
     )
 }
 
-/// The highest `rust-version` among the locked dependencies (and the crate).
+/// The host target triple (the image builds for the same Linux family).
+fn host_triple() -> String {
+    let out = Command::new("rustc").arg("-vV").output().expect("rustc -vV");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("host: "))
+        .expect("host line")
+        .to_owned()
+}
+
+/// The highest `rust-version` among the locked dependencies the host
+/// platform builds (and the crate).
 fn highest_dependency_msrv() -> ((u64, u64, u64), String) {
     let out = Command::new(env!("CARGO"))
-        .args(["metadata", "--format-version", "1", "--locked", "--offline"])
+        .args(["metadata", "--format-version", "1", "--locked"])
+        .args(["--filter-platform", &host_triple()])
         .current_dir(root())
         .output()
         .expect("run cargo metadata");
