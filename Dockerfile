@@ -44,11 +44,13 @@ RUN cargo build --release --locked && \
 
 # 2. The real sources (filtered by .dockerignore). The stub artifacts of the
 #    fwav crate itself were removed above, so it is rebuilt from these.
+#    The release profile keeps debug info (for profiling); the exported
+#    binary drops it (about 48 MB -> 8 MB) but keeps symbols for backtraces.
 COPY . .
 ARG FWAV_GIT_COMMIT=unknown-commit
 RUN FWAV_GIT_COMMIT="${FWAV_GIT_COMMIT}" cargo build --release --locked && \
     mkdir -p /out/bin /out/config && \
-    cp target/release/fwav /out/bin/fwav && \
+    strip --strip-debug -o /out/bin/fwav target/release/fwav && \
     if [ -d config ]; then cp -R config/. /out/config/; fi && \
     /out/bin/fwav --version
 

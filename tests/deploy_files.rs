@@ -41,7 +41,10 @@ fn semver(v: &str) -> (u64, u64, u64) {
 
 /// The host target triple (the image builds for the same Linux family).
 fn host_triple() -> String {
-    let out = Command::new("rustc").arg("-vV").output().expect("rustc -vV");
+    let out = Command::new("rustc")
+        .arg("-vV")
+        .output()
+        .expect("rustc -vV");
     String::from_utf8_lossy(&out.stdout)
         .lines()
         .find_map(|l| l.strip_prefix("host: "))
@@ -257,7 +260,7 @@ fn dockerfile_runtime_runs_only_the_built_binary_as_non_root() {
         .into_iter()
         .rfind(|i| i.args.contains("cargo build"))
         .unwrap();
-    let exported = format!("cp target/release/{BINARY} /out/bin/{BINARY}");
+    let exported = format!("strip --strip-debug -o /out/bin/{BINARY} target/release/{BINARY}");
     assert!(
         build.args.contains(&exported),
         "the release build must export target/release/{BINARY}: {}",
