@@ -1,0 +1,415 @@
+//! The fixed-step RK4 simulator.
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use thiserror::Error;
+
+use crate::error::InvalidInput;
+use crate::vehicle::VehicleParams;
+
+use super::config::{DragModel, ModelOptions, SimConfig, mismatched_params};
+use super::state::{ActuatorCommand, SimState, Trim, trim_hover};
+
+/// RNG stream of the parameter-mismatch draw.
+const STREAM_MISMATCH: u64 = 1;
+/// RNG stream of the gusts.
+const STREAM_GUST: u64 = 2;
+
+/// Why a step could not be taken.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    /// A command entry was NaN or infinite (the state is left unchanged).
+    #[error("actuator command {field} is not finite: {value}")]
+    NonFiniteCommand {
+        /// `flap_hz`, `rudder_rad` or `elevator_rad`.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// The integration produced a non-finite state (the state is left at the
+    /// last finite value).
+    #[error("the simulated state became non-finite at t = {time_s} s")]
+    NonFiniteState {
+        /// Time of the failed step's start, s.
+        time_s: f64,
+    },
+}
+
+/// Rigid-body part of the state, integrated by RK4 (quaternion not
+/// normalised inside a step).
+#[derive(Clone, Copy)]
+struct Rigid {
+    p: Vector3<f64>,
+    v: Vector3<f64>,
+    q: Quaternion<f64>,
+    w: Vector3<f64>,
+}
+
+impl Rigid {
+    #[inline]
+    fn add_scaled(&self, d: &Rigid, h: f64) -> Rigid {
+        Rigid {
+            p: self.p + d.p * h,
+            v: self.v + d.v * h,
+            q: self.q + d.q * h,
+            w: self.w + d.w * h,
+        }
+    }
+}
+
+/// Actuator positions (f, theta_rud, theta_ele) at one instant.
+#[derive(Clone, Copy)]
+struct Actuators {
+    flap: f64,
+    rudder: f64,
+    elevator: f64,
+}
+
+/// Gauss-Markov gust state.
+#[derive(Debug, Clone)]
+struct Gust {
+    value: Vector3<f64>,
+    a: f64,
+    b: f64,
+    vertical: bool,
+    rng: ChaCha8Rng,
+}
+
+impl Gust {
+    fn new(config: &SimConfig) -> Self {
+        let std = config.wind.gust_std_mps;
+        let a = (-config.dt_s / config.wind.gust_time_constant_s).exp();
+        let b = std * (1.0 - a * a).sqrt();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream(STREAM_GUST);
+        let mut g = Self {
+            value: Vector3::zeros(),
+            a,
+            b,
+            vertical: config.wind.vertical_gusts,
+            rng,
+        };
+        if std > 0.0 {
+            g.value = Vector3::new(g.normal(), g.normal(), g.normal()) * std;
+            if !g.vertical {
+                g.value.z = 0.0;
+            }
+        }
+        g
+    }
+
+    #[inline]
+    fn normal(&mut self) -> f64 {
+        StandardNormal.sample(&mut self.rng)
+    }
+
+    #[inline]
+    fn advance(&mut self) {
+        if self.b == 0.0 {
+            return;
+        }
+        let n = Vector3::new(self.normal(), self.normal(), self.normal());
+        self.value = self.value * self.a + n * self.b;
+        if !self.vertical {
+            self.value.z = 0.0;
+        }
+    }
+}
+
+/// The FWAV simulator: the full rigid-body model of eq. (ConDynamics) with
+/// the added yaw terms, integrated with fixed-step RK4. See the module docs
+/// for the equations, the stepping API and an example.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    params: VehicleParams,
+    config: SimConfig,
+    state: SimState,
+    step_index: u64,
+    steps_per_control: u64,
+    held: ActuatorCommand,
+    gust: Gust,
+    inertia: Vector3<f64>,
+    inv_mass: f64,
+}
+
+impl Simulator {
+    /// A simulator of the vehicle `params` (the *nominal* parameters: with
+    /// `config.parameter_mismatch > 0` the simulated vehicle is
+    /// [`mismatched_params`] of them, drawn from `config.seed`), started at
+    /// `initial` (time 0). The held command starts as the initial actuator
+    /// positions (saturated).
+    ///
+    /// Errors name the offending field: `vehicle.*` for parameters, the
+    /// [`SimConfig::validate`] paths for the configuration, `initial_state.*`
+    /// for the state.
+    pub fn new(
+        params: &VehicleParams,
+        config: SimConfig,
+        initial: SimState,
+    ) -> Result<Self, InvalidInput> {
+        params.validate()?;
+        config.validate()?;
+        initial.validate().map_err(|e| e.within("initial_state"))?;
+        let true_params = if config.parameter_mismatch > 0.0 {
+            let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+            rng.set_stream(STREAM_MISMATCH);
+            mismatched_params(params, config.parameter_mismatch, &mut rng)
+        } else {
+            params.clone()
+        };
+        let held = ActuatorCommand::new(initial.flap_hz, initial.rudder_rad, initial.elevator_rad)
+            .saturated(&true_params);
+        let mut state = initial;
+        if !config.model.actuator_dynamics {
+            state.flap_hz = held.flap_hz;
+            state.rudder_rad = held.rudder_rad;
+            state.elevator_rad = held.elevator_rad;
+        }
+        Ok(Self {
+            inertia: true_params.inertia(),
+            inv_mass: 1.0 / true_params.mass_kg,
+            params: true_params,
+            steps_per_control: config.steps_per_control(),
+            gust: Gust::new(&config),
+            config,
+            state,
+            step_index: 0,
+            held,
+        })
+    }
+
+    /// Hover trim of `params` at `position` (heading 0): the state and the
+    /// command that hold it (see [`super::trim_hover`]).
+    pub fn trim_hover(params: &VehicleParams, position: Vector3<f64>) -> Trim {
+        trim_hover(params, position, 0.0)
+    }
+
+    /// The current state.
+    #[inline]
+    pub fn state(&self) -> &SimState {
+        &self.state
+    }
+
+    /// Simulation time, s (`steps() * dt`).
+    #[inline]
+    pub fn time_s(&self) -> f64 {
+        self.step_index as f64 * self.config.dt_s
+    }
+
+    /// Number of steps taken.
+    #[inline]
+    pub fn steps(&self) -> u64 {
+        self.step_index
+    }
+
+    /// Integration step, s.
+    #[inline]
+    pub fn dt_s(&self) -> f64 {
+        self.config.dt_s
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The simulated ("true") vehicle parameters (after mismatch).
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.params
+    }
+
+    /// The command currently held (saturated), i.e. acting on the actuators.
+    #[inline]
+    pub fn held_command(&self) -> &ActuatorCommand {
+        &self.held
+    }
+
+    /// Whether the next [`Simulator::step`] latches its command (a control
+    /// instant of the zero-order hold). Always true without a control period.
+    #[inline]
+    pub fn control_due(&self) -> bool {
+        self.step_index % self.steps_per_control == 0
+    }
+
+    /// The wind acting during the next step (steady + gust), m/s, inertial.
+    #[inline]
+    pub fn wind(&self) -> Vector3<f64> {
+        self.config.wind.steady_mps + self.gust.value
+    }
+
+    /// Replaces the state (e.g. to restart from a trim); time and the held
+    /// command are kept.
+    pub fn set_state(&mut self, state: SimState) -> Result<(), InvalidInput> {
+        state.validate().map_err(|e| e.within("state"))?;
+        self.state = state;
+        Ok(())
+    }
+
+    /// Advances one step of `dt_s`.
+    ///
+    /// If a control instant is due ([`Simulator::control_due`]) `cmd` is
+    /// saturated and latched; otherwise it is ignored and the held command
+    /// acts (zero-order hold). Then the rigid body is integrated with RK4
+    /// (actuators exact, see the module docs), the quaternion renormalised,
+    /// and the gust advanced. Allocation-free.
+    pub fn step(&mut self, cmd: &ActuatorCommand) -> Result<(), SimError> {
+        if self.control_due() {
+            for (field, value) in [
+                ("flap_hz", cmd.flap_hz),
+                ("rudder_rad", cmd.rudder_rad),
+                ("elevator_rad", cmd.elevator_rad),
+            ] {
+                if !value.is_finite() {
+                    return Err(SimError::NonFiniteCommand { field, value });
+                }
+            }
+            self.held = cmd.saturated(&self.params);
+        }
+        let h = self.config.dt_s;
+        let wind = self.wind();
+        let x0 = Rigid {
+            p: self.state.position,
+            v: self.state.velocity,
+            q: *self.state.attitude.quaternion(),
+            w: self.state.angular_velocity,
+        };
+        let a0 = Actuators {
+            flap: self.state.flap_hz,
+            rudder: self.state.rudder_rad,
+            elevator: self.state.elevator_rad,
+        };
+        let a_half = self.actuators_after(&a0, 0.5 * h);
+        let a_end = self.actuators_after(&a0, h);
+
+        let k1 = self.derivative(&x0, &a0, &wind);
+        let k2 = self.derivative(&x0.add_scaled(&k1, 0.5 * h), &a_half, &wind);
+        let k3 = self.derivative(&x0.add_scaled(&k2, 0.5 * h), &a_half, &wind);
+        let k4 = self.derivative(&x0.add_scaled(&k3, h), &a_end, &wind);
+        let sixth = h / 6.0;
+        let p = x0.p + (k1.p + (k2.p + k3.p) * 2.0 + k4.p) * sixth;
+        let v = x0.v + (k1.v + (k2.v + k3.v) * 2.0 + k4.v) * sixth;
+        let q = x0.q + (k1.q + (k2.q + k3.q) * 2.0 + k4.q) * sixth;
+        let w = x0.w + (k1.w + (k2.w + k3.w) * 2.0 + k4.w) * sixth;
+
+        let finite = p
+            .iter()
+            .chain(v.iter())
+            .chain(w.iter())
+            .all(|x| x.is_finite())
+            && q.coords.iter().all(|x| x.is_finite())
+            && q.norm() > 0.0;
+        if !finite {
+            return Err(SimError::NonFiniteState {
+                time_s: self.time_s(),
+            });
+        }
+        self.state = SimState {
+            position: p,
+            velocity: v,
+            attitude: UnitQuaternion::from_quaternion(q),
+            angular_velocity: w,
+            flap_hz: a_end.flap,
+            rudder_rad: a_end.rudder,
+            elevator_rad: a_end.elevator,
+        };
+        self.step_index += 1;
+        self.gust.advance();
+        Ok(())
+    }
+
+    /// Steps until `time_s() >= t_end - dt/2` with a constant command.
+    pub fn run_until(&mut self, t_end: f64, cmd: &ActuatorCommand) -> Result<(), SimError> {
+        while self.time_s() < t_end - 0.5 * self.config.dt_s {
+            self.step(cmd)?;
+        }
+        Ok(())
+    }
+
+    /// The state derivative of the rigid body (translational and rotational
+    /// accelerations) at the current state, for inspection and tests:
+    /// `(velocity, acceleration (inertial), angular acceleration (body))`.
+    pub fn derivatives(&self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let x = Rigid {
+            p: self.state.position,
+            v: self.state.velocity,
+            q: *self.state.attitude.quaternion(),
+            w: self.state.angular_velocity,
+        };
+        let a = Actuators {
+            flap: self.state.flap_hz,
+            rudder: self.state.rudder_rad,
+            elevator: self.state.elevator_rad,
+        };
+        let d = self.derivative(&x, &a, &self.wind());
+        (d.p, d.v, d.w)
+    }
+
+    /// Actuator positions `s` seconds into the step: the exact solution of
+    /// the first-order lag toward the held command (or the command itself
+    /// with ideal actuators).
+    #[inline]
+    fn actuators_after(&self, a0: &Actuators, s: f64) -> Actuators {
+        let c = &self.held;
+        if !self.config.model.actuator_dynamics {
+            return Actuators {
+                flap: c.flap_hz,
+                rudder: c.rudder_rad,
+                elevator: c.elevator_rad,
+            };
+        }
+        let p = &self.params;
+        let lag = |x0: f64, target: f64, tau: f64| target + (x0 - target) * (-s / tau).exp();
+        Actuators {
+            flap: lag(a0.flap, c.flap_hz, p.flap_time_constant_s),
+            rudder: lag(a0.rudder, c.rudder_rad, p.rudder_time_constant_s),
+            elevator: lag(a0.elevator, c.elevator_rad, p.elevator_time_constant_s),
+        }
+    }
+
+    /// Right-hand side of eq. (ConDynamics) plus the added terms.
+    #[inline]
+    fn derivative(&self, x: &Rigid, a: &Actuators, wind: &Vector3<f64>) -> Rigid {
+        let p = &self.params;
+        let opts: &ModelOptions = &self.config.model;
+        // Rotation of the (possibly slightly non-unit) stage quaternion.
+        let rot = UnitQuaternion::new_normalize(x.q);
+        let air = x.v - wind;
+        let u = rot.inverse_transform_vector(&air);
+
+        // Forces in the body frame, then inertial.
+        let drag_inertial = match opts.drag {
+            DragModel::Body => rot.transform_vector(&p.body_drag_force(&u)),
+            DragModel::Vertical => {
+                let psi = crate::vehicle::heading_of_attitude(&rot);
+                let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi);
+                let air_v = yaw.inverse_transform_vector(&air);
+                yaw.transform_vector(&p.vertical_drag_force(&air_v))
+            }
+        };
+        let thrust_inertial = rot.transform_vector(&p.thrust_force_body(a.flap));
+        let acc = (thrust_inertial + drag_inertial) * self.inv_mass
+            - Vector3::new(0.0, 0.0, p.gravity_mps2);
+
+        // Torques in the body frame.
+        let mut tau = p.tail_torque(&u, a.flap, a.rudder, a.elevator);
+        if opts.wind_vane {
+            tau += p.wind_vane_torque(&u);
+        }
+        if opts.rate_damping {
+            tau += p.rate_damping_torque(&x.w);
+        }
+        let jw = self.inertia.component_mul(&x.w);
+        let w_dot = (tau - x.w.cross(&jw)).component_div(&self.inertia);
+
+        // q_dot = 1/2 q (x) (0, omega)
+        let q_dot = x.q * Quaternion::from_parts(0.0, x.w) * 0.5;
+        Rigid {
+            p: x.v,
+            v: acc,
+            q: q_dot,
+            w: w_dot,
+        }
+    }
+}
