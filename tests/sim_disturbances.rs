@@ -73,8 +73,10 @@ fn same_seed_same_flight_bit_for_bit() {
 #[test]
 fn gusts_are_gauss_markov_with_the_configured_statistics() {
     // Coarse step (20 ms) to cover 400 s = 800 correlation times cheaply.
-    let mut p = VehicleParams::default();
-    p.flap_frequency_min_hz = 0.0;
+    let p = VehicleParams {
+        flap_frequency_min_hz: 0.0,
+        ..VehicleParams::default()
+    };
     let std = 0.5;
     let tau = 0.5;
     let config = SimConfig {

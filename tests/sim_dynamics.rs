@@ -10,13 +10,14 @@ use nalgebra::{UnitQuaternion, Vector3};
 /// Parameters with no aerodynamics at all: zero drag, wind vane and damping,
 /// and a flapping range starting at 0 Hz (thrust can be switched off).
 fn no_aero() -> VehicleParams {
-    let mut p = VehicleParams::default();
-    p.body_drag_n_per_mps2 = [0.0; 3];
-    p.vertical_drag_n_per_mps2 = [0.0; 3];
-    p.wind_vane_nm_per_mps2_rad = 0.0;
-    p.rate_damping_nm_per_radps = [0.0; 3];
-    p.flap_frequency_min_hz = 0.0;
-    p
+    VehicleParams {
+        body_drag_n_per_mps2: [0.0; 3],
+        vertical_drag_n_per_mps2: [0.0; 3],
+        wind_vane_nm_per_mps2_rad: 0.0,
+        rate_damping_nm_per_radps: [0.0; 3],
+        flap_frequency_min_hz: 0.0,
+        ..VehicleParams::default()
+    }
 }
 
 const OFF: ActuatorCommand = ActuatorCommand {
@@ -96,8 +97,10 @@ fn unpowered_fall_approaches_terminal_velocity_in_closed_form() {
     // Upright, falling along body -z with body drag k_dz only:
     // m v_dot = -m g + k v^2  =>  v(t) = -v_t tanh(g t / v_t),
     // z(t) = z0 - (v_t^2 / g) ln cosh(g t / v_t), v_t = sqrt(m g / k).
-    let mut p = VehicleParams::default();
-    p.flap_frequency_min_hz = 0.0;
+    let p = VehicleParams {
+        flap_frequency_min_hz: 0.0,
+        ..VehicleParams::default()
+    };
     let k = p.body_drag_n_per_mps2[2];
     let g = p.gravity_mps2;
     let vt = (p.mass_kg * g / k).sqrt();

@@ -106,8 +106,10 @@ fn rudder_bank_turns_the_vehicle_through_the_wind_vane() {
 
 #[test]
 fn without_the_wind_vane_the_vehicle_slides_instead_of_turning() {
-    let mut p = VehicleParams::default();
-    p.wind_vane_nm_per_mps2_rad = 0.0;
+    let p = VehicleParams {
+        wind_vane_nm_per_mps2_rad: 0.0,
+        ..VehicleParams::default()
+    };
     let turn = fly_rudder_pulse(&p, -0.1, 0.2, 2.0);
     // The velocity still swings right (sideways thrust) ...
     assert!(turn.velocity_heading < -0.8, "{turn:?}");

@@ -230,7 +230,7 @@ impl Simulator {
     /// instant of the zero-order hold). Always true without a control period.
     #[inline]
     pub fn control_due(&self) -> bool {
-        self.step_index % self.steps_per_control == 0
+        self.step_index.is_multiple_of(self.steps_per_control)
     }
 
     /// The wind acting during the next step (steady + gust), m/s, inertial.

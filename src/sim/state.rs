@@ -62,8 +62,9 @@ impl SimState {
         self.attitude.inverse_transform_vector(&self.velocity)
     }
 
-    /// Checks that every entry is finite (field names `initial_state.<field>`
-    /// relative paths: `position.x`, `flap_hz`, ...).
+    /// Checks that every entry is finite and the attitude is unit (to 1e-6),
+    /// naming the field relative to the state: `position.x`, `attitude`,
+    /// `flap_hz`, ... ([`super::Simulator::new`] prefixes `initial_state.`).
     pub fn validate(&self) -> Result<(), InvalidInput> {
         let vecs = [
             ("position", &self.position),
@@ -213,7 +214,7 @@ pub fn trim_steady_flight(
         }
     }
     let thrust = thrust_v.norm();
-    if !converged || !(thrust > 0.0) || !thrust.is_finite() {
+    if !converged || thrust.is_nan() || thrust <= 0.0 || !thrust.is_finite() {
         return None;
     }
     let f = params.flap_frequency_for_thrust_hz(thrust);

@@ -317,7 +317,8 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let cases: Vec<(fn(&mut VehicleParams), &str)> = vec![
+        type Case = (fn(&mut VehicleParams), &'static str);
+        let cases: Vec<Case> = vec![
             (|p| p.mass_kg = 0.0, "vehicle.mass_kg"),
             (|p| p.gravity_mps2 = f64::NAN, "vehicle.gravity_mps2"),
             (|p| p.inertia_kgm2[1] = -1e-5, "vehicle.inertia_kgm2.y"),
@@ -388,8 +389,10 @@ mod tests {
 
     #[test]
     fn negative_tail_coefficients_are_allowed() {
-        let mut p = VehicleParams::default();
-        p.tail_flap_torque_nm_per_hz2_rad = [-1e-5, -1e-5, 1e-5];
+        let p = VehicleParams {
+            tail_flap_torque_nm_per_hz2_rad: [-1e-5, -1e-5, 1e-5],
+            ..VehicleParams::default()
+        };
         p.validate().unwrap();
     }
 
