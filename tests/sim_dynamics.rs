@@ -412,3 +412,59 @@ fn bad_inputs_are_rejected_with_field_names() {
     assert_eq!(*sim.state(), before);
     assert_eq!(sim.steps(), 0);
 }
+
+#[test]
+fn rk4_converges_at_fourth_order_on_the_full_model() {
+    // Manoeuvring flight (constant off-trim command through the actuator
+    // lags, so the inputs are smooth in time). The model is only piecewise
+    // smooth where a body velocity component changes sign (u |u| drag has a
+    // second-derivative jump at 0; the tail term switches with sgn(u_z)),
+    // which would cap the observed order near 3: the sideslip u_y does
+    // oscillate through 0 here, so the lateral drag and the velocity-induced
+    // tail term are off; u_x and u_z keep their sign.
+    let mut p = VehicleParams {
+        tail_velocity_torque_nm_per_mps2_rad: [0.0; 3],
+        ..VehicleParams::default()
+    };
+    p.body_drag_n_per_mps2[1] = 0.0;
+    let trim = trim_steady_flight(
+        &p,
+        DragModel::Body,
+        Vector3::zeros(),
+        Vector3::new(0.5, 0.0, 0.0),
+        Vector3::zeros(),
+    )
+    .unwrap();
+    let cmd = ActuatorCommand::new(12.0, 0.1, -0.1);
+    let final_state = |dt: f64| {
+        let cfg = SimConfig {
+            dt_s: dt,
+            ..SimConfig::default()
+        };
+        let mut sim = Simulator::new(&p, cfg, trim.state).unwrap();
+        sim.run_until(0.8, &cmd).unwrap();
+        assert!((sim.time_s() - 0.8).abs() < 1e-12);
+        *sim.state()
+    };
+    let reference = final_state(1.25e-4);
+    let err = |s: &SimState| {
+        (s.position - reference.position).norm()
+            + (s.velocity - reference.velocity).norm()
+            + (s.angular_velocity - reference.angular_velocity).norm() * 0.1
+            + s.attitude.angle_to(&reference.attitude)
+    };
+    let e4 = err(&final_state(4e-3));
+    let e2 = err(&final_state(2e-3));
+    let e1 = err(&final_state(1e-3));
+    eprintln!("RK4 errors at 4, 2, 1 ms: {e4:e}, {e2:e}, {e1:e}");
+    // The manoeuvre is real: it turned and rolled.
+    assert!(reference.angular_velocity.norm() > 0.5);
+    for (coarse, fine) in [(e4, e2), (e2, e1)] {
+        let ratio = coarse / fine;
+        assert!(
+            (12.0..20.0).contains(&ratio),
+            "error ratio {ratio} ({e4:e}, {e2:e}, {e1:e})"
+        );
+    }
+    assert!(e1 < 1e-9, "{e1:e}");
+}

@@ -73,6 +73,11 @@
 //! actuators follow their exact exponential solution toward the held
 //! command inside the step (so any time constant is stable), the wind is
 //! constant over a step, and the quaternion is renormalised after each step.
+//! RK4 is fourth order where the model is smooth (tested: error ratio 16 per
+//! halving of `dt`); the sign-quadratic drag `u |u|` and the `sgn(u_z)` of
+//! the tail term are only piecewise smooth, so steps in which a body velocity
+//! component changes sign have a lower local order (the observed global
+//! order drops toward 3 when the sideslip oscillates through zero).
 //! Everything random (gusts, mismatch signs, motion-capture noise) comes
 //! from ChaCha8 streams seeded by the configuration: the same seed gives
 //! bit-identical runs. [`Simulator::step`] does not allocate.

@@ -131,7 +131,12 @@ pub struct Simulator {
     held: ActuatorCommand,
     gust: Gust,
     inertia: Vector3<f64>,
+    inv_inertia: Vector3<f64>,
     inv_mass: f64,
+    /// Actuator decay factors over half a step and a full step:
+    /// `exp(-dt / (2 tau))`, `exp(-dt / tau)` for (flap, rudder, elevator).
+    decay_half: [f64; 3],
+    decay_full: [f64; 3],
 }
 
 impl Simulator {
@@ -167,9 +172,18 @@ impl Simulator {
             state.rudder_rad = held.rudder_rad;
             state.elevator_rad = held.elevator_rad;
         }
+        let taus = [
+            true_params.flap_time_constant_s,
+            true_params.rudder_time_constant_s,
+            true_params.elevator_time_constant_s,
+        ];
+        let decay = |h: f64| taus.map(|tau| (-h / tau).exp());
         Ok(Self {
             inertia: true_params.inertia(),
+            inv_inertia: true_params.inertia().map(|j| 1.0 / j),
             inv_mass: 1.0 / true_params.mass_kg,
+            decay_half: decay(0.5 * config.dt_s),
+            decay_full: decay(config.dt_s),
             params: true_params,
             steps_per_control: config.steps_per_control(),
             gust: Gust::new(&config),
@@ -280,8 +294,8 @@ impl Simulator {
             rudder: self.state.rudder_rad,
             elevator: self.state.elevator_rad,
         };
-        let a_half = self.actuators_after(&a0, 0.5 * h);
-        let a_end = self.actuators_after(&a0, h);
+        let a_half = self.actuators_after(&a0, &self.decay_half);
+        let a_end = self.actuators_after(&a0, &self.decay_full);
 
         let k1 = self.derivative(&x0, &a0, &wind);
         let k2 = self.derivative(&x0.add_scaled(&k1, 0.5 * h), &a_half, &wind);
@@ -346,11 +360,11 @@ impl Simulator {
         (d.p, d.v, d.w)
     }
 
-    /// Actuator positions `s` seconds into the step: the exact solution of
-    /// the first-order lag toward the held command (or the command itself
-    /// with ideal actuators).
+    /// Actuator positions `s` seconds into the step, given the decay factors
+    /// `exp(-s / tau)`: the exact solution of the first-order lag toward the
+    /// held command (or the command itself with ideal actuators).
     #[inline]
-    fn actuators_after(&self, a0: &Actuators, s: f64) -> Actuators {
+    fn actuators_after(&self, a0: &Actuators, decay: &[f64; 3]) -> Actuators {
         let c = &self.held;
         if !self.config.model.actuator_dynamics {
             return Actuators {
@@ -359,12 +373,11 @@ impl Simulator {
                 elevator: c.elevator_rad,
             };
         }
-        let p = &self.params;
-        let lag = |x0: f64, target: f64, tau: f64| target + (x0 - target) * (-s / tau).exp();
+        let lag = |x0: f64, target: f64, d: f64| target + (x0 - target) * d;
         Actuators {
-            flap: lag(a0.flap, c.flap_hz, p.flap_time_constant_s),
-            rudder: lag(a0.rudder, c.rudder_rad, p.rudder_time_constant_s),
-            elevator: lag(a0.elevator, c.elevator_rad, p.elevator_time_constant_s),
+            flap: lag(a0.flap, c.flap_hz, decay[0]),
+            rudder: lag(a0.rudder, c.rudder_rad, decay[1]),
+            elevator: lag(a0.elevator, c.elevator_rad, decay[2]),
         }
     }
 
@@ -378,19 +391,20 @@ impl Simulator {
         let air = x.v - wind;
         let u = rot.inverse_transform_vector(&air);
 
-        // Forces in the body frame, then inertial.
-        let drag_inertial = match opts.drag {
-            DragModel::Body => rot.transform_vector(&p.body_drag_force(&u)),
+        // Aerodynamic force (thrust + drag), inertial.
+        let force = match opts.drag {
+            DragModel::Body => {
+                rot.transform_vector(&(p.thrust_force_body(a.flap) + p.body_drag_force(&u)))
+            }
             DragModel::Vertical => {
                 let psi = crate::vehicle::heading_of_attitude(&rot);
                 let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi);
                 let air_v = yaw.inverse_transform_vector(&air);
-                yaw.transform_vector(&p.vertical_drag_force(&air_v))
+                rot.transform_vector(&p.thrust_force_body(a.flap))
+                    + yaw.transform_vector(&p.vertical_drag_force(&air_v))
             }
         };
-        let thrust_inertial = rot.transform_vector(&p.thrust_force_body(a.flap));
-        let acc = (thrust_inertial + drag_inertial) * self.inv_mass
-            - Vector3::new(0.0, 0.0, p.gravity_mps2);
+        let acc = force * self.inv_mass - Vector3::new(0.0, 0.0, p.gravity_mps2);
 
         // Torques in the body frame.
         let mut tau = p.tail_torque(&u, a.flap, a.rudder, a.elevator);
@@ -401,7 +415,7 @@ impl Simulator {
             tau += p.rate_damping_torque(&x.w);
         }
         let jw = self.inertia.component_mul(&x.w);
-        let w_dot = (tau - x.w.cross(&jw)).component_div(&self.inertia);
+        let w_dot = (tau - x.w.cross(&jw)).component_mul(&self.inv_inertia);
 
         // q_dot = 1/2 q (x) (0, omega)
         let q_dot = x.q * Quaternion::from_parts(0.0, x.w) * 0.5;
