@@ -286,10 +286,13 @@ mod tests {
     fn default_is_the_embedded_file_and_valid() {
         let p = VehicleParams::default();
         p.validate().unwrap();
+        // The file on disk (not only the embedded copy) is the default.
+        let on_disk = concat!(env!("CARGO_MANIFEST_DIR"), "/config/vehicle.toml");
         assert_eq!(
-            p,
-            VehicleParams::from_toml_str(DEFAULT_VEHICLE_TOML).unwrap()
+            std::fs::read_to_string(on_disk).unwrap(),
+            DEFAULT_VEHICLE_TOML
         );
+        assert_eq!(p, VehicleParams::from_toml_file(on_disk).unwrap());
         // Spot-check that the file really is what default() returns.
         assert_eq!(p.mass_kg, 0.029);
         assert_eq!(p.gravity_mps2, 9.8);
