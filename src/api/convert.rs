@@ -187,7 +187,7 @@ pub fn vehicle_from_pb(
     scalar(&mut p.flap_frequency_max_hz, v.flap_frequency_max_hz);
     scalar(&mut p.rudder_max_rad, v.rudder_max_rad);
     scalar(&mut p.elevator_max_rad, v.elevator_max_rad);
-    p.validate()?;
+    p.validate_fields()?;
     Ok(p)
 }
 

@@ -37,16 +37,8 @@ impl ServeArgs {
         }
         let vehicle = match &self.vehicle {
             None => VehicleParams::default(),
-            Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-                    path: path.clone(),
-                    source,
-                })?;
-                let p: VehicleParams = toml::from_str(&text)
-                    .map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
-                p.validate().map_err(|e| e.within("vehicle"))?;
-                p
-            }
+            Some(path) => VehicleParams::from_toml_file(path)
+                .map_err(|e| CliError::Other(format!("--vehicle {}: {e}", path.display())))?,
         };
         let mut config = ServerConfig {
             listen: self.listen,
