@@ -1,0 +1,51 @@
+from fwav_client.v1 import common_pb2 as _common_pb2
+from fwav_client.v1 import control_pb2 as _control_pb2
+from google.protobuf.internal import containers as _containers
+from google.protobuf import descriptor as _descriptor
+from google.protobuf import message as _message
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
+
+DESCRIPTOR: _descriptor.FileDescriptor
+
+class GetServerInfoRequest(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...
+
+class ServerLimits(_message.Message):
+    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes")
+    MAX_SEGMENTS_FIELD_NUMBER: _ClassVar[int]
+    MAX_WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
+    MAX_OBSTACLES_FIELD_NUMBER: _ClassVar[int]
+    MAX_FLATNESS_SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    MAX_CONTROL_SESSIONS_FIELD_NUMBER: _ClassVar[int]
+    MAX_SIMULATION_DURATION_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_RECORDED_SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    MAX_MESSAGE_BYTES_FIELD_NUMBER: _ClassVar[int]
+    max_segments: int
+    max_waypoints: int
+    max_obstacles: int
+    max_flatness_samples: int
+    max_control_sessions: int
+    max_simulation_duration_s: float
+    max_recorded_samples: int
+    max_message_bytes: int
+    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ...) -> None: ...
+
+class GetServerInfoResponse(_message.Message):
+    __slots__ = ("server_version", "api_version", "build", "default_vehicle", "default_gains", "limits", "implemented_rpcs")
+    SERVER_VERSION_FIELD_NUMBER: _ClassVar[int]
+    API_VERSION_FIELD_NUMBER: _ClassVar[int]
+    BUILD_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_VEHICLE_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_GAINS_FIELD_NUMBER: _ClassVar[int]
+    LIMITS_FIELD_NUMBER: _ClassVar[int]
+    IMPLEMENTED_RPCS_FIELD_NUMBER: _ClassVar[int]
+    server_version: str
+    api_version: str
+    build: str
+    default_vehicle: _common_pb2.VehicleParameters
+    default_gains: _control_pb2.ControllerGains
+    limits: ServerLimits
+    implemented_rpcs: _containers.RepeatedScalarFieldContainer[str]
+    def __init__(self, server_version: _Optional[str] = ..., api_version: _Optional[str] = ..., build: _Optional[str] = ..., default_vehicle: _Optional[_Union[_common_pb2.VehicleParameters, _Mapping]] = ..., default_gains: _Optional[_Union[_control_pb2.ControllerGains, _Mapping]] = ..., limits: _Optional[_Union[ServerLimits, _Mapping]] = ..., implemented_rpcs: _Optional[_Iterable[str]] = ...) -> None: ...

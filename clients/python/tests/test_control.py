@@ -1,0 +1,100 @@
+"""The TrackControl bidirectional stream, keyed on implemented_rpcs: open a
+session, send a SessionStart and a few states; when implemented, expect
+SessionAccepted, one ActuatorCommand per state echoing its sequence number,
+and a SessionEnd after the client closes; otherwise UNIMPLEMENTED."""
+
+import grpc
+import pytest
+
+from conftest import hover_trajectory
+from fwav_client import FwavRpcError, vec3
+from fwav_client.v1 import common_pb2, control_pb2
+from keyed import assert_invalid_argument, assert_unimplemented
+
+VALIDITY_S = 0.2
+
+
+def session_start(duration_s=2.0):
+    return control_pb2.SessionStart(
+        trajectory=hover_trajectory(duration_s=duration_s),
+        start_mode=control_pb2.START_MODE_TRACK_IMMEDIATELY,
+        origin_policy=control_pb2.ORIGIN_POLICY_ABSOLUTE,
+        command_validity_s=VALIDITY_S,
+        watchdog_timeout_s=5.0,
+        session_label="python-client-test",
+    )
+
+
+def hover_state(seq, t):
+    """At rest at the reference (0, 0, 1) m, level."""
+    return control_pb2.VehicleState(
+        sequence=seq,
+        sample_time_s=t,
+        position_m=vec3(0, 0, 1),
+        velocity_mps=vec3(0, 0, 0),
+        attitude=common_pb2.Quaternion(w=1, x=0, y=0, z=0),
+        angular_velocity_radps=vec3(0, 0, 0),
+    )
+
+
+SEQUENCES = [(10, 0.00), (11, 0.02), (12, 0.04)]
+
+
+def test_raw_stream_start_and_states(client, info):
+    """Drives the generated stub directly: all requests are queued up front."""
+    requests = [control_pb2.TrackControlRequest(start=session_start())] + [
+        control_pb2.TrackControlRequest(state=hover_state(s, t)) for s, t in SEQUENCES
+    ]
+    call = client.control.TrackControl(iter(requests), timeout=30)
+    if not client.implements("TrackControl"):
+        def drain():
+            try:
+                list(call)
+            except grpc.RpcError as e:
+                raise FwavRpcError.from_grpc(e) from e
+
+        assert_unimplemented("TrackControl", drain)
+        return
+    replies = list(call)
+    kinds = [r.WhichOneof("message") for r in replies]
+    assert kinds == ["accepted", "command", "command", "command", "end"], kinds
+    assert replies[0].accepted.session_id
+    assert replies[0].accepted.trajectory_duration_s == pytest.approx(2.0)
+    for (seq, t), reply in zip(SEQUENCES, replies[1:4]):
+        assert reply.command.sequence == seq
+        assert reply.command.sample_time_s == pytest.approx(t)
+    end = replies[-1].end
+    assert end.reason == control_pb2.SESSION_END_REASON_CLIENT_CLOSED
+    assert end.states_received == 3 and end.commands_sent == 3 and end.bad_states == 0
+
+
+def test_session_helper_lock_step(client, info):
+    if not client.implements("TrackControl"):
+        assert_unimplemented("TrackControl", lambda: client.track_control(session_start()))
+        return
+    v = info.default_vehicle
+    with client.track_control(session_start(), timeout_s=30) as session:
+        assert session.accepted.session_id
+        for seq, t in SEQUENCES:
+            cmd = session.send_state(hover_state(seq, t))
+            assert cmd.sequence == seq
+            assert cmd.sample_time_s == pytest.approx(t)
+            assert cmd.valid_until_s == pytest.approx(t + VALIDITY_S)
+            assert cmd.mode == control_pb2.CONTROL_MODE_TRACKING, cmd.failsafe_reason
+            assert v.flap_frequency_min_hz <= cmd.flap_frequency_hz <= v.flap_frequency_max_hz
+            assert abs(cmd.rudder_rad) <= v.rudder_max_rad
+            assert abs(cmd.elevator_rad) <= v.elevator_max_rad
+        end = session.close()
+    assert end is not None
+    assert end.reason == control_pb2.SESSION_END_REASON_CLIENT_CLOSED
+    assert end.states_received == len(SEQUENCES)
+    assert end.commands_sent == len(SEQUENCES)
+
+
+def test_bad_session_start_is_invalid_argument_with_field(client):
+    start = session_start()
+    start.trajectory.segments[0].duration_s = -1.0
+    if not client.implements("TrackControl"):
+        assert_unimplemented("TrackControl", lambda: client.track_control(start))
+        return
+    assert_invalid_argument(lambda: client.track_control(start, timeout_s=30), "duration_s")

@@ -1,0 +1,187 @@
+"""PlanTrajectory, EvaluateFlatness, SimulateFlight and EvaluateTracking,
+each keyed on GetServerInfo.implemented_rpcs (see keyed.py)."""
+
+import math
+
+import pytest
+
+from conftest import hover_trajectory, poly_eval, position_at
+from fwav_client import vec3
+from fwav_client.v1 import (
+    common_pb2,
+    control_pb2,
+    evaluation_pb2,
+    planning_pb2,
+    simulation_pb2,
+)
+from keyed import assert_invalid_argument, assert_unimplemented
+
+
+def rest_to_rest_request(duration_s=4.0):
+    return planning_pb2.PlanTrajectoryRequest(
+        start=planning_pb2.BoundaryState(position_m=vec3(0, 0, 1)),
+        goal=planning_pb2.BoundaryState(position_m=vec3(2, 0, 1)),
+        segment_durations_s=[duration_s],
+    )
+
+
+def derivative(coeffs):
+    return [k * c for k, c in enumerate(coeffs)][1:]
+
+
+# --- PlanTrajectory -----------------------------------------------------------
+
+
+def test_plan_rest_to_rest(client):
+    request = rest_to_rest_request()
+    if not client.implements("PlanTrajectory"):
+        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
+        return
+    answer = client.plan(request)
+    assert answer.status == planning_pb2.PLAN_STATUS_OK, answer.reason
+    traj = answer.trajectory
+    assert sum(s.duration_s for s in traj.segments) == pytest.approx(4.0)
+    assert answer.report.total_duration_s == pytest.approx(4.0)
+    # Boundary positions, evaluated here from the returned polynomials.
+    assert position_at(traj, 0.0) == pytest.approx((0, 0, 1), abs=1e-6)
+    assert position_at(traj, 4.0) == pytest.approx((2, 0, 1), abs=1e-6)
+    # Rest at both ends.
+    seg0, seg1 = traj.segments[0], traj.segments[-1]
+    for axis in ("x", "y", "z"):
+        assert poly_eval(derivative(getattr(seg0, axis)), 0.0) == pytest.approx(0, abs=1e-6)
+        assert poly_eval(derivative(getattr(seg1, axis)), seg1.duration_s) == pytest.approx(
+            0, abs=1e-6
+        )
+    # The certified maximum horizontal speed bounds a dense sampling and is
+    # reached by it (to within the sampling step).
+    sampled = 0.0
+    for seg in traj.segments:
+        dx, dy = derivative(seg.x), derivative(seg.y)
+        for k in range(401):
+            t = seg.duration_s * k / 400
+            sampled = max(sampled, math.hypot(poly_eval(dx, t), poly_eval(dy, t)))
+    assert sampled <= answer.report.max_horizontal_speed_mps + 1e-6
+    assert sampled >= 0.99 * answer.report.max_horizontal_speed_mps
+    # Moving 2 m in 4 s needs an average speed of 0.5 m/s.
+    assert answer.report.max_horizontal_speed_mps > 0.5
+
+
+def test_plan_bad_duration_is_invalid_argument_with_field(client):
+    request = rest_to_rest_request(duration_s=-1.0)
+    if not client.implements("PlanTrajectory"):
+        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
+        return
+    assert_invalid_argument(lambda: client.plan(request), "segment_durations_s")
+
+
+# --- EvaluateFlatness ---------------------------------------------------------
+
+
+def test_flatness_of_hover_needs_weight_as_thrust(client, info):
+    traj = hover_trajectory(duration_s=2.0)
+    if not client.implements("EvaluateFlatness"):
+        assert_unimplemented("EvaluateFlatness", lambda: client.evaluate_flatness(traj, 10.0))
+        return
+    answer = client.evaluate_flatness(traj, 10.0)
+    times = [s.time_s for s in answer.samples]
+    assert times == pytest.approx([k / 10 for k in range(21)])
+    v = info.default_vehicle
+    weight = v.mass_kg * v.gravity_mps2
+    for s in answer.samples:
+        assert (s.position_m.x, s.position_m.y, s.position_m.z) == pytest.approx((0, 0, 1))
+        assert s.thrust_n == pytest.approx(weight, rel=1e-9)
+        assert s.flap_frequency_hz == pytest.approx(
+            math.sqrt(weight / v.thrust_coefficient_n_per_hz2), rel=1e-9
+        )
+        g = s.reduced_attitude
+        assert (g.x, g.y, g.z) == pytest.approx((0, 0, 1), abs=1e-9)
+
+
+def test_flatness_zero_rate_is_invalid_argument_with_field(client):
+    traj = hover_trajectory()
+    if not client.implements("EvaluateFlatness"):
+        assert_unimplemented("EvaluateFlatness", lambda: client.evaluate_flatness(traj, 0.0))
+        return
+    assert_invalid_argument(lambda: client.evaluate_flatness(traj, 0.0), "rate_hz")
+
+
+# --- EvaluateTracking ---------------------------------------------------------
+
+
+def line_trajectory():
+    """x = 0.5 t m along the inertial x axis at z = 1 m for 2 s."""
+    return common_pb2.Trajectory(
+        segments=[common_pb2.PolynomialSegment(duration_s=2.0, x=[0.0, 0.5], y=[0.0], z=[1.0])]
+    )
+
+
+def tracking_request(dz):
+    samples = [
+        evaluation_pb2.RecordedSample(time_s=k / 10, position_m=vec3(0.05 * k, 0, 1 + dz))
+        for k in range(21)
+    ]
+    return evaluation_pb2.EvaluateTrackingRequest(
+        trajectory=line_trajectory(),
+        samples=samples,
+        origin=evaluation_pb2.EVALUATION_ORIGIN_ABSOLUTE,
+    )
+
+
+def test_tracking_errors_of_a_known_offset(client):
+    request = tracking_request(dz=0.1)
+    if not client.implements("EvaluateTracking"):
+        assert_unimplemented("EvaluateTracking", lambda: client.evaluate_tracking(request))
+        return
+    report = client.evaluate_tracking(request).report
+    assert report.sample_count == 21
+    assert report.duration_s == pytest.approx(2.0)
+    # Flown 0.1 m above the reference: e_z = -0.1 m everywhere, nothing else.
+    assert report.altitude.max_m == pytest.approx(0.1, abs=1e-9)
+    assert report.altitude.rms_m == pytest.approx(0.1, abs=1e-9)
+    assert report.along_track.max_m == pytest.approx(0.0, abs=1e-9)
+    assert report.cross_track.max_m == pytest.approx(0.0, abs=1e-9)
+    assert report.position.rms_m == pytest.approx(0.1, abs=1e-9)
+
+
+def test_tracking_bad_trajectory_is_invalid_argument_with_field(client):
+    request = tracking_request(dz=0.0)
+    request.trajectory.segments[0].duration_s = -1.0
+    if not client.implements("EvaluateTracking"):
+        assert_unimplemented("EvaluateTracking", lambda: client.evaluate_tracking(request))
+        return
+    assert_invalid_argument(lambda: client.evaluate_tracking(request), "duration_s")
+
+
+# --- SimulateFlight -----------------------------------------------------------
+
+
+def hover_simulation():
+    return simulation_pb2.SimulateFlightRequest(
+        trajectory=hover_trajectory(duration_s=1.0),
+        stabilise_duration_s=0.5,
+        hold_duration_s=0.5,
+        initial_position_m=vec3(0, 0, 1),
+        origin_policy=control_pb2.ORIGIN_POLICY_ABSOLUTE,
+        seed=7,
+    )
+
+
+def test_simulated_hover_stays_put(client):
+    request = hover_simulation()
+    if not client.implements("SimulateFlight"):
+        assert_unimplemented("SimulateFlight", lambda: client.simulate_flight(request))
+        return
+    answer = client.simulate_flight(request)
+    assert not answer.diverged, answer.reason
+    assert answer.report.sample_count > 0
+    assert math.isfinite(answer.report.position.rms_m)
+    assert answer.report.position.max_m < 0.5
+
+
+def test_simulation_bad_trajectory_is_invalid_argument_with_field(client):
+    request = hover_simulation()
+    request.trajectory.segments[0].duration_s = -1.0
+    if not client.implements("SimulateFlight"):
+        assert_unimplemented("SimulateFlight", lambda: client.simulate_flight(request))
+        return
+    assert_invalid_argument(lambda: client.simulate_flight(request), "duration_s")
