@@ -1,0 +1,269 @@
+// Package fwavclient is a thin convenience layer over the generated fwav.v1
+// gRPC stubs (package fwavv1): one connection with every service client,
+// grpc.health.v1, the BadRequest field violations of a failed call, and a
+// lock-step helper for the TrackControl stream.
+//
+// Units are SI and frames follow the API (inertial z up); see
+// proto/fwav/v1/common.proto.
+//
+//	c, err := fwavclient.Dial("127.0.0.1:50051")
+//	if err != nil { ... }
+//	defer c.Close()
+//	info, err := c.Info.GetServerInfo(ctx, &fwavv1.GetServerInfoRequest{})
+package fwavclient
+
+import (
+	"context"
+	"errors"
+	"fmt"
+	"io"
+	"strings"
+	"sync"
+
+	"google.golang.org/genproto/googleapis/rpc/errdetails"
+	"google.golang.org/grpc"
+	"google.golang.org/grpc/credentials/insecure"
+	healthpb "google.golang.org/grpc/health/grpc_health_v1"
+	"google.golang.org/grpc/status"
+
+	fwavv1 "github.com/fwav/fwav/clients/go/fwav/v1"
+)
+
+// AllRPCs are the fully qualified names of every RPC of the v1 API, as
+// listed in GetServerInfoResponse.ImplementedRpcs.
+var AllRPCs = []string{
+	"fwav.v1.PlanningService/PlanTrajectory",
+	"fwav.v1.FlatnessService/EvaluateFlatness",
+	"fwav.v1.ControlService/TrackControl",
+	"fwav.v1.SimulationService/SimulateFlight",
+	"fwav.v1.EvaluationService/EvaluateTracking",
+	"fwav.v1.InfoService/GetServerInfo",
+}
+
+// Services are the gRPC service names the server reports in grpc.health.v1.
+var Services = []string{
+	"fwav.v1.PlanningService",
+	"fwav.v1.FlatnessService",
+	"fwav.v1.ControlService",
+	"fwav.v1.SimulationService",
+	"fwav.v1.EvaluationService",
+	"fwav.v1.InfoService",
+}
+
+// Client holds one connection and a client for every service on it.
+type Client struct {
+	Conn       *grpc.ClientConn
+	Planning   fwavv1.PlanningServiceClient
+	Flatness   fwavv1.FlatnessServiceClient
+	Control    fwavv1.ControlServiceClient
+	Simulation fwavv1.SimulationServiceClient
+	Evaluation fwavv1.EvaluationServiceClient
+	Info       fwavv1.InfoServiceClient
+	Health     healthpb.HealthClient
+
+	mu   sync.Mutex
+	info *fwavv1.GetServerInfoResponse
+}
+
+// MaxMessageBytes is the default message size limit both ways (the server's
+// default ServerLimits.max_message_bytes).
+const MaxMessageBytes = 64 << 20
+
+// Dial creates a client for target ("host:port"). Without options it uses
+// plaintext and MaxMessageBytes; options given replace those defaults. The
+// connection is made lazily, on the first call.
+func Dial(target string, opts ...grpc.DialOption) (*Client, error) {
+	if len(opts) == 0 {
+		opts = []grpc.DialOption{
+			grpc.WithTransportCredentials(insecure.NewCredentials()),
+			grpc.WithDefaultCallOptions(
+				grpc.MaxCallRecvMsgSize(MaxMessageBytes),
+				grpc.MaxCallSendMsgSize(MaxMessageBytes),
+			),
+		}
+	}
+	conn, err := grpc.NewClient(target, opts...)
+	if err != nil {
+		return nil, fmt.Errorf("fwavclient: %s: %w", target, err)
+	}
+	return New(conn), nil
+}
+
+// New wraps an existing connection.
+func New(conn *grpc.ClientConn) *Client {
+	return &Client{
+		Conn:       conn,
+		Planning:   fwavv1.NewPlanningServiceClient(conn),
+		Flatness:   fwavv1.NewFlatnessServiceClient(conn),
+		Control:    fwavv1.NewControlServiceClient(conn),
+		Simulation: fwavv1.NewSimulationServiceClient(conn),
+		Evaluation: fwavv1.NewEvaluationServiceClient(conn),
+		Info:       fwavv1.NewInfoServiceClient(conn),
+		Health:     healthpb.NewHealthClient(conn),
+	}
+}
+
+// Close closes the connection.
+func (c *Client) Close() error { return c.Conn.Close() }
+
+// ServerInfo calls GetServerInfo and caches the answer for Implements.
+func (c *Client) ServerInfo(ctx context.Context) (*fwavv1.GetServerInfoResponse, error) {
+	info, err := c.Info.GetServerInfo(ctx, &fwavv1.GetServerInfoRequest{})
+	if err != nil {
+		return nil, err
+	}
+	c.mu.Lock()
+	c.info = info
+	c.mu.Unlock()
+	return info, nil
+}
+
+// Implements reports whether the server lists rpc (a fully qualified name
+// such as "fwav.v1.ControlService/TrackControl", or just "TrackControl") in
+// GetServerInfo.implemented_rpcs. It asks the server once.
+func (c *Client) Implements(ctx context.Context, rpc string) (bool, error) {
+	c.mu.Lock()
+	info := c.info
+	c.mu.Unlock()
+	if info == nil {
+		var err error
+		if info, err = c.ServerInfo(ctx); err != nil {
+			return false, err
+		}
+	}
+	for _, n := range info.GetImplementedRpcs() {
+		if n == rpc || strings.HasSuffix(n, "/"+rpc) {
+			return true, nil
+		}
+	}
+	return false, nil
+}
+
+// HealthCheck calls grpc.health.v1 Check for service ("" for the server as
+// a whole) and returns its status.
+func (c *Client) HealthCheck(ctx context.Context, service string) (healthpb.HealthCheckResponse_ServingStatus, error) {
+	resp, err := c.Health.Check(ctx, &healthpb.HealthCheckRequest{Service: service})
+	if err != nil {
+		return healthpb.HealthCheckResponse_UNKNOWN, err
+	}
+	return resp.GetStatus(), nil
+}
+
+// FieldViolations returns the google.rpc.BadRequest field violations carried
+// by a failed call's status details (the grpc-status-details-bin trailer);
+// nil when there are none.
+func FieldViolations(err error) []*errdetails.BadRequest_FieldViolation {
+	st, ok := status.FromError(err)
+	if !ok {
+		return nil
+	}
+	var out []*errdetails.BadRequest_FieldViolation
+	for _, d := range st.Details() {
+		if br, ok := d.(*errdetails.BadRequest); ok {
+			out = append(out, br.GetFieldViolations()...)
+		}
+	}
+	return out
+}
+
+// SessionEndedError is returned by ControlSession.SendState when the server
+// ends the session instead of answering the state.
+type SessionEndedError struct {
+	End *fwavv1.SessionEnd
+}
+
+func (e *SessionEndedError) Error() string {
+	return fmt.Sprintf("session ended: %s: %s", e.End.GetReason(), e.End.GetMessage())
+}
+
+// ControlSession is a TrackControl stream used in lock step: one state out,
+// the command answering it back. Not safe for concurrent use.
+type ControlSession struct {
+	stream   grpc.BidiStreamingClient[fwavv1.TrackControlRequest, fwavv1.TrackControlResponse]
+	Accepted *fwavv1.SessionAccepted
+	End      *fwavv1.SessionEnd
+	closed   bool
+}
+
+// TrackControl opens a session: it sends start and waits for the server's
+// SessionAccepted. Cancel ctx to abandon the session.
+func (c *Client) TrackControl(ctx context.Context, start *fwavv1.SessionStart) (*ControlSession, error) {
+	stream, err := c.Control.TrackControl(ctx)
+	if err != nil {
+		return nil, err
+	}
+	err = stream.Send(&fwavv1.TrackControlRequest{Message: &fwavv1.TrackControlRequest_Start{Start: start}})
+	if err != nil && !errors.Is(err, io.EOF) {
+		return nil, err
+	}
+	// On io.EOF from Send the real status comes from Recv.
+	first, err := stream.Recv()
+	if err != nil {
+		return nil, err
+	}
+	accepted := first.GetAccepted()
+	if accepted == nil {
+		return nil, fmt.Errorf("fwavclient: expected SessionAccepted, got %T", first.GetMessage())
+	}
+	return &ControlSession{stream: stream, Accepted: accepted}, nil
+}
+
+// SendState sends one measured state and returns the command answering it.
+// If the server ends the session instead, the error is a *SessionEndedError.
+func (s *ControlSession) SendState(state *fwavv1.VehicleState) (*fwavv1.ActuatorCommand, error) {
+	if s.closed {
+		return nil, errors.New("fwavclient: session is closed")
+	}
+	err := s.stream.Send(&fwavv1.TrackControlRequest{Message: &fwavv1.TrackControlRequest_State{State: state}})
+	if err != nil && !errors.Is(err, io.EOF) {
+		return nil, err
+	}
+	msg, err := s.stream.Recv()
+	if err != nil {
+		return nil, err
+	}
+	if end := msg.GetEnd(); end != nil {
+		s.End, s.closed = end, true
+		return nil, &SessionEndedError{End: end}
+	}
+	cmd := msg.GetCommand()
+	if cmd == nil {
+		return nil, fmt.Errorf("fwavclient: expected ActuatorCommand, got %T", msg.GetMessage())
+	}
+	return cmd, nil
+}
+
+// SendAction sends a ClientCommand (e.g. CLIENT_ACTION_BEGIN_TRACKING); it
+// has no direct answer.
+func (s *ControlSession) SendAction(action fwavv1.ClientAction) error {
+	if s.closed {
+		return errors.New("fwavclient: session is closed")
+	}
+	return s.stream.Send(&fwavv1.TrackControlRequest{Message: &fwavv1.TrackControlRequest_Command{
+		Command: &fwavv1.ClientCommand{Action: action},
+	}})
+}
+
+// Close half-closes the stream and returns the server's SessionEnd (nil if
+// the stream ended without one).
+func (s *ControlSession) Close() (*fwavv1.SessionEnd, error) {
+	if s.closed {
+		return s.End, nil
+	}
+	s.closed = true
+	if err := s.stream.CloseSend(); err != nil {
+		return nil, err
+	}
+	for {
+		msg, err := s.stream.Recv()
+		if errors.Is(err, io.EOF) {
+			return s.End, nil
+		}
+		if err != nil {
+			return s.End, err
+		}
+		if end := msg.GetEnd(); end != nil {
+			s.End = end
+		}
+	}
+}
