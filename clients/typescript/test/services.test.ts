@@ -1,0 +1,122 @@
+// PlanTrajectory, EvaluateFlatness, EvaluateTracking and SimulateFlight,
+// keyed on GetServerInfo.implemented_rpcs.
+import assert from "node:assert/strict";
+import { after, before, test } from "node:test";
+
+import { FwavClient, control, evaluation, planning, vec3 } from "../src";
+import { assertInvalidArgument, assertUnimplemented, connect, deriv, hover, near, polyEval } from "./helpers";
+
+let client: FwavClient;
+before(async () => {
+  client = await connect();
+});
+after(() => client.close());
+
+function restToRest(durationS: number) {
+  return {
+    start: { positionM: vec3(0, 0, 1) },
+    goal: { positionM: vec3(2, 0, 1) },
+    segmentDurationsS: [durationS],
+  };
+}
+
+test("PlanTrajectory: rest to rest", async () => {
+  const implemented = await client.implements("PlanTrajectory");
+  const answer = client.plan(restToRest(4));
+  if (!implemented) return assertUnimplemented(answer, "PlanTrajectory");
+  const res = await answer;
+  assert.equal(res.status, planning.PlanStatus.PLAN_STATUS_OK, res.reason);
+  const segs = res.trajectory!.segments;
+  near(segs.reduce((a, s) => a + s.durationS, 0), 4, 1e-9, "total duration");
+  const first = segs[0]!;
+  const last = segs[segs.length - 1]!;
+  const T = last.durationS;
+  for (const [s, t, want] of [
+    [first, 0, [0, 0, 1]],
+    [last, T, [2, 0, 1]],
+  ] as const) {
+    near(polyEval(s.x, t), want[0], 1e-6, "x");
+    near(polyEval(s.y, t), want[1], 1e-6, "y");
+    near(polyEval(s.z, t), want[2], 1e-6, "z");
+    for (const axis of [s.x, s.y, s.z]) near(polyEval(deriv(axis), t), 0, 1e-6, "boundary velocity");
+  }
+  let sampled = 0;
+  for (const s of segs) {
+    for (let k = 0; k <= 400; k++) {
+      const t = (s.durationS * k) / 400;
+      sampled = Math.max(sampled, Math.hypot(polyEval(deriv(s.x), t), polyEval(deriv(s.y), t)));
+    }
+  }
+  const certified = res.report!.maxHorizontalSpeedMps;
+  assert.ok(sampled <= certified + 1e-6 && sampled >= 0.99 * certified && certified > 0.5, `${sampled} vs ${certified}`);
+});
+
+test("PlanTrajectory: negative duration is INVALID_ARGUMENT with a field violation", async () => {
+  const implemented = await client.implements("PlanTrajectory");
+  const answer = client.plan(restToRest(-1));
+  if (!implemented) return assertUnimplemented(answer, "PlanTrajectory");
+  await assertInvalidArgument(answer, "segment_durations_s");
+});
+
+test("EvaluateFlatness: hovering needs the weight as thrust", async () => {
+  const implemented = await client.implements("EvaluateFlatness");
+  const answer = client.evaluateFlatness({ trajectory: hover(2), sampling: { rateHz: 10 } });
+  if (!implemented) return assertUnimplemented(answer, "EvaluateFlatness");
+  const res = await answer;
+  const v = (await client.serverInfo()).defaultVehicle!;
+  const weight = v.massKg! * v.gravityMps2!;
+  assert.equal(res.samples.length, 21);
+  res.samples.forEach((s, k) => {
+    near(s.timeS, k / 10, 1e-9, "time");
+    near(s.thrustN, weight, 1e-9 * weight, "thrust");
+    near(s.flapFrequencyHz, Math.sqrt(weight / v.thrustCoefficientNPerHz2!), 1e-6, "flap frequency");
+    near(s.reducedAttitude!.z, 1, 1e-9, "Gamma_z");
+  });
+});
+
+test("EvaluateFlatness: zero rate is INVALID_ARGUMENT with a field violation", async () => {
+  const implemented = await client.implements("EvaluateFlatness");
+  const answer = client.evaluateFlatness({ trajectory: hover(2), sampling: { rateHz: 0 } });
+  if (!implemented) return assertUnimplemented(answer, "EvaluateFlatness");
+  await assertInvalidArgument(answer, "rate_hz");
+});
+
+function trackingRequest(dz: number, durationS = 2) {
+  return {
+    trajectory: { segments: [{ durationS, x: [0, 0.5], y: [0], z: [1] }] },
+    samples: Array.from({ length: 21 }, (_, k) => ({ timeS: k / 10, positionM: vec3(0.05 * k, 0, 1 + dz) })),
+    origin: evaluation.EvaluationOrigin.EVALUATION_ORIGIN_ABSOLUTE,
+  };
+}
+
+test("EvaluateTracking: a constant altitude offset", async () => {
+  const implemented = await client.implements("EvaluateTracking");
+  const answer = client.evaluateTracking(trackingRequest(0.1));
+  if (!implemented) return assertUnimplemented(answer, "EvaluateTracking");
+  const r = (await answer).report!;
+  assert.equal(r.sampleCount, 21);
+  near(r.altitude!.maxM, 0.1, 1e-9, "altitude max");
+  near(r.altitude!.rmsM, 0.1, 1e-9, "altitude rms");
+  near(r.alongTrack!.maxM, 0, 1e-9, "along-track max");
+  near(r.crossTrack!.maxM, 0, 1e-9, "cross-track max");
+  await assertInvalidArgument(client.evaluateTracking(trackingRequest(0, -1)), "duration_s");
+});
+
+test("SimulateFlight: hover stays put", async () => {
+  const implemented = await client.implements("SimulateFlight");
+  const request = {
+    trajectory: hover(1),
+    stabiliseDurationS: 0.5,
+    holdDurationS: 0.5,
+    initialPositionM: vec3(0, 0, 1),
+    originPolicy: control.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
+    seed: 7,
+  };
+  const answer = client.simulateFlight(request);
+  if (!implemented) return assertUnimplemented(answer, "SimulateFlight");
+  const res = await answer;
+  assert.equal(res.diverged, false, res.reason);
+  assert.ok(res.report!.sampleCount > 0);
+  assert.ok(res.report!.position!.maxM < 0.5);
+  await assertInvalidArgument(client.simulateFlight({ ...request, trajectory: hover(-1) }), "duration_s");
+});
