@@ -67,7 +67,7 @@ PATH="$gobin:$PATH" protoc -I. \
 tsdir="$out/typescript/src/gen"
 rm -rf "$tsdir" && mkdir -p "$tsdir"
 health="$here/typescript/node_modules/grpc-health-check/proto"
-tsopt="outputServices=grpc-js,env=node,esModuleInterop=true,oneof=unions,useOptionals=messages,useDate=false,outputIndex=false"
+tsopt="outputServices=grpc-js,env=node,esModuleInterop=true,oneof=unions,useOptionals=messages,useDate=false,useExactTypes=false,outputIndex=false"
 protoc -I. -I"$site" -I"$health" -I"$wkt" \
   --plugin=protoc-gen-ts_proto="$ts_plugin" \
   --ts_proto_out="$tsdir" --ts_proto_opt="$tsopt" \

@@ -294,10 +294,10 @@ export const Vector3: MessageFns<Vector3> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Vector3>, I>>(base?: I): Vector3 {
-    return Vector3.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Vector3>): Vector3 {
+    return Vector3.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Vector3>, I>>(object: I): Vector3 {
+  fromPartial(object: DeepPartial<Vector3>): Vector3 {
     const message = createBaseVector3();
     message.x = object.x ?? 0;
     message.y = object.y ?? 0;
@@ -410,10 +410,10 @@ export const Quaternion: MessageFns<Quaternion> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Quaternion>, I>>(base?: I): Quaternion {
-    return Quaternion.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Quaternion>): Quaternion {
+    return Quaternion.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Quaternion>, I>>(object: I): Quaternion {
+  fromPartial(object: DeepPartial<Quaternion>): Quaternion {
     const message = createBaseQuaternion();
     message.w = object.w ?? 0;
     message.x = object.x ?? 0;
@@ -573,10 +573,10 @@ export const PolynomialSegment: MessageFns<PolynomialSegment> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PolynomialSegment>, I>>(base?: I): PolynomialSegment {
-    return PolynomialSegment.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PolynomialSegment>): PolynomialSegment {
+    return PolynomialSegment.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PolynomialSegment>, I>>(object: I): PolynomialSegment {
+  fromPartial(object: DeepPartial<PolynomialSegment>): PolynomialSegment {
     const message = createBasePolynomialSegment();
     message.durationS = object.durationS ?? 0;
     message.x = object.x?.map((e) => e) || [];
@@ -647,10 +647,10 @@ export const Trajectory: MessageFns<Trajectory> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Trajectory>, I>>(base?: I): Trajectory {
-    return Trajectory.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Trajectory>): Trajectory {
+    return Trajectory.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Trajectory>, I>>(object: I): Trajectory {
+  fromPartial(object: DeepPartial<Trajectory>): Trajectory {
     const message = createBaseTrajectory();
     message.segments = object.segments?.map((e) => PolynomialSegment.fromPartial(e)) || [];
     return message;
@@ -1042,10 +1042,10 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<VehicleParameters>, I>>(base?: I): VehicleParameters {
-    return VehicleParameters.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<VehicleParameters>): VehicleParameters {
+    return VehicleParameters.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<VehicleParameters>, I>>(object: I): VehicleParameters {
+  fromPartial(object: DeepPartial<VehicleParameters>): VehicleParameters {
     const message = createBaseVehicleParameters();
     message.massKg = object.massKg ?? undefined;
     message.gravityMps2 = object.gravityMps2 ?? undefined;
@@ -1165,10 +1165,10 @@ export const ErrorStats: MessageFns<ErrorStats> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ErrorStats>, I>>(base?: I): ErrorStats {
-    return ErrorStats.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ErrorStats>): ErrorStats {
+    return ErrorStats.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ErrorStats>, I>>(object: I): ErrorStats {
+  fromPartial(object: DeepPartial<ErrorStats>): ErrorStats {
     const message = createBaseErrorStats();
     message.maxM = object.maxM ?? 0;
     message.rmsM = object.rmsM ?? 0;
@@ -1333,10 +1333,10 @@ export const TrackingReport: MessageFns<TrackingReport> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<TrackingReport>, I>>(base?: I): TrackingReport {
-    return TrackingReport.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<TrackingReport>): TrackingReport {
+    return TrackingReport.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<TrackingReport>, I>>(object: I): TrackingReport {
+  fromPartial(object: DeepPartial<TrackingReport>): TrackingReport {
     const message = createBaseTrackingReport();
     message.alongTrack = (object.alongTrack !== undefined && object.alongTrack !== null)
       ? ErrorStats.fromPartial(object.alongTrack)
@@ -1369,10 +1369,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function isSet(value: any): boolean {
   return value !== null && value !== undefined;
 }
@@ -1382,6 +1378,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }

@@ -1223,10 +1223,10 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ControllerGains>, I>>(base?: I): ControllerGains {
-    return ControllerGains.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ControllerGains>): ControllerGains {
+    return ControllerGains.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ControllerGains>, I>>(object: I): ControllerGains {
+  fromPartial(object: DeepPartial<ControllerGains>): ControllerGains {
     const message = createBaseControllerGains();
     message.preset = object.preset ?? 0;
     message.positionGain = (object.positionGain !== undefined && object.positionGain !== null)
@@ -1417,10 +1417,10 @@ export const OutputMapping: MessageFns<OutputMapping> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<OutputMapping>, I>>(base?: I): OutputMapping {
-    return OutputMapping.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<OutputMapping>): OutputMapping {
+    return OutputMapping.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<OutputMapping>, I>>(object: I): OutputMapping {
+  fromPartial(object: DeepPartial<OutputMapping>): OutputMapping {
     const message = createBaseOutputMapping();
     message.kind = object.kind ?? 0;
     message.channelLimit = object.channelLimit ?? undefined;
@@ -1701,10 +1701,10 @@ export const SessionStart: MessageFns<SessionStart> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<SessionStart>, I>>(base?: I): SessionStart {
-    return SessionStart.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<SessionStart>): SessionStart {
+    return SessionStart.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<SessionStart>, I>>(object: I): SessionStart {
+  fromPartial(object: DeepPartial<SessionStart>): SessionStart {
     const message = createBaseSessionStart();
     message.trajectory = (object.trajectory !== undefined && object.trajectory !== null)
       ? Trajectory.fromPartial(object.trajectory)
@@ -1887,10 +1887,10 @@ export const VehicleState: MessageFns<VehicleState> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<VehicleState>, I>>(base?: I): VehicleState {
-    return VehicleState.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<VehicleState>): VehicleState {
+    return VehicleState.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<VehicleState>, I>>(object: I): VehicleState {
+  fromPartial(object: DeepPartial<VehicleState>): VehicleState {
     const message = createBaseVehicleState();
     message.sequence = object.sequence ?? 0;
     message.sampleTimeS = object.sampleTimeS ?? 0;
@@ -1967,10 +1967,10 @@ export const ClientCommand: MessageFns<ClientCommand> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ClientCommand>, I>>(base?: I): ClientCommand {
-    return ClientCommand.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ClientCommand>): ClientCommand {
+    return ClientCommand.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ClientCommand>, I>>(object: I): ClientCommand {
+  fromPartial(object: DeepPartial<ClientCommand>): ClientCommand {
     const message = createBaseClientCommand();
     message.action = object.action ?? 0;
     return message;
@@ -2070,10 +2070,10 @@ export const TrackControlRequest: MessageFns<TrackControlRequest> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<TrackControlRequest>, I>>(base?: I): TrackControlRequest {
-    return TrackControlRequest.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<TrackControlRequest>): TrackControlRequest {
+    return TrackControlRequest.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<TrackControlRequest>, I>>(object: I): TrackControlRequest {
+  fromPartial(object: DeepPartial<TrackControlRequest>): TrackControlRequest {
     const message = createBaseTrackControlRequest();
     switch (object.message?.$case) {
       case "start": {
@@ -2203,10 +2203,10 @@ export const NormalizedCommand: MessageFns<NormalizedCommand> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<NormalizedCommand>, I>>(base?: I): NormalizedCommand {
-    return NormalizedCommand.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<NormalizedCommand>): NormalizedCommand {
+    return NormalizedCommand.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<NormalizedCommand>, I>>(object: I): NormalizedCommand {
+  fromPartial(object: DeepPartial<NormalizedCommand>): NormalizedCommand {
     const message = createBaseNormalizedCommand();
     message.throttle = object.throttle ?? 0;
     message.roll = object.roll ?? 0;
@@ -2336,10 +2336,10 @@ export const PwmCommand: MessageFns<PwmCommand> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PwmCommand>, I>>(base?: I): PwmCommand {
-    return PwmCommand.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PwmCommand>): PwmCommand {
+    return PwmCommand.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PwmCommand>, I>>(object: I): PwmCommand {
+  fromPartial(object: DeepPartial<PwmCommand>): PwmCommand {
     const message = createBasePwmCommand();
     message.throttleUs = object.throttleUs ?? 0;
     message.rollUs = object.rollUs ?? 0;
@@ -2494,10 +2494,10 @@ export const ReferenceState: MessageFns<ReferenceState> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ReferenceState>, I>>(base?: I): ReferenceState {
-    return ReferenceState.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ReferenceState>): ReferenceState {
+    return ReferenceState.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ReferenceState>, I>>(object: I): ReferenceState {
+  fromPartial(object: DeepPartial<ReferenceState>): ReferenceState {
     const message = createBaseReferenceState();
     message.trajectoryTimeS = object.trajectoryTimeS ?? 0;
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
@@ -2672,10 +2672,10 @@ export const TrackingErrors: MessageFns<TrackingErrors> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<TrackingErrors>, I>>(base?: I): TrackingErrors {
-    return TrackingErrors.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<TrackingErrors>): TrackingErrors {
+    return TrackingErrors.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<TrackingErrors>, I>>(object: I): TrackingErrors {
+  fromPartial(object: DeepPartial<TrackingErrors>): TrackingErrors {
     const message = createBaseTrackingErrors();
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
@@ -2952,10 +2952,10 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ActuatorCommand>, I>>(base?: I): ActuatorCommand {
-    return ActuatorCommand.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ActuatorCommand>): ActuatorCommand {
+    return ActuatorCommand.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ActuatorCommand>, I>>(object: I): ActuatorCommand {
+  fromPartial(object: DeepPartial<ActuatorCommand>): ActuatorCommand {
     const message = createBaseActuatorCommand();
     message.sequence = object.sequence ?? 0;
     message.sampleTimeS = object.sampleTimeS ?? 0;
@@ -3061,10 +3061,10 @@ export const SessionAccepted: MessageFns<SessionAccepted> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<SessionAccepted>, I>>(base?: I): SessionAccepted {
-    return SessionAccepted.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<SessionAccepted>): SessionAccepted {
+    return SessionAccepted.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<SessionAccepted>, I>>(object: I): SessionAccepted {
+  fromPartial(object: DeepPartial<SessionAccepted>): SessionAccepted {
     const message = createBaseSessionAccepted();
     message.sessionId = object.sessionId ?? "";
     message.trajectoryDurationS = object.trajectoryDurationS ?? 0;
@@ -3218,10 +3218,10 @@ export const SessionEnd: MessageFns<SessionEnd> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<SessionEnd>, I>>(base?: I): SessionEnd {
-    return SessionEnd.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<SessionEnd>): SessionEnd {
+    return SessionEnd.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<SessionEnd>, I>>(object: I): SessionEnd {
+  fromPartial(object: DeepPartial<SessionEnd>): SessionEnd {
     const message = createBaseSessionEnd();
     message.reason = object.reason ?? 0;
     message.message = object.message ?? "";
@@ -3328,10 +3328,10 @@ export const TrackControlResponse: MessageFns<TrackControlResponse> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<TrackControlResponse>, I>>(base?: I): TrackControlResponse {
-    return TrackControlResponse.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<TrackControlResponse>): TrackControlResponse {
+    return TrackControlResponse.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<TrackControlResponse>, I>>(object: I): TrackControlResponse {
+  fromPartial(object: DeepPartial<TrackControlResponse>): TrackControlResponse {
     const message = createBaseTrackControlResponse();
     switch (object.message?.$case) {
       case "accepted": {
@@ -3425,10 +3425,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function longToNumber(int64: { toString(): string }): number {
   const num = globalThis.Number(int64.toString());
   if (num > globalThis.Number.MAX_SAFE_INTEGER) {
@@ -3449,6 +3445,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }

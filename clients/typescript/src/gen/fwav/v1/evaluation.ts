@@ -210,10 +210,10 @@ export const RecordedSample: MessageFns<RecordedSample> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<RecordedSample>, I>>(base?: I): RecordedSample {
-    return RecordedSample.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<RecordedSample>): RecordedSample {
+    return RecordedSample.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<RecordedSample>, I>>(object: I): RecordedSample {
+  fromPartial(object: DeepPartial<RecordedSample>): RecordedSample {
     const message = createBaseRecordedSample();
     message.timeS = object.timeS ?? 0;
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
@@ -398,10 +398,10 @@ export const EvaluateTrackingRequest: MessageFns<EvaluateTrackingRequest> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<EvaluateTrackingRequest>, I>>(base?: I): EvaluateTrackingRequest {
-    return EvaluateTrackingRequest.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<EvaluateTrackingRequest>): EvaluateTrackingRequest {
+    return EvaluateTrackingRequest.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<EvaluateTrackingRequest>, I>>(object: I): EvaluateTrackingRequest {
+  fromPartial(object: DeepPartial<EvaluateTrackingRequest>): EvaluateTrackingRequest {
     const message = createBaseEvaluateTrackingRequest();
     message.trajectory = (object.trajectory !== undefined && object.trajectory !== null)
       ? Trajectory.fromPartial(object.trajectory)
@@ -475,10 +475,10 @@ export const EvaluateTrackingResponse: MessageFns<EvaluateTrackingResponse> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<EvaluateTrackingResponse>, I>>(base?: I): EvaluateTrackingResponse {
-    return EvaluateTrackingResponse.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<EvaluateTrackingResponse>): EvaluateTrackingResponse {
+    return EvaluateTrackingResponse.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<EvaluateTrackingResponse>, I>>(object: I): EvaluateTrackingResponse {
+  fromPartial(object: DeepPartial<EvaluateTrackingResponse>): EvaluateTrackingResponse {
     const message = createBaseEvaluateTrackingResponse();
     message.report = (object.report !== undefined && object.report !== null)
       ? TrackingReport.fromPartial(object.report)
@@ -550,10 +550,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function isSet(value: any): boolean {
   return value !== null && value !== undefined;
 }
@@ -563,6 +559,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }

@@ -340,10 +340,10 @@ export const Sampling: MessageFns<Sampling> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Sampling>, I>>(base?: I): Sampling {
-    return Sampling.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Sampling>): Sampling {
+    return Sampling.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Sampling>, I>>(object: I): Sampling {
+  fromPartial(object: DeepPartial<Sampling>): Sampling {
     const message = createBaseSampling();
     message.rateHz = object.rateHz ?? 0;
     message.startS = object.startS ?? undefined;
@@ -485,10 +485,10 @@ export const EvaluateFlatnessRequest: MessageFns<EvaluateFlatnessRequest> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<EvaluateFlatnessRequest>, I>>(base?: I): EvaluateFlatnessRequest {
-    return EvaluateFlatnessRequest.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<EvaluateFlatnessRequest>): EvaluateFlatnessRequest {
+    return EvaluateFlatnessRequest.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<EvaluateFlatnessRequest>, I>>(object: I): EvaluateFlatnessRequest {
+  fromPartial(object: DeepPartial<EvaluateFlatnessRequest>): EvaluateFlatnessRequest {
     const message = createBaseEvaluateFlatnessRequest();
     message.trajectory = (object.trajectory !== undefined && object.trajectory !== null)
       ? Trajectory.fromPartial(object.trajectory)
@@ -946,10 +946,10 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<FlatnessSample>, I>>(base?: I): FlatnessSample {
-    return FlatnessSample.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<FlatnessSample>): FlatnessSample {
+    return FlatnessSample.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<FlatnessSample>, I>>(object: I): FlatnessSample {
+  fromPartial(object: DeepPartial<FlatnessSample>): FlatnessSample {
     const message = createBaseFlatnessSample();
     message.timeS = object.timeS ?? 0;
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
@@ -1134,10 +1134,10 @@ export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<FeasibilityInterval>, I>>(base?: I): FeasibilityInterval {
-    return FeasibilityInterval.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<FeasibilityInterval>): FeasibilityInterval {
+    return FeasibilityInterval.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<FeasibilityInterval>, I>>(object: I): FeasibilityInterval {
+  fromPartial(object: DeepPartial<FeasibilityInterval>): FeasibilityInterval {
     const message = createBaseFeasibilityInterval();
     message.kind = object.kind ?? 0;
     message.startS = object.startS ?? 0;
@@ -1327,10 +1327,10 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<FeasibilitySummary>, I>>(base?: I): FeasibilitySummary {
-    return FeasibilitySummary.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<FeasibilitySummary>): FeasibilitySummary {
+    return FeasibilitySummary.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<FeasibilitySummary>, I>>(object: I): FeasibilitySummary {
+  fromPartial(object: DeepPartial<FeasibilitySummary>): FeasibilitySummary {
     const message = createBaseFeasibilitySummary();
     message.feasible = object.feasible ?? false;
     message.intervals = object.intervals?.map((e) => FeasibilityInterval.fromPartial(e)) || [];
@@ -1419,10 +1419,10 @@ export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<EvaluateFlatnessResponse>, I>>(base?: I): EvaluateFlatnessResponse {
-    return EvaluateFlatnessResponse.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<EvaluateFlatnessResponse>): EvaluateFlatnessResponse {
+    return EvaluateFlatnessResponse.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<EvaluateFlatnessResponse>, I>>(object: I): EvaluateFlatnessResponse {
+  fromPartial(object: DeepPartial<EvaluateFlatnessResponse>): EvaluateFlatnessResponse {
     const message = createBaseEvaluateFlatnessResponse();
     message.samples = object.samples?.map((e) => FlatnessSample.fromPartial(e)) || [];
     message.feasibility = (object.feasibility !== undefined && object.feasibility !== null)
@@ -1504,10 +1504,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function isSet(value: any): boolean {
   return value !== null && value !== undefined;
 }
@@ -1517,6 +1513,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }

@@ -121,10 +121,10 @@ export const GetServerInfoRequest: MessageFns<GetServerInfoRequest> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<GetServerInfoRequest>, I>>(base?: I): GetServerInfoRequest {
-    return GetServerInfoRequest.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<GetServerInfoRequest>): GetServerInfoRequest {
+    return GetServerInfoRequest.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<GetServerInfoRequest>, I>>(_: I): GetServerInfoRequest {
+  fromPartial(_: DeepPartial<GetServerInfoRequest>): GetServerInfoRequest {
     const message = createBaseGetServerInfoRequest();
     return message;
   },
@@ -335,10 +335,10 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ServerLimits>, I>>(base?: I): ServerLimits {
-    return ServerLimits.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ServerLimits>): ServerLimits {
+    return ServerLimits.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ServerLimits>, I>>(object: I): ServerLimits {
+  fromPartial(object: DeepPartial<ServerLimits>): ServerLimits {
     const message = createBaseServerLimits();
     message.maxSegments = object.maxSegments ?? 0;
     message.maxWaypoints = object.maxWaypoints ?? 0;
@@ -529,10 +529,10 @@ export const GetServerInfoResponse: MessageFns<GetServerInfoResponse> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<GetServerInfoResponse>, I>>(base?: I): GetServerInfoResponse {
-    return GetServerInfoResponse.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<GetServerInfoResponse>): GetServerInfoResponse {
+    return GetServerInfoResponse.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<GetServerInfoResponse>, I>>(object: I): GetServerInfoResponse {
+  fromPartial(object: DeepPartial<GetServerInfoResponse>): GetServerInfoResponse {
     const message = createBaseGetServerInfoResponse();
     message.serverVersion = object.serverVersion ?? "";
     message.apiVersion = object.apiVersion ?? "";
@@ -610,10 +610,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function isSet(value: any): boolean {
   return value !== null && value !== undefined;
 }
@@ -623,6 +619,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }

@@ -700,10 +700,10 @@ export const BoundaryState: MessageFns<BoundaryState> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<BoundaryState>, I>>(base?: I): BoundaryState {
-    return BoundaryState.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<BoundaryState>): BoundaryState {
+    return BoundaryState.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<BoundaryState>, I>>(object: I): BoundaryState {
+  fromPartial(object: DeepPartial<BoundaryState>): BoundaryState {
     const message = createBaseBoundaryState();
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
@@ -806,10 +806,10 @@ export const Waypoint: MessageFns<Waypoint> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Waypoint>, I>>(base?: I): Waypoint {
-    return Waypoint.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Waypoint>): Waypoint {
+    return Waypoint.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Waypoint>, I>>(object: I): Waypoint {
+  fromPartial(object: DeepPartial<Waypoint>): Waypoint {
     const message = createBaseWaypoint();
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
@@ -901,10 +901,10 @@ export const Sphere: MessageFns<Sphere> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Sphere>, I>>(base?: I): Sphere {
-    return Sphere.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Sphere>): Sphere {
+    return Sphere.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Sphere>, I>>(object: I): Sphere {
+  fromPartial(object: DeepPartial<Sphere>): Sphere {
     const message = createBaseSphere();
     message.centerM = (object.centerM !== undefined && object.centerM !== null)
       ? Vector3.fromPartial(object.centerM)
@@ -1030,10 +1030,10 @@ export const Cylinder: MessageFns<Cylinder> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Cylinder>, I>>(base?: I): Cylinder {
-    return Cylinder.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Cylinder>): Cylinder {
+    return Cylinder.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Cylinder>, I>>(object: I): Cylinder {
+  fromPartial(object: DeepPartial<Cylinder>): Cylinder {
     const message = createBaseCylinder();
     message.pointM = (object.pointM !== undefined && object.pointM !== null)
       ? Vector3.fromPartial(object.pointM)
@@ -1127,10 +1127,10 @@ export const Box: MessageFns<Box> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Box>, I>>(base?: I): Box {
-    return Box.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Box>): Box {
+    return Box.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Box>, I>>(object: I): Box {
+  fromPartial(object: DeepPartial<Box>): Box {
     const message = createBaseBox();
     message.minM = (object.minM !== undefined && object.minM !== null) ? Vector3.fromPartial(object.minM) : undefined;
     message.maxM = (object.maxM !== undefined && object.maxM !== null) ? Vector3.fromPartial(object.maxM) : undefined;
@@ -1216,10 +1216,10 @@ export const HalfSpace: MessageFns<HalfSpace> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<HalfSpace>, I>>(base?: I): HalfSpace {
-    return HalfSpace.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<HalfSpace>): HalfSpace {
+    return HalfSpace.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<HalfSpace>, I>>(object: I): HalfSpace {
+  fromPartial(object: DeepPartial<HalfSpace>): HalfSpace {
     const message = createBaseHalfSpace();
     message.normal = (object.normal !== undefined && object.normal !== null)
       ? Vector3.fromPartial(object.normal)
@@ -1292,10 +1292,10 @@ export const ConvexPolyhedron: MessageFns<ConvexPolyhedron> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ConvexPolyhedron>, I>>(base?: I): ConvexPolyhedron {
-    return ConvexPolyhedron.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ConvexPolyhedron>): ConvexPolyhedron {
+    return ConvexPolyhedron.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ConvexPolyhedron>, I>>(object: I): ConvexPolyhedron {
+  fromPartial(object: DeepPartial<ConvexPolyhedron>): ConvexPolyhedron {
     const message = createBaseConvexPolyhedron();
     message.halfSpaces = object.halfSpaces?.map((e) => HalfSpace.fromPartial(e)) || [];
     return message;
@@ -1425,10 +1425,10 @@ export const Obstacle: MessageFns<Obstacle> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Obstacle>, I>>(base?: I): Obstacle {
-    return Obstacle.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Obstacle>): Obstacle {
+    return Obstacle.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Obstacle>, I>>(object: I): Obstacle {
+  fromPartial(object: DeepPartial<Obstacle>): Obstacle {
     const message = createBaseObstacle();
     switch (object.shape?.$case) {
       case "sphere": {
@@ -1606,10 +1606,10 @@ export const PlanLimits: MessageFns<PlanLimits> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PlanLimits>, I>>(base?: I): PlanLimits {
-    return PlanLimits.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PlanLimits>): PlanLimits {
+    return PlanLimits.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PlanLimits>, I>>(object: I): PlanLimits {
+  fromPartial(object: DeepPartial<PlanLimits>): PlanLimits {
     const message = createBasePlanLimits();
     message.maxHorizontalSpeedMps = object.maxHorizontalSpeedMps ?? undefined;
     message.maxVerticalSpeedMps = object.maxVerticalSpeedMps ?? undefined;
@@ -1841,10 +1841,10 @@ export const PlanOptions: MessageFns<PlanOptions> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PlanOptions>, I>>(base?: I): PlanOptions {
-    return PlanOptions.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PlanOptions>): PlanOptions {
+    return PlanOptions.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PlanOptions>, I>>(object: I): PlanOptions {
+  fromPartial(object: DeepPartial<PlanOptions>): PlanOptions {
     const message = createBasePlanOptions();
     message.degree = object.degree ?? undefined;
     message.continuityOrder = object.continuityOrder ?? undefined;
@@ -2038,10 +2038,10 @@ export const PlanTrajectoryRequest: MessageFns<PlanTrajectoryRequest> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PlanTrajectoryRequest>, I>>(base?: I): PlanTrajectoryRequest {
-    return PlanTrajectoryRequest.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PlanTrajectoryRequest>): PlanTrajectoryRequest {
+    return PlanTrajectoryRequest.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PlanTrajectoryRequest>, I>>(object: I): PlanTrajectoryRequest {
+  fromPartial(object: DeepPartial<PlanTrajectoryRequest>): PlanTrajectoryRequest {
     const message = createBasePlanTrajectoryRequest();
     message.start = (object.start !== undefined && object.start !== null)
       ? BoundaryState.fromPartial(object.start)
@@ -2193,10 +2193,10 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ConstraintViolation>, I>>(base?: I): ConstraintViolation {
-    return ConstraintViolation.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ConstraintViolation>): ConstraintViolation {
+    return ConstraintViolation.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ConstraintViolation>, I>>(object: I): ConstraintViolation {
+  fromPartial(object: DeepPartial<ConstraintViolation>): ConstraintViolation {
     const message = createBaseConstraintViolation();
     message.kind = object.kind ?? 0;
     message.obstacleIndex = object.obstacleIndex ?? 0;
@@ -2323,10 +2323,10 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<ObstacleClearance>, I>>(base?: I): ObstacleClearance {
-    return ObstacleClearance.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<ObstacleClearance>): ObstacleClearance {
+    return ObstacleClearance.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<ObstacleClearance>, I>>(object: I): ObstacleClearance {
+  fromPartial(object: DeepPartial<ObstacleClearance>): ObstacleClearance {
     const message = createBaseObstacleClearance();
     message.obstacleIndex = object.obstacleIndex ?? 0;
     message.name = object.name ?? "";
@@ -2605,10 +2605,10 @@ export const PlanReport: MessageFns<PlanReport> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PlanReport>, I>>(base?: I): PlanReport {
-    return PlanReport.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PlanReport>): PlanReport {
+    return PlanReport.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PlanReport>, I>>(object: I): PlanReport {
+  fromPartial(object: DeepPartial<PlanReport>): PlanReport {
     const message = createBasePlanReport();
     message.cost = object.cost ?? 0;
     message.snapEnergy = object.snapEnergy ?? 0;
@@ -2746,10 +2746,10 @@ export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<PlanTrajectoryResponse>, I>>(base?: I): PlanTrajectoryResponse {
-    return PlanTrajectoryResponse.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<PlanTrajectoryResponse>): PlanTrajectoryResponse {
+    return PlanTrajectoryResponse.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<PlanTrajectoryResponse>, I>>(object: I): PlanTrajectoryResponse {
+  fromPartial(object: DeepPartial<PlanTrajectoryResponse>): PlanTrajectoryResponse {
     const message = createBasePlanTrajectoryResponse();
     message.status = object.status ?? 0;
     message.reason = object.reason ?? "";
@@ -2842,10 +2842,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function isSet(value: any): boolean {
   return value !== null && value !== undefined;
 }
@@ -2855,6 +2851,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }

@@ -361,10 +361,10 @@ export const Disturbances: MessageFns<Disturbances> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<Disturbances>, I>>(base?: I): Disturbances {
-    return Disturbances.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<Disturbances>): Disturbances {
+    return Disturbances.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<Disturbances>, I>>(object: I): Disturbances {
+  fromPartial(object: DeepPartial<Disturbances>): Disturbances {
     const message = createBaseDisturbances();
     message.windMps = (object.windMps !== undefined && object.windMps !== null)
       ? Vector3.fromPartial(object.windMps)
@@ -480,10 +480,10 @@ export const SimulationRates: MessageFns<SimulationRates> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<SimulationRates>, I>>(base?: I): SimulationRates {
-    return SimulationRates.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<SimulationRates>): SimulationRates {
+    return SimulationRates.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<SimulationRates>, I>>(object: I): SimulationRates {
+  fromPartial(object: DeepPartial<SimulationRates>): SimulationRates {
     const message = createBaseSimulationRates();
     message.simulatorHz = object.simulatorHz ?? undefined;
     message.controlHz = object.controlHz ?? undefined;
@@ -773,10 +773,10 @@ export const SimulateFlightRequest: MessageFns<SimulateFlightRequest> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<SimulateFlightRequest>, I>>(base?: I): SimulateFlightRequest {
-    return SimulateFlightRequest.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<SimulateFlightRequest>): SimulateFlightRequest {
+    return SimulateFlightRequest.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<SimulateFlightRequest>, I>>(object: I): SimulateFlightRequest {
+  fromPartial(object: DeepPartial<SimulateFlightRequest>): SimulateFlightRequest {
     const message = createBaseSimulateFlightRequest();
     message.trajectory = (object.trajectory !== undefined && object.trajectory !== null)
       ? Trajectory.fromPartial(object.trajectory)
@@ -1008,10 +1008,10 @@ export const TraceSample: MessageFns<TraceSample> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<TraceSample>, I>>(base?: I): TraceSample {
-    return TraceSample.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<TraceSample>): TraceSample {
+    return TraceSample.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<TraceSample>, I>>(object: I): TraceSample {
+  fromPartial(object: DeepPartial<TraceSample>): TraceSample {
     const message = createBaseTraceSample();
     message.timeS = object.timeS ?? 0;
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
@@ -1154,10 +1154,10 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
     return obj;
   },
 
-  create<I extends Exact<DeepPartial<SimulateFlightResponse>, I>>(base?: I): SimulateFlightResponse {
-    return SimulateFlightResponse.fromPartial(base ?? ({} as any));
+  create(base?: DeepPartial<SimulateFlightResponse>): SimulateFlightResponse {
+    return SimulateFlightResponse.fromPartial(base ?? {});
   },
-  fromPartial<I extends Exact<DeepPartial<SimulateFlightResponse>, I>>(object: I): SimulateFlightResponse {
+  fromPartial(object: DeepPartial<SimulateFlightResponse>): SimulateFlightResponse {
     const message = createBaseSimulateFlightResponse();
     message.report = (object.report !== undefined && object.report !== null)
       ? TrackingReport.fromPartial(object.report)
@@ -1233,10 +1233,6 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
 
-type KeysOfUnion<T> = T extends T ? keyof T : never;
-export type Exact<P, I extends P> = P extends Builtin ? P
-  : P & { [K in keyof P]: Exact<P[K], I[K]> } & { [K in Exclude<keyof I, KeysOfUnion<P>>]: never };
-
 function longToNumber(int64: { toString(): string }): number {
   const num = globalThis.Number(int64.toString());
   if (num > globalThis.Number.MAX_SAFE_INTEGER) {
@@ -1257,6 +1253,6 @@ export interface MessageFns<T> {
   decode(input: BinaryReader | Uint8Array, length?: number): T;
   fromJSON(object: any): T;
   toJSON(message: T): unknown;
-  create<I extends Exact<DeepPartial<T>, I>>(base?: I): T;
-  fromPartial<I extends Exact<DeepPartial<T>, I>>(object: I): T;
+  create(base?: DeepPartial<T>): T;
+  fromPartial(object: DeepPartial<T>): T;
 }
