@@ -12,7 +12,8 @@ Its numbers come from closed forms, not from the paper's algorithms:
   - EvaluateFlatness: thrust = m ||a + g e3|| without drag, Gamma along it;
   - EvaluateTracking: the along/cross/altitude errors of the contract;
   - SimulateFlight: a perfect flight (zero errors), never diverging;
-  - TrackControl: the hover command (flap frequency of m g), neutral surfaces.
+  - TrackControl: the hover command (flap frequency of m g), neutral surfaces,
+    in the mode the start mode and BEGIN_TRACKING call for.
 It exists so that .ci/clients exercises every client's "implemented" code
 paths (streams, error details) before the real implementations land. It is
 never a substitute for the real server, which the tests always run against too.
@@ -278,17 +279,33 @@ class Control(control_pb2_grpc.ControlServiceServicer):
         )
         m, g, ktf = VEHICLE.mass_kg, VEHICLE.gravity_mps2, VEHICLE.thrust_coefficient_n_per_hz2
         states = 0
+        # Modes of the contract: WAIT_FOR_BEGIN stabilises until BEGIN_TRACKING;
+        # STABILISE_THEN_TRACK (the default) for stabilise_duration_s (default 3 s).
+        mode_start = start.start_mode
+        stabilise_s = start.stabilise_duration_s if start.HasField("stabilise_duration_s") else 3.0
+        begun = mode_start == control_pb2.START_MODE_TRACK_IMMEDIATELY
+        first_time = None
         for req in request_iterator:
-            if req.WhichOneof("message") != "state":
+            kind = req.WhichOneof("message")
+            if kind == "command":
+                if req.command.action == control_pb2.CLIENT_ACTION_BEGIN_TRACKING:
+                    begun = True
                 continue
+            if kind != "state":
+                invalid(context, "start", "only the first message may be a SessionStart")
             states += 1
             s = req.state
+            if first_time is None:
+                first_time = s.sample_time_s
+            if mode_start in (control_pb2.START_MODE_UNSPECIFIED, control_pb2.START_MODE_STABILISE_THEN_TRACK):
+                begun = begun or s.sample_time_s - first_time >= stabilise_s
+            mode = control_pb2.CONTROL_MODE_TRACKING if begun else control_pb2.CONTROL_MODE_STABILISING
             yield control_pb2.TrackControlResponse(
                 command=control_pb2.ActuatorCommand(
                     sequence=s.sequence,
                     sample_time_s=s.sample_time_s,
                     valid_until_s=s.sample_time_s + validity,
-                    mode=control_pb2.CONTROL_MODE_TRACKING,
+                    mode=mode,
                     flap_frequency_hz=math.sqrt(m * g / ktf),
                 )
             )

@@ -528,3 +528,42 @@ func TestTrackControlBadStart(t *testing.T) {
 	}
 	requireInvalidArgument(t, err, "duration_s")
 }
+
+func TestTrackControlWaitForBegin(t *testing.T) {
+	c, ctx := setup(t)
+	start := sessionStart(2)
+	start.StartMode = fwavv1.StartMode_START_MODE_WAIT_FOR_BEGIN
+	session, err := c.TrackControl(ctx, start)
+	if !implements(t, c, ctx, "TrackControl") {
+		requireUnimplemented(t, err, "TrackControl")
+		return
+	}
+	if err != nil {
+		t.Fatal(err)
+	}
+	for i, s := range sequences {
+		if i == 2 {
+			if err := session.SendAction(fwavv1.ClientAction_CLIENT_ACTION_BEGIN_TRACKING); err != nil {
+				t.Fatal(err)
+			}
+		}
+		cmd, err := session.SendState(hoverState(s.seq, s.t))
+		if err != nil {
+			t.Fatal(err)
+		}
+		want := fwavv1.ControlMode_CONTROL_MODE_STABILISING
+		if i == 2 {
+			want = fwavv1.ControlMode_CONTROL_MODE_TRACKING
+		}
+		if cmd.GetSequence() != s.seq || cmd.GetMode() != want {
+			t.Errorf("state %d: command %v, want mode %v", s.seq, cmd, want)
+		}
+	}
+	end, err := session.Close()
+	if err != nil {
+		t.Fatal(err)
+	}
+	if end.GetReason() != fwavv1.SessionEndReason_SESSION_END_REASON_CLIENT_CLOSED || end.GetStatesReceived() != 3 {
+		t.Errorf("end = %v", end)
+	}
+}

@@ -98,3 +98,24 @@ def test_bad_session_start_is_invalid_argument_with_field(client):
         assert_unimplemented("TrackControl", lambda: client.track_control(start))
         return
     assert_invalid_argument(lambda: client.track_control(start, timeout_s=30), "duration_s")
+
+
+def test_wait_for_begin_stabilises_until_begin_tracking(client):
+    start = session_start()
+    start.start_mode = control_pb2.START_MODE_WAIT_FOR_BEGIN
+    if not client.implements("TrackControl"):
+        assert_unimplemented("TrackControl", lambda: client.track_control(start))
+        return
+    with client.track_control(start, timeout_s=30) as session:
+        for seq, t in SEQUENCES[:2]:
+            cmd = session.send_state(hover_state(seq, t))
+            assert cmd.sequence == seq
+            assert cmd.mode == control_pb2.CONTROL_MODE_STABILISING, cmd.failsafe_reason
+        session.send_action(control_pb2.CLIENT_ACTION_BEGIN_TRACKING)
+        seq, t = SEQUENCES[2]
+        cmd = session.send_state(hover_state(seq, t))
+        assert cmd.sequence == seq
+        assert cmd.mode == control_pb2.CONTROL_MODE_TRACKING, cmd.failsafe_reason
+        end = session.close()
+    assert end.reason == control_pb2.SESSION_END_REASON_CLIENT_CLOSED
+    assert end.states_received == 3 and end.commands_sent == 3

@@ -103,3 +103,23 @@ test("a bad SessionStart is INVALID_ARGUMENT with a field violation", async () =
   if (!implemented) return assertUnimplemented(opening, "TrackControl");
   await assertInvalidArgument(opening, "duration_s");
 });
+
+test("WAIT_FOR_BEGIN stabilises until BEGIN_TRACKING", async () => {
+  const implemented = await client.implements("TrackControl");
+  const opening = client.trackControl(
+    { ...sessionStart(), startMode: control.StartMode.START_MODE_WAIT_FOR_BEGIN },
+    { timeoutMs: 30_000 },
+  );
+  if (!implemented) return assertUnimplemented(opening, "TrackControl");
+  const session = await opening;
+  for (const [i, [seq, t]] of SEQUENCES.entries()) {
+    if (i === 2) session.sendAction(control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);
+    const cmd = await session.sendState(hoverState(seq, t));
+    assert.equal(cmd.sequence, seq);
+    const want = i === 2 ? control.ControlMode.CONTROL_MODE_TRACKING : control.ControlMode.CONTROL_MODE_STABILISING;
+    assert.equal(cmd.mode, want, cmd.failsafeReason);
+  }
+  const end = await session.close();
+  assert.equal(end?.reason, control.SessionEndReason.SESSION_END_REASON_CLIENT_CLOSED);
+  assert.equal(end?.statesReceived, 3);
+});
