@@ -10,6 +10,7 @@
 #
 # Needs clients/tools.sh to have run. Every server it starts is stopped on exit.
 set -euo pipefail
+trap 'echo "test.sh: line $LINENO: command failed (exit $?)" >&2' ERR
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"
 py="$here/python/.venv/bin/python"
