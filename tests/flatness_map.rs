@@ -76,8 +76,9 @@ fn close_v(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64, what: &str) {
 }
 
 /// The torque model of the simulator, written out independently of the
-/// flatness code: tail torque of eq. (tau_theta) with ^B v_x^2 (ERRATA 6),
-/// wind-vane yaw torque and linear rate damping.
+/// flatness code: tail torque of eq. (tau_theta) in the body form
+/// sgn(^B v_z) ^B v_x^2 with sgn(0) = +1 (ERRATA 6, the simulator's choice),
+/// wind-vane yaw torque k_wv |v_xy| v_y and linear rate damping.
 fn model_torque(
     p: &VehicleParams,
     vb: &Vector3<f64>,
@@ -86,17 +87,18 @@ fn model_torque(
     rud: f64,
     ele: f64,
 ) -> Vector3<f64> {
-    let q = vb.x * vb.x;
+    let sgn_z = if vb.z < 0.0 { -1.0 } else { 1.0 };
+    let q = sgn_z * vb.x * vb.x;
     let f2 = f * f;
     let kt = p.tail_velocity_torque_nm_per_mps2_rad;
     let kf = p.tail_flap_torque_nm_per_hz2_rad;
     let c = p.rate_damping_nm_per_radps;
-    let horiz2 = vb.x * vb.x + vb.y * vb.y;
-    let beta = if horiz2 > 0.0 { vb.y.atan2(vb.x) } else { 0.0 };
+    let speed_xy = (vb.x * vb.x + vb.y * vb.y).sqrt();
     Vector3::new(
         -(kt[0] * q + kf[0] * f2) * rud - c[0] * om.x,
         -(kt[1] * q + kf[1] * f2) * ele - c[1] * om.y,
-        -(kt[2] * q + kf[2] * f2) * rud - c[2] * om.z + p.wind_vane_nm_per_mps2_rad * horiz2 * beta,
+        -(kt[2] * q + kf[2] * f2) * rud - c[2] * om.z
+            + p.wind_vane_nm_per_mps2_rad * speed_xy * vb.y,
     )
 }
 

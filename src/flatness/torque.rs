@@ -22,7 +22,7 @@ pub(crate) struct TailGains {
 /// Tail gains at body velocity `vb` (m/s) and flapping frequency `f` (Hz).
 #[inline(always)]
 pub(crate) fn tail_gains(p: &VehicleParams, vb: &Vector3<f64>, f: f64) -> TailGains {
-    let q = vb.x * vb.x;
+    let q = if vb.z < 0.0 { -1.0 } else { 1.0 } * vb.x * vb.x;
     let f2 = f * f;
     let kt = &p.tail_velocity_torque_nm_per_mps2_rad;
     let kf = &p.tail_flap_torque_nm_per_hz2_rad;
@@ -38,11 +38,10 @@ pub(crate) fn tail_gains(p: &VehicleParams, vb: &Vector3<f64>, f: f64) -> TailGa
 #[inline(always)]
 pub(crate) fn passive_torque(p: &VehicleParams, vb: &Vector3<f64>, om: &Vector3<f64>) -> Vector3<f64> {
     let c = &p.rate_damping_nm_per_radps;
-    let horiz2 = vb.x * vb.x + vb.y * vb.y;
-    let beta = if horiz2 > 0.0 { vb.y.atan2(vb.x) } else { 0.0 };
+    let speed_xy = (vb.x * vb.x + vb.y * vb.y).sqrt();
     Vector3::new(
         -c[0] * om.x,
         -c[1] * om.y,
-        -c[2] * om.z + p.wind_vane_nm_per_mps2_rad * horiz2 * beta,
+        -c[2] * om.z + p.wind_vane_nm_per_mps2_rad * speed_xy * vb.y,
     )
 }
