@@ -1,18 +1,33 @@
-//! `FlatnessService`: the EvaluateFlatness RPC.
+//! `FlatnessService`: the EvaluateFlatness RPC, and the conversions between
+//! its wire messages and [`crate::flatness`].
+//!
+//! Validation happens before any work, with `INVALID_ARGUMENT` naming the
+//! field: `trajectory` (required; `trajectory.segments[i].duration_s`,
+//! `trajectory.segments[i].x[k]`, ...; at most `limits.max_segments`
+//! segments), `sampling` (required), `sampling.rate_hz` (finite, > 0, and
+//! not producing more than `limits.max_flatness_samples` samples),
+//! `sampling.start_s`, `sampling.end_s`, `vehicle.*`, `initial_heading_rad`,
+//! `heading_hold_speed_mps`.
 
 use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
-use super::{ServiceContext, pb, status};
+use super::{ServiceContext, convert, pb, status};
+use crate::error::InvalidInput;
+use crate::flatness::{
+    self, Feasibility, FeasibilityKind, FlatnessEvaluation, FlatnessOptions, FlatnessSample,
+    Sampling,
+};
+use crate::trajectory::Trajectory;
+use crate::vehicle::VehicleParams;
 
 /// Whether this build implements EvaluateFlatness.
-pub const IMPLEMENTED: bool = false;
+pub const IMPLEMENTED: bool = true;
 
 /// The FlatnessService implementation.
 #[derive(Debug, Clone)]
 pub struct FlatnessApi {
-    #[allow(dead_code)]
     ctx: Arc<ServiceContext>,
 }
 
@@ -23,15 +38,162 @@ impl FlatnessApi {
     }
 }
 
+/// A validated EvaluateFlatness request in core types.
+#[derive(Debug, Clone)]
+pub struct FlatnessJob {
+    /// The trajectory.
+    pub trajectory: Trajectory,
+    /// The sampling.
+    pub sampling: Sampling,
+    /// The vehicle (request fields over the server defaults).
+    pub vehicle: VehicleParams,
+    /// Heading options.
+    pub options: FlatnessOptions,
+}
+
+/// Validates a request against `ctx`'s limits and defaults; the error names
+/// the offending field.
+pub fn job_from_pb(
+    req: &pb::EvaluateFlatnessRequest,
+    ctx: &ServiceContext,
+) -> Result<FlatnessJob, Status> {
+    let traj_pb = req
+        .trajectory
+        .as_ref()
+        .ok_or_else(|| status::invalid("trajectory", "is required"))?;
+    if traj_pb.segments.len() > ctx.limits.max_segments {
+        return Err(status::over_limit(
+            "trajectory.segments",
+            traj_pb.segments.len(),
+            ctx.limits.max_segments,
+        ));
+    }
+    let trajectory = convert::trajectory_from_pb(traj_pb).map_err(|e| e.within("trajectory"))?;
+    let s = req
+        .sampling
+        .as_ref()
+        .ok_or_else(|| status::invalid("sampling", "is required (with rate_hz > 0)"))?;
+    let sampling = Sampling {
+        rate_hz: s.rate_hz,
+        start_s: s.start_s,
+        end_s: s.end_s,
+    };
+    let (start, end) = sampling.resolve(trajectory.duration())?;
+    let count = sampling.count(start, end);
+    let limit = ctx.limits.max_flatness_samples;
+    if count > limit as u64 {
+        return Err(status::invalid(
+            "sampling.rate_hz",
+            &format!(
+                "{} Hz over [{start}, {end}] s gives {count} samples; this server accepts at most \
+                 {limit} (GetServerInfo.limits.max_flatness_samples): lower the rate or shorten the window",
+                s.rate_hz
+            ),
+        ));
+    }
+    let vehicle = convert::vehicle_from_pb(req.vehicle.as_ref(), &ctx.default_vehicle)
+        .map_err(|e| e.within("vehicle"))?;
+    let options = FlatnessOptions {
+        initial_heading_rad: req.initial_heading_rad.unwrap_or(0.0),
+        heading_hold_speed_mps: req
+            .heading_hold_speed_mps
+            .unwrap_or(flatness::DEFAULT_HEADING_HOLD_SPEED_MPS),
+    };
+    options.validate()?;
+    Ok(FlatnessJob {
+        trajectory,
+        sampling,
+        vehicle,
+        options,
+    })
+}
+
+impl FlatnessJob {
+    /// Runs the evaluation (CPU-bound; call from a blocking context).
+    pub fn run(&self) -> Result<FlatnessEvaluation, InvalidInput> {
+        flatness::evaluate(&self.trajectory, &self.sampling, &self.vehicle, &self.options)
+    }
+}
+
+/// One core sample on the wire.
+pub fn sample_to_pb(s: &FlatnessSample) -> pb::FlatnessSample {
+    let v = convert::vec3_to_pb;
+    pb::FlatnessSample {
+        time_s: s.flat.time,
+        position_m: Some(v(&s.flat.position)),
+        velocity_mps: Some(v(&s.flat.velocity)),
+        acceleration_mps2: Some(v(&s.flat.acceleration)),
+        jerk_mps3: Some(v(&s.flat.jerk)),
+        snap_mps4: Some(v(&s.flat.snap)),
+        vertical_velocity_mps: Some(v(&s.vertical_velocity)),
+        vertical_acceleration_mps2: Some(v(&s.vertical_acceleration)),
+        heading_rad: s.heading_rad,
+        heading_rate_radps: s.heading_rate_radps,
+        heading_acceleration_radps2: s.heading_acceleration_radps2,
+        heading_held: s.heading_held,
+        reduced_attitude: Some(v(&s.reduced_attitude)),
+        attitude: Some(convert::quat_to_pb(&s.attitude)),
+        angular_velocity_radps: Some(v(&s.angular_velocity)),
+        angular_acceleration_radps2: Some(v(&s.angular_acceleration)),
+        thrust_n: s.thrust_n,
+        flap_frequency_hz: s.flap_frequency_hz,
+        rudder_rad: s.rudder_rad,
+        elevator_rad: s.elevator_rad,
+    }
+}
+
+/// The wire enum of a feasibility kind.
+pub fn kind_to_pb(k: FeasibilityKind) -> pb::FeasibilityKind {
+    match k {
+        FeasibilityKind::FlapFrequencyLow => pb::FeasibilityKind::FlapFrequencyLow,
+        FeasibilityKind::FlapFrequencyHigh => pb::FeasibilityKind::FlapFrequencyHigh,
+        FeasibilityKind::Rudder => pb::FeasibilityKind::Rudder,
+        FeasibilityKind::Elevator => pb::FeasibilityKind::Elevator,
+        FeasibilityKind::NonPositiveThrust => pb::FeasibilityKind::NonPositiveThrust,
+    }
+}
+
+/// A feasibility summary on the wire.
+pub fn feasibility_to_pb(f: &Feasibility) -> pb::FeasibilitySummary {
+    pb::FeasibilitySummary {
+        feasible: f.feasible,
+        intervals: f
+            .intervals
+            .iter()
+            .map(|i| pb::FeasibilityInterval {
+                kind: kind_to_pb(i.kind) as i32,
+                start_s: i.start_s,
+                end_s: i.end_s,
+                max_excess: i.max_excess,
+                max_excess_time_s: i.max_excess_time_s,
+            })
+            .collect(),
+        max_heading_rate_radps: f.max_heading_rate_radps,
+        min_flap_frequency_hz: f.min_flap_frequency_hz,
+        max_flap_frequency_hz: f.max_flap_frequency_hz,
+        max_abs_rudder_rad: f.max_abs_rudder_rad,
+        max_abs_elevator_rad: f.max_abs_elevator_rad,
+    }
+}
+
+/// A whole evaluation on the wire.
+pub fn response_to_pb(e: &FlatnessEvaluation) -> pb::EvaluateFlatnessResponse {
+    pb::EvaluateFlatnessResponse {
+        samples: e.samples.iter().map(sample_to_pb).collect(),
+        feasibility: Some(feasibility_to_pb(&e.feasibility)),
+    }
+}
+
 #[tonic::async_trait]
 impl pb::flatness_service_server::FlatnessService for FlatnessApi {
     async fn evaluate_flatness(
         &self,
-        _request: Request<pb::EvaluateFlatnessRequest>,
+        request: Request<pb::EvaluateFlatnessRequest>,
     ) -> Result<Response<pb::EvaluateFlatnessResponse>, Status> {
-        Err(status::unimplemented(
-            "EvaluateFlatness",
-            "the differential-flatness map (issue 4) has not landed",
-        ))
+        let job = job_from_pb(request.get_ref(), &self.ctx)?;
+        let answer = tokio::task::spawn_blocking(move || job.run().map(|e| response_to_pb(&e)))
+            .await
+            .map_err(|e| status::internal(&format!("flatness worker failed: {e}")))??;
+        Ok(Response::new(answer))
     }
 }

@@ -1,8 +1,28 @@
 //! `fwav flatness`: sample the differential-flatness map along a trajectory.
+//!
+//! Prints the per-sample states and inputs (proto3 JSON
+//! `EvaluateFlatnessResponse`, or CSV with the feasibility summary on
+//! stderr) and optionally plots the inputs against their limits (SVG).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
 
 use super::CliError;
+use crate::api::flatness::response_to_pb;
+use crate::flatness::{self, FlatnessEvaluation, FlatnessOptions, Sampling};
+use crate::vehicle::VehicleParams;
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// proto3 JSON `EvaluateFlatnessResponse`.
+    Json,
+    /// One CSV row per sample (more columns than the wire message).
+    Csv,
+    /// Only the feasibility summary, as JSON.
+    Summary,
+}
 
 /// Arguments of `fwav flatness`.
 #[derive(Debug, clap::Args)]
@@ -13,12 +33,256 @@ pub struct Args {
     /// Sample rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    pub format: Format,
     /// Draw the inputs against their limits to this SVG file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Vehicle parameters (TOML, every field of `VehicleParams`); default:
+    /// the built-in defaults.
+    #[arg(long)]
+    pub vehicle: Option<PathBuf>,
+    /// Heading where the horizontal speed is below the hold threshold
+    /// before any defined heading, rad.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub initial_heading: f64,
+    /// Horizontal speed below which the heading is held, m/s.
+    #[arg(long, default_value_t = flatness::DEFAULT_HEADING_HOLD_SPEED_MPS)]
+    pub hold_speed: f64,
+    /// First sample time, s (default 0).
+    #[arg(long)]
+    pub start: Option<f64>,
+    /// Last sample time, s (default: the trajectory's end).
+    #[arg(long)]
+    pub end: Option<f64>,
+}
+
+fn read_vehicle(path: &Path) -> Result<VehicleParams, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let p: VehicleParams = toml::from_str(&text)
+        .map_err(|e| CliError::Other(format!("{}: not valid vehicle TOML: {e}", path.display())))?;
+    p.validate().map_err(|e| e.within("vehicle"))?;
+    Ok(p)
 }
 
 /// Runs the command.
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err(CliError::Other("`fwav flatness` is not implemented in this build: the flatness map (issue 4) has not landed".into()))
+pub fn run(args: Args) -> Result<(), CliError> {
+    let traj = super::read_trajectory(&args.trajectory)?;
+    let vehicle = match &args.vehicle {
+        Some(p) => read_vehicle(p)?,
+        None => VehicleParams::default(),
+    };
+    let sampling = Sampling {
+        rate_hz: args.rate,
+        start_s: args.start,
+        end_s: args.end,
+    };
+    let opts = FlatnessOptions {
+        initial_heading_rad: args.initial_heading,
+        heading_hold_speed_mps: args.hold_speed,
+    };
+    let (start, end) = sampling.resolve(traj.duration())?;
+    let count = sampling.count(start, end);
+    const CLI_MAX_SAMPLES: u64 = 50_000_000;
+    if count > CLI_MAX_SAMPLES {
+        return Err(CliError::Other(format!(
+            "--rate {} gives {count} samples (at most {CLI_MAX_SAMPLES})",
+            args.rate
+        )));
+    }
+    let eval = flatness::evaluate(&traj, &sampling, &vehicle, &opts)?;
+    if let Some(path) = &args.plot {
+        plot(&eval, &vehicle, path)?;
+    }
+    match args.format {
+        Format::Json => super::print_json(&response_to_pb(&eval)),
+        Format::Summary => super::print_json(&crate::api::flatness::feasibility_to_pb(
+            &eval.feasibility,
+        )),
+        Format::Csv => {
+            write_csv(&eval, std::io::stdout().lock())?;
+            let summary = serde_json::to_string_pretty(&crate::api::flatness::feasibility_to_pb(
+                &eval.feasibility,
+            ))
+            .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
+            eprintln!("{summary}");
+            Ok(())
+        }
+    }
+}
+
+/// CSV column names, in order.
+pub const CSV_HEADER: &[&str] = &[
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_mps",
+    "vy_mps",
+    "vz_mps",
+    "vertical_vx_mps",
+    "vertical_vy_mps",
+    "vertical_vz_mps",
+    "vertical_ax_mps2",
+    "vertical_ay_mps2",
+    "vertical_az_mps2",
+    "psi_rad",
+    "psi_dot_radps",
+    "psi_ddot_radps2",
+    "heading_held",
+    "gamma_x",
+    "gamma_y",
+    "gamma_z",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+    "wx_radps",
+    "wy_radps",
+    "wz_radps",
+    "wdx_radps2",
+    "wdy_radps2",
+    "wdz_radps2",
+    "thrust_n",
+    "flap_hz",
+    "flap_cmd_hz",
+    "rudder_rad",
+    "elevator_rad",
+    "yaw_torque_residual_nm",
+    "non_positive_thrust",
+];
+
+/// Writes one CSV row per sample (columns [`CSV_HEADER`]).
+pub fn write_csv<W: std::io::Write>(e: &FlatnessEvaluation, w: W) -> Result<(), CliError> {
+    let err = |e: csv::Error| CliError::Other(format!("cannot write CSV: {e}"));
+    let mut wr = csv::Writer::from_writer(w);
+    wr.write_record(CSV_HEADER).map_err(err)?;
+    for s in &e.samples {
+        let q = s.attitude.quaternion();
+        let nums = [
+            s.flat.time,
+            s.flat.position.x,
+            s.flat.position.y,
+            s.flat.position.z,
+            s.flat.velocity.x,
+            s.flat.velocity.y,
+            s.flat.velocity.z,
+            s.vertical_velocity.x,
+            s.vertical_velocity.y,
+            s.vertical_velocity.z,
+            s.vertical_acceleration.x,
+            s.vertical_acceleration.y,
+            s.vertical_acceleration.z,
+            s.heading_rad,
+            s.heading_rate_radps,
+            s.heading_acceleration_radps2,
+            f64::from(u8::from(s.heading_held)),
+            s.reduced_attitude.x,
+            s.reduced_attitude.y,
+            s.reduced_attitude.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            s.angular_velocity.x,
+            s.angular_velocity.y,
+            s.angular_velocity.z,
+            s.angular_acceleration.x,
+            s.angular_acceleration.y,
+            s.angular_acceleration.z,
+            s.thrust_n,
+            s.flap_frequency_hz,
+            s.flap_command_hz,
+            s.rudder_rad,
+            s.elevator_rad,
+            s.yaw_torque_residual_nm,
+            f64::from(u8::from(s.non_positive_thrust)),
+        ];
+        wr.write_record(nums.iter().map(|x| x.to_string()))
+            .map_err(err)?;
+    }
+    wr.flush()
+        .map_err(|e| CliError::Other(format!("cannot write CSV: {e}")))?;
+    Ok(())
+}
+
+/// Draws flapping frequency, rudder, elevator and heading rate against
+/// time, with the actuator limits as dashed lines, to an SVG file.
+pub fn plot(e: &FlatnessEvaluation, p: &VehicleParams, path: &Path) -> Result<(), CliError> {
+    let perr = |e: &dyn std::fmt::Display| CliError::Other(format!("plot {}: {e}", path.display()));
+    if e.samples.is_empty() {
+        return Err(CliError::Other("nothing to plot".into()));
+    }
+    let t0 = e.samples[0].flat.time;
+    let t1 = e.samples.last().map(|s| s.flat.time).unwrap_or(t0).max(t0 + 1e-9);
+    let root = SVGBackend::new(path, (1000, 1100)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| perr(&x))?;
+    let panels = root.split_evenly((4, 1));
+    type Getter = fn(&flatness::FlatnessSample) -> f64;
+    let rows: [(&str, Getter, Option<(f64, f64)>); 4] = [
+        (
+            "flapping frequency (Hz)",
+            |s| s.flap_frequency_hz,
+            Some((p.flap_frequency_min_hz, p.flap_frequency_max_hz)),
+        ),
+        (
+            "rudder (rad)",
+            |s| s.rudder_rad,
+            Some((-p.rudder_max_rad, p.rudder_max_rad)),
+        ),
+        (
+            "elevator (rad)",
+            |s| s.elevator_rad,
+            Some((-p.elevator_max_rad, p.elevator_max_rad)),
+        ),
+        ("heading rate (rad/s)", |s| s.heading_rate_radps, None),
+    ];
+    for (area, (title, get, limits)) in panels.iter().zip(rows) {
+        let vals: Vec<(f64, f64)> = e.samples.iter().map(|s| (s.flat.time, get(s))).collect();
+        let (mut lo, mut hi) = vals
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(_, y)| {
+                (a.min(y), b.max(y))
+            });
+        if let Some((l, h)) = limits {
+            lo = lo.min(l);
+            hi = hi.max(h);
+        }
+        // clip absurd excursions (e.g. near a singularity) to keep the plot readable
+        let span = (hi - lo).max(1e-9);
+        let (lo, hi) = (lo - 0.05 * span, hi + 0.05 * span);
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1, lo..hi)
+            .map_err(|x| perr(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .draw()
+            .map_err(|x| perr(&x))?;
+        chart
+            .draw_series(LineSeries::new(vals, BLUE.stroke_width(2)))
+            .map_err(|x| perr(&x))?;
+        if let Some((l, h)) = limits {
+            for y in [l, h] {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        vec![(t0, y), (t1, y)],
+                        6,
+                        4,
+                        RED.stroke_width(1),
+                    ))
+                    .map_err(|x| perr(&x))?;
+            }
+        }
+    }
+    root.present().map_err(|x| perr(&x))?;
+    Ok(())
 }
