@@ -1,0 +1,229 @@
+//! EvaluateFlatness over gRPC: answers, and precise INVALID_ARGUMENT refusals.
+
+mod util;
+
+use std::path::PathBuf;
+
+use fwav::api::pb;
+use fwav::server::ServerConfig;
+use fwav::vehicle::VehicleParams;
+
+fn line_pb(duration: f64) -> pb::Trajectory {
+    pb::Trajectory {
+        segments: vec![pb::PolynomialSegment {
+            duration_s: duration,
+            x: vec![0.0, 0.4],
+            y: vec![],
+            z: vec![1.0],
+        }],
+    }
+}
+
+fn request(traj: pb::Trajectory, rate: f64) -> pb::EvaluateFlatnessRequest {
+    pb::EvaluateFlatnessRequest {
+        trajectory: Some(traj),
+        sampling: Some(pb::Sampling {
+            rate_hz: rate,
+            start_s: None,
+            end_s: None,
+        }),
+        vehicle: None,
+        initial_heading_rad: None,
+        heading_hold_speed_mps: None,
+    }
+}
+
+/// The authors' trajectory files: `../shared/data` from the crate root (the
+/// main checkout) or `../../shared/data` (a worktree one level deeper).
+fn authors_trajectory(name: &str) -> pb::Trajectory {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let candidates = [
+        root.join("../shared/data/trajectories").join(name),
+        root.join("../../shared/data/trajectories").join(name),
+    ];
+    let path = candidates.iter().find(|p| p.exists()).unwrap_or_else(|| {
+        panic!("reference data missing: looked for {candidates:?}")
+    });
+    let text = std::fs::read_to_string(path).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+async fn refused(
+    client: &mut pb::flatness_service_client::FlatnessServiceClient<tonic::transport::Channel>,
+    req: pb::EvaluateFlatnessRequest,
+    field: &str,
+) -> String {
+    let e = client.evaluate_flatness(req).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument, "{e:?}");
+    let v = util::violations(&e);
+    assert_eq!(v.len(), 1, "{v:?}");
+    assert_eq!(v[0].0, field, "{e:?}");
+    assert!(e.message().starts_with(field), "{}", e.message());
+    v[0].1.clone()
+}
+
+#[tokio::test]
+async fn answers_a_line_with_a_steady_trim() {
+    let t = util::spawn_server().await;
+    let mut c = t.flatness().await;
+    let r = c
+        .evaluate_flatness(request(line_pb(10.0), 10.0))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(r.samples.len(), 101);
+    let p = VehicleParams::default();
+    let drag = p.vertical_drag_n_per_mps2[0] * 0.16;
+    let thrust = drag.hypot(p.mass_kg * p.gravity_mps2);
+    for (k, s) in r.samples.iter().enumerate() {
+        assert!((s.time_s - k as f64 * 0.1).abs() < 1e-12);
+        assert!((s.thrust_n - thrust).abs() < 1e-12);
+        assert!((s.position_m.as_ref().unwrap().x - 0.4 * s.time_s).abs() < 1e-12);
+        let g = s.reduced_attitude.as_ref().unwrap();
+        assert!(g.x < 0.0 && g.y.abs() < 1e-15 && g.z > 0.99);
+        let q = s.attitude.as_ref().unwrap();
+        assert!(((q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z) - 1.0).abs() < 1e-14);
+        assert!(!s.heading_held && s.heading_rad == 0.0);
+    }
+    let f = r.feasibility.unwrap();
+    assert!(f.feasible && f.intervals.is_empty());
+    assert!((f.min_flap_frequency_hz - (thrust / p.thrust_coefficient_n_per_hz2).sqrt()).abs() < 1e-12);
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn case_c_shows_its_high_heading_rate() {
+    let t = util::spawn_server().await;
+    let mut c = t.flatness().await;
+    let r = c
+        .evaluate_flatness(request(authors_trajectory("case-c-waypoints.json"), 100.0))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(r.samples.len(), 1201);
+    let f = r.feasibility.unwrap();
+    // Sharp turns at the slow segment joints (t = 4 s, 8 s): the analytic
+    // peak is ~9.8 rad/s; the paper's "about 7 rad/s" is exceeded for ~0.1 s.
+    assert!(f.max_heading_rate_radps > 7.0 && f.max_heading_rate_radps < 11.0, "{f:?}");
+    let fast: Vec<f64> = r
+        .samples
+        .iter()
+        .filter(|s| s.heading_rate_radps.abs() > 7.0)
+        .map(|s| s.time_s)
+        .collect();
+    assert!(fast.iter().all(|&t| (t - 4.0).abs() < 0.15 || (t - 8.0).abs() < 0.15), "{fast:?}");
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn bad_requests_name_the_field() {
+    let t = util::spawn_server().await;
+    let mut c = t.flatness().await;
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.trajectory = None;
+    refused(&mut c, r, "trajectory").await;
+
+    refused(&mut c, request(pb::Trajectory { segments: vec![] }, 10.0), "trajectory.segments").await;
+
+    let mut tr = line_pb(10.0);
+    tr.segments[0].x[1] = f64::NAN;
+    refused(&mut c, request(tr, 10.0), "trajectory.segments[0].x[1]").await;
+
+    let mut tr = line_pb(10.0);
+    tr.segments[0].z = vec![1.0, f64::INFINITY];
+    refused(&mut c, request(tr, 10.0), "trajectory.segments[0].z[1]").await;
+
+    refused(&mut c, request(line_pb(0.0), 10.0), "trajectory.segments[0].duration_s").await;
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.sampling = None;
+    refused(&mut c, r, "sampling").await;
+
+    refused(&mut c, request(line_pb(10.0), 0.0), "sampling.rate_hz").await;
+    refused(&mut c, request(line_pb(10.0), -5.0), "sampling.rate_hz").await;
+    refused(&mut c, request(line_pb(10.0), f64::NAN), "sampling.rate_hz").await;
+
+    // 10 s at 1 MHz = 10^7 + 1 samples > the default limit of 10^6
+    let msg = refused(&mut c, request(line_pb(10.0), 1e6), "sampling.rate_hz").await;
+    assert!(msg.contains("10000001") && msg.contains("1000000"), "{msg}");
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.sampling.as_mut().unwrap().end_s = Some(11.0);
+    refused(&mut c, r, "sampling.end_s").await;
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.sampling.as_mut().unwrap().start_s = Some(f64::NAN);
+    refused(&mut c, r, "sampling.start_s").await;
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.vehicle = Some(pb::VehicleParameters {
+        mass_kg: Some(-1.0),
+        ..Default::default()
+    });
+    refused(&mut c, r, "vehicle.mass_kg").await;
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.heading_hold_speed_mps = Some(-1.0);
+    refused(&mut c, r, "heading_hold_speed_mps").await;
+
+    let mut r = request(line_pb(10.0), 10.0);
+    r.initial_heading_rad = Some(f64::INFINITY);
+    refused(&mut c, r, "initial_heading_rad").await;
+
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn the_published_limits_are_the_enforced_ones() {
+    let mut config = ServerConfig::default();
+    config.limits.max_flatness_samples = 101;
+    config.limits.max_segments = 2;
+    let t = util::spawn_server_with(config).await;
+    let mut c = t.flatness().await;
+    // exactly at the limit: answered
+    let r = c.evaluate_flatness(request(line_pb(10.0), 10.0)).await.unwrap();
+    assert_eq!(r.into_inner().samples.len(), 101);
+    // one over: refused before any work
+    let msg = refused(&mut c, request(line_pb(10.01), 10.0), "sampling.rate_hz").await;
+    assert!(msg.contains("102") && msg.contains("101"), "{msg}");
+    // a window within the limit on the longer trajectory is fine
+    let mut r = request(line_pb(100.0), 10.0);
+    r.sampling.as_mut().unwrap().start_s = Some(50.0);
+    r.sampling.as_mut().unwrap().end_s = Some(60.0);
+    let ans = c.evaluate_flatness(r).await.unwrap().into_inner();
+    assert_eq!(ans.samples.len(), 101);
+    assert!((ans.samples[0].time_s - 50.0).abs() < 1e-12);
+    // segments over the limit
+    let mut tr = line_pb(1.0);
+    tr.segments = vec![tr.segments[0].clone(); 3];
+    refused(&mut c, request(tr, 1.0), "trajectory.segments").await;
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn request_vehicle_fields_override_the_defaults() {
+    let t = util::spawn_server().await;
+    let mut c = t.flatness().await;
+    let hover = pb::Trajectory {
+        segments: vec![pb::PolynomialSegment {
+            duration_s: 1.0,
+            x: vec![0.0],
+            y: vec![0.0],
+            z: vec![1.0],
+        }],
+    };
+    let mut r = request(hover, 1.0);
+    r.vehicle = Some(pb::VehicleParameters {
+        mass_kg: Some(0.058),
+        ..Default::default()
+    });
+    r.initial_heading_rad = Some(1.0);
+    let ans = c.evaluate_flatness(r).await.unwrap().into_inner();
+    let p = VehicleParams::default();
+    for s in &ans.samples {
+        assert!((s.thrust_n - 0.058 * p.gravity_mps2).abs() < 1e-14);
+        assert!(s.heading_held && s.heading_rad == 1.0);
+    }
+    t.server.shutdown().await.unwrap();
+}
