@@ -22,7 +22,6 @@ use fwav::flatness::{FlatnessOptions, FlatnessSample, HeadingState, evaluate_sam
 use fwav::sim::{ActuatorCommand, ModelOptions, SimConfig, SimState, Simulator};
 use fwav::trajectory::{Segment, Trajectory};
 use fwav::vehicle::VehicleParams;
-use nalgebra::Vector3;
 
 /// Climb and accelerate along x, in the x-z plane (no heading change: the
 /// yaw row is balanced, residual 0).
@@ -129,34 +128,43 @@ fn open_loop(tr: &Trajectory, p: &VehicleParams, t0: f64, horizon: f64, dt: f64)
         worst_p = worst_p.max((sim.state().position - end.flat.position).norm());
         worst_att = worst_att.max(sim.state().attitude.angle_to(&end.attitude));
     }
+    eprintln!("open loop t0 = {t0} s, horizon {horizon} s, dt {dt} s: position error {worst_p:.3e} m, attitude error {worst_att:.3e} rad");
     (worst_p, worst_att)
 }
 
 #[test]
 fn open_loop_planar_flight_stays_on_the_trajectory() {
-    // No heading change: the model is exactly flat here, so the only
-    // error is the integration's; over 1 s it stays below 1 micrometre.
+    // No heading change: the model is exactly flat here (yaw residual 0),
+    // so the only error is the integration's. Measured: 3.3e-7 m and
+    // 3e-8 rad over 1 s from rest, 6e-7 m / 1.1e-7 rad from t = 1.5 s
+    // (dt = 1e-4; the error scales with dt).
     let p = VehicleParams::default();
     let (ep, ea) = open_loop(&planar(), &p, 0.0, 1.0, 1e-4);
     assert!(ep < 1e-6, "position error {ep} m");
-    assert!(ea < 1e-5, "attitude error {ea} rad");
+    assert!(ea < 1e-6, "attitude error {ea} rad");
     // ... and the same from a later start, after the speed has built up
     let (ep, ea) = open_loop(&planar(), &p, 1.5, 1.0, 1e-4);
-    assert!(ep < 1e-6, "position error {ep} m");
-    assert!(ea < 1e-5, "attitude error {ea} rad");
+    assert!(ep < 2e-6, "position error {ep} m");
+    assert!(ea < 1e-6, "attitude error {ea} rad");
 }
 
 #[test]
-fn open_loop_is_exact_with_the_yaw_effects_switched_off_and_drifts_with_them() {
+fn open_loop_turning_flight_stays_close_over_a_short_horizon() {
+    // Turning, the yaw row is what the flatness cannot satisfy (three
+    // torque rows, two tail inputs): the unbalanced yaw torque
+    // (yaw_torque_residual_nm) turns the body about z away from R(psi) at
+    // ~residual / J_z rad/s^2, and the thrust direction then drifts.
+    // Measured (t0 = 0.5 s, dt = 1e-4): attitude 3.5e-3 rad / position
+    // 2.0e-6 m after 0.1 s, 2.1e-2 rad / 1.4e-4 m after 0.3 s, 6.6e-3 m after
+    // 1 s. The check is at 0.1 s and 0.3 s, where open loop is meaningful.
     let p = VehicleParams::default();
     let tr = turning();
-    // The yaw row is what the flatness cannot satisfy (3 torque rows, 2
-    // tails). Over 0.3 s the heading drift it causes stays small and the
-    // position error is reported below; it must be small compared with the
-    // distance flown (~0.2 m).
+    let (ep, ea) = open_loop(&tr, &p, 0.5, 0.1, 1e-4);
+    assert!(ep < 5e-6, "position error {ep} m");
+    assert!(ea < 5e-3, "attitude error {ea} rad");
     let (ep, ea) = open_loop(&tr, &p, 0.5, 0.3, 1e-4);
-    assert!(ep < 2e-3, "position error {ep} m");
-    assert!(ea < 0.05, "attitude error {ea} rad");
+    assert!(ep < 3e-4, "position error {ep} m");
+    assert!(ea < 0.03, "attitude error {ea} rad");
 }
 
 #[test]
@@ -183,5 +191,19 @@ fn derivative_check_covers_the_joint_of_a_multi_segment_trajectory() {
         assert!(d.x.abs() < 1e-8 && d.y.abs() < 1e-8, "{d:?}");
         assert!((d.z + s.yaw_torque_residual_nm / p.inertia().z).abs() < 1e-8);
     }
-    let _ = Vector3::<f64>::zeros();
+}
+
+#[test]
+#[ignore = "exploration: prints open-loop errors against horizon"]
+fn open_loop_error_growth() {
+    let p = VehicleParams::default();
+    for hz in [0.1, 0.2, 0.3, 0.5, 1.0] {
+        open_loop(&turning(), &p, 0.5, hz, 1e-4);
+    }
+    for hz in [0.5, 1.0, 2.0] {
+        open_loop(&planar(), &p, 0.0, hz, 1e-4);
+    }
+    for dt in [1e-3, 1e-4] {
+        open_loop(&planar(), &p, 0.0, 1.0, dt);
+    }
 }

@@ -39,8 +39,8 @@ pub struct Args {
     /// Draw the inputs against their limits to this SVG file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Vehicle parameters (TOML, every field of `VehicleParams`); default:
-    /// the built-in defaults.
+    /// Vehicle parameters (TOML in the format of `config/vehicle.toml`);
+    /// default: the built-in defaults.
     #[arg(long)]
     pub vehicle: Option<PathBuf>,
     /// Heading where the horizontal speed is below the hold threshold
@@ -59,14 +59,8 @@ pub struct Args {
 }
 
 fn read_vehicle(path: &Path) -> Result<VehicleParams, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    let p: VehicleParams = toml::from_str(&text)
-        .map_err(|e| CliError::Other(format!("{}: not valid vehicle TOML: {e}", path.display())))?;
-    p.validate().map_err(|e| e.within("vehicle"))?;
-    Ok(p)
+    VehicleParams::from_toml_file(path)
+        .map_err(|e| CliError::Other(format!("{}: {e}", path.display())))
 }
 
 /// Runs the command.

@@ -289,9 +289,7 @@ pub fn evaluate_sample(
     let f_cmd = f + params.flap_time_constant_s * f_d;
 
     // --- torques: J omega_dot + omega x J omega = tau_tail + tau_vane + tau_damp.
-    let jd = params.inertia();
-    let jw = jd.component_mul(&om);
-    let required = jd.component_mul(&om_d) + om.cross(&jw);
+    let required = params.torque_for_angular_acceleration(&om, &om_d);
     let tail = torque::tail_gains(params, &vb, f);
     let passive = torque::passive_torque(params, &vb, &om);
     let need = required - passive;
