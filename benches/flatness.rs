@@ -66,6 +66,15 @@ fn bench(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    g.bench_function("trajectory_eval_only_12k", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &t in black_box(&times) {
+                acc += traj.eval(t).snap.x;
+            }
+            black_box(acc)
+        })
+    });
     g.finish();
 }
 

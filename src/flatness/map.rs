@@ -198,7 +198,10 @@ pub fn evaluate_sample(
         (psi, psi_d, psi_dd)
     };
     heading.heading_rad = psi;
-    let (sp, cp) = psi.sin_cos();
+    // One sin_cos for both q_psi (half angle) and R(psi) (double-angle identities).
+    let (sh, ch) = (0.5 * psi).sin_cos();
+    let cp = (ch - sh) * (ch + sh);
+    let sp = 2.0 * sh * ch;
     // R(psi)^T x
     let rt = |x: &Vector3<f64>| Vector3::new(cp * x.x + sp * x.y, -sp * x.x + cp * x.y, x.z);
 
@@ -263,7 +266,6 @@ pub fn evaluate_sample(
     let qe_dd = (r_dd - qe * rho_dd - qe_d * (2.0 * rho_d)) / rho;
 
     // --- q_psi: rotation by psi about z, with derivatives.
-    let (sh, ch) = (0.5 * psi).sin_cos();
     let qp = Quaternion::new(ch, 0.0, 0.0, sh);
     let dq = Quaternion::new(-sh, 0.0, 0.0, ch); // d qp / d psi * 2
     let qp_d = dq * (0.5 * psi_d);

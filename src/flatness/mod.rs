@@ -86,6 +86,7 @@
 //! assert!(s.heading_held && s.rudder_rad == 0.0 && s.elevator_rad == 0.0);
 //! ```
 
+mod fasteval;
 mod feasibility;
 mod map;
 mod torque;
@@ -201,9 +202,10 @@ pub fn evaluate(
         .map_err(|_| InvalidInput::new("sampling.rate_hz", format!("too many samples ({count})")))?;
     let mut heading = HeadingState::new(opts);
     let mut tracker = FeasibilityTracker::new();
+    let mut ev = fasteval::Evaluator::new(traj);
     for k in 0..count {
         let t = sampling.time(k, count, start, end);
-        let s = evaluate_sample(&traj.eval(t), params, opts, &mut heading);
+        let s = evaluate_sample(&ev.eval(t), params, opts, &mut heading);
         tracker.push(&s, params);
         samples.push(s);
     }
@@ -226,9 +228,10 @@ pub fn evaluate_into(
     out.clear();
     out.reserve(times.len());
     let mut heading = HeadingState::new(opts);
+    let mut ev = fasteval::Evaluator::new(traj);
     out.extend(
         times
             .iter()
-            .map(|&t| evaluate_sample(&traj.eval(t), params, opts, &mut heading)),
+            .map(|&t| evaluate_sample(&ev.eval(t), params, opts, &mut heading)),
     );
 }
