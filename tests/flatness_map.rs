@@ -54,9 +54,7 @@ fn circle(r: f64, w: f64, duration: f64) -> Trajectory {
 
 fn sample_at(tr: &Trajectory, t: f64, p: &VehicleParams, heading0: f64) -> FlatnessSample {
     let opts = FlatnessOptions::default();
-    let mut h = HeadingState {
-        heading_rad: heading0,
-    };
+    let mut h = HeadingState::at(heading0);
     evaluate_sample(&tr.eval(t), p, &opts, &mut h)
 }
 

@@ -1,8 +1,9 @@
 //! Batch evaluation of a trajectory at increasing times: the derivative
 //! coefficients of every segment are tabulated once (so each sample is five
 //! Horner passes per axis) and the active segment is found by a forward
-//! cursor instead of a binary search. Gives bit-for-bit the values of
-//! [`Trajectory::eval`].
+//! cursor instead of a binary search. Agrees with [`Trajectory::eval`] to
+//! rounding (plain multiply-add: `f64::mul_add` is a library call on
+//! baseline x86-64 and dominated the profile).
 
 use nalgebra::Vector3;
 
@@ -30,7 +31,7 @@ pub(crate) struct Evaluator<'a> {
 fn horner(c: &[f64], t: f64) -> f64 {
     let mut acc = 0.0_f64;
     for &ck in c.iter().rev() {
-        acc = acc.mul_add(t, ck);
+        acc = acc * t + ck;
     }
     acc
 }
@@ -102,7 +103,7 @@ mod tests {
     use crate::trajectory::Segment;
 
     #[test]
-    fn matches_trajectory_eval_bit_for_bit() {
+    fn matches_trajectory_eval_to_rounding() {
         let tr = Trajectory::new(vec![
             Segment::new(1.0, [vec![0.0, 1.0, 2.0, 3.0], vec![1.0], vec![]]),
             Segment::new(0.5, [vec![6.0, -1.0, 0.5, 0.25, 0.1, 0.2, 0.3], vec![1.0, 2.0], vec![3.0]]),
@@ -112,7 +113,17 @@ mod tests {
         let mut ev = Evaluator::new(&tr);
         let times: Vec<f64> = (-5..=400).map(|k| k as f64 * 0.01).collect();
         for &t in times.iter().chain([1.0, 0.3, 1.5, f64::NAN, 3.5, 9.0, -1.0].iter()) {
-            assert_eq!(ev.eval(t), tr.eval(t), "t = {t}");
+            let (a, b) = (ev.eval(t), tr.eval(t));
+            assert_eq!(a.time, b.time, "t = {t}");
+            for (x, y) in [
+                (a.position, b.position),
+                (a.velocity, b.velocity),
+                (a.acceleration, b.acceleration),
+                (a.jerk, b.jerk),
+                (a.snap, b.snap),
+            ] {
+                assert!((x - y).norm() <= 1e-13 * (1.0 + y.norm()), "t = {t}: {x:?} vs {y:?}");
+            }
         }
     }
 }

@@ -121,15 +121,30 @@ pub struct FlatnessSample {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeadingState {
     /// Last heading, rad (unwrapped).
-    pub heading_rad: f64,
+    heading_rad: f64,
+    /// The same, wrapped to [-pi, pi) (so unwrapping the next raw
+    /// `atan2` needs at most one +-2 pi correction, no `fmod`).
+    wrapped_rad: f64,
 }
 
 impl HeadingState {
     /// The state before the first sample: the caller's initial heading.
     pub fn new(opts: &FlatnessOptions) -> Self {
+        Self::at(opts.initial_heading_rad)
+    }
+
+    /// A state whose last heading is `heading_rad` (rad; it is held where
+    /// the heading is undefined and sets the unwrapping branch).
+    pub fn at(heading_rad: f64) -> Self {
         Self {
-            heading_rad: opts.initial_heading_rad,
+            heading_rad,
+            wrapped_rad: wrap_pi(heading_rad),
         }
+    }
+
+    /// Last heading, rad (unwrapped).
+    pub fn heading_rad(&self) -> f64 {
+        self.heading_rad
     }
 }
 
@@ -188,8 +203,16 @@ pub fn evaluate_sample(
     let (psi, psi_d, psi_dd) = if held {
         (heading.heading_rad, 0.0, 0.0)
     } else {
+        use std::f64::consts::{PI, TAU};
         let raw = v.y.atan2(v.x);
-        let psi = heading.heading_rad + wrap_pi(raw - heading.heading_rad);
+        let mut step = raw - heading.wrapped_rad; // in [-2 pi, 2 pi]
+        if step >= PI {
+            step -= TAU;
+        } else if step < -PI {
+            step += TAU;
+        }
+        heading.wrapped_rad = raw;
+        let psi = heading.heading_rad + step;
         let num = v.x * a.y - v.y * a.x;
         let num_d = v.x * j.y - v.y * j.x;
         let h2_d = 2.0 * (v.x * a.x + v.y * a.y);
