@@ -10,12 +10,18 @@ use nalgebra::Vector3;
 use crate::trajectory::poly::falling_factorial;
 use crate::trajectory::{FlatState, Trajectory};
 
+/// Coefficients per derivative order in the fixed-size fast path.
+const FIXED: usize = 8;
+
 /// Derivative coefficient tables of one segment.
 #[derive(Debug, Clone)]
 struct Table {
     start: f64,
     duration: f64,
-    /// `d[axis][order][k]` multiplies `t^k` in derivative `order` of `axis`.
+    /// Degree <= 7: `fixed[order][k] = [x, y, z, 0]`, zero padded, multiplies
+    /// `t^k` in derivative `order` (one branch-free Horner pass for all axes).
+    fixed: Option<Box<[[[f64; 4]; FIXED]; 5]>>,
+    /// Any degree: `d[axis][order][k]`.
     d: [[Vec<f64>; 5]; 3],
 }
 
@@ -42,17 +48,32 @@ impl<'a> Evaluator<'a> {
             .segments()
             .iter()
             .zip(traj.segment_starts())
-            .map(|(s, &start)| Table {
-                start,
-                duration: s.duration,
-                d: std::array::from_fn(|axis| {
+            .map(|(s, &start)| {
+                let d: [[Vec<f64>; 5]; 3] = std::array::from_fn(|axis| {
                     std::array::from_fn(|order| {
                         let c = &s.coeffs[axis];
                         (order..c.len())
                             .map(|k| c[k] * falling_factorial(k, order))
                             .collect()
                     })
-                }),
+                });
+                let fixed = (s.degree() < FIXED).then(|| {
+                    let mut f = Box::new([[[0.0; 4]; FIXED]; 5]);
+                    for (axis, per_axis) in d.iter().enumerate() {
+                        for (order, c) in per_axis.iter().enumerate() {
+                            for (k, &ck) in c.iter().enumerate() {
+                                f[order][k][axis] = ck;
+                            }
+                        }
+                    }
+                    f
+                });
+                Table {
+                    start,
+                    duration: s.duration,
+                    fixed,
+                    d,
+                }
             })
             .collect();
         Self {
@@ -81,9 +102,21 @@ impl<'a> Evaluator<'a> {
         let tb = &self.tables[self.cursor];
         let local = (t - tb.start).min(tb.duration);
         let mut out = [Vector3::zeros(); 5];
-        for axis in 0..3 {
-            for (order, o) in out.iter_mut().enumerate() {
-                o[axis] = horner(&tb.d[axis][order], local);
+        if let Some(f) = &tb.fixed {
+            for (o, c) in out.iter_mut().zip(f.iter()) {
+                let mut acc = [0.0_f64; 4];
+                for ck in c.iter().rev() {
+                    for i in 0..4 {
+                        acc[i] = acc[i] * local + ck[i];
+                    }
+                }
+                *o = Vector3::new(acc[0], acc[1], acc[2]);
+            }
+        } else {
+            for axis in 0..3 {
+                for (order, o) in out.iter_mut().enumerate() {
+                    o[axis] = horner(&tb.d[axis][order], local);
+                }
             }
         }
         FlatState {
@@ -108,10 +141,12 @@ mod tests {
             Segment::new(1.0, [vec![0.0, 1.0, 2.0, 3.0], vec![1.0], vec![]]),
             Segment::new(0.5, [vec![6.0, -1.0, 0.5, 0.25, 0.1, 0.2, 0.3], vec![1.0, 2.0], vec![3.0]]),
             Segment::new(2.0, [vec![1.0], vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0], vec![3.0, 1.0]]),
+            // degree 9: the general (non-fixed) path
+            Segment::new(0.5, [vec![1.0; 10], vec![0.5], vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, -1.0]]),
         ])
         .unwrap();
         let mut ev = Evaluator::new(&tr);
-        let times: Vec<f64> = (-5..=400).map(|k| k as f64 * 0.01).collect();
+        let times: Vec<f64> = (-5..=460).map(|k| k as f64 * 0.01).collect();
         for &t in times.iter().chain([1.0, 0.3, 1.5, f64::NAN, 3.5, 9.0, -1.0].iter()) {
             let (a, b) = (ev.eval(t), tr.eval(t));
             assert_eq!(a.time, b.time, "t = {t}");

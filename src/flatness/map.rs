@@ -120,11 +120,14 @@ pub struct FlatnessSample {
 /// the heading is undefined and the branch used for unwrapping.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeadingState {
-    /// Last heading, rad (unwrapped).
+    /// Last heading, rad (unwrapped): `wrapped_rad + 2 pi turns`, or the
+    /// caller's value before any defined heading.
     heading_rad: f64,
-    /// The same, wrapped to [-pi, pi) (so unwrapping the next raw
-    /// `atan2` needs at most one +-2 pi correction, no `fmod`).
+    /// The same, wrapped to [-pi, pi] (so unwrapping the next raw `atan2`
+    /// needs at most one +-2 pi correction, no `fmod`).
     wrapped_rad: f64,
+    /// Whole turns between the unwrapped and the wrapped heading.
+    turns: i64,
 }
 
 impl HeadingState {
@@ -136,9 +139,13 @@ impl HeadingState {
     /// A state whose last heading is `heading_rad` (rad; it is held where
     /// the heading is undefined and sets the unwrapping branch).
     pub fn at(heading_rad: f64) -> Self {
+        let wrapped = wrap_pi(heading_rad);
+        let turns = ((heading_rad - wrapped) / std::f64::consts::TAU).round();
         Self {
             heading_rad,
-            wrapped_rad: wrap_pi(heading_rad),
+            wrapped_rad: wrapped,
+            // saturating cast; absurd headings only lose the turn count
+            turns: turns as i64,
         }
     }
 
@@ -200,29 +207,47 @@ pub fn evaluate_sample(
     let h2 = v.x * v.x + v.y * v.y;
     let h = h2.sqrt();
     let held = !(h >= opts.heading_hold_speed_mps && h2 > 0.0);
-    let (psi, psi_d, psi_dd) = if held {
-        (heading.heading_rad, 0.0, 0.0)
+    // (psi, rates) and the half-angle (sin, cos) of psi for q_psi.
+    let (psi, psi_d, psi_dd, sh, ch) = if held {
+        let psi = heading.heading_rad;
+        let (sh, ch) = (0.5 * psi).sin_cos();
+        (psi, 0.0, 0.0, sh, ch)
     } else {
         use std::f64::consts::{PI, TAU};
         let raw = v.y.atan2(v.x);
-        let mut step = raw - heading.wrapped_rad; // in [-2 pi, 2 pi]
+        let step = raw - heading.wrapped_rad; // in [-2 pi, 2 pi]
         if step >= PI {
-            step -= TAU;
+            heading.turns -= 1;
         } else if step < -PI {
-            step += TAU;
+            heading.turns += 1;
         }
         heading.wrapped_rad = raw;
-        let psi = heading.heading_rad + step;
+        let psi = raw + TAU * heading.turns as f64;
+        heading.heading_rad = psi;
+        // Half angle of raw from (cos, sin) = v_xy / v_h without sin_cos:
+        // the larger factor from a square root, the other from
+        // sin = 2 sin(raw/2) cos(raw/2) (accurate everywhere; the sign of
+        // v_y, -0 included, matches atan2's branch). psi/2 = raw/2 + pi turns.
+        let (c, s) = (v.x / h, v.y / h);
+        let (mut sh, mut ch) = if c >= 0.0 {
+            let ch = (0.5 * (1.0 + c)).sqrt();
+            (s / (2.0 * ch), ch)
+        } else {
+            let sh = (0.5 * (1.0 - c)).sqrt().copysign(s);
+            (sh, s / (2.0 * sh))
+        };
+        if heading.turns & 1 != 0 {
+            sh = -sh;
+            ch = -ch;
+        }
         let num = v.x * a.y - v.y * a.x;
         let num_d = v.x * j.y - v.y * j.x;
         let h2_d = 2.0 * (v.x * a.x + v.y * a.y);
         let psi_d = num / h2;
         let psi_dd = (num_d - psi_d * h2_d) / h2;
-        (psi, psi_d, psi_dd)
+        (psi, psi_d, psi_dd, sh, ch)
     };
-    heading.heading_rad = psi;
-    // One sin_cos for both q_psi (half angle) and R(psi) (double-angle identities).
-    let (sh, ch) = (0.5 * psi).sin_cos();
+    // R(psi) from the half angle (double-angle identities).
     let cp = (ch - sh) * (ch + sh);
     let sp = 2.0 * sh * ch;
     // R(psi)^T x
