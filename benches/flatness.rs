@@ -16,7 +16,9 @@ use std::time::Duration;
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use fwav::flatness::{FlatnessOptions, FlatnessSample, HeadingState, evaluate_into, evaluate_sample};
+use fwav::flatness::{
+    FlatnessOptions, FlatnessSample, HeadingState, evaluate_into, evaluate_sample,
+};
 use fwav::trajectory::{Segment, Trajectory};
 use fwav::vehicle::VehicleParams;
 

@@ -111,7 +111,12 @@ fn analytic_derivatives_match_finite_differences() {
         let sm = sample_at(&tr, t - h, &p, s.heading_rad);
         assert!(!s.heading_held && !s.non_positive_thrust && !s.degenerate_attitude);
         let d = |a: f64, b: f64| (a - b) / (2.0 * h);
-        close(d(sp.heading_rad, sm.heading_rad), s.heading_rate_radps, 1e-7, "psi_dot");
+        close(
+            d(sp.heading_rad, sm.heading_rad),
+            s.heading_rate_radps,
+            1e-7,
+            "psi_dot",
+        );
         close(
             d(sp.heading_rate_radps, sm.heading_rate_radps),
             s.heading_acceleration_radps2,
@@ -156,16 +161,29 @@ fn reduced_attitude_is_unit_and_is_r_transpose_e3() {
     let out = evaluate(&tr, &Sampling::new(50.0), &p, &FlatnessOptions::default()).unwrap();
     for s in &out.samples {
         close(s.reduced_attitude.norm(), 1.0, 1e-14, "|Gamma|");
-        close((s.attitude.quaternion().norm() - 1.0).abs(), 0.0, 1e-14, "|q|");
+        close(
+            (s.attitude.quaternion().norm() - 1.0).abs(),
+            0.0,
+            1e-14,
+            "|q|",
+        );
         let g = s.attitude.inverse_transform_vector(&Vector3::z());
         close_v(&g, &s.reduced_attitude, 1e-13, "Gamma = R^T e3");
         // R = R(psi) R(q_e): R(psi)^T R maps Gamma to e3 by the shortest arc,
         // whose axis Gamma x e3 is horizontal -> its rotation has no z part.
         let qpsi = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s.heading_rad);
         let qe = qpsi.inverse() * s.attitude;
-        assert!(qe.quaternion().k.abs() < 1e-14, "q_e has a yaw part: {qe:?}");
+        assert!(
+            qe.quaternion().k.abs() < 1e-14,
+            "q_e has a yaw part: {qe:?}"
+        );
         assert!(qe.quaternion().w >= 0.0, "s_e = +1");
-        close_v(&qe.transform_vector(&s.reduced_attitude), &Vector3::z(), 1e-13, "q_e Gamma = e3");
+        close_v(
+            &qe.transform_vector(&s.reduced_attitude),
+            &Vector3::z(),
+            1e-13,
+            "q_e Gamma = e3",
+        );
         // vertical velocity has no lateral part where the heading is defined
         if !s.heading_held {
             assert!(s.vertical_velocity.y.abs() < 1e-14);
@@ -191,10 +209,15 @@ fn force_balance_and_torque_rows_hold() {
         let rpsi = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s.heading_rad);
         let thrust = s.attitude.transform_vector(&Vector3::z())
             * (p.thrust_coefficient_n_per_hz2 * s.flap_frequency_hz.powi(2));
-        let acc = (thrust + rpsi.transform_vector(&fd_v)) / p.mass_kg
-            - Vector3::z() * p.gravity_mps2;
+        let acc =
+            (thrust + rpsi.transform_vector(&fd_v)) / p.mass_kg - Vector3::z() * p.gravity_mps2;
         close_v(&acc, &s.flat.acceleration, 1e-12, "m a = T + F_d - m g e3");
-        close_v(&rpsi.inverse_transform_vector(&s.flat.velocity), &vv, 1e-14, "V v");
+        close_v(
+            &rpsi.inverse_transform_vector(&s.flat.velocity),
+            &vv,
+            1e-14,
+            "V v",
+        );
         // Rotational dynamics: roll and pitch rows balanced exactly, yaw row
         // off by the reported residual.
         let j = p.inertia();
@@ -202,10 +225,22 @@ fn force_balance_and_torque_rows_hold() {
         let lhs = j.component_mul(&s.angular_acceleration) + om.cross(&j.component_mul(&om));
         let vb = s.attitude.inverse_transform_vector(&s.flat.velocity);
         close_v(&vb, &s.body_velocity, 1e-14, "body velocity");
-        let tau = model_torque(&p, &vb, &om, s.flap_frequency_hz, s.rudder_rad, s.elevator_rad);
+        let tau = model_torque(
+            &p,
+            &vb,
+            &om,
+            s.flap_frequency_hz,
+            s.rudder_rad,
+            s.elevator_rad,
+        );
         close(tau.x, lhs.x, 1e-12, "roll row");
         close(tau.y, lhs.y, 1e-12, "pitch row");
-        close(lhs.z - tau.z, s.yaw_torque_residual_nm, 1e-12, "yaw residual");
+        close(
+            lhs.z - tau.z,
+            s.yaw_torque_residual_nm,
+            1e-12,
+            "yaw residual",
+        );
     }
 }
 
@@ -222,17 +257,35 @@ fn hover_balances_gravity() {
     for s in &out.samples {
         assert!(s.heading_held);
         assert_eq!(s.heading_rad, 0.7);
-        close(s.thrust_n, p.mass_kg * p.gravity_mps2, 1e-15, "hover thrust");
-        close(s.flap_frequency_hz, p.hover_frequency_hz(), 1e-14, "hover frequency");
+        close(
+            s.thrust_n,
+            p.mass_kg * p.gravity_mps2,
+            1e-15,
+            "hover thrust",
+        );
+        close(
+            s.flap_frequency_hz,
+            p.hover_frequency_hz(),
+            1e-14,
+            "hover frequency",
+        );
         assert_eq!(s.reduced_attitude, Vector3::z());
         assert_eq!(s.angular_velocity, Vector3::zeros());
         assert_eq!(s.angular_acceleration, Vector3::zeros());
-        assert_eq!((s.rudder_rad, s.elevator_rad, s.yaw_torque_residual_nm), (0.0, 0.0, 0.0));
+        assert_eq!(
+            (s.rudder_rad, s.elevator_rad, s.yaw_torque_residual_nm),
+            (0.0, 0.0, 0.0)
+        );
         let expect = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.7);
         assert!(s.attitude.angle_to(&expect) < 1e-15);
     }
     assert!(out.feasibility.feasible);
-    close(out.feasibility.min_flap_frequency_hz, p.hover_frequency_hz(), 1e-14, "min f");
+    close(
+        out.feasibility.min_flap_frequency_hz,
+        p.hover_frequency_hz(),
+        1e-14,
+        "min f",
+    );
 }
 
 #[test]
@@ -256,7 +309,10 @@ fn straight_line_at_constant_speed_is_a_steady_trim() {
     let first = out.samples[0];
     for s in &out.samples {
         close(s.heading_rad, 30f64.to_radians(), 1e-14, "heading");
-        assert_eq!((s.heading_rate_radps, s.heading_acceleration_radps2), (0.0, 0.0));
+        assert_eq!(
+            (s.heading_rate_radps, s.heading_acceleration_radps2),
+            (0.0, 0.0)
+        );
         close(s.thrust_n, thrust, 1e-14, "trim thrust");
         close_v(
             &s.reduced_attitude,
@@ -264,11 +320,21 @@ fn straight_line_at_constant_speed_is_a_steady_trim() {
             1e-14,
             "trim Gamma (nose down into the drag)",
         );
-        close_v(&s.vertical_velocity, &Vector3::new(v, 0.0, 0.0), 1e-14, "V v");
+        close_v(
+            &s.vertical_velocity,
+            &Vector3::new(v, 0.0, 0.0),
+            1e-14,
+            "V v",
+        );
         assert!(s.angular_velocity.norm() < 1e-14 && s.angular_acceleration.norm() < 1e-14);
         assert!(s.rudder_rad.abs() < 1e-12 && s.elevator_rad.abs() < 1e-12);
         // steady: every sample equal to the first (but the position)
-        close(s.flap_frequency_hz, first.flap_frequency_hz, 1e-15, "steady f");
+        close(
+            s.flap_frequency_hz,
+            first.flap_frequency_hz,
+            1e-15,
+            "steady f",
+        );
         assert!(s.attitude.angle_to(&first.attitude) < 1e-14);
     }
     close(
@@ -277,13 +343,20 @@ fn straight_line_at_constant_speed_is_a_steady_trim() {
         1e-14,
         "body x velocity",
     );
-    close(first.body_velocity.z, v * tilt.sin(), 1e-14, "body z velocity");
+    close(
+        first.body_velocity.z,
+        v * tilt.sin(),
+        1e-14,
+        "body z velocity",
+    );
 }
 
 #[test]
 fn level_circle_is_a_coordinated_turn() {
-    let mut p = VehicleParams::default();
-    p.vertical_drag_n_per_mps2 = [0.0; 3];
+    let p = VehicleParams {
+        vertical_drag_n_per_mps2: [0.0; 3],
+        ..VehicleParams::default()
+    };
     let (r, w) = (1.0, 1.2);
     let tr = circle(r, w, 1.5);
     let out = evaluate(&tr, &Sampling::new(10.0), &p, &FlatnessOptions::default()).unwrap();
@@ -294,7 +367,12 @@ fn level_circle_is_a_coordinated_turn() {
     let phi = (ac / g).atan();
     for s in &out.samples {
         let t = s.flat.time;
-        close(s.heading_rad, w * t + std::f64::consts::FRAC_PI_2, 1e-12, "heading");
+        close(
+            s.heading_rad,
+            w * t + std::f64::consts::FRAC_PI_2,
+            1e-12,
+            "heading",
+        );
         close(s.heading_rate_radps, w, 1e-12, "heading rate");
         assert!(s.heading_acceleration_radps2.abs() < 1e-10);
         close(s.thrust_n, p.mass_kg * g.hypot(ac), 1e-12, "turn thrust");
@@ -306,8 +384,17 @@ fn level_circle_is_a_coordinated_turn() {
             "bank",
         );
         // steady turn: omega = psi_dot Gamma (constant), omega_dot = 0
-        close_v(&s.angular_velocity, &(s.reduced_attitude * w), 1e-11, "omega");
-        assert!(s.angular_acceleration.norm() < 1e-9, "{:?}", s.angular_acceleration);
+        close_v(
+            &s.angular_velocity,
+            &(s.reduced_attitude * w),
+            1e-11,
+            "omega",
+        );
+        assert!(
+            s.angular_acceleration.norm() < 1e-9,
+            "{:?}",
+            s.angular_acceleration
+        );
         assert!(!s.heading_held);
     }
 }
@@ -326,7 +413,11 @@ fn heading_unwraps_and_is_held_below_threshold() {
     for w in out.samples.windows(2) {
         assert!((w[1].heading_rad - w[0].heading_rad).abs() < 0.05);
     }
-    assert!(out.samples.iter().all(|s| (s.heading_rad.abs() - std::f64::consts::PI).abs() < 0.6));
+    assert!(
+        out.samples
+            .iter()
+            .all(|s| (s.heading_rad.abs() - std::f64::consts::PI).abs() < 0.6)
+    );
     // Rest-to-rest: held at the start (caller's heading) and at the end (last
     // defined heading).
     let tr = Trajectory::new(vec![Segment::new(
@@ -344,10 +435,20 @@ fn heading_unwraps_and_is_held_below_threshold() {
     assert!(s0.heading_held && s0.heading_rad == -0.3);
     let mid = &out.samples[1000];
     assert!(!mid.heading_held);
-    close(mid.heading_rad, std::f64::consts::FRAC_PI_2, 1e-12, "mid heading");
+    close(
+        mid.heading_rad,
+        std::f64::consts::FRAC_PI_2,
+        1e-12,
+        "mid heading",
+    );
     let last = out.samples.last().unwrap();
     assert!(last.heading_held);
-    close(last.heading_rad, std::f64::consts::FRAC_PI_2, 1e-12, "held heading");
+    close(
+        last.heading_rad,
+        std::f64::consts::FRAC_PI_2,
+        1e-12,
+        "held heading",
+    );
     // where held, the values stay finite
     for s in &out.samples {
         assert!(s.angular_acceleration.iter().all(|x| x.is_finite()));
@@ -357,8 +458,10 @@ fn heading_unwraps_and_is_held_below_threshold() {
 
 #[test]
 fn faster_than_free_fall_is_reported_infeasible() {
-    let mut p = VehicleParams::default();
-    p.vertical_drag_n_per_mps2 = [0.0; 3];
+    let p = VehicleParams {
+        vertical_drag_n_per_mps2: [0.0; 3],
+        ..VehicleParams::default()
+    };
     // hover 1 s, then z = 1 - 5 t^2 (a_z = -10 < -g) for 0.5 s
     let tr = Trajectory::new(vec![
         Segment::new(1.0, [vec![0.0], vec![0.0], vec![1.0]]),
@@ -376,20 +479,32 @@ fn faster_than_free_fall_is_reported_infeasible() {
     assert_eq!(iv.len(), 1);
     close(iv[0].start_s, 1.0, 1e-12, "start");
     close(iv[0].end_s, 1.5, 1e-12, "end");
-    close(iv[0].max_excess, p.mass_kg * (10.0 - p.gravity_mps2), 1e-12, "excess N");
+    close(
+        iv[0].max_excess,
+        p.mass_kg * (10.0 - p.gravity_mps2),
+        1e-12,
+        "excess N",
+    );
     // the attitude there is the degenerate fallback (thrust straight down),
     // still a finite, unit quaternion
     let s = out.samples.iter().find(|s| s.flat.time > 1.2).unwrap();
     assert!(s.non_positive_thrust && s.degenerate_attitude);
     assert!(s.attitude.quaternion().coords.iter().all(|x| x.is_finite()));
     // the flap frequency needed is below the minimum too
-    assert!(out.feasibility.intervals.iter().any(|i| i.kind == FeasibilityKind::FlapFrequencyLow));
+    assert!(
+        out.feasibility
+            .intervals
+            .iter()
+            .any(|i| i.kind == FeasibilityKind::FlapFrequencyLow)
+    );
 }
 
 #[test]
 fn flap_frequency_interval_has_the_right_extent_and_excess() {
-    let mut p = VehicleParams::default();
-    p.vertical_drag_n_per_mps2 = [0.0; 3];
+    let p = VehicleParams {
+        vertical_drag_n_per_mps2: [0.0; 3],
+        ..VehicleParams::default()
+    };
     // hover 1 s, then a_z = +10 for 1 s, then hover again
     let tr = Trajectory::new(vec![
         Segment::new(1.0, [vec![0.0], vec![0.0], vec![0.0]]),
@@ -400,13 +515,33 @@ fn flap_frequency_interval_has_the_right_extent_and_excess() {
     let out = evaluate(&tr, &Sampling::new(10.0), &p, &FlatnessOptions::default()).unwrap();
     let f_high = p.hover_frequency_hz() * ((10.0 + p.gravity_mps2) / p.gravity_mps2).sqrt();
     assert!(f_high > p.flap_frequency_max_hz);
-    assert_eq!(out.feasibility.intervals.len(), 1, "{:?}", out.feasibility.intervals);
+    assert_eq!(
+        out.feasibility.intervals.len(),
+        1,
+        "{:?}",
+        out.feasibility.intervals
+    );
     let iv = out.feasibility.intervals[0];
     assert_eq!(iv.kind, FeasibilityKind::FlapFrequencyHigh);
     close(iv.start_s, 1.0, 1e-12, "start");
-    close(iv.end_s, 1.9, 1e-12, "end (the joint at 2 s belongs to the hover)");
-    close(iv.max_excess, f_high - p.flap_frequency_max_hz, 1e-12, "excess");
-    close(out.feasibility.max_flap_frequency_hz, f_high, 1e-12, "max f");
+    close(
+        iv.end_s,
+        1.9,
+        1e-12,
+        "end (the joint at 2 s belongs to the hover)",
+    );
+    close(
+        iv.max_excess,
+        f_high - p.flap_frequency_max_hz,
+        1e-12,
+        "excess",
+    );
+    close(
+        out.feasibility.max_flap_frequency_hz,
+        f_high,
+        1e-12,
+        "max f",
+    );
 }
 
 #[test]
@@ -430,29 +565,41 @@ fn sampling_includes_the_end_and_validates() {
     };
     assert_eq!(evaluate(&tr, &s, &p, &o).unwrap().samples.len(), 1);
     assert_eq!(
-        evaluate(&tr, &Sampling::new(0.0), &p, &o).unwrap_err().field,
+        evaluate(&tr, &Sampling::new(0.0), &p, &o)
+            .unwrap_err()
+            .field,
         "sampling.rate_hz"
     );
     assert_eq!(
-        evaluate(&tr, &Sampling::new(f64::NAN), &p, &o).unwrap_err().field,
+        evaluate(&tr, &Sampling::new(f64::NAN), &p, &o)
+            .unwrap_err()
+            .field,
         "sampling.rate_hz"
     );
     let bad_end = Sampling {
         end_s: Some(3.5),
         ..Sampling::new(10.0)
     };
-    assert_eq!(evaluate(&tr, &bad_end, &p, &o).unwrap_err().field, "sampling.end_s");
+    assert_eq!(
+        evaluate(&tr, &bad_end, &p, &o).unwrap_err().field,
+        "sampling.end_s"
+    );
     let bad_start = Sampling {
         start_s: Some(-1.0),
         ..Sampling::new(10.0)
     };
-    assert_eq!(evaluate(&tr, &bad_start, &p, &o).unwrap_err().field, "sampling.start_s");
+    assert_eq!(
+        evaluate(&tr, &bad_start, &p, &o).unwrap_err().field,
+        "sampling.start_s"
+    );
     let bad_opts = FlatnessOptions {
         heading_hold_speed_mps: -1.0,
         ..o
     };
     assert_eq!(
-        evaluate(&tr, &Sampling::new(1.0), &p, &bad_opts).unwrap_err().field,
+        evaluate(&tr, &Sampling::new(1.0), &p, &bad_opts)
+            .unwrap_err()
+            .field,
         "heading_hold_speed_mps"
     );
     // huge counts saturate instead of overflowing

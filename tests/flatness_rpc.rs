@@ -41,9 +41,10 @@ fn authors_trajectory(name: &str) -> pb::Trajectory {
         root.join("../shared/data/trajectories").join(name),
         root.join("../../shared/data/trajectories").join(name),
     ];
-    let path = candidates.iter().find(|p| p.exists()).unwrap_or_else(|| {
-        panic!("reference data missing: looked for {candidates:?}")
-    });
+    let path = candidates
+        .iter()
+        .find(|p| p.exists())
+        .unwrap_or_else(|| panic!("reference data missing: looked for {candidates:?}"));
     let text = std::fs::read_to_string(path).unwrap();
     serde_json::from_str(&text).unwrap()
 }
@@ -87,7 +88,9 @@ async fn answers_a_line_with_a_steady_trim() {
     }
     let f = r.feasibility.unwrap();
     assert!(f.feasible && f.intervals.is_empty());
-    assert!((f.min_flap_frequency_hz - (thrust / p.thrust_coefficient_n_per_hz2).sqrt()).abs() < 1e-12);
+    assert!(
+        (f.min_flap_frequency_hz - (thrust / p.thrust_coefficient_n_per_hz2).sqrt()).abs() < 1e-12
+    );
     t.server.shutdown().await.unwrap();
 }
 
@@ -104,14 +107,21 @@ async fn case_c_shows_its_high_heading_rate() {
     let f = r.feasibility.unwrap();
     // Sharp turns at the slow segment joints (t = 4 s, 8 s): the analytic
     // peak is ~9.8 rad/s; the paper's "about 7 rad/s" is exceeded for ~0.1 s.
-    assert!(f.max_heading_rate_radps > 7.0 && f.max_heading_rate_radps < 11.0, "{f:?}");
+    assert!(
+        f.max_heading_rate_radps > 7.0 && f.max_heading_rate_radps < 11.0,
+        "{f:?}"
+    );
     let fast: Vec<f64> = r
         .samples
         .iter()
         .filter(|s| s.heading_rate_radps.abs() > 7.0)
         .map(|s| s.time_s)
         .collect();
-    assert!(fast.iter().all(|&t| (t - 4.0).abs() < 0.15 || (t - 8.0).abs() < 0.15), "{fast:?}");
+    assert!(
+        fast.iter()
+            .all(|&t| (t - 4.0).abs() < 0.15 || (t - 8.0).abs() < 0.15),
+        "{fast:?}"
+    );
     t.server.shutdown().await.unwrap();
 }
 
@@ -124,7 +134,12 @@ async fn bad_requests_name_the_field() {
     r.trajectory = None;
     refused(&mut c, r, "trajectory").await;
 
-    refused(&mut c, request(pb::Trajectory { segments: vec![] }, 10.0), "trajectory.segments").await;
+    refused(
+        &mut c,
+        request(pb::Trajectory { segments: vec![] }, 10.0),
+        "trajectory.segments",
+    )
+    .await;
 
     let mut tr = line_pb(10.0);
     tr.segments[0].x[1] = f64::NAN;
@@ -134,7 +149,12 @@ async fn bad_requests_name_the_field() {
     tr.segments[0].z = vec![1.0, f64::INFINITY];
     refused(&mut c, request(tr, 10.0), "trajectory.segments[0].z[1]").await;
 
-    refused(&mut c, request(line_pb(0.0), 10.0), "trajectory.segments[0].duration_s").await;
+    refused(
+        &mut c,
+        request(line_pb(0.0), 10.0),
+        "trajectory.segments[0].duration_s",
+    )
+    .await;
 
     let mut r = request(line_pb(10.0), 10.0);
     r.sampling = None;
@@ -182,7 +202,10 @@ async fn the_published_limits_are_the_enforced_ones() {
     let t = util::spawn_server_with(config).await;
     let mut c = t.flatness().await;
     // exactly at the limit: answered
-    let r = c.evaluate_flatness(request(line_pb(10.0), 10.0)).await.unwrap();
+    let r = c
+        .evaluate_flatness(request(line_pb(10.0), 10.0))
+        .await
+        .unwrap();
     assert_eq!(r.into_inner().samples.len(), 101);
     // one over: refused before any work
     let msg = refused(&mut c, request(line_pb(10.01), 10.0), "sampling.rate_hz").await;

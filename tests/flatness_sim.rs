@@ -86,7 +86,9 @@ fn simulator_derivatives_at_flatness_states_match_the_trajectory() {
             let t = 0.1 * k as f64;
             let s = evaluate_sample(&tr.eval(t), &p, &opts, &mut h);
             assert!(s.flap_frequency_hz > p.flap_frequency_min_hz);
-            assert!(s.rudder_rad.abs() < p.rudder_max_rad && s.elevator_rad.abs() < p.elevator_max_rad);
+            assert!(
+                s.rudder_rad.abs() < p.rudder_max_rad && s.elevator_rad.abs() < p.elevator_max_rad
+            );
             let sim = Simulator::new(&p, config(1e-3), state_of(&s)).unwrap();
             let (v, a, wd) = sim.derivatives();
             assert!((v - s.flat.velocity).norm() < 1e-15);
@@ -96,10 +98,20 @@ fn simulator_derivatives_at_flatness_states_match_the_trajectory() {
                 s.flat.acceleration
             );
             let om = s.angular_acceleration;
-            assert!((wd.x - om.x).abs() < 1e-9 * (1.0 + om.x.abs()), "t = {t}: roll {wd:?} vs {om:?}");
-            assert!((wd.y - om.y).abs() < 1e-9 * (1.0 + om.y.abs()), "t = {t}: pitch {wd:?} vs {om:?}");
+            assert!(
+                (wd.x - om.x).abs() < 1e-9 * (1.0 + om.x.abs()),
+                "t = {t}: roll {wd:?} vs {om:?}"
+            );
+            assert!(
+                (wd.y - om.y).abs() < 1e-9 * (1.0 + om.y.abs()),
+                "t = {t}: pitch {wd:?} vs {om:?}"
+            );
             let expect_z = om.z - s.yaw_torque_residual_nm / j.z;
-            assert!((wd.z - expect_z).abs() < 1e-9 * (1.0 + om.z.abs()), "t = {t}: yaw {} vs {expect_z}", wd.z);
+            assert!(
+                (wd.z - expect_z).abs() < 1e-9 * (1.0 + om.z.abs()),
+                "t = {t}: yaw {} vs {expect_z}",
+                wd.z
+            );
             worst_yaw_residual = worst_yaw_residual.max(s.yaw_torque_residual_nm.abs());
         }
     }
@@ -128,7 +140,9 @@ fn open_loop(tr: &Trajectory, p: &VehicleParams, t0: f64, horizon: f64, dt: f64)
         worst_p = worst_p.max((sim.state().position - end.flat.position).norm());
         worst_att = worst_att.max(sim.state().attitude.angle_to(&end.attitude));
     }
-    eprintln!("open loop t0 = {t0} s, horizon {horizon} s, dt {dt} s: position error {worst_p:.3e} m, attitude error {worst_att:.3e} rad");
+    eprintln!(
+        "open loop t0 = {t0} s, horizon {horizon} s, dt {dt} s: position error {worst_p:.3e} m, attitude error {worst_att:.3e} rad"
+    );
     (worst_p, worst_att)
 }
 
@@ -175,7 +189,14 @@ fn derivative_check_covers_the_joint_of_a_multi_segment_trajectory() {
     let p = VehicleParams::default();
     let tr = Trajectory::new(vec![
         Segment::new(1.0, [vec![0.0, 0.4], vec![0.0], vec![1.0]]),
-        Segment::new(1.0, [vec![0.4, 0.4, 0.0, 0.05], vec![0.0, 0.0, 0.0, 0.02], vec![1.0]]),
+        Segment::new(
+            1.0,
+            [
+                vec![0.4, 0.4, 0.0, 0.05],
+                vec![0.0, 0.0, 0.0, 0.02],
+                vec![1.0],
+            ],
+        ),
     ])
     .unwrap();
     let opts = FlatnessOptions::default();

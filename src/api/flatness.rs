@@ -118,7 +118,12 @@ pub fn job_from_pb(
 impl FlatnessJob {
     /// Runs the evaluation (CPU-bound; call from a blocking context).
     pub fn run(&self) -> Result<FlatnessEvaluation, InvalidInput> {
-        flatness::evaluate(&self.trajectory, &self.sampling, &self.vehicle, &self.options)
+        flatness::evaluate(
+            &self.trajectory,
+            &self.sampling,
+            &self.vehicle,
+            &self.options,
+        )
     }
 }
 

@@ -94,9 +94,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     match args.format {
         Format::Json => super::print_json(&response_to_pb(&eval)),
-        Format::Summary => super::print_json(&crate::api::flatness::feasibility_to_pb(
-            &eval.feasibility,
-        )),
+        Format::Summary => {
+            super::print_json(&crate::api::flatness::feasibility_to_pb(&eval.feasibility))
+        }
         Format::Csv => {
             write_csv(&eval, std::io::stdout().lock())?;
             let summary = serde_json::to_string_pretty(&crate::api::flatness::feasibility_to_pb(
@@ -212,12 +212,18 @@ pub fn plot(e: &FlatnessEvaluation, p: &VehicleParams, path: &Path) -> Result<()
         return Err(CliError::Other("nothing to plot".into()));
     }
     let t0 = e.samples[0].flat.time;
-    let t1 = e.samples.last().map(|s| s.flat.time).unwrap_or(t0).max(t0 + 1e-9);
+    let t1 = e
+        .samples
+        .last()
+        .map(|s| s.flat.time)
+        .unwrap_or(t0)
+        .max(t0 + 1e-9);
     let root = SVGBackend::new(path, (1000, 1100)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| perr(&x))?;
     let panels = root.split_evenly((4, 1));
     type Getter = fn(&flatness::FlatnessSample) -> f64;
-    let rows: [(&str, Getter, Option<(f64, f64)>); 4] = [
+    type Row = (&'static str, Getter, Option<(f64, f64)>);
+    let rows: [Row; 4] = [
         (
             "flapping frequency (Hz)",
             |s| s.flap_frequency_hz,

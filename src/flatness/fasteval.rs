@@ -139,15 +139,39 @@ mod tests {
     fn matches_trajectory_eval_to_rounding() {
         let tr = Trajectory::new(vec![
             Segment::new(1.0, [vec![0.0, 1.0, 2.0, 3.0], vec![1.0], vec![]]),
-            Segment::new(0.5, [vec![6.0, -1.0, 0.5, 0.25, 0.1, 0.2, 0.3], vec![1.0, 2.0], vec![3.0]]),
-            Segment::new(2.0, [vec![1.0], vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0], vec![3.0, 1.0]]),
+            Segment::new(
+                0.5,
+                [
+                    vec![6.0, -1.0, 0.5, 0.25, 0.1, 0.2, 0.3],
+                    vec![1.0, 2.0],
+                    vec![3.0],
+                ],
+            ),
+            Segment::new(
+                2.0,
+                [
+                    vec![1.0],
+                    vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                    vec![3.0, 1.0],
+                ],
+            ),
             // degree 9: the general (non-fixed) path
-            Segment::new(0.5, [vec![1.0; 10], vec![0.5], vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, -1.0]]),
+            Segment::new(
+                0.5,
+                [
+                    vec![1.0; 10],
+                    vec![0.5],
+                    vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, -1.0],
+                ],
+            ),
         ])
         .unwrap();
         let mut ev = Evaluator::new(&tr);
         let times: Vec<f64> = (-5..=460).map(|k| k as f64 * 0.01).collect();
-        for &t in times.iter().chain([1.0, 0.3, 1.5, f64::NAN, 3.5, 9.0, -1.0].iter()) {
+        for &t in times
+            .iter()
+            .chain([1.0, 0.3, 1.5, f64::NAN, 3.5, 9.0, -1.0].iter())
+        {
             let (a, b) = (ev.eval(t), tr.eval(t));
             assert_eq!(a.time, b.time, "t = {t}");
             for (x, y) in [
@@ -157,7 +181,10 @@ mod tests {
                 (a.jerk, b.jerk),
                 (a.snap, b.snap),
             ] {
-                assert!((x - y).norm() <= 1e-13 * (1.0 + y.norm()), "t = {t}: {x:?} vs {y:?}");
+                assert!(
+                    (x - y).norm() <= 1e-13 * (1.0 + y.norm()),
+                    "t = {t}: {x:?} vs {y:?}"
+                );
             }
         }
     }

@@ -286,7 +286,7 @@ pub fn evaluate_sample(
     let thrust_vertical = tv.z;
 
     // Unit thrust axis b = body z in the vertical frame, with derivatives.
-    let degenerate = !(n > ZERO_THRUST_N) || tv.z <= -n * (1.0 - 1e-9);
+    let degenerate = n.is_nan() || n <= ZERO_THRUST_N || tv.z <= -n * (1.0 - 1e-9);
     let (b, b_d, b_dd, n_d) = if degenerate {
         (Vector3::z(), Vector3::zeros(), Vector3::zeros(), 0.0)
     } else {

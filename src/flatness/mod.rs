@@ -197,9 +197,9 @@ pub fn evaluate(
     let count_usize = usize::try_from(count)
         .map_err(|_| InvalidInput::new("sampling.rate_hz", "too many samples"))?;
     let mut samples = Vec::new();
-    samples
-        .try_reserve_exact(count_usize)
-        .map_err(|_| InvalidInput::new("sampling.rate_hz", format!("too many samples ({count})")))?;
+    samples.try_reserve_exact(count_usize).map_err(|_| {
+        InvalidInput::new("sampling.rate_hz", format!("too many samples ({count})"))
+    })?;
     let mut heading = HeadingState::new(opts);
     let mut tracker = FeasibilityTracker::new();
     let mut ev = fasteval::Evaluator::new(traj);
