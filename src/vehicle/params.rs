@@ -286,10 +286,13 @@ mod tests {
     fn default_is_the_embedded_file_and_valid() {
         let p = VehicleParams::default();
         p.validate().unwrap();
+        // The file on disk (not only the embedded copy) is the default.
+        let on_disk = concat!(env!("CARGO_MANIFEST_DIR"), "/config/vehicle.toml");
         assert_eq!(
-            p,
-            VehicleParams::from_toml_str(DEFAULT_VEHICLE_TOML).unwrap()
+            std::fs::read_to_string(on_disk).unwrap(),
+            DEFAULT_VEHICLE_TOML
         );
+        assert_eq!(p, VehicleParams::from_toml_file(on_disk).unwrap());
         // Spot-check that the file really is what default() returns.
         assert_eq!(p.mass_kg, 0.029);
         assert_eq!(p.gravity_mps2, 9.8);
@@ -317,7 +320,8 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let cases: Vec<(fn(&mut VehicleParams), &str)> = vec![
+        type Case = (fn(&mut VehicleParams), &'static str);
+        let cases: Vec<Case> = vec![
             (|p| p.mass_kg = 0.0, "vehicle.mass_kg"),
             (|p| p.gravity_mps2 = f64::NAN, "vehicle.gravity_mps2"),
             (|p| p.inertia_kgm2[1] = -1e-5, "vehicle.inertia_kgm2.y"),
@@ -388,8 +392,10 @@ mod tests {
 
     #[test]
     fn negative_tail_coefficients_are_allowed() {
-        let mut p = VehicleParams::default();
-        p.tail_flap_torque_nm_per_hz2_rad = [-1e-5, -1e-5, 1e-5];
+        let p = VehicleParams {
+            tail_flap_torque_nm_per_hz2_rad: [-1e-5, -1e-5, 1e-5],
+            ..VehicleParams::default()
+        };
         p.validate().unwrap();
     }
 
