@@ -39,6 +39,7 @@ pub mod flatness;
 pub mod metrics;
 pub mod planner;
 pub mod server;
+pub mod session;
 pub mod sim;
 pub mod trajectory;
 pub mod vehicle;

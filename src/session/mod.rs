@@ -1,0 +1,715 @@
+//! The transport-independent state machine of one tracking-control session
+//! (the core of the `TrackControl` stream; `api::control` only converts wire
+//! messages and runs the clock).
+//!
+//! Principal types: [`Session`] (one per stream, owns its controller and its
+//! metrics), [`SessionConfig`] (validated start configuration),
+//! [`StateSample`] (one measured state as received), [`SessionCommand`] (the
+//! answer to one state), [`SessionEnd`] (the summary), and the
+//! [`ControlLaw`] trait the controller implements.
+//!
+//! ## Rules
+//!
+//! - Every state passed to [`Session::on_state`] gets exactly one command,
+//!   echoing its sequence number, with `valid_until = sample time +
+//!   command_validity_s`. The session never emits a command by itself except
+//!   the single failsafe of [`Session::on_watchdog`].
+//! - A state is *bad* when a value is missing or non-finite, the quaternion
+//!   norm is further than `quaternion_norm_tolerance` from 1, its sequence
+//!   number is not greater than the last good state's, or its sample time is
+//!   not greater than the last good state's. A bad state is answered with a
+//!   failsafe command (neutral surfaces, descent throttle, see
+//!   [`failsafe_actuators`]) and a reason; it does not advance the
+//!   controller, the sequence or the clock. The `max_bad_states`-th bad
+//!   state (counted over the whole session) ends the session
+//!   ([`EndReason::BadStates`]) after its failsafe answer.
+//! - Watchdog: when no state arrives within `watchdog_timeout_s` of the
+//!   previous one (or of the session start), the transport calls
+//!   [`Session::on_watchdog`]: one failsafe command, then the end
+//!   ([`EndReason::Watchdog`]). That command answers the state that did not
+//!   come: sequence = last good sequence + 1 (0 if none), sample time = last
+//!   good sample time + the server-measured gap (0 if none).
+//! - Start modes: stabilise for `stabilise_duration_s` of sample time from
+//!   the first good state, then track; track immediately; or stabilise until
+//!   [`ClientAction::BeginTracking`] (which at any time (re)starts tracking
+//!   from the next good state, origin placed again). [`ClientAction::Hold`]
+//!   holds the current reference point from the next good state and cancels
+//!   a pending automatic start; [`ClientAction::Abort`] ends the session at
+//!   once ([`EndReason::Aborted`]): no further command is sent, and the last
+//!   one expires at its `valid_until`.
+//! - Metrics: every good state answered in tracking mode is pushed into a
+//!   [`TrackingAccumulator`] (reference position and velocity against the
+//!   measured position); the report is in [`SessionEnd`].
+//!
+//! ```
+//! use fwav::session::{Session, SessionConfig, StateSample, ControlLaw, ControlStep, LawMode, TrackingSetup};
+//! use fwav::trajectory::{Segment, Trajectory};
+//! use nalgebra::{Quaternion, Vector3};
+//!
+//! // A stand-in law that always commands hover (the real one is `control`).
+//! struct Hover;
+//! impl ControlLaw for Hover {
+//!     fn step(&mut self, s: &fwav::session::ValidState) -> ControlStep {
+//!         ControlStep { flap_frequency_hz: 11.0, ..ControlStep::at_rest(s.position) }
+//!     }
+//!     fn begin_tracking(&mut self, _s: &fwav::session::ValidState, _setup: TrackingSetup) {}
+//!     fn hold(&mut self, _s: &fwav::session::ValidState) {}
+//!     fn mode(&self) -> LawMode { LawMode::Stabilising }
+//! }
+//! let line = Trajectory::new(vec![Segment::new(10.0, [vec![0.0, 0.4], vec![], vec![]])]).unwrap();
+//! let mut session = Session::new(SessionConfig::new(line), Hover);
+//! let state = StateSample {
+//!     sequence: 7,
+//!     sample_time_s: 1.0,
+//!     position: Some(Vector3::zeros()),
+//!     velocity: Some(Vector3::zeros()),
+//!     attitude: Some(Quaternion::identity()),
+//!     angular_velocity: Some(Vector3::zeros()),
+//! };
+//! let out = session.on_state(&state);
+//! assert_eq!(out.command.sequence, 7);
+//! assert!((out.command.valid_until_s - 1.1).abs() < 1e-12);
+//! assert!(out.end.is_none());
+//! ```
+
+mod output;
+
+pub use output::{NormalizedChannels, OutputKind, OutputMapping, PwmPulses};
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use crate::error::{InvalidInput, require_non_negative, require_positive};
+use crate::metrics::{TrackingAccumulator, TrackingReport, decompose};
+use crate::trajectory::Trajectory;
+use crate::vehicle::VehicleParams;
+
+/// Fraction of the hover flapping frequency commanded in failsafe (a slow
+/// descent), clamped to the vehicle's frequency range.
+pub const FAILSAFE_HOVER_FRACTION: f64 = 0.9;
+
+/// A measured state as received: every field may be missing or bad; the
+/// session checks it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateSample {
+    /// Client sequence number (strictly increasing).
+    pub sequence: u64,
+    /// Sample time on the client's clock, s (strictly increasing).
+    pub sample_time_s: f64,
+    /// Position, m, inertial.
+    pub position: Option<Vector3<f64>>,
+    /// Velocity, m/s, inertial.
+    pub velocity: Option<Vector3<f64>>,
+    /// Attitude (body to inertial), not yet normalised.
+    pub attitude: Option<Quaternion<f64>>,
+    /// Angular velocity, rad/s, body frame.
+    pub angular_velocity: Option<Vector3<f64>>,
+}
+
+/// A checked state handed to the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValidState {
+    /// Sample time, s (client clock).
+    pub time: f64,
+    /// Position, m, inertial.
+    pub position: Vector3<f64>,
+    /// Velocity, m/s, inertial.
+    pub velocity: Vector3<f64>,
+    /// Attitude (body to inertial), normalised.
+    pub attitude: UnitQuaternion<f64>,
+    /// Angular velocity, rad/s, body frame.
+    pub angular_velocity: Vector3<f64>,
+}
+
+/// The controller's own mode (failsafe is the session's business).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawMode {
+    /// Reduced-attitude hold, altitude held.
+    Stabilising,
+    /// Tracking the reference.
+    Tracking,
+    /// Holding the final or a requested reference point.
+    Holding,
+}
+
+/// Mode reported with a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandMode {
+    /// See [`LawMode::Stabilising`].
+    Stabilising,
+    /// See [`LawMode::Tracking`].
+    Tracking,
+    /// See [`LawMode::Holding`].
+    Holding,
+    /// Failsafe: neutral surfaces, descent throttle.
+    Failsafe,
+}
+
+impl From<LawMode> for CommandMode {
+    fn from(m: LawMode) -> Self {
+        match m {
+            LawMode::Stabilising => Self::Stabilising,
+            LawMode::Tracking => Self::Tracking,
+            LawMode::Holding => Self::Holding,
+        }
+    }
+}
+
+/// Where the reference goes at tracking start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OriginPolicy {
+    /// Translate the trajectory so its start is at the current position.
+    #[default]
+    CurrentPosition,
+    /// Absolute coordinates.
+    Absolute,
+}
+
+/// What the session does first.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum StartMode {
+    /// Stabilise for this long (s of sample time from the first good state), then track.
+    StabiliseThenTrack(f64),
+    /// Track from the first state.
+    #[default]
+    TrackImmediately,
+    /// Stabilise until the client asks to begin tracking.
+    WaitForBegin,
+}
+
+/// Passed to [`ControlLaw::begin_tracking`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingSetup {
+    /// Origin policy.
+    pub origin: OriginPolicy,
+    /// Sample time at which tracking starts (reference time 0), s.
+    pub start_time: f64,
+}
+
+/// One controller output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlStep {
+    /// Controller mode.
+    pub mode: LawMode,
+    /// Flapping frequency, Hz.
+    pub flap_frequency_hz: f64,
+    /// Rudder angle, rad.
+    pub rudder_rad: f64,
+    /// Elevator angle, rad.
+    pub elevator_rad: f64,
+    /// Reference time along the trajectory, s.
+    pub trajectory_time_s: f64,
+    /// Desired position p_d (origin applied), m.
+    pub reference_position: Vector3<f64>,
+    /// Reference velocity, m/s.
+    pub reference_velocity: Vector3<f64>,
+    /// Desired heading, rad.
+    pub reference_heading: f64,
+    /// Desired reduced attitude Gamma_p.
+    pub reference_reduced_attitude: Vector3<f64>,
+    /// Velocity error e_v = v_d - v, m/s.
+    pub velocity_error: Vector3<f64>,
+    /// Heading error psi_d - psi wrapped to (-pi, pi], rad.
+    pub heading_error: f64,
+}
+
+impl ControlStep {
+    /// A neutral output holding `position` (zero actuators, zero errors,
+    /// Gamma_p = e3), for building outputs field by field.
+    pub fn at_rest(position: Vector3<f64>) -> Self {
+        Self {
+            mode: LawMode::Stabilising,
+            flap_frequency_hz: 0.0,
+            rudder_rad: 0.0,
+            elevator_rad: 0.0,
+            trajectory_time_s: 0.0,
+            reference_position: position,
+            reference_velocity: Vector3::zeros(),
+            reference_heading: 0.0,
+            reference_reduced_attitude: Vector3::z(),
+            velocity_error: Vector3::zeros(),
+            heading_error: 0.0,
+        }
+    }
+}
+
+/// What a session needs of a controller. `step` must not allocate.
+pub trait ControlLaw {
+    /// One control step at the state's sample time.
+    fn step(&mut self, state: &ValidState) -> ControlStep;
+    /// Switches to tracking (origin placed per `setup`).
+    fn begin_tracking(&mut self, state: &ValidState, setup: TrackingSetup);
+    /// Holds the current reference point.
+    fn hold(&mut self, state: &ValidState);
+    /// The current mode.
+    fn mode(&self) -> LawMode;
+}
+
+/// A client's explicit command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClientAction {
+    /// Start tracking now.
+    BeginTracking,
+    /// Hold the current reference point.
+    Hold,
+    /// End the session.
+    Abort,
+}
+
+/// Why a session ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EndReason {
+    /// The client closed its stream.
+    ClientClosed,
+    /// The client aborted.
+    Aborted,
+    /// No state within the watchdog timeout.
+    Watchdog,
+    /// Too many bad states.
+    BadStates,
+    /// The server is shutting down.
+    ServerShutdown,
+}
+
+/// The validated configuration of a session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionConfig {
+    /// Reference trajectory.
+    pub trajectory: Trajectory,
+    /// Vehicle model of the controller (also the actuator ranges).
+    pub vehicle: VehicleParams,
+    /// Start behaviour.
+    pub start_mode: StartMode,
+    /// Origin policy.
+    pub origin: OriginPolicy,
+    /// Longest allowed gap between state arrivals, s (> 0). Default 0.5.
+    pub watchdog_timeout_s: f64,
+    /// Command validity horizon, s (> 0). Default 0.1.
+    pub command_validity_s: f64,
+    /// Output mapping.
+    pub output: OutputMapping,
+    /// Bad states that end the session (>= 1). Default 10.
+    pub max_bad_states: u32,
+    /// Tolerance on `| ||q|| - 1 |` (>= 0). Default 0.01.
+    pub quaternion_norm_tolerance: f64,
+    /// Label for logs.
+    pub label: String,
+}
+
+impl SessionConfig {
+    /// Defaults around `trajectory`: default vehicle, track immediately,
+    /// current-position origin, watchdog 0.5 s, validity 0.1 s, physical
+    /// output, 10 bad states, quaternion tolerance 0.01.
+    pub fn new(trajectory: Trajectory) -> Self {
+        Self {
+            trajectory,
+            vehicle: VehicleParams::default(),
+            start_mode: StartMode::TrackImmediately,
+            origin: OriginPolicy::CurrentPosition,
+            watchdog_timeout_s: 0.5,
+            command_validity_s: 0.1,
+            output: OutputMapping::default(),
+            max_bad_states: 10,
+            quaternion_norm_tolerance: 0.01,
+            label: String::new(),
+        }
+    }
+
+    /// Checks every value; errors name the `SessionStart` field.
+    pub fn validate(&self) -> Result<(), InvalidInput> {
+        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
+        if let StartMode::StabiliseThenTrack(d) = self.start_mode {
+            require_non_negative("stabilise_duration_s", d)?;
+        }
+        require_positive("watchdog_timeout_s", self.watchdog_timeout_s)?;
+        require_positive("command_validity_s", self.command_validity_s)?;
+        if self.max_bad_states == 0 {
+            return Err(InvalidInput::new("max_bad_states", "must be >= 1, got 0"));
+        }
+        require_non_negative("quaternion_norm_tolerance", self.quaternion_norm_tolerance)?;
+        if self.quaternion_norm_tolerance >= 1.0 {
+            return Err(InvalidInput::new(
+                "quaternion_norm_tolerance",
+                format!("must be < 1, got {}", self.quaternion_norm_tolerance),
+            ));
+        }
+        self.output.validate().map_err(|e| e.within("output"))?;
+        Ok(())
+    }
+}
+
+/// The answer to one state (or the watchdog's failsafe).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionCommand {
+    /// Echoed sequence number.
+    pub sequence: u64,
+    /// The state's sample time, s.
+    pub sample_time_s: f64,
+    /// Do not apply after this client time, s.
+    pub valid_until_s: f64,
+    /// Mode.
+    pub mode: CommandMode,
+    /// Flapping frequency, Hz, within the vehicle's range.
+    pub flap_frequency_hz: f64,
+    /// Rudder, rad, within +-rudder_max_rad.
+    pub rudder_rad: f64,
+    /// Elevator, rad, within +-elevator_max_rad.
+    pub elevator_rad: f64,
+    /// Normalized channels (normalized and PWM output kinds).
+    pub normalized: Option<NormalizedChannels>,
+    /// PWM pulses (PWM output kind).
+    pub pwm: Option<PwmPulses>,
+    /// The controller output behind the command (`None` for failsafes
+    /// without a controller step).
+    pub step: Option<ControlStep>,
+    /// Position error e = p_d - p, m (zero in failsafe).
+    pub position_error: Vector3<f64>,
+    /// Along-track error, m.
+    pub along_track_m: f64,
+    /// Cross-track error, m.
+    pub cross_track_m: f64,
+    /// Why the command is a failsafe (empty otherwise).
+    pub failsafe_reason: String,
+}
+
+/// The summary sent last.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionEnd {
+    /// Why.
+    pub reason: EndReason,
+    /// Detail.
+    pub message: String,
+    /// Tracking errors over the tracking phase.
+    pub report: TrackingReport,
+    /// States received (good and bad).
+    pub states_received: u64,
+    /// Commands sent (including failsafes).
+    pub commands_sent: u64,
+    /// Bad states.
+    pub bad_states: u64,
+}
+
+/// The result of one state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateOutcome {
+    /// The command answering it.
+    pub command: SessionCommand,
+    /// `Some` when the session ends after this command.
+    pub end: Option<SessionEnd>,
+}
+
+/// Neutral surfaces and a descent throttle
+/// ([`FAILSAFE_HOVER_FRACTION`] of hover, within the range), Hz and rad.
+pub fn failsafe_actuators(vehicle: &VehicleParams) -> (f64, f64, f64) {
+    let hover = vehicle.hover_frequency_hz();
+    let f = if hover.is_finite() {
+        (FAILSAFE_HOVER_FRACTION * hover)
+            .clamp(vehicle.flap_frequency_min_hz, vehicle.flap_frequency_max_hz)
+    } else {
+        vehicle.flap_frequency_min_hz
+    };
+    (f, 0.0, 0.0)
+}
+
+/// One session: configuration, controller, counters and metrics.
+#[derive(Debug)]
+pub struct Session<C> {
+    config: SessionConfig,
+    controller: C,
+    metrics: TrackingAccumulator,
+    last_sequence: Option<u64>,
+    last_time: Option<f64>,
+    first_time: Option<f64>,
+    begin_requested: bool,
+    hold_requested: bool,
+    tracking_started: bool,
+    states_received: u64,
+    commands_sent: u64,
+    bad_states: u64,
+    ended: bool,
+}
+
+impl<C: ControlLaw> Session<C> {
+    /// A session over a validated configuration (see
+    /// [`SessionConfig::validate`]) and its controller.
+    pub fn new(config: SessionConfig, controller: C) -> Self {
+        Self {
+            config,
+            controller,
+            metrics: TrackingAccumulator::new(),
+            last_sequence: None,
+            last_time: None,
+            first_time: None,
+            begin_requested: false,
+            hold_requested: false,
+            tracking_started: false,
+            states_received: 0,
+            commands_sent: 0,
+            bad_states: 0,
+            ended: false,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// Whether the session has ended (no further input is accepted).
+    pub fn is_ended(&self) -> bool {
+        self.ended
+    }
+
+    /// The tracking report so far.
+    pub fn report(&self) -> TrackingReport {
+        self.metrics.report()
+    }
+
+    fn check(&self, s: &StateSample) -> Result<ValidState, String> {
+        let tol = self.config.quaternion_norm_tolerance;
+        if !s.sample_time_s.is_finite() {
+            return Err(format!("sample_time_s is not finite ({})", s.sample_time_s));
+        }
+        if let Some(last) = self.last_sequence
+            && s.sequence <= last
+        {
+            return Err(format!(
+                "sequence {} is not greater than the last good sequence {last} (duplicate or old)",
+                s.sequence
+            ));
+        }
+        if let Some(last) = self.last_time
+            && s.sample_time_s <= last
+        {
+            return Err(format!(
+                "sample_time_s {} is not after the last good sample time {last} (time going backwards)",
+                s.sample_time_s
+            ));
+        }
+        let vec = |name: &str, v: Option<Vector3<f64>>| -> Result<Vector3<f64>, String> {
+            let v = v.ok_or_else(|| format!("{name} is missing"))?;
+            if v.iter().all(|c| c.is_finite()) {
+                Ok(v)
+            } else {
+                Err(format!("{name} is not finite"))
+            }
+        };
+        let position = vec("position_m", s.position)?;
+        let velocity = vec("velocity_mps", s.velocity)?;
+        let angular_velocity = vec("angular_velocity_radps", s.angular_velocity)?;
+        let q = s.attitude.ok_or_else(|| "attitude is missing".to_owned())?;
+        if !q.coords.iter().all(|c| c.is_finite()) {
+            return Err("attitude is not finite".to_owned());
+        }
+        let n = q.norm();
+        if (n - 1.0).abs() > tol {
+            return Err(format!(
+                "attitude norm {n} is further than {tol} from 1"
+            ));
+        }
+        Ok(ValidState {
+            time: s.sample_time_s,
+            position,
+            velocity,
+            attitude: UnitQuaternion::from_quaternion(q),
+            angular_velocity,
+        })
+    }
+
+    fn failsafe(&self, sequence: u64, time: f64, reason: String) -> SessionCommand {
+        let (f, r, e) = failsafe_actuators(&self.config.vehicle);
+        let (normalized, pwm) = self.config.output.map(&self.config.vehicle, f, r, e);
+        SessionCommand {
+            sequence,
+            sample_time_s: time,
+            valid_until_s: time + self.config.command_validity_s,
+            mode: CommandMode::Failsafe,
+            flap_frequency_hz: f,
+            rudder_rad: r,
+            elevator_rad: e,
+            normalized,
+            pwm,
+            step: None,
+            position_error: Vector3::zeros(),
+            along_track_m: 0.0,
+            cross_track_m: 0.0,
+            failsafe_reason: reason,
+        }
+    }
+
+    fn end(&mut self, reason: EndReason, message: String) -> SessionEnd {
+        self.ended = true;
+        SessionEnd {
+            reason,
+            message,
+            report: self.metrics.report(),
+            states_received: self.states_received,
+            commands_sent: self.commands_sent,
+            bad_states: self.bad_states,
+        }
+    }
+
+    fn auto_start(&self, state: &ValidState, t0: f64) -> bool {
+        match self.config.start_mode {
+            StartMode::TrackImmediately => true,
+            StartMode::StabiliseThenTrack(d) => state.time - t0 >= d,
+            StartMode::WaitForBegin => false,
+        }
+    }
+
+    /// Answers one state with exactly one command; see the module rules.
+    /// After the end, every state gets a failsafe ("session ended").
+    pub fn on_state(&mut self, s: &StateSample) -> StateOutcome {
+        self.states_received += 1;
+        let time_for_answer = if s.sample_time_s.is_finite() {
+            s.sample_time_s
+        } else {
+            self.last_time.unwrap_or(0.0)
+        };
+        if self.ended {
+            self.commands_sent += 1;
+            return StateOutcome {
+                command: self.failsafe(s.sequence, time_for_answer, "session ended".into()),
+                end: None,
+            };
+        }
+        let state = match self.check(s) {
+            Ok(v) => v,
+            Err(reason) => {
+                self.bad_states += 1;
+                self.commands_sent += 1;
+                let command = self.failsafe(s.sequence, time_for_answer, format!("bad state: {reason}"));
+                let end = (self.bad_states >= u64::from(self.config.max_bad_states)).then(|| {
+                    self.end(
+                        EndReason::BadStates,
+                        format!(
+                            "{} bad states (limit {}); last: {reason}",
+                            self.bad_states, self.config.max_bad_states
+                        ),
+                    )
+                });
+                return StateOutcome { command, end };
+            }
+        };
+        self.last_sequence = Some(s.sequence);
+        self.last_time = Some(state.time);
+        let t0 = *self.first_time.get_or_insert(state.time);
+
+        // Mode transitions requested by the client or the start mode.
+        if self.hold_requested {
+            self.hold_requested = false;
+            self.begin_requested = false;
+            // A hold also cancels an automatic start still to come.
+            self.tracking_started = true;
+            self.controller.hold(&state);
+        } else if self.begin_requested || (!self.tracking_started && self.auto_start(&state, t0)) {
+            self.begin_requested = false;
+            self.tracking_started = true;
+            self.controller.begin_tracking(
+                &state,
+                TrackingSetup {
+                    origin: self.config.origin,
+                    start_time: state.time,
+                },
+            );
+        }
+
+        let step = self.controller.step(&state);
+        let v = &self.config.vehicle;
+        let finite = step.flap_frequency_hz.is_finite()
+            && step.rudder_rad.is_finite()
+            && step.elevator_rad.is_finite();
+        self.commands_sent += 1;
+        if !finite {
+            return StateOutcome {
+                command: self.failsafe(
+                    s.sequence,
+                    state.time,
+                    "controller produced a non-finite command".into(),
+                ),
+                end: None,
+            };
+        }
+        let f = step
+            .flap_frequency_hz
+            .clamp(v.flap_frequency_min_hz, v.flap_frequency_max_hz);
+        let r = step.rudder_rad.clamp(-v.rudder_max_rad, v.rudder_max_rad);
+        let e = step.elevator_rad.clamp(-v.elevator_max_rad, v.elevator_max_rad);
+        let (normalized, pwm) = self.config.output.map(v, f, r, e);
+        let err = step.reference_position - state.position;
+        let comps = if step.mode == LawMode::Tracking {
+            self.metrics.push(
+                step.trajectory_time_s,
+                step.reference_position,
+                step.reference_velocity,
+                state.position,
+            )
+        } else {
+            decompose(&err, [1.0, 0.0])
+        };
+        StateOutcome {
+            command: SessionCommand {
+                sequence: s.sequence,
+                sample_time_s: state.time,
+                valid_until_s: state.time + self.config.command_validity_s,
+                mode: step.mode.into(),
+                flap_frequency_hz: f,
+                rudder_rad: r,
+                elevator_rad: e,
+                normalized,
+                pwm,
+                step: Some(step),
+                position_error: err,
+                along_track_m: comps.along,
+                cross_track_m: comps.cross,
+                failsafe_reason: String::new(),
+            },
+            end: None,
+        }
+    }
+
+    /// Applies a client action; `Some` when the session ends (abort).
+    /// Begin-tracking and hold take effect at the next good state.
+    pub fn on_action(&mut self, action: ClientAction) -> Option<SessionEnd> {
+        if self.ended {
+            return None;
+        }
+        match action {
+            ClientAction::BeginTracking => {
+                self.begin_requested = true;
+                None
+            }
+            ClientAction::Hold => {
+                self.hold_requested = true;
+                None
+            }
+            ClientAction::Abort => Some(self.end(EndReason::Aborted, "aborted by the client".into())),
+        }
+    }
+
+    /// The watchdog expired after `gap_s` seconds (server clock) without a
+    /// state: one failsafe command, then the end.
+    pub fn on_watchdog(&mut self, gap_s: f64) -> (SessionCommand, SessionEnd) {
+        let seq = self.last_sequence.map_or(0, |s| s.saturating_add(1));
+        let time = self.last_time.map_or(0.0, |t| t + gap_s);
+        let msg = format!(
+            "no state for {gap_s:.3} s (watchdog {} s)",
+            self.config.watchdog_timeout_s
+        );
+        self.commands_sent += 1;
+        let cmd = self.failsafe(seq, time, format!("watchdog: {msg}"));
+        (cmd, self.end(EndReason::Watchdog, msg))
+    }
+
+    /// The session ends for an outside reason (client closed, shutdown).
+    pub fn finish(&mut self, reason: EndReason, message: impl Into<String>) -> SessionEnd {
+        self.end(reason, message.into())
+    }
+}
+
+#[cfg(test)]
+mod tests;

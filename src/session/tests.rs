@@ -1,0 +1,256 @@
+use super::*;
+use crate::trajectory::Segment;
+
+/// A test double: follows the reference with the origin rule, commands a
+/// fixed hover, and records the calls it gets.
+struct RefLaw {
+    traj: Trajectory,
+    mode: LawMode,
+    offset: Vector3<f64>,
+    start: f64,
+    hold_at: Vector3<f64>,
+    begins: usize,
+    holds: usize,
+    steps: usize,
+}
+
+impl RefLaw {
+    fn new(traj: Trajectory) -> Self {
+        Self {
+            traj,
+            mode: LawMode::Stabilising,
+            offset: Vector3::zeros(),
+            start: 0.0,
+            hold_at: Vector3::zeros(),
+            begins: 0,
+            holds: 0,
+            steps: 0,
+        }
+    }
+}
+
+impl ControlLaw for RefLaw {
+    fn step(&mut self, s: &ValidState) -> ControlStep {
+        self.steps += 1;
+        let mut out = ControlStep::at_rest(s.position);
+        out.mode = self.mode;
+        out.flap_frequency_hz = 11.0;
+        out.rudder_rad = 10.0; // beyond the limit: the session clamps
+        match self.mode {
+            LawMode::Tracking => {
+                let tr = s.time - self.start;
+                let r = self.traj.eval(tr);
+                out.trajectory_time_s = tr;
+                out.reference_position = r.position + self.offset;
+                out.reference_velocity = r.velocity;
+            }
+            LawMode::Holding => out.reference_position = self.hold_at,
+            LawMode::Stabilising => {}
+        }
+        out
+    }
+    fn begin_tracking(&mut self, s: &ValidState, setup: TrackingSetup) {
+        self.begins += 1;
+        self.mode = LawMode::Tracking;
+        self.start = setup.start_time;
+        self.offset = match setup.origin {
+            OriginPolicy::CurrentPosition => s.position - self.traj.position(0.0),
+            OriginPolicy::Absolute => Vector3::zeros(),
+        };
+    }
+    fn hold(&mut self, s: &ValidState) {
+        self.holds += 1;
+        self.mode = LawMode::Holding;
+        self.hold_at = s.position;
+    }
+    fn mode(&self) -> LawMode {
+        self.mode
+    }
+}
+
+fn line() -> Trajectory {
+    Trajectory::new(vec![Segment::new(10.0, [vec![0.0, 0.4], vec![], vec![]])]).unwrap()
+}
+
+fn state(seq: u64, t: f64, x: f64) -> StateSample {
+    StateSample {
+        sequence: seq,
+        sample_time_s: t,
+        position: Some(Vector3::new(x, 0.0, 1.0)),
+        velocity: Some(Vector3::zeros()),
+        attitude: Some(Quaternion::identity()),
+        angular_velocity: Some(Vector3::zeros()),
+    }
+}
+
+fn session(cfg: SessionConfig) -> Session<RefLaw> {
+    cfg.validate().unwrap();
+    let law = RefLaw::new(cfg.trajectory.clone());
+    Session::new(cfg, law)
+}
+
+#[test]
+fn echo_validity_clamps_and_metrics() {
+    let mut s = session(SessionConfig::new(line()));
+    for k in 0..20u64 {
+        let t = 0.02 * k as f64;
+        // The vehicle lags the reference by 0.1 m along +x.
+        let out = s.on_state(&state(100 + 2 * k, t, 5.0 + 0.4 * t - 0.1 * (k > 0) as u8 as f64));
+        assert_eq!(out.command.sequence, 100 + 2 * k);
+        assert_eq!(out.command.sample_time_s, t);
+        assert!((out.command.valid_until_s - (t + 0.1)).abs() < 1e-12);
+        assert_eq!(out.command.mode, CommandMode::Tracking);
+        assert_eq!(out.command.rudder_rad, 0.7, "clamped to rudder_max_rad");
+        assert!(out.end.is_none());
+    }
+    let end = s.finish(EndReason::ClientClosed, "bye");
+    assert_eq!(end.states_received, 20);
+    assert_eq!(end.commands_sent, 20);
+    assert_eq!(end.bad_states, 0);
+    assert_eq!(end.report.sample_count, 20);
+    assert!((end.report.along_track.max - 0.1).abs() < 1e-12);
+    assert!((end.report.along_track.rms - (19.0f64 / 20.0).sqrt() * 0.1).abs() < 1e-12);
+    assert!(end.report.cross_track.max < 1e-12);
+}
+
+#[test]
+fn bad_states_get_failsafe_and_end_after_the_limit() {
+    let mut cfg = SessionConfig::new(line());
+    cfg.max_bad_states = 4;
+    let mut s = session(cfg);
+    assert!(s.on_state(&state(10, 1.0, 0.0)).end.is_none());
+    let mut bad = Vec::new();
+    let mut q = state(11, 1.1, 0.0);
+    q.attitude = Some(Quaternion::new(1.05, 0.0, 0.0, 0.0));
+    bad.push((q, "norm"));
+    bad.push((state(10, 1.2, 0.0), "duplicate or old"));
+    bad.push((state(12, 0.9, 0.0), "backwards"));
+    let mut n = state(13, 1.3, 0.0);
+    n.velocity = Some(Vector3::new(f64::NAN, 0.0, 0.0));
+    bad.push((n, "velocity_mps is not finite"));
+    for (i, (b, why)) in bad.iter().enumerate() {
+        let out = s.on_state(b);
+        assert_eq!(out.command.sequence, b.sequence);
+        assert_eq!(out.command.mode, CommandMode::Failsafe);
+        assert!(out.command.failsafe_reason.contains(why), "{}", out.command.failsafe_reason);
+        assert_eq!(out.command.rudder_rad, 0.0);
+        assert!(out.command.flap_frequency_hz < s.config().vehicle.hover_frequency_hz());
+        if i < 3 {
+            assert!(out.end.is_none());
+            // A good state in between is answered normally and the bad ones
+            // did not advance the sequence.
+        } else {
+            let end = out.end.expect("fourth bad state ends the session");
+            assert_eq!(end.reason, EndReason::BadStates);
+            assert_eq!(end.bad_states, 4);
+            assert_eq!(end.states_received, 5);
+            assert_eq!(end.commands_sent, 5);
+        }
+    }
+    assert!(s.is_ended());
+    assert_eq!(s.controller().steps, 1, "bad states never reach the controller");
+}
+
+#[test]
+fn bad_states_do_not_advance_the_clock() {
+    let mut s = session(SessionConfig::new(line()));
+    s.on_state(&state(1, 1.0, 0.0));
+    let mut nan = state(2, 2.0, 0.0);
+    nan.position = None;
+    assert_eq!(s.on_state(&nan).command.mode, CommandMode::Failsafe);
+    // seq 2 and time 1.5 are still acceptable: the bad state left no trace.
+    let out = s.on_state(&state(2, 1.5, 0.0));
+    assert_eq!(out.command.mode, CommandMode::Tracking);
+}
+
+#[test]
+fn start_modes_and_client_actions() {
+    let mut cfg = SessionConfig::new(line());
+    cfg.start_mode = StartMode::StabiliseThenTrack(0.5);
+    let mut s = session(cfg.clone());
+    assert_eq!(s.on_state(&state(0, 10.0, 0.0)).command.mode, CommandMode::Stabilising);
+    assert_eq!(s.on_state(&state(1, 10.49, 0.0)).command.mode, CommandMode::Stabilising);
+    let out = s.on_state(&state(2, 10.5, 2.0));
+    assert_eq!(out.command.mode, CommandMode::Tracking);
+    // origin at the position when tracking started
+    assert_eq!(out.command.step.unwrap().reference_position.x, 2.0);
+    assert!(s.on_action(ClientAction::Hold).is_none());
+    assert_eq!(s.on_state(&state(3, 10.6, 2.1)).command.mode, CommandMode::Holding);
+    assert_eq!(s.on_state(&state(4, 10.7, 2.1)).command.mode, CommandMode::Holding);
+    s.on_action(ClientAction::BeginTracking);
+    assert_eq!(s.on_state(&state(5, 10.8, 2.1)).command.mode, CommandMode::Tracking);
+    assert_eq!(s.controller().begins, 2);
+
+    cfg.start_mode = StartMode::WaitForBegin;
+    cfg.origin = OriginPolicy::Absolute;
+    let mut s = session(cfg);
+    for k in 0..5 {
+        let out = s.on_state(&state(k, k as f64, 3.0));
+        assert_eq!(out.command.mode, CommandMode::Stabilising);
+    }
+    s.on_action(ClientAction::BeginTracking);
+    let out = s.on_state(&state(9, 9.0, 3.0));
+    assert_eq!(out.command.mode, CommandMode::Tracking);
+    assert_eq!(out.command.step.unwrap().reference_position.x, 0.0, "absolute origin");
+    let end = s.on_action(ClientAction::Abort).expect("abort ends");
+    assert_eq!(end.reason, EndReason::Aborted);
+    assert_eq!(end.report.sample_count, 1);
+    // After the end nothing reaches the controller.
+    let out = s.on_state(&state(10, 10.0, 3.0));
+    assert_eq!(out.command.mode, CommandMode::Failsafe);
+    assert_eq!(s.controller().steps, 6);
+}
+
+#[test]
+fn watchdog_answers_the_missing_state_once() {
+    let mut s = session(SessionConfig::new(line()));
+    s.on_state(&state(41, 2.0, 0.0));
+    let (cmd, end) = s.on_watchdog(0.75);
+    assert_eq!(cmd.sequence, 42);
+    assert!((cmd.sample_time_s - 2.75).abs() < 1e-12);
+    assert_eq!(cmd.mode, CommandMode::Failsafe);
+    assert!(cmd.failsafe_reason.starts_with("watchdog"));
+    assert_eq!(end.reason, EndReason::Watchdog);
+    assert_eq!(end.commands_sent, 2);
+    let mut fresh = session(SessionConfig::new(line()));
+    let (cmd, _) = fresh.on_watchdog(0.5);
+    assert_eq!((cmd.sequence, cmd.sample_time_s), (0, 0.0));
+}
+
+#[test]
+fn config_validation_names_fields() {
+    let f = |m: &dyn Fn(&mut SessionConfig)| {
+        let mut c = SessionConfig::new(line());
+        m(&mut c);
+        c.validate().unwrap_err().field
+    };
+    assert_eq!(f(&|c| c.watchdog_timeout_s = 0.0), "watchdog_timeout_s");
+    assert_eq!(f(&|c| c.command_validity_s = f64::NAN), "command_validity_s");
+    assert_eq!(f(&|c| c.max_bad_states = 0), "max_bad_states");
+    assert_eq!(f(&|c| c.quaternion_norm_tolerance = -1.0), "quaternion_norm_tolerance");
+    assert_eq!(f(&|c| c.start_mode = StartMode::StabiliseThenTrack(-1.0)), "stabilise_duration_s");
+    assert_eq!(f(&|c| c.output.channel_limit = 2.0), "output.channel_limit");
+    assert_eq!(f(&|c| c.vehicle.mass_kg = 0.0), "vehicle.mass_kg");
+}
+
+#[test]
+fn non_finite_controller_output_becomes_failsafe() {
+    struct Nan;
+    impl ControlLaw for Nan {
+        fn step(&mut self, s: &ValidState) -> ControlStep {
+            ControlStep {
+                flap_frequency_hz: f64::NAN,
+                ..ControlStep::at_rest(s.position)
+            }
+        }
+        fn begin_tracking(&mut self, _: &ValidState, _: TrackingSetup) {}
+        fn hold(&mut self, _: &ValidState) {}
+        fn mode(&self) -> LawMode {
+            LawMode::Stabilising
+        }
+    }
+    let mut s = Session::new(SessionConfig::new(line()), Nan);
+    let out = s.on_state(&state(0, 0.0, 0.0));
+    assert_eq!(out.command.mode, CommandMode::Failsafe);
+    assert!(out.command.failsafe_reason.contains("non-finite"));
+}
