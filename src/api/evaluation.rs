@@ -1,18 +1,29 @@
-//! `EvaluationService`: the EvaluateTracking RPC.
+//! `EvaluationService`: the EvaluateTracking RPC, over
+//! [`crate::metrics::evaluate_recorded`].
+//!
+//! Windowing: from the first sample with `time_s > from_s` to the first
+//! sample with `time_s > to_s`, both included; repeated time stamps kept
+//! unless `drop_duplicate_times`. Reference time: `t - from_s` when `from_s`
+//! is given (the instant tracking started), else `t - ` the first window
+//! sample's time. Origin: `EVALUATION_ORIGIN_FIRST_SAMPLE` (default) puts the
+//! trajectory's start point at the first window sample; `ABSOLUTE` uses it
+//! as given; `FIXED` translates it by `origin_m`. Requests with more than
+//! `limits.max_recorded_samples` samples are refused before any work.
 
 use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
-use super::{ServiceContext, pb, status};
+use super::{ServiceContext, convert, pb, status};
+use crate::error::InvalidInput;
+use crate::metrics::{self, EvaluationOptions, Origin, RecordedSample, TrackingReport};
 
 /// Whether this build implements EvaluateTracking.
-pub const IMPLEMENTED: bool = false;
+pub const IMPLEMENTED: bool = true;
 
 /// The EvaluationService implementation.
 #[derive(Debug, Clone)]
 pub struct EvaluationApi {
-    #[allow(dead_code)]
     ctx: Arc<ServiceContext>,
 }
 
@@ -21,17 +32,108 @@ impl EvaluationApi {
     pub fn new(ctx: Arc<ServiceContext>) -> Self {
         Self { ctx }
     }
+
+    /// The answer to one request (the RPC without transport).
+    pub fn evaluate(
+        &self,
+        req: &pb::EvaluateTrackingRequest,
+    ) -> Result<pb::EvaluateTrackingResponse, Status> {
+        let limit = self.ctx.limits.max_recorded_samples;
+        if req.samples.len() > limit {
+            return Err(status::over_limit("samples", req.samples.len(), limit));
+        }
+        let trajectory = convert::required_trajectory("trajectory", req.trajectory.as_ref())?;
+        if trajectory.segments().len() > self.ctx.limits.max_segments {
+            return Err(status::over_limit(
+                "trajectory.segments",
+                trajectory.segments().len(),
+                self.ctx.limits.max_segments,
+            ));
+        }
+        let samples = samples_from_pb(&req.samples)?;
+        let options = options_from_pb(req)?;
+        let report = metrics::evaluate_recorded(&trajectory, &samples, &options)?;
+        Ok(pb::EvaluateTrackingResponse {
+            report: Some(report_to_pb(&report)),
+        })
+    }
+}
+
+/// Recorded samples from the wire (positions required; field paths
+/// `samples[i].position_m`).
+pub fn samples_from_pb(s: &[pb::RecordedSample]) -> Result<Vec<RecordedSample>, InvalidInput> {
+    s.iter()
+        .enumerate()
+        .map(|(i, r)| {
+            Ok(RecordedSample {
+                time_s: r.time_s,
+                position: convert::vec3_from_pb("position_m", r.position_m.as_ref())
+                    .map_err(|e| e.within(&format!("samples[{i}]")))?,
+            })
+        })
+        .collect()
+}
+
+/// The evaluation options of a request.
+pub fn options_from_pb(
+    req: &pb::EvaluateTrackingRequest,
+) -> Result<EvaluationOptions, InvalidInput> {
+    if pb::EvaluationOrigin::try_from(req.origin).is_err() {
+        return Err(InvalidInput::new(
+            "origin",
+            format!("unknown EvaluationOrigin value {}", req.origin),
+        ));
+    }
+    let origin = match req.origin() {
+        pb::EvaluationOrigin::Unspecified | pb::EvaluationOrigin::FirstSample => {
+            Origin::FirstSample
+        }
+        pb::EvaluationOrigin::Absolute => Origin::Absolute,
+        pb::EvaluationOrigin::Fixed => {
+            Origin::Fixed(convert::vec3_from_pb("origin_m", req.origin_m.as_ref())?)
+        }
+    };
+    Ok(EvaluationOptions {
+        from_s: req.from_s,
+        to_s: req.to_s,
+        origin,
+        drop_duplicate_times: req.drop_duplicate_times,
+        ..Default::default()
+    })
+}
+
+/// One component's statistics on the wire.
+pub fn stats_to_pb(s: &metrics::ErrorStats) -> pb::ErrorStats {
+    pb::ErrorStats {
+        max_m: s.max,
+        rms_m: s.rms,
+    }
+}
+
+/// A tracking report on the wire (`sample_count` saturates at `u32::MAX`).
+pub fn report_to_pb(r: &TrackingReport) -> pb::TrackingReport {
+    pb::TrackingReport {
+        along_track: Some(stats_to_pb(&r.along_track)),
+        cross_track: Some(stats_to_pb(&r.cross_track)),
+        altitude: Some(stats_to_pb(&r.altitude)),
+        position: Some(stats_to_pb(&r.position)),
+        sample_count: u32::try_from(r.sample_count).unwrap_or(u32::MAX),
+        duration_s: r.duration_s,
+    }
 }
 
 #[tonic::async_trait]
 impl pb::evaluation_service_server::EvaluationService for EvaluationApi {
     async fn evaluate_tracking(
         &self,
-        _request: Request<pb::EvaluateTrackingRequest>,
+        request: Request<pb::EvaluateTrackingRequest>,
     ) -> Result<Response<pb::EvaluateTrackingResponse>, Status> {
-        Err(status::unimplemented(
-            "EvaluateTracking",
-            "the tracking metrics (issue 5) have not landed",
-        ))
+        let req = request.into_inner();
+        // Up to a million samples: keep the async worker free.
+        let api = self.clone();
+        let answer = tokio::task::spawn_blocking(move || api.evaluate(&req))
+            .await
+            .map_err(|e| status::internal(&format!("evaluation task failed: {e}")))??;
+        Ok(Response::new(answer))
     }
 }

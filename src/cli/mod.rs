@@ -34,7 +34,12 @@ use crate::trajectory::Trajectory;
 #[command(name = "fwav", version, about, long_about = None)]
 pub struct Cli {
     /// Log filter (tracing `EnvFilter` syntax), e.g. `info` or `fwav=debug`.
-    #[arg(long, global = true, env = "FWAV_LOG", default_value = "info")]
+    #[arg(
+        long = "log-filter",
+        global = true,
+        env = "FWAV_LOG",
+        default_value = "info"
+    )]
     pub log: String,
     /// Log format: `text` or `json`.
     #[arg(long, global = true, env = "FWAV_LOG_FORMAT", default_value = "text")]

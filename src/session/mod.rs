@@ -507,9 +507,7 @@ impl<C: ControlLaw> Session<C> {
         }
         let n = q.norm();
         if (n - 1.0).abs() > tol {
-            return Err(format!(
-                "attitude norm {n} is further than {tol} from 1"
-            ));
+            return Err(format!("attitude norm {n} is further than {tol} from 1"));
         }
         Ok(ValidState {
             time: s.sample_time_s,
@@ -582,7 +580,8 @@ impl<C: ControlLaw> Session<C> {
             Err(reason) => {
                 self.bad_states += 1;
                 self.commands_sent += 1;
-                let command = self.failsafe(s.sequence, time_for_answer, format!("bad state: {reason}"));
+                let command =
+                    self.failsafe(s.sequence, time_for_answer, format!("bad state: {reason}"));
                 let end = (self.bad_states >= u64::from(self.config.max_bad_states)).then(|| {
                     self.end(
                         EndReason::BadStates,
@@ -638,7 +637,9 @@ impl<C: ControlLaw> Session<C> {
             .flap_frequency_hz
             .clamp(v.flap_frequency_min_hz, v.flap_frequency_max_hz);
         let r = step.rudder_rad.clamp(-v.rudder_max_rad, v.rudder_max_rad);
-        let e = step.elevator_rad.clamp(-v.elevator_max_rad, v.elevator_max_rad);
+        let e = step
+            .elevator_rad
+            .clamp(-v.elevator_max_rad, v.elevator_max_rad);
         let (normalized, pwm) = self.config.output.map(v, f, r, e);
         let err = step.reference_position - state.position;
         let comps = if step.mode == LawMode::Tracking {
@@ -687,7 +688,9 @@ impl<C: ControlLaw> Session<C> {
                 self.hold_requested = true;
                 None
             }
-            ClientAction::Abort => Some(self.end(EndReason::Aborted, "aborted by the client".into())),
+            ClientAction::Abort => {
+                Some(self.end(EndReason::Aborted, "aborted by the client".into()))
+            }
         }
     }
 

@@ -137,7 +137,8 @@ impl OutputMapping {
         if self.kind == OutputKind::Normalized {
             return (Some(n), None);
         }
-        let pulse = |v: f64| self.pwm_min_us + 0.5 * (v + 1.0) * (self.pwm_max_us - self.pwm_min_us);
+        let pulse =
+            |v: f64| self.pwm_min_us + 0.5 * (v + 1.0) * (self.pwm_max_us - self.pwm_min_us);
         let p = PwmPulses {
             throttle_us: pulse(n.throttle),
             roll_us: pulse(n.roll),
@@ -165,7 +166,10 @@ mod tests {
         let (n, p) = (n.unwrap(), p.unwrap());
         assert!((n.throttle - 0.0).abs() < 1e-12);
         assert!((n.roll - 0.5).abs() < 1e-12);
-        assert!((n.pitch + 0.8).abs() < 1e-12, "clamped to -limit after inversion");
+        assert!(
+            (n.pitch + 0.8).abs() < 1e-12,
+            "clamped to -limit after inversion"
+        );
         assert_eq!(n.yaw, 0.0);
         assert!((p.throttle_us - 1500.0).abs() < 1e-9);
         assert!((p.roll_us - 1750.0).abs() < 1e-9);
@@ -189,10 +193,34 @@ mod tests {
     fn validation_names_fields() {
         let bad = |m: OutputMapping| m.validate().unwrap_err().field;
         let d = OutputMapping::default();
-        assert_eq!(bad(OutputMapping { channel_limit: 0.0, ..d }), "channel_limit");
-        assert_eq!(bad(OutputMapping { channel_limit: 1.5, ..d }), "channel_limit");
-        assert_eq!(bad(OutputMapping { pwm_max_us: 900.0, ..d }), "pwm_max_us");
-        assert_eq!(bad(OutputMapping { pwm_min_us: f64::NAN, ..d }), "pwm_min_us");
+        assert_eq!(
+            bad(OutputMapping {
+                channel_limit: 0.0,
+                ..d
+            }),
+            "channel_limit"
+        );
+        assert_eq!(
+            bad(OutputMapping {
+                channel_limit: 1.5,
+                ..d
+            }),
+            "channel_limit"
+        );
+        assert_eq!(
+            bad(OutputMapping {
+                pwm_max_us: 900.0,
+                ..d
+            }),
+            "pwm_max_us"
+        );
+        assert_eq!(
+            bad(OutputMapping {
+                pwm_min_us: f64::NAN,
+                ..d
+            }),
+            "pwm_min_us"
+        );
         assert!(d.validate().is_ok());
     }
 }

@@ -95,7 +95,11 @@ fn echo_validity_clamps_and_metrics() {
     for k in 0..20u64 {
         let t = 0.02 * k as f64;
         // The vehicle lags the reference by 0.1 m along +x.
-        let out = s.on_state(&state(100 + 2 * k, t, 5.0 + 0.4 * t - 0.1 * (k > 0) as u8 as f64));
+        let out = s.on_state(&state(
+            100 + 2 * k,
+            t,
+            5.0 + 0.4 * t - 0.1 * (k > 0) as u8 as f64,
+        ));
         assert_eq!(out.command.sequence, 100 + 2 * k);
         assert_eq!(out.command.sample_time_s, t);
         assert!((out.command.valid_until_s - (t + 0.1)).abs() < 1e-12);
@@ -132,7 +136,11 @@ fn bad_states_get_failsafe_and_end_after_the_limit() {
         let out = s.on_state(b);
         assert_eq!(out.command.sequence, b.sequence);
         assert_eq!(out.command.mode, CommandMode::Failsafe);
-        assert!(out.command.failsafe_reason.contains(why), "{}", out.command.failsafe_reason);
+        assert!(
+            out.command.failsafe_reason.contains(why),
+            "{}",
+            out.command.failsafe_reason
+        );
         assert_eq!(out.command.rudder_rad, 0.0);
         assert!(out.command.flap_frequency_hz < s.config().vehicle.hover_frequency_hz());
         if i < 3 {
@@ -148,7 +156,11 @@ fn bad_states_get_failsafe_and_end_after_the_limit() {
         }
     }
     assert!(s.is_ended());
-    assert_eq!(s.controller().steps, 1, "bad states never reach the controller");
+    assert_eq!(
+        s.controller().steps,
+        1,
+        "bad states never reach the controller"
+    );
 }
 
 #[test]
@@ -168,17 +180,32 @@ fn start_modes_and_client_actions() {
     let mut cfg = SessionConfig::new(line());
     cfg.start_mode = StartMode::StabiliseThenTrack(0.5);
     let mut s = session(cfg.clone());
-    assert_eq!(s.on_state(&state(0, 10.0, 0.0)).command.mode, CommandMode::Stabilising);
-    assert_eq!(s.on_state(&state(1, 10.49, 0.0)).command.mode, CommandMode::Stabilising);
+    assert_eq!(
+        s.on_state(&state(0, 10.0, 0.0)).command.mode,
+        CommandMode::Stabilising
+    );
+    assert_eq!(
+        s.on_state(&state(1, 10.49, 0.0)).command.mode,
+        CommandMode::Stabilising
+    );
     let out = s.on_state(&state(2, 10.5, 2.0));
     assert_eq!(out.command.mode, CommandMode::Tracking);
     // origin at the position when tracking started
     assert_eq!(out.command.step.unwrap().reference_position.x, 2.0);
     assert!(s.on_action(ClientAction::Hold).is_none());
-    assert_eq!(s.on_state(&state(3, 10.6, 2.1)).command.mode, CommandMode::Holding);
-    assert_eq!(s.on_state(&state(4, 10.7, 2.1)).command.mode, CommandMode::Holding);
+    assert_eq!(
+        s.on_state(&state(3, 10.6, 2.1)).command.mode,
+        CommandMode::Holding
+    );
+    assert_eq!(
+        s.on_state(&state(4, 10.7, 2.1)).command.mode,
+        CommandMode::Holding
+    );
     s.on_action(ClientAction::BeginTracking);
-    assert_eq!(s.on_state(&state(5, 10.8, 2.1)).command.mode, CommandMode::Tracking);
+    assert_eq!(
+        s.on_state(&state(5, 10.8, 2.1)).command.mode,
+        CommandMode::Tracking
+    );
     assert_eq!(s.controller().begins, 2);
 
     cfg.start_mode = StartMode::WaitForBegin;
@@ -191,7 +218,11 @@ fn start_modes_and_client_actions() {
     s.on_action(ClientAction::BeginTracking);
     let out = s.on_state(&state(9, 9.0, 3.0));
     assert_eq!(out.command.mode, CommandMode::Tracking);
-    assert_eq!(out.command.step.unwrap().reference_position.x, 0.0, "absolute origin");
+    assert_eq!(
+        out.command.step.unwrap().reference_position.x,
+        0.0,
+        "absolute origin"
+    );
     let end = s.on_action(ClientAction::Abort).expect("abort ends");
     assert_eq!(end.reason, EndReason::Aborted);
     assert_eq!(end.report.sample_count, 1);
@@ -225,10 +256,19 @@ fn config_validation_names_fields() {
         c.validate().unwrap_err().field
     };
     assert_eq!(f(&|c| c.watchdog_timeout_s = 0.0), "watchdog_timeout_s");
-    assert_eq!(f(&|c| c.command_validity_s = f64::NAN), "command_validity_s");
+    assert_eq!(
+        f(&|c| c.command_validity_s = f64::NAN),
+        "command_validity_s"
+    );
     assert_eq!(f(&|c| c.max_bad_states = 0), "max_bad_states");
-    assert_eq!(f(&|c| c.quaternion_norm_tolerance = -1.0), "quaternion_norm_tolerance");
-    assert_eq!(f(&|c| c.start_mode = StartMode::StabiliseThenTrack(-1.0)), "stabilise_duration_s");
+    assert_eq!(
+        f(&|c| c.quaternion_norm_tolerance = -1.0),
+        "quaternion_norm_tolerance"
+    );
+    assert_eq!(
+        f(&|c| c.start_mode = StartMode::StabiliseThenTrack(-1.0)),
+        "stabilise_duration_s"
+    );
     assert_eq!(f(&|c| c.output.channel_limit = 2.0), "output.channel_limit");
     assert_eq!(f(&|c| c.vehicle.mass_kg = 0.0), "vehicle.mass_kg");
 }
