@@ -1,1 +1,104 @@
-//! Placeholder: see ARCHITECTURE.md; filled in by its issue.
+//! The trajectory-tracking controller of the paper's section IV, and the
+//! closed loop with the simulator.
+//!
+//! Principal types: [`Controller`] (one value per flight or session;
+//! [`Controller::step`] maps a [`MeasuredState`] to a [`Command`]), its gain
+//! set [`Gains`] with the presets [`GainPreset::Paper`] and
+//! [`GainPreset::Flown`], and the building blocks [`SecondOrderFilter`] and
+//! [`Hysteresis`].
+//!
+//! ```
+//! use std::sync::Arc;
+//! use fwav::control::{Controller, Gains, MeasuredState, Mode};
+//! use fwav::trajectory::{Segment, Trajectory};
+//! use fwav::vehicle::VehicleParams;
+//! use nalgebra::Vector3;
+//! let line = Arc::new(Trajectory::new(vec![Segment::new(10.0, [vec![0.0, 0.4], vec![0.0], vec![0.0]])]).unwrap());
+//! let mut c = Controller::new(line, Gains::default(), VehicleParams::default()).unwrap();
+//! let s = MeasuredState::at_rest(Vector3::new(0.0, 0.0, 1.0), 0.0);
+//! let hover = c.step(&s, 0.0);
+//! assert_eq!(hover.mode, Mode::Stabilising);
+//! c.begin_tracking(0.02, s.position);
+//! let cmd = c.step(&s, 0.02);
+//! assert_eq!(cmd.mode, Mode::Tracking);
+//! assert!(cmd.flap_hz >= 7.0 && cmd.flap_hz <= 15.0);
+//! ```
+//!
+//! ## The laws (section IV), in this crate's frames
+//!
+//! Outer loop (inertial frame): `e_p = p_d - p`,
+//! `v_d = sigma_dot_r + K_p tanh(s_v e_p)`, `e_v = v_d - v`,
+//! `a_d = v_dot_d + K_v K_p^-1 tanh(s_a e_p) + K_v tanh(e_v)` (+ an altitude
+//! integral, see below), `v_dot_d` from a second-order command filter on
+//! `v_d`. Vertical frame (heading `psi` of the tilt-twist decomposition
+//! `R = R_z(psi) R(q_e)`): `v_dot_cx = (R(psi)^T a_d)_x + k_dx |Vv_x| Vv_x / m`
+//! (eq. vcx), `v_dot_cz = a_zd + g + k_dz |v_z| v_z / m` (eq. vcz),
+//! `Gamma_xd = -v_dot_cx / n`, `Gamma_zd = v_dot_cz / n`,
+//! `n = sqrt(v_dot_cx^2 + v_dot_cz^2)`. Heading: `delta = psi_d - psi`,
+//! `h_psi` by eqs. (HHlaw1-2), `omega_psi_d = psi_dot_d + k_psi h sqrt(1 - cos delta)`
+//! (eq. omegapsid), then `Gamma_yd` (eq. gammay, or the flown law).
+//! `Gamma_p` = normalised `(clamp(Gamma_xd), Gamma_yd, Gamma_zd)` (IV-D).
+//! Inner loop: `u_roll = k_rud (Gamma_yp Gamma_z - Gamma_zp Gamma_y) - k_omega,x omega_x`,
+//! `u_pitch = k_ele (Gamma_zp Gamma_x - Gamma_xp Gamma_z) - k_omega,y omega_y`
+//! with body rates.
+//!
+//! ## Departures from the paper (each proved in closed loop, `tests/closed_loop.rs`)
+//!
+//! - **Surface signs.** The paper's inner law is the reduced-attitude
+//!   torque law `tau = -k Gamma x Gamma_p - k_d omega` (Lyapunov
+//!   `1 - Gamma . Gamma_p`) *if a positive deflection gives a positive
+//!   torque*. Its own torque model, eq. (tau_theta), has
+//!   `tau = -(k_tau v^2 + k_flap f^2) theta`, so with positive coefficients
+//!   the literal law has the wrong sign and diverges. We compute the law as a
+//!   torque demand `u` and command `theta = sgn(b) u`, with `b` the
+//!   deflection-to-torque gain of eq. (tau_theta) at hover from the
+//!   controller's vehicle model.
+//! - **Desired heading.** Eq. (psidd) takes `psi_d = atan2(a_yd, a_xd)`
+//!   (arguments swapped in the text, ERRATA 1) from `a_d` *before* the drag
+//!   compensation; in steady cruise `a_d -> 0` and the direction is
+//!   undefined. We take `psi_d` from the horizontal force demand
+//!   `a_d,xy + (k_dx / m) |v_h| v_h` (the direction the thrust must point),
+//!   hold it when that demand is below `heading_demand_min_mps2`, and unwrap it.
+//! - **`V v_dot_xd`.** Eq. (dvxd) sets it to `|a_d,xy|` (always forward);
+//!   we use the signed projection of `a_d` on the measured heading, so a
+//!   heading error reduces the forward push instead of pushing sideways, and
+//!   a small backward tilt (`gamma_x_max`) is possible.
+//! - **Robust `Gamma_y` law.** Eq. (gammay) scales the feed-forward by
+//!   `k_omega / l_Gamma`, which is not what eq. (newdV2) needs and is
+//!   dimensionally inconsistent. With the yaw dynamics
+//!   `omega_psi_dot = -L Gamma_y`, `L in [l_min, l_max]` (eq. atau1; the sign
+//!   agrees with this crate's frames: a roll to the right, `Gamma_y > 0`,
+//!   turns the vehicle right through the wind vane), the law that makes the
+//!   flow bound (dV2flow) hold is
+//!   `Gamma_yd = -F / l_max - (1/l_min - 1/l_max) sgn(e_omega) |F| - (k_omega / l_min) e_omega`
+//!   with `F = (k_omega / (2 k_psi)) h sqrt(1 - cos delta) + omega_dot_psi_d`.
+//! - **Thrust.** `f^2 = m v_dot_cz / (k_tf max(Gamma_z, 0.5))` with the
+//!   *measured* `Gamma_z` (tilt compensation: the vertical force balance holds
+//!   whatever the attitude lag), instead of `m n / k_tf`; plus an altitude
+//!   integral (`altitude_integral_gain`, bounded) standing in for the flown
+//!   throttle PID, so parameter mismatch leaves no steady altitude error.
+//! - **Filters** give true derivatives and are reset when `omega_psi_d`
+//!   jumps (the paper asks for it; the flown code did neither).
+//!
+//! ## Modes
+//!
+//! [`Mode::Stabilising`] (first) -> [`Mode::Tracking`] on
+//! [`Controller::begin_tracking`] -> [`Mode::Holding`] automatically after the
+//! trajectory (at the final reference altitude) or on [`Controller::hold`];
+//! [`Controller::failsafe`] latches [`Mode::Failsafe`]. Non-finite or
+//! upside-down states give a failsafe command without changing the state.
+
+mod controller;
+mod filter;
+mod gains;
+mod heading;
+
+pub use controller::{
+    Command, Controller, Diagnostics, Errors, FailsafeReason, MeasuredState, Mode, OriginPolicy,
+    Reference,
+};
+pub use filter::{SecondOrderFilter, VectorFilter};
+pub use gains::{GainPreset, Gains, GammaYLaw};
+pub use heading::{
+    Hysteresis, azimuth_error, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle,
+};

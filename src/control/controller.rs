@@ -1,0 +1,622 @@
+//! The tracking controller: one value, one `step` per measured state.
+
+use std::sync::Arc;
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use super::filter::{SecondOrderFilter, VectorFilter};
+use super::gains::{Gains, GammaYLaw};
+use super::heading::{Hysteresis, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle};
+use crate::error::InvalidInput;
+use crate::trajectory::Trajectory;
+use crate::vehicle::VehicleParams;
+
+/// A measured vehicle state (e.g. from motion capture), SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasuredState {
+    /// Position, m, inertial frame.
+    pub position: Vector3<f64>,
+    /// Velocity, m/s, inertial frame.
+    pub velocity: Vector3<f64>,
+    /// Attitude, body to inertial.
+    pub attitude: UnitQuaternion<f64>,
+    /// Angular velocity, rad/s, body frame.
+    pub angular_velocity: Vector3<f64>,
+}
+
+impl MeasuredState {
+    /// At rest at `position`, level, heading `psi` (rad).
+    pub fn at_rest(position: Vector3<f64>, psi: f64) -> Self {
+        Self {
+            position,
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi),
+            angular_velocity: Vector3::zeros(),
+        }
+    }
+
+    /// True if every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.position.iter().all(|v| v.is_finite())
+            && self.velocity.iter().all(|v| v.is_finite())
+            && self.attitude.coords.iter().all(|v| v.is_finite())
+            && self.angular_velocity.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Controller mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Reduced-attitude hold `Gamma_p = (0, 0, 1)`, altitude held at the
+    /// hold point (first measured position); horizontal position free.
+    Stabilising,
+    /// Tracking the reference trajectory.
+    Tracking,
+    /// After the trajectory (or on request): reduced-attitude hold at the
+    /// hold point's altitude, as flown.
+    Holding,
+    /// Neutral surfaces and a descent thrust; latched.
+    Failsafe,
+}
+
+/// Where the reference trajectory is placed in space.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OriginPolicy {
+    /// At tracking start the trajectory is translated (not rotated) so that
+    /// it starts at the vehicle's position (as the paper flew).
+    #[default]
+    CurrentPosition,
+    /// The trajectory is in absolute inertial coordinates.
+    Absolute,
+}
+
+/// Why a command is a failsafe command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FailsafeReason {
+    /// The state had a non-finite component (not latched: the next valid
+    /// state is controlled normally).
+    NonFiniteState,
+    /// The attitude is upside down (`Gamma_z ~ -1`): heading undefined (not latched).
+    UpsideDown,
+    /// [`Controller::failsafe`] was called (latched).
+    Requested,
+}
+
+impl FailsafeReason {
+    /// A short human-readable reason.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::NonFiniteState => "state has a non-finite component",
+            Self::UpsideDown => "attitude upside down",
+            Self::Requested => "failsafe requested",
+        }
+    }
+}
+
+/// The reference tracked at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference {
+    /// Time along the trajectory, s (0 before tracking, clamped to the
+    /// duration after it).
+    pub trajectory_time: f64,
+    /// Desired position `p_d`, m, inertial (origin applied). Outside
+    /// tracking: the hold point.
+    pub position: Vector3<f64>,
+    /// Reference velocity `sigma_dot_r`, m/s, inertial (zero outside tracking).
+    pub velocity: Vector3<f64>,
+    /// Desired heading `psi_d`, rad (unwrapped: continuous over time).
+    pub heading: f64,
+    /// Desired reduced attitude `Gamma_p` (unit, body frame).
+    pub reduced_attitude: Vector3<f64>,
+}
+
+/// Tracking errors at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Errors {
+    /// `e_p = p_d - p`, m, inertial.
+    pub position: Vector3<f64>,
+    /// `e_v = v_d - v`, m/s, inertial.
+    pub velocity: Vector3<f64>,
+    /// Heading error `psi_d - psi` wrapped to `(-pi, pi]`, rad.
+    pub heading: f64,
+}
+
+/// Internal signals of one step, for logs and plots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Diagnostics {
+    /// Desired acceleration `a_d`, m/s^2, inertial (incl. altitude integral).
+    pub acceleration: Vector3<f64>,
+    /// Measured heading `psi` (unwrapped), rad.
+    pub heading: f64,
+    /// Measured heading rate `omega_psi`, rad/s.
+    pub heading_rate: f64,
+    /// Desired heading rate `omega_psi_d` of eq. (omegapsid), rad/s.
+    pub heading_rate_desired: f64,
+    /// Hysteretic sign `h_psi`.
+    pub hysteresis: f64,
+    /// Combined velocity rates `(v_dot_cx, v_dot_cz)` of eqs. (vcx, vcz), m/s^2.
+    pub combined_rates: (f64, f64),
+    /// Unclamped `(Gamma_xd, Gamma_yd, Gamma_zd)` before clamping and normalisation.
+    pub gamma_desired: Vector3<f64>,
+}
+
+/// The command computed for one measured state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// The state's time, s.
+    pub time: f64,
+    /// Mode the controller was in for this step.
+    pub mode: Mode,
+    /// Flapping frequency, Hz, within the vehicle's range.
+    pub flap_hz: f64,
+    /// Rudder angle, rad, within `+-rudder_max_rad`.
+    pub rudder_rad: f64,
+    /// Elevator angle, rad, within `+-elevator_max_rad`.
+    pub elevator_rad: f64,
+    /// The reference tracked.
+    pub reference: Reference,
+    /// The tracking errors.
+    pub errors: Errors,
+    /// Internal signals.
+    pub diagnostics: Diagnostics,
+    /// Set when this is a failsafe command.
+    pub failsafe: Option<FailsafeReason>,
+}
+
+/// The tracking controller of section IV (see the module docs of
+/// [`crate::control`] for the laws and the departures from the paper).
+///
+/// Pure and allocation-free per [`Controller::step`]. The trajectory is
+/// shared read-only (`Arc`).
+#[derive(Debug, Clone)]
+pub struct Controller {
+    trajectory: Arc<Trajectory>,
+    gains: Gains,
+    vehicle: VehicleParams,
+    origin_policy: OriginPolicy,
+    // derived constants
+    roll_sign: f64,
+    pitch_sign: f64,
+    hover_hz: f64,
+    // state
+    mode: Mode,
+    origin: Vector3<f64>,
+    track_start: f64,
+    hold_point: Vector3<f64>,
+    last_time: Option<f64>,
+    reset_filters: bool,
+    vd_filter: VectorFilter,
+    psi_filter: SecondOrderFilter,
+    wpsi_filter: SecondOrderFilter,
+    hysteresis: Hysteresis,
+    psi_d: f64,
+    psi_meas: f64,
+    z_integral: f64,
+}
+
+fn sign_or_one(v: f64) -> f64 {
+    if v < 0.0 { -1.0 } else { 1.0 }
+}
+
+fn tanh3(v: &Vector3<f64>, s: f64) -> Vector3<f64> {
+    Vector3::new((s * v.x).tanh(), (s * v.y).tanh(), (s * v.z).tanh())
+}
+
+impl Controller {
+    /// A controller for `trajectory` with `gains` and the controller's model
+    /// of the vehicle. Starts in [`Mode::Stabilising`]; the hold point is
+    /// the first measured position. Errors name the gain or vehicle field.
+    pub fn new(
+        trajectory: Arc<Trajectory>,
+        gains: Gains,
+        vehicle: VehicleParams,
+    ) -> Result<Self, InvalidInput> {
+        gains.validate()?;
+        crate::error::require_positive("vehicle.mass_kg", vehicle.mass_kg)?;
+        crate::error::require_positive("vehicle.gravity_mps2", vehicle.gravity_mps2)?;
+        crate::error::require_positive(
+            "vehicle.thrust_coefficient_n_per_hz2",
+            vehicle.thrust_coefficient_n_per_hz2,
+        )?;
+        for (name, v) in [
+            ("flap_frequency_min_hz", vehicle.flap_frequency_min_hz),
+            ("flap_frequency_max_hz", vehicle.flap_frequency_max_hz),
+            ("rudder_max_rad", vehicle.rudder_max_rad),
+            ("elevator_max_rad", vehicle.elevator_max_rad),
+        ] {
+            crate::error::require_non_negative(&format!("vehicle.{name}"), v)?;
+        }
+        if vehicle.flap_frequency_max_hz < vehicle.flap_frequency_min_hz {
+            return Err(InvalidInput::new(
+                "vehicle.flap_frequency_max_hz",
+                "must be >= flap_frequency_min_hz",
+            ));
+        }
+        for (name, v) in [
+            (
+                "vehicle.vertical_drag_n_per_mps2",
+                vehicle.vertical_drag_n_per_mps2,
+            ),
+            (
+                "vehicle.tail_flap_torque_nm_per_hz2_rad",
+                vehicle.tail_flap_torque_nm_per_hz2_rad,
+            ),
+        ] {
+            for (axis, c) in ["x", "y", "z"].iter().zip(v) {
+                crate::error::require_finite(&format!("{name}.{axis}"), c)?;
+            }
+        }
+        let hover_hz = vehicle.hover_frequency_hz();
+        // eq. (tau_theta): tau_x = -(k_tau,x sgn(v_z) v_x^2 + k_flap,x f^2) theta_rud;
+        // at hover the deflection-to-torque gain is -k_flap f_hover^2.
+        let f2 = hover_hz * hover_hz;
+        let eff = |k_flap: f64, k_vel: f64| {
+            let b = -k_flap * f2;
+            if b != 0.0 {
+                sign_or_one(b)
+            } else {
+                sign_or_one(-k_vel)
+            }
+        };
+        let roll_sign = eff(
+            vehicle.tail_flap_torque_nm_per_hz2_rad[0],
+            vehicle.tail_velocity_torque_nm_per_mps2_rad[0],
+        );
+        let pitch_sign = eff(
+            vehicle.tail_flap_torque_nm_per_hz2_rad[1],
+            vehicle.tail_velocity_torque_nm_per_mps2_rad[1],
+        );
+        let wn = gains.filter_natural_frequency_radps;
+        let zeta = gains.filter_damping;
+        let delta = gains.hysteresis_delta;
+        Ok(Self {
+            trajectory,
+            gains,
+            vehicle,
+            origin_policy: OriginPolicy::CurrentPosition,
+            roll_sign,
+            pitch_sign,
+            hover_hz,
+            mode: Mode::Stabilising,
+            origin: Vector3::zeros(),
+            track_start: 0.0,
+            hold_point: Vector3::zeros(),
+            last_time: None,
+            reset_filters: true,
+            vd_filter: VectorFilter::new(wn, zeta),
+            psi_filter: SecondOrderFilter::new(wn, zeta),
+            wpsi_filter: SecondOrderFilter::new(wn, zeta),
+            hysteresis: Hysteresis::new(delta, 1.0),
+            psi_d: 0.0,
+            psi_meas: 0.0,
+            z_integral: 0.0,
+        })
+    }
+
+    /// Sets the origin policy used by the next [`Self::begin_tracking`].
+    pub fn set_origin_policy(&mut self, policy: OriginPolicy) {
+        self.origin_policy = policy;
+    }
+
+    /// The origin policy.
+    pub fn origin_policy(&self) -> OriginPolicy {
+        self.origin_policy
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &Gains {
+        &self.gains
+    }
+
+    /// The controller's vehicle model.
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.vehicle
+    }
+
+    /// The reference trajectory (untranslated).
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    /// The trajectory origin offset in use, m (zero for absolute coordinates).
+    pub fn origin(&self) -> Vector3<f64> {
+        self.origin
+    }
+
+    /// Global time at which tracking started, s (meaningful once tracking).
+    pub fn tracking_start(&self) -> f64 {
+        self.track_start
+    }
+
+    /// Starts tracking at global time `time` (s); with
+    /// [`OriginPolicy::CurrentPosition`] the trajectory is translated so it
+    /// starts at `position` (m). Ignored in [`Mode::Failsafe`].
+    pub fn begin_tracking(&mut self, time: f64, position: Vector3<f64>) {
+        if self.mode == Mode::Failsafe {
+            return;
+        }
+        self.origin = match self.origin_policy {
+            OriginPolicy::CurrentPosition => position - self.trajectory.position(0.0),
+            OriginPolicy::Absolute => Vector3::zeros(),
+        };
+        self.track_start = time;
+        self.mode = Mode::Tracking;
+        self.reset_filters = true;
+    }
+
+    /// Holds at the current reference position (its altitude, attitude
+    /// level). Ignored in [`Mode::Failsafe`].
+    pub fn hold(&mut self, time: f64) {
+        if self.mode == Mode::Failsafe {
+            return;
+        }
+        if self.mode == Mode::Tracking {
+            let t = (time - self.track_start).clamp(0.0, self.trajectory.duration());
+            self.hold_point = self.trajectory.position(t) + self.origin;
+        }
+        self.mode = Mode::Holding;
+        self.reset_filters = true;
+    }
+
+    /// Latches the failsafe mode.
+    pub fn failsafe(&mut self) {
+        self.mode = Mode::Failsafe;
+    }
+
+    /// The failsafe command (neutral surfaces, descent thrust) at `time`.
+    pub fn failsafe_command(&self, time: f64, reason: FailsafeReason) -> Command {
+        let v = &self.vehicle;
+        let f = (self.gains.failsafe_thrust_fraction.sqrt() * self.hover_hz)
+            .clamp(v.flap_frequency_min_hz, v.flap_frequency_max_hz);
+        Command {
+            time,
+            mode: Mode::Failsafe,
+            flap_hz: f,
+            rudder_rad: 0.0,
+            elevator_rad: 0.0,
+            reference: Reference {
+                trajectory_time: 0.0,
+                position: self.hold_point,
+                velocity: Vector3::zeros(),
+                heading: self.psi_d,
+                reduced_attitude: Vector3::z(),
+            },
+            errors: Errors {
+                position: Vector3::zeros(),
+                velocity: Vector3::zeros(),
+                heading: 0.0,
+            },
+            diagnostics: Diagnostics {
+                acceleration: Vector3::zeros(),
+                heading: self.psi_meas,
+                heading_rate: 0.0,
+                heading_rate_desired: 0.0,
+                hysteresis: self.hysteresis.value(),
+                combined_rates: (0.0, 0.0),
+                gamma_desired: Vector3::z(),
+            },
+            failsafe: Some(reason),
+        }
+    }
+
+    /// One control step for the state measured at global time `time` (s,
+    /// non-decreasing across calls). Allocation-free.
+    pub fn step(&mut self, state: &MeasuredState, time: f64) -> Command {
+        if !(state.is_finite() && time.is_finite()) {
+            return self.failsafe_command(time, FailsafeReason::NonFiniteState);
+        }
+        if self.mode == Mode::Failsafe {
+            return self.failsafe_command(time, FailsafeReason::Requested);
+        }
+        let q = &state.attitude;
+        let gamma = q.inverse_transform_vector(&Vector3::z());
+        let Some(psi_wrapped) = heading_from_attitude(q) else {
+            return self.failsafe_command(time, FailsafeReason::UpsideDown);
+        };
+        let omega_psi = heading_rate(&gamma, &state.angular_velocity);
+        let g = &self.gains;
+        let v = &self.vehicle;
+        let m = v.mass_kg;
+
+        let dt = match self.last_time {
+            None => {
+                self.hold_point = state.position;
+                self.psi_meas = psi_wrapped;
+                self.psi_d = psi_wrapped;
+                0.0
+            }
+            Some(t0) => (time - t0).max(0.0),
+        };
+        self.last_time = Some(time);
+        self.psi_meas = unwrap_angle(self.psi_meas, psi_wrapped);
+        let psi = self.psi_meas;
+
+        // --- reference and mode transitions
+        let duration = self.trajectory.duration();
+        if self.mode == Mode::Tracking && time - self.track_start > duration {
+            self.hold_point = self.trajectory.position(duration) + self.origin;
+            self.mode = Mode::Holding;
+            self.reset_filters = true;
+        }
+        let tracking = self.mode == Mode::Tracking;
+        let (t_traj, p_d, sigma_dot, sigma_ddot) = if tracking {
+            let t = (time - self.track_start).clamp(0.0, duration);
+            let s = self.trajectory.eval(t);
+            (t, s.position + self.origin, s.velocity, s.acceleration)
+        } else {
+            (0.0, self.hold_point, Vector3::zeros(), Vector3::zeros())
+        };
+
+        // --- outer loop (section IV-A), eqs. (ep), (vd), (ev), (dotv)
+        let mut e_p = p_d - state.position;
+        if !tracking {
+            // stabilising / holding: altitude only
+            e_p.x = 0.0;
+            e_p.y = 0.0;
+        }
+        let kp = &g.position_gain;
+        let kv = &g.velocity_gain;
+        let v_d = sigma_dot + kp.component_mul(&tanh3(&e_p, g.velocity_tanh_scale_per_m));
+        if self.reset_filters {
+            let d_fb = kp.component_mul(&e_p.map(|e| {
+                let t = (g.velocity_tanh_scale_per_m * e).tanh();
+                g.velocity_tanh_scale_per_m * (1.0 - t * t)
+            }));
+            // rate of v_d = sigma_ddot + K_p s (1 - tanh^2) (sigma_dot - v)
+            let mut e_v_dot = sigma_dot - state.velocity;
+            if !tracking {
+                e_v_dot.x = 0.0;
+                e_v_dot.y = 0.0;
+            }
+            self.vd_filter
+                .reset(v_d, sigma_ddot + d_fb.component_mul(&e_v_dot));
+        }
+        self.vd_filter.update(v_d, dt);
+        let v_dot_d = self.vd_filter.rate();
+        let mut e_v = v_d - state.velocity;
+        if !tracking {
+            e_v.x = 0.0;
+            e_v.y = 0.0;
+        }
+        let mut a_d = v_dot_d
+            + kv.component_mul(&kp.map(|k| 1.0 / k))
+                .component_mul(&tanh3(&e_p, g.acceleration_tanh_scale_per_m))
+            + kv.component_mul(&tanh3(&e_v, 1.0));
+        if !tracking {
+            a_d.x = 0.0;
+            a_d.y = 0.0;
+        }
+        let i_lim = if g.altitude_integral_gain > 0.0 {
+            g.altitude_integral_limit_mps2 / g.altitude_integral_gain
+        } else {
+            0.0
+        };
+        self.z_integral = (self.z_integral + e_p.z * dt).clamp(-i_lim, i_lim);
+        a_d.z += g.altitude_integral_gain * self.z_integral;
+
+        // --- heading subsystem (eqs. epsi, omegapsid, HHlaw1-2, gammay)
+        let kdx = v.vertical_drag_n_per_mps2[0] / m;
+        let kdz = v.vertical_drag_n_per_mps2[2] / m;
+        let v_h = Vector3::new(state.velocity.x, state.velocity.y, 0.0);
+        let speed_h = v_h.norm();
+        // horizontal force demand per unit mass: a_d plus drag compensation
+        let c_x = a_d.x + kdx * speed_h * v_h.x;
+        let c_y = a_d.y + kdx * speed_h * v_h.y;
+        if tracking && c_x.hypot(c_y) >= g.heading_demand_min_mps2 {
+            self.psi_d = unwrap_angle(self.psi_d, c_y.atan2(c_x));
+        }
+        if !tracking {
+            self.psi_d = unwrap_angle(self.psi_d, psi);
+        }
+        let psi_d = self.psi_d;
+        if self.reset_filters {
+            self.psi_filter.reset(psi_d, 0.0);
+        }
+        self.psi_filter.update(psi_d, dt);
+        let psi_dot_d = self.psi_filter.rate();
+        let delta = psi_d - psi;
+        let h_before = self.hysteresis.value();
+        let h = self.hysteresis.update(delta);
+        let root = (1.0 - delta.cos()).max(0.0).sqrt();
+        let omega_psi_d = psi_dot_d + g.heading_gain * h * root;
+        if self.reset_filters || h != h_before {
+            // the paper's reset on a jump of omega_psi_d
+            self.wpsi_filter.reset(omega_psi_d, 0.0);
+        }
+        self.wpsi_filter.update(omega_psi_d, dt);
+        let omega_dot_psi_d = self.wpsi_filter.rate();
+        let e_omega = omega_psi_d - omega_psi;
+        let gamma_yd = if tracking {
+            let raw = match g.gamma_y_law {
+                GammaYLaw::Robust => {
+                    // yaw dynamics omega_psi_dot = -L Gamma_y, L in [l_min, l_max]
+                    let f =
+                        g.heading_rate_gain / (2.0 * g.heading_gain) * h * root + omega_dot_psi_d;
+                    -f / g.gamma_bound_max
+                        - (1.0 / g.gamma_bound_min - 1.0 / g.gamma_bound_max)
+                            * e_omega.signum()
+                            * f.abs()
+                        - g.heading_rate_gain / g.gamma_bound_min * e_omega
+                }
+                GammaYLaw::HeadingError => -g.heading_gain * h * root,
+            };
+            raw.clamp(-g.gamma_y_max, g.gamma_y_max)
+        } else {
+            0.0
+        };
+
+        // --- vertical-frame accelerations and positional inputs (IV-A)
+        let (sp, cp) = psi.sin_cos();
+        let vvx = cp * state.velocity.x + sp * state.velocity.y;
+        let vz = state.velocity.z;
+        let v_dot_cx = if tracking {
+            // eq. (vcx) with the signed projection of a_d on the measured heading
+            let ax_v = cp * a_d.x + sp * a_d.y;
+            ax_v + kdx * vvx.abs() * vvx
+        } else {
+            0.0
+        };
+        let v_dot_cz = (a_d.z + v.gravity_mps2 + kdz * vz.abs() * vz).max(0.1 * v.gravity_mps2);
+        let n = v_dot_cx.hypot(v_dot_cz);
+        let gamma_xd = -v_dot_cx / n;
+        let gamma_zd = v_dot_cz / n;
+        let gx = gamma_xd.clamp(g.gamma_x_min, g.gamma_x_max);
+        let gamma_raw = Vector3::new(gamma_xd, gamma_yd, gamma_zd);
+        // normalisation (IV-D)
+        let gamma_p = Vector3::new(gx, gamma_yd, gamma_zd).normalize();
+
+        // thrust: vertical force balance with the measured tilt
+        let gz_meas = gamma.z.max(0.5);
+        let f2 = m * v_dot_cz / (v.thrust_coefficient_n_per_hz2 * gz_meas);
+        let flap = f2
+            .max(0.0)
+            .sqrt()
+            .clamp(v.flap_frequency_min_hz, v.flap_frequency_max_hz);
+
+        // --- inner attitude law (IV-D) in torque space, mapped by the
+        // deflection-to-torque sign of eq. (tau_theta)
+        let w = &state.angular_velocity;
+        let u_roll = g.rudder_gain * (gamma_p.y * gamma.z - gamma_p.z * gamma.y)
+            - g.rudder_rate_damping * w.x;
+        let u_pitch = g.elevator_gain * (gamma_p.z * gamma.x - gamma_p.x * gamma.z)
+            - g.elevator_rate_damping * w.y;
+        let rudder = (self.roll_sign * u_roll).clamp(-v.rudder_max_rad, v.rudder_max_rad);
+        let elevator = (self.pitch_sign * u_pitch).clamp(-v.elevator_max_rad, v.elevator_max_rad);
+
+        self.reset_filters = false;
+        Command {
+            time,
+            mode: self.mode,
+            flap_hz: flap,
+            rudder_rad: rudder,
+            elevator_rad: elevator,
+            reference: Reference {
+                trajectory_time: t_traj,
+                position: p_d,
+                velocity: sigma_dot,
+                heading: psi_d,
+                reduced_attitude: gamma_p,
+            },
+            errors: Errors {
+                position: p_d - state.position,
+                velocity: e_v,
+                heading: wrap_angle(delta),
+            },
+            diagnostics: Diagnostics {
+                acceleration: a_d,
+                heading: psi,
+                heading_rate: omega_psi,
+                heading_rate_desired: omega_psi_d,
+                hysteresis: h,
+                combined_rates: (v_dot_cx, v_dot_cz),
+                gamma_desired: gamma_raw,
+            },
+            failsafe: None,
+        }
+    }
+}
