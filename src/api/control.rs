@@ -1,27 +1,116 @@
 //! `ControlService`: the TrackControl bidirectional stream.
+//!
+//! This file converts wire messages and runs the clock; the session logic
+//! (validation of states, sequencing, modes, failsafes, metrics) is
+//! [`crate::session::Session`] over the controller [`crate::control::Controller`].
+//!
+//! ## The stream
+//!
+//! 1. The first client message must be a `SessionStart` (within
+//!    [`START_TIMEOUT`], else `DEADLINE_EXCEEDED`). It is validated as a whole;
+//!    an invalid one ends the stream at once with `INVALID_ARGUMENT` naming the
+//!    field (e.g. `start.watchdog_timeout_s`, `start.gains.position_gain.x`,
+//!    `start.trajectory.segments[0].duration_s`). Otherwise the server answers
+//!    `SessionAccepted`.
+//! 2. Each `VehicleState` is answered by exactly one `ActuatorCommand`
+//!    echoing its sequence number, `valid_until_s = sample_time_s +
+//!    command_validity_s`. The server never sends a command by itself, with
+//!    one exception: the watchdog failsafe (below).
+//! 3. The session ends with a `SessionEnd` (carrying the tracking report over
+//!    the tracking phase) and then the stream's status:
+//!
+//! | end | status |
+//! |---|---|
+//! | client half-closes its stream | `OK` (reason `CLIENT_CLOSED`) |
+//! | `CLIENT_ACTION_ABORT` | `OK` (reason `ABORTED`), at once |
+//! | `max_bad_states`-th bad state (after its failsafe answer) | `INVALID_ARGUMENT`, field `state` (reason `BAD_STATES`): the client sent bad data; resending it would fail again |
+//! | no state within `watchdog_timeout_s` of the previous one's arrival (server monotonic clock, tokio timer; from `SessionAccepted` for the first) | one failsafe command, then `DEADLINE_EXCEEDED` (reason `WATCHDOG`) |
+//! | server shutdown | `UNAVAILABLE` (reason `SERVER_SHUTDOWN`) |
+//! | a second `SessionStart` or an empty request | `INVALID_ARGUMENT` naming `start` / `message`, no `SessionEnd` |
+//! | client gone (reset, disconnect) | nothing can be sent; resources are released |
+//!
+//! Only states reset the watchdog (a `ClientCommand` does not).
+//!
+//! ## Resources
+//!
+//! One tokio task per stream; the outbound queue is a bounded channel of
+//! [`OUTBOUND_CAPACITY`] messages, so a client that does not read stops the
+//! server reading its states (HTTP/2 flow control pushes back) instead of
+//! growing memory. At most `limits.max_control_sessions` sessions run at once
+//! (`RESOURCE_EXHAUSTED` beyond); [`ControlApi::active_sessions`] is the
+//! gauge. Each session runs in a `tracing` span `track_control` with its id
+//! and label.
 
 use std::pin::Pin;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::Duration;
 
 use futures::Stream;
+use nalgebra::{Quaternion, Vector3};
+use tokio::sync::mpsc;
+use tokio::time::Instant;
+use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
+use tracing::{Instrument, debug, info, info_span, warn};
 
-use super::{ServiceContext, pb, status};
+use super::evaluation::report_to_pb;
+use super::{ServiceContext, convert, pb, status};
+use crate::control::{Controller, GainPreset, Gains, GammaYLaw};
+use crate::error::InvalidInput;
+use crate::session::{
+    ClientAction, CommandMode, EndReason, OriginPolicy, OutputKind, OutputMapping, Session,
+    SessionCommand, SessionConfig, SessionEnd, StartMode, StateSample,
+};
 
 /// Whether this build implements TrackControl.
-pub const IMPLEMENTED: bool = false;
+pub const IMPLEMENTED: bool = true;
 
-/// The ControlService implementation.
+/// Capacity of each session's outbound queue (messages).
+pub const OUTBOUND_CAPACITY: usize = 16;
+
+/// Longest wait for the first message (`SessionStart`).
+pub const START_TIMEOUT: Duration = Duration::from_secs(10);
+
+static NEXT_SESSION: AtomicU64 = AtomicU64::new(1);
+
+/// The ControlService implementation. Clones share the active-sessions gauge.
 #[derive(Debug, Clone)]
 pub struct ControlApi {
-    #[allow(dead_code)]
     ctx: Arc<ServiceContext>,
+    active: Arc<AtomicUsize>,
 }
 
 impl ControlApi {
     /// A service over the shared context.
     pub fn new(ctx: Arc<ServiceContext>) -> Self {
-        Self { ctx }
+        Self {
+            ctx,
+            active: Arc::new(AtomicUsize::new(0)),
+        }
+    }
+
+    /// Number of sessions running now (the gauge).
+    pub fn active_sessions(&self) -> usize {
+        self.active.load(Ordering::SeqCst)
+    }
+}
+
+/// Holds one session slot; releases it on drop (whatever ends the task).
+struct SessionSlot(Arc<AtomicUsize>);
+
+impl SessionSlot {
+    fn acquire(gauge: &Arc<AtomicUsize>, max: usize) -> Option<Self> {
+        gauge
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| (n < max).then_some(n + 1))
+            .ok()
+            .map(|_| Self(gauge.clone()))
+    }
+}
+
+impl Drop for SessionSlot {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
     }
 }
 
@@ -35,11 +124,408 @@ impl pb::control_service_server::ControlService for ControlApi {
 
     async fn track_control(
         &self,
-        _request: Request<Streaming<pb::TrackControlRequest>>,
+        request: Request<Streaming<pb::TrackControlRequest>>,
     ) -> Result<Response<Self::TrackControlStream>, Status> {
-        Err(status::unimplemented(
-            "TrackControl",
-            "the tracking controller (issue 5) has not landed",
-        ))
+        let max = self.ctx.limits.max_control_sessions;
+        let slot = SessionSlot::acquire(&self.active, max).ok_or_else(|| {
+            status::exhausted(&format!(
+                "{max} TrackControl sessions are running (limits.max_control_sessions); try later"
+            ))
+        })?;
+        let inbound = request.into_inner();
+        let (tx, rx) = mpsc::channel(OUTBOUND_CAPACITY);
+        let id = format!("s{}", NEXT_SESSION.fetch_add(1, Ordering::Relaxed));
+        let span = info_span!("track_control", session = %id, label = tracing::field::Empty);
+        let ctx = self.ctx.clone();
+        tokio::spawn(
+            async move {
+                run_session(ctx, id, inbound, tx).await;
+                drop(slot);
+            }
+            .instrument(span),
+        );
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+}
+
+type Tx = mpsc::Sender<Result<pb::TrackControlResponse, Status>>;
+
+fn msg(m: pb::track_control_response::Message) -> Result<pb::TrackControlResponse, Status> {
+    Ok(pb::TrackControlResponse { message: Some(m) })
+}
+
+/// Sends; `false` when the client is gone.
+async fn send(tx: &Tx, item: Result<pb::TrackControlResponse, Status>) -> bool {
+    tx.send(item).await.is_ok()
+}
+
+async fn send_end(tx: &Tx, end: &SessionEnd) -> bool {
+    send(tx, msg(pb::track_control_response::Message::End(end_to_pb(end)))).await
+}
+
+async fn run_session(
+    ctx: Arc<ServiceContext>,
+    id: String,
+    mut inbound: Streaming<pb::TrackControlRequest>,
+    tx: Tx,
+) {
+    use pb::track_control_request::Message as In;
+    use pb::track_control_response::Message as Out;
+
+    let first = tokio::select! {
+        r = tokio::time::timeout(START_TIMEOUT, inbound.message()) => r,
+        _ = ctx.shutdown.wait() => {
+            send(&tx, Err(Status::unavailable("server shutting down"))).await;
+            return;
+        }
+    };
+    let start = match first {
+        Err(_) => {
+            send(&tx, Err(Status::deadline_exceeded(format!(
+                "no SessionStart within {START_TIMEOUT:?}"
+            ))))
+            .await;
+            return;
+        }
+        Ok(Err(e)) => {
+            debug!(error = %e, "client stream failed before SessionStart");
+            return;
+        }
+        Ok(Ok(None)) => return,
+        Ok(Ok(Some(pb::TrackControlRequest { message: Some(In::Start(s)) }))) => s,
+        Ok(Ok(Some(_))) => {
+            send(&tx, Err(status::invalid("start", "the first message must be a SessionStart"))).await;
+            return;
+        }
+    };
+    let (config, controller) = match session_from_pb(&start, &ctx) {
+        Ok(v) => v,
+        Err(e) => {
+            let e = e.within("start");
+            info!(field = %e.field, "SessionStart refused: {}", e.message);
+            send(&tx, Err(e.into())).await;
+            return;
+        }
+    };
+    tracing::Span::current().record("label", config.label.as_str());
+    let watchdog = Duration::from_secs_f64(config.watchdog_timeout_s);
+    let accepted = pb::SessionAccepted {
+        session_id: id.clone(),
+        trajectory_duration_s: config.trajectory.duration(),
+    };
+    info!(watchdog_s = config.watchdog_timeout_s, "session accepted");
+    let mut session = Session::new(config, controller);
+    if !send(&tx, msg(Out::Accepted(accepted))).await {
+        return;
+    }
+    let mut last_arrival = Instant::now();
+    loop {
+        let deadline = last_arrival + watchdog;
+        let next = tokio::select! {
+            r = tokio::time::timeout_at(deadline, inbound.message()) => r,
+            _ = ctx.shutdown.wait() => {
+                let end = session.finish(EndReason::ServerShutdown, "the server is shutting down");
+                if send_end(&tx, &end).await {
+                    send(&tx, Err(Status::unavailable("server shutting down"))).await;
+                }
+                return;
+            }
+        };
+        let req = match next {
+            Err(_) => {
+                let gap = last_arrival.elapsed().as_secs_f64();
+                let (cmd, end) = session.on_watchdog(gap);
+                warn!(gap_s = gap, "watchdog expired");
+                if send(&tx, msg(Out::Command(command_to_pb(&cmd)))).await && send_end(&tx, &end).await
+                {
+                    send(&tx, Err(Status::deadline_exceeded(end.message.clone()))).await;
+                }
+                return;
+            }
+            Ok(Err(e)) => {
+                // Reset or broken transport: the client is most likely gone.
+                info!(error = %e, "client stream failed");
+                let end = session.finish(EndReason::ClientClosed, format!("client stream failed: {e}"));
+                send_end(&tx, &end).await;
+                return;
+            }
+            Ok(Ok(None)) => {
+                let end = session.finish(EndReason::ClientClosed, "the client closed its stream");
+                info!(states = end.states_received, "client closed");
+                send_end(&tx, &end).await;
+                return;
+            }
+            Ok(Ok(Some(r))) => r,
+        };
+        match req.message {
+            Some(In::State(st)) => {
+                last_arrival = Instant::now();
+                let out = session.on_state(&state_from_pb(&st));
+                if !send(&tx, msg(Out::Command(command_to_pb(&out.command)))).await {
+                    return;
+                }
+                if let Some(end) = out.end {
+                    warn!(bad_states = end.bad_states, "too many bad states");
+                    if send_end(&tx, &end).await {
+                        send(&tx, Err(status::invalid("state", &end.message))).await;
+                    }
+                    return;
+                }
+            }
+            Some(In::Command(c)) => {
+                let action = match pb::ClientAction::try_from(c.action) {
+                    Ok(pb::ClientAction::BeginTracking) => ClientAction::BeginTracking,
+                    Ok(pb::ClientAction::Hold) => ClientAction::Hold,
+                    Ok(pb::ClientAction::Abort) => ClientAction::Abort,
+                    _ => {
+                        send(&tx, Err(status::invalid(
+                            "command.action",
+                            &format!("unknown or unspecified ClientAction {}", c.action),
+                        )))
+                        .await;
+                        return;
+                    }
+                };
+                debug!(?action, "client action");
+                if let Some(end) = session.on_action(action) {
+                    send_end(&tx, &end).await;
+                    return;
+                }
+            }
+            Some(In::Start(_)) => {
+                send(&tx, Err(status::invalid("start", "only the first message may be a SessionStart"))).await;
+                return;
+            }
+            None => {
+                send(&tx, Err(status::invalid("message", "empty TrackControlRequest"))).await;
+                return;
+            }
+        }
+    }
+}
+
+fn opt(dst: &mut f64, src: Option<f64>) {
+    if let Some(v) = src {
+        *dst = v;
+    }
+}
+
+/// Controller gains from the wire: the preset's values overridden by the
+/// fields present; validated (field paths relative to `ControllerGains`).
+pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidInput> {
+    let Some(g) = g else {
+        return Ok(Gains::preset(GainPreset::Paper));
+    };
+    let preset = match pb::GainPreset::try_from(g.preset) {
+        Ok(pb::GainPreset::Unspecified | pb::GainPreset::Paper) => GainPreset::Paper,
+        Ok(pb::GainPreset::Flown) => GainPreset::Flown,
+        Err(_) => {
+            return Err(InvalidInput::new("preset", format!("unknown GainPreset {}", g.preset)));
+        }
+    };
+    let mut out = Gains::preset(preset);
+    if let Some(v) = convert::opt_vec3_from_pb("position_gain", g.position_gain.as_ref())? {
+        out.position_gain = v;
+    }
+    if let Some(v) = convert::opt_vec3_from_pb("velocity_gain", g.velocity_gain.as_ref())? {
+        out.velocity_gain = v;
+    }
+    opt(&mut out.velocity_tanh_scale_per_m, g.velocity_tanh_scale_per_m);
+    opt(&mut out.acceleration_tanh_scale_per_m, g.acceleration_tanh_scale_per_m);
+    opt(&mut out.hysteresis_delta, g.hysteresis_delta);
+    opt(&mut out.heading_gain, g.heading_gain);
+    opt(&mut out.heading_rate_gain, g.heading_rate_gain);
+    opt(&mut out.gamma_bound_min, g.gamma_bound_min);
+    opt(&mut out.gamma_bound_max, g.gamma_bound_max);
+    match pb::GammaYLaw::try_from(g.gamma_y_law) {
+        Ok(pb::GammaYLaw::Unspecified) => {}
+        Ok(pb::GammaYLaw::Robust) => out.gamma_y_law = GammaYLaw::Robust,
+        Ok(pb::GammaYLaw::HeadingError) => out.gamma_y_law = GammaYLaw::HeadingError,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "gamma_y_law",
+                format!("unknown GammaYLaw {}", g.gamma_y_law),
+            ));
+        }
+    }
+    opt(&mut out.gamma_y_max, g.gamma_y_max);
+    opt(&mut out.gamma_x_min, g.gamma_x_min);
+    opt(&mut out.gamma_x_max, g.gamma_x_max);
+    opt(&mut out.rudder_gain, g.rudder_gain);
+    opt(&mut out.elevator_gain, g.elevator_gain);
+    opt(&mut out.rudder_rate_damping, g.rudder_rate_damping);
+    opt(&mut out.elevator_rate_damping, g.elevator_rate_damping);
+    opt(&mut out.filter_natural_frequency_radps, g.filter_natural_frequency_radps);
+    opt(&mut out.filter_damping, g.filter_damping);
+    out.validate()?;
+    Ok(out)
+}
+
+/// Output mapping from the wire (defaults for absent fields; not yet validated).
+pub fn output_from_pb(o: Option<&pb::OutputMapping>) -> Result<OutputMapping, InvalidInput> {
+    let mut m = OutputMapping::default();
+    let Some(o) = o else { return Ok(m) };
+    m.kind = match pb::OutputKind::try_from(o.kind) {
+        Ok(pb::OutputKind::Unspecified | pb::OutputKind::Physical) => OutputKind::Physical,
+        Ok(pb::OutputKind::Normalized) => OutputKind::Normalized,
+        Ok(pb::OutputKind::Pwm) => OutputKind::Pwm,
+        Err(_) => return Err(InvalidInput::new("kind", format!("unknown OutputKind {}", o.kind))),
+    };
+    opt(&mut m.channel_limit, o.channel_limit);
+    opt(&mut m.pwm_min_us, o.pwm_min_us);
+    opt(&mut m.pwm_max_us, o.pwm_max_us);
+    m.invert_roll = o.invert_roll;
+    m.invert_pitch = o.invert_pitch;
+    Ok(m)
+}
+
+/// The validated session configuration and its controller from a
+/// `SessionStart` (field paths relative to it; the caller prefixes `start`).
+pub fn session_from_pb(
+    s: &pb::SessionStart,
+    ctx: &ServiceContext,
+) -> Result<(SessionConfig, Controller), InvalidInput> {
+    let trajectory = convert::required_trajectory("trajectory", s.trajectory.as_ref())?;
+    let max_seg = ctx.limits.max_segments;
+    if trajectory.segments().len() > max_seg {
+        return Err(InvalidInput::new(
+            "trajectory.segments",
+            format!(
+                "has {} entries; this server accepts at most {max_seg}",
+                trajectory.segments().len()
+            ),
+        ));
+    }
+    let gains = gains_from_pb(s.gains.as_ref()).map_err(|e| e.within("gains"))?;
+    let vehicle = convert::vehicle_from_pb(s.vehicle.as_ref(), &ctx.default_vehicle)
+        .map_err(|e| e.within("vehicle"))?;
+    let start_mode = match pb::StartMode::try_from(s.start_mode) {
+        Ok(pb::StartMode::Unspecified | pb::StartMode::StabiliseThenTrack) => {
+            StartMode::StabiliseThenTrack(s.stabilise_duration_s.unwrap_or(3.0))
+        }
+        Ok(pb::StartMode::TrackImmediately) => StartMode::TrackImmediately,
+        Ok(pb::StartMode::WaitForBegin) => StartMode::WaitForBegin,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "start_mode",
+                format!("unknown StartMode {}", s.start_mode),
+            ));
+        }
+    };
+    let origin = match pb::OriginPolicy::try_from(s.origin_policy) {
+        Ok(pb::OriginPolicy::Unspecified | pb::OriginPolicy::CurrentPosition) => {
+            OriginPolicy::CurrentPosition
+        }
+        Ok(pb::OriginPolicy::Absolute) => OriginPolicy::Absolute,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "origin_policy",
+                format!("unknown OriginPolicy {}", s.origin_policy),
+            ));
+        }
+    };
+    let mut config = SessionConfig::new(trajectory);
+    config.vehicle = vehicle;
+    config.start_mode = start_mode;
+    config.origin = origin;
+    opt(&mut config.watchdog_timeout_s, s.watchdog_timeout_s);
+    opt(&mut config.command_validity_s, s.command_validity_s);
+    config.output = output_from_pb(s.output.as_ref()).map_err(|e| e.within("output"))?;
+    if let Some(n) = s.max_bad_states {
+        config.max_bad_states = n;
+    }
+    opt(&mut config.quaternion_norm_tolerance, s.quaternion_norm_tolerance);
+    config.label = s.session_label.chars().take(128).collect();
+    if let Some(d) = s.stabilise_duration_s
+        && !matches!(start_mode, StartMode::StabiliseThenTrack(_))
+    {
+        // Accepted but unused; still must be a valid number.
+        crate::error::require_non_negative("stabilise_duration_s", d)?;
+    }
+    config.validate()?;
+    let controller = Controller::new(Arc::new(config.trajectory.clone()), gains, config.vehicle.clone())?;
+    Ok((config, controller))
+}
+
+/// A state from the wire; missing and non-finite values are left for the
+/// session to judge.
+pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
+    let v = |v: &Option<pb::Vector3>| v.as_ref().map(|v| Vector3::new(v.x, v.y, v.z));
+    StateSample {
+        sequence: s.sequence,
+        sample_time_s: s.sample_time_s,
+        position: v(&s.position_m),
+        velocity: v(&s.velocity_mps),
+        attitude: s.attitude.as_ref().map(|q| Quaternion::new(q.w, q.x, q.y, q.z)),
+        angular_velocity: v(&s.angular_velocity_radps),
+    }
+}
+
+fn mode_to_pb(m: CommandMode) -> pb::ControlMode {
+    match m {
+        CommandMode::Stabilising => pb::ControlMode::Stabilising,
+        CommandMode::Tracking => pb::ControlMode::Tracking,
+        CommandMode::Holding => pb::ControlMode::Holding,
+        CommandMode::Failsafe => pb::ControlMode::Failsafe,
+    }
+}
+
+/// A session command on the wire.
+pub fn command_to_pb(c: &SessionCommand) -> pb::ActuatorCommand {
+    let v = convert::vec3_to_pb;
+    pb::ActuatorCommand {
+        sequence: c.sequence,
+        sample_time_s: c.sample_time_s,
+        valid_until_s: c.valid_until_s,
+        mode: mode_to_pb(c.mode) as i32,
+        flap_frequency_hz: c.flap_frequency_hz,
+        rudder_rad: c.rudder_rad,
+        elevator_rad: c.elevator_rad,
+        normalized: c.normalized.map(|n| pb::NormalizedCommand {
+            throttle: n.throttle,
+            roll: n.roll,
+            pitch: n.pitch,
+            yaw: n.yaw,
+        }),
+        pwm: c.pwm.map(|p| pb::PwmCommand {
+            throttle_us: p.throttle_us,
+            roll_us: p.roll_us,
+            pitch_us: p.pitch_us,
+            yaw_us: p.yaw_us,
+        }),
+        reference: c.step.map(|s| pb::ReferenceState {
+            trajectory_time_s: s.trajectory_time_s,
+            position_m: Some(v(&s.reference_position)),
+            velocity_mps: Some(v(&s.reference_velocity)),
+            heading_rad: s.reference_heading,
+            reduced_attitude: Some(v(&s.reference_reduced_attitude)),
+        }),
+        errors: c.step.map(|s| pb::TrackingErrors {
+            position_m: Some(v(&c.position_error)),
+            velocity_mps: Some(v(&s.velocity_error)),
+            along_track_m: c.along_track_m,
+            cross_track_m: c.cross_track_m,
+            altitude_m: c.position_error.z,
+            heading_rad: s.heading_error,
+        }),
+        failsafe_reason: c.failsafe_reason.clone(),
+    }
+}
+
+/// A session end on the wire.
+pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
+    pb::SessionEnd {
+        reason: match e.reason {
+            EndReason::ClientClosed => pb::SessionEndReason::ClientClosed,
+            EndReason::Aborted => pb::SessionEndReason::Aborted,
+            EndReason::Watchdog => pb::SessionEndReason::Watchdog,
+            EndReason::BadStates => pb::SessionEndReason::BadStates,
+            EndReason::ServerShutdown => pb::SessionEndReason::ServerShutdown,
+        } as i32,
+        message: e.message.clone(),
+        report: Some(report_to_pb(&e.report)),
+        states_received: e.states_received,
+        commands_sent: e.commands_sent,
+        bad_states: e.bad_states,
     }
 }

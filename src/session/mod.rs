@@ -78,6 +78,7 @@ pub use output::{NormalizedChannels, OutputKind, OutputMapping, PwmPulses};
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+use crate::control::{Controller, FailsafeReason, MeasuredState, Mode};
 use crate::error::{InvalidInput, require_non_negative, require_positive};
 use crate::metrics::{TrackingAccumulator, TrackingReport, decompose};
 use crate::trajectory::Trajectory;
@@ -210,6 +211,9 @@ pub struct ControlStep {
     pub velocity_error: Vector3<f64>,
     /// Heading error psi_d - psi wrapped to (-pi, pi], rad.
     pub heading_error: f64,
+    /// Set when the controller itself answered in failsafe (e.g. an
+    /// upside-down attitude); the command is then a failsafe with this reason.
+    pub failsafe_reason: Option<&'static str>,
 }
 
 impl ControlStep {
@@ -228,6 +232,7 @@ impl ControlStep {
             reference_reduced_attitude: Vector3::z(),
             velocity_error: Vector3::zeros(),
             heading_error: 0.0,
+            failsafe_reason: None,
         }
     }
 }
@@ -242,6 +247,64 @@ pub trait ControlLaw {
     fn hold(&mut self, state: &ValidState);
     /// The current mode.
     fn mode(&self) -> LawMode;
+    /// Failsafe actuators `(flap Hz, rudder rad, elevator rad)`: neutral
+    /// surfaces and a descent throttle. Default: [`failsafe_actuators`].
+    fn failsafe(&self, vehicle: &VehicleParams) -> (f64, f64, f64) {
+        failsafe_actuators(vehicle)
+    }
+}
+
+impl ControlLaw for Controller {
+    fn step(&mut self, state: &ValidState) -> ControlStep {
+        let m = MeasuredState {
+            position: state.position,
+            velocity: state.velocity,
+            attitude: state.attitude,
+            angular_velocity: state.angular_velocity,
+        };
+        let c = Controller::step(self, &m, state.time);
+        ControlStep {
+            mode: match c.mode {
+                Mode::Stabilising => LawMode::Stabilising,
+                Mode::Tracking => LawMode::Tracking,
+                // The session never latches the controller's failsafe; a
+                // failsafe answer is flagged by `failsafe_reason` below.
+                Mode::Holding | Mode::Failsafe => LawMode::Holding,
+            },
+            flap_frequency_hz: c.flap_hz,
+            rudder_rad: c.rudder_rad,
+            elevator_rad: c.elevator_rad,
+            trajectory_time_s: c.reference.trajectory_time,
+            reference_position: c.reference.position,
+            reference_velocity: c.reference.velocity,
+            reference_heading: c.reference.heading,
+            reference_reduced_attitude: c.reference.reduced_attitude,
+            velocity_error: c.errors.velocity,
+            heading_error: c.errors.heading,
+            failsafe_reason: c.failsafe.map(|r| r.as_str()),
+        }
+    }
+    fn begin_tracking(&mut self, state: &ValidState, setup: TrackingSetup) {
+        self.set_origin_policy(match setup.origin {
+            OriginPolicy::CurrentPosition => crate::control::OriginPolicy::CurrentPosition,
+            OriginPolicy::Absolute => crate::control::OriginPolicy::Absolute,
+        });
+        Controller::begin_tracking(self, setup.start_time, state.position);
+    }
+    fn hold(&mut self, state: &ValidState) {
+        Controller::hold(self, state.time);
+    }
+    fn mode(&self) -> LawMode {
+        match Controller::mode(self) {
+            Mode::Stabilising => LawMode::Stabilising,
+            Mode::Tracking => LawMode::Tracking,
+            Mode::Holding | Mode::Failsafe => LawMode::Holding,
+        }
+    }
+    fn failsafe(&self, _vehicle: &VehicleParams) -> (f64, f64, f64) {
+        let c = self.failsafe_command(0.0, FailsafeReason::Requested);
+        (c.flap_hz, c.rudder_rad, c.elevator_rad)
+    }
 }
 
 /// A client's explicit command.
@@ -316,7 +379,7 @@ impl SessionConfig {
 
     /// Checks every value; errors name the `SessionStart` field.
     pub fn validate(&self) -> Result<(), InvalidInput> {
-        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
+        self.vehicle.validate()?;
         if let StartMode::StabiliseThenTrack(d) = self.start_mode {
             require_non_negative("stabilise_duration_s", d)?;
         }
@@ -519,7 +582,7 @@ impl<C: ControlLaw> Session<C> {
     }
 
     fn failsafe(&self, sequence: u64, time: f64, reason: String) -> SessionCommand {
-        let (f, r, e) = failsafe_actuators(&self.config.vehicle);
+        let (f, r, e) = self.controller.failsafe(&self.config.vehicle);
         let (normalized, pwm) = self.config.output.map(&self.config.vehicle, f, r, e);
         SessionCommand {
             sequence,
@@ -632,6 +695,11 @@ impl<C: ControlLaw> Session<C> {
                 ),
                 end: None,
             };
+        }
+        if let Some(why) = step.failsafe_reason {
+            let mut command = self.failsafe(s.sequence, state.time, format!("controller: {why}"));
+            command.step = Some(step);
+            return StateOutcome { command, end: None };
         }
         let f = step
             .flap_frequency_hz
