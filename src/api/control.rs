@@ -102,7 +102,9 @@ struct SessionSlot(Arc<AtomicUsize>);
 impl SessionSlot {
     fn acquire(gauge: &Arc<AtomicUsize>, max: usize) -> Option<Self> {
         gauge
-            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| (n < max).then_some(n + 1))
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| {
+                (n < max).then_some(n + 1)
+            })
             .ok()
             .map(|_| Self(gauge.clone()))
     }
@@ -160,7 +162,11 @@ async fn send(tx: &Tx, item: Result<pb::TrackControlResponse, Status>) -> bool {
 }
 
 async fn send_end(tx: &Tx, end: &SessionEnd) -> bool {
-    send(tx, msg(pb::track_control_response::Message::End(end_to_pb(end)))).await
+    send(
+        tx,
+        msg(pb::track_control_response::Message::End(end_to_pb(end))),
+    )
+    .await
 }
 
 async fn run_session(
@@ -181,9 +187,12 @@ async fn run_session(
     };
     let start = match first {
         Err(_) => {
-            send(&tx, Err(Status::deadline_exceeded(format!(
-                "no SessionStart within {START_TIMEOUT:?}"
-            ))))
+            send(
+                &tx,
+                Err(Status::deadline_exceeded(format!(
+                    "no SessionStart within {START_TIMEOUT:?}"
+                ))),
+            )
             .await;
             return;
         }
@@ -192,9 +201,18 @@ async fn run_session(
             return;
         }
         Ok(Ok(None)) => return,
-        Ok(Ok(Some(pb::TrackControlRequest { message: Some(In::Start(s)) }))) => s,
+        Ok(Ok(Some(pb::TrackControlRequest {
+            message: Some(In::Start(s)),
+        }))) => s,
         Ok(Ok(Some(_))) => {
-            send(&tx, Err(status::invalid("start", "the first message must be a SessionStart"))).await;
+            send(
+                &tx,
+                Err(status::invalid(
+                    "start",
+                    "the first message must be a SessionStart",
+                )),
+            )
+            .await;
             return;
         }
     };
@@ -236,7 +254,8 @@ async fn run_session(
                 let gap = last_arrival.elapsed().as_secs_f64();
                 let (cmd, end) = session.on_watchdog(gap);
                 warn!(gap_s = gap, "watchdog expired");
-                if send(&tx, msg(Out::Command(command_to_pb(&cmd)))).await && send_end(&tx, &end).await
+                if send(&tx, msg(Out::Command(command_to_pb(&cmd)))).await
+                    && send_end(&tx, &end).await
                 {
                     send(&tx, Err(Status::deadline_exceeded(end.message.clone()))).await;
                 }
@@ -245,7 +264,10 @@ async fn run_session(
             Ok(Err(e)) => {
                 // Reset or broken transport: the client is most likely gone.
                 info!(error = %e, "client stream failed");
-                let end = session.finish(EndReason::ClientClosed, format!("client stream failed: {e}"));
+                let end = session.finish(
+                    EndReason::ClientClosed,
+                    format!("client stream failed: {e}"),
+                );
                 send_end(&tx, &end).await;
                 return;
             }
@@ -278,10 +300,13 @@ async fn run_session(
                     Ok(pb::ClientAction::Hold) => ClientAction::Hold,
                     Ok(pb::ClientAction::Abort) => ClientAction::Abort,
                     _ => {
-                        send(&tx, Err(status::invalid(
-                            "command.action",
-                            &format!("unknown or unspecified ClientAction {}", c.action),
-                        )))
+                        send(
+                            &tx,
+                            Err(status::invalid(
+                                "command.action",
+                                &format!("unknown or unspecified ClientAction {}", c.action),
+                            )),
+                        )
                         .await;
                         return;
                     }
@@ -293,11 +318,22 @@ async fn run_session(
                 }
             }
             Some(In::Start(_)) => {
-                send(&tx, Err(status::invalid("start", "only the first message may be a SessionStart"))).await;
+                send(
+                    &tx,
+                    Err(status::invalid(
+                        "start",
+                        "only the first message may be a SessionStart",
+                    )),
+                )
+                .await;
                 return;
             }
             None => {
-                send(&tx, Err(status::invalid("message", "empty TrackControlRequest"))).await;
+                send(
+                    &tx,
+                    Err(status::invalid("message", "empty TrackControlRequest")),
+                )
+                .await;
                 return;
             }
         }
@@ -320,7 +356,10 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
         Ok(pb::GainPreset::Unspecified | pb::GainPreset::Paper) => GainPreset::Paper,
         Ok(pb::GainPreset::Flown) => GainPreset::Flown,
         Err(_) => {
-            return Err(InvalidInput::new("preset", format!("unknown GainPreset {}", g.preset)));
+            return Err(InvalidInput::new(
+                "preset",
+                format!("unknown GainPreset {}", g.preset),
+            ));
         }
     };
     let mut out = Gains::preset(preset);
@@ -330,8 +369,14 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
     if let Some(v) = convert::opt_vec3_from_pb("velocity_gain", g.velocity_gain.as_ref())? {
         out.velocity_gain = v;
     }
-    opt(&mut out.velocity_tanh_scale_per_m, g.velocity_tanh_scale_per_m);
-    opt(&mut out.acceleration_tanh_scale_per_m, g.acceleration_tanh_scale_per_m);
+    opt(
+        &mut out.velocity_tanh_scale_per_m,
+        g.velocity_tanh_scale_per_m,
+    );
+    opt(
+        &mut out.acceleration_tanh_scale_per_m,
+        g.acceleration_tanh_scale_per_m,
+    );
     opt(&mut out.hysteresis_delta, g.hysteresis_delta);
     opt(&mut out.heading_gain, g.heading_gain);
     opt(&mut out.heading_rate_gain, g.heading_rate_gain);
@@ -355,7 +400,10 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
     opt(&mut out.elevator_gain, g.elevator_gain);
     opt(&mut out.rudder_rate_damping, g.rudder_rate_damping);
     opt(&mut out.elevator_rate_damping, g.elevator_rate_damping);
-    opt(&mut out.filter_natural_frequency_radps, g.filter_natural_frequency_radps);
+    opt(
+        &mut out.filter_natural_frequency_radps,
+        g.filter_natural_frequency_radps,
+    );
     opt(&mut out.filter_damping, g.filter_damping);
     out.validate()?;
     Ok(out)
@@ -369,7 +417,12 @@ pub fn output_from_pb(o: Option<&pb::OutputMapping>) -> Result<OutputMapping, In
         Ok(pb::OutputKind::Unspecified | pb::OutputKind::Physical) => OutputKind::Physical,
         Ok(pb::OutputKind::Normalized) => OutputKind::Normalized,
         Ok(pb::OutputKind::Pwm) => OutputKind::Pwm,
-        Err(_) => return Err(InvalidInput::new("kind", format!("unknown OutputKind {}", o.kind))),
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "kind",
+                format!("unknown OutputKind {}", o.kind),
+            ));
+        }
     };
     opt(&mut m.channel_limit, o.channel_limit);
     opt(&mut m.pwm_min_us, o.pwm_min_us);
@@ -397,8 +450,8 @@ pub fn session_from_pb(
         ));
     }
     let gains = gains_from_pb(s.gains.as_ref()).map_err(|e| e.within("gains"))?;
-    let vehicle = convert::vehicle_from_pb(s.vehicle.as_ref(), &ctx.default_vehicle)
-        .map_err(|e| e.within("vehicle"))?;
+    // Field paths come back as `vehicle.<field>` already.
+    let vehicle = convert::vehicle_from_pb(s.vehicle.as_ref(), &ctx.default_vehicle)?;
     let start_mode = match pb::StartMode::try_from(s.start_mode) {
         Ok(pb::StartMode::Unspecified | pb::StartMode::StabiliseThenTrack) => {
             StartMode::StabiliseThenTrack(s.stabilise_duration_s.unwrap_or(3.0))
@@ -434,7 +487,10 @@ pub fn session_from_pb(
     if let Some(n) = s.max_bad_states {
         config.max_bad_states = n;
     }
-    opt(&mut config.quaternion_norm_tolerance, s.quaternion_norm_tolerance);
+    opt(
+        &mut config.quaternion_norm_tolerance,
+        s.quaternion_norm_tolerance,
+    );
     config.label = s.session_label.chars().take(128).collect();
     if let Some(d) = s.stabilise_duration_s
         && !matches!(start_mode, StartMode::StabiliseThenTrack(_))
@@ -443,7 +499,11 @@ pub fn session_from_pb(
         crate::error::require_non_negative("stabilise_duration_s", d)?;
     }
     config.validate()?;
-    let controller = Controller::new(Arc::new(config.trajectory.clone()), gains, config.vehicle.clone())?;
+    let controller = Controller::new(
+        Arc::new(config.trajectory.clone()),
+        gains,
+        config.vehicle.clone(),
+    )?;
     Ok((config, controller))
 }
 
@@ -456,7 +516,10 @@ pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
         sample_time_s: s.sample_time_s,
         position: v(&s.position_m),
         velocity: v(&s.velocity_mps),
-        attitude: s.attitude.as_ref().map(|q| Quaternion::new(q.w, q.x, q.y, q.z)),
+        attitude: s
+            .attitude
+            .as_ref()
+            .map(|q| Quaternion::new(q.w, q.x, q.y, q.z)),
         angular_velocity: v(&s.angular_velocity_radps),
     }
 }

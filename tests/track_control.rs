@@ -1,0 +1,609 @@
+//! Contract tests of the TrackControl stream through a real gRPC server
+//! (in-process, loopback).
+
+mod util;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use fwav::api::ServiceContext;
+use fwav::api::control::ControlApi;
+use fwav::api::pb;
+use fwav::api::pb::track_control_request::Message as In;
+use fwav::api::pb::track_control_response::Message as Out;
+use fwav::server::ServerConfig;
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::Code;
+use tonic::transport::Channel;
+
+type Client = pb::control_service_client::ControlServiceClient<Channel>;
+
+fn v3(x: f64, y: f64, z: f64) -> Option<pb::Vector3> {
+    Some(pb::Vector3 { x, y, z })
+}
+
+fn line_trajectory(speed: f64, duration: f64) -> pb::Trajectory {
+    pb::Trajectory {
+        segments: vec![pb::PolynomialSegment {
+            duration_s: duration,
+            x: vec![0.0, speed],
+            y: vec![0.0],
+            z: vec![0.0],
+        }],
+    }
+}
+
+fn start(watchdog_s: f64) -> pb::SessionStart {
+    pb::SessionStart {
+        trajectory: Some(line_trajectory(0.4, 10.0)),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        watchdog_timeout_s: Some(watchdog_s),
+        command_validity_s: Some(0.05),
+        ..Default::default()
+    }
+}
+
+/// A scripted state: near hover at (0, 0, 1), a slow deterministic wobble
+/// that depends on `script` so different sessions see different states.
+fn state(seq: u64, t: f64, script: u64) -> pb::VehicleState {
+    let a = 0.01 * (script as f64 + 1.0);
+    let yaw = 0.3 * (script as f64) + 0.2 * (1.3 * t).sin();
+    let (s, c) = (0.5 * yaw).sin_cos();
+    pb::VehicleState {
+        sequence: seq,
+        sample_time_s: t,
+        position_m: v3(
+            a * (2.0 * t).sin() + 0.3 * t,
+            a * t.cos(),
+            1.0 + a * (0.7 * t).sin(),
+        ),
+        velocity_mps: v3(
+            2.0 * a * (2.0 * t).cos() + 0.3,
+            -a * t.sin(),
+            0.7 * a * (0.7 * t).cos(),
+        ),
+        attitude: Some(pb::Quaternion {
+            w: c,
+            x: 0.0,
+            y: 0.0,
+            z: s,
+        }),
+        angular_velocity_radps: v3(0.01 * t.sin(), 0.0, 0.26 * (1.3 * t).cos()),
+    }
+}
+
+fn req(m: In) -> pb::TrackControlRequest {
+    pb::TrackControlRequest { message: Some(m) }
+}
+
+/// An open stream: the request sender and the response stream.
+struct Stream {
+    tx: Option<mpsc::Sender<pb::TrackControlRequest>>,
+    rx: tonic::Streaming<pb::TrackControlResponse>,
+}
+
+impl Stream {
+    async fn open(client: &mut Client, first: In) -> Result<Self, tonic::Status> {
+        let (tx, rx) = mpsc::channel(64);
+        tx.send(req(first)).await.unwrap();
+        let rx = client
+            .track_control(ReceiverStream::new(rx))
+            .await?
+            .into_inner();
+        Ok(Self { tx: Some(tx), rx })
+    }
+
+    fn sender(&self) -> mpsc::Sender<pb::TrackControlRequest> {
+        self.tx.clone().expect("request stream open")
+    }
+
+    /// Half-closes the request stream.
+    fn close(&mut self) {
+        self.tx = None;
+    }
+
+    async fn send(&self, m: In) {
+        self.sender()
+            .send(req(m))
+            .await
+            .expect("request stream open");
+    }
+
+    async fn next(&mut self) -> Result<Option<Out>, tonic::Status> {
+        Ok(self
+            .rx
+            .message()
+            .await?
+            .map(|r| r.message.expect("response has a message")))
+    }
+
+    async fn accepted(&mut self) -> pb::SessionAccepted {
+        match self.next().await {
+            Ok(Some(Out::Accepted(a))) => a,
+            other => panic!("expected SessionAccepted, got {other:?}"),
+        }
+    }
+
+    async fn command(&mut self) -> pb::ActuatorCommand {
+        match self.next().await {
+            Ok(Some(Out::Command(c))) => c,
+            other => panic!("expected a command, got {other:?}"),
+        }
+    }
+
+    async fn end(&mut self) -> pb::SessionEnd {
+        match self.next().await {
+            Ok(Some(Out::End(e))) => e,
+            other => panic!("expected SessionEnd, got {other:?}"),
+        }
+    }
+}
+
+#[tokio::test]
+async fn each_state_gets_exactly_one_echoing_command_with_valid_until() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let mut s = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .unwrap();
+    let acc = s.accepted().await;
+    assert_eq!(acc.trajectory_duration_s, 10.0);
+    assert!(!acc.session_id.is_empty());
+    // Pipelined: 40 states sent before reading, sequence numbers with gaps.
+    let seqs: Vec<u64> = (0..40).map(|k| 1000 + 3 * k).collect();
+    for (k, seq) in seqs.iter().enumerate() {
+        s.send(In::State(state(*seq, 0.02 * k as f64, 0))).await;
+    }
+    for (k, seq) in seqs.iter().enumerate() {
+        let c = s.command().await;
+        assert_eq!(c.sequence, *seq);
+        let t = 0.02 * k as f64;
+        assert_eq!(c.sample_time_s, t);
+        assert!((c.valid_until_s - (t + 0.05)).abs() < 1e-12);
+        assert_eq!(c.mode(), pb::ControlMode::Tracking);
+        assert!((7.0..=15.0).contains(&c.flap_frequency_hz));
+        assert!(c.rudder_rad.abs() <= 0.7 && c.elevator_rad.abs() <= 0.5);
+        assert!(c.failsafe_reason.is_empty());
+        let e = c.errors.expect("errors");
+        let r = c.reference.expect("reference");
+        // errors are p_d - p with the reported reference
+        let p = state(*seq, t, 0).position_m.unwrap();
+        assert!((e.position_m.unwrap().x - (r.position_m.unwrap().x - p.x)).abs() < 1e-12);
+    }
+    // Half-close: the server answers nothing more than the end, then OK.
+    s.close();
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::ClientClosed);
+    assert_eq!(
+        (end.states_received, end.commands_sent, end.bad_states),
+        (40, 40, 0)
+    );
+    let report = end.report.expect("report");
+    assert_eq!(report.sample_count, 40);
+    assert!(report.position.unwrap().rms_m > 0.0);
+    assert!(
+        s.rx.message().await.unwrap().is_none(),
+        "stream ends OK after SessionEnd"
+    );
+}
+
+#[tokio::test]
+async fn no_command_without_a_state() {
+    // The server never sends by itself: with no state and a long watchdog,
+    // nothing arrives after SessionAccepted.
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let mut s = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .unwrap();
+    s.accepted().await;
+    s.send(In::State(state(1, 0.0, 0))).await;
+    s.command().await;
+    let r = tokio::time::timeout(Duration::from_millis(300), s.next()).await;
+    assert!(r.is_err(), "unexpected message {r:?}");
+}
+
+async fn refused(first: In) -> (Code, Vec<(String, String)>) {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let status = match Stream::open(&mut client, first).await {
+        Err(e) => e,
+        Ok(mut s) => match s.next().await {
+            Err(e) => e,
+            Ok(m) => panic!("expected an error status, got {m:?}"),
+        },
+    };
+    (status.code(), util::violations(&status))
+}
+
+#[tokio::test]
+async fn invalid_start_ends_the_stream_with_invalid_argument_naming_the_field() {
+    let cases: Vec<(pb::SessionStart, &str)> = vec![
+        (
+            pb::SessionStart {
+                watchdog_timeout_s: Some(-1.0),
+                ..start(1.0)
+            },
+            "start.watchdog_timeout_s",
+        ),
+        (
+            pb::SessionStart {
+                command_validity_s: Some(f64::NAN),
+                ..start(1.0)
+            },
+            "start.command_validity_s",
+        ),
+        (
+            pb::SessionStart {
+                trajectory: None,
+                ..start(1.0)
+            },
+            "start.trajectory",
+        ),
+        (
+            pb::SessionStart {
+                trajectory: Some(line_trajectory(0.4, 0.0)),
+                ..start(1.0)
+            },
+            "start.trajectory.segments[0].duration_s",
+        ),
+        (
+            pb::SessionStart {
+                gains: Some(pb::ControllerGains {
+                    position_gain: v3(1.0, 0.0, 1.0),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.gains.position_gain.y",
+        ),
+        (
+            pb::SessionStart {
+                vehicle: Some(pb::VehicleParameters {
+                    mass_kg: Some(-0.1),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.vehicle.mass_kg",
+        ),
+        (
+            pb::SessionStart {
+                output: Some(pb::OutputMapping {
+                    channel_limit: Some(1.5),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.output.channel_limit",
+        ),
+        (
+            pb::SessionStart {
+                max_bad_states: Some(0),
+                ..start(1.0)
+            },
+            "start.max_bad_states",
+        ),
+        (
+            pb::SessionStart {
+                start_mode: 99,
+                ..start(1.0)
+            },
+            "start.start_mode",
+        ),
+    ];
+    for (msg, field) in cases {
+        let (code, v) = refused(In::Start(msg)).await;
+        assert_eq!(code, Code::InvalidArgument, "{field}");
+        assert_eq!(v.first().map(|x| x.0.as_str()), Some(field), "{v:?}");
+    }
+    let (code, v) = refused(In::State(state(0, 0.0, 0))).await;
+    assert_eq!(code, Code::InvalidArgument);
+    assert_eq!(v[0].0, "start");
+}
+
+#[tokio::test]
+async fn bad_states_get_failsafe_with_reason_and_end_after_the_count() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let first = pb::SessionStart {
+        max_bad_states: Some(4),
+        ..start(5.0)
+    };
+    let mut s = Stream::open(&mut client, In::Start(first)).await.unwrap();
+    s.accepted().await;
+    s.send(In::State(state(10, 1.0, 0))).await;
+    assert_eq!(s.command().await.mode(), pb::ControlMode::Tracking);
+
+    let mut nonunit = state(11, 1.1, 0);
+    nonunit.attitude = Some(pb::Quaternion {
+        w: 1.1,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    });
+    let mut nan = state(12, 1.2, 0);
+    nan.position_m = v3(f64::NAN, 0.0, 1.0);
+    let bad = [
+        (nonunit, "norm"),
+        (state(10, 1.3, 0), "duplicate or old"),
+        (state(13, 0.5, 0), "backwards"),
+        (nan, "position_m is not finite"),
+    ];
+    for (i, (b, why)) in bad.into_iter().enumerate() {
+        let seq = b.sequence;
+        s.send(In::State(b)).await;
+        let c = s.command().await;
+        assert_eq!(c.sequence, seq);
+        assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+        assert!(c.failsafe_reason.contains(why), "{}", c.failsafe_reason);
+        assert_eq!((c.rudder_rad, c.elevator_rad), (0.0, 0.0));
+        if i == 1 {
+            // A good state in between is controlled normally.
+            s.send(In::State(state(11, 1.15, 0))).await;
+            assert_eq!(s.command().await.mode(), pb::ControlMode::Tracking);
+        }
+    }
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::BadStates);
+    assert_eq!(
+        (end.states_received, end.commands_sent, end.bad_states),
+        (6, 6, 4)
+    );
+    let status = s.next().await.unwrap_err();
+    assert_eq!(status.code(), Code::InvalidArgument);
+    assert_eq!(util::violations(&status)[0].0, "state");
+}
+
+#[tokio::test]
+async fn watchdog_gives_one_failsafe_then_deadline_exceeded() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let mut s = Stream::open(&mut client, In::Start(start(0.2)))
+        .await
+        .unwrap();
+    s.accepted().await;
+    for k in 0..3u64 {
+        s.send(In::State(state(k, 0.02 * k as f64, 0))).await;
+        s.command().await;
+    }
+    let t0 = std::time::Instant::now();
+    // A client command does not reset the watchdog.
+    s.send(In::Command(pb::ClientCommand {
+        action: pb::ClientAction::Hold as i32,
+    }))
+    .await;
+    let c = s.command().await;
+    let waited = t0.elapsed();
+    assert!(waited >= Duration::from_millis(190), "{waited:?}");
+    assert!(waited < Duration::from_secs(2), "{waited:?}");
+    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+    assert_eq!(c.sequence, 3, "answers the state that did not come");
+    assert!(
+        c.failsafe_reason.starts_with("watchdog"),
+        "{}",
+        c.failsafe_reason
+    );
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::Watchdog);
+    assert_eq!(end.commands_sent, 4);
+    assert_eq!(s.next().await.unwrap_err().code(), Code::DeadlineExceeded);
+}
+
+#[tokio::test]
+async fn abort_ends_at_once_and_hold_begin_change_modes() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let first = pb::SessionStart {
+        start_mode: pb::StartMode::WaitForBegin as i32,
+        ..start(5.0)
+    };
+    let mut s = Stream::open(&mut client, In::Start(first)).await.unwrap();
+    s.accepted().await;
+    let mut seq = 0;
+    let mut step = |s: &Stream| {
+        seq += 1;
+        let st = state(seq, 0.02 * seq as f64, 1);
+        let tx = s.sender();
+        async move { tx.send(req(In::State(st))).await.unwrap() }
+    };
+    step(&s).await;
+    assert_eq!(s.command().await.mode(), pb::ControlMode::Stabilising);
+    s.send(In::Command(pb::ClientCommand {
+        action: pb::ClientAction::BeginTracking as i32,
+    }))
+    .await;
+    step(&s).await;
+    assert_eq!(s.command().await.mode(), pb::ControlMode::Tracking);
+    s.send(In::Command(pb::ClientCommand {
+        action: pb::ClientAction::Hold as i32,
+    }))
+    .await;
+    step(&s).await;
+    assert_eq!(s.command().await.mode(), pb::ControlMode::Holding);
+    s.send(In::Command(pb::ClientCommand {
+        action: pb::ClientAction::Abort as i32,
+    }))
+    .await;
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
+    assert_eq!(end.report.unwrap().sample_count, 1, "one state was tracked");
+    assert!(s.rx.message().await.unwrap().is_none(), "OK after abort");
+}
+
+#[tokio::test]
+async fn output_mapping_normalized_and_pwm() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let first = pb::SessionStart {
+        output: Some(pb::OutputMapping {
+            kind: pb::OutputKind::Pwm as i32,
+            channel_limit: Some(0.9),
+            ..Default::default()
+        }),
+        ..start(5.0)
+    };
+    let mut s = Stream::open(&mut client, In::Start(first)).await.unwrap();
+    s.accepted().await;
+    for k in 0..20u64 {
+        s.send(In::State(state(k, 0.02 * k as f64, 2))).await;
+        let c = s.command().await;
+        let n = c.normalized.expect("normalized");
+        let p = c.pwm.expect("pwm");
+        for v in [n.throttle, n.roll, n.pitch] {
+            assert!(v.abs() <= 0.9 + 1e-12);
+        }
+        // Unclamped channels follow the physical command exactly.
+        let expect_thr = (2.0 * (c.flap_frequency_hz - 7.0) / 8.0 - 1.0).clamp(-0.9, 0.9);
+        assert!((n.throttle - expect_thr).abs() < 1e-9);
+        let expect_roll = (c.rudder_rad / 0.7).clamp(-0.9, 0.9);
+        assert!((n.roll - expect_roll).abs() < 1e-9);
+        assert!((p.throttle_us - (1500.0 + 500.0 * n.throttle)).abs() < 1e-9);
+        assert_eq!(p.yaw_us, 1500.0);
+    }
+}
+
+#[tokio::test]
+async fn session_limit_is_enforced_with_resource_exhausted() {
+    let mut config = ServerConfig::default();
+    config.limits.max_control_sessions = 2;
+    let server = util::spawn_server_with(config).await;
+    let mut client = server.control().await;
+    let mut a = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .unwrap();
+    a.accepted().await;
+    let mut b = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .unwrap();
+    b.accepted().await;
+    let e = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .err()
+        .expect("third refused");
+    assert_eq!(e.code(), Code::ResourceExhausted);
+    a.close();
+    a.end().await;
+    // The slot is released when the session task ends.
+    let mut ok = false;
+    for _ in 0..50 {
+        if let Ok(mut c) = Stream::open(&mut client, In::Start(start(5.0))).await {
+            c.accepted().await;
+            ok = true;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert!(ok, "a new session is accepted after one ended");
+}
+
+/// A server with only the ControlService, so the test can read its gauge.
+async fn gauge_server() -> (ControlApi, String) {
+    let api = ControlApi::new(Arc::new(ServiceContext::default()));
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let svc = pb::control_service_server::ControlServiceServer::new(api.clone());
+    tokio::spawn(
+        tonic::transport::Server::builder()
+            .add_service(svc)
+            .serve_with_incoming(tokio_stream::wrappers::TcpListenerStream::new(listener)),
+    );
+    (api, format!("http://{addr}"))
+}
+
+async fn wait_gauge(api: &ControlApi, want: usize) {
+    for _ in 0..200 {
+        if api.active_sessions() == want {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("active sessions {} != {want}", api.active_sessions());
+}
+
+#[tokio::test]
+async fn client_disconnect_mid_session_releases_the_session() {
+    let (api, url) = gauge_server().await;
+    // Long watchdog: release must come from the disconnect, not the timer.
+    let mut sessions = Vec::new();
+    for i in 0..3u64 {
+        let mut client = Client::connect(url.clone()).await.unwrap();
+        let mut s = Stream::open(&mut client, In::Start(start(30.0)))
+            .await
+            .unwrap();
+        s.accepted().await;
+        for k in 0..5 {
+            s.send(In::State(state(k, 0.02 * k as f64, i))).await;
+            s.command().await;
+        }
+        sessions.push((client, s));
+    }
+    wait_gauge(&api, 3).await;
+    // One session: drop the whole client (connection closed mid-session).
+    let (client, s) = sessions.pop().unwrap();
+    drop(s);
+    drop(client);
+    wait_gauge(&api, 2).await;
+    // Another: the client stops reading but keeps sending; then disappears.
+    let (client, s) = sessions.pop().unwrap();
+    for k in 5..40 {
+        if s.sender()
+            .send(req(In::State(state(k, 0.02 * k as f64, 1))))
+            .await
+            .is_err()
+        {
+            break;
+        }
+    }
+    drop(s);
+    drop(client);
+    wait_gauge(&api, 1).await;
+    drop(sessions);
+    wait_gauge(&api, 0).await;
+}
+
+/// Runs one scripted session and returns every command (as bytes-equal values).
+async fn scripted(url: String, script: u64, n: u64) -> Vec<pb::ActuatorCommand> {
+    let mut client = Client::connect(url).await.unwrap();
+    let first = pb::SessionStart {
+        trajectory: Some(line_trajectory(0.2 + 0.05 * script as f64, 10.0)),
+        ..start(5.0)
+    };
+    let mut s = Stream::open(&mut client, In::Start(first)).await.unwrap();
+    s.accepted().await;
+    let mut out = Vec::new();
+    for k in 0..n {
+        s.send(In::State(state(k, 0.02 * k as f64, script))).await;
+        out.push(s.command().await);
+        if k % 7 == 0 {
+            tokio::task::yield_now().await;
+        }
+    }
+    s.close();
+    s.end().await;
+    out
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_sessions_equal_the_same_sessions_alone() {
+    let server = util::spawn_server().await;
+    let url = server.url();
+    let n = 120;
+    let mut alone = Vec::new();
+    for script in 0..6 {
+        alone.push(scripted(url.clone(), script, n).await);
+    }
+    // Different scripts give different commands (so equality below means something).
+    assert_ne!(alone[0], alone[1]);
+    let handles: Vec<_> = (0..6)
+        .map(|script| tokio::spawn(scripted(url.clone(), script, n)))
+        .collect();
+    for (script, h) in handles.into_iter().enumerate() {
+        let together = h.await.unwrap();
+        assert_eq!(
+            together, alone[script],
+            "session {script} differs when run concurrently"
+        );
+    }
+}
