@@ -607,3 +607,286 @@ async fn concurrent_sessions_equal_the_same_sessions_alone() {
         );
     }
 }
+
+// ---------------------------------------------------------------------------
+// Closed loop over the stream: the simulator (1 kHz) is the client, motion
+// capture at 100 Hz, control at 50 Hz (zero-order hold), nominal model.
+
+use fwav::sim::{
+    ActuatorCommand, DragModel, MotionCapture, MotionCaptureConfig, SimConfig, Simulator,
+    trim_hover, trim_steady_flight,
+};
+use fwav::vehicle::VehicleParams;
+use nalgebra::Vector3;
+
+struct Flight {
+    end: pb::SessionEnd,
+    /// RMS of the true (not measured) 3-D position error at the control
+    /// steps while tracking, against the reference placed independently
+    /// (origin = first measured position), m.
+    true_rms_m: f64,
+    commands: usize,
+    /// (flap, rudder, elevator) of every command, in order.
+    actuators: Vec<[f64; 3]>,
+}
+
+/// The same flight with the controller called in process (no stream, no
+/// session): the commands must be bit-identical to the streamed ones.
+fn fly_direct(
+    trajectory: &pb::Trajectory,
+    initial_velocity: Vector3<f64>,
+    flight_s: f64,
+) -> Vec<[f64; 3]> {
+    use fwav::control::{Controller, GainPreset, Gains, MeasuredState};
+    let params = VehicleParams::default();
+    let (mut sim, mut cmd) = start_sim(&params, initial_velocity);
+    let mut mocap = MotionCapture::new(MotionCaptureConfig::default()).unwrap();
+    let traj = Arc::new(fwav::api::convert::trajectory_from_pb(trajectory).unwrap());
+    let mut c = Controller::new(traj, Gains::preset(GainPreset::Paper), params.clone()).unwrap();
+    let mut latest = mocap.update(sim.time_s(), sim.state());
+    let mut out = Vec::new();
+    while sim.time_s() < flight_s {
+        if sim.control_due()
+            && let Some(m) = latest
+        {
+            if out.is_empty() {
+                c.begin_tracking(m.time_s, m.position);
+            }
+            let k = c.step(
+                &MeasuredState {
+                    position: m.position,
+                    velocity: m.velocity,
+                    // The server renormalises every received quaternion;
+                    // do the same so the comparison is bit for bit.
+                    attitude: nalgebra::UnitQuaternion::from_quaternion(*m.attitude.quaternion()),
+                    angular_velocity: m.angular_velocity,
+                },
+                m.time_s,
+            );
+            cmd = ActuatorCommand::new(k.flap_hz, k.rudder_rad, k.elevator_rad);
+            out.push([k.flap_hz, k.rudder_rad, k.elevator_rad]);
+        }
+        sim.step(&cmd).unwrap();
+        latest = mocap.update(sim.time_s(), sim.state()).or(latest);
+    }
+    out
+}
+
+fn start_sim(
+    params: &VehicleParams,
+    initial_velocity: Vector3<f64>,
+) -> (Simulator, ActuatorCommand) {
+    let p0 = Vector3::new(0.5, -0.3, 1.2);
+    let trim = if initial_velocity.norm() == 0.0 {
+        trim_hover(params, p0, 0.0)
+    } else {
+        trim_steady_flight(
+            params,
+            DragModel::Body,
+            p0,
+            initial_velocity,
+            Vector3::zeros(),
+        )
+        .expect("trim")
+    };
+    let config = SimConfig {
+        control_period_s: Some(0.02),
+        seed: 3,
+        ..SimConfig::default()
+    };
+    (
+        Simulator::new(params, config, trim.state).unwrap(),
+        trim.command,
+    )
+}
+
+async fn fly(
+    client: &mut Client,
+    trajectory: pb::Trajectory,
+    initial_velocity: Vector3<f64>,
+    flight_s: f64,
+) -> Flight {
+    let params = VehicleParams::default();
+    let (mut sim, mut cmd) = start_sim(&params, initial_velocity);
+    let mut mocap = MotionCapture::new(MotionCaptureConfig::default()).unwrap();
+    let core_traj = fwav::api::convert::trajectory_from_pb(&trajectory).unwrap();
+    let first = pb::SessionStart {
+        trajectory: Some(trajectory),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        origin_policy: pb::OriginPolicy::CurrentPosition as i32,
+        // generous: debug builds on a shared machine
+        watchdog_timeout_s: Some(10.0),
+        command_validity_s: Some(0.1),
+        session_label: "sim-contract".into(),
+        ..Default::default()
+    };
+    let mut s = Stream::open(client, In::Start(first)).await.unwrap();
+    s.accepted().await;
+    let mut latest = mocap.update(sim.time_s(), sim.state());
+    let mut actuators = Vec::new();
+    let mut seq = 0u64;
+    let mut origin: Option<(Vector3<f64>, f64)> = None;
+    let (mut sum_sq, mut n) = (0.0, 0usize);
+    while sim.time_s() < flight_s {
+        if sim.control_due()
+            && let Some(m) = latest
+        {
+            let q = m.attitude.quaternion();
+            s.send(In::State(pb::VehicleState {
+                sequence: seq,
+                sample_time_s: m.time_s,
+                position_m: v3(m.position.x, m.position.y, m.position.z),
+                velocity_mps: v3(m.velocity.x, m.velocity.y, m.velocity.z),
+                attitude: Some(pb::Quaternion {
+                    w: q.w,
+                    x: q.i,
+                    y: q.j,
+                    z: q.k,
+                }),
+                angular_velocity_radps: v3(
+                    m.angular_velocity.x,
+                    m.angular_velocity.y,
+                    m.angular_velocity.z,
+                ),
+            }))
+            .await;
+            let c = s.command().await;
+            assert_eq!(c.sequence, seq);
+            assert!(c.failsafe_reason.is_empty(), "{}", c.failsafe_reason);
+            seq += 1;
+            cmd = ActuatorCommand::new(c.flap_frequency_hz, c.rudder_rad, c.elevator_rad);
+            actuators.push([c.flap_frequency_hz, c.rudder_rad, c.elevator_rad]);
+            if c.mode() == pb::ControlMode::Tracking {
+                let (o, t0) =
+                    *origin.get_or_insert((m.position - core_traj.position(0.0), m.time_s));
+                let pd = core_traj.position(sim.time_s() - t0) + o;
+                sum_sq += (pd - sim.state().position).norm_squared();
+                n += 1;
+            }
+        }
+        sim.step(&cmd).unwrap();
+        latest = mocap.update(sim.time_s(), sim.state()).or(latest);
+    }
+    s.close();
+    let end = s.end().await;
+    Flight {
+        end,
+        true_rms_m: (sum_sq / n.max(1) as f64).sqrt(),
+        commands: seq as usize,
+        actuators,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn closed_loop_hover_and_line_with_initial_velocity_meet_the_rms_target() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let hover = pb::Trajectory {
+        segments: vec![pb::PolynomialSegment {
+            duration_s: 5.0,
+            x: vec![0.0],
+            y: vec![0.0],
+            z: vec![0.0],
+        }],
+    };
+    let cases = [
+        (
+            "hover, from rest",
+            hover.clone(),
+            Vector3::zeros(),
+            5.0,
+            Some(0.05),
+        ),
+        // Hover entered while drifting at 0.19 m/s: the loop must stop the
+        // vehicle and bring it back to where tracking started. Recorded, not
+        // a target of the issue (the controller's first version does not
+        // recover a sideways drift quickly: about 0.41 m RMS).
+        (
+            "hover, entered drifting at (0.15, -0.1, 0.05) m/s",
+            hover,
+            Vector3::new(0.15, -0.1, 0.05),
+            8.0,
+            None,
+        ),
+        // The flown line: x = 0.4 t for 10 s, then 2 s of holding; entered
+        // while moving (as the real flights entered tracking), at the line's
+        // speed, and at a different speed and direction (so the loop must
+        // correct a velocity error of 0.25 m/s at the start).
+        (
+            "line 0.4 m/s, entered at 0.4 m/s",
+            line_trajectory(0.4, 10.0),
+            Vector3::new(0.4, 0.0, 0.0),
+            12.0,
+            Some(0.05),
+        ),
+        (
+            "line 0.4 m/s, entered at (0.2, 0.15, 0) m/s",
+            line_trajectory(0.4, 10.0),
+            Vector3::new(0.2, 0.15, 0.0),
+            12.0,
+            Some(0.05),
+        ),
+    ];
+    let mut table = String::from(
+        "| case | RMS 3-D (session report) | RMS 3-D (truth) | MAX along | MAX cross | MAX alt |\n",
+    );
+    let mut failures = Vec::new();
+    for (name, traj, v0, t, target) in cases {
+        let f = fly(&mut client, traj, v0, t).await;
+        let r = f.end.report.unwrap();
+        assert_eq!(f.end.commands_sent as usize, f.commands);
+        assert_eq!(f.end.bad_states, 0);
+        let pos = r.position.unwrap();
+        table += &format!(
+            "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
+            pos.rms_m,
+            f.true_rms_m,
+            r.along_track.unwrap().max_m,
+            r.cross_track.unwrap().max_m,
+            r.altitude.unwrap().max_m
+        );
+        // The session's report (measured positions) and the truth agree
+        // closely with noise-free motion capture.
+        assert!(
+            (pos.rms_m - f.true_rms_m).abs() < 0.01,
+            "{name}: {} vs {}",
+            pos.rms_m,
+            f.true_rms_m
+        );
+        if let Some(target) = target
+            && pos.rms_m > target
+        {
+            failures.push(format!(
+                "{name}: RMS 3-D error {:.4} m > {target} m",
+                pos.rms_m
+            ));
+        }
+    }
+    eprintln!("{table}");
+    assert!(failures.is_empty(), "{failures:?}\n{table}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn streamed_closed_loop_equals_the_controller_in_process() {
+    // The line entered from hover: a velocity step of 0.4 m/s at tracking
+    // start. Its error is the controller's business (recorded in the
+    // report, not a target here); the stream must add nothing to it.
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let traj = line_trajectory(0.4, 10.0);
+    let f = fly(&mut client, traj.clone(), Vector3::zeros(), 6.0).await;
+    let direct = fly_direct(&traj, Vector3::zeros(), 6.0);
+    assert_eq!(f.actuators.len(), direct.len());
+    if let Some(k) = (0..direct.len()).find(|&k| f.actuators[k] != direct[k]) {
+        panic!(
+            "command {k} differs: streamed {:?}, in process {:?}",
+            f.actuators[k], direct[k]
+        );
+    }
+    let r = f.end.report.unwrap();
+    eprintln!(
+        "line from hover, 6 s: RMS 3-D {:.4} m (truth {:.4} m)",
+        r.position.unwrap().rms_m,
+        f.true_rms_m
+    );
+}
