@@ -5,7 +5,7 @@ use std::sync::Arc;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use super::filter::{SecondOrderFilter, VectorFilter};
-use super::gains::{Gains, GammaYLaw};
+use super::gains::{Gains, GammaYLaw, HeadingReference};
 use super::heading::{Hysteresis, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle};
 use crate::error::InvalidInput;
 use crate::trajectory::Trajectory;
@@ -507,8 +507,37 @@ impl Controller {
         // horizontal force demand per unit mass: a_d plus drag compensation
         let c_x = a_d.x + kdx * speed_h * v_h.x;
         let c_y = a_d.y + kdx * speed_h * v_h.y;
-        if tracking && c_x.hypot(c_y) >= g.heading_demand_min_mps2 {
-            self.psi_d = unwrap_angle(self.psi_d, c_y.atan2(c_x));
+        if tracking {
+            let target = match g.heading_reference {
+                HeadingReference::DesiredVelocity => {
+                    if v_d.x.hypot(v_d.y) >= g.heading_speed_min_mps {
+                        Some(v_d.y.atan2(v_d.x))
+                    } else {
+                        None
+                    }
+                }
+                HeadingReference::ForceDemand => {
+                    if c_x.hypot(c_y) >= g.heading_demand_min_mps2 {
+                        let (sh, ch) = psi.sin_cos();
+                        let along = ch * c_x + sh * c_y;
+                        // A demand behind the current heading that the
+                        // backward tilt (gamma_x_max) and the drag can meet
+                        // keeps the heading line instead of turning around.
+                        let back_capacity =
+                            v.gravity_mps2 * g.gamma_x_max.max(0.0) + kdx * speed_h * speed_h;
+                        let mut t = c_y.atan2(c_x);
+                        if along < 0.0 && c_x.hypot(c_y) <= back_capacity {
+                            t += std::f64::consts::PI;
+                        }
+                        Some(t)
+                    } else {
+                        None
+                    }
+                }
+            };
+            if let Some(t) = target {
+                self.psi_d = unwrap_angle(self.psi_d, t);
+            }
         }
         if !tracking {
             self.psi_d = unwrap_angle(self.psi_d, psi);
@@ -545,7 +574,12 @@ impl Controller {
                 }
                 GammaYLaw::HeadingError => -g.heading_gain * h * root,
             };
-            raw.clamp(-g.gamma_y_max, g.gamma_y_max)
+            // lateral acceleration through the sideways thrust component:
+            // V a_y = -(k_tf f^2 / m) Gamma_y ~ -v_dot_cz Gamma_y
+            let (sh, ch) = psi.sin_cos();
+            let lat = -sh * c_x + ch * c_y;
+            let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
+            (raw - g.lateral_feedforward * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
         } else {
             0.0
         };

@@ -18,6 +18,21 @@ pub enum GammaYLaw {
     HeadingError,
 }
 
+/// Where the desired heading `psi_d` comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeadingReference {
+    /// Eq. (psidd) with the drag compensation: the direction of the
+    /// horizontal force demand `a_d,xy + (k_dx / m) |v_h| v_h` (held below
+    /// `heading_demand_min_mps2`; a small backward demand keeps the heading
+    /// line). Needs the thrust to point along the heading only (the paper's
+    /// `Gamma_y = 0` positional subsystem).
+    ForceDemand,
+    /// The direction of the desired horizontal velocity `v_d,xy` (held below
+    /// `heading_speed_min_mps`): where the wind vane turns the vehicle
+    /// anyway; used with the lateral-acceleration term of `Gamma_yd`.
+    DesiredVelocity,
+}
+
 /// Named gain sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GainPreset {
@@ -30,10 +45,7 @@ pub enum GainPreset {
 
 /// Every gain and clamp of the tracking controller (section IV).
 ///
-/// Mirrors the wire message `ControllerGains` field for field; the last four
-/// fields (`altitude_integral_*`, `heading_demand_min_mps2`,
-/// `failsafe_thrust_fraction`) are not on the wire and always take the
-/// preset's value there.
+/// Mirrors the wire message `ControllerGains` field for field; the fields marked "not on the wire" always take the preset's value there.
 ///
 /// Sign conventions are this crate's (see `src/lib.rs`): in particular a
 /// forward acceleration along the vertical-frame `x` axis needs
@@ -105,6 +117,17 @@ pub struct Gains {
     /// mass), m/s^2, the desired heading `psi_d` is held instead of
     /// recomputed (its direction is undefined at zero demand); >= 0.
     pub heading_demand_min_mps2: f64,
+    /// (Not on the wire.) Source of the desired heading.
+    pub heading_reference: HeadingReference,
+    /// (Not on the wire.) Below this desired horizontal speed, m/s, the
+    /// desired heading is held ([`HeadingReference::DesiredVelocity`]); >= 0.
+    pub heading_speed_min_mps: f64,
+    /// (Not on the wire.) Weight of the lateral-acceleration term of
+    /// `Gamma_yd`: `-lateral_feedforward * V c_y / v_dot_cz`, the sideways
+    /// thrust tilt that produces the lateral part `V c_y` of the horizontal
+    /// force demand (not in the paper, whose positional subsystem takes
+    /// `Gamma_y = 0`); in [0, 1]. Paper preset 1, flown 0.
+    pub lateral_feedforward: f64,
     /// (Not on the wire.) Failsafe thrust as a fraction of the model's
     /// weight (neutral surfaces, slow descent), in [0, 1].
     pub failsafe_thrust_fraction: f64,
@@ -135,24 +158,27 @@ impl Gains {
             velocity_tanh_scale_per_m: 1.0,
             acceleration_tanh_scale_per_m: 1.0,
             hysteresis_delta: 0.1,
-            heading_gain: 2.0,
-            heading_rate_gain: 4.0,
-            gamma_bound_min: 5.0,
+            heading_gain: 0.2,
+            heading_rate_gain: 0.5,
+            gamma_bound_min: 20.0,
             gamma_bound_max: 40.0,
             gamma_y_law: GammaYLaw::Robust,
             gamma_y_max: 0.4,
             gamma_x_min: -0.25,
             gamma_x_max: 0.05,
-            rudder_gain: 3.0,
-            elevator_gain: 3.0,
-            rudder_rate_damping: 1.0,
-            elevator_rate_damping: 1.0,
+            rudder_gain: 1.0,
+            elevator_gain: 0.6,
+            rudder_rate_damping: 0.25,
+            elevator_rate_damping: 0.15,
             filter_natural_frequency_radps: 2.0 * std::f64::consts::PI * 8.0,
             filter_damping: 0.8,
             altitude_integral_gain: 2.0,
             altitude_integral_limit_mps2: 3.0,
             heading_demand_min_mps2: 0.05,
             failsafe_thrust_fraction: 0.85,
+            lateral_feedforward: 1.0,
+            heading_reference: HeadingReference::DesiredVelocity,
+            heading_speed_min_mps: 0.05,
         }
     }
 
@@ -181,6 +207,8 @@ impl Gains {
             elevator_gain: 3.0,
             rudder_rate_damping: 1.0,
             elevator_rate_damping: 1.0,
+            lateral_feedforward: 0.0,
+            heading_reference: HeadingReference::ForceDemand,
             ..Self::paper()
         }
     }
@@ -258,6 +286,15 @@ impl Gains {
             self.altitude_integral_limit_mps2,
         )?;
         non_negative("heading_demand_min_mps2", self.heading_demand_min_mps2)?;
+        non_negative("heading_speed_min_mps", self.heading_speed_min_mps)?;
+        if !(self.lateral_feedforward.is_finite()
+            && (0.0..=1.0).contains(&self.lateral_feedforward))
+        {
+            return Err(InvalidInput::new(
+                "lateral_feedforward",
+                format!("must be in [0, 1], got {}", self.lateral_feedforward),
+            ));
+        }
         if !(self.failsafe_thrust_fraction.is_finite()
             && (0.0..=1.0).contains(&self.failsafe_thrust_fraction))
         {

@@ -90,6 +90,7 @@
 
 mod controller;
 mod filter;
+pub mod flight;
 mod gains;
 mod heading;
 
@@ -98,7 +99,7 @@ pub use controller::{
     Reference,
 };
 pub use filter::{SecondOrderFilter, VectorFilter};
-pub use gains::{GainPreset, Gains, GammaYLaw};
+pub use gains::{GainPreset, Gains, GammaYLaw, HeadingReference};
 pub use heading::{
     Hysteresis, azimuth_error, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle,
 };

@@ -1,0 +1,456 @@
+//! Closed loop: the simulator ([`crate::sim`]) flown by the [`Controller`].
+//!
+//! Principal types: [`FlightConfig`] (trajectory, gains, models, rates,
+//! [`Disturbances`], timing), [`closed_loop`] and its [`FlightReport`]
+//! ([`TrackingStats`] over the tracking phase, optional decimated
+//! [`TraceSample`]s).
+//!
+//! Timing: the simulator integrates at `simulator_hz` (RK4); the controller
+//! runs at `control_hz` with a zero-order hold of its commands; it sees the
+//! latest motion-capture sample (rate `motion_capture_hz`, with noise and
+//! latency) and runs on that sample's time stamp, as the streaming service
+//! does. Tracking starts at `stabilise_s` (sim time) from the measured
+//! position. The report compares the *true* position at each motion-capture
+//! instant of the tracking phase with the reference at the same time
+//! (trajectory time = time - tracking start), so latency shows up as error.
+//!
+//! The statistics are computed here (along/cross/altitude as in the
+//! paper's Table, tangent = horizontal reference velocity direction,
+//! frozen below 1e-3 m/s) because `src/metrics` was not available when this
+//! was written.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use fwav::control::flight::{closed_loop, FlightConfig};
+//! use fwav::trajectory::{Segment, Trajectory};
+//! let line = Trajectory::new(vec![Segment::new(2.0, [vec![0.0, 0.4], vec![0.0], vec![0.0]])]).unwrap();
+//! let mut cfg = FlightConfig::new(Arc::new(line));
+//! cfg.stabilise_s = 0.5;
+//! cfg.hold_s = 0.2;
+//! let r = closed_loop(&cfg).unwrap();
+//! assert!(r.diverged.is_none());
+//! assert!(r.stats.position.rms_m < 0.1);
+//! ```
+
+use std::sync::Arc;
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use super::controller::{Controller, MeasuredState, Mode, OriginPolicy};
+use super::gains::Gains;
+use crate::error::InvalidInput;
+use crate::sim::{
+    ActuatorCommand, MotionCapture, MotionCaptureConfig, SimConfig, Simulator, WindConfig,
+    trim_hover,
+};
+use crate::trajectory::Trajectory;
+use crate::vehicle::VehicleParams;
+
+/// Disturbances and imperfections (all off by default).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disturbances {
+    /// Steady wind, m/s, inertial.
+    pub wind_mps: Vector3<f64>,
+    /// Gust standard deviation per axis (Gauss-Markov), m/s; >= 0.
+    pub gust_amplitude_mps: f64,
+    /// Gust correlation time, s; > 0 (`None`: 1 s).
+    pub gust_time_constant_s: Option<f64>,
+    /// Relative mismatch of the simulated vehicle's coefficients, in [0, 0.9].
+    pub parameter_mismatch: f64,
+    /// Motion-capture position noise (std), m; >= 0.
+    pub position_noise_m: f64,
+    /// Motion-capture attitude noise (std per axis), rad; >= 0.
+    pub attitude_noise_rad: f64,
+    /// Sensing latency, s; >= 0.
+    pub latency_s: f64,
+}
+
+impl Disturbances {
+    /// The issue's "perturbed" case: parameters off by 20 %, gusts of
+    /// 0.5 m/s, motion-capture noise 2 mm and 0.5 deg, 20 ms latency.
+    pub fn perturbed() -> Self {
+        Self {
+            wind_mps: Vector3::zeros(),
+            gust_amplitude_mps: 0.5,
+            gust_time_constant_s: None,
+            parameter_mismatch: 0.2,
+            position_noise_m: 0.002,
+            attitude_noise_rad: 0.5_f64.to_radians(),
+            latency_s: 0.02,
+        }
+    }
+}
+
+/// Loop rates, Hz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    /// Simulator (RK4) rate, Hz. Default 1000.
+    pub simulator_hz: f64,
+    /// Controller rate (zero-order hold), Hz. Default 50.
+    pub control_hz: f64,
+    /// Motion-capture rate, Hz. Default 100.
+    pub motion_capture_hz: f64,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Self {
+            simulator_hz: 1000.0,
+            control_hz: 50.0,
+            motion_capture_hz: 100.0,
+        }
+    }
+}
+
+/// A closed-loop flight.
+#[derive(Debug, Clone)]
+pub struct FlightConfig {
+    /// Reference trajectory, m.
+    pub trajectory: Arc<Trajectory>,
+    /// Controller gains.
+    pub gains: Gains,
+    /// The controller's vehicle model.
+    pub model: VehicleParams,
+    /// The simulated vehicle before mismatch (`None`: the model).
+    pub truth: Option<VehicleParams>,
+    /// Disturbances.
+    pub disturbances: Disturbances,
+    /// Rates.
+    pub rates: Rates,
+    /// Seed of gusts, noise and mismatch signs.
+    pub seed: u64,
+    /// Stabilisation before tracking, s (>= 0).
+    pub stabilise_s: f64,
+    /// Time simulated after the trajectory ends, s (>= 0).
+    pub hold_s: f64,
+    /// Initial position, m, inertial.
+    pub initial_position: Vector3<f64>,
+    /// Initial velocity, m/s, inertial.
+    pub initial_velocity: Vector3<f64>,
+    /// Initial heading, rad.
+    pub initial_heading_rad: f64,
+    /// Origin policy of the controller.
+    pub origin_policy: OriginPolicy,
+    /// Rate of the returned trace, Hz (0: no trace).
+    pub trace_rate_hz: f64,
+}
+
+impl FlightConfig {
+    /// Defaults: paper gains, default vehicle, no disturbance, default
+    /// rates, seed 0, 3 s stabilisation, 1 s hold, start at rest at
+    /// (0, 0, 1) m heading 0, origin at the current position, no trace.
+    pub fn new(trajectory: Arc<Trajectory>) -> Self {
+        Self {
+            trajectory,
+            gains: Gains::default(),
+            model: VehicleParams::default(),
+            truth: None,
+            disturbances: Disturbances::default(),
+            rates: Rates::default(),
+            seed: 0,
+            stabilise_s: 3.0,
+            hold_s: 1.0,
+            initial_position: Vector3::new(0.0, 0.0, 1.0),
+            initial_velocity: Vector3::zeros(),
+            initial_heading_rad: 0.0,
+            origin_policy: OriginPolicy::CurrentPosition,
+            trace_rate_hz: 0.0,
+        }
+    }
+
+    /// Total simulated time, s.
+    pub fn total_time_s(&self) -> f64 {
+        self.stabilise_s + self.trajectory.duration() + self.hold_s
+    }
+}
+
+/// MAX and RMS of one error component, m.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ErrorStat {
+    /// Largest absolute value, m.
+    pub max_m: f64,
+    /// Root mean square, m.
+    pub rms_m: f64,
+}
+
+/// Tracking-error statistics over the tracking phase.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackingStats {
+    /// Along-track error `e . t`, m.
+    pub along: ErrorStat,
+    /// Cross-track error `e . (e_z x t)`, m.
+    pub cross: ErrorStat,
+    /// Altitude error `e_z`, m.
+    pub altitude: ErrorStat,
+    /// 3-D error norm `||e||`, m.
+    pub position: ErrorStat,
+    /// Number of samples.
+    pub samples: u32,
+    /// Time span of the samples, s.
+    pub duration_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Accum {
+    sq: [f64; 4],
+    max: [f64; 4],
+    n: u32,
+    t0: f64,
+    t1: f64,
+    tangent: Option<Vector3<f64>>,
+}
+
+impl Accum {
+    fn add(&mut self, t: f64, e: Vector3<f64>, ref_velocity: Vector3<f64>) {
+        let vh = Vector3::new(ref_velocity.x, ref_velocity.y, 0.0);
+        let speed = vh.norm();
+        if speed >= 1e-3 {
+            self.tangent = Some(vh / speed);
+        }
+        let tan = self.tangent.unwrap_or_else(Vector3::x);
+        let normal = Vector3::z().cross(&tan);
+        let c = [e.dot(&tan), e.dot(&normal), e.z, e.norm()];
+        for i in 0..4 {
+            self.sq[i] += c[i] * c[i];
+            self.max[i] = self.max[i].max(c[i].abs());
+        }
+        if self.n == 0 {
+            self.t0 = t;
+        }
+        self.t1 = t;
+        self.n += 1;
+    }
+
+    fn stats(&self) -> TrackingStats {
+        let n = f64::from(self.n.max(1));
+        let s = |i: usize| ErrorStat {
+            max_m: self.max[i],
+            rms_m: (self.sq[i] / n).sqrt(),
+        };
+        TrackingStats {
+            along: s(0),
+            cross: s(1),
+            altitude: s(2),
+            position: s(3),
+            samples: self.n,
+            duration_s: self.t1 - self.t0,
+        }
+    }
+}
+
+/// One decimated trace sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceSample {
+    /// Simulation time, s.
+    pub time_s: f64,
+    /// True position, m, inertial.
+    pub position: Vector3<f64>,
+    /// Reference position, m, inertial (the hold point outside tracking).
+    pub reference: Vector3<f64>,
+    /// True attitude, body to inertial.
+    pub attitude: UnitQuaternion<f64>,
+    /// Controller mode (of the last command).
+    pub mode: Mode,
+    /// Applied (actual actuator) flapping frequency, Hz.
+    pub flap_hz: f64,
+    /// Applied rudder, rad.
+    pub rudder_rad: f64,
+    /// Applied elevator, rad.
+    pub elevator_rad: f64,
+}
+
+/// The result of [`closed_loop`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightReport {
+    /// Errors over the tracking phase.
+    pub stats: TrackingStats,
+    /// Decimated trace (empty unless `trace_rate_hz > 0`).
+    pub trace: Vec<TraceSample>,
+    /// Why the simulation stopped early (left the safe envelope), if it did.
+    pub diverged: Option<String>,
+    /// True velocity at tracking start, m/s.
+    pub velocity_at_tracking_start: Vector3<f64>,
+    /// Simulated time, s.
+    pub simulated_s: f64,
+}
+
+/// Largest position error, m, before the flight counts as diverged.
+pub const DIVERGENCE_ERROR_M: f64 = 10.0;
+
+/// Runs one closed-loop flight. Errors name the invalid configuration field
+/// (`gains.*`, `vehicle.*`, `rates.*`, `disturbances.*`, ...).
+pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
+    let r = &cfg.rates;
+    for (name, v) in [
+        ("rates.simulator_hz", r.simulator_hz),
+        ("rates.control_hz", r.control_hz),
+        ("rates.motion_capture_hz", r.motion_capture_hz),
+    ] {
+        crate::error::require_positive(name, v)?;
+    }
+    if r.control_hz > r.simulator_hz {
+        return Err(InvalidInput::new(
+            "rates.control_hz",
+            "must not exceed rates.simulator_hz",
+        ));
+    }
+    crate::error::require_non_negative("stabilise_duration_s", cfg.stabilise_s)?;
+    crate::error::require_non_negative("hold_duration_s", cfg.hold_s)?;
+    crate::error::require_non_negative("trace_rate_hz", cfg.trace_rate_hz)?;
+    for (name, v) in [
+        ("initial_position_m", cfg.initial_position),
+        ("initial_velocity_mps", cfg.initial_velocity),
+    ] {
+        for (axis, c) in ["x", "y", "z"].iter().zip(v.iter()) {
+            crate::error::require_finite(&format!("{name}.{axis}"), *c)?;
+        }
+    }
+    crate::error::require_finite("initial_heading_rad", cfg.initial_heading_rad)?;
+    let d = &cfg.disturbances;
+    let truth = cfg.truth.as_ref().unwrap_or(&cfg.model);
+    truth
+        .validate_fields()
+        .map_err(|e| e.within("simulated_vehicle"))?;
+    cfg.model.validate()?;
+    let sim_cfg = SimConfig {
+        dt_s: 1.0 / r.simulator_hz,
+        control_period_s: Some(1.0 / r.control_hz),
+        wind: WindConfig {
+            steady_mps: d.wind_mps,
+            gust_std_mps: d.gust_amplitude_mps,
+            gust_time_constant_s: d.gust_time_constant_s.unwrap_or(1.0),
+            ..WindConfig::default()
+        },
+        parameter_mismatch: d.parameter_mismatch,
+        seed: cfg.seed,
+        ..SimConfig::default()
+    };
+    let mut init = trim_hover(truth, cfg.initial_position, cfg.initial_heading_rad).state;
+    init.velocity = cfg.initial_velocity;
+    let mut sim = Simulator::new(truth, sim_cfg, init).map_err(|e| {
+        if e.field.starts_with("vehicle.") {
+            InvalidInput::new(
+                e.field.replacen("vehicle.", "simulated_vehicle.", 1),
+                e.message,
+            )
+        } else {
+            e.within("disturbances")
+        }
+    })?;
+    let mut mocap = MotionCapture::new(MotionCaptureConfig {
+        rate_hz: r.motion_capture_hz,
+        position_noise_m: d.position_noise_m,
+        attitude_noise_rad: d.attitude_noise_rad,
+        latency_s: d.latency_s,
+        seed: cfg.seed,
+        ..MotionCaptureConfig::default()
+    })
+    .map_err(|e| e.within("disturbances"))?;
+    let mut ctrl = Controller::new(cfg.trajectory.clone(), cfg.gains.clone(), cfg.model.clone())
+        .map_err(|e| {
+            if e.field.starts_with("vehicle.") {
+                e
+            } else {
+                e.within("gains")
+            }
+        })?;
+    ctrl.set_origin_policy(cfg.origin_policy);
+
+    let total = cfg.total_time_s();
+    let dt = sim.dt_s();
+    let n_steps = (total / dt).round() as u64;
+    let metric_every = ((r.simulator_hz / r.motion_capture_hz).round() as u64).max(1);
+    let trace_every = if cfg.trace_rate_hz > 0.0 {
+        Some(((r.simulator_hz / cfg.trace_rate_hz).round() as u64).max(1))
+    } else {
+        None
+    };
+    let mut trace = Vec::new();
+    if let Some(k) = trace_every {
+        trace.reserve((n_steps / k + 1) as usize);
+    }
+    let mut acc = Accum::default();
+    let mut latest = mocap.update(sim.time_s(), sim.state());
+    let mut cmd = ActuatorCommand::new(init.flap_hz, 0.0, 0.0);
+    let mut mode = Mode::Stabilising;
+    let mut tracking_started = false;
+    let mut v_start = Vector3::zeros();
+    let mut diverged = None;
+    let traj = &cfg.trajectory;
+    for k in 0..n_steps {
+        let t = sim.time_s();
+        if sim.control_due()
+            && let Some(m) = latest
+        {
+            if !tracking_started && t >= cfg.stabilise_s - 0.5 * dt {
+                ctrl.begin_tracking(m.time_s, m.position);
+                tracking_started = true;
+                v_start = sim.state().velocity;
+            }
+            let ms = MeasuredState {
+                position: m.position,
+                velocity: m.velocity,
+                attitude: m.attitude,
+                angular_velocity: m.angular_velocity,
+            };
+            let c = ctrl.step(&ms, m.time_s);
+            mode = c.mode;
+            cmd = ActuatorCommand::new(c.flap_hz, c.rudder_rad, c.elevator_rad);
+        }
+        let s = *sim.state();
+        let in_tracking = tracking_started && {
+            let tt = t - ctrl.tracking_start();
+            (0.0..=traj.duration()).contains(&tt)
+        };
+        let reference = if tracking_started {
+            let tt = (t - ctrl.tracking_start()).clamp(0.0, traj.duration());
+            traj.eval(tt)
+        } else {
+            traj.eval(0.0)
+        };
+        let ref_pos = reference.position + ctrl.origin();
+        if in_tracking && k % metric_every == 0 {
+            acc.add(t, ref_pos - s.position, reference.velocity);
+        }
+        if let Some(every) = trace_every
+            && k % every == 0
+        {
+            trace.push(TraceSample {
+                time_s: t,
+                position: s.position,
+                reference: if tracking_started {
+                    ref_pos
+                } else {
+                    cfg.initial_position
+                },
+                attitude: s.attitude,
+                mode,
+                flap_hz: s.flap_hz,
+                rudder_rad: s.rudder_rad,
+                elevator_rad: s.elevator_rad,
+            });
+        }
+        if tracking_started && (ref_pos - s.position).norm() > DIVERGENCE_ERROR_M {
+            diverged = Some(format!(
+                "position error above {DIVERGENCE_ERROR_M} m at t = {t:.3} s"
+            ));
+            break;
+        }
+        if s.reduced_attitude().z < 0.0 {
+            diverged = Some(format!("vehicle inverted at t = {t:.3} s"));
+            break;
+        }
+        if let Err(e) = sim.step(&cmd) {
+            diverged = Some(format!("simulator: {e}"));
+            break;
+        }
+        latest = mocap.update(sim.time_s(), sim.state()).or(latest);
+    }
+    Ok(FlightReport {
+        stats: acc.stats(),
+        trace,
+        diverged,
+        velocity_at_tracking_start: v_start,
+        simulated_s: sim.time_s(),
+    })
+}
