@@ -672,6 +672,26 @@ fn fly_direct(
     out
 }
 
+/// `$FWAV_DATA_DIR/<rel>`, else `../shared/data/<rel>` from the crate root
+/// (or one level further up, for git worktrees); panics naming the path.
+fn read_trajectory(rel: &str) -> pb::Trajectory {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let candidates = match std::env::var("FWAV_DATA_DIR") {
+        Ok(d) => vec![std::path::PathBuf::from(d).join(rel)],
+        Err(_) => vec![
+            root.join("../shared/data").join(rel),
+            root.join("../../shared/data").join(rel),
+        ],
+    };
+    let path = candidates.iter().find(|p| p.exists()).unwrap_or_else(|| {
+        panic!(
+            "reference data missing: {} (see ../shared/data/README.md)",
+            candidates[0].display()
+        )
+    });
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn start_sim(
     params: &VehicleParams,
     initial_velocity: Vector3<f64>,
@@ -799,8 +819,7 @@ async fn closed_loop_hover_and_line_with_initial_velocity_meet_the_rms_target() 
         ),
         // Hover entered while drifting at 0.19 m/s: the loop must stop the
         // vehicle and bring it back to where tracking started. Recorded, not
-        // a target of the issue (the controller's first version does not
-        // recover a sideways drift quickly: about 0.41 m RMS).
+        // a target of the issue.
         (
             "hover, entered drifting at (0.15, -0.1, 0.05) m/s",
             hover,
@@ -825,6 +844,33 @@ async fn closed_loop_hover_and_line_with_initial_velocity_meet_the_rms_target() 
             Vector3::new(0.2, 0.15, 0.0),
             12.0,
             Some(0.05),
+        ),
+    ];
+    let case_a = read_trajectory("trajectories/case-a-ball.json");
+    let case_b = read_trajectory("trajectories/case-b-wall.json");
+    let cases = [
+        cases[0].clone(),
+        cases[1].clone(),
+        cases[2].clone(),
+        cases[3].clone(),
+        // The paper's cases (a) and (b) as the authors planned them (rest to
+        // rest), entered from hover, plus 1 s of holding. Recorded only: the
+        // issue's 0.05 m target is for the planner's trajectories, and the
+        // controller does not meet it on these yet (0.16 m and 0.05 m RMS
+        // when this was written); the table is printed with --nocapture.
+        (
+            "case (a), authors' plan",
+            case_a,
+            Vector3::zeros(),
+            4.0,
+            None,
+        ),
+        (
+            "case (b), authors' plan",
+            case_b,
+            Vector3::zeros(),
+            5.0,
+            None,
         ),
     ];
     let mut table = String::from(
