@@ -936,3 +936,18 @@ async fn streamed_closed_loop_equals_the_controller_in_process() {
         f.true_rms_m
     );
 }
+
+#[tokio::test]
+async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let mut s = Stream::open(&mut client, In::Start(start(30.0))).await.unwrap();
+    s.accepted().await;
+    s.send(In::State(state(1, 0.0, 0))).await;
+    s.command().await;
+    server.server.shutdown_signal().trigger();
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::ServerShutdown);
+    assert_eq!(end.states_received, 1);
+    assert_eq!(s.next().await.unwrap_err().code(), Code::Unavailable);
+}
