@@ -941,7 +941,9 @@ async fn streamed_closed_loop_equals_the_controller_in_process() {
 async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
     let server = util::spawn_server().await;
     let mut client = server.control().await;
-    let mut s = Stream::open(&mut client, In::Start(start(30.0))).await.unwrap();
+    let mut s = Stream::open(&mut client, In::Start(start(30.0)))
+        .await
+        .unwrap();
     s.accepted().await;
     s.send(In::State(state(1, 0.0, 0))).await;
     s.command().await;
