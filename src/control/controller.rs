@@ -192,6 +192,7 @@ pub struct Controller {
     psi_d: f64,
     psi_meas: f64,
     z_integral: f64,
+    xy_integral: Vector3<f64>,
 }
 
 fn sign_or_one(v: f64) -> f64 {
@@ -290,6 +291,7 @@ impl Controller {
             psi_d: 0.0,
             psi_meas: 0.0,
             z_integral: 0.0,
+            xy_integral: Vector3::zeros(),
         })
     }
 
@@ -444,12 +446,24 @@ impl Controller {
             self.reset_filters = true;
         }
         let tracking = self.mode == Mode::Tracking;
-        let (t_traj, p_d, sigma_dot, sigma_ddot) = if tracking {
+        let (t_traj, p_d, sigma_dot, sigma_ddot, sigma_dot_lead) = if tracking {
             let t = (time - self.track_start).clamp(0.0, duration);
             let s = self.trajectory.eval(t);
-            (t, s.position + self.origin, s.velocity, s.acceleration)
+            let lead = if g.feedforward_lead_s > 0.0 {
+                self.trajectory.eval(t + g.feedforward_lead_s).velocity
+            } else {
+                s.velocity
+            };
+            (
+                t,
+                s.position + self.origin,
+                s.velocity,
+                s.acceleration,
+                lead,
+            )
         } else {
-            (0.0, self.hold_point, Vector3::zeros(), Vector3::zeros())
+            let z = Vector3::zeros();
+            (0.0, self.hold_point, z, z, z)
         };
 
         // --- outer loop (section IV-A), eqs. (ep), (vd), (ev), (dotv)
@@ -476,7 +490,10 @@ impl Controller {
             self.vd_filter
                 .reset(v_d, sigma_ddot + d_fb.component_mul(&e_v_dot));
         }
-        self.vd_filter.update(v_d, dt);
+        // the filter sees the reference velocity `feedforward_lead_s` ahead,
+        // so v_dot_d anticipates the attitude and actuator lag
+        self.vd_filter
+            .update(v_d + (sigma_dot_lead - sigma_dot), dt);
         let v_dot_d = self.vd_filter.rate();
         let mut e_v = v_d - state.velocity;
         if !tracking {
@@ -498,6 +515,15 @@ impl Controller {
         };
         self.z_integral = (self.z_integral + e_p.z * dt).clamp(-i_lim, i_lim);
         a_d.z += g.altitude_integral_gain * self.z_integral;
+        if tracking && g.horizontal_integral_gain > 0.0 {
+            let lim = g.altitude_integral_limit_mps2 / g.horizontal_integral_gain;
+            self.xy_integral.x = (self.xy_integral.x + e_p.x * dt).clamp(-lim, lim);
+            self.xy_integral.y = (self.xy_integral.y + e_p.y * dt).clamp(-lim, lim);
+            a_d.x += g.horizontal_integral_gain * self.xy_integral.x;
+            a_d.y += g.horizontal_integral_gain * self.xy_integral.y;
+        } else {
+            self.xy_integral = Vector3::zeros();
+        }
 
         // --- heading subsystem (eqs. epsi, omegapsid, HHlaw1-2, gammay)
         let kdx = v.vertical_drag_n_per_mps2[0] / m;

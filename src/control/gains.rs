@@ -110,13 +110,21 @@ pub struct Gains {
     /// error); >= 0. Stands in for the flown throttle PID's integral; 0
     /// gives the paper's pure law.
     pub altitude_integral_gain: f64,
-    /// (Not on the wire.) Anti-windup bound on the integral's contribution,
-    /// m/s^2; >= 0.
+    /// (Not on the wire.) Integral gain on the horizontal position error
+    /// while tracking, 1/s^3; >= 0 (reset outside tracking).
+    pub horizontal_integral_gain: f64,
+    /// (Not on the wire.) Anti-windup bound on each integral's
+    /// contribution, m/s^2; >= 0.
     pub altitude_integral_limit_mps2: f64,
     /// (Not on the wire.) Below this horizontal force demand (per unit
     /// mass), m/s^2, the desired heading `psi_d` is held instead of
     /// recomputed (its direction is undefined at zero demand); >= 0.
     pub heading_demand_min_mps2: f64,
+    /// (Not on the wire.) Lead time of the acceleration feed-forward, s:
+    /// the `v_d` command filter is fed the reference velocity this much
+    /// ahead, so `v_dot_d` anticipates the attitude and actuator lag; >= 0
+    /// (0: the paper's filter).
+    pub feedforward_lead_s: f64,
     /// (Not on the wire.) Source of the desired heading.
     pub heading_reference: HeadingReference,
     /// (Not on the wire.) Below this desired horizontal speed, m/s, the
@@ -153,31 +161,33 @@ impl Gains {
     /// simulator, see `docs/control.md`).
     pub fn paper() -> Self {
         Self {
-            position_gain: Vector3::new(1.0, 1.0, 1.0),
-            velocity_gain: Vector3::new(3.0, 3.0, 3.0),
+            position_gain: Vector3::new(2.0, 2.0, 3.0),
+            velocity_gain: Vector3::new(6.0, 6.0, 8.0),
             velocity_tanh_scale_per_m: 1.0,
             acceleration_tanh_scale_per_m: 1.0,
             hysteresis_delta: 0.1,
-            heading_gain: 0.2,
-            heading_rate_gain: 0.5,
+            heading_gain: 0.1,
+            heading_rate_gain: 0.2,
             gamma_bound_min: 20.0,
             gamma_bound_max: 40.0,
             gamma_y_law: GammaYLaw::Robust,
             gamma_y_max: 0.4,
             gamma_x_min: -0.25,
-            gamma_x_max: 0.05,
-            rudder_gain: 1.0,
-            elevator_gain: 0.6,
-            rudder_rate_damping: 0.25,
-            elevator_rate_damping: 0.15,
+            gamma_x_max: 0.25,
+            rudder_gain: 1.5,
+            elevator_gain: 1.0,
+            rudder_rate_damping: 0.35,
+            elevator_rate_damping: 0.2,
             filter_natural_frequency_radps: 2.0 * std::f64::consts::PI * 8.0,
             filter_damping: 0.8,
-            altitude_integral_gain: 2.0,
+            altitude_integral_gain: 8.0,
             altitude_integral_limit_mps2: 3.0,
+            horizontal_integral_gain: 0.0,
             heading_demand_min_mps2: 0.05,
             failsafe_thrust_fraction: 0.85,
             lateral_feedforward: 1.0,
             heading_reference: HeadingReference::DesiredVelocity,
+            feedforward_lead_s: 0.15,
             heading_speed_min_mps: 0.05,
         }
     }
@@ -203,12 +213,14 @@ impl Gains {
             gamma_y_max: 0.4,
             gamma_x_min: -0.25,
             gamma_x_max: 0.05,
+            altitude_integral_gain: 2.0,
             rudder_gain: 3.0,
             elevator_gain: 3.0,
             rudder_rate_damping: 1.0,
             elevator_rate_damping: 1.0,
             lateral_feedforward: 0.0,
             heading_reference: HeadingReference::ForceDemand,
+            feedforward_lead_s: 0.0,
             ..Self::paper()
         }
     }
@@ -281,12 +293,14 @@ impl Gains {
         )?;
         positive("filter_damping", self.filter_damping)?;
         non_negative("altitude_integral_gain", self.altitude_integral_gain)?;
+        non_negative("horizontal_integral_gain", self.horizontal_integral_gain)?;
         non_negative(
             "altitude_integral_limit_mps2",
             self.altitude_integral_limit_mps2,
         )?;
         non_negative("heading_demand_min_mps2", self.heading_demand_min_mps2)?;
         non_negative("heading_speed_min_mps", self.heading_speed_min_mps)?;
+        non_negative("feedforward_lead_s", self.feedforward_lead_s)?;
         if !(self.lateral_feedforward.is_finite()
             && (0.0..=1.0).contains(&self.lateral_feedforward))
         {
