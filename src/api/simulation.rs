@@ -1,18 +1,315 @@
-//! `SimulationService`: the SimulateFlight RPC.
+//! `SimulationService`: the SimulateFlight RPC (simulator + tracking
+//! controller in closed loop, in process), and the wire conversions of the
+//! controller's messages (`ControllerGains`, `OriginPolicy`, `ControlMode`),
+//! which the TrackControl service shares.
 
 use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
+use super::convert::{opt_vec3_from_pb, quat_to_pb, required_trajectory, vec3_to_pb};
 use super::{ServiceContext, pb, status};
+use crate::control::flight::{
+    Disturbances, FlightConfig, FlightReport, Rates, TrackingStats, closed_loop,
+};
+use crate::control::{GainPreset, Gains, GammaYLaw, Mode, OriginPolicy};
+use crate::error::InvalidInput;
+use crate::vehicle::VehicleParams;
 
 /// Whether this build implements SimulateFlight.
-pub const IMPLEMENTED: bool = false;
+pub const IMPLEMENTED: bool = true;
+
+/// Controller gains from the wire: the preset's values with the present
+/// fields overriding them, validated. Field paths are relative to the
+/// `ControllerGains` message (prefix with the request field at the call site).
+pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidInput> {
+    let Some(g) = g else {
+        return Ok(Gains::default());
+    };
+    let preset = match pb::GainPreset::try_from(g.preset) {
+        Ok(pb::GainPreset::Unspecified | pb::GainPreset::Paper) => GainPreset::Paper,
+        Ok(pb::GainPreset::Flown) => GainPreset::Flown,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "preset",
+                format!("unknown preset {}", g.preset),
+            ));
+        }
+    };
+    let mut out = Gains::preset(preset);
+    if let Some(v) = opt_vec3_from_pb("position_gain", g.position_gain.as_ref())? {
+        out.position_gain = v;
+    }
+    if let Some(v) = opt_vec3_from_pb("velocity_gain", g.velocity_gain.as_ref())? {
+        out.velocity_gain = v;
+    }
+    let set = |dst: &mut f64, src: Option<f64>| {
+        if let Some(x) = src {
+            *dst = x;
+        }
+    };
+    set(
+        &mut out.velocity_tanh_scale_per_m,
+        g.velocity_tanh_scale_per_m,
+    );
+    set(
+        &mut out.acceleration_tanh_scale_per_m,
+        g.acceleration_tanh_scale_per_m,
+    );
+    set(&mut out.hysteresis_delta, g.hysteresis_delta);
+    set(&mut out.heading_gain, g.heading_gain);
+    set(&mut out.heading_rate_gain, g.heading_rate_gain);
+    set(&mut out.gamma_bound_min, g.gamma_bound_min);
+    set(&mut out.gamma_bound_max, g.gamma_bound_max);
+    out.gamma_y_law = match pb::GammaYLaw::try_from(g.gamma_y_law) {
+        Ok(pb::GammaYLaw::Unspecified) => out.gamma_y_law,
+        Ok(pb::GammaYLaw::Robust) => GammaYLaw::Robust,
+        Ok(pb::GammaYLaw::HeadingError) => GammaYLaw::HeadingError,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "gamma_y_law",
+                format!("unknown law {}", g.gamma_y_law),
+            ));
+        }
+    };
+    set(&mut out.gamma_y_max, g.gamma_y_max);
+    set(&mut out.gamma_x_min, g.gamma_x_min);
+    set(&mut out.gamma_x_max, g.gamma_x_max);
+    set(&mut out.rudder_gain, g.rudder_gain);
+    set(&mut out.elevator_gain, g.elevator_gain);
+    set(&mut out.rudder_rate_damping, g.rudder_rate_damping);
+    set(&mut out.elevator_rate_damping, g.elevator_rate_damping);
+    set(
+        &mut out.filter_natural_frequency_radps,
+        g.filter_natural_frequency_radps,
+    );
+    set(&mut out.filter_damping, g.filter_damping);
+    out.validate()?;
+    Ok(out)
+}
+
+/// The origin policy from the wire (unspecified: current position).
+pub fn origin_policy_from_pb(v: i32) -> Result<OriginPolicy, InvalidInput> {
+    match pb::OriginPolicy::try_from(v) {
+        Ok(pb::OriginPolicy::Unspecified | pb::OriginPolicy::CurrentPosition) => {
+            Ok(OriginPolicy::CurrentPosition)
+        }
+        Ok(pb::OriginPolicy::Absolute) => Ok(OriginPolicy::Absolute),
+        Err(_) => Err(InvalidInput::new(
+            "origin_policy",
+            format!("unknown origin policy {v}"),
+        )),
+    }
+}
+
+/// A controller mode on the wire.
+pub fn mode_to_pb(m: Mode) -> pb::ControlMode {
+    match m {
+        Mode::Stabilising => pb::ControlMode::Stabilising,
+        Mode::Tracking => pb::ControlMode::Tracking,
+        Mode::Holding => pb::ControlMode::Holding,
+        Mode::Failsafe => pb::ControlMode::Failsafe,
+    }
+}
+
+/// Tracking statistics as the wire `TrackingReport`.
+pub fn report_to_pb(s: &TrackingStats) -> pb::TrackingReport {
+    let e = |x: &crate::control::flight::ErrorStat| pb::ErrorStats {
+        max_m: x.max_m,
+        rms_m: x.rms_m,
+    };
+    pb::TrackingReport {
+        along_track: Some(e(&s.along)),
+        cross_track: Some(e(&s.cross)),
+        altitude: Some(e(&s.altitude)),
+        position: Some(e(&s.position)),
+        sample_count: s.samples,
+        duration_s: s.duration_s,
+    }
+}
+
+/// Vehicle parameters of request field `field` over `base`.
+fn vehicle_field(
+    field: &str,
+    v: Option<&pb::VehicleParameters>,
+    base: &VehicleParams,
+) -> Result<VehicleParams, InvalidInput> {
+    super::convert::vehicle_from_pb(v, base).map_err(|e| {
+        if let Some(rest) = e.field.strip_prefix("vehicle.") {
+            InvalidInput::new(format!("{field}.{rest}"), e.message)
+        } else {
+            e.within(field)
+        }
+    })
+}
+
+fn opt_f64(field: &str, v: Option<f64>, default: f64) -> Result<f64, InvalidInput> {
+    match v {
+        None => Ok(default),
+        Some(x) => crate::error::require_positive(field, x),
+    }
+}
+
+/// The closed-loop configuration of a request, validated against `ctx`.
+pub fn flight_from_pb(
+    req: &pb::SimulateFlightRequest,
+    ctx: &ServiceContext,
+) -> Result<FlightConfig, InvalidInput> {
+    let traj = required_trajectory("trajectory", req.trajectory.as_ref())?;
+    if traj.segments().len() > ctx.limits.max_segments {
+        return Err(InvalidInput::new(
+            "trajectory.segments",
+            format!(
+                "{} segments exceed the limit {}",
+                traj.segments().len(),
+                ctx.limits.max_segments
+            ),
+        ));
+    }
+    let mut cfg = FlightConfig::new(Arc::new(traj));
+    cfg.gains = gains_from_pb(req.gains.as_ref()).map_err(|e| e.within("gains"))?;
+    cfg.model = vehicle_field("vehicle", req.vehicle.as_ref(), &ctx.default_vehicle)?;
+    cfg.truth = match &req.simulated_vehicle {
+        None => None,
+        Some(v) => Some(vehicle_field("simulated_vehicle", Some(v), &cfg.model)?),
+    };
+    if let Some(d) = &req.disturbances {
+        let nn =
+            |f: &str, x: f64| crate::error::require_non_negative(&format!("disturbances.{f}"), x);
+        cfg.disturbances = Disturbances {
+            wind_mps: opt_vec3_from_pb("disturbances.wind_mps", d.wind_mps.as_ref())?
+                .unwrap_or_default(),
+            gust_amplitude_mps: nn("gust_amplitude_mps", d.gust_amplitude_mps)?,
+            gust_time_constant_s: match d.gust_time_constant_s {
+                None => None,
+                Some(x) => Some(crate::error::require_positive(
+                    "disturbances.gust_time_constant_s",
+                    x,
+                )?),
+            },
+            parameter_mismatch: nn("parameter_mismatch", d.parameter_mismatch)?,
+            position_noise_m: nn("position_noise_m", d.position_noise_m)?,
+            attitude_noise_rad: nn("attitude_noise_rad", d.attitude_noise_rad)?,
+            latency_s: nn("latency_s", d.latency_s)?,
+        };
+        if cfg.disturbances.parameter_mismatch > 0.9 {
+            return Err(InvalidInput::new(
+                "disturbances.parameter_mismatch",
+                format!("must be in [0, 0.9], got {}", d.parameter_mismatch),
+            ));
+        }
+        if cfg.disturbances.latency_s > 1.0 {
+            return Err(InvalidInput::new(
+                "disturbances.latency_s",
+                format!("must be <= 1 s, got {}", d.latency_s),
+            ));
+        }
+    }
+    let def = Rates::default();
+    if let Some(r) = &req.rates {
+        cfg.rates = Rates {
+            simulator_hz: opt_f64("rates.simulator_hz", r.simulator_hz, def.simulator_hz)?,
+            control_hz: opt_f64("rates.control_hz", r.control_hz, def.control_hz)?,
+            motion_capture_hz: opt_f64(
+                "rates.motion_capture_hz",
+                r.motion_capture_hz,
+                def.motion_capture_hz,
+            )?,
+        };
+    }
+    let r = &cfg.rates;
+    if !(100.0..=10_000.0).contains(&r.simulator_hz) {
+        return Err(InvalidInput::new(
+            "rates.simulator_hz",
+            format!("must be in [100, 10000] Hz, got {}", r.simulator_hz),
+        ));
+    }
+    if r.control_hz > r.simulator_hz || r.motion_capture_hz > r.simulator_hz {
+        let f = if r.control_hz > r.simulator_hz {
+            "rates.control_hz"
+        } else {
+            "rates.motion_capture_hz"
+        };
+        return Err(InvalidInput::new(f, "must not exceed rates.simulator_hz"));
+    }
+    cfg.seed = req.seed;
+    if let Some(s) = req.stabilise_duration_s {
+        cfg.stabilise_s = crate::error::require_non_negative("stabilise_duration_s", s)?;
+    }
+    if let Some(s) = req.hold_duration_s {
+        cfg.hold_s = crate::error::require_non_negative("hold_duration_s", s)?;
+    }
+    if let Some(p) = opt_vec3_from_pb("initial_position_m", req.initial_position_m.as_ref())? {
+        cfg.initial_position = p;
+    }
+    if let Some(v) = opt_vec3_from_pb("initial_velocity_mps", req.initial_velocity_mps.as_ref())? {
+        cfg.initial_velocity = v;
+    }
+    cfg.origin_policy = origin_policy_from_pb(req.origin_policy)?;
+    cfg.trace_rate_hz = crate::error::require_non_negative("trace_rate_hz", req.trace_rate_hz)?;
+    if cfg.trace_rate_hz > cfg.rates.simulator_hz {
+        return Err(InvalidInput::new(
+            "trace_rate_hz",
+            "must not exceed rates.simulator_hz",
+        ));
+    }
+    let total = cfg.total_time_s();
+    if !(total <= ctx.limits.max_simulation_duration_s) {
+        return Err(InvalidInput::new(
+            "trajectory",
+            format!(
+                "stabilise + trajectory + hold = {total} s exceeds the limit of {} s",
+                ctx.limits.max_simulation_duration_s
+            ),
+        ));
+    }
+    let steps = total * cfg.rates.simulator_hz;
+    if steps > 1e8 {
+        return Err(InvalidInput::new(
+            "rates.simulator_hz",
+            format!("{steps:.0} simulator steps exceed the limit of 1e8"),
+        ));
+    }
+    let trace = total * cfg.trace_rate_hz;
+    if trace > ctx.limits.max_recorded_samples as f64 {
+        return Err(InvalidInput::new(
+            "trace_rate_hz",
+            format!(
+                "{trace:.0} trace samples exceed the limit of {}",
+                ctx.limits.max_recorded_samples
+            ),
+        ));
+    }
+    Ok(cfg)
+}
+
+/// A flight report on the wire.
+pub fn response_to_pb(r: &FlightReport, wall_time_s: f64) -> pb::SimulateFlightResponse {
+    pb::SimulateFlightResponse {
+        report: Some(report_to_pb(&r.stats)),
+        trace: r
+            .trace
+            .iter()
+            .map(|t| pb::TraceSample {
+                time_s: t.time_s,
+                position_m: Some(vec3_to_pb(&t.position)),
+                reference_m: Some(vec3_to_pb(&t.reference)),
+                attitude: Some(quat_to_pb(&t.attitude)),
+                mode: mode_to_pb(t.mode) as i32,
+                flap_frequency_hz: t.flap_hz,
+                rudder_rad: t.rudder_rad,
+                elevator_rad: t.elevator_rad,
+            })
+            .collect(),
+        diverged: r.diverged.is_some(),
+        reason: r.diverged.clone().unwrap_or_default(),
+        wall_time_s,
+    }
+}
 
 /// The SimulationService implementation.
 #[derive(Debug, Clone)]
 pub struct SimulationApi {
-    #[allow(dead_code)]
     ctx: Arc<ServiceContext>,
 }
 
@@ -27,11 +324,16 @@ impl SimulationApi {
 impl pb::simulation_service_server::SimulationService for SimulationApi {
     async fn simulate_flight(
         &self,
-        _request: Request<pb::SimulateFlightRequest>,
+        request: Request<pb::SimulateFlightRequest>,
     ) -> Result<Response<pb::SimulateFlightResponse>, Status> {
-        Err(status::unimplemented(
-            "SimulateFlight",
-            "the simulator and tracking controller (issues 4 and 5) have not landed",
-        ))
+        let cfg = flight_from_pb(request.get_ref(), &self.ctx)?;
+        let result = tokio::task::spawn_blocking(move || {
+            let t0 = std::time::Instant::now();
+            closed_loop(&cfg).map(|r| (r, t0.elapsed().as_secs_f64()))
+        })
+        .await
+        .map_err(|e| status::internal(&format!("simulation worker failed: {e}")))?;
+        let (report, wall) = result?;
+        Ok(Response::new(response_to_pb(&report, wall)))
     }
 }
