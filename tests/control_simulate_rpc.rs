@@ -1,0 +1,215 @@
+//! gRPC contract of SimulateFlight: answers equal the in-process closed
+//! loop, the trace is decimated as asked, and bad requests are refused with
+//! INVALID_ARGUMENT naming the field.
+
+mod util;
+
+use fwav::api::ServiceContext;
+use fwav::api::pb;
+use fwav::api::simulation::flight_from_pb;
+use fwav::control::flight::closed_loop;
+
+/// The authors' trajectory `rel` (under `shared/data`): `../shared/data`
+/// from the crate root as the harness expects, or `/work/shared/data` when
+/// run from a worktree elsewhere; fails naming both paths.
+fn trajectory(rel: &str) -> pb::Trajectory {
+    let local = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if local.exists() {
+        return util::read_pb_trajectory(rel);
+    }
+    let alt = std::path::PathBuf::from("/work/shared/data").join(rel);
+    let text = std::fs::read_to_string(&alt).unwrap_or_else(|e| {
+        panic!(
+            "reference data missing: {} and {}: {e}",
+            local.display(),
+            alt.display()
+        )
+    });
+    serde_json::from_str(&text).unwrap()
+}
+
+fn request(file: &str) -> pb::SimulateFlightRequest {
+    pb::SimulateFlightRequest {
+        trajectory: Some(trajectory(file)),
+        stabilise_duration_s: Some(0.5),
+        hold_duration_s: Some(0.5),
+        initial_velocity_mps: Some(pb::Vector3 {
+            x: 0.1,
+            y: -0.05,
+            z: 0.0,
+        }),
+        seed: 5,
+        ..Default::default()
+    }
+}
+
+#[tokio::test]
+async fn simulate_flight_answers_like_the_core_and_meets_the_nominal_target() {
+    let server = util::spawn_server().await;
+    let mut client = server.simulation().await;
+    let mut req = request("trajectories/case-b-wall.json");
+    req.trace_rate_hz = 20.0;
+    let resp = client
+        .simulate_flight(req.clone())
+        .await
+        .unwrap()
+        .into_inner();
+    assert!(!resp.diverged, "{}", resp.reason);
+    let rep = resp.report.unwrap();
+    let pos = rep.position.unwrap();
+    assert!(pos.rms_m <= 0.05, "{pos:?}");
+    assert_eq!(rep.sample_count, 401);
+    assert!((rep.duration_s - 4.0).abs() < 1e-9);
+    // same numbers as the in-process closed loop
+    let cfg = flight_from_pb(&req, &ServiceContext::default()).unwrap();
+    let core = closed_loop(&cfg).unwrap();
+    assert_eq!(pos.rms_m, core.stats.position.rms_m);
+    assert_eq!(rep.along_track.unwrap().max_m, core.stats.along.max_m);
+    // 5 s simulated at 20 Hz
+    assert_eq!(resp.trace.len(), 100);
+    assert!(
+        resp.trace
+            .iter()
+            .any(|t| t.mode == pb::ControlMode::Tracking as i32)
+    );
+    assert!(
+        resp.trace
+            .iter()
+            .all(|t| t.flap_frequency_hz >= 7.0 && t.flap_frequency_hz <= 15.0)
+    );
+    assert!(resp.wall_time_s > 0.0);
+    server.server.shutdown().await.expect("clean shutdown");
+}
+
+#[tokio::test]
+async fn bad_requests_name_the_field() {
+    let server = util::spawn_server().await;
+    let mut client = server.simulation().await;
+    let cases: Vec<(pb::SimulateFlightRequest, &str)> = vec![
+        (
+            pb::SimulateFlightRequest {
+                trajectory: None,
+                ..request("trajectories/line-0p4mps.json")
+            },
+            "trajectory",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.gains = Some(pb::ControllerGains {
+                    position_gain: Some(pb::Vector3 {
+                        x: -1.0,
+                        y: 1.0,
+                        z: 1.0,
+                    }),
+                    ..Default::default()
+                });
+                r
+            },
+            "gains.position_gain.x",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.gains = Some(pb::ControllerGains {
+                    hysteresis_delta: Some(1.5),
+                    ..Default::default()
+                });
+                r
+            },
+            "gains.hysteresis_delta",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.simulated_vehicle = Some(pb::VehicleParameters {
+                    mass_kg: Some(0.0),
+                    ..Default::default()
+                });
+                r
+            },
+            "simulated_vehicle.mass_kg",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.vehicle = Some(pb::VehicleParameters {
+                    thrust_coefficient_n_per_hz2: Some(f64::NAN),
+                    ..Default::default()
+                });
+                r
+            },
+            "vehicle.thrust_coefficient_n_per_hz2",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.rates = Some(pb::SimulationRates {
+                    control_hz: Some(5000.0),
+                    ..Default::default()
+                });
+                r
+            },
+            "rates.control_hz",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.disturbances = Some(pb::Disturbances {
+                    parameter_mismatch: 0.95,
+                    ..Default::default()
+                });
+                r
+            },
+            "disturbances.parameter_mismatch",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.disturbances = Some(pb::Disturbances {
+                    gust_amplitude_mps: -0.1,
+                    ..Default::default()
+                });
+                r
+            },
+            "disturbances.gust_amplitude_mps",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.hold_duration_s = Some(1e6);
+                r
+            },
+            "trajectory",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.origin_policy = 42;
+                r
+            },
+            "origin_policy",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
+                r.initial_position_m = Some(pb::Vector3 {
+                    x: f64::INFINITY,
+                    y: 0.0,
+                    z: 1.0,
+                });
+                r
+            },
+            "initial_position_m.x",
+        ),
+    ];
+    for (req, field) in cases {
+        let err = client.simulate_flight(req).await.unwrap_err();
+        assert_eq!(err.code(), tonic::Code::InvalidArgument, "{field}: {err:?}");
+        let v = util::violations(&err);
+        assert_eq!(v.first().map(|x| x.0.as_str()), Some(field), "{err:?}");
+    }
+    server.server.shutdown().await.expect("clean shutdown");
+}
