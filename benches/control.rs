@@ -1,0 +1,51 @@
+//! Criterion benches: one controller step, and a full 30 s closed-loop
+//! flight (simulator 1 kHz, control 50 Hz, motion capture 100 Hz).
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use fwav::control::flight::{FlightConfig, closed_loop};
+use fwav::control::{Controller, Gains, MeasuredState};
+use fwav::trajectory::{Segment, Trajectory};
+use fwav::vehicle::VehicleParams;
+use nalgebra::{UnitQuaternion, Vector3};
+
+fn line(duration: f64) -> Arc<Trajectory> {
+    Arc::new(Trajectory::new(vec![Segment::new(duration, [vec![0.0, 0.4], vec![0.0, 0.05, 0.01], vec![0.0]])]).unwrap())
+}
+
+fn bench_step(c: &mut Criterion) {
+    let mut ctl = Controller::new(line(1e6), Gains::default(), VehicleParams::default()).unwrap();
+    let mut s = MeasuredState {
+        position: Vector3::new(0.0, 0.0, 1.0),
+        velocity: Vector3::new(0.35, 0.02, 0.01),
+        attitude: UnitQuaternion::from_euler_angles(0.05, -0.1, 0.2),
+        angular_velocity: Vector3::new(0.1, -0.2, 0.05),
+    };
+    ctl.step(&s, 0.0);
+    ctl.begin_tracking(0.0, s.position);
+    let mut t = 0.0;
+    c.bench_function("controller_step_tracking", |b| {
+        b.iter(|| {
+            t += 0.02;
+            s.position.x = 0.4 * t - 0.03;
+            black_box(ctl.step(black_box(&s), t))
+        })
+    });
+}
+
+fn bench_flight(c: &mut Criterion) {
+    let mut cfg = FlightConfig::new(line(26.0));
+    cfg.stabilise_s = 3.0;
+    cfg.hold_s = 1.0; // 30 s in all
+    let mut g = c.benchmark_group("closed_loop");
+    g.sample_size(10);
+    g.bench_function("flight_30s_sim1k_ctl50_mocap100", |b| {
+        b.iter(|| black_box(closed_loop(black_box(&cfg)).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_step, bench_flight);
+criterion_main!(benches);
