@@ -12,7 +12,13 @@ use fwav::vehicle::VehicleParams;
 use nalgebra::{UnitQuaternion, Vector3};
 
 fn line(duration: f64) -> Arc<Trajectory> {
-    Arc::new(Trajectory::new(vec![Segment::new(duration, [vec![0.0, 0.4], vec![0.0, 0.05, 0.01], vec![0.0]])]).unwrap())
+    Arc::new(
+        Trajectory::new(vec![Segment::new(
+            duration,
+            [vec![0.0, 0.4], vec![0.0, 0.05, 0.01], vec![0.0]],
+        )])
+        .unwrap(),
+    )
 }
 
 fn bench_step(c: &mut Criterion) {

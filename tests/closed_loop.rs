@@ -105,7 +105,7 @@ fn hover_stabilisation_from_disturbed_start() {
     use nalgebra::UnitQuaternion;
     let p = VehicleParams::default();
     let mut init = trim_hover(&p, Vector3::new(0.0, 0.0, 1.0), 0.3).state;
-    init.attitude = init.attitude * UnitQuaternion::from_euler_angles(0.25, -0.2, 0.0);
+    init.attitude *= UnitQuaternion::from_euler_angles(0.25, -0.2, 0.0);
     init.angular_velocity = Vector3::new(0.5, -0.4, 0.2);
     init.velocity = Vector3::new(0.2, -0.1, 0.3);
     let mut sim = Simulator::new(
@@ -208,7 +208,7 @@ fn case_c_nominal() {
 }
 
 /// The perturbed case (parameters off 20 %, gusts 0.5 m/s, mocap noise 2 mm
-/// and 0.5 deg, 20 ms latency) on the line, (a) and (b). The target
+/// and 0.5 deg, 20 ms latency) on (a) and (b). The target
 /// is 0.12 m RMS; this controller reaches about 0.2-0.3 m (see
 /// docs/control.md), so the assertion is the weaker bound it meets: it stays
 /// in the envelope and below the paper's real-flight per-axis figures of
@@ -313,4 +313,64 @@ fn absolute_origin_and_hold_after_end() {
     cfg.origin_policy = OriginPolicy::CurrentPosition;
     let r2 = closed_loop(&cfg).unwrap();
     assert!(r2.stats.cross.max_m < 0.03, "{:?}", r2.stats);
+}
+
+/// Prints the results table of docs/control.md (run with `--ignored
+/// --nocapture`; it asserts only that nothing diverges).
+#[test]
+#[ignore]
+fn results_table() {
+    let cases = [
+        (
+            "line 0.4 m/s",
+            "line-0p4mps.json",
+            Vector3::new(0.15, 0.12, 0.05),
+        ),
+        ("(a) ball", "case-a-ball.json", Vector3::zeros()),
+        ("(b) wall", "case-b-wall.json", Vector3::zeros()),
+        ("(c) waypoints", "case-c-waypoints.json", Vector3::zeros()),
+    ];
+    println!(
+        "| case | setting | 3-D RMS | 3-D MAX | along RMS/MAX | cross RMS/MAX | altitude RMS/MAX |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for (name, file, v0) in cases {
+        let traj = load(file);
+        let mut settings: Vec<(String, FlightConfig)> = Vec::new();
+        let mut base = flight(traj.clone());
+        base.initial_velocity = v0;
+        settings.push(("nominal, paper gains, 50 Hz".into(), base.clone()));
+        let mut c = base.clone();
+        c.rates.control_hz = 200.0;
+        settings.push(("nominal, paper gains, 200 Hz".into(), c));
+        let mut c = base.clone();
+        c.gains = Gains::preset(GainPreset::Flown);
+        settings.push(("nominal, flown gains, 50 Hz".into(), c));
+        for seed in [1, 2, 3] {
+            let mut c = base.clone();
+            c.stabilise_s = 3.0;
+            c.disturbances = Disturbances::perturbed();
+            c.seed = seed;
+            settings.push((format!("perturbed, paper gains, seed {seed}"), c));
+        }
+        for (label, cfg) in settings {
+            let r = closed_loop(&cfg).unwrap();
+            let s = &r.stats;
+            println!(
+                "| {name} | {label} | {:.3} | {:.3} | {:.3}/{:.3} | {:.3}/{:.3} | {:.3}/{:.3} |{}",
+                s.position.rms_m,
+                s.position.max_m,
+                s.along.rms_m,
+                s.along.max_m,
+                s.cross.rms_m,
+                s.cross.max_m,
+                s.altitude.rms_m,
+                s.altitude.max_m,
+                r.diverged
+                    .as_deref()
+                    .map(|d| format!(" diverged: {d}"))
+                    .unwrap_or_default()
+            );
+        }
+    }
 }

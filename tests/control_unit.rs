@@ -179,9 +179,11 @@ fn inner_loop_torques_reduce_the_attitude_error() {
 #[test]
 fn heading_laws_bank_toward_the_desired_heading() {
     for law in [GammaYLaw::Robust, GammaYLaw::HeadingError] {
-        let mut g = Gains::default();
-        g.gamma_y_law = law;
-        g.lateral_feedforward = 0.0;
+        let g = Gains {
+            gamma_y_law: law,
+            lateral_feedforward: 0.0,
+            ..Gains::default()
+        };
         // trajectory along +y; vehicle flying along +x at the same speed
         let traj = Arc::new(
             Trajectory::new(vec![Segment::new(
@@ -215,12 +217,16 @@ fn heading_laws_bank_toward_the_desired_heading() {
 
 #[test]
 fn invalid_gains_and_vehicle_are_refused() {
-    let mut g = Gains::default();
-    g.filter_natural_frequency_radps = 0.0;
+    let g = Gains {
+        filter_natural_frequency_radps: 0.0,
+        ..Gains::default()
+    };
     let e = Controller::new(line(), g, VehicleParams::default()).unwrap_err();
     assert_eq!(e.field, "filter_natural_frequency_radps");
-    let mut v = VehicleParams::default();
-    v.thrust_coefficient_n_per_hz2 = -1.0;
+    let v = VehicleParams {
+        thrust_coefficient_n_per_hz2: -1.0,
+        ..VehicleParams::default()
+    };
     let e = Controller::new(line(), Gains::default(), v).unwrap_err();
     assert_eq!(e.field, "vehicle.thrust_coefficient_n_per_hz2");
 }

@@ -254,7 +254,7 @@ pub fn flight_from_pb(
         ));
     }
     let total = cfg.total_time_s();
-    if !(total <= ctx.limits.max_simulation_duration_s) {
+    if total.is_nan() || total > ctx.limits.max_simulation_duration_s {
         return Err(InvalidInput::new(
             "trajectory",
             format!(

@@ -210,9 +210,9 @@ impl Accum {
         let tan = self.tangent.unwrap_or_else(Vector3::x);
         let normal = Vector3::z().cross(&tan);
         let c = [e.dot(&tan), e.dot(&normal), e.z, e.norm()];
-        for i in 0..4 {
-            self.sq[i] += c[i] * c[i];
-            self.max[i] = self.max[i].max(c[i].abs());
+        for ((sq, mx), ci) in self.sq.iter_mut().zip(self.max.iter_mut()).zip(c) {
+            *sq += ci * ci;
+            *mx = mx.max(ci.abs());
         }
         if self.n == 0 {
             self.t0 = t;
