@@ -209,9 +209,9 @@ fn case_c_nominal() {
 
 /// The perturbed case (parameters off 20 %, gusts 0.5 m/s, mocap noise 2 mm
 /// and 0.5 deg, 20 ms latency) on (a) and (b). The target
-/// is 0.12 m RMS; this controller reaches about 0.2-0.3 m (see
-/// docs/control.md), so the assertion is the weaker bound it meets: it stays
-/// in the envelope and below the paper's real-flight per-axis figures of
+/// is 0.12 m RMS; this controller reaches 0.10-0.16 m on (a) and (b) and
+/// 0.14-0.28 m on the line over three seeds (see docs/control.md), so the
+/// assertion is the weaker bound it meets: it stays in the envelope and below the paper's real-flight per-axis figures of
 /// about 0.4 m RMS (case b, along-track).
 #[test]
 fn perturbed_cases_stay_bounded() {

@@ -42,7 +42,7 @@
 //! `u_pitch = k_ele (Gamma_zp Gamma_x - Gamma_xp Gamma_z) - k_omega,y omega_y`
 //! with body rates.
 //!
-//! ## Departures from the paper (each proved in closed loop, `tests/closed_loop.rs`)
+//! ## Departures from the paper (each shown in closed loop, `tests/closed_loop.rs`, `docs/control.md`)
 //!
 //! - **Surface signs.** The paper's inner law is the reduced-attitude
 //!   torque law `tau = -k Gamma x Gamma_p - k_d omega` (Lyapunov
@@ -56,9 +56,23 @@
 //! - **Desired heading.** Eq. (psidd) takes `psi_d = atan2(a_yd, a_xd)`
 //!   (arguments swapped in the text, ERRATA 1) from `a_d` *before* the drag
 //!   compensation; in steady cruise `a_d -> 0` and the direction is
-//!   undefined. We take `psi_d` from the horizontal force demand
-//!   `a_d,xy + (k_dx / m) |v_h| v_h` (the direction the thrust must point),
-//!   hold it when that demand is below `heading_demand_min_mps2`, and unwrap it.
+//!   undefined, and any deceleration turns the vehicle around. Two fixed
+//!   sources ([`HeadingReference`]): `ForceDemand` (the direction of the
+//!   drag-compensated horizontal demand `a_d,xy + (k_dx / m) |v_h| v_h`,
+//!   held below `heading_demand_min_mps2`, a small backward demand keeping
+//!   the heading line; used by the flown preset) and `DesiredVelocity` (the
+//!   direction of `v_d,xy`, held below `heading_speed_min_mps`; the paper
+//!   preset), which is where the wind vane turns the vehicle anyway. Unwrapped.
+//! - **Lateral term.** The paper's positional subsystem assumes
+//!   `Gamma_y = 0` and leaves the lateral motion to the heading loop. The
+//!   sideways thrust `V a_y = -(k_tf f^2 / m) Gamma_y` is a direct lateral
+//!   actuator, so `Gamma_yd` gets `-lateral_feedforward * V c_y / v_dot_cz`
+//!   (`V c_y` the lateral part of the force demand) added to the heading law
+//!   (paper preset 1, flown 0). Without it the cross-track error of the line
+//!   was 0.3 m in simulation; with it 0.007 m.
+//! - **Feed-forward lead.** The `v_d` command filter is fed the reference
+//!   velocity `feedforward_lead_s` (0.15 s) ahead, so `v_dot_d` anticipates
+//!   the attitude and actuator lag (case (a): 0.053 -> 0.040 m RMS).
 //! - **`V v_dot_xd`.** Eq. (dvxd) sets it to `|a_d,xy|` (always forward);
 //!   we use the signed projection of `a_d` on the measured heading, so a
 //!   heading error reduces the forward push instead of pushing sideways, and
