@@ -1,1 +1,45 @@
-//! Placeholder: see ARCHITECTURE.md; filled in by its issue.
+//! Certified minimum-snap trajectory planning (paper section III-B, V-B).
+//!
+//! Principal types: [`PlanRequest`] (the problem), [`PlanOutcome`] (the
+//! answer: [`PlanOutcome::Ok`] with a certified [`Plan`], or
+//! infeasible/not converged/solver failure with reasons), [`PlanReport`]
+//! and [`Certificate`]. Entry point: [`plan`].
+//!
+//! Formulation: `M` segments of degree `n` (5..=11, default 7) per axis,
+//! continuity `C^k` at joints (default 3), boundary states with optional
+//! derivatives, waypoints at joints or at instants inside segments,
+//! objective `mu_p int ||snap||^2 + mu_v int ||velocity||^2`. Limits on
+//! horizontal speed, vertical speed and acceleration are second-order-cone /
+//! box constraints on the Bernstein control points of the derivative
+//! polynomials of sub-intervals (pieces) of each segment, so they hold for
+//! all t by the convex-hull property. Obstacles are avoided by sequential
+//! convex steps with separating half-spaces on the position control points
+//! of each piece. The heading-rate limit (non-convex) is linearised at
+//! sample times and checked exactly. Every `Ok` answer carries a
+//! [`Certificate`] computed independently of the QP: exact extrema by
+//! root finding on derivative polynomials, clearances by branch and bound.
+//!
+//! ```
+//! use fwav::planner::{plan, PlanRequest, Limits};
+//! use nalgebra::Vector3;
+//! let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(2.0, 0.0, 0.0));
+//! req.durations = vec![3.0];
+//! req.limits.max_horizontal_speed = Some(1.2);
+//! let out = plan(&req).unwrap();
+//! let p = out.ok().expect("feasible");
+//! assert!(p.report.certificate.max_horizontal_speed.value <= 1.2);
+//! ```
+
+pub mod alloc;
+pub mod basis;
+pub mod certify;
+pub mod geometry;
+pub mod problem;
+pub mod qp;
+pub mod roots;
+mod solve;
+pub mod types;
+pub mod validate;
+
+pub use solve::plan;
+pub use types::*;

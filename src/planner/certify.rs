@@ -1,0 +1,216 @@
+//! The certificate: exact extrema over all t and obstacle clearances.
+//!
+//! Speeds, accelerations and heading rate: the maximum of a polynomial (or
+//! rational function) on each segment is attained at an end point or at a
+//! real root of its derivative, found by Bernstein root isolation
+//! ([`super::roots`]). Clearance: branch and bound over sub-intervals with
+//! the Bernstein convex hull giving a rigorous lower bound
+//! (`min_i n . P_i - h(n) <= sd(p(t))`) and point evaluations an upper one.
+
+use nalgebra::Vector3;
+
+use super::basis::{split_bernstein, to_bernstein};
+use super::geometry::Body;
+use super::problem::Form;
+use super::roots::{max_unit, roots_unit};
+use super::types::{Certificate, Clearance, ConstraintKind, Extremum, Limits, Violation};
+use crate::trajectory::poly;
+
+type V3 = Vector3<f64>;
+
+fn neg(c: &[f64]) -> Vec<f64> {
+    c.iter().map(|v| -v).collect()
+}
+
+fn add(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len().max(b.len())];
+    for (i, v) in a.iter().enumerate() {
+        out[i] += v;
+    }
+    for (i, v) in b.iter().enumerate() {
+        out[i] += v;
+    }
+    out
+}
+
+fn sub(a: &[f64], b: &[f64]) -> Vec<f64> {
+    add(a, &neg(b))
+}
+
+fn upd(e: &mut Extremum, value: f64, time: f64, segment: usize) {
+    if value > e.value {
+        *e = Extremum {
+            value,
+            time,
+            segment,
+        };
+    }
+}
+
+/// Heading rate |psi_dot| (rad/s) of segment-local normalised derivative
+/// polynomials at s, or None where the horizontal speed is at or below the threshold.
+fn heading_rate_at(xd: &[f64], yd: &[f64], xdd: &[f64], ydd: &[f64], t: f64, s: f64, thr: f64) -> Option<f64> {
+    let (vx, vy) = (poly::eval(xd, s), poly::eval(yd, s));
+    let d = vx * vx + vy * vy;
+    if d <= (thr * t).powi(2) {
+        return None;
+    }
+    let (ax, ay) = (poly::eval(xdd, s), poly::eval(ydd, s));
+    Some(((vx * ay - vy * ax) / d).abs() / t)
+}
+
+/// Computes the certificate of normalised coefficients `a`.
+pub fn certify(form: &Form, a: &[f64], limits: &Limits, bodies: &[(Body, String)], margin: f64) -> Certificate {
+    let mut cert = Certificate::default();
+    let starts = form.starts();
+    let thr = limits.heading_rate_min_speed;
+    for seg in 0..form.m() {
+        let t = form.durations[seg];
+        let t0 = starts[seg];
+        let x = form.coeffs(a, 0, seg);
+        let y = form.coeffs(a, 1, seg);
+        let z = form.coeffs(a, 2, seg);
+        let (xd, yd, zd) = (poly::derivative(x), poly::derivative(y), poly::derivative(z));
+        let (xdd, ydd, zdd) = (poly::derivative(&xd), poly::derivative(&yd), poly::derivative(&zd));
+        // horizontal speed
+        let h2 = add(&poly::multiply(&xd, &xd), &poly::multiply(&yd, &yd));
+        let (v, s) = max_unit(&h2);
+        upd(&mut cert.max_horizontal_speed, v.max(0.0).sqrt() / t, t0 + s * t, seg);
+        // vertical speed
+        for c in [zd.clone(), neg(&zd)] {
+            let (v, s) = max_unit(&c);
+            upd(&mut cert.max_vertical_speed, v / t, t0 + s * t, seg);
+        }
+        // acceleration
+        let a2 = add(
+            &add(&poly::multiply(&xdd, &xdd), &poly::multiply(&ydd, &ydd)),
+            &poly::multiply(&zdd, &zdd),
+        );
+        let (v, s) = max_unit(&a2);
+        upd(&mut cert.max_acceleration, v.max(0.0).sqrt() / (t * t), t0 + s * t, seg);
+        // heading rate: candidates are the ends, the threshold crossings and
+        // the critical points of N / D.
+        let num = sub(&poly::multiply(&xd, &ydd), &poly::multiply(&yd, &xdd));
+        let dnum = poly::derivative(&num);
+        let dden = poly::derivative(&h2);
+        let crit = sub(&poly::multiply(&dnum, &h2), &poly::multiply(&num, &dden));
+        let mut thr_poly = h2.clone();
+        thr_poly[0] -= (thr * t).powi(2);
+        let mut cands = vec![0.0, 1.0];
+        cands.extend(roots_unit(&crit));
+        for r in roots_unit(&thr_poly) {
+            // just inside the admissible region on both sides
+            cands.push((r + 1e-12).min(1.0));
+            cands.push((r - 1e-12).max(0.0));
+        }
+        for s in cands {
+            if let Some(v) = heading_rate_at(&xd, &yd, &xdd, &ydd, t, s, thr) {
+                upd(&mut cert.max_heading_rate, v, t0 + s * t, seg);
+            }
+        }
+    }
+    for (oi, (body, name)) in bodies.iter().enumerate() {
+        let mut best = Clearance {
+            obstacle_index: oi,
+            name: name.clone(),
+            min_clearance: f64::INFINITY,
+            lower_bound: f64::INFINITY,
+            time: 0.0,
+        };
+        for seg in 0..form.m() {
+            let (ub, lb, s) = clearance_segment(form, a, seg, body, margin);
+            if ub < best.min_clearance {
+                best.min_clearance = ub;
+                best.time = starts[seg] + s * form.durations[seg];
+            }
+            best.lower_bound = best.lower_bound.min(lb);
+        }
+        cert.clearances.push(best);
+    }
+    cert
+}
+
+/// (upper estimate of the minimum, rigorous lower bound, s of the minimum)
+/// of the signed distance over one segment.
+fn clearance_segment(form: &Form, a: &[f64], seg: usize, body: &Body, _margin: f64) -> (f64, f64, f64) {
+    let c: [&[f64]; 3] = [form.coeffs(a, 0, seg), form.coeffs(a, 1, seg), form.coeffs(a, 2, seg)];
+    let pos = |s: f64| V3::new(poly::eval(c[0], s), poly::eval(c[1], s), poly::eval(c[2], s));
+    let scale = (0..3).map(|i| c[i].iter().fold(0.0_f64, |m, v| m.max(v.abs()))).fold(1.0_f64, f64::max);
+    let tol = 1e-10 * scale;
+    let mut ub = f64::INFINITY;
+    let mut ub_s = 0.0;
+    for i in 0..=64 {
+        let s = i as f64 / 64.0;
+        let d = body.signed_distance(&pos(s)).0;
+        if d < ub {
+            ub = d;
+            ub_s = s;
+        }
+    }
+    let b: [Vec<f64>; 3] = [to_bernstein(c[0]), to_bernstein(c[1]), to_bernstein(c[2])];
+    let mut lb = f64::INFINITY;
+    let mut stack = vec![(0.0_f64, 1.0_f64, b, 0usize)];
+    let mut visited = 0usize;
+    while let Some((lo, hi, b, depth)) = stack.pop() {
+        visited += 1;
+        let mid = 0.5 * (lo + hi);
+        let (d, g) = body.signed_distance(&pos(mid));
+        if d < ub {
+            ub = d;
+            ub_s = mid;
+        }
+        let n = body.admissible_normal(g).unwrap_or(g);
+        let h = body.support(&n);
+        let l = (0..b[0].len())
+            .map(|i| n.x * b[0][i] + n.y * b[1][i] + n.z * b[2][i])
+            .fold(f64::INFINITY, f64::min)
+            - h;
+        if l >= ub - tol || depth >= 40 || visited > 20_000 {
+            lb = lb.min(l.min(ub));
+            continue;
+        }
+        let (l0, r0) = split_bernstein(&b[0], 0.5);
+        let (l1, r1) = split_bernstein(&b[1], 0.5);
+        let (l2, r2) = split_bernstein(&b[2], 0.5);
+        stack.push((mid, hi, [r0, r1, r2], depth + 1));
+        stack.push((lo, mid, [l0, l1, l2], depth + 1));
+    }
+    (ub, lb, ub_s)
+}
+
+/// Relative tolerance by which certified maxima may exceed a limit (rounding only).
+pub const LIMIT_RTOL: f64 = 1e-9;
+
+/// The limits and clearances the certificate violates (empty = certified).
+pub fn violations(cert: &Certificate, limits: &Limits, margin: f64) -> Vec<Violation> {
+    let mut out = Vec::new();
+    let mut check = |kind, e: &Extremum, lim: Option<f64>| {
+        if let Some(l) = lim
+            && e.value > l * (1.0 + LIMIT_RTOL)
+        {
+            out.push(Violation {
+                kind,
+                obstacle_index: None,
+                time: e.time,
+                segment: e.segment,
+                excess: e.value - l,
+            });
+        }
+    };
+    check(ConstraintKind::HorizontalSpeed, &cert.max_horizontal_speed, limits.max_horizontal_speed);
+    check(ConstraintKind::VerticalSpeed, &cert.max_vertical_speed, limits.max_vertical_speed);
+    check(ConstraintKind::HeadingRate, &cert.max_heading_rate, limits.max_heading_rate);
+    check(ConstraintKind::Acceleration, &cert.max_acceleration, limits.max_acceleration);
+    for c in &cert.clearances {
+        if c.lower_bound < margin - 1e-9 {
+            out.push(Violation {
+                kind: ConstraintKind::Obstacle,
+                obstacle_index: Some(c.obstacle_index),
+                time: c.time,
+                segment: 0,
+                excess: margin - c.min_clearance.min(c.lower_bound),
+            });
+        }
+    }
+    out
+}

@@ -1,0 +1,470 @@
+//! Quadratic programs: the dense KKT solve of the equality-only problem and
+//! the clarabel QP/SOCP with Bernstein hull constraints.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::basis::{control_point_matrix, energy_hessian};
+use super::problem::{EqRow, Form};
+use super::types::ConstraintKind;
+
+type V3 = Vector3<f64>;
+
+/// Result of the equality-only solve.
+#[derive(Debug, Clone)]
+pub enum EqSolve {
+    /// Normalised coefficients.
+    Solved(Vec<f64>),
+    /// The equality rows are inconsistent (least-squares residual, m).
+    Inconsistent(f64),
+    /// The minimiser is not unique (a zero-cost direction satisfies all rows).
+    NotUnique,
+    /// Numerical failure.
+    Failed(String),
+}
+
+/// Dense KKT solve, one factorisation for the three axes. For problems
+/// up to [`DENSE_MAX`] unknowns per axis.
+pub fn solve_equality_dense(form: &Form) -> EqSolve {
+    let rows = form.equality_rows();
+    let nv = form.nv_axis();
+    let ne = rows.len();
+    let nc = form.nc();
+    let h4 = energy_hessian(form.n, 4);
+    let h1 = energy_hessian(form.n, 1);
+    let mut a_mat = DMatrix::<f64>::zeros(ne, nv);
+    for (r, row) in rows.iter().enumerate() {
+        for &(c, v) in &row.cols {
+            a_mat[(r, c)] += v;
+        }
+    }
+    // Row-equilibrate the KKT system: scale the cost to unit size.
+    let mut w = DMatrix::<f64>::zeros(nv, nv);
+    for seg in 0..form.m() {
+        let ws = form.segment_cost(seg, &h4, &h1);
+        w.view_mut((seg * nc, seg * nc), (nc, nc)).copy_from(&ws);
+    }
+    let wscale = w.iter().fold(0.0_f64, |m, v| m.max(v.abs())).max(1e-300);
+    let w = w / wscale;
+    let dim = nv + ne;
+    let mut kkt = DMatrix::<f64>::zeros(dim, dim);
+    kkt.view_mut((0, 0), (nv, nv)).copy_from(&(&w * 2.0));
+    kkt.view_mut((nv, 0), (ne, nv)).copy_from(&a_mat);
+    kkt.view_mut((0, nv), (nv, ne)).copy_from(&a_mat.transpose());
+    let mut rhs = DMatrix::<f64>::zeros(dim, 3);
+    for (r, row) in rows.iter().enumerate() {
+        for axis in 0..3 {
+            rhs[(nv + r, axis)] = row.rhs[axis];
+        }
+    }
+    let svd = kkt.clone().svd(true, true);
+    let smax = svd.singular_values.max();
+    let smin = svd.singular_values.min();
+    if !(smax.is_finite()) {
+        return EqSolve::Failed("non-finite KKT matrix".into());
+    }
+    if smin <= smax * 1e-13 {
+        // Singular: inconsistent rows or a non-unique minimiser.
+        let asvd = a_mat.clone().svd(true, true);
+        let mut worst = 0.0_f64;
+        for axis in 0..3 {
+            let b = DVector::from_iterator(ne, rows.iter().map(|r| r.rhs[axis]));
+            let tol = asvd.singular_values.max() * 1e-12;
+            if let Ok(x) = asvd.solve(&b, tol) {
+                let res = (&a_mat * x - &b).amax();
+                worst = worst.max(res);
+            }
+        }
+        let scale = rows.iter().fold(1.0_f64, |m, r| m.max(r.rhs.iter().fold(0.0_f64, |a, v| a.max(v.abs()))));
+        if worst > 1e-9 * scale {
+            return EqSolve::Inconsistent(worst);
+        }
+        return EqSolve::NotUnique;
+    }
+    let Ok(sol) = svd.solve(&rhs, 0.0) else {
+        return EqSolve::Failed("KKT solve failed".into());
+    };
+    let mut a = vec![0.0; 3 * nv];
+    for axis in 0..3 {
+        for i in 0..nv {
+            a[axis * nv + i] = sol[(i, axis)];
+        }
+    }
+    if a.iter().any(|v| !v.is_finite()) {
+        return EqSolve::Failed("non-finite KKT solution".into());
+    }
+    EqSolve::Solved(a)
+}
+
+/// Unknowns per axis up to which the dense KKT path is used.
+pub const DENSE_MAX: usize = 240;
+
+/// Origin of an inequality row or cone, for infeasibility reasons.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowTag {
+    /// Constraint kind.
+    pub kind: ConstraintKind,
+    /// Segment.
+    pub segment: usize,
+    /// Global time at the middle of the piece, s.
+    pub time: f64,
+    /// Obstacle index.
+    pub obstacle: Option<usize>,
+}
+
+/// A separating half-space on the position control points of one piece:
+/// `n . P_i >= rhs` for every control point (soft, with a slack).
+#[derive(Debug, Clone)]
+pub struct Plane {
+    /// Segment.
+    pub segment: usize,
+    /// Piece bounds in normalised time.
+    pub s0: f64,
+    /// Piece end.
+    pub s1: f64,
+    /// Unit normal (pointing away from the obstacle).
+    pub n: V3,
+    /// Right-hand side, m.
+    pub rhs: f64,
+    /// Obstacle index.
+    pub obstacle: usize,
+}
+
+/// A linearised heading-rate bound `lo <= g . a <= hi` (soft).
+#[derive(Debug, Clone)]
+pub struct HeadingRow {
+    /// Sparse gradient over the global variables.
+    pub cols: Vec<(usize, f64)>,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Segment.
+    pub segment: usize,
+    /// Global time, s.
+    pub time: f64,
+}
+
+/// Inputs of one QP.
+#[derive(Debug, Clone)]
+pub struct QpSpec<'a> {
+    /// The problem.
+    pub form: &'a Form,
+    /// Pieces per segment for the hull constraints.
+    pub pieces: usize,
+    /// Horizontal speed limit (already shrunk by the internal buffer), m/s.
+    pub vh: Option<f64>,
+    /// Vertical speed limit, m/s.
+    pub vv: Option<f64>,
+    /// Acceleration limit, m/s^2.
+    pub amax: Option<f64>,
+    /// Obstacle planes (soft).
+    pub planes: Vec<Plane>,
+    /// Weight of plane slacks (per metre).
+    pub plane_penalty: f64,
+    /// Heading rows (soft).
+    pub heading: Vec<HeadingRow>,
+    /// Weight of heading slacks (per rad/s).
+    pub heading_penalty: f64,
+    /// Proximal weight and reference (trust region for the heading linearisation).
+    pub proximal: Option<(f64, &'a [f64])>,
+}
+
+/// Result of a QP.
+#[derive(Debug, Clone)]
+pub enum QpResult {
+    /// Coefficients and the total slack (m for planes + rad/s for heading).
+    Solved {
+        /// Normalised coefficients.
+        a: Vec<f64>,
+        /// Largest plane slack, m.
+        plane_slack: f64,
+        /// Largest heading slack, rad/s.
+        heading_slack: f64,
+    },
+    /// Primal infeasible, with the rows carrying most of the Farkas certificate.
+    Infeasible(Vec<(RowTag, f64)>),
+    /// Solver failure.
+    Failed(String),
+}
+
+struct Builder {
+    ai: Vec<usize>,
+    aj: Vec<usize>,
+    av: Vec<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    tags: Vec<Option<RowTag>>,
+}
+
+impl Builder {
+    fn row(&mut self, cols: &[(usize, f64)], b: f64, tag: Option<RowTag>) {
+        let r = self.b.len();
+        for &(c, v) in cols {
+            if v != 0.0 {
+                self.ai.push(r);
+                self.aj.push(c);
+                self.av.push(v);
+            }
+        }
+        self.b.push(b);
+        self.tags.push(tag);
+    }
+}
+
+fn settings() -> clarabel::solver::DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(200)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .tol_infeas_abs(1e-10)
+        .tol_infeas_rel(1e-10)
+        .build()
+        .expect("static clarabel settings are valid")
+}
+
+/// Solves the QP (equalities hard; speed and acceleration hull cones hard;
+/// planes and heading rows soft).
+pub fn solve_qp(spec: &QpSpec) -> QpResult {
+    let form = spec.form;
+    let (m, nc, nv_axis) = (form.m(), form.nc(), form.nv_axis());
+    let nv = 3 * nv_axis;
+    let n_plane = spec.planes.len();
+    let n_head = spec.heading.len();
+    let nx = nv + n_plane + n_head;
+    let starts = form.starts();
+    // Objective (upper triangle), scaled to unit size.
+    let h4 = energy_hessian(form.n, 4);
+    let h1 = energy_hessian(form.n, 1);
+    let mut blocks = Vec::with_capacity(m);
+    let mut wscale = 0.0_f64;
+    for seg in 0..m {
+        let w = form.segment_cost(seg, &h4, &h1);
+        wscale = wscale.max(w.amax());
+        blocks.push(w);
+    }
+    let wscale = if wscale > 0.0 { wscale } else { 1.0 };
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    let mut q = vec![0.0; nx];
+    for axis in 0..3 {
+        for (seg, w) in blocks.iter().enumerate() {
+            let o = form.idx(axis, seg, 0);
+            for r in 0..nc {
+                for c in r..nc {
+                    let mut v = 2.0 * w[(r, c)] / wscale;
+                    if r == c
+                        && let Some((rho, _)) = spec.proximal
+                    {
+                        v += 2.0 * rho / wscale;
+                    }
+                    if v != 0.0 {
+                        pi.push(o + r);
+                        pj.push(o + c);
+                        pv.push(v);
+                    }
+                }
+            }
+        }
+    }
+    if let Some((rho, aref)) = spec.proximal {
+        for (i, v) in aref.iter().enumerate() {
+            q[i] -= 2.0 * rho * v / wscale;
+        }
+    }
+    for i in 0..n_plane {
+        q[nv + i] = spec.plane_penalty / wscale;
+    }
+    for i in 0..n_head {
+        q[nv + n_plane + i] = spec.heading_penalty / wscale;
+    }
+    let p = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
+    let mut bld = Builder {
+        ai: Vec::new(),
+        aj: Vec::new(),
+        av: Vec::new(),
+        b: Vec::new(),
+        cones: Vec::new(),
+        tags: Vec::new(),
+    };
+    // Equalities.
+    let rows: Vec<EqRow> = form.equality_rows();
+    for axis in 0..3 {
+        for row in &rows {
+            let cols: Vec<(usize, f64)> = row.cols.iter().map(|&(c, v)| (axis * nv_axis + c, v)).collect();
+            bld.row(&cols, row.rhs[axis], None);
+        }
+    }
+    let neq = bld.b.len();
+    bld.cones.push(SupportedConeT::ZeroConeT(neq));
+    // Non-negative rows: planes, heading, slacks, vertical speed.
+    let mut nn = 0;
+    let pieces = spec.pieces.max(1);
+    for (i, pl) in spec.planes.iter().enumerate() {
+        let cp = control_point_matrix(form.n, 0, pl.s0, pl.s1);
+        let tag = RowTag {
+            kind: ConstraintKind::Obstacle,
+            segment: pl.segment,
+            time: starts[pl.segment] + 0.5 * (pl.s0 + pl.s1) * form.durations[pl.segment],
+            obstacle: Some(pl.obstacle),
+        };
+        for r in 0..nc {
+            // -(n . P_r) - slack <= -rhs
+            let mut cols = Vec::with_capacity(3 * nc + 1);
+            for axis in 0..3 {
+                for k in 0..nc {
+                    cols.push((form.idx(axis, pl.segment, k), -pl.n[axis] * cp[(r, k)]));
+                }
+            }
+            cols.push((nv + i, -1.0));
+            bld.row(&cols, -pl.rhs, Some(tag));
+            nn += 1;
+        }
+        bld.row(&[(nv + i, -1.0)], 0.0, None);
+        nn += 1;
+    }
+    for (i, h) in spec.heading.iter().enumerate() {
+        let tag = RowTag {
+            kind: ConstraintKind::HeadingRate,
+            segment: h.segment,
+            time: h.time,
+            obstacle: None,
+        };
+        let sl = nv + n_plane + i;
+        let mut cols = h.cols.clone();
+        cols.push((sl, -1.0));
+        bld.row(&cols, h.hi, Some(tag));
+        let mut cols: Vec<(usize, f64)> = h.cols.iter().map(|&(c, v)| (c, -v)).collect();
+        cols.push((sl, -1.0));
+        bld.row(&cols, -h.lo, Some(tag));
+        bld.row(&[(sl, -1.0)], 0.0, None);
+        nn += 3;
+    }
+    let piece_bounds: Vec<(f64, f64)> = (0..pieces)
+        .map(|p| (p as f64 / pieces as f64, (p + 1) as f64 / pieces as f64))
+        .collect();
+    if let Some(vv) = spec.vv {
+        for seg in 0..m {
+            let t = form.durations[seg];
+            for &(s0, s1) in &piece_bounds {
+                let cp = control_point_matrix(form.n, 1, s0, s1);
+                let tag = RowTag {
+                    kind: ConstraintKind::VerticalSpeed,
+                    segment: seg,
+                    time: starts[seg] + 0.5 * (s0 + s1) * t,
+                    obstacle: None,
+                };
+                for r in 0..cp.nrows() {
+                    let cols: Vec<(usize, f64)> = (0..nc).map(|k| (form.idx(2, seg, k), cp[(r, k)] / t)).collect();
+                    bld.row(&cols, vv, Some(tag));
+                    let cols: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
+                    bld.row(&cols, vv, Some(tag));
+                    nn += 2;
+                }
+            }
+        }
+    }
+    if nn > 0 {
+        bld.cones.push(SupportedConeT::NonnegativeConeT(nn));
+    }
+    // Second-order cones: horizontal speed and acceleration.
+    for (lim, order, axes) in [(spec.vh, 1usize, 2usize), (spec.amax, 2usize, 3usize)] {
+        let Some(lim) = lim else { continue };
+        let kind = if order == 1 { ConstraintKind::HorizontalSpeed } else { ConstraintKind::Acceleration };
+        for seg in 0..m {
+            let t = form.durations[seg];
+            let sc = t.powi(order as i32);
+            for &(s0, s1) in &piece_bounds {
+                let cp = control_point_matrix(form.n, order, s0, s1);
+                let tag = RowTag {
+                    kind,
+                    segment: seg,
+                    time: starts[seg] + 0.5 * (s0 + s1) * t,
+                    obstacle: None,
+                };
+                for r in 0..cp.nrows() {
+                    bld.row(&[], lim, Some(tag));
+                    for axis in 0..axes {
+                        let cols: Vec<(usize, f64)> =
+                            (0..nc).map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc)).collect();
+                        bld.row(&cols, 0.0, Some(tag));
+                    }
+                    bld.cones.push(SupportedConeT::SecondOrderConeT(axes + 1));
+                }
+            }
+        }
+    }
+    let nrows = bld.b.len();
+    let a = CscMatrix::new_from_triplets(nrows, nx, bld.ai, bld.aj, bld.av);
+    let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &bld.b, &bld.cones, settings()) else {
+        return QpResult::Failed("clarabel rejected the problem data".into());
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            let x = &sol.x;
+            if x.iter().any(|v| !v.is_finite()) {
+                return QpResult::Failed("clarabel returned non-finite values".into());
+            }
+            let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
+            let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
+            QpResult::Solved {
+                a: x[..nv].to_vec(),
+                plane_slack,
+                heading_slack,
+            }
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            let z = &sol.z;
+            let zmax = z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let mut tagged: Vec<(RowTag, f64)> = Vec::new();
+            let eq_weight = z[..neq].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            for (r, tag) in bld.tags.iter().enumerate() {
+                if let Some(tag) = tag
+                    && z[r].abs() > 1e-3 * zmax
+                {
+                    tagged.push((*tag, z[r].abs() / zmax));
+                }
+            }
+            if tagged.is_empty() && eq_weight > 0.0 {
+                tagged.push((
+                    RowTag {
+                        kind: ConstraintKind::Equality,
+                        segment: 0,
+                        time: 0.0,
+                        obstacle: None,
+                    },
+                    1.0,
+                ));
+            }
+            QpResult::Infeasible(tagged)
+        }
+        s => QpResult::Failed(format!("clarabel stopped with status {s:?}")),
+    }
+}
+
+/// Equality-only solve through clarabel's sparse KKT (for large M).
+pub fn solve_equality_sparse(form: &Form) -> EqSolve {
+    let spec = QpSpec {
+        form,
+        pieces: 1,
+        vh: None,
+        vv: None,
+        amax: None,
+        planes: Vec::new(),
+        plane_penalty: 0.0,
+        heading: Vec::new(),
+        heading_penalty: 0.0,
+        proximal: None,
+    };
+    match solve_qp(&spec) {
+        QpResult::Solved { a, .. } => EqSolve::Solved(a),
+        QpResult::Infeasible(_) => EqSolve::Inconsistent(f64::NAN),
+        QpResult::Failed(s) => EqSolve::Failed(s),
+    }
+}

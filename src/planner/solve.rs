@@ -1,0 +1,617 @@
+//! Orchestration: timing, the equality-only solve, the sequential convex
+//! loop and the certificate.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use super::alloc::allocate;
+use super::basis::derivative_row;
+use super::certify::{certify, violations};
+use super::geometry::Body;
+use super::problem::{Form, Interior};
+use super::qp::{
+    DENSE_MAX, EqSolve, HeadingRow, Plane, QpResult, QpSpec, solve_equality_dense,
+    solve_equality_sparse, solve_qp,
+};
+use super::types::{
+    ConstraintKind, Plan, PlanOutcome, PlanReport, PlanRequest, TimeAllocation, Violation,
+};
+use super::validate::validate;
+use crate::error::InvalidInput;
+use crate::trajectory::poly;
+
+type V3 = Vector3<f64>;
+
+/// Internal shrink of the limits and growth of the margin so the
+/// certificate holds despite solver tolerances (relative / metres).
+const LIMIT_BUFFER: f64 = 1e-6;
+const MARGIN_BUFFER: f64 = 1e-6;
+/// Pieces per segment limit for the hull constraints.
+const MAX_PIECES: usize = 64;
+
+/// Plans a trajectory. Bad input is an error; everything else is an outcome.
+///
+/// ```
+/// use fwav::planner::{plan, PlanRequest};
+/// use nalgebra::Vector3;
+/// let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0));
+/// req.durations = vec![2.0];
+/// let p = plan(&req).unwrap();
+/// let ok = p.ok().expect("unconstrained problems are always certified");
+/// // 1-D rest-to-rest, degree 7: snap energy 100800 D^2 / T^7
+/// assert!((ok.report.snap_energy - 100800.0 / 128.0).abs() < 1e-6 * 787.5);
+/// ```
+pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
+    let t_start = Instant::now();
+    validate(req)?;
+    let mut out = plan_validated(req)?;
+    let el = t_start.elapsed().as_secs_f64();
+    match &mut out {
+        PlanOutcome::Ok(p) => p.report.solve_time_s = el,
+        PlanOutcome::Infeasible { best, .. }
+        | PlanOutcome::NotConverged { best, .. }
+        | PlanOutcome::SolverFailure { best, .. } => {
+            if let Some(p) = best {
+                p.report.solve_time_s = el;
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn infeasible(reason: String, violations: Vec<Violation>) -> PlanOutcome {
+    PlanOutcome::Infeasible {
+        reason,
+        violations,
+        best: None,
+    }
+}
+
+fn fmt_v(v: &V3) -> String {
+    format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z)
+}
+
+/// Up-front checks that no timing can fix: boundary states outside the
+/// limits, points inside inflated obstacles.
+fn upfront(req: &PlanRequest, bodies: &[(Body, String)]) -> Option<PlanOutcome> {
+    let l = &req.limits;
+    let margin = req.options.safety_margin;
+    for (name, b, time) in [("start", &req.start, 0.0), ("goal", &req.goal, f64::NAN)] {
+        if let Some(v) = b.velocity {
+            let h = v.xy().norm();
+            if let Some(vh) = l.max_horizontal_speed
+                && h > vh
+            {
+                return Some(infeasible(
+                    format!("{name} velocity has horizontal speed {h} m/s above the limit {vh} m/s; no timing can meet it"),
+                    vec![Violation { kind: ConstraintKind::HorizontalSpeed, obstacle_index: None, time, segment: 0, excess: h - vh }],
+                ));
+            }
+            if let Some(vv) = l.max_vertical_speed
+                && v.z.abs() > vv
+            {
+                return Some(infeasible(
+                    format!("{name} velocity has vertical speed {} m/s above the limit {vv} m/s; no timing can meet it", v.z.abs()),
+                    vec![Violation { kind: ConstraintKind::VerticalSpeed, obstacle_index: None, time, segment: 0, excess: v.z.abs() - vv }],
+                ));
+            }
+            if let (Some(a), Some(psi)) = (b.acceleration, l.max_heading_rate)
+                && h > l.heading_rate_min_speed
+            {
+                let rate = ((v.x * a.y - v.y * a.x) / (h * h)).abs();
+                if rate > psi {
+                    return Some(infeasible(
+                        format!("{name} velocity and acceleration give a heading rate {rate} rad/s above the limit {psi} rad/s"),
+                        vec![Violation { kind: ConstraintKind::HeadingRate, obstacle_index: None, time, segment: 0, excess: rate - psi }],
+                    ));
+                }
+            }
+        }
+        if let (Some(a), Some(am)) = (b.acceleration, l.max_acceleration)
+            && a.norm() > am
+        {
+            return Some(infeasible(
+                format!("{name} acceleration {} m/s^2 is above the limit {am} m/s^2", a.norm()),
+                vec![Violation { kind: ConstraintKind::Acceleration, obstacle_index: None, time, segment: 0, excess: a.norm() - am }],
+            ));
+        }
+    }
+    let mut points: Vec<(String, V3, f64)> = vec![("start".into(), req.start.position, 0.0)];
+    for (i, w) in req.waypoints.iter().enumerate() {
+        points.push((format!("waypoints[{i}]"), w.position, w.time.unwrap_or(f64::NAN)));
+    }
+    points.push(("goal".into(), req.goal.position, f64::NAN));
+    for (what, p, time) in points {
+        for (oi, (body, name)) in bodies.iter().enumerate() {
+            let d = body.signed_distance(&p).0;
+            if d < margin {
+                return Some(infeasible(
+                    format!(
+                        "{what} at {} is inside obstacle {oi} ('{name}') inflated by the safety margin {margin} m (signed distance {d:.6} m)",
+                        fmt_v(&p)
+                    ),
+                    vec![Violation { kind: ConstraintKind::Obstacle, obstacle_index: Some(oi), time, segment: 0, excess: margin - d }],
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// Joints and interior waypoints for given durations.
+fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidInput> {
+    let m = req.durations.len();
+    let mut joint_times = Vec::with_capacity(m + 1);
+    let mut t = 0.0;
+    joint_times.push(0.0);
+    for d in &req.durations {
+        t += d;
+        joint_times.push(t);
+    }
+    let total = t;
+    let mut joints = vec![req.start.position];
+    let mut interior = Vec::new();
+    let mut next = 1usize; // next interior joint index
+    for (i, w) in req.waypoints.iter().enumerate() {
+        let tol = 1e-9 * total.max(1.0);
+        match w.time {
+            None => {
+                if next >= m {
+                    return Err(InvalidInput::new(
+                        "segment_durations_s",
+                        format!("{m} durations give {} interior joints, but waypoint {i} would be joint {next}", m - 1),
+                    ));
+                }
+                joints.push(w.position);
+                next += 1;
+            }
+            Some(tw) => {
+                if next < m && (tw - joint_times[next]).abs() <= tol {
+                    joints.push(w.position);
+                    next += 1;
+                } else if tw < joint_times[next] {
+                    let seg = next - 1;
+                    let s = (tw - joint_times[seg]) / req.durations[seg];
+                    if s <= 1e-9 {
+                        return Err(InvalidInput::new(
+                            format!("waypoints[{i}].time_s"),
+                            format!("{tw} s coincides with joint {seg}, which already has a position"),
+                        ));
+                    }
+                    interior.push(Interior { segment: seg, s, position: w.position, waypoint: i });
+                } else {
+                    return Err(InvalidInput::new(
+                        format!("waypoints[{i}].time_s"),
+                        format!(
+                            "{tw} s is past joint {next} at {} s, which has no waypoint",
+                            joint_times[next]
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    if next != m {
+        return Err(InvalidInput::new(
+            "segment_durations_s",
+            format!(
+                "{m} durations need {} joint waypoints (untimed, or timed at a joint), got {}",
+                m - 1,
+                next - 1
+            ),
+        ));
+    }
+    joints.push(req.goal.position);
+    Ok((joints, interior))
+}
+
+fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
+    let bodies: Vec<(Body, String)> = req
+        .obstacles
+        .iter()
+        .map(|o| (Body::new(o.shape.clone()), o.name.clone()))
+        .collect();
+    if let Some(o) = upfront(req, &bodies) {
+        return Ok(o);
+    }
+    let o = &req.options;
+    let base = |durations: Vec<f64>, joints: Vec<V3>, interior: Vec<Interior>| Form {
+        n: o.degree,
+        k: o.continuity,
+        durations,
+        joints,
+        start: req.start.derivatives(),
+        goal: req.goal.derivatives(),
+        interior,
+        mu_p: o.snap_weight,
+        mu_v: o.velocity_weight,
+    };
+    if !req.durations.is_empty() {
+        let (joints, interior) = layout_given(req)?;
+        let form = base(req.durations.clone(), joints, interior);
+        return solve_fixed(&form, req, &bodies);
+    }
+    // Allocation: every waypoint is a joint; timed ones anchor the times.
+    let mut joints = vec![req.start.position];
+    let mut anchors = vec![Some(0.0)];
+    for w in &req.waypoints {
+        joints.push(w.position);
+        anchors.push(w.time);
+    }
+    joints.push(req.goal.position);
+    anchors.push(match o.time_allocation {
+        TimeAllocation::TotalDuration(t) => Some(t),
+        _ => None,
+    });
+    let mut durations = allocate(&joints, &anchors, &req.limits);
+    if let TimeAllocation::Refined { time_weight } = o.time_allocation
+        && anchors[1..].iter().all(Option::is_none)
+    {
+        durations = super::alloc::refine(&base(durations.clone(), joints.clone(), Vec::new()), time_weight);
+    }
+    let mut out = None;
+    for _ in 0..6 {
+        let form = base(durations.clone(), joints.clone(), Vec::new());
+        let res = solve_fixed(&form, req, &bodies)?;
+        let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
+            if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
+            || matches!(res, PlanOutcome::NotConverged { .. });
+        out = Some(res);
+        // Anchored windows cannot be stretched.
+        if !retry || anchors[1..].iter().any(Option::is_some) {
+            break;
+        }
+        for d in &mut durations {
+            *d *= 1.5;
+        }
+    }
+    Ok(out.expect("loop runs at least once"))
+}
+
+fn make_plan(form: &Form, a: &[f64], req: &PlanRequest, bodies: &[(Body, String)], iterations: usize) -> Option<Plan> {
+    let trajectory = form.trajectory(a)?;
+    let (cost, snap_energy) = form.cost(a);
+    let certificate = certify(form, a, &req.limits, bodies, req.options.safety_margin);
+    Some(Plan {
+        report: PlanReport {
+            cost,
+            snap_energy,
+            solve_time_s: 0.0,
+            iterations,
+            certificate,
+            durations: form.durations.clone(),
+            total_duration: trajectory.duration(),
+        },
+        trajectory,
+    })
+}
+
+fn segment_at(form: &Form, time: f64) -> usize {
+    let starts = form.starts();
+    starts.partition_point(|&s| s <= time).saturating_sub(1)
+}
+
+fn plan_violations(form: &Form, p: &Plan, req: &PlanRequest) -> Vec<Violation> {
+    let mut v = violations(&p.report.certificate, &req.limits, req.options.safety_margin);
+    for x in &mut v {
+        if x.kind == ConstraintKind::Obstacle {
+            x.segment = segment_at(form, x.time);
+        }
+    }
+    v
+}
+
+fn describe(v: &[Violation], req: &PlanRequest) -> String {
+    v.iter()
+        .map(|x| {
+            let what = match x.obstacle_index {
+                Some(i) => format!("obstacle {i} ('{}')", req.obstacles[i].name),
+                None => x.kind.name().to_string(),
+            };
+            format!("{what} exceeded by {:.6} at t = {:.4} s (segment {})", x.excess, x.time, x.segment)
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+fn equality_solve(form: &Form) -> EqSolve {
+    if form.nv_axis() <= DENSE_MAX {
+        solve_equality_dense(form)
+    } else {
+        solve_equality_sparse(form)
+    }
+}
+
+fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Result<PlanOutcome, InvalidInput> {
+    let seed = match equality_solve(form) {
+        EqSolve::Solved(a) => a,
+        EqSolve::Inconsistent(r) => {
+            return Ok(infeasible(
+                format!(
+                    "the boundary, waypoint and continuity conditions contradict each other for degree {} with C{} joints over {} segment(s) ({} coefficients per axis; least-squares residual {r:.3e} m): lower the fixed boundary derivatives, the continuity order, or raise the degree",
+                    form.n, form.k, form.m(), form.nv_axis()
+                ),
+                vec![Violation { kind: ConstraintKind::Equality, obstacle_index: None, time: 0.0, segment: 0, excess: if r.is_finite() { r } else { 0.0 } }],
+            ));
+        }
+        EqSolve::NotUnique => {
+            return Err(InvalidInput::new(
+                "options.velocity_weight",
+                "the minimum-snap problem has no unique solution (free boundary derivatives leave a zero-snap direction); fix more boundary derivatives or set velocity_weight > 0",
+            ));
+        }
+        EqSolve::Failed(s) => {
+            return Ok(PlanOutcome::SolverFailure { reason: format!("equality-only solve failed: {s}"), best: None });
+        }
+    };
+    let Some(seed_plan) = make_plan(form, &seed, req, bodies, 0) else {
+        return Ok(PlanOutcome::SolverFailure { reason: "the solution has non-finite coefficients".into(), best: None });
+    };
+    let v0 = plan_violations(form, &seed_plan, req);
+    if v0.is_empty() {
+        return Ok(PlanOutcome::Ok(seed_plan));
+    }
+    let l = &req.limits;
+    let margin = req.options.safety_margin + MARGIN_BUFFER;
+    let shrink = 1.0 - LIMIT_BUFFER;
+    let mut pieces = if bodies.is_empty() { 4 } else { 8 };
+    let scale = {
+        let mut lo = form.joints[0];
+        let mut hi = lo;
+        for j in &form.joints {
+            lo = lo.inf(j);
+            hi = hi.sup(j);
+        }
+        (hi - lo).norm().max(1e-3)
+    };
+    let j0 = seed_plan.report.cost.max(1e-12);
+    let plane_penalty = 1e3 * j0 / scale;
+    let heading_penalty = l.max_heading_rate.map_or(0.0, |p| 1e3 * j0 / p);
+    let mut reference = seed.clone();
+    let mut best: Option<Plan> = None;
+    let mut last: Option<Plan> = None;
+    let mut last_cost = f64::INFINITY;
+    let mut heading_samples: Vec<(usize, f64)> = Vec::new();
+    let mut stuck = false;
+    let max_it = req.options.max_iterations;
+    let mut it = 0;
+    let mut last_violations = v0;
+    while it < max_it {
+        it += 1;
+        let planes = build_planes(form, &reference, pieces, bodies, margin);
+        if l.max_heading_rate.is_some() {
+            for v in &last_violations {
+                if v.kind == ConstraintKind::HeadingRate {
+                    let s = (v.time - form.starts()[v.segment]) / form.durations[v.segment];
+                    if !heading_samples.iter().any(|&(g, t)| g == v.segment && (t - s).abs() < 1e-3) {
+                        heading_samples.push((v.segment, s.clamp(0.0, 1.0)));
+                    }
+                }
+            }
+            if heading_samples.len() < 8 * form.m() && last_violations.iter().any(|v| v.kind == ConstraintKind::HeadingRate) {
+                for seg in 0..form.m() {
+                    for q in 1..16 {
+                        let s = q as f64 / 16.0;
+                        if !heading_samples.iter().any(|&(g, t)| g == seg && (t - s).abs() < 1e-9) {
+                            heading_samples.push((seg, s));
+                        }
+                    }
+                }
+            }
+        }
+        let heading = l.max_heading_rate.map_or(Vec::new(), |psi| {
+            heading_rows(form, &reference, &heading_samples, psi * shrink * 0.98, l.heading_rate_min_speed)
+        });
+        let spec = QpSpec {
+            form,
+            pieces,
+            vh: l.max_horizontal_speed.map(|v| v * shrink),
+            vv: l.max_vertical_speed.map(|v| v * shrink),
+            amax: l.max_acceleration.map(|v| v * shrink),
+            planes,
+            plane_penalty,
+            heading,
+            heading_penalty,
+            proximal: if heading_samples.is_empty() { None } else { Some((1e-3 * j0 / (scale * scale), &reference)) },
+        };
+        match solve_qp(&spec) {
+            QpResult::Infeasible(tags) => {
+                if pieces < MAX_PIECES {
+                    pieces *= 2;
+                    continue;
+                }
+                let mut vs: Vec<Violation> = Vec::new();
+                let mut kinds: Vec<(ConstraintKind, f64, usize, Option<usize>, f64)> = Vec::new();
+                let mut tags = tags;
+                tags.sort_by(|a, b| b.1.total_cmp(&a.1));
+                for (t, w) in tags.iter().take(200) {
+                    if !kinds.iter().any(|k| k.0 == t.kind && k.3 == t.obstacle) {
+                        kinds.push((t.kind, t.time, t.segment, t.obstacle, *w));
+                    }
+                }
+                for k in &kinds {
+                    vs.push(Violation { kind: k.0, obstacle_index: k.3, time: k.1, segment: k.2, excess: 0.0 });
+                }
+                let names = kinds
+                    .iter()
+                    .map(|k| format!("{} (binding around t = {:.4} s, segment {})", k.0.name(), k.1, k.2))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                let reason = format!(
+                    "no trajectory of degree {} with these durations meets the {}; infeasibility certificate (convex-hull restriction with {} pieces per segment) involves: {}",
+                    form.n,
+                    if kinds.iter().any(|k| k.0 == ConstraintKind::Equality) { "equalities and limits" } else { "limits together with the boundary, waypoint and continuity equalities" },
+                    pieces,
+                    if names.is_empty() { "the equalities".to_string() } else { names }
+                );
+                return Ok(PlanOutcome::Infeasible { reason, violations: vs, best: best.or(last) });
+            }
+            QpResult::Failed(s) => {
+                return Ok(match best {
+                    Some(b) => PlanOutcome::Ok(b),
+                    None => PlanOutcome::SolverFailure { reason: s, best: last },
+                });
+            }
+            QpResult::Solved { a, .. } => {
+                let Some(p) = make_plan(form, &a, req, bodies, it) else {
+                    return Ok(PlanOutcome::SolverFailure { reason: "non-finite iterate".into(), best });
+                };
+                let vs = plan_violations(form, &p, req);
+                let step = a
+                    .iter()
+                    .zip(&reference)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0_f64, f64::max);
+                let cost = p.report.cost;
+                let converged = (cost - last_cost).abs() <= 1e-7 * cost.abs().max(1e-12);
+                if vs.is_empty() {
+                    if best.as_ref().is_none_or(|b| cost < b.report.cost) {
+                        best = Some(p.clone());
+                    }
+                    if converged || step <= 1e-9 * scale {
+                        break;
+                    }
+                } else if step <= 1e-9 * scale && it > 2 {
+                    stuck = true;
+                    last_violations = vs;
+                    last = Some(p);
+                    break;
+                }
+                last_cost = cost;
+                last_violations = vs;
+                last = Some(p);
+                reference = a;
+            }
+        }
+    }
+    if let Some(mut b) = best {
+        b.report.iterations = it;
+        return Ok(PlanOutcome::Ok(b));
+    }
+    let reason = describe(&last_violations, req);
+    if stuck {
+        Ok(PlanOutcome::Infeasible {
+            reason: format!(
+                "the sequential convex method reached a stationary point that still violates: {reason} (obstacle avoidance is non-convex: this is a local answer; try more segments, a higher degree or longer durations)"
+            ),
+            violations: last_violations,
+            best: last,
+        })
+    } else {
+        Ok(PlanOutcome::NotConverged {
+            reason: format!("after {it} iterations still violated: {reason}"),
+            violations: last_violations,
+            best: last,
+        })
+    }
+}
+
+fn pos(form: &Form, a: &[f64], seg: usize, s: f64) -> V3 {
+    V3::new(
+        poly::eval(form.coeffs(a, 0, seg), s),
+        poly::eval(form.coeffs(a, 1, seg), s),
+        poly::eval(form.coeffs(a, 2, seg), s),
+    )
+}
+
+fn vel_s(form: &Form, a: &[f64], seg: usize, s: f64) -> V3 {
+    V3::new(
+        poly::eval_derivative(form.coeffs(a, 0, seg), 1, s),
+        poly::eval_derivative(form.coeffs(a, 1, seg), 1, s),
+        poly::eval_derivative(form.coeffs(a, 2, seg), 1, s),
+    )
+}
+
+fn deterministic_perpendicular(u: &V3) -> V3 {
+    let c = V3::z().cross(u);
+    if c.norm() > 1e-6 { c.normalize() } else { V3::x().cross(u).normalize() }
+}
+
+/// Separating planes for every (piece, obstacle), from the reference.
+fn build_planes(form: &Form, a: &[f64], pieces: usize, bodies: &[(Body, String)], margin: f64) -> Vec<Plane> {
+    let mut out = Vec::new();
+    const SAMPLES: usize = 32;
+    for (oi, (body, _)) in bodies.iter().enumerate() {
+        for seg in 0..form.m() {
+            for p in 0..pieces {
+                let s0 = p as f64 / pieces as f64;
+                let s1 = (p + 1) as f64 / pieces as f64;
+                // nearest sampled point of the reference piece
+                let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
+                for q in 0..=SAMPLES {
+                    let s = s0 + (s1 - s0) * q as f64 / SAMPLES as f64;
+                    let x = pos(form, a, seg, s);
+                    let (d, g) = body.signed_distance(&x);
+                    if d < best.0 {
+                        best = (d, s, x, g);
+                    }
+                }
+                let (d, s, x, g) = best;
+                let n = if d > 0.0 {
+                    body.admissible_normal(g)
+                } else {
+                    // Penetrating: push sideways from the local direction of travel.
+                    let mut u = vel_s(form, a, seg, s);
+                    if u.norm() < 1e-9 {
+                        u = form.joints[seg + 1] - form.joints[seg];
+                    }
+                    if u.norm() < 1e-12 {
+                        u = V3::x();
+                    }
+                    let u = u.normalize();
+                    let c = body.center();
+                    let r = x - c;
+                    let w = r - u * u.dot(&r);
+                    let dir = if w.norm() > 1e-6 * (1.0 + r.norm()) { w } else { deterministic_perpendicular(&u) };
+                    body.admissible_normal(dir)
+                        .or_else(|| body.admissible_normal(deterministic_perpendicular(&u)))
+                        .or_else(|| body.admissible_normal(g))
+                };
+                let Some(n) = n else { continue };
+                out.push(Plane { segment: seg, s0, s1, n, rhs: body.support(&n) + margin, obstacle: oi });
+            }
+        }
+    }
+    out
+}
+
+/// Linearised heading-rate rows at the sample points where the reference
+/// has horizontal speed above the threshold.
+fn heading_rows(form: &Form, a: &[f64], samples: &[(usize, f64)], psi: f64, thr: f64) -> Vec<HeadingRow> {
+    let starts = form.starts();
+    let mut out = Vec::new();
+    for &(seg, s) in samples {
+        let t = form.durations[seg];
+        let cx = form.coeffs(a, 0, seg);
+        let cy = form.coeffs(a, 1, seg);
+        let (x1, y1) = (poly::eval_derivative(cx, 1, s), poly::eval_derivative(cy, 1, s));
+        let (x2, y2) = (poly::eval_derivative(cx, 2, s), poly::eval_derivative(cy, 2, s));
+        let d = x1 * x1 + y1 * y1;
+        if d <= (1.2 * thr * t).powi(2) {
+            continue;
+        }
+        let num = x1 * y2 - y1 * x2;
+        let f = num / d / t;
+        let gx1 = (y2 * d - num * 2.0 * x1) / (d * d) / t;
+        let gy1 = (-x2 * d - num * 2.0 * y1) / (d * d) / t;
+        let gx2 = -y1 / d / t;
+        let gy2 = x1 / d / t;
+        let r1 = derivative_row(form.n, 1, s);
+        let r2 = derivative_row(form.n, 2, s);
+        let mut cols = Vec::with_capacity(2 * form.nc());
+        let mut ga = 0.0;
+        for k in 0..form.nc() {
+            let cxk = gx1 * r1[k] + gx2 * r2[k];
+            let cyk = gy1 * r1[k] + gy2 * r2[k];
+            let ix = form.idx(0, seg, k);
+            let iy = form.idx(1, seg, k);
+            ga += cxk * a[ix] + cyk * a[iy];
+            cols.push((ix, cxk));
+            cols.push((iy, cyk));
+        }
+        // f(a) ~ f0 + g (a - a0) in [-psi, psi]
+        out.push(HeadingRow { cols, lo: -psi - f + ga, hi: psi - f + ga, segment: seg, time: starts[seg] + s * t });
+    }
+    out
+}
