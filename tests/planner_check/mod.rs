@@ -1,0 +1,146 @@
+//! Independent dense verification of planned trajectories, written apart
+//! from the planner's certificate code: >= 10,000 samples per segment of
+//! speeds, acceleration, heading rate and clearances, plus the equalities.
+#![allow(dead_code)]
+
+use fwav::planner::{PlanRequest, Shape};
+use fwav::trajectory::Trajectory;
+use nalgebra::Vector3;
+
+pub const SAMPLES: usize = 10_000;
+
+/// Worst values found by dense sampling.
+#[derive(Debug, Default, Clone)]
+pub struct Dense {
+    pub max_vh: f64,
+    pub max_vv: f64,
+    pub max_acc: f64,
+    pub max_psi_dot: f64,
+    pub min_clearance: Vec<f64>,
+}
+
+/// Signed distance, implemented independently of `fwav::planner::geometry`
+/// (for polyhedra: `max_j n_j.p - o_j`, exact in sign, a lower bound of the
+/// distance outside).
+pub fn sd(shape: &Shape, p: &Vector3<f64>) -> f64 {
+    match shape {
+        Shape::Sphere { center, radius } => (p - center).norm() - radius,
+        Shape::Cylinder { point, axis, radius, length } => {
+            let d = p - point;
+            let a = d.dot(axis);
+            let r = (d - axis * a).norm() - radius;
+            match length {
+                None => r,
+                Some(l) => {
+                    let h = a.abs() - l / 2.0;
+                    if r <= 0.0 && h <= 0.0 { r.max(h) } else { (r.max(0.0).powi(2) + h.max(0.0).powi(2)).sqrt() }
+                }
+            }
+        }
+        Shape::Box { min, max } => {
+            let mut out = 0.0_f64;
+            let mut inside = f64::NEG_INFINITY;
+            for k in 0..3 {
+                let q = (min[k] - p[k]).max(p[k] - max[k]);
+                out += q.max(0.0).powi(2);
+                inside = inside.max(q);
+            }
+            if inside > 0.0 { out.sqrt() } else { inside }
+        }
+        Shape::Polyhedron { normals, offsets } => normals
+            .iter()
+            .zip(offsets)
+            .map(|(n, o)| n.dot(p) - o)
+            .fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
+pub fn dense(tr: &Trajectory, req: &PlanRequest) -> Dense {
+    let thr = req.limits.heading_rate_min_speed;
+    let mut d = Dense { min_clearance: vec![f64::INFINITY; req.obstacles.len()], ..Default::default() };
+    for seg in tr.segments() {
+        for i in 0..=SAMPLES {
+            let t = seg.duration * i as f64 / SAMPLES as f64;
+            let [p, v, a, _, _] = seg.eval_local(t);
+            let vh = (v.x * v.x + v.y * v.y).sqrt();
+            d.max_vh = d.max_vh.max(vh);
+            d.max_vv = d.max_vv.max(v.z.abs());
+            d.max_acc = d.max_acc.max(a.norm());
+            if vh > thr {
+                d.max_psi_dot = d.max_psi_dot.max(((v.x * a.y - v.y * a.x) / (vh * vh)).abs());
+            }
+            for (k, o) in req.obstacles.iter().enumerate() {
+                d.min_clearance[k] = d.min_clearance[k].min(sd(&o.shape, &p));
+            }
+        }
+    }
+    d
+}
+
+/// Asserts that the trajectory keeps every limit and clearance of `req`
+/// at the dense samples and meets the boundary conditions.
+pub fn assert_keeps_everything(tr: &Trajectory, req: &PlanRequest) -> Dense {
+    let d = dense(tr, req);
+    let l = &req.limits;
+    let ok = |v: f64, lim: Option<f64>| lim.is_none_or(|lim| v <= lim * (1.0 + 1e-9));
+    assert!(ok(d.max_vh, l.max_horizontal_speed), "horizontal speed {} > {:?}", d.max_vh, l.max_horizontal_speed);
+    assert!(ok(d.max_vv, l.max_vertical_speed), "vertical speed {} > {:?}", d.max_vv, l.max_vertical_speed);
+    assert!(ok(d.max_acc, l.max_acceleration), "acceleration {} > {:?}", d.max_acc, l.max_acceleration);
+    assert!(ok(d.max_psi_dot, l.max_heading_rate), "heading rate {} > {:?}", d.max_psi_dot, l.max_heading_rate);
+    for (k, c) in d.min_clearance.iter().enumerate() {
+        assert!(*c >= req.options.safety_margin - 1e-9, "obstacle {k}: clearance {c} < margin {}", req.options.safety_margin);
+    }
+    let s0 = tr.eval(0.0);
+    let s1 = tr.eval(tr.duration());
+    assert!((s0.position - req.start.position).norm() < 1e-7, "start {:?}", s0.position);
+    assert!((s1.position - req.goal.position).norm() < 1e-7, "goal {:?}", s1.position);
+    for (b, s) in [(&req.start, &s0), (&req.goal, &s1)] {
+        for (want, got) in b.derivatives().iter().zip([s.velocity, s.acceleration, s.jerk]) {
+            if let Some(w) = want {
+                assert!((w - got).norm() < 1e-6 * (1.0 + w.norm()), "boundary derivative {w:?} vs {got:?}");
+            }
+        }
+    }
+    for k in 0..=req.options.continuity {
+        let jump = tr.max_joint_discontinuity(k);
+        assert!(jump < 1e-6, "derivative {k} jumps by {jump} at a joint");
+    }
+    for w in &req.waypoints {
+        if let Some(t) = w.time {
+            assert!((tr.position(t) - w.position).norm() < 1e-7, "timed waypoint {w:?}");
+        } else {
+            let best = (0..=tr.segments().len())
+                .map(|i| {
+                    let t = if i < tr.segments().len() { tr.segment_starts()[i] } else { tr.duration() };
+                    (tr.position(t) - w.position).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(best < 1e-7, "joint waypoint {w:?} missed by {best}");
+        }
+    }
+    d
+}
+
+/// Snap energy (sum over axes of int snap^2), by exact polynomial integration.
+pub fn snap_energy(tr: &Trajectory) -> f64 {
+    energy(tr, 4)
+}
+
+/// Sum over axes of int (d^r/dt^r)^2 dt, exact.
+pub fn energy(tr: &Trajectory, r: usize) -> f64 {
+    let mut e = 0.0;
+    for seg in tr.segments() {
+        for c in &seg.coeffs {
+            let mut d = c.clone();
+            for _ in 0..r {
+                d = d.iter().enumerate().skip(1).map(|(k, v)| v * k as f64).collect();
+            }
+            for (i, a) in d.iter().enumerate() {
+                for (j, b) in d.iter().enumerate() {
+                    e += a * b * seg.duration.powi((i + j + 1) as i32) / (i + j + 1) as f64;
+                }
+            }
+        }
+    }
+    e
+}
