@@ -29,6 +29,8 @@ const LIMIT_BUFFER: f64 = 1e-6;
 const MARGIN_BUFFER: f64 = 1e-6;
 /// Pieces per segment limit for the hull constraints.
 const MAX_PIECES: usize = 64;
+/// Pieces per segment up to which a certified stationary iterate is refined.
+const REFINE_PIECES: usize = 32;
 
 /// Plans a trajectory. Bad input is an error; everything else is an outcome.
 ///
@@ -470,7 +472,16 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
                         best = Some(p.clone());
                     }
                     if converged || step <= 1e-9 * scale {
-                        break;
+                        // Certified and stationary: subdivide to shrink the
+                        // hull conservatism while iterations remain.
+                        if bodies.is_empty() && !(l.max_horizontal_speed.is_some() || l.max_vertical_speed.is_some() || l.max_acceleration.is_some()) || pieces >= REFINE_PIECES {
+                            break;
+                        }
+                        pieces *= 2;
+                        last_cost = f64::INFINITY;
+                        last_violations = vs;
+                        reference = a;
+                        continue;
                     }
                 } else if step <= 1e-9 * scale && it > 2 {
                     stuck = true;
