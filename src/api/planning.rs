@@ -1,18 +1,25 @@
-//! `PlanningService`: the PlanTrajectory RPC.
+//! `PlanningService`: the PlanTrajectory RPC, and the conversions between
+//! `pb::PlanTrajectoryRequest`/`Response` and [`crate::planner`] types.
 
 use std::sync::Arc;
 
+use nalgebra::Vector3;
 use tonic::{Request, Response, Status};
 
-use super::{ServiceContext, pb, status};
+use super::convert::{opt_vec3_from_pb, trajectory_to_pb, vec3_from_pb, vec3_to_pb};
+use super::{ServerLimits, ServiceContext, pb, status};
+use crate::error::InvalidInput;
+use crate::planner::{
+    self, BoundaryState, ConstraintKind, Limits, Obstacle, Options, Plan, PlanOutcome,
+    PlanRequest, Shape, TimeAllocation, Violation, Waypoint,
+};
 
 /// Whether this build implements PlanTrajectory.
-pub const IMPLEMENTED: bool = false;
+pub const IMPLEMENTED: bool = true;
 
 /// The PlanningService implementation.
 #[derive(Debug, Clone)]
 pub struct PlanningApi {
-    #[allow(dead_code)]
     ctx: Arc<ServiceContext>,
 }
 
@@ -23,15 +30,287 @@ impl PlanningApi {
     }
 }
 
+/// Refuses requests over the server's published limits (before any work).
+pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> Result<(), Status> {
+    if req.waypoints.len() > limits.max_waypoints {
+        return Err(status::over_limit("waypoints", req.waypoints.len(), limits.max_waypoints));
+    }
+    if req.obstacles.len() > limits.max_obstacles {
+        return Err(status::over_limit("obstacles", req.obstacles.len(), limits.max_obstacles));
+    }
+    if req.segment_durations_s.len() > limits.max_segments {
+        return Err(status::over_limit(
+            "segment_durations_s",
+            req.segment_durations_s.len(),
+            limits.max_segments,
+        ));
+    }
+    // Untimed waypoints make one segment each.
+    if req.waypoints.len() + 1 > limits.max_segments {
+        return Err(status::over_limit("waypoints", req.waypoints.len(), limits.max_segments - 1));
+    }
+    Ok(())
+}
+
+/// Plans one request end to end on the wire types (validation, limits, planning).
+pub fn plan_pb(
+    req: &pb::PlanTrajectoryRequest,
+    limits: &ServerLimits,
+) -> Result<pb::PlanTrajectoryResponse, Status> {
+    check_limits(req, limits)?;
+    let core = request_from_pb(req)?;
+    let out = planner::plan(&core)?;
+    Ok(response_to_pb(&out, &core))
+}
+
 #[tonic::async_trait]
 impl pb::planning_service_server::PlanningService for PlanningApi {
     async fn plan_trajectory(
         &self,
-        _request: Request<pb::PlanTrajectoryRequest>,
+        request: Request<pb::PlanTrajectoryRequest>,
     ) -> Result<Response<pb::PlanTrajectoryResponse>, Status> {
-        Err(status::unimplemented(
-            "PlanTrajectory",
-            "the minimum-snap planner (issue 3) has not landed",
-        ))
+        let req = request.into_inner();
+        let limits = self.ctx.limits.clone();
+        let resp = tokio::task::spawn_blocking(move || plan_pb(&req, &limits))
+            .await
+            .map_err(|e| status::internal(&format!("planner task failed: {e}")))??;
+        Ok(Response::new(resp))
     }
+}
+
+fn boundary_from_pb(field: &str, b: Option<&pb::BoundaryState>) -> Result<BoundaryState, InvalidInput> {
+    let b = b.ok_or_else(|| InvalidInput::new(field, "is required"))?;
+    let position = vec3_from_pb("position_m", b.position_m.as_ref()).map_err(|e| e.within(field))?;
+    let deriv = |name: &str, v: Option<&pb::Vector3>, free: bool, free_name: &str| {
+        let v = opt_vec3_from_pb(name, v).map_err(|e| e.within(field))?;
+        match (v, free) {
+            (Some(_), true) => Err(InvalidInput::new(
+                format!("{field}.{name}"),
+                format!("must be absent when {free_name} is set"),
+            )),
+            (None, true) => Ok(None),
+            (v, false) => Ok(Some(v.unwrap_or_else(Vector3::zeros))),
+        }
+    };
+    Ok(BoundaryState {
+        position,
+        velocity: deriv("velocity_mps", b.velocity_mps.as_ref(), b.free_velocity, "free_velocity")?,
+        acceleration: deriv(
+            "acceleration_mps2",
+            b.acceleration_mps2.as_ref(),
+            b.free_acceleration,
+            "free_acceleration",
+        )?,
+        jerk: deriv("jerk_mps3", b.jerk_mps3.as_ref(), b.free_jerk, "free_jerk")?,
+    })
+}
+
+fn unit(field: &str, v: Option<&pb::Vector3>) -> Result<Vector3<f64>, InvalidInput> {
+    let v = vec3_from_pb(field, v)?;
+    let n = v.norm();
+    if !(n.is_finite() && n > 1e-12) {
+        return Err(InvalidInput::new(field, "must be non-zero"));
+    }
+    Ok(v / n)
+}
+
+fn obstacle_from_pb(i: usize, o: &pb::Obstacle) -> Result<Obstacle, InvalidInput> {
+    use pb::obstacle::Shape as S;
+    let p = format!("obstacles[{i}]");
+    let shape = match &o.shape {
+        None => return Err(InvalidInput::new(format!("{p}.shape"), "is required")),
+        Some(S::Sphere(s)) => Shape::Sphere {
+            center: vec3_from_pb(&format!("{p}.sphere.center_m"), s.center_m.as_ref())?,
+            radius: s.radius_m,
+        },
+        Some(S::Cylinder(c)) => Shape::Cylinder {
+            point: vec3_from_pb(&format!("{p}.cylinder.point_m"), c.point_m.as_ref())?,
+            axis: unit(&format!("{p}.cylinder.axis"), c.axis.as_ref())?,
+            radius: c.radius_m,
+            length: c.length_m,
+        },
+        Some(S::Box(b)) => Shape::Box {
+            min: vec3_from_pb(&format!("{p}.box.min_m"), b.min_m.as_ref())?,
+            max: vec3_from_pb(&format!("{p}.box.max_m"), b.max_m.as_ref())?,
+        },
+        Some(S::Polyhedron(h)) => {
+            let mut normals = Vec::new();
+            let mut offsets = Vec::new();
+            for (j, hs) in h.half_spaces.iter().enumerate() {
+                let f = format!("{p}.polyhedron.half_spaces[{j}]");
+                let raw = vec3_from_pb(&format!("{f}.normal"), hs.normal.as_ref())?;
+                let n = raw.norm();
+                if !(n.is_finite() && n > 1e-12) {
+                    return Err(InvalidInput::new(format!("{f}.normal"), "must be non-zero"));
+                }
+                normals.push(raw / n);
+                offsets.push(hs.offset_m);
+            }
+            Shape::Polyhedron { normals, offsets }
+        }
+    };
+    Ok(Obstacle {
+        shape,
+        name: o.name.clone(),
+    })
+}
+
+fn opt_u32(field: &str, v: Option<u32>, default: usize) -> Result<usize, InvalidInput> {
+    let _ = field;
+    Ok(v.map_or(default, |v| v as usize))
+}
+
+/// Converts a wire request into a core request (validation of values is
+/// completed by [`planner::plan`]).
+pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, InvalidInput> {
+    let start = boundary_from_pb("start", r.start.as_ref())?;
+    let goal = boundary_from_pb("goal", r.goal.as_ref())?;
+    let waypoints = r
+        .waypoints
+        .iter()
+        .enumerate()
+        .map(|(i, w)| {
+            let f = format!("waypoints[{i}]");
+            Ok(Waypoint {
+                position: vec3_from_pb("position_m", w.position_m.as_ref()).map_err(|e| e.within(&f))?,
+                time: w.time_s,
+            })
+        })
+        .collect::<Result<Vec<_>, InvalidInput>>()?;
+    let obstacles = r
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, o)| obstacle_from_pb(i, o))
+        .collect::<Result<Vec<_>, _>>()?;
+    let d = Limits::default();
+    let limits = match &r.limits {
+        None => d,
+        Some(l) => Limits {
+            max_horizontal_speed: l.max_horizontal_speed_mps,
+            max_vertical_speed: l.max_vertical_speed_mps,
+            max_heading_rate: l.max_heading_rate_radps,
+            heading_rate_min_speed: l.heading_rate_min_speed_mps.unwrap_or(d.heading_rate_min_speed),
+            max_acceleration: l.max_acceleration_mps2,
+        },
+    };
+    let od = Options::default();
+    let options = match &r.options {
+        None => od,
+        Some(o) => {
+            let time_allocation = match pb::TimeAllocation::try_from(o.time_allocation) {
+                Ok(pb::TimeAllocation::Unspecified | pb::TimeAllocation::Trapezoidal) => TimeAllocation::Trapezoidal,
+                Ok(pb::TimeAllocation::TotalDuration) => match o.total_duration_s {
+                    Some(t) => TimeAllocation::TotalDuration(t),
+                    None => {
+                        return Err(InvalidInput::new(
+                            "options.total_duration_s",
+                            "is required with TIME_ALLOCATION_TOTAL_DURATION",
+                        ));
+                    }
+                },
+                Ok(pb::TimeAllocation::Refined) => TimeAllocation::Refined {
+                    time_weight: o.time_weight.unwrap_or(100.0),
+                },
+                Err(_) => {
+                    return Err(InvalidInput::new(
+                        "options.time_allocation",
+                        format!("unknown value {}", o.time_allocation),
+                    ));
+                }
+            };
+            Options {
+                degree: opt_u32("options.degree", o.degree, od.degree)?,
+                continuity: opt_u32("options.continuity_order", o.continuity_order, od.continuity)?,
+                snap_weight: o.snap_weight.unwrap_or(od.snap_weight),
+                velocity_weight: o.velocity_weight.unwrap_or(od.velocity_weight),
+                safety_margin: o.safety_margin_m.unwrap_or(od.safety_margin),
+                time_allocation,
+                max_iterations: opt_u32("options.max_iterations", o.max_iterations, od.max_iterations)?,
+            }
+        }
+    };
+    Ok(PlanRequest {
+        start,
+        goal,
+        waypoints,
+        durations: r.segment_durations_s.clone(),
+        obstacles,
+        limits,
+        options,
+    })
+}
+
+fn kind_to_pb(k: ConstraintKind) -> pb::ConstraintKind {
+    match k {
+        ConstraintKind::HorizontalSpeed => pb::ConstraintKind::HorizontalSpeed,
+        ConstraintKind::VerticalSpeed => pb::ConstraintKind::VerticalSpeed,
+        ConstraintKind::HeadingRate => pb::ConstraintKind::HeadingRate,
+        ConstraintKind::Acceleration => pb::ConstraintKind::Acceleration,
+        ConstraintKind::Obstacle => pb::ConstraintKind::Obstacle,
+        ConstraintKind::Equality => pb::ConstraintKind::Equality,
+    }
+}
+
+fn violation_to_pb(v: &Violation) -> pb::ConstraintViolation {
+    pb::ConstraintViolation {
+        kind: kind_to_pb(v.kind) as i32,
+        obstacle_index: v.obstacle_index.unwrap_or(0) as u32,
+        time_s: if v.time.is_finite() { v.time } else { 0.0 },
+        segment_index: v.segment as u32,
+        excess: v.excess,
+    }
+}
+
+fn report_to_pb(p: &Plan) -> pb::PlanReport {
+    let r = &p.report;
+    let c = &r.certificate;
+    pb::PlanReport {
+        cost: r.cost,
+        snap_energy: r.snap_energy,
+        solve_time_s: r.solve_time_s,
+        iterations: r.iterations as u32,
+        max_horizontal_speed_mps: c.max_horizontal_speed.value,
+        max_vertical_speed_mps: c.max_vertical_speed.value,
+        max_heading_rate_radps: c.max_heading_rate.value,
+        max_acceleration_mps2: c.max_acceleration.value,
+        clearances: c
+            .clearances
+            .iter()
+            .map(|cl| pb::ObstacleClearance {
+                obstacle_index: cl.obstacle_index as u32,
+                name: cl.name.clone(),
+                min_clearance_m: cl.min_clearance,
+                time_s: cl.time,
+            })
+            .collect(),
+        segment_durations_s: r.durations.clone(),
+        total_duration_s: r.total_duration,
+    }
+}
+
+/// Converts an outcome to the wire response.
+pub fn response_to_pb(out: &PlanOutcome, _req: &PlanRequest) -> pb::PlanTrajectoryResponse {
+    let (status, reason, best, violations): (pb::PlanStatus, String, Option<&Plan>, &[Violation]) = match out {
+        PlanOutcome::Ok(p) => (pb::PlanStatus::Ok, String::new(), Some(p), &[]),
+        PlanOutcome::Infeasible { reason, violations, best } => {
+            (pb::PlanStatus::Infeasible, reason.clone(), best.as_ref(), violations)
+        }
+        PlanOutcome::NotConverged { reason, violations, best } => {
+            (pb::PlanStatus::NotConverged, reason.clone(), best.as_ref(), violations)
+        }
+        PlanOutcome::SolverFailure { reason, best } => (pb::PlanStatus::SolverFailure, reason.clone(), best.as_ref(), &[]),
+    };
+    pb::PlanTrajectoryResponse {
+        status: status as i32,
+        reason,
+        trajectory: best.map(|p| trajectory_to_pb(&p.trajectory)),
+        report: best.map(report_to_pb),
+        violations: violations.iter().map(violation_to_pb).collect(),
+    }
+}
+
+/// A wire Vector3 (for building requests in examples and tests).
+pub fn v3(x: f64, y: f64, z: f64) -> pb::Vector3 {
+    vec3_to_pb(&Vector3::new(x, y, z))
 }

@@ -7,7 +7,7 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use super::basis::{control_point_matrix, energy_hessian};
+use super::basis::{control_point_matrix, energy_hessian, mono_to_bern};
 use super::problem::{EqRow, Form};
 use super::types::ConstraintKind;
 
@@ -191,7 +191,10 @@ pub enum QpResult {
     Failed(String),
 }
 
-struct Builder {
+struct Builder<'m> {
+    binv: &'m DMatrix<f64>,
+    nc: usize,
+    nv: usize,
     ai: Vec<usize>,
     aj: Vec<usize>,
     av: Vec<f64>,
@@ -200,10 +203,38 @@ struct Builder {
     tags: Vec<Option<RowTag>>,
 }
 
-impl Builder {
+impl Builder<'_> {
+    /// Adds a row given over monomial coefficients (and slacks); the
+    /// coefficient blocks are mapped to the Bernstein variables.
     fn row(&mut self, cols: &[(usize, f64)], b: f64, tag: Option<RowTag>) {
         let r = self.b.len();
+        let nc = self.nc;
+        let mut blocks: Vec<(usize, Vec<f64>)> = Vec::new();
+        let mut other: Vec<(usize, f64)> = Vec::new();
         for &(c, v) in cols {
+            if c < self.nv {
+                let blk = c / nc;
+                match blocks.iter_mut().find(|(b, _)| *b == blk) {
+                    Some((_, w)) => w[c % nc] += v,
+                    None => {
+                        let mut w = vec![0.0; nc];
+                        w[c % nc] = v;
+                        blocks.push((blk, w));
+                    }
+                }
+            } else {
+                other.push((c, v));
+            }
+        }
+        let mut mapped = Vec::with_capacity(blocks.len() * nc + other.len());
+        for (blk, w) in blocks {
+            for j in 0..nc {
+                let v: f64 = (0..nc).map(|k| w[k] * self.binv[(k, j)]).sum();
+                mapped.push((blk * nc + j, v));
+            }
+        }
+        mapped.extend(other);
+        for &(c, v) in &mapped {
             if v != 0.0 {
                 self.ai.push(r);
                 self.aj.push(c);
@@ -215,15 +246,16 @@ impl Builder {
     }
 }
 
-fn settings() -> clarabel::solver::DefaultSettings<f64> {
+fn settings(tight: bool) -> clarabel::solver::DefaultSettings<f64> {
+    let tol = if tight { 1e-10 } else { 1e-8 };
     DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(200)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .tol_infeas_abs(1e-10)
-        .tol_infeas_rel(1e-10)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .tol_infeas_abs(tol)
+        .tol_infeas_rel(tol)
         .build()
         .expect("static clarabel settings are valid")
 }
@@ -249,6 +281,11 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         blocks.push(w);
     }
     let wscale = if wscale > 0.0 { wscale } else { 1.0 };
+    // Variables are the Bernstein control points b = B a of each segment
+    // axis (far better conditioned than monomial coefficients).
+    let bmat = mono_to_bern(form.n);
+    let binv = bmat.clone().try_inverse().expect("triangular with unit diagonal");
+    let blocks: Vec<DMatrix<f64>> = blocks.iter().map(|w| binv.transpose() * w * &binv).collect();
     let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
     let mut q = vec![0.0; nx];
     for axis in 0..3 {
@@ -272,8 +309,12 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         }
     }
     if let Some((rho, aref)) = spec.proximal {
-        for (i, v) in aref.iter().enumerate() {
-            q[i] -= 2.0 * rho * v / wscale;
+        for blk in 0..3 * m {
+            let o = blk * nc;
+            let bref = &bmat * DVector::from_column_slice(&aref[o..o + nc]);
+            for r in 0..nc {
+                q[o + r] -= 2.0 * rho * bref[r] / wscale;
+            }
         }
     }
     for i in 0..n_plane {
@@ -284,6 +325,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     }
     let p = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
     let mut bld = Builder {
+        binv: &binv,
+        nc,
+        nv,
         ai: Vec::new(),
         aj: Vec::new(),
         av: Vec::new(),
@@ -400,10 +444,22 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     }
     let nrows = bld.b.len();
     let a = CscMatrix::new_from_triplets(nrows, nx, bld.ai, bld.aj, bld.av);
-    let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &bld.b, &bld.cones, settings()) else {
-        return QpResult::Failed("clarabel rejected the problem data".into());
-    };
-    solver.solve();
+    let mut solver = None;
+    for tight in [true, false] {
+        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &bld.b, &bld.cones, settings(tight)) else {
+            return QpResult::Failed("clarabel rejected the problem data".into());
+        };
+        s.solve();
+        let done = matches!(
+            s.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved | SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+        );
+        solver = Some(s);
+        if done {
+            break;
+        }
+    }
+    let solver = solver.expect("at least one attempt");
     let sol = &solver.solution;
     match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
@@ -413,8 +469,14 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             }
             let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
             let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
+            let mut a = vec![0.0; nv];
+            for blk in 0..3 * m {
+                let o = blk * nc;
+                let ab = &binv * DVector::from_column_slice(&x[o..o + nc]);
+                a[o..o + nc].copy_from_slice(ab.as_slice());
+            }
             QpResult::Solved {
-                a: x[..nv].to_vec(),
+                a,
                 plane_slack,
                 heading_slack,
             }

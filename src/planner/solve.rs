@@ -258,7 +258,7 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
         let res = solve_fixed(&form, req, &bodies)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
-            || matches!(res, PlanOutcome::NotConverged { .. });
+            || matches!(res, PlanOutcome::NotConverged { .. } | PlanOutcome::SolverFailure { .. });
         out = Some(res);
         // Anchored windows cannot be stretched.
         if !retry || anchors[1..].iter().any(Option::is_some) {
@@ -354,6 +354,17 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
     if v0.is_empty() {
         return Ok(PlanOutcome::Ok(seed_plan));
     }
+    if form.equality_rows().len() >= form.nv_axis() {
+        let reason = describe(&v0, req);
+        return Ok(PlanOutcome::Infeasible {
+            reason: format!(
+                "the boundary, waypoint and continuity conditions leave no freedom (degree {}, C{}, {} coefficients per axis, as many conditions): the only trajectory violates: {reason}; free some boundary derivatives, raise the degree or add segments",
+                form.n, form.k, form.nv_axis()
+            ),
+            violations: v0,
+            best: Some(seed_plan),
+        });
+    }
     let l = &req.limits;
     let margin = req.options.safety_margin + MARGIN_BUFFER;
     let shrink = 1.0 - LIMIT_BUFFER;
@@ -417,7 +428,20 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
             heading_penalty,
             proximal: if heading_samples.is_empty() { None } else { Some((1e-3 * j0 / (scale * scale), &reference)) },
         };
-        match solve_qp(&spec) {
+        let qp = solve_qp(&spec);
+        tracing::debug!(
+            iteration = it,
+            pieces,
+            planes = spec.planes.len(),
+            heading_rows = spec.heading.len(),
+            result = match &qp {
+                QpResult::Solved { plane_slack, heading_slack, .. } => format!("solved, slack {plane_slack:.3e} m / {heading_slack:.3e} rad/s"),
+                QpResult::Infeasible(_) => "infeasible".to_string(),
+                QpResult::Failed(s) => s.clone(),
+            },
+            "planner SCP step"
+        );
+        match qp {
             QpResult::Infeasible(tags) => {
                 if pieces < MAX_PIECES {
                     pieces *= 2;
@@ -490,9 +514,17 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
                     break;
                 }
                 last_cost = cost;
+                // Damp the linearisation point while violations remain
+                // (undamped steps can cycle between separating planes).
+                if it == 1 {
+                    reference = a;
+                } else {
+                    for (r, x) in reference.iter_mut().zip(&a) {
+                        *r = 0.5 * (*r + x);
+                    }
+                }
                 last_violations = vs;
                 last = Some(p);
-                reference = a;
             }
         }
     }
