@@ -60,33 +60,64 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
             rhs[(nv + r, axis)] = row.rhs[axis];
         }
     }
-    let svd = kkt.clone().svd(true, true);
-    let smax = svd.singular_values.max();
-    let smin = svd.singular_values.min();
-    if !(smax.is_finite()) {
-        return EqSolve::Failed("non-finite KKT matrix".into());
+    // Symmetric Ruiz equilibration: K <- D K D, so that the singularity
+    // test below is not fooled by duration ratios (T^-7 cost scaling).
+    let mut dscale = DVector::<f64>::from_element(dim, 1.0);
+    for _ in 0..8 {
+        for i in 0..dim {
+            let r = kkt.row(i).amax();
+            let f = if r > 0.0 { 1.0 / r.sqrt() } else { 1.0 };
+            dscale[i] *= f;
+            kkt.row_mut(i).scale_mut(f);
+            kkt.column_mut(i).scale_mut(f);
+        }
     }
-    if smin <= smax * 1e-13 {
-        // Singular: inconsistent rows or a non-unique minimiser.
-        let asvd = a_mat.clone().svd(true, true);
+    for i in 0..dim {
+        rhs.row_mut(i).scale_mut(dscale[i]);
+    }
+    // Structural checks on the (well-scaled) equality rows: full row rank,
+    // else inconsistent or redundant; uniqueness iff no zero-cost direction
+    // (per-segment polynomials of degree < 4, or constants when mu_v > 0)
+    // satisfies the homogeneous rows.
+    let asvd = a_mat.clone().svd(true, true);
+    let amax = asvd.singular_values.max();
+    if !amax.is_finite() {
+        return EqSolve::Failed("non-finite equality rows".into());
+    }
+    let rank_tol = amax * 1e-10;
+    let rank = asvd.singular_values.iter().filter(|&&v| v > rank_tol).count();
+    if rank < ne {
         let mut worst = 0.0_f64;
         for axis in 0..3 {
             let b = DVector::from_iterator(ne, rows.iter().map(|r| r.rhs[axis]));
-            let tol = asvd.singular_values.max() * 1e-12;
-            if let Ok(x) = asvd.solve(&b, tol) {
-                let res = (&a_mat * x - &b).amax();
-                worst = worst.max(res);
+            if let Ok(x) = asvd.solve(&b, rank_tol) {
+                worst = worst.max((&a_mat * x - &b).amax());
             }
         }
         let scale = rows.iter().fold(1.0_f64, |m, r| m.max(r.rhs.iter().fold(0.0_f64, |a, v| a.max(v.abs()))));
         if worst > 1e-9 * scale {
             return EqSolve::Inconsistent(worst);
         }
+        return EqSolve::Failed(format!(
+            "the equality rows are redundant ({ne} rows of rank {rank}); remove duplicated conditions"
+        ));
+    }
+    let free_order = if form.mu_v > 0.0 && form.mu_p > 0.0 { 1 } else if form.mu_p > 0.0 { 4 } else { 1 };
+    let cols: Vec<usize> = (0..form.m()).flat_map(|seg| (0..free_order.min(nc)).map(move |k| seg * nc + k)).collect();
+    let sub = DMatrix::from_fn(ne, cols.len(), |r, c| a_mat[(r, cols[c])]);
+    let ssvd = sub.svd(false, false);
+    let srank = ssvd.singular_values.iter().filter(|&&v| v > rank_tol).count();
+    if srank < cols.len() {
         return EqSolve::NotUnique;
     }
-    let Ok(sol) = svd.solve(&rhs, 0.0) else {
+    let svd = kkt.clone().svd(true, true);
+    tracing::debug!(smin = svd.singular_values.min(), smax = svd.singular_values.max(), dim, "dense KKT");
+    let Ok(mut sol) = svd.solve(&rhs, 0.0) else {
         return EqSolve::Failed("KKT solve failed".into());
     };
+    for i in 0..dim {
+        sol.row_mut(i).scale_mut(dscale[i]);
+    }
     let mut a = vec![0.0; 3 * nv];
     for axis in 0..3 {
         for i in 0..nv {
