@@ -1,1 +1,3 @@
 //! Placeholder: see ARCHITECTURE.md; filled in by its issue.
+
+pub mod banded;

@@ -1,0 +1,644 @@
+//! Tests of the closed-form minimum-snap solver `fwav::planner::banded`:
+//! known answers, the paper's Case (c), validation errors, and a
+//! cross-check against an independent dense KKT solve (written here, with
+//! nalgebra) on seeded random problems, including duration ratios up to
+//! 1e3 between neighbouring segments.
+
+use fwav::planner::banded::{solve, BandedProblem};
+use fwav::trajectory::{poly, Segment};
+use nalgebra::{DMatrix, DVector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+type Bc = [Option<[f64; 3]>; 3];
+const REST_JERK0: Bc = [Some([0.0; 3]), Some([0.0; 3]), Some([0.0; 3])];
+const REST_JERK_FREE: Bc = [Some([0.0; 3]), Some([0.0; 3]), None];
+
+/// Exact integral of (p^(order))^2 over [0, T], from physical coefficients,
+/// by explicit polynomial differentiation, squaring and integration.
+fn int_sq_derivative(c: &[f64], order: usize, t: f64) -> f64 {
+    let mut d = c.to_vec();
+    for _ in 0..order {
+        d = poly::derivative(&d);
+    }
+    let sq = poly::multiply(&d, &d);
+    sq.iter()
+        .enumerate()
+        .map(|(j, &v)| v * t.powi(j as i32 + 1) / (j as f64 + 1.0))
+        .sum()
+}
+
+fn snap_energy(segs: &[Segment]) -> f64 {
+    segs.iter()
+        .map(|s| {
+            s.coeffs
+                .iter()
+                .map(|c| int_sq_derivative(c, 4, s.duration))
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+fn objective(segs: &[Segment], ws: f64, wv: f64) -> f64 {
+    segs.iter()
+        .map(|s| {
+            s.coeffs
+                .iter()
+                .map(|c| {
+                    ws * int_sq_derivative(c, 4, s.duration)
+                        + wv * int_sq_derivative(c, 1, s.duration)
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+fn problem<'a>(
+    degree: usize,
+    continuity: usize,
+    durations: &'a [f64],
+    joints: &'a [[f64; 3]],
+    start: Bc,
+    goal: Bc,
+) -> BandedProblem<'a> {
+    BandedProblem {
+        degree,
+        continuity,
+        durations,
+        joints,
+        start,
+        goal,
+        snap_weight: 1.0,
+        velocity_weight: 0.0,
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
+
+#[test]
+fn one_segment_rest_to_rest_known_answers() {
+    for &(d, t) in &[(1.0f64, 1.0f64), (2.5, 1.7), (-0.3, 0.2), (40.0, 12.0)] {
+        let joints = [[0.1, 0.0, 0.0], [0.1 + d, 0.0, 0.0]];
+        let dur = [t];
+        let scale = d * d / t.powi(7);
+        for degree in 7..=11 {
+            for k in [0, 3, degree - 1] {
+                let p = problem(degree, k, &dur, &joints, REST_JERK0, REST_JERK0);
+                let e = snap_energy(&solve(&p).unwrap());
+                assert!(rel(e, 100800.0 * scale) < 1e-6, "deg {degree}: {e}");
+                let p = problem(degree, k, &dur, &joints, REST_JERK_FREE, REST_JERK_FREE);
+                let e = snap_energy(&solve(&p).unwrap());
+                assert!(rel(e, 30240.0 * scale) < 1e-6, "deg {degree} jerk free: {e}");
+            }
+        }
+        let p = problem(6, 3, &dur, &joints, REST_JERK_FREE, REST_JERK_FREE);
+        let e = snap_energy(&solve(&p).unwrap());
+        assert!(rel(e, 43200.0 * scale) < 1e-6, "deg 6: {e}");
+    }
+}
+
+fn case_c_joints() -> Vec<[f64; 3]> {
+    let radii = [1.5, 0.3, 1.5, 0.3, 1.5, 0.3, 1.5];
+    radii
+        .iter()
+        .enumerate()
+        .map(|(i, &r)| {
+            let th = (60.0 * i as f64).to_radians();
+            [r * th.cos(), r * th.sin(), 0.0]
+        })
+        .collect()
+}
+
+#[test]
+fn paper_case_c_six_segments() {
+    let joints = case_c_joints();
+    let dur = [2.0; 6];
+    for degree in [7, 8, 9] {
+        let p = problem(degree, 3, &dur, &joints, REST_JERK0, REST_JERK0);
+        let segs = solve(&p).unwrap();
+        let e = snap_energy(&segs);
+        assert!(rel(e, 75.4651706) < 1e-6, "degree {degree}: {e}");
+        check_feasible(&p, &segs, 1e-9);
+        let p = problem(degree, 3, &dur, &joints, REST_JERK_FREE, REST_JERK_FREE);
+        let segs = solve(&p).unwrap();
+        let e = snap_energy(&segs);
+        assert!(rel(e, 30.5364796) < 1e-6, "degree {degree} jerk free: {e}");
+        check_feasible(&p, &segs, 1e-9);
+    }
+}
+
+#[test]
+fn output_shape_and_boundary_values() {
+    let joints = case_c_joints();
+    let dur = [1.0, 2.0, 0.5, 3.0, 1.0, 0.7];
+    let start = [Some([0.1, -0.2, 0.3]), Some([0.5, 0.0, -1.0]), None];
+    let goal = [Some([-0.4, 0.2, 0.0]), None, Some([1.0, 2.0, 3.0])];
+    for degree in 5..=11 {
+        let p = problem(degree, 2, &dur, &joints, start, goal);
+        let segs = solve(&p).unwrap();
+        assert_eq!(segs.len(), 6);
+        for (s, &t) in segs.iter().zip(&dur) {
+            assert_eq!(s.duration, t);
+            for c in &s.coeffs {
+                assert_eq!(c.len(), degree + 1);
+            }
+        }
+        check_feasible(&p, &segs, 1e-9);
+    }
+}
+
+#[test]
+fn velocity_weight_changes_the_optimum_consistently() {
+    // With a velocity weight the dense solve must agree too.
+    let joints = case_c_joints();
+    let dur = [1.0, 2.0, 0.5, 3.0, 1.0, 0.7];
+    let mut p = problem(7, 3, &dur, &joints, REST_JERK0, REST_JERK_FREE);
+    p.snap_weight = 0.5;
+    p.velocity_weight = 3.0;
+    let segs = solve(&p).unwrap();
+    check_feasible(&p, &segs, 1e-9);
+    let dense = dense_solve(&p).expect("dense solvable");
+    let (a, b) = (objective(&segs, 0.5, 3.0), objective(&dense, 0.5, 3.0));
+    assert!(rel(a, b) < 1e-8, "{a} vs {b}");
+    // and only velocity weight
+    p.snap_weight = 0.0;
+    let segs = solve(&p).unwrap();
+    let dense = dense_solve(&p).expect("dense solvable");
+    let (a, b) = (objective(&segs, 0.0, 3.0), objective(&dense, 0.0, 3.0));
+    assert!(rel(a, b) < 1e-8, "{a} vs {b}");
+}
+
+#[test]
+fn invalid_input_names_the_field() {
+    let joints = [[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+    let dur = [1.0, 1.0];
+    let ok = problem(7, 3, &dur, &joints, REST_JERK0, REST_JERK0);
+    assert!(solve(&ok).is_ok());
+    let field = |p: &BandedProblem| solve(p).unwrap_err().field;
+
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let d = [1.0, bad];
+        assert_eq!(field(&BandedProblem { durations: &d, ..ok }), "segment_durations_s[1]");
+    }
+    let d3 = [1.0, 1.0, 1.0];
+    assert_eq!(field(&BandedProblem { durations: &d3, ..ok }), "segment_durations_s");
+    assert_eq!(field(&BandedProblem { durations: &[], joints: &joints[..1], ..ok }), "segment_durations_s");
+    let mut j = joints;
+    j[1][2] = f64::NAN;
+    assert_eq!(field(&BandedProblem { joints: &j, ..ok }), "waypoints[0].position_m");
+    let mut j = joints;
+    j[0][0] = f64::INFINITY;
+    assert_eq!(field(&BandedProblem { joints: &j, ..ok }), "start.position_m");
+    let mut j = joints;
+    j[2][1] = f64::NEG_INFINITY;
+    assert_eq!(field(&BandedProblem { joints: &j, ..ok }), "goal.position_m");
+    let mut s = REST_JERK0;
+    s[1] = Some([0.0, f64::NAN, 0.0]);
+    assert_eq!(field(&BandedProblem { start: s, ..ok }), "start.acceleration_mps2");
+    let mut g = REST_JERK0;
+    g[2] = Some([f64::INFINITY, 0.0, 0.0]);
+    assert_eq!(field(&BandedProblem { goal: g, ..ok }), "goal.jerk_mps3");
+    assert_eq!(field(&BandedProblem { degree: 0, ..ok }), "options.degree");
+    assert_eq!(field(&BandedProblem { degree: 99, ..ok }), "options.degree");
+    assert_eq!(field(&BandedProblem { continuity: 7, ..ok }), "options.continuity_order");
+    assert_eq!(field(&BandedProblem { snap_weight: -1.0, ..ok }), "options.snap_weight");
+    assert_eq!(field(&BandedProblem { snap_weight: f64::NAN, ..ok }), "options.snap_weight");
+    assert_eq!(field(&BandedProblem { velocity_weight: -1.0, ..ok }), "options.velocity_weight");
+    assert_eq!(field(&BandedProblem { snap_weight: 0.0, ..ok }), "options.snap_weight");
+    // Degree too low for the boundary conditions: one degree-5 segment with
+    // v, a, j fixed at both ends (8 conditions, 6 coefficients).
+    let one = [1.0];
+    let e = solve(&problem(5, 2, &one, &joints[..2], REST_JERK0, REST_JERK0)).unwrap_err();
+    assert_eq!(e.field, "options.degree", "{e}");
+    // Undetermined: all derivatives free, one segment: any cubic has zero snap.
+    let free = [None, None, None];
+    let e = solve(&problem(7, 3, &one, &joints[..2], free, free)).unwrap_err();
+    assert_eq!(e.field, "options.continuity_order", "{e}");
+    // Extreme duration ratios are refused, naming a duration.
+    let d = [1e-200, 1e200];
+    assert_eq!(field(&BandedProblem { durations: &d, ..ok }), "segment_durations_s[1]");
+    let d = [1.0, 1e-7];
+    assert_eq!(field(&BandedProblem { durations: &d, ..ok }), "segment_durations_s[1]");
+    // Tiny or huge but commensurate durations are fine.
+    for t in [1e-30, 1e30] {
+        let d = [t, 2.0 * t];
+        let segs = solve(&BandedProblem { durations: &d, ..ok }).unwrap();
+        check_feasible(&ok, &segs, 1e-9);
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Independent dense KKT reference.
+
+fn ff(j: usize, r: usize) -> f64 {
+    ((j + 1 - r)..=j).fold(1.0, |a, x| a * x as f64)
+}
+
+/// Dense KKT of one axis in normalised per-segment coefficients
+/// (`p_i(t) = sum_j a_ij (t/T_i)^j`). Returns (K, rhs rows builder data).
+struct Dense {
+    kkt: DMatrix<f64>,
+    nvar: usize,
+    /// constraint rows as (row in A, rhs per axis)
+    rhs: Vec<[f64; 3]>,
+    a: DMatrix<f64>,
+    h: DMatrix<f64>,
+}
+
+fn dense_system(p: &BandedProblem) -> Dense {
+    let n = p.degree;
+    let nn = n + 1;
+    let m = p.durations.len();
+    let nvar = m * nn;
+    let tref = (p.durations.iter().map(|t| t.ln()).sum::<f64>() / m as f64).exp();
+    let mut h = DMatrix::<f64>::zeros(nvar, nvar);
+    for (i, &t) in p.durations.iter().enumerate() {
+        let r = tref / t;
+        for j in 0..nn {
+            for l in 0..nn {
+                let mut v = 0.0;
+                if j >= 4 && l >= 4 {
+                    v += p.snap_weight * r.powi(7) * ff(j, 4) * ff(l, 4) / (j + l - 7) as f64;
+                }
+                if j >= 1 && l >= 1 {
+                    v += p.velocity_weight * tref.powi(6) * r * (j * l) as f64 / (j + l - 1) as f64;
+                }
+                h[(i * nn + j, i * nn + l)] = 2.0 * v;
+            }
+        }
+    }
+    // Taylor coefficient d (in units of T_i^d / d!) of segment i at s=0, s=1.
+    let start_row = |i: usize, d: usize| -> Vec<(usize, f64)> { vec![(i * nn + d, 1.0)] };
+    let end_row = |i: usize, d: usize| -> Vec<(usize, f64)> {
+        (d..nn)
+            .map(|j| (i * nn + j, ff(j, d) / ff(d, d)))
+            .collect()
+    };
+    let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+    let mut rhs: Vec<[f64; 3]> = Vec::new();
+    for i in 0..m {
+        rows.push(start_row(i, 0));
+        rhs.push(p.joints[i]);
+        rows.push(end_row(i, 0));
+        rhs.push(p.joints[i + 1]);
+    }
+    let fact = |d: usize| ff(d, d);
+    for i in 0..m.saturating_sub(1) {
+        let (t0, t1) = (p.durations[i], p.durations[i + 1]);
+        let tm = t0.min(t1);
+        for d in 1..=p.continuity {
+            // physical derivative d: end of i (taylor b_d * d!/T0^d) = start of i+1
+            let mut row: Vec<(usize, f64)> = end_row(i, d)
+                .into_iter()
+                .map(|(c, v)| (c, v * (tm / t0).powi(d as i32)))
+                .collect();
+            for (c, v) in start_row(i + 1, d) {
+                row.push((c, -v * (tm / t1).powi(d as i32)));
+            }
+            rows.push(row);
+            rhs.push([0.0; 3]);
+        }
+    }
+    for (side, bc) in [(0usize, &p.start), (1usize, &p.goal)] {
+        for (di, v) in bc.iter().enumerate() {
+            let d = di + 1;
+            if let Some(v) = v {
+                if d > n {
+                    continue;
+                }
+                let (row, t) = if side == 0 {
+                    (start_row(0, d), p.durations[0])
+                } else {
+                    (end_row(m - 1, d), p.durations[m - 1])
+                };
+                let f = t.powi(d as i32) / fact(d);
+                rows.push(row);
+                rhs.push([v[0] * f, v[1] * f, v[2] * f]);
+            }
+        }
+    }
+    let nc = rows.len();
+    let mut a = DMatrix::<f64>::zeros(nc, nvar);
+    for (r, row) in rows.iter().enumerate() {
+        for &(c, v) in row {
+            a[(r, c)] += v;
+        }
+    }
+    let mut kkt = DMatrix::<f64>::zeros(nvar + nc, nvar + nc);
+    kkt.view_mut((0, 0), (nvar, nvar)).copy_from(&h);
+    kkt.view_mut((nvar, 0), (nc, nvar)).copy_from(&a);
+    kkt.view_mut((0, nvar), (nvar, nc)).copy_from(&a.transpose());
+    Dense {
+        kkt,
+        nvar,
+        rhs,
+        a,
+        h,
+    }
+}
+
+/// Solves the dense KKT (symmetric equilibration + full-pivot LU); None if
+/// singular.
+fn dense_solve(p: &BandedProblem) -> Option<Vec<Segment>> {
+    let d = dense_system(p);
+    let nt = d.kkt.nrows();
+    let mut k = d.kkt.clone();
+    let mut scale = DVector::<f64>::from_element(nt, 1.0);
+    for _ in 0..20 {
+        for r in 0..nt {
+            let mx = k.row(r).iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let s = if mx > 0.0 { 1.0 / mx.sqrt() } else { 1.0 };
+            scale[r] *= s;
+            k.row_mut(r).scale_mut(s);
+            k.column_mut(r).scale_mut(s);
+        }
+    }
+    let lu = k.clone().full_piv_lu();
+    if !lu.is_invertible() {
+        return None;
+    }
+    let n = p.degree;
+    let nn = n + 1;
+    let m = p.durations.len();
+    let mut out: Vec<[Vec<f64>; 3]> = vec![[vec![], vec![], vec![]]; m];
+    for ax in 0..3 {
+        let mut b = DVector::<f64>::zeros(nt);
+        for (r, v) in d.rhs.iter().enumerate() {
+            b[d.nvar + r] = v[ax] * scale[d.nvar + r];
+        }
+        let mut x = lu.solve(&b)?;
+        // iterative refinement against the (equilibrated) matrix
+        for _ in 0..4 {
+            let r = &b - &k * &x;
+            if let Some(dx) = lu.solve(&r) {
+                x += dx;
+            }
+        }
+        for i in 0..m {
+            let t = p.durations[i];
+            out[i][ax] = (0..nn)
+                .map(|j| x[i * nn + j] * scale[i * nn + j] / t.powi(j as i32))
+                .collect();
+        }
+    }
+    Some(
+        out.into_iter()
+            .zip(p.durations)
+            .map(|(c, &t)| Segment::new(t, c))
+            .collect(),
+    )
+}
+
+/// Structural well-posedness (unit durations): the constraint matrix has full
+/// row rank and the Hessian is positive definite on its null space.
+fn dense_well_posed(p: &BandedProblem) -> Result<(), &'static str> {
+    let d = dense_system(p);
+    let svd = d.a.clone().svd(false, true);
+    let sv = &svd.singular_values;
+    let smax = sv.max();
+    let rank = sv.iter().filter(|&&s| s > 1e-9 * smax).count();
+    if rank < d.a.nrows() {
+        return Err("over");
+    }
+    // null space via SVD of the full A (pad to square)
+    let mut full = DMatrix::<f64>::zeros(d.nvar, d.nvar);
+    full.view_mut((0, 0), (d.a.nrows(), d.nvar)).copy_from(&d.a);
+    let svd = full.svd(false, true);
+    let vt = svd.v_t.unwrap();
+    let mut null = Vec::new();
+    for (i, s) in svd.singular_values.iter().enumerate() {
+        if *s <= 1e-9 * smax {
+            null.push(vt.row(i).transpose());
+        }
+    }
+    if null.is_empty() {
+        return Ok(());
+    }
+    let z = DMatrix::from_columns(&null);
+    let red = z.transpose() * &d.h * &z;
+    let ev = red.symmetric_eigen().eigenvalues;
+    let hmax = d.h.amax().max(1e-300);
+    if ev.min() <= 1e-9 * hmax {
+        return Err("not unique");
+    }
+    Ok(())
+}
+
+/// Positions, continuity and boundary values, relative to the size of the
+/// derivative in question.
+fn check_feasible(p: &BandedProblem, segs: &[Segment], tol: f64) {
+    let m = segs.len();
+    let span = p
+        .joints
+        .iter()
+        .flat_map(|q| q.iter())
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+        .max(1e-3);
+    for (i, s) in segs.iter().enumerate() {
+        for ax in 0..3 {
+            let c = &s.coeffs[ax];
+            let p0 = poly::eval(c, 0.0);
+            let p1 = poly::eval(c, s.duration);
+            assert!((p0 - p.joints[i][ax]).abs() <= tol * span, "seg {i} start pos");
+            assert!((p1 - p.joints[i + 1][ax]).abs() <= tol * span, "seg {i} end pos");
+        }
+    }
+    for i in 0..m.saturating_sub(1) {
+        let (a, b) = (&segs[i], &segs[i + 1]);
+        let tm = a.duration.min(b.duration);
+        for d in 1..=p.continuity {
+            for ax in 0..3 {
+                let va = poly::eval_derivative(&a.coeffs[ax], d, a.duration);
+                let vb = poly::eval_derivative(&b.coeffs[ax], d, 0.0);
+                let sc = va.abs().max(vb.abs()).max(span / tm.powi(d as i32));
+                assert!(
+                    (va - vb).abs() <= tol * sc,
+                    "joint {} derivative {d} axis {ax}: {va} vs {vb}",
+                    i + 1
+                );
+            }
+        }
+    }
+    for (side, bc) in [(0usize, &p.start), (1usize, &p.goal)] {
+        let (s, t) = if side == 0 {
+            (&segs[0], 0.0)
+        } else {
+            (&segs[m - 1], segs[m - 1].duration)
+        };
+        for (di, v) in bc.iter().enumerate() {
+            if let Some(v) = v {
+                let d = di + 1;
+                for ax in 0..3 {
+                    let got = poly::eval_derivative(&s.coeffs[ax], d, t);
+                    let sc = v[ax].abs().max(span / s.duration.powi(d as i32));
+                    assert!((got - v[ax]).abs() <= tol * sc, "boundary {side} d{d}: {got} vs {}", v[ax]);
+                }
+            }
+        }
+    }
+}
+
+fn random_bc(rng: &mut ChaCha8Rng, free_prob: f64) -> Bc {
+    let mut bc = [None; 3];
+    for b in &mut bc {
+        if rng.random::<f64>() >= free_prob {
+            *b = Some(if rng.random::<f64>() < 0.5 {
+                [0.0; 3]
+            } else {
+                [
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                ]
+            });
+        }
+    }
+    bc
+}
+
+fn random_joints(rng: &mut ChaCha8Rng, m: usize) -> Vec<[f64; 3]> {
+    (0..=m)
+        .map(|_| {
+            [
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-1.0..1.0),
+            ]
+        })
+        .collect()
+}
+
+/// Every degree 5..=11, continuity 0..degree, and boundary pattern (fixed or
+/// free v, a, j at each end) on 1, 2 and 3 unit-duration segments: the
+/// solver succeeds exactly when the dense KKT is well posed, with the same
+/// error kind otherwise, and then matches the dense optimum.
+#[test]
+fn structural_combinations_match_dense_kkt() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut solved = 0;
+    let mut refused = 0;
+    for degree in 5..=11 {
+        for k in 0..degree {
+            for m in 1..=3usize {
+                for pattern in 0..64u32 {
+                    // sample a quarter of the boundary patterns to keep it short
+                    if (pattern + (degree + k + m) as u32) % 4 != 0 {
+                        continue;
+                    }
+                    let mut start = [None; 3];
+                    let mut goal = [None; 3];
+                    for d in 0..3 {
+                        if pattern & (1 << d) != 0 {
+                            start[d] = Some([rng.random_range(-1.0..1.0), 0.5, 0.0]);
+                        }
+                        if pattern & (1 << (d + 3)) != 0 {
+                            goal[d] = Some([rng.random_range(-1.0..1.0), -0.5, 0.0]);
+                        }
+                    }
+                    let joints = random_joints(&mut rng, m);
+                    let dur = vec![1.0; m];
+                    let p = problem(degree, k, &dur, &joints, start, goal);
+                    let got = solve(&p);
+                    match (dense_well_posed(&p), got) {
+                        (Ok(()), Ok(segs)) => {
+                            check_feasible(&p, &segs, 1e-8);
+                            let dense = dense_solve(&p).unwrap();
+                            let (a, b) = (snap_energy(&segs), snap_energy(&dense));
+                            assert!(
+                                (a - b).abs() <= 1e-7 * b.abs().max(1.0),
+                                "deg {degree} k {k} m {m} pattern {pattern}: {a} vs {b}"
+                            );
+                            solved += 1;
+                        }
+                        (Err("over"), Err(e)) => {
+                            assert_eq!(e.field, "options.degree", "deg {degree} k {k} m {m} {pattern}");
+                            refused += 1;
+                        }
+                        (Err(_), Err(e)) => {
+                            assert_eq!(
+                                e.field, "options.continuity_order",
+                                "deg {degree} k {k} m {m} {pattern}: {e}"
+                            );
+                            refused += 1;
+                        }
+                        (w, g) => panic!(
+                            "deg {degree} k {k} m {m} pattern {pattern}: dense {w:?}, solver {:?}",
+                            g.map(|_| ())
+                        ),
+                    }
+                }
+            }
+        }
+    }
+    assert!(solved > 500 && refused > 50, "solved {solved} refused {refused}");
+}
+
+/// Seeded random problems, M = 1..=50, degrees 5..=11, random continuity
+/// and boundary conditions, durations spread log-uniformly over 1e-1.5..1e1.5
+/// (neighbour ratios up to 1e3) or uniform: same cost as the dense KKT (to
+/// 1e-6 relative) and feasible.
+#[test]
+fn random_problems_match_dense_kkt() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let mut compared = 0;
+    let mut max_ratio: f64 = 0.0;
+    for case in 0..60 {
+        let m = match case % 6 {
+            0 => 1,
+            1 => 2,
+            2 => rng.random_range(3..8),
+            3 => rng.random_range(8..16),
+            4 => rng.random_range(3..12),
+            _ => {
+                if case % 12 == 5 {
+                    50
+                } else {
+                    rng.random_range(16..30)
+                }
+            }
+        };
+        let degree = if m >= 16 { 7 } else { rng.random_range(5..=11) };
+        let k = rng.random_range(1..degree.min(5));
+        let wide = case % 2 == 0;
+        let dur: Vec<f64> = (0..m)
+            .map(|_| {
+                if wide {
+                    10f64.powf(rng.random_range(-1.5..1.5))
+                } else {
+                    rng.random_range(0.5..2.0)
+                }
+            })
+            .collect();
+        for w in dur.windows(2) {
+            max_ratio = max_ratio.max(w[0] / w[1]).max(w[1] / w[0]);
+        }
+        let joints = random_joints(&mut rng, m);
+        let start = random_bc(&mut rng, 0.3);
+        let goal = random_bc(&mut rng, 0.3);
+        let mut p = problem(degree, k, &dur, &joints, start, goal);
+        if case % 5 == 0 {
+            p.velocity_weight = 0.3;
+        }
+        let Ok(segs) = solve(&p) else {
+            // must be structurally ill posed
+            assert!(dense_well_posed(&problem(degree, k, &vec![1.0; m], &joints, start, goal)).is_err());
+            continue;
+        };
+        check_feasible(&p, &segs, 1e-7);
+        let dense = dense_solve(&p).expect("dense solvable");
+        check_feasible(&p, &dense, 1e-5);
+        let (a, b) = (
+            objective(&segs, p.snap_weight, p.velocity_weight),
+            objective(&dense, p.snap_weight, p.velocity_weight),
+        );
+        assert!(
+            rel(a, b) < 1e-6,
+            "case {case} m {m} deg {degree} k {k} wide {wide}: banded {a} dense {b}"
+        );
+        compared += 1;
+    }
+    assert!(compared >= 45, "compared {compared}");
+    assert!(max_ratio > 300.0, "max neighbour ratio {max_ratio}");
+}
