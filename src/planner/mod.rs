@@ -31,6 +31,7 @@
 //! ```
 
 pub mod alloc;
+pub mod banded;
 pub mod basis;
 pub mod certify;
 pub mod geometry;
