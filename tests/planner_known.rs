@@ -112,3 +112,72 @@ fn timed_waypoints_inside_segments_are_met() {
     assert!(rel(p2.report.snap_energy, p.report.snap_energy) < 1e-9);
     let _ = BoundaryState::rest(Vector3::zeros());
 }
+
+/// The banded O(M) path (used by `plan`) agrees with the dense KKT solve
+/// over random problems with duration ratios up to 1e2.
+#[test]
+fn banded_agrees_with_dense_kkt() {
+    use fwav::planner::problem::Form;
+    use fwav::planner::qp::{solve_equality_dense, solve_equality_sparse, EqSolve};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for case in 0..12 {
+        let m = 1 + case % 6;
+        let n = 5 + case % 7;
+        let k = (1 + case % 4).min(n - 1);
+        let durations: Vec<f64> = (0..m).map(|_| 10f64.powf(rng.random_range(-1.0..1.0))).collect();
+        let joints: Vec<Vector3<f64>> = (0..=m)
+            .map(|_| Vector3::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0), rng.random_range(-1.0..1.0)))
+            .collect();
+        let z = Some(Vector3::zeros());
+        let form = Form {
+            n,
+            k,
+            durations,
+            joints,
+            start: [z, if case % 2 == 0 { z } else { None }, None],
+            goal: [z, z, if case % 3 == 0 { z } else { None }],
+            interior: vec![],
+            mu_p: 1.0,
+            mu_v: if case % 5 == 0 { 0.5 } else { 0.0 },
+        };
+        let dense = match solve_equality_dense(&form) {
+            EqSolve::Solved(a) => a,
+            other => {
+                // ill-posed combinations: nothing to compare
+                println!("case {case}: dense {other:?}");
+                continue;
+            }
+        };
+        let (jd, _) = form.cost(&dense);
+        let resid = |a: &[f64]| {
+            let nv = form.nv_axis();
+            form.equality_rows().iter().map(|r| (0..3).map(|ax| (r.cols.iter().map(|&(c, v)| v * a[ax * nv + c]).sum::<f64>() - r.rhs[ax]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max)
+        };
+        assert!(resid(&dense) < 1e-6, "case {case}: dense residual {:.2e}", resid(&dense));
+        // sparse clarabel path as a second reference
+        if let EqSolve::Solved(sp) = solve_equality_sparse(&form) {
+            let (js, _) = form.cost(&sp);
+            // clarabel's sparse path (fallback for large M with interior
+            // waypoints) is accurate for moderate duration ratios only.
+            let ratio = form.durations.iter().fold(0.0_f64, |a, &d| a.max(d)) / form.durations.iter().fold(f64::MAX, |a, &d| a.min(d));
+            if ratio < 20.0 && n <= 9 {
+                assert!((js - jd).abs() <= 1e-4 * jd.max(1e-6), "case {case}: sparse {js} vs dense {jd}");
+            }
+        }
+        let mut req = PlanRequest::rest_to_rest(form.joints[0], form.joints[m]);
+        req.start.acceleration = form.start[1];
+        req.start.jerk = form.start[2];
+        req.goal.acceleration = form.goal[1];
+        req.goal.jerk = form.goal[2];
+        req.waypoints = form.joints[1..m].iter().map(|&p| Waypoint { position: p, time: None }).collect();
+        req.durations = form.durations.clone();
+        req.options.degree = n;
+        req.options.continuity = k;
+        req.options.velocity_weight = form.mu_v;
+        let p = plan(&req).unwrap();
+        let p = p.ok().expect("ok");
+        assert!(resid(&form.from_segments(p.trajectory.segments())) < 1e-6, "case {case}: plan residual");
+        assert!((p.report.cost - jd).abs() <= 1e-6 * jd.max(1e-6), "case {case} (n {n}, k {k}, m {m}): plan {} vs dense {jd}", p.report.cost);
+    }
+}

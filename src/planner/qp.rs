@@ -50,30 +50,11 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
     let wscale = w.iter().fold(0.0_f64, |m, v| m.max(v.abs())).max(1e-300);
     let w = w / wscale;
     let dim = nv + ne;
-    let mut kkt = DMatrix::<f64>::zeros(dim, dim);
-    kkt.view_mut((0, 0), (nv, nv)).copy_from(&(&w * 2.0));
-    kkt.view_mut((nv, 0), (ne, nv)).copy_from(&a_mat);
-    kkt.view_mut((0, nv), (nv, ne)).copy_from(&a_mat.transpose());
-    let mut rhs = DMatrix::<f64>::zeros(dim, 3);
+    let mut rhs0 = DMatrix::<f64>::zeros(dim, 3);
     for (r, row) in rows.iter().enumerate() {
         for axis in 0..3 {
-            rhs[(nv + r, axis)] = row.rhs[axis];
+            rhs0[(nv + r, axis)] = row.rhs[axis];
         }
-    }
-    // Symmetric Ruiz equilibration: K <- D K D, so that the singularity
-    // test below is not fooled by duration ratios (T^-7 cost scaling).
-    let mut dscale = DVector::<f64>::from_element(dim, 1.0);
-    for _ in 0..8 {
-        for i in 0..dim {
-            let r = kkt.row(i).amax();
-            let f = if r > 0.0 { 1.0 / r.sqrt() } else { 1.0 };
-            dscale[i] *= f;
-            kkt.row_mut(i).scale_mut(f);
-            kkt.column_mut(i).scale_mut(f);
-        }
-    }
-    for i in 0..dim {
-        rhs.row_mut(i).scale_mut(dscale[i]);
     }
     // Structural checks on the (well-scaled) equality rows: full row rank,
     // else inconsistent or redundant; uniqueness iff no zero-cost direction
@@ -110,6 +91,32 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
     if srank < cols.len() {
         return EqSolve::NotUnique;
     }
+    // Solve in Bernstein variables b = B a per segment (better conditioned).
+    let binv = mono_to_bern(form.n).try_inverse().expect("unit lower triangular");
+    let mut tb = DMatrix::<f64>::zeros(nv, nv);
+    for seg in 0..form.m() {
+        tb.view_mut((seg * nc, seg * nc), (nc, nc)).copy_from(&binv);
+    }
+    let a_b = &a_mat * &tb;
+    let w_b = tb.transpose() * &w * &tb;
+    let mut kkt = DMatrix::<f64>::zeros(dim, dim);
+    kkt.view_mut((0, 0), (nv, nv)).copy_from(&(&w_b * 2.0));
+    kkt.view_mut((nv, 0), (ne, nv)).copy_from(&a_b);
+    kkt.view_mut((0, nv), (nv, ne)).copy_from(&a_b.transpose());
+    let mut rhs = rhs0;
+    let mut dscale = DVector::<f64>::from_element(dim, 1.0);
+    for _ in 0..8 {
+        for i in 0..dim {
+            let r = kkt.row(i).amax();
+            let f = if r > 0.0 { 1.0 / r.sqrt() } else { 1.0 };
+            dscale[i] *= f;
+            kkt.row_mut(i).scale_mut(f);
+            kkt.column_mut(i).scale_mut(f);
+        }
+    }
+    for i in 0..dim {
+        rhs.row_mut(i).scale_mut(dscale[i]);
+    }
     let svd = kkt.clone().svd(true, true);
     tracing::debug!(smin = svd.singular_values.min(), smax = svd.singular_values.max(), dim, "dense KKT");
     let Ok(mut sol) = svd.solve(&rhs, 0.0) else {
@@ -118,10 +125,11 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
     for i in 0..dim {
         sol.row_mut(i).scale_mut(dscale[i]);
     }
+    let coef = &tb * sol.rows(0, nv);
     let mut a = vec![0.0; 3 * nv];
     for axis in 0..3 {
         for i in 0..nv {
-            a[axis * nv + i] = sol[(i, axis)];
+            a[axis * nv + i] = coef[(i, axis)];
         }
     }
     if a.iter().any(|v| !v.is_finite()) {

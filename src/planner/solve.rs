@@ -317,7 +317,34 @@ fn describe(v: &[Violation], req: &PlanRequest) -> String {
         .join("; ")
 }
 
+/// The O(M) closed-form solver of [`super::banded`] for problems without
+/// interior timed waypoints; `None` when it declines (the general path then
+/// answers, with its own diagnostics).
+pub(crate) fn banded_solve(form: &Form) -> Option<Vec<f64>> {
+    if !form.interior.is_empty() {
+        return None;
+    }
+    let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();
+    let conv = |d: &[Option<V3>; 3]| d.map(|v| v.map(|v| [v.x, v.y, v.z]));
+    let p = super::banded::BandedProblem {
+        degree: form.n,
+        continuity: form.k,
+        durations: &form.durations,
+        joints: &joints,
+        start: conv(&form.start),
+        goal: conv(&form.goal),
+        snap_weight: form.mu_p,
+        velocity_weight: form.mu_v,
+    };
+    let segs = super::banded::solve(&p).ok()?;
+    let a = form.from_segments(&segs);
+    a.iter().all(|v| v.is_finite()).then_some(a)
+}
+
 fn equality_solve(form: &Form) -> EqSolve {
+    if let Some(a) = banded_solve(form) {
+        return EqSolve::Solved(a);
+    }
     if form.nv_axis() <= DENSE_MAX {
         solve_equality_dense(form)
     } else {
