@@ -1,0 +1,154 @@
+//! PlanTrajectory over gRPC: the example requests, field-named
+//! INVALID_ARGUMENT, server limits refused up front, 10,000 segments.
+
+mod planner_check;
+mod util;
+
+use fwav::api::pb;
+use fwav::api::planning::{request_from_pb, v3};
+use fwav::server::ServerConfig;
+
+fn example(name: &str) -> pb::PlanTrajectoryRequest {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(name);
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn check_ok(req: &pb::PlanTrajectoryRequest, resp: &pb::PlanTrajectoryResponse) {
+    assert_eq!(resp.status, pb::PlanStatus::Ok as i32, "{}", resp.reason);
+    let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
+    let core = request_from_pb(req).unwrap();
+    planner_check::assert_keeps_everything(&tr, &core);
+}
+
+#[tokio::test]
+async fn examples_over_grpc() {
+    let t = util::spawn_server().await;
+    let mut c = t.planning().await;
+    for name in ["case-a-ball.json", "case-b-wall.json", "case-c-waypoints.json", "line.json", "case-a-default.json"] {
+        let req = example(name);
+        let resp = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
+        check_ok(&req, &resp);
+        let r = resp.report.as_ref().unwrap();
+        assert!(r.cost > 0.0 && r.total_duration_s > 0.0, "{name}");
+        if !req.obstacles.is_empty() {
+            assert_eq!(r.clearances.len(), req.obstacles.len());
+        }
+    }
+    // infeasible answers carry reasons and violations
+    let mut req = example("case-a-ball.json");
+    for b in [req.start.as_mut().unwrap(), req.goal.as_mut().unwrap()] {
+        b.free_acceleration = false;
+    }
+    let resp = c.plan_trajectory(req).await.unwrap().into_inner();
+    assert_eq!(resp.status, pb::PlanStatus::Infeasible as i32);
+    assert!(!resp.reason.is_empty() && !resp.violations.is_empty());
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn invalid_arguments_name_the_field() {
+    let t = util::spawn_server().await;
+    let mut c = t.planning().await;
+    let base = example("case-c-waypoints.json");
+    let cases: Vec<(Box<dyn Fn(&mut pb::PlanTrajectoryRequest)>, &str)> = vec![
+        (Box::new(|r| r.start = None), "start"),
+        (Box::new(|r| r.goal.as_mut().unwrap().position_m = None), "goal.position_m"),
+        (Box::new(|r| r.segment_durations_s[2] = f64::NAN), "segment_durations_s[2]"),
+        (Box::new(|r| r.segment_durations_s[0] = -2.0), "segment_durations_s[0]"),
+        (Box::new(|r| r.waypoints[1].position_m = Some(v3(f64::INFINITY, 0.0, 0.0))), "waypoints[1].position_m.x"),
+        (Box::new(|r| r.options.as_mut().unwrap().degree = Some(3)), "options.degree"),
+        (Box::new(|r| r.options.as_mut().unwrap().continuity_order = Some(6)), "options.continuity_order"),
+        (
+            Box::new(|r| {
+                let s = r.start.as_mut().unwrap();
+                s.velocity_mps = Some(v3(1.0, 0.0, 0.0));
+                s.free_velocity = true;
+            }),
+            "start.velocity_mps",
+        ),
+        (
+            Box::new(|r| {
+                r.obstacles.push(pb::Obstacle {
+                    shape: Some(pb::obstacle::Shape::Cylinder(pb::Cylinder {
+                        point_m: Some(v3(0.0, 0.0, 0.0)),
+                        axis: Some(v3(0.0, 0.0, 0.0)),
+                        radius_m: 0.1,
+                        length_m: None,
+                    })),
+                    name: String::new(),
+                })
+            }),
+            "obstacles[0].cylinder.axis",
+        ),
+        (Box::new(|r| r.obstacles.push(pb::Obstacle::default())), "obstacles[0].shape"),
+    ];
+    for (edit, field) in cases {
+        let mut req = base.clone();
+        edit(&mut req);
+        let e = c.plan_trajectory(req).await.unwrap_err();
+        assert_eq!(e.code(), tonic::Code::InvalidArgument, "{field}: {}", e.message());
+        let v = util::violations(&e);
+        assert_eq!(v[0].0, field, "{}", e.message());
+    }
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn server_limits_are_refused_up_front() {
+    let mut cfg = ServerConfig::default();
+    cfg.limits.max_obstacles = 2;
+    cfg.limits.max_waypoints = 3;
+    cfg.limits.max_segments = 3;
+    let t = util::spawn_server_with(cfg).await;
+    let mut c = t.planning().await;
+    let mut req = example("case-c-waypoints.json");
+    let e = c.plan_trajectory(req.clone()).await.unwrap_err();
+    assert_eq!(util::violations(&e)[0].0, "waypoints");
+    req.waypoints.truncate(2);
+    req.obstacles = vec![pb::Obstacle::default(); 3];
+    let e = c.plan_trajectory(req.clone()).await.unwrap_err();
+    assert_eq!(util::violations(&e)[0].0, "obstacles");
+    req.obstacles.clear();
+    req.segment_durations_s = vec![1.0; 4];
+    let e = c.plan_trajectory(req).await.unwrap_err();
+    assert_eq!(util::violations(&e)[0].0, "segment_durations_s");
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn ten_thousand_segments() {
+    let t = util::spawn_server().await;
+    let mut c = t.planning().await;
+    let m = 10_000;
+    let req = pb::PlanTrajectoryRequest {
+        start: Some(pb::BoundaryState { position_m: Some(v3(0.0, 0.0, 0.0)), ..Default::default() }),
+        goal: Some(pb::BoundaryState { position_m: Some(v3(m as f64, 0.0, 0.0)), ..Default::default() }),
+        waypoints: (1..m)
+            .map(|i| pb::Waypoint { position_m: Some(v3(i as f64, ((i % 7) as f64) * 0.1, 0.0)), time_s: None })
+            .collect(),
+        segment_durations_s: vec![1.0; m],
+        ..Default::default()
+    };
+    let resp = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
+    assert_eq!(resp.status, pb::PlanStatus::Ok as i32, "{}", resp.reason);
+    let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
+    assert_eq!(tr.segments().len(), m);
+    // equalities at every joint (dense sampling of 10^8 points is too slow
+    // in debug builds: joints and continuity are checked exactly instead)
+    for k in 0..=3 {
+        assert!(tr.max_joint_discontinuity(k) < 1e-6, "order {k}");
+    }
+    for (i, w) in req.waypoints.iter().enumerate() {
+        let p = w.position_m.as_ref().unwrap();
+        let q = tr.position(tr.segment_starts()[i + 1]);
+        assert!((q.x - p.x).abs() < 1e-6 && (q.y - p.y).abs() < 1e-6);
+    }
+    // one more past the limit is refused
+    let mut big = req;
+    big.waypoints.push(pb::Waypoint { position_m: Some(v3(0.0, 0.0, 0.0)), time_s: None });
+    big.segment_durations_s.push(1.0);
+    let e = c.plan_trajectory(big).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    t.server.shutdown().await.unwrap();
+}
