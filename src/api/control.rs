@@ -226,7 +226,9 @@ async fn run_session(
         }
     };
     tracing::Span::current().record("label", config.label.as_str());
-    let watchdog = Duration::from_secs_f64(config.watchdog_timeout_s);
+    // Validated finite and in (0, 3600] s, so this cannot fail; be safe anyway.
+    let watchdog =
+        Duration::try_from_secs_f64(config.watchdog_timeout_s).unwrap_or(Duration::from_secs(3600));
     let accepted = pb::SessionAccepted {
         session_id: id.clone(),
         trajectory_duration_s: config.trajectory.duration(),
@@ -590,5 +592,79 @@ pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
         states_received: e.states_received,
         commands_sent: e.commands_sent,
         bad_states: e.bad_states,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_take_the_preset_then_the_fields_present() {
+        assert_eq!(
+            gains_from_pb(None).unwrap(),
+            Gains::preset(GainPreset::Paper)
+        );
+        let g = gains_from_pb(Some(&pb::ControllerGains {
+            preset: pb::GainPreset::Flown as i32,
+            heading_gain: Some(2.5),
+            position_gain: Some(pb::Vector3 {
+                x: 0.5,
+                y: 0.6,
+                z: 0.7,
+            }),
+            ..Default::default()
+        }))
+        .unwrap();
+        let flown = Gains::preset(GainPreset::Flown);
+        assert_eq!(g.heading_gain, 2.5);
+        assert_eq!(g.position_gain, Vector3::new(0.5, 0.6, 0.7));
+        assert_eq!(g.velocity_gain, flown.velocity_gain);
+        assert_eq!(g.gamma_y_law, flown.gamma_y_law);
+        let law = gains_from_pb(Some(&pb::ControllerGains {
+            gamma_y_law: pb::GammaYLaw::Robust as i32,
+            preset: pb::GainPreset::Flown as i32,
+            ..Default::default()
+        }))
+        .unwrap();
+        assert_eq!(law.gamma_y_law, GammaYLaw::Robust);
+        let e = gains_from_pb(Some(&pb::ControllerGains {
+            preset: 7,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert_eq!(e.field, "preset");
+    }
+
+    #[test]
+    fn start_defaults_and_modes() {
+        let ctx = ServiceContext::default();
+        let start = pb::SessionStart {
+            trajectory: Some(pb::Trajectory {
+                segments: vec![pb::PolynomialSegment {
+                    duration_s: 2.0,
+                    x: vec![0.0, 1.0],
+                    y: vec![],
+                    z: vec![],
+                }],
+            }),
+            ..Default::default()
+        };
+        let (cfg, _) = session_from_pb(&start, &ctx).unwrap();
+        assert_eq!(cfg.start_mode, StartMode::StabiliseThenTrack(3.0));
+        assert_eq!(cfg.origin, OriginPolicy::CurrentPosition);
+        assert_eq!((cfg.watchdog_timeout_s, cfg.command_validity_s), (0.5, 0.1));
+        assert_eq!(cfg.max_bad_states, 10);
+        assert_eq!(cfg.output.kind, OutputKind::Physical);
+        let abs = pb::SessionStart {
+            origin_policy: pb::OriginPolicy::Absolute as i32,
+            start_mode: pb::StartMode::WaitForBegin as i32,
+            ..start
+        };
+        let (cfg, _) = session_from_pb(&abs, &ctx).unwrap();
+        assert_eq!(
+            (cfg.start_mode, cfg.origin),
+            (StartMode::WaitForBegin, OriginPolicy::Absolute)
+        );
     }
 }

@@ -84,6 +84,10 @@ use crate::metrics::{TrackingAccumulator, TrackingReport, decompose};
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
 
+/// Longest accepted watchdog timeout, s (a longer one would hold a session
+/// slot for an hour without a state).
+pub const MAX_WATCHDOG_TIMEOUT_S: f64 = 3600.0;
+
 /// Fraction of the hover flapping frequency commanded in failsafe (a slow
 /// descent), clamped to the vehicle's frequency range.
 pub const FAILSAFE_HOVER_FRACTION: f64 = 0.9;
@@ -344,7 +348,7 @@ pub struct SessionConfig {
     pub start_mode: StartMode,
     /// Origin policy.
     pub origin: OriginPolicy,
-    /// Longest allowed gap between state arrivals, s (> 0). Default 0.5.
+    /// Longest allowed gap between state arrivals, s (in (0, 3600]). Default 0.5.
     pub watchdog_timeout_s: f64,
     /// Command validity horizon, s (> 0). Default 0.1.
     pub command_validity_s: f64,
@@ -384,6 +388,15 @@ impl SessionConfig {
             require_non_negative("stabilise_duration_s", d)?;
         }
         require_positive("watchdog_timeout_s", self.watchdog_timeout_s)?;
+        if self.watchdog_timeout_s > MAX_WATCHDOG_TIMEOUT_S {
+            return Err(InvalidInput::new(
+                "watchdog_timeout_s",
+                format!(
+                    "must be at most {MAX_WATCHDOG_TIMEOUT_S} s, got {}",
+                    self.watchdog_timeout_s
+                ),
+            ));
+        }
         require_positive("command_validity_s", self.command_validity_s)?;
         if self.max_bad_states == 0 {
             return Err(InvalidInput::new("max_bad_states", "must be >= 1, got 0"));

@@ -256,6 +256,7 @@ fn config_validation_names_fields() {
         c.validate().unwrap_err().field
     };
     assert_eq!(f(&|c| c.watchdog_timeout_s = 0.0), "watchdog_timeout_s");
+    assert_eq!(f(&|c| c.watchdog_timeout_s = 1e300), "watchdog_timeout_s");
     assert_eq!(
         f(&|c| c.command_validity_s = f64::NAN),
         "command_validity_s"
