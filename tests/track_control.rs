@@ -639,7 +639,7 @@ fn fly_direct(
 ) -> Vec<[f64; 3]> {
     use fwav::control::{Controller, GainPreset, Gains, MeasuredState};
     let params = VehicleParams::default();
-    let (mut sim, mut cmd) = start_sim(&params, initial_velocity);
+    let (mut sim, mut cmd) = start_sim(&params, initial_velocity, false);
     let mut mocap = MotionCapture::new(MotionCaptureConfig::default()).unwrap();
     let traj = Arc::new(fwav::api::convert::trajectory_from_pb(trajectory).unwrap());
     let mut c = Controller::new(traj, Gains::preset(GainPreset::Paper), params.clone()).unwrap();
@@ -692,9 +692,22 @@ fn read_trajectory(rel: &str) -> pb::Trajectory {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// The perturbed conditions of the issue: parameters off by 20 %, gusts of
+/// 0.5 m/s, motion-capture noise of 2 mm and 0.5 deg, 20 ms latency.
+fn perturbed_mocap() -> MotionCaptureConfig {
+    MotionCaptureConfig {
+        position_noise_m: 0.002,
+        attitude_noise_rad: 0.5f64.to_radians(),
+        latency_s: 0.02,
+        seed: 11,
+        ..MotionCaptureConfig::default()
+    }
+}
+
 fn start_sim(
     params: &VehicleParams,
     initial_velocity: Vector3<f64>,
+    perturbed: bool,
 ) -> (Simulator, ActuatorCommand) {
     let p0 = Vector3::new(0.5, -0.3, 1.2);
     let trim = if initial_velocity.norm() == 0.0 {
@@ -709,11 +722,15 @@ fn start_sim(
         )
         .expect("trim")
     };
-    let config = SimConfig {
+    let mut config = SimConfig {
         control_period_s: Some(0.02),
         seed: 3,
         ..SimConfig::default()
     };
+    if perturbed {
+        config.parameter_mismatch = 0.2;
+        config.wind.gust_std_mps = 0.5;
+    }
     (
         Simulator::new(params, config, trim.state).unwrap(),
         trim.command,
@@ -725,10 +742,16 @@ async fn fly(
     trajectory: pb::Trajectory,
     initial_velocity: Vector3<f64>,
     flight_s: f64,
+    perturbed: bool,
 ) -> Flight {
     let params = VehicleParams::default();
-    let (mut sim, mut cmd) = start_sim(&params, initial_velocity);
-    let mut mocap = MotionCapture::new(MotionCaptureConfig::default()).unwrap();
+    let (mut sim, mut cmd) = start_sim(&params, initial_velocity, perturbed);
+    let mocap_config = if perturbed {
+        perturbed_mocap()
+    } else {
+        MotionCaptureConfig::default()
+    };
+    let mut mocap = MotionCapture::new(mocap_config).unwrap();
     let core_traj = fwav::api::convert::trajectory_from_pb(&trajectory).unwrap();
     let first = pb::SessionStart {
         trajectory: Some(trajectory),
@@ -854,23 +877,20 @@ async fn closed_loop_hover_and_line_with_initial_velocity_meet_the_rms_target() 
         cases[2].clone(),
         cases[3].clone(),
         // The paper's cases (a) and (b) as the authors planned them (rest to
-        // rest), entered from hover, plus 1 s of holding. Recorded only: the
-        // issue's 0.05 m target is for the planner's trajectories, and the
-        // controller does not meet it on these yet (0.16 m and 0.05 m RMS
-        // when this was written); the table is printed with --nocapture.
+        // rest), entered from hover, plus 1 s of holding: the nominal target.
         (
             "case (a), authors' plan",
             case_a,
             Vector3::zeros(),
             4.0,
-            None,
+            Some(0.05),
         ),
         (
             "case (b), authors' plan",
             case_b,
             Vector3::zeros(),
             5.0,
-            None,
+            Some(0.05),
         ),
     ];
     let mut table = String::from(
@@ -878,7 +898,7 @@ async fn closed_loop_hover_and_line_with_initial_velocity_meet_the_rms_target() 
     );
     let mut failures = Vec::new();
     for (name, traj, v0, t, target) in cases {
-        let f = fly(&mut client, traj, v0, t).await;
+        let f = fly(&mut client, traj, v0, t, false).await;
         let r = f.end.report.unwrap();
         assert_eq!(f.end.commands_sent as usize, f.commands);
         assert_eq!(f.end.bad_states, 0);
@@ -920,7 +940,7 @@ async fn streamed_closed_loop_equals_the_controller_in_process() {
     let server = util::spawn_server().await;
     let mut client = server.control().await;
     let traj = line_trajectory(0.4, 10.0);
-    let f = fly(&mut client, traj.clone(), Vector3::zeros(), 6.0).await;
+    let f = fly(&mut client, traj.clone(), Vector3::zeros(), 6.0, false).await;
     let direct = fly_direct(&traj, Vector3::zeros(), 6.0);
     assert_eq!(f.actuators.len(), direct.len());
     if let Some(k) = (0..direct.len()).find(|&k| f.actuators[k] != direct[k]) {
@@ -952,4 +972,43 @@ async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
     assert_eq!(end.reason(), pb::SessionEndReason::ServerShutdown);
     assert_eq!(end.states_received, 1);
     assert_eq!(s.next().await.unwrap_err().code(), Code::Unavailable);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn closed_loop_line_perturbed_over_the_stream() {
+    // The line at 0.4 m/s entered moving, under the issue's perturbed
+    // conditions (see `perturbed_mocap` and `start_sim`). The issue's target
+    // is 0.12 m RMS; the controller does not meet it yet (0.22 m when this
+    // was written: 0.51 m MAX cross-track, 0.21 m MAX altitude), so the
+    // figure is recorded (printed with --nocapture) and only the stream's
+    // own contract is asserted: no bad states, a command per state, and a
+    // session report that matches the truth up to noise and latency.
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let f = fly(
+        &mut client,
+        line_trajectory(0.4, 10.0),
+        Vector3::new(0.3, 0.1, 0.0),
+        12.0,
+        true,
+    )
+    .await;
+    let r = f.end.report.unwrap();
+    let rms = r.position.unwrap().rms_m;
+    eprintln!(
+        "perturbed line: RMS 3-D {rms:.4} m (report, measured), {:.4} m (truth); MAX along {:.4}, cross {:.4}, alt {:.4}",
+        f.true_rms_m,
+        r.along_track.unwrap().max_m,
+        r.cross_track.unwrap().max_m,
+        r.altitude.unwrap().max_m
+    );
+    assert_eq!(f.end.bad_states, 0);
+    // Measured and true errors differ by the noise and the 20 ms latency only.
+    assert!(
+        (rms - f.true_rms_m).abs() < 0.03,
+        "{rms} vs {}",
+        f.true_rms_m
+    );
+    assert_eq!(f.end.commands_sent as usize, f.commands);
+    assert!(rms.is_finite() && rms < 1.0, "the loop diverged: {rms} m");
 }
