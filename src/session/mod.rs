@@ -37,6 +37,8 @@
 //!   a pending automatic start; [`ClientAction::Abort`] ends the session at
 //!   once ([`EndReason::Aborted`]): no further command is sent, and the last
 //!   one expires at its `valid_until`.
+//! - A good state is answered without heap allocation (failsafe answers
+//!   format their reason); `tests/metrics_alloc.rs` checks it.
 //! - Metrics: every good state answered in tracking mode is pushed into a
 //!   [`TrackingAccumulator`] (reference position and velocity against the
 //!   measured position); the report is in [`SessionEnd`].

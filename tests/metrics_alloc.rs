@@ -1,0 +1,86 @@
+//! `TrackingAccumulator::push` and a good-state `Session::on_state` do not
+//! allocate (checked with a counting global allocator; this binary has one
+//! test so no other thread allocates meanwhile).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use fwav::control::{Controller, GainPreset, Gains};
+use fwav::metrics::TrackingAccumulator;
+use fwav::session::{OutputKind, Session, SessionConfig, StateSample};
+use fwav::trajectory::{Segment, Trajectory};
+use fwav::vehicle::VehicleParams;
+use nalgebra::{Quaternion, Vector3};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn push_and_good_state_steps_do_not_allocate() {
+    let mut acc = TrackingAccumulator::new();
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for k in 0..1000 {
+        let t = 0.01 * k as f64;
+        acc.push(
+            t,
+            Vector3::new(0.4 * t, 0.0, 1.0),
+            Vector3::new(0.4, 0.05 * t.sin(), 0.0),
+            Vector3::new(0.4 * t - 0.02, 0.01, 1.0),
+        );
+    }
+    let r = acc.report();
+    assert_eq!(ALLOCS.load(Ordering::SeqCst), before, "push allocated");
+    assert_eq!(r.sample_count, 1000);
+
+    let line = Trajectory::new(vec![Segment::new(
+        20.0,
+        [vec![0.0, 0.4], vec![0.0], vec![0.0]],
+    )])
+    .unwrap();
+    let mut config = SessionConfig::new(line.clone());
+    config.output.kind = OutputKind::Pwm;
+    let controller = Controller::new(
+        Arc::new(line),
+        Gains::preset(GainPreset::Paper),
+        VehicleParams::default(),
+    )
+    .unwrap();
+    let mut session = Session::new(config, controller);
+    let state = |k: u64| {
+        let t = 0.02 * k as f64;
+        StateSample {
+            sequence: k,
+            sample_time_s: t,
+            position: Some(Vector3::new(0.4 * t - 0.03, 0.01, 1.0)),
+            velocity: Some(Vector3::new(0.4, 0.0, 0.0)),
+            attitude: Some(Quaternion::new(1.0, 0.0, 0.0, 0.0)),
+            angular_velocity: Some(Vector3::zeros()),
+        }
+    };
+    // Warm-up (first step), then count.
+    session.on_state(&state(0));
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for k in 1..500 {
+        let out = session.on_state(&state(k));
+        assert!(out.command.failsafe_reason.is_empty());
+    }
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst),
+        before,
+        "a good-state step allocated"
+    );
+}
