@@ -4,8 +4,8 @@
 //! nalgebra) on seeded random problems, including duration ratios up to
 //! 1e3 between neighbouring segments.
 
-use fwav::planner::banded::{solve, BandedProblem};
-use fwav::trajectory::{poly, Segment};
+use fwav::planner::banded::{BandedProblem, solve};
+use fwav::trajectory::{Segment, poly};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -90,7 +90,10 @@ fn one_segment_rest_to_rest_known_answers() {
                 assert!(rel(e, 100800.0 * scale) < 1e-6, "deg {degree}: {e}");
                 let p = problem(degree, k, &dur, &joints, REST_JERK_FREE, REST_JERK_FREE);
                 let e = snap_energy(&solve(&p).unwrap());
-                assert!(rel(e, 30240.0 * scale) < 1e-6, "deg {degree} jerk free: {e}");
+                assert!(
+                    rel(e, 30240.0 * scale) < 1e-6,
+                    "deg {degree} jerk free: {e}"
+                );
             }
         }
         let p = problem(6, 3, &dur, &joints, REST_JERK_FREE, REST_JERK_FREE);
@@ -180,33 +183,94 @@ fn invalid_input_names_the_field() {
 
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let d = [1.0, bad];
-        assert_eq!(field(&BandedProblem { durations: &d, ..ok }), "segment_durations_s[1]");
+        assert_eq!(
+            field(&BandedProblem {
+                durations: &d,
+                ..ok
+            }),
+            "segment_durations_s[1]"
+        );
     }
     let d3 = [1.0, 1.0, 1.0];
-    assert_eq!(field(&BandedProblem { durations: &d3, ..ok }), "segment_durations_s");
-    assert_eq!(field(&BandedProblem { durations: &[], joints: &joints[..1], ..ok }), "segment_durations_s");
+    assert_eq!(
+        field(&BandedProblem {
+            durations: &d3,
+            ..ok
+        }),
+        "segment_durations_s"
+    );
+    assert_eq!(
+        field(&BandedProblem {
+            durations: &[],
+            joints: &joints[..1],
+            ..ok
+        }),
+        "segment_durations_s"
+    );
     let mut j = joints;
     j[1][2] = f64::NAN;
-    assert_eq!(field(&BandedProblem { joints: &j, ..ok }), "waypoints[0].position_m");
+    assert_eq!(
+        field(&BandedProblem { joints: &j, ..ok }),
+        "waypoints[0].position_m"
+    );
     let mut j = joints;
     j[0][0] = f64::INFINITY;
-    assert_eq!(field(&BandedProblem { joints: &j, ..ok }), "start.position_m");
+    assert_eq!(
+        field(&BandedProblem { joints: &j, ..ok }),
+        "start.position_m"
+    );
     let mut j = joints;
     j[2][1] = f64::NEG_INFINITY;
-    assert_eq!(field(&BandedProblem { joints: &j, ..ok }), "goal.position_m");
+    assert_eq!(
+        field(&BandedProblem { joints: &j, ..ok }),
+        "goal.position_m"
+    );
     let mut s = REST_JERK0;
     s[1] = Some([0.0, f64::NAN, 0.0]);
-    assert_eq!(field(&BandedProblem { start: s, ..ok }), "start.acceleration_mps2");
+    assert_eq!(
+        field(&BandedProblem { start: s, ..ok }),
+        "start.acceleration_mps2"
+    );
     let mut g = REST_JERK0;
     g[2] = Some([f64::INFINITY, 0.0, 0.0]);
     assert_eq!(field(&BandedProblem { goal: g, ..ok }), "goal.jerk_mps3");
     assert_eq!(field(&BandedProblem { degree: 0, ..ok }), "options.degree");
     assert_eq!(field(&BandedProblem { degree: 99, ..ok }), "options.degree");
-    assert_eq!(field(&BandedProblem { continuity: 7, ..ok }), "options.continuity_order");
-    assert_eq!(field(&BandedProblem { snap_weight: -1.0, ..ok }), "options.snap_weight");
-    assert_eq!(field(&BandedProblem { snap_weight: f64::NAN, ..ok }), "options.snap_weight");
-    assert_eq!(field(&BandedProblem { velocity_weight: -1.0, ..ok }), "options.velocity_weight");
-    assert_eq!(field(&BandedProblem { snap_weight: 0.0, ..ok }), "options.snap_weight");
+    assert_eq!(
+        field(&BandedProblem {
+            continuity: 7,
+            ..ok
+        }),
+        "options.continuity_order"
+    );
+    assert_eq!(
+        field(&BandedProblem {
+            snap_weight: -1.0,
+            ..ok
+        }),
+        "options.snap_weight"
+    );
+    assert_eq!(
+        field(&BandedProblem {
+            snap_weight: f64::NAN,
+            ..ok
+        }),
+        "options.snap_weight"
+    );
+    assert_eq!(
+        field(&BandedProblem {
+            velocity_weight: -1.0,
+            ..ok
+        }),
+        "options.velocity_weight"
+    );
+    assert_eq!(
+        field(&BandedProblem {
+            snap_weight: 0.0,
+            ..ok
+        }),
+        "options.snap_weight"
+    );
     // Degree too low for the boundary conditions: one degree-5 segment with
     // v, a, j fixed at both ends (8 conditions, 6 coefficients).
     let one = [1.0];
@@ -218,13 +282,29 @@ fn invalid_input_names_the_field() {
     assert_eq!(e.field, "options.continuity_order", "{e}");
     // Extreme duration ratios are refused, naming a duration.
     let d = [1e-200, 1e200];
-    assert_eq!(field(&BandedProblem { durations: &d, ..ok }), "segment_durations_s[1]");
+    assert_eq!(
+        field(&BandedProblem {
+            durations: &d,
+            ..ok
+        }),
+        "segment_durations_s[1]"
+    );
     let d = [1.0, 1e-7];
-    assert_eq!(field(&BandedProblem { durations: &d, ..ok }), "segment_durations_s[1]");
+    assert_eq!(
+        field(&BandedProblem {
+            durations: &d,
+            ..ok
+        }),
+        "segment_durations_s[1]"
+    );
     // Tiny or huge but commensurate durations are fine.
     for t in [1e-30, 1e30] {
         let d = [t, 2.0 * t];
-        let segs = solve(&BandedProblem { durations: &d, ..ok }).unwrap();
+        let segs = solve(&BandedProblem {
+            durations: &d,
+            ..ok
+        })
+        .unwrap();
         check_feasible(&ok, &segs, 1e-9);
     }
 }
@@ -272,9 +352,7 @@ fn dense_system(p: &BandedProblem) -> Dense {
     // Taylor coefficient d (in units of T_i^d / d!) of segment i at s=0, s=1.
     let start_row = |i: usize, d: usize| -> Vec<(usize, f64)> { vec![(i * nn + d, 1.0)] };
     let end_row = |i: usize, d: usize| -> Vec<(usize, f64)> {
-        (d..nn)
-            .map(|j| (i * nn + j, ff(j, d) / ff(d, d)))
-            .collect()
+        (d..nn).map(|j| (i * nn + j, ff(j, d) / ff(d, d))).collect()
     };
     let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
     let mut rhs: Vec<[f64; 3]> = Vec::new();
@@ -329,7 +407,8 @@ fn dense_system(p: &BandedProblem) -> Dense {
     let mut kkt = DMatrix::<f64>::zeros(nvar + nc, nvar + nc);
     kkt.view_mut((0, 0), (nvar, nvar)).copy_from(&h);
     kkt.view_mut((nvar, 0), (nc, nvar)).copy_from(&a);
-    kkt.view_mut((0, nvar), (nvar, nc)).copy_from(&a.transpose());
+    kkt.view_mut((0, nvar), (nvar, nc))
+        .copy_from(&a.transpose());
     Dense {
         kkt,
         nvar,
@@ -441,8 +520,14 @@ fn check_feasible(p: &BandedProblem, segs: &[Segment], tol: f64) {
             let c = &s.coeffs[ax];
             let p0 = poly::eval(c, 0.0);
             let p1 = poly::eval(c, s.duration);
-            assert!((p0 - p.joints[i][ax]).abs() <= tol * span, "seg {i} start pos");
-            assert!((p1 - p.joints[i + 1][ax]).abs() <= tol * span, "seg {i} end pos");
+            assert!(
+                (p0 - p.joints[i][ax]).abs() <= tol * span,
+                "seg {i} start pos"
+            );
+            assert!(
+                (p1 - p.joints[i + 1][ax]).abs() <= tol * span,
+                "seg {i} end pos"
+            );
         }
     }
     for i in 0..m.saturating_sub(1) {
@@ -473,7 +558,11 @@ fn check_feasible(p: &BandedProblem, segs: &[Segment], tol: f64) {
                 for ax in 0..3 {
                     let got = poly::eval_derivative(&s.coeffs[ax], d, t);
                     let sc = v[ax].abs().max(span / s.duration.powi(d as i32));
-                    assert!((got - v[ax]).abs() <= tol * sc, "boundary {side} d{d}: {got} vs {}", v[ax]);
+                    assert!(
+                        (got - v[ax]).abs() <= tol * sc,
+                        "boundary {side} d{d}: {got} vs {}",
+                        v[ax]
+                    );
                 }
             }
         }
@@ -553,7 +642,10 @@ fn structural_combinations_match_dense_kkt() {
                             solved += 1;
                         }
                         (Err("over"), Err(e)) => {
-                            assert_eq!(e.field, "options.degree", "deg {degree} k {k} m {m} {pattern}");
+                            assert_eq!(
+                                e.field, "options.degree",
+                                "deg {degree} k {k} m {m} {pattern}"
+                            );
                             refused += 1;
                         }
                         (Err(_), Err(e)) => {
@@ -572,7 +664,10 @@ fn structural_combinations_match_dense_kkt() {
             }
         }
     }
-    assert!(solved > 500 && refused > 50, "solved {solved} refused {refused}");
+    assert!(
+        solved > 500 && refused > 50,
+        "solved {solved} refused {refused}"
+    );
 }
 
 /// Seeded random problems, M = 1..=50, degrees 5..=11, random continuity
@@ -623,7 +718,9 @@ fn random_problems_match_dense_kkt() {
         }
         let Ok(segs) = solve(&p) else {
             // must be structurally ill posed
-            assert!(dense_well_posed(&problem(degree, k, &vec![1.0; m], &joints, start, goal)).is_err());
+            assert!(
+                dense_well_posed(&problem(degree, k, &vec![1.0; m], &joints, start, goal)).is_err()
+            );
             continue;
         };
         check_feasible(&p, &segs, 1e-7);

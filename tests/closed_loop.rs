@@ -374,3 +374,81 @@ fn results_table() {
         }
     }
 }
+
+/// Case (c) replanned by the planner with a heading-rate limit
+/// (`max_heading_rate`, rad/s) and the segment duration `seg_s`.
+fn case_c_replanned(max_heading_rate: f64, seg_s: f64) -> Option<Arc<Trajectory>> {
+    use fwav::planner::{BoundaryState, PlanOutcome, PlanRequest, Waypoint, plan};
+    let pt = |r: f64, deg: f64| {
+        let a: f64 = deg.to_radians();
+        Vector3::new(r * a.cos(), r * a.sin(), 0.0)
+    };
+    let mut req = PlanRequest::rest_to_rest(pt(1.5, 0.0), pt(1.5, 0.0));
+    let pv = |p| BoundaryState {
+        position: p,
+        velocity: Some(Vector3::zeros()),
+        acceleration: None,
+        jerk: None,
+    };
+    req.start = pv(pt(1.5, 0.0));
+    req.goal = pv(pt(1.5, 0.0));
+    req.waypoints = vec![
+        Waypoint {
+            position: pt(0.3, 60.0),
+            time: Some(0.5 * seg_s),
+        },
+        Waypoint {
+            position: pt(1.5, 120.0),
+            time: None,
+        },
+        Waypoint {
+            position: pt(0.3, 180.0),
+            time: Some(1.5 * seg_s),
+        },
+        Waypoint {
+            position: pt(1.5, 240.0),
+            time: None,
+        },
+        Waypoint {
+            position: pt(0.3, 300.0),
+            time: Some(2.5 * seg_s),
+        },
+    ];
+    req.durations = vec![seg_s; 3];
+    req.options.velocity_weight = 0.05;
+    req.limits.max_heading_rate = Some(max_heading_rate);
+    match plan(&req).unwrap() {
+        PlanOutcome::Ok(p) => {
+            println!(
+                "case (c) replanned: heading-rate limit {max_heading_rate} rad/s, {seg_s} s segments: certified max heading rate {:.3}",
+                p.report.certificate.max_heading_rate.value
+            );
+            Some(Arc::new(p.trajectory))
+        }
+        o => {
+            println!("case (c) replanned ({max_heading_rate}, {seg_s}): {o:?}");
+            None
+        }
+    }
+}
+
+/// Case (c) with heading-rate-limited replanning (the planner's limit,
+/// 2 rad/s, same waypoints and 3 x 4 s): tracks better than the authors'
+/// unlimited solution (heading rate ~7 rad/s).
+#[test]
+fn case_c_heading_rate_limited_replan() {
+    // 2 rad/s (certified max 1.99); see docs/control.md for other limits
+    let traj = case_c_replanned(2.0, 4.0).expect("planner finds the heading-limited case (c)");
+    let limited = nominal("case (c) replanned", traj, Vector3::zeros());
+    let authors = nominal(
+        "case (c) authors",
+        load("case-c-waypoints.json"),
+        Vector3::zeros(),
+    );
+    assert!(
+        limited.stats.position.rms_m < authors.stats.position.rms_m,
+        "{:?} vs {:?}",
+        limited.stats,
+        authors.stats
+    );
+}

@@ -396,7 +396,10 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
     }
     if tmax > MAX_DURATION_RATIO * tmin {
         return Err(InvalidInput::new(
-            format!("segment_durations_s[{}]", if imin > imax { imin } else { imax }),
+            format!(
+                "segment_durations_s[{}]",
+                if imin > imax { imin } else { imax }
+            ),
             format!(
                 "the longest and shortest durations ({tmax} s at [{imax}], {tmin} s at [{imin}]) \
                  differ by more than a factor {MAX_DURATION_RATIO:e}"
@@ -417,7 +420,10 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
             if let Some(v) = v {
                 let field = format!("{side}.{}", NAMES[d]);
                 if v.iter().any(|x| !x.is_finite()) {
-                    return Err(InvalidInput::new(field, format!("must be finite, got {v:?}")));
+                    return Err(InvalidInput::new(
+                        field,
+                        format!("must be finite, got {v:?}"),
+                    ));
                 }
                 if d + 1 > p.degree && v.iter().any(|&x| x != 0.0) {
                     return Err(InvalidInput::new(
@@ -831,7 +837,12 @@ impl StageScratch {
                 d -= self.hw[a][c] * self.hw[a][c];
             }
             if !(d > HESSIAN_TOL * diag && diag > 1e-3 * HESSIAN_TOL * dmax) {
-                if std::env::var("BANDED_DEBUG").is_ok() { eprintln!("pivot {a} npar {npar} nw {nw} d {d:e} dmax {dmax:e}"); for r in npar..nw { eprintln!("{:?}", &self.hw[r][npar..nw]); } }
+                if std::env::var("BANDED_DEBUG").is_ok() {
+                    eprintln!("pivot {a} npar {npar} nw {nw} d {d:e} dmax {dmax:e}");
+                    for r in npar..nw {
+                        eprintln!("{:?}", &self.hw[r][npar..nw]);
+                    }
+                }
                 return Err(StageError::NotUnique);
             }
             let l = d.sqrt();
