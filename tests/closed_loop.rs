@@ -209,8 +209,8 @@ fn case_c_nominal() {
 
 /// The perturbed case (parameters off 20 %, gusts 0.5 m/s, mocap noise 2 mm
 /// and 0.5 deg, 20 ms latency) on (a) and (b). The target
-/// is 0.12 m RMS; this controller reaches 0.10-0.16 m on (a) and (b) and
-/// 0.14-0.28 m on the line over three seeds (see docs/control.md), so the
+/// is 0.12 m RMS; this controller reaches 0.08-0.14 m on (a) and (b) and
+/// 0.14-0.27 m on the line over three seeds (see docs/control.md), so the
 /// assertion is the weaker bound it meets: it stays in the envelope and below the paper's real-flight per-axis figures of
 /// about 0.4 m RMS (case b, along-track).
 #[test]

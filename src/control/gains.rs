@@ -161,8 +161,8 @@ impl Gains {
     /// simulator, see `docs/control.md`).
     pub fn paper() -> Self {
         Self {
-            position_gain: Vector3::new(2.0, 2.0, 3.0),
-            velocity_gain: Vector3::new(6.0, 6.0, 8.0),
+            position_gain: Vector3::new(2.0, 2.0, 4.0),
+            velocity_gain: Vector3::new(6.0, 6.0, 12.0),
             velocity_tanh_scale_per_m: 1.0,
             acceleration_tanh_scale_per_m: 1.0,
             hysteresis_delta: 0.1,
