@@ -14,10 +14,9 @@
 //! instant of the tracking phase with the reference at the same time
 //! (trajectory time = time - tracking start), so latency shows up as error.
 //!
-//! The statistics are computed here (along/cross/altitude as in the
-//! paper's Table, tangent = horizontal reference velocity direction,
-//! frozen below 1e-3 m/s) because `src/metrics` was not available when this
-//! was written.
+//! The statistics come from [`crate::metrics::TrackingAccumulator`]
+//! (along/cross/altitude as in the paper's Table, tangent = horizontal
+//! reference velocity direction, frozen below 1e-3 m/s).
 //!
 //! ```
 //! use std::sync::Arc;
@@ -190,51 +189,18 @@ pub struct TrackingStats {
     pub duration_s: f64,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
-struct Accum {
-    sq: [f64; 4],
-    max: [f64; 4],
-    n: u32,
-    t0: f64,
-    t1: f64,
-    tangent: Option<Vector3<f64>>,
-}
-
-impl Accum {
-    fn add(&mut self, t: f64, e: Vector3<f64>, ref_velocity: Vector3<f64>) {
-        let vh = Vector3::new(ref_velocity.x, ref_velocity.y, 0.0);
-        let speed = vh.norm();
-        if speed >= 1e-3 {
-            self.tangent = Some(vh / speed);
-        }
-        let tan = self.tangent.unwrap_or_else(Vector3::x);
-        let normal = Vector3::z().cross(&tan);
-        let c = [e.dot(&tan), e.dot(&normal), e.z, e.norm()];
-        for ((sq, mx), ci) in self.sq.iter_mut().zip(self.max.iter_mut()).zip(c) {
-            *sq += ci * ci;
-            *mx = mx.max(ci.abs());
-        }
-        if self.n == 0 {
-            self.t0 = t;
-        }
-        self.t1 = t;
-        self.n += 1;
-    }
-
-    fn stats(&self) -> TrackingStats {
-        let n = f64::from(self.n.max(1));
-        let s = |i: usize| ErrorStat {
-            max_m: self.max[i],
-            rms_m: (self.sq[i] / n).sqrt(),
-        };
-        TrackingStats {
-            along: s(0),
-            cross: s(1),
-            altitude: s(2),
-            position: s(3),
-            samples: self.n,
-            duration_s: self.t1 - self.t0,
-        }
+fn stats_from(r: &crate::metrics::TrackingReport) -> TrackingStats {
+    let e = |x: &crate::metrics::ErrorStats| ErrorStat {
+        max_m: x.max,
+        rms_m: x.rms,
+    };
+    TrackingStats {
+        along: e(&r.along_track),
+        cross: e(&r.cross_track),
+        altitude: e(&r.altitude),
+        position: e(&r.position),
+        samples: u32::try_from(r.sample_count).unwrap_or(u32::MAX),
+        duration_s: r.duration_s,
     }
 }
 
@@ -369,7 +335,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
     if let Some(k) = trace_every {
         trace.reserve((n_steps / k + 1) as usize);
     }
-    let mut acc = Accum::default();
+    let mut acc = crate::metrics::TrackingAccumulator::new();
     let mut latest = mocap.update(sim.time_s(), sim.state());
     let mut cmd = ActuatorCommand::new(init.flap_hz, 0.0, 0.0);
     let mut mode = Mode::Stabilising;
@@ -410,7 +376,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         };
         let ref_pos = reference.position + ctrl.origin();
         if in_tracking && k % metric_every == 0 {
-            acc.add(t, ref_pos - s.position, reference.velocity);
+            acc.push(t, ref_pos, reference.velocity, s.position);
         }
         if let Some(every) = trace_every
             && k % every == 0
@@ -447,7 +413,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         latest = mocap.update(sim.time_s(), sim.state()).or(latest);
     }
     Ok(FlightReport {
-        stats: acc.stats(),
+        stats: stats_from(&acc.report()),
         trace,
         diverged,
         velocity_at_tracking_start: v_start,
