@@ -52,15 +52,15 @@ fn show(name: &str, r: &FlightReport) {
     let s = &r.stats;
     println!(
         "{name:>24}: 3D rms {:.4} max {:.4} | along {:.4}/{:.4} cross {:.4}/{:.4} alt {:.4}/{:.4} (rms/max) n={} v0={:?} div={:?}",
-        s.position.rms_m,
-        s.position.max_m,
-        s.along.rms_m,
-        s.along.max_m,
-        s.cross.rms_m,
-        s.cross.max_m,
-        s.altitude.rms_m,
-        s.altitude.max_m,
-        s.samples,
+        s.position.rms,
+        s.position.max,
+        s.along_track.rms,
+        s.along_track.max,
+        s.cross_track.rms,
+        s.cross_track.max,
+        s.altitude.rms,
+        s.altitude.max,
+        s.sample_count,
         r.velocity_at_tracking_start.as_slice(),
         r.diverged
     );
@@ -168,8 +168,8 @@ fn line_nominal_with_initial_velocity() {
         "v0 {:?}",
         r.velocity_at_tracking_start
     );
-    assert!(r.stats.samples > 900);
-    assert!(r.stats.position.rms_m <= 0.05, "{:?}", r.stats);
+    assert!(r.stats.sample_count > 900);
+    assert!(r.stats.position.rms <= 0.05, "{:?}", r.stats);
 }
 
 /// Case (a), the authors' flown solution: nominal RMS <= 0.05 m.
@@ -180,7 +180,7 @@ fn case_a_nominal() {
         load("case-a-ball.json"),
         Vector3::zeros(),
     );
-    assert!(r.stats.position.rms_m <= 0.05, "{:?}", r.stats);
+    assert!(r.stats.position.rms <= 0.05, "{:?}", r.stats);
 }
 
 /// Case (b), the authors' solution: nominal RMS <= 0.05 m.
@@ -191,7 +191,7 @@ fn case_b_nominal() {
         load("case-b-wall.json"),
         Vector3::zeros(),
     );
-    assert!(r.stats.position.rms_m <= 0.05, "{:?}", r.stats);
+    assert!(r.stats.position.rms <= 0.05, "{:?}", r.stats);
 }
 
 /// Case (c), the authors' solution (heading rate up to about 7 rad/s, not
@@ -204,7 +204,7 @@ fn case_c_nominal() {
         load("case-c-waypoints.json"),
         Vector3::zeros(),
     );
-    assert!(r.stats.position.rms_m <= 0.12, "{:?}", r.stats);
+    assert!(r.stats.position.rms <= 0.12, "{:?}", r.stats);
 }
 
 /// The perturbed case (parameters off 20 %, gusts 0.5 m/s, mocap noise 2 mm
@@ -221,7 +221,7 @@ fn perturbed_cases_stay_bounded() {
         ("(b) perturbed", "case-b-wall.json"),
     ] {
         let r = perturbed(name, load(file), 7);
-        assert!(r.stats.position.rms_m <= 0.4, "{name}: {:?}", r.stats);
+        assert!(r.stats.position.rms <= 0.4, "{name}: {:?}", r.stats);
     }
 }
 
@@ -258,7 +258,7 @@ fn literal_paper_surface_sign_diverges() {
     let r = closed_loop(&cfg).unwrap();
     show("literal sign", &r);
     assert!(
-        r.diverged.is_some() || r.stats.position.rms_m > 0.5,
+        r.diverged.is_some() || r.stats.position.rms > 0.5,
         "{:?}",
         r.stats
     );
@@ -274,7 +274,7 @@ fn flown_preset_flies_the_line() {
     let r = closed_loop(&cfg).unwrap();
     show("line flown gains", &r);
     assert!(r.diverged.is_none());
-    assert!(r.stats.position.rms_m < 0.2, "{:?}", r.stats);
+    assert!(r.stats.position.rms < 0.2, "{:?}", r.stats);
 }
 
 /// Absolute origin: the trajectory is flown where it is, not moved to the
@@ -299,7 +299,7 @@ fn absolute_origin_and_hold_after_end() {
     let r = closed_loop(&cfg).unwrap();
     show("absolute", &r);
     // the initial 0.1 m offset is an error now (not removed by the origin move)
-    assert!(r.stats.cross.max_m > 0.08, "{:?}", r.stats);
+    assert!(r.stats.cross_track.max > 0.08, "{:?}", r.stats);
     let last = r.trace.last().unwrap();
     assert_eq!(last.mode, Mode::Holding);
     assert!(
@@ -312,7 +312,7 @@ fn absolute_origin_and_hold_after_end() {
     // with the current-position origin the same start gives ~no cross error
     cfg.origin_policy = OriginPolicy::CurrentPosition;
     let r2 = closed_loop(&cfg).unwrap();
-    assert!(r2.stats.cross.max_m < 0.03, "{:?}", r2.stats);
+    assert!(r2.stats.cross_track.max < 0.03, "{:?}", r2.stats);
 }
 
 /// Prints the results table of docs/control.md (run with `--ignored
@@ -358,14 +358,14 @@ fn results_table() {
             let s = &r.stats;
             println!(
                 "| {name} | {label} | {:.3} | {:.3} | {:.3}/{:.3} | {:.3}/{:.3} | {:.3}/{:.3} |{}",
-                s.position.rms_m,
-                s.position.max_m,
-                s.along.rms_m,
-                s.along.max_m,
-                s.cross.rms_m,
-                s.cross.max_m,
-                s.altitude.rms_m,
-                s.altitude.max_m,
+                s.position.rms,
+                s.position.max,
+                s.along_track.rms,
+                s.along_track.max,
+                s.cross_track.rms,
+                s.cross_track.max,
+                s.altitude.rms,
+                s.altitude.max,
                 r.diverged
                     .as_deref()
                     .map(|d| format!(" diverged: {d}"))
@@ -446,7 +446,7 @@ fn case_c_heading_rate_limited_replan() {
         Vector3::zeros(),
     );
     assert!(
-        limited.stats.position.rms_m < authors.stats.position.rms_m,
+        limited.stats.position.rms < authors.stats.position.rms,
         "{:?} vs {:?}",
         limited.stats,
         authors.stats

@@ -65,8 +65,8 @@ async fn simulate_flight_answers_like_the_core_and_meets_the_nominal_target() {
     // same numbers as the in-process closed loop
     let cfg = flight_from_pb(&req, &ServiceContext::default()).unwrap();
     let core = closed_loop(&cfg).unwrap();
-    assert_eq!(pos.rms_m, core.stats.position.rms_m);
-    assert_eq!(rep.along_track.unwrap().max_m, core.stats.along.max_m);
+    assert_eq!(pos.rms_m, core.stats.position.rms);
+    assert_eq!(rep.along_track.unwrap().max_m, core.stats.along_track.max);
     // 5 s simulated at 20 Hz
     assert_eq!(resp.trace.len(), 100);
     assert!(

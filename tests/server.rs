@@ -90,6 +90,9 @@ async fn server_info_reports_versions_defaults_and_limits() {
     let v = info.default_vehicle.expect("default vehicle");
     assert_eq!(v.mass_kg, Some(0.029));
     assert_eq!(v.gravity_mps2, Some(9.8));
+    let gains = info.default_gains.expect("default gains");
+    assert_eq!(gains.preset(), pb::GainPreset::Paper);
+    assert!(gains.position_gain.is_some() && gains.filter_damping.is_some());
     let limits = info.limits.expect("limits");
     assert!(limits.max_segments >= 10_000);
     assert!(

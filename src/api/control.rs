@@ -411,6 +411,39 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
     Ok(out)
 }
 
+/// Controller gains on the wire, every wire field set (as `preset`; the
+/// non-wire tuning fields of [`Gains`] are not part of the message).
+pub fn gains_to_pb(g: &Gains, preset: GainPreset) -> pb::ControllerGains {
+    pb::ControllerGains {
+        preset: match preset {
+            GainPreset::Paper => pb::GainPreset::Paper,
+            GainPreset::Flown => pb::GainPreset::Flown,
+        } as i32,
+        position_gain: Some(convert::vec3_to_pb(&g.position_gain)),
+        velocity_gain: Some(convert::vec3_to_pb(&g.velocity_gain)),
+        velocity_tanh_scale_per_m: Some(g.velocity_tanh_scale_per_m),
+        acceleration_tanh_scale_per_m: Some(g.acceleration_tanh_scale_per_m),
+        hysteresis_delta: Some(g.hysteresis_delta),
+        heading_gain: Some(g.heading_gain),
+        heading_rate_gain: Some(g.heading_rate_gain),
+        gamma_bound_min: Some(g.gamma_bound_min),
+        gamma_bound_max: Some(g.gamma_bound_max),
+        gamma_y_law: match g.gamma_y_law {
+            GammaYLaw::Robust => pb::GammaYLaw::Robust,
+            GammaYLaw::HeadingError => pb::GammaYLaw::HeadingError,
+        } as i32,
+        gamma_y_max: Some(g.gamma_y_max),
+        gamma_x_min: Some(g.gamma_x_min),
+        gamma_x_max: Some(g.gamma_x_max),
+        rudder_gain: Some(g.rudder_gain),
+        elevator_gain: Some(g.elevator_gain),
+        rudder_rate_damping: Some(g.rudder_rate_damping),
+        elevator_rate_damping: Some(g.elevator_rate_damping),
+        filter_natural_frequency_radps: Some(g.filter_natural_frequency_radps),
+        filter_damping: Some(g.filter_damping),
+    }
+}
+
 /// Output mapping from the wire (defaults for absent fields; not yet validated).
 pub fn output_from_pb(o: Option<&pb::OutputMapping>) -> Result<OutputMapping, InvalidInput> {
     let mut m = OutputMapping::default();
@@ -674,5 +707,14 @@ mod tests {
             (cfg.start_mode, cfg.origin),
             (StartMode::WaitForBegin, OriginPolicy::Absolute)
         );
+    }
+
+    #[test]
+    fn gains_round_trip_through_the_wire() {
+        for preset in [GainPreset::Paper, GainPreset::Flown] {
+            let g = Gains::preset(preset);
+            let back = gains_from_pb(Some(&gains_to_pb(&g, preset))).unwrap();
+            assert_eq!(back, g, "{preset:?}");
+        }
     }
 }

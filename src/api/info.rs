@@ -27,7 +27,10 @@ impl InfoApi {
             api_version: "fwav.v1".to_owned(),
             build: build_description(),
             default_vehicle: Some(convert::vehicle_to_pb(&self.ctx.default_vehicle)),
-            default_gains: None,
+            default_gains: Some(super::control::gains_to_pb(
+                &crate::control::Gains::preset(crate::control::GainPreset::Paper),
+                crate::control::GainPreset::Paper,
+            )),
             limits: Some(pb::ServerLimits {
                 max_segments: clamp(l.max_segments),
                 max_waypoints: clamp(l.max_waypoints),

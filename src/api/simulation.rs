@@ -7,86 +7,17 @@ use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
+use super::control::gains_from_pb;
 use super::convert::{opt_vec3_from_pb, quat_to_pb, required_trajectory, vec3_to_pb};
+use super::evaluation::report_to_pb;
 use super::{ServiceContext, pb, status};
-use crate::control::flight::{
-    Disturbances, FlightConfig, FlightReport, Rates, TrackingStats, closed_loop,
-};
-use crate::control::{GainPreset, Gains, GammaYLaw, Mode, OriginPolicy};
+use crate::control::flight::{Disturbances, FlightConfig, FlightReport, Rates, closed_loop};
+use crate::control::{Mode, OriginPolicy};
 use crate::error::InvalidInput;
 use crate::vehicle::VehicleParams;
 
 /// Whether this build implements SimulateFlight.
 pub const IMPLEMENTED: bool = true;
-
-/// Controller gains from the wire: the preset's values with the present
-/// fields overriding them, validated. Field paths are relative to the
-/// `ControllerGains` message (prefix with the request field at the call site).
-pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidInput> {
-    let Some(g) = g else {
-        return Ok(Gains::default());
-    };
-    let preset = match pb::GainPreset::try_from(g.preset) {
-        Ok(pb::GainPreset::Unspecified | pb::GainPreset::Paper) => GainPreset::Paper,
-        Ok(pb::GainPreset::Flown) => GainPreset::Flown,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "preset",
-                format!("unknown preset {}", g.preset),
-            ));
-        }
-    };
-    let mut out = Gains::preset(preset);
-    if let Some(v) = opt_vec3_from_pb("position_gain", g.position_gain.as_ref())? {
-        out.position_gain = v;
-    }
-    if let Some(v) = opt_vec3_from_pb("velocity_gain", g.velocity_gain.as_ref())? {
-        out.velocity_gain = v;
-    }
-    let set = |dst: &mut f64, src: Option<f64>| {
-        if let Some(x) = src {
-            *dst = x;
-        }
-    };
-    set(
-        &mut out.velocity_tanh_scale_per_m,
-        g.velocity_tanh_scale_per_m,
-    );
-    set(
-        &mut out.acceleration_tanh_scale_per_m,
-        g.acceleration_tanh_scale_per_m,
-    );
-    set(&mut out.hysteresis_delta, g.hysteresis_delta);
-    set(&mut out.heading_gain, g.heading_gain);
-    set(&mut out.heading_rate_gain, g.heading_rate_gain);
-    set(&mut out.gamma_bound_min, g.gamma_bound_min);
-    set(&mut out.gamma_bound_max, g.gamma_bound_max);
-    out.gamma_y_law = match pb::GammaYLaw::try_from(g.gamma_y_law) {
-        Ok(pb::GammaYLaw::Unspecified) => out.gamma_y_law,
-        Ok(pb::GammaYLaw::Robust) => GammaYLaw::Robust,
-        Ok(pb::GammaYLaw::HeadingError) => GammaYLaw::HeadingError,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "gamma_y_law",
-                format!("unknown law {}", g.gamma_y_law),
-            ));
-        }
-    };
-    set(&mut out.gamma_y_max, g.gamma_y_max);
-    set(&mut out.gamma_x_min, g.gamma_x_min);
-    set(&mut out.gamma_x_max, g.gamma_x_max);
-    set(&mut out.rudder_gain, g.rudder_gain);
-    set(&mut out.elevator_gain, g.elevator_gain);
-    set(&mut out.rudder_rate_damping, g.rudder_rate_damping);
-    set(&mut out.elevator_rate_damping, g.elevator_rate_damping);
-    set(
-        &mut out.filter_natural_frequency_radps,
-        g.filter_natural_frequency_radps,
-    );
-    set(&mut out.filter_damping, g.filter_damping);
-    out.validate()?;
-    Ok(out)
-}
 
 /// The origin policy from the wire (unspecified: current position).
 pub fn origin_policy_from_pb(v: i32) -> Result<OriginPolicy, InvalidInput> {
@@ -109,22 +40,6 @@ pub fn mode_to_pb(m: Mode) -> pb::ControlMode {
         Mode::Tracking => pb::ControlMode::Tracking,
         Mode::Holding => pb::ControlMode::Holding,
         Mode::Failsafe => pb::ControlMode::Failsafe,
-    }
-}
-
-/// Tracking statistics as the wire `TrackingReport`.
-pub fn report_to_pb(s: &TrackingStats) -> pb::TrackingReport {
-    let e = |x: &crate::control::flight::ErrorStat| pb::ErrorStats {
-        max_m: x.max_m,
-        rms_m: x.rms_m,
-    };
-    pb::TrackingReport {
-        along_track: Some(e(&s.along)),
-        cross_track: Some(e(&s.cross)),
-        altitude: Some(e(&s.altitude)),
-        position: Some(e(&s.position)),
-        sample_count: s.samples,
-        duration_s: s.duration_s,
     }
 }
 

@@ -225,7 +225,7 @@ fn plot(path: &std::path::Path, r: &FlightReport) -> PlotResult {
         .caption(
             format!(
                 "3-D position error ||p_d - p||, m (tracking RMS {:.3}, MAX {:.3})",
-                r.stats.position.rms_m, r.stats.position.max_m
+                r.stats.position.rms, r.stats.position.max
             ),
             ("sans-serif", 20),
         )

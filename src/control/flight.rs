@@ -2,7 +2,7 @@
 //!
 //! Principal types: [`FlightConfig`] (trajectory, gains, models, rates,
 //! [`Disturbances`], timing), [`closed_loop`] and its [`FlightReport`]
-//! ([`TrackingStats`] over the tracking phase, optional decimated
+//! ([`crate::metrics::TrackingReport`] over the tracking phase, optional decimated
 //! [`TraceSample`]s).
 //!
 //! Timing: the simulator integrates at `simulator_hz` (RK4); the controller
@@ -28,7 +28,7 @@
 //! cfg.hold_s = 0.2;
 //! let r = closed_loop(&cfg).unwrap();
 //! assert!(r.diverged.is_none());
-//! assert!(r.stats.position.rms_m < 0.1);
+//! assert!(r.stats.position.rms < 0.1);
 //! ```
 
 use std::sync::Arc;
@@ -163,47 +163,6 @@ impl FlightConfig {
     }
 }
 
-/// MAX and RMS of one error component, m.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ErrorStat {
-    /// Largest absolute value, m.
-    pub max_m: f64,
-    /// Root mean square, m.
-    pub rms_m: f64,
-}
-
-/// Tracking-error statistics over the tracking phase.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TrackingStats {
-    /// Along-track error `e . t`, m.
-    pub along: ErrorStat,
-    /// Cross-track error `e . (e_z x t)`, m.
-    pub cross: ErrorStat,
-    /// Altitude error `e_z`, m.
-    pub altitude: ErrorStat,
-    /// 3-D error norm `||e||`, m.
-    pub position: ErrorStat,
-    /// Number of samples.
-    pub samples: u32,
-    /// Time span of the samples, s.
-    pub duration_s: f64,
-}
-
-fn stats_from(r: &crate::metrics::TrackingReport) -> TrackingStats {
-    let e = |x: &crate::metrics::ErrorStats| ErrorStat {
-        max_m: x.max,
-        rms_m: x.rms,
-    };
-    TrackingStats {
-        along: e(&r.along_track),
-        cross: e(&r.cross_track),
-        altitude: e(&r.altitude),
-        position: e(&r.position),
-        samples: u32::try_from(r.sample_count).unwrap_or(u32::MAX),
-        duration_s: r.duration_s,
-    }
-}
-
 /// One decimated trace sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TraceSample {
@@ -229,7 +188,7 @@ pub struct TraceSample {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightReport {
     /// Errors over the tracking phase.
-    pub stats: TrackingStats,
+    pub stats: crate::metrics::TrackingReport,
     /// Decimated trace (empty unless `trace_rate_hz > 0`).
     pub trace: Vec<TraceSample>,
     /// Why the simulation stopped early (left the safe envelope), if it did.
@@ -413,7 +372,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         latest = mocap.update(sim.time_s(), sim.state()).or(latest);
     }
     Ok(FlightReport {
-        stats: stats_from(&acc.report()),
+        stats: acc.report(),
         trace,
         diverged,
         velocity_at_tracking_start: v_start,
