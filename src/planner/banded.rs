@@ -137,26 +137,98 @@ pub struct BandedProblem<'a> {
 /// of local time (`degree + 1` per axis).
 ///
 /// Errors name the offending field (see the module docs).
+///
+/// Uses a thread-local [`Workspace`], so repeated calls allocate only the
+/// output.
 pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    let mut ws = Workspace::default();
-    solve_with(&mut ws, p)
+    thread_local! {
+        static WS: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::default());
+    }
+    WS.with(|ws| match ws.try_borrow_mut() {
+        Ok(mut ws) => solve_with(&mut ws, p),
+        // Re-entrant call (cannot happen today): use a fresh workspace.
+        Err(_) => solve_with(&mut Workspace::default(), p),
+    })
 }
 
 /// Reusable buffers for [`solve_with`] (grow to the largest problem seen).
-#[derive(Debug, Default, Clone)]
+#[derive(Default, Clone)]
 pub struct Workspace {
     /// Per-stage affine decision laws `D z + d`, packed.
     laws: Vec<f64>,
+    /// Fixed-size scratch, created on first use.
+    scratch: Option<Box<Scratch>>,
+}
+
+impl std::fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Workspace")
+            .field("laws_len", &self.laws.len())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Everything of fixed size a solve needs.
+#[derive(Clone)]
+struct Scratch {
+    st: StageScratch,
+    vf: ValueFn,
+    geo: StageGeometry,
+    tabs: Tables,
 }
 
 /// As [`solve`], reusing the buffers of `ws`.
 pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
     validate(p)?;
-    let n = p.degree;
+    // Monomorphise on the degree so the small loops have constant bounds.
+    match p.degree {
+        1 => solve_impl::<1>(ws, p),
+        2 => solve_impl::<2>(ws, p),
+        3 => solve_impl::<3>(ws, p),
+        4 => solve_impl::<4>(ws, p),
+        5 => solve_impl::<5>(ws, p),
+        6 => solve_impl::<6>(ws, p),
+        7 => solve_impl::<7>(ws, p),
+        8 => solve_impl::<8>(ws, p),
+        9 => solve_impl::<9>(ws, p),
+        10 => solve_impl::<10>(ws, p),
+        11 => solve_impl::<11>(ws, p),
+        12 => solve_impl::<12>(ws, p),
+        13 => solve_impl::<13>(ws, p),
+        14 => solve_impl::<14>(ws, p),
+        _ => solve_impl::<15>(ws, p),
+    }
+}
+
+fn solve_impl<const N: usize>(
+    ws: &mut Workspace,
+    p: &BandedProblem,
+) -> Result<Vec<Segment>, InvalidInput> {
+    let n = N;
+    debug_assert_eq!(n, p.degree);
     let k = p.continuity;
     let big_m = p.durations.len();
     let m = n - k;
-    let tabs = Tables::new(n);
+    let scratch = ws.scratch.get_or_insert_with(|| {
+        Box::new(Scratch {
+            st: StageScratch::new(),
+            vf: ValueFn::zero(),
+            geo: StageGeometry::new(),
+            tabs: Tables::new(0),
+        })
+    });
+    let Scratch { st, vf, geo, tabs } = &mut **scratch;
+    if tabs.degree != n {
+        *tabs = Tables::new(n);
+    }
+    let tabs = &*tabs;
+    vf.r = 0;
+    for row in vf.pm.iter_mut().take(k) {
+        row[..k].fill(0.0);
+    }
+    for v in vf.pv.iter_mut().take(k) {
+        *v = [0.0; 3];
+    }
 
     // Cost normalisation: geometric-mean duration.
     let t_ref = (p.durations.iter().map(|t| t.ln()).sum::<f64>() / big_m as f64).exp();
@@ -181,13 +253,11 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
     ws.laws.clear();
     ws.laws.resize(need, 0.0);
 
-    let mut vf = ValueFn::zero();
-    let mut st = StageScratch::new();
     for i in (0..big_m).rev() {
         let ti = p.durations[i];
         let rho = ti / tau(i);
         let sigma = tau(i + 1) / ti;
-        let geo = StageGeometry::new(n, k, rho, sigma, &tabs);
+        geo.update::<N>(k, rho, sigma, &tabs);
         let alpha = ws_n * (t_ref / ti).powi(7);
         let beta = wv_n * (t_ref / ti);
         // Boundary rows.
@@ -234,8 +304,7 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
             (3 * n + (i - 1) * stride, stride)
         };
         let law = &mut ws.laws[off..off + len];
-        st.run(
-            n,
+        st.run::<N>(
             k,
             npar,
             &geo,
@@ -244,7 +313,7 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
             beta,
             qi,
             [qn[0] - qi[0], qn[1] - qi[1], qn[2] - qi[2]],
-            &mut vf,
+            vf,
             law,
         )
         .map_err(|e| e.into_input(i, p))?;
@@ -258,7 +327,7 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
         let ti = p.durations[i];
         let rho = ti / tau(i);
         let sigma = tau(i + 1) / ti;
-        let geo = StageGeometry::new(n, k, rho, sigma, &tabs);
+        geo.update::<N>(k, rho, sigma, &tabs);
         if i == 0 {
             let law = &ws.laws[0..3 * n];
             for r in 0..n {
@@ -458,7 +527,9 @@ fn joint_field(i: usize, big_m: usize) -> String {
 }
 
 /// Binomials, factorials and the normalised Hessians of one degree.
+#[derive(Clone)]
 struct Tables {
+    degree: usize,
     binom: [[f64; CAP]; CAP],
     fact: [f64; CAP],
     /// `int_0^1 (d^4/ds^4 s^j)(d^4/ds^4 s^l) ds`.
@@ -494,6 +565,7 @@ impl Tables {
             }
         }
         Self {
+            degree: n,
             binom,
             fact,
             q4,
@@ -504,35 +576,47 @@ impl Tables {
 
 /// Per-segment maps: `a_{r+1} = lam[r] y[r]` (coefficients from the stage
 /// variables) and `z_next[d] = sum_r f[d][r] y[r]` (next joint state).
+#[derive(Clone)]
 struct StageGeometry {
     lam: [f64; CAP],
     f: [[f64; CAP]; CAP],
 }
 
 impl StageGeometry {
-    #[inline]
-    fn new(n: usize, k: usize, rho: f64, sigma: f64, tabs: &Tables) -> Self {
-        let mut lam = [1.0; CAP];
-        let mut rp = 1.0;
-        for l in lam.iter_mut().take(k) {
-            rp *= rho;
-            *l = rp;
+    fn new() -> Self {
+        Self {
+            lam: [1.0; CAP],
+            f: [[0.0; CAP]; CAP],
         }
-        let mut f = [[0.0; CAP]; CAP];
+    }
+
+    /// Fills `lam` and the used part of `f` (entries `f[d][r]`, `r >= d`,
+    /// `d < k`) for degree `N`.
+    #[inline]
+    fn update<const N: usize>(&mut self, k: usize, rho: f64, sigma: f64, tabs: &Tables) {
+        let mut rp = 1.0;
+        for r in 0..N {
+            if r < k {
+                rp *= rho;
+                self.lam[r] = rp;
+            } else {
+                self.lam[r] = 1.0;
+            }
+        }
         let mut sp = 1.0;
         for d in 0..k {
             sp *= sigma;
             // derivative d + 1: a_j with j >= d + 1, i.e. r >= d.
-            for r in d..n {
-                f[d][r] = sp * tabs.binom[r + 1][d + 1] * lam[r];
+            for r in d..N {
+                self.f[d][r] = sp * tabs.binom[r + 1][d + 1] * self.lam[r];
             }
         }
-        Self { lam, f }
     }
 }
 
 /// Value function of a joint state `z` (dimension k): `1/2 z'Pz + z'p` on
 /// the affine set `G z = g` (`r` rows), per axis in the last index.
+#[derive(Clone)]
 struct ValueFn {
     pm: [[f64; CAP]; CAP],
     pv: [[f64; 3]; CAP],
@@ -585,6 +669,7 @@ impl StageError {
 }
 
 /// Scratch of one backward stage (stack-sized, reused).
+#[derive(Clone)]
 struct StageScratch {
     hy: [[f64; CAP]; CAP],
     hv: [[f64; 3]; CAP],
@@ -600,6 +685,7 @@ struct StageScratch {
     tm: [[f64; CAP]; CAP],
     kf: [[f64; CAP]; CAP],
     kv: [[f64; 3]; CAP],
+    pf: [[f64; CAP]; CAP],
 }
 
 impl StageScratch {
@@ -619,6 +705,7 @@ impl StageScratch {
             tm: [[0.0; CAP]; CAP],
             kf: [[0.0; CAP]; CAP],
             kv: [[0.0; 3]; CAP],
+            pf: [[0.0; CAP]; CAP],
         }
     }
 
@@ -628,9 +715,8 @@ impl StageScratch {
     /// law `y_dec = D y_par + d` (row-major `D`, then `d` with 3 columns;
     /// just `d` when `npar == 0`).
     #[allow(clippy::too_many_arguments)]
-    fn run(
+    fn run<const N: usize>(
         &mut self,
-        n: usize,
         k: usize,
         npar: usize,
         geo: &StageGeometry,
@@ -642,6 +728,7 @@ impl StageScratch {
         vf: &mut ValueFn,
         law: &mut [f64],
     ) -> Result<(), StageError> {
+        let n = N;
         let lam = &geo.lam;
         // Stage Hessian hy = 2 L'HsL + F'PF and linear term.
         for r in 0..n {
@@ -655,7 +742,7 @@ impl StageScratch {
         }
         // F'PF: pf = P F (k x n), then F' pf.
         if k > 0 {
-            let mut pf = [[0.0; CAP]; CAP];
+            let pf = &mut self.pf;
             for d in 0..k {
                 for r in 0..n {
                     let mut acc = 0.0;
@@ -725,7 +812,7 @@ impl StageScratch {
         // Gauss-Jordan with complete pivoting on the decision columns.
         let mut is_basic = [false; CAP];
         let mut pivcol = [0usize; RCAP];
-        let npiv = self.eliminate(nr, n, 0, npar, n, &mut is_basic, &mut pivcol);
+        let npiv = self.eliminate::<N>(nr, 0, npar, n, &mut is_basic, &mut pivcol);
         // Remaining rows constrain the parameters only.
         for r in npiv..nr {
             for c in npar..n {
@@ -753,7 +840,7 @@ impl StageScratch {
             }
             let mut par_basic = [false; CAP];
             let mut par_piv = [0usize; RCAP];
-            let got = self.eliminate(nr, n, npiv, 0, npar, &mut par_basic, &mut par_piv);
+            let got = self.eliminate::<N>(nr, npiv, 0, npar, &mut par_basic, &mut par_piv);
             if got < nr {
                 return Err(StageError::OverConstrained);
             }
@@ -901,8 +988,9 @@ impl StageScratch {
 
         // New value function of the parameters: P = Hzz + Hzf Kf, p = hz + Hzf kf.
         // Hzf[p][t] = hw[p][npar + t] (upper triangle is the original).
-        let mut newp = [[0.0; CAP]; CAP];
-        let mut newv = [[0.0; 3]; CAP];
+        // (vf.pm / vf.pv of the next joint are no longer needed.)
+        let newp = &mut vf.pm;
+        let newv = &mut vf.pv;
         for a in 0..npar {
             for b in a..npar {
                 let mut acc = self.hw[a][b];
@@ -965,21 +1053,18 @@ impl StageScratch {
             vf.gv[t] = self.rhs[r];
         }
         vf.r = nprop;
-        vf.pm = newp;
-        vf.pv = newv;
         Ok(())
     }
 
     /// Gauss-Jordan elimination with complete pivoting over rows
     /// `first..nr` and columns `c0..c1` (all rows updated over columns
-    /// `0..ncols`); returns the
+    /// `0..NCOLS`); returns the
     /// index one past the last pivot row. Pivot rows are normalised to a
     /// unit pivot; `is_basic` marks pivot columns, `pivcol[s]` the pivot
     /// column of row `s`.
-    fn eliminate(
+    fn eliminate<const NCOLS: usize>(
         &mut self,
         nr: usize,
-        ncols: usize,
         first: usize,
         c0: usize,
         c1: usize,
@@ -1009,7 +1094,7 @@ impl StageScratch {
             self.rows.swap(piv, br);
             self.rhs.swap(piv, br);
             let inv = 1.0 / self.rows[piv][bc];
-            for v in &mut self.rows[piv][..ncols] {
+            for v in &mut self.rows[piv][..NCOLS] {
                 *v *= inv;
             }
             for v in &mut self.rhs[piv] {
@@ -1024,7 +1109,7 @@ impl StageScratch {
                 }
                 let f = self.rows[r][bc];
                 if f != 0.0 {
-                    for c in 0..ncols {
+                    for c in 0..NCOLS {
                         self.rows[r][c] -= f * prow[c];
                     }
                     self.rows[r][bc] = 0.0;

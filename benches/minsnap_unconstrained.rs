@@ -1,0 +1,46 @@
+//! Unconstrained fixed-time minimum snap (`fwav::planner::banded::solve`):
+//! 3-D, degree 7, C3 at the joints, rest to rest (v = a = j = 0 at both
+//! ends), seeded random waypoints and durations, M = 2, 10, 128, 1000.
+//!
+//! Run: `cargo bench --bench minsnap_unconstrained`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use fwav::planner::banded::{BandedProblem, solve};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("minsnap_unconstrained");
+    let rest = Some([0.0; 3]);
+    for &m in &[2usize, 10, 128, 1000] {
+        let mut rng = ChaCha8Rng::seed_from_u64(m as u64);
+        let joints: Vec<[f64; 3]> = (0..=m)
+            .map(|_| {
+                [
+                    rng.random_range(-10.0..10.0),
+                    rng.random_range(-10.0..10.0),
+                    rng.random_range(0.0..5.0),
+                ]
+            })
+            .collect();
+        let durations: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
+        let p = BandedProblem {
+            degree: 7,
+            continuity: 3,
+            durations: &durations,
+            joints: &joints,
+            start: [rest, rest, rest],
+            goal: [rest, rest, rest],
+            snap_weight: 1.0,
+            velocity_weight: 0.0,
+        };
+        group.bench_with_input(BenchmarkId::from_parameter(m), &p, |b, p| {
+            b.iter(|| solve(black_box(p)).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
