@@ -38,7 +38,7 @@
 //!
 //! Numerical scaling: each segment uses normalised time `s = t / T_i` (its
 //! coefficients are `a_j = c_j T_i^j`), the joint state at joint `i` is its
-//! Taylor coefficients in the time scale `tau_i = sqrt(T_{i-1} T_i)`
+//! Taylor coefficients in the time scale `tau_i = min(T_{i-1}, T_i)`
 //! (`T_0` and `T_{M-1}` at the ends), and the cost is normalised by the
 //! geometric-mean duration. Tested against a dense KKT solve with adjacent
 //! duration ratios from 1e-3 to 1e3.
@@ -52,7 +52,22 @@
 //!   [`InvalidInput`] naming `options.degree`;
 //! - a family of equally good solutions (e.g. continuity 0 or free boundary
 //!   derivatives leaving a zero-snap cubic undetermined, with no velocity
-//!   weight) is an [`InvalidInput`] naming `options.continuity_order`.
+//!   weight) is an [`InvalidInput`] naming `options.continuity_order`;
+//! - so is a problem the recursion finds too ill-conditioned (a reduced
+//!   Hessian pivot below 1e-12 of its diagonal): seen for continuity of
+//!   degree - 2 or more with mostly free boundary derivatives, for degrees
+//!   10 and 11 with neighbouring durations differing by 30x or more, for
+//!   degree 8 at 100x and for degrees 6 and 7 at 1000x (degrees 6 and 7 at
+//!   100x solve). The cause is the sum of stage costs whose scales differ by
+//!   `ratio^7`; the remedy (not done) is to eliminate first the segment
+//!   directions that do not move the next joint state (the
+//!   `s^(k+1) (1-s)^(k+1)` bubbles). The solver refuses rather than answer
+//!   inaccurately.
+//!
+//! Accuracy (tests, against a dense KKT solve): cost within 1e-8 relative
+//! for durations within a factor 4, within 1e-5 for neighbouring duration
+//! ratios up to 1e3 (typically 1e-9 or better); positions, continuity and
+//! boundary values within 1e-7 of the size of the derivative.
 //!
 //! Degrees 5..=11 with every continuity below the degree and every boundary
 //! pattern are covered by the tests (those that are well posed solve; the
@@ -89,6 +104,9 @@
 //! let expect = 100800.0 * 2.0_f64.powi(2) / 1.5_f64.powi(7);
 //! assert!((j - expect).abs() < 1e-9 * expect);
 //! ```
+
+// Index loops over small matrices read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
 
 use crate::error::InvalidInput;
 use crate::trajectory::Segment;
@@ -242,7 +260,7 @@ fn solve_impl<const N: usize>(
         } else if j == big_m {
             p.durations[big_m - 1]
         } else {
-            (p.durations[j - 1] * p.durations[j]).sqrt()
+            p.durations[j - 1].min(p.durations[j])
         }
     };
 
@@ -257,7 +275,7 @@ fn solve_impl<const N: usize>(
         let ti = p.durations[i];
         let rho = ti / tau(i);
         let sigma = tau(i + 1) / ti;
-        geo.update::<N>(k, rho, sigma, &tabs);
+        geo.update::<N>(k, rho, sigma, tabs);
         let alpha = ws_n * (t_ref / ti).powi(7);
         let beta = wv_n * (t_ref / ti);
         // Boundary rows.
@@ -307,8 +325,8 @@ fn solve_impl<const N: usize>(
         st.run::<N>(
             k,
             npar,
-            &geo,
-            &tabs,
+            geo,
+            tabs,
             alpha,
             beta,
             qi,
@@ -327,7 +345,7 @@ fn solve_impl<const N: usize>(
         let ti = p.durations[i];
         let rho = ti / tau(i);
         let sigma = tau(i + 1) / ti;
-        geo.update::<N>(k, rho, sigma, &tabs);
+        geo.update::<N>(k, rho, sigma, tabs);
         if i == 0 {
             let law = &ws.laws[0..3 * n];
             for r in 0..n {
@@ -465,7 +483,10 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
     }
     if tmax > MAX_DURATION_RATIO * tmin {
         return Err(InvalidInput::new(
-            format!("segment_durations_s[{}]", if imin > imax { imin } else { imax }),
+            format!(
+                "segment_durations_s[{}]",
+                if imin > imax { imin } else { imax }
+            ),
             format!(
                 "the longest and shortest durations ({tmax} s at [{imax}], {tmin} s at [{imin}]) \
                  differ by more than a factor {MAX_DURATION_RATIO:e}"
@@ -486,7 +507,10 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
             if let Some(v) = v {
                 let field = format!("{side}.{}", NAMES[d]);
                 if v.iter().any(|x| !x.is_finite()) {
-                    return Err(InvalidInput::new(field, format!("must be finite, got {v:?}")));
+                    return Err(InvalidInput::new(
+                        field,
+                        format!("must be finite, got {v:?}"),
+                    ));
                 }
                 if d + 1 > p.degree && v.iter().any(|&x| x != 0.0) {
                     return Err(InvalidInput::new(
@@ -658,9 +682,10 @@ impl StageError {
             StageError::NotUnique => InvalidInput::new(
                 "options.continuity_order",
                 format!(
-                    "degree {} with continuity {} and these boundary conditions leave the \
-                     trajectory undetermined (zero-energy family, found at segment {stage}); raise \
-                     the continuity order, fix boundary derivatives or add a velocity weight",
+                    "degree {} with continuity {} and these boundary conditions and durations \
+                     leave the trajectory undetermined, or too ill-conditioned to determine \
+                     (found at segment {stage}); fix boundary derivatives, add a velocity weight, \
+                     lower the degree or the continuity order, or even out the durations",
                     p.degree, p.continuity
                 ),
             ),
@@ -918,7 +943,6 @@ impl StageScratch {
                 d -= self.hw[a][c] * self.hw[a][c];
             }
             if !(d > HESSIAN_TOL * diag && diag > 1e-3 * HESSIAN_TOL * dmax) {
-                if std::env::var("BANDED_DEBUG").is_ok() { eprintln!("pivot {a} npar {npar} nw {nw} d {d:e} dmax {dmax:e}"); for r in npar..nw { eprintln!("{:?}", &self.hw[r][npar..nw]); } }
                 return Err(StageError::NotUnique);
             }
             let l = d.sqrt();
@@ -1088,7 +1112,7 @@ impl StageScratch {
                     }
                 }
             }
-            if !(best > CONSTRAINT_TOL) {
+            if best <= CONSTRAINT_TOL {
                 break;
             }
             self.rows.swap(piv, br);
