@@ -982,11 +982,12 @@ impl StageScratch {
                     self.kv[t][ax] -= lv * self.kv[c][ax];
                 }
             }
+            let il = 1.0 / l;
             for p in 0..npar {
-                self.kf[t][p] /= l;
+                self.kf[t][p] *= il;
             }
             for ax in 0..3 {
-                self.kv[t][ax] /= l;
+                self.kv[t][ax] *= il;
             }
         }
         // back substitution L' x = y
@@ -1002,11 +1003,12 @@ impl StageScratch {
                     self.kv[t][ax] -= lv * self.kv[c][ax];
                 }
             }
+            let il = 1.0 / l;
             for p in 0..npar {
-                self.kf[t][p] /= l;
+                self.kf[t][p] *= il;
             }
             for ax in 0..3 {
-                self.kv[t][ax] /= l;
+                self.kv[t][ax] *= il;
             }
         }
 
