@@ -473,7 +473,10 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
     let (mut tmin, mut tmax) = (f64::INFINITY, 0.0f64);
     let (mut imin, mut imax) = (0, 0);
     for (i, &t) in p.durations.iter().enumerate() {
-        crate::error::require_positive(&format!("segment_durations_s[{i}]"), t)?;
+        if !(t.is_finite() && t > 0.0) {
+            // (format the field name only on error: this loop is hot)
+            crate::error::require_positive(&format!("segment_durations_s[{i}]"), t)?;
+        }
         if t < tmin {
             (tmin, imin) = (t, i);
         }
