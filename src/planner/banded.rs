@@ -508,10 +508,11 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
     for (side, bc) in [("start", &p.start), ("goal", &p.goal)] {
         for (d, v) in bc.iter().enumerate() {
             if let Some(v) = v {
-                let field = format!("{side}.{}", NAMES[d]);
+                // (format the field name only on error: this runs per solve)
+                let field = || format!("{side}.{}", NAMES[d]);
                 if v.iter().any(|x| !x.is_finite()) {
                     return Err(InvalidInput::new(
-                        field,
+                        field(),
                         format!("must be finite, got {v:?}"),
                     ));
                 }
@@ -519,8 +520,9 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
                     return Err(InvalidInput::new(
                         "options.degree",
                         format!(
-                            "degree {} cannot meet a non-zero {field} (derivative {} is zero)",
+                            "degree {} cannot meet a non-zero {} (derivative {} is zero)",
                             p.degree,
+                            field(),
                             d + 1
                         ),
                     ));
