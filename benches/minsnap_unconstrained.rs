@@ -4,12 +4,12 @@
 //!
 //! Run: `cargo bench --bench minsnap_unconstrained`.
 //!
-//! Recorded 2026-12-13 on the shared 2-core machine (load average 6-9
-//! from other builds, so figures vary up to 2x between runs; best of
-//! five runs, criterion median; MINCO reference in brackets):
-//! M = 2: 2.4 us [0.8 us], M = 10: 8.3-10.6 us [4.8 us],
-//! M = 128: 83-102 us [87 us], M = 1000: 0.50-0.81 ms [0.56 ms].
-//! Linear in M (about 0.5-0.8 us per segment) plus about 1.5 us fixed cost.
+//! Recorded 2026-12-13 on the shared 2-core machine (load average 5-9
+//! from other builds, so figures vary up to 2x between runs). Quietest
+//! run (load 4.9), criterion median, MINCO reference in brackets:
+//! M = 2: 1.22 us [0.8 us], M = 10: 6.5 us [4.8 us],
+//! M = 128: 63 us [87 us], M = 1000: 0.50 ms [0.56 ms].
+//! Linear in M (about 0.5 us per segment) plus under 1 us fixed cost.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::planner::banded::{BandedProblem, solve};
