@@ -417,12 +417,10 @@ fn health_watchers_see_not_serving_and_shutdown_stays_bounded() {
     assert!(took.as_secs_f64() < grace + 2.0, "took {took:?}");
 }
 
-/// Known gap (reported): the health Watch stream does not end when shutdown
-/// starts, so every pod with a watching client drains for the full
-/// FWAV_SHUTDOWN_GRACE_S, exits 1 ("grace period expired") and prints that
-/// last error as plain text even with FWAV_LOG_FORMAT=json.
+/// A health Watch stream ends when shutdown starts (`server::health`), so a
+/// pod with a watching client drains at once instead of waiting out
+/// FWAV_SHUTDOWN_GRACE_S and exiting 1.
 #[test]
-#[ignore = "server: grpc.health.v1 Watch streams hold graceful shutdown until the grace expires"]
 fn health_watch_does_not_hold_up_shutdown() {
     let (_seen, status, took, logs, grace) = sigterm_under_health_watch();
     assert!(status.success(), "exit {status:?}");

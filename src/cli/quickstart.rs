@@ -27,6 +27,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let request: pb::PlanTrajectoryRequest = serde_json::from_str(QUICKSTART_REQUEST)
         .map_err(|e| CliError::Other(format!("embedded quickstart request: {e}")))?;
     runtime()?.block_on(async move {
+        let terminated = termination_signal()
+            .map_err(|e| CliError::Other(format!("cannot install signal handlers: {e}")))?;
         let server = RunningServer::start(config).await?;
         let url = format!("http://{}", server.local_addr());
         let mut info = pb::info_service_client::InfoServiceClient::connect(url.clone())
@@ -61,7 +63,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
         let signal = server.shutdown_signal();
         tokio::spawn(async move {
-            termination_signal().await;
+            terminated.await;
             signal.trigger();
         });
         Ok(server.wait().await?)

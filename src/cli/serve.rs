@@ -55,10 +55,12 @@ impl ServeArgs {
 pub fn run(args: ServeArgs) -> Result<(), CliError> {
     let config = args.config()?;
     runtime()?.block_on(async move {
+        let terminated = termination_signal()
+            .map_err(|e| CliError::Other(format!("cannot install signal handlers: {e}")))?;
         let server = RunningServer::start(config).await?;
         let signal = server.shutdown_signal();
         tokio::spawn(async move {
-            termination_signal().await;
+            terminated.await;
             signal.trigger();
         });
         server.wait().await?;

@@ -13,6 +13,8 @@
 //! # Ok(()) }
 //! ```
 
+pub mod health;
+
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
@@ -199,7 +201,12 @@ pub async fn router(
     use pb::simulation_service_server::SimulationServiceServer;
 
     let max = ctx.limits.max_message_bytes;
-    let (health_reporter, health_service) = tonic_health::server::health_reporter();
+    let (health_reporter, _) = tonic_health::server::health_reporter();
+    let health_service =
+        tonic_health::pb::health_server::HealthServer::new(health::DrainingHealth::new(
+            tonic_health::server::HealthService::from_health_reporter(health_reporter.clone()),
+            ctx.shutdown.clone(),
+        ));
     health_reporter
         .set_serving::<PlanningServiceServer<PlanningApi>>()
         .await;
@@ -266,26 +273,32 @@ pub async fn router(
         .add_service(InfoServiceServer::new(InfoApi::new(ctx)).max_decoding_message_size(max)))
 }
 
-/// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM.
-pub async fn termination_signal() {
-    let ctrl_c = async {
-        if tokio::signal::ctrl_c().await.is_err() {
-            std::future::pending::<()>().await;
-        }
-    };
+/// Installs the SIGINT (Ctrl-C) and, on Unix, SIGTERM handlers now, and
+/// returns a future that resolves when either arrives. Call it before
+/// binding, so a signal that comes during start-up is not lost (the default
+/// action would kill the process without a graceful drain). Must be called
+/// inside a tokio runtime.
+pub fn termination_signal() -> std::io::Result<impl std::future::Future<Output = ()> + Send> {
     #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let mut interrupt = signal(SignalKind::interrupt())?;
+        let mut terminate = signal(SignalKind::terminate())?;
+        Ok(async move {
+            tokio::select! {
+                _ = interrupt.recv() => info!("SIGINT received"),
+                _ = terminate.recv() => info!("SIGTERM received"),
             }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
+        })
+    }
     #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        () = ctrl_c => info!("SIGINT received"),
-        () = term => info!("SIGTERM received"),
+    {
+        Ok(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                info!("Ctrl-C received");
+            } else {
+                std::future::pending::<()>().await;
+            }
+        })
     }
 }
