@@ -27,7 +27,7 @@
 //! ## Modules
 //!
 //! Numerical core (no wire types): [`trajectory`], [`planner`], [`vehicle`],
-//! [`sim`], [`flatness`], [`control`], [`metrics`]. Edge: [`api`] (the only
+//! [`sim`], [`flatness`], [`control`], [`session`], [`metrics`]. Edge: [`api`] (the only
 //! module that sees prost/tonic types), [`server`], [`cli`].
 #![warn(missing_docs)]
 
