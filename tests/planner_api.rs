@@ -9,7 +9,9 @@ use fwav::api::planning::{request_from_pb, v3};
 use fwav::server::ServerConfig;
 
 fn example(name: &str) -> pb::PlanTrajectoryRequest {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(name);
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name);
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     serde_json::from_str(&text).unwrap()
 }
@@ -25,7 +27,13 @@ fn check_ok(req: &pb::PlanTrajectoryRequest, resp: &pb::PlanTrajectoryResponse) 
 async fn examples_over_grpc() {
     let t = util::spawn_server().await;
     let mut c = t.planning().await;
-    for name in ["case-a-ball.json", "case-b-wall.json", "case-c-waypoints.json", "line.json", "case-a-default.json"] {
+    for name in [
+        "case-a-ball.json",
+        "case-b-wall.json",
+        "case-c-waypoints.json",
+        "line.json",
+        "case-a-default.json",
+    ] {
         let req = example(name);
         let resp = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
         check_ok(&req, &resp);
@@ -53,12 +61,30 @@ async fn invalid_arguments_name_the_field() {
     let base = example("case-c-waypoints.json");
     let cases: Vec<(Box<dyn Fn(&mut pb::PlanTrajectoryRequest)>, &str)> = vec![
         (Box::new(|r| r.start = None), "start"),
-        (Box::new(|r| r.goal.as_mut().unwrap().position_m = None), "goal.position_m"),
-        (Box::new(|r| r.segment_durations_s[2] = f64::NAN), "segment_durations_s[2]"),
-        (Box::new(|r| r.segment_durations_s[0] = -2.0), "segment_durations_s[0]"),
-        (Box::new(|r| r.waypoints[1].position_m = Some(v3(f64::INFINITY, 0.0, 0.0))), "waypoints[1].position_m.x"),
-        (Box::new(|r| r.options.as_mut().unwrap().degree = Some(3)), "options.degree"),
-        (Box::new(|r| r.options.as_mut().unwrap().continuity_order = Some(6)), "options.continuity_order"),
+        (
+            Box::new(|r| r.goal.as_mut().unwrap().position_m = None),
+            "goal.position_m",
+        ),
+        (
+            Box::new(|r| r.segment_durations_s[2] = f64::NAN),
+            "segment_durations_s[2]",
+        ),
+        (
+            Box::new(|r| r.segment_durations_s[0] = -2.0),
+            "segment_durations_s[0]",
+        ),
+        (
+            Box::new(|r| r.waypoints[1].position_m = Some(v3(f64::INFINITY, 0.0, 0.0))),
+            "waypoints[1].position_m.x",
+        ),
+        (
+            Box::new(|r| r.options.as_mut().unwrap().degree = Some(3)),
+            "options.degree",
+        ),
+        (
+            Box::new(|r| r.options.as_mut().unwrap().continuity_order = Some(6)),
+            "options.continuity_order",
+        ),
         (
             Box::new(|r| {
                 let s = r.start.as_mut().unwrap();
@@ -81,13 +107,21 @@ async fn invalid_arguments_name_the_field() {
             }),
             "obstacles[0].cylinder.axis",
         ),
-        (Box::new(|r| r.obstacles.push(pb::Obstacle::default())), "obstacles[0].shape"),
+        (
+            Box::new(|r| r.obstacles.push(pb::Obstacle::default())),
+            "obstacles[0].shape",
+        ),
     ];
     for (edit, field) in cases {
         let mut req = base.clone();
         edit(&mut req);
         let e = c.plan_trajectory(req).await.unwrap_err();
-        assert_eq!(e.code(), tonic::Code::InvalidArgument, "{field}: {}", e.message());
+        assert_eq!(
+            e.code(),
+            tonic::Code::InvalidArgument,
+            "{field}: {}",
+            e.message()
+        );
         let v = util::violations(&e);
         assert_eq!(v[0].0, field, "{}", e.message());
     }
@@ -122,10 +156,19 @@ async fn ten_thousand_segments() {
     let mut c = t.planning().await;
     let m = 10_000;
     let req = pb::PlanTrajectoryRequest {
-        start: Some(pb::BoundaryState { position_m: Some(v3(0.0, 0.0, 0.0)), ..Default::default() }),
-        goal: Some(pb::BoundaryState { position_m: Some(v3(m as f64, 0.0, 0.0)), ..Default::default() }),
+        start: Some(pb::BoundaryState {
+            position_m: Some(v3(0.0, 0.0, 0.0)),
+            ..Default::default()
+        }),
+        goal: Some(pb::BoundaryState {
+            position_m: Some(v3(m as f64, 0.0, 0.0)),
+            ..Default::default()
+        }),
         waypoints: (1..m)
-            .map(|i| pb::Waypoint { position_m: Some(v3(i as f64, ((i % 7) as f64) * 0.1, 0.0)), time_s: None })
+            .map(|i| pb::Waypoint {
+                position_m: Some(v3(i as f64, ((i % 7) as f64) * 0.1, 0.0)),
+                time_s: None,
+            })
             .collect(),
         segment_durations_s: vec![1.0; m],
         ..Default::default()
@@ -146,7 +189,10 @@ async fn ten_thousand_segments() {
     }
     // one more past the limit is refused
     let mut big = req;
-    big.waypoints.push(pb::Waypoint { position_m: Some(v3(0.0, 0.0, 0.0)), time_s: None });
+    big.waypoints.push(pb::Waypoint {
+        position_m: Some(v3(0.0, 0.0, 0.0)),
+        time_s: None,
+    });
     big.segment_durations_s.push(1.0);
     let e = c.plan_trajectory(big).await.unwrap_err();
     assert_eq!(e.code(), tonic::Code::InvalidArgument);

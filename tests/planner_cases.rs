@@ -6,21 +6,34 @@ mod planner_check;
 
 use std::path::PathBuf;
 
-use fwav::planner::{plan, BoundaryState, Obstacle, PlanOutcome, PlanRequest, Shape, Waypoint};
+use fwav::planner::{BoundaryState, Obstacle, PlanOutcome, PlanRequest, Shape, Waypoint, plan};
 use fwav::trajectory::{Segment, Trajectory};
 use nalgebra::Vector3;
 
 fn data(name: &str) -> Trajectory {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/trajectories").join(name);
-    let p = if p.exists() { p } else { PathBuf::from("/work/shared/data/trajectories").join(name) };
-    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("reference data {} missing: {e}", p.display()));
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/trajectories")
+        .join(name);
+    let p = if p.exists() {
+        p
+    } else {
+        PathBuf::from("/work/shared/data/trajectories").join(name)
+    };
+    let text = std::fs::read_to_string(&p)
+        .unwrap_or_else(|e| panic!("reference data {} missing: {e}", p.display()));
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let segs = v["segments"]
         .as_array()
         .unwrap()
         .iter()
         .map(|s| {
-            let c = |k: &str| s[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<f64>>();
+            let c = |k: &str| {
+                s[k].as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect::<Vec<f64>>()
+            };
             Segment::new(s["duration_s"].as_f64().unwrap(), [c("x"), c("y"), c("z")])
         })
         .collect();
@@ -28,7 +41,12 @@ fn data(name: &str) -> Trajectory {
 }
 
 fn pv_only(p: Vector3<f64>) -> BoundaryState {
-    BoundaryState { position: p, velocity: Some(Vector3::zeros()), acceleration: None, jerk: None }
+    BoundaryState {
+        position: p,
+        velocity: Some(Vector3::zeros()),
+        acceleration: None,
+        jerk: None,
+    }
 }
 
 /// Authors' setup of Case (a): degree 6, p and v fixed at both ends, mu_v = 1.
@@ -41,7 +59,10 @@ pub fn case_a() -> PlanRequest {
     req.options.continuity = 2;
     req.options.velocity_weight = 1.0;
     req.obstacles = vec![Obstacle {
-        shape: Shape::Sphere { center: Vector3::new(0.5, 0.5, 0.5), radius: 0.5 },
+        shape: Shape::Sphere {
+            center: Vector3::new(0.5, 0.5, 0.5),
+            radius: 0.5,
+        },
         name: "ball".into(),
     }];
     req.limits.max_horizontal_speed = Some(0.8);
@@ -55,7 +76,10 @@ pub fn case_b() -> PlanRequest {
     req.goal = pv_only(req.goal.position);
     // The authors' joint is a free variable; ours are fixed points: their
     // joint position (rounded) at t = 2 s.
-    req.waypoints = vec![Waypoint { position: Vector3::new(0.0, 1.156, -0.103), time: None }];
+    req.waypoints = vec![Waypoint {
+        position: Vector3::new(0.0, 1.156, -0.103),
+        time: None,
+    }];
     req.durations = vec![2.0, 2.0];
     req.options.degree = 6;
     req.options.continuity = 2;
@@ -64,7 +88,12 @@ pub fn case_b() -> PlanRequest {
         .iter()
         .enumerate()
         .map(|(i, &(y, z))| Obstacle {
-            shape: Shape::Cylinder { point: Vector3::new(0.0, y, z), axis: Vector3::x(), radius: 0.3, length: None },
+            shape: Shape::Cylinder {
+                point: Vector3::new(0.0, y, z),
+                axis: Vector3::x(),
+                radius: 0.3,
+                length: None,
+            },
             name: format!("cylinder {i}"),
         })
         .collect();
@@ -80,11 +109,26 @@ pub fn case_c() -> PlanRequest {
     req.start = pv_only(req.start.position);
     req.goal = pv_only(req.goal.position);
     req.waypoints = vec![
-        Waypoint { position: pt(0.3, 60.0), time: Some(2.0) },
-        Waypoint { position: pt(1.5, 120.0), time: None },
-        Waypoint { position: pt(0.3, 180.0), time: Some(6.0) },
-        Waypoint { position: pt(1.5, 240.0), time: None },
-        Waypoint { position: pt(0.3, 300.0), time: Some(10.0) },
+        Waypoint {
+            position: pt(0.3, 60.0),
+            time: Some(2.0),
+        },
+        Waypoint {
+            position: pt(1.5, 120.0),
+            time: None,
+        },
+        Waypoint {
+            position: pt(0.3, 180.0),
+            time: Some(6.0),
+        },
+        Waypoint {
+            position: pt(1.5, 240.0),
+            time: None,
+        },
+        Waypoint {
+            position: pt(0.3, 300.0),
+            time: Some(10.0),
+        },
     ];
     req.durations = vec![4.0; 3];
     req.options.degree = 6;
@@ -107,21 +151,40 @@ fn solve_and_check(name: &str, req: &PlanRequest, authors: Option<&str>) -> f64 
     let c = &p.report.certificate;
     // certificate agrees with the dense check (dense maxima are below the exact ones)
     assert!(d.max_vh <= c.max_horizontal_speed.value * (1.0 + 1e-9) + 1e-12);
-    assert!(c.max_horizontal_speed.value - d.max_vh < 1e-4, "{name}: cert {} dense {}", c.max_horizontal_speed.value, d.max_vh);
+    assert!(
+        c.max_horizontal_speed.value - d.max_vh < 1e-4,
+        "{name}: cert {} dense {}",
+        c.max_horizontal_speed.value,
+        d.max_vh
+    );
     assert!(d.max_vv <= c.max_vertical_speed.value * (1.0 + 1e-9) + 1e-12);
     for (k, cl) in c.clearances.iter().enumerate() {
-        assert!(cl.lower_bound <= d.min_clearance[k] + 1e-9, "{name}: certified bound above a sample");
+        assert!(
+            cl.lower_bound <= d.min_clearance[k] + 1e-9,
+            "{name}: certified bound above a sample"
+        );
         assert!(d.min_clearance[k] - cl.min_clearance < 1e-4);
     }
     let ours = cost(&p.trajectory, req.options.velocity_weight);
-    assert!((ours - p.report.cost).abs() <= 1e-6 * ours.max(1e-9), "{name}: cost {ours} vs report {}", p.report.cost);
+    assert!(
+        (ours - p.report.cost).abs() <= 1e-6 * ours.max(1e-9),
+        "{name}: cost {ours} vs report {}",
+        p.report.cost
+    );
     if let Some(f) = authors {
         let theirs = data(f);
         let dt = planner_check::dense(&theirs, req);
         println!(
             "| {name} | ours: cost {:.6}, max v_h {:.4}, max v_v {:.4}, min clearance {:?}, iterations {} | authors: cost {:.6}, max v_h {:.4}, max v_v {:.4}, min clearance {:?} |",
-            p.report.cost, d.max_vh, d.max_vv, d.min_clearance, p.report.iterations,
-            cost(&theirs, req.options.velocity_weight), dt.max_vh, dt.max_vv, dt.min_clearance
+            p.report.cost,
+            d.max_vh,
+            d.max_vv,
+            d.min_clearance,
+            p.report.iterations,
+            cost(&theirs, req.options.velocity_weight),
+            dt.max_vh,
+            dt.max_vv,
+            dt.min_clearance
         );
     }
     p.report.cost
@@ -147,7 +210,9 @@ fn case_a_one_degree6_segment_with_fixed_accelerations_is_infeasible() {
     req.start.acceleration = Some(Vector3::zeros());
     req.goal.acceleration = Some(Vector3::zeros());
     match plan(&req).unwrap() {
-        PlanOutcome::Infeasible { reason, violations, .. } => {
+        PlanOutcome::Infeasible {
+            reason, violations, ..
+        } => {
             assert!(!violations.is_empty());
             assert!(!reason.is_empty());
             println!("case (a) deg 6 fixed acc: {reason}");
@@ -169,8 +234,18 @@ fn case_c_waypoints() {
 #[test]
 fn line() {
     let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(4.0, 0.0, 0.0));
-    req.start = BoundaryState { position: Vector3::zeros(), velocity: Some(Vector3::new(0.4, 0.0, 0.0)), acceleration: None, jerk: None };
-    req.goal = BoundaryState { position: Vector3::new(4.0, 0.0, 0.0), velocity: Some(Vector3::new(0.4, 0.0, 0.0)), acceleration: None, jerk: None };
+    req.start = BoundaryState {
+        position: Vector3::zeros(),
+        velocity: Some(Vector3::new(0.4, 0.0, 0.0)),
+        acceleration: None,
+        jerk: None,
+    };
+    req.goal = BoundaryState {
+        position: Vector3::new(4.0, 0.0, 0.0),
+        velocity: Some(Vector3::new(0.4, 0.0, 0.0)),
+        acceleration: None,
+        jerk: None,
+    };
     req.durations = vec![10.0];
     req.options.degree = 6;
     req.options.continuity = 2;

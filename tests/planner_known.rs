@@ -2,7 +2,7 @@
 
 mod planner_check;
 
-use fwav::planner::{plan, BoundaryState, PlanOutcome, PlanRequest, Waypoint};
+use fwav::planner::{BoundaryState, PlanOutcome, PlanRequest, Waypoint, plan};
 use nalgebra::Vector3;
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -28,20 +28,34 @@ fn rest_to_rest_one_segment() {
         let out = one_d(degree, false, d, t);
         let p = out.ok().expect("ok");
         let want = 100800.0 * d * d / t.powi(7);
-        assert!(rel(p.report.snap_energy, want) < 1e-6, "deg {degree}: {} vs {want}", p.report.snap_energy);
+        assert!(
+            rel(p.report.snap_energy, want) < 1e-6,
+            "deg {degree}: {} vs {want}",
+            p.report.snap_energy
+        );
         assert!(rel(planner_check::snap_energy(&p.trajectory), want) < 1e-6);
         let out = one_d(degree, true, d, t);
         let p = out.ok().expect("ok");
         let want = 30240.0 * d * d / t.powi(7);
-        assert!(rel(p.report.snap_energy, want) < 1e-6, "deg {degree} jerk free: {} vs {want}", p.report.snap_energy);
+        assert!(
+            rel(p.report.snap_energy, want) < 1e-6,
+            "deg {degree} jerk free: {} vs {want}",
+            p.report.snap_energy
+        );
     }
     let p = one_d(6, true, d, t);
     let p = p.ok().expect("ok");
     let want = 43200.0 * d * d / t.powi(7);
-    assert!(rel(p.report.snap_energy, want) < 1e-6, "deg 6: {} vs {want}", p.report.snap_energy);
+    assert!(
+        rel(p.report.snap_energy, want) < 1e-6,
+        "deg 6: {} vs {want}",
+        p.report.snap_energy
+    );
     // degree 6 with jerk fixed too: 8 conditions on 7 coefficients
     match one_d(6, false, d, t) {
-        PlanOutcome::Infeasible { reason, violations, .. } => {
+        PlanOutcome::Infeasible {
+            reason, violations, ..
+        } => {
             assert!(reason.contains("contradict"), "{reason}");
             assert_eq!(violations[0].kind, fwav::planner::ConstraintKind::Equality);
         }
@@ -54,11 +68,21 @@ fn case_c_six(degree: usize, jerk_free: bool) -> PlanRequest {
         let a = deg.to_radians();
         Vector3::new(r * a.cos(), r * a.sin(), 0.0)
     };
-    let mut req = PlanRequest::rest_to_rest(Vector3::new(1.5, 0.0, 0.0), Vector3::new(1.5, 0.0, 0.0));
-    req.waypoints = [(0.3, 60.0), (1.5, 120.0), (0.3, 180.0), (1.5, 240.0), (0.3, 300.0)]
-        .iter()
-        .map(|&(r, d)| Waypoint { position: pt(r, d), time: None })
-        .collect();
+    let mut req =
+        PlanRequest::rest_to_rest(Vector3::new(1.5, 0.0, 0.0), Vector3::new(1.5, 0.0, 0.0));
+    req.waypoints = [
+        (0.3, 60.0),
+        (1.5, 120.0),
+        (0.3, 180.0),
+        (1.5, 240.0),
+        (0.3, 300.0),
+    ]
+    .iter()
+    .map(|&(r, d)| Waypoint {
+        position: pt(r, d),
+        time: None,
+    })
+    .collect();
     req.durations = vec![2.0; 6];
     req.options.degree = degree;
     if jerk_free {
@@ -74,12 +98,20 @@ fn paper_case_c_six_segments() {
         let req = case_c_six(degree, false);
         let p = plan(&req).unwrap();
         let p = p.ok().expect("ok");
-        assert!(rel(p.report.snap_energy, 75.4651706) < 1e-6, "deg {degree}: {}", p.report.snap_energy);
+        assert!(
+            rel(p.report.snap_energy, 75.4651706) < 1e-6,
+            "deg {degree}: {}",
+            p.report.snap_energy
+        );
         planner_check::assert_keeps_everything(&p.trajectory, &req);
         let req = case_c_six(degree, true);
         let p = plan(&req).unwrap();
         let p = p.ok().expect("ok");
-        assert!(rel(p.report.snap_energy, 30.5364796) < 1e-6, "deg {degree} jerk free: {}", p.report.snap_energy);
+        assert!(
+            rel(p.report.snap_energy, 30.5364796) < 1e-6,
+            "deg {degree} jerk free: {}",
+            p.report.snap_energy
+        );
         planner_check::assert_keeps_everything(&p.trajectory, &req);
     }
 }
@@ -93,11 +125,26 @@ fn timed_waypoints_inside_segments_are_met() {
     };
     let mut req = PlanRequest::rest_to_rest(pt(1.5, 0.0), pt(1.5, 0.0));
     req.waypoints = vec![
-        Waypoint { position: pt(0.3, 60.0), time: Some(2.0) },
-        Waypoint { position: pt(1.5, 120.0), time: None },
-        Waypoint { position: pt(0.3, 180.0), time: Some(6.0) },
-        Waypoint { position: pt(1.5, 240.0), time: None },
-        Waypoint { position: pt(0.3, 300.0), time: Some(10.0) },
+        Waypoint {
+            position: pt(0.3, 60.0),
+            time: Some(2.0),
+        },
+        Waypoint {
+            position: pt(1.5, 120.0),
+            time: None,
+        },
+        Waypoint {
+            position: pt(0.3, 180.0),
+            time: Some(6.0),
+        },
+        Waypoint {
+            position: pt(1.5, 240.0),
+            time: None,
+        },
+        Waypoint {
+            position: pt(0.3, 300.0),
+            time: Some(10.0),
+        },
     ];
     req.durations = vec![4.0; 3];
     let p = plan(&req).unwrap();
@@ -118,16 +165,24 @@ fn timed_waypoints_inside_segments_are_met() {
 #[test]
 fn banded_agrees_with_dense_kkt() {
     use fwav::planner::problem::Form;
-    use fwav::planner::qp::{solve_equality_dense, solve_equality_sparse, EqSolve};
+    use fwav::planner::qp::{EqSolve, solve_equality_dense, solve_equality_sparse};
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for case in 0..12 {
         let m = 1 + case % 6;
         let n = 5 + case % 7;
         let k = (1 + case % 4).min(n - 1);
-        let durations: Vec<f64> = (0..m).map(|_| 10f64.powf(rng.random_range(-1.0..1.0))).collect();
+        let durations: Vec<f64> = (0..m)
+            .map(|_| 10f64.powf(rng.random_range(-1.0..1.0)))
+            .collect();
         let joints: Vec<Vector3<f64>> = (0..=m)
-            .map(|_| Vector3::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0), rng.random_range(-1.0..1.0)))
+            .map(|_| {
+                Vector3::new(
+                    rng.random_range(-2.0..2.0),
+                    rng.random_range(-2.0..2.0),
+                    rng.random_range(-1.0..1.0),
+                )
+            })
             .collect();
         let z = Some(Vector3::zeros());
         let form = Form {
@@ -152,17 +207,36 @@ fn banded_agrees_with_dense_kkt() {
         let (jd, _) = form.cost(&dense);
         let resid = |a: &[f64]| {
             let nv = form.nv_axis();
-            form.equality_rows().iter().map(|r| (0..3).map(|ax| (r.cols.iter().map(|&(c, v)| v * a[ax * nv + c]).sum::<f64>() - r.rhs[ax]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max)
+            form.equality_rows()
+                .iter()
+                .map(|r| {
+                    (0..3)
+                        .map(|ax| {
+                            (r.cols.iter().map(|&(c, v)| v * a[ax * nv + c]).sum::<f64>()
+                                - r.rhs[ax])
+                                .abs()
+                        })
+                        .fold(0.0, f64::max)
+                })
+                .fold(0.0, f64::max)
         };
-        assert!(resid(&dense) < 1e-6, "case {case}: dense residual {:.2e}", resid(&dense));
+        assert!(
+            resid(&dense) < 1e-6,
+            "case {case}: dense residual {:.2e}",
+            resid(&dense)
+        );
         // sparse clarabel path as a second reference
         if let EqSolve::Solved(sp) = solve_equality_sparse(&form) {
             let (js, _) = form.cost(&sp);
             // clarabel's sparse path (fallback for large M with interior
             // waypoints) is accurate for moderate duration ratios only.
-            let ratio = form.durations.iter().fold(0.0_f64, |a, &d| a.max(d)) / form.durations.iter().fold(f64::MAX, |a, &d| a.min(d));
+            let ratio = form.durations.iter().fold(0.0_f64, |a, &d| a.max(d))
+                / form.durations.iter().fold(f64::MAX, |a, &d| a.min(d));
             if ratio < 20.0 && n <= 9 {
-                assert!((js - jd).abs() <= 1e-4 * jd.max(1e-6), "case {case}: sparse {js} vs dense {jd}");
+                assert!(
+                    (js - jd).abs() <= 1e-4 * jd.max(1e-6),
+                    "case {case}: sparse {js} vs dense {jd}"
+                );
             }
         }
         let mut req = PlanRequest::rest_to_rest(form.joints[0], form.joints[m]);
@@ -170,14 +244,27 @@ fn banded_agrees_with_dense_kkt() {
         req.start.jerk = form.start[2];
         req.goal.acceleration = form.goal[1];
         req.goal.jerk = form.goal[2];
-        req.waypoints = form.joints[1..m].iter().map(|&p| Waypoint { position: p, time: None }).collect();
+        req.waypoints = form.joints[1..m]
+            .iter()
+            .map(|&p| Waypoint {
+                position: p,
+                time: None,
+            })
+            .collect();
         req.durations = form.durations.clone();
         req.options.degree = n;
         req.options.continuity = k;
         req.options.velocity_weight = form.mu_v;
         let p = plan(&req).unwrap();
         let p = p.ok().expect("ok");
-        assert!(resid(&form.from_segments(p.trajectory.segments())) < 1e-6, "case {case}: plan residual");
-        assert!((p.report.cost - jd).abs() <= 1e-6 * jd.max(1e-6), "case {case} (n {n}, k {k}, m {m}): plan {} vs dense {jd}", p.report.cost);
+        assert!(
+            resid(&form.from_segments(p.trajectory.segments())) < 1e-6,
+            "case {case}: plan residual"
+        );
+        assert!(
+            (p.report.cost - jd).abs() <= 1e-6 * jd.max(1e-6),
+            "case {case} (n {n}, k {k}, m {m}): plan {} vs dense {jd}",
+            p.report.cost
+        );
     }
 }

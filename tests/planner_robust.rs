@@ -4,13 +4,17 @@
 mod planner_check;
 
 use fwav::planner::{
-    plan, ConstraintKind, Limits, Obstacle, PlanOutcome, PlanRequest, Shape, TimeAllocation, Waypoint,
+    ConstraintKind, Limits, Obstacle, PlanOutcome, PlanRequest, Shape, TimeAllocation, Waypoint,
+    plan,
 };
 use nalgebra::Vector3;
 
 fn base() -> PlanRequest {
     let mut r = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(2.0, 1.0, 0.5));
-    r.waypoints = vec![Waypoint { position: Vector3::new(1.0, 0.0, 0.2), time: None }];
+    r.waypoints = vec![Waypoint {
+        position: Vector3::new(1.0, 0.0, 0.2),
+        time: None,
+    }];
     r.durations = vec![2.0, 2.0];
     r
 }
@@ -52,11 +56,20 @@ fn bad_numbers_name_the_field() {
     r.limits.max_horizontal_speed = Some(-1.0);
     assert_eq!(field(&r), "limits.max_horizontal_speed_mps");
     let mut r = base();
-    r.obstacles = vec![Obstacle { shape: Shape::Sphere { center: Vector3::zeros(), radius: 0.0 }, name: String::new() }];
+    r.obstacles = vec![Obstacle {
+        shape: Shape::Sphere {
+            center: Vector3::zeros(),
+            radius: 0.0,
+        },
+        name: String::new(),
+    }];
     assert_eq!(field(&r), "obstacles[0].sphere.radius_m");
     let mut r = base();
     r.obstacles = vec![Obstacle {
-        shape: Shape::Polyhedron { normals: vec![Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y()], offsets: vec![1.0; 4] },
+        shape: Shape::Polyhedron {
+            normals: vec![Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y()],
+            offsets: vec![1.0; 4],
+        },
         name: String::new(),
     }];
     assert_eq!(field(&r), "obstacles[0].polyhedron.half_spaces");
@@ -85,7 +98,9 @@ fn degree_and_continuity() {
     r.options.degree = 5;
     r.options.continuity = 3;
     match plan(&r).unwrap() {
-        PlanOutcome::Infeasible { violations, reason, .. } => {
+        PlanOutcome::Infeasible {
+            violations, reason, ..
+        } => {
             assert_eq!(violations[0].kind, ConstraintKind::Equality, "{reason}");
         }
         o => panic!("{o:?}"),
@@ -107,7 +122,10 @@ fn collinear_duplicate_and_nearly_duplicate_waypoints() {
     let mut r = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(3.0, 0.0, 0.0));
     r.waypoints = [1.0, 2.0, 2.0, 2.0 + 1e-12]
         .iter()
-        .map(|&x| Waypoint { position: Vector3::new(x, 0.0, 0.0), time: None })
+        .map(|&x| Waypoint {
+            position: Vector3::new(x, 0.0, 0.0),
+            time: None,
+        })
         .collect();
     // allocated durations (duplicates get the minimum leg)
     let p = ok(&r);
@@ -120,7 +138,13 @@ fn collinear_duplicate_and_nearly_duplicate_waypoints() {
 
 #[test]
 fn points_inside_obstacles_are_infeasible() {
-    let ball = |c: Vector3<f64>| Obstacle { shape: Shape::Sphere { center: c, radius: 0.3 }, name: "b".into() };
+    let ball = |c: Vector3<f64>| Obstacle {
+        shape: Shape::Sphere {
+            center: c,
+            radius: 0.3,
+        },
+        name: "b".into(),
+    };
     for (c, what) in [
         (Vector3::new(1.0, 0.0, 0.2), "waypoints[0]"),
         (Vector3::zeros(), "start"),
@@ -129,7 +153,9 @@ fn points_inside_obstacles_are_infeasible() {
         let mut r = base();
         r.obstacles = vec![ball(Vector3::new(9.0, 9.0, 9.0)), ball(c)];
         match plan(&r).unwrap() {
-            PlanOutcome::Infeasible { reason, violations, .. } => {
+            PlanOutcome::Infeasible {
+                reason, violations, ..
+            } => {
                 assert!(reason.starts_with(what), "{reason}");
                 assert_eq!(violations[0].obstacle_index, Some(1));
                 assert_eq!(violations[0].kind, ConstraintKind::Obstacle);
@@ -150,7 +176,9 @@ fn limits_no_timing_can_meet() {
     r.start.velocity = Some(Vector3::new(2.0, 0.0, 0.0));
     r.limits.max_horizontal_speed = Some(1.0);
     match plan(&r).unwrap() {
-        PlanOutcome::Infeasible { violations, .. } => assert_eq!(violations[0].kind, ConstraintKind::HorizontalSpeed),
+        PlanOutcome::Infeasible { violations, .. } => {
+            assert_eq!(violations[0].kind, ConstraintKind::HorizontalSpeed)
+        }
         o => panic!("{o:?}"),
     }
     // a fixed timing that is too short for the limit: 2.2 m in 1 s at 1 m/s
@@ -159,18 +187,32 @@ fn limits_no_timing_can_meet() {
     r.options.degree = 9;
     r.limits.max_horizontal_speed = Some(1.0);
     match plan(&r).unwrap() {
-        PlanOutcome::Infeasible { violations, reason, .. } => {
-            assert!(violations.iter().any(|v| v.kind == ConstraintKind::HorizontalSpeed), "{reason}");
+        PlanOutcome::Infeasible {
+            violations, reason, ..
+        } => {
+            assert!(
+                violations
+                    .iter()
+                    .any(|v| v.kind == ConstraintKind::HorizontalSpeed),
+                "{reason}"
+            );
         }
         o => panic!("{o:?}"),
     }
     // vertical: timed waypoint too far too soon
     let mut r = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(0.0, 0.0, 3.0));
-    r.waypoints = vec![Waypoint { position: Vector3::new(0.0, 0.0, 2.0), time: Some(1.0) }];
+    r.waypoints = vec![Waypoint {
+        position: Vector3::new(0.0, 0.0, 2.0),
+        time: Some(1.0),
+    }];
     r.limits.max_vertical_speed = Some(0.5);
     match plan(&r).unwrap() {
         PlanOutcome::Infeasible { violations, .. } => {
-            assert!(violations.iter().any(|v| v.kind == ConstraintKind::VerticalSpeed));
+            assert!(
+                violations
+                    .iter()
+                    .any(|v| v.kind == ConstraintKind::VerticalSpeed)
+            );
         }
         o => panic!("{o:?}"),
     }
@@ -179,10 +221,26 @@ fn limits_no_timing_can_meet() {
 #[test]
 fn every_shape_is_avoided() {
     let shapes = vec![
-        Shape::Sphere { center: Vector3::new(1.0, 0.05, 0.0), radius: 0.3 },
-        Shape::Cylinder { point: Vector3::new(1.0, 0.0, 0.0), axis: Vector3::z(), radius: 0.25, length: None },
-        Shape::Cylinder { point: Vector3::new(1.0, 0.0, 0.0), axis: Vector3::new(0.0, 0.6, 0.8), radius: 0.25, length: Some(0.5) },
-        Shape::Box { min: Vector3::new(0.8, -0.2, -0.2), max: Vector3::new(1.2, 0.25, 0.2) },
+        Shape::Sphere {
+            center: Vector3::new(1.0, 0.05, 0.0),
+            radius: 0.3,
+        },
+        Shape::Cylinder {
+            point: Vector3::new(1.0, 0.0, 0.0),
+            axis: Vector3::z(),
+            radius: 0.25,
+            length: None,
+        },
+        Shape::Cylinder {
+            point: Vector3::new(1.0, 0.0, 0.0),
+            axis: Vector3::new(0.0, 0.6, 0.8),
+            radius: 0.25,
+            length: Some(0.5),
+        },
+        Shape::Box {
+            min: Vector3::new(0.8, -0.2, -0.2),
+            max: Vector3::new(1.2, 0.25, 0.2),
+        },
         Shape::Polyhedron {
             normals: vec![
                 Vector3::new(1.0, 1.0, 1.0).normalize(),
@@ -190,7 +248,12 @@ fn every_shape_is_avoided() {
                 Vector3::new(-1.0, 1.0, -1.0).normalize(),
                 Vector3::new(1.0, -1.0, -1.0).normalize(),
             ],
-            offsets: vec![0.2 + 1.0 / 3f64.sqrt(), 0.2 - 1.0 / 3f64.sqrt(), 0.2 - 1.0 / 3f64.sqrt(), 0.2 + 1.0 / 3f64.sqrt()],
+            offsets: vec![
+                0.2 + 1.0 / 3f64.sqrt(),
+                0.2 - 1.0 / 3f64.sqrt(),
+                0.2 - 1.0 / 3f64.sqrt(),
+                0.2 + 1.0 / 3f64.sqrt(),
+            ],
         },
     ];
     for (i, s) in shapes.into_iter().enumerate() {
@@ -199,10 +262,16 @@ fn every_shape_is_avoided() {
         r.options.degree = 9;
         r.start.jerk = None;
         r.goal.jerk = None;
-        r.obstacles = vec![Obstacle { shape: s, name: format!("shape {i}") }];
+        r.obstacles = vec![Obstacle {
+            shape: s,
+            name: format!("shape {i}"),
+        }];
         let p = ok(&r);
         let c = &p.report.certificate.clearances[0];
-        assert!(c.lower_bound >= -1e-9 && c.min_clearance < 0.1, "shape {i}: {c:?}");
+        assert!(
+            c.lower_bound >= -1e-9 && c.min_clearance < 0.1,
+            "shape {i}: {c:?}"
+        );
     }
 }
 
@@ -210,7 +279,11 @@ fn every_shape_is_avoided() {
 fn allocation_modes() {
     let mut r = base();
     r.durations.clear();
-    r.limits = Limits { max_horizontal_speed: Some(0.8), max_vertical_speed: Some(0.4), ..Limits::default() };
+    r.limits = Limits {
+        max_horizontal_speed: Some(0.8),
+        max_vertical_speed: Some(0.4),
+        ..Limits::default()
+    };
     let p = ok(&r);
     assert_eq!(p.report.durations.len(), 2);
     r.options.time_allocation = TimeAllocation::TotalDuration(9.0);
@@ -224,13 +297,24 @@ fn allocation_modes() {
     r3.options.time_allocation = TimeAllocation::Trapezoidal;
     let q = ok(&r3);
     let total = |p: &fwav::planner::Plan| p.report.cost + 100.0 * p.report.total_duration;
-    assert!(total(&p) <= total(&q) + 1e-9, "refined {} vs trapezoidal {}", total(&p), total(&q));
+    assert!(
+        total(&p) <= total(&q) + 1e-9,
+        "refined {} vs trapezoidal {}",
+        total(&p),
+        total(&q)
+    );
 }
 
 #[test]
 fn deterministic() {
     let mut r = base();
-    r.obstacles = vec![Obstacle { shape: Shape::Sphere { center: Vector3::new(1.5, 0.5, 0.4), radius: 0.3 }, name: "b".into() }];
+    r.obstacles = vec![Obstacle {
+        shape: Shape::Sphere {
+            center: Vector3::new(1.5, 0.5, 0.4),
+            radius: 0.3,
+        },
+        name: "b".into(),
+    }];
     r.limits.max_horizontal_speed = Some(1.5);
     let mut a = plan(&r).unwrap();
     let mut b = plan(&r).unwrap();
@@ -252,10 +336,19 @@ fn heading_rate_limit_is_enforced() {
         Vector3::new(rr * a.cos(), rr * a.sin(), 0.0)
     };
     let mut r = PlanRequest::rest_to_rest(pt(1.5, 0.0), pt(1.5, 0.0));
-    r.waypoints = [(0.3, 60.0), (1.5, 120.0), (0.3, 180.0), (1.5, 240.0), (0.3, 300.0)]
-        .iter()
-        .map(|&(rr, d)| Waypoint { position: pt(rr, d), time: None })
-        .collect();
+    r.waypoints = [
+        (0.3, 60.0),
+        (1.5, 120.0),
+        (0.3, 180.0),
+        (1.5, 240.0),
+        (0.3, 300.0),
+    ]
+    .iter()
+    .map(|&(rr, d)| Waypoint {
+        position: pt(rr, d),
+        time: None,
+    })
+    .collect();
     r.durations = vec![2.0; 6];
     let unconstrained = ok(&r);
     let psi0 = unconstrained.report.certificate.max_heading_rate.value;

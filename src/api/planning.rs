@@ -10,8 +10,8 @@ use super::convert::{opt_vec3_from_pb, trajectory_to_pb, vec3_from_pb, vec3_to_p
 use super::{ServerLimits, ServiceContext, pb, status};
 use crate::error::InvalidInput;
 use crate::planner::{
-    self, BoundaryState, ConstraintKind, Limits, Obstacle, Options, Plan, PlanOutcome,
-    PlanRequest, Shape, TimeAllocation, Violation, Waypoint,
+    self, BoundaryState, ConstraintKind, Limits, Obstacle, Options, Plan, PlanOutcome, PlanRequest,
+    Shape, TimeAllocation, Violation, Waypoint,
 };
 
 /// Whether this build implements PlanTrajectory.
@@ -33,10 +33,18 @@ impl PlanningApi {
 /// Refuses requests over the server's published limits (before any work).
 pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> Result<(), Status> {
     if req.waypoints.len() > limits.max_waypoints {
-        return Err(status::over_limit("waypoints", req.waypoints.len(), limits.max_waypoints));
+        return Err(status::over_limit(
+            "waypoints",
+            req.waypoints.len(),
+            limits.max_waypoints,
+        ));
     }
     if req.obstacles.len() > limits.max_obstacles {
-        return Err(status::over_limit("obstacles", req.obstacles.len(), limits.max_obstacles));
+        return Err(status::over_limit(
+            "obstacles",
+            req.obstacles.len(),
+            limits.max_obstacles,
+        ));
     }
     if req.segment_durations_s.len() > limits.max_segments {
         return Err(status::over_limit(
@@ -47,7 +55,11 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
     }
     // Untimed waypoints make one segment each.
     if req.waypoints.len() + 1 > limits.max_segments {
-        return Err(status::over_limit("waypoints", req.waypoints.len(), limits.max_segments - 1));
+        return Err(status::over_limit(
+            "waypoints",
+            req.waypoints.len(),
+            limits.max_segments - 1,
+        ));
     }
     Ok(())
 }
@@ -78,9 +90,13 @@ impl pb::planning_service_server::PlanningService for PlanningApi {
     }
 }
 
-fn boundary_from_pb(field: &str, b: Option<&pb::BoundaryState>) -> Result<BoundaryState, InvalidInput> {
+fn boundary_from_pb(
+    field: &str,
+    b: Option<&pb::BoundaryState>,
+) -> Result<BoundaryState, InvalidInput> {
     let b = b.ok_or_else(|| InvalidInput::new(field, "is required"))?;
-    let position = vec3_from_pb("position_m", b.position_m.as_ref()).map_err(|e| e.within(field))?;
+    let position =
+        vec3_from_pb("position_m", b.position_m.as_ref()).map_err(|e| e.within(field))?;
     let deriv = |name: &str, v: Option<&pb::Vector3>, free: bool, free_name: &str| {
         let v = opt_vec3_from_pb(name, v).map_err(|e| e.within(field))?;
         match (v, free) {
@@ -94,7 +110,12 @@ fn boundary_from_pb(field: &str, b: Option<&pb::BoundaryState>) -> Result<Bounda
     };
     Ok(BoundaryState {
         position,
-        velocity: deriv("velocity_mps", b.velocity_mps.as_ref(), b.free_velocity, "free_velocity")?,
+        velocity: deriv(
+            "velocity_mps",
+            b.velocity_mps.as_ref(),
+            b.free_velocity,
+            "free_velocity",
+        )?,
         acceleration: deriv(
             "acceleration_mps2",
             b.acceleration_mps2.as_ref(),
@@ -172,7 +193,8 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
         .map(|(i, w)| {
             let f = format!("waypoints[{i}]");
             Ok(Waypoint {
-                position: vec3_from_pb("position_m", w.position_m.as_ref()).map_err(|e| e.within(&f))?,
+                position: vec3_from_pb("position_m", w.position_m.as_ref())
+                    .map_err(|e| e.within(&f))?,
                 time: w.time_s,
             })
         })
@@ -190,7 +212,9 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
             max_horizontal_speed: l.max_horizontal_speed_mps,
             max_vertical_speed: l.max_vertical_speed_mps,
             max_heading_rate: l.max_heading_rate_radps,
-            heading_rate_min_speed: l.heading_rate_min_speed_mps.unwrap_or(d.heading_rate_min_speed),
+            heading_rate_min_speed: l
+                .heading_rate_min_speed_mps
+                .unwrap_or(d.heading_rate_min_speed),
             max_acceleration: l.max_acceleration_mps2,
         },
     };
@@ -199,7 +223,9 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
         None => od,
         Some(o) => {
             let time_allocation = match pb::TimeAllocation::try_from(o.time_allocation) {
-                Ok(pb::TimeAllocation::Unspecified | pb::TimeAllocation::Trapezoidal) => TimeAllocation::Trapezoidal,
+                Ok(pb::TimeAllocation::Unspecified | pb::TimeAllocation::Trapezoidal) => {
+                    TimeAllocation::Trapezoidal
+                }
                 Ok(pb::TimeAllocation::TotalDuration) => match o.total_duration_s {
                     Some(t) => TimeAllocation::TotalDuration(t),
                     None => {
@@ -221,12 +247,20 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
             };
             Options {
                 degree: opt_u32("options.degree", o.degree, od.degree)?,
-                continuity: opt_u32("options.continuity_order", o.continuity_order, od.continuity)?,
+                continuity: opt_u32(
+                    "options.continuity_order",
+                    o.continuity_order,
+                    od.continuity,
+                )?,
                 snap_weight: o.snap_weight.unwrap_or(od.snap_weight),
                 velocity_weight: o.velocity_weight.unwrap_or(od.velocity_weight),
                 safety_margin: o.safety_margin_m.unwrap_or(od.safety_margin),
                 time_allocation,
-                max_iterations: opt_u32("options.max_iterations", o.max_iterations, od.max_iterations)?,
+                max_iterations: opt_u32(
+                    "options.max_iterations",
+                    o.max_iterations,
+                    od.max_iterations,
+                )?,
             }
         }
     };
@@ -291,16 +325,36 @@ fn report_to_pb(p: &Plan) -> pb::PlanReport {
 
 /// Converts an outcome to the wire response.
 pub fn response_to_pb(out: &PlanOutcome, _req: &PlanRequest) -> pb::PlanTrajectoryResponse {
-    let (status, reason, best, violations): (pb::PlanStatus, String, Option<&Plan>, &[Violation]) = match out {
-        PlanOutcome::Ok(p) => (pb::PlanStatus::Ok, String::new(), Some(p), &[]),
-        PlanOutcome::Infeasible { reason, violations, best } => {
-            (pb::PlanStatus::Infeasible, reason.clone(), best.as_ref(), violations)
-        }
-        PlanOutcome::NotConverged { reason, violations, best } => {
-            (pb::PlanStatus::NotConverged, reason.clone(), best.as_ref(), violations)
-        }
-        PlanOutcome::SolverFailure { reason, best } => (pb::PlanStatus::SolverFailure, reason.clone(), best.as_ref(), &[]),
-    };
+    let (status, reason, best, violations): (pb::PlanStatus, String, Option<&Plan>, &[Violation]) =
+        match out {
+            PlanOutcome::Ok(p) => (pb::PlanStatus::Ok, String::new(), Some(p), &[]),
+            PlanOutcome::Infeasible {
+                reason,
+                violations,
+                best,
+            } => (
+                pb::PlanStatus::Infeasible,
+                reason.clone(),
+                best.as_ref(),
+                violations,
+            ),
+            PlanOutcome::NotConverged {
+                reason,
+                violations,
+                best,
+            } => (
+                pb::PlanStatus::NotConverged,
+                reason.clone(),
+                best.as_ref(),
+                violations,
+            ),
+            PlanOutcome::SolverFailure { reason, best } => (
+                pb::PlanStatus::SolverFailure,
+                reason.clone(),
+                best.as_ref(),
+                &[],
+            ),
+        };
     pb::PlanTrajectoryResponse {
         status: status as i32,
         reason,

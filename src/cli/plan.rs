@@ -32,11 +32,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         path: args.request.clone(),
         source,
     })?;
-    let req: pb::PlanTrajectoryRequest = serde_json::from_str(&text).map_err(|source| CliError::Json {
-        path: args.request.clone(),
-        what: "PlanTrajectoryRequest",
-        source,
-    })?;
+    let req: pb::PlanTrajectoryRequest =
+        serde_json::from_str(&text).map_err(|source| CliError::Json {
+            path: args.request.clone(),
+            what: "PlanTrajectoryRequest",
+            source,
+        })?;
     let resp = planning::plan_pb(&req, &ServerLimits::default())
         .map_err(|s| CliError::Other(format!("{}: {}", s.code(), s.message())))?;
     let json = serde_json::to_string_pretty(&resp).map_err(|e| CliError::Other(e.to_string()))?;
@@ -48,7 +49,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .as_ref()
             .map(crate::api::convert::trajectory_from_pb)
             .transpose()?;
-        draw(path, &core, traj.as_ref()).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
+        draw(path, &core, traj.as_ref())
+            .map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
     }
     Ok(())
 }
@@ -86,15 +88,16 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
     let root = SVGBackend::new(path, (1200, 900)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 2));
-    let samples: Vec<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>)> = traj.map_or(Vec::new(), |t| {
-        (0..=2000)
-            .map(|q| {
-                let time = t.duration() * q as f64 / 2000.0;
-                let s = t.eval(time);
-                (time, s.position, s.velocity, s.acceleration)
-            })
-            .collect()
-    });
+    let samples: Vec<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>)> =
+        traj.map_or(Vec::new(), |t| {
+            (0..=2000)
+                .map(|q| {
+                    let time = t.duration() * q as f64 / 2000.0;
+                    let s = t.eval(time);
+                    (time, s.position, s.velocity, s.acceleration)
+                })
+                .collect()
+        });
     let mut pts: Vec<Vector3<f64>> = samples.iter().map(|s| s.1).collect();
     pts.push(req.start.position);
     pts.push(req.goal.position);
@@ -109,21 +112,38 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
     lo -= Vector3::repeat(pad);
     hi += Vector3::repeat(pad);
     let clip = 1e3 * (hi - lo).amax().max(1.0) + lo.amax().abs() + hi.amax().abs();
-    let bodies: Vec<Body> = req.obstacles.iter().map(|o| Body::new(o.shape.clone())).collect();
-    for (panel, (i, j, title)) in panels.iter().zip([(0, 1, "top view (x, y)"), (0, 2, "side view (x, z)")]) {
+    let bodies: Vec<Body> = req
+        .obstacles
+        .iter()
+        .map(|o| Body::new(o.shape.clone()))
+        .collect();
+    for (panel, (i, j, title)) in panels
+        .iter()
+        .zip([(0, 1, "top view (x, y)"), (0, 2, "side view (x, z)")])
+    {
         let mut chart = ChartBuilder::on(panel)
             .caption(title, ("sans-serif", 18))
             .margin(10)
             .x_label_area_size(30)
             .y_label_area_size(40)
             .build_cartesian_2d(lo[i]..hi[i], lo[j]..hi[j])?;
-        chart.configure_mesh().x_desc(["x, m", "y, m", "z, m"][i]).y_desc(["x, m", "y, m", "z, m"][j]).draw()?;
+        chart
+            .configure_mesh()
+            .x_desc(["x, m", "y, m", "z, m"][i])
+            .y_desc(["x, m", "y, m", "z, m"][j])
+            .draw()?;
         for (b, o) in bodies.iter().zip(&req.obstacles) {
             let poly = outline(b, i, j, clip);
             let _: &Shape = &o.shape;
-            chart.draw_series(std::iter::once(Polygon::new(poly, RGBColor(220, 80, 80).mix(0.3))))?;
+            chart.draw_series(std::iter::once(Polygon::new(
+                poly,
+                RGBColor(220, 80, 80).mix(0.3),
+            )))?;
         }
-        chart.draw_series(LineSeries::new(samples.iter().map(|s| (s.1[i], s.1[j])), BLUE.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(
+            samples.iter().map(|s| (s.1[i], s.1[j])),
+            BLUE.stroke_width(2),
+        ))?;
         let marks: Vec<(f64, f64)> = std::iter::once(req.start.position)
             .chain(req.waypoints.iter().map(|w| w.position))
             .chain(std::iter::once(req.goal.position))
@@ -144,7 +164,10 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
         .fold(0.1_f64, f64::max)
         * 1.1;
     let mut chart = ChartBuilder::on(&panels[2])
-        .caption("speed (horizontal blue, vertical green; limits dashed)", ("sans-serif", 16))
+        .caption(
+            "speed (horizontal blue, vertical green; limits dashed)",
+            ("sans-serif", 16),
+        )
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
@@ -152,9 +175,17 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
     chart.configure_mesh().x_desc("t, s").y_desc("m/s").draw()?;
     chart.draw_series(LineSeries::new(vh, BLUE.stroke_width(2)))?;
     chart.draw_series(LineSeries::new(vv, GREEN.stroke_width(2)))?;
-    for (lim, c) in [(req.limits.max_horizontal_speed, BLUE), (req.limits.max_vertical_speed, GREEN)] {
+    for (lim, c) in [
+        (req.limits.max_horizontal_speed, BLUE),
+        (req.limits.max_vertical_speed, GREEN),
+    ] {
         if let Some(l) = lim {
-            chart.draw_series(DashedLineSeries::new(vec![(0.0, l), (tmax, l)], 6, 4, c.stroke_width(1)))?;
+            chart.draw_series(DashedLineSeries::new(
+                vec![(0.0, l), (tmax, l)],
+                6,
+                4,
+                c.stroke_width(1),
+            ))?;
         }
     }
     let psi: Vec<(f64, f64)> = samples
@@ -171,16 +202,28 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
         .fold(0.1_f64, f64::max)
         * 1.1;
     let mut chart = ChartBuilder::on(&panels[3])
-        .caption("heading rate (where horizontal speed > threshold)", ("sans-serif", 16))
+        .caption(
+            "heading rate (where horizontal speed > threshold)",
+            ("sans-serif", 16),
+        )
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
         .build_cartesian_2d(0.0..tmax, -pmax..pmax)?;
-    chart.configure_mesh().x_desc("t, s").y_desc("rad/s").draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("t, s")
+        .y_desc("rad/s")
+        .draw()?;
     chart.draw_series(psi.iter().map(|&p| Circle::new(p, 1, RED.filled())))?;
     if let Some(l) = req.limits.max_heading_rate {
         for v in [l, -l] {
-            chart.draw_series(DashedLineSeries::new(vec![(0.0, v), (tmax, v)], 6, 4, BLACK.stroke_width(1)))?;
+            chart.draw_series(DashedLineSeries::new(
+                vec![(0.0, v), (tmax, v)],
+                6,
+                4,
+                BLACK.stroke_width(1),
+            ))?;
         }
     }
     root.present()?;

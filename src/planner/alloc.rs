@@ -76,7 +76,9 @@ pub fn refine(form: &Form, time_weight: f64) -> Vec<f64> {
         return form.durations.clone();
     }
     let mut d = form.durations.clone();
-    let Some(mut fcur) = objective(&d) else { return d };
+    let Some(mut fcur) = objective(&d) else {
+        return d;
+    };
     let mut step = 0.2;
     for _ in 0..30 {
         let h = 1e-5;

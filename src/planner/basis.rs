@@ -138,7 +138,9 @@ mod tests {
         let cp = m * nalgebra::DVector::from_column_slice(&a);
         assert!((cp[0] - poly::eval(&a, 0.25)).abs() < 1e-12);
         assert!((cp[deg] - poly::eval(&a, 0.75)).abs() < 1e-12);
-        let (lo, hi) = cp.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+        let (lo, hi) = cp
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
         for i in 0..=1000 {
             let s = 0.25 + 0.5 * i as f64 / 1000.0;
             let v = poly::eval(&a, s);

@@ -49,7 +49,15 @@ fn upd(e: &mut Extremum, value: f64, time: f64, segment: usize) {
 
 /// Heading rate |psi_dot| (rad/s) of segment-local normalised derivative
 /// polynomials at s, or None where the horizontal speed is at or below the threshold.
-fn heading_rate_at(xd: &[f64], yd: &[f64], xdd: &[f64], ydd: &[f64], t: f64, s: f64, thr: f64) -> Option<f64> {
+fn heading_rate_at(
+    xd: &[f64],
+    yd: &[f64],
+    xdd: &[f64],
+    ydd: &[f64],
+    t: f64,
+    s: f64,
+    thr: f64,
+) -> Option<f64> {
     let (vx, vy) = (poly::eval(xd, s), poly::eval(yd, s));
     let d = vx * vx + vy * vy;
     if d <= (thr * t).powi(2) {
@@ -60,7 +68,13 @@ fn heading_rate_at(xd: &[f64], yd: &[f64], xdd: &[f64], ydd: &[f64], t: f64, s: 
 }
 
 /// Computes the certificate of normalised coefficients `a`.
-pub fn certify(form: &Form, a: &[f64], limits: &Limits, bodies: &[(Body, String)], margin: f64) -> Certificate {
+pub fn certify(
+    form: &Form,
+    a: &[f64],
+    limits: &Limits,
+    bodies: &[(Body, String)],
+    margin: f64,
+) -> Certificate {
     let mut cert = Certificate::default();
     let starts = form.starts();
     let thr = limits.heading_rate_min_speed;
@@ -70,12 +84,25 @@ pub fn certify(form: &Form, a: &[f64], limits: &Limits, bodies: &[(Body, String)
         let x = form.coeffs(a, 0, seg);
         let y = form.coeffs(a, 1, seg);
         let z = form.coeffs(a, 2, seg);
-        let (xd, yd, zd) = (poly::derivative(x), poly::derivative(y), poly::derivative(z));
-        let (xdd, ydd, zdd) = (poly::derivative(&xd), poly::derivative(&yd), poly::derivative(&zd));
+        let (xd, yd, zd) = (
+            poly::derivative(x),
+            poly::derivative(y),
+            poly::derivative(z),
+        );
+        let (xdd, ydd, zdd) = (
+            poly::derivative(&xd),
+            poly::derivative(&yd),
+            poly::derivative(&zd),
+        );
         // horizontal speed
         let h2 = add(&poly::multiply(&xd, &xd), &poly::multiply(&yd, &yd));
         let (v, s) = max_unit(&h2);
-        upd(&mut cert.max_horizontal_speed, v.max(0.0).sqrt() / t, t0 + s * t, seg);
+        upd(
+            &mut cert.max_horizontal_speed,
+            v.max(0.0).sqrt() / t,
+            t0 + s * t,
+            seg,
+        );
         // vertical speed
         for c in [zd.clone(), neg(&zd)] {
             let (v, s) = max_unit(&c);
@@ -87,7 +114,12 @@ pub fn certify(form: &Form, a: &[f64], limits: &Limits, bodies: &[(Body, String)
             &poly::multiply(&zdd, &zdd),
         );
         let (v, s) = max_unit(&a2);
-        upd(&mut cert.max_acceleration, v.max(0.0).sqrt() / (t * t), t0 + s * t, seg);
+        upd(
+            &mut cert.max_acceleration,
+            v.max(0.0).sqrt() / (t * t),
+            t0 + s * t,
+            seg,
+        );
         // heading rate: candidates are the ends, the threshold crossings and
         // the critical points of N / D.
         let num = sub(&poly::multiply(&xd, &ydd), &poly::multiply(&yd, &xdd));
@@ -132,10 +164,28 @@ pub fn certify(form: &Form, a: &[f64], limits: &Limits, bodies: &[(Body, String)
 
 /// (upper estimate of the minimum, rigorous lower bound, s of the minimum)
 /// of the signed distance over one segment.
-fn clearance_segment(form: &Form, a: &[f64], seg: usize, body: &Body, _margin: f64) -> (f64, f64, f64) {
-    let c: [&[f64]; 3] = [form.coeffs(a, 0, seg), form.coeffs(a, 1, seg), form.coeffs(a, 2, seg)];
-    let pos = |s: f64| V3::new(poly::eval(c[0], s), poly::eval(c[1], s), poly::eval(c[2], s));
-    let scale = (0..3).map(|i| c[i].iter().fold(0.0_f64, |m, v| m.max(v.abs()))).fold(1.0_f64, f64::max);
+fn clearance_segment(
+    form: &Form,
+    a: &[f64],
+    seg: usize,
+    body: &Body,
+    _margin: f64,
+) -> (f64, f64, f64) {
+    let c: [&[f64]; 3] = [
+        form.coeffs(a, 0, seg),
+        form.coeffs(a, 1, seg),
+        form.coeffs(a, 2, seg),
+    ];
+    let pos = |s: f64| {
+        V3::new(
+            poly::eval(c[0], s),
+            poly::eval(c[1], s),
+            poly::eval(c[2], s),
+        )
+    };
+    let scale = (0..3)
+        .map(|i| c[i].iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+        .fold(1.0_f64, f64::max);
     let tol = 1e-10 * scale;
     let mut ub = f64::INFINITY;
     let mut ub_s = 0.0;
@@ -197,10 +247,26 @@ pub fn violations(cert: &Certificate, limits: &Limits, margin: f64) -> Vec<Viola
             });
         }
     };
-    check(ConstraintKind::HorizontalSpeed, &cert.max_horizontal_speed, limits.max_horizontal_speed);
-    check(ConstraintKind::VerticalSpeed, &cert.max_vertical_speed, limits.max_vertical_speed);
-    check(ConstraintKind::HeadingRate, &cert.max_heading_rate, limits.max_heading_rate);
-    check(ConstraintKind::Acceleration, &cert.max_acceleration, limits.max_acceleration);
+    check(
+        ConstraintKind::HorizontalSpeed,
+        &cert.max_horizontal_speed,
+        limits.max_horizontal_speed,
+    );
+    check(
+        ConstraintKind::VerticalSpeed,
+        &cert.max_vertical_speed,
+        limits.max_vertical_speed,
+    );
+    check(
+        ConstraintKind::HeadingRate,
+        &cert.max_heading_rate,
+        limits.max_heading_rate,
+    );
+    check(
+        ConstraintKind::Acceleration,
+        &cert.max_acceleration,
+        limits.max_acceleration,
+    );
     for c in &cert.clearances {
         if c.lower_bound < margin - 1e-9 {
             out.push(Violation {

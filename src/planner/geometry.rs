@@ -140,7 +140,8 @@ impl Body {
             Shape::Cylinder { point, .. } => *point,
             Shape::Box { min, max } => 0.5 * (min + max),
             Shape::Polyhedron { .. } => {
-                self.vertices.iter().fold(V3::zeros(), |a, v| a + v) / self.vertices.len().max(1) as f64
+                self.vertices.iter().fold(V3::zeros(), |a, v| a + v)
+                    / self.vertices.len().max(1) as f64
             }
         }
     }
@@ -216,7 +217,11 @@ impl Body {
                 let along = d.dot(axis);
                 let perp = d - axis * along;
                 let rho = perp.norm();
-                let er = if rho > 0.0 { perp / rho } else { any_perpendicular(axis) };
+                let er = if rho > 0.0 {
+                    perp / rho
+                } else {
+                    any_perpendicular(axis)
+                };
                 match length {
                     None => (rho - radius, er),
                     Some(l) => {
@@ -256,7 +261,10 @@ impl Body {
                     .zip(offsets)
                     .map(|(n, o)| n.dot(p) - o)
                     .enumerate()
-                    .fold((0, f64::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
+                    .fold(
+                        (0, f64::NEG_INFINITY),
+                        |b, (i, v)| if v > b.1 { (i, v) } else { b },
+                    );
                 if worst <= 0.0 {
                     return (worst, normals[j]);
                 }
@@ -266,7 +274,11 @@ impl Body {
                 let tol = 1e-9 * offsets.iter().fold(1.0_f64, |a, o| a.max(o.abs()));
                 for (n, o) in normals.iter().zip(offsets) {
                     let q = p - n * (n.dot(p) - o);
-                    if normals.iter().zip(offsets).all(|(m, b)| m.dot(&q) <= b + tol) {
+                    if normals
+                        .iter()
+                        .zip(offsets)
+                        .all(|(m, b)| m.dot(&q) <= b + tol)
+                    {
                         let dd = (p - q).norm();
                         if dd < best {
                             best = dd;
@@ -289,7 +301,11 @@ impl Body {
                         best_q = *v;
                     }
                 }
-                let g = if best > 0.0 { (p - best_q) / best } else { normals[j] };
+                let g = if best > 0.0 {
+                    (p - best_q) / best
+                } else {
+                    normals[j]
+                };
                 (best, g)
             }
         }
@@ -328,14 +344,30 @@ mod tests {
         }
         let n = V3::new(1.0, 2.0, -2.0).normalize();
         assert!((poly.support(&n) - bx.support(&n)).abs() < 1e-12);
-        assert!(polyhedron_unbounded(&[V3::x(), -V3::x(), V3::y(), -V3::y(), V3::z()]));
-        assert!(!polyhedron_unbounded(&[V3::x(), -V3::x(), V3::y(), -V3::y(), V3::z(), -V3::z()]));
+        assert!(polyhedron_unbounded(&[
+            V3::x(),
+            -V3::x(),
+            V3::y(),
+            -V3::y(),
+            V3::z()
+        ]));
+        assert!(!polyhedron_unbounded(&[
+            V3::x(),
+            -V3::x(),
+            V3::y(),
+            -V3::y(),
+            V3::z(),
+            -V3::z()
+        ]));
     }
 
     #[test]
     fn support_lower_bounds_signed_distance() {
         let bodies = [
-            Body::new(Shape::Sphere { center: V3::new(0.5, 0.5, 0.5), radius: 0.5 }),
+            Body::new(Shape::Sphere {
+                center: V3::new(0.5, 0.5, 0.5),
+                radius: 0.5,
+            }),
             Body::new(Shape::Cylinder {
                 point: V3::zeros(),
                 axis: V3::new(0.0, 0.6, 0.8),
@@ -345,10 +377,18 @@ mod tests {
             Body::new(cube()),
         ];
         for b in &bodies {
-            for p in [V3::new(2.0, 0.1, 0.3), V3::new(0.1, 0.2, 0.3), V3::new(-1.0, 2.0, 0.5)] {
+            for p in [
+                V3::new(2.0, 0.1, 0.3),
+                V3::new(0.1, 0.2, 0.3),
+                V3::new(-1.0, 2.0, 0.5),
+            ] {
                 let (sd, g) = b.signed_distance(&p);
                 // the gradient direction attains the bound (up to rounding)
-                assert!((g.dot(&p) - b.support(&g) - sd).abs() < 1e-9, "{:?} {p:?}", b.shape);
+                assert!(
+                    (g.dot(&p) - b.support(&g) - sd).abs() < 1e-9,
+                    "{:?} {p:?}",
+                    b.shape
+                );
                 for n in [V3::x(), V3::new(1.0, -1.0, 0.5).normalize()] {
                     assert!(n.dot(&p) - b.support(&n) <= sd + 1e-12);
                 }

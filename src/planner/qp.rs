@@ -66,7 +66,11 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
         return EqSolve::Failed("non-finite equality rows".into());
     }
     let rank_tol = amax * 1e-10;
-    let rank = asvd.singular_values.iter().filter(|&&v| v > rank_tol).count();
+    let rank = asvd
+        .singular_values
+        .iter()
+        .filter(|&&v| v > rank_tol)
+        .count();
     if rank < ne {
         let mut worst = 0.0_f64;
         for axis in 0..3 {
@@ -75,7 +79,9 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
                 worst = worst.max((&a_mat * x - &b).amax());
             }
         }
-        let scale = rows.iter().fold(1.0_f64, |m, r| m.max(r.rhs.iter().fold(0.0_f64, |a, v| a.max(v.abs()))));
+        let scale = rows.iter().fold(1.0_f64, |m, r| {
+            m.max(r.rhs.iter().fold(0.0_f64, |a, v| a.max(v.abs())))
+        });
         if worst > 1e-9 * scale {
             return EqSolve::Inconsistent(worst);
         }
@@ -83,16 +89,30 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
             "the equality rows are redundant ({ne} rows of rank {rank}); remove duplicated conditions"
         ));
     }
-    let free_order = if form.mu_v > 0.0 && form.mu_p > 0.0 { 1 } else if form.mu_p > 0.0 { 4 } else { 1 };
-    let cols: Vec<usize> = (0..form.m()).flat_map(|seg| (0..free_order.min(nc)).map(move |k| seg * nc + k)).collect();
+    let free_order = if form.mu_v > 0.0 && form.mu_p > 0.0 {
+        1
+    } else if form.mu_p > 0.0 {
+        4
+    } else {
+        1
+    };
+    let cols: Vec<usize> = (0..form.m())
+        .flat_map(|seg| (0..free_order.min(nc)).map(move |k| seg * nc + k))
+        .collect();
     let sub = DMatrix::from_fn(ne, cols.len(), |r, c| a_mat[(r, cols[c])]);
     let ssvd = sub.svd(false, false);
-    let srank = ssvd.singular_values.iter().filter(|&&v| v > rank_tol).count();
+    let srank = ssvd
+        .singular_values
+        .iter()
+        .filter(|&&v| v > rank_tol)
+        .count();
     if srank < cols.len() {
         return EqSolve::NotUnique;
     }
     // Solve in Bernstein variables b = B a per segment (better conditioned).
-    let binv = mono_to_bern(form.n).try_inverse().expect("unit lower triangular");
+    let binv = mono_to_bern(form.n)
+        .try_inverse()
+        .expect("unit lower triangular");
     let mut tb = DMatrix::<f64>::zeros(nv, nv);
     for seg in 0..form.m() {
         tb.view_mut((seg * nc, seg * nc), (nc, nc)).copy_from(&binv);
@@ -118,7 +138,12 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
         rhs.row_mut(i).scale_mut(dscale[i]);
     }
     let svd = kkt.clone().svd(true, true);
-    tracing::debug!(smin = svd.singular_values.min(), smax = svd.singular_values.max(), dim, "dense KKT");
+    tracing::debug!(
+        smin = svd.singular_values.min(),
+        smax = svd.singular_values.max(),
+        dim,
+        "dense KKT"
+    );
     let Ok(mut sol) = svd.solve(&rhs, 0.0) else {
         return EqSolve::Failed("KKT solve failed".into());
     };
@@ -323,8 +348,14 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     // Variables are the Bernstein control points b = B a of each segment
     // axis (far better conditioned than monomial coefficients).
     let bmat = mono_to_bern(form.n);
-    let binv = bmat.clone().try_inverse().expect("triangular with unit diagonal");
-    let blocks: Vec<DMatrix<f64>> = blocks.iter().map(|w| binv.transpose() * w * &binv).collect();
+    let binv = bmat
+        .clone()
+        .try_inverse()
+        .expect("triangular with unit diagonal");
+    let blocks: Vec<DMatrix<f64>> = blocks
+        .iter()
+        .map(|w| binv.transpose() * w * &binv)
+        .collect();
     let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
     let mut q = vec![0.0; nx];
     for axis in 0..3 {
@@ -378,7 +409,11 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     let rows: Vec<EqRow> = form.equality_rows();
     for axis in 0..3 {
         for row in &rows {
-            let cols: Vec<(usize, f64)> = row.cols.iter().map(|&(c, v)| (axis * nv_axis + c, v)).collect();
+            let cols: Vec<(usize, f64)> = row
+                .cols
+                .iter()
+                .map(|&(c, v)| (axis * nv_axis + c, v))
+                .collect();
             bld.row(&cols, row.rhs[axis], None);
         }
     }
@@ -442,7 +477,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                     obstacle: None,
                 };
                 for r in 0..cp.nrows() {
-                    let cols: Vec<(usize, f64)> = (0..nc).map(|k| (form.idx(2, seg, k), cp[(r, k)] / t)).collect();
+                    let cols: Vec<(usize, f64)> = (0..nc)
+                        .map(|k| (form.idx(2, seg, k), cp[(r, k)] / t))
+                        .collect();
                     bld.row(&cols, vv, Some(tag));
                     let cols: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
                     bld.row(&cols, vv, Some(tag));
@@ -457,7 +494,11 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     // Second-order cones: horizontal speed and acceleration.
     for (lim, order, axes) in [(spec.vh, 1usize, 2usize), (spec.amax, 2usize, 3usize)] {
         let Some(lim) = lim else { continue };
-        let kind = if order == 1 { ConstraintKind::HorizontalSpeed } else { ConstraintKind::Acceleration };
+        let kind = if order == 1 {
+            ConstraintKind::HorizontalSpeed
+        } else {
+            ConstraintKind::Acceleration
+        };
         for seg in 0..m {
             let t = form.durations[seg];
             let sc = t.powi(order as i32);
@@ -472,8 +513,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 for r in 0..cp.nrows() {
                     bld.row(&[], lim, Some(tag));
                     for axis in 0..axes {
-                        let cols: Vec<(usize, f64)> =
-                            (0..nc).map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc)).collect();
+                        let cols: Vec<(usize, f64)> = (0..nc)
+                            .map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc))
+                            .collect();
                         bld.row(&cols, 0.0, Some(tag));
                     }
                     bld.cones.push(SupportedConeT::SecondOrderConeT(axes + 1));
@@ -491,7 +533,10 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         s.solve();
         let done = matches!(
             s.solution.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved | SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+            SolverStatus::Solved
+                | SolverStatus::AlmostSolved
+                | SolverStatus::PrimalInfeasible
+                | SolverStatus::AlmostPrimalInfeasible
         );
         solver = Some(s);
         if done {

@@ -86,16 +86,33 @@ fn upfront(req: &PlanRequest, bodies: &[(Body, String)]) -> Option<PlanOutcome> 
                 && h > vh
             {
                 return Some(infeasible(
-                    format!("{name} velocity has horizontal speed {h} m/s above the limit {vh} m/s; no timing can meet it"),
-                    vec![Violation { kind: ConstraintKind::HorizontalSpeed, obstacle_index: None, time, segment: 0, excess: h - vh }],
+                    format!(
+                        "{name} velocity has horizontal speed {h} m/s above the limit {vh} m/s; no timing can meet it"
+                    ),
+                    vec![Violation {
+                        kind: ConstraintKind::HorizontalSpeed,
+                        obstacle_index: None,
+                        time,
+                        segment: 0,
+                        excess: h - vh,
+                    }],
                 ));
             }
             if let Some(vv) = l.max_vertical_speed
                 && v.z.abs() > vv
             {
                 return Some(infeasible(
-                    format!("{name} velocity has vertical speed {} m/s above the limit {vv} m/s; no timing can meet it", v.z.abs()),
-                    vec![Violation { kind: ConstraintKind::VerticalSpeed, obstacle_index: None, time, segment: 0, excess: v.z.abs() - vv }],
+                    format!(
+                        "{name} velocity has vertical speed {} m/s above the limit {vv} m/s; no timing can meet it",
+                        v.z.abs()
+                    ),
+                    vec![Violation {
+                        kind: ConstraintKind::VerticalSpeed,
+                        obstacle_index: None,
+                        time,
+                        segment: 0,
+                        excess: v.z.abs() - vv,
+                    }],
                 ));
             }
             if let (Some(a), Some(psi)) = (b.acceleration, l.max_heading_rate)
@@ -104,8 +121,16 @@ fn upfront(req: &PlanRequest, bodies: &[(Body, String)]) -> Option<PlanOutcome> 
                 let rate = ((v.x * a.y - v.y * a.x) / (h * h)).abs();
                 if rate > psi {
                     return Some(infeasible(
-                        format!("{name} velocity and acceleration give a heading rate {rate} rad/s above the limit {psi} rad/s"),
-                        vec![Violation { kind: ConstraintKind::HeadingRate, obstacle_index: None, time, segment: 0, excess: rate - psi }],
+                        format!(
+                            "{name} velocity and acceleration give a heading rate {rate} rad/s above the limit {psi} rad/s"
+                        ),
+                        vec![Violation {
+                            kind: ConstraintKind::HeadingRate,
+                            obstacle_index: None,
+                            time,
+                            segment: 0,
+                            excess: rate - psi,
+                        }],
                     ));
                 }
             }
@@ -114,14 +139,27 @@ fn upfront(req: &PlanRequest, bodies: &[(Body, String)]) -> Option<PlanOutcome> 
             && a.norm() > am
         {
             return Some(infeasible(
-                format!("{name} acceleration {} m/s^2 is above the limit {am} m/s^2", a.norm()),
-                vec![Violation { kind: ConstraintKind::Acceleration, obstacle_index: None, time, segment: 0, excess: a.norm() - am }],
+                format!(
+                    "{name} acceleration {} m/s^2 is above the limit {am} m/s^2",
+                    a.norm()
+                ),
+                vec![Violation {
+                    kind: ConstraintKind::Acceleration,
+                    obstacle_index: None,
+                    time,
+                    segment: 0,
+                    excess: a.norm() - am,
+                }],
             ));
         }
     }
     let mut points: Vec<(String, V3, f64)> = vec![("start".into(), req.start.position, 0.0)];
     for (i, w) in req.waypoints.iter().enumerate() {
-        points.push((format!("waypoints[{i}]"), w.position, w.time.unwrap_or(f64::NAN)));
+        points.push((
+            format!("waypoints[{i}]"),
+            w.position,
+            w.time.unwrap_or(f64::NAN),
+        ));
     }
     points.push(("goal".into(), req.goal.position, f64::NAN));
     for (what, p, time) in points {
@@ -133,7 +171,13 @@ fn upfront(req: &PlanRequest, bodies: &[(Body, String)]) -> Option<PlanOutcome> 
                         "{what} at {} is inside obstacle {oi} ('{name}') inflated by the safety margin {margin} m (signed distance {d:.6} m)",
                         fmt_v(&p)
                     ),
-                    vec![Violation { kind: ConstraintKind::Obstacle, obstacle_index: Some(oi), time, segment: 0, excess: margin - d }],
+                    vec![Violation {
+                        kind: ConstraintKind::Obstacle,
+                        obstacle_index: Some(oi),
+                        time,
+                        segment: 0,
+                        excess: margin - d,
+                    }],
                 ));
             }
         }
@@ -162,7 +206,10 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
                 if next >= m {
                     return Err(InvalidInput::new(
                         "segment_durations_s",
-                        format!("{m} durations give {} interior joints, but waypoint {i} would be joint {next}", m - 1),
+                        format!(
+                            "{m} durations give {} interior joints, but waypoint {i} would be joint {next}",
+                            m - 1
+                        ),
                     ));
                 }
                 joints.push(w.position);
@@ -178,10 +225,17 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
                     if s <= 1e-9 {
                         return Err(InvalidInput::new(
                             format!("waypoints[{i}].time_s"),
-                            format!("{tw} s coincides with joint {seg}, which already has a position"),
+                            format!(
+                                "{tw} s coincides with joint {seg}, which already has a position"
+                            ),
                         ));
                     }
-                    interior.push(Interior { segment: seg, s, position: w.position, waypoint: i });
+                    interior.push(Interior {
+                        segment: seg,
+                        s,
+                        position: w.position,
+                        waypoint: i,
+                    });
                 } else {
                     return Err(InvalidInput::new(
                         format!("waypoints[{i}].time_s"),
@@ -208,7 +262,24 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
     Ok((joints, interior))
 }
 
+/// Largest `segments x obstacles` the constrained path accepts.
+pub const MAX_SEGMENT_OBSTACLE_PAIRS: usize = 200_000;
+
 fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
+    let segments = if req.durations.is_empty() {
+        req.waypoints.len() + 1
+    } else {
+        req.durations.len()
+    };
+    if segments * req.obstacles.len() > MAX_SEGMENT_OBSTACLE_PAIRS {
+        return Err(InvalidInput::new(
+            "obstacles",
+            format!(
+                "{segments} segments x {} obstacles exceeds the {MAX_SEGMENT_OBSTACLE_PAIRS} segment-obstacle pairs this planner accepts",
+                req.obstacles.len()
+            ),
+        ));
+    }
     let bodies: Vec<(Body, String)> = req
         .obstacles
         .iter()
@@ -250,7 +321,10 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
     if let TimeAllocation::Refined { time_weight } = o.time_allocation
         && anchors[1..].iter().all(Option::is_none)
     {
-        durations = super::alloc::refine(&base(durations.clone(), joints.clone(), Vec::new()), time_weight);
+        durations = super::alloc::refine(
+            &base(durations.clone(), joints.clone(), Vec::new()),
+            time_weight,
+        );
     }
     let mut out = None;
     for _ in 0..6 {
@@ -258,7 +332,10 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
         let res = solve_fixed(&form, req, &bodies)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
-            || matches!(res, PlanOutcome::NotConverged { .. } | PlanOutcome::SolverFailure { .. });
+            || matches!(
+                res,
+                PlanOutcome::NotConverged { .. } | PlanOutcome::SolverFailure { .. }
+            );
         out = Some(res);
         // Anchored windows cannot be stretched.
         if !retry || anchors[1..].iter().any(Option::is_some) {
@@ -271,7 +348,13 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
     Ok(out.expect("loop runs at least once"))
 }
 
-fn make_plan(form: &Form, a: &[f64], req: &PlanRequest, bodies: &[(Body, String)], iterations: usize) -> Option<Plan> {
+fn make_plan(
+    form: &Form,
+    a: &[f64],
+    req: &PlanRequest,
+    bodies: &[(Body, String)],
+    iterations: usize,
+) -> Option<Plan> {
     let trajectory = form.trajectory(a)?;
     let (cost, snap_energy) = form.cost(a);
     let certificate = certify(form, a, &req.limits, bodies, req.options.safety_margin);
@@ -295,7 +378,11 @@ fn segment_at(form: &Form, time: f64) -> usize {
 }
 
 fn plan_violations(form: &Form, p: &Plan, req: &PlanRequest) -> Vec<Violation> {
-    let mut v = violations(&p.report.certificate, &req.limits, req.options.safety_margin);
+    let mut v = violations(
+        &p.report.certificate,
+        &req.limits,
+        req.options.safety_margin,
+    );
     for x in &mut v {
         if x.kind == ConstraintKind::Obstacle {
             x.segment = segment_at(form, x.time);
@@ -311,7 +398,10 @@ fn describe(v: &[Violation], req: &PlanRequest) -> String {
                 Some(i) => format!("obstacle {i} ('{}')", req.obstacles[i].name),
                 None => x.kind.name().to_string(),
             };
-            format!("{what} exceeded by {:.6} at t = {:.4} s (segment {})", x.excess, x.time, x.segment)
+            format!(
+                "{what} exceeded by {:.6} at t = {:.4} s (segment {})",
+                x.excess, x.time, x.segment
+            )
         })
         .collect::<Vec<_>>()
         .join("; ")
@@ -352,16 +442,29 @@ fn equality_solve(form: &Form) -> EqSolve {
     }
 }
 
-fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Result<PlanOutcome, InvalidInput> {
+fn solve_fixed(
+    form: &Form,
+    req: &PlanRequest,
+    bodies: &[(Body, String)],
+) -> Result<PlanOutcome, InvalidInput> {
     let seed = match equality_solve(form) {
         EqSolve::Solved(a) => a,
         EqSolve::Inconsistent(r) => {
             return Ok(infeasible(
                 format!(
                     "the boundary, waypoint and continuity conditions contradict each other for degree {} with C{} joints over {} segment(s) ({} coefficients per axis; least-squares residual {r:.3e} m): lower the fixed boundary derivatives, the continuity order, or raise the degree",
-                    form.n, form.k, form.m(), form.nv_axis()
+                    form.n,
+                    form.k,
+                    form.m(),
+                    form.nv_axis()
                 ),
-                vec![Violation { kind: ConstraintKind::Equality, obstacle_index: None, time: 0.0, segment: 0, excess: if r.is_finite() { r } else { 0.0 } }],
+                vec![Violation {
+                    kind: ConstraintKind::Equality,
+                    obstacle_index: None,
+                    time: 0.0,
+                    segment: 0,
+                    excess: if r.is_finite() { r } else { 0.0 },
+                }],
             ));
         }
         EqSolve::NotUnique => {
@@ -371,11 +474,17 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
             ));
         }
         EqSolve::Failed(s) => {
-            return Ok(PlanOutcome::SolverFailure { reason: format!("equality-only solve failed: {s}"), best: None });
+            return Ok(PlanOutcome::SolverFailure {
+                reason: format!("equality-only solve failed: {s}"),
+                best: None,
+            });
         }
     };
     let Some(seed_plan) = make_plan(form, &seed, req, bodies, 0) else {
-        return Ok(PlanOutcome::SolverFailure { reason: "the solution has non-finite coefficients".into(), best: None });
+        return Ok(PlanOutcome::SolverFailure {
+            reason: "the solution has non-finite coefficients".into(),
+            best: None,
+        });
     };
     let v0 = plan_violations(form, &seed_plan, req);
     if v0.is_empty() {
@@ -386,7 +495,9 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
         return Ok(PlanOutcome::Infeasible {
             reason: format!(
                 "the boundary, waypoint and continuity conditions leave no freedom (degree {}, C{}, {} coefficients per axis, as many conditions): the only trajectory violates: {reason}; free some boundary derivatives, raise the degree or add segments",
-                form.n, form.k, form.nv_axis()
+                form.n,
+                form.k,
+                form.nv_axis()
             ),
             violations: v0,
             best: Some(seed_plan),
@@ -424,16 +535,26 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
             for v in &last_violations {
                 if v.kind == ConstraintKind::HeadingRate {
                     let s = (v.time - form.starts()[v.segment]) / form.durations[v.segment];
-                    if !heading_samples.iter().any(|&(g, t)| g == v.segment && (t - s).abs() < 1e-3) {
+                    if !heading_samples
+                        .iter()
+                        .any(|&(g, t)| g == v.segment && (t - s).abs() < 1e-3)
+                    {
                         heading_samples.push((v.segment, s.clamp(0.0, 1.0)));
                     }
                 }
             }
-            if heading_samples.len() < 8 * form.m() && last_violations.iter().any(|v| v.kind == ConstraintKind::HeadingRate) {
+            if heading_samples.len() < 8 * form.m()
+                && last_violations
+                    .iter()
+                    .any(|v| v.kind == ConstraintKind::HeadingRate)
+            {
                 for seg in 0..form.m() {
                     for q in 1..16 {
                         let s = q as f64 / 16.0;
-                        if !heading_samples.iter().any(|&(g, t)| g == seg && (t - s).abs() < 1e-9) {
+                        if !heading_samples
+                            .iter()
+                            .any(|&(g, t)| g == seg && (t - s).abs() < 1e-9)
+                        {
                             heading_samples.push((seg, s));
                         }
                     }
@@ -441,7 +562,13 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
             }
         }
         let heading = l.max_heading_rate.map_or(Vec::new(), |psi| {
-            heading_rows(form, &reference, &heading_samples, psi * shrink * 0.98, l.heading_rate_min_speed)
+            heading_rows(
+                form,
+                &reference,
+                &heading_samples,
+                psi * shrink * 0.98,
+                l.heading_rate_min_speed,
+            )
         });
         let spec = QpSpec {
             form,
@@ -453,7 +580,11 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
             plane_penalty,
             heading,
             heading_penalty,
-            proximal: if heading_samples.is_empty() { None } else { Some((1e-3 * j0 / (scale * scale), &reference)) },
+            proximal: if heading_samples.is_empty() {
+                None
+            } else {
+                Some((1e-3 * j0 / (scale * scale), &reference))
+            },
         };
         let qp = solve_qp(&spec);
         tracing::debug!(
@@ -462,7 +593,11 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
             planes = spec.planes.len(),
             heading_rows = spec.heading.len(),
             result = match &qp {
-                QpResult::Solved { plane_slack, heading_slack, .. } => format!("solved, slack {plane_slack:.3e} m / {heading_slack:.3e} rad/s"),
+                QpResult::Solved {
+                    plane_slack,
+                    heading_slack,
+                    ..
+                } => format!("solved, slack {plane_slack:.3e} m / {heading_slack:.3e} rad/s"),
                 QpResult::Infeasible(_) => "infeasible".to_string(),
                 QpResult::Failed(s) => s.clone(),
             },
@@ -484,31 +619,62 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
                     }
                 }
                 for k in &kinds {
-                    vs.push(Violation { kind: k.0, obstacle_index: k.3, time: k.1, segment: k.2, excess: 0.0 });
+                    vs.push(Violation {
+                        kind: k.0,
+                        obstacle_index: k.3,
+                        time: k.1,
+                        segment: k.2,
+                        excess: 0.0,
+                    });
                 }
                 let names = kinds
                     .iter()
-                    .map(|k| format!("{} (binding around t = {:.4} s, segment {})", k.0.name(), k.1, k.2))
+                    .map(|k| {
+                        format!(
+                            "{} (binding around t = {:.4} s, segment {})",
+                            k.0.name(),
+                            k.1,
+                            k.2
+                        )
+                    })
                     .collect::<Vec<_>>()
                     .join(", ");
                 let reason = format!(
                     "no trajectory of degree {} with these durations meets the {}; infeasibility certificate (convex-hull restriction with {} pieces per segment) involves: {}",
                     form.n,
-                    if kinds.iter().any(|k| k.0 == ConstraintKind::Equality) { "equalities and limits" } else { "limits together with the boundary, waypoint and continuity equalities" },
+                    if kinds.iter().any(|k| k.0 == ConstraintKind::Equality) {
+                        "equalities and limits"
+                    } else {
+                        "limits together with the boundary, waypoint and continuity equalities"
+                    },
                     pieces,
-                    if names.is_empty() { "the equalities".to_string() } else { names }
+                    if names.is_empty() {
+                        "the equalities".to_string()
+                    } else {
+                        names
+                    }
                 );
-                return Ok(PlanOutcome::Infeasible { reason, violations: vs, best: best.or(last) });
+                return Ok(PlanOutcome::Infeasible {
+                    reason,
+                    violations: vs,
+                    best: best.or(last),
+                });
             }
             QpResult::Failed(s) => {
                 return Ok(match best {
                     Some(b) => PlanOutcome::Ok(b),
-                    None => PlanOutcome::SolverFailure { reason: s, best: last },
+                    None => PlanOutcome::SolverFailure {
+                        reason: s,
+                        best: last,
+                    },
                 });
             }
             QpResult::Solved { a, .. } => {
                 let Some(p) = make_plan(form, &a, req, bodies, it) else {
-                    return Ok(PlanOutcome::SolverFailure { reason: "non-finite iterate".into(), best });
+                    return Ok(PlanOutcome::SolverFailure {
+                        reason: "non-finite iterate".into(),
+                        best,
+                    });
                 };
                 let vs = plan_violations(form, &p, req);
                 let step = a
@@ -525,7 +691,12 @@ fn solve_fixed(form: &Form, req: &PlanRequest, bodies: &[(Body, String)]) -> Res
                     if converged || step <= 1e-9 * scale {
                         // Certified and stationary: subdivide to shrink the
                         // hull conservatism while iterations remain.
-                        if bodies.is_empty() && !(l.max_horizontal_speed.is_some() || l.max_vertical_speed.is_some() || l.max_acceleration.is_some()) || pieces >= REFINE_PIECES {
+                        if bodies.is_empty()
+                            && !(l.max_horizontal_speed.is_some()
+                                || l.max_vertical_speed.is_some()
+                                || l.max_acceleration.is_some())
+                            || pieces >= REFINE_PIECES
+                        {
                             break;
                         }
                         pieces *= 2;
@@ -595,11 +766,21 @@ fn vel_s(form: &Form, a: &[f64], seg: usize, s: f64) -> V3 {
 
 fn deterministic_perpendicular(u: &V3) -> V3 {
     let c = V3::z().cross(u);
-    if c.norm() > 1e-6 { c.normalize() } else { V3::x().cross(u).normalize() }
+    if c.norm() > 1e-6 {
+        c.normalize()
+    } else {
+        V3::x().cross(u).normalize()
+    }
 }
 
 /// Separating planes for every (piece, obstacle), from the reference.
-fn build_planes(form: &Form, a: &[f64], pieces: usize, bodies: &[(Body, String)], margin: f64) -> Vec<Plane> {
+fn build_planes(
+    form: &Form,
+    a: &[f64],
+    pieces: usize,
+    bodies: &[(Body, String)],
+    margin: f64,
+) -> Vec<Plane> {
     let mut out = Vec::new();
     const SAMPLES: usize = 32;
     for (oi, (body, _)) in bodies.iter().enumerate() {
@@ -633,13 +814,24 @@ fn build_planes(form: &Form, a: &[f64], pieces: usize, bodies: &[(Body, String)]
                     let c = body.center();
                     let r = x - c;
                     let w = r - u * u.dot(&r);
-                    let dir = if w.norm() > 1e-6 * (1.0 + r.norm()) { w } else { deterministic_perpendicular(&u) };
+                    let dir = if w.norm() > 1e-6 * (1.0 + r.norm()) {
+                        w
+                    } else {
+                        deterministic_perpendicular(&u)
+                    };
                     body.admissible_normal(dir)
                         .or_else(|| body.admissible_normal(deterministic_perpendicular(&u)))
                         .or_else(|| body.admissible_normal(g))
                 };
                 let Some(n) = n else { continue };
-                out.push(Plane { segment: seg, s0, s1, n, rhs: body.support(&n) + margin, obstacle: oi });
+                out.push(Plane {
+                    segment: seg,
+                    s0,
+                    s1,
+                    n,
+                    rhs: body.support(&n) + margin,
+                    obstacle: oi,
+                });
             }
         }
     }
@@ -648,15 +840,27 @@ fn build_planes(form: &Form, a: &[f64], pieces: usize, bodies: &[(Body, String)]
 
 /// Linearised heading-rate rows at the sample points where the reference
 /// has horizontal speed above the threshold.
-fn heading_rows(form: &Form, a: &[f64], samples: &[(usize, f64)], psi: f64, thr: f64) -> Vec<HeadingRow> {
+fn heading_rows(
+    form: &Form,
+    a: &[f64],
+    samples: &[(usize, f64)],
+    psi: f64,
+    thr: f64,
+) -> Vec<HeadingRow> {
     let starts = form.starts();
     let mut out = Vec::new();
     for &(seg, s) in samples {
         let t = form.durations[seg];
         let cx = form.coeffs(a, 0, seg);
         let cy = form.coeffs(a, 1, seg);
-        let (x1, y1) = (poly::eval_derivative(cx, 1, s), poly::eval_derivative(cy, 1, s));
-        let (x2, y2) = (poly::eval_derivative(cx, 2, s), poly::eval_derivative(cy, 2, s));
+        let (x1, y1) = (
+            poly::eval_derivative(cx, 1, s),
+            poly::eval_derivative(cy, 1, s),
+        );
+        let (x2, y2) = (
+            poly::eval_derivative(cx, 2, s),
+            poly::eval_derivative(cy, 2, s),
+        );
         let d = x1 * x1 + y1 * y1;
         if d <= (1.2 * thr * t).powi(2) {
             continue;
@@ -681,7 +885,13 @@ fn heading_rows(form: &Form, a: &[f64], samples: &[(usize, f64)], psi: f64, thr:
             cols.push((iy, cyk));
         }
         // f(a) ~ f0 + g (a - a0) in [-psi, psi]
-        out.push(HeadingRow { cols, lo: -psi - f + ga, hi: psi - f + ga, segment: seg, time: starts[seg] + s * t });
+        out.push(HeadingRow {
+            cols,
+            lo: -psi - f + ga,
+            hi: psi - f + ga,
+            segment: seg,
+            time: starts[seg] + s * t,
+        });
     }
     out
 }

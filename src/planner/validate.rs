@@ -39,7 +39,10 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
     if o.degree < DEGREE_RANGE.0 || o.degree > DEGREE_RANGE.1 {
         return Err(InvalidInput::new(
             "options.degree",
-            format!("must be in {}..={}, got {}", DEGREE_RANGE.0, DEGREE_RANGE.1, o.degree),
+            format!(
+                "must be in {}..={}, got {}",
+                DEGREE_RANGE.0, DEGREE_RANGE.1, o.degree
+            ),
         ));
     }
     if o.continuity < 1 || o.continuity >= o.degree {
@@ -96,7 +99,9 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
             if t <= last_time {
                 return Err(InvalidInput::new(
                     f,
-                    format!("timed waypoints must have increasing times, got {t} after {last_time}"),
+                    format!(
+                        "timed waypoints must have increasing times, got {t} after {last_time}"
+                    ),
                 ));
             }
             last_time = t;
@@ -107,14 +112,19 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
         let f = format!("segment_durations_s[{i}]");
         require_positive(&f, d)?;
         if !(1e-6..=1e6).contains(&d) {
-            return Err(InvalidInput::new(f, format!("must be in [1e-6, 1e6] s, got {d}")));
+            return Err(InvalidInput::new(
+                f,
+                format!("must be in [1e-6, 1e6] s, got {d}"),
+            ));
         }
         total += d;
     }
     if !req.durations.is_empty() && last_time >= total {
         return Err(InvalidInput::new(
             "waypoints",
-            format!("a timed waypoint at {last_time} s is not before the end of the trajectory at {total} s"),
+            format!(
+                "a timed waypoint at {last_time} s is not before the end of the trajectory at {total} s"
+            ),
         ));
     }
     if let TimeAllocation::TotalDuration(t) = o.time_allocation
@@ -131,7 +141,10 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
     opt_pos("limits.max_vertical_speed_mps", l.max_vertical_speed)?;
     opt_pos("limits.max_heading_rate_radps", l.max_heading_rate)?;
     opt_pos("limits.max_acceleration_mps2", l.max_acceleration)?;
-    require_non_negative("limits.heading_rate_min_speed_mps", l.heading_rate_min_speed)?;
+    require_non_negative(
+        "limits.heading_rate_min_speed_mps",
+        l.heading_rate_min_speed,
+    )?;
     for (i, ob) in req.obstacles.iter().enumerate() {
         let p = format!("obstacles[{i}]");
         match &ob.shape {
@@ -148,7 +161,10 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
                 vec3(&format!("{p}.cylinder.point_m"), point)?;
                 vec3(&format!("{p}.cylinder.axis"), axis)?;
                 if (axis.norm() - 1.0).abs() > 1e-9 {
-                    return Err(InvalidInput::new(format!("{p}.cylinder.axis"), "must be a unit vector"));
+                    return Err(InvalidInput::new(
+                        format!("{p}.cylinder.axis"),
+                        "must be a unit vector",
+                    ));
                 }
                 require_positive(&format!("{p}.cylinder.radius_m"), *radius)?;
                 opt_pos(&format!("{p}.cylinder.length_m"), *length)?;
@@ -174,10 +190,16 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
                 for (j, (n, o)) in normals.iter().zip(offsets).enumerate() {
                     vec3(&format!("{f}[{j}].normal"), n)?;
                     if (n.norm() - 1.0).abs() > 1e-9 {
-                        return Err(InvalidInput::new(format!("{f}[{j}].normal"), "must be a unit vector"));
+                        return Err(InvalidInput::new(
+                            format!("{f}[{j}].normal"),
+                            "must be a unit vector",
+                        ));
                     }
                     if !o.is_finite() || o.abs() > MAX_COORD {
-                        return Err(InvalidInput::new(format!("{f}[{j}].offset_m"), "must be finite"));
+                        return Err(InvalidInput::new(
+                            format!("{f}[{j}].offset_m"),
+                            "must be finite",
+                        ));
                     }
                 }
                 let verts = polyhedron_vertices(normals, offsets);

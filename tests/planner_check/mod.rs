@@ -25,7 +25,12 @@ pub struct Dense {
 pub fn sd(shape: &Shape, p: &Vector3<f64>) -> f64 {
     match shape {
         Shape::Sphere { center, radius } => (p - center).norm() - radius,
-        Shape::Cylinder { point, axis, radius, length } => {
+        Shape::Cylinder {
+            point,
+            axis,
+            radius,
+            length,
+        } => {
             let d = p - point;
             let a = d.dot(axis);
             let r = (d - axis * a).norm() - radius;
@@ -33,7 +38,11 @@ pub fn sd(shape: &Shape, p: &Vector3<f64>) -> f64 {
                 None => r,
                 Some(l) => {
                     let h = a.abs() - l / 2.0;
-                    if r <= 0.0 && h <= 0.0 { r.max(h) } else { (r.max(0.0).powi(2) + h.max(0.0).powi(2)).sqrt() }
+                    if r <= 0.0 && h <= 0.0 {
+                        r.max(h)
+                    } else {
+                        (r.max(0.0).powi(2) + h.max(0.0).powi(2)).sqrt()
+                    }
                 }
             }
         }
@@ -57,7 +66,10 @@ pub fn sd(shape: &Shape, p: &Vector3<f64>) -> f64 {
 
 pub fn dense(tr: &Trajectory, req: &PlanRequest) -> Dense {
     let thr = req.limits.heading_rate_min_speed;
-    let mut d = Dense { min_clearance: vec![f64::INFINITY; req.obstacles.len()], ..Default::default() };
+    let mut d = Dense {
+        min_clearance: vec![f64::INFINITY; req.obstacles.len()],
+        ..Default::default()
+    };
     for seg in tr.segments() {
         for i in 0..=SAMPLES {
             let t = seg.duration * i as f64 / SAMPLES as f64;
@@ -67,7 +79,9 @@ pub fn dense(tr: &Trajectory, req: &PlanRequest) -> Dense {
             d.max_vv = d.max_vv.max(v.z.abs());
             d.max_acc = d.max_acc.max(a.norm());
             if vh > thr {
-                d.max_psi_dot = d.max_psi_dot.max(((v.x * a.y - v.y * a.x) / (vh * vh)).abs());
+                d.max_psi_dot = d
+                    .max_psi_dot
+                    .max(((v.x * a.y - v.y * a.x) / (vh * vh)).abs());
             }
             for (k, o) in req.obstacles.iter().enumerate() {
                 d.min_clearance[k] = d.min_clearance[k].min(sd(&o.shape, &p));
@@ -83,21 +97,60 @@ pub fn assert_keeps_everything(tr: &Trajectory, req: &PlanRequest) -> Dense {
     let d = dense(tr, req);
     let l = &req.limits;
     let ok = |v: f64, lim: Option<f64>| lim.is_none_or(|lim| v <= lim * (1.0 + 1e-9));
-    assert!(ok(d.max_vh, l.max_horizontal_speed), "horizontal speed {} > {:?}", d.max_vh, l.max_horizontal_speed);
-    assert!(ok(d.max_vv, l.max_vertical_speed), "vertical speed {} > {:?}", d.max_vv, l.max_vertical_speed);
-    assert!(ok(d.max_acc, l.max_acceleration), "acceleration {} > {:?}", d.max_acc, l.max_acceleration);
-    assert!(ok(d.max_psi_dot, l.max_heading_rate), "heading rate {} > {:?}", d.max_psi_dot, l.max_heading_rate);
+    assert!(
+        ok(d.max_vh, l.max_horizontal_speed),
+        "horizontal speed {} > {:?}",
+        d.max_vh,
+        l.max_horizontal_speed
+    );
+    assert!(
+        ok(d.max_vv, l.max_vertical_speed),
+        "vertical speed {} > {:?}",
+        d.max_vv,
+        l.max_vertical_speed
+    );
+    assert!(
+        ok(d.max_acc, l.max_acceleration),
+        "acceleration {} > {:?}",
+        d.max_acc,
+        l.max_acceleration
+    );
+    assert!(
+        ok(d.max_psi_dot, l.max_heading_rate),
+        "heading rate {} > {:?}",
+        d.max_psi_dot,
+        l.max_heading_rate
+    );
     for (k, c) in d.min_clearance.iter().enumerate() {
-        assert!(*c >= req.options.safety_margin - 1e-9, "obstacle {k}: clearance {c} < margin {}", req.options.safety_margin);
+        assert!(
+            *c >= req.options.safety_margin - 1e-9,
+            "obstacle {k}: clearance {c} < margin {}",
+            req.options.safety_margin
+        );
     }
     let s0 = tr.eval(0.0);
     let s1 = tr.eval(tr.duration());
-    assert!((s0.position - req.start.position).norm() < 1e-7, "start {:?}", s0.position);
-    assert!((s1.position - req.goal.position).norm() < 1e-7, "goal {:?}", s1.position);
+    assert!(
+        (s0.position - req.start.position).norm() < 1e-7,
+        "start {:?}",
+        s0.position
+    );
+    assert!(
+        (s1.position - req.goal.position).norm() < 1e-7,
+        "goal {:?}",
+        s1.position
+    );
     for (b, s) in [(&req.start, &s0), (&req.goal, &s1)] {
-        for (want, got) in b.derivatives().iter().zip([s.velocity, s.acceleration, s.jerk]) {
+        for (want, got) in b
+            .derivatives()
+            .iter()
+            .zip([s.velocity, s.acceleration, s.jerk])
+        {
             if let Some(w) = want {
-                assert!((w - got).norm() < 1e-6 * (1.0 + w.norm()), "boundary derivative {w:?} vs {got:?}");
+                assert!(
+                    (w - got).norm() < 1e-6 * (1.0 + w.norm()),
+                    "boundary derivative {w:?} vs {got:?}"
+                );
             }
         }
     }
@@ -107,11 +160,18 @@ pub fn assert_keeps_everything(tr: &Trajectory, req: &PlanRequest) -> Dense {
     }
     for w in &req.waypoints {
         if let Some(t) = w.time {
-            assert!((tr.position(t) - w.position).norm() < 1e-7, "timed waypoint {w:?}");
+            assert!(
+                (tr.position(t) - w.position).norm() < 1e-7,
+                "timed waypoint {w:?}"
+            );
         } else {
             let best = (0..=tr.segments().len())
                 .map(|i| {
-                    let t = if i < tr.segments().len() { tr.segment_starts()[i] } else { tr.duration() };
+                    let t = if i < tr.segments().len() {
+                        tr.segment_starts()[i]
+                    } else {
+                        tr.duration()
+                    };
                     (tr.position(t) - w.position).norm()
                 })
                 .fold(f64::INFINITY, f64::min);
@@ -133,7 +193,12 @@ pub fn energy(tr: &Trajectory, r: usize) -> f64 {
         for c in &seg.coeffs {
             let mut d = c.clone();
             for _ in 0..r {
-                d = d.iter().enumerate().skip(1).map(|(k, v)| v * k as f64).collect();
+                d = d
+                    .iter()
+                    .enumerate()
+                    .skip(1)
+                    .map(|(k, v)| v * k as f64)
+                    .collect();
             }
             for (i, a) in d.iter().enumerate() {
                 for (j, b) in d.iter().enumerate() {

@@ -1,0 +1,115 @@
+//! Planner benches: unconstrained fixed-time minimum snap (3-D, degree 7,
+//! C3, rest to rest, random waypoints) for M = 2, 10, 128, 1000 through
+//! `plan` (validation + banded solve + certificate) and through the bare
+//! equality-only solve; and the paper's constrained cases, certified.
+//!
+//! Run: `cargo bench --bench planner`
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use fwav::api::pb;
+use fwav::api::planning::request_from_pb;
+use fwav::planner::{PlanRequest, Waypoint, plan};
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+
+fn random_request(m: usize) -> PlanRequest {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(m as u64);
+    let mut p = |_: usize| {
+        Vector3::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(0.0..3.0),
+        )
+    };
+    let mut req = PlanRequest::rest_to_rest(p(0), p(0));
+    req.waypoints = (1..m)
+        .map(|i| Waypoint {
+            position: p(i),
+            time: None,
+        })
+        .collect();
+    req.durations = vec![1.0; m];
+    req
+}
+
+fn unconstrained(c: &mut Criterion) {
+    let mut g = c.benchmark_group("unconstrained_plan_certified");
+    for m in [2usize, 10, 128, 1000] {
+        let req = random_request(m);
+        assert!(plan(&req).unwrap().ok().is_some());
+        g.bench_with_input(BenchmarkId::from_parameter(m), &req, |b, r| {
+            b.iter(|| plan(black_box(r)).unwrap())
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("unconstrained_banded_solve_only");
+    for m in [2usize, 10, 128, 1000] {
+        let req = random_request(m);
+        let mut joints = vec![[
+            req.start.position.x,
+            req.start.position.y,
+            req.start.position.z,
+        ]];
+        joints.extend(
+            req.waypoints
+                .iter()
+                .map(|w| [w.position.x, w.position.y, w.position.z]),
+        );
+        joints.push([
+            req.goal.position.x,
+            req.goal.position.y,
+            req.goal.position.z,
+        ]);
+        let z = Some([0.0; 3]);
+        let durations = req.durations.clone();
+        g.bench_function(BenchmarkId::from_parameter(m), |b| {
+            b.iter(|| {
+                let p = fwav::planner::banded::BandedProblem {
+                    degree: 7,
+                    continuity: 3,
+                    durations: &durations,
+                    joints: &joints,
+                    start: [z, z, z],
+                    goal: [z, z, z],
+                    snap_weight: 1.0,
+                    velocity_weight: 0.0,
+                };
+                fwav::planner::banded::solve(black_box(&p)).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+fn example(name: &str) -> PlanRequest {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name);
+    let req: pb::PlanTrajectoryRequest =
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    request_from_pb(&req).unwrap()
+}
+
+fn constrained(c: &mut Criterion) {
+    let mut g = c.benchmark_group("paper_cases_certified");
+    g.sample_size(20);
+    for name in [
+        "case-a-ball",
+        "case-b-wall",
+        "case-c-waypoints",
+        "line",
+        "case-a-default",
+    ] {
+        let req = example(&format!("{name}.json"));
+        assert!(plan(&req).unwrap().ok().is_some(), "{name}");
+        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
+            b.iter(|| plan(black_box(r)).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, unconstrained, constrained);
+criterion_main!(benches);

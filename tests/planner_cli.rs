@@ -1,0 +1,41 @@
+//! `fwav plan --request req.json --plot plan.svg` end to end.
+
+use std::process::Command;
+
+#[test]
+fn plan_prints_json_and_draws_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("plan.svg");
+    let req = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/case-b-wall.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_fwav"))
+        .args(["plan", "--request"])
+        .arg(&req)
+        .arg("--plot")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let resp: fwav::api::pb::PlanTrajectoryResponse = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(resp.status, fwav::api::pb::PlanStatus::Ok as i32);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg"));
+    for caption in ["top view", "side view", "speed", "heading rate"] {
+        assert!(text.contains(caption), "{caption}");
+    }
+    // two obstacle outlines in each of the two views
+    assert!(text.matches("<polygon").count() >= 4);
+    // bad input: a precise error naming the field, non-zero exit
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, r#"{"start": {"position_m": {"x": 0}}, "goal": {"position_m": {"x": 1}}, "segment_durations_s": [-1]}"#).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fwav"))
+        .args(["plan", "--request"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("segment_durations_s[0]"));
+}
