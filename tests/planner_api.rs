@@ -59,7 +59,8 @@ async fn invalid_arguments_name_the_field() {
     let t = util::spawn_server().await;
     let mut c = t.planning().await;
     let base = example("case-c-waypoints.json");
-    let cases: Vec<(Box<dyn Fn(&mut pb::PlanTrajectoryRequest)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut pb::PlanTrajectoryRequest)>;
+    let cases: Vec<(Edit, &str)> = vec![
         (Box::new(|r| r.start = None), "start"),
         (
             Box::new(|r| r.goal.as_mut().unwrap().position_m = None),

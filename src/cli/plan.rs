@@ -82,22 +82,24 @@ fn outline(body: &Body, i: usize, j: usize, clip: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// (time s, position m, velocity m/s, acceleration m/s^2).
+type Sample = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult {
     let root = SVGBackend::new(path, (1200, 900)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 2));
-    let samples: Vec<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>)> =
-        traj.map_or(Vec::new(), |t| {
-            (0..=2000)
-                .map(|q| {
-                    let time = t.duration() * q as f64 / 2000.0;
-                    let s = t.eval(time);
-                    (time, s.position, s.velocity, s.acceleration)
-                })
-                .collect()
-        });
+    let samples: Vec<Sample> = traj.map_or(Vec::new(), |t| {
+        (0..=2000)
+            .map(|q| {
+                let time = t.duration() * q as f64 / 2000.0;
+                let s = t.eval(time);
+                (time, s.position, s.velocity, s.acceleration)
+            })
+            .collect()
+    });
     let mut pts: Vec<Vector3<f64>> = samples.iter().map(|s| s.1).collect();
     pts.push(req.start.position);
     pts.push(req.goal.position);

@@ -81,11 +81,11 @@ pub fn refine(form: &Form, time_weight: f64) -> Vec<f64> {
     };
     let mut step = 0.2;
     for _ in 0..30 {
-        let h = 1e-5;
+        let h: f64 = 1e-5;
         let mut g = vec![0.0; d.len()];
         for i in 0..d.len() {
             let mut dp = d.clone();
-            dp[i] *= (h as f64).exp();
+            dp[i] *= h.exp();
             let Some(fp) = objective(&dp) else { return d };
             g[i] = (fp - fcur) / h;
         }

@@ -6,6 +6,7 @@
 //! ([`super::roots`]). Clearance: branch and bound over sub-intervals with
 //! the Bernstein convex hull giving a rigorous lower bound
 //! (`min_i n . P_i - h(n) <= sd(p(t))`) and point evaluations an upper one.
+#![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use nalgebra::Vector3;
 
@@ -186,7 +187,8 @@ fn clearance_segment(
     let scale = (0..3)
         .map(|i| c[i].iter().fold(0.0_f64, |m, v| m.max(v.abs())))
         .fold(1.0_f64, f64::max);
-    let tol = 1e-10 * scale;
+    // Search tolerance on the minimum (the lower bound stays rigorous).
+    let tol = 1e-8 * scale;
     let mut ub = f64::INFINITY;
     let mut ub_s = 0.0;
     for i in 0..=64 {
@@ -215,7 +217,7 @@ fn clearance_segment(
             .map(|i| n.x * b[0][i] + n.y * b[1][i] + n.z * b[2][i])
             .fold(f64::INFINITY, f64::min)
             - h;
-        if l >= ub - tol || depth >= 40 || visited > 20_000 {
+        if l >= ub - tol || depth >= 30 || visited > 5_000 {
             lb = lb.min(l.min(ub));
             continue;
         }

@@ -1,5 +1,6 @@
 //! Quadratic programs: the dense KKT solve of the equality-only problem and
 //! the clarabel QP/SOCP with Bernstein hull constraints.
+#![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -255,6 +256,27 @@ pub enum QpResult {
     Failed(String),
 }
 
+/// Memo of Bernstein control-point matrices by (order, piece bounds).
+struct CpCache {
+    n: usize,
+    items: Vec<(usize, f64, f64, std::rc::Rc<DMatrix<f64>>)>,
+}
+
+impl CpCache {
+    fn get(&mut self, order: usize, s0: f64, s1: f64) -> std::rc::Rc<DMatrix<f64>> {
+        if let Some(m) = self
+            .items
+            .iter()
+            .find(|(o, a, b, _)| *o == order && *a == s0 && *b == s1)
+        {
+            return m.3.clone();
+        }
+        let m = std::rc::Rc::new(control_point_matrix(self.n, order, s0, s1));
+        self.items.push((order, s0, s1, m.clone()));
+        m
+    }
+}
+
 struct Builder<'m> {
     binv: &'m DMatrix<f64>,
     nc: usize,
@@ -419,11 +441,15 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     }
     let neq = bld.b.len();
     bld.cones.push(SupportedConeT::ZeroConeT(neq));
+    let mut cache = CpCache {
+        n: form.n,
+        items: Vec::new(),
+    };
     // Non-negative rows: planes, heading, slacks, vertical speed.
     let mut nn = 0;
     let pieces = spec.pieces.max(1);
     for (i, pl) in spec.planes.iter().enumerate() {
-        let cp = control_point_matrix(form.n, 0, pl.s0, pl.s1);
+        let cp = cache.get(0, pl.s0, pl.s1);
         let tag = RowTag {
             kind: ConstraintKind::Obstacle,
             segment: pl.segment,
@@ -469,7 +495,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         for seg in 0..m {
             let t = form.durations[seg];
             for &(s0, s1) in &piece_bounds {
-                let cp = control_point_matrix(form.n, 1, s0, s1);
+                let cp = cache.get(1, s0, s1);
                 let tag = RowTag {
                     kind: ConstraintKind::VerticalSpeed,
                     segment: seg,
@@ -503,7 +529,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             let t = form.durations[seg];
             let sc = t.powi(order as i32);
             for &(s0, s1) in &piece_bounds {
-                let cp = control_point_matrix(form.n, order, s0, s1);
+                let cp = cache.get(order, s0, s1);
                 let tag = RowTag {
                     kind,
                     segment: seg,
