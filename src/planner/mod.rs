@@ -24,6 +24,9 @@
 //! use nalgebra::Vector3;
 //! let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(2.0, 0.0, 0.0));
 //! req.durations = vec![3.0];
+//! // degree 7 with rest (v, a, j = 0) at both ends leaves no freedom in one
+//! // segment; degree 9 leaves two coefficients per axis for the limit.
+//! req.options.degree = 9;
 //! req.limits.max_horizontal_speed = Some(1.2);
 //! let out = plan(&req).unwrap();
 //! let p = out.ok().expect("feasible");
