@@ -178,8 +178,13 @@ async fn ten_thousand_segments() {
     assert_eq!(resp.status, pb::PlanStatus::Ok as i32, "{}", resp.reason);
     let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
     assert_eq!(tr.segments().len(), m);
-    // equalities at every joint (dense sampling of 10^8 points is too slow
-    // in debug builds: joints and continuity are checked exactly instead)
+    // Dense check on every 50th segment (10^8 samples for all of them are
+    // too slow in a debug build); joints and continuity exactly everywhere.
+    let picked: Vec<fwav::trajectory::Segment> =
+        tr.segments().iter().step_by(50).cloned().collect();
+    let sub = fwav::trajectory::Trajectory::new(picked).unwrap();
+    let d = planner_check::dense(&sub, &request_from_pb(&req).unwrap());
+    assert!(d.max_vh.is_finite() && d.max_acc.is_finite());
     for k in 0..=3 {
         assert!(tr.max_joint_discontinuity(k) < 1e-6, "order {k}");
     }

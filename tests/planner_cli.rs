@@ -1,5 +1,7 @@
 //! `fwav plan --request req.json --plot plan.svg` end to end.
 
+mod planner_check;
+
 use std::process::Command;
 
 #[test]
@@ -21,6 +23,13 @@ fn plan_prints_json_and_draws_svg() {
     );
     let resp: fwav::api::pb::PlanTrajectoryResponse = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(resp.status, fwav::api::pb::PlanStatus::Ok as i32);
+    let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
+    let wire: fwav::api::pb::PlanTrajectoryRequest =
+        serde_json::from_str(&std::fs::read_to_string(&req).unwrap()).unwrap();
+    planner_check::assert_keeps_everything(
+        &tr,
+        &fwav::api::planning::request_from_pb(&wire).unwrap(),
+    );
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg"));
     for caption in ["top view", "side view", "speed", "heading rate"] {

@@ -18,7 +18,11 @@ fn one_d(degree: usize, jerk_free: bool, d: f64, t: f64) -> PlanOutcome {
         req.start.jerk = None;
         req.goal.jerk = None;
     }
-    plan(&req).unwrap()
+    let out = plan(&req).unwrap();
+    if let PlanOutcome::Ok(p) = &out {
+        planner_check::assert_keeps_everything(&p.trajectory, &req);
+    }
+    out
 }
 
 #[test]
@@ -257,6 +261,7 @@ fn banded_agrees_with_dense_kkt() {
         req.options.velocity_weight = form.mu_v;
         let p = plan(&req).unwrap();
         let p = p.ok().expect("ok");
+        planner_check::assert_keeps_everything(&p.trajectory, &req);
         assert!(
             resid(&form.from_segments(p.trajectory.segments())) < 1e-6,
             "case {case}: plan residual"

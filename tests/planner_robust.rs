@@ -324,7 +324,7 @@ fn deterministic() {
         }
     }
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
-    assert!(a.ok().is_some());
+    planner_check::assert_keeps_everything(&a.ok().expect("ok").trajectory, &r);
 }
 
 #[test]
