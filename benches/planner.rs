@@ -3,7 +3,30 @@
 //! `plan` (validation + banded solve + certificate) and through the bare
 //! equality-only solve; and the paper's constrained cases, certified.
 //!
-//! Run: `cargo bench --bench planner`
+//! Run: `cargo bench --bench planner -- --warm-up-time 1 --measurement-time 3`
+//!
+//! Figures (2026-12-13, the shared 2-core machine with other engineers
+//! compiling, so upper bounds; criterion median):
+//!
+//! | bench | M=2 | M=10 | M=128 | M=1000 |
+//! |---|---|---|---|---|
+//! | unconstrained_banded_solve_only (solve only) | 1.13 us | 5.30 us | 61.3 us | 0.484 ms |
+//! | unconstrained_plan_certified (validate + solve + exact certificate) | 61.9 us | 224 us | 2.77 ms | 21.4 ms |
+//! | MINCO reference (issue) | 0.8 us | 4.8 us | 87 us | 0.56 ms |
+//!
+//! The certificate (exact extrema of speeds, acceleration and heading rate
+//! by Bernstein root isolation, ~21 us per segment) dominates `plan`.
+//!
+//! | paper case, certified, in process | time |
+//! |---|---|
+//! | case (a) ball (deg 6, authors' setup, 7 SCP iterations) | 38.9 ms |
+//! | case (b) wall (2 cylinders, 30 SCP iterations) | 82.2 ms |
+//! | case (c) waypoints (equality only) | 0.257 ms |
+//! | line | 0.020 ms |
+//! | case (a), default degree 9, allocated time, margin 0.05 | 202 ms |
+//!
+//! The 2 ms target for the constrained cases is not met: each SCP iteration
+//! is a clarabel SOCP plus a full certificate (clearance branch and bound).
 
 use std::hint::black_box;
 
