@@ -262,7 +262,24 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
     Ok((joints, interior))
 }
 
+/// Largest `segments x obstacles` the constrained path accepts.
+pub const MAX_SEGMENT_OBSTACLE_PAIRS: usize = 200_000;
+
 fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
+    let segments = if req.durations.is_empty() {
+        req.waypoints.len() + 1
+    } else {
+        req.durations.len()
+    };
+    if segments * req.obstacles.len() > MAX_SEGMENT_OBSTACLE_PAIRS {
+        return Err(InvalidInput::new(
+            "obstacles",
+            format!(
+                "{segments} segments x {} obstacles exceeds the {MAX_SEGMENT_OBSTACLE_PAIRS} segment-obstacle pairs this planner accepts",
+                req.obstacles.len()
+            ),
+        ));
+    }
     let bodies: Vec<(Body, String)> = req
         .obstacles
         .iter()
