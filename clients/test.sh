@@ -2,8 +2,6 @@
 # Runs the Python, Go and TypeScript client tests against a real fwav server.
 #
 #   clients/test.sh                  # start target/debug/fwav serve on a free loopback port
-#   clients/test.sh --with-fake      # then again against clients/testing/fake_server.py,
-#                                    # which lists every RPC as implemented (see its docstring)
 #   FWAV_BIN=path/to/fwav clients/test.sh
 #   FWAV_ADDR=127.0.0.1:50051 clients/test.sh    # use a server already running
 #   clients/test.sh python go        # only some languages
@@ -19,9 +17,8 @@ targets=(real)
 langs=()
 for arg in "$@"; do
   case "$arg" in
-    --with-fake) targets=(real fake) ;;
     python | go | typescript) langs+=("$arg") ;;
-    *) echo "usage: clients/test.sh [--with-fake] [python] [go] [typescript]" >&2; exit 2 ;;
+    *) echo "usage: clients/test.sh [python] [go] [typescript]" >&2; exit 2 ;;
   esac
 done
 [ ${#langs[@]} -gt 0 ] || langs=(python go typescript)
@@ -49,12 +46,9 @@ start_server() {
   if [ "$1" = real ]; then
     local bin="${FWAV_BIN:-$root/target/debug/fwav}"
     [ -x "$bin" ] || { echo "test.sh: $bin not found: cargo build --locked (or set FWAV_BIN)" >&2; exit 1; }
-    "$bin" --log-format json --log warn,fwav::server=info serve \
+    "$bin" --log-format json --log-filter warn,fwav::server=info serve \
       --listen 127.0.0.1:0 --max-sessions "$max_sessions" --shutdown-grace-s 2 2>"$logfile" &
     pattern='s/.*"fwav server listening","addr":"\([^"]*\)".*/\1/p'
-  else
-    "$py" "$here/testing/fake_server.py" --max-sessions "$max_sessions" >"$logfile" 2>&1 &
-    pattern='s/^fake listening on \(.*\)$/\1/p'
   fi
   server_pid=$!
   FWAV_ADDR=""
