@@ -47,7 +47,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map_err(|e| CliError::Other(format!("cannot connect to {url}: {e}")))?;
         eprintln!("PlanTrajectory on the embedded example (examples/quickstart-plan.json):");
         match planner.plan_trajectory(request).await {
-            Ok(answer) => print_json(&answer.into_inner())?,
+            Ok(answer) => {
+                let answer = answer.into_inner();
+                print_json(&answer)?;
+                let r = answer.report.clone().unwrap_or_default();
+                eprintln!(
+                    "{:?}: {} segments, {:.1} s, snap cost {:.4}, certified max horizontal speed {:.3} m/s, \
+                     max heading rate {:.3} rad/s, solved in {:.2} ms {}",
+                    answer.status(),
+                    r.segment_durations_s.len(),
+                    r.total_duration_s,
+                    r.cost,
+                    r.max_horizontal_speed_mps,
+                    r.max_heading_rate_radps,
+                    r.solve_time_s * 1e3,
+                    answer.reason
+                );
+            }
             Err(status) => eprintln!(
                 "PlanTrajectory answered {:?}: {}",
                 status.code(),
