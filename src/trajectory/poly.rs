@@ -2,11 +2,15 @@
 //!
 //! `c[k]` is the coefficient of `t^k`; time is local to a segment (s) and the
 //! unit of `c[k]` is the unit of the value divided by s^k.
+//!
+//! Evaluation uses a plain multiply-add, not `f64::mul_add`: on baseline
+//! x86-64 (no FMA target feature) the latter is a library call and was the
+//! largest cost in `Trajectory::eval`.
 
 /// Value of the polynomial `c` at `t` (Horner's scheme). An empty slice is 0.
 #[inline]
 pub fn eval(c: &[f64], t: f64) -> f64 {
-    c.iter().rev().fold(0.0, |acc, &ck| acc.mul_add(t, ck))
+    c.iter().rev().fold(0.0, |acc, &ck| acc * t + ck)
 }
 
 /// Value of the `order`-th derivative of `c` at `t`.
@@ -14,7 +18,7 @@ pub fn eval(c: &[f64], t: f64) -> f64 {
 pub fn eval_derivative(c: &[f64], order: usize, t: f64) -> f64 {
     let mut acc = 0.0_f64;
     for k in (order..c.len()).rev() {
-        acc = acc.mul_add(t, c[k] * falling_factorial(k, order));
+        acc = acc * t + c[k] * falling_factorial(k, order);
     }
     acc
 }
