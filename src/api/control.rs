@@ -485,16 +485,8 @@ pub fn session_from_pb(
         ));
     }
     let gains = gains_from_pb(s.gains.as_ref()).map_err(|e| e.within("gains"))?;
-    // Field paths are relative to VehicleParameters (`mass_kg`); an older
-    // convert gave `vehicle.mass_kg` already: prefix once either way.
-    let vehicle =
-        convert::vehicle_from_pb(s.vehicle.as_ref(), &ctx.default_vehicle).map_err(|e| {
-            if e.field == "vehicle" || e.field.starts_with("vehicle.") {
-                e
-            } else {
-                e.within("vehicle")
-            }
-        })?;
+    let vehicle = convert::vehicle_from_pb(s.vehicle.as_ref(), &ctx.default_vehicle)
+        .map_err(|e| e.within("vehicle"))?;
     let start_mode = match pb::StartMode::try_from(s.start_mode) {
         Ok(pb::StartMode::Unspecified | pb::StartMode::StabiliseThenTrack) => {
             StartMode::StabiliseThenTrack(s.stabilise_duration_s.unwrap_or(3.0))

@@ -91,15 +91,8 @@ pub fn job_from_pb(
             ),
         ));
     }
-    // (`VehicleParams::validate` may already name the field `vehicle.*`.)
-    let vehicle =
-        convert::vehicle_from_pb(req.vehicle.as_ref(), &ctx.default_vehicle).map_err(|e| {
-            if e.field == "vehicle" || e.field.starts_with("vehicle.") {
-                e
-            } else {
-                e.within("vehicle")
-            }
-        })?;
+    let vehicle = convert::vehicle_from_pb(req.vehicle.as_ref(), &ctx.default_vehicle)
+        .map_err(|e| e.within("vehicle"))?;
     let options = FlatnessOptions {
         initial_heading_rad: req.initial_heading_rad.unwrap_or(0.0),
         heading_hold_speed_mps: req

@@ -49,13 +49,7 @@ fn vehicle_field(
     v: Option<&pb::VehicleParameters>,
     base: &VehicleParams,
 ) -> Result<VehicleParams, InvalidInput> {
-    super::convert::vehicle_from_pb(v, base).map_err(|e| {
-        if let Some(rest) = e.field.strip_prefix("vehicle.") {
-            InvalidInput::new(format!("{field}.{rest}"), e.message)
-        } else {
-            e.within(field)
-        }
-    })
+    super::convert::vehicle_from_pb(v, base).map_err(|e| e.within(field))
 }
 
 fn opt_f64(field: &str, v: Option<f64>, default: f64) -> Result<f64, InvalidInput> {
