@@ -164,9 +164,12 @@ async fn bad_requests_name_the_field() {
     refused(&mut c, request(line_pb(10.0), -5.0), "sampling.rate_hz").await;
     refused(&mut c, request(line_pb(10.0), f64::NAN), "sampling.rate_hz").await;
 
-    // 10 s at 1 MHz = 10^7 + 1 samples > the default limit of 10^6
+    // 10 s at 1 MHz = 10^7 + 1 samples > the default limit of 10^5
     let msg = refused(&mut c, request(line_pb(10.0), 1e6), "sampling.rate_hz").await;
-    assert!(msg.contains("10000001") && msg.contains("1000000"), "{msg}");
+    assert!(
+        msg.contains("10000001") && msg.contains("100000") && msg.contains("max_flatness_samples"),
+        "{msg}"
+    );
 
     let mut r = request(line_pb(10.0), 10.0);
     r.sampling.as_mut().unwrap().end_s = Some(11.0);
@@ -221,6 +224,47 @@ async fn the_published_limits_are_the_enforced_ones() {
     let mut tr = line_pb(1.0);
     tr.segments = vec![tr.segments[0].clone(); 3];
     refused(&mut c, request(tr, 1.0), "trajectory.segments").await;
+    t.server.shutdown().await.unwrap();
+}
+
+/// The defaults are consistent: the largest flatness answer the sample limit
+/// allows fits in one message of the published size.
+#[test]
+fn default_sample_limit_fits_in_one_message() {
+    let l = fwav::api::ServerLimits::default();
+    let (limit, why) = fwav::api::flatness::max_samples(&l);
+    assert_eq!(limit, l.max_flatness_samples, "{why}");
+    assert!(
+        l.max_flatness_samples * fwav::api::flatness::sample_max_bytes()
+            + fwav::api::RESPONSE_HEADROOM_BYTES
+            <= l.max_message_bytes
+    );
+}
+
+/// A server with a small message limit refuses, up front and naming the
+/// field, a sampling whose answer would not fit, and answers the largest one
+/// that does within the limit (measured on the encoded answer).
+#[tokio::test]
+async fn answers_never_exceed_the_message_limit() {
+    use prost::Message;
+    let mut config = ServerConfig::default();
+    config.limits.max_message_bytes = 1 << 20;
+    let t = util::spawn_server_with(config.clone()).await;
+    let mut c = t.flatness().await.max_decoding_message_size(usize::MAX);
+    let (limit, why) = fwav::api::flatness::max_samples(&config.limits);
+    assert!(why.contains("max_message_bytes"), "{why}");
+    assert!(limit > 1000 && limit < 10_000, "{limit}");
+    // `limit` samples at 1 Hz: t = 0..=limit-1 s, answered and within 1 MiB
+    let ans = c
+        .evaluate_flatness(request(line_pb((limit - 1) as f64), 1.0))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(ans.samples.len(), limit);
+    assert!(ans.encoded_len() <= 1 << 20, "{}", ans.encoded_len());
+    // one more: refused before any work, naming the limit that binds
+    let msg = refused(&mut c, request(line_pb(limit as f64), 1.0), "sampling.rate_hz").await;
+    assert!(msg.contains("max_message_bytes"), "{msg}");
     t.server.shutdown().await.unwrap();
 }
 

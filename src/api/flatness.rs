@@ -5,7 +5,9 @@
 //! field: `trajectory` (required; `trajectory.segments[i].duration_s`,
 //! `trajectory.segments[i].x[k]`, ...; at most `limits.max_segments`
 //! segments), `sampling` (required), `sampling.rate_hz` (finite, > 0, and
-//! not producing more than `limits.max_flatness_samples` samples),
+//! not producing more than `limits.max_flatness_samples` samples, nor more
+//! than fit in one response of `limits.max_message_bytes`: see
+//! [`max_samples`]),
 //! `sampling.start_s`, `sampling.end_s`, `vehicle.*`, `initial_heading_rad`,
 //! `heading_hold_speed_mps`.
 
@@ -80,13 +82,13 @@ pub fn job_from_pb(
     };
     let (start, end) = sampling.resolve(trajectory.duration())?;
     let count = sampling.count(start, end);
-    let limit = ctx.limits.max_flatness_samples;
+    let (limit, why) = max_samples(&ctx.limits);
     if count > limit as u64 {
         return Err(status::invalid(
             "sampling.rate_hz",
             &format!(
                 "{} Hz over [{start}, {end}] s gives {count} samples; this server accepts at most \
-                 {limit} (GetServerInfo.limits.max_flatness_samples): lower the rate or shorten the window",
+                 {limit} ({why}): lower the rate or shorten the window",
                 s.rate_hz
             ),
         ));
@@ -116,6 +118,70 @@ impl FlatnessJob {
             &self.sampling,
             &self.vehicle,
             &self.options,
+        )
+    }
+}
+
+/// Upper bound of one sample's encoded size inside the response, bytes:
+/// every field present (proto3 omits zeros, so real samples are no larger)
+/// plus the repeated field's tag and length prefix.
+pub fn sample_max_bytes() -> usize {
+    use prost::Message;
+    static BYTES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *BYTES.get_or_init(|| {
+        let v = || {
+            Some(pb::Vector3 {
+                x: 1.5,
+                y: -2.5,
+                z: 3.5,
+            })
+        };
+        let full = pb::FlatnessSample {
+            time_s: 1.0,
+            position_m: v(),
+            velocity_mps: v(),
+            acceleration_mps2: v(),
+            jerk_mps3: v(),
+            snap_mps4: v(),
+            vertical_velocity_mps: v(),
+            vertical_acceleration_mps2: v(),
+            heading_rad: 1.0,
+            heading_rate_radps: 1.0,
+            heading_acceleration_radps2: 1.0,
+            heading_held: true,
+            reduced_attitude: v(),
+            attitude: Some(pb::Quaternion {
+                w: 0.5,
+                x: 0.5,
+                y: 0.5,
+                z: 0.5,
+            }),
+            angular_velocity_radps: v(),
+            angular_acceleration_radps2: v(),
+            thrust_n: 1.0,
+            flap_frequency_hz: 1.0,
+            rudder_rad: 1.0,
+            elevator_rad: 1.0,
+        };
+        let len = full.encoded_len();
+        len + 1 + prost::encoding::encoded_len_varint(len as u64)
+    })
+}
+
+/// The most samples one request may produce under `limits`, and which limit
+/// binds (for the error message): `limits.max_flatness_samples`, or the
+/// number of samples that fit in one response of `limits.max_message_bytes`.
+pub fn max_samples(limits: &super::ServerLimits) -> (usize, &'static str) {
+    let by_bytes = limits.items_per_response(sample_max_bytes());
+    if by_bytes < limits.max_flatness_samples {
+        (
+            by_bytes,
+            "the samples that fit in one response of GetServerInfo.limits.max_message_bytes",
+        )
+    } else {
+        (
+            limits.max_flatness_samples,
+            "GetServerInfo.limits.max_flatness_samples",
         )
     }
 }

@@ -59,8 +59,30 @@ pub struct ServerLimits {
     pub max_simulation_duration_s: f64,
     /// Most recorded samples in one evaluation request.
     pub max_recorded_samples: usize,
-    /// Largest decoded request message, bytes.
+    /// Largest request or response message, bytes. Responses made of many
+    /// samples (flatness samples, simulation traces) are also bounded by it:
+    /// see [`ServerLimits::items_per_response`].
     pub max_message_bytes: usize,
+}
+
+/// Bytes of a response reserved for everything but its repeated samples.
+pub const RESPONSE_HEADROOM_BYTES: usize = 64 * 1024;
+
+impl ServerLimits {
+    /// How many repeated items of at most `item_bytes` encoded bytes each fit
+    /// in one response of at most `max_message_bytes`, after
+    /// [`RESPONSE_HEADROOM_BYTES`] for the rest of the message.
+    ///
+    /// ```
+    /// use fwav::api::ServerLimits;
+    /// let l = ServerLimits { max_message_bytes: 1 << 20, ..ServerLimits::default() };
+    /// assert_eq!(l.items_per_response(1000), ((1 << 20) - 64 * 1024) / 1000);
+    /// ```
+    pub fn items_per_response(&self, item_bytes: usize) -> usize {
+        self.max_message_bytes
+            .saturating_sub(RESPONSE_HEADROOM_BYTES)
+            / item_bytes.max(1)
+    }
 }
 
 impl Default for ServerLimits {
@@ -69,7 +91,7 @@ impl Default for ServerLimits {
             max_segments: 10_000,
             max_waypoints: 10_000,
             max_obstacles: 256,
-            max_flatness_samples: 1_000_000,
+            max_flatness_samples: 100_000,
             max_control_sessions: 64,
             max_simulation_duration_s: 600.0,
             max_recorded_samples: 1_000_000,

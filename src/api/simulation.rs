@@ -179,17 +179,65 @@ pub fn flight_from_pb(
             format!("{steps:.0} simulator steps exceed the limit of 1e8"),
         ));
     }
-    let trace = total * cfg.trace_rate_hz;
-    if trace > ctx.limits.max_recorded_samples as f64 {
+    // As `control::flight` decimates: every round(simulator_hz / trace_rate_hz)
+    // steps, both ends included.
+    let trace = if cfg.trace_rate_hz > 0.0 {
+        let every = (cfg.rates.simulator_hz / cfg.trace_rate_hz)
+            .round()
+            .max(1.0);
+        (steps / every).floor()
+    } else {
+        0.0
+    };
+    let by_bytes = ctx.limits.items_per_response(trace_sample_max_bytes());
+    let (limit, why) = if by_bytes < ctx.limits.max_recorded_samples {
+        (
+            by_bytes,
+            "the trace samples that fit in one response of GetServerInfo.limits.max_message_bytes",
+        )
+    } else {
+        (
+            ctx.limits.max_recorded_samples,
+            "GetServerInfo.limits.max_recorded_samples",
+        )
+    };
+    if trace > 0.0 && trace + 1.0 > limit as f64 {
         return Err(InvalidInput::new(
             "trace_rate_hz",
-            format!(
-                "{trace:.0} trace samples exceed the limit of {}",
-                ctx.limits.max_recorded_samples
-            ),
+            format!("{trace:.0} trace samples exceed the limit of {limit} ({why})"),
         ));
     }
     Ok(cfg)
+}
+
+/// Upper bound of one trace sample's encoded size inside the response,
+/// bytes (every field present, plus the repeated field's tag and length).
+pub fn trace_sample_max_bytes() -> usize {
+    use prost::Message;
+    let v = || {
+        Some(pb::Vector3 {
+            x: 1.5,
+            y: -2.5,
+            z: 3.5,
+        })
+    };
+    let full = pb::TraceSample {
+        time_s: 1.0,
+        position_m: v(),
+        reference_m: v(),
+        attitude: Some(pb::Quaternion {
+            w: 0.5,
+            x: 0.5,
+            y: 0.5,
+            z: 0.5,
+        }),
+        mode: i32::MAX,
+        flap_frequency_hz: 1.0,
+        rudder_rad: 1.0,
+        elevator_rad: 1.0,
+    };
+    let len = full.encoded_len();
+    len + 1 + prost::encoding::encoded_len_varint(len as u64)
 }
 
 /// A flight report on the wire.

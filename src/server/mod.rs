@@ -253,24 +253,34 @@ pub async fn router(
         .add_service(reflection_v1alpha)
         .add_service(
             PlanningServiceServer::new(PlanningApi::new(ctx.clone()))
-                .max_decoding_message_size(max),
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
         )
         .add_service(
             FlatnessServiceServer::new(FlatnessApi::new(ctx.clone()))
-                .max_decoding_message_size(max),
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
         )
         .add_service(
-            ControlServiceServer::new(ControlApi::new(ctx.clone())).max_decoding_message_size(max),
+            ControlServiceServer::new(ControlApi::new(ctx.clone()))
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
         )
         .add_service(
             SimulationServiceServer::new(SimulationApi::new(ctx.clone()))
-                .max_decoding_message_size(max),
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
         )
         .add_service(
             EvaluationServiceServer::new(EvaluationApi::new(ctx.clone()))
-                .max_decoding_message_size(max),
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
         )
-        .add_service(InfoServiceServer::new(InfoApi::new(ctx)).max_decoding_message_size(max)))
+        .add_service(
+            InfoServiceServer::new(InfoApi::new(ctx))
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
+        ))
 }
 
 /// Installs the SIGINT (Ctrl-C) and, on Unix, SIGTERM handlers now, and
