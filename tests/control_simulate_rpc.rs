@@ -221,8 +221,8 @@ async fn bad_requests_name_the_field() {
 async fn traces_never_exceed_the_message_limit() {
     use prost::Message;
     let mut config = fwav::server::ServerConfig::default();
-    config.limits.max_message_bytes = fwav::api::RESPONSE_HEADROOM_BYTES
-        + 50 * fwav::api::simulation::trace_sample_max_bytes();
+    config.limits.max_message_bytes =
+        fwav::api::RESPONSE_HEADROOM_BYTES + 50 * fwav::api::simulation::trace_sample_max_bytes();
     let limit = config.limits.max_message_bytes;
     let server = util::spawn_server_with(config).await;
     let mut client = server.simulation().await;

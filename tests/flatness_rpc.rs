@@ -263,7 +263,12 @@ async fn answers_never_exceed_the_message_limit() {
     assert_eq!(ans.samples.len(), limit);
     assert!(ans.encoded_len() <= 1 << 20, "{}", ans.encoded_len());
     // one more: refused before any work, naming the limit that binds
-    let msg = refused(&mut c, request(line_pb(limit as f64), 1.0), "sampling.rate_hz").await;
+    let msg = refused(
+        &mut c,
+        request(line_pb(limit as f64), 1.0),
+        "sampling.rate_hz",
+    )
+    .await;
     assert!(msg.contains("max_message_bytes"), "{msg}");
     t.server.shutdown().await.unwrap();
 }

@@ -48,3 +48,40 @@ fn plan_prints_json_and_draws_svg() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("segment_durations_s[0]"));
 }
+
+/// A failing command reports its error in the log format asked for: a plain
+/// `error:` line, or one JSON record a log collector can parse; a bad log
+/// filter is refused naming the flag.
+#[test]
+fn the_final_error_follows_the_log_format() {
+    let missing = "/nonexistent/fwav-request.json";
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_fwav"))
+            .args(args)
+            .env_remove("FWAV_LOG")
+            .env_remove("FWAV_LOG_FORMAT")
+            .output()
+            .unwrap()
+    };
+    let out = run(&["plan", "--request", missing]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: ") && err.contains(missing), "{err}");
+
+    let out = run(&["--log-format", "json", "plan", "--request", missing]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let last = err.lines().last().unwrap_or_default();
+    let rec: serde_json::Value =
+        serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert_eq!(rec["level"], "ERROR", "{rec}");
+    assert!(
+        rec["fields"]["error"].as_str().unwrap().contains(missing),
+        "{rec}"
+    );
+
+    let out = run(&["--log-filter", "fwav=nonsense[", "info"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--log-filter"), "{err}");
+}

@@ -150,13 +150,26 @@ pub enum CliError {
 /// the process exit code.
 pub fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    init_logging(&cli.log, cli.log_format);
+    if let Err(e) = init_logging(&cli.log, cli.log_format) {
+        eprintln!("error: {e}");
+        return std::process::ExitCode::from(2);
+    }
     match run(cli.command) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            report_failure(&e, cli.log_format);
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// The final error of a failed command on stderr: a plain `error: ...` line,
+/// or, under `--log-format json`, one JSON log record (level ERROR, fields
+/// `message` and `error`), so log collectors parse every line.
+fn report_failure(e: &CliError, format: LogFormat) {
+    match format {
+        LogFormat::Text => eprintln!("error: {e}"),
+        LogFormat::Json => tracing::error!(error = %e, "command failed"),
     }
 }
 
@@ -175,9 +188,9 @@ pub fn run(command: Command) -> Result<(), CliError> {
     }
 }
 
-fn init_logging(filter: &str, format: LogFormat) {
+fn init_logging(filter: &str, format: LogFormat) -> Result<(), String> {
     let filter = tracing_subscriber::EnvFilter::try_new(filter)
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        .map_err(|e| format!("--log-filter (FWAV_LOG) {filter:?} is not a valid filter: {e}"))?;
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr);
@@ -186,6 +199,7 @@ fn init_logging(filter: &str, format: LogFormat) {
         LogFormat::Text => builder.try_init(),
         LogFormat::Json => builder.json().try_init(),
     };
+    Ok(())
 }
 
 fn info(args: InfoArgs) -> Result<(), CliError> {
