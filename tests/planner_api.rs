@@ -54,6 +54,34 @@ async fn examples_over_grpc() {
     t.server.shutdown().await.unwrap();
 }
 
+/// The same request gives the same bytes (the paper cases, constrained and
+/// not); the solve time is in the `fwav-solve-time-s` header instead.
+#[tokio::test]
+async fn answers_are_byte_identical_and_timed_in_a_header() {
+    use prost::Message;
+    let t = util::spawn_server().await;
+    let mut c = t.planning().await;
+    for name in ["case-b-wall.json", "case-c-waypoints.json"] {
+        let req = example(name);
+        let first = c.plan_trajectory(req.clone()).await.unwrap();
+        let second = c.plan_trajectory(req).await.unwrap();
+        for r in [&first, &second] {
+            let header = r
+                .metadata()
+                .get(fwav::api::planning::SOLVE_TIME_HEADER)
+                .unwrap_or_else(|| panic!("{name}: no solve-time header"));
+            let seconds: f64 = header.to_str().unwrap().parse().unwrap();
+            assert!(seconds > 0.0 && seconds < 60.0, "{name}: {seconds}");
+        }
+        assert_eq!(
+            first.into_inner().encode_to_vec(),
+            second.into_inner().encode_to_vec(),
+            "{name}"
+        );
+    }
+    t.server.shutdown().await.unwrap();
+}
+
 #[tokio::test]
 async fn invalid_arguments_name_the_field() {
     let t = util::spawn_server().await;

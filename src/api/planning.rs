@@ -1,5 +1,8 @@
 //! `PlanningService`: the PlanTrajectory RPC, and the conversions between
 //! `pb::PlanTrajectoryRequest`/`Response` and [`crate::planner`] types.
+//!
+//! The answer message is deterministic (same request, same bytes); the
+//! wall-clock solve time travels in the [`SOLVE_TIME_HEADER`] response header.
 
 use std::sync::Arc;
 
@@ -16,6 +19,11 @@ use crate::planner::{
 
 /// Whether this build implements PlanTrajectory.
 pub const IMPLEMENTED: bool = true;
+
+/// Response header carrying the server's wall-clock solve time in seconds
+/// (decimal text, e.g. `0.000312457`), measured around validation, planning
+/// and certification.
+pub const SOLVE_TIME_HEADER: &str = "fwav-solve-time-s";
 
 /// The PlanningService implementation.
 #[derive(Debug, Clone)]
@@ -83,10 +91,18 @@ impl pb::planning_service_server::PlanningService for PlanningApi {
     ) -> Result<Response<pb::PlanTrajectoryResponse>, Status> {
         let req = request.into_inner();
         let limits = self.ctx.limits.clone();
-        let resp = tokio::task::spawn_blocking(move || plan_pb(&req, &limits))
-            .await
-            .map_err(|e| status::internal(&format!("planner task failed: {e}")))??;
-        Ok(Response::new(resp))
+        let (resp, seconds) = tokio::task::spawn_blocking(move || {
+            let t0 = std::time::Instant::now();
+            plan_pb(&req, &limits).map(|r| (r, t0.elapsed().as_secs_f64()))
+        })
+        .await
+        .map_err(|e| status::internal(&format!("planner task failed: {e}")))??;
+        tracing::debug!(solve_time_s = seconds, status = ?resp.status(), "planned");
+        let mut response = Response::new(resp);
+        if let Ok(v) = format!("{seconds:.9}").parse() {
+            response.metadata_mut().insert(SOLVE_TIME_HEADER, v);
+        }
+        Ok(response)
     }
 }
 
@@ -302,7 +318,6 @@ fn report_to_pb(p: &Plan) -> pb::PlanReport {
     pb::PlanReport {
         cost: r.cost,
         snap_energy: r.snap_energy,
-        solve_time_s: r.solve_time_s,
         iterations: r.iterations as u32,
         max_horizontal_speed_mps: c.max_horizontal_speed.value,
         max_vertical_speed_mps: c.max_vertical_speed.value,

@@ -38,8 +38,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
             what: "PlanTrajectoryRequest",
             source,
         })?;
+    let t0 = std::time::Instant::now();
     let resp = planning::plan_pb(&req, &ServerLimits::default())
         .map_err(|s| CliError::Other(format!("{}: {}", s.code(), s.message())))?;
+    tracing::info!(
+        solve_time_s = t0.elapsed().as_secs_f64(),
+        status = ?resp.status(),
+        "planned"
+    );
     let json = serde_json::to_string_pretty(&resp).map_err(|e| CliError::Other(e.to_string()))?;
     println!("{json}");
     if let Some(path) = &args.plot {

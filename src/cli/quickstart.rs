@@ -48,6 +48,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         eprintln!("PlanTrajectory on the embedded example (examples/quickstart-plan.json):");
         match planner.plan_trajectory(request).await {
             Ok(answer) => {
+                let seconds: f64 = answer
+                    .metadata()
+                    .get(crate::api::planning::SOLVE_TIME_HEADER)
+                    .and_then(|v| v.to_str().ok())
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(f64::NAN);
                 let answer = answer.into_inner();
                 print_json(&answer)?;
                 let r = answer.report.clone().unwrap_or_default();
@@ -60,7 +66,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     r.cost,
                     r.max_horizontal_speed_mps,
                     r.max_heading_rate_radps,
-                    r.solve_time_s * 1e3,
+                    seconds * 1e3,
                     answer.reason
                 );
             }

@@ -78,7 +78,9 @@ type ServerLimits struct {
 	MaxSimulationDurationS float64 `protobuf:"fixed64,6,opt,name=max_simulation_duration_s,json=maxSimulationDurationS,proto3" json:"max_simulation_duration_s,omitempty"`
 	// Most recorded samples in an evaluation request.
 	MaxRecordedSamples uint32 `protobuf:"varint,7,opt,name=max_recorded_samples,json=maxRecordedSamples,proto3" json:"max_recorded_samples,omitempty"`
-	// Largest decoded request message, bytes.
+	// Largest request or response message, bytes; answers made of many
+	// samples (flatness samples, simulation traces) that would not fit are
+	// refused up front naming the sampling field.
 	MaxMessageBytes uint32 `protobuf:"varint,8,opt,name=max_message_bytes,json=maxMessageBytes,proto3" json:"max_message_bytes,omitempty"`
 	unknownFields   protoimpl.UnknownFields
 	sizeCache       protoimpl.SizeCache

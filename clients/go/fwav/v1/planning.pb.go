@@ -1257,8 +1257,6 @@ type PlanReport struct {
 	Cost float64 `protobuf:"fixed64,1,opt,name=cost,proto3" json:"cost,omitempty"`
 	// Snap energy alone, sum over axes of int snap^2 dt, m^2/s^7.
 	SnapEnergy float64 `protobuf:"fixed64,2,opt,name=snap_energy,json=snapEnergy,proto3" json:"snap_energy,omitempty"`
-	// Wall-clock solve time, s.
-	SolveTimeS float64 `protobuf:"fixed64,3,opt,name=solve_time_s,json=solveTimeS,proto3" json:"solve_time_s,omitempty"`
 	// Sequential convex iterations used (0 for a closed-form solve).
 	Iterations uint32 `protobuf:"varint,4,opt,name=iterations,proto3" json:"iterations,omitempty"`
 	// Maximum horizontal speed over all t, m/s.
@@ -1320,13 +1318,6 @@ func (x *PlanReport) GetCost() float64 {
 func (x *PlanReport) GetSnapEnergy() float64 {
 	if x != nil {
 		return x.SnapEnergy
-	}
-	return 0
-}
-
-func (x *PlanReport) GetSolveTimeS() float64 {
-	if x != nil {
-		return x.SolveTimeS
 	}
 	return 0
 }
@@ -1566,14 +1557,12 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"\x0eobstacle_index\x18\x01 \x01(\rR\robstacleIndex\x12\x12\n" +
 	"\x04name\x18\x02 \x01(\tR\x04name\x12&\n" +
 	"\x0fmin_clearance_m\x18\x03 \x01(\x01R\rminClearanceM\x12\x15\n" +
-	"\x06time_s\x18\x04 \x01(\x01R\x05timeS\"\xf0\x03\n" +
+	"\x06time_s\x18\x04 \x01(\x01R\x05timeS\"\xe2\x03\n" +
 	"\n" +
 	"PlanReport\x12\x12\n" +
 	"\x04cost\x18\x01 \x01(\x01R\x04cost\x12\x1f\n" +
 	"\vsnap_energy\x18\x02 \x01(\x01R\n" +
-	"snapEnergy\x12 \n" +
-	"\fsolve_time_s\x18\x03 \x01(\x01R\n" +
-	"solveTimeS\x12\x1e\n" +
+	"snapEnergy\x12\x1e\n" +
 	"\n" +
 	"iterations\x18\x04 \x01(\rR\n" +
 	"iterations\x127\n" +
@@ -1586,7 +1575,7 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"clearances\x12.\n" +
 	"\x13segment_durations_s\x18\n" +
 	" \x03(\x01R\x11segmentDurationsS\x12(\n" +
-	"\x10total_duration_s\x18\v \x01(\x01R\x0etotalDurationS\"\xfd\x01\n" +
+	"\x10total_duration_s\x18\v \x01(\x01R\x0etotalDurationSJ\x04\b\x03\x10\x04R\fsolve_time_s\"\xfd\x01\n" +
 	"\x16PlanTrajectoryResponse\x12+\n" +
 	"\x06status\x18\x01 \x01(\x0e2\x13.fwav.v1.PlanStatusR\x06status\x12\x16\n" +
 	"\x06reason\x18\x02 \x01(\tR\x06reason\x123\n" +

@@ -33,7 +33,10 @@ const (
 type PlanningServiceClient interface {
 	// Plans a trajectory through the waypoints. Bad input answers
 	// INVALID_ARGUMENT naming the field; an infeasible problem is a normal
-	// answer with status PLAN_STATUS_INFEASIBLE and a reason.
+	// answer with status PLAN_STATUS_INFEASIBLE and a reason. The answer is
+	// deterministic: the same request gives the same bytes. The server's
+	// wall-clock solve time is therefore not in the message but in the
+	// response header `fwav-solve-time-s` (seconds, decimal text).
 	PlanTrajectory(ctx context.Context, in *PlanTrajectoryRequest, opts ...grpc.CallOption) (*PlanTrajectoryResponse, error)
 }
 
@@ -64,7 +67,10 @@ func (c *planningServiceClient) PlanTrajectory(ctx context.Context, in *PlanTraj
 type PlanningServiceServer interface {
 	// Plans a trajectory through the waypoints. Bad input answers
 	// INVALID_ARGUMENT naming the field; an infeasible problem is a normal
-	// answer with status PLAN_STATUS_INFEASIBLE and a reason.
+	// answer with status PLAN_STATUS_INFEASIBLE and a reason. The answer is
+	// deterministic: the same request gives the same bytes. The server's
+	// wall-clock solve time is therefore not in the message but in the
+	// response header `fwav-solve-time-s` (seconds, decimal text).
 	PlanTrajectory(context.Context, *PlanTrajectoryRequest) (*PlanTrajectoryResponse, error)
 	mustEmbedUnimplementedPlanningServiceServer()
 }

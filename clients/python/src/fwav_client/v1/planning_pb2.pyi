@@ -212,10 +212,9 @@ class ObstacleClearance(_message.Message):
     def __init__(self, obstacle_index: _Optional[int] = ..., name: _Optional[str] = ..., min_clearance_m: _Optional[float] = ..., time_s: _Optional[float] = ...) -> None: ...
 
 class PlanReport(_message.Message):
-    __slots__ = ("cost", "snap_energy", "solve_time_s", "iterations", "max_horizontal_speed_mps", "max_vertical_speed_mps", "max_heading_rate_radps", "max_acceleration_mps2", "clearances", "segment_durations_s", "total_duration_s")
+    __slots__ = ("cost", "snap_energy", "iterations", "max_horizontal_speed_mps", "max_vertical_speed_mps", "max_heading_rate_radps", "max_acceleration_mps2", "clearances", "segment_durations_s", "total_duration_s")
     COST_FIELD_NUMBER: _ClassVar[int]
     SNAP_ENERGY_FIELD_NUMBER: _ClassVar[int]
-    SOLVE_TIME_S_FIELD_NUMBER: _ClassVar[int]
     ITERATIONS_FIELD_NUMBER: _ClassVar[int]
     MAX_HORIZONTAL_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
     MAX_VERTICAL_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
@@ -226,7 +225,6 @@ class PlanReport(_message.Message):
     TOTAL_DURATION_S_FIELD_NUMBER: _ClassVar[int]
     cost: float
     snap_energy: float
-    solve_time_s: float
     iterations: int
     max_horizontal_speed_mps: float
     max_vertical_speed_mps: float
@@ -235,7 +233,7 @@ class PlanReport(_message.Message):
     clearances: _containers.RepeatedCompositeFieldContainer[ObstacleClearance]
     segment_durations_s: _containers.RepeatedScalarFieldContainer[float]
     total_duration_s: float
-    def __init__(self, cost: _Optional[float] = ..., snap_energy: _Optional[float] = ..., solve_time_s: _Optional[float] = ..., iterations: _Optional[int] = ..., max_horizontal_speed_mps: _Optional[float] = ..., max_vertical_speed_mps: _Optional[float] = ..., max_heading_rate_radps: _Optional[float] = ..., max_acceleration_mps2: _Optional[float] = ..., clearances: _Optional[_Iterable[_Union[ObstacleClearance, _Mapping]]] = ..., segment_durations_s: _Optional[_Iterable[float]] = ..., total_duration_s: _Optional[float] = ...) -> None: ...
+    def __init__(self, cost: _Optional[float] = ..., snap_energy: _Optional[float] = ..., iterations: _Optional[int] = ..., max_horizontal_speed_mps: _Optional[float] = ..., max_vertical_speed_mps: _Optional[float] = ..., max_heading_rate_radps: _Optional[float] = ..., max_acceleration_mps2: _Optional[float] = ..., clearances: _Optional[_Iterable[_Union[ObstacleClearance, _Mapping]]] = ..., segment_durations_s: _Optional[_Iterable[float]] = ..., total_duration_s: _Optional[float] = ...) -> None: ...
 
 class PlanTrajectoryResponse(_message.Message):
     __slots__ = ("status", "reason", "trajectory", "report", "violations")

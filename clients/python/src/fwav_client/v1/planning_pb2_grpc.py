@@ -51,7 +51,10 @@ class PlanningServiceServicer:
     def PlanTrajectory(self, request, context):
         """Plans a trajectory through the waypoints. Bad input answers
         INVALID_ARGUMENT naming the field; an infeasible problem is a normal
-        answer with status PLAN_STATUS_INFEASIBLE and a reason.
+        answer with status PLAN_STATUS_INFEASIBLE and a reason. The answer is
+        deterministic: the same request gives the same bytes. The server's
+        wall-clock solve time is therefore not in the message but in the
+        response header `fwav-solve-time-s` (seconds, decimal text).
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')

@@ -50,7 +50,11 @@ export interface ServerLimits {
   maxSimulationDurationS: number;
   /** Most recorded samples in an evaluation request. */
   maxRecordedSamples: number;
-  /** Largest decoded request message, bytes. */
+  /**
+   * Largest request or response message, bytes; answers made of many
+   * samples (flatness samples, simulation traces) that would not fit are
+   * refused up front naming the sampling field.
+   */
   maxMessageBytes: number;
 }
 

@@ -471,8 +471,6 @@ export interface PlanReport {
   cost: number;
   /** Snap energy alone, sum over axes of int snap^2 dt, m^2/s^7. */
   snapEnergy: number;
-  /** Wall-clock solve time, s. */
-  solveTimeS: number;
   /** Sequential convex iterations used (0 for a closed-form solve). */
   iterations: number;
   /** Maximum horizontal speed over all t, m/s. */
@@ -2340,7 +2338,6 @@ function createBasePlanReport(): PlanReport {
   return {
     cost: 0,
     snapEnergy: 0,
-    solveTimeS: 0,
     iterations: 0,
     maxHorizontalSpeedMps: 0,
     maxVerticalSpeedMps: 0,
@@ -2359,9 +2356,6 @@ export const PlanReport: MessageFns<PlanReport> = {
     }
     if (message.snapEnergy !== 0) {
       writer.uint32(17).double(message.snapEnergy);
-    }
-    if (message.solveTimeS !== 0) {
-      writer.uint32(25).double(message.solveTimeS);
     }
     if (message.iterations !== 0) {
       writer.uint32(32).uint32(message.iterations);
@@ -2421,14 +2415,6 @@ export const PlanReport: MessageFns<PlanReport> = {
             }
 
             message.snapEnergy = reader.double();
-            continue;
-          }
-          case 3: {
-            if (tag !== 25) {
-              break;
-            }
-
-            message.solveTimeS = reader.double();
             continue;
           }
           case 4: {
@@ -2525,11 +2511,6 @@ export const PlanReport: MessageFns<PlanReport> = {
         : isSet(object.snap_energy)
         ? globalThis.Number(object.snap_energy)
         : 0,
-      solveTimeS: isSet(object.solveTimeS)
-        ? globalThis.Number(object.solveTimeS)
-        : isSet(object.solve_time_s)
-        ? globalThis.Number(object.solve_time_s)
-        : 0,
       iterations: isSet(object.iterations) ? globalThis.Number(object.iterations) : 0,
       maxHorizontalSpeedMps: isSet(object.maxHorizontalSpeedMps)
         ? globalThis.Number(object.maxHorizontalSpeedMps)
@@ -2575,9 +2556,6 @@ export const PlanReport: MessageFns<PlanReport> = {
     if (message.snapEnergy !== 0) {
       obj.snapEnergy = floatToJson(message.snapEnergy);
     }
-    if (message.solveTimeS !== 0) {
-      obj.solveTimeS = floatToJson(message.solveTimeS);
-    }
     if (message.iterations !== 0) {
       obj.iterations = Math.round(message.iterations);
     }
@@ -2612,7 +2590,6 @@ export const PlanReport: MessageFns<PlanReport> = {
     const message = createBasePlanReport();
     message.cost = object.cost ?? 0;
     message.snapEnergy = object.snapEnergy ?? 0;
-    message.solveTimeS = object.solveTimeS ?? 0;
     message.iterations = object.iterations ?? 0;
     message.maxHorizontalSpeedMps = object.maxHorizontalSpeedMps ?? 0;
     message.maxVerticalSpeedMps = object.maxVerticalSpeedMps ?? 0;
@@ -2773,7 +2750,10 @@ export const PlanningServiceService = {
   /**
    * Plans a trajectory through the waypoints. Bad input answers
    * INVALID_ARGUMENT naming the field; an infeasible problem is a normal
-   * answer with status PLAN_STATUS_INFEASIBLE and a reason.
+   * answer with status PLAN_STATUS_INFEASIBLE and a reason. The answer is
+   * deterministic: the same request gives the same bytes. The server's
+   * wall-clock solve time is therefore not in the message but in the
+   * response header `fwav-solve-time-s` (seconds, decimal text).
    */
   planTrajectory: {
     path: "/fwav.v1.PlanningService/PlanTrajectory" as const,
@@ -2792,7 +2772,10 @@ export interface PlanningServiceServer extends UntypedServiceImplementation {
   /**
    * Plans a trajectory through the waypoints. Bad input answers
    * INVALID_ARGUMENT naming the field; an infeasible problem is a normal
-   * answer with status PLAN_STATUS_INFEASIBLE and a reason.
+   * answer with status PLAN_STATUS_INFEASIBLE and a reason. The answer is
+   * deterministic: the same request gives the same bytes. The server's
+   * wall-clock solve time is therefore not in the message but in the
+   * response header `fwav-solve-time-s` (seconds, decimal text).
    */
   planTrajectory: handleUnaryCall<PlanTrajectoryRequest, PlanTrajectoryResponse>;
 }
@@ -2801,7 +2784,10 @@ export interface PlanningServiceClient extends Client {
   /**
    * Plans a trajectory through the waypoints. Bad input answers
    * INVALID_ARGUMENT naming the field; an infeasible problem is a normal
-   * answer with status PLAN_STATUS_INFEASIBLE and a reason.
+   * answer with status PLAN_STATUS_INFEASIBLE and a reason. The answer is
+   * deterministic: the same request gives the same bytes. The server's
+   * wall-clock solve time is therefore not in the message but in the
+   * response header `fwav-solve-time-s` (seconds, decimal text).
    */
   planTrajectory(
     request: PlanTrajectoryRequest,
