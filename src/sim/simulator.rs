@@ -289,10 +289,23 @@ impl Simulator {
             q: *self.state.attitude.quaternion(),
             w: self.state.angular_velocity,
         };
-        let a0 = Actuators {
-            flap: self.state.flap_hz,
-            rudder: self.state.rudder_rad,
-            elevator: self.state.elevator_rad,
+        // Actuator positions at the start of the step: the state's (they
+        // are continuous), or with ideal actuators the command latched just
+        // now (they jump to it at the control instant; taking the state's
+        // value, the previous command, in the first RK4 stage would be an
+        // O(dt) input error at every command change).
+        let a0 = if self.config.model.actuator_dynamics {
+            Actuators {
+                flap: self.state.flap_hz,
+                rudder: self.state.rudder_rad,
+                elevator: self.state.elevator_rad,
+            }
+        } else {
+            Actuators {
+                flap: self.held.flap_hz,
+                rudder: self.held.rudder_rad,
+                elevator: self.held.elevator_rad,
+            }
         };
         let a_half = self.actuators_after(&a0, &self.decay_half);
         let a_end = self.actuators_after(&a0, &self.decay_full);
@@ -425,5 +438,91 @@ impl Simulator {
             q: q_dot,
             w: w_dot,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::ModelOptions;
+
+    /// A vehicle whose model is smooth everywhere (no sign-quadratic drag,
+    /// no `sgn(u_z)` tail term, no wind vane), so RK4 must show its full
+    /// order across command changes.
+    fn smooth_vehicle() -> VehicleParams {
+        VehicleParams {
+            body_drag_n_per_mps2: [0.0; 3],
+            vertical_drag_n_per_mps2: [0.0; 3],
+            tail_velocity_torque_nm_per_mps2_rad: [0.0; 3],
+            wind_vane_nm_per_mps2_rad: 0.0,
+            ..VehicleParams::default()
+        }
+    }
+
+    /// The state after 25 control periods of 20 ms, a different command in
+    /// each (zero-order hold), integrated with `n` steps per period.
+    fn run(n: u32, actuator_dynamics: bool) -> SimState {
+        let params = smooth_vehicle();
+        let period = 0.02;
+        let config = SimConfig {
+            dt_s: period / f64::from(n),
+            control_period_s: Some(period),
+            model: ModelOptions {
+                actuator_dynamics,
+                ..ModelOptions::FULL
+            },
+            ..SimConfig::default()
+        };
+        let mut init = trim_hover(&params, Vector3::new(0.0, 0.0, 1.0), 0.3).state;
+        init.velocity = Vector3::new(0.3, 0.1, 0.05);
+        init.angular_velocity = Vector3::new(0.2, -0.1, 0.3);
+        let hover = params.hover_frequency_hz();
+        let mut sim = Simulator::new(&params, config, init).unwrap();
+        for k in 0..25 {
+            let k = f64::from(k);
+            let cmd = ActuatorCommand::new(
+                hover + 0.4 * (1.7 * k).sin(),
+                0.08 * (1.3 * k).cos(),
+                -0.06 * (0.7 * k).sin(),
+            );
+            for _ in 0..n {
+                sim.step(&cmd).unwrap();
+            }
+        }
+        *sim.state()
+    }
+
+    fn distance(a: &SimState, b: &SimState) -> f64 {
+        (a.position - b.position).norm()
+            + (a.velocity - b.velocity).norm()
+            + (a.angular_velocity - b.angular_velocity).norm()
+            + a.attitude.angle_to(&b.attitude)
+    }
+
+    /// Observed orders of convergence for n = 1, 2, 4 steps per period
+    /// against n = 64.
+    fn orders(actuator_dynamics: bool) -> [f64; 2] {
+        let reference = run(64, actuator_dynamics);
+        let e: Vec<f64> = [1, 2, 4]
+            .iter()
+            .map(|&n| distance(&run(n, actuator_dynamics), &reference))
+            .collect();
+        [(e[0] / e[1]).log2(), (e[1] / e[2]).log2()]
+    }
+
+    #[test]
+    fn ideal_actuators_keep_fourth_order_across_command_changes() {
+        // With the previous command in the first stage the order was 1
+        // (an O(dt) input error at each of the 25 command changes).
+        let o = orders(false);
+        eprintln!("ideal actuators: observed orders {o:?}");
+        assert!(o.iter().all(|&p| p > 3.5), "observed orders {o:?}");
+    }
+
+    #[test]
+    fn first_order_actuators_keep_fourth_order_across_command_changes() {
+        let o = orders(true);
+        eprintln!("first-order actuators: observed orders {o:?}");
+        assert!(o.iter().all(|&p| p > 3.5), "observed orders {o:?}");
     }
 }
