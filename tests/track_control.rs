@@ -392,7 +392,7 @@ async fn watchdog_gives_one_failsafe_then_deadline_exceeded() {
 }
 
 #[tokio::test]
-async fn abort_ends_at_once_and_hold_begin_change_modes() {
+async fn abort_answers_the_next_state_in_failsafe_and_hold_begin_change_modes() {
     let server = util::spawn_server().await;
     let mut client = server.control().await;
     let first = pb::SessionStart {
@@ -426,10 +426,67 @@ async fn abort_ends_at_once_and_hold_begin_change_modes() {
         action: pb::ClientAction::Abort as i32,
     }))
     .await;
+    // The vehicle is not left commandless: the next state is answered with
+    // a failsafe (echoing it, valid on the client's clock), then the end.
+    step(&s).await;
+    let c = s.command().await;
+    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+    assert_eq!(c.sequence, 4);
+    assert_eq!(c.failsafe_reason, fwav::session::ABORT_REASON);
+    assert!((c.valid_until_s - (0.02 * 4.0 + 0.05)).abs() < 1e-12);
+    assert_eq!((c.rudder_rad, c.elevator_rad), (0.0, 0.0));
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
     assert_eq!(end.report.unwrap().sample_count, 1, "one state was tracked");
+    assert_eq!((end.states_received, end.commands_sent), (4, 4));
     assert!(s.rx.message().await.unwrap().is_none(), "OK after abort");
+}
+
+#[tokio::test]
+async fn abort_without_a_further_state_gets_the_watchdog_failsafe_then_ok() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let mut s = Stream::open(&mut client, In::Start(start(0.2)))
+        .await
+        .unwrap();
+    s.accepted().await;
+    s.send(In::State(state(7, 0.5, 0))).await;
+    s.command().await;
+    s.send(In::Command(pb::ClientCommand {
+        action: pb::ClientAction::Abort as i32,
+    }))
+    .await;
+    let c = s.command().await;
+    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+    assert_eq!(c.sequence, 8);
+    assert!(
+        c.failsafe_reason.starts_with(fwav::session::ABORT_REASON),
+        "{}",
+        c.failsafe_reason
+    );
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
+    assert!(
+        s.rx.message().await.unwrap().is_none(),
+        "OK, not DEADLINE_EXCEEDED"
+    );
+
+    // Abort then half-close: ABORTED, no command, OK.
+    let mut s = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .unwrap();
+    s.accepted().await;
+    s.send(In::State(state(1, 0.0, 0))).await;
+    s.command().await;
+    s.send(In::Command(pb::ClientCommand {
+        action: pb::ClientAction::Abort as i32,
+    }))
+    .await;
+    s.close();
+    let end = s.end().await;
+    assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
+    assert_eq!(end.commands_sent, 1);
+    assert!(s.rx.message().await.unwrap().is_none());
 }
 
 #[tokio::test]
@@ -656,9 +713,9 @@ fn fly_direct(
                 &MeasuredState {
                     position: m.position,
                     velocity: m.velocity,
-                    // The server renormalises every received quaternion;
-                    // do the same so the comparison is bit for bit.
-                    attitude: nalgebra::UnitQuaternion::from_quaternion(*m.attitude.quaternion()),
+                    // The measurement as it is: the server takes a
+                    // quaternion that is unit up to rounding unchanged.
+                    attitude: m.attitude,
                     angular_velocity: m.angular_velocity,
                 },
                 m.time_s,

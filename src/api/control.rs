@@ -22,14 +22,19 @@
 //! | end | status |
 //! |---|---|
 //! | client half-closes its stream | `OK` (reason `CLIENT_CLOSED`) |
-//! | `CLIENT_ACTION_ABORT` | `OK` (reason `ABORTED`), at once |
+//! | `CLIENT_ACTION_ABORT`, then the next state | that state is answered with a failsafe command (`failsafe_reason` `aborted by the client`), then `OK` (reason `ABORTED`) |
+//! | `CLIENT_ACTION_ABORT`, then no state within the watchdog | the watchdog's failsafe command, then `OK` (reason `ABORTED`) |
+//! | `CLIENT_ACTION_ABORT`, then the client half-closes | `OK` (reason `ABORTED`), no command |
 //! | `max_bad_states`-th bad state (after its failsafe answer) | `INVALID_ARGUMENT`, field `state` (reason `BAD_STATES`): the client sent bad data; resending it would fail again |
 //! | no state within `watchdog_timeout_s` of the previous one's arrival (server monotonic clock, tokio timer; from `SessionAccepted` for the first) | one failsafe command, then `DEADLINE_EXCEEDED` (reason `WATCHDOG`) |
 //! | server shutdown | `UNAVAILABLE` (reason `SERVER_SHUTDOWN`) |
 //! | a second `SessionStart` or an empty request | `INVALID_ARGUMENT` naming `start` / `message`, no `SessionEnd` |
 //! | client gone (reset, disconnect) | nothing can be sent; resources are released |
 //!
-//! Only states reset the watchdog (a `ClientCommand` does not).
+//! Only states reset the watchdog (a `ClientCommand` does not). An abort puts
+//! the vehicle in failsafe at its next state (see [`crate::session`] for why
+//! not by an unprompted command): a client that wants it without waiting for
+//! its next sample sends the abort followed by its latest state.
 //!
 //! ## Resources
 //!
@@ -258,6 +263,7 @@ async fn run_session(
                 warn!(gap_s = gap, "watchdog expired");
                 if send(&tx, msg(Out::Command(command_to_pb(&cmd)))).await
                     && send_end(&tx, &end).await
+                    && end.reason == EndReason::Watchdog
                 {
                     send(&tx, Err(Status::deadline_exceeded(end.message.clone()))).await;
                 }
@@ -289,9 +295,14 @@ async fn run_session(
                     return;
                 }
                 if let Some(end) = out.end {
-                    warn!(bad_states = end.bad_states, "too many bad states");
-                    if send_end(&tx, &end).await {
-                        send(&tx, Err(status::invalid("state", &end.message))).await;
+                    if end.reason == EndReason::BadStates {
+                        warn!(bad_states = end.bad_states, "too many bad states");
+                        if send_end(&tx, &end).await {
+                            send(&tx, Err(status::invalid("state", &end.message))).await;
+                        }
+                    } else {
+                        info!(reason = ?end.reason, "session ended after a state");
+                        send_end(&tx, &end).await;
                     }
                     return;
                 }
@@ -314,10 +325,7 @@ async fn run_session(
                     }
                 };
                 debug!(?action, "client action");
-                if let Some(end) = session.on_action(action) {
-                    send_end(&tx, &end).await;
-                    return;
-                }
+                session.on_action(action);
             }
             Some(In::Start(_)) => {
                 send(

@@ -34,9 +34,20 @@
 //!   [`ClientAction::BeginTracking`] (which at any time (re)starts tracking
 //!   from the next good state, origin placed again). [`ClientAction::Hold`]
 //!   holds the current reference point from the next good state and cancels
-//!   a pending automatic start; [`ClientAction::Abort`] ends the session at
-//!   once ([`EndReason::Aborted`]): no further command is sent, and the last
-//!   one expires at its `valid_until`.
+//!   a pending automatic start.
+//! - Abort: [`ClientAction::Abort`] puts the session in failsafe at once:
+//!   the next state (good or bad; it never reaches the controller) is
+//!   answered with a failsafe command (reason `aborted by the client`) and
+//!   the session ends after it ([`EndReason::Aborted`]). If no state comes,
+//!   the watchdog's failsafe is that command and the end is still
+//!   [`EndReason::Aborted`]; if the client closes its stream instead, the
+//!   end is [`EndReason::Aborted`] without a command. A ground station that
+//!   wants the failsafe without waiting for its next sample sends the abort
+//!   followed by its latest state. Why not a command answering the abort
+//!   itself: every command must echo a state's sequence number and carry a
+//!   `valid_until` on the client's clock, which only a state provides (the
+//!   watchdog's failsafe is the one exception, when no state exists). Other
+//!   actions after an abort are ignored.
 //! - A good state is answered without heap allocation (failsafe answers
 //!   format their reason); `tests/metrics_alloc.rs` checks it.
 //! - Metrics: every good state answered in tracking mode is pushed into a
@@ -89,6 +100,10 @@ use crate::vehicle::VehicleParams;
 /// Longest accepted watchdog timeout, s (a longer one would hold a session
 /// slot for an hour without a state).
 pub const MAX_WATCHDOG_TIMEOUT_S: f64 = 3600.0;
+
+/// The `failsafe_reason` of the command answering the first state after an
+/// abort.
+pub const ABORT_REASON: &str = "aborted by the client";
 
 /// Fraction of the hover flapping frequency commanded in failsafe (a slow
 /// descent), clamped to the vehicle's frequency range.
@@ -161,15 +176,10 @@ impl From<LawMode> for CommandMode {
     }
 }
 
-/// Where the reference goes at tracking start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum OriginPolicy {
-    /// Translate the trajectory so its start is at the current position.
-    #[default]
-    CurrentPosition,
-    /// Absolute coordinates.
-    Absolute,
-}
+/// Where the reference goes at tracking start: the controller's own type,
+/// re-exported (one enum for the controller, the closed loop and the
+/// session; the wire conversion is in `api::control`).
+pub use crate::control::OriginPolicy;
 
 /// What the session does first.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -291,10 +301,7 @@ impl ControlLaw for Controller {
         }
     }
     fn begin_tracking(&mut self, state: &ValidState, setup: TrackingSetup) {
-        self.set_origin_policy(match setup.origin {
-            OriginPolicy::CurrentPosition => crate::control::OriginPolicy::CurrentPosition,
-            OriginPolicy::Absolute => crate::control::OriginPolicy::Absolute,
-        });
+        self.set_origin_policy(setup.origin);
         Controller::begin_tracking(self, setup.start_time, state.position);
     }
     fn hold(&mut self, state: &ValidState) {
@@ -320,7 +327,7 @@ pub enum ClientAction {
     BeginTracking,
     /// Hold the current reference point.
     Hold,
-    /// End the session.
+    /// Failsafe at the next state, then end the session.
     Abort,
 }
 
@@ -475,6 +482,22 @@ pub struct StateOutcome {
     pub end: Option<SessionEnd>,
 }
 
+/// Largest `| ||q|| - 1 |` taken as "unit up to rounding" (a few ulps).
+pub const UNIT_NORM_ROUNDING: f64 = 4.0 * f64::EPSILON;
+
+/// `q / n` (`n = ||q||`), except that a quaternion that is unit up to
+/// rounding ([`UNIT_NORM_ROUNDING`]) is taken as it is: dividing by a norm
+/// of `1 +- 2 eps` only flips last bits, and keeping them makes the stream
+/// bit-transparent to a client that sends normalised quaternions (the
+/// streamed flight equals the in-process one bit for bit).
+fn normalise(q: Quaternion<f64>, n: f64) -> UnitQuaternion<f64> {
+    if (n - 1.0).abs() <= UNIT_NORM_ROUNDING {
+        UnitQuaternion::new_unchecked(q)
+    } else {
+        UnitQuaternion::from_quaternion(q)
+    }
+}
+
 /// Neutral surfaces and a descent throttle
 /// ([`FAILSAFE_HOVER_FRACTION`] of hover, within the range), Hz and rad.
 pub fn failsafe_actuators(vehicle: &VehicleParams) -> (f64, f64, f64) {
@@ -499,6 +522,7 @@ pub struct Session<C> {
     first_time: Option<f64>,
     begin_requested: bool,
     hold_requested: bool,
+    abort_requested: bool,
     tracking_started: bool,
     states_received: u64,
     commands_sent: u64,
@@ -519,6 +543,7 @@ impl<C: ControlLaw> Session<C> {
             first_time: None,
             begin_requested: false,
             hold_requested: false,
+            abort_requested: false,
             tracking_started: false,
             states_received: 0,
             commands_sent: 0,
@@ -540,6 +565,12 @@ impl<C: ControlLaw> Session<C> {
     /// Whether the session has ended (no further input is accepted).
     pub fn is_ended(&self) -> bool {
         self.ended
+    }
+
+    /// Whether the client aborted and the session waits for the state it
+    /// answers in failsafe before ending.
+    pub fn is_aborting(&self) -> bool {
+        self.abort_requested && !self.ended
     }
 
     /// The tracking report so far.
@@ -591,7 +622,7 @@ impl<C: ControlLaw> Session<C> {
             time: s.sample_time_s,
             position,
             velocity,
-            attitude: UnitQuaternion::from_quaternion(q),
+            attitude: normalise(q, n),
             angular_velocity,
         })
     }
@@ -651,6 +682,21 @@ impl<C: ControlLaw> Session<C> {
             return StateOutcome {
                 command: self.failsafe(s.sequence, time_for_answer, "session ended".into()),
                 end: None,
+            };
+        }
+        if self.abort_requested {
+            self.commands_sent += 1;
+            let command = self.failsafe(s.sequence, time_for_answer, ABORT_REASON.into());
+            let end = self.end(
+                EndReason::Aborted,
+                format!(
+                    "aborted by the client; state {} answered in failsafe",
+                    s.sequence
+                ),
+            );
+            return StateOutcome {
+                command,
+                end: Some(end),
             };
         }
         let state = match self.check(s) {
@@ -756,29 +802,24 @@ impl<C: ControlLaw> Session<C> {
         }
     }
 
-    /// Applies a client action; `Some` when the session ends (abort).
-    /// Begin-tracking and hold take effect at the next good state.
-    pub fn on_action(&mut self, action: ClientAction) -> Option<SessionEnd> {
-        if self.ended {
-            return None;
+    /// Applies a client action. Begin-tracking and hold take effect at the
+    /// next good state; abort makes the next state's answer a failsafe and
+    /// ends the session after it (see the module rules). Ignored after the
+    /// end or an abort.
+    pub fn on_action(&mut self, action: ClientAction) {
+        if self.ended || self.abort_requested {
+            return;
         }
         match action {
-            ClientAction::BeginTracking => {
-                self.begin_requested = true;
-                None
-            }
-            ClientAction::Hold => {
-                self.hold_requested = true;
-                None
-            }
-            ClientAction::Abort => {
-                Some(self.end(EndReason::Aborted, "aborted by the client".into()))
-            }
+            ClientAction::BeginTracking => self.begin_requested = true,
+            ClientAction::Hold => self.hold_requested = true,
+            ClientAction::Abort => self.abort_requested = true,
         }
     }
 
     /// The watchdog expired after `gap_s` seconds (server clock) without a
-    /// state: one failsafe command, then the end.
+    /// state: one failsafe command, then the end ([`EndReason::Watchdog`],
+    /// or [`EndReason::Aborted`] when an abort was waiting for a state).
     pub fn on_watchdog(&mut self, gap_s: f64) -> (SessionCommand, SessionEnd) {
         let seq = self.last_sequence.map_or(0, |s| s.saturating_add(1));
         let time = self.last_time.map_or(0.0, |t| t + gap_s);
@@ -787,12 +828,28 @@ impl<C: ControlLaw> Session<C> {
             self.config.watchdog_timeout_s
         );
         self.commands_sent += 1;
+        if self.abort_requested {
+            let cmd = self.failsafe(seq, time, format!("{ABORT_REASON}; watchdog: {msg}"));
+            let end = self.end(
+                EndReason::Aborted,
+                format!("aborted by the client; {msg}, the watchdog's failsafe was sent"),
+            );
+            return (cmd, end);
+        }
         let cmd = self.failsafe(seq, time, format!("watchdog: {msg}"));
         (cmd, self.end(EndReason::Watchdog, msg))
     }
 
     /// The session ends for an outside reason (client closed, shutdown).
+    /// After an abort, a client close ends it as [`EndReason::Aborted`].
     pub fn finish(&mut self, reason: EndReason, message: impl Into<String>) -> SessionEnd {
+        if self.abort_requested && reason == EndReason::ClientClosed {
+            let message = format!(
+                "aborted by the client; no state came before the close ({})",
+                message.into()
+            );
+            return self.end(EndReason::Aborted, message);
+        }
         self.end(reason, message.into())
     }
 }

@@ -192,7 +192,7 @@ fn start_modes_and_client_actions() {
     assert_eq!(out.command.mode, CommandMode::Tracking);
     // origin at the position when tracking started
     assert_eq!(out.command.step.unwrap().reference_position.x, 2.0);
-    assert!(s.on_action(ClientAction::Hold).is_none());
+    s.on_action(ClientAction::Hold);
     assert_eq!(
         s.on_state(&state(3, 10.6, 2.1)).command.mode,
         CommandMode::Holding
@@ -223,13 +223,76 @@ fn start_modes_and_client_actions() {
         0.0,
         "absolute origin"
     );
-    let end = s.on_action(ClientAction::Abort).expect("abort ends");
-    assert_eq!(end.reason, EndReason::Aborted);
-    assert_eq!(end.report.sample_count, 1);
-    // After the end nothing reaches the controller.
+    s.on_action(ClientAction::Abort);
+    assert!(s.is_aborting() && !s.is_ended());
+    // The next state is answered in failsafe, then the session ends.
     let out = s.on_state(&state(10, 10.0, 3.0));
     assert_eq!(out.command.mode, CommandMode::Failsafe);
+    assert_eq!(out.command.sequence, 10);
+    assert_eq!(out.command.failsafe_reason, ABORT_REASON);
+    let end = out
+        .end
+        .expect("the abort ends the session after its failsafe");
+    assert_eq!(end.reason, EndReason::Aborted);
+    assert_eq!(end.report.sample_count, 1);
+    assert_eq!((end.states_received, end.commands_sent), (7, 7));
+    // The failsafe answer and everything after it never reach the controller.
+    let out = s.on_state(&state(11, 11.0, 3.0));
+    assert_eq!(out.command.mode, CommandMode::Failsafe);
+    assert!(out.end.is_none());
     assert_eq!(s.controller().steps, 6);
+}
+
+#[test]
+fn abort_is_answered_at_the_next_state_whatever_it_is() {
+    let (f, r, e) = failsafe_actuators(&VehicleParams::default());
+    // A bad state after an abort: the abort's failsafe, not a bad-state count.
+    let mut s = session(SessionConfig::new(line()));
+    s.on_state(&state(1, 1.0, 0.0));
+    s.on_action(ClientAction::Abort);
+    // Actions after the abort change nothing.
+    s.on_action(ClientAction::BeginTracking);
+    s.on_action(ClientAction::Hold);
+    let mut bad = state(2, 1.02, 0.0);
+    bad.position = None;
+    let out = s.on_state(&bad);
+    assert_eq!(out.command.failsafe_reason, ABORT_REASON);
+    assert_eq!(
+        (
+            out.command.flap_frequency_hz,
+            out.command.rudder_rad,
+            out.command.elevator_rad
+        ),
+        (f, r, e)
+    );
+    assert!((out.command.valid_until_s - 1.12).abs() < 1e-12);
+    let end = out.end.unwrap();
+    assert_eq!((end.reason, end.bad_states), (EndReason::Aborted, 0));
+    assert_eq!(s.controller().steps, 1);
+    assert_eq!(s.controller().begins, 1);
+    assert_eq!(s.controller().holds, 0);
+
+    // No state after the abort: the watchdog's failsafe, reason still Aborted.
+    let mut s = session(SessionConfig::new(line()));
+    s.on_state(&state(5, 2.0, 0.0));
+    s.on_action(ClientAction::Abort);
+    let (cmd, end) = s.on_watchdog(0.5);
+    assert_eq!((cmd.sequence, cmd.mode), (6, CommandMode::Failsafe));
+    assert!(cmd.failsafe_reason.starts_with(ABORT_REASON));
+    assert_eq!(end.reason, EndReason::Aborted);
+    assert_eq!(end.commands_sent, 2);
+
+    // The client closes after the abort: Aborted, no command.
+    let mut s = session(SessionConfig::new(line()));
+    s.on_state(&state(5, 2.0, 0.0));
+    s.on_action(ClientAction::Abort);
+    let end = s.finish(EndReason::ClientClosed, "closed");
+    assert_eq!((end.reason, end.commands_sent), (EndReason::Aborted, 1));
+    // A shutdown keeps its own reason.
+    let mut s = session(SessionConfig::new(line()));
+    s.on_action(ClientAction::Abort);
+    let end = s.finish(EndReason::ServerShutdown, "bye");
+    assert_eq!(end.reason, EndReason::ServerShutdown);
 }
 
 #[test]
@@ -294,4 +357,21 @@ fn non_finite_controller_output_becomes_failsafe() {
     let out = s.on_state(&state(0, 0.0, 0.0));
     assert_eq!(out.command.mode, CommandMode::Failsafe);
     assert!(out.command.failsafe_reason.contains("non-finite"));
+}
+
+#[test]
+fn quaternions_unit_up_to_rounding_pass_unchanged() {
+    // A quaternion as a client computes it: unit up to rounding, taken as is
+    // (so the stream adds nothing to the client's numbers) ...
+    for (r, p, y) in [(0.1f64, -0.2f64, 0.3f64), (1.0, 0.5, -2.0), (0.0, 0.0, 0.7)] {
+        let q = UnitQuaternion::from_euler_angles(r, p, y).into_inner();
+        let n = q.norm();
+        assert!((n - 1.0).abs() <= UNIT_NORM_ROUNDING);
+        assert_eq!(*normalise(q, n).quaternion(), q);
+    }
+    // ... anything further from 1 (within the tolerance) is normalised.
+    let q = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3).into_inner() * 1.005;
+    let u = normalise(q, q.norm());
+    assert!((u.quaternion().norm() - 1.0).abs() < 1e-15);
+    assert!((u.quaternion() - q / q.norm()).norm() < 1e-15);
 }
