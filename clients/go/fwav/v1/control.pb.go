@@ -309,7 +309,15 @@ const (
 	ClientAction_CLIENT_ACTION_BEGIN_TRACKING ClientAction = 1
 	// Hold the current reference position (stabilise there).
 	ClientAction_CLIENT_ACTION_HOLD ClientAction = 2
-	// End the session at once; the next state is answered in failsafe.
+	// Put the vehicle in failsafe and end the session: the next VehicleState
+	// (whatever it holds) is answered with a CONTROL_MODE_FAILSAFE command
+	// (failsafe_reason "aborted by the client") that echoes it, then
+	// SessionEnd (SESSION_END_REASON_ABORTED) and status OK. If no state
+	// arrives within watchdog_timeout_s, the watchdog's failsafe command is
+	// that command (same end, status OK); if the client half-closes first,
+	// the session ends ABORTED without a command. Send the latest state right
+	// after the abort to get the failsafe without waiting for the next
+	// sample. Actions after an abort are ignored.
 	ClientAction_CLIENT_ACTION_ABORT ClientAction = 3
 )
 
@@ -425,7 +433,8 @@ const (
 	SessionEndReason_SESSION_END_REASON_UNSPECIFIED SessionEndReason = 0
 	// The client closed its stream.
 	SessionEndReason_SESSION_END_REASON_CLIENT_CLOSED SessionEndReason = 1
-	// The client sent CLIENT_ACTION_ABORT.
+	// The client sent CLIENT_ACTION_ABORT (and the following state, if any,
+	// was answered in failsafe).
 	SessionEndReason_SESSION_END_REASON_ABORTED SessionEndReason = 2
 	// No state arrived within the watchdog timeout.
 	SessionEndReason_SESSION_END_REASON_WATCHDOG SessionEndReason = 3

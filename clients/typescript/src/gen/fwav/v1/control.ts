@@ -271,7 +271,17 @@ export enum ClientAction {
   CLIENT_ACTION_BEGIN_TRACKING = 1,
   /** CLIENT_ACTION_HOLD - Hold the current reference position (stabilise there). */
   CLIENT_ACTION_HOLD = 2,
-  /** CLIENT_ACTION_ABORT - End the session at once; the next state is answered in failsafe. */
+  /**
+   * CLIENT_ACTION_ABORT - Put the vehicle in failsafe and end the session: the next VehicleState
+   * (whatever it holds) is answered with a CONTROL_MODE_FAILSAFE command
+   * (failsafe_reason "aborted by the client") that echoes it, then
+   * SessionEnd (SESSION_END_REASON_ABORTED) and status OK. If no state
+   * arrives within watchdog_timeout_s, the watchdog's failsafe command is
+   * that command (same end, status OK); if the client half-closes first,
+   * the session ends ABORTED without a command. Send the latest state right
+   * after the abort to get the failsafe without waiting for the next
+   * sample. Actions after an abort are ignored.
+   */
   CLIENT_ACTION_ABORT = 3,
   UNRECOGNIZED = -1,
 }
@@ -376,7 +386,10 @@ export enum SessionEndReason {
   SESSION_END_REASON_UNSPECIFIED = 0,
   /** SESSION_END_REASON_CLIENT_CLOSED - The client closed its stream. */
   SESSION_END_REASON_CLIENT_CLOSED = 1,
-  /** SESSION_END_REASON_ABORTED - The client sent CLIENT_ACTION_ABORT. */
+  /**
+   * SESSION_END_REASON_ABORTED - The client sent CLIENT_ACTION_ABORT (and the following state, if any,
+   * was answered in failsafe).
+   */
   SESSION_END_REASON_ABORTED = 2,
   /** SESSION_END_REASON_WATCHDOG - No state arrived within the watchdog timeout. */
   SESSION_END_REASON_WATCHDOG = 3,
