@@ -71,7 +71,10 @@
 //!
 //! Fixed-step classical RK4 (default `dt = 1 ms`) on `(p, v, q, omega)`; the
 //! actuators follow their exact exponential solution toward the held
-//! command inside the step (so any time constant is stable), the wind is
+//! command inside the step (so any time constant is stable; ideal
+//! actuators equal the command latched at the step's start in every stage,
+//! so a command change is no input error: fourth order across command
+//! changes, tested in `simulator.rs`), the wind is
 //! constant over a step, and the quaternion is renormalised after each step.
 //! RK4 is fourth order where the model is smooth (tested: error ratio 16 per
 //! halving of `dt`); the sign-quadratic drag `u |u|` and the `sgn(u_z)` of
