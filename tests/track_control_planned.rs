@@ -14,6 +14,37 @@
 //! - the in-process closed loop [`fwav::control::flight::closed_loop`] with
 //!   the same inputs, whose 1 kHz trace must equal the streamed flight step
 //!   for step and whose report must equal the independent figure.
+//!
+//! Setting: default vehicle, nominal model (no mismatch, wind, noise or
+//! latency), simulator 1 kHz, motion capture 100 Hz, control 50 Hz
+//! (zero-order hold), paper gains, start at (0.5, -0.3, 1.2) m in hover
+//! attitude moving at the entry velocity, tracking from the first state
+//! (`START_MODE_TRACK_IMMEDIATELY`, origin at the current position), 1 s
+//! after the trajectory. Entry velocities are the logged velocities at
+//! tracking start (first sample after t = 3 s) of the real flights.
+//!
+//! Figures when this was written (`cargo test --test track_control_planned
+//! -- --nocapture`; RMS 3-D over the trajectory, m: session report /
+//! independent; the in-process figure equals the independent one):
+//!
+//! | case | entry velocity, m/s | RMS 3-D | MAX 3-D | asserted |
+//! |---|---|---|---|---|
+//! | (a) planned | wall log (0.08, 0.34, -0.10) | 0.0368 / 0.0368 | 0.071 | <= 0.05 |
+//! | (a) planned | line logs (0.26-0.51 m/s) | 0.050-0.070 | 0.086-0.154 | recorded |
+//! | (a) planned | waypoint log (-0.18, -0.44, 0.17) | 0.105 / 0.105 | 0.243 | recorded |
+//! | (a) planned from the entry state | line log (0.50, 0.03, -0.08) | 0.0244 / 0.0244 | 0.044 | <= 0.05 |
+//! | (b) planned | wall log | 0.0272 / 0.0273 | 0.066 | <= 0.05 |
+//! | line planned | goodline (0.26, 0.06, -0.01) | 0.0087 / 0.0087 | 0.038 | <= 0.05 |
+//! | line planned | videoline (0.50, 0.03, -0.08) | 0.0041 / 0.0041 | 0.016 | <= 0.05 |
+//! | line planned | 10-02-0659 (0.39, 0.15, 0.16) | 0.0073 / 0.0073 | 0.030 | <= 0.05 |
+//! | (c) heading-limited plan (2 rad/s) | waypoint log | 0.0411 / 0.0411 | 0.087 | <= 0.5 x authors' |
+//! | (c) authors' file | waypoint log | 0.1088 / 0.1089 | 0.323 | |
+//! | (c) heading-limited plan | rest | 0.0454 / 0.0454 | 0.110 | < authors' |
+//! | (c) authors' file | rest | 0.0754 / 0.0755 | 0.197 | |
+//!
+//! The rest-to-rest plan of (a) (3 s for 1.7 m, around the ball) is short: entered at more
+//! than ~0.25 m/s it misses 0.05 m; replanned from the entry state (start
+//! velocity = the measured one) it meets it.
 
 mod util;
 
