@@ -15,7 +15,7 @@
 //!   the same inputs, whose 1 kHz trace must equal the streamed flight step
 //!   for step and whose report must equal the independent figure.
 //!
-//! Setting: default vehicle, nominal model (no mismatch, wind, noise or
+//! Setting (unless stated): default vehicle, nominal model (no mismatch, wind, noise or
 //! latency), simulator 1 kHz, motion capture 100 Hz, control 50 Hz
 //! (zero-order hold), paper gains, start at (0.5, -0.3, 1.2) m in hover
 //! attitude moving at the entry velocity, tracking from the first state
@@ -41,6 +41,18 @@
 //! | (c) authors' file | waypoint log | 0.1088 / 0.1089 | 0.323 | |
 //! | (c) heading-limited plan | rest | 0.0454 / 0.0454 | 0.110 | < authors' |
 //! | (c) authors' file | rest | 0.0754 / 0.0755 | 0.197 | |
+//!
+//! Flown as the real flights started (`START_MODE_STABILISE_THEN_TRACK`,
+//! 3 s of stabilisation from the logged drift, 0.13-0.16 m/s left at
+//! tracking start), asserted <= 0.05 m for (a), (b), line:
+//!
+//! | case | drift at t = 0 | speed at tracking start | RMS 3-D |
+//! |---|---|---|---|
+//! | (a) planned | wall log | 0.146 m/s | 0.0305 / 0.0304 |
+//! | (b) planned | wall log | 0.146 m/s | 0.0154 / 0.0154 |
+//! | line planned | the three line logs | 0.13-0.16 m/s | 0.0131-0.0151 |
+//! | (c) heading-limited plan | waypoint log | 0.147 m/s | 0.0398 / 0.0398 |
+//! | (c) authors' file | waypoint log | 0.147 m/s | 0.0874 / 0.0874 |
 //!
 //! The rest-to-rest plan of (a) (3 s for 1.7 m, around the ball) is short: entered at more
 //! than ~0.25 m/s it misses 0.05 m; replanned from the entry state (start
@@ -74,6 +86,8 @@ const CONTROL_HZ: f64 = 50.0;
 const MOCAP_HZ: f64 = 100.0;
 /// Seed of the flights (no randomness is used when nominal; kept explicit).
 const SEED: u64 = 3;
+/// Time flown after the trajectory, s.
+const HOLD_S: f64 = 1.0;
 /// Where the vehicle is when the flight starts, m.
 const P0: Vector3<f64> = Vector3::new(0.5, -0.3, 1.2);
 
@@ -129,10 +143,10 @@ struct Streamed {
 /// The in-process flight the stream must reproduce: tracking from the first
 /// control step (t = 0), started at `P0` in hover attitude while moving at
 /// `v0`, nominal model, default rates, `hold_s` after the trajectory.
-fn flight_config(traj: &Trajectory, v0: Vector3<f64>, hold_s: f64) -> FlightConfig {
+fn flight_config(traj: &Trajectory, v0: Vector3<f64>, stabilise_s: f64) -> FlightConfig {
     let mut cfg = FlightConfig::new(Arc::new(traj.clone()));
-    cfg.stabilise_s = 0.0;
-    cfg.hold_s = hold_s;
+    cfg.stabilise_s = stabilise_s;
+    cfg.hold_s = HOLD_S;
     cfg.seed = SEED;
     cfg.initial_position = P0;
     cfg.initial_velocity = v0;
@@ -171,7 +185,12 @@ async fn fly(
     let (tx, rx) = mpsc::channel(4);
     let first = pb::SessionStart {
         trajectory: Some(trajectory.clone()),
-        start_mode: pb::StartMode::TrackImmediately as i32,
+        start_mode: if cfg.stabilise_s > 0.0 {
+            pb::StartMode::StabiliseThenTrack
+        } else {
+            pb::StartMode::TrackImmediately
+        } as i32,
+        stabilise_duration_s: (cfg.stabilise_s > 0.0).then_some(cfg.stabilise_s),
         origin_policy: pb::OriginPolicy::CurrentPosition as i32,
         // generous: debug builds on a shared machine
         watchdog_timeout_s: Some(10.0),
@@ -302,18 +321,28 @@ async fn planned_case(
     name: &str,
     traj_pb: &pb::Trajectory,
     v0: Vector3<f64>,
-    hold_s: f64,
+    stabilise_s: f64,
     server: &util::TestServer,
 ) -> (f64, f64, f64) {
     let traj = fwav::api::convert::trajectory_from_pb(traj_pb).unwrap();
-    let cfg = flight_config(&traj, v0, hold_s);
+    let cfg = flight_config(&traj, v0, stabilise_s);
     let mut client = server.control().await;
     let f = fly(&mut client, traj_pb, &cfg).await;
     let direct = closed_loop(&cfg).unwrap();
+    // Noise-free motion capture reports the true velocity.
     assert_eq!(
-        f.velocity_at_tracking_start, v0,
-        "{name}: moving at tracking start"
+        f.velocity_at_tracking_start, direct.velocity_at_tracking_start,
+        "{name}: velocity at tracking start"
     );
+    if stabilise_s == 0.0 {
+        assert_eq!(f.velocity_at_tracking_start, v0, "{name}");
+    }
+    if v0 != Vector3::zeros() {
+        assert!(
+            f.velocity_at_tracking_start.norm() > 0.05,
+            "{name}: still moving at tracking start"
+        );
+    }
     assert_equals_in_process(name, &f, &direct);
     assert_eq!(f.end.reason(), pb::SessionEndReason::ClientClosed);
     assert_eq!(
@@ -323,8 +352,9 @@ async fn planned_case(
     let report = f.end.report.expect("report");
     let session_rms = report.position.unwrap().rms_m;
     eprintln!(
-        "{name}: v0 {:?} m/s; RMS 3-D {:.4} m (session report), {:.4} m (independent, true states), in-process {:.4} m; MAX 3-D {:.4} m; session MAX along {:.4} cross {:.4} alt {:.4}",
+        "{name}: v0 {:?} m/s, at tracking start {:?} m/s; RMS 3-D {:.4} m (session report), {:.4} m (independent, true states), in-process {:.4} m; MAX 3-D {:.4} m; session MAX along {:.4} cross {:.4} alt {:.4}",
         v0.as_slice(),
+        f.velocity_at_tracking_start.as_slice(),
         session_rms,
         f.independent_rms_m,
         direct.stats.position.rms,
@@ -387,7 +417,7 @@ async fn planned_case_a_over_the_stream() {
             "(a) planned, entered at V_WALL",
             &traj,
             V_WALL,
-            1.0,
+            0.0,
             &server,
         )
         .await,
@@ -397,7 +427,7 @@ async fn planned_case_a_over_the_stream() {
             &format!("(a) planned (recorded), entry {k}"),
             &traj,
             *v0,
-            1.0,
+            0.0,
             &server,
         )
         .await;
@@ -419,7 +449,7 @@ async fn planned_case_a_over_the_stream() {
             "(a) planned from the entry state V_LINES[1]",
             &replanned,
             V_LINES[1],
-            1.0,
+            0.0,
             &server,
         )
         .await,
@@ -438,7 +468,7 @@ async fn planned_case_b_over_the_stream() {
             "(b) planned, entered at V_WALL",
             &traj,
             V_WALL,
-            1.0,
+            0.0,
             &server,
         )
         .await,
@@ -453,7 +483,7 @@ async fn planned_line_over_the_stream() {
     let traj = plan(&server, "line.json").await;
     for (k, v0) in V_LINES.iter().enumerate() {
         let name = format!("line planned, entered at V_LINES[{k}]");
-        assert_target(&name, planned_case(&name, &traj, *v0, 1.0, &server).await);
+        assert_target(&name, planned_case(&name, &traj, *v0, 0.0, &server).await);
     }
 }
 
@@ -471,7 +501,7 @@ async fn planned_case_c_heading_limited_tracks_far_better_than_the_authors() {
         "(c) heading-limited plan, entered at V_WAYPOINTS",
         &limited,
         V_WAYPOINTS,
-        1.0,
+        0.0,
         &server,
     )
     .await;
@@ -479,7 +509,7 @@ async fn planned_case_c_heading_limited_tracks_far_better_than_the_authors() {
         "(c) authors' file, entered at V_WAYPOINTS",
         &authors,
         V_WAYPOINTS,
-        1.0,
+        0.0,
         &server,
     )
     .await;
@@ -491,7 +521,7 @@ async fn planned_case_c_heading_limited_tracks_far_better_than_the_authors() {
         "(c) heading-limited plan, from rest",
         &limited,
         Vector3::zeros(),
-        1.0,
+        0.0,
         &server,
     )
     .await;
@@ -499,9 +529,55 @@ async fn planned_case_c_heading_limited_tracks_far_better_than_the_authors() {
         "(c) authors' file, from rest",
         &authors,
         Vector3::zeros(),
-        1.0,
+        0.0,
         &server,
     )
     .await;
     assert!(l0.1 < a0.1, "(c) from rest: {l0:?} vs {a0:?}");
+}
+
+/// As the real flights started: the session's default start mode
+/// (`START_MODE_STABILISE_THEN_TRACK`, 3 s of reduced-attitude hold without
+/// horizontal position hold) from a vehicle drifting at the logged velocity,
+/// so tracking starts while still moving (0.13-0.16 m/s left of the drift).
+/// Also bit for bit equal to the in-process flight with `stabilise_s = 3`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn planned_cases_flown_as_the_real_flights_stabilise_then_track() {
+    let server = util::spawn_server().await;
+    let a = plan(&server, "case-a-ball.json").await;
+    let b = plan(&server, "case-b-wall.json").await;
+    let line = plan(&server, "line.json").await;
+    let c = plan(&server, "case-c-heading-limited.json").await;
+    let authors_c = util::read_pb_trajectory("trajectories/case-c-waypoints.json");
+    let mut cases = vec![
+        ("(a) planned, stabilised from V_WALL", &a, V_WALL),
+        ("(b) planned, stabilised from V_WALL", &b, V_WALL),
+    ];
+    for v0 in V_LINES {
+        cases.push((
+            "line planned, stabilised from a line log velocity",
+            &line,
+            v0,
+        ));
+    }
+    for (name, traj, v0) in cases {
+        assert_target(name, planned_case(name, traj, v0, 3.0, &server).await);
+    }
+    let l = planned_case(
+        "(c) heading-limited, stabilised from V_WAYPOINTS",
+        &c,
+        V_WAYPOINTS,
+        3.0,
+        &server,
+    )
+    .await;
+    let o = planned_case(
+        "(c) authors' file, stabilised from V_WAYPOINTS",
+        &authors_c,
+        V_WAYPOINTS,
+        3.0,
+        &server,
+    )
+    .await;
+    assert!(l.1 < o.1, "(c): heading-limited {l:?} vs authors {o:?}");
 }
