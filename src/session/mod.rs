@@ -35,8 +35,8 @@
 //!   from the next good state, origin placed again). [`ClientAction::Hold`]
 //!   holds the current reference point from the next good state and cancels
 //!   a pending automatic start.
-//! - Abort: [`ClientAction::Abort`] puts the session in failsafe at once:
-//!   the next state (good or bad; it never reaches the controller) is
+//! - Abort: after [`ClientAction::Abort`] nothing reaches the controller:
+//!   the next state (good or bad) is
 //!   answered with a failsafe command (reason `aborted by the client`) and
 //!   the session ends after it ([`EndReason::Aborted`]). If no state comes,
 //!   the watchdog's failsafe is that command and the end is still
