@@ -6,6 +6,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use super::filter::{SecondOrderFilter, VectorFilter};
 use super::gains::{Gains, GammaYLaw, HeadingReference};
+use super::observer::DisturbanceObserver;
 use super::heading::{Hysteresis, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle};
 use crate::error::InvalidInput;
 use crate::trajectory::Trajectory;
@@ -193,6 +194,13 @@ pub struct Controller {
     psi_meas: f64,
     z_integral: f64,
     xy_integral: Vector3<f64>,
+    observer: DisturbanceObserver,
+    // the previous step's measured velocity (m/s), thrust axis R e3 and
+    // flapping estimate (Hz), the flap command issued then (Hz)
+    obs_prev_velocity: Vector3<f64>,
+    obs_prev_thrust_axis: Vector3<f64>,
+    obs_flap_estimate_hz: f64,
+    obs_flap_command_hz: f64,
 }
 
 fn sign_or_one(v: f64) -> f64 {
@@ -270,6 +278,10 @@ impl Controller {
         let wn = gains.filter_natural_frequency_radps;
         let zeta = gains.filter_damping;
         let delta = gains.hysteresis_delta;
+        let observer = DisturbanceObserver::new(
+            gains.disturbance_observer_bandwidth_radps,
+            gains.disturbance_observer_limit_mps2,
+        );
         Ok(Self {
             trajectory,
             gains,
@@ -292,6 +304,11 @@ impl Controller {
             psi_meas: 0.0,
             z_integral: 0.0,
             xy_integral: Vector3::zeros(),
+            observer,
+            obs_prev_velocity: Vector3::zeros(),
+            obs_prev_thrust_axis: Vector3::z(),
+            obs_flap_estimate_hz: hover_hz,
+            obs_flap_command_hz: hover_hz,
         })
     }
 
@@ -406,6 +423,62 @@ impl Controller {
         }
     }
 
+    /// The controller's model acceleration, m/s^2, inertial, for thrust
+    /// `k_tf f2 / m` along `axis` at velocity `v`: gravity and the same drag
+    /// model the force demand compensates (vertical-frame `x` coefficient
+    /// horizontally on the ground speed, `z` coefficient vertically).
+    fn model_acceleration(&self, f2: f64, axis: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let p = &self.vehicle;
+        let m = p.mass_kg;
+        let kdx = p.vertical_drag_n_per_mps2[0] / m;
+        let kdz = p.vertical_drag_n_per_mps2[2] / m;
+        let speed_h = v.x.hypot(v.y);
+        axis * (p.thrust_coefficient_n_per_hz2 * f2 / m)
+            - Vector3::new(
+                kdx * speed_h * v.x,
+                kdx * speed_h * v.y,
+                p.gravity_mps2 + kdz * v.z.abs() * v.z,
+            )
+    }
+
+    /// Advances the disturbance observer to this measurement (no-op when
+    /// it is off) and returns its estimate. The flapping frequency applied
+    /// over the last interval is the first-order actuator model (time
+    /// constant of the controller's vehicle) driven by the last command.
+    fn observe(&mut self, state: &MeasuredState, thrust_axis: &Vector3<f64>, dt: f64) -> Vector3<f64> {
+        if self.gains.disturbance_observer_bandwidth_radps <= 0.0 {
+            return Vector3::zeros();
+        }
+        // a long gap (failsafe, dropped states): restart the velocity
+        // estimate, keep the disturbance estimate
+        if !self.observer.is_initialised() || !(dt > 0.0) || dt > 0.25 {
+            if !self.observer.is_initialised() || dt > 0.25 {
+                self.observer.reset(state.velocity);
+                self.obs_prev_velocity = state.velocity;
+                self.obs_prev_thrust_axis = *thrust_axis;
+            }
+            return self.observer.estimate();
+        }
+        let tau = self.vehicle.flap_time_constant_s;
+        let decay = if tau > 0.0 { (-dt / tau).exp() } else { 0.0 };
+        let f0 = self.obs_flap_estimate_hz;
+        let f1 = self.obs_flap_command_hz + (f0 - self.obs_flap_command_hz) * decay;
+        let f2 = 0.5 * (f0 * f0 + f1 * f1);
+        let a0 = self.model_acceleration(f2, &self.obs_prev_thrust_axis, &self.obs_prev_velocity);
+        let a1 = self.model_acceleration(f2, thrust_axis, &state.velocity);
+        self.observer.update(&state.velocity, &((a0 + a1) * 0.5), dt);
+        self.obs_flap_estimate_hz = f1;
+        self.obs_prev_velocity = state.velocity;
+        self.obs_prev_thrust_axis = *thrust_axis;
+        self.observer.estimate()
+    }
+
+    /// The current disturbance estimate of the outer loop, m/s^2, inertial
+    /// (zero when the observer is off).
+    pub fn disturbance_estimate(&self) -> Vector3<f64> {
+        self.observer.estimate()
+    }
+
     /// One control step for the state measured at global time `time` (s,
     /// non-decreasing across calls). Allocation-free.
     pub fn step(&mut self, state: &MeasuredState, time: f64) -> Command {
@@ -421,9 +494,6 @@ impl Controller {
             return self.failsafe_command(time, FailsafeReason::UpsideDown);
         };
         let omega_psi = heading_rate(&gamma, &state.angular_velocity);
-        let g = &self.gains;
-        let v = &self.vehicle;
-        let m = v.mass_kg;
 
         let dt = match self.last_time {
             None => {
@@ -437,6 +507,11 @@ impl Controller {
         self.last_time = Some(time);
         self.psi_meas = unwrap_angle(self.psi_meas, psi_wrapped);
         let psi = self.psi_meas;
+        let thrust_axis = q.transform_vector(&Vector3::z());
+        let d_hat = self.observe(state, &thrust_axis, dt);
+        let g = &self.gains;
+        let v = &self.vehicle;
+        let m = v.mass_kg;
 
         // --- reference and mode transitions
         let duration = self.trajectory.duration();
@@ -523,6 +598,16 @@ impl Controller {
             a_d.y += g.horizontal_integral_gain * self.xy_integral.y;
         } else {
             self.xy_integral = Vector3::zeros();
+        }
+
+        // disturbance compensation (not in the paper): the observer's
+        // estimate of the unmodelled acceleration is cancelled in the force
+        // demand (horizontal only while tracking: the stabilising mode leaves
+        // the horizontal position free)
+        a_d.z -= d_hat.z;
+        if tracking {
+            a_d.x -= d_hat.x;
+            a_d.y -= d_hat.y;
         }
 
         // --- heading subsystem (eqs. epsi, omegapsid, HHlaw1-2, gammay)
@@ -648,6 +733,7 @@ impl Controller {
         let rudder = (self.roll_sign * u_roll).clamp(-v.rudder_max_rad, v.rudder_max_rad);
         let elevator = (self.pitch_sign * u_pitch).clamp(-v.elevator_max_rad, v.elevator_max_rad);
 
+        self.obs_flap_command_hz = flap;
         self.reset_filters = false;
         Command {
             time,

@@ -136,6 +136,15 @@ pub struct Gains {
     /// force demand (not in the paper, whose positional subsystem takes
     /// `Gamma_y = 0`); in [0, 1]. Paper preset 1, flown 0.
     pub lateral_feedforward: f64,
+    /// (Not on the wire.) Bandwidth of the outer-loop disturbance observer
+    /// ([`crate::control::DisturbanceObserver`]), rad/s; >= 0, 0 switches it
+    /// off (the paper's law). Its estimate of the unmodelled acceleration
+    /// (gusts through the drag, parameter mismatch) is subtracted from `a_d`
+    /// before the force demand. Not in the paper.
+    pub disturbance_observer_bandwidth_radps: f64,
+    /// (Not on the wire.) Per-axis bound on the disturbance estimate, m/s^2
+    /// (anti-windup); >= 0.
+    pub disturbance_observer_limit_mps2: f64,
     /// (Not on the wire.) Failsafe thrust as a fraction of the model's
     /// weight (neutral surfaces, slow descent), in [0, 1].
     pub failsafe_thrust_fraction: f64,
@@ -189,6 +198,8 @@ impl Gains {
             heading_reference: HeadingReference::DesiredVelocity,
             feedforward_lead_s: 0.15,
             heading_speed_min_mps: 0.05,
+            disturbance_observer_bandwidth_radps: 0.0,
+            disturbance_observer_limit_mps2: 3.0,
         }
     }
 
@@ -301,6 +312,14 @@ impl Gains {
         non_negative("heading_demand_min_mps2", self.heading_demand_min_mps2)?;
         non_negative("heading_speed_min_mps", self.heading_speed_min_mps)?;
         non_negative("feedforward_lead_s", self.feedforward_lead_s)?;
+        non_negative(
+            "disturbance_observer_bandwidth_radps",
+            self.disturbance_observer_bandwidth_radps,
+        )?;
+        non_negative(
+            "disturbance_observer_limit_mps2",
+            self.disturbance_observer_limit_mps2,
+        )?;
         if !(self.lateral_feedforward.is_finite()
             && (0.0..=1.0).contains(&self.lateral_feedforward))
         {

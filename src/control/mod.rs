@@ -107,12 +107,14 @@ mod filter;
 pub mod flight;
 mod gains;
 mod heading;
+mod observer;
 
 pub use controller::{
     Command, Controller, Diagnostics, Errors, FailsafeReason, MeasuredState, Mode, OriginPolicy,
     Reference,
 };
 pub use filter::{SecondOrderFilter, VectorFilter};
+pub use observer::DisturbanceObserver;
 pub use gains::{GainPreset, Gains, GammaYLaw, HeadingReference};
 pub use heading::{
     Hysteresis, azimuth_error, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle,
