@@ -138,7 +138,8 @@ mod tests {
             let l1 = 1.0 - p * p;
             let l2 = (1.0 - p).powi(2) / dt;
             let (mut ev, mut ed) = (0.0, d);
-            for _ in 0..400 {
+            // 8 s: 40 time constants of the double pole
+            for _ in 0..(8.0 / dt).round() as usize {
                 v += d * dt;
                 o.update(&Vector3::new(v, 0.0, 0.0), &Vector3::zeros(), dt);
                 let (nv, nd) = ((1.0 - l1) * (ev + dt * ed), ed - l2 * (ev + dt * ed));
@@ -146,7 +147,7 @@ mod tests {
                 ed = nd;
                 assert!((d - o.estimate().x - ed).abs() < 1e-9);
             }
-            assert!((o.estimate().x - d).abs() < 1e-9, "dt {dt}");
+            assert!((o.estimate().x - d).abs() < 1e-9, "dt {dt}: {:?}", o.estimate());
             // characteristic polynomial: trace 2p, determinant p^2
             let tr = (1.0 - l1) + (1.0 - l2 * dt);
             let det = (1.0 - l1) * (1.0 - l2 * dt) + l2 * dt * (1.0 - l1);
