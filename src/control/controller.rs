@@ -579,9 +579,13 @@ impl Controller {
             + kv.component_mul(&kp.map(|k| 1.0 / k))
                 .component_mul(&tanh3(&e_p, g.acceleration_tanh_scale_per_m))
             + kv.component_mul(&tanh3(&e_v, 1.0));
+        // hover modes: the paper leaves the horizontal motion free; with
+        // `hover_velocity_gain` > 0 the horizontal velocity is damped
+        // (not in the paper)
+        let hover_damping = !tracking && g.hover_velocity_gain > 0.0;
         if !tracking {
-            a_d.x = 0.0;
-            a_d.y = 0.0;
+            a_d.x = -g.hover_velocity_gain * state.velocity.x;
+            a_d.y = -g.hover_velocity_gain * state.velocity.y;
         }
         let i_lim = if g.altitude_integral_gain > 0.0 {
             g.altitude_integral_limit_mps2 / g.altitude_integral_gain
@@ -605,7 +609,7 @@ impl Controller {
         // demand (horizontal only while tracking: the stabilising mode leaves
         // the horizontal position free)
         a_d.z -= d_hat.z;
-        if tracking {
+        if tracking || hover_damping {
             a_d.x -= d_hat.x;
             a_d.y -= d_hat.y;
         }
@@ -691,6 +695,12 @@ impl Controller {
             let lat = -sh * c_x + ch * c_y;
             let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
             (raw - g.lateral_feedforward * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
+        } else if hover_damping {
+            // the lateral part of the damping demand, by the sideways tilt
+            let (sh, ch) = psi.sin_cos();
+            let lat = -sh * c_x + ch * c_y;
+            let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
+            (-lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
         } else {
             0.0
         };
@@ -699,7 +709,7 @@ impl Controller {
         let (sp, cp) = psi.sin_cos();
         let vvx = cp * state.velocity.x + sp * state.velocity.y;
         let vz = state.velocity.z;
-        let v_dot_cx = if tracking {
+        let v_dot_cx = if tracking || hover_damping {
             // eq. (vcx) with the signed projection of a_d on the measured heading
             let ax_v = cp * a_d.x + sp * a_d.y;
             ax_v + kdx * vvx.abs() * vvx

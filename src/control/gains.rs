@@ -145,6 +145,13 @@ pub struct Gains {
     /// (Not on the wire.) Per-axis bound on the disturbance estimate, m/s^2
     /// (anti-windup); >= 0.
     pub disturbance_observer_limit_mps2: f64,
+    /// (Not on the wire.) Horizontal velocity damping of the hover modes
+    /// ([`crate::control::Mode::Stabilising`], [`crate::control::Mode::Holding`]),
+    /// 1/s: `a_d,xy = -hover_velocity_gain v_xy` (m/s^2 per m/s), flown by
+    /// the same tilt channels as tracking; >= 0. 0 gives the paper's
+    /// stabilising mode (reduced attitude `e3` and altitude only, horizontal
+    /// motion free). Not in the paper.
+    pub hover_velocity_gain: f64,
     /// (Not on the wire.) Failsafe thrust as a fraction of the model's
     /// weight (neutral surfaces, slow descent), in [0, 1].
     pub failsafe_thrust_fraction: f64,
@@ -200,6 +207,7 @@ impl Gains {
             heading_speed_min_mps: 0.05,
             disturbance_observer_bandwidth_radps: 0.0,
             disturbance_observer_limit_mps2: 3.0,
+            hover_velocity_gain: 0.0,
         }
     }
 
@@ -316,6 +324,7 @@ impl Gains {
             "disturbance_observer_bandwidth_radps",
             self.disturbance_observer_bandwidth_radps,
         )?;
+        non_negative("hover_velocity_gain", self.hover_velocity_gain)?;
         non_negative(
             "disturbance_observer_limit_mps2",
             self.disturbance_observer_limit_mps2,
