@@ -94,11 +94,10 @@ fn perturbed(name: &str, traj: Arc<Trajectory>, seed: u64) -> FlightReport {
     r
 }
 
-/// Hover stabilisation from a disturbed start (tilt, rates, velocity, wrong
-/// altitude): the reduced attitude returns to e3, the altitude to the hold
-/// point, the vertical speed to zero.
-#[test]
-fn hover_stabilisation_from_disturbed_start() {
+/// Flies the hover modes for 5 s from a disturbed start (tilt, rates,
+/// velocity); every command must be a stabilising command with the hold
+/// altitude as reference. Returns the final state and the hold altitude.
+fn hover_from_disturbed_start(gains: Gains) -> (fwav::sim::SimState, f64) {
     use fwav::control::{Controller, MeasuredState, Mode};
     use fwav::sim::{ActuatorCommand, SimConfig, Simulator, trim_hover};
     use fwav::vehicle::VehicleParams;
@@ -118,7 +117,8 @@ fn hover_stabilisation_from_disturbed_start() {
     )
     .unwrap();
     let line = load("line-0p4mps.json");
-    let mut c = Controller::new(line, Gains::default(), p.clone()).unwrap();
+    let paper_mode = gains.hover_velocity_gain == 0.0;
+    let mut c = Controller::new(line, gains, p.clone()).unwrap();
     let mut cmd = ActuatorCommand::new(init.flap_hz, 0.0, 0.0);
     let mut hold_z = None;
     for _ in 0..5000 {
@@ -132,26 +132,64 @@ fn hover_stabilisation_from_disturbed_start() {
             };
             let o = c.step(&m, sim.time_s());
             assert_eq!(o.mode, Mode::Stabilising);
-            assert_eq!(o.reference.reduced_attitude, Vector3::z());
+            if paper_mode {
+                // the paper's stabilising mode: reduced attitude e3 only
+                assert_eq!(o.reference.reduced_attitude, Vector3::z());
+            }
             hold_z.get_or_insert(o.reference.position.z);
             cmd = ActuatorCommand::new(o.flap_hz, o.rudder_rad, o.elevator_rad);
         }
         sim.step(&cmd).unwrap();
     }
-    let s = sim.state();
-    let g = s.reduced_attitude();
+    let s = *sim.state();
     println!(
-        "after 5 s: Gamma {g:?} z {} v {:?} w {:?}",
-        s.position.z, s.velocity, s.angular_velocity
+        "after 5 s: Gamma {:?} z {} v {:?} w {:?}",
+        s.reduced_attitude(),
+        s.position.z,
+        s.velocity,
+        s.angular_velocity
     );
+    (s, hold_z.unwrap())
+}
+
+/// Hover stabilisation from a disturbed start (tilt, rates, velocity, wrong
+/// altitude), the paper's stabilising mode (`hover_velocity_gain = 0`): the
+/// reduced attitude returns to e3, the altitude to the hold point, the
+/// vertical speed to zero.
+#[test]
+fn hover_stabilisation_from_disturbed_start() {
+    let gains = Gains {
+        hover_velocity_gain: 0.0,
+        ..Gains::default()
+    };
+    let (s, hold_z) = hover_from_disturbed_start(gains);
+    let g = s.reduced_attitude();
     assert!(g.z > 0.9995, "Gamma {g:?}");
-    assert!(
-        (s.position.z - hold_z.unwrap()).abs() < 0.01,
-        "z {}",
-        s.position.z
-    );
+    assert!((s.position.z - hold_z).abs() < 0.01, "z {}", s.position.z);
     assert!(s.velocity.z.abs() < 0.01);
     assert!(s.angular_velocity.norm() < 0.02);
+}
+
+/// The default hover modes also damp the horizontal velocity (a departure
+/// from the paper, whose stabilising mode leaves it free): from the same
+/// disturbed start the horizontal velocity is gone after 5 s, while the
+/// paper's mode still drifts; attitude and altitude settle as before.
+#[test]
+fn hover_velocity_damping_stops_the_drift() {
+    assert!(Gains::default().hover_velocity_gain > 0.0);
+    let (damped, hold_z) = hover_from_disturbed_start(Gains::default());
+    let (free, _) = hover_from_disturbed_start(Gains {
+        hover_velocity_gain: 0.0,
+        ..Gains::default()
+    });
+    let vh = |s: &fwav::sim::SimState| s.velocity.x.hypot(s.velocity.y);
+    assert!(vh(&damped) < 0.01, "damped {:?}", damped.velocity);
+    assert!(vh(&free) > 10.0 * vh(&damped), "free {:?}", free.velocity);
+    let g = damped.reduced_attitude();
+    assert!(g.z > 0.9995, "Gamma {g:?}");
+    assert!((damped.position.z - hold_z).abs() < 0.01);
+    assert!(damped.velocity.z.abs() < 0.01);
+    assert!(damped.angular_velocity.norm() < 0.02);
 }
 
 /// The line at 0.4 m/s, entered with a nonzero velocity at tracking start
@@ -207,12 +245,39 @@ fn case_c_nominal() {
     assert!(r.stats.position.rms <= 0.12, "{:?}", r.stats);
 }
 
-/// The perturbed case (parameters off 20 %, gusts 0.5 m/s, mocap noise 2 mm
-/// and 0.5 deg, 20 ms latency) on (a) and (b). The issue's target
-/// is 0.12 m RMS; this controller reaches 0.08-0.14 m on (a) and (b) and
-/// 0.14-0.27 m on the line over three seeds (see docs/control.md), so the
-/// assertion is the weaker bound it meets: it stays in the envelope and below the paper's real-flight per-axis figures of
-/// about 0.4 m RMS (case b, along-track).
+/// Seeds of the perturbed target (gusts, noise and mismatch signs).
+const PERTURBED_SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
+
+/// Issue 5's perturbed target: parameters off 20 %, gusts 0.5 m/s std per
+/// axis, mocap noise 2 mm and 0.5 deg, 20 ms latency, 3 s stabilisation:
+/// RMS 3-D error <= 0.12 m on the line, (a) and (b), for every seed.
+/// (The paper's real flights: 0.15-0.20 m per axis.) The previous defaults
+/// (no disturbance observer, free horizontal motion while stabilising)
+/// reached 0.08-0.27 m; see docs/control.md for the table and seeds beyond
+/// these.
+#[test]
+fn perturbed_target_per_case_and_seed() {
+    let mut failures = Vec::new();
+    for (name, file) in [
+        ("line perturbed", "line-0p4mps.json"),
+        ("(a) perturbed", "case-a-ball.json"),
+        ("(b) perturbed", "case-b-wall.json"),
+    ] {
+        let traj = load(file);
+        for seed in PERTURBED_SEEDS {
+            let r = perturbed(&format!("{name} seed {seed}"), traj.clone(), seed);
+            assert!(r.stats.sample_count > 250);
+            if r.stats.position.rms > 0.12 {
+                failures.push(format!("{name} seed {seed}: {:.4}", r.stats.position.rms));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "above 0.12 m RMS: {failures:?}");
+}
+
+/// Seed 7 (not one of the target's seeds) still stays far inside the
+/// envelope and below the paper's real-flight per-axis figures (~0.4 m RMS
+/// along-track on case (b)).
 #[test]
 fn perturbed_cases_stay_bounded() {
     for (name, file) in [
@@ -315,8 +380,29 @@ fn absolute_origin_and_hold_after_end() {
     assert!(r2.stats.cross_track.max < 0.03, "{:?}", r2.stats);
 }
 
-/// Prints the results table of docs/control.md (run with `--ignored
-/// --nocapture`; it asserts only that nothing diverges).
+/// The paper preset as it was before issue 5's perturbed work (for the
+/// old-vs-new table): no disturbance observer, free horizontal motion while
+/// stabilising, the earlier outer and inner gains.
+fn previous_paper_gains() -> Gains {
+    Gains {
+        position_gain: Vector3::new(2.0, 2.0, 4.0),
+        velocity_gain: Vector3::new(6.0, 6.0, 12.0),
+        heading_rate_gain: 0.2,
+        gamma_x_min: -0.25,
+        rudder_gain: 1.5,
+        elevator_gain: 1.0,
+        rudder_rate_damping: 0.35,
+        elevator_rate_damping: 0.2,
+        disturbance_observer_bandwidth_radps: 0.0,
+        disturbance_observer_limit_mps2: 3.0,
+        hover_velocity_gain: 0.0,
+        ..Gains::default()
+    }
+}
+
+/// Prints the results table of docs/control.md, old and new paper preset
+/// (run with `--ignored --nocapture`; it asserts only that nothing
+/// diverges). `FWAV_TABLE_SEEDS=1,2,...` overrides the perturbed seeds.
 #[test]
 #[ignore]
 fn results_table() {
@@ -330,6 +416,9 @@ fn results_table() {
         ("(b) wall", "case-b-wall.json", Vector3::zeros()),
         ("(c) waypoints", "case-c-waypoints.json", Vector3::zeros()),
     ];
+    let seeds: Vec<u64> = std::env::var("FWAV_TABLE_SEEDS")
+        .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![1, 2, 3]);
     println!(
         "| case | setting | 3-D RMS | 3-D MAX | along RMS/MAX | cross RMS/MAX | altitude RMS/MAX |"
     );
@@ -339,19 +428,31 @@ fn results_table() {
         let mut settings: Vec<(String, FlightConfig)> = Vec::new();
         let mut base = flight(traj.clone());
         base.initial_velocity = v0;
-        settings.push(("nominal, paper gains, 50 Hz".into(), base.clone()));
-        let mut c = base.clone();
-        c.rates.control_hz = 200.0;
-        settings.push(("nominal, paper gains, 200 Hz".into(), c));
+        for (tag, gains) in [
+            ("paper gains", Gains::default()),
+            ("old paper gains", previous_paper_gains()),
+        ] {
+            let mut c = base.clone();
+            c.gains = gains.clone();
+            settings.push((format!("nominal, {tag}, 50 Hz"), c.clone()));
+            c.rates.control_hz = 200.0;
+            settings.push((format!("nominal, {tag}, 200 Hz"), c));
+        }
         let mut c = base.clone();
         c.gains = Gains::preset(GainPreset::Flown);
         settings.push(("nominal, flown gains, 50 Hz".into(), c));
-        for seed in [1, 2, 3] {
-            let mut c = base.clone();
-            c.stabilise_s = 3.0;
-            c.disturbances = Disturbances::perturbed();
-            c.seed = seed;
-            settings.push((format!("perturbed, paper gains, seed {seed}"), c));
+        for (tag, gains) in [
+            ("paper gains", Gains::default()),
+            ("old paper gains", previous_paper_gains()),
+        ] {
+            for &seed in &seeds {
+                let mut c = base.clone();
+                c.gains = gains.clone();
+                c.stabilise_s = 3.0;
+                c.disturbances = Disturbances::perturbed();
+                c.seed = seed;
+                settings.push((format!("perturbed, {tag}, seed {seed}"), c));
+            }
         }
         for (label, cfg) in settings {
             let r = closed_loop(&cfg).unwrap();

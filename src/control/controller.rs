@@ -6,8 +6,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use super::filter::{SecondOrderFilter, VectorFilter};
 use super::gains::{Gains, GammaYLaw, HeadingReference};
-use super::observer::DisturbanceObserver;
 use super::heading::{Hysteresis, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle};
+use super::observer::DisturbanceObserver;
 use crate::error::InvalidInput;
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
@@ -445,7 +445,12 @@ impl Controller {
     /// it is off) and returns its estimate. The flapping frequency applied
     /// over the last interval is the first-order actuator model (time
     /// constant of the controller's vehicle) driven by the last command.
-    fn observe(&mut self, state: &MeasuredState, thrust_axis: &Vector3<f64>, dt: f64) -> Vector3<f64> {
+    fn observe(
+        &mut self,
+        state: &MeasuredState,
+        thrust_axis: &Vector3<f64>,
+        dt: f64,
+    ) -> Vector3<f64> {
         if self.gains.disturbance_observer_bandwidth_radps <= 0.0 {
             return Vector3::zeros();
         }
@@ -466,7 +471,8 @@ impl Controller {
         let f2 = 0.5 * (f0 * f0 + f1 * f1);
         let a0 = self.model_acceleration(f2, &self.obs_prev_thrust_axis, &self.obs_prev_velocity);
         let a1 = self.model_acceleration(f2, thrust_axis, &state.velocity);
-        self.observer.update(&state.velocity, &((a0 + a1) * 0.5), dt);
+        self.observer
+            .update(&state.velocity, &((a0 + a1) * 0.5), dt);
         self.obs_flap_estimate_hz = f1;
         self.obs_prev_velocity = state.velocity;
         self.obs_prev_thrust_axis = *thrust_axis;

@@ -177,23 +177,23 @@ impl Gains {
     /// simulator, see `docs/control.md`).
     pub fn paper() -> Self {
         Self {
-            position_gain: Vector3::new(2.0, 2.0, 4.0),
-            velocity_gain: Vector3::new(6.0, 6.0, 12.0),
+            position_gain: Vector3::new(1.5, 1.5, 4.0),
+            velocity_gain: Vector3::new(10.0, 10.0, 12.0),
             velocity_tanh_scale_per_m: 1.0,
             acceleration_tanh_scale_per_m: 1.0,
             hysteresis_delta: 0.1,
             heading_gain: 0.1,
-            heading_rate_gain: 0.2,
+            heading_rate_gain: 0.1,
             gamma_bound_min: 20.0,
             gamma_bound_max: 40.0,
             gamma_y_law: GammaYLaw::Robust,
             gamma_y_max: 0.4,
-            gamma_x_min: -0.25,
+            gamma_x_min: -0.4,
             gamma_x_max: 0.25,
-            rudder_gain: 1.5,
-            elevator_gain: 1.0,
-            rudder_rate_damping: 0.35,
-            elevator_rate_damping: 0.2,
+            rudder_gain: 2.0,
+            elevator_gain: 1.5,
+            rudder_rate_damping: 0.45,
+            elevator_rate_damping: 0.3,
             filter_natural_frequency_radps: 2.0 * std::f64::consts::PI * 8.0,
             filter_damping: 0.8,
             altitude_integral_gain: 8.0,
@@ -205,9 +205,9 @@ impl Gains {
             heading_reference: HeadingReference::DesiredVelocity,
             feedforward_lead_s: 0.15,
             heading_speed_min_mps: 0.05,
-            disturbance_observer_bandwidth_radps: 0.0,
-            disturbance_observer_limit_mps2: 3.0,
-            hover_velocity_gain: 0.0,
+            disturbance_observer_bandwidth_radps: 12.0,
+            disturbance_observer_limit_mps2: 5.0,
+            hover_velocity_gain: 2.0,
         }
     }
 
@@ -240,6 +240,9 @@ impl Gains {
             lateral_feedforward: 0.0,
             heading_reference: HeadingReference::ForceDemand,
             feedforward_lead_s: 0.0,
+            // not in the flown code
+            disturbance_observer_bandwidth_radps: 0.0,
+            hover_velocity_gain: 0.0,
             ..Self::paper()
         }
     }

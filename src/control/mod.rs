@@ -114,8 +114,8 @@ pub use controller::{
     Reference,
 };
 pub use filter::{SecondOrderFilter, VectorFilter};
-pub use observer::DisturbanceObserver;
 pub use gains::{GainPreset, Gains, GammaYLaw, HeadingReference};
 pub use heading::{
     Hysteresis, azimuth_error, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle,
 };
+pub use observer::DisturbanceObserver;

@@ -88,7 +88,10 @@ impl DisturbanceObserver {
     /// or non-positive `dt`, or non-finite inputs, leave the state unchanged.
     pub fn update(&mut self, v: &Vector3<f64>, model_acceleration: &Vector3<f64>, dt: f64) {
         if !(dt > 0.0 && dt.is_finite())
-            || !v.iter().chain(model_acceleration.iter()).all(|c| c.is_finite())
+            || !v
+                .iter()
+                .chain(model_acceleration.iter())
+                .all(|c| c.is_finite())
         {
             return;
         }
@@ -147,7 +150,11 @@ mod tests {
                 ed = nd;
                 assert!((d - o.estimate().x - ed).abs() < 1e-9);
             }
-            assert!((o.estimate().x - d).abs() < 1e-9, "dt {dt}: {:?}", o.estimate());
+            assert!(
+                (o.estimate().x - d).abs() < 1e-9,
+                "dt {dt}: {:?}",
+                o.estimate()
+            );
             // characteristic polynomial: trace 2p, determinant p^2
             let tr = (1.0 - l1) + (1.0 - l2 * dt);
             let det = (1.0 - l1) * (1.0 - l2 * dt) + l2 * dt * (1.0 - l1);
