@@ -98,8 +98,15 @@ fn perturbed(name: &str, traj: Arc<Trajectory>, seed: u64) -> FlightReport {
 /// velocity); every command must be a stabilising command with the hold
 /// altitude as reference. Returns the final state and the hold altitude.
 fn hover_from_disturbed_start(gains: Gains) -> (fwav::sim::SimState, f64) {
+    let (s, z, _) = hover_in_wind(gains, Vector3::zeros());
+    (s, z)
+}
+
+/// [`hover_from_disturbed_start`] in a steady wind (m/s, inertial); also
+/// returns the controller's final disturbance estimate.
+fn hover_in_wind(gains: Gains, wind: Vector3<f64>) -> (fwav::sim::SimState, f64, Vector3<f64>) {
     use fwav::control::{Controller, MeasuredState, Mode};
-    use fwav::sim::{ActuatorCommand, SimConfig, Simulator, trim_hover};
+    use fwav::sim::{ActuatorCommand, SimConfig, Simulator, WindConfig, trim_hover};
     use fwav::vehicle::VehicleParams;
     use nalgebra::UnitQuaternion;
     let p = VehicleParams::default();
@@ -111,6 +118,10 @@ fn hover_from_disturbed_start(gains: Gains) -> (fwav::sim::SimState, f64) {
         &p,
         SimConfig {
             control_period_s: Some(0.02),
+            wind: WindConfig {
+                steady_mps: wind,
+                ..WindConfig::default()
+            },
             ..SimConfig::default()
         },
         init,
@@ -149,7 +160,48 @@ fn hover_from_disturbed_start(gains: Gains) -> (fwav::sim::SimState, f64) {
         s.velocity,
         s.angular_velocity
     );
-    (s, hold_z.unwrap())
+    (s, hold_z.unwrap(), c.disturbance_estimate())
+}
+
+/// Known answer for the disturbance observer: hovering in a steady 0.5 m/s
+/// wind, the wind vane turns the nose into the wind and the only unmodelled
+/// force is the body drag of the wind, `k_dx w^2 / m` downwind; the
+/// estimate converges to it (within 5 %), and with it the hover damping
+/// holds the vehicle still. Without the observer the same damping leaves a
+/// steady downwind drift `v` with `k_h v = (k_dx / m) ((w - v)^2 - v^2)`
+/// (wind drag on the air-relative speed minus the controller's drag
+/// compensation on the ground speed), i.e. `v = (k_dx/m) w^2 / (k_h + 2 w k_dx/m)`.
+#[test]
+fn observer_estimates_the_drag_of_a_steady_wind() {
+    let p = fwav::vehicle::VehicleParams::default();
+    let w = 0.5;
+    let wind = Vector3::new(w, 0.0, 0.0);
+    let expected = p.body_drag_n_per_mps2[0] * w * w / p.mass_kg;
+    let (s, _, d) = hover_in_wind(Gains::default(), wind);
+    println!("d_hat {d:?}, expected x {expected}");
+    assert!(
+        (d.x - expected).abs() < 0.05 * expected,
+        "d_hat {d:?} vs {expected}"
+    );
+    assert!(
+        d.y.abs() < 0.05 * expected && d.z.abs() < 0.05 * expected,
+        "{d:?}"
+    );
+    assert!(s.velocity.norm() < 0.01, "v {:?}", s.velocity);
+    let off = Gains {
+        disturbance_observer_bandwidth_radps: 0.0,
+        ..Gains::default()
+    };
+    let k_h = off.hover_velocity_gain;
+    let (s_off, _, d_off) = hover_in_wind(off, wind);
+    assert_eq!(d_off, Vector3::zeros());
+    let drift = expected / (k_h + 2.0 * w * p.body_drag_n_per_mps2[0] / p.mass_kg);
+    // 15 %: the tilt and the heading loop are not in the scalar balance
+    assert!(
+        (s_off.velocity.x - drift).abs() < 0.15 * drift,
+        "v {:?} vs {drift}",
+        s_off.velocity
+    );
 }
 
 /// Hover stabilisation from a disturbed start (tilt, rates, velocity, wrong

@@ -129,10 +129,22 @@ fn commands_stay_in_the_actuator_ranges_and_tanh_bounds_hold() {
                 for i in 0..3 {
                     assert!(fb[i].abs() <= g.position_gain[i] + 1e-12);
                 }
-                // the feedback part of a_d is bounded by K_v/K_p + K_v (+ integral limit on z)
+                // the feedback part of a_d is bounded by K_v/K_p + K_v (+ integral
+                // limit on z), plus the disturbance compensation, itself bounded by
+                // the observer's anti-windup limit
                 let a = o.diagnostics.acceleration;
+                let d_lim = if g.disturbance_observer_bandwidth_radps > 0.0 {
+                    g.disturbance_observer_limit_mps2
+                } else {
+                    0.0
+                };
+                let d = c.disturbance_estimate();
+                for i in 0..3 {
+                    assert!(d[i].abs() <= d_lim, "d_hat {d:?}");
+                }
                 for i in 0..2 {
-                    let bound = g.velocity_gain[i] / g.position_gain[i] + g.velocity_gain[i] + 1e-3;
+                    let bound =
+                        g.velocity_gain[i] / g.position_gain[i] + g.velocity_gain[i] + d_lim + 1e-3;
                     assert!(a[i].abs() <= bound, "a {a:?}");
                 }
             }
