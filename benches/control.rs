@@ -1,5 +1,7 @@
-//! Criterion benches: one controller step, and a full 30 s closed-loop
-//! flight (simulator 1 kHz, control 50 Hz, motion capture 100 Hz).
+//! Criterion benches: one controller step (the default gains, and the same
+//! gains with the disturbance observer and the hover damping off, as a
+//! same-run baseline for their cost), and a full 30 s closed-loop flight
+//! (simulator 1 kHz, control 50 Hz, motion capture 100 Hz).
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -21,8 +23,8 @@ fn line(duration: f64) -> Arc<Trajectory> {
     )
 }
 
-fn bench_step(c: &mut Criterion) {
-    let mut ctl = Controller::new(line(1e6), Gains::default(), VehicleParams::default()).unwrap();
+fn bench_step_with(c: &mut Criterion, name: &str, gains: Gains) {
+    let mut ctl = Controller::new(line(1e6), gains, VehicleParams::default()).unwrap();
     let mut s = MeasuredState {
         position: Vector3::new(0.0, 0.0, 1.0),
         velocity: Vector3::new(0.35, 0.02, 0.01),
@@ -32,13 +34,26 @@ fn bench_step(c: &mut Criterion) {
     ctl.step(&s, 0.0);
     ctl.begin_tracking(0.0, s.position);
     let mut t = 0.0;
-    c.bench_function("controller_step_tracking", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             t += 0.02;
             s.position.x = 0.4 * t - 0.03;
             black_box(ctl.step(black_box(&s), t))
         })
     });
+}
+
+fn bench_step(c: &mut Criterion) {
+    bench_step_with(c, "controller_step_tracking", Gains::default());
+    bench_step_with(
+        c,
+        "controller_step_tracking_observer_off",
+        Gains {
+            disturbance_observer_bandwidth_radps: 0.0,
+            hover_velocity_gain: 0.0,
+            ..Gains::default()
+        },
+    );
 }
 
 fn bench_flight(c: &mut Criterion) {

@@ -49,12 +49,15 @@ impl MeasuredState {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     /// Reduced-attitude hold `Gamma_p = (0, 0, 1)`, altitude held at the
-    /// hold point (first measured position); horizontal position free.
+    /// hold point (first measured position); horizontal position free, and
+    /// with `Gains::hover_velocity_gain > 0` the horizontal velocity damped
+    /// (then `Gamma_p` tilts as needed).
     Stabilising,
     /// Tracking the reference trajectory.
     Tracking,
     /// After the trajectory (or on request): reduced-attitude hold at the
-    /// hold point's altitude, as flown.
+    /// hold point's altitude, as flown (horizontal velocity damped as in
+    /// [`Mode::Stabilising`]).
     Holding,
     /// Neutral surfaces and a descent thrust; latched.
     Failsafe,
@@ -456,7 +459,8 @@ impl Controller {
         }
         // a long gap (failsafe, dropped states): restart the velocity
         // estimate, keep the disturbance estimate
-        if !self.observer.is_initialised() || !(dt > 0.0) || dt > 0.25 {
+        // (dt is finite and >= 0 here: the time was checked by `step`)
+        if !self.observer.is_initialised() || dt <= 0.0 || dt > 0.25 {
             if !self.observer.is_initialised() || dt > 0.25 {
                 self.observer.reset(state.velocity);
                 self.obs_prev_velocity = state.velocity;

@@ -4,8 +4,8 @@
 //! Principal types: [`Controller`] (one value per flight or session;
 //! [`Controller::step`] maps a [`MeasuredState`] to a [`Command`]), its gain
 //! set [`Gains`] with the presets [`GainPreset::Paper`] and
-//! [`GainPreset::Flown`], and the building blocks [`SecondOrderFilter`] and
-//! [`Hysteresis`].
+//! [`GainPreset::Flown`], and the building blocks [`SecondOrderFilter`],
+//! [`Hysteresis`] and [`DisturbanceObserver`].
 //!
 //! ```
 //! use std::sync::Arc;
@@ -93,12 +93,42 @@
 //!   throttle PID, so parameter mismatch leaves no steady altitude error.
 //! - **Filters** give true derivatives and are reset when `omega_psi_d`
 //!   jumps (the paper asks for it; the flown code did neither).
+//! - **Disturbance observer** (issue 5, perturbed target; not in the paper).
+//!   [`DisturbanceObserver`] estimates, from the measured velocity, the
+//!   acceleration the controller's model does not explain: `a - a_m` with
+//!   `a_m = (k_tf f^2 / m) R e3 - g e3 - drag_model(v)`, `f` from a
+//!   first-order model of the flapping actuator driven by the issued
+//!   commands, `R e3` measured, the drag model the one the force demand
+//!   compensates. The estimate `d_hat` (critically damped, 12 rad/s in the
+//!   paper preset, each axis clamped to +-5 m/s^2 as anti-windup) is
+//!   subtracted from `a_d` before the force demand: vertically always (with
+//!   the altitude integral), horizontally whenever the horizontal motion is
+//!   controlled. Gusts act on this vehicle through the drag of the
+//!   air-relative velocity (0.5 m/s of gust is 0.35-0.7 m/s^2 at hover), a
+//!   slow force the position loop alone rejects only as `d / (K_v/K_p + K_v K_p)`;
+//!   `observer_estimates_the_drag_of_a_steady_wind` is the known answer.
+//!   `disturbance_observer_bandwidth_radps = 0` gives the paper's law.
+//! - **Hover velocity damping** (not in the paper). The paper's stabilising
+//!   mode holds the reduced attitude `e3` and the altitude only; gusts then
+//!   leave the vehicle with up to ~0.5 m/s at tracking start. With
+//!   `hover_velocity_gain` `k_h > 0` (paper preset 2 1/s, flown 0) the hover
+//!   modes (stabilising, holding) command `a_d,xy = -k_h v_xy` (plus the
+//!   observer's compensation) through the same tilt channels as tracking
+//!   (signed `V v_dot_cx`, the lateral `Gamma_y` term), with the heading
+//!   held; `hover_velocity_damping_stops_the_drift`.
+//! - **Retuned paper preset** (issue 5): with the observer the outer loop
+//!   is limited by the attitude loop's lag and by parameter mismatch (a
+//!   limit cycle in the along-track channel on some seeds), not by the
+//!   gusts; `K_p,xy = 1.5`, `K_v,xy = 10`, `k_omega = 0.1`, a forward tilt
+//!   up to `Gamma_x = -0.4`, `k_rud = 2` / `k_omega,x = 0.45`,
+//!   `k_ele = 1.5` / `k_omega,y = 0.3` (`docs/control.md`, tuning).
 //!
 //! ## Modes
 //!
 //! [`Mode::Stabilising`] (first) -> [`Mode::Tracking`] on
 //! [`Controller::begin_tracking`] -> [`Mode::Holding`] automatically after the
-//! trajectory (at the final reference altitude) or on [`Controller::hold`];
+//! trajectory (at the final reference altitude) or on [`Controller::hold`]
+//! (both hover modes damp the horizontal velocity when `hover_velocity_gain > 0`);
 //! [`Controller::failsafe`] latches [`Mode::Failsafe`]. Non-finite or
 //! upside-down states give a failsafe command without changing the state.
 

@@ -87,12 +87,12 @@ impl DisturbanceObserver {
     /// `dt` seconds (m/s^2, inertial, without the disturbance). Non-finite
     /// or non-positive `dt`, or non-finite inputs, leave the state unchanged.
     pub fn update(&mut self, v: &Vector3<f64>, model_acceleration: &Vector3<f64>, dt: f64) {
-        if !(dt > 0.0 && dt.is_finite())
-            || !v
-                .iter()
-                .chain(model_acceleration.iter())
-                .all(|c| c.is_finite())
-        {
+        let finite_inputs = v
+            .iter()
+            .chain(model_acceleration.iter())
+            .all(|c| c.is_finite());
+        let valid_step = dt > 0.0 && dt.is_finite();
+        if !(valid_step && finite_inputs) {
             return;
         }
         if !self.initialised {
