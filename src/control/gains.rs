@@ -36,7 +36,9 @@ pub enum HeadingReference {
 /// Named gain sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GainPreset {
-    /// Section IV of the paper with this project's tuned defaults.
+    /// Section IV of the paper with this project's tuned defaults (with the
+    /// disturbance observer and the hover velocity damping, see
+    /// [`Gains::paper`]).
     Paper,
     /// The gains and laws that flew (ERRATA "The controller that flew
     /// differs"), with signs translated to this crate's frames.
@@ -174,7 +176,12 @@ impl Gains {
     }
 
     /// Section IV with this project's defaults (tuned in closed loop on the
-    /// simulator, see `docs/control.md`).
+    /// simulator against issue 5's nominal and perturbed cases, see
+    /// `docs/control.md`), including two departures from the paper: the
+    /// outer-loop disturbance observer (12 rad/s) and the horizontal
+    /// velocity damping of the hover modes (2 1/s); set
+    /// `disturbance_observer_bandwidth_radps` and `hover_velocity_gain` to 0
+    /// for the paper's laws.
     pub fn paper() -> Self {
         Self {
             position_gain: Vector3::new(1.5, 1.5, 4.0),
