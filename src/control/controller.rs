@@ -7,6 +7,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use super::filter::{SecondOrderFilter, VectorFilter};
 use super::gains::{Gains, GammaYLaw, HeadingReference};
 use super::heading::{Hysteresis, heading_from_attitude, heading_rate, unwrap_angle, wrap_angle};
+use super::observer::DisturbanceObserver;
 use crate::error::InvalidInput;
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
@@ -48,12 +49,15 @@ impl MeasuredState {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     /// Reduced-attitude hold `Gamma_p = (0, 0, 1)`, altitude held at the
-    /// hold point (first measured position); horizontal position free.
+    /// hold point (first measured position); horizontal position free, and
+    /// with `Gains::hover_velocity_gain > 0` the horizontal velocity damped
+    /// (then `Gamma_p` tilts as needed).
     Stabilising,
     /// Tracking the reference trajectory.
     Tracking,
     /// After the trajectory (or on request): reduced-attitude hold at the
-    /// hold point's altitude, as flown.
+    /// hold point's altitude, as flown (horizontal velocity damped as in
+    /// [`Mode::Stabilising`]).
     Holding,
     /// Neutral surfaces and a descent thrust; latched.
     Failsafe,
@@ -193,6 +197,13 @@ pub struct Controller {
     psi_meas: f64,
     z_integral: f64,
     xy_integral: Vector3<f64>,
+    observer: DisturbanceObserver,
+    // the previous step's measured velocity (m/s), thrust axis R e3 and
+    // flapping estimate (Hz), the flap command issued then (Hz)
+    obs_prev_velocity: Vector3<f64>,
+    obs_prev_thrust_axis: Vector3<f64>,
+    obs_flap_estimate_hz: f64,
+    obs_flap_command_hz: f64,
 }
 
 fn sign_or_one(v: f64) -> f64 {
@@ -270,6 +281,10 @@ impl Controller {
         let wn = gains.filter_natural_frequency_radps;
         let zeta = gains.filter_damping;
         let delta = gains.hysteresis_delta;
+        let observer = DisturbanceObserver::new(
+            gains.disturbance_observer_bandwidth_radps,
+            gains.disturbance_observer_limit_mps2,
+        );
         Ok(Self {
             trajectory,
             gains,
@@ -292,6 +307,11 @@ impl Controller {
             psi_meas: 0.0,
             z_integral: 0.0,
             xy_integral: Vector3::zeros(),
+            observer,
+            obs_prev_velocity: Vector3::zeros(),
+            obs_prev_thrust_axis: Vector3::z(),
+            obs_flap_estimate_hz: hover_hz,
+            obs_flap_command_hz: hover_hz,
         })
     }
 
@@ -406,6 +426,69 @@ impl Controller {
         }
     }
 
+    /// The controller's model acceleration, m/s^2, inertial, for thrust
+    /// `k_tf f2 / m` along `axis` at velocity `v`: gravity and the same drag
+    /// model the force demand compensates (vertical-frame `x` coefficient
+    /// horizontally on the ground speed, `z` coefficient vertically).
+    fn model_acceleration(&self, f2: f64, axis: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let p = &self.vehicle;
+        let m = p.mass_kg;
+        let kdx = p.vertical_drag_n_per_mps2[0] / m;
+        let kdz = p.vertical_drag_n_per_mps2[2] / m;
+        let speed_h = v.x.hypot(v.y);
+        axis * (p.thrust_coefficient_n_per_hz2 * f2 / m)
+            - Vector3::new(
+                kdx * speed_h * v.x,
+                kdx * speed_h * v.y,
+                p.gravity_mps2 + kdz * v.z.abs() * v.z,
+            )
+    }
+
+    /// Advances the disturbance observer to this measurement (no-op when
+    /// it is off) and returns its estimate. The flapping frequency applied
+    /// over the last interval is the first-order actuator model (time
+    /// constant of the controller's vehicle) driven by the last command.
+    fn observe(
+        &mut self,
+        state: &MeasuredState,
+        thrust_axis: &Vector3<f64>,
+        dt: f64,
+    ) -> Vector3<f64> {
+        if self.gains.disturbance_observer_bandwidth_radps <= 0.0 {
+            return Vector3::zeros();
+        }
+        // a long gap (failsafe, dropped states): restart the velocity
+        // estimate, keep the disturbance estimate
+        // (dt is finite and >= 0 here: the time was checked by `step`)
+        if !self.observer.is_initialised() || dt <= 0.0 || dt > 0.25 {
+            if !self.observer.is_initialised() || dt > 0.25 {
+                self.observer.reset(state.velocity);
+                self.obs_prev_velocity = state.velocity;
+                self.obs_prev_thrust_axis = *thrust_axis;
+            }
+            return self.observer.estimate();
+        }
+        let tau = self.vehicle.flap_time_constant_s;
+        let decay = if tau > 0.0 { (-dt / tau).exp() } else { 0.0 };
+        let f0 = self.obs_flap_estimate_hz;
+        let f1 = self.obs_flap_command_hz + (f0 - self.obs_flap_command_hz) * decay;
+        let f2 = 0.5 * (f0 * f0 + f1 * f1);
+        let a0 = self.model_acceleration(f2, &self.obs_prev_thrust_axis, &self.obs_prev_velocity);
+        let a1 = self.model_acceleration(f2, thrust_axis, &state.velocity);
+        self.observer
+            .update(&state.velocity, &((a0 + a1) * 0.5), dt);
+        self.obs_flap_estimate_hz = f1;
+        self.obs_prev_velocity = state.velocity;
+        self.obs_prev_thrust_axis = *thrust_axis;
+        self.observer.estimate()
+    }
+
+    /// The current disturbance estimate of the outer loop, m/s^2, inertial
+    /// (zero when the observer is off).
+    pub fn disturbance_estimate(&self) -> Vector3<f64> {
+        self.observer.estimate()
+    }
+
     /// One control step for the state measured at global time `time` (s,
     /// non-decreasing across calls). Allocation-free.
     pub fn step(&mut self, state: &MeasuredState, time: f64) -> Command {
@@ -421,9 +504,6 @@ impl Controller {
             return self.failsafe_command(time, FailsafeReason::UpsideDown);
         };
         let omega_psi = heading_rate(&gamma, &state.angular_velocity);
-        let g = &self.gains;
-        let v = &self.vehicle;
-        let m = v.mass_kg;
 
         let dt = match self.last_time {
             None => {
@@ -437,6 +517,11 @@ impl Controller {
         self.last_time = Some(time);
         self.psi_meas = unwrap_angle(self.psi_meas, psi_wrapped);
         let psi = self.psi_meas;
+        let thrust_axis = q.transform_vector(&Vector3::z());
+        let d_hat = self.observe(state, &thrust_axis, dt);
+        let g = &self.gains;
+        let v = &self.vehicle;
+        let m = v.mass_kg;
 
         // --- reference and mode transitions
         let duration = self.trajectory.duration();
@@ -504,9 +589,13 @@ impl Controller {
             + kv.component_mul(&kp.map(|k| 1.0 / k))
                 .component_mul(&tanh3(&e_p, g.acceleration_tanh_scale_per_m))
             + kv.component_mul(&tanh3(&e_v, 1.0));
+        // hover modes: the paper leaves the horizontal motion free; with
+        // `hover_velocity_gain` > 0 the horizontal velocity is damped
+        // (not in the paper)
+        let hover_damping = !tracking && g.hover_velocity_gain > 0.0;
         if !tracking {
-            a_d.x = 0.0;
-            a_d.y = 0.0;
+            a_d.x = -g.hover_velocity_gain * state.velocity.x;
+            a_d.y = -g.hover_velocity_gain * state.velocity.y;
         }
         let i_lim = if g.altitude_integral_gain > 0.0 {
             g.altitude_integral_limit_mps2 / g.altitude_integral_gain
@@ -523,6 +612,16 @@ impl Controller {
             a_d.y += g.horizontal_integral_gain * self.xy_integral.y;
         } else {
             self.xy_integral = Vector3::zeros();
+        }
+
+        // disturbance compensation (not in the paper): the observer's
+        // estimate of the unmodelled acceleration is cancelled in the force
+        // demand (horizontal only while tracking: the stabilising mode leaves
+        // the horizontal position free)
+        a_d.z -= d_hat.z;
+        if tracking || hover_damping {
+            a_d.x -= d_hat.x;
+            a_d.y -= d_hat.y;
         }
 
         // --- heading subsystem (eqs. epsi, omegapsid, HHlaw1-2, gammay)
@@ -606,6 +705,12 @@ impl Controller {
             let lat = -sh * c_x + ch * c_y;
             let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
             (raw - g.lateral_feedforward * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
+        } else if hover_damping {
+            // the lateral part of the damping demand, by the sideways tilt
+            let (sh, ch) = psi.sin_cos();
+            let lat = -sh * c_x + ch * c_y;
+            let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
+            (-lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
         } else {
             0.0
         };
@@ -614,7 +719,7 @@ impl Controller {
         let (sp, cp) = psi.sin_cos();
         let vvx = cp * state.velocity.x + sp * state.velocity.y;
         let vz = state.velocity.z;
-        let v_dot_cx = if tracking {
+        let v_dot_cx = if tracking || hover_damping {
             // eq. (vcx) with the signed projection of a_d on the measured heading
             let ax_v = cp * a_d.x + sp * a_d.y;
             ax_v + kdx * vvx.abs() * vvx
@@ -648,6 +753,7 @@ impl Controller {
         let rudder = (self.roll_sign * u_roll).clamp(-v.rudder_max_rad, v.rudder_max_rad);
         let elevator = (self.pitch_sign * u_pitch).clamp(-v.elevator_max_rad, v.elevator_max_rad);
 
+        self.obs_flap_command_hz = flap;
         self.reset_filters = false;
         Command {
             time,

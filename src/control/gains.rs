@@ -36,7 +36,9 @@ pub enum HeadingReference {
 /// Named gain sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GainPreset {
-    /// Section IV of the paper with this project's tuned defaults.
+    /// Section IV of the paper with this project's tuned defaults (with the
+    /// disturbance observer and the hover velocity damping, see
+    /// [`Gains::paper`]).
     Paper,
     /// The gains and laws that flew (ERRATA "The controller that flew
     /// differs"), with signs translated to this crate's frames.
@@ -136,6 +138,22 @@ pub struct Gains {
     /// force demand (not in the paper, whose positional subsystem takes
     /// `Gamma_y = 0`); in [0, 1]. Paper preset 1, flown 0.
     pub lateral_feedforward: f64,
+    /// (Not on the wire.) Bandwidth of the outer-loop disturbance observer
+    /// ([`crate::control::DisturbanceObserver`]), rad/s; >= 0, 0 switches it
+    /// off (the paper's law). Its estimate of the unmodelled acceleration
+    /// (gusts through the drag, parameter mismatch) is subtracted from `a_d`
+    /// before the force demand. Not in the paper.
+    pub disturbance_observer_bandwidth_radps: f64,
+    /// (Not on the wire.) Per-axis bound on the disturbance estimate, m/s^2
+    /// (anti-windup); >= 0.
+    pub disturbance_observer_limit_mps2: f64,
+    /// (Not on the wire.) Horizontal velocity damping of the hover modes
+    /// ([`crate::control::Mode::Stabilising`], [`crate::control::Mode::Holding`]),
+    /// 1/s: `a_d,xy = -hover_velocity_gain v_xy` (m/s^2 per m/s), flown by
+    /// the same tilt channels as tracking; >= 0. 0 gives the paper's
+    /// stabilising mode (reduced attitude `e3` and altitude only, horizontal
+    /// motion free). Not in the paper.
+    pub hover_velocity_gain: f64,
     /// (Not on the wire.) Failsafe thrust as a fraction of the model's
     /// weight (neutral surfaces, slow descent), in [0, 1].
     pub failsafe_thrust_fraction: f64,
@@ -158,26 +176,31 @@ impl Gains {
     }
 
     /// Section IV with this project's defaults (tuned in closed loop on the
-    /// simulator, see `docs/control.md`).
+    /// simulator against issue 5's nominal and perturbed cases, see
+    /// `docs/control.md`), including two departures from the paper: the
+    /// outer-loop disturbance observer (12 rad/s) and the horizontal
+    /// velocity damping of the hover modes (2 1/s); set
+    /// `disturbance_observer_bandwidth_radps` and `hover_velocity_gain` to 0
+    /// for the paper's laws.
     pub fn paper() -> Self {
         Self {
-            position_gain: Vector3::new(2.0, 2.0, 4.0),
-            velocity_gain: Vector3::new(6.0, 6.0, 12.0),
+            position_gain: Vector3::new(1.5, 1.5, 4.0),
+            velocity_gain: Vector3::new(10.0, 10.0, 12.0),
             velocity_tanh_scale_per_m: 1.0,
             acceleration_tanh_scale_per_m: 1.0,
             hysteresis_delta: 0.1,
             heading_gain: 0.1,
-            heading_rate_gain: 0.2,
+            heading_rate_gain: 0.1,
             gamma_bound_min: 20.0,
             gamma_bound_max: 40.0,
             gamma_y_law: GammaYLaw::Robust,
             gamma_y_max: 0.4,
-            gamma_x_min: -0.25,
+            gamma_x_min: -0.4,
             gamma_x_max: 0.25,
-            rudder_gain: 1.5,
-            elevator_gain: 1.0,
-            rudder_rate_damping: 0.35,
-            elevator_rate_damping: 0.2,
+            rudder_gain: 2.0,
+            elevator_gain: 1.5,
+            rudder_rate_damping: 0.45,
+            elevator_rate_damping: 0.3,
             filter_natural_frequency_radps: 2.0 * std::f64::consts::PI * 8.0,
             filter_damping: 0.8,
             altitude_integral_gain: 8.0,
@@ -189,6 +212,9 @@ impl Gains {
             heading_reference: HeadingReference::DesiredVelocity,
             feedforward_lead_s: 0.15,
             heading_speed_min_mps: 0.05,
+            disturbance_observer_bandwidth_radps: 12.0,
+            disturbance_observer_limit_mps2: 5.0,
+            hover_velocity_gain: 2.0,
         }
     }
 
@@ -221,6 +247,9 @@ impl Gains {
             lateral_feedforward: 0.0,
             heading_reference: HeadingReference::ForceDemand,
             feedforward_lead_s: 0.0,
+            // not in the flown code
+            disturbance_observer_bandwidth_radps: 0.0,
+            hover_velocity_gain: 0.0,
             ..Self::paper()
         }
     }
@@ -301,6 +330,15 @@ impl Gains {
         non_negative("heading_demand_min_mps2", self.heading_demand_min_mps2)?;
         non_negative("heading_speed_min_mps", self.heading_speed_min_mps)?;
         non_negative("feedforward_lead_s", self.feedforward_lead_s)?;
+        non_negative(
+            "disturbance_observer_bandwidth_radps",
+            self.disturbance_observer_bandwidth_radps,
+        )?;
+        non_negative("hover_velocity_gain", self.hover_velocity_gain)?;
+        non_negative(
+            "disturbance_observer_limit_mps2",
+            self.disturbance_observer_limit_mps2,
+        )?;
         if !(self.lateral_feedforward.is_finite()
             && (0.0..=1.0).contains(&self.lateral_feedforward))
         {
