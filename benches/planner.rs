@@ -33,7 +33,7 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::api::pb;
 use fwav::api::planning::request_from_pb;
-use fwav::planner::{PlanRequest, Waypoint, plan};
+use fwav::planner::{PlanRequest, Strategy, Waypoint, plan, plan_with};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 
@@ -129,6 +129,21 @@ fn constrained(c: &mut Criterion) {
         assert!(plan(&req).unwrap().ok().is_some(), "{name}");
         g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
             b.iter(|| plan(black_box(r)).unwrap())
+        });
+    }
+    g.finish();
+    // The earlier schedule (every hull constraint and plane in every QP,
+    // 8 -> 16 -> 32 pieces, damping 0.5) in the same run, for the ratio.
+    let mut g = c.benchmark_group("paper_cases_certified_baseline");
+    g.sample_size(10);
+    for name in ["case-a-ball", "case-b-wall", "case-c-waypoints", "case-a-default"] {
+        let req = example(&format!("{name}.json"));
+        assert!(
+            plan_with(&req, Strategy::BASELINE).unwrap().ok().is_some(),
+            "{name}"
+        );
+        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
+            b.iter(|| plan_with(black_box(r), Strategy::BASELINE).unwrap())
         });
     }
     g.finish();

@@ -45,5 +45,5 @@ mod solve;
 pub mod types;
 pub mod validate;
 
-pub use solve::plan;
+pub use solve::{Strategy, plan, plan_with};
 pub use types::*;

@@ -236,6 +236,12 @@ pub struct QpSpec<'a> {
     pub heading_penalty: f64,
     /// Proximal weight and reference (trust region for the heading linearisation).
     pub proximal: Option<(f64, &'a [f64])>,
+    /// Point (normalised coefficients) at which the initial working set of
+    /// hull constraints and planes is chosen (those near binding there).
+    pub reference: Option<&'a [f64]>,
+    /// Working-set (lazy) constraint generation; `false` puts every hull
+    /// constraint and plane into one QP.
+    pub lazy: bool,
 }
 
 /// Result of a QP.
@@ -249,6 +255,9 @@ pub enum QpResult {
         plane_slack: f64,
         /// Largest heading slack, rad/s.
         heading_slack: f64,
+        /// Planes binding (or violated) at the solution, without slack
+        /// (0: the planes do not shape the optimum).
+        binding_planes: usize,
     },
     /// Primal infeasible, with the rows carrying most of the Farkas certificate.
     Infeasible(Vec<(RowTag, f64)>),
@@ -277,60 +286,83 @@ impl CpCache {
     }
 }
 
-struct Builder<'m> {
-    binv: &'m DMatrix<f64>,
-    nc: usize,
-    nv: usize,
-    ai: Vec<usize>,
-    aj: Vec<usize>,
-    av: Vec<f64>,
-    b: Vec<f64>,
-    cones: Vec<SupportedConeT<f64>>,
-    tags: Vec<Option<RowTag>>,
-}
-
-impl Builder<'_> {
-    /// Adds a row given over monomial coefficients (and slacks); the
-    /// coefficient blocks are mapped to the Bernstein variables.
-    fn row(&mut self, cols: &[(usize, f64)], b: f64, tag: Option<RowTag>) {
-        let r = self.b.len();
-        let nc = self.nc;
-        let mut blocks: Vec<(usize, Vec<f64>)> = Vec::new();
-        let mut other: Vec<(usize, f64)> = Vec::new();
-        for &(c, v) in cols {
-            if c < self.nv {
-                let blk = c / nc;
-                match blocks.iter_mut().find(|(b, _)| *b == blk) {
-                    Some((_, w)) => w[c % nc] += v,
-                    None => {
-                        let mut w = vec![0.0; nc];
-                        w[c % nc] = v;
-                        blocks.push((blk, w));
-                    }
+/// Maps a row over monomial coefficients (and slack columns at or beyond
+/// `nv`) to the Bernstein variables of each segment axis block.
+fn map_row(binv: &DMatrix<f64>, nc: usize, nv: usize, cols: &[(usize, f64)]) -> Vec<(usize, f64)> {
+    let mut blocks: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut other: Vec<(usize, f64)> = Vec::new();
+    for &(c, v) in cols {
+        if c < nv {
+            let blk = c / nc;
+            match blocks.iter_mut().find(|(b, _)| *b == blk) {
+                Some((_, w)) => w[c % nc] += v,
+                None => {
+                    let mut w = vec![0.0; nc];
+                    w[c % nc] = v;
+                    blocks.push((blk, w));
                 }
-            } else {
-                other.push((c, v));
             }
+        } else {
+            other.push((c, v));
         }
-        let mut mapped = Vec::with_capacity(blocks.len() * nc + other.len());
-        for (blk, w) in blocks {
-            for j in 0..nc {
-                let v: f64 = (0..nc).map(|k| w[k] * self.binv[(k, j)]).sum();
+    }
+    let mut mapped = Vec::with_capacity(blocks.len() * nc + other.len());
+    for (blk, w) in blocks {
+        for j in 0..nc {
+            let v: f64 = (0..nc).map(|k| w[k] * binv[(k, j)]).sum();
+            if v != 0.0 {
                 mapped.push((blk * nc + j, v));
             }
         }
-        mapped.extend(other);
-        for &(c, v) in &mapped {
-            if v != 0.0 {
-                self.ai.push(r);
-                self.aj.push(c);
-                self.av.push(v);
-            }
+    }
+    mapped.extend(other.into_iter().filter(|&(_, v)| v != 0.0));
+    mapped
+}
+
+/// One candidate constraint of the hull restriction: rows `s = b - A a`
+/// that must lie in a cone (each row non-negative, or one second-order cone
+/// `s_0 >= |s_1..|`), over the monomial coefficients `a`.
+struct Block {
+    /// Rows over monomial coefficients (used by the exact checks).
+    rows: Vec<Vec<(usize, f64)>>,
+    /// The same rows over the Bernstein variables (used by the QP).
+    mapped: Vec<Vec<(usize, f64)>>,
+    /// Right-hand sides.
+    b: Vec<f64>,
+    /// Second-order cone (else non-negative rows).
+    soc: bool,
+    /// Index of the (soft) plane whose slack the rows carry.
+    plane: Option<usize>,
+    /// Origin, for infeasibility reasons.
+    tag: RowTag,
+    /// Natural size of the constraint (limit, or length scale for planes).
+    size: f64,
+}
+
+impl Block {
+    /// Violation of the rows at `a` (positive = violated; without slack).
+    fn measure(&self, a: &[f64]) -> f64 {
+        let s = |r: usize| self.b[r] - self.rows[r].iter().map(|&(c, v)| v * a[c]).sum::<f64>();
+        if self.soc {
+            let t = s(0);
+            let n2: f64 = (1..self.rows.len()).map(|r| s(r).powi(2)).sum();
+            n2.sqrt() - t
+        } else {
+            (0..self.rows.len())
+                .map(|r| -s(r))
+                .fold(f64::NEG_INFINITY, f64::max)
         }
-        self.b.push(b);
-        self.tags.push(tag);
     }
 }
+
+/// Fraction of its size within which a constraint counts as near binding
+/// at the reference (initial working set).
+const NEAR_INITIAL: f64 = 0.05;
+/// Fraction of its size within which an excluded constraint is added after
+/// a solve (besides the violated ones).
+const NEAR_ADD: f64 = 0.02;
+/// Working-set rounds after which every remaining constraint is included.
+const MAX_ROUNDS: usize = 12;
 
 fn settings(tight: bool) -> clarabel::solver::DefaultSettings<f64> {
     let tol = if tight { 1e-10 } else { 1e-8 };
@@ -348,23 +380,28 @@ fn settings(tight: bool) -> clarabel::solver::DefaultSettings<f64> {
 
 /// Solves the QP (equalities hard; speed and acceleration hull cones hard;
 /// planes and heading rows soft).
+///
+/// With [`QpSpec::lazy`], the hull cones and planes enter by a working set:
+/// the ones near binding at the reference first, then every one the
+/// solution violates (checked exactly on all candidates), re-solving until
+/// none is violated. The answer is then the optimum of the full QP: it
+/// satisfies every candidate and is optimal for a relaxation. An infeasible
+/// relaxation proves the full QP infeasible.
 pub fn solve_qp(spec: &QpSpec) -> QpResult {
     let form = spec.form;
     let (m, nc, nv_axis) = (form.m(), form.nc(), form.nv_axis());
     let nv = 3 * nv_axis;
-    let n_plane = spec.planes.len();
     let n_head = spec.heading.len();
-    let nx = nv + n_plane + n_head;
     let starts = form.starts();
     // Objective (upper triangle), scaled to unit size.
     let h4 = energy_hessian(form.n, 4);
     let h1 = energy_hessian(form.n, 1);
-    let mut blocks = Vec::with_capacity(m);
+    let mut wblocks = Vec::with_capacity(m);
     let mut wscale = 0.0_f64;
     for seg in 0..m {
         let w = form.segment_cost(seg, &h4, &h1);
         wscale = wscale.max(w.amax());
-        blocks.push(w);
+        wblocks.push(w);
     }
     let wscale = if wscale > 0.0 { wscale } else { 1.0 };
     // Variables are the Bernstein control points b = B a of each segment
@@ -374,14 +411,14 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         .clone()
         .try_inverse()
         .expect("triangular with unit diagonal");
-    let blocks: Vec<DMatrix<f64>> = blocks
+    let wblocks: Vec<DMatrix<f64>> = wblocks
         .iter()
         .map(|w| binv.transpose() * w * &binv)
         .collect();
     let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
-    let mut q = vec![0.0; nx];
+    let mut q0 = vec![0.0; nv];
     for axis in 0..3 {
-        for (seg, w) in blocks.iter().enumerate() {
+        for (seg, w) in wblocks.iter().enumerate() {
             let o = form.idx(axis, seg, 0);
             for r in 0..nc {
                 for c in r..nc {
@@ -405,30 +442,13 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             let o = blk * nc;
             let bref = &bmat * DVector::from_column_slice(&aref[o..o + nc]);
             for r in 0..nc {
-                q[o + r] -= 2.0 * rho * bref[r] / wscale;
+                q0[o + r] -= 2.0 * rho * bref[r] / wscale;
             }
         }
     }
-    for i in 0..n_plane {
-        q[nv + i] = spec.plane_penalty / wscale;
-    }
-    for i in 0..n_head {
-        q[nv + n_plane + i] = spec.heading_penalty / wscale;
-    }
-    let p = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
-    let mut bld = Builder {
-        binv: &binv,
-        nc,
-        nv,
-        ai: Vec::new(),
-        aj: Vec::new(),
-        av: Vec::new(),
-        b: Vec::new(),
-        cones: Vec::new(),
-        tags: Vec::new(),
-    };
-    // Equalities.
+    // Equalities (always in).
     let rows: Vec<EqRow> = form.equality_rows();
+    let mut eq_rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::with_capacity(3 * rows.len());
     for axis in 0..3 {
         for row in &rows {
             let cols: Vec<(usize, f64)> = row
@@ -436,18 +456,36 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 .iter()
                 .map(|&(c, v)| (axis * nv_axis + c, v))
                 .collect();
-            bld.row(&cols, row.rhs[axis], None);
+            eq_rows.push((map_row(&binv, nc, nv, &cols), row.rhs[axis]));
         }
     }
-    let neq = bld.b.len();
-    bld.cones.push(SupportedConeT::ZeroConeT(neq));
     let mut cache = CpCache {
         n: form.n,
         items: Vec::new(),
     };
-    // Non-negative rows: planes, heading, slacks, vertical speed.
-    let mut nn = 0;
-    let pieces = spec.pieces.max(1);
+    // Candidate blocks: planes, vertical speed, horizontal speed, acceleration.
+    let mut cands: Vec<Block> = Vec::new();
+    let mk = |rows: Vec<Vec<(usize, f64)>>, b: Vec<f64>, soc, plane, tag, size| {
+        let mapped = rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+        Block {
+            rows,
+            mapped,
+            b,
+            soc,
+            plane,
+            tag,
+            size,
+        }
+    };
+    let scale = {
+        let mut lo = form.joints[0];
+        let mut hi = lo;
+        for j in &form.joints {
+            lo = lo.inf(j);
+            hi = hi.sup(j);
+        }
+        (hi - lo).norm().max(1e-3)
+    };
     for (i, pl) in spec.planes.iter().enumerate() {
         let cp = cache.get(0, pl.s0, pl.s1);
         let tag = RowTag {
@@ -456,38 +494,20 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             time: starts[pl.segment] + 0.5 * (pl.s0 + pl.s1) * form.durations[pl.segment],
             obstacle: Some(pl.obstacle),
         };
+        let mut rws = Vec::with_capacity(nc);
         for r in 0..nc {
-            // -(n . P_r) - slack <= -rhs
-            let mut cols = Vec::with_capacity(3 * nc + 1);
+            // -(n . P_r) <= -rhs (the slack column is added at assembly)
+            let mut cols = Vec::with_capacity(3 * nc);
             for axis in 0..3 {
                 for k in 0..nc {
                     cols.push((form.idx(axis, pl.segment, k), -pl.n[axis] * cp[(r, k)]));
                 }
             }
-            cols.push((nv + i, -1.0));
-            bld.row(&cols, -pl.rhs, Some(tag));
-            nn += 1;
+            rws.push(cols);
         }
-        bld.row(&[(nv + i, -1.0)], 0.0, None);
-        nn += 1;
+        cands.push(mk(rws, vec![-pl.rhs; nc], false, Some(i), tag, scale));
     }
-    for (i, h) in spec.heading.iter().enumerate() {
-        let tag = RowTag {
-            kind: ConstraintKind::HeadingRate,
-            segment: h.segment,
-            time: h.time,
-            obstacle: None,
-        };
-        let sl = nv + n_plane + i;
-        let mut cols = h.cols.clone();
-        cols.push((sl, -1.0));
-        bld.row(&cols, h.hi, Some(tag));
-        let mut cols: Vec<(usize, f64)> = h.cols.iter().map(|&(c, v)| (c, -v)).collect();
-        cols.push((sl, -1.0));
-        bld.row(&cols, -h.lo, Some(tag));
-        bld.row(&[(sl, -1.0)], 0.0, None);
-        nn += 3;
-    }
+    let pieces = spec.pieces.max(1);
     let piece_bounds: Vec<(f64, f64)> = (0..pieces)
         .map(|p| (p as f64 / pieces as f64, (p + 1) as f64 / pieces as f64))
         .collect();
@@ -506,18 +526,12 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                     let cols: Vec<(usize, f64)> = (0..nc)
                         .map(|k| (form.idx(2, seg, k), cp[(r, k)] / t))
                         .collect();
-                    bld.row(&cols, vv, Some(tag));
-                    let cols: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
-                    bld.row(&cols, vv, Some(tag));
-                    nn += 2;
+                    let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
+                    cands.push(mk(vec![cols, neg], vec![vv, vv], false, None, tag, vv));
                 }
             }
         }
     }
-    if nn > 0 {
-        bld.cones.push(SupportedConeT::NonnegativeConeT(nn));
-    }
-    // Second-order cones: horizontal speed and acceleration.
     for (lim, order, axes) in [(spec.vh, 1usize, 2usize), (spec.amax, 2usize, 3usize)] {
         let Some(lim) = lim else { continue };
         let kind = if order == 1 {
@@ -537,24 +551,205 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                     obstacle: None,
                 };
                 for r in 0..cp.nrows() {
-                    bld.row(&[], lim, Some(tag));
+                    let mut rws = vec![Vec::new()];
+                    let mut b = vec![lim];
                     for axis in 0..axes {
-                        let cols: Vec<(usize, f64)> = (0..nc)
-                            .map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc))
-                            .collect();
-                        bld.row(&cols, 0.0, Some(tag));
+                        rws.push(
+                            (0..nc)
+                                .map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc))
+                                .collect(),
+                        );
+                        b.push(0.0);
                     }
-                    bld.cones.push(SupportedConeT::SecondOrderConeT(axes + 1));
+                    cands.push(mk(rws, b, true, None, tag, lim));
                 }
             }
         }
     }
-    let nrows = bld.b.len();
-    let a = CscMatrix::new_from_triplets(nrows, nx, bld.ai, bld.aj, bld.av);
+    // Initial working set.
+    let mut active: Vec<bool> = match (spec.lazy, spec.reference) {
+        (false, _) => vec![true; cands.len()],
+        (true, Some(aref)) => cands
+            .iter()
+            .map(|c| c.measure(aref) > -NEAR_INITIAL * c.size)
+            .collect(),
+        (true, None) => vec![false; cands.len()],
+    };
+    let mut round = 0usize;
+    loop {
+        round += 1;
+        if round > MAX_ROUNDS {
+            active.iter_mut().for_each(|v| *v = true);
+        }
+        let res = solve_round(
+            spec, &cands, &active, &eq_rows, (&pi, &pj, &pv), &q0, wscale, &binv, n_head,
+        );
+        let (a, plane_slack, heading_slack) = match res {
+            Ok(v) => v,
+            Err(other) => return other,
+        };
+        let mut added = false;
+        for (c, on) in cands.iter().zip(active.iter_mut()) {
+            if *on {
+                continue;
+            }
+            let v = c.measure(&a);
+            let tol = 1e-9 * c.b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+            if v > tol || v > -NEAR_ADD * c.size {
+                *on = true;
+                added |= v > tol;
+            }
+        }
+        if std::env::var_os("FWAV_TRACE").is_some() {
+            eprintln!(
+                "  round {round}: active {}/{} violated-added {added}",
+                active.iter().filter(|v| **v).count(),
+                cands.len()
+            );
+        }
+        if !added {
+            let binding_planes = cands
+                .iter()
+                .filter(|c| c.plane.is_some() && c.measure(&a) > -1e-7 * c.size)
+                .count();
+            return QpResult::Solved {
+                a,
+                plane_slack,
+                heading_slack,
+                binding_planes,
+            };
+        }
+    }
+}
+
+/// Constraint rows in triplet form, with their origins.
+#[derive(Default)]
+struct Rows {
+    ai: Vec<usize>,
+    aj: Vec<usize>,
+    av: Vec<f64>,
+    b: Vec<f64>,
+    tags: Vec<Option<RowTag>>,
+}
+
+impl Rows {
+    fn push(
+        &mut self,
+        cols: &[(usize, f64)],
+        extra: Option<(usize, f64)>,
+        rhs: f64,
+        tag: Option<RowTag>,
+    ) {
+        let r = self.b.len();
+        for &(c, v) in cols.iter().chain(extra.iter()) {
+            self.ai.push(r);
+            self.aj.push(c);
+            self.av.push(v);
+        }
+        self.b.push(rhs);
+        self.tags.push(tag);
+    }
+}
+
+type Triplets<'a> = (&'a [usize], &'a [usize], &'a [f64]);
+
+/// One clarabel solve of the equalities, the heading rows and the active
+/// candidate blocks: `Ok((a, largest plane slack, largest heading slack))`.
+#[allow(clippy::too_many_arguments)]
+fn solve_round(
+    spec: &QpSpec,
+    cands: &[Block],
+    active: &[bool],
+    eq_rows: &[(Vec<(usize, f64)>, f64)],
+    p_trip: Triplets,
+    q0: &[f64],
+    wscale: f64,
+    binv: &DMatrix<f64>,
+    n_head: usize,
+) -> Result<(Vec<f64>, f64, f64), QpResult> {
+    let form = spec.form;
+    let (m, nc) = (form.m(), form.nc());
+    let nv = q0.len();
+    // Slack columns: one per active plane, then one per heading row.
+    let mut plane_col = vec![usize::MAX; spec.planes.len()];
+    let mut n_plane = 0;
+    for (c, &on) in cands.iter().zip(active) {
+        if on && let Some(i) = c.plane {
+            plane_col[i] = nv + n_plane;
+            n_plane += 1;
+        }
+    }
+    let nx = nv + n_plane + n_head;
+    let mut q = q0.to_vec();
+    q.resize(nx, 0.0);
+    for i in 0..n_plane {
+        q[nv + i] = spec.plane_penalty / wscale;
+    }
+    for i in 0..n_head {
+        q[nv + n_plane + i] = spec.heading_penalty / wscale;
+    }
+    let p = CscMatrix::new_from_triplets(nx, nx, p_trip.0.to_vec(), p_trip.1.to_vec(), p_trip.2.to_vec());
+    let mut rw = Rows::default();
+    for (cols, rhs) in eq_rows {
+        rw.push(cols, None, *rhs, None);
+    }
+    let neq = eq_rows.len();
+    let mut cones = vec![SupportedConeT::ZeroConeT(neq)];
+    let n0 = neq;
+    for (c, &on) in cands.iter().zip(active) {
+        if !on || c.soc {
+            continue;
+        }
+        let slack = c.plane.map(|i| (plane_col[i], -1.0));
+        for (cols, rhs) in c.mapped.iter().zip(&c.b) {
+            rw.push(cols, slack, *rhs, Some(c.tag));
+        }
+        if let Some((col, _)) = slack {
+            rw.push(&[(col, -1.0)], None, 0.0, None);
+        }
+    }
+    for (i, h) in spec.heading.iter().enumerate() {
+        let tag = RowTag {
+            kind: ConstraintKind::HeadingRate,
+            segment: h.segment,
+            time: h.time,
+            obstacle: None,
+        };
+        let sl = (nv + n_plane + i, -1.0);
+        let cols = map_row(binv, nc, nv, &h.cols);
+        rw.push(&cols, Some(sl), h.hi, Some(tag));
+        let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
+        rw.push(&neg, Some(sl), -h.lo, Some(tag));
+        rw.push(&[sl], None, 0.0, None);
+    }
+    let nn = rw.b.len() - n0;
+    if nn > 0 {
+        cones.push(SupportedConeT::NonnegativeConeT(nn));
+    }
+    for (c, &on) in cands.iter().zip(active) {
+        if !on || !c.soc {
+            continue;
+        }
+        for (cols, rhs) in c.mapped.iter().zip(&c.b) {
+            rw.push(cols, None, *rhs, Some(c.tag));
+        }
+        cones.push(SupportedConeT::SecondOrderConeT(c.rows.len()));
+    }
+    let Rows {
+        ai,
+        aj,
+        av,
+        b,
+        tags,
+    } = rw;
+    let nrows = b.len();
+    let a = CscMatrix::new_from_triplets(nrows, nx, ai, aj, av);
     let mut solver = None;
     for tight in [true, false] {
-        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &bld.b, &bld.cones, settings(tight)) else {
-            return QpResult::Failed("clarabel rejected the problem data".into());
+        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tight)) else {
+            return Err(QpResult::Failed(
+                "clarabel rejected the problem data".into(),
+            ));
         };
         s.solve();
         let done = matches!(
@@ -571,32 +766,39 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     }
     let solver = solver.expect("at least one attempt");
     let sol = &solver.solution;
+    if std::env::var_os("FWAV_TRACE").is_some() {
+        eprintln!(
+            "QP nx {nx} rows {nrows} cones {} planes {n_plane} head {n_head} it {} status {:?} t {:.3}ms",
+            cones.len(),
+            sol.iterations,
+            sol.status,
+            sol.solve_time * 1e3
+        );
+    }
     match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
             let x = &sol.x;
             if x.iter().any(|v| !v.is_finite()) {
-                return QpResult::Failed("clarabel returned non-finite values".into());
+                return Err(QpResult::Failed(
+                    "clarabel returned non-finite values".into(),
+                ));
             }
             let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
             let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
             let mut a = vec![0.0; nv];
             for blk in 0..3 * m {
                 let o = blk * nc;
-                let ab = &binv * DVector::from_column_slice(&x[o..o + nc]);
+                let ab = binv * DVector::from_column_slice(&x[o..o + nc]);
                 a[o..o + nc].copy_from_slice(ab.as_slice());
             }
-            QpResult::Solved {
-                a,
-                plane_slack,
-                heading_slack,
-            }
+            Ok((a, plane_slack, heading_slack))
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             let z = &sol.z;
             let zmax = z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let mut tagged: Vec<(RowTag, f64)> = Vec::new();
             let eq_weight = z[..neq].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            for (r, tag) in bld.tags.iter().enumerate() {
+            for (r, tag) in tags.iter().enumerate() {
                 if let Some(tag) = tag
                     && z[r].abs() > 1e-3 * zmax
                 {
@@ -614,9 +816,11 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                     1.0,
                 ));
             }
-            QpResult::Infeasible(tagged)
+            Err(QpResult::Infeasible(tagged))
         }
-        s => QpResult::Failed(format!("clarabel stopped with status {s:?}")),
+        s => Err(QpResult::Failed(format!(
+            "clarabel stopped with status {s:?}"
+        ))),
     }
 }
 
@@ -633,6 +837,8 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         heading: Vec::new(),
         heading_penalty: 0.0,
         proximal: None,
+        reference: None,
+        lazy: false,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),

@@ -31,6 +31,8 @@ const MARGIN_BUFFER: f64 = 1e-6;
 const MAX_PIECES: usize = 64;
 /// Pieces per segment up to which a certified stationary iterate is refined.
 const REFINE_PIECES: usize = 32;
+/// Undamped steps from certified iterates before the loop damps by 0.5.
+const FULL_STEPS: usize = 10;
 
 /// Plans a trajectory. Bad input is an error; everything else is an outcome.
 ///
@@ -45,9 +47,15 @@ const REFINE_PIECES: usize = 32;
 /// assert!((ok.report.snap_energy - 100800.0 / 128.0).abs() < 1e-6 * 787.5);
 /// ```
 pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
+    plan_with(req, Strategy::FAST)
+}
+
+/// [`plan`] with an explicit sequential-convex [`Strategy`] (for benchmarks
+/// and comparisons; [`plan`] uses [`Strategy::FAST`]).
+pub fn plan_with(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, InvalidInput> {
     let t_start = Instant::now();
     validate(req)?;
-    let mut out = plan_validated(req)?;
+    let mut out = plan_validated(req, strategy)?;
     let el = t_start.elapsed().as_secs_f64();
     match &mut out {
         PlanOutcome::Ok(p) => p.report.solve_time_s = el,
@@ -265,7 +273,7 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
 /// Largest `segments x obstacles` the constrained path accepts.
 pub const MAX_SEGMENT_OBSTACLE_PAIRS: usize = 200_000;
 
-fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
+fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, InvalidInput> {
     let segments = if req.durations.is_empty() {
         req.waypoints.len() + 1
     } else {
@@ -303,7 +311,7 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
-        return solve_fixed(&form, req, &bodies);
+        return solve_fixed(&form, req, &bodies, strategy);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.
     let mut joints = vec![req.start.position];
@@ -329,7 +337,7 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
     let mut out = None;
     for _ in 0..6 {
         let form = base(durations.clone(), joints.clone(), Vec::new());
-        let res = solve_fixed(&form, req, &bodies)?;
+        let res = solve_fixed(&form, req, &bodies, strategy)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
             || matches!(
@@ -442,10 +450,41 @@ fn equality_solve(form: &Form) -> EqSolve {
     }
 }
 
+/// Choices of the sequential convex loop (all on in [`plan`]; the bench
+/// compares with the earlier fixed schedule through [`plan_with`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Strategy {
+    /// Working-set generation of hull constraints and planes.
+    pub lazy: bool,
+    /// Start at the refined piece count when hull constraints exist
+    /// (instead of 8 -> 16 -> 32 after each convergence).
+    pub direct_pieces: bool,
+    /// Full steps from certified, improving iterates and the
+    /// "no binding plane" optimality test (instead of always damping by 0.5).
+    pub full_step: bool,
+}
+
+impl Strategy {
+    /// The default strategy of [`plan`].
+    pub const FAST: Strategy = Strategy {
+        lazy: true,
+        direct_pieces: true,
+        full_step: true,
+    };
+    /// The earlier fixed schedule (every constraint in every QP, 8 pieces
+    /// doubling, damping 0.5), kept for benchmarks.
+    pub const BASELINE: Strategy = Strategy {
+        lazy: false,
+        direct_pieces: false,
+        full_step: false,
+    };
+}
+
 fn solve_fixed(
     form: &Form,
     req: &PlanRequest,
     bodies: &[(Body, String)],
+    strategy: Strategy,
 ) -> Result<PlanOutcome, InvalidInput> {
     let seed = match equality_solve(form) {
         EqSolve::Solved(a) => a,
@@ -506,7 +545,17 @@ fn solve_fixed(
     let l = &req.limits;
     let margin = req.options.safety_margin + MARGIN_BUFFER;
     let shrink = 1.0 - LIMIT_BUFFER;
-    let mut pieces = if bodies.is_empty() { 4 } else { 8 };
+    let hull = !bodies.is_empty()
+        || l.max_horizontal_speed.is_some()
+        || l.max_vertical_speed.is_some()
+        || l.max_acceleration.is_some();
+    let mut pieces = if strategy.direct_pieces && hull {
+        REFINE_PIECES
+    } else if bodies.is_empty() {
+        4
+    } else {
+        8
+    };
     let scale = {
         let mut lo = form.joints[0];
         let mut hi = lo;
@@ -528,9 +577,10 @@ fn solve_fixed(
     let max_it = req.options.max_iterations;
     let mut it = 0;
     let mut last_violations = v0;
+    let mut full_steps = 0usize;
     while it < max_it {
         it += 1;
-        let planes = build_planes(form, &reference, pieces, bodies, margin);
+        let planes = build_planes(form, &reference, pieces, bodies, margin, strategy.full_step);
         if l.max_heading_rate.is_some() {
             for v in &last_violations {
                 if v.kind == ConstraintKind::HeadingRate {
@@ -585,6 +635,8 @@ fn solve_fixed(
             } else {
                 Some((1e-3 * j0 / (scale * scale), &reference))
             },
+            reference: Some(&reference),
+            lazy: strategy.lazy,
         };
         let qp = solve_qp(&spec);
         tracing::debug!(
@@ -669,7 +721,9 @@ fn solve_fixed(
                     },
                 });
             }
-            QpResult::Solved { a, .. } => {
+            QpResult::Solved {
+                a, binding_planes, ..
+            } => {
                 let Some(p) = make_plan(form, &a, req, bodies, it) else {
                     return Ok(PlanOutcome::SolverFailure {
                         reason: "non-finite iterate".into(),
@@ -683,12 +737,22 @@ fn solve_fixed(
                     .map(|(x, y)| (x - y).abs())
                     .fold(0.0_f64, f64::max);
                 let cost = p.report.cost;
-                let converged = (cost - last_cost).abs() <= 1e-7 * cost.abs().max(1e-12);
+                let converged = (cost - last_cost).abs() <= 1e-7 * cost.abs().max(1e-12)
+                    && (!strategy.full_step || step <= 1e-3 * scale);
+                if std::env::var_os("FWAV_TRACE").is_some() {
+                    eprintln!("SCP it {it} pieces {pieces} cost {cost:.9} viol {} step {step:.3e}", vs.len());
+                }
+                // No plane shapes the optimum and no heading linearisation
+                // or proximal term is in: the QP answer is the global optimum
+                // of the obstacle-free hull restriction, so a certified one
+                // is stationary (optimal) for the obstacle problem too.
+                let planes_free =
+                    strategy.full_step && binding_planes == 0 && heading_samples.is_empty();
                 if vs.is_empty() {
                     if best.as_ref().is_none_or(|b| cost < b.report.cost) {
                         best = Some(p.clone());
                     }
-                    if converged || step <= 1e-9 * scale {
+                    if converged || planes_free || step <= 1e-9 * scale {
                         // Certified and stationary: subdivide to shrink the
                         // hull conservatism while iterations remain.
                         if bodies.is_empty()
@@ -697,6 +761,12 @@ fn solve_fixed(
                                 || l.max_acceleration.is_some())
                             || pieces >= REFINE_PIECES
                         {
+                            if strategy.full_step {
+                                // The answer is the stationary iterate (an
+                                // earlier one may have had a lower cost from
+                                // planes that do not reproduce themselves).
+                                best = Some(p);
+                            }
                             break;
                         }
                         pieces *= 2;
@@ -714,7 +784,13 @@ fn solve_fixed(
                 last_cost = cost;
                 // Damp the linearisation point while violations remain
                 // (undamped steps can cycle between separating planes).
-                if it == 1 {
+                // A certified iterate is collision-free: take it as the new
+                // linearisation point (a fixed-point iteration), damping
+                // only after FULL_STEPS such steps in case it cycles.
+                if it == 1 || (strategy.full_step && vs.is_empty() && full_steps < FULL_STEPS) {
+                    if it > 1 {
+                        full_steps += 1;
+                    }
                     reference = a;
                 } else {
                     for (r, x) in reference.iter_mut().zip(&a) {
@@ -780,6 +856,7 @@ fn build_planes(
     pieces: usize,
     bodies: &[(Body, String)],
     margin: f64,
+    refine: bool,
 ) -> Vec<Plane> {
     let mut out = Vec::new();
     const SAMPLES: usize = 32;
@@ -792,6 +869,39 @@ fn build_planes(
                 let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
                 for q in 0..=SAMPLES {
                     let s = s0 + (s1 - s0) * q as f64 / SAMPLES as f64;
+                    let x = pos(form, a, seg, s);
+                    let (d, g) = body.signed_distance(&x);
+                    if d < best.0 {
+                        best = (d, s, x, g);
+                    }
+                }
+                if refine {
+                    // Golden-section search around the best sample, so the
+                    // plane moves continuously with the reference (a
+                    // fixed-point iteration over sampled normals jitters).
+                    let h = (s1 - s0) / SAMPLES as f64;
+                    let (mut lo, mut hi) = ((best.1 - h).max(s0), (best.1 + h).min(s1));
+                    let f = |s: f64| body.signed_distance(&pos(form, a, seg, s)).0;
+                    const G: f64 = 0.618_033_988_749_894_9;
+                    let mut c = hi - G * (hi - lo);
+                    let mut e = lo + G * (hi - lo);
+                    let (mut fc, mut fe) = (f(c), f(e));
+                    for _ in 0..40 {
+                        if fc < fe {
+                            hi = e;
+                            e = c;
+                            fe = fc;
+                            c = hi - G * (hi - lo);
+                            fc = f(c);
+                        } else {
+                            lo = c;
+                            c = e;
+                            fc = fe;
+                            e = lo + G * (hi - lo);
+                            fe = f(e);
+                        }
+                    }
+                    let s = 0.5 * (lo + hi);
                     let x = pos(form, a, seg, s);
                     let (d, g) = body.signed_distance(&x);
                     if d < best.0 {
