@@ -325,7 +325,8 @@ fn map_row(binv: &DMatrix<f64>, nc: usize, nv: usize, cols: &[(usize, f64)]) -> 
 struct Block {
     /// Rows over monomial coefficients (used by the exact checks).
     rows: Vec<Vec<(usize, f64)>>,
-    /// The same rows over the Bernstein variables (used by the QP).
+    /// The same rows over the Bernstein variables (used by the QP; filled
+    /// when the block first enters the working set).
     mapped: Vec<Vec<(usize, f64)>>,
     /// Right-hand sides.
     b: Vec<f64>,
@@ -357,15 +358,14 @@ impl Block {
 
 /// Fraction of its size within which a constraint counts as near binding
 /// at the reference (initial working set).
-const NEAR_INITIAL: f64 = 0.05;
+const NEAR_INITIAL: f64 = 0.01;
 /// Fraction of its size within which an excluded constraint is added after
 /// a solve (besides the violated ones).
 const NEAR_ADD: f64 = 0.02;
 /// Working-set rounds after which every remaining constraint is included.
 const MAX_ROUNDS: usize = 12;
 
-fn settings(tight: bool) -> clarabel::solver::DefaultSettings<f64> {
-    let tol = if tight { 1e-10 } else { 1e-8 };
+fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(200)
@@ -466,10 +466,10 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     // Candidate blocks: planes, vertical speed, horizontal speed, acceleration.
     let mut cands: Vec<Block> = Vec::new();
     let mk = |rows: Vec<Vec<(usize, f64)>>, b: Vec<f64>, soc, plane, tag, size| {
-        let mapped = rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+        // mapped to the Bernstein variables when first activated
         Block {
             rows,
-            mapped,
+            mapped: Vec::new(),
             b,
             soc,
             plane,
@@ -494,18 +494,17 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             time: starts[pl.segment] + 0.5 * (pl.s0 + pl.s1) * form.durations[pl.segment],
             obstacle: Some(pl.obstacle),
         };
-        let mut rws = Vec::with_capacity(nc);
         for r in 0..nc {
-            // -(n . P_r) <= -rhs (the slack column is added at assembly)
+            // -(n . P_r) <= -rhs, one block per control point (the plane's
+            // slack column is added at assembly, once per plane)
             let mut cols = Vec::with_capacity(3 * nc);
             for axis in 0..3 {
                 for k in 0..nc {
                     cols.push((form.idx(axis, pl.segment, k), -pl.n[axis] * cp[(r, k)]));
                 }
             }
-            rws.push(cols);
+            cands.push(mk(vec![cols], vec![-pl.rhs], false, Some(i), tag, scale));
         }
-        cands.push(mk(rws, vec![-pl.rhs; nc], false, Some(i), tag, scale));
     }
     let pieces = spec.pieces.max(1);
     let piece_bounds: Vec<(f64, f64)> = (0..pieces)
@@ -581,6 +580,11 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         if round > MAX_ROUNDS {
             active.iter_mut().for_each(|v| *v = true);
         }
+        for (c, &on) in cands.iter_mut().zip(&active) {
+            if on && c.mapped.is_empty() {
+                c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+            }
+        }
         let res = solve_round(
             spec, &cands, &active, &eq_rows, (&pi, &pj, &pv), &q0, wscale, &binv, n_head,
         );
@@ -608,6 +612,10 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             );
         }
         if !added {
+            let mut a = a;
+            if spec.lazy && nv_axis <= DENSE_MAX {
+                project_equalities(&rows, nv_axis, &mut a);
+            }
             let binding_planes = cands
                 .iter()
                 .filter(|c| c.plane.is_some() && c.measure(&a) > -1e-7 * c.size)
@@ -618,6 +626,37 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 heading_slack,
                 binding_planes,
             };
+        }
+    }
+}
+
+/// Moves `a` (per axis) by the least-norm correction onto the equality
+/// rows, so boundary, waypoint and continuity conditions hold to rounding
+/// even when the QP was solved to 1e-8. The hull constraints move by the
+/// same tiny amount, inside the internal buffers; the certificate is
+/// computed afterwards on the corrected coefficients.
+fn project_equalities(rows: &[EqRow], nv_axis: usize, a: &mut [f64]) {
+    let ne = rows.len();
+    if ne == 0 {
+        return;
+    }
+    let mut am = DMatrix::<f64>::zeros(ne, nv_axis);
+    for (r, row) in rows.iter().enumerate() {
+        for &(c, v) in &row.cols {
+            am[(r, c)] += v;
+        }
+    }
+    let gram = &am * am.transpose();
+    let Some(chol) = gram.cholesky() else { return };
+    for axis in 0..3 {
+        let x = DVector::from_column_slice(&a[axis * nv_axis..(axis + 1) * nv_axis]);
+        let res = &am * &x - DVector::from_iterator(ne, rows.iter().map(|r| r.rhs[axis]));
+        let y = chol.solve(&res);
+        let corr = am.transpose() * y;
+        if corr.iter().all(|v| v.is_finite()) {
+            for i in 0..nv_axis {
+                a[axis * nv_axis + i] -= corr[i];
+            }
         }
     }
 }
@@ -674,7 +713,10 @@ fn solve_round(
     let mut plane_col = vec![usize::MAX; spec.planes.len()];
     let mut n_plane = 0;
     for (c, &on) in cands.iter().zip(active) {
-        if on && let Some(i) = c.plane {
+        if on
+            && let Some(i) = c.plane
+            && plane_col[i] == usize::MAX
+        {
             plane_col[i] = nv + n_plane;
             n_plane += 1;
         }
@@ -704,9 +746,9 @@ fn solve_round(
         for (cols, rhs) in c.mapped.iter().zip(&c.b) {
             rw.push(cols, slack, *rhs, Some(c.tag));
         }
-        if let Some((col, _)) = slack {
-            rw.push(&[(col, -1.0)], None, 0.0, None);
-        }
+    }
+    for &col in plane_col.iter().filter(|&&c| c != usize::MAX) {
+        rw.push(&[(col, -1.0)], None, 0.0, None);
     }
     for (i, h) in spec.heading.iter().enumerate() {
         let tag = RowTag {
@@ -745,8 +787,15 @@ fn solve_round(
     let nrows = b.len();
     let a = CscMatrix::new_from_triplets(nrows, nx, ai, aj, av);
     let mut solver = None;
-    for tight in [true, false] {
-        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tight)) else {
+    // The working-set path polishes the equalities afterwards (see
+    // `project_equalities`), so 1e-8 suffices there.
+    let tols = if spec.lazy && form.nv_axis() <= DENSE_MAX {
+        [1e-8, 1e-7]
+    } else {
+        [1e-10, 1e-8]
+    };
+    for tol in tols {
+        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol)) else {
             return Err(QpResult::Failed(
                 "clarabel rejected the problem data".into(),
             ));

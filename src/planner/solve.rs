@@ -886,7 +886,7 @@ fn build_planes(
                     let mut c = hi - G * (hi - lo);
                     let mut e = lo + G * (hi - lo);
                     let (mut fc, mut fe) = (f(c), f(e));
-                    for _ in 0..40 {
+                    for _ in 0..25 {
                         if fc < fe {
                             hi = e;
                             e = c;
