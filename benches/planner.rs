@@ -136,7 +136,12 @@ fn constrained(c: &mut Criterion) {
     // 8 -> 16 -> 32 pieces, damping 0.5) in the same run, for the ratio.
     let mut g = c.benchmark_group("paper_cases_certified_baseline");
     g.sample_size(10);
-    for name in ["case-a-ball", "case-b-wall", "case-c-waypoints", "case-a-default"] {
+    for name in [
+        "case-a-ball",
+        "case-b-wall",
+        "case-c-waypoints",
+        "case-a-default",
+    ] {
         let req = example(&format!("{name}.json"));
         assert!(
             plan_with(&req, Strategy::BASELINE).unwrap().ok().is_some(),

@@ -1,12 +1,24 @@
 //! The paper's cases (a), (b), (c) and the line as fixtures (setups in
 //! ERRATA.md), each solved and certified, checked densely, and compared with
 //! the authors' stored solutions in ../shared/data/trajectories/.
+//!
+//! Test report, before -> after the working-set QP and the undamped
+//! fixed-point SCP (`cargo test --test planner_cases -- --nocapture`):
+//!
+//! | case | cost before | iterations before | cost after | iterations after |
+//! |---|---|---|---|---|
+//! | (a) authors' setup | 13.431196 | 7 | 13.431196 | 3 |
+//! | (a) degree 7 + heading limit | 13.431067 | 7 | 13.431067 | 3 |
+//! | (b) wall | 10.947577 | 30 (iteration limit, best certified iterate) | 10.835989 | 10 (converged) |
+//! | (c), line | unchanged (equality only) | 0 | unchanged | 0 |
 
 mod planner_check;
 
 use std::path::PathBuf;
 
-use fwav::planner::{BoundaryState, Obstacle, PlanOutcome, PlanRequest, Shape, Waypoint, plan};
+use fwav::planner::{
+    BoundaryState, Obstacle, PlanOutcome, PlanRequest, Shape, Strategy, Waypoint, plan, plan_with,
+};
 use fwav::trajectory::{Segment, Trajectory};
 use nalgebra::Vector3;
 
@@ -223,7 +235,42 @@ fn case_a_one_degree6_segment_with_fixed_accelerations_is_infeasible() {
 
 #[test]
 fn case_b_wall() {
-    solve_and_check("case (b)", &case_b(), Some("case-b-wall.json"));
+    let req = case_b();
+    solve_and_check("case (b)", &req, Some("case-b-wall.json"));
+    // converged (stationary), not stopped by the iteration limit
+    let p = plan(&req).unwrap().ok().expect("ok");
+    assert!(
+        p.report.iterations < req.options.max_iterations,
+        "case (b) used {} of {} iterations",
+        p.report.iterations,
+        req.options.max_iterations
+    );
+}
+
+fn ok_cost(req: &PlanRequest, s: Strategy) -> (f64, usize) {
+    match plan_with(req, s).unwrap() {
+        PlanOutcome::Ok(p) => (p.report.cost, p.report.iterations),
+        o => panic!("{s:?}: expected OK, got {o:#?}"),
+    }
+}
+
+/// The working-set QP and fixed-point loop against the earlier schedule
+/// (every constraint in every QP, 8 -> 16 -> 32 pieces, damping 0.5): on
+/// Case (a), where both end converged at 32 pieces, the same optimum; on
+/// Case (b) (the old schedule stops at the iteration limit) no worse.
+#[test]
+fn fast_strategy_matches_the_full_qp_schedule() {
+    let a = case_a();
+    let (fast, it_fast) = ok_cost(&a, Strategy::FAST);
+    let (base, it_base) = ok_cost(&a, Strategy::BASELINE);
+    println!("case (a): fast {fast:.9} ({it_fast} it), baseline {base:.9} ({it_base} it)");
+    assert!((fast - base).abs() <= 1e-6 * base, "{fast} vs {base}");
+    assert!(it_fast < it_base);
+    let b = case_b();
+    let (fast, it_fast) = ok_cost(&b, Strategy::FAST);
+    let (base, it_base) = ok_cost(&b, Strategy::BASELINE);
+    println!("case (b): fast {fast:.9} ({it_fast} it), baseline {base:.9} ({it_base} it)");
+    assert!(fast <= base * (1.0 + 1e-9), "{fast} vs {base}");
 }
 
 #[test]

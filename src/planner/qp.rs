@@ -586,7 +586,15 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             }
         }
         let res = solve_round(
-            spec, &cands, &active, &eq_rows, (&pi, &pj, &pv), &q0, wscale, &binv, n_head,
+            spec,
+            &cands,
+            &active,
+            &eq_rows,
+            (&pi, &pj, &pv),
+            &q0,
+            wscale,
+            &binv,
+            n_head,
         );
         let (a, plane_slack, heading_slack) = match res {
             Ok(v) => v,
@@ -603,13 +611,6 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 *on = true;
                 added |= v > tol;
             }
-        }
-        if std::env::var_os("FWAV_TRACE").is_some() {
-            eprintln!(
-                "  round {round}: active {}/{} violated-added {added}",
-                active.iter().filter(|v| **v).count(),
-                cands.len()
-            );
         }
         if !added {
             let mut a = a;
@@ -730,7 +731,13 @@ fn solve_round(
     for i in 0..n_head {
         q[nv + n_plane + i] = spec.heading_penalty / wscale;
     }
-    let p = CscMatrix::new_from_triplets(nx, nx, p_trip.0.to_vec(), p_trip.1.to_vec(), p_trip.2.to_vec());
+    let p = CscMatrix::new_from_triplets(
+        nx,
+        nx,
+        p_trip.0.to_vec(),
+        p_trip.1.to_vec(),
+        p_trip.2.to_vec(),
+    );
     let mut rw = Rows::default();
     for (cols, rhs) in eq_rows {
         rw.push(cols, None, *rhs, None);
@@ -815,15 +822,6 @@ fn solve_round(
     }
     let solver = solver.expect("at least one attempt");
     let sol = &solver.solution;
-    if std::env::var_os("FWAV_TRACE").is_some() {
-        eprintln!(
-            "QP nx {nx} rows {nrows} cones {} planes {n_plane} head {n_head} it {} status {:?} t {:.3}ms",
-            cones.len(),
-            sol.iterations,
-            sol.status,
-            sol.solve_time * 1e3
-        );
-    }
     match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
             let x = &sol.x;
@@ -893,5 +891,105 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
         QpResult::Infeasible(_) => EqSolve::Inconsistent(f64::NAN),
         QpResult::Failed(s) => EqSolve::Failed(s),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Case (a)'s authors' setup without the ball, with two hand-made
+    /// separating planes (soft) on the middle pieces.
+    fn case_a_form() -> Form {
+        Form {
+            n: 6,
+            k: 2,
+            durations: vec![3.0],
+            joints: vec![V3::zeros(), V3::new(1.0, 1.0, 1.0)],
+            start: [Some(V3::zeros()), None, None],
+            goal: [Some(V3::zeros()), None, None],
+            interior: Vec::new(),
+            mu_p: 1.0,
+            mu_v: 1.0,
+        }
+    }
+
+    fn spec<'a>(form: &'a Form, reference: &'a [f64], lazy: bool) -> QpSpec<'a> {
+        let n = V3::new(1.0, -1.0, 0.0).normalize();
+        let planes = [(0.375, 0.5), (0.5, 0.625)]
+            .iter()
+            .map(|&(s0, s1)| Plane {
+                segment: 0,
+                s0,
+                s1,
+                n,
+                rhs: 0.2,
+                obstacle: 0,
+            })
+            .collect();
+        QpSpec {
+            form,
+            pieces: 32,
+            vh: Some(0.8),
+            vv: Some(0.5),
+            amax: Some(1.5),
+            planes,
+            plane_penalty: 1e3,
+            heading: Vec::new(),
+            heading_penalty: 0.0,
+            proximal: None,
+            reference: Some(reference),
+            lazy,
+        }
+    }
+
+    #[test]
+    fn working_set_reaches_the_full_qp_optimum() {
+        let form = case_a_form();
+        let EqSolve::Solved(seed) = solve_equality_dense(&form) else {
+            panic!("seed")
+        };
+        let solved = |lazy| match solve_qp(&spec(&form, &seed, lazy)) {
+            QpResult::Solved { a, .. } => a,
+            o => panic!("lazy {lazy}: {o:?}"),
+        };
+        let full = solved(false);
+        let lazy = solved(true);
+        let (cf, _) = form.cost(&full);
+        let (cl, _) = form.cost(&lazy);
+        // same optimum of the same convex QP (solver tolerances apart)
+        assert!(
+            (cf - cl).abs() <= 1e-6 * cf,
+            "full {cf} vs working set {cl}"
+        );
+        let scale = full.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+        let dev = full
+            .iter()
+            .zip(&lazy)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(dev <= 1e-4 * scale, "coefficients differ by {dev}");
+        // the limits are binding (the test is not vacuous): the seed breaks them
+        let (c0, _) = form.cost(&seed);
+        assert!(cl > c0 * (1.0 + 1e-3), "seed {c0} vs constrained {cl}");
+        // every hull constraint holds on the working-set answer: control
+        // points of the velocity on every piece within the limits
+        for p in 0..32 {
+            let (s0, s1) = (p as f64 / 32.0, (p + 1) as f64 / 32.0);
+            let cp = control_point_matrix(6, 1, s0, s1);
+            let v = |axis: usize| &cp * DVector::from_column_slice(form.coeffs(&lazy, axis, 0));
+            let (vx, vy, vz) = (v(0), v(1), v(2));
+            for r in 0..cp.nrows() {
+                let h = (vx[r].powi(2) + vy[r].powi(2)).sqrt() / 3.0;
+                assert!(h <= 0.8 * (1.0 + 1e-7), "piece {p}: {h}");
+                assert!(vz[r].abs() / 3.0 <= 0.5 * (1.0 + 1e-7), "piece {p}");
+            }
+        }
+        // equalities hold to rounding after the projection
+        for row in form.equality_rows() {
+            for axis in 0..3 {
+                let v: f64 = row.cols.iter().map(|&(c, w)| w * lazy[axis * 7 + c]).sum();
+                assert!((v - row.rhs[axis]).abs() < 1e-12, "{:?}", row.tag);
+            }
+        }
     }
 }

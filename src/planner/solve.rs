@@ -739,9 +739,6 @@ fn solve_fixed(
                 let cost = p.report.cost;
                 let converged = (cost - last_cost).abs() <= 1e-7 * cost.abs().max(1e-12)
                     && (!strategy.full_step || step <= 1e-3 * scale);
-                if std::env::var_os("FWAV_TRACE").is_some() {
-                    eprintln!("SCP it {it} pieces {pieces} cost {cost:.9} viol {} step {step:.3e}", vs.len());
-                }
                 // No plane shapes the optimum and no heading linearisation
                 // or proximal term is in: the QP answer is the global optimum
                 // of the obstacle-free hull restriction, so a certified one
