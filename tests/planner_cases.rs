@@ -238,7 +238,8 @@ fn case_b_wall() {
     let req = case_b();
     solve_and_check("case (b)", &req, Some("case-b-wall.json"));
     // converged (stationary), not stopped by the iteration limit
-    let p = plan(&req).unwrap().ok().expect("ok");
+    let out = plan(&req).unwrap();
+    let p = out.ok().expect("ok");
     assert!(
         p.report.iterations < req.options.max_iterations,
         "case (b) used {} of {} iterations",
