@@ -17,16 +17,22 @@
 //! The certificate (exact extrema of speeds, acceleration and heading rate
 //! by Bernstein root isolation, ~21 us per segment) dominates `plan`.
 //!
-//! | paper case, certified, in process | time |
-//! |---|---|
-//! | case (a) ball (deg 6, authors' setup, 7 SCP iterations) | 38.9 ms |
-//! | case (b) wall (2 cylinders, 30 SCP iterations) | 82.2 ms |
-//! | case (c) waypoints (equality only) | 0.257 ms |
-//! | line | 0.020 ms |
-//! | case (a), default degree 9, allocated time, margin 0.05 | 202 ms |
+//! `paper_cases_certified` (`plan`) against `paper_cases_certified_baseline`
+//! (`plan_with(.., Strategy::BASELINE)`, the earlier schedule: every hull
+//! constraint and plane in every QP, 8 -> 16 -> 32 pieces, damping 0.5), in
+//! one run (2026-12-13 23:22 UTC, load 5.5-6.6, so about 2x quiet times):
+//!
+//! | paper case, certified, in process | baseline | `plan` |
+//! |---|---|---|
+//! | case (a) ball (deg 6, authors' setup; 7 -> 3 SCP iterations) | 79.5 ms | 21.1 ms |
+//! | case (b) wall (2 cylinders; 30, not converged -> 10, converged) | 148 ms | 29.7 ms |
+//! | case (c) waypoints (equality only) | 0.53 ms | 0.34 ms |
+//! | line | - | 0.018 ms |
+//! | case (a), default degree 9, allocated time, margin 0.05 | 474 ms | 90.4 ms |
 //!
 //! The 2 ms target for the constrained cases is not met: each SCP iteration
-//! is a clarabel SOCP plus a full certificate (clearance branch and bound).
+//! is still a fresh clarabel SOCP (now of the working set only) plus a full
+//! certificate; see BENCHMARKS.md.
 
 use std::hint::black_box;
 

@@ -1,5 +1,17 @@
 //! Quadratic programs: the dense KKT solve of the equality-only problem and
 //! the clarabel QP/SOCP with Bernstein hull constraints.
+//!
+//! [`solve_qp`] with [`QpSpec::lazy`] builds every hull constraint (one
+//! second-order cone per velocity / acceleration control point of every
+//! piece, two rows per vertical-speed control point, one row per position
+//! control point of every plane) as a candidate, but puts into clarabel only
+//! a working set: the candidates near binding at [`QpSpec::reference`],
+//! then, after each solve, every candidate the answer violates (checked
+//! exactly over all of them) until none is. The result is the optimum of the
+//! full QP; an infeasible relaxation proves the full QP infeasible. The
+//! working-set path solves to 1e-8 and then projects exactly onto the
+//! equality rows (least-norm correction), so boundary, waypoint and
+//! continuity conditions hold to rounding.
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use clarabel::algebra::CscMatrix;

@@ -1,5 +1,21 @@
 //! Orchestration: timing, the equality-only solve, the sequential convex
 //! loop and the certificate.
+//!
+//! The sequential convex loop ([`Strategy::FAST`], used by [`plan`]): with
+//! hull constraints it starts at 32 pieces per segment (64 after an
+//! infeasible QP); each iteration builds one separating plane per (piece,
+//! obstacle) at the nearest point of the reference piece (best of 33
+//! samples refined by golden-section search, so planes move continuously
+//! with the reference), solves the working-set QP ([`super::qp`]) and
+//! certifies the answer exactly. A certified iterate becomes the next
+//! reference undamped (a fixed-point iteration; after 10 such steps, or
+//! while violations remain, the reference is damped by 0.5). It stops,
+//! converged, when a certified iterate changes the cost by at most 1e-7
+//! (relative) with a step of at most 1e-3 x the problem size, or when no
+//! plane binds and no heading row is in (the answer is then the optimum of
+//! the obstacle-free hull restriction and collision-free, hence optimal);
+//! the converged iterate is the answer. Every accepted iterate is certified
+//! for all t; OK is only ever given with the exact certificate.
 
 use std::time::Instant;
 
