@@ -475,8 +475,10 @@ pub struct Strategy {
     /// Start at the refined piece count when hull constraints exist
     /// (instead of 8 -> 16 -> 32 after each convergence).
     pub direct_pieces: bool,
-    /// Full steps from certified, improving iterates and the
-    /// "no binding plane" optimality test (instead of always damping by 0.5).
+    /// The fixed-point loop: undamped steps from certified iterates (up to
+    /// `FULL_STEPS`), golden-section plane normals, the "no binding plane"
+    /// optimality test and the converged iterate as the answer (instead of
+    /// sampled normals, damping 0.5 always and the best iterate seen).
     pub full_step: bool,
 }
 
