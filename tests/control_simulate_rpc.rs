@@ -124,6 +124,17 @@ async fn bad_requests_name_the_field() {
         (
             {
                 let mut r = request("trajectories/line-0p4mps.json");
+                r.gains = Some(pb::ControllerGains {
+                    hover_velocity_gain: Some(-2.0),
+                    ..Default::default()
+                });
+                r
+            },
+            "gains.hover_velocity_gain",
+        ),
+        (
+            {
+                let mut r = request("trajectories/line-0p4mps.json");
                 r.simulated_vehicle = Some(pb::VehicleParameters {
                     mass_kg: Some(0.0),
                     ..Default::default()

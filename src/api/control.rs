@@ -64,8 +64,8 @@ use super::{ServiceContext, convert, pb, status};
 use crate::control::{Controller, GainPreset, Gains, GammaYLaw};
 use crate::error::InvalidInput;
 use crate::session::{
-    ClientAction, CommandMode, EndReason, OriginPolicy, OutputKind, OutputMapping, Session,
-    SessionCommand, SessionConfig, SessionEnd, StartMode, StateSample,
+    ClientAction, CommandMode, EndReason, OutputKind, OutputMapping, Session, SessionCommand,
+    SessionConfig, SessionEnd, StartMode, StateSample,
 };
 
 /// Whether this build implements TrackControl.
@@ -415,6 +415,15 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
         g.filter_natural_frequency_radps,
     );
     opt(&mut out.filter_damping, g.filter_damping);
+    opt(
+        &mut out.disturbance_observer_bandwidth_radps,
+        g.disturbance_observer_bandwidth_radps,
+    );
+    opt(
+        &mut out.disturbance_observer_limit_mps2,
+        g.disturbance_observer_limit_mps2,
+    );
+    opt(&mut out.hover_velocity_gain, g.hover_velocity_gain);
     out.validate()?;
     Ok(out)
 }
@@ -449,6 +458,9 @@ pub fn gains_to_pb(g: &Gains, preset: GainPreset) -> pb::ControllerGains {
         elevator_rate_damping: Some(g.elevator_rate_damping),
         filter_natural_frequency_radps: Some(g.filter_natural_frequency_radps),
         filter_damping: Some(g.filter_damping),
+        disturbance_observer_bandwidth_radps: Some(g.disturbance_observer_bandwidth_radps),
+        disturbance_observer_limit_mps2: Some(g.disturbance_observer_limit_mps2),
+        hover_velocity_gain: Some(g.hover_velocity_gain),
     }
 }
 
@@ -508,18 +520,7 @@ pub fn session_from_pb(
             ));
         }
     };
-    let origin = match pb::OriginPolicy::try_from(s.origin_policy) {
-        Ok(pb::OriginPolicy::Unspecified | pb::OriginPolicy::CurrentPosition) => {
-            OriginPolicy::CurrentPosition
-        }
-        Ok(pb::OriginPolicy::Absolute) => OriginPolicy::Absolute,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "origin_policy",
-                format!("unknown OriginPolicy {}", s.origin_policy),
-            ));
-        }
-    };
+    let origin = convert::origin_policy_from_pb(s.origin_policy)?;
     let mut config = SessionConfig::new(trajectory);
     config.vehicle = vehicle;
     config.start_mode = start_mode;
@@ -639,6 +640,7 @@ pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::OriginPolicy;
 
     #[test]
     fn gains_take_the_preset_then_the_fields_present() {
@@ -675,6 +677,40 @@ mod tests {
         }))
         .unwrap_err();
         assert_eq!(e.field, "preset");
+        // the disturbance observer and hover damping can be switched off
+        let paper_law = gains_from_pb(Some(&pb::ControllerGains {
+            disturbance_observer_bandwidth_radps: Some(0.0),
+            hover_velocity_gain: Some(0.0),
+            ..Default::default()
+        }))
+        .unwrap();
+        assert_eq!(paper_law.disturbance_observer_bandwidth_radps, 0.0);
+        assert_eq!(paper_law.hover_velocity_gain, 0.0);
+        for (g, field) in [
+            (
+                pb::ControllerGains {
+                    disturbance_observer_bandwidth_radps: Some(-1.0),
+                    ..Default::default()
+                },
+                "disturbance_observer_bandwidth_radps",
+            ),
+            (
+                pb::ControllerGains {
+                    disturbance_observer_limit_mps2: Some(f64::NAN),
+                    ..Default::default()
+                },
+                "disturbance_observer_limit_mps2",
+            ),
+            (
+                pb::ControllerGains {
+                    hover_velocity_gain: Some(f64::INFINITY),
+                    ..Default::default()
+                },
+                "hover_velocity_gain",
+            ),
+        ] {
+            assert_eq!(gains_from_pb(Some(&g)).unwrap_err().field, field);
+        }
     }
 
     #[test]

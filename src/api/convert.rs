@@ -221,6 +221,23 @@ pub fn vehicle_to_pb(p: &VehicleParams) -> pb::VehicleParameters {
     }
 }
 
+/// The origin policy from the wire (unspecified: the current position, as
+/// the paper flew); shared by TrackControl and SimulateFlight. The error
+/// names `origin_policy` (callers prefix their own path).
+pub fn origin_policy_from_pb(v: i32) -> Result<crate::control::OriginPolicy, InvalidInput> {
+    use crate::control::OriginPolicy;
+    match pb::OriginPolicy::try_from(v) {
+        Ok(pb::OriginPolicy::Unspecified | pb::OriginPolicy::CurrentPosition) => {
+            Ok(OriginPolicy::CurrentPosition)
+        }
+        Ok(pb::OriginPolicy::Absolute) => Ok(OriginPolicy::Absolute),
+        Err(_) => Err(InvalidInput::new(
+            "origin_policy",
+            format!("unknown OriginPolicy {v}"),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

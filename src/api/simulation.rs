@@ -10,28 +10,14 @@ use tonic::{Request, Response, Status};
 use super::control::gains_from_pb;
 use super::convert::{opt_vec3_from_pb, quat_to_pb, required_trajectory, vec3_to_pb};
 use super::evaluation::report_to_pb;
-use super::{ServiceContext, pb, status};
+use super::{ServiceContext, convert, pb, status};
+use crate::control::Mode;
 use crate::control::flight::{Disturbances, FlightConfig, FlightReport, Rates, closed_loop};
-use crate::control::{Mode, OriginPolicy};
 use crate::error::InvalidInput;
 use crate::vehicle::VehicleParams;
 
 /// Whether this build implements SimulateFlight.
 pub const IMPLEMENTED: bool = true;
-
-/// The origin policy from the wire (unspecified: current position).
-pub fn origin_policy_from_pb(v: i32) -> Result<OriginPolicy, InvalidInput> {
-    match pb::OriginPolicy::try_from(v) {
-        Ok(pb::OriginPolicy::Unspecified | pb::OriginPolicy::CurrentPosition) => {
-            Ok(OriginPolicy::CurrentPosition)
-        }
-        Ok(pb::OriginPolicy::Absolute) => Ok(OriginPolicy::Absolute),
-        Err(_) => Err(InvalidInput::new(
-            "origin_policy",
-            format!("unknown origin policy {v}"),
-        )),
-    }
-}
 
 /// A controller mode on the wire.
 pub fn mode_to_pb(m: Mode) -> pb::ControlMode {
@@ -154,7 +140,7 @@ pub fn flight_from_pb(
     if let Some(v) = opt_vec3_from_pb("initial_velocity_mps", req.initial_velocity_mps.as_ref())? {
         cfg.initial_velocity = v;
     }
-    cfg.origin_policy = origin_policy_from_pb(req.origin_policy)?;
+    cfg.origin_policy = convert::origin_policy_from_pb(req.origin_policy)?;
     cfg.trace_rate_hz = crate::error::require_non_negative("trace_rate_hz", req.trace_rate_hz)?;
     if cfg.trace_rate_hz > cfg.rates.simulator_hz {
         return Err(InvalidInput::new(

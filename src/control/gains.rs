@@ -138,16 +138,16 @@ pub struct Gains {
     /// force demand (not in the paper, whose positional subsystem takes
     /// `Gamma_y = 0`); in [0, 1]. Paper preset 1, flown 0.
     pub lateral_feedforward: f64,
-    /// (Not on the wire.) Bandwidth of the outer-loop disturbance observer
+    /// Bandwidth of the outer-loop disturbance observer
     /// ([`crate::control::DisturbanceObserver`]), rad/s; >= 0, 0 switches it
     /// off (the paper's law). Its estimate of the unmodelled acceleration
     /// (gusts through the drag, parameter mismatch) is subtracted from `a_d`
     /// before the force demand. Not in the paper.
     pub disturbance_observer_bandwidth_radps: f64,
-    /// (Not on the wire.) Per-axis bound on the disturbance estimate, m/s^2
+    /// Per-axis bound on the disturbance estimate, m/s^2
     /// (anti-windup); >= 0.
     pub disturbance_observer_limit_mps2: f64,
-    /// (Not on the wire.) Horizontal velocity damping of the hover modes
+    /// Horizontal velocity damping of the hover modes
     /// ([`crate::control::Mode::Stabilising`], [`crate::control::Mode::Holding`]),
     /// 1/s: `a_d,xy = -hover_velocity_gain v_xy` (m/s^2 per m/s), flown by
     /// the same tilt channels as tracking; >= 0. 0 gives the paper's

@@ -136,8 +136,9 @@ type StartMode int32
 const (
 	// Default: START_MODE_STABILISE_THEN_TRACK.
 	StartMode_START_MODE_UNSPECIFIED StartMode = 0
-	// Stabilise (Gamma_p = (0,0,1), altitude held) for stabilise_duration_s,
-	// then track.
+	// Stabilise (altitude held; Gamma_p = (0,0,1) when
+	// gains.hover_velocity_gain is 0, else the horizontal velocity is also
+	// damped) for stabilise_duration_s, then track.
 	StartMode_START_MODE_STABILISE_THEN_TRACK StartMode = 1
 	// Track from the first state.
 	StartMode_START_MODE_TRACK_IMMEDIATELY StartMode = 2
@@ -535,8 +536,18 @@ type ControllerGains struct {
 	FilterNaturalFrequencyRadps *float64 `protobuf:"fixed64,19,opt,name=filter_natural_frequency_radps,json=filterNaturalFrequencyRadps,proto3,oneof" json:"filter_natural_frequency_radps,omitempty"`
 	// Damping ratio of the command filters. Default 0.8.
 	FilterDamping *float64 `protobuf:"fixed64,20,opt,name=filter_damping,json=filterDamping,proto3,oneof" json:"filter_damping,omitempty"`
-	unknownFields protoimpl.UnknownFields
-	sizeCache     protoimpl.SizeCache
+	// Bandwidth of the outer-loop disturbance observer, rad/s; >= 0, 0 turns
+	// it off (the paper's law). Not in the paper. Paper preset 12, flown 0.
+	DisturbanceObserverBandwidthRadps *float64 `protobuf:"fixed64,21,opt,name=disturbance_observer_bandwidth_radps,json=disturbanceObserverBandwidthRadps,proto3,oneof" json:"disturbance_observer_bandwidth_radps,omitempty"`
+	// Per-axis bound of the disturbance estimate (anti-windup), m/s^2; >= 0.
+	DisturbanceObserverLimitMps2 *float64 `protobuf:"fixed64,22,opt,name=disturbance_observer_limit_mps2,json=disturbanceObserverLimitMps2,proto3,oneof" json:"disturbance_observer_limit_mps2,omitempty"`
+	// Horizontal velocity damping in the stabilising and holding modes, 1/s
+	// (m/s^2 per m/s); >= 0, 0 gives the paper's stabilising mode (reduced
+	// attitude (0,0,1) and altitude only). Not in the paper. Paper preset 2,
+	// flown 0.
+	HoverVelocityGain *float64 `protobuf:"fixed64,23,opt,name=hover_velocity_gain,json=hoverVelocityGain,proto3,oneof" json:"hover_velocity_gain,omitempty"`
+	unknownFields     protoimpl.UnknownFields
+	sizeCache         protoimpl.SizeCache
 }
 
 func (x *ControllerGains) Reset() {
@@ -705,6 +716,27 @@ func (x *ControllerGains) GetFilterNaturalFrequencyRadps() float64 {
 func (x *ControllerGains) GetFilterDamping() float64 {
 	if x != nil && x.FilterDamping != nil {
 		return *x.FilterDamping
+	}
+	return 0
+}
+
+func (x *ControllerGains) GetDisturbanceObserverBandwidthRadps() float64 {
+	if x != nil && x.DisturbanceObserverBandwidthRadps != nil {
+		return *x.DisturbanceObserverBandwidthRadps
+	}
+	return 0
+}
+
+func (x *ControllerGains) GetDisturbanceObserverLimitMps2() float64 {
+	if x != nil && x.DisturbanceObserverLimitMps2 != nil {
+		return *x.DisturbanceObserverLimitMps2
+	}
+	return 0
+}
+
+func (x *ControllerGains) GetHoverVelocityGain() float64 {
+	if x != nil && x.HoverVelocityGain != nil {
+		return *x.HoverVelocityGain
 	}
 	return 0
 }
@@ -1911,8 +1943,7 @@ var File_fwav_v1_control_proto protoreflect.FileDescriptor
 
 const file_fwav_v1_control_proto_rawDesc = "" +
 	"\n" +
-	"\x15fwav/v1/control.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\"\xca\n" +
-	"\n" +
+	"\x15fwav/v1/control.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\"\x86\r\n" +
 	"\x0fControllerGains\x12+\n" +
 	"\x06preset\x18\x01 \x01(\x0e2\x13.fwav.v1.GainPresetR\x06preset\x125\n" +
 	"\rposition_gain\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\fpositionGain\x125\n" +
@@ -1936,7 +1967,10 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x13rudder_rate_damping\x18\x11 \x01(\x01H\fR\x11rudderRateDamping\x88\x01\x01\x127\n" +
 	"\x15elevator_rate_damping\x18\x12 \x01(\x01H\rR\x13elevatorRateDamping\x88\x01\x01\x12H\n" +
 	"\x1efilter_natural_frequency_radps\x18\x13 \x01(\x01H\x0eR\x1bfilterNaturalFrequencyRadps\x88\x01\x01\x12*\n" +
-	"\x0efilter_damping\x18\x14 \x01(\x01H\x0fR\rfilterDamping\x88\x01\x01B\x1c\n" +
+	"\x0efilter_damping\x18\x14 \x01(\x01H\x0fR\rfilterDamping\x88\x01\x01\x12T\n" +
+	"$disturbance_observer_bandwidth_radps\x18\x15 \x01(\x01H\x10R!disturbanceObserverBandwidthRadps\x88\x01\x01\x12J\n" +
+	"\x1fdisturbance_observer_limit_mps2\x18\x16 \x01(\x01H\x11R\x1cdisturbanceObserverLimitMps2\x88\x01\x01\x123\n" +
+	"\x13hover_velocity_gain\x18\x17 \x01(\x01H\x12R\x11hoverVelocityGain\x88\x01\x01B\x1c\n" +
 	"\x1a_velocity_tanh_scale_per_mB \n" +
 	"\x1e_acceleration_tanh_scale_per_mB\x13\n" +
 	"\x11_hysteresis_deltaB\x0f\n" +
@@ -1952,7 +1986,10 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x14_rudder_rate_dampingB\x18\n" +
 	"\x16_elevator_rate_dampingB!\n" +
 	"\x1f_filter_natural_frequency_radpsB\x11\n" +
-	"\x0f_filter_damping\"\x9c\x02\n" +
+	"\x0f_filter_dampingB'\n" +
+	"%_disturbance_observer_bandwidth_radpsB\"\n" +
+	" _disturbance_observer_limit_mps2B\x16\n" +
+	"\x14_hover_velocity_gain\"\x9c\x02\n" +
 	"\rOutputMapping\x12'\n" +
 	"\x04kind\x18\x01 \x01(\x0e2\x13.fwav.v1.OutputKindR\x04kind\x12(\n" +
 	"\rchannel_limit\x18\x02 \x01(\x01H\x00R\fchannelLimit\x88\x01\x01\x12!\n" +

@@ -96,7 +96,7 @@ SESSION_END_REASON_BAD_STATES: SessionEndReason
 SESSION_END_REASON_SERVER_SHUTDOWN: SessionEndReason
 
 class ControllerGains(_message.Message):
-    __slots__ = ("preset", "position_gain", "velocity_gain", "velocity_tanh_scale_per_m", "acceleration_tanh_scale_per_m", "hysteresis_delta", "heading_gain", "heading_rate_gain", "gamma_bound_min", "gamma_bound_max", "gamma_y_law", "gamma_y_max", "gamma_x_min", "gamma_x_max", "rudder_gain", "elevator_gain", "rudder_rate_damping", "elevator_rate_damping", "filter_natural_frequency_radps", "filter_damping")
+    __slots__ = ("preset", "position_gain", "velocity_gain", "velocity_tanh_scale_per_m", "acceleration_tanh_scale_per_m", "hysteresis_delta", "heading_gain", "heading_rate_gain", "gamma_bound_min", "gamma_bound_max", "gamma_y_law", "gamma_y_max", "gamma_x_min", "gamma_x_max", "rudder_gain", "elevator_gain", "rudder_rate_damping", "elevator_rate_damping", "filter_natural_frequency_radps", "filter_damping", "disturbance_observer_bandwidth_radps", "disturbance_observer_limit_mps2", "hover_velocity_gain")
     PRESET_FIELD_NUMBER: _ClassVar[int]
     POSITION_GAIN_FIELD_NUMBER: _ClassVar[int]
     VELOCITY_GAIN_FIELD_NUMBER: _ClassVar[int]
@@ -117,6 +117,9 @@ class ControllerGains(_message.Message):
     ELEVATOR_RATE_DAMPING_FIELD_NUMBER: _ClassVar[int]
     FILTER_NATURAL_FREQUENCY_RADPS_FIELD_NUMBER: _ClassVar[int]
     FILTER_DAMPING_FIELD_NUMBER: _ClassVar[int]
+    DISTURBANCE_OBSERVER_BANDWIDTH_RADPS_FIELD_NUMBER: _ClassVar[int]
+    DISTURBANCE_OBSERVER_LIMIT_MPS2_FIELD_NUMBER: _ClassVar[int]
+    HOVER_VELOCITY_GAIN_FIELD_NUMBER: _ClassVar[int]
     preset: GainPreset
     position_gain: _common_pb2.Vector3
     velocity_gain: _common_pb2.Vector3
@@ -137,7 +140,10 @@ class ControllerGains(_message.Message):
     elevator_rate_damping: float
     filter_natural_frequency_radps: float
     filter_damping: float
-    def __init__(self, preset: _Optional[_Union[GainPreset, str]] = ..., position_gain: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_gain: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_tanh_scale_per_m: _Optional[float] = ..., acceleration_tanh_scale_per_m: _Optional[float] = ..., hysteresis_delta: _Optional[float] = ..., heading_gain: _Optional[float] = ..., heading_rate_gain: _Optional[float] = ..., gamma_bound_min: _Optional[float] = ..., gamma_bound_max: _Optional[float] = ..., gamma_y_law: _Optional[_Union[GammaYLaw, str]] = ..., gamma_y_max: _Optional[float] = ..., gamma_x_min: _Optional[float] = ..., gamma_x_max: _Optional[float] = ..., rudder_gain: _Optional[float] = ..., elevator_gain: _Optional[float] = ..., rudder_rate_damping: _Optional[float] = ..., elevator_rate_damping: _Optional[float] = ..., filter_natural_frequency_radps: _Optional[float] = ..., filter_damping: _Optional[float] = ...) -> None: ...
+    disturbance_observer_bandwidth_radps: float
+    disturbance_observer_limit_mps2: float
+    hover_velocity_gain: float
+    def __init__(self, preset: _Optional[_Union[GainPreset, str]] = ..., position_gain: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_gain: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_tanh_scale_per_m: _Optional[float] = ..., acceleration_tanh_scale_per_m: _Optional[float] = ..., hysteresis_delta: _Optional[float] = ..., heading_gain: _Optional[float] = ..., heading_rate_gain: _Optional[float] = ..., gamma_bound_min: _Optional[float] = ..., gamma_bound_max: _Optional[float] = ..., gamma_y_law: _Optional[_Union[GammaYLaw, str]] = ..., gamma_y_max: _Optional[float] = ..., gamma_x_min: _Optional[float] = ..., gamma_x_max: _Optional[float] = ..., rudder_gain: _Optional[float] = ..., elevator_gain: _Optional[float] = ..., rudder_rate_damping: _Optional[float] = ..., elevator_rate_damping: _Optional[float] = ..., filter_natural_frequency_radps: _Optional[float] = ..., filter_damping: _Optional[float] = ..., disturbance_observer_bandwidth_radps: _Optional[float] = ..., disturbance_observer_limit_mps2: _Optional[float] = ..., hover_velocity_gain: _Optional[float] = ...) -> None: ...
 
 class OutputMapping(_message.Message):
     __slots__ = ("kind", "channel_limit", "pwm_min_us", "pwm_max_us", "invert_roll", "invert_pitch")

@@ -119,8 +119,9 @@ export enum StartMode {
   /** START_MODE_UNSPECIFIED - Default: START_MODE_STABILISE_THEN_TRACK. */
   START_MODE_UNSPECIFIED = 0,
   /**
-   * START_MODE_STABILISE_THEN_TRACK - Stabilise (Gamma_p = (0,0,1), altitude held) for stabilise_duration_s,
-   * then track.
+   * START_MODE_STABILISE_THEN_TRACK - Stabilise (altitude held; Gamma_p = (0,0,1) when
+   * gains.hover_velocity_gain is 0, else the horizontal velocity is also
+   * damped) for stabilise_duration_s, then track.
    */
   START_MODE_STABILISE_THEN_TRACK = 1,
   /** START_MODE_TRACK_IMMEDIATELY - Track from the first state. */
@@ -525,7 +526,27 @@ export interface ControllerGains {
     | number
     | undefined;
   /** Damping ratio of the command filters. Default 0.8. */
-  filterDamping?: number | undefined;
+  filterDamping?:
+    | number
+    | undefined;
+  /**
+   * Bandwidth of the outer-loop disturbance observer, rad/s; >= 0, 0 turns
+   * it off (the paper's law). Not in the paper. Paper preset 12, flown 0.
+   */
+  disturbanceObserverBandwidthRadps?:
+    | number
+    | undefined;
+  /** Per-axis bound of the disturbance estimate (anti-windup), m/s^2; >= 0. */
+  disturbanceObserverLimitMps2?:
+    | number
+    | undefined;
+  /**
+   * Horizontal velocity damping in the stabilising and holding modes, 1/s
+   * (m/s^2 per m/s); >= 0, 0 gives the paper's stabilising mode (reduced
+   * attitude (0,0,1) and altitude only). Not in the paper. Paper preset 2,
+   * flown 0.
+   */
+  hoverVelocityGain?: number | undefined;
 }
 
 /**
@@ -817,6 +838,9 @@ function createBaseControllerGains(): ControllerGains {
     elevatorRateDamping: undefined,
     filterNaturalFrequencyRadps: undefined,
     filterDamping: undefined,
+    disturbanceObserverBandwidthRadps: undefined,
+    disturbanceObserverLimitMps2: undefined,
+    hoverVelocityGain: undefined,
   };
 }
 
@@ -881,6 +905,15 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     }
     if (message.filterDamping !== undefined) {
       writer.uint32(161).double(message.filterDamping);
+    }
+    if (message.disturbanceObserverBandwidthRadps !== undefined) {
+      writer.uint32(169).double(message.disturbanceObserverBandwidthRadps);
+    }
+    if (message.disturbanceObserverLimitMps2 !== undefined) {
+      writer.uint32(177).double(message.disturbanceObserverLimitMps2);
+    }
+    if (message.hoverVelocityGain !== undefined) {
+      writer.uint32(185).double(message.hoverVelocityGain);
     }
     return writer;
   },
@@ -1058,6 +1091,30 @@ export const ControllerGains: MessageFns<ControllerGains> = {
             message.filterDamping = reader.double();
             continue;
           }
+          case 21: {
+            if (tag !== 169) {
+              break;
+            }
+
+            message.disturbanceObserverBandwidthRadps = reader.double();
+            continue;
+          }
+          case 22: {
+            if (tag !== 177) {
+              break;
+            }
+
+            message.disturbanceObserverLimitMps2 = reader.double();
+            continue;
+          }
+          case 23: {
+            if (tag !== 185) {
+              break;
+            }
+
+            message.hoverVelocityGain = reader.double();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -1168,6 +1225,21 @@ export const ControllerGains: MessageFns<ControllerGains> = {
         : isSet(object.filter_damping)
         ? globalThis.Number(object.filter_damping)
         : undefined,
+      disturbanceObserverBandwidthRadps: isSet(object.disturbanceObserverBandwidthRadps)
+        ? globalThis.Number(object.disturbanceObserverBandwidthRadps)
+        : isSet(object.disturbance_observer_bandwidth_radps)
+        ? globalThis.Number(object.disturbance_observer_bandwidth_radps)
+        : undefined,
+      disturbanceObserverLimitMps2: isSet(object.disturbanceObserverLimitMps2)
+        ? globalThis.Number(object.disturbanceObserverLimitMps2)
+        : isSet(object.disturbance_observer_limit_mps2)
+        ? globalThis.Number(object.disturbance_observer_limit_mps2)
+        : undefined,
+      hoverVelocityGain: isSet(object.hoverVelocityGain)
+        ? globalThis.Number(object.hoverVelocityGain)
+        : isSet(object.hover_velocity_gain)
+        ? globalThis.Number(object.hover_velocity_gain)
+        : undefined,
     };
   },
 
@@ -1233,6 +1305,15 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.filterDamping !== undefined) {
       obj.filterDamping = floatToJson(message.filterDamping);
     }
+    if (message.disturbanceObserverBandwidthRadps !== undefined) {
+      obj.disturbanceObserverBandwidthRadps = floatToJson(message.disturbanceObserverBandwidthRadps);
+    }
+    if (message.disturbanceObserverLimitMps2 !== undefined) {
+      obj.disturbanceObserverLimitMps2 = floatToJson(message.disturbanceObserverLimitMps2);
+    }
+    if (message.hoverVelocityGain !== undefined) {
+      obj.hoverVelocityGain = floatToJson(message.hoverVelocityGain);
+    }
     return obj;
   },
 
@@ -1265,6 +1346,9 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     message.elevatorRateDamping = object.elevatorRateDamping ?? undefined;
     message.filterNaturalFrequencyRadps = object.filterNaturalFrequencyRadps ?? undefined;
     message.filterDamping = object.filterDamping ?? undefined;
+    message.disturbanceObserverBandwidthRadps = object.disturbanceObserverBandwidthRadps ?? undefined;
+    message.disturbanceObserverLimitMps2 = object.disturbanceObserverLimitMps2 ?? undefined;
+    message.hoverVelocityGain = object.hoverVelocityGain ?? undefined;
     return message;
   },
 };
