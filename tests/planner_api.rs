@@ -178,13 +178,27 @@ async fn ten_thousand_segments() {
     assert_eq!(resp.status, pb::PlanStatus::Ok as i32, "{}", resp.reason);
     let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
     assert_eq!(tr.segments().len(), m);
-    // Dense check on every 50th segment (10^8 samples for all of them are
-    // too slow in a debug build); joints and continuity exactly everywhere.
-    let picked: Vec<fwav::trajectory::Segment> =
-        tr.segments().iter().step_by(50).cloned().collect();
-    let sub = fwav::trajectory::Trajectory::new(picked).unwrap();
-    let d = planner_check::dense(&sub, &request_from_pb(&req).unwrap());
-    assert!(d.max_vh.is_finite() && d.max_acc.is_finite());
+    // Dense check of every segment (10^4 + 1 samples each, 10^8 in all),
+    // independent of the planner: the sampled maxima never exceed the
+    // certified ones and come within 1e-3 of them (the certificate is an
+    // exact maximum, sampling a lower bound).
+    let d = planner_check::dense(&tr, &request_from_pb(&req).unwrap());
+    let rep = resp.report.as_ref().unwrap();
+    for (what, sampled, certified) in [
+        ("horizontal speed", d.max_vh, rep.max_horizontal_speed_mps),
+        ("vertical speed", d.max_vv, rep.max_vertical_speed_mps),
+        ("acceleration", d.max_acc, rep.max_acceleration_mps2),
+        ("heading rate", d.max_psi_dot, rep.max_heading_rate_radps),
+    ] {
+        assert!(
+            sampled.is_finite() && sampled <= certified * (1.0 + 1e-9) + 1e-12,
+            "{what}: sampled {sampled} above certified {certified}"
+        );
+        assert!(
+            sampled >= certified * (1.0 - 1e-3) - 1e-9,
+            "{what}: sampled {sampled} far below certified {certified}"
+        );
+    }
     for k in 0..=3 {
         assert!(tr.max_joint_discontinuity(k) < 1e-6, "order {k}");
     }

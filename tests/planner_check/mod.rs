@@ -64,31 +64,77 @@ pub fn sd(shape: &Shape, p: &Vector3<f64>) -> f64 {
     }
 }
 
-pub fn dense(tr: &Trajectory, req: &PlanRequest) -> Dense {
+/// Position, velocity and acceleration of one axis at local time `t`, by
+/// a Horner loop over the ascending-power coefficients (no allocation,
+/// independent of `fwav::trajectory::poly`).
+#[inline]
+fn pva(c: &[f64], t: f64) -> (f64, f64, f64) {
+    let (mut p, mut v, mut a) = (0.0, 0.0, 0.0);
+    for &cj in c.iter().rev() {
+        a = a * t + 2.0 * v;
+        v = v * t + p;
+        p = p * t + cj;
+    }
+    (p, v, a)
+}
+
+/// Dense sampling of the segments `segs` (>= `SAMPLES` + 1 points each).
+fn dense_range(segs: &[fwav::trajectory::Segment], req: &PlanRequest) -> Dense {
     let thr = req.limits.heading_rate_min_speed;
     let mut d = Dense {
         min_clearance: vec![f64::INFINITY; req.obstacles.len()],
         ..Default::default()
     };
-    for seg in tr.segments() {
+    for seg in segs {
+        let [cx, cy, cz] = &seg.coeffs;
         for i in 0..=SAMPLES {
             let t = seg.duration * i as f64 / SAMPLES as f64;
-            let [p, v, a, _, _] = seg.eval_local(t);
-            let vh = (v.x * v.x + v.y * v.y).sqrt();
+            let (px, vx, ax) = pva(cx, t);
+            let (py, vy, ay) = pva(cy, t);
+            let (pz, vz, az) = pva(cz, t);
+            let vh = (vx * vx + vy * vy).sqrt();
             d.max_vh = d.max_vh.max(vh);
-            d.max_vv = d.max_vv.max(v.z.abs());
-            d.max_acc = d.max_acc.max(a.norm());
+            d.max_vv = d.max_vv.max(vz.abs());
+            d.max_acc = d.max_acc.max((ax * ax + ay * ay + az * az).sqrt());
             if vh > thr {
-                d.max_psi_dot = d
-                    .max_psi_dot
-                    .max(((v.x * a.y - v.y * a.x) / (vh * vh)).abs());
+                d.max_psi_dot = d.max_psi_dot.max(((vx * ay - vy * ax) / (vh * vh)).abs());
             }
-            for (k, o) in req.obstacles.iter().enumerate() {
-                d.min_clearance[k] = d.min_clearance[k].min(sd(&o.shape, &p));
+            if !req.obstacles.is_empty() {
+                let p = Vector3::new(px, py, pz);
+                for (k, o) in req.obstacles.iter().enumerate() {
+                    d.min_clearance[k] = d.min_clearance[k].min(sd(&o.shape, &p));
+                }
             }
         }
     }
     d
+}
+
+/// Worst values over `SAMPLES` + 1 samples of every segment, on two
+/// threads (each takes half of the segments).
+pub fn dense(tr: &Trajectory, req: &PlanRequest) -> Dense {
+    let segs = tr.segments();
+    if segs.len() < 8 {
+        return dense_range(segs, req);
+    }
+    let (a, b) = segs.split_at(segs.len() / 2);
+    let (da, db) = std::thread::scope(|s| {
+        let h = s.spawn(|| dense_range(b, req));
+        let da = dense_range(a, req);
+        (da, h.join().expect("dense check thread"))
+    });
+    Dense {
+        max_vh: da.max_vh.max(db.max_vh),
+        max_vv: da.max_vv.max(db.max_vv),
+        max_acc: da.max_acc.max(db.max_acc),
+        max_psi_dot: da.max_psi_dot.max(db.max_psi_dot),
+        min_clearance: da
+            .min_clearance
+            .iter()
+            .zip(&db.min_clearance)
+            .map(|(x, y)| x.min(*y))
+            .collect(),
+    }
 }
 
 /// Asserts that the trajectory keeps every limit and clearance of `req`
