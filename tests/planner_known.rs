@@ -273,3 +273,60 @@ fn banded_agrees_with_dense_kkt() {
         );
     }
 }
+
+/// `TimeAllocation::Refined` with timed waypoints: the refined plan has a
+/// lower cost + time_weight * T than the unrefined (trapezoidal) one, keeps
+/// every anchored time (timed waypoints at their times, the sum of each
+/// anchored stretch unchanged) and is verified by the dense check.
+#[test]
+fn refined_allocation_keeps_anchors() {
+    use fwav::planner::TimeAllocation;
+    let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(4.0, 1.0, 0.5));
+    let wp = |x: f64, y: f64, time: Option<f64>| Waypoint {
+        position: Vector3::new(x, y, 0.3),
+        time,
+    };
+    // Joints 1..=5; joints 2 and 4 anchored at 3 s and 7 s.
+    req.waypoints = vec![
+        wp(0.5, 0.8, None),
+        wp(1.0, 2.0, Some(3.0)),
+        wp(2.5, 1.5, None),
+        wp(3.0, 0.0, Some(7.0)),
+        wp(3.5, 0.2, None),
+    ];
+    let time_weight = 5.0;
+    req.options.time_allocation = TimeAllocation::Trapezoidal;
+    let base_out = plan(&req).unwrap();
+    let base = base_out.ok().expect("ok");
+    planner_check::assert_keeps_everything(&base.trajectory, &req);
+    req.options.time_allocation = TimeAllocation::Refined { time_weight };
+    let refined_out = plan(&req).unwrap();
+    let refined = refined_out.ok().expect("ok");
+    // dense check, including the timed waypoints at their times
+    planner_check::assert_keeps_everything(&refined.trajectory, &req);
+    let total = |p: &fwav::planner::Plan| p.report.cost + time_weight * p.report.total_duration;
+    assert!(
+        total(&refined) < total(&base) * (1.0 - 1e-3),
+        "refined {} vs unrefined {}",
+        total(&refined),
+        total(&base)
+    );
+    // anchored joint times: joint 2 at 3 s, joint 4 at 7 s
+    let d = &refined.report.durations;
+    assert_eq!(d.len(), 6);
+    let at = |j: usize| d[..j].iter().sum::<f64>();
+    assert!((at(2) - 3.0).abs() < 1e-9, "joint 2 at {}", at(2));
+    assert!((at(4) - 7.0).abs() < 1e-9, "joint 4 at {}", at(4));
+    // the durations did move inside the stretches
+    let b = &base.report.durations;
+    assert!(
+        d.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-3),
+        "{d:?} vs {b:?}"
+    );
+    assert!((d[0] + d[1] - b[0] - b[1]).abs() < 1e-9);
+    for w in &req.waypoints {
+        if let Some(t) = w.time {
+            assert!((refined.trajectory.position(t) - w.position).norm() < 1e-7);
+        }
+    }
+}

@@ -1,5 +1,8 @@
 //! Time allocation: a trapezoidal speed profile per leg, anchored windows,
-//! total-duration scaling and an optional refinement of the durations.
+//! total-duration scaling and an optional refinement of the durations
+//! ([`refine`]: gradient steps on cost + time weight * total time that keep
+//! every anchored joint time, i.e. the sum of the durations of each stretch
+//! between two anchors).
 
 use nalgebra::Vector3;
 
@@ -60,33 +63,125 @@ pub fn allocate(joints: &[V3], anchors: &[Option<f64>], limits: &Limits) -> Vec<
     d
 }
 
-/// Refines the durations by a few projected gradient steps (finite
-/// differences in log-duration) on equality-only cost + `time_weight` *
-/// total time. Returns the input when it cannot improve.
-pub fn refine(form: &Form, time_weight: f64) -> Vec<f64> {
-    let objective = |d: &[f64]| -> Option<f64> {
-        let mut f = form.clone();
-        f.durations = d.to_vec();
-        match solve_equality_dense(&f) {
-            EqSolve::Solved(a) => Some(f.cost(&a).0 + time_weight * d.iter().sum::<f64>()),
-            _ => None,
+/// Cost of `form` (equality-only): the closed form of
+/// [`super::banded`] when it answers, else the dense KKT solve; `None`
+/// when neither does.
+fn equality_cost(form: &Form) -> Option<f64> {
+    if form.interior.is_empty() {
+        let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();
+        let conv = |d: &[Option<V3>; 3]| d.map(|v| v.map(|v| [v.x, v.y, v.z]));
+        let p = super::banded::BandedProblem {
+            degree: form.n,
+            continuity: form.k,
+            durations: &form.durations,
+            joints: &joints,
+            start: conv(&form.start),
+            goal: conv(&form.goal),
+            snap_weight: form.mu_p,
+            velocity_weight: form.mu_v,
+        };
+        if let Ok(segs) = super::banded::solve(&p) {
+            let c = form.cost(&form.from_segments(&segs)).0;
+            if c.is_finite() {
+                return Some(c);
+            }
         }
-    };
+    }
+    if form.nv_axis() > super::qp::DENSE_MAX {
+        return None;
+    }
+    match solve_equality_dense(form) {
+        EqSolve::Solved(a) => Some(form.cost(&a).0),
+        _ => None,
+    }
+}
+
+/// The stretches of segments between anchored joints: `(first, end, sum)`
+/// with `sum = Some(total)` when both ends are anchored (the total is then
+/// kept) and `None` for the legs after the last anchor.
+fn stretches(durations: &[f64], anchors: &[Option<f64>]) -> Vec<(usize, usize, Option<f64>)> {
+    let m = durations.len();
+    let mut out = Vec::new();
+    let mut i0 = 0;
+    for j in 1..=m {
+        if anchors.get(j).copied().flatten().is_some() {
+            out.push((i0, j, Some(durations[i0..j].iter().sum())));
+            i0 = j;
+        }
+    }
+    if i0 < m {
+        out.push((i0, m, None));
+    }
+    out
+}
+
+/// Refines the durations by a few gradient steps (finite differences) on
+/// the equality-only cost + `time_weight` * total time, keeping every
+/// anchored joint time: `anchors[i]` (as for [`allocate`]) fixes the time
+/// of joint `i`, so the durations of each stretch between two anchors keep
+/// their sum (they are parameterised as `sum * softmax(u)`), and the legs
+/// after the last anchor are free (`exp(u)`). Returns the input when it
+/// cannot improve, or for more than [`super::qp::DENSE_MAX`] coefficients
+/// per axis (a gradient costs one solve per segment).
+pub fn refine(form: &Form, time_weight: f64, anchors: &[Option<f64>]) -> Vec<f64> {
+    // (one gradient costs M solves: kept to the sizes the dense solve takes,
+    // as before)
     if form.nv_axis() > super::qp::DENSE_MAX {
         return form.durations.clone();
     }
-    let mut d = form.durations.clone();
-    let Some(mut fcur) = objective(&d) else {
-        return d;
+    let groups = stretches(&form.durations, anchors);
+    let to_durations = |u: &[f64]| -> Vec<f64> {
+        let mut d = vec![0.0; u.len()];
+        for &(a, b, sum) in &groups {
+            match sum {
+                Some(s) => {
+                    let mx = u[a..b].iter().fold(f64::NEG_INFINITY, |x, &y| x.max(y));
+                    let z: f64 = u[a..b].iter().map(|x| (x - mx).exp()).sum();
+                    for i in a..b {
+                        d[i] = s * (u[i] - mx).exp() / z;
+                    }
+                }
+                None => {
+                    for i in a..b {
+                        d[i] = u[i].exp();
+                    }
+                }
+            }
+        }
+        d
     };
+    let objective = |u: &[f64]| -> Option<f64> {
+        let mut f = form.clone();
+        f.durations = to_durations(u);
+        if f.durations.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
+            return None;
+        }
+        let total: f64 = f.durations.iter().sum();
+        equality_cost(&f).map(|c| c + time_weight * total)
+    };
+    // Only the segments of stretches with some freedom move.
+    let movable: Vec<usize> = groups
+        .iter()
+        .filter(|(a, b, sum)| sum.is_none() || b - a > 1)
+        .flat_map(|&(a, b, _)| a..b)
+        .collect();
+    let mut u: Vec<f64> = form.durations.iter().map(|t| t.ln()).collect();
+    let Some(mut fcur) = objective(&u) else {
+        return form.durations.clone();
+    };
+    if movable.is_empty() {
+        return form.durations.clone();
+    }
     let mut step = 0.2;
     for _ in 0..30 {
         let h: f64 = 1e-5;
-        let mut g = vec![0.0; d.len()];
-        for i in 0..d.len() {
-            let mut dp = d.clone();
-            dp[i] *= h.exp();
-            let Some(fp) = objective(&dp) else { return d };
+        let mut g = vec![0.0; u.len()];
+        for &i in &movable {
+            let mut up = u.clone();
+            up[i] += h;
+            let Some(fp) = objective(&up) else {
+                return to_durations(&u);
+            };
             g[i] = (fp - fcur) / h;
         }
         let gn = g.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -94,14 +189,10 @@ pub fn refine(form: &Form, time_weight: f64) -> Vec<f64> {
             break;
         }
         loop {
-            let cand: Vec<f64> = d
-                .iter()
-                .zip(&g)
-                .map(|(x, gi)| x * (-step * gi / gn).exp())
-                .collect();
+            let cand: Vec<f64> = u.iter().zip(&g).map(|(x, gi)| x - step * gi / gn).collect();
             match objective(&cand) {
                 Some(fc) if fc < fcur => {
-                    d = cand;
+                    u = cand;
                     fcur = fc;
                     step *= 1.5;
                     break;
@@ -109,11 +200,11 @@ pub fn refine(form: &Form, time_weight: f64) -> Vec<f64> {
                 _ => {
                     step *= 0.5;
                     if step < 1e-6 {
-                        return d;
+                        return to_durations(&u);
                     }
                 }
             }
         }
     }
-    d
+    to_durations(&u)
 }

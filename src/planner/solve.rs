@@ -318,12 +318,12 @@ fn plan_validated(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
         _ => None,
     });
     let mut durations = allocate(&joints, &anchors, &req.limits);
-    if let TimeAllocation::Refined { time_weight } = o.time_allocation
-        && anchors[1..].iter().all(Option::is_none)
-    {
+    if let TimeAllocation::Refined { time_weight } = o.time_allocation {
+        // (anchored joint times are kept: see `alloc::refine`)
         durations = super::alloc::refine(
             &base(durations.clone(), joints.clone(), Vec::new()),
             time_weight,
+            &anchors,
         );
     }
     let mut out = None;
