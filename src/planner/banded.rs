@@ -117,6 +117,12 @@ pub const MAX_DEGREE: usize = 15;
 /// Largest accepted ratio of the longest to the shortest segment duration.
 pub const MAX_DURATION_RATIO: f64 = 1e6;
 
+/// Largest accepted ratio of neighbouring segment durations: beyond it the
+/// recursion (in either basis) was seen to return wrong optima (degrees 5
+/// to 11 at 300x and 1000x, against a dense KKT solve and the optimality
+/// conditions), so it refuses; callers fall back to a dense solve.
+pub const MAX_NEIGHBOUR_RATIO: f64 = 100.0;
+
 /// Capacity of the per-stage scratch matrices (coefficients per segment).
 const CAP: usize = MAX_DEGREE + 1;
 /// Capacity of the per-stage constraint rows (position, propagated, boundary).
@@ -126,6 +132,10 @@ const RCAP: usize = CAP + 8;
 const CONSTRAINT_TOL: f64 = 1e-10;
 /// Relative pivot threshold for the reduced-Hessian Cholesky.
 const HESSIAN_TOL: f64 = 1e-12;
+/// A reduced-Hessian diagonal below this fraction of the stage's largest,
+/// or a pivot below this fraction of its diagonal, is weak: the solve then
+/// checks uniqueness on the same structure at unit durations.
+const WEAK_TOL: f64 = 1e-9;
 
 /// An equality-only, fixed-time minimum-snap problem (see the module docs).
 #[derive(Debug, Clone, Copy)]
@@ -200,27 +210,50 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
     validate(p)?;
     // Monomorphise on the degree so the small loops have constant bounds.
     match p.degree {
-        1 => solve_impl::<1>(ws, p),
-        2 => solve_impl::<2>(ws, p),
-        3 => solve_impl::<3>(ws, p),
-        4 => solve_impl::<4>(ws, p),
-        5 => solve_impl::<5>(ws, p),
-        6 => solve_impl::<6>(ws, p),
-        7 => solve_impl::<7>(ws, p),
-        8 => solve_impl::<8>(ws, p),
-        9 => solve_impl::<9>(ws, p),
-        10 => solve_impl::<10>(ws, p),
-        11 => solve_impl::<11>(ws, p),
-        12 => solve_impl::<12>(ws, p),
-        13 => solve_impl::<13>(ws, p),
-        14 => solve_impl::<14>(ws, p),
-        _ => solve_impl::<15>(ws, p),
+        1 => solve_dispatch::<1>(ws, p),
+        2 => solve_dispatch::<2>(ws, p),
+        3 => solve_dispatch::<3>(ws, p),
+        4 => solve_dispatch::<4>(ws, p),
+        5 => solve_dispatch::<5>(ws, p),
+        6 => solve_dispatch::<6>(ws, p),
+        7 => solve_dispatch::<7>(ws, p),
+        8 => solve_dispatch::<8>(ws, p),
+        9 => solve_dispatch::<9>(ws, p),
+        10 => solve_dispatch::<10>(ws, p),
+        11 => solve_dispatch::<11>(ws, p),
+        12 => solve_dispatch::<12>(ws, p),
+        13 => solve_dispatch::<13>(ws, p),
+        14 => solve_dispatch::<14>(ws, p),
+        _ => solve_dispatch::<15>(ws, p),
     }
 }
 
+/// One recursion (Hermite/bubble stage variables for continuity >= 3,
+/// monomials below); where it finds a (numerically) singular reduced
+/// Hessian, the other decides.
+fn solve_dispatch<const N: usize>(
+    ws: &mut Workspace,
+    p: &BandedProblem,
+) -> Result<Vec<Segment>, InvalidInput> {
+    // Which goes first: measured by the optimality conditions (tests/banded.rs,
+    // `optimality_conditions_hold`): the Hermite variables are 10-1000x more
+    // accurate for continuity >= 3, the monomials somewhat more for <= 2.
+    let monomial_first = p.continuity <= 2;
+    match solve_impl::<N>(ws, p, monomial_first) {
+        Err(e) if e.field == "options.continuity_order" => {
+            solve_impl::<N>(ws, p, !monomial_first).map_err(|_| e)
+        }
+        r => r,
+    }
+}
+
+/// `monomial`: monomial stage variables, weak pivots accepted (the
+/// fallback, and at unit durations the uniqueness check); otherwise the
+/// Hermite/bubble stage variables of [`decision_basis`].
 fn solve_impl<const N: usize>(
     ws: &mut Workspace,
     p: &BandedProblem,
+    monomial: bool,
 ) -> Result<Vec<Segment>, InvalidInput> {
     let n = N;
     debug_assert_eq!(n, p.degree);
@@ -232,12 +265,13 @@ fn solve_impl<const N: usize>(
             st: StageScratch::new(),
             vf: ValueFn::zero(),
             geo: StageGeometry::new(),
-            tabs: Tables::new(0),
+            tabs: Tables::new(0, 0, false),
         })
     });
     let Scratch { st, vf, geo, tabs } = &mut **scratch;
-    if tabs.degree != n {
-        *tabs = Tables::new(n);
+    let hermite = !monomial;
+    if tabs.degree != n || tabs.continuity != k || tabs.hermite != hermite {
+        *tabs = Tables::new(n, k, hermite);
     }
     let tabs = &*tabs;
     vf.r = 0;
@@ -271,6 +305,7 @@ fn solve_impl<const N: usize>(
     ws.laws.clear();
     ws.laws.resize(need, 0.0);
 
+    let mut weak = false;
     for i in (0..big_m).rev() {
         let ti = p.durations[i];
         let rho = ti / tau(i);
@@ -288,8 +323,9 @@ fn solve_impl<const N: usize>(
                         continue; // validated: zero
                     }
                     let row = &mut st.extra_rows[st.extra_len];
-                    row[..n].fill(0.0);
-                    row[d - 1] = geo.lam[d - 1];
+                    for r in 0..n {
+                        row[r] = tabs.start_rows[d - 1][r] * geo.lam[r];
+                    }
                     let f = ti.powi(d as i32) / tabs.fact[d];
                     st.extra_rhs[st.extra_len] = [v[0] * f, v[1] * f, v[2] * f];
                     st.extra_len += 1;
@@ -305,7 +341,7 @@ fn solve_impl<const N: usize>(
                     }
                     let row = &mut st.extra_rows[st.extra_len];
                     for r in 0..n {
-                        row[r] = tabs.binom[r + 1][d] * geo.lam[r];
+                        row[r] = tabs.goal_rows[d - 1][r] * geo.lam[r];
                     }
                     let f = ti.powi(d as i32) / tabs.fact[d];
                     st.extra_rhs[st.extra_len] = [v[0] * f, v[1] * f, v[2] * f];
@@ -322,19 +358,37 @@ fn solve_impl<const N: usize>(
             (3 * n + (i - 1) * stride, stride)
         };
         let law = &mut ws.laws[off..off + len];
-        st.run::<N>(
-            k,
-            npar,
-            geo,
-            tabs,
-            alpha,
-            beta,
-            qi,
-            [qn[0] - qi[0], qn[1] - qi[1], qn[2] - qi[2]],
-            vf,
-            law,
-        )
-        .map_err(|e| e.into_input(i, p))?;
+        let weak_stage = st
+            .run::<N>(
+                k,
+                npar,
+                geo,
+                tabs,
+                alpha,
+                beta,
+                [qn[0] - qi[0], qn[1] - qi[1], qn[2] - qi[2]],
+                vf,
+                law,
+            )
+            .map_err(|e| e.into_input(i, p))?;
+        weak |= weak_stage;
+    }
+
+    // A weak pivot is either rounding noise on an exactly singular
+    // direction (a family of optimal solutions: the Hermite/bubble
+    // variables mix the exactly-zero-snap cubic directions with the others,
+    // so the noise does not stay exactly zero) or the legitimate grading of
+    // very different durations. Uniqueness does not depend on the durations
+    // (the null directions are piecewise cubics meeting homogeneous
+    // conditions), so decide it on the same structure at unit durations with
+    // the monomial variables, whose zero-snap directions are exact.
+    if weak && hermite {
+        let ones = vec![1.0; big_m];
+        let unit = BandedProblem {
+            durations: &ones,
+            ..*p
+        };
+        solve_impl::<N>(&mut Workspace::default(), &unit, true)?;
     }
 
     // Forward pass.
@@ -382,8 +436,23 @@ fn solve_impl<const N: usize>(
         for r in 0..n {
             scale *= inv_t;
             let f = geo.lam[r] * scale;
+            // a_{r+1} = lam[r] sum_s L0[r][s] y[s] (L0 is the identity on
+            // the start state, r < k).
+            let mut a = if r < k || !tabs.hermite {
+                y[r]
+            } else {
+                [0.0; 3]
+            };
+            if r >= k && tabs.hermite {
+                for s in k..n {
+                    let l = tabs.l0[r][s];
+                    for ax in 0..3 {
+                        a[ax] += l * y[s][ax];
+                    }
+                }
+            }
             for ax in 0..3 {
-                coeffs[ax].push(y[r][ax] * f);
+                coeffs[ax].push(a[ax] * f);
             }
         }
         for ax in 0..3 {
@@ -484,6 +553,21 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
             (tmax, imax) = (t, i);
         }
     }
+    for (i, w) in p.durations.windows(2).enumerate() {
+        if w[0].max(w[1]) > MAX_NEIGHBOUR_RATIO * w[0].min(w[1])
+            && w[0].is_finite()
+            && w[1].is_finite()
+        {
+            return Err(InvalidInput::new(
+                format!("segment_durations_s[{}]", i + 1),
+                format!(
+                    "neighbouring durations {} s and {} s differ by more than a factor \
+                     {MAX_NEIGHBOUR_RATIO}, beyond the accuracy of the closed form",
+                    w[0], w[1]
+                ),
+            ));
+        }
+    }
     if tmax > MAX_DURATION_RATIO * tmin {
         return Err(InvalidInput::new(
             format!(
@@ -555,20 +639,38 @@ fn joint_field(i: usize, big_m: usize) -> String {
     }
 }
 
-/// Binomials, factorials and the normalised Hessians of one degree.
+/// Binomials, factorials and the normalised Hessians of one degree and
+/// continuity, in the stage variables `y` (see [`StageGeometry`]).
 #[derive(Clone)]
 struct Tables {
     degree: usize,
+    continuity: usize,
+    /// Whether `l0` is the Hermite/bubble basis (else the identity).
+    hermite: bool,
     binom: [[f64; CAP]; CAP],
     fact: [f64; CAP],
-    /// `int_0^1 (d^4/ds^4 s^j)(d^4/ds^4 s^l) ds`.
+    /// `L0' Q4 L0` with `Q4[r][s] = int_0^1 (d^4/ds^4 s^(r+1))(d^4/ds^4 s^(s+1)) ds`.
     q4: [[f64; CAP]; CAP],
-    /// `int_0^1 (d/ds s^j)(d/ds s^l) ds`.
+    /// `L0' Q1 L0`, `Q1` as `Q4` with first derivatives.
     q1: [[f64; CAP]; CAP],
+    /// The basis change `L0` (coefficients `a_{r+1} = sum_s L0[r][s] y[s]`
+    /// before the per-segment scaling): identity on the first `k` columns
+    /// (the start state), Hermite-like end-state columns and bubbles on the
+    /// rest.
+    l0: [[f64; CAP]; CAP],
+    /// Position row `sum_r L0[r][s]` (the end position minus the start).
+    ones: [f64; CAP],
+    /// End-state map `bt[d][s] = sum_r binom(r+1, d+1) L0[r][s]`: Taylor
+    /// coefficient `d + 1` at `s = 1`.
+    bt: [[f64; CAP]; CAP],
+    /// Start derivative `d + 1` rows (`L0[d][s]`).
+    start_rows: [[f64; CAP]; 3],
+    /// Goal derivative `d + 1` rows (`sum_r binom(r+1, d+1) L0[r][s]`).
+    goal_rows: [[f64; CAP]; 3],
 }
 
 impl Tables {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, k: usize, hermite: bool) -> Self {
         let mut binom = [[0.0; CAP]; CAP];
         for j in 0..CAP {
             binom[j][0] = 1.0;
@@ -581,26 +683,183 @@ impl Tables {
             fact[d] = fact[d - 1] * d as f64;
         }
         let ff = |j: usize, r: usize| -> f64 { ((j + 1 - r)..=j).fold(1.0, |a, x| a * x as f64) };
+        // Monomial Gram matrices over the coefficients a_1..a_n (index r <-> a_{r+1}).
+        let mut q4m = [[0.0; CAP]; CAP];
+        let mut q1m = [[0.0; CAP]; CAP];
+        for r in 0..n {
+            for s in 0..n {
+                let (j, l) = (r + 1, s + 1);
+                if j >= 4 && l >= 4 {
+                    q4m[r][s] = ff(j, 4) * ff(l, 4) / (j + l - 7) as f64;
+                }
+                q1m[r][s] = (j * l) as f64 / (j + l - 1) as f64;
+            }
+        }
+        let l0 = decision_basis(n, k, &binom, &q4m, hermite);
         let mut q4 = [[0.0; CAP]; CAP];
         let mut q1 = [[0.0; CAP]; CAP];
-        for j in 0..=n {
-            for l in 0..=n {
-                if j >= 4 && l >= 4 {
-                    q4[j][l] = ff(j, 4) * ff(l, 4) / (j + l - 7) as f64;
+        // t = Q L0, then L0' t.
+        let mut t4 = [[0.0; CAP]; CAP];
+        let mut t1 = [[0.0; CAP]; CAP];
+        for r in 0..n {
+            for s in 0..n {
+                for u in 0..n {
+                    t4[r][s] += q4m[r][u] * l0[u][s];
+                    t1[r][s] += q1m[r][u] * l0[u][s];
                 }
-                if j >= 1 && l >= 1 {
-                    q1[j][l] = (j * l) as f64 / (j + l - 1) as f64;
+            }
+        }
+        for r in 0..n {
+            for s in 0..n {
+                for u in 0..n {
+                    q4[r][s] += l0[u][r] * t4[u][s];
+                    q1[r][s] += l0[u][r] * t1[u][s];
                 }
+            }
+        }
+        for r in 0..n {
+            for s in 0..r {
+                let (a, b) = (0.5 * (q4[r][s] + q4[s][r]), 0.5 * (q1[r][s] + q1[s][r]));
+                q4[r][s] = a;
+                q4[s][r] = a;
+                q1[r][s] = b;
+                q1[s][r] = b;
+            }
+        }
+        let mut ones = [0.0; CAP];
+        let mut bt = [[0.0; CAP]; CAP];
+        let mut start_rows = [[0.0; CAP]; 3];
+        let mut goal_rows = [[0.0; CAP]; 3];
+        for s in 0..n {
+            for r in 0..n {
+                ones[s] += l0[r][s];
+                for d in 0..n {
+                    bt[d][s] += binom[r + 1][d + 1] * l0[r][s];
+                }
+                for d in 0..3 {
+                    goal_rows[d][s] += binom[r + 1][d + 1] * l0[r][s];
+                }
+            }
+            for d in 0..3.min(n) {
+                start_rows[d][s] = l0[d][s];
             }
         }
         Self {
             degree: n,
+            continuity: k,
+            hermite,
             binom,
             fact,
             q4,
             q1,
+            l0,
+            ones,
+            bt,
+            start_rows,
+            goal_rows,
         }
     }
+}
+
+/// The per-segment basis change `L0` (n x n, over the coefficients
+/// `a_1..a_n` of a segment in normalised time): identity on the first `k`
+/// variables (the start state); on the `n - k` decision variables
+/// `[E | N]`, where `N` spans the bubbles `s^(k+1) (1-s)^(k+1) s^j` (every
+/// direction that moves neither the end position nor the end derivatives
+/// `1..=k`), orthonormal in the snap Gram matrix `Q4` (positive definite on them for `k >= 1`), and `E` maps
+/// unit changes of the end position and of the end Taylor coefficients
+/// `1..` (as many as there are decisions, at most `k + 1`) with the start
+/// state fixed, orthogonal to `N` in the same Gram matrix (so a cubic
+/// completion stays exactly cubic: zero-snap directions stay visible).
+/// For `k = 0` the monomials are kept.
+///
+/// In these variables the stage Hessian separates into an end-state block,
+/// to which the next joint's value function adds directly, and a
+/// unit-scaled bubble block; in the monomial basis the two are mixed and a
+/// value function larger by `ratio^5` (a long segment ending at a short one)
+/// swamps the bubble directions in rounding.
+fn decision_basis(
+    n: usize,
+    k: usize,
+    binom: &[[f64; CAP]; CAP],
+    q4m: &[[f64; CAP]; CAP],
+    hermite: bool,
+) -> [[f64; CAP]; CAP] {
+    use nalgebra::DMatrix;
+    let mut l0 = [[0.0; CAP]; CAP];
+    for r in 0..n {
+        l0[r][r] = 1.0;
+    }
+    if k == 0 || !hermite {
+        // Bubbles s (1 - s) s^j have no snap: keep the monomials.
+        return l0;
+    }
+    for r in k..n {
+        l0[r][r] = 0.0;
+    }
+    let nd = n - k;
+    let top = nd.min(k + 1);
+    let nb = nd - top;
+    // Gram matrix of the decisions (coefficients a_{k+1}..a_n).
+    let gram = DMatrix::from_fn(nd, nd, |r, s| q4m[k + r][k + s]);
+    // End position (row 0) and Taylor coefficients 1..top-1 at s = 1.
+    let c = DMatrix::from_fn(top, nd, |d, col| {
+        let j = k + 1 + col;
+        if d == 0 { 1.0 } else { binom[j][d] }
+    });
+    // Bubbles, Gram-Schmidt (twice) in `gram`.
+    let mut nmat = DMatrix::<f64>::zeros(nd, nb);
+    for b in 0..nb {
+        // s^(k+1+b) (1 - s)^(k+1): coefficient of s^(k+1+b+i) is (-1)^i C(k+1, i).
+        for i in 0..=k + 1 {
+            let j = k + 1 + b + i;
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            nmat[(j - k - 1, b)] = sign * binom[k + 1][i];
+        }
+    }
+    for _ in 0..2 {
+        for b in 0..nb {
+            for a in 0..b {
+                let proj = (nmat.column(a).transpose() * &gram * nmat.column(b))[(0, 0)];
+                let ca = nmat.column(a).into_owned();
+                nmat.column_mut(b).axpy(-proj, &ca, 1.0);
+            }
+            let norm = (nmat.column(b).transpose() * &gram * nmat.column(b))[(0, 0)].sqrt();
+            nmat.column_mut(b).scale_mut(1.0 / norm);
+        }
+    }
+    // Right inverse of c, then made gram-orthogonal to the bubbles.
+    let e0 = if top == nd {
+        c.clone().try_inverse()
+    } else {
+        (&c * c.transpose())
+            .try_inverse()
+            .map(|g| c.transpose() * g)
+    };
+    let Some(e0) = e0
+    // (cannot fail: the end-value map of s^(k+1).. is injective; the
+    // monomial basis is the fallback)
+    else {
+        for r in k..n {
+            l0[r][r] = 1.0;
+        }
+        return l0;
+    };
+    let e = if nb > 0 {
+        let coup = nmat.transpose() * &gram * &e0;
+        &e0 - &nmat * coup
+    } else {
+        e0
+    };
+    for r in 0..nd {
+        for col in 0..top {
+            l0[k + r][k + col] = e[(r, col)];
+        }
+        for b in 0..nb {
+            l0[k + r][k + top + b] = nmat[(r, b)];
+        }
+    }
+    l0
 }
 
 /// Per-segment maps: `a_{r+1} = lam[r] y[r]` (coefficients from the stage
@@ -637,7 +896,7 @@ impl StageGeometry {
             sp *= sigma;
             // derivative d + 1: a_j with j >= d + 1, i.e. r >= d.
             for r in d..N {
-                self.f[d][r] = sp * tabs.binom[r + 1][d + 1] * self.lam[r];
+                self.f[d][r] = sp * tabs.bt[d][r] * self.lam[r];
             }
         }
     }
@@ -753,22 +1012,20 @@ impl StageScratch {
         tabs: &Tables,
         alpha: f64,
         beta: f64,
-        qi: [f64; 3],
         dq: [f64; 3],
         vf: &mut ValueFn,
         law: &mut [f64],
-    ) -> Result<(), StageError> {
+    ) -> Result<bool, StageError> {
         let n = N;
         let lam = &geo.lam;
         // Stage Hessian hy = 2 L'HsL + F'PF and linear term.
         for r in 0..n {
             for s in r..n {
-                let hs = alpha * tabs.q4[r + 1][s + 1] + beta * tabs.q1[r + 1][s + 1];
+                let hs = alpha * tabs.q4[r][s] + beta * tabs.q1[r][s];
                 self.hy[r][s] = 2.0 * hs * lam[r] * lam[s];
             }
-            let hs0 = alpha * tabs.q4[r + 1][0] + beta * tabs.q1[r + 1][0];
-            let c = 2.0 * hs0 * lam[r];
-            self.hv[r] = [c * qi[0], c * qi[1], c * qi[2]];
+            // (the constant a_0 = q_i has no derivative: no linear term)
+            self.hv[r] = [0.0; 3];
         }
         // F'PF: pf = P F (k x n), then F' pf.
         if k > 0 {
@@ -806,7 +1063,9 @@ impl StageScratch {
 
         // Constraint rows.
         let mut nr = 0;
-        self.rows[nr][..n].copy_from_slice(&lam[..n]);
+        for r in 0..n {
+            self.rows[nr][r] = tabs.ones[r] * lam[r];
+        }
         self.rhs[nr] = dq;
         nr += 1;
         for t in 0..vf.r {
@@ -935,6 +1194,7 @@ impl StageScratch {
 
         // Cholesky of the free block (in place, lower triangle of hw[npar..]).
         let mut dmax = 0.0f64;
+        let mut weak = false;
         for t in npar..nw {
             dmax = dmax.max(self.hw[t][t].abs());
         }
@@ -946,6 +1206,9 @@ impl StageScratch {
             let mut d = diag;
             for c in npar..a {
                 d -= self.hw[a][c] * self.hw[a][c];
+            }
+            if diag <= WEAK_TOL * dmax || d <= WEAK_TOL * diag {
+                weak = true;
             }
             if !(d > HESSIAN_TOL * diag && diag > 1e-3 * HESSIAN_TOL * dmax) {
                 return Err(StageError::NotUnique);
@@ -1084,7 +1347,7 @@ impl StageScratch {
             vf.gv[t] = self.rhs[r];
         }
         vf.r = nprop;
-        Ok(())
+        Ok(weak)
     }
 
     /// Gauss-Jordan elimination with complete pivoting over rows
