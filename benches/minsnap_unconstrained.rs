@@ -2,20 +2,22 @@
 //! 3-D, degree 7, C3 at the joints, rest to rest (v = a = j = 0 at both
 //! ends), seeded random waypoints and durations, M = 2, 10, 128, 1000.
 //!
-//! Run: `cargo bench --bench minsnap_unconstrained`.
+//! Run: `cargo bench --bench minsnap_unconstrained -- --warm-up-time 1 --measurement-time 3`.
 //!
-//! Recorded 2026-12-13 on the shared 2-core machine (load average 5-9
-//! from other builds, so figures vary up to 2x between runs). Quietest
-//! run (load 4.9), criterion median, MINCO reference in brackets:
-//! M = 2: 1.22 us [0.8 us], M = 10: 6.5 us [4.8 us],
-//! M = 128: 63 us [87 us], M = 1000: 0.50 ms [0.56 ms].
-//! Linear in M (about 0.5 us per segment) plus under 1 us fixed cost.
+//! Each size is measured twice in the same group: `banded` (the solver)
+//! and `before` (a verbatim copy of the solver as it was before the
+//! small-M work, `benches/baseline/banded_old.rs`), so the ratio of the two
+//! is free of the machine's load; figures are in `BENCHMARKS.md`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::planner::banded::{BandedProblem, solve};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
+
+#[allow(dead_code, missing_docs, clippy::all)]
+#[path = "baseline/banded_old.rs"]
+mod before;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("minsnap_unconstrained");
@@ -42,8 +44,21 @@ fn bench(c: &mut Criterion) {
             snap_weight: 1.0,
             velocity_weight: 0.0,
         };
-        group.bench_with_input(BenchmarkId::from_parameter(m), &p, |b, p| {
+        let q = before::BandedProblem {
+            degree: 7,
+            continuity: 3,
+            durations: &durations,
+            joints: &joints,
+            start: [rest, rest, rest],
+            goal: [rest, rest, rest],
+            snap_weight: 1.0,
+            velocity_weight: 0.0,
+        };
+        group.bench_with_input(BenchmarkId::new("banded", m), &p, |b, p| {
             b.iter(|| solve(black_box(p)).unwrap())
+        });
+        group.bench_with_input(BenchmarkId::new("before", m), &q, |b, q| {
+            b.iter(|| before::solve(black_box(q)).unwrap())
         });
     }
     group.finish();

@@ -637,7 +637,7 @@ fn natural_violation(p: &BandedProblem, segs: &[Segment]) -> f64 {
             .fold(0.0, f64::max)
     };
     let m = segs.len();
-    for (i, s) in segs.iter().enumerate() {
+    for s in segs {
         for ax in 0..3 {
             let c = &s.coeffs[ax];
             let big = c

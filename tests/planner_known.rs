@@ -306,10 +306,10 @@ fn refined_allocation_keeps_anchors() {
     planner_check::assert_keeps_everything(&refined.trajectory, &req);
     let total = |p: &fwav::planner::Plan| p.report.cost + time_weight * p.report.total_duration;
     assert!(
-        total(&refined) < total(&base) * (1.0 - 1e-3),
+        total(refined) < total(base) * (1.0 - 1e-3),
         "refined {} vs unrefined {}",
-        total(&refined),
-        total(&base)
+        total(refined),
+        total(base)
     );
     // anchored joint times: joint 2 at 3 s, joint 4 at 7 s
     let d = &refined.report.durations;

@@ -27,51 +27,81 @@
 //! A backward Riccati-style dynamic programme over the joints, i.e. a
 //! structured elimination of the block-banded KKT system. The state at joint
 //! `i` is its derivatives `1..=k` (the position is fixed data); the decision
-//! of segment `i` is its coefficients `k+1..=n`. Each stage is a small
-//! equality-constrained quadratic programme (dimension `<= n`), solved by
-//! Gauss-Jordan elimination with complete pivoting on the constraints and a
-//! Cholesky factorisation of the reduced Hessian. Constraints a stage cannot
-//! absorb (e.g. a degree-6, C3 segment ending at rest has 3 free
-//! coefficients for 4 end conditions) are propagated to the previous joint,
-//! as in constrained LQR. Cost: O(M n^3) flops, one pass back, one forward,
-//! no allocation inside the loops.
+//! of segment `i` is the rest of its `n` coefficients `a_1..a_n`. Each stage
+//! is a small equality-constrained quadratic programme (dimension `<= n`),
+//! solved by Gauss-Jordan elimination with complete pivoting on the
+//! constraints and a Cholesky factorisation of the reduced Hessian.
+//! Constraints a stage cannot absorb (e.g. a degree-6, C3 segment ending at
+//! rest has 3 free coefficients for 4 end conditions) are propagated to the
+//! previous joint, as in constrained LQR. Cost: O(M n^3) flops, one pass
+//! back, one forward, no allocation inside the loops.
+//!
+//! Stage variables (two bases, same problem): the *monomial* decisions are
+//! the coefficients `a_{k+1}..a_n`; the *Hermite/bubble* decisions (see
+//! `decision_basis`) are the end position and end Taylor coefficients with
+//! the start state fixed, snap-orthogonal to the bubbles
+//! `s^(k+1) (1-s)^(k+1) s^j` (the directions that move neither the end
+//! position nor the next joint state), which come last, snap-orthonormal.
+//! In the Hermite variables the next joint's value function adds to the
+//! end-state block only and the bubbles stay unit-scaled, so the stage
+//! Hessian is graded rather than mixed. Measured with the optimality
+//! conditions (below), it is 10-1000x more accurate from C3 up, the
+//! monomials slightly more for C0-C2; each continuity uses the better one
+//! first and the other where the first finds a singular reduced Hessian. A
+//! weak pivot (a diagonal below 1e-9 of the stage's largest, or a pivot
+//! below 1e-9 of its diagonal) can be rounding noise on a zero-snap
+//! direction, which the Hermite variables do not keep exactly zero; then
+//! uniqueness is decided on the same structure at unit durations with the
+//! monomials (uniqueness does not depend on the durations).
 //!
 //! Numerical scaling: each segment uses normalised time `s = t / T_i` (its
 //! coefficients are `a_j = c_j T_i^j`), the joint state at joint `i` is its
 //! Taylor coefficients in the time scale `tau_i = min(T_{i-1}, T_i)`
 //! (`T_0` and `T_{M-1}` at the ends), and the cost is normalised by the
-//! geometric-mean duration. Tested against a dense KKT solve with adjacent
-//! duration ratios from 1e-3 to 1e3.
+//! geometric-mean duration.
 //!
 //! # Supported combinations
 //!
 //! Degree `1..=`[`MAX_DEGREE`] and any continuity `k < degree`, as long as
-//! the problem has exactly one solution:
+//! the problem has exactly one solution and neighbouring durations differ
+//! by at most [`MAX_NEIGHBOUR_RATIO`] (100x):
+//! - a larger neighbouring ratio is an [`InvalidInput`] naming the later
+//!   `segment_durations_s[i]`: beyond it both recursions were seen to
+//!   return wrong optima (at 300x and 1000x: costs up to 16x too high,
+//!   infeasible output for degree 6 with C4) and the closed form cannot
+//!   certify its own answer; the planner then uses its dense or sparse
+//!   solve;
 //! - too few coefficients for the boundary conditions (e.g. degree 5 with
 //!   C4 and rest-with-jerk at both ends of one segment) is an
 //!   [`InvalidInput`] naming `options.degree`;
 //! - a family of equally good solutions (e.g. continuity 0 or free boundary
 //!   derivatives leaving a zero-snap cubic undetermined, with no velocity
 //!   weight) is an [`InvalidInput`] naming `options.continuity_order`;
-//! - so is a problem the recursion finds too ill-conditioned (a reduced
+//! - so is a problem both recursions find too ill-conditioned (a reduced
 //!   Hessian pivot below 1e-12 of its diagonal): seen for continuity of
-//!   degree - 2 or more with mostly free boundary derivatives, for degrees
-//!   10 and 11 with neighbouring durations differing by 30x or more, for
-//!   degree 8 at 100x and for degrees 6 and 7 at 1000x (degrees 6 and 7 at
-//!   100x solve). The cause is the sum of stage costs whose scales differ by
-//!   `ratio^7`; the remedy (not done) is to eliminate first the segment
-//!   directions that do not move the next joint state (the
-//!   `s^(k+1) (1-s)^(k+1)` bubbles). The solver refuses rather than answer
-//!   inaccurately.
+//!   degree - 2 or more with mostly free boundary derivatives, and for
+//!   degrees 10 and 11 with C4 at 100x. Degrees 5..=11 with C2..C4 at 30x
+//!   and 100x otherwise solve (they were refused before the Hermite
+//!   variables for degrees 10-11 at 30x and degree 8 at 100x).
 //!
-//! Accuracy (tests, against a dense KKT solve): cost within 1e-8 relative
-//! for durations within a factor 4, within 1e-5 for neighbouring duration
-//! ratios up to 1e3 (typically 1e-9 or better); positions, continuity and
-//! boundary values within 1e-7 of the size of the derivative.
+//! Accuracy (tests): against a dense KKT solve, cost within 1e-8 relative
+//! for durations within a factor 4, 1e-10 (worst seen) for neighbouring
+//! ratios up to 30, 3.8e-4 at 100x (degree 7, C4; 1e-4 for C3); positions,
+//! continuity and boundary values within 1e-7 of the size of the
+//! derivative (1e-6 at 100x). Against the optimality conditions (an
+//! independent reference: for snap only, degree >= 7 and C1..C6 the
+//! optimum is piecewise degree 7 with `p^(7-d)` continuous at the joints
+//! for `d <= k`, zero on both sides for `k < d <= 3`, and zero at a free
+//! boundary derivative `d`; the dense solve meets them to 4e-8), relative
+//! to the size of the derivative: C3 and up within 3e-4 at durations within
+//! 10^+-0.9 and C3 within 5e-3 at 100x; **C4 at 100x and C1-C2 are worse**
+//! (up to 1 in the 6th derivative at degree 7, C4, 100x, while the cost is
+//! within 4e-4): the cost is insensitive to those errors, the high
+//! derivatives are not.
 //!
 //! Degrees 5..=11 with every continuity below the degree and every boundary
-//! pattern are covered by the tests (those that are well posed solve; the
-//! others return the errors above).
+//! pattern are covered by the tests (those that are well posed solve, bar
+//! the ill-conditioned ones above; the others return the errors above).
 //!
 //! # Field names in errors
 //!
@@ -647,7 +677,6 @@ struct Tables {
     continuity: usize,
     /// Whether `l0` is the Hermite/bubble basis (else the identity).
     hermite: bool,
-    binom: [[f64; CAP]; CAP],
     fact: [f64; CAP],
     /// `L0' Q4 L0` with `Q4[r][s] = int_0^1 (d^4/ds^4 s^(r+1))(d^4/ds^4 s^(s+1)) ds`.
     q4: [[f64; CAP]; CAP],
@@ -748,7 +777,6 @@ impl Tables {
             degree: n,
             continuity: k,
             hermite,
-            binom,
             fact,
             q4,
             q1,
