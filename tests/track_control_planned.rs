@@ -151,6 +151,12 @@ fn flight_config(traj: &Trajectory, v0: Vector3<f64>, stabilise_s: f64) -> Fligh
     cfg.initial_position = P0;
     cfg.initial_velocity = v0;
     cfg.trace_rate_hz = SIM_HZ;
+    if stabilise_s > 0.0 {
+        // As the real flights: the paper's stabilising mode (reduced
+        // attitude and altitude only), so the drift survives to tracking
+        // start; the default preset would damp it (hover_velocity_gain).
+        cfg.gains.hover_velocity_gain = 0.0;
+    }
     cfg
 }
 
@@ -195,6 +201,10 @@ async fn fly(
         // generous: debug builds on a shared machine
         watchdog_timeout_s: Some(10.0),
         command_validity_s: Some(0.1),
+        gains: Some(fwav::api::control::gains_to_pb(
+            &cfg.gains,
+            fwav::control::GainPreset::Paper,
+        )),
         session_label: "planned-contract".into(),
         ..Default::default()
     };
