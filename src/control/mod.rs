@@ -5,7 +5,9 @@
 //! [`Controller::step`] maps a [`MeasuredState`] to a [`Command`]), its gain
 //! set [`Gains`] with the presets [`GainPreset::Paper`] and
 //! [`GainPreset::Flown`], and the building blocks [`SecondOrderFilter`],
-//! [`Hysteresis`] and [`DisturbanceObserver`].
+//! [`Hysteresis`] and [`DisturbanceObserver`], and the pose estimator
+//! [`StateEstimator`] (steady-state Kalman filters: velocity and body rate
+//! from motion-capture poses).
 //!
 //! ```
 //! use std::sync::Arc;
@@ -133,6 +135,7 @@
 //! upside-down states give a failsafe command without changing the state.
 
 mod controller;
+mod estimator;
 mod filter;
 pub mod flight;
 mod gains;
@@ -143,6 +146,7 @@ pub use controller::{
     Command, Controller, Diagnostics, Errors, FailsafeReason, MeasuredState, Mode, OriginPolicy,
     Reference,
 };
+pub use estimator::{AlphaBeta, Estimate, EstimatorConfig, StateEstimator};
 pub use filter::{SecondOrderFilter, VectorFilter};
 pub use gains::{GainPreset, Gains, GammaYLaw, HeadingReference};
 pub use heading::{

@@ -1,0 +1,520 @@
+//! State estimator for motion-capture poses: steady-state Kalman
+//! (alpha-beta) filters on the position (per inertial axis) and on the
+//! attitude (multiplicative, per body axis), giving position, velocity,
+//! attitude and body rate with far less lag than the ground station's
+//! moving average of differences ([`crate::sim::RateSource::MovingAverage`]).
+//!
+//! Principal types: [`StateEstimator`] (one per flight or session; pure,
+//! allocation-free, one [`StateEstimator::update`] per pose), its
+//! [`EstimatorConfig`] and the gain pair [`AlphaBeta`].
+//!
+//! ## Model and gains
+//!
+//! Per axis, the constant-velocity model with piecewise-constant white
+//! acceleration of std `sigma_a` over each period `T` (Bar-Shalom's
+//! "discrete white noise acceleration" model):
+//! `x_{k+1} = F x_k + G w_k`, `x = (p, v)`, `F = [[1, T], [0, 1]]`,
+//! `G = (T^2/2, T)`, `w ~ N(0, sigma_a^2)`, measurement `z = p + n`,
+//! `n ~ N(0, sigma_z^2)`. The steady-state Kalman gain is
+//! `K = (alpha, beta / T)` with the tracking index
+//! `lambda = sigma_a T^2 / sigma_z` and (Kalata's closed form)
+//! `alpha = -(lambda^2 + 8 lambda - (lambda + 4) sqrt(lambda^2 + 8 lambda)) / 8`,
+//! `beta = (lambda^2 + 4 lambda - lambda sqrt(lambda^2 + 8 lambda)) / 4`
+//! ([`AlphaBeta::steady_state`]; the unit tests check it against the
+//! iterated discrete Riccati equation). Each update predicts with the
+//! actual time since the previous pose, then corrects with the steady-state
+//! gain (exact for the fixed motion-capture period).
+//!
+//! Properties (tests): unbiased on a ramp (zero steady-state error for a
+//! constant velocity); for a constant acceleration `a` the position lags by
+//! `a T^2 (1 - alpha) / beta` (the classical alpha-beta bias); the
+//! velocity noise is far below the raw difference's `sqrt(2) sigma_z / T`.
+//!
+//! The attitude filter is the same law on the body-frame rotation vector:
+//! predict `q^- = q exp(omega T)`, innovation `r = log((q^-)^-1 q_meas)`
+//! (body frame), `q = q^- exp(alpha r)`, `omega += (beta / T) r`, with its
+//! own `sigma_alpha` (angular acceleration) and `sigma_att`. The body rate
+//! from poses is much noisier than the velocity (0.5 deg of attitude noise
+//! against angular accelerations of tens of rad/s^2); on a real vehicle the
+//! body rate should come from an onboard gyro (no differentiation, kHz
+//! rate, no motion-capture latency), which is why the closed loop offers
+//! both ([`crate::control::flight::BodyRate`]).
+//!
+//! Optional latency compensation: the outputs are predicted `lead_s`
+//! ahead with the estimated velocity and rate (constant-velocity
+//! extrapolation; set it to the known transport latency).
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::error::{InvalidInput, require_finite, require_non_negative, require_positive};
+
+/// Steady-state gains of an alpha-beta (constant-velocity Kalman) filter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlphaBeta {
+    /// Position gain, dimensionless, in (0, 1).
+    pub alpha: f64,
+    /// Velocity gain times the period, dimensionless, in (0, 2); the
+    /// velocity correction is `beta / T` times the innovation.
+    pub beta: f64,
+}
+
+impl AlphaBeta {
+    /// Kalata's closed form for the tracking index
+    /// `lambda = sigma_a T^2 / sigma_z` (module docs). `lambda` must be
+    /// finite and > 0 (callers validate).
+    pub fn steady_state(lambda: f64) -> Self {
+        let l2 = lambda * lambda;
+        let r = (l2 + 8.0 * lambda).sqrt();
+        Self {
+            alpha: -(l2 + 8.0 * lambda - (lambda + 4.0) * r) / 8.0,
+            beta: (l2 + 4.0 * lambda - lambda * r) / 4.0,
+        }
+    }
+
+    /// Tracking index `sigma_a T^2 / sigma_z` (acceleration std m/s^2,
+    /// period s, measurement std m, or the angular equivalents).
+    pub fn tracking_index(sigma_a: f64, period_s: f64, sigma_z: f64) -> f64 {
+        sigma_a * period_s * period_s / sigma_z
+    }
+}
+
+/// Configuration of the [`StateEstimator`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorConfig {
+    /// Nominal pose period (the motion-capture period), s; > 0.
+    pub period_s: f64,
+    /// Position measurement noise std per axis, m; > 0.
+    pub position_noise_m: f64,
+    /// Process noise: acceleration std per axis, m/s^2; > 0.
+    pub acceleration_noise_mps2: f64,
+    /// Attitude measurement noise std per body axis, rad; > 0.
+    pub attitude_noise_rad: f64,
+    /// Process noise: angular acceleration std per body axis, rad/s^2; > 0.
+    pub angular_acceleration_noise_radps2: f64,
+    /// Prediction of the outputs ahead of the pose time stamp, s; >= 0
+    /// (0: none; the transport latency to compensate it).
+    pub lead_s: f64,
+}
+
+impl Default for EstimatorConfig {
+    /// Tuned for the perturbed case of `flight` (100 Hz, 2 mm, 0.5 deg):
+    /// `sigma_a` 3 m/s^2, `sigma_alpha` 100 rad/s^2, no lead.
+    fn default() -> Self {
+        Self {
+            period_s: 0.01,
+            position_noise_m: 0.002,
+            acceleration_noise_mps2: 3.0,
+            attitude_noise_rad: 0.5_f64.to_radians(),
+            angular_acceleration_noise_radps2: 100.0,
+            lead_s: 0.0,
+        }
+    }
+}
+
+impl EstimatorConfig {
+    /// Checks every field (paths are the field names).
+    pub fn validate(&self) -> Result<(), InvalidInput> {
+        require_positive("period_s", self.period_s)?;
+        require_positive("position_noise_m", self.position_noise_m)?;
+        require_positive("acceleration_noise_mps2", self.acceleration_noise_mps2)?;
+        require_positive("attitude_noise_rad", self.attitude_noise_rad)?;
+        require_positive(
+            "angular_acceleration_noise_radps2",
+            self.angular_acceleration_noise_radps2,
+        )?;
+        require_non_negative("lead_s", self.lead_s)?;
+        for (name, l) in [
+            ("acceleration_noise_mps2", self.position_gains_index()),
+            (
+                "angular_acceleration_noise_radps2",
+                self.attitude_gains_index(),
+            ),
+        ] {
+            require_finite(name, l)?;
+            if l <= 0.0 {
+                return Err(InvalidInput::new(
+                    name,
+                    "tracking index sigma T^2 / sigma_z underflows to 0",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn position_gains_index(&self) -> f64 {
+        AlphaBeta::tracking_index(
+            self.acceleration_noise_mps2,
+            self.period_s,
+            self.position_noise_m,
+        )
+    }
+
+    fn attitude_gains_index(&self) -> f64 {
+        AlphaBeta::tracking_index(
+            self.angular_acceleration_noise_radps2,
+            self.period_s,
+            self.attitude_noise_rad,
+        )
+    }
+
+    /// Steady-state gains of the position filter.
+    pub fn position_gains(&self) -> AlphaBeta {
+        AlphaBeta::steady_state(self.position_gains_index())
+    }
+
+    /// Steady-state gains of the attitude filter.
+    pub fn attitude_gains(&self) -> AlphaBeta {
+        AlphaBeta::steady_state(self.attitude_gains_index())
+    }
+}
+
+/// One estimate (at the pose time stamp plus `lead_s`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Position, m, inertial.
+    pub position: Vector3<f64>,
+    /// Velocity, m/s, inertial.
+    pub velocity: Vector3<f64>,
+    /// Attitude, body -> inertial.
+    pub attitude: UnitQuaternion<f64>,
+    /// Body rate, rad/s, body frame.
+    pub angular_velocity: Vector3<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Filtered {
+    time_s: f64,
+    est: Estimate,
+}
+
+/// Steady-state Kalman estimator of position, velocity, attitude and body
+/// rate from poses (module docs). Pure and allocation-free.
+///
+/// ```
+/// use fwav::control::{EstimatorConfig, StateEstimator};
+/// use nalgebra::{UnitQuaternion, Vector3};
+/// let mut e = StateEstimator::new(EstimatorConfig::default()).unwrap();
+/// let v = Vector3::new(0.4, 0.0, 0.0);
+/// let mut last = None;
+/// for k in 0..200 {
+///     let t = k as f64 * 0.01;
+///     last = Some(e.update(t, v * t, UnitQuaternion::identity()));
+/// }
+/// assert!((last.unwrap().velocity - v).norm() < 1e-6); // unbiased on a ramp
+/// ```
+#[derive(Debug, Clone)]
+pub struct StateEstimator {
+    config: EstimatorConfig,
+    position_gains: AlphaBeta,
+    attitude_gains: AlphaBeta,
+    state: Option<Filtered>,
+}
+
+impl StateEstimator {
+    /// An estimator; errors name the bad field of `config`.
+    pub fn new(config: EstimatorConfig) -> Result<Self, InvalidInput> {
+        config.validate()?;
+        Ok(Self {
+            position_gains: config.position_gains(),
+            attitude_gains: config.attitude_gains(),
+            config,
+            state: None,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.config
+    }
+
+    /// Forgets the state (the next pose re-initialises it at rest).
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// Processes the pose measured at `time_s` (position m inertial,
+    /// attitude body -> inertial) and returns the estimate at
+    /// `time_s + lead_s`. The first pose (or one not later than the
+    /// previous, or any non-finite input) re-initialises the filter at that
+    /// pose with zero rates.
+    pub fn update(
+        &mut self,
+        time_s: f64,
+        position: Vector3<f64>,
+        attitude: UnitQuaternion<f64>,
+    ) -> Estimate {
+        let finite = time_s.is_finite()
+            && position.iter().all(|c| c.is_finite())
+            && attitude.coords.iter().all(|c| c.is_finite());
+        let prev = match self.state {
+            Some(s) if finite && time_s > s.time_s => s,
+            _ => {
+                let est = Estimate {
+                    position,
+                    velocity: Vector3::zeros(),
+                    attitude,
+                    angular_velocity: Vector3::zeros(),
+                };
+                self.state = finite.then_some(Filtered { time_s, est });
+                return est;
+            }
+        };
+        let dt = time_s - prev.time_s;
+        let t = self.config.period_s;
+        let (pg, ag) = (self.position_gains, self.attitude_gains);
+        // Position, per axis.
+        let p_pred = prev.est.position + prev.est.velocity * dt;
+        let r = position - p_pred;
+        let p = p_pred + r * pg.alpha;
+        let v = prev.est.velocity + r * (pg.beta / t);
+        // Attitude, body-frame rotation vector.
+        let w0 = prev.est.angular_velocity;
+        let q_pred = prev.est.attitude * UnitQuaternion::from_scaled_axis(w0 * dt);
+        let ra = (q_pred.inverse() * attitude).scaled_axis();
+        let q = q_pred * UnitQuaternion::from_scaled_axis(ra * ag.alpha);
+        let w = w0 + ra * (ag.beta / t);
+        let est = Estimate {
+            position: p,
+            velocity: v,
+            attitude: q,
+            angular_velocity: w,
+        };
+        self.state = Some(Filtered { time_s, est });
+        let lead = self.config.lead_s;
+        if lead > 0.0 {
+            Estimate {
+                position: p + v * lead,
+                attitude: q * UnitQuaternion::from_scaled_axis(w * lead),
+                ..est
+            }
+        } else {
+            est
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Iterates the discrete Riccati equation of the DWNA model to its
+    /// fixed point; returns the Kalman gain (K_p, K_v) and the updated
+    /// covariance.
+    fn riccati_gain(sigma_a: f64, t: f64, sigma_z: f64) -> ([f64; 2], [[f64; 2]; 2]) {
+        let q = [
+            [t.powi(4) / 4.0, t.powi(3) / 2.0],
+            [t.powi(3) / 2.0, t * t],
+        ]
+        .map(|row| row.map(|x| x * sigma_a * sigma_a));
+        let rz = sigma_z * sigma_z;
+        let mut p = [[1.0, 0.0], [0.0, 1.0]];
+        let mut k = [0.0, 0.0];
+        for _ in 0..100_000 {
+            // Predict: F P F^T + Q.
+            let m00 = p[0][0] + 2.0 * t * p[0][1] + t * t * p[1][1] + q[0][0];
+            let m01 = p[0][1] + t * p[1][1] + q[0][1];
+            let m11 = p[1][1] + q[1][1];
+            let s = m00 + rz;
+            let k_new = [m00 / s, m01 / s];
+            p = [
+                [(1.0 - k_new[0]) * m00, (1.0 - k_new[0]) * m01],
+                [(1.0 - k_new[0]) * m01, m11 - k_new[1] * m01],
+            ];
+            let done = (k_new[0] - k[0]).abs() < 1e-15 && (k_new[1] - k[1]).abs() < 1e-13;
+            k = k_new;
+            if done {
+                break;
+            }
+        }
+        (k, p)
+    }
+
+    #[test]
+    fn closed_form_gains_match_the_riccati_solution() {
+        for (sigma_a, t, sigma_z) in [
+            (3.0, 0.01, 0.002),
+            (0.5, 0.01, 0.002),
+            (100.0, 0.01, 0.5_f64.to_radians()),
+            (10.0, 0.1, 0.05),
+            (1.0, 0.02, 0.01),
+        ] {
+            let g = AlphaBeta::steady_state(AlphaBeta::tracking_index(sigma_a, t, sigma_z));
+            let (k, _) = riccati_gain(sigma_a, t, sigma_z);
+            assert!((g.alpha - k[0]).abs() < 1e-9, "{sigma_a} {t}: {g:?} vs {k:?}");
+            assert!(
+                (g.beta / t - k[1]).abs() < 1e-7 * (1.0 + k[1]),
+                "{sigma_a} {t}: {} vs {}",
+                g.beta / t,
+                k[1]
+            );
+            // Kalata's identity of the steady state: beta^2 / (1 - alpha) = lambda^2.
+            let l = AlphaBeta::tracking_index(sigma_a, t, sigma_z);
+            assert!((g.beta * g.beta / (1.0 - g.alpha) - l * l).abs() < 1e-9 * (1.0 + l * l));
+        }
+    }
+
+    fn cfg() -> EstimatorConfig {
+        EstimatorConfig::default()
+    }
+
+    #[test]
+    fn unbiased_on_a_ramp_and_a_constant_rotation() {
+        let v = Vector3::new(0.4, -0.2, 0.1);
+        let w = Vector3::new(0.3, -0.5, 1.5);
+        let mut e = StateEstimator::new(cfg()).unwrap();
+        let mut last = None;
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            last = Some(e.update(
+                t,
+                Vector3::new(1.0, 2.0, 3.0) + v * t,
+                UnitQuaternion::from_scaled_axis(w * t),
+            ));
+        }
+        let est = last.unwrap();
+        let t = 2.99;
+        assert!((est.position - (Vector3::new(1.0, 2.0, 3.0) + v * t)).norm() < 1e-9);
+        assert!((est.velocity - v).norm() < 1e-8, "{}", est.velocity);
+        assert!((est.angular_velocity - w).norm() < 1e-8);
+        let q_true = UnitQuaternion::from_scaled_axis(w * t);
+        assert!(est.attitude.angle_to(&q_true) < 1e-9);
+    }
+
+    #[test]
+    fn constant_acceleration_bias_is_the_alpha_beta_formula() {
+        let a = 1.0;
+        let c = cfg();
+        let g = c.position_gains();
+        let mut e = StateEstimator::new(c).unwrap();
+        let mut est = None;
+        let n = 2000;
+        for k in 0..=n {
+            let t = k as f64 * c.period_s;
+            est = Some(e.update(
+                t,
+                Vector3::new(0.5 * a * t * t, 0.0, 0.0),
+                UnitQuaternion::identity(),
+            ));
+        }
+        let t = n as f64 * c.period_s;
+        let lag = 0.5 * a * t * t - est.unwrap().position.x;
+        let expected = a * c.period_s * c.period_s * (1.0 - g.alpha) / g.beta;
+        assert!((lag - expected).abs() < 1e-9, "{lag} vs {expected}");
+        // Far below the moving average's: 20 taps at 100 Hz lag 0.1 s in velocity.
+        let v_lag = a * t - est.unwrap().velocity.x;
+        assert!(v_lag > 0.0 && v_lag < 0.05, "{v_lag}");
+    }
+
+    #[test]
+    fn noise_is_reduced_and_matches_the_steady_state_covariance() {
+        let c = cfg();
+        let mut e = StateEstimator::new(c).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut n3 = || {
+            Vector3::new(
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            )
+        };
+        let (mut sp, mut sv, mut n) = (0.0, 0.0, 0usize);
+        for k in 0..40_000 {
+            let est = e.update(
+                k as f64 * c.period_s,
+                n3() * c.position_noise_m,
+                UnitQuaternion::from_scaled_axis(n3() * c.attitude_noise_rad),
+            );
+            if k > 200 && k % 10 == 0 {
+                sp += est.position.norm_squared();
+                sv += est.velocity.norm_squared();
+                n += 3;
+            }
+        }
+        let (sp, sv) = ((sp / n as f64).sqrt(), (sv / n as f64).sqrt());
+        // Measurement noise only (no process noise in the data): the steady
+        // filter's output variance is the white-noise gain of
+        // x_k = (I - K H) F x_{k-1} + K z_k; computed here by iterating the
+        // Lyapunov recursion (independent of the estimator's code).
+        let g = c.position_gains();
+        let t = c.period_s;
+        let (a, b) = (g.alpha, g.beta / t);
+        // A = (I - K H) F = [[1-a, (1-a) t], [-b, 1 - b t]], input K sigma_z.
+        let am = [[1.0 - a, (1.0 - a) * t], [-b, 1.0 - b * t]];
+        let rz = c.position_noise_m.powi(2);
+        let mut p = [[0.0; 2]; 2];
+        for _ in 0..20_000 {
+            let mut ap = [[0.0; 2]; 2];
+            for i in 0..2 {
+                for j in 0..2 {
+                    ap[i][j] = (0..2)
+                        .map(|k| (0..2).map(|l| am[i][k] * p[k][l] * am[j][l]).sum::<f64>())
+                        .sum();
+                }
+            }
+            let kk = [a, b];
+            for i in 0..2 {
+                for j in 0..2 {
+                    ap[i][j] += kk[i] * kk[j] * rz;
+                }
+            }
+            p = ap;
+        }
+        let (ep, ev) = (p[0][0].sqrt(), p[1][1].sqrt());
+        assert!((sp / ep - 1.0).abs() < 0.05, "position std {sp} vs {ep}");
+        assert!((sv / ev - 1.0).abs() < 0.05, "velocity std {sv} vs {ev}");
+        // Variance reduction: below the raw measurement and far below the
+        // raw difference sqrt(2) sigma / T.
+        assert!(sp < 0.8 * c.position_noise_m, "{sp}");
+        let raw_difference = 2f64.sqrt() * c.position_noise_m / t;
+        assert!(sv < 0.3 * raw_difference, "{sv} vs {raw_difference}");
+    }
+
+    #[test]
+    fn lead_extrapolates_and_bad_input_reinitialises() {
+        let c = EstimatorConfig {
+            lead_s: 0.02,
+            ..cfg()
+        };
+        let mut e = StateEstimator::new(c).unwrap();
+        let v = Vector3::new(0.5, 0.0, 0.0);
+        let mut est = None;
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            est = Some(e.update(t, v * t, UnitQuaternion::identity()));
+        }
+        assert!((est.unwrap().position.x - 0.5 * 3.01).abs() < 1e-8);
+        let nan = e.update(3.0, Vector3::new(f64::NAN, 0.0, 0.0), UnitQuaternion::identity());
+        assert!(nan.velocity == Vector3::zeros());
+        let re = e.update(3.01, Vector3::new(1.0, 0.0, 0.0), UnitQuaternion::identity());
+        assert_eq!(re.position, Vector3::new(1.0, 0.0, 0.0));
+        assert_eq!(re.velocity, Vector3::zeros());
+        for (field, c) in [
+            (
+                "position_noise_m",
+                EstimatorConfig {
+                    position_noise_m: 0.0,
+                    ..cfg()
+                },
+            ),
+            (
+                "lead_s",
+                EstimatorConfig {
+                    lead_s: -1.0,
+                    ..cfg()
+                },
+            ),
+            (
+                "period_s",
+                EstimatorConfig {
+                    period_s: f64::NAN,
+                    ..cfg()
+                },
+            ),
+        ] {
+            assert_eq!(StateEstimator::new(c).unwrap_err().field, field);
+        }
+    }
+}
