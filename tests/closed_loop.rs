@@ -3,8 +3,10 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use fwav::control::flight::{Disturbances, FlightConfig, FlightReport, closed_loop};
-use fwav::control::{GainPreset, Gains};
+use fwav::control::flight::{
+    BodyRate, Disturbances, FlightConfig, FlightReport, Sensing, closed_loop,
+};
+use fwav::control::{EstimatorConfig, GainPreset, Gains};
 use fwav::trajectory::{Segment, Trajectory};
 use nalgebra::Vector3;
 
@@ -604,4 +606,165 @@ fn case_c_heading_rate_limited_replan() {
         limited.stats,
         authors.stats
     );
+}
+
+/// The sensing choices of the perturbed comparison (docs/control.md,
+/// "Sensing"): truth (default), the authors' ground station, raw
+/// differences, and the estimator with its body rate or a gyro's.
+fn sensing_choices() -> Vec<(&'static str, Sensing)> {
+    let env = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let est = EstimatorConfig {
+        acceleration_noise_mps2: env(
+            "FWAV_EST_SIGMA_A",
+            EstimatorConfig::default().acceleration_noise_mps2,
+        ),
+        angular_acceleration_noise_radps2: env(
+            "FWAV_EST_SIGMA_ALPHA",
+            EstimatorConfig::default().angular_acceleration_noise_radps2,
+        ),
+        lead_s: env("FWAV_EST_LEAD", Disturbances::perturbed().latency_s),
+        ..EstimatorConfig::default()
+    };
+    vec![
+        ("truth (default)", Sensing::Truth),
+        ("ground station 20 taps", Sensing::AUTHORS_GROUND_STATION),
+        (
+            "raw differences (1 tap)",
+            Sensing::GroundStation { taps: 1 },
+        ),
+        (
+            "estimator, estimated rate",
+            Sensing::Estimator {
+                config: est,
+                body_rate: BodyRate::Estimated,
+            },
+        ),
+        (
+            "estimator, gyro rate",
+            Sensing::Estimator {
+                config: est,
+                body_rate: BodyRate::Gyro,
+            },
+        ),
+    ]
+}
+
+/// Issue 5's perturbed case with realistic velocity sensing (the controller
+/// no longer gets the true velocity and body rate): raw poses through the
+/// `StateEstimator` (20 m/s^2, 100 rad/s^2, lead = the 20 ms latency), with
+/// the estimated body rate or a gyro's. Measured on seeds 1-6: mean 0.086
+/// (estimated rate) / 0.078 (gyro), worst 0.139 / 0.131 (line); the 0.12 m
+/// target is NOT met on every seed (docs/control.md, "Sensing"). Asserted
+/// what holds: nothing diverges, every flight <= 0.2 m, the mean over the
+/// 18 flights <= 0.1 m, and per case the estimator beats both the raw
+/// differences and the authors' 20-tap ground station (mean over seeds).
+#[test]
+fn estimator_sensing_perturbed_beats_the_ground_station() {
+    let choices = sensing_choices();
+    let pick = |l: &str| choices.iter().find(|(n, _)| *n == l).unwrap().1;
+    let raw = pick("raw differences (1 tap)");
+    let ground = pick("ground station 20 taps");
+    let mut failures = Vec::new();
+    for est_label in ["estimator, estimated rate", "estimator, gyro rate"] {
+        let est = pick(est_label);
+        let mut all = Vec::new();
+        for (name, file) in [
+            ("line", "line-0p4mps.json"),
+            ("(a)", "case-a-ball.json"),
+            ("(b)", "case-b-wall.json"),
+        ] {
+            let traj = load(file);
+            let (mut m_est, mut m_raw, mut m_ground) = (0.0, 0.0, 0.0);
+            for seed in PERTURBED_SEEDS {
+                let r = perturbed_with(traj.clone(), seed, est);
+                show(&format!("{name} {est_label} seed {seed}"), &r);
+                assert!(r.stats.sample_count > 250);
+                if r.diverged.is_some() || r.stats.position.rms > 0.2 {
+                    failures.push(format!(
+                        "{est_label} {name} seed {seed}: {:.4} {:?}",
+                        r.stats.position.rms, r.diverged
+                    ));
+                }
+                all.push(r.stats.position.rms);
+                m_est += r.stats.position.rms;
+                m_raw += perturbed_with(traj.clone(), seed, raw).stats.position.rms;
+                m_ground += perturbed_with(traj.clone(), seed, ground)
+                    .stats
+                    .position
+                    .rms;
+            }
+            if !(m_est < m_raw && m_est < m_ground) {
+                failures.push(format!(
+                    "{est_label} {name}: sum {m_est:.3} not below raw {m_raw:.3} and ground station {m_ground:.3}"
+                ));
+            }
+        }
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        if mean > 0.1 {
+            failures.push(format!("{est_label}: mean {mean:.4} > 0.1"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+fn perturbed_with(traj: Arc<Trajectory>, seed: u64, sensing: Sensing) -> FlightReport {
+    let mut cfg = flight(traj);
+    cfg.stabilise_s = 3.0;
+    cfg.disturbances = Disturbances::perturbed();
+    cfg.seed = seed;
+    cfg.sensing = sensing;
+    closed_loop(&cfg).unwrap()
+}
+
+/// Prints the perturbed table per sensing choice (line, (a), (b) x
+/// `FWAV_TABLE_SEEDS`, default 1-6): mean and worst 3-D RMS, and divergences.
+/// Run with `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn sensing_table() {
+    let seeds: Vec<u64> = std::env::var("FWAV_TABLE_SEEDS")
+        .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .unwrap_or_else(|_| PERTURBED_SEEDS.to_vec());
+    let only = std::env::var("FWAV_SENSING").ok();
+    let cases = [
+        ("line", "line-0p4mps.json"),
+        ("(a)", "case-a-ball.json"),
+        ("(b)", "case-b-wall.json"),
+    ];
+    println!(
+        "| sensing | line mean/worst | (a) mean/worst | (b) mean/worst | all mean/worst | diverged |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for (label, sensing) in sensing_choices() {
+        if let Some(o) = &only
+            && !label.contains(o.as_str())
+        {
+            continue;
+        }
+        let mut row = format!("| {label} |");
+        let (mut all, mut worst_all, mut div) = (Vec::new(), 0.0f64, 0);
+        for (_, file) in cases {
+            let traj = load(file);
+            let mut v = Vec::new();
+            for &seed in &seeds {
+                let r = perturbed_with(traj.clone(), seed, sensing);
+                if r.diverged.is_some() {
+                    div += 1;
+                }
+                v.push(r.stats.position.rms);
+            }
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            let worst = v.iter().cloned().fold(0.0, f64::max);
+            worst_all = worst_all.max(worst);
+            all.extend(v);
+            row += &format!(" {mean:.3}/{worst:.3} |");
+        }
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        println!("{row} {mean:.3}/{worst_all:.3} | {div} |");
+    }
 }

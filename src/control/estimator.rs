@@ -97,13 +97,15 @@ pub struct EstimatorConfig {
 }
 
 impl Default for EstimatorConfig {
-    /// Tuned for the perturbed case of `flight` (100 Hz, 2 mm, 0.5 deg):
-    /// `sigma_a` 3 m/s^2, `sigma_alpha` 100 rad/s^2, no lead.
+    /// Tuned in closed loop for the perturbed case of `flight` (100 Hz,
+    /// 2 mm, 0.5 deg; `docs/control.md`, "Sensing"): `sigma_a` 20 m/s^2
+    /// (tracking index 1: `alpha = 0.75`, `beta = 0.5`), `sigma_alpha`
+    /// 100 rad/s^2 (`alpha = 0.77`, `beta = 0.55`), no lead.
     fn default() -> Self {
         Self {
             period_s: 0.01,
             position_noise_m: 0.002,
-            acceleration_noise_mps2: 3.0,
+            acceleration_noise_mps2: 20.0,
             attitude_noise_rad: 0.5_f64.to_radians(),
             angular_acceleration_noise_radps2: 100.0,
             lead_s: 0.0,
@@ -304,11 +306,8 @@ mod tests {
     /// fixed point; returns the Kalman gain (K_p, K_v) and the updated
     /// covariance.
     fn riccati_gain(sigma_a: f64, t: f64, sigma_z: f64) -> ([f64; 2], [[f64; 2]; 2]) {
-        let q = [
-            [t.powi(4) / 4.0, t.powi(3) / 2.0],
-            [t.powi(3) / 2.0, t * t],
-        ]
-        .map(|row| row.map(|x| x * sigma_a * sigma_a));
+        let q = [[t.powi(4) / 4.0, t.powi(3) / 2.0], [t.powi(3) / 2.0, t * t]]
+            .map(|row| row.map(|x| x * sigma_a * sigma_a));
         let rz = sigma_z * sigma_z;
         let mut p = [[1.0, 0.0], [0.0, 1.0]];
         let mut k = [0.0, 0.0];
@@ -343,7 +342,10 @@ mod tests {
         ] {
             let g = AlphaBeta::steady_state(AlphaBeta::tracking_index(sigma_a, t, sigma_z));
             let (k, _) = riccati_gain(sigma_a, t, sigma_z);
-            assert!((g.alpha - k[0]).abs() < 1e-9, "{sigma_a} {t}: {g:?} vs {k:?}");
+            assert!(
+                (g.alpha - k[0]).abs() < 1e-9,
+                "{sigma_a} {t}: {g:?} vs {k:?}"
+            );
             assert!(
                 (g.beta / t - k[1]).abs() < 1e-7 * (1.0 + k[1]),
                 "{sigma_a} {t}: {} vs {}",
@@ -410,7 +412,20 @@ mod tests {
 
     #[test]
     fn noise_is_reduced_and_matches_the_steady_state_covariance() {
-        let c = cfg();
+        for sigma_a in [3.0, 20.0] {
+            noise_case(EstimatorConfig {
+                acceleration_noise_mps2: sigma_a,
+                ..cfg()
+            });
+        }
+        // Known answer of the default (alpha 0.75, beta 0.5): the classical
+        // alpha-beta variance ratios (2 a^2 + 2 b - 3 a b) / (a (4 - 2 a - b))
+        // = 2/3 (position) and 2 b^2 / (a (4 - 2 a - b)) / T^2 = 1/3 / T^2.
+        let g = cfg().position_gains();
+        assert!((g.alpha - 0.75).abs() < 1e-12 && (g.beta - 0.5).abs() < 1e-12);
+    }
+
+    fn noise_case(c: EstimatorConfig) {
         let mut e = StateEstimator::new(c).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let mut n3 = || {
@@ -467,9 +482,13 @@ mod tests {
         assert!((sv / ev - 1.0).abs() < 0.05, "velocity std {sv} vs {ev}");
         // Variance reduction: below the raw measurement and far below the
         // raw difference sqrt(2) sigma / T.
-        assert!(sp < 0.8 * c.position_noise_m, "{sp}");
+        assert!(sp < 0.9 * c.position_noise_m, "{sp}");
         let raw_difference = 2f64.sqrt() * c.position_noise_m / t;
-        assert!(sv < 0.3 * raw_difference, "{sv} vs {raw_difference}");
+        assert!(sv < 0.5 * raw_difference, "{sv} vs {raw_difference}");
+        if c.acceleration_noise_mps2 == 20.0 {
+            assert!((ep / c.position_noise_m - (2.0f64 / 3.0).sqrt()).abs() < 1e-6);
+            assert!((ev * t / c.position_noise_m - (1.0f64 / 3.0).sqrt()).abs() < 1e-6);
+        }
     }
 
     #[test]
@@ -486,9 +505,17 @@ mod tests {
             est = Some(e.update(t, v * t, UnitQuaternion::identity()));
         }
         assert!((est.unwrap().position.x - 0.5 * 3.01).abs() < 1e-8);
-        let nan = e.update(3.0, Vector3::new(f64::NAN, 0.0, 0.0), UnitQuaternion::identity());
+        let nan = e.update(
+            3.0,
+            Vector3::new(f64::NAN, 0.0, 0.0),
+            UnitQuaternion::identity(),
+        );
         assert!(nan.velocity == Vector3::zeros());
-        let re = e.update(3.01, Vector3::new(1.0, 0.0, 0.0), UnitQuaternion::identity());
+        let re = e.update(
+            3.01,
+            Vector3::new(1.0, 0.0, 0.0),
+            UnitQuaternion::identity(),
+        );
         assert_eq!(re.position, Vector3::new(1.0, 0.0, 0.0));
         assert_eq!(re.velocity, Vector3::zeros());
         for (field, c) in [

@@ -14,6 +14,17 @@
 //! instant of the tracking phase with the reference at the same time
 //! (trajectory time = time - tracking start), so latency shows up as error.
 //!
+//! Sensing ([`FlightConfig::sensing`], [`Sensing`]): by default the
+//! controller sees the measured (noisy, delayed) pose with the *true*
+//! (delayed) velocity and body rate, as in the cases;
+//! [`Sensing::GroundStation`] gives it the authors' ground-station rates
+//! (finite differences of the measured poses, N-tap moving average,
+//! [`crate::sim::RateSource::MovingAverage`]); [`Sensing::Estimator`] runs
+//! the raw poses through a [`StateEstimator`] at the motion-capture rate
+//! (every pose, not only at control instants), with the body rate from the
+//! estimator or from a gyro (the true body rate of the sample: an ideal
+//! onboard gyro, [`BodyRate`]).
+//!
 //! The statistics come from [`crate::metrics::TrackingAccumulator`]
 //! (along/cross/altitude as in the paper's Table, tangent = horizontal
 //! reference velocity direction, frozen below 1e-3 m/s).
@@ -36,11 +47,12 @@ use std::sync::Arc;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use super::controller::{Controller, MeasuredState, Mode, OriginPolicy};
+use super::estimator::{EstimatorConfig, StateEstimator};
 use super::gains::Gains;
 use crate::error::InvalidInput;
 use crate::sim::{
-    ActuatorCommand, MotionCapture, MotionCaptureConfig, SimConfig, Simulator, WindConfig,
-    trim_hover,
+    ActuatorCommand, Measurement, MotionCapture, MotionCaptureConfig, RateSource, SimConfig,
+    Simulator, WindConfig, trim_hover,
 };
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
@@ -78,6 +90,50 @@ impl Disturbances {
             latency_s: 0.02,
         }
     }
+}
+
+/// Where the controller's body rate comes from with [`Sensing::Estimator`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BodyRate {
+    /// The estimator's body rate (from the attitude poses).
+    #[default]
+    Estimated,
+    /// An ideal onboard gyro: the true body rate at the pose's sample time
+    /// (no noise; delayed with the pose).
+    Gyro,
+}
+
+/// What the controller is given of the motion-capture data.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Sensing {
+    /// Measured pose (noise, latency) with the true velocity and body rate
+    /// of the same (delayed) sample. The default, reproducing the issue's
+    /// cases.
+    #[default]
+    Truth,
+    /// The authors' ground station: velocity and body rate from finite
+    /// differences of the measured poses, averaged over `taps` samples
+    /// (20 in the authors' logs; lag `taps / (2 rate)`); `taps` in
+    /// 1..=[`RateSource::MAX_TAPS`].
+    GroundStation {
+        /// Number of differences averaged.
+        taps: usize,
+    },
+    /// Raw measured poses through a [`StateEstimator`] (its `period_s`
+    /// should be `1 / rates.motion_capture_hz`); the controller sees the
+    /// estimate (position, velocity, attitude, and the body rate chosen by
+    /// `body_rate`), at the pose time stamp plus the estimator's `lead_s`.
+    Estimator {
+        /// The estimator's configuration.
+        config: EstimatorConfig,
+        /// Source of the body rate.
+        body_rate: BodyRate,
+    },
+}
+
+impl Sensing {
+    /// The authors' ground station, 20 taps.
+    pub const AUTHORS_GROUND_STATION: Sensing = Sensing::GroundStation { taps: 20 };
 }
 
 /// Loop rates, Hz.
@@ -132,6 +188,9 @@ pub struct FlightConfig {
     pub origin_policy: OriginPolicy,
     /// Rate of the returned trace, Hz (0: no trace).
     pub trace_rate_hz: f64,
+    /// What the controller sees of the motion capture (default
+    /// [`Sensing::Truth`]).
+    pub sensing: Sensing,
 }
 
 impl FlightConfig {
@@ -154,6 +213,7 @@ impl FlightConfig {
             initial_heading_rad: 0.0,
             origin_policy: OriginPolicy::CurrentPosition,
             trace_rate_hz: 0.0,
+            sensing: Sensing::Truth,
         }
     }
 
@@ -262,11 +322,49 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
             e.within("disturbances")
         }
     })?;
+    let rate_source = match cfg.sensing {
+        Sensing::GroundStation { taps } => {
+            if !(1..=RateSource::MAX_TAPS).contains(&taps) {
+                return Err(InvalidInput::new(
+                    "sensing.taps",
+                    format!("must be in 1..={}, got {taps}", RateSource::MAX_TAPS),
+                ));
+            }
+            RateSource::MovingAverage { taps }
+        }
+        Sensing::Truth | Sensing::Estimator { .. } => RateSource::TruthPlusNoise,
+    };
+    let mut estimator = match cfg.sensing {
+        Sensing::Estimator { config, body_rate } => Some((
+            StateEstimator::new(config).map_err(|e| e.within("sensing.estimator"))?,
+            body_rate,
+        )),
+        _ => None,
+    };
+    let mut sense = |m: Measurement| -> Measurement {
+        match estimator.as_mut() {
+            None => m,
+            Some((est, body_rate)) => {
+                let e = est.update(m.time_s, m.position, m.attitude);
+                Measurement {
+                    time_s: m.time_s + est.config().lead_s,
+                    position: e.position,
+                    velocity: e.velocity,
+                    attitude: e.attitude,
+                    angular_velocity: match body_rate {
+                        BodyRate::Estimated => e.angular_velocity,
+                        BodyRate::Gyro => m.angular_velocity,
+                    },
+                }
+            }
+        }
+    };
     let mut mocap = MotionCapture::new(MotionCaptureConfig {
         rate_hz: r.motion_capture_hz,
         position_noise_m: d.position_noise_m,
         attitude_noise_rad: d.attitude_noise_rad,
         latency_s: d.latency_s,
+        rate_source,
         seed: cfg.seed,
         ..MotionCaptureConfig::default()
     })
@@ -295,7 +393,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         trace.reserve((n_steps / k + 1) as usize);
     }
     let mut acc = crate::metrics::TrackingAccumulator::new();
-    let mut latest = mocap.update(sim.time_s(), sim.state());
+    let mut latest = mocap.update(sim.time_s(), sim.state()).map(&mut sense);
     let mut cmd = ActuatorCommand::new(init.flap_hz, 0.0, 0.0);
     let mut mode = Mode::Stabilising;
     let mut tracking_started = false;
@@ -369,7 +467,9 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
             diverged = Some(format!("simulator: {e}"));
             break;
         }
-        latest = mocap.update(sim.time_s(), sim.state()).or(latest);
+        if let Some(m) = mocap.update(sim.time_s(), sim.state()) {
+            latest = Some(sense(m));
+        }
     }
     Ok(FlightReport {
         stats: acc.report(),

@@ -133,10 +133,7 @@ impl MotionCaptureConfig {
         {
             return Err(InvalidInput::new(
                 "rate_source.taps",
-                format!(
-                    "must be in 1..={}, got {taps}",
-                    RateSource::MAX_TAPS
-                ),
+                format!("must be in 1..={}, got {taps}", RateSource::MAX_TAPS),
             ));
         }
         if self.latency_s * self.rate_hz > 1e6 {
