@@ -634,8 +634,25 @@ fn sensing_choices() -> Vec<(&'static str, Sensing)> {
         ("truth (default)", Sensing::Truth),
         ("ground station 20 taps", Sensing::AUTHORS_GROUND_STATION),
         (
+            "ground station 20 taps, gyro rate",
+            Sensing::GroundStation {
+                taps: 20,
+                body_rate: BodyRate::Gyro,
+            },
+        ),
+        (
             "raw differences (1 tap)",
-            Sensing::GroundStation { taps: 1 },
+            Sensing::GroundStation {
+                taps: 1,
+                body_rate: BodyRate::Estimated,
+            },
+        ),
+        (
+            "raw differences (1 tap), gyro rate",
+            Sensing::GroundStation {
+                taps: 1,
+                body_rate: BodyRate::Gyro,
+            },
         ),
         (
             "estimator, estimated rate",

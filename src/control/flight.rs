@@ -92,14 +92,17 @@ impl Disturbances {
     }
 }
 
-/// Where the controller's body rate comes from with [`Sensing::Estimator`].
+/// Where the controller's body rate comes from with
+/// [`Sensing::GroundStation`] or [`Sensing::Estimator`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum BodyRate {
-    /// The estimator's body rate (from the attitude poses).
+    /// Derived from the attitude poses (the ground station's moving
+    /// average, or the estimator's).
     #[default]
     Estimated,
     /// An ideal onboard gyro: the true body rate at the pose's sample time
-    /// (no noise; delayed with the pose).
+    /// (no noise; delayed with the pose;
+    /// [`Measurement::gyro_angular_velocity`]).
     Gyro,
 }
 
@@ -114,10 +117,13 @@ pub enum Sensing {
     /// The authors' ground station: velocity and body rate from finite
     /// differences of the measured poses, averaged over `taps` samples
     /// (20 in the authors' logs; lag `taps / (2 rate)`); `taps` in
-    /// 1..=[`RateSource::MAX_TAPS`].
+    /// 1..=[`RateSource::MAX_TAPS`]. With `body_rate: Gyro` only the
+    /// velocity comes from the ground station.
     GroundStation {
         /// Number of differences averaged.
         taps: usize,
+        /// Source of the body rate.
+        body_rate: BodyRate,
     },
     /// Raw measured poses through a [`StateEstimator`] (its `period_s`
     /// should be `1 / rates.motion_capture_hz`); the controller sees the
@@ -132,8 +138,11 @@ pub enum Sensing {
 }
 
 impl Sensing {
-    /// The authors' ground station, 20 taps.
-    pub const AUTHORS_GROUND_STATION: Sensing = Sensing::GroundStation { taps: 20 };
+    /// The authors' ground station, 20 taps, velocity and body rate.
+    pub const AUTHORS_GROUND_STATION: Sensing = Sensing::GroundStation {
+        taps: 20,
+        body_rate: BodyRate::Estimated,
+    };
 }
 
 /// Loop rates, Hz.
@@ -323,7 +332,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         }
     })?;
     let rate_source = match cfg.sensing {
-        Sensing::GroundStation { taps } => {
+        Sensing::GroundStation { taps, .. } => {
             if !(1..=RateSource::MAX_TAPS).contains(&taps) {
                 return Err(InvalidInput::new(
                     "sensing.taps",
@@ -341,19 +350,31 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         )),
         _ => None,
     };
+    let ground_station_gyro = matches!(
+        cfg.sensing,
+        Sensing::GroundStation {
+            body_rate: BodyRate::Gyro,
+            ..
+        }
+    );
     let mut sense = |m: Measurement| -> Measurement {
         match estimator.as_mut() {
+            None if ground_station_gyro => Measurement {
+                angular_velocity: m.gyro_angular_velocity,
+                ..m
+            },
             None => m,
             Some((est, body_rate)) => {
                 let e = est.update(m.time_s, m.position, m.attitude);
                 Measurement {
                     time_s: m.time_s + est.config().lead_s,
+                    gyro_angular_velocity: m.gyro_angular_velocity,
                     position: e.position,
                     velocity: e.velocity,
                     attitude: e.attitude,
                     angular_velocity: match body_rate {
                         BodyRate::Estimated => e.angular_velocity,
-                        BodyRate::Gyro => m.angular_velocity,
+                        BodyRate::Gyro => m.gyro_angular_velocity,
                     },
                 }
             }

@@ -163,6 +163,9 @@ pub struct Measurement {
     pub attitude: UnitQuaternion<f64>,
     /// Measured angular velocity, rad/s, body frame.
     pub angular_velocity: Vector3<f64>,
+    /// True angular velocity at `time_s` (what an ideal onboard gyro
+    /// sampled with the pose would read), rad/s, body frame.
+    pub gyro_angular_velocity: Vector3<f64>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -368,6 +371,7 @@ impl MotionCapture {
             velocity,
             attitude,
             angular_velocity,
+            gyro_angular_velocity: state.angular_velocity,
         };
         self.previous = Some(m);
         m
