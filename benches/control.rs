@@ -7,8 +7,8 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use fwav::control::flight::{FlightConfig, closed_loop};
-use fwav::control::{Controller, Gains, MeasuredState};
+use fwav::control::flight::{BodyRate, FlightConfig, Sensing, closed_loop};
+use fwav::control::{Controller, EstimatorConfig, Gains, MeasuredState, StateEstimator};
 use fwav::trajectory::{Segment, Trajectory};
 use fwav::vehicle::VehicleParams;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -56,6 +56,20 @@ fn bench_step(c: &mut Criterion) {
     );
 }
 
+/// One pose through the state estimator (position and attitude filters).
+fn bench_estimator(c: &mut Criterion) {
+    let mut e = StateEstimator::new(EstimatorConfig::default()).unwrap();
+    let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.2);
+    let mut t = 0.0;
+    c.bench_function("estimator_update", |b| {
+        b.iter(|| {
+            t += 0.01;
+            let p = Vector3::new(0.4 * t, 0.01, 1.0);
+            black_box(e.update(black_box(t), black_box(p), black_box(q)))
+        })
+    });
+}
+
 fn bench_flight(c: &mut Criterion) {
     let mut cfg = FlightConfig::new(line(26.0));
     cfg.stabilise_s = 3.0;
@@ -65,8 +79,16 @@ fn bench_flight(c: &mut Criterion) {
     g.bench_function("flight_30s_sim1k_ctl50_mocap100", |b| {
         b.iter(|| black_box(closed_loop(black_box(&cfg)).unwrap()))
     });
+    let mut est = cfg.clone();
+    est.sensing = Sensing::Estimator {
+        config: EstimatorConfig::default(),
+        body_rate: BodyRate::Estimated,
+    };
+    g.bench_function("flight_30s_sim1k_ctl50_mocap100_estimator", |b| {
+        b.iter(|| black_box(closed_loop(black_box(&est)).unwrap()))
+    });
     g.finish();
 }
 
-criterion_group!(benches, bench_step, bench_flight);
+criterion_group!(benches, bench_step, bench_estimator, bench_flight);
 criterion_main!(benches);
