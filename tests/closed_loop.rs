@@ -754,9 +754,9 @@ fn sensing_table() {
         ("(b)", "case-b-wall.json"),
     ];
     println!(
-        "| sensing | line mean/worst | (a) mean/worst | (b) mean/worst | all mean/worst | diverged |"
+        "| sensing | line mean/worst | (a) mean/worst | (b) mean/worst | all mean/worst | <= 0.12 m | diverged |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     for (label, sensing) in sensing_choices() {
         if let Some(o) = &only
             && !label.contains(o.as_str())
@@ -782,6 +782,10 @@ fn sensing_table() {
             row += &format!(" {mean:.3}/{worst:.3} |");
         }
         let mean = all.iter().sum::<f64>() / all.len() as f64;
-        println!("{row} {mean:.3}/{worst_all:.3} | {div} |");
+        let met = all.iter().filter(|&&x| x <= 0.12).count();
+        println!(
+            "{row} {mean:.3}/{worst_all:.3} | {met}/{} | {div} |",
+            all.len()
+        );
     }
 }
