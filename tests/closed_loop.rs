@@ -789,3 +789,26 @@ fn sensing_table() {
         );
     }
 }
+
+/// Invalid sensing options are typed errors naming the field.
+#[test]
+fn sensing_errors_name_the_field() {
+    let traj = load("line-0p4mps.json");
+    let mut cfg = flight(traj);
+    cfg.sensing = Sensing::GroundStation {
+        taps: 0,
+        body_rate: BodyRate::Estimated,
+    };
+    assert_eq!(closed_loop(&cfg).unwrap_err().field, "sensing.taps");
+    cfg.sensing = Sensing::Estimator {
+        config: EstimatorConfig {
+            acceleration_noise_mps2: -1.0,
+            ..EstimatorConfig::default()
+        },
+        body_rate: BodyRate::Gyro,
+    };
+    assert_eq!(
+        closed_loop(&cfg).unwrap_err().field,
+        "sensing.estimator.acceleration_noise_mps2"
+    );
+}
