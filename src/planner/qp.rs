@@ -26,6 +26,57 @@ use super::types::ConstraintKind;
 
 type V3 = Vector3<f64>;
 
+/// Process-wide counters of clarabel work (for benches and tests that
+/// count solves; relaxed atomics, negligible cost).
+pub mod stats {
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    static SOLVES: AtomicU64 = AtomicU64::new(0);
+    static QPS: AtomicU64 = AtomicU64::new(0);
+    static IPM_ITERS: AtomicU64 = AtomicU64::new(0);
+    static NANOS: AtomicU64 = AtomicU64::new(0);
+
+    /// Counters since the last [`reset`] (all threads).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct QpStats {
+        /// Calls of [`super::solve_qp`] (one per SCP iteration).
+        pub qps: u64,
+        /// clarabel solves (working-set rounds and tolerance retries).
+        pub solves: u64,
+        /// Interior-point iterations over all solves.
+        pub ipm_iterations: u64,
+        /// Wall time inside clarabel (setup + solve), ns.
+        pub solver_nanos: u64,
+    }
+
+    /// Reads the counters.
+    pub fn read() -> QpStats {
+        QpStats {
+            qps: QPS.load(Ordering::Relaxed),
+            solves: SOLVES.load(Ordering::Relaxed),
+            ipm_iterations: IPM_ITERS.load(Ordering::Relaxed),
+            solver_nanos: NANOS.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Sets the counters to zero.
+    pub fn reset() {
+        for c in [&SOLVES, &QPS, &IPM_ITERS, &NANOS] {
+            c.store(0, Ordering::Relaxed);
+        }
+    }
+
+    pub(super) fn qp() {
+        QPS.fetch_add(1, Ordering::Relaxed);
+    }
+
+    pub(super) fn solve(iters: u32, nanos: u64) {
+        SOLVES.fetch_add(1, Ordering::Relaxed);
+        IPM_ITERS.fetch_add(u64::from(iters), Ordering::Relaxed);
+        NANOS.fetch_add(nanos, Ordering::Relaxed);
+    }
+}
+
 /// Result of the equality-only solve.
 #[derive(Debug, Clone)]
 pub enum EqSolve {
@@ -400,6 +451,7 @@ fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
 /// satisfies every candidate and is optimal for a relaxation. An infeasible
 /// relaxation proves the full QP infeasible.
 pub fn solve_qp(spec: &QpSpec) -> QpResult {
+    stats::qp();
     let form = spec.form;
     let (m, nc, nv_axis) = (form.m(), form.nc(), form.nv_axis());
     let nv = 3 * nv_axis;
@@ -814,12 +866,14 @@ fn solve_round(
         [1e-10, 1e-8]
     };
     for tol in tols {
+        let t0 = std::time::Instant::now();
         let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol)) else {
             return Err(QpResult::Failed(
                 "clarabel rejected the problem data".into(),
             ));
         };
         s.solve();
+        stats::solve(s.solution.iterations, t0.elapsed().as_nanos() as u64);
         let done = matches!(
             s.solution.status,
             SolverStatus::Solved
