@@ -230,6 +230,187 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
 /// Unknowns per axis up to which the dense KKT path is used.
 pub const DENSE_MAX: usize = 240;
 
+/// The equality rows eliminated: per axis, the Bernstein variables of all
+/// segments are `x = x_p + N z`, with `N` an orthonormal basis of the null
+/// space of the equality matrix `E` (in Bernstein variables, the same for
+/// the three axes) and `x_p` the least-norm solution of `E x = d_axis`,
+/// both from one SVD of `E`. The QP then has only the free variables `z`
+/// and no equality rows; the equalities hold by construction (to rounding).
+/// Computed once per [`Form`] (the SCP iterations share it).
+#[derive(Debug, Clone)]
+pub struct NullSpace {
+    /// Unknowns per axis.
+    nv_axis: usize,
+    /// Free variables per axis.
+    nf: usize,
+    /// Null-space basis, `nv_axis x nf`, orthonormal columns.
+    basis: DMatrix<f64>,
+    /// Particular solution in Bernstein variables, `3 * nv_axis` (axis-major).
+    xp: Vec<f64>,
+}
+
+impl NullSpace {
+    /// Builds the elimination, or `None` when it does not apply: more than
+    /// [`DENSE_MAX`] unknowns per axis, no equality rows, or rows that are
+    /// not of full rank (the general path then reports the problem).
+    pub fn new(form: &Form) -> Option<NullSpace> {
+        let nv_axis = form.nv_axis();
+        let nc = form.nc();
+        let rows = form.equality_rows();
+        let ne = rows.len();
+        if nv_axis > DENSE_MAX || ne == 0 || ne >= nv_axis {
+            return None;
+        }
+        let binv = mono_to_bern(form.n).try_inverse()?;
+        // E padded with zero rows to a square matrix, so the SVD returns
+        // the full right singular basis.
+        let mut e = DMatrix::<f64>::zeros(nv_axis, nv_axis);
+        for (r, row) in rows.iter().enumerate() {
+            for (c, v) in map_row(&binv, nc, nv_axis, &row.cols) {
+                e[(r, c)] += v;
+            }
+        }
+        let svd = e.svd(true, true);
+        let (u, vt) = (svd.u.as_ref()?, svd.v_t.as_ref()?);
+        let sv = &svd.singular_values;
+        let smax = sv.max();
+        if !smax.is_finite() || smax <= 0.0 {
+            return None;
+        }
+        let tol = smax * 1e-10;
+        let range: Vec<usize> = (0..nv_axis).filter(|&i| sv[i] > tol).collect();
+        if range.len() != ne {
+            return None;
+        }
+        let null: Vec<usize> = (0..nv_axis).filter(|&i| sv[i] <= tol).collect();
+        let nf = null.len();
+        let basis = DMatrix::from_fn(nv_axis, nf, |r, c| vt[(null[c], r)]);
+        let mut xp = vec![0.0; 3 * nv_axis];
+        for axis in 0..3 {
+            // x_p = sum_i v_i (u_i . d) / s_i over the range
+            for &i in &range {
+                let ud: f64 = (0..ne).map(|r| u[(r, i)] * rows[r].rhs[axis]).sum();
+                let f = ud / sv[i];
+                for k in 0..nv_axis {
+                    xp[axis * nv_axis + k] += f * vt[(i, k)];
+                }
+            }
+        }
+        if xp.iter().chain(basis.iter()).any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(NullSpace {
+            nv_axis,
+            nf,
+            basis,
+            xp,
+        })
+    }
+
+    /// Free variables per axis.
+    pub fn free_per_axis(&self) -> usize {
+        self.nf
+    }
+
+    /// Maps a row `cols . x (+ slack columns at or beyond 3 nv_axis) <= rhs`
+    /// over the Bernstein variables to the free variables (slack columns
+    /// shifted to start at 3 nf) and the adjusted right-hand side.
+    fn map(&self, cols: &[(usize, f64)], rhs: f64) -> (Vec<(usize, f64)>, f64) {
+        let (nva, nf) = (self.nv_axis, self.nf);
+        let nv = 3 * nva;
+        let mut g = [vec![0.0; nf], vec![0.0; nf], vec![0.0; nf]];
+        let mut used = [false; 3];
+        let mut rhs = rhs;
+        let mut other = Vec::new();
+        for &(c, v) in cols {
+            if c < nv {
+                let (axis, k) = (c / nva, c % nva);
+                used[axis] = true;
+                rhs -= v * self.xp[c];
+                for (j, gj) in g[axis].iter_mut().enumerate() {
+                    *gj += v * self.basis[(k, j)];
+                }
+            } else {
+                other.push((c - nv + 3 * nf, v));
+            }
+        }
+        let mut out = Vec::new();
+        for axis in 0..3 {
+            if used[axis] {
+                out.extend(
+                    g[axis]
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, v)| **v != 0.0)
+                        .map(|(j, &v)| (axis * nf + j, v)),
+                );
+            }
+        }
+        out.extend(other);
+        (out, rhs)
+    }
+
+    /// Reduces the objective `1/2 x' P x + q' x` (P upper-triangular
+    /// triplets over the `3 nv_axis` Bernstein variables, block diagonal
+    /// per axis) to the free variables: `N' P N` (upper triangle) and
+    /// `N' (q + P x_p)`.
+    fn reduce_objective(
+        &self,
+        p: Triplets,
+        q: &[f64],
+    ) -> (Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>) {
+        let (nva, nf) = (self.nv_axis, self.nf);
+        let mut full = [
+            DMatrix::<f64>::zeros(nva, nva),
+            DMatrix::<f64>::zeros(nva, nva),
+            DMatrix::<f64>::zeros(nva, nva),
+        ];
+        for ((&r, &c), &v) in p.0.iter().zip(p.1).zip(p.2) {
+            let axis = r / nva;
+            let (r, c) = (r % nva, c % nva);
+            full[axis][(r, c)] += v;
+            if r != c {
+                full[axis][(c, r)] += v;
+            }
+        }
+        let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+        let mut qz = vec![0.0; 3 * nf];
+        for axis in 0..3 {
+            let pa = &full[axis];
+            let pz = self.basis.transpose() * pa * &self.basis;
+            for r in 0..nf {
+                for c in r..nf {
+                    let v = 0.5 * (pz[(r, c)] + pz[(c, r)]);
+                    if v != 0.0 {
+                        pi.push(axis * nf + r);
+                        pj.push(axis * nf + c);
+                        pv.push(v);
+                    }
+                }
+            }
+            let xpa = DVector::from_column_slice(&self.xp[axis * nva..(axis + 1) * nva]);
+            let qa = DVector::from_column_slice(&q[axis * nva..(axis + 1) * nva]) + pa * xpa;
+            let g = self.basis.transpose() * qa;
+            qz[axis * nf..(axis + 1) * nf].copy_from_slice(g.as_slice());
+        }
+        (pi, pj, pv, qz)
+    }
+
+    /// Bernstein variables `x_p + N z` from the free variables.
+    fn expand(&self, z: &[f64]) -> Vec<f64> {
+        let (nva, nf) = (self.nv_axis, self.nf);
+        let mut x = self.xp.clone();
+        for axis in 0..3 {
+            let za = DVector::from_column_slice(&z[axis * nf..(axis + 1) * nf]);
+            let xa = &self.basis * za;
+            for k in 0..nva {
+                x[axis * nva + k] += xa[k];
+            }
+        }
+        x
+    }
+}
+
 /// Origin of an inequality row or cone, for infeasibility reasons.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RowTag {
@@ -305,6 +486,9 @@ pub struct QpSpec<'a> {
     /// Working-set (lazy) constraint generation; `false` puts every hull
     /// constraint and plane into one QP.
     pub lazy: bool,
+    /// Eliminate the equality rows ([`NullSpace`] of this form): the QP
+    /// has only the free variables. `None`: equality rows in the QP.
+    pub nullspace: Option<&'a NullSpace>,
 }
 
 /// Result of a QP.
@@ -523,6 +707,15 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             eq_rows.push((map_row(&binv, nc, nv, &cols), row.rhs[axis]));
         }
     }
+    let reduced = spec
+        .nullspace
+        .filter(|ns| ns.nv_axis == nv_axis)
+        .map(|ns| (ns, ns.reduce_objective((&pi, &pj, &pv), &q0)));
+    let (pi, pj, pv, q0) = match reduced {
+        Some((_, r)) => r,
+        None => (pi, pj, pv, q0),
+    };
+    let ns = spec.nullspace.filter(|ns| ns.nv_axis == nv_axis);
     let mut cache = CpCache {
         n: form.n,
         items: Vec::new(),
@@ -659,6 +852,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             wscale,
             &binv,
             n_head,
+            ns,
         );
         let (a, plane_slack, heading_slack) = match res {
             Ok(v) => v,
@@ -770,10 +964,14 @@ fn solve_round(
     wscale: f64,
     binv: &DMatrix<f64>,
     n_head: usize,
+    ns: Option<&NullSpace>,
 ) -> Result<(Vec<f64>, f64, f64), QpResult> {
     let form = spec.form;
     let (m, nc) = (form.m(), form.nc());
+    // Columns of the QP's own variables (free variables with `ns`).
     let nv = q0.len();
+    // Columns of the Bernstein variables the rows are written in.
+    let nvb = 3 * form.nv_axis();
     // Slack columns: one per active plane, then one per heading row.
     let mut plane_col = vec![usize::MAX; spec.planes.len()];
     let mut n_plane = 0;
@@ -803,10 +1001,16 @@ fn solve_round(
         p_trip.2.to_vec(),
     );
     let mut rw = Rows::default();
-    for (cols, rhs) in eq_rows {
-        rw.push(cols, None, *rhs, None);
+    let mapr = |cols: &[(usize, f64)], rhs: f64| match ns {
+        Some(ns) => ns.map(cols, rhs),
+        None => (cols.to_vec(), rhs),
+    };
+    let neq = if ns.is_some() { 0 } else { eq_rows.len() };
+    if ns.is_none() {
+        for (cols, rhs) in eq_rows {
+            rw.push(cols, None, *rhs, None);
+        }
     }
-    let neq = eq_rows.len();
     let mut cones = vec![SupportedConeT::ZeroConeT(neq)];
     let n0 = neq;
     for (c, &on) in cands.iter().zip(active) {
@@ -815,7 +1019,8 @@ fn solve_round(
         }
         let slack = c.plane.map(|i| (plane_col[i], -1.0));
         for (cols, rhs) in c.mapped.iter().zip(&c.b) {
-            rw.push(cols, slack, *rhs, Some(c.tag));
+            let (cols, rhs) = mapr(cols, *rhs);
+            rw.push(&cols, slack, rhs, Some(c.tag));
         }
     }
     for &col in plane_col.iter().filter(|&&c| c != usize::MAX) {
@@ -829,10 +1034,12 @@ fn solve_round(
             obstacle: None,
         };
         let sl = (nv + n_plane + i, -1.0);
-        let cols = map_row(binv, nc, nv, &h.cols);
-        rw.push(&cols, Some(sl), h.hi, Some(tag));
+        let cols = map_row(binv, nc, nvb, &h.cols);
+        let (hc, hi) = mapr(&cols, h.hi);
+        rw.push(&hc, Some(sl), hi, Some(tag));
         let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
-        rw.push(&neg, Some(sl), -h.lo, Some(tag));
+        let (nc_, nlo) = mapr(&neg, -h.lo);
+        rw.push(&nc_, Some(sl), nlo, Some(tag));
         rw.push(&[sl], None, 0.0, None);
     }
     let nn = rw.b.len() - n0;
@@ -844,7 +1051,8 @@ fn solve_round(
             continue;
         }
         for (cols, rhs) in c.mapped.iter().zip(&c.b) {
-            rw.push(cols, None, *rhs, Some(c.tag));
+            let (cols, rhs) = mapr(cols, *rhs);
+            rw.push(&cols, None, rhs, Some(c.tag));
         }
         cones.push(SupportedConeT::SecondOrderConeT(c.rows.len()));
     }
@@ -898,10 +1106,14 @@ fn solve_round(
             }
             let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
             let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
-            let mut a = vec![0.0; nv];
+            let xb = match ns {
+                Some(ns) => ns.expand(&x[..nv]),
+                None => x[..nv].to_vec(),
+            };
+            let mut a = vec![0.0; nvb];
             for blk in 0..3 * m {
                 let o = blk * nc;
-                let ab = binv * DVector::from_column_slice(&x[o..o + nc]);
+                let ab = binv * DVector::from_column_slice(&xb[o..o + nc]);
                 a[o..o + nc].copy_from_slice(ab.as_slice());
             }
             Ok((a, plane_slack, heading_slack))
@@ -918,7 +1130,7 @@ fn solve_round(
                     tagged.push((*tag, z[r].abs() / zmax));
                 }
             }
-            if tagged.is_empty() && eq_weight > 0.0 {
+            if tagged.is_empty() && (eq_weight > 0.0 || ns.is_some()) {
                 tagged.push((
                     RowTag {
                         kind: ConstraintKind::Equality,
@@ -952,6 +1164,7 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         proximal: None,
         reference: None,
         lazy: false,
+        nullspace: None,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
@@ -1006,6 +1219,7 @@ mod tests {
             proximal: None,
             reference: Some(reference),
             lazy,
+            nullspace: None,
         }
     }
 

@@ -27,7 +27,7 @@ use super::certify::{certify, violations};
 use super::geometry::Body;
 use super::problem::{Form, Interior};
 use super::qp::{
-    DENSE_MAX, EqSolve, HeadingRow, Plane, QpResult, QpSpec, solve_equality_dense,
+    DENSE_MAX, EqSolve, HeadingRow, NullSpace, Plane, QpResult, QpSpec, solve_equality_dense,
     solve_equality_sparse, solve_qp,
 };
 use super::types::{
@@ -480,6 +480,10 @@ pub struct Strategy {
     /// optimality test and the converged iterate as the answer (instead of
     /// sampled normals, damping 0.5 always and the best iterate seen).
     pub full_step: bool,
+    /// Eliminate the equality rows from every QP (a particular solution
+    /// plus an orthonormal null-space basis, from one SVD per form; see
+    /// [`super::qp::NullSpace`]) instead of passing them to clarabel.
+    pub nullspace: bool,
 }
 
 impl Strategy {
@@ -488,6 +492,15 @@ impl Strategy {
         lazy: true,
         direct_pieces: true,
         full_step: true,
+        nullspace: true,
+    };
+    /// [`Strategy::FAST`] of the first speed round (equality rows in the
+    /// QP), kept for benchmarks.
+    pub const ROUND1: Strategy = Strategy {
+        lazy: true,
+        direct_pieces: true,
+        full_step: true,
+        nullspace: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -495,6 +508,7 @@ impl Strategy {
         lazy: false,
         direct_pieces: false,
         full_step: false,
+        nullspace: false,
     };
 }
 
@@ -596,6 +610,11 @@ fn solve_fixed(
     let mut it = 0;
     let mut last_violations = v0;
     let mut full_steps = 0usize;
+    let nullspace = if strategy.nullspace {
+        NullSpace::new(form)
+    } else {
+        None
+    };
     while it < max_it {
         it += 1;
         let planes = build_planes(form, &reference, pieces, bodies, margin, strategy.full_step);
@@ -655,6 +674,7 @@ fn solve_fixed(
             },
             reference: Some(&reference),
             lazy: strategy.lazy,
+            nullspace: nullspace.as_ref(),
         };
         let qp = solve_qp(&spec);
         tracing::debug!(
