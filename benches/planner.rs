@@ -121,6 +121,25 @@ fn example(name: &str) -> PlanRequest {
     request_from_pb(&req).unwrap()
 }
 
+/// Plans once with `s` and prints the QP work (QP calls, clarabel solves,
+/// IPM iterations, time inside clarabel) and the cost, so the bench output
+/// says where a figure comes from.
+fn report_work(label: &str, name: &str, req: &PlanRequest, s: Strategy) {
+    fwav::planner::qp::stats::reset();
+    let out = plan_with(req, s).unwrap();
+    let st = fwav::planner::qp::stats::read();
+    let p = out.ok().unwrap_or_else(|| panic!("{label} {name}: not OK"));
+    eprintln!(
+        "work {label} {name}: {} SCP iterations, {} QPs, {} clarabel solves, {} IPM iterations, {:.3} ms in clarabel, cost {:.9}",
+        p.report.iterations,
+        st.qps,
+        st.solves,
+        st.ipm_iterations,
+        st.solver_nanos as f64 * 1e-6,
+        p.report.cost
+    );
+}
+
 fn constrained(c: &mut Criterion) {
     let mut g = c.benchmark_group("paper_cases_certified");
     g.sample_size(20);
@@ -133,8 +152,21 @@ fn constrained(c: &mut Criterion) {
     ] {
         let req = example(&format!("{name}.json"));
         assert!(plan(&req).unwrap().ok().is_some(), "{name}");
+        report_work("plan", name, &req, Strategy::FAST);
         g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
             b.iter(|| plan(black_box(r)).unwrap())
+        });
+    }
+    g.finish();
+    // The first speed round's path (equality rows in the QP instead of
+    // the null-space elimination) in the same run, for the ratio.
+    let mut g = c.benchmark_group("paper_cases_certified_round1");
+    g.sample_size(20);
+    for name in ["case-a-ball", "case-b-wall", "case-a-default"] {
+        let req = example(&format!("{name}.json"));
+        report_work("round1", name, &req, Strategy::ROUND1);
+        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
+            b.iter(|| plan_with(black_box(r), Strategy::ROUND1).unwrap())
         });
     }
     g.finish();
@@ -149,10 +181,7 @@ fn constrained(c: &mut Criterion) {
         "case-a-default",
     ] {
         let req = example(&format!("{name}.json"));
-        assert!(
-            plan_with(&req, Strategy::BASELINE).unwrap().ok().is_some(),
-            "{name}"
-        );
+        report_work("baseline", name, &req, Strategy::BASELINE);
         g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
             b.iter(|| plan_with(black_box(r), Strategy::BASELINE).unwrap())
         });

@@ -274,6 +274,21 @@ fn fast_strategy_matches_the_full_qp_schedule() {
     assert!(fast <= base * (1.0 + 1e-9), "{fast} vs {base}");
 }
 
+/// The QP over the null space of the equality rows (`plan`) against the
+/// same loop with the equality rows given to clarabel
+/// (`Strategy::ROUND1`): the same SCP iterations and the same optimum to
+/// solver tolerance on Cases (a) and (b).
+#[test]
+fn null_space_qp_matches_the_equality_row_path() {
+    for (name, req) in [("a", case_a()), ("b", case_b())] {
+        let (ns, it_ns) = ok_cost(&req, Strategy::FAST);
+        let (rows, it_rows) = ok_cost(&req, Strategy::ROUND1);
+        println!("case ({name}): null space {ns:.9} ({it_ns} it), rows {rows:.9} ({it_rows} it)");
+        assert!((ns - rows).abs() <= 1e-6 * rows, "{name}: {ns} vs {rows}");
+        assert_eq!(it_ns, it_rows, "{name}");
+    }
+}
+
 #[test]
 fn case_c_waypoints() {
     solve_and_check("case (c)", &case_c(), Some("case-c-waypoints.json"));

@@ -12,6 +12,18 @@
 //! working-set path solves to 1e-8 and then projects exactly onto the
 //! equality rows (least-norm correction), so boundary, waypoint and
 //! continuity conditions hold to rounding.
+//!
+//! With [`QpSpec::nullspace`] (the default path through
+//! `Strategy::FAST`) the equality rows are not given to clarabel at all:
+//! [`NullSpace`] writes the Bernstein variables of each axis as
+//! `x = x_p + N z` (least-norm particular solution and orthonormal
+//! null-space basis of the equality matrix, from one SVD per form), the
+//! objective and every inequality row are mapped to the free variables
+//! `z`, and the answer is expanded back. For case (b) that is 18 free
+//! variables (three axes) instead of 42 and 24 equality rows; the QP's KKT
+//! system is correspondingly smaller and clarabel's time per plan falls by
+//! about 2-3x (see BENCHMARKS.md). The equalities hold by construction,
+//! and the least-norm projection still polishes them to rounding.
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use clarabel::algebra::CscMatrix;
@@ -1271,5 +1283,160 @@ mod tests {
                 assert!((v - row.rhs[axis]).abs() < 1e-12, "{:?}", row.tag);
             }
         }
+    }
+
+    /// A three-segment C3 degree-7 form with rest ends and an interior
+    /// timed waypoint (zero-snap directions removed by the rows).
+    fn three_segment_form() -> Form {
+        let z = Some(V3::zeros());
+        Form {
+            n: 7,
+            k: 3,
+            durations: vec![1.5, 2.0, 1.2],
+            joints: vec![
+                V3::zeros(),
+                V3::new(1.0, 0.5, 0.2),
+                V3::new(2.0, -0.3, 0.4),
+                V3::new(3.0, 0.0, 0.0),
+            ],
+            start: [z, z, z],
+            goal: [z, z, z],
+            interior: vec![super::super::problem::Interior {
+                segment: 1,
+                s: 0.4,
+                position: V3::new(1.5, 0.6, 0.5),
+                waypoint: 0,
+            }],
+            mu_p: 1.0,
+            mu_v: 0.0,
+        }
+    }
+
+    /// `x_p + N z` meets every equality row (in monomial coefficients,
+    /// after the Bernstein -> monomial map) for any `z`, and `N` is
+    /// orthonormal with the expected dimension.
+    #[test]
+    fn null_space_parametrises_the_equalities() {
+        for form in [case_a_form(), three_segment_form()] {
+            let ns = NullSpace::new(&form).expect("full row rank");
+            let rows = form.equality_rows();
+            assert_eq!(ns.free_per_axis(), form.nv_axis() - rows.len());
+            let ntn = ns.basis.transpose() * &ns.basis;
+            let eye = DMatrix::<f64>::identity(ns.nf, ns.nf);
+            assert!((ntn - eye).amax() < 1e-12);
+            let binv = mono_to_bern(form.n).try_inverse().unwrap();
+            let nc = form.nc();
+            for trial in 0..3 {
+                let z: Vec<f64> = (0..3 * ns.nf)
+                    .map(|i| ((i * 7 + trial * 13) % 11) as f64 - 5.0)
+                    .collect();
+                let x = ns.expand(&z);
+                let mut a = vec![0.0; x.len()];
+                for blk in 0..x.len() / nc {
+                    let o = blk * nc;
+                    let ab = &binv * DVector::from_column_slice(&x[o..o + nc]);
+                    a[o..o + nc].copy_from_slice(ab.as_slice());
+                }
+                let scale = a.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+                for row in &rows {
+                    for axis in 0..3 {
+                        let v: f64 = row
+                            .cols
+                            .iter()
+                            .map(|&(c, w)| w * a[axis * form.nv_axis() + c])
+                            .sum();
+                        assert!(
+                            (v - row.rhs[axis]).abs() < 1e-10 * scale,
+                            "{:?} axis {axis}: {v} vs {}",
+                            row.tag,
+                            row.rhs[axis]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The QP over the free variables has the same optimum as the QP with
+    /// the equality rows (independent paths to one convex optimum), with
+    /// binding limits and planes.
+    #[test]
+    fn null_space_qp_matches_the_equality_row_qp() {
+        let form3 = three_segment_form();
+        for form in [case_a_form(), form3] {
+            let EqSolve::Solved(seed) = solve_equality_dense(&form) else {
+                panic!("seed")
+            };
+            let ns = NullSpace::new(&form).unwrap();
+            let mut sp = spec(&form, &seed, true);
+            if form.m() > 1 {
+                sp.planes.clear();
+                // 90 % of the seed's sampled peak horizontal speed (binds)
+                let mut peak = 0.0_f64;
+                for seg in 0..form.m() {
+                    for q in 0..=200 {
+                        let sq = q as f64 / 200.0;
+                        let d = |axis| {
+                            crate::trajectory::poly::eval_derivative(
+                                form.coeffs(&seed, axis, seg),
+                                1,
+                                sq,
+                            ) / form.durations[seg]
+                        };
+                        peak = peak.max(d(0).hypot(d(1)));
+                    }
+                }
+                sp.vh = Some(0.9 * peak);
+                sp.vv = None;
+                sp.amax = None;
+            }
+            let with_rows = match solve_qp(&sp) {
+                QpResult::Solved { a, .. } => a,
+                QpResult::Infeasible(_) => panic!("m = {}: infeasible", form.m()),
+                QpResult::Failed(s) => panic!("{s}"),
+            };
+            sp.nullspace = Some(&ns);
+            let reduced = match solve_qp(&sp) {
+                QpResult::Solved { a, .. } => a,
+                QpResult::Infeasible(_) => panic!("m = {}: infeasible", form.m()),
+                QpResult::Failed(s) => panic!("{s}"),
+            };
+            let (c0, _) = form.cost(&seed);
+            let (cr, _) = form.cost(&with_rows);
+            let (cn, _) = form.cost(&reduced);
+            assert!(cr > c0 * (1.0 + 1e-3), "limits bind: seed {c0} vs {cr}");
+            assert!((cr - cn).abs() <= 1e-6 * cr, "rows {cr} vs null space {cn}");
+            let scale = with_rows.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+            let dev = with_rows
+                .iter()
+                .zip(&reduced)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(dev <= 1e-4 * scale, "coefficients differ by {dev}");
+            for row in form.equality_rows() {
+                for axis in 0..3 {
+                    let v: f64 = row
+                        .cols
+                        .iter()
+                        .map(|&(c, w)| w * reduced[axis * form.nv_axis() + c])
+                        .sum();
+                    assert!((v - row.rhs[axis]).abs() < 1e-12 * scale.max(1.0));
+                }
+            }
+        }
+    }
+
+    /// No freedom left (as many rows as unknowns): the elimination
+    /// declines; with freedom it keeps `nv_axis - rows` variables.
+    #[test]
+    fn null_space_declines_without_freedom() {
+        let z = Some(V3::zeros());
+        let mut form = case_a_form();
+        form.n = 5;
+        form.start = [z, z, None];
+        form.goal = [z, z, None];
+        assert_eq!(form.equality_rows().len(), form.nv_axis());
+        assert!(NullSpace::new(&form).is_none());
+        form.goal = [z, None, None];
+        assert_eq!(NullSpace::new(&form).map(|n| n.nf), Some(1));
     }
 }

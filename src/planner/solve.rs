@@ -6,8 +6,10 @@
 //! infeasible QP); each iteration builds one separating plane per (piece,
 //! obstacle) at the nearest point of the reference piece (best of 33
 //! samples refined by golden-section search, so planes move continuously
-//! with the reference), solves the working-set QP ([`super::qp`]) and
-//! certifies the answer exactly. A certified iterate becomes the next
+//! with the reference), solves the working-set QP ([`super::qp`]) over
+//! the free variables only (the equality rows are eliminated by a null-space
+//! basis computed once per form, [`super::qp::NullSpace`]) and certifies
+//! the answer exactly. A certified iterate becomes the next
 //! reference undamped (a fixed-point iteration; after 10 such steps, or
 //! while violations remain, the reference is damped by 0.5). It stops,
 //! converged, when a certified iterate changes the cost by at most 1e-7
