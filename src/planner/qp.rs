@@ -624,7 +624,12 @@ const NEAR_ADD: f64 = 0.02;
 /// Working-set rounds after which every remaining constraint is included.
 const MAX_ROUNDS: usize = 12;
 
-fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
+/// clarabel settings: tolerance `tol`; `refine` keeps clarabel's iterative
+/// refinement of each KKT solve (off on the null-space path: the reduced
+/// system is small and the same number of IPM iterations reaches the same
+/// tolerances in about half the time, measured; the equality projection
+/// and the exact certificate follow either way).
+fn settings(tol: f64, refine: bool) -> clarabel::solver::DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(200)
@@ -633,6 +638,7 @@ fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
         .tol_feas(tol)
         .tol_infeas_abs(tol)
         .tol_infeas_rel(tol)
+        .iterative_refinement_enable(refine)
         .build()
         .expect("static clarabel settings are valid")
 }
@@ -1087,7 +1093,8 @@ fn solve_round(
     };
     for tol in tols {
         let t0 = std::time::Instant::now();
-        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol)) else {
+        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol, ns.is_none()))
+        else {
             return Err(QpResult::Failed(
                 "clarabel rejected the problem data".into(),
             ));
