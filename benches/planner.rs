@@ -17,22 +17,30 @@
 //! The certificate (exact extrema of speeds, acceleration and heading rate
 //! by Bernstein root isolation, ~21 us per segment) dominates `plan`.
 //!
-//! `paper_cases_certified` (`plan`) against `paper_cases_certified_baseline`
-//! (`plan_with(.., Strategy::BASELINE)`, the earlier schedule: every hull
-//! constraint and plane in every QP, 8 -> 16 -> 32 pieces, damping 0.5), in
-//! one run (2026-12-13 23:22 UTC, load 5.5-6.6, so about 2x quiet times):
+//! Paper cases: `cargo bench --bench planner -- paper_cases --warm-up-time 1
+//! --measurement-time 3` runs `paper_cases_certified` (`plan`),
+//! `paper_cases_certified_round1` (`plan_with(.., Strategy::ROUND1)`: the
+//! equality rows in the QP, clarabel's iterative refinement on) and
+//! `paper_cases_certified_baseline` (`Strategy::BASELINE`: every hull
+//! constraint and plane in every QP, 8 -> 16 -> 32 pieces, damping 0.5) in
+//! one process. Before each case it prints a `work` line (SCP iterations,
+//! QPs, clarabel solves, IPM iterations, time in clarabel, cost) from
+//! `fwav::planner::qp::stats`.
 //!
-//! | paper case, certified, in process | baseline | `plan` |
-//! |---|---|---|
-//! | case (a) ball (deg 6, authors' setup; 7 -> 3 SCP iterations) | 79.5 ms | 21.1 ms |
-//! | case (b) wall (2 cylinders; 30, not converged -> 10, converged) | 148 ms | 29.7 ms |
-//! | case (c) waypoints (equality only) | 0.53 ms | 0.34 ms |
-//! | line | - | 0.018 ms |
-//! | case (a), default degree 9, allocated time, margin 0.05 | 474 ms | 90.4 ms |
+//! Figures (2026-12-14 00:03 UTC, load 1.2-1.4, the first two groups of the
+//! same binary; baseline from the full run at load 3.4-5.1):
 //!
-//! The 2 ms target for the constrained cases is not met: each SCP iteration
-//! is still a fresh clarabel SOCP (now of the working set only) plus a full
-//! certificate; see BENCHMARKS.md.
+//! | paper case, certified, in process | baseline | round 1 | `plan` |
+//! |---|---|---|---|
+//! | case (a) ball (deg 6, authors' setup; 3 SCP iterations) | 44.6 ms | 14.3 ms | 5.52 ms |
+//! | case (b) wall (2 cylinders; 10 iterations, converged) | 97.3 ms | 22.4 ms | 13.9 ms |
+//! | case (c) waypoints (equality only) | 0.253 ms | - | 0.285 ms |
+//! | line | - | - | 0.013 ms |
+//! | case (a), default degree 9, allocated time, margin 0.05 | 240 ms | 60.0 ms | 19.5 ms |
+//!
+//! The 2 ms target is met for (c) only; for (b) clarabel is now less than
+//! half of a plan (the plane search and the per-iteration certificate are
+//! the rest); see BENCHMARKS.md.
 
 use std::hint::black_box;
 

@@ -21,9 +21,11 @@
 //! objective and every inequality row are mapped to the free variables
 //! `z`, and the answer is expanded back. For case (b) that is 18 free
 //! variables (three axes) instead of 42 and 24 equality rows; the QP's KKT
-//! system is correspondingly smaller and clarabel's time per plan falls by
-//! about 2-3x (see BENCHMARKS.md). The equalities hold by construction,
-//! and the least-norm projection still polishes them to rounding.
+//! system is correspondingly smaller, and it is solved without clarabel's
+//! iterative refinement (same IPM iterations, about half the time). The
+//! equalities hold by construction, and the least-norm projection still
+//! polishes them to rounding. [`stats`] counts QPs, solves, IPM iterations
+//! and time inside clarabel (the bench prints them per case).
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use clarabel::algebra::CscMatrix;

@@ -484,7 +484,8 @@ pub struct Strategy {
     pub full_step: bool,
     /// Eliminate the equality rows from every QP (a particular solution
     /// plus an orthonormal null-space basis, from one SVD per form; see
-    /// [`super::qp::NullSpace`]) instead of passing them to clarabel.
+    /// [`super::qp::NullSpace`]) instead of passing them to clarabel; the
+    /// reduced QPs are solved without clarabel's iterative refinement.
     pub nullspace: bool,
 }
 
@@ -497,7 +498,7 @@ impl Strategy {
         nullspace: true,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
-    /// QP), kept for benchmarks.
+    /// QP, clarabel's iterative refinement on), kept for benchmarks.
     pub const ROUND1: Strategy = Strategy {
         lazy: true,
         direct_pieces: true,
