@@ -12,6 +12,20 @@
 //! working-set path solves to 1e-8 and then projects exactly onto the
 //! equality rows (least-norm correction), so boundary, waypoint and
 //! continuity conditions hold to rounding.
+//!
+//! With [`QpSpec::nullspace`] (the default path through
+//! `Strategy::FAST`) the equality rows are not given to clarabel at all:
+//! [`NullSpace`] writes the Bernstein variables of each axis as
+//! `x = x_p + N z` (least-norm particular solution and orthonormal
+//! null-space basis of the equality matrix, from one SVD per form), the
+//! objective and every inequality row are mapped to the free variables
+//! `z`, and the answer is expanded back. For case (b) that is 18 free
+//! variables (three axes) instead of 42 and 24 equality rows; the QP's KKT
+//! system is correspondingly smaller, and it is solved without clarabel's
+//! iterative refinement (same IPM iterations, about half the time). The
+//! equalities hold by construction, and the least-norm projection still
+//! polishes them to rounding. [`stats`] counts QPs, solves, IPM iterations
+//! and time inside clarabel (the bench prints them per case).
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use clarabel::algebra::CscMatrix;
@@ -25,6 +39,57 @@ use super::problem::{EqRow, Form};
 use super::types::ConstraintKind;
 
 type V3 = Vector3<f64>;
+
+/// Process-wide counters of clarabel work (for benches and tests that
+/// count solves; relaxed atomics, negligible cost).
+pub mod stats {
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    static SOLVES: AtomicU64 = AtomicU64::new(0);
+    static QPS: AtomicU64 = AtomicU64::new(0);
+    static IPM_ITERS: AtomicU64 = AtomicU64::new(0);
+    static NANOS: AtomicU64 = AtomicU64::new(0);
+
+    /// Counters since the last [`reset`] (all threads).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct QpStats {
+        /// Calls of [`super::solve_qp`] (one per SCP iteration).
+        pub qps: u64,
+        /// clarabel solves (working-set rounds and tolerance retries).
+        pub solves: u64,
+        /// Interior-point iterations over all solves.
+        pub ipm_iterations: u64,
+        /// Wall time inside clarabel (setup + solve), ns.
+        pub solver_nanos: u64,
+    }
+
+    /// Reads the counters.
+    pub fn read() -> QpStats {
+        QpStats {
+            qps: QPS.load(Ordering::Relaxed),
+            solves: SOLVES.load(Ordering::Relaxed),
+            ipm_iterations: IPM_ITERS.load(Ordering::Relaxed),
+            solver_nanos: NANOS.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Sets the counters to zero.
+    pub fn reset() {
+        for c in [&SOLVES, &QPS, &IPM_ITERS, &NANOS] {
+            c.store(0, Ordering::Relaxed);
+        }
+    }
+
+    pub(super) fn qp() {
+        QPS.fetch_add(1, Ordering::Relaxed);
+    }
+
+    pub(super) fn solve(iters: u32, nanos: u64) {
+        SOLVES.fetch_add(1, Ordering::Relaxed);
+        IPM_ITERS.fetch_add(u64::from(iters), Ordering::Relaxed);
+        NANOS.fetch_add(nanos, Ordering::Relaxed);
+    }
+}
 
 /// Result of the equality-only solve.
 #[derive(Debug, Clone)]
@@ -179,6 +244,187 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
 /// Unknowns per axis up to which the dense KKT path is used.
 pub const DENSE_MAX: usize = 240;
 
+/// The equality rows eliminated: per axis, the Bernstein variables of all
+/// segments are `x = x_p + N z`, with `N` an orthonormal basis of the null
+/// space of the equality matrix `E` (in Bernstein variables, the same for
+/// the three axes) and `x_p` the least-norm solution of `E x = d_axis`,
+/// both from one SVD of `E`. The QP then has only the free variables `z`
+/// and no equality rows; the equalities hold by construction (to rounding).
+/// Computed once per [`Form`] (the SCP iterations share it).
+#[derive(Debug, Clone)]
+pub struct NullSpace {
+    /// Unknowns per axis.
+    nv_axis: usize,
+    /// Free variables per axis.
+    nf: usize,
+    /// Null-space basis, `nv_axis x nf`, orthonormal columns.
+    basis: DMatrix<f64>,
+    /// Particular solution in Bernstein variables, `3 * nv_axis` (axis-major).
+    xp: Vec<f64>,
+}
+
+impl NullSpace {
+    /// Builds the elimination, or `None` when it does not apply: more than
+    /// [`DENSE_MAX`] unknowns per axis, no equality rows, or rows that are
+    /// not of full rank (the general path then reports the problem).
+    pub fn new(form: &Form) -> Option<NullSpace> {
+        let nv_axis = form.nv_axis();
+        let nc = form.nc();
+        let rows = form.equality_rows();
+        let ne = rows.len();
+        if nv_axis > DENSE_MAX || ne == 0 || ne >= nv_axis {
+            return None;
+        }
+        let binv = mono_to_bern(form.n).try_inverse()?;
+        // E padded with zero rows to a square matrix, so the SVD returns
+        // the full right singular basis.
+        let mut e = DMatrix::<f64>::zeros(nv_axis, nv_axis);
+        for (r, row) in rows.iter().enumerate() {
+            for (c, v) in map_row(&binv, nc, nv_axis, &row.cols) {
+                e[(r, c)] += v;
+            }
+        }
+        let svd = e.svd(true, true);
+        let (u, vt) = (svd.u.as_ref()?, svd.v_t.as_ref()?);
+        let sv = &svd.singular_values;
+        let smax = sv.max();
+        if !smax.is_finite() || smax <= 0.0 {
+            return None;
+        }
+        let tol = smax * 1e-10;
+        let range: Vec<usize> = (0..nv_axis).filter(|&i| sv[i] > tol).collect();
+        if range.len() != ne {
+            return None;
+        }
+        let null: Vec<usize> = (0..nv_axis).filter(|&i| sv[i] <= tol).collect();
+        let nf = null.len();
+        let basis = DMatrix::from_fn(nv_axis, nf, |r, c| vt[(null[c], r)]);
+        let mut xp = vec![0.0; 3 * nv_axis];
+        for axis in 0..3 {
+            // x_p = sum_i v_i (u_i . d) / s_i over the range
+            for &i in &range {
+                let ud: f64 = (0..ne).map(|r| u[(r, i)] * rows[r].rhs[axis]).sum();
+                let f = ud / sv[i];
+                for k in 0..nv_axis {
+                    xp[axis * nv_axis + k] += f * vt[(i, k)];
+                }
+            }
+        }
+        if xp.iter().chain(basis.iter()).any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(NullSpace {
+            nv_axis,
+            nf,
+            basis,
+            xp,
+        })
+    }
+
+    /// Free variables per axis.
+    pub fn free_per_axis(&self) -> usize {
+        self.nf
+    }
+
+    /// Maps a row `cols . x (+ slack columns at or beyond 3 nv_axis) <= rhs`
+    /// over the Bernstein variables to the free variables (slack columns
+    /// shifted to start at 3 nf) and the adjusted right-hand side.
+    fn map(&self, cols: &[(usize, f64)], rhs: f64) -> (Vec<(usize, f64)>, f64) {
+        let (nva, nf) = (self.nv_axis, self.nf);
+        let nv = 3 * nva;
+        let mut g = [vec![0.0; nf], vec![0.0; nf], vec![0.0; nf]];
+        let mut used = [false; 3];
+        let mut rhs = rhs;
+        let mut other = Vec::new();
+        for &(c, v) in cols {
+            if c < nv {
+                let (axis, k) = (c / nva, c % nva);
+                used[axis] = true;
+                rhs -= v * self.xp[c];
+                for (j, gj) in g[axis].iter_mut().enumerate() {
+                    *gj += v * self.basis[(k, j)];
+                }
+            } else {
+                other.push((c - nv + 3 * nf, v));
+            }
+        }
+        let mut out = Vec::new();
+        for axis in 0..3 {
+            if used[axis] {
+                out.extend(
+                    g[axis]
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, v)| **v != 0.0)
+                        .map(|(j, &v)| (axis * nf + j, v)),
+                );
+            }
+        }
+        out.extend(other);
+        (out, rhs)
+    }
+
+    /// Reduces the objective `1/2 x' P x + q' x` (P upper-triangular
+    /// triplets over the `3 nv_axis` Bernstein variables, block diagonal
+    /// per axis) to the free variables: `N' P N` (upper triangle) and
+    /// `N' (q + P x_p)`.
+    fn reduce_objective(
+        &self,
+        p: Triplets,
+        q: &[f64],
+    ) -> (Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>) {
+        let (nva, nf) = (self.nv_axis, self.nf);
+        let mut full = [
+            DMatrix::<f64>::zeros(nva, nva),
+            DMatrix::<f64>::zeros(nva, nva),
+            DMatrix::<f64>::zeros(nva, nva),
+        ];
+        for ((&r, &c), &v) in p.0.iter().zip(p.1).zip(p.2) {
+            let axis = r / nva;
+            let (r, c) = (r % nva, c % nva);
+            full[axis][(r, c)] += v;
+            if r != c {
+                full[axis][(c, r)] += v;
+            }
+        }
+        let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+        let mut qz = vec![0.0; 3 * nf];
+        for axis in 0..3 {
+            let pa = &full[axis];
+            let pz = self.basis.transpose() * pa * &self.basis;
+            for r in 0..nf {
+                for c in r..nf {
+                    let v = 0.5 * (pz[(r, c)] + pz[(c, r)]);
+                    if v != 0.0 {
+                        pi.push(axis * nf + r);
+                        pj.push(axis * nf + c);
+                        pv.push(v);
+                    }
+                }
+            }
+            let xpa = DVector::from_column_slice(&self.xp[axis * nva..(axis + 1) * nva]);
+            let qa = DVector::from_column_slice(&q[axis * nva..(axis + 1) * nva]) + pa * xpa;
+            let g = self.basis.transpose() * qa;
+            qz[axis * nf..(axis + 1) * nf].copy_from_slice(g.as_slice());
+        }
+        (pi, pj, pv, qz)
+    }
+
+    /// Bernstein variables `x_p + N z` from the free variables.
+    fn expand(&self, z: &[f64]) -> Vec<f64> {
+        let (nva, nf) = (self.nv_axis, self.nf);
+        let mut x = self.xp.clone();
+        for axis in 0..3 {
+            let za = DVector::from_column_slice(&z[axis * nf..(axis + 1) * nf]);
+            let xa = &self.basis * za;
+            for k in 0..nva {
+                x[axis * nva + k] += xa[k];
+            }
+        }
+        x
+    }
+}
+
 /// Origin of an inequality row or cone, for infeasibility reasons.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RowTag {
@@ -254,6 +500,9 @@ pub struct QpSpec<'a> {
     /// Working-set (lazy) constraint generation; `false` puts every hull
     /// constraint and plane into one QP.
     pub lazy: bool,
+    /// Eliminate the equality rows ([`NullSpace`] of this form): the QP
+    /// has only the free variables. `None`: equality rows in the QP.
+    pub nullspace: Option<&'a NullSpace>,
 }
 
 /// Result of a QP.
@@ -377,7 +626,12 @@ const NEAR_ADD: f64 = 0.02;
 /// Working-set rounds after which every remaining constraint is included.
 const MAX_ROUNDS: usize = 12;
 
-fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
+/// clarabel settings: tolerance `tol`; `refine` keeps clarabel's iterative
+/// refinement of each KKT solve (off on the null-space path: the reduced
+/// system is small and the same number of IPM iterations reaches the same
+/// tolerances in about half the time, measured; the equality projection
+/// and the exact certificate follow either way).
+fn settings(tol: f64, refine: bool) -> clarabel::solver::DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(200)
@@ -386,6 +640,7 @@ fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
         .tol_feas(tol)
         .tol_infeas_abs(tol)
         .tol_infeas_rel(tol)
+        .iterative_refinement_enable(refine)
         .build()
         .expect("static clarabel settings are valid")
 }
@@ -400,6 +655,7 @@ fn settings(tol: f64) -> clarabel::solver::DefaultSettings<f64> {
 /// satisfies every candidate and is optimal for a relaxation. An infeasible
 /// relaxation proves the full QP infeasible.
 pub fn solve_qp(spec: &QpSpec) -> QpResult {
+    stats::qp();
     let form = spec.form;
     let (m, nc, nv_axis) = (form.m(), form.nc(), form.nv_axis());
     let nv = 3 * nv_axis;
@@ -471,6 +727,15 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             eq_rows.push((map_row(&binv, nc, nv, &cols), row.rhs[axis]));
         }
     }
+    let reduced = spec
+        .nullspace
+        .filter(|ns| ns.nv_axis == nv_axis)
+        .map(|ns| (ns, ns.reduce_objective((&pi, &pj, &pv), &q0)));
+    let (pi, pj, pv, q0) = match reduced {
+        Some((_, r)) => r,
+        None => (pi, pj, pv, q0),
+    };
+    let ns = spec.nullspace.filter(|ns| ns.nv_axis == nv_axis);
     let mut cache = CpCache {
         n: form.n,
         items: Vec::new(),
@@ -607,6 +872,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             wscale,
             &binv,
             n_head,
+            ns,
         );
         let (a, plane_slack, heading_slack) = match res {
             Ok(v) => v,
@@ -718,10 +984,14 @@ fn solve_round(
     wscale: f64,
     binv: &DMatrix<f64>,
     n_head: usize,
+    ns: Option<&NullSpace>,
 ) -> Result<(Vec<f64>, f64, f64), QpResult> {
     let form = spec.form;
     let (m, nc) = (form.m(), form.nc());
+    // Columns of the QP's own variables (free variables with `ns`).
     let nv = q0.len();
+    // Columns of the Bernstein variables the rows are written in.
+    let nvb = 3 * form.nv_axis();
     // Slack columns: one per active plane, then one per heading row.
     let mut plane_col = vec![usize::MAX; spec.planes.len()];
     let mut n_plane = 0;
@@ -751,10 +1021,16 @@ fn solve_round(
         p_trip.2.to_vec(),
     );
     let mut rw = Rows::default();
-    for (cols, rhs) in eq_rows {
-        rw.push(cols, None, *rhs, None);
+    let mapr = |cols: &[(usize, f64)], rhs: f64| match ns {
+        Some(ns) => ns.map(cols, rhs),
+        None => (cols.to_vec(), rhs),
+    };
+    let neq = if ns.is_some() { 0 } else { eq_rows.len() };
+    if ns.is_none() {
+        for (cols, rhs) in eq_rows {
+            rw.push(cols, None, *rhs, None);
+        }
     }
-    let neq = eq_rows.len();
     let mut cones = vec![SupportedConeT::ZeroConeT(neq)];
     let n0 = neq;
     for (c, &on) in cands.iter().zip(active) {
@@ -763,7 +1039,8 @@ fn solve_round(
         }
         let slack = c.plane.map(|i| (plane_col[i], -1.0));
         for (cols, rhs) in c.mapped.iter().zip(&c.b) {
-            rw.push(cols, slack, *rhs, Some(c.tag));
+            let (cols, rhs) = mapr(cols, *rhs);
+            rw.push(&cols, slack, rhs, Some(c.tag));
         }
     }
     for &col in plane_col.iter().filter(|&&c| c != usize::MAX) {
@@ -777,10 +1054,12 @@ fn solve_round(
             obstacle: None,
         };
         let sl = (nv + n_plane + i, -1.0);
-        let cols = map_row(binv, nc, nv, &h.cols);
-        rw.push(&cols, Some(sl), h.hi, Some(tag));
+        let cols = map_row(binv, nc, nvb, &h.cols);
+        let (hc, hi) = mapr(&cols, h.hi);
+        rw.push(&hc, Some(sl), hi, Some(tag));
         let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
-        rw.push(&neg, Some(sl), -h.lo, Some(tag));
+        let (nc_, nlo) = mapr(&neg, -h.lo);
+        rw.push(&nc_, Some(sl), nlo, Some(tag));
         rw.push(&[sl], None, 0.0, None);
     }
     let nn = rw.b.len() - n0;
@@ -792,7 +1071,8 @@ fn solve_round(
             continue;
         }
         for (cols, rhs) in c.mapped.iter().zip(&c.b) {
-            rw.push(cols, None, *rhs, Some(c.tag));
+            let (cols, rhs) = mapr(cols, *rhs);
+            rw.push(&cols, None, rhs, Some(c.tag));
         }
         cones.push(SupportedConeT::SecondOrderConeT(c.rows.len()));
     }
@@ -814,12 +1094,15 @@ fn solve_round(
         [1e-10, 1e-8]
     };
     for tol in tols {
-        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol)) else {
+        let t0 = std::time::Instant::now();
+        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol, ns.is_none()))
+        else {
             return Err(QpResult::Failed(
                 "clarabel rejected the problem data".into(),
             ));
         };
         s.solve();
+        stats::solve(s.solution.iterations, t0.elapsed().as_nanos() as u64);
         let done = matches!(
             s.solution.status,
             SolverStatus::Solved
@@ -844,10 +1127,14 @@ fn solve_round(
             }
             let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
             let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
-            let mut a = vec![0.0; nv];
+            let xb = match ns {
+                Some(ns) => ns.expand(&x[..nv]),
+                None => x[..nv].to_vec(),
+            };
+            let mut a = vec![0.0; nvb];
             for blk in 0..3 * m {
                 let o = blk * nc;
-                let ab = binv * DVector::from_column_slice(&x[o..o + nc]);
+                let ab = binv * DVector::from_column_slice(&xb[o..o + nc]);
                 a[o..o + nc].copy_from_slice(ab.as_slice());
             }
             Ok((a, plane_slack, heading_slack))
@@ -864,7 +1151,7 @@ fn solve_round(
                     tagged.push((*tag, z[r].abs() / zmax));
                 }
             }
-            if tagged.is_empty() && eq_weight > 0.0 {
+            if tagged.is_empty() && (eq_weight > 0.0 || ns.is_some()) {
                 tagged.push((
                     RowTag {
                         kind: ConstraintKind::Equality,
@@ -898,6 +1185,7 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         proximal: None,
         reference: None,
         lazy: false,
+        nullspace: None,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
@@ -952,6 +1240,7 @@ mod tests {
             proximal: None,
             reference: Some(reference),
             lazy,
+            nullspace: None,
         }
     }
 
@@ -1003,5 +1292,160 @@ mod tests {
                 assert!((v - row.rhs[axis]).abs() < 1e-12, "{:?}", row.tag);
             }
         }
+    }
+
+    /// A three-segment C3 degree-7 form with rest ends and an interior
+    /// timed waypoint (zero-snap directions removed by the rows).
+    fn three_segment_form() -> Form {
+        let z = Some(V3::zeros());
+        Form {
+            n: 7,
+            k: 3,
+            durations: vec![1.5, 2.0, 1.2],
+            joints: vec![
+                V3::zeros(),
+                V3::new(1.0, 0.5, 0.2),
+                V3::new(2.0, -0.3, 0.4),
+                V3::new(3.0, 0.0, 0.0),
+            ],
+            start: [z, z, z],
+            goal: [z, z, z],
+            interior: vec![super::super::problem::Interior {
+                segment: 1,
+                s: 0.4,
+                position: V3::new(1.5, 0.6, 0.5),
+                waypoint: 0,
+            }],
+            mu_p: 1.0,
+            mu_v: 0.0,
+        }
+    }
+
+    /// `x_p + N z` meets every equality row (in monomial coefficients,
+    /// after the Bernstein -> monomial map) for any `z`, and `N` is
+    /// orthonormal with the expected dimension.
+    #[test]
+    fn null_space_parametrises_the_equalities() {
+        for form in [case_a_form(), three_segment_form()] {
+            let ns = NullSpace::new(&form).expect("full row rank");
+            let rows = form.equality_rows();
+            assert_eq!(ns.free_per_axis(), form.nv_axis() - rows.len());
+            let ntn = ns.basis.transpose() * &ns.basis;
+            let eye = DMatrix::<f64>::identity(ns.nf, ns.nf);
+            assert!((ntn - eye).amax() < 1e-12);
+            let binv = mono_to_bern(form.n).try_inverse().unwrap();
+            let nc = form.nc();
+            for trial in 0..3 {
+                let z: Vec<f64> = (0..3 * ns.nf)
+                    .map(|i| ((i * 7 + trial * 13) % 11) as f64 - 5.0)
+                    .collect();
+                let x = ns.expand(&z);
+                let mut a = vec![0.0; x.len()];
+                for blk in 0..x.len() / nc {
+                    let o = blk * nc;
+                    let ab = &binv * DVector::from_column_slice(&x[o..o + nc]);
+                    a[o..o + nc].copy_from_slice(ab.as_slice());
+                }
+                let scale = a.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+                for row in &rows {
+                    for axis in 0..3 {
+                        let v: f64 = row
+                            .cols
+                            .iter()
+                            .map(|&(c, w)| w * a[axis * form.nv_axis() + c])
+                            .sum();
+                        assert!(
+                            (v - row.rhs[axis]).abs() < 1e-10 * scale,
+                            "{:?} axis {axis}: {v} vs {}",
+                            row.tag,
+                            row.rhs[axis]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The QP over the free variables has the same optimum as the QP with
+    /// the equality rows (independent paths to one convex optimum), with
+    /// binding limits and planes.
+    #[test]
+    fn null_space_qp_matches_the_equality_row_qp() {
+        let form3 = three_segment_form();
+        for form in [case_a_form(), form3] {
+            let EqSolve::Solved(seed) = solve_equality_dense(&form) else {
+                panic!("seed")
+            };
+            let ns = NullSpace::new(&form).unwrap();
+            let mut sp = spec(&form, &seed, true);
+            if form.m() > 1 {
+                sp.planes.clear();
+                // 90 % of the seed's sampled peak horizontal speed (binds)
+                let mut peak = 0.0_f64;
+                for seg in 0..form.m() {
+                    for q in 0..=200 {
+                        let sq = q as f64 / 200.0;
+                        let d = |axis| {
+                            crate::trajectory::poly::eval_derivative(
+                                form.coeffs(&seed, axis, seg),
+                                1,
+                                sq,
+                            ) / form.durations[seg]
+                        };
+                        peak = peak.max(d(0).hypot(d(1)));
+                    }
+                }
+                sp.vh = Some(0.9 * peak);
+                sp.vv = None;
+                sp.amax = None;
+            }
+            let with_rows = match solve_qp(&sp) {
+                QpResult::Solved { a, .. } => a,
+                QpResult::Infeasible(_) => panic!("m = {}: infeasible", form.m()),
+                QpResult::Failed(s) => panic!("{s}"),
+            };
+            sp.nullspace = Some(&ns);
+            let reduced = match solve_qp(&sp) {
+                QpResult::Solved { a, .. } => a,
+                QpResult::Infeasible(_) => panic!("m = {}: infeasible", form.m()),
+                QpResult::Failed(s) => panic!("{s}"),
+            };
+            let (c0, _) = form.cost(&seed);
+            let (cr, _) = form.cost(&with_rows);
+            let (cn, _) = form.cost(&reduced);
+            assert!(cr > c0 * (1.0 + 1e-3), "limits bind: seed {c0} vs {cr}");
+            assert!((cr - cn).abs() <= 1e-6 * cr, "rows {cr} vs null space {cn}");
+            let scale = with_rows.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+            let dev = with_rows
+                .iter()
+                .zip(&reduced)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(dev <= 1e-4 * scale, "coefficients differ by {dev}");
+            for row in form.equality_rows() {
+                for axis in 0..3 {
+                    let v: f64 = row
+                        .cols
+                        .iter()
+                        .map(|&(c, w)| w * reduced[axis * form.nv_axis() + c])
+                        .sum();
+                    assert!((v - row.rhs[axis]).abs() < 1e-12 * scale.max(1.0));
+                }
+            }
+        }
+    }
+
+    /// No freedom left (as many rows as unknowns): the elimination
+    /// declines; with freedom it keeps `nv_axis - rows` variables.
+    #[test]
+    fn null_space_declines_without_freedom() {
+        let z = Some(V3::zeros());
+        let mut form = case_a_form();
+        form.n = 5;
+        form.start = [z, z, None];
+        form.goal = [z, z, None];
+        assert_eq!(form.equality_rows().len(), form.nv_axis());
+        assert!(NullSpace::new(&form).is_none());
+        form.goal = [z, None, None];
+        assert_eq!(NullSpace::new(&form).map(|n| n.nf), Some(1));
     }
 }
