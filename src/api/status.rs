@@ -5,7 +5,7 @@
 //! | [`InvalidInput`] | `INVALID_ARGUMENT`, with a `google.rpc.BadRequest` field violation |
 //! | request over a published limit ([`over_limit`]) | `INVALID_ARGUMENT`, field violation |
 //! | too many concurrent sessions ([`exhausted`]) | `RESOURCE_EXHAUSTED` |
-//! | RPC not in this build ([`unimplemented`]) | `UNIMPLEMENTED`, naming what is missing |
+//! | RPC not in this build ([`unimplemented()`](fn@unimplemented)) | `UNIMPLEMENTED`, naming what is missing |
 //! | a bug caught at the edge ([`internal`]) | `INTERNAL` |
 //!
 //! Outcomes (an infeasible plan, an out-of-range input) are *answers* and
