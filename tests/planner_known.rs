@@ -67,6 +67,32 @@ fn rest_to_rest_one_segment() {
     }
 }
 
+/// The certificate's known answers: a 1-D rest-to-rest degree-7 segment is
+/// x(s) = D (35 s^4 - 84 s^5 + 70 s^6 - 20 s^7), so the peak speed is
+/// 35/16 D/T at t = T/2 and the peak acceleration (at s = 1/2 - sqrt(5)/10)
+/// is 84 sqrt(5)/25 D/T^2. The peak sits at a bisection point of the root
+/// finder with exact dyadic coefficients (the case a sign slip once missed).
+#[test]
+fn certified_maxima_of_rest_to_rest() {
+    for (d, t) in [(1.0, 1.0), (2.0, 4.0), (2.0, 2.0), (0.3, 8.0)] {
+        let out = one_d(7, false, d, t);
+        let c = &out.ok().expect("certified").report.certificate;
+        let v = 35.0 / 16.0 * d / t;
+        assert!(
+            rel(c.max_horizontal_speed.value, v) < 1e-9,
+            "D={d} T={t}: {:?} vs {v}",
+            c.max_horizontal_speed
+        );
+        assert!((c.max_horizontal_speed.time - t / 2.0).abs() < 1e-6 * t);
+        let a = 84.0 * 5f64.sqrt() / 25.0 * d / (t * t);
+        assert!(
+            rel(c.max_acceleration.value, a) < 1e-9,
+            "D={d} T={t}: {:?} vs {a}",
+            c.max_acceleration
+        );
+    }
+}
+
 fn case_c_six(degree: usize, jerk_free: bool) -> PlanRequest {
     let pt = |r: f64, deg: f64| {
         let a = deg.to_radians();

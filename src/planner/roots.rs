@@ -62,7 +62,7 @@ pub fn roots_unit(c: &[f64]) -> Vec<f64> {
         let f0 = b[0];
         let f1 = b[b.len() - 1];
         if sc == 1 && f0.abs() > tol && f1.abs() > tol && (f0 > 0.0) != (f1 > 0.0) {
-            out.push(bisect(&c, lo, hi));
+            out.push(bisect(&c, lo, hi, f0 > 0.0));
             continue;
         }
         if depth >= MAX_DEPTH || visited > MAX_INTERVALS || hi - lo < 1e-15 {
@@ -82,8 +82,12 @@ pub fn roots_unit(c: &[f64]) -> Vec<f64> {
     out
 }
 
-fn bisect(c: &[f64], mut lo: f64, mut hi: f64) -> f64 {
-    let mut flo = poly::eval(c, lo);
+/// Bisection for the single root in `(lo, hi)`. The sign at `lo` is the
+/// Bernstein end coefficient's (`lo_positive`), not a monomial evaluation:
+/// next to a root at a subdivision point (`lo` itself within rounding of a
+/// root, e.g. exact dyadic coefficients) the monomial value at `lo` can have
+/// the wrong sign, and trusting it would walk the bisection to `hi`.
+fn bisect(c: &[f64], mut lo: f64, mut hi: f64, lo_positive: bool) -> f64 {
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi {
@@ -93,9 +97,8 @@ fn bisect(c: &[f64], mut lo: f64, mut hi: f64) -> f64 {
         if fm == 0.0 {
             return mid;
         }
-        if (fm > 0.0) == (flo > 0.0) {
+        if (fm > 0.0) == lo_positive {
             lo = mid;
-            flo = fm;
         } else {
             hi = mid;
         }
@@ -136,6 +139,32 @@ mod tests {
         }
         // no roots in [0,1]: s^2 + 1
         assert!(roots_unit(&[1.0, 0.0, 1.0]).is_empty());
+    }
+
+    /// A maximum exactly at a subdivision point (s = 1/2, 1/4, 3/4) with
+    /// high-multiplicity roots at the ends, as the squared speed of an exact
+    /// rest-to-rest minimum-snap segment has: found, not a neighbour.
+    #[test]
+    fn maximum_at_a_subdivision_point() {
+        // x(s) = 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7 (rest to rest, degree 7):
+        // x'(s) = 140 s^3 (1 - s)^3, maximum 140/64 = 2.1875 at s = 1/2.
+        let xd = [0.0, 0.0, 0.0, 140.0, -420.0, 420.0, -140.0];
+        let h2 = poly::multiply(&xd, &xd);
+        let (v, s) = max_unit(&h2);
+        assert!((s - 0.5).abs() < 1e-9, "argmax {s}");
+        assert!((v.sqrt() - 2.1875).abs() < 1e-12, "max {}", v.sqrt());
+        // the same bump moved to 1/4 and 3/4: p(s) = (s (1 - s))^3 scaled
+        for centre in [0.25, 0.75] {
+            // q(s) = -(s - centre)^2 (s + 1)(2 - s), maximum 0 at `centre`
+            let m = poly::multiply(&[-centre, 1.0], &[-centre, 1.0]);
+            let q = poly::multiply(&poly::multiply(&m, &[1.0, 1.0]), &[2.0, -1.0]);
+            let q: Vec<f64> = q.iter().map(|v| -v).collect();
+            let (v, s) = max_unit(&q);
+            assert!(
+                (s - centre).abs() < 1e-6 && v.abs() < 1e-10,
+                "{centre}: {s} {v}"
+            );
+        }
     }
 
     #[test]
