@@ -29,7 +29,7 @@ fn field(r: &PlanRequest) -> String {
 fn ok(r: &PlanRequest) -> fwav::planner::Plan {
     match plan(r).unwrap() {
         PlanOutcome::Ok(p) => {
-            planner_check::assert_keeps_everything(&p.trajectory, r);
+            planner_check::assert_certified(&p, r);
             p
         }
         o => panic!("expected OK, got {o:#?}"),

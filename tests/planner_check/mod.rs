@@ -3,7 +3,7 @@
 //! speeds, acceleration, heading rate and clearances, plus the equalities.
 #![allow(dead_code)]
 
-use fwav::planner::{PlanRequest, Shape};
+use fwav::planner::{Plan, PlanRequest, Shape};
 use fwav::trajectory::Trajectory;
 use nalgebra::Vector3;
 
@@ -254,4 +254,24 @@ pub fn energy(tr: &Trajectory, r: usize) -> f64 {
         }
     }
     e
+}
+
+/// [`assert_keeps_everything`], and that the plan's certificate is sound:
+/// each certified maximum (horizontal and vertical speed, acceleration,
+/// heading rate) is at least the dense sampled maximum (to 1e-9 relative).
+pub fn assert_certified(plan: &Plan, req: &PlanRequest) -> Dense {
+    let d = assert_keeps_everything(&plan.trajectory, req);
+    let c = &plan.report.certificate;
+    for (name, sampled, certified) in [
+        ("horizontal speed", d.max_vh, c.max_horizontal_speed.value),
+        ("vertical speed", d.max_vv, c.max_vertical_speed.value),
+        ("acceleration", d.max_acc, c.max_acceleration.value),
+        ("heading rate", d.max_psi_dot, c.max_heading_rate.value),
+    ] {
+        assert!(
+            sampled <= certified * (1.0 + 1e-9) + 1e-12,
+            "certificate unsound: sampled {name} {sampled} > certified {certified}"
+        );
+    }
+    d
 }
