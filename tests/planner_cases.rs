@@ -159,7 +159,7 @@ fn solve_and_check(name: &str, req: &PlanRequest, authors: Option<&str>) -> f64 
         PlanOutcome::Ok(p) => p,
         o => panic!("{name}: expected OK, got {o:#?}"),
     };
-    let d = planner_check::assert_certified(&p, req);
+    let d = planner_check::assert_certified(p, req);
     let c = &p.report.certificate;
     // certificate agrees with the dense check (dense maxima are below the exact ones)
     assert!(d.max_vh <= c.max_horizontal_speed.value * (1.0 + 1e-9) + 1e-12);

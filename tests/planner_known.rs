@@ -20,7 +20,7 @@ fn one_d(degree: usize, jerk_free: bool, d: f64, t: f64) -> PlanOutcome {
     }
     let out = plan(&req).unwrap();
     if let PlanOutcome::Ok(p) = &out {
-        planner_check::assert_certified(&p, &req);
+        planner_check::assert_certified(p, &req);
     }
     out
 }
@@ -133,7 +133,7 @@ fn paper_case_c_six_segments() {
             "deg {degree}: {}",
             p.report.snap_energy
         );
-        planner_check::assert_certified(&p, &req);
+        planner_check::assert_certified(p, &req);
         let req = case_c_six(degree, true);
         let p = plan(&req).unwrap();
         let p = p.ok().expect("ok");
@@ -142,7 +142,7 @@ fn paper_case_c_six_segments() {
             "deg {degree} jerk free: {}",
             p.report.snap_energy
         );
-        planner_check::assert_certified(&p, &req);
+        planner_check::assert_certified(p, &req);
     }
 }
 
@@ -179,7 +179,7 @@ fn timed_waypoints_inside_segments_are_met() {
     req.durations = vec![4.0; 3];
     let p = plan(&req).unwrap();
     let p = p.ok().expect("ok");
-    planner_check::assert_certified(&p, &req);
+    planner_check::assert_certified(p, &req);
     // The same points with all waypoints timed (joints at 4 s and 8 s) give the same plan.
     let mut req2 = req.clone();
     req2.waypoints[1].time = Some(4.0);
@@ -287,7 +287,7 @@ fn banded_agrees_with_dense_kkt() {
         req.options.velocity_weight = form.mu_v;
         let p = plan(&req).unwrap();
         let p = p.ok().expect("ok");
-        planner_check::assert_certified(&p, &req);
+        planner_check::assert_certified(p, &req);
         assert!(
             resid(&form.from_segments(p.trajectory.segments())) < 1e-6,
             "case {case}: plan residual"
@@ -324,12 +324,12 @@ fn refined_allocation_keeps_anchors() {
     req.options.time_allocation = TimeAllocation::Trapezoidal;
     let base_out = plan(&req).unwrap();
     let base = base_out.ok().expect("ok");
-    planner_check::assert_certified(&base, &req);
+    planner_check::assert_certified(base, &req);
     req.options.time_allocation = TimeAllocation::Refined { time_weight };
     let refined_out = plan(&req).unwrap();
     let refined = refined_out.ok().expect("ok");
     // dense check, including the timed waypoints at their times
-    planner_check::assert_certified(&refined, &req);
+    planner_check::assert_certified(refined, &req);
     let total = |p: &fwav::planner::Plan| p.report.cost + time_weight * p.report.total_duration;
     assert!(
         total(refined) < total(base) * (1.0 - 1e-3),
