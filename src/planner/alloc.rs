@@ -67,24 +67,10 @@ pub fn allocate(joints: &[V3], anchors: &[Option<f64>], limits: &Limits) -> Vec<
 /// [`super::banded`] when it answers, else the dense KKT solve; `None`
 /// when neither does.
 fn equality_cost(form: &Form) -> Option<f64> {
-    if form.interior.is_empty() {
-        let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();
-        let conv = |d: &[Option<V3>; 3]| d.map(|v| v.map(|v| [v.x, v.y, v.z]));
-        let p = super::banded::BandedProblem {
-            degree: form.n,
-            continuity: form.k,
-            durations: &form.durations,
-            joints: &joints,
-            start: conv(&form.start),
-            goal: conv(&form.goal),
-            snap_weight: form.mu_p,
-            velocity_weight: form.mu_v,
-        };
-        if let Ok(segs) = super::banded::solve(&p) {
-            let c = form.cost(&form.from_segments(&segs)).0;
-            if c.is_finite() {
-                return Some(c);
-            }
+    if let Some(a) = super::solve::banded_solve(form) {
+        let c = form.cost(&a).0;
+        if c.is_finite() {
+            return Some(c);
         }
     }
     if form.nv_axis() > super::qp::DENSE_MAX {
