@@ -20,7 +20,9 @@ fn check_ok(req: &pb::PlanTrajectoryRequest, resp: &pb::PlanTrajectoryResponse) 
     assert_eq!(resp.status, pb::PlanStatus::Ok as i32, "{}", resp.reason);
     let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
     let core = request_from_pb(req).unwrap();
-    planner_check::assert_keeps_everything(&tr, &core);
+    let d = planner_check::assert_keeps_everything(&tr, &core);
+    let claimed = planner_check::Claimed::of_pb(resp.report.as_ref().unwrap());
+    planner_check::assert_sound(&claimed, &d, &tr, &core);
 }
 
 #[tokio::test]

@@ -318,3 +318,47 @@ fn line() {
     // x = 0.4 t has zero snap; velocity energy 0.16 * 10
     assert!((c - 1.6).abs() < 1e-6, "{c}");
 }
+
+/// The soundness check of `planner_check::assert_sound` can fail: on case
+/// (b)'s certified plan, each tampered claim (a maximum 1 % low or 1 %
+/// high, a clearance bound above the sampled minimum, a minimum reported at
+/// the wrong time) is rejected, while the true claim passes.
+#[test]
+fn soundness_check_rejects_tampered_certificates() {
+    let req = case_b();
+    let out = plan(&req).unwrap();
+    let p = out.ok().expect("case (b) is OK");
+    let d = planner_check::dense(&p.trajectory, &req);
+    let truth = planner_check::Claimed::of(p);
+    planner_check::assert_sound(&truth, &d, &p.trajectory, &req);
+    let rejects = |c: &planner_check::Claimed| {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            planner_check::assert_sound(c, &d, &p.trajectory, &req)
+        }))
+        .is_err()
+    };
+    let mut tampered = Vec::new();
+    for scale in [0.99, 1.01] {
+        let mut c = truth.clone();
+        c.max_vh *= scale;
+        tampered.push((format!("max_vh x {scale}"), c));
+        let mut c = truth.clone();
+        c.max_acc *= scale;
+        tampered.push((format!("max_acc x {scale}"), c));
+    }
+    let mut wire = truth.clone();
+    wire.at = None;
+    wire.max_vv *= 1.01;
+    tampered.push(("wire max_vv x 1.01".into(), wire));
+    assert!(!truth.clearances.is_empty(), "case (b) has obstacles");
+    let mut c = truth.clone();
+    c.clearances[0].1 = d.min_clearance[0] + 1e-3;
+    c.clearances[0].0 = c.clearances[0].0.max(c.clearances[0].1);
+    tampered.push(("clearance bound above the samples".into(), c));
+    let mut c = truth.clone();
+    c.clearances[0].2 += 0.5;
+    tampered.push(("clearance at the wrong time".into(), c));
+    for (what, c) in &tampered {
+        assert!(rejects(c), "the check accepted a tampered claim: {what}");
+    }
+}

@@ -26,10 +26,10 @@ fn plan_prints_json_and_draws_svg() {
     let tr = fwav::api::convert::trajectory_from_pb(resp.trajectory.as_ref().unwrap()).unwrap();
     let wire: fwav::api::pb::PlanTrajectoryRequest =
         serde_json::from_str(&std::fs::read_to_string(&req).unwrap()).unwrap();
-    planner_check::assert_keeps_everything(
-        &tr,
-        &fwav::api::planning::request_from_pb(&wire).unwrap(),
-    );
+    let core = fwav::api::planning::request_from_pb(&wire).unwrap();
+    let d = planner_check::assert_keeps_everything(&tr, &core);
+    let claimed = planner_check::Claimed::of_pb(resp.report.as_ref().unwrap());
+    planner_check::assert_sound(&claimed, &d, &tr, &core);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg"));
     for caption in ["top view", "side view", "speed", "heading rate"] {

@@ -324,7 +324,7 @@ fn deterministic() {
         }
     }
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
-    planner_check::assert_keeps_everything(&a.ok().expect("ok").trajectory, &r);
+    planner_check::assert_certified(a.ok().expect("ok"), &r);
 }
 
 #[test]

@@ -331,6 +331,7 @@ fn report_to_pb(p: &Plan) -> pb::PlanReport {
                 name: cl.name.clone(),
                 min_clearance_m: cl.min_clearance,
                 time_s: cl.time,
+                lower_bound_m: cl.lower_bound,
             })
             .collect(),
         segment_durations_s: r.durations.clone(),

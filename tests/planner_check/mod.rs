@@ -256,22 +256,170 @@ pub fn energy(tr: &Trajectory, r: usize) -> f64 {
     e
 }
 
-/// [`assert_keeps_everything`], and that the plan's certificate is sound:
-/// each certified maximum (horizontal and vertical speed, acceleration,
-/// heading rate) is at least the dense sampled maximum (to 1e-9 relative).
-pub fn assert_certified(plan: &Plan, req: &PlanRequest) -> Dense {
-    let d = assert_keeps_everything(&plan.trajectory, req);
-    let c = &plan.report.certificate;
-    for (name, sampled, certified) in [
-        ("horizontal speed", d.max_vh, c.max_horizontal_speed.value),
-        ("vertical speed", d.max_vv, c.max_vertical_speed.value),
-        ("acceleration", d.max_acc, c.max_acceleration.value),
-        ("heading rate", d.max_psi_dot, c.max_heading_rate.value),
-    ] {
+/// What a plan claims about itself, from the core [`Plan`] or from the
+/// wire report, so the same soundness check covers both.
+#[derive(Debug, Clone)]
+pub struct Claimed {
+    pub max_vh: f64,
+    pub max_vv: f64,
+    pub max_acc: f64,
+    pub max_psi_dot: f64,
+    /// Where each maximum is attained, (segment index, global time in s),
+    /// in the order horizontal speed, vertical speed, acceleration,
+    /// heading rate; known for core plans, not on the wire.
+    pub at: Option<[(usize, f64); 4]>,
+    /// Per obstacle, in request order: (reported minimum, rigorous lower
+    /// bound, time of the minimum in s).
+    pub clearances: Vec<(f64, f64, f64)>,
+}
+
+impl Claimed {
+    pub fn of(plan: &Plan) -> Claimed {
+        let c = &plan.report.certificate;
+        Claimed {
+            max_vh: c.max_horizontal_speed.value,
+            max_vv: c.max_vertical_speed.value,
+            max_acc: c.max_acceleration.value,
+            max_psi_dot: c.max_heading_rate.value,
+            at: Some(
+                [
+                    c.max_horizontal_speed,
+                    c.max_vertical_speed,
+                    c.max_acceleration,
+                    c.max_heading_rate,
+                ]
+                .map(|e| (e.segment, e.time)),
+            ),
+            clearances: c
+                .clearances
+                .iter()
+                .map(|c| (c.min_clearance, c.lower_bound, c.time))
+                .collect(),
+        }
+    }
+
+    pub fn of_pb(r: &fwav::api::pb::PlanReport) -> Claimed {
+        Claimed {
+            max_vh: r.max_horizontal_speed_mps,
+            max_vv: r.max_vertical_speed_mps,
+            max_acc: r.max_acceleration_mps2,
+            max_psi_dot: r.max_heading_rate_radps,
+            at: None,
+            clearances: r
+                .clearances
+                .iter()
+                .map(|c| (c.min_clearance_m, c.lower_bound_m, c.time_s))
+                .collect(),
+        }
+    }
+}
+
+/// Horizontal speed, vertical speed, acceleration norm and heading rate
+/// (0 at or below `thr` m/s of horizontal speed) of segment `seg` at
+/// global time `t`, in the units of the certificate.
+fn quantities_at(tr: &Trajectory, seg: usize, t: f64, thr: f64) -> [f64; 4] {
+    let segs = tr.segments();
+    let start = tr.segment_starts()[seg];
+    let s = &segs[seg];
+    let u = (t - start).clamp(0.0, s.duration);
+    let [cx, cy, cz] = &s.coeffs;
+    let (_, vx, ax) = pva(cx, u);
+    let (_, vy, ay) = pva(cy, u);
+    let (_, vz, az) = pva(cz, u);
+    let vh = (vx * vx + vy * vy).sqrt();
+    let psi_dot = if vh > thr {
+        ((vx * ay - vy * ax) / (vh * vh)).abs()
+    } else {
+        0.0
+    };
+    [vh, vz.abs(), (ax * ax + ay * ay + az * az).sqrt(), psi_dot]
+}
+
+/// Asserts that a certificate is sound and tight against the dense samples
+/// `d` of `tr`:
+/// - each certified maximum (horizontal and vertical speed, acceleration,
+///   heading rate) is at least the sampled maximum (to 1e-9 relative);
+/// - it is attained: where the claim says where (core plans), the value
+///   there, evaluated here, equals it to 1e-9 relative; on the wire (no
+///   times) it is at most 1e-4 relative above the sampled maximum (10,000
+///   samples per segment miss a sharp heading-rate peak at low speed by
+///   about 2e-6 relative, seen on the examples);
+/// - per obstacle: the rigorous lower bound is at most the reported
+///   minimum; the reported minimum is the distance at its reported time;
+///   for spheres, cylinders and boxes (whose distance [`sd`] computes
+///   exactly) the lower bound is at most the sampled minimum and the
+///   reported minimum at most the sampled one (to 1e-9): it is a true
+///   minimum, not only a bound. For polyhedra [`sd`] is itself only a lower
+///   bound outside, so only the first two are checked.
+pub fn assert_sound(claimed: &Claimed, d: &Dense, tr: &Trajectory, req: &PlanRequest) {
+    let thr = req.limits.heading_rate_min_speed;
+    for (q, (name, sampled, certified)) in [
+        ("horizontal speed", d.max_vh, claimed.max_vh),
+        ("vertical speed", d.max_vv, claimed.max_vv),
+        ("acceleration", d.max_acc, claimed.max_acc),
+        ("heading rate", d.max_psi_dot, claimed.max_psi_dot),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         assert!(
             sampled <= certified * (1.0 + 1e-9) + 1e-12,
             "certificate unsound: sampled {name} {sampled} > certified {certified}"
         );
+        match claimed.at {
+            Some(at) => {
+                let (seg, t) = at[q];
+                let there = quantities_at(tr, seg, t, thr)[q];
+                assert!(
+                    (there - certified).abs() <= 1e-9 * certified.abs() + 1e-12,
+                    "certificate not attained: certified {name} {certified}, {there} at t = {t} (segment {seg})"
+                );
+            }
+            None => assert!(
+                certified <= sampled * (1.0 + 1e-4) + 1e-9,
+                "certificate not tight: certified {name} {certified} > sampled {sampled}"
+            ),
+        }
     }
+    assert_eq!(
+        claimed.clearances.len(),
+        req.obstacles.len(),
+        "one clearance per obstacle"
+    );
+    for (k, ((min, lower, time), o)) in claimed.clearances.iter().zip(&req.obstacles).enumerate() {
+        assert!(
+            lower <= min,
+            "obstacle {k}: lower bound {lower} > reported minimum {min}"
+        );
+        let at = sd(&o.shape, &tr.position(*time));
+        let exact = !matches!(o.shape, Shape::Polyhedron { .. });
+        if exact {
+            assert!(
+                (at - min).abs() <= 1e-9 * (1.0 + min.abs()),
+                "obstacle {k}: reported minimum {min} but the distance at t = {time} is {at}"
+            );
+            let sampled = d.min_clearance[k];
+            assert!(
+                *lower <= sampled + 1e-9,
+                "obstacle {k}: lower bound {lower} > sampled minimum {sampled}"
+            );
+            assert!(
+                *min <= sampled + 1e-9,
+                "obstacle {k}: reported minimum {min} > sampled minimum {sampled}"
+            );
+        } else {
+            assert!(
+                at <= min + 1e-9 * (1.0 + min.abs()),
+                "obstacle {k}: reported minimum {min} below the sampled bound {at} at t = {time}"
+            );
+        }
+    }
+}
+
+/// [`assert_keeps_everything`], and that the plan's certificate is sound
+/// ([`assert_sound`]).
+pub fn assert_certified(plan: &Plan, req: &PlanRequest) -> Dense {
+    let d = assert_keeps_everything(&plan.trajectory, req);
+    assert_sound(&Claimed::of(plan), &d, &plan.trajectory, req);
     d
 }

@@ -1187,7 +1187,12 @@ type ObstacleClearance struct {
 	// including the safety margin), m.
 	MinClearanceM float64 `protobuf:"fixed64,3,opt,name=min_clearance_m,json=minClearanceM,proto3" json:"min_clearance_m,omitempty"`
 	// Time of the minimum, s.
-	TimeS         float64 `protobuf:"fixed64,4,opt,name=time_s,json=timeS,proto3" json:"time_s,omitempty"`
+	TimeS float64 `protobuf:"fixed64,4,opt,name=time_s,json=timeS,proto3" json:"time_s,omitempty"`
+	// Rigorous lower bound on that distance over the whole trajectory (all
+	// t, not samples), m, from the Bernstein convex hull of each piece: an OK
+	// answer has it at least the safety margin. min_clearance_m is the
+	// attained minimum (an upper estimate, exact to the search tolerance).
+	LowerBoundM   float64 `protobuf:"fixed64,5,opt,name=lower_bound_m,json=lowerBoundM,proto3" json:"lower_bound_m,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
@@ -1246,6 +1251,13 @@ func (x *ObstacleClearance) GetMinClearanceM() float64 {
 func (x *ObstacleClearance) GetTimeS() float64 {
 	if x != nil {
 		return x.TimeS
+	}
+	return 0
+}
+
+func (x *ObstacleClearance) GetLowerBoundM() float64 {
+	if x != nil {
+		return x.LowerBoundM
 	}
 	return 0
 }
@@ -1552,12 +1564,13 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"\x0eobstacle_index\x18\x02 \x01(\rR\robstacleIndex\x12\x15\n" +
 	"\x06time_s\x18\x03 \x01(\x01R\x05timeS\x12#\n" +
 	"\rsegment_index\x18\x04 \x01(\rR\fsegmentIndex\x12\x16\n" +
-	"\x06excess\x18\x05 \x01(\x01R\x06excess\"\x8d\x01\n" +
+	"\x06excess\x18\x05 \x01(\x01R\x06excess\"\xb1\x01\n" +
 	"\x11ObstacleClearance\x12%\n" +
 	"\x0eobstacle_index\x18\x01 \x01(\rR\robstacleIndex\x12\x12\n" +
 	"\x04name\x18\x02 \x01(\tR\x04name\x12&\n" +
 	"\x0fmin_clearance_m\x18\x03 \x01(\x01R\rminClearanceM\x12\x15\n" +
-	"\x06time_s\x18\x04 \x01(\x01R\x05timeS\"\xe2\x03\n" +
+	"\x06time_s\x18\x04 \x01(\x01R\x05timeS\x12\"\n" +
+	"\rlower_bound_m\x18\x05 \x01(\x01R\vlowerBoundM\"\xe2\x03\n" +
 	"\n" +
 	"PlanReport\x12\x12\n" +
 	"\x04cost\x18\x01 \x01(\x01R\x04cost\x12\x1f\n" +

@@ -200,16 +200,18 @@ class ConstraintViolation(_message.Message):
     def __init__(self, kind: _Optional[_Union[ConstraintKind, str]] = ..., obstacle_index: _Optional[int] = ..., time_s: _Optional[float] = ..., segment_index: _Optional[int] = ..., excess: _Optional[float] = ...) -> None: ...
 
 class ObstacleClearance(_message.Message):
-    __slots__ = ("obstacle_index", "name", "min_clearance_m", "time_s")
+    __slots__ = ("obstacle_index", "name", "min_clearance_m", "time_s", "lower_bound_m")
     OBSTACLE_INDEX_FIELD_NUMBER: _ClassVar[int]
     NAME_FIELD_NUMBER: _ClassVar[int]
     MIN_CLEARANCE_M_FIELD_NUMBER: _ClassVar[int]
     TIME_S_FIELD_NUMBER: _ClassVar[int]
+    LOWER_BOUND_M_FIELD_NUMBER: _ClassVar[int]
     obstacle_index: int
     name: str
     min_clearance_m: float
     time_s: float
-    def __init__(self, obstacle_index: _Optional[int] = ..., name: _Optional[str] = ..., min_clearance_m: _Optional[float] = ..., time_s: _Optional[float] = ...) -> None: ...
+    lower_bound_m: float
+    def __init__(self, obstacle_index: _Optional[int] = ..., name: _Optional[str] = ..., min_clearance_m: _Optional[float] = ..., time_s: _Optional[float] = ..., lower_bound_m: _Optional[float] = ...) -> None: ...
 
 class PlanReport(_message.Message):
     __slots__ = ("cost", "snap_energy", "iterations", "max_horizontal_speed_mps", "max_vertical_speed_mps", "max_heading_rate_radps", "max_acceleration_mps2", "clearances", "segment_durations_s", "total_duration_s")

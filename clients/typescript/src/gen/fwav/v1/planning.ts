@@ -463,6 +463,13 @@ export interface ObstacleClearance {
   minClearanceM: number;
   /** Time of the minimum, s. */
   timeS: number;
+  /**
+   * Rigorous lower bound on that distance over the whole trajectory (all
+   * t, not samples), m, from the Bernstein convex hull of each piece: an OK
+   * answer has it at least the safety margin. min_clearance_m is the
+   * attained minimum (an upper estimate, exact to the search tolerance).
+   */
+  lowerBoundM: number;
 }
 
 /** Certified maxima of the trajectory over all t, and solver figures. */
@@ -2206,7 +2213,7 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
 };
 
 function createBaseObstacleClearance(): ObstacleClearance {
-  return { obstacleIndex: 0, name: "", minClearanceM: 0, timeS: 0 };
+  return { obstacleIndex: 0, name: "", minClearanceM: 0, timeS: 0, lowerBoundM: 0 };
 }
 
 export const ObstacleClearance: MessageFns<ObstacleClearance> = {
@@ -2222,6 +2229,9 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
     }
     if (message.timeS !== 0) {
       writer.uint32(33).double(message.timeS);
+    }
+    if (message.lowerBoundM !== 0) {
+      writer.uint32(41).double(message.lowerBoundM);
     }
     return writer;
   },
@@ -2271,6 +2281,14 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
             message.timeS = reader.double();
             continue;
           }
+          case 5: {
+            if (tag !== 41) {
+              break;
+            }
+
+            message.lowerBoundM = reader.double();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -2301,6 +2319,11 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
         : isSet(object.time_s)
         ? globalThis.Number(object.time_s)
         : 0,
+      lowerBoundM: isSet(object.lowerBoundM)
+        ? globalThis.Number(object.lowerBoundM)
+        : isSet(object.lower_bound_m)
+        ? globalThis.Number(object.lower_bound_m)
+        : 0,
     };
   },
 
@@ -2318,6 +2341,9 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
     if (message.timeS !== 0) {
       obj.timeS = floatToJson(message.timeS);
     }
+    if (message.lowerBoundM !== 0) {
+      obj.lowerBoundM = floatToJson(message.lowerBoundM);
+    }
     return obj;
   },
 
@@ -2330,6 +2356,7 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
     message.name = object.name ?? "";
     message.minClearanceM = object.minClearanceM ?? 0;
     message.timeS = object.timeS ?? 0;
+    message.lowerBoundM = object.lowerBoundM ?? 0;
     return message;
   },
 };
