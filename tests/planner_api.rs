@@ -35,6 +35,7 @@ async fn examples_over_grpc() {
         "case-c-waypoints.json",
         "line.json",
         "case-a-default.json",
+        "case-c-heading-limited.json",
     ] {
         let req = example(name);
         let resp = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
@@ -53,6 +54,46 @@ async fn examples_over_grpc() {
     let resp = c.plan_trajectory(req).await.unwrap().into_inner();
     assert_eq!(resp.status, pb::PlanStatus::Infeasible as i32);
     assert!(!resp.reason.is_empty() && !resp.violations.is_empty());
+    t.server.shutdown().await.unwrap();
+}
+
+/// The heading-limited case (c) replanned from a moving start, as a ground
+/// station replans at tracking start: the start velocity is each of the five
+/// logged velocities at tracking start in `../shared/data/flights/` (the
+/// contract tests' `V_WAYPOINTS`, `V_WALL`, `V_LINES`). Every OK answer is
+/// certified and densely checked; every other answer is a normal outcome
+/// naming the heading-rate limit. 3 of the 5 are OK (with the product-form
+/// heading rows near the speed threshold; 1 of 5 before them); the wall
+/// start (0.35 m/s at 77 deg, 92 deg off the first leg) and the third
+/// line start stop at a local point of the SCP.
+#[tokio::test]
+async fn case_c_heading_limited_replanned_from_moving_starts() {
+    let t = util::spawn_server().await;
+    let mut c = t.planning().await;
+    let starts = [
+        (-0.1768, -0.4391, 0.1678),
+        (0.0789, 0.3354, -0.0985),
+        (0.2588, 0.0564, -0.0064),
+        (0.5030, 0.0316, -0.0816),
+        (0.3859, 0.1515, 0.1642),
+    ];
+    let mut ok = 0;
+    for (x, y, z) in starts {
+        let mut req = example("case-c-heading-limited.json");
+        req.start.as_mut().unwrap().velocity_mps = Some(pb::Vector3 { x, y, z });
+        let resp = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
+        if resp.status == pb::PlanStatus::Ok as i32 {
+            check_ok(&req, &resp);
+            ok += 1;
+        } else {
+            assert!(
+                resp.reason.contains("heading-rate limit") && !resp.violations.is_empty(),
+                "start velocity ({x}, {y}, {z}): {}",
+                resp.reason
+            );
+        }
+    }
+    assert!(ok >= 3, "{ok} of 5 moving starts planned");
     t.server.shutdown().await.unwrap();
 }
 

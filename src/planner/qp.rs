@@ -461,7 +461,7 @@ pub struct Plane {
 pub struct HeadingRow {
     /// Sparse gradient over the global variables.
     pub cols: Vec<(usize, f64)>,
-    /// Lower bound.
+    /// Lower bound (`-inf`: none).
     pub lo: f64,
     /// Upper bound.
     pub hi: f64,
@@ -1057,9 +1057,11 @@ fn solve_round(
         let cols = map_row(binv, nc, nvb, &h.cols);
         let (hc, hi) = mapr(&cols, h.hi);
         rw.push(&hc, Some(sl), hi, Some(tag));
-        let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
-        let (nc_, nlo) = mapr(&neg, -h.lo);
-        rw.push(&nc_, Some(sl), nlo, Some(tag));
+        if h.lo.is_finite() {
+            let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
+            let (nc_, nlo) = mapr(&neg, -h.lo);
+            rw.push(&nc_, Some(sl), nlo, Some(tag));
+        }
         rw.push(&[sl], None, 0.0, None);
     }
     let nn = rw.b.len() - n0;

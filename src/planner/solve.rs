@@ -18,6 +18,14 @@
 //! the obstacle-free hull restriction and collision-free, hence optimal);
 //! the converged iterate is the answer. Every accepted iterate is certified
 //! for all t; OK is only ever given with the exact certificate.
+//!
+//! The heading-rate limit (non-convex) enters as rows linearised at the
+//! reference, at 15 sample times per segment plus the time of each
+//! violation, with L1-penalised slacks and a proximal term: the quotient
+//! `psi_dot` itself well above the threshold speed, its product form
+//! `|x' y'' - y' x''| <= psi (x'^2 + y'^2)` near it (`heading_rows`), where
+//! the quotient's `1/v^2` linearises badly; samples below the threshold
+//! speed get no row.
 
 use std::time::Instant;
 
@@ -846,9 +854,19 @@ fn solve_fixed(
     }
     let reason = describe(&last_violations, req);
     if stuck {
+        let has = |k| last_violations.iter().any(|v| v.kind == k);
+        let nonconvex = match (
+            has(ConstraintKind::Obstacle),
+            has(ConstraintKind::HeadingRate),
+        ) {
+            (true, true) => "obstacle avoidance and the heading-rate limit are non-convex",
+            (true, false) => "obstacle avoidance is non-convex",
+            (false, true) => "the heading-rate limit is non-convex",
+            (false, false) => "the problem is non-convex",
+        };
         Ok(PlanOutcome::Infeasible {
             reason: format!(
-                "the sequential convex method reached a stationary point that still violates: {reason} (obstacle avoidance is non-convex: this is a local answer; try more segments, a higher degree or longer durations)"
+                "the sequential convex method reached a stationary point that still violates: {reason} ({nonconvex}: this is a local answer; try more segments, a higher degree or longer durations)"
             ),
             violations: last_violations,
             best: last,
@@ -986,8 +1004,21 @@ fn build_planes(
     out
 }
 
+/// Horizontal speeds (as multiples of the heading threshold) below which a
+/// heading sample is linearised in the product form (see [`heading_rows`]).
+const HEADING_PRODUCT_BAND: f64 = 1.2;
+
 /// Linearised heading-rate rows at the sample points where the reference
-/// has horizontal speed above the threshold.
+/// has horizontal speed above the threshold `thr` (m/s); `psi` in rad/s.
+///
+/// Well above the threshold the row linearises the quotient
+/// `psi_dot = (x' y'' - y' x'') / (x'^2 + y'^2)` between `-psi` and `psi`.
+/// Near it (up to [`HEADING_PRODUCT_BAND`] x `thr`) the quotient's
+/// `1/v^2` makes that linearisation useless (a step that slows the vehicle
+/// a little changes `psi_dot` a lot), so two rows linearise the product
+/// form `+-(x' y'' - y' x'') - psi (x'^2 + y'^2) <= 0` instead (the same
+/// set where the speed is nonzero, polynomial in the coefficients), each
+/// divided by the reference's `v^2` so it reads in rad/s like the others.
 fn heading_rows(
     form: &Form,
     a: &[f64],
@@ -1009,36 +1040,66 @@ fn heading_rows(
             poly::eval_derivative(cx, 2, s),
             poly::eval_derivative(cy, 2, s),
         );
+        // Normalised-time derivatives: v = x1 / t, a = x2 / t^2.
         let d = x1 * x1 + y1 * y1;
-        if d <= (1.2 * thr * t).powi(2) {
+        if d <= (thr * t).powi(2) {
             continue;
         }
         let num = x1 * y2 - y1 * x2;
-        let f = num / d / t;
-        let gx1 = (y2 * d - num * 2.0 * x1) / (d * d) / t;
-        let gy1 = (-x2 * d - num * 2.0 * y1) / (d * d) / t;
-        let gx2 = -y1 / d / t;
-        let gy2 = x1 / d / t;
         let r1 = derivative_row(form.n, 1, s);
         let r2 = derivative_row(form.n, 2, s);
-        let mut cols = Vec::with_capacity(2 * form.nc());
-        let mut ga = 0.0;
-        for k in 0..form.nc() {
-            let cxk = gx1 * r1[k] + gx2 * r2[k];
-            let cyk = gy1 * r1[k] + gy2 * r2[k];
-            let ix = form.idx(0, seg, k);
-            let iy = form.idx(1, seg, k);
-            ga += cxk * a[ix] + cyk * a[iy];
-            cols.push((ix, cxk));
-            cols.push((iy, cyk));
+        let time = starts[seg] + s * t;
+        // One linear row `gx1 x1 + gy1 y1 + gx2 x2 + gy2 y2` over the
+        // coefficients, with `g . a0` at the reference.
+        let row = |gx1: f64, gy1: f64, gx2: f64, gy2: f64| {
+            let mut cols = Vec::with_capacity(2 * form.nc());
+            let mut ga = 0.0;
+            for k in 0..form.nc() {
+                let cxk = gx1 * r1[k] + gx2 * r2[k];
+                let cyk = gy1 * r1[k] + gy2 * r2[k];
+                let ix = form.idx(0, seg, k);
+                let iy = form.idx(1, seg, k);
+                ga += cxk * a[ix] + cyk * a[iy];
+                cols.push((ix, cxk));
+                cols.push((iy, cyk));
+            }
+            (cols, ga)
+        };
+        if d <= (HEADING_PRODUCT_BAND * thr * t).powi(2) {
+            // h(a) = (sign num / t - psi d) / d0 <= 0, linearised at the
+            // reference: g . a <= g . a0 - h0.
+            for sign in [1.0, -1.0] {
+                let h0 = (sign * num / t - psi * d) / d;
+                let (cols, ga) = row(
+                    (sign * y2 / t - psi * 2.0 * x1) / d,
+                    (-sign * x2 / t - psi * 2.0 * y1) / d,
+                    -sign * y1 / t / d,
+                    sign * x1 / t / d,
+                );
+                out.push(HeadingRow {
+                    cols,
+                    lo: f64::NEG_INFINITY,
+                    hi: ga - h0,
+                    segment: seg,
+                    time,
+                });
+            }
+            continue;
         }
+        let f = num / d / t;
+        let (cols, ga) = row(
+            (y2 * d - num * 2.0 * x1) / (d * d) / t,
+            (-x2 * d - num * 2.0 * y1) / (d * d) / t,
+            -y1 / d / t,
+            x1 / d / t,
+        );
         // f(a) ~ f0 + g (a - a0) in [-psi, psi]
         out.push(HeadingRow {
             cols,
             lo: -psi - f + ga,
             hi: psi - f + ga,
             segment: seg,
-            time: starts[seg] + s * t,
+            time,
         });
     }
     out
