@@ -17,6 +17,7 @@ import (
 	"errors"
 	"fmt"
 	"io"
+	"strconv"
 	"strings"
 	"sync"
 
@@ -24,6 +25,7 @@ import (
 	"google.golang.org/grpc"
 	"google.golang.org/grpc/credentials/insecure"
 	healthpb "google.golang.org/grpc/health/grpc_health_v1"
+	"google.golang.org/grpc/metadata"
 	"google.golang.org/grpc/status"
 
 	fwavv1 "github.com/fwav/fwav/clients/go/fwav/v1"
@@ -105,6 +107,35 @@ func New(conn *grpc.ClientConn) *Client {
 
 // Close closes the connection.
 func (c *Client) Close() error { return c.Conn.Close() }
+
+// SolveTimeHeader is the PlanTrajectory response header with the server's
+// solve time in seconds (the answer itself is byte-identical for the same
+// request, so the time travels beside it).
+const SolveTimeHeader = "fwav-solve-time-s"
+
+// ErrNoSolveTime is returned (wrapped, with the response) by
+// PlanWithSolveTime when the answer carries no valid SolveTimeHeader.
+var ErrNoSolveTime = errors.New("fwavclient: no " + SolveTimeHeader + " header in the answer")
+
+// PlanWithSolveTime calls PlanTrajectory and also returns the server's solve
+// time in seconds, from the SolveTimeHeader response header. An infeasible
+// problem is an answer (its Status), not an error.
+func (c *Client) PlanWithSolveTime(ctx context.Context, req *fwavv1.PlanTrajectoryRequest, opts ...grpc.CallOption) (*fwavv1.PlanTrajectoryResponse, float64, error) {
+	var header metadata.MD
+	resp, err := c.Planning.PlanTrajectory(ctx, req, append(opts, grpc.Header(&header))...)
+	if err != nil {
+		return nil, 0, err
+	}
+	values := header.Get(SolveTimeHeader)
+	if len(values) != 1 {
+		return resp, 0, ErrNoSolveTime
+	}
+	seconds, err := strconv.ParseFloat(values[0], 64)
+	if err != nil {
+		return resp, 0, fmt.Errorf("%w: %q: %v", ErrNoSolveTime, values[0], err)
+	}
+	return resp, seconds, nil
+}
 
 // ServerInfo calls GetServerInfo and caches the answer for Implements.
 func (c *Client) ServerInfo(ctx context.Context) (*fwavv1.GetServerInfoResponse, error) {

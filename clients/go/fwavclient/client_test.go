@@ -20,6 +20,7 @@ import (
 	"google.golang.org/grpc/codes"
 	healthpb "google.golang.org/grpc/health/grpc_health_v1"
 	"google.golang.org/grpc/status"
+	"google.golang.org/protobuf/proto"
 	"google.golang.org/protobuf/reflect/protoreflect"
 
 	"github.com/fwav/fwav/clients/go/fwav/v1"
@@ -271,6 +272,29 @@ func TestPlanRestToRest(t *testing.T) {
 	certified := resp.GetReport().GetMaxHorizontalSpeedMps()
 	if sampled > certified+1e-6 || sampled < 0.99*certified || certified <= 0.5 {
 		t.Errorf("certified max horizontal speed %v, sampled %v", certified, sampled)
+	}
+}
+
+func TestPlanWithSolveTime(t *testing.T) {
+	c, ctx := setup(t)
+	resp, seconds, err := c.PlanWithSolveTime(ctx, planRequest(4))
+	if !implements(t, c, ctx, "PlanTrajectory") {
+		requireUnimplemented(t, err, "PlanTrajectory")
+		return
+	}
+	if err != nil {
+		t.Fatal(err)
+	}
+	if !(seconds > 0 && seconds < 60) {
+		t.Errorf("solve time %v s", seconds)
+	}
+	// The same answer, byte for byte, as the plain call.
+	plain, err := c.Planning.PlanTrajectory(ctx, planRequest(4))
+	if err != nil {
+		t.Fatal(err)
+	}
+	if !proto.Equal(resp, plain) {
+		t.Errorf("answers differ")
 	}
 }
 

@@ -66,6 +66,17 @@ def test_plan_rest_to_rest(client):
     assert answer.report.max_horizontal_speed_mps > 0.5
 
 
+def test_plan_with_solve_time(client):
+    request = rest_to_rest_request()
+    if not client.implements("PlanTrajectory"):
+        assert_unimplemented("PlanTrajectory", lambda: client.plan_with_solve_time(request))
+        return
+    answer, seconds = client.plan_with_solve_time(request)
+    # The same answer, byte for byte, as plan(); the time travels beside it.
+    assert answer.SerializeToString() == client.plan(request).SerializeToString()
+    assert seconds is not None and 0.0 < seconds < 60.0, seconds
+
+
 def test_plan_bad_duration_is_invalid_argument_with_field(client):
     request = rest_to_rest_request(duration_s=-1.0)
     if not client.implements("PlanTrajectory"):

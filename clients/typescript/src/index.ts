@@ -124,6 +124,13 @@ export function vec3(x: number, y: number, z: number): common.Vector3 {
 }
 
 type Callback<Res> = (err: grpc.ServiceError | null, res?: Res) => void;
+/**
+ * Response header of `PlanTrajectory` with the server's solve time in s (the
+ * answer itself is byte-identical for the same request, so the time travels
+ * beside it).
+ */
+export const SOLVE_TIME_HEADER = "fwav-solve-time-s";
+
 type UnaryMethod<Req, Res> = (
   req: Req,
   md: grpc.Metadata,
@@ -248,6 +255,39 @@ export class FwavClient {
       >,
       planning.PlanTrajectoryRequest.fromPartial(request as planning.PlanTrajectoryRequest),
     );
+  }
+
+  /**
+   * `PlanTrajectory`, also returning the server's solve time in s (the
+   * {@link SOLVE_TIME_HEADER} response header; `undefined` if the server or a
+   * proxy did not send it). The answer is the same as {@link FwavClient.plan}'s.
+   */
+  planWithSolveTime(
+    request: planning.DeepPartial<planning.PlanTrajectoryRequest>,
+  ): Promise<{ response: planning.PlanTrajectoryResponse; solveTimeS: number | undefined }> {
+    return new Promise((resolve, reject) => {
+      const deadline = new Date(Date.now() + this.timeoutMs);
+      let solveTimeS: number | undefined;
+      const method = this.planning.planTrajectory as unknown as UnaryMethod<
+        planning.PlanTrajectoryRequest,
+        planning.PlanTrajectoryResponse
+      >;
+      const call = method.call(
+        this.planning,
+        planning.PlanTrajectoryRequest.fromPartial(request as planning.PlanTrajectoryRequest),
+        new grpc.Metadata(),
+        { deadline },
+        (err, res) => {
+          if (err) reject(FwavRpcError.from(err));
+          else resolve({ response: res as planning.PlanTrajectoryResponse, solveTimeS });
+        },
+      );
+      call.on("metadata", (md: grpc.Metadata) => {
+        const v = md.get(SOLVE_TIME_HEADER)[0];
+        const x = typeof v === "string" ? Number(v) : NaN;
+        solveTimeS = Number.isFinite(x) ? x : undefined;
+      });
+    });
   }
 
   /** `EvaluateFlatness`: samples `trajectory` at `rateHz` (Hz). */

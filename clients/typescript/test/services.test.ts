@@ -51,6 +51,20 @@ test("PlanTrajectory: rest to rest", async () => {
   assert.ok(sampled <= certified + 1e-6 && sampled >= 0.99 * certified && certified > 0.5, `${sampled} vs ${certified}`);
 });
 
+test("PlanTrajectory with the solve time from the response header", async () => {
+  const implemented = await client.implements("PlanTrajectory");
+  const answer = client.planWithSolveTime(restToRest(4));
+  if (!implemented) return assertUnimplemented(answer, "PlanTrajectory");
+  const { response, solveTimeS } = await answer;
+  assert.ok(solveTimeS !== undefined && solveTimeS > 0 && solveTimeS < 60, `solve time ${solveTimeS}`);
+  // The same answer, byte for byte, as plan().
+  const plain = await client.plan(restToRest(4));
+  assert.deepEqual(
+    Buffer.from(planning.PlanTrajectoryResponse.encode(response).finish()),
+    Buffer.from(planning.PlanTrajectoryResponse.encode(plain).finish()),
+  );
+});
+
 test("PlanTrajectory: negative duration is INVALID_ARGUMENT with a field violation", async () => {
   const implemented = await client.implements("PlanTrajectory");
   const answer = client.plan(restToRest(-1));

@@ -1,7 +1,7 @@
 """Python client for the fwav.v1 gRPC API.
 
 - :class:`FwavClient`: one channel to a ``fwav serve`` with helpers
-  (``server_info``, ``health``, ``plan``, ``evaluate_flatness``,
+  (``server_info``, ``health``, ``plan``, ``plan_with_solve_time``, ``evaluate_flatness``,
   ``simulate_flight``, ``evaluate_tracking``, ``track_control``) and the raw
   generated stubs.
 - :mod:`fwav_client.v1`: the generated messages and stubs (grpcio-tools),
@@ -24,6 +24,7 @@ Example::
 from fwav_client.client import (
     ALL_RPCS,
     SERVICES,
+    SOLVE_TIME_HEADER,
     ControlSession,
     FieldViolation,
     FwavClient,
@@ -38,6 +39,7 @@ __version__ = "0.1.0"
 __all__ = [
     "ALL_RPCS",
     "SERVICES",
+    "SOLVE_TIME_HEADER",
     "ControlSession",
     "FieldViolation",
     "FwavClient",

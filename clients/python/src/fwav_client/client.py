@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import queue
 from dataclasses import dataclass
-from typing import Any, Iterator, Mapping, Optional, Sequence, Union
+from typing import Any, Iterator, Mapping, Optional, Sequence, Tuple, Union
 
 import grpc
 from google.protobuf import json_format
@@ -49,6 +49,11 @@ ALL_RPCS = (
 )
 
 #: gRPC service names the server reports in grpc.health.v1.
+SOLVE_TIME_HEADER = "fwav-solve-time-s"
+"""Response header of ``PlanTrajectory`` with the server's solve time in s
+(the answer itself is byte-identical for the same request, so the time
+travels beside it)."""
+
 SERVICES = (
     "fwav.v1.PlanningService",
     "fwav.v1.FlatnessService",
@@ -372,6 +377,31 @@ class FwavClient:
         elif fields:
             raise TypeError("give a request or fields, not both")
         return self._unary(self.planning.PlanTrajectory, request)
+
+    def plan_with_solve_time(
+        self, request: Optional[planning_pb2.PlanTrajectoryRequest] = None, **fields: Any
+    ) -> Tuple[planning_pb2.PlanTrajectoryResponse, Optional[float]]:
+        """:meth:`plan`, also returning the server's solve time in s (the
+        :data:`SOLVE_TIME_HEADER` response header; ``None`` if the server or
+        a proxy did not send it)."""
+        if request is None:
+            request = planning_pb2.PlanTrajectoryRequest(**fields)
+        elif fields:
+            raise TypeError("give a request or fields, not both")
+        try:
+            response, call = self.planning.PlanTrajectory.with_call(
+                request, timeout=self.timeout_s, metadata=self.metadata
+            )
+        except grpc.RpcError as e:
+            raise FwavRpcError.from_grpc(e) from e
+        seconds = None
+        for key, value in call.initial_metadata() or ():
+            if key == SOLVE_TIME_HEADER:
+                try:
+                    seconds = float(value)
+                except ValueError:
+                    seconds = None
+        return response, seconds
 
     def evaluate_flatness(
         self,
