@@ -157,6 +157,7 @@ fn constrained(c: &mut Criterion) {
         "case-c-waypoints",
         "line",
         "case-a-default",
+        "case-c-heading-limited",
     ] {
         let req = example(&format!("{name}.json"));
         assert!(plan(&req).unwrap().ok().is_some(), "{name}");
