@@ -630,6 +630,18 @@ fn sensing_choices() -> Vec<(&'static str, Sensing)> {
         lead_s: env("FWAV_EST_LEAD", Disturbances::perturbed().latency_s),
         ..EstimatorConfig::default()
     };
+    let aided = EstimatorConfig {
+        acceleration_noise_mps2: env(
+            "FWAV_MA_SIGMA_A",
+            EstimatorConfig::model_aided().acceleration_noise_mps2,
+        ),
+        angular_acceleration_noise_radps2: env(
+            "FWAV_MA_SIGMA_ALPHA",
+            EstimatorConfig::model_aided().angular_acceleration_noise_radps2,
+        ),
+        lead_s: env("FWAV_MA_LEAD", Disturbances::perturbed().latency_s),
+        ..EstimatorConfig::model_aided()
+    };
     vec![
         ("truth (default)", Sensing::Truth),
         ("ground station 20 taps", Sensing::AUTHORS_GROUND_STATION),
@@ -665,6 +677,20 @@ fn sensing_choices() -> Vec<(&'static str, Sensing)> {
             "estimator, gyro rate",
             Sensing::Estimator {
                 config: est,
+                body_rate: BodyRate::Gyro,
+            },
+        ),
+        (
+            "model-aided estimator, estimated rate",
+            Sensing::Estimator {
+                config: aided,
+                body_rate: BodyRate::Estimated,
+            },
+        ),
+        (
+            "model-aided estimator, gyro rate",
+            Sensing::Estimator {
+                config: aided,
                 body_rate: BodyRate::Gyro,
             },
         ),
@@ -724,6 +750,70 @@ fn estimator_sensing_perturbed_beats_the_ground_station() {
         let mean = all.iter().sum::<f64>() / all.len() as f64;
         if mean > 0.1 {
             failures.push(format!("{est_label}: mean {mean:.4} > 0.1"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Issue 5's perturbed case with the model-aided estimator
+/// (`EstimatorConfig::model_aided()`: prediction with the controller's
+/// model acceleration and its `d_hat`, `sigma_a` 12 m/s^2, lead 20 ms),
+/// tuned on seeds 1-6 (docs/control.md, "Sensing"). Measured: estimated
+/// body rate 0.072 mean / 0.110 worst (18/18 <= 0.12 m), gyro rate 0.068 /
+/// 0.123 (17/18). Asserted: with the estimated rate every flight meets the
+/// 0.12 m target; with the gyro rate every flight <= 0.13 m and the mean
+/// <= 0.075 m; nothing diverges; per case the model-aided mean beats the
+/// plain estimator's with the same body-rate source.
+#[test]
+fn model_aided_estimator_meets_the_target_on_seeds_1_to_6() {
+    let choices = sensing_choices();
+    let pick = |l: &str| choices.iter().find(|(n, _)| *n == l).unwrap().1;
+    let mut failures = Vec::new();
+    for (aided_label, plain_label, bound, mean_bound) in [
+        (
+            "model-aided estimator, estimated rate",
+            "estimator, estimated rate",
+            0.12,
+            0.08,
+        ),
+        (
+            "model-aided estimator, gyro rate",
+            "estimator, gyro rate",
+            0.13,
+            0.075,
+        ),
+    ] {
+        let (aided, plain) = (pick(aided_label), pick(plain_label));
+        let mut all = Vec::new();
+        for (name, file) in [
+            ("line", "line-0p4mps.json"),
+            ("(a)", "case-a-ball.json"),
+            ("(b)", "case-b-wall.json"),
+        ] {
+            let traj = load(file);
+            let (mut m_aided, mut m_plain) = (0.0, 0.0);
+            for seed in PERTURBED_SEEDS {
+                let r = perturbed_with(traj.clone(), seed, aided);
+                show(&format!("{name} {aided_label} seed {seed}"), &r);
+                if r.diverged.is_some() || r.stats.position.rms > bound {
+                    failures.push(format!(
+                        "{aided_label} {name} seed {seed}: {:.4} {:?}",
+                        r.stats.position.rms, r.diverged
+                    ));
+                }
+                all.push(r.stats.position.rms);
+                m_aided += r.stats.position.rms;
+                m_plain += perturbed_with(traj.clone(), seed, plain).stats.position.rms;
+            }
+            if m_aided >= m_plain {
+                failures.push(format!(
+                    "{aided_label} {name}: sum {m_aided:.3} not below the plain estimator's {m_plain:.3}"
+                ));
+            }
+        }
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        if mean > mean_bound {
+            failures.push(format!("{aided_label}: mean {mean:.4} > {mean_bound}"));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");

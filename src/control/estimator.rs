@@ -43,10 +43,34 @@
 //! Optional latency compensation: the outputs are predicted `lead_s`
 //! ahead with the estimated velocity and rate (constant-velocity
 //! extrapolation; set it to the known transport latency).
+//!
+//! ## Model-aided prediction (Kalman filter with control input)
+//!
+//! With [`EstimatorConfig::model_aided`] and a [`ModelAid`] (built from the
+//! controller's vehicle model, [`StateEstimator::with_model`]), the
+//! position filter predicts with a known acceleration input `u` instead of
+//! zero: `p^- = p + v dt + u dt^2 / 2`, `v^- = v + u dt` (`x_{k+1} = F x_k +
+//! G u_k + G w_k`), where `u` is the controller's model acceleration
+//! (thrust `k_tf f^2 / m` along the estimated thrust axis `R e3`, gravity,
+//! the vertical-frame drag on the estimated velocity, as the disturbance
+//! observer of `control::observer` uses it) plus the disturbance estimate
+//! `d_hat` of that observer. The flapping frequency is the first-order
+//! actuator model (time constant of the vehicle) driven by the last
+//! command; both the command and `d_hat` are given with
+//! [`StateEstimator::set_input`] after each controller step (held until the
+//! next). A deterministic input does not change the Kalman gain, so the
+//! gains are the same closed form; `w` is now only the acceleration the
+//! model and `d_hat` miss, so `sigma_a` can be much lower (less noise)
+//! without the constant-acceleration lag: with the right input the filter
+//! is unbiased on a constant acceleration (test). The lead then predicts
+//! with the input too (`p + v L + u L^2 / 2`, `v + u L`). Until the first
+//! input (or without a model) the prediction is the constant-velocity one.
+//! The attitude filter keeps the constant-rate model (no torque model).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::error::{InvalidInput, require_finite, require_non_negative, require_positive};
+use crate::vehicle::VehicleParams;
 
 /// Steady-state gains of an alpha-beta (constant-velocity Kalman) filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,6 +118,10 @@ pub struct EstimatorConfig {
     /// Prediction of the outputs ahead of the pose time stamp, s; >= 0
     /// (0: none; the transport latency to compensate it).
     pub lead_s: f64,
+    /// Predict the position filter with the model acceleration and the
+    /// disturbance estimate (module docs, "Model-aided prediction"); needs a
+    /// [`ModelAid`] ([`StateEstimator::with_model`]), else ignored.
+    pub model_aided: bool,
 }
 
 impl Default for EstimatorConfig {
@@ -109,11 +137,27 @@ impl Default for EstimatorConfig {
             attitude_noise_rad: 0.5_f64.to_radians(),
             angular_acceleration_noise_radps2: 100.0,
             lead_s: 0.0,
+            model_aided: false,
         }
     }
 }
 
 impl EstimatorConfig {
+    /// The model-aided preset (module docs, "Model-aided prediction"),
+    /// tuned in closed loop on seeds 1-6 of the perturbed case
+    /// (`docs/control.md`, "Sensing"): 100 Hz, 2 mm, 0.5 deg, `sigma_a`
+    /// 12 m/s^2 (only the acceleration the model and `d_hat` miss;
+    /// tracking index 0.6: `alpha = 0.66`, `beta = 0.35`),
+    /// `sigma_alpha` 100 rad/s^2, lead 20 ms (the perturbed case's latency).
+    pub fn model_aided() -> Self {
+        Self {
+            acceleration_noise_mps2: 12.0,
+            lead_s: 0.02,
+            model_aided: true,
+            ..Self::default()
+        }
+    }
+
     /// Checks every field (paths are the field names).
     pub fn validate(&self) -> Result<(), InvalidInput> {
         require_positive("period_s", self.period_s)?;
@@ -170,6 +214,83 @@ impl EstimatorConfig {
     }
 }
 
+/// The controller's acceleration model used by a model-aided
+/// [`StateEstimator`] (module docs): per unit mass, inertial frame, SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelAid {
+    /// Thrust per squared flapping frequency and unit mass `k_tf / m`,
+    /// m/s^2 / Hz^2.
+    pub thrust_per_hz2_mps2: f64,
+    /// Horizontal drag `V k_d,x / m` on the ground speed, 1/m.
+    pub horizontal_drag_per_m: f64,
+    /// Vertical drag `V k_d,z / m`, 1/m.
+    pub vertical_drag_per_m: f64,
+    /// Gravity, m/s^2.
+    pub gravity_mps2: f64,
+    /// Flapping actuator time constant, s (0: the command acts at once).
+    pub flap_time_constant_s: f64,
+}
+
+impl ModelAid {
+    /// The model of the controller's vehicle parameters (the same terms as
+    /// the controller's disturbance observer). Errors name the field.
+    pub fn from_vehicle(v: &VehicleParams) -> Result<Self, InvalidInput> {
+        require_positive("vehicle.mass_kg", v.mass_kg)?;
+        let m = v.mass_kg;
+        let aid = Self {
+            thrust_per_hz2_mps2: v.thrust_coefficient_n_per_hz2 / m,
+            horizontal_drag_per_m: v.vertical_drag_n_per_mps2[0] / m,
+            vertical_drag_per_m: v.vertical_drag_n_per_mps2[2] / m,
+            gravity_mps2: v.gravity_mps2,
+            flap_time_constant_s: v.flap_time_constant_s,
+        };
+        for (name, x) in [
+            (
+                "vehicle.thrust_coefficient_n_per_hz2",
+                aid.thrust_per_hz2_mps2,
+            ),
+            (
+                "vehicle.vertical_drag_n_per_mps2.x",
+                aid.horizontal_drag_per_m,
+            ),
+            (
+                "vehicle.vertical_drag_n_per_mps2.z",
+                aid.vertical_drag_per_m,
+            ),
+            ("vehicle.gravity_mps2", aid.gravity_mps2),
+        ] {
+            require_finite(name, x)?;
+        }
+        require_non_negative("vehicle.flap_time_constant_s", aid.flap_time_constant_s)?;
+        Ok(aid)
+    }
+
+    /// Model acceleration, m/s^2, inertial, for the squared flapping
+    /// frequency `f2` (Hz^2), thrust axis `axis` (unit, inertial) and
+    /// velocity `v` (m/s): `axis k_tf f2 / m - (k_x |v_h| v_x, k_x |v_h| v_y,
+    /// g + k_z |v_z| v_z)`.
+    pub fn acceleration(&self, f2: f64, axis: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let speed_h = v.x.hypot(v.y);
+        let kx = self.horizontal_drag_per_m;
+        axis * (self.thrust_per_hz2_mps2 * f2)
+            - Vector3::new(
+                kx * speed_h * v.x,
+                kx * speed_h * v.y,
+                self.gravity_mps2 + self.vertical_drag_per_m * v.z.abs() * v.z,
+            )
+    }
+}
+
+/// The input of a model-aided [`StateEstimator`], given after each
+/// controller step and held until the next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorInput {
+    /// The flapping frequency commanded, Hz.
+    pub flap_command_hz: f64,
+    /// The controller's disturbance estimate `d_hat`, m/s^2, inertial.
+    pub disturbance_mps2: Vector3<f64>,
+}
+
 /// One estimate (at the pose time stamp plus `lead_s`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
@@ -187,6 +308,15 @@ pub struct Estimate {
 struct Filtered {
     time_s: f64,
     est: Estimate,
+}
+
+/// The model-aided part of the state: the model, the input held, and the
+/// flapping frequency of the actuator model at the last pose (Hz).
+#[derive(Debug, Clone, Copy)]
+struct Aid {
+    model: ModelAid,
+    input: Option<EstimatorInput>,
+    flap_hz: f64,
 }
 
 /// Steady-state Kalman estimator of position, velocity, attitude and body
@@ -210,6 +340,7 @@ pub struct StateEstimator {
     position_gains: AlphaBeta,
     attitude_gains: AlphaBeta,
     state: Option<Filtered>,
+    aid: Option<Aid>,
 }
 
 impl StateEstimator {
@@ -221,7 +352,43 @@ impl StateEstimator {
             attitude_gains: config.attitude_gains(),
             config,
             state: None,
+            aid: None,
         })
+    }
+
+    /// A model-aided estimator when `config.model_aided` (else the same as
+    /// [`Self::new`]); errors name the bad field of `config` or `vehicle.*`.
+    pub fn with_model(config: EstimatorConfig, model: ModelAid) -> Result<Self, InvalidInput> {
+        let mut e = Self::new(config)?;
+        if config.model_aided {
+            e.aid = Some(Aid {
+                model,
+                input: None,
+                flap_hz: 0.0,
+            });
+        }
+        Ok(e)
+    }
+
+    /// Whether the position prediction uses the model.
+    pub fn is_model_aided(&self) -> bool {
+        self.aid.is_some()
+    }
+
+    /// Sets the input held until the next call (model-aided estimators;
+    /// ignored otherwise or when not finite). The first input also starts
+    /// the actuator model at its command.
+    pub fn set_input(&mut self, input: EstimatorInput) {
+        let finite = input.flap_command_hz.is_finite()
+            && input.disturbance_mps2.iter().all(|c| c.is_finite());
+        if let Some(aid) = self.aid.as_mut()
+            && finite
+        {
+            if aid.input.is_none() {
+                aid.flap_hz = input.flap_command_hz;
+            }
+            aid.input = Some(input);
+        }
     }
 
     /// The configuration.
@@ -229,9 +396,29 @@ impl StateEstimator {
         &self.config
     }
 
-    /// Forgets the state (the next pose re-initialises it at rest).
+    /// Forgets the state (the next pose re-initialises it at rest; a
+    /// model-aided estimator also forgets its input).
     pub fn reset(&mut self) {
         self.state = None;
+        if let Some(aid) = self.aid.as_mut() {
+            aid.input = None;
+        }
+    }
+
+    /// Model acceleration plus disturbance at `est` with the squared
+    /// flapping frequency `f2` (zero without a model or an input).
+    fn input_acceleration(&self, est: &Estimate, f2: f64) -> Vector3<f64> {
+        match self.aid {
+            Some(Aid {
+                model,
+                input: Some(input),
+                ..
+            }) => {
+                let axis = est.attitude.transform_vector(&Vector3::z());
+                model.acceleration(f2, &axis, &est.velocity) + input.disturbance_mps2
+            }
+            _ => Vector3::zeros(),
+        }
     }
 
     /// Processes the pose measured at `time_s` (position m inertial,
@@ -264,11 +451,31 @@ impl StateEstimator {
         let dt = time_s - prev.time_s;
         let t = self.config.period_s;
         let (pg, ag) = (self.position_gains, self.attitude_gains);
+        // Actuator model over the step (model-aided): trapezoid of f^2.
+        let (f2, f_now) = match self.aid {
+            Some(Aid {
+                input: Some(input),
+                flap_hz,
+                model,
+            }) => {
+                let tau = model.flap_time_constant_s;
+                let decay = if tau > 0.0 { (-dt / tau).exp() } else { 0.0 };
+                let c = input.flap_command_hz;
+                let f1 = c + (flap_hz - c) * decay;
+                (0.5 * (flap_hz * flap_hz + f1 * f1), f1)
+            }
+            _ => (0.0, 0.0),
+        };
+        let u = self.input_acceleration(&prev.est, f2);
+        if let Some(aid) = self.aid.as_mut() {
+            aid.flap_hz = f_now;
+        }
         // Position, per axis.
-        let p_pred = prev.est.position + prev.est.velocity * dt;
+        let p_pred = prev.est.position + prev.est.velocity * dt + u * (0.5 * dt * dt);
+        let v_pred = prev.est.velocity + u * dt;
         let r = position - p_pred;
         let p = p_pred + r * pg.alpha;
-        let v = prev.est.velocity + r * (pg.beta / t);
+        let v = v_pred + r * (pg.beta / t);
         // Attitude, body-frame rotation vector.
         let w0 = prev.est.angular_velocity;
         let q_pred = prev.est.attitude * UnitQuaternion::from_scaled_axis(w0 * dt);
@@ -284,8 +491,10 @@ impl StateEstimator {
         self.state = Some(Filtered { time_s, est });
         let lead = self.config.lead_s;
         if lead > 0.0 {
+            let u = self.input_acceleration(&est, f_now * f_now);
             Estimate {
-                position: p + v * lead,
+                position: p + v * lead + u * (0.5 * lead * lead),
+                velocity: v + u * lead,
                 attitude: q * UnitQuaternion::from_scaled_axis(w * lead),
                 ..est
             }
@@ -543,5 +752,138 @@ mod tests {
         ] {
             assert_eq!(StateEstimator::new(c).unwrap_err().field, field);
         }
+    }
+
+    fn simple_aid(tau: f64) -> ModelAid {
+        ModelAid {
+            thrust_per_hz2_mps2: 0.1,
+            horizontal_drag_per_m: 0.0,
+            vertical_drag_per_m: 0.0,
+            gravity_mps2: 9.81,
+            flap_time_constant_s: tau,
+        }
+    }
+
+    #[test]
+    fn model_aided_is_unbiased_on_a_constant_acceleration_with_the_right_input() {
+        // thrust 0.1 f^2 along e3 minus g gives a_z; d_hat gives a_x, a_y
+        let a = Vector3::new(1.0, -0.5, 0.5);
+        let f = ((9.81 + a.z) / 0.1_f64).sqrt();
+        let (p0, v0) = (Vector3::new(0.3, -0.2, 1.0), Vector3::new(0.1, 0.2, -0.1));
+        let truth = |t: f64| p0 + v0 * t + a * (0.5 * t * t);
+        for lead in [0.0, 0.02] {
+            let c = EstimatorConfig {
+                lead_s: lead,
+                ..EstimatorConfig::model_aided()
+            };
+            let mut aided = StateEstimator::with_model(c, simple_aid(0.0)).unwrap();
+            assert!(aided.is_model_aided());
+            let mut plain = StateEstimator::new(EstimatorConfig {
+                model_aided: false,
+                ..c
+            })
+            .unwrap();
+            let input = EstimatorInput {
+                flap_command_hz: f,
+                disturbance_mps2: Vector3::new(a.x, a.y, 0.0),
+            };
+            let (mut ea, mut ep) = (None, None);
+            for k in 0..=400 {
+                let t = k as f64 * c.period_s;
+                let q = UnitQuaternion::identity();
+                ea = Some(aided.update(t, truth(t), q));
+                ep = Some(plain.update(t, truth(t), q));
+                // the controller sets its input after each step
+                aided.set_input(input);
+                plain.set_input(input); // ignored: not model-aided
+            }
+            let t = 4.0 + lead;
+            let (ea, ep) = (ea.unwrap(), ep.unwrap());
+            assert!(
+                (ea.position - truth(t)).norm() < 1e-9,
+                "{lead}: {}",
+                ea.position
+            );
+            assert!(
+                (ea.velocity - (v0 + a * t)).norm() < 1e-8,
+                "{}",
+                ea.velocity
+            );
+            // the plain filter keeps its classical lag a T^2 (1 - alpha) / beta
+            let g = c.position_gains();
+            let bias = a * (c.period_s * c.period_s * (1.0 - g.alpha) / g.beta);
+            let lag = truth(4.0) - (ep.position - ep.velocity * lead);
+            assert!((lag - bias).norm() < 1e-8, "{lag} vs {bias}");
+            assert!(bias.norm() > 1e-4);
+        }
+    }
+
+    #[test]
+    fn model_aided_follows_the_actuator_model() {
+        // The flapping frequency steps from the hover command to a climb
+        // command through the first-order actuator (tau = 0.05 s); the
+        // positions are integrated finely from the same model. The aided
+        // estimate stays within the trapezoid's small error, the plain one
+        // lags by the alpha-beta bias of the changing acceleration.
+        let aid = simple_aid(0.05);
+        let c = EstimatorConfig {
+            lead_s: 0.0,
+            ..EstimatorConfig::model_aided()
+        };
+        let mut aided = StateEstimator::with_model(c, aid).unwrap();
+        let mut plain = StateEstimator::new(EstimatorConfig {
+            model_aided: false,
+            ..c
+        })
+        .unwrap();
+        let hover = (9.81 / 0.1_f64).sqrt();
+        let climb = (12.81 / 0.1_f64).sqrt();
+        let (mut z, mut vz, mut fl) = (1.0, 0.0, hover);
+        let h = 1e-5;
+        let (mut worst_aided, mut worst_plain) = (0.0f64, 0.0f64);
+        let q = UnitQuaternion::identity();
+        for k in 0..=100 {
+            let t = k as f64 * c.period_s;
+            let ea = aided.update(t, Vector3::new(0.0, 0.0, z), q);
+            let ep = plain.update(t, Vector3::new(0.0, 0.0, z), q);
+            if k > 0 {
+                worst_aided = worst_aided.max((ea.velocity.z - vz).abs());
+                worst_plain = worst_plain.max((ep.velocity.z - vz).abs());
+            }
+            let cmd = if k < 20 { hover } else { climb };
+            aided.set_input(EstimatorInput {
+                flap_command_hz: cmd,
+                disturbance_mps2: Vector3::zeros(),
+            });
+            for _ in 0..1000 {
+                let a = 0.1 * fl * fl - 9.81;
+                z += vz * h + 0.5 * a * h * h;
+                vz += a * h;
+                fl += (cmd - fl) * (h / 0.05);
+            }
+        }
+        assert!(worst_aided < 2e-3, "aided {worst_aided}");
+        assert!(
+            worst_plain > 10.0 * worst_aided,
+            "plain {worst_plain} aided {worst_aided}"
+        );
+    }
+
+    #[test]
+    fn model_aid_of_the_default_vehicle_hovers_and_has_its_drag() {
+        let v = VehicleParams::default();
+        let aid = ModelAid::from_vehicle(&v).unwrap();
+        let f = v.hover_frequency_hz();
+        let a = aid.acceleration(f * f, &Vector3::z(), &Vector3::zeros());
+        assert!(a.norm() < 1e-9, "{a}");
+        // horizontal drag k_x |v| v / m at 1 m/s along x, opposite to it
+        let a = aid.acceleration(f * f, &Vector3::z(), &Vector3::x());
+        let kx = v.vertical_drag_n_per_mps2[0] / v.mass_kg;
+        assert!((a.x + kx).abs() < 1e-12 && a.z.abs() < 1e-9);
+        let bad = VehicleParams { mass_kg: 0.0, ..v };
+        assert_eq!(
+            ModelAid::from_vehicle(&bad).unwrap_err().field,
+            "vehicle.mass_kg"
+        );
     }
 }

@@ -47,7 +47,7 @@ use std::sync::Arc;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use super::controller::{Controller, MeasuredState, Mode, OriginPolicy};
-use super::estimator::{EstimatorConfig, StateEstimator};
+use super::estimator::{EstimatorConfig, EstimatorInput, ModelAid, StateEstimator};
 use super::gains::Gains;
 use crate::error::InvalidInput;
 use crate::sim::{
@@ -344,10 +344,14 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         Sensing::Truth | Sensing::Estimator { .. } => RateSource::TruthPlusNoise,
     };
     let mut estimator = match cfg.sensing {
-        Sensing::Estimator { config, body_rate } => Some((
-            StateEstimator::new(config).map_err(|e| e.within("sensing.estimator"))?,
-            body_rate,
-        )),
+        Sensing::Estimator { config, body_rate } => {
+            let aid = ModelAid::from_vehicle(&cfg.model)?;
+            Some((
+                StateEstimator::with_model(config, aid)
+                    .map_err(|e| e.within("sensing.estimator"))?,
+                body_rate,
+            ))
+        }
         _ => None,
     };
     let ground_station_gyro = matches!(
@@ -357,29 +361,30 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
             ..
         }
     );
-    let mut sense = |m: Measurement| -> Measurement {
-        match estimator.as_mut() {
-            None if ground_station_gyro => Measurement {
-                angular_velocity: m.gyro_angular_velocity,
-                ..m
-            },
-            None => m,
-            Some((est, body_rate)) => {
-                let e = est.update(m.time_s, m.position, m.attitude);
-                Measurement {
-                    time_s: m.time_s + est.config().lead_s,
-                    gyro_angular_velocity: m.gyro_angular_velocity,
-                    position: e.position,
-                    velocity: e.velocity,
-                    attitude: e.attitude,
-                    angular_velocity: match body_rate {
-                        BodyRate::Estimated => e.angular_velocity,
-                        BodyRate::Gyro => m.gyro_angular_velocity,
-                    },
+    let sense =
+        |estimator: &mut Option<(StateEstimator, BodyRate)>, m: Measurement| -> Measurement {
+            match estimator.as_mut() {
+                None if ground_station_gyro => Measurement {
+                    angular_velocity: m.gyro_angular_velocity,
+                    ..m
+                },
+                None => m,
+                Some((est, body_rate)) => {
+                    let e = est.update(m.time_s, m.position, m.attitude);
+                    Measurement {
+                        time_s: m.time_s + est.config().lead_s,
+                        gyro_angular_velocity: m.gyro_angular_velocity,
+                        position: e.position,
+                        velocity: e.velocity,
+                        attitude: e.attitude,
+                        angular_velocity: match body_rate {
+                            BodyRate::Estimated => e.angular_velocity,
+                            BodyRate::Gyro => m.gyro_angular_velocity,
+                        },
+                    }
                 }
             }
-        }
-    };
+        };
     let mut mocap = MotionCapture::new(MotionCaptureConfig {
         rate_hz: r.motion_capture_hz,
         position_noise_m: d.position_noise_m,
@@ -414,7 +419,9 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         trace.reserve((n_steps / k + 1) as usize);
     }
     let mut acc = crate::metrics::TrackingAccumulator::new();
-    let mut latest = mocap.update(sim.time_s(), sim.state()).map(&mut sense);
+    let mut latest = mocap
+        .update(sim.time_s(), sim.state())
+        .map(|m| sense(&mut estimator, m));
     let mut cmd = ActuatorCommand::new(init.flap_hz, 0.0, 0.0);
     let mut mode = Mode::Stabilising;
     let mut tracking_started = false;
@@ -438,6 +445,12 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
                 angular_velocity: m.angular_velocity,
             };
             let c = ctrl.step(&ms, m.time_s);
+            if let Some((est, _)) = estimator.as_mut() {
+                est.set_input(EstimatorInput {
+                    flap_command_hz: c.flap_hz,
+                    disturbance_mps2: ctrl.disturbance_estimate(),
+                });
+            }
             mode = c.mode;
             cmd = ActuatorCommand::new(c.flap_hz, c.rudder_rad, c.elevator_rad);
         }
@@ -489,7 +502,7 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
             break;
         }
         if let Some(m) = mocap.update(sim.time_s(), sim.state()) {
-            latest = Some(sense(m));
+            latest = Some(sense(&mut estimator, m));
         }
     }
     Ok(FlightReport {

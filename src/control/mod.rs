@@ -146,7 +146,9 @@ pub use controller::{
     Command, Controller, Diagnostics, Errors, FailsafeReason, MeasuredState, Mode, OriginPolicy,
     Reference,
 };
-pub use estimator::{AlphaBeta, Estimate, EstimatorConfig, StateEstimator};
+pub use estimator::{
+    AlphaBeta, Estimate, EstimatorConfig, EstimatorInput, ModelAid, StateEstimator,
+};
 pub use filter::{SecondOrderFilter, VectorFilter};
 pub use gains::{GainPreset, Gains, GammaYLaw, HeadingReference};
 pub use heading::{
