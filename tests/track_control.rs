@@ -292,6 +292,72 @@ async fn invalid_start_ends_the_stream_with_invalid_argument_naming_the_field() 
             },
             "start.start_mode",
         ),
+        (
+            pb::SessionStart {
+                state_estimation: Some(pb::StateEstimation {
+                    mode: pb::StateEstimationMode::Estimator as i32,
+                    lead_s: Some(-0.01),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.state_estimation.lead_s",
+        ),
+        (
+            pb::SessionStart {
+                state_estimation: Some(pb::StateEstimation {
+                    mode: pb::StateEstimationMode::Estimator as i32,
+                    lead_s: Some(2.0),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.state_estimation.lead_s",
+        ),
+        (
+            // validated whatever the mode
+            pb::SessionStart {
+                state_estimation: Some(pb::StateEstimation {
+                    mode: pb::StateEstimationMode::None as i32,
+                    acceleration_noise_mps2: Some(0.0),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.state_estimation.acceleration_noise_mps2",
+        ),
+        (
+            pb::SessionStart {
+                state_estimation: Some(pb::StateEstimation {
+                    mode: pb::StateEstimationMode::Estimator as i32,
+                    period_s: Some(f64::NAN),
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.state_estimation.period_s",
+        ),
+        (
+            pb::SessionStart {
+                state_estimation: Some(pb::StateEstimation {
+                    mode: 7,
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.state_estimation.mode",
+        ),
+        (
+            pb::SessionStart {
+                state_estimation: Some(pb::StateEstimation {
+                    mode: pb::StateEstimationMode::Estimator as i32,
+                    body_rate: 9,
+                    ..Default::default()
+                }),
+                ..start(1.0)
+            },
+            "start.state_estimation.body_rate",
+        ),
     ];
     for (msg, field) in cases {
         let (code, v) = refused(In::Start(msg)).await;
@@ -801,6 +867,35 @@ async fn fly(
     flight_s: f64,
     perturbed: bool,
 ) -> Flight {
+    fly_with(
+        client,
+        trajectory,
+        initial_velocity,
+        flight_s,
+        perturbed,
+        None,
+    )
+    .await
+}
+
+/// [`fly`] with `SessionStart.state_estimation`: with the estimator the
+/// states carry the measured pose only (velocity absent; angular velocity
+/// absent unless the body rate is taken from the state, then the true body
+/// rate of the sample, as an onboard gyro).
+async fn fly_with(
+    client: &mut Client,
+    trajectory: pb::Trajectory,
+    initial_velocity: Vector3<f64>,
+    flight_s: f64,
+    perturbed: bool,
+    estimation: Option<pb::StateEstimation>,
+) -> Flight {
+    let poses_only = estimation
+        .as_ref()
+        .is_some_and(|e| e.mode() == pb::StateEstimationMode::Estimator);
+    let gyro = estimation
+        .as_ref()
+        .is_some_and(|e| e.body_rate() == pb::BodyRateSource::State);
     let params = VehicleParams::default();
     let (mut sim, mut cmd) = start_sim(&params, initial_velocity, perturbed);
     let mocap_config = if perturbed {
@@ -818,6 +913,7 @@ async fn fly(
         watchdog_timeout_s: Some(10.0),
         command_validity_s: Some(0.1),
         session_label: "sim-contract".into(),
+        state_estimation: estimation,
         ..Default::default()
     };
     let mut s = Stream::open(client, In::Start(first)).await.unwrap();
@@ -836,18 +932,29 @@ async fn fly(
                 sequence: seq,
                 sample_time_s: m.time_s,
                 position_m: v3(m.position.x, m.position.y, m.position.z),
-                velocity_mps: v3(m.velocity.x, m.velocity.y, m.velocity.z),
+                velocity_mps: if poses_only {
+                    None
+                } else {
+                    v3(m.velocity.x, m.velocity.y, m.velocity.z)
+                },
                 attitude: Some(pb::Quaternion {
                     w: q.w,
                     x: q.i,
                     y: q.j,
                     z: q.k,
                 }),
-                angular_velocity_radps: v3(
-                    m.angular_velocity.x,
-                    m.angular_velocity.y,
-                    m.angular_velocity.z,
-                ),
+                angular_velocity_radps: if poses_only && !gyro {
+                    None
+                } else if poses_only {
+                    let w = m.gyro_angular_velocity;
+                    v3(w.x, w.y, w.z)
+                } else {
+                    v3(
+                        m.angular_velocity.x,
+                        m.angular_velocity.y,
+                        m.angular_velocity.z,
+                    )
+                },
             }))
             .await;
             let c = s.command().await;
@@ -1035,8 +1142,9 @@ async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
 async fn closed_loop_line_perturbed_over_the_stream() {
     // The line at 0.4 m/s entered moving, under the perturbed
     // conditions (see `perturbed_mocap` and `start_sim`). The target
-    // is 0.12 m RMS; the controller does not meet it yet (0.22 m when this
-    // was written: 0.51 m MAX cross-track, 0.21 m MAX altitude), so the
+    // is 0.12 m RMS; the controller did not meet it when this was written
+    // (0.22 m; 0.082 m with the current paper preset, see
+    // `estimator_session_tracks_the_perturbed_line_from_poses_only`), so the
     // figure is recorded (printed with --nocapture) and only the stream's
     // own contract is asserted: no bad states, a command per state, and a
     // session report that matches the truth up to noise and latency.
@@ -1068,4 +1176,79 @@ async fn closed_loop_line_perturbed_over_the_stream() {
     );
     assert_eq!(f.end.commands_sent as usize, f.commands);
     assert!(rms.is_finite() && rms < 1.0, "the loop diverged: {rms} m");
+}
+
+/// The line at 0.4 m/s under the perturbed conditions with a ground station
+/// that sends poses only (no velocity, no angular velocity): the session's
+/// estimator (`STATE_ESTIMATION_MODE_ESTIMATOR`, model-aided defaults
+/// except `period_s` = 0.02, the 50 Hz of these states) closes the loop.
+/// Without it such states are bad (velocity missing); with it the true
+/// 3-D RMS error is recorded against the same flight with the true
+/// velocities sent (NONE). Measured: NONE 0.082 m, ESTIMATOR 0.094 m
+/// (estimated body rate) / 0.096 m (body rate from the state); asserted
+/// <= 0.12 m (the target) and < 1.5x the NONE flight.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn estimator_session_tracks_the_perturbed_line_from_poses_only() {
+    let server = util::spawn_server().await;
+    let mut client = server.control().await;
+    let run = |estimation: Option<pb::StateEstimation>| {
+        let mut client = client.clone();
+        async move {
+            fly_with(
+                &mut client,
+                line_trajectory(0.4, 10.0),
+                Vector3::new(0.3, 0.1, 0.0),
+                12.0,
+                true,
+                estimation,
+            )
+            .await
+        }
+    };
+    let estimator = |body_rate: pb::BodyRateSource| pb::StateEstimation {
+        mode: pb::StateEstimationMode::Estimator as i32,
+        body_rate: body_rate as i32,
+        period_s: Some(0.02),
+        ..Default::default()
+    };
+    let truth = run(None).await;
+    let est = run(Some(estimator(pb::BodyRateSource::Estimated))).await;
+    let gyro = run(Some(estimator(pb::BodyRateSource::State))).await;
+    let mut table = String::new();
+    for (name, f) in [
+        ("true velocities (NONE)", &truth),
+        ("ESTIMATOR, estimated body rate", &est),
+        ("ESTIMATOR, body rate from the state", &gyro),
+    ] {
+        let r = f.end.report.as_ref().unwrap();
+        table += &format!(
+            "{name}: true RMS 3-D {:.4} m, report {:.4} m, {} commands\n",
+            f.true_rms_m,
+            r.position.as_ref().unwrap().rms_m,
+            f.commands
+        );
+        assert_eq!(f.end.bad_states, 0, "{name}");
+        assert_eq!(f.end.commands_sent as usize, f.commands, "{name}");
+    }
+    eprintln!("{table}");
+    for (name, f) in [("estimated rate", &est), ("gyro rate", &gyro)] {
+        // the target, and within 1.5x of the true-velocity flight
+        assert!(f.true_rms_m <= 0.12, "{name}: {table}");
+        assert!(f.true_rms_m < 1.5 * truth.true_rms_m, "{name}: {table}");
+    }
+    // poses only without the estimator: every state is bad
+    let mut s = Stream::open(&mut client, In::Start(start(5.0)))
+        .await
+        .unwrap();
+    s.accepted().await;
+    let mut pose = state(0, 0.0, 0);
+    pose.velocity_mps = None;
+    s.send(In::State(pose)).await;
+    let c = s.command().await;
+    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+    assert!(
+        c.failsafe_reason.contains("velocity_mps is missing"),
+        "{}",
+        c.failsafe_reason
+    );
 }

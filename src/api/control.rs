@@ -31,6 +31,13 @@
 //! | a second `SessionStart` or an empty request | `INVALID_ARGUMENT` naming `start` / `message`, no `SessionEnd` |
 //! | client gone (reset, disconnect) | nothing can be sent; resources are released |
 //!
+//! `SessionStart.state_estimation` (absent or `STATE_ESTIMATION_MODE_NONE`:
+//! the states are used as sent) with `STATE_ESTIMATION_MODE_ESTIMATOR` runs
+//! the session's estimator on the poses (velocity ignored, may be absent):
+//! [`state_estimation_from_pb`] converts it (absent options: the model-aided
+//! preset [`EstimatorConfig::model_aided`]; errors name e.g.
+//! `start.state_estimation.lead_s`), [`crate::session`] runs it.
+//!
 //! Only states reset the watchdog (a `ClientCommand` does not). An abort puts
 //! the vehicle in failsafe at its next state (see [`crate::session`] for why
 //! not by an unprompted command): a client that wants it without waiting for
@@ -61,11 +68,12 @@ use tracing::{Instrument, debug, info, info_span, warn};
 
 use super::evaluation::report_to_pb;
 use super::{ServiceContext, convert, pb, status};
-use crate::control::{Controller, GainPreset, Gains, GammaYLaw};
+use crate::control::{Controller, EstimatorConfig, GainPreset, Gains, GammaYLaw};
 use crate::error::InvalidInput;
 use crate::session::{
-    ClientAction, CommandMode, EndReason, OutputKind, OutputMapping, Session, SessionCommand,
-    SessionConfig, SessionEnd, StartMode, StateSample,
+    BodyRate, ClientAction, CommandMode, EndReason, OutputKind, OutputMapping, Session,
+    SessionCommand, SessionConfig, SessionEnd, StartMode, StateEstimation, StateSample,
+    validate_estimator_config,
 };
 
 /// Whether this build implements TrackControl.
@@ -487,6 +495,55 @@ pub fn output_from_pb(o: Option<&pb::OutputMapping>) -> Result<OutputMapping, In
     Ok(m)
 }
 
+/// Server-side state estimation from the wire (field paths relative to
+/// `state_estimation`). Absent: [`StateEstimation::None`]. The estimator
+/// options are validated whatever the mode; absent options take
+/// [`EstimatorConfig::model_aided`]'s values (documented in the proto).
+pub fn state_estimation_from_pb(
+    e: Option<&pb::StateEstimation>,
+) -> Result<StateEstimation, InvalidInput> {
+    let Some(e) = e else {
+        return Ok(StateEstimation::None);
+    };
+    let mut c = EstimatorConfig::model_aided();
+    opt(&mut c.period_s, e.period_s);
+    opt(&mut c.position_noise_m, e.position_noise_m);
+    opt(&mut c.acceleration_noise_mps2, e.acceleration_noise_mps2);
+    opt(&mut c.attitude_noise_rad, e.attitude_noise_rad);
+    opt(
+        &mut c.angular_acceleration_noise_radps2,
+        e.angular_acceleration_noise_radps2,
+    );
+    opt(&mut c.lead_s, e.lead_s);
+    if let Some(m) = e.model_aided {
+        c.model_aided = m;
+    }
+    validate_estimator_config(&c)?;
+    let body_rate = match pb::BodyRateSource::try_from(e.body_rate) {
+        Ok(pb::BodyRateSource::Unspecified | pb::BodyRateSource::Estimated) => BodyRate::Estimated,
+        Ok(pb::BodyRateSource::State) => BodyRate::Gyro,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "body_rate",
+                format!("unknown BodyRateSource {}", e.body_rate),
+            ));
+        }
+    };
+    match pb::StateEstimationMode::try_from(e.mode) {
+        Ok(pb::StateEstimationMode::Unspecified | pb::StateEstimationMode::None) => {
+            Ok(StateEstimation::None)
+        }
+        Ok(pb::StateEstimationMode::Estimator) => Ok(StateEstimation::Estimator {
+            config: c,
+            body_rate,
+        }),
+        Err(_) => Err(InvalidInput::new(
+            "mode",
+            format!("unknown StateEstimationMode {}", e.mode),
+        )),
+    }
+}
+
 /// The validated session configuration and its controller from a
 /// `SessionStart` (field paths relative to it; the caller prefixes `start`).
 pub fn session_from_pb(
@@ -536,6 +593,8 @@ pub fn session_from_pb(
         s.quaternion_norm_tolerance,
     );
     config.label = s.session_label.chars().take(128).collect();
+    config.state_estimation = state_estimation_from_pb(s.state_estimation.as_ref())
+        .map_err(|e| e.within("state_estimation"))?;
     if let Some(d) = s.stabilise_duration_s
         && !matches!(start_mode, StartMode::StabiliseThenTrack(_))
     {

@@ -48,6 +48,17 @@
 //!   `valid_until` on the client's clock, which only a state provides (the
 //!   watchdog's failsafe is the one exception, when no state exists). Other
 //!   actions after an abort are ignored.
+//! - State estimation ([`SessionConfig::state_estimation`]): with
+//!   [`StateEstimation::Estimator`] a state needs only its position and
+//!   attitude (and its angular velocity when the body rate is taken from it,
+//!   [`BodyRate::Gyro`]); its velocity is ignored. Each good state updates
+//!   the session's [`StateEstimator`] (inline, no heap), the controller gets
+//!   the estimate predicted `lead_s` past the sample time, and after its step
+//!   the estimator gets the command's flapping frequency and the
+//!   controller's disturbance estimate (model-aided prediction). Bad states
+//!   do not reach the estimator; a gap of more than
+//!   [`ESTIMATOR_RESTART_GAP_S`] restarts it. The metrics then compare the
+//!   reference with the estimated position.
 //! - A good state is answered without heap allocation (failsafe answers
 //!   format their reason); `tests/metrics_alloc.rs` checks it.
 //! - Metrics: every good state answered in tracking mode is pushed into a
@@ -91,7 +102,10 @@ pub use output::{NormalizedChannels, OutputKind, OutputMapping, PwmPulses};
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::control::{Controller, FailsafeReason, MeasuredState, Mode};
+use crate::control::{
+    Controller, EstimatorConfig, EstimatorInput, FailsafeReason, MeasuredState, Mode, ModelAid,
+    StateEstimator,
+};
 use crate::error::{InvalidInput, require_non_negative, require_positive};
 use crate::metrics::{TrackingAccumulator, TrackingReport, decompose};
 use crate::trajectory::Trajectory;
@@ -108,6 +122,54 @@ pub const ABORT_REASON: &str = "aborted by the client";
 /// Fraction of the hover flapping frequency commanded in failsafe (a slow
 /// descent), clamped to the vehicle's frequency range.
 pub const FAILSAFE_HOVER_FRACTION: f64 = 0.9;
+
+/// Where the controller's body rate comes from with
+/// [`StateEstimation::Estimator`]: the control module's type, re-exported
+/// (`Estimated`: the estimator's attitude filter; `Gyro`: the state's
+/// `angular_velocity` as sent, e.g. an onboard gyro).
+pub use crate::control::flight::BodyRate;
+
+/// Largest accepted estimator lead, s.
+pub const MAX_ESTIMATOR_LEAD_S: f64 = 1.0;
+
+/// A gap between good states longer than this (s of sample time) restarts
+/// the session's estimator (its prediction over the gap is not trusted).
+pub const ESTIMATOR_RESTART_GAP_S: f64 = 0.25;
+
+/// Server-side state estimation of a session (`SessionStart.state_estimation`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum StateEstimation {
+    /// The states as sent (velocity and angular velocity required).
+    #[default]
+    None,
+    /// Position and attitude through a [`StateEstimator`] (model-aided when
+    /// `config.model_aided`, with the session's vehicle model and the
+    /// controller's disturbance estimate as input); the state's velocity is
+    /// ignored, its angular velocity too unless `body_rate` is
+    /// [`BodyRate::Gyro`]. The controller sees the estimate at the sample
+    /// time plus `config.lead_s` (its clock runs `lead_s` ahead of the
+    /// samples); commands echo the sample time.
+    Estimator {
+        /// The estimator's configuration.
+        config: EstimatorConfig,
+        /// Source of the body rate.
+        body_rate: BodyRate,
+    },
+}
+
+/// Checks an estimator configuration for a session: every field of
+/// [`EstimatorConfig::validate`] and `lead_s <= MAX_ESTIMATOR_LEAD_S`
+/// (paths are the field names).
+pub fn validate_estimator_config(c: &EstimatorConfig) -> Result<(), InvalidInput> {
+    c.validate()?;
+    if c.lead_s > MAX_ESTIMATOR_LEAD_S {
+        return Err(InvalidInput::new(
+            "lead_s",
+            format!("must be at most {MAX_ESTIMATOR_LEAD_S} s, got {}", c.lead_s),
+        ));
+    }
+    Ok(())
+}
 
 /// A measured state as received: every field may be missing or bad; the
 /// session checks it.
@@ -268,6 +330,11 @@ pub trait ControlLaw {
     fn failsafe(&self, vehicle: &VehicleParams) -> (f64, f64, f64) {
         failsafe_actuators(vehicle)
     }
+    /// The law's estimate of the unmodelled acceleration, m/s^2, inertial
+    /// (the input of a model-aided estimator). Default: zero.
+    fn disturbance_estimate(&self) -> Vector3<f64> {
+        Vector3::zeros()
+    }
 }
 
 impl ControlLaw for Controller {
@@ -317,6 +384,9 @@ impl ControlLaw for Controller {
     fn failsafe(&self, _vehicle: &VehicleParams) -> (f64, f64, f64) {
         let c = self.failsafe_command(0.0, FailsafeReason::Requested);
         (c.flap_hz, c.rudder_rad, c.elevator_rad)
+    }
+    fn disturbance_estimate(&self) -> Vector3<f64> {
+        Controller::disturbance_estimate(self)
     }
 }
 
@@ -369,6 +439,8 @@ pub struct SessionConfig {
     pub quaternion_norm_tolerance: f64,
     /// Label for logs.
     pub label: String,
+    /// Server-side state estimation. Default [`StateEstimation::None`].
+    pub state_estimation: StateEstimation,
 }
 
 impl SessionConfig {
@@ -387,6 +459,7 @@ impl SessionConfig {
             max_bad_states: 10,
             quaternion_norm_tolerance: 0.01,
             label: String::new(),
+            state_estimation: StateEstimation::None,
         }
     }
 
@@ -418,6 +491,10 @@ impl SessionConfig {
             ));
         }
         self.output.validate().map_err(|e| e.within("output"))?;
+        if let StateEstimation::Estimator { config, .. } = &self.state_estimation {
+            validate_estimator_config(config).map_err(|e| e.within("state_estimation"))?;
+            ModelAid::from_vehicle(&self.vehicle)?;
+        }
         Ok(())
     }
 }
@@ -528,13 +605,27 @@ pub struct Session<C> {
     commands_sent: u64,
     bad_states: u64,
     ended: bool,
+    estimator: Option<(StateEstimator, BodyRate)>,
 }
 
 impl<C: ControlLaw> Session<C> {
     /// A session over a validated configuration (see
-    /// [`SessionConfig::validate`]) and its controller.
+    /// [`SessionConfig::validate`]) and its controller. (An estimator
+    /// configuration that does not validate leaves the session without
+    /// estimator: the states are used as sent.)
     pub fn new(config: SessionConfig, controller: C) -> Self {
+        let estimator = match config.state_estimation {
+            StateEstimation::Estimator {
+                config: c,
+                body_rate,
+            } => ModelAid::from_vehicle(&config.vehicle)
+                .and_then(|aid| StateEstimator::with_model(c, aid))
+                .ok()
+                .map(|e| (e, body_rate)),
+            StateEstimation::None => None,
+        };
         Self {
+            estimator,
             config,
             controller,
             metrics: TrackingAccumulator::new(),
@@ -608,8 +699,16 @@ impl<C: ControlLaw> Session<C> {
             }
         };
         let position = vec("position_m", s.position)?;
-        let velocity = vec("velocity_mps", s.velocity)?;
-        let angular_velocity = vec("angular_velocity_radps", s.angular_velocity)?;
+        // With the estimator the velocity is ignored (and so is the body
+        // rate unless it is taken from the state).
+        let velocity = match self.estimator {
+            Some(_) => Vector3::zeros(),
+            None => vec("velocity_mps", s.velocity)?,
+        };
+        let angular_velocity = match self.estimator {
+            Some((_, BodyRate::Estimated)) => Vector3::zeros(),
+            _ => vec("angular_velocity_radps", s.angular_velocity)?,
+        };
         let q = s.attitude.ok_or_else(|| "attitude is missing".to_owned())?;
         if !q.coords.iter().all(|c| c.is_finite()) {
             return Err("attitude is not finite".to_owned());
@@ -718,8 +817,11 @@ impl<C: ControlLaw> Session<C> {
                 return StateOutcome { command, end };
             }
         };
+        let sample_time = state.time;
+        let previous_time = self.last_time;
         self.last_sequence = Some(s.sequence);
-        self.last_time = Some(state.time);
+        self.last_time = Some(sample_time);
+        let state = self.estimate(state, previous_time);
         let t0 = *self.first_time.get_or_insert(state.time);
 
         // Mode transitions requested by the client or the start mode.
@@ -742,6 +844,12 @@ impl<C: ControlLaw> Session<C> {
         }
 
         let step = self.controller.step(&state);
+        if let Some((est, _)) = self.estimator.as_mut() {
+            est.set_input(EstimatorInput {
+                flap_command_hz: step.flap_frequency_hz,
+                disturbance_mps2: self.controller.disturbance_estimate(),
+            });
+        }
         let v = &self.config.vehicle;
         let finite = step.flap_frequency_hz.is_finite()
             && step.rudder_rad.is_finite()
@@ -751,14 +859,14 @@ impl<C: ControlLaw> Session<C> {
             return StateOutcome {
                 command: self.failsafe(
                     s.sequence,
-                    state.time,
+                    sample_time,
                     "controller produced a non-finite command".into(),
                 ),
                 end: None,
             };
         }
         if let Some(why) = step.failsafe_reason {
-            let mut command = self.failsafe(s.sequence, state.time, format!("controller: {why}"));
+            let mut command = self.failsafe(s.sequence, sample_time, format!("controller: {why}"));
             command.step = Some(step);
             return StateOutcome { command, end: None };
         }
@@ -784,8 +892,8 @@ impl<C: ControlLaw> Session<C> {
         StateOutcome {
             command: SessionCommand {
                 sequence: s.sequence,
-                sample_time_s: state.time,
-                valid_until_s: state.time + self.config.command_validity_s,
+                sample_time_s: sample_time,
+                valid_until_s: sample_time + self.config.command_validity_s,
                 mode: step.mode.into(),
                 flap_frequency_hz: f,
                 rudder_rad: r,
@@ -799,6 +907,30 @@ impl<C: ControlLaw> Session<C> {
                 failsafe_reason: String::new(),
             },
             end: None,
+        }
+    }
+
+    /// The state the controller sees: `state` itself, or with the
+    /// estimator its estimate at `state.time + lead_s` (restarted after a
+    /// gap of more than [`ESTIMATOR_RESTART_GAP_S`] since `previous_time`).
+    /// Allocation-free.
+    fn estimate(&mut self, state: ValidState, previous_time: Option<f64>) -> ValidState {
+        let Some((est, body_rate)) = self.estimator.as_mut() else {
+            return state;
+        };
+        if previous_time.is_some_and(|p| state.time - p > ESTIMATOR_RESTART_GAP_S) {
+            est.reset();
+        }
+        let e = est.update(state.time, state.position, state.attitude);
+        ValidState {
+            time: state.time + est.config().lead_s,
+            position: e.position,
+            velocity: e.velocity,
+            attitude: e.attitude,
+            angular_velocity: match body_rate {
+                BodyRate::Estimated => e.angular_velocity,
+                BodyRate::Gyro => state.angular_velocity,
+            },
         }
     }
 

@@ -375,3 +375,121 @@ fn quaternions_unit_up_to_rounding_pass_unchanged() {
     assert!((u.quaternion().norm() - 1.0).abs() < 1e-15);
     assert!((u.quaternion() - q / q.norm()).norm() < 1e-15);
 }
+
+/// Records the state the law is given (hover command, stabilising).
+struct Seen(Option<ValidState>);
+
+impl ControlLaw for Seen {
+    fn step(&mut self, s: &ValidState) -> ControlStep {
+        self.0 = Some(*s);
+        ControlStep {
+            flap_frequency_hz: 11.0,
+            ..ControlStep::at_rest(s.position)
+        }
+    }
+    fn begin_tracking(&mut self, _s: &ValidState, _setup: TrackingSetup) {}
+    fn hold(&mut self, _s: &ValidState) {}
+    fn mode(&self) -> LawMode {
+        LawMode::Stabilising
+    }
+}
+
+fn estimating(body_rate: BodyRate) -> SessionConfig {
+    let mut cfg = SessionConfig::new(line());
+    cfg.start_mode = StartMode::WaitForBegin;
+    cfg.state_estimation = StateEstimation::Estimator {
+        config: EstimatorConfig {
+            lead_s: 0.02,
+            ..EstimatorConfig::default()
+        },
+        body_rate,
+    };
+    cfg.validate().unwrap();
+    cfg
+}
+
+fn pose(seq: u64, t: f64) -> StateSample {
+    StateSample {
+        velocity: None,
+        angular_velocity: None,
+        ..state(seq, t, 0.4 * t)
+    }
+}
+
+#[test]
+fn estimator_sessions_take_poses_only_and_lead_the_controller() {
+    let mut s = Session::new(estimating(BodyRate::Estimated), Seen(None));
+    for k in 0..300u64 {
+        let t = 0.01 * k as f64;
+        let out = s.on_state(&pose(k, t));
+        assert!(
+            out.command.failsafe_reason.is_empty(),
+            "{k}: {}",
+            out.command.failsafe_reason
+        );
+        // commands echo the sample time, the controller runs lead_s ahead
+        assert_eq!(out.command.sample_time_s, t);
+        assert_eq!(out.command.valid_until_s, t + 0.1);
+        let seen = s.controller().0.unwrap();
+        assert!((seen.time - (t + 0.02)).abs() < 1e-12);
+        if k == 299 {
+            // unbiased on the ramp, predicted to the present
+            assert!((seen.velocity - Vector3::new(0.4, 0.0, 0.0)).norm() < 1e-8);
+            assert!((seen.position.x - 0.4 * (t + 0.02)).abs() < 1e-9);
+        }
+    }
+    // a gap restarts the estimator (at rest, at the pose)
+    s.on_state(&pose(300, 3.5));
+    let seen = s.controller().0.unwrap();
+    assert_eq!(seen.velocity, Vector3::zeros());
+    assert_eq!(seen.position.x, 0.4 * 3.5);
+    // the body rate from the state: required then, passed through
+    let mut g = Session::new(estimating(BodyRate::Gyro), Seen(None));
+    let out = g.on_state(&pose(0, 0.0));
+    assert!(
+        out.command
+            .failsafe_reason
+            .contains("angular_velocity_radps is missing")
+    );
+    let w = Vector3::new(0.1, -0.2, 0.3);
+    g.on_state(&StateSample {
+        angular_velocity: Some(w),
+        ..pose(1, 0.01)
+    });
+    assert_eq!(g.controller().0.unwrap().angular_velocity, w);
+    // without an estimator the velocity is required
+    let mut n = Session::new(SessionConfig::new(line()), Seen(None));
+    let out = n.on_state(&pose(0, 0.0));
+    assert!(
+        out.command
+            .failsafe_reason
+            .contains("velocity_mps is missing")
+    );
+}
+
+#[test]
+fn estimator_config_errors_name_the_field() {
+    for (c, field) in [
+        (
+            EstimatorConfig {
+                lead_s: 2.0,
+                ..EstimatorConfig::model_aided()
+            },
+            "state_estimation.lead_s",
+        ),
+        (
+            EstimatorConfig {
+                position_noise_m: -1.0,
+                ..EstimatorConfig::model_aided()
+            },
+            "state_estimation.position_noise_m",
+        ),
+    ] {
+        let mut cfg = SessionConfig::new(line());
+        cfg.state_estimation = StateEstimation::Estimator {
+            config: c,
+            body_rate: BodyRate::Estimated,
+        };
+        assert_eq!(cfg.validate().unwrap_err().field, field);
+    }
+}

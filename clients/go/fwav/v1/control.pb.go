@@ -300,6 +300,121 @@ func (OutputKind) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_control_proto_rawDescGZIP(), []int{4}
 }
 
+// What the controller is given of the states.
+type StateEstimationMode int32
+
+const (
+	// Same as STATE_ESTIMATION_MODE_NONE.
+	StateEstimationMode_STATE_ESTIMATION_MODE_UNSPECIFIED StateEstimationMode = 0
+	// Use the states as sent: position, velocity, attitude and angular
+	// velocity are all required (the behaviour before this option).
+	StateEstimationMode_STATE_ESTIMATION_MODE_NONE StateEstimationMode = 1
+	// Run the server's state estimator (steady-state Kalman filters with the
+	// controller's model as input, one per session) on position_m and
+	// attitude: velocity_mps is ignored and may be absent; so is
+	// angular_velocity_radps unless body_rate is BODY_RATE_SOURCE_STATE. The
+	// controller sees the estimate predicted lead_s past the sample time (its
+	// reference time runs on sample_time_s + lead_s); commands still echo
+	// sample_time_s. A gap of more than 0.25 s between good states restarts
+	// the estimator.
+	StateEstimationMode_STATE_ESTIMATION_MODE_ESTIMATOR StateEstimationMode = 2
+)
+
+// Enum value maps for StateEstimationMode.
+var (
+	StateEstimationMode_name = map[int32]string{
+		0: "STATE_ESTIMATION_MODE_UNSPECIFIED",
+		1: "STATE_ESTIMATION_MODE_NONE",
+		2: "STATE_ESTIMATION_MODE_ESTIMATOR",
+	}
+	StateEstimationMode_value = map[string]int32{
+		"STATE_ESTIMATION_MODE_UNSPECIFIED": 0,
+		"STATE_ESTIMATION_MODE_NONE":        1,
+		"STATE_ESTIMATION_MODE_ESTIMATOR":   2,
+	}
+)
+
+func (x StateEstimationMode) Enum() *StateEstimationMode {
+	p := new(StateEstimationMode)
+	*p = x
+	return p
+}
+
+func (x StateEstimationMode) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (StateEstimationMode) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[5].Descriptor()
+}
+
+func (StateEstimationMode) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[5]
+}
+
+func (x StateEstimationMode) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use StateEstimationMode.Descriptor instead.
+func (StateEstimationMode) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{5}
+}
+
+// Where the controller's body rate comes from with the estimator.
+type BodyRateSource int32
+
+const (
+	// Same as BODY_RATE_SOURCE_ESTIMATED.
+	BodyRateSource_BODY_RATE_SOURCE_UNSPECIFIED BodyRateSource = 0
+	// Estimated from the attitudes (the estimator's attitude filter).
+	BodyRateSource_BODY_RATE_SOURCE_ESTIMATED BodyRateSource = 1
+	// The state's angular_velocity_radps as sent (e.g. an onboard gyro);
+	// required in every state then.
+	BodyRateSource_BODY_RATE_SOURCE_STATE BodyRateSource = 2
+)
+
+// Enum value maps for BodyRateSource.
+var (
+	BodyRateSource_name = map[int32]string{
+		0: "BODY_RATE_SOURCE_UNSPECIFIED",
+		1: "BODY_RATE_SOURCE_ESTIMATED",
+		2: "BODY_RATE_SOURCE_STATE",
+	}
+	BodyRateSource_value = map[string]int32{
+		"BODY_RATE_SOURCE_UNSPECIFIED": 0,
+		"BODY_RATE_SOURCE_ESTIMATED":   1,
+		"BODY_RATE_SOURCE_STATE":       2,
+	}
+)
+
+func (x BodyRateSource) Enum() *BodyRateSource {
+	p := new(BodyRateSource)
+	*p = x
+	return p
+}
+
+func (x BodyRateSource) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (BodyRateSource) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[6].Descriptor()
+}
+
+func (BodyRateSource) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[6]
+}
+
+func (x BodyRateSource) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use BodyRateSource.Descriptor instead.
+func (BodyRateSource) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
+}
+
 // Explicit session commands from the client.
 type ClientAction int32
 
@@ -349,11 +464,11 @@ func (x ClientAction) String() string {
 }
 
 func (ClientAction) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[5].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[7].Descriptor()
 }
 
 func (ClientAction) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[5]
+	return &file_fwav_v1_control_proto_enumTypes[7]
 }
 
 func (x ClientAction) Number() protoreflect.EnumNumber {
@@ -362,7 +477,7 @@ func (x ClientAction) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use ClientAction.Descriptor instead.
 func (ClientAction) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{5}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
 }
 
 // Controller mode.
@@ -410,11 +525,11 @@ func (x ControlMode) String() string {
 }
 
 func (ControlMode) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[6].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[8].Descriptor()
 }
 
 func (ControlMode) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[6]
+	return &file_fwav_v1_control_proto_enumTypes[8]
 }
 
 func (x ControlMode) Number() protoreflect.EnumNumber {
@@ -423,7 +538,7 @@ func (x ControlMode) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use ControlMode.Descriptor instead.
 func (ControlMode) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
 }
 
 // Why a session ended.
@@ -476,11 +591,11 @@ func (x SessionEndReason) String() string {
 }
 
 func (SessionEndReason) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[7].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[9].Descriptor()
 }
 
 func (SessionEndReason) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[7]
+	return &file_fwav_v1_control_proto_enumTypes[9]
 }
 
 func (x SessionEndReason) Number() protoreflect.EnumNumber {
@@ -489,7 +604,7 @@ func (x SessionEndReason) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use SessionEndReason.Descriptor instead.
 func (SessionEndReason) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
 }
 
 // Controller gains and clamps. Every field is optional; an absent field takes
@@ -865,9 +980,12 @@ type SessionStart struct {
 	// Tolerance on | ||q|| - 1 | for incoming attitudes. Default 0.01.
 	QuaternionNormTolerance *float64 `protobuf:"fixed64,11,opt,name=quaternion_norm_tolerance,json=quaternionNormTolerance,proto3,oneof" json:"quaternion_norm_tolerance,omitempty"`
 	// Optional client-chosen label for logs.
-	SessionLabel  string `protobuf:"bytes,12,opt,name=session_label,json=sessionLabel,proto3" json:"session_label,omitempty"`
-	unknownFields protoimpl.UnknownFields
-	sizeCache     protoimpl.SizeCache
+	SessionLabel string `protobuf:"bytes,12,opt,name=session_label,json=sessionLabel,proto3" json:"session_label,omitempty"`
+	// Server-side state estimation; absent: STATE_ESTIMATION_MODE_NONE (the
+	// states' velocities are used as sent).
+	StateEstimation *StateEstimation `protobuf:"bytes,13,opt,name=state_estimation,json=stateEstimation,proto3" json:"state_estimation,omitempty"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
 }
 
 func (x *SessionStart) Reset() {
@@ -984,6 +1102,141 @@ func (x *SessionStart) GetSessionLabel() string {
 	return ""
 }
 
+func (x *SessionStart) GetStateEstimation() *StateEstimation {
+	if x != nil {
+		return x.StateEstimation
+	}
+	return nil
+}
+
+// Server-side state estimation. The options apply to
+// STATE_ESTIMATION_MODE_ESTIMATOR (ignored otherwise, but still validated);
+// absent options take the defaults below (the model-aided preset, tuned in
+// simulation for 100 Hz motion capture with 2 mm / 0.5 deg noise and 20 ms
+// latency). Errors name the field, e.g. start.state_estimation.lead_s.
+type StateEstimation struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// The mode.
+	Mode StateEstimationMode `protobuf:"varint,1,opt,name=mode,proto3,enum=fwav.v1.StateEstimationMode" json:"mode,omitempty"`
+	// Source of the body rate.
+	BodyRate BodyRateSource `protobuf:"varint,2,opt,name=body_rate,json=bodyRate,proto3,enum=fwav.v1.BodyRateSource" json:"body_rate,omitempty"`
+	// Nominal period of the states, s; > 0. Default 0.01 (100 Hz). The gains
+	// are the steady-state ones of this period; each update predicts over the
+	// actual interval.
+	PeriodS *float64 `protobuf:"fixed64,3,opt,name=period_s,json=periodS,proto3,oneof" json:"period_s,omitempty"`
+	// Position noise std per axis, m; > 0. Default 0.002.
+	PositionNoiseM *float64 `protobuf:"fixed64,4,opt,name=position_noise_m,json=positionNoiseM,proto3,oneof" json:"position_noise_m,omitempty"`
+	// Process noise: acceleration std per axis (what the model misses),
+	// m/s^2; > 0. Default 12 (model-aided), 20 is the tuned value without.
+	AccelerationNoiseMps2 *float64 `protobuf:"fixed64,5,opt,name=acceleration_noise_mps2,json=accelerationNoiseMps2,proto3,oneof" json:"acceleration_noise_mps2,omitempty"`
+	// Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg).
+	AttitudeNoiseRad *float64 `protobuf:"fixed64,6,opt,name=attitude_noise_rad,json=attitudeNoiseRad,proto3,oneof" json:"attitude_noise_rad,omitempty"`
+	// Process noise: angular acceleration std per body axis, rad/s^2; > 0.
+	// Default 100.
+	AngularAccelerationNoiseRadps2 *float64 `protobuf:"fixed64,7,opt,name=angular_acceleration_noise_radps2,json=angularAccelerationNoiseRadps2,proto3,oneof" json:"angular_acceleration_noise_radps2,omitempty"`
+	// Prediction past the sample time (the transport latency to
+	// compensate), s; in [0, 1]. Default 0.02.
+	LeadS *float64 `protobuf:"fixed64,8,opt,name=lead_s,json=leadS,proto3,oneof" json:"lead_s,omitempty"`
+	// Predict with the controller's model acceleration and disturbance
+	// estimate. Default true.
+	ModelAided    *bool `protobuf:"varint,9,opt,name=model_aided,json=modelAided,proto3,oneof" json:"model_aided,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *StateEstimation) Reset() {
+	*x = StateEstimation{}
+	mi := &file_fwav_v1_control_proto_msgTypes[3]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *StateEstimation) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*StateEstimation) ProtoMessage() {}
+
+func (x *StateEstimation) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_control_proto_msgTypes[3]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use StateEstimation.ProtoReflect.Descriptor instead.
+func (*StateEstimation) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{3}
+}
+
+func (x *StateEstimation) GetMode() StateEstimationMode {
+	if x != nil {
+		return x.Mode
+	}
+	return StateEstimationMode_STATE_ESTIMATION_MODE_UNSPECIFIED
+}
+
+func (x *StateEstimation) GetBodyRate() BodyRateSource {
+	if x != nil {
+		return x.BodyRate
+	}
+	return BodyRateSource_BODY_RATE_SOURCE_UNSPECIFIED
+}
+
+func (x *StateEstimation) GetPeriodS() float64 {
+	if x != nil && x.PeriodS != nil {
+		return *x.PeriodS
+	}
+	return 0
+}
+
+func (x *StateEstimation) GetPositionNoiseM() float64 {
+	if x != nil && x.PositionNoiseM != nil {
+		return *x.PositionNoiseM
+	}
+	return 0
+}
+
+func (x *StateEstimation) GetAccelerationNoiseMps2() float64 {
+	if x != nil && x.AccelerationNoiseMps2 != nil {
+		return *x.AccelerationNoiseMps2
+	}
+	return 0
+}
+
+func (x *StateEstimation) GetAttitudeNoiseRad() float64 {
+	if x != nil && x.AttitudeNoiseRad != nil {
+		return *x.AttitudeNoiseRad
+	}
+	return 0
+}
+
+func (x *StateEstimation) GetAngularAccelerationNoiseRadps2() float64 {
+	if x != nil && x.AngularAccelerationNoiseRadps2 != nil {
+		return *x.AngularAccelerationNoiseRadps2
+	}
+	return 0
+}
+
+func (x *StateEstimation) GetLeadS() float64 {
+	if x != nil && x.LeadS != nil {
+		return *x.LeadS
+	}
+	return 0
+}
+
+func (x *StateEstimation) GetModelAided() bool {
+	if x != nil && x.ModelAided != nil {
+		return *x.ModelAided
+	}
+	return false
+}
+
 // A measured vehicle state (e.g. from motion capture).
 type VehicleState struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -1005,7 +1258,7 @@ type VehicleState struct {
 
 func (x *VehicleState) Reset() {
 	*x = VehicleState{}
-	mi := &file_fwav_v1_control_proto_msgTypes[3]
+	mi := &file_fwav_v1_control_proto_msgTypes[4]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1017,7 +1270,7 @@ func (x *VehicleState) String() string {
 func (*VehicleState) ProtoMessage() {}
 
 func (x *VehicleState) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[3]
+	mi := &file_fwav_v1_control_proto_msgTypes[4]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1030,7 +1283,7 @@ func (x *VehicleState) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use VehicleState.ProtoReflect.Descriptor instead.
 func (*VehicleState) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{3}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{4}
 }
 
 func (x *VehicleState) GetSequence() uint64 {
@@ -1086,7 +1339,7 @@ type ClientCommand struct {
 
 func (x *ClientCommand) Reset() {
 	*x = ClientCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[4]
+	mi := &file_fwav_v1_control_proto_msgTypes[5]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1098,7 +1351,7 @@ func (x *ClientCommand) String() string {
 func (*ClientCommand) ProtoMessage() {}
 
 func (x *ClientCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[4]
+	mi := &file_fwav_v1_control_proto_msgTypes[5]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1111,7 +1364,7 @@ func (x *ClientCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ClientCommand.ProtoReflect.Descriptor instead.
 func (*ClientCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{4}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{5}
 }
 
 func (x *ClientCommand) GetAction() ClientAction {
@@ -1138,7 +1391,7 @@ type TrackControlRequest struct {
 
 func (x *TrackControlRequest) Reset() {
 	*x = TrackControlRequest{}
-	mi := &file_fwav_v1_control_proto_msgTypes[5]
+	mi := &file_fwav_v1_control_proto_msgTypes[6]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1150,7 +1403,7 @@ func (x *TrackControlRequest) String() string {
 func (*TrackControlRequest) ProtoMessage() {}
 
 func (x *TrackControlRequest) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[5]
+	mi := &file_fwav_v1_control_proto_msgTypes[6]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1163,7 +1416,7 @@ func (x *TrackControlRequest) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackControlRequest.ProtoReflect.Descriptor instead.
 func (*TrackControlRequest) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{5}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
 }
 
 func (x *TrackControlRequest) GetMessage() isTrackControlRequest_Message {
@@ -1242,7 +1495,7 @@ type NormalizedCommand struct {
 
 func (x *NormalizedCommand) Reset() {
 	*x = NormalizedCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[6]
+	mi := &file_fwav_v1_control_proto_msgTypes[7]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1254,7 +1507,7 @@ func (x *NormalizedCommand) String() string {
 func (*NormalizedCommand) ProtoMessage() {}
 
 func (x *NormalizedCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[6]
+	mi := &file_fwav_v1_control_proto_msgTypes[7]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1267,7 +1520,7 @@ func (x *NormalizedCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use NormalizedCommand.ProtoReflect.Descriptor instead.
 func (*NormalizedCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
 }
 
 func (x *NormalizedCommand) GetThrottle() float64 {
@@ -1315,7 +1568,7 @@ type PwmCommand struct {
 
 func (x *PwmCommand) Reset() {
 	*x = PwmCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[7]
+	mi := &file_fwav_v1_control_proto_msgTypes[8]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1327,7 +1580,7 @@ func (x *PwmCommand) String() string {
 func (*PwmCommand) ProtoMessage() {}
 
 func (x *PwmCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[7]
+	mi := &file_fwav_v1_control_proto_msgTypes[8]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1340,7 +1593,7 @@ func (x *PwmCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PwmCommand.ProtoReflect.Descriptor instead.
 func (*PwmCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
 }
 
 func (x *PwmCommand) GetThrottleUs() float64 {
@@ -1390,7 +1643,7 @@ type ReferenceState struct {
 
 func (x *ReferenceState) Reset() {
 	*x = ReferenceState{}
-	mi := &file_fwav_v1_control_proto_msgTypes[8]
+	mi := &file_fwav_v1_control_proto_msgTypes[9]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1402,7 +1655,7 @@ func (x *ReferenceState) String() string {
 func (*ReferenceState) ProtoMessage() {}
 
 func (x *ReferenceState) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[8]
+	mi := &file_fwav_v1_control_proto_msgTypes[9]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1415,7 +1668,7 @@ func (x *ReferenceState) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ReferenceState.ProtoReflect.Descriptor instead.
 func (*ReferenceState) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
 }
 
 func (x *ReferenceState) GetTrajectoryTimeS() float64 {
@@ -1474,7 +1727,7 @@ type TrackingErrors struct {
 
 func (x *TrackingErrors) Reset() {
 	*x = TrackingErrors{}
-	mi := &file_fwav_v1_control_proto_msgTypes[9]
+	mi := &file_fwav_v1_control_proto_msgTypes[10]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1486,7 +1739,7 @@ func (x *TrackingErrors) String() string {
 func (*TrackingErrors) ProtoMessage() {}
 
 func (x *TrackingErrors) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[9]
+	mi := &file_fwav_v1_control_proto_msgTypes[10]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1499,7 +1752,7 @@ func (x *TrackingErrors) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackingErrors.ProtoReflect.Descriptor instead.
 func (*TrackingErrors) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{10}
 }
 
 func (x *TrackingErrors) GetPositionM() *Vector3 {
@@ -1577,7 +1830,7 @@ type ActuatorCommand struct {
 
 func (x *ActuatorCommand) Reset() {
 	*x = ActuatorCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[10]
+	mi := &file_fwav_v1_control_proto_msgTypes[11]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1589,7 +1842,7 @@ func (x *ActuatorCommand) String() string {
 func (*ActuatorCommand) ProtoMessage() {}
 
 func (x *ActuatorCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[10]
+	mi := &file_fwav_v1_control_proto_msgTypes[11]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1602,7 +1855,7 @@ func (x *ActuatorCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ActuatorCommand.ProtoReflect.Descriptor instead.
 func (*ActuatorCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{10}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{11}
 }
 
 func (x *ActuatorCommand) GetSequence() uint64 {
@@ -1702,7 +1955,7 @@ type SessionAccepted struct {
 
 func (x *SessionAccepted) Reset() {
 	*x = SessionAccepted{}
-	mi := &file_fwav_v1_control_proto_msgTypes[11]
+	mi := &file_fwav_v1_control_proto_msgTypes[12]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1714,7 +1967,7 @@ func (x *SessionAccepted) String() string {
 func (*SessionAccepted) ProtoMessage() {}
 
 func (x *SessionAccepted) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[11]
+	mi := &file_fwav_v1_control_proto_msgTypes[12]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1727,7 +1980,7 @@ func (x *SessionAccepted) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use SessionAccepted.ProtoReflect.Descriptor instead.
 func (*SessionAccepted) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{11}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
 }
 
 func (x *SessionAccepted) GetSessionId() string {
@@ -1765,7 +2018,7 @@ type SessionEnd struct {
 
 func (x *SessionEnd) Reset() {
 	*x = SessionEnd{}
-	mi := &file_fwav_v1_control_proto_msgTypes[12]
+	mi := &file_fwav_v1_control_proto_msgTypes[13]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1777,7 +2030,7 @@ func (x *SessionEnd) String() string {
 func (*SessionEnd) ProtoMessage() {}
 
 func (x *SessionEnd) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[12]
+	mi := &file_fwav_v1_control_proto_msgTypes[13]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1790,7 +2043,7 @@ func (x *SessionEnd) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use SessionEnd.ProtoReflect.Descriptor instead.
 func (*SessionEnd) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
 }
 
 func (x *SessionEnd) GetReason() SessionEndReason {
@@ -1852,7 +2105,7 @@ type TrackControlResponse struct {
 
 func (x *TrackControlResponse) Reset() {
 	*x = TrackControlResponse{}
-	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	mi := &file_fwav_v1_control_proto_msgTypes[14]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1864,7 +2117,7 @@ func (x *TrackControlResponse) String() string {
 func (*TrackControlResponse) ProtoMessage() {}
 
 func (x *TrackControlResponse) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	mi := &file_fwav_v1_control_proto_msgTypes[14]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1877,7 +2130,7 @@ func (x *TrackControlResponse) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackControlResponse.ProtoReflect.Descriptor instead.
 func (*TrackControlResponse) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{14}
 }
 
 func (x *TrackControlResponse) GetMessage() isTrackControlResponse_Message {
@@ -2002,7 +2255,7 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\finvert_pitch\x18\x06 \x01(\bR\vinvertPitchB\x10\n" +
 	"\x0e_channel_limitB\r\n" +
 	"\v_pwm_min_usB\r\n" +
-	"\v_pwm_max_us\"\xee\x05\n" +
+	"\v_pwm_max_us\"\xb3\x06\n" +
 	"\fSessionStart\x123\n" +
 	"\n" +
 	"trajectory\x18\x01 \x01(\v2\x13.fwav.v1.TrajectoryR\n" +
@@ -2019,12 +2272,31 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x0emax_bad_states\x18\n" +
 	" \x01(\rH\x03R\fmaxBadStates\x88\x01\x01\x12?\n" +
 	"\x19quaternion_norm_tolerance\x18\v \x01(\x01H\x04R\x17quaternionNormTolerance\x88\x01\x01\x12#\n" +
-	"\rsession_label\x18\f \x01(\tR\fsessionLabelB\x17\n" +
+	"\rsession_label\x18\f \x01(\tR\fsessionLabel\x12C\n" +
+	"\x10state_estimation\x18\r \x01(\v2\x18.fwav.v1.StateEstimationR\x0fstateEstimationB\x17\n" +
 	"\x15_stabilise_duration_sB\x15\n" +
 	"\x13_watchdog_timeout_sB\x15\n" +
 	"\x13_command_validity_sB\x11\n" +
 	"\x0f_max_bad_statesB\x1c\n" +
-	"\x1a_quaternion_norm_tolerance\"\xad\x02\n" +
+	"\x1a_quaternion_norm_tolerance\"\xe0\x04\n" +
+	"\x0fStateEstimation\x120\n" +
+	"\x04mode\x18\x01 \x01(\x0e2\x1c.fwav.v1.StateEstimationModeR\x04mode\x124\n" +
+	"\tbody_rate\x18\x02 \x01(\x0e2\x17.fwav.v1.BodyRateSourceR\bbodyRate\x12\x1e\n" +
+	"\bperiod_s\x18\x03 \x01(\x01H\x00R\aperiodS\x88\x01\x01\x12-\n" +
+	"\x10position_noise_m\x18\x04 \x01(\x01H\x01R\x0epositionNoiseM\x88\x01\x01\x12;\n" +
+	"\x17acceleration_noise_mps2\x18\x05 \x01(\x01H\x02R\x15accelerationNoiseMps2\x88\x01\x01\x121\n" +
+	"\x12attitude_noise_rad\x18\x06 \x01(\x01H\x03R\x10attitudeNoiseRad\x88\x01\x01\x12N\n" +
+	"!angular_acceleration_noise_radps2\x18\a \x01(\x01H\x04R\x1eangularAccelerationNoiseRadps2\x88\x01\x01\x12\x1a\n" +
+	"\x06lead_s\x18\b \x01(\x01H\x05R\x05leadS\x88\x01\x01\x12$\n" +
+	"\vmodel_aided\x18\t \x01(\bH\x06R\n" +
+	"modelAided\x88\x01\x01B\v\n" +
+	"\t_period_sB\x13\n" +
+	"\x11_position_noise_mB\x1a\n" +
+	"\x18_acceleration_noise_mps2B\x15\n" +
+	"\x13_attitude_noise_radB$\n" +
+	"\"_angular_acceleration_noise_radps2B\t\n" +
+	"\a_lead_sB\x0e\n" +
+	"\f_model_aided\"\xad\x02\n" +
 	"\fVehicleState\x12\x1a\n" +
 	"\bsequence\x18\x01 \x01(\x04R\bsequence\x12\"\n" +
 	"\rsample_time_s\x18\x02 \x01(\x01R\vsampleTimeS\x12/\n" +
@@ -2128,7 +2400,15 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x17OUTPUT_KIND_UNSPECIFIED\x10\x00\x12\x18\n" +
 	"\x14OUTPUT_KIND_PHYSICAL\x10\x01\x12\x1a\n" +
 	"\x16OUTPUT_KIND_NORMALIZED\x10\x02\x12\x13\n" +
-	"\x0fOUTPUT_KIND_PWM\x10\x03*\x80\x01\n" +
+	"\x0fOUTPUT_KIND_PWM\x10\x03*\x81\x01\n" +
+	"\x13StateEstimationMode\x12%\n" +
+	"!STATE_ESTIMATION_MODE_UNSPECIFIED\x10\x00\x12\x1e\n" +
+	"\x1aSTATE_ESTIMATION_MODE_NONE\x10\x01\x12#\n" +
+	"\x1fSTATE_ESTIMATION_MODE_ESTIMATOR\x10\x02*n\n" +
+	"\x0eBodyRateSource\x12 \n" +
+	"\x1cBODY_RATE_SOURCE_UNSPECIFIED\x10\x00\x12\x1e\n" +
+	"\x1aBODY_RATE_SOURCE_ESTIMATED\x10\x01\x12\x1a\n" +
+	"\x16BODY_RATE_SOURCE_STATE\x10\x02*\x80\x01\n" +
 	"\fClientAction\x12\x1d\n" +
 	"\x19CLIENT_ACTION_UNSPECIFIED\x10\x00\x12 \n" +
 	"\x1cCLIENT_ACTION_BEGIN_TRACKING\x10\x01\x12\x16\n" +
@@ -2162,79 +2442,85 @@ func file_fwav_v1_control_proto_rawDescGZIP() []byte {
 	return file_fwav_v1_control_proto_rawDescData
 }
 
-var file_fwav_v1_control_proto_enumTypes = make([]protoimpl.EnumInfo, 8)
-var file_fwav_v1_control_proto_msgTypes = make([]protoimpl.MessageInfo, 14)
+var file_fwav_v1_control_proto_enumTypes = make([]protoimpl.EnumInfo, 10)
+var file_fwav_v1_control_proto_msgTypes = make([]protoimpl.MessageInfo, 15)
 var file_fwav_v1_control_proto_goTypes = []any{
 	(GainPreset)(0),              // 0: fwav.v1.GainPreset
 	(GammaYLaw)(0),               // 1: fwav.v1.GammaYLaw
 	(StartMode)(0),               // 2: fwav.v1.StartMode
 	(OriginPolicy)(0),            // 3: fwav.v1.OriginPolicy
 	(OutputKind)(0),              // 4: fwav.v1.OutputKind
-	(ClientAction)(0),            // 5: fwav.v1.ClientAction
-	(ControlMode)(0),             // 6: fwav.v1.ControlMode
-	(SessionEndReason)(0),        // 7: fwav.v1.SessionEndReason
-	(*ControllerGains)(nil),      // 8: fwav.v1.ControllerGains
-	(*OutputMapping)(nil),        // 9: fwav.v1.OutputMapping
-	(*SessionStart)(nil),         // 10: fwav.v1.SessionStart
-	(*VehicleState)(nil),         // 11: fwav.v1.VehicleState
-	(*ClientCommand)(nil),        // 12: fwav.v1.ClientCommand
-	(*TrackControlRequest)(nil),  // 13: fwav.v1.TrackControlRequest
-	(*NormalizedCommand)(nil),    // 14: fwav.v1.NormalizedCommand
-	(*PwmCommand)(nil),           // 15: fwav.v1.PwmCommand
-	(*ReferenceState)(nil),       // 16: fwav.v1.ReferenceState
-	(*TrackingErrors)(nil),       // 17: fwav.v1.TrackingErrors
-	(*ActuatorCommand)(nil),      // 18: fwav.v1.ActuatorCommand
-	(*SessionAccepted)(nil),      // 19: fwav.v1.SessionAccepted
-	(*SessionEnd)(nil),           // 20: fwav.v1.SessionEnd
-	(*TrackControlResponse)(nil), // 21: fwav.v1.TrackControlResponse
-	(*Vector3)(nil),              // 22: fwav.v1.Vector3
-	(*Trajectory)(nil),           // 23: fwav.v1.Trajectory
-	(*VehicleParameters)(nil),    // 24: fwav.v1.VehicleParameters
-	(*Quaternion)(nil),           // 25: fwav.v1.Quaternion
-	(*TrackingReport)(nil),       // 26: fwav.v1.TrackingReport
+	(StateEstimationMode)(0),     // 5: fwav.v1.StateEstimationMode
+	(BodyRateSource)(0),          // 6: fwav.v1.BodyRateSource
+	(ClientAction)(0),            // 7: fwav.v1.ClientAction
+	(ControlMode)(0),             // 8: fwav.v1.ControlMode
+	(SessionEndReason)(0),        // 9: fwav.v1.SessionEndReason
+	(*ControllerGains)(nil),      // 10: fwav.v1.ControllerGains
+	(*OutputMapping)(nil),        // 11: fwav.v1.OutputMapping
+	(*SessionStart)(nil),         // 12: fwav.v1.SessionStart
+	(*StateEstimation)(nil),      // 13: fwav.v1.StateEstimation
+	(*VehicleState)(nil),         // 14: fwav.v1.VehicleState
+	(*ClientCommand)(nil),        // 15: fwav.v1.ClientCommand
+	(*TrackControlRequest)(nil),  // 16: fwav.v1.TrackControlRequest
+	(*NormalizedCommand)(nil),    // 17: fwav.v1.NormalizedCommand
+	(*PwmCommand)(nil),           // 18: fwav.v1.PwmCommand
+	(*ReferenceState)(nil),       // 19: fwav.v1.ReferenceState
+	(*TrackingErrors)(nil),       // 20: fwav.v1.TrackingErrors
+	(*ActuatorCommand)(nil),      // 21: fwav.v1.ActuatorCommand
+	(*SessionAccepted)(nil),      // 22: fwav.v1.SessionAccepted
+	(*SessionEnd)(nil),           // 23: fwav.v1.SessionEnd
+	(*TrackControlResponse)(nil), // 24: fwav.v1.TrackControlResponse
+	(*Vector3)(nil),              // 25: fwav.v1.Vector3
+	(*Trajectory)(nil),           // 26: fwav.v1.Trajectory
+	(*VehicleParameters)(nil),    // 27: fwav.v1.VehicleParameters
+	(*Quaternion)(nil),           // 28: fwav.v1.Quaternion
+	(*TrackingReport)(nil),       // 29: fwav.v1.TrackingReport
 }
 var file_fwav_v1_control_proto_depIdxs = []int32{
 	0,  // 0: fwav.v1.ControllerGains.preset:type_name -> fwav.v1.GainPreset
-	22, // 1: fwav.v1.ControllerGains.position_gain:type_name -> fwav.v1.Vector3
-	22, // 2: fwav.v1.ControllerGains.velocity_gain:type_name -> fwav.v1.Vector3
+	25, // 1: fwav.v1.ControllerGains.position_gain:type_name -> fwav.v1.Vector3
+	25, // 2: fwav.v1.ControllerGains.velocity_gain:type_name -> fwav.v1.Vector3
 	1,  // 3: fwav.v1.ControllerGains.gamma_y_law:type_name -> fwav.v1.GammaYLaw
 	4,  // 4: fwav.v1.OutputMapping.kind:type_name -> fwav.v1.OutputKind
-	23, // 5: fwav.v1.SessionStart.trajectory:type_name -> fwav.v1.Trajectory
-	8,  // 6: fwav.v1.SessionStart.gains:type_name -> fwav.v1.ControllerGains
-	24, // 7: fwav.v1.SessionStart.vehicle:type_name -> fwav.v1.VehicleParameters
+	26, // 5: fwav.v1.SessionStart.trajectory:type_name -> fwav.v1.Trajectory
+	10, // 6: fwav.v1.SessionStart.gains:type_name -> fwav.v1.ControllerGains
+	27, // 7: fwav.v1.SessionStart.vehicle:type_name -> fwav.v1.VehicleParameters
 	2,  // 8: fwav.v1.SessionStart.start_mode:type_name -> fwav.v1.StartMode
 	3,  // 9: fwav.v1.SessionStart.origin_policy:type_name -> fwav.v1.OriginPolicy
-	9,  // 10: fwav.v1.SessionStart.output:type_name -> fwav.v1.OutputMapping
-	22, // 11: fwav.v1.VehicleState.position_m:type_name -> fwav.v1.Vector3
-	22, // 12: fwav.v1.VehicleState.velocity_mps:type_name -> fwav.v1.Vector3
-	25, // 13: fwav.v1.VehicleState.attitude:type_name -> fwav.v1.Quaternion
-	22, // 14: fwav.v1.VehicleState.angular_velocity_radps:type_name -> fwav.v1.Vector3
-	5,  // 15: fwav.v1.ClientCommand.action:type_name -> fwav.v1.ClientAction
-	10, // 16: fwav.v1.TrackControlRequest.start:type_name -> fwav.v1.SessionStart
-	11, // 17: fwav.v1.TrackControlRequest.state:type_name -> fwav.v1.VehicleState
-	12, // 18: fwav.v1.TrackControlRequest.command:type_name -> fwav.v1.ClientCommand
-	22, // 19: fwav.v1.ReferenceState.position_m:type_name -> fwav.v1.Vector3
-	22, // 20: fwav.v1.ReferenceState.velocity_mps:type_name -> fwav.v1.Vector3
-	22, // 21: fwav.v1.ReferenceState.reduced_attitude:type_name -> fwav.v1.Vector3
-	22, // 22: fwav.v1.TrackingErrors.position_m:type_name -> fwav.v1.Vector3
-	22, // 23: fwav.v1.TrackingErrors.velocity_mps:type_name -> fwav.v1.Vector3
-	6,  // 24: fwav.v1.ActuatorCommand.mode:type_name -> fwav.v1.ControlMode
-	14, // 25: fwav.v1.ActuatorCommand.normalized:type_name -> fwav.v1.NormalizedCommand
-	15, // 26: fwav.v1.ActuatorCommand.pwm:type_name -> fwav.v1.PwmCommand
-	16, // 27: fwav.v1.ActuatorCommand.reference:type_name -> fwav.v1.ReferenceState
-	17, // 28: fwav.v1.ActuatorCommand.errors:type_name -> fwav.v1.TrackingErrors
-	7,  // 29: fwav.v1.SessionEnd.reason:type_name -> fwav.v1.SessionEndReason
-	26, // 30: fwav.v1.SessionEnd.report:type_name -> fwav.v1.TrackingReport
-	19, // 31: fwav.v1.TrackControlResponse.accepted:type_name -> fwav.v1.SessionAccepted
-	18, // 32: fwav.v1.TrackControlResponse.command:type_name -> fwav.v1.ActuatorCommand
-	20, // 33: fwav.v1.TrackControlResponse.end:type_name -> fwav.v1.SessionEnd
-	13, // 34: fwav.v1.ControlService.TrackControl:input_type -> fwav.v1.TrackControlRequest
-	21, // 35: fwav.v1.ControlService.TrackControl:output_type -> fwav.v1.TrackControlResponse
-	35, // [35:36] is the sub-list for method output_type
-	34, // [34:35] is the sub-list for method input_type
-	34, // [34:34] is the sub-list for extension type_name
-	34, // [34:34] is the sub-list for extension extendee
-	0,  // [0:34] is the sub-list for field type_name
+	11, // 10: fwav.v1.SessionStart.output:type_name -> fwav.v1.OutputMapping
+	13, // 11: fwav.v1.SessionStart.state_estimation:type_name -> fwav.v1.StateEstimation
+	5,  // 12: fwav.v1.StateEstimation.mode:type_name -> fwav.v1.StateEstimationMode
+	6,  // 13: fwav.v1.StateEstimation.body_rate:type_name -> fwav.v1.BodyRateSource
+	25, // 14: fwav.v1.VehicleState.position_m:type_name -> fwav.v1.Vector3
+	25, // 15: fwav.v1.VehicleState.velocity_mps:type_name -> fwav.v1.Vector3
+	28, // 16: fwav.v1.VehicleState.attitude:type_name -> fwav.v1.Quaternion
+	25, // 17: fwav.v1.VehicleState.angular_velocity_radps:type_name -> fwav.v1.Vector3
+	7,  // 18: fwav.v1.ClientCommand.action:type_name -> fwav.v1.ClientAction
+	12, // 19: fwav.v1.TrackControlRequest.start:type_name -> fwav.v1.SessionStart
+	14, // 20: fwav.v1.TrackControlRequest.state:type_name -> fwav.v1.VehicleState
+	15, // 21: fwav.v1.TrackControlRequest.command:type_name -> fwav.v1.ClientCommand
+	25, // 22: fwav.v1.ReferenceState.position_m:type_name -> fwav.v1.Vector3
+	25, // 23: fwav.v1.ReferenceState.velocity_mps:type_name -> fwav.v1.Vector3
+	25, // 24: fwav.v1.ReferenceState.reduced_attitude:type_name -> fwav.v1.Vector3
+	25, // 25: fwav.v1.TrackingErrors.position_m:type_name -> fwav.v1.Vector3
+	25, // 26: fwav.v1.TrackingErrors.velocity_mps:type_name -> fwav.v1.Vector3
+	8,  // 27: fwav.v1.ActuatorCommand.mode:type_name -> fwav.v1.ControlMode
+	17, // 28: fwav.v1.ActuatorCommand.normalized:type_name -> fwav.v1.NormalizedCommand
+	18, // 29: fwav.v1.ActuatorCommand.pwm:type_name -> fwav.v1.PwmCommand
+	19, // 30: fwav.v1.ActuatorCommand.reference:type_name -> fwav.v1.ReferenceState
+	20, // 31: fwav.v1.ActuatorCommand.errors:type_name -> fwav.v1.TrackingErrors
+	9,  // 32: fwav.v1.SessionEnd.reason:type_name -> fwav.v1.SessionEndReason
+	29, // 33: fwav.v1.SessionEnd.report:type_name -> fwav.v1.TrackingReport
+	22, // 34: fwav.v1.TrackControlResponse.accepted:type_name -> fwav.v1.SessionAccepted
+	21, // 35: fwav.v1.TrackControlResponse.command:type_name -> fwav.v1.ActuatorCommand
+	23, // 36: fwav.v1.TrackControlResponse.end:type_name -> fwav.v1.SessionEnd
+	16, // 37: fwav.v1.ControlService.TrackControl:input_type -> fwav.v1.TrackControlRequest
+	24, // 38: fwav.v1.ControlService.TrackControl:output_type -> fwav.v1.TrackControlResponse
+	38, // [38:39] is the sub-list for method output_type
+	37, // [37:38] is the sub-list for method input_type
+	37, // [37:37] is the sub-list for extension type_name
+	37, // [37:37] is the sub-list for extension extendee
+	0,  // [0:37] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_control_proto_init() }
@@ -2246,12 +2532,13 @@ func file_fwav_v1_control_proto_init() {
 	file_fwav_v1_control_proto_msgTypes[0].OneofWrappers = []any{}
 	file_fwav_v1_control_proto_msgTypes[1].OneofWrappers = []any{}
 	file_fwav_v1_control_proto_msgTypes[2].OneofWrappers = []any{}
-	file_fwav_v1_control_proto_msgTypes[5].OneofWrappers = []any{
+	file_fwav_v1_control_proto_msgTypes[3].OneofWrappers = []any{}
+	file_fwav_v1_control_proto_msgTypes[6].OneofWrappers = []any{
 		(*TrackControlRequest_Start)(nil),
 		(*TrackControlRequest_State)(nil),
 		(*TrackControlRequest_Command)(nil),
 	}
-	file_fwav_v1_control_proto_msgTypes[13].OneofWrappers = []any{
+	file_fwav_v1_control_proto_msgTypes[14].OneofWrappers = []any{
 		(*TrackControlResponse_Accepted)(nil),
 		(*TrackControlResponse_Command)(nil),
 		(*TrackControlResponse_End)(nil),
@@ -2261,8 +2548,8 @@ func file_fwav_v1_control_proto_init() {
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_control_proto_rawDesc), len(file_fwav_v1_control_proto_rawDesc)),
-			NumEnums:      8,
-			NumMessages:   14,
+			NumEnums:      10,
+			NumMessages:   15,
 			NumExtensions: 0,
 			NumServices:   1,
 		},

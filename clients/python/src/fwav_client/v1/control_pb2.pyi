@@ -39,6 +39,18 @@ class OutputKind(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     OUTPUT_KIND_NORMALIZED: _ClassVar[OutputKind]
     OUTPUT_KIND_PWM: _ClassVar[OutputKind]
 
+class StateEstimationMode(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    STATE_ESTIMATION_MODE_UNSPECIFIED: _ClassVar[StateEstimationMode]
+    STATE_ESTIMATION_MODE_NONE: _ClassVar[StateEstimationMode]
+    STATE_ESTIMATION_MODE_ESTIMATOR: _ClassVar[StateEstimationMode]
+
+class BodyRateSource(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    BODY_RATE_SOURCE_UNSPECIFIED: _ClassVar[BodyRateSource]
+    BODY_RATE_SOURCE_ESTIMATED: _ClassVar[BodyRateSource]
+    BODY_RATE_SOURCE_STATE: _ClassVar[BodyRateSource]
+
 class ClientAction(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
     CLIENT_ACTION_UNSPECIFIED: _ClassVar[ClientAction]
@@ -79,6 +91,12 @@ OUTPUT_KIND_UNSPECIFIED: OutputKind
 OUTPUT_KIND_PHYSICAL: OutputKind
 OUTPUT_KIND_NORMALIZED: OutputKind
 OUTPUT_KIND_PWM: OutputKind
+STATE_ESTIMATION_MODE_UNSPECIFIED: StateEstimationMode
+STATE_ESTIMATION_MODE_NONE: StateEstimationMode
+STATE_ESTIMATION_MODE_ESTIMATOR: StateEstimationMode
+BODY_RATE_SOURCE_UNSPECIFIED: BodyRateSource
+BODY_RATE_SOURCE_ESTIMATED: BodyRateSource
+BODY_RATE_SOURCE_STATE: BodyRateSource
 CLIENT_ACTION_UNSPECIFIED: ClientAction
 CLIENT_ACTION_BEGIN_TRACKING: ClientAction
 CLIENT_ACTION_HOLD: ClientAction
@@ -162,7 +180,7 @@ class OutputMapping(_message.Message):
     def __init__(self, kind: _Optional[_Union[OutputKind, str]] = ..., channel_limit: _Optional[float] = ..., pwm_min_us: _Optional[float] = ..., pwm_max_us: _Optional[float] = ..., invert_roll: _Optional[bool] = ..., invert_pitch: _Optional[bool] = ...) -> None: ...
 
 class SessionStart(_message.Message):
-    __slots__ = ("trajectory", "gains", "vehicle", "start_mode", "stabilise_duration_s", "origin_policy", "watchdog_timeout_s", "command_validity_s", "output", "max_bad_states", "quaternion_norm_tolerance", "session_label")
+    __slots__ = ("trajectory", "gains", "vehicle", "start_mode", "stabilise_duration_s", "origin_policy", "watchdog_timeout_s", "command_validity_s", "output", "max_bad_states", "quaternion_norm_tolerance", "session_label", "state_estimation")
     TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
     GAINS_FIELD_NUMBER: _ClassVar[int]
     VEHICLE_FIELD_NUMBER: _ClassVar[int]
@@ -175,6 +193,7 @@ class SessionStart(_message.Message):
     MAX_BAD_STATES_FIELD_NUMBER: _ClassVar[int]
     QUATERNION_NORM_TOLERANCE_FIELD_NUMBER: _ClassVar[int]
     SESSION_LABEL_FIELD_NUMBER: _ClassVar[int]
+    STATE_ESTIMATION_FIELD_NUMBER: _ClassVar[int]
     trajectory: _common_pb2.Trajectory
     gains: ControllerGains
     vehicle: _common_pb2.VehicleParameters
@@ -187,7 +206,30 @@ class SessionStart(_message.Message):
     max_bad_states: int
     quaternion_norm_tolerance: float
     session_label: str
-    def __init__(self, trajectory: _Optional[_Union[_common_pb2.Trajectory, _Mapping]] = ..., gains: _Optional[_Union[ControllerGains, _Mapping]] = ..., vehicle: _Optional[_Union[_common_pb2.VehicleParameters, _Mapping]] = ..., start_mode: _Optional[_Union[StartMode, str]] = ..., stabilise_duration_s: _Optional[float] = ..., origin_policy: _Optional[_Union[OriginPolicy, str]] = ..., watchdog_timeout_s: _Optional[float] = ..., command_validity_s: _Optional[float] = ..., output: _Optional[_Union[OutputMapping, _Mapping]] = ..., max_bad_states: _Optional[int] = ..., quaternion_norm_tolerance: _Optional[float] = ..., session_label: _Optional[str] = ...) -> None: ...
+    state_estimation: StateEstimation
+    def __init__(self, trajectory: _Optional[_Union[_common_pb2.Trajectory, _Mapping]] = ..., gains: _Optional[_Union[ControllerGains, _Mapping]] = ..., vehicle: _Optional[_Union[_common_pb2.VehicleParameters, _Mapping]] = ..., start_mode: _Optional[_Union[StartMode, str]] = ..., stabilise_duration_s: _Optional[float] = ..., origin_policy: _Optional[_Union[OriginPolicy, str]] = ..., watchdog_timeout_s: _Optional[float] = ..., command_validity_s: _Optional[float] = ..., output: _Optional[_Union[OutputMapping, _Mapping]] = ..., max_bad_states: _Optional[int] = ..., quaternion_norm_tolerance: _Optional[float] = ..., session_label: _Optional[str] = ..., state_estimation: _Optional[_Union[StateEstimation, _Mapping]] = ...) -> None: ...
+
+class StateEstimation(_message.Message):
+    __slots__ = ("mode", "body_rate", "period_s", "position_noise_m", "acceleration_noise_mps2", "attitude_noise_rad", "angular_acceleration_noise_radps2", "lead_s", "model_aided")
+    MODE_FIELD_NUMBER: _ClassVar[int]
+    BODY_RATE_FIELD_NUMBER: _ClassVar[int]
+    PERIOD_S_FIELD_NUMBER: _ClassVar[int]
+    POSITION_NOISE_M_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_NOISE_MPS2_FIELD_NUMBER: _ClassVar[int]
+    ATTITUDE_NOISE_RAD_FIELD_NUMBER: _ClassVar[int]
+    ANGULAR_ACCELERATION_NOISE_RADPS2_FIELD_NUMBER: _ClassVar[int]
+    LEAD_S_FIELD_NUMBER: _ClassVar[int]
+    MODEL_AIDED_FIELD_NUMBER: _ClassVar[int]
+    mode: StateEstimationMode
+    body_rate: BodyRateSource
+    period_s: float
+    position_noise_m: float
+    acceleration_noise_mps2: float
+    attitude_noise_rad: float
+    angular_acceleration_noise_radps2: float
+    lead_s: float
+    model_aided: bool
+    def __init__(self, mode: _Optional[_Union[StateEstimationMode, str]] = ..., body_rate: _Optional[_Union[BodyRateSource, str]] = ..., period_s: _Optional[float] = ..., position_noise_m: _Optional[float] = ..., acceleration_noise_mps2: _Optional[float] = ..., attitude_noise_rad: _Optional[float] = ..., angular_acceleration_noise_radps2: _Optional[float] = ..., lead_s: _Optional[float] = ..., model_aided: _Optional[bool] = ...) -> None: ...
 
 class VehicleState(_message.Message):
     __slots__ = ("sequence", "sample_time_s", "position_m", "velocity_mps", "attitude", "angular_velocity_radps")

@@ -264,6 +264,107 @@ export function outputKindToJSON(object: OutputKind): string {
   }
 }
 
+/** What the controller is given of the states. */
+export enum StateEstimationMode {
+  /** STATE_ESTIMATION_MODE_UNSPECIFIED - Same as STATE_ESTIMATION_MODE_NONE. */
+  STATE_ESTIMATION_MODE_UNSPECIFIED = 0,
+  /**
+   * STATE_ESTIMATION_MODE_NONE - Use the states as sent: position, velocity, attitude and angular
+   * velocity are all required (the behaviour before this option).
+   */
+  STATE_ESTIMATION_MODE_NONE = 1,
+  /**
+   * STATE_ESTIMATION_MODE_ESTIMATOR - Run the server's state estimator (steady-state Kalman filters with the
+   * controller's model as input, one per session) on position_m and
+   * attitude: velocity_mps is ignored and may be absent; so is
+   * angular_velocity_radps unless body_rate is BODY_RATE_SOURCE_STATE. The
+   * controller sees the estimate predicted lead_s past the sample time (its
+   * reference time runs on sample_time_s + lead_s); commands still echo
+   * sample_time_s. A gap of more than 0.25 s between good states restarts
+   * the estimator.
+   */
+  STATE_ESTIMATION_MODE_ESTIMATOR = 2,
+  UNRECOGNIZED = -1,
+}
+
+export function stateEstimationModeFromJSON(object: any): StateEstimationMode {
+  switch (object) {
+    case 0:
+    case "STATE_ESTIMATION_MODE_UNSPECIFIED":
+      return StateEstimationMode.STATE_ESTIMATION_MODE_UNSPECIFIED;
+    case 1:
+    case "STATE_ESTIMATION_MODE_NONE":
+      return StateEstimationMode.STATE_ESTIMATION_MODE_NONE;
+    case 2:
+    case "STATE_ESTIMATION_MODE_ESTIMATOR":
+      return StateEstimationMode.STATE_ESTIMATION_MODE_ESTIMATOR;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return StateEstimationMode.UNRECOGNIZED;
+  }
+}
+
+export function stateEstimationModeToJSON(object: StateEstimationMode): string {
+  switch (object) {
+    case StateEstimationMode.STATE_ESTIMATION_MODE_UNSPECIFIED:
+      return "STATE_ESTIMATION_MODE_UNSPECIFIED";
+    case StateEstimationMode.STATE_ESTIMATION_MODE_NONE:
+      return "STATE_ESTIMATION_MODE_NONE";
+    case StateEstimationMode.STATE_ESTIMATION_MODE_ESTIMATOR:
+      return "STATE_ESTIMATION_MODE_ESTIMATOR";
+    case StateEstimationMode.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/** Where the controller's body rate comes from with the estimator. */
+export enum BodyRateSource {
+  /** BODY_RATE_SOURCE_UNSPECIFIED - Same as BODY_RATE_SOURCE_ESTIMATED. */
+  BODY_RATE_SOURCE_UNSPECIFIED = 0,
+  /** BODY_RATE_SOURCE_ESTIMATED - Estimated from the attitudes (the estimator's attitude filter). */
+  BODY_RATE_SOURCE_ESTIMATED = 1,
+  /**
+   * BODY_RATE_SOURCE_STATE - The state's angular_velocity_radps as sent (e.g. an onboard gyro);
+   * required in every state then.
+   */
+  BODY_RATE_SOURCE_STATE = 2,
+  UNRECOGNIZED = -1,
+}
+
+export function bodyRateSourceFromJSON(object: any): BodyRateSource {
+  switch (object) {
+    case 0:
+    case "BODY_RATE_SOURCE_UNSPECIFIED":
+      return BodyRateSource.BODY_RATE_SOURCE_UNSPECIFIED;
+    case 1:
+    case "BODY_RATE_SOURCE_ESTIMATED":
+      return BodyRateSource.BODY_RATE_SOURCE_ESTIMATED;
+    case 2:
+    case "BODY_RATE_SOURCE_STATE":
+      return BodyRateSource.BODY_RATE_SOURCE_STATE;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return BodyRateSource.UNRECOGNIZED;
+  }
+}
+
+export function bodyRateSourceToJSON(object: BodyRateSource): string {
+  switch (object) {
+    case BodyRateSource.BODY_RATE_SOURCE_UNSPECIFIED:
+      return "BODY_RATE_SOURCE_UNSPECIFIED";
+    case BodyRateSource.BODY_RATE_SOURCE_ESTIMATED:
+      return "BODY_RATE_SOURCE_ESTIMATED";
+    case BodyRateSource.BODY_RATE_SOURCE_STATE:
+      return "BODY_RATE_SOURCE_STATE";
+    case BodyRateSource.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
 /** Explicit session commands from the client. */
 export enum ClientAction {
   /** CLIENT_ACTION_UNSPECIFIED - Never sent. */
@@ -630,6 +731,67 @@ export interface SessionStart {
     | undefined;
   /** Optional client-chosen label for logs. */
   sessionLabel: string;
+  /**
+   * Server-side state estimation; absent: STATE_ESTIMATION_MODE_NONE (the
+   * states' velocities are used as sent).
+   */
+  stateEstimation?: StateEstimation | undefined;
+}
+
+/**
+ * Server-side state estimation. The options apply to
+ * STATE_ESTIMATION_MODE_ESTIMATOR (ignored otherwise, but still validated);
+ * absent options take the defaults below (the model-aided preset, tuned in
+ * simulation for 100 Hz motion capture with 2 mm / 0.5 deg noise and 20 ms
+ * latency). Errors name the field, e.g. start.state_estimation.lead_s.
+ */
+export interface StateEstimation {
+  /** The mode. */
+  mode: StateEstimationMode;
+  /** Source of the body rate. */
+  bodyRate: BodyRateSource;
+  /**
+   * Nominal period of the states, s; > 0. Default 0.01 (100 Hz). The gains
+   * are the steady-state ones of this period; each update predicts over the
+   * actual interval.
+   */
+  periodS?:
+    | number
+    | undefined;
+  /** Position noise std per axis, m; > 0. Default 0.002. */
+  positionNoiseM?:
+    | number
+    | undefined;
+  /**
+   * Process noise: acceleration std per axis (what the model misses),
+   * m/s^2; > 0. Default 12 (model-aided), 20 is the tuned value without.
+   */
+  accelerationNoiseMps2?:
+    | number
+    | undefined;
+  /** Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg). */
+  attitudeNoiseRad?:
+    | number
+    | undefined;
+  /**
+   * Process noise: angular acceleration std per body axis, rad/s^2; > 0.
+   * Default 100.
+   */
+  angularAccelerationNoiseRadps2?:
+    | number
+    | undefined;
+  /**
+   * Prediction past the sample time (the transport latency to
+   * compensate), s; in [0, 1]. Default 0.02.
+   */
+  leadS?:
+    | number
+    | undefined;
+  /**
+   * Predict with the controller's model acceleration and disturbance
+   * estimate. Default true.
+   */
+  modelAided?: boolean | undefined;
 }
 
 /** A measured vehicle state (e.g. from motion capture). */
@@ -1543,6 +1705,7 @@ function createBaseSessionStart(): SessionStart {
     maxBadStates: undefined,
     quaternionNormTolerance: undefined,
     sessionLabel: "",
+    stateEstimation: undefined,
   };
 }
 
@@ -1583,6 +1746,9 @@ export const SessionStart: MessageFns<SessionStart> = {
     }
     if (message.sessionLabel !== "") {
       writer.uint32(98).string(message.sessionLabel);
+    }
+    if (message.stateEstimation !== undefined) {
+      StateEstimation.encode(message.stateEstimation, writer.uint32(106).fork()).join();
     }
     return writer;
   },
@@ -1696,6 +1862,14 @@ export const SessionStart: MessageFns<SessionStart> = {
             message.sessionLabel = reader.string();
             continue;
           }
+          case 13: {
+            if (tag !== 106) {
+              break;
+            }
+
+            message.stateEstimation = StateEstimation.decode(reader, reader.uint32());
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -1754,6 +1928,11 @@ export const SessionStart: MessageFns<SessionStart> = {
         : isSet(object.session_label)
         ? globalThis.String(object.session_label)
         : "",
+      stateEstimation: isSet(object.stateEstimation)
+        ? StateEstimation.fromJSON(object.stateEstimation)
+        : isSet(object.state_estimation)
+        ? StateEstimation.fromJSON(object.state_estimation)
+        : undefined,
     };
   },
 
@@ -1795,6 +1974,9 @@ export const SessionStart: MessageFns<SessionStart> = {
     if (message.sessionLabel !== "") {
       obj.sessionLabel = message.sessionLabel;
     }
+    if (message.stateEstimation !== undefined) {
+      obj.stateEstimation = StateEstimation.toJSON(message.stateEstimation);
+    }
     return obj;
   },
 
@@ -1823,6 +2005,248 @@ export const SessionStart: MessageFns<SessionStart> = {
     message.maxBadStates = object.maxBadStates ?? undefined;
     message.quaternionNormTolerance = object.quaternionNormTolerance ?? undefined;
     message.sessionLabel = object.sessionLabel ?? "";
+    message.stateEstimation = (object.stateEstimation !== undefined && object.stateEstimation !== null)
+      ? StateEstimation.fromPartial(object.stateEstimation)
+      : undefined;
+    return message;
+  },
+};
+
+function createBaseStateEstimation(): StateEstimation {
+  return {
+    mode: 0,
+    bodyRate: 0,
+    periodS: undefined,
+    positionNoiseM: undefined,
+    accelerationNoiseMps2: undefined,
+    attitudeNoiseRad: undefined,
+    angularAccelerationNoiseRadps2: undefined,
+    leadS: undefined,
+    modelAided: undefined,
+  };
+}
+
+export const StateEstimation: MessageFns<StateEstimation> = {
+  encode(message: StateEstimation, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.mode !== 0) {
+      writer.uint32(8).int32(message.mode);
+    }
+    if (message.bodyRate !== 0) {
+      writer.uint32(16).int32(message.bodyRate);
+    }
+    if (message.periodS !== undefined) {
+      writer.uint32(25).double(message.periodS);
+    }
+    if (message.positionNoiseM !== undefined) {
+      writer.uint32(33).double(message.positionNoiseM);
+    }
+    if (message.accelerationNoiseMps2 !== undefined) {
+      writer.uint32(41).double(message.accelerationNoiseMps2);
+    }
+    if (message.attitudeNoiseRad !== undefined) {
+      writer.uint32(49).double(message.attitudeNoiseRad);
+    }
+    if (message.angularAccelerationNoiseRadps2 !== undefined) {
+      writer.uint32(57).double(message.angularAccelerationNoiseRadps2);
+    }
+    if (message.leadS !== undefined) {
+      writer.uint32(65).double(message.leadS);
+    }
+    if (message.modelAided !== undefined) {
+      writer.uint32(72).bool(message.modelAided);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): StateEstimation {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseStateEstimation();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.mode = reader.int32() as any;
+            continue;
+          }
+          case 2: {
+            if (tag !== 16) {
+              break;
+            }
+
+            message.bodyRate = reader.int32() as any;
+            continue;
+          }
+          case 3: {
+            if (tag !== 25) {
+              break;
+            }
+
+            message.periodS = reader.double();
+            continue;
+          }
+          case 4: {
+            if (tag !== 33) {
+              break;
+            }
+
+            message.positionNoiseM = reader.double();
+            continue;
+          }
+          case 5: {
+            if (tag !== 41) {
+              break;
+            }
+
+            message.accelerationNoiseMps2 = reader.double();
+            continue;
+          }
+          case 6: {
+            if (tag !== 49) {
+              break;
+            }
+
+            message.attitudeNoiseRad = reader.double();
+            continue;
+          }
+          case 7: {
+            if (tag !== 57) {
+              break;
+            }
+
+            message.angularAccelerationNoiseRadps2 = reader.double();
+            continue;
+          }
+          case 8: {
+            if (tag !== 65) {
+              break;
+            }
+
+            message.leadS = reader.double();
+            continue;
+          }
+          case 9: {
+            if (tag !== 72) {
+              break;
+            }
+
+            message.modelAided = reader.bool();
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): StateEstimation {
+    return {
+      mode: isSet(object.mode) ? stateEstimationModeFromJSON(object.mode) : 0,
+      bodyRate: isSet(object.bodyRate)
+        ? bodyRateSourceFromJSON(object.bodyRate)
+        : isSet(object.body_rate)
+        ? bodyRateSourceFromJSON(object.body_rate)
+        : 0,
+      periodS: isSet(object.periodS)
+        ? globalThis.Number(object.periodS)
+        : isSet(object.period_s)
+        ? globalThis.Number(object.period_s)
+        : undefined,
+      positionNoiseM: isSet(object.positionNoiseM)
+        ? globalThis.Number(object.positionNoiseM)
+        : isSet(object.position_noise_m)
+        ? globalThis.Number(object.position_noise_m)
+        : undefined,
+      accelerationNoiseMps2: isSet(object.accelerationNoiseMps2)
+        ? globalThis.Number(object.accelerationNoiseMps2)
+        : isSet(object.acceleration_noise_mps2)
+        ? globalThis.Number(object.acceleration_noise_mps2)
+        : undefined,
+      attitudeNoiseRad: isSet(object.attitudeNoiseRad)
+        ? globalThis.Number(object.attitudeNoiseRad)
+        : isSet(object.attitude_noise_rad)
+        ? globalThis.Number(object.attitude_noise_rad)
+        : undefined,
+      angularAccelerationNoiseRadps2: isSet(object.angularAccelerationNoiseRadps2)
+        ? globalThis.Number(object.angularAccelerationNoiseRadps2)
+        : isSet(object.angular_acceleration_noise_radps2)
+        ? globalThis.Number(object.angular_acceleration_noise_radps2)
+        : undefined,
+      leadS: isSet(object.leadS)
+        ? globalThis.Number(object.leadS)
+        : isSet(object.lead_s)
+        ? globalThis.Number(object.lead_s)
+        : undefined,
+      modelAided: isSet(object.modelAided)
+        ? globalThis.Boolean(object.modelAided)
+        : isSet(object.model_aided)
+        ? globalThis.Boolean(object.model_aided)
+        : undefined,
+    };
+  },
+
+  toJSON(message: StateEstimation): unknown {
+    const obj: any = {};
+    if (message.mode !== 0) {
+      obj.mode = stateEstimationModeToJSON(message.mode);
+    }
+    if (message.bodyRate !== 0) {
+      obj.bodyRate = bodyRateSourceToJSON(message.bodyRate);
+    }
+    if (message.periodS !== undefined) {
+      obj.periodS = floatToJson(message.periodS);
+    }
+    if (message.positionNoiseM !== undefined) {
+      obj.positionNoiseM = floatToJson(message.positionNoiseM);
+    }
+    if (message.accelerationNoiseMps2 !== undefined) {
+      obj.accelerationNoiseMps2 = floatToJson(message.accelerationNoiseMps2);
+    }
+    if (message.attitudeNoiseRad !== undefined) {
+      obj.attitudeNoiseRad = floatToJson(message.attitudeNoiseRad);
+    }
+    if (message.angularAccelerationNoiseRadps2 !== undefined) {
+      obj.angularAccelerationNoiseRadps2 = floatToJson(message.angularAccelerationNoiseRadps2);
+    }
+    if (message.leadS !== undefined) {
+      obj.leadS = floatToJson(message.leadS);
+    }
+    if (message.modelAided !== undefined) {
+      obj.modelAided = message.modelAided;
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<StateEstimation>): StateEstimation {
+    return StateEstimation.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<StateEstimation>): StateEstimation {
+    const message = createBaseStateEstimation();
+    message.mode = object.mode ?? 0;
+    message.bodyRate = object.bodyRate ?? 0;
+    message.periodS = object.periodS ?? undefined;
+    message.positionNoiseM = object.positionNoiseM ?? undefined;
+    message.accelerationNoiseMps2 = object.accelerationNoiseMps2 ?? undefined;
+    message.attitudeNoiseRad = object.attitudeNoiseRad ?? undefined;
+    message.angularAccelerationNoiseRadps2 = object.angularAccelerationNoiseRadps2 ?? undefined;
+    message.leadS = object.leadS ?? undefined;
+    message.modelAided = object.modelAided ?? undefined;
     return message;
   },
 };
