@@ -8,7 +8,9 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fwav::control::flight::{BodyRate, FlightConfig, Sensing, closed_loop};
-use fwav::control::{Controller, EstimatorConfig, Gains, MeasuredState, StateEstimator};
+use fwav::control::{
+    Controller, EstimatorConfig, EstimatorInput, Gains, MeasuredState, ModelAid, StateEstimator,
+};
 use fwav::trajectory::{Segment, Trajectory};
 use fwav::vehicle::VehicleParams;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -68,6 +70,22 @@ fn bench_estimator(c: &mut Criterion) {
             black_box(e.update(black_box(t), black_box(p), black_box(q)))
         })
     });
+    // the model-aided estimator: the same pose update with the model
+    // acceleration input (actuator model, thrust, drag, d_hat)
+    let aid = ModelAid::from_vehicle(&VehicleParams::default()).unwrap();
+    let mut m = StateEstimator::with_model(EstimatorConfig::model_aided(), aid).unwrap();
+    m.set_input(EstimatorInput {
+        flap_command_hz: 11.0,
+        disturbance_mps2: Vector3::new(0.1, -0.2, 0.05),
+    });
+    let mut t = 0.0;
+    c.bench_function("estimator_update_model_aided", |b| {
+        b.iter(|| {
+            t += 0.01;
+            let p = Vector3::new(0.4 * t, 0.01, 1.0);
+            black_box(m.update(black_box(t), black_box(p), black_box(q)))
+        })
+    });
 }
 
 fn bench_flight(c: &mut Criterion) {
@@ -86,6 +104,14 @@ fn bench_flight(c: &mut Criterion) {
     };
     g.bench_function("flight_30s_sim1k_ctl50_mocap100_estimator", |b| {
         b.iter(|| black_box(closed_loop(black_box(&est)).unwrap()))
+    });
+    let mut aided = cfg.clone();
+    aided.sensing = Sensing::Estimator {
+        config: EstimatorConfig::model_aided(),
+        body_rate: BodyRate::Estimated,
+    };
+    g.bench_function("flight_30s_sim1k_ctl50_mocap100_model_aided", |b| {
+        b.iter(|| black_box(closed_loop(black_box(&aided)).unwrap()))
     });
     g.finish();
 }

@@ -608,6 +608,44 @@ fn case_c_heading_rate_limited_replan() {
     );
 }
 
+/// Prints the heading-limit table of docs/control.md ("Against the
+/// targets", case (c)) with the current preset: the authors' file and the
+/// replans at pi, 2 and 1.5 rad/s (3 x 4 s), nominal, 50 Hz. Run with
+/// `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn heading_limit_table() {
+    println!("| heading-rate limit | 3-D RMS | 3-D MAX | along RMS/MAX | cross RMS/MAX |");
+    let row = |name: String, r: &FlightReport| {
+        let s = &r.stats;
+        println!(
+            "| {name} | {:.3} | {:.3} | {:.3}/{:.3} | {:.3}/{:.3} | {:?}",
+            s.position.rms,
+            s.position.max,
+            s.along_track.rms,
+            s.along_track.max,
+            s.cross_track.rms,
+            s.cross_track.max,
+            r.diverged
+        );
+    };
+    let authors = nominal(
+        "case (c) authors",
+        load("case-c-waypoints.json"),
+        Vector3::zeros(),
+    );
+    row("none (authors' file)".into(), &authors);
+    for limit in [std::f64::consts::PI, 2.0, 1.5] {
+        match case_c_replanned(limit, 4.0) {
+            Some(traj) => {
+                let r = nominal("case (c) replanned", traj, Vector3::zeros());
+                row(format!("{limit:.3} rad/s"), &r);
+            }
+            None => println!("| {limit:.3} rad/s | planner did not converge |"),
+        }
+    }
+}
+
 /// The sensing choices of the perturbed comparison (docs/control.md,
 /// "Sensing"): truth (default), the authors' ground station, raw
 /// differences, and the estimator with its body rate or a gyro's.

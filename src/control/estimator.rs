@@ -6,7 +6,10 @@
 //!
 //! Principal types: [`StateEstimator`] (one per flight or session; pure,
 //! allocation-free, one [`StateEstimator::update`] per pose), its
-//! [`EstimatorConfig`] and the gain pair [`AlphaBeta`].
+//! [`EstimatorConfig`] (presets: `Default`, tuned without a model, and
+//! [`EstimatorConfig::model_aided`]), the gain pair [`AlphaBeta`], and for
+//! the model-aided prediction the acceleration model [`ModelAid`] and the
+//! per-step [`EstimatorInput`].
 //!
 //! ## Model and gains
 //!

@@ -23,7 +23,11 @@
 //! the raw poses through a [`StateEstimator`] at the motion-capture rate
 //! (every pose, not only at control instants), with the body rate from the
 //! estimator or from a gyro (the true body rate of the sample: an ideal
-//! onboard gyro, [`BodyRate`]).
+//! onboard gyro, [`BodyRate`]). A model-aided estimator
+//! ([`EstimatorConfig::model_aided`]) is built with the controller's
+//! vehicle model and gets, after each controller step, the commanded flap
+//! frequency and the controller's disturbance estimate as its input
+//! ([`StateEstimator::set_input`]).
 //!
 //! The statistics come from [`crate::metrics::TrackingAccumulator`]
 //! (along/cross/altitude as in the paper's Table, tangent = horizontal
@@ -126,7 +130,8 @@ pub enum Sensing {
         body_rate: BodyRate,
     },
     /// Raw measured poses through a [`StateEstimator`] (its `period_s`
-    /// should be `1 / rates.motion_capture_hz`); the controller sees the
+    /// should be `1 / rates.motion_capture_hz`; model-aided with the
+    /// controller's model when `config.model_aided`); the controller sees the
     /// estimate (position, velocity, attitude, and the body rate chosen by
     /// `body_rate`), at the pose time stamp plus the estimator's `lead_s`.
     Estimator {

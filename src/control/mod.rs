@@ -7,7 +7,8 @@
 //! [`GainPreset::Flown`], and the building blocks [`SecondOrderFilter`],
 //! [`Hysteresis`] and [`DisturbanceObserver`], and the pose estimator
 //! [`StateEstimator`] (steady-state Kalman filters: velocity and body rate
-//! from motion-capture poses).
+//! from motion-capture poses, optionally model-aided with the controller's
+//! acceleration model and disturbance estimate, [`ModelAid`]).
 //!
 //! ```
 //! use std::sync::Arc;
