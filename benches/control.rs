@@ -77,6 +77,8 @@ fn bench_estimator(c: &mut Criterion) {
     m.set_input(EstimatorInput {
         flap_command_hz: 11.0,
         disturbance_mps2: Vector3::new(0.1, -0.2, 0.05),
+        rudder_command_rad: 0.05,
+        elevator_command_rad: -0.02,
     });
     let mut t = 0.0;
     c.bench_function("estimator_update_model_aided", |b| {

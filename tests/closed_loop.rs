@@ -678,6 +678,12 @@ fn sensing_choices() -> Vec<(&'static str, Sensing)> {
             EstimatorConfig::model_aided().angular_acceleration_noise_radps2,
         ),
         lead_s: env("FWAV_MA_LEAD", Disturbances::perturbed().latency_s),
+        attitude_model_aided: env(
+            "FWAV_MA_ATT",
+            f64::from(u8::from(
+                EstimatorConfig::model_aided().attitude_model_aided,
+            )),
+        ) != 0.0,
         ..EstimatorConfig::model_aided()
     };
     vec![
@@ -795,10 +801,11 @@ fn estimator_sensing_perturbed_beats_the_ground_station() {
 
 /// Issue 5's perturbed case with the model-aided estimator
 /// (`EstimatorConfig::model_aided()`: prediction with the controller's
-/// model acceleration and its `d_hat`, `sigma_a` 12 m/s^2, lead 20 ms),
-/// tuned on seeds 1-6 (docs/control.md, "Sensing"). Measured: estimated
-/// body rate 0.072 mean / 0.110 worst (18/18 <= 0.12 m), gyro rate 0.068 /
-/// 0.123 (17/18). Asserted: with the estimated rate every flight meets the
+/// model acceleration and its `d_hat`, `sigma_a` 12 m/s^2, the attitude
+/// with the torque model, `sigma_alpha` 70 rad/s^2, lead 20 ms), tuned on
+/// seeds 1-6 (docs/control.md, "Sensing"). Measured: estimated body rate
+/// 0.066 mean / 0.117 worst (18/18 <= 0.12 m), gyro rate 0.069 / 0.125
+/// (17/18). Asserted: with the estimated rate every flight meets the
 /// 0.12 m target; with the gyro rate every flight <= 0.13 m and the mean
 /// <= 0.075 m; nothing diverges; per case the model-aided mean beats the
 /// plain estimator's with the same body-rate source.

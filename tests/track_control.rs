@@ -1184,8 +1184,8 @@ async fn closed_loop_line_perturbed_over_the_stream() {
 /// except `period_s` = 0.02, the 50 Hz of these states) closes the loop.
 /// Without it such states are bad (velocity missing); with it the true
 /// 3-D RMS error is recorded against the same flight with the true
-/// velocities sent (NONE). Measured: NONE 0.082 m, ESTIMATOR 0.094 m
-/// (estimated body rate) / 0.096 m (body rate from the state); asserted
+/// velocities sent (NONE). Measured: NONE 0.082 m, ESTIMATOR 0.089 m
+/// (estimated body rate) / 0.095 m (body rate from the state); asserted
 /// <= 0.12 m (the target) and < 1.5x the NONE flight.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn estimator_session_tracks_the_perturbed_line_from_poses_only() {

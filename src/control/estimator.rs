@@ -68,7 +68,16 @@
 //! is unbiased on a constant acceleration (test). The lead then predicts
 //! with the input too (`p + v L + u L^2 / 2`, `v + u L`). Until the first
 //! input (or without a model) the prediction is the constant-velocity one.
-//! The attitude filter keeps the constant-rate model (no torque model).
+//!
+//! With [`EstimatorConfig::attitude_model_aided`] (and
+//! [`StateEstimator::with_vehicle`]) the attitude filter predicts with the
+//! angular acceleration of the vehicle's torque model too
+//! (`crate::vehicle` model: first-order servo models driven by the
+//! commanded rudder and elevator, tail torque, wind vane and rate damping
+//! on the estimated body velocity, the ground velocity since the wind is
+//! unknown, and Euler's equation): `q^- = q exp((omega + alpha dt / 2) dt)`,
+//! `omega^- = omega + alpha dt`. Without it (or until the first input) the
+//! attitude filter keeps the constant-rate model.
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -125,6 +134,11 @@ pub struct EstimatorConfig {
     /// disturbance estimate (module docs, "Model-aided prediction"); needs a
     /// [`ModelAid`] ([`StateEstimator::with_model`]), else ignored.
     pub model_aided: bool,
+    /// Also predict the attitude filter with the vehicle's torque model
+    /// (servo lags, tail, wind vane, rate damping, Euler's equation; on the
+    /// ground velocity: the wind is unknown); needs `model_aided` and
+    /// [`StateEstimator::with_vehicle`], else ignored.
+    pub attitude_model_aided: bool,
 }
 
 impl Default for EstimatorConfig {
@@ -141,6 +155,7 @@ impl Default for EstimatorConfig {
             angular_acceleration_noise_radps2: 100.0,
             lead_s: 0.0,
             model_aided: false,
+            attitude_model_aided: false,
         }
     }
 }
@@ -150,13 +165,16 @@ impl EstimatorConfig {
     /// tuned in closed loop on seeds 1-6 of the perturbed case
     /// (`docs/control.md`, "Sensing"): 100 Hz, 2 mm, 0.5 deg, `sigma_a`
     /// 12 m/s^2 (only the acceleration the model and `d_hat` miss;
-    /// tracking index 0.6: `alpha = 0.66`, `beta = 0.35`),
-    /// `sigma_alpha` 100 rad/s^2, lead 20 ms (the perturbed case's latency).
+    /// tracking index 0.6: `alpha = 0.66`, `beta = 0.35`), the attitude
+    /// filter with the torque model and `sigma_alpha` 70 rad/s^2, lead 20 ms
+    /// (the perturbed case's latency).
     pub fn model_aided() -> Self {
         Self {
             acceleration_noise_mps2: 12.0,
+            angular_acceleration_noise_radps2: 70.0,
             lead_s: 0.02,
             model_aided: true,
+            attitude_model_aided: true,
             ..Self::default()
         }
     }
@@ -292,6 +310,10 @@ pub struct EstimatorInput {
     pub flap_command_hz: f64,
     /// The controller's disturbance estimate `d_hat`, m/s^2, inertial.
     pub disturbance_mps2: Vector3<f64>,
+    /// The rudder commanded, rad (used by the attitude model only).
+    pub rudder_command_rad: f64,
+    /// The elevator commanded, rad (used by the attitude model only).
+    pub elevator_command_rad: f64,
 }
 
 /// One estimate (at the pose time stamp plus `lead_s`).
@@ -320,6 +342,8 @@ struct Aid {
     model: ModelAid,
     input: Option<EstimatorInput>,
     flap_hz: f64,
+    /// Rudder and elevator of the servo models at the last pose, rad.
+    surfaces: [f64; 2],
 }
 
 /// Steady-state Kalman estimator of position, velocity, attitude and body
@@ -344,6 +368,7 @@ pub struct StateEstimator {
     attitude_gains: AlphaBeta,
     state: Option<Filtered>,
     aid: Option<Aid>,
+    torque_model: Option<VehicleParams>,
 }
 
 impl StateEstimator {
@@ -356,6 +381,7 @@ impl StateEstimator {
             config,
             state: None,
             aid: None,
+            torque_model: None,
         })
     }
 
@@ -368,7 +394,24 @@ impl StateEstimator {
                 model,
                 input: None,
                 flap_hz: 0.0,
+                surfaces: [0.0; 2],
             });
+        }
+        Ok(e)
+    }
+
+    /// [`Self::with_model`] with the model of `vehicle`, and the torque
+    /// model of `vehicle` for the attitude filter when
+    /// `config.attitude_model_aided` (and `config.model_aided`). Errors name
+    /// the bad field of `config` or `vehicle.*`.
+    pub fn with_vehicle(
+        config: EstimatorConfig,
+        vehicle: &VehicleParams,
+    ) -> Result<Self, InvalidInput> {
+        let mut e = Self::with_model(config, ModelAid::from_vehicle(vehicle)?)?;
+        if config.model_aided && config.attitude_model_aided {
+            vehicle.validate_fields()?;
+            e.torque_model = Some(vehicle.clone());
         }
         Ok(e)
     }
@@ -383,12 +426,15 @@ impl StateEstimator {
     /// the actuator model at its command.
     pub fn set_input(&mut self, input: EstimatorInput) {
         let finite = input.flap_command_hz.is_finite()
+            && input.rudder_command_rad.is_finite()
+            && input.elevator_command_rad.is_finite()
             && input.disturbance_mps2.iter().all(|c| c.is_finite());
         if let Some(aid) = self.aid.as_mut()
             && finite
         {
             if aid.input.is_none() {
                 aid.flap_hz = input.flap_command_hz;
+                aid.surfaces = [input.rudder_command_rad, input.elevator_command_rad];
             }
             aid.input = Some(input);
         }
@@ -406,6 +452,31 @@ impl StateEstimator {
         if let Some(aid) = self.aid.as_mut() {
             aid.input = None;
         }
+    }
+
+    /// Angular acceleration of the torque model over the next `dt` at `est`
+    /// (servo models advanced to its end, surfaces averaged over it; flap
+    /// frequency `f_hz`), rad/s^2, body frame; zero without the torque model
+    /// or an input. Advances the servo states.
+    fn angular_input(&mut self, est: &Estimate, f_hz: f64, dt: f64) -> Vector3<f64> {
+        let (Some(v), Some(aid)) = (self.torque_model.as_ref(), self.aid.as_mut()) else {
+            return Vector3::zeros();
+        };
+        let Some(input) = aid.input else {
+            return Vector3::zeros();
+        };
+        let lag = |x0: f64, cmd: f64, tau: f64| {
+            let decay = if tau > 0.0 { (-dt / tau).exp() } else { 0.0 };
+            cmd + (x0 - cmd) * decay
+        };
+        let [r0, e0] = aid.surfaces;
+        let r1 = lag(r0, input.rudder_command_rad, v.rudder_time_constant_s);
+        let e1 = lag(e0, input.elevator_command_rad, v.elevator_time_constant_s);
+        aid.surfaces = [r1, e1];
+        let u = est.attitude.inverse_transform_vector(&est.velocity);
+        let w = &est.angular_velocity;
+        let torque = v.aerodynamic_torque(&u, w, f_hz, 0.5 * (r0 + r1), 0.5 * (e0 + e1));
+        v.angular_acceleration(w, &torque)
     }
 
     /// Model acceleration plus disturbance at `est` with the squared
@@ -460,6 +531,7 @@ impl StateEstimator {
                 input: Some(input),
                 flap_hz,
                 model,
+                ..
             }) => {
                 let tau = model.flap_time_constant_s;
                 let decay = if tau > 0.0 { (-dt / tau).exp() } else { 0.0 };
@@ -481,10 +553,12 @@ impl StateEstimator {
         let v = v_pred + r * (pg.beta / t);
         // Attitude, body-frame rotation vector.
         let w0 = prev.est.angular_velocity;
-        let q_pred = prev.est.attitude * UnitQuaternion::from_scaled_axis(w0 * dt);
+        let alpha_in = self.angular_input(&prev.est, f2.sqrt(), dt);
+        let q_pred =
+            prev.est.attitude * UnitQuaternion::from_scaled_axis((w0 + alpha_in * (0.5 * dt)) * dt);
         let ra = (q_pred.inverse() * attitude).scaled_axis();
         let q = q_pred * UnitQuaternion::from_scaled_axis(ra * ag.alpha);
-        let w = w0 + ra * (ag.beta / t);
+        let w = w0 + alpha_in * dt + ra * (ag.beta / t);
         let est = Estimate {
             position: p,
             velocity: v,
@@ -789,6 +863,8 @@ mod tests {
             let input = EstimatorInput {
                 flap_command_hz: f,
                 disturbance_mps2: Vector3::new(a.x, a.y, 0.0),
+                rudder_command_rad: 0.0,
+                elevator_command_rad: 0.0,
             };
             let (mut ea, mut ep) = (None, None);
             for k in 0..=400 {
@@ -857,6 +933,8 @@ mod tests {
             aided.set_input(EstimatorInput {
                 flap_command_hz: cmd,
                 disturbance_mps2: Vector3::zeros(),
+                rudder_command_rad: 0.0,
+                elevator_command_rad: 0.0,
             });
             for _ in 0..1000 {
                 let a = 0.1 * fl * fl - 9.81;
@@ -887,6 +965,76 @@ mod tests {
         assert_eq!(
             ModelAid::from_vehicle(&bad).unwrap_err().field,
             "vehicle.mass_kg"
+        );
+    }
+
+    #[test]
+    fn attitude_model_follows_a_constant_angular_acceleration() {
+        // Rudder held at 0.1 rad from rest, tail torque from the flapping
+        // term only (no damping, no wind vane, fast servo): a constant roll
+        // acceleration alpha = -k_flap,x f^2 theta / J_x about body x.
+        let d = VehicleParams::default();
+        let v = VehicleParams {
+            // no yaw torque from the rudder (else the motion is not about x only)
+            tail_flap_torque_nm_per_hz2_rad: [
+                d.tail_flap_torque_nm_per_hz2_rad[0],
+                d.tail_flap_torque_nm_per_hz2_rad[1],
+                0.0,
+            ],
+            rate_damping_nm_per_radps: [0.0; 3],
+            wind_vane_nm_per_mps2_rad: 0.0,
+            tail_velocity_torque_nm_per_mps2_rad: [0.0; 3],
+            rudder_time_constant_s: 1e-9,
+            elevator_time_constant_s: 1e-9,
+            ..d.clone()
+        };
+        let f = v.hover_frequency_hz();
+        let rud = 0.1;
+        let alpha = -v.tail_flap_torque_nm_per_hz2_rad[0] * f * f * rud / v.inertia_kgm2[0];
+        assert!(alpha.abs() > 0.1, "{alpha}");
+        let c = EstimatorConfig {
+            lead_s: 0.0,
+            ..EstimatorConfig::model_aided()
+        };
+        let mut aided = StateEstimator::with_vehicle(c, &v).unwrap();
+        let mut plain = StateEstimator::with_vehicle(
+            EstimatorConfig {
+                attitude_model_aided: false,
+                ..c
+            },
+            &v,
+        )
+        .unwrap();
+        let (mut ea, mut ep) = (None, None);
+        let n = 50;
+        for k in 0..=n {
+            let t = k as f64 * c.period_s;
+            let q = UnitQuaternion::from_scaled_axis(Vector3::x() * (0.5 * alpha * t * t));
+            let p = Vector3::new(0.0, 0.0, 1.0);
+            ea = Some(aided.update(t, p, q));
+            ep = Some(plain.update(t, p, q));
+            let input = EstimatorInput {
+                flap_command_hz: f,
+                disturbance_mps2: Vector3::zeros(),
+                rudder_command_rad: rud,
+                elevator_command_rad: 0.0,
+            };
+            aided.set_input(input);
+            plain.set_input(input);
+        }
+        let t = n as f64 * c.period_s;
+        let w_true = Vector3::x() * (alpha * t);
+        let (ea, ep) = (ea.unwrap(), ep.unwrap());
+        assert!(
+            (ea.angular_velocity - w_true).norm() < 1e-6,
+            "{} vs {w_true}",
+            ea.angular_velocity
+        );
+        // the constant-rate filter lags
+        assert!(
+            (ep.angular_velocity - w_true).norm() > 1e-3,
+            "{}",
+            ep.angular_velocity
         );
     }
 }

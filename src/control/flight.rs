@@ -350,10 +350,15 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
     };
     let mut estimator = match cfg.sensing {
         Sensing::Estimator { config, body_rate } => {
-            let aid = ModelAid::from_vehicle(&cfg.model)?;
+            ModelAid::from_vehicle(&cfg.model)?;
             Some((
-                StateEstimator::with_model(config, aid)
-                    .map_err(|e| e.within("sensing.estimator"))?,
+                StateEstimator::with_vehicle(config, &cfg.model).map_err(|e| {
+                    if e.field.starts_with("vehicle.") {
+                        e
+                    } else {
+                        e.within("sensing.estimator")
+                    }
+                })?,
                 body_rate,
             ))
         }
@@ -454,6 +459,8 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
                 est.set_input(EstimatorInput {
                     flap_command_hz: c.flap_hz,
                     disturbance_mps2: ctrl.disturbance_estimate(),
+                    rudder_command_rad: c.rudder_rad,
+                    elevator_command_rad: c.elevator_rad,
                 });
             }
             mode = c.mode;

@@ -618,8 +618,7 @@ impl<C: ControlLaw> Session<C> {
             StateEstimation::Estimator {
                 config: c,
                 body_rate,
-            } => ModelAid::from_vehicle(&config.vehicle)
-                .and_then(|aid| StateEstimator::with_model(c, aid))
+            } => StateEstimator::with_vehicle(c, &config.vehicle)
                 .ok()
                 .map(|e| (e, body_rate)),
             StateEstimation::None => None,
@@ -848,6 +847,8 @@ impl<C: ControlLaw> Session<C> {
             est.set_input(EstimatorInput {
                 flap_command_hz: step.flap_frequency_hz,
                 disturbance_mps2: self.controller.disturbance_estimate(),
+                rudder_command_rad: step.rudder_rad,
+                elevator_command_rad: step.elevator_rad,
             });
         }
         let v = &self.config.vehicle;

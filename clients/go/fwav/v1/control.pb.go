@@ -310,7 +310,7 @@ const (
 	// velocity are all required (the behaviour before this option).
 	StateEstimationMode_STATE_ESTIMATION_MODE_NONE StateEstimationMode = 1
 	// Run the server's state estimator (steady-state Kalman filters with the
-	// controller's model as input, one per session) on position_m and
+	// controller's model and commands as input, one per session) on position_m and
 	// attitude: velocity_mps is ignored and may be absent; so is
 	// angular_velocity_radps unless body_rate is BODY_RATE_SOURCE_STATE. The
 	// controller sees the estimate predicted lead_s past the sample time (its
@@ -1131,14 +1131,17 @@ type StateEstimation struct {
 	AccelerationNoiseMps2 *float64 `protobuf:"fixed64,5,opt,name=acceleration_noise_mps2,json=accelerationNoiseMps2,proto3,oneof" json:"acceleration_noise_mps2,omitempty"`
 	// Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg).
 	AttitudeNoiseRad *float64 `protobuf:"fixed64,6,opt,name=attitude_noise_rad,json=attitudeNoiseRad,proto3,oneof" json:"attitude_noise_rad,omitempty"`
-	// Process noise: angular acceleration std per body axis, rad/s^2; > 0.
-	// Default 100.
+	// Process noise: angular acceleration std per body axis (what the torque
+	// model misses), rad/s^2; > 0. Default 70 (model-aided), 100 is the tuned
+	// value without.
 	AngularAccelerationNoiseRadps2 *float64 `protobuf:"fixed64,7,opt,name=angular_acceleration_noise_radps2,json=angularAccelerationNoiseRadps2,proto3,oneof" json:"angular_acceleration_noise_radps2,omitempty"`
 	// Prediction past the sample time (the transport latency to
 	// compensate), s; in [0, 1]. Default 0.02.
 	LeadS *float64 `protobuf:"fixed64,8,opt,name=lead_s,json=leadS,proto3,oneof" json:"lead_s,omitempty"`
-	// Predict with the controller's model acceleration and disturbance
-	// estimate. Default true.
+	// Predict with the controller's model: the position filter with its
+	// acceleration model and disturbance estimate, the attitude filter with
+	// the vehicle's torque model driven by the commanded surfaces. Default
+	// true.
 	ModelAided    *bool `protobuf:"varint,9,opt,name=model_aided,json=modelAided,proto3,oneof" json:"model_aided,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache

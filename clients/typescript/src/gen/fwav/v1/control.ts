@@ -275,7 +275,7 @@ export enum StateEstimationMode {
   STATE_ESTIMATION_MODE_NONE = 1,
   /**
    * STATE_ESTIMATION_MODE_ESTIMATOR - Run the server's state estimator (steady-state Kalman filters with the
-   * controller's model as input, one per session) on position_m and
+   * controller's model and commands as input, one per session) on position_m and
    * attitude: velocity_mps is ignored and may be absent; so is
    * angular_velocity_radps unless body_rate is BODY_RATE_SOURCE_STATE. The
    * controller sees the estimate predicted lead_s past the sample time (its
@@ -774,8 +774,9 @@ export interface StateEstimation {
     | number
     | undefined;
   /**
-   * Process noise: angular acceleration std per body axis, rad/s^2; > 0.
-   * Default 100.
+   * Process noise: angular acceleration std per body axis (what the torque
+   * model misses), rad/s^2; > 0. Default 70 (model-aided), 100 is the tuned
+   * value without.
    */
   angularAccelerationNoiseRadps2?:
     | number
@@ -788,8 +789,10 @@ export interface StateEstimation {
     | number
     | undefined;
   /**
-   * Predict with the controller's model acceleration and disturbance
-   * estimate. Default true.
+   * Predict with the controller's model: the position filter with its
+   * acceleration model and disturbance estimate, the attitude filter with
+   * the vehicle's torque model driven by the commanded surfaces. Default
+   * true.
    */
   modelAided?: boolean | undefined;
 }
