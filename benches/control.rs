@@ -9,7 +9,7 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use fwav::control::flight::{BodyRate, FlightConfig, Sensing, closed_loop};
 use fwav::control::{
-    Controller, EstimatorConfig, EstimatorInput, Gains, MeasuredState, ModelAid, StateEstimator,
+    Controller, EstimatorConfig, EstimatorInput, Gains, MeasuredState, StateEstimator,
 };
 use fwav::trajectory::{Segment, Trajectory};
 use fwav::vehicle::VehicleParams;
@@ -70,10 +70,12 @@ fn bench_estimator(c: &mut Criterion) {
             black_box(e.update(black_box(t), black_box(p), black_box(q)))
         })
     });
-    // the model-aided estimator: the same pose update with the model
-    // acceleration input (actuator model, thrust, drag, d_hat)
-    let aid = ModelAid::from_vehicle(&VehicleParams::default()).unwrap();
-    let mut m = StateEstimator::with_model(EstimatorConfig::model_aided(), aid).unwrap();
+    // the model-aided preset: the same pose update with the model
+    // acceleration input (actuator model, thrust, drag, d_hat) and the
+    // torque model of the attitude filter (servos, tail, wind vane, Euler)
+    let mut m =
+        StateEstimator::with_vehicle(EstimatorConfig::model_aided(), &VehicleParams::default())
+            .unwrap();
     m.set_input(EstimatorInput {
         flap_command_hz: 11.0,
         disturbance_mps2: Vector3::new(0.1, -0.2, 0.05),

@@ -410,7 +410,7 @@ impl StateEstimator {
     ) -> Result<Self, InvalidInput> {
         let mut e = Self::with_model(config, ModelAid::from_vehicle(vehicle)?)?;
         if config.model_aided && config.attitude_model_aided {
-            vehicle.validate_fields()?;
+            vehicle.validate_fields().map_err(|e| e.within("vehicle"))?;
             e.torque_model = Some(vehicle.clone());
         }
         Ok(e)
