@@ -498,8 +498,8 @@ impl StateEstimator {
     /// Processes the pose measured at `time_s` (position m inertial,
     /// attitude body -> inertial) and returns the estimate at
     /// `time_s + lead_s`. The first pose (or one not later than the
-    /// previous, or any non-finite input) re-initialises the filter at that
-    /// pose with zero rates.
+    /// previous, or any non-finite input, or a non-finite estimate) re-initialises
+    /// the filter at that pose with zero rates.
     pub fn update(
         &mut self,
         time_s: f64,
@@ -565,10 +565,20 @@ impl StateEstimator {
             attitude: q,
             angular_velocity: w,
         };
+        let est_finite = [p, v, w].iter().all(|x| x.iter().all(|c| c.is_finite()))
+            && q.coords.iter().all(|c| c.is_finite());
+        if !est_finite {
+            // a diverged model prediction: restart at this pose
+            self.state = None;
+            return self.update(time_s, position, attitude);
+        }
         self.state = Some(Filtered { time_s, est });
         let lead = self.config.lead_s;
         if lead > 0.0 {
-            let u = self.input_acceleration(&est, f_now * f_now);
+            let mut u = self.input_acceleration(&est, f_now * f_now);
+            if !u.iter().all(|c| c.is_finite()) {
+                u = Vector3::zeros();
+            }
             Estimate {
                 position: p + v * lead + u * (0.5 * lead * lead),
                 velocity: v + u * lead,
@@ -1036,5 +1046,34 @@ mod tests {
             "{}",
             ep.angular_velocity
         );
+    }
+
+    #[test]
+    fn a_diverging_model_prediction_restarts_at_the_pose() {
+        let v = VehicleParams::default();
+        let mut e = StateEstimator::with_vehicle(EstimatorConfig::model_aided(), &v).unwrap();
+        let q = UnitQuaternion::identity();
+        e.update(0.0, Vector3::zeros(), q);
+        // finite but absurd: the drag of the predicted velocity overflows
+        e.set_input(EstimatorInput {
+            flap_command_hz: 11.0,
+            disturbance_mps2: Vector3::new(f64::MAX, 0.0, 0.0),
+            rudder_command_rad: 0.0,
+            elevator_command_rad: 0.0,
+        });
+        let mut restarted = false;
+        for k in 1..10 {
+            let p = Vector3::new(0.0, 0.0, 1.0);
+            let est = e.update(0.01 * k as f64, p, q);
+            assert!(
+                est.position
+                    .iter()
+                    .chain(est.velocity.iter())
+                    .all(|c| c.is_finite()),
+                "{k}: {est:?}"
+            );
+            restarted |= est.position == p && est.velocity == Vector3::zeros();
+        }
+        assert!(restarted);
     }
 }
