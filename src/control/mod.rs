@@ -7,7 +7,8 @@
 //! [`GainPreset::Flown`], and the building blocks [`SecondOrderFilter`],
 //! [`Hysteresis`] and [`DisturbanceObserver`], and the pose estimator
 //! [`StateEstimator`] (steady-state Kalman filters: velocity and body rate
-//! from motion-capture poses).
+//! from motion-capture poses, optionally model-aided with the controller's
+//! acceleration model and disturbance estimate, [`ModelAid`]).
 //!
 //! ```
 //! use std::sync::Arc;
@@ -146,7 +147,9 @@ pub use controller::{
     Command, Controller, Diagnostics, Errors, FailsafeReason, MeasuredState, Mode, OriginPolicy,
     Reference,
 };
-pub use estimator::{AlphaBeta, Estimate, EstimatorConfig, StateEstimator};
+pub use estimator::{
+    AlphaBeta, Estimate, EstimatorConfig, EstimatorInput, ModelAid, StateEstimator,
+};
 pub use filter::{SecondOrderFilter, VectorFilter};
 pub use gains::{GainPreset, Gains, GammaYLaw, HeadingReference};
 pub use heading::{
