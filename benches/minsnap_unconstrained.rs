@@ -4,13 +4,16 @@
 //!
 //! Run: `cargo bench --bench minsnap_unconstrained -- --warm-up-time 1 --measurement-time 3`.
 //!
-//! Each size is measured twice in the same group: `banded` (the solver)
-//! and `before` (a verbatim copy of the solver as it was before the
-//! small-M work, `benches/baseline/banded_old.rs`), so the ratio of the two
-//! is free of the machine's load; figures are in `BENCHMARKS.md`.
+//! Each size is measured three times in the same group: `banded`
+//! (`banded::solve`, which takes the natural-conditions path
+//! `planner::natural` for this snap-only problem), `riccati`
+//! (`banded::solve_riccati`, the recursion it used before) and `before` (a
+//! verbatim copy of the solver as it was before the small-M work,
+//! `benches/baseline/banded_old.rs`), so the ratios are free of the
+//! machine's load; figures are in `BENCHMARKS.md`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use fwav::planner::banded::{BandedProblem, solve};
+use fwav::planner::banded::{BandedProblem, Workspace, solve, solve_riccati_with};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
@@ -56,6 +59,10 @@ fn bench(c: &mut Criterion) {
         };
         group.bench_with_input(BenchmarkId::new("banded", m), &p, |b, p| {
             b.iter(|| solve(black_box(p)).unwrap())
+        });
+        let mut ws = Workspace::default();
+        group.bench_with_input(BenchmarkId::new("riccati", m), &p, |b, p| {
+            b.iter(|| solve_riccati_with(&mut ws, black_box(p)).unwrap())
         });
         group.bench_with_input(BenchmarkId::new("before", m), &q, |b, q| {
             b.iter(|| before::solve(black_box(q)).unwrap())

@@ -10,6 +10,9 @@
 use fwav::planner::banded::{BandedProblem, solve};
 use fwav::trajectory::{Segment, poly};
 use nalgebra::{DMatrix, DVector};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{Signed, ToPrimitive, Zero};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -923,7 +926,10 @@ fn random_problems_match_dense_kkt() {
 /// relative in the 6th derivative at these ratios) and matches the dense KKT
 /// where the dense answer is itself feasible (else it is no trustworthy
 /// reference, and only the banded answer's optimality conditions count).
-/// Beyond 100x the solver refuses, naming the duration.
+/// From degree 7 these snap-only problems take the natural-conditions
+/// path; the recursion itself is checked at 1e3 only for its refusal.
+/// At 1e3 the natural path solves from degree 7 (optimality conditions to
+/// 1e-3; 6e-5 worst seen) and refuses below, naming the duration.
 #[test]
 fn extreme_neighbour_ratios_match_dense_kkt() {
     let mut rng = ChaCha8Rng::seed_from_u64(99);
@@ -992,18 +998,26 @@ fn extreme_neighbour_ratios_match_dense_kkt() {
                 }
             }
         }
-        // 1e3 between neighbours: refused, naming the later duration
+        // 1e3 between neighbours: solved by the natural-conditions path
+        // from degree 7 (snap only), refused below, naming the later
+        // duration; the recursion alone refuses at every degree.
         let dur = [1.0, 1e-3, 1.0];
         let joints = random_joints(&mut rng, 3);
-        let e = solve(&problem(
-            degree,
-            3,
-            &dur,
-            &joints,
-            REST_JERK0,
-            REST_JERK_FREE,
-        ))
-        .unwrap_err();
+        let p = problem(degree, 3, &dur, &joints, REST_JERK0, REST_JERK_FREE);
+        if degree >= 7 {
+            let segs = solve(&p).unwrap();
+            check_feasible(&p, &segs, 1e-7);
+            let v = natural_violation(&p, &segs);
+            eprintln!("degree {degree} at 1e3: optimality conditions off by {v:e}");
+            assert!(
+                v < 1e-3,
+                "degree {degree} at 1e3: optimality conditions off by {v:e}"
+            );
+        } else {
+            let e = solve(&p).unwrap_err();
+            assert_eq!(e.field, "segment_durations_s[1]", "{e}");
+        }
+        let e = fwav::planner::banded::solve_riccati(&p).unwrap_err();
         assert_eq!(e.field, "segment_durations_s[1]", "{e}");
     }
     eprintln!(
@@ -1062,4 +1076,428 @@ fn optimality_conditions_hold() {
     }
     eprintln!("checked {checked}, worst relative violation {worst:e}");
     assert!(checked >= 12, "checked {checked}");
+}
+
+// ---------------------------------------------------------------------------
+// Exact reference: a dense KKT solve in rational arithmetic.
+
+type Q = BigRational;
+
+fn qf(x: f64) -> Q {
+    Q::from_float(x).expect("finite")
+}
+
+fn qi(x: i64) -> Q {
+    Q::from_integer(BigInt::from(x))
+}
+
+fn ff_q(j: usize, r: usize) -> Q {
+    qi(((j + 1 - r)..=j).product::<usize>() as i64)
+}
+
+/// The exact optimum of `p` (snap weight only) over degree `n` pieces:
+/// the KKT system `[H A'; A 0] [a; l] = [0; b]` in the normalised
+/// coefficients `a_ij` (`p_i = sum_j a_ij (t / T_i)^j`), `H` the exact snap
+/// Hessian, `A` positions, continuity `1..=k` in physical time and the fixed
+/// boundary derivatives, all inputs taken exactly as the f64 values they
+/// are; solved by Gaussian elimination over the rationals (three
+/// right-hand sides). Returns per segment and axis the normalised
+/// coefficients, or None if the KKT matrix is singular. Written here,
+/// independent of the natural conditions and of both solvers.
+fn exact_kkt(p: &BandedProblem, n: usize) -> Option<Vec<[Vec<Q>; 3]>> {
+    let m = p.durations.len();
+    let nc = n + 1;
+    let nv = m * nc;
+    let t: Vec<Q> = p.durations.iter().map(|&x| qf(x)).collect();
+    // constraint rows: (coefficients over nv, rhs per axis)
+    let mut rows: Vec<(Vec<Q>, [Q; 3])> = Vec::new();
+    let zero3 = || [qi(0), qi(0), qi(0)];
+    let pos = |v: [f64; 3]| [qf(v[0]), qf(v[1]), qf(v[2])];
+    for i in 0..m {
+        let mut r0 = vec![qi(0); nv];
+        r0[i * nc] = qi(1);
+        rows.push((r0, pos(p.joints[i])));
+        let mut r1 = vec![qi(0); nv];
+        for j in 0..nc {
+            r1[i * nc + j] = qi(1);
+        }
+        rows.push((r1, pos(p.joints[i + 1])));
+    }
+    // derivative r at s = 1 of segment i, physical: sum_j ff(j,r) a_j / T^r
+    for i in 0..m.saturating_sub(1) {
+        for r in 1..=p.continuity {
+            let mut row = vec![qi(0); nv];
+            let ta = t[i].pow(r as i32);
+            let tb = t[i + 1].pow(r as i32);
+            for j in r..nc {
+                row[i * nc + j] = ff_q(j, r) / &ta;
+            }
+            row[(i + 1) * nc + r] = -ff_q(r, r) / &tb;
+            rows.push((row, zero3()));
+        }
+    }
+    for (side, bc) in [(0usize, &p.start), (1, &p.goal)] {
+        for (d, v) in bc.iter().enumerate() {
+            let Some(v) = v else { continue };
+            let r = d + 1;
+            let i = if side == 0 { 0 } else { m - 1 };
+            let mut row = vec![qi(0); nv];
+            let tr = t[i].pow(r as i32);
+            if side == 0 {
+                row[i * nc + r] = ff_q(r, r) / &tr;
+            } else {
+                for j in r..nc {
+                    row[i * nc + j] = ff_q(j, r) / &tr;
+                }
+            }
+            rows.push((row, pos(*v)));
+        }
+    }
+    let nr = rows.len();
+    let size = nv + nr;
+    // augmented matrix [K | rhs(3)]
+    let mut k: Vec<Vec<Q>> = vec![vec![qi(0); size + 3]; size];
+    for i in 0..m {
+        let t7 = t[i].pow(7);
+        for j in 4..nc {
+            for l in 4..nc {
+                k[i * nc + j][i * nc + l] =
+                    ff_q(j, 4) * ff_q(l, 4) / (qi((j + l - 7) as i64) * &t7);
+            }
+        }
+    }
+    for (ri, (row, b)) in rows.iter().enumerate() {
+        for c in 0..nv {
+            if !row[c].is_zero() {
+                k[nv + ri][c] = row[c].clone();
+                k[c][nv + ri] = row[c].clone();
+            }
+        }
+        k[nv + ri][size..size + 3].clone_from_slice(b);
+    }
+    // forward elimination
+    for c in 0..size {
+        let piv = (c..size).find(|&r| !k[r][c].is_zero())?;
+        k.swap(c, piv);
+        let pinv = k[c][c].recip();
+        let prow = k[c].clone();
+        for r in c + 1..size {
+            if k[r][c].is_zero() {
+                continue;
+            }
+            let l = &k[r][c] * &pinv;
+            for cc in c..size + 3 {
+                if !prow[cc].is_zero() {
+                    let d = &l * &prow[cc];
+                    k[r][cc] -= d;
+                }
+            }
+        }
+    }
+    let mut x: Vec<[Q; 3]> = vec![zero3(); size];
+    for c in (0..size).rev() {
+        let mut acc: [Q; 3] = [
+            k[c][size].clone(),
+            k[c][size + 1].clone(),
+            k[c][size + 2].clone(),
+        ];
+        for cc in c + 1..size {
+            if !k[c][cc].is_zero() {
+                for ax in 0..3 {
+                    acc[ax] -= &k[c][cc] * &x[cc][ax];
+                }
+            }
+        }
+        for ax in 0..3 {
+            x[c][ax] = &acc[ax] / &k[c][c];
+        }
+    }
+    Some(
+        (0..m)
+            .map(|i| std::array::from_fn(|ax| (0..nc).map(|j| x[i * nc + j][ax].clone()).collect()))
+            .collect(),
+    )
+}
+
+/// Exact snap energy of normalised coefficients over durations `t`.
+fn exact_energy(a: &[[Vec<Q>; 3]], t: &[f64]) -> Q {
+    let mut e = qi(0);
+    for (seg, &ti) in a.iter().zip(t) {
+        let t7 = qf(ti).pow(7);
+        for c in seg {
+            for j in 4..c.len() {
+                for l in 4..c.len() {
+                    e += &c[j] * &c[l] * ff_q(j, 4) * ff_q(l, 4) / (qi((j + l - 7) as i64) * &t7);
+                }
+            }
+        }
+    }
+    e
+}
+
+/// Normalised coefficients of a solver's segments, exactly as the f64 they are.
+fn normalised_q(segs: &[Segment]) -> Vec<[Vec<Q>; 3]> {
+    segs.iter()
+        .map(|s| {
+            let t = qf(s.duration);
+            std::array::from_fn(|ax| {
+                s.coeffs[ax]
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &c)| qf(c) * t.pow(j as i32))
+                    .collect()
+            })
+        })
+        .collect()
+}
+
+/// Worst errors of `got` against the exact optimum `ex` (both normalised):
+/// (cost relative, coefficient, joint derivative), each coefficient error
+/// relative to the largest coefficient of its segment and axis, each
+/// derivative `0..=6` at both ends of every segment relative to its term
+/// scale `max_j |a_j| ff(j, r) / T^r` (the size of the terms that make it
+/// up, in the exact solution).
+fn errors_vs_exact(p: &BandedProblem, got: &[Segment], ex: &[[Vec<Q>; 3]]) -> (f64, f64, f64) {
+    let gq = normalised_q(got);
+    let (ec, gc) = (
+        exact_energy(ex, p.durations),
+        exact_energy(&gq, p.durations),
+    );
+    // (relative to the natural scale sum |dq|^2 / T^7 where the optimum
+    // costs exactly zero: a zero-snap spline)
+    let den = if ec.is_zero() {
+        (0..p.durations.len())
+            .map(|i| {
+                let dq: f64 = (0..3)
+                    .map(|ax| (p.joints[i + 1][ax] - p.joints[i][ax]).powi(2))
+                    .sum();
+                qf(dq) / qf(p.durations[i]).pow(7)
+            })
+            .fold(qi(0), |a, b| a + b)
+    } else {
+        ec.clone()
+    };
+    let cost = ((&gc - &ec) / &den).abs().to_f64().unwrap();
+    let (mut coef, mut der) = (0.0f64, 0.0f64);
+    for (i, &ti) in p.durations.iter().enumerate() {
+        let t = qf(ti);
+        // (an axis whose exact coefficients are all zero is measured
+        // against the segment's largest)
+        let seg_big = ex[i].iter().flatten().map(|v| v.abs()).max().unwrap();
+        for ax in 0..3 {
+            let (e, g) = (&ex[i][ax], &gq[i][ax]);
+            let mut big = e.iter().map(|v| v.abs()).max().unwrap();
+            if big.is_zero() {
+                big = seg_big.clone();
+            }
+            for j in 0..e.len() {
+                let gj = g.get(j).cloned().unwrap_or_else(|| qi(0));
+                coef = coef.max(((&gj - &e[j]).abs() / &big).to_f64().unwrap());
+            }
+            for r in 0..=6usize {
+                let tr = t.pow(r as i32);
+                let scale = (r..e.len())
+                    .map(|j| e[j].abs() * ff_q(j, r) / &tr)
+                    .max()
+                    .unwrap();
+                if scale.is_zero() {
+                    continue;
+                }
+                for s_end in [0usize, 1] {
+                    let val = |c: &[Q]| -> Q {
+                        if s_end == 0 {
+                            c.get(r).cloned().unwrap_or_else(|| qi(0)) * ff_q(r, r) / &tr
+                        } else {
+                            (r..c.len()).fold(qi(0), |acc, j| acc + &c[j] * ff_q(j, r)) / &tr
+                        }
+                    };
+                    let d = (val(g) - val(e)).abs() / &scale;
+                    der = der.max(d.to_f64().unwrap());
+                }
+            }
+        }
+    }
+    (cost, coef, der)
+}
+
+/// The natural-conditions solve against the exact rational KKT optimum,
+/// M = 1..=4, neighbouring durations at ratios 1e-3, 1e-2, 1, 1e2, 1e3,
+/// continuity 1..=6, several boundary patterns, degree 7 (and 9 for the
+/// zero coefficients above 7, against the exact degree-9 optimum): cost,
+/// every normalised coefficient and every derivative 0..=6 at both ends of
+/// every segment (measures in `errors_vs_exact`). The exact KKT of
+/// continuity 4..=6 also confirms that the C3 natural system is their
+/// optimum, and the singular cases coincide.
+///
+/// Tolerances, by the largest neighbouring ratio (worst seen in brackets):
+/// - 1: 1e-12 for all three (6.5e-14, 2.9e-14, 1.8e-14): rounding;
+/// - <= 1e2: cost 1e-11 (5.7e-13), coefficients 1e-10 (3.4e-12),
+///   derivatives 5e-3 (7.4e-4: C2, free boundary derivatives, where a high
+///   derivative's own terms are far below its segment's coefficients);
+/// - 1e3: cost 1e-8 (5.9e-10), coefficients 1e-3 (1.0e-4), derivatives
+///   0.2 (6.2e-2, durations [1, 1e-3, 1, 1e3] with free boundary
+///   derivatives; the f64 dense KKT with full pivoting reaches 6.6e-5
+///   there for C3, and 1e-7 or better elsewhere, so this is the price of
+///   the banded factorisation, not of the problem).
+///
+/// The derivative measure is the strictest: relative to the terms of that
+/// derivative, which for the highest derivatives of a long segment next
+/// to a much shorter one can be far below the segment's coefficients.
+#[test]
+fn natural_matches_exact_rational_kkt() {
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let patterns: [&[f64]; 8] = [
+        &[1.0],
+        &[1e-3],
+        &[1.0, 1e-3],
+        &[1.0, 1e3, 1.0],
+        &[1e-2, 1.0, 1e2],
+        &[1.0, 1e-3, 1.0, 1e3],
+        &[1.0, 1.0, 1.0, 1.0],
+        &[1e2, 1.0, 1e-2, 1e-2],
+    ];
+    let bcs = [
+        (REST_JERK0, REST_JERK0),
+        (REST_JERK0, REST_JERK_FREE),
+        (
+            [Some([0.5, -0.25, 1.0]), None, Some([2.0, 0.0, -1.0])],
+            [None, Some([1.0, 0.125, 0.0]), None],
+        ),
+    ];
+    let (mut compared, mut singular) = (0, 0);
+    // worst (cost, coefficient, derivative) error per class of the largest
+    // neighbouring ratio: 1, <= 1e2, 1e3
+    let mut worst = [[0.0f64; 3]; 3];
+    // tolerances per class (worst seen in the module docs)
+    const TOL: [[f64; 3]; 3] = [
+        [1e-12, 1e-12, 1e-12],
+        [1e-11, 1e-10, 5e-3],
+        [1e-8, 1e-3, 0.2],
+    ];
+    for dur in patterns {
+        for k in 1..=6usize {
+            for (bi, &(start, goal)) in bcs.iter().enumerate() {
+                let m = dur.len();
+                // joints on a 1/16 grid: exact in f64
+                let joints: Vec<[f64; 3]> = (0..=m)
+                    .map(|_| std::array::from_fn(|_| rng.random_range(-32i32..32) as f64 / 16.0))
+                    .collect();
+                for degree in [7usize, 9] {
+                    if degree == 9 && (k != 3 || bi == 2) {
+                        continue;
+                    }
+                    let p = problem(degree, k, dur, &joints, start, goal);
+                    let got = fwav::planner::natural::solve(&p);
+                    let ex = exact_kkt(&p, degree);
+                    match (got, ex) {
+                        (Ok(segs), Some(ex)) => {
+                            let (c, a, d) = errors_vs_exact(&p, &segs, &ex);
+                            let dd = dense_solve(&p)
+                                .map(|s| errors_vs_exact(&p, &s, &ex))
+                                .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+                            eprintln!(
+                                "{dur:?} C{k} bc {bi} deg {degree}: cost {c:.1e} coef {a:.1e} deriv {d:.1e} (f64 dense KKT: {:.1e} {:.1e} {:.1e})",
+                                dd.0, dd.1, dd.2
+                            );
+                            let ratio = dur
+                                .windows(2)
+                                .map(|w| (w[0] / w[1]).max(w[1] / w[0]))
+                                .fold(1.0, f64::max);
+                            let class = if ratio < 2.0 {
+                                0
+                            } else if ratio < 200.0 {
+                                1
+                            } else {
+                                2
+                            };
+                            for (x, (w, tol)) in [c, a, d]
+                                .iter()
+                                .zip(worst[class].iter_mut().zip(TOL[class]))
+                            {
+                                *w = w.max(*x);
+                                assert!(
+                                    *x < tol,
+                                    "{dur:?} C{k} bc {bi} deg {degree}: cost {c:e} coef {a:e} deriv {d:e}"
+                                );
+                            }
+                            compared += 1;
+                        }
+                        (Err(e), None) => {
+                            assert_eq!(e.field, "options.continuity_order", "{e}");
+                            singular += 1;
+                        }
+                        (g, e) => panic!(
+                            "{dur:?} C{k} bc {bi}: natural {:?}, exact solvable {}",
+                            g.map(|_| ()),
+                            e.is_some()
+                        ),
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "compared {compared}, singular {singular}; worst (cost, coefficients, derivatives) at neighbour ratio 1: {:?}, <= 1e2: {:?}, 1e3: {:?}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(
+        compared >= 140 && singular >= 5,
+        "compared {compared} singular {singular}"
+    );
+}
+
+/// The natural-conditions path on random problems with neighbouring
+/// durations up to 1e3 apart (log-uniform over 10^+-1.5), M = 1..=20,
+/// degrees 7..=11, continuity 1..=6, random boundary patterns: it solves
+/// exactly the well-posed ones, the answers are feasible (positions,
+/// continuity 1..=k, boundary values) and meet the optimality conditions
+/// of `natural_violation` to 1e-4 relative (2.6e-5 worst seen; for
+/// k >= 3 these include continuity of derivatives 4..=6: the answer is C6
+/// at every joint, and its coefficients above 7 are zero).
+#[test]
+fn natural_conditions_hold_at_extreme_ratios() {
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let (mut solved, mut refused) = (0, 0);
+    let mut worst: f64 = 0.0;
+    let mut max_ratio: f64 = 0.0;
+    for case in 0..120 {
+        let m = 1 + case % 20;
+        let degree = 7 + case % 5;
+        let k = 1 + case % 6;
+        let dur: Vec<f64> = (0..m)
+            .map(|_| 10f64.powf(rng.random_range(-1.5..1.5)))
+            .collect();
+        for w in dur.windows(2) {
+            max_ratio = max_ratio.max(w[0] / w[1]).max(w[1] / w[0]);
+        }
+        let joints = random_joints(&mut rng, m);
+        let start = random_bc(&mut rng, 0.3);
+        let goal = random_bc(&mut rng, 0.3);
+        let p = problem(degree, k, &dur, &joints, start, goal);
+        let ones = vec![1.0; m];
+        let unit = problem(degree, k, &ones, &joints, start, goal);
+        match fwav::planner::natural::solve(&p) {
+            Ok(segs) => {
+                assert!(dense_well_posed(&unit).is_ok(), "case {case}");
+                check_feasible(&p, &segs, 1e-7);
+                let v = natural_violation(&p, &segs);
+                // (2.6e-5 worst seen: degree 7, C2, M 16, ratio 464)
+                assert!(v < 1e-4, "case {case} C{k} M {m} {dur:?}: off by {v:e}");
+                worst = worst.max(v);
+                solved += 1;
+            }
+            Err(e) => {
+                assert_eq!(e.field, "options.continuity_order", "case {case}: {e}");
+                assert!(dense_well_posed(&unit).is_err(), "case {case}: {e}");
+                refused += 1;
+            }
+        }
+    }
+    eprintln!(
+        "solved {solved}, refused (not unique) {refused}, worst relative violation {worst:e}, max neighbour ratio {max_ratio:.0}"
+    );
+    assert!(
+        solved >= 80 && max_ratio > 300.0,
+        "solved {solved} ratio {max_ratio}"
+    );
 }

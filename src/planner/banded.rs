@@ -22,7 +22,21 @@
 //! where given (`Some`) and free otherwise (`None`); boundary derivatives
 //! above 3 are free.
 //!
-//! # Method
+//! # Two paths
+//!
+//! [`solve`] / [`solve_with`] dispatch:
+//! - **snap weight only, degree >= 7, continuity 1..=6**: the
+//!   natural-conditions solve of [`super::natural`] (the optimum is
+//!   piecewise degree 7; its optimality conditions are one square banded
+//!   `8M x 8M` system, solved by banded LU with scaled partial pivoting).
+//!   Any neighbouring duration ratio is accepted there (the overall limit
+//!   [`MAX_DURATION_RATIO`] stays); accuracy and speed are in its docs and
+//!   `BENCHMARKS.md`.
+//! - everything else (a positive velocity weight, degree < 7, continuity 0
+//!   or 7 and above): the Riccati-style recursion below ([`solve_riccati`]), with its
+//!   [`MAX_NEIGHBOUR_RATIO`] refusal.
+//!
+//! # Method (the recursion)
 //!
 //! A backward Riccati-style dynamic programme over the joints, i.e. a
 //! structured elimination of the block-banded KKT system. The state at joint
@@ -63,9 +77,10 @@
 //! # Supported combinations
 //!
 //! Degree `1..=`[`MAX_DEGREE`] and any continuity `k < degree`, as long as
-//! the problem has exactly one solution and neighbouring durations differ
-//! by at most [`MAX_NEIGHBOUR_RATIO`] (100x):
-//! - a larger neighbouring ratio is an [`InvalidInput`] naming the later
+//! the problem has exactly one solution; on the recursion's path (not
+//! snap-only with degree >= 7 and C1..C6) also neighbouring durations
+//! differing by at most [`MAX_NEIGHBOUR_RATIO`] (100x):
+//! - there a larger neighbouring ratio is an [`InvalidInput`] naming the later
 //!   `segment_durations_s[i]`: beyond it both recursions were seen to
 //!   return wrong optima (at 300x and 1000x: costs up to 16x too high,
 //!   infeasible output for degree 6 with C4) and the closed form cannot
@@ -84,7 +99,10 @@
 //!   and 100x otherwise solve (they were refused before the Hermite
 //!   variables for degrees 10-11 at 30x and degree 8 at 100x).
 //!
-//! Accuracy (tests): against a dense KKT solve, cost within 1e-8 relative
+//! Accuracy of the recursion (tests, measured before the natural path took
+//! over snap-only degree >= 7; it now serves velocity weights and degrees
+//! below 7, which the random and structural tests still cover): against a
+//! dense KKT solve, cost within 1e-8 relative
 //! for durations within a factor 4, 1e-10 (worst seen) for neighbouring
 //! ratios up to 30, 3.8e-4 at 100x (degree 7, C4; 1e-4 for C3); positions,
 //! continuity and boundary values within 1e-7 of the size of the
@@ -147,10 +165,12 @@ pub const MAX_DEGREE: usize = 15;
 /// Largest accepted ratio of the longest to the shortest segment duration.
 pub const MAX_DURATION_RATIO: f64 = 1e6;
 
-/// Largest accepted ratio of neighbouring segment durations: beyond it the
-/// recursion (in either basis) was seen to return wrong optima (degrees 5
-/// to 11 at 300x and 1000x, against a dense KKT solve and the optimality
-/// conditions), so it refuses; callers fall back to a dense solve.
+/// Largest accepted ratio of neighbouring segment durations on the
+/// recursion's path: beyond it the recursion (in either basis) was seen to
+/// return wrong optima (degrees 5 to 11 at 300x and 1000x, against a dense
+/// KKT solve and the optimality conditions), so it refuses; callers fall
+/// back to a dense solve. The natural-conditions path
+/// ([`super::natural`]) does not apply it.
 pub const MAX_NEIGHBOUR_RATIO: f64 = 100.0;
 
 /// Capacity of the per-stage scratch matrices (coefficients per segment).
@@ -214,6 +234,8 @@ pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
 pub struct Workspace {
     /// Per-stage affine decision laws `D z + d`, packed.
     laws: Vec<f64>,
+    /// Buffers of the natural-conditions path.
+    natural: super::natural::Workspace,
     /// Fixed-size scratch, created on first use.
     scratch: Option<Box<Scratch>>,
 }
@@ -237,7 +259,25 @@ struct Scratch {
 
 /// As [`solve`], reusing the buffers of `ws`.
 pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    validate(p)?;
+    if super::natural::applies(p) {
+        return super::natural::solve_with(&mut ws.natural, p);
+    }
+    solve_riccati_with(ws, p)
+}
+
+/// The Riccati-style recursion only (the path of [`solve_with`] where
+/// [`super::natural::applies`] does not hold), for any supported
+/// combination, with the [`MAX_NEIGHBOUR_RATIO`] refusal.
+pub fn solve_riccati(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
+    solve_riccati_with(&mut Workspace::default(), p)
+}
+
+/// As [`solve_riccati`], reusing the buffers of `ws`.
+pub fn solve_riccati_with(
+    ws: &mut Workspace,
+    p: &BandedProblem,
+) -> Result<Vec<Segment>, InvalidInput> {
+    validate(p, true)?;
     // Monomorphise on the degree so the small loops have constant bounds.
     match p.degree {
         1 => solve_dispatch::<1>(ws, p),
@@ -535,7 +575,9 @@ pub fn energy(segments: &[Segment], order: usize) -> f64 {
     total
 }
 
-fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
+/// Validates `p` (the errors of the module docs); `neighbours`: also refuse
+/// neighbouring duration ratios above [`MAX_NEIGHBOUR_RATIO`].
+pub(crate) fn validate(p: &BandedProblem, neighbours: bool) -> Result<(), InvalidInput> {
     if p.degree == 0 || p.degree > MAX_DEGREE {
         return Err(InvalidInput::new(
             "options.degree",
@@ -584,7 +626,8 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
         }
     }
     for (i, w) in p.durations.windows(2).enumerate() {
-        if w[0].max(w[1]) > MAX_NEIGHBOUR_RATIO * w[0].min(w[1])
+        if neighbours
+            && w[0].max(w[1]) > MAX_NEIGHBOUR_RATIO * w[0].min(w[1])
             && w[0].is_finite()
             && w[1].is_finite()
         {

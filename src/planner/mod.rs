@@ -38,6 +38,7 @@ pub mod banded;
 pub mod basis;
 pub mod certify;
 pub mod geometry;
+pub mod natural;
 pub mod problem;
 pub mod qp;
 pub mod roots;

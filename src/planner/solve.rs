@@ -436,6 +436,14 @@ fn describe(v: &[Violation], req: &PlanRequest) -> String {
 /// The O(M) closed-form solver of [`super::banded`] for problems without
 /// interior timed waypoints; `None` when it declines (the general path then
 /// answers, with its own diagnostics).
+///
+/// [`super::banded::solve`] takes the natural-conditions path
+/// ([`super::natural`]: one banded LU, any neighbouring duration ratio
+/// within 1e6 overall) whenever it applies (snap weight only, degree >= 7,
+/// continuity 1..=6), and the Riccati recursion otherwise (a positive
+/// velocity weight, degree < 7, continuity >= 7), which declines
+/// neighbouring ratios above 100x; [`equality_solve`] then falls back to the dense or sparse
+/// KKT solve.
 pub(crate) fn banded_solve(form: &Form) -> Option<Vec<f64>> {
     if !form.interior.is_empty() {
         return None;
