@@ -1010,7 +1010,7 @@ fn extreme_neighbour_ratios_match_dense_kkt() {
             let v = natural_violation(&p, &segs);
             eprintln!("degree {degree} at 1e3: optimality conditions off by {v:e}");
             assert!(
-                v < 1e-3,
+                v < 1e-10,
                 "degree {degree} at 1e3: optimality conditions off by {v:e}"
             );
         } else {
@@ -1329,16 +1329,13 @@ fn errors_vs_exact(p: &BandedProblem, got: &[Segment], ex: &[[Vec<Q>; 3]]) -> (f
 /// continuity 4..=6 also confirms that the C3 natural system is their
 /// optimum, and the singular cases coincide.
 ///
-/// Tolerances, by the largest neighbouring ratio (worst seen in brackets):
-/// - 1: 1e-12 for all three (6.5e-14, 2.9e-14, 1.8e-14): rounding;
-/// - <= 1e2: cost 1e-11 (5.7e-13), coefficients 1e-10 (3.4e-12),
-///   derivatives 5e-3 (7.4e-4: C2, free boundary derivatives, where a high
-///   derivative's own terms are far below its segment's coefficients);
-/// - 1e3: cost 1e-8 (5.9e-10), coefficients 1e-3 (1.0e-4), derivatives
-///   0.2 (6.2e-2, durations [1, 1e-3, 1, 1e3] with free boundary
-///   derivatives; the f64 dense KKT with full pivoting reaches 6.6e-5
-///   there for C3, and 1e-7 or better elsewhere, so this is the price of
-///   the banded factorisation, not of the problem).
+/// Tolerances, by the largest neighbouring ratio (worst seen in brackets,
+/// cost / coefficients / derivatives): 1: 1e-12 each (6.5e-14, 2.9e-14,
+/// 1.8e-14: rounding); 1e2: 1e-12 each (2.5e-15, 4.9e-14, 4.0e-14);
+/// 1e3: 1e-12, 1e-11, 1e-8 (3.3e-14, 9.2e-13, 1.1e-9). Without the
+/// refinement step of `planner::natural` the 1e3 figures were 5.9e-10,
+/// 1.0e-4 and 6.2e-2 (the f64 dense KKT with full pivoting: 2.9e-8,
+/// 2.7e-5, 6.6e-5 at worst).
 ///
 /// The derivative measure is the strictest: relative to the terms of that
 /// derivative, which for the highest derivatives of a long segment next
@@ -1451,7 +1448,7 @@ fn natural_matches_exact_rational_kkt() {
 /// degrees 7..=11, continuity 1..=6, random boundary patterns: it solves
 /// exactly the well-posed ones, the answers are feasible (positions,
 /// continuity 1..=k, boundary values) and meet the optimality conditions
-/// of `natural_violation` to 1e-4 relative (2.6e-5 worst seen; for
+/// of `natural_violation` to 1e-4 relative (3.0e-5 worst seen; for
 /// k >= 3 these include continuity of derivatives 4..=6: the answer is C6
 /// at every joint, and its coefficients above 7 are zero).
 #[test]
@@ -1481,8 +1478,7 @@ fn natural_conditions_hold_at_extreme_ratios() {
                 assert!(dense_well_posed(&unit).is_ok(), "case {case}");
                 check_feasible(&p, &segs, 1e-7);
                 let v = natural_violation(&p, &segs);
-                // (2.6e-5 worst seen: degree 7, C2, M 16, ratio 464)
-                assert!(v < 1e-4, "case {case} C{k} M {m} {dur:?}: off by {v:e}");
+                assert!(v < 1e-10, "case {case} C{k} M {m} {dur:?}: off by {v:e}");
                 worst = worst.max(v);
                 solved += 1;
             }

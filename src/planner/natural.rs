@@ -69,16 +69,25 @@
 //! and upper bandwidth [`KU`] = 5 for every continuity and boundary pattern
 //! (checked by a debug assertion on every entry).
 //!
-//! Banded LU (own code, `lu_solve`, about 80 lines: nalgebra, already a
-//! dependency, has no banded factorisation): row interchanges among
-//! the `KL` rows below the diagonal, fill up to `KL + KU` above it,
-//! `8M KL (KL + KU)` multiply-adds, the three axes as three right-hand sides
-//! of the one factorisation. The pivot is chosen by **scaled** partial
-//! pivoting (largest entry relative to the max-norm of its current row):
-//! plain partial pivoting lost the long segments' high derivatives next to
-//! 1e3-times shorter ones (cost errors up to 4.6 relative, and an exactly
-//! zero pivot for a regular system, against the exact reference), scaled
-//! pivoting brings them to the figures below.
+//! Banded LU (own code, `lu_solve` and `resolve`, about 120 lines:
+//! nalgebra, already a dependency, has no banded factorisation): row
+//! interchanges among the `KL` rows below the diagonal, fill up to
+//! `KL + KU` above it, `8M KL (KL + KU)` multiply-adds, the three axes as
+//! three right-hand sides of the one factorisation. The pivot is chosen by
+//! **scaled** partial pivoting (largest entry relative to the max-norm of
+//! its current row). When neighbouring durations differ by more than 4x,
+//! **one step of iterative refinement** follows (residual `b - A x` in f64
+//! from a copy of the assembled band, correction solved with the same
+//! factors: about `8M (KL + KU + 1)` more multiply-adds per axis, no second
+//! factorisation).
+//!
+//! What each step bought, against the exact reference below, at the worst
+//! case (durations `[1, 1e-3, 1, 1e3]`, free boundary derivatives):
+//! plain partial pivoting: cost errors up to 4.6 relative, and an exactly
+//! zero pivot for a regular system; scaled pivoting: cost 5.9e-10,
+//! coefficients 1.0e-4, derivatives 6.2e-2 (7.4e-4 at ratios <= 1e2); one
+//! refinement step: the table. (Ruiz equilibration was tried and changes
+//! nothing: the rows and columns are already equilibrated.)
 //!
 //! Accuracy against an exact rational dense KKT solve (`tests/banded.rs`,
 //! `natural_matches_exact_rational_kkt`: M = 1..=4, C1..C6, degrees 7 and 9,
@@ -87,18 +96,18 @@
 //! | ratio | cost (rel.) | coefficients | derivatives 0..=6 at the joints |
 //! |---|---|---|---|
 //! | 1 | 6.5e-14 | 2.9e-14 | 1.8e-14 |
-//! | <= 1e2 | 5.7e-13 | 3.4e-12 | 7.4e-4 |
-//! | 1e3 | 5.9e-10 | 1.0e-4 | 6.2e-2 |
+//! | 1e2 | 2.5e-15 | 4.9e-14 | 4.0e-14 |
+//! | 1e3 | 3.3e-14 | 9.2e-13 | 1.1e-9 |
 //!
 //! (coefficients relative to the largest of their segment and axis,
-//! derivatives relative to the size of their own terms; all the worst
-//! cases are durations `[1, 1e-3, 1, 1e3]`, where rest-to-rest problems
-//! reach 1.5e-2 too, against 5e-11 at `[1, 1e3, 1]`.) On random problems with M = 1..=20, degrees
-//! 7..=11, C1..C6 and neighbouring ratios up to 756 the optimality
-//! conditions hold to 2.6e-5 relative (`natural_conditions_hold_at_extreme_ratios`).
-//! The f64 dense KKT with full pivoting is more accurate at 1e3 (6.6e-5 in
-//! the derivatives at worst): a banded factorisation does not reach it
-//! there.
+//! derivatives relative to the size of their own terms.) On random
+//! problems with M = 1..=20, degrees 7..=11, C1..C6 and neighbouring
+//! ratios up to 756 the optimality conditions hold to 3.2e-14 relative
+//! (`natural_conditions_hold_at_extreme_ratios`). Not measured: ratios
+//! between 1 and 4 without refinement on the exact reference (the random
+//! problems of the other tests in `tests/banded.rs` cover them against the
+//! f64 dense KKT), and neighbouring ratios beyond 1e3 (accepted up to the
+//! overall [`super::banded::MAX_DURATION_RATIO`]).
 
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -166,6 +175,14 @@ pub struct Workspace {
     band: Vec<f64>,
     /// Right-hand sides (x, y, z), overwritten by the solution.
     rhs: Vec<[f64; 3]>,
+    /// Row interchanges of the factorisation.
+    perm: Vec<usize>,
+    /// The assembled band and right-hand sides, kept for refinement.
+    orig: Vec<f64>,
+    /// (see `orig`)
+    b0: Vec<[f64; 3]>,
+    /// Residual / correction of a refinement step.
+    d: Vec<[f64; 3]>,
 }
 
 impl std::fmt::Debug for Workspace {
@@ -284,8 +301,34 @@ fn not_unique(p: &BandedProblem) -> InvalidInput {
 /// Returns the smallest pivot magnitude.
 fn factor_solve(ws: &mut Workspace, p: &BandedProblem) -> f64 {
     assemble(ws, p);
-    lu_solve(&mut ws.band, &mut ws.rhs)
+    let refine = p
+        .durations
+        .windows(2)
+        .any(|w| w[0] > REFINE_RATIO * w[1] || w[1] > REFINE_RATIO * w[0]);
+    if refine {
+        ws.orig.clone_from(&ws.band);
+        ws.b0.clone_from(&ws.rhs);
+    }
+    let piv = lu_solve(&mut ws.band, &mut ws.rhs, &mut ws.perm);
+    if refine && piv > 0.0 {
+        for _ in 0..REFINE_STEPS {
+            ws.d.resize(ws.rhs.len(), [0.0; 3]);
+            residual(&ws.orig, &ws.b0, &ws.rhs, &mut ws.d);
+            resolve(&ws.band, &ws.perm, &mut ws.d);
+            for (x, d) in ws.rhs.iter_mut().zip(&ws.d) {
+                for ax in 0..3 {
+                    x[ax] += d[ax];
+                }
+            }
+        }
+    }
+    piv
 }
+
+/// Neighbouring durations further apart than this get iterative refinement.
+const REFINE_RATIO: f64 = 4.0;
+/// Refinement steps (residual in f64, solve with the same factors).
+const REFINE_STEPS: usize = 1;
 /// Writes one row: `entries` as (column, value), scaled to max-norm 1.
 #[inline]
 fn put_row(band: &mut [f64], rhs: &mut [[f64; 3]], q: usize, cols: &[(usize, f64)], b: [f64; 3]) {
@@ -423,30 +466,53 @@ fn assemble(ws: &mut Workspace, p: &BandedProblem) {
 /// as it goes, then back substitution; returns the smallest pivot
 /// magnitude (0 for an exactly singular system, whose solution is then
 /// not meaningful).
-fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]]) -> f64 {
+fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]], perm: &mut Vec<usize>) -> f64 {
     let n = rhs.len();
+    perm.clear();
+    perm.resize(n, 0);
     let mut min_pivot = f64::INFINITY;
     for c in 0..n {
         let last = (c + KL).min(n - 1);
         // pivot search in column c
+        // scaled partial pivoting: the largest entry relative to the
+        // max-norm of its (remaining) row; a single non-zero candidate is
+        // taken without computing norms
         let mut piv_row = c;
         let mut piv = band[c * W + KL];
-        let mut best = -1.0f64;
+        let mut nonzero = 0;
         for r in c..=last {
             let v = band[r * W + c + KL - r];
-            if v == 0.0 {
-                continue;
-            }
-            let row = &band[r * W + c + KL - r..r * W + c + KL - r + KL + KU + 1];
-            let big = row.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-            let sc = v.abs() / big;
-            if sc > best {
-                best = sc;
-                piv = v;
+            if v != 0.0 {
+                nonzero += 1;
                 piv_row = r;
+                piv = v;
+            }
+        }
+        if nonzero > 1 {
+            // best |v| / norm so far as the pair (|v|, norm): compared by
+            // cross-multiplication, no division
+            let (mut best_v, mut best_n) = (0.0f64, 1.0f64);
+            for r in c..=last {
+                let o = r * W + c + KL - r;
+                let v = band[o];
+                if v == 0.0 {
+                    continue;
+                }
+                let row: &[f64; KL + KU + 1] =
+                    band[o..o + KL + KU + 1].try_into().expect("band row width");
+                let mut big = 0.0f64;
+                for x in row {
+                    big = big.max(x.abs());
+                }
+                if v.abs() * best_n > best_v * big {
+                    (best_v, best_n) = (v.abs(), big);
+                    piv = v;
+                    piv_row = r;
+                }
             }
         }
         min_pivot = min_pivot.min(piv.abs());
+        perm[c] = piv_row;
         if piv == 0.0 {
             continue;
         }
@@ -467,13 +533,18 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]]) -> f64 {
             if l == 0.0 {
                 continue;
             }
-            band[idx] = 0.0;
+            // (the multiplier stays below the diagonal for `resolve`)
+            band[idx] = l;
             let (lo, hi) = band.split_at_mut(r * W);
-            let prow = &lo[c * W + KL + 1..c * W + W];
+            let prow: &[f64; KL + KU] = lo[c * W + KL + 1..c * W + W]
+                .try_into()
+                .expect("band row width");
             let off = c + KL - r + 1;
-            let trow = &mut hi[off..off + KL + KU];
-            for (t, &pv) in trow.iter_mut().zip(prow) {
-                *t -= l * pv;
+            let trow: &mut [f64; KL + KU] = (&mut hi[off..off + KL + KU])
+                .try_into()
+                .expect("band row width");
+            for t in 0..KL + KU {
+                trow[t] -= l * prow[t];
             }
             for ax in 0..3 {
                 rhs[r][ax] -= l * bc[ax];
@@ -483,7 +554,14 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]]) -> f64 {
     if min_pivot.is_nan() || min_pivot <= 0.0 {
         return 0.0;
     }
-    // back substitution: x_c = (b_c - sum_{j=1..=KL+KU} U[c][c+j] x_{c+j}) / U[c][c]
+    back_substitute(band, rhs);
+    min_pivot
+}
+
+/// Back substitution with the `U` of [`lu_solve`], in place.
+fn back_substitute(band: &[f64], rhs: &mut [[f64; 3]]) {
+    let n = rhs.len();
+    // x_c: x_c = (b_c - sum_{j=1..=KL+KU} U[c][c+j] x_{c+j}) / U[c][c]
     for c in (0..n).rev() {
         let row = &band[c * W + KL..c * W + W];
         let mut acc = rhs[c];
@@ -498,5 +576,44 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]]) -> f64 {
         let inv = 1.0 / row[0];
         rhs[c] = [acc[0] * inv, acc[1] * inv, acc[2] * inv];
     }
-    min_pivot
+}
+
+/// Solves with the factors [`lu_solve`] left in `band` and `perm` (the
+/// row interchanges and multipliers in the order they were made).
+fn resolve(band: &[f64], perm: &[usize], rhs: &mut [[f64; 3]]) {
+    let n = rhs.len();
+    for c in 0..n {
+        if perm[c] != c {
+            rhs.swap(c, perm[c]);
+        }
+        let bc = rhs[c];
+        for r in c + 1..=(c + KL).min(n - 1) {
+            let l = band[r * W + c + KL - r];
+            if l != 0.0 {
+                for ax in 0..3 {
+                    rhs[r][ax] -= l * bc[ax];
+                }
+            }
+        }
+    }
+    back_substitute(band, rhs);
+}
+
+/// `b - A x` for the band `a` (as assembled) into `out`.
+fn residual(a: &[f64], b: &[[f64; 3]], x: &[[f64; 3]], out: &mut [[f64; 3]]) {
+    let n = x.len();
+    for q in 0..n {
+        let mut acc = b[q];
+        let lo = q.saturating_sub(KL);
+        let hi = (q + KU).min(n - 1);
+        for c in lo..=hi {
+            let v = a[q * W + c + KL - q];
+            if v != 0.0 {
+                for ax in 0..3 {
+                    acc[ax] -= v * x[c][ax];
+                }
+            }
+        }
+        out[q] = acc;
+    }
 }
