@@ -10,7 +10,9 @@
 //! (`banded::solve_riccati`, the recursion it used before) and `before` (a
 //! verbatim copy of the solver as it was before the small-M work,
 //! `benches/baseline/banded_old.rs`), so the ratios are free of the
-//! machine's load; figures are in `BENCHMARKS.md`.
+//! machine's load; `banded_wide` is the same problem with durations
+//! spread over 10^+-1.5 (neighbouring ratios up to ~1e3, refinement step
+//! on). Figures are in `BENCHMARKS.md`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::planner::banded::{BandedProblem, Workspace, solve, solve_riccati_with};
@@ -66,6 +68,19 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_with_input(BenchmarkId::new("before", m), &q, |b, q| {
             b.iter(|| before::solve(black_box(q)).unwrap())
+        });
+        // The same waypoints with durations log-uniform over 10^+-1.5
+        // (neighbouring ratios up to ~1e3): the natural path with its
+        // refinement step (the recursion refuses these).
+        let wide: Vec<f64> = (0..m)
+            .map(|_| 10f64.powf(rng.random_range(-1.5..1.5)))
+            .collect();
+        let pw = BandedProblem {
+            durations: &wide,
+            ..p
+        };
+        group.bench_with_input(BenchmarkId::new("banded_wide", m), &pw, |b, p| {
+            b.iter(|| solve(black_box(p)).unwrap())
         });
     }
     group.finish();
