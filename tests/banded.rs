@@ -1,8 +1,10 @@
-//! Tests of the closed-form minimum-snap solver `fwav::planner::banded`:
-//! known answers, the paper's Case (c), validation errors, and a
-//! cross-check against an independent dense KKT solve (written here, with
-//! nalgebra) on seeded random problems, including duration ratios up to
-//! 1e3 between neighbouring segments.
+//! Tests of the closed-form minimum-snap solver `fwav::planner::banded`
+//! (and its snap-only natural-conditions path `fwav::planner::natural`):
+//! known answers, the paper's Case (c), validation errors, a cross-check
+//! against an independent dense KKT solve (written here, with nalgebra) on
+//! seeded random problems, including duration ratios up to 1e3 between
+//! neighbouring segments, an exact reference (a dense KKT solve in rational
+//! arithmetic, num-rational) and the optimality conditions.
 
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -130,6 +132,13 @@ fn paper_case_c_six_segments() {
         let e = snap_energy(&segs);
         assert!(rel(e, 75.4651706) < 1e-6, "degree {degree}: {e}");
         check_feasible(&p, &segs, 1e-9);
+        // (banded::solve takes the natural path here; the recursion agrees)
+        let nat = snap_energy(&fwav::planner::natural::solve(&p).unwrap());
+        let ric = snap_energy(&fwav::planner::banded::solve_riccati(&p).unwrap());
+        assert!(
+            rel(nat, 75.4651706) < 1e-6 && rel(ric, 75.4651706) < 1e-6,
+            "{nat} {ric}"
+        );
         let p = problem(degree, 3, &dur, &joints, REST_JERK_FREE, REST_JERK_FREE);
         let segs = solve(&p).unwrap();
         let e = snap_energy(&segs);
