@@ -1506,3 +1506,47 @@ fn natural_conditions_hold_at_extreme_ratios() {
         "solved {solved} ratio {max_ratio}"
     );
 }
+
+/// The closed-form uniqueness rule of the natural path (one segment, any
+/// continuity; continuity >= 3, any M) against the dense KKT's
+/// well-posedness, for all 64 boundary patterns (fixed or free v, a, j at
+/// each end) on M = 1, 2, 3 segments, continuity 1..=6, at unit and at
+/// 1e3-graded durations (the rule does not look at the durations).
+#[test]
+fn natural_uniqueness_rule_matches_dense_kkt() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for m in 1..=3usize {
+        let joints = random_joints(&mut rng, m);
+        for k in 1..=6usize {
+            for pattern in 0..64u32 {
+                let mut start = [None; 3];
+                let mut goal = [None; 3];
+                for d in 0..3 {
+                    if pattern & (1 << d) != 0 {
+                        start[d] = Some([0.5, -0.25, 0.0]);
+                    }
+                    if pattern & (1 << (d + 3)) != 0 {
+                        goal[d] = Some([-0.5, 0.0, 0.25]);
+                    }
+                }
+                let ones = vec![1.0; m];
+                let graded: Vec<f64> = (0..m).map(|i| 1e3f64.powi(i as i32 % 2)).collect();
+                let unit = problem(7, k, &ones, &joints, start, goal);
+                let well_posed = dense_well_posed(&unit).is_ok();
+                for dur in [&ones, &graded] {
+                    let p = problem(7, k, dur, &joints, start, goal);
+                    match fwav::planner::natural::solve(&p) {
+                        Ok(segs) => {
+                            assert!(well_posed, "M {m} C{k} {pattern:06b} {dur:?}");
+                            check_feasible(&p, &segs, 1e-7);
+                        }
+                        Err(e) => {
+                            assert!(!well_posed, "M {m} C{k} {pattern:06b} {dur:?}: {e}");
+                            assert_eq!(e.field, "options.continuity_order");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

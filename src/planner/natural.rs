@@ -212,12 +212,14 @@ pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
 
 /// As [`solve`], reusing the buffers of `ws`.
 ///
-/// Uniqueness: a pivot below `1e-10` (rows have max-norm 1) at the given
-/// durations re-factorises the same structure at unit durations; a pivot
-/// below `1e-10` there is an [`InvalidInput`] naming
-/// `options.continuity_order` (no unique solution), otherwise the
-/// original factorisation is used (the weak pivot came from the grading of
-/// very different durations, not from a free direction).
+/// Uniqueness: decided in closed form for one segment and for continuity 3
+/// and above (`structurally_unique`: no unique solution is an [`InvalidInput`]
+/// naming `options.continuity_order`, and small pivots are then only the
+/// grading of very different durations). Otherwise (C1, C2 with two or more
+/// segments) a pivot below `1e-10` (rows have max-norm 1) at the given
+/// durations re-factorises the same structure at unit durations, and a
+/// pivot below `1e-10` there is that error; if not, the original
+/// factorisation is used.
 pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
     super::banded::validate(p, false)?;
     if !applies(p) {
@@ -233,16 +235,22 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
             "the natural-conditions solve needs snap weight only, degree >= 7 and continuity 1..=6",
         ));
     }
+    let structural = structurally_unique(p);
+    if structural == Some(false) {
+        return Err(not_unique(p));
+    }
     let min_pivot = factor_solve(ws, p);
     if min_pivot.is_nan() || min_pivot < WEAK_TOL {
-        let ones = vec![1.0; p.durations.len()];
-        let unit = BandedProblem {
-            durations: &ones,
-            ..*p
-        };
-        let unit_pivot = factor_solve(&mut Workspace::default(), &unit);
-        if unit_pivot.is_nan() || unit_pivot < SINGULAR_TOL {
-            return Err(not_unique(p));
+        if structural.is_none() {
+            let ones = vec![1.0; p.durations.len()];
+            let unit = BandedProblem {
+                durations: &ones,
+                ..*p
+            };
+            let unit_pivot = factor_solve(&mut Workspace::default(), &unit);
+            if unit_pivot.is_nan() || unit_pivot < SINGULAR_TOL {
+                return Err(not_unique(p));
+            }
         }
         if min_pivot.is_nan() || min_pivot <= 0.0 {
             // An exact zero pivot at these durations although the structure
@@ -282,6 +290,52 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
         out.push(Segment::new(t, coeffs));
     }
     Ok(out)
+}
+
+/// Uniqueness decided in closed form where it can be: `Some(unique)` for
+/// one segment (any continuity) and for continuity >= 3 (any `M`), `None`
+/// otherwise (continuity 1, 2 with two or more segments: decided
+/// numerically at unit durations).
+///
+/// Two optima differ by a zero-snap direction `h`: a piecewise cubic,
+/// zero at every joint, with derivatives `1..=k` continuous and the fixed
+/// boundary derivatives zero. For `k >= 3` the cubics of neighbouring
+/// segments agree in value and derivatives 1..3, so `h` is one cubic with
+/// `M + 1` distinct roots: zero for `M >= 3`; for `M = 2`,
+/// `h = c (t - t0)(t - t1)(t - t2)`, whose first, second and third
+/// derivatives are all non-zero at both ends, so any fixed boundary
+/// derivative forces `c = 0`. For `M = 1`, `h = s (s - 1)(a s + b)` in
+/// normalised time, and the fixed derivatives are the rows (in `(a, b)`)
+/// start v `(0, -1)`, a `(-1, 1)`, j `(1, 0)`, goal v `(1, 1)`, a `(2, 1)`,
+/// j `(1, 0)` (up to positive factors, independent of `T`): unique iff two
+/// of them are independent.
+fn structurally_unique(p: &BandedProblem) -> Option<bool> {
+    let m = p.durations.len();
+    if m == 1 {
+        const START: [[f64; 2]; 3] = [[0.0, -1.0], [-1.0, 1.0], [1.0, 0.0]];
+        const GOAL: [[f64; 2]; 3] = [[1.0, 1.0], [2.0, 1.0], [1.0, 0.0]];
+        let mut rows = [[0.0; 2]; 6];
+        let mut len = 0;
+        for d in 0..3 {
+            if p.start[d].is_some() {
+                rows[len] = START[d];
+                len += 1;
+            }
+            if p.goal[d].is_some() {
+                rows[len] = GOAL[d];
+                len += 1;
+            }
+        }
+        let rank2 = (0..len).any(|i| {
+            (i + 1..len).any(|j| rows[i][0] * rows[j][1] - rows[i][1] * rows[j][0] != 0.0)
+        });
+        return Some(rank2);
+    }
+    if p.continuity >= 3 {
+        let any_fixed = p.start.iter().chain(&p.goal).any(Option::is_some);
+        return Some(m >= 3 || any_fixed);
+    }
+    None
 }
 
 fn not_unique(p: &BandedProblem) -> InvalidInput {
