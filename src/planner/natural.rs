@@ -46,11 +46,13 @@
 //! The system has exactly one solution iff the problem has: its solutions
 //! are the minimisers of the convex problem over degree-7 pieces, and two
 //! minimisers differ by a zero-snap direction (a piecewise cubic meeting the
-//! homogeneous conditions). A singular system (e.g. continuity 1 with two or
-//! more segments: the slopes at interior joints are free; or all boundary
+//! homogeneous conditions). A singular system (e.g. continuity 1 with many
+//! segments: the slopes at interior joints are free; or all boundary
 //! derivatives free on one segment) is an [`InvalidInput`] naming
-//! `options.continuity_order`, decided by the pivots at unit durations
-//! (uniqueness is a property of the structure; see [`solve_with`]).
+//! `options.continuity_order`, decided in closed form for one segment and
+//! for continuity 3 and above, and by the pivots at unit durations for C1
+//! and C2 (see [`solve_with`]; that uniqueness does not depend on the
+//! durations is proved for the closed-form cases and assumed for C1, C2).
 //!
 //! # Numerics
 //!
