@@ -1,14 +1,16 @@
 //! `TrackingAccumulator::push` and a good-state `Session::on_state` do not
-//! allocate (checked with a counting global allocator; this binary has one
+//! allocate, with the states as sent and with server-side estimation from
+//! poses only (checked with a counting global allocator; this binary has one
 //! test so no other thread allocates meanwhile).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use fwav::control::EstimatorConfig;
 use fwav::control::{Controller, GainPreset, Gains};
 use fwav::metrics::TrackingAccumulator;
-use fwav::session::{OutputKind, Session, SessionConfig, StateSample};
+use fwav::session::{BodyRate, OutputKind, Session, SessionConfig, StateEstimation, StateSample};
 use fwav::trajectory::{Segment, Trajectory};
 use fwav::vehicle::VehicleParams;
 use nalgebra::{Quaternion, Vector3};
@@ -54,7 +56,7 @@ fn push_and_good_state_steps_do_not_allocate() {
     let mut config = SessionConfig::new(line.clone());
     config.output.kind = OutputKind::Pwm;
     let controller = Controller::new(
-        Arc::new(line),
+        Arc::new(line.clone()),
         Gains::preset(GainPreset::Paper),
         VehicleParams::default(),
     )
@@ -82,5 +84,42 @@ fn push_and_good_state_steps_do_not_allocate() {
         ALLOCS.load(Ordering::SeqCst),
         before,
         "a good-state step allocated"
+    );
+
+    // Server-side estimation (model-aided, body rate estimated): poses only.
+    let mut config = SessionConfig::new(line.clone());
+    config.output.kind = OutputKind::Pwm;
+    let mut est = EstimatorConfig::model_aided();
+    est.period_s = 0.02;
+    config.state_estimation = StateEstimation::Estimator {
+        config: est,
+        body_rate: BodyRate::Estimated,
+    };
+    let controller = Controller::new(
+        Arc::new(line),
+        Gains::preset(GainPreset::Paper),
+        VehicleParams::default(),
+    )
+    .unwrap();
+    let mut session = Session::new(config, controller);
+    let pose = |k: u64| StateSample {
+        velocity: None,
+        angular_velocity: None,
+        ..state(k)
+    };
+    session.on_state(&pose(0));
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for k in 1..500 {
+        let out = session.on_state(&pose(k));
+        assert!(
+            out.command.failsafe_reason.is_empty(),
+            "{}",
+            out.command.failsafe_reason
+        );
+    }
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst),
+        before,
+        "a good-state step with server-side estimation allocated"
     );
 }
