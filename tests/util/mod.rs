@@ -86,18 +86,27 @@ pub async fn spawn_server_with(mut config: ServerConfig) -> TestServer {
     TestServer { server, addr }
 }
 
-/// `../shared/data/<rel>` from the crate root. Panics with the path when the
-/// file is missing, so a test that needs the data fails instead of passing.
+/// The reference data file `<rel>`: under `$FWAV_SHARED_DATA` when set,
+/// else `../shared/data/<rel>` from the crate root (as CI's clone and the
+/// README lay it out), else `../../shared/data/<rel>` (a git worktree one
+/// level deeper). Panics with the paths tried when the file is missing, so
+/// a test that needs the data fails instead of passing.
 pub fn shared_data(rel: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    assert!(
-        p.exists(),
-        "reference data missing: {} (tests read ../shared/data relative to the project root)",
-        p.display()
-    );
-    p
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let candidates: Vec<PathBuf> = match std::env::var_os("FWAV_SHARED_DATA") {
+        Some(dir) => vec![PathBuf::from(dir).join(rel)],
+        None => vec![
+            root.join("../shared/data").join(rel),
+            root.join("../../shared/data").join(rel),
+        ],
+    };
+    match candidates.iter().find(|p| p.exists()) {
+        Some(p) => p.clone(),
+        None => panic!(
+            "reference data missing: tried {:?} (tests read ../shared/data beside the project, or $FWAV_SHARED_DATA)",
+            candidates
+        ),
+    }
 }
 
 /// The four authors' trajectory files.
