@@ -219,13 +219,19 @@ pub struct BandedProblem<'a> {
 /// Uses a thread-local [`Workspace`], so repeated calls allocate only the
 /// output.
 pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
+    with_workspace(|ws| solve_with(ws, p))
+}
+
+/// Runs `f` on this thread's [`Workspace`] (shared by [`solve`] and
+/// [`super::natural::solve`]); a re-entrant call (cannot happen today)
+/// gets a fresh one.
+pub(crate) fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
     thread_local! {
         static WS: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::default());
     }
     WS.with(|ws| match ws.try_borrow_mut() {
-        Ok(mut ws) => solve_with(&mut ws, p),
-        // Re-entrant call (cannot happen today): use a fresh workspace.
-        Err(_) => solve_with(&mut Workspace::default(), p),
+        Ok(mut ws) => f(&mut ws),
+        Err(_) => f(&mut Workspace::default()),
     })
 }
 
@@ -235,7 +241,7 @@ pub struct Workspace {
     /// Per-stage affine decision laws `D z + d`, packed.
     laws: Vec<f64>,
     /// Buffers of the natural-conditions path.
-    natural: super::natural::Workspace,
+    pub(super) natural: super::natural::Workspace,
     /// Fixed-size scratch, created on first use.
     scratch: Option<Box<Scratch>>,
 }

@@ -203,13 +203,7 @@ impl std::fmt::Debug for Workspace {
 /// and `options.velocity_weight` / `options.degree` /
 /// `options.continuity_order` when [`applies`] does not hold.
 pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    thread_local! {
-        static WS: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::default());
-    }
-    WS.with(|ws| match ws.try_borrow_mut() {
-        Ok(mut ws) => solve_with(&mut ws, p),
-        Err(_) => solve_with(&mut Workspace::default(), p),
-    })
+    super::banded::with_workspace(|ws| solve_with(&mut ws.natural, p))
 }
 
 /// As [`solve`], reusing the buffers of `ws`.
