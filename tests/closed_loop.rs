@@ -656,35 +656,29 @@ fn sensing_choices() -> Vec<(&'static str, Sensing)> {
             .and_then(|v| v.parse().ok())
             .unwrap_or(d)
     };
-    let est = EstimatorConfig {
-        acceleration_noise_mps2: env(
-            "FWAV_EST_SIGMA_A",
-            EstimatorConfig::default().acceleration_noise_mps2,
-        ),
+    // The noise and lead of `base`, overridden by `<prefix>_SIGMA_A`,
+    // `<prefix>_SIGMA_ALPHA` and `<prefix>_LEAD` (exploration only).
+    let overridden = |base: EstimatorConfig, prefix: &str| EstimatorConfig {
+        acceleration_noise_mps2: env(&format!("{prefix}_SIGMA_A"), base.acceleration_noise_mps2),
         angular_acceleration_noise_radps2: env(
-            "FWAV_EST_SIGMA_ALPHA",
-            EstimatorConfig::default().angular_acceleration_noise_radps2,
+            &format!("{prefix}_SIGMA_ALPHA"),
+            base.angular_acceleration_noise_radps2,
         ),
-        lead_s: env("FWAV_EST_LEAD", Disturbances::perturbed().latency_s),
-        ..EstimatorConfig::default()
+        lead_s: env(
+            &format!("{prefix}_LEAD"),
+            Disturbances::perturbed().latency_s,
+        ),
+        ..base
     };
+    let est = overridden(EstimatorConfig::default(), "FWAV_EST");
     let aided = EstimatorConfig {
-        acceleration_noise_mps2: env(
-            "FWAV_MA_SIGMA_A",
-            EstimatorConfig::model_aided().acceleration_noise_mps2,
-        ),
-        angular_acceleration_noise_radps2: env(
-            "FWAV_MA_SIGMA_ALPHA",
-            EstimatorConfig::model_aided().angular_acceleration_noise_radps2,
-        ),
-        lead_s: env("FWAV_MA_LEAD", Disturbances::perturbed().latency_s),
         attitude_model_aided: env(
             "FWAV_MA_ATT",
             f64::from(u8::from(
                 EstimatorConfig::model_aided().attitude_model_aided,
             )),
         ) != 0.0,
-        ..EstimatorConfig::model_aided()
+        ..overridden(EstimatorConfig::model_aided(), "FWAV_MA")
     };
     vec![
         ("truth (default)", Sensing::Truth),
