@@ -188,7 +188,7 @@ fn clearance_segment(
         .map(|i| c[i].iter().fold(0.0_f64, |m, v| m.max(v.abs())))
         .fold(1.0_f64, f64::max);
     // Search tolerance on the minimum (the lower bound stays rigorous).
-    let tol = 1e-8 * scale;
+    let tol = 1e-11 * scale;
     let mut ub = f64::INFINITY;
     let mut ub_s = 0.0;
     for i in 0..=64 {
