@@ -167,6 +167,24 @@ fn constrained(c: &mut Criterion) {
         });
     }
     g.finish();
+    // The second speed round's loop (run to the fixed point and answer with
+    // it; a 64-piece retry before each stretch) in the same run, for the
+    // ratio.
+    let mut g = c.benchmark_group("paper_cases_certified_round2");
+    g.sample_size(20);
+    for name in [
+        "case-a-ball",
+        "case-b-wall",
+        "case-a-default",
+        "case-c-heading-limited",
+    ] {
+        let req = example(&format!("{name}.json"));
+        report_work("round2", name, &req, Strategy::ROUND2);
+        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
+            b.iter(|| plan_with(black_box(r), Strategy::ROUND2).unwrap())
+        });
+    }
+    g.finish();
     // The first speed round's path (equality rows in the QP instead of
     // the null-space elimination) in the same run, for the ratio.
     let mut g = c.benchmark_group("paper_cases_certified_round1");

@@ -11,6 +11,11 @@
 //! | (a) degree 7 + heading limit | 13.431067 | 7 | 13.431067 | 3 |
 //! | (b) wall | 10.947577 | 30 (iteration limit, best certified iterate) | 10.835989 | 10 (converged) |
 //! | (c), line | unchanged (equality only) | 0 | unchanged | 0 |
+//!
+//! The stall rule (third round: stop after 3 certified iterations without
+//! progress, answer with the lowest-cost certified iterate): (a) unchanged,
+//! (b) 10.835989 in 10 iterations -> 10.822282 in 6
+//! (`stall_rule_answers_the_lowest_certified_cost_no_later`).
 
 mod planner_check;
 
@@ -274,15 +279,81 @@ fn fast_strategy_matches_the_full_qp_schedule() {
     assert!(fast <= base * (1.0 + 1e-9), "{fast} vs {base}");
 }
 
+/// An example request (proto3 JSON in `examples/`), converted as the RPC does.
+fn example(name: &str) -> PlanRequest {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(format!("{name}.json"));
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let pb: fwav::api::pb::PlanTrajectoryRequest = serde_json::from_str(&text).unwrap();
+    fwav::api::planning::request_from_pb(&pb).unwrap()
+}
+
+/// `plan` (the stall rule: stop after 3 certified iterations without
+/// progress and answer with the lowest-cost certified iterate; a stretch
+/// before a 64-piece retry) against the second round's loop
+/// (`Strategy::ROUND2`: run to the fixed point and answer with it) on the
+/// fixtures and examples that iterate. `plan` never costs more than 1e-6
+/// (relative) above it, never takes more iterations and keeps the
+/// durations; its answer is checked densely.
+/// On case (b) it is strictly cheaper and strictly sooner (the fixed point,
+/// 10.8360, costs more than the certified iterate 3, 10.8223).
+#[test]
+fn stall_rule_answers_the_lowest_certified_cost_no_later() {
+    let cases = [
+        ("case (a)", case_a()),
+        ("case (b)", case_b()),
+        ("case-a-ball", example("case-a-ball")),
+        ("case-b-wall", example("case-b-wall")),
+        ("case-a-default", example("case-a-default")),
+        ("case-c-heading-limited", example("case-c-heading-limited")),
+    ];
+    for (name, req) in cases {
+        let fast = match plan(&req).unwrap() {
+            PlanOutcome::Ok(p) => p,
+            o => panic!("{name}: expected OK, got {o:#?}"),
+        };
+        let fixed = match plan_with(&req, Strategy::ROUND2).unwrap() {
+            PlanOutcome::Ok(p) => p,
+            o => panic!("{name} (round 2): expected OK, got {o:#?}"),
+        };
+        planner_check::assert_certified(&fast, &req);
+        let (cf, cr) = (fast.report.cost, fixed.report.cost);
+        let (itf, itr) = (fast.report.iterations, fixed.report.iterations);
+        println!("{name}: plan {cf:.9} ({itf} it), fixed point {cr:.9} ({itr} it)");
+        // Where the fixed point is the cheaper answer, the stall rule stops
+        // within 1e-6 (relative) of it: the heading-limited loop converges
+        // linearly; it stops 1.0e-7 (relative) above its fixed point, 8 iterations sooner.
+        assert!(cf <= cr * (1.0 + 1e-6), "{name}: {cf} > {cr}");
+        assert!(itf <= itr, "{name}: {itf} > {itr} iterations");
+        let durations = |p: &fwav::planner::Plan| {
+            p.trajectory
+                .segments()
+                .iter()
+                .map(|s| s.duration)
+                .collect::<Vec<f64>>()
+        };
+        assert_eq!(durations(&fast), durations(&fixed), "{name}: durations");
+        if name == "case (b)" {
+            assert!(cf < cr * (1.0 - 1e-4), "{name}: {cf} vs {cr}");
+            assert!(itf < itr, "{name}: {itf} vs {itr} iterations");
+        }
+    }
+}
+
 /// The QP over the null space of the equality rows (`plan`) against the
-/// same loop with the equality rows given to clarabel
-/// (`Strategy::ROUND1`): the same SCP iterations and the same optimum to
+/// same loop with the equality rows given to clarabel (`Strategy::FAST`
+/// with `nullspace` off): the same SCP iterations and the same optimum to
 /// solver tolerance on Cases (a) and (b).
 #[test]
 fn null_space_qp_matches_the_equality_row_path() {
+    let rows_path = Strategy {
+        nullspace: false,
+        ..Strategy::FAST
+    };
     for (name, req) in [("a", case_a()), ("b", case_b())] {
         let (ns, it_ns) = ok_cost(&req, Strategy::FAST);
-        let (rows, it_rows) = ok_cost(&req, Strategy::ROUND1);
+        let (rows, it_rows) = ok_cost(&req, rows_path);
         println!("case ({name}): null space {ns:.9} ({it_ns} it), rows {rows:.9} ({it_rows} it)");
         assert!((ns - rows).abs() <= 1e-6 * rows, "{name}: {ns} vs {rows}");
         assert_eq!(it_ns, it_rows, "{name}");

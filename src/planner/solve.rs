@@ -15,9 +15,16 @@
 //! converged, when a certified iterate changes the cost by at most 1e-7
 //! (relative) with a step of at most 1e-3 x the problem size, or when no
 //! plane binds and no heading row is in (the answer is then the optimum of
-//! the obstacle-free hull restriction and collision-free, hence optimal);
-//! the converged iterate is the answer. Every accepted iterate is certified
-//! for all t; OK is only ever given with the exact certificate.
+//! the obstacle-free hull restriction and collision-free, hence optimal),
+//! or when 3 certified iterations in a row have not lowered the best
+//! certified cost by more than 1e-7 (relative). The answer is the
+//! lowest-cost certified iterate: a fixed point can cost more than an
+//! earlier iterate whose planes did not reproduce themselves, and both keep
+//! every limit and clearance. Every accepted iterate is certified for all
+//! t; OK is only ever given with the exact certificate. With allocated
+//! durations, an infeasible QP at 32 pieces per segment stretches the
+//! durations by 1.5x (up to 5 times) instead of retrying at 64 pieces; the
+//! last stretch, given durations and anchored windows keep the retry.
 //!
 //! The heading-rate limit (non-convex) enters as rows linearised at the
 //! reference, at 15 sample times per segment plus the time of each
@@ -59,6 +66,12 @@ const MAX_PIECES: usize = 64;
 const REFINE_PIECES: usize = 32;
 /// Undamped steps from certified iterates before the loop damps by 0.5.
 const FULL_STEPS: usize = 10;
+/// With [`Strategy::stall_stop`]: certified iterations (at one piece count)
+/// without the best certified cost dropping by more than [`STALL_TOL`]
+/// (relative) after which the loop stops with that best iterate.
+const STALL_ITERATIONS: usize = 3;
+/// Relative cost drop that counts as progress for [`STALL_ITERATIONS`].
+const STALL_TOL: f64 = 1e-7;
 
 /// Plans a trajectory. Bad input is an error; everything else is an outcome.
 ///
@@ -337,7 +350,7 @@ fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, 
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
-        return solve_fixed(&form, req, &bodies, strategy);
+        return solve_fixed(&form, req, &bodies, strategy, MAX_PIECES);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.
     let mut joints = vec![req.start.position];
@@ -361,9 +374,16 @@ fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, 
         );
     }
     let mut out = None;
-    for _ in 0..6 {
+    let anchored = anchors[1..].iter().any(Option::is_some);
+    const ATTEMPTS: usize = 6;
+    for attempt in 0..ATTEMPTS {
         let form = base(durations.clone(), joints.clone(), Vec::new());
-        let res = solve_fixed(&form, req, &bodies, strategy)?;
+        let max_pieces = if strategy.stretch_first && !anchored && attempt + 1 < ATTEMPTS {
+            REFINE_PIECES
+        } else {
+            MAX_PIECES
+        };
+        let res = solve_fixed(&form, req, &bodies, strategy, max_pieces)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
             || matches!(
@@ -372,7 +392,7 @@ fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, 
             );
         out = Some(res);
         // Anchored windows cannot be stretched.
-        if !retry || anchors[1..].iter().any(Option::is_some) {
+        if !retry || anchored {
             break;
         }
         for d in &mut durations {
@@ -503,6 +523,19 @@ pub struct Strategy {
     /// [`super::qp::NullSpace`]) instead of passing them to clarabel; the
     /// reduced QPs are solved without clarabel's iterative refinement.
     pub nullspace: bool,
+    /// Stop once the lowest certified cost has not dropped by more than
+    /// 1e-7 (relative) over 3 certified iterations, and answer with the
+    /// lowest-cost certified iterate (also when the loop converges): every
+    /// certified iterate keeps all limits and clearances for all t, and a
+    /// stationary iterate can cost more than an earlier one whose planes did
+    /// not reproduce themselves (case (b): 10.8223 at iteration 3, against
+    /// 10.8360 at the fixed point, iteration 10).
+    pub stall_stop: bool,
+    /// With allocated durations that may still be stretched by 1.5x, an
+    /// infeasible QP at 32 pieces per segment stretches the durations at
+    /// once instead of retrying at 64 pieces (the retry is kept for given
+    /// durations, anchored windows and the last stretch).
+    pub stretch_first: bool,
 }
 
 impl Strategy {
@@ -512,6 +545,19 @@ impl Strategy {
         direct_pieces: true,
         full_step: true,
         nullspace: true,
+        stall_stop: true,
+        stretch_first: true,
+    };
+    /// [`Strategy::FAST`] of the second speed round (the loop runs to the
+    /// fixed point and answers with it; a 64-piece retry before each
+    /// stretch), kept for benchmarks.
+    pub const ROUND2: Strategy = Strategy {
+        lazy: true,
+        direct_pieces: true,
+        full_step: true,
+        nullspace: true,
+        stall_stop: false,
+        stretch_first: false,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
     /// QP, clarabel's iterative refinement on), kept for benchmarks.
@@ -520,6 +566,8 @@ impl Strategy {
         direct_pieces: true,
         full_step: true,
         nullspace: false,
+        stall_stop: false,
+        stretch_first: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -528,14 +576,19 @@ impl Strategy {
         direct_pieces: false,
         full_step: false,
         nullspace: false,
+        stall_stop: false,
+        stretch_first: false,
     };
 }
 
+/// The sequential convex loop for fixed durations; an infeasible QP doubles
+/// the pieces per segment up to `max_pieces` before it is the answer.
 fn solve_fixed(
     form: &Form,
     req: &PlanRequest,
     bodies: &[(Body, String)],
     strategy: Strategy,
+    max_pieces: usize,
 ) -> Result<PlanOutcome, InvalidInput> {
     let seed = match equality_solve(form) {
         EqSolve::Solved(a) => a,
@@ -629,6 +682,8 @@ fn solve_fixed(
     let mut it = 0;
     let mut last_violations = v0;
     let mut full_steps = 0usize;
+    // Certified iterations at this piece count since the best cost dropped.
+    let mut stall = 0usize;
     let nullspace = if strategy.nullspace {
         NullSpace::new(form)
     } else {
@@ -714,7 +769,7 @@ fn solve_fixed(
         );
         match qp {
             QpResult::Infeasible(tags) => {
-                if pieces < MAX_PIECES {
+                if pieces < max_pieces {
                     pieces *= 2;
                     continue;
                 }
@@ -803,10 +858,19 @@ fn solve_fixed(
                 let planes_free =
                     strategy.full_step && binding_planes == 0 && heading_samples.is_empty();
                 if vs.is_empty() {
+                    if best
+                        .as_ref()
+                        .is_none_or(|b| cost < b.report.cost * (1.0 - STALL_TOL))
+                    {
+                        stall = 0;
+                    } else {
+                        stall += 1;
+                    }
                     if best.as_ref().is_none_or(|b| cost < b.report.cost) {
                         best = Some(p.clone());
                     }
-                    if converged || planes_free || step <= 1e-9 * scale {
+                    let stalled = strategy.stall_stop && stall >= STALL_ITERATIONS;
+                    if converged || planes_free || step <= 1e-9 * scale || stalled {
                         // Certified and stationary: subdivide to shrink the
                         // hull conservatism while iterations remain.
                         if bodies.is_empty()
@@ -815,7 +879,7 @@ fn solve_fixed(
                                 || l.max_acceleration.is_some())
                             || pieces >= REFINE_PIECES
                         {
-                            if strategy.full_step {
+                            if strategy.full_step && !strategy.stall_stop {
                                 // The answer is the stationary iterate (an
                                 // earlier one may have had a lower cost from
                                 // planes that do not reproduce themselves).
@@ -824,6 +888,7 @@ fn solve_fixed(
                             break;
                         }
                         pieces *= 2;
+                        stall = 0;
                         last_cost = f64::INFINITY;
                         last_violations = vs;
                         reference = a;
