@@ -97,16 +97,71 @@ pub fn energy_hessian(deg: usize, r: usize) -> DMatrix<f64> {
     })
 }
 
-/// Bernstein coefficients on [0, 1] of a monomial polynomial on [0, 1].
+/// Degree up to which [`to_bernstein`] reads binomials from a table.
+const BINOM_TABLE_DEG: usize = 63;
+
+/// Pascal's triangle, rows `0..=BINOM_TABLE_DEG`, row `i` at offset
+/// `i (i + 1) / 2` (exact integers in f64 up to row 56, rounded beyond).
+fn binom_table() -> &'static [f64] {
+    static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = Vec::with_capacity((BINOM_TABLE_DEG + 1) * (BINOM_TABLE_DEG + 2) / 2);
+        for i in 0..=BINOM_TABLE_DEG {
+            let o = i * (i + 1) / 2;
+            for j in 0..=i {
+                let v = if j == 0 || j == i {
+                    1.0
+                } else {
+                    let p = o - i; // row i - 1
+                    t[p + j - 1] + t[p + j]
+                };
+                t.push(v);
+            }
+        }
+        t
+    })
+}
+
+/// Bernstein coefficients on [0, 1] of a monomial polynomial on [0, 1]:
+/// `b_i = sum_{j <= i} C(i, j) / C(deg, j) c_j`, in O(deg^2), the
+/// binomials from Pascal's rule (a table up to degree 63, built once; the
+/// certificate's heading-rate polynomials reach degree ~4n).
 pub fn to_bernstein(c: &[f64]) -> Vec<f64> {
-    let deg = c.len().saturating_sub(1);
-    (0..c.len())
-        .map(|i| {
-            (0..=i)
-                .map(|j| binom(i, j) / binom(deg, j) * c[j])
-                .sum::<f64>()
-        })
-        .collect()
+    let n = c.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let deg = n - 1;
+    if deg <= BINOM_TABLE_DEG {
+        let t = binom_table();
+        let row = |i: usize| &t[i * (i + 1) / 2..i * (i + 1) / 2 + i + 1];
+        let d: Vec<f64> = c.iter().zip(row(deg)).map(|(cj, bj)| cj / bj).collect();
+        return (0..n)
+            .map(|i| row(i).iter().zip(&d).map(|(b, dj)| b * dj).sum::<f64>())
+            .collect();
+    }
+    // Beyond the table: Pascal row `deg` first, for d_j = c_j / C(deg, j),
+    // then rows 0..=deg again, b_i = sum_j C(i, j) d_j.
+    let mut row = vec![0.0; n];
+    row[0] = 1.0;
+    for i in 1..n {
+        for j in (1..=i).rev() {
+            row[j] += row[j - 1];
+        }
+    }
+    let d: Vec<f64> = c.iter().zip(&row).map(|(cj, bj)| cj / bj).collect();
+    row.iter_mut().for_each(|v| *v = 0.0);
+    row[0] = 1.0;
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        if i > 0 {
+            for j in (1..=i).rev() {
+                row[j] += row[j - 1];
+            }
+        }
+        out.push((0..=i).map(|j| row[j] * d[j]).sum::<f64>());
+    }
+    out
 }
 
 /// Splits Bernstein coefficients at `u` (de Casteljau): (left, right).
@@ -150,6 +205,37 @@ mod tests {
         let m1 = control_point_matrix(deg, 1, 0.25, 0.75);
         let cp1 = m1 * nalgebra::DVector::from_column_slice(&a);
         assert!((cp1[0] - poly::eval_derivative(&a, 1, 0.25)).abs() < 1e-12);
+    }
+
+    /// The O(deg^2) conversion against the matrix of the definition, and
+    /// the de Casteljau value at both ends and inside, degrees 0..=70 (the
+    /// table and the path beyond it).
+    #[test]
+    fn to_bernstein_matches_the_definition() {
+        for deg in 0..=70usize {
+            let c: Vec<f64> = (0..=deg)
+                .map(|j| ((j * 7919 % 13) as f64 - 6.0) / (1.0 + j as f64))
+                .collect();
+            let b = to_bernstein(&c);
+            let m = mono_to_bern(deg) * nalgebra::DVector::from_column_slice(&c);
+            let scale = b.iter().fold(1.0_f64, |s, v| s.max(v.abs()));
+            for i in 0..=deg {
+                assert!(
+                    (b[i] - m[i]).abs() <= 1e-12 * scale,
+                    "degree {deg}, coefficient {i}: {} vs {}",
+                    b[i],
+                    m[i]
+                );
+            }
+            assert!((b[0] - c[0]).abs() <= 1e-14 * scale);
+            let at1: f64 = c.iter().sum();
+            assert!((b[deg] - at1).abs() <= 1e-12 * scale, "degree {deg}");
+            if deg > 0 {
+                let (l, _) = split_bernstein(&b, 0.3);
+                let v = poly::eval(&c, 0.3);
+                assert!((l[deg] - v).abs() <= 1e-12 * scale, "degree {deg}");
+            }
+        }
     }
 
     #[test]
