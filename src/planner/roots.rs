@@ -3,7 +3,8 @@
 //! Root isolation uses the variation-diminishing property: the number of
 //! real roots in an interval is at most the number of sign changes of the
 //! Bernstein coefficients there. An interval with no sign change has no
-//! root; one with exactly one has exactly one, found by bisection.
+//! root; one with exactly one has exactly one, found by a bracketing
+//! regula falsi (Illinois) step.
 
 use super::basis::{split_bernstein, to_bernstein};
 use crate::trajectory::poly;
@@ -62,7 +63,7 @@ pub fn roots_unit(c: &[f64]) -> Vec<f64> {
         let f0 = b[0];
         let f1 = b[b.len() - 1];
         if sc == 1 && f0.abs() > tol && f1.abs() > tol && (f0 > 0.0) != (f1 > 0.0) {
-            out.push(bisect(&c, lo, hi, f0 > 0.0));
+            out.push(refine_root(&c, lo, hi, f0, f1, 1e3 * tol));
             continue;
         }
         if depth >= MAX_DEPTH || visited > MAX_INTERVALS || hi - lo < 1e-15 {
@@ -82,25 +83,68 @@ pub fn roots_unit(c: &[f64]) -> Vec<f64> {
     out
 }
 
-/// Bisection for the single root in `(lo, hi)`. The sign at `lo` is the
-/// Bernstein end coefficient's (`lo_positive`), not a monomial evaluation:
-/// next to a root at a subdivision point (`lo` itself within rounding of a
-/// root, e.g. exact dyadic coefficients) the monomial value at `lo` can have
-/// the wrong sign, and trusting it would walk the bisection to `hi`.
-fn bisect(c: &[f64], mut lo: f64, mut hi: f64, lo_positive: bool) -> f64 {
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
+/// Width of the bracket (in s) down to which [`refine_root`] bisects
+/// before it takes secant steps.
+const BISECT_TO: f64 = 1.0 / 1024.0;
+
+/// The single root in `(lo, hi)`: bisection down to [`BISECT_TO`], then
+/// the Illinois variant of regula falsi (superlinear, and the bracket is
+/// kept). The end values are the Bernstein end coefficients `f_lo`, `f_hi`
+/// (nonzero, opposite signs), not monomial evaluations: next to a root at a
+/// subdivision point the monomial value there can have the wrong sign.
+///
+/// Secant steps are guarded against a bracket end whose value is rounding
+/// noise (`|f| <= noise`, e.g. the end of a rest-to-rest segment, where the
+/// speed's derivative has a root of high multiplicity): a secant point
+/// would be drawn to that end, and the root inside lost. Bisection first
+/// moves such an end away unless the root is within [`BISECT_TO`] of it; a
+/// secant point closer than 1e-3 of the bracket to a noisy end is replaced
+/// by a bisection, and so is every eighth step. It stops when the bracket
+/// is a few ulps wide: about 10 + 6 evaluations, against about 52 for
+/// bisection alone.
+fn refine_root(
+    c: &[f64],
+    mut lo: f64,
+    mut hi: f64,
+    mut f_lo: f64,
+    mut f_hi: f64,
+    noise: f64,
+) -> f64 {
+    // -1: the last step moved `lo`, +1: it moved `hi`.
+    let mut side = 0i8;
+    for k in 0..400 {
+        let w = hi - lo;
+        if w <= 4.0 * f64::EPSILON * hi.abs().max(lo.abs()) || w <= f64::MIN_POSITIVE {
             break;
         }
-        let fm = poly::eval(c, mid);
-        if fm == 0.0 {
-            return mid;
+        let mut x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+        let near_noisy_end = (x - lo < 1e-3 * w && f_lo.abs() <= noise)
+            || (hi - x < 1e-3 * w && f_hi.abs() <= noise);
+        if w > BISECT_TO || !(x > lo && x < hi) || near_noisy_end || k % 8 == 7 {
+            x = 0.5 * (lo + hi);
+            if x <= lo || x >= hi {
+                break;
+            }
+            side = 0;
         }
-        if (fm > 0.0) == lo_positive {
-            lo = mid;
+        let fx = poly::eval(c, x);
+        if fx == 0.0 {
+            return x;
+        }
+        if (fx > 0.0) == (f_lo > 0.0) {
+            lo = x;
+            f_lo = fx;
+            if side == -1 {
+                f_hi *= 0.5;
+            }
+            side = -1;
         } else {
-            hi = mid;
+            hi = x;
+            f_hi = fx;
+            if side == 1 {
+                f_lo *= 0.5;
+            }
+            side = 1;
         }
     }
     0.5 * (lo + hi)
@@ -165,6 +209,98 @@ mod tests {
                 "{centre}: {s} {v}"
             );
         }
+    }
+
+    /// Products of up to 12 linear factors with roots at least 0.01 apart
+    /// (deterministic pseudo-random): every root found, to working precision.
+    #[test]
+    fn finds_every_root_of_products_of_factors() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..200 {
+            let k = 1 + trial % 12;
+            let mut roots: Vec<f64> = Vec::new();
+            while roots.len() < k {
+                let r = 0.005 + 0.99 * next();
+                if roots.iter().all(|q| (q - r).abs() >= 0.01) {
+                    roots.push(r);
+                }
+            }
+            roots.sort_by(f64::total_cmp);
+            let scale = 0.5 + 2.0 * next();
+            let mut c = vec![scale];
+            for r in &roots {
+                c = poly::multiply(&c, &[-r, 1.0]);
+            }
+            let got = roots_unit(&c);
+            assert_eq!(got.len(), k, "trial {trial}: {got:?} vs {roots:?}");
+            for (g, r) in got.iter().zip(&roots) {
+                // a root to working precision (|p(g)| within Horner's
+                // rounding bound) and the right one: the expanded
+                // coefficients are rounded, which moves clustered roots by
+                // up to ~2e-8 at degree 8 and 4e-6 at degree 15, and at
+                // degree 19 merges some (the roots are 0.01 apart, so 1e-4
+                // tells them apart; degree <= 12 here)
+                let bound: f64 = c
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| v.abs() * g.powi(i as i32))
+                    .sum::<f64>()
+                    * 4.0
+                    * c.len() as f64
+                    * f64::EPSILON;
+                let v = poly::eval(&c, *g);
+                assert!(
+                    v.abs() <= bound,
+                    "trial {trial}: p({g}) = {v}, bound {bound}"
+                );
+                assert!((g - r).abs() < 1e-4, "trial {trial}: {g} vs {r}");
+            }
+        }
+    }
+
+    /// The squared horizontal speed of the last segment of the planner's
+    /// 10,000-segment test (degree 7, rest at the goal): its derivative has
+    /// a simple root at 0.0716 and one of multiplicity 5 at s = 1, where the
+    /// end value is rounding noise of the wrong sign (-1e-12 against
+    /// coefficients of ~900). Pure secant steps from that noisy end found
+    /// the root at 1 and missed the maximum (2.035 m/s certified where the
+    /// samples reach 2.066 m/s).
+    #[test]
+    fn root_beside_a_noisy_multiple_root_at_the_end() {
+        let h2 = [
+            4.1428151662372015,
+            3.4559352809495447,
+            -22.037512176643016,
+            -24.802184988031204,
+            48.58788248514493,
+            74.25596590654656,
+            -60.746889185071346,
+            -115.03870254774725,
+            48.08698541173202,
+            99.33298389764914,
+            -23.702028437154105,
+            -55.89709326996885,
+            24.36184245635635,
+        ];
+        let d = poly::derivative(&h2);
+        let r = roots_unit(&d);
+        assert!(
+            r.iter()
+                .any(|s| (s - 0.071_580_891_561_750_85).abs() < 1e-9),
+            "{r:?}"
+        );
+        let (v, s) = max_unit(&h2);
+        assert!((s - 0.071_580_891_561_750_85).abs() < 1e-9, "argmax {s}");
+        let dense = (0..=100_000)
+            .map(|i| poly::eval(&h2, i as f64 / 100_000.0))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(v >= dense && v - dense < 1e-9, "{v} vs sampled {dense}");
     }
 
     #[test]
