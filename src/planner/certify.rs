@@ -3,7 +3,8 @@
 //! Speeds, accelerations and heading rate: the maximum of a polynomial (or
 //! rational function) on each segment is attained at an end point or at a
 //! real root of its derivative, found by Bernstein root isolation
-//! ([`super::roots`]). Clearance: branch and bound over sub-intervals with
+//! ([`super::roots`]); segments whose Bernstein-hull bound is below the
+//! best exact value found are skipped (see [`certify`]). Clearance: branch and bound over sub-intervals with
 //! the Bernstein convex hull giving a rigorous lower bound
 //! (`min_i n . P_i - h(n) <= sd(p(t))`) and point evaluations an upper one.
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
@@ -38,16 +39,6 @@ fn sub(a: &[f64], b: &[f64]) -> Vec<f64> {
     add(a, &neg(b))
 }
 
-fn upd(e: &mut Extremum, value: f64, time: f64, segment: usize) {
-    if value > e.value {
-        *e = Extremum {
-            value,
-            time,
-            segment,
-        };
-    }
-}
-
 /// Heading rate |psi_dot| (rad/s) of segment-local normalised derivative
 /// polynomials at s, or None where the horizontal speed is at or below the threshold.
 fn heading_rate_at(
@@ -68,20 +59,25 @@ fn heading_rate_at(
     Some(((vx * ay - vy * ax) / d).abs() / t)
 }
 
-/// Computes the certificate of normalised coefficients `a`.
-pub fn certify(
-    form: &Form,
-    a: &[f64],
-    limits: &Limits,
-    bodies: &[(Body, String)],
-    margin: f64,
-) -> Certificate {
-    let mut cert = Certificate::default();
-    let starts = form.starts();
-    let thr = limits.heading_rate_min_speed;
-    for seg in 0..form.m() {
-        let t = form.durations[seg];
-        let t0 = starts[seg];
+/// One segment's derivative polynomials in normalised time `s = t / T`.
+struct SegPolys {
+    /// Duration T, s.
+    t: f64,
+    xd: Vec<f64>,
+    yd: Vec<f64>,
+    zd: Vec<f64>,
+    xdd: Vec<f64>,
+    ydd: Vec<f64>,
+    /// Squared horizontal speed (x'^2 + y'^2, in s).
+    h2: Vec<f64>,
+    /// Squared acceleration norm (in s).
+    a2: Vec<f64>,
+    /// Heading-rate numerator x' y'' - y' x'' (in s).
+    num: Vec<f64>,
+}
+
+impl SegPolys {
+    fn new(form: &Form, a: &[f64], seg: usize) -> SegPolys {
         let x = form.coeffs(a, 0, seg);
         let y = form.coeffs(a, 1, seg);
         let z = form.coeffs(a, 2, seg);
@@ -95,50 +91,148 @@ pub fn certify(
             poly::derivative(&yd),
             poly::derivative(&zd),
         );
-        // horizontal speed
         let h2 = add(&poly::multiply(&xd, &xd), &poly::multiply(&yd, &yd));
-        let (v, s) = max_unit(&h2);
-        upd(
-            &mut cert.max_horizontal_speed,
-            v.max(0.0).sqrt() / t,
-            t0 + s * t,
-            seg,
-        );
-        // vertical speed
-        for c in [zd.clone(), neg(&zd)] {
-            let (v, s) = max_unit(&c);
-            upd(&mut cert.max_vertical_speed, v / t, t0 + s * t, seg);
-        }
-        // acceleration
         let a2 = add(
             &add(&poly::multiply(&xdd, &xdd), &poly::multiply(&ydd, &ydd)),
             &poly::multiply(&zdd, &zdd),
         );
-        let (v, s) = max_unit(&a2);
-        upd(
-            &mut cert.max_acceleration,
-            v.max(0.0).sqrt() / (t * t),
-            t0 + s * t,
-            seg,
-        );
-        // heading rate: candidates are the ends, the threshold crossings and
-        // the critical points of N / D.
         let num = sub(&poly::multiply(&xd, &ydd), &poly::multiply(&yd, &xdd));
-        let dnum = poly::derivative(&num);
-        let dden = poly::derivative(&h2);
-        let crit = sub(&poly::multiply(&dnum, &h2), &poly::multiply(&num, &dden));
-        let mut thr_poly = h2.clone();
-        thr_poly[0] -= (thr * t).powi(2);
-        let mut cands = vec![0.0, 1.0];
-        cands.extend(roots_unit(&crit));
-        for r in roots_unit(&thr_poly) {
-            // just inside the admissible region on both sides
-            cands.push((r + 1e-12).min(1.0));
-            cands.push((r - 1e-12).max(0.0));
+        SegPolys {
+            t: form.durations[seg],
+            xd,
+            yd,
+            zd,
+            xdd,
+            ydd,
+            h2,
+            a2,
+            num,
         }
-        for s in cands {
-            if let Some(v) = heading_rate_at(&xd, &yd, &xdd, &ydd, t, s, thr) {
-                upd(&mut cert.max_heading_rate, v, t0 + s * t, seg);
+    }
+
+    /// Rigorous upper bounds on the segment's horizontal speed, vertical
+    /// speed, acceleration norm and heading rate (SI units), from the
+    /// Bernstein convex hull of each polynomial on [0, 1].
+    fn bounds(&self, thr: f64) -> [f64; 4] {
+        let hull = |c: &[f64]| {
+            to_bernstein(c)
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let t = self.t;
+        let (h_lo, h_hi) = hull(&self.h2);
+        let (z_lo, z_hi) = hull(&self.zd);
+        let (_, a_hi) = hull(&self.a2);
+        let (n_lo, n_hi) = hull(&self.num);
+        // where the heading rate counts, x'^2 + y'^2 > (thr T)^2
+        let den = h_lo.max((thr * t).powi(2));
+        let heading = if den > 0.0 {
+            n_lo.abs().max(n_hi.abs()) / den / t
+        } else {
+            f64::INFINITY
+        };
+        [
+            h_hi.max(0.0).sqrt() / t,
+            z_lo.abs().max(z_hi.abs()) / t,
+            a_hi.max(0.0).sqrt() / (t * t),
+            heading,
+        ]
+    }
+}
+
+/// Relative slack on the hull bounds before a segment is skipped (the
+/// conversion to Bernstein form rounds).
+const BOUND_SLACK: f64 = 1e-9;
+
+/// Computes the certificate of normalised coefficients `a`.
+///
+/// Each maximum is exact (end points and the real roots of the derivative,
+/// per segment), searched branch-and-bound style: segments in decreasing
+/// order of their Bernstein-hull upper bound, stopping once the bound is
+/// below the best exact value found. Among equal maxima the earliest
+/// segment is reported, as a plain scan would.
+pub fn certify(
+    form: &Form,
+    a: &[f64],
+    limits: &Limits,
+    bodies: &[(Body, String)],
+    margin: f64,
+) -> Certificate {
+    let mut cert = Certificate::default();
+    let starts = form.starts();
+    let thr = limits.heading_rate_min_speed;
+    let m = form.m();
+    let bounds: Vec<[f64; 4]> = (0..m)
+        .map(|seg| SegPolys::new(form, a, seg).bounds(thr))
+        .collect();
+    // Extremum update with the earliest segment winning a tie.
+    let upd = |e: &mut Extremum, value: f64, time: f64, segment: usize| {
+        if value > e.value || (value == e.value && segment < e.segment && value > 0.0) {
+            *e = Extremum {
+                value,
+                time,
+                segment,
+            };
+        }
+    };
+    let mut order: Vec<usize> = (0..m).collect();
+    for q in 0..4 {
+        order.sort_by(|&i, &j| bounds[j][q].total_cmp(&bounds[i][q]).then(i.cmp(&j)));
+        for &seg in &order {
+            let e = match q {
+                0 => &cert.max_horizontal_speed,
+                1 => &cert.max_vertical_speed,
+                2 => &cert.max_acceleration,
+                _ => &cert.max_heading_rate,
+            };
+            if bounds[seg][q] * (1.0 + BOUND_SLACK) < e.value {
+                break;
+            }
+            let p = SegPolys::new(form, a, seg);
+            let (t, t0) = (p.t, starts[seg]);
+            match q {
+                0 => {
+                    let (v, s) = max_unit(&p.h2);
+                    let e = &mut cert.max_horizontal_speed;
+                    upd(e, v.max(0.0).sqrt() / t, t0 + s * t, seg);
+                }
+                1 => {
+                    for c in [p.zd.clone(), neg(&p.zd)] {
+                        let (v, s) = max_unit(&c);
+                        upd(&mut cert.max_vertical_speed, v / t, t0 + s * t, seg);
+                    }
+                }
+                2 => {
+                    let (v, s) = max_unit(&p.a2);
+                    let e = &mut cert.max_acceleration;
+                    upd(e, v.max(0.0).sqrt() / (t * t), t0 + s * t, seg);
+                }
+                _ => {
+                    // candidates: the ends, the threshold crossings and the
+                    // critical points of N / D
+                    let dnum = poly::derivative(&p.num);
+                    let dden = poly::derivative(&p.h2);
+                    let crit = sub(
+                        &poly::multiply(&dnum, &p.h2),
+                        &poly::multiply(&p.num, &dden),
+                    );
+                    let mut thr_poly = p.h2.clone();
+                    thr_poly[0] -= (thr * t).powi(2);
+                    let mut cands = vec![0.0, 1.0];
+                    cands.extend(roots_unit(&crit));
+                    for r in roots_unit(&thr_poly) {
+                        // just inside the admissible region on both sides
+                        cands.push((r + 1e-12).min(1.0));
+                        cands.push((r - 1e-12).max(0.0));
+                    }
+                    for s in cands {
+                        if let Some(v) = heading_rate_at(&p.xd, &p.yd, &p.xdd, &p.ydd, t, s, thr) {
+                            upd(&mut cert.max_heading_rate, v, t0 + s * t, seg);
+                        }
+                    }
+                }
             }
         }
     }
