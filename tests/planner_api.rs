@@ -93,6 +93,7 @@ async fn case_c_heading_limited_replanned_from_moving_starts() {
             );
         }
     }
+    println!("{ok} of 5 moving starts planned");
     assert!(ok >= 3, "{ok} of 5 moving starts planned");
     t.server.shutdown().await.unwrap();
 }

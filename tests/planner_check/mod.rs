@@ -78,15 +78,25 @@ fn pva(c: &[f64], t: f64) -> (f64, f64, f64) {
     (p, v, a)
 }
 
-/// Dense sampling of the segments `segs` (>= `SAMPLES` + 1 points each).
+/// Dense sampling of the segments `segs` (>= `SAMPLES` + 1 points each;
+/// the heading rate also 2,001 points around its largest sample).
 fn dense_range(segs: &[fwav::trajectory::Segment], req: &PlanRequest) -> Dense {
     let thr = req.limits.heading_rate_min_speed;
     let mut d = Dense {
         min_clearance: vec![f64::INFINITY; req.obstacles.len()],
         ..Default::default()
     };
+    let psi_at = |seg: &fwav::trajectory::Segment, t: f64| {
+        let [cx, cy, _] = &seg.coeffs;
+        let (_, vx, ax) = pva(cx, t);
+        let (_, vy, ay) = pva(cy, t);
+        let vh = (vx * vx + vy * vy).sqrt();
+        (vh > thr).then(|| ((vx * ay - vy * ax) / (vh * vh)).abs())
+    };
     for seg in segs {
         let [cx, cy, cz] = &seg.coeffs;
+        // this segment's largest heading-rate sample and its index
+        let mut psi_best = (f64::NEG_INFINITY, 0usize);
         for i in 0..=SAMPLES {
             let t = seg.duration * i as f64 / SAMPLES as f64;
             let (px, vx, ax) = pva(cx, t);
@@ -97,12 +107,29 @@ fn dense_range(segs: &[fwav::trajectory::Segment], req: &PlanRequest) -> Dense {
             d.max_vv = d.max_vv.max(vz.abs());
             d.max_acc = d.max_acc.max((ax * ax + ay * ay + az * az).sqrt());
             if vh > thr {
-                d.max_psi_dot = d.max_psi_dot.max(((vx * ay - vy * ax) / (vh * vh)).abs());
+                let psi = ((vx * ay - vy * ax) / (vh * vh)).abs();
+                d.max_psi_dot = d.max_psi_dot.max(psi);
+                if psi > psi_best.0 {
+                    psi_best = (psi, i);
+                }
             }
             if !req.obstacles.is_empty() {
                 let p = Vector3::new(px, py, pz);
                 for (k, o) in req.obstacles.iter().enumerate() {
                     d.min_clearance[k] = d.min_clearance[k].min(sd(&o.shape, &p));
+                }
+            }
+        }
+        // The heading rate can peak sharply (speed just above the
+        // threshold): 2,000 more samples between the neighbours of this
+        // segment's largest sample, when it is within 1% of the maximum.
+        if psi_best.0 >= 0.99 * d.max_psi_dot {
+            let step = seg.duration / SAMPLES as f64;
+            let t0 = step * psi_best.1.saturating_sub(1) as f64;
+            for j in 0..=2000 {
+                let t = (t0 + 2.0 * step * j as f64 / 2000.0).min(seg.duration);
+                if let Some(psi) = psi_at(seg, t) {
+                    d.max_psi_dot = d.max_psi_dot.max(psi);
                 }
             }
         }
