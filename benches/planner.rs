@@ -41,6 +41,12 @@
 //! The 2 ms target is met for (c) only; for (b) clarabel is now less than
 //! half of a plan (the plane search and the per-iteration certificate are
 //! the rest); see BENCHMARKS.md.
+//!
+//! Fourth round (2026-12-17 18:13 UTC, load 1.2-1.5, `plan` / round 2 loop
+//! in the same run): (a) 7.30 / 7.67 ms, (b) 12.2 / 17.9 ms, (c) 0.282 ms,
+//! (a)-default 19.0 / 22.9 ms, (c) heading-limited 24.2 / 32.4 ms;
+//! unconstrained certified plan M = 2, 10, 128, 1000: 32.4 us, 83.6 us,
+//! 0.725 ms, 5.69 ms (the certificate speed-up; details in BENCHMARKS.md).
 
 use std::hint::black_box;
 
