@@ -174,52 +174,52 @@ fn constrained(c: &mut Criterion) {
     }
     g.finish();
     // The second speed round's loop (run to the fixed point and answer with
-    // it; a 64-piece retry before each stretch) in the same run, for the
-    // ratio.
-    let mut g = c.benchmark_group("paper_cases_certified_round2");
-    g.sample_size(20);
-    for name in [
-        "case-a-ball",
-        "case-b-wall",
-        "case-a-default",
-        "case-c-heading-limited",
-    ] {
-        let req = example(&format!("{name}.json"));
-        report_work("round2", name, &req, Strategy::ROUND2);
-        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
-            b.iter(|| plan_with(black_box(r), Strategy::ROUND2).unwrap())
-        });
+    // it; a 64-piece retry before each stretch), the first round's path
+    // (equality rows in the QP instead of the null-space elimination) and
+    // the earlier schedule (every hull constraint and plane in every QP,
+    // 8 -> 16 -> 32 pieces, damping 0.5), in the same run, for the ratios.
+    let earlier: [(&str, Strategy, usize, &[&str]); 3] = [
+        (
+            "round2",
+            Strategy::ROUND2,
+            20,
+            &[
+                "case-a-ball",
+                "case-b-wall",
+                "case-a-default",
+                "case-c-heading-limited",
+            ],
+        ),
+        (
+            "round1",
+            Strategy::ROUND1,
+            20,
+            &["case-a-ball", "case-b-wall", "case-a-default"],
+        ),
+        (
+            "baseline",
+            Strategy::BASELINE,
+            10,
+            &[
+                "case-a-ball",
+                "case-b-wall",
+                "case-c-waypoints",
+                "case-a-default",
+            ],
+        ),
+    ];
+    for (label, strategy, samples, names) in earlier {
+        let mut g = c.benchmark_group(format!("paper_cases_certified_{label}"));
+        g.sample_size(samples);
+        for name in names {
+            let req = example(&format!("{name}.json"));
+            report_work(label, name, &req, strategy);
+            g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
+                b.iter(|| plan_with(black_box(r), strategy).unwrap())
+            });
+        }
+        g.finish();
     }
-    g.finish();
-    // The first speed round's path (equality rows in the QP instead of
-    // the null-space elimination) in the same run, for the ratio.
-    let mut g = c.benchmark_group("paper_cases_certified_round1");
-    g.sample_size(20);
-    for name in ["case-a-ball", "case-b-wall", "case-a-default"] {
-        let req = example(&format!("{name}.json"));
-        report_work("round1", name, &req, Strategy::ROUND1);
-        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
-            b.iter(|| plan_with(black_box(r), Strategy::ROUND1).unwrap())
-        });
-    }
-    g.finish();
-    // The earlier schedule (every hull constraint and plane in every QP,
-    // 8 -> 16 -> 32 pieces, damping 0.5) in the same run, for the ratio.
-    let mut g = c.benchmark_group("paper_cases_certified_baseline");
-    g.sample_size(10);
-    for name in [
-        "case-a-ball",
-        "case-b-wall",
-        "case-c-waypoints",
-        "case-a-default",
-    ] {
-        let req = example(&format!("{name}.json"));
-        report_work("baseline", name, &req, Strategy::BASELINE);
-        g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
-            b.iter(|| plan_with(black_box(r), Strategy::BASELINE).unwrap())
-        });
-    }
-    g.finish();
 }
 
 criterion_group!(benches, unconstrained, constrained);
