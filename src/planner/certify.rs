@@ -160,6 +160,19 @@ pub fn certify(
     bodies: &[(Body, String)],
     margin: f64,
 ) -> Certificate {
+    certify_with(form, a, limits, bodies, margin, true)
+}
+
+/// [`certify`], with the bound pruning on or off (off: every segment is
+/// searched exactly; the tests check both give the same certificate).
+fn certify_with(
+    form: &Form,
+    a: &[f64],
+    limits: &Limits,
+    bodies: &[(Body, String)],
+    margin: f64,
+    prune: bool,
+) -> Certificate {
     let mut cert = Certificate::default();
     let starts = form.starts();
     let thr = limits.heading_rate_min_speed;
@@ -187,7 +200,7 @@ pub fn certify(
                 2 => &cert.max_acceleration,
                 _ => &cert.max_heading_rate,
             };
-            if bounds[seg][q] * (1.0 + BOUND_SLACK) < e.value {
+            if prune && bounds[seg][q] * (1.0 + BOUND_SLACK) < e.value {
                 break;
             }
             let p = SegPolys::new(form, a, seg);
@@ -375,4 +388,77 @@ pub fn violations(cert: &Certificate, limits: &Limits, margin: f64) -> Vec<Viola
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pruned and exhaustive searches give the same certificate, bit for
+    /// bit (values, times and segments, ties included), on seeded random
+    /// problems: degrees 5-9, C2-C3, durations over 0.3-3 s, moving ends,
+    /// and a back-and-forth path whose segments repeat (ties).
+    #[test]
+    fn pruning_keeps_the_certificate() {
+        let mut state = 0x853c_49e6_748f_ea9b_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut pruned = 0usize;
+        for trial in 0..60 {
+            let m = 1 + trial % 12;
+            let n = 5 + trial % 5;
+            let back_and_forth = trial % 6 == 0;
+            let joints: Vec<V3> = (0..=m)
+                .map(|i| {
+                    if back_and_forth {
+                        V3::new((i % 2) as f64, 0.0, 0.0)
+                    } else {
+                        V3::new(4.0 * next() - 2.0, 4.0 * next() - 2.0, 2.0 * next())
+                    }
+                })
+                .collect();
+            let durations: Vec<f64> = (0..m)
+                .map(|_| {
+                    if back_and_forth {
+                        1.0
+                    } else {
+                        0.3 + 2.7 * next()
+                    }
+                })
+                .collect();
+            let v0 = if back_and_forth {
+                V3::zeros()
+            } else {
+                V3::new(next() - 0.5, next() - 0.5, 0.2 * next())
+            };
+            let form = Form {
+                n,
+                k: 2 + trial % 2,
+                durations,
+                joints,
+                start: [Some(v0), Some(V3::zeros()), None],
+                goal: [Some(V3::zeros()), Some(V3::zeros()), None],
+                interior: Vec::new(),
+                mu_p: 1.0,
+                mu_v: if trial % 3 == 0 { 0.5 } else { 0.0 },
+            };
+            let a = match super::super::solve::banded_solve(&form) {
+                Some(a) => a,
+                None => continue,
+            };
+            let limits = Limits {
+                heading_rate_min_speed: 0.05,
+                ..Limits::default()
+            };
+            let fast = certify_with(&form, &a, &limits, &[], 0.0, true);
+            let full = certify_with(&form, &a, &limits, &[], 0.0, false);
+            assert_eq!(fast, full, "trial {trial}: m {m}, degree {n}");
+            pruned += usize::from(m > 2);
+        }
+        assert!(pruned >= 30, "{pruned} multi-segment trials");
+    }
 }
