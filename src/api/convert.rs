@@ -107,17 +107,21 @@ pub fn required_trajectory(
     trajectory_from_pb(t).map_err(|e| e.within(field))
 }
 
-/// A core trajectory on the wire.
+/// A core trajectory on the wire. Negative zeros (from sign flips of zero
+/// coefficients in the solvers) go out as `0.0`, so JSON shows `0.0`, not
+/// `-0.0`; every other value is passed bit for bit.
 pub fn trajectory_to_pb(t: &Trajectory) -> pb::Trajectory {
+    // x + 0.0 is x for every x except -0.0, which becomes +0.0 (IEEE 754).
+    let wire = |c: &[f64]| c.iter().map(|v| v + 0.0).collect();
     pb::Trajectory {
         segments: t
             .segments()
             .iter()
             .map(|s| pb::PolynomialSegment {
                 duration_s: s.duration,
-                x: s.coeffs[0].clone(),
-                y: s.coeffs[1].clone(),
-                z: s.coeffs[2].clone(),
+                x: wire(&s.coeffs[0]),
+                y: wire(&s.coeffs[1]),
+                z: wire(&s.coeffs[2]),
             })
             .collect(),
     }
@@ -254,6 +258,22 @@ mod tests {
         };
         let t = trajectory_from_pb(&pb_t).unwrap();
         assert_eq!(trajectory_to_pb(&t), pb_t);
+        // negative zero goes out as +0.0; other values bit for bit
+        let neg = pb::Trajectory {
+            segments: vec![pb::PolynomialSegment {
+                duration_s: 1.0,
+                x: vec![-0.0, -1e-300, 0.1],
+                y: vec![0.0],
+                z: vec![-0.0],
+            }],
+        };
+        let out = trajectory_to_pb(&trajectory_from_pb(&neg).unwrap());
+        let seg = &out.segments[0];
+        assert_eq!(seg.x[0].to_bits(), 0.0_f64.to_bits());
+        assert_eq!(seg.x[1].to_bits(), (-1e-300_f64).to_bits());
+        assert_eq!(seg.x[2].to_bits(), 0.1_f64.to_bits());
+        assert_eq!(seg.z[0].to_bits(), 0.0_f64.to_bits());
+        assert!(!serde_json::to_string(&out).unwrap().contains("-0.0"));
         let bad = pb::Trajectory {
             segments: vec![pb::PolynomialSegment {
                 duration_s: -1.0,
