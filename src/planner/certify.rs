@@ -400,13 +400,7 @@ mod tests {
     /// and a back-and-forth path whose segments repeat (ties).
     #[test]
     fn pruning_keeps_the_certificate() {
-        let mut state = 0x853c_49e6_748f_ea9b_u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::planner::xorshift_unit(0x853c_49e6_748f_ea9b_u64);
         let mut pruned = 0usize;
         for trial in 0..60 {
             let m = 1 + trial % 12;

@@ -47,4 +47,17 @@ pub mod types;
 pub mod validate;
 
 pub use solve::{Strategy, plan, plan_with};
+
+/// Deterministic pseudo-random numbers in [0, 1) for the module tests
+/// (xorshift64 from `seed`, 53-bit mantissa).
+#[cfg(test)]
+pub(crate) fn xorshift_unit(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
 pub use types::*;

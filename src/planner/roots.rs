@@ -215,13 +215,7 @@ mod tests {
     /// (deterministic pseudo-random): every root found, to working precision.
     #[test]
     fn finds_every_root_of_products_of_factors() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::planner::xorshift_unit(0x2545_f491_4f6c_dd1d_u64);
         for trial in 0..200 {
             let k = 1 + trial % 12;
             let mut roots: Vec<f64> = Vec::new();
