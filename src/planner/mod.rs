@@ -37,6 +37,7 @@ pub mod alloc;
 pub mod banded;
 pub mod basis;
 pub mod certify;
+pub mod dual;
 pub mod geometry;
 pub mod natural;
 pub mod problem;
