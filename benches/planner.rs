@@ -144,9 +144,12 @@ fn report_work(label: &str, name: &str, req: &PlanRequest, s: Strategy) {
     let st = fwav::planner::qp::stats::read();
     let p = out.ok().unwrap_or_else(|| panic!("{label} {name}: not OK"));
     eprintln!(
-        "work {label} {name}: {} SCP iterations, {} QPs, {} clarabel solves, {} IPM iterations, {:.3} ms in clarabel, cost {:.9}",
+        "work {label} {name}: {} SCP iterations, {} QPs, {} dual active-set solves ({} steps, {:.3} ms), {} clarabel solves, {} IPM iterations, {:.3} ms in clarabel, cost {:.9}",
         p.report.iterations,
         st.qps,
+        st.dual_solves,
+        st.dual_steps,
+        st.dual_nanos as f64 * 1e-6,
         st.solves,
         st.ipm_iterations,
         st.solver_nanos as f64 * 1e-6,
@@ -173,12 +176,24 @@ fn constrained(c: &mut Criterion) {
         });
     }
     g.finish();
-    // The second speed round's loop (run to the fixed point and answer with
+    // The fourth speed round (every QP through clarabel, no dual
+    // active-set solver), the second speed round's loop (run to the fixed point and answer with
     // it; a 64-piece retry before each stretch), the first round's path
     // (equality rows in the QP instead of the null-space elimination) and
     // the earlier schedule (every hull constraint and plane in every QP,
     // 8 -> 16 -> 32 pieces, damping 0.5), in the same run, for the ratios.
-    let earlier: [(&str, Strategy, usize, &[&str]); 3] = [
+    let earlier: [(&str, Strategy, usize, &[&str]); 4] = [
+        (
+            "round4",
+            Strategy::ROUND4,
+            20,
+            &[
+                "case-a-ball",
+                "case-b-wall",
+                "case-a-default",
+                "case-c-heading-limited",
+            ],
+        ),
         (
             "round2",
             Strategy::ROUND2,

@@ -35,6 +35,7 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::basis::{control_point_matrix, energy_hessian, mono_to_bern};
+use super::dual;
 use super::problem::{EqRow, Form};
 use super::types::ConstraintKind;
 
@@ -49,6 +50,9 @@ pub mod stats {
     static QPS: AtomicU64 = AtomicU64::new(0);
     static IPM_ITERS: AtomicU64 = AtomicU64::new(0);
     static NANOS: AtomicU64 = AtomicU64::new(0);
+    static DUAL_SOLVES: AtomicU64 = AtomicU64::new(0);
+    static DUAL_STEPS: AtomicU64 = AtomicU64::new(0);
+    static DUAL_NANOS: AtomicU64 = AtomicU64::new(0);
 
     /// Counters since the last [`reset`] (all threads).
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,6 +65,14 @@ pub mod stats {
         pub ipm_iterations: u64,
         /// Wall time inside clarabel (setup + solve), ns.
         pub solver_nanos: u64,
+        /// Solves answered by the dual active-set solver
+        /// ([`crate::planner::dual`]) without clarabel.
+        pub dual_solves: u64,
+        /// Active-set steps (additions plus drops) over those solves.
+        pub dual_steps: u64,
+        /// Wall time inside the dual active-set solver (including the
+        /// attempts that fell back to clarabel), ns.
+        pub dual_nanos: u64,
     }
 
     /// Reads the counters.
@@ -70,12 +82,23 @@ pub mod stats {
             solves: SOLVES.load(Ordering::Relaxed),
             ipm_iterations: IPM_ITERS.load(Ordering::Relaxed),
             solver_nanos: NANOS.load(Ordering::Relaxed),
+            dual_solves: DUAL_SOLVES.load(Ordering::Relaxed),
+            dual_steps: DUAL_STEPS.load(Ordering::Relaxed),
+            dual_nanos: DUAL_NANOS.load(Ordering::Relaxed),
         }
     }
 
     /// Sets the counters to zero.
     pub fn reset() {
-        for c in [&SOLVES, &QPS, &IPM_ITERS, &NANOS] {
+        for c in [
+            &SOLVES,
+            &QPS,
+            &IPM_ITERS,
+            &NANOS,
+            &DUAL_SOLVES,
+            &DUAL_STEPS,
+            &DUAL_NANOS,
+        ] {
             c.store(0, Ordering::Relaxed);
         }
     }
@@ -88,6 +111,16 @@ pub mod stats {
         SOLVES.fetch_add(1, Ordering::Relaxed);
         IPM_ITERS.fetch_add(u64::from(iters), Ordering::Relaxed);
         NANOS.fetch_add(nanos, Ordering::Relaxed);
+    }
+
+    /// One dual active-set attempt: `steps` if it answered, `None` if it
+    /// fell back to clarabel.
+    pub(super) fn dual(steps: Option<usize>, nanos: u64) {
+        if let Some(steps) = steps {
+            DUAL_SOLVES.fetch_add(1, Ordering::Relaxed);
+            DUAL_STEPS.fetch_add(steps as u64, Ordering::Relaxed);
+        }
+        DUAL_NANOS.fetch_add(nanos, Ordering::Relaxed);
     }
 }
 
@@ -503,6 +536,10 @@ pub struct QpSpec<'a> {
     /// Eliminate the equality rows ([`NullSpace`] of this form): the QP
     /// has only the free variables. `None`: equality rows in the QP.
     pub nullspace: Option<&'a NullSpace>,
+    /// Try the dual active-set solver ([`super::dual`]) first on the
+    /// working-set rounds of the null-space path (clarabel answers when it
+    /// reports infeasibility or fails).
+    pub dual: bool,
 }
 
 /// Result of a QP.
@@ -519,6 +556,9 @@ pub enum QpResult {
         /// Planes binding (or violated) at the solution, without slack
         /// (0: the planes do not shape the optimum).
         binding_planes: usize,
+        /// The last working-set round was answered by the dual active-set
+        /// solver (else by clarabel).
+        by_dual: bool,
     },
     /// Primal infeasible, with the rows carrying most of the Farkas certificate.
     Infeasible(Vec<(RowTag, f64)>),
@@ -874,7 +914,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             n_head,
             ns,
         );
-        let (a, plane_slack, heading_slack) = match res {
+        let (a, plane_slack, heading_slack, by_dual) = match res {
             Ok(v) => v,
             Err(other) => return other,
         };
@@ -904,6 +944,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 plane_slack,
                 heading_slack,
                 binding_planes,
+                by_dual,
             };
         }
     }
@@ -971,8 +1012,10 @@ impl Rows {
 
 type Triplets<'a> = (&'a [usize], &'a [usize], &'a [f64]);
 
-/// One clarabel solve of the equalities, the heading rows and the active
-/// candidate blocks: `Ok((a, largest plane slack, largest heading slack))`.
+/// One solve of the equalities, the heading rows and the active candidate
+/// blocks (dual active set first when [`QpSpec::dual`] applies, else or
+/// then clarabel): `Ok((a, largest plane slack, largest heading slack,
+/// answered by the dual solver))`.
 #[allow(clippy::too_many_arguments)]
 fn solve_round(
     spec: &QpSpec,
@@ -985,7 +1028,7 @@ fn solve_round(
     binv: &DMatrix<f64>,
     n_head: usize,
     ns: Option<&NullSpace>,
-) -> Result<(Vec<f64>, f64, f64), QpResult> {
+) -> Result<(Vec<f64>, f64, f64, bool), QpResult> {
     let form = spec.form;
     let (m, nc) = (form.m(), form.nc());
     // Columns of the QP's own variables (free variables with `ns`).
@@ -1086,6 +1129,34 @@ fn solve_round(
         tags,
     } = rw;
     let nrows = b.len();
+    let post = |x: &[f64]| {
+        let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
+        let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
+        let xb = match ns {
+            Some(ns) => ns.expand(&x[..nv]),
+            None => x[..nv].to_vec(),
+        };
+        let mut a = vec![0.0; nvb];
+        for blk in 0..3 * m {
+            let o = blk * nc;
+            let ab = binv * DVector::from_column_slice(&xb[o..o + nc]);
+            a[o..o + nc].copy_from_slice(ab.as_slice());
+        }
+        (a, plane_slack, heading_slack)
+    };
+    if spec.dual && spec.lazy && ns.is_some() && neq == 0 {
+        let t0 = std::time::Instant::now();
+        let out = solve_round_dual(nx, nv, p_trip, &q, (&ai, &aj, &av), &b, &cones);
+        let steps = match &out {
+            dual::DualOutcome::Solved { steps, .. } => Some(*steps),
+            _ => None,
+        };
+        stats::dual(steps, t0.elapsed().as_nanos() as u64);
+        if let dual::DualOutcome::Solved { x, .. } = out {
+            let (a, ps, hs) = post(&x);
+            return Ok((a, ps, hs, true));
+        }
+    }
     let a = CscMatrix::new_from_triplets(nrows, nx, ai, aj, av);
     let mut solver = None;
     // The working-set path polishes the equalities afterwards (see
@@ -1127,19 +1198,8 @@ fn solve_round(
                     "clarabel returned non-finite values".into(),
                 ));
             }
-            let plane_slack = x[nv..nv + n_plane].iter().fold(0.0_f64, |m, v| m.max(*v));
-            let heading_slack = x[nv + n_plane..].iter().fold(0.0_f64, |m, v| m.max(*v));
-            let xb = match ns {
-                Some(ns) => ns.expand(&x[..nv]),
-                None => x[..nv].to_vec(),
-            };
-            let mut a = vec![0.0; nvb];
-            for blk in 0..3 * m {
-                let o = blk * nc;
-                let ab = binv * DVector::from_column_slice(&xb[o..o + nc]);
-                a[o..o + nc].copy_from_slice(ab.as_slice());
-            }
-            Ok((a, plane_slack, heading_slack))
+            let (a, ps, hs) = post(x);
+            Ok((a, ps, hs, false))
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             let z = &sol.z;
@@ -1172,6 +1232,97 @@ fn solve_round(
     }
 }
 
+/// Relative regularisation of the slack columns (zero Hessian) for the
+/// dual active-set solver, which needs a positive definite Hessian.
+const DUAL_SLACK_REG: f64 = 1e-8;
+/// Feasibility tolerance of linear rows in the dual active-set solver
+/// (relative to `max(1, |b|)`; the working-set test adds rows above 1e-9).
+const DUAL_LIN_TOL: f64 = 1e-10;
+/// Cone tolerance of the dual active-set solver (relative to
+/// `max(1, |limit|)`), well inside the 1e-6 limit buffer of the planner.
+const DUAL_CONE_TOL: f64 = 1e-9;
+
+/// The round's QP (no equality rows: the null-space path) through the dual
+/// active-set solver; anything but `Solved` sends the caller to clarabel.
+fn solve_round_dual(
+    nx: usize,
+    nv: usize,
+    p_trip: Triplets,
+    q: &[f64],
+    a_trip: Triplets,
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+) -> dual::DualOutcome {
+    let mut n_lin = 0;
+    let mut socs = Vec::new();
+    for c in cones {
+        match c {
+            SupportedConeT::ZeroConeT(0) => {}
+            SupportedConeT::NonnegativeConeT(k) if socs.is_empty() => n_lin += k,
+            SupportedConeT::SecondOrderConeT(k) if *k >= 2 => socs.push(*k),
+            _ => return dual::DualOutcome::Failed("unsupported cone layout"),
+        }
+    }
+    // Slack columns first: their `slack >= 0` rows then enter the active
+    // set in column order without a single rotation (the Hessian is block
+    // diagonal, so `J = L^-T` is diagonal on the slack block).
+    let ns = nx - nv;
+    let col = |j: usize| if j >= nv { j - nv } else { j + ns };
+    let mut p = vec![0.0; nx * nx];
+    for ((&i, &j), &v) in p_trip.0.iter().zip(p_trip.1).zip(p_trip.2) {
+        let (i, j) = (col(i), col(j));
+        p[j * nx + i] += v;
+        if i != j {
+            p[i * nx + j] += v;
+        }
+    }
+    let dmax = (ns..nx).map(|i| p[i * nx + i]).fold(0.0_f64, f64::max);
+    for i in 0..ns {
+        p[i * nx + i] += DUAL_SLACK_REG * dmax.max(1e-300);
+    }
+    let mut a = vec![0.0; b.len() * nx];
+    for ((&i, &j), &v) in a_trip.0.iter().zip(a_trip.1).zip(a_trip.2) {
+        a[i * nx + col(j)] += v;
+    }
+    let mut qd = vec![0.0; nx];
+    for (j, &v) in q.iter().enumerate() {
+        qd[col(j)] = v;
+    }
+    // the slack >= 0 rows (-1 on one slack column, nothing else, b = 0),
+    // in slack-column order
+    let mut initial: Vec<(usize, usize)> = (0..n_lin)
+        .filter_map(|r| {
+            let row = &a[r * nx..(r + 1) * nx];
+            let mut nz = row.iter().enumerate().filter(|&(_, &v)| v != 0.0);
+            match (nz.next(), nz.next()) {
+                (Some((c, &v)), None) if c < ns && v == -1.0 && b[r] == 0.0 => Some((c, r)),
+                _ => None,
+            }
+        })
+        .collect();
+    initial.sort_unstable();
+    let out = dual::solve(&dual::DenseQp {
+        n: nx,
+        p,
+        q: qd,
+        a,
+        b: b.to_vec(),
+        n_lin,
+        cones: socs,
+        lin_tol: DUAL_LIN_TOL,
+        cone_tol: DUAL_CONE_TOL,
+        max_steps: 50 * (nx + b.len()),
+        initial: initial.into_iter().map(|(_, r)| r).collect(),
+    });
+    match out {
+        dual::DualOutcome::Solved { x, steps } => {
+            let xo = (0..nx).map(|j| x[col(j)]).collect();
+            dual::DualOutcome::Solved { x: xo, steps }
+        }
+        other => other,
+    }
+}
+
 /// Equality-only solve through clarabel's sparse KKT (for large M).
 pub fn solve_equality_sparse(form: &Form) -> EqSolve {
     let spec = QpSpec {
@@ -1188,6 +1339,7 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         reference: None,
         lazy: false,
         nullspace: None,
+        dual: false,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
@@ -1243,6 +1395,7 @@ mod tests {
             reference: Some(reference),
             lazy,
             nullspace: None,
+            dual: false,
         }
     }
 
@@ -1382,22 +1535,7 @@ mod tests {
             let mut sp = spec(&form, &seed, true);
             if form.m() > 1 {
                 sp.planes.clear();
-                // 90 % of the seed's sampled peak horizontal speed (binds)
-                let mut peak = 0.0_f64;
-                for seg in 0..form.m() {
-                    for q in 0..=200 {
-                        let sq = q as f64 / 200.0;
-                        let d = |axis| {
-                            crate::trajectory::poly::eval_derivative(
-                                form.coeffs(&seed, axis, seg),
-                                1,
-                                sq,
-                            ) / form.durations[seg]
-                        };
-                        peak = peak.max(d(0).hypot(d(1)));
-                    }
-                }
-                sp.vh = Some(0.9 * peak);
+                sp.vh = Some(0.9 * sampled_peak_horizontal_speed(&form, &seed));
                 sp.vv = None;
                 sp.amax = None;
             }
@@ -1438,6 +1576,66 @@ mod tests {
 
     /// No freedom left (as many rows as unknowns): the elimination
     /// declines; with freedom it keeps `nv_axis - rows` variables.
+    /// The largest horizontal speed of `a` over 201 samples per segment
+    /// (90 % of it makes a binding limit), m/s.
+    fn sampled_peak_horizontal_speed(form: &Form, a: &[f64]) -> f64 {
+        let mut peak = 0.0_f64;
+        for seg in 0..form.m() {
+            for q in 0..=200 {
+                let sq = q as f64 / 200.0;
+                let d = |axis| {
+                    crate::trajectory::poly::eval_derivative(form.coeffs(a, axis, seg), 1, sq)
+                        / form.durations[seg]
+                };
+                peak = peak.max(d(0).hypot(d(1)));
+            }
+        }
+        peak
+    }
+
+    /// The dual active-set solver (tangent cuts for the speed and
+    /// acceleration cones) against clarabel on the same null-space QPs:
+    /// case (a)'s form with planes, three cone families and a binding
+    /// acceleration limit, and the three-segment form with 90 % of the
+    /// seed's peak horizontal speed. Same optimum to 1e-7 and the dual
+    /// solver really answered.
+    #[test]
+    fn dual_active_set_matches_clarabel_on_null_space_qps() {
+        for form in [case_a_form(), three_segment_form()] {
+            let EqSolve::Solved(seed) = solve_equality_dense(&form) else {
+                panic!("seed")
+            };
+            let ns = NullSpace::new(&form).unwrap();
+            let mut sp = spec(&form, &seed, true);
+            sp.nullspace = Some(&ns);
+            if form.m() > 1 {
+                sp.planes.clear();
+                sp.vh = Some(0.9 * sampled_peak_horizontal_speed(&form, &seed));
+                sp.vv = None;
+                sp.amax = None;
+            }
+            let solve = |sp: &QpSpec| match solve_qp(sp) {
+                QpResult::Solved { a, by_dual, .. } => (a, by_dual),
+                o => panic!("m = {}: {o:?}", form.m()),
+            };
+            let (ac, by_c) = solve(&sp);
+            sp.dual = true;
+            let (ad, by_d) = solve(&sp);
+            assert!(!by_c && by_d, "m = {}: solver choice", form.m());
+            let (c0, _) = form.cost(&seed);
+            let (cc, _) = form.cost(&ac);
+            let (cd, _) = form.cost(&ad);
+            assert!(cc > c0 * (1.0 + 1e-3), "limits bind: seed {c0} vs {cc}");
+            assert!((cc - cd).abs() <= 1e-7 * cc, "clarabel {cc} vs dual {cd}");
+            let scale = ac.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+            let dev = ac
+                .iter()
+                .zip(&ad)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(dev <= 1e-5 * scale, "coefficients differ by {dev}");
+        }
+    }
+
     #[test]
     fn null_space_declines_without_freedom() {
         let z = Some(V3::zeros());

@@ -536,6 +536,11 @@ pub struct Strategy {
     /// once instead of retrying at 64 pieces (the retry is kept for given
     /// durations, anchored windows and the last stretch).
     pub stretch_first: bool,
+    /// Solve each working-set QP of the null-space path with the dense
+    /// dual active-set solver ([`super::dual`]; tangent cuts for the
+    /// cones), falling back to clarabel when it reports infeasibility or
+    /// fails, instead of always calling clarabel.
+    pub dual_active_set: bool,
 }
 
 impl Strategy {
@@ -547,6 +552,18 @@ impl Strategy {
         nullspace: true,
         stall_stop: true,
         stretch_first: true,
+        dual_active_set: true,
+    };
+    /// [`Strategy::FAST`] of the fourth speed round (every QP through
+    /// clarabel), kept for benchmarks.
+    pub const ROUND4: Strategy = Strategy {
+        lazy: true,
+        direct_pieces: true,
+        full_step: true,
+        nullspace: true,
+        stall_stop: true,
+        stretch_first: true,
+        dual_active_set: false,
     };
     /// [`Strategy::FAST`] of the second speed round (the loop runs to the
     /// fixed point and answers with it; a 64-piece retry before each
@@ -558,6 +575,7 @@ impl Strategy {
         nullspace: true,
         stall_stop: false,
         stretch_first: false,
+        dual_active_set: false,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
     /// QP, clarabel's iterative refinement on), kept for benchmarks.
@@ -568,6 +586,7 @@ impl Strategy {
         nullspace: false,
         stall_stop: false,
         stretch_first: false,
+        dual_active_set: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -578,6 +597,7 @@ impl Strategy {
         nullspace: false,
         stall_stop: false,
         stretch_first: false,
+        dual_active_set: false,
     };
 }
 
@@ -749,6 +769,7 @@ fn solve_fixed(
             reference: Some(&reference),
             lazy: strategy.lazy,
             nullspace: nullspace.as_ref(),
+            dual: strategy.dual_active_set,
         };
         let qp = solve_qp(&spec);
         tracing::debug!(
@@ -760,8 +781,16 @@ fn solve_fixed(
                 QpResult::Solved {
                     plane_slack,
                     heading_slack,
+                    by_dual,
                     ..
-                } => format!("solved, slack {plane_slack:.3e} m / {heading_slack:.3e} rad/s"),
+                } => format!(
+                    "solved ({}), slack {plane_slack:.3e} m / {heading_slack:.3e} rad/s",
+                    if *by_dual {
+                        "dual active set"
+                    } else {
+                        "clarabel"
+                    }
+                ),
                 QpResult::Infeasible(_) => "infeasible".to_string(),
                 QpResult::Failed(s) => s.clone(),
             },
