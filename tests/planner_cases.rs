@@ -433,3 +433,63 @@ fn soundness_check_rejects_tampered_certificates() {
         assert!(rejects(c), "the check accepted a tampered claim: {what}");
     }
 }
+
+/// The fifth speed round against the fourth (`Strategy::ROUND4`: every QP
+/// through clarabel, every plane from 33 samples and a golden-section
+/// search), one change at a time, on the fixtures and examples that
+/// iterate: the dual active-set QP solver and the coarse planes of far
+/// pieces each keep the answer (cost to 1e-6 relative, the same SCP
+/// iterations and durations), and both together too. Every answer is
+/// checked densely.
+#[test]
+fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
+    let cases = [
+        ("case (a)", case_a()),
+        ("case (b)", case_b()),
+        ("case-a-ball", example("case-a-ball")),
+        ("case-b-wall", example("case-b-wall")),
+        ("case-a-default", example("case-a-default")),
+        ("case-c-heading-limited", example("case-c-heading-limited")),
+    ];
+    let only_dual = Strategy {
+        coarse_far_planes: false,
+        ..Strategy::FAST
+    };
+    let only_coarse = Strategy {
+        dual_active_set: false,
+        ..Strategy::FAST
+    };
+    for (name, req) in cases {
+        let run = |s: Strategy| match plan_with(&req, s).unwrap() {
+            PlanOutcome::Ok(p) => p,
+            o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
+        };
+        let reference = run(Strategy::ROUND4);
+        let durations = |p: &fwav::planner::Plan| {
+            p.trajectory
+                .segments()
+                .iter()
+                .map(|s| s.duration)
+                .collect::<Vec<f64>>()
+        };
+        for (label, s) in [
+            ("dual", only_dual),
+            ("coarse", only_coarse),
+            ("both", Strategy::FAST),
+        ] {
+            let p = run(s);
+            planner_check::assert_certified(&p, &req);
+            let (c, cr) = (p.report.cost, reference.report.cost);
+            println!(
+                "{name} {label}: {c:.9} ({} it), round 4 {cr:.9} ({} it)",
+                p.report.iterations, reference.report.iterations
+            );
+            assert!((c - cr).abs() <= 1e-6 * cr, "{name} {label}: {c} vs {cr}");
+            assert_eq!(
+                p.report.iterations, reference.report.iterations,
+                "{name} {label}"
+            );
+            assert_eq!(durations(&p), durations(&reference), "{name} {label}");
+        }
+    }
+}

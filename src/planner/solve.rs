@@ -541,6 +541,11 @@ pub struct Strategy {
     /// cones), falling back to clarabel when it reports infeasibility or
     /// fails, instead of always calling clarabel.
     pub dual_active_set: bool,
+    /// Pieces farther from an obstacle than twice their own length get
+    /// their separating plane from 9 samples instead of 33 samples and a
+    /// golden-section search (any admissible normal is a valid plane; a
+    /// plane that far from the reference does not bind).
+    pub coarse_far_planes: bool,
 }
 
 impl Strategy {
@@ -553,6 +558,7 @@ impl Strategy {
         stall_stop: true,
         stretch_first: true,
         dual_active_set: true,
+        coarse_far_planes: true,
     };
     /// [`Strategy::FAST`] of the fourth speed round (every QP through
     /// clarabel), kept for benchmarks.
@@ -564,6 +570,7 @@ impl Strategy {
         stall_stop: true,
         stretch_first: true,
         dual_active_set: false,
+        coarse_far_planes: false,
     };
     /// [`Strategy::FAST`] of the second speed round (the loop runs to the
     /// fixed point and answers with it; a 64-piece retry before each
@@ -576,6 +583,7 @@ impl Strategy {
         stall_stop: false,
         stretch_first: false,
         dual_active_set: false,
+        coarse_far_planes: false,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
     /// QP, clarabel's iterative refinement on), kept for benchmarks.
@@ -587,6 +595,7 @@ impl Strategy {
         stall_stop: false,
         stretch_first: false,
         dual_active_set: false,
+        coarse_far_planes: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -598,6 +607,7 @@ impl Strategy {
         stall_stop: false,
         stretch_first: false,
         dual_active_set: false,
+        coarse_far_planes: false,
     };
 }
 
@@ -711,7 +721,15 @@ fn solve_fixed(
     };
     while it < max_it {
         it += 1;
-        let planes = build_planes(form, &reference, pieces, bodies, margin, strategy.full_step);
+        let planes = build_planes(
+            form,
+            &reference,
+            pieces,
+            bodies,
+            margin,
+            strategy.full_step,
+            strategy.coarse_far_planes,
+        );
         if l.max_heading_rate.is_some() {
             for v in &last_violations {
                 if v.kind == ConstraintKind::HeadingRate {
@@ -1015,9 +1033,11 @@ fn build_planes(
     bodies: &[(Body, String)],
     margin: f64,
     refine: bool,
+    coarse_far: bool,
 ) -> Vec<Plane> {
     let mut out = Vec::new();
     const SAMPLES: usize = 32;
+    const COARSE: usize = 8;
     for (oi, (body, _)) in bodies.iter().enumerate() {
         for seg in 0..form.m() {
             for p in 0..pieces {
@@ -1025,6 +1045,40 @@ fn build_planes(
                 let s1 = (p + 1) as f64 / pieces as f64;
                 // nearest sampled point of the reference piece
                 let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
+                if coarse_far {
+                    // A piece farther from the body than twice its own
+                    // sampled length gets its plane from 9 samples: any
+                    // admissible normal gives a valid separating plane, and
+                    // one this far from the reference does not bind.
+                    let mut path = 0.0;
+                    let mut prev: Option<V3> = None;
+                    for q in 0..=COARSE {
+                        let s = s0 + (s1 - s0) * q as f64 / COARSE as f64;
+                        let x = pos(form, a, seg, s);
+                        let (d, g) = body.signed_distance(&x);
+                        if d < best.0 {
+                            best = (d, s, x, g);
+                        }
+                        if let Some(p) = prev {
+                            path += (x - p).norm();
+                        }
+                        prev = Some(x);
+                    }
+                    if best.0 > 2.0 * path
+                        && let Some(n) = body.admissible_normal(best.3)
+                    {
+                        out.push(Plane {
+                            segment: seg,
+                            s0,
+                            s1,
+                            n,
+                            rhs: body.support(&n) + margin,
+                            obstacle: oi,
+                        });
+                        continue;
+                    }
+                    best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
+                }
                 for q in 0..=SAMPLES {
                     let s = s0 + (s1 - s0) * q as f64 / SAMPLES as f64;
                     let x = pos(form, a, seg, s);
