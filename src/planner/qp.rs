@@ -540,6 +540,9 @@ pub struct QpSpec<'a> {
     /// working-set rounds of the null-space path (clarabel answers when it
     /// reports infeasibility or fails).
     pub dual: bool,
+    /// Per-form cache shared by the QPs of one loop (`None`: build
+    /// everything per call).
+    pub cache: Option<&'a QpCache>,
 }
 
 /// Result of a QP.
@@ -566,7 +569,44 @@ pub enum QpResult {
     Failed(String),
 }
 
+/// A sparse row and its right-hand side.
+type RowRef<'a> = (&'a [(usize, f64)], f64);
+
+/// Work shared by the QPs of one sequential convex loop over one form:
+/// the hull candidate blocks (speed and acceleration cones on every
+/// piece, with their rows mapped to the QP's variables once) and the
+/// control-point matrices do not depend on the iterate, only on the form,
+/// the pieces and the limits (the key; a different key rebuilds). Single
+/// threaded (interior mutability); one per loop.
+#[derive(Default)]
+pub struct QpCache {
+    inner: std::cell::RefCell<CacheInner>,
+}
+
+impl std::fmt::Debug for QpCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("QpCache").finish_non_exhaustive()
+    }
+}
+
+#[derive(Default)]
+struct CacheInner {
+    cp: CpCache,
+    hull: Option<(HullKey, Vec<Block>)>,
+}
+
+/// What the cached hull candidates depend on (besides the form).
+#[derive(PartialEq)]
+struct HullKey {
+    pieces: usize,
+    limits: [Option<u64>; 3],
+    nullspace: Option<(usize, usize)>,
+    nv_axis: usize,
+    m: usize,
+}
+
 /// Memo of Bernstein control-point matrices by (order, piece bounds).
+#[derive(Default)]
 struct CpCache {
     n: usize,
     items: Vec<(usize, f64, f64, std::rc::Rc<DMatrix<f64>>)>,
@@ -629,6 +669,10 @@ struct Block {
     /// The same rows over the Bernstein variables (used by the QP; filled
     /// when the block first enters the working set).
     mapped: Vec<Vec<(usize, f64)>>,
+    /// The mapped rows over the free variables of the null space, with
+    /// their adjusted right-hand sides (filled with `mapped` when the QP
+    /// has a null space).
+    reduced: Vec<(Vec<(usize, f64)>, f64)>,
     /// Right-hand sides.
     b: Vec<f64>,
     /// Second-order cone (else non-negative rows).
@@ -642,6 +686,21 @@ struct Block {
 }
 
 impl Block {
+    /// The rows as the QP takes them: over the free variables with
+    /// `reduced`, else over the Bernstein variables.
+    fn rows_for(&self, reduced: bool) -> Box<dyn Iterator<Item = RowRef<'_>> + '_> {
+        if reduced {
+            Box::new(self.reduced.iter().map(|(c, r)| (c.as_slice(), *r)))
+        } else {
+            Box::new(
+                self.mapped
+                    .iter()
+                    .map(|c| c.as_slice())
+                    .zip(self.b.iter().copied()),
+            )
+        }
+    }
+
     /// Violation of the rows at `a` (positive = violated; without slack).
     fn measure(&self, a: &[f64]) -> f64 {
         let s = |r: usize| self.b[r] - self.rows[r].iter().map(|&(c, v)| v * a[c]).sum::<f64>();
@@ -776,17 +835,35 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         None => (pi, pj, pv, q0),
     };
     let ns = spec.nullspace.filter(|ns| ns.nv_axis == nv_axis);
-    let mut cache = CpCache {
-        n: form.n,
-        items: Vec::new(),
+    // Per-form cache (the hull candidates and control-point matrices do
+    // not depend on the iterate), or a local one.
+    let mut guard;
+    let mut local = CacheInner::default();
+    let inner: &mut CacheInner = match spec.cache {
+        Some(c) => {
+            guard = c.inner.borrow_mut();
+            &mut guard
+        }
+        None => &mut local,
     };
-    // Candidate blocks: planes, vertical speed, horizontal speed, acceleration.
-    let mut cands: Vec<Block> = Vec::new();
+    let CacheInner {
+        cp: cache,
+        hull: hull_slot,
+    } = inner;
+    if cache.n != form.n {
+        *cache = CpCache {
+            n: form.n,
+            items: Vec::new(),
+        };
+    }
+    // Candidate blocks: planes (per call), then vertical speed, horizontal
+    // speed, acceleration (cached per form and limits).
     let mk = |rows: Vec<Vec<(usize, f64)>>, b: Vec<f64>, soc, plane, tag, size| {
         // mapped to the Bernstein variables when first activated
         Block {
             rows,
             mapped: Vec::new(),
+            reduced: Vec::new(),
             b,
             soc,
             plane,
@@ -803,6 +880,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         }
         (hi - lo).norm().max(1e-3)
     };
+    let mut plane_blocks: Vec<Block> = Vec::new();
     for (i, pl) in spec.planes.iter().enumerate() {
         let cp = cache.get(0, pl.s0, pl.s1);
         let tag = RowTag {
@@ -820,68 +898,81 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                     cols.push((form.idx(axis, pl.segment, k), -pl.n[axis] * cp[(r, k)]));
                 }
             }
-            cands.push(mk(vec![cols], vec![-pl.rhs], false, Some(i), tag, scale));
+            plane_blocks.push(mk(vec![cols], vec![-pl.rhs], false, Some(i), tag, scale));
         }
     }
-    let pieces = spec.pieces.max(1);
-    let piece_bounds: Vec<(f64, f64)> = (0..pieces)
-        .map(|p| (p as f64 / pieces as f64, (p + 1) as f64 / pieces as f64))
-        .collect();
-    if let Some(vv) = spec.vv {
-        for seg in 0..m {
-            let t = form.durations[seg];
-            for &(s0, s1) in &piece_bounds {
-                let cp = cache.get(1, s0, s1);
-                let tag = RowTag {
-                    kind: ConstraintKind::VerticalSpeed,
-                    segment: seg,
-                    time: starts[seg] + 0.5 * (s0 + s1) * t,
-                    obstacle: None,
-                };
-                for r in 0..cp.nrows() {
-                    let cols: Vec<(usize, f64)> = (0..nc)
-                        .map(|k| (form.idx(2, seg, k), cp[(r, k)] / t))
-                        .collect();
-                    let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
-                    cands.push(mk(vec![cols, neg], vec![vv, vv], false, None, tag, vv));
-                }
-            }
-        }
-    }
-    for (lim, order, axes) in [(spec.vh, 1usize, 2usize), (spec.amax, 2usize, 3usize)] {
-        let Some(lim) = lim else { continue };
-        let kind = if order == 1 {
-            ConstraintKind::HorizontalSpeed
-        } else {
-            ConstraintKind::Acceleration
-        };
-        for seg in 0..m {
-            let t = form.durations[seg];
-            let sc = t.powi(order as i32);
-            for &(s0, s1) in &piece_bounds {
-                let cp = cache.get(order, s0, s1);
-                let tag = RowTag {
-                    kind,
-                    segment: seg,
-                    time: starts[seg] + 0.5 * (s0 + s1) * t,
-                    obstacle: None,
-                };
-                for r in 0..cp.nrows() {
-                    let mut rws = vec![Vec::new()];
-                    let mut b = vec![lim];
-                    for axis in 0..axes {
-                        rws.push(
-                            (0..nc)
-                                .map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc))
-                                .collect(),
-                        );
-                        b.push(0.0);
+    let key = HullKey {
+        pieces: spec.pieces.max(1),
+        limits: [spec.vh, spec.vv, spec.amax].map(|l| l.map(f64::to_bits)),
+        nullspace: ns.map(|ns| (ns.nv_axis, ns.nf)),
+        nv_axis,
+        m,
+    };
+    if hull_slot.as_ref().is_none_or(|(k, _)| *k != key) {
+        let mut hull: Vec<Block> = Vec::new();
+        let pieces = spec.pieces.max(1);
+        let piece_bounds: Vec<(f64, f64)> = (0..pieces)
+            .map(|p| (p as f64 / pieces as f64, (p + 1) as f64 / pieces as f64))
+            .collect();
+        if let Some(vv) = spec.vv {
+            for seg in 0..m {
+                let t = form.durations[seg];
+                for &(s0, s1) in &piece_bounds {
+                    let cp = cache.get(1, s0, s1);
+                    let tag = RowTag {
+                        kind: ConstraintKind::VerticalSpeed,
+                        segment: seg,
+                        time: starts[seg] + 0.5 * (s0 + s1) * t,
+                        obstacle: None,
+                    };
+                    for r in 0..cp.nrows() {
+                        let cols: Vec<(usize, f64)> = (0..nc)
+                            .map(|k| (form.idx(2, seg, k), cp[(r, k)] / t))
+                            .collect();
+                        let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
+                        hull.push(mk(vec![cols, neg], vec![vv, vv], false, None, tag, vv));
                     }
-                    cands.push(mk(rws, b, true, None, tag, lim));
                 }
             }
         }
+        for (lim, order, axes) in [(spec.vh, 1usize, 2usize), (spec.amax, 2usize, 3usize)] {
+            let Some(lim) = lim else { continue };
+            let kind = if order == 1 {
+                ConstraintKind::HorizontalSpeed
+            } else {
+                ConstraintKind::Acceleration
+            };
+            for seg in 0..m {
+                let t = form.durations[seg];
+                let sc = t.powi(order as i32);
+                for &(s0, s1) in &piece_bounds {
+                    let cp = cache.get(order, s0, s1);
+                    let tag = RowTag {
+                        kind,
+                        segment: seg,
+                        time: starts[seg] + 0.5 * (s0 + s1) * t,
+                        obstacle: None,
+                    };
+                    for r in 0..cp.nrows() {
+                        let mut rws = vec![Vec::new()];
+                        let mut b = vec![lim];
+                        for axis in 0..axes {
+                            rws.push(
+                                (0..nc)
+                                    .map(|k| (form.idx(axis, seg, k), -cp[(r, k)] / sc))
+                                    .collect(),
+                            );
+                            b.push(0.0);
+                        }
+                        hull.push(mk(rws, b, true, None, tag, lim));
+                    }
+                }
+            }
+        }
+        *hull_slot = Some((key, hull));
     }
+    let hull = &mut hull_slot.as_mut().expect("filled above").1;
+    let mut cands: Vec<&mut Block> = plane_blocks.iter_mut().chain(hull.iter_mut()).collect();
     // Initial working set.
     let mut active: Vec<bool> = match (spec.lazy, spec.reference) {
         (false, _) => vec![true; cands.len()],
@@ -900,6 +991,14 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         for (c, &on) in cands.iter_mut().zip(&active) {
             if on && c.mapped.is_empty() {
                 c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+                if let Some(ns) = ns {
+                    c.reduced = c
+                        .mapped
+                        .iter()
+                        .zip(&c.b)
+                        .map(|(cols, &rhs)| ns.map(cols, rhs))
+                        .collect();
+                }
             }
         }
         let res = solve_round(
@@ -1019,7 +1118,7 @@ type Triplets<'a> = (&'a [usize], &'a [usize], &'a [f64]);
 #[allow(clippy::too_many_arguments)]
 fn solve_round(
     spec: &QpSpec,
-    cands: &[Block],
+    cands: &[&mut Block],
     active: &[bool],
     eq_rows: &[(Vec<(usize, f64)>, f64)],
     p_trip: Triplets,
@@ -1081,9 +1180,8 @@ fn solve_round(
             continue;
         }
         let slack = c.plane.map(|i| (plane_col[i], -1.0));
-        for (cols, rhs) in c.mapped.iter().zip(&c.b) {
-            let (cols, rhs) = mapr(cols, *rhs);
-            rw.push(&cols, slack, rhs, Some(c.tag));
+        for (cols, rhs) in c.rows_for(ns.is_some()) {
+            rw.push(cols, slack, rhs, Some(c.tag));
         }
     }
     for &col in plane_col.iter().filter(|&&c| c != usize::MAX) {
@@ -1115,9 +1213,8 @@ fn solve_round(
         if !on || !c.soc {
             continue;
         }
-        for (cols, rhs) in c.mapped.iter().zip(&c.b) {
-            let (cols, rhs) = mapr(cols, *rhs);
-            rw.push(&cols, None, rhs, Some(c.tag));
+        for (cols, rhs) in c.rows_for(ns.is_some()) {
+            rw.push(cols, None, rhs, Some(c.tag));
         }
         cones.push(SupportedConeT::SecondOrderConeT(c.rows.len()));
     }
@@ -1340,6 +1437,7 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         lazy: false,
         nullspace: None,
         dual: false,
+        cache: None,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
@@ -1396,6 +1494,7 @@ mod tests {
             lazy,
             nullspace: None,
             dual: false,
+            cache: None,
         }
     }
 

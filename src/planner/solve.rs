@@ -44,8 +44,8 @@ use super::certify::{certify, violations};
 use super::geometry::Body;
 use super::problem::{Form, Interior};
 use super::qp::{
-    DENSE_MAX, EqSolve, HeadingRow, NullSpace, Plane, QpResult, QpSpec, solve_equality_dense,
-    solve_equality_sparse, solve_qp,
+    DENSE_MAX, EqSolve, HeadingRow, NullSpace, Plane, QpCache, QpResult, QpSpec,
+    solve_equality_dense, solve_equality_sparse, solve_qp,
 };
 use super::types::{
     ConstraintKind, Plan, PlanOutcome, PlanReport, PlanRequest, TimeAllocation, Violation,
@@ -546,6 +546,11 @@ pub struct Strategy {
     /// golden-section search (any admissible normal is a valid plane; a
     /// plane that far from the reference does not bind).
     pub coarse_far_planes: bool,
+    /// Keep the hull candidate blocks (speed and acceleration cones, their
+    /// rows mapped to the QP variables) and the control-point matrices
+    /// across the QPs of one loop ([`super::qp::QpCache`]) instead of
+    /// rebuilding them for every QP.
+    pub qp_cache: bool,
 }
 
 impl Strategy {
@@ -559,6 +564,7 @@ impl Strategy {
         stretch_first: true,
         dual_active_set: true,
         coarse_far_planes: true,
+        qp_cache: true,
     };
     /// [`Strategy::FAST`] of the fourth speed round (every QP through
     /// clarabel), kept for benchmarks.
@@ -571,6 +577,7 @@ impl Strategy {
         stretch_first: true,
         dual_active_set: false,
         coarse_far_planes: false,
+        qp_cache: false,
     };
     /// [`Strategy::FAST`] of the second speed round (the loop runs to the
     /// fixed point and answers with it; a 64-piece retry before each
@@ -584,6 +591,7 @@ impl Strategy {
         stretch_first: false,
         dual_active_set: false,
         coarse_far_planes: false,
+        qp_cache: false,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
     /// QP, clarabel's iterative refinement on), kept for benchmarks.
@@ -596,6 +604,7 @@ impl Strategy {
         stretch_first: false,
         dual_active_set: false,
         coarse_far_planes: false,
+        qp_cache: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -608,6 +617,7 @@ impl Strategy {
         stretch_first: false,
         dual_active_set: false,
         coarse_far_planes: false,
+        qp_cache: false,
     };
 }
 
@@ -719,6 +729,7 @@ fn solve_fixed(
     } else {
         None
     };
+    let qp_cache = QpCache::default();
     while it < max_it {
         it += 1;
         let planes = build_planes(
@@ -788,6 +799,7 @@ fn solve_fixed(
             lazy: strategy.lazy,
             nullspace: nullspace.as_ref(),
             dual: strategy.dual_active_set,
+            cache: strategy.qp_cache.then_some(&qp_cache),
         };
         let qp = solve_qp(&spec);
         tracing::debug!(
