@@ -593,7 +593,13 @@ impl std::fmt::Debug for QpCache {
 struct CacheInner {
     cp: CpCache,
     hull: Option<(HullKey, Vec<Block>)>,
+    /// Keyed by (null-space shape, variables per axis, segments, degree);
+    /// only objectives without a proximal term.
+    objective: Option<(ObjKey, Objective)>,
+    eq_rows: Option<((usize, usize, usize), Vec<EqRow>)>,
 }
+
+type ObjKey = (Option<(usize, usize)>, usize, usize, usize);
 
 /// What the cached hull candidates depend on (besides the form).
 #[derive(PartialEq)]
@@ -760,80 +766,6 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     let nv = 3 * nv_axis;
     let n_head = spec.heading.len();
     let starts = form.starts();
-    // Objective (upper triangle), scaled to unit size.
-    let h4 = energy_hessian(form.n, 4);
-    let h1 = energy_hessian(form.n, 1);
-    let mut wblocks = Vec::with_capacity(m);
-    let mut wscale = 0.0_f64;
-    for seg in 0..m {
-        let w = form.segment_cost(seg, &h4, &h1);
-        wscale = wscale.max(w.amax());
-        wblocks.push(w);
-    }
-    let wscale = if wscale > 0.0 { wscale } else { 1.0 };
-    // Variables are the Bernstein control points b = B a of each segment
-    // axis (far better conditioned than monomial coefficients).
-    let bmat = mono_to_bern(form.n);
-    let binv = bmat
-        .clone()
-        .try_inverse()
-        .expect("triangular with unit diagonal");
-    let wblocks: Vec<DMatrix<f64>> = wblocks
-        .iter()
-        .map(|w| binv.transpose() * w * &binv)
-        .collect();
-    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
-    let mut q0 = vec![0.0; nv];
-    for axis in 0..3 {
-        for (seg, w) in wblocks.iter().enumerate() {
-            let o = form.idx(axis, seg, 0);
-            for r in 0..nc {
-                for c in r..nc {
-                    let mut v = 2.0 * w[(r, c)] / wscale;
-                    if r == c
-                        && let Some((rho, _)) = spec.proximal
-                    {
-                        v += 2.0 * rho / wscale;
-                    }
-                    if v != 0.0 {
-                        pi.push(o + r);
-                        pj.push(o + c);
-                        pv.push(v);
-                    }
-                }
-            }
-        }
-    }
-    if let Some((rho, aref)) = spec.proximal {
-        for blk in 0..3 * m {
-            let o = blk * nc;
-            let bref = &bmat * DVector::from_column_slice(&aref[o..o + nc]);
-            for r in 0..nc {
-                q0[o + r] -= 2.0 * rho * bref[r] / wscale;
-            }
-        }
-    }
-    // Equalities (always in).
-    let rows: Vec<EqRow> = form.equality_rows();
-    let mut eq_rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::with_capacity(3 * rows.len());
-    for axis in 0..3 {
-        for row in &rows {
-            let cols: Vec<(usize, f64)> = row
-                .cols
-                .iter()
-                .map(|&(c, v)| (axis * nv_axis + c, v))
-                .collect();
-            eq_rows.push((map_row(&binv, nc, nv, &cols), row.rhs[axis]));
-        }
-    }
-    let reduced = spec
-        .nullspace
-        .filter(|ns| ns.nv_axis == nv_axis)
-        .map(|ns| (ns, ns.reduce_objective((&pi, &pj, &pv), &q0)));
-    let (pi, pj, pv, q0) = match reduced {
-        Some((_, r)) => r,
-        None => (pi, pj, pv, q0),
-    };
     let ns = spec.nullspace.filter(|ns| ns.nv_axis == nv_axis);
     // Per-form cache (the hull candidates and control-point matrices do
     // not depend on the iterate), or a local one.
@@ -849,7 +781,62 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     let CacheInner {
         cp: cache,
         hull: hull_slot,
+        objective: objective_slot,
+        eq_rows: eq_slot,
     } = inner;
+    // Variables are the Bernstein control points b = B a of each segment
+    // axis (far better conditioned than monomial coefficients).
+    let bmat = mono_to_bern(form.n);
+    let binv = bmat
+        .clone()
+        .try_inverse()
+        .expect("triangular with unit diagonal");
+    // Objective (upper triangle over the QP variables, scaled to unit
+    // size); without a proximal term it is the same for every QP of the
+    // loop and cached.
+    let obj_key = (ns.map(|ns| (ns.nv_axis, ns.nf)), nv_axis, m, form.n);
+    let fresh;
+    let objective: &Objective = match objective_slot {
+        Some((k, o)) if spec.proximal.is_none() && *k == obj_key => o,
+        _ => {
+            let o = build_objective(spec, &bmat, &binv, ns);
+            if spec.proximal.is_none() {
+                *objective_slot = Some((obj_key, o));
+                &objective_slot.as_ref().expect("just set").1
+            } else {
+                fresh = o;
+                &fresh
+            }
+        }
+    };
+    let Objective {
+        p: (pi, pj, pv),
+        q0,
+        wscale,
+    } = objective;
+    let wscale = *wscale;
+    // Equalities: the rows (for the final projection), and over the
+    // Bernstein variables when the QP keeps them (no null space).
+    if eq_slot
+        .as_ref()
+        .is_none_or(|(k, _)| *k != (nv_axis, m, form.n))
+    {
+        *eq_slot = Some(((nv_axis, m, form.n), form.equality_rows()));
+    }
+    let rows: &[EqRow] = &eq_slot.as_ref().expect("just set").1;
+    let mut eq_rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
+    if ns.is_none() {
+        for axis in 0..3 {
+            for row in rows {
+                let cols: Vec<(usize, f64)> = row
+                    .cols
+                    .iter()
+                    .map(|&(c, v)| (axis * nv_axis + c, v))
+                    .collect();
+                eq_rows.push((map_row(&binv, nc, nv, &cols), row.rhs[axis]));
+            }
+        }
+    }
     if cache.n != form.n {
         *cache = CpCache {
             n: form.n,
@@ -1006,8 +993,8 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             &cands,
             &active,
             &eq_rows,
-            (&pi, &pj, &pv),
-            &q0,
+            (pi, pj, pv),
+            q0,
             wscale,
             &binv,
             n_head,
@@ -1032,7 +1019,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         if !added {
             let mut a = a;
             if spec.lazy && nv_axis <= DENSE_MAX {
-                project_equalities(&rows, nv_axis, &mut a);
+                project_equalities(rows, nv_axis, &mut a);
             }
             let binding_planes = cands
                 .iter()
@@ -1046,6 +1033,82 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 by_dual,
             };
         }
+    }
+}
+
+/// The QP objective: upper-triangle Hessian triplets and linear term over
+/// the QP variables (free variables with a null space), scaled by
+/// `1 / wscale`.
+struct Objective {
+    p: (Vec<usize>, Vec<usize>, Vec<f64>),
+    q0: Vec<f64>,
+    wscale: f64,
+}
+
+/// Builds the [`Objective`] of `spec` (snap and velocity energy over the
+/// Bernstein variables, the proximal term, the null-space reduction).
+fn build_objective(
+    spec: &QpSpec,
+    bmat: &DMatrix<f64>,
+    binv: &DMatrix<f64>,
+    ns: Option<&NullSpace>,
+) -> Objective {
+    let form = spec.form;
+    let (m, nc) = (form.m(), form.nc());
+    let nv = 3 * form.nv_axis();
+    let h4 = energy_hessian(form.n, 4);
+    let h1 = energy_hessian(form.n, 1);
+    let mut wblocks = Vec::with_capacity(m);
+    let mut wscale = 0.0_f64;
+    for seg in 0..m {
+        let w = form.segment_cost(seg, &h4, &h1);
+        wscale = wscale.max(w.amax());
+        wblocks.push(w);
+    }
+    let wscale = if wscale > 0.0 { wscale } else { 1.0 };
+    let wblocks: Vec<DMatrix<f64>> = wblocks
+        .iter()
+        .map(|w| binv.transpose() * w * binv)
+        .collect();
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    let mut q0 = vec![0.0; nv];
+    for axis in 0..3 {
+        for (seg, w) in wblocks.iter().enumerate() {
+            let o = form.idx(axis, seg, 0);
+            for r in 0..nc {
+                for c in r..nc {
+                    let mut v = 2.0 * w[(r, c)] / wscale;
+                    if r == c
+                        && let Some((rho, _)) = spec.proximal
+                    {
+                        v += 2.0 * rho / wscale;
+                    }
+                    if v != 0.0 {
+                        pi.push(o + r);
+                        pj.push(o + c);
+                        pv.push(v);
+                    }
+                }
+            }
+        }
+    }
+    if let Some((rho, aref)) = spec.proximal {
+        for blk in 0..3 * m {
+            let o = blk * nc;
+            let bref = bmat * DVector::from_column_slice(&aref[o..o + nc]);
+            for r in 0..nc {
+                q0[o + r] -= 2.0 * rho * bref[r] / wscale;
+            }
+        }
+    }
+    let (pi, pj, pv, q0) = match ns {
+        Some(ns) => ns.reduce_objective((&pi, &pj, &pv), &q0),
+        None => (pi, pj, pv, q0),
+    };
+    Objective {
+        p: (pi, pj, pv),
+        q0,
+        wscale,
     }
 }
 
