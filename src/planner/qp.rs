@@ -616,9 +616,26 @@ struct HullKey {
 struct CpCache {
     n: usize,
     items: Vec<(usize, f64, f64, std::rc::Rc<DMatrix<f64>>)>,
+    /// Position control points of a piece from the segment's Bernstein
+    /// coefficients (`control_point_matrix(n, 0, s0, s1) * B^-1`).
+    bern: Vec<(f64, f64, std::rc::Rc<DMatrix<f64>>)>,
 }
 
 impl CpCache {
+    fn get_bernstein(
+        &mut self,
+        s0: f64,
+        s1: f64,
+        binv: &DMatrix<f64>,
+    ) -> std::rc::Rc<DMatrix<f64>> {
+        if let Some(m) = self.bern.iter().find(|(a, b, _)| *a == s0 && *b == s1) {
+            return m.2.clone();
+        }
+        let m = std::rc::Rc::new(&*self.get(0, s0, s1) * binv);
+        self.bern.push((s0, s1, m.clone()));
+        m
+    }
+
     fn get(&mut self, order: usize, s0: f64, s1: f64) -> std::rc::Rc<DMatrix<f64>> {
         if let Some(m) = self
             .items
@@ -840,7 +857,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     if cache.n != form.n {
         *cache = CpCache {
             n: form.n,
-            items: Vec::new(),
+            ..CpCache::default()
         };
     }
     // Candidate blocks: planes (per call), then vertical speed, horizontal
@@ -876,16 +893,26 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             time: starts[pl.segment] + 0.5 * (pl.s0 + pl.s1) * form.durations[pl.segment],
             obstacle: Some(pl.obstacle),
         };
+        // the piece's control points from the segment's Bernstein variables
+        let cpb = cache.get_bernstein(pl.s0, pl.s1, &binv);
         for r in 0..nc {
             // -(n . P_r) <= -rhs, one block per control point (the plane's
             // slack column is added at assembly, once per plane)
             let mut cols = Vec::with_capacity(3 * nc);
+            let mut mapped = Vec::with_capacity(3 * nc);
             for axis in 0..3 {
                 for k in 0..nc {
-                    cols.push((form.idx(axis, pl.segment, k), -pl.n[axis] * cp[(r, k)]));
+                    let c = form.idx(axis, pl.segment, k);
+                    cols.push((c, -pl.n[axis] * cp[(r, k)]));
+                    let v = -pl.n[axis] * cpb[(r, k)];
+                    if v != 0.0 {
+                        mapped.push((c, v));
+                    }
                 }
             }
-            plane_blocks.push(mk(vec![cols], vec![-pl.rhs], false, Some(i), tag, scale));
+            let mut blk = mk(vec![cols], vec![-pl.rhs], false, Some(i), tag, scale);
+            blk.mapped = vec![mapped];
+            plane_blocks.push(blk);
         }
     }
     let key = HullKey {
@@ -976,8 +1003,10 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             active.iter_mut().for_each(|v| *v = true);
         }
         for (c, &on) in cands.iter_mut().zip(&active) {
-            if on && c.mapped.is_empty() {
-                c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+            if on && c.reduced.is_empty() {
+                if c.mapped.is_empty() {
+                    c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+                }
                 if let Some(ns) = ns {
                     c.reduced = c
                         .mapped
