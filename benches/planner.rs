@@ -19,12 +19,16 @@
 //!
 //! Paper cases: `cargo bench --bench planner -- paper_cases --warm-up-time 1
 //! --measurement-time 3` runs `paper_cases_certified` (`plan`),
+//! `paper_cases_certified_round4` (`Strategy::ROUND4`: every QP through
+//! clarabel, no coarse far planes, no per-loop QP cache; figures in
+//! BENCHMARKS.md, "Sixth round"), `paper_cases_certified_round2`,
 //! `paper_cases_certified_round1` (`plan_with(.., Strategy::ROUND1)`: the
 //! equality rows in the QP, clarabel's iterative refinement on) and
 //! `paper_cases_certified_baseline` (`Strategy::BASELINE`: every hull
 //! constraint and plane in every QP, 8 -> 16 -> 32 pieces, damping 0.5) in
 //! one process. Before each case it prints a `work` line (SCP iterations,
-//! QPs, clarabel solves, IPM iterations, time in clarabel, cost) from
+//! QPs, dual active-set solves, clarabel solves, IPM iterations, time in
+//! clarabel, cost) from
 //! `fwav::planner::qp::stats`.
 //!
 //! Figures (2026-12-14 00:03 UTC, load 1.2-1.4, the first two groups of the

@@ -25,7 +25,16 @@
 //! iterative refinement (same IPM iterations, about half the time). The
 //! equalities hold by construction, and the least-norm projection still
 //! polishes them to rounding. [`stats`] counts QPs, solves, IPM iterations
-//! and time inside clarabel (the bench prints them per case).
+//! and time inside clarabel, and the dual active-set solves (the bench
+//! prints them per case).
+//!
+//! With [`QpSpec::dual`] each working-set round of the null-space path goes
+//! first to the dense dual active-set solver ([`super::dual`]); clarabel
+//! answers only when that one reports infeasibility or fails. A
+//! [`QpCache`] ([`QpSpec::cache`]) keeps what does not change between the
+//! QPs of one loop: the hull candidate blocks with their mapped rows, the
+//! control-point matrices, the objective without a proximal term and the
+//! equality rows.
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
 use clarabel::algebra::CscMatrix;
