@@ -279,6 +279,24 @@ fn fast_strategy_matches_the_full_qp_schedule() {
     assert!(fast <= base * (1.0 + 1e-9), "{fast} vs {base}");
 }
 
+/// The fixtures and examples whose plans iterate (obstacles or a heading
+/// limit), named.
+fn iterating_cases() -> [(&'static str, PlanRequest); 6] {
+    [
+        ("case (a)", case_a()),
+        ("case (b)", case_b()),
+        ("case-a-ball", example("case-a-ball")),
+        ("case-b-wall", example("case-b-wall")),
+        ("case-a-default", example("case-a-default")),
+        ("case-c-heading-limited", example("case-c-heading-limited")),
+    ]
+}
+
+/// Segment durations of a plan, s.
+fn durations(p: &fwav::planner::Plan) -> Vec<f64> {
+    p.trajectory.segments().iter().map(|s| s.duration).collect()
+}
+
 /// An example request (proto3 JSON in `examples/`), converted as the RPC does.
 fn example(name: &str) -> PlanRequest {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -300,15 +318,7 @@ fn example(name: &str) -> PlanRequest {
 /// 10.8360, costs more than the certified iterate 3, 10.8223).
 #[test]
 fn stall_rule_answers_the_lowest_certified_cost_no_later() {
-    let cases = [
-        ("case (a)", case_a()),
-        ("case (b)", case_b()),
-        ("case-a-ball", example("case-a-ball")),
-        ("case-b-wall", example("case-b-wall")),
-        ("case-a-default", example("case-a-default")),
-        ("case-c-heading-limited", example("case-c-heading-limited")),
-    ];
-    for (name, req) in cases {
+    for (name, req) in iterating_cases() {
         let fast = match plan(&req).unwrap() {
             PlanOutcome::Ok(p) => p,
             o => panic!("{name}: expected OK, got {o:#?}"),
@@ -326,13 +336,6 @@ fn stall_rule_answers_the_lowest_certified_cost_no_later() {
         // linearly; it stops 1.0e-7 (relative) above its fixed point, 8 iterations sooner.
         assert!(cf <= cr * (1.0 + 1e-6), "{name}: {cf} > {cr}");
         assert!(itf <= itr, "{name}: {itf} > {itr} iterations");
-        let durations = |p: &fwav::planner::Plan| {
-            p.trajectory
-                .segments()
-                .iter()
-                .map(|s| s.duration)
-                .collect::<Vec<f64>>()
-        };
         assert_eq!(durations(&fast), durations(&fixed), "{name}: durations");
         if name == "case (b)" {
             assert!(cf < cr * (1.0 - 1e-4), "{name}: {cf} vs {cr}");
@@ -443,14 +446,6 @@ fn soundness_check_rejects_tampered_certificates() {
 /// checked densely.
 #[test]
 fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
-    let cases = [
-        ("case (a)", case_a()),
-        ("case (b)", case_b()),
-        ("case-a-ball", example("case-a-ball")),
-        ("case-b-wall", example("case-b-wall")),
-        ("case-a-default", example("case-a-default")),
-        ("case-c-heading-limited", example("case-c-heading-limited")),
-    ];
     let only_dual = Strategy {
         coarse_far_planes: false,
         ..Strategy::FAST
@@ -459,19 +454,12 @@ fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
         dual_active_set: false,
         ..Strategy::FAST
     };
-    for (name, req) in cases {
+    for (name, req) in iterating_cases() {
         let run = |s: Strategy| match plan_with(&req, s).unwrap() {
             PlanOutcome::Ok(p) => p,
             o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
         };
         let reference = run(Strategy::ROUND4);
-        let durations = |p: &fwav::planner::Plan| {
-            p.trajectory
-                .segments()
-                .iter()
-                .map(|s| s.duration)
-                .collect::<Vec<f64>>()
-        };
         for (label, s) in [
             ("dual", only_dual),
             ("coarse", only_coarse),

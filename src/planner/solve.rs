@@ -569,15 +569,10 @@ impl Strategy {
     /// [`Strategy::FAST`] of the fourth speed round (every QP through
     /// clarabel), kept for benchmarks.
     pub const ROUND4: Strategy = Strategy {
-        lazy: true,
-        direct_pieces: true,
-        full_step: true,
-        nullspace: true,
-        stall_stop: true,
-        stretch_first: true,
         dual_active_set: false,
         coarse_far_planes: false,
         qp_cache: false,
+        ..Strategy::FAST
     };
     /// [`Strategy::FAST`] of the second speed round (the loop runs to the
     /// fixed point and answers with it; a 64-piece retry before each
@@ -1055,17 +1050,24 @@ fn build_planes(
             for p in 0..pieces {
                 let s0 = p as f64 / pieces as f64;
                 let s1 = (p + 1) as f64 / pieces as f64;
-                // nearest sampled point of the reference piece
-                let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
-                if coarse_far {
-                    // A piece farther from the body than twice its own
-                    // sampled length gets its plane from 9 samples: any
-                    // admissible normal gives a valid separating plane, and
-                    // one this far from the reference does not bind.
+                // the separating plane of this piece with admissible normal `n`
+                let plane = |n: V3| Plane {
+                    segment: seg,
+                    s0,
+                    s1,
+                    n,
+                    rhs: body.support(&n) + margin,
+                    obstacle: oi,
+                };
+                // Nearest of `count + 1` evenly spaced samples of the
+                // reference piece (distance, s, point, gradient), and the
+                // sampled path length.
+                let nearest = |count: usize| {
+                    let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
                     let mut path = 0.0;
                     let mut prev: Option<V3> = None;
-                    for q in 0..=COARSE {
-                        let s = s0 + (s1 - s0) * q as f64 / COARSE as f64;
+                    for q in 0..=count {
+                        let s = s0 + (s1 - s0) * q as f64 / count as f64;
                         let x = pos(form, a, seg, s);
                         let (d, g) = body.signed_distance(&x);
                         if d < best.0 {
@@ -1076,29 +1078,24 @@ fn build_planes(
                         }
                         prev = Some(x);
                     }
+                    (best, path)
+                };
+                let mut best;
+                if coarse_far {
+                    // A piece farther from the body than twice its own
+                    // sampled length gets its plane from 9 samples: any
+                    // admissible normal gives a valid separating plane, and
+                    // one this far from the reference does not bind.
+                    let (coarse, path) = nearest(COARSE);
+                    best = coarse;
                     if best.0 > 2.0 * path
                         && let Some(n) = body.admissible_normal(best.3)
                     {
-                        out.push(Plane {
-                            segment: seg,
-                            s0,
-                            s1,
-                            n,
-                            rhs: body.support(&n) + margin,
-                            obstacle: oi,
-                        });
+                        out.push(plane(n));
                         continue;
                     }
-                    best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
                 }
-                for q in 0..=SAMPLES {
-                    let s = s0 + (s1 - s0) * q as f64 / SAMPLES as f64;
-                    let x = pos(form, a, seg, s);
-                    let (d, g) = body.signed_distance(&x);
-                    if d < best.0 {
-                        best = (d, s, x, g);
-                    }
-                }
+                best = nearest(SAMPLES).0;
                 if refine {
                     // Golden-section search around the best sample, so the
                     // plane moves continuously with the reference (a
@@ -1158,14 +1155,7 @@ fn build_planes(
                         .or_else(|| body.admissible_normal(g))
                 };
                 let Some(n) = n else { continue };
-                out.push(Plane {
-                    segment: seg,
-                    s0,
-                    s1,
-                    n,
-                    rhs: body.support(&n) + margin,
-                    obstacle: oi,
-                });
+                out.push(plane(n));
             }
         }
     }
