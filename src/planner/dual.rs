@@ -294,6 +294,11 @@ pub fn solve(qp: &DenseQp) -> DualOutcome {
             }
         }
         let Some((_, mut p)) = worst else {
+            // a non-finite iterate scans as feasible (every comparison
+            // with NaN is false): never report it as solved
+            if x.iter().any(|v| !v.is_finite()) {
+                return DualOutcome::Failed("non-finite iterate");
+            }
             return DualOutcome::Solved { x, steps };
         };
         if let Some(c) = worst_cone
@@ -728,6 +733,31 @@ mod tests {
             initial: vec![],
         };
         assert_eq!(solve(&qp), DualOutcome::Infeasible);
+    }
+
+    /// Data whose steps overflow (a huge linear term against a tiny
+    /// Hessian): the iterate leaves the finite numbers, and the answer is
+    /// `Failed`, never `Solved` with infinities or NaN.
+    #[test]
+    fn overflowing_iterates_fail_instead_of_solving() {
+        let qp = DenseQp {
+            n: 2,
+            p: vec![1e-300, 0.0, 0.0, 1e-300],
+            q: vec![1e300, -1e300],
+            a: vec![1.0, 1.0],
+            b: vec![1.0],
+            n_lin: 1,
+            cones: vec![],
+            lin_tol: 1e-12,
+            cone_tol: 1e-12,
+            max_steps: 100,
+            initial: vec![],
+        };
+        assert!(
+            matches!(solve(&qp), DualOutcome::Failed(_)),
+            "{:?}",
+            solve(&qp)
+        );
     }
 
     #[test]
