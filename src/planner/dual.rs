@@ -137,6 +137,23 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
+/// The constraint chosen to enter next.
+enum Pick {
+    /// A linear row (pool index).
+    Row(usize),
+    /// A cone block (its tangent cut enters).
+    Cone(usize),
+}
+
+/// Fills `buf` with the slacks `s = b - A x` of the cone block of `k` rows
+/// starting at row `o`, and returns `|s_1..|`.
+fn cone_slacks(qp: &DenseQp, o: usize, k: usize, x: &[f64], buf: &mut Vec<f64>) -> f64 {
+    let n = qp.n;
+    buf.clear();
+    buf.extend((o..o + k).map(|row| qp.b[row] - dot(&qp.a[row * n..(row + 1) * n], x)));
+    buf[1..].iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
 /// Solves the QP; see the module docs.
 pub fn solve(qp: &DenseQp) -> DualOutcome {
     let n = qp.n;
@@ -242,89 +259,83 @@ pub fn solve(qp: &DenseQp) -> DualOutcome {
         .collect();
     let mut cone_last = vec![(f64::NEG_INFINITY, 0.0_f64); qp.cones.len()];
     loop {
-        // Most violated constraint (scaled violation), or a new cut.
-        let mut worst: Option<(f64, usize)> = None; // (scaled violation, pool index or cone marker)
-        let mut worst_cone: Option<usize> = None;
+        // The next constraint to add: a pending initial row, else the most
+        // violated row or cone (scaled violation above 1, first wins ties).
+        let mut pick: Option<Pick> = None;
         for i in initial.by_ref() {
             if in_active[i] {
                 return DualOutcome::Failed("initial row repeated");
             }
             // only a violated row can enter with a tight, non-negative multiplier
             if dot(pool.normal(i), &x) - pool.rhs[i] < 0.0 {
-                worst = Some((f64::INFINITY, i));
+                pick = Some(Pick::Row(i));
                 break;
             }
         }
-        for i in 0..qp.n_lin {
-            if worst.is_some_and(|(w, _)| w == f64::INFINITY) {
-                break;
-            }
-            if in_active[i] {
-                continue;
-            }
-            let (last, at) = lin_last[i];
-            if last - lin_norm[i] * (path - at) >= -0.5 * lin_scale[i] {
-                continue;
-            }
-            let s = dot(pool.normal(i), &x) - pool.rhs[i];
-            lin_last[i] = (s, path);
-            let v = -s / lin_scale[i];
-            if v > 1.0 && worst.is_none_or(|(w, _)| v > w) {
-                worst = Some((v, i));
-            }
-        }
-        for (c, &o) in cone_start.iter().enumerate() {
-            if worst.is_some_and(|(w, _)| w == f64::INFINITY) {
-                break;
-            }
-            let k = qp.cones[c];
-            let tol = qp.cone_tol * qp.b[o].abs().max(1.0);
-            let (last, at) = cone_last[c];
-            if last - cone_lip[c] * (path - at) >= -0.5 * tol {
-                continue;
-            }
-            s_buf.clear();
-            s_buf.extend((o..o + k).map(|row| qp.b[row] - dot(&qp.a[row * n..(row + 1) * n], &x)));
-            let norm = s_buf[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
-            cone_last[c] = (s_buf[0] - norm, path);
-            let v = (norm - s_buf[0]) / tol;
-            if v > 1.0 && worst.is_none_or(|(w, _)| v > w) {
-                worst = Some((v, usize::MAX));
-                worst_cone = Some(c);
-            }
-        }
-        let Some((_, mut p)) = worst else {
-            // a non-finite iterate scans as feasible (every comparison
-            // with NaN is false): never report it as solved
-            if x.iter().any(|v| !v.is_finite()) {
-                return DualOutcome::Failed("non-finite iterate");
-            }
-            return DualOutcome::Solved { x, steps };
-        };
-        if let Some(c) = worst_cone
-            && p == usize::MAX
-        {
-            // Tangent cut s_0 - u's_1.. >= 0 of cone c at x.
-            let (o, k) = (cone_start[c], qp.cones[c]);
-            s_buf.clear();
-            s_buf.extend((o..o + k).map(|row| qp.b[row] - dot(&qp.a[row * n..(row + 1) * n], &x)));
-            let norm = s_buf[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
-            let mut normal = vec![0.0; n];
-            let mut rhs = -qp.b[o];
-            for (j, nv) in normal.iter_mut().enumerate() {
-                *nv = -qp.a[o * n + j];
-            }
-            if norm > 0.0 {
-                for t in 1..k {
-                    let w = s_buf[t] / norm;
-                    rhs += w * qp.b[o + t];
-                    for j in 0..n {
-                        normal[j] += w * qp.a[(o + t) * n + j];
-                    }
+        if pick.is_none() {
+            let mut worst = 1.0_f64;
+            for i in 0..qp.n_lin {
+                if in_active[i] {
+                    continue;
+                }
+                let (last, at) = lin_last[i];
+                if last - lin_norm[i] * (path - at) >= -0.5 * lin_scale[i] {
+                    continue;
+                }
+                let s = dot(pool.normal(i), &x) - pool.rhs[i];
+                lin_last[i] = (s, path);
+                let v = -s / lin_scale[i];
+                if v > worst {
+                    worst = v;
+                    pick = Some(Pick::Row(i));
                 }
             }
-            p = pool.push(&normal, rhs);
+            for (c, &o) in cone_start.iter().enumerate() {
+                let tol = qp.cone_tol * qp.b[o].abs().max(1.0);
+                let (last, at) = cone_last[c];
+                if last - cone_lip[c] * (path - at) >= -0.5 * tol {
+                    continue;
+                }
+                let norm = cone_slacks(qp, o, qp.cones[c], &x, &mut s_buf);
+                cone_last[c] = (s_buf[0] - norm, path);
+                let v = (norm - s_buf[0]) / tol;
+                if v > worst {
+                    worst = v;
+                    pick = Some(Pick::Cone(c));
+                }
+            }
         }
+        let p = match pick {
+            None => {
+                // a non-finite iterate scans as feasible (every comparison
+                // with NaN is false): never report it as solved
+                if x.iter().any(|v| !v.is_finite()) {
+                    return DualOutcome::Failed("non-finite iterate");
+                }
+                return DualOutcome::Solved { x, steps };
+            }
+            Some(Pick::Row(i)) => i,
+            Some(Pick::Cone(c)) => {
+                // Tangent cut s_0 - u's_1.. >= 0 of cone c at x.
+                let (o, k) = (cone_start[c], qp.cones[c]);
+                let norm = cone_slacks(qp, o, k, &x, &mut s_buf);
+                let mut normal = vec![0.0; n];
+                let mut rhs = -qp.b[o];
+                for (j, nv) in normal.iter_mut().enumerate() {
+                    *nv = -qp.a[o * n + j];
+                }
+                if norm > 0.0 {
+                    for t in 1..k {
+                        let w = s_buf[t] / norm;
+                        rhs += w * qp.b[o + t];
+                        for j in 0..n {
+                            normal[j] += w * qp.a[(o + t) * n + j];
+                        }
+                    }
+                }
+                pool.push(&normal, rhs)
+            }
+        };
         // Add p, possibly after dropping constraints (partial steps).
         u.push(0.0);
         loop {

@@ -598,26 +598,26 @@ impl std::fmt::Debug for QpCache {
     }
 }
 
+/// Everything in a [`CacheInner`] belongs to one problem shape: degree,
+/// segments, variables per axis and the null space's (variables, free)
+/// per axis. A different shape empties the cache.
+type CacheShape = (usize, usize, usize, Option<(usize, usize)>);
+
 #[derive(Default)]
 struct CacheInner {
+    shape: Option<CacheShape>,
     cp: CpCache,
     hull: Option<(HullKey, Vec<Block>)>,
-    /// Keyed by (null-space shape, variables per axis, segments, degree);
-    /// only objectives without a proximal term.
-    objective: Option<(ObjKey, Objective)>,
-    eq_rows: Option<((usize, usize, usize), Vec<EqRow>)>,
+    /// Only objectives without a proximal term.
+    objective: Option<Objective>,
+    eq_rows: Option<Vec<EqRow>>,
 }
 
-type ObjKey = (Option<(usize, usize)>, usize, usize, usize);
-
-/// What the cached hull candidates depend on (besides the form).
+/// What the cached hull candidates depend on besides the shape.
 #[derive(PartialEq)]
 struct HullKey {
     pieces: usize,
     limits: [Option<u64>; 3],
-    nullspace: Option<(usize, usize)>,
-    nv_axis: usize,
-    m: usize,
 }
 
 /// Memo of Bernstein control-point matrices by (order, piece bounds).
@@ -720,17 +720,15 @@ struct Block {
 impl Block {
     /// The rows as the QP takes them: over the free variables with
     /// `reduced`, else over the Bernstein variables.
-    fn rows_for(&self, reduced: bool) -> Box<dyn Iterator<Item = RowRef<'_>> + '_> {
-        if reduced {
-            Box::new(self.reduced.iter().map(|(c, r)| (c.as_slice(), *r)))
-        } else {
-            Box::new(
-                self.mapped
-                    .iter()
-                    .map(|c| c.as_slice())
-                    .zip(self.b.iter().copied()),
-            )
-        }
+    fn rows_for(&self, reduced: bool) -> impl Iterator<Item = RowRef<'_>> {
+        let free = reduced.then(|| self.reduced.iter().map(|(c, r)| (c.as_slice(), *r)));
+        let bern = (!reduced).then(|| {
+            self.mapped
+                .iter()
+                .map(|c| c.as_slice())
+                .zip(self.b.iter().copied())
+        });
+        free.into_iter().flatten().chain(bern.into_iter().flatten())
     }
 
     /// Violation of the rows at `a` (positive = violated; without slack).
@@ -804,11 +802,23 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         }
         None => &mut local,
     };
+    let shape = (form.n, m, nv_axis, ns.map(|ns| (ns.nv_axis, ns.nf)));
+    if inner.shape != Some(shape) {
+        *inner = CacheInner {
+            shape: Some(shape),
+            cp: CpCache {
+                n: form.n,
+                ..CpCache::default()
+            },
+            ..CacheInner::default()
+        };
+    }
     let CacheInner {
         cp: cache,
         hull: hull_slot,
         objective: objective_slot,
         eq_rows: eq_slot,
+        ..
     } = inner;
     // Variables are the Bernstein control points b = B a of each segment
     // axis (far better conditioned than monomial coefficients).
@@ -820,20 +830,12 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     // Objective (upper triangle over the QP variables, scaled to unit
     // size); without a proximal term it is the same for every QP of the
     // loop and cached.
-    let obj_key = (ns.map(|ns| (ns.nv_axis, ns.nf)), nv_axis, m, form.n);
     let fresh;
-    let objective: &Objective = match objective_slot {
-        Some((k, o)) if spec.proximal.is_none() && *k == obj_key => o,
-        _ => {
-            let o = build_objective(spec, &bmat, &binv, ns);
-            if spec.proximal.is_none() {
-                *objective_slot = Some((obj_key, o));
-                &objective_slot.as_ref().expect("just set").1
-            } else {
-                fresh = o;
-                &fresh
-            }
-        }
+    let objective: &Objective = if spec.proximal.is_some() {
+        fresh = build_objective(spec, &bmat, &binv, ns);
+        &fresh
+    } else {
+        objective_slot.get_or_insert_with(|| build_objective(spec, &bmat, &binv, ns))
     };
     let Objective {
         p: (pi, pj, pv),
@@ -843,13 +845,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     let wscale = *wscale;
     // Equalities: the rows (for the final projection), and over the
     // Bernstein variables when the QP keeps them (no null space).
-    if eq_slot
-        .as_ref()
-        .is_none_or(|(k, _)| *k != (nv_axis, m, form.n))
-    {
-        *eq_slot = Some(((nv_axis, m, form.n), form.equality_rows()));
-    }
-    let rows: &[EqRow] = &eq_slot.as_ref().expect("just set").1;
+    let rows: &[EqRow] = eq_slot.get_or_insert_with(|| form.equality_rows());
     let mut eq_rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
     if ns.is_none() {
         for axis in 0..3 {
@@ -862,12 +858,6 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 eq_rows.push((map_row(&binv, nc, nv, &cols), row.rhs[axis]));
             }
         }
-    }
-    if cache.n != form.n {
-        *cache = CpCache {
-            n: form.n,
-            ..CpCache::default()
-        };
     }
     // Candidate blocks: planes (per call), then vertical speed, horizontal
     // speed, acceleration (cached per form and limits).
@@ -927,9 +917,6 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     let key = HullKey {
         pieces: spec.pieces.max(1),
         limits: [spec.vh, spec.vv, spec.amax].map(|l| l.map(f64::to_bits)),
-        nullspace: ns.map(|ns| (ns.nv_axis, ns.nf)),
-        nv_axis,
-        m,
     };
     if hull_slot.as_ref().is_none_or(|(k, _)| *k != key) {
         let mut hull: Vec<Block> = Vec::new();
@@ -1012,18 +999,21 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             active.iter_mut().for_each(|v| *v = true);
         }
         for (c, &on) in cands.iter_mut().zip(&active) {
-            if on && c.reduced.is_empty() {
-                if c.mapped.is_empty() {
-                    c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
-                }
-                if let Some(ns) = ns {
-                    c.reduced = c
-                        .mapped
-                        .iter()
-                        .zip(&c.b)
-                        .map(|(cols, &rhs)| ns.map(cols, rhs))
-                        .collect();
-                }
+            if !on {
+                continue;
+            }
+            if c.mapped.is_empty() {
+                c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
+            }
+            if let Some(ns) = ns
+                && c.reduced.is_empty()
+            {
+                c.reduced = c
+                    .mapped
+                    .iter()
+                    .zip(&c.b)
+                    .map(|(cols, &rhs)| ns.map(cols, rhs))
+                    .collect();
             }
         }
         let res = solve_round(
@@ -1264,6 +1254,8 @@ fn solve_round(
         p_trip.2.to_vec(),
     );
     let mut rw = Rows::default();
+    // (slack column, row) of every `slack >= 0` row
+    let mut slack_bounds: Vec<(usize, usize)> = Vec::new();
     let mapr = |cols: &[(usize, f64)], rhs: f64| match ns {
         Some(ns) => ns.map(cols, rhs),
         None => (cols.to_vec(), rhs),
@@ -1286,6 +1278,7 @@ fn solve_round(
         }
     }
     for &col in plane_col.iter().filter(|&&c| c != usize::MAX) {
+        slack_bounds.push((col, rw.b.len()));
         rw.push(&[(col, -1.0)], None, 0.0, None);
     }
     for (i, h) in spec.heading.iter().enumerate() {
@@ -1304,6 +1297,7 @@ fn solve_round(
             let (nc_, nlo) = mapr(&neg, -h.lo);
             rw.push(&nc_, Some(sl), nlo, Some(tag));
         }
+        slack_bounds.push((sl.0, rw.b.len()));
         rw.push(&[sl], None, 0.0, None);
     }
     let nn = rw.b.len() - n0;
@@ -1344,7 +1338,16 @@ fn solve_round(
     };
     if spec.dual && spec.lazy && ns.is_some() && neq == 0 {
         let t0 = std::time::Instant::now();
-        let out = solve_round_dual(nx, nv, p_trip, &q, (&ai, &aj, &av), &b, &cones);
+        let out = solve_round_dual(
+            nx,
+            nv,
+            p_trip,
+            &q,
+            (&ai, &aj, &av),
+            &b,
+            &cones,
+            slack_bounds,
+        );
         let steps = match &out {
             dual::DualOutcome::Solved { steps, .. } => Some(*steps),
             _ => None,
@@ -1442,6 +1445,8 @@ const DUAL_CONE_TOL: f64 = 1e-9;
 
 /// The round's QP (no equality rows: the null-space path) through the dual
 /// active-set solver; anything but `Solved` sends the caller to clarabel.
+/// `slack_bounds`: (slack column, row) of the `slack >= 0` rows.
+#[allow(clippy::too_many_arguments)]
 fn solve_round_dual(
     nx: usize,
     nv: usize,
@@ -1450,6 +1455,7 @@ fn solve_round_dual(
     a_trip: Triplets,
     b: &[f64],
     cones: &[SupportedConeT<f64>],
+    mut slack_bounds: Vec<(usize, usize)>,
 ) -> dual::DualOutcome {
     let mut n_lin = 0;
     let mut socs = Vec::new();
@@ -1486,19 +1492,8 @@ fn solve_round_dual(
     for (j, &v) in q.iter().enumerate() {
         qd[col(j)] = v;
     }
-    // the slack >= 0 rows (-1 on one slack column, nothing else, b = 0),
-    // in slack-column order
-    let mut initial: Vec<(usize, usize)> = (0..n_lin)
-        .filter_map(|r| {
-            let row = &a[r * nx..(r + 1) * nx];
-            let mut nz = row.iter().enumerate().filter(|&(_, &v)| v != 0.0);
-            match (nz.next(), nz.next()) {
-                (Some((c, &v)), None) if c < ns && v == -1.0 && b[r] == 0.0 => Some((c, r)),
-                _ => None,
-            }
-        })
-        .collect();
-    initial.sort_unstable();
+    // the slack >= 0 rows enter first, in slack-column order
+    slack_bounds.sort_unstable();
     let out = dual::solve(&dual::DenseQp {
         n: nx,
         p,
@@ -1510,7 +1505,7 @@ fn solve_round_dual(
         lin_tol: DUAL_LIN_TOL,
         cone_tol: DUAL_CONE_TOL,
         max_steps: 50 * (nx + b.len()),
-        initial: initial.into_iter().map(|(_, r)| r).collect(),
+        initial: slack_bounds.into_iter().map(|(_, r)| r).collect(),
     });
     match out {
         dual::DualOutcome::Solved { x, steps } => {
