@@ -437,7 +437,8 @@ fn soundness_check_rejects_tampered_certificates() {
     }
 }
 
-/// The fifth speed round against the fourth (`Strategy::ROUND4`: every QP
+/// The fifth and sixth speed rounds (`Strategy::ROUND6`) against the
+/// fourth (`Strategy::ROUND4`: every QP
 /// through clarabel, every plane from 33 samples and a golden-section
 /// search), one change at a time, on the fixtures and examples that
 /// iterate: the dual active-set QP solver and the coarse planes of far
@@ -448,11 +449,11 @@ fn soundness_check_rejects_tampered_certificates() {
 fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
     let only_dual = Strategy {
         coarse_far_planes: false,
-        ..Strategy::FAST
+        ..Strategy::ROUND6
     };
     let only_coarse = Strategy {
         dual_active_set: false,
-        ..Strategy::FAST
+        ..Strategy::ROUND6
     };
     for (name, req) in iterating_cases() {
         let run = |s: Strategy| match plan_with(&req, s).unwrap() {
@@ -463,7 +464,7 @@ fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
         for (label, s) in [
             ("dual", only_dual),
             ("coarse", only_coarse),
-            ("both", Strategy::FAST),
+            ("both", Strategy::ROUND6),
         ] {
             let p = run(s);
             planner_check::assert_certified(&p, &req);
@@ -478,6 +479,37 @@ fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
                 "{name} {label}"
             );
             assert_eq!(durations(&p), durations(&reference), "{name} {label}");
+        }
+    }
+}
+
+/// The rise rule (`Strategy::stop_on_rise`: stop when a certified iterate
+/// costs more than the lowest-cost certified iterate just before it)
+/// against the sixth round's loop (`Strategy::ROUND6`, the stall rule
+/// only) on the fixtures and examples that iterate: the same answer (cost
+/// to 1e-9 relative, durations) in no more iterations, checked densely.
+/// On case (b) it saves the stall rule's 2 extra iterations (the cost
+/// rises from iteration 3 on), on case-a-default one.
+#[test]
+fn rise_rule_keeps_the_answer_in_fewer_iterations() {
+    for (name, req) in iterating_cases() {
+        let run = |s: Strategy| match plan_with(&req, s).unwrap() {
+            PlanOutcome::Ok(p) => p,
+            o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
+        };
+        let (fast, stall) = (run(Strategy::FAST), run(Strategy::ROUND6));
+        planner_check::assert_certified(&fast, &req);
+        let (cf, cs) = (fast.report.cost, stall.report.cost);
+        let (itf, its) = (fast.report.iterations, stall.report.iterations);
+        println!("{name}: rise rule {cf:.9} ({itf} it), stall rule {cs:.9} ({its} it)");
+        assert!((cf - cs).abs() <= 1e-9 * cs, "{name}: {cf} vs {cs}");
+        assert_eq!(durations(&fast), durations(&stall), "{name}: durations");
+        assert!(itf <= its, "{name}: {itf} > {its} iterations");
+        if name.contains("(b)") || name == "case-b-wall" {
+            assert!(itf + 2 <= its, "{name}: {itf} vs {its} iterations");
+        }
+        if name == "case-a-default" {
+            assert!(itf < its, "{name}: {itf} vs {its} iterations");
         }
     }
 }

@@ -551,6 +551,15 @@ pub struct Strategy {
     /// across the QPs of one loop ([`super::qp::QpCache`]) instead of
     /// rebuilding them for every QP.
     pub qp_cache: bool,
+    /// Stop as soon as a certified iterate costs more (by over 1e-7
+    /// relative) than the certified iterate just before it, when that one
+    /// is the lowest so far, and answer with it. From a certified iterate
+    /// whose pieces' hulls clear the obstacles, the next QP contains that
+    /// iterate, so its cost cannot rise; a rise means the planes no longer
+    /// reproduce the iterate and the loop drifts (case (b): 10.8223 at
+    /// iteration 3, then 10.8268, 10.8309, 10.8354), which the stall rule
+    /// only notices 3 iterations later.
+    pub stop_on_rise: bool,
 }
 
 impl Strategy {
@@ -565,6 +574,13 @@ impl Strategy {
         dual_active_set: true,
         coarse_far_planes: true,
         qp_cache: true,
+        stop_on_rise: true,
+    };
+    /// [`Strategy::FAST`] of the sixth speed round (the loop stops only by
+    /// the stall rule), kept for benchmarks.
+    pub const ROUND6: Strategy = Strategy {
+        stop_on_rise: false,
+        ..Strategy::FAST
     };
     /// [`Strategy::FAST`] of the fourth speed round (every QP through
     /// clarabel), kept for benchmarks.
@@ -572,7 +588,7 @@ impl Strategy {
         dual_active_set: false,
         coarse_far_planes: false,
         qp_cache: false,
-        ..Strategy::FAST
+        ..Strategy::ROUND6
     };
     /// [`Strategy::FAST`] of the second speed round (the loop runs to the
     /// fixed point and answers with it; a 64-piece retry before each
@@ -587,6 +603,7 @@ impl Strategy {
         dual_active_set: false,
         coarse_far_planes: false,
         qp_cache: false,
+        stop_on_rise: false,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
     /// QP, clarabel's iterative refinement on), kept for benchmarks.
@@ -600,6 +617,7 @@ impl Strategy {
         dual_active_set: false,
         coarse_far_planes: false,
         qp_cache: false,
+        stop_on_rise: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -613,6 +631,7 @@ impl Strategy {
         dual_active_set: false,
         coarse_far_planes: false,
         qp_cache: false,
+        stop_on_rise: false,
     };
 }
 
@@ -719,6 +738,8 @@ fn solve_fixed(
     let mut full_steps = 0usize;
     // Certified iterations at this piece count since the best cost dropped.
     let mut stall = 0usize;
+    // The previous iteration was certified and set the lowest cost.
+    let mut last_was_best = false;
     let nullspace = if strategy.nullspace {
         NullSpace::new(form)
     } else {
@@ -727,6 +748,7 @@ fn solve_fixed(
     let qp_cache = QpCache::default();
     while it < max_it {
         it += 1;
+        let was_best = std::mem::replace(&mut last_was_best, false);
         let planes = build_planes(
             form,
             &reference,
@@ -903,6 +925,13 @@ fn solve_fixed(
                     .map(|(x, y)| (x - y).abs())
                     .fold(0.0_f64, f64::max);
                 let cost = p.report.cost;
+                tracing::debug!(
+                    iteration = it,
+                    cost,
+                    certified = vs.is_empty(),
+                    step_m = step,
+                    "planner SCP iterate"
+                );
                 let converged = (cost - last_cost).abs() <= 1e-7 * cost.abs().max(1e-12)
                     && (!strategy.full_step || step <= 1e-3 * scale);
                 // No plane shapes the optimum and no heading linearisation
@@ -912,6 +941,11 @@ fn solve_fixed(
                 let planes_free =
                     strategy.full_step && binding_planes == 0 && heading_samples.is_empty();
                 if vs.is_empty() {
+                    let rose = strategy.stop_on_rise
+                        && was_best
+                        && best
+                            .as_ref()
+                            .is_some_and(|b| cost > b.report.cost * (1.0 + STALL_TOL));
                     if best
                         .as_ref()
                         .is_none_or(|b| cost < b.report.cost * (1.0 - STALL_TOL))
@@ -922,9 +956,10 @@ fn solve_fixed(
                     }
                     if best.as_ref().is_none_or(|b| cost < b.report.cost) {
                         best = Some(p.clone());
+                        last_was_best = true;
                     }
                     let stalled = strategy.stall_stop && stall >= STALL_ITERATIONS;
-                    if converged || planes_free || step <= 1e-9 * scale || stalled {
+                    if converged || planes_free || step <= 1e-9 * scale || stalled || rose {
                         // Certified and stationary: subdivide to shrink the
                         // hull conservatism while iterations remain.
                         if bodies.is_empty()
@@ -943,6 +978,7 @@ fn solve_fixed(
                         }
                         pieces *= 2;
                         stall = 0;
+                        last_was_best = false;
                         last_cost = f64::INFINITY;
                         last_violations = vs;
                         reference = a;
