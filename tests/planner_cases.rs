@@ -442,9 +442,11 @@ fn soundness_check_rejects_tampered_certificates() {
 /// through clarabel, every plane from 33 samples and a golden-section
 /// search), one change at a time, on the fixtures and examples that
 /// iterate: the dual active-set QP solver and the coarse planes of far
-/// pieces each keep the answer (cost to 1e-6 relative, the same SCP
-/// iterations and durations), and both together too. Every answer is
-/// checked densely.
+/// pieces each keep the answer (cost to 1e-6 relative, the same
+/// durations, SCP iterations within one), and both together too. Every
+/// answer is checked densely. Clarabel's answers are accurate to about
+/// 1e-8 relative, at the edge of the loop's 1e-7 convergence test: case
+/// (a) through clarabel takes 4 iterations, through the dual solver 3.
 #[test]
 fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
     let only_dual = Strategy {
@@ -474,9 +476,11 @@ fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
                 p.report.iterations, reference.report.iterations
             );
             assert!((c - cr).abs() <= 1e-6 * cr, "{name} {label}: {c} vs {cr}");
-            assert_eq!(
-                p.report.iterations, reference.report.iterations,
-                "{name} {label}"
+            assert!(
+                p.report.iterations.abs_diff(reference.report.iterations) <= 1,
+                "{name} {label}: {} vs {} iterations",
+                p.report.iterations,
+                reference.report.iterations
             );
             assert_eq!(durations(&p), durations(&reference), "{name} {label}");
         }

@@ -48,6 +48,9 @@ use super::dual;
 use super::problem::{EqRow, Form};
 use super::types::ConstraintKind;
 
+mod plane_rows;
+use plane_rows::PlaneRows;
+
 type V3 = Vector3<f64>;
 
 /// Process-wide counters of clarabel work (for benches and tests that
@@ -611,6 +614,7 @@ struct CacheInner {
     /// Only objectives without a proximal term.
     objective: Option<Objective>,
     eq_rows: Option<Vec<EqRow>>,
+    pieces: plane_rows::PieceMaps,
 }
 
 /// What the cached hull candidates depend on besides the shape.
@@ -709,8 +713,6 @@ struct Block {
     b: Vec<f64>,
     /// Second-order cone (else non-negative rows).
     soc: bool,
-    /// Index of the (soft) plane whose slack the rows carry.
-    plane: Option<usize>,
     /// Origin, for infeasibility reasons.
     tag: RowTag,
     /// Natural size of the constraint (limit, or length scale for planes).
@@ -818,6 +820,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         hull: hull_slot,
         objective: objective_slot,
         eq_rows: eq_slot,
+        pieces: piece_maps,
         ..
     } = inner;
     // Variables are the Bernstein control points b = B a of each segment
@@ -859,9 +862,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             }
         }
     }
-    // Candidate blocks: planes (per call), then vertical speed, horizontal
-    // speed, acceleration (cached per form and limits).
-    let mk = |rows: Vec<Vec<(usize, f64)>>, b: Vec<f64>, soc, plane, tag, size| {
+    // Candidate blocks: vertical speed, horizontal speed, acceleration
+    // (cached per form and limits); the plane rows are apart (`PlaneRows`).
+    let mk = |rows: Vec<Vec<(usize, f64)>>, b: Vec<f64>, soc, tag, size| {
         // mapped to the Bernstein variables when first activated
         Block {
             rows,
@@ -869,7 +872,6 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             reduced: Vec::new(),
             b,
             soc,
-            plane,
             tag,
             size,
         }
@@ -883,37 +885,8 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         }
         (hi - lo).norm().max(1e-3)
     };
-    let mut plane_blocks: Vec<Block> = Vec::new();
-    for (i, pl) in spec.planes.iter().enumerate() {
-        let cp = cache.get(0, pl.s0, pl.s1);
-        let tag = RowTag {
-            kind: ConstraintKind::Obstacle,
-            segment: pl.segment,
-            time: starts[pl.segment] + 0.5 * (pl.s0 + pl.s1) * form.durations[pl.segment],
-            obstacle: Some(pl.obstacle),
-        };
-        // the piece's control points from the segment's Bernstein variables
-        let cpb = cache.get_bernstein(pl.s0, pl.s1, &binv);
-        for r in 0..nc {
-            // -(n . P_r) <= -rhs, one block per control point (the plane's
-            // slack column is added at assembly, once per plane)
-            let mut cols = Vec::with_capacity(3 * nc);
-            let mut mapped = Vec::with_capacity(3 * nc);
-            for axis in 0..3 {
-                for k in 0..nc {
-                    let c = form.idx(axis, pl.segment, k);
-                    cols.push((c, -pl.n[axis] * cp[(r, k)]));
-                    let v = -pl.n[axis] * cpb[(r, k)];
-                    if v != 0.0 {
-                        mapped.push((c, v));
-                    }
-                }
-            }
-            let mut blk = mk(vec![cols], vec![-pl.rhs], false, Some(i), tag, scale);
-            blk.mapped = vec![mapped];
-            plane_blocks.push(blk);
-        }
-    }
+    let planes = PlaneRows::new(form, &spec.planes, piece_maps, cache, &binv, ns, scale);
+    let npr = planes.planes() * planes.per_plane();
     let key = HullKey {
         pieces: spec.pieces.max(1),
         limits: [spec.vh, spec.vv, spec.amax].map(|l| l.map(f64::to_bits)),
@@ -940,7 +913,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                             .map(|k| (form.idx(2, seg, k), cp[(r, k)] / t))
                             .collect();
                         let neg: Vec<(usize, f64)> = cols.iter().map(|&(c, v)| (c, -v)).collect();
-                        hull.push(mk(vec![cols, neg], vec![vv, vv], false, None, tag, vv));
+                        hull.push(mk(vec![cols, neg], vec![vv, vv], false, tag, vv));
                     }
                 }
             }
@@ -974,7 +947,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                             );
                             b.push(0.0);
                         }
-                        hull.push(mk(rws, b, true, None, tag, lim));
+                        hull.push(mk(rws, b, true, tag, lim));
                     }
                 }
             }
@@ -982,15 +955,23 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         *hull_slot = Some((key, hull));
     }
     let hull = &mut hull_slot.as_mut().expect("filled above").1;
-    let mut cands: Vec<&mut Block> = plane_blocks.iter_mut().chain(hull.iter_mut()).collect();
-    // Initial working set.
+    let mut cands: Vec<&mut Block> = hull.iter_mut().collect();
+    // Initial working set: the plane rows, then the hull blocks.
+    let mut viol = Vec::new();
     let mut active: Vec<bool> = match (spec.lazy, spec.reference) {
-        (false, _) => vec![true; cands.len()],
-        (true, Some(aref)) => cands
-            .iter()
-            .map(|c| c.measure(aref) > -NEAR_INITIAL * c.size)
-            .collect(),
-        (true, None) => vec![false; cands.len()],
+        (false, _) => vec![true; npr + cands.len()],
+        (true, Some(aref)) => {
+            planes.measure(form, aref, &mut viol);
+            viol.iter()
+                .map(|&v| v > -NEAR_INITIAL * planes.size)
+                .chain(
+                    cands
+                        .iter()
+                        .map(|c| c.measure(aref) > -NEAR_INITIAL * c.size),
+                )
+                .collect()
+        }
+        (true, None) => vec![false; npr + cands.len()],
     };
     let mut round = 0usize;
     loop {
@@ -998,7 +979,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         if round > MAX_ROUNDS {
             active.iter_mut().for_each(|v| *v = true);
         }
-        for (c, &on) in cands.iter_mut().zip(&active) {
+        for (c, &on) in cands.iter_mut().zip(&active[npr..]) {
             if !on {
                 continue;
             }
@@ -1018,6 +999,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         }
         let res = solve_round(
             spec,
+            &planes,
             &cands,
             &active,
             &eq_rows,
@@ -1033,7 +1015,18 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             Err(other) => return other,
         };
         let mut added = false;
-        for (c, on) in cands.iter().zip(active.iter_mut()) {
+        planes.measure(form, &a, &mut viol);
+        for (k, (&v, on)) in viol.iter().zip(active.iter_mut()).enumerate() {
+            if *on {
+                continue;
+            }
+            let tol = planes.tol(k / planes.per_plane());
+            if v > tol || v > -NEAR_ADD * planes.size {
+                *on = true;
+                added |= v > tol;
+            }
+        }
+        for (c, on) in cands.iter().zip(active[npr..].iter_mut()) {
             if *on {
                 continue;
             }
@@ -1049,10 +1042,8 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             if spec.lazy && nv_axis <= DENSE_MAX {
                 project_equalities(rows, nv_axis, &mut a);
             }
-            let binding_planes = cands
-                .iter()
-                .filter(|c| c.plane.is_some() && c.measure(&a) > -1e-7 * c.size)
-                .count();
+            planes.measure(form, &a, &mut viol);
+            let binding_planes = viol.iter().filter(|&&v| v > -1e-7 * planes.size).count();
             return QpResult::Solved {
                 a,
                 plane_slack,
@@ -1209,6 +1200,7 @@ type Triplets<'a> = (&'a [usize], &'a [usize], &'a [f64]);
 #[allow(clippy::too_many_arguments)]
 fn solve_round(
     spec: &QpSpec,
+    planes: &PlaneRows,
     cands: &[&mut Block],
     active: &[bool],
     eq_rows: &[(Vec<(usize, f64)>, f64)],
@@ -1225,14 +1217,14 @@ fn solve_round(
     let nv = q0.len();
     // Columns of the Bernstein variables the rows are written in.
     let nvb = 3 * form.nv_axis();
+    // `active`: the plane rows (`per` per plane), then the hull blocks.
+    let per = planes.per_plane();
+    let (plane_active, active) = active.split_at(planes.planes() * per);
     // Slack columns: one per active plane, then one per heading row.
-    let mut plane_col = vec![usize::MAX; spec.planes.len()];
+    let mut plane_col = vec![usize::MAX; planes.planes()];
     let mut n_plane = 0;
-    for (c, &on) in cands.iter().zip(active) {
-        if on
-            && let Some(i) = c.plane
-            && plane_col[i] == usize::MAX
-        {
+    for (i, rows) in plane_active.chunks(per.max(1)).enumerate() {
+        if rows.iter().any(|&on| on) {
             plane_col[i] = nv + n_plane;
             n_plane += 1;
         }
@@ -1268,13 +1260,23 @@ fn solve_round(
     }
     let mut cones = vec![SupportedConeT::ZeroConeT(neq)];
     let n0 = neq;
+    let nf = ns.map(|ns| ns.nf);
+    for (k, _) in plane_active.iter().enumerate().filter(|(_, on)| **on) {
+        let (i, r) = (k / per, k % per);
+        let row = rw.b.len();
+        let rhs = planes.row(form, i, r, nf, |c, v| {
+            rw.ai.push(row);
+            rw.aj.push(c);
+            rw.av.push(v);
+        });
+        rw.push(&[], Some((plane_col[i], -1.0)), rhs, Some(planes.tag(i)));
+    }
     for (c, &on) in cands.iter().zip(active) {
         if !on || c.soc {
             continue;
         }
-        let slack = c.plane.map(|i| (plane_col[i], -1.0));
         for (cols, rhs) in c.rows_for(ns.is_some()) {
-            rw.push(cols, slack, rhs, Some(c.tag));
+            rw.push(cols, None, rhs, Some(c.tag));
         }
     }
     for &col in plane_col.iter().filter(|&&c| c != usize::MAX) {
@@ -1709,6 +1711,100 @@ mod tests {
                             "{:?} axis {axis}: {v} vs {}",
                             row.tag,
                             row.rhs[axis]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The plane rows written from the piece maps against the generic path
+    /// (the row over monomial coefficients, mapped to the Bernstein
+    /// variables, then to the free variables), and their violations
+    /// against the curve: a Bezier curve passes through its first and last
+    /// control points, so rows 0 and n measure `rhs - n . p(s0)` and
+    /// `rhs - n . p(s1)`.
+    #[test]
+    fn plane_rows_match_the_generic_mapping_and_the_curve() {
+        for form in [case_a_form(), three_segment_form()] {
+            let ns = NullSpace::new(&form).expect("full row rank");
+            let (nc, nv) = (form.nc(), 3 * form.nv_axis());
+            let binv = mono_to_bern(form.n).try_inverse().unwrap();
+            let planes: Vec<Plane> = (0..form.m())
+                .flat_map(|seg| {
+                    [(0.0, 0.25), (0.375, 0.5), (0.75, 1.0)]
+                        .into_iter()
+                        .map(move |(s0, s1)| Plane {
+                            segment: seg,
+                            s0,
+                            s1,
+                            n: V3::new(0.3 + 0.1 * seg as f64, -0.8, 0.0).normalize(),
+                            rhs: 0.1 * seg as f64 - 0.2,
+                            obstacle: seg % 2,
+                        })
+                })
+                .collect();
+            let EqSolve::Solved(a) = solve_equality_dense(&form) else {
+                panic!("seed")
+            };
+            for with_ns in [false, true] {
+                let nsr = with_ns.then_some(&ns);
+                let mut maps = plane_rows::PieceMaps::default();
+                let mut cp = CpCache {
+                    n: form.n,
+                    ..CpCache::default()
+                };
+                let rows = PlaneRows::new(&form, &planes, &mut maps, &mut cp, &binv, nsr, 1.0);
+                let mut viol = Vec::new();
+                rows.measure(&form, &a, &mut viol);
+                assert_eq!(viol.len(), planes.len() * nc);
+                for (i, pl) in planes.iter().enumerate() {
+                    let cpm = control_point_matrix(form.n, 0, pl.s0, pl.s1);
+                    for r in 0..nc {
+                        let mut mono: Vec<(usize, f64)> = Vec::new();
+                        for axis in 0..3 {
+                            for k in 0..nc {
+                                mono.push((
+                                    form.idx(axis, pl.segment, k),
+                                    -pl.n[axis] * cpm[(r, k)],
+                                ));
+                            }
+                        }
+                        let bern = map_row(&binv, nc, nv, &mono);
+                        let (want, want_rhs) = match nsr {
+                            Some(ns) => ns.map(&bern, -pl.rhs),
+                            None => (bern, -pl.rhs),
+                        };
+                        let mut got = Vec::new();
+                        let got_rhs =
+                            rows.row(&form, i, r, nsr.map(|ns| ns.nf), |c, v| got.push((c, v)));
+                        let dense = |cols: &[(usize, f64)]| {
+                            let mut d = vec![0.0; nv];
+                            for &(c, v) in cols {
+                                d[c] += v;
+                            }
+                            d
+                        };
+                        let (dg, dw) = (dense(&got), dense(&want));
+                        for (x, y) in dg.iter().zip(&dw) {
+                            assert!((x - y).abs() < 1e-12, "plane {i} row {r}: {x} vs {y}");
+                        }
+                        assert!((got_rhs - want_rhs).abs() < 1e-12 * want_rhs.abs().max(1.0));
+                        // violation = rhs - n . P_r = -(b - A a) over monomials
+                        let direct = pl.rhs + mono.iter().map(|&(c, v)| v * a[c]).sum::<f64>();
+                        assert!((viol[i * nc + r] - direct).abs() < 1e-12);
+                    }
+                    let seg_pos = |s: f64| {
+                        V3::from_fn(|axis, _| {
+                            crate::trajectory::poly::eval(form.coeffs(&a, axis, pl.segment), s)
+                        })
+                    };
+                    for (r, s) in [(0, pl.s0), (form.n, pl.s1)] {
+                        let curve = pl.rhs - pl.n.dot(&seg_pos(s));
+                        assert!(
+                            (viol[i * nc + r] - curve).abs() < 1e-12,
+                            "plane {i} control point {r}: {} vs {curve}",
+                            viol[i * nc + r]
                         );
                     }
                 }
