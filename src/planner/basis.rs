@@ -168,16 +168,23 @@ pub fn to_bernstein(c: &[f64]) -> Vec<f64> {
 pub fn split_bernstein(b: &[f64], u: f64) -> (Vec<f64>, Vec<f64>) {
     let n = b.len();
     let mut work = b.to_vec();
-    let mut left = Vec::with_capacity(n);
-    let mut right = vec![0.0; n];
+    let (mut left, mut right) = (vec![0.0; n], vec![0.0; n]);
+    split_bernstein_in_place(&mut work, u, &mut left, &mut right);
+    (left, right)
+}
+
+/// [`split_bernstein`] without allocating: `work` holds the coefficients
+/// on entry (and is overwritten); `left` and `right` (each as long as
+/// `work`) receive the two halves.
+pub fn split_bernstein_in_place(work: &mut [f64], u: f64, left: &mut [f64], right: &mut [f64]) {
+    let n = work.len();
     for r in 0..n {
-        left.push(work[0]);
+        left[r] = work[0];
         right[n - 1 - r] = work[n - 1 - r];
         for i in 0..(n - 1 - r) {
             work[i] = (1.0 - u) * work[i] + u * work[i + 1];
         }
     }
-    (left, right)
 }
 
 #[cfg(test)]

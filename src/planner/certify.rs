@@ -11,7 +11,7 @@
 
 use nalgebra::Vector3;
 
-use super::basis::{split_bernstein, to_bernstein};
+use super::basis::{split_bernstein_in_place, to_bernstein};
 use super::geometry::Body;
 use super::problem::Form;
 use super::roots::{max_unit, roots_unit};
@@ -306,12 +306,23 @@ fn clearance_segment(
             ub_s = s;
         }
     }
-    let b: [Vec<f64>; 3] = [to_bernstein(c[0]), to_bernstein(c[1]), to_bernstein(c[2])];
+    // Depth-first over halvings of [0, 1]: the nodes' Bernstein
+    // coefficients live in one flat stack, `3 nc` per node (x, y, z).
+    let nc = c[0].len();
+    let stride = 3 * nc;
+    let mut pts: Vec<f64> = Vec::with_capacity(stride * 64);
+    for ci in c {
+        pts.extend(to_bernstein(ci));
+    }
+    let mut nodes = vec![(0.0_f64, 1.0_f64, 0usize)];
+    let mut cur = vec![0.0; stride];
+    let (mut left, mut right) = (vec![0.0; stride], vec![0.0; stride]);
     let mut lb = f64::INFINITY;
-    let mut stack = vec![(0.0_f64, 1.0_f64, b, 0usize)];
     let mut visited = 0usize;
-    while let Some((lo, hi, b, depth)) = stack.pop() {
+    while let Some((lo, hi, depth)) = nodes.pop() {
         visited += 1;
+        cur.copy_from_slice(&pts[pts.len() - stride..]);
+        pts.truncate(pts.len() - stride);
         let mid = 0.5 * (lo + hi);
         let (d, g) = body.signed_distance(&pos(mid));
         if d < ub {
@@ -320,19 +331,28 @@ fn clearance_segment(
         }
         let n = body.admissible_normal(g).unwrap_or(g);
         let h = body.support(&n);
-        let l = (0..b[0].len())
-            .map(|i| n.x * b[0][i] + n.y * b[1][i] + n.z * b[2][i])
+        let (bx, rest) = cur.split_at(nc);
+        let (by, bz) = rest.split_at(nc);
+        let l = (0..nc)
+            .map(|i| n.x * bx[i] + n.y * by[i] + n.z * bz[i])
             .fold(f64::INFINITY, f64::min)
             - h;
         if l >= ub - tol || depth >= 30 || visited > 5_000 {
             lb = lb.min(l.min(ub));
             continue;
         }
-        let (l0, r0) = split_bernstein(&b[0], 0.5);
-        let (l1, r1) = split_bernstein(&b[1], 0.5);
-        let (l2, r2) = split_bernstein(&b[2], 0.5);
-        stack.push((mid, hi, [r0, r1, r2], depth + 1));
-        stack.push((lo, mid, [l0, l1, l2], depth + 1));
+        for ((w, l), r) in cur
+            .chunks_exact_mut(nc)
+            .zip(left.chunks_exact_mut(nc))
+            .zip(right.chunks_exact_mut(nc))
+        {
+            split_bernstein_in_place(w, 0.5, l, r);
+        }
+        // the left half is searched first
+        pts.extend_from_slice(&right);
+        nodes.push((mid, hi, depth + 1));
+        pts.extend_from_slice(&left);
+        nodes.push((lo, mid, depth + 1));
     }
     (ub, lb, ub_s)
 }
