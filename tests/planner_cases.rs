@@ -487,33 +487,60 @@ fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
     }
 }
 
-/// The rise rule (`Strategy::stop_on_rise`: stop when a certified iterate
-/// costs more than the lowest-cost certified iterate just before it)
-/// against the sixth round's loop (`Strategy::ROUND6`, the stall rule
-/// only) on the fixtures and examples that iterate: the same answer (cost
-/// to 1e-9 relative, durations) in no more iterations, checked densely.
-/// On case (b) it saves the stall rule's 2 extra iterations (the cost
-/// rises from iteration 3 on), on case-a-default one.
+/// The seventh speed round against the sixth (`Strategy::ROUND6`), one
+/// change at a time, on the fixtures and examples that iterate:
+///
+/// - the rise rule (`Strategy::stop_on_rise`: stop when a certified
+///   iterate costs more than the lowest-cost certified iterate just before
+///   it) gives the same answer (cost to 1e-9 relative) in no more
+///   iterations; on case (b) it saves the stall rule's 2 extra iterations
+///   (the cost rises from iteration 3 on), on case-a-default one;
+/// - the coarse bracket (`Strategy::coarse_bracket`: a near piece's plane
+///   search brackets the best coarse sample) keeps the answer to 1e-6
+///   relative in the same iterations;
+///
+/// and both together (`plan`) to 1e-6 in no more iterations. The same
+/// durations throughout; every answer is checked densely.
 #[test]
-fn rise_rule_keeps_the_answer_in_fewer_iterations() {
+fn seventh_round_keeps_the_answer() {
+    let only_rise = Strategy {
+        coarse_bracket: false,
+        ..Strategy::FAST
+    };
+    let only_bracket = Strategy {
+        stop_on_rise: false,
+        ..Strategy::FAST
+    };
     for (name, req) in iterating_cases() {
         let run = |s: Strategy| match plan_with(&req, s).unwrap() {
             PlanOutcome::Ok(p) => p,
             o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
         };
-        let (fast, stall) = (run(Strategy::FAST), run(Strategy::ROUND6));
-        planner_check::assert_certified(&fast, &req);
-        let (cf, cs) = (fast.report.cost, stall.report.cost);
-        let (itf, its) = (fast.report.iterations, stall.report.iterations);
-        println!("{name}: rise rule {cf:.9} ({itf} it), stall rule {cs:.9} ({its} it)");
-        assert!((cf - cs).abs() <= 1e-9 * cs, "{name}: {cf} vs {cs}");
-        assert_eq!(durations(&fast), durations(&stall), "{name}: durations");
-        assert!(itf <= its, "{name}: {itf} > {its} iterations");
-        if name.contains("(b)") || name == "case-b-wall" {
-            assert!(itf + 2 <= its, "{name}: {itf} vs {its} iterations");
-        }
-        if name == "case-a-default" {
-            assert!(itf < its, "{name}: {itf} vs {its} iterations");
+        let stall = run(Strategy::ROUND6);
+        let (cs, its) = (stall.report.cost, stall.report.iterations);
+        for (label, s, rtol) in [
+            ("rise", only_rise, 1e-9),
+            ("bracket", only_bracket, 1e-6),
+            ("both", Strategy::FAST, 1e-6),
+        ] {
+            let p = run(s);
+            planner_check::assert_certified(&p, &req);
+            let (c, it) = (p.report.cost, p.report.iterations);
+            println!("{name} {label}: {c:.9} ({it} it), round 6 {cs:.9} ({its} it)");
+            assert!((c - cs).abs() <= rtol * cs, "{name} {label}: {c} vs {cs}");
+            assert_eq!(durations(&p), durations(&stall), "{name} {label}");
+            if label == "bracket" {
+                assert_eq!(it, its, "{name} {label}");
+            } else {
+                assert!(it <= its, "{name} {label}: {it} > {its} iterations");
+            }
+            let case_b = name.contains("(b)") || name == "case-b-wall";
+            if label != "bracket" && case_b {
+                assert!(it + 2 <= its, "{name} {label}: {it} vs {its} iterations");
+            }
+            if label != "bracket" && name == "case-a-default" {
+                assert!(it < its, "{name} {label}: {it} vs {its} iterations");
+            }
         }
     }
 }

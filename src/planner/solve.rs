@@ -560,6 +560,12 @@ pub struct Strategy {
     /// iteration 3, then 10.8268, 10.8309, 10.8354), which the stall rule
     /// only notices 3 iterations later.
     pub stop_on_rise: bool,
+    /// With [`Strategy::coarse_far_planes`], a near piece's golden-section
+    /// search brackets the best of the 9 coarse samples (a quarter of the
+    /// piece, 28 steps) instead of the best of 33 further samples (1/16 of
+    /// it, 25 steps): the same final bracket, 39 distance evaluations
+    /// instead of 69.
+    pub coarse_bracket: bool,
 }
 
 impl Strategy {
@@ -575,11 +581,13 @@ impl Strategy {
         coarse_far_planes: true,
         qp_cache: true,
         stop_on_rise: true,
+        coarse_bracket: true,
     };
     /// [`Strategy::FAST`] of the sixth speed round (the loop stops only by
     /// the stall rule), kept for benchmarks.
     pub const ROUND6: Strategy = Strategy {
         stop_on_rise: false,
+        coarse_bracket: false,
         ..Strategy::FAST
     };
     /// [`Strategy::FAST`] of the fourth speed round (every QP through
@@ -604,6 +612,7 @@ impl Strategy {
         coarse_far_planes: false,
         qp_cache: false,
         stop_on_rise: false,
+        coarse_bracket: false,
     };
     /// [`Strategy::FAST`] of the first speed round (equality rows in the
     /// QP, clarabel's iterative refinement on), kept for benchmarks.
@@ -618,6 +627,7 @@ impl Strategy {
         coarse_far_planes: false,
         qp_cache: false,
         stop_on_rise: false,
+        coarse_bracket: false,
     };
     /// The earlier fixed schedule (every constraint in every QP, 8 pieces
     /// doubling, damping 0.5), kept for benchmarks.
@@ -632,6 +642,7 @@ impl Strategy {
         coarse_far_planes: false,
         qp_cache: false,
         stop_on_rise: false,
+        coarse_bracket: false,
     };
 }
 
@@ -749,15 +760,7 @@ fn solve_fixed(
     while it < max_it {
         it += 1;
         let was_best = std::mem::replace(&mut last_was_best, false);
-        let planes = build_planes(
-            form,
-            &reference,
-            pieces,
-            bodies,
-            margin,
-            strategy.full_step,
-            strategy.coarse_far_planes,
-        );
+        let planes = build_planes(form, &reference, pieces, bodies, margin, &strategy);
         if l.max_heading_rate.is_some() {
             for v in &last_violations {
                 if v.kind == ConstraintKind::HeadingRate {
@@ -1068,16 +1071,19 @@ fn deterministic_perpendicular(u: &V3) -> V3 {
     }
 }
 
-/// Separating planes for every (piece, obstacle), from the reference.
+/// Separating planes for every (piece, obstacle), from the reference
+/// (golden-section normals with `strategy.full_step`; coarse planes for
+/// far pieces and the coarse bracket for near ones as `strategy` says).
 fn build_planes(
     form: &Form,
     a: &[f64],
     pieces: usize,
     bodies: &[(Body, String)],
     margin: f64,
-    refine: bool,
-    coarse_far: bool,
+    strategy: &Strategy,
 ) -> Vec<Plane> {
+    let refine = strategy.full_step;
+    let coarse_far = strategy.coarse_far_planes;
     let mut out = Vec::new();
     const SAMPLES: usize = 32;
     const COARSE: usize = 8;
@@ -1116,7 +1122,7 @@ fn build_planes(
                     }
                     (best, path)
                 };
-                let mut best;
+                let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
                 if coarse_far {
                     // A piece farther from the body than twice its own
                     // sampled length gets its plane from 9 samples: any
@@ -1131,19 +1137,27 @@ fn build_planes(
                         continue;
                     }
                 }
-                best = nearest(SAMPLES).0;
+                // With the coarse samples at hand, the golden-section search
+                // may bracket their best (a quarter of the piece) instead of
+                // the best of 33 samples (1/16 of it).
+                let bracket = coarse_far && strategy.coarse_bracket && refine;
+                let count = if bracket { COARSE } else { SAMPLES };
+                if !bracket {
+                    best = nearest(SAMPLES).0;
+                }
                 if refine {
                     // Golden-section search around the best sample, so the
                     // plane moves continuously with the reference (a
                     // fixed-point iteration over sampled normals jitters).
-                    let h = (s1 - s0) / SAMPLES as f64;
+                    let h = (s1 - s0) / count as f64;
                     let (mut lo, mut hi) = ((best.1 - h).max(s0), (best.1 + h).min(s1));
                     let f = |s: f64| body.signed_distance(&pos(form, a, seg, s)).0;
                     const G: f64 = 0.618_033_988_749_894_9;
                     let mut c = hi - G * (hi - lo);
                     let mut e = lo + G * (hi - lo);
                     let (mut fc, mut fe) = (f(c), f(e));
-                    for _ in 0..25 {
+                    // the same final bracket: (1/4) 0.618^28 ~ (1/16) 0.618^25
+                    for _ in 0..if bracket { 28 } else { 25 } {
                         if fc < fe {
                             hi = e;
                             e = c;
