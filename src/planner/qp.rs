@@ -1042,7 +1042,8 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             if spec.lazy && nv_axis <= DENSE_MAX {
                 project_equalities(rows, nv_axis, &mut a);
             }
-            planes.measure(form, &a, &mut viol);
+            // (`viol` is from before the projection, which moves the
+            // iterate by the solver's tolerance, far below 1e-7 of the size)
             let binding_planes = viol.iter().filter(|&&v| v > -1e-7 * planes.size).count();
             return QpResult::Solved {
                 a,

@@ -584,7 +584,8 @@ impl Strategy {
         coarse_bracket: true,
     };
     /// [`Strategy::FAST`] of the sixth speed round (the loop stops only by
-    /// the stall rule), kept for benchmarks.
+    /// the stall rule; every near piece's plane from 33 samples and a
+    /// golden-section search), kept for benchmarks.
     pub const ROUND6: Strategy = Strategy {
         stop_on_rise: false,
         coarse_bracket: false,

@@ -15,6 +15,7 @@
 //! over the Bernstein variables (no null space) or the free variables; the
 //! violation is `rhs - n . P_r` (m, positive = violated, without slack).
 
+use std::collections::HashMap;
 use std::rc::Rc;
 
 use nalgebra::DMatrix;
@@ -41,7 +42,8 @@ type PieceKey = (usize, u64, u64, bool);
 /// Piece maps by (segment, piece bounds), for the QPs of one loop.
 #[derive(Default)]
 pub(super) struct PieceMaps {
-    items: Vec<(PieceKey, PieceMap)>,
+    items: Vec<PieceMap>,
+    by_key: HashMap<PieceKey, usize>,
 }
 
 impl PieceMaps {
@@ -56,7 +58,7 @@ impl PieceMaps {
         ns: Option<&NullSpace>,
     ) -> usize {
         let key = (seg, s0.to_bits(), s1.to_bits(), ns.is_some());
-        if let Some(i) = self.items.iter().position(|(k, _)| *k == key) {
+        if let Some(&i) = self.by_key.get(&key) {
             return i;
         }
         let nc = form.nc();
@@ -83,7 +85,8 @@ impl PieceMaps {
             }
             (g, c)
         });
-        self.items.push((key, PieceMap { seg, cp, cpb, free }));
+        self.items.push(PieceMap { seg, cp, cpb, free });
+        self.by_key.insert(key, self.items.len() - 1);
         self.items.len() - 1
     }
 }
@@ -100,7 +103,7 @@ struct PlaneCand {
 /// control point `r` of plane `i`.
 pub(super) struct PlaneRows<'c> {
     planes: Vec<PlaneCand>,
-    maps: &'c [(PieceKey, PieceMap)],
+    maps: &'c [PieceMap],
     nc: usize,
     /// Natural size of the rows (the problem's length scale), m.
     pub(super) size: f64,
@@ -174,7 +177,7 @@ impl<'c> PlaneRows<'c> {
             let p = &mut pts[pl.piece * 3 * nc..(pl.piece + 1) * 3 * nc];
             if !done[pl.piece] {
                 done[pl.piece] = true;
-                let pm = &self.maps[pl.piece].1;
+                let pm = &self.maps[pl.piece];
                 // column-major: column k holds the weights of coefficient k
                 let cp = pm.cp.as_slice();
                 for (axis, pa) in p.chunks_exact_mut(nc).enumerate() {
@@ -207,7 +210,7 @@ impl<'c> PlaneRows<'c> {
         mut col: impl FnMut(usize, f64),
     ) -> f64 {
         let pl = &self.planes[i];
-        let pm = &self.maps[pl.piece].1;
+        let pm = &self.maps[pl.piece];
         // (a piece map has `free` exactly when the QP has a null space: the
         // key says which)
         match (nf, &pm.free) {
