@@ -19,7 +19,8 @@
 //!
 //! Paper cases: `cargo bench --bench planner -- paper_cases --warm-up-time 1
 //! --measurement-time 3` runs `paper_cases_certified` (`plan`),
-//! `paper_cases_certified_round6` (`Strategy::ROUND6`: no rise rule),
+//! `paper_cases_certified_round6` (`Strategy::ROUND6`: no rise rule, no
+//! coarse bracket; figures in BENCHMARKS.md, "Seventh round"),
 //! `paper_cases_certified_round4` (`Strategy::ROUND4`: every QP through
 //! clarabel, no coarse far planes, no per-loop QP cache; figures in
 //! BENCHMARKS.md, "Sixth round"), `paper_cases_certified_round2`,
@@ -182,7 +183,7 @@ fn constrained(c: &mut Criterion) {
     }
     g.finish();
     // The sixth speed round (no rise rule: the loop stops by the stall
-    // rule only), the fourth speed round (every QP through clarabel, no dual
+    // rule only; no coarse bracket), the fourth speed round (every QP through clarabel, no dual
     // active-set solver), the second speed round's loop (run to the fixed point and answer with
     // it; a 64-piece retry before each stretch), the first round's path
     // (equality rows in the QP instead of the null-space elimination) and
