@@ -12,7 +12,9 @@
 //! `benches/baseline/banded_old.rs`), so the ratios are free of the
 //! machine's load; `banded_wide` is the same problem with durations
 //! spread over 10^+-1.5 (neighbouring ratios up to ~1e3, refinement step
-//! on). Figures are in `BENCHMARKS.md`.
+//! on). Figures are in `BENCHMARKS.md`. A same-machine C++ reference of
+//! MINCO's method (`benches/reference/minco_style.cpp`) runs with this
+//! bench's `banded` rows from `benches/reference/run.sh`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::planner::banded::{BandedProblem, Workspace, solve, solve_riccati_with};
