@@ -7,13 +7,16 @@
 //! piece's control points and, with a null space, the control points as an
 //! affine function of the free variables (`P_{r,axis} = c_{r,axis} + g_r .
 //! z_axis`; the basis is the same for the three axes). A plane row is then
-//! written straight from the plane's normal, and the violation of every row
-//! at an iterate takes one matrix product per plane.
+//! written straight from the plane's normal, and the violations of every
+//! row at an iterate take one matrix product per piece.
 //!
-//! Conventions: the rows are those of [`super::Block`] for planes: `s = b -
-//! A x` with `b = -rhs`, `A x = -n . P_r` (plus the plane's slack column),
-//! over the Bernstein variables (no null space) or the free variables; the
-//! violation is `rhs - n . P_r` (m, positive = violated, without slack).
+//! Conventions: the rows are those the generic path builds (the row over
+//! the monomial coefficients through `map_row` and `NullSpace::map`):
+//! `s = b - A x` with `b = -rhs`, `A x = -n . P_r` (plus the plane's slack
+//! column), over the Bernstein variables (no null space) or the free
+//! variables; the violation is `rhs - n . P_r` (m, positive = violated,
+//! without slack). Positions in m, normalised time `s in [0, 1]` per
+//! segment, inertial frame.
 
 use std::collections::HashMap;
 use std::rc::Rc;
