@@ -253,11 +253,17 @@ fn case_b_wall() {
     );
 }
 
-fn ok_cost(req: &PlanRequest, s: Strategy) -> (f64, usize) {
+/// The OK plan of `req` under `s` (panics naming `name` otherwise).
+fn planned(name: &str, req: &PlanRequest, s: Strategy) -> fwav::planner::Plan {
     match plan_with(req, s).unwrap() {
-        PlanOutcome::Ok(p) => (p.report.cost, p.report.iterations),
-        o => panic!("{s:?}: expected OK, got {o:#?}"),
+        PlanOutcome::Ok(p) => p,
+        o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
     }
+}
+
+fn ok_cost(req: &PlanRequest, s: Strategy) -> (f64, usize) {
+    let p = planned("", req, s);
+    (p.report.cost, p.report.iterations)
 }
 
 /// The working-set QP and fixed-point loop against the earlier schedule
@@ -458,10 +464,7 @@ fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
         ..Strategy::ROUND6
     };
     for (name, req) in iterating_cases() {
-        let run = |s: Strategy| match plan_with(&req, s).unwrap() {
-            PlanOutcome::Ok(p) => p,
-            o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
-        };
+        let run = |s: Strategy| planned(name, &req, s);
         let reference = run(Strategy::ROUND4);
         for (label, s) in [
             ("dual", only_dual),
@@ -512,10 +515,7 @@ fn seventh_round_keeps_the_answer() {
         ..Strategy::FAST
     };
     for (name, req) in iterating_cases() {
-        let run = |s: Strategy| match plan_with(&req, s).unwrap() {
-            PlanOutcome::Ok(p) => p,
-            o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
-        };
+        let run = |s: Strategy| planned(name, &req, s);
         let stall = run(Strategy::ROUND6);
         let (cs, its) = (stall.report.cost, stall.report.iterations);
         for (label, s, rtol) in [

@@ -715,7 +715,7 @@ struct Block {
     soc: bool,
     /// Origin, for infeasibility reasons.
     tag: RowTag,
-    /// Natural size of the constraint (limit, or length scale for planes).
+    /// Natural size of the constraint (its limit).
     size: f64,
 }
 
@@ -885,7 +885,16 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         }
         (hi - lo).norm().max(1e-3)
     };
-    let planes = PlaneRows::new(form, &spec.planes, piece_maps, cache, &binv, ns, scale);
+    let planes = PlaneRows::new(
+        form,
+        &starts,
+        &spec.planes,
+        piece_maps,
+        cache,
+        &binv,
+        ns,
+        scale,
+    );
     let npr = planes.planes() * planes.per_plane();
     let key = HullKey {
         pieces: spec.pieces.max(1),
@@ -1755,7 +1764,16 @@ mod tests {
                     n: form.n,
                     ..CpCache::default()
                 };
-                let rows = PlaneRows::new(&form, &planes, &mut maps, &mut cp, &binv, nsr, 1.0);
+                let rows = PlaneRows::new(
+                    &form,
+                    &form.starts(),
+                    &planes,
+                    &mut maps,
+                    &mut cp,
+                    &binv,
+                    nsr,
+                    1.0,
+                );
                 let mut viol = Vec::new();
                 rows.measure(&form, &a, &mut viol);
                 assert_eq!(viol.len(), planes.len() * nc);

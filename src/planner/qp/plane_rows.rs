@@ -113,10 +113,12 @@ pub(super) struct PlaneRows<'c> {
 }
 
 impl<'c> PlaneRows<'c> {
-    /// The rows of `planes`, with their piece maps from (and added to) `maps`.
+    /// The rows of `planes`, with their piece maps from (and added to)
+    /// `maps`; `starts`: the segments' start times (s), for the tags.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn new(
         form: &Form,
+        starts: &[f64],
         planes: &[Plane],
         maps: &'c mut PieceMaps,
         cache: &mut CpCache,
@@ -124,7 +126,6 @@ impl<'c> PlaneRows<'c> {
         ns: Option<&NullSpace>,
         scale: f64,
     ) -> PlaneRows<'c> {
-        let starts = form.starts();
         let cands = planes
             .iter()
             .map(|pl| PlaneCand {
