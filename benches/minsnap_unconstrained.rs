@@ -4,20 +4,23 @@
 //!
 //! Run: `cargo bench --bench minsnap_unconstrained -- --warm-up-time 1 --measurement-time 3`.
 //!
-//! Each size is measured three times in the same group: `banded`
-//! (`banded::solve`, which takes the natural-conditions path
-//! `planner::natural` for this snap-only problem), `riccati`
+//! Each size is measured in the same group as: `banded`
+//! (`banded::solve`, which takes the joint-derivative path
+//! `planner::septic` for this snap-only problem, whose neighbouring
+//! durations are within 4x), `natural` (`planner::natural::solve`, the
+//! path it took before, now the one for wider ratios), `riccati`
 //! (`banded::solve_riccati`, the recursion it used before) and `before` (a
 //! verbatim copy of the solver as it was before the small-M work,
 //! `benches/baseline/banded_old.rs`), so the ratios are free of the
 //! machine's load; `banded_wide` is the same problem with durations
-//! spread over 10^+-1.5 (neighbouring ratios up to ~1e3, refinement step
-//! on). Figures are in `BENCHMARKS.md`. A same-machine C++ reference of
+//! spread over 10^+-1.5 (neighbouring ratios up to ~1e3: the natural
+//! path with its refinement step). Figures are in `BENCHMARKS.md`. A same-machine C++ reference of
 //! MINCO's method (`benches/reference/minco_style.cpp`) runs with this
 //! bench's `banded` rows from `benches/reference/run.sh`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::planner::banded::{BandedProblem, Workspace, solve, solve_riccati_with};
+use fwav::planner::natural;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
@@ -63,6 +66,9 @@ fn bench(c: &mut Criterion) {
         };
         group.bench_with_input(BenchmarkId::new("banded", m), &p, |b, p| {
             b.iter(|| solve(black_box(p)).unwrap())
+        });
+        group.bench_with_input(BenchmarkId::new("natural", m), &p, |b, p| {
+            b.iter(|| natural::solve(black_box(p)).unwrap())
         });
         let mut ws = Workspace::default();
         group.bench_with_input(BenchmarkId::new("riccati", m), &p, |b, p| {

@@ -1349,40 +1349,45 @@ fn errors_vs_exact(p: &BandedProblem, got: &[Segment], ex: &[[Vec<Q>; 3]]) -> (f
 /// The derivative measure is the strictest: relative to the terms of that
 /// derivative, which for the highest derivatives of a long segment next
 /// to a much shorter one can be far below the segment's coefficients.
-#[test]
-fn natural_matches_exact_rational_kkt() {
-    let mut rng = ChaCha8Rng::seed_from_u64(31);
-    let patterns: [&[f64]; 8] = [
-        &[1.0],
-        &[1e-3],
-        &[1.0, 1e-3],
-        &[1.0, 1e3, 1.0],
-        &[1e-2, 1.0, 1e2],
-        &[1.0, 1e-3, 1.0, 1e3],
-        &[1.0, 1.0, 1.0, 1.0],
-        &[1e2, 1.0, 1e-2, 1e-2],
-    ];
-    let bcs = [
-        (REST_JERK0, REST_JERK0),
-        (REST_JERK0, REST_JERK_FREE),
-        (
-            [Some([0.5, -0.25, 1.0]), None, Some([2.0, 0.0, -1.0])],
-            [None, Some([1.0, 0.125, 0.0]), None],
-        ),
-    ];
-    let (mut compared, mut singular) = (0, 0);
-    // worst (cost, coefficient, derivative) error per class of the largest
-    // neighbouring ratio: 1, <= 1e2, 1e3
-    let mut worst = [[0.0f64; 3]; 3];
-    // tolerances per class (worst seen in the module docs)
-    const TOL: [[f64; 3]; 3] = [
-        [1e-12, 1e-12, 1e-12],
-        [1e-11, 1e-10, 5e-3],
-        [1e-8, 1e-3, 0.2],
-    ];
+/// Boundary patterns of the exact sweeps: rest with zero jerk at both
+/// ends, free goal jerk, and a mixed pattern with non-zero values.
+const EXACT_BCS: [(Bc, Bc); 3] = [
+    (REST_JERK0, REST_JERK0),
+    (REST_JERK0, REST_JERK_FREE),
+    (
+        [Some([0.5, -0.25, 1.0]), None, Some([2.0, 0.0, -1.0])],
+        [None, Some([1.0, 0.125, 0.0]), None],
+    ),
+];
+
+/// Largest neighbouring duration ratio.
+fn max_neighbour_ratio(dur: &[f64]) -> f64 {
+    dur.windows(2)
+        .map(|w| (w[0] / w[1]).max(w[1] / w[0]))
+        .fold(1.0, f64::max)
+}
+
+/// Runs `solver` (`Ok(None)`: declined) over the duration `patterns`,
+/// continuities `ks` and [`EXACT_BCS`] (degree 7, and 9 for C3 with the
+/// first two patterns) against [`exact_kkt`]; asserts the errors of each
+/// ratio class (`class(ratio)`) under `tol[class]`, that a refusal is
+/// `options.continuity_order` exactly where the exact system is singular,
+/// and returns (compared, singular, declined, worst errors per class).
+fn exact_sweep(
+    seed: u64,
+    patterns: &[&[f64]],
+    ks: std::ops::RangeInclusive<usize>,
+    solver: impl Fn(&BandedProblem) -> Result<Option<Vec<Segment>>, fwav::error::InvalidInput>,
+    class: impl Fn(f64) -> usize,
+    tol: &[[f64; 3]],
+) -> (usize, usize, usize, Vec<[f64; 3]>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut compared, mut singular, mut declined) = (0, 0, 0);
+    // worst (cost, coefficient, derivative) error per class
+    let mut worst = vec![[0.0f64; 3]; tol.len()];
     for dur in patterns {
-        for k in 1..=6usize {
-            for (bi, &(start, goal)) in bcs.iter().enumerate() {
+        for k in ks.clone() {
+            for (bi, &(start, goal)) in EXACT_BCS.iter().enumerate() {
                 let m = dur.len();
                 // joints on a 1/16 grid: exact in f64
                 let joints: Vec<[f64; 3]> = (0..=m)
@@ -1393,10 +1398,10 @@ fn natural_matches_exact_rational_kkt() {
                         continue;
                     }
                     let p = problem(degree, k, dur, &joints, start, goal);
-                    let got = fwav::planner::natural::solve(&p);
+                    let got = solver(&p);
                     let ex = exact_kkt(&p, degree);
                     match (got, ex) {
-                        (Ok(segs), Some(ex)) => {
+                        (Ok(Some(segs)), Some(ex)) => {
                             let (c, a, d) = errors_vs_exact(&p, &segs, &ex);
                             let dd = dense_solve(&p)
                                 .map(|s| errors_vs_exact(&p, &s, &ex))
@@ -1405,20 +1410,9 @@ fn natural_matches_exact_rational_kkt() {
                                 "{dur:?} C{k} bc {bi} deg {degree}: cost {c:.1e} coef {a:.1e} deriv {d:.1e} (f64 dense KKT: {:.1e} {:.1e} {:.1e})",
                                 dd.0, dd.1, dd.2
                             );
-                            let ratio = dur
-                                .windows(2)
-                                .map(|w| (w[0] / w[1]).max(w[1] / w[0]))
-                                .fold(1.0, f64::max);
-                            let class = if ratio < 2.0 {
-                                0
-                            } else if ratio < 200.0 {
-                                1
-                            } else {
-                                2
-                            };
-                            for (x, (w, tol)) in [c, a, d]
-                                .iter()
-                                .zip(worst[class].iter_mut().zip(TOL[class]))
+                            let cl = class(max_neighbour_ratio(dur));
+                            for (x, (w, tol)) in
+                                [c, a, d].iter().zip(worst[cl].iter_mut().zip(tol[cl]))
                             {
                                 *w = w.max(*x);
                                 assert!(
@@ -1428,13 +1422,14 @@ fn natural_matches_exact_rational_kkt() {
                             }
                             compared += 1;
                         }
+                        (Ok(None), Some(_)) => declined += 1,
                         (Err(e), None) => {
                             assert_eq!(e.field, "options.continuity_order", "{e}");
                             singular += 1;
                         }
                         (g, e) => panic!(
-                            "{dur:?} C{k} bc {bi}: natural {:?}, exact solvable {}",
-                            g.map(|_| ()),
+                            "{dur:?} C{k} bc {bi}: solver {:?}, exact solvable {}",
+                            g.map(|s| s.is_some()),
                             e.is_some()
                         ),
                     }
@@ -1442,13 +1437,168 @@ fn natural_matches_exact_rational_kkt() {
             }
         }
     }
+    (compared, singular, declined, worst)
+}
+
+#[test]
+fn natural_matches_exact_rational_kkt() {
+    let patterns: [&[f64]; 8] = [
+        &[1.0],
+        &[1e-3],
+        &[1.0, 1e-3],
+        &[1.0, 1e3, 1.0],
+        &[1e-2, 1.0, 1e2],
+        &[1.0, 1e-3, 1.0, 1e3],
+        &[1.0, 1.0, 1.0, 1.0],
+        &[1e2, 1.0, 1e-2, 1e-2],
+    ];
+    // tolerances per class of the largest neighbouring ratio: 1, <= 1e2,
+    // 1e3 (worst seen in the module docs)
+    const TOL: [[f64; 3]; 3] = [
+        [1e-12, 1e-12, 1e-12],
+        [1e-11, 1e-10, 5e-3],
+        [1e-8, 1e-3, 0.2],
+    ];
+    let class = |ratio: f64| {
+        if ratio < 2.0 {
+            0
+        } else if ratio < 200.0 {
+            1
+        } else {
+            2
+        }
+    };
+    let (compared, singular, declined, worst) = exact_sweep(
+        31,
+        &patterns,
+        1..=6,
+        |p| fwav::planner::natural::solve(p).map(Some),
+        class,
+        &TOL,
+    );
     eprintln!(
         "compared {compared}, singular {singular}; worst (cost, coefficients, derivatives) at neighbour ratio 1: {:?}, <= 1e2: {:?}, 1e3: {:?}",
         worst[0], worst[1], worst[2]
     );
+    assert_eq!(declined, 0);
     assert!(
         compared >= 140 && singular >= 5,
         "compared {compared} singular {singular}"
+    );
+}
+
+/// The joint-derivative path (`planner::septic`, continuity 3..=6) against
+/// the exact rational KKT, by the largest neighbouring ratio: 1, 2-4, 10,
+/// 1e2, 1e3. [`fwav::planner::septic::MAX_NEIGHBOUR_RATIO`] is chosen from
+/// these figures (the table in the module docs): within it the path must
+/// be as accurate as the natural one; beyond it (where `banded::solve` does
+/// not send problems) the errors are only bounded, to show why.
+#[test]
+fn septic_matches_exact_rational_kkt() {
+    let mut ws = fwav::planner::septic::Workspace::default();
+    let ws = std::cell::RefCell::new(&mut ws);
+    let patterns: [&[f64]; 12] = [
+        &[1.0],
+        &[1e-3],
+        &[1.0, 1.0],
+        &[1.0, 1.0, 1.0, 1.0],
+        &[1.0, 2.0],
+        &[0.5, 2.0, 0.5, 1.0],
+        &[1.0, 4.0, 1.0],
+        &[1.0, 10.0, 1.0, 0.1],
+        &[10.0, 1.0, 10.0],
+        &[1e-2, 1.0, 1e2],
+        &[1.0, 1e3, 1.0],
+        &[1.0, 1e-3, 1.0, 1e3],
+    ];
+    let class = |ratio: f64| {
+        if ratio < 1.5 {
+            0
+        } else if ratio <= 4.0 {
+            1
+        } else if ratio <= 10.0 {
+            2
+        } else if ratio <= 100.0 {
+            3
+        } else {
+            4
+        }
+    };
+    // within MAX_NEIGHBOUR_RATIO (4): cost and coefficients as the
+    // natural path; derivatives up to 6 within 1e-10 of their own terms
+    // (the natural boundary conditions hold through the solve, not by
+    // construction); beyond it, bounds only
+    const TOL: [[f64; 3]; 5] = [
+        [1e-12, 1e-12, 1e-10],
+        [1e-12, 1e-11, 1e-9],
+        [1e-12, 1e-9, 1e-6],
+        [1e-12, 1e-9, 1e-5],
+        [1e-4, 1e-1, 1e4],
+    ];
+    let (compared, singular, declined, worst) = exact_sweep(
+        37,
+        &patterns,
+        3..=6,
+        |p| fwav::planner::septic::solve_with(&mut ws.borrow_mut(), p),
+        class,
+        &TOL,
+    );
+    eprintln!(
+        "compared {compared}, singular {singular}, declined {declined}; worst (cost, coefficients, derivatives) at neighbour ratio 1: {:?}, 2-4: {:?}, 10: {:?}, 1e2: {:?}, 1e3: {:?}",
+        worst[0], worst[1], worst[2], worst[3], worst[4]
+    );
+    assert!(compared >= 150 && declined == 0, "compared {compared}");
+}
+
+/// The joint-derivative path decides uniqueness as the natural path does:
+/// all 64 boundary patterns on M = 1, 2, 3 segments, continuity 3..=6, at
+/// unit durations and with neighbouring ratio 4 (its limit): it solves
+/// exactly the well-posed ones (feasible answers, the same cost as the
+/// natural path to 1e-12) and refuses the others naming
+/// `options.continuity_order`.
+#[test]
+fn septic_uniqueness_matches_dense_kkt() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut ws = fwav::planner::septic::Workspace::default();
+    let (mut solved, mut refused) = (0, 0);
+    for m in 1..=3usize {
+        let joints = random_joints(&mut rng, m);
+        for k in 3..=6usize {
+            for pattern in 0..64u32 {
+                let (start, goal) = pattern_bcs(pattern);
+                let ones = vec![1.0; m];
+                let graded: Vec<f64> = (0..m).map(|i| 4f64.powi(i as i32 % 2)).collect();
+                let unit = problem(7, k, &ones, &joints, start, goal);
+                let well_posed = dense_well_posed(&unit).is_ok();
+                for dur in [&ones, &graded] {
+                    let p = problem(7, k, dur, &joints, start, goal);
+                    match fwav::planner::septic::solve_with(&mut ws, &p) {
+                        Ok(Some(segs)) => {
+                            assert!(well_posed, "M {m} C{k} {pattern:06b} {dur:?}");
+                            check_feasible(&p, &segs, 1e-9);
+                            let nat = fwav::planner::natural::solve(&p).unwrap();
+                            let (a, b) = (snap_energy(&segs), snap_energy(&nat));
+                            assert!(
+                                (a - b).abs() <= 1e-12 * b.max(1.0),
+                                "M {m} C{k} {pattern:06b} {dur:?}: {a} vs {b}"
+                            );
+                            solved += 1;
+                        }
+                        Ok(None) => panic!("declined M {m} C{k} {pattern:06b} {dur:?}"),
+                        Err(e) => {
+                            assert!(!well_posed, "M {m} C{k} {pattern:06b} {dur:?}: {e}");
+                            assert_eq!(e.field, "options.continuity_order");
+                            refused += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("solved {solved}, refused {refused}");
+    assert!(
+        solved > 1000 && refused >= 8,
+        "solved {solved} refused {refused}"
     );
 }
 
@@ -1507,6 +1657,22 @@ fn natural_conditions_hold_at_extreme_ratios() {
     );
 }
 
+/// Boundary conditions from a 6-bit pattern: bit `d` fixes start
+/// derivative `d + 1`, bit `d + 3` the goal's (non-zero values).
+fn pattern_bcs(pattern: u32) -> (Bc, Bc) {
+    let mut start = [None; 3];
+    let mut goal = [None; 3];
+    for d in 0..3 {
+        if pattern & (1 << d) != 0 {
+            start[d] = Some([0.5, -0.25, 0.0]);
+        }
+        if pattern & (1 << (d + 3)) != 0 {
+            goal[d] = Some([-0.5, 0.0, 0.25]);
+        }
+    }
+    (start, goal)
+}
+
 /// The closed-form uniqueness rule of the natural path (one segment, any
 /// continuity; continuity >= 3, any M) against the dense KKT's
 /// well-posedness, for all 64 boundary patterns (fixed or free v, a, j at
@@ -1519,16 +1685,7 @@ fn natural_uniqueness_rule_matches_dense_kkt() {
         let joints = random_joints(&mut rng, m);
         for k in 1..=6usize {
             for pattern in 0..64u32 {
-                let mut start = [None; 3];
-                let mut goal = [None; 3];
-                for d in 0..3 {
-                    if pattern & (1 << d) != 0 {
-                        start[d] = Some([0.5, -0.25, 0.0]);
-                    }
-                    if pattern & (1 << (d + 3)) != 0 {
-                        goal[d] = Some([-0.5, 0.0, 0.25]);
-                    }
-                }
+                let (start, goal) = pattern_bcs(pattern);
                 let ones = vec![1.0; m];
                 let graded: Vec<f64> = (0..m).map(|i| 1e3f64.powi(i as i32 % 2)).collect();
                 let unit = problem(7, k, &ones, &joints, start, goal);

@@ -25,7 +25,14 @@
 //! # Two paths
 //!
 //! [`solve`] / [`solve_with`] dispatch:
-//! - **snap weight only, degree >= 7, continuity 1..=6**: the
+//! - **snap weight only, degree >= 7, continuity 3..=6, neighbouring
+//!   durations within [`super::septic::MAX_NEIGHBOUR_RATIO`] (4x)**: the
+//!   joint-derivative solve of [`super::septic`] (the velocities,
+//!   accelerations and jerks at the joints as unknowns: one SPD
+//!   block-tridiagonal system with `3 x 3` blocks, block Cholesky; the
+//!   fastest path, see `BENCHMARKS.md`); a weak Cholesky pivot hands the
+//!   problem to the next path;
+//! - **snap weight only, degree >= 7, continuity 1..=6** otherwise: the
 //!   natural-conditions solve of [`super::natural`] (the optimum is
 //!   piecewise degree 7; its optimality conditions are one square banded
 //!   `8M x 8M` system, solved by banded LU with scaled partial pivoting).
@@ -242,6 +249,8 @@ pub struct Workspace {
     laws: Vec<f64>,
     /// Buffers of the natural-conditions path.
     pub(super) natural: super::natural::Workspace,
+    /// Buffers of the joint-derivative path.
+    septic: super::septic::Workspace,
     /// Fixed-size scratch, created on first use.
     scratch: Option<Box<Scratch>>,
 }
@@ -265,6 +274,12 @@ struct Scratch {
 
 /// As [`solve`], reusing the buffers of `ws`.
 pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
+    if super::septic::applies(p)
+        && super::septic::neighbour_ratio(p) <= super::septic::MAX_NEIGHBOUR_RATIO
+        && let Some(segs) = super::septic::solve_with(&mut ws.septic, p)?
+    {
+        return Ok(segs);
+    }
     if super::natural::applies(p) {
         return super::natural::solve_with(&mut ws.natural, p);
     }

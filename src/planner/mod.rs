@@ -43,6 +43,7 @@ pub mod natural;
 pub mod problem;
 pub mod qp;
 pub mod roots;
+pub mod septic;
 mod solve;
 pub mod types;
 pub mod validate;

@@ -305,7 +305,7 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
 /// start v `(0, -1)`, a `(-1, 1)`, j `(1, 0)`, goal v `(1, 1)`, a `(2, 1)`,
 /// j `(1, 0)` (up to positive factors, independent of `T`): unique iff two
 /// of them are independent.
-fn structurally_unique(p: &BandedProblem) -> Option<bool> {
+pub(super) fn structurally_unique(p: &BandedProblem) -> Option<bool> {
     let m = p.durations.len();
     if m == 1 {
         const START: [[f64; 2]; 3] = [[0.0, -1.0], [-1.0, 1.0], [1.0, 0.0]];
@@ -334,7 +334,7 @@ fn structurally_unique(p: &BandedProblem) -> Option<bool> {
     None
 }
 
-fn not_unique(p: &BandedProblem) -> InvalidInput {
+pub(super) fn not_unique(p: &BandedProblem) -> InvalidInput {
     InvalidInput::new(
         "options.continuity_order",
         format!(
