@@ -5,7 +5,10 @@
 //! Principal items: [`applies`] (which problems this path solves),
 //! [`solve`] / [`solve_with`] with a reusable [`Workspace`]. The problem is
 //! [`BandedProblem`] (see [`super::banded`]); [`super::banded::solve`] uses
-//! this path whenever [`applies`] holds.
+//! this path whenever [`applies`] holds and the faster joint-derivative
+//! path [`super::septic`] does not take the problem (continuity 1 or 2,
+//! neighbouring durations more than [`super::septic::MAX_NEIGHBOUR_RATIO`]
+//! apart, or a weak pivot there).
 //!
 //! # Optimality conditions
 //!

@@ -42,10 +42,12 @@
 //! invariant under symmetric diagonal scaling, so this only keeps the
 //! entries in range.
 //!
-//! Cost per segment: about 300 flops, no branches in the loops of interior
-//! segments, against about 8 KL (KL + KU) = 288 multiply-adds plus the
-//! pivot search of the natural path's banded LU on a system 8/3 times as
-//! large.
+//! Cost per segment: about 300 flops in all (assembly, factorisation, the
+//! three axes' solves and the conversion to coefficients), with no
+//! data-dependent branches for interior segments; the natural path spends
+//! 288 multiply-adds per segment on the elimination alone, plus its pivot
+//! search, on a system of 8 unknowns per segment instead of 3. Measured:
+//! 2.6-3.2x faster than the natural path (`BENCHMARKS.md`).
 //!
 //! # Accuracy
 //!
