@@ -628,6 +628,15 @@ fn check_feasible(p: &BandedProblem, segs: &[Segment], tol: f64) {
 /// values at both ends of the segments; the coefficients above degree 7
 /// against the largest normalised coefficient.
 fn natural_violation(p: &BandedProblem, segs: &[Segment]) -> f64 {
+    natural_violation_with_floor(p, segs, 1e-9)
+}
+
+/// As [`natural_violation`], with the floor of the scale of a derivative
+/// `r` next to a segment of duration `t` set to `floor_rel * span / t^r`
+/// (`span`: the largest joint coordinate): `floor_rel = 1` measures the
+/// conditions against the trajectory's physical scale instead of its
+/// rounding level.
+fn natural_violation_with_floor(p: &BandedProblem, segs: &[Segment], floor_rel: f64) -> f64 {
     let mut worst: f64 = 0.0;
     assert!(p.degree >= 7 && p.velocity_weight == 0.0 && (1..=6).contains(&p.continuity));
     let k = p.continuity;
@@ -640,7 +649,7 @@ fn natural_violation(p: &BandedProblem, segs: &[Segment]) -> f64 {
         .flat_map(|q| q.iter())
         .fold(0.0f64, |a, v| a.max(v.abs()))
         .max(1e-3);
-    let floor = |r: usize, t: f64| 1e-9 * span / t.powi(r as i32);
+    let floor = |r: usize, t: f64| floor_rel * span / t.powi(r as i32);
     let terms = |c: &[f64], d: usize, t: f64| -> f64 {
         c.iter()
             .enumerate()
@@ -1706,4 +1715,61 @@ fn natural_uniqueness_rule_matches_dense_kkt() {
             }
         }
     }
+}
+
+/// The joint-derivative path on long random problems within its ratio
+/// (durations uniform in 0.5..2 s, as the bench), M up to 2000, C3..C6,
+/// degrees 7 and 9, random boundary patterns: feasible (positions,
+/// continuity, boundary values), the optimality conditions to 1e-10 of
+/// the trajectory's physical scale (`natural_violation_with_floor` with
+/// floor 1: the zero conditions hold to rounding of the solve, not
+/// exactly as in the natural path, whose rows they are), and the natural
+/// path's cost to 1e-12 relative (absolute below 1: some patterns have a
+/// zero-snap optimum), an independent solve of the same conditions.
+#[test]
+fn septic_agrees_with_natural_on_long_problems() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut ws = fwav::planner::septic::Workspace::default();
+    let (mut worst_v, mut worst_c) = (0.0f64, 0.0f64);
+    let mut solved = 0;
+    for (case, &m) in [1usize, 2, 3, 7, 50, 500, 2000]
+        .iter()
+        .cycle()
+        .take(21)
+        .enumerate()
+    {
+        let k = 3 + case % 4;
+        let degree = if case % 3 == 0 { 9 } else { 7 };
+        let dur: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
+        let joints = random_joints(&mut rng, m);
+        let start = random_bc(&mut rng, 0.3);
+        let goal = random_bc(&mut rng, 0.3);
+        let p = problem(degree, k, &dur, &joints, start, goal);
+        match fwav::planner::septic::solve_with(&mut ws, &p) {
+            Ok(Some(segs)) => {
+                check_feasible(&p, &segs, 1e-9);
+                let v = natural_violation_with_floor(&p, &segs, 1.0);
+                let nat = fwav::planner::natural::solve(&p).unwrap();
+                // (a zero-snap optimum has a cost of rounding size)
+                let (a, b) = (snap_energy(&segs), snap_energy(&nat));
+                let c = (a - b).abs() / b.max(1.0);
+                let vn = natural_violation_with_floor(&p, &nat, 1.0);
+                assert!(
+                    v < 1e-10 && c < 1e-12,
+                    "case {case} M {m} C{k} deg {degree} {dur:?} {start:?} {goal:?}: {v:e} {c:e} (natural path {vn:e})"
+                );
+                worst_v = worst_v.max(v);
+                worst_c = worst_c.max(c);
+                solved += 1;
+            }
+            Ok(None) => panic!("case {case} M {m}: declined"),
+            Err(e) => {
+                // only the closed-form uniqueness rule may refuse
+                assert_eq!(e.field, "options.continuity_order", "case {case}: {e}");
+                assert!(fwav::planner::natural::solve(&p).is_err(), "case {case}");
+            }
+        }
+    }
+    eprintln!("solved {solved}; worst violation {worst_v:e}, cost vs natural {worst_c:e}");
+    assert!(solved >= 18, "solved {solved}");
 }
