@@ -628,6 +628,46 @@ mod tests {
         }
     }
 
+    /// Extreme absolute durations (T^-7 overflowing or vanishing) are
+    /// handed back (`Ok(None)`) or refused, never a panic or a non-finite
+    /// answer; `banded::solve` then answers from the natural path.
+    #[test]
+    fn extreme_durations_are_handed_back_or_refused() {
+        let rest = Some([0.0; 3]);
+        let joints = [[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]];
+        let mut ws = Workspace::default();
+        for t in [1e-60, 1e-30, 1e30, 1e60, 1e150] {
+            let durations = [t, 2.0 * t];
+            let p = BandedProblem {
+                degree: 7,
+                continuity: 3,
+                durations: &durations,
+                joints: &joints,
+                start: [rest, None, rest],
+                goal: [rest, rest, None],
+                snap_weight: 1.0,
+                velocity_weight: 0.0,
+            };
+            match solve_with(&mut ws, &p) {
+                Ok(Some(segs)) => {
+                    for s in &segs {
+                        assert!(s.coeffs.iter().flatten().all(|c| c.is_finite()), "{t}");
+                    }
+                    // the joint positions hold
+                    let end = segs[1].eval_local(2.0 * t)[0];
+                    assert!(
+                        (end - nalgebra::Vector3::new(1.0, 1.0, 0.0)).norm() < 1e-9,
+                        "{t}"
+                    );
+                }
+                // within range the path must answer
+                Ok(None) | Err(_) => assert!(!(1e-30..=1e30).contains(&t), "{t}"),
+            }
+            // the dispatching entry point never panics either
+            let _ = super::super::banded::solve(&p);
+        }
+    }
+
     /// `BINV` inverts the binomial block.
     #[test]
     fn binomial_inverse() {
