@@ -465,10 +465,13 @@ fn describe(v: &[Violation], req: &PlanRequest) -> String {
 /// interior timed waypoints; `None` when it declines (the general path then
 /// answers, with its own diagnostics).
 ///
-/// [`super::banded::solve`] takes the natural-conditions path
-/// ([`super::natural`]: one banded LU, any neighbouring duration ratio
-/// within 1e6 overall) whenever it applies (snap weight only, degree >= 7,
-/// continuity 1..=6), and the Riccati recursion otherwise (a positive
+/// [`super::banded::solve`] takes the joint-derivative path
+/// ([`super::septic`]: block Cholesky on the joint derivatives) for snap
+/// weight only, degree >= 7, continuity 3..=6 and neighbouring durations
+/// within 4x; else the natural-conditions path ([`super::natural`]: one
+/// banded LU, any neighbouring duration ratio within 1e6 overall) whenever
+/// it applies (snap weight only, degree >= 7, continuity 1..=6), and the
+/// Riccati recursion otherwise (a positive
 /// velocity weight, degree < 7, continuity >= 7), which declines
 /// neighbouring ratios above 100x; [`equality_solve`] then falls back to the dense or sparse
 /// KKT solve.
