@@ -307,8 +307,15 @@ pub fn solve_with(
 ) -> Result<Option<Vec<Segment>>, InvalidInput> {
     super::banded::validate(p, false)?;
     if !applies(p) {
+        let field = if p.velocity_weight != 0.0 {
+            "options.velocity_weight"
+        } else if p.degree < 7 {
+            "options.degree"
+        } else {
+            "options.continuity_order"
+        };
         return Err(InvalidInput::new(
-            "options.continuity_order",
+            field,
             "the joint-derivative solve needs snap weight only, degree >= 7 and continuity 3..=6",
         ));
     }
@@ -666,6 +673,45 @@ mod tests {
             // the dispatching entry point never panics either
             let _ = super::super::banded::solve(&p);
         }
+    }
+
+    /// Problems outside [`applies`] are refused naming the field.
+    #[test]
+    fn outside_the_path_names_the_field() {
+        let rest = Some([0.0; 3]);
+        let base = BandedProblem {
+            degree: 7,
+            continuity: 3,
+            durations: &[1.0],
+            joints: &[[0.0; 3], [1.0, 0.0, 0.0]],
+            start: [rest, rest, rest],
+            goal: [rest, rest, rest],
+            snap_weight: 1.0,
+            velocity_weight: 0.0,
+        };
+        let mut ws = Workspace::default();
+        for (p, field) in [
+            (
+                BandedProblem {
+                    velocity_weight: 0.5,
+                    ..base
+                },
+                "options.velocity_weight",
+            ),
+            (BandedProblem { degree: 6, ..base }, "options.degree"),
+            (
+                BandedProblem {
+                    continuity: 2,
+                    ..base
+                },
+                "options.continuity_order",
+            ),
+        ] {
+            assert!(!applies(&p));
+            let e = solve_with(&mut ws, &p).unwrap_err();
+            assert_eq!(e.field, field);
+        }
+        assert!(solve_with(&mut ws, &base).unwrap().is_some());
     }
 
     /// `BINV` inverts the binomial block.
