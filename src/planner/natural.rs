@@ -524,8 +524,15 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]], perm: &mut Vec<usize>) -> f6
     perm.clear();
     perm.resize(n, 0);
     let mut min_pivot = f64::INFINITY;
+    // Max-norms of the remaining parts (columns >= c) of the candidate
+    // rows c..=c+KL, by row index mod 8: 1 for a row not yet updated (rows
+    // are assembled with max-norm 1), else the largest entry its last
+    // update left (its entries right of that update's columns are zero),
+    // so they equal the norms recomputed from the band.
+    let mut norm = [1.0f64; 8];
     for c in 0..n {
         let last = (c + KL).min(n - 1);
+        norm[(c + KL) & 7] = 1.0;
         // pivot search in column c
         // scaled partial pivoting: the largest entry relative to the
         // max-norm of its (remaining) row; a single non-zero candidate is
@@ -546,17 +553,11 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]], perm: &mut Vec<usize>) -> f6
             // cross-multiplication, no division
             let (mut best_v, mut best_n) = (0.0f64, 1.0f64);
             for r in c..=last {
-                let o = r * W + c + KL - r;
-                let v = band[o];
+                let v = band[r * W + c + KL - r];
                 if v == 0.0 {
                     continue;
                 }
-                let row: &[f64; KL + KU + 1] =
-                    band[o..o + KL + KU + 1].try_into().expect("band row width");
-                let mut big = 0.0f64;
-                for x in row {
-                    big = big.max(x.abs());
-                }
+                let big = norm[r & 7];
                 if v.abs() * best_n > best_v * big {
                     (best_v, best_n) = (v.abs(), big);
                     piv = v;
@@ -577,6 +578,7 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]], perm: &mut Vec<usize>) -> f6
             let b = &mut hi[off..off + KL + KU + 1];
             a.swap_with_slice(b);
             rhs.swap(c, piv_row);
+            norm.swap(c & 7, piv_row & 7);
         }
         let inv = 1.0 / piv;
         let bc = rhs[c];
@@ -596,9 +598,13 @@ fn lu_solve(band: &mut [f64], rhs: &mut [[f64; 3]], perm: &mut Vec<usize>) -> f6
             let trow: &mut [f64; KL + KU] = (&mut hi[off..off + KL + KU])
                 .try_into()
                 .expect("band row width");
+            let mut big = 0.0f64;
             for t in 0..KL + KU {
-                trow[t] -= l * prow[t];
+                let x = trow[t] - l * prow[t];
+                trow[t] = x;
+                big = big.max(x.abs());
             }
+            norm[r & 7] = big;
             for ax in 0..3 {
                 rhs[r][ax] -= l * bc[ax];
             }
