@@ -222,15 +222,8 @@ pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
 pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
     super::banded::validate(p, false)?;
     if !applies(p) {
-        let field = if p.velocity_weight != 0.0 {
-            "options.velocity_weight"
-        } else if p.degree < 7 {
-            "options.degree"
-        } else {
-            "options.continuity_order"
-        };
-        return Err(InvalidInput::new(
-            field,
+        return Err(outside(
+            p,
             "the natural-conditions solve needs snap weight only, degree >= 7 and continuity 1..=6",
         ));
     }
@@ -289,6 +282,19 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
         out.push(Segment::new(t, coeffs));
     }
     Ok(out)
+}
+
+/// The refusal of a snap-only path for a problem outside it, naming the
+/// first field that puts it there (velocity weight, degree, continuity).
+pub(super) fn outside(p: &BandedProblem, why: &str) -> InvalidInput {
+    let field = if p.velocity_weight != 0.0 {
+        "options.velocity_weight"
+    } else if p.degree < 7 {
+        "options.degree"
+    } else {
+        "options.continuity_order"
+    };
+    InvalidInput::new(field, why)
 }
 
 /// Uniqueness decided in closed form where it can be: `Some(unique)` for

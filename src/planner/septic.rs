@@ -307,15 +307,8 @@ pub fn solve_with(
 ) -> Result<Option<Vec<Segment>>, InvalidInput> {
     super::banded::validate(p, false)?;
     if !applies(p) {
-        let field = if p.velocity_weight != 0.0 {
-            "options.velocity_weight"
-        } else if p.degree < 7 {
-            "options.degree"
-        } else {
-            "options.continuity_order"
-        };
-        return Err(InvalidInput::new(
-            field,
+        return Err(super::natural::outside(
+            p,
             "the joint-derivative solve needs snap weight only, degree >= 7 and continuity 3..=6",
         ));
     }
