@@ -253,35 +253,43 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
             ));
         }
     }
-    let n = p.degree;
     let mut out = Vec::with_capacity(p.durations.len());
     for (i, &t) in p.durations.iter().enumerate() {
-        let inv_t = 1.0 / t;
-        let mut coeffs: [Vec<f64>; 3] = [
-            Vec::with_capacity(n + 1),
-            Vec::with_capacity(n + 1),
-            Vec::with_capacity(n + 1),
-        ];
-        let mut scale = 1.0;
-        for j in 0..8 {
-            let a = ws.rhs[8 * i + j];
-            for ax in 0..3 {
-                coeffs[ax].push(a[ax] * scale);
-            }
-            scale *= inv_t;
-        }
-        for c in &mut coeffs {
-            c.resize(n + 1, 0.0);
-            if c.iter().any(|v| !v.is_finite()) {
-                return Err(InvalidInput::new(
-                    format!("segment_durations_s[{i}]"),
-                    "durations span too wide a range for a finite solution",
-                ));
-            }
-        }
-        out.push(Segment::new(t, coeffs));
+        let a: [[f64; 8]; 3] =
+            std::array::from_fn(|ax| std::array::from_fn(|j| ws.rhs[8 * i + j][ax]));
+        out.push(segment_from_normalised(i, t, p.degree, &a)?);
     }
     Ok(out)
+}
+
+/// Segment `i` of duration `t` (s) from its degree-7 coefficients in
+/// normalised time `s = t / T` (`a[axis][j]`, i.e. `c_j T^j`): physical
+/// coefficients `a_j / T^j`, padded with zeros to `degree + 1`. A
+/// non-finite coefficient (durations too far apart) is an
+/// [`InvalidInput`] naming `segment_durations_s[i]`.
+pub(super) fn segment_from_normalised(
+    i: usize,
+    t: f64,
+    degree: usize,
+    a: &[[f64; 8]; 3],
+) -> Result<Segment, InvalidInput> {
+    let inv_t = 1.0 / t;
+    let mut coeffs: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(degree + 1));
+    for (c, a) in coeffs.iter_mut().zip(a) {
+        let mut scale = 1.0;
+        for &x in a {
+            c.push(x * scale);
+            scale *= inv_t;
+        }
+        c.resize(degree + 1, 0.0);
+        if c.iter().any(|v| !v.is_finite()) {
+            return Err(InvalidInput::new(
+                format!("segment_durations_s[{i}]"),
+                "durations span too wide a range for a finite solution",
+            ));
+        }
+    }
+    Ok(Segment::new(t, coeffs))
 }
 
 /// The refusal of a snap-only path for a problem outside it, naming the

@@ -430,7 +430,7 @@ pub fn solve_with(
     }
     // Known components of an included end joint: identity rows.
     for (side, j) in [(0usize, 0usize), (1, m)] {
-        if (side == 0 && lo > 0) || (side == 1 && hi < m) {
+        if all_known(side) {
             continue;
         }
         for r in 0..3 {
@@ -535,19 +535,13 @@ pub fn solve_with(
         ws.rhs[j] = b;
     }
     // Known end joints outside lo..=hi.
-    if lo > 0 {
-        for r in 0..3 {
-            ws.rhs[0][r] = known[0][r].unwrap_or_default();
-        }
-    }
-    if hi < m {
-        for r in 0..3 {
-            ws.rhs[m][r] = known[1][r].unwrap_or_default();
+    for (side, j) in [(0usize, 0usize), (1, m)] {
+        if all_known(side) {
+            ws.rhs[j] = known[side].map(Option::unwrap_or_default);
         }
     }
 
     // Hermite data -> coefficients.
-    let n = p.degree;
     let mut out = Vec::with_capacity(m);
     for i in 0..m {
         let ti = t[i];
@@ -556,9 +550,8 @@ pub fn solve_with(
         let sa = [ra, ra * ra, ra * ra * ra];
         let sb = [rb, rb * rb, rb * rb * rb];
         let (ya, yb) = (&ws.rhs[i], &ws.rhs[i + 1]);
-        let inv_t = 1.0 / ti;
-        let mut coeffs: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(n + 1));
-        for ax in 0..3 {
+        let mut a = [[0.0; 8]; 3];
+        for (ax, a) in a.iter_mut().enumerate() {
             let u = [
                 p.joints[i][ax],
                 ya[0][ax] * sa[0],
@@ -578,27 +571,15 @@ pub fn solve_with(
                 w[2] - (u[2] + 3.0 * u[3]),
                 w[3] - u[3],
             ];
-            let c = &mut coeffs[ax];
-            let mut scale = 1.0;
-            for &a in &u {
-                c.push(a * scale);
-                scale *= inv_t;
-            }
+            a[..4].copy_from_slice(&u);
             for r in 0..4 {
-                let a =
+                a[4 + r] =
                     BINV[r][0] * d[0] + BINV[r][1] * d[1] + BINV[r][2] * d[2] + BINV[r][3] * d[3];
-                c.push(a * scale);
-                scale *= inv_t;
-            }
-            c.resize(n + 1, 0.0);
-            if c.iter().any(|v| !v.is_finite()) {
-                return Err(InvalidInput::new(
-                    format!("segment_durations_s[{i}]"),
-                    "durations span too wide a range for a finite solution",
-                ));
             }
         }
-        out.push(Segment::new(ti, coeffs));
+        out.push(super::natural::segment_from_normalised(
+            i, ti, p.degree, &a,
+        )?);
     }
     Ok(Some(out))
 }
