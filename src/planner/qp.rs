@@ -754,6 +754,12 @@ const NEAR_INITIAL: f64 = 0.01;
 /// Fraction of its size within which an excluded constraint is added after
 /// a solve (besides the violated ones).
 const NEAR_ADD: f64 = 0.02;
+
+/// Violation above which an excluded constraint with right-hand sides of
+/// largest magnitude `b_max` is violated (and added): `1e-9 max(1, b_max)`.
+fn activation_tol(b_max: f64) -> f64 {
+    1e-9 * b_max.max(1.0)
+}
 /// Working-set rounds after which every remaining constraint is included.
 const MAX_ROUNDS: usize = 12;
 
@@ -1040,7 +1046,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 continue;
             }
             let v = c.measure(&a);
-            let tol = 1e-9 * c.b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+            let tol = activation_tol(c.b.iter().fold(0.0_f64, |m, x| m.max(x.abs())));
             if v > tol || v > -NEAR_ADD * c.size {
                 *on = true;
                 added |= v > tol;

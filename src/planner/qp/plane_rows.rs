@@ -163,9 +163,9 @@ impl<'c> PlaneRows<'c> {
         self.planes[i].tag
     }
 
-    /// Activation tolerance of the rows of plane `i` (`1e-9 max(1, |b|)`).
+    /// Activation tolerance of the rows of plane `i` ([`super::activation_tol`]).
     pub(super) fn tol(&self, i: usize) -> f64 {
-        1e-9 * self.planes[i].rhs.abs().max(1.0)
+        super::activation_tol(self.planes[i].rhs.abs())
     }
 
     /// The violation of every row at the monomial coefficients `a`, into
@@ -175,7 +175,7 @@ impl<'c> PlaneRows<'c> {
         let nc = self.nc;
         out.clear();
         // control points by piece map, `[axis][r]` (filled on first use)
-        let mut pts = vec![f64::NAN; self.maps.len() * 3 * nc];
+        let mut pts = vec![0.0; self.maps.len() * 3 * nc];
         let mut done = vec![false; self.maps.len()];
         for pl in &self.planes {
             let p = &mut pts[pl.piece * 3 * nc..(pl.piece + 1) * 3 * nc];
@@ -185,7 +185,6 @@ impl<'c> PlaneRows<'c> {
                 // column-major: column k holds the weights of coefficient k
                 let cp = pm.cp.as_slice();
                 for (axis, pa) in p.chunks_exact_mut(nc).enumerate() {
-                    pa.fill(0.0);
                     for (&x, col) in form.coeffs(a, axis, pm.seg).iter().zip(cp.chunks_exact(nc)) {
                         for (v, &w) in pa.iter_mut().zip(col) {
                             *v += w * x;
