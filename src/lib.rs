@@ -27,11 +27,13 @@
 //! ## Modules
 //!
 //! Numerical core (no wire types): [`trajectory`], [`planner`], [`vehicle`],
-//! [`sim`], [`flatness`], [`control`], [`session`], [`metrics`]. Edge: [`api`] (the only
+//! [`sim`], [`flatness`], [`control`], [`session`], [`metrics`], and
+//! [`budget`] (deadlines and cancellation the long computations check). Edge: [`api`] (the only
 //! module that sees prost/tonic types), [`server`], [`cli`].
 #![warn(missing_docs)]
 
 pub mod api;
+pub mod budget;
 pub mod cli;
 pub mod control;
 pub mod error;
