@@ -30,6 +30,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use serde::{Deserialize, Serialize};
 use tokio::sync::Notify;
 
+use crate::budget::{Budget, Canceller};
 use crate::vehicle::VehicleParams;
 
 /// Generated `fwav.v1` messages, services and proto3 JSON (serde) impls.
@@ -112,17 +113,45 @@ pub struct ServiceContext {
     pub shutdown: Shutdown,
 }
 
-/// A one-way shutdown signal shared by the server and its sessions.
-#[derive(Debug, Clone, Default)]
+/// A one-way shutdown signal shared by the server and its sessions, and the
+/// parent budget of all unary work ([`Shutdown::work_budget`]), cancelled
+/// when the shutdown grace ends ([`Shutdown::cancel_work`]).
+#[derive(Debug, Clone)]
 pub struct Shutdown(Arc<ShutdownInner>);
 
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct ShutdownInner {
     triggered: AtomicBool,
     notify: Notify,
+    work: Budget,
+    work_canceller: Canceller,
+}
+
+impl Default for Shutdown {
+    fn default() -> Self {
+        let (work, work_canceller) = Budget::new(None);
+        Self(Arc::new(ShutdownInner {
+            triggered: AtomicBool::new(false),
+            notify: Notify::default(),
+            work,
+            work_canceller,
+        }))
+    }
 }
 
 impl Shutdown {
+    /// The parent budget of every call's work: make each call's budget a
+    /// [`Budget::child`] of it, so [`Shutdown::cancel_work`] stops them all.
+    pub fn work_budget(&self) -> &Budget {
+        &self.0.work
+    }
+
+    /// Cancels all work budgeted under [`Shutdown::work_budget`] (called when
+    /// the shutdown grace period ends).
+    pub fn cancel_work(&self) {
+        self.0.work_canceller.cancel();
+    }
+
     /// Starts the shutdown (idempotent) and wakes every waiter.
     pub fn trigger(&self) {
         self.0.triggered.store(true, Ordering::SeqCst);
@@ -144,6 +173,55 @@ impl Shutdown {
                 return;
             }
             notified.await;
+        }
+    }
+}
+
+/// Who is calling: set by the server's authentication layer as a request
+/// extension (`request.extensions().get::<Caller>()`) on every call it lets
+/// through. Without tokens configured (plaintext on loopback) every call is
+/// [`Caller::anonymous`] with every scope.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Caller {
+    /// The token's name from the tokens file (never the secret), or
+    /// `"anonymous"`.
+    pub name: String,
+    /// What the caller may do.
+    pub scopes: Scopes,
+}
+
+impl Caller {
+    /// The caller when no tokens are configured: every scope.
+    pub fn anonymous() -> Self {
+        Self {
+            name: "anonymous".into(),
+            scopes: Scopes::all(),
+        }
+    }
+}
+
+/// Token scopes. `plan` covers PlanTrajectory, EvaluateFlatness,
+/// SimulateFlight and EvaluateTracking; `control` covers TrackControl;
+/// `operator` covers fleet operations (listing and commanding other
+/// callers' sessions). GetServerInfo and reflection need any valid token;
+/// `grpc.health.v1` needs none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Scopes {
+    /// Planning and evaluation RPCs.
+    pub plan: bool,
+    /// Vehicle control (TrackControl).
+    pub control: bool,
+    /// Fleet operator actions.
+    pub operator: bool,
+}
+
+impl Scopes {
+    /// Every scope.
+    pub fn all() -> Self {
+        Self {
+            plan: true,
+            control: true,
+            operator: true,
         }
     }
 }
