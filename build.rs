@@ -41,9 +41,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let descriptor_path = out.join("fwav_descriptor.bin");
     fs::write(&descriptor_path, fds.encode_to_vec())?;
 
+    // Undecodable request bodies are INVALID_ARGUMENT (src/api/codec.rs).
     tonic_prost_build::configure()
         .build_server(true)
         .build_client(true)
+        .codec_path("crate::api::codec::WireCodec")
         .compile_fds(fds)?;
 
     let descriptors = fs::read(&descriptor_path)?;

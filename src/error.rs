@@ -53,6 +53,33 @@ impl InvalidInput {
     }
 }
 
+/// A number for messages, printed compactly: plain decimal (shortest
+/// round-trip form) for magnitudes in `[1e-4, 1e16)` and zero, scientific
+/// otherwise (`{}` of `1e-300` would print 300 zeros). The one formatter of
+/// numbers in error messages.
+///
+/// ```
+/// use fwav::error::Compact;
+/// assert_eq!(Compact(1e-300).to_string(), "1e-300");
+/// assert_eq!(Compact(1e300).to_string(), "1e300");
+/// assert_eq!(Compact(0.25).to_string(), "0.25");
+/// assert_eq!(Compact(-3.0).to_string(), "-3");
+/// assert_eq!(Compact(f64::NAN).to_string(), "NaN");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compact(pub f64);
+
+impl std::fmt::Display for Compact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if !self.0.is_finite() || a == 0.0 || (1e-4..1e16).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 /// Checks that `value` is finite, naming `field` otherwise.
 pub fn require_finite(field: &str, value: f64) -> Result<f64, InvalidInput> {
     if value.is_finite() {
@@ -60,7 +87,7 @@ pub fn require_finite(field: &str, value: f64) -> Result<f64, InvalidInput> {
     } else {
         Err(InvalidInput::new(
             field,
-            format!("must be finite, got {value}"),
+            format!("must be finite, got {}", Compact(value)),
         ))
     }
 }
@@ -72,7 +99,7 @@ pub fn require_positive(field: &str, value: f64) -> Result<f64, InvalidInput> {
     } else {
         Err(InvalidInput::new(
             field,
-            format!("must be finite and > 0, got {value}"),
+            format!("must be finite and > 0, got {}", Compact(value)),
         ))
     }
 }
@@ -84,7 +111,7 @@ pub fn require_non_negative(field: &str, value: f64) -> Result<f64, InvalidInput
     } else {
         Err(InvalidInput::new(
             field,
-            format!("must be finite and >= 0, got {value}"),
+            format!("must be finite and >= 0, got {}", Compact(value)),
         ))
     }
 }

@@ -601,18 +601,21 @@ async fn session_limit_is_enforced_with_resource_exhausted() {
         .await
         .unwrap();
     b.accepted().await;
-    let e = Stream::open(&mut client, In::Start(start(5.0)))
+    // The slot is taken by the SessionStart: the refusal is the stream's status.
+    let mut third = Stream::open(&mut client, In::Start(start(5.0)))
         .await
-        .err()
-        .expect("third refused");
+        .unwrap();
+    let e = third.next().await.err().expect("third refused");
     assert_eq!(e.code(), Code::ResourceExhausted);
     a.close();
     a.end().await;
     // The slot is released when the session task ends.
     let mut ok = false;
     for _ in 0..50 {
-        if let Ok(mut c) = Stream::open(&mut client, In::Start(start(5.0))).await {
-            c.accepted().await;
+        let mut c = Stream::open(&mut client, In::Start(start(5.0)))
+            .await
+            .unwrap();
+        if let Ok(Some(Out::Accepted(_))) = c.next().await {
             ok = true;
             break;
         }
@@ -1132,6 +1135,9 @@ async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
     s.send(In::State(state(1, 0.0, 0))).await;
     s.command().await;
     server.server.shutdown_signal().trigger();
+    // The final command (HOLDING by default; tests/stream.rs checks it).
+    let last = s.command().await;
+    assert_eq!(last.failsafe_reason, "server shutting down");
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::ServerShutdown);
     assert_eq!(end.states_received, 1);

@@ -6,12 +6,20 @@
 //!
 //! ## The stream
 //!
-//! 1. The first client message must be a `SessionStart` (within
-//!    [`START_TIMEOUT`], else `DEADLINE_EXCEEDED`). It is validated as a whole;
+//! 1. The first client message must be a `SessionStart`, within
+//!    [`StreamConfig::session_start_timeout`] (default 2 s, `fwav serve
+//!    --session-start-timeout-s`), else the stream is closed with
+//!    `DEADLINE_EXCEEDED`. It is validated as a whole;
 //!    an invalid one ends the stream at once with `INVALID_ARGUMENT` naming the
 //!    field (e.g. `start.watchdog_timeout_s`, `start.gains.position_gain.x`,
-//!    `start.trajectory.segments[0].duration_s`). Otherwise the server answers
-//!    `SessionAccepted`.
+//!    `start.trajectory.segments[0].duration_s`). Only a valid `SessionStart`
+//!    takes a session slot: `RESOURCE_EXHAUSTED` when
+//!    `limits.max_control_sessions` sessions run, or when this caller already
+//!    runs [`StreamConfig::max_sessions_per_caller`] (the caller is the
+//!    token's name, [`crate::api::Caller`], or without a token the peer's IP
+//!    address). Otherwise the server answers `SessionAccepted`. A stream that
+//!    has not started takes no slot, so streams that never send a
+//!    `SessionStart` cannot lock a ground station out.
 //! 2. Each `VehicleState` is answered by exactly one `ActuatorCommand`
 //!    echoing its sequence number, `valid_until_s = sample_time_s +
 //!    command_validity_s`. The server never sends a command by itself, with
@@ -27,7 +35,9 @@
 //! | `CLIENT_ACTION_ABORT`, then the client half-closes | `OK` (reason `ABORTED`), no command |
 //! | `max_bad_states`-th bad state (after its failsafe answer) | `INVALID_ARGUMENT`, field `state` (reason `BAD_STATES`): the client sent bad data; resending it would fail again |
 //! | no state within `watchdog_timeout_s` of the previous one's arrival (server monotonic clock, tokio timer; from `SessionAccepted` for the first) | one failsafe command, then `DEADLINE_EXCEEDED` (reason `WATCHDOG`) |
-//! | server shutdown | `UNAVAILABLE` (reason `SERVER_SHUTDOWN`) |
+//! | server shutdown (SIGTERM in `fwav serve`) | one final `ActuatorCommand` computed by the session's controller for the last good state it had, in `CONTROL_MODE_HOLDING` (it holds the current reference point when tracking, the point it already holds otherwise; see [`crate::session`]) or `CONTROL_MODE_FAILSAFE` with `--drain-mode failsafe` (env `FWAV_DRAIN_MODE`; also failsafe when no good state came yet or after an abort), `failsafe_reason` `server shutting down` in both; sequence = last good + 1, sample time = last good + the server-measured gap (like the watchdog's); then `SessionEnd` (reason `SERVER_SHUTDOWN`), then `UNAVAILABLE` |
+//! | server shutdown before a `SessionStart` | `UNAVAILABLE`, no message |
+//! | a later message that does not decode | `SessionEnd` (reason `CLIENT_CLOSED`), then `INVALID_ARGUMENT` |
 //! | a second `SessionStart` or an empty request | `INVALID_ARGUMENT` naming `start` / `message`, no `SessionEnd` |
 //! | client gone (reset, disconnect) | nothing can be sent; resources are released |
 //!
@@ -37,6 +47,15 @@
 //! [`state_estimation_from_pb`] converts it (absent options: the model-aided
 //! preset [`EstimatorConfig::model_aided`]; errors name e.g.
 //! `start.state_estimation.lead_s`), [`crate::session`] runs it.
+//!
+//! During shutdown new streams are refused with `UNAVAILABLE` (and the
+//! transport refuses new streams and connections); unary work still running
+//! when the grace period ends is cancelled, and `fwav serve` exits within
+//! the grace period plus 1 s in every case ([`crate::server::RunningServer::wait`]).
+//!
+//! States outside the server's plausible envelope ([`StreamConfig::envelope`],
+//! [`StateEnvelope`]: position, speed, body rate, sequence jumps) are bad
+//! states (answered in failsafe, counted against `max_bad_states`).
 //!
 //! Only states reset the watchdog (a `ClientCommand` does not). An abort puts
 //! the vehicle in failsafe at its next state (see [`crate::session`] for why
@@ -50,12 +69,18 @@
 //! server reading its states (HTTP/2 flow control pushes back) instead of
 //! growing memory. At most `limits.max_control_sessions` sessions run at once
 //! (`RESOURCE_EXHAUSTED` beyond); [`ControlApi::active_sessions`] is the
-//! gauge. Each session runs in a `tracing` span `track_control` with its id
-//! and label.
+//! gauge (also the metric `fwav_control_sessions_active`; commands by mode
+//! `fwav_control_commands_total`, failsafes by cause
+//! `fwav_control_failsafes_total`, `fwav_control_watchdog_expiries_total`,
+//! refusals by reason `fwav_control_sessions_refused_total`). Each session
+//! runs in a `tracing` span `track_control` with its id and label.
+//!
+//! Principal types: [`ControlApi`] and [`StreamConfig`].
 
+use std::collections::HashMap;
 use std::pin::Pin;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use futures::Stream;
@@ -67,13 +92,13 @@ use tonic::{Request, Response, Status, Streaming};
 use tracing::{Instrument, debug, info, info_span, warn};
 
 use super::evaluation::report_to_pb;
-use super::{ServiceContext, convert, pb, status};
+use super::{Caller, ServiceContext, convert, pb, status};
 use crate::control::{Controller, EstimatorConfig, GainPreset, Gains, GammaYLaw};
 use crate::error::InvalidInput;
 use crate::session::{
-    BodyRate, ClientAction, CommandMode, EndReason, OutputKind, OutputMapping, Session,
-    SessionCommand, SessionConfig, SessionEnd, StartMode, StateEstimation, StateSample,
-    validate_estimator_config,
+    BodyRate, ClientAction, CommandMode, DrainMode, EndReason, OutputKind, OutputMapping, Session,
+    SessionCommand, SessionConfig, SessionEnd, StartMode, StateEnvelope, StateEstimation,
+    StateSample, validate_estimator_config,
 };
 
 /// Whether this build implements TrackControl.
@@ -82,16 +107,77 @@ pub const IMPLEMENTED: bool = true;
 /// Capacity of each session's outbound queue (messages).
 pub const OUTBOUND_CAPACITY: usize = 16;
 
-/// Longest wait for the first message (`SessionStart`).
-pub const START_TIMEOUT: Duration = Duration::from_secs(10);
+/// Default longest wait for the first message (`SessionStart`).
+pub const DEFAULT_SESSION_START_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Session and connection hygiene: TrackControl's start timeout, per-caller
+/// limit, drain mode and state envelope, and the HTTP/2 / TCP settings of
+/// every accepted connection (applied by `crate::server`). In
+/// `ServerConfig.streams` and [`ServiceContext::streams`]; every field is a
+/// `fwav serve` flag.
+///
+/// ```
+/// use std::time::Duration;
+/// use fwav::api::control::StreamConfig;
+/// let c = StreamConfig::default();
+/// assert_eq!(c.session_start_timeout, Duration::from_secs(2));
+/// assert_eq!(c.max_sessions_per_caller, 8);
+/// assert_eq!(c.preface_timeout, Duration::from_secs(5));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct StreamConfig {
+    /// Longest wait for the `SessionStart` of a TrackControl stream
+    /// (`--session-start-timeout-s`, default 2 s); then `DEADLINE_EXCEEDED`.
+    pub session_start_timeout: Duration,
+    /// Most concurrent sessions of one caller (token name, or peer IP
+    /// address without a token; `--max-sessions-per-caller`, default 8).
+    pub max_sessions_per_caller: usize,
+    /// The final command of every open session at shutdown
+    /// (`--drain-mode hold|failsafe`, default hold).
+    pub drain_mode: DrainMode,
+    /// Plausible envelope of states: outside it a state is bad.
+    pub envelope: StateEnvelope,
+    /// Interval of HTTP/2 keepalive pings (`--http2-keepalive-s`, default
+    /// 20 s; `None` disables them). A peer that does not acknowledge a ping
+    /// within [`StreamConfig::http2_keepalive_timeout`] is disconnected.
+    pub http2_keepalive_interval: Option<Duration>,
+    /// Time to wait for a keepalive ping's acknowledgement (default 10 s).
+    pub http2_keepalive_timeout: Duration,
+    /// TCP keepalive idle time of accepted sockets (default 60 s).
+    pub tcp_keepalive: Option<Duration>,
+    /// A connection that has not sent its first 24 bytes (the HTTP/2
+    /// client preface, or as much of a TLS handshake) within this time is
+    /// closed (`--preface-timeout-s`, default 5 s).
+    pub preface_timeout: Duration,
+    /// After this age a connection is sent GOAWAY: it takes no new
+    /// streams, and the streams open on it finish normally (none is cut)
+    /// (`--max-connection-age-s`, default 1 h; `None`: no limit).
+    pub max_connection_age: Option<Duration>,
+}
+
+impl Default for StreamConfig {
+    fn default() -> Self {
+        Self {
+            session_start_timeout: DEFAULT_SESSION_START_TIMEOUT,
+            max_sessions_per_caller: 8,
+            drain_mode: DrainMode::Hold,
+            envelope: StateEnvelope::default(),
+            http2_keepalive_interval: Some(Duration::from_secs(20)),
+            http2_keepalive_timeout: Duration::from_secs(10),
+            tcp_keepalive: Some(Duration::from_secs(60)),
+            preface_timeout: Duration::from_secs(5),
+            max_connection_age: Some(Duration::from_secs(3600)),
+        }
+    }
+}
 
 static NEXT_SESSION: AtomicU64 = AtomicU64::new(1);
 
-/// The ControlService implementation. Clones share the active-sessions gauge.
+/// The ControlService implementation. Clones share the session slots.
 #[derive(Debug, Clone)]
 pub struct ControlApi {
     ctx: Arc<ServiceContext>,
-    active: Arc<AtomicUsize>,
+    slots: Arc<Slots>,
 }
 
 impl ControlApi {
@@ -99,33 +185,129 @@ impl ControlApi {
     pub fn new(ctx: Arc<ServiceContext>) -> Self {
         Self {
             ctx,
-            active: Arc::new(AtomicUsize::new(0)),
+            slots: Arc::new(Slots::default()),
         }
     }
 
     /// Number of sessions running now (the gauge).
     pub fn active_sessions(&self) -> usize {
-        self.active.load(Ordering::SeqCst)
+        self.slots.active.load(Ordering::SeqCst)
     }
 }
 
+/// The session slots: how many run, and how many per caller.
+#[derive(Debug, Default)]
+struct Slots {
+    active: AtomicUsize,
+    per_caller: Mutex<HashMap<String, usize>>,
+}
+
 /// Holds one session slot; releases it on drop (whatever ends the task).
-struct SessionSlot(Arc<AtomicUsize>);
+struct SessionSlot {
+    slots: Arc<Slots>,
+    caller: String,
+}
 
 impl SessionSlot {
-    fn acquire(gauge: &Arc<AtomicUsize>, max: usize) -> Option<Self> {
-        gauge
-            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| {
-                (n < max).then_some(n + 1)
-            })
-            .ok()
-            .map(|_| Self(gauge.clone()))
+    /// A slot for `caller`, or why not (the `sessions_refused` reason and
+    /// the message).
+    fn acquire(
+        slots: &Arc<Slots>,
+        caller: &str,
+        max: usize,
+        per_caller: usize,
+    ) -> Result<Self, (&'static str, String)> {
+        let mut map = slots
+            .per_caller
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mine = map.get(caller).copied().unwrap_or(0);
+        if slots.active.load(Ordering::SeqCst) >= max {
+            return Err((
+                "max_sessions",
+                format!(
+                    "{max} TrackControl sessions are running (limits.max_control_sessions); try later"
+                ),
+            ));
+        }
+        if mine >= per_caller {
+            return Err((
+                "max_sessions_per_caller",
+                format!(
+                    "this caller already runs {mine} TrackControl sessions (at most {per_caller} per caller)"
+                ),
+            ));
+        }
+        map.insert(caller.to_owned(), mine + 1);
+        let n = slots.active.fetch_add(1, Ordering::SeqCst) + 1;
+        ::metrics::gauge!("fwav_control_sessions_active").set(n as f64);
+        Ok(Self {
+            slots: slots.clone(),
+            caller: caller.to_owned(),
+        })
     }
 }
 
 impl Drop for SessionSlot {
     fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::SeqCst);
+        let mut map = self
+            .slots
+            .per_caller
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(n) = map.get_mut(&self.caller) {
+            *n -= 1;
+            if *n == 0 {
+                map.remove(&self.caller);
+            }
+        }
+        let n = self.slots.active.fetch_sub(1, Ordering::SeqCst) - 1;
+        ::metrics::gauge!("fwav_control_sessions_active").set(n as f64);
+    }
+}
+
+/// Who a session belongs to for the per-caller limit: the token's name
+/// (`token:<name>`), or without a token the peer's IP address (`peer:<ip>`).
+fn caller_key<T>(request: &Request<T>) -> String {
+    match request.extensions().get::<Caller>() {
+        Some(c) if c.name != Caller::anonymous().name => format!("token:{}", c.name),
+        _ => request
+            .remote_addr()
+            .map_or_else(|| "peer:unknown".to_owned(), |a| format!("peer:{}", a.ip())),
+    }
+}
+
+fn refused(reason: &'static str) {
+    ::metrics::counter!("fwav_control_sessions_refused_total", "reason" => reason).increment(1);
+}
+
+/// Records a command sent (by mode, and failsafes by cause).
+fn count_command(c: &SessionCommand) {
+    let mode = match c.mode {
+        CommandMode::Stabilising => "STABILISING",
+        CommandMode::Tracking => "TRACKING",
+        CommandMode::Holding => "HOLDING",
+        CommandMode::Failsafe => "FAILSAFE",
+    };
+    ::metrics::counter!("fwav_control_commands_total", "mode" => mode).increment(1);
+    if c.mode == CommandMode::Failsafe {
+        let r = c.failsafe_reason.as_str();
+        let cause = if r.starts_with(crate::session::SHUTDOWN_REASON) {
+            "server_shutdown"
+        } else if r.starts_with("bad state") {
+            "bad_state"
+        } else if r.starts_with("watchdog") || r.contains("watchdog:") {
+            "watchdog"
+        } else if r.starts_with(crate::session::ABORT_REASON) {
+            "aborted"
+        } else if r.starts_with("controller") {
+            "controller"
+        } else if r.starts_with("session ended") {
+            "session_ended"
+        } else {
+            "other"
+        };
+        ::metrics::counter!("fwav_control_failsafes_total", "reason" => cause).increment(1);
     }
 }
 
@@ -141,12 +323,12 @@ impl pb::control_service_server::ControlService for ControlApi {
         &self,
         request: Request<Streaming<pb::TrackControlRequest>>,
     ) -> Result<Response<Self::TrackControlStream>, Status> {
-        let max = self.ctx.limits.max_control_sessions;
-        let slot = SessionSlot::acquire(&self.active, max).ok_or_else(|| {
-            status::exhausted(&format!(
-                "{max} TrackControl sessions are running (limits.max_control_sessions); try later"
-            ))
-        })?;
+        if self.ctx.shutdown.is_triggered() {
+            refused("shutting_down");
+            return Err(Status::unavailable("server shutting down"));
+        }
+        let caller = caller_key(&request);
+        let slots = self.slots.clone();
         let inbound = request.into_inner();
         let (tx, rx) = mpsc::channel(OUTBOUND_CAPACITY);
         let id = format!("s{}", NEXT_SESSION.fetch_add(1, Ordering::Relaxed));
@@ -154,8 +336,7 @@ impl pb::control_service_server::ControlService for ControlApi {
         let ctx = self.ctx.clone();
         tokio::spawn(
             async move {
-                run_session(ctx, id, inbound, tx).await;
-                drop(slot);
+                run_session(ctx, id, inbound, tx, slots, caller).await;
             }
             .instrument(span),
         );
@@ -182,42 +363,69 @@ async fn send_end(tx: &Tx, end: &SessionEnd) -> bool {
     .await
 }
 
+/// Sends a command (and records it in the metrics); `false` when the
+/// client is gone.
+async fn send_command(tx: &Tx, c: &SessionCommand) -> bool {
+    count_command(c);
+    send(
+        tx,
+        msg(pb::track_control_response::Message::Command(command_to_pb(
+            c,
+        ))),
+    )
+    .await
+}
+
 async fn run_session(
     ctx: Arc<ServiceContext>,
     id: String,
     mut inbound: Streaming<pb::TrackControlRequest>,
     tx: Tx,
+    slots: Arc<Slots>,
+    caller: String,
 ) {
     use pb::track_control_request::Message as In;
     use pb::track_control_response::Message as Out;
 
+    let start_timeout = ctx.streams.session_start_timeout;
     let first = tokio::select! {
-        r = tokio::time::timeout(START_TIMEOUT, inbound.message()) => r,
+        r = tokio::time::timeout(start_timeout, inbound.message()) => r,
         _ = ctx.shutdown.wait() => {
+            refused("shutting_down");
             send(&tx, Err(Status::unavailable("server shutting down"))).await;
             return;
         }
     };
     let start = match first {
         Err(_) => {
+            refused("start_timeout");
             send(
                 &tx,
                 Err(Status::deadline_exceeded(format!(
-                    "no SessionStart within {START_TIMEOUT:?}"
+                    "no SessionStart within {} s",
+                    start_timeout.as_secs_f64()
                 ))),
             )
             .await;
             return;
         }
         Ok(Err(e)) => {
+            refused("stream_failed");
             debug!(error = %e, "client stream failed before SessionStart");
+            if e.code() == tonic::Code::InvalidArgument {
+                send(&tx, Err(e)).await;
+            }
             return;
         }
-        Ok(Ok(None)) => return,
+        Ok(Ok(None)) => {
+            refused("no_start");
+            return;
+        }
         Ok(Ok(Some(pb::TrackControlRequest {
             message: Some(In::Start(s)),
         }))) => s,
         Ok(Ok(Some(_))) => {
+            refused("invalid_start");
             send(
                 &tx,
                 Err(status::invalid(
@@ -233,8 +441,24 @@ async fn run_session(
         Ok(v) => v,
         Err(e) => {
             let e = e.within("start");
+            refused("invalid_start");
             info!(field = %e.field, "SessionStart refused: {}", e.message);
             send(&tx, Err(e.into())).await;
+            return;
+        }
+    };
+    // Only a valid SessionStart takes a slot.
+    let _slot = match SessionSlot::acquire(
+        &slots,
+        &caller,
+        ctx.limits.max_control_sessions,
+        ctx.streams.max_sessions_per_caller,
+    ) {
+        Ok(slot) => slot,
+        Err((reason, message)) => {
+            refused(reason);
+            info!(%caller, reason, "session refused");
+            send(&tx, Err(status::exhausted(&message))).await;
             return;
         }
     };
@@ -257,8 +481,10 @@ async fn run_session(
         let next = tokio::select! {
             r = tokio::time::timeout_at(deadline, inbound.message()) => r,
             _ = ctx.shutdown.wait() => {
-                let end = session.finish(EndReason::ServerShutdown, "the server is shutting down");
-                if send_end(&tx, &end).await {
+                let gap = last_arrival.elapsed().as_secs_f64();
+                let (cmd, end) = session.drain(ctx.streams.drain_mode, gap);
+                info!(mode = ?cmd.mode, "server shutting down: final command sent");
+                if send_command(&tx, &cmd).await && send_end(&tx, &end).await {
                     send(&tx, Err(Status::unavailable("server shutting down"))).await;
                 }
                 return;
@@ -269,7 +495,8 @@ async fn run_session(
                 let gap = last_arrival.elapsed().as_secs_f64();
                 let (cmd, end) = session.on_watchdog(gap);
                 warn!(gap_s = gap, "watchdog expired");
-                if send(&tx, msg(Out::Command(command_to_pb(&cmd)))).await
+                ::metrics::counter!("fwav_control_watchdog_expiries_total").increment(1);
+                if send_command(&tx, &cmd).await
                     && send_end(&tx, &end).await
                     && end.reason == EndReason::Watchdog
                 {
@@ -282,9 +509,12 @@ async fn run_session(
                 info!(error = %e, "client stream failed");
                 let end = session.finish(
                     EndReason::ClientClosed,
-                    format!("client stream failed: {e}"),
+                    format!("client stream failed: {}", e.message()),
                 );
-                send_end(&tx, &end).await;
+                if send_end(&tx, &end).await && e.code() == tonic::Code::InvalidArgument {
+                    // A message that does not decode: the client is still there.
+                    send(&tx, Err(e)).await;
+                }
                 return;
             }
             Ok(Ok(None)) => {
@@ -299,7 +529,7 @@ async fn run_session(
             Some(In::State(st)) => {
                 last_arrival = Instant::now();
                 let out = session.on_state(&state_from_pb(&st));
-                if !send(&tx, msg(Out::Command(command_to_pb(&out.command)))).await {
+                if !send_command(&tx, &out.command).await {
                     return;
                 }
                 if let Some(end) = out.end {
@@ -579,6 +809,7 @@ pub fn session_from_pb(
     };
     let origin = convert::origin_policy_from_pb(s.origin_policy)?;
     let mut config = SessionConfig::new(trajectory);
+    config.envelope = ctx.streams.envelope;
     config.vehicle = vehicle;
     config.start_mode = start_mode;
     config.origin = origin;

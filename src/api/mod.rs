@@ -15,6 +15,7 @@
 //! assert!(ctx.limits.max_segments >= 10_000);
 //! ```
 
+pub mod codec;
 pub mod control;
 pub mod convert;
 pub mod evaluation;
@@ -111,6 +112,9 @@ pub struct ServiceContext {
     /// Triggered when the server begins a graceful shutdown: long-lived
     /// streams end themselves (with a reason) when they see it.
     pub shutdown: Shutdown,
+    /// TrackControl session and connection hygiene (start timeout,
+    /// per-caller limit, drain mode, state envelope).
+    pub streams: control::StreamConfig,
 }
 
 /// A one-way shutdown signal shared by the server and its sessions, and the

@@ -24,6 +24,53 @@ pub struct ServeArgs {
     /// Most concurrent TrackControl sessions.
     #[arg(long, env = "FWAV_MAX_SESSIONS", default_value_t = 64)]
     pub max_sessions: usize,
+    /// Seconds a TrackControl stream may take to send its SessionStart
+    /// (then DEADLINE_EXCEEDED); only a valid SessionStart takes a slot.
+    #[arg(long, env = "FWAV_SESSION_START_TIMEOUT_S", default_value_t = 2.0)]
+    pub session_start_timeout_s: f64,
+    /// Most concurrent TrackControl sessions of one caller (token name, or
+    /// peer IP address without tokens).
+    #[arg(long, env = "FWAV_MAX_SESSIONS_PER_CALLER", default_value_t = 8)]
+    pub max_sessions_per_caller: usize,
+    /// Final command of every open session at shutdown: `hold` (a HOLDING
+    /// command from the session's controller) or `failsafe`.
+    #[arg(long, env = "FWAV_DRAIN_MODE", default_value = "hold")]
+    pub drain_mode: crate::session::DrainMode,
+    /// Plausible envelope: largest distance of a state's position from the
+    /// origin, m (beyond it the state is bad).
+    #[arg(long, env = "FWAV_ENVELOPE_RADIUS_M", default_value_t = 1000.0)]
+    pub envelope_radius_m: f64,
+    /// Plausible envelope: largest speed of a state, m/s.
+    #[arg(long, env = "FWAV_ENVELOPE_SPEED_MPS", default_value_t = 50.0)]
+    pub envelope_speed_mps: f64,
+    /// Plausible envelope: largest body rate of a state, rad/s.
+    #[arg(long, env = "FWAV_ENVELOPE_RATE_RADPS", default_value_t = 50.0)]
+    pub envelope_rate_radps: f64,
+    /// Largest step of a state's sequence number over the last good one.
+    #[arg(long, env = "FWAV_MAX_SEQUENCE_JUMP", default_value_t = 1_000_000)]
+    pub max_sequence_jump: u64,
+    /// Seconds between HTTP/2 keepalive pings (0 disables them).
+    #[arg(long, env = "FWAV_HTTP2_KEEPALIVE_S", default_value_t = 20.0)]
+    pub http2_keepalive_s: f64,
+    /// Seconds a new connection may take to send the HTTP/2 preface.
+    #[arg(long, env = "FWAV_PREFACE_TIMEOUT_S", default_value_t = 5.0)]
+    pub preface_timeout_s: f64,
+    /// Seconds after which a connection gets GOAWAY (its open streams
+    /// finish; 0: no limit).
+    #[arg(long, env = "FWAV_MAX_CONNECTION_AGE_S", default_value_t = 3600.0)]
+    pub max_connection_age_s: f64,
+}
+
+/// A duration from a flag in seconds (finite, >= 0, below 10^9 s).
+fn secs(flag: &str, v: f64) -> Result<Duration, CliError> {
+    if v.is_finite() && (0.0..1e9).contains(&v) {
+        Ok(Duration::from_secs_f64(v))
+    } else {
+        Err(CliError::Other(format!(
+            "--{flag} must be finite, >= 0 and < 1e9, got {}",
+            crate::error::Compact(v)
+        )))
+    }
 }
 
 impl ServeArgs {
@@ -47,14 +94,39 @@ impl ServeArgs {
             ..ServerConfig::default()
         };
         config.limits.max_control_sessions = self.max_sessions;
+        let s = &mut config.streams;
+        s.session_start_timeout = secs("session-start-timeout-s", self.session_start_timeout_s)?;
+        s.max_sessions_per_caller = self.max_sessions_per_caller;
+        s.drain_mode = self.drain_mode;
+        s.envelope = crate::session::StateEnvelope {
+            max_position_m: self.envelope_radius_m,
+            max_speed_mps: self.envelope_speed_mps,
+            max_angular_rate_radps: self.envelope_rate_radps,
+            max_sequence_jump: self.max_sequence_jump,
+        };
+        s.envelope
+            .validate()
+            .map_err(|e| CliError::Other(format!("envelope: {e}")))?;
+        let keepalive = secs("http2-keepalive-s", self.http2_keepalive_s)?;
+        s.http2_keepalive_interval = (!keepalive.is_zero()).then_some(keepalive);
+        s.preface_timeout = secs("preface-timeout-s", self.preface_timeout_s)?;
+        let age = secs("max-connection-age-s", self.max_connection_age_s)?;
+        s.max_connection_age = (!age.is_zero()).then_some(age);
         Ok(config)
     }
 }
 
-/// Runs the server until a termination signal, then shuts down gracefully.
+/// How long the runtime may take to stop after the server has: blocking
+/// work still running (cancelled when the grace ended) is left behind.
+pub const RUNTIME_STOP: Duration = Duration::from_millis(300);
+
+/// Runs the server until a termination signal, then shuts down gracefully:
+/// the process exits within the shutdown grace plus about
+/// [`RUNTIME_STOP`] even with work still running.
 pub fn run(args: ServeArgs) -> Result<(), CliError> {
     let config = args.config()?;
-    runtime()?.block_on(async move {
+    let rt = runtime()?;
+    let result = rt.block_on(async move {
         let terminated = termination_signal()
             .map_err(|e| CliError::Other(format!("cannot install signal handlers: {e}")))?;
         let server = RunningServer::start(config).await?;
@@ -66,5 +138,8 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
         server.wait().await?;
         tracing::info!("server stopped");
         Ok(())
-    })
+    });
+    // Do not wait for leftover `spawn_blocking` work at runtime drop.
+    rt.shutdown_timeout(RUNTIME_STOP);
+    result
 }

@@ -2,6 +2,22 @@
 //! server reflection (v1 and v1alpha), request tracing, message-size limits
 //! and a graceful shutdown bounded by a timeout.
 //!
+//! Connections ([`crate::api::control::StreamConfig`]): HTTP/2 keepalive
+//! pings (a peer that does not answer is disconnected), TCP keepalive, a
+//! maximum connection age (GOAWAY; open streams finish), and a timeout for
+//! connections that never send the HTTP/2 preface ([`conn::PrefaceGuard`]).
+//! Request bodies that do not decode are `INVALID_ARGUMENT`
+//! ([`crate::api::codec`]). Reflection also serves the `google.rpc` types
+//! of the error details (`BadRequest`).
+//!
+//! Shutdown ([`RunningServer::wait`]): health turns NOT_SERVING, the
+//! listener closes and every connection is sent GOAWAY (new streams are
+//! refused, `UNAVAILABLE` to the client), every open TrackControl session
+//! gets its final command and `SessionEnd` (see [`crate::api::control`]);
+//! when the grace period ends, all unary work is cancelled
+//! ([`crate::api::Shutdown::cancel_work`]) and the server task is aborted,
+//! so `wait` returns within the grace period (plus scheduling).
+//!
 //! Principal types: [`ServerConfig`] and [`RunningServer`].
 //!
 //! ```no_run
@@ -13,6 +29,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod conn;
 pub mod health;
 
 use std::net::SocketAddr;
@@ -23,11 +40,11 @@ use thiserror::Error;
 use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
 use tokio_stream::StreamExt;
-use tokio_stream::wrappers::TcpListenerStream;
 use tonic::transport::Server;
+use tonic::transport::server::TcpIncoming;
 use tracing::{info, warn};
 
-use crate::api::control::ControlApi;
+use crate::api::control::{ControlApi, StreamConfig};
 use crate::api::evaluation::EvaluationApi;
 use crate::api::flatness::FlatnessApi;
 use crate::api::info::InfoApi;
@@ -51,6 +68,8 @@ pub struct ServerConfig {
     pub limits: ServerLimits,
     /// Default vehicle parameters.
     pub vehicle: VehicleParams,
+    /// TrackControl session and connection hygiene.
+    pub streams: StreamConfig,
 }
 
 impl Default for ServerConfig {
@@ -60,6 +79,7 @@ impl Default for ServerConfig {
             shutdown_grace: Duration::from_secs(10),
             limits: ServerLimits::default(),
             vehicle: VehicleParams::default(),
+            streams: StreamConfig::default(),
         }
     }
 }
@@ -117,17 +137,18 @@ impl RunningServer {
             limits: config.limits.clone(),
             default_vehicle: config.vehicle.clone(),
             shutdown: shutdown.clone(),
+            streams: config.streams.clone(),
         });
         let router = router(ctx).await?;
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
-        // per state) must not wait for Nagle's algorithm and delayed ACKs.
-        let incoming = TcpListenerStream::new(listener).map(|conn| {
-            if let Ok(stream) = &conn {
-                let _ = stream.set_nodelay(true);
-            }
-            conn
-        });
+        // per state) must not wait for Nagle's algorithm and delayed ACKs;
+        // and TCP keepalive, and a preface timeout.
+        let preface = config.streams.preface_timeout;
+        let incoming = TcpIncoming::from(listener)
+            .with_nodelay(Some(true))
+            .with_keepalive(config.streams.tcp_keepalive)
+            .map(move |conn| conn.map(|stream| conn::PrefaceGuard::new(stream, preface)));
         let task = tokio::spawn(async move {
             router
                 .serve_with_incoming_shutdown(incoming, signal.wait())
@@ -166,6 +187,7 @@ impl RunningServer {
             Ok(r) => flatten(r),
             Err(_) => {
                 warn!(?grace, "grace period expired; cancelling remaining calls");
+                shutdown.cancel_work();
                 task.abort();
                 Err(ServerError::GraceExpired(grace))
             }
@@ -240,13 +262,22 @@ pub async fn router(
     let reflection_v1 = tonic_reflection::server::Builder::configure()
         .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_types::pb::FILE_DESCRIPTOR_SET)
         .build_v1()?;
     let reflection_v1alpha = tonic_reflection::server::Builder::configure()
         .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_types::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()?;
 
-    Ok(Server::builder()
+    let streams = &ctx.streams;
+    let mut builder = Server::builder()
+        .http2_keepalive_interval(streams.http2_keepalive_interval)
+        .http2_keepalive_timeout(Some(streams.http2_keepalive_timeout));
+    if let Some(age) = streams.max_connection_age {
+        builder = builder.max_connection_age(age);
+    }
+    Ok(builder
         .trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()))
         .add_service(health_service)
         .add_service(reflection_v1)

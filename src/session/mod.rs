@@ -17,7 +17,16 @@
 //! - A state is *bad* when a value is missing or non-finite, the quaternion
 //!   norm is further than `quaternion_norm_tolerance` from 1, its sequence
 //!   number is not greater than the last good state's, or its sample time is
-//!   not greater than the last good state's. A bad state is answered with a
+//!   not greater than the last good state's; or when it is outside the
+//!   server's plausible envelope ([`StateEnvelope`], set by the server, not
+//!   the client): position further than `max_position_m` from the origin,
+//!   speed above `max_speed_mps`, body rate above `max_angular_rate_radps`
+//!   (speed and rate only where the state's own values are used), sequence
+//!   above [`MAX_SEQUENCE`] or more than `max_sequence_jump` ahead of the
+//!   last good sequence. The last two keep a session from being wedged: a
+//!   good state can advance the sequence by at most the jump and never to
+//!   `u64::MAX`, so a state carrying `2^64 - 1` is refused as bad instead of
+//!   making every later state "not greater". A bad state is answered with a
 //!   failsafe command (neutral surfaces, descent throttle, see
 //!   [`failsafe_actuators`]) and a reason; it does not advance the
 //!   controller, the sequence or the clock. The `max_bad_states`-th bad
@@ -35,6 +44,18 @@
 //!   from the next good state, origin placed again). [`ClientAction::Hold`]
 //!   holds the current reference point from the next good state and cancels
 //!   a pending automatic start.
+//! - Drain (server shutdown, [`Session::drain`]): one final command, then
+//!   the end ([`EndReason::ServerShutdown`]). With [`DrainMode::Hold`] the
+//!   controller is switched to holding ([`ControlLaw::hold`]: the current
+//!   reference point when tracking, else the point it already holds) and
+//!   stepped once more on the last good state it had (no time advance), so
+//!   the command is a HOLDING one computed by the session's own controller;
+//!   with [`DrainMode::Failsafe`], or when no good state came yet, after an
+//!   abort or when the controller's answer is not usable, it is a failsafe.
+//!   Either way its `failsafe_reason` carries the reason
+//!   ([`SHUTDOWN_REASON`]). Like the watchdog's, the command answers the
+//!   state that did not come: sequence = last good + 1 (0 if none), sample
+//!   time = last good sample time + the server-measured gap (0 if none).
 //! - Abort: after [`ClientAction::Abort`] nothing reaches the controller:
 //!   the next state (good or bad) is
 //!   answered with a failsafe command (reason `aborted by the client`) and
@@ -106,7 +127,7 @@ use crate::control::{
     Controller, EstimatorConfig, EstimatorInput, FailsafeReason, MeasuredState, Mode, ModelAid,
     StateEstimator,
 };
-use crate::error::{InvalidInput, require_non_negative, require_positive};
+use crate::error::{Compact, InvalidInput, require_non_negative, require_positive};
 use crate::metrics::{TrackingAccumulator, TrackingReport, decompose};
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
@@ -118,6 +139,89 @@ pub const MAX_WATCHDOG_TIMEOUT_S: f64 = 3600.0;
 /// The `failsafe_reason` of the command answering the first state after an
 /// abort.
 pub const ABORT_REASON: &str = "aborted by the client";
+
+/// Largest accepted sequence number (`i64::MAX`: also safe for clients
+/// with signed 64-bit integers). With [`StateEnvelope::max_sequence_jump`]
+/// it keeps a session from being wedged by a huge sequence number.
+pub const MAX_SEQUENCE: u64 = i64::MAX as u64;
+
+/// The `failsafe_reason` of the final command sent when the server shuts
+/// down ([`Session::drain`]).
+pub const SHUTDOWN_REASON: &str = "server shutting down";
+
+/// The plausible envelope of a vehicle state, set by the server operator
+/// (not by the client): a state outside it is a bad state. Defaults: 1 km
+/// from the origin, 50 m/s, 50 rad/s, sequence jumps of at most 10^6.
+///
+/// ```
+/// use fwav::session::StateEnvelope;
+/// let e = StateEnvelope::default();
+/// assert_eq!((e.max_position_m, e.max_speed_mps, e.max_angular_rate_radps), (1000.0, 50.0, 50.0));
+/// assert_eq!(e.max_sequence_jump, 1_000_000);
+/// assert!(e.validate().is_ok());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateEnvelope {
+    /// Largest distance of a position from the inertial origin, m (> 0).
+    pub max_position_m: f64,
+    /// Largest speed `|v|`, m/s (> 0).
+    pub max_speed_mps: f64,
+    /// Largest body rate `|omega|`, rad/s (> 0).
+    pub max_angular_rate_radps: f64,
+    /// Largest step of the sequence number over the last good state's (>= 1).
+    pub max_sequence_jump: u64,
+}
+
+impl Default for StateEnvelope {
+    fn default() -> Self {
+        Self {
+            max_position_m: 1000.0,
+            max_speed_mps: 50.0,
+            max_angular_rate_radps: 50.0,
+            max_sequence_jump: 1_000_000,
+        }
+    }
+}
+
+impl StateEnvelope {
+    /// Checks every value (paths are the field names).
+    pub fn validate(&self) -> Result<(), InvalidInput> {
+        require_positive("max_position_m", self.max_position_m)?;
+        require_positive("max_speed_mps", self.max_speed_mps)?;
+        require_positive("max_angular_rate_radps", self.max_angular_rate_radps)?;
+        if self.max_sequence_jump == 0 {
+            return Err(InvalidInput::new(
+                "max_sequence_jump",
+                "must be >= 1, got 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the final command of a session is when the server shuts down
+/// ([`Session::drain`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DrainMode {
+    /// A HOLDING command from the session's controller (default).
+    #[default]
+    Hold,
+    /// A failsafe command (neutral surfaces, descent throttle).
+    Failsafe,
+}
+
+impl std::str::FromStr for DrainMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "hold" => Ok(Self::Hold),
+            "failsafe" => Ok(Self::Failsafe),
+            other => Err(format!(
+                "drain mode must be hold or failsafe, got {other:?}"
+            )),
+        }
+    }
+}
 
 /// Fraction of the hover flapping frequency commanded in failsafe (a slow
 /// descent), clamped to the vehicle's frequency range.
@@ -441,6 +545,9 @@ pub struct SessionConfig {
     pub label: String,
     /// Server-side state estimation. Default [`StateEstimation::None`].
     pub state_estimation: StateEstimation,
+    /// The plausible envelope of states (the server's, not the client's).
+    /// Default [`StateEnvelope::default`].
+    pub envelope: StateEnvelope,
 }
 
 impl SessionConfig {
@@ -460,6 +567,7 @@ impl SessionConfig {
             quaternion_norm_tolerance: 0.01,
             label: String::new(),
             state_estimation: StateEstimation::None,
+            envelope: StateEnvelope::default(),
         }
     }
 
@@ -596,6 +704,8 @@ pub struct Session<C> {
     metrics: TrackingAccumulator,
     last_sequence: Option<u64>,
     last_time: Option<f64>,
+    /// The last good state as the controller saw it (for the drain).
+    last_state: Option<ValidState>,
     first_time: Option<f64>,
     begin_requested: bool,
     hold_requested: bool,
@@ -630,6 +740,7 @@ impl<C: ControlLaw> Session<C> {
             metrics: TrackingAccumulator::new(),
             last_sequence: None,
             last_time: None,
+            last_state: None,
             first_time: None,
             begin_requested: false,
             hold_requested: false,
@@ -671,22 +782,39 @@ impl<C: ControlLaw> Session<C> {
     fn check(&self, s: &StateSample) -> Result<ValidState, String> {
         let tol = self.config.quaternion_norm_tolerance;
         if !s.sample_time_s.is_finite() {
-            return Err(format!("sample_time_s is not finite ({})", s.sample_time_s));
-        }
-        if let Some(last) = self.last_sequence
-            && s.sequence <= last
-        {
             return Err(format!(
-                "sequence {} is not greater than the last good sequence {last} (duplicate or old)",
+                "sample_time_s is not finite ({})",
+                Compact(s.sample_time_s)
+            ));
+        }
+        if s.sequence > MAX_SEQUENCE {
+            return Err(format!(
+                "sequence {} is above the largest accepted sequence {MAX_SEQUENCE}",
                 s.sequence
             ));
+        }
+        if let Some(last) = self.last_sequence {
+            if s.sequence <= last {
+                return Err(format!(
+                    "sequence {} is not greater than the last good sequence {last} (duplicate or old)",
+                    s.sequence
+                ));
+            }
+            let jump = self.config.envelope.max_sequence_jump;
+            if s.sequence - last > jump {
+                return Err(format!(
+                    "sequence {} is more than {jump} ahead of the last good sequence {last}",
+                    s.sequence
+                ));
+            }
         }
         if let Some(last) = self.last_time
             && s.sample_time_s <= last
         {
             return Err(format!(
-                "sample_time_s {} is not after the last good sample time {last} (time going backwards)",
-                s.sample_time_s
+                "sample_time_s {} is not after the last good sample time {} (time going backwards)",
+                Compact(s.sample_time_s),
+                Compact(last)
             ));
         }
         let vec = |name: &str, v: Option<Vector3<f64>>| -> Result<Vector3<f64>, String> {
@@ -697,16 +825,45 @@ impl<C: ControlLaw> Session<C> {
                 Err(format!("{name} is not finite"))
             }
         };
-        let position = vec("position_m", s.position)?;
+        let env = &self.config.envelope;
+        let within = |name: &str, v: Vector3<f64>, max: f64, unit: &str| {
+            // hypot: no overflow for finite components (1e300 stays 1e300)
+            let n = v.x.hypot(v.y).hypot(v.z);
+            if n <= max {
+                Ok(v)
+            } else {
+                Err(format!(
+                    "{name} has magnitude {} {unit}, outside the plausible envelope ({} {unit})",
+                    Compact(n),
+                    Compact(max)
+                ))
+            }
+        };
+        let position = within(
+            "position_m",
+            vec("position_m", s.position)?,
+            env.max_position_m,
+            "m",
+        )?;
         // With the estimator the velocity is ignored (and so is the body
         // rate unless it is taken from the state).
         let velocity = match self.estimator {
             Some(_) => Vector3::zeros(),
-            None => vec("velocity_mps", s.velocity)?,
+            None => within(
+                "velocity_mps",
+                vec("velocity_mps", s.velocity)?,
+                env.max_speed_mps,
+                "m/s",
+            )?,
         };
         let angular_velocity = match self.estimator {
             Some((_, BodyRate::Estimated)) => Vector3::zeros(),
-            _ => vec("angular_velocity_radps", s.angular_velocity)?,
+            _ => within(
+                "angular_velocity_radps",
+                vec("angular_velocity_radps", s.angular_velocity)?,
+                env.max_angular_rate_radps,
+                "rad/s",
+            )?,
         };
         let q = s.attitude.ok_or_else(|| "attitude is missing".to_owned())?;
         if !q.coords.iter().all(|c| c.is_finite()) {
@@ -714,7 +871,11 @@ impl<C: ControlLaw> Session<C> {
         }
         let n = q.norm();
         if (n - 1.0).abs() > tol {
-            return Err(format!("attitude norm {n} is further than {tol} from 1"));
+            return Err(format!(
+                "attitude norm {} is further than {} from 1",
+                Compact(n),
+                Compact(tol)
+            ));
         }
         Ok(ValidState {
             time: s.sample_time_s,
@@ -842,6 +1003,7 @@ impl<C: ControlLaw> Session<C> {
             );
         }
 
+        self.last_state = Some(state);
         let step = self.controller.step(&state);
         if let Some((est, _)) = self.estimator.as_mut() {
             est.set_input(EstimatorInput {
@@ -851,25 +1013,38 @@ impl<C: ControlLaw> Session<C> {
                 elevator_command_rad: step.elevator_rad,
             });
         }
+        self.commands_sent += 1;
+        StateOutcome {
+            command: self.answer(s.sequence, sample_time, &state, step),
+            end: None,
+        }
+    }
+
+    /// The command for one controller step on `state`, echoing `sequence`
+    /// and `sample_time` (a failsafe when the step is not finite or the
+    /// controller flagged one). Allocation-free unless it is a failsafe.
+    fn answer(
+        &mut self,
+        sequence: u64,
+        sample_time: f64,
+        state: &ValidState,
+        step: ControlStep,
+    ) -> SessionCommand {
         let v = &self.config.vehicle;
         let finite = step.flap_frequency_hz.is_finite()
             && step.rudder_rad.is_finite()
             && step.elevator_rad.is_finite();
-        self.commands_sent += 1;
         if !finite {
-            return StateOutcome {
-                command: self.failsafe(
-                    s.sequence,
-                    sample_time,
-                    "controller produced a non-finite command".into(),
-                ),
-                end: None,
-            };
+            return self.failsafe(
+                sequence,
+                sample_time,
+                "controller produced a non-finite command".into(),
+            );
         }
         if let Some(why) = step.failsafe_reason {
-            let mut command = self.failsafe(s.sequence, sample_time, format!("controller: {why}"));
+            let mut command = self.failsafe(sequence, sample_time, format!("controller: {why}"));
             command.step = Some(step);
-            return StateOutcome { command, end: None };
+            return command;
         }
         let f = step
             .flap_frequency_hz
@@ -890,24 +1065,21 @@ impl<C: ControlLaw> Session<C> {
         } else {
             decompose(&err, [1.0, 0.0])
         };
-        StateOutcome {
-            command: SessionCommand {
-                sequence: s.sequence,
-                sample_time_s: sample_time,
-                valid_until_s: sample_time + self.config.command_validity_s,
-                mode: step.mode.into(),
-                flap_frequency_hz: f,
-                rudder_rad: r,
-                elevator_rad: e,
-                normalized,
-                pwm,
-                step: Some(step),
-                position_error: err,
-                along_track_m: comps.along,
-                cross_track_m: comps.cross,
-                failsafe_reason: String::new(),
-            },
-            end: None,
+        SessionCommand {
+            sequence,
+            sample_time_s: sample_time,
+            valid_until_s: sample_time + self.config.command_validity_s,
+            mode: step.mode.into(),
+            flap_frequency_hz: f,
+            rudder_rad: r,
+            elevator_rad: e,
+            normalized,
+            pwm,
+            step: Some(step),
+            position_error: err,
+            along_track_m: comps.along,
+            cross_track_m: comps.cross,
+            failsafe_reason: String::new(),
         }
     }
 
@@ -971,6 +1143,50 @@ impl<C: ControlLaw> Session<C> {
         }
         let cmd = self.failsafe(seq, time, format!("watchdog: {msg}"));
         (cmd, self.end(EndReason::Watchdog, msg))
+    }
+
+    /// The server shuts down after `gap_s` seconds (server clock) since the
+    /// last state arrived: the final command (see the module rules on the
+    /// drain; its `failsafe_reason` is [`SHUTDOWN_REASON`], whatever its
+    /// mode), then the end ([`EndReason::ServerShutdown`]).
+    pub fn drain(&mut self, mode: DrainMode, gap_s: f64) -> (SessionCommand, SessionEnd) {
+        let seq = self.last_sequence.map_or(0, |s| s.saturating_add(1));
+        let time = self.last_time.map_or(0.0, |t| t + gap_s.max(0.0));
+        self.commands_sent += 1;
+        let held = match (mode, self.last_state, self.abort_requested || self.ended) {
+            (DrainMode::Hold, Some(state), false) => {
+                self.controller.hold(&state);
+                let step = self.controller.step(&state);
+                let mut cmd = self.answer(seq, time, &state, step);
+                if cmd.mode == CommandMode::Failsafe {
+                    cmd.failsafe_reason = format!("{SHUTDOWN_REASON}; {}", cmd.failsafe_reason);
+                } else {
+                    cmd.failsafe_reason = SHUTDOWN_REASON.to_owned();
+                }
+                Some(cmd)
+            }
+            _ => None,
+        };
+        let cmd = held.unwrap_or_else(|| {
+            let why = if self.abort_requested {
+                format!("{SHUTDOWN_REASON}; {ABORT_REASON}")
+            } else if mode == DrainMode::Hold {
+                format!("{SHUTDOWN_REASON}; no good state to hold on")
+            } else {
+                SHUTDOWN_REASON.to_owned()
+            };
+            self.failsafe(seq, time, why)
+        });
+        let message = format!(
+            "the server is shutting down; final command in {} mode",
+            match cmd.mode {
+                CommandMode::Holding => "HOLDING",
+                CommandMode::Failsafe => "FAILSAFE",
+                CommandMode::Tracking => "TRACKING",
+                CommandMode::Stabilising => "STABILISING",
+            }
+        );
+        (cmd, self.end(EndReason::ServerShutdown, message))
     }
 
     /// The session ends for an outside reason (client closed, shutdown).
