@@ -2,17 +2,23 @@
 //! except that a request body that does not decode is answered
 //! `INVALID_ARGUMENT` with a short message naming the message type
 //! (`request body is not a valid PlanRequest`), not `INTERNAL` with the
-//! decoder's internals. Selected for the generated code in `build.rs`
-//! (`codec_path`).
+//! decoder's internals; and no answer (a `*Response` message) ever carries
+//! a non-finite number: [`WireEncoder`] walks the encoded answer with the
+//! fwav.v1 descriptors and refuses one with a NaN or infinite `double` or
+//! `float` with `INVALID_ARGUMENT` naming where it is (e.g.
+//! `samples[3].attitude.w`): only input that overflows double precision
+//! gets there. Selected for the generated code in `build.rs` (`codec_path`).
 //!
-//! Principal types: [`WireCodec`] and [`WireDecoder`].
+//! Principal types: [`WireCodec`], [`WireEncoder`] and [`WireDecoder`].
 
+use std::collections::HashMap;
 use std::marker::PhantomData;
+use std::sync::OnceLock;
 
 use prost::Message;
+use prost::bytes::BufMut;
 use tonic::Status;
-use tonic::codec::{BufferSettings, Codec, DecodeBuf, Decoder};
-use tonic_prost::{ProstCodec, ProstEncoder};
+use tonic::codec::{BufferSettings, Codec, DecodeBuf, Decoder, EncodeBuf, Encoder};
 
 /// [`ProstCodec`] with [`WireDecoder`] as its decoder.
 #[derive(Debug, Clone, Copy)]
@@ -31,11 +37,11 @@ where
 {
     type Encode = T;
     type Decode = U;
-    type Encoder = ProstEncoder<T>;
+    type Encoder = WireEncoder<T>;
     type Decoder = WireDecoder<U>;
 
     fn encoder(&mut self) -> Self::Encoder {
-        ProstCodec::<T, U>::default().encoder()
+        WireEncoder(PhantomData)
     }
 
     fn decoder(&mut self) -> Self::Decoder {
@@ -63,6 +69,249 @@ impl<U: Message + Default> Decoder for WireDecoder<U> {
     }
 }
 
+/// Encodes `T`; an answer (a message named `*Response`) with a non-finite
+/// number is refused ([`non_finite`]). Requests are encoded as they are
+/// (a client may send anything; the server judges it).
+#[derive(Debug, Clone, Copy)]
+pub struct WireEncoder<T>(PhantomData<T>);
+
+impl<T: Message> Encoder for WireEncoder<T> {
+    type Item = T;
+    type Error = Status;
+
+    fn encode(&mut self, item: T, buf: &mut EncodeBuf<'_>) -> Result<(), Status> {
+        let name = message_name::<T>();
+        if name.ends_with("Response") {
+            let bytes = item.encode_to_vec();
+            if let Some(at) = non_finite(&format!(".fwav.v1.{name}"), &bytes) {
+                return Err(Status::invalid_argument(format!(
+                    "the answer would carry a non-finite number at {at}: the input overflows double precision"
+                )));
+            }
+            buf.put_slice(&bytes);
+            return Ok(());
+        }
+        item.encode(buf)
+            .map_err(|e| Status::internal(format!("encoding {name}: {e}")))
+    }
+
+    fn buffer_settings(&self) -> BufferSettings {
+        BufferSettings::default()
+    }
+}
+
+/// The path (e.g. `samples[3].attitude.w`) of the first non-finite
+/// `double` or `float` in `bytes`, an encoded message of the fully
+/// qualified type `message` (e.g. `.fwav.v1.EvaluateFlatnessResponse`),
+/// read with the fwav.v1 descriptors; `None` when every number is finite
+/// (or the type is unknown).
+pub fn non_finite(message: &str, bytes: &[u8]) -> Option<String> {
+    let mut path = Vec::new();
+    walk(descriptors(), message, bytes, &mut path).err()
+}
+
+/// What the walker needs of one field.
+#[derive(Debug, Clone)]
+enum Kind {
+    Double,
+    Float,
+    Message(String),
+    Other,
+}
+
+/// Per message type: field number -> (name, repeated, kind).
+type Types = HashMap<String, HashMap<u64, (String, bool, Kind)>>;
+
+/// The minimal descriptor messages (the fields the walker reads).
+mod desc {
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct Set {
+        #[prost(message, repeated, tag = "1")]
+        pub file: Vec<File>,
+    }
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct File {
+        #[prost(string, tag = "2")]
+        pub package: String,
+        #[prost(message, repeated, tag = "4")]
+        pub message_type: Vec<Msg>,
+    }
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct Msg {
+        #[prost(string, tag = "1")]
+        pub name: String,
+        #[prost(message, repeated, tag = "2")]
+        pub field: Vec<Field>,
+        #[prost(message, repeated, tag = "3")]
+        pub nested_type: Vec<Msg>,
+    }
+    #[derive(Clone, PartialEq, prost::Message)]
+    pub struct Field {
+        #[prost(string, tag = "1")]
+        pub name: String,
+        #[prost(int32, tag = "3")]
+        pub number: i32,
+        #[prost(int32, tag = "4")]
+        pub label: i32,
+        #[prost(int32, tag = "5")]
+        pub r#type: i32,
+        #[prost(string, tag = "6")]
+        pub type_name: String,
+    }
+}
+
+fn descriptors() -> &'static Types {
+    static TYPES: OnceLock<Types> = OnceLock::new();
+    TYPES.get_or_init(|| {
+        let mut types = Types::new();
+        fn add(types: &mut Types, scope: &str, m: &desc::Msg) {
+            let full = format!("{scope}.{}", m.name);
+            let fields = m
+                .field
+                .iter()
+                .map(|f| {
+                    let kind = match f.r#type {
+                        1 => Kind::Double,
+                        2 => Kind::Float,
+                        11 => Kind::Message(f.type_name.clone()),
+                        _ => Kind::Other,
+                    };
+                    // label 3: LABEL_REPEATED
+                    (
+                        u64::try_from(f.number).unwrap_or(0),
+                        (f.name.clone(), f.label == 3, kind),
+                    )
+                })
+                .collect();
+            types.insert(full.clone(), fields);
+            for n in &m.nested_type {
+                add(types, &full, n);
+            }
+        }
+        if let Ok(set) = desc::Set::decode(super::pb::FILE_DESCRIPTOR_SET) {
+            for f in &set.file {
+                for m in &f.message_type {
+                    add(&mut types, &format!(".{}", f.package), m);
+                }
+            }
+        }
+        types
+    })
+}
+
+fn varint(b: &[u8], i: &mut usize) -> Option<u64> {
+    let mut v = 0u64;
+    for shift in (0..64).step_by(7) {
+        let byte = *b.get(*i)?;
+        *i += 1;
+        v |= u64::from(byte & 0x7f) << shift;
+        if byte < 0x80 {
+            return Some(v);
+        }
+    }
+    None
+}
+
+/// Walks one encoded message; `Err(path)` at the first non-finite number.
+/// Malformed bytes (not ours) end the walk quietly.
+fn walk(types: &Types, message: &str, b: &[u8], path: &mut Vec<String>) -> Result<(), String> {
+    let Some(fields) = types.get(message) else {
+        return Ok(());
+    };
+    let mut counts: HashMap<u64, usize> = HashMap::new();
+    let mut i = 0;
+    let at = |path: &[String], name: &str, k: Option<usize>| {
+        let mut p = path.join(".");
+        if !p.is_empty() {
+            p.push('.');
+        }
+        p.push_str(name);
+        if let Some(k) = k {
+            p.push_str(&format!("[{k}]"));
+        }
+        p
+    };
+    while i < b.len() {
+        let Some(key) = varint(b, &mut i) else {
+            return Ok(());
+        };
+        let (number, wire) = (key >> 3, key & 7);
+        let field = fields.get(&number);
+        let k = {
+            let c = counts.entry(number).or_insert(0);
+            *c += 1;
+            *c - 1
+        };
+        match wire {
+            0 => {
+                if varint(b, &mut i).is_none() {
+                    return Ok(());
+                }
+            }
+            1 => {
+                let Some(w) = b.get(i..i + 8) else {
+                    return Ok(());
+                };
+                i += 8;
+                if let Some((name, rep, Kind::Double)) = field {
+                    let v = f64::from_le_bytes(w.try_into().unwrap_or([0; 8]));
+                    if !v.is_finite() {
+                        return Err(at(path, name, rep.then_some(k)));
+                    }
+                }
+            }
+            5 => {
+                let Some(w) = b.get(i..i + 4) else {
+                    return Ok(());
+                };
+                i += 4;
+                if let Some((name, rep, Kind::Float)) = field {
+                    let v = f32::from_le_bytes(w.try_into().unwrap_or([0; 4]));
+                    if !v.is_finite() {
+                        return Err(at(path, name, rep.then_some(k)));
+                    }
+                }
+            }
+            2 => {
+                let Some(len) = varint(b, &mut i).and_then(|l| usize::try_from(l).ok()) else {
+                    return Ok(());
+                };
+                let Some(sub) = b.get(i..i.saturating_add(len)) else {
+                    return Ok(());
+                };
+                i += len;
+                match field {
+                    Some((name, rep, Kind::Message(t))) => {
+                        path.push(at(&[], name, rep.then_some(k)));
+                        let r = walk(types, t, sub, path);
+                        path.pop();
+                        r?;
+                    }
+                    Some((name, _, Kind::Double)) => {
+                        for (j, w) in sub.chunks_exact(8).enumerate() {
+                            let v = f64::from_le_bytes(w.try_into().unwrap_or([0; 8]));
+                            if !v.is_finite() {
+                                return Err(at(path, name, Some(j)));
+                            }
+                        }
+                    }
+                    Some((name, _, Kind::Float)) => {
+                        for (j, w) in sub.chunks_exact(4).enumerate() {
+                            let v = f32::from_le_bytes(w.try_into().unwrap_or([0; 4]));
+                            if !v.is_finite() {
+                                return Err(at(path, name, Some(j)));
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            _ => return Ok(()),
+        }
+    }
+    Ok(())
+}
+
 /// The short name of a generated message type (`PlanRequest`).
 fn message_name<U>() -> &'static str {
     let full = std::any::type_name::<U>();
@@ -78,6 +327,41 @@ pub fn undecodable(message: &str) -> Status {
 mod tests {
     use super::*;
     use crate::api::pb;
+
+    #[test]
+    fn non_finite_numbers_in_answers_are_found_with_their_path() {
+        let mut r = pb::EvaluateFlatnessResponse::default();
+        assert_eq!(
+            non_finite(".fwav.v1.EvaluateFlatnessResponse", &r.encode_to_vec()),
+            None
+        );
+        let sample = |w: f64| pb::FlatnessSample {
+            time_s: 0.5,
+            position_m: Some(pb::Vector3 {
+                x: 1.0,
+                y: 2.0,
+                z: 3.0,
+            }),
+            attitude: Some(pb::Quaternion {
+                w,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            }),
+            ..Default::default()
+        };
+        r.samples = vec![sample(1.0), sample(1.0), sample(f64::NAN)];
+        assert_eq!(
+            non_finite(".fwav.v1.EvaluateFlatnessResponse", &r.encode_to_vec()).as_deref(),
+            Some("samples[2].attitude.w")
+        );
+        r.samples[2] = sample(1.0);
+        r.samples[0].time_s = f64::INFINITY;
+        assert_eq!(
+            non_finite(".fwav.v1.EvaluateFlatnessResponse", &r.encode_to_vec()).as_deref(),
+            Some("samples[0].time_s")
+        );
+    }
 
     #[test]
     fn names_are_short() {

@@ -235,7 +235,13 @@ pub fn feasibility_to_pb(f: &Feasibility) -> pb::FeasibilitySummary {
                 kind: kind_to_pb(i.kind) as i32,
                 start_s: i.start_s,
                 end_s: i.end_s,
-                max_excess: i.max_excess,
+                // infinite in the core where a surface has no authority;
+                // an answer carries only finite numbers (api::codec)
+                max_excess: if i.max_excess.is_finite() {
+                    i.max_excess
+                } else {
+                    f64::MAX
+                },
                 max_excess_time_s: i.max_excess_time_s,
             })
             .collect(),
