@@ -10,6 +10,22 @@
 
 use thiserror::Error;
 
+use crate::budget::Interrupted;
+
+/// Why a budgeted computation (planning, flatness sampling, simulation,
+/// tracking evaluation) gave no answer: bad input, or its
+/// [`crate::budget::Budget`] ran out or was cancelled. An interruption is an
+/// error, never an outcome.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum WorkError {
+    /// A request field fails validation.
+    #[error(transparent)]
+    Invalid(#[from] InvalidInput),
+    /// The deadline passed or the work was cancelled before it finished.
+    #[error("interrupted: {0}")]
+    Interrupted(#[from] Interrupted),
+}
+
 /// A request field that fails validation.
 ///
 /// ```

@@ -14,12 +14,17 @@ use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
+use super::work::{Arrival, run_blocking};
 use super::{ServiceContext, convert, pb, status};
+use crate::budget::Budget;
 use crate::error::InvalidInput;
 use crate::metrics::{self, EvaluationOptions, Origin, RecordedSample, TrackingReport};
 
 /// Whether this build implements EvaluateTracking.
 pub const IMPLEMENTED: bool = true;
+
+/// The fully qualified name of EvaluateTracking (metrics label).
+pub const RPC: &str = "fwav.v1.EvaluationService/EvaluateTracking";
 
 /// The EvaluationService implementation.
 #[derive(Debug, Clone)]
@@ -38,21 +43,27 @@ impl EvaluationApi {
         &self,
         req: &pb::EvaluateTrackingRequest,
     ) -> Result<pb::EvaluateTrackingResponse, Status> {
+        self.evaluate_budgeted(req, &Budget::unlimited())
+    }
+
+    /// [`EvaluationApi::evaluate`] under a work budget.
+    pub fn evaluate_budgeted(
+        &self,
+        req: &pb::EvaluateTrackingRequest,
+        budget: &Budget,
+    ) -> Result<pb::EvaluateTrackingResponse, Status> {
         let limit = self.ctx.limits.max_recorded_samples;
         if req.samples.len() > limit {
             return Err(status::over_limit("samples", req.samples.len(), limit));
         }
-        let trajectory = convert::required_trajectory("trajectory", req.trajectory.as_ref())?;
-        if trajectory.segments().len() > self.ctx.limits.max_segments {
-            return Err(status::over_limit(
-                "trajectory.segments",
-                trajectory.segments().len(),
-                self.ctx.limits.max_segments,
-            ));
+        if let Some(t) = &req.trajectory {
+            self.ctx.limits.check_trajectory("trajectory", t)?;
         }
+        let trajectory = convert::required_trajectory("trajectory", req.trajectory.as_ref())?;
         let samples = samples_from_pb(&req.samples)?;
         let options = options_from_pb(req)?;
-        let report = metrics::evaluate_recorded(&trajectory, &samples, &options)?;
+        budget.check()?;
+        let report = metrics::evaluate_recorded_budgeted(&trajectory, &samples, &options, budget)?;
         Ok(pb::EvaluateTrackingResponse {
             report: Some(report_to_pb(&report)),
         })
@@ -128,12 +139,21 @@ impl pb::evaluation_service_server::EvaluationService for EvaluationApi {
         &self,
         request: Request<pb::EvaluateTrackingRequest>,
     ) -> Result<Response<pb::EvaluateTrackingResponse>, Status> {
+        let arrival = Arrival::of(&request);
         let req = request.into_inner();
+        let limit = self.ctx.limits.max_recorded_samples;
+        if req.samples.len() > limit {
+            return Err(status::over_limit("samples", req.samples.len(), limit));
+        }
+        if let Some(t) = &req.trajectory {
+            self.ctx.limits.check_trajectory("trajectory", t)?;
+        }
         // Up to a million samples: keep the async worker free.
         let api = self.clone();
-        let answer = tokio::task::spawn_blocking(move || api.evaluate(&req))
-            .await
-            .map_err(|e| status::internal(&format!("evaluation task failed: {e}")))??;
+        let answer = run_blocking(&self.ctx, RPC, arrival, move |budget| {
+            api.evaluate_budgeted(&req, budget)
+        })
+        .await?;
         Ok(Response::new(answer))
     }
 }

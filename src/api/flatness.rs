@@ -15,8 +15,10 @@ use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
+use super::work::{Arrival, run_blocking};
 use super::{ServiceContext, convert, pb, status};
-use crate::error::InvalidInput;
+use crate::budget::Budget;
+use crate::error::{InvalidInput, WorkError};
 use crate::flatness::{
     self, Feasibility, FeasibilityKind, FlatnessEvaluation, FlatnessOptions, FlatnessSample,
     Sampling,
@@ -63,13 +65,7 @@ pub fn job_from_pb(
         .trajectory
         .as_ref()
         .ok_or_else(|| status::invalid("trajectory", "is required"))?;
-    if traj_pb.segments.len() > ctx.limits.max_segments {
-        return Err(status::over_limit(
-            "trajectory.segments",
-            traj_pb.segments.len(),
-            ctx.limits.max_segments,
-        ));
-    }
+    ctx.limits.check_trajectory("trajectory", traj_pb)?;
     let trajectory = convert::trajectory_from_pb(traj_pb).map_err(|e| e.within("trajectory"))?;
     let s = req
         .sampling
@@ -120,7 +116,21 @@ impl FlatnessJob {
             &self.options,
         )
     }
+
+    /// [`FlatnessJob::run`] under a work budget.
+    pub fn run_budgeted(&self, budget: &Budget) -> Result<FlatnessEvaluation, WorkError> {
+        flatness::evaluate_budgeted(
+            &self.trajectory,
+            &self.sampling,
+            &self.vehicle,
+            &self.options,
+            budget,
+        )
+    }
 }
+
+/// The fully qualified name of EvaluateFlatness (metrics label).
+pub const RPC: &str = "fwav.v1.FlatnessService/EvaluateFlatness";
 
 /// Upper bound of one sample's encoded size inside the response, bytes:
 /// every field present (proto3 omits zeros, so real samples are no larger)
@@ -261,10 +271,18 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
         &self,
         request: Request<pb::EvaluateFlatnessRequest>,
     ) -> Result<Response<pb::EvaluateFlatnessResponse>, Status> {
-        let job = job_from_pb(request.get_ref(), &self.ctx)?;
-        let answer = tokio::task::spawn_blocking(move || job.run().map(|e| response_to_pb(&e)))
-            .await
-            .map_err(|e| status::internal(&format!("flatness worker failed: {e}")))??;
+        let arrival = Arrival::of(&request);
+        let req = request.into_inner();
+        if let Some(t) = &req.trajectory {
+            self.ctx.limits.check_trajectory("trajectory", t)?;
+        }
+        let ctx = self.ctx.clone();
+        let answer = run_blocking(&self.ctx, RPC, arrival, move |budget| {
+            let job = job_from_pb(&req, &ctx)?;
+            drop(req);
+            Ok(response_to_pb(&job.run_budgeted(budget)?))
+        })
+        .await?;
         Ok(Response::new(answer))
     }
 }

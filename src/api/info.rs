@@ -21,6 +21,7 @@ impl InfoApi {
     /// The answer GetServerInfo gives (also used by the CLI).
     pub fn info(&self) -> pb::GetServerInfoResponse {
         let l = &self.ctx.limits;
+        let w = &self.ctx.work;
         let clamp = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
         pb::GetServerInfoResponse {
             server_version: env!("CARGO_PKG_VERSION").to_owned(),
@@ -33,13 +34,18 @@ impl InfoApi {
             )),
             limits: Some(pb::ServerLimits {
                 max_segments: clamp(l.max_segments),
-                max_waypoints: clamp(l.max_waypoints),
+                max_waypoints: clamp(l.effective_max_waypoints()),
                 max_obstacles: clamp(l.max_obstacles),
                 max_flatness_samples: clamp(l.max_flatness_samples),
                 max_control_sessions: clamp(l.max_control_sessions),
                 max_simulation_duration_s: l.max_simulation_duration_s,
                 max_recorded_samples: clamp(l.max_recorded_samples),
                 max_message_bytes: clamp(l.max_message_bytes),
+                max_coefficients_per_segment: clamp(l.max_coefficients_per_segment),
+                max_plan_constraint_units: clamp(l.max_plan_constraint_units),
+                call_timeout_s: w.call_timeout.as_secs_f64(),
+                max_concurrent_work: clamp(self.ctx.limiter.max_concurrent()),
+                max_queued_work: clamp(w.max_queued),
             }),
             implemented_rpcs: RPCS
                 .iter()

@@ -4,8 +4,10 @@
 //! types; the numerical core never depends on this module.
 //!
 //! Principal types: [`ServiceContext`] (read-only configuration shared by all
-//! services and sessions) and [`ServerLimits`] (the request limits published
-//! by `GetServerInfo` and enforced here before any work).
+//! services and sessions), [`ServerLimits`] (the request limits published
+//! by `GetServerInfo` and enforced here before any work: the cost model) and
+//! [`work::WorkLimiter`] (deadlines and the concurrency limit of the
+//! CPU-heavy RPCs).
 //!
 //! ```
 //! use std::sync::Arc;
@@ -23,6 +25,7 @@ pub mod info;
 pub mod planning;
 pub mod simulation;
 pub mod status;
+pub mod work;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,14 +45,28 @@ pub mod pb {
     pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("fwav_descriptor");
 }
 
-/// The server's request limits. Requests over them are refused with
-/// `INVALID_ARGUMENT` before any work is done.
+/// The server's request limits (the cost model). Requests over them are
+/// refused with `INVALID_ARGUMENT` naming the field before any work is done;
+/// GetServerInfo publishes exactly these values. Together with the call
+/// deadline they bound the time and memory of every call (measured:
+/// BENCHMARKS.md, "Bounded work").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ServerLimits {
     /// Most segments in a planning request or a trajectory.
     pub max_segments: usize,
-    /// Most waypoints in a planning request.
+    /// Most waypoints in a planning request (each untimed waypoint adds a
+    /// segment, so [`ServerLimits::effective_max_waypoints`] is what is
+    /// enforced and published: at most `max_segments - 1`).
     pub max_waypoints: usize,
+    /// Most polynomial coefficients per axis of one trajectory segment
+    /// (degree + 1) in any request that carries a trajectory.
+    pub max_coefficients_per_segment: usize,
+    /// Most constraint units of a planning request with any limit or
+    /// obstacle: segments x (obstacles + limits given, each of horizontal
+    /// speed, vertical speed, acceleration and heading rate counting one).
+    /// Requests without limits or obstacles (the O(M) equality solve) are
+    /// bounded by `max_segments` only.
+    pub max_plan_constraint_units: usize,
     /// Most obstacles in a planning request.
     pub max_obstacles: usize,
     /// Most samples one flatness request may produce.
@@ -84,13 +101,64 @@ impl ServerLimits {
             .saturating_sub(RESPONSE_HEADROOM_BYTES)
             / item_bytes.max(1)
     }
+
+    /// The most waypoints a planning request may have: `max_waypoints`, and
+    /// no more than `max_segments - 1` (untimed waypoints make one segment
+    /// each). Published as GetServerInfo's `max_waypoints`.
+    ///
+    /// ```
+    /// use fwav::api::ServerLimits;
+    /// let l = ServerLimits { max_segments: 100, max_waypoints: 500, ..ServerLimits::default() };
+    /// assert_eq!(l.effective_max_waypoints(), 99);
+    /// assert_eq!(ServerLimits::default().effective_max_waypoints(), 9_999);
+    /// ```
+    pub fn effective_max_waypoints(&self) -> usize {
+        self.max_waypoints.min(self.max_segments.saturating_sub(1))
+    }
+
+    /// Refuses a wire trajectory (request field `field`) with more than
+    /// `max_segments` segments or more than `max_coefficients_per_segment`
+    /// coefficients on an axis of a segment, naming the field
+    /// (`trajectory.segments[3].x`), before any work.
+    pub fn check_trajectory(&self, field: &str, t: &pb::Trajectory) -> Result<(), tonic::Status> {
+        if t.segments.len() > self.max_segments {
+            return Err(status::over_limit(
+                &format!("{field}.segments"),
+                t.segments.len(),
+                self.max_segments,
+            ));
+        }
+        for (i, s) in t.segments.iter().enumerate() {
+            for (axis, c) in [("x", &s.x), ("y", &s.y), ("z", &s.z)] {
+                if c.len() > self.max_coefficients_per_segment {
+                    return Err(status::invalid(
+                        &format!("{field}.segments[{i}].{axis}"),
+                        &format!(
+                            "has {} coefficients; this server accepts at most {} per segment and axis \
+                             (degree {}; see GetServerInfo.limits.max_coefficients_per_segment)",
+                            c.len(),
+                            self.max_coefficients_per_segment,
+                            self.max_coefficients_per_segment.saturating_sub(1)
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
+
+/// Default of [`ServerLimits::max_plan_constraint_units`] (set from the
+/// measurements in BENCHMARKS.md, "Bounded work").
+pub const DEFAULT_MAX_PLAN_CONSTRAINT_UNITS: usize = 1_500;
 
 impl Default for ServerLimits {
     fn default() -> Self {
         Self {
             max_segments: 10_000,
-            max_waypoints: 10_000,
+            max_waypoints: 9_999,
+            max_coefficients_per_segment: 16,
+            max_plan_constraint_units: DEFAULT_MAX_PLAN_CONSTRAINT_UNITS,
             max_obstacles: 256,
             max_flatness_samples: 100_000,
             max_control_sessions: 64,
@@ -111,6 +179,19 @@ pub struct ServiceContext {
     /// Triggered when the server begins a graceful shutdown: long-lived
     /// streams end themselves (with a reason) when they see it.
     pub shutdown: Shutdown,
+    /// Deadlines and concurrency of the CPU-heavy RPCs.
+    pub work: work::WorkLimits,
+    /// The slots of the CPU-heavy RPCs (made from `work`; shared by clones).
+    pub limiter: work::WorkLimiter,
+}
+
+impl ServiceContext {
+    /// A context with `work`'s limits and a fresh limiter for them.
+    pub fn with_work(mut self, work: work::WorkLimits) -> Self {
+        self.limiter = work::WorkLimiter::new(&work);
+        self.work = work;
+        self
+    }
 }
 
 /// A one-way shutdown signal shared by the server and its sessions, and the

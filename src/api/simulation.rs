@@ -10,14 +10,20 @@ use tonic::{Request, Response, Status};
 use super::control::gains_from_pb;
 use super::convert::{opt_vec3_from_pb, quat_to_pb, required_trajectory, vec3_to_pb};
 use super::evaluation::report_to_pb;
-use super::{ServiceContext, convert, pb, status};
+use super::work::{Arrival, run_blocking};
+use super::{ServiceContext, convert, pb};
 use crate::control::Mode;
-use crate::control::flight::{Disturbances, FlightConfig, FlightReport, Rates, closed_loop};
+use crate::control::flight::{
+    Disturbances, FlightConfig, FlightReport, Rates, closed_loop_budgeted,
+};
 use crate::error::InvalidInput;
 use crate::vehicle::VehicleParams;
 
 /// Whether this build implements SimulateFlight.
 pub const IMPLEMENTED: bool = true;
+
+/// The fully qualified name of SimulateFlight (metrics label).
+pub const RPC: &str = "fwav.v1.SimulationService/SimulateFlight";
 
 /// A controller mode on the wire.
 pub fn mode_to_pb(m: Mode) -> pb::ControlMode {
@@ -269,14 +275,20 @@ impl pb::simulation_service_server::SimulationService for SimulationApi {
         &self,
         request: Request<pb::SimulateFlightRequest>,
     ) -> Result<Response<pb::SimulateFlightResponse>, Status> {
-        let cfg = flight_from_pb(request.get_ref(), &self.ctx)?;
-        let result = tokio::task::spawn_blocking(move || {
+        let arrival = Arrival::of(&request);
+        let req = request.into_inner();
+        if let Some(t) = &req.trajectory {
+            self.ctx.limits.check_trajectory("trajectory", t)?;
+        }
+        let ctx = self.ctx.clone();
+        let answer = run_blocking(&self.ctx, RPC, arrival, move |budget| {
+            let cfg = flight_from_pb(&req, &ctx)?;
+            drop(req);
             let t0 = std::time::Instant::now();
-            closed_loop(&cfg).map(|r| (r, t0.elapsed().as_secs_f64()))
+            let report = closed_loop_budgeted(&cfg, budget)?;
+            Ok(response_to_pb(&report, t0.elapsed().as_secs_f64()))
         })
-        .await
-        .map_err(|e| status::internal(&format!("simulation worker failed: {e}")))?;
-        let (report, wall) = result?;
-        Ok(Response::new(response_to_pb(&report, wall)))
+        .await?;
+        Ok(Response::new(answer))
     }
 }

@@ -4,7 +4,10 @@
 //! |---|---|
 //! | [`InvalidInput`] | `INVALID_ARGUMENT`, with a `google.rpc.BadRequest` field violation |
 //! | request over a published limit ([`over_limit`]) | `INVALID_ARGUMENT`, field violation |
-//! | too many concurrent sessions ([`exhausted`]) | `RESOURCE_EXHAUSTED` |
+//! | too many concurrent sessions, or work slots and queue full ([`exhausted`]) | `RESOURCE_EXHAUSTED` |
+//! | [`Interrupted::DeadlineExceeded`] (the call's deadline passed) | `DEADLINE_EXCEEDED` |
+//! | [`Interrupted::Cancelled`] (client gone, or shutdown grace over) | `CANCELLED` |
+//! | [`WorkError`] | as its `Invalid` or `Interrupted` |
 //! | RPC not in this build ([`unimplemented()`](fn@unimplemented)) | `UNIMPLEMENTED`, naming what is missing |
 //! | a bug caught at the edge ([`internal`]) | `INTERNAL` |
 //!
@@ -14,11 +17,34 @@
 use tonic::{Code, Status};
 use tonic_types::{ErrorDetails, StatusExt};
 
-use crate::error::InvalidInput;
+use crate::budget::Interrupted;
+use crate::error::{InvalidInput, WorkError};
 
 impl From<InvalidInput> for Status {
     fn from(e: InvalidInput) -> Self {
         invalid(&e.field, &e.message)
+    }
+}
+
+impl From<Interrupted> for Status {
+    fn from(i: Interrupted) -> Self {
+        match i {
+            Interrupted::DeadlineExceeded => {
+                Status::deadline_exceeded("the call's deadline passed before the work finished")
+            }
+            Interrupted::Cancelled => Status::cancelled(
+                "the work was cancelled (the client went away, or the server is stopping)",
+            ),
+        }
+    }
+}
+
+impl From<WorkError> for Status {
+    fn from(e: WorkError) -> Self {
+        match e {
+            WorkError::Invalid(e) => e.into(),
+            WorkError::Interrupted(i) => i.into(),
+        }
     }
 }
 
@@ -74,6 +100,16 @@ pub fn field_violations(status: &Status) -> Vec<(String, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn interruptions_map_to_deadline_exceeded_and_cancelled() {
+        let d: Status = WorkError::Interrupted(Interrupted::DeadlineExceeded).into();
+        assert_eq!(d.code(), Code::DeadlineExceeded);
+        let c: Status = Interrupted::Cancelled.into();
+        assert_eq!(c.code(), Code::Cancelled);
+        let i: Status = WorkError::Invalid(InvalidInput::new("x", "bad")).into();
+        assert_eq!(i.code(), Code::InvalidArgument);
+    }
 
     #[test]
     fn invalid_input_maps_to_invalid_argument_with_field() {

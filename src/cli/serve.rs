@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use super::{CliError, runtime};
+use crate::api::work::WorkLimits;
 use crate::server::{RunningServer, ServerConfig, termination_signal};
 use crate::vehicle::VehicleParams;
 
@@ -24,6 +25,17 @@ pub struct ServeArgs {
     /// Most concurrent TrackControl sessions.
     #[arg(long, env = "FWAV_MAX_SESSIONS", default_value_t = 64)]
     pub max_sessions: usize,
+    /// Deadline of every PlanTrajectory, EvaluateFlatness, SimulateFlight
+    /// and EvaluateTracking call, s (a client's shorter grpc-timeout wins).
+    #[arg(long, env = "FWAV_CALL_TIMEOUT_S", default_value_t = 30.0)]
+    pub call_timeout_s: f64,
+    /// Most of those calls working at once. Default: the number of cores.
+    #[arg(long, env = "FWAV_MAX_CONCURRENT_WORK")]
+    pub max_concurrent_work: Option<usize>,
+    /// Most of those calls waiting for a slot (beyond: RESOURCE_EXHAUSTED).
+    /// Default: twice the number of cores.
+    #[arg(long, env = "FWAV_MAX_QUEUED_WORK")]
+    pub max_queued_work: Option<usize>,
 }
 
 impl ServeArgs {
@@ -47,6 +59,23 @@ impl ServeArgs {
             ..ServerConfig::default()
         };
         config.limits.max_control_sessions = self.max_sessions;
+        if !(self.call_timeout_s.is_finite() && self.call_timeout_s > 0.0) {
+            return Err(CliError::Other(format!(
+                "--call-timeout-s must be finite and > 0, got {}",
+                self.call_timeout_s
+            )));
+        }
+        let cores = crate::api::work::cores();
+        config.work = WorkLimits {
+            call_timeout: Duration::from_secs_f64(self.call_timeout_s),
+            max_concurrent: self.max_concurrent_work.unwrap_or(cores),
+            max_queued: self.max_queued_work.unwrap_or(2 * cores),
+        };
+        if config.work.max_concurrent == 0 {
+            return Err(CliError::Other(
+                "--max-concurrent-work must be at least 1".into(),
+            ));
+        }
         Ok(config)
     }
 }

@@ -53,7 +53,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use super::controller::{Controller, MeasuredState, Mode, OriginPolicy};
 use super::estimator::{EstimatorConfig, EstimatorInput, ModelAid, StateEstimator};
 use super::gains::Gains;
-use crate::error::InvalidInput;
+use crate::budget::Budget;
+use crate::error::{InvalidInput, WorkError};
 use crate::sim::{
     ActuatorCommand, Measurement, MotionCapture, MotionCaptureConfig, RateSource, SimConfig,
     Simulator, WindConfig, trim_hover,
@@ -279,6 +280,26 @@ pub const DIVERGENCE_ERROR_M: f64 = 10.0;
 /// Runs one closed-loop flight. Errors name the invalid configuration field
 /// (`gains.*`, `vehicle.*`, `rates.*`, `disturbances.*`, ...).
 pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
+    match closed_loop_budgeted(cfg, &Budget::unlimited()) {
+        Ok(r) => Ok(r),
+        Err(WorkError::Invalid(e)) => Err(e),
+        Err(WorkError::Interrupted(i)) => {
+            unreachable!("an unlimited budget never interrupts ({i})")
+        }
+    }
+}
+
+/// Simulator steps between budget checks in [`closed_loop_budgeted`].
+pub const CHECK_EVERY_STEPS: u64 = 256;
+
+/// [`closed_loop`] under a work [`Budget`], checked every
+/// [`CHECK_EVERY_STEPS`] simulator steps: the same flight while the budget
+/// lasts, [`WorkError::Interrupted`] once it has run out or been cancelled.
+pub fn closed_loop_budgeted(
+    cfg: &FlightConfig,
+    budget: &Budget,
+) -> Result<FlightReport, WorkError> {
+    budget.check()?;
     let r = &cfg.rates;
     for (name, v) in [
         ("rates.simulator_hz", r.simulator_hz),
@@ -288,10 +309,9 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
         crate::error::require_positive(name, v)?;
     }
     if r.control_hz > r.simulator_hz {
-        return Err(InvalidInput::new(
-            "rates.control_hz",
-            "must not exceed rates.simulator_hz",
-        ));
+        return Err(
+            InvalidInput::new("rates.control_hz", "must not exceed rates.simulator_hz").into(),
+        );
     }
     crate::error::require_non_negative("stabilise_duration_s", cfg.stabilise_s)?;
     crate::error::require_non_negative("hold_duration_s", cfg.hold_s)?;
@@ -342,7 +362,8 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
                 return Err(InvalidInput::new(
                     "sensing.taps",
                     format!("must be in 1..={}, got {taps}", RateSource::MAX_TAPS),
-                ));
+                )
+                .into());
             }
             RateSource::MovingAverage { taps }
         }
@@ -439,6 +460,9 @@ pub fn closed_loop(cfg: &FlightConfig) -> Result<FlightReport, InvalidInput> {
     let mut diverged = None;
     let traj = &cfg.trajectory;
     for k in 0..n_steps {
+        if k % CHECK_EVERY_STEPS == 0 {
+            budget.check()?;
+        }
         let t = sim.time_s();
         if sim.control_due()
             && let Some(m) = latest

@@ -99,7 +99,8 @@ pub use map::{
     evaluate_sample,
 };
 
-use crate::error::InvalidInput;
+use crate::budget::Budget;
+use crate::error::{InvalidInput, WorkError};
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
 
@@ -191,6 +192,30 @@ pub fn evaluate(
     params: &VehicleParams,
     opts: &FlatnessOptions,
 ) -> Result<FlatnessEvaluation, InvalidInput> {
+    match evaluate_budgeted(traj, sampling, params, opts, &Budget::unlimited()) {
+        Ok(e) => Ok(e),
+        Err(WorkError::Invalid(e)) => Err(e),
+        Err(WorkError::Interrupted(i)) => {
+            unreachable!("an unlimited budget never interrupts ({i})")
+        }
+    }
+}
+
+/// Samples between budget checks in [`evaluate_budgeted`].
+pub const CHECK_EVERY_SAMPLES: u64 = 1024;
+
+/// [`evaluate`] under a work [`Budget`], checked before the evaluator is
+/// built and every [`CHECK_EVERY_SAMPLES`] samples: the same answer while
+/// the budget lasts, [`WorkError::Interrupted`] once it has run out or been
+/// cancelled (the samples so far are dropped).
+pub fn evaluate_budgeted(
+    traj: &Trajectory,
+    sampling: &Sampling,
+    params: &VehicleParams,
+    opts: &FlatnessOptions,
+    budget: &Budget,
+) -> Result<FlatnessEvaluation, WorkError> {
+    budget.check()?;
     opts.validate()?;
     let (start, end) = sampling.resolve(traj.duration())?;
     let count = sampling.count(start, end);
@@ -204,6 +229,9 @@ pub fn evaluate(
     let mut tracker = FeasibilityTracker::new();
     let mut ev = fasteval::Evaluator::new(traj);
     for k in 0..count {
+        if k % CHECK_EVERY_SAMPLES == 0 {
+            budget.check()?;
+        }
         let t = sampling.time(k, count, start, end);
         let s = evaluate_sample(&ev.eval(t), params, opts, &mut heading);
         tracker.push(&s, params);

@@ -41,8 +41,8 @@ pub mod flight_log;
 mod recorded;
 
 pub use recorded::{
-    EvaluationOptions, Origin, RecordedSample, TimeZero, accumulate_recorded, evaluate_recorded,
-    select_window,
+    CHECK_EVERY_SAMPLES, EvaluationOptions, Origin, RecordedSample, TimeZero, accumulate_recorded,
+    evaluate_recorded, evaluate_recorded_budgeted, select_window,
 };
 
 use nalgebra::Vector3;

@@ -31,7 +31,8 @@
 use nalgebra::Vector3;
 
 use super::{TrackingAccumulator, TrackingReport};
-use crate::error::InvalidInput;
+use crate::budget::Budget;
+use crate::error::{InvalidInput, WorkError};
 use crate::trajectory::Trajectory;
 
 /// One recorded position sample (s, m inertial).
@@ -201,6 +202,36 @@ pub fn accumulate_recorded(
     samples: &[RecordedSample],
     options: &EvaluationOptions,
 ) -> Result<TrackingAccumulator, InvalidInput> {
+    match accumulate_recorded_budgeted(trajectory, samples, options, &Budget::unlimited()) {
+        Ok(a) => Ok(a),
+        Err(WorkError::Invalid(e)) => Err(e),
+        Err(WorkError::Interrupted(i)) => {
+            unreachable!("an unlimited budget never interrupts ({i})")
+        }
+    }
+}
+
+/// Recorded samples between budget checks in [`evaluate_recorded_budgeted`].
+pub const CHECK_EVERY_SAMPLES: usize = 4096;
+
+/// [`evaluate_recorded`] under a work [`Budget`] (checked every
+/// [`CHECK_EVERY_SAMPLES`] samples).
+pub fn evaluate_recorded_budgeted(
+    trajectory: &Trajectory,
+    samples: &[RecordedSample],
+    options: &EvaluationOptions,
+    budget: &Budget,
+) -> Result<TrackingReport, WorkError> {
+    accumulate_recorded_budgeted(trajectory, samples, options, budget).map(|a| a.report())
+}
+
+fn accumulate_recorded_budgeted(
+    trajectory: &Trajectory,
+    samples: &[RecordedSample],
+    options: &EvaluationOptions,
+    budget: &Budget,
+) -> Result<TrackingAccumulator, WorkError> {
+    budget.check()?;
     let (first, last) = select_window(samples, options.from_s, options.to_s)?;
     let window = &samples[first..=last];
     let t0 = match (options.time_zero, options.from_s) {
@@ -212,14 +243,17 @@ pub fn accumulate_recorded(
         Origin::Absolute => Vector3::zeros(),
         Origin::Fixed(o) => {
             if !o.iter().all(|v| v.is_finite()) {
-                return Err(InvalidInput::new("origin_m", "must be finite"));
+                return Err(InvalidInput::new("origin_m", "must be finite").into());
             }
             o
         }
     };
     let mut acc = TrackingAccumulator::new();
     let mut prev_time = f64::NAN;
-    for s in window {
+    for (i, s) in window.iter().enumerate() {
+        if i % CHECK_EVERY_SAMPLES == 0 {
+            budget.check()?;
+        }
         if options.drop_duplicate_times && s.time_s == prev_time {
             continue;
         }

@@ -51,6 +51,11 @@
 //! ```
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
+use crate::budget::{Budget, Interrupted};
+
+/// Partial steps (each `O(n^2)`) between budget checks in [`solve_budgeted`].
+pub const CHECK_EVERY: usize = 16;
+
 /// A dense QP with linear rows and second-order-cone blocks.
 #[derive(Debug, Clone)]
 pub struct DenseQp {
@@ -98,6 +103,8 @@ pub enum DualOutcome {
     /// `P` is not numerically positive definite, the data are not finite,
     /// or the step limit was reached.
     Failed(&'static str),
+    /// The budget of [`solve_budgeted`] ran out or was cancelled.
+    Interrupted(Interrupted),
 }
 
 /// A constraint of the pool: `normal' x >= rhs` (normal = -A_i, rhs = -b_i).
@@ -156,6 +163,12 @@ fn cone_slacks(qp: &DenseQp, o: usize, k: usize, x: &[f64], buf: &mut Vec<f64>) 
 
 /// Solves the QP; see the module docs.
 pub fn solve(qp: &DenseQp) -> DualOutcome {
+    solve_budgeted(qp, &Budget::unlimited())
+}
+
+/// [`solve`] under a work budget, checked before each constraint is added
+/// and every [`CHECK_EVERY`] steps of the partial-step loop.
+pub fn solve_budgeted(qp: &DenseQp, budget: &Budget) -> DualOutcome {
     let n = qp.n;
     let rows = qp.b.len();
     if qp.p.len() != n * n
@@ -259,6 +272,9 @@ pub fn solve(qp: &DenseQp) -> DualOutcome {
         .collect();
     let mut cone_last = vec![(f64::NEG_INFINITY, 0.0_f64); qp.cones.len()];
     loop {
+        if let Err(i) = budget.check() {
+            return DualOutcome::Interrupted(i);
+        }
         // The next constraint to add: a pending initial row, else the most
         // violated row or cone (scaled violation above 1, first wins ties).
         let mut pick: Option<Pick> = None;
@@ -342,6 +358,11 @@ pub fn solve(qp: &DenseQp) -> DualOutcome {
             steps += 1;
             if steps > qp.max_steps {
                 return DualOutcome::Failed("step limit");
+            }
+            if steps % CHECK_EVERY == 0
+                && let Err(i) = budget.check()
+            {
+                return DualOutcome::Interrupted(i);
             }
             let q_act = active.len();
             let np = pool.normal(p);

@@ -47,6 +47,7 @@ use super::basis::{control_point_matrix, energy_hessian, mono_to_bern};
 use super::dual;
 use super::problem::{EqRow, Form};
 use super::types::ConstraintKind;
+use crate::budget::{Budget, Interrupted};
 
 mod plane_rows;
 use plane_rows::PlaneRows;
@@ -555,6 +556,10 @@ pub struct QpSpec<'a> {
     /// Per-form cache shared by the QPs of one loop (`None`: build
     /// everything per call).
     pub cache: Option<&'a QpCache>,
+    /// Work budget, checked before every working-set round and inside the
+    /// solvers (clarabel's `time_limit` is set from its remaining time);
+    /// `None`: unlimited.
+    pub budget: Option<&'a Budget>,
 }
 
 /// Result of a QP.
@@ -579,6 +584,8 @@ pub enum QpResult {
     Infeasible(Vec<(RowTag, f64)>),
     /// Solver failure.
     Failed(String),
+    /// The budget ran out or was cancelled ([`QpSpec::budget`]).
+    Interrupted(Interrupted),
 }
 
 /// A sparse row and its right-hand side.
@@ -768,9 +775,18 @@ const MAX_ROUNDS: usize = 12;
 /// system is small and the same number of IPM iterations reaches the same
 /// tolerances in about half the time, measured; the equality projection
 /// and the exact certificate follow either way).
-fn settings(tol: f64, refine: bool) -> clarabel::solver::DefaultSettings<f64> {
-    DefaultSettingsBuilder::default()
-        .verbose(false)
+/// A `budget` with a deadline sets clarabel's `time_limit` to the time
+/// left (none otherwise: the default, unlimited).
+fn settings(
+    tol: f64,
+    refine: bool,
+    budget: Option<&Budget>,
+) -> clarabel::solver::DefaultSettings<f64> {
+    let mut b = DefaultSettingsBuilder::default();
+    if let Some(left) = budget.and_then(Budget::remaining) {
+        b.time_limit(left.as_secs_f64());
+    }
+    b.verbose(false)
         .max_iter(200)
         .tol_gap_abs(tol)
         .tol_gap_rel(tol)
@@ -990,6 +1006,11 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
     };
     let mut round = 0usize;
     loop {
+        if let Some(b) = spec.budget
+            && let Err(i) = b.check()
+        {
+            return QpResult::Interrupted(i);
+        }
         round += 1;
         if round > MAX_ROUNDS {
             active.iter_mut().for_each(|v| *v = true);
@@ -1354,9 +1375,13 @@ fn solve_round(
         }
         (a, plane_slack, heading_slack)
     };
+    if let Some(b) = spec.budget {
+        b.check().map_err(QpResult::Interrupted)?;
+    }
     if spec.dual && spec.lazy && ns.is_some() && neq == 0 {
         let t0 = std::time::Instant::now();
         let out = solve_round_dual(
+            spec.budget,
             nx,
             nv,
             p_trip,
@@ -1371,9 +1396,13 @@ fn solve_round(
             _ => None,
         };
         stats::dual(steps, t0.elapsed().as_nanos() as u64);
-        if let dual::DualOutcome::Solved { x, .. } = out {
-            let (a, ps, hs) = post(&x);
-            return Ok((a, ps, hs, true));
+        match out {
+            dual::DualOutcome::Solved { x, .. } => {
+                let (a, ps, hs) = post(&x);
+                return Ok((a, ps, hs, true));
+            }
+            dual::DualOutcome::Interrupted(i) => return Err(QpResult::Interrupted(i)),
+            _ => {}
         }
     }
     let a = CscMatrix::new_from_triplets(nrows, nx, ai, aj, av);
@@ -1386,13 +1415,28 @@ fn solve_round(
         [1e-10, 1e-8]
     };
     for tol in tols {
+        if let Some(b) = spec.budget {
+            b.check().map_err(QpResult::Interrupted)?;
+        }
         let t0 = std::time::Instant::now();
-        let Ok(mut s) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(tol, ns.is_none()))
-        else {
+        let Ok(mut s) = DefaultSolver::new(
+            &p,
+            &q,
+            &a,
+            &b,
+            &cones,
+            settings(tol, ns.is_none(), spec.budget),
+        ) else {
             return Err(QpResult::Failed(
                 "clarabel rejected the problem data".into(),
             ));
         };
+        if let Some(b) = spec.budget {
+            // checked at every interior-point iteration (cancellation; the
+            // deadline is also its `time_limit`)
+            let b = b.clone();
+            s.set_termination_callback(move |_| b.check().is_err());
+        }
         s.solve();
         stats::solve(s.solution.iterations, t0.elapsed().as_nanos() as u64);
         let done = matches!(
@@ -1406,6 +1450,10 @@ fn solve_round(
         if done {
             break;
         }
+    }
+    // (a clarabel stop at its time limit is an interruption, not a failure)
+    if let Some(b) = spec.budget {
+        b.check().map_err(QpResult::Interrupted)?;
     }
     let solver = solver.expect("at least one attempt");
     let sol = &solver.solution;
@@ -1466,6 +1514,7 @@ const DUAL_CONE_TOL: f64 = 1e-9;
 /// `slack_bounds`: (slack column, row) of the `slack >= 0` rows.
 #[allow(clippy::too_many_arguments)]
 fn solve_round_dual(
+    budget: Option<&Budget>,
     nx: usize,
     nv: usize,
     p_trip: Triplets,
@@ -1512,7 +1561,8 @@ fn solve_round_dual(
     }
     // the slack >= 0 rows enter first, in slack-column order
     slack_bounds.sort_unstable();
-    let out = dual::solve(&dual::DenseQp {
+    let unlimited = Budget::unlimited();
+    let qp = dual::DenseQp {
         n: nx,
         p,
         q: qd,
@@ -1524,7 +1574,8 @@ fn solve_round_dual(
         cone_tol: DUAL_CONE_TOL,
         max_steps: 50 * (nx + b.len()),
         initial: slack_bounds.into_iter().map(|(_, r)| r).collect(),
-    });
+    };
+    let out = dual::solve_budgeted(&qp, budget.unwrap_or(&unlimited));
     match out {
         dual::DualOutcome::Solved { x, steps } => {
             let xo = (0..nx).map(|j| x[col(j)]).collect();
@@ -1552,11 +1603,13 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         nullspace: None,
         dual: false,
         cache: None,
+        budget: None,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
         QpResult::Infeasible(_) => EqSolve::Inconsistent(f64::NAN),
         QpResult::Failed(s) => EqSolve::Failed(s),
+        QpResult::Interrupted(i) => EqSolve::Failed(format!("interrupted: {i}")),
     }
 }
 
@@ -1609,6 +1662,7 @@ mod tests {
             nullspace: None,
             dual: false,
             cache: None,
+            budget: None,
         }
     }
 
@@ -1859,12 +1913,14 @@ mod tests {
                 QpResult::Solved { a, .. } => a,
                 QpResult::Infeasible(_) => panic!("m = {}: infeasible", form.m()),
                 QpResult::Failed(s) => panic!("{s}"),
+                QpResult::Interrupted(i) => panic!("{i}"),
             };
             sp.nullspace = Some(&ns);
             let reduced = match solve_qp(&sp) {
                 QpResult::Solved { a, .. } => a,
                 QpResult::Infeasible(_) => panic!("m = {}: infeasible", form.m()),
                 QpResult::Failed(s) => panic!("{s}"),
+                QpResult::Interrupted(i) => panic!("{i}"),
             };
             let (c0, _) = form.cost(&seed);
             let (cr, _) = form.cost(&with_rows);

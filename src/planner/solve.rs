@@ -48,9 +48,11 @@ use super::qp::{
     solve_equality_dense, solve_equality_sparse, solve_qp,
 };
 use super::types::{
-    ConstraintKind, Plan, PlanOutcome, PlanReport, PlanRequest, TimeAllocation, Violation,
+    ConstraintKind, Plan, PlanError, PlanOutcome, PlanReport, PlanRequest, TimeAllocation,
+    Violation,
 };
 use super::validate::validate;
+use crate::budget::Budget;
 use crate::error::InvalidInput;
 use crate::trajectory::poly;
 
@@ -89,12 +91,56 @@ pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
     plan_with(req, Strategy::FAST)
 }
 
+/// [`plan`] under a work [`Budget`]: the same answer as [`plan`] (bit for
+/// bit) while the budget lasts; [`PlanError::Interrupted`] once its deadline
+/// passes or it is cancelled. The budget is checked at every sequential
+/// convex iteration, every working-set round of each QP, every few steps of
+/// the dual active-set solver, between the separating-plane searches of
+/// each (obstacle, segment) and inside clarabel (its `time_limit` is set
+/// from [`Budget::remaining`]), so an interrupted plan stops within a few
+/// milliseconds (measured: BENCHMARKS.md, "Bounded work") and frees its
+/// memory as it returns.
+///
+/// ```
+/// use std::time::Instant;
+/// use fwav::budget::{Budget, Interrupted};
+/// use fwav::planner::{plan, plan_budgeted, PlanError, PlanRequest};
+/// use nalgebra::Vector3;
+/// let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0));
+/// req.durations = vec![2.0];
+/// assert_eq!(plan_budgeted(&req, &Budget::unlimited()).unwrap(), plan(&req).unwrap());
+/// let expired = Budget::unlimited().with_deadline(Instant::now());
+/// assert_eq!(
+///     plan_budgeted(&req, &expired),
+///     Err(PlanError::Interrupted(Interrupted::DeadlineExceeded))
+/// );
+/// ```
+pub fn plan_budgeted(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, PlanError> {
+    plan_with_budget(req, Strategy::FAST, budget)
+}
+
 /// [`plan`] with an explicit sequential-convex [`Strategy`] (for benchmarks
 /// and comparisons; [`plan`] uses [`Strategy::FAST`]).
 pub fn plan_with(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, InvalidInput> {
+    match plan_with_budget(req, strategy, &Budget::unlimited()) {
+        Ok(o) => Ok(o),
+        Err(PlanError::Invalid(e)) => Err(e),
+        Err(PlanError::Interrupted(i)) => {
+            unreachable!("an unlimited budget never interrupts ({i})")
+        }
+    }
+}
+
+/// [`plan_with`] under a work [`Budget`] (see [`plan_budgeted`]).
+pub fn plan_with_budget(
+    req: &PlanRequest,
+    strategy: Strategy,
+    budget: &Budget,
+) -> Result<PlanOutcome, PlanError> {
     let t_start = Instant::now();
+    budget.check()?;
     validate(req)?;
-    let mut out = plan_validated(req, strategy)?;
+    let mut out = plan_validated(req, strategy, budget)?;
     let el = t_start.elapsed().as_secs_f64();
     match &mut out {
         PlanOutcome::Ok(p) => p.report.solve_time_s = el,
@@ -312,20 +358,24 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
 /// Largest `segments x obstacles` the constrained path accepts.
 pub const MAX_SEGMENT_OBSTACLE_PAIRS: usize = 200_000;
 
-fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, InvalidInput> {
+fn plan_validated(
+    req: &PlanRequest,
+    strategy: Strategy,
+    budget: &Budget,
+) -> Result<PlanOutcome, PlanError> {
     let segments = if req.durations.is_empty() {
         req.waypoints.len() + 1
     } else {
         req.durations.len()
     };
     if segments * req.obstacles.len() > MAX_SEGMENT_OBSTACLE_PAIRS {
-        return Err(InvalidInput::new(
+        return Err(PlanError::Invalid(InvalidInput::new(
             "obstacles",
             format!(
                 "{segments} segments x {} obstacles exceeds the {MAX_SEGMENT_OBSTACLE_PAIRS} segment-obstacle pairs this planner accepts",
                 req.obstacles.len()
             ),
-        ));
+        )));
     }
     let bodies: Vec<(Body, String)> = req
         .obstacles
@@ -350,7 +400,7 @@ fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, 
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
-        return solve_fixed(&form, req, &bodies, strategy, MAX_PIECES);
+        return solve_fixed(&form, req, &bodies, strategy, MAX_PIECES, budget);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.
     let mut joints = vec![req.start.position];
@@ -377,13 +427,14 @@ fn plan_validated(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, 
     let anchored = anchors[1..].iter().any(Option::is_some);
     const ATTEMPTS: usize = 6;
     for attempt in 0..ATTEMPTS {
+        budget.check()?;
         let form = base(durations.clone(), joints.clone(), Vec::new());
         let max_pieces = if strategy.stretch_first && !anchored && attempt + 1 < ATTEMPTS {
             REFINE_PIECES
         } else {
             MAX_PIECES
         };
-        let res = solve_fixed(&form, req, &bodies, strategy, max_pieces)?;
+        let res = solve_fixed(&form, req, &bodies, strategy, max_pieces, budget)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
             || matches!(
@@ -658,7 +709,9 @@ fn solve_fixed(
     bodies: &[(Body, String)],
     strategy: Strategy,
     max_pieces: usize,
-) -> Result<PlanOutcome, InvalidInput> {
+    budget: &Budget,
+) -> Result<PlanOutcome, PlanError> {
+    budget.check()?;
     let seed = match equality_solve(form) {
         EqSolve::Solved(a) => a,
         EqSolve::Inconsistent(r) => {
@@ -680,10 +733,10 @@ fn solve_fixed(
             ));
         }
         EqSolve::NotUnique => {
-            return Err(InvalidInput::new(
+            return Err(PlanError::Invalid(InvalidInput::new(
                 "options.velocity_weight",
                 "the minimum-snap problem has no unique solution (free boundary derivatives leave a zero-snap direction); fix more boundary derivatives or set velocity_weight > 0",
-            ));
+            )));
         }
         EqSolve::Failed(s) => {
             return Ok(PlanOutcome::SolverFailure {
@@ -692,6 +745,7 @@ fn solve_fixed(
             });
         }
     };
+    budget.check()?;
     let Some(seed_plan) = make_plan(form, &seed, req, bodies, 0) else {
         return Ok(PlanOutcome::SolverFailure {
             reason: "the solution has non-finite coefficients".into(),
@@ -762,9 +816,10 @@ fn solve_fixed(
     };
     let qp_cache = QpCache::default();
     while it < max_it {
+        budget.check()?;
         it += 1;
         let was_best = std::mem::replace(&mut last_was_best, false);
-        let planes = build_planes(form, &reference, pieces, bodies, margin, &strategy);
+        let planes = build_planes(form, &reference, pieces, bodies, margin, &strategy, budget)?;
         if l.max_heading_rate.is_some() {
             for v in &last_violations {
                 if v.kind == ConstraintKind::HeadingRate {
@@ -824,6 +879,7 @@ fn solve_fixed(
             nullspace: nullspace.as_ref(),
             dual: strategy.dual_active_set,
             cache: strategy.qp_cache.then_some(&qp_cache),
+            budget: Some(budget),
         };
         let qp = solve_qp(&spec);
         tracing::debug!(
@@ -847,10 +903,12 @@ fn solve_fixed(
                 ),
                 QpResult::Infeasible(_) => "infeasible".to_string(),
                 QpResult::Failed(s) => s.clone(),
+                QpResult::Interrupted(i) => i.to_string(),
             },
             "planner SCP step"
         );
         match qp {
+            QpResult::Interrupted(i) => return Err(i.into()),
             QpResult::Infeasible(tags) => {
                 if pieces < max_pieces {
                     pieces *= 2;
@@ -919,6 +977,7 @@ fn solve_fixed(
             QpResult::Solved {
                 a, binding_planes, ..
             } => {
+                budget.check()?;
                 let Some(p) = make_plan(form, &a, req, bodies, it) else {
                     return Ok(PlanOutcome::SolverFailure {
                         reason: "non-finite iterate".into(),
@@ -1085,7 +1144,8 @@ fn build_planes(
     bodies: &[(Body, String)],
     margin: f64,
     strategy: &Strategy,
-) -> Vec<Plane> {
+    budget: &Budget,
+) -> Result<Vec<Plane>, crate::budget::Interrupted> {
     let refine = strategy.full_step;
     let coarse_far = strategy.coarse_far_planes;
     let mut out = Vec::new();
@@ -1093,6 +1153,8 @@ fn build_planes(
     const COARSE: usize = 8;
     for (oi, (body, _)) in bodies.iter().enumerate() {
         for seg in 0..form.m() {
+            // (one obstacle and segment: `pieces` golden-section searches)
+            budget.check()?;
             for p in 0..pieces {
                 let s0 = p as f64 / pieces as f64;
                 let s1 = (p + 1) as f64 / pieces as f64;
@@ -1213,7 +1275,7 @@ fn build_planes(
             }
         }
     }
-    out
+    Ok(out)
 }
 
 /// Horizontal speeds (as multiples of the heading threshold) below which a

@@ -4,6 +4,12 @@ use nalgebra::Vector3;
 
 use crate::trajectory::Trajectory;
 
+/// Why [`super::plan_budgeted`] gave no outcome: bad input
+/// ([`crate::error::WorkError::Invalid`]), or the work was interrupted by
+/// its [`crate::budget::Budget`] ([`crate::error::WorkError::Interrupted`]:
+/// deadline or cancellation). An interruption is an error, never an outcome.
+pub type PlanError = crate::error::WorkError;
+
 /// A boundary state (start or goal), inertial frame, SI.
 ///
 /// `None` derivatives are free (unconstrained); `Some` fixes them.

@@ -34,6 +34,7 @@ use crate::api::info::InfoApi;
 use crate::api::pb;
 use crate::api::planning::PlanningApi;
 use crate::api::simulation::SimulationApi;
+use crate::api::work::{WorkLimits, stamp_arrival};
 use crate::api::{ServerLimits, ServiceContext, Shutdown};
 use crate::vehicle::VehicleParams;
 
@@ -51,6 +52,8 @@ pub struct ServerConfig {
     pub limits: ServerLimits,
     /// Default vehicle parameters.
     pub vehicle: VehicleParams,
+    /// Call deadlines and the concurrency limit of the CPU-heavy RPCs.
+    pub work: WorkLimits,
 }
 
 impl Default for ServerConfig {
@@ -60,6 +63,7 @@ impl Default for ServerConfig {
             shutdown_grace: Duration::from_secs(10),
             limits: ServerLimits::default(),
             vehicle: VehicleParams::default(),
+            work: WorkLimits::default(),
         }
     }
 }
@@ -113,11 +117,15 @@ impl RunningServer {
             source,
         })?;
         let shutdown = Shutdown::default();
-        let ctx = Arc::new(ServiceContext {
-            limits: config.limits.clone(),
-            default_vehicle: config.vehicle.clone(),
-            shutdown: shutdown.clone(),
-        });
+        let ctx = Arc::new(
+            ServiceContext {
+                limits: config.limits.clone(),
+                default_vehicle: config.vehicle.clone(),
+                shutdown: shutdown.clone(),
+                ..ServiceContext::default()
+            }
+            .with_work(config.work.clone()),
+        );
         let router = router(ctx).await?;
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
@@ -199,6 +207,9 @@ pub async fn router(
     use pb::info_service_server::InfoServiceServer;
     use pb::planning_service_server::PlanningServiceServer;
     use pb::simulation_service_server::SimulationServiceServer;
+    // (the CPU-heavy services: each call stamped with its arrival and
+    // grpc-timeout when its headers arrive, for its deadline)
+    use tonic::service::interceptor::InterceptedService;
 
     let max = ctx.limits.max_message_bytes;
     let (health_reporter, _) = tonic_health::server::health_reporter();
@@ -251,31 +262,35 @@ pub async fn router(
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
-        .add_service(
+        .add_service(InterceptedService::new(
             PlanningServiceServer::new(PlanningApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
-        .add_service(
+            stamp_arrival,
+        ))
+        .add_service(InterceptedService::new(
             FlatnessServiceServer::new(FlatnessApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
+            stamp_arrival,
+        ))
         .add_service(
             ControlServiceServer::new(ControlApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
         )
-        .add_service(
+        .add_service(InterceptedService::new(
             SimulationServiceServer::new(SimulationApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
-        .add_service(
+            stamp_arrival,
+        ))
+        .add_service(InterceptedService::new(
             EvaluationServiceServer::new(EvaluationApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
+            stamp_arrival,
+        ))
         .add_service(
             InfoServiceServer::new(InfoApi::new(ctx))
                 .max_decoding_message_size(max)
