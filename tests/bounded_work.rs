@@ -669,3 +669,69 @@ fn stop_latency() {
         );
     }
 }
+
+/// `VmHWM` (peak resident set) of this process, KiB.
+fn peak_rss_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// Time and peak memory of one random-walk plan under the default 30 s
+/// call timeout: `FWAV_MEM_WAYPOINTS` (default 500) waypoints,
+/// `FWAV_MEM_HEADING=1` adds the heading limit, `FWAV_MEM_OBSTACLES` spheres
+/// off the path (default 0). One case per process (the peak is the
+/// process's): for BENCHMARKS.md ("Bounded work"),
+/// `FWAV_MEM_WAYPOINTS=500 FWAV_MEM_HEADING=1 cargo test --release --test bounded_work -- --ignored peak_memory --nocapture`
+#[test]
+#[ignore = "measurement; run with --release, one case per process"]
+fn peak_memory() {
+    let n: usize = std::env::var("FWAV_MEM_WAYPOINTS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(500);
+    let heading = std::env::var("FWAV_MEM_HEADING").is_ok_and(|v| v == "1");
+    let obstacles: usize = std::env::var("FWAV_MEM_OBSTACLES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    let mut wire = random_walk(n, heading);
+    wire.obstacles = (0..obstacles)
+        .map(|i| pb::Obstacle {
+            name: format!("s{i}"),
+            shape: Some(pb::obstacle::Shape::Sphere(pb::Sphere {
+                center_m: Some(v3(1000.0 + 3.0 * i as f64, 1000.0, 0.0)),
+                radius_m: 1.0,
+            })),
+        })
+        .collect();
+    let (segments, units) = fwav::api::planning::constraint_units(&wire);
+    let req = request_from_pb(&wire).unwrap();
+    let before = peak_rss_kib();
+    let t0 = Instant::now();
+    let b = Budget::unlimited().with_deadline(t0 + Duration::from_secs(30));
+    let out = planner::plan_budgeted(&req, &b);
+    let el = t0.elapsed();
+    let what = match &out {
+        Ok(o) => format!("{:?}", std::mem::discriminant(o)),
+        Err(e) => e.to_string(),
+    };
+    let status = match &out {
+        Ok(planner::PlanOutcome::Ok(_)) => "OK",
+        Ok(planner::PlanOutcome::Infeasible { .. }) => "INFEASIBLE",
+        Ok(planner::PlanOutcome::NotConverged { .. }) => "NOT_CONVERGED",
+        Ok(planner::PlanOutcome::SolverFailure { .. }) => "SOLVER_FAILURE",
+        Err(_) => what.as_str(),
+    };
+    println!(
+        "MEM waypoints {n} heading {heading} obstacles {obstacles}: {segments} segments, {units} units: {status} after {:.2} s, peak RSS {} MiB (before {} MiB)",
+        el.as_secs_f64(),
+        peak_rss_kib() / 1024,
+        before / 1024
+    );
+}

@@ -767,6 +767,38 @@ mod tests {
         assert_eq!(solve(&qp), DualOutcome::Infeasible);
     }
 
+    #[test]
+    fn an_expired_or_cancelled_budget_interrupts() {
+        let qp = DenseQp {
+            n: 2,
+            p: vec![2.0, 0.0, 0.0, 2.0],
+            q: vec![-4.0, -4.0],
+            a: vec![1.0, 1.0],
+            b: vec![2.0],
+            n_lin: 1,
+            cones: vec![],
+            lin_tol: 1e-12,
+            cone_tol: 1e-12,
+            max_steps: 100,
+            initial: vec![],
+        };
+        let expired = Budget::unlimited().with_deadline(std::time::Instant::now());
+        assert_eq!(
+            solve_budgeted(&qp, &expired),
+            DualOutcome::Interrupted(Interrupted::DeadlineExceeded)
+        );
+        let (b, c) = Budget::new(None);
+        assert!(matches!(
+            solve_budgeted(&qp, &b),
+            DualOutcome::Solved { .. }
+        ));
+        c.cancel();
+        assert_eq!(
+            solve_budgeted(&qp, &b),
+            DualOutcome::Interrupted(Interrupted::Cancelled)
+        );
+    }
+
     /// Data whose steps overflow (a huge linear term against a tiny
     /// Hessian): the iterate leaves the finite numbers, and the answer is
     /// `Failed`, never `Solved` with infinities or NaN.

@@ -798,6 +798,11 @@ fn settings(
         .expect("static clarabel settings are valid")
 }
 
+/// `Err` when `budget` (if any) has run out or been cancelled.
+fn check(budget: Option<&Budget>) -> Result<(), Interrupted> {
+    budget.map_or(Ok(()), Budget::check)
+}
+
 /// Solves the QP (equalities hard; speed and acceleration hull cones hard;
 /// planes and heading rows soft).
 ///
@@ -930,6 +935,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             .collect();
         if let Some(vv) = spec.vv {
             for seg in 0..m {
+                if let Err(i) = check(spec.budget) {
+                    return QpResult::Interrupted(i);
+                }
                 let t = form.durations[seg];
                 for &(s0, s1) in &piece_bounds {
                     let cp = cache.get(1, s0, s1);
@@ -957,6 +965,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
                 ConstraintKind::Acceleration
             };
             for seg in 0..m {
+                if let Err(i) = check(spec.budget) {
+                    return QpResult::Interrupted(i);
+                }
                 let t = form.durations[seg];
                 let sc = t.powi(order as i32);
                 for &(s0, s1) in &piece_bounds {
@@ -1015,9 +1026,14 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
         if round > MAX_ROUNDS {
             active.iter_mut().for_each(|v| *v = true);
         }
-        for (c, &on) in cands.iter_mut().zip(&active[npr..]) {
+        for (k, (c, &on)) in cands.iter_mut().zip(&active[npr..]).enumerate() {
             if !on {
                 continue;
+            }
+            if k % 1024 == 0
+                && let Err(i) = check(spec.budget)
+            {
+                return QpResult::Interrupted(i);
             }
             if c.mapped.is_empty() {
                 c.mapped = c.rows.iter().map(|r| map_row(&binv, nc, nv, r)).collect();
@@ -1050,6 +1066,9 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             Ok(v) => v,
             Err(other) => return other,
         };
+        if let Err(i) = check(spec.budget) {
+            return QpResult::Interrupted(i);
+        }
         let mut added = false;
         planes.measure(form, &a, &mut viol);
         for (k, (&v, on)) in viol.iter().zip(active.iter_mut()).enumerate() {
@@ -1275,6 +1294,7 @@ fn solve_round(
     for i in 0..n_head {
         q[nv + n_plane + i] = spec.heading_penalty / wscale;
     }
+    check(spec.budget).map_err(QpResult::Interrupted)?;
     let p = CscMatrix::new_from_triplets(
         nx,
         nx,
@@ -1405,6 +1425,7 @@ fn solve_round(
             _ => {}
         }
     }
+    check(spec.budget).map_err(QpResult::Interrupted)?;
     let a = CscMatrix::new_from_triplets(nrows, nx, ai, aj, av);
     let mut solver = None;
     // The working-set path polishes the equalities afterwards (see
