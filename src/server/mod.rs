@@ -51,6 +51,7 @@ use crate::api::info::InfoApi;
 use crate::api::pb;
 use crate::api::planning::PlanningApi;
 use crate::api::simulation::SimulationApi;
+use crate::api::work::{WorkLimits, stamp_arrival};
 use crate::api::{ServerLimits, ServiceContext, Shutdown};
 use crate::vehicle::VehicleParams;
 
@@ -70,6 +71,8 @@ pub struct ServerConfig {
     pub vehicle: VehicleParams,
     /// TrackControl session and connection hygiene.
     pub streams: StreamConfig,
+    /// Call deadlines and the concurrency limit of the CPU-heavy RPCs.
+    pub work: WorkLimits,
 }
 
 impl Default for ServerConfig {
@@ -80,6 +83,7 @@ impl Default for ServerConfig {
             limits: ServerLimits::default(),
             vehicle: VehicleParams::default(),
             streams: StreamConfig::default(),
+            work: WorkLimits::default(),
         }
     }
 }
@@ -133,12 +137,16 @@ impl RunningServer {
             source,
         })?;
         let shutdown = Shutdown::default();
-        let ctx = Arc::new(ServiceContext {
-            limits: config.limits.clone(),
-            default_vehicle: config.vehicle.clone(),
-            shutdown: shutdown.clone(),
-            streams: config.streams.clone(),
-        });
+        let ctx = Arc::new(
+            ServiceContext {
+                limits: config.limits.clone(),
+                default_vehicle: config.vehicle.clone(),
+                shutdown: shutdown.clone(),
+                streams: config.streams.clone(),
+                ..ServiceContext::default()
+            }
+            .with_work(config.work.clone()),
+        );
         let router = router(ctx).await?;
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
@@ -221,6 +229,9 @@ pub async fn router(
     use pb::info_service_server::InfoServiceServer;
     use pb::planning_service_server::PlanningServiceServer;
     use pb::simulation_service_server::SimulationServiceServer;
+    // (the CPU-heavy services: each call stamped with its arrival and
+    // grpc-timeout when its headers arrive, for its deadline)
+    use tonic::service::interceptor::InterceptedService;
 
     let max = ctx.limits.max_message_bytes;
     let (health_reporter, _) = tonic_health::server::health_reporter();
@@ -282,31 +293,35 @@ pub async fn router(
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
-        .add_service(
+        .add_service(InterceptedService::new(
             PlanningServiceServer::new(PlanningApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
-        .add_service(
+            stamp_arrival,
+        ))
+        .add_service(InterceptedService::new(
             FlatnessServiceServer::new(FlatnessApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
+            stamp_arrival,
+        ))
         .add_service(
             ControlServiceServer::new(ControlApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
         )
-        .add_service(
+        .add_service(InterceptedService::new(
             SimulationServiceServer::new(SimulationApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
-        .add_service(
+            stamp_arrival,
+        ))
+        .add_service(InterceptedService::new(
             EvaluationServiceServer::new(EvaluationApi::new(ctx.clone()))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
-        )
+            stamp_arrival,
+        ))
         .add_service(
             InfoServiceServer::new(InfoApi::new(ctx))
                 .max_decoding_message_size(max)
