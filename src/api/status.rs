@@ -7,6 +7,8 @@
 //! | too many concurrent sessions ([`exhausted`]) | `RESOURCE_EXHAUSTED` |
 //! | RPC not in this build ([`unimplemented()`](fn@unimplemented)) | `UNIMPLEMENTED`, naming what is missing |
 //! | a bug caught at the edge ([`internal`]) | `INTERNAL` |
+//! | no valid bearer token ([`unauthenticated`]) | `UNAUTHENTICATED`, no detail |
+//! | token without the RPC's scope ([`permission_denied`]) | `PERMISSION_DENIED`, naming the RPC only |
 //!
 //! Outcomes (an infeasible plan, an out-of-range input) are *answers* and
 //! never reach this module.
@@ -54,6 +56,21 @@ pub fn unimplemented(rpc: &str, missing: &str) -> Status {
 /// `INTERNAL` for invariant breaks caught at the edge (never for bad input).
 pub fn internal(message: &str) -> Status {
     Status::internal(message)
+}
+
+/// The only message of `UNAUTHENTICATED` answers.
+pub const UNAUTHENTICATED_MESSAGE: &str = "missing or invalid credentials";
+
+/// `UNAUTHENTICATED` for a missing, malformed or unknown bearer token,
+/// with no detail (the auth layer, `crate::server::auth`).
+pub fn unauthenticated() -> Status {
+    Status::unauthenticated(UNAUTHENTICATED_MESSAGE)
+}
+
+/// `PERMISSION_DENIED` for a valid token without the scope `rpc` needs,
+/// naming only the RPC.
+pub fn permission_denied(rpc: &str) -> Status {
+    Status::permission_denied(format!("this token may not call {rpc}"))
 }
 
 /// The field violations of a status, as `(field, description)` pairs

@@ -20,8 +20,9 @@ use serde::Serialize;
 use tokio::sync::mpsc;
 use tokio_stream::StreamExt;
 use tokio_stream::wrappers::ReceiverStream;
-use tonic::transport::{Channel, Endpoint};
+use tonic::service::interceptor::InterceptedService;
 
+use super::client::{AuthChannel, ClientArgs, connect_endpoint};
 use super::{CliError, print_json, read_json, runtime};
 use crate::api::pb;
 
@@ -61,6 +62,9 @@ pub struct LoadArgs {
     /// PlanTrajectoryRequest in proto3 JSON, for `--rpc plan`.
     #[arg(long)]
     pub request: Option<PathBuf>,
+    /// TLS and token settings.
+    #[command(flatten)]
+    pub client: ClientArgs,
 }
 
 /// The load generator's result.
@@ -187,16 +191,13 @@ async fn load(
         args.requests / args.concurrency + usize::from(w < args.requests % args.concurrency)
     };
     let mut channels = Vec::with_capacity(args.concurrency);
+    let bearer = args.client.bearer()?;
     for _ in 0..args.concurrency {
-        let endpoint = Endpoint::from_shared(args.addr.clone())
-            .map_err(|e| CliError::Other(format!("bad address {}: {e}", args.addr)))?;
-        channels.push(
-            endpoint
-                .tcp_nodelay(true)
-                .connect()
-                .await
-                .map_err(|e| CliError::Other(format!("cannot connect to {}: {e}", args.addr)))?,
-        );
+        let endpoint = args.client.endpoint(&args.addr)?.tcp_nodelay(true);
+        channels.push(InterceptedService::new(
+            connect_endpoint(endpoint, &args.addr).await?,
+            bearer.clone(),
+        ));
     }
     let started = Instant::now();
     let mut tasks = Vec::with_capacity(args.concurrency);
@@ -236,7 +237,7 @@ async fn load(
 
 async fn worker(
     rpc: LoadRpc,
-    channel: Channel,
+    channel: AuthChannel,
     n: usize,
     deadline: Instant,
     plan_request: &pb::PlanTrajectoryRequest,
@@ -296,7 +297,7 @@ async fn worker(
 }
 
 /// One TrackControl session sending `n` hover states back to back.
-async fn track_worker(channel: Channel, n: usize, deadline: Instant, out: &mut WorkerResult) {
+async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &mut WorkerResult) {
     use pb::track_control_request::Message as Req;
     use pb::track_control_response::Message as Resp;
     let mut c = pb::control_service_client::ControlServiceClient::new(channel);

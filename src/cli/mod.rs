@@ -10,6 +10,7 @@
 //! assert!(matches!(cli.command, fwav::cli::Command::Serve(_)));
 //! ```
 
+pub mod client;
 pub mod evaluate;
 pub mod flatness;
 pub mod load;
@@ -91,6 +92,9 @@ pub struct InfoArgs {
     /// Server address, e.g. `http://127.0.0.1:50051`. Absent: this build's own info.
     #[arg(long)]
     pub addr: Option<String>,
+    /// TLS and token settings for --addr.
+    #[command(flatten)]
+    pub client: client::ClientArgs,
 }
 
 /// Arguments of `fwav health`.
@@ -109,6 +113,9 @@ pub struct HealthArgs {
     /// Give up after this many seconds.
     #[arg(long, default_value_t = 3.0)]
     pub timeout_s: f64,
+    /// TLS settings (health needs no token).
+    #[command(flatten)]
+    pub client: client::ClientArgs,
 }
 
 /// Why a command failed.
@@ -206,9 +213,8 @@ fn info(args: InfoArgs) -> Result<(), CliError> {
     let answer = match args.addr {
         None => crate::api::info::InfoApi::new(Default::default()).info(),
         Some(addr) => runtime()?.block_on(async move {
-            let mut client = pb::info_service_client::InfoServiceClient::connect(addr.clone())
-                .await
-                .map_err(|e| CliError::Other(format!("cannot connect to {addr}: {e}")))?;
+            let mut client =
+                pb::info_service_client::InfoServiceClient::new(args.client.connect(&addr).await?);
             Ok::<_, CliError>(
                 client
                     .get_server_info(pb::GetServerInfoRequest {})
@@ -233,12 +239,7 @@ fn health(args: HealthArgs) -> Result<(), CliError> {
     let addr = args.addr.clone();
     let status = runtime()?.block_on(async move {
         let check = async {
-            let channel = tonic::transport::Endpoint::from_shared(addr.clone())
-                .map_err(|e| CliError::Other(format!("bad address {addr}: {e}")))?
-                .connect()
-                .await
-                .map_err(|e| CliError::Other(format!("cannot connect to {addr}: {e}")))?;
-            let mut client = HealthClient::new(channel);
+            let mut client = HealthClient::new(args.client.connect(&addr).await?);
             let r = client
                 .check(HealthCheckRequest {
                     service: args.service.clone(),

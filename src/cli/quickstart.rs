@@ -3,7 +3,7 @@
 //! client, print the answer, and keep serving until Ctrl-C (or stop at once
 //! with `--exit`).
 
-use super::{CliError, print_json, runtime, serve};
+use super::{CliError, client, print_json, runtime, serve};
 use crate::api::pb;
 use crate::server::{RunningServer, termination_signal};
 
@@ -16,6 +16,11 @@ pub struct Args {
     /// Server settings (as for `fwav serve`).
     #[command(flatten)]
     pub serve: serve::ServeArgs,
+    /// How the quickstart's own client reaches the server it starts: with
+    /// --tls-cert it needs --ca-cert (and, with --tls-client-ca, a client
+    /// certificate); with --tokens, a token with the `plan` scope.
+    #[command(flatten)]
+    pub client: client::ClientArgs,
     /// Stop after printing the answer instead of serving on.
     #[arg(long)]
     pub exit: bool,
@@ -24,16 +29,21 @@ pub struct Args {
 /// Runs the quickstart.
 pub fn run(args: Args) -> Result<(), CliError> {
     let config = args.serve.config()?;
+    let config_has_tls = config.security.tls.is_some();
     let request: pb::PlanTrajectoryRequest = serde_json::from_str(QUICKSTART_REQUEST)
         .map_err(|e| CliError::Other(format!("embedded quickstart request: {e}")))?;
     runtime()?.block_on(async move {
         let terminated = termination_signal()
             .map_err(|e| CliError::Other(format!("cannot install signal handlers: {e}")))?;
         let server = RunningServer::start(config).await?;
-        let url = format!("http://{}", server.local_addr());
-        let mut info = pb::info_service_client::InfoServiceClient::connect(url.clone())
-            .await
-            .map_err(|e| CliError::Other(format!("cannot connect to {url}: {e}")))?;
+        let tls = config_has_tls;
+        let url = format!(
+            "{}://{}",
+            if tls { "https" } else { "http" },
+            server.local_addr()
+        );
+        let channel = args.client.connect(&url).await?;
+        let mut info = pb::info_service_client::InfoServiceClient::new(channel.clone());
         let about = info
             .get_server_info(pb::GetServerInfoRequest {})
             .await?
@@ -42,9 +52,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "fwav {} ({}) serving {} at {url}",
             about.server_version, about.build, about.api_version
         );
-        let mut planner = pb::planning_service_client::PlanningServiceClient::connect(url.clone())
-            .await
-            .map_err(|e| CliError::Other(format!("cannot connect to {url}: {e}")))?;
+        let mut planner = pb::planning_service_client::PlanningServiceClient::new(channel);
         eprintln!("PlanTrajectory on the embedded example (examples/quickstart-plan.json):");
         match planner.plan_trajectory(request).await {
             Ok(answer) => {
@@ -79,10 +87,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         if args.exit {
             return Ok(server.shutdown().await?);
         }
-        eprintln!(
-            "serving on {url}; try `grpcurl -plaintext {} list`; Ctrl-C to stop",
-            server.local_addr()
-        );
+        if tls {
+            eprintln!("serving on {url}; Ctrl-C to stop");
+        } else {
+            eprintln!(
+                "serving on {url}; try `grpcurl -plaintext {} list`; Ctrl-C to stop",
+                server.local_addr()
+            );
+        }
         let signal = server.shutdown_signal();
         tokio::spawn(async move {
             terminated.await;

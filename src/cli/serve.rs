@@ -2,10 +2,13 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use super::{CliError, runtime};
-use crate::server::{RunningServer, ServerConfig, termination_signal};
+use crate::server::auth::Tokens;
+use crate::server::tls::TlsConfig;
+use crate::server::{RunningServer, SecurityConfig, ServerConfig, termination_signal};
 use crate::vehicle::VehicleParams;
 
 /// Arguments of `fwav serve` (each also settable from the environment).
@@ -24,6 +27,29 @@ pub struct ServeArgs {
     /// Most concurrent TrackControl sessions.
     #[arg(long, env = "FWAV_MAX_SESSIONS", default_value_t = 64)]
     pub max_sessions: usize,
+    /// Server TLS certificate chain (PEM, leaf first); with --tls-key
+    /// turns on TLS.
+    #[arg(long, env = "FWAV_TLS_CERT", requires = "tls_key")]
+    pub tls_cert: Option<PathBuf>,
+    /// Server TLS private key (PEM).
+    #[arg(long, env = "FWAV_TLS_KEY", requires = "tls_cert")]
+    pub tls_key: Option<PathBuf>,
+    /// CA (PEM) that signs client certificates: turns on mutual TLS, and
+    /// clients without a certificate it signed are refused at the handshake.
+    #[arg(long, env = "FWAV_TLS_CLIENT_CA", requires = "tls_cert")]
+    pub tls_client_ca: Option<PathBuf>,
+    /// Bearer tokens file (TOML, `[[token]]` entries with name, secret,
+    /// scopes); every call but health then needs a token.
+    #[arg(long, env = "FWAV_TOKENS_FILE")]
+    pub tokens: Option<PathBuf>,
+    /// Serve a non-loopback address without TLS or without tokens (logged
+    /// as a warning). Without it such a server refuses to start.
+    #[arg(
+        long,
+        env = "FWAV_INSECURE",
+        value_parser = clap::builder::BoolishValueParser::new()
+    )]
+    pub insecure: bool,
 }
 
 impl ServeArgs {
@@ -47,7 +73,38 @@ impl ServeArgs {
             ..ServerConfig::default()
         };
         config.limits.max_control_sessions = self.max_sessions;
+        config.security = self.security()?;
         Ok(config)
+    }
+}
+
+impl ServeArgs {
+    /// The security settings: TLS files and tokens loaded and checked.
+    pub fn security(&self) -> Result<SecurityConfig, CliError> {
+        let tls = match (&self.tls_cert, &self.tls_key) {
+            (Some(cert), Some(key)) => Some(
+                TlsConfig::from_pem_files(cert, key, self.tls_client_ca.as_deref())
+                    .map_err(|e| CliError::Other(e.to_string()))?,
+            ),
+            (None, None) => None,
+            // clap's `requires` makes these unreachable from the command line
+            _ => {
+                return Err(CliError::Other(
+                    "--tls-cert and --tls-key go together".into(),
+                ));
+            }
+        };
+        let tokens = self
+            .tokens
+            .as_deref()
+            .map(|path| Tokens::from_file(path).map(Arc::new))
+            .transpose()
+            .map_err(|e| CliError::Other(e.to_string()))?;
+        Ok(SecurityConfig {
+            tls,
+            tokens,
+            insecure: self.insecure,
+        })
     }
 }
 

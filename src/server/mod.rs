@@ -13,7 +13,12 @@
 //! # Ok(()) }
 //! ```
 
+pub mod auth;
 pub mod health;
+pub mod security;
+pub mod tls;
+
+pub use security::SecurityConfig;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -24,7 +29,6 @@ use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
 use tokio_stream::StreamExt;
 use tokio_stream::wrappers::TcpListenerStream;
-use tonic::transport::Server;
 use tracing::{info, warn};
 
 use crate::api::control::ControlApi;
@@ -51,6 +55,9 @@ pub struct ServerConfig {
     pub limits: ServerLimits,
     /// Default vehicle parameters.
     pub vehicle: VehicleParams,
+    /// TLS, bearer tokens and the loopback rule (default: plaintext, no
+    /// tokens, loopback only).
+    pub security: SecurityConfig,
 }
 
 impl Default for ServerConfig {
@@ -60,6 +67,7 @@ impl Default for ServerConfig {
             shutdown_grace: Duration::from_secs(10),
             limits: ServerLimits::default(),
             vehicle: VehicleParams::default(),
+            security: SecurityConfig::default(),
         }
     }
 }
@@ -84,6 +92,9 @@ pub enum ServerError {
     /// In-flight calls did not finish within the grace period.
     #[error("shutdown grace period of {0:?} expired; remaining calls were cancelled")]
     GraceExpired(Duration),
+    /// The security settings refuse this address, or TLS setup failed.
+    #[error(transparent)]
+    Security(#[from] security::SecurityError),
     /// The server task panicked or was cancelled.
     #[error("server task failed: {0}")]
     Task(String),
@@ -101,6 +112,7 @@ pub struct RunningServer {
 impl RunningServer {
     /// Binds the address and starts serving in a background task.
     pub async fn start(config: ServerConfig) -> Result<Self, ServerError> {
+        config.security.check_listen(config.listen)?;
         let listener =
             TcpListener::bind(config.listen)
                 .await
@@ -118,7 +130,7 @@ impl RunningServer {
             default_vehicle: config.vehicle.clone(),
             shutdown: shutdown.clone(),
         });
-        let router = router(ctx).await?;
+        let router = router(ctx, &config.security).await?;
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
         // per state) must not wait for Nagle's algorithm and delayed ACKs.
@@ -192,7 +204,8 @@ fn flatten(
 /// The tonic router with every service, health and reflection.
 pub async fn router(
     ctx: Arc<ServiceContext>,
-) -> Result<tonic::transport::server::Router, ServerError> {
+    security: &SecurityConfig,
+) -> Result<tonic::transport::server::Router<security::Layers>, ServerError> {
     use pb::control_service_server::ControlServiceServer;
     use pb::evaluation_service_server::EvaluationServiceServer;
     use pb::flatness_service_server::FlatnessServiceServer;
@@ -246,7 +259,8 @@ pub async fn router(
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()?;
 
-    Ok(Server::builder()
+    Ok(security
+        .server_builder()?
         .trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()))
         .add_service(health_service)
         .add_service(reflection_v1)
