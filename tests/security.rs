@@ -637,6 +637,7 @@ fn fwav(args: &[&str], env: &[(&str, &str)]) -> (Option<i32>, String, String) {
 
 #[test]
 fn serve_on_all_interfaces_without_tls_and_tokens_refuses_to_start() {
+    let dir = tempfile::tempdir().unwrap();
     let (code, _, stderr) = fwav(&["serve", "--listen", "0.0.0.0:0"], &[]);
     assert_ne!(code, Some(0), "{stderr}");
     assert!(code.is_some(), "killed by a signal: {stderr}");
@@ -651,12 +652,45 @@ fn serve_on_all_interfaces_without_tls_and_tokens_refuses_to_start() {
     assert!(stderr.contains("--tokens FILE"), "{stderr}");
     assert!(!stderr.contains("fwav server listening"), "{stderr}");
     // the same through the environment, as a container would set it
-    let (code, _, stderr) = fwav(&["serve"], &[("FWAV_LISTEN", "0.0.0.0:0")]);
+    let (code, _, stderr) = fwav(
+        &["serve"],
+        &[("FWAV_LISTEN", "0.0.0.0:0"), ("FWAV_INSECURE", "false")],
+    );
     assert_ne!(code, Some(0), "{stderr}");
     assert!(
         stderr.contains("refusing to serve on 0.0.0.0:0"),
         "{stderr}"
     );
+    // only the missing half is asked for
+    let (code, _, stderr) = fwav(
+        &[
+            "serve",
+            "--listen",
+            "[::]:0",
+            "--tokens",
+            &tokens_file(&dir),
+        ],
+        &[],
+    );
+    assert_ne!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains("refusing to serve on [::]:0, which is not a loopback address, without TLS: add --tls-cert FILE --tls-key FILE"),
+        "{stderr}"
+    );
+    // a value FWAV_INSECURE cannot mean is refused, not taken as yes or no
+    let (code, _, stderr) = fwav(
+        &["serve", "--listen", "127.0.0.1:0"],
+        &[("FWAV_INSECURE", "perhaps")],
+    );
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("perhaps"), "{stderr}");
+}
+
+/// A valid tokens file in `dir`.
+fn tokens_file(dir: &tempfile::TempDir) -> String {
+    let path = dir.path().join("tokens.toml");
+    std::fs::write(&path, TOKENS).unwrap();
+    path.display().to_string()
 }
 
 #[test]

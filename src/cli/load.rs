@@ -9,6 +9,8 @@
 //! fwav serve --listen 127.0.0.1:50051 &
 //! fwav load --addr http://127.0.0.1:50051 --rpc plan --concurrency 4 --requests 2000
 //! fwav load --addr http://127.0.0.1:50051 --rpc track --concurrency 8 --requests 4000
+//! # against a TLS server with tokens (README, "Securing the service")
+//! FWAV_TOKEN_FILE=planner.token fwav load --addr https://localhost:50051 --ca-cert ca.pem --rpc plan
 //! ```
 
 use std::collections::BTreeMap;
