@@ -18,7 +18,8 @@
 //! ([`crate::api::Shutdown::cancel_work`]) and the server task is aborted,
 //! so `wait` returns within the grace period (plus scheduling).
 //!
-//! Principal types: [`ServerConfig`] and [`RunningServer`].
+//! Principal types: [`ServerConfig`] and [`RunningServer`]; TLS, bearer
+//! tokens and the loopback rule are in [`security`], [`tls`] and [`auth`].
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), fwav::server::ServerError> {
@@ -29,8 +30,13 @@
 //! # Ok(()) }
 //! ```
 
+pub mod auth;
 pub mod conn;
 pub mod health;
+pub mod security;
+pub mod tls;
+
+pub use security::SecurityConfig;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -40,7 +46,6 @@ use thiserror::Error;
 use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
 use tokio_stream::StreamExt;
-use tonic::transport::Server;
 use tonic::transport::server::TcpIncoming;
 use tracing::{info, warn};
 
@@ -73,6 +78,9 @@ pub struct ServerConfig {
     pub streams: StreamConfig,
     /// Call deadlines and the concurrency limit of the CPU-heavy RPCs.
     pub work: WorkLimits,
+    /// TLS, bearer tokens and the loopback rule (default: plaintext, no
+    /// tokens, loopback only).
+    pub security: SecurityConfig,
 }
 
 impl Default for ServerConfig {
@@ -84,6 +92,7 @@ impl Default for ServerConfig {
             vehicle: VehicleParams::default(),
             streams: StreamConfig::default(),
             work: WorkLimits::default(),
+            security: SecurityConfig::default(),
         }
     }
 }
@@ -108,6 +117,9 @@ pub enum ServerError {
     /// In-flight calls did not finish within the grace period.
     #[error("shutdown grace period of {0:?} expired; remaining calls were cancelled")]
     GraceExpired(Duration),
+    /// The security settings refuse this address, or TLS setup failed.
+    #[error(transparent)]
+    Security(#[from] security::SecurityError),
     /// The server task panicked or was cancelled.
     #[error("server task failed: {0}")]
     Task(String),
@@ -125,6 +137,7 @@ pub struct RunningServer {
 impl RunningServer {
     /// Binds the address and starts serving in a background task.
     pub async fn start(config: ServerConfig) -> Result<Self, ServerError> {
+        config.security.check_listen(config.listen)?;
         let listener =
             TcpListener::bind(config.listen)
                 .await
@@ -147,7 +160,7 @@ impl RunningServer {
             }
             .with_work(config.work.clone()),
         );
-        let router = router(ctx).await?;
+        let router = router(ctx, &config.security).await?;
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
         // per state) must not wait for Nagle's algorithm and delayed ACKs;
@@ -222,7 +235,8 @@ fn flatten(
 /// The tonic router with every service, health and reflection.
 pub async fn router(
     ctx: Arc<ServiceContext>,
-) -> Result<tonic::transport::server::Router, ServerError> {
+    security: &SecurityConfig,
+) -> Result<tonic::transport::server::Router<security::Layers>, ServerError> {
     use pb::control_service_server::ControlServiceServer;
     use pb::evaluation_service_server::EvaluationServiceServer;
     use pb::flatness_service_server::FlatnessServiceServer;
@@ -282,7 +296,8 @@ pub async fn router(
         .build_v1alpha()?;
 
     let streams = &ctx.streams;
-    let mut builder = Server::builder()
+    let mut builder = security
+        .server_builder()?
         .http2_keepalive_interval(streams.http2_keepalive_interval)
         .http2_keepalive_timeout(Some(streams.http2_keepalive_timeout));
     if let Some(age) = streams.max_connection_age {
