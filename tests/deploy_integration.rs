@@ -37,6 +37,7 @@ impl Replica {
     /// port) and waits for its "listening" log line.
     fn start(mut env: BTreeMap<String, String>) -> Self {
         env.insert("FWAV_LISTEN".into(), "127.0.0.1:0".into());
+        env.insert("FWAV_ADMIN_LISTEN".into(), "127.0.0.1:0".into());
         let mut child = Command::new(env!("CARGO_BIN_EXE_fwav"))
             .arg("serve")
             .env_clear()

@@ -188,11 +188,32 @@ pub fn run(command: Command) -> Result<(), CliError> {
     }
 }
 
+/// Whether log lines on stderr get ANSI colours: only on a terminal, and
+/// not when `NO_COLOR` is set to a non-empty value (<https://no-color.org>).
+///
+/// ```
+/// use fwav::cli::use_ansi;
+/// assert!(use_ansi(true, None));
+/// assert!(!use_ansi(false, None));
+/// assert!(!use_ansi(true, Some("1")));
+/// assert!(use_ansi(true, Some("")));
+/// ```
+pub fn use_ansi(is_terminal: bool, no_color: Option<&str>) -> bool {
+    is_terminal && no_color.is_none_or(str::is_empty)
+}
+
 fn init_logging(filter: &str, format: LogFormat) -> Result<(), String> {
+    use std::io::IsTerminal;
     let filter = tracing_subscriber::EnvFilter::try_new(filter)
         .map_err(|e| format!("--log-filter (FWAV_LOG) {filter:?} is not a valid filter: {e}"))?;
+    let no_color = std::env::var_os("NO_COLOR");
+    let ansi = use_ansi(
+        std::io::stderr().is_terminal(),
+        no_color.as_ref().map(|v| v.to_str().unwrap_or("set")),
+    );
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(ansi)
         .with_writer(std::io::stderr);
     // A second initialisation (tests) is harmless: keep the first.
     let _ = match format {
@@ -311,5 +332,20 @@ mod tests {
     #[test]
     fn command_line_definition_is_consistent() {
         super::Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn ansi_only_on_a_terminal_without_no_color() {
+        use super::use_ansi;
+        // Not a terminal (a pipe, a file, a container log): never colour.
+        for no_color in [None, Some(""), Some("1"), Some("0"), Some("false")] {
+            assert!(!use_ansi(false, no_color), "{no_color:?}");
+        }
+        // A terminal: colour unless NO_COLOR has a value (any value, even "0").
+        assert!(use_ansi(true, None));
+        assert!(use_ansi(true, Some("")));
+        for v in ["1", "0", "false", "yes"] {
+            assert!(!use_ansi(true, Some(v)), "NO_COLOR={v}");
+        }
     }
 }

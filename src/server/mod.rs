@@ -13,7 +13,9 @@
 //! # Ok(()) }
 //! ```
 
+pub mod admin;
 pub mod health;
+pub mod telemetry;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -40,6 +42,9 @@ use crate::vehicle::VehicleParams;
 /// Default listen address (also `FWAV_LISTEN`).
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:50051";
 
+/// Default admin listener address of `fwav serve` (also `FWAV_ADMIN_LISTEN`).
+pub const DEFAULT_ADMIN_LISTEN: &str = "127.0.0.1:9090";
+
 /// Server configuration.
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
@@ -51,6 +56,9 @@ pub struct ServerConfig {
     pub limits: ServerLimits,
     /// Default vehicle parameters.
     pub vehicle: VehicleParams,
+    /// Admin listener address (`/metrics`, `/healthz`, gRPC health); `None`
+    /// opens none. `fwav serve` defaults to [`DEFAULT_ADMIN_LISTEN`].
+    pub admin: Option<SocketAddr>,
 }
 
 impl Default for ServerConfig {
@@ -60,6 +68,7 @@ impl Default for ServerConfig {
             shutdown_grace: Duration::from_secs(10),
             limits: ServerLimits::default(),
             vehicle: VehicleParams::default(),
+            admin: None,
         }
     }
 }
@@ -96,6 +105,7 @@ pub struct RunningServer {
     shutdown: Shutdown,
     grace: Duration,
     task: JoinHandle<Result<(), tonic::transport::Error>>,
+    admin: Option<admin::AdminServer>,
 }
 
 impl RunningServer {
@@ -118,7 +128,12 @@ impl RunningServer {
             default_vehicle: config.vehicle.clone(),
             shutdown: shutdown.clone(),
         });
-        let router = router(ctx).await?;
+        let (health_reporter, _) = tonic_health::server::health_reporter();
+        let router = router(ctx, health_reporter.clone()).await?;
+        let admin = match config.admin {
+            Some(a) => Some(admin::AdminServer::start(a, health_reporter, shutdown.clone()).await?),
+            None => None,
+        };
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
         // per state) must not wait for Nagle's algorithm and delayed ACKs.
@@ -139,12 +154,18 @@ impl RunningServer {
             shutdown,
             grace: config.shutdown_grace,
             task,
+            admin,
         })
     }
 
     /// The bound address.
     pub fn local_addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// The bound admin listener address, if one is configured.
+    pub fn admin_addr(&self) -> Option<SocketAddr> {
+        self.admin.as_ref().map(admin::AdminServer::local_addr)
     }
 
     /// The shutdown signal (trigger it to stop the server).
@@ -189,10 +210,17 @@ fn flatten(
     }
 }
 
-/// The tonic router with every service, health and reflection.
+/// The router [`router`] returns: tonic's, with fwav's tower layers.
+pub type LayeredRouter = tonic::transport::server::Router<
+    tower::layer::util::Stack<telemetry::GrpcMetricsLayer, tower::layer::util::Identity>,
+>;
+
+/// The tonic router with every service, health (its statuses kept in
+/// `health_reporter`) and reflection.
 pub async fn router(
     ctx: Arc<ServiceContext>,
-) -> Result<tonic::transport::server::Router, ServerError> {
+    health_reporter: tonic_health::server::HealthReporter,
+) -> Result<LayeredRouter, ServerError> {
     use pb::control_service_server::ControlServiceServer;
     use pb::evaluation_service_server::EvaluationServiceServer;
     use pb::flatness_service_server::FlatnessServiceServer;
@@ -201,7 +229,6 @@ pub async fn router(
     use pb::simulation_service_server::SimulationServiceServer;
 
     let max = ctx.limits.max_message_bytes;
-    let (health_reporter, _) = tonic_health::server::health_reporter();
     let health_service =
         tonic_health::pb::health_server::HealthServer::new(health::DrainingHealth::new(
             tonic_health::server::HealthService::from_health_reporter(health_reporter.clone()),
@@ -247,7 +274,8 @@ pub async fn router(
         .build_v1alpha()?;
 
     Ok(Server::builder()
-        .trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()))
+        .trace_fn(telemetry::rpc_span)
+        .layer(telemetry::GrpcMetricsLayer)
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
