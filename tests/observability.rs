@@ -2,7 +2,8 @@
 //! valid Prometheus text documenting every metric, the request counters and
 //! latency histogram count calls exactly, `/healthz` and gRPC health on the
 //! admin port follow the server into its shutdown, the listener stops with
-//! the server, `--admin-listen off` opens nothing, and log lines of
+//! the server, a TrackControl stream is timed over its life (and counted
+//! CANCELLED when abandoned), `--admin-listen off` opens nothing, and log lines of
 //! `fwav serve` carry the call's span (rpc, peer, request id) without ANSI
 //! colour on a pipe.
 //!
@@ -509,6 +510,83 @@ async fn unknown_methods_are_counted_under_one_label() {
             .is_some_and(|r| r.contains("Nope") || r.contains("random"))),
         "a path the server does not serve became a label"
     );
+    t.server.shutdown().await.unwrap();
+}
+
+#[tokio::test]
+async fn track_control_duration_is_the_stream_life_and_a_dropped_stream_is_cancelled() {
+    use fwav::api::pb::track_control_request::Message as In;
+    use fwav::api::pb::track_control_response::Message as Out;
+    const TRACK: &str = "fwav.v1.ControlService/TrackControl";
+    let (t, admin) = spawn_with_admin().await;
+    let count = |e: &Exposition, code: &str| {
+        e.value(
+            "fwav_grpc_requests_total",
+            &[("rpc", TRACK), ("code", code)],
+        )
+    };
+    let n = |e: &Exposition| {
+        e.value(
+            "fwav_grpc_request_duration_seconds_count",
+            &[("rpc", TRACK)],
+        )
+    };
+    let sum = |e: &Exposition| e.value("fwav_grpc_request_duration_seconds_sum", &[("rpc", TRACK)]);
+    let start = pb::SessionStart {
+        trajectory: Some(pb::Trajectory {
+            segments: vec![pb::PolynomialSegment {
+                duration_s: 10.0,
+                x: vec![0.0, 0.4],
+                y: vec![0.0],
+                z: vec![0.0],
+            }],
+        }),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        watchdog_timeout_s: Some(5.0),
+        ..Default::default()
+    };
+    let control = t.control().await;
+    let open = |mut control: pb::control_service_client::ControlServiceClient<_>| {
+        let (tx, rx) = tokio::sync::mpsc::channel(4);
+        tx.try_send(pb::TrackControlRequest {
+            message: Some(In::Start(start.clone())),
+        })
+        .unwrap();
+        async move {
+            let call = control.track_control(tokio_stream::wrappers::ReceiverStream::new(rx));
+            (tx, call.await.unwrap().into_inner())
+        }
+    };
+    let before = scrape(admin).await;
+
+    // A session held open for 400 ms, then closed by the client.
+    let opened = Instant::now();
+    let (tx, mut rx) = open(control.clone()).await;
+    let first = rx.message().await.unwrap().and_then(|r| r.message);
+    assert!(matches!(first, Some(Out::Accepted(_))), "{first:?}");
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    drop(tx);
+    while rx.message().await.unwrap().is_some() {}
+    let life = opened.elapsed().as_secs_f64();
+    let after = scrape_until(admin, |e| n(e) >= n(&before) + 1.0).await;
+    assert_eq!(n(&after) - n(&before), 1.0);
+    assert_eq!(count(&after, "OK") - count(&before, "OK"), 1.0);
+    let measured = sum(&after) - sum(&before);
+    assert!(
+        (0.4..=life + 0.05).contains(&measured),
+        "duration {measured} s for a stream of {life} s"
+    );
+
+    // A session the client abandons (drops the call) counts as CANCELLED.
+    let (tx, mut rx) = open(control.clone()).await;
+    let first = rx.message().await.unwrap().and_then(|r| r.message);
+    assert!(matches!(first, Some(Out::Accepted(_))), "{first:?}");
+    drop(rx);
+    drop(tx);
+    let last = scrape_until(admin, |e| n(e) >= n(&after) + 1.0).await;
+    assert_eq!(n(&last) - n(&after), 1.0);
+    assert_eq!(count(&last, "CANCELLED") - count(&after, "CANCELLED"), 1.0);
+    assert_eq!(count(&last, "OK"), count(&after, "OK"));
     t.server.shutdown().await.unwrap();
 }
 

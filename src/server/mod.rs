@@ -2,7 +2,8 @@
 //! server reflection (v1 and v1alpha), request tracing, message-size limits
 //! and a graceful shutdown bounded by a timeout.
 //!
-//! Principal types: [`ServerConfig`] and [`RunningServer`].
+//! Principal types: [`ServerConfig`] and [`RunningServer`]. Metrics and
+//! call spans are in [`telemetry`], the admin listener in [`admin`].
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), fwav::server::ServerError> {
