@@ -6,7 +6,7 @@
 //!
 //! - `GET /metrics`: every metric in Prometheus text exposition format
 //!   (rendered by `metrics-exporter-prometheus`, see
-//!   [`telemetry`](super::telemetry));
+//!   [`telemetry`]);
 //! - `GET /healthz`: `200 SERVING` while the server serves, `503
 //!   NOT_SERVING` from the moment its shutdown begins (so a load balancer
 //!   drains the replica during the grace period);

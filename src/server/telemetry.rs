@@ -1,7 +1,7 @@
 //! Metrics and per-call log spans of the gRPC server.
 //!
 //! - [`prometheus`] installs the process's one Prometheus recorder (for the
-//!   [`metrics`](::metrics) facade every module records with), describes
+//!   `metrics` facade every module records with), describes
 //!   every fwav metric, and returns the [`PrometheusHandle`] whose
 //!   `render()` the admin listener serves at `/metrics`.
 //! - [`GrpcMetricsLayer`] is the tower layer around all gRPC services that
