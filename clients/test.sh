@@ -47,7 +47,7 @@ start_server() {
     local bin="${FWAV_BIN:-$root/target/debug/fwav}"
     [ -x "$bin" ] || { echo "test.sh: $bin not found: cargo build --locked (or set FWAV_BIN)" >&2; exit 1; }
     "$bin" --log-format json --log-filter warn,fwav::server=info serve \
-      --listen 127.0.0.1:0 --max-sessions "$max_sessions" --shutdown-grace-s 2 2>"$logfile" &
+      --listen 127.0.0.1:0 --admin-listen off --max-sessions "$max_sessions" --shutdown-grace-s 2 2>"$logfile" &
     pattern='s/.*"fwav server listening","addr":"\([^"]*\)".*/\1/p'
   fi
   server_pid=$!
