@@ -20,6 +20,7 @@
 //!
 //! Principal types: [`ServerConfig`] and [`RunningServer`]; TLS, bearer
 //! tokens and the loopback rule are in [`security`], [`tls`] and [`auth`].
+//! Metrics and call spans are in [`telemetry`], the admin listener in [`admin`].
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), fwav::server::ServerError> {
@@ -30,10 +31,12 @@
 //! # Ok(()) }
 //! ```
 
+pub mod admin;
 pub mod auth;
 pub mod conn;
 pub mod health;
 pub mod security;
+pub mod telemetry;
 pub mod tls;
 
 pub use security::SecurityConfig;
@@ -63,6 +66,9 @@ use crate::vehicle::VehicleParams;
 /// Default listen address (also `FWAV_LISTEN`).
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:50051";
 
+/// Default admin listener address of `fwav serve` (also `FWAV_ADMIN_LISTEN`).
+pub const DEFAULT_ADMIN_LISTEN: &str = "127.0.0.1:9090";
+
 /// Server configuration.
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
@@ -81,6 +87,9 @@ pub struct ServerConfig {
     /// TLS, bearer tokens and the loopback rule (default: plaintext, no
     /// tokens, loopback only).
     pub security: SecurityConfig,
+    /// Admin listener address (`/metrics`, `/healthz`, gRPC health); `None`
+    /// opens none. `fwav serve` defaults to [`DEFAULT_ADMIN_LISTEN`].
+    pub admin: Option<SocketAddr>,
 }
 
 impl Default for ServerConfig {
@@ -93,6 +102,7 @@ impl Default for ServerConfig {
             streams: StreamConfig::default(),
             work: WorkLimits::default(),
             security: SecurityConfig::default(),
+            admin: None,
         }
     }
 }
@@ -132,6 +142,7 @@ pub struct RunningServer {
     shutdown: Shutdown,
     grace: Duration,
     task: JoinHandle<Result<(), tonic::transport::Error>>,
+    admin: Option<admin::AdminServer>,
 }
 
 impl RunningServer {
@@ -160,7 +171,12 @@ impl RunningServer {
             }
             .with_work(config.work.clone()),
         );
-        let router = router(ctx, &config.security).await?;
+        let (health_reporter, _) = tonic_health::server::health_reporter();
+        let router = router(ctx, health_reporter.clone(), &config.security).await?;
+        let admin = match config.admin {
+            Some(a) => Some(admin::AdminServer::start(a, health_reporter, shutdown.clone()).await?),
+            None => None,
+        };
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
         // per state) must not wait for Nagle's algorithm and delayed ACKs;
@@ -181,12 +197,18 @@ impl RunningServer {
             shutdown,
             grace: config.shutdown_grace,
             task,
+            admin,
         })
     }
 
     /// The bound address.
     pub fn local_addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// The bound admin listener address, if one is configured.
+    pub fn admin_addr(&self) -> Option<SocketAddr> {
+        self.admin.as_ref().map(admin::AdminServer::local_addr)
     }
 
     /// The shutdown signal (trigger it to stop the server).
@@ -232,11 +254,16 @@ fn flatten(
     }
 }
 
-/// The tonic router with every service, health and reflection.
+/// The router [`router`] returns: tonic's, with fwav's tower layers.
+pub type LayeredRouter = tonic::transport::server::Router<security::Layers>;
+
+/// The tonic router with every service, health (its statuses kept in
+/// `health_reporter`) and reflection.
 pub async fn router(
     ctx: Arc<ServiceContext>,
+    health_reporter: tonic_health::server::HealthReporter,
     security: &SecurityConfig,
-) -> Result<tonic::transport::server::Router<security::Layers>, ServerError> {
+) -> Result<LayeredRouter, ServerError> {
     use pb::control_service_server::ControlServiceServer;
     use pb::evaluation_service_server::EvaluationServiceServer;
     use pb::flatness_service_server::FlatnessServiceServer;
@@ -248,7 +275,6 @@ pub async fn router(
     use tonic::service::interceptor::InterceptedService;
 
     let max = ctx.limits.max_message_bytes;
-    let (health_reporter, _) = tonic_health::server::health_reporter();
     let health_service =
         tonic_health::pb::health_server::HealthServer::new(health::DrainingHealth::new(
             tonic_health::server::HealthService::from_health_reporter(health_reporter.clone()),
@@ -296,15 +322,16 @@ pub async fn router(
         .build_v1alpha()?;
 
     let streams = &ctx.streams;
+    // Layers: metrics outermost (so refused calls are counted too), then auth.
     let mut builder = security
-        .server_builder()?
+        .server_builder(tonic::transport::Server::builder().layer(telemetry::GrpcMetricsLayer))?
         .http2_keepalive_interval(streams.http2_keepalive_interval)
         .http2_keepalive_timeout(Some(streams.http2_keepalive_timeout));
     if let Some(age) = streams.max_connection_age {
         builder = builder.max_connection_age(age);
     }
     Ok(builder
-        .trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()))
+        .trace_fn(telemetry::rpc_span)
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)

@@ -77,8 +77,10 @@ pub fn is_loopback(ip: IpAddr) -> bool {
     ip.to_canonical().is_loopback()
 }
 
-/// The layers [`SecurityConfig::server_builder`] puts on the server.
-pub type Layers = Stack<AuthLayer, Identity>;
+/// The server's tower layers, outermost first: the metrics layer
+/// ([`super::telemetry::GrpcMetricsLayer`], so refused calls are counted), then
+/// the auth layer that [`SecurityConfig::server_builder`] adds.
+pub type Layers = Stack<AuthLayer, Stack<super::telemetry::GrpcMetricsLayer, Identity>>;
 
 impl SecurityConfig {
     /// The loopback rule for `addr` (see the module docs), logging what it
@@ -128,9 +130,13 @@ impl SecurityConfig {
         Ok(exposure)
     }
 
-    /// `Server::builder()` with TLS (if configured) and the auth layer.
-    pub fn server_builder(&self) -> Result<Server<Layers>, SecurityError> {
-        let mut builder = Server::builder();
+    /// `builder` with TLS (if configured) and the auth layer added (inside
+    /// the layers `builder` already has).
+    pub fn server_builder<L>(
+        &self,
+        builder: Server<L>,
+    ) -> Result<Server<Stack<AuthLayer, L>>, SecurityError> {
+        let mut builder = builder;
         if let Some(tls) = &self.tls {
             builder = builder
                 .tls_config(tls.server_tls_config())
