@@ -3,11 +3,17 @@
 # fwav gRPC server image.
 #
 #   docker build -t fwav:0.1.0 --build-arg FWAV_GIT_COMMIT="$(git rev-parse --short=12 HEAD)" .
-#   docker run --rm -p 50051:50051 --read-only fwav:0.1.0
+#   docker run --rm -p 127.0.0.1:50051:50051 --read-only -e FWAV_INSECURE=1 fwav:0.1.0
 #
 # Stage "builder" compiles `fwav` with the locked dependency set; stage
 # "runtime" is a slim Debian with only the binary, `config/` (if the
 # repository has one) and an unprivileged numeric user. See deploy/README.md.
+#
+# Without a registry (podman, base images made from Debian packages):
+#   deploy/container/build-image.sh
+# builds `fwav` on the host and passes `--build-arg FWAV_BUILD=prebuilt` with
+# a build context holding out/bin/fwav and out/config/: the same runtime stage
+# then copies that binary instead of the builder's.
 # tests/deploy_files.rs checks the invariants of this file statically
 # (stages, user, ports, env names, health command, binary path).
 
@@ -15,6 +21,10 @@
 # dependency (tests/deploy_files.rs computes it from `cargo metadata`).
 ARG RUST_VERSION=1.95.0
 ARG DEBIAN_RELEASE=trixie
+# Where the runtime's binary comes from: "builder" (compiled below, the
+# default) or "prebuilt" (the build context is out/bin/fwav + out/config/,
+# exported as the builder exports them; deploy/container/build-image.sh).
+ARG FWAV_BUILD=builder
 
 ############################ builder ############################
 FROM rust:${RUST_VERSION}-slim-${DEBIAN_RELEASE} AS builder
@@ -54,6 +64,15 @@ RUN FWAV_GIT_COMMIT="${FWAV_GIT_COMMIT}" cargo build --release --locked && \
     if [ -d config ]; then cp -R config/. /out/config/; fi && \
     /out/bin/fwav --version
 
+############################ prebuilt ###########################
+# A binary built outside (same layout as the builder's /out). Unused, and so
+# not built, unless FWAV_BUILD=prebuilt.
+FROM scratch AS prebuilt
+COPY out/ /out/
+
+# The stage the runtime copies from: FWAV_BUILD names it.
+FROM ${FWAV_BUILD} AS build-output
+
 ############################ runtime ############################
 FROM debian:${DEBIAN_RELEASE}-slim AS runtime
 
@@ -71,8 +90,8 @@ RUN groupadd --system --gid 10001 fwav && \
     useradd --system --uid 10001 --gid 10001 --no-create-home \
             --home-dir /nonexistent --shell /usr/sbin/nologin fwav
 
-COPY --from=builder /out/bin/fwav /usr/local/bin/fwav
-COPY --from=builder /out/config/ /etc/fwav/
+COPY --from=build-output /out/bin/fwav /usr/local/bin/fwav
+COPY --from=build-output /out/config/ /etc/fwav/
 
 USER 10001:10001
 WORKDIR /

@@ -89,7 +89,11 @@ fn split_image(image: &str) -> (&str, &str) {
 #[test]
 fn dockerfile_has_a_pinned_rust_builder_and_a_slim_debian_runtime() {
     let df = Dockerfile::load();
-    assert_eq!(df.stages.len(), 2, "builder + runtime");
+    assert_eq!(
+        df.stages.len(),
+        4,
+        "builder, prebuilt, build-output (= FWAV_BUILD), runtime"
+    );
     let builder = df.stage("builder");
     let runtime = df.stage("runtime");
     assert_eq!(
@@ -267,6 +271,45 @@ fn dockerfile_runtime_runs_only_the_built_binary_as_non_root() {
         build.args
     );
 
+    // ... by default the build-output stage is the builder; with
+    // FWAV_BUILD=prebuilt it is a context holding the same /out layout, made
+    // by deploy/container/build-image.sh with the builder's export commands
+    // (what .ci/run builds and tests/container.rs runs) ...
+    assert_eq!(df.global_args["FWAV_BUILD"], "builder");
+    let output = df.stage("build-output");
+    assert_eq!(
+        output.image, "builder",
+        "FWAV_BUILD defaults to the builder"
+    );
+    assert!(output.instructions.is_empty(), "build-output only selects");
+    let prebuilt = df.stage("prebuilt");
+    assert_eq!(prebuilt.image, "scratch");
+    assert_eq!(prebuilt.instructions.len(), 1);
+    assert_eq!(prebuilt.one("COPY").args, "out/ /out/");
+    let script = read("deploy/container/build-image.sh");
+    for needle in [
+        format!("strip --strip-debug -o \"$context/out/bin/{BINARY}\" \"$binary\""),
+        "cp -R config/. \"$context/out/config/\"".to_owned(),
+        "cargo build --release --locked".to_owned(),
+        "--build-arg FWAV_BUILD=prebuilt".to_owned(),
+        "--target runtime".to_owned(),
+        "--format docker".to_owned(),
+    ] {
+        assert!(
+            script.contains(&needle),
+            "build-image.sh does not export as the builder does: {needle}"
+        );
+    }
+    let stages_before_runtime: Vec<&str> = df
+        .stages
+        .iter()
+        .map_while(|st| st.name.as_deref().filter(|n| *n != "runtime"))
+        .collect();
+    assert_eq!(
+        stages_before_runtime,
+        ["builder", "prebuilt", "build-output"]
+    );
+
     // ... and the runtime copies exactly that and config/, nothing else.
     let copies = runtime.all("COPY");
     let mut sources = BTreeMap::new();
@@ -274,8 +317,8 @@ fn dockerfile_runtime_runs_only_the_built_binary_as_non_root() {
         let (flags, rest) = c.flags();
         assert_eq!(
             flags.get("from").map(String::as_str),
-            Some("builder"),
-            "runtime copies only from the builder: {}",
+            Some("build-output"),
+            "runtime copies only from the build output: {}",
             c.args
         );
         let words: Vec<&str> = rest.split_whitespace().collect();
@@ -563,8 +606,39 @@ fn compose_service_matches_the_image() {
         .iter()
         .map(|p| p.as_str().unwrap())
         .collect();
-    assert_eq!(ports.len(), 1);
+    let admin = port_of(&env["FWAV_ADMIN_LISTEN"]);
+    assert_eq!(env["FWAV_ADMIN_LISTEN"], format!("0.0.0.0:{admin}"));
+    assert_eq!(ports.len(), 2, "the gRPC and the admin port");
     assert_eq!(port_of(ports[0]), expose, "container side of {}", ports[0]);
+    assert_eq!(port_of(ports[1]), admin, "container side of {}", ports[1]);
+    // Plaintext without tokens only on the host's loopback, and then the
+    // server must be told (it refuses 0.0.0.0 otherwise).
+    let tls = env.contains_key("FWAV_TLS_CERT") && env.contains_key("FWAV_TOKENS_FILE");
+    if !tls {
+        for p in &ports {
+            assert!(
+                p.starts_with("127.0.0.1:"),
+                "plaintext compose publishes {p} beyond the loopback"
+            );
+        }
+        assert_eq!(
+            env.get("FWAV_INSECURE").map(String::as_str),
+            Some("1"),
+            "a plaintext server on 0.0.0.0 needs FWAV_INSECURE"
+        );
+    }
+    let text = read("deploy/compose.yaml");
+    for name in [
+        "FWAV_TLS_CERT",
+        "FWAV_TLS_KEY",
+        "FWAV_TOKENS_FILE",
+        "FWAV_TLS_CLIENT_CA",
+    ] {
+        assert!(
+            text.contains(&format!("#   {name}: /run/secrets/")),
+            "the commented TLS variant sets {name} to a secret file"
+        );
+    }
 
     // Same health check as the image.
     let test: Vec<String> = svc["healthcheck"]["test"]
@@ -725,16 +799,28 @@ fn check_manifests(what: &str, docs: &[Value]) -> BTreeSet<String> {
             .unwrap_or_else(|| panic!("{what}: env {k}"))
     };
     assert_eq!(env_s("FWAV_LISTEN"), format!("0.0.0.0:{expose}"));
-    assert_eq!(port_of(&env_s("FWAV_HEALTH_ADDR")), expose);
+    // The admin port (metrics, health for probes) is the second port.
+    let admin = port_of(&env_s("FWAV_ADMIN_LISTEN"));
+    assert_eq!(env_s("FWAV_ADMIN_LISTEN"), format!("0.0.0.0:{admin}"));
+    assert_ne!(admin, expose);
+    let admin_port = c["ports"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"].as_str() == Some("admin"))
+        .unwrap_or_else(|| panic!("{what}: no port named admin"));
+    assert_eq!(int(admin_port, "containerPort"), i64::from(admin));
+    assert_eq!(port_of(&env_s("FWAV_HEALTH_ADDR")), admin);
     assert_eq!(env_s("FWAV_LOG_FORMAT"), "json");
     let grace: f64 = env_s("FWAV_SHUTDOWN_GRACE_S").parse().unwrap();
 
-    // Native gRPC probes on the container port and known health services;
-    // readiness on the whole server (NOT_SERVING during the drain).
+    // Native gRPC probes on the admin port (plaintext whatever the gRPC port
+    // serves) and known health services; readiness on the whole server
+    // (NOT_SERVING during the drain).
     for probe in ["readinessProbe", "livenessProbe", "startupProbe"] {
         let p = &c[probe];
         assert!(p.is_mapping(), "{what}: {probe} missing");
-        assert_eq!(int(p, "grpc.port"), i64::from(expose), "{what}: {probe}");
+        assert_eq!(int(p, "grpc.port"), i64::from(admin), "{what}: {probe}");
         let svc = s(p, "grpc.service");
         assert!(
             health.contains(svc),
@@ -798,6 +884,50 @@ fn check_manifests(what: &str, docs: &[Value]) -> BTreeSet<String> {
             .get(s(m, "name"))
             .unwrap_or_else(|| panic!("{what}: mount of unknown volume"));
         mounts.insert(s(m, "mountPath").to_owned(), *v);
+    }
+    // TLS and tokens: files of Secret volumes mounted read-only, or the
+    // server told it may run without them.
+    let secured = ["FWAV_TLS_CERT", "FWAV_TLS_KEY", "FWAV_TOKENS_FILE"]
+        .iter()
+        .all(|k| env.contains_key(*k));
+    assert!(
+        secured || env_s("FWAV_INSECURE") == "1",
+        "{what}: neither TLS + tokens nor FWAV_INSECURE"
+    );
+    for k in [
+        "FWAV_TLS_CERT",
+        "FWAV_TLS_KEY",
+        "FWAV_TLS_CLIENT_CA",
+        "FWAV_TOKENS_FILE",
+    ] {
+        let Some(Some(path)) = env.get(k) else {
+            continue;
+        };
+        let (dir, file) = path.rsplit_once('/').unwrap();
+        let vol = mounts
+            .get(dir)
+            .unwrap_or_else(|| panic!("{what}: {k} {path} not in a mount"));
+        assert!(
+            !at(vol, "secret.secretName").is_null(),
+            "{what}: {k} is not from a Secret"
+        );
+        let items = vol["secret"]["items"].as_sequence().unwrap();
+        assert!(
+            items.iter().any(|i| s(i, "path") == file),
+            "{what}: Secret volume of {k} has no {file}"
+        );
+        if k == "FWAV_TLS_CERT" || k == "FWAV_TLS_KEY" {
+            // A kubernetes.io/tls Secret's keys.
+            assert!(items.iter().any(|i| s(i, "key") == file), "{what}: {k}");
+            assert!(["tls.crt", "tls.key"].contains(&file));
+        }
+        let m = c["volumeMounts"]
+            .as_sequence()
+            .unwrap()
+            .iter()
+            .find(|m| s(m, "mountPath") == dir)
+            .unwrap();
+        assert_eq!(m["readOnly"].as_bool(), Some(true), "{what}: {k} mount");
     }
     if let Some(Some(path)) = env.get("FWAV_VEHICLE") {
         let (dir, file) = path.rsplit_once('/').unwrap();
@@ -918,6 +1048,20 @@ fn rendered_chart_defaults_and_all_features_are_structurally_sound() {
     assert!(!kinds.contains("HorizontalPodAutoscaler") && !kinds.contains("ConfigMap"));
     let kinds = check_manifests("helm all features", &rendered("all-features.yaml"));
     assert!(kinds.contains("HorizontalPodAutoscaler") && kinds.contains("ConfigMap"));
+    // The defaults serve TLS with tokens; all features adds mutual TLS.
+    for (file, names) in [
+        ("default.yaml", &["FWAV_TLS_CERT", "FWAV_TOKENS_FILE"][..]),
+        (
+            "all-features.yaml",
+            &["FWAV_TLS_CERT", "FWAV_TOKENS_FILE", "FWAV_TLS_CLIENT_CA"][..],
+        ),
+    ] {
+        let text = read(&format!("deploy/helm/rendered/{file}"));
+        for n in names {
+            assert!(text.contains(&format!("name: {n}")), "{file}: {n}");
+        }
+        assert!(!text.contains("FWAV_INSECURE"), "{file}: insecure");
+    }
 }
 
 /// Drops Helm's bookkeeping labels, so a render compares with plain manifests.
@@ -1023,6 +1167,10 @@ fn chart_metadata_and_values_are_consistent() {
     // override, the Docker build args, the .ci/deploy switch.
     let build_side = [
         "FWAV_IMAGE",
+        "FWAV_BUILD",
+        "FWAV_BINARY",
+        "FWAV_CONTAINER_IMAGE",
+        "FWAV_PODMAN",
         "FWAV_GIT_COMMIT",
         "FWAV_VERSION",
         "FWAV_CI_SKIP_HELM",

@@ -37,6 +37,9 @@ impl Replica {
     /// port) and waits for its "listening" log line.
     fn start(mut env: BTreeMap<String, String>) -> Self {
         env.insert("FWAV_LISTEN".into(), "127.0.0.1:0".into());
+        // The compose admin listener is 0.0.0.0:9090: off here (loopback
+        // only, and replicas run side by side).
+        env.insert("FWAV_ADMIN_LISTEN".into(), "off".into());
         let mut child = Command::new(env!("CARGO_BIN_EXE_fwav"))
             .arg("serve")
             .env_clear()

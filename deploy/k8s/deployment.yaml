@@ -54,11 +54,24 @@ spec:
             - name: grpc
               containerPort: 50051
               protocol: TCP
+            - name: admin
+              containerPort: 9090
+              protocol: TCP
           env:
             - name: FWAV_LISTEN
               value: "0.0.0.0:50051"
+            - name: FWAV_ADMIN_LISTEN
+              value: "0.0.0.0:9090"
+            # `fwav health` in the pod asks the admin port (plaintext gRPC
+            # health, whatever the gRPC port serves).
             - name: FWAV_HEALTH_ADDR
-              value: "http://127.0.0.1:50051"
+              value: "http://127.0.0.1:9090"
+            - name: FWAV_TLS_CERT
+              value: /etc/fwav/tls/tls.crt
+            - name: FWAV_TLS_KEY
+              value: /etc/fwav/tls/tls.key
+            - name: FWAV_TOKENS_FILE
+              value: /etc/fwav/tokens/tokens.toml
             - name: FWAV_SHUTDOWN_GRACE_S
               value: "10"
             - name: FWAV_MAX_SESSIONS
@@ -69,21 +82,21 @@ spec:
               value: "json"
           startupProbe:
             grpc:
-              port: 50051
+              port: 9090
               service: ""
             periodSeconds: 1
             timeoutSeconds: 2
             failureThreshold: 30
           readinessProbe:
             grpc:
-              port: 50051
+              port: 9090
               service: ""
             periodSeconds: 5
             timeoutSeconds: 2
             failureThreshold: 2
           livenessProbe:
             grpc:
-              port: 50051
+              port: 9090
               service: "fwav.v1.InfoService"
             periodSeconds: 10
             timeoutSeconds: 3
@@ -109,10 +122,30 @@ spec:
           volumeMounts:
             - name: tmp
               mountPath: /tmp
+            - name: tls
+              mountPath: /etc/fwav/tls
+              readOnly: true
+            - name: tokens
+              mountPath: /etc/fwav/tokens
+              readOnly: true
       volumes:
         - name: tmp
           emptyDir:
             sizeLimit: 16Mi
+        - name: tls
+          secret:
+            secretName: fwav-tls
+            items:
+              - key: tls.crt
+                path: tls.crt
+              - key: tls.key
+                path: tls.key
+        - name: tokens
+          secret:
+            secretName: fwav-tokens
+            items:
+              - key: tokens.toml
+                path: tokens.toml
       topologySpreadConstraints:
         - maxSkew: 1
           topologyKey: kubernetes.io/hostname

@@ -23,6 +23,31 @@ serviceAccount:
 
 # The gRPC port inside the pod (FWAV_LISTEN=0.0.0.0:<containerPort>).
 containerPort: 50051
+# The admin port (FWAV_ADMIN_LISTEN=0.0.0.0:<adminPort>): plaintext
+# Prometheus /metrics, /healthz and grpc.health.v1, for the kubelet's probes
+# and in-cluster scrapers (port name "admin"). The probes use it, so they work
+# when the gRPC port serves TLS.
+adminPort: 9090
+
+# TLS on the gRPC port: the name of a `kubernetes.io/tls` Secret (keys
+# tls.crt, tls.key), mounted read-only at /etc/fwav/tls (FWAV_TLS_CERT,
+# FWAV_TLS_KEY):
+#   kubectl -n fwav create secret tls fwav-tls --cert=server.crt --key=server.key
+# "" serves plaintext (then set server.insecure).
+# clientCaSecretName: a Secret with key ca.crt; enables mutual TLS
+# (FWAV_TLS_CLIENT_CA).
+tls:
+  secretName: fwav-tls
+  clientCaSecretName: ""
+
+# Bearer tokens: a Secret holding the tokens file (TOML, [[token]] with name,
+# secret, scopes) under `key`, mounted read-only at /etc/fwav/tokens
+# (FWAV_TOKENS_FILE):
+#   kubectl -n fwav create secret generic fwav-tokens --from-file=tokens.toml
+# "" disables tokens (then set server.insecure).
+tokens:
+  secretName: fwav-tokens
+  key: tokens.toml
 
 service:
   type: ClusterIP
@@ -42,6 +67,9 @@ server:
   # FWAV_LOG (tracing EnvFilter) and FWAV_LOG_FORMAT (text | json).
   log: info
   logFormat: json
+  # FWAV_INSECURE: the server refuses to listen on the pod address without
+  # TLS and tokens unless this is set; the chart refuses to render either.
+  insecure: false
 
 # Sleep before SIGTERM so endpoint removal reaches kube-proxy, meshes and
 # client resolvers while the pod still serves (needs `sleep` in the image).
@@ -67,7 +95,7 @@ resources:
     cpu: "2"
     memory: 512Mi
 
-# Native gRPC probes (grpc.health.v1). Readiness asks for the whole server
+# Native gRPC probes (grpc.health.v1) on the admin port. Readiness asks for the whole server
 # (""), which turns NOT_SERVING as soon as a graceful shutdown starts;
 # liveness asks for InfoService, which stays SERVING while draining, so a
 # draining pod is taken out of rotation but not restarted.

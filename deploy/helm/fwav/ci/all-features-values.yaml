@@ -1,7 +1,11 @@
-# Every optional feature on: HPA, vehicle ConfigMap, extra env, annotations.
+# Every optional feature on: mutual TLS, HPA, vehicle ConfigMap, extra env,
+# annotations.
 # Used by `helm lint`/`helm template` in .ci/deploy and rendered to
 # deploy/helm/rendered/all-features.yaml; tests/deploy_integration.rs runs the
 # server with the vehicle TOML below through FWAV_VEHICLE.
+tls:
+  secretName: fwav-tls
+  clientCaSecretName: fwav-client-ca
 autoscaling:
   enabled: true
   minReplicas: 2

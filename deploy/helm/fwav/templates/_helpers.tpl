@@ -64,6 +64,9 @@ app.kubernetes.io/instance: {{ .Release.Name }}
 {{- if le (int .Values.terminationGracePeriodSeconds) (int $need) }}
 {{- fail (printf "terminationGracePeriodSeconds (%d) must exceed preStopSleepSeconds + server.shutdownGraceSeconds (%d)" (int .Values.terminationGracePeriodSeconds) (int $need)) }}
 {{- end }}
+{{- if and (not (and .Values.tls.secretName .Values.tokens.secretName)) (not .Values.server.insecure) }}
+{{- fail "the server refuses a non-loopback listener without TLS and tokens: set tls.secretName and tokens.secretName, or server.insecure=true" }}
+{{- end }}
 {{- if and .Values.vehicle.enabled (not .Values.vehicle.toml) }}
 {{- fail "vehicle.enabled is true but vehicle.toml is empty" }}
 {{- end }}

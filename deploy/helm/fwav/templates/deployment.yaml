@@ -57,11 +57,36 @@ spec:
             - name: grpc
               containerPort: {{ .Values.containerPort }}
               protocol: TCP
+            - name: admin
+              containerPort: {{ .Values.adminPort }}
+              protocol: TCP
           env:
             - name: FWAV_LISTEN
               value: "0.0.0.0:{{ .Values.containerPort }}"
+            - name: FWAV_ADMIN_LISTEN
+              value: "0.0.0.0:{{ .Values.adminPort }}"
+            # `fwav health` in the pod asks the admin port (plaintext gRPC
+            # health, whatever the gRPC port serves).
             - name: FWAV_HEALTH_ADDR
-              value: "http://127.0.0.1:{{ .Values.containerPort }}"
+              value: "http://127.0.0.1:{{ .Values.adminPort }}"
+            {{- if .Values.tls.secretName }}
+            - name: FWAV_TLS_CERT
+              value: /etc/fwav/tls/tls.crt
+            - name: FWAV_TLS_KEY
+              value: /etc/fwav/tls/tls.key
+            {{- end }}
+            {{- if .Values.tls.clientCaSecretName }}
+            - name: FWAV_TLS_CLIENT_CA
+              value: /etc/fwav/client-ca/ca.crt
+            {{- end }}
+            {{- if .Values.tokens.secretName }}
+            - name: FWAV_TOKENS_FILE
+              value: /etc/fwav/tokens/{{ .Values.tokens.key }}
+            {{- end }}
+            {{- if .Values.server.insecure }}
+            - name: FWAV_INSECURE
+              value: "1"
+            {{- end }}
             - name: FWAV_SHUTDOWN_GRACE_S
               value: {{ .Values.server.shutdownGraceSeconds | quote }}
             - name: FWAV_MAX_SESSIONS
@@ -79,21 +104,21 @@ spec:
             {{- end }}
           startupProbe:
             grpc:
-              port: {{ .Values.containerPort }}
+              port: {{ .Values.adminPort }}
               service: {{ .Values.probes.startup.service | quote }}
             periodSeconds: {{ .Values.probes.startup.periodSeconds }}
             timeoutSeconds: {{ .Values.probes.startup.timeoutSeconds }}
             failureThreshold: {{ .Values.probes.startup.failureThreshold }}
           readinessProbe:
             grpc:
-              port: {{ .Values.containerPort }}
+              port: {{ .Values.adminPort }}
               service: {{ .Values.probes.readiness.service | quote }}
             periodSeconds: {{ .Values.probes.readiness.periodSeconds }}
             timeoutSeconds: {{ .Values.probes.readiness.timeoutSeconds }}
             failureThreshold: {{ .Values.probes.readiness.failureThreshold }}
           livenessProbe:
             grpc:
-              port: {{ .Values.containerPort }}
+              port: {{ .Values.adminPort }}
               service: {{ .Values.probes.liveness.service | quote }}
             periodSeconds: {{ .Values.probes.liveness.periodSeconds }}
             timeoutSeconds: {{ .Values.probes.liveness.timeoutSeconds }}
@@ -111,6 +136,21 @@ spec:
           volumeMounts:
             - name: tmp
               mountPath: /tmp
+            {{- if .Values.tls.secretName }}
+            - name: tls
+              mountPath: /etc/fwav/tls
+              readOnly: true
+            {{- end }}
+            {{- if .Values.tls.clientCaSecretName }}
+            - name: client-ca
+              mountPath: /etc/fwav/client-ca
+              readOnly: true
+            {{- end }}
+            {{- if .Values.tokens.secretName }}
+            - name: tokens
+              mountPath: /etc/fwav/tokens
+              readOnly: true
+            {{- end }}
             {{- if .Values.vehicle.enabled }}
             - name: vehicle
               mountPath: /etc/fwav/vehicle
@@ -120,6 +160,32 @@ spec:
         - name: tmp
           emptyDir:
             sizeLimit: 16Mi
+        {{- if .Values.tls.secretName }}
+        - name: tls
+          secret:
+            secretName: {{ .Values.tls.secretName }}
+            items:
+              - key: tls.crt
+                path: tls.crt
+              - key: tls.key
+                path: tls.key
+        {{- end }}
+        {{- if .Values.tls.clientCaSecretName }}
+        - name: client-ca
+          secret:
+            secretName: {{ .Values.tls.clientCaSecretName }}
+            items:
+              - key: ca.crt
+                path: ca.crt
+        {{- end }}
+        {{- if .Values.tokens.secretName }}
+        - name: tokens
+          secret:
+            secretName: {{ .Values.tokens.secretName }}
+            items:
+              - key: {{ .Values.tokens.key }}
+                path: {{ .Values.tokens.key }}
+        {{- end }}
         {{- if .Values.vehicle.enabled }}
         - name: vehicle
           configMap:
