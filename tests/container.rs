@@ -75,7 +75,20 @@ fn podman_ok(args: &[&str]) -> String {
 /// `fwav serve --help` of the image (once per test binary).
 fn image_serve_help(image: &str) -> &'static str {
     static HELP: OnceLock<String> = OnceLock::new();
-    HELP.get_or_init(|| podman_ok(&["run", "--rm", image, "serve", "--help"]))
+    HELP.get_or_init(|| {
+        podman_ok(&[
+            "run",
+            "--rm",
+            "--no-healthcheck",
+            "--ulimit",
+            "nofile=1024:1024",
+            "--ulimit",
+            "nproc=1024:1024",
+            image,
+            "serve",
+            "--help",
+        ])
+    })
 }
 
 /// The compose service's settings, as podman `run` options. The host side of
