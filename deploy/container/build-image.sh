@@ -99,6 +99,10 @@ if [ -d config ]; then cp -R config/. "$context/out/config/"; fi
 
 # ---- 3. the runtime stage --------------------------------------------------
 commit=$(git rev-parse --short=12 HEAD 2>/dev/null || echo unknown-commit)
+# The image this
+# tag named before is removed (with its dangling parent layers) once replaced,
+# so repeated builds (CI) do not pile up images.
+old=$("${podman[@]}" image inspect --format '{{.Id}}' "$image" 2>/dev/null || true)
 log "podman build $image (runtime stage, FWAV_BUILD=prebuilt, base $base)"
 "${podman[@]}" build --pull=never --format docker "${ulimits[@]}" \
   -f "$PWD/Dockerfile" \
@@ -107,4 +111,8 @@ log "podman build $image (runtime stage, FWAV_BUILD=prebuilt, base $base)"
   --build-arg FWAV_VERSION="$version" \
   --target runtime \
   -t "$image" "$context" >&2
+new=$("${podman[@]}" image inspect --format '{{.Id}}' "$image")
+if [ -n "$old" ] && [ "$old" != "$new" ]; then
+  "${podman[@]}" rmi "$old" >/dev/null 2>&1 || true
+fi
 echo "$image"
