@@ -548,3 +548,53 @@ async fn abandoned_calls_leave_the_server_answering() {
         .expect("the server still answers");
     assert!(t.elapsed() < Duration::from_secs(10));
 }
+
+#[tokio::test]
+async fn overflowing_input_is_refused_instead_of_a_non_finite_answer() {
+    let server = util::spawn_server().await;
+    let mut c = server.flatness().await;
+    let e = c
+        .evaluate_flatness(pb::EvaluateFlatnessRequest {
+            trajectory: Some(pb::Trajectory {
+                segments: vec![pb::PolynomialSegment {
+                    duration_s: 1.0,
+                    x: vec![0.0, 1e308, 1e308],
+                    y: vec![],
+                    z: vec![],
+                }],
+            }),
+            sampling: Some(pb::Sampling {
+                rate_hz: 10.0,
+                ..Default::default()
+            }),
+            ..Default::default()
+        })
+        .await
+        .expect_err("an answer with NaN attitude and infinite bounds must not be OK");
+    assert_eq!(e.code(), Code::InvalidArgument);
+    assert!(
+        e.message()
+            .starts_with("the answer would carry a non-finite number at samples["),
+        "{}",
+        e.message()
+    );
+    assert!(e.message().len() < 200, "{}", e.message());
+    // A plain request still answers OK, every number finite.
+    let ok = c
+        .evaluate_flatness(pb::EvaluateFlatnessRequest {
+            trajectory: Some(line(2.0)),
+            sampling: Some(pb::Sampling {
+                rate_hz: 10.0,
+                ..Default::default()
+            }),
+            ..Default::default()
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(ok.samples.len(), 21);
+    assert_eq!(
+        fwav::api::codec::non_finite(".fwav.v1.EvaluateFlatnessResponse", &ok.encode_to_vec()),
+        None
+    );
+}

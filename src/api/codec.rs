@@ -2,23 +2,26 @@
 //! except that a request body that does not decode is answered
 //! `INVALID_ARGUMENT` with a short message naming the message type
 //! (`request body is not a valid PlanRequest`), not `INTERNAL` with the
-//! decoder's internals; and no answer (a `*Response` message) ever carries
-//! a non-finite number: [`WireEncoder`] walks the encoded answer with the
-//! fwav.v1 descriptors and refuses one with a NaN or infinite `double` or
-//! `float` with `INVALID_ARGUMENT` naming where it is (e.g.
-//! `samples[3].attitude.w`): only input that overflows double precision
-//! gets there. Selected for the generated code in `build.rs` (`codec_path`).
+//! decoder's internals. Selected for the generated code in `build.rs`
+//! (`codec_path`).
 //!
-//! Principal types: [`WireCodec`], [`WireEncoder`] and [`WireDecoder`].
+//! No OK answer ever carries a non-finite number: [`Finite`] wraps the
+//! computing services and [`require_finite`] walks each encoded answer
+//! with the fwav.v1 descriptors ([`non_finite`]); an answer with a NaN or
+//! infinite `double` or `float` is refused with `INVALID_ARGUMENT` naming
+//! where it is (e.g. `samples[3].attitude.w`): only input that overflows
+//! double precision gets there.
+//!
+//! Principal types: [`WireCodec`], [`WireDecoder`] and [`Finite`].
 
 use std::collections::HashMap;
 use std::marker::PhantomData;
 use std::sync::OnceLock;
 
 use prost::Message;
-use prost::bytes::BufMut;
 use tonic::Status;
-use tonic::codec::{BufferSettings, Codec, DecodeBuf, Decoder, EncodeBuf, Encoder};
+use tonic::codec::{BufferSettings, Codec, DecodeBuf, Decoder};
+use tonic_prost::{ProstCodec, ProstEncoder};
 
 /// [`ProstCodec`] with [`WireDecoder`] as its decoder.
 #[derive(Debug, Clone, Copy)]
@@ -37,11 +40,11 @@ where
 {
     type Encode = T;
     type Decode = U;
-    type Encoder = WireEncoder<T>;
+    type Encoder = ProstEncoder<T>;
     type Decoder = WireDecoder<U>;
 
     fn encoder(&mut self) -> Self::Encoder {
-        WireEncoder(PhantomData)
+        ProstCodec::<T, U>::default().encoder()
     }
 
     fn decoder(&mut self) -> Self::Decoder {
@@ -69,37 +72,70 @@ impl<U: Message + Default> Decoder for WireDecoder<U> {
     }
 }
 
-/// Encodes `T`; an answer (a message named `*Response`) with a non-finite
-/// number is refused ([`non_finite`]). Requests are encoded as they are
-/// (a client may send anything; the server judges it).
-#[derive(Debug, Clone, Copy)]
-pub struct WireEncoder<T>(PhantomData<T>);
-
-impl<T: Message> Encoder for WireEncoder<T> {
-    type Item = T;
-    type Error = Status;
-
-    fn encode(&mut self, item: T, buf: &mut EncodeBuf<'_>) -> Result<(), Status> {
-        let name = message_name::<T>();
-        if name.ends_with("Response") {
-            let bytes = item.encode_to_vec();
-            if let Some(at) = non_finite(&format!(".fwav.v1.{name}"), &bytes) {
-                return Err(Status::invalid_argument(format!(
-                    "the answer would carry a non-finite number at {at}: the input overflows double precision"
-                )));
-            }
-            buf.put_slice(&bytes);
-            return Ok(());
-        }
-        item.encode(buf)
-            .map_err(|e| Status::internal(format!("encoding {name}: {e}")))
-    }
-
-    fn buffer_settings(&self) -> BufferSettings {
-        BufferSettings::default()
+/// `INVALID_ARGUMENT` when `answer` carries a non-finite `double` or
+/// `float` (naming where, [`non_finite`]): only input that overflows
+/// double precision gets there. `name` is the message's full name
+/// (`.fwav.v1.EvaluateFlatnessResponse`).
+pub fn require_finite<M: Message>(name: &str, answer: &M) -> Result<(), Status> {
+    match non_finite(name, &answer.encode_to_vec()) {
+        None => Ok(()),
+        Some(at) => Err(Status::invalid_argument(format!(
+            "the answer would carry a non-finite number at {at}: the input overflows double precision"
+        ))),
     }
 }
 
+/// A unary service whose OK answers are checked by [`require_finite`]
+/// before they are sent (tonic turns an encoder error into `INTERNAL`, so
+/// the check cannot live in the codec). Wraps the four computing services
+/// in `crate::server::router`.
+#[derive(Debug, Clone)]
+pub struct Finite<T>(pub T);
+
+macro_rules! finite_service {
+    ($module:ident, $svc:ident, $method:ident, $req:ident, $resp:ident) => {
+        #[tonic::async_trait]
+        impl<T: super::pb::$module::$svc> super::pb::$module::$svc for Finite<T> {
+            async fn $method(
+                &self,
+                request: tonic::Request<super::pb::$req>,
+            ) -> Result<tonic::Response<super::pb::$resp>, Status> {
+                let answer = self.0.$method(request).await?;
+                require_finite(concat!(".fwav.v1.", stringify!($resp)), answer.get_ref())?;
+                Ok(answer)
+            }
+        }
+    };
+}
+
+finite_service!(
+    planning_service_server,
+    PlanningService,
+    plan_trajectory,
+    PlanTrajectoryRequest,
+    PlanTrajectoryResponse
+);
+finite_service!(
+    flatness_service_server,
+    FlatnessService,
+    evaluate_flatness,
+    EvaluateFlatnessRequest,
+    EvaluateFlatnessResponse
+);
+finite_service!(
+    simulation_service_server,
+    SimulationService,
+    simulate_flight,
+    SimulateFlightRequest,
+    SimulateFlightResponse
+);
+finite_service!(
+    evaluation_service_server,
+    EvaluationService,
+    evaluate_tracking,
+    EvaluateTrackingRequest,
+    EvaluateTrackingResponse
+);
 /// The path (e.g. `samples[3].attitude.w`) of the first non-finite
 /// `double` or `float` in `bytes`, an encoded message of the fully
 /// qualified type `message` (e.g. `.fwav.v1.EvaluateFlatnessResponse`),
@@ -365,7 +401,10 @@ mod tests {
 
     #[test]
     fn names_are_short() {
-        assert_eq!(message_name::<pb::PlanRequest>(), "PlanRequest");
+        assert_eq!(
+            message_name::<pb::PlanTrajectoryRequest>(),
+            "PlanTrajectoryRequest"
+        );
         let s = undecodable(message_name::<pb::TrackControlRequest>());
         assert_eq!(s.code(), tonic::Code::InvalidArgument);
         assert_eq!(

@@ -44,6 +44,7 @@ use tonic::transport::Server;
 use tonic::transport::server::TcpIncoming;
 use tracing::{info, warn};
 
+use crate::api::codec::Finite;
 use crate::api::control::{ControlApi, StreamConfig};
 use crate::api::evaluation::EvaluationApi;
 use crate::api::flatness::FlatnessApi;
@@ -283,12 +284,12 @@ pub async fn router(
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
         .add_service(
-            PlanningServiceServer::new(PlanningApi::new(ctx.clone()))
+            PlanningServiceServer::new(Finite(PlanningApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
         )
         .add_service(
-            FlatnessServiceServer::new(FlatnessApi::new(ctx.clone()))
+            FlatnessServiceServer::new(Finite(FlatnessApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
         )
@@ -298,12 +299,12 @@ pub async fn router(
                 .max_encoding_message_size(max),
         )
         .add_service(
-            SimulationServiceServer::new(SimulationApi::new(ctx.clone()))
+            SimulationServiceServer::new(Finite(SimulationApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
         )
         .add_service(
-            EvaluationServiceServer::new(EvaluationApi::new(ctx.clone()))
+            EvaluationServiceServer::new(Finite(EvaluationApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
         )
