@@ -52,6 +52,7 @@ use tokio_stream::StreamExt;
 use tonic::transport::server::TcpIncoming;
 use tracing::{info, warn};
 
+use crate::api::codec::Finite;
 use crate::api::control::{ControlApi, StreamConfig};
 use crate::api::evaluation::EvaluationApi;
 use crate::api::flatness::FlatnessApi;
@@ -336,13 +337,13 @@ pub async fn router(
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
         .add_service(InterceptedService::new(
-            PlanningServiceServer::new(PlanningApi::new(ctx.clone()))
+            PlanningServiceServer::new(Finite(PlanningApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
             stamp_arrival,
         ))
         .add_service(InterceptedService::new(
-            FlatnessServiceServer::new(FlatnessApi::new(ctx.clone()))
+            FlatnessServiceServer::new(Finite(FlatnessApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
             stamp_arrival,
@@ -353,13 +354,13 @@ pub async fn router(
                 .max_encoding_message_size(max),
         )
         .add_service(InterceptedService::new(
-            SimulationServiceServer::new(SimulationApi::new(ctx.clone()))
+            SimulationServiceServer::new(Finite(SimulationApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
             stamp_arrival,
         ))
         .add_service(InterceptedService::new(
-            EvaluationServiceServer::new(EvaluationApi::new(ctx.clone()))
+            EvaluationServiceServer::new(Finite(EvaluationApi::new(ctx.clone())))
                 .max_decoding_message_size(max)
                 .max_encoding_message_size(max),
             stamp_arrival,
