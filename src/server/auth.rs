@@ -198,7 +198,10 @@ impl Tokens {
             file: file.to_string(),
             line: e
                 .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+                .map(|s| {
+                    let before = &text.as_bytes()[..s.start.min(text.len())];
+                    before.iter().filter(|&&b| b == b'\n').count() + 1
+                })
                 .unwrap_or(0),
             message: e.message().trim().to_string(),
         })?;
