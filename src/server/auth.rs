@@ -501,6 +501,59 @@ mod tests {
         h
     }
 
+    #[tokio::test]
+    async fn the_layer_inserts_the_caller_or_answers_the_refusal() {
+        use tower::{Layer, ServiceExt};
+        // The inner service answers with the caller's name it sees.
+        let inner = tower::service_fn(|req: http::Request<()>| async move {
+            let name = req
+                .extensions()
+                .get::<Caller>()
+                .map(|c| c.name.clone())
+                .unwrap_or_else(|| "no caller".into());
+            Ok::<_, std::convert::Infallible>(http::Response::new(name))
+        });
+        let tokens = Arc::new(Tokens::from_toml(FILE, "t.toml").unwrap());
+        let guarded = AuthLayer::new(Some(tokens)).layer(inner);
+        let open = AuthLayer::new(None).layer(inner);
+        let call = |svc: Auth<_>, path: &str, token: Option<&str>| {
+            let mut req = http::Request::builder().uri(path);
+            if let Some(t) = token {
+                req = req.header("authorization", format!("Bearer {t}"));
+            }
+            svc.oneshot(req.body(()).unwrap())
+        };
+        let plan = "/fwav.v1.PlanningService/PlanTrajectory";
+        let track = "/fwav.v1.ControlService/TrackControl";
+        let r = call(guarded.clone(), plan, Some("plan-secret-0123456789"))
+            .await
+            .unwrap();
+        assert_eq!(r.body(), "planner");
+        assert!(tonic::Status::from_header_map(r.headers()).is_none());
+        let r = call(open.clone(), track, None).await.unwrap();
+        assert_eq!(r.body(), "anonymous");
+        for (path, token, code, message) in [
+            (
+                plan,
+                None,
+                tonic::Code::Unauthenticated,
+                "missing or invalid credentials",
+            ),
+            (
+                track,
+                Some("plan-secret-0123456789"),
+                tonic::Code::PermissionDenied,
+                "this token may not call fwav.v1.ControlService/TrackControl",
+            ),
+        ] {
+            let r = call(guarded.clone(), path, token).await.unwrap();
+            // refused before the inner service: empty body, status in headers
+            assert_eq!(r.body(), "");
+            let s = tonic::Status::from_header_map(r.headers()).expect("a grpc-status");
+            assert_eq!((s.code(), s.message()), (code, message));
+        }
+    }
+
     #[test]
     fn constant_time_eq_is_equality() {
         assert!(constant_time_eq(b"", b""));
