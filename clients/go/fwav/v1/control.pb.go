@@ -556,7 +556,8 @@ const (
 	SessionEndReason_SESSION_END_REASON_WATCHDOG SessionEndReason = 3
 	// Too many bad states.
 	SessionEndReason_SESSION_END_REASON_BAD_STATES SessionEndReason = 4
-	// The server is shutting down.
+	// The server is shutting down (after the final HOLDING or FAILSAFE
+	// command; the stream's status is then UNAVAILABLE).
 	SessionEndReason_SESSION_END_REASON_SERVER_SHUTDOWN SessionEndReason = 5
 )
 
@@ -1243,17 +1244,23 @@ func (x *StateEstimation) GetModelAided() bool {
 // A measured vehicle state (e.g. from motion capture).
 type VehicleState struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// Strictly increasing sequence number chosen by the client.
+	// Strictly increasing sequence number chosen by the client, at most
+	// 2^63 - 1 and at most the server's sequence window (default 10^6) ahead
+	// of the last good state's; otherwise the state is bad (so one corrupt
+	// sequence number cannot make every later state stale).
 	Sequence uint64 `protobuf:"varint,1,opt,name=sequence,proto3" json:"sequence,omitempty"`
 	// Sample time on the client's clock, s; strictly increasing.
 	SampleTimeS float64 `protobuf:"fixed64,2,opt,name=sample_time_s,json=sampleTimeS,proto3" json:"sample_time_s,omitempty"`
-	// Position, m, inertial frame.
+	// Position, m, inertial frame. Further than the server's plausible
+	// envelope from the origin (default 1 km): a bad state.
 	PositionM *Vector3 `protobuf:"bytes,3,opt,name=position_m,json=positionM,proto3" json:"position_m,omitempty"`
-	// Velocity, m/s, inertial frame.
+	// Velocity, m/s, inertial frame. Faster than the envelope (default
+	// 50 m/s): a bad state.
 	VelocityMps *Vector3 `protobuf:"bytes,4,opt,name=velocity_mps,json=velocityMps,proto3" json:"velocity_mps,omitempty"`
 	// Attitude, body to inertial.
 	Attitude *Quaternion `protobuf:"bytes,5,opt,name=attitude,proto3" json:"attitude,omitempty"`
-	// Angular velocity, rad/s, body frame.
+	// Angular velocity, rad/s, body frame. Above the envelope (default
+	// 50 rad/s): a bad state.
 	AngularVelocityRadps *Vector3 `protobuf:"bytes,6,opt,name=angular_velocity_radps,json=angularVelocityRadps,proto3" json:"angular_velocity_radps,omitempty"`
 	unknownFields        protoimpl.UnknownFields
 	sizeCache            protoimpl.SizeCache
@@ -1825,7 +1832,9 @@ type ActuatorCommand struct {
 	Reference *ReferenceState `protobuf:"bytes,10,opt,name=reference,proto3" json:"reference,omitempty"`
 	// The tracking errors.
 	Errors *TrackingErrors `protobuf:"bytes,11,opt,name=errors,proto3" json:"errors,omitempty"`
-	// Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE.
+	// Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE; on
+	// the final command at server shutdown, "server shutting down" whatever
+	// the mode.
 	FailsafeReason string `protobuf:"bytes,12,opt,name=failsafe_reason,json=failsafeReason,proto3" json:"failsafe_reason,omitempty"`
 	unknownFields  protoimpl.UnknownFields
 	sizeCache      protoimpl.SizeCache

@@ -463,7 +463,9 @@ type FeasibilityInterval struct {
 	StartS float64 `protobuf:"fixed64,2,opt,name=start_s,json=startS,proto3" json:"start_s,omitempty"`
 	// End of the interval, s (last offending sample).
 	EndS float64 `protobuf:"fixed64,3,opt,name=end_s,json=endS,proto3" json:"end_s,omitempty"`
-	// Largest excess beyond the range in the input's unit (Hz, rad or N).
+	// Largest excess beyond the range in the input's unit (Hz, rad or N);
+	// the largest finite double (1.8e308) where a tail surface has no torque
+	// authority (no deflection is enough). Answers carry only finite numbers.
 	MaxExcess float64 `protobuf:"fixed64,4,opt,name=max_excess,json=maxExcess,proto3" json:"max_excess,omitempty"`
 	// Time of the largest excess, s.
 	MaxExcessTimeS float64 `protobuf:"fixed64,5,opt,name=max_excess_time_s,json=maxExcessTimeS,proto3" json:"max_excess_time_s,omitempty"`

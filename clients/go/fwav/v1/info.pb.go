@@ -60,13 +60,16 @@ func (*GetServerInfoRequest) Descriptor() ([]byte, []int) {
 	return file_fwav_v1_info_proto_rawDescGZIP(), []int{0}
 }
 
-// The server's request limits; requests over them are refused with
-// INVALID_ARGUMENT before any work.
+// The server's request limits (its cost model); requests over them are
+// refused with INVALID_ARGUMENT naming the field before any work. Every value
+// here is exactly what is enforced: a request at a limit is accepted, one over
+// it is refused.
 type ServerLimits struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// Most segments in a planning request or a trajectory.
 	MaxSegments uint32 `protobuf:"varint,1,opt,name=max_segments,json=maxSegments,proto3" json:"max_segments,omitempty"`
-	// Most waypoints in a planning request.
+	// Most waypoints in a planning request (at most max_segments - 1: untimed
+	// waypoints make one segment each).
 	MaxWaypoints uint32 `protobuf:"varint,2,opt,name=max_waypoints,json=maxWaypoints,proto3" json:"max_waypoints,omitempty"`
 	// Most obstacles in a planning request.
 	MaxObstacles uint32 `protobuf:"varint,3,opt,name=max_obstacles,json=maxObstacles,proto3" json:"max_obstacles,omitempty"`
@@ -82,8 +85,26 @@ type ServerLimits struct {
 	// samples (flatness samples, simulation traces) that would not fit are
 	// refused up front naming the sampling field.
 	MaxMessageBytes uint32 `protobuf:"varint,8,opt,name=max_message_bytes,json=maxMessageBytes,proto3" json:"max_message_bytes,omitempty"`
-	unknownFields   protoimpl.UnknownFields
-	sizeCache       protoimpl.SizeCache
+	// Most polynomial coefficients per axis of one trajectory segment
+	// (degree + 1), in every request that carries a trajectory.
+	MaxCoefficientsPerSegment uint32 `protobuf:"varint,9,opt,name=max_coefficients_per_segment,json=maxCoefficientsPerSegment,proto3" json:"max_coefficients_per_segment,omitempty"`
+	// Most constraint units of a planning request with any limit or obstacle:
+	// segments x (obstacles + limits set, each of max_horizontal_speed_mps,
+	// max_vertical_speed_mps, max_acceleration_mps2 and max_heading_rate_radps
+	// counting one). Problems without limits or obstacles are bounded by
+	// max_segments only.
+	MaxPlanConstraintUnits uint32 `protobuf:"varint,10,opt,name=max_plan_constraint_units,json=maxPlanConstraintUnits,proto3" json:"max_plan_constraint_units,omitempty"`
+	// Deadline of every PlanTrajectory, EvaluateFlatness, SimulateFlight and
+	// EvaluateTracking call, s, unless the client's grpc-timeout is shorter;
+	// past it the call ends with DEADLINE_EXCEEDED.
+	CallTimeoutS float64 `protobuf:"fixed64,11,opt,name=call_timeout_s,json=callTimeoutS,proto3" json:"call_timeout_s,omitempty"`
+	// Most of those calls working at once.
+	MaxConcurrentWork uint32 `protobuf:"varint,12,opt,name=max_concurrent_work,json=maxConcurrentWork,proto3" json:"max_concurrent_work,omitempty"`
+	// Most of those calls waiting for a slot (each until its deadline at
+	// most); beyond that a call is refused at once with RESOURCE_EXHAUSTED.
+	MaxQueuedWork uint32 `protobuf:"varint,13,opt,name=max_queued_work,json=maxQueuedWork,proto3" json:"max_queued_work,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
 }
 
 func (x *ServerLimits) Reset() {
@@ -168,6 +189,41 @@ func (x *ServerLimits) GetMaxRecordedSamples() uint32 {
 func (x *ServerLimits) GetMaxMessageBytes() uint32 {
 	if x != nil {
 		return x.MaxMessageBytes
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxCoefficientsPerSegment() uint32 {
+	if x != nil {
+		return x.MaxCoefficientsPerSegment
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxPlanConstraintUnits() uint32 {
+	if x != nil {
+		return x.MaxPlanConstraintUnits
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetCallTimeoutS() float64 {
+	if x != nil {
+		return x.CallTimeoutS
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxConcurrentWork() uint32 {
+	if x != nil {
+		return x.MaxConcurrentWork
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxQueuedWork() uint32 {
+	if x != nil {
+		return x.MaxQueuedWork
 	}
 	return 0
 }
@@ -277,7 +333,7 @@ var File_fwav_v1_info_proto protoreflect.FileDescriptor
 const file_fwav_v1_info_proto_rawDesc = "" +
 	"\n" +
 	"\x12fwav/v1/info.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\x1a\x15fwav/v1/control.proto\"\x16\n" +
-	"\x14GetServerInfoRequest\"\xf8\x02\n" +
+	"\x14GetServerInfoRequest\"\xf2\x04\n" +
 	"\fServerLimits\x12!\n" +
 	"\fmax_segments\x18\x01 \x01(\rR\vmaxSegments\x12#\n" +
 	"\rmax_waypoints\x18\x02 \x01(\rR\fmaxWaypoints\x12#\n" +
@@ -286,7 +342,13 @@ const file_fwav_v1_info_proto_rawDesc = "" +
 	"\x14max_control_sessions\x18\x05 \x01(\rR\x12maxControlSessions\x129\n" +
 	"\x19max_simulation_duration_s\x18\x06 \x01(\x01R\x16maxSimulationDurationS\x120\n" +
 	"\x14max_recorded_samples\x18\a \x01(\rR\x12maxRecordedSamples\x12*\n" +
-	"\x11max_message_bytes\x18\b \x01(\rR\x0fmaxMessageBytes\"\xd3\x02\n" +
+	"\x11max_message_bytes\x18\b \x01(\rR\x0fmaxMessageBytes\x12?\n" +
+	"\x1cmax_coefficients_per_segment\x18\t \x01(\rR\x19maxCoefficientsPerSegment\x129\n" +
+	"\x19max_plan_constraint_units\x18\n" +
+	" \x01(\rR\x16maxPlanConstraintUnits\x12$\n" +
+	"\x0ecall_timeout_s\x18\v \x01(\x01R\fcallTimeoutS\x12.\n" +
+	"\x13max_concurrent_work\x18\f \x01(\rR\x11maxConcurrentWork\x12&\n" +
+	"\x0fmax_queued_work\x18\r \x01(\rR\rmaxQueuedWork\"\xd3\x02\n" +
 	"\x15GetServerInfoResponse\x12%\n" +
 	"\x0eserver_version\x18\x01 \x01(\tR\rserverVersion\x12\x1f\n" +
 	"\vapi_version\x18\x02 \x01(\tR\n" +

@@ -48,9 +48,25 @@ class ControlServiceServicer:
 
     def TrackControl(self, request_iterator, context):
         """One control session per stream. The first client message must be a
-        SessionStart; then VehicleState messages (and optional ClientCommand
+        SessionStart, within the server's session start timeout (default 2 s;
+        else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
+        (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
+        reached). Then VehicleState messages (and optional ClientCommand
         messages). Each state is answered by exactly one ActuatorCommand that
         echoes its sequence number. The last server message is a SessionEnd.
+
+        Server shutdown (e.g. SIGTERM): every open session is sent one final
+        ActuatorCommand computed by the session's controller for the last good
+        state it had, in CONTROL_MODE_HOLDING (holding the current reference
+        point, or the point already held), or CONTROL_MODE_FAILSAFE when the
+        server runs with drain mode failsafe, when no good state came yet, or
+        after an abort; its failsafe_reason is "server shutting down" (in both
+        modes). Like the watchdog's failsafe it answers the state that did not
+        come (sequence = last good + 1, sample time = last good + the gap
+        measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
+        and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
+        A later message that does not decode ends the session with SessionEnd
+        (CLIENT_CLOSED) and INVALID_ARGUMENT.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')

@@ -13,7 +13,7 @@ class GetServerInfoRequest(_message.Message):
     def __init__(self) -> None: ...
 
 class ServerLimits(_message.Message):
-    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes")
+    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes", "max_coefficients_per_segment", "max_plan_constraint_units", "call_timeout_s", "max_concurrent_work", "max_queued_work")
     MAX_SEGMENTS_FIELD_NUMBER: _ClassVar[int]
     MAX_WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
     MAX_OBSTACLES_FIELD_NUMBER: _ClassVar[int]
@@ -22,6 +22,11 @@ class ServerLimits(_message.Message):
     MAX_SIMULATION_DURATION_S_FIELD_NUMBER: _ClassVar[int]
     MAX_RECORDED_SAMPLES_FIELD_NUMBER: _ClassVar[int]
     MAX_MESSAGE_BYTES_FIELD_NUMBER: _ClassVar[int]
+    MAX_COEFFICIENTS_PER_SEGMENT_FIELD_NUMBER: _ClassVar[int]
+    MAX_PLAN_CONSTRAINT_UNITS_FIELD_NUMBER: _ClassVar[int]
+    CALL_TIMEOUT_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_CONCURRENT_WORK_FIELD_NUMBER: _ClassVar[int]
+    MAX_QUEUED_WORK_FIELD_NUMBER: _ClassVar[int]
     max_segments: int
     max_waypoints: int
     max_obstacles: int
@@ -30,7 +35,12 @@ class ServerLimits(_message.Message):
     max_simulation_duration_s: float
     max_recorded_samples: int
     max_message_bytes: int
-    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ...) -> None: ...
+    max_coefficients_per_segment: int
+    max_plan_constraint_units: int
+    call_timeout_s: float
+    max_concurrent_work: int
+    max_queued_work: int
+    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., max_coefficients_per_segment: _Optional[int] = ..., max_plan_constraint_units: _Optional[int] = ..., call_timeout_s: _Optional[float] = ..., max_concurrent_work: _Optional[int] = ..., max_queued_work: _Optional[int] = ...) -> None: ...
 
 class GetServerInfoResponse(_message.Message):
     __slots__ = ("server_version", "api_version", "build", "default_vehicle", "default_gains", "limits", "implemented_rpcs")

@@ -497,7 +497,10 @@ export enum SessionEndReason {
   SESSION_END_REASON_WATCHDOG = 3,
   /** SESSION_END_REASON_BAD_STATES - Too many bad states. */
   SESSION_END_REASON_BAD_STATES = 4,
-  /** SESSION_END_REASON_SERVER_SHUTDOWN - The server is shutting down. */
+  /**
+   * SESSION_END_REASON_SERVER_SHUTDOWN - The server is shutting down (after the final HOLDING or FAILSAFE
+   * command; the stream's status is then UNAVAILABLE).
+   */
   SESSION_END_REASON_SERVER_SHUTDOWN = 5,
   UNRECOGNIZED = -1,
 }
@@ -799,15 +802,26 @@ export interface StateEstimation {
 
 /** A measured vehicle state (e.g. from motion capture). */
 export interface VehicleState {
-  /** Strictly increasing sequence number chosen by the client. */
+  /**
+   * Strictly increasing sequence number chosen by the client, at most
+   * 2^63 - 1 and at most the server's sequence window (default 10^6) ahead
+   * of the last good state's; otherwise the state is bad (so one corrupt
+   * sequence number cannot make every later state stale).
+   */
   sequence: number;
   /** Sample time on the client's clock, s; strictly increasing. */
   sampleTimeS: number;
-  /** Position, m, inertial frame. */
+  /**
+   * Position, m, inertial frame. Further than the server's plausible
+   * envelope from the origin (default 1 km): a bad state.
+   */
   positionM?:
     | Vector3
     | undefined;
-  /** Velocity, m/s, inertial frame. */
+  /**
+   * Velocity, m/s, inertial frame. Faster than the envelope (default
+   * 50 m/s): a bad state.
+   */
   velocityMps?:
     | Vector3
     | undefined;
@@ -815,7 +829,10 @@ export interface VehicleState {
   attitude?:
     | Quaternion
     | undefined;
-  /** Angular velocity, rad/s, body frame. */
+  /**
+   * Angular velocity, rad/s, body frame. Above the envelope (default
+   * 50 rad/s): a bad state.
+   */
   angularVelocityRadps?: Vector3 | undefined;
 }
 
@@ -935,7 +952,11 @@ export interface ActuatorCommand {
   errors?:
     | TrackingErrors
     | undefined;
-  /** Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE. */
+  /**
+   * Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE; on
+   * the final command at server shutdown, "server shutting down" whatever
+   * the mode.
+   */
   failsafeReason: string;
 }
 
@@ -3886,9 +3907,25 @@ export type ControlServiceService = typeof ControlServiceService;
 export const ControlServiceService = {
   /**
    * One control session per stream. The first client message must be a
-   * SessionStart; then VehicleState messages (and optional ClientCommand
+   * SessionStart, within the server's session start timeout (default 2 s;
+   * else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
+   * (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
+   * reached). Then VehicleState messages (and optional ClientCommand
    * messages). Each state is answered by exactly one ActuatorCommand that
    * echoes its sequence number. The last server message is a SessionEnd.
+   *
+   * Server shutdown (e.g. SIGTERM): every open session is sent one final
+   * ActuatorCommand computed by the session's controller for the last good
+   * state it had, in CONTROL_MODE_HOLDING (holding the current reference
+   * point, or the point already held), or CONTROL_MODE_FAILSAFE when the
+   * server runs with drain mode failsafe, when no good state came yet, or
+   * after an abort; its failsafe_reason is "server shutting down" (in both
+   * modes). Like the watchdog's failsafe it answers the state that did not
+   * come (sequence = last good + 1, sample time = last good + the gap
+   * measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
+   * and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
+   * A later message that does not decode ends the session with SessionEnd
+   * (CLIENT_CLOSED) and INVALID_ARGUMENT.
    */
   trackControl: {
     path: "/fwav.v1.ControlService/TrackControl" as const,
@@ -3905,9 +3942,25 @@ export const ControlServiceService = {
 export interface ControlServiceServer extends UntypedServiceImplementation {
   /**
    * One control session per stream. The first client message must be a
-   * SessionStart; then VehicleState messages (and optional ClientCommand
+   * SessionStart, within the server's session start timeout (default 2 s;
+   * else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
+   * (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
+   * reached). Then VehicleState messages (and optional ClientCommand
    * messages). Each state is answered by exactly one ActuatorCommand that
    * echoes its sequence number. The last server message is a SessionEnd.
+   *
+   * Server shutdown (e.g. SIGTERM): every open session is sent one final
+   * ActuatorCommand computed by the session's controller for the last good
+   * state it had, in CONTROL_MODE_HOLDING (holding the current reference
+   * point, or the point already held), or CONTROL_MODE_FAILSAFE when the
+   * server runs with drain mode failsafe, when no good state came yet, or
+   * after an abort; its failsafe_reason is "server shutting down" (in both
+   * modes). Like the watchdog's failsafe it answers the state that did not
+   * come (sequence = last good + 1, sample time = last good + the gap
+   * measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
+   * and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
+   * A later message that does not decode ends the session with SessionEnd
+   * (CLIENT_CLOSED) and INVALID_ARGUMENT.
    */
   trackControl: handleBidiStreamingCall<TrackControlRequest, TrackControlResponse>;
 }
@@ -3915,9 +3968,25 @@ export interface ControlServiceServer extends UntypedServiceImplementation {
 export interface ControlServiceClient extends Client {
   /**
    * One control session per stream. The first client message must be a
-   * SessionStart; then VehicleState messages (and optional ClientCommand
+   * SessionStart, within the server's session start timeout (default 2 s;
+   * else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
+   * (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
+   * reached). Then VehicleState messages (and optional ClientCommand
    * messages). Each state is answered by exactly one ActuatorCommand that
    * echoes its sequence number. The last server message is a SessionEnd.
+   *
+   * Server shutdown (e.g. SIGTERM): every open session is sent one final
+   * ActuatorCommand computed by the session's controller for the last good
+   * state it had, in CONTROL_MODE_HOLDING (holding the current reference
+   * point, or the point already held), or CONTROL_MODE_FAILSAFE when the
+   * server runs with drain mode failsafe, when no good state came yet, or
+   * after an abort; its failsafe_reason is "server shutting down" (in both
+   * modes). Like the watchdog's failsafe it answers the state that did not
+   * come (sequence = last good + 1, sample time = last good + the gap
+   * measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
+   * and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
+   * A later message that does not decode ends the session with SessionEnd
+   * (CLIENT_CLOSED) and INVALID_ARGUMENT.
    */
   trackControl(): ClientDuplexStream<TrackControlRequest, TrackControlResponse>;
   trackControl(options: Partial<CallOptions>): ClientDuplexStream<TrackControlRequest, TrackControlResponse>;

@@ -207,7 +207,11 @@ export interface FeasibilityInterval {
   startS: number;
   /** End of the interval, s (last offending sample). */
   endS: number;
-  /** Largest excess beyond the range in the input's unit (Hz, rad or N). */
+  /**
+   * Largest excess beyond the range in the input's unit (Hz, rad or N);
+   * the largest finite double (1.8e308) where a tail surface has no torque
+   * authority (no deflection is enough). Answers carry only finite numbers.
+   */
   maxExcess: number;
   /** Time of the largest excess, s. */
   maxExcessTimeS: number;

@@ -32,13 +32,18 @@ export interface GetServerInfoRequest {
 }
 
 /**
- * The server's request limits; requests over them are refused with
- * INVALID_ARGUMENT before any work.
+ * The server's request limits (its cost model); requests over them are
+ * refused with INVALID_ARGUMENT naming the field before any work. Every value
+ * here is exactly what is enforced: a request at a limit is accepted, one over
+ * it is refused.
  */
 export interface ServerLimits {
   /** Most segments in a planning request or a trajectory. */
   maxSegments: number;
-  /** Most waypoints in a planning request. */
+  /**
+   * Most waypoints in a planning request (at most max_segments - 1: untimed
+   * waypoints make one segment each).
+   */
   maxWaypoints: number;
   /** Most obstacles in a planning request. */
   maxObstacles: number;
@@ -56,6 +61,32 @@ export interface ServerLimits {
    * refused up front naming the sampling field.
    */
   maxMessageBytes: number;
+  /**
+   * Most polynomial coefficients per axis of one trajectory segment
+   * (degree + 1), in every request that carries a trajectory.
+   */
+  maxCoefficientsPerSegment: number;
+  /**
+   * Most constraint units of a planning request with any limit or obstacle:
+   * segments x (obstacles + limits set, each of max_horizontal_speed_mps,
+   * max_vertical_speed_mps, max_acceleration_mps2 and max_heading_rate_radps
+   * counting one). Problems without limits or obstacles are bounded by
+   * max_segments only.
+   */
+  maxPlanConstraintUnits: number;
+  /**
+   * Deadline of every PlanTrajectory, EvaluateFlatness, SimulateFlight and
+   * EvaluateTracking call, s, unless the client's grpc-timeout is shorter;
+   * past it the call ends with DEADLINE_EXCEEDED.
+   */
+  callTimeoutS: number;
+  /** Most of those calls working at once. */
+  maxConcurrentWork: number;
+  /**
+   * Most of those calls waiting for a slot (each until its deadline at
+   * most); beyond that a call is refused at once with RESOURCE_EXHAUSTED.
+   */
+  maxQueuedWork: number;
 }
 
 /** Server information. */
@@ -144,6 +175,11 @@ function createBaseServerLimits(): ServerLimits {
     maxSimulationDurationS: 0,
     maxRecordedSamples: 0,
     maxMessageBytes: 0,
+    maxCoefficientsPerSegment: 0,
+    maxPlanConstraintUnits: 0,
+    callTimeoutS: 0,
+    maxConcurrentWork: 0,
+    maxQueuedWork: 0,
   };
 }
 
@@ -172,6 +208,21 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     }
     if (message.maxMessageBytes !== 0) {
       writer.uint32(64).uint32(message.maxMessageBytes);
+    }
+    if (message.maxCoefficientsPerSegment !== 0) {
+      writer.uint32(72).uint32(message.maxCoefficientsPerSegment);
+    }
+    if (message.maxPlanConstraintUnits !== 0) {
+      writer.uint32(80).uint32(message.maxPlanConstraintUnits);
+    }
+    if (message.callTimeoutS !== 0) {
+      writer.uint32(89).double(message.callTimeoutS);
+    }
+    if (message.maxConcurrentWork !== 0) {
+      writer.uint32(96).uint32(message.maxConcurrentWork);
+    }
+    if (message.maxQueuedWork !== 0) {
+      writer.uint32(104).uint32(message.maxQueuedWork);
     }
     return writer;
   },
@@ -253,6 +304,46 @@ export const ServerLimits: MessageFns<ServerLimits> = {
             message.maxMessageBytes = reader.uint32();
             continue;
           }
+          case 9: {
+            if (tag !== 72) {
+              break;
+            }
+
+            message.maxCoefficientsPerSegment = reader.uint32();
+            continue;
+          }
+          case 10: {
+            if (tag !== 80) {
+              break;
+            }
+
+            message.maxPlanConstraintUnits = reader.uint32();
+            continue;
+          }
+          case 11: {
+            if (tag !== 89) {
+              break;
+            }
+
+            message.callTimeoutS = reader.double();
+            continue;
+          }
+          case 12: {
+            if (tag !== 96) {
+              break;
+            }
+
+            message.maxConcurrentWork = reader.uint32();
+            continue;
+          }
+          case 13: {
+            if (tag !== 104) {
+              break;
+            }
+
+            message.maxQueuedWork = reader.uint32();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -307,6 +398,31 @@ export const ServerLimits: MessageFns<ServerLimits> = {
         : isSet(object.max_message_bytes)
         ? globalThis.Number(object.max_message_bytes)
         : 0,
+      maxCoefficientsPerSegment: isSet(object.maxCoefficientsPerSegment)
+        ? globalThis.Number(object.maxCoefficientsPerSegment)
+        : isSet(object.max_coefficients_per_segment)
+        ? globalThis.Number(object.max_coefficients_per_segment)
+        : 0,
+      maxPlanConstraintUnits: isSet(object.maxPlanConstraintUnits)
+        ? globalThis.Number(object.maxPlanConstraintUnits)
+        : isSet(object.max_plan_constraint_units)
+        ? globalThis.Number(object.max_plan_constraint_units)
+        : 0,
+      callTimeoutS: isSet(object.callTimeoutS)
+        ? globalThis.Number(object.callTimeoutS)
+        : isSet(object.call_timeout_s)
+        ? globalThis.Number(object.call_timeout_s)
+        : 0,
+      maxConcurrentWork: isSet(object.maxConcurrentWork)
+        ? globalThis.Number(object.maxConcurrentWork)
+        : isSet(object.max_concurrent_work)
+        ? globalThis.Number(object.max_concurrent_work)
+        : 0,
+      maxQueuedWork: isSet(object.maxQueuedWork)
+        ? globalThis.Number(object.maxQueuedWork)
+        : isSet(object.max_queued_work)
+        ? globalThis.Number(object.max_queued_work)
+        : 0,
     };
   },
 
@@ -336,6 +452,21 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     if (message.maxMessageBytes !== 0) {
       obj.maxMessageBytes = Math.round(message.maxMessageBytes);
     }
+    if (message.maxCoefficientsPerSegment !== 0) {
+      obj.maxCoefficientsPerSegment = Math.round(message.maxCoefficientsPerSegment);
+    }
+    if (message.maxPlanConstraintUnits !== 0) {
+      obj.maxPlanConstraintUnits = Math.round(message.maxPlanConstraintUnits);
+    }
+    if (message.callTimeoutS !== 0) {
+      obj.callTimeoutS = floatToJson(message.callTimeoutS);
+    }
+    if (message.maxConcurrentWork !== 0) {
+      obj.maxConcurrentWork = Math.round(message.maxConcurrentWork);
+    }
+    if (message.maxQueuedWork !== 0) {
+      obj.maxQueuedWork = Math.round(message.maxQueuedWork);
+    }
     return obj;
   },
 
@@ -352,6 +483,11 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     message.maxSimulationDurationS = object.maxSimulationDurationS ?? 0;
     message.maxRecordedSamples = object.maxRecordedSamples ?? 0;
     message.maxMessageBytes = object.maxMessageBytes ?? 0;
+    message.maxCoefficientsPerSegment = object.maxCoefficientsPerSegment ?? 0;
+    message.maxPlanConstraintUnits = object.maxPlanConstraintUnits ?? 0;
+    message.callTimeoutS = object.callTimeoutS ?? 0;
+    message.maxConcurrentWork = object.maxConcurrentWork ?? 0;
+    message.maxQueuedWork = object.maxQueuedWork ?? 0;
     return message;
   },
 };
