@@ -22,55 +22,6 @@ use fwav::planner::{self, PlanError};
 use fwav::server::ServerConfig;
 use tonic::Code;
 
-/// Deterministic xorshift64 numbers in [0, 1).
-fn rng(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// The hard case: a random walk of `n` waypoints (0.3 m steps),
-/// allocated times, `vh 1.0, vv 0.5` and optionally `heading 1.5 rad/s`.
-fn random_walk(n: usize, heading: bool) -> pb::PlanTrajectoryRequest {
-    let mut r = rng(0x5eed_0000 + n as u64);
-    let mut p = [0.0_f64; 3];
-    let mut waypoints = Vec::with_capacity(n);
-    for _ in 0..n {
-        let th = 2.0 * std::f64::consts::PI * r();
-        let dz = 0.1 * (2.0 * r() - 1.0);
-        p[0] += 0.3 * th.cos();
-        p[1] += 0.3 * th.sin();
-        p[2] += dz;
-        waypoints.push(pb::Waypoint {
-            position_m: Some(v3(p[0], p[1], p[2])),
-            time_s: None,
-        });
-    }
-    let th = 2.0 * std::f64::consts::PI * r();
-    pb::PlanTrajectoryRequest {
-        start: Some(pb::BoundaryState {
-            position_m: Some(v3(0.0, 0.0, 0.0)),
-            ..Default::default()
-        }),
-        goal: Some(pb::BoundaryState {
-            position_m: Some(v3(p[0] + 0.3 * th.cos(), p[1] + 0.3 * th.sin(), p[2])),
-            ..Default::default()
-        }),
-        waypoints,
-        limits: Some(pb::PlanLimits {
-            max_horizontal_speed_mps: Some(1.0),
-            max_vertical_speed_mps: Some(0.5),
-            max_heading_rate_radps: heading.then_some(1.5),
-            ..Default::default()
-        }),
-        ..Default::default()
-    }
-}
-
 /// A tiny plan that answers at once.
 fn quick_plan() -> pb::PlanTrajectoryRequest {
     pb::PlanTrajectoryRequest {
@@ -115,7 +66,7 @@ fn example(name: &str) -> pb::PlanTrajectoryRequest {
 async fn a_100_ms_grpc_timeout_ends_with_deadline_exceeded_promptly() {
     let t = util::spawn_server_with(config(1, 1)).await;
     let mut c = t.planning().await;
-    let slow = random_walk(200, true);
+    let slow = util::random_walk(200, true);
     // warm the connection (the first call's set-up is not the server's work)
     c.plan_trajectory(quick_plan()).await.unwrap();
     let mut worst = Duration::ZERO;
@@ -158,7 +109,10 @@ async fn the_server_call_timeout_bounds_calls_without_grpc_timeout() {
     let mut c = t.planning().await;
     c.plan_trajectory(quick_plan()).await.unwrap();
     let t0 = Instant::now();
-    let e = c.plan_trajectory(random_walk(200, true)).await.unwrap_err();
+    let e = c
+        .plan_trajectory(util::random_walk(200, true))
+        .await
+        .unwrap_err();
     let el = t0.elapsed();
     println!("call timeout 200 ms: answered after {el:?}");
     assert_eq!(e.code(), Code::DeadlineExceeded, "{e:?}");
@@ -170,7 +124,7 @@ async fn the_server_call_timeout_bounds_calls_without_grpc_timeout() {
     let t0 = Instant::now();
     let e = c
         .plan_trajectory(with_timeout(
-            random_walk(200, true),
+            util::random_walk(200, true),
             Duration::from_secs(10),
         ))
         .await
@@ -191,8 +145,11 @@ async fn a_dropped_call_frees_its_slot() {
     let mut c = t.planning().await;
     c.plan_trajectory(quick_plan()).await.unwrap();
     let mut slow_client = c.clone();
-    let slow =
-        tokio::spawn(async move { slow_client.plan_trajectory(random_walk(200, true)).await });
+    let slow = tokio::spawn(async move {
+        slow_client
+            .plan_trajectory(util::random_walk(200, true))
+            .await
+    });
     tokio::time::sleep(Duration::from_millis(300)).await;
     let busy = c.plan_trajectory(quick_plan()).await.unwrap_err();
     assert_eq!(busy.code(), Code::ResourceExhausted, "{busy:?}");
@@ -230,7 +187,7 @@ async fn calls_beyond_the_slots_and_the_queue_are_shed_at_once() {
     let spawn_slow = |mut c: pb::planning_service_client::PlanningServiceClient<_>| {
         tokio::spawn(async move {
             c.plan_trajectory(with_timeout(
-                random_walk(200, true),
+                util::random_walk(200, true),
                 Duration::from_secs(20),
             ))
             .await
@@ -279,7 +236,7 @@ async fn a_queued_call_gives_up_at_its_deadline() {
     let mut sc = c.clone();
     let working = tokio::spawn(async move {
         sc.plan_trajectory(with_timeout(
-            random_walk(200, true),
+            util::random_walk(200, true),
             Duration::from_secs(20),
         ))
         .await
@@ -528,7 +485,7 @@ fn unlimited_and_ample_budgets_give_bit_identical_plans() {
 
 #[test]
 fn a_cancelled_budget_interrupts_the_planner_mid_loop() {
-    let req = request_from_pb(&random_walk(200, true)).unwrap();
+    let req = request_from_pb(&util::random_walk(200, true)).unwrap();
     for delay_ms in [50u64, 300, 1000] {
         let (budget, canceller) = Budget::new(None);
         let t0 = Instant::now();
@@ -581,7 +538,7 @@ fn stop_latency() {
     let span = env("FWAV_STOP_SPAN_MS", 3000);
     type Work = Box<dyn Fn(&Budget) -> Result<(), Interrupted>>;
     let plan = |n: usize, heading: bool| -> Work {
-        let req = request_from_pb(&random_walk(n, heading)).unwrap();
+        let req = request_from_pb(&util::random_walk(n, heading)).unwrap();
         Box::new(move |b: &Budget| match planner::plan_budgeted(&req, b) {
             Err(PlanError::Interrupted(i)) => Err(i),
             Err(e) => panic!("{e}"),
@@ -640,7 +597,7 @@ fn stop_latency() {
             flat,
         ),
     ];
-    let mut r = rng(7);
+    let mut r = util::rng(7);
     for (name, work) in &cases {
         let mut worst = Duration::ZERO;
         let mut finished = 0;
@@ -700,7 +657,7 @@ fn peak_memory() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
-    let mut wire = random_walk(n, heading);
+    let mut wire = util::random_walk(n, heading);
     wire.obstacles = (0..obstacles)
         .map(|i| pb::Obstacle {
             name: format!("s{i}"),

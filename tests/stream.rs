@@ -541,19 +541,23 @@ async fn fwav_serve_exits_within_grace_plus_one_second_after_sigterm() {
         l.local_addr().unwrap().port()
     };
     let grace = 1.0;
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fwav"))
-        .args([
-            "serve",
-            "--listen",
-            &format!("127.0.0.1:{port}"),
-            "--shutdown-grace-s",
-            &grace.to_string(),
-        ])
-        .env_remove("FWAV_DRAIN_MODE")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = util::KillOnDrop(
+        std::process::Command::new(env!("CARGO_BIN_EXE_fwav"))
+            .args([
+                "serve",
+                "--listen",
+                &format!("127.0.0.1:{port}"),
+                "--shutdown-grace-s",
+                &grace.to_string(),
+                "--admin-listen",
+                "off",
+            ])
+            .env_remove("FWAV_DRAIN_MODE")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let url = format!("http://127.0.0.1:{port}");
     let mut channel = None;
     for _ in 0..200 {
@@ -570,39 +574,22 @@ async fn fwav_serve_exits_within_grace_plus_one_second_after_sigterm() {
         .unwrap();
     s.accepted().await;
     track(&mut s, 5).await;
-    // A long request: one segment of 10^6 coefficients, sampled.
-    let mut flat = pb::flatness_service_client::FlatnessServiceClient::new(channel.clone())
-        .max_encoding_message_size(64 << 20);
-    let long = tokio::spawn(async move {
-        let coeffs: Vec<f64> = (0..1_000_000).map(|i| 1e-9 / (1.0 + i as f64)).collect();
-        flat.evaluate_flatness(pb::EvaluateFlatnessRequest {
-            trajectory: Some(pb::Trajectory {
-                segments: vec![pb::PolynomialSegment {
-                    duration_s: 1.0,
-                    x: coeffs.clone(),
-                    y: coeffs,
-                    z: vec![0.0],
-                }],
-            }),
-            sampling: Some(pb::Sampling {
-                rate_hz: 1000.0,
-                ..Default::default()
-            }),
-            ..Default::default()
-        })
-        .await
-    });
+    // A long request within the published limits: the random walk
+    // of 200 waypoints with speed and heading limits (seconds of planning).
+    let mut plan = pb::planning_service_client::PlanningServiceClient::new(channel.clone());
+    let long =
+        tokio::spawn(async move { plan.plan_trajectory(util::random_walk(200, true)).await });
     tokio::time::sleep(Duration::from_millis(1500)).await;
     assert!(!long.is_finished(), "the long request should still run");
     let t0 = Instant::now();
     // SAFETY: sending a signal to our own child process.
-    let rc = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let rc = unsafe { libc::kill(child.0.id() as libc::pid_t, libc::SIGTERM) };
     assert_eq!(rc, 0);
     let fin = s.command().await;
     assert_eq!(fin.mode(), pb::ControlMode::Holding);
     assert_eq!(s.end().await.reason(), pb::SessionEndReason::ServerShutdown);
     let status = loop {
-        if let Some(st) = child.try_wait().unwrap() {
+        if let Some(st) = child.0.try_wait().unwrap() {
             break st;
         }
         assert!(

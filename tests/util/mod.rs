@@ -128,3 +128,67 @@ pub fn read_pb_trajectory(rel: &str) -> pb::Trajectory {
 pub fn violations(status: &tonic::Status) -> Vec<(String, String)> {
     fwav::api::status::field_violations(status)
 }
+
+/// Deterministic xorshift64 numbers in [0, 1).
+pub fn rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The hard case: a random walk of `n` waypoints (0.3 m steps),
+/// allocated times, `vh 1.0, vv 0.5` and optionally `heading 1.5 rad/s`.
+pub fn random_walk(n: usize, heading: bool) -> pb::PlanTrajectoryRequest {
+    let mut r = rng(0x5eed_0000 + n as u64);
+    let mut p = [0.0_f64; 3];
+    let mut waypoints = Vec::with_capacity(n);
+    for _ in 0..n {
+        let th = 2.0 * std::f64::consts::PI * r();
+        let dz = 0.1 * (2.0 * r() - 1.0);
+        p[0] += 0.3 * th.cos();
+        p[1] += 0.3 * th.sin();
+        p[2] += dz;
+        waypoints.push(pb::Waypoint {
+            position_m: Some(fwav::api::planning::v3(p[0], p[1], p[2])),
+            time_s: None,
+        });
+    }
+    let th = 2.0 * std::f64::consts::PI * r();
+    pb::PlanTrajectoryRequest {
+        start: Some(pb::BoundaryState {
+            position_m: Some(fwav::api::planning::v3(0.0, 0.0, 0.0)),
+            ..Default::default()
+        }),
+        goal: Some(pb::BoundaryState {
+            position_m: Some(fwav::api::planning::v3(
+                p[0] + 0.3 * th.cos(),
+                p[1] + 0.3 * th.sin(),
+                p[2],
+            )),
+            ..Default::default()
+        }),
+        waypoints,
+        limits: Some(pb::PlanLimits {
+            max_horizontal_speed_mps: Some(1.0),
+            max_vertical_speed_mps: Some(0.5),
+            max_heading_rate_radps: heading.then_some(1.5),
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+/// A child process that is killed (and reaped) when dropped, so a test that
+/// fails midway leaves no server behind holding its ports.
+pub struct KillOnDrop(pub std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
