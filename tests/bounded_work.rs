@@ -717,16 +717,12 @@ fn peak_memory() {
     let b = Budget::unlimited().with_deadline(t0 + Duration::from_secs(30));
     let out = planner::plan_budgeted(&req, &b);
     let el = t0.elapsed();
-    let what = match &out {
-        Ok(o) => format!("{:?}", std::mem::discriminant(o)),
-        Err(e) => e.to_string(),
-    };
     let status = match &out {
-        Ok(planner::PlanOutcome::Ok(_)) => "OK",
-        Ok(planner::PlanOutcome::Infeasible { .. }) => "INFEASIBLE",
-        Ok(planner::PlanOutcome::NotConverged { .. }) => "NOT_CONVERGED",
-        Ok(planner::PlanOutcome::SolverFailure { .. }) => "SOLVER_FAILURE",
-        Err(_) => what.as_str(),
+        Ok(planner::PlanOutcome::Ok(_)) => "OK".to_owned(),
+        Ok(planner::PlanOutcome::Infeasible { .. }) => "INFEASIBLE".to_owned(),
+        Ok(planner::PlanOutcome::NotConverged { .. }) => "NOT_CONVERGED".to_owned(),
+        Ok(planner::PlanOutcome::SolverFailure { .. }) => "SOLVER_FAILURE".to_owned(),
+        Err(e) => e.to_string(),
     };
     println!(
         "MEM waypoints {n} heading {heading} obstacles {obstacles}: {segments} segments, {units} units: {status} after {:.2} s, peak RSS {} MiB (before {} MiB)",
