@@ -148,9 +148,13 @@ impl ServerLimits {
     }
 }
 
-/// Default of [`ServerLimits::max_plan_constraint_units`] (set from the
-/// measurements in BENCHMARKS.md, "Bounded work").
-pub const DEFAULT_MAX_PLAN_CONSTRAINT_UNITS: usize = 1_500;
+/// Default of [`ServerLimits::max_plan_constraint_units`], set from the
+/// measurements in BENCHMARKS.md ("Bounded work"): the heaviest case found,
+/// a random walk with horizontal, vertical and heading-rate limits, grows
+/// to about 0.65 MiB per segment within the 30 s call timeout (333 segments:
+/// 218 MiB), so two such requests at the limit (266 segments, 798 units; the
+/// deploy files give 2 CPUs, hence 2 work slots) stay well inside 512 MiB.
+pub const DEFAULT_MAX_PLAN_CONSTRAINT_UNITS: usize = 800;
 
 impl Default for ServerLimits {
     fn default() -> Self {
