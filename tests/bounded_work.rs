@@ -359,7 +359,7 @@ async fn published_limits_are_the_enforced_ones() {
         l.max_waypoints as usize
     ];
     check_limits(&req, &defaults).expect("published max_waypoints is accepted");
-    req.waypoints.push(req.waypoints[0].clone());
+    req.waypoints.push(req.waypoints[0]);
     let e = check_limits(&req, &defaults).unwrap_err();
     assert_eq!(util::violations(&e)[0].0, "waypoints");
     assert!(

@@ -460,7 +460,7 @@ pub fn closed_loop_budgeted(
     let mut diverged = None;
     let traj = &cfg.trajectory;
     for k in 0..n_steps {
-        if k % CHECK_EVERY_STEPS == 0 {
+        if k.is_multiple_of(CHECK_EVERY_STEPS) {
             budget.check()?;
         }
         let t = sim.time_s();

@@ -229,7 +229,7 @@ pub fn evaluate_budgeted(
     let mut tracker = FeasibilityTracker::new();
     let mut ev = fasteval::Evaluator::new(traj);
     for k in 0..count {
-        if k % CHECK_EVERY_SAMPLES == 0 {
+        if k.is_multiple_of(CHECK_EVERY_SAMPLES) {
             budget.check()?;
         }
         let t = sampling.time(k, count, start, end);

@@ -251,7 +251,7 @@ fn accumulate_recorded_budgeted(
     let mut acc = TrackingAccumulator::new();
     let mut prev_time = f64::NAN;
     for (i, s) in window.iter().enumerate() {
-        if i % CHECK_EVERY_SAMPLES == 0 {
+        if i.is_multiple_of(CHECK_EVERY_SAMPLES) {
             budget.check()?;
         }
         if options.drop_duplicate_times && s.time_s == prev_time {

@@ -359,7 +359,7 @@ pub fn solve_budgeted(qp: &DenseQp, budget: &Budget) -> DualOutcome {
             if steps > qp.max_steps {
                 return DualOutcome::Failed("step limit");
             }
-            if steps % CHECK_EVERY == 0
+            if steps.is_multiple_of(CHECK_EVERY)
                 && let Err(i) = budget.check()
             {
                 return DualOutcome::Interrupted(i);

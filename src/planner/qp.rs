@@ -1030,7 +1030,7 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             if !on {
                 continue;
             }
-            if k % 1024 == 0
+            if k.is_multiple_of(1024)
                 && let Err(i) = check(spec.budget)
             {
                 return QpResult::Interrupted(i);

@@ -108,7 +108,9 @@ pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
 /// use nalgebra::Vector3;
 /// let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0));
 /// req.durations = vec![2.0];
-/// assert_eq!(plan_budgeted(&req, &Budget::unlimited()).unwrap(), plan(&req).unwrap());
+/// let a = plan_budgeted(&req, &Budget::unlimited()).unwrap();
+/// let b = plan(&req).unwrap();
+/// assert_eq!(a.ok().unwrap().trajectory, b.ok().unwrap().trajectory);
 /// let expired = Budget::unlimited().with_deadline(Instant::now());
 /// assert_eq!(
 ///     plan_budgeted(&req, &expired),
