@@ -276,14 +276,14 @@ async fn random_and_mutated_bodies_never_get_internal() {
     let server = util::spawn_server().await;
     let channel = server.channel().await;
     let rpcs = rpcs();
-    let jobs: Vec<(usize, Vec<u8>)> = (0..cases)
-        .map(|k| {
-            let i = k as usize % rpcs.len();
-            (i, body(&mut rng, &rpcs[i].seed))
-        })
-        .collect();
+    let rpcs = &rpcs;
+    // Bodies are made as they are sent (memory stays flat for long runs).
+    let jobs = (0..cases).map(|k| {
+        let i = k as usize % rpcs.len();
+        (i, body(&mut rng, &rpcs[i].seed))
+    });
     let t0 = Instant::now();
-    let results: Vec<(usize, Code, Duration, Vec<u8>)> = futures::stream::iter(jobs)
+    let results: Vec<(usize, Code, Duration)> = futures::stream::iter(jobs)
         .map(|(i, b)| {
             let channel = channel.clone();
             let (path, streaming) = (rpcs[i].path, rpcs[i].streaming);
@@ -295,7 +295,11 @@ async fn random_and_mutated_bodies_never_get_internal() {
                         .unwrap_or_else(|_| {
                             panic!("{path}: no answer within {CALL_BOUND:?} to {b:?}")
                         });
-                (i, code, t.elapsed(), b)
+                assert!(
+                    !matches!(code, Code::Internal | Code::Unknown),
+                    "{path}: {code:?} for body {b:?}"
+                );
+                (i, code, t.elapsed())
             }
         })
         .buffer_unordered(16)
@@ -304,14 +308,9 @@ async fn random_and_mutated_bodies_never_get_internal() {
     let took = t0.elapsed();
     let mut by: BTreeMap<(&str, String), usize> = BTreeMap::new();
     let mut slowest = Duration::ZERO;
-    for (i, code, d, b) in &results {
+    for (i, code, d) in &results {
         *by.entry((rpcs[*i].path, format!("{code:?}"))).or_default() += 1;
         slowest = slowest.max(*d);
-        assert!(
-            !matches!(code, Code::Internal | Code::Unknown),
-            "{}: {code:?} for body {b:?}",
-            rpcs[*i].path
-        );
     }
     eprintln!(
         "{cases} bodies in {took:?} ({:.0}/s), slowest call {slowest:?}",
@@ -322,7 +321,7 @@ async fn random_and_mutated_bodies_never_get_internal() {
     }
     assert_eq!(results.len() as u64, cases);
     // Every RPC got both refusals and (from mutations that stay valid) answers.
-    for r in &rpcs {
+    for r in rpcs {
         let invalid = by
             .get(&(r.path, "InvalidArgument".to_owned()))
             .copied()
