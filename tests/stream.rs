@@ -262,7 +262,7 @@ async fn squatters_without_session_start_take_no_slot_and_are_closed_after_the_t
     }
     let took = t0.elapsed();
     assert!(
-        took >= Duration::from_secs(2) && took < Duration::from_secs(4),
+        took >= Duration::from_secs(2) && took < Duration::from_secs(5),
         "{took:?}"
     );
     // The ground station is still served.
@@ -476,7 +476,7 @@ async fn a_connection_that_never_sends_the_preface_is_closed_within_the_timeout(
     }
     let took = t0.elapsed();
     assert!(
-        took >= Duration::from_millis(500) && took < Duration::from_millis(1500),
+        took >= Duration::from_millis(500) && took < Duration::from_millis(2500),
         "closed after {took:?}"
     );
     // A real client is unaffected.

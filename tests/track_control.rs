@@ -605,7 +605,7 @@ async fn session_limit_is_enforced_with_resource_exhausted() {
     let mut third = Stream::open(&mut client, In::Start(start(5.0)))
         .await
         .unwrap();
-    let e = third.next().await.err().expect("third refused");
+    let e = third.next().await.expect_err("third refused");
     assert_eq!(e.code(), Code::ResourceExhausted);
     a.close();
     a.end().await;
