@@ -493,3 +493,77 @@ fn estimator_config_errors_name_the_field() {
         assert_eq!(cfg.validate().unwrap_err().field, field);
     }
 }
+
+#[test]
+fn drain_holds_with_the_controller_on_the_last_good_state() {
+    let mut s = session(SessionConfig::new(line()));
+    for k in 1..=5u64 {
+        s.on_state(&state(k, 0.1 * k as f64, 0.2 + 0.04 * k as f64));
+    }
+    // a bad state after the last good one changes nothing
+    let bad = s.on_state(&state(u64::MAX, 0.6, 0.0));
+    assert_eq!(bad.command.mode, CommandMode::Failsafe);
+    let steps = s.controller().steps;
+    let (cmd, end) = s.drain(DrainMode::Hold, 0.25);
+    assert_eq!(cmd.mode, CommandMode::Holding);
+    assert_eq!(cmd.failsafe_reason, SHUTDOWN_REASON);
+    assert_eq!((cmd.sequence, cmd.sample_time_s), (6, 0.5 + 0.25));
+    assert_eq!(cmd.valid_until_s, 0.75 + 0.1);
+    // the law was asked to hold, and stepped once more, on the last good state
+    assert_eq!(s.controller().holds, 1);
+    assert_eq!(s.controller().steps, steps + 1);
+    assert_eq!(s.controller().hold_at, Vector3::new(0.4, 0.0, 1.0));
+    assert_eq!(end.reason, EndReason::ServerShutdown);
+    assert_eq!((end.commands_sent, end.states_received), (7, 6));
+    assert!(s.is_ended());
+
+    // failsafe mode, and hold mode without any good state: failsafe
+    let mut s = session(SessionConfig::new(line()));
+    s.on_state(&state(1, 0.1, 0.0));
+    let (cmd, _) = s.drain(DrainMode::Failsafe, 0.0);
+    assert_eq!(cmd.mode, CommandMode::Failsafe);
+    assert_eq!(cmd.failsafe_reason, SHUTDOWN_REASON);
+    let mut s = session(SessionConfig::new(line()));
+    let (cmd, end) = s.drain(DrainMode::Hold, 0.3);
+    assert_eq!(
+        (cmd.mode, cmd.sequence, cmd.sample_time_s),
+        (CommandMode::Failsafe, 0, 0.0)
+    );
+    assert_eq!(s.controller().steps, 0);
+    assert_eq!(end.reason, EndReason::ServerShutdown);
+}
+
+#[test]
+fn sequence_window_and_envelope_make_bad_states() {
+    let mut cfg = SessionConfig::new(line());
+    cfg.envelope.max_sequence_jump = 10;
+    let mut s = session(cfg);
+    let first = s.on_state(&state(MAX_SEQUENCE + 1, 0.0, 0.0));
+    assert!(
+        first
+            .command
+            .failsafe_reason
+            .contains("largest accepted sequence")
+    );
+    assert_eq!(
+        s.on_state(&state(5, 0.1, 0.0)).command.mode,
+        CommandMode::Tracking
+    );
+    let jump = s.on_state(&state(16, 0.2, 0.0));
+    assert!(
+        jump.command.failsafe_reason.contains("more than 10 ahead"),
+        "{}",
+        jump.command.failsafe_reason
+    );
+    assert_eq!(
+        s.on_state(&state(15, 0.2, 0.0)).command.mode,
+        CommandMode::Tracking
+    );
+    let mut far = state(16, 0.3, 0.0);
+    far.position = Some(Vector3::new(0.0, 1e300, 1e300));
+    let r = s.on_state(&far).command.failsafe_reason;
+    assert!(
+        r.contains("position_m has magnitude 1.414") && r.contains("e300 m"),
+        "{r}"
+    );
+}
