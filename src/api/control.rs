@@ -23,7 +23,8 @@
 //! 2. Each `VehicleState` is answered by exactly one `ActuatorCommand`
 //!    echoing its sequence number, `valid_until_s = sample_time_s +
 //!    command_validity_s`. The server never sends a command by itself, with
-//!    one exception: the watchdog failsafe (below).
+//!    two exceptions: the watchdog failsafe and the final command at server
+//!    shutdown (below).
 //! 3. The session ends with a `SessionEnd` (carrying the tracking report over
 //!    the tracking phase) and then the stream's status:
 //!

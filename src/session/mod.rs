@@ -13,7 +13,8 @@
 //! - Every state passed to [`Session::on_state`] gets exactly one command,
 //!   echoing its sequence number, with `valid_until = sample time +
 //!   command_validity_s`. The session never emits a command by itself except
-//!   the single failsafe of [`Session::on_watchdog`].
+//!   the single failsafe of [`Session::on_watchdog`] and the single final
+//!   command of [`Session::drain`] (server shutdown).
 //! - A state is *bad* when a value is missing or non-finite, the quaternion
 //!   norm is further than `quaternion_norm_tolerance` from 1, its sequence
 //!   number is not greater than the last good state's, or its sample time is
