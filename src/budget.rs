@@ -232,7 +232,12 @@ mod tests {
         assert_eq!(child.check(), Err(Interrupted::DeadlineExceeded));
         let (late_child, _c) = parent.child(Some(far + Duration::from_secs(1)));
         assert_eq!(late_child.deadline(), Some(far));
-        assert_eq!(parent.with_deadline(far + Duration::from_secs(5)).deadline(), Some(far));
+        assert_eq!(
+            parent
+                .with_deadline(far + Duration::from_secs(5))
+                .deadline(),
+            Some(far)
+        );
     }
 
     #[test]
