@@ -2,7 +2,7 @@
 //! on loopback: the final HOLDING / FAILSAFE command at shutdown, slots
 //! taken only by a valid SessionStart, the start timeout, per-caller
 //! limits, sequence wedging, the plausible envelope, the preface timeout,
-//! compact numbers, reflection of the google.rpc types, and `fwav serve`
+//! the idle-connection timeout, compact numbers, reflection of the google.rpc types, and `fwav serve`
 //! exiting within grace + 1 s after SIGTERM.
 
 mod util;
@@ -605,4 +605,125 @@ async fn fwav_serve_exits_within_grace_plus_one_second_after_sigterm() {
         "exited {took:?} after SIGTERM"
     );
     let _ = long.await;
+}
+
+/// Reads one HTTP/2 frame: (type, flags, stream id, payload).
+async fn read_frame(c: &mut tokio::net::TcpStream) -> std::io::Result<(u8, u8, u32, Vec<u8>)> {
+    let mut h = [0u8; 9];
+    c.read_exact(&mut h).await?;
+    let len = u32::from_be_bytes([0, h[0], h[1], h[2]]) as usize;
+    let id = u32::from_be_bytes([h[5], h[6], h[7], h[8]]) & 0x7fff_ffff;
+    let mut payload = vec![0u8; len];
+    c.read_exact(&mut payload).await?;
+    Ok((h[3], h[4], id, payload))
+}
+
+/// An HTTP/2 frame header plus payload.
+fn frame(kind: u8, flags: u8, id: u32, payload: &[u8]) -> Vec<u8> {
+    let len = payload.len() as u32;
+    let mut f = len.to_be_bytes()[1..].to_vec();
+    f.extend([kind, flags]);
+    f.extend(id.to_be_bytes());
+    f.extend(payload);
+    f
+}
+
+/// HPACK: a literal header without indexing, its name from static index `i` (< 15).
+fn hpack_indexed_name(i: u8, value: &str) -> Vec<u8> {
+    let mut v = vec![i, value.len() as u8];
+    v.extend(value.as_bytes());
+    v
+}
+
+#[tokio::test]
+async fn an_idle_connection_is_closed_after_the_idle_timeout_and_pings_do_not_keep_it() {
+    use tokio::io::AsyncWriteExt;
+    let server = util::spawn_server_with(config(|c| {
+        c.streams.idle_timeout = Some(Duration::from_secs(1));
+        // Server pings every 200 ms (answered below): not activity.
+        c.streams.http2_keepalive_interval = Some(Duration::from_millis(200));
+        c.streams.http2_keepalive_timeout = Duration::from_secs(5);
+    }))
+    .await;
+    let mut c = tokio::net::TcpStream::connect(server.addr).await.unwrap();
+    // Preface, empty SETTINGS, and one GetServerInfo call on stream 1.
+    let mut out = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n".to_vec();
+    out.extend(frame(0x4, 0, 0, &[]));
+    let mut headers = vec![0x83, 0x86]; // :method POST, :scheme http
+    headers.extend(hpack_indexed_name(4, "/fwav.v1.InfoService/GetServerInfo"));
+    headers.extend(hpack_indexed_name(1, "localhost")); // :authority
+    headers.extend([0x0f, 0x10, 16]); // content-type (static 31)
+    headers.extend(b"application/grpc");
+    headers.extend([0x00, 2]);
+    headers.extend(b"te");
+    headers.push(8);
+    headers.extend(b"trailers");
+    out.extend(frame(0x1, 0x4, 1, &headers)); // HEADERS, END_HEADERS
+    out.extend(frame(0x0, 0x1, 1, &[0, 0, 0, 0, 0])); // empty message, END_STREAM
+    c.write_all(&out).await.unwrap();
+
+    let mut answered = None; // when stream 1 ended
+    let mut pings = 0;
+    let mut data_bytes = 0;
+    let closed = tokio::time::timeout(Duration::from_secs(6), async {
+        loop {
+            match read_frame(&mut c).await {
+                Err(_) => return Instant::now(),
+                Ok((kind, flags, id, payload)) => match kind {
+                    0x4 if flags & 1 == 0 => {
+                        c.write_all(&frame(0x4, 1, 0, &[])).await.unwrap();
+                    }
+                    0x6 if flags & 1 == 0 => {
+                        pings += 1;
+                        c.write_all(&frame(0x6, 1, 0, &payload)).await.unwrap();
+                    }
+                    0x0 if id == 1 => data_bytes += payload.len(),
+                    0x1 if id == 1 && flags & 1 == 1 => answered = Some(Instant::now()),
+                    _ => {}
+                },
+            }
+        }
+    })
+    .await
+    .expect("idle connection still open after 6 s");
+    let answered = answered.expect("the call was answered (trailers on stream 1)");
+    assert!(data_bytes > 5, "an answer message came: {data_bytes} bytes");
+    let idle = closed - answered;
+    println!("idle connection closed {idle:?} after its last call ended ({pings} pings)");
+    assert!(
+        idle > Duration::from_millis(800) && idle < Duration::from_secs(3),
+        "closed {idle:?} after the call"
+    );
+    assert!(pings >= 3, "pings were answered meanwhile: {pings}");
+    // The server is unaffected.
+    let mut info = server.info().await;
+    info.get_server_info(pb::GetServerInfoRequest {})
+        .await
+        .unwrap();
+}
+
+#[tokio::test]
+async fn a_connection_with_an_open_track_control_stream_is_not_idle() {
+    let server = util::spawn_server_with(config(|c| {
+        c.streams.idle_timeout = Some(Duration::from_secs(1));
+    }))
+    .await;
+    let mut client = server.control().await;
+    let mut s = Stream::open(&mut client, Some(In::Start(start())))
+        .await
+        .unwrap();
+    s.accepted().await;
+    // A state every 300 ms for 3 s: every one answered on the same stream.
+    let t0 = Instant::now();
+    for k in 1..=10 {
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        s.send(In::State(state(k, 0.3 * k as f64))).await;
+        let c = s.command().await;
+        assert_eq!(c.sequence, k);
+    }
+    assert!(t0.elapsed() >= Duration::from_secs(3));
+    // Quiet (no state) for 1.5 s with the stream open: still not idle.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    s.send(In::State(state(11, 4.5))).await;
+    assert_eq!(s.command().await.sequence, 11);
 }

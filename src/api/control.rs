@@ -124,6 +124,7 @@ pub const DEFAULT_SESSION_START_TIMEOUT: Duration = Duration::from_secs(2);
 /// assert_eq!(c.session_start_timeout, Duration::from_secs(2));
 /// assert_eq!(c.max_sessions_per_caller, 8);
 /// assert_eq!(c.preface_timeout, Duration::from_secs(5));
+/// assert_eq!(c.idle_timeout, Some(Duration::from_secs(300)));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct StreamConfig {
@@ -154,6 +155,12 @@ pub struct StreamConfig {
     /// streams, and the streams open on it finish normally (none is cut)
     /// (`--max-connection-age-s`, default 1 h; `None`: no limit).
     pub max_connection_age: Option<Duration>,
+    /// A connection that has had no open gRPC stream (no call in flight,
+    /// no open TrackControl stream) for this time is closed
+    /// (`--idle-timeout-s`, default 300 s; `None`: never). HTTP/2 pings
+    /// are not activity; streams are counted, not bytes, so it works the
+    /// same under TLS (`crate::server::conn`).
+    pub idle_timeout: Option<Duration>,
 }
 
 impl Default for StreamConfig {
@@ -168,6 +175,7 @@ impl Default for StreamConfig {
             tcp_keepalive: Some(Duration::from_secs(60)),
             preface_timeout: Duration::from_secs(5),
             max_connection_age: Some(Duration::from_secs(3600)),
+            idle_timeout: Some(Duration::from_secs(300)),
         }
     }
 }

@@ -63,6 +63,10 @@ pub struct ServeArgs {
     /// finish; 0: no limit).
     #[arg(long, env = "FWAV_MAX_CONNECTION_AGE_S", default_value_t = 3600.0)]
     pub max_connection_age_s: f64,
+    /// Seconds a connection may stay without an open gRPC stream (no call
+    /// in flight, no TrackControl stream) before it is closed (0: never).
+    #[arg(long, env = "FWAV_IDLE_TIMEOUT_S", default_value_t = 300.0)]
+    pub idle_timeout_s: f64,
     /// Deadline of every PlanTrajectory, EvaluateFlatness, SimulateFlight
     /// and EvaluateTracking call, s (a client's shorter grpc-timeout wins).
     #[arg(long, env = "FWAV_CALL_TIMEOUT_S", default_value_t = 30.0)]
@@ -175,6 +179,8 @@ impl ServeArgs {
         s.preface_timeout = secs("preface-timeout-s", self.preface_timeout_s)?;
         let age = secs("max-connection-age-s", self.max_connection_age_s)?;
         s.max_connection_age = (!age.is_zero()).then_some(age);
+        let idle = secs("idle-timeout-s", self.idle_timeout_s)?;
+        s.idle_timeout = (!idle.is_zero()).then_some(idle);
         if !(self.call_timeout_s.is_finite() && self.call_timeout_s > 0.0) {
             return Err(CliError::Other(format!(
                 "--call-timeout-s must be finite and > 0, got {}",

@@ -4,8 +4,10 @@
 //!
 //! Connections ([`crate::api::control::StreamConfig`]): HTTP/2 keepalive
 //! pings (a peer that does not answer is disconnected), TCP keepalive, a
-//! maximum connection age (GOAWAY; open streams finish), and a timeout for
-//! connections that never send the HTTP/2 preface ([`conn::PrefaceGuard`]).
+//! maximum connection age (GOAWAY; open streams finish), a timeout for
+//! connections that never send the HTTP/2 preface, and an idle timeout that
+//! closes a connection without an open gRPC stream ([`conn::PrefaceGuard`],
+//! streams counted by [`conn::ActivityLayer`]).
 //! Request bodies that do not decode are `INVALID_ARGUMENT`
 //! ([`crate::api::codec`]). Reflection also serves the `google.rpc` types
 //! of the error details (`BadRequest`).
@@ -173,7 +175,14 @@ impl RunningServer {
             .with_work(config.work.clone()),
         );
         let (health_reporter, _) = tonic_health::server::health_reporter();
-        let router = router(ctx, health_reporter.clone(), &config.security).await?;
+        let connections = conn::Connections::new();
+        let router = router(
+            ctx,
+            health_reporter.clone(),
+            &config.security,
+            connections.clone(),
+        )
+        .await?;
         let admin = match config.admin {
             Some(a) => Some(admin::AdminServer::start(a, health_reporter, shutdown.clone()).await?),
             None => None,
@@ -181,12 +190,17 @@ impl RunningServer {
         let signal = shutdown.clone();
         // Accepted sockets get TCP_NODELAY: small gRPC frames (one command
         // per state) must not wait for Nagle's algorithm and delayed ACKs;
-        // and TCP keepalive, and a preface timeout.
+        // and TCP keepalive, a preface timeout and an idle timeout.
         let preface = config.streams.preface_timeout;
+        let idle = config.streams.idle_timeout;
         let incoming = TcpIncoming::from(listener)
             .with_nodelay(Some(true))
             .with_keepalive(config.streams.tcp_keepalive)
-            .map(move |conn| conn.map(|stream| conn::PrefaceGuard::new(stream, preface)));
+            .map(move |conn| {
+                conn.map(|stream| {
+                    conn::PrefaceGuard::new(stream, preface).with_idle_timeout(idle, &connections)
+                })
+            });
         let task = tokio::spawn(async move {
             router
                 .serve_with_incoming_shutdown(incoming, signal.wait())
@@ -259,11 +273,14 @@ fn flatten(
 pub type LayeredRouter = tonic::transport::server::Router<security::Layers>;
 
 /// The tonic router with every service, health (its statuses kept in
-/// `health_reporter`) and reflection.
+/// `health_reporter`) and reflection; the streams of each call are counted
+/// in the activity record of its connection in `connections` (where
+/// [`conn::PrefaceGuard::with_idle_timeout`] registers it).
 pub async fn router(
     ctx: Arc<ServiceContext>,
     health_reporter: tonic_health::server::HealthReporter,
     security: &SecurityConfig,
+    connections: Arc<conn::Connections>,
 ) -> Result<LayeredRouter, ServerError> {
     use pb::control_service_server::ControlServiceServer;
     use pb::evaluation_service_server::EvaluationServiceServer;
@@ -323,9 +340,15 @@ pub async fn router(
         .build_v1alpha()?;
 
     let streams = &ctx.streams;
-    // Layers: metrics outermost (so refused calls are counted too), then auth.
+    // Layers: connection activity outermost (every call keeps its
+    // connection open), then metrics (so refused calls are counted too),
+    // then auth.
     let mut builder = security
-        .server_builder(tonic::transport::Server::builder().layer(telemetry::GrpcMetricsLayer))?
+        .server_builder(
+            tonic::transport::Server::builder()
+                .layer(conn::ActivityLayer::new(connections))
+                .layer(telemetry::GrpcMetricsLayer),
+        )?
         .http2_keepalive_interval(streams.http2_keepalive_interval)
         .http2_keepalive_timeout(Some(streams.http2_keepalive_timeout));
     if let Some(age) = streams.max_connection_age {

@@ -77,10 +77,15 @@ pub fn is_loopback(ip: IpAddr) -> bool {
     ip.to_canonical().is_loopback()
 }
 
-/// The server's tower layers, outermost first: the metrics layer
-/// ([`super::telemetry::GrpcMetricsLayer`], so refused calls are counted), then
-/// the auth layer that [`SecurityConfig::server_builder`] adds.
-pub type Layers = Stack<AuthLayer, Stack<super::telemetry::GrpcMetricsLayer, Identity>>;
+/// The server's tower layers, outermost first: the connection activity
+/// layer ([`super::conn::ActivityLayer`], so every call, refused or not,
+/// keeps its connection from the idle timeout), the metrics layer
+/// ([`super::telemetry::GrpcMetricsLayer`], so refused calls are counted),
+/// then the auth layer that [`SecurityConfig::server_builder`] adds.
+pub type Layers = Stack<
+    AuthLayer,
+    Stack<super::telemetry::GrpcMetricsLayer, Stack<super::conn::ActivityLayer, Identity>>,
+>;
 
 impl SecurityConfig {
     /// The loopback rule for `addr` (see the module docs), logging what it

@@ -162,6 +162,12 @@ pub const METRICS: &[MetricInfo] = &[
         help: "TrackControl streams refused or closed before a session, by reason.",
     },
     MetricInfo {
+        name: super::conn::CONNECTIONS_CLOSED_TOTAL,
+        kind: MetricKind::Counter,
+        labels: &["reason"],
+        help: "Connections the server closed, by reason (preface: no HTTP/2 preface in time; idle: no open stream for the idle timeout).",
+    },
+    MetricInfo {
         name: BUILD_INFO,
         kind: MetricKind::Gauge,
         labels: &["version", "commit"],
