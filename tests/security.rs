@@ -1,7 +1,8 @@
 //! TLS, mutual TLS, bearer tokens with scopes and the loopback rule,
 //! against the real server on loopback, with certificates made here (rcgen):
 //! a CA, a server certificate for `localhost` and 127.0.0.1, a client
-//! certificate from that CA and one from another CA.
+//! certificate from that CA and one from another CA. Also the idle timeout
+//! under TLS (streams are found through `TlsConnectInfo`).
 
 mod util;
 
@@ -920,4 +921,102 @@ async fn cli_clients_use_tls_client_certificates_and_tokens() {
         "{stdout}"
     );
     t.server.shutdown().await.unwrap();
+}
+
+/// `fwav_connections_closed_total{reason="idle"}` of this process.
+fn idle_closes() -> u64 {
+    let text = fwav::server::telemetry::prometheus().render();
+    text.lines()
+        .find_map(|l| l.strip_prefix("fwav_connections_closed_total{reason=\"idle\"} "))
+        .map_or(0, |n| n.trim().parse().unwrap())
+}
+
+#[tokio::test]
+async fn under_tls_an_open_stream_keeps_its_connection_and_an_idle_one_is_closed() {
+    use pb::track_control_request::Message as In;
+    use pb::track_control_response::Message as Out;
+    let pki = Pki::new();
+    let mut config = ServerConfig {
+        security: SecurityConfig {
+            tls: Some(pki.server_tls(false)),
+            ..Default::default()
+        },
+        ..ServerConfig::default()
+    };
+    config.streams.idle_timeout = Some(Duration::from_secs(1));
+    let t = util::spawn_server_with(config).await;
+    let ch = channel(format!("https://{}", t.addr), Some(pki.client_tls()))
+        .await
+        .unwrap();
+    let mut client = pb::control_service_client::ControlServiceClient::new(ch.clone());
+    let (tx, rx) = mpsc::channel(4);
+    let req = |m| pb::TrackControlRequest { message: Some(m) };
+    tx.send(req(In::Start(pb::SessionStart {
+        trajectory: Some(pb::Trajectory {
+            segments: vec![pb::PolynomialSegment {
+                duration_s: 10.0,
+                x: vec![0.0, 0.4],
+                y: vec![0.0],
+                z: vec![0.0],
+            }],
+        }),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        watchdog_timeout_s: Some(30.0),
+        ..Default::default()
+    })))
+    .await
+    .unwrap();
+    let mut rx = client
+        .track_control(ReceiverStream::new(rx))
+        .await
+        .unwrap()
+        .into_inner();
+    let next = |m: Option<pb::TrackControlResponse>| m.and_then(|r| r.message);
+    assert!(matches!(
+        next(rx.message().await.unwrap()),
+        Some(Out::Accepted(_))
+    ));
+    // 2.5 s with the stream open and quiet: the connection stays (the
+    // stream is found through TlsConnectInfo).
+    let before = idle_closes();
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    let v = |x, y, z| Some(pb::Vector3 { x, y, z });
+    tx.send(req(In::State(pb::VehicleState {
+        sequence: 1,
+        sample_time_s: 0.1,
+        position_m: v(0.04, 0.0, 0.0),
+        velocity_mps: v(0.4, 0.0, 0.0),
+        attitude: Some(pb::Quaternion {
+            w: 1.0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        }),
+        angular_velocity_radps: v(0.0, 0.0, 0.0),
+    })))
+    .await
+    .unwrap();
+    match next(rx.message().await.unwrap()) {
+        Some(Out::Command(c)) => assert_eq!(c.sequence, 1),
+        other => panic!("expected a command, got {other:?}"),
+    }
+    assert_eq!(
+        idle_closes(),
+        before,
+        "no idle close while the stream is open"
+    );
+    // End the stream, keep the channel: the idle connection is closed.
+    drop(tx);
+    while let Ok(Some(_)) = rx.message().await {}
+    drop(rx);
+    let ended = Instant::now();
+    while idle_closes() == before {
+        assert!(
+            ended.elapsed() < Duration::from_secs(3),
+            "the idle TLS connection was not closed within 3 s"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let took = ended.elapsed();
+    assert!(took > Duration::from_millis(800), "closed after {took:?}");
 }
