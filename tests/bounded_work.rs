@@ -585,6 +585,10 @@ fn stop_latency() {
             plan(2000, false),
         ),
         (
+            "plan: 265-waypoint random walk, vh + vv + heading (the largest allowed: 798 units)",
+            plan(265, true),
+        ),
+        (
             "plan: 500-waypoint random walk, vh + vv + heading",
             plan(500, true),
         ),

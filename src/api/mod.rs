@@ -155,6 +155,10 @@ impl ServerLimits {
 /// to about 0.65 MiB per segment within the 30 s call timeout (333 segments:
 /// 218 MiB), so two such requests at the limit (266 segments, 798 units; the
 /// deploy files give 2 CPUs, hence 2 work slots) stay well inside 512 MiB.
+/// Not set by stop latency: a cancelled plan at this size stops within
+/// 57-198 ms in a release build (one clarabel iteration or set-up on the
+/// large QP is not interruptible), and at 600 units within 25-82 ms, so no
+/// nearby value meets the 50 ms target reliably (see BENCHMARKS.md).
 pub const DEFAULT_MAX_PLAN_CONSTRAINT_UNITS: usize = 800;
 
 impl Default for ServerLimits {
