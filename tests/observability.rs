@@ -532,19 +532,7 @@ async fn track_control_duration_is_the_stream_life_and_a_dropped_stream_is_cance
         )
     };
     let sum = |e: &Exposition| e.value("fwav_grpc_request_duration_seconds_sum", &[("rpc", TRACK)]);
-    let start = pb::SessionStart {
-        trajectory: Some(pb::Trajectory {
-            segments: vec![pb::PolynomialSegment {
-                duration_s: 10.0,
-                x: vec![0.0, 0.4],
-                y: vec![0.0],
-                z: vec![0.0],
-            }],
-        }),
-        start_mode: pb::StartMode::TrackImmediately as i32,
-        watchdog_timeout_s: Some(5.0),
-        ..Default::default()
-    };
+    let start = util::line_session_start(5.0);
     let control = t.control().await;
     let open = |mut control: pb::control_service_client::ControlServiceClient<_>| {
         let (tx, rx) = tokio::sync::mpsc::channel(4);

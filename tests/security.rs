@@ -373,19 +373,7 @@ async fn open_session(
     let mut client = pb::control_service_client::ControlServiceClient::new(ch);
     let (tx, rx) = mpsc::channel(4);
     tx.send(pb::TrackControlRequest {
-        message: Some(In::Start(pb::SessionStart {
-            trajectory: Some(pb::Trajectory {
-                segments: vec![pb::PolynomialSegment {
-                    duration_s: 10.0,
-                    x: vec![0.0, 0.4],
-                    y: vec![0.0],
-                    z: vec![0.0],
-                }],
-            }),
-            start_mode: pb::StartMode::TrackImmediately as i32,
-            watchdog_timeout_s: Some(5.0),
-            ..Default::default()
-        })),
+        message: Some(In::Start(util::line_session_start(5.0))),
     })
     .await
     .unwrap();

@@ -31,18 +31,8 @@ fn v3(x: f64, y: f64, z: f64) -> Option<pb::Vector3> {
 
 fn start() -> pb::SessionStart {
     pb::SessionStart {
-        trajectory: Some(pb::Trajectory {
-            segments: vec![pb::PolynomialSegment {
-                duration_s: 10.0,
-                x: vec![0.0, 0.4],
-                y: vec![0.0],
-                z: vec![0.0],
-            }],
-        }),
-        start_mode: pb::StartMode::TrackImmediately as i32,
-        watchdog_timeout_s: Some(30.0),
         command_validity_s: Some(0.05),
-        ..Default::default()
+        ..util::line_session_start(30.0)
     }
 }
 

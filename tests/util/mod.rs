@@ -192,3 +192,21 @@ impl Drop for KillOnDrop {
         let _ = self.0.wait();
     }
 }
+
+/// A TrackControl session start on a 10 s line at 0.4 m/s along x from the
+/// origin, tracking from the first state, with `watchdog_timeout_s` (s).
+pub fn line_session_start(watchdog_timeout_s: f64) -> pb::SessionStart {
+    pb::SessionStart {
+        trajectory: Some(pb::Trajectory {
+            segments: vec![pb::PolynomialSegment {
+                duration_s: 10.0,
+                x: vec![0.0, 0.4],
+                y: vec![0.0],
+                z: vec![0.0],
+            }],
+        }),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        watchdog_timeout_s: Some(watchdog_timeout_s),
+        ..Default::default()
+    }
+}
