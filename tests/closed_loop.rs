@@ -1,5 +1,7 @@
 //! Closed-loop tests: the simulator flown by the section-IV controller.
 
+mod util;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -11,18 +13,7 @@ use fwav::trajectory::{Segment, Trajectory};
 use nalgebra::Vector3;
 
 fn data_dir() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/trajectories");
-    if p.is_dir() {
-        return p;
-    }
-    let alt = PathBuf::from("/work/shared/data/trajectories");
-    assert!(
-        alt.is_dir(),
-        "trajectory data not found at {} or {}",
-        p.display(),
-        alt.display()
-    );
-    alt
+    util::shared_data("trajectories")
 }
 
 fn load(name: &str) -> Arc<Trajectory> {

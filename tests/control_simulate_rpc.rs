@@ -13,21 +13,7 @@ use fwav::control::flight::closed_loop;
 /// from the crate root as the harness expects, or `/work/shared/data` when
 /// run from a worktree elsewhere; fails naming both paths.
 fn trajectory(rel: &str) -> pb::Trajectory {
-    let local = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    if local.exists() {
-        return util::read_pb_trajectory(rel);
-    }
-    let alt = std::path::PathBuf::from("/work/shared/data").join(rel);
-    let text = std::fs::read_to_string(&alt).unwrap_or_else(|e| {
-        panic!(
-            "reference data missing: {} and {}: {e}",
-            local.display(),
-            alt.display()
-        )
-    });
-    serde_json::from_str(&text).unwrap()
+    util::read_pb_trajectory(rel)
 }
 
 fn request(file: &str) -> pb::SimulateFlightRequest {

@@ -18,6 +18,7 @@
 //! (`stall_rule_answers_the_lowest_certified_cost_no_later`).
 
 mod planner_check;
+mod util;
 
 use std::path::PathBuf;
 
@@ -28,14 +29,7 @@ use fwav::trajectory::{Segment, Trajectory};
 use nalgebra::Vector3;
 
 fn data(name: &str) -> Trajectory {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/trajectories")
-        .join(name);
-    let p = if p.exists() {
-        p
-    } else {
-        PathBuf::from("/work/shared/data/trajectories").join(name)
-    };
+    let p = util::shared_data(&format!("trajectories/{name}"));
     let text = std::fs::read_to_string(&p)
         .unwrap_or_else(|e| panic!("reference data {} missing: {e}", p.display()));
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
