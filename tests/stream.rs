@@ -24,6 +24,7 @@ use tonic::Code;
 use tonic::transport::Channel;
 
 type Client = pb::control_service_client::ControlServiceClient<Channel>;
+use util::ControlStream as Stream;
 
 fn v3(x: f64, y: f64, z: f64) -> Option<pb::Vector3> {
     Some(pb::Vector3 { x, y, z })
@@ -55,71 +56,6 @@ fn state(seq: u64, t: f64) -> pb::VehicleState {
 
 fn req(m: In) -> pb::TrackControlRequest {
     pb::TrackControlRequest { message: Some(m) }
-}
-
-struct Stream {
-    tx: mpsc::Sender<pb::TrackControlRequest>,
-    rx: tonic::Streaming<pb::TrackControlResponse>,
-}
-
-impl Stream {
-    /// Opens a stream, sending `first` if given.
-    async fn open(client: &mut Client, first: Option<In>) -> Result<Self, tonic::Status> {
-        let (tx, rx) = mpsc::channel(64);
-        if let Some(m) = first {
-            tx.send(req(m)).await.unwrap();
-        }
-        let rx = client
-            .track_control(ReceiverStream::new(rx))
-            .await?
-            .into_inner();
-        Ok(Self { tx, rx })
-    }
-
-    async fn send(&self, m: In) {
-        self.tx.send(req(m)).await.expect("request stream open");
-    }
-
-    async fn next(&mut self) -> Result<Option<Out>, tonic::Status> {
-        Ok(self
-            .rx
-            .message()
-            .await?
-            .map(|r| r.message.expect("response has a message")))
-    }
-
-    async fn accepted(&mut self) {
-        match self.next().await {
-            Ok(Some(Out::Accepted(_))) => {}
-            other => panic!("expected SessionAccepted, got {other:?}"),
-        }
-    }
-
-    async fn command(&mut self) -> pb::ActuatorCommand {
-        match self.next().await {
-            Ok(Some(Out::Command(c))) => c,
-            other => panic!("expected a command, got {other:?}"),
-        }
-    }
-
-    async fn end(&mut self) -> pb::SessionEnd {
-        match self.next().await {
-            Ok(Some(Out::End(e))) => e,
-            other => panic!("expected SessionEnd, got {other:?}"),
-        }
-    }
-
-    /// The status that ends the stream (after any messages, which are returned).
-    async fn status(&mut self) -> (Vec<Out>, tonic::Status) {
-        let mut seen = Vec::new();
-        loop {
-            match self.next().await {
-                Ok(Some(m)) => seen.push(m),
-                Ok(None) => return (seen, tonic::Status::ok("")),
-                Err(e) => return (seen, e),
-            }
-        }
-    }
 }
 
 fn config(f: impl FnOnce(&mut ServerConfig)) -> ServerConfig {
@@ -304,7 +240,7 @@ async fn open_as(client: &mut Client, caller: Option<&str>) -> (Stream, Result<(
         r.metadata_mut().insert("x-test-caller", c.parse().unwrap());
     }
     let rx = client.track_control(r).await.unwrap().into_inner();
-    let mut s = Stream { tx, rx };
+    let mut s = Stream::from_parts(tx, rx);
     let got = match s.next().await {
         Ok(Some(Out::Accepted(_))) => Ok(()),
         Err(e) => Err(e.code()),

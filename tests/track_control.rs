@@ -12,12 +12,11 @@ use fwav::api::pb;
 use fwav::api::pb::track_control_request::Message as In;
 use fwav::api::pb::track_control_response::Message as Out;
 use fwav::server::ServerConfig;
-use tokio::sync::mpsc;
-use tokio_stream::wrappers::ReceiverStream;
 use tonic::Code;
 use tonic::transport::Channel;
 
 type Client = pb::control_service_client::ControlServiceClient<Channel>;
+use util::ControlStream as Stream;
 
 fn v3(x: f64, y: f64, z: f64) -> Option<pb::Vector3> {
     Some(pb::Vector3 { x, y, z })
@@ -77,69 +76,6 @@ fn req(m: In) -> pb::TrackControlRequest {
     pb::TrackControlRequest { message: Some(m) }
 }
 
-/// An open stream: the request sender and the response stream.
-struct Stream {
-    tx: Option<mpsc::Sender<pb::TrackControlRequest>>,
-    rx: tonic::Streaming<pb::TrackControlResponse>,
-}
-
-impl Stream {
-    async fn open(client: &mut Client, first: In) -> Result<Self, tonic::Status> {
-        let (tx, rx) = mpsc::channel(64);
-        tx.send(req(first)).await.unwrap();
-        let rx = client
-            .track_control(ReceiverStream::new(rx))
-            .await?
-            .into_inner();
-        Ok(Self { tx: Some(tx), rx })
-    }
-
-    fn sender(&self) -> mpsc::Sender<pb::TrackControlRequest> {
-        self.tx.clone().expect("request stream open")
-    }
-
-    /// Half-closes the request stream.
-    fn close(&mut self) {
-        self.tx = None;
-    }
-
-    async fn send(&self, m: In) {
-        self.sender()
-            .send(req(m))
-            .await
-            .expect("request stream open");
-    }
-
-    async fn next(&mut self) -> Result<Option<Out>, tonic::Status> {
-        Ok(self
-            .rx
-            .message()
-            .await?
-            .map(|r| r.message.expect("response has a message")))
-    }
-
-    async fn accepted(&mut self) -> pb::SessionAccepted {
-        match self.next().await {
-            Ok(Some(Out::Accepted(a))) => a,
-            other => panic!("expected SessionAccepted, got {other:?}"),
-        }
-    }
-
-    async fn command(&mut self) -> pb::ActuatorCommand {
-        match self.next().await {
-            Ok(Some(Out::Command(c))) => c,
-            other => panic!("expected a command, got {other:?}"),
-        }
-    }
-
-    async fn end(&mut self) -> pb::SessionEnd {
-        match self.next().await {
-            Ok(Some(Out::End(e))) => e,
-            other => panic!("expected SessionEnd, got {other:?}"),
-        }
-    }
-}
-
 #[tokio::test]
 async fn each_state_gets_exactly_one_echoing_command_with_valid_until() {
     let server = util::spawn_server().await;
@@ -183,7 +119,7 @@ async fn each_state_gets_exactly_one_echoing_command_with_valid_until() {
     assert_eq!(report.sample_count, 40);
     assert!(report.position.unwrap().rms_m > 0.0);
     assert!(
-        s.rx.message().await.unwrap().is_none(),
+        s.next().await.unwrap().is_none(),
         "stream ends OK after SessionEnd"
     );
 }
@@ -505,7 +441,7 @@ async fn abort_answers_the_next_state_in_failsafe_and_hold_begin_change_modes() 
     assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
     assert_eq!(end.report.unwrap().sample_count, 1, "one state was tracked");
     assert_eq!((end.states_received, end.commands_sent), (4, 4));
-    assert!(s.rx.message().await.unwrap().is_none(), "OK after abort");
+    assert!(s.next().await.unwrap().is_none(), "OK after abort");
 }
 
 #[tokio::test]
@@ -533,7 +469,7 @@ async fn abort_without_a_further_state_gets_the_watchdog_failsafe_then_ok() {
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
     assert!(
-        s.rx.message().await.unwrap().is_none(),
+        s.next().await.unwrap().is_none(),
         "OK, not DEADLINE_EXCEEDED"
     );
 
@@ -552,7 +488,7 @@ async fn abort_without_a_further_state_gets_the_watchdog_failsafe_then_ok() {
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
     assert_eq!(end.commands_sent, 1);
-    assert!(s.rx.message().await.unwrap().is_none());
+    assert!(s.next().await.unwrap().is_none());
 }
 
 #[tokio::test]

@@ -210,3 +210,107 @@ pub fn line_session_start(watchdog_timeout_s: f64) -> pb::SessionStart {
         ..Default::default()
     }
 }
+
+/// A TrackControl stream as a ground station drives it: requests go through
+/// a channel (dropped by [`ControlStream::close`] to half-close), answers are
+/// read one message at a time.
+pub struct ControlStream {
+    tx: Option<tokio::sync::mpsc::Sender<pb::TrackControlRequest>>,
+    rx: tonic::Streaming<pb::TrackControlResponse>,
+}
+
+fn control_request(m: pb::track_control_request::Message) -> pb::TrackControlRequest {
+    pb::TrackControlRequest { message: Some(m) }
+}
+
+impl ControlStream {
+    /// Opens a stream, sending `first` (if any) before the call starts.
+    pub async fn open(
+        client: &mut pb::control_service_client::ControlServiceClient<Channel>,
+        first: impl Into<Option<pb::track_control_request::Message>>,
+    ) -> Result<Self, tonic::Status> {
+        let (tx, rx) = tokio::sync::mpsc::channel(64);
+        if let Some(m) = first.into() {
+            tx.send(control_request(m)).await.unwrap();
+        }
+        let rx = client
+            .track_control(tokio_stream::wrappers::ReceiverStream::new(rx))
+            .await?
+            .into_inner();
+        Ok(Self { tx: Some(tx), rx })
+    }
+
+    /// A stream from a request channel and the call's answers (for calls
+    /// opened by hand, e.g. with extra metadata).
+    pub fn from_parts(
+        tx: tokio::sync::mpsc::Sender<pb::TrackControlRequest>,
+        rx: tonic::Streaming<pb::TrackControlResponse>,
+    ) -> Self {
+        Self { tx: Some(tx), rx }
+    }
+
+    /// A sender of requests on this stream (while it is open).
+    pub fn sender(&self) -> tokio::sync::mpsc::Sender<pb::TrackControlRequest> {
+        self.tx.clone().expect("request stream open")
+    }
+
+    /// Half-closes the request stream.
+    pub fn close(&mut self) {
+        self.tx = None;
+    }
+
+    /// Sends one request.
+    pub async fn send(&self, m: pb::track_control_request::Message) {
+        self.sender()
+            .send(control_request(m))
+            .await
+            .expect("request stream open");
+    }
+
+    /// The next answer, `None` at the end of the stream.
+    pub async fn next(
+        &mut self,
+    ) -> Result<Option<pb::track_control_response::Message>, tonic::Status> {
+        Ok(self
+            .rx
+            .message()
+            .await?
+            .map(|r| r.message.expect("response has a message")))
+    }
+
+    /// The next answer, which must be SessionAccepted.
+    pub async fn accepted(&mut self) -> pb::SessionAccepted {
+        match self.next().await {
+            Ok(Some(pb::track_control_response::Message::Accepted(a))) => a,
+            other => panic!("expected SessionAccepted, got {other:?}"),
+        }
+    }
+
+    /// The next answer, which must be a command.
+    pub async fn command(&mut self) -> pb::ActuatorCommand {
+        match self.next().await {
+            Ok(Some(pb::track_control_response::Message::Command(c))) => c,
+            other => panic!("expected a command, got {other:?}"),
+        }
+    }
+
+    /// The next answer, which must be SessionEnd.
+    pub async fn end(&mut self) -> pb::SessionEnd {
+        match self.next().await {
+            Ok(Some(pb::track_control_response::Message::End(e))) => e,
+            other => panic!("expected SessionEnd, got {other:?}"),
+        }
+    }
+
+    /// The status that ends the stream (after any messages, which are returned).
+    pub async fn status(&mut self) -> (Vec<pb::track_control_response::Message>, tonic::Status) {
+        let mut seen = Vec::new();
+        loop {
+            match self.next().await {
+                Ok(Some(m)) => seen.push(m),
+                Ok(None) => return (seen, tonic::Status::ok("")),
+                Err(e) => return (seen, e),
+            }
+        }
+    }
+}
