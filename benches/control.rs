@@ -51,7 +51,7 @@ fn bench_step(c: &mut Criterion) {
         c,
         "controller_step_tracking_observer_off",
         Gains {
-            disturbance_observer_bandwidth_radps: 0.0,
+            disturbance_observer_bandwidth_rad_per_s: 0.0,
             hover_velocity_gain: 0.0,
             ..Gains::default()
         },
@@ -78,7 +78,7 @@ fn bench_estimator(c: &mut Criterion) {
             .unwrap();
     m.set_input(EstimatorInput {
         flap_command_hz: 11.0,
-        disturbance_mps2: Vector3::new(0.1, -0.2, 0.05),
+        disturbance_m_per_s2: Vector3::new(0.1, -0.2, 0.05),
         rudder_command_rad: 0.05,
         elevator_command_rad: -0.02,
     });

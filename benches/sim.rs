@@ -17,8 +17,8 @@ fn disturbed() -> SimConfig {
     SimConfig {
         control_period_s: Some(0.02),
         wind: WindConfig {
-            steady_mps: Vector3::new(0.2, 0.1, 0.0),
-            gust_std_mps: 0.2,
+            steady_m_per_s: Vector3::new(0.2, 0.1, 0.0),
+            gust_std_m_per_s: 0.2,
             gust_time_constant_s: 1.0,
             vertical_gusts: true,
         },

@@ -244,11 +244,14 @@ fn invalid_input_names_the_field() {
     s[1] = Some([0.0, f64::NAN, 0.0]);
     assert_eq!(
         field(&BandedProblem { start: s, ..ok }),
-        "start.acceleration_mps2"
+        "start.acceleration_m_per_s2"
     );
     let mut g = REST_JERK0;
     g[2] = Some([f64::INFINITY, 0.0, 0.0]);
-    assert_eq!(field(&BandedProblem { goal: g, ..ok }), "goal.jerk_mps3");
+    assert_eq!(
+        field(&BandedProblem { goal: g, ..ok }),
+        "goal.jerk_m_per_s3"
+    );
     assert_eq!(field(&BandedProblem { degree: 0, ..ok }), "options.degree");
     assert_eq!(field(&BandedProblem { degree: 99, ..ok }), "options.degree");
     assert_eq!(

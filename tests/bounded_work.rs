@@ -411,13 +411,13 @@ async fn small_configured_limits_are_published_and_enforced_over_the_wire() {
         })
         .collect();
     req.limits = Some(pb::PlanLimits {
-        max_horizontal_speed_mps: Some(5.0),
-        max_vertical_speed_mps: Some(5.0),
+        max_horizontal_speed_m_per_s: Some(5.0),
+        max_vertical_speed_m_per_s: Some(5.0),
         ..Default::default()
     });
     let r = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
     assert_eq!(r.status, pb::PlanStatus::Ok as i32, "{}", r.reason);
-    req.limits.as_mut().unwrap().max_acceleration_mps2 = Some(50.0);
+    req.limits.as_mut().unwrap().max_acceleration_m_per_s2 = Some(50.0);
     let e = c.plan_trajectory(req.clone()).await.unwrap_err();
     assert_eq!(e.code(), Code::InvalidArgument);
     let v = util::violations(&e);

@@ -112,7 +112,7 @@ fn hover_in_wind(gains: Gains, wind: Vector3<f64>) -> (fwav::sim::SimState, f64,
         SimConfig {
             control_period_s: Some(0.02),
             wind: WindConfig {
-                steady_mps: wind,
+                steady_m_per_s: wind,
                 ..WindConfig::default()
             },
             ..SimConfig::default()
@@ -169,7 +169,7 @@ fn observer_estimates_the_drag_of_a_steady_wind() {
     let p = fwav::vehicle::VehicleParams::default();
     let w = 0.5;
     let wind = Vector3::new(w, 0.0, 0.0);
-    let expected = p.body_drag_n_per_mps2[0] * w * w / p.mass_kg;
+    let expected = p.body_drag_n_s2_per_m2[0] * w * w / p.mass_kg;
     let (s, _, d) = hover_in_wind(Gains::default(), wind);
     println!("d_hat {d:?}, expected x {expected}");
     assert!(
@@ -182,13 +182,13 @@ fn observer_estimates_the_drag_of_a_steady_wind() {
     );
     assert!(s.velocity.norm() < 0.01, "v {:?}", s.velocity);
     let off = Gains {
-        disturbance_observer_bandwidth_radps: 0.0,
+        disturbance_observer_bandwidth_rad_per_s: 0.0,
         ..Gains::default()
     };
     let k_h = off.hover_velocity_gain;
     let (s_off, _, d_off) = hover_in_wind(off, wind);
     assert_eq!(d_off, Vector3::zeros());
-    let drift = expected / (k_h + 2.0 * w * p.body_drag_n_per_mps2[0] / p.mass_kg);
+    let drift = expected / (k_h + 2.0 * w * p.body_drag_n_s2_per_m2[0] / p.mass_kg);
     // 15 %: the tilt and the heading loop are not in the scalar balance
     assert!(
         (s_off.velocity.x - drift).abs() < 0.15 * drift,
@@ -359,10 +359,10 @@ fn literal_paper_surface_sign_diverges() {
     let traj = load("line-0p4mps.json");
     let mut cfg = flight(traj);
     cfg.truth = Some(cfg.model.clone());
-    for k in cfg.model.tail_flap_torque_nm_per_hz2_rad.iter_mut() {
+    for k in cfg.model.tail_flap_torque_n_m_per_hz2_rad.iter_mut() {
         *k = -*k;
     }
-    for k in cfg.model.tail_velocity_torque_nm_per_mps2_rad.iter_mut() {
+    for k in cfg.model.tail_velocity_torque_n_m_s2_per_m2_rad.iter_mut() {
         *k = -*k;
     }
     let r = closed_loop(&cfg).unwrap();
@@ -438,8 +438,8 @@ fn previous_paper_gains() -> Gains {
         elevator_gain: 1.0,
         rudder_rate_damping: 0.35,
         elevator_rate_damping: 0.2,
-        disturbance_observer_bandwidth_radps: 0.0,
-        disturbance_observer_limit_mps2: 3.0,
+        disturbance_observer_bandwidth_rad_per_s: 0.0,
+        disturbance_observer_limit_m_per_s2: 3.0,
         hover_velocity_gain: 0.0,
         ..Gains::default()
     }
@@ -650,10 +650,13 @@ fn sensing_choices() -> Vec<(&'static str, Sensing)> {
     // The noise and lead of `base`, overridden by `<prefix>_SIGMA_A`,
     // `<prefix>_SIGMA_ALPHA` and `<prefix>_LEAD` (exploration only).
     let overridden = |base: EstimatorConfig, prefix: &str| EstimatorConfig {
-        acceleration_noise_mps2: env(&format!("{prefix}_SIGMA_A"), base.acceleration_noise_mps2),
-        angular_acceleration_noise_radps2: env(
+        acceleration_noise_m_per_s2: env(
+            &format!("{prefix}_SIGMA_A"),
+            base.acceleration_noise_m_per_s2,
+        ),
+        angular_acceleration_noise_rad_per_s2: env(
             &format!("{prefix}_SIGMA_ALPHA"),
-            base.angular_acceleration_noise_radps2,
+            base.angular_acceleration_noise_rad_per_s2,
         ),
         lead_s: env(
             &format!("{prefix}_LEAD"),
@@ -922,13 +925,13 @@ fn sensing_errors_name_the_field() {
     assert_eq!(closed_loop(&cfg).unwrap_err().field, "sensing.taps");
     cfg.sensing = Sensing::Estimator {
         config: EstimatorConfig {
-            acceleration_noise_mps2: -1.0,
+            acceleration_noise_m_per_s2: -1.0,
             ..EstimatorConfig::default()
         },
         body_rate: BodyRate::Gyro,
     };
     assert_eq!(
         closed_loop(&cfg).unwrap_err().field,
-        "sensing.estimator.acceleration_noise_mps2"
+        "sensing.estimator.acceleration_noise_m_per_s2"
     );
 }

@@ -334,14 +334,14 @@ fn state(seq: u64, t: f64) -> pb::VehicleState {
         sequence: seq,
         sample_time_s: t,
         position_m: v3(0.4 * t + 0.01, 0.0, 1.0),
-        velocity_mps: v3(0.4, 0.0, 0.0),
+        velocity_m_per_s: v3(0.4, 0.0, 0.0),
         attitude: Some(pb::Quaternion {
             w: 1.0,
             x: 0.0,
             y: 0.0,
             z: 0.0,
         }),
-        angular_velocity_radps: v3(0.0, 0.0, 0.0),
+        angular_velocity_rad_per_s: v3(0.0, 0.0, 0.0),
     }
 }
 

@@ -21,7 +21,7 @@ fn request(file: &str) -> pb::SimulateFlightRequest {
         trajectory: Some(trajectory(file)),
         stabilise_duration_s: Some(0.5),
         hold_duration_s: Some(0.5),
-        initial_velocity_mps: Some(pb::Vector3 {
+        initial_velocity_m_per_s: Some(pb::Vector3 {
             x: 0.1,
             y: -0.05,
             z: 0.0,
@@ -37,12 +37,21 @@ async fn simulate_flight_answers_like_the_core_and_meets_the_nominal_target() {
     let mut client = server.simulation().await;
     let mut req = request("trajectories/case-b-wall.json");
     req.trace_rate_hz = 20.0;
-    let resp = client
-        .simulate_flight(req.clone())
-        .await
-        .unwrap()
-        .into_inner();
-    assert!(!resp.diverged, "{}", resp.reason);
+    let answer = client.simulate_flight(req.clone()).await.unwrap();
+    let wall: f64 = answer
+        .metadata()
+        .get("fwav-wall-time-s")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse().ok())
+        .expect("fwav-wall-time-s header");
+    let resp = answer.into_inner();
+    assert_eq!(
+        resp.status,
+        pb::SimulationStatus::Completed as i32,
+        "{}",
+        resp.reason
+    );
+    assert!(resp.reason.is_empty());
     let rep = resp.report.unwrap();
     let pos = rep.position.unwrap();
     assert!(pos.rms_m <= 0.05, "{pos:?}");
@@ -65,7 +74,7 @@ async fn simulate_flight_answers_like_the_core_and_meets_the_nominal_target() {
             .iter()
             .all(|t| t.flap_frequency_hz >= 7.0 && t.flap_frequency_hz <= 15.0)
     );
-    assert!(resp.wall_time_s > 0.0);
+    assert!(wall > 0.0);
     server.server.shutdown().await.expect("clean shutdown");
 }
 
@@ -85,7 +94,7 @@ async fn bad_requests_name_the_field() {
             {
                 let mut r = request("trajectories/line-0p4mps.json");
                 r.gains = Some(pb::ControllerGains {
-                    position_gain: Some(pb::Vector3 {
+                    position_gain_per_s: Some(pb::Vector3 {
                         x: -1.0,
                         y: 1.0,
                         z: 1.0,
@@ -94,7 +103,7 @@ async fn bad_requests_name_the_field() {
                 });
                 r
             },
-            "gains.position_gain.x",
+            "gains.position_gain_per_s.x",
         ),
         (
             {
@@ -111,12 +120,12 @@ async fn bad_requests_name_the_field() {
             {
                 let mut r = request("trajectories/line-0p4mps.json");
                 r.gains = Some(pb::ControllerGains {
-                    hover_velocity_gain: Some(-2.0),
+                    hover_velocity_gain_per_s: Some(-2.0),
                     ..Default::default()
                 });
                 r
             },
-            "gains.hover_velocity_gain",
+            "gains.hover_velocity_gain_per_s",
         ),
         (
             {
@@ -166,12 +175,12 @@ async fn bad_requests_name_the_field() {
             {
                 let mut r = request("trajectories/line-0p4mps.json");
                 r.disturbances = Some(pb::Disturbances {
-                    gust_amplitude_mps: -0.1,
+                    gust_amplitude_m_per_s: -0.1,
                     ..Default::default()
                 });
                 r
             },
-            "disturbances.gust_amplitude_mps",
+            "disturbances.gust_amplitude_m_per_s",
         ),
         (
             {

@@ -133,8 +133,8 @@ fn commands_stay_in_the_actuator_ranges_and_tanh_bounds_hold() {
                 // limit on z), plus the disturbance compensation, itself bounded by
                 // the observer's anti-windup limit
                 let a = o.diagnostics.acceleration;
-                let d_lim = if g.disturbance_observer_bandwidth_radps > 0.0 {
-                    g.disturbance_observer_limit_mps2
+                let d_lim = if g.disturbance_observer_bandwidth_rad_per_s > 0.0 {
+                    g.disturbance_observer_limit_m_per_s2
                 } else {
                     0.0
                 };
@@ -230,11 +230,11 @@ fn heading_laws_bank_toward_the_desired_heading() {
 #[test]
 fn invalid_gains_and_vehicle_are_refused() {
     let g = Gains {
-        filter_natural_frequency_radps: 0.0,
+        filter_natural_frequency_rad_per_s: 0.0,
         ..Gains::default()
     };
     let e = Controller::new(line(), g, VehicleParams::default()).unwrap_err();
-    assert_eq!(e.field, "filter_natural_frequency_radps");
+    assert_eq!(e.field, "filter_natural_frequency_rad_per_s");
     let v = VehicleParams {
         thrust_coefficient_n_per_hz2: -1.0,
         ..VehicleParams::default()

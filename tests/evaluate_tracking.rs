@@ -51,9 +51,9 @@ fn request() -> pb::EvaluateTrackingRequest {
                 }),
             })
             .collect(),
-        from_s: Some(3.0),
-        to_s: Some(7.0),
-        origin: pb::EvaluationOrigin::FirstSample as i32,
+        start_s: Some(3.0),
+        end_s: Some(7.0),
+        origin_policy: pb::OriginPolicy::CurrentPosition as i32,
         ..Default::default()
     }
 }
@@ -64,8 +64,8 @@ fn core_report() -> metrics::TrackingReport {
     let traj = fwav::api::convert::trajectory_from_pb(&traj).unwrap();
     let rows = flight_log::load_csv(data(LOG)).unwrap();
     let opts = EvaluationOptions {
-        from_s: Some(3.0),
-        to_s: Some(7.0),
+        start_s: Some(3.0),
+        end_s: Some(7.0),
         origin: Origin::FirstSample,
         ..Default::default()
     };
@@ -121,7 +121,7 @@ async fn rpc_equals_the_core_and_validates_fields() {
 
     // Absolute origin: the error is dominated by the flight's start position.
     let mut req = request();
-    req.origin = pb::EvaluationOrigin::Absolute as i32;
+    req.origin_policy = pb::OriginPolicy::Absolute as i32;
     let a = client
         .evaluate_tracking(req)
         .await
@@ -146,17 +146,17 @@ async fn rpc_equals_the_core_and_validates_fields() {
         (bad(|r| r.samples[9].time_s = -1.0), "samples[9].time_s"),
         (
             bad(|r| {
-                r.from_s = Some(1e6);
-                r.to_s = None;
+                r.start_s = Some(1e6);
+                r.end_s = None;
             }),
-            "from_s",
+            "start_s",
         ),
-        (bad(|r| r.to_s = Some(1.0)), "to_s"),
+        (bad(|r| r.end_s = Some(1.0)), "end_s"),
         (
-            bad(|r| r.origin = pb::EvaluationOrigin::Fixed as i32),
+            bad(|r| r.origin_policy = pb::OriginPolicy::Fixed as i32),
             "origin_m",
         ),
-        (bad(|r| r.origin = 42), "origin"),
+        (bad(|r| r.origin_policy = 42), "origin_policy"),
         (bad(|r| r.samples.clear()), "samples"),
     ];
     for (req, field) in cases {

@@ -28,7 +28,8 @@ fn prints_json_csv_summary_and_plots() {
     );
     let r: pb::EvaluateFlatnessResponse = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r.samples.len(), 21);
-    assert!(r.feasibility.unwrap().feasible);
+    assert_eq!(r.status, pb::FlatnessStatus::Feasible as i32);
+    assert!(r.feasibility.unwrap().intervals.is_empty());
 
     let svg = dir.path().join("inputs.svg");
     let out = fwav(&[
@@ -79,8 +80,10 @@ fn prints_json_csv_summary_and_plots() {
         "summary",
     ]);
     assert!(out.status.success());
-    let s: pb::FeasibilitySummary = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(s.feasible && s.min_flap_frequency_hz > 10.0);
+    let s: pb::FlatnessSummary = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s.status, pb::FlatnessStatus::Feasible as i32);
+    assert_eq!(s.sample_count, 21);
+    assert!(s.feasibility.unwrap().min_flap_frequency_hz > 10.0);
 }
 
 #[test]

@@ -88,15 +88,15 @@ fn model_torque(
     let sgn_z = if vb.z < 0.0 { -1.0 } else { 1.0 };
     let q = sgn_z * vb.x * vb.x;
     let f2 = f * f;
-    let kt = p.tail_velocity_torque_nm_per_mps2_rad;
-    let kf = p.tail_flap_torque_nm_per_hz2_rad;
-    let c = p.rate_damping_nm_per_radps;
+    let kt = p.tail_velocity_torque_n_m_s2_per_m2_rad;
+    let kf = p.tail_flap_torque_n_m_per_hz2_rad;
+    let c = p.rate_damping_n_m_s_per_rad;
     let speed_xy = (vb.x * vb.x + vb.y * vb.y).sqrt();
     Vector3::new(
         -(kt[0] * q + kf[0] * f2) * rud - c[0] * om.x,
         -(kt[1] * q + kf[1] * f2) * ele - c[1] * om.y,
         -(kt[2] * q + kf[2] * f2) * rud - c[2] * om.z
-            + p.wind_vane_nm_per_mps2_rad * speed_xy * vb.y,
+            + p.wind_vane_n_m_s2_per_m2_rad * speed_xy * vb.y,
     )
 }
 
@@ -113,13 +113,13 @@ fn analytic_derivatives_match_finite_differences() {
         let d = |a: f64, b: f64| (a - b) / (2.0 * h);
         close(
             d(sp.heading_rad, sm.heading_rad),
-            s.heading_rate_radps,
+            s.heading_rate_rad_per_s,
             1e-7,
             "psi_dot",
         );
         close(
-            d(sp.heading_rate_radps, sm.heading_rate_radps),
-            s.heading_acceleration_radps2,
+            d(sp.heading_rate_rad_per_s, sm.heading_rate_rad_per_s),
+            s.heading_acceleration_rad_per_s2,
             1e-6,
             "psi_ddot",
         );
@@ -199,7 +199,7 @@ fn force_balance_and_torque_rows_hold() {
     let out = evaluate(&tr, &Sampling::new(20.0), &p, &FlatnessOptions::default()).unwrap();
     for s in &out.samples {
         // Translational dynamics in the inertial frame with vertical-frame drag.
-        let kd = p.vertical_drag_n_per_mps2;
+        let kd = p.vertical_drag_n_s2_per_m2;
         let vv = s.vertical_velocity;
         let fd_v = Vector3::new(
             -kd[0] * vv.x * vv.x.abs(),
@@ -210,7 +210,7 @@ fn force_balance_and_torque_rows_hold() {
         let thrust = s.attitude.transform_vector(&Vector3::z())
             * (p.thrust_coefficient_n_per_hz2 * s.flap_frequency_hz.powi(2));
         let acc =
-            (thrust + rpsi.transform_vector(&fd_v)) / p.mass_kg - Vector3::z() * p.gravity_mps2;
+            (thrust + rpsi.transform_vector(&fd_v)) / p.mass_kg - Vector3::z() * p.gravity_m_per_s2;
         close_v(&acc, &s.flat.acceleration, 1e-12, "m a = T + F_d - m g e3");
         close_v(
             &rpsi.inverse_transform_vector(&s.flat.velocity),
@@ -259,7 +259,7 @@ fn hover_balances_gravity() {
         assert_eq!(s.heading_rad, 0.7);
         close(
             s.thrust_n,
-            p.mass_kg * p.gravity_mps2,
+            p.mass_kg * p.gravity_m_per_s2,
             1e-15,
             "hover thrust",
         );
@@ -302,15 +302,15 @@ fn straight_line_at_constant_speed_is_a_steady_trim() {
     let out = evaluate(&tr, &Sampling::new(10.0), &p, &FlatnessOptions::default()).unwrap();
     // Closed form: thrust balances weight and the vertical-frame drag
     // k_dx v^2 along the heading: tilt forward by atan(k v^2 / (m g)).
-    let drag = p.vertical_drag_n_per_mps2[0] * v * v;
-    let w = p.mass_kg * p.gravity_mps2;
+    let drag = p.vertical_drag_n_s2_per_m2[0] * v * v;
+    let w = p.mass_kg * p.gravity_m_per_s2;
     let thrust = drag.hypot(w);
     let tilt = (drag / w).atan();
     let first = out.samples[0];
     for s in &out.samples {
         close(s.heading_rad, 30f64.to_radians(), 1e-14, "heading");
         assert_eq!(
-            (s.heading_rate_radps, s.heading_acceleration_radps2),
+            (s.heading_rate_rad_per_s, s.heading_acceleration_rad_per_s2),
             (0.0, 0.0)
         );
         close(s.thrust_n, thrust, 1e-14, "trim thrust");
@@ -354,7 +354,7 @@ fn straight_line_at_constant_speed_is_a_steady_trim() {
 #[test]
 fn level_circle_is_a_coordinated_turn() {
     let p = VehicleParams {
-        vertical_drag_n_per_mps2: [0.0; 3],
+        vertical_drag_n_s2_per_m2: [0.0; 3],
         ..VehicleParams::default()
     };
     let (r, w) = (1.0, 1.2);
@@ -363,7 +363,7 @@ fn level_circle_is_a_coordinated_turn() {
     // bank angle phi with tan phi = v^2 / (r g), thrust m sqrt(g^2 + (v^2/r)^2)
     let v = r * w;
     let ac = v * v / r;
-    let g = p.gravity_mps2;
+    let g = p.gravity_m_per_s2;
     let phi = (ac / g).atan();
     for s in &out.samples {
         let t = s.flat.time;
@@ -373,8 +373,8 @@ fn level_circle_is_a_coordinated_turn() {
             1e-12,
             "heading",
         );
-        close(s.heading_rate_radps, w, 1e-12, "heading rate");
-        assert!(s.heading_acceleration_radps2.abs() < 1e-10);
+        close(s.heading_rate_rad_per_s, w, 1e-12, "heading rate");
+        assert!(s.heading_acceleration_rad_per_s2.abs() < 1e-10);
         close(s.thrust_n, p.mass_kg * g.hypot(ac), 1e-12, "turn thrust");
         // banked into the turn (to the left): body z leans to +y_V, so Gamma_y < 0
         close_v(
@@ -428,7 +428,7 @@ fn heading_unwraps_and_is_held_below_threshold() {
     .unwrap();
     let opts = FlatnessOptions {
         initial_heading_rad: -0.3,
-        heading_hold_speed_mps: 1e-3,
+        heading_hold_speed_m_per_s: 1e-3,
     };
     let out = evaluate(&tr, &Sampling::new(1000.0), &p, &opts).unwrap();
     let s0 = &out.samples[0];
@@ -459,7 +459,7 @@ fn heading_unwraps_and_is_held_below_threshold() {
 #[test]
 fn faster_than_free_fall_is_reported_infeasible() {
     let p = VehicleParams {
-        vertical_drag_n_per_mps2: [0.0; 3],
+        vertical_drag_n_s2_per_m2: [0.0; 3],
         ..VehicleParams::default()
     };
     // hover 1 s, then z = 1 - 5 t^2 (a_z = -10 < -g) for 0.5 s
@@ -481,7 +481,7 @@ fn faster_than_free_fall_is_reported_infeasible() {
     close(iv[0].end_s, 1.5, 1e-12, "end");
     close(
         iv[0].max_excess,
-        p.mass_kg * (10.0 - p.gravity_mps2),
+        p.mass_kg * (10.0 - p.gravity_m_per_s2),
         1e-12,
         "excess N",
     );
@@ -502,7 +502,7 @@ fn faster_than_free_fall_is_reported_infeasible() {
 #[test]
 fn flap_frequency_interval_has_the_right_extent_and_excess() {
     let p = VehicleParams {
-        vertical_drag_n_per_mps2: [0.0; 3],
+        vertical_drag_n_s2_per_m2: [0.0; 3],
         ..VehicleParams::default()
     };
     // hover 1 s, then a_z = +10 for 1 s, then hover again
@@ -513,7 +513,7 @@ fn flap_frequency_interval_has_the_right_extent_and_excess() {
     ])
     .unwrap();
     let out = evaluate(&tr, &Sampling::new(10.0), &p, &FlatnessOptions::default()).unwrap();
-    let f_high = p.hover_frequency_hz() * ((10.0 + p.gravity_mps2) / p.gravity_mps2).sqrt();
+    let f_high = p.hover_frequency_hz() * ((10.0 + p.gravity_m_per_s2) / p.gravity_m_per_s2).sqrt();
     assert!(f_high > p.flap_frequency_max_hz);
     assert_eq!(
         out.feasibility.intervals.len(),
@@ -593,14 +593,14 @@ fn sampling_includes_the_end_and_validates() {
         "sampling.start_s"
     );
     let bad_opts = FlatnessOptions {
-        heading_hold_speed_mps: -1.0,
+        heading_hold_speed_m_per_s: -1.0,
         ..o
     };
     assert_eq!(
         evaluate(&tr, &Sampling::new(1.0), &p, &bad_opts)
             .unwrap_err()
             .field,
-        "heading_hold_speed_mps"
+        "heading_hold_speed_m_per_s"
     );
     // huge counts saturate instead of overflowing
     assert_eq!(Sampling::new(1e300).count(0.0, 3.0), u64::MAX);

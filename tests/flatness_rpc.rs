@@ -29,7 +29,7 @@ fn request(traj: pb::Trajectory, rate: f64) -> pb::EvaluateFlatnessRequest {
         }),
         vehicle: None,
         initial_heading_rad: None,
-        heading_hold_speed_mps: None,
+        heading_hold_speed_m_per_s: None,
     }
 }
 
@@ -74,8 +74,8 @@ async fn answers_a_line_with_a_steady_trim() {
         .into_inner();
     assert_eq!(r.samples.len(), 101);
     let p = VehicleParams::default();
-    let drag = p.vertical_drag_n_per_mps2[0] * 0.16;
-    let thrust = drag.hypot(p.mass_kg * p.gravity_mps2);
+    let drag = p.vertical_drag_n_s2_per_m2[0] * 0.16;
+    let thrust = drag.hypot(p.mass_kg * p.gravity_m_per_s2);
     for (k, s) in r.samples.iter().enumerate() {
         assert!((s.time_s - k as f64 * 0.1).abs() < 1e-12);
         assert!((s.thrust_n - thrust).abs() < 1e-12);
@@ -87,7 +87,8 @@ async fn answers_a_line_with_a_steady_trim() {
         assert!(!s.heading_held && s.heading_rad == 0.0);
     }
     let f = r.feasibility.unwrap();
-    assert!(f.feasible && f.intervals.is_empty());
+    assert_eq!(r.status, pb::FlatnessStatus::Feasible as i32);
+    assert!(r.reason.is_empty() && f.intervals.is_empty());
     assert!(
         (f.min_flap_frequency_hz - (thrust / p.thrust_coefficient_n_per_hz2).sqrt()).abs() < 1e-12
     );
@@ -108,13 +109,13 @@ async fn case_c_shows_its_high_heading_rate() {
     // Sharp turns at the slow segment joints (t = 4 s, 8 s): the analytic
     // peak is ~9.8 rad/s; the paper's "about 7 rad/s" is exceeded for ~0.1 s.
     assert!(
-        f.max_heading_rate_radps > 7.0 && f.max_heading_rate_radps < 11.0,
+        f.max_heading_rate_rad_per_s > 7.0 && f.max_heading_rate_rad_per_s < 11.0,
         "{f:?}"
     );
     let fast: Vec<f64> = r
         .samples
         .iter()
-        .filter(|s| s.heading_rate_radps.abs() > 7.0)
+        .filter(|s| s.heading_rate_rad_per_s.abs() > 7.0)
         .map(|s| s.time_s)
         .collect();
     assert!(
@@ -187,8 +188,8 @@ async fn bad_requests_name_the_field() {
     refused(&mut c, r, "vehicle.mass_kg").await;
 
     let mut r = request(line_pb(10.0), 10.0);
-    r.heading_hold_speed_mps = Some(-1.0);
-    refused(&mut c, r, "heading_hold_speed_mps").await;
+    r.heading_hold_speed_m_per_s = Some(-1.0);
+    refused(&mut c, r, "heading_hold_speed_m_per_s").await;
 
     let mut r = request(line_pb(10.0), 10.0);
     r.initial_heading_rad = Some(f64::INFINITY);
@@ -294,7 +295,7 @@ async fn request_vehicle_fields_override_the_defaults() {
     let ans = c.evaluate_flatness(r).await.unwrap().into_inner();
     let p = VehicleParams::default();
     for s in &ans.samples {
-        assert!((s.thrust_n - 0.058 * p.gravity_mps2).abs() < 1e-14);
+        assert!((s.thrust_n - 0.058 * p.gravity_m_per_s2).abs() < 1e-14);
         assert!(s.heading_held && s.heading_rad == 1.0);
     }
     t.server.shutdown().await.unwrap();

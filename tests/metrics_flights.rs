@@ -61,8 +61,8 @@ fn line(speed: f64) -> Trajectory {
 
 fn paper_window() -> EvaluationOptions {
     EvaluationOptions {
-        from_s: Some(3.0),
-        to_s: Some(7.0),
+        start_s: Some(3.0),
+        end_s: Some(7.0),
         origin: Origin::FirstSample,
         ..Default::default()
     }

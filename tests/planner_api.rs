@@ -5,6 +5,7 @@ mod planner_check;
 mod util;
 
 use fwav::api::pb;
+use fwav::api::pb::boundary_state::Velocity;
 use fwav::api::planning::{request_from_pb, v3};
 use fwav::server::ServerConfig;
 
@@ -49,7 +50,7 @@ async fn examples_over_grpc() {
     // infeasible answers carry reasons and violations
     let mut req = example("case-a-ball.json");
     for b in [req.start.as_mut().unwrap(), req.goal.as_mut().unwrap()] {
-        b.free_acceleration = false;
+        b.acceleration = None; // fixed to rest instead of free
     }
     let resp = c.plan_trajectory(req).await.unwrap().into_inner();
     assert_eq!(resp.status, pb::PlanStatus::Infeasible as i32);
@@ -80,7 +81,8 @@ async fn case_c_heading_limited_replanned_from_moving_starts() {
     let mut ok = 0;
     for (x, y, z) in starts {
         let mut req = example("case-c-heading-limited.json");
-        req.start.as_mut().unwrap().velocity_mps = Some(pb::Vector3 { x, y, z });
+        req.start.as_mut().unwrap().velocity =
+            Some(Velocity::VelocityMPerS(pb::Vector3 { x, y, z }));
         let resp = c.plan_trajectory(req.clone()).await.unwrap().into_inner();
         if resp.status == pb::PlanStatus::Ok as i32 {
             check_ok(&req, &resp);
@@ -161,10 +163,9 @@ async fn invalid_arguments_name_the_field() {
         (
             Box::new(|r| {
                 let s = r.start.as_mut().unwrap();
-                s.velocity_mps = Some(v3(1.0, 0.0, 0.0));
-                s.free_velocity = true;
+                s.velocity = Some(Velocity::VelocityMPerS(v3(f64::NAN, 0.0, 0.0)));
             }),
-            "start.velocity_mps",
+            "start.velocity_m_per_s.x",
         ),
         (
             Box::new(|r| {
@@ -257,10 +258,18 @@ async fn ten_thousand_segments() {
     let d = planner_check::dense(&tr, &request_from_pb(&req).unwrap());
     let rep = resp.report.as_ref().unwrap();
     for (what, sampled, certified) in [
-        ("horizontal speed", d.max_vh, rep.max_horizontal_speed_mps),
-        ("vertical speed", d.max_vv, rep.max_vertical_speed_mps),
-        ("acceleration", d.max_acc, rep.max_acceleration_mps2),
-        ("heading rate", d.max_psi_dot, rep.max_heading_rate_radps),
+        (
+            "horizontal speed",
+            d.max_vh,
+            rep.max_horizontal_speed_m_per_s,
+        ),
+        ("vertical speed", d.max_vv, rep.max_vertical_speed_m_per_s),
+        ("acceleration", d.max_acc, rep.max_acceleration_m_per_s2),
+        (
+            "heading rate",
+            d.max_psi_dot,
+            rep.max_heading_rate_rad_per_s,
+        ),
     ] {
         assert!(
             sampled.is_finite() && sampled <= certified * (1.0 + 1e-9) + 1e-12,

@@ -51,10 +51,10 @@ fn bad_numbers_name_the_field() {
     assert_eq!(field(&r), "start.position_m.x");
     let mut r = base();
     r.goal.velocity = Some(Vector3::new(0.0, f64::NAN, 0.0));
-    assert_eq!(field(&r), "goal.velocity_mps.y");
+    assert_eq!(field(&r), "goal.velocity_m_per_s.y");
     let mut r = base();
     r.limits.max_horizontal_speed = Some(-1.0);
-    assert_eq!(field(&r), "limits.max_horizontal_speed_mps");
+    assert_eq!(field(&r), "limits.max_horizontal_speed_m_per_s");
     let mut r = base();
     r.obstacles = vec![Obstacle {
         shape: Shape::Sphere {

@@ -973,14 +973,14 @@ async fn under_tls_an_open_stream_keeps_its_connection_and_an_idle_one_is_closed
         sequence: 1,
         sample_time_s: 0.1,
         position_m: v(0.04, 0.0, 0.0),
-        velocity_mps: v(0.4, 0.0, 0.0),
+        velocity_m_per_s: v(0.4, 0.0, 0.0),
         attitude: Some(pb::Quaternion {
             w: 1.0,
             x: 0.0,
             y: 0.0,
             z: 0.0,
         }),
-        angular_velocity_radps: v(0.0, 0.0, 0.0),
+        angular_velocity_rad_per_s: v(0.0, 0.0, 0.0),
     })))
     .await
     .unwrap();

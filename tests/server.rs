@@ -89,10 +89,10 @@ async fn server_info_reports_versions_defaults_and_limits() {
     assert_eq!(info.api_version, "fwav.v1");
     let v = info.default_vehicle.expect("default vehicle");
     assert_eq!(v.mass_kg, Some(0.029));
-    assert_eq!(v.gravity_mps2, Some(9.8));
+    assert_eq!(v.gravity_m_per_s2, Some(9.8));
     let gains = info.default_gains.expect("default gains");
     assert_eq!(gains.preset(), pb::GainPreset::Paper);
-    assert!(gains.position_gain.is_some() && gains.filter_damping.is_some());
+    assert!(gains.position_gain_per_s.is_some() && gains.filter_damping_ratio.is_some());
     let limits = info.limits.expect("limits");
     assert!(limits.max_segments >= 10_000);
     assert!(

@@ -12,8 +12,8 @@ fn disturbed_config(seed: u64) -> SimConfig {
     SimConfig {
         control_period_s: Some(0.02),
         wind: WindConfig {
-            steady_mps: Vector3::new(0.2, -0.1, 0.0),
-            gust_std_mps: 0.3,
+            steady_m_per_s: Vector3::new(0.2, -0.1, 0.0),
+            gust_std_m_per_s: 0.3,
             gust_time_constant_s: 0.5,
             vertical_gusts: true,
         },
@@ -28,8 +28,8 @@ fn noisy_mocap(seed: u64) -> MotionCaptureConfig {
         rate_hz: 100.0,
         position_noise_m: 1e-3,
         attitude_noise_rad: 0.01,
-        velocity_noise_mps: 0.02,
-        angular_velocity_noise_radps: 0.05,
+        velocity_noise_m_per_s: 0.02,
+        angular_velocity_noise_rad_per_s: 0.05,
         latency_s: 0.015,
         rate_source: RateSource::TruthPlusNoise,
         seed,
@@ -82,8 +82,8 @@ fn gusts_are_gauss_markov_with_the_configured_statistics() {
     let config = SimConfig {
         dt_s: 0.02,
         wind: WindConfig {
-            steady_mps: Vector3::new(1.0, 0.0, 0.0),
-            gust_std_mps: std,
+            steady_m_per_s: Vector3::new(1.0, 0.0, 0.0),
+            gust_std_m_per_s: std,
             gust_time_constant_s: tau,
             vertical_gusts: true,
         },
@@ -96,7 +96,7 @@ fn gusts_are_gauss_markov_with_the_configured_statistics() {
     let lag = (tau / config.dt_s).round() as usize; // one correlation time
     let mut g: Vec<Vector3<f64>> = Vec::with_capacity(n);
     for _ in 0..n {
-        g.push(sim.wind() - config.wind.steady_mps);
+        g.push(sim.wind() - config.wind.steady_m_per_s);
         sim.step(&ActuatorCommand::default()).unwrap();
     }
     for axis in 0..3 {
@@ -173,8 +173,12 @@ fn motion_capture_noise_has_the_configured_statistics() {
     };
     check("position", &pos, cfg.position_noise_m);
     check("attitude", &att, cfg.attitude_noise_rad);
-    check("velocity", &vel, cfg.velocity_noise_mps);
-    check("angular_velocity", &rate, cfg.angular_velocity_noise_radps);
+    check("velocity", &vel, cfg.velocity_noise_m_per_s);
+    check(
+        "angular_velocity",
+        &rate,
+        cfg.angular_velocity_noise_rad_per_s,
+    );
 }
 
 #[test]
@@ -313,7 +317,7 @@ fn parameter_mismatch_scales_each_coefficient_and_breaks_the_nominal_trim() {
     let t = sim.vehicle();
     t.validate().unwrap();
     assert_eq!(t.mass_kg, p.mass_kg);
-    assert_eq!(t.gravity_mps2, p.gravity_mps2);
+    assert_eq!(t.gravity_m_per_s2, p.gravity_m_per_s2);
     assert_eq!(t.flap_frequency_max_hz, p.flap_frequency_max_hz);
     let ratio = |a: f64, b: f64| a / b;
     let mut ratios = vec![ratio(
@@ -321,11 +325,14 @@ fn parameter_mismatch_scales_each_coefficient_and_breaks_the_nominal_trim() {
         p.thrust_coefficient_n_per_hz2,
     )];
     for i in 0..3 {
-        ratios.push(ratio(t.inertia_kgm2[i], p.inertia_kgm2[i]));
-        ratios.push(ratio(t.body_drag_n_per_mps2[i], p.body_drag_n_per_mps2[i]));
+        ratios.push(ratio(t.inertia_kg_m2[i], p.inertia_kg_m2[i]));
         ratios.push(ratio(
-            t.tail_flap_torque_nm_per_hz2_rad[i],
-            p.tail_flap_torque_nm_per_hz2_rad[i],
+            t.body_drag_n_s2_per_m2[i],
+            p.body_drag_n_s2_per_m2[i],
+        ));
+        ratios.push(ratio(
+            t.tail_flap_torque_n_m_per_hz2_rad[i],
+            p.tail_flap_torque_n_m_per_hz2_rad[i],
         ));
     }
     ratios.push(ratio(t.flap_time_constant_s, p.flap_time_constant_s));
@@ -342,6 +349,6 @@ fn parameter_mismatch_scales_each_coefficient_and_breaks_the_nominal_trim() {
     // The nominal hover command now accelerates the vehicle vertically by
     // (k_true / k_nominal - 1) g.
     let (_, acc, _) = sim.derivatives();
-    let expected = (ratios[0] - 1.0) * p.gravity_mps2;
+    let expected = (ratios[0] - 1.0) * p.gravity_m_per_s2;
     assert!((acc.z - expected).abs() < 1e-12, "{} vs {expected}", acc.z);
 }

@@ -11,10 +11,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 /// and a flapping range starting at 0 Hz (thrust can be switched off).
 fn no_aero() -> VehicleParams {
     VehicleParams {
-        body_drag_n_per_mps2: [0.0; 3],
-        vertical_drag_n_per_mps2: [0.0; 3],
-        wind_vane_nm_per_mps2_rad: 0.0,
-        rate_damping_nm_per_radps: [0.0; 3],
+        body_drag_n_s2_per_m2: [0.0; 3],
+        vertical_drag_n_s2_per_m2: [0.0; 3],
+        wind_vane_n_m_s2_per_m2_rad: 0.0,
+        rate_damping_n_m_s_per_rad: [0.0; 3],
         flap_frequency_min_hz: 0.0,
         ..VehicleParams::default()
     }
@@ -68,7 +68,7 @@ fn hover_at_wrong_frequency_accelerates_as_predicted() {
     };
     let sim = Simulator::new(&p, config, state).unwrap();
     let (_, acc, _) = sim.derivatives();
-    let expected = p.thrust_n(f) / p.mass_kg - p.gravity_mps2;
+    let expected = p.thrust_n(f) / p.mass_kg - p.gravity_m_per_s2;
     assert!((acc.z - expected).abs() < 1e-12, "{} vs {expected}", acc.z);
     assert!(acc.x.abs() < 1e-15 && acc.y.abs() < 1e-15);
 }
@@ -86,7 +86,7 @@ fn free_fall_matches_closed_form() {
     let mut sim = Simulator::new(&p, SimConfig::default(), s).unwrap();
     sim.run_until(2.0, &OFF).unwrap();
     let t = sim.time_s();
-    let g = p.gravity_mps2;
+    let g = p.gravity_m_per_s2;
     let expected = Vector3::new(v0.x * t, v0.y * t, z0 + v0.z * t - 0.5 * g * t * t);
     assert!((sim.state().position - expected).norm() < 1e-10);
     assert!((sim.state().velocity - Vector3::new(v0.x, v0.y, v0.z - g * t)).norm() < 1e-10);
@@ -101,8 +101,8 @@ fn unpowered_fall_approaches_terminal_velocity_in_closed_form() {
         flap_frequency_min_hz: 0.0,
         ..VehicleParams::default()
     };
-    let k = p.body_drag_n_per_mps2[2];
-    let g = p.gravity_mps2;
+    let k = p.body_drag_n_s2_per_m2[2];
+    let g = p.gravity_m_per_s2;
     let vt = (p.mass_kg * g / k).sqrt();
     assert!((vt - 1.885).abs() < 1e-3, "documented 1.88 m/s, got {vt}");
     let z0 = 50.0;
@@ -145,7 +145,7 @@ fn constant_thrust_climb_matches_closed_form() {
     sim.run_until(1.5, &cmd).unwrap();
     let t = sim.time_s();
     let a = Vector3::new(0.3_f64.sin(), 0.0, 0.3_f64.cos()) * p.thrust_n(f) / p.mass_kg
-        - Vector3::new(0.0, 0.0, p.gravity_mps2);
+        - Vector3::new(0.0, 0.0, p.gravity_m_per_s2);
     assert!((sim.state().position - a * (0.5 * t * t)).norm() < 1e-10);
 }
 
@@ -212,7 +212,7 @@ fn axisymmetric_torque_free_precession_matches_closed_form() {
     // Ixx = Iyy: omega_z constant and (omega_x, omega_y) rotates at
     // Omega = (Izz - Ixx) / Ixx * omega_z in the body frame.
     let mut p = no_aero();
-    p.inertia_kgm2 = [1.0e-4, 1.0e-4, 0.6e-4];
+    p.inertia_kg_m2 = [1.0e-4, 1.0e-4, 0.6e-4];
     let w0 = Vector3::new(1.0, 0.0, 3.0);
     let mut s = SimState::at_rest(Vector3::zeros(), 0.0);
     s.angular_velocity = w0;
@@ -323,7 +323,7 @@ fn steady_flight_trims_are_equilibria() {
                 ..ModelOptions::FULL
             },
             wind: fwav::sim::WindConfig {
-                steady_mps: w,
+                steady_m_per_s: w,
                 ..Default::default()
             },
             ..SimConfig::default()
@@ -383,10 +383,10 @@ fn bad_inputs_are_rejected_with_field_names() {
         "parameter_mismatch"
     );
     let mut cfg = SimConfig::default();
-    cfg.wind.steady_mps.y = f64::INFINITY;
+    cfg.wind.steady_m_per_s.y = f64::INFINITY;
     assert_eq!(
         Simulator::new(&p, cfg, s).unwrap_err().field,
-        "wind.steady_mps.y"
+        "wind.steady_m_per_s.y"
     );
     let mut bs = s;
     bs.velocity.z = f64::NAN;
@@ -423,10 +423,10 @@ fn rk4_converges_at_fourth_order_on_the_full_model() {
     // oscillate through 0 here, so the lateral drag and the velocity-induced
     // tail term are off; u_x and u_z keep their sign.
     let mut p = VehicleParams {
-        tail_velocity_torque_nm_per_mps2_rad: [0.0; 3],
+        tail_velocity_torque_n_m_s2_per_m2_rad: [0.0; 3],
         ..VehicleParams::default()
     };
-    p.body_drag_n_per_mps2[1] = 0.0;
+    p.body_drag_n_s2_per_m2[1] = 0.0;
     let trim = trim_steady_flight(
         &p,
         DragModel::Body,

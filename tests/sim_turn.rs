@@ -107,7 +107,7 @@ fn rudder_bank_turns_the_vehicle_through_the_wind_vane() {
 #[test]
 fn without_the_wind_vane_the_vehicle_slides_instead_of_turning() {
     let p = VehicleParams {
-        wind_vane_nm_per_mps2_rad: 0.0,
+        wind_vane_n_m_s2_per_m2_rad: 0.0,
         ..VehicleParams::default()
     };
     let turn = fly_rudder_pulse(&p, -0.1, 0.2, 2.0);
@@ -150,7 +150,7 @@ fn wind_vane_turns_the_nose_into_the_wind() {
     assert!((trim.state.heading() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     let config = SimConfig {
         wind: WindConfig {
-            steady_mps: wind,
+            steady_m_per_s: wind,
             ..WindConfig::default()
         },
         ..SimConfig::default()

@@ -43,14 +43,14 @@ fn state(seq: u64, t: f64) -> pb::VehicleState {
         sequence: seq,
         sample_time_s: t,
         position_m: v3(0.3 * t, 0.01, 1.0),
-        velocity_mps: v3(0.3, 0.0, 0.0),
+        velocity_m_per_s: v3(0.3, 0.0, 0.0),
         attitude: Some(pb::Quaternion {
             w: 1.0,
             x: 0.0,
             y: 0.0,
             z: 0.0,
         }),
-        angular_velocity_radps: v3(0.0, 0.0, 0.0),
+        angular_velocity_rad_per_s: v3(0.0, 0.0, 0.0),
     }
 }
 
@@ -337,9 +337,9 @@ async fn states_outside_the_plausible_envelope_are_bad_states() {
     let mut far = state(3, 0.1);
     far.position_m = v3(1e300, 0.0, 1.0);
     let mut fast = state(3, 0.1);
-    fast.velocity_mps = v3(0.0, 60.0, 0.0);
+    fast.velocity_m_per_s = v3(0.0, 60.0, 0.0);
     let mut spin = state(3, 0.1);
-    spin.angular_velocity_radps = v3(0.0, 0.0, 51.0);
+    spin.angular_velocity_rad_per_s = v3(0.0, 0.0, 51.0);
     let mut squashed = state(3, 0.1);
     squashed.attitude = Some(pb::Quaternion {
         w: 0.5,
@@ -352,8 +352,8 @@ async fn states_outside_the_plausible_envelope_are_bad_states() {
             far,
             "position_m has magnitude 1e300 m, outside the plausible envelope (1000 m)",
         ),
-        (fast, "velocity_mps has magnitude 60 m/s"),
-        (spin, "angular_velocity_radps has magnitude 51 rad/s"),
+        (fast, "velocity_m_per_s has magnitude 60 m/s"),
+        (spin, "angular_velocity_rad_per_s has magnitude 51 rad/s"),
         (squashed, "attitude norm 0.5 is further than 0.01 from 1"),
     ] {
         s.send(In::State(st)).await;

@@ -57,7 +57,7 @@ fn state(seq: u64, t: f64, script: u64) -> pb::VehicleState {
             a * t.cos(),
             1.0 + a * (0.7 * t).sin(),
         ),
-        velocity_mps: v3(
+        velocity_m_per_s: v3(
             2.0 * a * (2.0 * t).cos() + 0.3,
             -a * t.sin(),
             0.7 * a * (0.7 * t).cos(),
@@ -68,7 +68,7 @@ fn state(seq: u64, t: f64, script: u64) -> pb::VehicleState {
             y: 0.0,
             z: s,
         }),
-        angular_velocity_radps: v3(0.01 * t.sin(), 0.0, 0.26 * (1.3 * t).cos()),
+        angular_velocity_rad_per_s: v3(0.01 * t.sin(), 0.0, 0.26 * (1.3 * t).cos()),
     }
 }
 
@@ -187,12 +187,12 @@ async fn invalid_start_ends_the_stream_with_invalid_argument_naming_the_field() 
         (
             pb::SessionStart {
                 gains: Some(pb::ControllerGains {
-                    position_gain: v3(1.0, 0.0, 1.0),
+                    position_gain_per_s: v3(1.0, 0.0, 1.0),
                     ..Default::default()
                 }),
                 ..start(1.0)
             },
-            "start.gains.position_gain.y",
+            "start.gains.position_gain_per_s.y",
         ),
         (
             pb::SessionStart {
@@ -255,12 +255,12 @@ async fn invalid_start_ends_the_stream_with_invalid_argument_naming_the_field() 
             pb::SessionStart {
                 state_estimation: Some(pb::StateEstimation {
                     mode: pb::StateEstimationMode::None as i32,
-                    acceleration_noise_mps2: Some(0.0),
+                    acceleration_noise_m_per_s2: Some(0.0),
                     ..Default::default()
                 }),
                 ..start(1.0)
             },
-            "start.state_estimation.acceleration_noise_mps2",
+            "start.state_estimation.acceleration_noise_m_per_s2",
         ),
         (
             pb::SessionStart {
@@ -374,6 +374,7 @@ async fn watchdog_gives_one_failsafe_then_deadline_exceeded() {
     // A client command does not reset the watchdog.
     s.send(In::Command(pb::ClientCommand {
         action: pb::ClientAction::Hold as i32,
+        command_id: 1,
     }))
     .await;
     let c = s.command().await;
@@ -414,18 +415,21 @@ async fn abort_answers_the_next_state_in_failsafe_and_hold_begin_change_modes() 
     assert_eq!(s.command().await.mode(), pb::ControlMode::Stabilising);
     s.send(In::Command(pb::ClientCommand {
         action: pb::ClientAction::BeginTracking as i32,
+        command_id: 2,
     }))
     .await;
     step(&s).await;
     assert_eq!(s.command().await.mode(), pb::ControlMode::Tracking);
     s.send(In::Command(pb::ClientCommand {
         action: pb::ClientAction::Hold as i32,
+        command_id: 3,
     }))
     .await;
     step(&s).await;
     assert_eq!(s.command().await.mode(), pb::ControlMode::Holding);
     s.send(In::Command(pb::ClientCommand {
         action: pb::ClientAction::Abort as i32,
+        command_id: 4,
     }))
     .await;
     // The vehicle is not left commandless: the next state is answered with
@@ -456,6 +460,7 @@ async fn abort_without_a_further_state_gets_the_watchdog_failsafe_then_ok() {
     s.command().await;
     s.send(In::Command(pb::ClientCommand {
         action: pb::ClientAction::Abort as i32,
+        command_id: 5,
     }))
     .await;
     let c = s.command().await;
@@ -482,6 +487,7 @@ async fn abort_without_a_further_state_gets_the_watchdog_failsafe_then_ok() {
     s.command().await;
     s.send(In::Command(pb::ClientCommand {
         action: pb::ClientAction::Abort as i32,
+        command_id: 6,
     }))
     .await;
     s.close();
@@ -791,7 +797,7 @@ fn start_sim(
     };
     if perturbed {
         config.parameter_mismatch = 0.2;
-        config.wind.gust_std_mps = 0.5;
+        config.wind.gust_std_m_per_s = 0.5;
     }
     (
         Simulator::new(params, config, trim.state).unwrap(),
@@ -871,7 +877,7 @@ async fn fly_with(
                 sequence: seq,
                 sample_time_s: m.time_s,
                 position_m: v3(m.position.x, m.position.y, m.position.z),
-                velocity_mps: if poses_only {
+                velocity_m_per_s: if poses_only {
                     None
                 } else {
                     v3(m.velocity.x, m.velocity.y, m.velocity.z)
@@ -882,7 +888,7 @@ async fn fly_with(
                     y: q.j,
                     z: q.k,
                 }),
-                angular_velocity_radps: if poses_only && !gyro {
+                angular_velocity_rad_per_s: if poses_only && !gyro {
                     None
                 } else if poses_only {
                     let w = m.gyro_angular_velocity;
@@ -1184,12 +1190,12 @@ async fn estimator_session_tracks_the_perturbed_line_from_poses_only() {
         .unwrap();
     s.accepted().await;
     let mut pose = state(0, 0.0, 0);
-    pose.velocity_mps = None;
+    pose.velocity_m_per_s = None;
     s.send(In::State(pose)).await;
     let c = s.command().await;
     assert_eq!(c.mode(), pb::ControlMode::Failsafe);
     assert!(
-        c.failsafe_reason.contains("velocity_mps is missing"),
+        c.failsafe_reason.contains("velocity_m_per_s is missing"),
         "{}",
         c.failsafe_reason
     );

@@ -237,14 +237,14 @@ async fn fly(
                 sequence: seq,
                 sample_time_s: m.time_s,
                 position_m: v3(&m.position),
-                velocity_mps: v3(&m.velocity),
+                velocity_m_per_s: v3(&m.velocity),
                 attitude: Some(pb::Quaternion {
                     w: q.w,
                     x: q.i,
                     y: q.j,
                     z: q.k,
                 }),
-                angular_velocity_radps: v3(&m.angular_velocity),
+                angular_velocity_rad_per_s: v3(&m.angular_velocity),
             })))
             .await
             .unwrap();
@@ -443,7 +443,8 @@ async fn planned_case_a_over_the_stream() {
         .await;
     }
     let mut req = example("case-a-ball.json");
-    req.start.as_mut().unwrap().velocity_mps = v3(&V_LINES[1]);
+    req.start.as_mut().unwrap().velocity =
+        v3(&V_LINES[1]).map(pb::boundary_state::Velocity::VelocityMPerS);
     let resp = server
         .planning()
         .await

@@ -77,8 +77,8 @@
 //!
 //! `segment_durations_s[i]`, `start.position_m` (joint 0),
 //! `waypoints[i-1].position_m` (interior joint `i`), `goal.position_m`
-//! (joint `M`), `start.velocity_mps`, `start.acceleration_mps2`,
-//! `start.jerk_mps3` (and `goal.*`), `options.degree`,
+//! (joint `M`), `start.velocity_m_per_s`, `start.acceleration_m_per_s2`,
+//! `start.jerk_m_per_s3` (and `goal.*`), `options.degree`,
 //! `options.continuity_order`, `options.snap_weight`,
 //! `options.velocity_weight`. A caller whose joints are not the request's
 //! waypoints one to one remaps them.
@@ -504,7 +504,7 @@ fn validate(p: &BandedProblem) -> Result<(), InvalidInput> {
             ));
         }
     }
-    const NAMES: [&str; 3] = ["velocity_mps", "acceleration_mps2", "jerk_mps3"];
+    const NAMES: [&str; 3] = ["velocity_m_per_s", "acceleration_m_per_s2", "jerk_m_per_s3"];
     for (side, bc) in [("start", &p.start), ("goal", &p.goal)] {
         for (d, v) in bc.iter().enumerate() {
             if let Some(v) = v {

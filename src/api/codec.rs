@@ -93,7 +93,8 @@ pub fn require_finite<M: Message>(name: &str, answer: &M) -> Result<(), Status> 
 pub struct Finite<T>(pub T);
 
 macro_rules! finite_service {
-    ($module:ident, $svc:ident, $method:ident, $req:ident, $resp:ident) => {
+    ($module:ident, $svc:ident, $method:ident, $req:ident, $resp:ident
+     $(, stream $smethod:ident, $stype:ident, $sreq:ident, $sresp:ident)?) => {
         #[tonic::async_trait]
         impl<T: super::pb::$module::$svc> super::pb::$module::$svc for Finite<T> {
             async fn $method(
@@ -104,6 +105,28 @@ macro_rules! finite_service {
                 require_finite(concat!(".fwav.v1.", stringify!($resp)), answer.get_ref())?;
                 Ok(answer)
             }
+            $(
+            type $stype = futures::stream::BoxStream<
+                'static,
+                Result<super::pb::$sresp, Status>,
+            >;
+
+            async fn $smethod(
+                &self,
+                request: tonic::Request<super::pb::$sreq>,
+            ) -> Result<tonic::Response<Self::$stype>, Status> {
+                use futures::StreamExt;
+                let answer = self.0.$smethod(request).await?;
+                let (meta, stream, ext) = answer.into_parts();
+                // Each streamed message is checked like a unary answer.
+                let checked = stream.map(|m| {
+                    let m = m?;
+                    require_finite(concat!(".fwav.v1.", stringify!($sresp)), &m)?;
+                    Ok(m)
+                });
+                Ok(tonic::Response::from_parts(meta, checked.boxed(), ext))
+            }
+            )?
         }
     };
 }
@@ -120,14 +143,22 @@ finite_service!(
     FlatnessService,
     evaluate_flatness,
     EvaluateFlatnessRequest,
-    EvaluateFlatnessResponse
+    EvaluateFlatnessResponse,
+    stream stream_flatness,
+    StreamFlatnessStream,
+    StreamFlatnessRequest,
+    StreamFlatnessResponse
 );
 finite_service!(
     simulation_service_server,
     SimulationService,
     simulate_flight,
     SimulateFlightRequest,
-    SimulateFlightResponse
+    SimulateFlightResponse,
+    stream stream_simulation,
+    StreamSimulationStream,
+    StreamSimulationRequest,
+    StreamSimulationResponse
 );
 finite_service!(
     evaluation_service_server,

@@ -478,6 +478,10 @@ async fn run_session(
     let accepted = pb::SessionAccepted {
         session_id: id.clone(),
         trajectory_duration_s: config.trajectory.duration(),
+        supported_features: super::supported_features(),
+        server_unix_time_s: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64()),
     };
     info!(watchdog_s = config.watchdog_timeout_s, "session accepted");
     let mut session = Session::new(config, controller);
@@ -620,10 +624,14 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
         }
     };
     let mut out = Gains::preset(preset);
-    if let Some(v) = convert::opt_vec3_from_pb("position_gain", g.position_gain.as_ref())? {
+    if let Some(v) =
+        convert::opt_vec3_from_pb("position_gain_per_s", g.position_gain_per_s.as_ref())?
+    {
         out.position_gain = v;
     }
-    if let Some(v) = convert::opt_vec3_from_pb("velocity_gain", g.velocity_gain.as_ref())? {
+    if let Some(v) =
+        convert::opt_vec3_from_pb("velocity_gain_per_s", g.velocity_gain_per_s.as_ref())?
+    {
         out.velocity_gain = v;
     }
     opt(
@@ -635,8 +643,8 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
         g.acceleration_tanh_scale_per_m,
     );
     opt(&mut out.hysteresis_delta, g.hysteresis_delta);
-    opt(&mut out.heading_gain, g.heading_gain);
-    opt(&mut out.heading_rate_gain, g.heading_rate_gain);
+    opt(&mut out.heading_gain, g.heading_gain_rad_per_s);
+    opt(&mut out.heading_rate_gain, g.heading_rate_gain_per_s);
     opt(&mut out.gamma_bound_min, g.gamma_bound_min);
     opt(&mut out.gamma_bound_max, g.gamma_bound_max);
     match pb::GammaYLaw::try_from(g.gamma_y_law) {
@@ -653,24 +661,24 @@ pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidIn
     opt(&mut out.gamma_y_max, g.gamma_y_max);
     opt(&mut out.gamma_x_min, g.gamma_x_min);
     opt(&mut out.gamma_x_max, g.gamma_x_max);
-    opt(&mut out.rudder_gain, g.rudder_gain);
-    opt(&mut out.elevator_gain, g.elevator_gain);
-    opt(&mut out.rudder_rate_damping, g.rudder_rate_damping);
-    opt(&mut out.elevator_rate_damping, g.elevator_rate_damping);
+    opt(&mut out.rudder_gain, g.rudder_gain_rad);
+    opt(&mut out.elevator_gain, g.elevator_gain_rad);
+    opt(&mut out.rudder_rate_damping, g.rudder_rate_damping_s);
+    opt(&mut out.elevator_rate_damping, g.elevator_rate_damping_s);
     opt(
-        &mut out.filter_natural_frequency_radps,
-        g.filter_natural_frequency_radps,
+        &mut out.filter_natural_frequency_rad_per_s,
+        g.filter_natural_frequency_rad_per_s,
     );
-    opt(&mut out.filter_damping, g.filter_damping);
+    opt(&mut out.filter_damping, g.filter_damping_ratio);
     opt(
-        &mut out.disturbance_observer_bandwidth_radps,
-        g.disturbance_observer_bandwidth_radps,
+        &mut out.disturbance_observer_bandwidth_rad_per_s,
+        g.disturbance_observer_bandwidth_rad_per_s,
     );
     opt(
-        &mut out.disturbance_observer_limit_mps2,
-        g.disturbance_observer_limit_mps2,
+        &mut out.disturbance_observer_limit_m_per_s2,
+        g.disturbance_observer_limit_m_per_s2,
     );
-    opt(&mut out.hover_velocity_gain, g.hover_velocity_gain);
+    opt(&mut out.hover_velocity_gain, g.hover_velocity_gain_per_s);
     out.validate()?;
     Ok(out)
 }
@@ -683,13 +691,13 @@ pub fn gains_to_pb(g: &Gains, preset: GainPreset) -> pb::ControllerGains {
             GainPreset::Paper => pb::GainPreset::Paper,
             GainPreset::Flown => pb::GainPreset::Flown,
         } as i32,
-        position_gain: Some(convert::vec3_to_pb(&g.position_gain)),
-        velocity_gain: Some(convert::vec3_to_pb(&g.velocity_gain)),
+        position_gain_per_s: Some(convert::vec3_to_pb(&g.position_gain)),
+        velocity_gain_per_s: Some(convert::vec3_to_pb(&g.velocity_gain)),
         velocity_tanh_scale_per_m: Some(g.velocity_tanh_scale_per_m),
         acceleration_tanh_scale_per_m: Some(g.acceleration_tanh_scale_per_m),
         hysteresis_delta: Some(g.hysteresis_delta),
-        heading_gain: Some(g.heading_gain),
-        heading_rate_gain: Some(g.heading_rate_gain),
+        heading_gain_rad_per_s: Some(g.heading_gain),
+        heading_rate_gain_per_s: Some(g.heading_rate_gain),
         gamma_bound_min: Some(g.gamma_bound_min),
         gamma_bound_max: Some(g.gamma_bound_max),
         gamma_y_law: match g.gamma_y_law {
@@ -699,15 +707,15 @@ pub fn gains_to_pb(g: &Gains, preset: GainPreset) -> pb::ControllerGains {
         gamma_y_max: Some(g.gamma_y_max),
         gamma_x_min: Some(g.gamma_x_min),
         gamma_x_max: Some(g.gamma_x_max),
-        rudder_gain: Some(g.rudder_gain),
-        elevator_gain: Some(g.elevator_gain),
-        rudder_rate_damping: Some(g.rudder_rate_damping),
-        elevator_rate_damping: Some(g.elevator_rate_damping),
-        filter_natural_frequency_radps: Some(g.filter_natural_frequency_radps),
-        filter_damping: Some(g.filter_damping),
-        disturbance_observer_bandwidth_radps: Some(g.disturbance_observer_bandwidth_radps),
-        disturbance_observer_limit_mps2: Some(g.disturbance_observer_limit_mps2),
-        hover_velocity_gain: Some(g.hover_velocity_gain),
+        rudder_gain_rad: Some(g.rudder_gain),
+        elevator_gain_rad: Some(g.elevator_gain),
+        rudder_rate_damping_s: Some(g.rudder_rate_damping),
+        elevator_rate_damping_s: Some(g.elevator_rate_damping),
+        filter_natural_frequency_rad_per_s: Some(g.filter_natural_frequency_rad_per_s),
+        filter_damping_ratio: Some(g.filter_damping),
+        disturbance_observer_bandwidth_rad_per_s: Some(g.disturbance_observer_bandwidth_rad_per_s),
+        disturbance_observer_limit_m_per_s2: Some(g.disturbance_observer_limit_m_per_s2),
+        hover_velocity_gain_per_s: Some(g.hover_velocity_gain),
     }
 }
 
@@ -747,15 +755,25 @@ pub fn state_estimation_from_pb(
     let mut c = EstimatorConfig::model_aided();
     opt(&mut c.period_s, e.period_s);
     opt(&mut c.position_noise_m, e.position_noise_m);
-    opt(&mut c.acceleration_noise_mps2, e.acceleration_noise_mps2);
+    opt(
+        &mut c.acceleration_noise_m_per_s2,
+        e.acceleration_noise_m_per_s2,
+    );
     opt(&mut c.attitude_noise_rad, e.attitude_noise_rad);
     opt(
-        &mut c.angular_acceleration_noise_radps2,
-        e.angular_acceleration_noise_radps2,
+        &mut c.angular_acceleration_noise_rad_per_s2,
+        e.angular_acceleration_noise_rad_per_s2,
     );
     opt(&mut c.lead_s, e.lead_s);
-    if let Some(m) = e.model_aided {
-        c.model_aided = m;
+    match pb::PredictionModel::try_from(e.prediction_model) {
+        Ok(pb::PredictionModel::Unspecified | pb::PredictionModel::Vehicle) => c.model_aided = true,
+        Ok(pb::PredictionModel::Kinematic) => c.model_aided = false,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "prediction_model",
+                format!("unknown PredictionModel {}", e.prediction_model),
+            ));
+        }
     }
     validate_estimator_config(&c)?;
     let body_rate = match pb::BodyRateSource::try_from(e.body_rate) {
@@ -805,7 +823,10 @@ pub fn session_from_pb(
         .map_err(|e| e.within("vehicle"))?;
     let start_mode = match pb::StartMode::try_from(s.start_mode) {
         Ok(pb::StartMode::Unspecified | pb::StartMode::StabiliseThenTrack) => {
-            StartMode::StabiliseThenTrack(s.stabilise_duration_s.unwrap_or(3.0))
+            StartMode::StabiliseThenTrack(
+                s.stabilise_duration_s
+                    .unwrap_or(DEFAULT_STABILISE_DURATION_S),
+            )
         }
         Ok(pb::StartMode::TrackImmediately) => StartMode::TrackImmediately,
         Ok(pb::StartMode::WaitForBegin) => StartMode::WaitForBegin,
@@ -850,6 +871,65 @@ pub fn session_from_pb(
     Ok((config, controller))
 }
 
+/// Default stabilisation time of `START_MODE_STABILISE_THEN_TRACK`, s (as
+/// flown).
+pub const DEFAULT_STABILISE_DURATION_S: f64 = 3.0;
+
+/// The defaults of a `SessionStart` as GetServerInfo publishes them: every
+/// optional field set to the value an absent field takes (the estimator's
+/// options too), no trajectory. Built from the same values
+/// [`session_from_pb`] and [`state_estimation_from_pb`] fill in, so the
+/// published defaults cannot drift from the enforced ones.
+pub fn default_session_start_pb() -> pb::SessionStart {
+    // Any trajectory: only the defaults of the other fields are read.
+    let hover = crate::trajectory::Segment::new(1.0, [vec![0.0], vec![0.0], vec![0.0]]);
+    let c = SessionConfig::new(
+        crate::trajectory::Trajectory::new(vec![hover]).expect("a one-segment constant trajectory"),
+    );
+    let e = EstimatorConfig::model_aided();
+    let o = OutputMapping::default();
+    pb::SessionStart {
+        trajectory: None,
+        gains: Some(gains_to_pb(
+            &Gains::preset(GainPreset::Paper),
+            GainPreset::Paper,
+        )),
+        vehicle: None,
+        start_mode: pb::StartMode::StabiliseThenTrack as i32,
+        stabilise_duration_s: Some(DEFAULT_STABILISE_DURATION_S),
+        origin_policy: pb::OriginPolicy::CurrentPosition as i32,
+        watchdog_timeout_s: Some(c.watchdog_timeout_s),
+        command_validity_s: Some(c.command_validity_s),
+        output: Some(pb::OutputMapping {
+            kind: pb::OutputKind::Physical as i32,
+            channel_limit: Some(o.channel_limit),
+            pwm_min_us: Some(o.pwm_min_us),
+            pwm_max_us: Some(o.pwm_max_us),
+            invert_roll: o.invert_roll,
+            invert_pitch: o.invert_pitch,
+        }),
+        max_bad_states: Some(c.max_bad_states),
+        quaternion_norm_tolerance: Some(c.quaternion_norm_tolerance),
+        session_label: String::new(),
+        state_estimation: Some(pb::StateEstimation {
+            mode: pb::StateEstimationMode::None as i32,
+            body_rate: pb::BodyRateSource::Estimated as i32,
+            period_s: Some(e.period_s),
+            position_noise_m: Some(e.position_noise_m),
+            acceleration_noise_m_per_s2: Some(e.acceleration_noise_m_per_s2),
+            attitude_noise_rad: Some(e.attitude_noise_rad),
+            angular_acceleration_noise_rad_per_s2: Some(e.angular_acceleration_noise_rad_per_s2),
+            lead_s: Some(e.lead_s),
+            prediction_model: if e.model_aided {
+                pb::PredictionModel::Vehicle
+            } else {
+                pb::PredictionModel::Kinematic
+            } as i32,
+        }),
+        required_features: Vec::new(),
+    }
+}
+
 /// A state from the wire; missing and non-finite values are left for the
 /// session to judge.
 pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
@@ -858,12 +938,12 @@ pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
         sequence: s.sequence,
         sample_time_s: s.sample_time_s,
         position: v(&s.position_m),
-        velocity: v(&s.velocity_mps),
+        velocity: v(&s.velocity_m_per_s),
         attitude: s
             .attitude
             .as_ref()
             .map(|q| Quaternion::new(q.w, q.x, q.y, q.z)),
-        angular_velocity: v(&s.angular_velocity_radps),
+        angular_velocity: v(&s.angular_velocity_rad_per_s),
     }
 }
 
@@ -902,19 +982,21 @@ pub fn command_to_pb(c: &SessionCommand) -> pb::ActuatorCommand {
         reference: c.step.map(|s| pb::ReferenceState {
             trajectory_time_s: s.trajectory_time_s,
             position_m: Some(v(&s.reference_position)),
-            velocity_mps: Some(v(&s.reference_velocity)),
+            velocity_m_per_s: Some(v(&s.reference_velocity)),
             heading_rad: s.reference_heading,
             reduced_attitude: Some(v(&s.reference_reduced_attitude)),
         }),
         errors: c.step.map(|s| pb::TrackingErrors {
             position_m: Some(v(&c.position_error)),
-            velocity_mps: Some(v(&s.velocity_error)),
+            velocity_m_per_s: Some(v(&s.velocity_error)),
             along_track_m: c.along_track_m,
             cross_track_m: c.cross_track_m,
             altitude_m: c.position_error.z,
             heading_rad: s.heading_error,
         }),
         failsafe_reason: c.failsafe_reason.clone(),
+        // TODO(v1-revision, control): cause, trigger, acks, server times.
+        ..Default::default()
     }
 }
 
@@ -933,6 +1015,7 @@ pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
         states_received: e.states_received,
         commands_sent: e.commands_sent,
         bad_states: e.bad_states,
+        action_results: Vec::new(),
     }
 }
 
@@ -949,8 +1032,8 @@ mod tests {
         );
         let g = gains_from_pb(Some(&pb::ControllerGains {
             preset: pb::GainPreset::Flown as i32,
-            heading_gain: Some(2.5),
-            position_gain: Some(pb::Vector3 {
+            heading_gain_rad_per_s: Some(2.5),
+            position_gain_per_s: Some(pb::Vector3 {
                 x: 0.5,
                 y: 0.6,
                 z: 0.7,
@@ -978,34 +1061,34 @@ mod tests {
         assert_eq!(e.field, "preset");
         // the disturbance observer and hover damping can be switched off
         let paper_law = gains_from_pb(Some(&pb::ControllerGains {
-            disturbance_observer_bandwidth_radps: Some(0.0),
-            hover_velocity_gain: Some(0.0),
+            disturbance_observer_bandwidth_rad_per_s: Some(0.0),
+            hover_velocity_gain_per_s: Some(0.0),
             ..Default::default()
         }))
         .unwrap();
-        assert_eq!(paper_law.disturbance_observer_bandwidth_radps, 0.0);
+        assert_eq!(paper_law.disturbance_observer_bandwidth_rad_per_s, 0.0);
         assert_eq!(paper_law.hover_velocity_gain, 0.0);
         for (g, field) in [
             (
                 pb::ControllerGains {
-                    disturbance_observer_bandwidth_radps: Some(-1.0),
+                    disturbance_observer_bandwidth_rad_per_s: Some(-1.0),
                     ..Default::default()
                 },
-                "disturbance_observer_bandwidth_radps",
+                "disturbance_observer_bandwidth_rad_per_s",
             ),
             (
                 pb::ControllerGains {
-                    disturbance_observer_limit_mps2: Some(f64::NAN),
+                    disturbance_observer_limit_m_per_s2: Some(f64::NAN),
                     ..Default::default()
                 },
-                "disturbance_observer_limit_mps2",
+                "disturbance_observer_limit_m_per_s2",
             ),
             (
                 pb::ControllerGains {
-                    hover_velocity_gain: Some(f64::INFINITY),
+                    hover_velocity_gain_per_s: Some(f64::INFINITY),
                     ..Default::default()
                 },
-                "hover_velocity_gain",
+                "hover_velocity_gain_per_s",
             ),
         ] {
             assert_eq!(gains_from_pb(Some(&g)).unwrap_err().field, field);

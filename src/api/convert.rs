@@ -149,40 +149,44 @@ pub fn vehicle_from_pb(
             Ok(())
         };
     scalar(&mut p.mass_kg, v.mass_kg);
-    scalar(&mut p.gravity_mps2, v.gravity_mps2);
-    vector("inertia_kgm2", &mut p.inertia_kgm2, v.inertia_kgm2.as_ref())?;
+    scalar(&mut p.gravity_m_per_s2, v.gravity_m_per_s2);
+    vector(
+        "inertia_kg_m2",
+        &mut p.inertia_kg_m2,
+        v.inertia_kg_m2.as_ref(),
+    )?;
     scalar(
         &mut p.thrust_coefficient_n_per_hz2,
         v.thrust_coefficient_n_per_hz2,
     );
     vector(
-        "body_drag_n_per_mps2",
-        &mut p.body_drag_n_per_mps2,
-        v.body_drag_n_per_mps2.as_ref(),
+        "body_drag_n_s2_per_m2",
+        &mut p.body_drag_n_s2_per_m2,
+        v.body_drag_n_s2_per_m2.as_ref(),
     )?;
     vector(
-        "vertical_drag_n_per_mps2",
-        &mut p.vertical_drag_n_per_mps2,
-        v.vertical_drag_n_per_mps2.as_ref(),
+        "vertical_drag_n_s2_per_m2",
+        &mut p.vertical_drag_n_s2_per_m2,
+        v.vertical_drag_n_s2_per_m2.as_ref(),
     )?;
     vector(
-        "tail_velocity_torque_nm_per_mps2_rad",
-        &mut p.tail_velocity_torque_nm_per_mps2_rad,
-        v.tail_velocity_torque_nm_per_mps2_rad.as_ref(),
+        "tail_velocity_torque_n_m_s2_per_m2_rad",
+        &mut p.tail_velocity_torque_n_m_s2_per_m2_rad,
+        v.tail_velocity_torque_n_m_s2_per_m2_rad.as_ref(),
     )?;
     vector(
-        "tail_flap_torque_nm_per_hz2_rad",
-        &mut p.tail_flap_torque_nm_per_hz2_rad,
-        v.tail_flap_torque_nm_per_hz2_rad.as_ref(),
+        "tail_flap_torque_n_m_per_hz2_rad",
+        &mut p.tail_flap_torque_n_m_per_hz2_rad,
+        v.tail_flap_torque_n_m_per_hz2_rad.as_ref(),
     )?;
     scalar(
-        &mut p.wind_vane_nm_per_mps2_rad,
-        v.wind_vane_nm_per_mps2_rad,
+        &mut p.wind_vane_n_m_s2_per_m2_rad,
+        v.wind_vane_n_m_s2_per_m2_rad,
     );
     vector(
-        "rate_damping_nm_per_radps",
-        &mut p.rate_damping_nm_per_radps,
-        v.rate_damping_nm_per_radps.as_ref(),
+        "rate_damping_n_m_s_per_rad",
+        &mut p.rate_damping_n_m_s_per_rad,
+        v.rate_damping_n_m_s_per_rad.as_ref(),
     )?;
     scalar(&mut p.flap_time_constant_s, v.flap_time_constant_s);
     scalar(&mut p.rudder_time_constant_s, v.rudder_time_constant_s);
@@ -206,15 +210,15 @@ pub fn vehicle_to_pb(p: &VehicleParams) -> pb::VehicleParameters {
     };
     pb::VehicleParameters {
         mass_kg: Some(p.mass_kg),
-        gravity_mps2: Some(p.gravity_mps2),
-        inertia_kgm2: v(&p.inertia_kgm2),
+        gravity_m_per_s2: Some(p.gravity_m_per_s2),
+        inertia_kg_m2: v(&p.inertia_kg_m2),
         thrust_coefficient_n_per_hz2: Some(p.thrust_coefficient_n_per_hz2),
-        body_drag_n_per_mps2: v(&p.body_drag_n_per_mps2),
-        vertical_drag_n_per_mps2: v(&p.vertical_drag_n_per_mps2),
-        tail_velocity_torque_nm_per_mps2_rad: v(&p.tail_velocity_torque_nm_per_mps2_rad),
-        tail_flap_torque_nm_per_hz2_rad: v(&p.tail_flap_torque_nm_per_hz2_rad),
-        wind_vane_nm_per_mps2_rad: Some(p.wind_vane_nm_per_mps2_rad),
-        rate_damping_nm_per_radps: v(&p.rate_damping_nm_per_radps),
+        body_drag_n_s2_per_m2: v(&p.body_drag_n_s2_per_m2),
+        vertical_drag_n_s2_per_m2: v(&p.vertical_drag_n_s2_per_m2),
+        tail_velocity_torque_n_m_s2_per_m2_rad: v(&p.tail_velocity_torque_n_m_s2_per_m2_rad),
+        tail_flap_torque_n_m_per_hz2_rad: v(&p.tail_flap_torque_n_m_per_hz2_rad),
+        wind_vane_n_m_s2_per_m2_rad: Some(p.wind_vane_n_m_s2_per_m2_rad),
+        rate_damping_n_m_s_per_rad: v(&p.rate_damping_n_m_s_per_rad),
         flap_time_constant_s: Some(p.flap_time_constant_s),
         rudder_time_constant_s: Some(p.rudder_time_constant_s),
         elevator_time_constant_s: Some(p.elevator_time_constant_s),
@@ -235,6 +239,10 @@ pub fn origin_policy_from_pb(v: i32) -> Result<crate::control::OriginPolicy, Inv
             Ok(OriginPolicy::CurrentPosition)
         }
         Ok(pb::OriginPolicy::Absolute) => Ok(OriginPolicy::Absolute),
+        Ok(pb::OriginPolicy::Fixed) => Err(InvalidInput::new(
+            "origin_policy",
+            "ORIGIN_POLICY_FIXED applies to EvaluateTracking only",
+        )),
         Err(_) => Err(InvalidInput::new(
             "origin_policy",
             format!("unknown OriginPolicy {v}"),

@@ -1,9 +1,9 @@
 //! `EvaluationService`: the EvaluateTracking RPC, over
 //! [`crate::metrics::evaluate_recorded`].
 //!
-//! Windowing: from the first sample with `time_s > from_s` to the first
-//! sample with `time_s > to_s`, both included; repeated time stamps kept
-//! unless `drop_duplicate_times`. Reference time: `t - from_s` when `from_s`
+//! Windowing: from the first sample with `time_s > start_s` to the first
+//! sample with `time_s > end_s`, both included; repeated time stamps kept
+//! unless `drop_duplicate_times`. Reference time: `t - start_s` when `start_s`
 //! is given (the instant tracking started), else `t - ` the first window
 //! sample's time. Origin: `EVALUATION_ORIGIN_FIRST_SAMPLE` (default) puts the
 //! trajectory's start point at the first window sample; `ABSOLUTE` uses it
@@ -89,24 +89,24 @@ pub fn samples_from_pb(s: &[pb::RecordedSample]) -> Result<Vec<RecordedSample>, 
 pub fn options_from_pb(
     req: &pb::EvaluateTrackingRequest,
 ) -> Result<EvaluationOptions, InvalidInput> {
-    if pb::EvaluationOrigin::try_from(req.origin).is_err() {
-        return Err(InvalidInput::new(
-            "origin",
-            format!("unknown EvaluationOrigin value {}", req.origin),
-        ));
-    }
-    let origin = match req.origin() {
-        pb::EvaluationOrigin::Unspecified | pb::EvaluationOrigin::FirstSample => {
+    let origin = match pb::OriginPolicy::try_from(req.origin_policy) {
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "origin_policy",
+                format!("unknown OriginPolicy value {}", req.origin_policy),
+            ));
+        }
+        Ok(pb::OriginPolicy::Unspecified | pb::OriginPolicy::CurrentPosition) => {
             Origin::FirstSample
         }
-        pb::EvaluationOrigin::Absolute => Origin::Absolute,
-        pb::EvaluationOrigin::Fixed => {
+        Ok(pb::OriginPolicy::Absolute) => Origin::Absolute,
+        Ok(pb::OriginPolicy::Fixed) => {
             Origin::Fixed(convert::vec3_from_pb("origin_m", req.origin_m.as_ref())?)
         }
     };
     Ok(EvaluationOptions {
-        from_s: req.from_s,
-        to_s: req.to_s,
+        start_s: req.start_s,
+        end_s: req.end_s,
         origin,
         drop_duplicate_times: req.drop_duplicate_times,
         ..Default::default()

@@ -9,7 +9,7 @@
 //! than fit in one response of `limits.max_message_bytes`: see
 //! [`max_samples`]),
 //! `sampling.start_s`, `sampling.end_s`, `vehicle.*`, `initial_heading_rad`,
-//! `heading_hold_speed_mps`.
+//! `heading_hold_speed_m_per_s`.
 
 use std::sync::Arc;
 
@@ -93,8 +93,8 @@ pub fn job_from_pb(
         .map_err(|e| e.within("vehicle"))?;
     let options = FlatnessOptions {
         initial_heading_rad: req.initial_heading_rad.unwrap_or(0.0),
-        heading_hold_speed_mps: req
-            .heading_hold_speed_mps
+        heading_hold_speed_m_per_s: req
+            .heading_hold_speed_m_per_s
             .unwrap_or(flatness::DEFAULT_HEADING_HOLD_SPEED_MPS),
     };
     options.validate()?;
@@ -149,15 +149,15 @@ pub fn sample_max_bytes() -> usize {
         let full = pb::FlatnessSample {
             time_s: 1.0,
             position_m: v(),
-            velocity_mps: v(),
-            acceleration_mps2: v(),
-            jerk_mps3: v(),
-            snap_mps4: v(),
-            vertical_velocity_mps: v(),
-            vertical_acceleration_mps2: v(),
+            velocity_m_per_s: v(),
+            acceleration_m_per_s2: v(),
+            jerk_m_per_s3: v(),
+            snap_m_per_s4: v(),
+            vertical_velocity_m_per_s: v(),
+            vertical_acceleration_m_per_s2: v(),
             heading_rad: 1.0,
-            heading_rate_radps: 1.0,
-            heading_acceleration_radps2: 1.0,
+            heading_rate_rad_per_s: 1.0,
+            heading_acceleration_rad_per_s2: 1.0,
             heading_held: true,
             reduced_attitude: v(),
             attitude: Some(pb::Quaternion {
@@ -166,8 +166,8 @@ pub fn sample_max_bytes() -> usize {
                 y: 0.5,
                 z: 0.5,
             }),
-            angular_velocity_radps: v(),
-            angular_acceleration_radps2: v(),
+            angular_velocity_rad_per_s: v(),
+            angular_acceleration_rad_per_s2: v(),
             thrust_n: 1.0,
             flap_frequency_hz: 1.0,
             rudder_rad: 1.0,
@@ -202,20 +202,20 @@ pub fn sample_to_pb(s: &FlatnessSample) -> pb::FlatnessSample {
     pb::FlatnessSample {
         time_s: s.flat.time,
         position_m: Some(v(&s.flat.position)),
-        velocity_mps: Some(v(&s.flat.velocity)),
-        acceleration_mps2: Some(v(&s.flat.acceleration)),
-        jerk_mps3: Some(v(&s.flat.jerk)),
-        snap_mps4: Some(v(&s.flat.snap)),
-        vertical_velocity_mps: Some(v(&s.vertical_velocity)),
-        vertical_acceleration_mps2: Some(v(&s.vertical_acceleration)),
+        velocity_m_per_s: Some(v(&s.flat.velocity)),
+        acceleration_m_per_s2: Some(v(&s.flat.acceleration)),
+        jerk_m_per_s3: Some(v(&s.flat.jerk)),
+        snap_m_per_s4: Some(v(&s.flat.snap)),
+        vertical_velocity_m_per_s: Some(v(&s.vertical_velocity)),
+        vertical_acceleration_m_per_s2: Some(v(&s.vertical_acceleration)),
         heading_rad: s.heading_rad,
-        heading_rate_radps: s.heading_rate_radps,
-        heading_acceleration_radps2: s.heading_acceleration_radps2,
+        heading_rate_rad_per_s: s.heading_rate_rad_per_s,
+        heading_acceleration_rad_per_s2: s.heading_acceleration_rad_per_s2,
         heading_held: s.heading_held,
         reduced_attitude: Some(v(&s.reduced_attitude)),
         attitude: Some(convert::quat_to_pb(&s.attitude)),
-        angular_velocity_radps: Some(v(&s.angular_velocity)),
-        angular_acceleration_radps2: Some(v(&s.angular_acceleration)),
+        angular_velocity_rad_per_s: Some(v(&s.angular_velocity)),
+        angular_acceleration_rad_per_s2: Some(v(&s.angular_acceleration)),
         thrust_n: s.thrust_n,
         flap_frequency_hz: s.flap_frequency_hz,
         rudder_rad: s.rudder_rad,
@@ -236,8 +236,8 @@ pub fn kind_to_pb(k: FeasibilityKind) -> pb::FeasibilityKind {
 
 /// A feasibility summary on the wire.
 pub fn feasibility_to_pb(f: &Feasibility) -> pb::FeasibilitySummary {
+    use pb::feasibility_interval::MaxExcessAmount as E;
     pb::FeasibilitySummary {
-        feasible: f.feasible,
         intervals: f
             .intervals
             .iter()
@@ -245,17 +245,24 @@ pub fn feasibility_to_pb(f: &Feasibility) -> pb::FeasibilitySummary {
                 kind: kind_to_pb(i.kind) as i32,
                 start_s: i.start_s,
                 end_s: i.end_s,
-                // infinite in the core where a surface has no authority;
-                // an answer carries only finite numbers (api::codec)
-                max_excess: if i.max_excess.is_finite() {
-                    i.max_excess
+                // infinite in the core where a surface has no authority
+                max_excess_amount: Some(if !i.max_excess.is_finite() {
+                    E::NoTorqueAuthority(true)
                 } else {
-                    f64::MAX
-                },
+                    match i.kind {
+                        FeasibilityKind::FlapFrequencyLow | FeasibilityKind::FlapFrequencyHigh => {
+                            E::MaxExcessHz(i.max_excess)
+                        }
+                        FeasibilityKind::Rudder | FeasibilityKind::Elevator => {
+                            E::MaxExcessRad(i.max_excess)
+                        }
+                        FeasibilityKind::NonPositiveThrust => E::MaxExcessN(i.max_excess),
+                    }
+                }),
                 max_excess_time_s: i.max_excess_time_s,
             })
             .collect(),
-        max_heading_rate_radps: f.max_heading_rate_radps,
+        max_heading_rate_rad_per_s: f.max_heading_rate_rad_per_s,
         min_flap_frequency_hz: f.min_flap_frequency_hz,
         max_flap_frequency_hz: f.max_flap_frequency_hz,
         max_abs_rudder_rad: f.max_abs_rudder_rad,
@@ -263,11 +270,45 @@ pub fn feasibility_to_pb(f: &Feasibility) -> pb::FeasibilitySummary {
     }
 }
 
+/// The outcome of a feasibility summary on the wire: status and reason
+/// (the first interval, in words).
+pub fn status_to_pb(f: &Feasibility) -> (pb::FlatnessStatus, String) {
+    if f.feasible {
+        return (pb::FlatnessStatus::Feasible, String::new());
+    }
+    let reason = match f.intervals.first() {
+        Some(i) => format!(
+            "{} from {:.3} s to {:.3} s (and {} more interval(s))",
+            kind_to_pb(i.kind).as_str_name(),
+            i.start_s,
+            i.end_s,
+            f.intervals.len() - 1
+        ),
+        None => "an input leaves its range".to_owned(),
+    };
+    (pb::FlatnessStatus::Infeasible, reason)
+}
+
+/// The summary of an evaluation on the wire (StreamFlatness's last
+/// message; also `fwav flatness --format summary`).
+pub fn summary_to_pb(e: &FlatnessEvaluation) -> pb::FlatnessSummary {
+    let (status, reason) = status_to_pb(&e.feasibility);
+    pb::FlatnessSummary {
+        status: status as i32,
+        reason,
+        feasibility: Some(feasibility_to_pb(&e.feasibility)),
+        sample_count: e.samples.len() as u64,
+    }
+}
+
 /// A whole evaluation on the wire.
 pub fn response_to_pb(e: &FlatnessEvaluation) -> pb::EvaluateFlatnessResponse {
+    let (status, reason) = status_to_pb(&e.feasibility);
     pb::EvaluateFlatnessResponse {
         samples: e.samples.iter().map(sample_to_pb).collect(),
         feasibility: Some(feasibility_to_pb(&e.feasibility)),
+        status: status as i32,
+        reason,
     }
 }
 
@@ -290,5 +331,15 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
         })
         .await?;
         Ok(Response::new(answer))
+    }
+
+    type StreamFlatnessStream =
+        futures::stream::BoxStream<'static, Result<pb::StreamFlatnessResponse, Status>>;
+
+    async fn stream_flatness(
+        &self,
+        _request: Request<pb::StreamFlatnessRequest>,
+    ) -> Result<Response<Self::StreamFlatnessStream>, Status> {
+        Err(Status::unimplemented("StreamFlatness: not yet"))
     }
 }

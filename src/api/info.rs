@@ -46,7 +46,15 @@ impl InfoApi {
                 call_timeout_s: w.call_timeout.as_secs_f64(),
                 max_concurrent_work: clamp(self.ctx.limiter.max_concurrent()),
                 max_queued_work: clamp(w.max_queued),
+                max_unary_response_bytes: clamp(l.max_unary_response_bytes),
+                max_stream_message_bytes: clamp(l.max_stream_message_bytes),
+                max_trace_samples: clamp(l.max_trace_samples),
             }),
+            supported_features: super::supported_features(),
+            default_session_start: Some(super::control::default_session_start_pb()),
+            default_plan_options: Some(super::planning::default_options_pb()),
+            default_heading_rate_min_speed_m_per_s:
+                super::planning::default_heading_rate_min_speed_m_per_s(),
             implemented_rpcs: RPCS
                 .iter()
                 .filter(|(_, on)| *on)

@@ -82,6 +82,39 @@ pub struct ServerLimits {
     /// samples (flatness samples, simulation traces) are also bounded by it:
     /// see [`ServerLimits::items_per_response`].
     pub max_message_bytes: usize,
+    /// Largest unary answer, bytes (4 MiB: gRPC's stock receive limit).
+    pub max_unary_response_bytes: usize,
+    /// Largest message of a server stream (StreamFlatness,
+    /// StreamSimulation), bytes.
+    pub max_stream_message_bytes: usize,
+    /// Most trace samples one StreamSimulation may produce.
+    pub max_trace_samples: usize,
+}
+
+/// The features this build supports ([`pb::Feature`] names without the
+/// prefix, lower case), published in GetServerInfo and SessionAccepted and
+/// checked against `SessionStart.required_features`.
+pub const SUPPORTED_FEATURES: &[pb::Feature] = &[
+    pb::Feature::StateEstimation,
+    pb::Feature::ActionAck,
+    pb::Feature::ServerTiming,
+    pb::Feature::FailsafeCause,
+    pb::Feature::StreamingAnswers,
+    pb::Feature::DrainCommand,
+];
+
+/// The wire name of a feature: `FEATURE_ACTION_ACK` -> `action_ack`.
+pub fn feature_name(f: pb::Feature) -> String {
+    let n = f.as_str_name();
+    n.strip_prefix("FEATURE_").unwrap_or(n).to_ascii_lowercase()
+}
+
+/// [`SUPPORTED_FEATURES`] as wire strings.
+pub fn supported_features() -> Vec<String> {
+    SUPPORTED_FEATURES
+        .iter()
+        .map(|f| feature_name(*f))
+        .collect()
 }
 
 /// Bytes of a response reserved for everything but its repeated samples.
@@ -174,6 +207,9 @@ impl Default for ServerLimits {
             max_simulation_duration_s: 600.0,
             max_recorded_samples: 1_000_000,
             max_message_bytes: 64 * 1024 * 1024,
+            max_unary_response_bytes: 4 * 1024 * 1024,
+            max_stream_message_bytes: 1024 * 1024,
+            max_trace_samples: 1_000_000,
         }
     }
 }

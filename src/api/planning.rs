@@ -9,7 +9,7 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 use tonic::{Request, Response, Status};
 
-use super::convert::{opt_vec3_from_pb, trajectory_to_pb, vec3_from_pb, vec3_to_pb};
+use super::convert::{trajectory_to_pb, vec3_from_pb, vec3_to_pb};
 use super::work::{Arrival, run_blocking};
 use super::{ServerLimits, ServiceContext, pb, status};
 use crate::budget::Budget;
@@ -98,7 +98,7 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
 /// use fwav::api::{pb, planning::constraint_units};
 /// let mut r = pb::PlanTrajectoryRequest { waypoints: vec![pb::Waypoint::default(); 9], ..Default::default() };
 /// assert_eq!(constraint_units(&r), (10, 0));
-/// r.limits = Some(pb::PlanLimits { max_horizontal_speed_mps: Some(1.0), max_heading_rate_radps: Some(2.0), ..Default::default() });
+/// r.limits = Some(pb::PlanLimits { max_horizontal_speed_m_per_s: Some(1.0), max_heading_rate_rad_per_s: Some(2.0), ..Default::default() });
 /// r.obstacles = vec![pb::Obstacle::default(); 3];
 /// assert_eq!(constraint_units(&r), (10, 50));
 /// ```
@@ -110,10 +110,10 @@ pub fn constraint_units(req: &pb::PlanTrajectoryRequest) -> (usize, usize) {
     };
     let limits = req.limits.as_ref().map_or(0, |l| {
         [
-            l.max_horizontal_speed_mps,
-            l.max_vertical_speed_mps,
-            l.max_acceleration_mps2,
-            l.max_heading_rate_radps,
+            l.max_horizontal_speed_m_per_s,
+            l.max_vertical_speed_m_per_s,
+            l.max_acceleration_m_per_s2,
+            l.max_heading_rate_rad_per_s,
         ]
         .iter()
         .filter(|v| v.is_some())
@@ -192,32 +192,30 @@ fn boundary_from_pb(
     let b = b.ok_or_else(|| InvalidInput::new(field, "is required"))?;
     let position =
         vec3_from_pb("position_m", b.position_m.as_ref()).map_err(|e| e.within(field))?;
-    let deriv = |name: &str, v: Option<&pb::Vector3>, free: bool, free_name: &str| {
-        let v = opt_vec3_from_pb(name, v).map_err(|e| e.within(field))?;
-        match (v, free) {
-            (Some(_), true) => Err(InvalidInput::new(
-                format!("{field}.{name}"),
-                format!("must be absent when {free_name} is set"),
-            )),
-            (None, true) => Ok(None),
-            (v, false) => Ok(Some(v.unwrap_or_else(Vector3::zeros))),
-        }
+    // Each derivative is a oneof: fixed (a vector), free, or absent (rest).
+    let fixed = |name: &str, v: &pb::Vector3| -> Result<Option<Vector3<f64>>, InvalidInput> {
+        Ok(Some(
+            vec3_from_pb(name, Some(v)).map_err(|e| e.within(field))?,
+        ))
     };
+    use pb::boundary_state::{Acceleration as A, Jerk as J, Velocity as V};
     Ok(BoundaryState {
         position,
-        velocity: deriv(
-            "velocity_mps",
-            b.velocity_mps.as_ref(),
-            b.free_velocity,
-            "free_velocity",
-        )?,
-        acceleration: deriv(
-            "acceleration_mps2",
-            b.acceleration_mps2.as_ref(),
-            b.free_acceleration,
-            "free_acceleration",
-        )?,
-        jerk: deriv("jerk_mps3", b.jerk_mps3.as_ref(), b.free_jerk, "free_jerk")?,
+        velocity: match &b.velocity {
+            None => Some(Vector3::zeros()),
+            Some(V::VelocityMPerS(v)) => fixed("velocity_m_per_s", v)?,
+            Some(V::FreeVelocity(_)) => None,
+        },
+        acceleration: match &b.acceleration {
+            None => Some(Vector3::zeros()),
+            Some(A::AccelerationMPerS2(v)) => fixed("acceleration_m_per_s2", v)?,
+            Some(A::FreeAcceleration(_)) => None,
+        },
+        jerk: match &b.jerk {
+            None => Some(Vector3::zeros()),
+            Some(J::JerkMPerS3(v)) => fixed("jerk_m_per_s3", v)?,
+            Some(J::FreeJerk(_)) => None,
+        },
     })
 }
 
@@ -304,13 +302,13 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
     let limits = match &r.limits {
         None => d,
         Some(l) => Limits {
-            max_horizontal_speed: l.max_horizontal_speed_mps,
-            max_vertical_speed: l.max_vertical_speed_mps,
-            max_heading_rate: l.max_heading_rate_radps,
+            max_horizontal_speed: l.max_horizontal_speed_m_per_s,
+            max_vertical_speed: l.max_vertical_speed_m_per_s,
+            max_heading_rate: l.max_heading_rate_rad_per_s,
             heading_rate_min_speed: l
-                .heading_rate_min_speed_mps
+                .heading_rate_min_speed_m_per_s
                 .unwrap_or(d.heading_rate_min_speed),
-            max_acceleration: l.max_acceleration_mps2,
+            max_acceleration: l.max_acceleration_m_per_s2,
         },
     };
     let od = Options::default();
@@ -331,7 +329,7 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
                     }
                 },
                 Ok(pb::TimeAllocation::Refined) => TimeAllocation::Refined {
-                    time_weight: o.time_weight.unwrap_or(100.0),
+                    time_weight: o.time_weight.unwrap_or(DEFAULT_TIME_WEIGHT),
                 },
                 Err(_) => {
                     return Err(InvalidInput::new(
@@ -370,6 +368,33 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
     })
 }
 
+/// Default `PlanOptions.time_weight` of `TIME_ALLOCATION_REFINED`.
+pub const DEFAULT_TIME_WEIGHT: f64 = 100.0;
+
+/// The default planning options as GetServerInfo publishes them, every
+/// optional field set (`total_duration_s` has no default: it is required
+/// with `TIME_ALLOCATION_TOTAL_DURATION`). Built from the values
+/// [`request_from_pb`] fills in.
+pub fn default_options_pb() -> pb::PlanOptions {
+    let o = Options::default();
+    pb::PlanOptions {
+        degree: Some(o.degree as u32),
+        continuity_order: Some(o.continuity as u32),
+        snap_weight: Some(o.snap_weight),
+        velocity_weight: Some(o.velocity_weight),
+        safety_margin_m: Some(o.safety_margin),
+        time_allocation: pb::TimeAllocation::Trapezoidal as i32,
+        total_duration_s: None,
+        time_weight: Some(DEFAULT_TIME_WEIGHT),
+        max_iterations: Some(o.max_iterations as u32),
+    }
+}
+
+/// The default `PlanLimits.heading_rate_min_speed_m_per_s`, m/s.
+pub fn default_heading_rate_min_speed_m_per_s() -> f64 {
+    Limits::default().heading_rate_min_speed
+}
+
 fn kind_to_pb(k: ConstraintKind) -> pb::ConstraintKind {
     match k {
         ConstraintKind::HorizontalSpeed => pb::ConstraintKind::HorizontalSpeed,
@@ -382,12 +407,23 @@ fn kind_to_pb(k: ConstraintKind) -> pb::ConstraintKind {
 }
 
 fn violation_to_pb(v: &Violation) -> pb::ConstraintViolation {
+    use pb::constraint_violation::ExcessAmount as E;
+    // The core reports 0 for a constraint named by an infeasibility
+    // certificate (binding, amount not measured): the oneof is then absent.
+    let x = v.excess;
+    let excess_amount = (x != 0.0 && x.is_finite()).then(|| match v.kind {
+        ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed => E::ExcessMPerS(x),
+        ConstraintKind::HeadingRate => E::ExcessRadPerS(x),
+        ConstraintKind::Acceleration => E::ExcessMPerS2(x),
+        ConstraintKind::Obstacle => E::ExcessM(x),
+        ConstraintKind::Equality => E::ExcessRelative(x),
+    });
     pb::ConstraintViolation {
         kind: kind_to_pb(v.kind) as i32,
-        obstacle_index: v.obstacle_index.unwrap_or(0) as u32,
+        obstacle_index: v.obstacle_index.map(|i| i as u32),
         time_s: if v.time.is_finite() { v.time } else { 0.0 },
         segment_index: v.segment as u32,
-        excess: v.excess,
+        excess_amount,
     }
 }
 
@@ -396,12 +432,12 @@ fn report_to_pb(p: &Plan) -> pb::PlanReport {
     let c = &r.certificate;
     pb::PlanReport {
         cost: r.cost,
-        snap_energy: r.snap_energy,
+        snap_energy_m2_per_s7: r.snap_energy,
         iterations: r.iterations as u32,
-        max_horizontal_speed_mps: c.max_horizontal_speed.value,
-        max_vertical_speed_mps: c.max_vertical_speed.value,
-        max_heading_rate_radps: c.max_heading_rate.value,
-        max_acceleration_mps2: c.max_acceleration.value,
+        max_horizontal_speed_m_per_s: c.max_horizontal_speed.value,
+        max_vertical_speed_m_per_s: c.max_vertical_speed.value,
+        max_heading_rate_rad_per_s: c.max_heading_rate.value,
+        max_acceleration_m_per_s2: c.max_acceleration.value,
         clearances: c
             .clearances
             .iter()
@@ -450,10 +486,18 @@ pub fn response_to_pb(out: &PlanOutcome, _req: &PlanRequest) -> pb::PlanTrajecto
                 &[],
             ),
         };
+    let ok = status == pb::PlanStatus::Ok;
     pb::PlanTrajectoryResponse {
         status: status as i32,
         reason,
-        trajectory: best.map(|p| trajectory_to_pb(&p.trajectory)),
+        // Presence of `trajectory` means certified: a non-OK answer's
+        // iterate goes to `best_attempt` only.
+        trajectory: ok
+            .then(|| best.map(|p| trajectory_to_pb(&p.trajectory)))
+            .flatten(),
+        best_attempt: (!ok)
+            .then(|| best.map(|p| trajectory_to_pb(&p.trajectory)))
+            .flatten(),
         report: best.map(report_to_pb),
         violations: violations.iter().map(violation_to_pb).collect(),
     }

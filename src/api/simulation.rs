@@ -78,9 +78,9 @@ pub fn flight_from_pb(
         let nn =
             |f: &str, x: f64| crate::error::require_non_negative(&format!("disturbances.{f}"), x);
         cfg.disturbances = Disturbances {
-            wind_mps: opt_vec3_from_pb("disturbances.wind_mps", d.wind_mps.as_ref())?
+            wind_m_per_s: opt_vec3_from_pb("disturbances.wind_m_per_s", d.wind_m_per_s.as_ref())?
                 .unwrap_or_default(),
-            gust_amplitude_mps: nn("gust_amplitude_mps", d.gust_amplitude_mps)?,
+            gust_amplitude_m_per_s: nn("gust_amplitude_m_per_s", d.gust_amplitude_m_per_s)?,
             gust_time_constant_s: match d.gust_time_constant_s {
                 None => None,
                 Some(x) => Some(crate::error::require_positive(
@@ -143,7 +143,10 @@ pub fn flight_from_pb(
     if let Some(p) = opt_vec3_from_pb("initial_position_m", req.initial_position_m.as_ref())? {
         cfg.initial_position = p;
     }
-    if let Some(v) = opt_vec3_from_pb("initial_velocity_mps", req.initial_velocity_mps.as_ref())? {
+    if let Some(v) = opt_vec3_from_pb(
+        "initial_velocity_m_per_s",
+        req.initial_velocity_m_per_s.as_ref(),
+    )? {
         cfg.initial_velocity = v;
     }
     cfg.origin_policy = convert::origin_policy_from_pb(req.origin_policy)?;
@@ -232,29 +235,44 @@ pub fn trace_sample_max_bytes() -> usize {
     len + 1 + prost::encoding::encoded_len_varint(len as u64)
 }
 
-/// A flight report on the wire.
-pub fn response_to_pb(r: &FlightReport, wall_time_s: f64) -> pb::SimulateFlightResponse {
-    pb::SimulateFlightResponse {
-        report: Some(report_to_pb(&r.stats)),
-        trace: r
-            .trace
-            .iter()
-            .map(|t| pb::TraceSample {
-                time_s: t.time_s,
-                position_m: Some(vec3_to_pb(&t.position)),
-                reference_m: Some(vec3_to_pb(&t.reference)),
-                attitude: Some(quat_to_pb(&t.attitude)),
-                mode: mode_to_pb(t.mode) as i32,
-                flap_frequency_hz: t.flap_hz,
-                rudder_rad: t.rudder_rad,
-                elevator_rad: t.elevator_rad,
-            })
-            .collect(),
-        diverged: r.diverged.is_some(),
-        reason: r.diverged.clone().unwrap_or_default(),
-        wall_time_s,
+/// One trace sample on the wire.
+pub fn trace_sample_to_pb(t: &crate::control::flight::TraceSample) -> pb::TraceSample {
+    pb::TraceSample {
+        time_s: t.time_s,
+        position_m: Some(vec3_to_pb(&t.position)),
+        reference_m: Some(vec3_to_pb(&t.reference)),
+        attitude: Some(quat_to_pb(&t.attitude)),
+        mode: mode_to_pb(t.mode) as i32,
+        flap_frequency_hz: t.flap_hz,
+        rudder_rad: t.rudder_rad,
+        elevator_rad: t.elevator_rad,
     }
 }
+
+/// The outcome of a flight report on the wire: status and reason.
+pub fn status_to_pb(r: &FlightReport) -> (pb::SimulationStatus, String) {
+    match &r.diverged {
+        Some(why) => (pb::SimulationStatus::Diverged, why.clone()),
+        None => (pb::SimulationStatus::Completed, String::new()),
+    }
+}
+
+/// A flight report on the wire. Deterministic: the wall-clock time goes to
+/// the response header [`WALL_TIME_HEADER`], not into the body.
+pub fn response_to_pb(r: &FlightReport) -> pb::SimulateFlightResponse {
+    let (status, reason) = status_to_pb(r);
+    pb::SimulateFlightResponse {
+        report: Some(report_to_pb(&r.stats)),
+        trace: r.trace.iter().map(trace_sample_to_pb).collect(),
+        reason,
+        status: status as i32,
+        stopped_at_s: r.simulated_s,
+    }
+}
+
+/// Response header (and StreamSimulation trailer) with the wall-clock time
+/// of the simulation, seconds as decimal text.
+pub const WALL_TIME_HEADER: &str = "fwav-wall-time-s";
 
 /// The SimulationService implementation.
 #[derive(Debug, Clone)]
@@ -286,9 +304,24 @@ impl pb::simulation_service_server::SimulationService for SimulationApi {
             drop(req);
             let t0 = std::time::Instant::now();
             let report = closed_loop_budgeted(&cfg, budget)?;
-            Ok(response_to_pb(&report, t0.elapsed().as_secs_f64()))
+            Ok((response_to_pb(&report), t0.elapsed().as_secs_f64()))
         })
         .await?;
-        Ok(Response::new(answer))
+        let (answer, seconds) = answer;
+        let mut response = Response::new(answer);
+        if let Ok(v) = format!("{seconds:.9}").parse() {
+            response.metadata_mut().insert(WALL_TIME_HEADER, v);
+        }
+        Ok(response)
+    }
+
+    type StreamSimulationStream =
+        futures::stream::BoxStream<'static, Result<pb::StreamSimulationResponse, Status>>;
+
+    async fn stream_simulation(
+        &self,
+        _request: Request<pb::StreamSimulationRequest>,
+    ) -> Result<Response<Self::StreamSimulationStream>, Status> {
+        Err(Status::unimplemented("StreamSimulation: not yet"))
     }
 }

@@ -95,12 +95,12 @@ pub fn request(args: &Args) -> Result<pb::EvaluateTrackingRequest, CliError> {
                 position_m: Some(convert::vec3_to_pb(&r.position())),
             })
             .collect(),
-        from_s: args.from,
-        to_s: args.to,
-        origin: match args.origin {
-            OriginArg::FirstSample => pb::EvaluationOrigin::FirstSample,
-            OriginArg::Absolute => pb::EvaluationOrigin::Absolute,
-            OriginArg::Fixed => pb::EvaluationOrigin::Fixed,
+        start_s: args.from,
+        end_s: args.to,
+        origin_policy: match args.origin {
+            OriginArg::FirstSample => pb::OriginPolicy::CurrentPosition,
+            OriginArg::Absolute => pb::OriginPolicy::Absolute,
+            OriginArg::Fixed => pb::OriginPolicy::Fixed,
         } as i32,
         origin_m,
         drop_duplicate_times: args.drop_duplicate_times,

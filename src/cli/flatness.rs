@@ -77,7 +77,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     let opts = FlatnessOptions {
         initial_heading_rad: args.initial_heading,
-        heading_hold_speed_mps: args.hold_speed,
+        heading_hold_speed_m_per_s: args.hold_speed,
     };
     let (start, end) = sampling.resolve(traj.duration())?;
     let count = sampling.count(start, end);
@@ -94,15 +94,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     match args.format {
         Format::Json => super::print_json(&response_to_pb(&eval)),
-        Format::Summary => {
-            super::print_json(&crate::api::flatness::feasibility_to_pb(&eval.feasibility))
-        }
+        Format::Summary => super::print_json(&crate::api::flatness::summary_to_pb(&eval)),
         Format::Csv => {
             write_csv(&eval, std::io::stdout().lock())?;
-            let summary = serde_json::to_string_pretty(&crate::api::flatness::feasibility_to_pb(
-                &eval.feasibility,
-            ))
-            .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
+            let summary = serde_json::to_string_pretty(&crate::api::flatness::summary_to_pb(&eval))
+                .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
             eprintln!("{summary}");
             Ok(())
         }
@@ -118,15 +114,15 @@ pub const CSV_HEADER: &[&str] = &[
     "vx_mps",
     "vy_mps",
     "vz_mps",
-    "vertical_vx_mps",
-    "vertical_vy_mps",
-    "vertical_vz_mps",
-    "vertical_ax_mps2",
-    "vertical_ay_mps2",
-    "vertical_az_mps2",
+    "vertical_vx_m_per_s",
+    "vertical_vy_m_per_s",
+    "vertical_vz_m_per_s",
+    "vertical_ax_m_per_s2",
+    "vertical_ay_m_per_s2",
+    "vertical_az_m_per_s2",
     "psi_rad",
-    "psi_dot_radps",
-    "psi_ddot_radps2",
+    "psi_dot_rad_per_s",
+    "psi_ddot_rad_per_s2",
     "heading_held",
     "gamma_x",
     "gamma_y",
@@ -138,9 +134,9 @@ pub const CSV_HEADER: &[&str] = &[
     "wx_radps",
     "wy_radps",
     "wz_radps",
-    "wdx_radps2",
-    "wdy_radps2",
-    "wdz_radps2",
+    "wdx_rad_per_s2",
+    "wdy_rad_per_s2",
+    "wdz_rad_per_s2",
     "thrust_n",
     "flap_hz",
     "flap_cmd_hz",
@@ -172,8 +168,8 @@ pub fn write_csv<W: std::io::Write>(e: &FlatnessEvaluation, w: W) -> Result<(), 
             s.vertical_acceleration.y,
             s.vertical_acceleration.z,
             s.heading_rad,
-            s.heading_rate_radps,
-            s.heading_acceleration_radps2,
+            s.heading_rate_rad_per_s,
+            s.heading_acceleration_rad_per_s2,
             f64::from(u8::from(s.heading_held)),
             s.reduced_attitude.x,
             s.reduced_attitude.y,
@@ -239,7 +235,7 @@ pub fn plot(e: &FlatnessEvaluation, p: &VehicleParams, path: &Path) -> Result<()
             |s| s.elevator_rad,
             Some((-p.elevator_max_rad, p.elevator_max_rad)),
         ),
-        ("heading rate (rad/s)", |s| s.heading_rate_radps, None),
+        ("heading rate (rad/s)", |s| s.heading_rate_rad_per_s, None),
     ];
     for (area, (title, get, limits)) in panels.iter().zip(rows) {
         let vals: Vec<(f64, f64)> = e.samples.iter().map(|s| (s.flat.time, get(s))).collect();

@@ -345,12 +345,12 @@ async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &m
             y: 0.0,
             z: 1.0,
         }),
-        velocity_mps: Some(pb::Vector3::default()),
+        velocity_m_per_s: Some(pb::Vector3::default()),
         attitude: Some(pb::Quaternion {
             w: 1.0,
             ..Default::default()
         }),
-        angular_velocity_radps: Some(pb::Vector3::default()),
+        angular_velocity_rad_per_s: Some(pb::Vector3::default()),
     };
     for seq in 1..=n as u64 {
         if Instant::now() > deadline {

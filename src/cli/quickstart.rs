@@ -72,8 +72,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     r.segment_durations_s.len(),
                     r.total_duration_s,
                     r.cost,
-                    r.max_horizontal_speed_mps,
-                    r.max_heading_rate_radps,
+                    r.max_horizontal_speed_m_per_s,
+                    r.max_heading_rate_rad_per_s,
                     seconds * 1e3,
                     answer.reason
                 );

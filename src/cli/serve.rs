@@ -46,10 +46,10 @@ pub struct ServeArgs {
     pub envelope_radius_m: f64,
     /// Plausible envelope: largest speed of a state, m/s.
     #[arg(long, env = "FWAV_ENVELOPE_SPEED_MPS", default_value_t = 50.0)]
-    pub envelope_speed_mps: f64,
+    pub envelope_speed_m_per_s: f64,
     /// Plausible envelope: largest body rate of a state, rad/s.
     #[arg(long, env = "FWAV_ENVELOPE_RATE_RADPS", default_value_t = 50.0)]
-    pub envelope_rate_radps: f64,
+    pub envelope_rate_rad_per_s: f64,
     /// Largest step of a state's sequence number over the last good one.
     #[arg(long, env = "FWAV_MAX_SEQUENCE_JUMP", default_value_t = 1_000_000)]
     pub max_sequence_jump: u64,
@@ -167,8 +167,8 @@ impl ServeArgs {
         s.drain_mode = self.drain_mode;
         s.envelope = crate::session::StateEnvelope {
             max_position_m: self.envelope_radius_m,
-            max_speed_mps: self.envelope_speed_mps,
-            max_angular_rate_radps: self.envelope_rate_radps,
+            max_speed_m_per_s: self.envelope_speed_m_per_s,
+            max_angular_rate_rad_per_s: self.envelope_rate_rad_per_s,
             max_sequence_jump: self.max_sequence_jump,
         };
         s.envelope

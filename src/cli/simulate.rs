@@ -91,7 +91,7 @@ pub fn request(args: &Args) -> Result<pb::SimulateFlightRequest, CliError> {
         }
     };
     let mut d = pb::Disturbances {
-        gust_amplitude_mps: args.gust,
+        gust_amplitude_m_per_s: args.gust,
         parameter_mismatch: args.mismatch,
         position_noise_m: args.position_noise,
         attitude_noise_rad: args.attitude_noise_deg.to_radians(),
@@ -100,7 +100,7 @@ pub fn request(args: &Args) -> Result<pb::SimulateFlightRequest, CliError> {
     };
     if args.perturbed {
         d = pb::Disturbances {
-            gust_amplitude_mps: 0.5,
+            gust_amplitude_m_per_s: 0.5,
             parameter_mismatch: 0.2,
             position_noise_m: 0.002,
             attitude_noise_rad: 0.5_f64.to_radians(),
@@ -126,7 +126,7 @@ pub fn request(args: &Args) -> Result<pb::SimulateFlightRequest, CliError> {
         }),
         seed: args.seed,
         stabilise_duration_s: Some(args.stabilise),
-        initial_velocity_mps: args
+        initial_velocity_m_per_s: args
             .initial_velocity
             .as_deref()
             .map(parse_vec)
@@ -141,13 +141,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let req = request(&args)?;
     let ctx = ServiceContext::default();
     let cfg = simulation::flight_from_pb(&req, &ctx)?;
-    let t0 = std::time::Instant::now();
     let report = closed_loop(&cfg)?;
-    let wall = t0.elapsed().as_secs_f64();
     if let Some(path) = &args.plot {
         plot(path, &report).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
     }
-    let mut resp = simulation::response_to_pb(&report, wall);
+    let mut resp = simulation::response_to_pb(&report);
     if args.trace_rate <= 0.0 {
         resp.trace.clear();
     }

@@ -225,7 +225,7 @@ impl Controller {
     ) -> Result<Self, InvalidInput> {
         gains.validate()?;
         crate::error::require_positive("vehicle.mass_kg", vehicle.mass_kg)?;
-        crate::error::require_positive("vehicle.gravity_mps2", vehicle.gravity_mps2)?;
+        crate::error::require_positive("vehicle.gravity_m_per_s2", vehicle.gravity_m_per_s2)?;
         crate::error::require_positive(
             "vehicle.thrust_coefficient_n_per_hz2",
             vehicle.thrust_coefficient_n_per_hz2,
@@ -246,12 +246,12 @@ impl Controller {
         }
         for (name, v) in [
             (
-                "vehicle.vertical_drag_n_per_mps2",
-                vehicle.vertical_drag_n_per_mps2,
+                "vehicle.vertical_drag_n_s2_per_m2",
+                vehicle.vertical_drag_n_s2_per_m2,
             ),
             (
-                "vehicle.tail_flap_torque_nm_per_hz2_rad",
-                vehicle.tail_flap_torque_nm_per_hz2_rad,
+                "vehicle.tail_flap_torque_n_m_per_hz2_rad",
+                vehicle.tail_flap_torque_n_m_per_hz2_rad,
             ),
         ] {
             for (axis, c) in ["x", "y", "z"].iter().zip(v) {
@@ -271,19 +271,19 @@ impl Controller {
             }
         };
         let roll_sign = eff(
-            vehicle.tail_flap_torque_nm_per_hz2_rad[0],
-            vehicle.tail_velocity_torque_nm_per_mps2_rad[0],
+            vehicle.tail_flap_torque_n_m_per_hz2_rad[0],
+            vehicle.tail_velocity_torque_n_m_s2_per_m2_rad[0],
         );
         let pitch_sign = eff(
-            vehicle.tail_flap_torque_nm_per_hz2_rad[1],
-            vehicle.tail_velocity_torque_nm_per_mps2_rad[1],
+            vehicle.tail_flap_torque_n_m_per_hz2_rad[1],
+            vehicle.tail_velocity_torque_n_m_s2_per_m2_rad[1],
         );
-        let wn = gains.filter_natural_frequency_radps;
+        let wn = gains.filter_natural_frequency_rad_per_s;
         let zeta = gains.filter_damping;
         let delta = gains.hysteresis_delta;
         let observer = DisturbanceObserver::new(
-            gains.disturbance_observer_bandwidth_radps,
-            gains.disturbance_observer_limit_mps2,
+            gains.disturbance_observer_bandwidth_rad_per_s,
+            gains.disturbance_observer_limit_m_per_s2,
         );
         Ok(Self {
             trajectory,
@@ -433,14 +433,14 @@ impl Controller {
     fn model_acceleration(&self, f2: f64, axis: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
         let p = &self.vehicle;
         let m = p.mass_kg;
-        let kdx = p.vertical_drag_n_per_mps2[0] / m;
-        let kdz = p.vertical_drag_n_per_mps2[2] / m;
+        let kdx = p.vertical_drag_n_s2_per_m2[0] / m;
+        let kdz = p.vertical_drag_n_s2_per_m2[2] / m;
         let speed_h = v.x.hypot(v.y);
         axis * (p.thrust_coefficient_n_per_hz2 * f2 / m)
             - Vector3::new(
                 kdx * speed_h * v.x,
                 kdx * speed_h * v.y,
-                p.gravity_mps2 + kdz * v.z.abs() * v.z,
+                p.gravity_m_per_s2 + kdz * v.z.abs() * v.z,
             )
     }
 
@@ -454,7 +454,7 @@ impl Controller {
         thrust_axis: &Vector3<f64>,
         dt: f64,
     ) -> Vector3<f64> {
-        if self.gains.disturbance_observer_bandwidth_radps <= 0.0 {
+        if self.gains.disturbance_observer_bandwidth_rad_per_s <= 0.0 {
             return Vector3::zeros();
         }
         // a long gap (failsafe, dropped states): restart the velocity
@@ -598,14 +598,14 @@ impl Controller {
             a_d.y = -g.hover_velocity_gain * state.velocity.y;
         }
         let i_lim = if g.altitude_integral_gain > 0.0 {
-            g.altitude_integral_limit_mps2 / g.altitude_integral_gain
+            g.altitude_integral_limit_m_per_s2 / g.altitude_integral_gain
         } else {
             0.0
         };
         self.z_integral = (self.z_integral + e_p.z * dt).clamp(-i_lim, i_lim);
         a_d.z += g.altitude_integral_gain * self.z_integral;
         if tracking && g.horizontal_integral_gain > 0.0 {
-            let lim = g.altitude_integral_limit_mps2 / g.horizontal_integral_gain;
+            let lim = g.altitude_integral_limit_m_per_s2 / g.horizontal_integral_gain;
             self.xy_integral.x = (self.xy_integral.x + e_p.x * dt).clamp(-lim, lim);
             self.xy_integral.y = (self.xy_integral.y + e_p.y * dt).clamp(-lim, lim);
             a_d.x += g.horizontal_integral_gain * self.xy_integral.x;
@@ -625,8 +625,8 @@ impl Controller {
         }
 
         // --- heading subsystem (eqs. epsi, omegapsid, HHlaw1-2, gammay)
-        let kdx = v.vertical_drag_n_per_mps2[0] / m;
-        let kdz = v.vertical_drag_n_per_mps2[2] / m;
+        let kdx = v.vertical_drag_n_s2_per_m2[0] / m;
+        let kdz = v.vertical_drag_n_s2_per_m2[2] / m;
         let v_h = Vector3::new(state.velocity.x, state.velocity.y, 0.0);
         let speed_h = v_h.norm();
         // horizontal force demand per unit mass: a_d plus drag compensation
@@ -635,21 +635,21 @@ impl Controller {
         if tracking {
             let target = match g.heading_reference {
                 HeadingReference::DesiredVelocity => {
-                    if v_d.x.hypot(v_d.y) >= g.heading_speed_min_mps {
+                    if v_d.x.hypot(v_d.y) >= g.heading_speed_min_m_per_s {
                         Some(v_d.y.atan2(v_d.x))
                     } else {
                         None
                     }
                 }
                 HeadingReference::ForceDemand => {
-                    if c_x.hypot(c_y) >= g.heading_demand_min_mps2 {
+                    if c_x.hypot(c_y) >= g.heading_demand_min_m_per_s2 {
                         let (sh, ch) = psi.sin_cos();
                         let along = ch * c_x + sh * c_y;
                         // A demand behind the current heading that the
                         // backward tilt (gamma_x_max) and the drag can meet
                         // keeps the heading line instead of turning around.
                         let back_capacity =
-                            v.gravity_mps2 * g.gamma_x_max.max(0.0) + kdx * speed_h * speed_h;
+                            v.gravity_m_per_s2 * g.gamma_x_max.max(0.0) + kdx * speed_h * speed_h;
                         let mut t = c_y.atan2(c_x);
                         if along < 0.0 && c_x.hypot(c_y) <= back_capacity {
                             t += std::f64::consts::PI;
@@ -703,13 +703,13 @@ impl Controller {
             // V a_y = -(k_tf f^2 / m) Gamma_y ~ -v_dot_cz Gamma_y
             let (sh, ch) = psi.sin_cos();
             let lat = -sh * c_x + ch * c_y;
-            let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
+            let vcz = (a_d.z + v.gravity_m_per_s2).max(0.1 * v.gravity_m_per_s2);
             (raw - g.lateral_feedforward * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
         } else if hover_damping {
             // the lateral part of the damping demand, by the sideways tilt
             let (sh, ch) = psi.sin_cos();
             let lat = -sh * c_x + ch * c_y;
-            let vcz = (a_d.z + v.gravity_mps2).max(0.1 * v.gravity_mps2);
+            let vcz = (a_d.z + v.gravity_m_per_s2).max(0.1 * v.gravity_m_per_s2);
             (-lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
         } else {
             0.0
@@ -726,7 +726,8 @@ impl Controller {
         } else {
             0.0
         };
-        let v_dot_cz = (a_d.z + v.gravity_mps2 + kdz * vz.abs() * vz).max(0.1 * v.gravity_mps2);
+        let v_dot_cz =
+            (a_d.z + v.gravity_m_per_s2 + kdz * vz.abs() * vz).max(0.1 * v.gravity_m_per_s2);
         let n = v_dot_cx.hypot(v_dot_cz);
         let gamma_xd = -v_dot_cx / n;
         let gamma_zd = v_dot_cz / n;

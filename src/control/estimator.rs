@@ -122,11 +122,11 @@ pub struct EstimatorConfig {
     /// Position measurement noise std per axis, m; > 0.
     pub position_noise_m: f64,
     /// Process noise: acceleration std per axis, m/s^2; > 0.
-    pub acceleration_noise_mps2: f64,
+    pub acceleration_noise_m_per_s2: f64,
     /// Attitude measurement noise std per body axis, rad; > 0.
     pub attitude_noise_rad: f64,
     /// Process noise: angular acceleration std per body axis, rad/s^2; > 0.
-    pub angular_acceleration_noise_radps2: f64,
+    pub angular_acceleration_noise_rad_per_s2: f64,
     /// Prediction of the outputs ahead of the pose time stamp, s; >= 0
     /// (0: none; the transport latency to compensate it).
     pub lead_s: f64,
@@ -150,9 +150,9 @@ impl Default for EstimatorConfig {
         Self {
             period_s: 0.01,
             position_noise_m: 0.002,
-            acceleration_noise_mps2: 20.0,
+            acceleration_noise_m_per_s2: 20.0,
             attitude_noise_rad: 0.5_f64.to_radians(),
-            angular_acceleration_noise_radps2: 100.0,
+            angular_acceleration_noise_rad_per_s2: 100.0,
             lead_s: 0.0,
             model_aided: false,
             attitude_model_aided: false,
@@ -170,8 +170,8 @@ impl EstimatorConfig {
     /// (the perturbed case's latency).
     pub fn model_aided() -> Self {
         Self {
-            acceleration_noise_mps2: 12.0,
-            angular_acceleration_noise_radps2: 70.0,
+            acceleration_noise_m_per_s2: 12.0,
+            angular_acceleration_noise_rad_per_s2: 70.0,
             lead_s: 0.02,
             model_aided: true,
             attitude_model_aided: true,
@@ -183,17 +183,20 @@ impl EstimatorConfig {
     pub fn validate(&self) -> Result<(), InvalidInput> {
         require_positive("period_s", self.period_s)?;
         require_positive("position_noise_m", self.position_noise_m)?;
-        require_positive("acceleration_noise_mps2", self.acceleration_noise_mps2)?;
+        require_positive(
+            "acceleration_noise_m_per_s2",
+            self.acceleration_noise_m_per_s2,
+        )?;
         require_positive("attitude_noise_rad", self.attitude_noise_rad)?;
         require_positive(
-            "angular_acceleration_noise_radps2",
-            self.angular_acceleration_noise_radps2,
+            "angular_acceleration_noise_rad_per_s2",
+            self.angular_acceleration_noise_rad_per_s2,
         )?;
         require_non_negative("lead_s", self.lead_s)?;
         for (name, l) in [
-            ("acceleration_noise_mps2", self.position_gains_index()),
+            ("acceleration_noise_m_per_s2", self.position_gains_index()),
             (
-                "angular_acceleration_noise_radps2",
+                "angular_acceleration_noise_rad_per_s2",
                 self.attitude_gains_index(),
             ),
         ] {
@@ -210,7 +213,7 @@ impl EstimatorConfig {
 
     fn position_gains_index(&self) -> f64 {
         AlphaBeta::tracking_index(
-            self.acceleration_noise_mps2,
+            self.acceleration_noise_m_per_s2,
             self.period_s,
             self.position_noise_m,
         )
@@ -218,7 +221,7 @@ impl EstimatorConfig {
 
     fn attitude_gains_index(&self) -> f64 {
         AlphaBeta::tracking_index(
-            self.angular_acceleration_noise_radps2,
+            self.angular_acceleration_noise_rad_per_s2,
             self.period_s,
             self.attitude_noise_rad,
         )
@@ -241,13 +244,13 @@ impl EstimatorConfig {
 pub struct ModelAid {
     /// Thrust per squared flapping frequency and unit mass `k_tf / m`,
     /// m/s^2 / Hz^2.
-    pub thrust_per_hz2_mps2: f64,
+    pub thrust_m_per_s2_hz2: f64,
     /// Horizontal drag `V k_d,x / m` on the ground speed, 1/m.
     pub horizontal_drag_per_m: f64,
     /// Vertical drag `V k_d,z / m`, 1/m.
     pub vertical_drag_per_m: f64,
     /// Gravity, m/s^2.
-    pub gravity_mps2: f64,
+    pub gravity_m_per_s2: f64,
     /// Flapping actuator time constant, s (0: the command acts at once).
     pub flap_time_constant_s: f64,
 }
@@ -259,26 +262,26 @@ impl ModelAid {
         require_positive("vehicle.mass_kg", v.mass_kg)?;
         let m = v.mass_kg;
         let aid = Self {
-            thrust_per_hz2_mps2: v.thrust_coefficient_n_per_hz2 / m,
-            horizontal_drag_per_m: v.vertical_drag_n_per_mps2[0] / m,
-            vertical_drag_per_m: v.vertical_drag_n_per_mps2[2] / m,
-            gravity_mps2: v.gravity_mps2,
+            thrust_m_per_s2_hz2: v.thrust_coefficient_n_per_hz2 / m,
+            horizontal_drag_per_m: v.vertical_drag_n_s2_per_m2[0] / m,
+            vertical_drag_per_m: v.vertical_drag_n_s2_per_m2[2] / m,
+            gravity_m_per_s2: v.gravity_m_per_s2,
             flap_time_constant_s: v.flap_time_constant_s,
         };
         for (name, x) in [
             (
                 "vehicle.thrust_coefficient_n_per_hz2",
-                aid.thrust_per_hz2_mps2,
+                aid.thrust_m_per_s2_hz2,
             ),
             (
-                "vehicle.vertical_drag_n_per_mps2.x",
+                "vehicle.vertical_drag_n_s2_per_m2.x",
                 aid.horizontal_drag_per_m,
             ),
             (
-                "vehicle.vertical_drag_n_per_mps2.z",
+                "vehicle.vertical_drag_n_s2_per_m2.z",
                 aid.vertical_drag_per_m,
             ),
-            ("vehicle.gravity_mps2", aid.gravity_mps2),
+            ("vehicle.gravity_m_per_s2", aid.gravity_m_per_s2),
         ] {
             require_finite(name, x)?;
         }
@@ -293,11 +296,11 @@ impl ModelAid {
     pub fn acceleration(&self, f2: f64, axis: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
         let speed_h = v.x.hypot(v.y);
         let kx = self.horizontal_drag_per_m;
-        axis * (self.thrust_per_hz2_mps2 * f2)
+        axis * (self.thrust_m_per_s2_hz2 * f2)
             - Vector3::new(
                 kx * speed_h * v.x,
                 kx * speed_h * v.y,
-                self.gravity_mps2 + self.vertical_drag_per_m * v.z.abs() * v.z,
+                self.gravity_m_per_s2 + self.vertical_drag_per_m * v.z.abs() * v.z,
             )
     }
 }
@@ -309,7 +312,7 @@ pub struct EstimatorInput {
     /// The flapping frequency commanded, Hz.
     pub flap_command_hz: f64,
     /// The controller's disturbance estimate `d_hat`, m/s^2, inertial.
-    pub disturbance_mps2: Vector3<f64>,
+    pub disturbance_m_per_s2: Vector3<f64>,
     /// The rudder commanded, rad (used by the attitude model only).
     pub rudder_command_rad: f64,
     /// The elevator commanded, rad (used by the attitude model only).
@@ -428,7 +431,7 @@ impl StateEstimator {
         let finite = input.flap_command_hz.is_finite()
             && input.rudder_command_rad.is_finite()
             && input.elevator_command_rad.is_finite()
-            && input.disturbance_mps2.iter().all(|c| c.is_finite());
+            && input.disturbance_m_per_s2.iter().all(|c| c.is_finite());
         if let Some(aid) = self.aid.as_mut()
             && finite
         {
@@ -489,7 +492,7 @@ impl StateEstimator {
                 ..
             }) => {
                 let axis = est.attitude.transform_vector(&Vector3::z());
-                model.acceleration(f2, &axis, &est.velocity) + input.disturbance_mps2
+                model.acceleration(f2, &axis, &est.velocity) + input.disturbance_m_per_s2
             }
             _ => Vector3::zeros(),
         }
@@ -710,7 +713,7 @@ mod tests {
     fn noise_is_reduced_and_matches_the_steady_state_covariance() {
         for sigma_a in [3.0, 20.0] {
             noise_case(EstimatorConfig {
-                acceleration_noise_mps2: sigma_a,
+                acceleration_noise_m_per_s2: sigma_a,
                 ..cfg()
             });
         }
@@ -781,7 +784,7 @@ mod tests {
         assert!(sp < 0.9 * c.position_noise_m, "{sp}");
         let raw_difference = 2f64.sqrt() * c.position_noise_m / t;
         assert!(sv < 0.5 * raw_difference, "{sv} vs {raw_difference}");
-        if c.acceleration_noise_mps2 == 20.0 {
+        if c.acceleration_noise_m_per_s2 == 20.0 {
             assert!((ep / c.position_noise_m - (2.0f64 / 3.0).sqrt()).abs() < 1e-6);
             assert!((ev * t / c.position_noise_m - (1.0f64 / 3.0).sqrt()).abs() < 1e-6);
         }
@@ -843,10 +846,10 @@ mod tests {
 
     fn simple_aid(tau: f64) -> ModelAid {
         ModelAid {
-            thrust_per_hz2_mps2: 0.1,
+            thrust_m_per_s2_hz2: 0.1,
             horizontal_drag_per_m: 0.0,
             vertical_drag_per_m: 0.0,
-            gravity_mps2: 9.81,
+            gravity_m_per_s2: 9.81,
             flap_time_constant_s: tau,
         }
     }
@@ -872,7 +875,7 @@ mod tests {
             .unwrap();
             let input = EstimatorInput {
                 flap_command_hz: f,
-                disturbance_mps2: Vector3::new(a.x, a.y, 0.0),
+                disturbance_m_per_s2: Vector3::new(a.x, a.y, 0.0),
                 rudder_command_rad: 0.0,
                 elevator_command_rad: 0.0,
             };
@@ -942,7 +945,7 @@ mod tests {
             let cmd = if k < 20 { hover } else { climb };
             aided.set_input(EstimatorInput {
                 flap_command_hz: cmd,
-                disturbance_mps2: Vector3::zeros(),
+                disturbance_m_per_s2: Vector3::zeros(),
                 rudder_command_rad: 0.0,
                 elevator_command_rad: 0.0,
             });
@@ -969,7 +972,7 @@ mod tests {
         assert!(a.norm() < 1e-9, "{a}");
         // horizontal drag k_x |v| v / m at 1 m/s along x, opposite to it
         let a = aid.acceleration(f * f, &Vector3::z(), &Vector3::x());
-        let kx = v.vertical_drag_n_per_mps2[0] / v.mass_kg;
+        let kx = v.vertical_drag_n_s2_per_m2[0] / v.mass_kg;
         assert!((a.x + kx).abs() < 1e-12 && a.z.abs() < 1e-9);
         let bad = VehicleParams { mass_kg: 0.0, ..v };
         assert_eq!(
@@ -986,21 +989,21 @@ mod tests {
         let d = VehicleParams::default();
         let v = VehicleParams {
             // no yaw torque from the rudder (else the motion is not about x only)
-            tail_flap_torque_nm_per_hz2_rad: [
-                d.tail_flap_torque_nm_per_hz2_rad[0],
-                d.tail_flap_torque_nm_per_hz2_rad[1],
+            tail_flap_torque_n_m_per_hz2_rad: [
+                d.tail_flap_torque_n_m_per_hz2_rad[0],
+                d.tail_flap_torque_n_m_per_hz2_rad[1],
                 0.0,
             ],
-            rate_damping_nm_per_radps: [0.0; 3],
-            wind_vane_nm_per_mps2_rad: 0.0,
-            tail_velocity_torque_nm_per_mps2_rad: [0.0; 3],
+            rate_damping_n_m_s_per_rad: [0.0; 3],
+            wind_vane_n_m_s2_per_m2_rad: 0.0,
+            tail_velocity_torque_n_m_s2_per_m2_rad: [0.0; 3],
             rudder_time_constant_s: 1e-9,
             elevator_time_constant_s: 1e-9,
             ..d.clone()
         };
         let f = v.hover_frequency_hz();
         let rud = 0.1;
-        let alpha = -v.tail_flap_torque_nm_per_hz2_rad[0] * f * f * rud / v.inertia_kgm2[0];
+        let alpha = -v.tail_flap_torque_n_m_per_hz2_rad[0] * f * f * rud / v.inertia_kg_m2[0];
         assert!(alpha.abs() > 0.1, "{alpha}");
         let c = EstimatorConfig {
             lead_s: 0.0,
@@ -1025,7 +1028,7 @@ mod tests {
             ep = Some(plain.update(t, p, q));
             let input = EstimatorInput {
                 flap_command_hz: f,
-                disturbance_mps2: Vector3::zeros(),
+                disturbance_m_per_s2: Vector3::zeros(),
                 rudder_command_rad: rud,
                 elevator_command_rad: 0.0,
             };
@@ -1057,7 +1060,7 @@ mod tests {
         // finite but absurd: the drag of the predicted velocity overflows
         e.set_input(EstimatorInput {
             flap_command_hz: 11.0,
-            disturbance_mps2: Vector3::new(f64::MAX, 0.0, 0.0),
+            disturbance_m_per_s2: Vector3::new(f64::MAX, 0.0, 0.0),
             rudder_command_rad: 0.0,
             elevator_command_rad: 0.0,
         });

@@ -66,9 +66,9 @@ use crate::vehicle::VehicleParams;
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Disturbances {
     /// Steady wind, m/s, inertial.
-    pub wind_mps: Vector3<f64>,
+    pub wind_m_per_s: Vector3<f64>,
     /// Gust standard deviation per axis (Gauss-Markov), m/s; >= 0.
-    pub gust_amplitude_mps: f64,
+    pub gust_amplitude_m_per_s: f64,
     /// Gust correlation time, s; > 0 (`None`: 1 s).
     pub gust_time_constant_s: Option<f64>,
     /// Relative mismatch of the simulated vehicle's coefficients, in [0, 0.9].
@@ -86,8 +86,8 @@ impl Disturbances {
     /// 0.5 m/s, motion-capture noise 2 mm and 0.5 deg, 20 ms latency.
     pub fn perturbed() -> Self {
         Self {
-            wind_mps: Vector3::zeros(),
-            gust_amplitude_mps: 0.5,
+            wind_m_per_s: Vector3::zeros(),
+            gust_amplitude_m_per_s: 0.5,
             gust_time_constant_s: None,
             parameter_mismatch: 0.2,
             position_noise_m: 0.002,
@@ -318,7 +318,7 @@ pub fn closed_loop_budgeted(
     crate::error::require_non_negative("trace_rate_hz", cfg.trace_rate_hz)?;
     for (name, v) in [
         ("initial_position_m", cfg.initial_position),
-        ("initial_velocity_mps", cfg.initial_velocity),
+        ("initial_velocity_m_per_s", cfg.initial_velocity),
     ] {
         for (axis, c) in ["x", "y", "z"].iter().zip(v.iter()) {
             crate::error::require_finite(&format!("{name}.{axis}"), *c)?;
@@ -335,8 +335,8 @@ pub fn closed_loop_budgeted(
         dt_s: 1.0 / r.simulator_hz,
         control_period_s: Some(1.0 / r.control_hz),
         wind: WindConfig {
-            steady_mps: d.wind_mps,
-            gust_std_mps: d.gust_amplitude_mps,
+            steady_m_per_s: d.wind_m_per_s,
+            gust_std_m_per_s: d.gust_amplitude_m_per_s,
             gust_time_constant_s: d.gust_time_constant_s.unwrap_or(1.0),
             ..WindConfig::default()
         },
@@ -482,7 +482,7 @@ pub fn closed_loop_budgeted(
             if let Some((est, _)) = estimator.as_mut() {
                 est.set_input(EstimatorInput {
                     flap_command_hz: c.flap_hz,
-                    disturbance_mps2: ctrl.disturbance_estimate(),
+                    disturbance_m_per_s2: ctrl.disturbance_estimate(),
                     rudder_command_rad: c.rudder_rad,
                     elevator_command_rad: c.elevator_rad,
                 });

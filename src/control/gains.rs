@@ -23,12 +23,12 @@ pub enum GammaYLaw {
 pub enum HeadingReference {
     /// Eq. (psidd) with the drag compensation: the direction of the
     /// horizontal force demand `a_d,xy + (k_dx / m) |v_h| v_h` (held below
-    /// `heading_demand_min_mps2`; a small backward demand keeps the heading
+    /// `heading_demand_min_m_per_s2`; a small backward demand keeps the heading
     /// line). Needs the thrust to point along the heading only (the paper's
     /// `Gamma_y = 0` positional subsystem).
     ForceDemand,
     /// The direction of the desired horizontal velocity `v_d,xy` (held below
-    /// `heading_speed_min_mps`): where the wind vane turns the vehicle
+    /// `heading_speed_min_m_per_s`): where the wind vane turns the vehicle
     /// anyway; used with the lateral-acceleration term of `Gamma_yd`.
     DesiredVelocity,
 }
@@ -104,7 +104,7 @@ pub struct Gains {
     /// Body-rate damping `k_omega,y` of the elevator law, rad per rad/s; >= 0.
     pub elevator_rate_damping: f64,
     /// Natural frequency of the second-order command filters, rad/s; > 0.
-    pub filter_natural_frequency_radps: f64,
+    pub filter_natural_frequency_rad_per_s: f64,
     /// Damping ratio of the command filters; > 0.
     pub filter_damping: f64,
     /// (Not on the wire.) Integral gain on the altitude error, 1/s^3
@@ -117,11 +117,11 @@ pub struct Gains {
     pub horizontal_integral_gain: f64,
     /// (Not on the wire.) Anti-windup bound on each integral's
     /// contribution, m/s^2; >= 0.
-    pub altitude_integral_limit_mps2: f64,
+    pub altitude_integral_limit_m_per_s2: f64,
     /// (Not on the wire.) Below this horizontal force demand (per unit
     /// mass), m/s^2, the desired heading `psi_d` is held instead of
     /// recomputed (its direction is undefined at zero demand); >= 0.
-    pub heading_demand_min_mps2: f64,
+    pub heading_demand_min_m_per_s2: f64,
     /// (Not on the wire.) Lead time of the acceleration feed-forward, s:
     /// the `v_d` command filter is fed the reference velocity this much
     /// ahead, so `v_dot_d` anticipates the attitude and actuator lag; >= 0
@@ -131,7 +131,7 @@ pub struct Gains {
     pub heading_reference: HeadingReference,
     /// (Not on the wire.) Below this desired horizontal speed, m/s, the
     /// desired heading is held ([`HeadingReference::DesiredVelocity`]); >= 0.
-    pub heading_speed_min_mps: f64,
+    pub heading_speed_min_m_per_s: f64,
     /// (Not on the wire.) Weight of the lateral-acceleration term of
     /// `Gamma_yd`: `-lateral_feedforward * V c_y / v_dot_cz`, the sideways
     /// thrust tilt that produces the lateral part `V c_y` of the horizontal
@@ -143,10 +143,10 @@ pub struct Gains {
     /// off (the paper's law). Its estimate of the unmodelled acceleration
     /// (gusts through the drag, parameter mismatch) is subtracted from `a_d`
     /// before the force demand. Not in the paper.
-    pub disturbance_observer_bandwidth_radps: f64,
+    pub disturbance_observer_bandwidth_rad_per_s: f64,
     /// Per-axis bound on the disturbance estimate, m/s^2
     /// (anti-windup); >= 0.
-    pub disturbance_observer_limit_mps2: f64,
+    pub disturbance_observer_limit_m_per_s2: f64,
     /// Horizontal velocity damping of the hover modes
     /// ([`crate::control::Mode::Stabilising`], [`crate::control::Mode::Holding`]),
     /// 1/s: `a_d,xy = -hover_velocity_gain v_xy` (m/s^2 per m/s), flown by
@@ -180,7 +180,7 @@ impl Gains {
     /// `docs/control.md`), including two departures from the paper: the
     /// outer-loop disturbance observer (12 rad/s) and the horizontal
     /// velocity damping of the hover modes (2 1/s); set
-    /// `disturbance_observer_bandwidth_radps` and `hover_velocity_gain` to 0
+    /// `disturbance_observer_bandwidth_rad_per_s` and `hover_velocity_gain` to 0
     /// for the paper's laws.
     pub fn paper() -> Self {
         Self {
@@ -201,19 +201,19 @@ impl Gains {
             elevator_gain: 1.5,
             rudder_rate_damping: 0.45,
             elevator_rate_damping: 0.3,
-            filter_natural_frequency_radps: 2.0 * std::f64::consts::PI * 8.0,
+            filter_natural_frequency_rad_per_s: 2.0 * std::f64::consts::PI * 8.0,
             filter_damping: 0.8,
             altitude_integral_gain: 8.0,
-            altitude_integral_limit_mps2: 3.0,
+            altitude_integral_limit_m_per_s2: 3.0,
             horizontal_integral_gain: 0.0,
-            heading_demand_min_mps2: 0.05,
+            heading_demand_min_m_per_s2: 0.05,
             failsafe_thrust_fraction: 0.85,
             lateral_feedforward: 1.0,
             heading_reference: HeadingReference::DesiredVelocity,
             feedforward_lead_s: 0.15,
-            heading_speed_min_mps: 0.05,
-            disturbance_observer_bandwidth_radps: 12.0,
-            disturbance_observer_limit_mps2: 5.0,
+            heading_speed_min_m_per_s: 0.05,
+            disturbance_observer_bandwidth_rad_per_s: 12.0,
+            disturbance_observer_limit_m_per_s2: 5.0,
             hover_velocity_gain: 2.0,
         }
     }
@@ -248,7 +248,7 @@ impl Gains {
             heading_reference: HeadingReference::ForceDemand,
             feedforward_lead_s: 0.0,
             // not in the flown code
-            disturbance_observer_bandwidth_radps: 0.0,
+            disturbance_observer_bandwidth_rad_per_s: 0.0,
             hover_velocity_gain: 0.0,
             ..Self::paper()
         }
@@ -274,8 +274,8 @@ impl Gains {
             }
         }
         for (name, v) in [
-            ("position_gain", &self.position_gain),
-            ("velocity_gain", &self.velocity_gain),
+            ("position_gain_per_s", &self.position_gain),
+            ("velocity_gain_per_s", &self.velocity_gain),
         ] {
             for (axis, c) in ["x", "y", "z"].iter().zip(v.iter()) {
                 positive(&format!("{name}.{axis}"), *c)?;
@@ -287,8 +287,8 @@ impl Gains {
             self.acceleration_tanh_scale_per_m,
         )?;
         open_unit("hysteresis_delta", self.hysteresis_delta, 0.0, 1.0)?;
-        positive("heading_gain", self.heading_gain)?;
-        positive("heading_rate_gain", self.heading_rate_gain)?;
+        positive("heading_gain_rad_per_s", self.heading_gain)?;
+        positive("heading_rate_gain_per_s", self.heading_rate_gain)?;
         positive("gamma_bound_min", self.gamma_bound_min)?;
         positive("gamma_bound_max", self.gamma_bound_max)?;
         if self.gamma_bound_max < self.gamma_bound_min {
@@ -312,32 +312,35 @@ impl Gains {
                 ),
             ));
         }
-        non_negative("rudder_gain", self.rudder_gain)?;
-        non_negative("elevator_gain", self.elevator_gain)?;
-        non_negative("rudder_rate_damping", self.rudder_rate_damping)?;
-        non_negative("elevator_rate_damping", self.elevator_rate_damping)?;
+        non_negative("rudder_gain_rad", self.rudder_gain)?;
+        non_negative("elevator_gain_rad", self.elevator_gain)?;
+        non_negative("rudder_rate_damping_s", self.rudder_rate_damping)?;
+        non_negative("elevator_rate_damping_s", self.elevator_rate_damping)?;
         positive(
-            "filter_natural_frequency_radps",
-            self.filter_natural_frequency_radps,
+            "filter_natural_frequency_rad_per_s",
+            self.filter_natural_frequency_rad_per_s,
         )?;
-        positive("filter_damping", self.filter_damping)?;
+        positive("filter_damping_ratio", self.filter_damping)?;
         non_negative("altitude_integral_gain", self.altitude_integral_gain)?;
         non_negative("horizontal_integral_gain", self.horizontal_integral_gain)?;
         non_negative(
-            "altitude_integral_limit_mps2",
-            self.altitude_integral_limit_mps2,
+            "altitude_integral_limit_m_per_s2",
+            self.altitude_integral_limit_m_per_s2,
         )?;
-        non_negative("heading_demand_min_mps2", self.heading_demand_min_mps2)?;
-        non_negative("heading_speed_min_mps", self.heading_speed_min_mps)?;
+        non_negative(
+            "heading_demand_min_m_per_s2",
+            self.heading_demand_min_m_per_s2,
+        )?;
+        non_negative("heading_speed_min_m_per_s", self.heading_speed_min_m_per_s)?;
         non_negative("feedforward_lead_s", self.feedforward_lead_s)?;
         non_negative(
-            "disturbance_observer_bandwidth_radps",
-            self.disturbance_observer_bandwidth_radps,
+            "disturbance_observer_bandwidth_rad_per_s",
+            self.disturbance_observer_bandwidth_rad_per_s,
         )?;
-        non_negative("hover_velocity_gain", self.hover_velocity_gain)?;
+        non_negative("hover_velocity_gain_per_s", self.hover_velocity_gain)?;
         non_negative(
-            "disturbance_observer_limit_mps2",
-            self.disturbance_observer_limit_mps2,
+            "disturbance_observer_limit_m_per_s2",
+            self.disturbance_observer_limit_m_per_s2,
         )?;
         if !(self.lateral_feedforward.is_finite()
             && (0.0..=1.0).contains(&self.lateral_feedforward))
@@ -383,7 +386,7 @@ mod tests {
         assert_eq!((f.rudder_gain, f.elevator_gain), (3.0, 3.0));
         assert_eq!((f.rudder_rate_damping, f.elevator_rate_damping), (1.0, 1.0));
         assert!(
-            (f.filter_natural_frequency_radps - 2.0 * std::f64::consts::PI * 8.0).abs() < 1e-12
+            (f.filter_natural_frequency_rad_per_s - 2.0 * std::f64::consts::PI * 8.0).abs() < 1e-12
         );
         assert_eq!(f.filter_damping, 0.8);
         assert_eq!(f.gamma_y_law, GammaYLaw::HeadingError);
@@ -405,7 +408,7 @@ mod tests {
         assert_eq!(g.validate().unwrap_err().field, "gamma_x_max");
         let mut g = Gains::paper();
         g.filter_damping = f64::NAN;
-        assert_eq!(g.validate().unwrap_err().field, "filter_damping");
+        assert_eq!(g.validate().unwrap_err().field, "filter_damping_ratio");
         let mut g = Gains::paper();
         g.failsafe_thrust_fraction = 1.5;
         assert_eq!(g.validate().unwrap_err().field, "failsafe_thrust_fraction");

@@ -62,9 +62,9 @@
 //!   undefined, and any deceleration turns the vehicle around. Two fixed
 //!   sources ([`HeadingReference`]): `ForceDemand` (the direction of the
 //!   drag-compensated horizontal demand `a_d,xy + (k_dx / m) |v_h| v_h`,
-//!   held below `heading_demand_min_mps2`, a small backward demand keeping
+//!   held below `heading_demand_min_m_per_s2`, a small backward demand keeping
 //!   the heading line; used by the flown preset) and `DesiredVelocity` (the
-//!   direction of `v_d,xy`, held below `heading_speed_min_mps`; the paper
+//!   direction of `v_d,xy`, held below `heading_speed_min_m_per_s`; the paper
 //!   preset), which is where the wind vane turns the vehicle anyway. Unwrapped.
 //! - **Lateral term.** The paper's positional subsystem assumes
 //!   `Gamma_y = 0` and leaves the lateral motion to the heading loop. The
@@ -110,7 +110,7 @@
 //!   air-relative velocity (0.5 m/s of gust is 0.35-0.7 m/s^2 at hover), a
 //!   slow force the position loop alone rejects only as `d / (K_v/K_p + K_v K_p)`;
 //!   `observer_estimates_the_drag_of_a_steady_wind` is the known answer.
-//!   `disturbance_observer_bandwidth_radps = 0` gives the paper's law.
+//!   `disturbance_observer_bandwidth_rad_per_s = 0` gives the paper's law.
 //! - **Hover velocity damping** (not in the paper). The paper's stabilising
 //!   mode holds the reduced attitude `e3` and the altitude only; gusts then
 //!   leave the vehicle with up to ~0.5 m/s at tracking start. With

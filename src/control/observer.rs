@@ -49,21 +49,21 @@ use nalgebra::Vector3;
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DisturbanceObserver {
-    bandwidth_radps: f64,
-    limit_mps2: f64,
+    bandwidth_rad_per_s: f64,
+    limit_m_per_s2: f64,
     v_hat: Vector3<f64>,
     d_hat: Vector3<f64>,
     initialised: bool,
 }
 
 impl DisturbanceObserver {
-    /// An observer of bandwidth `bandwidth_radps` (rad/s, > 0 for a working
+    /// An observer of bandwidth `bandwidth_rad_per_s` (rad/s, > 0 for a working
     /// observer; 0 keeps the estimate at zero) with the per-axis clamp
-    /// `limit_mps2` (m/s^2, >= 0). Starts uninitialised (estimate zero).
-    pub fn new(bandwidth_radps: f64, limit_mps2: f64) -> Self {
+    /// `limit_m_per_s2` (m/s^2, >= 0). Starts uninitialised (estimate zero).
+    pub fn new(bandwidth_rad_per_s: f64, limit_m_per_s2: f64) -> Self {
         Self {
-            bandwidth_radps,
-            limit_mps2,
+            bandwidth_rad_per_s,
+            limit_m_per_s2,
             v_hat: Vector3::zeros(),
             d_hat: Vector3::zeros(),
             initialised: false,
@@ -99,17 +99,17 @@ impl DisturbanceObserver {
             self.reset(*v);
             return;
         }
-        if self.bandwidth_radps <= 0.0 {
+        if self.bandwidth_rad_per_s <= 0.0 {
             self.v_hat = *v;
             return;
         }
-        let p = (-self.bandwidth_radps * dt).exp();
+        let p = (-self.bandwidth_rad_per_s * dt).exp();
         let l1 = 1.0 - p * p;
         let l2 = (1.0 - p) * (1.0 - p) / dt;
         let v_pred = self.v_hat + (model_acceleration + self.d_hat) * dt;
         let r = v - v_pred;
         self.v_hat = v_pred + r * l1;
-        let lim = self.limit_mps2;
+        let lim = self.limit_m_per_s2;
         self.d_hat = (self.d_hat + r * l2).map(|c| c.clamp(-lim, lim));
     }
 

@@ -54,7 +54,7 @@ pub struct Feasibility {
     /// [`FeasibilityKind::ALL`] order).
     pub intervals: Vec<FeasibilityInterval>,
     /// Largest |heading rate|, rad/s.
-    pub max_heading_rate_radps: f64,
+    pub max_heading_rate_rad_per_s: f64,
     /// Smallest flapping frequency, Hz.
     pub min_flap_frequency_hz: f64,
     /// Largest flapping frequency, Hz.
@@ -112,7 +112,7 @@ impl FeasibilityTracker {
             summary: Feasibility {
                 feasible: true,
                 intervals: Vec::new(),
-                max_heading_rate_radps: 0.0,
+                max_heading_rate_rad_per_s: 0.0,
                 min_flap_frequency_hz: f64::INFINITY,
                 max_flap_frequency_hz: f64::NEG_INFINITY,
                 max_abs_rudder_rad: 0.0,
@@ -128,7 +128,9 @@ impl FeasibilityTracker {
         self.count += 1;
         let t = s.flat.time;
         let sm = &mut self.summary;
-        sm.max_heading_rate_radps = sm.max_heading_rate_radps.max(s.heading_rate_radps.abs());
+        sm.max_heading_rate_rad_per_s = sm
+            .max_heading_rate_rad_per_s
+            .max(s.heading_rate_rad_per_s.abs());
         sm.min_flap_frequency_hz = sm.min_flap_frequency_hz.min(s.flap_frequency_hz);
         sm.max_flap_frequency_hz = sm.max_flap_frequency_hz.max(s.flap_frequency_hz);
         sm.max_abs_rudder_rad = sm.max_abs_rudder_rad.max(s.rudder_rad.abs());

@@ -29,14 +29,14 @@ pub struct FlatnessOptions {
     pub initial_heading_rad: f64,
     /// Horizontal speed below which the heading `atan2(y_dot, x_dot)` is
     /// taken as undefined and the previous heading is held, m/s (>= 0).
-    pub heading_hold_speed_mps: f64,
+    pub heading_hold_speed_m_per_s: f64,
 }
 
 impl Default for FlatnessOptions {
     fn default() -> Self {
         Self {
             initial_heading_rad: 0.0,
-            heading_hold_speed_mps: DEFAULT_HEADING_HOLD_SPEED_MPS,
+            heading_hold_speed_m_per_s: DEFAULT_HEADING_HOLD_SPEED_MPS,
         }
     }
 }
@@ -45,7 +45,10 @@ impl FlatnessOptions {
     /// Checks the options (field names as in the wire request).
     pub fn validate(&self) -> Result<(), InvalidInput> {
         crate::error::require_finite("initial_heading_rad", self.initial_heading_rad)?;
-        crate::error::require_non_negative("heading_hold_speed_mps", self.heading_hold_speed_mps)?;
+        crate::error::require_non_negative(
+            "heading_hold_speed_m_per_s",
+            self.heading_hold_speed_m_per_s,
+        )?;
         Ok(())
     }
 }
@@ -64,9 +67,9 @@ pub struct FlatnessSample {
     /// Heading psi, rad, unwrapped (continuous from sample to sample).
     pub heading_rad: f64,
     /// Heading rate psi_dot, rad/s.
-    pub heading_rate_radps: f64,
+    pub heading_rate_rad_per_s: f64,
     /// Heading acceleration psi_ddot, rad/s^2.
-    pub heading_acceleration_radps2: f64,
+    pub heading_acceleration_rad_per_s2: f64,
     /// True where the horizontal speed was below the hold threshold and the
     /// heading was held (its rate and acceleration are then 0).
     pub heading_held: bool,
@@ -201,12 +204,12 @@ pub fn evaluate_sample(
     let j = flat.jerk;
     let sn = flat.snap;
     let m = params.mass_kg;
-    let g = params.gravity_mps2;
+    let g = params.gravity_m_per_s2;
 
     // --- heading psi = atan2(y_dot, x_dot) and its derivatives (ERRATA 1, 2).
     let h2 = v.x * v.x + v.y * v.y;
     let h = h2.sqrt();
-    let held = !(h >= opts.heading_hold_speed_mps && h2 > 0.0);
+    let held = !(h >= opts.heading_hold_speed_m_per_s && h2 > 0.0);
     // (psi, rates) and the half-angle (sin, cos) of psi for q_psi.
     let (psi, psi_d, psi_dd, sh, ch) = if held {
         let psi = heading.heading_rad;
@@ -267,7 +270,7 @@ pub fn evaluate_sample(
     let w_dd = rs - s3(&rj) * psi_d - s3(&w) * psi_dd - s3(&w_d) * psi_d;
 
     // Vertical-frame drag F_d = -K sgn(u) u^2 (componentwise) and derivatives.
-    let kd = &params.vertical_drag_n_per_mps2;
+    let kd = &params.vertical_drag_n_s2_per_m2;
     let mut fd = Vector3::zeros();
     let mut fd_d = Vector3::zeros();
     let mut fd_dd = Vector3::zeros();
@@ -363,8 +366,8 @@ pub fn evaluate_sample(
         vertical_velocity: u,
         vertical_acceleration: u_d,
         heading_rad: psi,
-        heading_rate_radps: psi_d,
-        heading_acceleration_radps2: psi_dd,
+        heading_rate_rad_per_s: psi_d,
+        heading_acceleration_rad_per_s2: psi_dd,
         heading_held: held,
         reduced_attitude: gamma,
         attitude,

@@ -15,7 +15,7 @@
 //! 1. **Heading** `psi = atan2(y_dot, x_dot)` (ERRATA 1), unwrapped against
 //!    the previous sample; `psi_dot = (x_dot y_ddot - y_dot x_ddot) / v_h^2`
 //!    and `psi_ddot` its exact derivative (uses jerk). Where the horizontal
-//!    speed `v_h` is below `heading_hold_speed_mps` (default 1e-3 m/s) the
+//!    speed `v_h` is below `heading_hold_speed_m_per_s` (default 1e-3 m/s) the
 //!    heading is undefined: the previous heading is held (before any defined
 //!    heading, the caller's `initial_heading_rad`, default 0) with zero rate
 //!    and acceleration, and the sample is flagged `heading_held`. Leaving a
@@ -81,7 +81,7 @@
 //! let out = evaluate(&tr, &Sampling::new(10.0), &p, &FlatnessOptions::default()).unwrap();
 //! assert_eq!(out.samples.len(), 11);
 //! let s = &out.samples[5];
-//! assert!((s.thrust_n - p.mass_kg * p.gravity_mps2).abs() < 1e-12);
+//! assert!((s.thrust_n - p.mass_kg * p.gravity_m_per_s2).abs() < 1e-12);
 //! assert!((s.flap_frequency_hz - p.hover_frequency_hz()).abs() < 1e-9);
 //! assert!(s.heading_held && s.rudder_rad == 0.0 && s.elevator_rad == 0.0);
 //! ```

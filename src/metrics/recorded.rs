@@ -2,17 +2,17 @@
 //!
 //! ## Windowing
 //!
-//! The window runs from the first sample with `t > from_s` to the first
-//! sample with `t > to_s`, both included (so the window reaches just past
-//! `to_s`, as the paper's analysis did). Without `from_s` it starts at the
-//! first sample; without `to_s`, or when no sample is later than `to_s`, it
+//! The window runs from the first sample with `t > start_s` to the first
+//! sample with `t > end_s`, both included (so the window reaches just past
+//! `end_s`, as the paper's analysis did). Without `start_s` it starts at the
+//! first sample; without `end_s`, or when no sample is later than `end_s`, it
 //! ends at the last sample. Repeated time stamps (the logs' coarse clock) are
 //! kept unless [`EvaluationOptions::drop_duplicate_times`] is set, in which
 //! case a sample whose time equals the previous kept sample's is skipped.
 //!
 //! ## Reference time and origin
 //!
-//! The reference is evaluated at `t_ref = t - t0` where `t0 = from_s` when
+//! The reference is evaluated at `t_ref = t - t0` where `t0 = start_s` when
 //! given (the instant tracking started: the logs start tracking at exactly
 //! 3 s) and the first window sample's time otherwise
 //! ([`TimeZero::WindowBound`], the default); [`TimeZero::FirstSample`] always
@@ -60,7 +60,7 @@ pub enum Origin {
 /// Which instant is reference time zero.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TimeZero {
-    /// `from_s` when given, else the first window sample's time.
+    /// `start_s` when given, else the first window sample's time.
     #[default]
     WindowBound,
     /// Always the first window sample's time.
@@ -71,9 +71,9 @@ pub enum TimeZero {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EvaluationOptions {
     /// Window start bound, s.
-    pub from_s: Option<f64>,
+    pub start_s: Option<f64>,
     /// Window end bound, s.
-    pub to_s: Option<f64>,
+    pub end_s: Option<f64>,
     /// Origin placement.
     pub origin: Origin,
     /// Reference time zero.
@@ -84,11 +84,11 @@ pub struct EvaluationOptions {
 
 /// Validates `samples` (finite, time non-decreasing) and the bounds, and
 /// returns the index range `[first, last]` (inclusive) of the window.
-/// Errors name `samples[i].time_s`, `samples[i].position_m`, `from_s`, `to_s`.
+/// Errors name `samples[i].time_s`, `samples[i].position_m`, `start_s`, `end_s`.
 pub fn select_window(
     samples: &[RecordedSample],
-    from_s: Option<f64>,
-    to_s: Option<f64>,
+    start_s: Option<f64>,
+    end_s: Option<f64>,
 ) -> Result<(usize, usize), InvalidInput> {
     if samples.is_empty() {
         return Err(InvalidInput::new(
@@ -118,44 +118,44 @@ pub fn select_window(
             ));
         }
     }
-    if let Some(f) = from_s
+    if let Some(f) = start_s
         && !f.is_finite()
     {
         return Err(InvalidInput::new(
-            "from_s",
+            "start_s",
             format!("must be finite, got {f}"),
         ));
     }
-    if let Some(t) = to_s {
+    if let Some(t) = end_s {
         if !t.is_finite() {
             return Err(InvalidInput::new(
-                "to_s",
+                "end_s",
                 format!("must be finite, got {t}"),
             ));
         }
-        if let Some(f) = from_s
+        if let Some(f) = start_s
             && t < f
         {
             return Err(InvalidInput::new(
-                "to_s",
-                format!("must be >= from_s ({f}), got {t}"),
+                "end_s",
+                format!("must be >= start_s ({f}), got {t}"),
             ));
         }
     }
-    let first = match from_s {
+    let first = match start_s {
         None => 0,
         Some(f) => samples.partition_point(|s| s.time_s <= f),
     };
     if first >= samples.len() {
         return Err(InvalidInput::new(
-            "from_s",
+            "start_s",
             format!(
-                "no sample is later than from_s = {}",
-                from_s.unwrap_or_default()
+                "no sample is later than start_s = {}",
+                start_s.unwrap_or_default()
             ),
         ));
     }
-    let last = match to_s {
+    let last = match end_s {
         None => samples.len() - 1,
         Some(t) => samples
             .partition_point(|s| s.time_s <= t)
@@ -178,7 +178,7 @@ pub fn select_window(
 ///         RecordedSample { time_s: t, position: Vector3::new(1.0 + 0.5 * (t - 3.0), 2.0, 3.0) }
 ///     })
 ///     .collect();
-/// let opts = EvaluationOptions { from_s: Some(2.95), to_s: Some(4.55), ..Default::default() };
+/// let opts = EvaluationOptions { start_s: Some(2.95), end_s: Some(4.55), ..Default::default() };
 /// let r = evaluate_recorded(&line, &samples, &opts).unwrap();
 /// // Window: t = 3.0 up to 4.6 (the first sample later than 4.55), 17 samples.
 /// assert_eq!(r.sample_count, 17);
@@ -232,9 +232,9 @@ fn accumulate_recorded_budgeted(
     budget: &Budget,
 ) -> Result<TrackingAccumulator, WorkError> {
     budget.check()?;
-    let (first, last) = select_window(samples, options.from_s, options.to_s)?;
+    let (first, last) = select_window(samples, options.start_s, options.end_s)?;
     let window = &samples[first..=last];
-    let t0 = match (options.time_zero, options.from_s) {
+    let t0 = match (options.time_zero, options.start_s) {
         (TimeZero::WindowBound, Some(f)) => f,
         _ => window[0].time_s,
     };
@@ -291,11 +291,11 @@ mod tests {
         assert_eq!(select_window(&s, Some(1.5), Some(1.5)).unwrap(), (2, 2));
         assert_eq!(
             select_window(&s, Some(5.0), None).unwrap_err().field,
-            "from_s"
+            "start_s"
         );
         assert_eq!(
             select_window(&s, Some(2.0), Some(1.0)).unwrap_err().field,
-            "to_s"
+            "end_s"
         );
         let bad = samples(&[0.0, 2.0, 1.0]);
         assert_eq!(
@@ -328,8 +328,8 @@ mod tests {
         let dup = s[5];
         s.insert(5, dup);
         let opts = EvaluationOptions {
-            from_s: Some(2.99),
-            to_s: Some(4.01),
+            start_s: Some(2.99),
+            end_s: Some(4.01),
             ..Default::default()
         };
         // t0 = 2.99 with sigma(0) at the first sample (t = 3.0, x = 10): the
@@ -373,7 +373,7 @@ mod tests {
             },
         )
         .unwrap();
-        // Fixed offset with t0 = from_s = 2.99: reference at 0.4 * (t - 2.99)
+        // Fixed offset with t0 = start_s = 2.99: reference at 0.4 * (t - 2.99)
         // is 0.004 m ahead of the vehicle.
         assert!((r4.along_track.max - 0.004).abs() < 1e-9, "{r4:?}");
     }

@@ -80,11 +80,11 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
     }
     for (name, b) in [("start", &req.start), ("goal", &req.goal)] {
         vec3(&format!("{name}.position_m"), &b.position)?;
-        for (d, f) in b
-            .derivatives()
-            .iter()
-            .zip(["velocity_mps", "acceleration_mps2", "jerk_mps3"])
-        {
+        for (d, f) in b.derivatives().iter().zip([
+            "velocity_m_per_s",
+            "acceleration_m_per_s2",
+            "jerk_m_per_s3",
+        ]) {
             if let Some(v) = d {
                 vec3(&format!("{name}.{f}"), v)?;
             }
@@ -137,12 +137,15 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
         ));
     }
     let l = &req.limits;
-    opt_pos("limits.max_horizontal_speed_mps", l.max_horizontal_speed)?;
-    opt_pos("limits.max_vertical_speed_mps", l.max_vertical_speed)?;
-    opt_pos("limits.max_heading_rate_radps", l.max_heading_rate)?;
-    opt_pos("limits.max_acceleration_mps2", l.max_acceleration)?;
+    opt_pos(
+        "limits.max_horizontal_speed_m_per_s",
+        l.max_horizontal_speed,
+    )?;
+    opt_pos("limits.max_vertical_speed_m_per_s", l.max_vertical_speed)?;
+    opt_pos("limits.max_heading_rate_rad_per_s", l.max_heading_rate)?;
+    opt_pos("limits.max_acceleration_m_per_s2", l.max_acceleration)?;
     require_non_negative(
-        "limits.heading_rate_min_speed_mps",
+        "limits.heading_rate_min_speed_m_per_s",
         l.heading_rate_min_speed,
     )?;
     for (i, ob) in req.obstacles.iter().enumerate() {

@@ -21,7 +21,7 @@
 //!   not greater than the last good state's; or when it is outside the
 //!   server's plausible envelope ([`StateEnvelope`], set by the server, not
 //!   the client): position further than `max_position_m` from the origin,
-//!   speed above `max_speed_mps`, body rate above `max_angular_rate_radps`
+//!   speed above `max_speed_m_per_s`, body rate above `max_angular_rate_rad_per_s`
 //!   (speed and rate only where the state's own values are used), sequence
 //!   above [`MAX_SEQUENCE`] or more than `max_sequence_jump` ahead of the
 //!   last good sequence. The last two keep a session from being wedged: a
@@ -157,7 +157,7 @@ pub const SHUTDOWN_REASON: &str = "server shutting down";
 /// ```
 /// use fwav::session::StateEnvelope;
 /// let e = StateEnvelope::default();
-/// assert_eq!((e.max_position_m, e.max_speed_mps, e.max_angular_rate_radps), (1000.0, 50.0, 50.0));
+/// assert_eq!((e.max_position_m, e.max_speed_m_per_s, e.max_angular_rate_rad_per_s), (1000.0, 50.0, 50.0));
 /// assert_eq!(e.max_sequence_jump, 1_000_000);
 /// assert!(e.validate().is_ok());
 /// ```
@@ -166,9 +166,9 @@ pub struct StateEnvelope {
     /// Largest distance of a position from the inertial origin, m (> 0).
     pub max_position_m: f64,
     /// Largest speed `|v|`, m/s (> 0).
-    pub max_speed_mps: f64,
+    pub max_speed_m_per_s: f64,
     /// Largest body rate `|omega|`, rad/s (> 0).
-    pub max_angular_rate_radps: f64,
+    pub max_angular_rate_rad_per_s: f64,
     /// Largest step of the sequence number over the last good state's (>= 1).
     pub max_sequence_jump: u64,
 }
@@ -177,8 +177,8 @@ impl Default for StateEnvelope {
     fn default() -> Self {
         Self {
             max_position_m: 1000.0,
-            max_speed_mps: 50.0,
-            max_angular_rate_radps: 50.0,
+            max_speed_m_per_s: 50.0,
+            max_angular_rate_rad_per_s: 50.0,
             max_sequence_jump: 1_000_000,
         }
     }
@@ -188,8 +188,11 @@ impl StateEnvelope {
     /// Checks every value (paths are the field names).
     pub fn validate(&self) -> Result<(), InvalidInput> {
         require_positive("max_position_m", self.max_position_m)?;
-        require_positive("max_speed_mps", self.max_speed_mps)?;
-        require_positive("max_angular_rate_radps", self.max_angular_rate_radps)?;
+        require_positive("max_speed_m_per_s", self.max_speed_m_per_s)?;
+        require_positive(
+            "max_angular_rate_rad_per_s",
+            self.max_angular_rate_rad_per_s,
+        )?;
         if self.max_sequence_jump == 0 {
             return Err(InvalidInput::new(
                 "max_sequence_jump",
@@ -851,18 +854,18 @@ impl<C: ControlLaw> Session<C> {
         let velocity = match self.estimator {
             Some(_) => Vector3::zeros(),
             None => within(
-                "velocity_mps",
-                vec("velocity_mps", s.velocity)?,
-                env.max_speed_mps,
+                "velocity_m_per_s",
+                vec("velocity_m_per_s", s.velocity)?,
+                env.max_speed_m_per_s,
                 "m/s",
             )?,
         };
         let angular_velocity = match self.estimator {
             Some((_, BodyRate::Estimated)) => Vector3::zeros(),
             _ => within(
-                "angular_velocity_radps",
-                vec("angular_velocity_radps", s.angular_velocity)?,
-                env.max_angular_rate_radps,
+                "angular_velocity_rad_per_s",
+                vec("angular_velocity_rad_per_s", s.angular_velocity)?,
+                env.max_angular_rate_rad_per_s,
                 "rad/s",
             )?,
         };
@@ -1009,7 +1012,7 @@ impl<C: ControlLaw> Session<C> {
         if let Some((est, _)) = self.estimator.as_mut() {
             est.set_input(EstimatorInput {
                 flap_command_hz: step.flap_frequency_hz,
-                disturbance_mps2: self.controller.disturbance_estimate(),
+                disturbance_m_per_s2: self.controller.disturbance_estimate(),
                 rudder_command_rad: step.rudder_rad,
                 elevator_command_rad: step.elevator_rad,
             });

@@ -131,7 +131,7 @@ fn bad_states_get_failsafe_and_end_after_the_limit() {
     bad.push((state(12, 0.9, 0.0), "backwards"));
     let mut n = state(13, 1.3, 0.0);
     n.velocity = Some(Vector3::new(f64::NAN, 0.0, 0.0));
-    bad.push((n, "velocity_mps is not finite"));
+    bad.push((n, "velocity_m_per_s is not finite"));
     for (i, (b, why)) in bad.iter().enumerate() {
         let out = s.on_state(b);
         assert_eq!(out.command.sequence, b.sequence);
@@ -449,7 +449,7 @@ fn estimator_sessions_take_poses_only_and_lead_the_controller() {
     assert!(
         out.command
             .failsafe_reason
-            .contains("angular_velocity_radps is missing")
+            .contains("angular_velocity_rad_per_s is missing")
     );
     let w = Vector3::new(0.1, -0.2, 0.3);
     g.on_state(&StateSample {
@@ -463,7 +463,7 @@ fn estimator_sessions_take_poses_only_and_lead_the_controller() {
     assert!(
         out.command
             .failsafe_reason
-            .contains("velocity_mps is missing")
+            .contains("velocity_m_per_s is missing")
     );
 }
 

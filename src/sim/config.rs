@@ -12,13 +12,13 @@ use crate::vehicle::VehicleParams;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DragModel {
     /// Eq. (v-vs-drag): `-k_d,i sgn(u_i) u_i^2` on the air-relative velocity
-    /// in the **body** frame (`body_drag_n_per_mps2`). The full model.
+    /// in the **body** frame (`body_drag_n_s2_per_m2`). The full model.
     #[default]
     Body,
     /// The paper's vertical-frame drag: `-V k_d,i sgn(v_i) v_i^2` on the
     /// air-relative velocity in the **vertical** frame (inertial rotated by
     /// the attitude's heading, [`crate::vehicle::heading_of_attitude`]),
-    /// with `vertical_drag_n_per_mps2`. The model the flatness map assumes.
+    /// with `vertical_drag_n_s2_per_m2`. The model the flatness map assumes.
     Vertical,
 }
 
@@ -68,17 +68,17 @@ impl Default for ModelOptions {
 /// Steady wind plus first-order Gauss-Markov gusts (inertial frame).
 ///
 /// Each gust axis `g` is an Ornstein-Uhlenbeck process with stationary
-/// standard deviation `gust_std_mps` and correlation time
+/// standard deviation `gust_std_m_per_s` and correlation time
 /// `gust_time_constant_s`, sampled exactly at the integration step:
-/// `g[k+1] = a g[k] + gust_std_mps sqrt(1 - a^2) n[k]`, `a = exp(-dt/T)`,
+/// `g[k+1] = a g[k] + gust_std_m_per_s sqrt(1 - a^2) n[k]`, `a = exp(-dt/T)`,
 /// `n ~ N(0, 1)`; the initial gust is drawn from the stationary law. The wind
 /// is held constant over each integration step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WindConfig {
     /// Steady wind, m/s, inertial.
-    pub steady_mps: Vector3<f64>,
+    pub steady_m_per_s: Vector3<f64>,
     /// Gust standard deviation per axis, m/s; >= 0 (0: no gusts).
-    pub gust_std_mps: f64,
+    pub gust_std_m_per_s: f64,
     /// Gust correlation time, s; > 0.
     pub gust_time_constant_s: f64,
     /// Whether the vertical axis gusts too (default `true`).
@@ -88,8 +88,8 @@ pub struct WindConfig {
 impl Default for WindConfig {
     fn default() -> Self {
         Self {
-            steady_mps: Vector3::zeros(),
-            gust_std_mps: 0.0,
+            steady_m_per_s: Vector3::zeros(),
+            gust_std_m_per_s: 0.0,
             gust_time_constant_s: 1.0,
             vertical_gusts: true,
         }
@@ -134,7 +134,7 @@ impl Default for SimConfig {
 
 impl SimConfig {
     /// Checks every field (paths: `dt_s`, `control_period_s`,
-    /// `wind.steady_mps.x`, `wind.gust_std_mps`, `wind.gust_time_constant_s`,
+    /// `wind.steady_m_per_s.x`, `wind.gust_std_m_per_s`, `wind.gust_time_constant_s`,
     /// `parameter_mismatch`).
     pub fn validate(&self) -> Result<(), InvalidInput> {
         require_positive("dt_s", self.dt_s)?;
@@ -147,10 +147,10 @@ impl SimConfig {
         if let Some(p) = self.control_period_s {
             require_positive("control_period_s", p)?;
         }
-        for (axis, v) in ["x", "y", "z"].iter().zip(self.wind.steady_mps.iter()) {
-            require_finite(&format!("wind.steady_mps.{axis}"), *v)?;
+        for (axis, v) in ["x", "y", "z"].iter().zip(self.wind.steady_m_per_s.iter()) {
+            require_finite(&format!("wind.steady_m_per_s.{axis}"), *v)?;
         }
-        require_non_negative("wind.gust_std_mps", self.wind.gust_std_mps)?;
+        require_non_negative("wind.gust_std_m_per_s", self.wind.gust_std_m_per_s)?;
         require_positive("wind.gust_time_constant_s", self.wind.gust_time_constant_s)?;
         require_non_negative("parameter_mismatch", self.parameter_mismatch)?;
         if self.parameter_mismatch > 0.9 {
@@ -188,18 +188,18 @@ pub fn mismatched_params(
         let s = if rng.random::<bool>() { 1.0 } else { -1.0 };
         *x *= 1.0 + s * relative;
     };
-    p.inertia_kgm2.iter_mut().for_each(&mut scale);
+    p.inertia_kg_m2.iter_mut().for_each(&mut scale);
     scale(&mut p.thrust_coefficient_n_per_hz2);
-    p.body_drag_n_per_mps2.iter_mut().for_each(&mut scale);
-    p.vertical_drag_n_per_mps2.iter_mut().for_each(&mut scale);
-    p.tail_velocity_torque_nm_per_mps2_rad
+    p.body_drag_n_s2_per_m2.iter_mut().for_each(&mut scale);
+    p.vertical_drag_n_s2_per_m2.iter_mut().for_each(&mut scale);
+    p.tail_velocity_torque_n_m_s2_per_m2_rad
         .iter_mut()
         .for_each(&mut scale);
-    p.tail_flap_torque_nm_per_hz2_rad
+    p.tail_flap_torque_n_m_per_hz2_rad
         .iter_mut()
         .for_each(&mut scale);
-    scale(&mut p.wind_vane_nm_per_mps2_rad);
-    p.rate_damping_nm_per_radps.iter_mut().for_each(&mut scale);
+    scale(&mut p.wind_vane_n_m_s2_per_m2_rad);
+    p.rate_damping_n_m_s_per_rad.iter_mut().for_each(&mut scale);
     scale(&mut p.flap_time_constant_s);
     scale(&mut p.rudder_time_constant_s);
     scale(&mut p.elevator_time_constant_s);

@@ -51,7 +51,7 @@ const STREAM_MOCAP: u64 = 3;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum RateSource {
     /// The true velocity and body rate plus their own white noise
-    /// (`velocity_noise_mps`, `angular_velocity_noise_radps`).
+    /// (`velocity_noise_m_per_s`, `angular_velocity_noise_rad_per_s`).
     #[default]
     TruthPlusNoise,
     /// Finite differences of consecutive *measured* (noisy) samples, as a
@@ -90,9 +90,9 @@ pub struct MotionCaptureConfig {
     /// `exp(delta)` applied on the body side), rad; >= 0.
     pub attitude_noise_rad: f64,
     /// Velocity noise per axis for [`RateSource::TruthPlusNoise`], m/s; >= 0.
-    pub velocity_noise_mps: f64,
+    pub velocity_noise_m_per_s: f64,
     /// Body-rate noise per axis for [`RateSource::TruthPlusNoise`], rad/s; >= 0.
-    pub angular_velocity_noise_radps: f64,
+    pub angular_velocity_noise_rad_per_s: f64,
     /// Latency: a sample taken at `t` is delivered at `t + latency_s`, s; >= 0.
     pub latency_s: f64,
     /// How velocities are measured.
@@ -107,8 +107,8 @@ impl Default for MotionCaptureConfig {
             rate_hz: 100.0,
             position_noise_m: 0.0,
             attitude_noise_rad: 0.0,
-            velocity_noise_mps: 0.0,
-            angular_velocity_noise_radps: 0.0,
+            velocity_noise_m_per_s: 0.0,
+            angular_velocity_noise_rad_per_s: 0.0,
             latency_s: 0.0,
             rate_source: RateSource::TruthPlusNoise,
             seed: 0,
@@ -122,10 +122,10 @@ impl MotionCaptureConfig {
         require_positive("rate_hz", self.rate_hz)?;
         require_non_negative("position_noise_m", self.position_noise_m)?;
         require_non_negative("attitude_noise_rad", self.attitude_noise_rad)?;
-        require_non_negative("velocity_noise_mps", self.velocity_noise_mps)?;
+        require_non_negative("velocity_noise_m_per_s", self.velocity_noise_m_per_s)?;
         require_non_negative(
-            "angular_velocity_noise_radps",
-            self.angular_velocity_noise_radps,
+            "angular_velocity_noise_rad_per_s",
+            self.angular_velocity_noise_rad_per_s,
         )?;
         require_non_negative("latency_s", self.latency_s)?;
         if let RateSource::MovingAverage { taps } = self.rate_source
@@ -360,8 +360,9 @@ impl MotionCapture {
                 (state.velocity, state.angular_velocity)
             }
             (RateSource::TruthPlusNoise, _) => {
-                let v = state.velocity + self.normal3() * c.velocity_noise_mps;
-                let w = state.angular_velocity + self.normal3() * c.angular_velocity_noise_radps;
+                let v = state.velocity + self.normal3() * c.velocity_noise_m_per_s;
+                let w =
+                    state.angular_velocity + self.normal3() * c.angular_velocity_noise_rad_per_s;
                 (v, w)
             }
         };

@@ -50,7 +50,7 @@
 //! - **Rate damping**, `tau_damp = -c (x) omega` per body axis: the
 //!   flapping counter-torque and the yaw damping the paper's eq. (omegapsi)
 //!   has as `-V k_damp sgn(omega_psi) omega_psi^2` (linear here, as the
-//!   parameter `rate_damping_nm_per_radps` is defined). Without it the
+//!   parameter `rate_damping_n_m_s_per_rad` is defined). Without it the
 //!   wind vane would make the heading oscillate undamped.
 //!
 //! A rudder deflection therefore produces a turn as Fig. Rotate describes:

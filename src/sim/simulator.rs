@@ -79,7 +79,7 @@ struct Gust {
 
 impl Gust {
     fn new(config: &SimConfig) -> Self {
-        let std = config.wind.gust_std_mps;
+        let std = config.wind.gust_std_m_per_s;
         let a = (-config.dt_s / config.wind.gust_time_constant_s).exp();
         let b = std * (1.0 - a * a).sqrt();
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
@@ -250,7 +250,7 @@ impl Simulator {
     /// The wind acting during the next step (steady + gust), m/s, inertial.
     #[inline]
     pub fn wind(&self) -> Vector3<f64> {
-        self.config.wind.steady_mps + self.gust.value
+        self.config.wind.steady_m_per_s + self.gust.value
     }
 
     /// Replaces the state (e.g. to restart from a trim); time and the held
@@ -417,7 +417,7 @@ impl Simulator {
                     + yaw.transform_vector(&p.vertical_drag_force(&air_v))
             }
         };
-        let acc = force * self.inv_mass - Vector3::new(0.0, 0.0, p.gravity_mps2);
+        let acc = force * self.inv_mass - Vector3::new(0.0, 0.0, p.gravity_m_per_s2);
 
         // Torques in the body frame.
         let mut tau = p.tail_torque(&u, a.flap, a.rudder, a.elevator);
@@ -451,10 +451,10 @@ mod tests {
     /// order across command changes.
     fn smooth_vehicle() -> VehicleParams {
         VehicleParams {
-            body_drag_n_per_mps2: [0.0; 3],
-            vertical_drag_n_per_mps2: [0.0; 3],
-            tail_velocity_torque_nm_per_mps2_rad: [0.0; 3],
-            wind_vane_nm_per_mps2_rad: 0.0,
+            body_drag_n_s2_per_m2: [0.0; 3],
+            vertical_drag_n_s2_per_m2: [0.0; 3],
+            tail_velocity_torque_n_m_s2_per_m2_rad: [0.0; 3],
+            wind_vane_n_m_s2_per_m2_rad: 0.0,
             ..VehicleParams::default()
         }
     }

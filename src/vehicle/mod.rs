@@ -29,7 +29,7 @@
 //! p.validate().unwrap();
 //! let f = p.hover_frequency_hz();
 //! assert!(f > 10.0 && f < 12.0);
-//! assert!((p.thrust_n(f) - p.mass_kg * p.gravity_mps2).abs() < 1e-12);
+//! assert!((p.thrust_n(f) - p.mass_kg * p.gravity_m_per_s2).abs() < 1e-12);
 //!
 //! let mut bad = p.clone();
 //! bad.thrust_coefficient_n_per_hz2 = -1.0;

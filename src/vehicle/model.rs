@@ -64,7 +64,7 @@ impl VehicleParams {
     /// `u` (m/s), N: `-k_d,i sgn(u_i) u_i^2` per body axis.
     #[inline]
     pub fn body_drag_force(&self, u: &Vector3<f64>) -> Vector3<f64> {
-        let k = &self.body_drag_n_per_mps2;
+        let k = &self.body_drag_n_s2_per_m2;
         Vector3::new(
             -k[0] * sign_square(u.x),
             -k[1] * sign_square(u.y),
@@ -76,7 +76,7 @@ impl VehicleParams {
     /// `v_v` (m/s), N, in the vertical frame: `-V k_d,i sgn(v_i) v_i^2`.
     #[inline]
     pub fn vertical_drag_force(&self, v_v: &Vector3<f64>) -> Vector3<f64> {
-        let k = &self.vertical_drag_n_per_mps2;
+        let k = &self.vertical_drag_n_s2_per_m2;
         Vector3::new(
             -k[0] * sign_square(v_v.x),
             -k[1] * sign_square(v_v.y),
@@ -96,8 +96,8 @@ impl VehicleParams {
     pub fn tail_effectiveness(&self, u: &Vector3<f64>, flap_hz: f64) -> Vector3<f64> {
         let q = sgn_nonzero(u.z) * u.x * u.x;
         let f2 = flap_hz * flap_hz;
-        let kv = &self.tail_velocity_torque_nm_per_mps2_rad;
-        let kf = &self.tail_flap_torque_nm_per_hz2_rad;
+        let kv = &self.tail_velocity_torque_n_m_s2_per_m2_rad;
+        let kf = &self.tail_flap_torque_n_m_per_hz2_rad;
         Vector3::new(
             kv[0] * q + kf[0] * f2,
             kv[1] * q + kf[1] * f2,
@@ -130,13 +130,13 @@ impl VehicleParams {
     #[inline]
     pub fn wind_vane_torque(&self, u: &Vector3<f64>) -> Vector3<f64> {
         let speed_xy = (u.x * u.x + u.y * u.y).sqrt();
-        Vector3::new(0.0, 0.0, self.wind_vane_nm_per_mps2_rad * speed_xy * u.y)
+        Vector3::new(0.0, 0.0, self.wind_vane_n_m_s2_per_m2_rad * speed_xy * u.y)
     }
 
     /// Aerodynamic rate damping, N m, body frame: `-c_i omega_i` (added term).
     #[inline]
     pub fn rate_damping_torque(&self, omega: &Vector3<f64>) -> Vector3<f64> {
-        let c = &self.rate_damping_nm_per_radps;
+        let c = &self.rate_damping_n_m_s_per_rad;
         Vector3::new(-c[0] * omega.x, -c[1] * omega.y, -c[2] * omega.z)
     }
 
@@ -220,8 +220,8 @@ mod tests {
         let p = VehicleParams::default();
         let u = Vector3::new(0.5, -2.0, 1.0);
         let d = p.body_drag_force(&u);
-        assert!((d.x + p.body_drag_n_per_mps2[0] * 0.25).abs() < 1e-15);
-        assert!((d.y - p.body_drag_n_per_mps2[1] * 4.0).abs() < 1e-15);
+        assert!((d.x + p.body_drag_n_s2_per_m2[0] * 0.25).abs() < 1e-15);
+        assert!((d.y - p.body_drag_n_s2_per_m2[1] * 4.0).abs() < 1e-15);
         assert!(d.dot(&u) < 0.0);
         assert_eq!(p.body_drag_force(&(2.0 * u)), 4.0 * d);
     }
@@ -258,7 +258,7 @@ mod tests {
         let beta: f64 = 0.01;
         let u = Vector3::new(beta.cos(), beta.sin(), 0.0) * 0.8;
         let t = p.wind_vane_torque(&u).z;
-        assert!((t - p.wind_vane_nm_per_mps2_rad * 0.64 * beta).abs() < 1e-4 * t.abs());
+        assert!((t - p.wind_vane_n_m_s2_per_m2_rad * 0.64 * beta).abs() < 1e-4 * t.abs());
     }
 
     #[test]

@@ -33,30 +33,30 @@ pub struct VehicleParams {
     /// Mass m, kg; > 0.
     pub mass_kg: f64,
     /// Gravitational acceleration g, m/s^2; > 0.
-    pub gravity_mps2: f64,
+    pub gravity_m_per_s2: f64,
     /// Diagonal of the inertia matrix J about the body axes, kg m^2; each > 0.
-    pub inertia_kgm2: [f64; 3],
+    pub inertia_kg_m2: [f64; 3],
     /// Thrust coefficient k_tf: thrust = k_tf f_flap^2 (N / Hz^2) along body z; > 0.
     pub thrust_coefficient_n_per_hz2: f64,
     /// Body-frame sign-quadratic drag (k_d,x, k_d,y, k_d,z) of eq.
     /// (v-vs-drag) on the air-relative body velocity, N / (m/s)^2; each >= 0.
-    pub body_drag_n_per_mps2: [f64; 3],
+    pub body_drag_n_s2_per_m2: [f64; 3],
     /// Vertical-frame drag (V k_d,x, V k_d,y, V k_d,z), N / (m/s)^2, used by
     /// the flatness map and the controller; each >= 0.
-    pub vertical_drag_n_per_mps2: [f64; 3],
+    pub vertical_drag_n_s2_per_m2: [f64; 3],
     /// Velocity-induced tail torque (k_tau,x, k_tau,y, k_tau,z) of eq.
     /// (tau_theta), N m / ((m/s)^2 rad), multiplying `sgn(B v_z) (B v_x)^2`;
     /// any sign, finite.
-    pub tail_velocity_torque_nm_per_mps2_rad: [f64; 3],
+    pub tail_velocity_torque_n_m_s2_per_m2_rad: [f64; 3],
     /// Flapping-induced tail torque (k_flap,x, k_flap,y, k_flap,z) of eq.
     /// (tau_theta), N m / (Hz^2 rad), multiplying `f_flap^2`; any sign, finite.
-    pub tail_flap_torque_nm_per_hz2_rad: [f64; 3],
+    pub tail_flap_torque_n_m_per_hz2_rad: [f64; 3],
     /// Wind-vane (weathercock) yaw torque coefficient k_wv, N m / ((m/s)^2
     /// rad): `tau_z = k_wv |u_xy| u_y` on the air-relative body velocity u; >= 0.
-    pub wind_vane_nm_per_mps2_rad: f64,
+    pub wind_vane_n_m_s2_per_m2_rad: f64,
     /// Aerodynamic body-rate damping c, N m / (rad/s), per body axis:
     /// `tau = -c * omega`; each >= 0.
-    pub rate_damping_nm_per_radps: [f64; 3],
+    pub rate_damping_n_m_s_per_rad: [f64; 3],
     /// Flapping-frequency actuator time constant k_flap,c (eq. firstflap), s; > 0.
     pub flap_time_constant_s: f64,
     /// Rudder servo time constant k_rud,c (eq. thetarud), s; > 0.
@@ -160,40 +160,43 @@ impl VehicleParams {
     }
 
     /// As [`VehicleParams::validate`] but with field paths relative to the
-    /// parameter message (`mass_kg`, `inertia_kgm2.x`, ...), for callers whose
+    /// parameter message (`mass_kg`, `inertia_kg_m2.x`, ...), for callers whose
     /// request field has another name (e.g. `simulated_vehicle`).
     pub fn validate_fields(&self) -> Result<(), InvalidInput> {
         require_positive("mass_kg", self.mass_kg)?;
-        require_positive("gravity_mps2", self.gravity_mps2)?;
-        vec_field("inertia_kgm2", &self.inertia_kgm2, require_positive)?;
+        require_positive("gravity_m_per_s2", self.gravity_m_per_s2)?;
+        vec_field("inertia_kg_m2", &self.inertia_kg_m2, require_positive)?;
         require_positive(
             "thrust_coefficient_n_per_hz2",
             self.thrust_coefficient_n_per_hz2,
         )?;
         vec_field(
-            "body_drag_n_per_mps2",
-            &self.body_drag_n_per_mps2,
+            "body_drag_n_s2_per_m2",
+            &self.body_drag_n_s2_per_m2,
             require_non_negative,
         )?;
         vec_field(
-            "vertical_drag_n_per_mps2",
-            &self.vertical_drag_n_per_mps2,
+            "vertical_drag_n_s2_per_m2",
+            &self.vertical_drag_n_s2_per_m2,
             require_non_negative,
         )?;
         vec_field(
-            "tail_velocity_torque_nm_per_mps2_rad",
-            &self.tail_velocity_torque_nm_per_mps2_rad,
+            "tail_velocity_torque_n_m_s2_per_m2_rad",
+            &self.tail_velocity_torque_n_m_s2_per_m2_rad,
             require_finite,
         )?;
         vec_field(
-            "tail_flap_torque_nm_per_hz2_rad",
-            &self.tail_flap_torque_nm_per_hz2_rad,
+            "tail_flap_torque_n_m_per_hz2_rad",
+            &self.tail_flap_torque_n_m_per_hz2_rad,
             require_finite,
         )?;
-        require_non_negative("wind_vane_nm_per_mps2_rad", self.wind_vane_nm_per_mps2_rad)?;
+        require_non_negative(
+            "wind_vane_n_m_s2_per_m2_rad",
+            self.wind_vane_n_m_s2_per_m2_rad,
+        )?;
         vec_field(
-            "rate_damping_nm_per_radps",
-            &self.rate_damping_nm_per_radps,
+            "rate_damping_n_m_s_per_rad",
+            &self.rate_damping_n_m_s_per_rad,
             require_non_negative,
         )?;
         require_positive("flap_time_constant_s", self.flap_time_constant_s)?;
@@ -217,7 +220,7 @@ impl VehicleParams {
 
     /// Diagonal inertia as a vector, kg m^2 (body axes).
     pub fn inertia(&self) -> Vector3<f64> {
-        Vector3::from(self.inertia_kgm2)
+        Vector3::from(self.inertia_kg_m2)
     }
 
     /// The inertia matrix J (diagonal), kg m^2 (body axes).
@@ -227,7 +230,7 @@ impl VehicleParams {
 
     /// Weight m g, N.
     pub fn weight_n(&self) -> f64 {
-        self.mass_kg * self.gravity_mps2
+        self.mass_kg * self.gravity_m_per_s2
     }
 
     /// Thrust k_tf f^2 at flapping frequency `flap_hz`, N (along body z).
@@ -295,7 +298,7 @@ mod tests {
         assert_eq!(p, VehicleParams::from_toml_file(on_disk).unwrap());
         // Spot-check that the file really is what default() returns.
         assert_eq!(p.mass_kg, 0.029);
-        assert_eq!(p.gravity_mps2, 9.8);
+        assert_eq!(p.gravity_m_per_s2, 9.8);
         assert_eq!(p.flap_frequency_min_hz, 7.0);
         assert_eq!(p.flap_frequency_max_hz, 15.0);
         assert_eq!(p.rudder_max_rad, 0.7);
@@ -323,35 +326,38 @@ mod tests {
         type Case = (fn(&mut VehicleParams), &'static str);
         let cases: Vec<Case> = vec![
             (|p| p.mass_kg = 0.0, "vehicle.mass_kg"),
-            (|p| p.gravity_mps2 = f64::NAN, "vehicle.gravity_mps2"),
-            (|p| p.inertia_kgm2[1] = -1e-5, "vehicle.inertia_kgm2.y"),
+            (
+                |p| p.gravity_m_per_s2 = f64::NAN,
+                "vehicle.gravity_m_per_s2",
+            ),
+            (|p| p.inertia_kg_m2[1] = -1e-5, "vehicle.inertia_kg_m2.y"),
             (
                 |p| p.thrust_coefficient_n_per_hz2 = f64::INFINITY,
                 "vehicle.thrust_coefficient_n_per_hz2",
             ),
             (
-                |p| p.body_drag_n_per_mps2[2] = -0.1,
-                "vehicle.body_drag_n_per_mps2.z",
+                |p| p.body_drag_n_s2_per_m2[2] = -0.1,
+                "vehicle.body_drag_n_s2_per_m2.z",
             ),
             (
-                |p| p.vertical_drag_n_per_mps2[0] = f64::NAN,
-                "vehicle.vertical_drag_n_per_mps2.x",
+                |p| p.vertical_drag_n_s2_per_m2[0] = f64::NAN,
+                "vehicle.vertical_drag_n_s2_per_m2.x",
             ),
             (
-                |p| p.tail_velocity_torque_nm_per_mps2_rad[2] = f64::NEG_INFINITY,
-                "vehicle.tail_velocity_torque_nm_per_mps2_rad.z",
+                |p| p.tail_velocity_torque_n_m_s2_per_m2_rad[2] = f64::NEG_INFINITY,
+                "vehicle.tail_velocity_torque_n_m_s2_per_m2_rad.z",
             ),
             (
-                |p| p.tail_flap_torque_nm_per_hz2_rad[0] = f64::NAN,
-                "vehicle.tail_flap_torque_nm_per_hz2_rad.x",
+                |p| p.tail_flap_torque_n_m_per_hz2_rad[0] = f64::NAN,
+                "vehicle.tail_flap_torque_n_m_per_hz2_rad.x",
             ),
             (
-                |p| p.wind_vane_nm_per_mps2_rad = -1.0,
-                "vehicle.wind_vane_nm_per_mps2_rad",
+                |p| p.wind_vane_n_m_s2_per_m2_rad = -1.0,
+                "vehicle.wind_vane_n_m_s2_per_m2_rad",
             ),
             (
-                |p| p.rate_damping_nm_per_radps[1] = -1.0,
-                "vehicle.rate_damping_nm_per_radps.y",
+                |p| p.rate_damping_n_m_s_per_rad[1] = -1.0,
+                "vehicle.rate_damping_n_m_s_per_rad.y",
             ),
             (
                 |p| p.flap_time_constant_s = 0.0,
@@ -393,7 +399,7 @@ mod tests {
     #[test]
     fn negative_tail_coefficients_are_allowed() {
         let p = VehicleParams {
-            tail_flap_torque_nm_per_hz2_rad: [-1e-5, -1e-5, 1e-5],
+            tail_flap_torque_n_m_per_hz2_rad: [-1e-5, -1e-5, 1e-5],
             ..VehicleParams::default()
         };
         p.validate().unwrap();
@@ -411,8 +417,8 @@ mod tests {
         assert!(e.to_string().contains("wingspan_m"), "{e}");
 
         let short = DEFAULT_VEHICLE_TOML.replace(
-            "inertia_kgm2 = [1.4e-4, 0.8e-4, 0.6e-4]",
-            "inertia_kgm2 = [1.4e-4, 0.8e-4]",
+            "inertia_kg_m2 = [1.4e-4, 0.8e-4, 0.6e-4]",
+            "inertia_kg_m2 = [1.4e-4, 0.8e-4]",
         );
         assert_ne!(short, DEFAULT_VEHICLE_TOML);
         assert!(matches!(

@@ -327,10 +327,10 @@ impl Claimed {
 
     pub fn of_pb(r: &fwav::api::pb::PlanReport) -> Claimed {
         Claimed {
-            max_vh: r.max_horizontal_speed_mps,
-            max_vv: r.max_vertical_speed_mps,
-            max_acc: r.max_acceleration_mps2,
-            max_psi_dot: r.max_heading_rate_radps,
+            max_vh: r.max_horizontal_speed_m_per_s,
+            max_vv: r.max_vertical_speed_m_per_s,
+            max_acc: r.max_acceleration_m_per_s2,
+            max_psi_dot: r.max_heading_rate_rad_per_s,
             at: None,
             clearances: r
                 .clearances

@@ -173,9 +173,9 @@ pub fn random_walk(n: usize, heading: bool) -> pb::PlanTrajectoryRequest {
         }),
         waypoints,
         limits: Some(pb::PlanLimits {
-            max_horizontal_speed_mps: Some(1.0),
-            max_vertical_speed_mps: Some(0.5),
-            max_heading_rate_radps: heading.then_some(1.5),
+            max_horizontal_speed_m_per_s: Some(1.0),
+            max_vertical_speed_m_per_s: Some(0.5),
+            max_heading_rate_rad_per_s: heading.then_some(1.5),
             ..Default::default()
         }),
         ..Default::default()

@@ -164,8 +164,8 @@ func TestServerInfo(t *testing.T) {
 		}
 	}
 	dv := info.GetDefaultVehicle()
-	if !near(dv.GetMassKg(), 0.029, 1e-12) || !near(dv.GetGravityMps2(), 9.8, 1e-12) {
-		t.Errorf("mass %v kg, gravity %v m/s^2; the paper gives 0.029 and 9.8", dv.GetMassKg(), dv.GetGravityMps2())
+	if !near(dv.GetMassKg(), 0.029, 1e-12) || !near(dv.GetGravityMPerS2(), 9.8, 1e-12) {
+		t.Errorf("mass %v kg, gravity %v m/s^2; the paper gives 0.029 and 9.8", dv.GetMassKg(), dv.GetGravityMPerS2())
 	}
 	// Every limit is positive; max_control_sessions follows the server flag.
 	l := info.GetLimits().ProtoReflect()
@@ -269,7 +269,7 @@ func TestPlanRestToRest(t *testing.T) {
 			sampled = math.Max(sampled, math.Hypot(polyEval(dx, tt), polyEval(dy, tt)))
 		}
 	}
-	certified := resp.GetReport().GetMaxHorizontalSpeedMps()
+	certified := resp.GetReport().GetMaxHorizontalSpeedMPerS()
 	if sampled > certified+1e-6 || sampled < 0.99*certified || certified <= 0.5 {
 		t.Errorf("certified max horizontal speed %v, sampled %v", certified, sampled)
 	}
@@ -327,7 +327,7 @@ func TestFlatnessOfHover(t *testing.T) {
 		t.Fatal(err)
 	}
 	v := info.GetDefaultVehicle()
-	weight := v.GetMassKg() * v.GetGravityMps2()
+	weight := v.GetMassKg() * v.GetGravityMPerS2()
 	samples := resp.GetSamples()
 	if len(samples) != 21 {
 		t.Fatalf("%d samples, want 21 (0..2 s at 10 Hz)", len(samples))
@@ -435,9 +435,9 @@ func sessionStart(duration float64) *fwavv1.SessionStart {
 func hoverState(seq uint64, t float64) *fwavv1.VehicleState {
 	return &fwavv1.VehicleState{
 		Sequence: seq, SampleTimeS: t,
-		PositionM: v3(0, 0, 1), VelocityMps: v3(0, 0, 0),
+		PositionM: v3(0, 0, 1), VelocityMPerS: v3(0, 0, 0),
 		Attitude:             &fwavv1.Quaternion{W: 1},
-		AngularVelocityRadps: v3(0, 0, 0),
+		AngularVelocityRadPerS: v3(0, 0, 0),
 	}
 }
 

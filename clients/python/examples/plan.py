@@ -22,7 +22,7 @@ def main(target: str) -> int:
                 segment_durations_s=[4.0],
             )
             print("plan:", planning_pb2.PlanStatus.Name(answer.status),
-                  f"max speed {answer.report.max_horizontal_speed_mps:.3f} m/s")
+                  f"max speed {answer.report.max_horizontal_speed_m_per_s:.3f} m/s")
         except FwavRpcError as e:
             print("plan failed:", e)
             for v in e.field_violations:
@@ -43,9 +43,9 @@ def main(target: str) -> int:
                         sequence=seq,
                         sample_time_s=0.02 * seq,
                         position_m=vec3(0, 0, 1),
-                        velocity_mps=vec3(0, 0, 0),
+                        velocity_m_per_s=vec3(0, 0, 0),
                         attitude=common_pb2.Quaternion(w=1),
-                        angular_velocity_radps=vec3(0, 0, 0),
+                        angular_velocity_rad_per_s=vec3(0, 0, 0),
                     )
                     cmd = session.send_state(state)
                     print(f"  command {cmd.sequence}: flap {cmd.flap_frequency_hz:.2f} Hz, "

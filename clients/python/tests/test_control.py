@@ -31,9 +31,9 @@ def hover_state(seq, t):
         sequence=seq,
         sample_time_s=t,
         position_m=vec3(0, 0, 1),
-        velocity_mps=vec3(0, 0, 0),
+        velocity_m_per_s=vec3(0, 0, 0),
         attitude=common_pb2.Quaternion(w=1, x=0, y=0, z=0),
-        angular_velocity_radps=vec3(0, 0, 0),
+        angular_velocity_rad_per_s=vec3(0, 0, 0),
     )
 
 

@@ -30,9 +30,9 @@ def test_default_vehicle_has_every_field_set(info):
         assert v.HasField(f.name), f"default_vehicle.{f.name} is not set"
     # The two values the paper gives.
     assert v.mass_kg == pytest.approx(0.029)
-    assert v.gravity_mps2 == pytest.approx(9.8)
+    assert v.gravity_m_per_s2 == pytest.approx(9.8)
     assert 0 <= v.flap_frequency_min_hz < v.flap_frequency_max_hz
-    for name in ("inertia_kgm2",):
+    for name in ("inertia_kg_m2",):
         vec = getattr(v, name)
         assert vec.x > 0 and vec.y > 0 and vec.z > 0, name
 

@@ -60,10 +60,10 @@ def test_plan_rest_to_rest(client):
         for k in range(401):
             t = seg.duration_s * k / 400
             sampled = max(sampled, math.hypot(poly_eval(dx, t), poly_eval(dy, t)))
-    assert sampled <= answer.report.max_horizontal_speed_mps + 1e-6
-    assert sampled >= 0.99 * answer.report.max_horizontal_speed_mps
+    assert sampled <= answer.report.max_horizontal_speed_m_per_s + 1e-6
+    assert sampled >= 0.99 * answer.report.max_horizontal_speed_m_per_s
     # Moving 2 m in 4 s needs an average speed of 0.5 m/s.
-    assert answer.report.max_horizontal_speed_mps > 0.5
+    assert answer.report.max_horizontal_speed_m_per_s > 0.5
 
 
 def test_plan_with_solve_time(client):
@@ -97,7 +97,7 @@ def test_flatness_of_hover_needs_weight_as_thrust(client, info):
     times = [s.time_s for s in answer.samples]
     assert times == pytest.approx([k / 10 for k in range(21)])
     v = info.default_vehicle
-    weight = v.mass_kg * v.gravity_mps2
+    weight = v.mass_kg * v.gravity_m_per_s2
     for s in answer.samples:
         assert (s.position_m.x, s.position_m.y, s.position_m.z) == pytest.approx((0, 0, 1))
         assert s.thrust_n == pytest.approx(weight, rel=1e-9)

@@ -37,9 +37,9 @@ function hoverState(sequence: number, sampleTimeS: number): control.VehicleState
     sequence,
     sampleTimeS,
     positionM: vec3(0, 0, 1),
-    velocityMps: vec3(0, 0, 0),
+    velocityMPerS: vec3(0, 0, 0),
     attitude: { w: 1, x: 0, y: 0, z: 0 },
-    angularVelocityRadps: vec3(0, 0, 0),
+    angularVelocityRadPerS: vec3(0, 0, 0),
   });
 }
 

@@ -30,7 +30,7 @@ test("default vehicle has every field set", async () => {
   assert.equal(fields.length, 17);
   for (const k of fields) assert.notEqual((v as unknown as Record<string, unknown>)[k], undefined, `defaultVehicle.${k}`);
   assert.equal(v.massKg, 0.029);
-  assert.equal(v.gravityMps2, 9.8);
+  assert.equal(v.gravityMPerS2, 9.8);
   assert.ok(v.flapFrequencyMinHz! >= 0 && v.flapFrequencyMinHz! < v.flapFrequencyMaxHz!);
 });
 

@@ -47,7 +47,7 @@ test("PlanTrajectory: rest to rest", async () => {
       sampled = Math.max(sampled, Math.hypot(polyEval(deriv(s.x), t), polyEval(deriv(s.y), t)));
     }
   }
-  const certified = res.report!.maxHorizontalSpeedMps;
+  const certified = res.report!.maxHorizontalSpeedMPerS;
   assert.ok(sampled <= certified + 1e-6 && sampled >= 0.99 * certified && certified > 0.5, `${sampled} vs ${certified}`);
 });
 
@@ -78,7 +78,7 @@ test("EvaluateFlatness: hovering needs the weight as thrust", async () => {
   if (!implemented) return assertUnimplemented(answer, "EvaluateFlatness");
   const res = await answer;
   const v = (await client.serverInfo()).defaultVehicle!;
-  const weight = v.massKg! * v.gravityMps2!;
+  const weight = v.massKg! * v.gravityMPerS2!;
   assert.equal(res.samples.length, 21);
   res.samples.forEach((s, k) => {
     near(s.timeS, k / 10, 1e-9, "time");

@@ -18,15 +18,15 @@ vehicle:
   # fields). Thrust coefficient chosen for hover at 11.5 Hz.
   toml: |
     mass_kg = 0.032
-    gravity_mps2 = 9.81
-    inertia_kgm2 = [2.3e-5, 2.2e-5, 1.2e-5]
+    gravity_m_per_s2 = 9.81
+    inertia_kg_m2 = [2.3e-5, 2.2e-5, 1.2e-5]
     thrust_coefficient_n_per_hz2 = 0.0023737
-    body_drag_n_per_mps2 = [0.05, 0.08, 0.05]
-    vertical_drag_n_per_mps2 = [0.05, 0.08, 0.05]
-    tail_velocity_torque_nm_per_mps2_rad = [1.0e-4, 1.0e-4, 2.0e-5]
-    tail_flap_torque_nm_per_hz2_rad = [1.0e-6, 1.0e-6, 2.0e-7]
-    wind_vane_nm_per_mps2_rad = 1.0e-4
-    rate_damping_nm_per_radps = [1.0e-4, 1.0e-4, 1.0e-4]
+    body_drag_n_s2_per_m2 = [0.05, 0.08, 0.05]
+    vertical_drag_n_s2_per_m2 = [0.05, 0.08, 0.05]
+    tail_velocity_torque_n_m_s2_per_m2_rad = [1.0e-4, 1.0e-4, 2.0e-5]
+    tail_flap_torque_n_m_per_hz2_rad = [1.0e-6, 1.0e-6, 2.0e-7]
+    wind_vane_n_m_s2_per_m2_rad = 1.0e-4
+    rate_damping_n_m_s_per_rad = [1.0e-4, 1.0e-4, 1.0e-4]
     flap_time_constant_s = 0.05
     rudder_time_constant_s = 0.03
     elevator_time_constant_s = 0.03
