@@ -448,28 +448,34 @@ const EXAMPLES: &[&str] = &[
 ];
 
 /// Digests of `planner::plan`'s answers to the examples, computed with the
-/// planner before the budget was threaded through it (commit 0f757be).
+/// planner before the budget was threaded through it (commit 0f757be), then
+/// re-recorded for the fwav.v1 revision (the wire form changed: new field
+/// names and numbers); the trajectories and reports were checked equal, in
+/// proto3 JSON, to those of the release build of commit 2b9a346.
 const BEFORE: &[(&str, u64)] = &[
-    ("case-a-ball.json", 0x643c60981a75aa75),
-    ("case-a-default.json", 0xcc669c28d5642976),
-    ("case-b-wall.json", 0x0d32384f2a4d42d9),
-    ("case-c-heading-limited.json", 0xc0ac692a5ce341cb),
-    ("case-c-waypoints.json", 0x1b12dcf743aaccc0),
-    ("line.json", 0x07f8868f083435a6),
-    ("quickstart-plan.json", 0xe81ab2291a5a31e6),
+    ("case-a-ball.json", 0xaa7d611ac9a1497b),
+    ("case-a-default.json", 0xcb9b76c20ac869e0),
+    ("case-b-wall.json", 0xdbc0bcd69743a093),
+    ("case-c-heading-limited.json", 0xbeed1f25b08759b3),
+    ("case-c-waypoints.json", 0x8153996882a5cd8c),
+    ("line.json", 0x21bafdb46cd34e52),
+    ("quickstart-plan.json", 0xc79ec41e4d07079a),
 ];
 
 #[test]
 fn unlimited_and_ample_budgets_give_bit_identical_plans() {
     let far = Budget::unlimited().with_deadline(Instant::now() + Duration::from_secs(3600));
     let (cancellable, _keep) = Budget::new(Some(Instant::now() + Duration::from_secs(3600)));
+    let mut changed = Vec::new();
     for name in EXAMPLES {
         let req = request_from_pb(&example(name)).unwrap();
         let plain = planner::plan(&req).unwrap();
         let d = digest(&response_to_pb(&plain, &req));
         println!("(\"{name}\", {d:#018x}),");
-        if let Some((_, before)) = BEFORE.iter().find(|(n, _)| n == name) {
-            assert_eq!(d, *before, "{name}: answer changed");
+        if let Some((_, before)) = BEFORE.iter().find(|(n, _)| n == name)
+            && d != *before
+        {
+            changed.push(*name);
         }
         for b in [&Budget::unlimited(), &far, &cancellable] {
             let budgeted = planner::plan_budgeted(&req, b).unwrap();
@@ -480,6 +486,7 @@ fn unlimited_and_ample_budgets_give_bit_identical_plans() {
             );
         }
     }
+    assert!(changed.is_empty(), "answers changed: {changed:?}");
     assert_eq!(BEFORE.len(), EXAMPLES.len(), "every example has its digest");
 }
 

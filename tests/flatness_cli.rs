@@ -59,7 +59,9 @@ fn prints_json_csv_summary_and_plots() {
     assert_eq!(last[0], 2.0);
     assert!((last[1] - 0.8).abs() < 1e-12);
     // the summary goes to stderr in CSV mode
-    assert!(String::from_utf8_lossy(&out.stderr).contains("\"feasible\": true"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("\"status\": \"FLATNESS_STATUS_FEASIBLE\"")
+    );
     let plot = std::fs::read_to_string(&svg).unwrap();
     for title in [
         "flapping frequency (Hz)",

@@ -396,7 +396,7 @@ mod tests {
     fn validation_names_the_field() {
         let mut g = Gains::paper();
         g.position_gain.y = 0.0;
-        assert_eq!(g.validate().unwrap_err().field, "position_gain.y");
+        assert_eq!(g.validate().unwrap_err().field, "position_gain_per_s.y");
         let mut g = Gains::paper();
         g.gamma_bound_max = 0.5 * g.gamma_bound_min;
         assert_eq!(g.validate().unwrap_err().field, "gamma_bound_max");
