@@ -153,7 +153,7 @@ spec:
     metadata:
       annotations:
         # Roll the pods when the vehicle parameters change.
-        checksum/vehicle: 123fe7a9cf0875f928bde2b37a3d23520eb92c99f209f896596cc04d38ceeb4e
+        checksum/vehicle: 045248ee41573d5a45fe63c1663609699266782b5fa3739759e0f89b73505a23
         example.com/team: flight-control
       labels:
         helm.sh/chart: fwav-0.1.0
