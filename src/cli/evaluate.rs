@@ -44,7 +44,8 @@ t - FROM (t - first window sample without --from). Origin first-sample: the traj
 point is put at the first window sample's position, as the paper's analysis did."
 )]
 pub struct Args {
-    /// Reference trajectory in proto3 JSON.
+    /// Reference trajectory in proto3 JSON: a Trajectory or a
+    /// PlanTrajectoryResponse (`fwav plan` output); `-` reads standard input.
     #[arg(long)]
     pub trajectory: PathBuf,
     /// Flight log CSV (layout of shared/data/flights).
@@ -62,7 +63,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "first-sample")]
     pub origin: OriginArg,
     /// Offset for --origin fixed, m, as `x,y,z`.
-    #[arg(long, value_delimiter = ',', num_args = 3)]
+    #[arg(long, value_delimiter = ',', num_args = 1..=3, allow_negative_numbers = true)]
     pub origin_m: Option<Vec<f64>>,
     /// Drop samples whose time repeats the previous one.
     #[arg(long)]
@@ -79,11 +80,15 @@ pub fn request(args: &Args) -> Result<pb::EvaluateTrackingRequest, CliError> {
                 "--origin fixed needs --origin-m x,y,z".into(),
             ));
         }
-        (_, Some(v)) => Some(pb::Vector3 {
-            x: v[0],
-            y: v[1],
-            z: v[2],
-        }),
+        (_, Some(v)) => match v[..] {
+            [x, y, z] => Some(pb::Vector3 { x, y, z }),
+            _ => {
+                return Err(CliError::Other(format!(
+                    "--origin-m needs three numbers x,y,z (or x y z), got {}",
+                    v.len()
+                )));
+            }
+        },
         (_, None) => None,
     };
     Ok(pb::EvaluateTrackingRequest {

@@ -27,7 +27,9 @@ pub enum Format {
 /// Arguments of `fwav flatness`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Trajectory in proto3 JSON (`{"segments": [...]}`).
+    /// Trajectory in proto3 JSON (`{"segments": [...]}`, or a
+    /// PlanTrajectoryResponse as `fwav plan` prints it); `-` reads standard
+    /// input.
     #[arg(long)]
     pub trajectory: PathBuf,
     /// Sample rate, Hz.
@@ -148,7 +150,10 @@ pub const CSV_HEADER: &[&str] = &[
 
 /// Writes one CSV row per sample (columns [`CSV_HEADER`]).
 pub fn write_csv<W: std::io::Write>(e: &FlatnessEvaluation, w: W) -> Result<(), CliError> {
-    let err = |e: csv::Error| CliError::Other(format!("cannot write CSV: {e}"));
+    let err = |e: csv::Error| match e.into_kind() {
+        csv::ErrorKind::Io(io) => super::stdout_error(io),
+        other => CliError::Other(format!("cannot write CSV: {other:?}")),
+    };
     let mut wr = csv::Writer::from_writer(w);
     wr.write_record(CSV_HEADER).map_err(err)?;
     for s in &e.samples {

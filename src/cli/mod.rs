@@ -148,6 +148,10 @@ pub enum CliError {
     /// The server failed.
     #[error(transparent)]
     Server(#[from] crate::server::ServerError),
+    /// Standard output was closed by its reader (e.g. `| head -1`): the
+    /// command ends quietly with success.
+    #[error("standard output closed")]
+    BrokenPipe,
     /// Anything else, with a message.
     #[error("{0}")]
     Other(String),
@@ -162,7 +166,7 @@ pub fn main() -> std::process::ExitCode {
         return std::process::ExitCode::from(2);
     }
     match run(cli.command) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(()) | Err(CliError::BrokenPipe) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             report_failure(&e, cli.log_format);
             std::process::ExitCode::FAILURE
@@ -272,7 +276,7 @@ fn health(args: HealthArgs) -> Result<(), CliError> {
             CliError::Other(format!("no health answer from {addr} within {timeout:?}"))
         })?
     })?;
-    println!("{}", status.as_str_name());
+    write_stdout(status.as_str_name())?;
     if status == ServingStatus::Serving {
         Ok(())
     } else {
@@ -291,12 +295,25 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
         .map_err(|e| CliError::Other(format!("cannot start the async runtime: {e}")))
 }
 
-/// Reads a proto3 JSON message (`what` names it in errors).
-pub fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+/// Reads a whole input: the file at `path`, or standard input when `path`
+/// is `-`.
+pub fn read_input(path: &Path) -> Result<String, CliError> {
+    let io = |source| CliError::Io {
         path: path.to_owned(),
         source,
-    })?;
+    };
+    if path == Path::new("-") {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin().lock(), &mut text).map_err(io)?;
+        return Ok(text);
+    }
+    std::fs::read_to_string(path).map_err(io)
+}
+
+/// Reads a proto3 JSON message from a file or `-` (standard input); `what`
+/// names it in errors.
+pub fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T, CliError> {
+    let text = read_input(path)?;
     serde_json::from_str(&text).map_err(|source| CliError::Json {
         path: path.to_owned(),
         what,
@@ -304,18 +321,75 @@ pub fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result
     })
 }
 
-/// Reads a trajectory file (`{"segments": [...]}`, proto3 JSON) and validates it.
+/// Reads a wire trajectory from a file or `-`: a `Trajectory`
+/// (`{"segments": [...]}`) or a `PlanTrajectoryResponse` (what `fwav plan`
+/// prints), whose certified `trajectory` is taken; a plan answer that is
+/// not PLAN_STATUS_OK is refused with its status and reason (its
+/// `best_attempt` is never flown).
+pub fn read_pb_trajectory(path: &Path) -> Result<pb::Trajectory, CliError> {
+    let text = read_input(path)?;
+    let json = |what, source| CliError::Json {
+        path: path.to_owned(),
+        what,
+        source,
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| json("Trajectory", e))?;
+    let is_plan_answer = value.get("segments").is_none()
+        && ["status", "trajectory", "best_attempt", "report"]
+            .iter()
+            .any(|k| value.get(k).is_some());
+    if !is_plan_answer {
+        return serde_json::from_value(value).map_err(|e| json("Trajectory", e));
+    }
+    let answer: pb::PlanTrajectoryResponse =
+        serde_json::from_value(value).map_err(|e| json("PlanTrajectoryResponse", e))?;
+    match (answer.status(), answer.trajectory) {
+        (pb::PlanStatus::Ok, Some(t)) => Ok(t),
+        (status, _) => Err(CliError::Other(format!(
+            "{}: the plan answer is {}{}; it carries no certified trajectory to use",
+            path.display(),
+            status.as_str_name(),
+            if answer.reason.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", answer.reason)
+            }
+        ))),
+    }
+}
+
+/// Reads a trajectory (see [`read_pb_trajectory`]) and validates it.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory, CliError> {
-    let t: pb::Trajectory = read_json(path, "Trajectory")?;
+    let t = read_pb_trajectory(path)?;
     Ok(convert::trajectory_from_pb(&t).map_err(|e| e.within("trajectory"))?)
+}
+
+/// Writes `text` and a newline to standard output; a reader that closed
+/// the pipe gives [`CliError::BrokenPipe`] (a quiet success), not a panic.
+pub fn write_stdout(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.write_all(b"\n"))
+        .and_then(|()| out.flush())
+        .map_err(stdout_error)
+}
+
+/// The error of a failed write to standard output.
+pub fn stdout_error(e: std::io::Error) -> CliError {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        CliError::BrokenPipe
+    } else {
+        CliError::Other(format!("cannot write to standard output: {e}"))
+    }
 }
 
 /// Prints a message as pretty proto3 JSON on stdout.
 pub fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
-    println!("{text}");
-    Ok(())
+    write_stdout(&text)
 }
 
 /// Writes text to a file, naming it in errors.

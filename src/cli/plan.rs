@@ -18,7 +18,7 @@ use crate::trajectory::Trajectory;
 /// Arguments of `fwav plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// PlanTrajectoryRequest in proto3 JSON.
+    /// PlanTrajectoryRequest in proto3 JSON; `-` reads standard input.
     #[arg(long)]
     pub request: PathBuf,
     /// Draw the plan to this SVG file.
@@ -28,10 +28,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let text = std::fs::read_to_string(&args.request).map_err(|source| CliError::Io {
-        path: args.request.clone(),
-        source,
-    })?;
+    let text = super::read_input(&args.request)?;
     let req: pb::PlanTrajectoryRequest =
         serde_json::from_str(&text).map_err(|source| CliError::Json {
             path: args.request.clone(),
@@ -43,11 +40,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|s| CliError::Other(format!("{}: {}", s.code(), s.message())))?;
     tracing::info!(
         solve_time_s = t0.elapsed().as_secs_f64(),
-        status = ?resp.status(),
+        status = resp.status().as_str_name(),
         "planned"
     );
     let json = serde_json::to_string_pretty(&resp).map_err(|e| CliError::Other(e.to_string()))?;
-    println!("{json}");
+    super::write_stdout(&json)?;
     if let Some(path) = &args.plot {
         let core = planning::request_from_pb(&req)?;
         let traj = resp

@@ -15,7 +15,9 @@ use crate::control::flight::{FlightReport, closed_loop};
 /// Arguments of `fwav simulate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Trajectory in proto3 JSON (`{"segments": [...]}`).
+    /// Trajectory in proto3 JSON (`{"segments": [...]}`, or a
+    /// PlanTrajectoryResponse as `fwav plan` prints it); `-` reads standard
+    /// input.
     #[arg(long)]
     pub trajectory: PathBuf,
     /// Draw reference against flown path to this SVG file.
@@ -39,8 +41,9 @@ pub struct Args {
     /// Sensing latency, s.
     #[arg(long, default_value_t = 0.0)]
     pub latency: f64,
-    /// The perturbed case (20 % mismatch, 0.5 m/s gusts, 2 mm and
-    /// 0.5 deg noise, 20 ms latency); overrides the individual options.
+    /// A perturbed flight: 20 % model mismatch, 0.5 m/s gusts, 2 mm and
+    /// 0.5 deg motion-capture noise, 20 ms latency; overrides the individual
+    /// options.
     #[arg(long)]
     pub perturbed: bool,
     /// Controller rate, Hz.
@@ -80,7 +83,7 @@ fn parse_vec(s: &str) -> Result<pb::Vector3, CliError> {
 
 /// The request the arguments describe.
 pub fn request(args: &Args) -> Result<pb::SimulateFlightRequest, CliError> {
-    let traj: pb::Trajectory = super::read_json(&args.trajectory, "Trajectory")?;
+    let traj = super::read_pb_trajectory(&args.trajectory)?;
     let preset = match args.gains.as_str() {
         "paper" => pb::GainPreset::Paper,
         "flown" => pb::GainPreset::Flown,
