@@ -89,11 +89,16 @@ async fn shutdown_sends_a_final_holding_command_then_server_shutdown() {
     server.server.shutdown_signal().trigger();
     let fin = s.command().await;
     assert_eq!(fin.mode(), pb::ControlMode::Holding, "{fin:?}");
-    assert_eq!(fin.failsafe_reason, "server shutting down");
-    // It answers the state that did not come, like the watchdog's.
-    assert_eq!(fin.sequence, 21);
-    assert!(fin.sample_time_s >= last.sample_time_s);
-    assert!((fin.valid_until_s - fin.sample_time_s - 0.05).abs() < 1e-12);
+    // No failsafe: no cause, no reason; the trigger says it is the shutdown's.
+    assert_eq!(fin.failsafe_reason, "");
+    assert_eq!(fin.failsafe_cause(), pb::FailsafeCause::Unspecified);
+    assert_eq!(fin.trigger(), pb::CommandTrigger::Shutdown);
+    // It answers no state, like the watchdog's: the last good state's
+    // sequence and sample time, valid for the gap plus the validity.
+    assert_eq!(fin.sequence, 20);
+    assert_eq!(fin.sample_time_s, last.sample_time_s);
+    assert!(fin.valid_until_s >= fin.sample_time_s + 0.05 - 1e-12);
+    assert!(fin.valid_until_s < fin.sample_time_s + 0.05 + 5.0);
     // Computed by the session's controller for the last state: it holds
     // the reference point of that state (the one the last TRACKING command
     // tracked), within the vehicle's ranges.
@@ -138,7 +143,9 @@ async fn failsafe_drain_mode_and_a_session_without_states() {
     let fin = a.command().await;
     assert_eq!(fin.mode(), pb::ControlMode::Failsafe);
     assert_eq!(fin.failsafe_reason, "server shutting down");
-    assert_eq!(fin.sequence, 6);
+    assert_eq!(fin.failsafe_cause(), pb::FailsafeCause::ServerShutdown);
+    assert_eq!(fin.trigger(), pb::CommandTrigger::Shutdown);
+    assert_eq!(fin.sequence, 5);
     assert_eq!(a.end().await.reason(), pb::SessionEndReason::ServerShutdown);
 
     // Hold mode, but no state yet: nothing to hold on, so a failsafe.
@@ -156,7 +163,8 @@ async fn failsafe_drain_mode_and_a_session_without_states() {
         "{}",
         fin.failsafe_reason
     );
-    assert_eq!(fin.sequence, 0);
+    assert_eq!(fin.failsafe_cause(), pb::FailsafeCause::ServerShutdown);
+    assert_eq!((fin.sequence, fin.sample_time_s), (0, 0.0));
     assert_eq!(b.end().await.reason(), pb::SessionEndReason::ServerShutdown);
 }
 

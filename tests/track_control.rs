@@ -382,7 +382,16 @@ async fn watchdog_gives_one_failsafe_then_deadline_exceeded() {
     assert!(waited >= Duration::from_millis(190), "{waited:?}");
     assert!(waited < Duration::from_secs(2), "{waited:?}");
     assert_eq!(c.mode(), pb::ControlMode::Failsafe);
-    assert_eq!(c.sequence, 3, "answers the state that did not come");
+    assert_eq!(c.trigger(), pb::CommandTrigger::Watchdog);
+    assert_eq!(c.failsafe_cause(), pb::FailsafeCause::Watchdog);
+    assert_eq!(
+        (c.sequence, c.sample_time_s),
+        (2, 0.04),
+        "answers no state: the last good one's sequence and sample time"
+    );
+    // The hold is acknowledged in this command.
+    assert_eq!(c.action_results.len(), 1);
+    assert_eq!(c.action_results[0].command_id, 1);
     assert!(
         c.failsafe_reason.starts_with("watchdog"),
         "{}",
@@ -439,6 +448,7 @@ async fn abort_answers_the_next_state_in_failsafe_and_hold_begin_change_modes() 
     assert_eq!(c.mode(), pb::ControlMode::Failsafe);
     assert_eq!(c.sequence, 4);
     assert_eq!(c.failsafe_reason, fwav::session::ABORT_REASON);
+    assert_eq!(c.failsafe_cause(), pb::FailsafeCause::ClientAbort);
     assert!((c.valid_until_s - (0.02 * 4.0 + 0.05)).abs() < 1e-12);
     assert_eq!((c.rudder_rad, c.elevator_rad), (0.0, 0.0));
     let end = s.end().await;
@@ -465,7 +475,9 @@ async fn abort_without_a_further_state_gets_the_watchdog_failsafe_then_ok() {
     .await;
     let c = s.command().await;
     assert_eq!(c.mode(), pb::ControlMode::Failsafe);
-    assert_eq!(c.sequence, 8);
+    assert_eq!(c.sequence, 7);
+    assert_eq!(c.trigger(), pb::CommandTrigger::Watchdog);
+    assert_eq!(c.failsafe_cause(), pb::FailsafeCause::ClientAbort);
     assert!(
         c.failsafe_reason.starts_with(fwav::session::ABORT_REASON),
         "{}",
@@ -631,7 +643,8 @@ async fn client_disconnect_mid_session_releases_the_session() {
     wait_gauge(&api, 0).await;
 }
 
-/// Runs one scripted session and returns every command (as bytes-equal values).
+/// Runs one scripted session and returns every command (as bytes-equal
+/// values, without the server times, which depend on the load).
 async fn scripted(url: String, script: u64, n: u64) -> Vec<pb::ActuatorCommand> {
     let mut client = Client::connect(url).await.unwrap();
     let first = pb::SessionStart {
@@ -643,7 +656,10 @@ async fn scripted(url: String, script: u64, n: u64) -> Vec<pb::ActuatorCommand> 
     let mut out = Vec::new();
     for k in 0..n {
         s.send(In::State(state(k, 0.02 * k as f64, script))).await;
-        out.push(s.command().await);
+        let mut c = s.command().await;
+        assert!(c.server_sent_s >= c.server_received_s && c.server_received_s >= 0.0);
+        (c.server_received_s, c.server_sent_s) = (0.0, 0.0);
+        out.push(c);
         if k % 7 == 0 {
             tokio::task::yield_now().await;
         }
@@ -1079,7 +1095,9 @@ async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
     server.server.shutdown_signal().trigger();
     // The final command (HOLDING by default; tests/stream.rs checks it).
     let last = s.command().await;
-    assert_eq!(last.failsafe_reason, "server shutting down");
+    assert_eq!(last.mode(), pb::ControlMode::Holding);
+    assert_eq!(last.trigger(), pb::CommandTrigger::Shutdown);
+    assert!(last.failsafe_reason.is_empty(), "{}", last.failsafe_reason);
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::ServerShutdown);
     assert_eq!(end.states_received, 1);

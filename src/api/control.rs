@@ -20,27 +20,72 @@
 //!    address). Otherwise the server answers `SessionAccepted`. A stream that
 //!    has not started takes no slot, so streams that never send a
 //!    `SessionStart` cannot lock a ground station out.
-//! 2. Each `VehicleState` is answered by exactly one `ActuatorCommand`
-//!    echoing its sequence number, `valid_until_s = sample_time_s +
-//!    command_validity_s`. The server never sends a command by itself, with
-//!    two exceptions: the watchdog failsafe and the final command at server
-//!    shutdown (below).
-//! 3. The session ends with a `SessionEnd` (carrying the tracking report over
-//!    the tracking phase) and then the stream's status:
+//!    `SessionStart.required_features` is checked first: a name not in
+//!    [`super::supported_features`] refuses the start with `INVALID_ARGUMENT`
+//!    ([`unknown_features_status`]: one `google.rpc.BadRequest` violation
+//!    `start.required_features[i]` per unknown name, the message naming
+//!    them). `SessionAccepted` carries `supported_features` (as
+//!    GetServerInfo) and the server's wall-clock time.
+//! 2. Each `VehicleState` is answered by exactly one `ActuatorCommand` with
+//!    trigger `COMMAND_TRIGGER_STATE`, echoing its sequence number and sample
+//!    time, `valid_until_s = sample_time_s + command_validity_s`. The server
+//!    sends a command by itself only twice, both answering no state: the
+//!    watchdog's failsafe (`COMMAND_TRIGGER_WATCHDOG`) and the final command
+//!    at shutdown (`COMMAND_TRIGGER_SHUTDOWN`); their sequence and sample
+//!    time are the last good state's (0 when none came) and `valid_until_s =
+//!    sample_time_s + the server-measured gap since the last state's arrival
+//!    + command_validity_s`. A failsafe command carries its
+//!    `failsafe_cause` ([`failsafe_cause_to_pb`] of
+//!    [`crate::session::FailsafeCause`]) and `failsafe_reason` in words;
+//!    every other command has neither. `server_received_s` (the state's
+//!    arrival, or when the watchdog or the drain fired) and `server_sent_s`
+//!    (just before the command enters the outbound queue) are seconds on the
+//!    server's monotonic clock since `SessionAccepted`.
 //!
-//! | end | status |
-//! |---|---|
-//! | client half-closes its stream | `OK` (reason `CLIENT_CLOSED`) |
-//! | `CLIENT_ACTION_ABORT`, then the next state | that state is answered with a failsafe command (`failsafe_reason` `aborted by the client`), then `OK` (reason `ABORTED`) |
-//! | `CLIENT_ACTION_ABORT`, then no state within the watchdog | the watchdog's failsafe command, then `OK` (reason `ABORTED`) |
-//! | `CLIENT_ACTION_ABORT`, then the client half-closes | `OK` (reason `ABORTED`), no command |
-//! | `max_bad_states`-th bad state (after its failsafe answer) | `INVALID_ARGUMENT`, field `state` (reason `BAD_STATES`): the client sent bad data; resending it would fail again |
-//! | no state within `watchdog_timeout_s` of the previous one's arrival (server monotonic clock, tokio timer; from `SessionAccepted` for the first) | one failsafe command, then `DEADLINE_EXCEEDED` (reason `WATCHDOG`) |
-//! | server shutdown (SIGTERM in `fwav serve`) | one final `ActuatorCommand` computed by the session's controller for the last good state it had, in `CONTROL_MODE_HOLDING` (it holds the current reference point when tracking, the point it already holds otherwise; see [`crate::session`]) or `CONTROL_MODE_FAILSAFE` with `--drain-mode failsafe` (env `FWAV_DRAIN_MODE`; also failsafe when no good state came yet or after an abort), `failsafe_reason` `server shutting down` in both; sequence = last good + 1, sample time = last good + the server-measured gap (like the watchdog's); then `SessionEnd` (reason `SERVER_SHUTDOWN`), then `UNAVAILABLE` |
-//! | server shutdown before a `SessionStart` | `UNAVAILABLE`, no message |
-//! | a later message that does not decode | `SessionEnd` (reason `CLIENT_CLOSED`), then `INVALID_ARGUMENT` |
-//! | a second `SessionStart` or an empty request | `INVALID_ARGUMENT` naming `start` / `message`, no `SessionEnd` |
-//! | client gone (reset, disconnect) | nothing can be sent; resources are released |
+//!    A `ClientCommand` is acknowledged by an `ActionResult` echoing its
+//!    `command_id` and action in the next message the server sends (the
+//!    next command, whatever its trigger, or the `SessionEnd`), in arrival
+//!    order: `ACCEPTED` (begin-tracking and hold from the next good state,
+//!    abort at the next state), `REJECTED` with why (a begin-tracking while
+//!    a hold waits for the next state: the hold wins; begin-tracking while
+//!    tracking is accepted, it restarts tracking), `IGNORED` after an abort,
+//!    `UNSUPPORTED` for `CLIENT_ACTION_UNSPECIFIED` or a number this server
+//!    does not know (the session goes on). At most [`MAX_PENDING_ACTIONS`]
+//!    wait for one message; one more ends the session as a protocol error. A
+//!    request with no (or an unknown) oneof member is ignored (logged at
+//!    debug level).
+//! 3. Every accepted session ends with one `SessionEnd` (the tracking report
+//!    over the tracking phase, the acknowledgements not yet sent), then the
+//!    stream's status; before acceptance there is no message, only the
+//!    status:
+//!
+//! | what happens | last messages | status |
+//! |---|---|---|
+//! | client half-closes its stream | `SessionEnd` `CLIENT_CLOSED` | `OK` |
+//! | `CLIENT_ACTION_ABORT`, then a state | a failsafe command answering it (cause `CLIENT_ABORT`, reason `aborted by the client`), `SessionEnd` `ABORTED` | `OK` |
+//! | `CLIENT_ACTION_ABORT`, then no state within the watchdog | the watchdog's command (cause `CLIENT_ABORT`), `SessionEnd` `ABORTED` | `OK` |
+//! | `CLIENT_ACTION_ABORT`, then the client half-closes | `SessionEnd` `ABORTED` (with the abort's acknowledgement), no command | `OK` |
+//! | `max_bad_states`-th bad state | its failsafe answer (cause `BAD_STATE`, or `NON_FINITE_STATE`), `SessionEnd` `BAD_STATES` | `INVALID_ARGUMENT`, field `state`: the client sent bad data; resending it would fail again |
+//! | no state within `watchdog_timeout_s` of the previous one's arrival (server monotonic clock, tokio timer; from `SessionAccepted` for the first) | the watchdog's command (cause `WATCHDOG`), `SessionEnd` `WATCHDOG` | `DEADLINE_EXCEEDED` |
+//! | server shutdown (SIGTERM in `fwav serve`) | the shutdown command, then `SessionEnd` `SERVER_SHUTDOWN` (below) | `UNAVAILABLE` |
+//! | a later message that does not decode | `SessionEnd` `PROTOCOL_ERROR` | `INVALID_ARGUMENT` (`request body is not a valid TrackControlRequest`) |
+//! | a second `SessionStart` | `SessionEnd` `PROTOCOL_ERROR` | `INVALID_ARGUMENT`, field `start` |
+//! | more than [`MAX_PENDING_ACTIONS`] `ClientCommand`s without a state between | `SessionEnd` `PROTOCOL_ERROR` | `INVALID_ARGUMENT`, field `command` |
+//! | first message not a `SessionStart` (a state, a command, an empty request) | none | `INVALID_ARGUMENT`, field `start` |
+//! | invalid `SessionStart` | none | `INVALID_ARGUMENT` naming the field |
+//! | unknown required feature | none | `INVALID_ARGUMENT`, fields `start.required_features[i]` |
+//! | no `SessionStart` within the start timeout | none | `DEADLINE_EXCEEDED` |
+//! | session limit (server or caller) | none | `RESOURCE_EXHAUSTED` |
+//! | server shutdown before a `SessionStart` | none | `UNAVAILABLE` |
+//! | client gone (reset, disconnect) | nothing can be sent; resources are released | |
+//!
+//! The shutdown command is computed by the session's controller for the
+//! last good state it had, in `CONTROL_MODE_HOLDING` (it holds the current
+//! reference point when tracking, the point it already holds otherwise; see
+//! [`crate::session`]; no failsafe cause or reason), or `CONTROL_MODE_FAILSAFE`
+//! with `--drain-mode failsafe` (env `FWAV_DRAIN_MODE`) or when no good
+//! state came yet (cause `SERVER_SHUTDOWN`, reason `server shutting down`),
+//! or after an abort (cause `CLIENT_ABORT`).
 //!
 //! `SessionStart.state_estimation` (absent or `STATE_ESTIMATION_MODE_NONE`:
 //! the states are used as sent) with `STATE_ESTIMATION_MODE_ESTIMATOR` runs
@@ -72,7 +117,9 @@
 //! (`RESOURCE_EXHAUSTED` beyond); [`ControlApi::active_sessions`] is the
 //! gauge (also the metric `fwav_control_sessions_active`; commands by mode
 //! `fwav_control_commands_total`, failsafes by cause
-//! `fwav_control_failsafes_total`, `fwav_control_watchdog_expiries_total`,
+//! `fwav_control_failsafes_total` (label `reason`: [`FailsafeCause::label`],
+//! e.g. `bad_state`, `non_finite_state`, `upside_down`, `aborted`,
+//! `watchdog`, `server_shutdown`), `fwav_control_watchdog_expiries_total`,
 //! refusals by reason `fwav_control_sessions_refused_total`). Each session
 //! runs in a `tracing` span `track_control` with its id and label.
 //!
@@ -97,9 +144,9 @@ use super::{Caller, ServiceContext, convert, pb, status};
 use crate::control::{Controller, EstimatorConfig, GainPreset, Gains, GammaYLaw};
 use crate::error::InvalidInput;
 use crate::session::{
-    BodyRate, ClientAction, CommandMode, DrainMode, EndReason, OutputKind, OutputMapping, Session,
-    SessionCommand, SessionConfig, SessionEnd, StartMode, StateEnvelope, StateEstimation,
-    StateSample, validate_estimator_config,
+    ActionOutcome, BodyRate, ClientAction, CommandMode, CommandTrigger, DrainMode, EndReason,
+    FailsafeCause, OutputKind, OutputMapping, Session, SessionCommand, SessionConfig, SessionEnd,
+    StartMode, StateEnvelope, StateEstimation, StateSample, validate_estimator_config,
 };
 
 /// Whether this build implements TrackControl.
@@ -290,7 +337,8 @@ fn refused(reason: &'static str) {
     ::metrics::counter!("fwav_control_sessions_refused_total", "reason" => reason).increment(1);
 }
 
-/// Records a command sent (by mode, and failsafes by cause).
+/// Records a command sent (by mode, and failsafes by cause: the
+/// `reason` label is [`FailsafeCause::label`]).
 fn count_command(c: &SessionCommand) {
     let mode = match c.mode {
         CommandMode::Stabilising => "STABILISING",
@@ -300,24 +348,62 @@ fn count_command(c: &SessionCommand) {
     };
     ::metrics::counter!("fwav_control_commands_total", "mode" => mode).increment(1);
     if c.mode == CommandMode::Failsafe {
-        let r = c.failsafe_reason.as_str();
-        let cause = if r.starts_with(crate::session::SHUTDOWN_REASON) {
-            "server_shutdown"
-        } else if r.starts_with("bad state") {
-            "bad_state"
-        } else if r.starts_with("watchdog") || r.contains("watchdog:") {
-            "watchdog"
-        } else if r.starts_with(crate::session::ABORT_REASON) {
-            "aborted"
-        } else if r.starts_with("controller") {
-            "controller"
-        } else if r.starts_with("session ended") {
-            "session_ended"
-        } else {
-            "other"
-        };
+        let cause = c.failsafe_cause.map_or("other", FailsafeCause::label);
         ::metrics::counter!("fwav_control_failsafes_total", "reason" => cause).increment(1);
     }
+}
+
+/// Most ClientCommands a session holds unacknowledged (sent without a
+/// state in between); one more ends the session as a protocol error
+/// (the acknowledgements must fit in one message).
+pub const MAX_PENDING_ACTIONS: usize = 1024;
+
+/// `INVALID_ARGUMENT` for a `SessionStart` whose `required_features` this
+/// server does not support: one `google.rpc.BadRequest` violation
+/// `start.required_features[i]` per unknown name (at most 16 listed, names
+/// cut to 64 characters), the message naming them and the supported ones.
+pub fn unknown_features_status(required: &[String]) -> Option<Status> {
+    let supported = super::supported_features();
+    let unknown: Vec<(usize, &String)> = required
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| !supported.contains(f))
+        .collect();
+    if unknown.is_empty() {
+        return None;
+    }
+    let shown = |f: &str| -> String {
+        let cut: String = f.chars().take(64).collect();
+        format!("{cut:?}")
+    };
+    let names: Vec<String> = unknown.iter().take(16).map(|(_, f)| shown(f)).collect();
+    let more = unknown.len().saturating_sub(16);
+    let list = if more > 0 {
+        format!("{} and {more} more", names.join(", "))
+    } else {
+        names.join(", ")
+    };
+    let supported_list = supported.join(", ");
+    let mut details = tonic_types::ErrorDetails::new();
+    for (i, f) in unknown.iter().take(16) {
+        details.add_bad_request_violation(
+            format!("start.required_features[{i}]"),
+            format!(
+                "unknown feature {} (this server supports: {supported_list})",
+                shown(f)
+            ),
+        );
+    }
+    let field = unknown.first().map_or_else(String::new, |(i, _)| {
+        format!("start.required_features[{i}]")
+    });
+    Some(<Status as tonic_types::StatusExt>::with_error_details(
+        tonic::Code::InvalidArgument,
+        format!(
+            "{field}: this server does not support the required feature(s) {list} (it supports: {supported_list})"
+        ),
+        details,
+    ))
 }
 
 /// The server half of a TrackControl stream.
@@ -364,25 +450,99 @@ async fn send(tx: &Tx, item: Result<pb::TrackControlResponse, Status>) -> bool {
     tx.send(item).await.is_ok()
 }
 
-async fn send_end(tx: &Tx, end: &SessionEnd) -> bool {
-    send(
-        tx,
-        msg(pb::track_control_response::Message::End(end_to_pb(end))),
-    )
-    .await
+/// The sending half of an accepted session: the channel, the session's
+/// clock (from `SessionAccepted`) and the acknowledgements waiting for the
+/// next server message.
+struct Outbound {
+    tx: Tx,
+    accepted_at: Instant,
+    acks: Vec<pb::ActionResult>,
 }
 
-/// Sends a command (and records it in the metrics); `false` when the
-/// client is gone.
-async fn send_command(tx: &Tx, c: &SessionCommand) -> bool {
-    count_command(c);
-    send(
-        tx,
-        msg(pb::track_control_response::Message::Command(command_to_pb(
-            c,
-        ))),
-    )
-    .await
+impl Outbound {
+    /// Seconds from acceptance to `t` (server monotonic clock).
+    fn since(&self, t: Instant) -> f64 {
+        t.saturating_duration_since(self.accepted_at).as_secs_f64()
+    }
+
+    /// Sends a command (and records it in the metrics) with the pending
+    /// acknowledgements and the server times (`received`: the state's
+    /// arrival, or when the watchdog or the drain fired); `false` when the
+    /// client is gone.
+    async fn command(&mut self, c: &SessionCommand, received: Instant) -> bool {
+        count_command(c);
+        let mut m = command_to_pb(c);
+        m.action_results = std::mem::take(&mut self.acks);
+        m.server_received_s = self.since(received);
+        m.server_sent_s = self.since(Instant::now()).max(m.server_received_s);
+        send(
+            &self.tx,
+            msg(pb::track_control_response::Message::Command(m)),
+        )
+        .await
+    }
+
+    /// Sends the SessionEnd with the acknowledgements not yet sent.
+    async fn end(&mut self, end: &SessionEnd) -> bool {
+        let mut m = end_to_pb(end);
+        m.action_results = std::mem::take(&mut self.acks);
+        send(&self.tx, msg(pb::track_control_response::Message::End(m))).await
+    }
+
+    /// Sends the stream's final status.
+    async fn status(&self, status: Status) -> bool {
+        send(&self.tx, Err(status)).await
+    }
+}
+
+/// How the session took a ClientCommand, as its acknowledgement.
+fn action_result(
+    session: &mut Session<Controller>,
+    c: &pb::ClientCommand,
+    pending: usize,
+) -> pb::ActionResult {
+    use pb::ActionResultCode as Code;
+    let action = match pb::ClientAction::try_from(c.action) {
+        Ok(pb::ClientAction::BeginTracking) => Some(ClientAction::BeginTracking),
+        Ok(pb::ClientAction::Hold) => Some(ClientAction::Hold),
+        Ok(pb::ClientAction::Abort) => Some(ClientAction::Abort),
+        Ok(pb::ClientAction::Unspecified) | Err(_) => None,
+    };
+    let (result, message) = match action {
+        None => (
+            Code::Unsupported,
+            format!(
+                "unknown or unspecified ClientAction {}; nothing was done",
+                c.action
+            ),
+        ),
+        Some(a) => match session.on_action(a) {
+            ActionOutcome::Accepted => (
+                Code::Accepted,
+                match a {
+                    ClientAction::BeginTracking => "tracking (re)starts at the next good state",
+                    ClientAction::Hold => "holding from the next good state",
+                    ClientAction::Abort => "the next state is answered in failsafe, then the end",
+                }
+                .to_owned(),
+            ),
+            ActionOutcome::Rejected(why) => (Code::Rejected, why.to_owned()),
+            ActionOutcome::Ignored(why) => (Code::Ignored, why.to_owned()),
+        },
+    };
+    debug!(
+        action = c.action,
+        command_id = c.command_id,
+        ?result,
+        pending,
+        "client action"
+    );
+    pb::ActionResult {
+        command_id: c.command_id,
+        action: c.action,
+        result: result as i32,
+        message,
+    }
 }
 
 async fn run_session(
@@ -446,6 +606,14 @@ async fn run_session(
             return;
         }
     };
+    // Features first: a client that relies on one this server lacks would
+    // misread the rest.
+    if let Some(status) = unknown_features_status(&start.required_features) {
+        refused("unknown_feature");
+        info!("SessionStart refused: {}", status.message());
+        send(&tx, Err(status)).await;
+        return;
+    }
     let (config, controller) = match session_from_pb(&start, &ctx) {
         Ok(v) => v,
         Err(e) => {
@@ -485,35 +653,55 @@ async fn run_session(
     };
     info!(watchdog_s = config.watchdog_timeout_s, "session accepted");
     let mut session = Session::new(config, controller);
-    if !send(&tx, msg(Out::Accepted(accepted))).await {
+    let mut out = Outbound {
+        tx,
+        accepted_at: Instant::now(),
+        acks: Vec::new(),
+    };
+    if !send(&out.tx, msg(Out::Accepted(accepted))).await {
         return;
     }
-    let mut last_arrival = Instant::now();
+    let mut last_arrival = out.accepted_at;
     loop {
         let deadline = last_arrival + watchdog;
         let next = tokio::select! {
             r = tokio::time::timeout_at(deadline, inbound.message()) => r,
             _ = ctx.shutdown.wait() => {
-                let gap = last_arrival.elapsed().as_secs_f64();
+                let fired = Instant::now();
+                let gap = fired.saturating_duration_since(last_arrival).as_secs_f64();
                 let (cmd, end) = session.drain(ctx.streams.drain_mode, gap);
                 info!(mode = ?cmd.mode, "server shutting down: final command sent");
-                if send_command(&tx, &cmd).await && send_end(&tx, &end).await {
-                    send(&tx, Err(Status::unavailable("server shutting down"))).await;
+                if out.command(&cmd, fired).await && out.end(&end).await {
+                    out.status(Status::unavailable("server shutting down")).await;
                 }
                 return;
             }
         };
         let req = match next {
             Err(_) => {
-                let gap = last_arrival.elapsed().as_secs_f64();
+                let fired = Instant::now();
+                let gap = fired.saturating_duration_since(last_arrival).as_secs_f64();
                 let (cmd, end) = session.on_watchdog(gap);
                 warn!(gap_s = gap, "watchdog expired");
                 ::metrics::counter!("fwav_control_watchdog_expiries_total").increment(1);
-                if send_command(&tx, &cmd).await
-                    && send_end(&tx, &end).await
+                if out.command(&cmd, fired).await
+                    && out.end(&end).await
                     && end.reason == EndReason::Watchdog
                 {
-                    send(&tx, Err(Status::deadline_exceeded(end.message.clone()))).await;
+                    out.status(Status::deadline_exceeded(end.message.clone()))
+                        .await;
+                }
+                return;
+            }
+            Ok(Err(e)) if e.code() == tonic::Code::InvalidArgument => {
+                // A message that does not decode: the client is still there.
+                info!(error = %e, "undecodable message");
+                let end = session.finish(
+                    EndReason::ProtocolError,
+                    format!("a message did not decode: {}", e.message()),
+                );
+                if out.end(&end).await {
+                    out.status(e).await;
                 }
                 return;
             }
@@ -524,16 +712,13 @@ async fn run_session(
                     EndReason::ClientClosed,
                     format!("client stream failed: {}", e.message()),
                 );
-                if send_end(&tx, &end).await && e.code() == tonic::Code::InvalidArgument {
-                    // A message that does not decode: the client is still there.
-                    send(&tx, Err(e)).await;
-                }
+                out.end(&end).await;
                 return;
             }
             Ok(Ok(None)) => {
                 let end = session.finish(EndReason::ClientClosed, "the client closed its stream");
                 info!(states = end.states_received, "client closed");
-                send_end(&tx, &end).await;
+                out.end(&end).await;
                 return;
             }
             Ok(Ok(Some(r))) => r,
@@ -541,61 +726,50 @@ async fn run_session(
         match req.message {
             Some(In::State(st)) => {
                 last_arrival = Instant::now();
-                let out = session.on_state(&state_from_pb(&st));
-                if !send_command(&tx, &out.command).await {
+                let outcome = session.on_state(&state_from_pb(&st));
+                if !out.command(&outcome.command, last_arrival).await {
                     return;
                 }
-                if let Some(end) = out.end {
+                if let Some(end) = outcome.end {
                     if end.reason == EndReason::BadStates {
                         warn!(bad_states = end.bad_states, "too many bad states");
-                        if send_end(&tx, &end).await {
-                            send(&tx, Err(status::invalid("state", &end.message))).await;
+                        if out.end(&end).await {
+                            out.status(status::invalid("state", &end.message)).await;
                         }
                     } else {
                         info!(reason = ?end.reason, "session ended after a state");
-                        send_end(&tx, &end).await;
+                        out.end(&end).await;
                     }
                     return;
                 }
             }
             Some(In::Command(c)) => {
-                let action = match pb::ClientAction::try_from(c.action) {
-                    Ok(pb::ClientAction::BeginTracking) => ClientAction::BeginTracking,
-                    Ok(pb::ClientAction::Hold) => ClientAction::Hold,
-                    Ok(pb::ClientAction::Abort) => ClientAction::Abort,
-                    _ => {
-                        send(
-                            &tx,
-                            Err(status::invalid(
-                                "command.action",
-                                &format!("unknown or unspecified ClientAction {}", c.action),
-                            )),
-                        )
-                        .await;
-                        return;
+                if out.acks.len() >= MAX_PENDING_ACTIONS {
+                    warn!("too many client commands without a state");
+                    let message = format!(
+                        "more than {MAX_PENDING_ACTIONS} ClientCommands without a state in between"
+                    );
+                    let end = session.finish(EndReason::ProtocolError, message.clone());
+                    if out.end(&end).await {
+                        out.status(status::invalid("command", &message)).await;
                     }
-                };
-                debug!(?action, "client action");
-                session.on_action(action);
+                    return;
+                }
+                let ack = action_result(&mut session, &c, out.acks.len());
+                out.acks.push(ack);
             }
             Some(In::Start(_)) => {
-                send(
-                    &tx,
-                    Err(status::invalid(
-                        "start",
-                        "only the first message may be a SessionStart",
-                    )),
-                )
-                .await;
+                let message = "only the first message may be a SessionStart";
+                info!("second SessionStart");
+                let end = session.finish(EndReason::ProtocolError, message);
+                if out.end(&end).await {
+                    out.status(status::invalid("start", message)).await;
+                }
                 return;
             }
             None => {
-                send(
-                    &tx,
-                    Err(status::invalid("message", "empty TrackControlRequest")),
-                )
-                .await;
-                return;
+                // No (or an unknown) oneof member: a newer client's message.
+                debug!("empty TrackControlRequest ignored");
             }
         }
     }
@@ -995,8 +1169,33 @@ pub fn command_to_pb(c: &SessionCommand) -> pb::ActuatorCommand {
             heading_rad: s.heading_error,
         }),
         failsafe_reason: c.failsafe_reason.clone(),
-        // TODO(v1-revision, control): cause, trigger, acks, server times.
-        ..Default::default()
+        failsafe_cause: match (c.mode, c.failsafe_cause) {
+            (CommandMode::Failsafe, Some(cause)) => failsafe_cause_to_pb(cause),
+            (CommandMode::Failsafe, None) => pb::FailsafeCause::BadState,
+            _ => pb::FailsafeCause::Unspecified,
+        } as i32,
+        trigger: match c.trigger {
+            CommandTrigger::State => pb::CommandTrigger::State,
+            CommandTrigger::Watchdog => pb::CommandTrigger::Watchdog,
+            CommandTrigger::Shutdown => pb::CommandTrigger::Shutdown,
+        } as i32,
+        // Filled in by the stream as the command is sent.
+        action_results: Vec::new(),
+        server_received_s: 0.0,
+        server_sent_s: 0.0,
+    }
+}
+
+/// A failsafe cause on the wire.
+pub fn failsafe_cause_to_pb(c: FailsafeCause) -> pb::FailsafeCause {
+    match c {
+        FailsafeCause::BadState => pb::FailsafeCause::BadState,
+        FailsafeCause::NonFiniteState => pb::FailsafeCause::NonFiniteState,
+        FailsafeCause::UpsideDown => pb::FailsafeCause::UpsideDown,
+        FailsafeCause::ClientAbort => pb::FailsafeCause::ClientAbort,
+        FailsafeCause::Watchdog => pb::FailsafeCause::Watchdog,
+        FailsafeCause::ServerShutdown => pb::FailsafeCause::ServerShutdown,
+        FailsafeCause::SessionEnded => pb::FailsafeCause::SessionEnded,
     }
 }
 
@@ -1009,12 +1208,14 @@ pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
             EndReason::Watchdog => pb::SessionEndReason::Watchdog,
             EndReason::BadStates => pb::SessionEndReason::BadStates,
             EndReason::ServerShutdown => pb::SessionEndReason::ServerShutdown,
+            EndReason::ProtocolError => pb::SessionEndReason::ProtocolError,
         } as i32,
         message: e.message.clone(),
         report: Some(report_to_pb(&e.report)),
         states_received: e.states_received,
         commands_sent: e.commands_sent,
         bad_states: e.bad_states,
+        // Filled in by the stream with the acknowledgements not yet sent.
         action_results: Vec::new(),
     }
 }

@@ -10,9 +10,9 @@
 //!
 //! ## Rules
 //!
-//! - Every state passed to [`Session::on_state`] gets exactly one command,
-//!   echoing its sequence number, with `valid_until = sample time +
-//!   command_validity_s`. The session never emits a command by itself except
+//! - Every state passed to [`Session::on_state`] gets exactly one command
+//!   ([`CommandTrigger::State`]), echoing its sequence number, with
+//!   `valid_until = sample time + command_validity_s`. The session never emits a command by itself except
 //!   the single failsafe of [`Session::on_watchdog`] and the single final
 //!   command of [`Session::drain`] (server shutdown).
 //! - A state is *bad* when a value is missing or non-finite, the quaternion
@@ -36,9 +36,16 @@
 //! - Watchdog: when no state arrives within `watchdog_timeout_s` of the
 //!   previous one (or of the session start), the transport calls
 //!   [`Session::on_watchdog`]: one failsafe command, then the end
-//!   ([`EndReason::Watchdog`]). That command answers the state that did not
-//!   come: sequence = last good sequence + 1 (0 if none), sample time = last
-//!   good sample time + the server-measured gap (0 if none).
+//!   ([`EndReason::Watchdog`]). That command ([`CommandTrigger::Watchdog`])
+//!   answers no state: its sequence and sample time are the last good
+//!   state's (0 if none), `valid_until = sample time + the server-measured
+//!   gap + command_validity_s`.
+//! - Every command says what sent it ([`SessionCommand::trigger`]) and,
+//!   exactly when it is a failsafe, why ([`SessionCommand::failsafe_cause`],
+//!   [`FailsafeCause`], with the words in `failsafe_reason`): a bad state
+//!   ([`FailsafeCause::BadState`], or [`FailsafeCause::NonFiniteState`] when
+//!   a component is not finite), the controller's own failsafe
+//!   ([`FailsafeCause::UpsideDown`]), the abort, the watchdog, the shutdown.
 //! - Start modes: stabilise for `stabilise_duration_s` of sample time from
 //!   the first good state, then track; track immediately; or stabilise until
 //!   [`ClientAction::BeginTracking`] (which at any time (re)starts tracking
@@ -52,11 +59,14 @@
 //!   stepped once more on the last good state it had (no time advance), so
 //!   the command is a HOLDING one computed by the session's own controller;
 //!   with [`DrainMode::Failsafe`], or when no good state came yet, after an
-//!   abort or when the controller's answer is not usable, it is a failsafe.
-//!   Either way its `failsafe_reason` carries the reason
-//!   ([`SHUTDOWN_REASON`]). Like the watchdog's, the command answers the
-//!   state that did not come: sequence = last good + 1 (0 if none), sample
-//!   time = last good sample time + the server-measured gap (0 if none).
+//!   abort or when the controller's answer is not usable, it is a failsafe
+//!   (cause [`FailsafeCause::ServerShutdown`]; [`FailsafeCause::ClientAbort`]
+//!   after an abort; the controller's cause when its answer was a failsafe),
+//!   whose `failsafe_reason` starts with [`SHUTDOWN_REASON`]; a HOLDING
+//!   command has no failsafe cause or reason. Like the watchdog's, the
+//!   command ([`CommandTrigger::Shutdown`]) answers no state: the last good
+//!   state's sequence and sample time (0 if none), `valid_until = sample
+//!   time + the server-measured gap + command_validity_s`.
 //! - Abort: after [`ClientAction::Abort`] nothing reaches the controller:
 //!   the next state (good or bad) is
 //!   answered with a failsafe command (reason `aborted by the client`) and
@@ -69,7 +79,11 @@
 //!   itself: every command must echo a state's sequence number and carry a
 //!   `valid_until` on the client's clock, which only a state provides (the
 //!   watchdog's failsafe is the one exception, when no state exists). Other
-//!   actions after an abort are ignored.
+//!   actions after an abort are ignored ([`ActionOutcome::Ignored`]).
+//! - [`Session::on_action`] says how each action was taken
+//!   ([`ActionOutcome`]): accepted, ignored after an abort, or rejected
+//!   where it would not apply (a begin-tracking while a hold waits for the
+//!   next state: the hold wins); the transport acknowledges it.
 //! - State estimation ([`SessionConfig::state_estimation`]): with
 //!   [`StateEstimation::Estimator`] a state needs only its position and
 //!   attitude (and its angular velocity when the body rate is taken from it,
@@ -509,6 +523,79 @@ pub enum ClientAction {
     Abort,
 }
 
+/// How a session took a [`ClientAction`] ([`Session::on_action`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionOutcome {
+    /// Taken: it shows from the next command on (begin-tracking and hold at
+    /// the next good state, abort at the next state).
+    Accepted,
+    /// Does not apply now; the session goes on unchanged. The text says why.
+    Rejected(&'static str),
+    /// After an abort (or the end): nothing is done. The text says why.
+    Ignored(&'static str),
+}
+
+/// Why a command is a failsafe (`SessionCommand::failsafe_cause`; the
+/// wire's `FailsafeCause`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FailsafeCause {
+    /// The state was bad (missing value, quaternion norm, stale sequence or
+    /// sample time, outside the plausible envelope).
+    BadState,
+    /// The state had a non-finite component (also a bad state), or the
+    /// controller produced a non-finite command.
+    NonFiniteState,
+    /// The controller found the attitude upside down (heading undefined).
+    UpsideDown,
+    /// The client aborted.
+    ClientAbort,
+    /// No state within the watchdog timeout.
+    Watchdog,
+    /// The server is shutting down (drain mode failsafe, or no good state to
+    /// hold on).
+    ServerShutdown,
+    /// A state after the session ended.
+    SessionEnded,
+}
+
+impl FailsafeCause {
+    /// The label of the `fwav_control_failsafes_total` metric.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::BadState => "bad_state",
+            Self::NonFiniteState => "non_finite_state",
+            Self::UpsideDown => "upside_down",
+            Self::ClientAbort => "aborted",
+            Self::Watchdog => "watchdog",
+            Self::ServerShutdown => "server_shutdown",
+            Self::SessionEnded => "session_ended",
+        }
+    }
+
+    /// The cause of a controller's own failsafe, from its reason
+    /// ([`ControlStep::failsafe_reason`]).
+    pub fn of_controller(reason: &str) -> Self {
+        if reason == FailsafeReason::UpsideDown.as_str() {
+            Self::UpsideDown
+        } else if reason == FailsafeReason::NonFiniteState.as_str() {
+            Self::NonFiniteState
+        } else {
+            Self::BadState
+        }
+    }
+}
+
+/// What made the session send a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandTrigger {
+    /// It answers a state ([`Session::on_state`]).
+    State,
+    /// The watchdog ([`Session::on_watchdog`]); answers no state.
+    Watchdog,
+    /// The server shutdown ([`Session::drain`]); answers no state.
+    Shutdown,
+}
+
 /// Why a session ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EndReason {
@@ -522,6 +609,9 @@ pub enum EndReason {
     BadStates,
     /// The server is shutting down.
     ServerShutdown,
+    /// The client broke the protocol (a second start, a message that does
+    /// not decode); set by the transport ([`Session::finish`]).
+    ProtocolError,
 }
 
 /// The validated configuration of a session.
@@ -641,8 +731,13 @@ pub struct SessionCommand {
     pub along_track_m: f64,
     /// Cross-track error, m.
     pub cross_track_m: f64,
-    /// Why the command is a failsafe (empty otherwise).
+    /// Why the command is a failsafe, in words (empty otherwise).
     pub failsafe_reason: String,
+    /// Why the command is a failsafe (`Some` exactly when `mode` is
+    /// [`CommandMode::Failsafe`]).
+    pub failsafe_cause: Option<FailsafeCause>,
+    /// What made the session send it.
+    pub trigger: CommandTrigger,
 }
 
 /// The summary sent last.
@@ -783,50 +878,65 @@ impl<C: ControlLaw> Session<C> {
         self.metrics.report()
     }
 
-    fn check(&self, s: &StateSample) -> Result<ValidState, String> {
+    fn check(&self, s: &StateSample) -> Result<ValidState, (FailsafeCause, String)> {
+        use FailsafeCause::{BadState, NonFiniteState};
         let tol = self.config.quaternion_norm_tolerance;
         if !s.sample_time_s.is_finite() {
-            return Err(format!(
-                "sample_time_s is not finite ({})",
-                Compact(s.sample_time_s)
+            return Err((
+                NonFiniteState,
+                format!("sample_time_s is not finite ({})", Compact(s.sample_time_s)),
             ));
         }
         if s.sequence > MAX_SEQUENCE {
-            return Err(format!(
-                "sequence {} is above the largest accepted sequence {MAX_SEQUENCE}",
-                s.sequence
+            return Err((
+                BadState,
+                format!(
+                    "sequence {} is above the largest accepted sequence {MAX_SEQUENCE}",
+                    s.sequence
+                ),
             ));
         }
         if let Some(last) = self.last_sequence {
             if s.sequence <= last {
-                return Err(format!(
-                    "sequence {} is not greater than the last good sequence {last} (duplicate or old)",
-                    s.sequence
+                return Err((
+                    BadState,
+                    format!(
+                        "sequence {} is not greater than the last good sequence {last} (duplicate or old)",
+                        s.sequence
+                    ),
                 ));
             }
             let jump = self.config.envelope.max_sequence_jump;
             if s.sequence - last > jump {
-                return Err(format!(
-                    "sequence {} is more than {jump} ahead of the last good sequence {last}",
-                    s.sequence
+                return Err((
+                    BadState,
+                    format!(
+                        "sequence {} is more than {jump} ahead of the last good sequence {last}",
+                        s.sequence
+                    ),
                 ));
             }
         }
         if let Some(last) = self.last_time
             && s.sample_time_s <= last
         {
-            return Err(format!(
-                "sample_time_s {} is not after the last good sample time {} (time going backwards)",
-                Compact(s.sample_time_s),
-                Compact(last)
+            return Err((
+                BadState,
+                format!(
+                    "sample_time_s {} is not after the last good sample time {} (time going backwards)",
+                    Compact(s.sample_time_s),
+                    Compact(last)
+                ),
             ));
         }
-        let vec = |name: &str, v: Option<Vector3<f64>>| -> Result<Vector3<f64>, String> {
-            let v = v.ok_or_else(|| format!("{name} is missing"))?;
+        let vec = |name: &str,
+                   v: Option<Vector3<f64>>|
+         -> Result<Vector3<f64>, (FailsafeCause, String)> {
+            let v = v.ok_or_else(|| (BadState, format!("{name} is missing")))?;
             if v.iter().all(|c| c.is_finite()) {
                 Ok(v)
             } else {
-                Err(format!("{name} is not finite"))
+                Err((NonFiniteState, format!("{name} is not finite")))
             }
         };
         let env = &self.config.envelope;
@@ -836,10 +946,13 @@ impl<C: ControlLaw> Session<C> {
             if n <= max {
                 Ok(v)
             } else {
-                Err(format!(
-                    "{name} has magnitude {} {unit}, outside the plausible envelope ({} {unit})",
-                    Compact(n),
-                    Compact(max)
+                Err((
+                    BadState,
+                    format!(
+                        "{name} has magnitude {} {unit}, outside the plausible envelope ({} {unit})",
+                        Compact(n),
+                        Compact(max)
+                    ),
                 ))
             }
         };
@@ -869,16 +982,21 @@ impl<C: ControlLaw> Session<C> {
                 "rad/s",
             )?,
         };
-        let q = s.attitude.ok_or_else(|| "attitude is missing".to_owned())?;
+        let q = s
+            .attitude
+            .ok_or_else(|| (BadState, "attitude is missing".to_owned()))?;
         if !q.coords.iter().all(|c| c.is_finite()) {
-            return Err("attitude is not finite".to_owned());
+            return Err((NonFiniteState, "attitude is not finite".to_owned()));
         }
         let n = q.norm();
         if (n - 1.0).abs() > tol {
-            return Err(format!(
-                "attitude norm {} is further than {} from 1",
-                Compact(n),
-                Compact(tol)
+            return Err((
+                BadState,
+                format!(
+                    "attitude norm {} is further than {} from 1",
+                    Compact(n),
+                    Compact(tol)
+                ),
             ));
         }
         Ok(ValidState {
@@ -890,7 +1008,13 @@ impl<C: ControlLaw> Session<C> {
         })
     }
 
-    fn failsafe(&self, sequence: u64, time: f64, reason: String) -> SessionCommand {
+    fn failsafe(
+        &self,
+        sequence: u64,
+        time: f64,
+        cause: FailsafeCause,
+        reason: String,
+    ) -> SessionCommand {
         let (f, r, e) = self.controller.failsafe(&self.config.vehicle);
         let (normalized, pwm) = self.config.output.map(&self.config.vehicle, f, r, e);
         SessionCommand {
@@ -908,6 +1032,8 @@ impl<C: ControlLaw> Session<C> {
             along_track_m: 0.0,
             cross_track_m: 0.0,
             failsafe_reason: reason,
+            failsafe_cause: Some(cause),
+            trigger: CommandTrigger::State,
         }
     }
 
@@ -943,13 +1069,23 @@ impl<C: ControlLaw> Session<C> {
         if self.ended {
             self.commands_sent += 1;
             return StateOutcome {
-                command: self.failsafe(s.sequence, time_for_answer, "session ended".into()),
+                command: self.failsafe(
+                    s.sequence,
+                    time_for_answer,
+                    FailsafeCause::SessionEnded,
+                    "session ended".into(),
+                ),
                 end: None,
             };
         }
         if self.abort_requested {
             self.commands_sent += 1;
-            let command = self.failsafe(s.sequence, time_for_answer, ABORT_REASON.into());
+            let command = self.failsafe(
+                s.sequence,
+                time_for_answer,
+                FailsafeCause::ClientAbort,
+                ABORT_REASON.into(),
+            );
             let end = self.end(
                 EndReason::Aborted,
                 format!(
@@ -964,11 +1100,15 @@ impl<C: ControlLaw> Session<C> {
         }
         let state = match self.check(s) {
             Ok(v) => v,
-            Err(reason) => {
+            Err((cause, reason)) => {
                 self.bad_states += 1;
                 self.commands_sent += 1;
-                let command =
-                    self.failsafe(s.sequence, time_for_answer, format!("bad state: {reason}"));
+                let command = self.failsafe(
+                    s.sequence,
+                    time_for_answer,
+                    cause,
+                    format!("bad state: {reason}"),
+                );
                 let end = (self.bad_states >= u64::from(self.config.max_bad_states)).then(|| {
                     self.end(
                         EndReason::BadStates,
@@ -1042,11 +1182,17 @@ impl<C: ControlLaw> Session<C> {
             return self.failsafe(
                 sequence,
                 sample_time,
+                FailsafeCause::NonFiniteState,
                 "controller produced a non-finite command".into(),
             );
         }
         if let Some(why) = step.failsafe_reason {
-            let mut command = self.failsafe(sequence, sample_time, format!("controller: {why}"));
+            let mut command = self.failsafe(
+                sequence,
+                sample_time,
+                FailsafeCause::of_controller(why),
+                format!("controller: {why}"),
+            );
             command.step = Some(step);
             return command;
         }
@@ -1084,6 +1230,8 @@ impl<C: ControlLaw> Session<C> {
             along_track_m: comps.along,
             cross_track_m: comps.cross,
             failsafe_reason: String::new(),
+            failsafe_cause: None,
+            trigger: CommandTrigger::State,
         }
     }
 
@@ -1111,51 +1259,94 @@ impl<C: ControlLaw> Session<C> {
         }
     }
 
-    /// Applies a client action. Begin-tracking and hold take effect at the
-    /// next good state; abort makes the next state's answer a failsafe and
-    /// ends the session after it (see the module rules). Ignored after the
-    /// end or an abort.
-    pub fn on_action(&mut self, action: ClientAction) {
-        if self.ended || self.abort_requested {
-            return;
+    /// Applies a client action and says how it was taken. Begin-tracking
+    /// and hold take effect at the next good state; abort makes the next
+    /// state's answer a failsafe and ends the session after it (see the
+    /// module rules). [`ActionOutcome::Ignored`] after the end or an abort;
+    /// [`ActionOutcome::Rejected`] for a begin-tracking while a hold waits
+    /// for the next good state (the hold would win); otherwise
+    /// [`ActionOutcome::Accepted`].
+    pub fn on_action(&mut self, action: ClientAction) -> ActionOutcome {
+        if self.ended {
+            return ActionOutcome::Ignored("the session has ended");
+        }
+        if self.abort_requested {
+            return ActionOutcome::Ignored("the session was aborted");
         }
         match action {
+            ClientAction::BeginTracking if self.hold_requested => {
+                return ActionOutcome::Rejected(
+                    "a HOLD is waiting for the next state and takes precedence; send BEGIN_TRACKING after the next command",
+                );
+            }
             ClientAction::BeginTracking => self.begin_requested = true,
             ClientAction::Hold => self.hold_requested = true,
             ClientAction::Abort => self.abort_requested = true,
         }
+        ActionOutcome::Accepted
+    }
+
+    /// `(sequence, sample time, valid until)` of a command that answers no
+    /// state, `gap_s` (server clock) after the last state arrived: the last
+    /// good state's sequence and sample time (0 when none came), valid
+    /// until that sample time + the gap + `command_validity_s`.
+    fn unprompted(&self, gap_s: f64) -> (u64, f64, f64) {
+        let seq = self.last_sequence.unwrap_or(0);
+        let time = self.last_time.unwrap_or(0.0);
+        let gap = if gap_s.is_finite() {
+            gap_s.max(0.0)
+        } else {
+            0.0
+        };
+        (seq, time, time + gap + self.config.command_validity_s)
     }
 
     /// The watchdog expired after `gap_s` seconds (server clock) without a
-    /// state: one failsafe command, then the end ([`EndReason::Watchdog`],
-    /// or [`EndReason::Aborted`] when an abort was waiting for a state).
+    /// state: one failsafe command ([`CommandTrigger::Watchdog`], cause
+    /// [`FailsafeCause::Watchdog`], or [`FailsafeCause::ClientAbort`] when an
+    /// abort was waiting for a state), then the end ([`EndReason::Watchdog`],
+    /// or [`EndReason::Aborted`] after an abort). It answers no state: see
+    /// the module rules for its sequence and times.
     pub fn on_watchdog(&mut self, gap_s: f64) -> (SessionCommand, SessionEnd) {
-        let seq = self.last_sequence.map_or(0, |s| s.saturating_add(1));
-        let time = self.last_time.map_or(0.0, |t| t + gap_s);
+        let (seq, time, valid_until) = self.unprompted(gap_s);
         let msg = format!(
             "no state for {gap_s:.3} s (watchdog {} s)",
             self.config.watchdog_timeout_s
         );
         self.commands_sent += 1;
-        if self.abort_requested {
-            let cmd = self.failsafe(seq, time, format!("{ABORT_REASON}; watchdog: {msg}"));
+        let (mut cmd, end) = if self.abort_requested {
+            let cmd = self.failsafe(
+                seq,
+                time,
+                FailsafeCause::ClientAbort,
+                format!("{ABORT_REASON}; watchdog: {msg}"),
+            );
             let end = self.end(
                 EndReason::Aborted,
                 format!("aborted by the client; {msg}, the watchdog's failsafe was sent"),
             );
-            return (cmd, end);
-        }
-        let cmd = self.failsafe(seq, time, format!("watchdog: {msg}"));
-        (cmd, self.end(EndReason::Watchdog, msg))
+            (cmd, end)
+        } else {
+            let cmd = self.failsafe(
+                seq,
+                time,
+                FailsafeCause::Watchdog,
+                format!("watchdog: {msg}"),
+            );
+            (cmd, self.end(EndReason::Watchdog, msg))
+        };
+        cmd.trigger = CommandTrigger::Watchdog;
+        cmd.valid_until_s = valid_until;
+        (cmd, end)
     }
 
     /// The server shuts down after `gap_s` seconds (server clock) since the
-    /// last state arrived: the final command (see the module rules on the
-    /// drain; its `failsafe_reason` is [`SHUTDOWN_REASON`], whatever its
-    /// mode), then the end ([`EndReason::ServerShutdown`]).
+    /// last state arrived: the final command ([`CommandTrigger::Shutdown`];
+    /// see the module rules on the drain: a HOLDING one carries no failsafe
+    /// reason, a failsafe one [`SHUTDOWN_REASON`]), then the end
+    /// ([`EndReason::ServerShutdown`]).
     pub fn drain(&mut self, mode: DrainMode, gap_s: f64) -> (SessionCommand, SessionEnd) {
-        let seq = self.last_sequence.map_or(0, |s| s.saturating_add(1));
-        let time = self.last_time.map_or(0.0, |t| t + gap_s.max(0.0));
+        let (seq, time, valid_until) = self.unprompted(gap_s);
         self.commands_sent += 1;
         let held = match (mode, self.last_state, self.abort_requested || self.ended) {
             (DrainMode::Hold, Some(state), false) => {
@@ -1164,23 +1355,29 @@ impl<C: ControlLaw> Session<C> {
                 let mut cmd = self.answer(seq, time, &state, step);
                 if cmd.mode == CommandMode::Failsafe {
                     cmd.failsafe_reason = format!("{SHUTDOWN_REASON}; {}", cmd.failsafe_reason);
-                } else {
-                    cmd.failsafe_reason = SHUTDOWN_REASON.to_owned();
                 }
                 Some(cmd)
             }
             _ => None,
         };
-        let cmd = held.unwrap_or_else(|| {
-            let why = if self.abort_requested {
-                format!("{SHUTDOWN_REASON}; {ABORT_REASON}")
+        let mut cmd = held.unwrap_or_else(|| {
+            let (cause, why) = if self.abort_requested {
+                (
+                    FailsafeCause::ClientAbort,
+                    format!("{SHUTDOWN_REASON}; {ABORT_REASON}"),
+                )
             } else if mode == DrainMode::Hold {
-                format!("{SHUTDOWN_REASON}; no good state to hold on")
+                (
+                    FailsafeCause::ServerShutdown,
+                    format!("{SHUTDOWN_REASON}; no good state to hold on"),
+                )
             } else {
-                SHUTDOWN_REASON.to_owned()
+                (FailsafeCause::ServerShutdown, SHUTDOWN_REASON.to_owned())
             };
-            self.failsafe(seq, time, why)
+            self.failsafe(seq, time, cause, why)
         });
+        cmd.trigger = CommandTrigger::Shutdown;
+        cmd.valid_until_s = valid_until;
         let message = format!(
             "the server is shutting down; final command in {} mode",
             match cmd.mode {

@@ -136,6 +136,13 @@ fn bad_states_get_failsafe_and_end_after_the_limit() {
         let out = s.on_state(b);
         assert_eq!(out.command.sequence, b.sequence);
         assert_eq!(out.command.mode, CommandMode::Failsafe);
+        assert_eq!(out.command.trigger, CommandTrigger::State);
+        let cause = if i == 3 {
+            FailsafeCause::NonFiniteState
+        } else {
+            FailsafeCause::BadState
+        };
+        assert_eq!(out.command.failsafe_cause, Some(cause), "{why}");
         assert!(
             out.command.failsafe_reason.contains(why),
             "{}",
@@ -249,14 +256,20 @@ fn abort_is_answered_at_the_next_state_whatever_it_is() {
     // A bad state after an abort: the abort's failsafe, not a bad-state count.
     let mut s = session(SessionConfig::new(line()));
     s.on_state(&state(1, 1.0, 0.0));
-    s.on_action(ClientAction::Abort);
+    assert_eq!(s.on_action(ClientAction::Abort), ActionOutcome::Accepted);
     // Actions after the abort change nothing.
-    s.on_action(ClientAction::BeginTracking);
-    s.on_action(ClientAction::Hold);
+    for a in [
+        ClientAction::BeginTracking,
+        ClientAction::Hold,
+        ClientAction::Abort,
+    ] {
+        assert!(matches!(s.on_action(a), ActionOutcome::Ignored(_)));
+    }
     let mut bad = state(2, 1.02, 0.0);
     bad.position = None;
     let out = s.on_state(&bad);
     assert_eq!(out.command.failsafe_reason, ABORT_REASON);
+    assert_eq!(out.command.failsafe_cause, Some(FailsafeCause::ClientAbort));
     assert_eq!(
         (
             out.command.flap_frequency_hz,
@@ -277,7 +290,9 @@ fn abort_is_answered_at_the_next_state_whatever_it_is() {
     s.on_state(&state(5, 2.0, 0.0));
     s.on_action(ClientAction::Abort);
     let (cmd, end) = s.on_watchdog(0.5);
-    assert_eq!((cmd.sequence, cmd.mode), (6, CommandMode::Failsafe));
+    assert_eq!((cmd.sequence, cmd.mode), (5, CommandMode::Failsafe));
+    assert_eq!(cmd.trigger, CommandTrigger::Watchdog);
+    assert_eq!(cmd.failsafe_cause, Some(FailsafeCause::ClientAbort));
     assert!(cmd.failsafe_reason.starts_with(ABORT_REASON));
     assert_eq!(end.reason, EndReason::Aborted);
     assert_eq!(end.commands_sent, 2);
@@ -300,15 +315,20 @@ fn watchdog_answers_the_missing_state_once() {
     let mut s = session(SessionConfig::new(line()));
     s.on_state(&state(41, 2.0, 0.0));
     let (cmd, end) = s.on_watchdog(0.75);
-    assert_eq!(cmd.sequence, 42);
-    assert!((cmd.sample_time_s - 2.75).abs() < 1e-12);
+    // It answers no state: the last good one's sequence and sample time,
+    // valid for the gap plus the validity.
+    assert_eq!((cmd.sequence, cmd.sample_time_s), (41, 2.0));
+    assert!((cmd.valid_until_s - (2.0 + 0.75 + 0.1)).abs() < 1e-12);
     assert_eq!(cmd.mode, CommandMode::Failsafe);
+    assert_eq!(cmd.trigger, CommandTrigger::Watchdog);
+    assert_eq!(cmd.failsafe_cause, Some(FailsafeCause::Watchdog));
     assert!(cmd.failsafe_reason.starts_with("watchdog"));
     assert_eq!(end.reason, EndReason::Watchdog);
     assert_eq!(end.commands_sent, 2);
     let mut fresh = session(SessionConfig::new(line()));
     let (cmd, _) = fresh.on_watchdog(0.5);
     assert_eq!((cmd.sequence, cmd.sample_time_s), (0, 0.0));
+    assert!((cmd.valid_until_s - 0.6).abs() < 1e-12);
 }
 
 #[test]
@@ -357,6 +377,10 @@ fn non_finite_controller_output_becomes_failsafe() {
     let out = s.on_state(&state(0, 0.0, 0.0));
     assert_eq!(out.command.mode, CommandMode::Failsafe);
     assert!(out.command.failsafe_reason.contains("non-finite"));
+    assert_eq!(
+        out.command.failsafe_cause,
+        Some(FailsafeCause::NonFiniteState)
+    );
 }
 
 #[test]
@@ -506,9 +530,14 @@ fn drain_holds_with_the_controller_on_the_last_good_state() {
     let steps = s.controller().steps;
     let (cmd, end) = s.drain(DrainMode::Hold, 0.25);
     assert_eq!(cmd.mode, CommandMode::Holding);
-    assert_eq!(cmd.failsafe_reason, SHUTDOWN_REASON);
-    assert_eq!((cmd.sequence, cmd.sample_time_s), (6, 0.5 + 0.25));
-    assert_eq!(cmd.valid_until_s, 0.75 + 0.1);
+    // A HOLDING command is no failsafe: no cause, no reason; the trigger
+    // says it is the shutdown's.
+    assert_eq!(cmd.failsafe_reason, "");
+    assert_eq!(cmd.failsafe_cause, None);
+    assert_eq!(cmd.trigger, CommandTrigger::Shutdown);
+    // It answers no state: the last good one's sequence and sample time.
+    assert_eq!((cmd.sequence, cmd.sample_time_s), (5, 0.5));
+    assert!((cmd.valid_until_s - (0.5 + 0.25 + 0.1)).abs() < 1e-12);
     // the law was asked to hold, and stepped once more, on the last good state
     assert_eq!(s.controller().holds, 1);
     assert_eq!(s.controller().steps, steps + 1);
@@ -523,12 +552,15 @@ fn drain_holds_with_the_controller_on_the_last_good_state() {
     let (cmd, _) = s.drain(DrainMode::Failsafe, 0.0);
     assert_eq!(cmd.mode, CommandMode::Failsafe);
     assert_eq!(cmd.failsafe_reason, SHUTDOWN_REASON);
+    assert_eq!(cmd.failsafe_cause, Some(FailsafeCause::ServerShutdown));
+    assert_eq!(cmd.trigger, CommandTrigger::Shutdown);
     let mut s = session(SessionConfig::new(line()));
     let (cmd, end) = s.drain(DrainMode::Hold, 0.3);
     assert_eq!(
         (cmd.mode, cmd.sequence, cmd.sample_time_s),
         (CommandMode::Failsafe, 0, 0.0)
     );
+    assert_eq!(cmd.failsafe_cause, Some(FailsafeCause::ServerShutdown));
     assert_eq!(s.controller().steps, 0);
     assert_eq!(end.reason, EndReason::ServerShutdown);
 }
@@ -565,5 +597,74 @@ fn sequence_window_and_envelope_make_bad_states() {
     assert!(
         r.contains("position_m has magnitude 1.414") && r.contains("e300 m"),
         "{r}"
+    );
+}
+
+#[test]
+fn actions_are_accepted_rejected_or_ignored() {
+    let mut cfg = SessionConfig::new(line());
+    cfg.start_mode = StartMode::WaitForBegin;
+    let mut s = session(cfg);
+    s.on_state(&state(1, 0.1, 0.0));
+    // Begin-tracking while stabilising (or while tracking: it restarts): accepted.
+    assert_eq!(
+        s.on_action(ClientAction::BeginTracking),
+        ActionOutcome::Accepted
+    );
+    assert_eq!(s.on_action(ClientAction::Hold), ActionOutcome::Accepted);
+    // A hold waits for the next state and would win: rejected.
+    assert!(matches!(
+        s.on_action(ClientAction::BeginTracking),
+        ActionOutcome::Rejected(_)
+    ));
+    assert_eq!(
+        s.on_state(&state(2, 0.2, 0.0)).command.mode,
+        CommandMode::Holding
+    );
+    assert_eq!(
+        s.on_action(ClientAction::BeginTracking),
+        ActionOutcome::Accepted
+    );
+    assert_eq!(
+        s.on_state(&state(3, 0.3, 0.0)).command.mode,
+        CommandMode::Tracking
+    );
+    let _ = s.finish(EndReason::ClientClosed, "bye");
+    assert!(matches!(
+        s.on_action(ClientAction::Hold),
+        ActionOutcome::Ignored(_)
+    ));
+}
+
+#[test]
+fn failsafe_causes_of_states_and_of_the_controller() {
+    let mut s = session(SessionConfig::new(line()));
+    let mut nan_time = state(1, f64::NAN, 0.0);
+    nan_time.sample_time_s = f64::INFINITY;
+    let c = s.on_state(&nan_time).command;
+    assert_eq!(c.failsafe_cause, Some(FailsafeCause::NonFiniteState));
+    let mut q = state(1, 0.1, 0.0);
+    q.attitude = Some(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+    let c = s.on_state(&q).command;
+    assert_eq!(c.failsafe_cause, Some(FailsafeCause::NonFiniteState));
+    let mut missing = state(1, 0.1, 0.0);
+    missing.attitude = None;
+    let c = s.on_state(&missing).command;
+    assert_eq!(c.failsafe_cause, Some(FailsafeCause::BadState));
+    let good = s.on_state(&state(1, 0.1, 0.0)).command;
+    assert_eq!(
+        (good.failsafe_cause, good.trigger),
+        (None, CommandTrigger::State)
+    );
+    let _ = s.finish(EndReason::ClientClosed, "bye");
+    let c = s.on_state(&state(2, 0.2, 0.0)).command;
+    assert_eq!(c.failsafe_cause, Some(FailsafeCause::SessionEnded));
+    assert_eq!(
+        FailsafeCause::of_controller(FailsafeReason::UpsideDown.as_str()),
+        FailsafeCause::UpsideDown
+    );
+    assert_eq!(
+        FailsafeCause::of_controller(FailsafeReason::NonFiniteState.as_str()),
+        FailsafeCause::NonFiniteState
     );
 }
