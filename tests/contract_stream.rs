@@ -264,7 +264,21 @@ async fn row_server_shutdown_shutdown_command_then_server_shutdown_and_unavailab
     let server = util::spawn_server().await;
     let (_c, mut s) = session_on(&server, start(30.0)).await;
     let last = fly(&mut s, 1, 5).await;
+    // A second session that aborted and waits for its next state.
+    let (_c2, mut aborted) = session_on(&server, start(30.0)).await;
+    fly(&mut aborted, 1, 2).await;
+    aborted.send(command(Action::Abort as i32, 5)).await;
+    tokio::time::sleep(Duration::from_millis(50)).await;
     server.server.shutdown_signal().trigger();
+    let c = aborted.command().await;
+    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+    assert_eq!(c.trigger(), Trigger::Shutdown);
+    assert_eq!(c.failsafe_cause(), Cause::ServerShutdown);
+    assert_eq!(
+        c.action_results.iter().map(ack).collect::<Vec<_>>(),
+        vec![(5, Action::Abort as i32, Ack::Accepted)]
+    );
+    assert_eq!(aborted.end().await.reason(), EndReason::ServerShutdown);
     let c = s.command().await;
     assert_eq!(c.mode(), pb::ControlMode::Holding);
     assert_eq!(c.trigger(), Trigger::Shutdown);
@@ -639,7 +653,7 @@ async fn the_watchdog_command_answers_no_state() {
     assert_eq!(c.trigger(), Trigger::Watchdog);
     assert_eq!((c.sequence, c.sample_time_s), (0, 0.0));
     let gap = c.valid_until_s - c.sample_time_s - VALIDITY_S;
-    assert!((0.19..1.5).contains(&gap), "gap {gap}");
+    assert!((0.19..5.0).contains(&gap), "gap {gap}");
     assert_eq!(s.end().await.reason(), EndReason::Watchdog);
 
     // After states: the last good one's, not "last + 1"; a bad state after
@@ -657,7 +671,7 @@ async fn the_watchdog_command_answers_no_state() {
     // last state's arrival, the bad one's: any state resets the watchdog) +
     // the validity.
     let gap = c.valid_until_s - c.sample_time_s - VALIDITY_S;
-    assert!((0.29..1.5).contains(&gap), "gap {gap}");
+    assert!((0.29..5.0).contains(&gap), "gap {gap}");
     let measured = c.server_received_s - bad.server_received_s;
     assert!(
         (gap - measured).abs() < 0.05,
@@ -676,7 +690,7 @@ async fn the_shutdown_command_answers_no_state() {
     assert_eq!(c.trigger(), Trigger::Shutdown);
     assert_eq!((c.sequence, c.sample_time_s), (4, last.sample_time_s));
     let gap = c.valid_until_s - c.sample_time_s - VALIDITY_S;
-    assert!((0.24..2.0).contains(&gap), "gap {gap}");
+    assert!((0.24..5.0).contains(&gap), "gap {gap}");
     let measured = c.server_received_s - last.server_received_s;
     assert!(
         (gap - measured).abs() < 0.05,

@@ -83,9 +83,9 @@
 //! last good state it had, in `CONTROL_MODE_HOLDING` (it holds the current
 //! reference point when tracking, the point it already holds otherwise; see
 //! [`crate::session`]; no failsafe cause or reason), or `CONTROL_MODE_FAILSAFE`
-//! with `--drain-mode failsafe` (env `FWAV_DRAIN_MODE`) or when no good
-//! state came yet (cause `SERVER_SHUTDOWN`, reason `server shutting down`),
-//! or after an abort (cause `CLIENT_ABORT`).
+//! with `--drain-mode failsafe` (env `FWAV_DRAIN_MODE`), when no good
+//! state came yet or after an abort (cause `SERVER_SHUTDOWN`, reason
+//! starting `server shutting down`).
 //!
 //! `SessionStart.state_estimation` (absent or `STATE_ESTIMATION_MODE_NONE`:
 //! the states are used as sent) with `STATE_ESTIMATION_MODE_ESTIMATOR` runs

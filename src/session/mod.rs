@@ -60,8 +60,8 @@
 //!   the command is a HOLDING one computed by the session's own controller;
 //!   with [`DrainMode::Failsafe`], or when no good state came yet, after an
 //!   abort or when the controller's answer is not usable, it is a failsafe
-//!   (cause [`FailsafeCause::ServerShutdown`]; [`FailsafeCause::ClientAbort`]
-//!   after an abort; the controller's cause when its answer was a failsafe),
+//!   (cause [`FailsafeCause::ServerShutdown`], after an abort too; the
+//!   controller's cause when its answer was a failsafe),
 //!   whose `failsafe_reason` starts with [`SHUTDOWN_REASON`]; a HOLDING
 //!   command has no failsafe cause or reason. Like the watchdog's, the
 //!   command ([`CommandTrigger::Shutdown`]) answers no state: the last good
@@ -1361,20 +1361,14 @@ impl<C: ControlLaw> Session<C> {
             _ => None,
         };
         let mut cmd = held.unwrap_or_else(|| {
-            let (cause, why) = if self.abort_requested {
-                (
-                    FailsafeCause::ClientAbort,
-                    format!("{SHUTDOWN_REASON}; {ABORT_REASON}"),
-                )
+            let why = if self.abort_requested {
+                format!("{SHUTDOWN_REASON}; {ABORT_REASON}")
             } else if mode == DrainMode::Hold {
-                (
-                    FailsafeCause::ServerShutdown,
-                    format!("{SHUTDOWN_REASON}; no good state to hold on"),
-                )
+                format!("{SHUTDOWN_REASON}; no good state to hold on")
             } else {
-                (FailsafeCause::ServerShutdown, SHUTDOWN_REASON.to_owned())
+                SHUTDOWN_REASON.to_owned()
             };
-            self.failsafe(seq, time, cause, why)
+            self.failsafe(seq, time, FailsafeCause::ServerShutdown, why)
         });
         cmd.trigger = CommandTrigger::Shutdown;
         cmd.valid_until_s = valid_until;
