@@ -382,11 +382,13 @@ async fn row_a_later_message_that_does_not_decode_protocol_error_then_invalid_ar
         next_raw(&mut answers).await,
         Ok(Some(Out::Accepted(_)))
     ));
+    // A newer client's oneof member (field 9, varint 1): ignored.
+    tx.send(vec![0x48, 0x01]).await.unwrap();
     tx.send(a_state).await.unwrap();
-    assert!(matches!(
-        next_raw(&mut answers).await,
-        Ok(Some(Out::Command(_)))
-    ));
+    match next_raw(&mut answers).await {
+        Ok(Some(Out::Command(c))) => assert_eq!(c.sequence, 1),
+        other => panic!("expected the state's command, got {other:?}"),
+    }
     tx.send(garbage).await.unwrap();
     match next_raw(&mut answers).await {
         Ok(Some(Out::End(e))) => {
