@@ -874,3 +874,35 @@ async fn known_required_features_are_accepted_and_supported_features_match_serve
     assert_eq!(status.code(), Code::InvalidArgument);
     assert_eq!(util::violations(&status)[0].0, "start.required_features[0]");
 }
+
+#[tokio::test]
+async fn too_many_unacknowledged_actions_end_the_session_as_a_protocol_error() {
+    let server = util::spawn_server().await;
+    let (_c, mut s) = session_on(&server, start(30.0)).await;
+    fly(&mut s, 1, 1).await;
+    let max = fwav::api::control::MAX_PENDING_ACTIONS as u64;
+    let tx = s.sender();
+    tokio::spawn(async move {
+        for id in 0..=max {
+            let c = pb::TrackControlRequest {
+                message: Some(command(Action::Hold as i32, id)),
+            };
+            if tx.send(c).await.is_err() {
+                break;
+            }
+        }
+    });
+    let end = s.end().await;
+    assert_eq!(end.reason(), EndReason::ProtocolError);
+    assert_eq!(end.action_results.len() as u64, max);
+    assert!(
+        end.action_results
+            .iter()
+            .enumerate()
+            .all(|(i, r)| r.command_id == i as u64)
+    );
+    let (rest, status) = s.status().await;
+    assert!(rest.is_empty(), "{rest:?}");
+    assert_eq!(status.code(), Code::InvalidArgument);
+    assert_eq!(util::violations(&status)[0].0, "command");
+}
