@@ -369,6 +369,13 @@ async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &m
         let r = match responses.next().await {
             Some(Ok(pb::TrackControlResponse {
                 message: Some(Resp::Command(cmd)),
+            })) if cmd.trigger() == pb::CommandTrigger::Shutdown => {
+                Err(tonic::Status::unavailable(
+                    "the server drained the session (its shutdown command answers no state)",
+                ))
+            }
+            Some(Ok(pb::TrackControlResponse {
+                message: Some(Resp::Command(cmd)),
             })) if cmd.sequence == seq => Ok(()),
             Some(Ok(other)) => Err(tonic::Status::unknown(format!(
                 "unexpected answer {other:?}"
