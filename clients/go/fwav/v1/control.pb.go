@@ -189,60 +189,6 @@ func (StartMode) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_control_proto_rawDescGZIP(), []int{2}
 }
 
-// Where the reference trajectory is placed in space.
-type OriginPolicy int32
-
-const (
-	// Default: ORIGIN_POLICY_CURRENT_POSITION.
-	OriginPolicy_ORIGIN_POLICY_UNSPECIFIED OriginPolicy = 0
-	// At tracking start the trajectory is translated (not rotated) so that
-	// its start is the vehicle's position at that instant (as the paper flew).
-	OriginPolicy_ORIGIN_POLICY_CURRENT_POSITION OriginPolicy = 1
-	// The trajectory is in absolute inertial coordinates.
-	OriginPolicy_ORIGIN_POLICY_ABSOLUTE OriginPolicy = 2
-)
-
-// Enum value maps for OriginPolicy.
-var (
-	OriginPolicy_name = map[int32]string{
-		0: "ORIGIN_POLICY_UNSPECIFIED",
-		1: "ORIGIN_POLICY_CURRENT_POSITION",
-		2: "ORIGIN_POLICY_ABSOLUTE",
-	}
-	OriginPolicy_value = map[string]int32{
-		"ORIGIN_POLICY_UNSPECIFIED":      0,
-		"ORIGIN_POLICY_CURRENT_POSITION": 1,
-		"ORIGIN_POLICY_ABSOLUTE":         2,
-	}
-)
-
-func (x OriginPolicy) Enum() *OriginPolicy {
-	p := new(OriginPolicy)
-	*p = x
-	return p
-}
-
-func (x OriginPolicy) String() string {
-	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
-}
-
-func (OriginPolicy) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[3].Descriptor()
-}
-
-func (OriginPolicy) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[3]
-}
-
-func (x OriginPolicy) Number() protoreflect.EnumNumber {
-	return protoreflect.EnumNumber(x)
-}
-
-// Deprecated: Use OriginPolicy.Descriptor instead.
-func (OriginPolicy) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{3}
-}
-
 // Units of the actuator commands.
 type OutputKind int32
 
@@ -284,11 +230,11 @@ func (x OutputKind) String() string {
 }
 
 func (OutputKind) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[4].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[3].Descriptor()
 }
 
 func (OutputKind) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[4]
+	return &file_fwav_v1_control_proto_enumTypes[3]
 }
 
 func (x OutputKind) Number() protoreflect.EnumNumber {
@@ -297,7 +243,7 @@ func (x OutputKind) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use OutputKind.Descriptor instead.
 func (OutputKind) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{4}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{3}
 }
 
 // What the controller is given of the states.
@@ -311,8 +257,8 @@ const (
 	StateEstimationMode_STATE_ESTIMATION_MODE_NONE StateEstimationMode = 1
 	// Run the server's state estimator (steady-state Kalman filters with the
 	// controller's model and commands as input, one per session) on position_m and
-	// attitude: velocity_mps is ignored and may be absent; so is
-	// angular_velocity_radps unless body_rate is BODY_RATE_SOURCE_STATE. The
+	// attitude: velocity_m_per_s is ignored and may be absent; so is
+	// angular_velocity_rad_per_s unless body_rate is BODY_RATE_SOURCE_STATE. The
 	// controller sees the estimate predicted lead_s past the sample time (its
 	// reference time runs on sample_time_s + lead_s); commands still echo
 	// sample_time_s. A gap of more than 0.25 s between good states restarts
@@ -345,11 +291,11 @@ func (x StateEstimationMode) String() string {
 }
 
 func (StateEstimationMode) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[5].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[4].Descriptor()
 }
 
 func (StateEstimationMode) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[5]
+	return &file_fwav_v1_control_proto_enumTypes[4]
 }
 
 func (x StateEstimationMode) Number() protoreflect.EnumNumber {
@@ -358,7 +304,7 @@ func (x StateEstimationMode) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use StateEstimationMode.Descriptor instead.
 func (StateEstimationMode) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{5}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{4}
 }
 
 // Where the controller's body rate comes from with the estimator.
@@ -369,7 +315,7 @@ const (
 	BodyRateSource_BODY_RATE_SOURCE_UNSPECIFIED BodyRateSource = 0
 	// Estimated from the attitudes (the estimator's attitude filter).
 	BodyRateSource_BODY_RATE_SOURCE_ESTIMATED BodyRateSource = 1
-	// The state's angular_velocity_radps as sent (e.g. an onboard gyro);
+	// The state's angular_velocity_rad_per_s as sent (e.g. an onboard gyro);
 	// required in every state then.
 	BodyRateSource_BODY_RATE_SOURCE_STATE BodyRateSource = 2
 )
@@ -399,11 +345,11 @@ func (x BodyRateSource) String() string {
 }
 
 func (BodyRateSource) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[6].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[5].Descriptor()
 }
 
 func (BodyRateSource) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[6]
+	return &file_fwav_v1_control_proto_enumTypes[5]
 }
 
 func (x BodyRateSource) Number() protoreflect.EnumNumber {
@@ -412,14 +358,70 @@ func (x BodyRateSource) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use BodyRateSource.Descriptor instead.
 func (BodyRateSource) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{5}
+}
+
+// What the state estimator's filters predict with.
+type PredictionModel int32
+
+const (
+	// Default: PREDICTION_MODEL_VEHICLE.
+	PredictionModel_PREDICTION_MODEL_UNSPECIFIED PredictionModel = 0
+	// The controller's model: the position filter with its acceleration model
+	// and disturbance estimate, the attitude filter with the vehicle's torque
+	// model driven by the commanded surfaces (model-aided).
+	PredictionModel_PREDICTION_MODEL_VEHICLE PredictionModel = 1
+	// Kinematics only (constant acceleration and angular acceleration).
+	PredictionModel_PREDICTION_MODEL_KINEMATIC PredictionModel = 2
+)
+
+// Enum value maps for PredictionModel.
+var (
+	PredictionModel_name = map[int32]string{
+		0: "PREDICTION_MODEL_UNSPECIFIED",
+		1: "PREDICTION_MODEL_VEHICLE",
+		2: "PREDICTION_MODEL_KINEMATIC",
+	}
+	PredictionModel_value = map[string]int32{
+		"PREDICTION_MODEL_UNSPECIFIED": 0,
+		"PREDICTION_MODEL_VEHICLE":     1,
+		"PREDICTION_MODEL_KINEMATIC":   2,
+	}
+)
+
+func (x PredictionModel) Enum() *PredictionModel {
+	p := new(PredictionModel)
+	*p = x
+	return p
+}
+
+func (x PredictionModel) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (PredictionModel) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[6].Descriptor()
+}
+
+func (PredictionModel) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[6]
+}
+
+func (x PredictionModel) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use PredictionModel.Descriptor instead.
+func (PredictionModel) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
 }
 
-// Explicit session commands from the client.
+// Explicit session commands from the client. Open: an action this server
+// does not know is acknowledged ACTION_RESULT_CODE_UNSUPPORTED.
 type ClientAction int32
 
 const (
-	// Never sent.
+	// Acknowledged ACTION_RESULT_CODE_UNSUPPORTED.
 	ClientAction_CLIENT_ACTION_UNSPECIFIED ClientAction = 0
 	// Start tracking now (from stabilising).
 	ClientAction_CLIENT_ACTION_BEGIN_TRACKING ClientAction = 1
@@ -427,13 +429,13 @@ const (
 	ClientAction_CLIENT_ACTION_HOLD ClientAction = 2
 	// Put the vehicle in failsafe and end the session: the next VehicleState
 	// (whatever it holds) is answered with a CONTROL_MODE_FAILSAFE command
-	// (failsafe_reason "aborted by the client") that echoes it, then
+	// (failsafe_cause FAILSAFE_CAUSE_CLIENT_ABORT) that echoes it, then
 	// SessionEnd (SESSION_END_REASON_ABORTED) and status OK. If no state
 	// arrives within watchdog_timeout_s, the watchdog's failsafe command is
 	// that command (same end, status OK); if the client half-closes first,
 	// the session ends ABORTED without a command. Send the latest state right
 	// after the abort to get the failsafe without waiting for the next
-	// sample. Actions after an abort are ignored.
+	// sample. Actions after an abort are acknowledged ACTION_RESULT_CODE_IGNORED.
 	ClientAction_CLIENT_ACTION_ABORT ClientAction = 3
 )
 
@@ -478,6 +480,205 @@ func (x ClientAction) Number() protoreflect.EnumNumber {
 // Deprecated: Use ClientAction.Descriptor instead.
 func (ClientAction) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
+}
+
+// How the server took a ClientCommand.
+type ActionResultCode int32
+
+const (
+	// Never sent.
+	ActionResultCode_ACTION_RESULT_CODE_UNSPECIFIED ActionResultCode = 0
+	// Done: its effect shows from this message on (BEGIN_TRACKING, HOLD), or
+	// at the next state (ABORT).
+	ActionResultCode_ACTION_RESULT_CODE_ACCEPTED ActionResultCode = 1
+	// Not applicable now (e.g. BEGIN_TRACKING while already tracking); the
+	// message says why. The session goes on unchanged.
+	ActionResultCode_ACTION_RESULT_CODE_REJECTED ActionResultCode = 2
+	// After an abort: nothing more is done.
+	ActionResultCode_ACTION_RESULT_CODE_IGNORED ActionResultCode = 3
+	// This server does not know the action.
+	ActionResultCode_ACTION_RESULT_CODE_UNSUPPORTED ActionResultCode = 4
+)
+
+// Enum value maps for ActionResultCode.
+var (
+	ActionResultCode_name = map[int32]string{
+		0: "ACTION_RESULT_CODE_UNSPECIFIED",
+		1: "ACTION_RESULT_CODE_ACCEPTED",
+		2: "ACTION_RESULT_CODE_REJECTED",
+		3: "ACTION_RESULT_CODE_IGNORED",
+		4: "ACTION_RESULT_CODE_UNSUPPORTED",
+	}
+	ActionResultCode_value = map[string]int32{
+		"ACTION_RESULT_CODE_UNSPECIFIED": 0,
+		"ACTION_RESULT_CODE_ACCEPTED":    1,
+		"ACTION_RESULT_CODE_REJECTED":    2,
+		"ACTION_RESULT_CODE_IGNORED":     3,
+		"ACTION_RESULT_CODE_UNSUPPORTED": 4,
+	}
+)
+
+func (x ActionResultCode) Enum() *ActionResultCode {
+	p := new(ActionResultCode)
+	*p = x
+	return p
+}
+
+func (x ActionResultCode) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (ActionResultCode) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[8].Descriptor()
+}
+
+func (ActionResultCode) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[8]
+}
+
+func (x ActionResultCode) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use ActionResultCode.Descriptor instead.
+func (ActionResultCode) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
+}
+
+// Why the server sent a command.
+type CommandTrigger int32
+
+const (
+	// Never sent.
+	CommandTrigger_COMMAND_TRIGGER_UNSPECIFIED CommandTrigger = 0
+	// It answers the VehicleState with this sequence number and sample time.
+	CommandTrigger_COMMAND_TRIGGER_STATE CommandTrigger = 1
+	// The watchdog: no state came in time. It answers no state: sequence and
+	// sample_time_s are those of the last good state (0 when none came),
+	// valid_until_s = sample_time_s + the server-measured gap +
+	// command_validity_s.
+	CommandTrigger_COMMAND_TRIGGER_WATCHDOG CommandTrigger = 2
+	// The final command at server shutdown; answers no state (sequence,
+	// sample_time_s and valid_until_s as for the watchdog).
+	CommandTrigger_COMMAND_TRIGGER_SHUTDOWN CommandTrigger = 3
+)
+
+// Enum value maps for CommandTrigger.
+var (
+	CommandTrigger_name = map[int32]string{
+		0: "COMMAND_TRIGGER_UNSPECIFIED",
+		1: "COMMAND_TRIGGER_STATE",
+		2: "COMMAND_TRIGGER_WATCHDOG",
+		3: "COMMAND_TRIGGER_SHUTDOWN",
+	}
+	CommandTrigger_value = map[string]int32{
+		"COMMAND_TRIGGER_UNSPECIFIED": 0,
+		"COMMAND_TRIGGER_STATE":       1,
+		"COMMAND_TRIGGER_WATCHDOG":    2,
+		"COMMAND_TRIGGER_SHUTDOWN":    3,
+	}
+)
+
+func (x CommandTrigger) Enum() *CommandTrigger {
+	p := new(CommandTrigger)
+	*p = x
+	return p
+}
+
+func (x CommandTrigger) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (CommandTrigger) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[9].Descriptor()
+}
+
+func (CommandTrigger) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[9]
+}
+
+func (x CommandTrigger) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use CommandTrigger.Descriptor instead.
+func (CommandTrigger) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
+}
+
+// Why a command is a failsafe.
+type FailsafeCause int32
+
+const (
+	// Not a failsafe.
+	FailsafeCause_FAILSAFE_CAUSE_UNSPECIFIED FailsafeCause = 0
+	// The state was bad (invalid, stale, out of the plausible envelope); see
+	// failsafe_reason.
+	FailsafeCause_FAILSAFE_CAUSE_BAD_STATE FailsafeCause = 1
+	// The state had a non-finite component.
+	FailsafeCause_FAILSAFE_CAUSE_NON_FINITE_STATE FailsafeCause = 2
+	// The attitude is upside down (heading undefined).
+	FailsafeCause_FAILSAFE_CAUSE_UPSIDE_DOWN FailsafeCause = 3
+	// The client sent CLIENT_ACTION_ABORT.
+	FailsafeCause_FAILSAFE_CAUSE_CLIENT_ABORT FailsafeCause = 4
+	// No state within the watchdog timeout.
+	FailsafeCause_FAILSAFE_CAUSE_WATCHDOG FailsafeCause = 5
+	// The server is shutting down (drain mode failsafe, or no good state to
+	// hold from).
+	FailsafeCause_FAILSAFE_CAUSE_SERVER_SHUTDOWN FailsafeCause = 6
+	// The session had already ended (a state after the end).
+	FailsafeCause_FAILSAFE_CAUSE_SESSION_ENDED FailsafeCause = 7
+)
+
+// Enum value maps for FailsafeCause.
+var (
+	FailsafeCause_name = map[int32]string{
+		0: "FAILSAFE_CAUSE_UNSPECIFIED",
+		1: "FAILSAFE_CAUSE_BAD_STATE",
+		2: "FAILSAFE_CAUSE_NON_FINITE_STATE",
+		3: "FAILSAFE_CAUSE_UPSIDE_DOWN",
+		4: "FAILSAFE_CAUSE_CLIENT_ABORT",
+		5: "FAILSAFE_CAUSE_WATCHDOG",
+		6: "FAILSAFE_CAUSE_SERVER_SHUTDOWN",
+		7: "FAILSAFE_CAUSE_SESSION_ENDED",
+	}
+	FailsafeCause_value = map[string]int32{
+		"FAILSAFE_CAUSE_UNSPECIFIED":      0,
+		"FAILSAFE_CAUSE_BAD_STATE":        1,
+		"FAILSAFE_CAUSE_NON_FINITE_STATE": 2,
+		"FAILSAFE_CAUSE_UPSIDE_DOWN":      3,
+		"FAILSAFE_CAUSE_CLIENT_ABORT":     4,
+		"FAILSAFE_CAUSE_WATCHDOG":         5,
+		"FAILSAFE_CAUSE_SERVER_SHUTDOWN":  6,
+		"FAILSAFE_CAUSE_SESSION_ENDED":    7,
+	}
+)
+
+func (x FailsafeCause) Enum() *FailsafeCause {
+	p := new(FailsafeCause)
+	*p = x
+	return p
+}
+
+func (x FailsafeCause) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (FailsafeCause) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[10].Descriptor()
+}
+
+func (FailsafeCause) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[10]
+}
+
+func (x FailsafeCause) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use FailsafeCause.Descriptor instead.
+func (FailsafeCause) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{10}
 }
 
 // Controller mode.
@@ -525,11 +726,11 @@ func (x ControlMode) String() string {
 }
 
 func (ControlMode) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[8].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[11].Descriptor()
 }
 
 func (ControlMode) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[8]
+	return &file_fwav_v1_control_proto_enumTypes[11]
 }
 
 func (x ControlMode) Number() protoreflect.EnumNumber {
@@ -538,10 +739,10 @@ func (x ControlMode) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use ControlMode.Descriptor instead.
 func (ControlMode) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{11}
 }
 
-// Why a session ended.
+// Why a session ended (see the table on TrackControl).
 type SessionEndReason int32
 
 const (
@@ -559,6 +760,9 @@ const (
 	// The server is shutting down (after the final HOLDING or FAILSAFE
 	// command; the stream's status is then UNAVAILABLE).
 	SessionEndReason_SESSION_END_REASON_SERVER_SHUTDOWN SessionEndReason = 5
+	// The client broke the protocol (a second SessionStart, a message that
+	// does not decode); the stream's status is then INVALID_ARGUMENT.
+	SessionEndReason_SESSION_END_REASON_PROTOCOL_ERROR SessionEndReason = 6
 )
 
 // Enum value maps for SessionEndReason.
@@ -570,6 +774,7 @@ var (
 		3: "SESSION_END_REASON_WATCHDOG",
 		4: "SESSION_END_REASON_BAD_STATES",
 		5: "SESSION_END_REASON_SERVER_SHUTDOWN",
+		6: "SESSION_END_REASON_PROTOCOL_ERROR",
 	}
 	SessionEndReason_value = map[string]int32{
 		"SESSION_END_REASON_UNSPECIFIED":     0,
@@ -578,6 +783,7 @@ var (
 		"SESSION_END_REASON_WATCHDOG":        3,
 		"SESSION_END_REASON_BAD_STATES":      4,
 		"SESSION_END_REASON_SERVER_SHUTDOWN": 5,
+		"SESSION_END_REASON_PROTOCOL_ERROR":  6,
 	}
 )
 
@@ -592,11 +798,11 @@ func (x SessionEndReason) String() string {
 }
 
 func (SessionEndReason) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[9].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[12].Descriptor()
 }
 
 func (SessionEndReason) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[9]
+	return &file_fwav_v1_control_proto_enumTypes[12]
 }
 
 func (x SessionEndReason) Number() protoreflect.EnumNumber {
@@ -605,7 +811,7 @@ func (x SessionEndReason) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use SessionEndReason.Descriptor instead.
 func (SessionEndReason) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
 }
 
 // Controller gains and clamps. Every field is optional; an absent field takes
@@ -615,9 +821,9 @@ type ControllerGains struct {
 	// Preset the absent fields come from.
 	Preset GainPreset `protobuf:"varint,1,opt,name=preset,proto3,enum=fwav.v1.GainPreset" json:"preset,omitempty"`
 	// Diagonal of K_p (position gain), 1/s; each > 0.
-	PositionGain *Vector3 `protobuf:"bytes,2,opt,name=position_gain,json=positionGain,proto3" json:"position_gain,omitempty"`
+	PositionGainPerS *Vector3 `protobuf:"bytes,2,opt,name=position_gain_per_s,json=positionGainPerS,proto3" json:"position_gain_per_s,omitempty"`
 	// Diagonal of K_v (velocity gain), 1/s; each > 0.
-	VelocityGain *Vector3 `protobuf:"bytes,3,opt,name=velocity_gain,json=velocityGain,proto3" json:"velocity_gain,omitempty"`
+	VelocityGainPerS *Vector3 `protobuf:"bytes,3,opt,name=velocity_gain_per_s,json=velocityGainPerS,proto3" json:"velocity_gain_per_s,omitempty"`
 	// Scale s inside tanh(s e_p) in v_d, 1/m; > 0. Paper 1, flown 0.1.
 	VelocityTanhScalePerM *float64 `protobuf:"fixed64,4,opt,name=velocity_tanh_scale_per_m,json=velocityTanhScalePerM,proto3,oneof" json:"velocity_tanh_scale_per_m,omitempty"`
 	// Scale s inside tanh(s e_p) in a_d, 1/m; > 0. Paper 1, flown 0.5.
@@ -625,12 +831,12 @@ type ControllerGains struct {
 	// Hysteresis threshold delta of eqs. (HHlaw1-2), dimensionless; in (0, 1).
 	HysteresisDelta *float64 `protobuf:"fixed64,6,opt,name=hysteresis_delta,json=hysteresisDelta,proto3,oneof" json:"hysteresis_delta,omitempty"`
 	// Heading gain k_psi, rad/s; > 0.
-	HeadingGain *float64 `protobuf:"fixed64,7,opt,name=heading_gain,json=headingGain,proto3,oneof" json:"heading_gain,omitempty"`
+	HeadingGainRadPerS *float64 `protobuf:"fixed64,7,opt,name=heading_gain_rad_per_s,json=headingGainRadPerS,proto3,oneof" json:"heading_gain_rad_per_s,omitempty"`
 	// Heading-rate gain k_omega of eq. (gammay), 1/s; > 0.
-	HeadingRateGain *float64 `protobuf:"fixed64,8,opt,name=heading_rate_gain,json=headingRateGain,proto3,oneof" json:"heading_rate_gain,omitempty"`
-	// Lower bound l_Gamma_min of eq. (gammay); > 0.
+	HeadingRateGainPerS *float64 `protobuf:"fixed64,8,opt,name=heading_rate_gain_per_s,json=headingRateGainPerS,proto3,oneof" json:"heading_rate_gain_per_s,omitempty"`
+	// Lower bound l_Gamma_min of eq. (gammay), dimensionless; > 0.
 	GammaBoundMin *float64 `protobuf:"fixed64,9,opt,name=gamma_bound_min,json=gammaBoundMin,proto3,oneof" json:"gamma_bound_min,omitempty"`
-	// Upper bound l_Gamma_max of eq. (gammay); >= gamma_bound_min.
+	// Upper bound l_Gamma_max of eq. (gammay), dimensionless; >= gamma_bound_min.
 	GammaBoundMax *float64 `protobuf:"fixed64,10,opt,name=gamma_bound_max,json=gammaBoundMax,proto3,oneof" json:"gamma_bound_max,omitempty"`
 	// Gamma_y law.
 	GammaYLaw GammaYLaw `protobuf:"varint,11,opt,name=gamma_y_law,json=gammaYLaw,proto3,enum=fwav.v1.GammaYLaw" json:"gamma_y_law,omitempty"`
@@ -641,29 +847,29 @@ type ControllerGains struct {
 	// Upper clamp on Gamma_xd, dimensionless, in (-1, 1), > gamma_x_min.
 	GammaXMax *float64 `protobuf:"fixed64,14,opt,name=gamma_x_max,json=gammaXMax,proto3,oneof" json:"gamma_x_max,omitempty"`
 	// Attitude gain of the rudder (roll) law, rad per unit reduced-attitude error.
-	RudderGain *float64 `protobuf:"fixed64,15,opt,name=rudder_gain,json=rudderGain,proto3,oneof" json:"rudder_gain,omitempty"`
+	RudderGainRad *float64 `protobuf:"fixed64,15,opt,name=rudder_gain_rad,json=rudderGainRad,proto3,oneof" json:"rudder_gain_rad,omitempty"`
 	// Attitude gain of the elevator (pitch) law, rad per unit reduced-attitude error.
-	ElevatorGain *float64 `protobuf:"fixed64,16,opt,name=elevator_gain,json=elevatorGain,proto3,oneof" json:"elevator_gain,omitempty"`
-	// Body-rate damping of the rudder law, rad per rad/s.
-	RudderRateDamping *float64 `protobuf:"fixed64,17,opt,name=rudder_rate_damping,json=rudderRateDamping,proto3,oneof" json:"rudder_rate_damping,omitempty"`
-	// Body-rate damping of the elevator law, rad per rad/s.
-	ElevatorRateDamping *float64 `protobuf:"fixed64,18,opt,name=elevator_rate_damping,json=elevatorRateDamping,proto3,oneof" json:"elevator_rate_damping,omitempty"`
+	ElevatorGainRad *float64 `protobuf:"fixed64,16,opt,name=elevator_gain_rad,json=elevatorGainRad,proto3,oneof" json:"elevator_gain_rad,omitempty"`
+	// Body-rate damping of the rudder law, rad per rad/s (= s).
+	RudderRateDampingS *float64 `protobuf:"fixed64,17,opt,name=rudder_rate_damping_s,json=rudderRateDampingS,proto3,oneof" json:"rudder_rate_damping_s,omitempty"`
+	// Body-rate damping of the elevator law, rad per rad/s (= s).
+	ElevatorRateDampingS *float64 `protobuf:"fixed64,18,opt,name=elevator_rate_damping_s,json=elevatorRateDampingS,proto3,oneof" json:"elevator_rate_damping_s,omitempty"`
 	// Natural frequency of the second-order command filters, rad/s. Default 2*pi*8.
-	FilterNaturalFrequencyRadps *float64 `protobuf:"fixed64,19,opt,name=filter_natural_frequency_radps,json=filterNaturalFrequencyRadps,proto3,oneof" json:"filter_natural_frequency_radps,omitempty"`
-	// Damping ratio of the command filters. Default 0.8.
-	FilterDamping *float64 `protobuf:"fixed64,20,opt,name=filter_damping,json=filterDamping,proto3,oneof" json:"filter_damping,omitempty"`
+	FilterNaturalFrequencyRadPerS *float64 `protobuf:"fixed64,19,opt,name=filter_natural_frequency_rad_per_s,json=filterNaturalFrequencyRadPerS,proto3,oneof" json:"filter_natural_frequency_rad_per_s,omitempty"`
+	// Damping ratio of the command filters, dimensionless. Default 0.8.
+	FilterDampingRatio *float64 `protobuf:"fixed64,20,opt,name=filter_damping_ratio,json=filterDampingRatio,proto3,oneof" json:"filter_damping_ratio,omitempty"`
 	// Bandwidth of the outer-loop disturbance observer, rad/s; >= 0, 0 turns
 	// it off (the paper's law). Not in the paper. Paper preset 12, flown 0.
-	DisturbanceObserverBandwidthRadps *float64 `protobuf:"fixed64,21,opt,name=disturbance_observer_bandwidth_radps,json=disturbanceObserverBandwidthRadps,proto3,oneof" json:"disturbance_observer_bandwidth_radps,omitempty"`
+	DisturbanceObserverBandwidthRadPerS *float64 `protobuf:"fixed64,21,opt,name=disturbance_observer_bandwidth_rad_per_s,json=disturbanceObserverBandwidthRadPerS,proto3,oneof" json:"disturbance_observer_bandwidth_rad_per_s,omitempty"`
 	// Per-axis bound of the disturbance estimate (anti-windup), m/s^2; >= 0.
-	DisturbanceObserverLimitMps2 *float64 `protobuf:"fixed64,22,opt,name=disturbance_observer_limit_mps2,json=disturbanceObserverLimitMps2,proto3,oneof" json:"disturbance_observer_limit_mps2,omitempty"`
+	DisturbanceObserverLimitMPerS2 *float64 `protobuf:"fixed64,22,opt,name=disturbance_observer_limit_m_per_s2,json=disturbanceObserverLimitMPerS2,proto3,oneof" json:"disturbance_observer_limit_m_per_s2,omitempty"`
 	// Horizontal velocity damping in the stabilising and holding modes, 1/s
 	// (m/s^2 per m/s); >= 0, 0 gives the paper's stabilising mode (reduced
 	// attitude (0,0,1) and altitude only). Not in the paper. Paper preset 2,
 	// flown 0.
-	HoverVelocityGain *float64 `protobuf:"fixed64,23,opt,name=hover_velocity_gain,json=hoverVelocityGain,proto3,oneof" json:"hover_velocity_gain,omitempty"`
-	unknownFields     protoimpl.UnknownFields
-	sizeCache         protoimpl.SizeCache
+	HoverVelocityGainPerS *float64 `protobuf:"fixed64,23,opt,name=hover_velocity_gain_per_s,json=hoverVelocityGainPerS,proto3,oneof" json:"hover_velocity_gain_per_s,omitempty"`
+	unknownFields         protoimpl.UnknownFields
+	sizeCache             protoimpl.SizeCache
 }
 
 func (x *ControllerGains) Reset() {
@@ -703,16 +909,16 @@ func (x *ControllerGains) GetPreset() GainPreset {
 	return GainPreset_GAIN_PRESET_UNSPECIFIED
 }
 
-func (x *ControllerGains) GetPositionGain() *Vector3 {
+func (x *ControllerGains) GetPositionGainPerS() *Vector3 {
 	if x != nil {
-		return x.PositionGain
+		return x.PositionGainPerS
 	}
 	return nil
 }
 
-func (x *ControllerGains) GetVelocityGain() *Vector3 {
+func (x *ControllerGains) GetVelocityGainPerS() *Vector3 {
 	if x != nil {
-		return x.VelocityGain
+		return x.VelocityGainPerS
 	}
 	return nil
 }
@@ -738,16 +944,16 @@ func (x *ControllerGains) GetHysteresisDelta() float64 {
 	return 0
 }
 
-func (x *ControllerGains) GetHeadingGain() float64 {
-	if x != nil && x.HeadingGain != nil {
-		return *x.HeadingGain
+func (x *ControllerGains) GetHeadingGainRadPerS() float64 {
+	if x != nil && x.HeadingGainRadPerS != nil {
+		return *x.HeadingGainRadPerS
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetHeadingRateGain() float64 {
-	if x != nil && x.HeadingRateGain != nil {
-		return *x.HeadingRateGain
+func (x *ControllerGains) GetHeadingRateGainPerS() float64 {
+	if x != nil && x.HeadingRateGainPerS != nil {
+		return *x.HeadingRateGainPerS
 	}
 	return 0
 }
@@ -794,65 +1000,65 @@ func (x *ControllerGains) GetGammaXMax() float64 {
 	return 0
 }
 
-func (x *ControllerGains) GetRudderGain() float64 {
-	if x != nil && x.RudderGain != nil {
-		return *x.RudderGain
+func (x *ControllerGains) GetRudderGainRad() float64 {
+	if x != nil && x.RudderGainRad != nil {
+		return *x.RudderGainRad
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetElevatorGain() float64 {
-	if x != nil && x.ElevatorGain != nil {
-		return *x.ElevatorGain
+func (x *ControllerGains) GetElevatorGainRad() float64 {
+	if x != nil && x.ElevatorGainRad != nil {
+		return *x.ElevatorGainRad
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetRudderRateDamping() float64 {
-	if x != nil && x.RudderRateDamping != nil {
-		return *x.RudderRateDamping
+func (x *ControllerGains) GetRudderRateDampingS() float64 {
+	if x != nil && x.RudderRateDampingS != nil {
+		return *x.RudderRateDampingS
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetElevatorRateDamping() float64 {
-	if x != nil && x.ElevatorRateDamping != nil {
-		return *x.ElevatorRateDamping
+func (x *ControllerGains) GetElevatorRateDampingS() float64 {
+	if x != nil && x.ElevatorRateDampingS != nil {
+		return *x.ElevatorRateDampingS
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetFilterNaturalFrequencyRadps() float64 {
-	if x != nil && x.FilterNaturalFrequencyRadps != nil {
-		return *x.FilterNaturalFrequencyRadps
+func (x *ControllerGains) GetFilterNaturalFrequencyRadPerS() float64 {
+	if x != nil && x.FilterNaturalFrequencyRadPerS != nil {
+		return *x.FilterNaturalFrequencyRadPerS
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetFilterDamping() float64 {
-	if x != nil && x.FilterDamping != nil {
-		return *x.FilterDamping
+func (x *ControllerGains) GetFilterDampingRatio() float64 {
+	if x != nil && x.FilterDampingRatio != nil {
+		return *x.FilterDampingRatio
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetDisturbanceObserverBandwidthRadps() float64 {
-	if x != nil && x.DisturbanceObserverBandwidthRadps != nil {
-		return *x.DisturbanceObserverBandwidthRadps
+func (x *ControllerGains) GetDisturbanceObserverBandwidthRadPerS() float64 {
+	if x != nil && x.DisturbanceObserverBandwidthRadPerS != nil {
+		return *x.DisturbanceObserverBandwidthRadPerS
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetDisturbanceObserverLimitMps2() float64 {
-	if x != nil && x.DisturbanceObserverLimitMps2 != nil {
-		return *x.DisturbanceObserverLimitMps2
+func (x *ControllerGains) GetDisturbanceObserverLimitMPerS2() float64 {
+	if x != nil && x.DisturbanceObserverLimitMPerS2 != nil {
+		return *x.DisturbanceObserverLimitMPerS2
 	}
 	return 0
 }
 
-func (x *ControllerGains) GetHoverVelocityGain() float64 {
-	if x != nil && x.HoverVelocityGain != nil {
-		return *x.HoverVelocityGain
+func (x *ControllerGains) GetHoverVelocityGainPerS() float64 {
+	if x != nil && x.HoverVelocityGainPerS != nil {
+		return *x.HoverVelocityGainPerS
 	}
 	return 0
 }
@@ -866,7 +1072,7 @@ type OutputMapping struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// Output units.
 	Kind OutputKind `protobuf:"varint,1,opt,name=kind,proto3,enum=fwav.v1.OutputKind" json:"kind,omitempty"`
-	// Clamp on every normalized channel, in (0, 1]. Default 1.
+	// Clamp on every normalized channel, dimensionless, in (0, 1]. Default 1.
 	ChannelLimit *float64 `protobuf:"fixed64,2,opt,name=channel_limit,json=channelLimit,proto3,oneof" json:"channel_limit,omitempty"`
 	// PWM pulse width for -1, microseconds. Default 1000.
 	PwmMinUs *float64 `protobuf:"fixed64,3,opt,name=pwm_min_us,json=pwmMinUs,proto3,oneof" json:"pwm_min_us,omitempty"`
@@ -966,7 +1172,7 @@ type SessionStart struct {
 	// Stabilisation time before tracking for START_MODE_STABILISE_THEN_TRACK,
 	// s; >= 0. Default 3 (as flown).
 	StabiliseDurationS *float64 `protobuf:"fixed64,5,opt,name=stabilise_duration_s,json=stabiliseDurationS,proto3,oneof" json:"stabilise_duration_s,omitempty"`
-	// Origin policy.
+	// Origin policy (ORIGIN_POLICY_FIXED is refused).
 	OriginPolicy OriginPolicy `protobuf:"varint,6,opt,name=origin_policy,json=originPolicy,proto3,enum=fwav.v1.OriginPolicy" json:"origin_policy,omitempty"`
 	// Longest allowed gap between consecutive states (arrival time at the
 	// server), s; > 0. Default 0.5.
@@ -978,15 +1184,22 @@ type SessionStart struct {
 	Output *OutputMapping `protobuf:"bytes,9,opt,name=output,proto3" json:"output,omitempty"`
 	// Number of bad states after which the session ends; >= 1. Default 10.
 	MaxBadStates *uint32 `protobuf:"varint,10,opt,name=max_bad_states,json=maxBadStates,proto3,oneof" json:"max_bad_states,omitempty"`
-	// Tolerance on | ||q|| - 1 | for incoming attitudes. Default 0.01.
+	// Tolerance on | ||q|| - 1 | for incoming attitudes, dimensionless.
+	// Default 0.01.
 	QuaternionNormTolerance *float64 `protobuf:"fixed64,11,opt,name=quaternion_norm_tolerance,json=quaternionNormTolerance,proto3,oneof" json:"quaternion_norm_tolerance,omitempty"`
 	// Optional client-chosen label for logs.
 	SessionLabel string `protobuf:"bytes,12,opt,name=session_label,json=sessionLabel,proto3" json:"session_label,omitempty"`
 	// Server-side state estimation; absent: STATE_ESTIMATION_MODE_NONE (the
 	// states' velocities are used as sent).
 	StateEstimation *StateEstimation `protobuf:"bytes,13,opt,name=state_estimation,json=stateEstimation,proto3" json:"state_estimation,omitempty"`
-	unknownFields   protoimpl.UnknownFields
-	sizeCache       protoimpl.SizeCache
+	// Features (Feature names in lower case without the prefix, e.g.
+	// "action_ack") this session relies on: a server that does not know one
+	// refuses the SessionStart with INVALID_ARGUMENT [UNKNOWN_FEATURE] naming
+	// them, instead of silently ignoring the fields that use them. Empty:
+	// nothing beyond v1's baseline.
+	RequiredFeatures []string `protobuf:"bytes,14,rep,name=required_features,json=requiredFeatures,proto3" json:"required_features,omitempty"`
+	unknownFields    protoimpl.UnknownFields
+	sizeCache        protoimpl.SizeCache
 }
 
 func (x *SessionStart) Reset() {
@@ -1110,6 +1323,13 @@ func (x *SessionStart) GetStateEstimation() *StateEstimation {
 	return nil
 }
 
+func (x *SessionStart) GetRequiredFeatures() []string {
+	if x != nil {
+		return x.RequiredFeatures
+	}
+	return nil
+}
+
 // Server-side state estimation. The options apply to
 // STATE_ESTIMATION_MODE_ESTIMATOR (ignored otherwise, but still validated);
 // absent options take the defaults below (the model-aided preset, tuned in
@@ -1129,23 +1349,20 @@ type StateEstimation struct {
 	PositionNoiseM *float64 `protobuf:"fixed64,4,opt,name=position_noise_m,json=positionNoiseM,proto3,oneof" json:"position_noise_m,omitempty"`
 	// Process noise: acceleration std per axis (what the model misses),
 	// m/s^2; > 0. Default 12 (model-aided), 20 is the tuned value without.
-	AccelerationNoiseMps2 *float64 `protobuf:"fixed64,5,opt,name=acceleration_noise_mps2,json=accelerationNoiseMps2,proto3,oneof" json:"acceleration_noise_mps2,omitempty"`
+	AccelerationNoiseMPerS2 *float64 `protobuf:"fixed64,5,opt,name=acceleration_noise_m_per_s2,json=accelerationNoiseMPerS2,proto3,oneof" json:"acceleration_noise_m_per_s2,omitempty"`
 	// Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg).
 	AttitudeNoiseRad *float64 `protobuf:"fixed64,6,opt,name=attitude_noise_rad,json=attitudeNoiseRad,proto3,oneof" json:"attitude_noise_rad,omitempty"`
 	// Process noise: angular acceleration std per body axis (what the torque
 	// model misses), rad/s^2; > 0. Default 70 (model-aided), 100 is the tuned
 	// value without.
-	AngularAccelerationNoiseRadps2 *float64 `protobuf:"fixed64,7,opt,name=angular_acceleration_noise_radps2,json=angularAccelerationNoiseRadps2,proto3,oneof" json:"angular_acceleration_noise_radps2,omitempty"`
+	AngularAccelerationNoiseRadPerS2 *float64 `protobuf:"fixed64,7,opt,name=angular_acceleration_noise_rad_per_s2,json=angularAccelerationNoiseRadPerS2,proto3,oneof" json:"angular_acceleration_noise_rad_per_s2,omitempty"`
 	// Prediction past the sample time (the transport latency to
 	// compensate), s; in [0, 1]. Default 0.02.
 	LeadS *float64 `protobuf:"fixed64,8,opt,name=lead_s,json=leadS,proto3,oneof" json:"lead_s,omitempty"`
-	// Predict with the controller's model: the position filter with its
-	// acceleration model and disturbance estimate, the attitude filter with
-	// the vehicle's torque model driven by the commanded surfaces. Default
-	// true.
-	ModelAided    *bool `protobuf:"varint,9,opt,name=model_aided,json=modelAided,proto3,oneof" json:"model_aided,omitempty"`
-	unknownFields protoimpl.UnknownFields
-	sizeCache     protoimpl.SizeCache
+	// What the filters predict with.
+	PredictionModel PredictionModel `protobuf:"varint,10,opt,name=prediction_model,json=predictionModel,proto3,enum=fwav.v1.PredictionModel" json:"prediction_model,omitempty"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
 }
 
 func (x *StateEstimation) Reset() {
@@ -1206,9 +1423,9 @@ func (x *StateEstimation) GetPositionNoiseM() float64 {
 	return 0
 }
 
-func (x *StateEstimation) GetAccelerationNoiseMps2() float64 {
-	if x != nil && x.AccelerationNoiseMps2 != nil {
-		return *x.AccelerationNoiseMps2
+func (x *StateEstimation) GetAccelerationNoiseMPerS2() float64 {
+	if x != nil && x.AccelerationNoiseMPerS2 != nil {
+		return *x.AccelerationNoiseMPerS2
 	}
 	return 0
 }
@@ -1220,9 +1437,9 @@ func (x *StateEstimation) GetAttitudeNoiseRad() float64 {
 	return 0
 }
 
-func (x *StateEstimation) GetAngularAccelerationNoiseRadps2() float64 {
-	if x != nil && x.AngularAccelerationNoiseRadps2 != nil {
-		return *x.AngularAccelerationNoiseRadps2
+func (x *StateEstimation) GetAngularAccelerationNoiseRadPerS2() float64 {
+	if x != nil && x.AngularAccelerationNoiseRadPerS2 != nil {
+		return *x.AngularAccelerationNoiseRadPerS2
 	}
 	return 0
 }
@@ -1234,11 +1451,11 @@ func (x *StateEstimation) GetLeadS() float64 {
 	return 0
 }
 
-func (x *StateEstimation) GetModelAided() bool {
-	if x != nil && x.ModelAided != nil {
-		return *x.ModelAided
+func (x *StateEstimation) GetPredictionModel() PredictionModel {
+	if x != nil {
+		return x.PredictionModel
 	}
-	return false
+	return PredictionModel_PREDICTION_MODEL_UNSPECIFIED
 }
 
 // A measured vehicle state (e.g. from motion capture).
@@ -1256,14 +1473,14 @@ type VehicleState struct {
 	PositionM *Vector3 `protobuf:"bytes,3,opt,name=position_m,json=positionM,proto3" json:"position_m,omitempty"`
 	// Velocity, m/s, inertial frame. Faster than the envelope (default
 	// 50 m/s): a bad state.
-	VelocityMps *Vector3 `protobuf:"bytes,4,opt,name=velocity_mps,json=velocityMps,proto3" json:"velocity_mps,omitempty"`
+	VelocityMPerS *Vector3 `protobuf:"bytes,4,opt,name=velocity_m_per_s,json=velocityMPerS,proto3" json:"velocity_m_per_s,omitempty"`
 	// Attitude, body to inertial.
 	Attitude *Quaternion `protobuf:"bytes,5,opt,name=attitude,proto3" json:"attitude,omitempty"`
 	// Angular velocity, rad/s, body frame. Above the envelope (default
 	// 50 rad/s): a bad state.
-	AngularVelocityRadps *Vector3 `protobuf:"bytes,6,opt,name=angular_velocity_radps,json=angularVelocityRadps,proto3" json:"angular_velocity_radps,omitempty"`
-	unknownFields        protoimpl.UnknownFields
-	sizeCache            protoimpl.SizeCache
+	AngularVelocityRadPerS *Vector3 `protobuf:"bytes,6,opt,name=angular_velocity_rad_per_s,json=angularVelocityRadPerS,proto3" json:"angular_velocity_rad_per_s,omitempty"`
+	unknownFields          protoimpl.UnknownFields
+	sizeCache              protoimpl.SizeCache
 }
 
 func (x *VehicleState) Reset() {
@@ -1317,9 +1534,9 @@ func (x *VehicleState) GetPositionM() *Vector3 {
 	return nil
 }
 
-func (x *VehicleState) GetVelocityMps() *Vector3 {
+func (x *VehicleState) GetVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.VelocityMps
+		return x.VelocityMPerS
 	}
 	return nil
 }
@@ -1331,9 +1548,9 @@ func (x *VehicleState) GetAttitude() *Quaternion {
 	return nil
 }
 
-func (x *VehicleState) GetAngularVelocityRadps() *Vector3 {
+func (x *VehicleState) GetAngularVelocityRadPerS() *Vector3 {
 	if x != nil {
-		return x.AngularVelocityRadps
+		return x.AngularVelocityRadPerS
 	}
 	return nil
 }
@@ -1342,7 +1559,11 @@ func (x *VehicleState) GetAngularVelocityRadps() *Vector3 {
 type ClientCommand struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// The action.
-	Action        ClientAction `protobuf:"varint,1,opt,name=action,proto3,enum=fwav.v1.ClientAction" json:"action,omitempty"`
+	Action ClientAction `protobuf:"varint,1,opt,name=action,proto3,enum=fwav.v1.ClientAction" json:"action,omitempty"`
+	// Client-chosen id, echoed by the ActionResult that acknowledges this
+	// command (ids need not be unique or ordered; use distinct non-zero ones
+	// to pair results with commands).
+	CommandId     uint64 `protobuf:"varint,2,opt,name=command_id,json=commandId,proto3" json:"command_id,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
@@ -1384,10 +1605,91 @@ func (x *ClientCommand) GetAction() ClientAction {
 	return ClientAction_CLIENT_ACTION_UNSPECIFIED
 }
 
+func (x *ClientCommand) GetCommandId() uint64 {
+	if x != nil {
+		return x.CommandId
+	}
+	return 0
+}
+
+// The acknowledgement of one ClientCommand.
+type ActionResult struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// The command's command_id.
+	CommandId uint64 `protobuf:"varint,1,opt,name=command_id,json=commandId,proto3" json:"command_id,omitempty"`
+	// The command's action (as a number when unknown to the server).
+	Action ClientAction `protobuf:"varint,2,opt,name=action,proto3,enum=fwav.v1.ClientAction" json:"action,omitempty"`
+	// The result.
+	Result ActionResultCode `protobuf:"varint,3,opt,name=result,proto3,enum=fwav.v1.ActionResultCode" json:"result,omitempty"`
+	// Human-readable detail.
+	Message       string `protobuf:"bytes,4,opt,name=message,proto3" json:"message,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *ActionResult) Reset() {
+	*x = ActionResult{}
+	mi := &file_fwav_v1_control_proto_msgTypes[6]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *ActionResult) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*ActionResult) ProtoMessage() {}
+
+func (x *ActionResult) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_control_proto_msgTypes[6]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use ActionResult.ProtoReflect.Descriptor instead.
+func (*ActionResult) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
+}
+
+func (x *ActionResult) GetCommandId() uint64 {
+	if x != nil {
+		return x.CommandId
+	}
+	return 0
+}
+
+func (x *ActionResult) GetAction() ClientAction {
+	if x != nil {
+		return x.Action
+	}
+	return ClientAction_CLIENT_ACTION_UNSPECIFIED
+}
+
+func (x *ActionResult) GetResult() ActionResultCode {
+	if x != nil {
+		return x.Result
+	}
+	return ActionResultCode_ACTION_RESULT_CODE_UNSPECIFIED
+}
+
+func (x *ActionResult) GetMessage() string {
+	if x != nil {
+		return x.Message
+	}
+	return ""
+}
+
 // A client message on the TrackControl stream.
 type TrackControlRequest struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// The message.
+	// The message. A request with none of these (e.g. a newer client's
+	// member) is ignored.
 	//
 	// Types that are valid to be assigned to Message:
 	//
@@ -1401,7 +1703,7 @@ type TrackControlRequest struct {
 
 func (x *TrackControlRequest) Reset() {
 	*x = TrackControlRequest{}
-	mi := &file_fwav_v1_control_proto_msgTypes[6]
+	mi := &file_fwav_v1_control_proto_msgTypes[7]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1413,7 +1715,7 @@ func (x *TrackControlRequest) String() string {
 func (*TrackControlRequest) ProtoMessage() {}
 
 func (x *TrackControlRequest) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[6]
+	mi := &file_fwav_v1_control_proto_msgTypes[7]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1426,7 +1728,7 @@ func (x *TrackControlRequest) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackControlRequest.ProtoReflect.Descriptor instead.
 func (*TrackControlRequest) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{6}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
 }
 
 func (x *TrackControlRequest) GetMessage() isTrackControlRequest_Message {
@@ -1478,7 +1780,7 @@ type TrackControlRequest_State struct {
 }
 
 type TrackControlRequest_Command struct {
-	// An explicit session command.
+	// An explicit session command; acknowledged in the next server message.
 	Command *ClientCommand `protobuf:"bytes,3,opt,name=command,proto3,oneof"`
 }
 
@@ -1505,7 +1807,7 @@ type NormalizedCommand struct {
 
 func (x *NormalizedCommand) Reset() {
 	*x = NormalizedCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[7]
+	mi := &file_fwav_v1_control_proto_msgTypes[8]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1517,7 +1819,7 @@ func (x *NormalizedCommand) String() string {
 func (*NormalizedCommand) ProtoMessage() {}
 
 func (x *NormalizedCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[7]
+	mi := &file_fwav_v1_control_proto_msgTypes[8]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1530,7 +1832,7 @@ func (x *NormalizedCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use NormalizedCommand.ProtoReflect.Descriptor instead.
 func (*NormalizedCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{7}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
 }
 
 func (x *NormalizedCommand) GetThrottle() float64 {
@@ -1578,7 +1880,7 @@ type PwmCommand struct {
 
 func (x *PwmCommand) Reset() {
 	*x = PwmCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[8]
+	mi := &file_fwav_v1_control_proto_msgTypes[9]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1590,7 +1892,7 @@ func (x *PwmCommand) String() string {
 func (*PwmCommand) ProtoMessage() {}
 
 func (x *PwmCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[8]
+	mi := &file_fwav_v1_control_proto_msgTypes[9]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1603,7 +1905,7 @@ func (x *PwmCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PwmCommand.ProtoReflect.Descriptor instead.
 func (*PwmCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{8}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
 }
 
 func (x *PwmCommand) GetThrottleUs() float64 {
@@ -1642,7 +1944,7 @@ type ReferenceState struct {
 	// Desired position p_d, m, inertial frame (origin applied).
 	PositionM *Vector3 `protobuf:"bytes,2,opt,name=position_m,json=positionM,proto3" json:"position_m,omitempty"`
 	// Reference velocity sigma_dot_r, m/s, inertial frame.
-	VelocityMps *Vector3 `protobuf:"bytes,3,opt,name=velocity_mps,json=velocityMps,proto3" json:"velocity_mps,omitempty"`
+	VelocityMPerS *Vector3 `protobuf:"bytes,3,opt,name=velocity_m_per_s,json=velocityMPerS,proto3" json:"velocity_m_per_s,omitempty"`
 	// Desired heading psi_d, rad.
 	HeadingRad float64 `protobuf:"fixed64,4,opt,name=heading_rad,json=headingRad,proto3" json:"heading_rad,omitempty"`
 	// Desired reduced attitude Gamma_p.
@@ -1653,7 +1955,7 @@ type ReferenceState struct {
 
 func (x *ReferenceState) Reset() {
 	*x = ReferenceState{}
-	mi := &file_fwav_v1_control_proto_msgTypes[9]
+	mi := &file_fwav_v1_control_proto_msgTypes[10]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1665,7 +1967,7 @@ func (x *ReferenceState) String() string {
 func (*ReferenceState) ProtoMessage() {}
 
 func (x *ReferenceState) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[9]
+	mi := &file_fwav_v1_control_proto_msgTypes[10]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1678,7 +1980,7 @@ func (x *ReferenceState) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ReferenceState.ProtoReflect.Descriptor instead.
 func (*ReferenceState) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{9}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{10}
 }
 
 func (x *ReferenceState) GetTrajectoryTimeS() float64 {
@@ -1695,9 +1997,9 @@ func (x *ReferenceState) GetPositionM() *Vector3 {
 	return nil
 }
 
-func (x *ReferenceState) GetVelocityMps() *Vector3 {
+func (x *ReferenceState) GetVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.VelocityMps
+		return x.VelocityMPerS
 	}
 	return nil
 }
@@ -1722,7 +2024,7 @@ type TrackingErrors struct {
 	// e_p = p_d - p, m, inertial frame.
 	PositionM *Vector3 `protobuf:"bytes,1,opt,name=position_m,json=positionM,proto3" json:"position_m,omitempty"`
 	// e_v = v_d - v, m/s, inertial frame.
-	VelocityMps *Vector3 `protobuf:"bytes,2,opt,name=velocity_mps,json=velocityMps,proto3" json:"velocity_mps,omitempty"`
+	VelocityMPerS *Vector3 `protobuf:"bytes,2,opt,name=velocity_m_per_s,json=velocityMPerS,proto3" json:"velocity_m_per_s,omitempty"`
 	// Along-track error, m.
 	AlongTrackM float64 `protobuf:"fixed64,3,opt,name=along_track_m,json=alongTrackM,proto3" json:"along_track_m,omitempty"`
 	// Cross-track error, m.
@@ -1737,7 +2039,7 @@ type TrackingErrors struct {
 
 func (x *TrackingErrors) Reset() {
 	*x = TrackingErrors{}
-	mi := &file_fwav_v1_control_proto_msgTypes[10]
+	mi := &file_fwav_v1_control_proto_msgTypes[11]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1749,7 +2051,7 @@ func (x *TrackingErrors) String() string {
 func (*TrackingErrors) ProtoMessage() {}
 
 func (x *TrackingErrors) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[10]
+	mi := &file_fwav_v1_control_proto_msgTypes[11]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1762,7 +2064,7 @@ func (x *TrackingErrors) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackingErrors.ProtoReflect.Descriptor instead.
 func (*TrackingErrors) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{10}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{11}
 }
 
 func (x *TrackingErrors) GetPositionM() *Vector3 {
@@ -1772,9 +2074,9 @@ func (x *TrackingErrors) GetPositionM() *Vector3 {
 	return nil
 }
 
-func (x *TrackingErrors) GetVelocityMps() *Vector3 {
+func (x *TrackingErrors) GetVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.VelocityMps
+		return x.VelocityMPerS
 	}
 	return nil
 }
@@ -1807,14 +2109,16 @@ func (x *TrackingErrors) GetHeadingRad() float64 {
 	return 0
 }
 
-// An actuator command answering one VehicleState.
+// An actuator command: the answer to one VehicleState, or (see trigger) the
+// watchdog's or the shutdown's.
 type ActuatorCommand struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// The sequence number of the state this answers.
+	// The sequence number of the state this answers (trigger STATE), or of the
+	// last good state (other triggers).
 	Sequence uint64 `protobuf:"varint,1,opt,name=sequence,proto3" json:"sequence,omitempty"`
-	// The state's sample time, s.
+	// That state's sample time, s, client clock.
 	SampleTimeS float64 `protobuf:"fixed64,2,opt,name=sample_time_s,json=sampleTimeS,proto3" json:"sample_time_s,omitempty"`
-	// Do not apply after this time (client clock), s.
+	// Do not apply after this time, s, client clock.
 	ValidUntilS float64 `protobuf:"fixed64,3,opt,name=valid_until_s,json=validUntilS,proto3" json:"valid_until_s,omitempty"`
 	// Mode the controller was in.
 	Mode ControlMode `protobuf:"varint,4,opt,name=mode,proto3,enum=fwav.v1.ControlMode" json:"mode,omitempty"`
@@ -1832,17 +2136,30 @@ type ActuatorCommand struct {
 	Reference *ReferenceState `protobuf:"bytes,10,opt,name=reference,proto3" json:"reference,omitempty"`
 	// The tracking errors.
 	Errors *TrackingErrors `protobuf:"bytes,11,opt,name=errors,proto3" json:"errors,omitempty"`
-	// Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE; on
-	// the final command at server shutdown, "server shutting down" whatever
-	// the mode.
+	// Human-readable detail of failsafe_cause; empty when not a failsafe.
 	FailsafeReason string `protobuf:"bytes,12,opt,name=failsafe_reason,json=failsafeReason,proto3" json:"failsafe_reason,omitempty"`
-	unknownFields  protoimpl.UnknownFields
-	sizeCache      protoimpl.SizeCache
+	// Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE
+	// (UNSPECIFIED otherwise).
+	FailsafeCause FailsafeCause `protobuf:"varint,13,opt,name=failsafe_cause,json=failsafeCause,proto3,enum=fwav.v1.FailsafeCause" json:"failsafe_cause,omitempty"`
+	// Why the command was sent: a state's answer, or the watchdog's or the
+	// shutdown's (those answer no state).
+	Trigger CommandTrigger `protobuf:"varint,14,opt,name=trigger,proto3,enum=fwav.v1.CommandTrigger" json:"trigger,omitempty"`
+	// Acknowledgements of the ClientCommands received since the previous
+	// server message, in arrival order.
+	ActionResults []*ActionResult `protobuf:"bytes,15,rep,name=action_results,json=actionResults,proto3" json:"action_results,omitempty"`
+	// When the server received the state (trigger STATE) or the watchdog or
+	// drain fired, s on the server's monotonic clock since SessionAccepted.
+	ServerReceivedS float64 `protobuf:"fixed64,16,opt,name=server_received_s,json=serverReceivedS,proto3" json:"server_received_s,omitempty"`
+	// When the server handed this command to the transport, s, same clock;
+	// server_sent_s - server_received_s is the server's latency.
+	ServerSentS   float64 `protobuf:"fixed64,17,opt,name=server_sent_s,json=serverSentS,proto3" json:"server_sent_s,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
 }
 
 func (x *ActuatorCommand) Reset() {
 	*x = ActuatorCommand{}
-	mi := &file_fwav_v1_control_proto_msgTypes[11]
+	mi := &file_fwav_v1_control_proto_msgTypes[12]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1854,7 +2171,7 @@ func (x *ActuatorCommand) String() string {
 func (*ActuatorCommand) ProtoMessage() {}
 
 func (x *ActuatorCommand) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[11]
+	mi := &file_fwav_v1_control_proto_msgTypes[12]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1867,7 +2184,7 @@ func (x *ActuatorCommand) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ActuatorCommand.ProtoReflect.Descriptor instead.
 func (*ActuatorCommand) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{11}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
 }
 
 func (x *ActuatorCommand) GetSequence() uint64 {
@@ -1954,6 +2271,41 @@ func (x *ActuatorCommand) GetFailsafeReason() string {
 	return ""
 }
 
+func (x *ActuatorCommand) GetFailsafeCause() FailsafeCause {
+	if x != nil {
+		return x.FailsafeCause
+	}
+	return FailsafeCause_FAILSAFE_CAUSE_UNSPECIFIED
+}
+
+func (x *ActuatorCommand) GetTrigger() CommandTrigger {
+	if x != nil {
+		return x.Trigger
+	}
+	return CommandTrigger_COMMAND_TRIGGER_UNSPECIFIED
+}
+
+func (x *ActuatorCommand) GetActionResults() []*ActionResult {
+	if x != nil {
+		return x.ActionResults
+	}
+	return nil
+}
+
+func (x *ActuatorCommand) GetServerReceivedS() float64 {
+	if x != nil {
+		return x.ServerReceivedS
+	}
+	return 0
+}
+
+func (x *ActuatorCommand) GetServerSentS() float64 {
+	if x != nil {
+		return x.ServerSentS
+	}
+	return 0
+}
+
 // Acknowledges a valid SessionStart.
 type SessionAccepted struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -1961,13 +2313,18 @@ type SessionAccepted struct {
 	SessionId string `protobuf:"bytes,1,opt,name=session_id,json=sessionId,proto3" json:"session_id,omitempty"`
 	// Duration of the reference trajectory, s.
 	TrajectoryDurationS float64 `protobuf:"fixed64,2,opt,name=trajectory_duration_s,json=trajectoryDurationS,proto3" json:"trajectory_duration_s,omitempty"`
-	unknownFields       protoimpl.UnknownFields
-	sizeCache           protoimpl.SizeCache
+	// The features this server supports (as in GetServerInfo).
+	SupportedFeatures []string `protobuf:"bytes,3,rep,name=supported_features,json=supportedFeatures,proto3" json:"supported_features,omitempty"`
+	// The server's wall-clock time at acceptance, s since the Unix epoch (the
+	// origin of server_received_s and server_sent_s, for logs).
+	ServerUnixTimeS float64 `protobuf:"fixed64,4,opt,name=server_unix_time_s,json=serverUnixTimeS,proto3" json:"server_unix_time_s,omitempty"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
 }
 
 func (x *SessionAccepted) Reset() {
 	*x = SessionAccepted{}
-	mi := &file_fwav_v1_control_proto_msgTypes[12]
+	mi := &file_fwav_v1_control_proto_msgTypes[13]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1979,7 +2336,7 @@ func (x *SessionAccepted) String() string {
 func (*SessionAccepted) ProtoMessage() {}
 
 func (x *SessionAccepted) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[12]
+	mi := &file_fwav_v1_control_proto_msgTypes[13]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1992,7 +2349,7 @@ func (x *SessionAccepted) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use SessionAccepted.ProtoReflect.Descriptor instead.
 func (*SessionAccepted) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
 }
 
 func (x *SessionAccepted) GetSessionId() string {
@@ -2005,6 +2362,20 @@ func (x *SessionAccepted) GetSessionId() string {
 func (x *SessionAccepted) GetTrajectoryDurationS() float64 {
 	if x != nil {
 		return x.TrajectoryDurationS
+	}
+	return 0
+}
+
+func (x *SessionAccepted) GetSupportedFeatures() []string {
+	if x != nil {
+		return x.SupportedFeatures
+	}
+	return nil
+}
+
+func (x *SessionAccepted) GetServerUnixTimeS() float64 {
+	if x != nil {
+		return x.ServerUnixTimeS
 	}
 	return 0
 }
@@ -2023,14 +2394,16 @@ type SessionEnd struct {
 	// Number of commands sent.
 	CommandsSent uint64 `protobuf:"varint,5,opt,name=commands_sent,json=commandsSent,proto3" json:"commands_sent,omitempty"`
 	// Number of bad states.
-	BadStates     uint64 `protobuf:"varint,6,opt,name=bad_states,json=badStates,proto3" json:"bad_states,omitempty"`
+	BadStates uint64 `protobuf:"varint,6,opt,name=bad_states,json=badStates,proto3" json:"bad_states,omitempty"`
+	// Acknowledgements of ClientCommands not yet acknowledged in a command.
+	ActionResults []*ActionResult `protobuf:"bytes,7,rep,name=action_results,json=actionResults,proto3" json:"action_results,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
 
 func (x *SessionEnd) Reset() {
 	*x = SessionEnd{}
-	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	mi := &file_fwav_v1_control_proto_msgTypes[14]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -2042,7 +2415,7 @@ func (x *SessionEnd) String() string {
 func (*SessionEnd) ProtoMessage() {}
 
 func (x *SessionEnd) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	mi := &file_fwav_v1_control_proto_msgTypes[14]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -2055,7 +2428,7 @@ func (x *SessionEnd) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use SessionEnd.ProtoReflect.Descriptor instead.
 func (*SessionEnd) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{14}
 }
 
 func (x *SessionEnd) GetReason() SessionEndReason {
@@ -2100,6 +2473,13 @@ func (x *SessionEnd) GetBadStates() uint64 {
 	return 0
 }
 
+func (x *SessionEnd) GetActionResults() []*ActionResult {
+	if x != nil {
+		return x.ActionResults
+	}
+	return nil
+}
+
 // A server message on the TrackControl stream.
 type TrackControlResponse struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -2117,7 +2497,7 @@ type TrackControlResponse struct {
 
 func (x *TrackControlResponse) Reset() {
 	*x = TrackControlResponse{}
-	mi := &file_fwav_v1_control_proto_msgTypes[14]
+	mi := &file_fwav_v1_control_proto_msgTypes[15]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -2129,7 +2509,7 @@ func (x *TrackControlResponse) String() string {
 func (*TrackControlResponse) ProtoMessage() {}
 
 func (x *TrackControlResponse) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[14]
+	mi := &file_fwav_v1_control_proto_msgTypes[15]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -2142,7 +2522,7 @@ func (x *TrackControlResponse) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackControlResponse.ProtoReflect.Descriptor instead.
 func (*TrackControlResponse) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{14}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{15}
 }
 
 func (x *TrackControlResponse) GetMessage() isTrackControlResponse_Message {
@@ -2208,53 +2588,52 @@ var File_fwav_v1_control_proto protoreflect.FileDescriptor
 
 const file_fwav_v1_control_proto_rawDesc = "" +
 	"\n" +
-	"\x15fwav/v1/control.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\"\x86\r\n" +
+	"\x15fwav/v1/control.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\"\xa4\x0e\n" +
 	"\x0fControllerGains\x12+\n" +
-	"\x06preset\x18\x01 \x01(\x0e2\x13.fwav.v1.GainPresetR\x06preset\x125\n" +
-	"\rposition_gain\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\fpositionGain\x125\n" +
-	"\rvelocity_gain\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\fvelocityGain\x12=\n" +
+	"\x06preset\x18\x01 \x01(\x0e2\x13.fwav.v1.GainPresetR\x06preset\x12?\n" +
+	"\x13position_gain_per_s\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\x10positionGainPerS\x12?\n" +
+	"\x13velocity_gain_per_s\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\x10velocityGainPerS\x12=\n" +
 	"\x19velocity_tanh_scale_per_m\x18\x04 \x01(\x01H\x00R\x15velocityTanhScalePerM\x88\x01\x01\x12E\n" +
 	"\x1dacceleration_tanh_scale_per_m\x18\x05 \x01(\x01H\x01R\x19accelerationTanhScalePerM\x88\x01\x01\x12.\n" +
-	"\x10hysteresis_delta\x18\x06 \x01(\x01H\x02R\x0fhysteresisDelta\x88\x01\x01\x12&\n" +
-	"\fheading_gain\x18\a \x01(\x01H\x03R\vheadingGain\x88\x01\x01\x12/\n" +
-	"\x11heading_rate_gain\x18\b \x01(\x01H\x04R\x0fheadingRateGain\x88\x01\x01\x12+\n" +
+	"\x10hysteresis_delta\x18\x06 \x01(\x01H\x02R\x0fhysteresisDelta\x88\x01\x01\x127\n" +
+	"\x16heading_gain_rad_per_s\x18\a \x01(\x01H\x03R\x12headingGainRadPerS\x88\x01\x01\x129\n" +
+	"\x17heading_rate_gain_per_s\x18\b \x01(\x01H\x04R\x13headingRateGainPerS\x88\x01\x01\x12+\n" +
 	"\x0fgamma_bound_min\x18\t \x01(\x01H\x05R\rgammaBoundMin\x88\x01\x01\x12+\n" +
 	"\x0fgamma_bound_max\x18\n" +
 	" \x01(\x01H\x06R\rgammaBoundMax\x88\x01\x01\x122\n" +
 	"\vgamma_y_law\x18\v \x01(\x0e2\x12.fwav.v1.GammaYLawR\tgammaYLaw\x12#\n" +
 	"\vgamma_y_max\x18\f \x01(\x01H\aR\tgammaYMax\x88\x01\x01\x12#\n" +
 	"\vgamma_x_min\x18\r \x01(\x01H\bR\tgammaXMin\x88\x01\x01\x12#\n" +
-	"\vgamma_x_max\x18\x0e \x01(\x01H\tR\tgammaXMax\x88\x01\x01\x12$\n" +
-	"\vrudder_gain\x18\x0f \x01(\x01H\n" +
-	"R\n" +
-	"rudderGain\x88\x01\x01\x12(\n" +
-	"\relevator_gain\x18\x10 \x01(\x01H\vR\felevatorGain\x88\x01\x01\x123\n" +
-	"\x13rudder_rate_damping\x18\x11 \x01(\x01H\fR\x11rudderRateDamping\x88\x01\x01\x127\n" +
-	"\x15elevator_rate_damping\x18\x12 \x01(\x01H\rR\x13elevatorRateDamping\x88\x01\x01\x12H\n" +
-	"\x1efilter_natural_frequency_radps\x18\x13 \x01(\x01H\x0eR\x1bfilterNaturalFrequencyRadps\x88\x01\x01\x12*\n" +
-	"\x0efilter_damping\x18\x14 \x01(\x01H\x0fR\rfilterDamping\x88\x01\x01\x12T\n" +
-	"$disturbance_observer_bandwidth_radps\x18\x15 \x01(\x01H\x10R!disturbanceObserverBandwidthRadps\x88\x01\x01\x12J\n" +
-	"\x1fdisturbance_observer_limit_mps2\x18\x16 \x01(\x01H\x11R\x1cdisturbanceObserverLimitMps2\x88\x01\x01\x123\n" +
-	"\x13hover_velocity_gain\x18\x17 \x01(\x01H\x12R\x11hoverVelocityGain\x88\x01\x01B\x1c\n" +
+	"\vgamma_x_max\x18\x0e \x01(\x01H\tR\tgammaXMax\x88\x01\x01\x12+\n" +
+	"\x0frudder_gain_rad\x18\x0f \x01(\x01H\n" +
+	"R\rrudderGainRad\x88\x01\x01\x12/\n" +
+	"\x11elevator_gain_rad\x18\x10 \x01(\x01H\vR\x0felevatorGainRad\x88\x01\x01\x126\n" +
+	"\x15rudder_rate_damping_s\x18\x11 \x01(\x01H\fR\x12rudderRateDampingS\x88\x01\x01\x12:\n" +
+	"\x17elevator_rate_damping_s\x18\x12 \x01(\x01H\rR\x14elevatorRateDampingS\x88\x01\x01\x12N\n" +
+	"\"filter_natural_frequency_rad_per_s\x18\x13 \x01(\x01H\x0eR\x1dfilterNaturalFrequencyRadPerS\x88\x01\x01\x125\n" +
+	"\x14filter_damping_ratio\x18\x14 \x01(\x01H\x0fR\x12filterDampingRatio\x88\x01\x01\x12Z\n" +
+	"(disturbance_observer_bandwidth_rad_per_s\x18\x15 \x01(\x01H\x10R#disturbanceObserverBandwidthRadPerS\x88\x01\x01\x12P\n" +
+	"#disturbance_observer_limit_m_per_s2\x18\x16 \x01(\x01H\x11R\x1edisturbanceObserverLimitMPerS2\x88\x01\x01\x12=\n" +
+	"\x19hover_velocity_gain_per_s\x18\x17 \x01(\x01H\x12R\x15hoverVelocityGainPerS\x88\x01\x01B\x1c\n" +
 	"\x1a_velocity_tanh_scale_per_mB \n" +
 	"\x1e_acceleration_tanh_scale_per_mB\x13\n" +
-	"\x11_hysteresis_deltaB\x0f\n" +
-	"\r_heading_gainB\x14\n" +
-	"\x12_heading_rate_gainB\x12\n" +
+	"\x11_hysteresis_deltaB\x19\n" +
+	"\x17_heading_gain_rad_per_sB\x1a\n" +
+	"\x18_heading_rate_gain_per_sB\x12\n" +
 	"\x10_gamma_bound_minB\x12\n" +
 	"\x10_gamma_bound_maxB\x0e\n" +
 	"\f_gamma_y_maxB\x0e\n" +
 	"\f_gamma_x_minB\x0e\n" +
-	"\f_gamma_x_maxB\x0e\n" +
-	"\f_rudder_gainB\x10\n" +
-	"\x0e_elevator_gainB\x16\n" +
-	"\x14_rudder_rate_dampingB\x18\n" +
-	"\x16_elevator_rate_dampingB!\n" +
-	"\x1f_filter_natural_frequency_radpsB\x11\n" +
-	"\x0f_filter_dampingB'\n" +
-	"%_disturbance_observer_bandwidth_radpsB\"\n" +
-	" _disturbance_observer_limit_mps2B\x16\n" +
-	"\x14_hover_velocity_gain\"\x9c\x02\n" +
+	"\f_gamma_x_maxB\x12\n" +
+	"\x10_rudder_gain_radB\x14\n" +
+	"\x12_elevator_gain_radB\x18\n" +
+	"\x16_rudder_rate_damping_sB\x1a\n" +
+	"\x18_elevator_rate_damping_sB%\n" +
+	"#_filter_natural_frequency_rad_per_sB\x17\n" +
+	"\x15_filter_damping_ratioB+\n" +
+	")_disturbance_observer_bandwidth_rad_per_sB&\n" +
+	"$_disturbance_observer_limit_m_per_s2B\x1c\n" +
+	"\x1a_hover_velocity_gain_per_s\"\x9c\x02\n" +
 	"\rOutputMapping\x12'\n" +
 	"\x04kind\x18\x01 \x01(\x0e2\x13.fwav.v1.OutputKindR\x04kind\x12(\n" +
 	"\rchannel_limit\x18\x02 \x01(\x01H\x00R\fchannelLimit\x88\x01\x01\x12!\n" +
@@ -2267,7 +2646,7 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\finvert_pitch\x18\x06 \x01(\bR\vinvertPitchB\x10\n" +
 	"\x0e_channel_limitB\r\n" +
 	"\v_pwm_min_usB\r\n" +
-	"\v_pwm_max_us\"\xb3\x06\n" +
+	"\v_pwm_max_us\"\xe0\x06\n" +
 	"\fSessionStart\x123\n" +
 	"\n" +
 	"trajectory\x18\x01 \x01(\v2\x13.fwav.v1.TrajectoryR\n" +
@@ -2285,40 +2664,49 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	" \x01(\rH\x03R\fmaxBadStates\x88\x01\x01\x12?\n" +
 	"\x19quaternion_norm_tolerance\x18\v \x01(\x01H\x04R\x17quaternionNormTolerance\x88\x01\x01\x12#\n" +
 	"\rsession_label\x18\f \x01(\tR\fsessionLabel\x12C\n" +
-	"\x10state_estimation\x18\r \x01(\v2\x18.fwav.v1.StateEstimationR\x0fstateEstimationB\x17\n" +
+	"\x10state_estimation\x18\r \x01(\v2\x18.fwav.v1.StateEstimationR\x0fstateEstimation\x12+\n" +
+	"\x11required_features\x18\x0e \x03(\tR\x10requiredFeaturesB\x17\n" +
 	"\x15_stabilise_duration_sB\x15\n" +
 	"\x13_watchdog_timeout_sB\x15\n" +
 	"\x13_command_validity_sB\x11\n" +
 	"\x0f_max_bad_statesB\x1c\n" +
-	"\x1a_quaternion_norm_tolerance\"\xe0\x04\n" +
+	"\x1a_quaternion_norm_tolerance\"\x96\x05\n" +
 	"\x0fStateEstimation\x120\n" +
 	"\x04mode\x18\x01 \x01(\x0e2\x1c.fwav.v1.StateEstimationModeR\x04mode\x124\n" +
 	"\tbody_rate\x18\x02 \x01(\x0e2\x17.fwav.v1.BodyRateSourceR\bbodyRate\x12\x1e\n" +
 	"\bperiod_s\x18\x03 \x01(\x01H\x00R\aperiodS\x88\x01\x01\x12-\n" +
-	"\x10position_noise_m\x18\x04 \x01(\x01H\x01R\x0epositionNoiseM\x88\x01\x01\x12;\n" +
-	"\x17acceleration_noise_mps2\x18\x05 \x01(\x01H\x02R\x15accelerationNoiseMps2\x88\x01\x01\x121\n" +
-	"\x12attitude_noise_rad\x18\x06 \x01(\x01H\x03R\x10attitudeNoiseRad\x88\x01\x01\x12N\n" +
-	"!angular_acceleration_noise_radps2\x18\a \x01(\x01H\x04R\x1eangularAccelerationNoiseRadps2\x88\x01\x01\x12\x1a\n" +
-	"\x06lead_s\x18\b \x01(\x01H\x05R\x05leadS\x88\x01\x01\x12$\n" +
-	"\vmodel_aided\x18\t \x01(\bH\x06R\n" +
-	"modelAided\x88\x01\x01B\v\n" +
+	"\x10position_noise_m\x18\x04 \x01(\x01H\x01R\x0epositionNoiseM\x88\x01\x01\x12A\n" +
+	"\x1bacceleration_noise_m_per_s2\x18\x05 \x01(\x01H\x02R\x17accelerationNoiseMPerS2\x88\x01\x01\x121\n" +
+	"\x12attitude_noise_rad\x18\x06 \x01(\x01H\x03R\x10attitudeNoiseRad\x88\x01\x01\x12T\n" +
+	"%angular_acceleration_noise_rad_per_s2\x18\a \x01(\x01H\x04R angularAccelerationNoiseRadPerS2\x88\x01\x01\x12\x1a\n" +
+	"\x06lead_s\x18\b \x01(\x01H\x05R\x05leadS\x88\x01\x01\x12C\n" +
+	"\x10prediction_model\x18\n" +
+	" \x01(\x0e2\x18.fwav.v1.PredictionModelR\x0fpredictionModelB\v\n" +
 	"\t_period_sB\x13\n" +
-	"\x11_position_noise_mB\x1a\n" +
-	"\x18_acceleration_noise_mps2B\x15\n" +
-	"\x13_attitude_noise_radB$\n" +
-	"\"_angular_acceleration_noise_radps2B\t\n" +
-	"\a_lead_sB\x0e\n" +
-	"\f_model_aided\"\xad\x02\n" +
+	"\x11_position_noise_mB\x1e\n" +
+	"\x1c_acceleration_noise_m_per_s2B\x15\n" +
+	"\x13_attitude_noise_radB(\n" +
+	"&_angular_acceleration_noise_rad_per_s2B\t\n" +
+	"\a_lead_sJ\x04\b\t\x10\n" +
+	"R\vmodel_aided\"\xb9\x02\n" +
 	"\fVehicleState\x12\x1a\n" +
 	"\bsequence\x18\x01 \x01(\x04R\bsequence\x12\"\n" +
 	"\rsample_time_s\x18\x02 \x01(\x01R\vsampleTimeS\x12/\n" +
 	"\n" +
-	"position_m\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x123\n" +
-	"\fvelocity_mps\x18\x04 \x01(\v2\x10.fwav.v1.Vector3R\vvelocityMps\x12/\n" +
-	"\battitude\x18\x05 \x01(\v2\x13.fwav.v1.QuaternionR\battitude\x12F\n" +
-	"\x16angular_velocity_radps\x18\x06 \x01(\v2\x10.fwav.v1.Vector3R\x14angularVelocityRadps\">\n" +
+	"position_m\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x129\n" +
+	"\x10velocity_m_per_s\x18\x04 \x01(\v2\x10.fwav.v1.Vector3R\rvelocityMPerS\x12/\n" +
+	"\battitude\x18\x05 \x01(\v2\x13.fwav.v1.QuaternionR\battitude\x12L\n" +
+	"\x1aangular_velocity_rad_per_s\x18\x06 \x01(\v2\x10.fwav.v1.Vector3R\x16angularVelocityRadPerS\"]\n" +
 	"\rClientCommand\x12-\n" +
-	"\x06action\x18\x01 \x01(\x0e2\x15.fwav.v1.ClientActionR\x06action\"\xb2\x01\n" +
+	"\x06action\x18\x01 \x01(\x0e2\x15.fwav.v1.ClientActionR\x06action\x12\x1d\n" +
+	"\n" +
+	"command_id\x18\x02 \x01(\x04R\tcommandId\"\xa9\x01\n" +
+	"\fActionResult\x12\x1d\n" +
+	"\n" +
+	"command_id\x18\x01 \x01(\x04R\tcommandId\x12-\n" +
+	"\x06action\x18\x02 \x01(\x0e2\x15.fwav.v1.ClientActionR\x06action\x121\n" +
+	"\x06result\x18\x03 \x01(\x0e2\x19.fwav.v1.ActionResultCodeR\x06result\x12\x18\n" +
+	"\amessage\x18\x04 \x01(\tR\amessage\"\xb2\x01\n" +
 	"\x13TrackControlRequest\x12-\n" +
 	"\x05start\x18\x01 \x01(\v2\x15.fwav.v1.SessionStartH\x00R\x05start\x12-\n" +
 	"\x05state\x18\x02 \x01(\v2\x15.fwav.v1.VehicleStateH\x00R\x05state\x122\n" +
@@ -2335,25 +2723,25 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"throttleUs\x12\x17\n" +
 	"\aroll_us\x18\x02 \x01(\x01R\x06rollUs\x12\x19\n" +
 	"\bpitch_us\x18\x03 \x01(\x01R\apitchUs\x12\x15\n" +
-	"\x06yaw_us\x18\x04 \x01(\x01R\x05yawUs\"\x80\x02\n" +
+	"\x06yaw_us\x18\x04 \x01(\x01R\x05yawUs\"\x86\x02\n" +
 	"\x0eReferenceState\x12*\n" +
 	"\x11trajectory_time_s\x18\x01 \x01(\x01R\x0ftrajectoryTimeS\x12/\n" +
 	"\n" +
-	"position_m\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x123\n" +
-	"\fvelocity_mps\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\vvelocityMps\x12\x1f\n" +
+	"position_m\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x129\n" +
+	"\x10velocity_m_per_s\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\rvelocityMPerS\x12\x1f\n" +
 	"\vheading_rad\x18\x04 \x01(\x01R\n" +
 	"headingRad\x12;\n" +
-	"\x10reduced_attitude\x18\x05 \x01(\v2\x10.fwav.v1.Vector3R\x0freducedAttitude\"\xfe\x01\n" +
+	"\x10reduced_attitude\x18\x05 \x01(\v2\x10.fwav.v1.Vector3R\x0freducedAttitude\"\x84\x02\n" +
 	"\x0eTrackingErrors\x12/\n" +
 	"\n" +
-	"position_m\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x123\n" +
-	"\fvelocity_mps\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\vvelocityMps\x12\"\n" +
+	"position_m\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x129\n" +
+	"\x10velocity_m_per_s\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\rvelocityMPerS\x12\"\n" +
 	"\ralong_track_m\x18\x03 \x01(\x01R\valongTrackM\x12\"\n" +
 	"\rcross_track_m\x18\x04 \x01(\x01R\vcrossTrackM\x12\x1d\n" +
 	"\n" +
 	"altitude_m\x18\x05 \x01(\x01R\taltitudeM\x12\x1f\n" +
 	"\vheading_rad\x18\x06 \x01(\x01R\n" +
-	"headingRad\"\x81\x04\n" +
+	"headingRad\"\x81\x06\n" +
 	"\x0fActuatorCommand\x12\x1a\n" +
 	"\bsequence\x18\x01 \x01(\x04R\bsequence\x12\"\n" +
 	"\rsample_time_s\x18\x02 \x01(\x01R\vsampleTimeS\x12\"\n" +
@@ -2370,11 +2758,18 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\treference\x18\n" +
 	" \x01(\v2\x17.fwav.v1.ReferenceStateR\treference\x12/\n" +
 	"\x06errors\x18\v \x01(\v2\x17.fwav.v1.TrackingErrorsR\x06errors\x12'\n" +
-	"\x0ffailsafe_reason\x18\f \x01(\tR\x0efailsafeReason\"d\n" +
+	"\x0ffailsafe_reason\x18\f \x01(\tR\x0efailsafeReason\x12=\n" +
+	"\x0efailsafe_cause\x18\r \x01(\x0e2\x16.fwav.v1.FailsafeCauseR\rfailsafeCause\x121\n" +
+	"\atrigger\x18\x0e \x01(\x0e2\x17.fwav.v1.CommandTriggerR\atrigger\x12<\n" +
+	"\x0eaction_results\x18\x0f \x03(\v2\x15.fwav.v1.ActionResultR\ractionResults\x12*\n" +
+	"\x11server_received_s\x18\x10 \x01(\x01R\x0fserverReceivedS\x12\"\n" +
+	"\rserver_sent_s\x18\x11 \x01(\x01R\vserverSentS\"\xc0\x01\n" +
 	"\x0fSessionAccepted\x12\x1d\n" +
 	"\n" +
 	"session_id\x18\x01 \x01(\tR\tsessionId\x122\n" +
-	"\x15trajectory_duration_s\x18\x02 \x01(\x01R\x13trajectoryDurationS\"\xf7\x01\n" +
+	"\x15trajectory_duration_s\x18\x02 \x01(\x01R\x13trajectoryDurationS\x12-\n" +
+	"\x12supported_features\x18\x03 \x03(\tR\x11supportedFeatures\x12+\n" +
+	"\x12server_unix_time_s\x18\x04 \x01(\x01R\x0fserverUnixTimeS\"\xb5\x02\n" +
 	"\n" +
 	"SessionEnd\x121\n" +
 	"\x06reason\x18\x01 \x01(\x0e2\x19.fwav.v1.SessionEndReasonR\x06reason\x12\x18\n" +
@@ -2383,7 +2778,8 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x0fstates_received\x18\x04 \x01(\x04R\x0estatesReceived\x12#\n" +
 	"\rcommands_sent\x18\x05 \x01(\x04R\fcommandsSent\x12\x1d\n" +
 	"\n" +
-	"bad_states\x18\x06 \x01(\x04R\tbadStates\"\xb8\x01\n" +
+	"bad_states\x18\x06 \x01(\x04R\tbadStates\x12<\n" +
+	"\x0eaction_results\x18\a \x03(\v2\x15.fwav.v1.ActionResultR\ractionResults\"\xb8\x01\n" +
 	"\x14TrackControlResponse\x126\n" +
 	"\baccepted\x18\x01 \x01(\v2\x18.fwav.v1.SessionAcceptedH\x00R\baccepted\x124\n" +
 	"\acommand\x18\x02 \x01(\v2\x18.fwav.v1.ActuatorCommandH\x00R\acommand\x12'\n" +
@@ -2402,11 +2798,7 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x16START_MODE_UNSPECIFIED\x10\x00\x12#\n" +
 	"\x1fSTART_MODE_STABILISE_THEN_TRACK\x10\x01\x12 \n" +
 	"\x1cSTART_MODE_TRACK_IMMEDIATELY\x10\x02\x12\x1d\n" +
-	"\x19START_MODE_WAIT_FOR_BEGIN\x10\x03*m\n" +
-	"\fOriginPolicy\x12\x1d\n" +
-	"\x19ORIGIN_POLICY_UNSPECIFIED\x10\x00\x12\"\n" +
-	"\x1eORIGIN_POLICY_CURRENT_POSITION\x10\x01\x12\x1a\n" +
-	"\x16ORIGIN_POLICY_ABSOLUTE\x10\x02*t\n" +
+	"\x19START_MODE_WAIT_FOR_BEGIN\x10\x03*t\n" +
 	"\n" +
 	"OutputKind\x12\x1b\n" +
 	"\x17OUTPUT_KIND_UNSPECIFIED\x10\x00\x12\x18\n" +
@@ -2420,25 +2812,50 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x0eBodyRateSource\x12 \n" +
 	"\x1cBODY_RATE_SOURCE_UNSPECIFIED\x10\x00\x12\x1e\n" +
 	"\x1aBODY_RATE_SOURCE_ESTIMATED\x10\x01\x12\x1a\n" +
-	"\x16BODY_RATE_SOURCE_STATE\x10\x02*\x80\x01\n" +
+	"\x16BODY_RATE_SOURCE_STATE\x10\x02*q\n" +
+	"\x0fPredictionModel\x12 \n" +
+	"\x1cPREDICTION_MODEL_UNSPECIFIED\x10\x00\x12\x1c\n" +
+	"\x18PREDICTION_MODEL_VEHICLE\x10\x01\x12\x1e\n" +
+	"\x1aPREDICTION_MODEL_KINEMATIC\x10\x02*\x80\x01\n" +
 	"\fClientAction\x12\x1d\n" +
 	"\x19CLIENT_ACTION_UNSPECIFIED\x10\x00\x12 \n" +
 	"\x1cCLIENT_ACTION_BEGIN_TRACKING\x10\x01\x12\x16\n" +
 	"\x12CLIENT_ACTION_HOLD\x10\x02\x12\x17\n" +
-	"\x13CLIENT_ACTION_ABORT\x10\x03*\x99\x01\n" +
+	"\x13CLIENT_ACTION_ABORT\x10\x03*\xbc\x01\n" +
+	"\x10ActionResultCode\x12\"\n" +
+	"\x1eACTION_RESULT_CODE_UNSPECIFIED\x10\x00\x12\x1f\n" +
+	"\x1bACTION_RESULT_CODE_ACCEPTED\x10\x01\x12\x1f\n" +
+	"\x1bACTION_RESULT_CODE_REJECTED\x10\x02\x12\x1e\n" +
+	"\x1aACTION_RESULT_CODE_IGNORED\x10\x03\x12\"\n" +
+	"\x1eACTION_RESULT_CODE_UNSUPPORTED\x10\x04*\x88\x01\n" +
+	"\x0eCommandTrigger\x12\x1f\n" +
+	"\x1bCOMMAND_TRIGGER_UNSPECIFIED\x10\x00\x12\x19\n" +
+	"\x15COMMAND_TRIGGER_STATE\x10\x01\x12\x1c\n" +
+	"\x18COMMAND_TRIGGER_WATCHDOG\x10\x02\x12\x1c\n" +
+	"\x18COMMAND_TRIGGER_SHUTDOWN\x10\x03*\x96\x02\n" +
+	"\rFailsafeCause\x12\x1e\n" +
+	"\x1aFAILSAFE_CAUSE_UNSPECIFIED\x10\x00\x12\x1c\n" +
+	"\x18FAILSAFE_CAUSE_BAD_STATE\x10\x01\x12#\n" +
+	"\x1fFAILSAFE_CAUSE_NON_FINITE_STATE\x10\x02\x12\x1e\n" +
+	"\x1aFAILSAFE_CAUSE_UPSIDE_DOWN\x10\x03\x12\x1f\n" +
+	"\x1bFAILSAFE_CAUSE_CLIENT_ABORT\x10\x04\x12\x1b\n" +
+	"\x17FAILSAFE_CAUSE_WATCHDOG\x10\x05\x12\"\n" +
+	"\x1eFAILSAFE_CAUSE_SERVER_SHUTDOWN\x10\x06\x12 \n" +
+	"\x1cFAILSAFE_CAUSE_SESSION_ENDED\x10\a*\x99\x01\n" +
 	"\vControlMode\x12\x1c\n" +
 	"\x18CONTROL_MODE_UNSPECIFIED\x10\x00\x12\x1c\n" +
 	"\x18CONTROL_MODE_STABILISING\x10\x01\x12\x19\n" +
 	"\x15CONTROL_MODE_TRACKING\x10\x02\x12\x18\n" +
 	"\x14CONTROL_MODE_HOLDING\x10\x03\x12\x19\n" +
-	"\x15CONTROL_MODE_FAILSAFE\x10\x04*\xe8\x01\n" +
+	"\x15CONTROL_MODE_FAILSAFE\x10\x04*\x8f\x02\n" +
 	"\x10SessionEndReason\x12\"\n" +
 	"\x1eSESSION_END_REASON_UNSPECIFIED\x10\x00\x12$\n" +
 	" SESSION_END_REASON_CLIENT_CLOSED\x10\x01\x12\x1e\n" +
 	"\x1aSESSION_END_REASON_ABORTED\x10\x02\x12\x1f\n" +
 	"\x1bSESSION_END_REASON_WATCHDOG\x10\x03\x12!\n" +
 	"\x1dSESSION_END_REASON_BAD_STATES\x10\x04\x12&\n" +
-	"\"SESSION_END_REASON_SERVER_SHUTDOWN\x10\x052a\n" +
+	"\"SESSION_END_REASON_SERVER_SHUTDOWN\x10\x05\x12%\n" +
+	"!SESSION_END_REASON_PROTOCOL_ERROR\x10\x062a\n" +
 	"\x0eControlService\x12O\n" +
 	"\fTrackControl\x12\x1c.fwav.v1.TrackControlRequest\x1a\x1d.fwav.v1.TrackControlResponse(\x010\x01b\x06proto3"
 
@@ -2454,85 +2871,97 @@ func file_fwav_v1_control_proto_rawDescGZIP() []byte {
 	return file_fwav_v1_control_proto_rawDescData
 }
 
-var file_fwav_v1_control_proto_enumTypes = make([]protoimpl.EnumInfo, 10)
-var file_fwav_v1_control_proto_msgTypes = make([]protoimpl.MessageInfo, 15)
+var file_fwav_v1_control_proto_enumTypes = make([]protoimpl.EnumInfo, 13)
+var file_fwav_v1_control_proto_msgTypes = make([]protoimpl.MessageInfo, 16)
 var file_fwav_v1_control_proto_goTypes = []any{
 	(GainPreset)(0),              // 0: fwav.v1.GainPreset
 	(GammaYLaw)(0),               // 1: fwav.v1.GammaYLaw
 	(StartMode)(0),               // 2: fwav.v1.StartMode
-	(OriginPolicy)(0),            // 3: fwav.v1.OriginPolicy
-	(OutputKind)(0),              // 4: fwav.v1.OutputKind
-	(StateEstimationMode)(0),     // 5: fwav.v1.StateEstimationMode
-	(BodyRateSource)(0),          // 6: fwav.v1.BodyRateSource
+	(OutputKind)(0),              // 3: fwav.v1.OutputKind
+	(StateEstimationMode)(0),     // 4: fwav.v1.StateEstimationMode
+	(BodyRateSource)(0),          // 5: fwav.v1.BodyRateSource
+	(PredictionModel)(0),         // 6: fwav.v1.PredictionModel
 	(ClientAction)(0),            // 7: fwav.v1.ClientAction
-	(ControlMode)(0),             // 8: fwav.v1.ControlMode
-	(SessionEndReason)(0),        // 9: fwav.v1.SessionEndReason
-	(*ControllerGains)(nil),      // 10: fwav.v1.ControllerGains
-	(*OutputMapping)(nil),        // 11: fwav.v1.OutputMapping
-	(*SessionStart)(nil),         // 12: fwav.v1.SessionStart
-	(*StateEstimation)(nil),      // 13: fwav.v1.StateEstimation
-	(*VehicleState)(nil),         // 14: fwav.v1.VehicleState
-	(*ClientCommand)(nil),        // 15: fwav.v1.ClientCommand
-	(*TrackControlRequest)(nil),  // 16: fwav.v1.TrackControlRequest
-	(*NormalizedCommand)(nil),    // 17: fwav.v1.NormalizedCommand
-	(*PwmCommand)(nil),           // 18: fwav.v1.PwmCommand
-	(*ReferenceState)(nil),       // 19: fwav.v1.ReferenceState
-	(*TrackingErrors)(nil),       // 20: fwav.v1.TrackingErrors
-	(*ActuatorCommand)(nil),      // 21: fwav.v1.ActuatorCommand
-	(*SessionAccepted)(nil),      // 22: fwav.v1.SessionAccepted
-	(*SessionEnd)(nil),           // 23: fwav.v1.SessionEnd
-	(*TrackControlResponse)(nil), // 24: fwav.v1.TrackControlResponse
-	(*Vector3)(nil),              // 25: fwav.v1.Vector3
-	(*Trajectory)(nil),           // 26: fwav.v1.Trajectory
-	(*VehicleParameters)(nil),    // 27: fwav.v1.VehicleParameters
-	(*Quaternion)(nil),           // 28: fwav.v1.Quaternion
-	(*TrackingReport)(nil),       // 29: fwav.v1.TrackingReport
+	(ActionResultCode)(0),        // 8: fwav.v1.ActionResultCode
+	(CommandTrigger)(0),          // 9: fwav.v1.CommandTrigger
+	(FailsafeCause)(0),           // 10: fwav.v1.FailsafeCause
+	(ControlMode)(0),             // 11: fwav.v1.ControlMode
+	(SessionEndReason)(0),        // 12: fwav.v1.SessionEndReason
+	(*ControllerGains)(nil),      // 13: fwav.v1.ControllerGains
+	(*OutputMapping)(nil),        // 14: fwav.v1.OutputMapping
+	(*SessionStart)(nil),         // 15: fwav.v1.SessionStart
+	(*StateEstimation)(nil),      // 16: fwav.v1.StateEstimation
+	(*VehicleState)(nil),         // 17: fwav.v1.VehicleState
+	(*ClientCommand)(nil),        // 18: fwav.v1.ClientCommand
+	(*ActionResult)(nil),         // 19: fwav.v1.ActionResult
+	(*TrackControlRequest)(nil),  // 20: fwav.v1.TrackControlRequest
+	(*NormalizedCommand)(nil),    // 21: fwav.v1.NormalizedCommand
+	(*PwmCommand)(nil),           // 22: fwav.v1.PwmCommand
+	(*ReferenceState)(nil),       // 23: fwav.v1.ReferenceState
+	(*TrackingErrors)(nil),       // 24: fwav.v1.TrackingErrors
+	(*ActuatorCommand)(nil),      // 25: fwav.v1.ActuatorCommand
+	(*SessionAccepted)(nil),      // 26: fwav.v1.SessionAccepted
+	(*SessionEnd)(nil),           // 27: fwav.v1.SessionEnd
+	(*TrackControlResponse)(nil), // 28: fwav.v1.TrackControlResponse
+	(*Vector3)(nil),              // 29: fwav.v1.Vector3
+	(*Trajectory)(nil),           // 30: fwav.v1.Trajectory
+	(*VehicleParameters)(nil),    // 31: fwav.v1.VehicleParameters
+	(OriginPolicy)(0),            // 32: fwav.v1.OriginPolicy
+	(*Quaternion)(nil),           // 33: fwav.v1.Quaternion
+	(*TrackingReport)(nil),       // 34: fwav.v1.TrackingReport
 }
 var file_fwav_v1_control_proto_depIdxs = []int32{
 	0,  // 0: fwav.v1.ControllerGains.preset:type_name -> fwav.v1.GainPreset
-	25, // 1: fwav.v1.ControllerGains.position_gain:type_name -> fwav.v1.Vector3
-	25, // 2: fwav.v1.ControllerGains.velocity_gain:type_name -> fwav.v1.Vector3
+	29, // 1: fwav.v1.ControllerGains.position_gain_per_s:type_name -> fwav.v1.Vector3
+	29, // 2: fwav.v1.ControllerGains.velocity_gain_per_s:type_name -> fwav.v1.Vector3
 	1,  // 3: fwav.v1.ControllerGains.gamma_y_law:type_name -> fwav.v1.GammaYLaw
-	4,  // 4: fwav.v1.OutputMapping.kind:type_name -> fwav.v1.OutputKind
-	26, // 5: fwav.v1.SessionStart.trajectory:type_name -> fwav.v1.Trajectory
-	10, // 6: fwav.v1.SessionStart.gains:type_name -> fwav.v1.ControllerGains
-	27, // 7: fwav.v1.SessionStart.vehicle:type_name -> fwav.v1.VehicleParameters
+	3,  // 4: fwav.v1.OutputMapping.kind:type_name -> fwav.v1.OutputKind
+	30, // 5: fwav.v1.SessionStart.trajectory:type_name -> fwav.v1.Trajectory
+	13, // 6: fwav.v1.SessionStart.gains:type_name -> fwav.v1.ControllerGains
+	31, // 7: fwav.v1.SessionStart.vehicle:type_name -> fwav.v1.VehicleParameters
 	2,  // 8: fwav.v1.SessionStart.start_mode:type_name -> fwav.v1.StartMode
-	3,  // 9: fwav.v1.SessionStart.origin_policy:type_name -> fwav.v1.OriginPolicy
-	11, // 10: fwav.v1.SessionStart.output:type_name -> fwav.v1.OutputMapping
-	13, // 11: fwav.v1.SessionStart.state_estimation:type_name -> fwav.v1.StateEstimation
-	5,  // 12: fwav.v1.StateEstimation.mode:type_name -> fwav.v1.StateEstimationMode
-	6,  // 13: fwav.v1.StateEstimation.body_rate:type_name -> fwav.v1.BodyRateSource
-	25, // 14: fwav.v1.VehicleState.position_m:type_name -> fwav.v1.Vector3
-	25, // 15: fwav.v1.VehicleState.velocity_mps:type_name -> fwav.v1.Vector3
-	28, // 16: fwav.v1.VehicleState.attitude:type_name -> fwav.v1.Quaternion
-	25, // 17: fwav.v1.VehicleState.angular_velocity_radps:type_name -> fwav.v1.Vector3
-	7,  // 18: fwav.v1.ClientCommand.action:type_name -> fwav.v1.ClientAction
-	12, // 19: fwav.v1.TrackControlRequest.start:type_name -> fwav.v1.SessionStart
-	14, // 20: fwav.v1.TrackControlRequest.state:type_name -> fwav.v1.VehicleState
-	15, // 21: fwav.v1.TrackControlRequest.command:type_name -> fwav.v1.ClientCommand
-	25, // 22: fwav.v1.ReferenceState.position_m:type_name -> fwav.v1.Vector3
-	25, // 23: fwav.v1.ReferenceState.velocity_mps:type_name -> fwav.v1.Vector3
-	25, // 24: fwav.v1.ReferenceState.reduced_attitude:type_name -> fwav.v1.Vector3
-	25, // 25: fwav.v1.TrackingErrors.position_m:type_name -> fwav.v1.Vector3
-	25, // 26: fwav.v1.TrackingErrors.velocity_mps:type_name -> fwav.v1.Vector3
-	8,  // 27: fwav.v1.ActuatorCommand.mode:type_name -> fwav.v1.ControlMode
-	17, // 28: fwav.v1.ActuatorCommand.normalized:type_name -> fwav.v1.NormalizedCommand
-	18, // 29: fwav.v1.ActuatorCommand.pwm:type_name -> fwav.v1.PwmCommand
-	19, // 30: fwav.v1.ActuatorCommand.reference:type_name -> fwav.v1.ReferenceState
-	20, // 31: fwav.v1.ActuatorCommand.errors:type_name -> fwav.v1.TrackingErrors
-	9,  // 32: fwav.v1.SessionEnd.reason:type_name -> fwav.v1.SessionEndReason
-	29, // 33: fwav.v1.SessionEnd.report:type_name -> fwav.v1.TrackingReport
-	22, // 34: fwav.v1.TrackControlResponse.accepted:type_name -> fwav.v1.SessionAccepted
-	21, // 35: fwav.v1.TrackControlResponse.command:type_name -> fwav.v1.ActuatorCommand
-	23, // 36: fwav.v1.TrackControlResponse.end:type_name -> fwav.v1.SessionEnd
-	16, // 37: fwav.v1.ControlService.TrackControl:input_type -> fwav.v1.TrackControlRequest
-	24, // 38: fwav.v1.ControlService.TrackControl:output_type -> fwav.v1.TrackControlResponse
-	38, // [38:39] is the sub-list for method output_type
-	37, // [37:38] is the sub-list for method input_type
-	37, // [37:37] is the sub-list for extension type_name
-	37, // [37:37] is the sub-list for extension extendee
-	0,  // [0:37] is the sub-list for field type_name
+	32, // 9: fwav.v1.SessionStart.origin_policy:type_name -> fwav.v1.OriginPolicy
+	14, // 10: fwav.v1.SessionStart.output:type_name -> fwav.v1.OutputMapping
+	16, // 11: fwav.v1.SessionStart.state_estimation:type_name -> fwav.v1.StateEstimation
+	4,  // 12: fwav.v1.StateEstimation.mode:type_name -> fwav.v1.StateEstimationMode
+	5,  // 13: fwav.v1.StateEstimation.body_rate:type_name -> fwav.v1.BodyRateSource
+	6,  // 14: fwav.v1.StateEstimation.prediction_model:type_name -> fwav.v1.PredictionModel
+	29, // 15: fwav.v1.VehicleState.position_m:type_name -> fwav.v1.Vector3
+	29, // 16: fwav.v1.VehicleState.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	33, // 17: fwav.v1.VehicleState.attitude:type_name -> fwav.v1.Quaternion
+	29, // 18: fwav.v1.VehicleState.angular_velocity_rad_per_s:type_name -> fwav.v1.Vector3
+	7,  // 19: fwav.v1.ClientCommand.action:type_name -> fwav.v1.ClientAction
+	7,  // 20: fwav.v1.ActionResult.action:type_name -> fwav.v1.ClientAction
+	8,  // 21: fwav.v1.ActionResult.result:type_name -> fwav.v1.ActionResultCode
+	15, // 22: fwav.v1.TrackControlRequest.start:type_name -> fwav.v1.SessionStart
+	17, // 23: fwav.v1.TrackControlRequest.state:type_name -> fwav.v1.VehicleState
+	18, // 24: fwav.v1.TrackControlRequest.command:type_name -> fwav.v1.ClientCommand
+	29, // 25: fwav.v1.ReferenceState.position_m:type_name -> fwav.v1.Vector3
+	29, // 26: fwav.v1.ReferenceState.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	29, // 27: fwav.v1.ReferenceState.reduced_attitude:type_name -> fwav.v1.Vector3
+	29, // 28: fwav.v1.TrackingErrors.position_m:type_name -> fwav.v1.Vector3
+	29, // 29: fwav.v1.TrackingErrors.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	11, // 30: fwav.v1.ActuatorCommand.mode:type_name -> fwav.v1.ControlMode
+	21, // 31: fwav.v1.ActuatorCommand.normalized:type_name -> fwav.v1.NormalizedCommand
+	22, // 32: fwav.v1.ActuatorCommand.pwm:type_name -> fwav.v1.PwmCommand
+	23, // 33: fwav.v1.ActuatorCommand.reference:type_name -> fwav.v1.ReferenceState
+	24, // 34: fwav.v1.ActuatorCommand.errors:type_name -> fwav.v1.TrackingErrors
+	10, // 35: fwav.v1.ActuatorCommand.failsafe_cause:type_name -> fwav.v1.FailsafeCause
+	9,  // 36: fwav.v1.ActuatorCommand.trigger:type_name -> fwav.v1.CommandTrigger
+	19, // 37: fwav.v1.ActuatorCommand.action_results:type_name -> fwav.v1.ActionResult
+	12, // 38: fwav.v1.SessionEnd.reason:type_name -> fwav.v1.SessionEndReason
+	34, // 39: fwav.v1.SessionEnd.report:type_name -> fwav.v1.TrackingReport
+	19, // 40: fwav.v1.SessionEnd.action_results:type_name -> fwav.v1.ActionResult
+	26, // 41: fwav.v1.TrackControlResponse.accepted:type_name -> fwav.v1.SessionAccepted
+	25, // 42: fwav.v1.TrackControlResponse.command:type_name -> fwav.v1.ActuatorCommand
+	27, // 43: fwav.v1.TrackControlResponse.end:type_name -> fwav.v1.SessionEnd
+	20, // 44: fwav.v1.ControlService.TrackControl:input_type -> fwav.v1.TrackControlRequest
+	28, // 45: fwav.v1.ControlService.TrackControl:output_type -> fwav.v1.TrackControlResponse
+	45, // [45:46] is the sub-list for method output_type
+	44, // [44:45] is the sub-list for method input_type
+	44, // [44:44] is the sub-list for extension type_name
+	44, // [44:44] is the sub-list for extension extendee
+	0,  // [0:44] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_control_proto_init() }
@@ -2545,12 +2974,12 @@ func file_fwav_v1_control_proto_init() {
 	file_fwav_v1_control_proto_msgTypes[1].OneofWrappers = []any{}
 	file_fwav_v1_control_proto_msgTypes[2].OneofWrappers = []any{}
 	file_fwav_v1_control_proto_msgTypes[3].OneofWrappers = []any{}
-	file_fwav_v1_control_proto_msgTypes[6].OneofWrappers = []any{
+	file_fwav_v1_control_proto_msgTypes[7].OneofWrappers = []any{
 		(*TrackControlRequest_Start)(nil),
 		(*TrackControlRequest_State)(nil),
 		(*TrackControlRequest_Command)(nil),
 	}
-	file_fwav_v1_control_proto_msgTypes[14].OneofWrappers = []any{
+	file_fwav_v1_control_proto_msgTypes[15].OneofWrappers = []any{
 		(*TrackControlResponse_Accepted)(nil),
 		(*TrackControlResponse_Command)(nil),
 		(*TrackControlResponse_End)(nil),
@@ -2560,8 +2989,8 @@ func file_fwav_v1_control_proto_init() {
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_control_proto_rawDesc), len(file_fwav_v1_control_proto_rawDesc)),
-			NumEnums:      10,
-			NumMessages:   15,
+			NumEnums:      13,
+			NumMessages:   16,
 			NumExtensions: 0,
 			NumServices:   1,
 		},

@@ -30,26 +30,59 @@ const (
 //
 // Streaming tracking control: vehicle states in, actuator commands out.
 type ControlServiceClient interface {
-	// One control session per stream. The first client message must be a
-	// SessionStart, within the server's session start timeout (default 2 s;
-	// else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
-	// (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
-	// reached). Then VehicleState messages (and optional ClientCommand
-	// messages). Each state is answered by exactly one ActuatorCommand that
-	// echoes its sequence number. The last server message is a SessionEnd.
+	// One control session per stream.
 	//
-	// Server shutdown (e.g. SIGTERM): every open session is sent one final
-	// ActuatorCommand computed by the session's controller for the last good
-	// state it had, in CONTROL_MODE_HOLDING (holding the current reference
-	// point, or the point already held), or CONTROL_MODE_FAILSAFE when the
-	// server runs with drain mode failsafe, when no good state came yet, or
-	// after an abort; its failsafe_reason is "server shutting down" (in both
-	// modes). Like the watchdog's failsafe it answers the state that did not
-	// come (sequence = last good + 1, sample time = last good + the gap
-	// measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
-	// and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
-	// A later message that does not decode ends the session with SessionEnd
-	// (CLIENT_CLOSED) and INVALID_ARGUMENT.
+	// Start. The first client message must be a SessionStart, within the
+	// server's session start timeout (default 2 s). It is validated as a
+	// whole, including `required_features`; only a valid SessionStart takes a
+	// session slot. The server answers SessionAccepted (with its
+	// supported_features), then:
+	//
+	// Run. Each VehicleState is answered by exactly one ActuatorCommand with
+	// trigger COMMAND_TRIGGER_STATE that echoes its sequence number and sample
+	// time. The server sends a command by itself only twice, both marked by
+	// their trigger as answering no state: the watchdog's failsafe
+	// (COMMAND_TRIGGER_WATCHDOG) and the final command at shutdown
+	// (COMMAND_TRIGGER_SHUTDOWN). A ClientCommand is acknowledged by an
+	// ActionResult (echoing its command_id) in the next message the server
+	// sends after it: the next ActuatorCommand, or the SessionEnd. A request
+	// with no (or an unknown) oneof member is ignored (a newer client's
+	// message); an unknown ClientAction value is acknowledged
+	// ACTION_RESULT_CODE_UNSUPPORTED; neither ends the session.
+	//
+	// End. Every session that was accepted ends with one SessionEnd, then the
+	// stream's status; before acceptance there is no message, only the
+	// status. google.rpc.ErrorInfo.reason in brackets.
+	//
+	// | what happens                         | last messages                         | status                                  |
+	// |--------------------------------------|---------------------------------------|-----------------------------------------|
+	// | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
+	// | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
+	// |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+	// | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
+	// | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
+	// | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
+	// | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
+	// |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+	// | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
+	// | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
+	// | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
+	// |                                      | FAILSAFE cause SERVER_SHUTDOWN),      |                                         |
+	// |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
+	// | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
+	// | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
+	// | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
+	// | no SessionStart within the timeout   | none                                  | DEADLINE_EXCEEDED [SESSION_START_TIMEOUT]|
+	// | session limit (server or caller)     | none                                  | RESOURCE_EXHAUSTED [SESSION_LIMIT or    |
+	// |                                      |                                       | CALLER_SESSION_LIMIT]                   |
+	// | shutdown before acceptance           | none                                  | UNAVAILABLE [SHUTTING_DOWN]             |
+	// | client gone (reset, disconnect)      | nothing can be sent; resources freed  |                                         |
+	//
+	// Clocks. sample_time_s and valid_until_s are on the client's clock; the
+	// watchdog runs on the server's monotonic clock (arrival times), as do
+	// server_received_s and server_sent_s (seconds since SessionAccepted).
 	TrackControl(ctx context.Context, opts ...grpc.CallOption) (grpc.BidiStreamingClient[TrackControlRequest, TrackControlResponse], error)
 }
 
@@ -80,26 +113,59 @@ type ControlService_TrackControlClient = grpc.BidiStreamingClient[TrackControlRe
 //
 // Streaming tracking control: vehicle states in, actuator commands out.
 type ControlServiceServer interface {
-	// One control session per stream. The first client message must be a
-	// SessionStart, within the server's session start timeout (default 2 s;
-	// else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
-	// (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
-	// reached). Then VehicleState messages (and optional ClientCommand
-	// messages). Each state is answered by exactly one ActuatorCommand that
-	// echoes its sequence number. The last server message is a SessionEnd.
+	// One control session per stream.
 	//
-	// Server shutdown (e.g. SIGTERM): every open session is sent one final
-	// ActuatorCommand computed by the session's controller for the last good
-	// state it had, in CONTROL_MODE_HOLDING (holding the current reference
-	// point, or the point already held), or CONTROL_MODE_FAILSAFE when the
-	// server runs with drain mode failsafe, when no good state came yet, or
-	// after an abort; its failsafe_reason is "server shutting down" (in both
-	// modes). Like the watchdog's failsafe it answers the state that did not
-	// come (sequence = last good + 1, sample time = last good + the gap
-	// measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
-	// and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
-	// A later message that does not decode ends the session with SessionEnd
-	// (CLIENT_CLOSED) and INVALID_ARGUMENT.
+	// Start. The first client message must be a SessionStart, within the
+	// server's session start timeout (default 2 s). It is validated as a
+	// whole, including `required_features`; only a valid SessionStart takes a
+	// session slot. The server answers SessionAccepted (with its
+	// supported_features), then:
+	//
+	// Run. Each VehicleState is answered by exactly one ActuatorCommand with
+	// trigger COMMAND_TRIGGER_STATE that echoes its sequence number and sample
+	// time. The server sends a command by itself only twice, both marked by
+	// their trigger as answering no state: the watchdog's failsafe
+	// (COMMAND_TRIGGER_WATCHDOG) and the final command at shutdown
+	// (COMMAND_TRIGGER_SHUTDOWN). A ClientCommand is acknowledged by an
+	// ActionResult (echoing its command_id) in the next message the server
+	// sends after it: the next ActuatorCommand, or the SessionEnd. A request
+	// with no (or an unknown) oneof member is ignored (a newer client's
+	// message); an unknown ClientAction value is acknowledged
+	// ACTION_RESULT_CODE_UNSUPPORTED; neither ends the session.
+	//
+	// End. Every session that was accepted ends with one SessionEnd, then the
+	// stream's status; before acceptance there is no message, only the
+	// status. google.rpc.ErrorInfo.reason in brackets.
+	//
+	// | what happens                         | last messages                         | status                                  |
+	// |--------------------------------------|---------------------------------------|-----------------------------------------|
+	// | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
+	// | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
+	// |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+	// | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
+	// | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
+	// | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
+	// | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
+	// |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+	// | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
+	// | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
+	// | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
+	// |                                      | FAILSAFE cause SERVER_SHUTDOWN),      |                                         |
+	// |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
+	// | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
+	// | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
+	// | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
+	// | no SessionStart within the timeout   | none                                  | DEADLINE_EXCEEDED [SESSION_START_TIMEOUT]|
+	// | session limit (server or caller)     | none                                  | RESOURCE_EXHAUSTED [SESSION_LIMIT or    |
+	// |                                      |                                       | CALLER_SESSION_LIMIT]                   |
+	// | shutdown before acceptance           | none                                  | UNAVAILABLE [SHUTTING_DOWN]             |
+	// | client gone (reset, disconnect)      | nothing can be sent; resources freed  |                                         |
+	//
+	// Clocks. sample_time_s and valid_until_s are on the client's clock; the
+	// watchdog runs on the server's monotonic clock (arrival times), as do
+	// server_received_s and server_sent_s (seconds since SessionAccepted).
 	TrackControl(grpc.BidiStreamingServer[TrackControlRequest, TrackControlResponse]) error
 	mustEmbedUnimplementedControlServiceServer()
 }

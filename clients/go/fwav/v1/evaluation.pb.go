@@ -23,64 +23,6 @@ const (
 	_ = protoimpl.EnforceVersion(protoimpl.MaxVersion - 20)
 )
 
-// Where the reference trajectory is placed against the recording.
-type EvaluationOrigin int32
-
-const (
-	// Default: EVALUATION_ORIGIN_FIRST_SAMPLE.
-	EvaluationOrigin_EVALUATION_ORIGIN_UNSPECIFIED EvaluationOrigin = 0
-	// The trajectory is translated so its start is at the first sample of the
-	// window (as the paper's analysis did).
-	EvaluationOrigin_EVALUATION_ORIGIN_FIRST_SAMPLE EvaluationOrigin = 1
-	// The trajectory is in absolute coordinates.
-	EvaluationOrigin_EVALUATION_ORIGIN_ABSOLUTE EvaluationOrigin = 2
-	// The trajectory is translated by `origin_m`.
-	EvaluationOrigin_EVALUATION_ORIGIN_FIXED EvaluationOrigin = 3
-)
-
-// Enum value maps for EvaluationOrigin.
-var (
-	EvaluationOrigin_name = map[int32]string{
-		0: "EVALUATION_ORIGIN_UNSPECIFIED",
-		1: "EVALUATION_ORIGIN_FIRST_SAMPLE",
-		2: "EVALUATION_ORIGIN_ABSOLUTE",
-		3: "EVALUATION_ORIGIN_FIXED",
-	}
-	EvaluationOrigin_value = map[string]int32{
-		"EVALUATION_ORIGIN_UNSPECIFIED":  0,
-		"EVALUATION_ORIGIN_FIRST_SAMPLE": 1,
-		"EVALUATION_ORIGIN_ABSOLUTE":     2,
-		"EVALUATION_ORIGIN_FIXED":        3,
-	}
-)
-
-func (x EvaluationOrigin) Enum() *EvaluationOrigin {
-	p := new(EvaluationOrigin)
-	*p = x
-	return p
-}
-
-func (x EvaluationOrigin) String() string {
-	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
-}
-
-func (EvaluationOrigin) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_evaluation_proto_enumTypes[0].Descriptor()
-}
-
-func (EvaluationOrigin) Type() protoreflect.EnumType {
-	return &file_fwav_v1_evaluation_proto_enumTypes[0]
-}
-
-func (x EvaluationOrigin) Number() protoreflect.EnumNumber {
-	return protoreflect.EnumNumber(x)
-}
-
-// Deprecated: Use EvaluationOrigin.Descriptor instead.
-func (EvaluationOrigin) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_evaluation_proto_rawDescGZIP(), []int{0}
-}
-
 // One recorded position sample.
 type RecordedSample struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -143,15 +85,16 @@ type EvaluateTrackingRequest struct {
 	Trajectory *Trajectory `protobuf:"bytes,1,opt,name=trajectory,proto3" json:"trajectory,omitempty"`
 	// The recorded samples in time order.
 	Samples []*RecordedSample `protobuf:"bytes,2,rep,name=samples,proto3" json:"samples,omitempty"`
-	// Window start: the first sample with time > from_s is the first one used.
-	// Default: the first sample.
-	FromS *float64 `protobuf:"fixed64,3,opt,name=from_s,json=fromS,proto3,oneof" json:"from_s,omitempty"`
-	// Window end: the first sample with time > to_s is the last one used.
-	// Default: the last sample.
-	ToS *float64 `protobuf:"fixed64,4,opt,name=to_s,json=toS,proto3,oneof" json:"to_s,omitempty"`
-	// Origin placement.
-	Origin EvaluationOrigin `protobuf:"varint,5,opt,name=origin,proto3,enum=fwav.v1.EvaluationOrigin" json:"origin,omitempty"`
-	// Origin for EVALUATION_ORIGIN_FIXED, m.
+	// Window start, s on the recording's clock: the first sample with time >
+	// start_s is the first one used. Default: the first sample.
+	StartS *float64 `protobuf:"fixed64,8,opt,name=start_s,json=startS,proto3,oneof" json:"start_s,omitempty"`
+	// Window end, s on the recording's clock: the first sample with time >
+	// end_s is the last one used. Default: the last sample.
+	EndS *float64 `protobuf:"fixed64,9,opt,name=end_s,json=endS,proto3,oneof" json:"end_s,omitempty"`
+	// Origin placement. Default ORIGIN_POLICY_CURRENT_POSITION (the
+	// trajectory's start at the window's first sample).
+	OriginPolicy OriginPolicy `protobuf:"varint,10,opt,name=origin_policy,json=originPolicy,proto3,enum=fwav.v1.OriginPolicy" json:"origin_policy,omitempty"`
+	// Origin for ORIGIN_POLICY_FIXED, m.
 	OriginM *Vector3 `protobuf:"bytes,6,opt,name=origin_m,json=originM,proto3" json:"origin_m,omitempty"`
 	// Drop samples whose time repeats the previous sample's. Default false
 	// (keep them, as the paper's figures do).
@@ -204,25 +147,25 @@ func (x *EvaluateTrackingRequest) GetSamples() []*RecordedSample {
 	return nil
 }
 
-func (x *EvaluateTrackingRequest) GetFromS() float64 {
-	if x != nil && x.FromS != nil {
-		return *x.FromS
+func (x *EvaluateTrackingRequest) GetStartS() float64 {
+	if x != nil && x.StartS != nil {
+		return *x.StartS
 	}
 	return 0
 }
 
-func (x *EvaluateTrackingRequest) GetToS() float64 {
-	if x != nil && x.ToS != nil {
-		return *x.ToS
+func (x *EvaluateTrackingRequest) GetEndS() float64 {
+	if x != nil && x.EndS != nil {
+		return *x.EndS
 	}
 	return 0
 }
 
-func (x *EvaluateTrackingRequest) GetOrigin() EvaluationOrigin {
+func (x *EvaluateTrackingRequest) GetOriginPolicy() OriginPolicy {
 	if x != nil {
-		return x.Origin
+		return x.OriginPolicy
 	}
-	return EvaluationOrigin_EVALUATION_ORIGIN_UNSPECIFIED
+	return OriginPolicy_ORIGIN_POLICY_UNSPECIFIED
 }
 
 func (x *EvaluateTrackingRequest) GetOriginM() *Vector3 {
@@ -293,26 +236,23 @@ const file_fwav_v1_evaluation_proto_rawDesc = "" +
 	"\x0eRecordedSample\x12\x15\n" +
 	"\x06time_s\x18\x01 \x01(\x01R\x05timeS\x12/\n" +
 	"\n" +
-	"position_m\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\"\xdb\x02\n" +
+	"position_m\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\"\x92\x03\n" +
 	"\x17EvaluateTrackingRequest\x123\n" +
 	"\n" +
 	"trajectory\x18\x01 \x01(\v2\x13.fwav.v1.TrajectoryR\n" +
 	"trajectory\x121\n" +
-	"\asamples\x18\x02 \x03(\v2\x17.fwav.v1.RecordedSampleR\asamples\x12\x1a\n" +
-	"\x06from_s\x18\x03 \x01(\x01H\x00R\x05fromS\x88\x01\x01\x12\x16\n" +
-	"\x04to_s\x18\x04 \x01(\x01H\x01R\x03toS\x88\x01\x01\x121\n" +
-	"\x06origin\x18\x05 \x01(\x0e2\x19.fwav.v1.EvaluationOriginR\x06origin\x12+\n" +
+	"\asamples\x18\x02 \x03(\v2\x17.fwav.v1.RecordedSampleR\asamples\x12\x1c\n" +
+	"\astart_s\x18\b \x01(\x01H\x00R\x06startS\x88\x01\x01\x12\x18\n" +
+	"\x05end_s\x18\t \x01(\x01H\x01R\x04endS\x88\x01\x01\x12:\n" +
+	"\rorigin_policy\x18\n" +
+	" \x01(\x0e2\x15.fwav.v1.OriginPolicyR\foriginPolicy\x12+\n" +
 	"\borigin_m\x18\x06 \x01(\v2\x10.fwav.v1.Vector3R\aoriginM\x120\n" +
-	"\x14drop_duplicate_times\x18\a \x01(\bR\x12dropDuplicateTimesB\t\n" +
-	"\a_from_sB\a\n" +
-	"\x05_to_s\"K\n" +
+	"\x14drop_duplicate_times\x18\a \x01(\bR\x12dropDuplicateTimesB\n" +
+	"\n" +
+	"\b_start_sB\b\n" +
+	"\x06_end_sJ\x04\b\x03\x10\x04J\x04\b\x04\x10\x05J\x04\b\x05\x10\x06R\x06from_sR\x04to_sR\x06origin\"K\n" +
 	"\x18EvaluateTrackingResponse\x12/\n" +
-	"\x06report\x18\x01 \x01(\v2\x17.fwav.v1.TrackingReportR\x06report*\x96\x01\n" +
-	"\x10EvaluationOrigin\x12!\n" +
-	"\x1dEVALUATION_ORIGIN_UNSPECIFIED\x10\x00\x12\"\n" +
-	"\x1eEVALUATION_ORIGIN_FIRST_SAMPLE\x10\x01\x12\x1e\n" +
-	"\x1aEVALUATION_ORIGIN_ABSOLUTE\x10\x02\x12\x1b\n" +
-	"\x17EVALUATION_ORIGIN_FIXED\x10\x032l\n" +
+	"\x06report\x18\x01 \x01(\v2\x17.fwav.v1.TrackingReportR\x06report2l\n" +
 	"\x11EvaluationService\x12W\n" +
 	"\x10EvaluateTracking\x12 .fwav.v1.EvaluateTrackingRequest\x1a!.fwav.v1.EvaluateTrackingResponseb\x06proto3"
 
@@ -328,26 +268,25 @@ func file_fwav_v1_evaluation_proto_rawDescGZIP() []byte {
 	return file_fwav_v1_evaluation_proto_rawDescData
 }
 
-var file_fwav_v1_evaluation_proto_enumTypes = make([]protoimpl.EnumInfo, 1)
 var file_fwav_v1_evaluation_proto_msgTypes = make([]protoimpl.MessageInfo, 3)
 var file_fwav_v1_evaluation_proto_goTypes = []any{
-	(EvaluationOrigin)(0),            // 0: fwav.v1.EvaluationOrigin
-	(*RecordedSample)(nil),           // 1: fwav.v1.RecordedSample
-	(*EvaluateTrackingRequest)(nil),  // 2: fwav.v1.EvaluateTrackingRequest
-	(*EvaluateTrackingResponse)(nil), // 3: fwav.v1.EvaluateTrackingResponse
-	(*Vector3)(nil),                  // 4: fwav.v1.Vector3
-	(*Trajectory)(nil),               // 5: fwav.v1.Trajectory
+	(*RecordedSample)(nil),           // 0: fwav.v1.RecordedSample
+	(*EvaluateTrackingRequest)(nil),  // 1: fwav.v1.EvaluateTrackingRequest
+	(*EvaluateTrackingResponse)(nil), // 2: fwav.v1.EvaluateTrackingResponse
+	(*Vector3)(nil),                  // 3: fwav.v1.Vector3
+	(*Trajectory)(nil),               // 4: fwav.v1.Trajectory
+	(OriginPolicy)(0),                // 5: fwav.v1.OriginPolicy
 	(*TrackingReport)(nil),           // 6: fwav.v1.TrackingReport
 }
 var file_fwav_v1_evaluation_proto_depIdxs = []int32{
-	4, // 0: fwav.v1.RecordedSample.position_m:type_name -> fwav.v1.Vector3
-	5, // 1: fwav.v1.EvaluateTrackingRequest.trajectory:type_name -> fwav.v1.Trajectory
-	1, // 2: fwav.v1.EvaluateTrackingRequest.samples:type_name -> fwav.v1.RecordedSample
-	0, // 3: fwav.v1.EvaluateTrackingRequest.origin:type_name -> fwav.v1.EvaluationOrigin
-	4, // 4: fwav.v1.EvaluateTrackingRequest.origin_m:type_name -> fwav.v1.Vector3
+	3, // 0: fwav.v1.RecordedSample.position_m:type_name -> fwav.v1.Vector3
+	4, // 1: fwav.v1.EvaluateTrackingRequest.trajectory:type_name -> fwav.v1.Trajectory
+	0, // 2: fwav.v1.EvaluateTrackingRequest.samples:type_name -> fwav.v1.RecordedSample
+	5, // 3: fwav.v1.EvaluateTrackingRequest.origin_policy:type_name -> fwav.v1.OriginPolicy
+	3, // 4: fwav.v1.EvaluateTrackingRequest.origin_m:type_name -> fwav.v1.Vector3
 	6, // 5: fwav.v1.EvaluateTrackingResponse.report:type_name -> fwav.v1.TrackingReport
-	2, // 6: fwav.v1.EvaluationService.EvaluateTracking:input_type -> fwav.v1.EvaluateTrackingRequest
-	3, // 7: fwav.v1.EvaluationService.EvaluateTracking:output_type -> fwav.v1.EvaluateTrackingResponse
+	1, // 6: fwav.v1.EvaluationService.EvaluateTracking:input_type -> fwav.v1.EvaluateTrackingRequest
+	2, // 7: fwav.v1.EvaluationService.EvaluateTracking:output_type -> fwav.v1.EvaluateTrackingResponse
 	7, // [7:8] is the sub-list for method output_type
 	6, // [6:7] is the sub-list for method input_type
 	6, // [6:6] is the sub-list for extension type_name
@@ -367,14 +306,13 @@ func file_fwav_v1_evaluation_proto_init() {
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_evaluation_proto_rawDesc), len(file_fwav_v1_evaluation_proto_rawDesc)),
-			NumEnums:      1,
+			NumEnums:      0,
 			NumMessages:   3,
 			NumExtensions: 0,
 			NumServices:   1,
 		},
 		GoTypes:           file_fwav_v1_evaluation_proto_goTypes,
 		DependencyIndexes: file_fwav_v1_evaluation_proto_depIdxs,
-		EnumInfos:         file_fwav_v1_evaluation_proto_enumTypes,
 		MessageInfos:      file_fwav_v1_evaluation_proto_msgTypes,
 	}.Build()
 	File_fwav_v1_evaluation_proto = out.File

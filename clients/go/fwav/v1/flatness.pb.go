@@ -88,6 +88,59 @@ func (FeasibilityKind) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{0}
 }
 
+// Outcome of a flatness evaluation.
+type FlatnessStatus int32
+
+const (
+	// Never sent.
+	FlatnessStatus_FLATNESS_STATUS_UNSPECIFIED FlatnessStatus = 0
+	// Every sample keeps every input within its range.
+	FlatnessStatus_FLATNESS_STATUS_FEASIBLE FlatnessStatus = 1
+	// Some input leaves its range; `feasibility.intervals` says where.
+	FlatnessStatus_FLATNESS_STATUS_INFEASIBLE FlatnessStatus = 2
+)
+
+// Enum value maps for FlatnessStatus.
+var (
+	FlatnessStatus_name = map[int32]string{
+		0: "FLATNESS_STATUS_UNSPECIFIED",
+		1: "FLATNESS_STATUS_FEASIBLE",
+		2: "FLATNESS_STATUS_INFEASIBLE",
+	}
+	FlatnessStatus_value = map[string]int32{
+		"FLATNESS_STATUS_UNSPECIFIED": 0,
+		"FLATNESS_STATUS_FEASIBLE":    1,
+		"FLATNESS_STATUS_INFEASIBLE":  2,
+	}
+)
+
+func (x FlatnessStatus) Enum() *FlatnessStatus {
+	p := new(FlatnessStatus)
+	*p = x
+	return p
+}
+
+func (x FlatnessStatus) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (FlatnessStatus) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_flatness_proto_enumTypes[1].Descriptor()
+}
+
+func (FlatnessStatus) Type() protoreflect.EnumType {
+	return &file_fwav_v1_flatness_proto_enumTypes[1]
+}
+
+func (x FlatnessStatus) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use FlatnessStatus.Descriptor instead.
+func (FlatnessStatus) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{1}
+}
+
 // How to sample the trajectory.
 type Sampling struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -165,10 +218,10 @@ type EvaluateFlatnessRequest struct {
 	// Heading to use where the horizontal speed is below the threshold before
 	// any defined heading, rad. Default 0.
 	InitialHeadingRad *float64 `protobuf:"fixed64,4,opt,name=initial_heading_rad,json=initialHeadingRad,proto3,oneof" json:"initial_heading_rad,omitempty"`
-	// Horizontal speed below which the heading is held, m/s. Default 1e-3.
-	HeadingHoldSpeedMps *float64 `protobuf:"fixed64,5,opt,name=heading_hold_speed_mps,json=headingHoldSpeedMps,proto3,oneof" json:"heading_hold_speed_mps,omitempty"`
-	unknownFields       protoimpl.UnknownFields
-	sizeCache           protoimpl.SizeCache
+	// Horizontal speed below which the heading is held, m/s; >= 0. Default 1e-3.
+	HeadingHoldSpeedMPerS *float64 `protobuf:"fixed64,5,opt,name=heading_hold_speed_m_per_s,json=headingHoldSpeedMPerS,proto3,oneof" json:"heading_hold_speed_m_per_s,omitempty"`
+	unknownFields         protoimpl.UnknownFields
+	sizeCache             protoimpl.SizeCache
 }
 
 func (x *EvaluateFlatnessRequest) Reset() {
@@ -229,9 +282,9 @@ func (x *EvaluateFlatnessRequest) GetInitialHeadingRad() float64 {
 	return 0
 }
 
-func (x *EvaluateFlatnessRequest) GetHeadingHoldSpeedMps() float64 {
-	if x != nil && x.HeadingHoldSpeedMps != nil {
-		return *x.HeadingHoldSpeedMps
+func (x *EvaluateFlatnessRequest) GetHeadingHoldSpeedMPerS() float64 {
+	if x != nil && x.HeadingHoldSpeedMPerS != nil {
+		return *x.HeadingHoldSpeedMPerS
 	}
 	return 0
 }
@@ -244,24 +297,24 @@ type FlatnessSample struct {
 	// Position, m, inertial frame.
 	PositionM *Vector3 `protobuf:"bytes,2,opt,name=position_m,json=positionM,proto3" json:"position_m,omitempty"`
 	// Velocity, m/s, inertial frame.
-	VelocityMps *Vector3 `protobuf:"bytes,3,opt,name=velocity_mps,json=velocityMps,proto3" json:"velocity_mps,omitempty"`
+	VelocityMPerS *Vector3 `protobuf:"bytes,3,opt,name=velocity_m_per_s,json=velocityMPerS,proto3" json:"velocity_m_per_s,omitempty"`
 	// Acceleration, m/s^2, inertial frame.
-	AccelerationMps2 *Vector3 `protobuf:"bytes,4,opt,name=acceleration_mps2,json=accelerationMps2,proto3" json:"acceleration_mps2,omitempty"`
+	AccelerationMPerS2 *Vector3 `protobuf:"bytes,4,opt,name=acceleration_m_per_s2,json=accelerationMPerS2,proto3" json:"acceleration_m_per_s2,omitempty"`
 	// Jerk, m/s^3, inertial frame.
-	JerkMps3 *Vector3 `protobuf:"bytes,5,opt,name=jerk_mps3,json=jerkMps3,proto3" json:"jerk_mps3,omitempty"`
+	JerkMPerS3 *Vector3 `protobuf:"bytes,5,opt,name=jerk_m_per_s3,json=jerkMPerS3,proto3" json:"jerk_m_per_s3,omitempty"`
 	// Snap, m/s^4, inertial frame.
-	SnapMps4 *Vector3 `protobuf:"bytes,6,opt,name=snap_mps4,json=snapMps4,proto3" json:"snap_mps4,omitempty"`
+	SnapMPerS4 *Vector3 `protobuf:"bytes,6,opt,name=snap_m_per_s4,json=snapMPerS4,proto3" json:"snap_m_per_s4,omitempty"`
 	// Velocity in the vertical frame, m/s.
-	VerticalVelocityMps *Vector3 `protobuf:"bytes,7,opt,name=vertical_velocity_mps,json=verticalVelocityMps,proto3" json:"vertical_velocity_mps,omitempty"`
+	VerticalVelocityMPerS *Vector3 `protobuf:"bytes,7,opt,name=vertical_velocity_m_per_s,json=verticalVelocityMPerS,proto3" json:"vertical_velocity_m_per_s,omitempty"`
 	// Acceleration in the vertical frame (time derivative of the
 	// vertical-frame velocity components), m/s^2.
-	VerticalAccelerationMps2 *Vector3 `protobuf:"bytes,8,opt,name=vertical_acceleration_mps2,json=verticalAccelerationMps2,proto3" json:"vertical_acceleration_mps2,omitempty"`
+	VerticalAccelerationMPerS2 *Vector3 `protobuf:"bytes,8,opt,name=vertical_acceleration_m_per_s2,json=verticalAccelerationMPerS2,proto3" json:"vertical_acceleration_m_per_s2,omitempty"`
 	// Heading psi = atan2(y_dot, x_dot), rad, unwrapped (continuous).
 	HeadingRad float64 `protobuf:"fixed64,9,opt,name=heading_rad,json=headingRad,proto3" json:"heading_rad,omitempty"`
 	// Heading rate psi_dot, rad/s.
-	HeadingRateRadps float64 `protobuf:"fixed64,10,opt,name=heading_rate_radps,json=headingRateRadps,proto3" json:"heading_rate_radps,omitempty"`
+	HeadingRateRadPerS float64 `protobuf:"fixed64,10,opt,name=heading_rate_rad_per_s,json=headingRateRadPerS,proto3" json:"heading_rate_rad_per_s,omitempty"`
 	// Heading acceleration psi_ddot, rad/s^2.
-	HeadingAccelerationRadps2 float64 `protobuf:"fixed64,11,opt,name=heading_acceleration_radps2,json=headingAccelerationRadps2,proto3" json:"heading_acceleration_radps2,omitempty"`
+	HeadingAccelerationRadPerS2 float64 `protobuf:"fixed64,11,opt,name=heading_acceleration_rad_per_s2,json=headingAccelerationRadPerS2,proto3" json:"heading_acceleration_rad_per_s2,omitempty"`
 	// True where the heading was held (horizontal speed below the threshold).
 	HeadingHeld bool `protobuf:"varint,12,opt,name=heading_held,json=headingHeld,proto3" json:"heading_held,omitempty"`
 	// Reduced attitude Gamma = R^T e3 (dimensionless unit vector, body frame).
@@ -269,9 +322,9 @@ type FlatnessSample struct {
 	// Attitude, body to inertial.
 	Attitude *Quaternion `protobuf:"bytes,14,opt,name=attitude,proto3" json:"attitude,omitempty"`
 	// Body angular velocity, rad/s, body frame.
-	AngularVelocityRadps *Vector3 `protobuf:"bytes,15,opt,name=angular_velocity_radps,json=angularVelocityRadps,proto3" json:"angular_velocity_radps,omitempty"`
+	AngularVelocityRadPerS *Vector3 `protobuf:"bytes,15,opt,name=angular_velocity_rad_per_s,json=angularVelocityRadPerS,proto3" json:"angular_velocity_rad_per_s,omitempty"`
 	// Body angular acceleration, rad/s^2, body frame.
-	AngularAccelerationRadps2 *Vector3 `protobuf:"bytes,16,opt,name=angular_acceleration_radps2,json=angularAccelerationRadps2,proto3" json:"angular_acceleration_radps2,omitempty"`
+	AngularAccelerationRadPerS2 *Vector3 `protobuf:"bytes,16,opt,name=angular_acceleration_rad_per_s2,json=angularAccelerationRadPerS2,proto3" json:"angular_acceleration_rad_per_s2,omitempty"`
 	// Required thrust magnitude, N.
 	ThrustN float64 `protobuf:"fixed64,17,opt,name=thrust_n,json=thrustN,proto3" json:"thrust_n,omitempty"`
 	// Flapping frequency, Hz.
@@ -328,44 +381,44 @@ func (x *FlatnessSample) GetPositionM() *Vector3 {
 	return nil
 }
 
-func (x *FlatnessSample) GetVelocityMps() *Vector3 {
+func (x *FlatnessSample) GetVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.VelocityMps
+		return x.VelocityMPerS
 	}
 	return nil
 }
 
-func (x *FlatnessSample) GetAccelerationMps2() *Vector3 {
+func (x *FlatnessSample) GetAccelerationMPerS2() *Vector3 {
 	if x != nil {
-		return x.AccelerationMps2
+		return x.AccelerationMPerS2
 	}
 	return nil
 }
 
-func (x *FlatnessSample) GetJerkMps3() *Vector3 {
+func (x *FlatnessSample) GetJerkMPerS3() *Vector3 {
 	if x != nil {
-		return x.JerkMps3
+		return x.JerkMPerS3
 	}
 	return nil
 }
 
-func (x *FlatnessSample) GetSnapMps4() *Vector3 {
+func (x *FlatnessSample) GetSnapMPerS4() *Vector3 {
 	if x != nil {
-		return x.SnapMps4
+		return x.SnapMPerS4
 	}
 	return nil
 }
 
-func (x *FlatnessSample) GetVerticalVelocityMps() *Vector3 {
+func (x *FlatnessSample) GetVerticalVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.VerticalVelocityMps
+		return x.VerticalVelocityMPerS
 	}
 	return nil
 }
 
-func (x *FlatnessSample) GetVerticalAccelerationMps2() *Vector3 {
+func (x *FlatnessSample) GetVerticalAccelerationMPerS2() *Vector3 {
 	if x != nil {
-		return x.VerticalAccelerationMps2
+		return x.VerticalAccelerationMPerS2
 	}
 	return nil
 }
@@ -377,16 +430,16 @@ func (x *FlatnessSample) GetHeadingRad() float64 {
 	return 0
 }
 
-func (x *FlatnessSample) GetHeadingRateRadps() float64 {
+func (x *FlatnessSample) GetHeadingRateRadPerS() float64 {
 	if x != nil {
-		return x.HeadingRateRadps
+		return x.HeadingRateRadPerS
 	}
 	return 0
 }
 
-func (x *FlatnessSample) GetHeadingAccelerationRadps2() float64 {
+func (x *FlatnessSample) GetHeadingAccelerationRadPerS2() float64 {
 	if x != nil {
-		return x.HeadingAccelerationRadps2
+		return x.HeadingAccelerationRadPerS2
 	}
 	return 0
 }
@@ -412,16 +465,16 @@ func (x *FlatnessSample) GetAttitude() *Quaternion {
 	return nil
 }
 
-func (x *FlatnessSample) GetAngularVelocityRadps() *Vector3 {
+func (x *FlatnessSample) GetAngularVelocityRadPerS() *Vector3 {
 	if x != nil {
-		return x.AngularVelocityRadps
+		return x.AngularVelocityRadPerS
 	}
 	return nil
 }
 
-func (x *FlatnessSample) GetAngularAccelerationRadps2() *Vector3 {
+func (x *FlatnessSample) GetAngularAccelerationRadPerS2() *Vector3 {
 	if x != nil {
-		return x.AngularAccelerationRadps2
+		return x.AngularAccelerationRadPerS2
 	}
 	return nil
 }
@@ -463,14 +516,20 @@ type FeasibilityInterval struct {
 	StartS float64 `protobuf:"fixed64,2,opt,name=start_s,json=startS,proto3" json:"start_s,omitempty"`
 	// End of the interval, s (last offending sample).
 	EndS float64 `protobuf:"fixed64,3,opt,name=end_s,json=endS,proto3" json:"end_s,omitempty"`
-	// Largest excess beyond the range in the input's unit (Hz, rad or N);
-	// the largest finite double (1.8e308) where a tail surface has no torque
-	// authority (no deflection is enough). Answers carry only finite numbers.
-	MaxExcess float64 `protobuf:"fixed64,4,opt,name=max_excess,json=maxExcess,proto3" json:"max_excess,omitempty"`
 	// Time of the largest excess, s.
 	MaxExcessTimeS float64 `protobuf:"fixed64,5,opt,name=max_excess_time_s,json=maxExcessTimeS,proto3" json:"max_excess_time_s,omitempty"`
-	unknownFields  protoimpl.UnknownFields
-	sizeCache      protoimpl.SizeCache
+	// The largest excess beyond the range, in the unit its name says (the
+	// member matches the kind).
+	//
+	// Types that are valid to be assigned to MaxExcessAmount:
+	//
+	//	*FeasibilityInterval_MaxExcessHz
+	//	*FeasibilityInterval_MaxExcessRad
+	//	*FeasibilityInterval_MaxExcessN
+	//	*FeasibilityInterval_NoTorqueAuthority
+	MaxExcessAmount isFeasibilityInterval_MaxExcessAmount `protobuf_oneof:"max_excess_amount"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
 }
 
 func (x *FeasibilityInterval) Reset() {
@@ -524,13 +583,6 @@ func (x *FeasibilityInterval) GetEndS() float64 {
 	return 0
 }
 
-func (x *FeasibilityInterval) GetMaxExcess() float64 {
-	if x != nil {
-		return x.MaxExcess
-	}
-	return 0
-}
-
 func (x *FeasibilityInterval) GetMaxExcessTimeS() float64 {
 	if x != nil {
 		return x.MaxExcessTimeS
@@ -538,15 +590,90 @@ func (x *FeasibilityInterval) GetMaxExcessTimeS() float64 {
 	return 0
 }
 
+func (x *FeasibilityInterval) GetMaxExcessAmount() isFeasibilityInterval_MaxExcessAmount {
+	if x != nil {
+		return x.MaxExcessAmount
+	}
+	return nil
+}
+
+func (x *FeasibilityInterval) GetMaxExcessHz() float64 {
+	if x != nil {
+		if x, ok := x.MaxExcessAmount.(*FeasibilityInterval_MaxExcessHz); ok {
+			return x.MaxExcessHz
+		}
+	}
+	return 0
+}
+
+func (x *FeasibilityInterval) GetMaxExcessRad() float64 {
+	if x != nil {
+		if x, ok := x.MaxExcessAmount.(*FeasibilityInterval_MaxExcessRad); ok {
+			return x.MaxExcessRad
+		}
+	}
+	return 0
+}
+
+func (x *FeasibilityInterval) GetMaxExcessN() float64 {
+	if x != nil {
+		if x, ok := x.MaxExcessAmount.(*FeasibilityInterval_MaxExcessN); ok {
+			return x.MaxExcessN
+		}
+	}
+	return 0
+}
+
+func (x *FeasibilityInterval) GetNoTorqueAuthority() bool {
+	if x != nil {
+		if x, ok := x.MaxExcessAmount.(*FeasibilityInterval_NoTorqueAuthority); ok {
+			return x.NoTorqueAuthority
+		}
+	}
+	return false
+}
+
+type isFeasibilityInterval_MaxExcessAmount interface {
+	isFeasibilityInterval_MaxExcessAmount()
+}
+
+type FeasibilityInterval_MaxExcessHz struct {
+	// FEASIBILITY_KIND_FLAP_FREQUENCY_LOW or _HIGH, Hz.
+	MaxExcessHz float64 `protobuf:"fixed64,6,opt,name=max_excess_hz,json=maxExcessHz,proto3,oneof"`
+}
+
+type FeasibilityInterval_MaxExcessRad struct {
+	// FEASIBILITY_KIND_RUDDER or _ELEVATOR, rad.
+	MaxExcessRad float64 `protobuf:"fixed64,7,opt,name=max_excess_rad,json=maxExcessRad,proto3,oneof"`
+}
+
+type FeasibilityInterval_MaxExcessN struct {
+	// FEASIBILITY_KIND_NON_POSITIVE_THRUST: how far the required thrust is
+	// at or below zero, N.
+	MaxExcessN float64 `protobuf:"fixed64,8,opt,name=max_excess_n,json=maxExcessN,proto3,oneof"`
+}
+
+type FeasibilityInterval_NoTorqueAuthority struct {
+	// FEASIBILITY_KIND_RUDDER or _ELEVATOR where the surface has no torque
+	// authority at all (no deflection is enough); always true when set.
+	NoTorqueAuthority bool `protobuf:"varint,9,opt,name=no_torque_authority,json=noTorqueAuthority,proto3,oneof"`
+}
+
+func (*FeasibilityInterval_MaxExcessHz) isFeasibilityInterval_MaxExcessAmount() {}
+
+func (*FeasibilityInterval_MaxExcessRad) isFeasibilityInterval_MaxExcessAmount() {}
+
+func (*FeasibilityInterval_MaxExcessN) isFeasibilityInterval_MaxExcessAmount() {}
+
+func (*FeasibilityInterval_NoTorqueAuthority) isFeasibilityInterval_MaxExcessAmount() {}
+
 // Feasibility of the sampled inputs against the actuator ranges.
 type FeasibilitySummary struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// True when every sample keeps every input within its range.
-	Feasible bool `protobuf:"varint,1,opt,name=feasible,proto3" json:"feasible,omitempty"`
 	// The intervals where inputs leave their ranges.
 	Intervals []*FeasibilityInterval `protobuf:"bytes,2,rep,name=intervals,proto3" json:"intervals,omitempty"`
 	// Largest |heading rate| over the samples, rad/s.
-	MaxHeadingRateRadps float64 `protobuf:"fixed64,3,opt,name=max_heading_rate_radps,json=maxHeadingRateRadps,proto3" json:"max_heading_rate_radps,omitempty"`
+	MaxHeadingRateRadPerS float64 `protobuf:"fixed64,3,opt,name=max_heading_rate_rad_per_s,json=maxHeadingRateRadPerS,proto3" json:"max_heading_rate_rad_per_s,omitempty"`
 	// Flapping frequency range over the samples, Hz.
 	MinFlapFrequencyHz float64 `protobuf:"fixed64,4,opt,name=min_flap_frequency_hz,json=minFlapFrequencyHz,proto3" json:"min_flap_frequency_hz,omitempty"`
 	// Flapping frequency range over the samples, Hz.
@@ -589,13 +716,6 @@ func (*FeasibilitySummary) Descriptor() ([]byte, []int) {
 	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{4}
 }
 
-func (x *FeasibilitySummary) GetFeasible() bool {
-	if x != nil {
-		return x.Feasible
-	}
-	return false
-}
-
 func (x *FeasibilitySummary) GetIntervals() []*FeasibilityInterval {
 	if x != nil {
 		return x.Intervals
@@ -603,9 +723,9 @@ func (x *FeasibilitySummary) GetIntervals() []*FeasibilityInterval {
 	return nil
 }
 
-func (x *FeasibilitySummary) GetMaxHeadingRateRadps() float64 {
+func (x *FeasibilitySummary) GetMaxHeadingRateRadPerS() float64 {
 	if x != nil {
-		return x.MaxHeadingRateRadps
+		return x.MaxHeadingRateRadPerS
 	}
 	return 0
 }
@@ -638,13 +758,17 @@ func (x *FeasibilitySummary) GetMaxAbsElevatorRad() float64 {
 	return 0
 }
 
-// The flatness answer.
+// The flatness answer (the outcome pattern: status, reason, details).
 type EvaluateFlatnessResponse struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// The samples in time order.
 	Samples []*FlatnessSample `protobuf:"bytes,1,rep,name=samples,proto3" json:"samples,omitempty"`
-	// Feasibility summary.
-	Feasibility   *FeasibilitySummary `protobuf:"bytes,2,opt,name=feasibility,proto3" json:"feasibility,omitempty"`
+	// Feasibility details: the intervals and the ranges met.
+	Feasibility *FeasibilitySummary `protobuf:"bytes,2,opt,name=feasibility,proto3" json:"feasibility,omitempty"`
+	// Outcome.
+	Status FlatnessStatus `protobuf:"varint,3,opt,name=status,proto3,enum=fwav.v1.FlatnessStatus" json:"status,omitempty"`
+	// Human-readable reason (the first interval); empty when feasible.
+	Reason        string `protobuf:"bytes,4,opt,name=reason,proto3" json:"reason,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
@@ -693,6 +817,291 @@ func (x *EvaluateFlatnessResponse) GetFeasibility() *FeasibilitySummary {
 	return nil
 }
 
+func (x *EvaluateFlatnessResponse) GetStatus() FlatnessStatus {
+	if x != nil {
+		return x.Status
+	}
+	return FlatnessStatus_FLATNESS_STATUS_UNSPECIFIED
+}
+
+func (x *EvaluateFlatnessResponse) GetReason() string {
+	if x != nil {
+		return x.Reason
+	}
+	return ""
+}
+
+// A streaming flatness request.
+type StreamFlatnessRequest struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// The evaluation, as for EvaluateFlatness.
+	Request *EvaluateFlatnessRequest `protobuf:"bytes,1,opt,name=request,proto3" json:"request,omitempty"`
+	// Most samples per chunk; >= 1. Default (and upper bound): as many as fit
+	// in limits.max_stream_message_bytes.
+	SamplesPerChunk *uint32 `protobuf:"varint,2,opt,name=samples_per_chunk,json=samplesPerChunk,proto3,oneof" json:"samples_per_chunk,omitempty"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
+}
+
+func (x *StreamFlatnessRequest) Reset() {
+	*x = StreamFlatnessRequest{}
+	mi := &file_fwav_v1_flatness_proto_msgTypes[6]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *StreamFlatnessRequest) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*StreamFlatnessRequest) ProtoMessage() {}
+
+func (x *StreamFlatnessRequest) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_flatness_proto_msgTypes[6]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use StreamFlatnessRequest.ProtoReflect.Descriptor instead.
+func (*StreamFlatnessRequest) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{6}
+}
+
+func (x *StreamFlatnessRequest) GetRequest() *EvaluateFlatnessRequest {
+	if x != nil {
+		return x.Request
+	}
+	return nil
+}
+
+func (x *StreamFlatnessRequest) GetSamplesPerChunk() uint32 {
+	if x != nil && x.SamplesPerChunk != nil {
+		return *x.SamplesPerChunk
+	}
+	return 0
+}
+
+// A chunk of consecutive flatness samples.
+type FlatnessChunk struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// Index of the first sample of this chunk in the whole evaluation.
+	FirstIndex uint64 `protobuf:"varint,1,opt,name=first_index,json=firstIndex,proto3" json:"first_index,omitempty"`
+	// The samples in time order.
+	Samples       []*FlatnessSample `protobuf:"bytes,2,rep,name=samples,proto3" json:"samples,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *FlatnessChunk) Reset() {
+	*x = FlatnessChunk{}
+	mi := &file_fwav_v1_flatness_proto_msgTypes[7]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *FlatnessChunk) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*FlatnessChunk) ProtoMessage() {}
+
+func (x *FlatnessChunk) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_flatness_proto_msgTypes[7]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use FlatnessChunk.ProtoReflect.Descriptor instead.
+func (*FlatnessChunk) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{7}
+}
+
+func (x *FlatnessChunk) GetFirstIndex() uint64 {
+	if x != nil {
+		return x.FirstIndex
+	}
+	return 0
+}
+
+func (x *FlatnessChunk) GetSamples() []*FlatnessSample {
+	if x != nil {
+		return x.Samples
+	}
+	return nil
+}
+
+// The last message of StreamFlatness.
+type FlatnessSummary struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// Outcome.
+	Status FlatnessStatus `protobuf:"varint,1,opt,name=status,proto3,enum=fwav.v1.FlatnessStatus" json:"status,omitempty"`
+	// Human-readable reason; empty when feasible.
+	Reason string `protobuf:"bytes,2,opt,name=reason,proto3" json:"reason,omitempty"`
+	// Feasibility details.
+	Feasibility *FeasibilitySummary `protobuf:"bytes,3,opt,name=feasibility,proto3" json:"feasibility,omitempty"`
+	// Number of samples sent in the chunks.
+	SampleCount   uint64 `protobuf:"varint,4,opt,name=sample_count,json=sampleCount,proto3" json:"sample_count,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *FlatnessSummary) Reset() {
+	*x = FlatnessSummary{}
+	mi := &file_fwav_v1_flatness_proto_msgTypes[8]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *FlatnessSummary) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*FlatnessSummary) ProtoMessage() {}
+
+func (x *FlatnessSummary) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_flatness_proto_msgTypes[8]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use FlatnessSummary.ProtoReflect.Descriptor instead.
+func (*FlatnessSummary) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{8}
+}
+
+func (x *FlatnessSummary) GetStatus() FlatnessStatus {
+	if x != nil {
+		return x.Status
+	}
+	return FlatnessStatus_FLATNESS_STATUS_UNSPECIFIED
+}
+
+func (x *FlatnessSummary) GetReason() string {
+	if x != nil {
+		return x.Reason
+	}
+	return ""
+}
+
+func (x *FlatnessSummary) GetFeasibility() *FeasibilitySummary {
+	if x != nil {
+		return x.Feasibility
+	}
+	return nil
+}
+
+func (x *FlatnessSummary) GetSampleCount() uint64 {
+	if x != nil {
+		return x.SampleCount
+	}
+	return 0
+}
+
+// One message of StreamFlatness: chunks, then the summary.
+type StreamFlatnessResponse struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// The message.
+	//
+	// Types that are valid to be assigned to Message:
+	//
+	//	*StreamFlatnessResponse_Chunk
+	//	*StreamFlatnessResponse_Summary
+	Message       isStreamFlatnessResponse_Message `protobuf_oneof:"message"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *StreamFlatnessResponse) Reset() {
+	*x = StreamFlatnessResponse{}
+	mi := &file_fwav_v1_flatness_proto_msgTypes[9]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *StreamFlatnessResponse) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*StreamFlatnessResponse) ProtoMessage() {}
+
+func (x *StreamFlatnessResponse) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_flatness_proto_msgTypes[9]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use StreamFlatnessResponse.ProtoReflect.Descriptor instead.
+func (*StreamFlatnessResponse) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_flatness_proto_rawDescGZIP(), []int{9}
+}
+
+func (x *StreamFlatnessResponse) GetMessage() isStreamFlatnessResponse_Message {
+	if x != nil {
+		return x.Message
+	}
+	return nil
+}
+
+func (x *StreamFlatnessResponse) GetChunk() *FlatnessChunk {
+	if x != nil {
+		if x, ok := x.Message.(*StreamFlatnessResponse_Chunk); ok {
+			return x.Chunk
+		}
+	}
+	return nil
+}
+
+func (x *StreamFlatnessResponse) GetSummary() *FlatnessSummary {
+	if x != nil {
+		if x, ok := x.Message.(*StreamFlatnessResponse_Summary); ok {
+			return x.Summary
+		}
+	}
+	return nil
+}
+
+type isStreamFlatnessResponse_Message interface {
+	isStreamFlatnessResponse_Message()
+}
+
+type StreamFlatnessResponse_Chunk struct {
+	// Some samples.
+	Chunk *FlatnessChunk `protobuf:"bytes,1,opt,name=chunk,proto3,oneof"`
+}
+
+type StreamFlatnessResponse_Summary struct {
+	// The summary; always the last message of a successful stream.
+	Summary *FlatnessSummary `protobuf:"bytes,2,opt,name=summary,proto3,oneof"`
+}
+
+func (*StreamFlatnessResponse_Chunk) isStreamFlatnessResponse_Message() {}
+
+func (*StreamFlatnessResponse_Summary) isStreamFlatnessResponse_Message() {}
+
 var File_fwav_v1_flatness_proto protoreflect.FileDescriptor
 
 const file_fwav_v1_flatness_proto_rawDesc = "" +
@@ -704,69 +1113,99 @@ const file_fwav_v1_flatness_proto_rawDesc = "" +
 	"\x05end_s\x18\x03 \x01(\x01H\x01R\x04endS\x88\x01\x01B\n" +
 	"\n" +
 	"\b_start_sB\b\n" +
-	"\x06_end_s\"\xd5\x02\n" +
+	"\x06_end_s\"\xdf\x02\n" +
 	"\x17EvaluateFlatnessRequest\x123\n" +
 	"\n" +
 	"trajectory\x18\x01 \x01(\v2\x13.fwav.v1.TrajectoryR\n" +
 	"trajectory\x12-\n" +
 	"\bsampling\x18\x02 \x01(\v2\x11.fwav.v1.SamplingR\bsampling\x124\n" +
 	"\avehicle\x18\x03 \x01(\v2\x1a.fwav.v1.VehicleParametersR\avehicle\x123\n" +
-	"\x13initial_heading_rad\x18\x04 \x01(\x01H\x00R\x11initialHeadingRad\x88\x01\x01\x128\n" +
-	"\x16heading_hold_speed_mps\x18\x05 \x01(\x01H\x01R\x13headingHoldSpeedMps\x88\x01\x01B\x16\n" +
-	"\x14_initial_heading_radB\x19\n" +
-	"\x17_heading_hold_speed_mps\"\x83\b\n" +
+	"\x13initial_heading_rad\x18\x04 \x01(\x01H\x00R\x11initialHeadingRad\x88\x01\x01\x12>\n" +
+	"\x1aheading_hold_speed_m_per_s\x18\x05 \x01(\x01H\x01R\x15headingHoldSpeedMPerS\x88\x01\x01B\x16\n" +
+	"\x14_initial_heading_radB\x1d\n" +
+	"\x1b_heading_hold_speed_m_per_s\"\xbf\b\n" +
 	"\x0eFlatnessSample\x12\x15\n" +
 	"\x06time_s\x18\x01 \x01(\x01R\x05timeS\x12/\n" +
 	"\n" +
-	"position_m\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x123\n" +
-	"\fvelocity_mps\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\vvelocityMps\x12=\n" +
-	"\x11acceleration_mps2\x18\x04 \x01(\v2\x10.fwav.v1.Vector3R\x10accelerationMps2\x12-\n" +
-	"\tjerk_mps3\x18\x05 \x01(\v2\x10.fwav.v1.Vector3R\bjerkMps3\x12-\n" +
-	"\tsnap_mps4\x18\x06 \x01(\v2\x10.fwav.v1.Vector3R\bsnapMps4\x12D\n" +
-	"\x15vertical_velocity_mps\x18\a \x01(\v2\x10.fwav.v1.Vector3R\x13verticalVelocityMps\x12N\n" +
-	"\x1avertical_acceleration_mps2\x18\b \x01(\v2\x10.fwav.v1.Vector3R\x18verticalAccelerationMps2\x12\x1f\n" +
+	"position_m\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x129\n" +
+	"\x10velocity_m_per_s\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\rvelocityMPerS\x12C\n" +
+	"\x15acceleration_m_per_s2\x18\x04 \x01(\v2\x10.fwav.v1.Vector3R\x12accelerationMPerS2\x123\n" +
+	"\rjerk_m_per_s3\x18\x05 \x01(\v2\x10.fwav.v1.Vector3R\n" +
+	"jerkMPerS3\x123\n" +
+	"\rsnap_m_per_s4\x18\x06 \x01(\v2\x10.fwav.v1.Vector3R\n" +
+	"snapMPerS4\x12J\n" +
+	"\x19vertical_velocity_m_per_s\x18\a \x01(\v2\x10.fwav.v1.Vector3R\x15verticalVelocityMPerS\x12T\n" +
+	"\x1evertical_acceleration_m_per_s2\x18\b \x01(\v2\x10.fwav.v1.Vector3R\x1averticalAccelerationMPerS2\x12\x1f\n" +
 	"\vheading_rad\x18\t \x01(\x01R\n" +
-	"headingRad\x12,\n" +
-	"\x12heading_rate_radps\x18\n" +
-	" \x01(\x01R\x10headingRateRadps\x12>\n" +
-	"\x1bheading_acceleration_radps2\x18\v \x01(\x01R\x19headingAccelerationRadps2\x12!\n" +
+	"headingRad\x122\n" +
+	"\x16heading_rate_rad_per_s\x18\n" +
+	" \x01(\x01R\x12headingRateRadPerS\x12D\n" +
+	"\x1fheading_acceleration_rad_per_s2\x18\v \x01(\x01R\x1bheadingAccelerationRadPerS2\x12!\n" +
 	"\fheading_held\x18\f \x01(\bR\vheadingHeld\x12;\n" +
 	"\x10reduced_attitude\x18\r \x01(\v2\x10.fwav.v1.Vector3R\x0freducedAttitude\x12/\n" +
-	"\battitude\x18\x0e \x01(\v2\x13.fwav.v1.QuaternionR\battitude\x12F\n" +
-	"\x16angular_velocity_radps\x18\x0f \x01(\v2\x10.fwav.v1.Vector3R\x14angularVelocityRadps\x12P\n" +
-	"\x1bangular_acceleration_radps2\x18\x10 \x01(\v2\x10.fwav.v1.Vector3R\x19angularAccelerationRadps2\x12\x19\n" +
+	"\battitude\x18\x0e \x01(\v2\x13.fwav.v1.QuaternionR\battitude\x12L\n" +
+	"\x1aangular_velocity_rad_per_s\x18\x0f \x01(\v2\x10.fwav.v1.Vector3R\x16angularVelocityRadPerS\x12V\n" +
+	"\x1fangular_acceleration_rad_per_s2\x18\x10 \x01(\v2\x10.fwav.v1.Vector3R\x1bangularAccelerationRadPerS2\x12\x19\n" +
 	"\bthrust_n\x18\x11 \x01(\x01R\athrustN\x12*\n" +
 	"\x11flap_frequency_hz\x18\x12 \x01(\x01R\x0fflapFrequencyHz\x12\x1d\n" +
 	"\n" +
 	"rudder_rad\x18\x13 \x01(\x01R\trudderRad\x12!\n" +
-	"\felevator_rad\x18\x14 \x01(\x01R\velevatorRad\"\xbb\x01\n" +
+	"\felevator_rad\x18\x14 \x01(\x01R\velevatorRad\"\xe7\x02\n" +
 	"\x13FeasibilityInterval\x12,\n" +
 	"\x04kind\x18\x01 \x01(\x0e2\x18.fwav.v1.FeasibilityKindR\x04kind\x12\x17\n" +
 	"\astart_s\x18\x02 \x01(\x01R\x06startS\x12\x13\n" +
-	"\x05end_s\x18\x03 \x01(\x01R\x04endS\x12\x1d\n" +
-	"\n" +
-	"max_excess\x18\x04 \x01(\x01R\tmaxExcess\x12)\n" +
-	"\x11max_excess_time_s\x18\x05 \x01(\x01R\x0emaxExcessTimeS\"\xe5\x02\n" +
-	"\x12FeasibilitySummary\x12\x1a\n" +
-	"\bfeasible\x18\x01 \x01(\bR\bfeasible\x12:\n" +
-	"\tintervals\x18\x02 \x03(\v2\x1c.fwav.v1.FeasibilityIntervalR\tintervals\x123\n" +
-	"\x16max_heading_rate_radps\x18\x03 \x01(\x01R\x13maxHeadingRateRadps\x121\n" +
+	"\x05end_s\x18\x03 \x01(\x01R\x04endS\x12)\n" +
+	"\x11max_excess_time_s\x18\x05 \x01(\x01R\x0emaxExcessTimeS\x12$\n" +
+	"\rmax_excess_hz\x18\x06 \x01(\x01H\x00R\vmaxExcessHz\x12&\n" +
+	"\x0emax_excess_rad\x18\a \x01(\x01H\x00R\fmaxExcessRad\x12\"\n" +
+	"\fmax_excess_n\x18\b \x01(\x01H\x00R\n" +
+	"maxExcessN\x120\n" +
+	"\x13no_torque_authority\x18\t \x01(\bH\x00R\x11noTorqueAuthorityB\x13\n" +
+	"\x11max_excess_amountJ\x04\b\x04\x10\x05R\n" +
+	"max_excess\"\xdf\x02\n" +
+	"\x12FeasibilitySummary\x12:\n" +
+	"\tintervals\x18\x02 \x03(\v2\x1c.fwav.v1.FeasibilityIntervalR\tintervals\x129\n" +
+	"\x1amax_heading_rate_rad_per_s\x18\x03 \x01(\x01R\x15maxHeadingRateRadPerS\x121\n" +
 	"\x15min_flap_frequency_hz\x18\x04 \x01(\x01R\x12minFlapFrequencyHz\x121\n" +
 	"\x15max_flap_frequency_hz\x18\x05 \x01(\x01R\x12maxFlapFrequencyHz\x12+\n" +
 	"\x12max_abs_rudder_rad\x18\x06 \x01(\x01R\x0fmaxAbsRudderRad\x12/\n" +
-	"\x14max_abs_elevator_rad\x18\a \x01(\x01R\x11maxAbsElevatorRad\"\x8c\x01\n" +
+	"\x14max_abs_elevator_rad\x18\a \x01(\x01R\x11maxAbsElevatorRadJ\x04\b\x01\x10\x02R\bfeasible\"\xd5\x01\n" +
 	"\x18EvaluateFlatnessResponse\x121\n" +
 	"\asamples\x18\x01 \x03(\v2\x17.fwav.v1.FlatnessSampleR\asamples\x12=\n" +
-	"\vfeasibility\x18\x02 \x01(\v2\x1b.fwav.v1.FeasibilitySummaryR\vfeasibility*\xec\x01\n" +
+	"\vfeasibility\x18\x02 \x01(\v2\x1b.fwav.v1.FeasibilitySummaryR\vfeasibility\x12/\n" +
+	"\x06status\x18\x03 \x01(\x0e2\x17.fwav.v1.FlatnessStatusR\x06status\x12\x16\n" +
+	"\x06reason\x18\x04 \x01(\tR\x06reason\"\x9a\x01\n" +
+	"\x15StreamFlatnessRequest\x12:\n" +
+	"\arequest\x18\x01 \x01(\v2 .fwav.v1.EvaluateFlatnessRequestR\arequest\x12/\n" +
+	"\x11samples_per_chunk\x18\x02 \x01(\rH\x00R\x0fsamplesPerChunk\x88\x01\x01B\x14\n" +
+	"\x12_samples_per_chunk\"c\n" +
+	"\rFlatnessChunk\x12\x1f\n" +
+	"\vfirst_index\x18\x01 \x01(\x04R\n" +
+	"firstIndex\x121\n" +
+	"\asamples\x18\x02 \x03(\v2\x17.fwav.v1.FlatnessSampleR\asamples\"\xbc\x01\n" +
+	"\x0fFlatnessSummary\x12/\n" +
+	"\x06status\x18\x01 \x01(\x0e2\x17.fwav.v1.FlatnessStatusR\x06status\x12\x16\n" +
+	"\x06reason\x18\x02 \x01(\tR\x06reason\x12=\n" +
+	"\vfeasibility\x18\x03 \x01(\v2\x1b.fwav.v1.FeasibilitySummaryR\vfeasibility\x12!\n" +
+	"\fsample_count\x18\x04 \x01(\x04R\vsampleCount\"\x89\x01\n" +
+	"\x16StreamFlatnessResponse\x12.\n" +
+	"\x05chunk\x18\x01 \x01(\v2\x16.fwav.v1.FlatnessChunkH\x00R\x05chunk\x124\n" +
+	"\asummary\x18\x02 \x01(\v2\x18.fwav.v1.FlatnessSummaryH\x00R\asummaryB\t\n" +
+	"\amessage*\xec\x01\n" +
 	"\x0fFeasibilityKind\x12 \n" +
 	"\x1cFEASIBILITY_KIND_UNSPECIFIED\x10\x00\x12'\n" +
 	"#FEASIBILITY_KIND_FLAP_FREQUENCY_LOW\x10\x01\x12(\n" +
 	"$FEASIBILITY_KIND_FLAP_FREQUENCY_HIGH\x10\x02\x12\x1b\n" +
 	"\x17FEASIBILITY_KIND_RUDDER\x10\x03\x12\x1d\n" +
 	"\x19FEASIBILITY_KIND_ELEVATOR\x10\x04\x12(\n" +
-	"$FEASIBILITY_KIND_NON_POSITIVE_THRUST\x10\x052j\n" +
+	"$FEASIBILITY_KIND_NON_POSITIVE_THRUST\x10\x05*o\n" +
+	"\x0eFlatnessStatus\x12\x1f\n" +
+	"\x1bFLATNESS_STATUS_UNSPECIFIED\x10\x00\x12\x1c\n" +
+	"\x18FLATNESS_STATUS_FEASIBLE\x10\x01\x12\x1e\n" +
+	"\x1aFLATNESS_STATUS_INFEASIBLE\x10\x022\xbf\x01\n" +
 	"\x0fFlatnessService\x12W\n" +
-	"\x10EvaluateFlatness\x12 .fwav.v1.EvaluateFlatnessRequest\x1a!.fwav.v1.EvaluateFlatnessResponseb\x06proto3"
+	"\x10EvaluateFlatness\x12 .fwav.v1.EvaluateFlatnessRequest\x1a!.fwav.v1.EvaluateFlatnessResponse\x12S\n" +
+	"\x0eStreamFlatness\x12\x1e.fwav.v1.StreamFlatnessRequest\x1a\x1f.fwav.v1.StreamFlatnessResponse0\x01b\x06proto3"
 
 var (
 	file_fwav_v1_flatness_proto_rawDescOnce sync.Once
@@ -780,47 +1219,61 @@ func file_fwav_v1_flatness_proto_rawDescGZIP() []byte {
 	return file_fwav_v1_flatness_proto_rawDescData
 }
 
-var file_fwav_v1_flatness_proto_enumTypes = make([]protoimpl.EnumInfo, 1)
-var file_fwav_v1_flatness_proto_msgTypes = make([]protoimpl.MessageInfo, 6)
+var file_fwav_v1_flatness_proto_enumTypes = make([]protoimpl.EnumInfo, 2)
+var file_fwav_v1_flatness_proto_msgTypes = make([]protoimpl.MessageInfo, 10)
 var file_fwav_v1_flatness_proto_goTypes = []any{
 	(FeasibilityKind)(0),             // 0: fwav.v1.FeasibilityKind
-	(*Sampling)(nil),                 // 1: fwav.v1.Sampling
-	(*EvaluateFlatnessRequest)(nil),  // 2: fwav.v1.EvaluateFlatnessRequest
-	(*FlatnessSample)(nil),           // 3: fwav.v1.FlatnessSample
-	(*FeasibilityInterval)(nil),      // 4: fwav.v1.FeasibilityInterval
-	(*FeasibilitySummary)(nil),       // 5: fwav.v1.FeasibilitySummary
-	(*EvaluateFlatnessResponse)(nil), // 6: fwav.v1.EvaluateFlatnessResponse
-	(*Trajectory)(nil),               // 7: fwav.v1.Trajectory
-	(*VehicleParameters)(nil),        // 8: fwav.v1.VehicleParameters
-	(*Vector3)(nil),                  // 9: fwav.v1.Vector3
-	(*Quaternion)(nil),               // 10: fwav.v1.Quaternion
+	(FlatnessStatus)(0),              // 1: fwav.v1.FlatnessStatus
+	(*Sampling)(nil),                 // 2: fwav.v1.Sampling
+	(*EvaluateFlatnessRequest)(nil),  // 3: fwav.v1.EvaluateFlatnessRequest
+	(*FlatnessSample)(nil),           // 4: fwav.v1.FlatnessSample
+	(*FeasibilityInterval)(nil),      // 5: fwav.v1.FeasibilityInterval
+	(*FeasibilitySummary)(nil),       // 6: fwav.v1.FeasibilitySummary
+	(*EvaluateFlatnessResponse)(nil), // 7: fwav.v1.EvaluateFlatnessResponse
+	(*StreamFlatnessRequest)(nil),    // 8: fwav.v1.StreamFlatnessRequest
+	(*FlatnessChunk)(nil),            // 9: fwav.v1.FlatnessChunk
+	(*FlatnessSummary)(nil),          // 10: fwav.v1.FlatnessSummary
+	(*StreamFlatnessResponse)(nil),   // 11: fwav.v1.StreamFlatnessResponse
+	(*Trajectory)(nil),               // 12: fwav.v1.Trajectory
+	(*VehicleParameters)(nil),        // 13: fwav.v1.VehicleParameters
+	(*Vector3)(nil),                  // 14: fwav.v1.Vector3
+	(*Quaternion)(nil),               // 15: fwav.v1.Quaternion
 }
 var file_fwav_v1_flatness_proto_depIdxs = []int32{
-	7,  // 0: fwav.v1.EvaluateFlatnessRequest.trajectory:type_name -> fwav.v1.Trajectory
-	1,  // 1: fwav.v1.EvaluateFlatnessRequest.sampling:type_name -> fwav.v1.Sampling
-	8,  // 2: fwav.v1.EvaluateFlatnessRequest.vehicle:type_name -> fwav.v1.VehicleParameters
-	9,  // 3: fwav.v1.FlatnessSample.position_m:type_name -> fwav.v1.Vector3
-	9,  // 4: fwav.v1.FlatnessSample.velocity_mps:type_name -> fwav.v1.Vector3
-	9,  // 5: fwav.v1.FlatnessSample.acceleration_mps2:type_name -> fwav.v1.Vector3
-	9,  // 6: fwav.v1.FlatnessSample.jerk_mps3:type_name -> fwav.v1.Vector3
-	9,  // 7: fwav.v1.FlatnessSample.snap_mps4:type_name -> fwav.v1.Vector3
-	9,  // 8: fwav.v1.FlatnessSample.vertical_velocity_mps:type_name -> fwav.v1.Vector3
-	9,  // 9: fwav.v1.FlatnessSample.vertical_acceleration_mps2:type_name -> fwav.v1.Vector3
-	9,  // 10: fwav.v1.FlatnessSample.reduced_attitude:type_name -> fwav.v1.Vector3
-	10, // 11: fwav.v1.FlatnessSample.attitude:type_name -> fwav.v1.Quaternion
-	9,  // 12: fwav.v1.FlatnessSample.angular_velocity_radps:type_name -> fwav.v1.Vector3
-	9,  // 13: fwav.v1.FlatnessSample.angular_acceleration_radps2:type_name -> fwav.v1.Vector3
+	12, // 0: fwav.v1.EvaluateFlatnessRequest.trajectory:type_name -> fwav.v1.Trajectory
+	2,  // 1: fwav.v1.EvaluateFlatnessRequest.sampling:type_name -> fwav.v1.Sampling
+	13, // 2: fwav.v1.EvaluateFlatnessRequest.vehicle:type_name -> fwav.v1.VehicleParameters
+	14, // 3: fwav.v1.FlatnessSample.position_m:type_name -> fwav.v1.Vector3
+	14, // 4: fwav.v1.FlatnessSample.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	14, // 5: fwav.v1.FlatnessSample.acceleration_m_per_s2:type_name -> fwav.v1.Vector3
+	14, // 6: fwav.v1.FlatnessSample.jerk_m_per_s3:type_name -> fwav.v1.Vector3
+	14, // 7: fwav.v1.FlatnessSample.snap_m_per_s4:type_name -> fwav.v1.Vector3
+	14, // 8: fwav.v1.FlatnessSample.vertical_velocity_m_per_s:type_name -> fwav.v1.Vector3
+	14, // 9: fwav.v1.FlatnessSample.vertical_acceleration_m_per_s2:type_name -> fwav.v1.Vector3
+	14, // 10: fwav.v1.FlatnessSample.reduced_attitude:type_name -> fwav.v1.Vector3
+	15, // 11: fwav.v1.FlatnessSample.attitude:type_name -> fwav.v1.Quaternion
+	14, // 12: fwav.v1.FlatnessSample.angular_velocity_rad_per_s:type_name -> fwav.v1.Vector3
+	14, // 13: fwav.v1.FlatnessSample.angular_acceleration_rad_per_s2:type_name -> fwav.v1.Vector3
 	0,  // 14: fwav.v1.FeasibilityInterval.kind:type_name -> fwav.v1.FeasibilityKind
-	4,  // 15: fwav.v1.FeasibilitySummary.intervals:type_name -> fwav.v1.FeasibilityInterval
-	3,  // 16: fwav.v1.EvaluateFlatnessResponse.samples:type_name -> fwav.v1.FlatnessSample
-	5,  // 17: fwav.v1.EvaluateFlatnessResponse.feasibility:type_name -> fwav.v1.FeasibilitySummary
-	2,  // 18: fwav.v1.FlatnessService.EvaluateFlatness:input_type -> fwav.v1.EvaluateFlatnessRequest
-	6,  // 19: fwav.v1.FlatnessService.EvaluateFlatness:output_type -> fwav.v1.EvaluateFlatnessResponse
-	19, // [19:20] is the sub-list for method output_type
-	18, // [18:19] is the sub-list for method input_type
-	18, // [18:18] is the sub-list for extension type_name
-	18, // [18:18] is the sub-list for extension extendee
-	0,  // [0:18] is the sub-list for field type_name
+	5,  // 15: fwav.v1.FeasibilitySummary.intervals:type_name -> fwav.v1.FeasibilityInterval
+	4,  // 16: fwav.v1.EvaluateFlatnessResponse.samples:type_name -> fwav.v1.FlatnessSample
+	6,  // 17: fwav.v1.EvaluateFlatnessResponse.feasibility:type_name -> fwav.v1.FeasibilitySummary
+	1,  // 18: fwav.v1.EvaluateFlatnessResponse.status:type_name -> fwav.v1.FlatnessStatus
+	3,  // 19: fwav.v1.StreamFlatnessRequest.request:type_name -> fwav.v1.EvaluateFlatnessRequest
+	4,  // 20: fwav.v1.FlatnessChunk.samples:type_name -> fwav.v1.FlatnessSample
+	1,  // 21: fwav.v1.FlatnessSummary.status:type_name -> fwav.v1.FlatnessStatus
+	6,  // 22: fwav.v1.FlatnessSummary.feasibility:type_name -> fwav.v1.FeasibilitySummary
+	9,  // 23: fwav.v1.StreamFlatnessResponse.chunk:type_name -> fwav.v1.FlatnessChunk
+	10, // 24: fwav.v1.StreamFlatnessResponse.summary:type_name -> fwav.v1.FlatnessSummary
+	3,  // 25: fwav.v1.FlatnessService.EvaluateFlatness:input_type -> fwav.v1.EvaluateFlatnessRequest
+	8,  // 26: fwav.v1.FlatnessService.StreamFlatness:input_type -> fwav.v1.StreamFlatnessRequest
+	7,  // 27: fwav.v1.FlatnessService.EvaluateFlatness:output_type -> fwav.v1.EvaluateFlatnessResponse
+	11, // 28: fwav.v1.FlatnessService.StreamFlatness:output_type -> fwav.v1.StreamFlatnessResponse
+	27, // [27:29] is the sub-list for method output_type
+	25, // [25:27] is the sub-list for method input_type
+	25, // [25:25] is the sub-list for extension type_name
+	25, // [25:25] is the sub-list for extension extendee
+	0,  // [0:25] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_flatness_proto_init() }
@@ -831,13 +1284,24 @@ func file_fwav_v1_flatness_proto_init() {
 	file_fwav_v1_common_proto_init()
 	file_fwav_v1_flatness_proto_msgTypes[0].OneofWrappers = []any{}
 	file_fwav_v1_flatness_proto_msgTypes[1].OneofWrappers = []any{}
+	file_fwav_v1_flatness_proto_msgTypes[3].OneofWrappers = []any{
+		(*FeasibilityInterval_MaxExcessHz)(nil),
+		(*FeasibilityInterval_MaxExcessRad)(nil),
+		(*FeasibilityInterval_MaxExcessN)(nil),
+		(*FeasibilityInterval_NoTorqueAuthority)(nil),
+	}
+	file_fwav_v1_flatness_proto_msgTypes[6].OneofWrappers = []any{}
+	file_fwav_v1_flatness_proto_msgTypes[9].OneofWrappers = []any{
+		(*StreamFlatnessResponse_Chunk)(nil),
+		(*StreamFlatnessResponse_Summary)(nil),
+	}
 	type x struct{}
 	out := protoimpl.TypeBuilder{
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_flatness_proto_rawDesc), len(file_fwav_v1_flatness_proto_rawDesc)),
-			NumEnums:      1,
-			NumMessages:   6,
+			NumEnums:      2,
+			NumMessages:   10,
 			NumExtensions: 0,
 			NumServices:   1,
 		},

@@ -22,6 +22,7 @@ const _ = grpc.SupportPackageIsVersion9
 
 const (
 	FlatnessService_EvaluateFlatness_FullMethodName = "/fwav.v1.FlatnessService/EvaluateFlatness"
+	FlatnessService_StreamFlatness_FullMethodName   = "/fwav.v1.FlatnessService/StreamFlatness"
 )
 
 // FlatnessServiceClient is the client API for FlatnessService service.
@@ -31,8 +32,17 @@ const (
 // Maps a trajectory of flat outputs to the vehicle's states and inputs.
 type FlatnessServiceClient interface {
 	// Samples the trajectory and returns per-sample states and inputs, with a
-	// feasibility summary against the actuator ranges.
+	// feasibility summary against the actuator ranges, in one message of at
+	// most limits.max_unary_response_bytes (4 MiB, gRPC's stock receive
+	// limit; about 10 000 samples): more samples are refused up front with
+	// INVALID_ARGUMENT naming `sampling.rate_hz`; use StreamFlatness for them.
+	// Deterministic: the same request gives the same bytes.
 	EvaluateFlatness(ctx context.Context, in *EvaluateFlatnessRequest, opts ...grpc.CallOption) (*EvaluateFlatnessResponse, error)
+	// The same evaluation as a server stream: chunks of samples in time order
+	// (each message at most limits.max_stream_message_bytes), then one
+	// summary, last. Up to limits.max_flatness_samples samples. The samples
+	// and summary are those EvaluateFlatness answers for the same request.
+	StreamFlatness(ctx context.Context, in *StreamFlatnessRequest, opts ...grpc.CallOption) (grpc.ServerStreamingClient[StreamFlatnessResponse], error)
 }
 
 type flatnessServiceClient struct {
@@ -53,6 +63,25 @@ func (c *flatnessServiceClient) EvaluateFlatness(ctx context.Context, in *Evalua
 	return out, nil
 }
 
+func (c *flatnessServiceClient) StreamFlatness(ctx context.Context, in *StreamFlatnessRequest, opts ...grpc.CallOption) (grpc.ServerStreamingClient[StreamFlatnessResponse], error) {
+	cOpts := append([]grpc.CallOption{grpc.StaticMethod()}, opts...)
+	stream, err := c.cc.NewStream(ctx, &FlatnessService_ServiceDesc.Streams[0], FlatnessService_StreamFlatness_FullMethodName, cOpts...)
+	if err != nil {
+		return nil, err
+	}
+	x := &grpc.GenericClientStream[StreamFlatnessRequest, StreamFlatnessResponse]{ClientStream: stream}
+	if err := x.ClientStream.SendMsg(in); err != nil {
+		return nil, err
+	}
+	if err := x.ClientStream.CloseSend(); err != nil {
+		return nil, err
+	}
+	return x, nil
+}
+
+// This type alias is provided for backwards compatibility with existing code that references the prior non-generic stream type by name.
+type FlatnessService_StreamFlatnessClient = grpc.ServerStreamingClient[StreamFlatnessResponse]
+
 // FlatnessServiceServer is the server API for FlatnessService service.
 // All implementations must embed UnimplementedFlatnessServiceServer
 // for forward compatibility.
@@ -60,8 +89,17 @@ func (c *flatnessServiceClient) EvaluateFlatness(ctx context.Context, in *Evalua
 // Maps a trajectory of flat outputs to the vehicle's states and inputs.
 type FlatnessServiceServer interface {
 	// Samples the trajectory and returns per-sample states and inputs, with a
-	// feasibility summary against the actuator ranges.
+	// feasibility summary against the actuator ranges, in one message of at
+	// most limits.max_unary_response_bytes (4 MiB, gRPC's stock receive
+	// limit; about 10 000 samples): more samples are refused up front with
+	// INVALID_ARGUMENT naming `sampling.rate_hz`; use StreamFlatness for them.
+	// Deterministic: the same request gives the same bytes.
 	EvaluateFlatness(context.Context, *EvaluateFlatnessRequest) (*EvaluateFlatnessResponse, error)
+	// The same evaluation as a server stream: chunks of samples in time order
+	// (each message at most limits.max_stream_message_bytes), then one
+	// summary, last. Up to limits.max_flatness_samples samples. The samples
+	// and summary are those EvaluateFlatness answers for the same request.
+	StreamFlatness(*StreamFlatnessRequest, grpc.ServerStreamingServer[StreamFlatnessResponse]) error
 	mustEmbedUnimplementedFlatnessServiceServer()
 }
 
@@ -74,6 +112,9 @@ type UnimplementedFlatnessServiceServer struct{}
 
 func (UnimplementedFlatnessServiceServer) EvaluateFlatness(context.Context, *EvaluateFlatnessRequest) (*EvaluateFlatnessResponse, error) {
 	return nil, status.Error(codes.Unimplemented, "method EvaluateFlatness not implemented")
+}
+func (UnimplementedFlatnessServiceServer) StreamFlatness(*StreamFlatnessRequest, grpc.ServerStreamingServer[StreamFlatnessResponse]) error {
+	return status.Error(codes.Unimplemented, "method StreamFlatness not implemented")
 }
 func (UnimplementedFlatnessServiceServer) mustEmbedUnimplementedFlatnessServiceServer() {}
 func (UnimplementedFlatnessServiceServer) testEmbeddedByValue()                         {}
@@ -114,6 +155,17 @@ func _FlatnessService_EvaluateFlatness_Handler(srv interface{}, ctx context.Cont
 	return interceptor(ctx, in, info, handler)
 }
 
+func _FlatnessService_StreamFlatness_Handler(srv interface{}, stream grpc.ServerStream) error {
+	m := new(StreamFlatnessRequest)
+	if err := stream.RecvMsg(m); err != nil {
+		return err
+	}
+	return srv.(FlatnessServiceServer).StreamFlatness(m, &grpc.GenericServerStream[StreamFlatnessRequest, StreamFlatnessResponse]{ServerStream: stream})
+}
+
+// This type alias is provided for backwards compatibility with existing code that references the prior non-generic stream type by name.
+type FlatnessService_StreamFlatnessServer = grpc.ServerStreamingServer[StreamFlatnessResponse]
+
 // FlatnessService_ServiceDesc is the grpc.ServiceDesc for FlatnessService service.
 // It's only intended for direct use with grpc.RegisterService,
 // and not to be introspected or modified (even as a copy)
@@ -126,6 +178,12 @@ var FlatnessService_ServiceDesc = grpc.ServiceDesc{
 			Handler:    _FlatnessService_EvaluateFlatness_Handler,
 		},
 	},
-	Streams:  []grpc.StreamDesc{},
+	Streams: []grpc.StreamDesc{
+		{
+			StreamName:    "StreamFlatness",
+			Handler:       _FlatnessService_StreamFlatness_Handler,
+			ServerStreams: true,
+		},
+	},
 	Metadata: "fwav/v1/flatness.proto",
 }

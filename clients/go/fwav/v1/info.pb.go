@@ -73,7 +73,8 @@ type ServerLimits struct {
 	MaxWaypoints uint32 `protobuf:"varint,2,opt,name=max_waypoints,json=maxWaypoints,proto3" json:"max_waypoints,omitempty"`
 	// Most obstacles in a planning request.
 	MaxObstacles uint32 `protobuf:"varint,3,opt,name=max_obstacles,json=maxObstacles,proto3" json:"max_obstacles,omitempty"`
-	// Most samples a flatness request may produce.
+	// Most samples a StreamFlatness request may produce (EvaluateFlatness is
+	// also bounded by max_unary_response_bytes).
 	MaxFlatnessSamples uint32 `protobuf:"varint,4,opt,name=max_flatness_samples,json=maxFlatnessSamples,proto3" json:"max_flatness_samples,omitempty"`
 	// Most concurrent TrackControl sessions.
 	MaxControlSessions uint32 `protobuf:"varint,5,opt,name=max_control_sessions,json=maxControlSessions,proto3" json:"max_control_sessions,omitempty"`
@@ -81,16 +82,14 @@ type ServerLimits struct {
 	MaxSimulationDurationS float64 `protobuf:"fixed64,6,opt,name=max_simulation_duration_s,json=maxSimulationDurationS,proto3" json:"max_simulation_duration_s,omitempty"`
 	// Most recorded samples in an evaluation request.
 	MaxRecordedSamples uint32 `protobuf:"varint,7,opt,name=max_recorded_samples,json=maxRecordedSamples,proto3" json:"max_recorded_samples,omitempty"`
-	// Largest request or response message, bytes; answers made of many
-	// samples (flatness samples, simulation traces) that would not fit are
-	// refused up front naming the sampling field.
+	// Largest request message, bytes.
 	MaxMessageBytes uint32 `protobuf:"varint,8,opt,name=max_message_bytes,json=maxMessageBytes,proto3" json:"max_message_bytes,omitempty"`
 	// Most polynomial coefficients per axis of one trajectory segment
 	// (degree + 1), in every request that carries a trajectory.
 	MaxCoefficientsPerSegment uint32 `protobuf:"varint,9,opt,name=max_coefficients_per_segment,json=maxCoefficientsPerSegment,proto3" json:"max_coefficients_per_segment,omitempty"`
 	// Most constraint units of a planning request with any limit or obstacle:
-	// segments x (obstacles + limits set, each of max_horizontal_speed_mps,
-	// max_vertical_speed_mps, max_acceleration_mps2 and max_heading_rate_radps
+	// segments x (obstacles + limits set, each of max_horizontal_speed_m_per_s,
+	// max_vertical_speed_m_per_s, max_acceleration_m_per_s2 and max_heading_rate_rad_per_s
 	// counting one). Problems without limits or obstacles are bounded by
 	// max_segments only.
 	MaxPlanConstraintUnits uint32 `protobuf:"varint,10,opt,name=max_plan_constraint_units,json=maxPlanConstraintUnits,proto3" json:"max_plan_constraint_units,omitempty"`
@@ -103,8 +102,18 @@ type ServerLimits struct {
 	// Most of those calls waiting for a slot (each until its deadline at
 	// most); beyond that a call is refused at once with RESOURCE_EXHAUSTED.
 	MaxQueuedWork uint32 `protobuf:"varint,13,opt,name=max_queued_work,json=maxQueuedWork,proto3" json:"max_queued_work,omitempty"`
-	unknownFields protoimpl.UnknownFields
-	sizeCache     protoimpl.SizeCache
+	// Largest unary answer, bytes: 4 MiB, gRPC's stock receive limit, so plain
+	// generated stubs and grpcurl read every answer. EvaluateFlatness and
+	// SimulateFlight requests whose samples would not fit are refused up
+	// front naming the sampling field; StreamFlatness and StreamSimulation
+	// carry the long ones.
+	MaxUnaryResponseBytes uint32 `protobuf:"varint,14,opt,name=max_unary_response_bytes,json=maxUnaryResponseBytes,proto3" json:"max_unary_response_bytes,omitempty"`
+	// Largest message of StreamFlatness and StreamSimulation, bytes (1 MiB).
+	MaxStreamMessageBytes uint32 `protobuf:"varint,15,opt,name=max_stream_message_bytes,json=maxStreamMessageBytes,proto3" json:"max_stream_message_bytes,omitempty"`
+	// Most trace samples a StreamSimulation may produce.
+	MaxTraceSamples uint32 `protobuf:"varint,16,opt,name=max_trace_samples,json=maxTraceSamples,proto3" json:"max_trace_samples,omitempty"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
 }
 
 func (x *ServerLimits) Reset() {
@@ -228,6 +237,27 @@ func (x *ServerLimits) GetMaxQueuedWork() uint32 {
 	return 0
 }
 
+func (x *ServerLimits) GetMaxUnaryResponseBytes() uint32 {
+	if x != nil {
+		return x.MaxUnaryResponseBytes
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxStreamMessageBytes() uint32 {
+	if x != nil {
+		return x.MaxStreamMessageBytes
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxTraceSamples() uint32 {
+	if x != nil {
+		return x.MaxTraceSamples
+	}
+	return 0
+}
+
 // Server information.
 type GetServerInfoResponse struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -245,8 +275,18 @@ type GetServerInfoResponse struct {
 	Limits *ServerLimits `protobuf:"bytes,6,opt,name=limits,proto3" json:"limits,omitempty"`
 	// Fully qualified names of the RPCs this build implements.
 	ImplementedRpcs []string `protobuf:"bytes,7,rep,name=implemented_rpcs,json=implementedRpcs,proto3" json:"implemented_rpcs,omitempty"`
-	unknownFields   protoimpl.UnknownFields
-	sizeCache       protoimpl.SizeCache
+	// The features this server supports (Feature names in lower case without
+	// the prefix, e.g. "action_ack").
+	SupportedFeatures []string `protobuf:"bytes,8,rep,name=supported_features,json=supportedFeatures,proto3" json:"supported_features,omitempty"`
+	// The defaults of a SessionStart: every optional field set (its
+	// state_estimation with every option), no trajectory.
+	DefaultSessionStart *SessionStart `protobuf:"bytes,9,opt,name=default_session_start,json=defaultSessionStart,proto3" json:"default_session_start,omitempty"`
+	// The default planning options, every optional field set.
+	DefaultPlanOptions *PlanOptions `protobuf:"bytes,10,opt,name=default_plan_options,json=defaultPlanOptions,proto3" json:"default_plan_options,omitempty"`
+	// The default heading-rate threshold of PlanLimits, m/s.
+	DefaultHeadingRateMinSpeedMPerS float64 `protobuf:"fixed64,11,opt,name=default_heading_rate_min_speed_m_per_s,json=defaultHeadingRateMinSpeedMPerS,proto3" json:"default_heading_rate_min_speed_m_per_s,omitempty"`
+	unknownFields                   protoimpl.UnknownFields
+	sizeCache                       protoimpl.SizeCache
 }
 
 func (x *GetServerInfoResponse) Reset() {
@@ -328,12 +368,40 @@ func (x *GetServerInfoResponse) GetImplementedRpcs() []string {
 	return nil
 }
 
+func (x *GetServerInfoResponse) GetSupportedFeatures() []string {
+	if x != nil {
+		return x.SupportedFeatures
+	}
+	return nil
+}
+
+func (x *GetServerInfoResponse) GetDefaultSessionStart() *SessionStart {
+	if x != nil {
+		return x.DefaultSessionStart
+	}
+	return nil
+}
+
+func (x *GetServerInfoResponse) GetDefaultPlanOptions() *PlanOptions {
+	if x != nil {
+		return x.DefaultPlanOptions
+	}
+	return nil
+}
+
+func (x *GetServerInfoResponse) GetDefaultHeadingRateMinSpeedMPerS() float64 {
+	if x != nil {
+		return x.DefaultHeadingRateMinSpeedMPerS
+	}
+	return 0
+}
+
 var File_fwav_v1_info_proto protoreflect.FileDescriptor
 
 const file_fwav_v1_info_proto_rawDesc = "" +
 	"\n" +
-	"\x12fwav/v1/info.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\x1a\x15fwav/v1/control.proto\"\x16\n" +
-	"\x14GetServerInfoRequest\"\xf2\x04\n" +
+	"\x12fwav/v1/info.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\x1a\x15fwav/v1/control.proto\x1a\x16fwav/v1/planning.proto\"\x16\n" +
+	"\x14GetServerInfoRequest\"\x90\x06\n" +
 	"\fServerLimits\x12!\n" +
 	"\fmax_segments\x18\x01 \x01(\rR\vmaxSegments\x12#\n" +
 	"\rmax_waypoints\x18\x02 \x01(\rR\fmaxWaypoints\x12#\n" +
@@ -348,7 +416,10 @@ const file_fwav_v1_info_proto_rawDesc = "" +
 	" \x01(\rR\x16maxPlanConstraintUnits\x12$\n" +
 	"\x0ecall_timeout_s\x18\v \x01(\x01R\fcallTimeoutS\x12.\n" +
 	"\x13max_concurrent_work\x18\f \x01(\rR\x11maxConcurrentWork\x12&\n" +
-	"\x0fmax_queued_work\x18\r \x01(\rR\rmaxQueuedWork\"\xd3\x02\n" +
+	"\x0fmax_queued_work\x18\r \x01(\rR\rmaxQueuedWork\x127\n" +
+	"\x18max_unary_response_bytes\x18\x0e \x01(\rR\x15maxUnaryResponseBytes\x127\n" +
+	"\x18max_stream_message_bytes\x18\x0f \x01(\rR\x15maxStreamMessageBytes\x12*\n" +
+	"\x11max_trace_samples\x18\x10 \x01(\rR\x0fmaxTraceSamples\"\xe6\x04\n" +
 	"\x15GetServerInfoResponse\x12%\n" +
 	"\x0eserver_version\x18\x01 \x01(\tR\rserverVersion\x12\x1f\n" +
 	"\vapi_version\x18\x02 \x01(\tR\n" +
@@ -357,7 +428,12 @@ const file_fwav_v1_info_proto_rawDesc = "" +
 	"\x0fdefault_vehicle\x18\x04 \x01(\v2\x1a.fwav.v1.VehicleParametersR\x0edefaultVehicle\x12=\n" +
 	"\rdefault_gains\x18\x05 \x01(\v2\x18.fwav.v1.ControllerGainsR\fdefaultGains\x12-\n" +
 	"\x06limits\x18\x06 \x01(\v2\x15.fwav.v1.ServerLimitsR\x06limits\x12)\n" +
-	"\x10implemented_rpcs\x18\a \x03(\tR\x0fimplementedRpcs2]\n" +
+	"\x10implemented_rpcs\x18\a \x03(\tR\x0fimplementedRpcs\x12-\n" +
+	"\x12supported_features\x18\b \x03(\tR\x11supportedFeatures\x12I\n" +
+	"\x15default_session_start\x18\t \x01(\v2\x15.fwav.v1.SessionStartR\x13defaultSessionStart\x12F\n" +
+	"\x14default_plan_options\x18\n" +
+	" \x01(\v2\x14.fwav.v1.PlanOptionsR\x12defaultPlanOptions\x12O\n" +
+	"&default_heading_rate_min_speed_m_per_s\x18\v \x01(\x01R\x1fdefaultHeadingRateMinSpeedMPerS2]\n" +
 	"\vInfoService\x12N\n" +
 	"\rGetServerInfo\x12\x1d.fwav.v1.GetServerInfoRequest\x1a\x1e.fwav.v1.GetServerInfoResponseb\x06proto3"
 
@@ -380,18 +456,22 @@ var file_fwav_v1_info_proto_goTypes = []any{
 	(*GetServerInfoResponse)(nil), // 2: fwav.v1.GetServerInfoResponse
 	(*VehicleParameters)(nil),     // 3: fwav.v1.VehicleParameters
 	(*ControllerGains)(nil),       // 4: fwav.v1.ControllerGains
+	(*SessionStart)(nil),          // 5: fwav.v1.SessionStart
+	(*PlanOptions)(nil),           // 6: fwav.v1.PlanOptions
 }
 var file_fwav_v1_info_proto_depIdxs = []int32{
 	3, // 0: fwav.v1.GetServerInfoResponse.default_vehicle:type_name -> fwav.v1.VehicleParameters
 	4, // 1: fwav.v1.GetServerInfoResponse.default_gains:type_name -> fwav.v1.ControllerGains
 	1, // 2: fwav.v1.GetServerInfoResponse.limits:type_name -> fwav.v1.ServerLimits
-	0, // 3: fwav.v1.InfoService.GetServerInfo:input_type -> fwav.v1.GetServerInfoRequest
-	2, // 4: fwav.v1.InfoService.GetServerInfo:output_type -> fwav.v1.GetServerInfoResponse
-	4, // [4:5] is the sub-list for method output_type
-	3, // [3:4] is the sub-list for method input_type
-	3, // [3:3] is the sub-list for extension type_name
-	3, // [3:3] is the sub-list for extension extendee
-	0, // [0:3] is the sub-list for field type_name
+	5, // 3: fwav.v1.GetServerInfoResponse.default_session_start:type_name -> fwav.v1.SessionStart
+	6, // 4: fwav.v1.GetServerInfoResponse.default_plan_options:type_name -> fwav.v1.PlanOptions
+	0, // 5: fwav.v1.InfoService.GetServerInfo:input_type -> fwav.v1.GetServerInfoRequest
+	2, // 6: fwav.v1.InfoService.GetServerInfo:output_type -> fwav.v1.GetServerInfoResponse
+	6, // [6:7] is the sub-list for method output_type
+	5, // [5:6] is the sub-list for method input_type
+	5, // [5:5] is the sub-list for extension type_name
+	5, // [5:5] is the sub-list for extension extendee
+	0, // [0:5] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_info_proto_init() }
@@ -401,6 +481,7 @@ func file_fwav_v1_info_proto_init() {
 	}
 	file_fwav_v1_common_proto_init()
 	file_fwav_v1_control_proto_init()
+	file_fwav_v1_planning_proto_init()
 	type x struct{}
 	out := protoimpl.TypeBuilder{
 		File: protoimpl.DescBuilder{

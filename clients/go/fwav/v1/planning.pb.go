@@ -91,7 +91,8 @@ const (
 	// A trajectory that keeps every constraint for all t (certified).
 	PlanStatus_PLAN_STATUS_OK PlanStatus = 1
 	// No trajectory satisfies the constraints with this timing and
-	// parametrisation; `reason` names the binding constraint.
+	// parametrisation; `reason` names the binding constraint, `violations`
+	// lists it.
 	PlanStatus_PLAN_STATUS_INFEASIBLE PlanStatus = 2
 	// The iteration limit was reached before a certified solution was found.
 	PlanStatus_PLAN_STATUS_NOT_CONVERGED PlanStatus = 3
@@ -213,31 +214,77 @@ func (ConstraintKind) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{2}
 }
 
-// A boundary state (start or goal) in the inertial frame. Absent derivatives
-// default to zero (rest) unless the matching `free_*` flag is set.
+// Marks a boundary derivative as free (left to the optimiser). No fields.
+type Free struct {
+	state         protoimpl.MessageState `protogen:"open.v1"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *Free) Reset() {
+	*x = Free{}
+	mi := &file_fwav_v1_planning_proto_msgTypes[0]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *Free) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*Free) ProtoMessage() {}
+
+func (x *Free) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_planning_proto_msgTypes[0]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use Free.ProtoReflect.Descriptor instead.
+func (*Free) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{0}
+}
+
+// A boundary state (start or goal) in the inertial frame. Each derivative is
+// either fixed to a value or free; absent, it is fixed to zero (rest).
 type BoundaryState struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// Position, m, inertial frame. Required.
 	PositionM *Vector3 `protobuf:"bytes,1,opt,name=position_m,json=positionM,proto3" json:"position_m,omitempty"`
-	// Velocity, m/s, inertial frame. Absent: zero, or free if free_velocity.
-	VelocityMps *Vector3 `protobuf:"bytes,2,opt,name=velocity_mps,json=velocityMps,proto3" json:"velocity_mps,omitempty"`
-	// Acceleration, m/s^2, inertial frame. Absent: zero, or free if free_acceleration.
-	AccelerationMps2 *Vector3 `protobuf:"bytes,3,opt,name=acceleration_mps2,json=accelerationMps2,proto3" json:"acceleration_mps2,omitempty"`
-	// Jerk, m/s^3, inertial frame. Absent: zero, or free if free_jerk.
-	JerkMps3 *Vector3 `protobuf:"bytes,4,opt,name=jerk_mps3,json=jerkMps3,proto3" json:"jerk_mps3,omitempty"`
-	// Leave the velocity unconstrained (velocity_mps must be absent).
-	FreeVelocity bool `protobuf:"varint,5,opt,name=free_velocity,json=freeVelocity,proto3" json:"free_velocity,omitempty"`
-	// Leave the acceleration unconstrained (acceleration_mps2 must be absent).
-	FreeAcceleration bool `protobuf:"varint,6,opt,name=free_acceleration,json=freeAcceleration,proto3" json:"free_acceleration,omitempty"`
-	// Leave the jerk unconstrained (jerk_mps3 must be absent).
-	FreeJerk      bool `protobuf:"varint,7,opt,name=free_jerk,json=freeJerk,proto3" json:"free_jerk,omitempty"`
+	// The velocity: fixed or free. Absent: zero.
+	//
+	// Types that are valid to be assigned to Velocity:
+	//
+	//	*BoundaryState_VelocityMPerS
+	//	*BoundaryState_FreeVelocity
+	Velocity isBoundaryState_Velocity `protobuf_oneof:"velocity"`
+	// The acceleration: fixed or free. Absent: zero.
+	//
+	// Types that are valid to be assigned to Acceleration:
+	//
+	//	*BoundaryState_AccelerationMPerS2
+	//	*BoundaryState_FreeAcceleration
+	Acceleration isBoundaryState_Acceleration `protobuf_oneof:"acceleration"`
+	// The jerk: fixed or free. Absent: zero.
+	//
+	// Types that are valid to be assigned to Jerk:
+	//
+	//	*BoundaryState_JerkMPerS3
+	//	*BoundaryState_FreeJerk
+	Jerk          isBoundaryState_Jerk `protobuf_oneof:"jerk"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
 
 func (x *BoundaryState) Reset() {
 	*x = BoundaryState{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[0]
+	mi := &file_fwav_v1_planning_proto_msgTypes[1]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -249,7 +296,7 @@ func (x *BoundaryState) String() string {
 func (*BoundaryState) ProtoMessage() {}
 
 func (x *BoundaryState) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[0]
+	mi := &file_fwav_v1_planning_proto_msgTypes[1]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -262,7 +309,7 @@ func (x *BoundaryState) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use BoundaryState.ProtoReflect.Descriptor instead.
 func (*BoundaryState) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{0}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{1}
 }
 
 func (x *BoundaryState) GetPositionM() *Vector3 {
@@ -272,47 +319,134 @@ func (x *BoundaryState) GetPositionM() *Vector3 {
 	return nil
 }
 
-func (x *BoundaryState) GetVelocityMps() *Vector3 {
+func (x *BoundaryState) GetVelocity() isBoundaryState_Velocity {
 	if x != nil {
-		return x.VelocityMps
+		return x.Velocity
 	}
 	return nil
 }
 
-func (x *BoundaryState) GetAccelerationMps2() *Vector3 {
+func (x *BoundaryState) GetVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.AccelerationMps2
+		if x, ok := x.Velocity.(*BoundaryState_VelocityMPerS); ok {
+			return x.VelocityMPerS
+		}
 	}
 	return nil
 }
 
-func (x *BoundaryState) GetJerkMps3() *Vector3 {
+func (x *BoundaryState) GetFreeVelocity() *Free {
 	if x != nil {
-		return x.JerkMps3
+		if x, ok := x.Velocity.(*BoundaryState_FreeVelocity); ok {
+			return x.FreeVelocity
+		}
 	}
 	return nil
 }
 
-func (x *BoundaryState) GetFreeVelocity() bool {
+func (x *BoundaryState) GetAcceleration() isBoundaryState_Acceleration {
 	if x != nil {
-		return x.FreeVelocity
+		return x.Acceleration
 	}
-	return false
+	return nil
 }
 
-func (x *BoundaryState) GetFreeAcceleration() bool {
+func (x *BoundaryState) GetAccelerationMPerS2() *Vector3 {
 	if x != nil {
-		return x.FreeAcceleration
+		if x, ok := x.Acceleration.(*BoundaryState_AccelerationMPerS2); ok {
+			return x.AccelerationMPerS2
+		}
 	}
-	return false
+	return nil
 }
 
-func (x *BoundaryState) GetFreeJerk() bool {
+func (x *BoundaryState) GetFreeAcceleration() *Free {
 	if x != nil {
-		return x.FreeJerk
+		if x, ok := x.Acceleration.(*BoundaryState_FreeAcceleration); ok {
+			return x.FreeAcceleration
+		}
 	}
-	return false
+	return nil
 }
+
+func (x *BoundaryState) GetJerk() isBoundaryState_Jerk {
+	if x != nil {
+		return x.Jerk
+	}
+	return nil
+}
+
+func (x *BoundaryState) GetJerkMPerS3() *Vector3 {
+	if x != nil {
+		if x, ok := x.Jerk.(*BoundaryState_JerkMPerS3); ok {
+			return x.JerkMPerS3
+		}
+	}
+	return nil
+}
+
+func (x *BoundaryState) GetFreeJerk() *Free {
+	if x != nil {
+		if x, ok := x.Jerk.(*BoundaryState_FreeJerk); ok {
+			return x.FreeJerk
+		}
+	}
+	return nil
+}
+
+type isBoundaryState_Velocity interface {
+	isBoundaryState_Velocity()
+}
+
+type BoundaryState_VelocityMPerS struct {
+	// Fixed velocity, m/s, inertial frame.
+	VelocityMPerS *Vector3 `protobuf:"bytes,2,opt,name=velocity_m_per_s,json=velocityMPerS,proto3,oneof"`
+}
+
+type BoundaryState_FreeVelocity struct {
+	// Velocity left unconstrained.
+	FreeVelocity *Free `protobuf:"bytes,5,opt,name=free_velocity,json=freeVelocity,proto3,oneof"`
+}
+
+func (*BoundaryState_VelocityMPerS) isBoundaryState_Velocity() {}
+
+func (*BoundaryState_FreeVelocity) isBoundaryState_Velocity() {}
+
+type isBoundaryState_Acceleration interface {
+	isBoundaryState_Acceleration()
+}
+
+type BoundaryState_AccelerationMPerS2 struct {
+	// Fixed acceleration, m/s^2, inertial frame.
+	AccelerationMPerS2 *Vector3 `protobuf:"bytes,3,opt,name=acceleration_m_per_s2,json=accelerationMPerS2,proto3,oneof"`
+}
+
+type BoundaryState_FreeAcceleration struct {
+	// Acceleration left unconstrained.
+	FreeAcceleration *Free `protobuf:"bytes,6,opt,name=free_acceleration,json=freeAcceleration,proto3,oneof"`
+}
+
+func (*BoundaryState_AccelerationMPerS2) isBoundaryState_Acceleration() {}
+
+func (*BoundaryState_FreeAcceleration) isBoundaryState_Acceleration() {}
+
+type isBoundaryState_Jerk interface {
+	isBoundaryState_Jerk()
+}
+
+type BoundaryState_JerkMPerS3 struct {
+	// Fixed jerk, m/s^3, inertial frame.
+	JerkMPerS3 *Vector3 `protobuf:"bytes,4,opt,name=jerk_m_per_s3,json=jerkMPerS3,proto3,oneof"`
+}
+
+type BoundaryState_FreeJerk struct {
+	// Jerk left unconstrained.
+	FreeJerk *Free `protobuf:"bytes,7,opt,name=free_jerk,json=freeJerk,proto3,oneof"`
+}
+
+func (*BoundaryState_JerkMPerS3) isBoundaryState_Jerk() {}
+
+func (*BoundaryState_FreeJerk) isBoundaryState_Jerk() {}
 
 // An intermediate point the trajectory must pass through.
 type Waypoint struct {
@@ -330,7 +464,7 @@ type Waypoint struct {
 
 func (x *Waypoint) Reset() {
 	*x = Waypoint{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[1]
+	mi := &file_fwav_v1_planning_proto_msgTypes[2]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -342,7 +476,7 @@ func (x *Waypoint) String() string {
 func (*Waypoint) ProtoMessage() {}
 
 func (x *Waypoint) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[1]
+	mi := &file_fwav_v1_planning_proto_msgTypes[2]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -355,7 +489,7 @@ func (x *Waypoint) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use Waypoint.ProtoReflect.Descriptor instead.
 func (*Waypoint) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{1}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{2}
 }
 
 func (x *Waypoint) GetPositionM() *Vector3 {
@@ -385,7 +519,7 @@ type Sphere struct {
 
 func (x *Sphere) Reset() {
 	*x = Sphere{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[2]
+	mi := &file_fwav_v1_planning_proto_msgTypes[3]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -397,7 +531,7 @@ func (x *Sphere) String() string {
 func (*Sphere) ProtoMessage() {}
 
 func (x *Sphere) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[2]
+	mi := &file_fwav_v1_planning_proto_msgTypes[3]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -410,7 +544,7 @@ func (x *Sphere) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use Sphere.ProtoReflect.Descriptor instead.
 func (*Sphere) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{2}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{3}
 }
 
 func (x *Sphere) GetCenterM() *Vector3 {
@@ -433,7 +567,8 @@ type Cylinder struct {
 	// A point on the axis, m, inertial frame. For a finite cylinder, the
 	// centre of its axis.
 	PointM *Vector3 `protobuf:"bytes,1,opt,name=point_m,json=pointM,proto3" json:"point_m,omitempty"`
-	// Axis direction (normalised by the server; must be non-zero).
+	// Axis direction, dimensionless (normalised by the server; must be
+	// non-zero).
 	Axis *Vector3 `protobuf:"bytes,2,opt,name=axis,proto3" json:"axis,omitempty"`
 	// Radius, m; > 0.
 	RadiusM float64 `protobuf:"fixed64,3,opt,name=radius_m,json=radiusM,proto3" json:"radius_m,omitempty"`
@@ -445,7 +580,7 @@ type Cylinder struct {
 
 func (x *Cylinder) Reset() {
 	*x = Cylinder{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[3]
+	mi := &file_fwav_v1_planning_proto_msgTypes[4]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -457,7 +592,7 @@ func (x *Cylinder) String() string {
 func (*Cylinder) ProtoMessage() {}
 
 func (x *Cylinder) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[3]
+	mi := &file_fwav_v1_planning_proto_msgTypes[4]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -470,7 +605,7 @@ func (x *Cylinder) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use Cylinder.ProtoReflect.Descriptor instead.
 func (*Cylinder) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{3}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{4}
 }
 
 func (x *Cylinder) GetPointM() *Vector3 {
@@ -514,7 +649,7 @@ type Box struct {
 
 func (x *Box) Reset() {
 	*x = Box{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[4]
+	mi := &file_fwav_v1_planning_proto_msgTypes[5]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -526,7 +661,7 @@ func (x *Box) String() string {
 func (*Box) ProtoMessage() {}
 
 func (x *Box) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[4]
+	mi := &file_fwav_v1_planning_proto_msgTypes[5]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -539,7 +674,7 @@ func (x *Box) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use Box.ProtoReflect.Descriptor instead.
 func (*Box) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{4}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{5}
 }
 
 func (x *Box) GetMinM() *Vector3 {
@@ -559,7 +694,7 @@ func (x *Box) GetMaxM() *Vector3 {
 // One half-space n . p <= offset_m (n is normalised by the server).
 type HalfSpace struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// Outward normal (non-zero).
+	// Outward normal, dimensionless (normalised by the server; non-zero).
 	Normal *Vector3 `protobuf:"bytes,1,opt,name=normal,proto3" json:"normal,omitempty"`
 	// Offset, m, after normalisation of the normal: n . p <= offset_m inside.
 	OffsetM       float64 `protobuf:"fixed64,2,opt,name=offset_m,json=offsetM,proto3" json:"offset_m,omitempty"`
@@ -569,7 +704,7 @@ type HalfSpace struct {
 
 func (x *HalfSpace) Reset() {
 	*x = HalfSpace{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[5]
+	mi := &file_fwav_v1_planning_proto_msgTypes[6]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -581,7 +716,7 @@ func (x *HalfSpace) String() string {
 func (*HalfSpace) ProtoMessage() {}
 
 func (x *HalfSpace) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[5]
+	mi := &file_fwav_v1_planning_proto_msgTypes[6]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -594,7 +729,7 @@ func (x *HalfSpace) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use HalfSpace.ProtoReflect.Descriptor instead.
 func (*HalfSpace) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{5}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{6}
 }
 
 func (x *HalfSpace) GetNormal() *Vector3 {
@@ -622,7 +757,7 @@ type ConvexPolyhedron struct {
 
 func (x *ConvexPolyhedron) Reset() {
 	*x = ConvexPolyhedron{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[6]
+	mi := &file_fwav_v1_planning_proto_msgTypes[7]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -634,7 +769,7 @@ func (x *ConvexPolyhedron) String() string {
 func (*ConvexPolyhedron) ProtoMessage() {}
 
 func (x *ConvexPolyhedron) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[6]
+	mi := &file_fwav_v1_planning_proto_msgTypes[7]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -647,7 +782,7 @@ func (x *ConvexPolyhedron) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ConvexPolyhedron.ProtoReflect.Descriptor instead.
 func (*ConvexPolyhedron) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{6}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{7}
 }
 
 func (x *ConvexPolyhedron) GetHalfSpaces() []*HalfSpace {
@@ -677,7 +812,7 @@ type Obstacle struct {
 
 func (x *Obstacle) Reset() {
 	*x = Obstacle{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[7]
+	mi := &file_fwav_v1_planning_proto_msgTypes[8]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -689,7 +824,7 @@ func (x *Obstacle) String() string {
 func (*Obstacle) ProtoMessage() {}
 
 func (x *Obstacle) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[7]
+	mi := &file_fwav_v1_planning_proto_msgTypes[8]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -702,7 +837,7 @@ func (x *Obstacle) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use Obstacle.ProtoReflect.Descriptor instead.
 func (*Obstacle) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{7}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{8}
 }
 
 func (x *Obstacle) GetShape() isObstacle_Shape {
@@ -792,24 +927,24 @@ func (*Obstacle_Polyhedron) isObstacle_Shape() {}
 type PlanLimits struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// Horizontal speed limit ||(x_dot, y_dot)||, m/s; > 0.
-	MaxHorizontalSpeedMps *float64 `protobuf:"fixed64,1,opt,name=max_horizontal_speed_mps,json=maxHorizontalSpeedMps,proto3,oneof" json:"max_horizontal_speed_mps,omitempty"`
+	MaxHorizontalSpeedMPerS *float64 `protobuf:"fixed64,1,opt,name=max_horizontal_speed_m_per_s,json=maxHorizontalSpeedMPerS,proto3,oneof" json:"max_horizontal_speed_m_per_s,omitempty"`
 	// Vertical speed limit |z_dot|, m/s; > 0.
-	MaxVerticalSpeedMps *float64 `protobuf:"fixed64,2,opt,name=max_vertical_speed_mps,json=maxVerticalSpeedMps,proto3,oneof" json:"max_vertical_speed_mps,omitempty"`
+	MaxVerticalSpeedMPerS *float64 `protobuf:"fixed64,2,opt,name=max_vertical_speed_m_per_s,json=maxVerticalSpeedMPerS,proto3,oneof" json:"max_vertical_speed_m_per_s,omitempty"`
 	// Heading-rate limit |psi_dot| with psi = atan2(y_dot, x_dot), rad/s; > 0.
-	// Applied where the horizontal speed exceeds heading_rate_min_speed_mps.
-	MaxHeadingRateRadps *float64 `protobuf:"fixed64,3,opt,name=max_heading_rate_radps,json=maxHeadingRateRadps,proto3,oneof" json:"max_heading_rate_radps,omitempty"`
+	// Applied where the horizontal speed exceeds heading_rate_min_speed_m_per_s.
+	MaxHeadingRateRadPerS *float64 `protobuf:"fixed64,3,opt,name=max_heading_rate_rad_per_s,json=maxHeadingRateRadPerS,proto3,oneof" json:"max_heading_rate_rad_per_s,omitempty"`
 	// Horizontal speed above which the heading-rate limit applies, m/s.
 	// Default 0.1.
-	HeadingRateMinSpeedMps *float64 `protobuf:"fixed64,4,opt,name=heading_rate_min_speed_mps,json=headingRateMinSpeedMps,proto3,oneof" json:"heading_rate_min_speed_mps,omitempty"`
+	HeadingRateMinSpeedMPerS *float64 `protobuf:"fixed64,4,opt,name=heading_rate_min_speed_m_per_s,json=headingRateMinSpeedMPerS,proto3,oneof" json:"heading_rate_min_speed_m_per_s,omitempty"`
 	// Acceleration norm limit ||sigma_ddot||, m/s^2; > 0.
-	MaxAccelerationMps2 *float64 `protobuf:"fixed64,5,opt,name=max_acceleration_mps2,json=maxAccelerationMps2,proto3,oneof" json:"max_acceleration_mps2,omitempty"`
-	unknownFields       protoimpl.UnknownFields
-	sizeCache           protoimpl.SizeCache
+	MaxAccelerationMPerS2 *float64 `protobuf:"fixed64,5,opt,name=max_acceleration_m_per_s2,json=maxAccelerationMPerS2,proto3,oneof" json:"max_acceleration_m_per_s2,omitempty"`
+	unknownFields         protoimpl.UnknownFields
+	sizeCache             protoimpl.SizeCache
 }
 
 func (x *PlanLimits) Reset() {
 	*x = PlanLimits{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[8]
+	mi := &file_fwav_v1_planning_proto_msgTypes[9]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -821,7 +956,7 @@ func (x *PlanLimits) String() string {
 func (*PlanLimits) ProtoMessage() {}
 
 func (x *PlanLimits) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[8]
+	mi := &file_fwav_v1_planning_proto_msgTypes[9]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -834,40 +969,40 @@ func (x *PlanLimits) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PlanLimits.ProtoReflect.Descriptor instead.
 func (*PlanLimits) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{8}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{9}
 }
 
-func (x *PlanLimits) GetMaxHorizontalSpeedMps() float64 {
-	if x != nil && x.MaxHorizontalSpeedMps != nil {
-		return *x.MaxHorizontalSpeedMps
+func (x *PlanLimits) GetMaxHorizontalSpeedMPerS() float64 {
+	if x != nil && x.MaxHorizontalSpeedMPerS != nil {
+		return *x.MaxHorizontalSpeedMPerS
 	}
 	return 0
 }
 
-func (x *PlanLimits) GetMaxVerticalSpeedMps() float64 {
-	if x != nil && x.MaxVerticalSpeedMps != nil {
-		return *x.MaxVerticalSpeedMps
+func (x *PlanLimits) GetMaxVerticalSpeedMPerS() float64 {
+	if x != nil && x.MaxVerticalSpeedMPerS != nil {
+		return *x.MaxVerticalSpeedMPerS
 	}
 	return 0
 }
 
-func (x *PlanLimits) GetMaxHeadingRateRadps() float64 {
-	if x != nil && x.MaxHeadingRateRadps != nil {
-		return *x.MaxHeadingRateRadps
+func (x *PlanLimits) GetMaxHeadingRateRadPerS() float64 {
+	if x != nil && x.MaxHeadingRateRadPerS != nil {
+		return *x.MaxHeadingRateRadPerS
 	}
 	return 0
 }
 
-func (x *PlanLimits) GetHeadingRateMinSpeedMps() float64 {
-	if x != nil && x.HeadingRateMinSpeedMps != nil {
-		return *x.HeadingRateMinSpeedMps
+func (x *PlanLimits) GetHeadingRateMinSpeedMPerS() float64 {
+	if x != nil && x.HeadingRateMinSpeedMPerS != nil {
+		return *x.HeadingRateMinSpeedMPerS
 	}
 	return 0
 }
 
-func (x *PlanLimits) GetMaxAccelerationMps2() float64 {
-	if x != nil && x.MaxAccelerationMps2 != nil {
-		return *x.MaxAccelerationMps2
+func (x *PlanLimits) GetMaxAccelerationMPerS2() float64 {
+	if x != nil && x.MaxAccelerationMPerS2 != nil {
+		return *x.MaxAccelerationMPerS2
 	}
 	return 0
 }
@@ -881,9 +1016,10 @@ type PlanOptions struct {
 	// Continuity order at joints: 1 velocity, 2 acceleration, 3 jerk, ...
 	// Must be < degree. Default 3 (the paper's text); 2 reproduces the authors' code.
 	ContinuityOrder *uint32 `protobuf:"varint,2,opt,name=continuity_order,json=continuityOrder,proto3,oneof" json:"continuity_order,omitempty"`
-	// Weight mu_p of the snap energy. Default 1.
+	// Weight mu_p of the snap energy, dimensionless; >= 0. Default 1.
 	SnapWeight *float64 `protobuf:"fixed64,3,opt,name=snap_weight,json=snapWeight,proto3,oneof" json:"snap_weight,omitempty"`
-	// Weight mu_v of the velocity energy integral ||sigma_dot||^2. Default 0.
+	// Weight mu_v of the velocity energy integral ||sigma_dot||^2,
+	// dimensionless; >= 0. Default 0.
 	VelocityWeight *float64 `protobuf:"fixed64,4,opt,name=velocity_weight,json=velocityWeight,proto3,oneof" json:"velocity_weight,omitempty"`
 	// Safety margin added to every obstacle, m; >= 0. Default 0.
 	SafetyMarginM *float64 `protobuf:"fixed64,5,opt,name=safety_margin_m,json=safetyMarginM,proto3,oneof" json:"safety_margin_m,omitempty"`
@@ -891,7 +1027,8 @@ type PlanOptions struct {
 	TimeAllocation TimeAllocation `protobuf:"varint,6,opt,name=time_allocation,json=timeAllocation,proto3,enum=fwav.v1.TimeAllocation" json:"time_allocation,omitempty"`
 	// Total duration for TIME_ALLOCATION_TOTAL_DURATION, s; > 0.
 	TotalDurationS *float64 `protobuf:"fixed64,7,opt,name=total_duration_s,json=totalDurationS,proto3,oneof" json:"total_duration_s,omitempty"`
-	// Weight of total time for TIME_ALLOCATION_REFINED, 1/s^... Default 100.
+	// Weight of the total time for TIME_ALLOCATION_REFINED, in cost units per
+	// second (the snap energy's m^2/s^7 per s); > 0. Default 100.
 	TimeWeight *float64 `protobuf:"fixed64,8,opt,name=time_weight,json=timeWeight,proto3,oneof" json:"time_weight,omitempty"`
 	// Maximum sequential convex iterations (obstacles, heading rate). Default 30.
 	MaxIterations *uint32 `protobuf:"varint,9,opt,name=max_iterations,json=maxIterations,proto3,oneof" json:"max_iterations,omitempty"`
@@ -901,7 +1038,7 @@ type PlanOptions struct {
 
 func (x *PlanOptions) Reset() {
 	*x = PlanOptions{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[9]
+	mi := &file_fwav_v1_planning_proto_msgTypes[10]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -913,7 +1050,7 @@ func (x *PlanOptions) String() string {
 func (*PlanOptions) ProtoMessage() {}
 
 func (x *PlanOptions) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[9]
+	mi := &file_fwav_v1_planning_proto_msgTypes[10]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -926,7 +1063,7 @@ func (x *PlanOptions) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PlanOptions.ProtoReflect.Descriptor instead.
 func (*PlanOptions) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{9}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{10}
 }
 
 func (x *PlanOptions) GetDegree() uint32 {
@@ -1016,7 +1153,7 @@ type PlanTrajectoryRequest struct {
 
 func (x *PlanTrajectoryRequest) Reset() {
 	*x = PlanTrajectoryRequest{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[10]
+	mi := &file_fwav_v1_planning_proto_msgTypes[11]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1028,7 +1165,7 @@ func (x *PlanTrajectoryRequest) String() string {
 func (*PlanTrajectoryRequest) ProtoMessage() {}
 
 func (x *PlanTrajectoryRequest) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[10]
+	mi := &file_fwav_v1_planning_proto_msgTypes[11]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1041,7 +1178,7 @@ func (x *PlanTrajectoryRequest) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PlanTrajectoryRequest.ProtoReflect.Descriptor instead.
 func (*PlanTrajectoryRequest) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{10}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{11}
 }
 
 func (x *PlanTrajectoryRequest) GetStart() *BoundaryState {
@@ -1098,21 +1235,32 @@ type ConstraintViolation struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// The constraint.
 	Kind ConstraintKind `protobuf:"varint,1,opt,name=kind,proto3,enum=fwav.v1.ConstraintKind" json:"kind,omitempty"`
-	// Index of the obstacle for CONSTRAINT_KIND_OBSTACLE.
-	ObstacleIndex uint32 `protobuf:"varint,2,opt,name=obstacle_index,json=obstacleIndex,proto3" json:"obstacle_index,omitempty"`
+	// Index of the obstacle in the request, for CONSTRAINT_KIND_OBSTACLE
+	// (absent for every other kind).
+	ObstacleIndex *uint32 `protobuf:"varint,2,opt,name=obstacle_index,json=obstacleIndex,proto3,oneof" json:"obstacle_index,omitempty"`
 	// Time from the start of the trajectory where it binds, s.
 	TimeS float64 `protobuf:"fixed64,3,opt,name=time_s,json=timeS,proto3" json:"time_s,omitempty"`
 	// Segment index where it binds.
 	SegmentIndex uint32 `protobuf:"varint,4,opt,name=segment_index,json=segmentIndex,proto3" json:"segment_index,omitempty"`
-	// Amount by which the constraint is exceeded, in the constraint's unit.
-	Excess        float64 `protobuf:"fixed64,5,opt,name=excess,proto3" json:"excess,omitempty"`
+	// By how much the best attempt exceeds the constraint, in the unit its
+	// name says (the member matches the kind). Absent: the constraint binds
+	// (named by an infeasibility certificate) and no amount was measured.
+	//
+	// Types that are valid to be assigned to ExcessAmount:
+	//
+	//	*ConstraintViolation_ExcessMPerS
+	//	*ConstraintViolation_ExcessRadPerS
+	//	*ConstraintViolation_ExcessMPerS2
+	//	*ConstraintViolation_ExcessM
+	//	*ConstraintViolation_ExcessRelative
+	ExcessAmount  isConstraintViolation_ExcessAmount `protobuf_oneof:"excess_amount"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
 
 func (x *ConstraintViolation) Reset() {
 	*x = ConstraintViolation{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[11]
+	mi := &file_fwav_v1_planning_proto_msgTypes[12]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1124,7 +1272,7 @@ func (x *ConstraintViolation) String() string {
 func (*ConstraintViolation) ProtoMessage() {}
 
 func (x *ConstraintViolation) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[11]
+	mi := &file_fwav_v1_planning_proto_msgTypes[12]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1137,7 +1285,7 @@ func (x *ConstraintViolation) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ConstraintViolation.ProtoReflect.Descriptor instead.
 func (*ConstraintViolation) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{11}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{12}
 }
 
 func (x *ConstraintViolation) GetKind() ConstraintKind {
@@ -1148,8 +1296,8 @@ func (x *ConstraintViolation) GetKind() ConstraintKind {
 }
 
 func (x *ConstraintViolation) GetObstacleIndex() uint32 {
-	if x != nil {
-		return x.ObstacleIndex
+	if x != nil && x.ObstacleIndex != nil {
+		return *x.ObstacleIndex
 	}
 	return 0
 }
@@ -1168,12 +1316,97 @@ func (x *ConstraintViolation) GetSegmentIndex() uint32 {
 	return 0
 }
 
-func (x *ConstraintViolation) GetExcess() float64 {
+func (x *ConstraintViolation) GetExcessAmount() isConstraintViolation_ExcessAmount {
 	if x != nil {
-		return x.Excess
+		return x.ExcessAmount
+	}
+	return nil
+}
+
+func (x *ConstraintViolation) GetExcessMPerS() float64 {
+	if x != nil {
+		if x, ok := x.ExcessAmount.(*ConstraintViolation_ExcessMPerS); ok {
+			return x.ExcessMPerS
+		}
 	}
 	return 0
 }
+
+func (x *ConstraintViolation) GetExcessRadPerS() float64 {
+	if x != nil {
+		if x, ok := x.ExcessAmount.(*ConstraintViolation_ExcessRadPerS); ok {
+			return x.ExcessRadPerS
+		}
+	}
+	return 0
+}
+
+func (x *ConstraintViolation) GetExcessMPerS2() float64 {
+	if x != nil {
+		if x, ok := x.ExcessAmount.(*ConstraintViolation_ExcessMPerS2); ok {
+			return x.ExcessMPerS2
+		}
+	}
+	return 0
+}
+
+func (x *ConstraintViolation) GetExcessM() float64 {
+	if x != nil {
+		if x, ok := x.ExcessAmount.(*ConstraintViolation_ExcessM); ok {
+			return x.ExcessM
+		}
+	}
+	return 0
+}
+
+func (x *ConstraintViolation) GetExcessRelative() float64 {
+	if x != nil {
+		if x, ok := x.ExcessAmount.(*ConstraintViolation_ExcessRelative); ok {
+			return x.ExcessRelative
+		}
+	}
+	return 0
+}
+
+type isConstraintViolation_ExcessAmount interface {
+	isConstraintViolation_ExcessAmount()
+}
+
+type ConstraintViolation_ExcessMPerS struct {
+	// CONSTRAINT_KIND_HORIZONTAL_SPEED or _VERTICAL_SPEED, m/s.
+	ExcessMPerS float64 `protobuf:"fixed64,6,opt,name=excess_m_per_s,json=excessMPerS,proto3,oneof"`
+}
+
+type ConstraintViolation_ExcessRadPerS struct {
+	// CONSTRAINT_KIND_HEADING_RATE, rad/s.
+	ExcessRadPerS float64 `protobuf:"fixed64,7,opt,name=excess_rad_per_s,json=excessRadPerS,proto3,oneof"`
+}
+
+type ConstraintViolation_ExcessMPerS2 struct {
+	// CONSTRAINT_KIND_ACCELERATION, m/s^2.
+	ExcessMPerS2 float64 `protobuf:"fixed64,8,opt,name=excess_m_per_s2,json=excessMPerS2,proto3,oneof"`
+}
+
+type ConstraintViolation_ExcessM struct {
+	// CONSTRAINT_KIND_OBSTACLE: depth inside the inflated obstacle, m.
+	ExcessM float64 `protobuf:"fixed64,9,opt,name=excess_m,json=excessM,proto3,oneof"`
+}
+
+type ConstraintViolation_ExcessRelative struct {
+	// CONSTRAINT_KIND_EQUALITY: relative residual of the equality system,
+	// dimensionless.
+	ExcessRelative float64 `protobuf:"fixed64,10,opt,name=excess_relative,json=excessRelative,proto3,oneof"`
+}
+
+func (*ConstraintViolation_ExcessMPerS) isConstraintViolation_ExcessAmount() {}
+
+func (*ConstraintViolation_ExcessRadPerS) isConstraintViolation_ExcessAmount() {}
+
+func (*ConstraintViolation_ExcessMPerS2) isConstraintViolation_ExcessAmount() {}
+
+func (*ConstraintViolation_ExcessM) isConstraintViolation_ExcessAmount() {}
+
+func (*ConstraintViolation_ExcessRelative) isConstraintViolation_ExcessAmount() {}
 
 // Minimum clearance to one obstacle (signed distance to the inflated shape's
 // surface; negative inside), with where it occurs.
@@ -1199,7 +1432,7 @@ type ObstacleClearance struct {
 
 func (x *ObstacleClearance) Reset() {
 	*x = ObstacleClearance{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[12]
+	mi := &file_fwav_v1_planning_proto_msgTypes[13]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1211,7 +1444,7 @@ func (x *ObstacleClearance) String() string {
 func (*ObstacleClearance) ProtoMessage() {}
 
 func (x *ObstacleClearance) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[12]
+	mi := &file_fwav_v1_planning_proto_msgTypes[13]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1224,7 +1457,7 @@ func (x *ObstacleClearance) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use ObstacleClearance.ProtoReflect.Descriptor instead.
 func (*ObstacleClearance) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{12}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{13}
 }
 
 func (x *ObstacleClearance) GetObstacleIndex() uint32 {
@@ -1265,21 +1498,23 @@ func (x *ObstacleClearance) GetLowerBoundM() float64 {
 // Certified maxima of the trajectory over all t, and solver figures.
 type PlanReport struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// Objective value: mu_p * int ||snap||^2 + mu_v * int ||velocity||^2.
+	// Objective value mu_p * int ||snap||^2 dt + mu_v * int ||velocity||^2 dt
+	// (the weights are dimensionless, so the value mixes m^2/s^7 and m^2/s;
+	// compare it only between answers with the same weights).
 	Cost float64 `protobuf:"fixed64,1,opt,name=cost,proto3" json:"cost,omitempty"`
 	// Snap energy alone, sum over axes of int snap^2 dt, m^2/s^7.
-	SnapEnergy float64 `protobuf:"fixed64,2,opt,name=snap_energy,json=snapEnergy,proto3" json:"snap_energy,omitempty"`
+	SnapEnergyM2PerS7 float64 `protobuf:"fixed64,12,opt,name=snap_energy_m2_per_s7,json=snapEnergyM2PerS7,proto3" json:"snap_energy_m2_per_s7,omitempty"`
 	// Sequential convex iterations used (0 for a closed-form solve).
 	Iterations uint32 `protobuf:"varint,4,opt,name=iterations,proto3" json:"iterations,omitempty"`
 	// Maximum horizontal speed over all t, m/s.
-	MaxHorizontalSpeedMps float64 `protobuf:"fixed64,5,opt,name=max_horizontal_speed_mps,json=maxHorizontalSpeedMps,proto3" json:"max_horizontal_speed_mps,omitempty"`
+	MaxHorizontalSpeedMPerS float64 `protobuf:"fixed64,5,opt,name=max_horizontal_speed_m_per_s,json=maxHorizontalSpeedMPerS,proto3" json:"max_horizontal_speed_m_per_s,omitempty"`
 	// Maximum vertical speed |z_dot| over all t, m/s.
-	MaxVerticalSpeedMps float64 `protobuf:"fixed64,6,opt,name=max_vertical_speed_mps,json=maxVerticalSpeedMps,proto3" json:"max_vertical_speed_mps,omitempty"`
+	MaxVerticalSpeedMPerS float64 `protobuf:"fixed64,6,opt,name=max_vertical_speed_m_per_s,json=maxVerticalSpeedMPerS,proto3" json:"max_vertical_speed_m_per_s,omitempty"`
 	// Maximum heading rate |psi_dot| where the horizontal speed exceeds the
 	// threshold, rad/s.
-	MaxHeadingRateRadps float64 `protobuf:"fixed64,7,opt,name=max_heading_rate_radps,json=maxHeadingRateRadps,proto3" json:"max_heading_rate_radps,omitempty"`
+	MaxHeadingRateRadPerS float64 `protobuf:"fixed64,7,opt,name=max_heading_rate_rad_per_s,json=maxHeadingRateRadPerS,proto3" json:"max_heading_rate_rad_per_s,omitempty"`
 	// Maximum acceleration norm over all t, m/s^2.
-	MaxAccelerationMps2 float64 `protobuf:"fixed64,8,opt,name=max_acceleration_mps2,json=maxAccelerationMps2,proto3" json:"max_acceleration_mps2,omitempty"`
+	MaxAccelerationMPerS2 float64 `protobuf:"fixed64,8,opt,name=max_acceleration_m_per_s2,json=maxAccelerationMPerS2,proto3" json:"max_acceleration_m_per_s2,omitempty"`
 	// Minimum clearance to each obstacle.
 	Clearances []*ObstacleClearance `protobuf:"bytes,9,rep,name=clearances,proto3" json:"clearances,omitempty"`
 	// Segment durations used, s.
@@ -1292,7 +1527,7 @@ type PlanReport struct {
 
 func (x *PlanReport) Reset() {
 	*x = PlanReport{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[13]
+	mi := &file_fwav_v1_planning_proto_msgTypes[14]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1304,7 +1539,7 @@ func (x *PlanReport) String() string {
 func (*PlanReport) ProtoMessage() {}
 
 func (x *PlanReport) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[13]
+	mi := &file_fwav_v1_planning_proto_msgTypes[14]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1317,7 +1552,7 @@ func (x *PlanReport) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PlanReport.ProtoReflect.Descriptor instead.
 func (*PlanReport) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{13}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{14}
 }
 
 func (x *PlanReport) GetCost() float64 {
@@ -1327,9 +1562,9 @@ func (x *PlanReport) GetCost() float64 {
 	return 0
 }
 
-func (x *PlanReport) GetSnapEnergy() float64 {
+func (x *PlanReport) GetSnapEnergyM2PerS7() float64 {
 	if x != nil {
-		return x.SnapEnergy
+		return x.SnapEnergyM2PerS7
 	}
 	return 0
 }
@@ -1341,30 +1576,30 @@ func (x *PlanReport) GetIterations() uint32 {
 	return 0
 }
 
-func (x *PlanReport) GetMaxHorizontalSpeedMps() float64 {
+func (x *PlanReport) GetMaxHorizontalSpeedMPerS() float64 {
 	if x != nil {
-		return x.MaxHorizontalSpeedMps
+		return x.MaxHorizontalSpeedMPerS
 	}
 	return 0
 }
 
-func (x *PlanReport) GetMaxVerticalSpeedMps() float64 {
+func (x *PlanReport) GetMaxVerticalSpeedMPerS() float64 {
 	if x != nil {
-		return x.MaxVerticalSpeedMps
+		return x.MaxVerticalSpeedMPerS
 	}
 	return 0
 }
 
-func (x *PlanReport) GetMaxHeadingRateRadps() float64 {
+func (x *PlanReport) GetMaxHeadingRateRadPerS() float64 {
 	if x != nil {
-		return x.MaxHeadingRateRadps
+		return x.MaxHeadingRateRadPerS
 	}
 	return 0
 }
 
-func (x *PlanReport) GetMaxAccelerationMps2() float64 {
+func (x *PlanReport) GetMaxAccelerationMPerS2() float64 {
 	if x != nil {
-		return x.MaxAccelerationMps2
+		return x.MaxAccelerationMPerS2
 	}
 	return 0
 }
@@ -1390,27 +1625,33 @@ func (x *PlanReport) GetTotalDurationS() float64 {
 	return 0
 }
 
-// The planning answer.
+// The planning answer (the outcome pattern: status, reason, details).
 type PlanTrajectoryResponse struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// Outcome.
 	Status PlanStatus `protobuf:"varint,1,opt,name=status,proto3,enum=fwav.v1.PlanStatus" json:"status,omitempty"`
-	// Human-readable reason when status is not OK.
+	// Human-readable reason; empty when status is PLAN_STATUS_OK.
 	Reason string `protobuf:"bytes,2,opt,name=reason,proto3" json:"reason,omitempty"`
-	// The trajectory (present when status is OK; for other statuses, the best
-	// iterate if any).
+	// The certified trajectory: present if and only if status is
+	// PLAN_STATUS_OK, so a client that checks presence never flies a
+	// non-certified answer.
 	Trajectory *Trajectory `protobuf:"bytes,3,opt,name=trajectory,proto3" json:"trajectory,omitempty"`
-	// Certificate and solver figures.
+	// Certificate and solver figures (of the trajectory, or of the best
+	// attempt when there is one).
 	Report *PlanReport `protobuf:"bytes,4,opt,name=report,proto3" json:"report,omitempty"`
-	// The constraints that bind or are violated (for non-OK answers).
-	Violations    []*ConstraintViolation `protobuf:"bytes,5,rep,name=violations,proto3" json:"violations,omitempty"`
+	// The constraints that bind or are violated (non-OK answers).
+	Violations []*ConstraintViolation `protobuf:"bytes,5,rep,name=violations,proto3" json:"violations,omitempty"`
+	// For a non-OK status, the solver's best attempt if it has one (NOT
+	// certified: it violates `violations`; for inspection and plotting, never
+	// to fly). Absent when status is PLAN_STATUS_OK.
+	BestAttempt   *Trajectory `protobuf:"bytes,6,opt,name=best_attempt,json=bestAttempt,proto3" json:"best_attempt,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
 
 func (x *PlanTrajectoryResponse) Reset() {
 	*x = PlanTrajectoryResponse{}
-	mi := &file_fwav_v1_planning_proto_msgTypes[14]
+	mi := &file_fwav_v1_planning_proto_msgTypes[15]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -1422,7 +1663,7 @@ func (x *PlanTrajectoryResponse) String() string {
 func (*PlanTrajectoryResponse) ProtoMessage() {}
 
 func (x *PlanTrajectoryResponse) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_planning_proto_msgTypes[14]
+	mi := &file_fwav_v1_planning_proto_msgTypes[15]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -1435,7 +1676,7 @@ func (x *PlanTrajectoryResponse) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use PlanTrajectoryResponse.ProtoReflect.Descriptor instead.
 func (*PlanTrajectoryResponse) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{14}
+	return file_fwav_v1_planning_proto_rawDescGZIP(), []int{15}
 }
 
 func (x *PlanTrajectoryResponse) GetStatus() PlanStatus {
@@ -1473,20 +1714,33 @@ func (x *PlanTrajectoryResponse) GetViolations() []*ConstraintViolation {
 	return nil
 }
 
+func (x *PlanTrajectoryResponse) GetBestAttempt() *Trajectory {
+	if x != nil {
+		return x.BestAttempt
+	}
+	return nil
+}
+
 var File_fwav_v1_planning_proto protoreflect.FileDescriptor
 
 const file_fwav_v1_planning_proto_rawDesc = "" +
 	"\n" +
-	"\x16fwav/v1/planning.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\"\xd2\x02\n" +
+	"\x16fwav/v1/planning.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\"\x06\n" +
+	"\x04Free\"\xc1\x03\n" +
 	"\rBoundaryState\x12/\n" +
 	"\n" +
-	"position_m\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x123\n" +
-	"\fvelocity_mps\x18\x02 \x01(\v2\x10.fwav.v1.Vector3R\vvelocityMps\x12=\n" +
-	"\x11acceleration_mps2\x18\x03 \x01(\v2\x10.fwav.v1.Vector3R\x10accelerationMps2\x12-\n" +
-	"\tjerk_mps3\x18\x04 \x01(\v2\x10.fwav.v1.Vector3R\bjerkMps3\x12#\n" +
-	"\rfree_velocity\x18\x05 \x01(\bR\ffreeVelocity\x12+\n" +
-	"\x11free_acceleration\x18\x06 \x01(\bR\x10freeAcceleration\x12\x1b\n" +
-	"\tfree_jerk\x18\a \x01(\bR\bfreeJerk\"b\n" +
+	"position_m\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x12;\n" +
+	"\x10velocity_m_per_s\x18\x02 \x01(\v2\x10.fwav.v1.Vector3H\x00R\rvelocityMPerS\x124\n" +
+	"\rfree_velocity\x18\x05 \x01(\v2\r.fwav.v1.FreeH\x00R\ffreeVelocity\x12E\n" +
+	"\x15acceleration_m_per_s2\x18\x03 \x01(\v2\x10.fwav.v1.Vector3H\x01R\x12accelerationMPerS2\x12<\n" +
+	"\x11free_acceleration\x18\x06 \x01(\v2\r.fwav.v1.FreeH\x01R\x10freeAcceleration\x125\n" +
+	"\rjerk_m_per_s3\x18\x04 \x01(\v2\x10.fwav.v1.Vector3H\x02R\n" +
+	"jerkMPerS3\x12,\n" +
+	"\tfree_jerk\x18\a \x01(\v2\r.fwav.v1.FreeH\x02R\bfreeJerkB\n" +
+	"\n" +
+	"\bvelocityB\x0e\n" +
+	"\faccelerationB\x06\n" +
+	"\x04jerk\"b\n" +
 	"\bWaypoint\x12/\n" +
 	"\n" +
 	"position_m\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\tpositionM\x12\x1a\n" +
@@ -1518,19 +1772,19 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"polyhedron\x18\x04 \x01(\v2\x19.fwav.v1.ConvexPolyhedronH\x00R\n" +
 	"polyhedron\x12\x12\n" +
 	"\x04name\x18\x05 \x01(\tR\x04nameB\a\n" +
-	"\x05shape\"\xc4\x03\n" +
+	"\x05shape\"\xf6\x03\n" +
 	"\n" +
-	"PlanLimits\x12<\n" +
-	"\x18max_horizontal_speed_mps\x18\x01 \x01(\x01H\x00R\x15maxHorizontalSpeedMps\x88\x01\x01\x128\n" +
-	"\x16max_vertical_speed_mps\x18\x02 \x01(\x01H\x01R\x13maxVerticalSpeedMps\x88\x01\x01\x128\n" +
-	"\x16max_heading_rate_radps\x18\x03 \x01(\x01H\x02R\x13maxHeadingRateRadps\x88\x01\x01\x12?\n" +
-	"\x1aheading_rate_min_speed_mps\x18\x04 \x01(\x01H\x03R\x16headingRateMinSpeedMps\x88\x01\x01\x127\n" +
-	"\x15max_acceleration_mps2\x18\x05 \x01(\x01H\x04R\x13maxAccelerationMps2\x88\x01\x01B\x1b\n" +
-	"\x19_max_horizontal_speed_mpsB\x19\n" +
-	"\x17_max_vertical_speed_mpsB\x19\n" +
-	"\x17_max_heading_rate_radpsB\x1d\n" +
-	"\x1b_heading_rate_min_speed_mpsB\x18\n" +
-	"\x16_max_acceleration_mps2\"\xae\x04\n" +
+	"PlanLimits\x12B\n" +
+	"\x1cmax_horizontal_speed_m_per_s\x18\x01 \x01(\x01H\x00R\x17maxHorizontalSpeedMPerS\x88\x01\x01\x12>\n" +
+	"\x1amax_vertical_speed_m_per_s\x18\x02 \x01(\x01H\x01R\x15maxVerticalSpeedMPerS\x88\x01\x01\x12>\n" +
+	"\x1amax_heading_rate_rad_per_s\x18\x03 \x01(\x01H\x02R\x15maxHeadingRateRadPerS\x88\x01\x01\x12E\n" +
+	"\x1eheading_rate_min_speed_m_per_s\x18\x04 \x01(\x01H\x03R\x18headingRateMinSpeedMPerS\x88\x01\x01\x12=\n" +
+	"\x19max_acceleration_m_per_s2\x18\x05 \x01(\x01H\x04R\x15maxAccelerationMPerS2\x88\x01\x01B\x1f\n" +
+	"\x1d_max_horizontal_speed_m_per_sB\x1d\n" +
+	"\x1b_max_vertical_speed_m_per_sB\x1d\n" +
+	"\x1b_max_heading_rate_rad_per_sB!\n" +
+	"\x1f_heading_rate_min_speed_m_per_sB\x1c\n" +
+	"\x1a_max_acceleration_m_per_s2\"\xae\x04\n" +
 	"\vPlanOptions\x12\x1b\n" +
 	"\x06degree\x18\x01 \x01(\rH\x00R\x06degree\x88\x01\x01\x12.\n" +
 	"\x10continuity_order\x18\x02 \x01(\rH\x01R\x0fcontinuityOrder\x88\x01\x01\x12$\n" +
@@ -1558,37 +1812,43 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"\x13segment_durations_s\x18\x04 \x03(\x01R\x11segmentDurationsS\x12/\n" +
 	"\tobstacles\x18\x05 \x03(\v2\x11.fwav.v1.ObstacleR\tobstacles\x12+\n" +
 	"\x06limits\x18\x06 \x01(\v2\x13.fwav.v1.PlanLimitsR\x06limits\x12.\n" +
-	"\aoptions\x18\a \x01(\v2\x14.fwav.v1.PlanOptionsR\aoptions\"\xbd\x01\n" +
+	"\aoptions\x18\a \x01(\v2\x14.fwav.v1.PlanOptionsR\aoptions\"\x9f\x03\n" +
 	"\x13ConstraintViolation\x12+\n" +
-	"\x04kind\x18\x01 \x01(\x0e2\x17.fwav.v1.ConstraintKindR\x04kind\x12%\n" +
-	"\x0eobstacle_index\x18\x02 \x01(\rR\robstacleIndex\x12\x15\n" +
+	"\x04kind\x18\x01 \x01(\x0e2\x17.fwav.v1.ConstraintKindR\x04kind\x12*\n" +
+	"\x0eobstacle_index\x18\x02 \x01(\rH\x01R\robstacleIndex\x88\x01\x01\x12\x15\n" +
 	"\x06time_s\x18\x03 \x01(\x01R\x05timeS\x12#\n" +
-	"\rsegment_index\x18\x04 \x01(\rR\fsegmentIndex\x12\x16\n" +
-	"\x06excess\x18\x05 \x01(\x01R\x06excess\"\xb1\x01\n" +
+	"\rsegment_index\x18\x04 \x01(\rR\fsegmentIndex\x12%\n" +
+	"\x0eexcess_m_per_s\x18\x06 \x01(\x01H\x00R\vexcessMPerS\x12)\n" +
+	"\x10excess_rad_per_s\x18\a \x01(\x01H\x00R\rexcessRadPerS\x12'\n" +
+	"\x0fexcess_m_per_s2\x18\b \x01(\x01H\x00R\fexcessMPerS2\x12\x1b\n" +
+	"\bexcess_m\x18\t \x01(\x01H\x00R\aexcessM\x12)\n" +
+	"\x0fexcess_relative\x18\n" +
+	" \x01(\x01H\x00R\x0eexcessRelativeB\x0f\n" +
+	"\rexcess_amountB\x11\n" +
+	"\x0f_obstacle_indexJ\x04\b\x05\x10\x06R\x06excess\"\xb1\x01\n" +
 	"\x11ObstacleClearance\x12%\n" +
 	"\x0eobstacle_index\x18\x01 \x01(\rR\robstacleIndex\x12\x12\n" +
 	"\x04name\x18\x02 \x01(\tR\x04name\x12&\n" +
 	"\x0fmin_clearance_m\x18\x03 \x01(\x01R\rminClearanceM\x12\x15\n" +
 	"\x06time_s\x18\x04 \x01(\x01R\x05timeS\x12\"\n" +
-	"\rlower_bound_m\x18\x05 \x01(\x01R\vlowerBoundM\"\xe2\x03\n" +
+	"\rlower_bound_m\x18\x05 \x01(\x01R\vlowerBoundM\"\x9e\x04\n" +
 	"\n" +
 	"PlanReport\x12\x12\n" +
-	"\x04cost\x18\x01 \x01(\x01R\x04cost\x12\x1f\n" +
-	"\vsnap_energy\x18\x02 \x01(\x01R\n" +
-	"snapEnergy\x12\x1e\n" +
+	"\x04cost\x18\x01 \x01(\x01R\x04cost\x120\n" +
+	"\x15snap_energy_m2_per_s7\x18\f \x01(\x01R\x11snapEnergyM2PerS7\x12\x1e\n" +
 	"\n" +
 	"iterations\x18\x04 \x01(\rR\n" +
-	"iterations\x127\n" +
-	"\x18max_horizontal_speed_mps\x18\x05 \x01(\x01R\x15maxHorizontalSpeedMps\x123\n" +
-	"\x16max_vertical_speed_mps\x18\x06 \x01(\x01R\x13maxVerticalSpeedMps\x123\n" +
-	"\x16max_heading_rate_radps\x18\a \x01(\x01R\x13maxHeadingRateRadps\x122\n" +
-	"\x15max_acceleration_mps2\x18\b \x01(\x01R\x13maxAccelerationMps2\x12:\n" +
+	"iterations\x12=\n" +
+	"\x1cmax_horizontal_speed_m_per_s\x18\x05 \x01(\x01R\x17maxHorizontalSpeedMPerS\x129\n" +
+	"\x1amax_vertical_speed_m_per_s\x18\x06 \x01(\x01R\x15maxVerticalSpeedMPerS\x129\n" +
+	"\x1amax_heading_rate_rad_per_s\x18\a \x01(\x01R\x15maxHeadingRateRadPerS\x128\n" +
+	"\x19max_acceleration_m_per_s2\x18\b \x01(\x01R\x15maxAccelerationMPerS2\x12:\n" +
 	"\n" +
 	"clearances\x18\t \x03(\v2\x1a.fwav.v1.ObstacleClearanceR\n" +
 	"clearances\x12.\n" +
 	"\x13segment_durations_s\x18\n" +
 	" \x03(\x01R\x11segmentDurationsS\x12(\n" +
-	"\x10total_duration_s\x18\v \x01(\x01R\x0etotalDurationSJ\x04\b\x03\x10\x04R\fsolve_time_s\"\xfd\x01\n" +
+	"\x10total_duration_s\x18\v \x01(\x01R\x0etotalDurationSJ\x04\b\x02\x10\x03J\x04\b\x03\x10\x04R\vsnap_energyR\fsolve_time_s\"\xb5\x02\n" +
 	"\x16PlanTrajectoryResponse\x12+\n" +
 	"\x06status\x18\x01 \x01(\x0e2\x13.fwav.v1.PlanStatusR\x06status\x12\x16\n" +
 	"\x06reason\x18\x02 \x01(\tR\x06reason\x123\n" +
@@ -1598,7 +1858,8 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"\x06report\x18\x04 \x01(\v2\x13.fwav.v1.PlanReportR\x06report\x12<\n" +
 	"\n" +
 	"violations\x18\x05 \x03(\v2\x1c.fwav.v1.ConstraintViolationR\n" +
-	"violations*\x93\x01\n" +
+	"violations\x126\n" +
+	"\fbest_attempt\x18\x06 \x01(\v2\x13.fwav.v1.TrajectoryR\vbestAttempt*\x93\x01\n" +
 	"\x0eTimeAllocation\x12\x1f\n" +
 	"\x1bTIME_ALLOCATION_UNSPECIFIED\x10\x00\x12\x1f\n" +
 	"\x1bTIME_ALLOCATION_TRAPEZOIDAL\x10\x01\x12\"\n" +
@@ -1635,66 +1896,71 @@ func file_fwav_v1_planning_proto_rawDescGZIP() []byte {
 }
 
 var file_fwav_v1_planning_proto_enumTypes = make([]protoimpl.EnumInfo, 3)
-var file_fwav_v1_planning_proto_msgTypes = make([]protoimpl.MessageInfo, 15)
+var file_fwav_v1_planning_proto_msgTypes = make([]protoimpl.MessageInfo, 16)
 var file_fwav_v1_planning_proto_goTypes = []any{
 	(TimeAllocation)(0),            // 0: fwav.v1.TimeAllocation
 	(PlanStatus)(0),                // 1: fwav.v1.PlanStatus
 	(ConstraintKind)(0),            // 2: fwav.v1.ConstraintKind
-	(*BoundaryState)(nil),          // 3: fwav.v1.BoundaryState
-	(*Waypoint)(nil),               // 4: fwav.v1.Waypoint
-	(*Sphere)(nil),                 // 5: fwav.v1.Sphere
-	(*Cylinder)(nil),               // 6: fwav.v1.Cylinder
-	(*Box)(nil),                    // 7: fwav.v1.Box
-	(*HalfSpace)(nil),              // 8: fwav.v1.HalfSpace
-	(*ConvexPolyhedron)(nil),       // 9: fwav.v1.ConvexPolyhedron
-	(*Obstacle)(nil),               // 10: fwav.v1.Obstacle
-	(*PlanLimits)(nil),             // 11: fwav.v1.PlanLimits
-	(*PlanOptions)(nil),            // 12: fwav.v1.PlanOptions
-	(*PlanTrajectoryRequest)(nil),  // 13: fwav.v1.PlanTrajectoryRequest
-	(*ConstraintViolation)(nil),    // 14: fwav.v1.ConstraintViolation
-	(*ObstacleClearance)(nil),      // 15: fwav.v1.ObstacleClearance
-	(*PlanReport)(nil),             // 16: fwav.v1.PlanReport
-	(*PlanTrajectoryResponse)(nil), // 17: fwav.v1.PlanTrajectoryResponse
-	(*Vector3)(nil),                // 18: fwav.v1.Vector3
-	(*Trajectory)(nil),             // 19: fwav.v1.Trajectory
+	(*Free)(nil),                   // 3: fwav.v1.Free
+	(*BoundaryState)(nil),          // 4: fwav.v1.BoundaryState
+	(*Waypoint)(nil),               // 5: fwav.v1.Waypoint
+	(*Sphere)(nil),                 // 6: fwav.v1.Sphere
+	(*Cylinder)(nil),               // 7: fwav.v1.Cylinder
+	(*Box)(nil),                    // 8: fwav.v1.Box
+	(*HalfSpace)(nil),              // 9: fwav.v1.HalfSpace
+	(*ConvexPolyhedron)(nil),       // 10: fwav.v1.ConvexPolyhedron
+	(*Obstacle)(nil),               // 11: fwav.v1.Obstacle
+	(*PlanLimits)(nil),             // 12: fwav.v1.PlanLimits
+	(*PlanOptions)(nil),            // 13: fwav.v1.PlanOptions
+	(*PlanTrajectoryRequest)(nil),  // 14: fwav.v1.PlanTrajectoryRequest
+	(*ConstraintViolation)(nil),    // 15: fwav.v1.ConstraintViolation
+	(*ObstacleClearance)(nil),      // 16: fwav.v1.ObstacleClearance
+	(*PlanReport)(nil),             // 17: fwav.v1.PlanReport
+	(*PlanTrajectoryResponse)(nil), // 18: fwav.v1.PlanTrajectoryResponse
+	(*Vector3)(nil),                // 19: fwav.v1.Vector3
+	(*Trajectory)(nil),             // 20: fwav.v1.Trajectory
 }
 var file_fwav_v1_planning_proto_depIdxs = []int32{
-	18, // 0: fwav.v1.BoundaryState.position_m:type_name -> fwav.v1.Vector3
-	18, // 1: fwav.v1.BoundaryState.velocity_mps:type_name -> fwav.v1.Vector3
-	18, // 2: fwav.v1.BoundaryState.acceleration_mps2:type_name -> fwav.v1.Vector3
-	18, // 3: fwav.v1.BoundaryState.jerk_mps3:type_name -> fwav.v1.Vector3
-	18, // 4: fwav.v1.Waypoint.position_m:type_name -> fwav.v1.Vector3
-	18, // 5: fwav.v1.Sphere.center_m:type_name -> fwav.v1.Vector3
-	18, // 6: fwav.v1.Cylinder.point_m:type_name -> fwav.v1.Vector3
-	18, // 7: fwav.v1.Cylinder.axis:type_name -> fwav.v1.Vector3
-	18, // 8: fwav.v1.Box.min_m:type_name -> fwav.v1.Vector3
-	18, // 9: fwav.v1.Box.max_m:type_name -> fwav.v1.Vector3
-	18, // 10: fwav.v1.HalfSpace.normal:type_name -> fwav.v1.Vector3
-	8,  // 11: fwav.v1.ConvexPolyhedron.half_spaces:type_name -> fwav.v1.HalfSpace
-	5,  // 12: fwav.v1.Obstacle.sphere:type_name -> fwav.v1.Sphere
-	6,  // 13: fwav.v1.Obstacle.cylinder:type_name -> fwav.v1.Cylinder
-	7,  // 14: fwav.v1.Obstacle.box:type_name -> fwav.v1.Box
-	9,  // 15: fwav.v1.Obstacle.polyhedron:type_name -> fwav.v1.ConvexPolyhedron
-	0,  // 16: fwav.v1.PlanOptions.time_allocation:type_name -> fwav.v1.TimeAllocation
-	3,  // 17: fwav.v1.PlanTrajectoryRequest.start:type_name -> fwav.v1.BoundaryState
-	3,  // 18: fwav.v1.PlanTrajectoryRequest.goal:type_name -> fwav.v1.BoundaryState
-	4,  // 19: fwav.v1.PlanTrajectoryRequest.waypoints:type_name -> fwav.v1.Waypoint
-	10, // 20: fwav.v1.PlanTrajectoryRequest.obstacles:type_name -> fwav.v1.Obstacle
-	11, // 21: fwav.v1.PlanTrajectoryRequest.limits:type_name -> fwav.v1.PlanLimits
-	12, // 22: fwav.v1.PlanTrajectoryRequest.options:type_name -> fwav.v1.PlanOptions
-	2,  // 23: fwav.v1.ConstraintViolation.kind:type_name -> fwav.v1.ConstraintKind
-	15, // 24: fwav.v1.PlanReport.clearances:type_name -> fwav.v1.ObstacleClearance
-	1,  // 25: fwav.v1.PlanTrajectoryResponse.status:type_name -> fwav.v1.PlanStatus
-	19, // 26: fwav.v1.PlanTrajectoryResponse.trajectory:type_name -> fwav.v1.Trajectory
-	16, // 27: fwav.v1.PlanTrajectoryResponse.report:type_name -> fwav.v1.PlanReport
-	14, // 28: fwav.v1.PlanTrajectoryResponse.violations:type_name -> fwav.v1.ConstraintViolation
-	13, // 29: fwav.v1.PlanningService.PlanTrajectory:input_type -> fwav.v1.PlanTrajectoryRequest
-	17, // 30: fwav.v1.PlanningService.PlanTrajectory:output_type -> fwav.v1.PlanTrajectoryResponse
-	30, // [30:31] is the sub-list for method output_type
-	29, // [29:30] is the sub-list for method input_type
-	29, // [29:29] is the sub-list for extension type_name
-	29, // [29:29] is the sub-list for extension extendee
-	0,  // [0:29] is the sub-list for field type_name
+	19, // 0: fwav.v1.BoundaryState.position_m:type_name -> fwav.v1.Vector3
+	19, // 1: fwav.v1.BoundaryState.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	3,  // 2: fwav.v1.BoundaryState.free_velocity:type_name -> fwav.v1.Free
+	19, // 3: fwav.v1.BoundaryState.acceleration_m_per_s2:type_name -> fwav.v1.Vector3
+	3,  // 4: fwav.v1.BoundaryState.free_acceleration:type_name -> fwav.v1.Free
+	19, // 5: fwav.v1.BoundaryState.jerk_m_per_s3:type_name -> fwav.v1.Vector3
+	3,  // 6: fwav.v1.BoundaryState.free_jerk:type_name -> fwav.v1.Free
+	19, // 7: fwav.v1.Waypoint.position_m:type_name -> fwav.v1.Vector3
+	19, // 8: fwav.v1.Sphere.center_m:type_name -> fwav.v1.Vector3
+	19, // 9: fwav.v1.Cylinder.point_m:type_name -> fwav.v1.Vector3
+	19, // 10: fwav.v1.Cylinder.axis:type_name -> fwav.v1.Vector3
+	19, // 11: fwav.v1.Box.min_m:type_name -> fwav.v1.Vector3
+	19, // 12: fwav.v1.Box.max_m:type_name -> fwav.v1.Vector3
+	19, // 13: fwav.v1.HalfSpace.normal:type_name -> fwav.v1.Vector3
+	9,  // 14: fwav.v1.ConvexPolyhedron.half_spaces:type_name -> fwav.v1.HalfSpace
+	6,  // 15: fwav.v1.Obstacle.sphere:type_name -> fwav.v1.Sphere
+	7,  // 16: fwav.v1.Obstacle.cylinder:type_name -> fwav.v1.Cylinder
+	8,  // 17: fwav.v1.Obstacle.box:type_name -> fwav.v1.Box
+	10, // 18: fwav.v1.Obstacle.polyhedron:type_name -> fwav.v1.ConvexPolyhedron
+	0,  // 19: fwav.v1.PlanOptions.time_allocation:type_name -> fwav.v1.TimeAllocation
+	4,  // 20: fwav.v1.PlanTrajectoryRequest.start:type_name -> fwav.v1.BoundaryState
+	4,  // 21: fwav.v1.PlanTrajectoryRequest.goal:type_name -> fwav.v1.BoundaryState
+	5,  // 22: fwav.v1.PlanTrajectoryRequest.waypoints:type_name -> fwav.v1.Waypoint
+	11, // 23: fwav.v1.PlanTrajectoryRequest.obstacles:type_name -> fwav.v1.Obstacle
+	12, // 24: fwav.v1.PlanTrajectoryRequest.limits:type_name -> fwav.v1.PlanLimits
+	13, // 25: fwav.v1.PlanTrajectoryRequest.options:type_name -> fwav.v1.PlanOptions
+	2,  // 26: fwav.v1.ConstraintViolation.kind:type_name -> fwav.v1.ConstraintKind
+	16, // 27: fwav.v1.PlanReport.clearances:type_name -> fwav.v1.ObstacleClearance
+	1,  // 28: fwav.v1.PlanTrajectoryResponse.status:type_name -> fwav.v1.PlanStatus
+	20, // 29: fwav.v1.PlanTrajectoryResponse.trajectory:type_name -> fwav.v1.Trajectory
+	17, // 30: fwav.v1.PlanTrajectoryResponse.report:type_name -> fwav.v1.PlanReport
+	15, // 31: fwav.v1.PlanTrajectoryResponse.violations:type_name -> fwav.v1.ConstraintViolation
+	20, // 32: fwav.v1.PlanTrajectoryResponse.best_attempt:type_name -> fwav.v1.Trajectory
+	14, // 33: fwav.v1.PlanningService.PlanTrajectory:input_type -> fwav.v1.PlanTrajectoryRequest
+	18, // 34: fwav.v1.PlanningService.PlanTrajectory:output_type -> fwav.v1.PlanTrajectoryResponse
+	34, // [34:35] is the sub-list for method output_type
+	33, // [33:34] is the sub-list for method input_type
+	33, // [33:33] is the sub-list for extension type_name
+	33, // [33:33] is the sub-list for extension extendee
+	0,  // [0:33] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_planning_proto_init() }
@@ -1703,23 +1969,38 @@ func file_fwav_v1_planning_proto_init() {
 		return
 	}
 	file_fwav_v1_common_proto_init()
-	file_fwav_v1_planning_proto_msgTypes[1].OneofWrappers = []any{}
-	file_fwav_v1_planning_proto_msgTypes[3].OneofWrappers = []any{}
-	file_fwav_v1_planning_proto_msgTypes[7].OneofWrappers = []any{
+	file_fwav_v1_planning_proto_msgTypes[1].OneofWrappers = []any{
+		(*BoundaryState_VelocityMPerS)(nil),
+		(*BoundaryState_FreeVelocity)(nil),
+		(*BoundaryState_AccelerationMPerS2)(nil),
+		(*BoundaryState_FreeAcceleration)(nil),
+		(*BoundaryState_JerkMPerS3)(nil),
+		(*BoundaryState_FreeJerk)(nil),
+	}
+	file_fwav_v1_planning_proto_msgTypes[2].OneofWrappers = []any{}
+	file_fwav_v1_planning_proto_msgTypes[4].OneofWrappers = []any{}
+	file_fwav_v1_planning_proto_msgTypes[8].OneofWrappers = []any{
 		(*Obstacle_Sphere)(nil),
 		(*Obstacle_Cylinder)(nil),
 		(*Obstacle_Box)(nil),
 		(*Obstacle_Polyhedron)(nil),
 	}
-	file_fwav_v1_planning_proto_msgTypes[8].OneofWrappers = []any{}
 	file_fwav_v1_planning_proto_msgTypes[9].OneofWrappers = []any{}
+	file_fwav_v1_planning_proto_msgTypes[10].OneofWrappers = []any{}
+	file_fwav_v1_planning_proto_msgTypes[12].OneofWrappers = []any{
+		(*ConstraintViolation_ExcessMPerS)(nil),
+		(*ConstraintViolation_ExcessRadPerS)(nil),
+		(*ConstraintViolation_ExcessMPerS2)(nil),
+		(*ConstraintViolation_ExcessM)(nil),
+		(*ConstraintViolation_ExcessRelative)(nil),
+	}
 	type x struct{}
 	out := protoimpl.TypeBuilder{
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_planning_proto_rawDesc), len(file_fwav_v1_planning_proto_rawDesc)),
 			NumEnums:      3,
-			NumMessages:   15,
+			NumMessages:   16,
 			NumExtensions: 0,
 			NumServices:   1,
 		},

@@ -23,14 +23,68 @@ const (
 	_ = protoimpl.EnforceVersion(protoimpl.MaxVersion - 20)
 )
 
+// Outcome of a simulated flight.
+type SimulationStatus int32
+
+const (
+	// Never sent.
+	SimulationStatus_SIMULATION_STATUS_UNSPECIFIED SimulationStatus = 0
+	// The flight ran to its end (stabilise, track, hold).
+	SimulationStatus_SIMULATION_STATUS_COMPLETED SimulationStatus = 1
+	// The vehicle left the safe envelope (hit the ground or diverged) and the
+	// simulation stopped early; `reason` says how, `stopped_at_s` when.
+	SimulationStatus_SIMULATION_STATUS_DIVERGED SimulationStatus = 2
+)
+
+// Enum value maps for SimulationStatus.
+var (
+	SimulationStatus_name = map[int32]string{
+		0: "SIMULATION_STATUS_UNSPECIFIED",
+		1: "SIMULATION_STATUS_COMPLETED",
+		2: "SIMULATION_STATUS_DIVERGED",
+	}
+	SimulationStatus_value = map[string]int32{
+		"SIMULATION_STATUS_UNSPECIFIED": 0,
+		"SIMULATION_STATUS_COMPLETED":   1,
+		"SIMULATION_STATUS_DIVERGED":    2,
+	}
+)
+
+func (x SimulationStatus) Enum() *SimulationStatus {
+	p := new(SimulationStatus)
+	*p = x
+	return p
+}
+
+func (x SimulationStatus) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (SimulationStatus) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_simulation_proto_enumTypes[0].Descriptor()
+}
+
+func (SimulationStatus) Type() protoreflect.EnumType {
+	return &file_fwav_v1_simulation_proto_enumTypes[0]
+}
+
+func (x SimulationStatus) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use SimulationStatus.Descriptor instead.
+func (SimulationStatus) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_simulation_proto_rawDescGZIP(), []int{0}
+}
+
 // Disturbances and imperfections of the simulated flight. All default off.
 type Disturbances struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
 	// Steady wind, m/s, inertial frame.
-	WindMps *Vector3 `protobuf:"bytes,1,opt,name=wind_mps,json=windMps,proto3" json:"wind_mps,omitempty"`
+	WindMPerS *Vector3 `protobuf:"bytes,1,opt,name=wind_m_per_s,json=windMPerS,proto3" json:"wind_m_per_s,omitempty"`
 	// Gust amplitude (standard deviation of a first-order Gauss-Markov gust
 	// per axis), m/s; >= 0.
-	GustAmplitudeMps float64 `protobuf:"fixed64,2,opt,name=gust_amplitude_mps,json=gustAmplitudeMps,proto3" json:"gust_amplitude_mps,omitempty"`
+	GustAmplitudeMPerS float64 `protobuf:"fixed64,2,opt,name=gust_amplitude_m_per_s,json=gustAmplitudeMPerS,proto3" json:"gust_amplitude_m_per_s,omitempty"`
 	// Gust correlation time, s; > 0. Default 1.
 	GustTimeConstantS *float64 `protobuf:"fixed64,3,opt,name=gust_time_constant_s,json=gustTimeConstantS,proto3,oneof" json:"gust_time_constant_s,omitempty"`
 	// Relative mismatch of the simulated vehicle's coefficients against the
@@ -77,16 +131,16 @@ func (*Disturbances) Descriptor() ([]byte, []int) {
 	return file_fwav_v1_simulation_proto_rawDescGZIP(), []int{0}
 }
 
-func (x *Disturbances) GetWindMps() *Vector3 {
+func (x *Disturbances) GetWindMPerS() *Vector3 {
 	if x != nil {
-		return x.WindMps
+		return x.WindMPerS
 	}
 	return nil
 }
 
-func (x *Disturbances) GetGustAmplitudeMps() float64 {
+func (x *Disturbances) GetGustAmplitudeMPerS() float64 {
 	if x != nil {
-		return x.GustAmplitudeMps
+		return x.GustAmplitudeMPerS
 	}
 	return 0
 }
@@ -215,8 +269,8 @@ type SimulateFlightRequest struct {
 	// Initial position, m, inertial frame. Default (0, 0, 1).
 	InitialPositionM *Vector3 `protobuf:"bytes,10,opt,name=initial_position_m,json=initialPositionM,proto3" json:"initial_position_m,omitempty"`
 	// Initial velocity, m/s, inertial frame. Default 0.
-	InitialVelocityMps *Vector3 `protobuf:"bytes,11,opt,name=initial_velocity_mps,json=initialVelocityMps,proto3" json:"initial_velocity_mps,omitempty"`
-	// Origin policy (as in TrackControl).
+	InitialVelocityMPerS *Vector3 `protobuf:"bytes,11,opt,name=initial_velocity_m_per_s,json=initialVelocityMPerS,proto3" json:"initial_velocity_m_per_s,omitempty"`
+	// Origin policy (as in TrackControl; ORIGIN_POLICY_FIXED is refused).
 	OriginPolicy OriginPolicy `protobuf:"varint,12,opt,name=origin_policy,json=originPolicy,proto3,enum=fwav.v1.OriginPolicy" json:"origin_policy,omitempty"`
 	// Rate of the returned trace, Hz; 0 for no trace.
 	TraceRateHz   float64 `protobuf:"fixed64,13,opt,name=trace_rate_hz,json=traceRateHz,proto3" json:"trace_rate_hz,omitempty"`
@@ -324,9 +378,9 @@ func (x *SimulateFlightRequest) GetInitialPositionM() *Vector3 {
 	return nil
 }
 
-func (x *SimulateFlightRequest) GetInitialVelocityMps() *Vector3 {
+func (x *SimulateFlightRequest) GetInitialVelocityMPerS() *Vector3 {
 	if x != nil {
-		return x.InitialVelocityMps
+		return x.InitialVelocityMPerS
 	}
 	return nil
 }
@@ -454,20 +508,21 @@ func (x *TraceSample) GetElevatorRad() float64 {
 	return 0
 }
 
-// A closed-loop simulation answer.
+// A closed-loop simulation answer (the outcome pattern: status, reason,
+// details).
 type SimulateFlightResponse struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
-	// Tracking errors over the tracking phase.
+	// Tracking errors over the tracking phase (up to the stop).
 	Report *TrackingReport `protobuf:"bytes,1,opt,name=report,proto3" json:"report,omitempty"`
 	// The decimated trace (if trace_rate_hz > 0).
 	Trace []*TraceSample `protobuf:"bytes,2,rep,name=trace,proto3" json:"trace,omitempty"`
-	// True if the vehicle left the safe envelope (e.g. hit the ground or
-	// diverged) and the simulation stopped early.
-	Diverged bool `protobuf:"varint,3,opt,name=diverged,proto3" json:"diverged,omitempty"`
-	// Why it diverged, if it did.
+	// Human-readable reason; empty when status is SIMULATION_STATUS_COMPLETED.
 	Reason string `protobuf:"bytes,4,opt,name=reason,proto3" json:"reason,omitempty"`
-	// Wall-clock time of the simulation, s.
-	WallTimeS     float64 `protobuf:"fixed64,5,opt,name=wall_time_s,json=wallTimeS,proto3" json:"wall_time_s,omitempty"`
+	// Outcome.
+	Status SimulationStatus `protobuf:"varint,6,opt,name=status,proto3,enum=fwav.v1.SimulationStatus" json:"status,omitempty"`
+	// Simulation time at which the flight stopped, s (the end of the flight
+	// when completed).
+	StoppedAtS    float64 `protobuf:"fixed64,7,opt,name=stopped_at_s,json=stoppedAtS,proto3" json:"stopped_at_s,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
 }
@@ -516,13 +571,6 @@ func (x *SimulateFlightResponse) GetTrace() []*TraceSample {
 	return nil
 }
 
-func (x *SimulateFlightResponse) GetDiverged() bool {
-	if x != nil {
-		return x.Diverged
-	}
-	return false
-}
-
 func (x *SimulateFlightResponse) GetReason() string {
 	if x != nil {
 		return x.Reason
@@ -530,21 +578,309 @@ func (x *SimulateFlightResponse) GetReason() string {
 	return ""
 }
 
-func (x *SimulateFlightResponse) GetWallTimeS() float64 {
+func (x *SimulateFlightResponse) GetStatus() SimulationStatus {
 	if x != nil {
-		return x.WallTimeS
+		return x.Status
+	}
+	return SimulationStatus_SIMULATION_STATUS_UNSPECIFIED
+}
+
+func (x *SimulateFlightResponse) GetStoppedAtS() float64 {
+	if x != nil {
+		return x.StoppedAtS
 	}
 	return 0
 }
+
+// A streaming simulation request.
+type StreamSimulationRequest struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// The simulation, as for SimulateFlight (trace_rate_hz > 0).
+	Request *SimulateFlightRequest `protobuf:"bytes,1,opt,name=request,proto3" json:"request,omitempty"`
+	// Most trace samples per chunk; >= 1. Default (and upper bound): as many
+	// as fit in limits.max_stream_message_bytes.
+	SamplesPerChunk *uint32 `protobuf:"varint,2,opt,name=samples_per_chunk,json=samplesPerChunk,proto3,oneof" json:"samples_per_chunk,omitempty"`
+	unknownFields   protoimpl.UnknownFields
+	sizeCache       protoimpl.SizeCache
+}
+
+func (x *StreamSimulationRequest) Reset() {
+	*x = StreamSimulationRequest{}
+	mi := &file_fwav_v1_simulation_proto_msgTypes[5]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *StreamSimulationRequest) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*StreamSimulationRequest) ProtoMessage() {}
+
+func (x *StreamSimulationRequest) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_simulation_proto_msgTypes[5]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use StreamSimulationRequest.ProtoReflect.Descriptor instead.
+func (*StreamSimulationRequest) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_simulation_proto_rawDescGZIP(), []int{5}
+}
+
+func (x *StreamSimulationRequest) GetRequest() *SimulateFlightRequest {
+	if x != nil {
+		return x.Request
+	}
+	return nil
+}
+
+func (x *StreamSimulationRequest) GetSamplesPerChunk() uint32 {
+	if x != nil && x.SamplesPerChunk != nil {
+		return *x.SamplesPerChunk
+	}
+	return 0
+}
+
+// A chunk of consecutive trace samples.
+type TraceChunk struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// Index of the first sample of this chunk in the whole trace.
+	FirstIndex uint64 `protobuf:"varint,1,opt,name=first_index,json=firstIndex,proto3" json:"first_index,omitempty"`
+	// The samples in time order.
+	Samples       []*TraceSample `protobuf:"bytes,2,rep,name=samples,proto3" json:"samples,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *TraceChunk) Reset() {
+	*x = TraceChunk{}
+	mi := &file_fwav_v1_simulation_proto_msgTypes[6]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *TraceChunk) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*TraceChunk) ProtoMessage() {}
+
+func (x *TraceChunk) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_simulation_proto_msgTypes[6]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use TraceChunk.ProtoReflect.Descriptor instead.
+func (*TraceChunk) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_simulation_proto_rawDescGZIP(), []int{6}
+}
+
+func (x *TraceChunk) GetFirstIndex() uint64 {
+	if x != nil {
+		return x.FirstIndex
+	}
+	return 0
+}
+
+func (x *TraceChunk) GetSamples() []*TraceSample {
+	if x != nil {
+		return x.Samples
+	}
+	return nil
+}
+
+// The last message of StreamSimulation: SimulateFlightResponse without the
+// trace.
+type SimulationSummary struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// Outcome.
+	Status SimulationStatus `protobuf:"varint,1,opt,name=status,proto3,enum=fwav.v1.SimulationStatus" json:"status,omitempty"`
+	// Human-readable reason; empty when completed.
+	Reason string `protobuf:"bytes,2,opt,name=reason,proto3" json:"reason,omitempty"`
+	// Tracking errors over the tracking phase (up to the stop).
+	Report *TrackingReport `protobuf:"bytes,3,opt,name=report,proto3" json:"report,omitempty"`
+	// Simulation time at which the flight stopped, s.
+	StoppedAtS float64 `protobuf:"fixed64,4,opt,name=stopped_at_s,json=stoppedAtS,proto3" json:"stopped_at_s,omitempty"`
+	// Number of trace samples sent in the chunks.
+	SampleCount   uint64 `protobuf:"varint,5,opt,name=sample_count,json=sampleCount,proto3" json:"sample_count,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *SimulationSummary) Reset() {
+	*x = SimulationSummary{}
+	mi := &file_fwav_v1_simulation_proto_msgTypes[7]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *SimulationSummary) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*SimulationSummary) ProtoMessage() {}
+
+func (x *SimulationSummary) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_simulation_proto_msgTypes[7]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use SimulationSummary.ProtoReflect.Descriptor instead.
+func (*SimulationSummary) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_simulation_proto_rawDescGZIP(), []int{7}
+}
+
+func (x *SimulationSummary) GetStatus() SimulationStatus {
+	if x != nil {
+		return x.Status
+	}
+	return SimulationStatus_SIMULATION_STATUS_UNSPECIFIED
+}
+
+func (x *SimulationSummary) GetReason() string {
+	if x != nil {
+		return x.Reason
+	}
+	return ""
+}
+
+func (x *SimulationSummary) GetReport() *TrackingReport {
+	if x != nil {
+		return x.Report
+	}
+	return nil
+}
+
+func (x *SimulationSummary) GetStoppedAtS() float64 {
+	if x != nil {
+		return x.StoppedAtS
+	}
+	return 0
+}
+
+func (x *SimulationSummary) GetSampleCount() uint64 {
+	if x != nil {
+		return x.SampleCount
+	}
+	return 0
+}
+
+// One message of StreamSimulation: chunks, then the summary.
+type StreamSimulationResponse struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// The message.
+	//
+	// Types that are valid to be assigned to Message:
+	//
+	//	*StreamSimulationResponse_Chunk
+	//	*StreamSimulationResponse_Summary
+	Message       isStreamSimulationResponse_Message `protobuf_oneof:"message"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *StreamSimulationResponse) Reset() {
+	*x = StreamSimulationResponse{}
+	mi := &file_fwav_v1_simulation_proto_msgTypes[8]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *StreamSimulationResponse) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*StreamSimulationResponse) ProtoMessage() {}
+
+func (x *StreamSimulationResponse) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_simulation_proto_msgTypes[8]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use StreamSimulationResponse.ProtoReflect.Descriptor instead.
+func (*StreamSimulationResponse) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_simulation_proto_rawDescGZIP(), []int{8}
+}
+
+func (x *StreamSimulationResponse) GetMessage() isStreamSimulationResponse_Message {
+	if x != nil {
+		return x.Message
+	}
+	return nil
+}
+
+func (x *StreamSimulationResponse) GetChunk() *TraceChunk {
+	if x != nil {
+		if x, ok := x.Message.(*StreamSimulationResponse_Chunk); ok {
+			return x.Chunk
+		}
+	}
+	return nil
+}
+
+func (x *StreamSimulationResponse) GetSummary() *SimulationSummary {
+	if x != nil {
+		if x, ok := x.Message.(*StreamSimulationResponse_Summary); ok {
+			return x.Summary
+		}
+	}
+	return nil
+}
+
+type isStreamSimulationResponse_Message interface {
+	isStreamSimulationResponse_Message()
+}
+
+type StreamSimulationResponse_Chunk struct {
+	// Some trace samples.
+	Chunk *TraceChunk `protobuf:"bytes,1,opt,name=chunk,proto3,oneof"`
+}
+
+type StreamSimulationResponse_Summary struct {
+	// The summary; always the last message of a successful stream.
+	Summary *SimulationSummary `protobuf:"bytes,2,opt,name=summary,proto3,oneof"`
+}
+
+func (*StreamSimulationResponse_Chunk) isStreamSimulationResponse_Message() {}
+
+func (*StreamSimulationResponse_Summary) isStreamSimulationResponse_Message() {}
 
 var File_fwav_v1_simulation_proto protoreflect.FileDescriptor
 
 const file_fwav_v1_simulation_proto_rawDesc = "" +
 	"\n" +
-	"\x18fwav/v1/simulation.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\x1a\x15fwav/v1/control.proto\"\xdc\x02\n" +
-	"\fDisturbances\x12+\n" +
-	"\bwind_mps\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\awindMps\x12,\n" +
-	"\x12gust_amplitude_mps\x18\x02 \x01(\x01R\x10gustAmplitudeMps\x124\n" +
+	"\x18fwav/v1/simulation.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\x1a\x15fwav/v1/control.proto\"\xe8\x02\n" +
+	"\fDisturbances\x121\n" +
+	"\fwind_m_per_s\x18\x01 \x01(\v2\x10.fwav.v1.Vector3R\twindMPerS\x122\n" +
+	"\x16gust_amplitude_m_per_s\x18\x02 \x01(\x01R\x12gustAmplitudeMPerS\x124\n" +
 	"\x14gust_time_constant_s\x18\x03 \x01(\x01H\x00R\x11gustTimeConstantS\x88\x01\x01\x12-\n" +
 	"\x12parameter_mismatch\x18\x04 \x01(\x01R\x11parameterMismatch\x12(\n" +
 	"\x10position_noise_m\x18\x05 \x01(\x01R\x0epositionNoiseM\x12,\n" +
@@ -558,7 +894,7 @@ const file_fwav_v1_simulation_proto_rawDesc = "" +
 	"\x11motion_capture_hz\x18\x03 \x01(\x01H\x02R\x0fmotionCaptureHz\x88\x01\x01B\x0f\n" +
 	"\r_simulator_hzB\r\n" +
 	"\v_control_hzB\x14\n" +
-	"\x12_motion_capture_hz\"\xef\x05\n" +
+	"\x12_motion_capture_hz\"\xf5\x05\n" +
 	"\x15SimulateFlightRequest\x123\n" +
 	"\n" +
 	"trajectory\x18\x01 \x01(\v2\x13.fwav.v1.TrajectoryR\n" +
@@ -572,8 +908,8 @@ const file_fwav_v1_simulation_proto_rawDesc = "" +
 	"\x14stabilise_duration_s\x18\b \x01(\x01H\x00R\x12stabiliseDurationS\x88\x01\x01\x12+\n" +
 	"\x0fhold_duration_s\x18\t \x01(\x01H\x01R\rholdDurationS\x88\x01\x01\x12>\n" +
 	"\x12initial_position_m\x18\n" +
-	" \x01(\v2\x10.fwav.v1.Vector3R\x10initialPositionM\x12B\n" +
-	"\x14initial_velocity_mps\x18\v \x01(\v2\x10.fwav.v1.Vector3R\x12initialVelocityMps\x12:\n" +
+	" \x01(\v2\x10.fwav.v1.Vector3R\x10initialPositionM\x12H\n" +
+	"\x18initial_velocity_m_per_s\x18\v \x01(\v2\x10.fwav.v1.Vector3R\x14initialVelocityMPerS\x12:\n" +
 	"\rorigin_policy\x18\f \x01(\x0e2\x15.fwav.v1.OriginPolicyR\foriginPolicy\x12\"\n" +
 	"\rtrace_rate_hz\x18\r \x01(\x01R\vtraceRateHzB\x17\n" +
 	"\x15_stabilise_duration_sB\x12\n" +
@@ -589,15 +925,41 @@ const file_fwav_v1_simulation_proto_rawDesc = "" +
 	"\x11flap_frequency_hz\x18\x06 \x01(\x01R\x0fflapFrequencyHz\x12\x1d\n" +
 	"\n" +
 	"rudder_rad\x18\a \x01(\x01R\trudderRad\x12!\n" +
-	"\felevator_rad\x18\b \x01(\x01R\velevatorRad\"\xc9\x01\n" +
+	"\felevator_rad\x18\b \x01(\x01R\velevatorRad\"\x85\x02\n" +
 	"\x16SimulateFlightResponse\x12/\n" +
 	"\x06report\x18\x01 \x01(\v2\x17.fwav.v1.TrackingReportR\x06report\x12*\n" +
-	"\x05trace\x18\x02 \x03(\v2\x14.fwav.v1.TraceSampleR\x05trace\x12\x1a\n" +
-	"\bdiverged\x18\x03 \x01(\bR\bdiverged\x12\x16\n" +
-	"\x06reason\x18\x04 \x01(\tR\x06reason\x12\x1e\n" +
-	"\vwall_time_s\x18\x05 \x01(\x01R\twallTimeS2f\n" +
+	"\x05trace\x18\x02 \x03(\v2\x14.fwav.v1.TraceSampleR\x05trace\x12\x16\n" +
+	"\x06reason\x18\x04 \x01(\tR\x06reason\x121\n" +
+	"\x06status\x18\x06 \x01(\x0e2\x19.fwav.v1.SimulationStatusR\x06status\x12 \n" +
+	"\fstopped_at_s\x18\a \x01(\x01R\n" +
+	"stoppedAtSJ\x04\b\x03\x10\x04J\x04\b\x05\x10\x06R\bdivergedR\vwall_time_s\"\x9a\x01\n" +
+	"\x17StreamSimulationRequest\x128\n" +
+	"\arequest\x18\x01 \x01(\v2\x1e.fwav.v1.SimulateFlightRequestR\arequest\x12/\n" +
+	"\x11samples_per_chunk\x18\x02 \x01(\rH\x00R\x0fsamplesPerChunk\x88\x01\x01B\x14\n" +
+	"\x12_samples_per_chunk\"]\n" +
+	"\n" +
+	"TraceChunk\x12\x1f\n" +
+	"\vfirst_index\x18\x01 \x01(\x04R\n" +
+	"firstIndex\x12.\n" +
+	"\asamples\x18\x02 \x03(\v2\x14.fwav.v1.TraceSampleR\asamples\"\xd4\x01\n" +
+	"\x11SimulationSummary\x121\n" +
+	"\x06status\x18\x01 \x01(\x0e2\x19.fwav.v1.SimulationStatusR\x06status\x12\x16\n" +
+	"\x06reason\x18\x02 \x01(\tR\x06reason\x12/\n" +
+	"\x06report\x18\x03 \x01(\v2\x17.fwav.v1.TrackingReportR\x06report\x12 \n" +
+	"\fstopped_at_s\x18\x04 \x01(\x01R\n" +
+	"stoppedAtS\x12!\n" +
+	"\fsample_count\x18\x05 \x01(\x04R\vsampleCount\"\x8a\x01\n" +
+	"\x18StreamSimulationResponse\x12+\n" +
+	"\x05chunk\x18\x01 \x01(\v2\x13.fwav.v1.TraceChunkH\x00R\x05chunk\x126\n" +
+	"\asummary\x18\x02 \x01(\v2\x1a.fwav.v1.SimulationSummaryH\x00R\asummaryB\t\n" +
+	"\amessage*v\n" +
+	"\x10SimulationStatus\x12!\n" +
+	"\x1dSIMULATION_STATUS_UNSPECIFIED\x10\x00\x12\x1f\n" +
+	"\x1bSIMULATION_STATUS_COMPLETED\x10\x01\x12\x1e\n" +
+	"\x1aSIMULATION_STATUS_DIVERGED\x10\x022\xc1\x01\n" +
 	"\x11SimulationService\x12Q\n" +
-	"\x0eSimulateFlight\x12\x1e.fwav.v1.SimulateFlightRequest\x1a\x1f.fwav.v1.SimulateFlightResponseb\x06proto3"
+	"\x0eSimulateFlight\x12\x1e.fwav.v1.SimulateFlightRequest\x1a\x1f.fwav.v1.SimulateFlightResponse\x12Y\n" +
+	"\x10StreamSimulation\x12 .fwav.v1.StreamSimulationRequest\x1a!.fwav.v1.StreamSimulationResponse0\x01b\x06proto3"
 
 var (
 	file_fwav_v1_simulation_proto_rawDescOnce sync.Once
@@ -611,46 +973,61 @@ func file_fwav_v1_simulation_proto_rawDescGZIP() []byte {
 	return file_fwav_v1_simulation_proto_rawDescData
 }
 
-var file_fwav_v1_simulation_proto_msgTypes = make([]protoimpl.MessageInfo, 5)
+var file_fwav_v1_simulation_proto_enumTypes = make([]protoimpl.EnumInfo, 1)
+var file_fwav_v1_simulation_proto_msgTypes = make([]protoimpl.MessageInfo, 9)
 var file_fwav_v1_simulation_proto_goTypes = []any{
-	(*Disturbances)(nil),           // 0: fwav.v1.Disturbances
-	(*SimulationRates)(nil),        // 1: fwav.v1.SimulationRates
-	(*SimulateFlightRequest)(nil),  // 2: fwav.v1.SimulateFlightRequest
-	(*TraceSample)(nil),            // 3: fwav.v1.TraceSample
-	(*SimulateFlightResponse)(nil), // 4: fwav.v1.SimulateFlightResponse
-	(*Vector3)(nil),                // 5: fwav.v1.Vector3
-	(*Trajectory)(nil),             // 6: fwav.v1.Trajectory
-	(*ControllerGains)(nil),        // 7: fwav.v1.ControllerGains
-	(*VehicleParameters)(nil),      // 8: fwav.v1.VehicleParameters
-	(OriginPolicy)(0),              // 9: fwav.v1.OriginPolicy
-	(*Quaternion)(nil),             // 10: fwav.v1.Quaternion
-	(ControlMode)(0),               // 11: fwav.v1.ControlMode
-	(*TrackingReport)(nil),         // 12: fwav.v1.TrackingReport
+	(SimulationStatus)(0),            // 0: fwav.v1.SimulationStatus
+	(*Disturbances)(nil),             // 1: fwav.v1.Disturbances
+	(*SimulationRates)(nil),          // 2: fwav.v1.SimulationRates
+	(*SimulateFlightRequest)(nil),    // 3: fwav.v1.SimulateFlightRequest
+	(*TraceSample)(nil),              // 4: fwav.v1.TraceSample
+	(*SimulateFlightResponse)(nil),   // 5: fwav.v1.SimulateFlightResponse
+	(*StreamSimulationRequest)(nil),  // 6: fwav.v1.StreamSimulationRequest
+	(*TraceChunk)(nil),               // 7: fwav.v1.TraceChunk
+	(*SimulationSummary)(nil),        // 8: fwav.v1.SimulationSummary
+	(*StreamSimulationResponse)(nil), // 9: fwav.v1.StreamSimulationResponse
+	(*Vector3)(nil),                  // 10: fwav.v1.Vector3
+	(*Trajectory)(nil),               // 11: fwav.v1.Trajectory
+	(*ControllerGains)(nil),          // 12: fwav.v1.ControllerGains
+	(*VehicleParameters)(nil),        // 13: fwav.v1.VehicleParameters
+	(OriginPolicy)(0),                // 14: fwav.v1.OriginPolicy
+	(*Quaternion)(nil),               // 15: fwav.v1.Quaternion
+	(ControlMode)(0),                 // 16: fwav.v1.ControlMode
+	(*TrackingReport)(nil),           // 17: fwav.v1.TrackingReport
 }
 var file_fwav_v1_simulation_proto_depIdxs = []int32{
-	5,  // 0: fwav.v1.Disturbances.wind_mps:type_name -> fwav.v1.Vector3
-	6,  // 1: fwav.v1.SimulateFlightRequest.trajectory:type_name -> fwav.v1.Trajectory
-	7,  // 2: fwav.v1.SimulateFlightRequest.gains:type_name -> fwav.v1.ControllerGains
-	8,  // 3: fwav.v1.SimulateFlightRequest.vehicle:type_name -> fwav.v1.VehicleParameters
-	8,  // 4: fwav.v1.SimulateFlightRequest.simulated_vehicle:type_name -> fwav.v1.VehicleParameters
-	0,  // 5: fwav.v1.SimulateFlightRequest.disturbances:type_name -> fwav.v1.Disturbances
-	1,  // 6: fwav.v1.SimulateFlightRequest.rates:type_name -> fwav.v1.SimulationRates
-	5,  // 7: fwav.v1.SimulateFlightRequest.initial_position_m:type_name -> fwav.v1.Vector3
-	5,  // 8: fwav.v1.SimulateFlightRequest.initial_velocity_mps:type_name -> fwav.v1.Vector3
-	9,  // 9: fwav.v1.SimulateFlightRequest.origin_policy:type_name -> fwav.v1.OriginPolicy
-	5,  // 10: fwav.v1.TraceSample.position_m:type_name -> fwav.v1.Vector3
-	5,  // 11: fwav.v1.TraceSample.reference_m:type_name -> fwav.v1.Vector3
-	10, // 12: fwav.v1.TraceSample.attitude:type_name -> fwav.v1.Quaternion
-	11, // 13: fwav.v1.TraceSample.mode:type_name -> fwav.v1.ControlMode
-	12, // 14: fwav.v1.SimulateFlightResponse.report:type_name -> fwav.v1.TrackingReport
-	3,  // 15: fwav.v1.SimulateFlightResponse.trace:type_name -> fwav.v1.TraceSample
-	2,  // 16: fwav.v1.SimulationService.SimulateFlight:input_type -> fwav.v1.SimulateFlightRequest
-	4,  // 17: fwav.v1.SimulationService.SimulateFlight:output_type -> fwav.v1.SimulateFlightResponse
-	17, // [17:18] is the sub-list for method output_type
-	16, // [16:17] is the sub-list for method input_type
-	16, // [16:16] is the sub-list for extension type_name
-	16, // [16:16] is the sub-list for extension extendee
-	0,  // [0:16] is the sub-list for field type_name
+	10, // 0: fwav.v1.Disturbances.wind_m_per_s:type_name -> fwav.v1.Vector3
+	11, // 1: fwav.v1.SimulateFlightRequest.trajectory:type_name -> fwav.v1.Trajectory
+	12, // 2: fwav.v1.SimulateFlightRequest.gains:type_name -> fwav.v1.ControllerGains
+	13, // 3: fwav.v1.SimulateFlightRequest.vehicle:type_name -> fwav.v1.VehicleParameters
+	13, // 4: fwav.v1.SimulateFlightRequest.simulated_vehicle:type_name -> fwav.v1.VehicleParameters
+	1,  // 5: fwav.v1.SimulateFlightRequest.disturbances:type_name -> fwav.v1.Disturbances
+	2,  // 6: fwav.v1.SimulateFlightRequest.rates:type_name -> fwav.v1.SimulationRates
+	10, // 7: fwav.v1.SimulateFlightRequest.initial_position_m:type_name -> fwav.v1.Vector3
+	10, // 8: fwav.v1.SimulateFlightRequest.initial_velocity_m_per_s:type_name -> fwav.v1.Vector3
+	14, // 9: fwav.v1.SimulateFlightRequest.origin_policy:type_name -> fwav.v1.OriginPolicy
+	10, // 10: fwav.v1.TraceSample.position_m:type_name -> fwav.v1.Vector3
+	10, // 11: fwav.v1.TraceSample.reference_m:type_name -> fwav.v1.Vector3
+	15, // 12: fwav.v1.TraceSample.attitude:type_name -> fwav.v1.Quaternion
+	16, // 13: fwav.v1.TraceSample.mode:type_name -> fwav.v1.ControlMode
+	17, // 14: fwav.v1.SimulateFlightResponse.report:type_name -> fwav.v1.TrackingReport
+	4,  // 15: fwav.v1.SimulateFlightResponse.trace:type_name -> fwav.v1.TraceSample
+	0,  // 16: fwav.v1.SimulateFlightResponse.status:type_name -> fwav.v1.SimulationStatus
+	3,  // 17: fwav.v1.StreamSimulationRequest.request:type_name -> fwav.v1.SimulateFlightRequest
+	4,  // 18: fwav.v1.TraceChunk.samples:type_name -> fwav.v1.TraceSample
+	0,  // 19: fwav.v1.SimulationSummary.status:type_name -> fwav.v1.SimulationStatus
+	17, // 20: fwav.v1.SimulationSummary.report:type_name -> fwav.v1.TrackingReport
+	7,  // 21: fwav.v1.StreamSimulationResponse.chunk:type_name -> fwav.v1.TraceChunk
+	8,  // 22: fwav.v1.StreamSimulationResponse.summary:type_name -> fwav.v1.SimulationSummary
+	3,  // 23: fwav.v1.SimulationService.SimulateFlight:input_type -> fwav.v1.SimulateFlightRequest
+	6,  // 24: fwav.v1.SimulationService.StreamSimulation:input_type -> fwav.v1.StreamSimulationRequest
+	5,  // 25: fwav.v1.SimulationService.SimulateFlight:output_type -> fwav.v1.SimulateFlightResponse
+	9,  // 26: fwav.v1.SimulationService.StreamSimulation:output_type -> fwav.v1.StreamSimulationResponse
+	25, // [25:27] is the sub-list for method output_type
+	23, // [23:25] is the sub-list for method input_type
+	23, // [23:23] is the sub-list for extension type_name
+	23, // [23:23] is the sub-list for extension extendee
+	0,  // [0:23] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_simulation_proto_init() }
@@ -663,18 +1040,24 @@ func file_fwav_v1_simulation_proto_init() {
 	file_fwav_v1_simulation_proto_msgTypes[0].OneofWrappers = []any{}
 	file_fwav_v1_simulation_proto_msgTypes[1].OneofWrappers = []any{}
 	file_fwav_v1_simulation_proto_msgTypes[2].OneofWrappers = []any{}
+	file_fwav_v1_simulation_proto_msgTypes[5].OneofWrappers = []any{}
+	file_fwav_v1_simulation_proto_msgTypes[8].OneofWrappers = []any{
+		(*StreamSimulationResponse_Chunk)(nil),
+		(*StreamSimulationResponse_Summary)(nil),
+	}
 	type x struct{}
 	out := protoimpl.TypeBuilder{
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_simulation_proto_rawDesc), len(file_fwav_v1_simulation_proto_rawDesc)),
-			NumEnums:      0,
-			NumMessages:   5,
+			NumEnums:      1,
+			NumMessages:   9,
 			NumExtensions: 0,
 			NumServices:   1,
 		},
 		GoTypes:           file_fwav_v1_simulation_proto_goTypes,
 		DependencyIndexes: file_fwav_v1_simulation_proto_depIdxs,
+		EnumInfos:         file_fwav_v1_simulation_proto_enumTypes,
 		MessageInfos:      file_fwav_v1_simulation_proto_msgTypes,
 	}.Build()
 	File_fwav_v1_simulation_proto = out.File

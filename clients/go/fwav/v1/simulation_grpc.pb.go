@@ -21,7 +21,8 @@ import (
 const _ = grpc.SupportPackageIsVersion9
 
 const (
-	SimulationService_SimulateFlight_FullMethodName = "/fwav.v1.SimulationService/SimulateFlight"
+	SimulationService_SimulateFlight_FullMethodName   = "/fwav.v1.SimulationService/SimulateFlight"
+	SimulationService_StreamSimulation_FullMethodName = "/fwav.v1.SimulationService/StreamSimulation"
 )
 
 // SimulationServiceClient is the client API for SimulationService service.
@@ -30,8 +31,17 @@ const (
 //
 // Runs the simulator and the tracking controller in closed loop.
 type SimulationServiceClient interface {
-	// Simulates one flight and reports the tracking errors.
+	// Simulates one flight and reports the tracking errors. Deterministic: the
+	// same request (and seed) gives the same bytes; the wall-clock time of the
+	// simulation is in the response header `fwav-wall-time-s` (seconds,
+	// decimal text). The answer is at most limits.max_unary_response_bytes
+	// (4 MiB): a longer trace is refused up front with INVALID_ARGUMENT naming
+	// `trace_rate_hz`; use StreamSimulation for it.
 	SimulateFlight(ctx context.Context, in *SimulateFlightRequest, opts ...grpc.CallOption) (*SimulateFlightResponse, error)
+	// The same simulation as a server stream: chunks of the trace in time
+	// order (each message at most limits.max_stream_message_bytes), then one
+	// summary, last (the header `fwav-wall-time-s` comes as a trailer).
+	StreamSimulation(ctx context.Context, in *StreamSimulationRequest, opts ...grpc.CallOption) (grpc.ServerStreamingClient[StreamSimulationResponse], error)
 }
 
 type simulationServiceClient struct {
@@ -52,14 +62,42 @@ func (c *simulationServiceClient) SimulateFlight(ctx context.Context, in *Simula
 	return out, nil
 }
 
+func (c *simulationServiceClient) StreamSimulation(ctx context.Context, in *StreamSimulationRequest, opts ...grpc.CallOption) (grpc.ServerStreamingClient[StreamSimulationResponse], error) {
+	cOpts := append([]grpc.CallOption{grpc.StaticMethod()}, opts...)
+	stream, err := c.cc.NewStream(ctx, &SimulationService_ServiceDesc.Streams[0], SimulationService_StreamSimulation_FullMethodName, cOpts...)
+	if err != nil {
+		return nil, err
+	}
+	x := &grpc.GenericClientStream[StreamSimulationRequest, StreamSimulationResponse]{ClientStream: stream}
+	if err := x.ClientStream.SendMsg(in); err != nil {
+		return nil, err
+	}
+	if err := x.ClientStream.CloseSend(); err != nil {
+		return nil, err
+	}
+	return x, nil
+}
+
+// This type alias is provided for backwards compatibility with existing code that references the prior non-generic stream type by name.
+type SimulationService_StreamSimulationClient = grpc.ServerStreamingClient[StreamSimulationResponse]
+
 // SimulationServiceServer is the server API for SimulationService service.
 // All implementations must embed UnimplementedSimulationServiceServer
 // for forward compatibility.
 //
 // Runs the simulator and the tracking controller in closed loop.
 type SimulationServiceServer interface {
-	// Simulates one flight and reports the tracking errors.
+	// Simulates one flight and reports the tracking errors. Deterministic: the
+	// same request (and seed) gives the same bytes; the wall-clock time of the
+	// simulation is in the response header `fwav-wall-time-s` (seconds,
+	// decimal text). The answer is at most limits.max_unary_response_bytes
+	// (4 MiB): a longer trace is refused up front with INVALID_ARGUMENT naming
+	// `trace_rate_hz`; use StreamSimulation for it.
 	SimulateFlight(context.Context, *SimulateFlightRequest) (*SimulateFlightResponse, error)
+	// The same simulation as a server stream: chunks of the trace in time
+	// order (each message at most limits.max_stream_message_bytes), then one
+	// summary, last (the header `fwav-wall-time-s` comes as a trailer).
+	StreamSimulation(*StreamSimulationRequest, grpc.ServerStreamingServer[StreamSimulationResponse]) error
 	mustEmbedUnimplementedSimulationServiceServer()
 }
 
@@ -72,6 +110,9 @@ type UnimplementedSimulationServiceServer struct{}
 
 func (UnimplementedSimulationServiceServer) SimulateFlight(context.Context, *SimulateFlightRequest) (*SimulateFlightResponse, error) {
 	return nil, status.Error(codes.Unimplemented, "method SimulateFlight not implemented")
+}
+func (UnimplementedSimulationServiceServer) StreamSimulation(*StreamSimulationRequest, grpc.ServerStreamingServer[StreamSimulationResponse]) error {
+	return status.Error(codes.Unimplemented, "method StreamSimulation not implemented")
 }
 func (UnimplementedSimulationServiceServer) mustEmbedUnimplementedSimulationServiceServer() {}
 func (UnimplementedSimulationServiceServer) testEmbeddedByValue()                           {}
@@ -112,6 +153,17 @@ func _SimulationService_SimulateFlight_Handler(srv interface{}, ctx context.Cont
 	return interceptor(ctx, in, info, handler)
 }
 
+func _SimulationService_StreamSimulation_Handler(srv interface{}, stream grpc.ServerStream) error {
+	m := new(StreamSimulationRequest)
+	if err := stream.RecvMsg(m); err != nil {
+		return err
+	}
+	return srv.(SimulationServiceServer).StreamSimulation(m, &grpc.GenericServerStream[StreamSimulationRequest, StreamSimulationResponse]{ServerStream: stream})
+}
+
+// This type alias is provided for backwards compatibility with existing code that references the prior non-generic stream type by name.
+type SimulationService_StreamSimulationServer = grpc.ServerStreamingServer[StreamSimulationResponse]
+
 // SimulationService_ServiceDesc is the grpc.ServiceDesc for SimulationService service.
 // It's only intended for direct use with grpc.RegisterService,
 // and not to be introspected or modified (even as a copy)
@@ -124,6 +176,12 @@ var SimulationService_ServiceDesc = grpc.ServiceDesc{
 			Handler:    _SimulationService_SimulateFlight_Handler,
 		},
 	},
-	Streams:  []grpc.StreamDesc{},
+	Streams: []grpc.StreamDesc{
+		{
+			StreamName:    "StreamSimulation",
+			Handler:       _SimulationService_StreamSimulation_Handler,
+			ServerStreams: true,
+		},
+	},
 	Metadata: "fwav/v1/simulation.proto",
 }

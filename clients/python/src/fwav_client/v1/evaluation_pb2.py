@@ -25,21 +25,19 @@ _sym_db = _symbol_database.Default()
 from fwav_client.v1 import common_pb2 as fwav_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x18\x66wav/v1/evaluation.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\"F\n\x0eRecordedSample\x12\x0e\n\x06time_s\x18\x01 \x01(\x01\x12$\n\nposition_m\x18\x02 \x01(\x0b\x32\x10.fwav.v1.Vector3\"\x95\x02\n\x17\x45valuateTrackingRequest\x12\'\n\ntrajectory\x18\x01 \x01(\x0b\x32\x13.fwav.v1.Trajectory\x12(\n\x07samples\x18\x02 \x03(\x0b\x32\x17.fwav.v1.RecordedSample\x12\x13\n\x06\x66rom_s\x18\x03 \x01(\x01H\x00\x88\x01\x01\x12\x11\n\x04to_s\x18\x04 \x01(\x01H\x01\x88\x01\x01\x12)\n\x06origin\x18\x05 \x01(\x0e\x32\x19.fwav.v1.EvaluationOrigin\x12\"\n\x08origin_m\x18\x06 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x1c\n\x14\x64rop_duplicate_times\x18\x07 \x01(\x08\x42\t\n\x07_from_sB\x07\n\x05_to_s\"C\n\x18\x45valuateTrackingResponse\x12\'\n\x06report\x18\x01 \x01(\x0b\x32\x17.fwav.v1.TrackingReport*\x96\x01\n\x10\x45valuationOrigin\x12!\n\x1d\x45VALUATION_ORIGIN_UNSPECIFIED\x10\x00\x12\"\n\x1e\x45VALUATION_ORIGIN_FIRST_SAMPLE\x10\x01\x12\x1e\n\x1a\x45VALUATION_ORIGIN_ABSOLUTE\x10\x02\x12\x1b\n\x17\x45VALUATION_ORIGIN_FIXED\x10\x03\x32l\n\x11\x45valuationService\x12W\n\x10\x45valuateTracking\x12 .fwav.v1.EvaluateTrackingRequest\x1a!.fwav.v1.EvaluateTrackingResponseb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x18\x66wav/v1/evaluation.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\"F\n\x0eRecordedSample\x12\x0e\n\x06time_s\x18\x01 \x01(\x01\x12$\n\nposition_m\x18\x02 \x01(\x0b\x32\x10.fwav.v1.Vector3\"\xc4\x02\n\x17\x45valuateTrackingRequest\x12\'\n\ntrajectory\x18\x01 \x01(\x0b\x32\x13.fwav.v1.Trajectory\x12(\n\x07samples\x18\x02 \x03(\x0b\x32\x17.fwav.v1.RecordedSample\x12\x14\n\x07start_s\x18\x08 \x01(\x01H\x00\x88\x01\x01\x12\x12\n\x05\x65nd_s\x18\t \x01(\x01H\x01\x88\x01\x01\x12,\n\rorigin_policy\x18\n \x01(\x0e\x32\x15.fwav.v1.OriginPolicy\x12\"\n\x08origin_m\x18\x06 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x1c\n\x14\x64rop_duplicate_times\x18\x07 \x01(\x08\x42\n\n\x08_start_sB\x08\n\x06_end_sJ\x04\x08\x03\x10\x04J\x04\x08\x04\x10\x05J\x04\x08\x05\x10\x06R\x06\x66rom_sR\x04to_sR\x06origin\"C\n\x18\x45valuateTrackingResponse\x12\'\n\x06report\x18\x01 \x01(\x0b\x32\x17.fwav.v1.TrackingReport2l\n\x11\x45valuationService\x12W\n\x10\x45valuateTracking\x12 .fwav.v1.EvaluateTrackingRequest\x1a!.fwav.v1.EvaluateTrackingResponseb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'fwav.v1.evaluation_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_EVALUATIONORIGIN']._serialized_start=481
-  _globals['_EVALUATIONORIGIN']._serialized_end=631
   _globals['_RECORDEDSAMPLE']._serialized_start=59
   _globals['_RECORDEDSAMPLE']._serialized_end=129
   _globals['_EVALUATETRACKINGREQUEST']._serialized_start=132
-  _globals['_EVALUATETRACKINGREQUEST']._serialized_end=409
-  _globals['_EVALUATETRACKINGRESPONSE']._serialized_start=411
-  _globals['_EVALUATETRACKINGRESPONSE']._serialized_end=478
-  _globals['_EVALUATIONSERVICE']._serialized_start=633
-  _globals['_EVALUATIONSERVICE']._serialized_end=741
+  _globals['_EVALUATETRACKINGREQUEST']._serialized_end=456
+  _globals['_EVALUATETRACKINGRESPONSE']._serialized_start=458
+  _globals['_EVALUATETRACKINGRESPONSE']._serialized_end=525
+  _globals['_EVALUATIONSERVICE']._serialized_start=527
+  _globals['_EVALUATIONSERVICE']._serialized_end=635
 # @@protoc_insertion_point(module_scope)

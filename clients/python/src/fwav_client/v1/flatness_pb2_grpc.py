@@ -40,6 +40,11 @@ class FlatnessServiceStub:
                 request_serializer=fwav_dot_v1_dot_flatness__pb2.EvaluateFlatnessRequest.SerializeToString,
                 response_deserializer=fwav_dot_v1_dot_flatness__pb2.EvaluateFlatnessResponse.FromString,
                 _registered_method=True)
+        self.StreamFlatness = channel.unary_stream(
+                '/fwav.v1.FlatnessService/StreamFlatness',
+                request_serializer=fwav_dot_v1_dot_flatness__pb2.StreamFlatnessRequest.SerializeToString,
+                response_deserializer=fwav_dot_v1_dot_flatness__pb2.StreamFlatnessResponse.FromString,
+                _registered_method=True)
 
 
 class FlatnessServiceServicer:
@@ -48,7 +53,21 @@ class FlatnessServiceServicer:
 
     def EvaluateFlatness(self, request, context):
         """Samples the trajectory and returns per-sample states and inputs, with a
-        feasibility summary against the actuator ranges.
+        feasibility summary against the actuator ranges, in one message of at
+        most limits.max_unary_response_bytes (4 MiB, gRPC's stock receive
+        limit; about 10 000 samples): more samples are refused up front with
+        INVALID_ARGUMENT naming `sampling.rate_hz`; use StreamFlatness for them.
+        Deterministic: the same request gives the same bytes.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def StreamFlatness(self, request, context):
+        """The same evaluation as a server stream: chunks of samples in time order
+        (each message at most limits.max_stream_message_bytes), then one
+        summary, last. Up to limits.max_flatness_samples samples. The samples
+        and summary are those EvaluateFlatness answers for the same request.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
@@ -61,6 +80,11 @@ def add_FlatnessServiceServicer_to_server(servicer, server):
                     servicer.EvaluateFlatness,
                     request_deserializer=fwav_dot_v1_dot_flatness__pb2.EvaluateFlatnessRequest.FromString,
                     response_serializer=fwav_dot_v1_dot_flatness__pb2.EvaluateFlatnessResponse.SerializeToString,
+            ),
+            'StreamFlatness': grpc.unary_stream_rpc_method_handler(
+                    servicer.StreamFlatness,
+                    request_deserializer=fwav_dot_v1_dot_flatness__pb2.StreamFlatnessRequest.FromString,
+                    response_serializer=fwav_dot_v1_dot_flatness__pb2.StreamFlatnessResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -91,6 +115,33 @@ class FlatnessService:
             '/fwav.v1.FlatnessService/EvaluateFlatness',
             fwav_dot_v1_dot_flatness__pb2.EvaluateFlatnessRequest.SerializeToString,
             fwav_dot_v1_dot_flatness__pb2.EvaluateFlatnessResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def StreamFlatness(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_stream(
+            request,
+            target,
+            '/fwav.v1.FlatnessService/StreamFlatness',
+            fwav_dot_v1_dot_flatness__pb2.StreamFlatnessRequest.SerializeToString,
+            fwav_dot_v1_dot_flatness__pb2.StreamFlatnessResponse.FromString,
             options,
             channel_credentials,
             insecure,

@@ -24,21 +24,22 @@ _sym_db = _symbol_database.Default()
 
 from fwav_client.v1 import common_pb2 as fwav_dot_v1_dot_common__pb2
 from fwav_client.v1 import control_pb2 as fwav_dot_v1_dot_control__pb2
+from fwav_client.v1 import planning_pb2 as fwav_dot_v1_dot_planning__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x12\x66wav/v1/info.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\x1a\x15\x66wav/v1/control.proto\"\x16\n\x14GetServerInfoRequest\"\x81\x03\n\x0cServerLimits\x12\x14\n\x0cmax_segments\x18\x01 \x01(\r\x12\x15\n\rmax_waypoints\x18\x02 \x01(\r\x12\x15\n\rmax_obstacles\x18\x03 \x01(\r\x12\x1c\n\x14max_flatness_samples\x18\x04 \x01(\r\x12\x1c\n\x14max_control_sessions\x18\x05 \x01(\r\x12!\n\x19max_simulation_duration_s\x18\x06 \x01(\x01\x12\x1c\n\x14max_recorded_samples\x18\x07 \x01(\r\x12\x19\n\x11max_message_bytes\x18\x08 \x01(\r\x12$\n\x1cmax_coefficients_per_segment\x18\t \x01(\r\x12!\n\x19max_plan_constraint_units\x18\n \x01(\r\x12\x16\n\x0e\x63\x61ll_timeout_s\x18\x0b \x01(\x01\x12\x1b\n\x13max_concurrent_work\x18\x0c \x01(\r\x12\x17\n\x0fmax_queued_work\x18\r \x01(\r\"\xfa\x01\n\x15GetServerInfoResponse\x12\x16\n\x0eserver_version\x18\x01 \x01(\t\x12\x13\n\x0b\x61pi_version\x18\x02 \x01(\t\x12\r\n\x05\x62uild\x18\x03 \x01(\t\x12\x33\n\x0f\x64\x65\x66\x61ult_vehicle\x18\x04 \x01(\x0b\x32\x1a.fwav.v1.VehicleParameters\x12/\n\rdefault_gains\x18\x05 \x01(\x0b\x32\x18.fwav.v1.ControllerGains\x12%\n\x06limits\x18\x06 \x01(\x0b\x32\x15.fwav.v1.ServerLimits\x12\x18\n\x10implemented_rpcs\x18\x07 \x03(\t2]\n\x0bInfoService\x12N\n\rGetServerInfo\x12\x1d.fwav.v1.GetServerInfoRequest\x1a\x1e.fwav.v1.GetServerInfoResponseb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x12\x66wav/v1/info.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\x1a\x15\x66wav/v1/control.proto\x1a\x16\x66wav/v1/planning.proto\"\x16\n\x14GetServerInfoRequest\"\xe0\x03\n\x0cServerLimits\x12\x14\n\x0cmax_segments\x18\x01 \x01(\r\x12\x15\n\rmax_waypoints\x18\x02 \x01(\r\x12\x15\n\rmax_obstacles\x18\x03 \x01(\r\x12\x1c\n\x14max_flatness_samples\x18\x04 \x01(\r\x12\x1c\n\x14max_control_sessions\x18\x05 \x01(\r\x12!\n\x19max_simulation_duration_s\x18\x06 \x01(\x01\x12\x1c\n\x14max_recorded_samples\x18\x07 \x01(\r\x12\x19\n\x11max_message_bytes\x18\x08 \x01(\r\x12$\n\x1cmax_coefficients_per_segment\x18\t \x01(\r\x12!\n\x19max_plan_constraint_units\x18\n \x01(\r\x12\x16\n\x0e\x63\x61ll_timeout_s\x18\x0b \x01(\x01\x12\x1b\n\x13max_concurrent_work\x18\x0c \x01(\r\x12\x17\n\x0fmax_queued_work\x18\r \x01(\r\x12 \n\x18max_unary_response_bytes\x18\x0e \x01(\r\x12 \n\x18max_stream_message_bytes\x18\x0f \x01(\r\x12\x19\n\x11max_trace_samples\x18\x10 \x01(\r\"\xb0\x03\n\x15GetServerInfoResponse\x12\x16\n\x0eserver_version\x18\x01 \x01(\t\x12\x13\n\x0b\x61pi_version\x18\x02 \x01(\t\x12\r\n\x05\x62uild\x18\x03 \x01(\t\x12\x33\n\x0f\x64\x65\x66\x61ult_vehicle\x18\x04 \x01(\x0b\x32\x1a.fwav.v1.VehicleParameters\x12/\n\rdefault_gains\x18\x05 \x01(\x0b\x32\x18.fwav.v1.ControllerGains\x12%\n\x06limits\x18\x06 \x01(\x0b\x32\x15.fwav.v1.ServerLimits\x12\x18\n\x10implemented_rpcs\x18\x07 \x03(\t\x12\x1a\n\x12supported_features\x18\x08 \x03(\t\x12\x34\n\x15\x64\x65\x66\x61ult_session_start\x18\t \x01(\x0b\x32\x15.fwav.v1.SessionStart\x12\x32\n\x14\x64\x65\x66\x61ult_plan_options\x18\n \x01(\x0b\x32\x14.fwav.v1.PlanOptions\x12.\n&default_heading_rate_min_speed_m_per_s\x18\x0b \x01(\x01\x32]\n\x0bInfoService\x12N\n\rGetServerInfo\x12\x1d.fwav.v1.GetServerInfoRequest\x1a\x1e.fwav.v1.GetServerInfoResponseb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'fwav.v1.info_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_GETSERVERINFOREQUEST']._serialized_start=76
-  _globals['_GETSERVERINFOREQUEST']._serialized_end=98
-  _globals['_SERVERLIMITS']._serialized_start=101
-  _globals['_SERVERLIMITS']._serialized_end=486
-  _globals['_GETSERVERINFORESPONSE']._serialized_start=489
-  _globals['_GETSERVERINFORESPONSE']._serialized_end=739
-  _globals['_INFOSERVICE']._serialized_start=741
-  _globals['_INFOSERVICE']._serialized_end=834
+  _globals['_GETSERVERINFOREQUEST']._serialized_start=100
+  _globals['_GETSERVERINFOREQUEST']._serialized_end=122
+  _globals['_SERVERLIMITS']._serialized_start=125
+  _globals['_SERVERLIMITS']._serialized_end=605
+  _globals['_GETSERVERINFORESPONSE']._serialized_start=608
+  _globals['_GETSERVERINFORESPONSE']._serialized_end=1040
+  _globals['_INFOSERVICE']._serialized_start=1042
+  _globals['_INFOSERVICE']._serialized_end=1135
 # @@protoc_insertion_point(module_scope)

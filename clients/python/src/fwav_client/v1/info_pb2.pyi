@@ -1,5 +1,6 @@
 from fwav_client.v1 import common_pb2 as _common_pb2
 from fwav_client.v1 import control_pb2 as _control_pb2
+from fwav_client.v1 import planning_pb2 as _planning_pb2
 from google.protobuf.internal import containers as _containers
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import message as _message
@@ -13,7 +14,7 @@ class GetServerInfoRequest(_message.Message):
     def __init__(self) -> None: ...
 
 class ServerLimits(_message.Message):
-    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes", "max_coefficients_per_segment", "max_plan_constraint_units", "call_timeout_s", "max_concurrent_work", "max_queued_work")
+    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes", "max_coefficients_per_segment", "max_plan_constraint_units", "call_timeout_s", "max_concurrent_work", "max_queued_work", "max_unary_response_bytes", "max_stream_message_bytes", "max_trace_samples")
     MAX_SEGMENTS_FIELD_NUMBER: _ClassVar[int]
     MAX_WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
     MAX_OBSTACLES_FIELD_NUMBER: _ClassVar[int]
@@ -27,6 +28,9 @@ class ServerLimits(_message.Message):
     CALL_TIMEOUT_S_FIELD_NUMBER: _ClassVar[int]
     MAX_CONCURRENT_WORK_FIELD_NUMBER: _ClassVar[int]
     MAX_QUEUED_WORK_FIELD_NUMBER: _ClassVar[int]
+    MAX_UNARY_RESPONSE_BYTES_FIELD_NUMBER: _ClassVar[int]
+    MAX_STREAM_MESSAGE_BYTES_FIELD_NUMBER: _ClassVar[int]
+    MAX_TRACE_SAMPLES_FIELD_NUMBER: _ClassVar[int]
     max_segments: int
     max_waypoints: int
     max_obstacles: int
@@ -40,10 +44,13 @@ class ServerLimits(_message.Message):
     call_timeout_s: float
     max_concurrent_work: int
     max_queued_work: int
-    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., max_coefficients_per_segment: _Optional[int] = ..., max_plan_constraint_units: _Optional[int] = ..., call_timeout_s: _Optional[float] = ..., max_concurrent_work: _Optional[int] = ..., max_queued_work: _Optional[int] = ...) -> None: ...
+    max_unary_response_bytes: int
+    max_stream_message_bytes: int
+    max_trace_samples: int
+    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., max_coefficients_per_segment: _Optional[int] = ..., max_plan_constraint_units: _Optional[int] = ..., call_timeout_s: _Optional[float] = ..., max_concurrent_work: _Optional[int] = ..., max_queued_work: _Optional[int] = ..., max_unary_response_bytes: _Optional[int] = ..., max_stream_message_bytes: _Optional[int] = ..., max_trace_samples: _Optional[int] = ...) -> None: ...
 
 class GetServerInfoResponse(_message.Message):
-    __slots__ = ("server_version", "api_version", "build", "default_vehicle", "default_gains", "limits", "implemented_rpcs")
+    __slots__ = ("server_version", "api_version", "build", "default_vehicle", "default_gains", "limits", "implemented_rpcs", "supported_features", "default_session_start", "default_plan_options", "default_heading_rate_min_speed_m_per_s")
     SERVER_VERSION_FIELD_NUMBER: _ClassVar[int]
     API_VERSION_FIELD_NUMBER: _ClassVar[int]
     BUILD_FIELD_NUMBER: _ClassVar[int]
@@ -51,6 +58,10 @@ class GetServerInfoResponse(_message.Message):
     DEFAULT_GAINS_FIELD_NUMBER: _ClassVar[int]
     LIMITS_FIELD_NUMBER: _ClassVar[int]
     IMPLEMENTED_RPCS_FIELD_NUMBER: _ClassVar[int]
+    SUPPORTED_FEATURES_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_SESSION_START_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_PLAN_OPTIONS_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_HEADING_RATE_MIN_SPEED_M_PER_S_FIELD_NUMBER: _ClassVar[int]
     server_version: str
     api_version: str
     build: str
@@ -58,4 +69,8 @@ class GetServerInfoResponse(_message.Message):
     default_gains: _control_pb2.ControllerGains
     limits: ServerLimits
     implemented_rpcs: _containers.RepeatedScalarFieldContainer[str]
-    def __init__(self, server_version: _Optional[str] = ..., api_version: _Optional[str] = ..., build: _Optional[str] = ..., default_vehicle: _Optional[_Union[_common_pb2.VehicleParameters, _Mapping]] = ..., default_gains: _Optional[_Union[_control_pb2.ControllerGains, _Mapping]] = ..., limits: _Optional[_Union[ServerLimits, _Mapping]] = ..., implemented_rpcs: _Optional[_Iterable[str]] = ...) -> None: ...
+    supported_features: _containers.RepeatedScalarFieldContainer[str]
+    default_session_start: _control_pb2.SessionStart
+    default_plan_options: _planning_pb2.PlanOptions
+    default_heading_rate_min_speed_m_per_s: float
+    def __init__(self, server_version: _Optional[str] = ..., api_version: _Optional[str] = ..., build: _Optional[str] = ..., default_vehicle: _Optional[_Union[_common_pb2.VehicleParameters, _Mapping]] = ..., default_gains: _Optional[_Union[_control_pb2.ControllerGains, _Mapping]] = ..., limits: _Optional[_Union[ServerLimits, _Mapping]] = ..., implemented_rpcs: _Optional[_Iterable[str]] = ..., supported_features: _Optional[_Iterable[str]] = ..., default_session_start: _Optional[_Union[_control_pb2.SessionStart, _Mapping]] = ..., default_plan_options: _Optional[_Union[_planning_pb2.PlanOptions, _Mapping]] = ..., default_heading_rate_min_speed_m_per_s: _Optional[float] = ...) -> None: ...

@@ -49,23 +49,27 @@ CONSTRAINT_KIND_ACCELERATION: ConstraintKind
 CONSTRAINT_KIND_OBSTACLE: ConstraintKind
 CONSTRAINT_KIND_EQUALITY: ConstraintKind
 
+class Free(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...
+
 class BoundaryState(_message.Message):
-    __slots__ = ("position_m", "velocity_mps", "acceleration_mps2", "jerk_mps3", "free_velocity", "free_acceleration", "free_jerk")
+    __slots__ = ("position_m", "velocity_m_per_s", "free_velocity", "acceleration_m_per_s2", "free_acceleration", "jerk_m_per_s3", "free_jerk")
     POSITION_M_FIELD_NUMBER: _ClassVar[int]
-    VELOCITY_MPS_FIELD_NUMBER: _ClassVar[int]
-    ACCELERATION_MPS2_FIELD_NUMBER: _ClassVar[int]
-    JERK_MPS3_FIELD_NUMBER: _ClassVar[int]
+    VELOCITY_M_PER_S_FIELD_NUMBER: _ClassVar[int]
     FREE_VELOCITY_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_M_PER_S2_FIELD_NUMBER: _ClassVar[int]
     FREE_ACCELERATION_FIELD_NUMBER: _ClassVar[int]
+    JERK_M_PER_S3_FIELD_NUMBER: _ClassVar[int]
     FREE_JERK_FIELD_NUMBER: _ClassVar[int]
     position_m: _common_pb2.Vector3
-    velocity_mps: _common_pb2.Vector3
-    acceleration_mps2: _common_pb2.Vector3
-    jerk_mps3: _common_pb2.Vector3
-    free_velocity: bool
-    free_acceleration: bool
-    free_jerk: bool
-    def __init__(self, position_m: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_mps: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., acceleration_mps2: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., jerk_mps3: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., free_velocity: _Optional[bool] = ..., free_acceleration: _Optional[bool] = ..., free_jerk: _Optional[bool] = ...) -> None: ...
+    velocity_m_per_s: _common_pb2.Vector3
+    free_velocity: Free
+    acceleration_m_per_s2: _common_pb2.Vector3
+    free_acceleration: Free
+    jerk_m_per_s3: _common_pb2.Vector3
+    free_jerk: Free
+    def __init__(self, position_m: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_m_per_s: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., free_velocity: _Optional[_Union[Free, _Mapping]] = ..., acceleration_m_per_s2: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., free_acceleration: _Optional[_Union[Free, _Mapping]] = ..., jerk_m_per_s3: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., free_jerk: _Optional[_Union[Free, _Mapping]] = ...) -> None: ...
 
 class Waypoint(_message.Message):
     __slots__ = ("position_m", "time_s")
@@ -132,18 +136,18 @@ class Obstacle(_message.Message):
     def __init__(self, sphere: _Optional[_Union[Sphere, _Mapping]] = ..., cylinder: _Optional[_Union[Cylinder, _Mapping]] = ..., box: _Optional[_Union[Box, _Mapping]] = ..., polyhedron: _Optional[_Union[ConvexPolyhedron, _Mapping]] = ..., name: _Optional[str] = ...) -> None: ...
 
 class PlanLimits(_message.Message):
-    __slots__ = ("max_horizontal_speed_mps", "max_vertical_speed_mps", "max_heading_rate_radps", "heading_rate_min_speed_mps", "max_acceleration_mps2")
-    MAX_HORIZONTAL_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
-    MAX_VERTICAL_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
-    MAX_HEADING_RATE_RADPS_FIELD_NUMBER: _ClassVar[int]
-    HEADING_RATE_MIN_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
-    MAX_ACCELERATION_MPS2_FIELD_NUMBER: _ClassVar[int]
-    max_horizontal_speed_mps: float
-    max_vertical_speed_mps: float
-    max_heading_rate_radps: float
-    heading_rate_min_speed_mps: float
-    max_acceleration_mps2: float
-    def __init__(self, max_horizontal_speed_mps: _Optional[float] = ..., max_vertical_speed_mps: _Optional[float] = ..., max_heading_rate_radps: _Optional[float] = ..., heading_rate_min_speed_mps: _Optional[float] = ..., max_acceleration_mps2: _Optional[float] = ...) -> None: ...
+    __slots__ = ("max_horizontal_speed_m_per_s", "max_vertical_speed_m_per_s", "max_heading_rate_rad_per_s", "heading_rate_min_speed_m_per_s", "max_acceleration_m_per_s2")
+    MAX_HORIZONTAL_SPEED_M_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_VERTICAL_SPEED_M_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_HEADING_RATE_RAD_PER_S_FIELD_NUMBER: _ClassVar[int]
+    HEADING_RATE_MIN_SPEED_M_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_ACCELERATION_M_PER_S2_FIELD_NUMBER: _ClassVar[int]
+    max_horizontal_speed_m_per_s: float
+    max_vertical_speed_m_per_s: float
+    max_heading_rate_rad_per_s: float
+    heading_rate_min_speed_m_per_s: float
+    max_acceleration_m_per_s2: float
+    def __init__(self, max_horizontal_speed_m_per_s: _Optional[float] = ..., max_vertical_speed_m_per_s: _Optional[float] = ..., max_heading_rate_rad_per_s: _Optional[float] = ..., heading_rate_min_speed_m_per_s: _Optional[float] = ..., max_acceleration_m_per_s2: _Optional[float] = ...) -> None: ...
 
 class PlanOptions(_message.Message):
     __slots__ = ("degree", "continuity_order", "snap_weight", "velocity_weight", "safety_margin_m", "time_allocation", "total_duration_s", "time_weight", "max_iterations")
@@ -186,18 +190,26 @@ class PlanTrajectoryRequest(_message.Message):
     def __init__(self, start: _Optional[_Union[BoundaryState, _Mapping]] = ..., goal: _Optional[_Union[BoundaryState, _Mapping]] = ..., waypoints: _Optional[_Iterable[_Union[Waypoint, _Mapping]]] = ..., segment_durations_s: _Optional[_Iterable[float]] = ..., obstacles: _Optional[_Iterable[_Union[Obstacle, _Mapping]]] = ..., limits: _Optional[_Union[PlanLimits, _Mapping]] = ..., options: _Optional[_Union[PlanOptions, _Mapping]] = ...) -> None: ...
 
 class ConstraintViolation(_message.Message):
-    __slots__ = ("kind", "obstacle_index", "time_s", "segment_index", "excess")
+    __slots__ = ("kind", "obstacle_index", "time_s", "segment_index", "excess_m_per_s", "excess_rad_per_s", "excess_m_per_s2", "excess_m", "excess_relative")
     KIND_FIELD_NUMBER: _ClassVar[int]
     OBSTACLE_INDEX_FIELD_NUMBER: _ClassVar[int]
     TIME_S_FIELD_NUMBER: _ClassVar[int]
     SEGMENT_INDEX_FIELD_NUMBER: _ClassVar[int]
-    EXCESS_FIELD_NUMBER: _ClassVar[int]
+    EXCESS_M_PER_S_FIELD_NUMBER: _ClassVar[int]
+    EXCESS_RAD_PER_S_FIELD_NUMBER: _ClassVar[int]
+    EXCESS_M_PER_S2_FIELD_NUMBER: _ClassVar[int]
+    EXCESS_M_FIELD_NUMBER: _ClassVar[int]
+    EXCESS_RELATIVE_FIELD_NUMBER: _ClassVar[int]
     kind: ConstraintKind
     obstacle_index: int
     time_s: float
     segment_index: int
-    excess: float
-    def __init__(self, kind: _Optional[_Union[ConstraintKind, str]] = ..., obstacle_index: _Optional[int] = ..., time_s: _Optional[float] = ..., segment_index: _Optional[int] = ..., excess: _Optional[float] = ...) -> None: ...
+    excess_m_per_s: float
+    excess_rad_per_s: float
+    excess_m_per_s2: float
+    excess_m: float
+    excess_relative: float
+    def __init__(self, kind: _Optional[_Union[ConstraintKind, str]] = ..., obstacle_index: _Optional[int] = ..., time_s: _Optional[float] = ..., segment_index: _Optional[int] = ..., excess_m_per_s: _Optional[float] = ..., excess_rad_per_s: _Optional[float] = ..., excess_m_per_s2: _Optional[float] = ..., excess_m: _Optional[float] = ..., excess_relative: _Optional[float] = ...) -> None: ...
 
 class ObstacleClearance(_message.Message):
     __slots__ = ("obstacle_index", "name", "min_clearance_m", "time_s", "lower_bound_m")
@@ -214,39 +226,41 @@ class ObstacleClearance(_message.Message):
     def __init__(self, obstacle_index: _Optional[int] = ..., name: _Optional[str] = ..., min_clearance_m: _Optional[float] = ..., time_s: _Optional[float] = ..., lower_bound_m: _Optional[float] = ...) -> None: ...
 
 class PlanReport(_message.Message):
-    __slots__ = ("cost", "snap_energy", "iterations", "max_horizontal_speed_mps", "max_vertical_speed_mps", "max_heading_rate_radps", "max_acceleration_mps2", "clearances", "segment_durations_s", "total_duration_s")
+    __slots__ = ("cost", "snap_energy_m2_per_s7", "iterations", "max_horizontal_speed_m_per_s", "max_vertical_speed_m_per_s", "max_heading_rate_rad_per_s", "max_acceleration_m_per_s2", "clearances", "segment_durations_s", "total_duration_s")
     COST_FIELD_NUMBER: _ClassVar[int]
-    SNAP_ENERGY_FIELD_NUMBER: _ClassVar[int]
+    SNAP_ENERGY_M2_PER_S7_FIELD_NUMBER: _ClassVar[int]
     ITERATIONS_FIELD_NUMBER: _ClassVar[int]
-    MAX_HORIZONTAL_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
-    MAX_VERTICAL_SPEED_MPS_FIELD_NUMBER: _ClassVar[int]
-    MAX_HEADING_RATE_RADPS_FIELD_NUMBER: _ClassVar[int]
-    MAX_ACCELERATION_MPS2_FIELD_NUMBER: _ClassVar[int]
+    MAX_HORIZONTAL_SPEED_M_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_VERTICAL_SPEED_M_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_HEADING_RATE_RAD_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_ACCELERATION_M_PER_S2_FIELD_NUMBER: _ClassVar[int]
     CLEARANCES_FIELD_NUMBER: _ClassVar[int]
     SEGMENT_DURATIONS_S_FIELD_NUMBER: _ClassVar[int]
     TOTAL_DURATION_S_FIELD_NUMBER: _ClassVar[int]
     cost: float
-    snap_energy: float
+    snap_energy_m2_per_s7: float
     iterations: int
-    max_horizontal_speed_mps: float
-    max_vertical_speed_mps: float
-    max_heading_rate_radps: float
-    max_acceleration_mps2: float
+    max_horizontal_speed_m_per_s: float
+    max_vertical_speed_m_per_s: float
+    max_heading_rate_rad_per_s: float
+    max_acceleration_m_per_s2: float
     clearances: _containers.RepeatedCompositeFieldContainer[ObstacleClearance]
     segment_durations_s: _containers.RepeatedScalarFieldContainer[float]
     total_duration_s: float
-    def __init__(self, cost: _Optional[float] = ..., snap_energy: _Optional[float] = ..., iterations: _Optional[int] = ..., max_horizontal_speed_mps: _Optional[float] = ..., max_vertical_speed_mps: _Optional[float] = ..., max_heading_rate_radps: _Optional[float] = ..., max_acceleration_mps2: _Optional[float] = ..., clearances: _Optional[_Iterable[_Union[ObstacleClearance, _Mapping]]] = ..., segment_durations_s: _Optional[_Iterable[float]] = ..., total_duration_s: _Optional[float] = ...) -> None: ...
+    def __init__(self, cost: _Optional[float] = ..., snap_energy_m2_per_s7: _Optional[float] = ..., iterations: _Optional[int] = ..., max_horizontal_speed_m_per_s: _Optional[float] = ..., max_vertical_speed_m_per_s: _Optional[float] = ..., max_heading_rate_rad_per_s: _Optional[float] = ..., max_acceleration_m_per_s2: _Optional[float] = ..., clearances: _Optional[_Iterable[_Union[ObstacleClearance, _Mapping]]] = ..., segment_durations_s: _Optional[_Iterable[float]] = ..., total_duration_s: _Optional[float] = ...) -> None: ...
 
 class PlanTrajectoryResponse(_message.Message):
-    __slots__ = ("status", "reason", "trajectory", "report", "violations")
+    __slots__ = ("status", "reason", "trajectory", "report", "violations", "best_attempt")
     STATUS_FIELD_NUMBER: _ClassVar[int]
     REASON_FIELD_NUMBER: _ClassVar[int]
     TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
     REPORT_FIELD_NUMBER: _ClassVar[int]
     VIOLATIONS_FIELD_NUMBER: _ClassVar[int]
+    BEST_ATTEMPT_FIELD_NUMBER: _ClassVar[int]
     status: PlanStatus
     reason: str
     trajectory: _common_pb2.Trajectory
     report: PlanReport
     violations: _containers.RepeatedCompositeFieldContainer[ConstraintViolation]
-    def __init__(self, status: _Optional[_Union[PlanStatus, str]] = ..., reason: _Optional[str] = ..., trajectory: _Optional[_Union[_common_pb2.Trajectory, _Mapping]] = ..., report: _Optional[_Union[PlanReport, _Mapping]] = ..., violations: _Optional[_Iterable[_Union[ConstraintViolation, _Mapping]]] = ...) -> None: ...
+    best_attempt: _common_pb2.Trajectory
+    def __init__(self, status: _Optional[_Union[PlanStatus, str]] = ..., reason: _Optional[str] = ..., trajectory: _Optional[_Union[_common_pb2.Trajectory, _Mapping]] = ..., report: _Optional[_Union[PlanReport, _Mapping]] = ..., violations: _Optional[_Iterable[_Union[ConstraintViolation, _Mapping]]] = ..., best_attempt: _Optional[_Union[_common_pb2.Trajectory, _Mapping]] = ...) -> None: ...

@@ -26,23 +26,33 @@ from fwav_client.v1 import common_pb2 as fwav_dot_v1_dot_common__pb2
 from fwav_client.v1 import control_pb2 as fwav_dot_v1_dot_control__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x18\x66wav/v1/simulation.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\x1a\x15\x66wav/v1/control.proto\"\xef\x01\n\x0c\x44isturbances\x12\"\n\x08wind_mps\x18\x01 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x1a\n\x12gust_amplitude_mps\x18\x02 \x01(\x01\x12!\n\x14gust_time_constant_s\x18\x03 \x01(\x01H\x00\x88\x01\x01\x12\x1a\n\x12parameter_mismatch\x18\x04 \x01(\x01\x12\x18\n\x10position_noise_m\x18\x05 \x01(\x01\x12\x1a\n\x12\x61ttitude_noise_rad\x18\x06 \x01(\x01\x12\x11\n\tlatency_s\x18\x07 \x01(\x01\x42\x17\n\x15_gust_time_constant_s\"\x9b\x01\n\x0fSimulationRates\x12\x19\n\x0csimulator_hz\x18\x01 \x01(\x01H\x00\x88\x01\x01\x12\x17\n\ncontrol_hz\x18\x02 \x01(\x01H\x01\x88\x01\x01\x12\x1e\n\x11motion_capture_hz\x18\x03 \x01(\x01H\x02\x88\x01\x01\x42\x0f\n\r_simulator_hzB\r\n\x0b_control_hzB\x14\n\x12_motion_capture_hz\"\xc2\x04\n\x15SimulateFlightRequest\x12\'\n\ntrajectory\x18\x01 \x01(\x0b\x32\x13.fwav.v1.Trajectory\x12\'\n\x05gains\x18\x02 \x01(\x0b\x32\x18.fwav.v1.ControllerGains\x12+\n\x07vehicle\x18\x03 \x01(\x0b\x32\x1a.fwav.v1.VehicleParameters\x12\x35\n\x11simulated_vehicle\x18\x04 \x01(\x0b\x32\x1a.fwav.v1.VehicleParameters\x12+\n\x0c\x64isturbances\x18\x05 \x01(\x0b\x32\x15.fwav.v1.Disturbances\x12\'\n\x05rates\x18\x06 \x01(\x0b\x32\x18.fwav.v1.SimulationRates\x12\x0c\n\x04seed\x18\x07 \x01(\x04\x12!\n\x14stabilise_duration_s\x18\x08 \x01(\x01H\x00\x88\x01\x01\x12\x1c\n\x0fhold_duration_s\x18\t \x01(\x01H\x01\x88\x01\x01\x12,\n\x12initial_position_m\x18\n \x01(\x0b\x32\x10.fwav.v1.Vector3\x12.\n\x14initial_velocity_mps\x18\x0b \x01(\x0b\x32\x10.fwav.v1.Vector3\x12,\n\rorigin_policy\x18\x0c \x01(\x0e\x32\x15.fwav.v1.OriginPolicy\x12\x15\n\rtrace_rate_hz\x18\r \x01(\x01\x42\x17\n\x15_stabilise_duration_sB\x12\n\x10_hold_duration_s\"\xfa\x01\n\x0bTraceSample\x12\x0e\n\x06time_s\x18\x01 \x01(\x01\x12$\n\nposition_m\x18\x02 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12%\n\x0breference_m\x18\x03 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12%\n\x08\x61ttitude\x18\x04 \x01(\x0b\x32\x13.fwav.v1.Quaternion\x12\"\n\x04mode\x18\x05 \x01(\x0e\x32\x14.fwav.v1.ControlMode\x12\x19\n\x11\x66lap_frequency_hz\x18\x06 \x01(\x01\x12\x12\n\nrudder_rad\x18\x07 \x01(\x01\x12\x14\n\x0c\x65levator_rad\x18\x08 \x01(\x01\"\x9d\x01\n\x16SimulateFlightResponse\x12\'\n\x06report\x18\x01 \x01(\x0b\x32\x17.fwav.v1.TrackingReport\x12#\n\x05trace\x18\x02 \x03(\x0b\x32\x14.fwav.v1.TraceSample\x12\x10\n\x08\x64iverged\x18\x03 \x01(\x08\x12\x0e\n\x06reason\x18\x04 \x01(\t\x12\x13\n\x0bwall_time_s\x18\x05 \x01(\x01\x32\x66\n\x11SimulationService\x12Q\n\x0eSimulateFlight\x12\x1e.fwav.v1.SimulateFlightRequest\x1a\x1f.fwav.v1.SimulateFlightResponseb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x18\x66wav/v1/simulation.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\x1a\x15\x66wav/v1/control.proto\"\xf7\x01\n\x0c\x44isturbances\x12&\n\x0cwind_m_per_s\x18\x01 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x1e\n\x16gust_amplitude_m_per_s\x18\x02 \x01(\x01\x12!\n\x14gust_time_constant_s\x18\x03 \x01(\x01H\x00\x88\x01\x01\x12\x1a\n\x12parameter_mismatch\x18\x04 \x01(\x01\x12\x18\n\x10position_noise_m\x18\x05 \x01(\x01\x12\x1a\n\x12\x61ttitude_noise_rad\x18\x06 \x01(\x01\x12\x11\n\tlatency_s\x18\x07 \x01(\x01\x42\x17\n\x15_gust_time_constant_s\"\x9b\x01\n\x0fSimulationRates\x12\x19\n\x0csimulator_hz\x18\x01 \x01(\x01H\x00\x88\x01\x01\x12\x17\n\ncontrol_hz\x18\x02 \x01(\x01H\x01\x88\x01\x01\x12\x1e\n\x11motion_capture_hz\x18\x03 \x01(\x01H\x02\x88\x01\x01\x42\x0f\n\r_simulator_hzB\r\n\x0b_control_hzB\x14\n\x12_motion_capture_hz\"\xc6\x04\n\x15SimulateFlightRequest\x12\'\n\ntrajectory\x18\x01 \x01(\x0b\x32\x13.fwav.v1.Trajectory\x12\'\n\x05gains\x18\x02 \x01(\x0b\x32\x18.fwav.v1.ControllerGains\x12+\n\x07vehicle\x18\x03 \x01(\x0b\x32\x1a.fwav.v1.VehicleParameters\x12\x35\n\x11simulated_vehicle\x18\x04 \x01(\x0b\x32\x1a.fwav.v1.VehicleParameters\x12+\n\x0c\x64isturbances\x18\x05 \x01(\x0b\x32\x15.fwav.v1.Disturbances\x12\'\n\x05rates\x18\x06 \x01(\x0b\x32\x18.fwav.v1.SimulationRates\x12\x0c\n\x04seed\x18\x07 \x01(\x04\x12!\n\x14stabilise_duration_s\x18\x08 \x01(\x01H\x00\x88\x01\x01\x12\x1c\n\x0fhold_duration_s\x18\t \x01(\x01H\x01\x88\x01\x01\x12,\n\x12initial_position_m\x18\n \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x32\n\x18initial_velocity_m_per_s\x18\x0b \x01(\x0b\x32\x10.fwav.v1.Vector3\x12,\n\rorigin_policy\x18\x0c \x01(\x0e\x32\x15.fwav.v1.OriginPolicy\x12\x15\n\rtrace_rate_hz\x18\r \x01(\x01\x42\x17\n\x15_stabilise_duration_sB\x12\n\x10_hold_duration_s\"\xfa\x01\n\x0bTraceSample\x12\x0e\n\x06time_s\x18\x01 \x01(\x01\x12$\n\nposition_m\x18\x02 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12%\n\x0breference_m\x18\x03 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12%\n\x08\x61ttitude\x18\x04 \x01(\x0b\x32\x13.fwav.v1.Quaternion\x12\"\n\x04mode\x18\x05 \x01(\x0e\x32\x14.fwav.v1.ControlMode\x12\x19\n\x11\x66lap_frequency_hz\x18\x06 \x01(\x01\x12\x12\n\nrudder_rad\x18\x07 \x01(\x01\x12\x14\n\x0c\x65levator_rad\x18\x08 \x01(\x01\"\xda\x01\n\x16SimulateFlightResponse\x12\'\n\x06report\x18\x01 \x01(\x0b\x32\x17.fwav.v1.TrackingReport\x12#\n\x05trace\x18\x02 \x03(\x0b\x32\x14.fwav.v1.TraceSample\x12\x0e\n\x06reason\x18\x04 \x01(\t\x12)\n\x06status\x18\x06 \x01(\x0e\x32\x19.fwav.v1.SimulationStatus\x12\x14\n\x0cstopped_at_s\x18\x07 \x01(\x01J\x04\x08\x03\x10\x04J\x04\x08\x05\x10\x06R\x08\x64ivergedR\x0bwall_time_s\"\x80\x01\n\x17StreamSimulationRequest\x12/\n\x07request\x18\x01 \x01(\x0b\x32\x1e.fwav.v1.SimulateFlightRequest\x12\x1e\n\x11samples_per_chunk\x18\x02 \x01(\rH\x00\x88\x01\x01\x42\x14\n\x12_samples_per_chunk\"H\n\nTraceChunk\x12\x13\n\x0b\x66irst_index\x18\x01 \x01(\x04\x12%\n\x07samples\x18\x02 \x03(\x0b\x32\x14.fwav.v1.TraceSample\"\xa3\x01\n\x11SimulationSummary\x12)\n\x06status\x18\x01 \x01(\x0e\x32\x19.fwav.v1.SimulationStatus\x12\x0e\n\x06reason\x18\x02 \x01(\t\x12\'\n\x06report\x18\x03 \x01(\x0b\x32\x17.fwav.v1.TrackingReport\x12\x14\n\x0cstopped_at_s\x18\x04 \x01(\x01\x12\x14\n\x0csample_count\x18\x05 \x01(\x04\"z\n\x18StreamSimulationResponse\x12$\n\x05\x63hunk\x18\x01 \x01(\x0b\x32\x13.fwav.v1.TraceChunkH\x00\x12-\n\x07summary\x18\x02 \x01(\x0b\x32\x1a.fwav.v1.SimulationSummaryH\x00\x42\t\n\x07message*v\n\x10SimulationStatus\x12!\n\x1dSIMULATION_STATUS_UNSPECIFIED\x10\x00\x12\x1f\n\x1bSIMULATION_STATUS_COMPLETED\x10\x01\x12\x1e\n\x1aSIMULATION_STATUS_DIVERGED\x10\x02\x32\xc1\x01\n\x11SimulationService\x12Q\n\x0eSimulateFlight\x12\x1e.fwav.v1.SimulateFlightRequest\x1a\x1f.fwav.v1.SimulateFlightResponse\x12Y\n\x10StreamSimulation\x12 .fwav.v1.StreamSimulationRequest\x1a!.fwav.v1.StreamSimulationResponse0\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'fwav.v1.simulation_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
+  _globals['_SIMULATIONSTATUS']._serialized_start=2044
+  _globals['_SIMULATIONSTATUS']._serialized_end=2162
   _globals['_DISTURBANCES']._serialized_start=83
-  _globals['_DISTURBANCES']._serialized_end=322
-  _globals['_SIMULATIONRATES']._serialized_start=325
-  _globals['_SIMULATIONRATES']._serialized_end=480
-  _globals['_SIMULATEFLIGHTREQUEST']._serialized_start=483
-  _globals['_SIMULATEFLIGHTREQUEST']._serialized_end=1061
-  _globals['_TRACESAMPLE']._serialized_start=1064
-  _globals['_TRACESAMPLE']._serialized_end=1314
-  _globals['_SIMULATEFLIGHTRESPONSE']._serialized_start=1317
-  _globals['_SIMULATEFLIGHTRESPONSE']._serialized_end=1474
-  _globals['_SIMULATIONSERVICE']._serialized_start=1476
-  _globals['_SIMULATIONSERVICE']._serialized_end=1578
+  _globals['_DISTURBANCES']._serialized_end=330
+  _globals['_SIMULATIONRATES']._serialized_start=333
+  _globals['_SIMULATIONRATES']._serialized_end=488
+  _globals['_SIMULATEFLIGHTREQUEST']._serialized_start=491
+  _globals['_SIMULATEFLIGHTREQUEST']._serialized_end=1073
+  _globals['_TRACESAMPLE']._serialized_start=1076
+  _globals['_TRACESAMPLE']._serialized_end=1326
+  _globals['_SIMULATEFLIGHTRESPONSE']._serialized_start=1329
+  _globals['_SIMULATEFLIGHTRESPONSE']._serialized_end=1547
+  _globals['_STREAMSIMULATIONREQUEST']._serialized_start=1550
+  _globals['_STREAMSIMULATIONREQUEST']._serialized_end=1678
+  _globals['_TRACECHUNK']._serialized_start=1680
+  _globals['_TRACECHUNK']._serialized_end=1752
+  _globals['_SIMULATIONSUMMARY']._serialized_start=1755
+  _globals['_SIMULATIONSUMMARY']._serialized_end=1918
+  _globals['_STREAMSIMULATIONRESPONSE']._serialized_start=1920
+  _globals['_STREAMSIMULATIONRESPONSE']._serialized_end=2042
+  _globals['_SIMULATIONSERVICE']._serialized_start=2165
+  _globals['_SIMULATIONSERVICE']._serialized_end=2358
 # @@protoc_insertion_point(module_scope)

@@ -40,6 +40,11 @@ class SimulationServiceStub:
                 request_serializer=fwav_dot_v1_dot_simulation__pb2.SimulateFlightRequest.SerializeToString,
                 response_deserializer=fwav_dot_v1_dot_simulation__pb2.SimulateFlightResponse.FromString,
                 _registered_method=True)
+        self.StreamSimulation = channel.unary_stream(
+                '/fwav.v1.SimulationService/StreamSimulation',
+                request_serializer=fwav_dot_v1_dot_simulation__pb2.StreamSimulationRequest.SerializeToString,
+                response_deserializer=fwav_dot_v1_dot_simulation__pb2.StreamSimulationResponse.FromString,
+                _registered_method=True)
 
 
 class SimulationServiceServicer:
@@ -47,7 +52,21 @@ class SimulationServiceServicer:
     """
 
     def SimulateFlight(self, request, context):
-        """Simulates one flight and reports the tracking errors.
+        """Simulates one flight and reports the tracking errors. Deterministic: the
+        same request (and seed) gives the same bytes; the wall-clock time of the
+        simulation is in the response header `fwav-wall-time-s` (seconds,
+        decimal text). The answer is at most limits.max_unary_response_bytes
+        (4 MiB): a longer trace is refused up front with INVALID_ARGUMENT naming
+        `trace_rate_hz`; use StreamSimulation for it.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def StreamSimulation(self, request, context):
+        """The same simulation as a server stream: chunks of the trace in time
+        order (each message at most limits.max_stream_message_bytes), then one
+        summary, last (the header `fwav-wall-time-s` comes as a trailer).
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
@@ -60,6 +79,11 @@ def add_SimulationServiceServicer_to_server(servicer, server):
                     servicer.SimulateFlight,
                     request_deserializer=fwav_dot_v1_dot_simulation__pb2.SimulateFlightRequest.FromString,
                     response_serializer=fwav_dot_v1_dot_simulation__pb2.SimulateFlightResponse.SerializeToString,
+            ),
+            'StreamSimulation': grpc.unary_stream_rpc_method_handler(
+                    servicer.StreamSimulation,
+                    request_deserializer=fwav_dot_v1_dot_simulation__pb2.StreamSimulationRequest.FromString,
+                    response_serializer=fwav_dot_v1_dot_simulation__pb2.StreamSimulationResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -90,6 +114,33 @@ class SimulationService:
             '/fwav.v1.SimulationService/SimulateFlight',
             fwav_dot_v1_dot_simulation__pb2.SimulateFlightRequest.SerializeToString,
             fwav_dot_v1_dot_simulation__pb2.SimulateFlightResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def StreamSimulation(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_stream(
+            request,
+            target,
+            '/fwav.v1.SimulationService/StreamSimulation',
+            fwav_dot_v1_dot_simulation__pb2.StreamSimulationRequest.SerializeToString,
+            fwav_dot_v1_dot_simulation__pb2.StreamSimulationResponse.FromString,
             options,
             channel_credentials,
             insecure,

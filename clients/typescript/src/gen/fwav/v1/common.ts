@@ -14,15 +14,386 @@ export const protobufFileName = "fwav/v1/common.proto";
 /**
  * Shared value types of the fwav v1 API.
  *
- * Conventions used by every message in package fwav.v1:
- * - SI units everywhere (metres, seconds, radians, kilograms, newtons, hertz);
- *   the unit of each field is in its name suffix or its comment.
+ * Conventions used by every message in package fwav.v1 (the contract; see
+ * proto/CHANGES.md for its history):
+ *
+ * Units and frames
+ * - SI units everywhere (metres, seconds, radians, kilograms, newtons, hertz).
+ *   A field with a unit names it in one suffix style: SI symbols in lower
+ *   case joined by `_`, `per` once before the denominator, powers as trailing
+ *   digits: `_m`, `_s`, `_hz`, `_us`, `_m_per_s`, `_m_per_s2`, `_rad_per_s`,
+ *   `_kg_m2`, `_n_per_hz2`, `_n_s2_per_m2` (N / (m/s)^2), `_per_s` (1/s). A
+ *   field without a suffix is dimensionless and says so.
  * - Inertial frame: right-handed, z axis up (against gravity), x and y horizontal.
  * - Body frame: x forward, y left, z along the thrust (up at hover).
  * - Vertical frame: the inertial frame rotated about z by the heading psi.
  * - Quaternions are Hamilton, scalar first, and rotate body vectors into the
  *   inertial frame.
+ * - Times named `*_time_s` or `time_s` without a stated clock are seconds
+ *   from the start of the trajectory. `sample_time_s` and `valid_until_s`
+ *   are on the client's clock (any epoch the client chooses, the same for
+ *   the whole session); `server_*_s` are on the server's monotonic clock,
+ *   seconds since the session was accepted.
+ *
+ * Enums are open
+ * - A later server may add values to any enum. A client must accept a value
+ *   it does not know (keep it as its number, treat it as UNSPECIFIED) rather
+ *   than fail; a server refuses a value it does not know in a request with
+ *   INVALID_ARGUMENT naming the field, except ClientAction values on a live
+ *   stream, which are acknowledged as ACTION_RESULT_CODE_UNSUPPORTED.
+ *
+ * Presence and defaults
+ * - `optional` scalars and absent messages take the server's default, which
+ *   is documented on the field and reported by GetServerInfo (the defaults
+ *   are part of the contract). A zero enum value (UNSPECIFIED) means the
+ *   default stated on the enum.
+ *
+ * Outcomes and errors
+ * - A request that is well formed but cannot be met (an infeasible plan, an
+ *   input out of range, a diverged simulation) is a normal answer: a
+ *   `status` enum (UNSPECIFIED is never sent), a human-readable `reason`
+ *   (empty when the status is the good one) and structured details.
+ * - Every error status carries google.rpc.ErrorInfo with domain "fwav.v1" and
+ *   a `reason` that is the name of an ErrorReason value without its
+ *   ERROR_REASON_ prefix (e.g. "INVALID_FIELD"); INVALID_ARGUMENT for a field
+ *   also carries google.rpc.BadRequest naming the field.
+ * - Answers are deterministic where stated (the same request gives the same
+ *   bytes): wall-clock timings are then in response headers, not in bodies.
+ *
+ * Features
+ * - Optional capabilities have names (FEATURE_* below, as strings in
+ *   `supported_features` of GetServerInfoResponse and SessionAccepted and in
+ *   SessionStart.required_features). A server refuses a SessionStart that
+ *   requires a feature it does not know, so a client that relies on a newer
+ *   field is never silently ignored by an older server.
  */
+
+/**
+ * Machine-readable error reasons: google.rpc.ErrorInfo.reason is the value's
+ * name without the ERROR_REASON_ prefix, domain "fwav.v1". The gRPC status
+ * code each one comes with is in brackets. Open: later servers may add
+ * reasons; branch on the status code when the reason is unknown.
+ */
+export enum ErrorReason {
+  /** ERROR_REASON_UNSPECIFIED - Never sent. */
+  ERROR_REASON_UNSPECIFIED = 0,
+  /**
+   * ERROR_REASON_INVALID_FIELD - [INVALID_ARGUMENT] A field is missing, out of range or inconsistent;
+   * google.rpc.BadRequest names it (e.g. "limits.max_acceleration_m_per_s2").
+   */
+  ERROR_REASON_INVALID_FIELD = 1,
+  /**
+   * ERROR_REASON_LIMIT_EXCEEDED - [INVALID_ARGUMENT] The request is over one of GetServerInfo's limits;
+   * BadRequest names the field, metadata "limit" the limit.
+   */
+  ERROR_REASON_LIMIT_EXCEEDED = 2,
+  /** ERROR_REASON_UNDECODABLE_MESSAGE - [INVALID_ARGUMENT] The message did not decode as the RPC's request type. */
+  ERROR_REASON_UNDECODABLE_MESSAGE = 3,
+  /**
+   * ERROR_REASON_UNKNOWN_FEATURE - [INVALID_ARGUMENT] SessionStart.required_features names a feature this
+   * server does not know; metadata "features" lists them, comma-separated.
+   */
+  ERROR_REASON_UNKNOWN_FEATURE = 4,
+  /**
+   * ERROR_REASON_PROTOCOL_VIOLATION - [INVALID_ARGUMENT] A TrackControl message out of order (e.g. a second
+   * SessionStart, a state before the SessionStart).
+   */
+  ERROR_REASON_PROTOCOL_VIOLATION = 5,
+  /**
+   * ERROR_REASON_BAD_STATES - [INVALID_ARGUMENT] A TrackControl session ended after max_bad_states bad
+   * states.
+   */
+  ERROR_REASON_BAD_STATES = 6,
+  /**
+   * ERROR_REASON_CALL_DEADLINE - [DEADLINE_EXCEEDED] The call's deadline (the client's grpc-timeout or
+   * limits.call_timeout_s) passed before the answer.
+   */
+  ERROR_REASON_CALL_DEADLINE = 7,
+  /** ERROR_REASON_SESSION_START_TIMEOUT - [DEADLINE_EXCEEDED] No SessionStart within the session start timeout. */
+  ERROR_REASON_SESSION_START_TIMEOUT = 8,
+  /** ERROR_REASON_WATCHDOG - [DEADLINE_EXCEEDED] No state within the session's watchdog timeout. */
+  ERROR_REASON_WATCHDOG = 9,
+  /**
+   * ERROR_REASON_WORK_QUEUE_FULL - [RESOURCE_EXHAUSTED] Every work slot is busy and the queue is full
+   * (limits.max_concurrent_work, limits.max_queued_work); retry later.
+   */
+  ERROR_REASON_WORK_QUEUE_FULL = 10,
+  /** ERROR_REASON_SESSION_LIMIT - [RESOURCE_EXHAUSTED] limits.max_control_sessions sessions run. */
+  ERROR_REASON_SESSION_LIMIT = 11,
+  /** ERROR_REASON_CALLER_SESSION_LIMIT - [RESOURCE_EXHAUSTED] This caller already runs its most sessions. */
+  ERROR_REASON_CALLER_SESSION_LIMIT = 12,
+  /** ERROR_REASON_SHUTTING_DOWN - [UNAVAILABLE] The server is shutting down; retry on another replica. */
+  ERROR_REASON_SHUTTING_DOWN = 13,
+  /** ERROR_REASON_UNAUTHENTICATED - [UNAUTHENTICATED] No bearer token, or not one the server knows. */
+  ERROR_REASON_UNAUTHENTICATED = 14,
+  /**
+   * ERROR_REASON_SCOPE_MISSING - [PERMISSION_DENIED] The token lacks the RPC's scope; metadata "scope"
+   * names it.
+   */
+  ERROR_REASON_SCOPE_MISSING = 15,
+  /** ERROR_REASON_NOT_IMPLEMENTED - [UNIMPLEMENTED] This build does not implement the RPC. */
+  ERROR_REASON_NOT_IMPLEMENTED = 16,
+  /** ERROR_REASON_CANCELLED - [CANCELLED] The client cancelled the call. */
+  ERROR_REASON_CANCELLED = 17,
+  /** ERROR_REASON_INTERNAL - [INTERNAL] A server fault (a bug); the message says what. */
+  ERROR_REASON_INTERNAL = 18,
+  /** ERROR_REASON_CONNECTION_CLOSING - [UNAVAILABLE] The server is idle-closing or draining the connection. */
+  ERROR_REASON_CONNECTION_CLOSING = 19,
+  UNRECOGNIZED = -1,
+}
+
+export function errorReasonFromJSON(object: any): ErrorReason {
+  switch (object) {
+    case 0:
+    case "ERROR_REASON_UNSPECIFIED":
+      return ErrorReason.ERROR_REASON_UNSPECIFIED;
+    case 1:
+    case "ERROR_REASON_INVALID_FIELD":
+      return ErrorReason.ERROR_REASON_INVALID_FIELD;
+    case 2:
+    case "ERROR_REASON_LIMIT_EXCEEDED":
+      return ErrorReason.ERROR_REASON_LIMIT_EXCEEDED;
+    case 3:
+    case "ERROR_REASON_UNDECODABLE_MESSAGE":
+      return ErrorReason.ERROR_REASON_UNDECODABLE_MESSAGE;
+    case 4:
+    case "ERROR_REASON_UNKNOWN_FEATURE":
+      return ErrorReason.ERROR_REASON_UNKNOWN_FEATURE;
+    case 5:
+    case "ERROR_REASON_PROTOCOL_VIOLATION":
+      return ErrorReason.ERROR_REASON_PROTOCOL_VIOLATION;
+    case 6:
+    case "ERROR_REASON_BAD_STATES":
+      return ErrorReason.ERROR_REASON_BAD_STATES;
+    case 7:
+    case "ERROR_REASON_CALL_DEADLINE":
+      return ErrorReason.ERROR_REASON_CALL_DEADLINE;
+    case 8:
+    case "ERROR_REASON_SESSION_START_TIMEOUT":
+      return ErrorReason.ERROR_REASON_SESSION_START_TIMEOUT;
+    case 9:
+    case "ERROR_REASON_WATCHDOG":
+      return ErrorReason.ERROR_REASON_WATCHDOG;
+    case 10:
+    case "ERROR_REASON_WORK_QUEUE_FULL":
+      return ErrorReason.ERROR_REASON_WORK_QUEUE_FULL;
+    case 11:
+    case "ERROR_REASON_SESSION_LIMIT":
+      return ErrorReason.ERROR_REASON_SESSION_LIMIT;
+    case 12:
+    case "ERROR_REASON_CALLER_SESSION_LIMIT":
+      return ErrorReason.ERROR_REASON_CALLER_SESSION_LIMIT;
+    case 13:
+    case "ERROR_REASON_SHUTTING_DOWN":
+      return ErrorReason.ERROR_REASON_SHUTTING_DOWN;
+    case 14:
+    case "ERROR_REASON_UNAUTHENTICATED":
+      return ErrorReason.ERROR_REASON_UNAUTHENTICATED;
+    case 15:
+    case "ERROR_REASON_SCOPE_MISSING":
+      return ErrorReason.ERROR_REASON_SCOPE_MISSING;
+    case 16:
+    case "ERROR_REASON_NOT_IMPLEMENTED":
+      return ErrorReason.ERROR_REASON_NOT_IMPLEMENTED;
+    case 17:
+    case "ERROR_REASON_CANCELLED":
+      return ErrorReason.ERROR_REASON_CANCELLED;
+    case 18:
+    case "ERROR_REASON_INTERNAL":
+      return ErrorReason.ERROR_REASON_INTERNAL;
+    case 19:
+    case "ERROR_REASON_CONNECTION_CLOSING":
+      return ErrorReason.ERROR_REASON_CONNECTION_CLOSING;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return ErrorReason.UNRECOGNIZED;
+  }
+}
+
+export function errorReasonToJSON(object: ErrorReason): string {
+  switch (object) {
+    case ErrorReason.ERROR_REASON_UNSPECIFIED:
+      return "ERROR_REASON_UNSPECIFIED";
+    case ErrorReason.ERROR_REASON_INVALID_FIELD:
+      return "ERROR_REASON_INVALID_FIELD";
+    case ErrorReason.ERROR_REASON_LIMIT_EXCEEDED:
+      return "ERROR_REASON_LIMIT_EXCEEDED";
+    case ErrorReason.ERROR_REASON_UNDECODABLE_MESSAGE:
+      return "ERROR_REASON_UNDECODABLE_MESSAGE";
+    case ErrorReason.ERROR_REASON_UNKNOWN_FEATURE:
+      return "ERROR_REASON_UNKNOWN_FEATURE";
+    case ErrorReason.ERROR_REASON_PROTOCOL_VIOLATION:
+      return "ERROR_REASON_PROTOCOL_VIOLATION";
+    case ErrorReason.ERROR_REASON_BAD_STATES:
+      return "ERROR_REASON_BAD_STATES";
+    case ErrorReason.ERROR_REASON_CALL_DEADLINE:
+      return "ERROR_REASON_CALL_DEADLINE";
+    case ErrorReason.ERROR_REASON_SESSION_START_TIMEOUT:
+      return "ERROR_REASON_SESSION_START_TIMEOUT";
+    case ErrorReason.ERROR_REASON_WATCHDOG:
+      return "ERROR_REASON_WATCHDOG";
+    case ErrorReason.ERROR_REASON_WORK_QUEUE_FULL:
+      return "ERROR_REASON_WORK_QUEUE_FULL";
+    case ErrorReason.ERROR_REASON_SESSION_LIMIT:
+      return "ERROR_REASON_SESSION_LIMIT";
+    case ErrorReason.ERROR_REASON_CALLER_SESSION_LIMIT:
+      return "ERROR_REASON_CALLER_SESSION_LIMIT";
+    case ErrorReason.ERROR_REASON_SHUTTING_DOWN:
+      return "ERROR_REASON_SHUTTING_DOWN";
+    case ErrorReason.ERROR_REASON_UNAUTHENTICATED:
+      return "ERROR_REASON_UNAUTHENTICATED";
+    case ErrorReason.ERROR_REASON_SCOPE_MISSING:
+      return "ERROR_REASON_SCOPE_MISSING";
+    case ErrorReason.ERROR_REASON_NOT_IMPLEMENTED:
+      return "ERROR_REASON_NOT_IMPLEMENTED";
+    case ErrorReason.ERROR_REASON_CANCELLED:
+      return "ERROR_REASON_CANCELLED";
+    case ErrorReason.ERROR_REASON_INTERNAL:
+      return "ERROR_REASON_INTERNAL";
+    case ErrorReason.ERROR_REASON_CONNECTION_CLOSING:
+      return "ERROR_REASON_CONNECTION_CLOSING";
+    case ErrorReason.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/**
+ * Named optional capabilities (see "Features" above). The string form, used
+ * in supported_features and required_features, is the value's name without
+ * the FEATURE_ prefix, in lower case (e.g. "state_estimation"). Open.
+ */
+export enum Feature {
+  /** FEATURE_UNSPECIFIED - Never used. */
+  FEATURE_UNSPECIFIED = 0,
+  /** FEATURE_STATE_ESTIMATION - SessionStart.state_estimation: the server-side state estimator. */
+  FEATURE_STATE_ESTIMATION = 1,
+  /** FEATURE_ACTION_ACK - ClientCommand.command_id acknowledged by ActionResult. */
+  FEATURE_ACTION_ACK = 2,
+  /** FEATURE_SERVER_TIMING - ActuatorCommand.server_received_s / server_sent_s. */
+  FEATURE_SERVER_TIMING = 3,
+  /** FEATURE_FAILSAFE_CAUSE - ActuatorCommand.failsafe_cause and trigger. */
+  FEATURE_FAILSAFE_CAUSE = 4,
+  /** FEATURE_STREAMING_ANSWERS - FlatnessService.StreamFlatness and SimulationService.StreamSimulation. */
+  FEATURE_STREAMING_ANSWERS = 5,
+  /** FEATURE_DRAIN_COMMAND - The final HOLDING (or FAILSAFE) command of every session at shutdown. */
+  FEATURE_DRAIN_COMMAND = 6,
+  UNRECOGNIZED = -1,
+}
+
+export function featureFromJSON(object: any): Feature {
+  switch (object) {
+    case 0:
+    case "FEATURE_UNSPECIFIED":
+      return Feature.FEATURE_UNSPECIFIED;
+    case 1:
+    case "FEATURE_STATE_ESTIMATION":
+      return Feature.FEATURE_STATE_ESTIMATION;
+    case 2:
+    case "FEATURE_ACTION_ACK":
+      return Feature.FEATURE_ACTION_ACK;
+    case 3:
+    case "FEATURE_SERVER_TIMING":
+      return Feature.FEATURE_SERVER_TIMING;
+    case 4:
+    case "FEATURE_FAILSAFE_CAUSE":
+      return Feature.FEATURE_FAILSAFE_CAUSE;
+    case 5:
+    case "FEATURE_STREAMING_ANSWERS":
+      return Feature.FEATURE_STREAMING_ANSWERS;
+    case 6:
+    case "FEATURE_DRAIN_COMMAND":
+      return Feature.FEATURE_DRAIN_COMMAND;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return Feature.UNRECOGNIZED;
+  }
+}
+
+export function featureToJSON(object: Feature): string {
+  switch (object) {
+    case Feature.FEATURE_UNSPECIFIED:
+      return "FEATURE_UNSPECIFIED";
+    case Feature.FEATURE_STATE_ESTIMATION:
+      return "FEATURE_STATE_ESTIMATION";
+    case Feature.FEATURE_ACTION_ACK:
+      return "FEATURE_ACTION_ACK";
+    case Feature.FEATURE_SERVER_TIMING:
+      return "FEATURE_SERVER_TIMING";
+    case Feature.FEATURE_FAILSAFE_CAUSE:
+      return "FEATURE_FAILSAFE_CAUSE";
+    case Feature.FEATURE_STREAMING_ANSWERS:
+      return "FEATURE_STREAMING_ANSWERS";
+    case Feature.FEATURE_DRAIN_COMMAND:
+      return "FEATURE_DRAIN_COMMAND";
+    case Feature.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/**
+ * Where a reference trajectory is placed in space (translated, never
+ * rotated).
+ */
+export enum OriginPolicy {
+  /** ORIGIN_POLICY_UNSPECIFIED - Default: ORIGIN_POLICY_CURRENT_POSITION. */
+  ORIGIN_POLICY_UNSPECIFIED = 0,
+  /**
+   * ORIGIN_POLICY_CURRENT_POSITION - The trajectory's start is put at the vehicle's position: at tracking
+   * start in TrackControl and SimulateFlight (as the paper flew), at the
+   * first sample of the window in EvaluateTracking (as the paper's analysis
+   * did).
+   */
+  ORIGIN_POLICY_CURRENT_POSITION = 1,
+  /** ORIGIN_POLICY_ABSOLUTE - The trajectory is in absolute inertial coordinates. */
+  ORIGIN_POLICY_ABSOLUTE = 2,
+  /**
+   * ORIGIN_POLICY_FIXED - The trajectory is translated by the request's `origin_m`
+   * (EvaluateTracking only; elsewhere INVALID_ARGUMENT).
+   */
+  ORIGIN_POLICY_FIXED = 3,
+  UNRECOGNIZED = -1,
+}
+
+export function originPolicyFromJSON(object: any): OriginPolicy {
+  switch (object) {
+    case 0:
+    case "ORIGIN_POLICY_UNSPECIFIED":
+      return OriginPolicy.ORIGIN_POLICY_UNSPECIFIED;
+    case 1:
+    case "ORIGIN_POLICY_CURRENT_POSITION":
+      return OriginPolicy.ORIGIN_POLICY_CURRENT_POSITION;
+    case 2:
+    case "ORIGIN_POLICY_ABSOLUTE":
+      return OriginPolicy.ORIGIN_POLICY_ABSOLUTE;
+    case 3:
+    case "ORIGIN_POLICY_FIXED":
+      return OriginPolicy.ORIGIN_POLICY_FIXED;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return OriginPolicy.UNRECOGNIZED;
+  }
+}
+
+export function originPolicyToJSON(object: OriginPolicy): string {
+  switch (object) {
+    case OriginPolicy.ORIGIN_POLICY_UNSPECIFIED:
+      return "ORIGIN_POLICY_UNSPECIFIED";
+    case OriginPolicy.ORIGIN_POLICY_CURRENT_POSITION:
+      return "ORIGIN_POLICY_CURRENT_POSITION";
+    case OriginPolicy.ORIGIN_POLICY_ABSOLUTE:
+      return "ORIGIN_POLICY_ABSOLUTE";
+    case OriginPolicy.ORIGIN_POLICY_FIXED:
+      return "ORIGIN_POLICY_FIXED";
+    case OriginPolicy.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
 
 /** A 3-vector. Its unit and frame are stated by the field that holds it. */
 export interface Vector3 {
@@ -79,8 +450,8 @@ export interface Trajectory {
 
 /**
  * Physical parameters of the vehicle model (paper section II). Every field is
- * optional: an absent field takes the server's default, which GetServerInfo
- * reports. Only mass and gravity are known from the paper; the defaults of all
+ * optional: an absent field (or an absent vector) takes the server's default,
+ * which GetServerInfo.default_vehicle reports. Only mass and gravity are known from the paper; the defaults of all
  * other coefficients are documented assumptions (see docs/vehicle.md).
  */
 export interface VehicleParameters {
@@ -89,11 +460,11 @@ export interface VehicleParameters {
     | number
     | undefined;
   /** Gravitational acceleration g in m/s^2; > 0. Default 9.8. */
-  gravityMps2?:
+  gravityMPerS2?:
     | number
     | undefined;
   /** Diagonal of the inertia matrix J about the body axes, kg m^2; each > 0. */
-  inertiaKgm2?:
+  inertiaKgM2?:
     | Vector3
     | undefined;
   /** Thrust coefficient k_tf in N / Hz^2: thrust = k_tf f_flap^2 along body z. */
@@ -104,39 +475,39 @@ export interface VehicleParameters {
    * Body-frame sign-quadratic drag coefficients (k_d,x, k_d,y, k_d,z) in
    * N / (m/s)^2; each >= 0.
    */
-  bodyDragNPerMps2?:
+  bodyDragNS2PerM2?:
     | Vector3
     | undefined;
   /**
    * Vertical-frame drag coefficients (V k_d,x, V k_d,y, V k_d,z) used by the
    * flatness map and controller, N / (m/s)^2; each >= 0.
    */
-  verticalDragNPerMps2?:
+  verticalDragNS2PerM2?:
     | Vector3
     | undefined;
   /**
    * Velocity-induced tail torque coefficients (k_tau,x, k_tau,y, k_tau,z) of
    * eq. (tau_theta), N m / ((m/s)^2 rad).
    */
-  tailVelocityTorqueNmPerMps2Rad?:
+  tailVelocityTorqueNMS2PerM2Rad?:
     | Vector3
     | undefined;
   /**
    * Flapping-induced tail torque coefficients (k_flap,x, k_flap,y, k_flap,z)
    * of eq. (tau_theta), N m / (Hz^2 rad).
    */
-  tailFlapTorqueNmPerHz2Rad?:
+  tailFlapTorqueNMPerHz2Rad?:
     | Vector3
     | undefined;
   /** Wind-vane (weathercock) yaw torque coefficient, N m / ((m/s)^2 rad); >= 0. */
-  windVaneNmPerMps2Rad?:
+  windVaneNMS2PerM2Rad?:
     | number
     | undefined;
   /**
    * Aerodynamic body-rate damping coefficients about the body axes,
    * N m / (rad/s); each >= 0.
    */
-  rateDampingNmPerRadps?:
+  rateDampingNMSPerRad?:
     | Vector3
     | undefined;
   /** Time constant of the flapping-frequency actuator, s; > 0. */
@@ -660,15 +1031,15 @@ export const Trajectory: MessageFns<Trajectory> = {
 function createBaseVehicleParameters(): VehicleParameters {
   return {
     massKg: undefined,
-    gravityMps2: undefined,
-    inertiaKgm2: undefined,
+    gravityMPerS2: undefined,
+    inertiaKgM2: undefined,
     thrustCoefficientNPerHz2: undefined,
-    bodyDragNPerMps2: undefined,
-    verticalDragNPerMps2: undefined,
-    tailVelocityTorqueNmPerMps2Rad: undefined,
-    tailFlapTorqueNmPerHz2Rad: undefined,
-    windVaneNmPerMps2Rad: undefined,
-    rateDampingNmPerRadps: undefined,
+    bodyDragNS2PerM2: undefined,
+    verticalDragNS2PerM2: undefined,
+    tailVelocityTorqueNMS2PerM2Rad: undefined,
+    tailFlapTorqueNMPerHz2Rad: undefined,
+    windVaneNMS2PerM2Rad: undefined,
+    rateDampingNMSPerRad: undefined,
     flapTimeConstantS: undefined,
     rudderTimeConstantS: undefined,
     elevatorTimeConstantS: undefined,
@@ -684,32 +1055,32 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
     if (message.massKg !== undefined) {
       writer.uint32(9).double(message.massKg);
     }
-    if (message.gravityMps2 !== undefined) {
-      writer.uint32(17).double(message.gravityMps2);
+    if (message.gravityMPerS2 !== undefined) {
+      writer.uint32(17).double(message.gravityMPerS2);
     }
-    if (message.inertiaKgm2 !== undefined) {
-      Vector3.encode(message.inertiaKgm2, writer.uint32(26).fork()).join();
+    if (message.inertiaKgM2 !== undefined) {
+      Vector3.encode(message.inertiaKgM2, writer.uint32(26).fork()).join();
     }
     if (message.thrustCoefficientNPerHz2 !== undefined) {
       writer.uint32(33).double(message.thrustCoefficientNPerHz2);
     }
-    if (message.bodyDragNPerMps2 !== undefined) {
-      Vector3.encode(message.bodyDragNPerMps2, writer.uint32(42).fork()).join();
+    if (message.bodyDragNS2PerM2 !== undefined) {
+      Vector3.encode(message.bodyDragNS2PerM2, writer.uint32(42).fork()).join();
     }
-    if (message.verticalDragNPerMps2 !== undefined) {
-      Vector3.encode(message.verticalDragNPerMps2, writer.uint32(50).fork()).join();
+    if (message.verticalDragNS2PerM2 !== undefined) {
+      Vector3.encode(message.verticalDragNS2PerM2, writer.uint32(50).fork()).join();
     }
-    if (message.tailVelocityTorqueNmPerMps2Rad !== undefined) {
-      Vector3.encode(message.tailVelocityTorqueNmPerMps2Rad, writer.uint32(58).fork()).join();
+    if (message.tailVelocityTorqueNMS2PerM2Rad !== undefined) {
+      Vector3.encode(message.tailVelocityTorqueNMS2PerM2Rad, writer.uint32(58).fork()).join();
     }
-    if (message.tailFlapTorqueNmPerHz2Rad !== undefined) {
-      Vector3.encode(message.tailFlapTorqueNmPerHz2Rad, writer.uint32(66).fork()).join();
+    if (message.tailFlapTorqueNMPerHz2Rad !== undefined) {
+      Vector3.encode(message.tailFlapTorqueNMPerHz2Rad, writer.uint32(66).fork()).join();
     }
-    if (message.windVaneNmPerMps2Rad !== undefined) {
-      writer.uint32(73).double(message.windVaneNmPerMps2Rad);
+    if (message.windVaneNMS2PerM2Rad !== undefined) {
+      writer.uint32(73).double(message.windVaneNMS2PerM2Rad);
     }
-    if (message.rateDampingNmPerRadps !== undefined) {
-      Vector3.encode(message.rateDampingNmPerRadps, writer.uint32(82).fork()).join();
+    if (message.rateDampingNMSPerRad !== undefined) {
+      Vector3.encode(message.rateDampingNMSPerRad, writer.uint32(82).fork()).join();
     }
     if (message.flapTimeConstantS !== undefined) {
       writer.uint32(89).double(message.flapTimeConstantS);
@@ -761,7 +1132,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.gravityMps2 = reader.double();
+            message.gravityMPerS2 = reader.double();
             continue;
           }
           case 3: {
@@ -769,7 +1140,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.inertiaKgm2 = Vector3.decode(reader, reader.uint32());
+            message.inertiaKgM2 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 4: {
@@ -785,7 +1156,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.bodyDragNPerMps2 = Vector3.decode(reader, reader.uint32());
+            message.bodyDragNS2PerM2 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 6: {
@@ -793,7 +1164,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.verticalDragNPerMps2 = Vector3.decode(reader, reader.uint32());
+            message.verticalDragNS2PerM2 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 7: {
@@ -801,7 +1172,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.tailVelocityTorqueNmPerMps2Rad = Vector3.decode(reader, reader.uint32());
+            message.tailVelocityTorqueNMS2PerM2Rad = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 8: {
@@ -809,7 +1180,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.tailFlapTorqueNmPerHz2Rad = Vector3.decode(reader, reader.uint32());
+            message.tailFlapTorqueNMPerHz2Rad = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 9: {
@@ -817,7 +1188,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.windVaneNmPerMps2Rad = reader.double();
+            message.windVaneNMS2PerM2Rad = reader.double();
             continue;
           }
           case 10: {
@@ -825,7 +1196,7 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
               break;
             }
 
-            message.rateDampingNmPerRadps = Vector3.decode(reader, reader.uint32());
+            message.rateDampingNMSPerRad = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 11: {
@@ -903,50 +1274,50 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
         : isSet(object.mass_kg)
         ? globalThis.Number(object.mass_kg)
         : undefined,
-      gravityMps2: isSet(object.gravityMps2)
-        ? globalThis.Number(object.gravityMps2)
-        : isSet(object.gravity_mps2)
-        ? globalThis.Number(object.gravity_mps2)
+      gravityMPerS2: isSet(object.gravityMPerS2)
+        ? globalThis.Number(object.gravityMPerS2)
+        : isSet(object.gravity_m_per_s2)
+        ? globalThis.Number(object.gravity_m_per_s2)
         : undefined,
-      inertiaKgm2: isSet(object.inertiaKgm2)
-        ? Vector3.fromJSON(object.inertiaKgm2)
-        : isSet(object.inertia_kgm2)
-        ? Vector3.fromJSON(object.inertia_kgm2)
+      inertiaKgM2: isSet(object.inertiaKgM2)
+        ? Vector3.fromJSON(object.inertiaKgM2)
+        : isSet(object.inertia_kg_m2)
+        ? Vector3.fromJSON(object.inertia_kg_m2)
         : undefined,
       thrustCoefficientNPerHz2: isSet(object.thrustCoefficientNPerHz2)
         ? globalThis.Number(object.thrustCoefficientNPerHz2)
         : isSet(object.thrust_coefficient_n_per_hz2)
         ? globalThis.Number(object.thrust_coefficient_n_per_hz2)
         : undefined,
-      bodyDragNPerMps2: isSet(object.bodyDragNPerMps2)
-        ? Vector3.fromJSON(object.bodyDragNPerMps2)
-        : isSet(object.body_drag_n_per_mps2)
-        ? Vector3.fromJSON(object.body_drag_n_per_mps2)
+      bodyDragNS2PerM2: isSet(object.bodyDragNS2PerM2)
+        ? Vector3.fromJSON(object.bodyDragNS2PerM2)
+        : isSet(object.body_drag_n_s2_per_m2)
+        ? Vector3.fromJSON(object.body_drag_n_s2_per_m2)
         : undefined,
-      verticalDragNPerMps2: isSet(object.verticalDragNPerMps2)
-        ? Vector3.fromJSON(object.verticalDragNPerMps2)
-        : isSet(object.vertical_drag_n_per_mps2)
-        ? Vector3.fromJSON(object.vertical_drag_n_per_mps2)
+      verticalDragNS2PerM2: isSet(object.verticalDragNS2PerM2)
+        ? Vector3.fromJSON(object.verticalDragNS2PerM2)
+        : isSet(object.vertical_drag_n_s2_per_m2)
+        ? Vector3.fromJSON(object.vertical_drag_n_s2_per_m2)
         : undefined,
-      tailVelocityTorqueNmPerMps2Rad: isSet(object.tailVelocityTorqueNmPerMps2Rad)
-        ? Vector3.fromJSON(object.tailVelocityTorqueNmPerMps2Rad)
-        : isSet(object.tail_velocity_torque_nm_per_mps2_rad)
-        ? Vector3.fromJSON(object.tail_velocity_torque_nm_per_mps2_rad)
+      tailVelocityTorqueNMS2PerM2Rad: isSet(object.tailVelocityTorqueNMS2PerM2Rad)
+        ? Vector3.fromJSON(object.tailVelocityTorqueNMS2PerM2Rad)
+        : isSet(object.tail_velocity_torque_n_m_s2_per_m2_rad)
+        ? Vector3.fromJSON(object.tail_velocity_torque_n_m_s2_per_m2_rad)
         : undefined,
-      tailFlapTorqueNmPerHz2Rad: isSet(object.tailFlapTorqueNmPerHz2Rad)
-        ? Vector3.fromJSON(object.tailFlapTorqueNmPerHz2Rad)
-        : isSet(object.tail_flap_torque_nm_per_hz2_rad)
-        ? Vector3.fromJSON(object.tail_flap_torque_nm_per_hz2_rad)
+      tailFlapTorqueNMPerHz2Rad: isSet(object.tailFlapTorqueNMPerHz2Rad)
+        ? Vector3.fromJSON(object.tailFlapTorqueNMPerHz2Rad)
+        : isSet(object.tail_flap_torque_n_m_per_hz2_rad)
+        ? Vector3.fromJSON(object.tail_flap_torque_n_m_per_hz2_rad)
         : undefined,
-      windVaneNmPerMps2Rad: isSet(object.windVaneNmPerMps2Rad)
-        ? globalThis.Number(object.windVaneNmPerMps2Rad)
-        : isSet(object.wind_vane_nm_per_mps2_rad)
-        ? globalThis.Number(object.wind_vane_nm_per_mps2_rad)
+      windVaneNMS2PerM2Rad: isSet(object.windVaneNMS2PerM2Rad)
+        ? globalThis.Number(object.windVaneNMS2PerM2Rad)
+        : isSet(object.wind_vane_n_m_s2_per_m2_rad)
+        ? globalThis.Number(object.wind_vane_n_m_s2_per_m2_rad)
         : undefined,
-      rateDampingNmPerRadps: isSet(object.rateDampingNmPerRadps)
-        ? Vector3.fromJSON(object.rateDampingNmPerRadps)
-        : isSet(object.rate_damping_nm_per_radps)
-        ? Vector3.fromJSON(object.rate_damping_nm_per_radps)
+      rateDampingNMSPerRad: isSet(object.rateDampingNMSPerRad)
+        ? Vector3.fromJSON(object.rateDampingNMSPerRad)
+        : isSet(object.rate_damping_n_m_s_per_rad)
+        ? Vector3.fromJSON(object.rate_damping_n_m_s_per_rad)
         : undefined,
       flapTimeConstantS: isSet(object.flapTimeConstantS)
         ? globalThis.Number(object.flapTimeConstantS)
@@ -991,32 +1362,32 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
     if (message.massKg !== undefined) {
       obj.massKg = floatToJson(message.massKg);
     }
-    if (message.gravityMps2 !== undefined) {
-      obj.gravityMps2 = floatToJson(message.gravityMps2);
+    if (message.gravityMPerS2 !== undefined) {
+      obj.gravityMPerS2 = floatToJson(message.gravityMPerS2);
     }
-    if (message.inertiaKgm2 !== undefined) {
-      obj.inertiaKgm2 = Vector3.toJSON(message.inertiaKgm2);
+    if (message.inertiaKgM2 !== undefined) {
+      obj.inertiaKgM2 = Vector3.toJSON(message.inertiaKgM2);
     }
     if (message.thrustCoefficientNPerHz2 !== undefined) {
       obj.thrustCoefficientNPerHz2 = floatToJson(message.thrustCoefficientNPerHz2);
     }
-    if (message.bodyDragNPerMps2 !== undefined) {
-      obj.bodyDragNPerMps2 = Vector3.toJSON(message.bodyDragNPerMps2);
+    if (message.bodyDragNS2PerM2 !== undefined) {
+      obj.bodyDragNS2PerM2 = Vector3.toJSON(message.bodyDragNS2PerM2);
     }
-    if (message.verticalDragNPerMps2 !== undefined) {
-      obj.verticalDragNPerMps2 = Vector3.toJSON(message.verticalDragNPerMps2);
+    if (message.verticalDragNS2PerM2 !== undefined) {
+      obj.verticalDragNS2PerM2 = Vector3.toJSON(message.verticalDragNS2PerM2);
     }
-    if (message.tailVelocityTorqueNmPerMps2Rad !== undefined) {
-      obj.tailVelocityTorqueNmPerMps2Rad = Vector3.toJSON(message.tailVelocityTorqueNmPerMps2Rad);
+    if (message.tailVelocityTorqueNMS2PerM2Rad !== undefined) {
+      obj.tailVelocityTorqueNMS2PerM2Rad = Vector3.toJSON(message.tailVelocityTorqueNMS2PerM2Rad);
     }
-    if (message.tailFlapTorqueNmPerHz2Rad !== undefined) {
-      obj.tailFlapTorqueNmPerHz2Rad = Vector3.toJSON(message.tailFlapTorqueNmPerHz2Rad);
+    if (message.tailFlapTorqueNMPerHz2Rad !== undefined) {
+      obj.tailFlapTorqueNMPerHz2Rad = Vector3.toJSON(message.tailFlapTorqueNMPerHz2Rad);
     }
-    if (message.windVaneNmPerMps2Rad !== undefined) {
-      obj.windVaneNmPerMps2Rad = floatToJson(message.windVaneNmPerMps2Rad);
+    if (message.windVaneNMS2PerM2Rad !== undefined) {
+      obj.windVaneNMS2PerM2Rad = floatToJson(message.windVaneNMS2PerM2Rad);
     }
-    if (message.rateDampingNmPerRadps !== undefined) {
-      obj.rateDampingNmPerRadps = Vector3.toJSON(message.rateDampingNmPerRadps);
+    if (message.rateDampingNMSPerRad !== undefined) {
+      obj.rateDampingNMSPerRad = Vector3.toJSON(message.rateDampingNMSPerRad);
     }
     if (message.flapTimeConstantS !== undefined) {
       obj.flapTimeConstantS = floatToJson(message.flapTimeConstantS);
@@ -1048,30 +1419,29 @@ export const VehicleParameters: MessageFns<VehicleParameters> = {
   fromPartial(object: DeepPartial<VehicleParameters>): VehicleParameters {
     const message = createBaseVehicleParameters();
     message.massKg = object.massKg ?? undefined;
-    message.gravityMps2 = object.gravityMps2 ?? undefined;
-    message.inertiaKgm2 = (object.inertiaKgm2 !== undefined && object.inertiaKgm2 !== null)
-      ? Vector3.fromPartial(object.inertiaKgm2)
+    message.gravityMPerS2 = object.gravityMPerS2 ?? undefined;
+    message.inertiaKgM2 = (object.inertiaKgM2 !== undefined && object.inertiaKgM2 !== null)
+      ? Vector3.fromPartial(object.inertiaKgM2)
       : undefined;
     message.thrustCoefficientNPerHz2 = object.thrustCoefficientNPerHz2 ?? undefined;
-    message.bodyDragNPerMps2 = (object.bodyDragNPerMps2 !== undefined && object.bodyDragNPerMps2 !== null)
-      ? Vector3.fromPartial(object.bodyDragNPerMps2)
+    message.bodyDragNS2PerM2 = (object.bodyDragNS2PerM2 !== undefined && object.bodyDragNS2PerM2 !== null)
+      ? Vector3.fromPartial(object.bodyDragNS2PerM2)
       : undefined;
-    message.verticalDragNPerMps2 = (object.verticalDragNPerMps2 !== undefined && object.verticalDragNPerMps2 !== null)
-      ? Vector3.fromPartial(object.verticalDragNPerMps2)
+    message.verticalDragNS2PerM2 = (object.verticalDragNS2PerM2 !== undefined && object.verticalDragNS2PerM2 !== null)
+      ? Vector3.fromPartial(object.verticalDragNS2PerM2)
       : undefined;
-    message.tailVelocityTorqueNmPerMps2Rad =
-      (object.tailVelocityTorqueNmPerMps2Rad !== undefined && object.tailVelocityTorqueNmPerMps2Rad !== null)
-        ? Vector3.fromPartial(object.tailVelocityTorqueNmPerMps2Rad)
+    message.tailVelocityTorqueNMS2PerM2Rad =
+      (object.tailVelocityTorqueNMS2PerM2Rad !== undefined && object.tailVelocityTorqueNMS2PerM2Rad !== null)
+        ? Vector3.fromPartial(object.tailVelocityTorqueNMS2PerM2Rad)
         : undefined;
-    message.tailFlapTorqueNmPerHz2Rad =
-      (object.tailFlapTorqueNmPerHz2Rad !== undefined && object.tailFlapTorqueNmPerHz2Rad !== null)
-        ? Vector3.fromPartial(object.tailFlapTorqueNmPerHz2Rad)
+    message.tailFlapTorqueNMPerHz2Rad =
+      (object.tailFlapTorqueNMPerHz2Rad !== undefined && object.tailFlapTorqueNMPerHz2Rad !== null)
+        ? Vector3.fromPartial(object.tailFlapTorqueNMPerHz2Rad)
         : undefined;
-    message.windVaneNmPerMps2Rad = object.windVaneNmPerMps2Rad ?? undefined;
-    message.rateDampingNmPerRadps =
-      (object.rateDampingNmPerRadps !== undefined && object.rateDampingNmPerRadps !== null)
-        ? Vector3.fromPartial(object.rateDampingNmPerRadps)
-        : undefined;
+    message.windVaneNMS2PerM2Rad = object.windVaneNMS2PerM2Rad ?? undefined;
+    message.rateDampingNMSPerRad = (object.rateDampingNMSPerRad !== undefined && object.rateDampingNMSPerRad !== null)
+      ? Vector3.fromPartial(object.rateDampingNMSPerRad)
+      : undefined;
     message.flapTimeConstantS = object.flapTimeConstantS ?? undefined;
     message.rudderTimeConstantS = object.rudderTimeConstantS ?? undefined;
     message.elevatorTimeConstantS = object.elevatorTimeConstantS ?? undefined;

@@ -17,7 +17,16 @@ import {
   type Metadata,
   type UntypedServiceImplementation,
 } from "@grpc/grpc-js";
-import { Quaternion, TrackingReport, Trajectory, Vector3, VehicleParameters } from "./common";
+import {
+  OriginPolicy,
+  originPolicyFromJSON,
+  originPolicyToJSON,
+  Quaternion,
+  TrackingReport,
+  Trajectory,
+  Vector3,
+  VehicleParameters,
+} from "./common";
 
 export const protobufPackage = "fwav.v1";
 
@@ -168,52 +177,6 @@ export function startModeToJSON(object: StartMode): string {
   }
 }
 
-/** Where the reference trajectory is placed in space. */
-export enum OriginPolicy {
-  /** ORIGIN_POLICY_UNSPECIFIED - Default: ORIGIN_POLICY_CURRENT_POSITION. */
-  ORIGIN_POLICY_UNSPECIFIED = 0,
-  /**
-   * ORIGIN_POLICY_CURRENT_POSITION - At tracking start the trajectory is translated (not rotated) so that
-   * its start is the vehicle's position at that instant (as the paper flew).
-   */
-  ORIGIN_POLICY_CURRENT_POSITION = 1,
-  /** ORIGIN_POLICY_ABSOLUTE - The trajectory is in absolute inertial coordinates. */
-  ORIGIN_POLICY_ABSOLUTE = 2,
-  UNRECOGNIZED = -1,
-}
-
-export function originPolicyFromJSON(object: any): OriginPolicy {
-  switch (object) {
-    case 0:
-    case "ORIGIN_POLICY_UNSPECIFIED":
-      return OriginPolicy.ORIGIN_POLICY_UNSPECIFIED;
-    case 1:
-    case "ORIGIN_POLICY_CURRENT_POSITION":
-      return OriginPolicy.ORIGIN_POLICY_CURRENT_POSITION;
-    case 2:
-    case "ORIGIN_POLICY_ABSOLUTE":
-      return OriginPolicy.ORIGIN_POLICY_ABSOLUTE;
-    case -1:
-    case "UNRECOGNIZED":
-    default:
-      return OriginPolicy.UNRECOGNIZED;
-  }
-}
-
-export function originPolicyToJSON(object: OriginPolicy): string {
-  switch (object) {
-    case OriginPolicy.ORIGIN_POLICY_UNSPECIFIED:
-      return "ORIGIN_POLICY_UNSPECIFIED";
-    case OriginPolicy.ORIGIN_POLICY_CURRENT_POSITION:
-      return "ORIGIN_POLICY_CURRENT_POSITION";
-    case OriginPolicy.ORIGIN_POLICY_ABSOLUTE:
-      return "ORIGIN_POLICY_ABSOLUTE";
-    case OriginPolicy.UNRECOGNIZED:
-    default:
-      return "UNRECOGNIZED";
-  }
-}
-
 /** Units of the actuator commands. */
 export enum OutputKind {
   /** OUTPUT_KIND_UNSPECIFIED - Default: OUTPUT_KIND_PHYSICAL. */
@@ -276,8 +239,8 @@ export enum StateEstimationMode {
   /**
    * STATE_ESTIMATION_MODE_ESTIMATOR - Run the server's state estimator (steady-state Kalman filters with the
    * controller's model and commands as input, one per session) on position_m and
-   * attitude: velocity_mps is ignored and may be absent; so is
-   * angular_velocity_radps unless body_rate is BODY_RATE_SOURCE_STATE. The
+   * attitude: velocity_m_per_s is ignored and may be absent; so is
+   * angular_velocity_rad_per_s unless body_rate is BODY_RATE_SOURCE_STATE. The
    * controller sees the estimate predicted lead_s past the sample time (its
    * reference time runs on sample_time_s + lead_s); commands still echo
    * sample_time_s. A gap of more than 0.25 s between good states restarts
@@ -326,7 +289,7 @@ export enum BodyRateSource {
   /** BODY_RATE_SOURCE_ESTIMATED - Estimated from the attitudes (the estimator's attitude filter). */
   BODY_RATE_SOURCE_ESTIMATED = 1,
   /**
-   * BODY_RATE_SOURCE_STATE - The state's angular_velocity_radps as sent (e.g. an onboard gyro);
+   * BODY_RATE_SOURCE_STATE - The state's angular_velocity_rad_per_s as sent (e.g. an onboard gyro);
    * required in every state then.
    */
   BODY_RATE_SOURCE_STATE = 2,
@@ -365,9 +328,59 @@ export function bodyRateSourceToJSON(object: BodyRateSource): string {
   }
 }
 
-/** Explicit session commands from the client. */
+/** What the state estimator's filters predict with. */
+export enum PredictionModel {
+  /** PREDICTION_MODEL_UNSPECIFIED - Default: PREDICTION_MODEL_VEHICLE. */
+  PREDICTION_MODEL_UNSPECIFIED = 0,
+  /**
+   * PREDICTION_MODEL_VEHICLE - The controller's model: the position filter with its acceleration model
+   * and disturbance estimate, the attitude filter with the vehicle's torque
+   * model driven by the commanded surfaces (model-aided).
+   */
+  PREDICTION_MODEL_VEHICLE = 1,
+  /** PREDICTION_MODEL_KINEMATIC - Kinematics only (constant acceleration and angular acceleration). */
+  PREDICTION_MODEL_KINEMATIC = 2,
+  UNRECOGNIZED = -1,
+}
+
+export function predictionModelFromJSON(object: any): PredictionModel {
+  switch (object) {
+    case 0:
+    case "PREDICTION_MODEL_UNSPECIFIED":
+      return PredictionModel.PREDICTION_MODEL_UNSPECIFIED;
+    case 1:
+    case "PREDICTION_MODEL_VEHICLE":
+      return PredictionModel.PREDICTION_MODEL_VEHICLE;
+    case 2:
+    case "PREDICTION_MODEL_KINEMATIC":
+      return PredictionModel.PREDICTION_MODEL_KINEMATIC;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return PredictionModel.UNRECOGNIZED;
+  }
+}
+
+export function predictionModelToJSON(object: PredictionModel): string {
+  switch (object) {
+    case PredictionModel.PREDICTION_MODEL_UNSPECIFIED:
+      return "PREDICTION_MODEL_UNSPECIFIED";
+    case PredictionModel.PREDICTION_MODEL_VEHICLE:
+      return "PREDICTION_MODEL_VEHICLE";
+    case PredictionModel.PREDICTION_MODEL_KINEMATIC:
+      return "PREDICTION_MODEL_KINEMATIC";
+    case PredictionModel.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/**
+ * Explicit session commands from the client. Open: an action this server
+ * does not know is acknowledged ACTION_RESULT_CODE_UNSUPPORTED.
+ */
 export enum ClientAction {
-  /** CLIENT_ACTION_UNSPECIFIED - Never sent. */
+  /** CLIENT_ACTION_UNSPECIFIED - Acknowledged ACTION_RESULT_CODE_UNSUPPORTED. */
   CLIENT_ACTION_UNSPECIFIED = 0,
   /** CLIENT_ACTION_BEGIN_TRACKING - Start tracking now (from stabilising). */
   CLIENT_ACTION_BEGIN_TRACKING = 1,
@@ -376,13 +389,13 @@ export enum ClientAction {
   /**
    * CLIENT_ACTION_ABORT - Put the vehicle in failsafe and end the session: the next VehicleState
    * (whatever it holds) is answered with a CONTROL_MODE_FAILSAFE command
-   * (failsafe_reason "aborted by the client") that echoes it, then
+   * (failsafe_cause FAILSAFE_CAUSE_CLIENT_ABORT) that echoes it, then
    * SessionEnd (SESSION_END_REASON_ABORTED) and status OK. If no state
    * arrives within watchdog_timeout_s, the watchdog's failsafe command is
    * that command (same end, status OK); if the client half-closes first,
    * the session ends ABORTED without a command. Send the latest state right
    * after the abort to get the failsafe without waiting for the next
-   * sample. Actions after an abort are ignored.
+   * sample. Actions after an abort are acknowledged ACTION_RESULT_CODE_IGNORED.
    */
   CLIENT_ACTION_ABORT = 3,
   UNRECOGNIZED = -1,
@@ -420,6 +433,211 @@ export function clientActionToJSON(object: ClientAction): string {
     case ClientAction.CLIENT_ACTION_ABORT:
       return "CLIENT_ACTION_ABORT";
     case ClientAction.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/** How the server took a ClientCommand. */
+export enum ActionResultCode {
+  /** ACTION_RESULT_CODE_UNSPECIFIED - Never sent. */
+  ACTION_RESULT_CODE_UNSPECIFIED = 0,
+  /**
+   * ACTION_RESULT_CODE_ACCEPTED - Done: its effect shows from this message on (BEGIN_TRACKING, HOLD), or
+   * at the next state (ABORT).
+   */
+  ACTION_RESULT_CODE_ACCEPTED = 1,
+  /**
+   * ACTION_RESULT_CODE_REJECTED - Not applicable now (e.g. BEGIN_TRACKING while already tracking); the
+   * message says why. The session goes on unchanged.
+   */
+  ACTION_RESULT_CODE_REJECTED = 2,
+  /** ACTION_RESULT_CODE_IGNORED - After an abort: nothing more is done. */
+  ACTION_RESULT_CODE_IGNORED = 3,
+  /** ACTION_RESULT_CODE_UNSUPPORTED - This server does not know the action. */
+  ACTION_RESULT_CODE_UNSUPPORTED = 4,
+  UNRECOGNIZED = -1,
+}
+
+export function actionResultCodeFromJSON(object: any): ActionResultCode {
+  switch (object) {
+    case 0:
+    case "ACTION_RESULT_CODE_UNSPECIFIED":
+      return ActionResultCode.ACTION_RESULT_CODE_UNSPECIFIED;
+    case 1:
+    case "ACTION_RESULT_CODE_ACCEPTED":
+      return ActionResultCode.ACTION_RESULT_CODE_ACCEPTED;
+    case 2:
+    case "ACTION_RESULT_CODE_REJECTED":
+      return ActionResultCode.ACTION_RESULT_CODE_REJECTED;
+    case 3:
+    case "ACTION_RESULT_CODE_IGNORED":
+      return ActionResultCode.ACTION_RESULT_CODE_IGNORED;
+    case 4:
+    case "ACTION_RESULT_CODE_UNSUPPORTED":
+      return ActionResultCode.ACTION_RESULT_CODE_UNSUPPORTED;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return ActionResultCode.UNRECOGNIZED;
+  }
+}
+
+export function actionResultCodeToJSON(object: ActionResultCode): string {
+  switch (object) {
+    case ActionResultCode.ACTION_RESULT_CODE_UNSPECIFIED:
+      return "ACTION_RESULT_CODE_UNSPECIFIED";
+    case ActionResultCode.ACTION_RESULT_CODE_ACCEPTED:
+      return "ACTION_RESULT_CODE_ACCEPTED";
+    case ActionResultCode.ACTION_RESULT_CODE_REJECTED:
+      return "ACTION_RESULT_CODE_REJECTED";
+    case ActionResultCode.ACTION_RESULT_CODE_IGNORED:
+      return "ACTION_RESULT_CODE_IGNORED";
+    case ActionResultCode.ACTION_RESULT_CODE_UNSUPPORTED:
+      return "ACTION_RESULT_CODE_UNSUPPORTED";
+    case ActionResultCode.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/** Why the server sent a command. */
+export enum CommandTrigger {
+  /** COMMAND_TRIGGER_UNSPECIFIED - Never sent. */
+  COMMAND_TRIGGER_UNSPECIFIED = 0,
+  /** COMMAND_TRIGGER_STATE - It answers the VehicleState with this sequence number and sample time. */
+  COMMAND_TRIGGER_STATE = 1,
+  /**
+   * COMMAND_TRIGGER_WATCHDOG - The watchdog: no state came in time. It answers no state: sequence and
+   * sample_time_s are those of the last good state (0 when none came),
+   * valid_until_s = sample_time_s + the server-measured gap +
+   * command_validity_s.
+   */
+  COMMAND_TRIGGER_WATCHDOG = 2,
+  /**
+   * COMMAND_TRIGGER_SHUTDOWN - The final command at server shutdown; answers no state (sequence,
+   * sample_time_s and valid_until_s as for the watchdog).
+   */
+  COMMAND_TRIGGER_SHUTDOWN = 3,
+  UNRECOGNIZED = -1,
+}
+
+export function commandTriggerFromJSON(object: any): CommandTrigger {
+  switch (object) {
+    case 0:
+    case "COMMAND_TRIGGER_UNSPECIFIED":
+      return CommandTrigger.COMMAND_TRIGGER_UNSPECIFIED;
+    case 1:
+    case "COMMAND_TRIGGER_STATE":
+      return CommandTrigger.COMMAND_TRIGGER_STATE;
+    case 2:
+    case "COMMAND_TRIGGER_WATCHDOG":
+      return CommandTrigger.COMMAND_TRIGGER_WATCHDOG;
+    case 3:
+    case "COMMAND_TRIGGER_SHUTDOWN":
+      return CommandTrigger.COMMAND_TRIGGER_SHUTDOWN;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return CommandTrigger.UNRECOGNIZED;
+  }
+}
+
+export function commandTriggerToJSON(object: CommandTrigger): string {
+  switch (object) {
+    case CommandTrigger.COMMAND_TRIGGER_UNSPECIFIED:
+      return "COMMAND_TRIGGER_UNSPECIFIED";
+    case CommandTrigger.COMMAND_TRIGGER_STATE:
+      return "COMMAND_TRIGGER_STATE";
+    case CommandTrigger.COMMAND_TRIGGER_WATCHDOG:
+      return "COMMAND_TRIGGER_WATCHDOG";
+    case CommandTrigger.COMMAND_TRIGGER_SHUTDOWN:
+      return "COMMAND_TRIGGER_SHUTDOWN";
+    case CommandTrigger.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/** Why a command is a failsafe. */
+export enum FailsafeCause {
+  /** FAILSAFE_CAUSE_UNSPECIFIED - Not a failsafe. */
+  FAILSAFE_CAUSE_UNSPECIFIED = 0,
+  /**
+   * FAILSAFE_CAUSE_BAD_STATE - The state was bad (invalid, stale, out of the plausible envelope); see
+   * failsafe_reason.
+   */
+  FAILSAFE_CAUSE_BAD_STATE = 1,
+  /** FAILSAFE_CAUSE_NON_FINITE_STATE - The state had a non-finite component. */
+  FAILSAFE_CAUSE_NON_FINITE_STATE = 2,
+  /** FAILSAFE_CAUSE_UPSIDE_DOWN - The attitude is upside down (heading undefined). */
+  FAILSAFE_CAUSE_UPSIDE_DOWN = 3,
+  /** FAILSAFE_CAUSE_CLIENT_ABORT - The client sent CLIENT_ACTION_ABORT. */
+  FAILSAFE_CAUSE_CLIENT_ABORT = 4,
+  /** FAILSAFE_CAUSE_WATCHDOG - No state within the watchdog timeout. */
+  FAILSAFE_CAUSE_WATCHDOG = 5,
+  /**
+   * FAILSAFE_CAUSE_SERVER_SHUTDOWN - The server is shutting down (drain mode failsafe, or no good state to
+   * hold from).
+   */
+  FAILSAFE_CAUSE_SERVER_SHUTDOWN = 6,
+  /** FAILSAFE_CAUSE_SESSION_ENDED - The session had already ended (a state after the end). */
+  FAILSAFE_CAUSE_SESSION_ENDED = 7,
+  UNRECOGNIZED = -1,
+}
+
+export function failsafeCauseFromJSON(object: any): FailsafeCause {
+  switch (object) {
+    case 0:
+    case "FAILSAFE_CAUSE_UNSPECIFIED":
+      return FailsafeCause.FAILSAFE_CAUSE_UNSPECIFIED;
+    case 1:
+    case "FAILSAFE_CAUSE_BAD_STATE":
+      return FailsafeCause.FAILSAFE_CAUSE_BAD_STATE;
+    case 2:
+    case "FAILSAFE_CAUSE_NON_FINITE_STATE":
+      return FailsafeCause.FAILSAFE_CAUSE_NON_FINITE_STATE;
+    case 3:
+    case "FAILSAFE_CAUSE_UPSIDE_DOWN":
+      return FailsafeCause.FAILSAFE_CAUSE_UPSIDE_DOWN;
+    case 4:
+    case "FAILSAFE_CAUSE_CLIENT_ABORT":
+      return FailsafeCause.FAILSAFE_CAUSE_CLIENT_ABORT;
+    case 5:
+    case "FAILSAFE_CAUSE_WATCHDOG":
+      return FailsafeCause.FAILSAFE_CAUSE_WATCHDOG;
+    case 6:
+    case "FAILSAFE_CAUSE_SERVER_SHUTDOWN":
+      return FailsafeCause.FAILSAFE_CAUSE_SERVER_SHUTDOWN;
+    case 7:
+    case "FAILSAFE_CAUSE_SESSION_ENDED":
+      return FailsafeCause.FAILSAFE_CAUSE_SESSION_ENDED;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return FailsafeCause.UNRECOGNIZED;
+  }
+}
+
+export function failsafeCauseToJSON(object: FailsafeCause): string {
+  switch (object) {
+    case FailsafeCause.FAILSAFE_CAUSE_UNSPECIFIED:
+      return "FAILSAFE_CAUSE_UNSPECIFIED";
+    case FailsafeCause.FAILSAFE_CAUSE_BAD_STATE:
+      return "FAILSAFE_CAUSE_BAD_STATE";
+    case FailsafeCause.FAILSAFE_CAUSE_NON_FINITE_STATE:
+      return "FAILSAFE_CAUSE_NON_FINITE_STATE";
+    case FailsafeCause.FAILSAFE_CAUSE_UPSIDE_DOWN:
+      return "FAILSAFE_CAUSE_UPSIDE_DOWN";
+    case FailsafeCause.FAILSAFE_CAUSE_CLIENT_ABORT:
+      return "FAILSAFE_CAUSE_CLIENT_ABORT";
+    case FailsafeCause.FAILSAFE_CAUSE_WATCHDOG:
+      return "FAILSAFE_CAUSE_WATCHDOG";
+    case FailsafeCause.FAILSAFE_CAUSE_SERVER_SHUTDOWN:
+      return "FAILSAFE_CAUSE_SERVER_SHUTDOWN";
+    case FailsafeCause.FAILSAFE_CAUSE_SESSION_ENDED:
+      return "FAILSAFE_CAUSE_SESSION_ENDED";
+    case FailsafeCause.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";
   }
@@ -482,7 +700,7 @@ export function controlModeToJSON(object: ControlMode): string {
   }
 }
 
-/** Why a session ended. */
+/** Why a session ended (see the table on TrackControl). */
 export enum SessionEndReason {
   /** SESSION_END_REASON_UNSPECIFIED - Never sent. */
   SESSION_END_REASON_UNSPECIFIED = 0,
@@ -502,6 +720,11 @@ export enum SessionEndReason {
    * command; the stream's status is then UNAVAILABLE).
    */
   SESSION_END_REASON_SERVER_SHUTDOWN = 5,
+  /**
+   * SESSION_END_REASON_PROTOCOL_ERROR - The client broke the protocol (a second SessionStart, a message that
+   * does not decode); the stream's status is then INVALID_ARGUMENT.
+   */
+  SESSION_END_REASON_PROTOCOL_ERROR = 6,
   UNRECOGNIZED = -1,
 }
 
@@ -525,6 +748,9 @@ export function sessionEndReasonFromJSON(object: any): SessionEndReason {
     case 5:
     case "SESSION_END_REASON_SERVER_SHUTDOWN":
       return SessionEndReason.SESSION_END_REASON_SERVER_SHUTDOWN;
+    case 6:
+    case "SESSION_END_REASON_PROTOCOL_ERROR":
+      return SessionEndReason.SESSION_END_REASON_PROTOCOL_ERROR;
     case -1:
     case "UNRECOGNIZED":
     default:
@@ -546,6 +772,8 @@ export function sessionEndReasonToJSON(object: SessionEndReason): string {
       return "SESSION_END_REASON_BAD_STATES";
     case SessionEndReason.SESSION_END_REASON_SERVER_SHUTDOWN:
       return "SESSION_END_REASON_SERVER_SHUTDOWN";
+    case SessionEndReason.SESSION_END_REASON_PROTOCOL_ERROR:
+      return "SESSION_END_REASON_PROTOCOL_ERROR";
     case SessionEndReason.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";
@@ -560,11 +788,11 @@ export interface ControllerGains {
   /** Preset the absent fields come from. */
   preset: GainPreset;
   /** Diagonal of K_p (position gain), 1/s; each > 0. */
-  positionGain?:
+  positionGainPerS?:
     | Vector3
     | undefined;
   /** Diagonal of K_v (velocity gain), 1/s; each > 0. */
-  velocityGain?:
+  velocityGainPerS?:
     | Vector3
     | undefined;
   /** Scale s inside tanh(s e_p) in v_d, 1/m; > 0. Paper 1, flown 0.1. */
@@ -580,18 +808,18 @@ export interface ControllerGains {
     | number
     | undefined;
   /** Heading gain k_psi, rad/s; > 0. */
-  headingGain?:
+  headingGainRadPerS?:
     | number
     | undefined;
   /** Heading-rate gain k_omega of eq. (gammay), 1/s; > 0. */
-  headingRateGain?:
+  headingRateGainPerS?:
     | number
     | undefined;
-  /** Lower bound l_Gamma_min of eq. (gammay); > 0. */
+  /** Lower bound l_Gamma_min of eq. (gammay), dimensionless; > 0. */
   gammaBoundMin?:
     | number
     | undefined;
-  /** Upper bound l_Gamma_max of eq. (gammay); >= gamma_bound_min. */
+  /** Upper bound l_Gamma_max of eq. (gammay), dimensionless; >= gamma_bound_min. */
   gammaBoundMax?:
     | number
     | undefined;
@@ -610,38 +838,38 @@ export interface ControllerGains {
     | number
     | undefined;
   /** Attitude gain of the rudder (roll) law, rad per unit reduced-attitude error. */
-  rudderGain?:
+  rudderGainRad?:
     | number
     | undefined;
   /** Attitude gain of the elevator (pitch) law, rad per unit reduced-attitude error. */
-  elevatorGain?:
+  elevatorGainRad?:
     | number
     | undefined;
-  /** Body-rate damping of the rudder law, rad per rad/s. */
-  rudderRateDamping?:
+  /** Body-rate damping of the rudder law, rad per rad/s (= s). */
+  rudderRateDampingS?:
     | number
     | undefined;
-  /** Body-rate damping of the elevator law, rad per rad/s. */
-  elevatorRateDamping?:
+  /** Body-rate damping of the elevator law, rad per rad/s (= s). */
+  elevatorRateDampingS?:
     | number
     | undefined;
   /** Natural frequency of the second-order command filters, rad/s. Default 2*pi*8. */
-  filterNaturalFrequencyRadps?:
+  filterNaturalFrequencyRadPerS?:
     | number
     | undefined;
-  /** Damping ratio of the command filters. Default 0.8. */
-  filterDamping?:
+  /** Damping ratio of the command filters, dimensionless. Default 0.8. */
+  filterDampingRatio?:
     | number
     | undefined;
   /**
    * Bandwidth of the outer-loop disturbance observer, rad/s; >= 0, 0 turns
    * it off (the paper's law). Not in the paper. Paper preset 12, flown 0.
    */
-  disturbanceObserverBandwidthRadps?:
+  disturbanceObserverBandwidthRadPerS?:
     | number
     | undefined;
   /** Per-axis bound of the disturbance estimate (anti-windup), m/s^2; >= 0. */
-  disturbanceObserverLimitMps2?:
+  disturbanceObserverLimitMPerS2?:
     | number
     | undefined;
   /**
@@ -650,7 +878,7 @@ export interface ControllerGains {
    * attitude (0,0,1) and altitude only). Not in the paper. Paper preset 2,
    * flown 0.
    */
-  hoverVelocityGain?: number | undefined;
+  hoverVelocityGainPerS?: number | undefined;
 }
 
 /**
@@ -663,7 +891,7 @@ export interface ControllerGains {
 export interface OutputMapping {
   /** Output units. */
   kind: OutputKind;
-  /** Clamp on every normalized channel, in (0, 1]. Default 1. */
+  /** Clamp on every normalized channel, dimensionless, in (0, 1]. Default 1. */
   channelLimit?:
     | number
     | undefined;
@@ -704,7 +932,7 @@ export interface SessionStart {
   stabiliseDurationS?:
     | number
     | undefined;
-  /** Origin policy. */
+  /** Origin policy (ORIGIN_POLICY_FIXED is refused). */
   originPolicy: OriginPolicy;
   /**
    * Longest allowed gap between consecutive states (arrival time at the
@@ -728,7 +956,10 @@ export interface SessionStart {
   maxBadStates?:
     | number
     | undefined;
-  /** Tolerance on | ||q|| - 1 | for incoming attitudes. Default 0.01. */
+  /**
+   * Tolerance on | ||q|| - 1 | for incoming attitudes, dimensionless.
+   * Default 0.01.
+   */
   quaternionNormTolerance?:
     | number
     | undefined;
@@ -738,7 +969,17 @@ export interface SessionStart {
    * Server-side state estimation; absent: STATE_ESTIMATION_MODE_NONE (the
    * states' velocities are used as sent).
    */
-  stateEstimation?: StateEstimation | undefined;
+  stateEstimation?:
+    | StateEstimation
+    | undefined;
+  /**
+   * Features (Feature names in lower case without the prefix, e.g.
+   * "action_ack") this session relies on: a server that does not know one
+   * refuses the SessionStart with INVALID_ARGUMENT [UNKNOWN_FEATURE] naming
+   * them, instead of silently ignoring the fields that use them. Empty:
+   * nothing beyond v1's baseline.
+   */
+  requiredFeatures: string[];
 }
 
 /**
@@ -769,7 +1010,7 @@ export interface StateEstimation {
    * Process noise: acceleration std per axis (what the model misses),
    * m/s^2; > 0. Default 12 (model-aided), 20 is the tuned value without.
    */
-  accelerationNoiseMps2?:
+  accelerationNoiseMPerS2?:
     | number
     | undefined;
   /** Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg). */
@@ -781,7 +1022,7 @@ export interface StateEstimation {
    * model misses), rad/s^2; > 0. Default 70 (model-aided), 100 is the tuned
    * value without.
    */
-  angularAccelerationNoiseRadps2?:
+  angularAccelerationNoiseRadPerS2?:
     | number
     | undefined;
   /**
@@ -791,13 +1032,8 @@ export interface StateEstimation {
   leadS?:
     | number
     | undefined;
-  /**
-   * Predict with the controller's model: the position filter with its
-   * acceleration model and disturbance estimate, the attitude filter with
-   * the vehicle's torque model driven by the commanded surfaces. Default
-   * true.
-   */
-  modelAided?: boolean | undefined;
+  /** What the filters predict with. */
+  predictionModel: PredictionModel;
 }
 
 /** A measured vehicle state (e.g. from motion capture). */
@@ -822,7 +1058,7 @@ export interface VehicleState {
    * Velocity, m/s, inertial frame. Faster than the envelope (default
    * 50 m/s): a bad state.
    */
-  velocityMps?:
+  velocityMPerS?:
     | Vector3
     | undefined;
   /** Attitude, body to inertial. */
@@ -833,18 +1069,39 @@ export interface VehicleState {
    * Angular velocity, rad/s, body frame. Above the envelope (default
    * 50 rad/s): a bad state.
    */
-  angularVelocityRadps?: Vector3 | undefined;
+  angularVelocityRadPerS?: Vector3 | undefined;
 }
 
 /** An explicit command from the client. */
 export interface ClientCommand {
   /** The action. */
   action: ClientAction;
+  /**
+   * Client-chosen id, echoed by the ActionResult that acknowledges this
+   * command (ids need not be unique or ordered; use distinct non-zero ones
+   * to pair results with commands).
+   */
+  commandId: number;
+}
+
+/** The acknowledgement of one ClientCommand. */
+export interface ActionResult {
+  /** The command's command_id. */
+  commandId: number;
+  /** The command's action (as a number when unknown to the server). */
+  action: ClientAction;
+  /** The result. */
+  result: ActionResultCode;
+  /** Human-readable detail. */
+  message: string;
 }
 
 /** A client message on the TrackControl stream. */
 export interface TrackControlRequest {
-  /** The message. */
+  /**
+   * The message. A request with none of these (e.g. a newer client's
+   * member) is ignored.
+   */
   message?:
     | //
     /** First message only: the session configuration. */
@@ -853,7 +1110,7 @@ export interface TrackControlRequest {
     /** A measured state; answered by exactly one command. */
     { $case: "state"; state: VehicleState }
     | //
-    /** An explicit session command. */
+    /** An explicit session command; acknowledged in the next server message. */
     { $case: "command"; command: ClientCommand }
     | undefined;
 }
@@ -891,7 +1148,7 @@ export interface ReferenceState {
     | Vector3
     | undefined;
   /** Reference velocity sigma_dot_r, m/s, inertial frame. */
-  velocityMps?:
+  velocityMPerS?:
     | Vector3
     | undefined;
   /** Desired heading psi_d, rad. */
@@ -907,7 +1164,7 @@ export interface TrackingErrors {
     | Vector3
     | undefined;
   /** e_v = v_d - v, m/s, inertial frame. */
-  velocityMps?:
+  velocityMPerS?:
     | Vector3
     | undefined;
   /** Along-track error, m. */
@@ -920,13 +1177,19 @@ export interface TrackingErrors {
   headingRad: number;
 }
 
-/** An actuator command answering one VehicleState. */
+/**
+ * An actuator command: the answer to one VehicleState, or (see trigger) the
+ * watchdog's or the shutdown's.
+ */
 export interface ActuatorCommand {
-  /** The sequence number of the state this answers. */
+  /**
+   * The sequence number of the state this answers (trigger STATE), or of the
+   * last good state (other triggers).
+   */
   sequence: number;
-  /** The state's sample time, s. */
+  /** That state's sample time, s, client clock. */
   sampleTimeS: number;
-  /** Do not apply after this time (client clock), s. */
+  /** Do not apply after this time, s, client clock. */
   validUntilS: number;
   /** Mode the controller was in. */
   mode: ControlMode;
@@ -952,12 +1215,33 @@ export interface ActuatorCommand {
   errors?:
     | TrackingErrors
     | undefined;
-  /**
-   * Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE; on
-   * the final command at server shutdown, "server shutting down" whatever
-   * the mode.
-   */
+  /** Human-readable detail of failsafe_cause; empty when not a failsafe. */
   failsafeReason: string;
+  /**
+   * Why the command is a failsafe, when mode is CONTROL_MODE_FAILSAFE
+   * (UNSPECIFIED otherwise).
+   */
+  failsafeCause: FailsafeCause;
+  /**
+   * Why the command was sent: a state's answer, or the watchdog's or the
+   * shutdown's (those answer no state).
+   */
+  trigger: CommandTrigger;
+  /**
+   * Acknowledgements of the ClientCommands received since the previous
+   * server message, in arrival order.
+   */
+  actionResults: ActionResult[];
+  /**
+   * When the server received the state (trigger STATE) or the watchdog or
+   * drain fired, s on the server's monotonic clock since SessionAccepted.
+   */
+  serverReceivedS: number;
+  /**
+   * When the server handed this command to the transport, s, same clock;
+   * server_sent_s - server_received_s is the server's latency.
+   */
+  serverSentS: number;
 }
 
 /** Acknowledges a valid SessionStart. */
@@ -966,6 +1250,13 @@ export interface SessionAccepted {
   sessionId: string;
   /** Duration of the reference trajectory, s. */
   trajectoryDurationS: number;
+  /** The features this server supports (as in GetServerInfo). */
+  supportedFeatures: string[];
+  /**
+   * The server's wall-clock time at acceptance, s since the Unix epoch (the
+   * origin of server_received_s and server_sent_s, for logs).
+   */
+  serverUnixTimeS: number;
 }
 
 /** Last message of a session. */
@@ -984,6 +1275,8 @@ export interface SessionEnd {
   commandsSent: number;
   /** Number of bad states. */
   badStates: number;
+  /** Acknowledgements of ClientCommands not yet acknowledged in a command. */
+  actionResults: ActionResult[];
 }
 
 /** A server message on the TrackControl stream. */
@@ -1005,28 +1298,28 @@ export interface TrackControlResponse {
 function createBaseControllerGains(): ControllerGains {
   return {
     preset: 0,
-    positionGain: undefined,
-    velocityGain: undefined,
+    positionGainPerS: undefined,
+    velocityGainPerS: undefined,
     velocityTanhScalePerM: undefined,
     accelerationTanhScalePerM: undefined,
     hysteresisDelta: undefined,
-    headingGain: undefined,
-    headingRateGain: undefined,
+    headingGainRadPerS: undefined,
+    headingRateGainPerS: undefined,
     gammaBoundMin: undefined,
     gammaBoundMax: undefined,
     gammaYLaw: 0,
     gammaYMax: undefined,
     gammaXMin: undefined,
     gammaXMax: undefined,
-    rudderGain: undefined,
-    elevatorGain: undefined,
-    rudderRateDamping: undefined,
-    elevatorRateDamping: undefined,
-    filterNaturalFrequencyRadps: undefined,
-    filterDamping: undefined,
-    disturbanceObserverBandwidthRadps: undefined,
-    disturbanceObserverLimitMps2: undefined,
-    hoverVelocityGain: undefined,
+    rudderGainRad: undefined,
+    elevatorGainRad: undefined,
+    rudderRateDampingS: undefined,
+    elevatorRateDampingS: undefined,
+    filterNaturalFrequencyRadPerS: undefined,
+    filterDampingRatio: undefined,
+    disturbanceObserverBandwidthRadPerS: undefined,
+    disturbanceObserverLimitMPerS2: undefined,
+    hoverVelocityGainPerS: undefined,
   };
 }
 
@@ -1035,11 +1328,11 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.preset !== 0) {
       writer.uint32(8).int32(message.preset);
     }
-    if (message.positionGain !== undefined) {
-      Vector3.encode(message.positionGain, writer.uint32(18).fork()).join();
+    if (message.positionGainPerS !== undefined) {
+      Vector3.encode(message.positionGainPerS, writer.uint32(18).fork()).join();
     }
-    if (message.velocityGain !== undefined) {
-      Vector3.encode(message.velocityGain, writer.uint32(26).fork()).join();
+    if (message.velocityGainPerS !== undefined) {
+      Vector3.encode(message.velocityGainPerS, writer.uint32(26).fork()).join();
     }
     if (message.velocityTanhScalePerM !== undefined) {
       writer.uint32(33).double(message.velocityTanhScalePerM);
@@ -1050,11 +1343,11 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.hysteresisDelta !== undefined) {
       writer.uint32(49).double(message.hysteresisDelta);
     }
-    if (message.headingGain !== undefined) {
-      writer.uint32(57).double(message.headingGain);
+    if (message.headingGainRadPerS !== undefined) {
+      writer.uint32(57).double(message.headingGainRadPerS);
     }
-    if (message.headingRateGain !== undefined) {
-      writer.uint32(65).double(message.headingRateGain);
+    if (message.headingRateGainPerS !== undefined) {
+      writer.uint32(65).double(message.headingRateGainPerS);
     }
     if (message.gammaBoundMin !== undefined) {
       writer.uint32(73).double(message.gammaBoundMin);
@@ -1074,32 +1367,32 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.gammaXMax !== undefined) {
       writer.uint32(113).double(message.gammaXMax);
     }
-    if (message.rudderGain !== undefined) {
-      writer.uint32(121).double(message.rudderGain);
+    if (message.rudderGainRad !== undefined) {
+      writer.uint32(121).double(message.rudderGainRad);
     }
-    if (message.elevatorGain !== undefined) {
-      writer.uint32(129).double(message.elevatorGain);
+    if (message.elevatorGainRad !== undefined) {
+      writer.uint32(129).double(message.elevatorGainRad);
     }
-    if (message.rudderRateDamping !== undefined) {
-      writer.uint32(137).double(message.rudderRateDamping);
+    if (message.rudderRateDampingS !== undefined) {
+      writer.uint32(137).double(message.rudderRateDampingS);
     }
-    if (message.elevatorRateDamping !== undefined) {
-      writer.uint32(145).double(message.elevatorRateDamping);
+    if (message.elevatorRateDampingS !== undefined) {
+      writer.uint32(145).double(message.elevatorRateDampingS);
     }
-    if (message.filterNaturalFrequencyRadps !== undefined) {
-      writer.uint32(153).double(message.filterNaturalFrequencyRadps);
+    if (message.filterNaturalFrequencyRadPerS !== undefined) {
+      writer.uint32(153).double(message.filterNaturalFrequencyRadPerS);
     }
-    if (message.filterDamping !== undefined) {
-      writer.uint32(161).double(message.filterDamping);
+    if (message.filterDampingRatio !== undefined) {
+      writer.uint32(161).double(message.filterDampingRatio);
     }
-    if (message.disturbanceObserverBandwidthRadps !== undefined) {
-      writer.uint32(169).double(message.disturbanceObserverBandwidthRadps);
+    if (message.disturbanceObserverBandwidthRadPerS !== undefined) {
+      writer.uint32(169).double(message.disturbanceObserverBandwidthRadPerS);
     }
-    if (message.disturbanceObserverLimitMps2 !== undefined) {
-      writer.uint32(177).double(message.disturbanceObserverLimitMps2);
+    if (message.disturbanceObserverLimitMPerS2 !== undefined) {
+      writer.uint32(177).double(message.disturbanceObserverLimitMPerS2);
     }
-    if (message.hoverVelocityGain !== undefined) {
-      writer.uint32(185).double(message.hoverVelocityGain);
+    if (message.hoverVelocityGainPerS !== undefined) {
+      writer.uint32(185).double(message.hoverVelocityGainPerS);
     }
     return writer;
   },
@@ -1130,7 +1423,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.positionGain = Vector3.decode(reader, reader.uint32());
+            message.positionGainPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 3: {
@@ -1138,7 +1431,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.velocityGain = Vector3.decode(reader, reader.uint32());
+            message.velocityGainPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 4: {
@@ -1170,7 +1463,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.headingGain = reader.double();
+            message.headingGainRadPerS = reader.double();
             continue;
           }
           case 8: {
@@ -1178,7 +1471,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.headingRateGain = reader.double();
+            message.headingRateGainPerS = reader.double();
             continue;
           }
           case 9: {
@@ -1234,7 +1527,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.rudderGain = reader.double();
+            message.rudderGainRad = reader.double();
             continue;
           }
           case 16: {
@@ -1242,7 +1535,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.elevatorGain = reader.double();
+            message.elevatorGainRad = reader.double();
             continue;
           }
           case 17: {
@@ -1250,7 +1543,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.rudderRateDamping = reader.double();
+            message.rudderRateDampingS = reader.double();
             continue;
           }
           case 18: {
@@ -1258,7 +1551,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.elevatorRateDamping = reader.double();
+            message.elevatorRateDampingS = reader.double();
             continue;
           }
           case 19: {
@@ -1266,7 +1559,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.filterNaturalFrequencyRadps = reader.double();
+            message.filterNaturalFrequencyRadPerS = reader.double();
             continue;
           }
           case 20: {
@@ -1274,7 +1567,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.filterDamping = reader.double();
+            message.filterDampingRatio = reader.double();
             continue;
           }
           case 21: {
@@ -1282,7 +1575,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.disturbanceObserverBandwidthRadps = reader.double();
+            message.disturbanceObserverBandwidthRadPerS = reader.double();
             continue;
           }
           case 22: {
@@ -1290,7 +1583,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.disturbanceObserverLimitMps2 = reader.double();
+            message.disturbanceObserverLimitMPerS2 = reader.double();
             continue;
           }
           case 23: {
@@ -1298,7 +1591,7 @@ export const ControllerGains: MessageFns<ControllerGains> = {
               break;
             }
 
-            message.hoverVelocityGain = reader.double();
+            message.hoverVelocityGainPerS = reader.double();
             continue;
           }
         }
@@ -1316,15 +1609,15 @@ export const ControllerGains: MessageFns<ControllerGains> = {
   fromJSON(object: any): ControllerGains {
     return {
       preset: isSet(object.preset) ? gainPresetFromJSON(object.preset) : 0,
-      positionGain: isSet(object.positionGain)
-        ? Vector3.fromJSON(object.positionGain)
-        : isSet(object.position_gain)
-        ? Vector3.fromJSON(object.position_gain)
+      positionGainPerS: isSet(object.positionGainPerS)
+        ? Vector3.fromJSON(object.positionGainPerS)
+        : isSet(object.position_gain_per_s)
+        ? Vector3.fromJSON(object.position_gain_per_s)
         : undefined,
-      velocityGain: isSet(object.velocityGain)
-        ? Vector3.fromJSON(object.velocityGain)
-        : isSet(object.velocity_gain)
-        ? Vector3.fromJSON(object.velocity_gain)
+      velocityGainPerS: isSet(object.velocityGainPerS)
+        ? Vector3.fromJSON(object.velocityGainPerS)
+        : isSet(object.velocity_gain_per_s)
+        ? Vector3.fromJSON(object.velocity_gain_per_s)
         : undefined,
       velocityTanhScalePerM: isSet(object.velocityTanhScalePerM)
         ? globalThis.Number(object.velocityTanhScalePerM)
@@ -1341,15 +1634,15 @@ export const ControllerGains: MessageFns<ControllerGains> = {
         : isSet(object.hysteresis_delta)
         ? globalThis.Number(object.hysteresis_delta)
         : undefined,
-      headingGain: isSet(object.headingGain)
-        ? globalThis.Number(object.headingGain)
-        : isSet(object.heading_gain)
-        ? globalThis.Number(object.heading_gain)
+      headingGainRadPerS: isSet(object.headingGainRadPerS)
+        ? globalThis.Number(object.headingGainRadPerS)
+        : isSet(object.heading_gain_rad_per_s)
+        ? globalThis.Number(object.heading_gain_rad_per_s)
         : undefined,
-      headingRateGain: isSet(object.headingRateGain)
-        ? globalThis.Number(object.headingRateGain)
-        : isSet(object.heading_rate_gain)
-        ? globalThis.Number(object.heading_rate_gain)
+      headingRateGainPerS: isSet(object.headingRateGainPerS)
+        ? globalThis.Number(object.headingRateGainPerS)
+        : isSet(object.heading_rate_gain_per_s)
+        ? globalThis.Number(object.heading_rate_gain_per_s)
         : undefined,
       gammaBoundMin: isSet(object.gammaBoundMin)
         ? globalThis.Number(object.gammaBoundMin)
@@ -1381,50 +1674,50 @@ export const ControllerGains: MessageFns<ControllerGains> = {
         : isSet(object.gamma_x_max)
         ? globalThis.Number(object.gamma_x_max)
         : undefined,
-      rudderGain: isSet(object.rudderGain)
-        ? globalThis.Number(object.rudderGain)
-        : isSet(object.rudder_gain)
-        ? globalThis.Number(object.rudder_gain)
+      rudderGainRad: isSet(object.rudderGainRad)
+        ? globalThis.Number(object.rudderGainRad)
+        : isSet(object.rudder_gain_rad)
+        ? globalThis.Number(object.rudder_gain_rad)
         : undefined,
-      elevatorGain: isSet(object.elevatorGain)
-        ? globalThis.Number(object.elevatorGain)
-        : isSet(object.elevator_gain)
-        ? globalThis.Number(object.elevator_gain)
+      elevatorGainRad: isSet(object.elevatorGainRad)
+        ? globalThis.Number(object.elevatorGainRad)
+        : isSet(object.elevator_gain_rad)
+        ? globalThis.Number(object.elevator_gain_rad)
         : undefined,
-      rudderRateDamping: isSet(object.rudderRateDamping)
-        ? globalThis.Number(object.rudderRateDamping)
-        : isSet(object.rudder_rate_damping)
-        ? globalThis.Number(object.rudder_rate_damping)
+      rudderRateDampingS: isSet(object.rudderRateDampingS)
+        ? globalThis.Number(object.rudderRateDampingS)
+        : isSet(object.rudder_rate_damping_s)
+        ? globalThis.Number(object.rudder_rate_damping_s)
         : undefined,
-      elevatorRateDamping: isSet(object.elevatorRateDamping)
-        ? globalThis.Number(object.elevatorRateDamping)
-        : isSet(object.elevator_rate_damping)
-        ? globalThis.Number(object.elevator_rate_damping)
+      elevatorRateDampingS: isSet(object.elevatorRateDampingS)
+        ? globalThis.Number(object.elevatorRateDampingS)
+        : isSet(object.elevator_rate_damping_s)
+        ? globalThis.Number(object.elevator_rate_damping_s)
         : undefined,
-      filterNaturalFrequencyRadps: isSet(object.filterNaturalFrequencyRadps)
-        ? globalThis.Number(object.filterNaturalFrequencyRadps)
-        : isSet(object.filter_natural_frequency_radps)
-        ? globalThis.Number(object.filter_natural_frequency_radps)
+      filterNaturalFrequencyRadPerS: isSet(object.filterNaturalFrequencyRadPerS)
+        ? globalThis.Number(object.filterNaturalFrequencyRadPerS)
+        : isSet(object.filter_natural_frequency_rad_per_s)
+        ? globalThis.Number(object.filter_natural_frequency_rad_per_s)
         : undefined,
-      filterDamping: isSet(object.filterDamping)
-        ? globalThis.Number(object.filterDamping)
-        : isSet(object.filter_damping)
-        ? globalThis.Number(object.filter_damping)
+      filterDampingRatio: isSet(object.filterDampingRatio)
+        ? globalThis.Number(object.filterDampingRatio)
+        : isSet(object.filter_damping_ratio)
+        ? globalThis.Number(object.filter_damping_ratio)
         : undefined,
-      disturbanceObserverBandwidthRadps: isSet(object.disturbanceObserverBandwidthRadps)
-        ? globalThis.Number(object.disturbanceObserverBandwidthRadps)
-        : isSet(object.disturbance_observer_bandwidth_radps)
-        ? globalThis.Number(object.disturbance_observer_bandwidth_radps)
+      disturbanceObserverBandwidthRadPerS: isSet(object.disturbanceObserverBandwidthRadPerS)
+        ? globalThis.Number(object.disturbanceObserverBandwidthRadPerS)
+        : isSet(object.disturbance_observer_bandwidth_rad_per_s)
+        ? globalThis.Number(object.disturbance_observer_bandwidth_rad_per_s)
         : undefined,
-      disturbanceObserverLimitMps2: isSet(object.disturbanceObserverLimitMps2)
-        ? globalThis.Number(object.disturbanceObserverLimitMps2)
-        : isSet(object.disturbance_observer_limit_mps2)
-        ? globalThis.Number(object.disturbance_observer_limit_mps2)
+      disturbanceObserverLimitMPerS2: isSet(object.disturbanceObserverLimitMPerS2)
+        ? globalThis.Number(object.disturbanceObserverLimitMPerS2)
+        : isSet(object.disturbance_observer_limit_m_per_s2)
+        ? globalThis.Number(object.disturbance_observer_limit_m_per_s2)
         : undefined,
-      hoverVelocityGain: isSet(object.hoverVelocityGain)
-        ? globalThis.Number(object.hoverVelocityGain)
-        : isSet(object.hover_velocity_gain)
-        ? globalThis.Number(object.hover_velocity_gain)
+      hoverVelocityGainPerS: isSet(object.hoverVelocityGainPerS)
+        ? globalThis.Number(object.hoverVelocityGainPerS)
+        : isSet(object.hover_velocity_gain_per_s)
+        ? globalThis.Number(object.hover_velocity_gain_per_s)
         : undefined,
     };
   },
@@ -1434,11 +1727,11 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.preset !== 0) {
       obj.preset = gainPresetToJSON(message.preset);
     }
-    if (message.positionGain !== undefined) {
-      obj.positionGain = Vector3.toJSON(message.positionGain);
+    if (message.positionGainPerS !== undefined) {
+      obj.positionGainPerS = Vector3.toJSON(message.positionGainPerS);
     }
-    if (message.velocityGain !== undefined) {
-      obj.velocityGain = Vector3.toJSON(message.velocityGain);
+    if (message.velocityGainPerS !== undefined) {
+      obj.velocityGainPerS = Vector3.toJSON(message.velocityGainPerS);
     }
     if (message.velocityTanhScalePerM !== undefined) {
       obj.velocityTanhScalePerM = floatToJson(message.velocityTanhScalePerM);
@@ -1449,11 +1742,11 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.hysteresisDelta !== undefined) {
       obj.hysteresisDelta = floatToJson(message.hysteresisDelta);
     }
-    if (message.headingGain !== undefined) {
-      obj.headingGain = floatToJson(message.headingGain);
+    if (message.headingGainRadPerS !== undefined) {
+      obj.headingGainRadPerS = floatToJson(message.headingGainRadPerS);
     }
-    if (message.headingRateGain !== undefined) {
-      obj.headingRateGain = floatToJson(message.headingRateGain);
+    if (message.headingRateGainPerS !== undefined) {
+      obj.headingRateGainPerS = floatToJson(message.headingRateGainPerS);
     }
     if (message.gammaBoundMin !== undefined) {
       obj.gammaBoundMin = floatToJson(message.gammaBoundMin);
@@ -1473,32 +1766,32 @@ export const ControllerGains: MessageFns<ControllerGains> = {
     if (message.gammaXMax !== undefined) {
       obj.gammaXMax = floatToJson(message.gammaXMax);
     }
-    if (message.rudderGain !== undefined) {
-      obj.rudderGain = floatToJson(message.rudderGain);
+    if (message.rudderGainRad !== undefined) {
+      obj.rudderGainRad = floatToJson(message.rudderGainRad);
     }
-    if (message.elevatorGain !== undefined) {
-      obj.elevatorGain = floatToJson(message.elevatorGain);
+    if (message.elevatorGainRad !== undefined) {
+      obj.elevatorGainRad = floatToJson(message.elevatorGainRad);
     }
-    if (message.rudderRateDamping !== undefined) {
-      obj.rudderRateDamping = floatToJson(message.rudderRateDamping);
+    if (message.rudderRateDampingS !== undefined) {
+      obj.rudderRateDampingS = floatToJson(message.rudderRateDampingS);
     }
-    if (message.elevatorRateDamping !== undefined) {
-      obj.elevatorRateDamping = floatToJson(message.elevatorRateDamping);
+    if (message.elevatorRateDampingS !== undefined) {
+      obj.elevatorRateDampingS = floatToJson(message.elevatorRateDampingS);
     }
-    if (message.filterNaturalFrequencyRadps !== undefined) {
-      obj.filterNaturalFrequencyRadps = floatToJson(message.filterNaturalFrequencyRadps);
+    if (message.filterNaturalFrequencyRadPerS !== undefined) {
+      obj.filterNaturalFrequencyRadPerS = floatToJson(message.filterNaturalFrequencyRadPerS);
     }
-    if (message.filterDamping !== undefined) {
-      obj.filterDamping = floatToJson(message.filterDamping);
+    if (message.filterDampingRatio !== undefined) {
+      obj.filterDampingRatio = floatToJson(message.filterDampingRatio);
     }
-    if (message.disturbanceObserverBandwidthRadps !== undefined) {
-      obj.disturbanceObserverBandwidthRadps = floatToJson(message.disturbanceObserverBandwidthRadps);
+    if (message.disturbanceObserverBandwidthRadPerS !== undefined) {
+      obj.disturbanceObserverBandwidthRadPerS = floatToJson(message.disturbanceObserverBandwidthRadPerS);
     }
-    if (message.disturbanceObserverLimitMps2 !== undefined) {
-      obj.disturbanceObserverLimitMps2 = floatToJson(message.disturbanceObserverLimitMps2);
+    if (message.disturbanceObserverLimitMPerS2 !== undefined) {
+      obj.disturbanceObserverLimitMPerS2 = floatToJson(message.disturbanceObserverLimitMPerS2);
     }
-    if (message.hoverVelocityGain !== undefined) {
-      obj.hoverVelocityGain = floatToJson(message.hoverVelocityGain);
+    if (message.hoverVelocityGainPerS !== undefined) {
+      obj.hoverVelocityGainPerS = floatToJson(message.hoverVelocityGainPerS);
     }
     return obj;
   },
@@ -1509,32 +1802,32 @@ export const ControllerGains: MessageFns<ControllerGains> = {
   fromPartial(object: DeepPartial<ControllerGains>): ControllerGains {
     const message = createBaseControllerGains();
     message.preset = object.preset ?? 0;
-    message.positionGain = (object.positionGain !== undefined && object.positionGain !== null)
-      ? Vector3.fromPartial(object.positionGain)
+    message.positionGainPerS = (object.positionGainPerS !== undefined && object.positionGainPerS !== null)
+      ? Vector3.fromPartial(object.positionGainPerS)
       : undefined;
-    message.velocityGain = (object.velocityGain !== undefined && object.velocityGain !== null)
-      ? Vector3.fromPartial(object.velocityGain)
+    message.velocityGainPerS = (object.velocityGainPerS !== undefined && object.velocityGainPerS !== null)
+      ? Vector3.fromPartial(object.velocityGainPerS)
       : undefined;
     message.velocityTanhScalePerM = object.velocityTanhScalePerM ?? undefined;
     message.accelerationTanhScalePerM = object.accelerationTanhScalePerM ?? undefined;
     message.hysteresisDelta = object.hysteresisDelta ?? undefined;
-    message.headingGain = object.headingGain ?? undefined;
-    message.headingRateGain = object.headingRateGain ?? undefined;
+    message.headingGainRadPerS = object.headingGainRadPerS ?? undefined;
+    message.headingRateGainPerS = object.headingRateGainPerS ?? undefined;
     message.gammaBoundMin = object.gammaBoundMin ?? undefined;
     message.gammaBoundMax = object.gammaBoundMax ?? undefined;
     message.gammaYLaw = object.gammaYLaw ?? 0;
     message.gammaYMax = object.gammaYMax ?? undefined;
     message.gammaXMin = object.gammaXMin ?? undefined;
     message.gammaXMax = object.gammaXMax ?? undefined;
-    message.rudderGain = object.rudderGain ?? undefined;
-    message.elevatorGain = object.elevatorGain ?? undefined;
-    message.rudderRateDamping = object.rudderRateDamping ?? undefined;
-    message.elevatorRateDamping = object.elevatorRateDamping ?? undefined;
-    message.filterNaturalFrequencyRadps = object.filterNaturalFrequencyRadps ?? undefined;
-    message.filterDamping = object.filterDamping ?? undefined;
-    message.disturbanceObserverBandwidthRadps = object.disturbanceObserverBandwidthRadps ?? undefined;
-    message.disturbanceObserverLimitMps2 = object.disturbanceObserverLimitMps2 ?? undefined;
-    message.hoverVelocityGain = object.hoverVelocityGain ?? undefined;
+    message.rudderGainRad = object.rudderGainRad ?? undefined;
+    message.elevatorGainRad = object.elevatorGainRad ?? undefined;
+    message.rudderRateDampingS = object.rudderRateDampingS ?? undefined;
+    message.elevatorRateDampingS = object.elevatorRateDampingS ?? undefined;
+    message.filterNaturalFrequencyRadPerS = object.filterNaturalFrequencyRadPerS ?? undefined;
+    message.filterDampingRatio = object.filterDampingRatio ?? undefined;
+    message.disturbanceObserverBandwidthRadPerS = object.disturbanceObserverBandwidthRadPerS ?? undefined;
+    message.disturbanceObserverLimitMPerS2 = object.disturbanceObserverLimitMPerS2 ?? undefined;
+    message.hoverVelocityGainPerS = object.hoverVelocityGainPerS ?? undefined;
     return message;
   },
 };
@@ -1730,6 +2023,7 @@ function createBaseSessionStart(): SessionStart {
     quaternionNormTolerance: undefined,
     sessionLabel: "",
     stateEstimation: undefined,
+    requiredFeatures: [],
   };
 }
 
@@ -1773,6 +2067,9 @@ export const SessionStart: MessageFns<SessionStart> = {
     }
     if (message.stateEstimation !== undefined) {
       StateEstimation.encode(message.stateEstimation, writer.uint32(106).fork()).join();
+    }
+    for (const v of message.requiredFeatures) {
+      writer.uint32(114).string(v!);
     }
     return writer;
   },
@@ -1894,6 +2191,14 @@ export const SessionStart: MessageFns<SessionStart> = {
             message.stateEstimation = StateEstimation.decode(reader, reader.uint32());
             continue;
           }
+          case 14: {
+            if (tag !== 114) {
+              break;
+            }
+
+            message.requiredFeatures.push(reader.string());
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -1957,6 +2262,11 @@ export const SessionStart: MessageFns<SessionStart> = {
         : isSet(object.state_estimation)
         ? StateEstimation.fromJSON(object.state_estimation)
         : undefined,
+      requiredFeatures: globalThis.Array.isArray(object?.requiredFeatures)
+        ? object.requiredFeatures.map((e: any) => globalThis.String(e))
+        : globalThis.Array.isArray(object?.required_features)
+        ? object.required_features.map((e: any) => globalThis.String(e))
+        : [],
     };
   },
 
@@ -2001,6 +2311,9 @@ export const SessionStart: MessageFns<SessionStart> = {
     if (message.stateEstimation !== undefined) {
       obj.stateEstimation = StateEstimation.toJSON(message.stateEstimation);
     }
+    if (message.requiredFeatures?.length) {
+      obj.requiredFeatures = message.requiredFeatures;
+    }
     return obj;
   },
 
@@ -2032,6 +2345,7 @@ export const SessionStart: MessageFns<SessionStart> = {
     message.stateEstimation = (object.stateEstimation !== undefined && object.stateEstimation !== null)
       ? StateEstimation.fromPartial(object.stateEstimation)
       : undefined;
+    message.requiredFeatures = object.requiredFeatures?.map((e) => e) || [];
     return message;
   },
 };
@@ -2042,11 +2356,11 @@ function createBaseStateEstimation(): StateEstimation {
     bodyRate: 0,
     periodS: undefined,
     positionNoiseM: undefined,
-    accelerationNoiseMps2: undefined,
+    accelerationNoiseMPerS2: undefined,
     attitudeNoiseRad: undefined,
-    angularAccelerationNoiseRadps2: undefined,
+    angularAccelerationNoiseRadPerS2: undefined,
     leadS: undefined,
-    modelAided: undefined,
+    predictionModel: 0,
   };
 }
 
@@ -2064,20 +2378,20 @@ export const StateEstimation: MessageFns<StateEstimation> = {
     if (message.positionNoiseM !== undefined) {
       writer.uint32(33).double(message.positionNoiseM);
     }
-    if (message.accelerationNoiseMps2 !== undefined) {
-      writer.uint32(41).double(message.accelerationNoiseMps2);
+    if (message.accelerationNoiseMPerS2 !== undefined) {
+      writer.uint32(41).double(message.accelerationNoiseMPerS2);
     }
     if (message.attitudeNoiseRad !== undefined) {
       writer.uint32(49).double(message.attitudeNoiseRad);
     }
-    if (message.angularAccelerationNoiseRadps2 !== undefined) {
-      writer.uint32(57).double(message.angularAccelerationNoiseRadps2);
+    if (message.angularAccelerationNoiseRadPerS2 !== undefined) {
+      writer.uint32(57).double(message.angularAccelerationNoiseRadPerS2);
     }
     if (message.leadS !== undefined) {
       writer.uint32(65).double(message.leadS);
     }
-    if (message.modelAided !== undefined) {
-      writer.uint32(72).bool(message.modelAided);
+    if (message.predictionModel !== 0) {
+      writer.uint32(80).int32(message.predictionModel);
     }
     return writer;
   },
@@ -2132,7 +2446,7 @@ export const StateEstimation: MessageFns<StateEstimation> = {
               break;
             }
 
-            message.accelerationNoiseMps2 = reader.double();
+            message.accelerationNoiseMPerS2 = reader.double();
             continue;
           }
           case 6: {
@@ -2148,7 +2462,7 @@ export const StateEstimation: MessageFns<StateEstimation> = {
               break;
             }
 
-            message.angularAccelerationNoiseRadps2 = reader.double();
+            message.angularAccelerationNoiseRadPerS2 = reader.double();
             continue;
           }
           case 8: {
@@ -2159,12 +2473,12 @@ export const StateEstimation: MessageFns<StateEstimation> = {
             message.leadS = reader.double();
             continue;
           }
-          case 9: {
-            if (tag !== 72) {
+          case 10: {
+            if (tag !== 80) {
               break;
             }
 
-            message.modelAided = reader.bool();
+            message.predictionModel = reader.int32() as any;
             continue;
           }
         }
@@ -2197,31 +2511,31 @@ export const StateEstimation: MessageFns<StateEstimation> = {
         : isSet(object.position_noise_m)
         ? globalThis.Number(object.position_noise_m)
         : undefined,
-      accelerationNoiseMps2: isSet(object.accelerationNoiseMps2)
-        ? globalThis.Number(object.accelerationNoiseMps2)
-        : isSet(object.acceleration_noise_mps2)
-        ? globalThis.Number(object.acceleration_noise_mps2)
+      accelerationNoiseMPerS2: isSet(object.accelerationNoiseMPerS2)
+        ? globalThis.Number(object.accelerationNoiseMPerS2)
+        : isSet(object.acceleration_noise_m_per_s2)
+        ? globalThis.Number(object.acceleration_noise_m_per_s2)
         : undefined,
       attitudeNoiseRad: isSet(object.attitudeNoiseRad)
         ? globalThis.Number(object.attitudeNoiseRad)
         : isSet(object.attitude_noise_rad)
         ? globalThis.Number(object.attitude_noise_rad)
         : undefined,
-      angularAccelerationNoiseRadps2: isSet(object.angularAccelerationNoiseRadps2)
-        ? globalThis.Number(object.angularAccelerationNoiseRadps2)
-        : isSet(object.angular_acceleration_noise_radps2)
-        ? globalThis.Number(object.angular_acceleration_noise_radps2)
+      angularAccelerationNoiseRadPerS2: isSet(object.angularAccelerationNoiseRadPerS2)
+        ? globalThis.Number(object.angularAccelerationNoiseRadPerS2)
+        : isSet(object.angular_acceleration_noise_rad_per_s2)
+        ? globalThis.Number(object.angular_acceleration_noise_rad_per_s2)
         : undefined,
       leadS: isSet(object.leadS)
         ? globalThis.Number(object.leadS)
         : isSet(object.lead_s)
         ? globalThis.Number(object.lead_s)
         : undefined,
-      modelAided: isSet(object.modelAided)
-        ? globalThis.Boolean(object.modelAided)
-        : isSet(object.model_aided)
-        ? globalThis.Boolean(object.model_aided)
-        : undefined,
+      predictionModel: isSet(object.predictionModel)
+        ? predictionModelFromJSON(object.predictionModel)
+        : isSet(object.prediction_model)
+        ? predictionModelFromJSON(object.prediction_model)
+        : 0,
     };
   },
 
@@ -2239,20 +2553,20 @@ export const StateEstimation: MessageFns<StateEstimation> = {
     if (message.positionNoiseM !== undefined) {
       obj.positionNoiseM = floatToJson(message.positionNoiseM);
     }
-    if (message.accelerationNoiseMps2 !== undefined) {
-      obj.accelerationNoiseMps2 = floatToJson(message.accelerationNoiseMps2);
+    if (message.accelerationNoiseMPerS2 !== undefined) {
+      obj.accelerationNoiseMPerS2 = floatToJson(message.accelerationNoiseMPerS2);
     }
     if (message.attitudeNoiseRad !== undefined) {
       obj.attitudeNoiseRad = floatToJson(message.attitudeNoiseRad);
     }
-    if (message.angularAccelerationNoiseRadps2 !== undefined) {
-      obj.angularAccelerationNoiseRadps2 = floatToJson(message.angularAccelerationNoiseRadps2);
+    if (message.angularAccelerationNoiseRadPerS2 !== undefined) {
+      obj.angularAccelerationNoiseRadPerS2 = floatToJson(message.angularAccelerationNoiseRadPerS2);
     }
     if (message.leadS !== undefined) {
       obj.leadS = floatToJson(message.leadS);
     }
-    if (message.modelAided !== undefined) {
-      obj.modelAided = message.modelAided;
+    if (message.predictionModel !== 0) {
+      obj.predictionModel = predictionModelToJSON(message.predictionModel);
     }
     return obj;
   },
@@ -2266,11 +2580,11 @@ export const StateEstimation: MessageFns<StateEstimation> = {
     message.bodyRate = object.bodyRate ?? 0;
     message.periodS = object.periodS ?? undefined;
     message.positionNoiseM = object.positionNoiseM ?? undefined;
-    message.accelerationNoiseMps2 = object.accelerationNoiseMps2 ?? undefined;
+    message.accelerationNoiseMPerS2 = object.accelerationNoiseMPerS2 ?? undefined;
     message.attitudeNoiseRad = object.attitudeNoiseRad ?? undefined;
-    message.angularAccelerationNoiseRadps2 = object.angularAccelerationNoiseRadps2 ?? undefined;
+    message.angularAccelerationNoiseRadPerS2 = object.angularAccelerationNoiseRadPerS2 ?? undefined;
     message.leadS = object.leadS ?? undefined;
-    message.modelAided = object.modelAided ?? undefined;
+    message.predictionModel = object.predictionModel ?? 0;
     return message;
   },
 };
@@ -2280,9 +2594,9 @@ function createBaseVehicleState(): VehicleState {
     sequence: 0,
     sampleTimeS: 0,
     positionM: undefined,
-    velocityMps: undefined,
+    velocityMPerS: undefined,
     attitude: undefined,
-    angularVelocityRadps: undefined,
+    angularVelocityRadPerS: undefined,
   };
 }
 
@@ -2297,14 +2611,14 @@ export const VehicleState: MessageFns<VehicleState> = {
     if (message.positionM !== undefined) {
       Vector3.encode(message.positionM, writer.uint32(26).fork()).join();
     }
-    if (message.velocityMps !== undefined) {
-      Vector3.encode(message.velocityMps, writer.uint32(34).fork()).join();
+    if (message.velocityMPerS !== undefined) {
+      Vector3.encode(message.velocityMPerS, writer.uint32(34).fork()).join();
     }
     if (message.attitude !== undefined) {
       Quaternion.encode(message.attitude, writer.uint32(42).fork()).join();
     }
-    if (message.angularVelocityRadps !== undefined) {
-      Vector3.encode(message.angularVelocityRadps, writer.uint32(50).fork()).join();
+    if (message.angularVelocityRadPerS !== undefined) {
+      Vector3.encode(message.angularVelocityRadPerS, writer.uint32(50).fork()).join();
     }
     return writer;
   },
@@ -2351,7 +2665,7 @@ export const VehicleState: MessageFns<VehicleState> = {
               break;
             }
 
-            message.velocityMps = Vector3.decode(reader, reader.uint32());
+            message.velocityMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 5: {
@@ -2367,7 +2681,7 @@ export const VehicleState: MessageFns<VehicleState> = {
               break;
             }
 
-            message.angularVelocityRadps = Vector3.decode(reader, reader.uint32());
+            message.angularVelocityRadPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
         }
@@ -2395,16 +2709,16 @@ export const VehicleState: MessageFns<VehicleState> = {
         : isSet(object.position_m)
         ? Vector3.fromJSON(object.position_m)
         : undefined,
-      velocityMps: isSet(object.velocityMps)
-        ? Vector3.fromJSON(object.velocityMps)
-        : isSet(object.velocity_mps)
-        ? Vector3.fromJSON(object.velocity_mps)
+      velocityMPerS: isSet(object.velocityMPerS)
+        ? Vector3.fromJSON(object.velocityMPerS)
+        : isSet(object.velocity_m_per_s)
+        ? Vector3.fromJSON(object.velocity_m_per_s)
         : undefined,
       attitude: isSet(object.attitude) ? Quaternion.fromJSON(object.attitude) : undefined,
-      angularVelocityRadps: isSet(object.angularVelocityRadps)
-        ? Vector3.fromJSON(object.angularVelocityRadps)
-        : isSet(object.angular_velocity_radps)
-        ? Vector3.fromJSON(object.angular_velocity_radps)
+      angularVelocityRadPerS: isSet(object.angularVelocityRadPerS)
+        ? Vector3.fromJSON(object.angularVelocityRadPerS)
+        : isSet(object.angular_velocity_rad_per_s)
+        ? Vector3.fromJSON(object.angular_velocity_rad_per_s)
         : undefined,
     };
   },
@@ -2420,14 +2734,14 @@ export const VehicleState: MessageFns<VehicleState> = {
     if (message.positionM !== undefined) {
       obj.positionM = Vector3.toJSON(message.positionM);
     }
-    if (message.velocityMps !== undefined) {
-      obj.velocityMps = Vector3.toJSON(message.velocityMps);
+    if (message.velocityMPerS !== undefined) {
+      obj.velocityMPerS = Vector3.toJSON(message.velocityMPerS);
     }
     if (message.attitude !== undefined) {
       obj.attitude = Quaternion.toJSON(message.attitude);
     }
-    if (message.angularVelocityRadps !== undefined) {
-      obj.angularVelocityRadps = Vector3.toJSON(message.angularVelocityRadps);
+    if (message.angularVelocityRadPerS !== undefined) {
+      obj.angularVelocityRadPerS = Vector3.toJSON(message.angularVelocityRadPerS);
     }
     return obj;
   },
@@ -2442,27 +2756,31 @@ export const VehicleState: MessageFns<VehicleState> = {
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
       : undefined;
-    message.velocityMps = (object.velocityMps !== undefined && object.velocityMps !== null)
-      ? Vector3.fromPartial(object.velocityMps)
+    message.velocityMPerS = (object.velocityMPerS !== undefined && object.velocityMPerS !== null)
+      ? Vector3.fromPartial(object.velocityMPerS)
       : undefined;
     message.attitude = (object.attitude !== undefined && object.attitude !== null)
       ? Quaternion.fromPartial(object.attitude)
       : undefined;
-    message.angularVelocityRadps = (object.angularVelocityRadps !== undefined && object.angularVelocityRadps !== null)
-      ? Vector3.fromPartial(object.angularVelocityRadps)
-      : undefined;
+    message.angularVelocityRadPerS =
+      (object.angularVelocityRadPerS !== undefined && object.angularVelocityRadPerS !== null)
+        ? Vector3.fromPartial(object.angularVelocityRadPerS)
+        : undefined;
     return message;
   },
 };
 
 function createBaseClientCommand(): ClientCommand {
-  return { action: 0 };
+  return { action: 0, commandId: 0 };
 }
 
 export const ClientCommand: MessageFns<ClientCommand> = {
   encode(message: ClientCommand, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
     if (message.action !== 0) {
       writer.uint32(8).int32(message.action);
+    }
+    if (message.commandId !== 0) {
+      writer.uint32(16).uint64(message.commandId);
     }
     return writer;
   },
@@ -2488,6 +2806,14 @@ export const ClientCommand: MessageFns<ClientCommand> = {
             message.action = reader.int32() as any;
             continue;
           }
+          case 2: {
+            if (tag !== 16) {
+              break;
+            }
+
+            message.commandId = longToNumber(reader.uint64());
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -2501,13 +2827,23 @@ export const ClientCommand: MessageFns<ClientCommand> = {
   },
 
   fromJSON(object: any): ClientCommand {
-    return { action: isSet(object.action) ? clientActionFromJSON(object.action) : 0 };
+    return {
+      action: isSet(object.action) ? clientActionFromJSON(object.action) : 0,
+      commandId: isSet(object.commandId)
+        ? globalThis.Number(object.commandId)
+        : isSet(object.command_id)
+        ? globalThis.Number(object.command_id)
+        : 0,
+    };
   },
 
   toJSON(message: ClientCommand): unknown {
     const obj: any = {};
     if (message.action !== 0) {
       obj.action = clientActionToJSON(message.action);
+    }
+    if (message.commandId !== 0) {
+      obj.commandId = Math.round(message.commandId);
     }
     return obj;
   },
@@ -2518,6 +2854,128 @@ export const ClientCommand: MessageFns<ClientCommand> = {
   fromPartial(object: DeepPartial<ClientCommand>): ClientCommand {
     const message = createBaseClientCommand();
     message.action = object.action ?? 0;
+    message.commandId = object.commandId ?? 0;
+    return message;
+  },
+};
+
+function createBaseActionResult(): ActionResult {
+  return { commandId: 0, action: 0, result: 0, message: "" };
+}
+
+export const ActionResult: MessageFns<ActionResult> = {
+  encode(message: ActionResult, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.commandId !== 0) {
+      writer.uint32(8).uint64(message.commandId);
+    }
+    if (message.action !== 0) {
+      writer.uint32(16).int32(message.action);
+    }
+    if (message.result !== 0) {
+      writer.uint32(24).int32(message.result);
+    }
+    if (message.message !== "") {
+      writer.uint32(34).string(message.message);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): ActionResult {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseActionResult();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.commandId = longToNumber(reader.uint64());
+            continue;
+          }
+          case 2: {
+            if (tag !== 16) {
+              break;
+            }
+
+            message.action = reader.int32() as any;
+            continue;
+          }
+          case 3: {
+            if (tag !== 24) {
+              break;
+            }
+
+            message.result = reader.int32() as any;
+            continue;
+          }
+          case 4: {
+            if (tag !== 34) {
+              break;
+            }
+
+            message.message = reader.string();
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): ActionResult {
+    return {
+      commandId: isSet(object.commandId)
+        ? globalThis.Number(object.commandId)
+        : isSet(object.command_id)
+        ? globalThis.Number(object.command_id)
+        : 0,
+      action: isSet(object.action) ? clientActionFromJSON(object.action) : 0,
+      result: isSet(object.result) ? actionResultCodeFromJSON(object.result) : 0,
+      message: isSet(object.message) ? globalThis.String(object.message) : "",
+    };
+  },
+
+  toJSON(message: ActionResult): unknown {
+    const obj: any = {};
+    if (message.commandId !== 0) {
+      obj.commandId = Math.round(message.commandId);
+    }
+    if (message.action !== 0) {
+      obj.action = clientActionToJSON(message.action);
+    }
+    if (message.result !== 0) {
+      obj.result = actionResultCodeToJSON(message.result);
+    }
+    if (message.message !== "") {
+      obj.message = message.message;
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<ActionResult>): ActionResult {
+    return ActionResult.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<ActionResult>): ActionResult {
+    const message = createBaseActionResult();
+    message.commandId = object.commandId ?? 0;
+    message.action = object.action ?? 0;
+    message.result = object.result ?? 0;
+    message.message = object.message ?? "";
     return message;
   },
 };
@@ -2898,7 +3356,7 @@ function createBaseReferenceState(): ReferenceState {
   return {
     trajectoryTimeS: 0,
     positionM: undefined,
-    velocityMps: undefined,
+    velocityMPerS: undefined,
     headingRad: 0,
     reducedAttitude: undefined,
   };
@@ -2912,8 +3370,8 @@ export const ReferenceState: MessageFns<ReferenceState> = {
     if (message.positionM !== undefined) {
       Vector3.encode(message.positionM, writer.uint32(18).fork()).join();
     }
-    if (message.velocityMps !== undefined) {
-      Vector3.encode(message.velocityMps, writer.uint32(26).fork()).join();
+    if (message.velocityMPerS !== undefined) {
+      Vector3.encode(message.velocityMPerS, writer.uint32(26).fork()).join();
     }
     if (message.headingRad !== 0) {
       writer.uint32(33).double(message.headingRad);
@@ -2958,7 +3416,7 @@ export const ReferenceState: MessageFns<ReferenceState> = {
               break;
             }
 
-            message.velocityMps = Vector3.decode(reader, reader.uint32());
+            message.velocityMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 4: {
@@ -3001,10 +3459,10 @@ export const ReferenceState: MessageFns<ReferenceState> = {
         : isSet(object.position_m)
         ? Vector3.fromJSON(object.position_m)
         : undefined,
-      velocityMps: isSet(object.velocityMps)
-        ? Vector3.fromJSON(object.velocityMps)
-        : isSet(object.velocity_mps)
-        ? Vector3.fromJSON(object.velocity_mps)
+      velocityMPerS: isSet(object.velocityMPerS)
+        ? Vector3.fromJSON(object.velocityMPerS)
+        : isSet(object.velocity_m_per_s)
+        ? Vector3.fromJSON(object.velocity_m_per_s)
         : undefined,
       headingRad: isSet(object.headingRad)
         ? globalThis.Number(object.headingRad)
@@ -3027,8 +3485,8 @@ export const ReferenceState: MessageFns<ReferenceState> = {
     if (message.positionM !== undefined) {
       obj.positionM = Vector3.toJSON(message.positionM);
     }
-    if (message.velocityMps !== undefined) {
-      obj.velocityMps = Vector3.toJSON(message.velocityMps);
+    if (message.velocityMPerS !== undefined) {
+      obj.velocityMPerS = Vector3.toJSON(message.velocityMPerS);
     }
     if (message.headingRad !== 0) {
       obj.headingRad = floatToJson(message.headingRad);
@@ -3048,8 +3506,8 @@ export const ReferenceState: MessageFns<ReferenceState> = {
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
       : undefined;
-    message.velocityMps = (object.velocityMps !== undefined && object.velocityMps !== null)
-      ? Vector3.fromPartial(object.velocityMps)
+    message.velocityMPerS = (object.velocityMPerS !== undefined && object.velocityMPerS !== null)
+      ? Vector3.fromPartial(object.velocityMPerS)
       : undefined;
     message.headingRad = object.headingRad ?? 0;
     message.reducedAttitude = (object.reducedAttitude !== undefined && object.reducedAttitude !== null)
@@ -3060,7 +3518,14 @@ export const ReferenceState: MessageFns<ReferenceState> = {
 };
 
 function createBaseTrackingErrors(): TrackingErrors {
-  return { positionM: undefined, velocityMps: undefined, alongTrackM: 0, crossTrackM: 0, altitudeM: 0, headingRad: 0 };
+  return {
+    positionM: undefined,
+    velocityMPerS: undefined,
+    alongTrackM: 0,
+    crossTrackM: 0,
+    altitudeM: 0,
+    headingRad: 0,
+  };
 }
 
 export const TrackingErrors: MessageFns<TrackingErrors> = {
@@ -3068,8 +3533,8 @@ export const TrackingErrors: MessageFns<TrackingErrors> = {
     if (message.positionM !== undefined) {
       Vector3.encode(message.positionM, writer.uint32(10).fork()).join();
     }
-    if (message.velocityMps !== undefined) {
-      Vector3.encode(message.velocityMps, writer.uint32(18).fork()).join();
+    if (message.velocityMPerS !== undefined) {
+      Vector3.encode(message.velocityMPerS, writer.uint32(18).fork()).join();
     }
     if (message.alongTrackM !== 0) {
       writer.uint32(25).double(message.alongTrackM);
@@ -3112,7 +3577,7 @@ export const TrackingErrors: MessageFns<TrackingErrors> = {
               break;
             }
 
-            message.velocityMps = Vector3.decode(reader, reader.uint32());
+            message.velocityMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 3: {
@@ -3166,10 +3631,10 @@ export const TrackingErrors: MessageFns<TrackingErrors> = {
         : isSet(object.position_m)
         ? Vector3.fromJSON(object.position_m)
         : undefined,
-      velocityMps: isSet(object.velocityMps)
-        ? Vector3.fromJSON(object.velocityMps)
-        : isSet(object.velocity_mps)
-        ? Vector3.fromJSON(object.velocity_mps)
+      velocityMPerS: isSet(object.velocityMPerS)
+        ? Vector3.fromJSON(object.velocityMPerS)
+        : isSet(object.velocity_m_per_s)
+        ? Vector3.fromJSON(object.velocity_m_per_s)
         : undefined,
       alongTrackM: isSet(object.alongTrackM)
         ? globalThis.Number(object.alongTrackM)
@@ -3199,8 +3664,8 @@ export const TrackingErrors: MessageFns<TrackingErrors> = {
     if (message.positionM !== undefined) {
       obj.positionM = Vector3.toJSON(message.positionM);
     }
-    if (message.velocityMps !== undefined) {
-      obj.velocityMps = Vector3.toJSON(message.velocityMps);
+    if (message.velocityMPerS !== undefined) {
+      obj.velocityMPerS = Vector3.toJSON(message.velocityMPerS);
     }
     if (message.alongTrackM !== 0) {
       obj.alongTrackM = floatToJson(message.alongTrackM);
@@ -3225,8 +3690,8 @@ export const TrackingErrors: MessageFns<TrackingErrors> = {
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
       : undefined;
-    message.velocityMps = (object.velocityMps !== undefined && object.velocityMps !== null)
-      ? Vector3.fromPartial(object.velocityMps)
+    message.velocityMPerS = (object.velocityMPerS !== undefined && object.velocityMPerS !== null)
+      ? Vector3.fromPartial(object.velocityMPerS)
       : undefined;
     message.alongTrackM = object.alongTrackM ?? 0;
     message.crossTrackM = object.crossTrackM ?? 0;
@@ -3250,6 +3715,11 @@ function createBaseActuatorCommand(): ActuatorCommand {
     reference: undefined,
     errors: undefined,
     failsafeReason: "",
+    failsafeCause: 0,
+    trigger: 0,
+    actionResults: [],
+    serverReceivedS: 0,
+    serverSentS: 0,
   };
 }
 
@@ -3290,6 +3760,21 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
     }
     if (message.failsafeReason !== "") {
       writer.uint32(98).string(message.failsafeReason);
+    }
+    if (message.failsafeCause !== 0) {
+      writer.uint32(104).int32(message.failsafeCause);
+    }
+    if (message.trigger !== 0) {
+      writer.uint32(112).int32(message.trigger);
+    }
+    for (const v of message.actionResults) {
+      ActionResult.encode(v!, writer.uint32(122).fork()).join();
+    }
+    if (message.serverReceivedS !== 0) {
+      writer.uint32(129).double(message.serverReceivedS);
+    }
+    if (message.serverSentS !== 0) {
+      writer.uint32(137).double(message.serverSentS);
     }
     return writer;
   },
@@ -3403,6 +3888,46 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
             message.failsafeReason = reader.string();
             continue;
           }
+          case 13: {
+            if (tag !== 104) {
+              break;
+            }
+
+            message.failsafeCause = reader.int32() as any;
+            continue;
+          }
+          case 14: {
+            if (tag !== 112) {
+              break;
+            }
+
+            message.trigger = reader.int32() as any;
+            continue;
+          }
+          case 15: {
+            if (tag !== 122) {
+              break;
+            }
+
+            message.actionResults.push(ActionResult.decode(reader, reader.uint32()));
+            continue;
+          }
+          case 16: {
+            if (tag !== 129) {
+              break;
+            }
+
+            message.serverReceivedS = reader.double();
+            continue;
+          }
+          case 17: {
+            if (tag !== 137) {
+              break;
+            }
+
+            message.serverSentS = reader.double();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -3453,6 +3978,27 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
         : isSet(object.failsafe_reason)
         ? globalThis.String(object.failsafe_reason)
         : "",
+      failsafeCause: isSet(object.failsafeCause)
+        ? failsafeCauseFromJSON(object.failsafeCause)
+        : isSet(object.failsafe_cause)
+        ? failsafeCauseFromJSON(object.failsafe_cause)
+        : 0,
+      trigger: isSet(object.trigger) ? commandTriggerFromJSON(object.trigger) : 0,
+      actionResults: globalThis.Array.isArray(object?.actionResults)
+        ? object.actionResults.map((e: any) => ActionResult.fromJSON(e))
+        : globalThis.Array.isArray(object?.action_results)
+        ? object.action_results.map((e: any) => ActionResult.fromJSON(e))
+        : [],
+      serverReceivedS: isSet(object.serverReceivedS)
+        ? globalThis.Number(object.serverReceivedS)
+        : isSet(object.server_received_s)
+        ? globalThis.Number(object.server_received_s)
+        : 0,
+      serverSentS: isSet(object.serverSentS)
+        ? globalThis.Number(object.serverSentS)
+        : isSet(object.server_sent_s)
+        ? globalThis.Number(object.server_sent_s)
+        : 0,
     };
   },
 
@@ -3494,6 +4040,21 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
     if (message.failsafeReason !== "") {
       obj.failsafeReason = message.failsafeReason;
     }
+    if (message.failsafeCause !== 0) {
+      obj.failsafeCause = failsafeCauseToJSON(message.failsafeCause);
+    }
+    if (message.trigger !== 0) {
+      obj.trigger = commandTriggerToJSON(message.trigger);
+    }
+    if (message.actionResults?.length) {
+      obj.actionResults = message.actionResults.map((e) => ActionResult.toJSON(e));
+    }
+    if (message.serverReceivedS !== 0) {
+      obj.serverReceivedS = floatToJson(message.serverReceivedS);
+    }
+    if (message.serverSentS !== 0) {
+      obj.serverSentS = floatToJson(message.serverSentS);
+    }
     return obj;
   },
 
@@ -3520,12 +4081,17 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
       ? TrackingErrors.fromPartial(object.errors)
       : undefined;
     message.failsafeReason = object.failsafeReason ?? "";
+    message.failsafeCause = object.failsafeCause ?? 0;
+    message.trigger = object.trigger ?? 0;
+    message.actionResults = object.actionResults?.map((e) => ActionResult.fromPartial(e)) || [];
+    message.serverReceivedS = object.serverReceivedS ?? 0;
+    message.serverSentS = object.serverSentS ?? 0;
     return message;
   },
 };
 
 function createBaseSessionAccepted(): SessionAccepted {
-  return { sessionId: "", trajectoryDurationS: 0 };
+  return { sessionId: "", trajectoryDurationS: 0, supportedFeatures: [], serverUnixTimeS: 0 };
 }
 
 export const SessionAccepted: MessageFns<SessionAccepted> = {
@@ -3535,6 +4101,12 @@ export const SessionAccepted: MessageFns<SessionAccepted> = {
     }
     if (message.trajectoryDurationS !== 0) {
       writer.uint32(17).double(message.trajectoryDurationS);
+    }
+    for (const v of message.supportedFeatures) {
+      writer.uint32(26).string(v!);
+    }
+    if (message.serverUnixTimeS !== 0) {
+      writer.uint32(33).double(message.serverUnixTimeS);
     }
     return writer;
   },
@@ -3568,6 +4140,22 @@ export const SessionAccepted: MessageFns<SessionAccepted> = {
             message.trajectoryDurationS = reader.double();
             continue;
           }
+          case 3: {
+            if (tag !== 26) {
+              break;
+            }
+
+            message.supportedFeatures.push(reader.string());
+            continue;
+          }
+          case 4: {
+            if (tag !== 33) {
+              break;
+            }
+
+            message.serverUnixTimeS = reader.double();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -3592,6 +4180,16 @@ export const SessionAccepted: MessageFns<SessionAccepted> = {
         : isSet(object.trajectory_duration_s)
         ? globalThis.Number(object.trajectory_duration_s)
         : 0,
+      supportedFeatures: globalThis.Array.isArray(object?.supportedFeatures)
+        ? object.supportedFeatures.map((e: any) => globalThis.String(e))
+        : globalThis.Array.isArray(object?.supported_features)
+        ? object.supported_features.map((e: any) => globalThis.String(e))
+        : [],
+      serverUnixTimeS: isSet(object.serverUnixTimeS)
+        ? globalThis.Number(object.serverUnixTimeS)
+        : isSet(object.server_unix_time_s)
+        ? globalThis.Number(object.server_unix_time_s)
+        : 0,
     };
   },
 
@@ -3603,6 +4201,12 @@ export const SessionAccepted: MessageFns<SessionAccepted> = {
     if (message.trajectoryDurationS !== 0) {
       obj.trajectoryDurationS = floatToJson(message.trajectoryDurationS);
     }
+    if (message.supportedFeatures?.length) {
+      obj.supportedFeatures = message.supportedFeatures;
+    }
+    if (message.serverUnixTimeS !== 0) {
+      obj.serverUnixTimeS = floatToJson(message.serverUnixTimeS);
+    }
     return obj;
   },
 
@@ -3613,12 +4217,22 @@ export const SessionAccepted: MessageFns<SessionAccepted> = {
     const message = createBaseSessionAccepted();
     message.sessionId = object.sessionId ?? "";
     message.trajectoryDurationS = object.trajectoryDurationS ?? 0;
+    message.supportedFeatures = object.supportedFeatures?.map((e) => e) || [];
+    message.serverUnixTimeS = object.serverUnixTimeS ?? 0;
     return message;
   },
 };
 
 function createBaseSessionEnd(): SessionEnd {
-  return { reason: 0, message: "", report: undefined, statesReceived: 0, commandsSent: 0, badStates: 0 };
+  return {
+    reason: 0,
+    message: "",
+    report: undefined,
+    statesReceived: 0,
+    commandsSent: 0,
+    badStates: 0,
+    actionResults: [],
+  };
 }
 
 export const SessionEnd: MessageFns<SessionEnd> = {
@@ -3640,6 +4254,9 @@ export const SessionEnd: MessageFns<SessionEnd> = {
     }
     if (message.badStates !== 0) {
       writer.uint32(48).uint64(message.badStates);
+    }
+    for (const v of message.actionResults) {
+      ActionResult.encode(v!, writer.uint32(58).fork()).join();
     }
     return writer;
   },
@@ -3705,6 +4322,14 @@ export const SessionEnd: MessageFns<SessionEnd> = {
             message.badStates = longToNumber(reader.uint64());
             continue;
           }
+          case 7: {
+            if (tag !== 58) {
+              break;
+            }
+
+            message.actionResults.push(ActionResult.decode(reader, reader.uint32()));
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -3737,6 +4362,11 @@ export const SessionEnd: MessageFns<SessionEnd> = {
         : isSet(object.bad_states)
         ? globalThis.Number(object.bad_states)
         : 0,
+      actionResults: globalThis.Array.isArray(object?.actionResults)
+        ? object.actionResults.map((e: any) => ActionResult.fromJSON(e))
+        : globalThis.Array.isArray(object?.action_results)
+        ? object.action_results.map((e: any) => ActionResult.fromJSON(e))
+        : [],
     };
   },
 
@@ -3760,6 +4390,9 @@ export const SessionEnd: MessageFns<SessionEnd> = {
     if (message.badStates !== 0) {
       obj.badStates = Math.round(message.badStates);
     }
+    if (message.actionResults?.length) {
+      obj.actionResults = message.actionResults.map((e) => ActionResult.toJSON(e));
+    }
     return obj;
   },
 
@@ -3776,6 +4409,7 @@ export const SessionEnd: MessageFns<SessionEnd> = {
     message.statesReceived = object.statesReceived ?? 0;
     message.commandsSent = object.commandsSent ?? 0;
     message.badStates = object.badStates ?? 0;
+    message.actionResults = object.actionResults?.map((e) => ActionResult.fromPartial(e)) || [];
     return message;
   },
 };
@@ -3906,26 +4540,59 @@ export const TrackControlResponse: MessageFns<TrackControlResponse> = {
 export type ControlServiceService = typeof ControlServiceService;
 export const ControlServiceService = {
   /**
-   * One control session per stream. The first client message must be a
-   * SessionStart, within the server's session start timeout (default 2 s;
-   * else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
-   * (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
-   * reached). Then VehicleState messages (and optional ClientCommand
-   * messages). Each state is answered by exactly one ActuatorCommand that
-   * echoes its sequence number. The last server message is a SessionEnd.
+   * One control session per stream.
    *
-   * Server shutdown (e.g. SIGTERM): every open session is sent one final
-   * ActuatorCommand computed by the session's controller for the last good
-   * state it had, in CONTROL_MODE_HOLDING (holding the current reference
-   * point, or the point already held), or CONTROL_MODE_FAILSAFE when the
-   * server runs with drain mode failsafe, when no good state came yet, or
-   * after an abort; its failsafe_reason is "server shutting down" (in both
-   * modes). Like the watchdog's failsafe it answers the state that did not
-   * come (sequence = last good + 1, sample time = last good + the gap
-   * measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
-   * and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
-   * A later message that does not decode ends the session with SessionEnd
-   * (CLIENT_CLOSED) and INVALID_ARGUMENT.
+   * Start. The first client message must be a SessionStart, within the
+   * server's session start timeout (default 2 s). It is validated as a
+   * whole, including `required_features`; only a valid SessionStart takes a
+   * session slot. The server answers SessionAccepted (with its
+   * supported_features), then:
+   *
+   * Run. Each VehicleState is answered by exactly one ActuatorCommand with
+   * trigger COMMAND_TRIGGER_STATE that echoes its sequence number and sample
+   * time. The server sends a command by itself only twice, both marked by
+   * their trigger as answering no state: the watchdog's failsafe
+   * (COMMAND_TRIGGER_WATCHDOG) and the final command at shutdown
+   * (COMMAND_TRIGGER_SHUTDOWN). A ClientCommand is acknowledged by an
+   * ActionResult (echoing its command_id) in the next message the server
+   * sends after it: the next ActuatorCommand, or the SessionEnd. A request
+   * with no (or an unknown) oneof member is ignored (a newer client's
+   * message); an unknown ClientAction value is acknowledged
+   * ACTION_RESULT_CODE_UNSUPPORTED; neither ends the session.
+   *
+   * End. Every session that was accepted ends with one SessionEnd, then the
+   * stream's status; before acceptance there is no message, only the
+   * status. google.rpc.ErrorInfo.reason in brackets.
+   *
+   * | what happens                         | last messages                         | status                                  |
+   * |--------------------------------------|---------------------------------------|-----------------------------------------|
+   * | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
+   * | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
+   * |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+   * | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
+   * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
+   * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
+   * | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
+   * |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+   * | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
+   * | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
+   * | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
+   * |                                      | FAILSAFE cause SERVER_SHUTDOWN),      |                                         |
+   * |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
+   * | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
+   * | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
+   * | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
+   * | no SessionStart within the timeout   | none                                  | DEADLINE_EXCEEDED [SESSION_START_TIMEOUT]|
+   * | session limit (server or caller)     | none                                  | RESOURCE_EXHAUSTED [SESSION_LIMIT or    |
+   * |                                      |                                       | CALLER_SESSION_LIMIT]                   |
+   * | shutdown before acceptance           | none                                  | UNAVAILABLE [SHUTTING_DOWN]             |
+   * | client gone (reset, disconnect)      | nothing can be sent; resources freed  |                                         |
+   *
+   * Clocks. sample_time_s and valid_until_s are on the client's clock; the
+   * watchdog runs on the server's monotonic clock (arrival times), as do
+   * server_received_s and server_sent_s (seconds since SessionAccepted).
    */
   trackControl: {
     path: "/fwav.v1.ControlService/TrackControl" as const,
@@ -3941,52 +4608,118 @@ export const ControlServiceService = {
 
 export interface ControlServiceServer extends UntypedServiceImplementation {
   /**
-   * One control session per stream. The first client message must be a
-   * SessionStart, within the server's session start timeout (default 2 s;
-   * else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
-   * (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
-   * reached). Then VehicleState messages (and optional ClientCommand
-   * messages). Each state is answered by exactly one ActuatorCommand that
-   * echoes its sequence number. The last server message is a SessionEnd.
+   * One control session per stream.
    *
-   * Server shutdown (e.g. SIGTERM): every open session is sent one final
-   * ActuatorCommand computed by the session's controller for the last good
-   * state it had, in CONTROL_MODE_HOLDING (holding the current reference
-   * point, or the point already held), or CONTROL_MODE_FAILSAFE when the
-   * server runs with drain mode failsafe, when no good state came yet, or
-   * after an abort; its failsafe_reason is "server shutting down" (in both
-   * modes). Like the watchdog's failsafe it answers the state that did not
-   * come (sequence = last good + 1, sample time = last good + the gap
-   * measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
-   * and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
-   * A later message that does not decode ends the session with SessionEnd
-   * (CLIENT_CLOSED) and INVALID_ARGUMENT.
+   * Start. The first client message must be a SessionStart, within the
+   * server's session start timeout (default 2 s). It is validated as a
+   * whole, including `required_features`; only a valid SessionStart takes a
+   * session slot. The server answers SessionAccepted (with its
+   * supported_features), then:
+   *
+   * Run. Each VehicleState is answered by exactly one ActuatorCommand with
+   * trigger COMMAND_TRIGGER_STATE that echoes its sequence number and sample
+   * time. The server sends a command by itself only twice, both marked by
+   * their trigger as answering no state: the watchdog's failsafe
+   * (COMMAND_TRIGGER_WATCHDOG) and the final command at shutdown
+   * (COMMAND_TRIGGER_SHUTDOWN). A ClientCommand is acknowledged by an
+   * ActionResult (echoing its command_id) in the next message the server
+   * sends after it: the next ActuatorCommand, or the SessionEnd. A request
+   * with no (or an unknown) oneof member is ignored (a newer client's
+   * message); an unknown ClientAction value is acknowledged
+   * ACTION_RESULT_CODE_UNSUPPORTED; neither ends the session.
+   *
+   * End. Every session that was accepted ends with one SessionEnd, then the
+   * stream's status; before acceptance there is no message, only the
+   * status. google.rpc.ErrorInfo.reason in brackets.
+   *
+   * | what happens                         | last messages                         | status                                  |
+   * |--------------------------------------|---------------------------------------|-----------------------------------------|
+   * | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
+   * | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
+   * |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+   * | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
+   * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
+   * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
+   * | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
+   * |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+   * | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
+   * | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
+   * | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
+   * |                                      | FAILSAFE cause SERVER_SHUTDOWN),      |                                         |
+   * |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
+   * | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
+   * | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
+   * | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
+   * | no SessionStart within the timeout   | none                                  | DEADLINE_EXCEEDED [SESSION_START_TIMEOUT]|
+   * | session limit (server or caller)     | none                                  | RESOURCE_EXHAUSTED [SESSION_LIMIT or    |
+   * |                                      |                                       | CALLER_SESSION_LIMIT]                   |
+   * | shutdown before acceptance           | none                                  | UNAVAILABLE [SHUTTING_DOWN]             |
+   * | client gone (reset, disconnect)      | nothing can be sent; resources freed  |                                         |
+   *
+   * Clocks. sample_time_s and valid_until_s are on the client's clock; the
+   * watchdog runs on the server's monotonic clock (arrival times), as do
+   * server_received_s and server_sent_s (seconds since SessionAccepted).
    */
   trackControl: handleBidiStreamingCall<TrackControlRequest, TrackControlResponse>;
 }
 
 export interface ControlServiceClient extends Client {
   /**
-   * One control session per stream. The first client message must be a
-   * SessionStart, within the server's session start timeout (default 2 s;
-   * else DEADLINE_EXCEEDED); only a valid SessionStart takes a session slot
-   * (RESOURCE_EXHAUSTED when the server's or this caller's session limit is
-   * reached). Then VehicleState messages (and optional ClientCommand
-   * messages). Each state is answered by exactly one ActuatorCommand that
-   * echoes its sequence number. The last server message is a SessionEnd.
+   * One control session per stream.
    *
-   * Server shutdown (e.g. SIGTERM): every open session is sent one final
-   * ActuatorCommand computed by the session's controller for the last good
-   * state it had, in CONTROL_MODE_HOLDING (holding the current reference
-   * point, or the point already held), or CONTROL_MODE_FAILSAFE when the
-   * server runs with drain mode failsafe, when no good state came yet, or
-   * after an abort; its failsafe_reason is "server shutting down" (in both
-   * modes). Like the watchdog's failsafe it answers the state that did not
-   * come (sequence = last good + 1, sample time = last good + the gap
-   * measured by the server). Then SessionEnd (SESSION_END_REASON_SERVER_SHUTDOWN)
-   * and status UNAVAILABLE. New streams are refused with UNAVAILABLE.
-   * A later message that does not decode ends the session with SessionEnd
-   * (CLIENT_CLOSED) and INVALID_ARGUMENT.
+   * Start. The first client message must be a SessionStart, within the
+   * server's session start timeout (default 2 s). It is validated as a
+   * whole, including `required_features`; only a valid SessionStart takes a
+   * session slot. The server answers SessionAccepted (with its
+   * supported_features), then:
+   *
+   * Run. Each VehicleState is answered by exactly one ActuatorCommand with
+   * trigger COMMAND_TRIGGER_STATE that echoes its sequence number and sample
+   * time. The server sends a command by itself only twice, both marked by
+   * their trigger as answering no state: the watchdog's failsafe
+   * (COMMAND_TRIGGER_WATCHDOG) and the final command at shutdown
+   * (COMMAND_TRIGGER_SHUTDOWN). A ClientCommand is acknowledged by an
+   * ActionResult (echoing its command_id) in the next message the server
+   * sends after it: the next ActuatorCommand, or the SessionEnd. A request
+   * with no (or an unknown) oneof member is ignored (a newer client's
+   * message); an unknown ClientAction value is acknowledged
+   * ACTION_RESULT_CODE_UNSUPPORTED; neither ends the session.
+   *
+   * End. Every session that was accepted ends with one SessionEnd, then the
+   * stream's status; before acceptance there is no message, only the
+   * status. google.rpc.ErrorInfo.reason in brackets.
+   *
+   * | what happens                         | last messages                         | status                                  |
+   * |--------------------------------------|---------------------------------------|-----------------------------------------|
+   * | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
+   * | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
+   * |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+   * | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
+   * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
+   * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
+   * | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
+   * |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+   * | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
+   * | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
+   * | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
+   * |                                      | FAILSAFE cause SERVER_SHUTDOWN),      |                                         |
+   * |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
+   * | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
+   * | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
+   * | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
+   * | no SessionStart within the timeout   | none                                  | DEADLINE_EXCEEDED [SESSION_START_TIMEOUT]|
+   * | session limit (server or caller)     | none                                  | RESOURCE_EXHAUSTED [SESSION_LIMIT or    |
+   * |                                      |                                       | CALLER_SESSION_LIMIT]                   |
+   * | shutdown before acceptance           | none                                  | UNAVAILABLE [SHUTTING_DOWN]             |
+   * | client gone (reset, disconnect)      | nothing can be sent; resources freed  |                                         |
+   *
+   * Clocks. sample_time_s and valid_until_s are on the client's clock; the
+   * watchdog runs on the server's monotonic clock (arrival times), as do
+   * server_received_s and server_sent_s (seconds since SessionAccepted).
    */
   trackControl(): ClientDuplexStream<TrackControlRequest, TrackControlResponse>;
   trackControl(options: Partial<CallOptions>): ClientDuplexStream<TrackControlRequest, TrackControlResponse>;

@@ -18,66 +18,13 @@ import {
   type ServiceError,
   type UntypedServiceImplementation,
 } from "@grpc/grpc-js";
-import { TrackingReport, Trajectory, Vector3 } from "./common";
+import { OriginPolicy, originPolicyFromJSON, originPolicyToJSON, TrackingReport, Trajectory, Vector3 } from "./common";
 
 export const protobufPackage = "fwav.v1";
 
 export const protobufFileName = "fwav/v1/evaluation.proto";
 
 /** Tracking-error evaluation of recorded flights (the paper's Table). */
-
-/** Where the reference trajectory is placed against the recording. */
-export enum EvaluationOrigin {
-  /** EVALUATION_ORIGIN_UNSPECIFIED - Default: EVALUATION_ORIGIN_FIRST_SAMPLE. */
-  EVALUATION_ORIGIN_UNSPECIFIED = 0,
-  /**
-   * EVALUATION_ORIGIN_FIRST_SAMPLE - The trajectory is translated so its start is at the first sample of the
-   * window (as the paper's analysis did).
-   */
-  EVALUATION_ORIGIN_FIRST_SAMPLE = 1,
-  /** EVALUATION_ORIGIN_ABSOLUTE - The trajectory is in absolute coordinates. */
-  EVALUATION_ORIGIN_ABSOLUTE = 2,
-  /** EVALUATION_ORIGIN_FIXED - The trajectory is translated by `origin_m`. */
-  EVALUATION_ORIGIN_FIXED = 3,
-  UNRECOGNIZED = -1,
-}
-
-export function evaluationOriginFromJSON(object: any): EvaluationOrigin {
-  switch (object) {
-    case 0:
-    case "EVALUATION_ORIGIN_UNSPECIFIED":
-      return EvaluationOrigin.EVALUATION_ORIGIN_UNSPECIFIED;
-    case 1:
-    case "EVALUATION_ORIGIN_FIRST_SAMPLE":
-      return EvaluationOrigin.EVALUATION_ORIGIN_FIRST_SAMPLE;
-    case 2:
-    case "EVALUATION_ORIGIN_ABSOLUTE":
-      return EvaluationOrigin.EVALUATION_ORIGIN_ABSOLUTE;
-    case 3:
-    case "EVALUATION_ORIGIN_FIXED":
-      return EvaluationOrigin.EVALUATION_ORIGIN_FIXED;
-    case -1:
-    case "UNRECOGNIZED":
-    default:
-      return EvaluationOrigin.UNRECOGNIZED;
-  }
-}
-
-export function evaluationOriginToJSON(object: EvaluationOrigin): string {
-  switch (object) {
-    case EvaluationOrigin.EVALUATION_ORIGIN_UNSPECIFIED:
-      return "EVALUATION_ORIGIN_UNSPECIFIED";
-    case EvaluationOrigin.EVALUATION_ORIGIN_FIRST_SAMPLE:
-      return "EVALUATION_ORIGIN_FIRST_SAMPLE";
-    case EvaluationOrigin.EVALUATION_ORIGIN_ABSOLUTE:
-      return "EVALUATION_ORIGIN_ABSOLUTE";
-    case EvaluationOrigin.EVALUATION_ORIGIN_FIXED:
-      return "EVALUATION_ORIGIN_FIXED";
-    case EvaluationOrigin.UNRECOGNIZED:
-    default:
-      return "UNRECOGNIZED";
-  }
-}
 
 /** One recorded position sample. */
 export interface RecordedSample {
@@ -96,22 +43,25 @@ export interface EvaluateTrackingRequest {
   /** The recorded samples in time order. */
   samples: RecordedSample[];
   /**
-   * Window start: the first sample with time > from_s is the first one used.
-   * Default: the first sample.
+   * Window start, s on the recording's clock: the first sample with time >
+   * start_s is the first one used. Default: the first sample.
    */
-  fromS?:
+  startS?:
     | number
     | undefined;
   /**
-   * Window end: the first sample with time > to_s is the last one used.
-   * Default: the last sample.
+   * Window end, s on the recording's clock: the first sample with time >
+   * end_s is the last one used. Default: the last sample.
    */
-  toS?:
+  endS?:
     | number
     | undefined;
-  /** Origin placement. */
-  origin: EvaluationOrigin;
-  /** Origin for EVALUATION_ORIGIN_FIXED, m. */
+  /**
+   * Origin placement. Default ORIGIN_POLICY_CURRENT_POSITION (the
+   * trajectory's start at the window's first sample).
+   */
+  originPolicy: OriginPolicy;
+  /** Origin for ORIGIN_POLICY_FIXED, m. */
   originM?:
     | Vector3
     | undefined;
@@ -227,9 +177,9 @@ function createBaseEvaluateTrackingRequest(): EvaluateTrackingRequest {
   return {
     trajectory: undefined,
     samples: [],
-    fromS: undefined,
-    toS: undefined,
-    origin: 0,
+    startS: undefined,
+    endS: undefined,
+    originPolicy: 0,
     originM: undefined,
     dropDuplicateTimes: false,
   };
@@ -243,14 +193,14 @@ export const EvaluateTrackingRequest: MessageFns<EvaluateTrackingRequest> = {
     for (const v of message.samples) {
       RecordedSample.encode(v!, writer.uint32(18).fork()).join();
     }
-    if (message.fromS !== undefined) {
-      writer.uint32(25).double(message.fromS);
+    if (message.startS !== undefined) {
+      writer.uint32(65).double(message.startS);
     }
-    if (message.toS !== undefined) {
-      writer.uint32(33).double(message.toS);
+    if (message.endS !== undefined) {
+      writer.uint32(73).double(message.endS);
     }
-    if (message.origin !== 0) {
-      writer.uint32(40).int32(message.origin);
+    if (message.originPolicy !== 0) {
+      writer.uint32(80).int32(message.originPolicy);
     }
     if (message.originM !== undefined) {
       Vector3.encode(message.originM, writer.uint32(50).fork()).join();
@@ -290,28 +240,28 @@ export const EvaluateTrackingRequest: MessageFns<EvaluateTrackingRequest> = {
             message.samples.push(RecordedSample.decode(reader, reader.uint32()));
             continue;
           }
-          case 3: {
-            if (tag !== 25) {
+          case 8: {
+            if (tag !== 65) {
               break;
             }
 
-            message.fromS = reader.double();
+            message.startS = reader.double();
             continue;
           }
-          case 4: {
-            if (tag !== 33) {
+          case 9: {
+            if (tag !== 73) {
               break;
             }
 
-            message.toS = reader.double();
+            message.endS = reader.double();
             continue;
           }
-          case 5: {
-            if (tag !== 40) {
+          case 10: {
+            if (tag !== 80) {
               break;
             }
 
-            message.origin = reader.int32() as any;
+            message.originPolicy = reader.int32() as any;
             continue;
           }
           case 6: {
@@ -348,17 +298,21 @@ export const EvaluateTrackingRequest: MessageFns<EvaluateTrackingRequest> = {
       samples: globalThis.Array.isArray(object?.samples)
         ? object.samples.map((e: any) => RecordedSample.fromJSON(e))
         : [],
-      fromS: isSet(object.fromS)
-        ? globalThis.Number(object.fromS)
-        : isSet(object.from_s)
-        ? globalThis.Number(object.from_s)
+      startS: isSet(object.startS)
+        ? globalThis.Number(object.startS)
+        : isSet(object.start_s)
+        ? globalThis.Number(object.start_s)
         : undefined,
-      toS: isSet(object.toS)
-        ? globalThis.Number(object.toS)
-        : isSet(object.to_s)
-        ? globalThis.Number(object.to_s)
+      endS: isSet(object.endS)
+        ? globalThis.Number(object.endS)
+        : isSet(object.end_s)
+        ? globalThis.Number(object.end_s)
         : undefined,
-      origin: isSet(object.origin) ? evaluationOriginFromJSON(object.origin) : 0,
+      originPolicy: isSet(object.originPolicy)
+        ? originPolicyFromJSON(object.originPolicy)
+        : isSet(object.origin_policy)
+        ? originPolicyFromJSON(object.origin_policy)
+        : 0,
       originM: isSet(object.originM)
         ? Vector3.fromJSON(object.originM)
         : isSet(object.origin_m)
@@ -380,14 +334,14 @@ export const EvaluateTrackingRequest: MessageFns<EvaluateTrackingRequest> = {
     if (message.samples?.length) {
       obj.samples = message.samples.map((e) => RecordedSample.toJSON(e));
     }
-    if (message.fromS !== undefined) {
-      obj.fromS = floatToJson(message.fromS);
+    if (message.startS !== undefined) {
+      obj.startS = floatToJson(message.startS);
     }
-    if (message.toS !== undefined) {
-      obj.toS = floatToJson(message.toS);
+    if (message.endS !== undefined) {
+      obj.endS = floatToJson(message.endS);
     }
-    if (message.origin !== 0) {
-      obj.origin = evaluationOriginToJSON(message.origin);
+    if (message.originPolicy !== 0) {
+      obj.originPolicy = originPolicyToJSON(message.originPolicy);
     }
     if (message.originM !== undefined) {
       obj.originM = Vector3.toJSON(message.originM);
@@ -407,9 +361,9 @@ export const EvaluateTrackingRequest: MessageFns<EvaluateTrackingRequest> = {
       ? Trajectory.fromPartial(object.trajectory)
       : undefined;
     message.samples = object.samples?.map((e) => RecordedSample.fromPartial(e)) || [];
-    message.fromS = object.fromS ?? undefined;
-    message.toS = object.toS ?? undefined;
-    message.origin = object.origin ?? 0;
+    message.startS = object.startS ?? undefined;
+    message.endS = object.endS ?? undefined;
+    message.originPolicy = object.originPolicy ?? 0;
     message.originM = (object.originM !== undefined && object.originM !== null)
       ? Vector3.fromPartial(object.originM)
       : undefined;

@@ -11,7 +11,9 @@ import {
   type ChannelCredentials,
   Client,
   type ClientOptions,
+  type ClientReadableStream,
   type ClientUnaryCall,
+  type handleServerStreamingCall,
   type handleUnaryCall,
   makeGenericClientConstructor,
   type Metadata,
@@ -90,6 +92,49 @@ export function feasibilityKindToJSON(object: FeasibilityKind): string {
   }
 }
 
+/** Outcome of a flatness evaluation. */
+export enum FlatnessStatus {
+  /** FLATNESS_STATUS_UNSPECIFIED - Never sent. */
+  FLATNESS_STATUS_UNSPECIFIED = 0,
+  /** FLATNESS_STATUS_FEASIBLE - Every sample keeps every input within its range. */
+  FLATNESS_STATUS_FEASIBLE = 1,
+  /** FLATNESS_STATUS_INFEASIBLE - Some input leaves its range; `feasibility.intervals` says where. */
+  FLATNESS_STATUS_INFEASIBLE = 2,
+  UNRECOGNIZED = -1,
+}
+
+export function flatnessStatusFromJSON(object: any): FlatnessStatus {
+  switch (object) {
+    case 0:
+    case "FLATNESS_STATUS_UNSPECIFIED":
+      return FlatnessStatus.FLATNESS_STATUS_UNSPECIFIED;
+    case 1:
+    case "FLATNESS_STATUS_FEASIBLE":
+      return FlatnessStatus.FLATNESS_STATUS_FEASIBLE;
+    case 2:
+    case "FLATNESS_STATUS_INFEASIBLE":
+      return FlatnessStatus.FLATNESS_STATUS_INFEASIBLE;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return FlatnessStatus.UNRECOGNIZED;
+  }
+}
+
+export function flatnessStatusToJSON(object: FlatnessStatus): string {
+  switch (object) {
+    case FlatnessStatus.FLATNESS_STATUS_UNSPECIFIED:
+      return "FLATNESS_STATUS_UNSPECIFIED";
+    case FlatnessStatus.FLATNESS_STATUS_FEASIBLE:
+      return "FLATNESS_STATUS_FEASIBLE";
+    case FlatnessStatus.FLATNESS_STATUS_INFEASIBLE:
+      return "FLATNESS_STATUS_INFEASIBLE";
+    case FlatnessStatus.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
 /** How to sample the trajectory. */
 export interface Sampling {
   /**
@@ -126,8 +171,8 @@ export interface EvaluateFlatnessRequest {
   initialHeadingRad?:
     | number
     | undefined;
-  /** Horizontal speed below which the heading is held, m/s. Default 1e-3. */
-  headingHoldSpeedMps?: number | undefined;
+  /** Horizontal speed below which the heading is held, m/s; >= 0. Default 1e-3. */
+  headingHoldSpeedMPerS?: number | undefined;
 }
 
 /** One flatness sample: the state and inputs at one instant. */
@@ -139,38 +184,38 @@ export interface FlatnessSample {
     | Vector3
     | undefined;
   /** Velocity, m/s, inertial frame. */
-  velocityMps?:
+  velocityMPerS?:
     | Vector3
     | undefined;
   /** Acceleration, m/s^2, inertial frame. */
-  accelerationMps2?:
+  accelerationMPerS2?:
     | Vector3
     | undefined;
   /** Jerk, m/s^3, inertial frame. */
-  jerkMps3?:
+  jerkMPerS3?:
     | Vector3
     | undefined;
   /** Snap, m/s^4, inertial frame. */
-  snapMps4?:
+  snapMPerS4?:
     | Vector3
     | undefined;
   /** Velocity in the vertical frame, m/s. */
-  verticalVelocityMps?:
+  verticalVelocityMPerS?:
     | Vector3
     | undefined;
   /**
    * Acceleration in the vertical frame (time derivative of the
    * vertical-frame velocity components), m/s^2.
    */
-  verticalAccelerationMps2?:
+  verticalAccelerationMPerS2?:
     | Vector3
     | undefined;
   /** Heading psi = atan2(y_dot, x_dot), rad, unwrapped (continuous). */
   headingRad: number;
   /** Heading rate psi_dot, rad/s. */
-  headingRateRadps: number;
+  headingRateRadPerS: number;
   /** Heading acceleration psi_ddot, rad/s^2. */
-  headingAccelerationRadps2: number;
+  headingAccelerationRadPerS2: number;
   /** True where the heading was held (horizontal speed below the threshold). */
   headingHeld: boolean;
   /** Reduced attitude Gamma = R^T e3 (dimensionless unit vector, body frame). */
@@ -182,11 +227,11 @@ export interface FlatnessSample {
     | Quaternion
     | undefined;
   /** Body angular velocity, rad/s, body frame. */
-  angularVelocityRadps?:
+  angularVelocityRadPerS?:
     | Vector3
     | undefined;
   /** Body angular acceleration, rad/s^2, body frame. */
-  angularAccelerationRadps2?:
+  angularAccelerationRadPerS2?:
     | Vector3
     | undefined;
   /** Required thrust magnitude, N. */
@@ -207,24 +252,40 @@ export interface FeasibilityInterval {
   startS: number;
   /** End of the interval, s (last offending sample). */
   endS: number;
-  /**
-   * Largest excess beyond the range in the input's unit (Hz, rad or N);
-   * the largest finite double (1.8e308) where a tail surface has no torque
-   * authority (no deflection is enough). Answers carry only finite numbers.
-   */
-  maxExcess: number;
   /** Time of the largest excess, s. */
   maxExcessTimeS: number;
+  /**
+   * The largest excess beyond the range, in the unit its name says (the
+   * member matches the kind).
+   */
+  maxExcessAmount?:
+    | //
+    /** FEASIBILITY_KIND_FLAP_FREQUENCY_LOW or _HIGH, Hz. */
+    { $case: "maxExcessHz"; maxExcessHz: number }
+    | //
+    /** FEASIBILITY_KIND_RUDDER or _ELEVATOR, rad. */
+    { $case: "maxExcessRad"; maxExcessRad: number }
+    | //
+    /**
+     * FEASIBILITY_KIND_NON_POSITIVE_THRUST: how far the required thrust is
+     * at or below zero, N.
+     */
+    { $case: "maxExcessN"; maxExcessN: number }
+    | //
+    /**
+     * FEASIBILITY_KIND_RUDDER or _ELEVATOR where the surface has no torque
+     * authority at all (no deflection is enough); always true when set.
+     */
+    { $case: "noTorqueAuthority"; noTorqueAuthority: boolean }
+    | undefined;
 }
 
 /** Feasibility of the sampled inputs against the actuator ranges. */
 export interface FeasibilitySummary {
-  /** True when every sample keeps every input within its range. */
-  feasible: boolean;
   /** The intervals where inputs leave their ranges. */
   intervals: FeasibilityInterval[];
   /** Largest |heading rate| over the samples, rad/s. */
-  maxHeadingRateRadps: number;
+  maxHeadingRateRadPerS: number;
   /** Flapping frequency range over the samples, Hz. */
   minFlapFrequencyHz: number;
   /** Flapping frequency range over the samples, Hz. */
@@ -235,12 +296,66 @@ export interface FeasibilitySummary {
   maxAbsElevatorRad: number;
 }
 
-/** The flatness answer. */
+/** The flatness answer (the outcome pattern: status, reason, details). */
 export interface EvaluateFlatnessResponse {
   /** The samples in time order. */
   samples: FlatnessSample[];
-  /** Feasibility summary. */
-  feasibility?: FeasibilitySummary | undefined;
+  /** Feasibility details: the intervals and the ranges met. */
+  feasibility?:
+    | FeasibilitySummary
+    | undefined;
+  /** Outcome. */
+  status: FlatnessStatus;
+  /** Human-readable reason (the first interval); empty when feasible. */
+  reason: string;
+}
+
+/** A streaming flatness request. */
+export interface StreamFlatnessRequest {
+  /** The evaluation, as for EvaluateFlatness. */
+  request?:
+    | EvaluateFlatnessRequest
+    | undefined;
+  /**
+   * Most samples per chunk; >= 1. Default (and upper bound): as many as fit
+   * in limits.max_stream_message_bytes.
+   */
+  samplesPerChunk?: number | undefined;
+}
+
+/** A chunk of consecutive flatness samples. */
+export interface FlatnessChunk {
+  /** Index of the first sample of this chunk in the whole evaluation. */
+  firstIndex: number;
+  /** The samples in time order. */
+  samples: FlatnessSample[];
+}
+
+/** The last message of StreamFlatness. */
+export interface FlatnessSummary {
+  /** Outcome. */
+  status: FlatnessStatus;
+  /** Human-readable reason; empty when feasible. */
+  reason: string;
+  /** Feasibility details. */
+  feasibility?:
+    | FeasibilitySummary
+    | undefined;
+  /** Number of samples sent in the chunks. */
+  sampleCount: number;
+}
+
+/** One message of StreamFlatness: chunks, then the summary. */
+export interface StreamFlatnessResponse {
+  /** The message. */
+  message?:
+    | //
+    /** Some samples. */
+    { $case: "chunk"; chunk: FlatnessChunk }
+    | //
+    /** The summary; always the last message of a successful stream. */
+    { $case: "summary"; summary: FlatnessSummary }
+    | undefined;
 }
 
 function createBaseSampling(): Sampling {
@@ -362,7 +477,7 @@ function createBaseEvaluateFlatnessRequest(): EvaluateFlatnessRequest {
     sampling: undefined,
     vehicle: undefined,
     initialHeadingRad: undefined,
-    headingHoldSpeedMps: undefined,
+    headingHoldSpeedMPerS: undefined,
   };
 }
 
@@ -380,8 +495,8 @@ export const EvaluateFlatnessRequest: MessageFns<EvaluateFlatnessRequest> = {
     if (message.initialHeadingRad !== undefined) {
       writer.uint32(33).double(message.initialHeadingRad);
     }
-    if (message.headingHoldSpeedMps !== undefined) {
-      writer.uint32(41).double(message.headingHoldSpeedMps);
+    if (message.headingHoldSpeedMPerS !== undefined) {
+      writer.uint32(41).double(message.headingHoldSpeedMPerS);
     }
     return writer;
   },
@@ -436,7 +551,7 @@ export const EvaluateFlatnessRequest: MessageFns<EvaluateFlatnessRequest> = {
               break;
             }
 
-            message.headingHoldSpeedMps = reader.double();
+            message.headingHoldSpeedMPerS = reader.double();
             continue;
           }
         }
@@ -461,10 +576,10 @@ export const EvaluateFlatnessRequest: MessageFns<EvaluateFlatnessRequest> = {
         : isSet(object.initial_heading_rad)
         ? globalThis.Number(object.initial_heading_rad)
         : undefined,
-      headingHoldSpeedMps: isSet(object.headingHoldSpeedMps)
-        ? globalThis.Number(object.headingHoldSpeedMps)
-        : isSet(object.heading_hold_speed_mps)
-        ? globalThis.Number(object.heading_hold_speed_mps)
+      headingHoldSpeedMPerS: isSet(object.headingHoldSpeedMPerS)
+        ? globalThis.Number(object.headingHoldSpeedMPerS)
+        : isSet(object.heading_hold_speed_m_per_s)
+        ? globalThis.Number(object.heading_hold_speed_m_per_s)
         : undefined,
     };
   },
@@ -483,8 +598,8 @@ export const EvaluateFlatnessRequest: MessageFns<EvaluateFlatnessRequest> = {
     if (message.initialHeadingRad !== undefined) {
       obj.initialHeadingRad = floatToJson(message.initialHeadingRad);
     }
-    if (message.headingHoldSpeedMps !== undefined) {
-      obj.headingHoldSpeedMps = floatToJson(message.headingHoldSpeedMps);
+    if (message.headingHoldSpeedMPerS !== undefined) {
+      obj.headingHoldSpeedMPerS = floatToJson(message.headingHoldSpeedMPerS);
     }
     return obj;
   },
@@ -504,7 +619,7 @@ export const EvaluateFlatnessRequest: MessageFns<EvaluateFlatnessRequest> = {
       ? VehicleParameters.fromPartial(object.vehicle)
       : undefined;
     message.initialHeadingRad = object.initialHeadingRad ?? undefined;
-    message.headingHoldSpeedMps = object.headingHoldSpeedMps ?? undefined;
+    message.headingHoldSpeedMPerS = object.headingHoldSpeedMPerS ?? undefined;
     return message;
   },
 };
@@ -513,20 +628,20 @@ function createBaseFlatnessSample(): FlatnessSample {
   return {
     timeS: 0,
     positionM: undefined,
-    velocityMps: undefined,
-    accelerationMps2: undefined,
-    jerkMps3: undefined,
-    snapMps4: undefined,
-    verticalVelocityMps: undefined,
-    verticalAccelerationMps2: undefined,
+    velocityMPerS: undefined,
+    accelerationMPerS2: undefined,
+    jerkMPerS3: undefined,
+    snapMPerS4: undefined,
+    verticalVelocityMPerS: undefined,
+    verticalAccelerationMPerS2: undefined,
     headingRad: 0,
-    headingRateRadps: 0,
-    headingAccelerationRadps2: 0,
+    headingRateRadPerS: 0,
+    headingAccelerationRadPerS2: 0,
     headingHeld: false,
     reducedAttitude: undefined,
     attitude: undefined,
-    angularVelocityRadps: undefined,
-    angularAccelerationRadps2: undefined,
+    angularVelocityRadPerS: undefined,
+    angularAccelerationRadPerS2: undefined,
     thrustN: 0,
     flapFrequencyHz: 0,
     rudderRad: 0,
@@ -542,32 +657,32 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     if (message.positionM !== undefined) {
       Vector3.encode(message.positionM, writer.uint32(18).fork()).join();
     }
-    if (message.velocityMps !== undefined) {
-      Vector3.encode(message.velocityMps, writer.uint32(26).fork()).join();
+    if (message.velocityMPerS !== undefined) {
+      Vector3.encode(message.velocityMPerS, writer.uint32(26).fork()).join();
     }
-    if (message.accelerationMps2 !== undefined) {
-      Vector3.encode(message.accelerationMps2, writer.uint32(34).fork()).join();
+    if (message.accelerationMPerS2 !== undefined) {
+      Vector3.encode(message.accelerationMPerS2, writer.uint32(34).fork()).join();
     }
-    if (message.jerkMps3 !== undefined) {
-      Vector3.encode(message.jerkMps3, writer.uint32(42).fork()).join();
+    if (message.jerkMPerS3 !== undefined) {
+      Vector3.encode(message.jerkMPerS3, writer.uint32(42).fork()).join();
     }
-    if (message.snapMps4 !== undefined) {
-      Vector3.encode(message.snapMps4, writer.uint32(50).fork()).join();
+    if (message.snapMPerS4 !== undefined) {
+      Vector3.encode(message.snapMPerS4, writer.uint32(50).fork()).join();
     }
-    if (message.verticalVelocityMps !== undefined) {
-      Vector3.encode(message.verticalVelocityMps, writer.uint32(58).fork()).join();
+    if (message.verticalVelocityMPerS !== undefined) {
+      Vector3.encode(message.verticalVelocityMPerS, writer.uint32(58).fork()).join();
     }
-    if (message.verticalAccelerationMps2 !== undefined) {
-      Vector3.encode(message.verticalAccelerationMps2, writer.uint32(66).fork()).join();
+    if (message.verticalAccelerationMPerS2 !== undefined) {
+      Vector3.encode(message.verticalAccelerationMPerS2, writer.uint32(66).fork()).join();
     }
     if (message.headingRad !== 0) {
       writer.uint32(73).double(message.headingRad);
     }
-    if (message.headingRateRadps !== 0) {
-      writer.uint32(81).double(message.headingRateRadps);
+    if (message.headingRateRadPerS !== 0) {
+      writer.uint32(81).double(message.headingRateRadPerS);
     }
-    if (message.headingAccelerationRadps2 !== 0) {
-      writer.uint32(89).double(message.headingAccelerationRadps2);
+    if (message.headingAccelerationRadPerS2 !== 0) {
+      writer.uint32(89).double(message.headingAccelerationRadPerS2);
     }
     if (message.headingHeld !== false) {
       writer.uint32(96).bool(message.headingHeld);
@@ -578,11 +693,11 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     if (message.attitude !== undefined) {
       Quaternion.encode(message.attitude, writer.uint32(114).fork()).join();
     }
-    if (message.angularVelocityRadps !== undefined) {
-      Vector3.encode(message.angularVelocityRadps, writer.uint32(122).fork()).join();
+    if (message.angularVelocityRadPerS !== undefined) {
+      Vector3.encode(message.angularVelocityRadPerS, writer.uint32(122).fork()).join();
     }
-    if (message.angularAccelerationRadps2 !== undefined) {
-      Vector3.encode(message.angularAccelerationRadps2, writer.uint32(130).fork()).join();
+    if (message.angularAccelerationRadPerS2 !== undefined) {
+      Vector3.encode(message.angularAccelerationRadPerS2, writer.uint32(130).fork()).join();
     }
     if (message.thrustN !== 0) {
       writer.uint32(137).double(message.thrustN);
@@ -633,7 +748,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.velocityMps = Vector3.decode(reader, reader.uint32());
+            message.velocityMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 4: {
@@ -641,7 +756,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.accelerationMps2 = Vector3.decode(reader, reader.uint32());
+            message.accelerationMPerS2 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 5: {
@@ -649,7 +764,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.jerkMps3 = Vector3.decode(reader, reader.uint32());
+            message.jerkMPerS3 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 6: {
@@ -657,7 +772,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.snapMps4 = Vector3.decode(reader, reader.uint32());
+            message.snapMPerS4 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 7: {
@@ -665,7 +780,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.verticalVelocityMps = Vector3.decode(reader, reader.uint32());
+            message.verticalVelocityMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 8: {
@@ -673,7 +788,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.verticalAccelerationMps2 = Vector3.decode(reader, reader.uint32());
+            message.verticalAccelerationMPerS2 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 9: {
@@ -689,7 +804,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.headingRateRadps = reader.double();
+            message.headingRateRadPerS = reader.double();
             continue;
           }
           case 11: {
@@ -697,7 +812,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.headingAccelerationRadps2 = reader.double();
+            message.headingAccelerationRadPerS2 = reader.double();
             continue;
           }
           case 12: {
@@ -729,7 +844,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.angularVelocityRadps = Vector3.decode(reader, reader.uint32());
+            message.angularVelocityRadPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 16: {
@@ -737,7 +852,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
               break;
             }
 
-            message.angularAccelerationRadps2 = Vector3.decode(reader, reader.uint32());
+            message.angularAccelerationRadPerS2 = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 17: {
@@ -796,50 +911,50 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
         : isSet(object.position_m)
         ? Vector3.fromJSON(object.position_m)
         : undefined,
-      velocityMps: isSet(object.velocityMps)
-        ? Vector3.fromJSON(object.velocityMps)
-        : isSet(object.velocity_mps)
-        ? Vector3.fromJSON(object.velocity_mps)
+      velocityMPerS: isSet(object.velocityMPerS)
+        ? Vector3.fromJSON(object.velocityMPerS)
+        : isSet(object.velocity_m_per_s)
+        ? Vector3.fromJSON(object.velocity_m_per_s)
         : undefined,
-      accelerationMps2: isSet(object.accelerationMps2)
-        ? Vector3.fromJSON(object.accelerationMps2)
-        : isSet(object.acceleration_mps2)
-        ? Vector3.fromJSON(object.acceleration_mps2)
+      accelerationMPerS2: isSet(object.accelerationMPerS2)
+        ? Vector3.fromJSON(object.accelerationMPerS2)
+        : isSet(object.acceleration_m_per_s2)
+        ? Vector3.fromJSON(object.acceleration_m_per_s2)
         : undefined,
-      jerkMps3: isSet(object.jerkMps3)
-        ? Vector3.fromJSON(object.jerkMps3)
-        : isSet(object.jerk_mps3)
-        ? Vector3.fromJSON(object.jerk_mps3)
+      jerkMPerS3: isSet(object.jerkMPerS3)
+        ? Vector3.fromJSON(object.jerkMPerS3)
+        : isSet(object.jerk_m_per_s3)
+        ? Vector3.fromJSON(object.jerk_m_per_s3)
         : undefined,
-      snapMps4: isSet(object.snapMps4)
-        ? Vector3.fromJSON(object.snapMps4)
-        : isSet(object.snap_mps4)
-        ? Vector3.fromJSON(object.snap_mps4)
+      snapMPerS4: isSet(object.snapMPerS4)
+        ? Vector3.fromJSON(object.snapMPerS4)
+        : isSet(object.snap_m_per_s4)
+        ? Vector3.fromJSON(object.snap_m_per_s4)
         : undefined,
-      verticalVelocityMps: isSet(object.verticalVelocityMps)
-        ? Vector3.fromJSON(object.verticalVelocityMps)
-        : isSet(object.vertical_velocity_mps)
-        ? Vector3.fromJSON(object.vertical_velocity_mps)
+      verticalVelocityMPerS: isSet(object.verticalVelocityMPerS)
+        ? Vector3.fromJSON(object.verticalVelocityMPerS)
+        : isSet(object.vertical_velocity_m_per_s)
+        ? Vector3.fromJSON(object.vertical_velocity_m_per_s)
         : undefined,
-      verticalAccelerationMps2: isSet(object.verticalAccelerationMps2)
-        ? Vector3.fromJSON(object.verticalAccelerationMps2)
-        : isSet(object.vertical_acceleration_mps2)
-        ? Vector3.fromJSON(object.vertical_acceleration_mps2)
+      verticalAccelerationMPerS2: isSet(object.verticalAccelerationMPerS2)
+        ? Vector3.fromJSON(object.verticalAccelerationMPerS2)
+        : isSet(object.vertical_acceleration_m_per_s2)
+        ? Vector3.fromJSON(object.vertical_acceleration_m_per_s2)
         : undefined,
       headingRad: isSet(object.headingRad)
         ? globalThis.Number(object.headingRad)
         : isSet(object.heading_rad)
         ? globalThis.Number(object.heading_rad)
         : 0,
-      headingRateRadps: isSet(object.headingRateRadps)
-        ? globalThis.Number(object.headingRateRadps)
-        : isSet(object.heading_rate_radps)
-        ? globalThis.Number(object.heading_rate_radps)
+      headingRateRadPerS: isSet(object.headingRateRadPerS)
+        ? globalThis.Number(object.headingRateRadPerS)
+        : isSet(object.heading_rate_rad_per_s)
+        ? globalThis.Number(object.heading_rate_rad_per_s)
         : 0,
-      headingAccelerationRadps2: isSet(object.headingAccelerationRadps2)
-        ? globalThis.Number(object.headingAccelerationRadps2)
-        : isSet(object.heading_acceleration_radps2)
-        ? globalThis.Number(object.heading_acceleration_radps2)
+      headingAccelerationRadPerS2: isSet(object.headingAccelerationRadPerS2)
+        ? globalThis.Number(object.headingAccelerationRadPerS2)
+        : isSet(object.heading_acceleration_rad_per_s2)
+        ? globalThis.Number(object.heading_acceleration_rad_per_s2)
         : 0,
       headingHeld: isSet(object.headingHeld)
         ? globalThis.Boolean(object.headingHeld)
@@ -852,15 +967,15 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
         ? Vector3.fromJSON(object.reduced_attitude)
         : undefined,
       attitude: isSet(object.attitude) ? Quaternion.fromJSON(object.attitude) : undefined,
-      angularVelocityRadps: isSet(object.angularVelocityRadps)
-        ? Vector3.fromJSON(object.angularVelocityRadps)
-        : isSet(object.angular_velocity_radps)
-        ? Vector3.fromJSON(object.angular_velocity_radps)
+      angularVelocityRadPerS: isSet(object.angularVelocityRadPerS)
+        ? Vector3.fromJSON(object.angularVelocityRadPerS)
+        : isSet(object.angular_velocity_rad_per_s)
+        ? Vector3.fromJSON(object.angular_velocity_rad_per_s)
         : undefined,
-      angularAccelerationRadps2: isSet(object.angularAccelerationRadps2)
-        ? Vector3.fromJSON(object.angularAccelerationRadps2)
-        : isSet(object.angular_acceleration_radps2)
-        ? Vector3.fromJSON(object.angular_acceleration_radps2)
+      angularAccelerationRadPerS2: isSet(object.angularAccelerationRadPerS2)
+        ? Vector3.fromJSON(object.angularAccelerationRadPerS2)
+        : isSet(object.angular_acceleration_rad_per_s2)
+        ? Vector3.fromJSON(object.angular_acceleration_rad_per_s2)
         : undefined,
       thrustN: isSet(object.thrustN)
         ? globalThis.Number(object.thrustN)
@@ -893,32 +1008,32 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     if (message.positionM !== undefined) {
       obj.positionM = Vector3.toJSON(message.positionM);
     }
-    if (message.velocityMps !== undefined) {
-      obj.velocityMps = Vector3.toJSON(message.velocityMps);
+    if (message.velocityMPerS !== undefined) {
+      obj.velocityMPerS = Vector3.toJSON(message.velocityMPerS);
     }
-    if (message.accelerationMps2 !== undefined) {
-      obj.accelerationMps2 = Vector3.toJSON(message.accelerationMps2);
+    if (message.accelerationMPerS2 !== undefined) {
+      obj.accelerationMPerS2 = Vector3.toJSON(message.accelerationMPerS2);
     }
-    if (message.jerkMps3 !== undefined) {
-      obj.jerkMps3 = Vector3.toJSON(message.jerkMps3);
+    if (message.jerkMPerS3 !== undefined) {
+      obj.jerkMPerS3 = Vector3.toJSON(message.jerkMPerS3);
     }
-    if (message.snapMps4 !== undefined) {
-      obj.snapMps4 = Vector3.toJSON(message.snapMps4);
+    if (message.snapMPerS4 !== undefined) {
+      obj.snapMPerS4 = Vector3.toJSON(message.snapMPerS4);
     }
-    if (message.verticalVelocityMps !== undefined) {
-      obj.verticalVelocityMps = Vector3.toJSON(message.verticalVelocityMps);
+    if (message.verticalVelocityMPerS !== undefined) {
+      obj.verticalVelocityMPerS = Vector3.toJSON(message.verticalVelocityMPerS);
     }
-    if (message.verticalAccelerationMps2 !== undefined) {
-      obj.verticalAccelerationMps2 = Vector3.toJSON(message.verticalAccelerationMps2);
+    if (message.verticalAccelerationMPerS2 !== undefined) {
+      obj.verticalAccelerationMPerS2 = Vector3.toJSON(message.verticalAccelerationMPerS2);
     }
     if (message.headingRad !== 0) {
       obj.headingRad = floatToJson(message.headingRad);
     }
-    if (message.headingRateRadps !== 0) {
-      obj.headingRateRadps = floatToJson(message.headingRateRadps);
+    if (message.headingRateRadPerS !== 0) {
+      obj.headingRateRadPerS = floatToJson(message.headingRateRadPerS);
     }
-    if (message.headingAccelerationRadps2 !== 0) {
-      obj.headingAccelerationRadps2 = floatToJson(message.headingAccelerationRadps2);
+    if (message.headingAccelerationRadPerS2 !== 0) {
+      obj.headingAccelerationRadPerS2 = floatToJson(message.headingAccelerationRadPerS2);
     }
     if (message.headingHeld !== false) {
       obj.headingHeld = message.headingHeld;
@@ -929,11 +1044,11 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     if (message.attitude !== undefined) {
       obj.attitude = Quaternion.toJSON(message.attitude);
     }
-    if (message.angularVelocityRadps !== undefined) {
-      obj.angularVelocityRadps = Vector3.toJSON(message.angularVelocityRadps);
+    if (message.angularVelocityRadPerS !== undefined) {
+      obj.angularVelocityRadPerS = Vector3.toJSON(message.angularVelocityRadPerS);
     }
-    if (message.angularAccelerationRadps2 !== undefined) {
-      obj.angularAccelerationRadps2 = Vector3.toJSON(message.angularAccelerationRadps2);
+    if (message.angularAccelerationRadPerS2 !== undefined) {
+      obj.angularAccelerationRadPerS2 = Vector3.toJSON(message.angularAccelerationRadPerS2);
     }
     if (message.thrustN !== 0) {
       obj.thrustN = floatToJson(message.thrustN);
@@ -959,28 +1074,29 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
       : undefined;
-    message.velocityMps = (object.velocityMps !== undefined && object.velocityMps !== null)
-      ? Vector3.fromPartial(object.velocityMps)
+    message.velocityMPerS = (object.velocityMPerS !== undefined && object.velocityMPerS !== null)
+      ? Vector3.fromPartial(object.velocityMPerS)
       : undefined;
-    message.accelerationMps2 = (object.accelerationMps2 !== undefined && object.accelerationMps2 !== null)
-      ? Vector3.fromPartial(object.accelerationMps2)
+    message.accelerationMPerS2 = (object.accelerationMPerS2 !== undefined && object.accelerationMPerS2 !== null)
+      ? Vector3.fromPartial(object.accelerationMPerS2)
       : undefined;
-    message.jerkMps3 = (object.jerkMps3 !== undefined && object.jerkMps3 !== null)
-      ? Vector3.fromPartial(object.jerkMps3)
+    message.jerkMPerS3 = (object.jerkMPerS3 !== undefined && object.jerkMPerS3 !== null)
+      ? Vector3.fromPartial(object.jerkMPerS3)
       : undefined;
-    message.snapMps4 = (object.snapMps4 !== undefined && object.snapMps4 !== null)
-      ? Vector3.fromPartial(object.snapMps4)
+    message.snapMPerS4 = (object.snapMPerS4 !== undefined && object.snapMPerS4 !== null)
+      ? Vector3.fromPartial(object.snapMPerS4)
       : undefined;
-    message.verticalVelocityMps = (object.verticalVelocityMps !== undefined && object.verticalVelocityMps !== null)
-      ? Vector3.fromPartial(object.verticalVelocityMps)
-      : undefined;
-    message.verticalAccelerationMps2 =
-      (object.verticalAccelerationMps2 !== undefined && object.verticalAccelerationMps2 !== null)
-        ? Vector3.fromPartial(object.verticalAccelerationMps2)
+    message.verticalVelocityMPerS =
+      (object.verticalVelocityMPerS !== undefined && object.verticalVelocityMPerS !== null)
+        ? Vector3.fromPartial(object.verticalVelocityMPerS)
+        : undefined;
+    message.verticalAccelerationMPerS2 =
+      (object.verticalAccelerationMPerS2 !== undefined && object.verticalAccelerationMPerS2 !== null)
+        ? Vector3.fromPartial(object.verticalAccelerationMPerS2)
         : undefined;
     message.headingRad = object.headingRad ?? 0;
-    message.headingRateRadps = object.headingRateRadps ?? 0;
-    message.headingAccelerationRadps2 = object.headingAccelerationRadps2 ?? 0;
+    message.headingRateRadPerS = object.headingRateRadPerS ?? 0;
+    message.headingAccelerationRadPerS2 = object.headingAccelerationRadPerS2 ?? 0;
     message.headingHeld = object.headingHeld ?? false;
     message.reducedAttitude = (object.reducedAttitude !== undefined && object.reducedAttitude !== null)
       ? Vector3.fromPartial(object.reducedAttitude)
@@ -988,12 +1104,13 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
     message.attitude = (object.attitude !== undefined && object.attitude !== null)
       ? Quaternion.fromPartial(object.attitude)
       : undefined;
-    message.angularVelocityRadps = (object.angularVelocityRadps !== undefined && object.angularVelocityRadps !== null)
-      ? Vector3.fromPartial(object.angularVelocityRadps)
-      : undefined;
-    message.angularAccelerationRadps2 =
-      (object.angularAccelerationRadps2 !== undefined && object.angularAccelerationRadps2 !== null)
-        ? Vector3.fromPartial(object.angularAccelerationRadps2)
+    message.angularVelocityRadPerS =
+      (object.angularVelocityRadPerS !== undefined && object.angularVelocityRadPerS !== null)
+        ? Vector3.fromPartial(object.angularVelocityRadPerS)
+        : undefined;
+    message.angularAccelerationRadPerS2 =
+      (object.angularAccelerationRadPerS2 !== undefined && object.angularAccelerationRadPerS2 !== null)
+        ? Vector3.fromPartial(object.angularAccelerationRadPerS2)
         : undefined;
     message.thrustN = object.thrustN ?? 0;
     message.flapFrequencyHz = object.flapFrequencyHz ?? 0;
@@ -1004,7 +1121,7 @@ export const FlatnessSample: MessageFns<FlatnessSample> = {
 };
 
 function createBaseFeasibilityInterval(): FeasibilityInterval {
-  return { kind: 0, startS: 0, endS: 0, maxExcess: 0, maxExcessTimeS: 0 };
+  return { kind: 0, startS: 0, endS: 0, maxExcessTimeS: 0, maxExcessAmount: undefined };
 }
 
 export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
@@ -1018,11 +1135,22 @@ export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
     if (message.endS !== 0) {
       writer.uint32(25).double(message.endS);
     }
-    if (message.maxExcess !== 0) {
-      writer.uint32(33).double(message.maxExcess);
-    }
     if (message.maxExcessTimeS !== 0) {
       writer.uint32(41).double(message.maxExcessTimeS);
+    }
+    switch (message.maxExcessAmount?.$case) {
+      case "maxExcessHz":
+        writer.uint32(49).double(message.maxExcessAmount.maxExcessHz);
+        break;
+      case "maxExcessRad":
+        writer.uint32(57).double(message.maxExcessAmount.maxExcessRad);
+        break;
+      case "maxExcessN":
+        writer.uint32(65).double(message.maxExcessAmount.maxExcessN);
+        break;
+      case "noTorqueAuthority":
+        writer.uint32(72).bool(message.maxExcessAmount.noTorqueAuthority);
+        break;
     }
     return writer;
   },
@@ -1064,20 +1192,44 @@ export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
             message.endS = reader.double();
             continue;
           }
-          case 4: {
-            if (tag !== 33) {
-              break;
-            }
-
-            message.maxExcess = reader.double();
-            continue;
-          }
           case 5: {
             if (tag !== 41) {
               break;
             }
 
             message.maxExcessTimeS = reader.double();
+            continue;
+          }
+          case 6: {
+            if (tag !== 49) {
+              break;
+            }
+
+            message.maxExcessAmount = { $case: "maxExcessHz", maxExcessHz: reader.double() };
+            continue;
+          }
+          case 7: {
+            if (tag !== 57) {
+              break;
+            }
+
+            message.maxExcessAmount = { $case: "maxExcessRad", maxExcessRad: reader.double() };
+            continue;
+          }
+          case 8: {
+            if (tag !== 65) {
+              break;
+            }
+
+            message.maxExcessAmount = { $case: "maxExcessN", maxExcessN: reader.double() };
+            continue;
+          }
+          case 9: {
+            if (tag !== 72) {
+              break;
+            }
+
+            message.maxExcessAmount = { $case: "noTorqueAuthority", noTorqueAuthority: reader.bool() };
             continue;
           }
         }
@@ -1105,16 +1257,28 @@ export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
         : isSet(object.end_s)
         ? globalThis.Number(object.end_s)
         : 0,
-      maxExcess: isSet(object.maxExcess)
-        ? globalThis.Number(object.maxExcess)
-        : isSet(object.max_excess)
-        ? globalThis.Number(object.max_excess)
-        : 0,
       maxExcessTimeS: isSet(object.maxExcessTimeS)
         ? globalThis.Number(object.maxExcessTimeS)
         : isSet(object.max_excess_time_s)
         ? globalThis.Number(object.max_excess_time_s)
         : 0,
+      maxExcessAmount: isSet(object.maxExcessHz)
+        ? { $case: "maxExcessHz", maxExcessHz: globalThis.Number(object.maxExcessHz) }
+        : isSet(object.max_excess_hz)
+        ? { $case: "maxExcessHz", maxExcessHz: globalThis.Number(object.max_excess_hz) }
+        : isSet(object.maxExcessRad)
+        ? { $case: "maxExcessRad", maxExcessRad: globalThis.Number(object.maxExcessRad) }
+        : isSet(object.max_excess_rad)
+        ? { $case: "maxExcessRad", maxExcessRad: globalThis.Number(object.max_excess_rad) }
+        : isSet(object.maxExcessN)
+        ? { $case: "maxExcessN", maxExcessN: globalThis.Number(object.maxExcessN) }
+        : isSet(object.max_excess_n)
+        ? { $case: "maxExcessN", maxExcessN: globalThis.Number(object.max_excess_n) }
+        : isSet(object.noTorqueAuthority)
+        ? { $case: "noTorqueAuthority", noTorqueAuthority: globalThis.Boolean(object.noTorqueAuthority) }
+        : isSet(object.no_torque_authority)
+        ? { $case: "noTorqueAuthority", noTorqueAuthority: globalThis.Boolean(object.no_torque_authority) }
+        : undefined,
     };
   },
 
@@ -1129,11 +1293,17 @@ export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
     if (message.endS !== 0) {
       obj.endS = floatToJson(message.endS);
     }
-    if (message.maxExcess !== 0) {
-      obj.maxExcess = floatToJson(message.maxExcess);
-    }
     if (message.maxExcessTimeS !== 0) {
       obj.maxExcessTimeS = floatToJson(message.maxExcessTimeS);
+    }
+    if (message.maxExcessAmount?.$case === "maxExcessHz") {
+      obj.maxExcessHz = floatToJson(message.maxExcessAmount.maxExcessHz);
+    } else if (message.maxExcessAmount?.$case === "maxExcessRad") {
+      obj.maxExcessRad = floatToJson(message.maxExcessAmount.maxExcessRad);
+    } else if (message.maxExcessAmount?.$case === "maxExcessN") {
+      obj.maxExcessN = floatToJson(message.maxExcessAmount.maxExcessN);
+    } else if (message.maxExcessAmount?.$case === "noTorqueAuthority") {
+      obj.noTorqueAuthority = message.maxExcessAmount.noTorqueAuthority;
     }
     return obj;
   },
@@ -1146,17 +1316,46 @@ export const FeasibilityInterval: MessageFns<FeasibilityInterval> = {
     message.kind = object.kind ?? 0;
     message.startS = object.startS ?? 0;
     message.endS = object.endS ?? 0;
-    message.maxExcess = object.maxExcess ?? 0;
     message.maxExcessTimeS = object.maxExcessTimeS ?? 0;
+    switch (object.maxExcessAmount?.$case) {
+      case "maxExcessHz": {
+        if (object.maxExcessAmount?.maxExcessHz !== undefined && object.maxExcessAmount?.maxExcessHz !== null) {
+          message.maxExcessAmount = { $case: "maxExcessHz", maxExcessHz: object.maxExcessAmount.maxExcessHz };
+        }
+        break;
+      }
+      case "maxExcessRad": {
+        if (object.maxExcessAmount?.maxExcessRad !== undefined && object.maxExcessAmount?.maxExcessRad !== null) {
+          message.maxExcessAmount = { $case: "maxExcessRad", maxExcessRad: object.maxExcessAmount.maxExcessRad };
+        }
+        break;
+      }
+      case "maxExcessN": {
+        if (object.maxExcessAmount?.maxExcessN !== undefined && object.maxExcessAmount?.maxExcessN !== null) {
+          message.maxExcessAmount = { $case: "maxExcessN", maxExcessN: object.maxExcessAmount.maxExcessN };
+        }
+        break;
+      }
+      case "noTorqueAuthority": {
+        if (
+          object.maxExcessAmount?.noTorqueAuthority !== undefined && object.maxExcessAmount?.noTorqueAuthority !== null
+        ) {
+          message.maxExcessAmount = {
+            $case: "noTorqueAuthority",
+            noTorqueAuthority: object.maxExcessAmount.noTorqueAuthority,
+          };
+        }
+        break;
+      }
+    }
     return message;
   },
 };
 
 function createBaseFeasibilitySummary(): FeasibilitySummary {
   return {
-    feasible: false,
     intervals: [],
-    maxHeadingRateRadps: 0,
+    maxHeadingRateRadPerS: 0,
     minFlapFrequencyHz: 0,
     maxFlapFrequencyHz: 0,
     maxAbsRudderRad: 0,
@@ -1166,14 +1365,11 @@ function createBaseFeasibilitySummary(): FeasibilitySummary {
 
 export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
   encode(message: FeasibilitySummary, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
-    if (message.feasible !== false) {
-      writer.uint32(8).bool(message.feasible);
-    }
     for (const v of message.intervals) {
       FeasibilityInterval.encode(v!, writer.uint32(18).fork()).join();
     }
-    if (message.maxHeadingRateRadps !== 0) {
-      writer.uint32(25).double(message.maxHeadingRateRadps);
+    if (message.maxHeadingRateRadPerS !== 0) {
+      writer.uint32(25).double(message.maxHeadingRateRadPerS);
     }
     if (message.minFlapFrequencyHz !== 0) {
       writer.uint32(33).double(message.minFlapFrequencyHz);
@@ -1203,14 +1399,6 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
       while (reader.pos < end) {
         const tag = reader.uint32();
         switch (tag >>> 3) {
-          case 1: {
-            if (tag !== 8) {
-              break;
-            }
-
-            message.feasible = reader.bool();
-            continue;
-          }
           case 2: {
             if (tag !== 18) {
               break;
@@ -1224,7 +1412,7 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
               break;
             }
 
-            message.maxHeadingRateRadps = reader.double();
+            message.maxHeadingRateRadPerS = reader.double();
             continue;
           }
           case 4: {
@@ -1273,14 +1461,13 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
 
   fromJSON(object: any): FeasibilitySummary {
     return {
-      feasible: isSet(object.feasible) ? globalThis.Boolean(object.feasible) : false,
       intervals: globalThis.Array.isArray(object?.intervals)
         ? object.intervals.map((e: any) => FeasibilityInterval.fromJSON(e))
         : [],
-      maxHeadingRateRadps: isSet(object.maxHeadingRateRadps)
-        ? globalThis.Number(object.maxHeadingRateRadps)
-        : isSet(object.max_heading_rate_radps)
-        ? globalThis.Number(object.max_heading_rate_radps)
+      maxHeadingRateRadPerS: isSet(object.maxHeadingRateRadPerS)
+        ? globalThis.Number(object.maxHeadingRateRadPerS)
+        : isSet(object.max_heading_rate_rad_per_s)
+        ? globalThis.Number(object.max_heading_rate_rad_per_s)
         : 0,
       minFlapFrequencyHz: isSet(object.minFlapFrequencyHz)
         ? globalThis.Number(object.minFlapFrequencyHz)
@@ -1307,14 +1494,11 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
 
   toJSON(message: FeasibilitySummary): unknown {
     const obj: any = {};
-    if (message.feasible !== false) {
-      obj.feasible = message.feasible;
-    }
     if (message.intervals?.length) {
       obj.intervals = message.intervals.map((e) => FeasibilityInterval.toJSON(e));
     }
-    if (message.maxHeadingRateRadps !== 0) {
-      obj.maxHeadingRateRadps = floatToJson(message.maxHeadingRateRadps);
+    if (message.maxHeadingRateRadPerS !== 0) {
+      obj.maxHeadingRateRadPerS = floatToJson(message.maxHeadingRateRadPerS);
     }
     if (message.minFlapFrequencyHz !== 0) {
       obj.minFlapFrequencyHz = floatToJson(message.minFlapFrequencyHz);
@@ -1336,9 +1520,8 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
   },
   fromPartial(object: DeepPartial<FeasibilitySummary>): FeasibilitySummary {
     const message = createBaseFeasibilitySummary();
-    message.feasible = object.feasible ?? false;
     message.intervals = object.intervals?.map((e) => FeasibilityInterval.fromPartial(e)) || [];
-    message.maxHeadingRateRadps = object.maxHeadingRateRadps ?? 0;
+    message.maxHeadingRateRadPerS = object.maxHeadingRateRadPerS ?? 0;
     message.minFlapFrequencyHz = object.minFlapFrequencyHz ?? 0;
     message.maxFlapFrequencyHz = object.maxFlapFrequencyHz ?? 0;
     message.maxAbsRudderRad = object.maxAbsRudderRad ?? 0;
@@ -1348,7 +1531,7 @@ export const FeasibilitySummary: MessageFns<FeasibilitySummary> = {
 };
 
 function createBaseEvaluateFlatnessResponse(): EvaluateFlatnessResponse {
-  return { samples: [], feasibility: undefined };
+  return { samples: [], feasibility: undefined, status: 0, reason: "" };
 }
 
 export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
@@ -1358,6 +1541,12 @@ export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
     }
     if (message.feasibility !== undefined) {
       FeasibilitySummary.encode(message.feasibility, writer.uint32(18).fork()).join();
+    }
+    if (message.status !== 0) {
+      writer.uint32(24).int32(message.status);
+    }
+    if (message.reason !== "") {
+      writer.uint32(34).string(message.reason);
     }
     return writer;
   },
@@ -1391,6 +1580,22 @@ export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
             message.feasibility = FeasibilitySummary.decode(reader, reader.uint32());
             continue;
           }
+          case 3: {
+            if (tag !== 24) {
+              break;
+            }
+
+            message.status = reader.int32() as any;
+            continue;
+          }
+          case 4: {
+            if (tag !== 34) {
+              break;
+            }
+
+            message.reason = reader.string();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -1409,6 +1614,8 @@ export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
         ? object.samples.map((e: any) => FlatnessSample.fromJSON(e))
         : [],
       feasibility: isSet(object.feasibility) ? FeasibilitySummary.fromJSON(object.feasibility) : undefined,
+      status: isSet(object.status) ? flatnessStatusFromJSON(object.status) : 0,
+      reason: isSet(object.reason) ? globalThis.String(object.reason) : "",
     };
   },
 
@@ -1419,6 +1626,12 @@ export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
     }
     if (message.feasibility !== undefined) {
       obj.feasibility = FeasibilitySummary.toJSON(message.feasibility);
+    }
+    if (message.status !== 0) {
+      obj.status = flatnessStatusToJSON(message.status);
+    }
+    if (message.reason !== "") {
+      obj.reason = message.reason;
     }
     return obj;
   },
@@ -1432,6 +1645,414 @@ export const EvaluateFlatnessResponse: MessageFns<EvaluateFlatnessResponse> = {
     message.feasibility = (object.feasibility !== undefined && object.feasibility !== null)
       ? FeasibilitySummary.fromPartial(object.feasibility)
       : undefined;
+    message.status = object.status ?? 0;
+    message.reason = object.reason ?? "";
+    return message;
+  },
+};
+
+function createBaseStreamFlatnessRequest(): StreamFlatnessRequest {
+  return { request: undefined, samplesPerChunk: undefined };
+}
+
+export const StreamFlatnessRequest: MessageFns<StreamFlatnessRequest> = {
+  encode(message: StreamFlatnessRequest, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.request !== undefined) {
+      EvaluateFlatnessRequest.encode(message.request, writer.uint32(10).fork()).join();
+    }
+    if (message.samplesPerChunk !== undefined) {
+      writer.uint32(16).uint32(message.samplesPerChunk);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): StreamFlatnessRequest {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseStreamFlatnessRequest();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 10) {
+              break;
+            }
+
+            message.request = EvaluateFlatnessRequest.decode(reader, reader.uint32());
+            continue;
+          }
+          case 2: {
+            if (tag !== 16) {
+              break;
+            }
+
+            message.samplesPerChunk = reader.uint32();
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): StreamFlatnessRequest {
+    return {
+      request: isSet(object.request) ? EvaluateFlatnessRequest.fromJSON(object.request) : undefined,
+      samplesPerChunk: isSet(object.samplesPerChunk)
+        ? globalThis.Number(object.samplesPerChunk)
+        : isSet(object.samples_per_chunk)
+        ? globalThis.Number(object.samples_per_chunk)
+        : undefined,
+    };
+  },
+
+  toJSON(message: StreamFlatnessRequest): unknown {
+    const obj: any = {};
+    if (message.request !== undefined) {
+      obj.request = EvaluateFlatnessRequest.toJSON(message.request);
+    }
+    if (message.samplesPerChunk !== undefined) {
+      obj.samplesPerChunk = Math.round(message.samplesPerChunk);
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<StreamFlatnessRequest>): StreamFlatnessRequest {
+    return StreamFlatnessRequest.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<StreamFlatnessRequest>): StreamFlatnessRequest {
+    const message = createBaseStreamFlatnessRequest();
+    message.request = (object.request !== undefined && object.request !== null)
+      ? EvaluateFlatnessRequest.fromPartial(object.request)
+      : undefined;
+    message.samplesPerChunk = object.samplesPerChunk ?? undefined;
+    return message;
+  },
+};
+
+function createBaseFlatnessChunk(): FlatnessChunk {
+  return { firstIndex: 0, samples: [] };
+}
+
+export const FlatnessChunk: MessageFns<FlatnessChunk> = {
+  encode(message: FlatnessChunk, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.firstIndex !== 0) {
+      writer.uint32(8).uint64(message.firstIndex);
+    }
+    for (const v of message.samples) {
+      FlatnessSample.encode(v!, writer.uint32(18).fork()).join();
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): FlatnessChunk {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseFlatnessChunk();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.firstIndex = longToNumber(reader.uint64());
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.samples.push(FlatnessSample.decode(reader, reader.uint32()));
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): FlatnessChunk {
+    return {
+      firstIndex: isSet(object.firstIndex)
+        ? globalThis.Number(object.firstIndex)
+        : isSet(object.first_index)
+        ? globalThis.Number(object.first_index)
+        : 0,
+      samples: globalThis.Array.isArray(object?.samples)
+        ? object.samples.map((e: any) => FlatnessSample.fromJSON(e))
+        : [],
+    };
+  },
+
+  toJSON(message: FlatnessChunk): unknown {
+    const obj: any = {};
+    if (message.firstIndex !== 0) {
+      obj.firstIndex = Math.round(message.firstIndex);
+    }
+    if (message.samples?.length) {
+      obj.samples = message.samples.map((e) => FlatnessSample.toJSON(e));
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<FlatnessChunk>): FlatnessChunk {
+    return FlatnessChunk.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<FlatnessChunk>): FlatnessChunk {
+    const message = createBaseFlatnessChunk();
+    message.firstIndex = object.firstIndex ?? 0;
+    message.samples = object.samples?.map((e) => FlatnessSample.fromPartial(e)) || [];
+    return message;
+  },
+};
+
+function createBaseFlatnessSummary(): FlatnessSummary {
+  return { status: 0, reason: "", feasibility: undefined, sampleCount: 0 };
+}
+
+export const FlatnessSummary: MessageFns<FlatnessSummary> = {
+  encode(message: FlatnessSummary, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.status !== 0) {
+      writer.uint32(8).int32(message.status);
+    }
+    if (message.reason !== "") {
+      writer.uint32(18).string(message.reason);
+    }
+    if (message.feasibility !== undefined) {
+      FeasibilitySummary.encode(message.feasibility, writer.uint32(26).fork()).join();
+    }
+    if (message.sampleCount !== 0) {
+      writer.uint32(32).uint64(message.sampleCount);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): FlatnessSummary {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseFlatnessSummary();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.status = reader.int32() as any;
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.reason = reader.string();
+            continue;
+          }
+          case 3: {
+            if (tag !== 26) {
+              break;
+            }
+
+            message.feasibility = FeasibilitySummary.decode(reader, reader.uint32());
+            continue;
+          }
+          case 4: {
+            if (tag !== 32) {
+              break;
+            }
+
+            message.sampleCount = longToNumber(reader.uint64());
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): FlatnessSummary {
+    return {
+      status: isSet(object.status) ? flatnessStatusFromJSON(object.status) : 0,
+      reason: isSet(object.reason) ? globalThis.String(object.reason) : "",
+      feasibility: isSet(object.feasibility) ? FeasibilitySummary.fromJSON(object.feasibility) : undefined,
+      sampleCount: isSet(object.sampleCount)
+        ? globalThis.Number(object.sampleCount)
+        : isSet(object.sample_count)
+        ? globalThis.Number(object.sample_count)
+        : 0,
+    };
+  },
+
+  toJSON(message: FlatnessSummary): unknown {
+    const obj: any = {};
+    if (message.status !== 0) {
+      obj.status = flatnessStatusToJSON(message.status);
+    }
+    if (message.reason !== "") {
+      obj.reason = message.reason;
+    }
+    if (message.feasibility !== undefined) {
+      obj.feasibility = FeasibilitySummary.toJSON(message.feasibility);
+    }
+    if (message.sampleCount !== 0) {
+      obj.sampleCount = Math.round(message.sampleCount);
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<FlatnessSummary>): FlatnessSummary {
+    return FlatnessSummary.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<FlatnessSummary>): FlatnessSummary {
+    const message = createBaseFlatnessSummary();
+    message.status = object.status ?? 0;
+    message.reason = object.reason ?? "";
+    message.feasibility = (object.feasibility !== undefined && object.feasibility !== null)
+      ? FeasibilitySummary.fromPartial(object.feasibility)
+      : undefined;
+    message.sampleCount = object.sampleCount ?? 0;
+    return message;
+  },
+};
+
+function createBaseStreamFlatnessResponse(): StreamFlatnessResponse {
+  return { message: undefined };
+}
+
+export const StreamFlatnessResponse: MessageFns<StreamFlatnessResponse> = {
+  encode(message: StreamFlatnessResponse, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    switch (message.message?.$case) {
+      case "chunk":
+        FlatnessChunk.encode(message.message.chunk, writer.uint32(10).fork()).join();
+        break;
+      case "summary":
+        FlatnessSummary.encode(message.message.summary, writer.uint32(18).fork()).join();
+        break;
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): StreamFlatnessResponse {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseStreamFlatnessResponse();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 10) {
+              break;
+            }
+
+            message.message = { $case: "chunk", chunk: FlatnessChunk.decode(reader, reader.uint32()) };
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.message = { $case: "summary", summary: FlatnessSummary.decode(reader, reader.uint32()) };
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): StreamFlatnessResponse {
+    return {
+      message: isSet(object.chunk)
+        ? { $case: "chunk", chunk: FlatnessChunk.fromJSON(object.chunk) }
+        : isSet(object.summary)
+        ? { $case: "summary", summary: FlatnessSummary.fromJSON(object.summary) }
+        : undefined,
+    };
+  },
+
+  toJSON(message: StreamFlatnessResponse): unknown {
+    const obj: any = {};
+    if (message.message?.$case === "chunk") {
+      obj.chunk = FlatnessChunk.toJSON(message.message.chunk);
+    } else if (message.message?.$case === "summary") {
+      obj.summary = FlatnessSummary.toJSON(message.message.summary);
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<StreamFlatnessResponse>): StreamFlatnessResponse {
+    return StreamFlatnessResponse.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<StreamFlatnessResponse>): StreamFlatnessResponse {
+    const message = createBaseStreamFlatnessResponse();
+    switch (object.message?.$case) {
+      case "chunk": {
+        if (object.message?.chunk !== undefined && object.message?.chunk !== null) {
+          message.message = { $case: "chunk", chunk: FlatnessChunk.fromPartial(object.message.chunk) };
+        }
+        break;
+      }
+      case "summary": {
+        if (object.message?.summary !== undefined && object.message?.summary !== null) {
+          message.message = { $case: "summary", summary: FlatnessSummary.fromPartial(object.message.summary) };
+        }
+        break;
+      }
+    }
     return message;
   },
 };
@@ -1441,7 +2062,11 @@ export type FlatnessServiceService = typeof FlatnessServiceService;
 export const FlatnessServiceService = {
   /**
    * Samples the trajectory and returns per-sample states and inputs, with a
-   * feasibility summary against the actuator ranges.
+   * feasibility summary against the actuator ranges, in one message of at
+   * most limits.max_unary_response_bytes (4 MiB, gRPC's stock receive
+   * limit; about 10 000 samples): more samples are refused up front with
+   * INVALID_ARGUMENT naming `sampling.rate_hz`; use StreamFlatness for them.
+   * Deterministic: the same request gives the same bytes.
    */
   evaluateFlatness: {
     path: "/fwav.v1.FlatnessService/EvaluateFlatness" as const,
@@ -1454,20 +2079,52 @@ export const FlatnessServiceService = {
       Buffer.from(EvaluateFlatnessResponse.encode(value).finish()),
     responseDeserialize: (value: Buffer): EvaluateFlatnessResponse => EvaluateFlatnessResponse.decode(value),
   },
+  /**
+   * The same evaluation as a server stream: chunks of samples in time order
+   * (each message at most limits.max_stream_message_bytes), then one
+   * summary, last. Up to limits.max_flatness_samples samples. The samples
+   * and summary are those EvaluateFlatness answers for the same request.
+   */
+  streamFlatness: {
+    path: "/fwav.v1.FlatnessService/StreamFlatness" as const,
+    requestStream: false as const,
+    responseStream: true as const,
+    requestSerialize: (value: StreamFlatnessRequest): Buffer =>
+      Buffer.from(StreamFlatnessRequest.encode(value).finish()),
+    requestDeserialize: (value: Buffer): StreamFlatnessRequest => StreamFlatnessRequest.decode(value),
+    responseSerialize: (value: StreamFlatnessResponse): Buffer =>
+      Buffer.from(StreamFlatnessResponse.encode(value).finish()),
+    responseDeserialize: (value: Buffer): StreamFlatnessResponse => StreamFlatnessResponse.decode(value),
+  },
 } as const;
 
 export interface FlatnessServiceServer extends UntypedServiceImplementation {
   /**
    * Samples the trajectory and returns per-sample states and inputs, with a
-   * feasibility summary against the actuator ranges.
+   * feasibility summary against the actuator ranges, in one message of at
+   * most limits.max_unary_response_bytes (4 MiB, gRPC's stock receive
+   * limit; about 10 000 samples): more samples are refused up front with
+   * INVALID_ARGUMENT naming `sampling.rate_hz`; use StreamFlatness for them.
+   * Deterministic: the same request gives the same bytes.
    */
   evaluateFlatness: handleUnaryCall<EvaluateFlatnessRequest, EvaluateFlatnessResponse>;
+  /**
+   * The same evaluation as a server stream: chunks of samples in time order
+   * (each message at most limits.max_stream_message_bytes), then one
+   * summary, last. Up to limits.max_flatness_samples samples. The samples
+   * and summary are those EvaluateFlatness answers for the same request.
+   */
+  streamFlatness: handleServerStreamingCall<StreamFlatnessRequest, StreamFlatnessResponse>;
 }
 
 export interface FlatnessServiceClient extends Client {
   /**
    * Samples the trajectory and returns per-sample states and inputs, with a
-   * feasibility summary against the actuator ranges.
+   * feasibility summary against the actuator ranges, in one message of at
+   * most limits.max_unary_response_bytes (4 MiB, gRPC's stock receive
+   * limit; about 10 000 samples): more samples are refused up front with
+   * INVALID_ARGUMENT naming `sampling.rate_hz`; use StreamFlatness for them.
+   * Deterministic: the same request gives the same bytes.
    */
   evaluateFlatness(
     request: EvaluateFlatnessRequest,
@@ -1484,6 +2141,21 @@ export interface FlatnessServiceClient extends Client {
     options: Partial<CallOptions>,
     callback: (error: ServiceError | null, response: EvaluateFlatnessResponse) => void,
   ): ClientUnaryCall;
+  /**
+   * The same evaluation as a server stream: chunks of samples in time order
+   * (each message at most limits.max_stream_message_bytes), then one
+   * summary, last. Up to limits.max_flatness_samples samples. The samples
+   * and summary are those EvaluateFlatness answers for the same request.
+   */
+  streamFlatness(
+    request: StreamFlatnessRequest,
+    options?: Partial<CallOptions>,
+  ): ClientReadableStream<StreamFlatnessResponse>;
+  streamFlatness(
+    request: StreamFlatnessRequest,
+    metadata?: Metadata,
+    options?: Partial<CallOptions>,
+  ): ClientReadableStream<StreamFlatnessResponse>;
 }
 
 export const FlatnessServiceClient = makeGenericClientConstructor(
@@ -1507,6 +2179,17 @@ export type DeepPartial<T> = T extends Builtin ? T
   : T extends { $case: string } ? { [K in keyof Omit<T, "$case">]?: DeepPartial<T[K]> } & { $case: T["$case"] }
   : T extends {} ? { [K in keyof T]?: DeepPartial<T[K]> }
   : Partial<T>;
+
+function longToNumber(int64: { toString(): string }): number {
+  const num = globalThis.Number(int64.toString());
+  if (num > globalThis.Number.MAX_SAFE_INTEGER) {
+    throw new globalThis.Error("Value is larger than Number.MAX_SAFE_INTEGER");
+  }
+  if (num < globalThis.Number.MIN_SAFE_INTEGER) {
+    throw new globalThis.Error("Value is smaller than Number.MIN_SAFE_INTEGER");
+  }
+  return num;
+}
 
 function isSet(value: any): boolean {
   return value !== null && value !== undefined;

@@ -19,7 +19,8 @@ import {
   type UntypedServiceImplementation,
 } from "@grpc/grpc-js";
 import { VehicleParameters } from "./common";
-import { ControllerGains } from "./control";
+import { ControllerGains, SessionStart } from "./control";
+import { PlanOptions } from "./planning";
 
 export const protobufPackage = "fwav.v1";
 
@@ -47,7 +48,10 @@ export interface ServerLimits {
   maxWaypoints: number;
   /** Most obstacles in a planning request. */
   maxObstacles: number;
-  /** Most samples a flatness request may produce. */
+  /**
+   * Most samples a StreamFlatness request may produce (EvaluateFlatness is
+   * also bounded by max_unary_response_bytes).
+   */
   maxFlatnessSamples: number;
   /** Most concurrent TrackControl sessions. */
   maxControlSessions: number;
@@ -55,11 +59,7 @@ export interface ServerLimits {
   maxSimulationDurationS: number;
   /** Most recorded samples in an evaluation request. */
   maxRecordedSamples: number;
-  /**
-   * Largest request or response message, bytes; answers made of many
-   * samples (flatness samples, simulation traces) that would not fit are
-   * refused up front naming the sampling field.
-   */
+  /** Largest request message, bytes. */
   maxMessageBytes: number;
   /**
    * Most polynomial coefficients per axis of one trajectory segment
@@ -68,8 +68,8 @@ export interface ServerLimits {
   maxCoefficientsPerSegment: number;
   /**
    * Most constraint units of a planning request with any limit or obstacle:
-   * segments x (obstacles + limits set, each of max_horizontal_speed_mps,
-   * max_vertical_speed_mps, max_acceleration_mps2 and max_heading_rate_radps
+   * segments x (obstacles + limits set, each of max_horizontal_speed_m_per_s,
+   * max_vertical_speed_m_per_s, max_acceleration_m_per_s2 and max_heading_rate_rad_per_s
    * counting one). Problems without limits or obstacles are bounded by
    * max_segments only.
    */
@@ -87,6 +87,18 @@ export interface ServerLimits {
    * most); beyond that a call is refused at once with RESOURCE_EXHAUSTED.
    */
   maxQueuedWork: number;
+  /**
+   * Largest unary answer, bytes: 4 MiB, gRPC's stock receive limit, so plain
+   * generated stubs and grpcurl read every answer. EvaluateFlatness and
+   * SimulateFlight requests whose samples would not fit are refused up
+   * front naming the sampling field; StreamFlatness and StreamSimulation
+   * carry the long ones.
+   */
+  maxUnaryResponseBytes: number;
+  /** Largest message of StreamFlatness and StreamSimulation, bytes (1 MiB). */
+  maxStreamMessageBytes: number;
+  /** Most trace samples a StreamSimulation may produce. */
+  maxTraceSamples: number;
 }
 
 /** Server information. */
@@ -111,6 +123,24 @@ export interface GetServerInfoResponse {
     | undefined;
   /** Fully qualified names of the RPCs this build implements. */
   implementedRpcs: string[];
+  /**
+   * The features this server supports (Feature names in lower case without
+   * the prefix, e.g. "action_ack").
+   */
+  supportedFeatures: string[];
+  /**
+   * The defaults of a SessionStart: every optional field set (its
+   * state_estimation with every option), no trajectory.
+   */
+  defaultSessionStart?:
+    | SessionStart
+    | undefined;
+  /** The default planning options, every optional field set. */
+  defaultPlanOptions?:
+    | PlanOptions
+    | undefined;
+  /** The default heading-rate threshold of PlanLimits, m/s. */
+  defaultHeadingRateMinSpeedMPerS: number;
 }
 
 function createBaseGetServerInfoRequest(): GetServerInfoRequest {
@@ -180,6 +210,9 @@ function createBaseServerLimits(): ServerLimits {
     callTimeoutS: 0,
     maxConcurrentWork: 0,
     maxQueuedWork: 0,
+    maxUnaryResponseBytes: 0,
+    maxStreamMessageBytes: 0,
+    maxTraceSamples: 0,
   };
 }
 
@@ -223,6 +256,15 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     }
     if (message.maxQueuedWork !== 0) {
       writer.uint32(104).uint32(message.maxQueuedWork);
+    }
+    if (message.maxUnaryResponseBytes !== 0) {
+      writer.uint32(112).uint32(message.maxUnaryResponseBytes);
+    }
+    if (message.maxStreamMessageBytes !== 0) {
+      writer.uint32(120).uint32(message.maxStreamMessageBytes);
+    }
+    if (message.maxTraceSamples !== 0) {
+      writer.uint32(128).uint32(message.maxTraceSamples);
     }
     return writer;
   },
@@ -344,6 +386,30 @@ export const ServerLimits: MessageFns<ServerLimits> = {
             message.maxQueuedWork = reader.uint32();
             continue;
           }
+          case 14: {
+            if (tag !== 112) {
+              break;
+            }
+
+            message.maxUnaryResponseBytes = reader.uint32();
+            continue;
+          }
+          case 15: {
+            if (tag !== 120) {
+              break;
+            }
+
+            message.maxStreamMessageBytes = reader.uint32();
+            continue;
+          }
+          case 16: {
+            if (tag !== 128) {
+              break;
+            }
+
+            message.maxTraceSamples = reader.uint32();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -423,6 +489,21 @@ export const ServerLimits: MessageFns<ServerLimits> = {
         : isSet(object.max_queued_work)
         ? globalThis.Number(object.max_queued_work)
         : 0,
+      maxUnaryResponseBytes: isSet(object.maxUnaryResponseBytes)
+        ? globalThis.Number(object.maxUnaryResponseBytes)
+        : isSet(object.max_unary_response_bytes)
+        ? globalThis.Number(object.max_unary_response_bytes)
+        : 0,
+      maxStreamMessageBytes: isSet(object.maxStreamMessageBytes)
+        ? globalThis.Number(object.maxStreamMessageBytes)
+        : isSet(object.max_stream_message_bytes)
+        ? globalThis.Number(object.max_stream_message_bytes)
+        : 0,
+      maxTraceSamples: isSet(object.maxTraceSamples)
+        ? globalThis.Number(object.maxTraceSamples)
+        : isSet(object.max_trace_samples)
+        ? globalThis.Number(object.max_trace_samples)
+        : 0,
     };
   },
 
@@ -467,6 +548,15 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     if (message.maxQueuedWork !== 0) {
       obj.maxQueuedWork = Math.round(message.maxQueuedWork);
     }
+    if (message.maxUnaryResponseBytes !== 0) {
+      obj.maxUnaryResponseBytes = Math.round(message.maxUnaryResponseBytes);
+    }
+    if (message.maxStreamMessageBytes !== 0) {
+      obj.maxStreamMessageBytes = Math.round(message.maxStreamMessageBytes);
+    }
+    if (message.maxTraceSamples !== 0) {
+      obj.maxTraceSamples = Math.round(message.maxTraceSamples);
+    }
     return obj;
   },
 
@@ -488,6 +578,9 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     message.callTimeoutS = object.callTimeoutS ?? 0;
     message.maxConcurrentWork = object.maxConcurrentWork ?? 0;
     message.maxQueuedWork = object.maxQueuedWork ?? 0;
+    message.maxUnaryResponseBytes = object.maxUnaryResponseBytes ?? 0;
+    message.maxStreamMessageBytes = object.maxStreamMessageBytes ?? 0;
+    message.maxTraceSamples = object.maxTraceSamples ?? 0;
     return message;
   },
 };
@@ -501,6 +594,10 @@ function createBaseGetServerInfoResponse(): GetServerInfoResponse {
     defaultGains: undefined,
     limits: undefined,
     implementedRpcs: [],
+    supportedFeatures: [],
+    defaultSessionStart: undefined,
+    defaultPlanOptions: undefined,
+    defaultHeadingRateMinSpeedMPerS: 0,
   };
 }
 
@@ -526,6 +623,18 @@ export const GetServerInfoResponse: MessageFns<GetServerInfoResponse> = {
     }
     for (const v of message.implementedRpcs) {
       writer.uint32(58).string(v!);
+    }
+    for (const v of message.supportedFeatures) {
+      writer.uint32(66).string(v!);
+    }
+    if (message.defaultSessionStart !== undefined) {
+      SessionStart.encode(message.defaultSessionStart, writer.uint32(74).fork()).join();
+    }
+    if (message.defaultPlanOptions !== undefined) {
+      PlanOptions.encode(message.defaultPlanOptions, writer.uint32(82).fork()).join();
+    }
+    if (message.defaultHeadingRateMinSpeedMPerS !== 0) {
+      writer.uint32(89).double(message.defaultHeadingRateMinSpeedMPerS);
     }
     return writer;
   },
@@ -599,6 +708,38 @@ export const GetServerInfoResponse: MessageFns<GetServerInfoResponse> = {
             message.implementedRpcs.push(reader.string());
             continue;
           }
+          case 8: {
+            if (tag !== 66) {
+              break;
+            }
+
+            message.supportedFeatures.push(reader.string());
+            continue;
+          }
+          case 9: {
+            if (tag !== 74) {
+              break;
+            }
+
+            message.defaultSessionStart = SessionStart.decode(reader, reader.uint32());
+            continue;
+          }
+          case 10: {
+            if (tag !== 82) {
+              break;
+            }
+
+            message.defaultPlanOptions = PlanOptions.decode(reader, reader.uint32());
+            continue;
+          }
+          case 11: {
+            if (tag !== 89) {
+              break;
+            }
+
+            message.defaultHeadingRateMinSpeedMPerS = reader.double();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -640,6 +781,26 @@ export const GetServerInfoResponse: MessageFns<GetServerInfoResponse> = {
         : globalThis.Array.isArray(object?.implemented_rpcs)
         ? object.implemented_rpcs.map((e: any) => globalThis.String(e))
         : [],
+      supportedFeatures: globalThis.Array.isArray(object?.supportedFeatures)
+        ? object.supportedFeatures.map((e: any) => globalThis.String(e))
+        : globalThis.Array.isArray(object?.supported_features)
+        ? object.supported_features.map((e: any) => globalThis.String(e))
+        : [],
+      defaultSessionStart: isSet(object.defaultSessionStart)
+        ? SessionStart.fromJSON(object.defaultSessionStart)
+        : isSet(object.default_session_start)
+        ? SessionStart.fromJSON(object.default_session_start)
+        : undefined,
+      defaultPlanOptions: isSet(object.defaultPlanOptions)
+        ? PlanOptions.fromJSON(object.defaultPlanOptions)
+        : isSet(object.default_plan_options)
+        ? PlanOptions.fromJSON(object.default_plan_options)
+        : undefined,
+      defaultHeadingRateMinSpeedMPerS: isSet(object.defaultHeadingRateMinSpeedMPerS)
+        ? globalThis.Number(object.defaultHeadingRateMinSpeedMPerS)
+        : isSet(object.default_heading_rate_min_speed_m_per_s)
+        ? globalThis.Number(object.default_heading_rate_min_speed_m_per_s)
+        : 0,
     };
   },
 
@@ -666,6 +827,18 @@ export const GetServerInfoResponse: MessageFns<GetServerInfoResponse> = {
     if (message.implementedRpcs?.length) {
       obj.implementedRpcs = message.implementedRpcs;
     }
+    if (message.supportedFeatures?.length) {
+      obj.supportedFeatures = message.supportedFeatures;
+    }
+    if (message.defaultSessionStart !== undefined) {
+      obj.defaultSessionStart = SessionStart.toJSON(message.defaultSessionStart);
+    }
+    if (message.defaultPlanOptions !== undefined) {
+      obj.defaultPlanOptions = PlanOptions.toJSON(message.defaultPlanOptions);
+    }
+    if (message.defaultHeadingRateMinSpeedMPerS !== 0) {
+      obj.defaultHeadingRateMinSpeedMPerS = floatToJson(message.defaultHeadingRateMinSpeedMPerS);
+    }
     return obj;
   },
 
@@ -687,6 +860,14 @@ export const GetServerInfoResponse: MessageFns<GetServerInfoResponse> = {
       ? ServerLimits.fromPartial(object.limits)
       : undefined;
     message.implementedRpcs = object.implementedRpcs?.map((e) => e) || [];
+    message.supportedFeatures = object.supportedFeatures?.map((e) => e) || [];
+    message.defaultSessionStart = (object.defaultSessionStart !== undefined && object.defaultSessionStart !== null)
+      ? SessionStart.fromPartial(object.defaultSessionStart)
+      : undefined;
+    message.defaultPlanOptions = (object.defaultPlanOptions !== undefined && object.defaultPlanOptions !== null)
+      ? PlanOptions.fromPartial(object.defaultPlanOptions)
+      : undefined;
+    message.defaultHeadingRateMinSpeedMPerS = object.defaultHeadingRateMinSpeedMPerS ?? 0;
     return message;
   },
 };

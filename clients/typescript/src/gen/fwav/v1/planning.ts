@@ -90,7 +90,8 @@ export enum PlanStatus {
   PLAN_STATUS_OK = 1,
   /**
    * PLAN_STATUS_INFEASIBLE - No trajectory satisfies the constraints with this timing and
-   * parametrisation; `reason` names the binding constraint.
+   * parametrisation; `reason` names the binding constraint, `violations`
+   * lists it.
    */
   PLAN_STATUS_INFEASIBLE = 2,
   /** PLAN_STATUS_NOT_CONVERGED - The iteration limit was reached before a certified solution was found. */
@@ -213,33 +214,46 @@ export function constraintKindToJSON(object: ConstraintKind): string {
   }
 }
 
+/** Marks a boundary derivative as free (left to the optimiser). No fields. */
+export interface Free {
+}
+
 /**
- * A boundary state (start or goal) in the inertial frame. Absent derivatives
- * default to zero (rest) unless the matching `free_*` flag is set.
+ * A boundary state (start or goal) in the inertial frame. Each derivative is
+ * either fixed to a value or free; absent, it is fixed to zero (rest).
  */
 export interface BoundaryState {
   /** Position, m, inertial frame. Required. */
   positionM?:
     | Vector3
     | undefined;
-  /** Velocity, m/s, inertial frame. Absent: zero, or free if free_velocity. */
-  velocityMps?:
-    | Vector3
+  /** The velocity: fixed or free. Absent: zero. */
+  velocity?:
+    | //
+    /** Fixed velocity, m/s, inertial frame. */
+    { $case: "velocityMPerS"; velocityMPerS: Vector3 }
+    | //
+    /** Velocity left unconstrained. */
+    { $case: "freeVelocity"; freeVelocity: Free }
     | undefined;
-  /** Acceleration, m/s^2, inertial frame. Absent: zero, or free if free_acceleration. */
-  accelerationMps2?:
-    | Vector3
+  /** The acceleration: fixed or free. Absent: zero. */
+  acceleration?:
+    | //
+    /** Fixed acceleration, m/s^2, inertial frame. */
+    { $case: "accelerationMPerS2"; accelerationMPerS2: Vector3 }
+    | //
+    /** Acceleration left unconstrained. */
+    { $case: "freeAcceleration"; freeAcceleration: Free }
     | undefined;
-  /** Jerk, m/s^3, inertial frame. Absent: zero, or free if free_jerk. */
-  jerkMps3?:
-    | Vector3
+  /** The jerk: fixed or free. Absent: zero. */
+  jerk?:
+    | //
+    /** Fixed jerk, m/s^3, inertial frame. */
+    { $case: "jerkMPerS3"; jerkMPerS3: Vector3 }
+    | //
+    /** Jerk left unconstrained. */
+    { $case: "freeJerk"; freeJerk: Free }
     | undefined;
-  /** Leave the velocity unconstrained (velocity_mps must be absent). */
-  freeVelocity: boolean;
-  /** Leave the acceleration unconstrained (acceleration_mps2 must be absent). */
-  freeAcceleration: boolean;
-  /** Leave the jerk unconstrained (jerk_mps3 must be absent). */
-  freeJerk: boolean;
 }
 
 /** An intermediate point the trajectory must pass through. */
@@ -276,7 +290,10 @@ export interface Cylinder {
   pointM?:
     | Vector3
     | undefined;
-  /** Axis direction (normalised by the server; must be non-zero). */
+  /**
+   * Axis direction, dimensionless (normalised by the server; must be
+   * non-zero).
+   */
   axis?:
     | Vector3
     | undefined;
@@ -298,7 +315,7 @@ export interface Box {
 
 /** One half-space n . p <= offset_m (n is normalised by the server). */
 export interface HalfSpace {
-  /** Outward normal (non-zero). */
+  /** Outward normal, dimensionless (normalised by the server; non-zero). */
   normal?:
     | Vector3
     | undefined;
@@ -339,29 +356,29 @@ export interface Obstacle {
  */
 export interface PlanLimits {
   /** Horizontal speed limit ||(x_dot, y_dot)||, m/s; > 0. */
-  maxHorizontalSpeedMps?:
+  maxHorizontalSpeedMPerS?:
     | number
     | undefined;
   /** Vertical speed limit |z_dot|, m/s; > 0. */
-  maxVerticalSpeedMps?:
+  maxVerticalSpeedMPerS?:
     | number
     | undefined;
   /**
    * Heading-rate limit |psi_dot| with psi = atan2(y_dot, x_dot), rad/s; > 0.
-   * Applied where the horizontal speed exceeds heading_rate_min_speed_mps.
+   * Applied where the horizontal speed exceeds heading_rate_min_speed_m_per_s.
    */
-  maxHeadingRateRadps?:
+  maxHeadingRateRadPerS?:
     | number
     | undefined;
   /**
    * Horizontal speed above which the heading-rate limit applies, m/s.
    * Default 0.1.
    */
-  headingRateMinSpeedMps?:
+  headingRateMinSpeedMPerS?:
     | number
     | undefined;
   /** Acceleration norm limit ||sigma_ddot||, m/s^2; > 0. */
-  maxAccelerationMps2?: number | undefined;
+  maxAccelerationMPerS2?: number | undefined;
 }
 
 /** Solver options. Every field has a default. */
@@ -380,11 +397,14 @@ export interface PlanOptions {
   continuityOrder?:
     | number
     | undefined;
-  /** Weight mu_p of the snap energy. Default 1. */
+  /** Weight mu_p of the snap energy, dimensionless; >= 0. Default 1. */
   snapWeight?:
     | number
     | undefined;
-  /** Weight mu_v of the velocity energy integral ||sigma_dot||^2. Default 0. */
+  /**
+   * Weight mu_v of the velocity energy integral ||sigma_dot||^2,
+   * dimensionless; >= 0. Default 0.
+   */
   velocityWeight?:
     | number
     | undefined;
@@ -398,7 +418,10 @@ export interface PlanOptions {
   totalDurationS?:
     | number
     | undefined;
-  /** Weight of total time for TIME_ALLOCATION_REFINED, 1/s^... Default 100. */
+  /**
+   * Weight of the total time for TIME_ALLOCATION_REFINED, in cost units per
+   * second (the snap energy's m^2/s^7 per s); > 0. Default 100.
+   */
   timeWeight?:
     | number
     | undefined;
@@ -437,14 +460,42 @@ export interface PlanTrajectoryRequest {
 export interface ConstraintViolation {
   /** The constraint. */
   kind: ConstraintKind;
-  /** Index of the obstacle for CONSTRAINT_KIND_OBSTACLE. */
-  obstacleIndex: number;
+  /**
+   * Index of the obstacle in the request, for CONSTRAINT_KIND_OBSTACLE
+   * (absent for every other kind).
+   */
+  obstacleIndex?:
+    | number
+    | undefined;
   /** Time from the start of the trajectory where it binds, s. */
   timeS: number;
   /** Segment index where it binds. */
   segmentIndex: number;
-  /** Amount by which the constraint is exceeded, in the constraint's unit. */
-  excess: number;
+  /**
+   * By how much the best attempt exceeds the constraint, in the unit its
+   * name says (the member matches the kind). Absent: the constraint binds
+   * (named by an infeasibility certificate) and no amount was measured.
+   */
+  excessAmount?:
+    | //
+    /** CONSTRAINT_KIND_HORIZONTAL_SPEED or _VERTICAL_SPEED, m/s. */
+    { $case: "excessMPerS"; excessMPerS: number }
+    | //
+    /** CONSTRAINT_KIND_HEADING_RATE, rad/s. */
+    { $case: "excessRadPerS"; excessRadPerS: number }
+    | //
+    /** CONSTRAINT_KIND_ACCELERATION, m/s^2. */
+    { $case: "excessMPerS2"; excessMPerS2: number }
+    | //
+    /** CONSTRAINT_KIND_OBSTACLE: depth inside the inflated obstacle, m. */
+    { $case: "excessM"; excessM: number }
+    | //
+    /**
+     * CONSTRAINT_KIND_EQUALITY: relative residual of the equality system,
+     * dimensionless.
+     */
+    { $case: "excessRelative"; excessRelative: number }
+    | undefined;
 }
 
 /**
@@ -474,23 +525,27 @@ export interface ObstacleClearance {
 
 /** Certified maxima of the trajectory over all t, and solver figures. */
 export interface PlanReport {
-  /** Objective value: mu_p * int ||snap||^2 + mu_v * int ||velocity||^2. */
+  /**
+   * Objective value mu_p * int ||snap||^2 dt + mu_v * int ||velocity||^2 dt
+   * (the weights are dimensionless, so the value mixes m^2/s^7 and m^2/s;
+   * compare it only between answers with the same weights).
+   */
   cost: number;
   /** Snap energy alone, sum over axes of int snap^2 dt, m^2/s^7. */
-  snapEnergy: number;
+  snapEnergyM2PerS7: number;
   /** Sequential convex iterations used (0 for a closed-form solve). */
   iterations: number;
   /** Maximum horizontal speed over all t, m/s. */
-  maxHorizontalSpeedMps: number;
+  maxHorizontalSpeedMPerS: number;
   /** Maximum vertical speed |z_dot| over all t, m/s. */
-  maxVerticalSpeedMps: number;
+  maxVerticalSpeedMPerS: number;
   /**
    * Maximum heading rate |psi_dot| where the horizontal speed exceeds the
    * threshold, rad/s.
    */
-  maxHeadingRateRadps: number;
+  maxHeadingRateRadPerS: number;
   /** Maximum acceleration norm over all t, m/s^2. */
-  maxAccelerationMps2: number;
+  maxAccelerationMPerS2: number;
   /** Minimum clearance to each obstacle. */
   clearances: ObstacleClearance[];
   /** Segment durations used, s. */
@@ -499,37 +554,91 @@ export interface PlanReport {
   totalDurationS: number;
 }
 
-/** The planning answer. */
+/** The planning answer (the outcome pattern: status, reason, details). */
 export interface PlanTrajectoryResponse {
   /** Outcome. */
   status: PlanStatus;
-  /** Human-readable reason when status is not OK. */
+  /** Human-readable reason; empty when status is PLAN_STATUS_OK. */
   reason: string;
   /**
-   * The trajectory (present when status is OK; for other statuses, the best
-   * iterate if any).
+   * The certified trajectory: present if and only if status is
+   * PLAN_STATUS_OK, so a client that checks presence never flies a
+   * non-certified answer.
    */
   trajectory?:
     | Trajectory
     | undefined;
-  /** Certificate and solver figures. */
+  /**
+   * Certificate and solver figures (of the trajectory, or of the best
+   * attempt when there is one).
+   */
   report?:
     | PlanReport
     | undefined;
-  /** The constraints that bind or are violated (for non-OK answers). */
+  /** The constraints that bind or are violated (non-OK answers). */
   violations: ConstraintViolation[];
+  /**
+   * For a non-OK status, the solver's best attempt if it has one (NOT
+   * certified: it violates `violations`; for inspection and plotting, never
+   * to fly). Absent when status is PLAN_STATUS_OK.
+   */
+  bestAttempt?: Trajectory | undefined;
 }
 
+function createBaseFree(): Free {
+  return {};
+}
+
+export const Free: MessageFns<Free> = {
+  encode(_: Free, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): Free {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseFree();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(_: any): Free {
+    return {};
+  },
+
+  toJSON(_: Free): unknown {
+    const obj: any = {};
+    return obj;
+  },
+
+  create(base?: DeepPartial<Free>): Free {
+    return Free.fromPartial(base ?? {});
+  },
+  fromPartial(_: DeepPartial<Free>): Free {
+    const message = createBaseFree();
+    return message;
+  },
+};
+
 function createBaseBoundaryState(): BoundaryState {
-  return {
-    positionM: undefined,
-    velocityMps: undefined,
-    accelerationMps2: undefined,
-    jerkMps3: undefined,
-    freeVelocity: false,
-    freeAcceleration: false,
-    freeJerk: false,
-  };
+  return { positionM: undefined, velocity: undefined, acceleration: undefined, jerk: undefined };
 }
 
 export const BoundaryState: MessageFns<BoundaryState> = {
@@ -537,23 +646,29 @@ export const BoundaryState: MessageFns<BoundaryState> = {
     if (message.positionM !== undefined) {
       Vector3.encode(message.positionM, writer.uint32(10).fork()).join();
     }
-    if (message.velocityMps !== undefined) {
-      Vector3.encode(message.velocityMps, writer.uint32(18).fork()).join();
+    switch (message.velocity?.$case) {
+      case "velocityMPerS":
+        Vector3.encode(message.velocity.velocityMPerS, writer.uint32(18).fork()).join();
+        break;
+      case "freeVelocity":
+        Free.encode(message.velocity.freeVelocity, writer.uint32(42).fork()).join();
+        break;
     }
-    if (message.accelerationMps2 !== undefined) {
-      Vector3.encode(message.accelerationMps2, writer.uint32(26).fork()).join();
+    switch (message.acceleration?.$case) {
+      case "accelerationMPerS2":
+        Vector3.encode(message.acceleration.accelerationMPerS2, writer.uint32(26).fork()).join();
+        break;
+      case "freeAcceleration":
+        Free.encode(message.acceleration.freeAcceleration, writer.uint32(50).fork()).join();
+        break;
     }
-    if (message.jerkMps3 !== undefined) {
-      Vector3.encode(message.jerkMps3, writer.uint32(34).fork()).join();
-    }
-    if (message.freeVelocity !== false) {
-      writer.uint32(40).bool(message.freeVelocity);
-    }
-    if (message.freeAcceleration !== false) {
-      writer.uint32(48).bool(message.freeAcceleration);
-    }
-    if (message.freeJerk !== false) {
-      writer.uint32(56).bool(message.freeJerk);
+    switch (message.jerk?.$case) {
+      case "jerkMPerS3":
+        Vector3.encode(message.jerk.jerkMPerS3, writer.uint32(34).fork()).join();
+        break;
+      case "freeJerk":
+        Free.encode(message.jerk.freeJerk, writer.uint32(58).fork()).join();
+        break;
     }
     return writer;
   },
@@ -584,7 +699,15 @@ export const BoundaryState: MessageFns<BoundaryState> = {
               break;
             }
 
-            message.velocityMps = Vector3.decode(reader, reader.uint32());
+            message.velocity = { $case: "velocityMPerS", velocityMPerS: Vector3.decode(reader, reader.uint32()) };
+            continue;
+          }
+          case 5: {
+            if (tag !== 42) {
+              break;
+            }
+
+            message.velocity = { $case: "freeVelocity", freeVelocity: Free.decode(reader, reader.uint32()) };
             continue;
           }
           case 3: {
@@ -592,7 +715,21 @@ export const BoundaryState: MessageFns<BoundaryState> = {
               break;
             }
 
-            message.accelerationMps2 = Vector3.decode(reader, reader.uint32());
+            message.acceleration = {
+              $case: "accelerationMPerS2",
+              accelerationMPerS2: Vector3.decode(reader, reader.uint32()),
+            };
+            continue;
+          }
+          case 6: {
+            if (tag !== 50) {
+              break;
+            }
+
+            message.acceleration = {
+              $case: "freeAcceleration",
+              freeAcceleration: Free.decode(reader, reader.uint32()),
+            };
             continue;
           }
           case 4: {
@@ -600,31 +737,15 @@ export const BoundaryState: MessageFns<BoundaryState> = {
               break;
             }
 
-            message.jerkMps3 = Vector3.decode(reader, reader.uint32());
-            continue;
-          }
-          case 5: {
-            if (tag !== 40) {
-              break;
-            }
-
-            message.freeVelocity = reader.bool();
-            continue;
-          }
-          case 6: {
-            if (tag !== 48) {
-              break;
-            }
-
-            message.freeAcceleration = reader.bool();
+            message.jerk = { $case: "jerkMPerS3", jerkMPerS3: Vector3.decode(reader, reader.uint32()) };
             continue;
           }
           case 7: {
-            if (tag !== 56) {
+            if (tag !== 58) {
               break;
             }
 
-            message.freeJerk = reader.bool();
+            message.jerk = { $case: "freeJerk", freeJerk: Free.decode(reader, reader.uint32()) };
             continue;
           }
         }
@@ -646,36 +767,33 @@ export const BoundaryState: MessageFns<BoundaryState> = {
         : isSet(object.position_m)
         ? Vector3.fromJSON(object.position_m)
         : undefined,
-      velocityMps: isSet(object.velocityMps)
-        ? Vector3.fromJSON(object.velocityMps)
-        : isSet(object.velocity_mps)
-        ? Vector3.fromJSON(object.velocity_mps)
-        : undefined,
-      accelerationMps2: isSet(object.accelerationMps2)
-        ? Vector3.fromJSON(object.accelerationMps2)
-        : isSet(object.acceleration_mps2)
-        ? Vector3.fromJSON(object.acceleration_mps2)
-        : undefined,
-      jerkMps3: isSet(object.jerkMps3)
-        ? Vector3.fromJSON(object.jerkMps3)
-        : isSet(object.jerk_mps3)
-        ? Vector3.fromJSON(object.jerk_mps3)
-        : undefined,
-      freeVelocity: isSet(object.freeVelocity)
-        ? globalThis.Boolean(object.freeVelocity)
+      velocity: isSet(object.velocityMPerS)
+        ? { $case: "velocityMPerS", velocityMPerS: Vector3.fromJSON(object.velocityMPerS) }
+        : isSet(object.velocity_m_per_s)
+        ? { $case: "velocityMPerS", velocityMPerS: Vector3.fromJSON(object.velocity_m_per_s) }
+        : isSet(object.freeVelocity)
+        ? { $case: "freeVelocity", freeVelocity: Free.fromJSON(object.freeVelocity) }
         : isSet(object.free_velocity)
-        ? globalThis.Boolean(object.free_velocity)
-        : false,
-      freeAcceleration: isSet(object.freeAcceleration)
-        ? globalThis.Boolean(object.freeAcceleration)
+        ? { $case: "freeVelocity", freeVelocity: Free.fromJSON(object.free_velocity) }
+        : undefined,
+      acceleration: isSet(object.accelerationMPerS2)
+        ? { $case: "accelerationMPerS2", accelerationMPerS2: Vector3.fromJSON(object.accelerationMPerS2) }
+        : isSet(object.acceleration_m_per_s2)
+        ? { $case: "accelerationMPerS2", accelerationMPerS2: Vector3.fromJSON(object.acceleration_m_per_s2) }
+        : isSet(object.freeAcceleration)
+        ? { $case: "freeAcceleration", freeAcceleration: Free.fromJSON(object.freeAcceleration) }
         : isSet(object.free_acceleration)
-        ? globalThis.Boolean(object.free_acceleration)
-        : false,
-      freeJerk: isSet(object.freeJerk)
-        ? globalThis.Boolean(object.freeJerk)
+        ? { $case: "freeAcceleration", freeAcceleration: Free.fromJSON(object.free_acceleration) }
+        : undefined,
+      jerk: isSet(object.jerkMPerS3)
+        ? { $case: "jerkMPerS3", jerkMPerS3: Vector3.fromJSON(object.jerkMPerS3) }
+        : isSet(object.jerk_m_per_s3)
+        ? { $case: "jerkMPerS3", jerkMPerS3: Vector3.fromJSON(object.jerk_m_per_s3) }
+        : isSet(object.freeJerk)
+        ? { $case: "freeJerk", freeJerk: Free.fromJSON(object.freeJerk) }
         : isSet(object.free_jerk)
-        ? globalThis.Boolean(object.free_jerk)
-        : false,
+        ? { $case: "freeJerk", freeJerk: Free.fromJSON(object.free_jerk) }
+        : undefined,
     };
   },
 
@@ -684,23 +802,20 @@ export const BoundaryState: MessageFns<BoundaryState> = {
     if (message.positionM !== undefined) {
       obj.positionM = Vector3.toJSON(message.positionM);
     }
-    if (message.velocityMps !== undefined) {
-      obj.velocityMps = Vector3.toJSON(message.velocityMps);
+    if (message.velocity?.$case === "velocityMPerS") {
+      obj.velocityMPerS = Vector3.toJSON(message.velocity.velocityMPerS);
+    } else if (message.velocity?.$case === "freeVelocity") {
+      obj.freeVelocity = Free.toJSON(message.velocity.freeVelocity);
     }
-    if (message.accelerationMps2 !== undefined) {
-      obj.accelerationMps2 = Vector3.toJSON(message.accelerationMps2);
+    if (message.acceleration?.$case === "accelerationMPerS2") {
+      obj.accelerationMPerS2 = Vector3.toJSON(message.acceleration.accelerationMPerS2);
+    } else if (message.acceleration?.$case === "freeAcceleration") {
+      obj.freeAcceleration = Free.toJSON(message.acceleration.freeAcceleration);
     }
-    if (message.jerkMps3 !== undefined) {
-      obj.jerkMps3 = Vector3.toJSON(message.jerkMps3);
-    }
-    if (message.freeVelocity !== false) {
-      obj.freeVelocity = message.freeVelocity;
-    }
-    if (message.freeAcceleration !== false) {
-      obj.freeAcceleration = message.freeAcceleration;
-    }
-    if (message.freeJerk !== false) {
-      obj.freeJerk = message.freeJerk;
+    if (message.jerk?.$case === "jerkMPerS3") {
+      obj.jerkMPerS3 = Vector3.toJSON(message.jerk.jerkMPerS3);
+    } else if (message.jerk?.$case === "freeJerk") {
+      obj.freeJerk = Free.toJSON(message.jerk.freeJerk);
     }
     return obj;
   },
@@ -713,18 +828,57 @@ export const BoundaryState: MessageFns<BoundaryState> = {
     message.positionM = (object.positionM !== undefined && object.positionM !== null)
       ? Vector3.fromPartial(object.positionM)
       : undefined;
-    message.velocityMps = (object.velocityMps !== undefined && object.velocityMps !== null)
-      ? Vector3.fromPartial(object.velocityMps)
-      : undefined;
-    message.accelerationMps2 = (object.accelerationMps2 !== undefined && object.accelerationMps2 !== null)
-      ? Vector3.fromPartial(object.accelerationMps2)
-      : undefined;
-    message.jerkMps3 = (object.jerkMps3 !== undefined && object.jerkMps3 !== null)
-      ? Vector3.fromPartial(object.jerkMps3)
-      : undefined;
-    message.freeVelocity = object.freeVelocity ?? false;
-    message.freeAcceleration = object.freeAcceleration ?? false;
-    message.freeJerk = object.freeJerk ?? false;
+    switch (object.velocity?.$case) {
+      case "velocityMPerS": {
+        if (object.velocity?.velocityMPerS !== undefined && object.velocity?.velocityMPerS !== null) {
+          message.velocity = {
+            $case: "velocityMPerS",
+            velocityMPerS: Vector3.fromPartial(object.velocity.velocityMPerS),
+          };
+        }
+        break;
+      }
+      case "freeVelocity": {
+        if (object.velocity?.freeVelocity !== undefined && object.velocity?.freeVelocity !== null) {
+          message.velocity = { $case: "freeVelocity", freeVelocity: Free.fromPartial(object.velocity.freeVelocity) };
+        }
+        break;
+      }
+    }
+    switch (object.acceleration?.$case) {
+      case "accelerationMPerS2": {
+        if (object.acceleration?.accelerationMPerS2 !== undefined && object.acceleration?.accelerationMPerS2 !== null) {
+          message.acceleration = {
+            $case: "accelerationMPerS2",
+            accelerationMPerS2: Vector3.fromPartial(object.acceleration.accelerationMPerS2),
+          };
+        }
+        break;
+      }
+      case "freeAcceleration": {
+        if (object.acceleration?.freeAcceleration !== undefined && object.acceleration?.freeAcceleration !== null) {
+          message.acceleration = {
+            $case: "freeAcceleration",
+            freeAcceleration: Free.fromPartial(object.acceleration.freeAcceleration),
+          };
+        }
+        break;
+      }
+    }
+    switch (object.jerk?.$case) {
+      case "jerkMPerS3": {
+        if (object.jerk?.jerkMPerS3 !== undefined && object.jerk?.jerkMPerS3 !== null) {
+          message.jerk = { $case: "jerkMPerS3", jerkMPerS3: Vector3.fromPartial(object.jerk.jerkMPerS3) };
+        }
+        break;
+      }
+      case "freeJerk": {
+        if (object.jerk?.freeJerk !== undefined && object.jerk?.freeJerk !== null) {
+          message.jerk = { $case: "freeJerk", freeJerk: Free.fromPartial(object.jerk.freeJerk) };
+        }
+        break;
+      }
+    }
     return message;
   },
 };
@@ -1468,30 +1622,30 @@ export const Obstacle: MessageFns<Obstacle> = {
 
 function createBasePlanLimits(): PlanLimits {
   return {
-    maxHorizontalSpeedMps: undefined,
-    maxVerticalSpeedMps: undefined,
-    maxHeadingRateRadps: undefined,
-    headingRateMinSpeedMps: undefined,
-    maxAccelerationMps2: undefined,
+    maxHorizontalSpeedMPerS: undefined,
+    maxVerticalSpeedMPerS: undefined,
+    maxHeadingRateRadPerS: undefined,
+    headingRateMinSpeedMPerS: undefined,
+    maxAccelerationMPerS2: undefined,
   };
 }
 
 export const PlanLimits: MessageFns<PlanLimits> = {
   encode(message: PlanLimits, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
-    if (message.maxHorizontalSpeedMps !== undefined) {
-      writer.uint32(9).double(message.maxHorizontalSpeedMps);
+    if (message.maxHorizontalSpeedMPerS !== undefined) {
+      writer.uint32(9).double(message.maxHorizontalSpeedMPerS);
     }
-    if (message.maxVerticalSpeedMps !== undefined) {
-      writer.uint32(17).double(message.maxVerticalSpeedMps);
+    if (message.maxVerticalSpeedMPerS !== undefined) {
+      writer.uint32(17).double(message.maxVerticalSpeedMPerS);
     }
-    if (message.maxHeadingRateRadps !== undefined) {
-      writer.uint32(25).double(message.maxHeadingRateRadps);
+    if (message.maxHeadingRateRadPerS !== undefined) {
+      writer.uint32(25).double(message.maxHeadingRateRadPerS);
     }
-    if (message.headingRateMinSpeedMps !== undefined) {
-      writer.uint32(33).double(message.headingRateMinSpeedMps);
+    if (message.headingRateMinSpeedMPerS !== undefined) {
+      writer.uint32(33).double(message.headingRateMinSpeedMPerS);
     }
-    if (message.maxAccelerationMps2 !== undefined) {
-      writer.uint32(41).double(message.maxAccelerationMps2);
+    if (message.maxAccelerationMPerS2 !== undefined) {
+      writer.uint32(41).double(message.maxAccelerationMPerS2);
     }
     return writer;
   },
@@ -1514,7 +1668,7 @@ export const PlanLimits: MessageFns<PlanLimits> = {
               break;
             }
 
-            message.maxHorizontalSpeedMps = reader.double();
+            message.maxHorizontalSpeedMPerS = reader.double();
             continue;
           }
           case 2: {
@@ -1522,7 +1676,7 @@ export const PlanLimits: MessageFns<PlanLimits> = {
               break;
             }
 
-            message.maxVerticalSpeedMps = reader.double();
+            message.maxVerticalSpeedMPerS = reader.double();
             continue;
           }
           case 3: {
@@ -1530,7 +1684,7 @@ export const PlanLimits: MessageFns<PlanLimits> = {
               break;
             }
 
-            message.maxHeadingRateRadps = reader.double();
+            message.maxHeadingRateRadPerS = reader.double();
             continue;
           }
           case 4: {
@@ -1538,7 +1692,7 @@ export const PlanLimits: MessageFns<PlanLimits> = {
               break;
             }
 
-            message.headingRateMinSpeedMps = reader.double();
+            message.headingRateMinSpeedMPerS = reader.double();
             continue;
           }
           case 5: {
@@ -1546,7 +1700,7 @@ export const PlanLimits: MessageFns<PlanLimits> = {
               break;
             }
 
-            message.maxAccelerationMps2 = reader.double();
+            message.maxAccelerationMPerS2 = reader.double();
             continue;
           }
         }
@@ -1563,50 +1717,50 @@ export const PlanLimits: MessageFns<PlanLimits> = {
 
   fromJSON(object: any): PlanLimits {
     return {
-      maxHorizontalSpeedMps: isSet(object.maxHorizontalSpeedMps)
-        ? globalThis.Number(object.maxHorizontalSpeedMps)
-        : isSet(object.max_horizontal_speed_mps)
-        ? globalThis.Number(object.max_horizontal_speed_mps)
+      maxHorizontalSpeedMPerS: isSet(object.maxHorizontalSpeedMPerS)
+        ? globalThis.Number(object.maxHorizontalSpeedMPerS)
+        : isSet(object.max_horizontal_speed_m_per_s)
+        ? globalThis.Number(object.max_horizontal_speed_m_per_s)
         : undefined,
-      maxVerticalSpeedMps: isSet(object.maxVerticalSpeedMps)
-        ? globalThis.Number(object.maxVerticalSpeedMps)
-        : isSet(object.max_vertical_speed_mps)
-        ? globalThis.Number(object.max_vertical_speed_mps)
+      maxVerticalSpeedMPerS: isSet(object.maxVerticalSpeedMPerS)
+        ? globalThis.Number(object.maxVerticalSpeedMPerS)
+        : isSet(object.max_vertical_speed_m_per_s)
+        ? globalThis.Number(object.max_vertical_speed_m_per_s)
         : undefined,
-      maxHeadingRateRadps: isSet(object.maxHeadingRateRadps)
-        ? globalThis.Number(object.maxHeadingRateRadps)
-        : isSet(object.max_heading_rate_radps)
-        ? globalThis.Number(object.max_heading_rate_radps)
+      maxHeadingRateRadPerS: isSet(object.maxHeadingRateRadPerS)
+        ? globalThis.Number(object.maxHeadingRateRadPerS)
+        : isSet(object.max_heading_rate_rad_per_s)
+        ? globalThis.Number(object.max_heading_rate_rad_per_s)
         : undefined,
-      headingRateMinSpeedMps: isSet(object.headingRateMinSpeedMps)
-        ? globalThis.Number(object.headingRateMinSpeedMps)
-        : isSet(object.heading_rate_min_speed_mps)
-        ? globalThis.Number(object.heading_rate_min_speed_mps)
+      headingRateMinSpeedMPerS: isSet(object.headingRateMinSpeedMPerS)
+        ? globalThis.Number(object.headingRateMinSpeedMPerS)
+        : isSet(object.heading_rate_min_speed_m_per_s)
+        ? globalThis.Number(object.heading_rate_min_speed_m_per_s)
         : undefined,
-      maxAccelerationMps2: isSet(object.maxAccelerationMps2)
-        ? globalThis.Number(object.maxAccelerationMps2)
-        : isSet(object.max_acceleration_mps2)
-        ? globalThis.Number(object.max_acceleration_mps2)
+      maxAccelerationMPerS2: isSet(object.maxAccelerationMPerS2)
+        ? globalThis.Number(object.maxAccelerationMPerS2)
+        : isSet(object.max_acceleration_m_per_s2)
+        ? globalThis.Number(object.max_acceleration_m_per_s2)
         : undefined,
     };
   },
 
   toJSON(message: PlanLimits): unknown {
     const obj: any = {};
-    if (message.maxHorizontalSpeedMps !== undefined) {
-      obj.maxHorizontalSpeedMps = floatToJson(message.maxHorizontalSpeedMps);
+    if (message.maxHorizontalSpeedMPerS !== undefined) {
+      obj.maxHorizontalSpeedMPerS = floatToJson(message.maxHorizontalSpeedMPerS);
     }
-    if (message.maxVerticalSpeedMps !== undefined) {
-      obj.maxVerticalSpeedMps = floatToJson(message.maxVerticalSpeedMps);
+    if (message.maxVerticalSpeedMPerS !== undefined) {
+      obj.maxVerticalSpeedMPerS = floatToJson(message.maxVerticalSpeedMPerS);
     }
-    if (message.maxHeadingRateRadps !== undefined) {
-      obj.maxHeadingRateRadps = floatToJson(message.maxHeadingRateRadps);
+    if (message.maxHeadingRateRadPerS !== undefined) {
+      obj.maxHeadingRateRadPerS = floatToJson(message.maxHeadingRateRadPerS);
     }
-    if (message.headingRateMinSpeedMps !== undefined) {
-      obj.headingRateMinSpeedMps = floatToJson(message.headingRateMinSpeedMps);
+    if (message.headingRateMinSpeedMPerS !== undefined) {
+      obj.headingRateMinSpeedMPerS = floatToJson(message.headingRateMinSpeedMPerS);
     }
-    if (message.maxAccelerationMps2 !== undefined) {
-      obj.maxAccelerationMps2 = floatToJson(message.maxAccelerationMps2);
+    if (message.maxAccelerationMPerS2 !== undefined) {
+      obj.maxAccelerationMPerS2 = floatToJson(message.maxAccelerationMPerS2);
     }
     return obj;
   },
@@ -1616,11 +1770,11 @@ export const PlanLimits: MessageFns<PlanLimits> = {
   },
   fromPartial(object: DeepPartial<PlanLimits>): PlanLimits {
     const message = createBasePlanLimits();
-    message.maxHorizontalSpeedMps = object.maxHorizontalSpeedMps ?? undefined;
-    message.maxVerticalSpeedMps = object.maxVerticalSpeedMps ?? undefined;
-    message.maxHeadingRateRadps = object.maxHeadingRateRadps ?? undefined;
-    message.headingRateMinSpeedMps = object.headingRateMinSpeedMps ?? undefined;
-    message.maxAccelerationMps2 = object.maxAccelerationMps2 ?? undefined;
+    message.maxHorizontalSpeedMPerS = object.maxHorizontalSpeedMPerS ?? undefined;
+    message.maxVerticalSpeedMPerS = object.maxVerticalSpeedMPerS ?? undefined;
+    message.maxHeadingRateRadPerS = object.maxHeadingRateRadPerS ?? undefined;
+    message.headingRateMinSpeedMPerS = object.headingRateMinSpeedMPerS ?? undefined;
+    message.maxAccelerationMPerS2 = object.maxAccelerationMPerS2 ?? undefined;
     return message;
   },
 };
@@ -2068,7 +2222,7 @@ export const PlanTrajectoryRequest: MessageFns<PlanTrajectoryRequest> = {
 };
 
 function createBaseConstraintViolation(): ConstraintViolation {
-  return { kind: 0, obstacleIndex: 0, timeS: 0, segmentIndex: 0, excess: 0 };
+  return { kind: 0, obstacleIndex: undefined, timeS: 0, segmentIndex: 0, excessAmount: undefined };
 }
 
 export const ConstraintViolation: MessageFns<ConstraintViolation> = {
@@ -2076,7 +2230,7 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
     if (message.kind !== 0) {
       writer.uint32(8).int32(message.kind);
     }
-    if (message.obstacleIndex !== 0) {
+    if (message.obstacleIndex !== undefined) {
       writer.uint32(16).uint32(message.obstacleIndex);
     }
     if (message.timeS !== 0) {
@@ -2085,8 +2239,22 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
     if (message.segmentIndex !== 0) {
       writer.uint32(32).uint32(message.segmentIndex);
     }
-    if (message.excess !== 0) {
-      writer.uint32(41).double(message.excess);
+    switch (message.excessAmount?.$case) {
+      case "excessMPerS":
+        writer.uint32(49).double(message.excessAmount.excessMPerS);
+        break;
+      case "excessRadPerS":
+        writer.uint32(57).double(message.excessAmount.excessRadPerS);
+        break;
+      case "excessMPerS2":
+        writer.uint32(65).double(message.excessAmount.excessMPerS2);
+        break;
+      case "excessM":
+        writer.uint32(73).double(message.excessAmount.excessM);
+        break;
+      case "excessRelative":
+        writer.uint32(81).double(message.excessAmount.excessRelative);
+        break;
     }
     return writer;
   },
@@ -2136,12 +2304,44 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
             message.segmentIndex = reader.uint32();
             continue;
           }
-          case 5: {
-            if (tag !== 41) {
+          case 6: {
+            if (tag !== 49) {
               break;
             }
 
-            message.excess = reader.double();
+            message.excessAmount = { $case: "excessMPerS", excessMPerS: reader.double() };
+            continue;
+          }
+          case 7: {
+            if (tag !== 57) {
+              break;
+            }
+
+            message.excessAmount = { $case: "excessRadPerS", excessRadPerS: reader.double() };
+            continue;
+          }
+          case 8: {
+            if (tag !== 65) {
+              break;
+            }
+
+            message.excessAmount = { $case: "excessMPerS2", excessMPerS2: reader.double() };
+            continue;
+          }
+          case 9: {
+            if (tag !== 73) {
+              break;
+            }
+
+            message.excessAmount = { $case: "excessM", excessM: reader.double() };
+            continue;
+          }
+          case 10: {
+            if (tag !== 81) {
+              break;
+            }
+
+            message.excessAmount = { $case: "excessRelative", excessRelative: reader.double() };
             continue;
           }
         }
@@ -2163,7 +2363,7 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
         ? globalThis.Number(object.obstacleIndex)
         : isSet(object.obstacle_index)
         ? globalThis.Number(object.obstacle_index)
-        : 0,
+        : undefined,
       timeS: isSet(object.timeS)
         ? globalThis.Number(object.timeS)
         : isSet(object.time_s)
@@ -2174,7 +2374,27 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
         : isSet(object.segment_index)
         ? globalThis.Number(object.segment_index)
         : 0,
-      excess: isSet(object.excess) ? globalThis.Number(object.excess) : 0,
+      excessAmount: isSet(object.excessMPerS)
+        ? { $case: "excessMPerS", excessMPerS: globalThis.Number(object.excessMPerS) }
+        : isSet(object.excess_m_per_s)
+        ? { $case: "excessMPerS", excessMPerS: globalThis.Number(object.excess_m_per_s) }
+        : isSet(object.excessRadPerS)
+        ? { $case: "excessRadPerS", excessRadPerS: globalThis.Number(object.excessRadPerS) }
+        : isSet(object.excess_rad_per_s)
+        ? { $case: "excessRadPerS", excessRadPerS: globalThis.Number(object.excess_rad_per_s) }
+        : isSet(object.excessMPerS2)
+        ? { $case: "excessMPerS2", excessMPerS2: globalThis.Number(object.excessMPerS2) }
+        : isSet(object.excess_m_per_s2)
+        ? { $case: "excessMPerS2", excessMPerS2: globalThis.Number(object.excess_m_per_s2) }
+        : isSet(object.excessM)
+        ? { $case: "excessM", excessM: globalThis.Number(object.excessM) }
+        : isSet(object.excess_m)
+        ? { $case: "excessM", excessM: globalThis.Number(object.excess_m) }
+        : isSet(object.excessRelative)
+        ? { $case: "excessRelative", excessRelative: globalThis.Number(object.excessRelative) }
+        : isSet(object.excess_relative)
+        ? { $case: "excessRelative", excessRelative: globalThis.Number(object.excess_relative) }
+        : undefined,
     };
   },
 
@@ -2183,7 +2403,7 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
     if (message.kind !== 0) {
       obj.kind = constraintKindToJSON(message.kind);
     }
-    if (message.obstacleIndex !== 0) {
+    if (message.obstacleIndex !== undefined) {
       obj.obstacleIndex = Math.round(message.obstacleIndex);
     }
     if (message.timeS !== 0) {
@@ -2192,8 +2412,16 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
     if (message.segmentIndex !== 0) {
       obj.segmentIndex = Math.round(message.segmentIndex);
     }
-    if (message.excess !== 0) {
-      obj.excess = floatToJson(message.excess);
+    if (message.excessAmount?.$case === "excessMPerS") {
+      obj.excessMPerS = floatToJson(message.excessAmount.excessMPerS);
+    } else if (message.excessAmount?.$case === "excessRadPerS") {
+      obj.excessRadPerS = floatToJson(message.excessAmount.excessRadPerS);
+    } else if (message.excessAmount?.$case === "excessMPerS2") {
+      obj.excessMPerS2 = floatToJson(message.excessAmount.excessMPerS2);
+    } else if (message.excessAmount?.$case === "excessM") {
+      obj.excessM = floatToJson(message.excessAmount.excessM);
+    } else if (message.excessAmount?.$case === "excessRelative") {
+      obj.excessRelative = floatToJson(message.excessAmount.excessRelative);
     }
     return obj;
   },
@@ -2204,10 +2432,41 @@ export const ConstraintViolation: MessageFns<ConstraintViolation> = {
   fromPartial(object: DeepPartial<ConstraintViolation>): ConstraintViolation {
     const message = createBaseConstraintViolation();
     message.kind = object.kind ?? 0;
-    message.obstacleIndex = object.obstacleIndex ?? 0;
+    message.obstacleIndex = object.obstacleIndex ?? undefined;
     message.timeS = object.timeS ?? 0;
     message.segmentIndex = object.segmentIndex ?? 0;
-    message.excess = object.excess ?? 0;
+    switch (object.excessAmount?.$case) {
+      case "excessMPerS": {
+        if (object.excessAmount?.excessMPerS !== undefined && object.excessAmount?.excessMPerS !== null) {
+          message.excessAmount = { $case: "excessMPerS", excessMPerS: object.excessAmount.excessMPerS };
+        }
+        break;
+      }
+      case "excessRadPerS": {
+        if (object.excessAmount?.excessRadPerS !== undefined && object.excessAmount?.excessRadPerS !== null) {
+          message.excessAmount = { $case: "excessRadPerS", excessRadPerS: object.excessAmount.excessRadPerS };
+        }
+        break;
+      }
+      case "excessMPerS2": {
+        if (object.excessAmount?.excessMPerS2 !== undefined && object.excessAmount?.excessMPerS2 !== null) {
+          message.excessAmount = { $case: "excessMPerS2", excessMPerS2: object.excessAmount.excessMPerS2 };
+        }
+        break;
+      }
+      case "excessM": {
+        if (object.excessAmount?.excessM !== undefined && object.excessAmount?.excessM !== null) {
+          message.excessAmount = { $case: "excessM", excessM: object.excessAmount.excessM };
+        }
+        break;
+      }
+      case "excessRelative": {
+        if (object.excessAmount?.excessRelative !== undefined && object.excessAmount?.excessRelative !== null) {
+          message.excessAmount = { $case: "excessRelative", excessRelative: object.excessAmount.excessRelative };
+        }
+        break;
+      }
+    }
     return message;
   },
 };
@@ -2364,12 +2623,12 @@ export const ObstacleClearance: MessageFns<ObstacleClearance> = {
 function createBasePlanReport(): PlanReport {
   return {
     cost: 0,
-    snapEnergy: 0,
+    snapEnergyM2PerS7: 0,
     iterations: 0,
-    maxHorizontalSpeedMps: 0,
-    maxVerticalSpeedMps: 0,
-    maxHeadingRateRadps: 0,
-    maxAccelerationMps2: 0,
+    maxHorizontalSpeedMPerS: 0,
+    maxVerticalSpeedMPerS: 0,
+    maxHeadingRateRadPerS: 0,
+    maxAccelerationMPerS2: 0,
     clearances: [],
     segmentDurationsS: [],
     totalDurationS: 0,
@@ -2381,23 +2640,23 @@ export const PlanReport: MessageFns<PlanReport> = {
     if (message.cost !== 0) {
       writer.uint32(9).double(message.cost);
     }
-    if (message.snapEnergy !== 0) {
-      writer.uint32(17).double(message.snapEnergy);
+    if (message.snapEnergyM2PerS7 !== 0) {
+      writer.uint32(97).double(message.snapEnergyM2PerS7);
     }
     if (message.iterations !== 0) {
       writer.uint32(32).uint32(message.iterations);
     }
-    if (message.maxHorizontalSpeedMps !== 0) {
-      writer.uint32(41).double(message.maxHorizontalSpeedMps);
+    if (message.maxHorizontalSpeedMPerS !== 0) {
+      writer.uint32(41).double(message.maxHorizontalSpeedMPerS);
     }
-    if (message.maxVerticalSpeedMps !== 0) {
-      writer.uint32(49).double(message.maxVerticalSpeedMps);
+    if (message.maxVerticalSpeedMPerS !== 0) {
+      writer.uint32(49).double(message.maxVerticalSpeedMPerS);
     }
-    if (message.maxHeadingRateRadps !== 0) {
-      writer.uint32(57).double(message.maxHeadingRateRadps);
+    if (message.maxHeadingRateRadPerS !== 0) {
+      writer.uint32(57).double(message.maxHeadingRateRadPerS);
     }
-    if (message.maxAccelerationMps2 !== 0) {
-      writer.uint32(65).double(message.maxAccelerationMps2);
+    if (message.maxAccelerationMPerS2 !== 0) {
+      writer.uint32(65).double(message.maxAccelerationMPerS2);
     }
     for (const v of message.clearances) {
       ObstacleClearance.encode(v!, writer.uint32(74).fork()).join();
@@ -2436,12 +2695,12 @@ export const PlanReport: MessageFns<PlanReport> = {
             message.cost = reader.double();
             continue;
           }
-          case 2: {
-            if (tag !== 17) {
+          case 12: {
+            if (tag !== 97) {
               break;
             }
 
-            message.snapEnergy = reader.double();
+            message.snapEnergyM2PerS7 = reader.double();
             continue;
           }
           case 4: {
@@ -2457,7 +2716,7 @@ export const PlanReport: MessageFns<PlanReport> = {
               break;
             }
 
-            message.maxHorizontalSpeedMps = reader.double();
+            message.maxHorizontalSpeedMPerS = reader.double();
             continue;
           }
           case 6: {
@@ -2465,7 +2724,7 @@ export const PlanReport: MessageFns<PlanReport> = {
               break;
             }
 
-            message.maxVerticalSpeedMps = reader.double();
+            message.maxVerticalSpeedMPerS = reader.double();
             continue;
           }
           case 7: {
@@ -2473,7 +2732,7 @@ export const PlanReport: MessageFns<PlanReport> = {
               break;
             }
 
-            message.maxHeadingRateRadps = reader.double();
+            message.maxHeadingRateRadPerS = reader.double();
             continue;
           }
           case 8: {
@@ -2481,7 +2740,7 @@ export const PlanReport: MessageFns<PlanReport> = {
               break;
             }
 
-            message.maxAccelerationMps2 = reader.double();
+            message.maxAccelerationMPerS2 = reader.double();
             continue;
           }
           case 9: {
@@ -2533,31 +2792,31 @@ export const PlanReport: MessageFns<PlanReport> = {
   fromJSON(object: any): PlanReport {
     return {
       cost: isSet(object.cost) ? globalThis.Number(object.cost) : 0,
-      snapEnergy: isSet(object.snapEnergy)
-        ? globalThis.Number(object.snapEnergy)
-        : isSet(object.snap_energy)
-        ? globalThis.Number(object.snap_energy)
+      snapEnergyM2PerS7: isSet(object.snapEnergyM2PerS7)
+        ? globalThis.Number(object.snapEnergyM2PerS7)
+        : isSet(object.snap_energy_m2_per_s7)
+        ? globalThis.Number(object.snap_energy_m2_per_s7)
         : 0,
       iterations: isSet(object.iterations) ? globalThis.Number(object.iterations) : 0,
-      maxHorizontalSpeedMps: isSet(object.maxHorizontalSpeedMps)
-        ? globalThis.Number(object.maxHorizontalSpeedMps)
-        : isSet(object.max_horizontal_speed_mps)
-        ? globalThis.Number(object.max_horizontal_speed_mps)
+      maxHorizontalSpeedMPerS: isSet(object.maxHorizontalSpeedMPerS)
+        ? globalThis.Number(object.maxHorizontalSpeedMPerS)
+        : isSet(object.max_horizontal_speed_m_per_s)
+        ? globalThis.Number(object.max_horizontal_speed_m_per_s)
         : 0,
-      maxVerticalSpeedMps: isSet(object.maxVerticalSpeedMps)
-        ? globalThis.Number(object.maxVerticalSpeedMps)
-        : isSet(object.max_vertical_speed_mps)
-        ? globalThis.Number(object.max_vertical_speed_mps)
+      maxVerticalSpeedMPerS: isSet(object.maxVerticalSpeedMPerS)
+        ? globalThis.Number(object.maxVerticalSpeedMPerS)
+        : isSet(object.max_vertical_speed_m_per_s)
+        ? globalThis.Number(object.max_vertical_speed_m_per_s)
         : 0,
-      maxHeadingRateRadps: isSet(object.maxHeadingRateRadps)
-        ? globalThis.Number(object.maxHeadingRateRadps)
-        : isSet(object.max_heading_rate_radps)
-        ? globalThis.Number(object.max_heading_rate_radps)
+      maxHeadingRateRadPerS: isSet(object.maxHeadingRateRadPerS)
+        ? globalThis.Number(object.maxHeadingRateRadPerS)
+        : isSet(object.max_heading_rate_rad_per_s)
+        ? globalThis.Number(object.max_heading_rate_rad_per_s)
         : 0,
-      maxAccelerationMps2: isSet(object.maxAccelerationMps2)
-        ? globalThis.Number(object.maxAccelerationMps2)
-        : isSet(object.max_acceleration_mps2)
-        ? globalThis.Number(object.max_acceleration_mps2)
+      maxAccelerationMPerS2: isSet(object.maxAccelerationMPerS2)
+        ? globalThis.Number(object.maxAccelerationMPerS2)
+        : isSet(object.max_acceleration_m_per_s2)
+        ? globalThis.Number(object.max_acceleration_m_per_s2)
         : 0,
       clearances: globalThis.Array.isArray(object?.clearances)
         ? object.clearances.map((e: any) => ObstacleClearance.fromJSON(e))
@@ -2580,23 +2839,23 @@ export const PlanReport: MessageFns<PlanReport> = {
     if (message.cost !== 0) {
       obj.cost = floatToJson(message.cost);
     }
-    if (message.snapEnergy !== 0) {
-      obj.snapEnergy = floatToJson(message.snapEnergy);
+    if (message.snapEnergyM2PerS7 !== 0) {
+      obj.snapEnergyM2PerS7 = floatToJson(message.snapEnergyM2PerS7);
     }
     if (message.iterations !== 0) {
       obj.iterations = Math.round(message.iterations);
     }
-    if (message.maxHorizontalSpeedMps !== 0) {
-      obj.maxHorizontalSpeedMps = floatToJson(message.maxHorizontalSpeedMps);
+    if (message.maxHorizontalSpeedMPerS !== 0) {
+      obj.maxHorizontalSpeedMPerS = floatToJson(message.maxHorizontalSpeedMPerS);
     }
-    if (message.maxVerticalSpeedMps !== 0) {
-      obj.maxVerticalSpeedMps = floatToJson(message.maxVerticalSpeedMps);
+    if (message.maxVerticalSpeedMPerS !== 0) {
+      obj.maxVerticalSpeedMPerS = floatToJson(message.maxVerticalSpeedMPerS);
     }
-    if (message.maxHeadingRateRadps !== 0) {
-      obj.maxHeadingRateRadps = floatToJson(message.maxHeadingRateRadps);
+    if (message.maxHeadingRateRadPerS !== 0) {
+      obj.maxHeadingRateRadPerS = floatToJson(message.maxHeadingRateRadPerS);
     }
-    if (message.maxAccelerationMps2 !== 0) {
-      obj.maxAccelerationMps2 = floatToJson(message.maxAccelerationMps2);
+    if (message.maxAccelerationMPerS2 !== 0) {
+      obj.maxAccelerationMPerS2 = floatToJson(message.maxAccelerationMPerS2);
     }
     if (message.clearances?.length) {
       obj.clearances = message.clearances.map((e) => ObstacleClearance.toJSON(e));
@@ -2616,12 +2875,12 @@ export const PlanReport: MessageFns<PlanReport> = {
   fromPartial(object: DeepPartial<PlanReport>): PlanReport {
     const message = createBasePlanReport();
     message.cost = object.cost ?? 0;
-    message.snapEnergy = object.snapEnergy ?? 0;
+    message.snapEnergyM2PerS7 = object.snapEnergyM2PerS7 ?? 0;
     message.iterations = object.iterations ?? 0;
-    message.maxHorizontalSpeedMps = object.maxHorizontalSpeedMps ?? 0;
-    message.maxVerticalSpeedMps = object.maxVerticalSpeedMps ?? 0;
-    message.maxHeadingRateRadps = object.maxHeadingRateRadps ?? 0;
-    message.maxAccelerationMps2 = object.maxAccelerationMps2 ?? 0;
+    message.maxHorizontalSpeedMPerS = object.maxHorizontalSpeedMPerS ?? 0;
+    message.maxVerticalSpeedMPerS = object.maxVerticalSpeedMPerS ?? 0;
+    message.maxHeadingRateRadPerS = object.maxHeadingRateRadPerS ?? 0;
+    message.maxAccelerationMPerS2 = object.maxAccelerationMPerS2 ?? 0;
     message.clearances = object.clearances?.map((e) => ObstacleClearance.fromPartial(e)) || [];
     message.segmentDurationsS = object.segmentDurationsS?.map((e) => e) || [];
     message.totalDurationS = object.totalDurationS ?? 0;
@@ -2630,7 +2889,7 @@ export const PlanReport: MessageFns<PlanReport> = {
 };
 
 function createBasePlanTrajectoryResponse(): PlanTrajectoryResponse {
-  return { status: 0, reason: "", trajectory: undefined, report: undefined, violations: [] };
+  return { status: 0, reason: "", trajectory: undefined, report: undefined, violations: [], bestAttempt: undefined };
 }
 
 export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
@@ -2649,6 +2908,9 @@ export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
     }
     for (const v of message.violations) {
       ConstraintViolation.encode(v!, writer.uint32(42).fork()).join();
+    }
+    if (message.bestAttempt !== undefined) {
+      Trajectory.encode(message.bestAttempt, writer.uint32(50).fork()).join();
     }
     return writer;
   },
@@ -2706,6 +2968,14 @@ export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
             message.violations.push(ConstraintViolation.decode(reader, reader.uint32()));
             continue;
           }
+          case 6: {
+            if (tag !== 50) {
+              break;
+            }
+
+            message.bestAttempt = Trajectory.decode(reader, reader.uint32());
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -2727,6 +2997,11 @@ export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
       violations: globalThis.Array.isArray(object?.violations)
         ? object.violations.map((e: any) => ConstraintViolation.fromJSON(e))
         : [],
+      bestAttempt: isSet(object.bestAttempt)
+        ? Trajectory.fromJSON(object.bestAttempt)
+        : isSet(object.best_attempt)
+        ? Trajectory.fromJSON(object.best_attempt)
+        : undefined,
     };
   },
 
@@ -2747,6 +3022,9 @@ export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
     if (message.violations?.length) {
       obj.violations = message.violations.map((e) => ConstraintViolation.toJSON(e));
     }
+    if (message.bestAttempt !== undefined) {
+      obj.bestAttempt = Trajectory.toJSON(message.bestAttempt);
+    }
     return obj;
   },
 
@@ -2764,6 +3042,9 @@ export const PlanTrajectoryResponse: MessageFns<PlanTrajectoryResponse> = {
       ? PlanReport.fromPartial(object.report)
       : undefined;
     message.violations = object.violations?.map((e) => ConstraintViolation.fromPartial(e)) || [];
+    message.bestAttempt = (object.bestAttempt !== undefined && object.bestAttempt !== null)
+      ? Trajectory.fromPartial(object.bestAttempt)
+      : undefined;
     return message;
   },
 };

@@ -11,23 +11,26 @@ import {
   type ChannelCredentials,
   Client,
   type ClientOptions,
+  type ClientReadableStream,
   type ClientUnaryCall,
+  type handleServerStreamingCall,
   type handleUnaryCall,
   makeGenericClientConstructor,
   type Metadata,
   type ServiceError,
   type UntypedServiceImplementation,
 } from "@grpc/grpc-js";
-import { Quaternion, TrackingReport, Trajectory, Vector3, VehicleParameters } from "./common";
 import {
-  ControllerGains,
-  ControlMode,
-  controlModeFromJSON,
-  controlModeToJSON,
   OriginPolicy,
   originPolicyFromJSON,
   originPolicyToJSON,
-} from "./control";
+  Quaternion,
+  TrackingReport,
+  Trajectory,
+  Vector3,
+  VehicleParameters,
+} from "./common";
+import { ControllerGains, ControlMode, controlModeFromJSON, controlModeToJSON } from "./control";
 
 export const protobufPackage = "fwav.v1";
 
@@ -35,17 +38,63 @@ export const protobufFileName = "fwav/v1/simulation.proto";
 
 /** Closed-loop simulation with the in-process FWAV simulator. */
 
+/** Outcome of a simulated flight. */
+export enum SimulationStatus {
+  /** SIMULATION_STATUS_UNSPECIFIED - Never sent. */
+  SIMULATION_STATUS_UNSPECIFIED = 0,
+  /** SIMULATION_STATUS_COMPLETED - The flight ran to its end (stabilise, track, hold). */
+  SIMULATION_STATUS_COMPLETED = 1,
+  /**
+   * SIMULATION_STATUS_DIVERGED - The vehicle left the safe envelope (hit the ground or diverged) and the
+   * simulation stopped early; `reason` says how, `stopped_at_s` when.
+   */
+  SIMULATION_STATUS_DIVERGED = 2,
+  UNRECOGNIZED = -1,
+}
+
+export function simulationStatusFromJSON(object: any): SimulationStatus {
+  switch (object) {
+    case 0:
+    case "SIMULATION_STATUS_UNSPECIFIED":
+      return SimulationStatus.SIMULATION_STATUS_UNSPECIFIED;
+    case 1:
+    case "SIMULATION_STATUS_COMPLETED":
+      return SimulationStatus.SIMULATION_STATUS_COMPLETED;
+    case 2:
+    case "SIMULATION_STATUS_DIVERGED":
+      return SimulationStatus.SIMULATION_STATUS_DIVERGED;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return SimulationStatus.UNRECOGNIZED;
+  }
+}
+
+export function simulationStatusToJSON(object: SimulationStatus): string {
+  switch (object) {
+    case SimulationStatus.SIMULATION_STATUS_UNSPECIFIED:
+      return "SIMULATION_STATUS_UNSPECIFIED";
+    case SimulationStatus.SIMULATION_STATUS_COMPLETED:
+      return "SIMULATION_STATUS_COMPLETED";
+    case SimulationStatus.SIMULATION_STATUS_DIVERGED:
+      return "SIMULATION_STATUS_DIVERGED";
+    case SimulationStatus.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
 /** Disturbances and imperfections of the simulated flight. All default off. */
 export interface Disturbances {
   /** Steady wind, m/s, inertial frame. */
-  windMps?:
+  windMPerS?:
     | Vector3
     | undefined;
   /**
    * Gust amplitude (standard deviation of a first-order Gauss-Markov gust
    * per axis), m/s; >= 0.
    */
-  gustAmplitudeMps: number;
+  gustAmplitudeMPerS: number;
   /** Gust correlation time, s; > 0. Default 1. */
   gustTimeConstantS?:
     | number
@@ -122,10 +171,10 @@ export interface SimulateFlightRequest {
     | Vector3
     | undefined;
   /** Initial velocity, m/s, inertial frame. Default 0. */
-  initialVelocityMps?:
+  initialVelocityMPerS?:
     | Vector3
     | undefined;
-  /** Origin policy (as in TrackControl). */
+  /** Origin policy (as in TrackControl; ORIGIN_POLICY_FIXED is refused). */
   originPolicy: OriginPolicy;
   /** Rate of the returned trace, Hz; 0 for no trace. */
   traceRateHz: number;
@@ -157,29 +206,85 @@ export interface TraceSample {
   elevatorRad: number;
 }
 
-/** A closed-loop simulation answer. */
+/**
+ * A closed-loop simulation answer (the outcome pattern: status, reason,
+ * details).
+ */
 export interface SimulateFlightResponse {
-  /** Tracking errors over the tracking phase. */
+  /** Tracking errors over the tracking phase (up to the stop). */
   report?:
     | TrackingReport
     | undefined;
   /** The decimated trace (if trace_rate_hz > 0). */
   trace: TraceSample[];
-  /**
-   * True if the vehicle left the safe envelope (e.g. hit the ground or
-   * diverged) and the simulation stopped early.
-   */
-  diverged: boolean;
-  /** Why it diverged, if it did. */
+  /** Human-readable reason; empty when status is SIMULATION_STATUS_COMPLETED. */
   reason: string;
-  /** Wall-clock time of the simulation, s. */
-  wallTimeS: number;
+  /** Outcome. */
+  status: SimulationStatus;
+  /**
+   * Simulation time at which the flight stopped, s (the end of the flight
+   * when completed).
+   */
+  stoppedAtS: number;
+}
+
+/** A streaming simulation request. */
+export interface StreamSimulationRequest {
+  /** The simulation, as for SimulateFlight (trace_rate_hz > 0). */
+  request?:
+    | SimulateFlightRequest
+    | undefined;
+  /**
+   * Most trace samples per chunk; >= 1. Default (and upper bound): as many
+   * as fit in limits.max_stream_message_bytes.
+   */
+  samplesPerChunk?: number | undefined;
+}
+
+/** A chunk of consecutive trace samples. */
+export interface TraceChunk {
+  /** Index of the first sample of this chunk in the whole trace. */
+  firstIndex: number;
+  /** The samples in time order. */
+  samples: TraceSample[];
+}
+
+/**
+ * The last message of StreamSimulation: SimulateFlightResponse without the
+ * trace.
+ */
+export interface SimulationSummary {
+  /** Outcome. */
+  status: SimulationStatus;
+  /** Human-readable reason; empty when completed. */
+  reason: string;
+  /** Tracking errors over the tracking phase (up to the stop). */
+  report?:
+    | TrackingReport
+    | undefined;
+  /** Simulation time at which the flight stopped, s. */
+  stoppedAtS: number;
+  /** Number of trace samples sent in the chunks. */
+  sampleCount: number;
+}
+
+/** One message of StreamSimulation: chunks, then the summary. */
+export interface StreamSimulationResponse {
+  /** The message. */
+  message?:
+    | //
+    /** Some trace samples. */
+    { $case: "chunk"; chunk: TraceChunk }
+    | //
+    /** The summary; always the last message of a successful stream. */
+    { $case: "summary"; summary: SimulationSummary }
+    | undefined;
 }
 
 function createBaseDisturbances(): Disturbances {
   return {
-    windMps: undefined,
-    gustAmplitudeMps: 0,
+    windMPerS: undefined,
+    gustAmplitudeMPerS: 0,
     gustTimeConstantS: undefined,
     parameterMismatch: 0,
     positionNoiseM: 0,
@@ -190,11 +295,11 @@ function createBaseDisturbances(): Disturbances {
 
 export const Disturbances: MessageFns<Disturbances> = {
   encode(message: Disturbances, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
-    if (message.windMps !== undefined) {
-      Vector3.encode(message.windMps, writer.uint32(10).fork()).join();
+    if (message.windMPerS !== undefined) {
+      Vector3.encode(message.windMPerS, writer.uint32(10).fork()).join();
     }
-    if (message.gustAmplitudeMps !== 0) {
-      writer.uint32(17).double(message.gustAmplitudeMps);
+    if (message.gustAmplitudeMPerS !== 0) {
+      writer.uint32(17).double(message.gustAmplitudeMPerS);
     }
     if (message.gustTimeConstantS !== undefined) {
       writer.uint32(25).double(message.gustTimeConstantS);
@@ -232,7 +337,7 @@ export const Disturbances: MessageFns<Disturbances> = {
               break;
             }
 
-            message.windMps = Vector3.decode(reader, reader.uint32());
+            message.windMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 2: {
@@ -240,7 +345,7 @@ export const Disturbances: MessageFns<Disturbances> = {
               break;
             }
 
-            message.gustAmplitudeMps = reader.double();
+            message.gustAmplitudeMPerS = reader.double();
             continue;
           }
           case 3: {
@@ -297,15 +402,15 @@ export const Disturbances: MessageFns<Disturbances> = {
 
   fromJSON(object: any): Disturbances {
     return {
-      windMps: isSet(object.windMps)
-        ? Vector3.fromJSON(object.windMps)
-        : isSet(object.wind_mps)
-        ? Vector3.fromJSON(object.wind_mps)
+      windMPerS: isSet(object.windMPerS)
+        ? Vector3.fromJSON(object.windMPerS)
+        : isSet(object.wind_m_per_s)
+        ? Vector3.fromJSON(object.wind_m_per_s)
         : undefined,
-      gustAmplitudeMps: isSet(object.gustAmplitudeMps)
-        ? globalThis.Number(object.gustAmplitudeMps)
-        : isSet(object.gust_amplitude_mps)
-        ? globalThis.Number(object.gust_amplitude_mps)
+      gustAmplitudeMPerS: isSet(object.gustAmplitudeMPerS)
+        ? globalThis.Number(object.gustAmplitudeMPerS)
+        : isSet(object.gust_amplitude_m_per_s)
+        ? globalThis.Number(object.gust_amplitude_m_per_s)
         : 0,
       gustTimeConstantS: isSet(object.gustTimeConstantS)
         ? globalThis.Number(object.gustTimeConstantS)
@@ -337,11 +442,11 @@ export const Disturbances: MessageFns<Disturbances> = {
 
   toJSON(message: Disturbances): unknown {
     const obj: any = {};
-    if (message.windMps !== undefined) {
-      obj.windMps = Vector3.toJSON(message.windMps);
+    if (message.windMPerS !== undefined) {
+      obj.windMPerS = Vector3.toJSON(message.windMPerS);
     }
-    if (message.gustAmplitudeMps !== 0) {
-      obj.gustAmplitudeMps = floatToJson(message.gustAmplitudeMps);
+    if (message.gustAmplitudeMPerS !== 0) {
+      obj.gustAmplitudeMPerS = floatToJson(message.gustAmplitudeMPerS);
     }
     if (message.gustTimeConstantS !== undefined) {
       obj.gustTimeConstantS = floatToJson(message.gustTimeConstantS);
@@ -366,10 +471,10 @@ export const Disturbances: MessageFns<Disturbances> = {
   },
   fromPartial(object: DeepPartial<Disturbances>): Disturbances {
     const message = createBaseDisturbances();
-    message.windMps = (object.windMps !== undefined && object.windMps !== null)
-      ? Vector3.fromPartial(object.windMps)
+    message.windMPerS = (object.windMPerS !== undefined && object.windMPerS !== null)
+      ? Vector3.fromPartial(object.windMPerS)
       : undefined;
-    message.gustAmplitudeMps = object.gustAmplitudeMps ?? 0;
+    message.gustAmplitudeMPerS = object.gustAmplitudeMPerS ?? 0;
     message.gustTimeConstantS = object.gustTimeConstantS ?? undefined;
     message.parameterMismatch = object.parameterMismatch ?? 0;
     message.positionNoiseM = object.positionNoiseM ?? 0;
@@ -504,7 +609,7 @@ function createBaseSimulateFlightRequest(): SimulateFlightRequest {
     stabiliseDurationS: undefined,
     holdDurationS: undefined,
     initialPositionM: undefined,
-    initialVelocityMps: undefined,
+    initialVelocityMPerS: undefined,
     originPolicy: 0,
     traceRateHz: 0,
   };
@@ -542,8 +647,8 @@ export const SimulateFlightRequest: MessageFns<SimulateFlightRequest> = {
     if (message.initialPositionM !== undefined) {
       Vector3.encode(message.initialPositionM, writer.uint32(82).fork()).join();
     }
-    if (message.initialVelocityMps !== undefined) {
-      Vector3.encode(message.initialVelocityMps, writer.uint32(90).fork()).join();
+    if (message.initialVelocityMPerS !== undefined) {
+      Vector3.encode(message.initialVelocityMPerS, writer.uint32(90).fork()).join();
     }
     if (message.originPolicy !== 0) {
       writer.uint32(96).int32(message.originPolicy);
@@ -652,7 +757,7 @@ export const SimulateFlightRequest: MessageFns<SimulateFlightRequest> = {
               break;
             }
 
-            message.initialVelocityMps = Vector3.decode(reader, reader.uint32());
+            message.initialVelocityMPerS = Vector3.decode(reader, reader.uint32());
             continue;
           }
           case 12: {
@@ -711,10 +816,10 @@ export const SimulateFlightRequest: MessageFns<SimulateFlightRequest> = {
         : isSet(object.initial_position_m)
         ? Vector3.fromJSON(object.initial_position_m)
         : undefined,
-      initialVelocityMps: isSet(object.initialVelocityMps)
-        ? Vector3.fromJSON(object.initialVelocityMps)
-        : isSet(object.initial_velocity_mps)
-        ? Vector3.fromJSON(object.initial_velocity_mps)
+      initialVelocityMPerS: isSet(object.initialVelocityMPerS)
+        ? Vector3.fromJSON(object.initialVelocityMPerS)
+        : isSet(object.initial_velocity_m_per_s)
+        ? Vector3.fromJSON(object.initial_velocity_m_per_s)
         : undefined,
       originPolicy: isSet(object.originPolicy)
         ? originPolicyFromJSON(object.originPolicy)
@@ -761,8 +866,8 @@ export const SimulateFlightRequest: MessageFns<SimulateFlightRequest> = {
     if (message.initialPositionM !== undefined) {
       obj.initialPositionM = Vector3.toJSON(message.initialPositionM);
     }
-    if (message.initialVelocityMps !== undefined) {
-      obj.initialVelocityMps = Vector3.toJSON(message.initialVelocityMps);
+    if (message.initialVelocityMPerS !== undefined) {
+      obj.initialVelocityMPerS = Vector3.toJSON(message.initialVelocityMPerS);
     }
     if (message.originPolicy !== 0) {
       obj.originPolicy = originPolicyToJSON(message.originPolicy);
@@ -802,8 +907,8 @@ export const SimulateFlightRequest: MessageFns<SimulateFlightRequest> = {
     message.initialPositionM = (object.initialPositionM !== undefined && object.initialPositionM !== null)
       ? Vector3.fromPartial(object.initialPositionM)
       : undefined;
-    message.initialVelocityMps = (object.initialVelocityMps !== undefined && object.initialVelocityMps !== null)
-      ? Vector3.fromPartial(object.initialVelocityMps)
+    message.initialVelocityMPerS = (object.initialVelocityMPerS !== undefined && object.initialVelocityMPerS !== null)
+      ? Vector3.fromPartial(object.initialVelocityMPerS)
       : undefined;
     message.originPolicy = object.originPolicy ?? 0;
     message.traceRateHz = object.traceRateHz ?? 0;
@@ -1032,7 +1137,7 @@ export const TraceSample: MessageFns<TraceSample> = {
 };
 
 function createBaseSimulateFlightResponse(): SimulateFlightResponse {
-  return { report: undefined, trace: [], diverged: false, reason: "", wallTimeS: 0 };
+  return { report: undefined, trace: [], reason: "", status: 0, stoppedAtS: 0 };
 }
 
 export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
@@ -1043,14 +1148,14 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
     for (const v of message.trace) {
       TraceSample.encode(v!, writer.uint32(18).fork()).join();
     }
-    if (message.diverged !== false) {
-      writer.uint32(24).bool(message.diverged);
-    }
     if (message.reason !== "") {
       writer.uint32(34).string(message.reason);
     }
-    if (message.wallTimeS !== 0) {
-      writer.uint32(41).double(message.wallTimeS);
+    if (message.status !== 0) {
+      writer.uint32(48).int32(message.status);
+    }
+    if (message.stoppedAtS !== 0) {
+      writer.uint32(57).double(message.stoppedAtS);
     }
     return writer;
   },
@@ -1084,14 +1189,6 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
             message.trace.push(TraceSample.decode(reader, reader.uint32()));
             continue;
           }
-          case 3: {
-            if (tag !== 24) {
-              break;
-            }
-
-            message.diverged = reader.bool();
-            continue;
-          }
           case 4: {
             if (tag !== 34) {
               break;
@@ -1100,12 +1197,20 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
             message.reason = reader.string();
             continue;
           }
-          case 5: {
-            if (tag !== 41) {
+          case 6: {
+            if (tag !== 48) {
               break;
             }
 
-            message.wallTimeS = reader.double();
+            message.status = reader.int32() as any;
+            continue;
+          }
+          case 7: {
+            if (tag !== 57) {
+              break;
+            }
+
+            message.stoppedAtS = reader.double();
             continue;
           }
         }
@@ -1124,12 +1229,12 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
     return {
       report: isSet(object.report) ? TrackingReport.fromJSON(object.report) : undefined,
       trace: globalThis.Array.isArray(object?.trace) ? object.trace.map((e: any) => TraceSample.fromJSON(e)) : [],
-      diverged: isSet(object.diverged) ? globalThis.Boolean(object.diverged) : false,
       reason: isSet(object.reason) ? globalThis.String(object.reason) : "",
-      wallTimeS: isSet(object.wallTimeS)
-        ? globalThis.Number(object.wallTimeS)
-        : isSet(object.wall_time_s)
-        ? globalThis.Number(object.wall_time_s)
+      status: isSet(object.status) ? simulationStatusFromJSON(object.status) : 0,
+      stoppedAtS: isSet(object.stoppedAtS)
+        ? globalThis.Number(object.stoppedAtS)
+        : isSet(object.stopped_at_s)
+        ? globalThis.Number(object.stopped_at_s)
         : 0,
     };
   },
@@ -1142,14 +1247,14 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
     if (message.trace?.length) {
       obj.trace = message.trace.map((e) => TraceSample.toJSON(e));
     }
-    if (message.diverged !== false) {
-      obj.diverged = message.diverged;
-    }
     if (message.reason !== "") {
       obj.reason = message.reason;
     }
-    if (message.wallTimeS !== 0) {
-      obj.wallTimeS = floatToJson(message.wallTimeS);
+    if (message.status !== 0) {
+      obj.status = simulationStatusToJSON(message.status);
+    }
+    if (message.stoppedAtS !== 0) {
+      obj.stoppedAtS = floatToJson(message.stoppedAtS);
     }
     return obj;
   },
@@ -1163,9 +1268,433 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
       ? TrackingReport.fromPartial(object.report)
       : undefined;
     message.trace = object.trace?.map((e) => TraceSample.fromPartial(e)) || [];
-    message.diverged = object.diverged ?? false;
     message.reason = object.reason ?? "";
-    message.wallTimeS = object.wallTimeS ?? 0;
+    message.status = object.status ?? 0;
+    message.stoppedAtS = object.stoppedAtS ?? 0;
+    return message;
+  },
+};
+
+function createBaseStreamSimulationRequest(): StreamSimulationRequest {
+  return { request: undefined, samplesPerChunk: undefined };
+}
+
+export const StreamSimulationRequest: MessageFns<StreamSimulationRequest> = {
+  encode(message: StreamSimulationRequest, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.request !== undefined) {
+      SimulateFlightRequest.encode(message.request, writer.uint32(10).fork()).join();
+    }
+    if (message.samplesPerChunk !== undefined) {
+      writer.uint32(16).uint32(message.samplesPerChunk);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): StreamSimulationRequest {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseStreamSimulationRequest();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 10) {
+              break;
+            }
+
+            message.request = SimulateFlightRequest.decode(reader, reader.uint32());
+            continue;
+          }
+          case 2: {
+            if (tag !== 16) {
+              break;
+            }
+
+            message.samplesPerChunk = reader.uint32();
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): StreamSimulationRequest {
+    return {
+      request: isSet(object.request) ? SimulateFlightRequest.fromJSON(object.request) : undefined,
+      samplesPerChunk: isSet(object.samplesPerChunk)
+        ? globalThis.Number(object.samplesPerChunk)
+        : isSet(object.samples_per_chunk)
+        ? globalThis.Number(object.samples_per_chunk)
+        : undefined,
+    };
+  },
+
+  toJSON(message: StreamSimulationRequest): unknown {
+    const obj: any = {};
+    if (message.request !== undefined) {
+      obj.request = SimulateFlightRequest.toJSON(message.request);
+    }
+    if (message.samplesPerChunk !== undefined) {
+      obj.samplesPerChunk = Math.round(message.samplesPerChunk);
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<StreamSimulationRequest>): StreamSimulationRequest {
+    return StreamSimulationRequest.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<StreamSimulationRequest>): StreamSimulationRequest {
+    const message = createBaseStreamSimulationRequest();
+    message.request = (object.request !== undefined && object.request !== null)
+      ? SimulateFlightRequest.fromPartial(object.request)
+      : undefined;
+    message.samplesPerChunk = object.samplesPerChunk ?? undefined;
+    return message;
+  },
+};
+
+function createBaseTraceChunk(): TraceChunk {
+  return { firstIndex: 0, samples: [] };
+}
+
+export const TraceChunk: MessageFns<TraceChunk> = {
+  encode(message: TraceChunk, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.firstIndex !== 0) {
+      writer.uint32(8).uint64(message.firstIndex);
+    }
+    for (const v of message.samples) {
+      TraceSample.encode(v!, writer.uint32(18).fork()).join();
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): TraceChunk {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseTraceChunk();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.firstIndex = longToNumber(reader.uint64());
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.samples.push(TraceSample.decode(reader, reader.uint32()));
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): TraceChunk {
+    return {
+      firstIndex: isSet(object.firstIndex)
+        ? globalThis.Number(object.firstIndex)
+        : isSet(object.first_index)
+        ? globalThis.Number(object.first_index)
+        : 0,
+      samples: globalThis.Array.isArray(object?.samples) ? object.samples.map((e: any) => TraceSample.fromJSON(e)) : [],
+    };
+  },
+
+  toJSON(message: TraceChunk): unknown {
+    const obj: any = {};
+    if (message.firstIndex !== 0) {
+      obj.firstIndex = Math.round(message.firstIndex);
+    }
+    if (message.samples?.length) {
+      obj.samples = message.samples.map((e) => TraceSample.toJSON(e));
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<TraceChunk>): TraceChunk {
+    return TraceChunk.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<TraceChunk>): TraceChunk {
+    const message = createBaseTraceChunk();
+    message.firstIndex = object.firstIndex ?? 0;
+    message.samples = object.samples?.map((e) => TraceSample.fromPartial(e)) || [];
+    return message;
+  },
+};
+
+function createBaseSimulationSummary(): SimulationSummary {
+  return { status: 0, reason: "", report: undefined, stoppedAtS: 0, sampleCount: 0 };
+}
+
+export const SimulationSummary: MessageFns<SimulationSummary> = {
+  encode(message: SimulationSummary, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.status !== 0) {
+      writer.uint32(8).int32(message.status);
+    }
+    if (message.reason !== "") {
+      writer.uint32(18).string(message.reason);
+    }
+    if (message.report !== undefined) {
+      TrackingReport.encode(message.report, writer.uint32(26).fork()).join();
+    }
+    if (message.stoppedAtS !== 0) {
+      writer.uint32(33).double(message.stoppedAtS);
+    }
+    if (message.sampleCount !== 0) {
+      writer.uint32(40).uint64(message.sampleCount);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): SimulationSummary {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseSimulationSummary();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.status = reader.int32() as any;
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.reason = reader.string();
+            continue;
+          }
+          case 3: {
+            if (tag !== 26) {
+              break;
+            }
+
+            message.report = TrackingReport.decode(reader, reader.uint32());
+            continue;
+          }
+          case 4: {
+            if (tag !== 33) {
+              break;
+            }
+
+            message.stoppedAtS = reader.double();
+            continue;
+          }
+          case 5: {
+            if (tag !== 40) {
+              break;
+            }
+
+            message.sampleCount = longToNumber(reader.uint64());
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): SimulationSummary {
+    return {
+      status: isSet(object.status) ? simulationStatusFromJSON(object.status) : 0,
+      reason: isSet(object.reason) ? globalThis.String(object.reason) : "",
+      report: isSet(object.report) ? TrackingReport.fromJSON(object.report) : undefined,
+      stoppedAtS: isSet(object.stoppedAtS)
+        ? globalThis.Number(object.stoppedAtS)
+        : isSet(object.stopped_at_s)
+        ? globalThis.Number(object.stopped_at_s)
+        : 0,
+      sampleCount: isSet(object.sampleCount)
+        ? globalThis.Number(object.sampleCount)
+        : isSet(object.sample_count)
+        ? globalThis.Number(object.sample_count)
+        : 0,
+    };
+  },
+
+  toJSON(message: SimulationSummary): unknown {
+    const obj: any = {};
+    if (message.status !== 0) {
+      obj.status = simulationStatusToJSON(message.status);
+    }
+    if (message.reason !== "") {
+      obj.reason = message.reason;
+    }
+    if (message.report !== undefined) {
+      obj.report = TrackingReport.toJSON(message.report);
+    }
+    if (message.stoppedAtS !== 0) {
+      obj.stoppedAtS = floatToJson(message.stoppedAtS);
+    }
+    if (message.sampleCount !== 0) {
+      obj.sampleCount = Math.round(message.sampleCount);
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<SimulationSummary>): SimulationSummary {
+    return SimulationSummary.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<SimulationSummary>): SimulationSummary {
+    const message = createBaseSimulationSummary();
+    message.status = object.status ?? 0;
+    message.reason = object.reason ?? "";
+    message.report = (object.report !== undefined && object.report !== null)
+      ? TrackingReport.fromPartial(object.report)
+      : undefined;
+    message.stoppedAtS = object.stoppedAtS ?? 0;
+    message.sampleCount = object.sampleCount ?? 0;
+    return message;
+  },
+};
+
+function createBaseStreamSimulationResponse(): StreamSimulationResponse {
+  return { message: undefined };
+}
+
+export const StreamSimulationResponse: MessageFns<StreamSimulationResponse> = {
+  encode(message: StreamSimulationResponse, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    switch (message.message?.$case) {
+      case "chunk":
+        TraceChunk.encode(message.message.chunk, writer.uint32(10).fork()).join();
+        break;
+      case "summary":
+        SimulationSummary.encode(message.message.summary, writer.uint32(18).fork()).join();
+        break;
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): StreamSimulationResponse {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseStreamSimulationResponse();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 10) {
+              break;
+            }
+
+            message.message = { $case: "chunk", chunk: TraceChunk.decode(reader, reader.uint32()) };
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.message = { $case: "summary", summary: SimulationSummary.decode(reader, reader.uint32()) };
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): StreamSimulationResponse {
+    return {
+      message: isSet(object.chunk)
+        ? { $case: "chunk", chunk: TraceChunk.fromJSON(object.chunk) }
+        : isSet(object.summary)
+        ? { $case: "summary", summary: SimulationSummary.fromJSON(object.summary) }
+        : undefined,
+    };
+  },
+
+  toJSON(message: StreamSimulationResponse): unknown {
+    const obj: any = {};
+    if (message.message?.$case === "chunk") {
+      obj.chunk = TraceChunk.toJSON(message.message.chunk);
+    } else if (message.message?.$case === "summary") {
+      obj.summary = SimulationSummary.toJSON(message.message.summary);
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<StreamSimulationResponse>): StreamSimulationResponse {
+    return StreamSimulationResponse.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<StreamSimulationResponse>): StreamSimulationResponse {
+    const message = createBaseStreamSimulationResponse();
+    switch (object.message?.$case) {
+      case "chunk": {
+        if (object.message?.chunk !== undefined && object.message?.chunk !== null) {
+          message.message = { $case: "chunk", chunk: TraceChunk.fromPartial(object.message.chunk) };
+        }
+        break;
+      }
+      case "summary": {
+        if (object.message?.summary !== undefined && object.message?.summary !== null) {
+          message.message = { $case: "summary", summary: SimulationSummary.fromPartial(object.message.summary) };
+        }
+        break;
+      }
+    }
     return message;
   },
 };
@@ -1173,7 +1702,14 @@ export const SimulateFlightResponse: MessageFns<SimulateFlightResponse> = {
 /** Runs the simulator and the tracking controller in closed loop. */
 export type SimulationServiceService = typeof SimulationServiceService;
 export const SimulationServiceService = {
-  /** Simulates one flight and reports the tracking errors. */
+  /**
+   * Simulates one flight and reports the tracking errors. Deterministic: the
+   * same request (and seed) gives the same bytes; the wall-clock time of the
+   * simulation is in the response header `fwav-wall-time-s` (seconds,
+   * decimal text). The answer is at most limits.max_unary_response_bytes
+   * (4 MiB): a longer trace is refused up front with INVALID_ARGUMENT naming
+   * `trace_rate_hz`; use StreamSimulation for it.
+   */
   simulateFlight: {
     path: "/fwav.v1.SimulationService/SimulateFlight" as const,
     requestStream: false as const,
@@ -1185,15 +1721,51 @@ export const SimulationServiceService = {
       Buffer.from(SimulateFlightResponse.encode(value).finish()),
     responseDeserialize: (value: Buffer): SimulateFlightResponse => SimulateFlightResponse.decode(value),
   },
+  /**
+   * The same simulation as a server stream: chunks of the trace in time
+   * order (each message at most limits.max_stream_message_bytes), then one
+   * summary, last (the header `fwav-wall-time-s` comes as a trailer).
+   */
+  streamSimulation: {
+    path: "/fwav.v1.SimulationService/StreamSimulation" as const,
+    requestStream: false as const,
+    responseStream: true as const,
+    requestSerialize: (value: StreamSimulationRequest): Buffer =>
+      Buffer.from(StreamSimulationRequest.encode(value).finish()),
+    requestDeserialize: (value: Buffer): StreamSimulationRequest => StreamSimulationRequest.decode(value),
+    responseSerialize: (value: StreamSimulationResponse): Buffer =>
+      Buffer.from(StreamSimulationResponse.encode(value).finish()),
+    responseDeserialize: (value: Buffer): StreamSimulationResponse => StreamSimulationResponse.decode(value),
+  },
 } as const;
 
 export interface SimulationServiceServer extends UntypedServiceImplementation {
-  /** Simulates one flight and reports the tracking errors. */
+  /**
+   * Simulates one flight and reports the tracking errors. Deterministic: the
+   * same request (and seed) gives the same bytes; the wall-clock time of the
+   * simulation is in the response header `fwav-wall-time-s` (seconds,
+   * decimal text). The answer is at most limits.max_unary_response_bytes
+   * (4 MiB): a longer trace is refused up front with INVALID_ARGUMENT naming
+   * `trace_rate_hz`; use StreamSimulation for it.
+   */
   simulateFlight: handleUnaryCall<SimulateFlightRequest, SimulateFlightResponse>;
+  /**
+   * The same simulation as a server stream: chunks of the trace in time
+   * order (each message at most limits.max_stream_message_bytes), then one
+   * summary, last (the header `fwav-wall-time-s` comes as a trailer).
+   */
+  streamSimulation: handleServerStreamingCall<StreamSimulationRequest, StreamSimulationResponse>;
 }
 
 export interface SimulationServiceClient extends Client {
-  /** Simulates one flight and reports the tracking errors. */
+  /**
+   * Simulates one flight and reports the tracking errors. Deterministic: the
+   * same request (and seed) gives the same bytes; the wall-clock time of the
+   * simulation is in the response header `fwav-wall-time-s` (seconds,
+   * decimal text). The answer is at most limits.max_unary_response_bytes
+   * (4 MiB): a longer trace is refused up front with INVALID_ARGUMENT naming
+   * `trace_rate_hz`; use StreamSimulation for it.
+   */
   simulateFlight(
     request: SimulateFlightRequest,
     callback: (error: ServiceError | null, response: SimulateFlightResponse) => void,
@@ -1209,6 +1781,20 @@ export interface SimulationServiceClient extends Client {
     options: Partial<CallOptions>,
     callback: (error: ServiceError | null, response: SimulateFlightResponse) => void,
   ): ClientUnaryCall;
+  /**
+   * The same simulation as a server stream: chunks of the trace in time
+   * order (each message at most limits.max_stream_message_bytes), then one
+   * summary, last (the header `fwav-wall-time-s` comes as a trailer).
+   */
+  streamSimulation(
+    request: StreamSimulationRequest,
+    options?: Partial<CallOptions>,
+  ): ClientReadableStream<StreamSimulationResponse>;
+  streamSimulation(
+    request: StreamSimulationRequest,
+    metadata?: Metadata,
+    options?: Partial<CallOptions>,
+  ): ClientReadableStream<StreamSimulationResponse>;
 }
 
 export const SimulationServiceClient = makeGenericClientConstructor(
