@@ -9,8 +9,8 @@ from conftest import hover_trajectory, poly_eval, position_at
 from fwav_client import vec3
 from fwav_client.v1 import (
     common_pb2,
-    control_pb2,
     evaluation_pb2,
+    flatness_pb2,
     planning_pb2,
     simulation_pb2,
 )
@@ -94,6 +94,8 @@ def test_flatness_of_hover_needs_weight_as_thrust(client, info):
         assert_unimplemented("EvaluateFlatness", lambda: client.evaluate_flatness(traj, 10.0))
         return
     answer = client.evaluate_flatness(traj, 10.0)
+    assert answer.status == flatness_pb2.FLATNESS_STATUS_FEASIBLE, answer.reason
+    assert answer.reason == "" and not answer.feasibility.intervals
     times = [s.time_s for s in answer.samples]
     assert times == pytest.approx([k / 10 for k in range(21)])
     v = info.default_vehicle
@@ -134,7 +136,7 @@ def tracking_request(dz):
     return evaluation_pb2.EvaluateTrackingRequest(
         trajectory=line_trajectory(),
         samples=samples,
-        origin=evaluation_pb2.EVALUATION_ORIGIN_ABSOLUTE,
+        origin_policy=common_pb2.ORIGIN_POLICY_ABSOLUTE,
     )
 
 
@@ -172,7 +174,7 @@ def hover_simulation():
         stabilise_duration_s=0.5,
         hold_duration_s=0.5,
         initial_position_m=vec3(0, 0, 1),
-        origin_policy=control_pb2.ORIGIN_POLICY_ABSOLUTE,
+        origin_policy=common_pb2.ORIGIN_POLICY_ABSOLUTE,
         seed=7,
     )
 
@@ -183,7 +185,10 @@ def test_simulated_hover_stays_put(client):
         assert_unimplemented("SimulateFlight", lambda: client.simulate_flight(request))
         return
     answer = client.simulate_flight(request)
-    assert not answer.diverged, answer.reason
+    assert answer.status == simulation_pb2.SIMULATION_STATUS_COMPLETED, answer.reason
+    assert answer.reason == ""
+    # Stabilise 0.5 s + track 1 s + hold 0.5 s.
+    assert answer.stopped_at_s == pytest.approx(2.0, abs=1e-6)
     assert answer.report.sample_count > 0
     assert math.isfinite(answer.report.position.rms_m)
     assert answer.report.position.max_m < 0.5
@@ -196,3 +201,51 @@ def test_simulation_bad_trajectory_is_invalid_argument_with_field(client):
         assert_unimplemented("SimulateFlight", lambda: client.simulate_flight(request))
         return
     assert_invalid_argument(lambda: client.simulate_flight(request), "duration_s")
+
+
+# --- The revised shapes: boundary oneofs, best_attempt, unit-named excess -----
+
+EXCESS_MEMBER = {
+    planning_pb2.CONSTRAINT_KIND_HORIZONTAL_SPEED: "excess_m_per_s",
+    planning_pb2.CONSTRAINT_KIND_VERTICAL_SPEED: "excess_m_per_s",
+    planning_pb2.CONSTRAINT_KIND_HEADING_RATE: "excess_rad_per_s",
+    planning_pb2.CONSTRAINT_KIND_ACCELERATION: "excess_m_per_s2",
+    planning_pb2.CONSTRAINT_KIND_OBSTACLE: "excess_m",
+    planning_pb2.CONSTRAINT_KIND_EQUALITY: "excess_relative",
+}
+
+
+def test_plan_free_goal_velocity_is_a_oneof(client):
+    request = rest_to_rest_request()
+    request.goal.free_velocity.SetInParent()
+    assert request.goal.WhichOneof("velocity") == "free_velocity"
+    if not client.implements("PlanTrajectory"):
+        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
+        return
+    answer = client.plan(request)
+    assert answer.status == planning_pb2.PLAN_STATUS_OK, answer.reason
+    assert answer.HasField("trajectory") and not answer.HasField("best_attempt")
+    assert position_at(answer.trajectory, 4.0) == pytest.approx((2, 0, 1), abs=1e-6)
+    # Freeing the goal velocity changes the optimum (rest to rest fixes it to 0).
+    fixed = client.plan(rest_to_rest_request())
+    assert list(answer.trajectory.segments[0].x) != pytest.approx(list(fixed.trajectory.segments[0].x))
+
+
+def test_infeasible_plan_has_best_attempt_not_trajectory(client):
+    request = rest_to_rest_request()
+    # 2 m in 4 s cannot stay under 0.1 m/s.
+    request.limits.max_horizontal_speed_m_per_s = 0.1
+    if not client.implements("PlanTrajectory"):
+        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
+        return
+    answer = client.plan(request)
+    assert answer.status == planning_pb2.PLAN_STATUS_INFEASIBLE
+    assert answer.reason
+    assert not answer.HasField("trajectory"), "a non-OK answer must not carry a trajectory"
+    assert answer.HasField("best_attempt") and answer.best_attempt.segments
+    assert answer.violations
+    for v in answer.violations:
+        member = v.WhichOneof("excess_amount")
+        assert member in (None, EXCESS_MEMBER[v.kind]), (v.kind, member)
+    speed = [v for v in answer.violations if v.kind == planning_pb2.CONSTRAINT_KIND_HORIZONTAL_SPEED]
+    assert speed and speed[0].excess_m_per_s > 0

@@ -1,9 +1,16 @@
 """Python client for the fwav.v1 gRPC API.
 
 - :class:`FwavClient`: one channel to a ``fwav serve`` with helpers
-  (``server_info``, ``health``, ``plan``, ``plan_with_solve_time``, ``evaluate_flatness``,
-  ``simulate_flight``, ``evaluate_tracking``, ``track_control``) and the raw
-  generated stubs.
+  (``server_info``, ``supports``, ``health``, ``plan``,
+  ``plan_with_solve_time``, ``evaluate_flatness``, ``stream_flatness``,
+  ``collect_flatness``, ``simulate_flight``,
+  ``simulate_flight_with_wall_time``, ``stream_simulation``,
+  ``collect_simulation``, ``evaluate_tracking``, ``track_control``) and the
+  raw generated stubs.
+- :class:`ControlSession` (command ids and their ``ActionResult`` s),
+  :class:`SampleStream` (samples across chunks, then the summary),
+  :class:`FwavRpcError` (code, ``ErrorInfo`` reason/domain/metadata,
+  BadRequest field violations).
 - :mod:`fwav_client.v1`: the generated messages and stubs (grpcio-tools),
   e.g. ``fwav_client.v1.planning_pb2.PlanTrajectoryRequest``.
 
@@ -23,12 +30,16 @@ Example::
 
 from fwav_client.client import (
     ALL_RPCS,
+    ERROR_DOMAIN,
     SERVICES,
     SOLVE_TIME_HEADER,
+    WALL_TIME_HEADER,
     ControlSession,
     FieldViolation,
     FwavClient,
     FwavRpcError,
+    IncompleteStreamError,
+    SampleStream,
     SessionEnded,
     trajectory_from_json,
     vec3,
@@ -38,12 +49,16 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ALL_RPCS",
+    "ERROR_DOMAIN",
     "SERVICES",
     "SOLVE_TIME_HEADER",
+    "WALL_TIME_HEADER",
     "ControlSession",
     "FieldViolation",
     "FwavClient",
     "FwavRpcError",
+    "IncompleteStreamError",
+    "SampleStream",
     "SessionEnded",
     "trajectory_from_json",
     "vec3",

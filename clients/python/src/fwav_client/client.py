@@ -2,8 +2,12 @@
 
 Principal types: :class:`FwavClient` (one channel, every service),
 :class:`ControlSession` (a TrackControl stream in lock step: one state out,
-one command back) and :class:`FwavRpcError` (a failed call with its gRPC code
-and the ``google.rpc.BadRequest`` field violations the server attached).
+one command back; client commands carry ids and their ``ActionResult``
+acknowledgements are kept), :class:`SampleStream` (the samples of a
+StreamFlatness or StreamSimulation call across its chunks, then its summary)
+and :class:`FwavRpcError` (a failed call with its gRPC code, the
+``google.rpc.ErrorInfo`` reason and the ``google.rpc.BadRequest`` field
+violations the server attached).
 
 Units are SI and frames follow the API (inertial z up); see
 ``proto/fwav/v1/common.proto``.
@@ -14,7 +18,20 @@ from __future__ import annotations
 import json
 import queue
 from dataclasses import dataclass
-from typing import Any, Iterator, Mapping, Optional, Sequence, Tuple, Union
+from typing import (
+    Any,
+    Dict,
+    Generic,
+    Iterable,
+    Iterator,
+    List,
+    Mapping,
+    Optional,
+    Sequence,
+    Tuple,
+    TypeVar,
+    Union,
+)
 
 import grpc
 from google.protobuf import json_format
@@ -42,18 +59,27 @@ from fwav_client.v1 import (
 ALL_RPCS = (
     "fwav.v1.PlanningService/PlanTrajectory",
     "fwav.v1.FlatnessService/EvaluateFlatness",
+    "fwav.v1.FlatnessService/StreamFlatness",
     "fwav.v1.ControlService/TrackControl",
     "fwav.v1.SimulationService/SimulateFlight",
+    "fwav.v1.SimulationService/StreamSimulation",
     "fwav.v1.EvaluationService/EvaluateTracking",
     "fwav.v1.InfoService/GetServerInfo",
 )
 
-#: gRPC service names the server reports in grpc.health.v1.
 SOLVE_TIME_HEADER = "fwav-solve-time-s"
 """Response header of ``PlanTrajectory`` with the server's solve time in s
 (the answer itself is byte-identical for the same request, so the time
 travels beside it)."""
 
+WALL_TIME_HEADER = "fwav-wall-time-s"
+"""Response header of ``SimulateFlight`` (a trailer of ``StreamSimulation``)
+with the wall-clock time of the simulation in s."""
+
+ERROR_DOMAIN = "fwav.v1"
+"""``google.rpc.ErrorInfo.domain`` of every error the fwav server sends."""
+
+#: gRPC service names the server reports in grpc.health.v1.
 SERVICES = (
     "fwav.v1.PlanningService",
     "fwav.v1.FlatnessService",
@@ -84,6 +110,13 @@ class FwavRpcError(Exception):
         field_violations: the BadRequest field violations decoded from the
             ``grpc-status-details-bin`` trailer (empty when there are none).
         status: the decoded ``google.rpc.Status``, or None without details.
+        error_info: the decoded ``google.rpc.ErrorInfo``, or None.
+        reason: ``error_info.reason`` (e.g. ``"INVALID_FIELD"``, the name of
+            an ``ErrorReason`` value without its prefix); "" without one.
+        domain: ``error_info.domain`` (``"fwav.v1"`` from a fwav server); ""
+            without one.
+        metadata: ``error_info.metadata`` as a dict (e.g. ``{"features":
+            "a,b"}`` for ``UNKNOWN_FEATURE``); empty without one.
     """
 
     def __init__(
@@ -92,31 +125,74 @@ class FwavRpcError(Exception):
         message: str,
         field_violations: Sequence[FieldViolation] = (),
         status: Optional[status_pb2.Status] = None,
+        error_info: Optional[error_details_pb2.ErrorInfo] = None,
     ) -> None:
         super().__init__(f"{code.name}: {message}")
         self.code = code
         self.message = message
         self.field_violations = list(field_violations)
         self.status = status
+        self.error_info = error_info
+        self.reason: str = error_info.reason if error_info is not None else ""
+        self.domain: str = error_info.domain if error_info is not None else ""
+        self.metadata: Dict[str, str] = dict(error_info.metadata) if error_info is not None else {}
+
+    @property
+    def error_reason(self) -> "common_pb2.ErrorReason.ValueType":
+        """:attr:`reason` as an ``ErrorReason`` enum value; ``ERROR_REASON_UNSPECIFIED``
+        when there is none, it is not of the fwav.v1 domain, or it is a
+        reason this client does not know (enums are open: branch on
+        :attr:`code` then)."""
+        if self.domain != ERROR_DOMAIN or not self.reason:
+            return common_pb2.ERROR_REASON_UNSPECIFIED
+        try:
+            return common_pb2.ErrorReason.Value("ERROR_REASON_" + self.reason)
+        except ValueError:
+            return common_pb2.ERROR_REASON_UNSPECIFIED
+
+    @classmethod
+    def from_status(
+        cls, code: grpc.StatusCode, message: str, status: Optional[status_pb2.Status]
+    ) -> "FwavRpcError":
+        """Builds the error from a code, a message and a decoded
+        ``google.rpc.Status`` (its BadRequest and ErrorInfo details)."""
+        violations: List[FieldViolation] = []
+        error_info: Optional[error_details_pb2.ErrorInfo] = None
+        for any_detail in status.details if status is not None else ():
+            bad = error_details_pb2.BadRequest()
+            info = error_details_pb2.ErrorInfo()
+            if any_detail.Is(bad.DESCRIPTOR) and any_detail.Unpack(bad):
+                violations.extend(
+                    FieldViolation(v.field, v.description) for v in bad.field_violations
+                )
+            elif any_detail.Is(info.DESCRIPTOR) and any_detail.Unpack(info):
+                if error_info is None:
+                    error_info = info
+        return cls(code, message, violations, status, error_info)
 
     @classmethod
     def from_grpc(cls, err: grpc.RpcError) -> "FwavRpcError":
-        """Builds the error from a grpc call error, decoding its rich status."""
+        """Builds the error from a grpc call error, decoding its rich status
+        (``grpc-status-details-bin``: BadRequest, ErrorInfo)."""
         code = err.code() if hasattr(err, "code") else grpc.StatusCode.UNKNOWN
         message = err.details() if hasattr(err, "details") else str(err)
         trailers = err.trailing_metadata() if hasattr(err, "trailing_metadata") else None
         status = None
-        violations: list[FieldViolation] = []
         for key, value in trailers or ():
             if key == _DETAILS_KEY:
                 status = status_pb2.Status.FromString(value)
-                for any_detail in status.details:
-                    bad = error_details_pb2.BadRequest()
-                    if any_detail.Is(bad.DESCRIPTOR) and any_detail.Unpack(bad):
-                        violations.extend(
-                            FieldViolation(v.field, v.description) for v in bad.field_violations
-                        )
-        return cls(code, message or "", violations, status)
+        return cls.from_status(code, message or "", status)
+
+
+class IncompleteStreamError(FwavRpcError):
+    """A StreamFlatness or StreamSimulation call ended (with status OK)
+    without its summary, or its chunks did not follow each other (a gap in
+    ``first_index``, or a summary whose ``sample_count`` differs from the
+    samples received): the samples are not the whole answer. Its code is
+    ``INTERNAL``."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(grpc.StatusCode.INTERNAL, message)
 
 
 class SessionEnded(Exception):
@@ -147,6 +223,107 @@ def trajectory_from_json(source: Union[str, Mapping[str, Any]]) -> common_pb2.Tr
     return json_format.ParseDict(data, common_pb2.Trajectory())
 
 
+SampleT = TypeVar("SampleT")
+SummaryT = TypeVar("SummaryT")
+
+
+class SampleStream(Generic[SampleT, SummaryT], Iterator[SampleT]):
+    """The samples of a server stream of chunks followed by one summary
+    (``StreamFlatness``: ``FlatnessSample`` then ``FlatnessSummary``;
+    ``StreamSimulation``: ``TraceSample`` then ``SimulationSummary``).
+
+    Iterate it for the samples in time order, across chunks; once the
+    iteration is over, :attr:`summary` holds the summary. :meth:`collect`
+    does both. A stream that ends without a summary, or whose chunks leave a
+    gap, raises :class:`IncompleteStreamError`; a failed call raises
+    :class:`FwavRpcError`. Made by :meth:`FwavClient.stream_flatness` and
+    :meth:`FwavClient.stream_simulation`.
+    """
+
+    def __init__(self, call: Any, rpc: str) -> None:
+        self._call = call
+        self._rpc = rpc
+        self._gen = self._samples()
+        #: The summary, once the stream is over (None before).
+        self.summary: Optional[SummaryT] = None
+        #: Samples received so far.
+        self.sample_count = 0
+        #: Chunks received so far.
+        self.chunk_count = 0
+
+    def __iter__(self) -> "SampleStream[SampleT, SummaryT]":
+        return self
+
+    def __next__(self) -> SampleT:
+        return next(self._gen)
+
+    def _samples(self) -> Iterator[SampleT]:
+        try:
+            for msg in self._call:
+                kind = msg.WhichOneof("message")
+                if self.summary is not None:
+                    raise IncompleteStreamError(f"{self._rpc}: a {kind} after the summary")
+                if kind == "chunk":
+                    chunk = msg.chunk
+                    if chunk.first_index != self.sample_count:
+                        raise IncompleteStreamError(
+                            f"{self._rpc}: chunk {self.chunk_count} starts at sample "
+                            f"{chunk.first_index}, expected {self.sample_count}"
+                        )
+                    self.chunk_count += 1
+                    for sample in chunk.samples:
+                        self.sample_count += 1
+                        yield sample
+                elif kind == "summary":
+                    self.summary = msg.summary
+                # Anything else is a newer server's message: ignored.
+        except grpc.RpcError as e:
+            raise FwavRpcError.from_grpc(e) from e
+        if self.summary is None:
+            raise IncompleteStreamError(
+                f"{self._rpc}: the stream ended after {self.sample_count} samples "
+                f"in {self.chunk_count} chunks without a summary"
+            )
+        count = getattr(self.summary, "sample_count")
+        if count != self.sample_count:
+            raise IncompleteStreamError(
+                f"{self._rpc}: the summary counts {count} samples, "
+                f"{self.sample_count} were received"
+            )
+
+    def collect(self) -> Tuple[List[SampleT], SummaryT]:
+        """Reads the rest of the stream: the samples not yet iterated and the
+        summary."""
+        samples = list(self)
+        assert self.summary is not None  # _samples raises otherwise
+        return samples, self.summary
+
+    @property
+    def wall_time_s(self) -> Optional[float]:
+        """The :data:`WALL_TIME_HEADER` header or trailer in s, once the
+        stream is over (None if the server or a proxy did not send it)."""
+        found = None
+        for getter in ("initial_metadata", "trailing_metadata"):
+            fn = getattr(self._call, getter, None)
+            for key, value in (fn() if fn is not None else None) or ():
+                if key == WALL_TIME_HEADER:
+                    found = _parse_seconds(value)
+        return found
+
+    def cancel(self) -> None:
+        """Cancels the call (the remaining samples are not read)."""
+        cancel = getattr(self._call, "cancel", None)
+        if cancel is not None:
+            cancel()
+
+
+def _parse_seconds(value: Union[str, bytes]) -> Optional[float]:
+    try:
+        return float(value)
+    except ValueError:
+        return None
+
+
 class ControlSession:
     """One TrackControl stream, used in lock step.
 
@@ -156,6 +333,14 @@ class ControlSession:
     ``ActuatorCommand`` that answers it; :meth:`close` half-closes the stream
     and returns the server's ``SessionEnd``. Use it as a context manager.
     Not thread-safe: drive a session from one thread.
+
+    Client commands: :meth:`send_action` gives each ``ClientCommand`` a
+    ``command_id`` (1, 2, 3, ... unless one is given) and returns it. The
+    server acknowledges each with an ``ActionResult`` in the next message it
+    sends: the command answering the next state, or the ``SessionEnd``. The
+    session keeps every ``ActionResult`` it receives: :meth:`action_result`
+    looks one up by id, :attr:`action_results` lists them in arrival order,
+    :attr:`pending_actions` the ids not acknowledged yet.
     """
 
     _CLOSE = object()
@@ -169,6 +354,11 @@ class ControlSession:
     ) -> None:
         self._requests: "queue.Queue[object]" = queue.Queue()
         self._closed = False
+        self._last_command_id = 0
+        self._pending: Dict[int, "control_pb2.ClientAction.ValueType"] = {}
+        self._results: Dict[int, control_pb2.ActionResult] = {}
+        #: Every ``ActionResult`` received, in arrival order.
+        self.action_results: List[control_pb2.ActionResult] = []
         self.end: Optional[control_pb2.SessionEnd] = None
         self._requests.put(control_pb2.TrackControlRequest(start=start))
         self._call = stub.TrackControl(self._iter(), timeout=timeout_s, metadata=metadata)
@@ -182,6 +372,11 @@ class ControlSession:
         #: The server's ``SessionAccepted``.
         self.accepted: control_pb2.SessionAccepted = first.accepted
 
+    @property
+    def supported_features(self) -> List[str]:
+        """The features the server supports (``SessionAccepted.supported_features``)."""
+        return list(self.accepted.supported_features)
+
     def _iter(self) -> Iterator[control_pb2.TrackControlRequest]:
         while True:
             item = self._requests.get()
@@ -191,7 +386,7 @@ class ControlSession:
 
     def _next(self) -> control_pb2.TrackControlResponse:
         try:
-            return next(self._call)
+            msg = next(self._call)
         except StopIteration:
             self._finish()
             raise FwavRpcError(
@@ -200,6 +395,21 @@ class ControlSession:
         except grpc.RpcError as e:
             self._finish()
             raise FwavRpcError.from_grpc(e) from e
+        self._record(msg)
+        return msg
+
+    def _record(self, msg: control_pb2.TrackControlResponse) -> None:
+        kind = msg.WhichOneof("message")
+        if kind == "command":
+            results: Iterable[control_pb2.ActionResult] = msg.command.action_results
+        elif kind == "end":
+            results = msg.end.action_results
+        else:
+            return
+        for r in results:
+            self.action_results.append(r)
+            self._results[r.command_id] = r
+            self._pending.pop(r.command_id, None)
 
     def _finish(self) -> None:
         # Lets the request iterator (consumed on a grpc thread) return.
@@ -208,7 +418,9 @@ class ControlSession:
             self._requests.put(self._CLOSE)
 
     def send_state(self, state: control_pb2.VehicleState) -> control_pb2.ActuatorCommand:
-        """Sends one measured state and returns the command answering it.
+        """Sends one measured state and returns the command answering it
+        (its ``action_results`` acknowledge the actions sent since the
+        previous state; they are also kept, see :meth:`action_result`).
 
         Raises :class:`SessionEnded` if the server ends the session instead,
         and :class:`FwavRpcError` if the stream fails."""
@@ -225,18 +437,45 @@ class ControlSession:
             raise FwavRpcError(grpc.StatusCode.INTERNAL, f"expected a command, got {kind}")
         return msg.command
 
-    def send_action(self, action: "control_pb2.ClientAction.ValueType") -> None:
-        """Sends a ``ClientCommand`` (e.g. ``CLIENT_ACTION_BEGIN_TRACKING``);
-        it has no direct answer."""
+    def send_action(
+        self,
+        action: "control_pb2.ClientAction.ValueType",
+        *,
+        command_id: Optional[int] = None,
+    ) -> int:
+        """Sends a ``ClientCommand`` (e.g. ``CLIENT_ACTION_BEGIN_TRACKING``)
+        and returns its ``command_id``: ``command_id`` if given, else the
+        next of 1, 2, 3, ... Its ``ActionResult`` comes with the next
+        command (or the ``SessionEnd``): see :meth:`action_result`."""
         if self._closed:
             raise RuntimeError("session is closed")
+        if command_id is None:
+            self._last_command_id += 1
+            command_id = self._last_command_id
+        elif command_id < 0 or command_id >= 1 << 64:
+            raise ValueError(f"command_id {command_id} is not a uint64")
+        self._pending[command_id] = action
         self._requests.put(
-            control_pb2.TrackControlRequest(command=control_pb2.ClientCommand(action=action))
+            control_pb2.TrackControlRequest(
+                command=control_pb2.ClientCommand(action=action, command_id=command_id)
+            )
         )
+        return command_id
+
+    def action_result(self, command_id: int) -> Optional[control_pb2.ActionResult]:
+        """The ``ActionResult`` acknowledging ``command_id`` (the latest, if
+        the id was reused), or None if it has not arrived (yet)."""
+        return self._results.get(command_id)
+
+    @property
+    def pending_actions(self) -> List[int]:
+        """Ids of the commands sent and not acknowledged yet, in send order."""
+        return list(self._pending)
 
     def close(self) -> Optional[control_pb2.SessionEnd]:
         """Half-closes the stream and returns the server's ``SessionEnd``
-        (None if the server ended the stream without one)."""
+        (None if the server ended the stream without one); its
+        ``action_results`` are kept too."""
         if not self._closed:
             self._finish()
             while True:
@@ -246,6 +485,7 @@ class ControlSession:
                     break
                 except grpc.RpcError as e:
                     raise FwavRpcError.from_grpc(e) from e
+                self._record(msg)
                 if msg.WhichOneof("message") == "end":
                     self.end = msg.end
         return self.end
@@ -358,6 +598,11 @@ class FwavClient:
         names = self.server_info(refresh=False).implemented_rpcs
         return any(n == rpc or n.endswith("/" + rpc) for n in names)
 
+    def supports(self, feature: str) -> bool:
+        """Whether the server lists ``feature`` (e.g. ``"action_ack"``) in
+        ``GetServerInfo.supported_features`` (asked once, then cached)."""
+        return feature in self.server_info(refresh=False).supported_features
+
     def health(self, service: str = "") -> str:
         """grpc.health.v1 ``Check``; returns the status name (``SERVING``,
         ``NOT_SERVING``, ...). ``service`` empty: the server as a whole."""
@@ -394,26 +639,22 @@ class FwavClient:
             )
         except grpc.RpcError as e:
             raise FwavRpcError.from_grpc(e) from e
-        seconds = None
-        for key, value in call.initial_metadata() or ():
-            if key == SOLVE_TIME_HEADER:
-                try:
-                    seconds = float(value)
-                except ValueError:
-                    seconds = None
-        return response, seconds
+        return response, _header_seconds(call, SOLVE_TIME_HEADER)
 
-    def evaluate_flatness(
-        self,
-        trajectory: common_pb2.Trajectory,
-        rate_hz: float,
-        *,
-        vehicle: Optional[common_pb2.VehicleParameters] = None,
-        start_s: Optional[float] = None,
-        end_s: Optional[float] = None,
-    ) -> flatness_pb2.EvaluateFlatnessResponse:
-        """``EvaluateFlatness``: samples ``trajectory`` at ``rate_hz`` (Hz)
-        between ``start_s`` and ``end_s`` (s; default the whole trajectory)."""
+    @staticmethod
+    def _flatness_request(
+        trajectory: Union[common_pb2.Trajectory, flatness_pb2.EvaluateFlatnessRequest],
+        rate_hz: Optional[float],
+        vehicle: Optional[common_pb2.VehicleParameters],
+        start_s: Optional[float],
+        end_s: Optional[float],
+    ) -> flatness_pb2.EvaluateFlatnessRequest:
+        if isinstance(trajectory, flatness_pb2.EvaluateFlatnessRequest):
+            if rate_hz is not None or vehicle is not None or start_s is not None or end_s is not None:
+                raise TypeError("give a request or its parts, not both")
+            return trajectory
+        if rate_hz is None:
+            raise TypeError("rate_hz is required with a trajectory")
         sampling = flatness_pb2.Sampling(rate_hz=rate_hz)
         if start_s is not None:
             sampling.start_s = start_s
@@ -422,13 +663,100 @@ class FwavClient:
         request = flatness_pb2.EvaluateFlatnessRequest(trajectory=trajectory, sampling=sampling)
         if vehicle is not None:
             request.vehicle.CopyFrom(vehicle)
+        return request
+
+    def evaluate_flatness(
+        self,
+        trajectory: Union[common_pb2.Trajectory, flatness_pb2.EvaluateFlatnessRequest],
+        rate_hz: Optional[float] = None,
+        *,
+        vehicle: Optional[common_pb2.VehicleParameters] = None,
+        start_s: Optional[float] = None,
+        end_s: Optional[float] = None,
+    ) -> flatness_pb2.EvaluateFlatnessResponse:
+        """``EvaluateFlatness``: samples ``trajectory`` at ``rate_hz`` (Hz)
+        between ``start_s`` and ``end_s`` (s; default the whole trajectory).
+        Or pass a whole ``EvaluateFlatnessRequest``. The outcome is
+        ``status`` (``FLATNESS_STATUS_FEASIBLE`` or ``_INFEASIBLE``)."""
+        request = self._flatness_request(trajectory, rate_hz, vehicle, start_s, end_s)
         return self._unary(self.flatness.EvaluateFlatness, request)
+
+    def stream_flatness(
+        self,
+        trajectory: Union[common_pb2.Trajectory, flatness_pb2.EvaluateFlatnessRequest],
+        rate_hz: Optional[float] = None,
+        *,
+        vehicle: Optional[common_pb2.VehicleParameters] = None,
+        start_s: Optional[float] = None,
+        end_s: Optional[float] = None,
+        samples_per_chunk: Optional[int] = None,
+    ) -> "SampleStream[flatness_pb2.FlatnessSample, flatness_pb2.FlatnessSummary]":
+        """``StreamFlatness`` (for more samples than one ``EvaluateFlatness``
+        answer holds): the same arguments as :meth:`evaluate_flatness`.
+        Returns a :class:`SampleStream`: iterate it for the
+        ``FlatnessSample`` s, then read its ``summary``
+        (``FlatnessSummary``), or call ``collect()`` for both. The call's
+        deadline is the client's ``timeout_s`` for the whole stream."""
+        request = flatness_pb2.StreamFlatnessRequest(
+            request=self._flatness_request(trajectory, rate_hz, vehicle, start_s, end_s)
+        )
+        if samples_per_chunk is not None:
+            request.samples_per_chunk = samples_per_chunk
+        call = self.flatness.StreamFlatness(request, timeout=self.timeout_s, metadata=self.metadata)
+        return SampleStream(call, "StreamFlatness")
+
+    def collect_flatness(
+        self, *args: Any, **kwargs: Any
+    ) -> Tuple[List[flatness_pb2.FlatnessSample], flatness_pb2.FlatnessSummary]:
+        """:meth:`stream_flatness` read to its end: ``(samples, summary)``."""
+        return self.stream_flatness(*args, **kwargs).collect()
 
     def simulate_flight(
         self, request: simulation_pb2.SimulateFlightRequest
     ) -> simulation_pb2.SimulateFlightResponse:
-        """``SimulateFlight``."""
+        """``SimulateFlight``. The outcome is ``status``
+        (``SIMULATION_STATUS_COMPLETED`` or ``_DIVERGED``)."""
         return self._unary(self.simulation.SimulateFlight, request)
+
+    def simulate_flight_with_wall_time(
+        self, request: simulation_pb2.SimulateFlightRequest
+    ) -> Tuple[simulation_pb2.SimulateFlightResponse, Optional[float]]:
+        """:meth:`simulate_flight`, also returning the simulation's wall-clock
+        time in s (the :data:`WALL_TIME_HEADER` response header; ``None`` if
+        it is missing)."""
+        try:
+            response, call = self.simulation.SimulateFlight.with_call(
+                request, timeout=self.timeout_s, metadata=self.metadata
+            )
+        except grpc.RpcError as e:
+            raise FwavRpcError.from_grpc(e) from e
+        return response, _header_seconds(call, WALL_TIME_HEADER)
+
+    def stream_simulation(
+        self,
+        request: simulation_pb2.SimulateFlightRequest,
+        *,
+        samples_per_chunk: Optional[int] = None,
+    ) -> "SampleStream[simulation_pb2.TraceSample, simulation_pb2.SimulationSummary]":
+        """``StreamSimulation`` (``request.trace_rate_hz`` > 0): a
+        :class:`SampleStream` of the ``TraceSample`` s, then its ``summary``
+        (``SimulationSummary``); ``wall_time_s`` once it is over."""
+        streamed = simulation_pb2.StreamSimulationRequest(request=request)
+        if samples_per_chunk is not None:
+            streamed.samples_per_chunk = samples_per_chunk
+        call = self.simulation.StreamSimulation(
+            streamed, timeout=self.timeout_s, metadata=self.metadata
+        )
+        return SampleStream(call, "StreamSimulation")
+
+    def collect_simulation(
+        self,
+        request: simulation_pb2.SimulateFlightRequest,
+        *,
+        samples_per_chunk: Optional[int] = None,
+    ) -> Tuple[List[simulation_pb2.TraceSample], simulation_pb2.SimulationSummary]:
+        """:meth:`stream_simulation` read to its end: ``(trace, summary)``."""
+        return self.stream_simulation(request, samples_per_chunk=samples_per_chunk).collect()
 
     def evaluate_tracking(
         self, request: evaluation_pb2.EvaluateTrackingRequest
@@ -441,8 +769,29 @@ class FwavClient:
         start: control_pb2.SessionStart,
         *,
         timeout_s: Optional[float] = None,
+        required_features: Iterable[str] = (),
     ) -> ControlSession:
         """Opens a ``TrackControl`` session: sends ``start``, waits for
         ``SessionAccepted`` and returns the :class:`ControlSession`.
-        ``timeout_s`` bounds the whole session (default: none)."""
+        ``timeout_s`` bounds the whole session (default: none).
+        ``required_features`` (e.g. ``["action_ack"]``) are added to
+        ``start.required_features`` (``start`` itself is not changed): a
+        server that does not know one refuses the session with
+        ``INVALID_ARGUMENT``, ``FwavRpcError.reason`` ``"UNKNOWN_FEATURE"``
+        and the names in ``metadata["features"]``."""
+        extra = [f for f in required_features if f not in start.required_features]
+        if extra:
+            merged = control_pb2.SessionStart()
+            merged.CopyFrom(start)
+            merged.required_features.extend(dict.fromkeys(extra))
+            start = merged
         return ControlSession(self.control, start, timeout_s, self.metadata)
+
+
+def _header_seconds(call: Any, name: str) -> Optional[float]:
+    """A seconds-valued response header of a finished unary call."""
+    seconds = None
+    for key, value in call.initial_metadata() or ():
+        if key == name:
+            seconds = _parse_seconds(value)
+    return seconds
