@@ -1,7 +1,11 @@
 // Package fwavclient is a thin convenience layer over the generated fwav.v1
 // gRPC stubs (package fwavv1): one connection with every service client,
-// grpc.health.v1, the BadRequest field violations of a failed call, and a
-// lock-step helper for the TrackControl stream.
+// grpc.health.v1, the decoded status of a failed call (ParseError: the
+// google.rpc.ErrorInfo reason, domain and metadata and the BadRequest field
+// violations), the StreamFlatness and StreamSimulation samples across their
+// chunks with the summary (StreamFlatness, CollectFlatness,
+// StreamSimulation, CollectSimulation), and a lock-step helper for the
+// TrackControl stream with client command ids and their ActionResults.
 //
 // Units are SI and frames follow the API (inertial z up); see
 // proto/fwav/v1/common.proto.
@@ -17,16 +21,16 @@ import (
 	"errors"
 	"fmt"
 	"io"
+	"slices"
 	"strconv"
 	"strings"
 	"sync"
 
-	"google.golang.org/genproto/googleapis/rpc/errdetails"
 	"google.golang.org/grpc"
 	"google.golang.org/grpc/credentials/insecure"
 	healthpb "google.golang.org/grpc/health/grpc_health_v1"
 	"google.golang.org/grpc/metadata"
-	"google.golang.org/grpc/status"
+	"google.golang.org/protobuf/proto"
 
 	fwavv1 "github.com/fwav/fwav/clients/go/fwav/v1"
 )
@@ -36,8 +40,10 @@ import (
 var AllRPCs = []string{
 	"fwav.v1.PlanningService/PlanTrajectory",
 	"fwav.v1.FlatnessService/EvaluateFlatness",
+	"fwav.v1.FlatnessService/StreamFlatness",
 	"fwav.v1.ControlService/TrackControl",
 	"fwav.v1.SimulationService/SimulateFlight",
+	"fwav.v1.SimulationService/StreamSimulation",
 	"fwav.v1.EvaluationService/EvaluateTracking",
 	"fwav.v1.InfoService/GetServerInfo",
 }
@@ -126,13 +132,47 @@ func (c *Client) PlanWithSolveTime(ctx context.Context, req *fwavv1.PlanTrajecto
 	if err != nil {
 		return nil, 0, err
 	}
-	values := header.Get(SolveTimeHeader)
+	seconds, err := HeaderSeconds(header, SolveTimeHeader)
+	if err != nil {
+		return resp, 0, fmt.Errorf("%w: %v", ErrNoSolveTime, err)
+	}
+	return resp, seconds, nil
+}
+
+// WallTimeHeader is the SimulateFlight response header (a trailer of
+// StreamSimulation) with the simulation's wall-clock time in seconds.
+const WallTimeHeader = "fwav-wall-time-s"
+
+// ErrNoWallTime is returned (wrapped, with the response) by
+// SimulateWithWallTime when the answer carries no valid WallTimeHeader.
+var ErrNoWallTime = errors.New("fwavclient: no " + WallTimeHeader + " header in the answer")
+
+// HeaderSeconds reads a seconds-valued header such as SolveTimeHeader or
+// WallTimeHeader from md (e.g. caught with grpc.Header or grpc.Trailer).
+func HeaderSeconds(md metadata.MD, name string) (float64, error) {
+	values := md.Get(name)
 	if len(values) != 1 {
-		return resp, 0, ErrNoSolveTime
+		return 0, fmt.Errorf("fwavclient: %d values of %s", len(values), name)
 	}
 	seconds, err := strconv.ParseFloat(values[0], 64)
 	if err != nil {
-		return resp, 0, fmt.Errorf("%w: %q: %v", ErrNoSolveTime, values[0], err)
+		return 0, fmt.Errorf("fwavclient: %s: %q: %v", name, values[0], err)
+	}
+	return seconds, nil
+}
+
+// SimulateWithWallTime calls SimulateFlight and also returns the
+// simulation's wall-clock time in seconds, from the WallTimeHeader response
+// header. A diverged flight is an answer (its Status), not an error.
+func (c *Client) SimulateWithWallTime(ctx context.Context, req *fwavv1.SimulateFlightRequest, opts ...grpc.CallOption) (*fwavv1.SimulateFlightResponse, float64, error) {
+	var header metadata.MD
+	resp, err := c.Simulation.SimulateFlight(ctx, req, append(opts, grpc.Header(&header))...)
+	if err != nil {
+		return nil, 0, err
+	}
+	seconds, err := HeaderSeconds(header, WallTimeHeader)
+	if err != nil {
+		return resp, 0, fmt.Errorf("%w: %v", ErrNoWallTime, err)
 	}
 	return resp, seconds, nil
 }
@@ -170,6 +210,26 @@ func (c *Client) Implements(ctx context.Context, rpc string) (bool, error) {
 	return false, nil
 }
 
+// Supports reports whether the server lists feature (e.g. "action_ack") in
+// GetServerInfo.supported_features. It asks the server once.
+func (c *Client) Supports(ctx context.Context, feature string) (bool, error) {
+	c.mu.Lock()
+	info := c.info
+	c.mu.Unlock()
+	if info == nil {
+		var err error
+		if info, err = c.ServerInfo(ctx); err != nil {
+			return false, err
+		}
+	}
+	for _, f := range info.GetSupportedFeatures() {
+		if f == feature {
+			return true, nil
+		}
+	}
+	return false, nil
+}
+
 // HealthCheck calls grpc.health.v1 Check for service ("" for the server as
 // a whole) and returns its status.
 func (c *Client) HealthCheck(ctx context.Context, service string) (healthpb.HealthCheckResponse_ServingStatus, error) {
@@ -178,23 +238,6 @@ func (c *Client) HealthCheck(ctx context.Context, service string) (healthpb.Heal
 		return healthpb.HealthCheckResponse_UNKNOWN, err
 	}
 	return resp.GetStatus(), nil
-}
-
-// FieldViolations returns the google.rpc.BadRequest field violations carried
-// by a failed call's status details (the grpc-status-details-bin trailer);
-// nil when there are none.
-func FieldViolations(err error) []*errdetails.BadRequest_FieldViolation {
-	st, ok := status.FromError(err)
-	if !ok {
-		return nil
-	}
-	var out []*errdetails.BadRequest_FieldViolation
-	for _, d := range st.Details() {
-		if br, ok := d.(*errdetails.BadRequest); ok {
-			out = append(out, br.GetFieldViolations()...)
-		}
-	}
-	return out
 }
 
 // SessionEndedError is returned by ControlSession.SendState when the server
@@ -209,16 +252,53 @@ func (e *SessionEndedError) Error() string {
 
 // ControlSession is a TrackControl stream used in lock step: one state out,
 // the command answering it back. Not safe for concurrent use.
+//
+// Client commands: SendAction gives each ClientCommand a command id (1, 2,
+// 3, ...; SendActionWithID takes one) and returns it. The server
+// acknowledges each with an ActionResult in the next message it sends: the
+// command answering the next state, or the SessionEnd. The session keeps
+// every ActionResult it receives: ActionResult looks one up by id,
+// ActionResults lists them in arrival order, PendingActions the ids not yet
+// acknowledged.
 type ControlSession struct {
 	stream   grpc.BidiStreamingClient[fwavv1.TrackControlRequest, fwavv1.TrackControlResponse]
 	Accepted *fwavv1.SessionAccepted
 	End      *fwavv1.SessionEnd
-	closed   bool
+	// ActionResults are the ActionResults received, in arrival order.
+	ActionResults []*fwavv1.ActionResult
+	closed        bool
+	lastID        uint64
+	pending       []uint64
+	results       map[uint64]*fwavv1.ActionResult
 }
 
-// TrackControl opens a session: it sends start and waits for the server's
-// SessionAccepted. Cancel ctx to abandon the session.
-func (c *Client) TrackControl(ctx context.Context, start *fwavv1.SessionStart) (*ControlSession, error) {
+// SessionOption changes the SessionStart that TrackControl sends.
+type SessionOption func(*fwavv1.SessionStart)
+
+// RequireFeatures adds features (e.g. "action_ack") to
+// SessionStart.required_features: a server that does not know one refuses
+// the session with INVALID_ARGUMENT, ErrorInfo reason "UNKNOWN_FEATURE" and
+// the names in metadata "features".
+func RequireFeatures(features ...string) SessionOption {
+	return func(start *fwavv1.SessionStart) {
+		for _, f := range features {
+			if !slices.Contains(start.RequiredFeatures, f) {
+				start.RequiredFeatures = append(start.RequiredFeatures, f)
+			}
+		}
+	}
+}
+
+// TrackControl opens a session: it sends start (changed by opts on a copy;
+// start itself is not modified) and waits for the server's SessionAccepted.
+// Cancel ctx to abandon the session.
+func (c *Client) TrackControl(ctx context.Context, start *fwavv1.SessionStart, opts ...SessionOption) (*ControlSession, error) {
+	if len(opts) > 0 {
+		start = proto.Clone(start).(*fwavv1.SessionStart)
+		for _, o := range opts {
+			o(start)
+		}
+	}
 	stream, err := c.Control.TrackControl(ctx)
 	if err != nil {
 		return nil, err
@@ -236,11 +316,29 @@ func (c *Client) TrackControl(ctx context.Context, start *fwavv1.SessionStart) (
 	if accepted == nil {
 		return nil, fmt.Errorf("fwavclient: expected SessionAccepted, got %T", first.GetMessage())
 	}
-	return &ControlSession{stream: stream, Accepted: accepted}, nil
+	return &ControlSession{stream: stream, Accepted: accepted, results: map[uint64]*fwavv1.ActionResult{}}, nil
 }
 
-// SendState sends one measured state and returns the command answering it.
-// If the server ends the session instead, the error is a *SessionEndedError.
+func (s *ControlSession) record(msg *fwavv1.TrackControlResponse) {
+	var results []*fwavv1.ActionResult
+	if cmd := msg.GetCommand(); cmd != nil {
+		results = cmd.GetActionResults()
+	} else if end := msg.GetEnd(); end != nil {
+		results = end.GetActionResults()
+	}
+	for _, r := range results {
+		s.ActionResults = append(s.ActionResults, r)
+		s.results[r.GetCommandId()] = r
+		if i := slices.Index(s.pending, r.GetCommandId()); i >= 0 {
+			s.pending = slices.Delete(s.pending, i, i+1)
+		}
+	}
+}
+
+// SendState sends one measured state and returns the command answering it
+// (its ActionResults acknowledge the actions sent since the previous state;
+// they are also kept, see ActionResult). If the server ends the session
+// instead, the error is a *SessionEndedError.
 func (s *ControlSession) SendState(state *fwavv1.VehicleState) (*fwavv1.ActuatorCommand, error) {
 	if s.closed {
 		return nil, errors.New("fwavclient: session is closed")
@@ -253,6 +351,7 @@ func (s *ControlSession) SendState(state *fwavv1.VehicleState) (*fwavv1.Actuator
 	if err != nil {
 		return nil, err
 	}
+	s.record(msg)
 	if end := msg.GetEnd(); end != nil {
 		s.End, s.closed = end, true
 		return nil, &SessionEndedError{End: end}
@@ -264,19 +363,50 @@ func (s *ControlSession) SendState(state *fwavv1.VehicleState) (*fwavv1.Actuator
 	return cmd, nil
 }
 
-// SendAction sends a ClientCommand (e.g. CLIENT_ACTION_BEGIN_TRACKING); it
-// has no direct answer.
-func (s *ControlSession) SendAction(action fwavv1.ClientAction) error {
+// SendAction sends a ClientCommand (e.g. CLIENT_ACTION_BEGIN_TRACKING) with
+// the next command id (1, 2, 3, ...) and returns that id. Its ActionResult
+// comes with the next command or the SessionEnd (see ActionResult).
+func (s *ControlSession) SendAction(action fwavv1.ClientAction) (uint64, error) {
+	id := s.lastID + 1
+	if err := s.SendActionWithID(action, id); err != nil {
+		return 0, err
+	}
+	s.lastID = id
+	return id, nil
+}
+
+// SendActionWithID sends a ClientCommand with the given command id (not
+// taken from the automatic sequence).
+func (s *ControlSession) SendActionWithID(action fwavv1.ClientAction, id uint64) error {
 	if s.closed {
 		return errors.New("fwavclient: session is closed")
 	}
-	return s.stream.Send(&fwavv1.TrackControlRequest{Message: &fwavv1.TrackControlRequest_Command{
-		Command: &fwavv1.ClientCommand{Action: action},
+	err := s.stream.Send(&fwavv1.TrackControlRequest{Message: &fwavv1.TrackControlRequest_Command{
+		Command: &fwavv1.ClientCommand{Action: action, CommandId: id},
 	}})
+	if err != nil {
+		return err
+	}
+	s.pending = append(s.pending, id)
+	return nil
 }
 
+// ActionResult returns the ActionResult acknowledging command id (the
+// latest, if the id was reused) and whether it has arrived.
+func (s *ControlSession) ActionResult(id uint64) (*fwavv1.ActionResult, bool) {
+	r, ok := s.results[id]
+	return r, ok
+}
+
+// PendingActions returns the ids of the commands sent and not acknowledged
+// yet, in send order.
+func (s *ControlSession) PendingActions() []uint64 { return slices.Clone(s.pending) }
+
+// SupportedFeatures returns SessionAccepted.supported_features.
+func (s *ControlSession) SupportedFeatures() []string { return s.Accepted.GetSupportedFeatures() }
+
 // Close half-closes the stream and returns the server's SessionEnd (nil if
-// the stream ended without one).
+// the stream ended without one); its ActionResults are kept too.
 func (s *ControlSession) Close() (*fwavv1.SessionEnd, error) {
 	if s.closed {
 		return s.End, nil
@@ -293,6 +423,7 @@ func (s *ControlSession) Close() (*fwavv1.SessionEnd, error) {
 		if err != nil {
 			return s.End, err
 		}
+		s.record(msg)
 		if end := msg.GetEnd(); end != nil {
 			s.End = end
 		}

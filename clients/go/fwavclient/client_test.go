@@ -328,6 +328,9 @@ func TestFlatnessOfHover(t *testing.T) {
 	}
 	v := info.GetDefaultVehicle()
 	weight := v.GetMassKg() * v.GetGravityMPerS2()
+	if resp.GetStatus() != fwavv1.FlatnessStatus_FLATNESS_STATUS_FEASIBLE || resp.GetReason() != "" || len(resp.GetFeasibility().GetIntervals()) != 0 {
+		t.Errorf("hover: status %v (%s), intervals %v", resp.GetStatus(), resp.GetReason(), resp.GetFeasibility().GetIntervals())
+	}
 	samples := resp.GetSamples()
 	if len(samples) != 21 {
 		t.Fatalf("%d samples, want 21 (0..2 s at 10 Hz)", len(samples))
@@ -370,7 +373,7 @@ func TestTrackingKnownOffset(t *testing.T) {
 		Trajectory: &fwavv1.Trajectory{Segments: []*fwavv1.PolynomialSegment{
 			{DurationS: 2, X: []float64{0, 0.5}, Y: []float64{0}, Z: []float64{1}},
 		}},
-		Origin: fwavv1.EvaluationOrigin_EVALUATION_ORIGIN_ABSOLUTE,
+		OriginPolicy: fwavv1.OriginPolicy_ORIGIN_POLICY_ABSOLUTE,
 	}
 	for k := 0; k <= 20; k++ {
 		req.Samples = append(req.Samples, &fwavv1.RecordedSample{TimeS: float64(k) / 10, PositionM: v3(0.05*float64(k), 0, 1.1)})
@@ -408,7 +411,8 @@ func TestSimulatedHover(t *testing.T) {
 	if err != nil {
 		t.Fatal(err)
 	}
-	if resp.GetDiverged() || resp.GetReport().GetSampleCount() == 0 || !(resp.GetReport().GetPosition().GetMaxM() < 0.5) {
+	if resp.GetStatus() != fwavv1.SimulationStatus_SIMULATION_STATUS_COMPLETED || resp.GetReason() != "" ||
+		!near(resp.GetStoppedAtS(), 2, 1e-6) || resp.GetReport().GetSampleCount() == 0 || !(resp.GetReport().GetPosition().GetMaxM() < 0.5) {
 		t.Errorf("hover simulation: %v", resp)
 	}
 	req.Trajectory.Segments[0].DurationS = -1
@@ -436,7 +440,7 @@ func hoverState(seq uint64, t float64) *fwavv1.VehicleState {
 	return &fwavv1.VehicleState{
 		Sequence: seq, SampleTimeS: t,
 		PositionM: v3(0, 0, 1), VelocityMPerS: v3(0, 0, 0),
-		Attitude:             &fwavv1.Quaternion{W: 1},
+		Attitude:               &fwavv1.Quaternion{W: 1},
 		AngularVelocityRadPerS: v3(0, 0, 0),
 	}
 }
@@ -567,7 +571,7 @@ func TestTrackControlWaitForBegin(t *testing.T) {
 	}
 	for i, s := range sequences {
 		if i == 2 {
-			if err := session.SendAction(fwavv1.ClientAction_CLIENT_ACTION_BEGIN_TRACKING); err != nil {
+			if _, err := session.SendAction(fwavv1.ClientAction_CLIENT_ACTION_BEGIN_TRACKING); err != nil {
 				t.Fatal(err)
 			}
 		}

@@ -6,7 +6,8 @@
 //	go run ./cmd/fwav-plan -addr 127.0.0.1:50051 -info           # GetServerInfo only
 //
 // Exit status: 0 on an answer (whatever its plan status), 1 on a failed
-// call (the gRPC code, message and any field violations go to stderr),
+// call (the gRPC code, message, ErrorInfo reason and any field violations go
+// to stderr),
 // 2 on bad usage.
 package main
 
@@ -73,9 +74,12 @@ func run(args []string, stdout, stderr io.Writer) int {
 		answer, err = c.Planning.PlanTrajectory(ctx, req)
 	}
 	if err != nil {
-		st := status.Convert(err)
-		fmt.Fprintf(stderr, "error: %s: %s\n", st.Code(), st.Message())
-		for _, v := range fwavclient.FieldViolations(err) {
+		e := fwavclient.FromStatus(status.Convert(err))
+		fmt.Fprintf(stderr, "error: %s: %s\n", e.Code, e.Message)
+		if e.Reason != "" {
+			fmt.Fprintf(stderr, "  reason %s (%s)\n", e.Reason, e.Domain)
+		}
+		for _, v := range e.FieldViolations {
 			fmt.Fprintf(stderr, "  field %s: %s\n", v.GetField(), v.GetDescription())
 		}
 		return 1
