@@ -2,11 +2,19 @@
  * TypeScript client for the fwav.v1 gRPC API (Node.js, @grpc/grpc-js).
  *
  * - {@link FwavClient}: one channel with a client for every service, plus
- *   promise helpers (`serverInfo`, `health`, `plan`, `evaluateFlatness`,
- *   `simulateFlight`, `evaluateTracking`, `trackControl`).
+ *   promise helpers (`serverInfo`, `supports`, `health`, `plan`,
+ *   `planWithSolveTime`, `evaluateFlatness`, `simulateFlight`,
+ *   `simulateFlightWithWallTime`, `evaluateTracking`, `trackControl`).
  * - {@link ControlSession}: a TrackControl stream in lock step (one state
- *   out, the command answering it back).
- * - {@link FwavRpcError}: a failed call with its gRPC code and the
+ *   out, the command answering it back), with client command ids and their
+ *   `ActionResult`s (`sendAction` returns the id, `actionResult(id)` awaits
+ *   the acknowledgement).
+ * - {@link SampleStream}: the samples of a StreamFlatness or
+ *   StreamSimulation call as an async iterator across its chunks, then its
+ *   summary (`streamFlatness`, `collectFlatness`, `streamSimulation`,
+ *   `collectSimulation`).
+ * - {@link FwavRpcError}: a failed call with its gRPC code, the
+ *   `google.rpc.ErrorInfo` reason, domain and metadata, and the
  *   `google.rpc.BadRequest` field violations from `grpc-status-details-bin`.
  * - The generated messages, as namespaces: `common`, `planning`, `flatness`,
  *   `control`, `simulation`, `evaluation`, `info`, `health`.
@@ -25,8 +33,10 @@ import * as info from "./gen/fwav/v1/info";
 import * as planning from "./gen/fwav/v1/planning";
 import * as simulation from "./gen/fwav/v1/simulation";
 import * as health from "./gen/health/v1/health";
-import { BadRequest } from "./gen/google/rpc/error_details";
+import { BadRequest, ErrorInfo } from "./gen/google/rpc/error_details";
 import { Status } from "./gen/google/rpc/status";
+
+export type { ErrorInfo };
 
 export { common, control, evaluation, flatness, health, info, planning, simulation };
 
@@ -34,8 +44,10 @@ export { common, control, evaluation, flatness, health, info, planning, simulati
 export const ALL_RPCS = [
   "fwav.v1.PlanningService/PlanTrajectory",
   "fwav.v1.FlatnessService/EvaluateFlatness",
+  "fwav.v1.FlatnessService/StreamFlatness",
   "fwav.v1.ControlService/TrackControl",
   "fwav.v1.SimulationService/SimulateFlight",
+  "fwav.v1.SimulationService/StreamSimulation",
   "fwav.v1.EvaluationService/EvaluateTracking",
   "fwav.v1.InfoService/GetServerInfo",
 ] as const;
@@ -63,6 +75,10 @@ export interface FieldViolation {
 
 const DETAILS_KEY = "grpc-status-details-bin";
 const BAD_REQUEST_URL = "type.googleapis.com/google.rpc.BadRequest";
+const ERROR_INFO_URL = "type.googleapis.com/google.rpc.ErrorInfo";
+
+/** `google.rpc.ErrorInfo.domain` of every error a fwav server sends. */
+export const ERROR_DOMAIN = "fwav.v1";
 
 /** A failed fwav call. */
 export class FwavRpcError extends Error {
@@ -74,36 +90,89 @@ export class FwavRpcError extends Error {
   readonly fieldViolations: FieldViolation[];
   /** The decoded `google.rpc.Status`, when the server sent details. */
   readonly status: Status | undefined;
+  /** The decoded `google.rpc.ErrorInfo`, when the server sent one. */
+  readonly errorInfo: ErrorInfo | undefined;
+  /**
+   * `errorInfo.reason`, e.g. `"INVALID_FIELD"` (the name of an
+   * `ErrorReason` value without its prefix); `""` without ErrorInfo.
+   */
+  readonly reason: string;
+  /** `errorInfo.domain` (`"fwav.v1"` from a fwav server); `""` without ErrorInfo. */
+  readonly domain: string;
+  /** `errorInfo.metadata` (e.g. `features` for UNKNOWN_FEATURE); empty without ErrorInfo. */
+  readonly metadata: Record<string, string>;
 
-  constructor(code: grpc.status, details: string, fieldViolations: FieldViolation[] = [], status?: Status) {
+  constructor(
+    code: grpc.status,
+    details: string,
+    fieldViolations: FieldViolation[] = [],
+    status?: Status,
+    errorInfo?: ErrorInfo,
+  ) {
     super(`${grpc.status[code] ?? code}: ${details}`);
     this.name = "FwavRpcError";
     this.code = code;
     this.details = details;
     this.fieldViolations = fieldViolations;
     this.status = status;
+    this.errorInfo = errorInfo;
+    this.reason = errorInfo?.reason ?? "";
+    this.domain = errorInfo?.domain ?? "";
+    this.metadata = { ...(errorInfo?.metadata ?? {}) };
   }
 
-  /** Builds the error from a grpc-js error, decoding its rich status. */
+  /**
+   * {@link FwavRpcError.reason} as an `ErrorReason` value;
+   * `ERROR_REASON_UNSPECIFIED` when there is none, the domain is not
+   * fwav.v1, or the reason is one this client does not know (the enum is
+   * open: branch on `code` then).
+   */
+  get errorReason(): common.ErrorReason {
+    if (this.domain !== ERROR_DOMAIN || !this.reason) return common.ErrorReason.ERROR_REASON_UNSPECIFIED;
+    const v = common.errorReasonFromJSON(`ERROR_REASON_${this.reason}`);
+    return v === common.ErrorReason.UNRECOGNIZED ? common.ErrorReason.ERROR_REASON_UNSPECIFIED : v;
+  }
+
+  /** Builds the error from a code, a message and a decoded `google.rpc.Status` (its BadRequest and ErrorInfo). */
+  static fromStatus(code: grpc.status, details: string, status: Status | undefined): FwavRpcError {
+    const violations: FieldViolation[] = [];
+    let errorInfo: ErrorInfo | undefined;
+    for (const any of status?.details ?? []) {
+      if (any.typeUrl === BAD_REQUEST_URL) {
+        for (const v of BadRequest.decode(any.value).fieldViolations) {
+          violations.push({ field: v.field, description: v.description });
+        }
+      } else if (any.typeUrl === ERROR_INFO_URL && errorInfo === undefined) {
+        errorInfo = ErrorInfo.decode(any.value);
+      }
+    }
+    return new FwavRpcError(code, details, violations, status, errorInfo);
+  }
+
+  /** Builds the error from a grpc-js error, decoding its rich status (BadRequest, ErrorInfo). */
   static from(err: unknown): FwavRpcError {
     if (err instanceof FwavRpcError) return err;
     const e = err as Partial<grpc.ServiceError>;
     const code = typeof e.code === "number" ? e.code : grpc.status.UNKNOWN;
     const details = e.details ?? (err instanceof Error ? err.message : String(err));
     let status: Status | undefined;
-    const violations: FieldViolation[] = [];
     for (const value of e.metadata?.get(DETAILS_KEY) ?? []) {
-      if (typeof value === "string") continue;
-      status = Status.decode(value);
-      for (const any of status.details) {
-        if (any.typeUrl === BAD_REQUEST_URL) {
-          for (const v of BadRequest.decode(any.value).fieldViolations) {
-            violations.push({ field: v.field, description: v.description });
-          }
-        }
-      }
+      if (typeof value !== "string") status = Status.decode(value);
     }
-    return new FwavRpcError(code, details, violations, status);
+    return FwavRpcError.fromStatus(code, details, status);
+  }
+}
+
+/**
+ * A StreamFlatness or StreamSimulation call ended (with status OK) without
+ * its summary, or its chunks did not follow each other (a gap in
+ * `firstIndex`, or a summary whose `sampleCount` differs from the samples
+ * received): the samples are not the whole answer. Its code is INTERNAL.
+ */
+export class IncompleteStreamError extends FwavRpcError {
+  constructor(details: string) {
+    super(grpc.status.INTERNAL, details);
+    this.name = "IncompleteStreamError";
   }
 }
 
@@ -130,6 +199,157 @@ type Callback<Res> = (err: grpc.ServiceError | null, res?: Res) => void;
  * beside it).
  */
 export const SOLVE_TIME_HEADER = "fwav-solve-time-s";
+
+/**
+ * Response header of `SimulateFlight` (a trailer of `StreamSimulation`) with
+ * the simulation's wall-clock time in s.
+ */
+export const WALL_TIME_HEADER = "fwav-wall-time-s";
+
+function headerSeconds(md: grpc.Metadata | undefined, name: string): number | undefined {
+  const v = md?.get(name)[0];
+  const x = typeof v === "string" ? Number(v) : NaN;
+  return Number.isFinite(x) ? x : undefined;
+}
+
+/** One message of a chunks-then-summary stream, taken apart. */
+type Chunked<Sample, Summary> =
+  | { kind: "chunk"; firstIndex: number; samples: Sample[] }
+  | { kind: "summary"; summary: Summary }
+  | undefined;
+
+/**
+ * The samples of a server stream of chunks followed by one summary
+ * (`StreamFlatness`: `FlatnessSample`s then a `FlatnessSummary`;
+ * `StreamSimulation`: `TraceSample`s then a `SimulationSummary`).
+ *
+ * Iterate it with `for await` for the samples in time order, across chunks;
+ * once the iteration is over, `summary` holds the summary (and `wallTimeS`
+ * the `fwav-wall-time-s` header or trailer, when sent). `collect()` does
+ * both. It is read once. A stream that ends without a summary, or whose
+ * chunks leave a gap, throws {@link IncompleteStreamError}; a failed call
+ * throws {@link FwavRpcError}. Leaving the loop early cancels the call.
+ */
+export class SampleStream<Sample, Summary extends { sampleCount: number }> implements AsyncIterable<Sample> {
+  /** The summary, once the stream is over. */
+  summary: Summary | undefined;
+  /** Samples received so far. */
+  sampleCount = 0;
+  /** Chunks received so far. */
+  chunkCount = 0;
+  private started = false;
+  private header: grpc.Metadata | undefined;
+  private trailer: grpc.Metadata | undefined;
+
+  constructor(
+    private readonly call: grpc.ClientReadableStream<unknown>,
+    private readonly rpc: string,
+    private readonly split: (msg: unknown) => Chunked<Sample, Summary>,
+  ) {
+    call.on("metadata", (md: grpc.Metadata) => (this.header = md));
+    call.on("status", (st: grpc.StatusObject) => (this.trailer = st.metadata));
+    // Errors reach the iterator; this keeps a late one (after a cancel) from being unhandled.
+    call.on("error", () => undefined);
+  }
+
+  /** The `fwav-wall-time-s` header or trailer in s, once the stream is over (undefined if missing). */
+  get wallTimeS(): number | undefined {
+    return headerSeconds(this.trailer, WALL_TIME_HEADER) ?? headerSeconds(this.header, WALL_TIME_HEADER);
+  }
+
+  async *[Symbol.asyncIterator](): AsyncGenerator<Sample, void, undefined> {
+    if (this.started) throw new Error(`${this.rpc}: a SampleStream is read once`);
+    this.started = true;
+    let done = false;
+    try {
+      try {
+        for await (const msg of this.call) {
+          const part = this.split(msg);
+          if (part === undefined) continue; // a newer server's message
+          if (this.summary !== undefined) throw new IncompleteStreamError(`${this.rpc}: a ${part.kind} after the summary`);
+          if (part.kind === "summary") {
+            this.summary = part.summary;
+            continue;
+          }
+          if (part.firstIndex !== this.sampleCount) {
+            throw new IncompleteStreamError(
+              `${this.rpc}: chunk ${this.chunkCount} starts at sample ${part.firstIndex}, expected ${this.sampleCount}`,
+            );
+          }
+          this.chunkCount++;
+          for (const sample of part.samples) {
+            this.sampleCount++;
+            yield sample;
+          }
+        }
+      } catch (err) {
+        // The call is over after its own error; not after ours (a gap).
+        done = !(err instanceof IncompleteStreamError);
+        if (err instanceof FwavRpcError) throw err;
+        throw FwavRpcError.from(err);
+      }
+      done = true;
+    } finally {
+      if (!done) this.call.cancel();
+    }
+    if (this.summary === undefined) {
+      throw new IncompleteStreamError(
+        `${this.rpc}: the stream ended after ${this.sampleCount} samples in ${this.chunkCount} chunks without a summary`,
+      );
+    }
+    if (this.summary.sampleCount !== this.sampleCount) {
+      throw new IncompleteStreamError(
+        `${this.rpc}: the summary counts ${this.summary.sampleCount} samples, ${this.sampleCount} were received`,
+      );
+    }
+  }
+
+  /** Reads the whole stream: the samples and the summary. */
+  async collect(): Promise<{ samples: Sample[]; summary: Summary }> {
+    const samples: Sample[] = [];
+    for await (const s of this) samples.push(s);
+    return { samples, summary: this.summary! };
+  }
+
+  /** Cancels the call (the remaining samples are not read). */
+  cancel(): void {
+    this.call.cancel();
+  }
+}
+
+function splitFlatness(msg: unknown): Chunked<flatness.FlatnessSample, flatness.FlatnessSummary> {
+  const m = (msg as flatness.StreamFlatnessResponse).message;
+  if (m?.$case === "chunk") return { kind: "chunk", firstIndex: m.chunk.firstIndex, samples: m.chunk.samples };
+  if (m?.$case === "summary") return { kind: "summary", summary: m.summary };
+  return undefined;
+}
+
+function splitSimulation(msg: unknown): Chunked<simulation.TraceSample, simulation.SimulationSummary> {
+  const m = (msg as simulation.StreamSimulationResponse).message;
+  if (m?.$case === "chunk") return { kind: "chunk", firstIndex: m.chunk.firstIndex, samples: m.chunk.samples };
+  if (m?.$case === "summary") return { kind: "summary", summary: m.summary };
+  return undefined;
+}
+
+/** A {@link SampleStream} of StreamFlatness. */
+export type FlatnessStream = SampleStream<flatness.FlatnessSample, flatness.FlatnessSummary>;
+/** A {@link SampleStream} of StreamSimulation. */
+export type SimulationStream = SampleStream<simulation.TraceSample, simulation.SimulationSummary>;
+
+/**
+ * Reads StreamFlatness messages (e.g. from the generated client's stream) as
+ * a {@link SampleStream}.
+ */
+export function flatnessStream(call: grpc.ClientReadableStream<flatness.StreamFlatnessResponse>): FlatnessStream {
+  return new SampleStream(call, "StreamFlatness", splitFlatness);
+}
+
+/** Reads StreamSimulation messages as a {@link SampleStream}. */
+export function simulationStream(
+  call: grpc.ClientReadableStream<simulation.StreamSimulationResponse>,
+): SimulationStream {
+  return new SampleStream(call, "StreamSimulation", splitSimulation);
+}
 
 type UnaryMethod<Req, Res> = (
   req: Req,
@@ -235,6 +455,12 @@ export class FwavClient {
     return i.implementedRpcs.some((n) => n === rpc || n.endsWith(`/${rpc}`));
   }
 
+  /** Whether the server lists `feature` (e.g. `"action_ack"`) in `supportedFeatures`. Asks the server once. */
+  async supports(feature: string): Promise<boolean> {
+    const i = this.cachedInfo ?? (await this.serverInfo());
+    return i.supportedFeatures.includes(feature);
+  }
+
   /** grpc.health.v1 `Check`: the status name (`SERVING`, ...); `service` empty: the whole server. */
   async health(service = ""): Promise<string> {
     const res = await this.call(
@@ -282,15 +508,14 @@ export class FwavClient {
           else resolve({ response: res as planning.PlanTrajectoryResponse, solveTimeS });
         },
       );
-      call.on("metadata", (md: grpc.Metadata) => {
-        const v = md.get(SOLVE_TIME_HEADER)[0];
-        const x = typeof v === "string" ? Number(v) : NaN;
-        solveTimeS = Number.isFinite(x) ? x : undefined;
-      });
+      call.on("metadata", (md: grpc.Metadata) => (solveTimeS = headerSeconds(md, SOLVE_TIME_HEADER)));
     });
   }
 
-  /** `EvaluateFlatness`: samples `trajectory` at `rateHz` (Hz). */
+  /**
+   * `EvaluateFlatness`: samples the trajectory at `sampling.rateHz`. The
+   * outcome is `status` (FLATNESS_STATUS_FEASIBLE or _INFEASIBLE).
+   */
   evaluateFlatness(
     request: flatness.DeepPartial<flatness.EvaluateFlatnessRequest>,
   ): Promise<flatness.EvaluateFlatnessResponse> {
@@ -304,7 +529,78 @@ export class FwavClient {
     );
   }
 
-  /** `SimulateFlight`. */
+  /**
+   * `StreamFlatness` (for more samples than one EvaluateFlatness answer
+   * holds): the same request as {@link FwavClient.evaluateFlatness}.
+   * Returns a {@link SampleStream}: `for await` over it for the
+   * `FlatnessSample`s, then read its `summary`; or `collect()`. The
+   * client's `timeoutMs` is the deadline of the whole stream.
+   */
+  streamFlatness(
+    request: flatness.DeepPartial<flatness.EvaluateFlatnessRequest>,
+    options: { samplesPerChunk?: number } = {},
+  ): FlatnessStream {
+    const req = flatness.StreamFlatnessRequest.fromPartial({ request, samplesPerChunk: options.samplesPerChunk });
+    return flatnessStream(this.flatness.streamFlatness(req, { deadline: new Date(Date.now() + this.timeoutMs) }));
+  }
+
+  /** {@link FwavClient.streamFlatness} read to its end. */
+  collectFlatness(
+    request: flatness.DeepPartial<flatness.EvaluateFlatnessRequest>,
+    options: { samplesPerChunk?: number } = {},
+  ): Promise<{ samples: flatness.FlatnessSample[]; summary: flatness.FlatnessSummary }> {
+    return this.streamFlatness(request, options).collect();
+  }
+
+  /**
+   * `StreamSimulation` (`traceRateHz` > 0): a {@link SampleStream} of the
+   * `TraceSample`s, then its `summary`; `wallTimeS` once it is over.
+   */
+  streamSimulation(
+    request: simulation.DeepPartial<simulation.SimulateFlightRequest>,
+    options: { samplesPerChunk?: number } = {},
+  ): SimulationStream {
+    const req = simulation.StreamSimulationRequest.fromPartial({ request, samplesPerChunk: options.samplesPerChunk });
+    return simulationStream(this.simulation.streamSimulation(req, { deadline: new Date(Date.now() + this.timeoutMs) }));
+  }
+
+  /** {@link FwavClient.streamSimulation} read to its end: the trace and the summary. */
+  collectSimulation(
+    request: simulation.DeepPartial<simulation.SimulateFlightRequest>,
+    options: { samplesPerChunk?: number } = {},
+  ): Promise<{ samples: simulation.TraceSample[]; summary: simulation.SimulationSummary }> {
+    return this.streamSimulation(request, options).collect();
+  }
+
+  /**
+   * `SimulateFlight`, also returning the simulation's wall-clock time in s
+   * (the {@link WALL_TIME_HEADER} response header; `undefined` if missing).
+   */
+  simulateFlightWithWallTime(
+    request: simulation.DeepPartial<simulation.SimulateFlightRequest>,
+  ): Promise<{ response: simulation.SimulateFlightResponse; wallTimeS: number | undefined }> {
+    return new Promise((resolve, reject) => {
+      const deadline = new Date(Date.now() + this.timeoutMs);
+      let wallTimeS: number | undefined;
+      const method = this.simulation.simulateFlight as unknown as UnaryMethod<
+        simulation.SimulateFlightRequest,
+        simulation.SimulateFlightResponse
+      >;
+      const call = method.call(
+        this.simulation,
+        simulation.SimulateFlightRequest.fromPartial(request as simulation.SimulateFlightRequest),
+        new grpc.Metadata(),
+        { deadline },
+        (err, res) => {
+          if (err) reject(FwavRpcError.from(err));
+          else resolve({ response: res as simulation.SimulateFlightResponse, wallTimeS });
+        },
+      );
+      call.on("metadata", (md: grpc.Metadata) => (wallTimeS = headerSeconds(md, WALL_TIME_HEADER)));
+    });
+  }
+
+  /** `SimulateFlight`. The outcome is `status` (SIMULATION_STATUS_COMPLETED or _DIVERGED). */
   simulateFlight(
     request: simulation.DeepPartial<simulation.SimulateFlightRequest>,
   ): Promise<simulation.SimulateFlightResponse> {
@@ -336,16 +632,24 @@ export class FwavClient {
    * Opens a `TrackControl` session: sends `start`, waits for
    * `SessionAccepted` and resolves to the {@link ControlSession}.
    * `timeoutMs` bounds the whole session (default: none).
+   * `requiredFeatures` (e.g. `["action_ack"]`) are added to
+   * `start.requiredFeatures`: a server that does not know one refuses the
+   * session with INVALID_ARGUMENT, `FwavRpcError.reason` `"UNKNOWN_FEATURE"`
+   * and the names in `metadata.features`.
    */
   async trackControl(
     start: control.DeepPartial<control.SessionStart>,
-    options: { timeoutMs?: number } = {},
+    options: { timeoutMs?: number; requiredFeatures?: string[] } = {},
   ): Promise<ControlSession> {
     const callOptions: Partial<grpc.CallOptions> = {};
     if (options.timeoutMs !== undefined) callOptions.deadline = new Date(Date.now() + options.timeoutMs);
+    const message = control.SessionStart.fromPartial(start as control.SessionStart);
+    for (const f of options.requiredFeatures ?? []) {
+      if (!message.requiredFeatures.includes(f)) message.requiredFeatures.push(f);
+    }
     const stream = this.control.trackControl(callOptions);
     const session = new ControlSession(stream);
-    await session.open(control.SessionStart.fromPartial(start as control.SessionStart));
+    await session.open(message);
     return session;
   }
 }
@@ -354,20 +658,35 @@ export class FwavClient {
  * One TrackControl stream used in lock step. Opened by
  * {@link FwavClient.trackControl}; `accepted` holds the server's
  * `SessionAccepted`.
+ *
+ * Client commands: `sendAction` gives each `ClientCommand` a command id (1,
+ * 2, 3, ... unless one is given) and returns it. The server acknowledges
+ * each with an `ActionResult` in the next message it sends: the command
+ * answering the next state, or the `SessionEnd`. The session keeps every
+ * `ActionResult` it receives: `getActionResult(id)` looks one up,
+ * `actionResult(id)` resolves when it arrives (and rejects if the session
+ * ends without it), `actionResults` lists them in arrival order.
  */
 export class ControlSession {
   /** The server's `SessionAccepted`. */
   accepted: control.SessionAccepted | undefined;
   /** The server's `SessionEnd`, once received. */
   end: control.SessionEnd | undefined;
+  /** Every `ActionResult` received, in arrival order. */
+  readonly actionResults: control.ActionResult[] = [];
   private readonly inbox: control.TrackControlResponse[] = [];
   private readonly waiters: Array<{ resolve: (m: control.TrackControlResponse | null) => void; reject: (e: Error) => void }> = [];
+  private readonly results = new Map<number, control.ActionResult>();
+  private readonly pending = new Map<number, control.ClientAction>();
+  private readonly resultWaiters = new Map<number, Array<{ resolve: (r: control.ActionResult) => void; reject: (e: Error) => void }>>();
+  private lastCommandId = 0;
   private failure: FwavRpcError | undefined;
   private finished = false;
   private halfClosed = false;
 
   constructor(private readonly stream: grpc.ClientDuplexStream<control.TrackControlRequest, control.TrackControlResponse>) {
     stream.on("data", (msg: control.TrackControlResponse) => {
+      this.record(msg);
       const w = this.waiters.shift();
       if (w) w.resolve(msg);
       else this.inbox.push(msg);
@@ -375,11 +694,33 @@ export class ControlSession {
     stream.on("error", (err: unknown) => {
       this.failure = FwavRpcError.from(err);
       for (const w of this.waiters.splice(0)) w.reject(this.failure);
+      this.failResultWaiters(this.failure.message);
     });
     stream.on("end", () => {
       this.finished = true;
       for (const w of this.waiters.splice(0)) w.resolve(null);
+      this.failResultWaiters("the stream ended");
     });
+  }
+
+  private record(msg: control.TrackControlResponse): void {
+    const m = msg.message;
+    const results = m?.$case === "command" ? m.command.actionResults : m?.$case === "end" ? m.end.actionResults : [];
+    for (const r of results) {
+      this.actionResults.push(r);
+      this.results.set(r.commandId, r);
+      this.pending.delete(r.commandId);
+      for (const w of this.resultWaiters.get(r.commandId)?.splice(0) ?? []) w.resolve(r);
+      this.resultWaiters.delete(r.commandId);
+    }
+    if (m?.$case === "end") this.failResultWaiters("the session ended");
+  }
+
+  private failResultWaiters(why: string): void {
+    for (const [id, ws] of this.resultWaiters) {
+      for (const w of ws) w.reject(new Error(`command ${id}: no ActionResult: ${why}`));
+    }
+    this.resultWaiters.clear();
   }
 
   /** The next server message; null when the stream ended cleanly. */
@@ -389,6 +730,11 @@ export class ControlSession {
     if (this.failure) return Promise.reject(this.failure);
     if (this.finished) return Promise.resolve(null);
     return new Promise((resolve, reject) => this.waiters.push({ resolve, reject }));
+  }
+
+  /** The features the server supports (`SessionAccepted.supportedFeatures`). */
+  get supportedFeatures(): string[] {
+    return this.accepted?.supportedFeatures ?? [];
   }
 
   /** @internal Sends the SessionStart and waits for SessionAccepted. */
@@ -402,7 +748,11 @@ export class ControlSession {
     this.accepted = first.message.accepted;
   }
 
-  /** Sends one measured state and resolves to the command answering it. */
+  /**
+   * Sends one measured state and resolves to the command answering it (its
+   * `actionResults` acknowledge the actions sent since the previous state;
+   * they are also kept).
+   */
   async sendState(state: control.DeepPartial<control.VehicleState>): Promise<control.ActuatorCommand> {
     if (this.halfClosed) throw new Error("session is closed");
     this.stream.write({ message: { $case: "state", state: control.VehicleState.fromPartial(state as control.VehicleState) } });
@@ -416,10 +766,52 @@ export class ControlSession {
     throw new FwavRpcError(grpc.status.INTERNAL, `expected a command, got ${msg?.message?.$case ?? "end of stream"}`);
   }
 
-  /** Sends a `ClientCommand` (e.g. CLIENT_ACTION_BEGIN_TRACKING); it has no direct answer. */
-  sendAction(action: control.ClientAction): void {
+  /**
+   * Sends a `ClientCommand` (e.g. CLIENT_ACTION_BEGIN_TRACKING) and returns
+   * its command id: `commandId` if given, else the next of 1, 2, 3, ...
+   * Its `ActionResult` comes with the next command or the `SessionEnd`.
+   */
+  sendAction(action: control.ClientAction, commandId?: number): number {
     if (this.halfClosed) throw new Error("session is closed");
-    this.stream.write({ message: { $case: "command", command: { action } } });
+    let id: number;
+    if (commandId === undefined) {
+      id = ++this.lastCommandId;
+    } else {
+      if (!Number.isSafeInteger(commandId) || commandId < 0) throw new RangeError(`command id ${commandId} is not a uint64`);
+      id = commandId;
+    }
+    this.pending.set(id, action);
+    this.stream.write({ message: { $case: "command", command: { action, commandId: id } } });
+    return id;
+  }
+
+  /** The `ActionResult` acknowledging `commandId` (the latest, if reused), if it has arrived. */
+  getActionResult(commandId: number): control.ActionResult | undefined {
+    return this.results.get(commandId);
+  }
+
+  /**
+   * Resolves to the `ActionResult` acknowledging `commandId` once it arrives
+   * (at once if it has); rejects if the session or stream ends without it.
+   * The acknowledgement comes with the next server message, so send the
+   * next state (or close) for it to arrive.
+   */
+  actionResult(commandId: number): Promise<control.ActionResult> {
+    const r = this.results.get(commandId);
+    if (r) return Promise.resolve(r);
+    if (this.end || this.finished || this.failure) {
+      return Promise.reject(new Error(`command ${commandId}: no ActionResult: the session is over`));
+    }
+    return new Promise((resolve, reject) => {
+      const ws = this.resultWaiters.get(commandId) ?? [];
+      ws.push({ resolve, reject });
+      this.resultWaiters.set(commandId, ws);
+    });
+  }
+
+  /** Ids of the commands sent and not acknowledged yet, in send order. */
+  get pendingActions(): number[] {
+    return [...this.pending.keys()];
   }
 
   private halfClose(): void {

@@ -4,8 +4,9 @@
 // after the client closes; otherwise UNIMPLEMENTED with a reason.
 import assert from "node:assert/strict";
 import { after, before, test } from "node:test";
+import * as grpc from "@grpc/grpc-js";
 
-import { FwavClient, FwavRpcError, control, vec3 } from "../src";
+import { FwavClient, FwavRpcError, common, control, vec3 } from "../src";
 import { assertInvalidArgument, assertUnimplemented, connect, hover, near } from "./helpers";
 
 let client: FwavClient;
@@ -25,7 +26,7 @@ function sessionStart(durationS = 2): control.DeepPartial<control.SessionStart> 
   return {
     trajectory: hover(durationS),
     startMode: control.StartMode.START_MODE_TRACK_IMMEDIATELY,
-    originPolicy: control.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
+    originPolicy: common.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
     commandValidityS: VALIDITY_S,
     watchdogTimeoutS: 5,
     sessionLabel: "typescript-client-test",
@@ -122,4 +123,112 @@ test("WAIT_FOR_BEGIN stabilises until BEGIN_TRACKING", async () => {
   const end = await session.close();
   assert.equal(end?.reason, control.SessionEndReason.SESSION_END_REASON_CLIENT_CLOSED);
   assert.equal(end?.statesReceived, 3);
+});
+
+// --- command ids and their ActionResults; required features ------------------
+// The acknowledgement and feature-refusal tests need a server with the
+// "action_ack" feature and SessionStart.requiredFeatures checking.
+
+function waitForBegin(): control.DeepPartial<control.SessionStart> {
+  return { ...sessionStart(), startMode: control.StartMode.START_MODE_WAIT_FOR_BEGIN };
+}
+
+test("command ids count up from 1", async () => {
+  const session = await client.trackControl(waitForBegin(), { timeoutMs: 30_000 });
+  const hold = control.ClientAction.CLIENT_ACTION_HOLD;
+  assert.equal(session.sendAction(hold), 1);
+  assert.equal(session.sendAction(hold), 2);
+  assert.equal(session.sendAction(hold, 77), 77);
+  assert.equal(session.sendAction(hold), 3);
+  assert.throws(() => session.sendAction(hold, -1), RangeError);
+  assert.deepEqual(session.pendingActions, [1, 2, 77, 3]);
+  await session.close();
+});
+
+test("BEGIN_TRACKING is acknowledged in the next command", async () => {
+  const session = await client.trackControl(waitForBegin(), { timeoutMs: 30_000 });
+  const [seq0, t0] = SEQUENCES[0]!;
+  const first = await session.sendState(hoverState(seq0, t0));
+  assert.equal(first.mode, control.ControlMode.CONTROL_MODE_STABILISING);
+  assert.equal(first.actionResults.length, 0);
+  const id = session.sendAction(control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);
+  assert.equal(session.getActionResult(id), undefined);
+  const acknowledged = session.actionResult(id);
+  const [seq1, t1] = SEQUENCES[1]!;
+  const cmd = await session.sendState(hoverState(seq1, t1));
+  const closing = session.close();
+  try {
+    const result = await acknowledged;
+    assert.deepEqual(
+      cmd.actionResults.map((r) => r.commandId),
+      [id],
+    );
+    assert.equal(result.action, control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);
+    assert.equal(result.result, control.ActionResultCode.ACTION_RESULT_CODE_ACCEPTED, result.message);
+    assert.equal(session.getActionResult(id), result);
+    assert.deepEqual(session.pendingActions, []);
+    assert.equal(cmd.mode, control.ControlMode.CONTROL_MODE_TRACKING, cmd.failsafeReason);
+    assert.equal(cmd.trigger, control.CommandTrigger.COMMAND_TRIGGER_STATE);
+  } finally {
+    await closing;
+  }
+});
+
+test("an action before close is acknowledged in the SessionEnd", async () => {
+  const session = await client.trackControl(sessionStart(), { timeoutMs: 30_000 });
+  const [seq, t] = SEQUENCES[0]!;
+  await session.sendState(hoverState(seq, t));
+  // Already tracking: BEGIN_TRACKING is not applicable.
+  const id = session.sendAction(control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);
+  const acknowledged = session.actionResult(id);
+  acknowledged.catch(() => undefined); // awaited below, after the close
+  const end = await session.close();
+  assert.ok(end);
+  const result = await acknowledged;
+  assert.deepEqual(
+    end.actionResults.map((r) => r.commandId),
+    [id],
+  );
+  assert.equal(result.result, control.ActionResultCode.ACTION_RESULT_CODE_REJECTED);
+  assert.ok(result.message);
+  assert.deepEqual(session.actionResults, end.actionResults);
+});
+
+test("actionResult rejects once the session is over without the acknowledgement", async () => {
+  const session = await client.trackControl(waitForBegin(), { timeoutMs: 30_000 });
+  const end = await session.close();
+  assert.ok(end);
+  await assert.rejects(session.actionResult(99), /command 99: no ActionResult/);
+});
+
+test("required features the server supports are accepted", async () => {
+  const info = await client.serverInfo();
+  assert.ok(info.supportedFeatures.includes("action_ack"), String(info.supportedFeatures));
+  const session = await client.trackControl(sessionStart(), {
+    timeoutMs: 30_000,
+    requiredFeatures: info.supportedFeatures,
+  });
+  for (const f of info.supportedFeatures) assert.ok(session.supportedFeatures.includes(f), f);
+  await session.close();
+});
+
+test("an unknown required feature is refused with UNKNOWN_FEATURE", async () => {
+  const start = sessionStart();
+  const opening = client.trackControl(start, {
+    timeoutMs: 30_000,
+    requiredFeatures: ["action_ack", "no_such_feature_for_tests"],
+  });
+  const err = await opening.then(
+    async (session) => {
+      await session.close();
+      return assert.fail("a SessionStart requiring an unknown feature was accepted");
+    },
+    (e: unknown) => e,
+  );
+  assert.equal(start.requiredFeatures, undefined, "the caller's SessionStart was changed");
+  assert.ok(err instanceof FwavRpcError, String(err));
+  assert.equal(err.code, grpc.status.INVALID_ARGUMENT, err.message);
+  assert.equal(err.domain, "fwav.v1", err.message);
+  assert.equal(err.reason, "UNKNOWN_FEATURE");
+  assert.deepEqual(err.metadata.features?.split(","), ["no_such_feature_for_tests"]);
 });

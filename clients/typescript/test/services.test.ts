@@ -3,7 +3,7 @@
 import assert from "node:assert/strict";
 import { after, before, test } from "node:test";
 
-import { FwavClient, control, evaluation, planning, vec3 } from "../src";
+import { FwavClient, common, flatness, planning, simulation, vec3 } from "../src";
 import { assertInvalidArgument, assertUnimplemented, connect, deriv, hover, near, polyEval } from "./helpers";
 
 let client: FwavClient;
@@ -79,6 +79,8 @@ test("EvaluateFlatness: hovering needs the weight as thrust", async () => {
   const res = await answer;
   const v = (await client.serverInfo()).defaultVehicle!;
   const weight = v.massKg! * v.gravityMPerS2!;
+  assert.equal(res.status, flatness.FlatnessStatus.FLATNESS_STATUS_FEASIBLE, res.reason);
+  assert.equal(res.feasibility!.intervals.length, 0);
   assert.equal(res.samples.length, 21);
   res.samples.forEach((s, k) => {
     near(s.timeS, k / 10, 1e-9, "time");
@@ -99,7 +101,7 @@ function trackingRequest(dz: number, durationS = 2) {
   return {
     trajectory: { segments: [{ durationS, x: [0, 0.5], y: [0], z: [1] }] },
     samples: Array.from({ length: 21 }, (_, k) => ({ timeS: k / 10, positionM: vec3(0.05 * k, 0, 1 + dz) })),
-    origin: evaluation.EvaluationOrigin.EVALUATION_ORIGIN_ABSOLUTE,
+    originPolicy: common.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
   };
 }
 
@@ -123,14 +125,74 @@ test("SimulateFlight: hover stays put", async () => {
     stabiliseDurationS: 0.5,
     holdDurationS: 0.5,
     initialPositionM: vec3(0, 0, 1),
-    originPolicy: control.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
+    originPolicy: common.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
     seed: 7,
   };
   const answer = client.simulateFlight(request);
   if (!implemented) return assertUnimplemented(answer, "SimulateFlight");
   const res = await answer;
-  assert.equal(res.diverged, false, res.reason);
+  assert.equal(res.status, simulation.SimulationStatus.SIMULATION_STATUS_COMPLETED, res.reason);
+  assert.equal(res.reason, "");
+  near(res.stoppedAtS, 2, 1e-6, "stopped at (0.5 + 1 + 0.5 s)");
   assert.ok(res.report!.sampleCount > 0);
   assert.ok(res.report!.position!.maxM < 0.5);
   await assertInvalidArgument(client.simulateFlight({ ...request, trajectory: hover(-1) }), "duration_s");
+});
+
+// --- The revised shapes: boundary oneofs, best_attempt, unit-named excess -----
+
+const EXCESS_MEMBER: Record<number, string> = {
+  [planning.ConstraintKind.CONSTRAINT_KIND_HORIZONTAL_SPEED]: "excessMPerS",
+  [planning.ConstraintKind.CONSTRAINT_KIND_VERTICAL_SPEED]: "excessMPerS",
+  [planning.ConstraintKind.CONSTRAINT_KIND_HEADING_RATE]: "excessRadPerS",
+  [planning.ConstraintKind.CONSTRAINT_KIND_ACCELERATION]: "excessMPerS2",
+  [planning.ConstraintKind.CONSTRAINT_KIND_OBSTACLE]: "excessM",
+  [planning.ConstraintKind.CONSTRAINT_KIND_EQUALITY]: "excessRelative",
+};
+
+test("PlanTrajectory: a free goal velocity is a oneof member", async () => {
+  const request = restToRest(4);
+  const res = await client.plan({
+    ...request,
+    goal: { ...request.goal, velocity: { $case: "freeVelocity", freeVelocity: {} } },
+  });
+  assert.equal(res.status, planning.PlanStatus.PLAN_STATUS_OK, res.reason);
+  assert.ok(res.trajectory && res.bestAttempt === undefined);
+  const fixed = await client.plan(request);
+  assert.notDeepEqual(res.trajectory.segments[0]!.x, fixed.trajectory!.segments[0]!.x);
+});
+
+test("PlanTrajectory: infeasible answers carry best_attempt, not trajectory", async () => {
+  // 2 m in 4 s cannot stay under 0.1 m/s.
+  const res = await client.plan({ ...restToRest(4), limits: { maxHorizontalSpeedMPerS: 0.1 } });
+  assert.equal(res.status, planning.PlanStatus.PLAN_STATUS_INFEASIBLE);
+  assert.ok(res.reason);
+  assert.equal(res.trajectory, undefined, "a non-OK answer must not carry a trajectory");
+  assert.ok(res.bestAttempt && res.bestAttempt.segments.length > 0);
+  assert.ok(res.violations.length > 0);
+  for (const v of res.violations) {
+    if (v.excessAmount) assert.equal(v.excessAmount.$case, EXCESS_MEMBER[v.kind], `kind ${v.kind}`);
+  }
+  const speed = res.violations.find((v) => v.kind === planning.ConstraintKind.CONSTRAINT_KIND_HORIZONTAL_SPEED);
+  assert.ok(speed?.excessAmount?.$case === "excessMPerS" && speed.excessAmount.excessMPerS > 0);
+});
+
+test("GetServerInfo: defaults and supported features", async () => {
+  const info = await client.serverInfo();
+  assert.ok(info.defaultSessionStart, "defaultSessionStart");
+  assert.ok(info.defaultPlanOptions, "defaultPlanOptions");
+  assert.ok(await client.supports("action_ack"), `supportedFeatures ${info.supportedFeatures}`);
+  assert.equal(await client.supports("no_such_feature"), false);
+});
+
+test("SimulateFlight with the wall time from the response header", async () => {
+  const { response, wallTimeS } = await client.simulateFlightWithWallTime({
+    trajectory: hover(1),
+    stabiliseDurationS: 0.5,
+    holdDurationS: 0.5,
+    initialPositionM: vec3(0, 0, 1),
+    originPolicy: common.OriginPolicy.ORIGIN_POLICY_ABSOLUTE,
+  });
+  assert.equal(response.status, simulation.SimulationStatus.SIMULATION_STATUS_COMPLETED, response.reason);
+  assert.ok(wallTimeS !== undefined && wallTimeS >= 0 && wallTimeS < 60, `wall time ${wallTimeS}`);
 });
