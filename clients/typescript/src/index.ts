@@ -799,14 +799,18 @@ export class ControlSession {
   actionResult(commandId: number): Promise<control.ActionResult> {
     const r = this.results.get(commandId);
     if (r) return Promise.resolve(r);
-    if (this.end || this.finished || this.failure) {
-      return Promise.reject(new Error(`command ${commandId}: no ActionResult: the session is over`));
-    }
-    return new Promise((resolve, reject) => {
-      const ws = this.resultWaiters.get(commandId) ?? [];
-      ws.push({ resolve, reject });
-      this.resultWaiters.set(commandId, ws);
-    });
+    const p: Promise<control.ActionResult> =
+      this.end || this.finished || this.failure
+        ? Promise.reject(new Error(`command ${commandId}: no ActionResult: the session is over`))
+        : new Promise((resolve, reject) => {
+            const ws = this.resultWaiters.get(commandId) ?? [];
+            ws.push({ resolve, reject });
+            this.resultWaiters.set(commandId, ws);
+          });
+    // A rejection nobody awaits (the session ended first) is not an unhandled
+    // rejection; awaiting `p` still throws it.
+    p.catch(() => undefined);
+    return p;
   }
 
   /** Ids of the commands sent and not acknowledged yet, in send order. */

@@ -180,8 +180,7 @@ test("an action before close is acknowledged in the SessionEnd", async () => {
   await session.sendState(hoverState(seq, t));
   // Already tracking: BEGIN_TRACKING is not applicable.
   const id = session.sendAction(control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);
-  const acknowledged = session.actionResult(id);
-  acknowledged.catch(() => undefined); // awaited below, after the close
+  const acknowledged = session.actionResult(id); // awaited after the close
   const end = await session.close();
   assert.ok(end);
   const result = await acknowledged;
