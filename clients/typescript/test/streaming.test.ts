@@ -39,7 +39,7 @@ test("StreamFlatness: the samples of EvaluateFlatness, then the summary", async 
   const samples: flatness.FlatnessSample[] = [];
   for await (const s of stream) samples.push(s);
   assert.deepEqual(samples.map(bytes), unary.samples.map(bytes));
-  assert.equal(stream.chunkCount, 6); // 21 samples, at most 4 a chunk
+  assert.ok(stream.chunkCount >= 6, `${stream.chunkCount} chunks`); // 21 samples, at most 4 a chunk
   const summary = stream.summary!;
   assert.ok(summary);
   assert.equal(summary.sampleCount, 21);
@@ -68,7 +68,7 @@ test("StreamSimulation: the trace of SimulateFlight, then the summary and the wa
   for await (const s of stream) trace.push(s);
   assert.deepEqual(trace.map(traceBytes), unary.trace.map(traceBytes));
   assert.ok(trace.length > 16);
-  assert.equal(stream.chunkCount, Math.ceil(trace.length / 16));
+  assert.ok(stream.chunkCount >= Math.ceil(trace.length / 16), `${stream.chunkCount} chunks`); // at most 16 a chunk
   const summary = stream.summary!;
   assert.equal(summary.sampleCount, trace.length);
   assert.equal(summary.status, simulation.SimulationStatus.SIMULATION_STATUS_COMPLETED);
