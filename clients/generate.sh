@@ -7,7 +7,8 @@
 #                                # (.ci/clients diffs it against clients/)
 #
 # Outputs (and nothing else is touched):
-#   python/src/fwav_client/v1/        *_pb2.py, *_pb2.pyi, *_pb2_grpc.py, __init__.py
+#   python/src/fwav_client/v1/        *_pb2.py, *_pb2.pyi, *_pb2_grpc.py,
+#                                     *_pb2_grpc.pyi (mypy-protobuf), __init__.py
 #   go/fwav/v1/                       *.pb.go, *_grpc.pb.go (package fwavv1)
 #   typescript/src/gen/               ts-proto modules for fwav/v1, grpc.health.v1
 #                                     and google/rpc (status, error_details)
@@ -21,7 +22,8 @@ out="$(cd "$out" && pwd)"
 py="$here/python/.venv/bin/python"
 ts_plugin="$here/typescript/node_modules/.bin/protoc-gen-ts_proto"
 gobin="$here/go/.bin"
-for tool in "$py" "$ts_plugin" "$gobin/protoc-gen-go" "$gobin/protoc-gen-go-grpc"; do
+py_grpc_stubs="$here/python/.venv/bin/protoc-gen-mypy_grpc"
+for tool in "$py" "$py_grpc_stubs" "$ts_plugin" "$gobin/protoc-gen-go" "$gobin/protoc-gen-go-grpc"; do
   [ -x "$tool" ] || { echo "generate.sh: $tool missing: run clients/tools.sh first" >&2; exit 1; }
 done
 
@@ -37,7 +39,11 @@ pydir="$out/python/src/fwav_client/v1"
 rm -rf "$pydir" && mkdir -p "$pydir"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-protoc -I. --python_out="$tmp" --pyi_out="$tmp" --grpc_python_out="$tmp" "${protos[@]}"
+# Messages: grpcio-tools' .py and .pyi; gRPC stubs: its *_pb2_grpc.py, with
+# their types in *_pb2_grpc.pyi from mypy-protobuf's protoc-gen-mypy_grpc
+# (which grpcio-tools does not write).
+protoc -I. --python_out="$tmp" --pyi_out="$tmp" --grpc_python_out="$tmp" \
+  --plugin=protoc-gen-mypy_grpc="$py_grpc_stubs" --mypy_grpc_out=quiet:"$tmp" "${protos[@]}"
 for f in "$tmp"/fwav/v1/*; do
   # The generated modules import each other as `fwav.v1`; they live in the
   # package fwav_client.v1 instead. The descriptors keep their proto names.

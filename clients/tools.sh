@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs, idempotently, every tool the clients need to be regenerated and
 # tested, from the package registries only (PyPI, npm, Go module proxy):
-#   clients/python/.venv      grpcio-tools (its bundled protoc), runtime, pytest
-#                             (hashed lock: python/requirements-dev.lock)
+#   clients/python/.venv      grpcio-tools (its bundled protoc), mypy-protobuf
+#                             (protoc-gen-mypy_grpc), runtime, pytest, mypy and
+#                             the types-* stubs (hashed lock:
+#                             python/requirements-dev.lock)
 #   clients/typescript/node_modules   ts-proto, typescript, @grpc/grpc-js
 #                             (package-lock.json, installed with npm ci)
 #   clients/go/.bin           protoc-gen-go, protoc-gen-go-grpc (pinned below)

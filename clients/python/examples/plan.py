@@ -69,7 +69,7 @@ def main(target: str) -> int:
                 result = session.action_result(begin) if begin is not None else None
                 print("  BEGIN_TRACKING:",
                       control_pb2.ActionResultCode.Name(result.result) if result else "not acknowledged")
-                print("  end:", control_pb2.SessionEndReason.Name(end.reason))
+                print("  end:", control_pb2.SessionEndReason.Name(end.reason) if end else "no SessionEnd")
         except FwavRpcError as e:
             print("track_control failed:", e, f"[{e.reason}]" if e.reason else "")
     return 0

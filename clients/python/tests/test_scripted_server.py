@@ -38,6 +38,9 @@ def rich_status(code, message, reason, field=None, **metadata):
 
 
 class Flatness(flatness_pb2_grpc.FlatnessServiceServicer):
+    def EvaluateFlatness(self, request, context):
+        context.abort(grpc.StatusCode.UNIMPLEMENTED, "scripted server: StreamFlatness only")
+
     def StreamFlatness(self, request, context):
         rate = request.request.sampling.rate_hz
         if rate <= 0:

@@ -129,11 +129,15 @@ def summary(count):
     )
 
 
+def flatness_stream(call) -> SampleStream[flatness_pb2.FlatnessSample, flatness_pb2.FlatnessSummary]:
+    return SampleStream(call, "StreamFlatness")
+
+
 def test_samples_across_chunks_then_summary():
     call = ScriptedCall(
         [chunk(0, [0.0, 0.1]), chunk(2, [0.2]), summary(3)], trailers=((WALL_TIME_HEADER, "0.25"),)
     )
-    stream = SampleStream(call, "StreamFlatness")
+    stream = flatness_stream(call)
     samples, s = stream.collect()
     assert [x.time_s for x in samples] == [0.0, 0.1, 0.2]
     assert s.sample_count == 3 and stream.chunk_count == 2
@@ -141,7 +145,7 @@ def test_samples_across_chunks_then_summary():
 
 
 def test_stream_without_summary_is_an_error():
-    stream = SampleStream(ScriptedCall([chunk(0, [0.0, 0.1])]), "StreamFlatness")
+    stream = flatness_stream(ScriptedCall([chunk(0, [0.0, 0.1])]))
     with pytest.raises(IncompleteStreamError) as e:
         stream.collect()
     assert "without a summary" in str(e.value)
@@ -150,12 +154,12 @@ def test_stream_without_summary_is_an_error():
 
 
 def test_stream_with_a_gap_is_an_error():
-    stream = SampleStream(ScriptedCall([chunk(0, [0.0]), chunk(2, [0.2]), summary(2)]), "StreamFlatness")
+    stream = flatness_stream(ScriptedCall([chunk(0, [0.0]), chunk(2, [0.2]), summary(2)]))
     with pytest.raises(IncompleteStreamError, match="starts at sample 2, expected 1"):
         stream.collect()
 
 
 def test_summary_count_must_match():
-    stream = SampleStream(ScriptedCall([chunk(0, [0.0]), summary(5)]), "StreamFlatness")
+    stream = flatness_stream(ScriptedCall([chunk(0, [0.0]), summary(5)]))
     with pytest.raises(IncompleteStreamError, match="counts 5 samples, 1 were received"):
         list(stream)

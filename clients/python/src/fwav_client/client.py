@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import queue
 from dataclasses import dataclass
+from types import TracebackType
 from typing import (
     Any,
     Dict,
@@ -31,6 +32,7 @@ from typing import (
     Tuple,
     TypeVar,
     Union,
+    cast,
 )
 
 import grpc
@@ -91,6 +93,10 @@ SERVICES = (
 
 _DETAILS_KEY = "grpc-status-details-bin"
 
+#: Call metadata as grpc takes it: ``(key, value)`` pairs, ``bytes`` values
+#: for ``-bin`` keys.
+Metadata = Tuple[Tuple[str, Union[str, bytes]], ...]
+
 
 @dataclass
 class FieldViolation:
@@ -138,7 +144,7 @@ class FwavRpcError(Exception):
         self.metadata: Dict[str, str] = dict(error_info.metadata) if error_info is not None else {}
 
     @property
-    def error_reason(self) -> "common_pb2.ErrorReason.ValueType":
+    def error_reason(self) -> common_pb2.ErrorReason:
         """:attr:`reason` as an ``ErrorReason`` enum value; ``ERROR_REASON_UNSPECIFIED``
         when there is none, it is not of the fwav.v1 domain, or it is a
         reason this client does not know (enums are open: branch on
@@ -146,7 +152,10 @@ class FwavRpcError(Exception):
         if self.domain != ERROR_DOMAIN or not self.reason:
             return common_pb2.ERROR_REASON_UNSPECIFIED
         try:
-            return common_pb2.ErrorReason.Value("ERROR_REASON_" + self.reason)
+            # Value() gives the number; the stubs type the constants
+            # (ERROR_REASON_...) as ErrorReason, the int subclass they stand for.
+            number = common_pb2.ErrorReason.Value("ERROR_REASON_" + self.reason)
+            return cast(common_pb2.ErrorReason, number)
         except ValueError:
             return common_pb2.ERROR_REASON_UNSPECIFIED
 
@@ -159,13 +168,14 @@ class FwavRpcError(Exception):
         violations: List[FieldViolation] = []
         error_info: Optional[error_details_pb2.ErrorInfo] = None
         for any_detail in status.details if status is not None else ():
+            # Unpack is False (and leaves the message empty) for another type.
             bad = error_details_pb2.BadRequest()
             info = error_details_pb2.ErrorInfo()
-            if any_detail.Is(bad.DESCRIPTOR) and any_detail.Unpack(bad):
+            if any_detail.Unpack(bad):
                 violations.extend(
                     FieldViolation(v.field, v.description) for v in bad.field_violations
                 )
-            elif any_detail.Is(info.DESCRIPTOR) and any_detail.Unpack(info):
+            elif any_detail.Unpack(info):
                 if error_info is None:
                     error_info = info
         return cls(code, message, violations, status, error_info)
@@ -174,12 +184,21 @@ class FwavRpcError(Exception):
     def from_grpc(cls, err: grpc.RpcError) -> "FwavRpcError":
         """Builds the error from a grpc call error, decoding its rich status
         (``grpc-status-details-bin``: BadRequest, ErrorInfo)."""
+        # grpc.RpcError itself has none of these methods; the errors grpc
+        # raises (grpc.Call) have them all.
         code = err.code() if hasattr(err, "code") else grpc.StatusCode.UNKNOWN
         message = err.details() if hasattr(err, "details") else str(err)
-        trailers = err.trailing_metadata() if hasattr(err, "trailing_metadata") else None
+        # types-grpcio types RpcError.trailing_metadata() as objects with
+        # .key/.value; grpc returns (key, value) tuples, as it does (and the
+        # stubs say) for grpc.Call.trailing_metadata().
+        trailers: Optional[Metadata] = (
+            err.trailing_metadata()  # type: ignore[assignment]
+            if hasattr(err, "trailing_metadata")
+            else None
+        )
         status = None
         for key, value in trailers or ():
-            if key == _DETAILS_KEY:
+            if key == _DETAILS_KEY and isinstance(value, bytes):
                 status = status_pb2.Status.FromString(value)
         return cls.from_status(code, message or "", status)
 
@@ -213,8 +232,9 @@ def vec3(x: float, y: float, z: float) -> common_pb2.Vector3:
 def trajectory_from_json(source: Union[str, Mapping[str, Any]]) -> common_pb2.Trajectory:
     """Parses a trajectory in proto3 JSON (a path, a JSON string or a dict),
     e.g. a file of ``shared/data/trajectories``."""
+    data: Dict[str, Any]
     if isinstance(source, Mapping):
-        data = source
+        data = dict(source)
     elif source.lstrip().startswith("{"):
         data = json.loads(source)
     else:
@@ -225,6 +245,8 @@ def trajectory_from_json(source: Union[str, Mapping[str, Any]]) -> common_pb2.Tr
 
 SampleT = TypeVar("SampleT")
 SummaryT = TypeVar("SummaryT")
+RequestT = TypeVar("RequestT")
+ResponseT = TypeVar("ResponseT")
 
 
 class SampleStream(Generic[SampleT, SummaryT], Iterator[SampleT]):
@@ -343,19 +365,18 @@ class ControlSession:
     :attr:`pending_actions` the ids not acknowledged yet.
     """
 
-    _CLOSE = object()
-
     def __init__(
         self,
         stub: control_pb2_grpc.ControlServiceStub,
         start: control_pb2.SessionStart,
         timeout_s: Optional[float],
-        metadata: Optional[Sequence[tuple[str, str]]] = None,
+        metadata: Optional[Metadata] = None,
     ) -> None:
-        self._requests: "queue.Queue[object]" = queue.Queue()
+        # The requests to send, then None: the end of the stream.
+        self._requests: "queue.Queue[Optional[control_pb2.TrackControlRequest]]" = queue.Queue()
         self._closed = False
         self._last_command_id = 0
-        self._pending: Dict[int, "control_pb2.ClientAction.ValueType"] = {}
+        self._pending: Dict[int, control_pb2.ClientAction] = {}
         self._results: Dict[int, control_pb2.ActionResult] = {}
         #: Every ``ActionResult`` received, in arrival order.
         self.action_results: List[control_pb2.ActionResult] = []
@@ -380,9 +401,9 @@ class ControlSession:
     def _iter(self) -> Iterator[control_pb2.TrackControlRequest]:
         while True:
             item = self._requests.get()
-            if item is self._CLOSE:
+            if item is None:
                 return
-            yield item  # type: ignore[misc]
+            yield item
 
     def _next(self) -> control_pb2.TrackControlResponse:
         try:
@@ -415,7 +436,7 @@ class ControlSession:
         # Lets the request iterator (consumed on a grpc thread) return.
         if not self._closed:
             self._closed = True
-            self._requests.put(self._CLOSE)
+            self._requests.put(None)
 
     def send_state(self, state: control_pb2.VehicleState) -> control_pb2.ActuatorCommand:
         """Sends one measured state and returns the command answering it
@@ -439,7 +460,7 @@ class ControlSession:
 
     def send_action(
         self,
-        action: "control_pb2.ClientAction.ValueType",
+        action: control_pb2.ClientAction,
         *,
         command_id: Optional[int] = None,
     ) -> int:
@@ -498,7 +519,12 @@ class ControlSession:
     def __enter__(self) -> "ControlSession":
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(
+        self,
+        exc_type: Optional[type[BaseException]],
+        exc: Optional[BaseException],
+        tb: Optional[TracebackType],
+    ) -> None:
         if exc_type is None:
             self.close()
         else:
@@ -523,11 +549,12 @@ class FwavClient:
         channel: grpc.Channel,
         *,
         timeout_s: Optional[float] = 60.0,
-        metadata: Optional[Sequence[tuple[str, str]]] = None,
+        metadata: Optional[Sequence[Tuple[str, Union[str, bytes]]]] = None,
     ) -> None:
         self.channel = channel
         self.timeout_s = timeout_s
-        self.metadata = list(metadata) if metadata else None
+        #: Sent with every call (None: nothing).
+        self.metadata: Optional[Metadata] = tuple(metadata) if metadata else None
         self.planning = planning_pb2_grpc.PlanningServiceStub(channel)
         self.flatness = flatness_pb2_grpc.FlatnessServiceStub(channel)
         self.control = control_pb2_grpc.ControlServiceStub(channel)
@@ -574,10 +601,17 @@ class FwavClient:
     def __enter__(self) -> "FwavClient":
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(
+        self,
+        exc_type: Optional[type[BaseException]],
+        exc: Optional[BaseException],
+        tb: Optional[TracebackType],
+    ) -> None:
         self.close()
 
-    def _unary(self, method, request):
+    def _unary(
+        self, method: grpc.UnaryUnaryMultiCallable[RequestT, ResponseT], request: RequestT
+    ) -> ResponseT:
         try:
             return method(request, timeout=self.timeout_s, metadata=self.metadata)
         except grpc.RpcError as e:
@@ -606,7 +640,11 @@ class FwavClient:
     def health(self, service: str = "") -> str:
         """grpc.health.v1 ``Check``; returns the status name (``SERVING``,
         ``NOT_SERVING``, ...). ``service`` empty: the server as a whole."""
-        resp = self._unary(self.health_stub.Check, health_pb2.HealthCheckRequest(service=service))
+        # types-grpcio-health-checking declares HealthStub without its methods.
+        check: grpc.UnaryUnaryMultiCallable[
+            health_pb2.HealthCheckRequest, health_pb2.HealthCheckResponse
+        ] = self.health_stub.Check  # type: ignore[attr-defined]
+        resp = self._unary(check, health_pb2.HealthCheckRequest(service=service))
         return health_pb2.HealthCheckResponse.ServingStatus.Name(resp.status)
 
     # --- the numerical services -------------------------------------------
