@@ -76,7 +76,9 @@ prepare() { # once per language: install / build what its tests import
       rm -rf "$here/python/build" "$here"/python/src/*.egg-info
       ;;
     go) (cd "$here/go" && go vet ./...) ;;
-    typescript) (cd "$here/typescript" && rm -rf dist && npx --no-install tsc -p tsconfig.json) ;;
+    typescript) # the library (dist/, as published), then the tests and examples (build/)
+      (cd "$here/typescript" && rm -rf dist build && npx --no-install tsc -p tsconfig.build.json &&
+        npx --no-install tsc -p tsconfig.dev.json) ;;
   esac
 }
 
@@ -94,7 +96,7 @@ for target in "${targets[@]}"; do
     case "$lang" in
       python) (cd "$here/python" && "$py" -m pytest -q -p no:cacheprovider) || rc=$? ;;
       go) (cd "$here/go" && go test -count=1 ./...) || rc=$? ;;
-      typescript) (cd "$here/typescript" && node --test dist/test/*.test.js) || rc=$? ;;
+      typescript) (cd "$here/typescript" && node --test build/test/*.test.js) || rc=$? ;;
     esac
     [ "$rc" = 0 ] || failed+=("$lang against the $target server (exit $rc)")
   done

@@ -1,6 +1,6 @@
 // Asks a fwav server for its info and health, then for a 2 m rest-to-rest
-// plan, and streams a flatness evaluation of it. Run after `npm run build`:
-//   node dist/examples/plan.js 127.0.0.1:50051
+// plan, and streams a flatness evaluation of it. Run after `npm run build:dev`:
+//   node build/examples/plan.js 127.0.0.1:50051
 import { FwavClient, FwavRpcError, flatness, planning, vec3 } from "../src";
 
 async function main(address: string): Promise<number> {
