@@ -220,16 +220,16 @@ async fn bad_requests_name_the_field() {
     server.server.shutdown().await.expect("clean shutdown");
 }
 
-/// A trace that would not fit in one message of the server's published
+/// A trace that would not fit in one unary answer of the server's published
 /// size is refused up front naming `trace_rate_hz`; one that fits is answered
 /// within the limit (measured on the encoded answer).
 #[tokio::test]
-async fn traces_never_exceed_the_message_limit() {
+async fn traces_never_exceed_the_unary_limit() {
     use prost::Message;
     let mut config = fwav::server::ServerConfig::default();
-    config.limits.max_message_bytes =
+    config.limits.max_unary_response_bytes =
         fwav::api::RESPONSE_HEADROOM_BYTES + 50 * fwav::api::simulation::trace_sample_max_bytes();
-    let limit = config.limits.max_message_bytes;
+    let limit = config.limits.max_unary_response_bytes;
     let server = util::spawn_server_with(config).await;
     let mut client = server.simulation().await;
     // 5 s at 20 Hz = 100 samples > 50
@@ -240,7 +240,8 @@ async fn traces_never_exceed_the_message_limit() {
     let v = util::violations(&e);
     assert_eq!(v.len(), 1, "{v:?}");
     assert_eq!(v[0].0, "trace_rate_hz");
-    assert!(v[0].1.contains("max_message_bytes"), "{}", v[0].1);
+    assert!(v[0].1.contains("max_unary_response_bytes"), "{}", v[0].1);
+    assert!(v[0].1.contains("StreamSimulation"), "{}", v[0].1);
     // 5 s at 5 Hz = 25 samples: answered, within the limit
     req.trace_rate_hz = 5.0;
     let resp = client.simulate_flight(req).await.unwrap().into_inner();

@@ -165,10 +165,11 @@ async fn bad_requests_name_the_field() {
     refused(&mut c, request(line_pb(10.0), -5.0), "sampling.rate_hz").await;
     refused(&mut c, request(line_pb(10.0), f64::NAN), "sampling.rate_hz").await;
 
-    // 10 s at 1 MHz = 10^7 + 1 samples > the default limit of 10^5
+    // 10 s at 1 MHz = 10^7 + 1 samples > the unary limit (about 10^4;
+    // StreamFlatness: 10^5, tests/streaming.rs)
     let msg = refused(&mut c, request(line_pb(10.0), 1e6), "sampling.rate_hz").await;
     assert!(
-        msg.contains("10000001") && msg.contains("100000") && msg.contains("max_flatness_samples"),
+        msg.contains("10000001") && msg.contains("max_unary_response_bytes"),
         "{msg}"
     );
 
@@ -228,41 +229,49 @@ async fn the_published_limits_are_the_enforced_ones() {
     t.server.shutdown().await.unwrap();
 }
 
-/// The defaults are consistent: the largest flatness answer the sample limit
-/// allows fits in one message of the published size.
+/// The defaults are consistent: unary answers are bounded by the 4 MiB
+/// unary limit (below the sample limit), streams by the sample limit, and
+/// the largest unary answer fits in one message of the published size.
 #[test]
-fn default_sample_limit_fits_in_one_message() {
+fn default_sample_limits_fit_their_messages() {
+    use fwav::api::flatness::{Answer, max_samples, sample_max_bytes};
     let l = fwav::api::ServerLimits::default();
-    let (limit, why) = fwav::api::flatness::max_samples(&l);
-    assert_eq!(limit, l.max_flatness_samples, "{why}");
+    assert_eq!(l.max_unary_response_bytes, 4 << 20);
+    let (unary, name) = max_samples(&l, Answer::Unary);
+    assert_eq!(name, "max_unary_response_bytes");
+    assert!(unary < l.max_flatness_samples && unary > 8_000, "{unary}");
     assert!(
-        l.max_flatness_samples * fwav::api::flatness::sample_max_bytes()
-            + fwav::api::RESPONSE_HEADROOM_BYTES
-            <= l.max_message_bytes
+        unary * sample_max_bytes() + fwav::api::RESPONSE_HEADROOM_BYTES
+            <= l.max_unary_response_bytes
+    );
+    assert_eq!(
+        max_samples(&l, Answer::Stream),
+        (l.max_flatness_samples, "max_flatness_samples")
     );
 }
 
-/// A server with a small message limit refuses, up front and naming the
-/// field, a sampling whose answer would not fit, and answers the largest one
-/// that does within the limit (measured on the encoded answer).
+/// A server refuses, up front and naming the field and the limit, a
+/// sampling whose unary answer would not fit in max_unary_response_bytes,
+/// and answers the largest one that does within the limit (measured on the
+/// encoded answer), readable by a stock client (4 MiB receive limit).
 #[tokio::test]
-async fn answers_never_exceed_the_message_limit() {
+async fn answers_never_exceed_the_unary_limit() {
     use prost::Message;
-    let mut config = ServerConfig::default();
-    config.limits.max_message_bytes = 1 << 20;
+    let config = ServerConfig::default();
     let t = util::spawn_server_with(config.clone()).await;
-    let mut c = t.flatness().await.max_decoding_message_size(usize::MAX);
-    let (limit, why) = fwav::api::flatness::max_samples(&config.limits);
-    assert!(why.contains("max_message_bytes"), "{why}");
-    assert!(limit > 1000 && limit < 10_000, "{limit}");
-    // `limit` samples at 1 Hz: t = 0..=limit-1 s, answered and within 1 MiB
+    // tonic's stock client: 4 MiB decoding limit
+    let mut c = t.flatness().await;
+    let (limit, name) =
+        fwav::api::flatness::max_samples(&config.limits, fwav::api::flatness::Answer::Unary);
+    assert_eq!(name, "max_unary_response_bytes");
+    // `limit` samples at 1 Hz: t = 0..=limit-1 s, answered and within 4 MiB
     let ans = c
         .evaluate_flatness(request(line_pb((limit - 1) as f64), 1.0))
         .await
         .unwrap()
         .into_inner();
     assert_eq!(ans.samples.len(), limit);
-    assert!(ans.encoded_len() <= 1 << 20, "{}", ans.encoded_len());
+    assert!(ans.encoded_len() <= 4 << 20, "{}", ans.encoded_len());
     // one more: refused before any work, naming the limit that binds
     let msg = refused(
         &mut c,
@@ -270,7 +279,8 @@ async fn answers_never_exceed_the_message_limit() {
         "sampling.rate_hz",
     )
     .await;
-    assert!(msg.contains("max_message_bytes"), "{msg}");
+    assert!(msg.contains("max_unary_response_bytes"), "{msg}");
+    assert!(msg.contains("StreamFlatness"), "{msg}");
     t.server.shutdown().await.unwrap();
 }
 

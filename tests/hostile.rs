@@ -503,7 +503,8 @@ async fn idle_connections_and_silent_sessions_do_not_lock_out_a_ground_station()
 async fn abandoned_calls_leave_the_server_answering() {
     let server = util::spawn_server().await;
     let channel = server.channel().await;
-    // Medium flatness requests (50 001 samples) abandoned after 20 ms.
+    // Medium flatness streams (50 001 samples, over the unary limit)
+    // abandoned after 20 ms.
     let req = pb::EvaluateFlatnessRequest {
         trajectory: Some(line(10.0)),
         sampling: Some(pb::Sampling {
@@ -514,8 +515,18 @@ async fn abandoned_calls_leave_the_server_answering() {
     };
     for _ in 0..8 {
         let mut c = pb::flatness_service_client::FlatnessServiceClient::new(channel.clone());
-        let r =
-            tokio::time::timeout(Duration::from_millis(20), c.evaluate_flatness(req.clone())).await;
+        let call = async {
+            let mut s = c
+                .stream_flatness(pb::StreamFlatnessRequest {
+                    request: Some(req.clone()),
+                    samples_per_chunk: None,
+                })
+                .await?
+                .into_inner();
+            while s.message().await?.is_some() {}
+            Ok::<_, tonic::Status>(())
+        };
+        let r = tokio::time::timeout(Duration::from_millis(20), call).await;
         assert!(r.is_err() || r.unwrap().is_ok());
     }
     // Streams abandoned mid-session (dropped without a close).

@@ -211,15 +211,28 @@ fn with_token<T>(message: T, token: Option<&str>) -> tonic::Request<T> {
     request
 }
 
-/// Asserts a refusal carries exactly the agreed message and no detail.
+/// Asserts a refusal carries exactly the agreed message and no detail but
+/// its ErrorInfo (reason UNAUTHENTICATED, or SCOPE_MISSING with the scope
+/// only).
 fn assert_bare(status: &tonic::Status, code: Code, message: &str) {
     assert_eq!(status.code(), code, "{status:?}");
     assert_eq!(status.message(), message, "{status:?}");
-    assert!(status.details().is_empty(), "{status:?}");
+    let (reason, domain, meta) = fwav::api::status::error_info(status).expect("ErrorInfo");
+    assert_eq!(domain, "fwav.v1");
+    match code {
+        Code::Unauthenticated => {
+            assert_eq!(reason, "UNAUTHENTICATED");
+            assert!(meta.is_empty(), "{meta:?}");
+        }
+        _ => {
+            assert_eq!(reason, "SCOPE_MISSING");
+            assert_eq!(meta.keys().collect::<Vec<_>>(), ["scope"], "{meta:?}");
+        }
+    }
     assert!(util::violations(status).is_empty(), "{status:?}");
     for name in ["mission-planner", "ground-station-1", "secret"] {
         assert!(
-            !format!("{:?}", status.metadata()).contains(name),
+            !format!("{:?} {meta:?}", status.metadata()).contains(name),
             "{status:?}"
         );
     }

@@ -437,7 +437,11 @@ async fn reflection_serves_the_google_rpc_error_details() {
     use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
     let t = util::spawn_server().await;
     let mut client = ServerReflectionClient::new(t.channel().await);
-    for symbol in ["google.rpc.BadRequest", "google.rpc.Status"] {
+    for symbol in [
+        "google.rpc.BadRequest",
+        "google.rpc.ErrorInfo",
+        "google.rpc.Status",
+    ] {
         let req = ServerReflectionRequest {
             host: String::new(),
             message_request: Some(MessageRequest::FileContainingSymbol(symbol.into())),

@@ -79,9 +79,14 @@ impl<U: Message + Default> Decoder for WireDecoder<U> {
 pub fn require_finite<M: Message>(name: &str, answer: &M) -> Result<(), Status> {
     match non_finite(name, &answer.encode_to_vec()) {
         None => Ok(()),
-        Some(at) => Err(Status::invalid_argument(format!(
-            "the answer would carry a non-finite number at {at}: the input overflows double precision"
-        ))),
+        Some(at) => Err(super::status::error(
+            super::pb::ErrorReason::InvalidField,
+            format!(
+                "the answer would carry a non-finite number at {at}: the input overflows double precision"
+            ),
+            &[],
+            None,
+        )),
     }
 }
 
@@ -385,9 +390,10 @@ fn message_name<U>() -> &'static str {
     full.rsplit("::").next().unwrap_or(full)
 }
 
-/// `INVALID_ARGUMENT` for a body that is not a valid `message`.
+/// `INVALID_ARGUMENT` for a body that is not a valid `message`
+/// (`UNDECODABLE_MESSAGE`, [`super::status::undecodable`]).
 pub fn undecodable(message: &str) -> Status {
-    Status::invalid_argument(format!("request body is not a valid {message}"))
+    super::status::undecodable(message)
 }
 
 #[cfg(test)]

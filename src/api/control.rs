@@ -334,7 +334,7 @@ impl pb::control_service_server::ControlService for ControlApi {
     ) -> Result<Response<Self::TrackControlStream>, Status> {
         if self.ctx.shutdown.is_triggered() {
             refused("shutting_down");
-            return Err(Status::unavailable("server shutting down"));
+            return Err(status::shutting_down());
         }
         let caller = caller_key(&request);
         let slots = self.slots.clone();
@@ -401,7 +401,7 @@ async fn run_session(
         r = tokio::time::timeout(start_timeout, inbound.message()) => r,
         _ = ctx.shutdown.wait() => {
             refused("shutting_down");
-            send(&tx, Err(Status::unavailable("server shutting down"))).await;
+            send(&tx, Err(status::shutting_down())).await;
             return;
         }
     };
@@ -410,7 +410,7 @@ async fn run_session(
             refused("start_timeout");
             send(
                 &tx,
-                Err(Status::deadline_exceeded(format!(
+                Err(status::session_start_timeout(format!(
                     "no SessionStart within {} s",
                     start_timeout.as_secs_f64()
                 ))),
@@ -437,7 +437,7 @@ async fn run_session(
             refused("invalid_start");
             send(
                 &tx,
-                Err(status::invalid(
+                Err(status::protocol_violation(
                     "start",
                     "the first message must be a SessionStart",
                 )),
@@ -467,7 +467,7 @@ async fn run_session(
         Err((reason, message)) => {
             refused(reason);
             info!(%caller, reason, "session refused");
-            send(&tx, Err(status::exhausted(&message))).await;
+            send(&tx, Err(status::session_refused(reason, &message))).await;
             return;
         }
     };
@@ -498,7 +498,7 @@ async fn run_session(
                 let (cmd, end) = session.drain(ctx.streams.drain_mode, gap);
                 info!(mode = ?cmd.mode, "server shutting down: final command sent");
                 if send_command(&tx, &cmd).await && send_end(&tx, &end).await {
-                    send(&tx, Err(Status::unavailable("server shutting down"))).await;
+                    send(&tx, Err(status::shutting_down())).await;
                 }
                 return;
             }
@@ -513,7 +513,7 @@ async fn run_session(
                     && send_end(&tx, &end).await
                     && end.reason == EndReason::Watchdog
                 {
-                    send(&tx, Err(Status::deadline_exceeded(end.message.clone()))).await;
+                    send(&tx, Err(status::watchdog(end.message.clone()))).await;
                 }
                 return;
             }
@@ -549,7 +549,7 @@ async fn run_session(
                     if end.reason == EndReason::BadStates {
                         warn!(bad_states = end.bad_states, "too many bad states");
                         if send_end(&tx, &end).await {
-                            send(&tx, Err(status::invalid("state", &end.message))).await;
+                            send(&tx, Err(status::bad_states(&end.message))).await;
                         }
                     } else {
                         info!(reason = ?end.reason, "session ended after a state");
@@ -581,7 +581,7 @@ async fn run_session(
             Some(In::Start(_)) => {
                 send(
                     &tx,
-                    Err(status::invalid(
+                    Err(status::protocol_violation(
                         "start",
                         "only the first message may be a SessionStart",
                     )),
@@ -592,7 +592,10 @@ async fn run_session(
             None => {
                 send(
                     &tx,
-                    Err(status::invalid("message", "empty TrackControlRequest")),
+                    Err(status::protocol_violation(
+                        "message",
+                        "empty TrackControlRequest",
+                    )),
                 )
                 .await;
                 return;

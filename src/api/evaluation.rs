@@ -54,7 +54,12 @@ impl EvaluationApi {
     ) -> Result<pb::EvaluateTrackingResponse, Status> {
         let limit = self.ctx.limits.max_recorded_samples;
         if req.samples.len() > limit {
-            return Err(status::over_limit("samples", req.samples.len(), limit));
+            return Err(status::over_limit(
+                "samples",
+                req.samples.len(),
+                limit,
+                "max_recorded_samples",
+            ));
         }
         if let Some(t) = &req.trajectory {
             self.ctx.limits.check_trajectory("trajectory", t)?;
@@ -143,7 +148,12 @@ impl pb::evaluation_service_server::EvaluationService for EvaluationApi {
         let req = request.into_inner();
         let limit = self.ctx.limits.max_recorded_samples;
         if req.samples.len() > limit {
-            return Err(status::over_limit("samples", req.samples.len(), limit));
+            return Err(status::over_limit(
+                "samples",
+                req.samples.len(),
+                limit,
+                "max_recorded_samples",
+            ));
         }
         if let Some(t) = &req.trajectory {
             self.ctx.limits.check_trajectory("trajectory", t)?;

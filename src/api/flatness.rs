@@ -1,22 +1,33 @@
-//! `FlatnessService`: the EvaluateFlatness RPC, and the conversions between
-//! its wire messages and [`crate::flatness`].
+//! `FlatnessService`: the EvaluateFlatness and StreamFlatness RPCs, and the
+//! conversions between their wire messages and [`crate::flatness`].
 //!
 //! Validation happens before any work, with `INVALID_ARGUMENT` naming the
 //! field: `trajectory` (required; `trajectory.segments[i].duration_s`,
 //! `trajectory.segments[i].x[k]`, ...; at most `limits.max_segments`
 //! segments), `sampling` (required), `sampling.rate_hz` (finite, > 0, and
-//! not producing more than `limits.max_flatness_samples` samples, nor more
-//! than fit in one response of `limits.max_message_bytes`: see
-//! [`max_samples`]),
+//! not producing more than `limits.max_flatness_samples` samples, nor, for
+//! EvaluateFlatness, more than fit in one answer of
+//! `limits.max_unary_response_bytes`: see [`max_samples`]),
 //! `sampling.start_s`, `sampling.end_s`, `vehicle.*`, `initial_heading_rad`,
-//! `heading_hold_speed_m_per_s`.
+//! `heading_hold_speed_m_per_s`. StreamFlatness names the same fields
+//! under `request.` and checks `samples_per_chunk` (>= 1; at most, and by
+//! default, what fits in one message of `limits.max_stream_message_bytes`).
+//!
+//! StreamFlatness runs the whole evaluation as one job under the same work
+//! limiter, deadline and cancellation as EvaluateFlatness ([`run_blocking`]:
+//! a client that goes away while it runs cancels it), then sends the
+//! samples from it in chunks through a bounded channel ([`send_chunks`]: a
+//! slow reader holds the sender back, a reader gone ends it), and the
+//! summary last. Memory is bounded by `limits.max_flatness_samples`; the
+//! chunks and summary are built from the same evaluation as the unary
+//! answer, so they are the same samples and summary.
 
 use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
-use super::work::{Arrival, run_blocking};
-use super::{ServiceContext, convert, pb, status};
+use super::work::{Arrival, run_blocking, send_chunks};
+use super::{CHUNK_HEADROOM_BYTES, ServiceContext, convert, pb, status};
 use crate::budget::Budget;
 use crate::error::{InvalidInput, WorkError};
 use crate::flatness::{
@@ -28,6 +39,18 @@ use crate::vehicle::VehicleParams;
 
 /// Whether this build implements EvaluateFlatness.
 pub const IMPLEMENTED: bool = true;
+
+/// Whether this build implements StreamFlatness.
+pub const STREAM_IMPLEMENTED: bool = true;
+
+/// Which answer a request is validated for: its sample limits differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Answer {
+    /// One unary message of at most `limits.max_unary_response_bytes`.
+    Unary,
+    /// A server stream (bounded by the sample-count limit only).
+    Stream,
+}
 
 /// The FlatnessService implementation.
 #[derive(Debug, Clone)]
@@ -55,11 +78,22 @@ pub struct FlatnessJob {
     pub options: FlatnessOptions,
 }
 
-/// Validates a request against `ctx`'s limits and defaults; the error names
-/// the offending field.
+/// Validates a request for EvaluateFlatness against `ctx`'s limits and
+/// defaults; the error names the offending field.
 pub fn job_from_pb(
     req: &pb::EvaluateFlatnessRequest,
     ctx: &ServiceContext,
+) -> Result<FlatnessJob, Status> {
+    job_for(req, ctx, Answer::Unary)
+}
+
+/// Validates a request for `answer` against `ctx`'s limits and defaults;
+/// the error names the offending field (relative to the
+/// EvaluateFlatnessRequest).
+pub fn job_for(
+    req: &pb::EvaluateFlatnessRequest,
+    ctx: &ServiceContext,
+    answer: Answer,
 ) -> Result<FlatnessJob, Status> {
     let traj_pb = req
         .trajectory
@@ -78,15 +112,22 @@ pub fn job_from_pb(
     };
     let (start, end) = sampling.resolve(trajectory.duration())?;
     let count = sampling.count(start, end);
-    let (limit, why) = max_samples(&ctx.limits);
+    let (limit, name) = max_samples(&ctx.limits, answer);
     if count > limit as u64 {
-        return Err(status::invalid(
+        let why = if name == "max_unary_response_bytes" {
+            "the samples that fit in one answer of GetServerInfo.limits.max_unary_response_bytes; \
+             StreamFlatness carries more"
+        } else {
+            "GetServerInfo.limits.max_flatness_samples"
+        };
+        return Err(status::limit_exceeded(
             "sampling.rate_hz",
             &format!(
                 "{} Hz over [{start}, {end}] s gives {count} samples; this server accepts at most \
                  {limit} ({why}): lower the rate or shorten the window",
                 s.rate_hz
             ),
+            name,
         ));
     }
     let vehicle = convert::vehicle_from_pb(req.vehicle.as_ref(), &ctx.default_vehicle)
@@ -131,6 +172,9 @@ impl FlatnessJob {
 
 /// The fully qualified name of EvaluateFlatness (metrics label).
 pub const RPC: &str = "fwav.v1.FlatnessService/EvaluateFlatness";
+
+/// The fully qualified name of StreamFlatness (metrics label).
+pub const STREAM_RPC: &str = "fwav.v1.FlatnessService/StreamFlatness";
 
 /// Upper bound of one sample's encoded size inside the response, bytes:
 /// every field present (proto3 omits zeros, so real samples are no larger)
@@ -178,22 +222,62 @@ pub fn sample_max_bytes() -> usize {
     })
 }
 
-/// The most samples one request may produce under `limits`, and which limit
-/// binds (for the error message): `limits.max_flatness_samples`, or the
-/// number of samples that fit in one response of `limits.max_message_bytes`.
-pub fn max_samples(limits: &super::ServerLimits) -> (usize, &'static str) {
+/// The most samples one request for `answer` may produce under `limits`,
+/// and the name of the limit that binds (a GetServerInfo.limits field):
+/// `max_flatness_samples`, or, for [`Answer::Unary`], the number of samples
+/// that fit in one answer of `max_unary_response_bytes`
+/// ([`super::ServerLimits::items_per_response`]).
+///
+/// ```
+/// use fwav::api::{ServerLimits, flatness::{Answer, max_samples}};
+/// let l = ServerLimits::default();
+/// let (unary, name) = max_samples(&l, Answer::Unary);
+/// assert_eq!(name, "max_unary_response_bytes");
+/// assert!(unary > 9_000 && unary < 11_000, "{unary}");
+/// assert_eq!(max_samples(&l, Answer::Stream), (100_000, "max_flatness_samples"));
+/// ```
+pub fn max_samples(limits: &super::ServerLimits, answer: Answer) -> (usize, &'static str) {
     let by_bytes = limits.items_per_response(sample_max_bytes());
-    if by_bytes < limits.max_flatness_samples {
-        (
-            by_bytes,
-            "the samples that fit in one response of GetServerInfo.limits.max_message_bytes",
-        )
+    if answer == Answer::Unary && by_bytes < limits.max_flatness_samples {
+        (by_bytes, "max_unary_response_bytes")
     } else {
-        (
-            limits.max_flatness_samples,
-            "GetServerInfo.limits.max_flatness_samples",
-        )
+        (limits.max_flatness_samples, "max_flatness_samples")
     }
+}
+
+/// Refuses (after the work) a unary answer that still exceeds
+/// `max_unary_response_bytes` although its samples fit: only a
+/// pathological number of feasibility intervals overruns the headroom.
+pub fn check_answer_size(
+    encoded_len: usize,
+    limit: usize,
+    field: &str,
+    stream: &str,
+) -> Result<(), Status> {
+    if encoded_len > limit {
+        return Err(status::limit_exceeded(
+            field,
+            &format!(
+                "the answer would be {encoded_len} bytes, over GetServerInfo.limits.max_unary_response_bytes \
+                 ({limit}); use {stream}"
+            ),
+            "max_unary_response_bytes",
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses (after the work) a stream whose summary alone would exceed
+/// `max_stream_message_bytes`: only a pathological number of feasibility
+/// intervals gets there.
+pub fn summary_too_large(bytes: usize, limit: usize, field: &str) -> Status {
+    status::limit_exceeded(
+        field,
+        &format!(
+            "the summary would be {bytes} bytes, over GetServerInfo.limits.max_stream_message_bytes ({limit})"
+        ),
+        "max_stream_message_bytes",
+    )
 }
 
 /// One core sample on the wire.
@@ -325,9 +409,17 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
         }
         let ctx = self.ctx.clone();
         let answer = run_blocking(&self.ctx, RPC, arrival, move |budget| {
+            use prost::Message;
             let job = job_from_pb(&req, &ctx)?;
             drop(req);
-            Ok(response_to_pb(&job.run_budgeted(budget)?))
+            let answer = response_to_pb(&job.run_budgeted(budget)?);
+            check_answer_size(
+                answer.encoded_len(),
+                ctx.limits.max_unary_response_bytes,
+                "sampling.rate_hz",
+                "StreamFlatness",
+            )?;
+            Ok(answer)
         })
         .await?;
         Ok(Response::new(answer))
@@ -338,8 +430,59 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
 
     async fn stream_flatness(
         &self,
-        _request: Request<pb::StreamFlatnessRequest>,
+        request: Request<pb::StreamFlatnessRequest>,
     ) -> Result<Response<Self::StreamFlatnessStream>, Status> {
-        Err(Status::unimplemented("StreamFlatness: not yet"))
+        use pb::stream_flatness_response::Message as Out;
+        use prost::Message;
+        let arrival = Arrival::of(&request);
+        let req = request.into_inner();
+        let per_chunk = self
+            .ctx
+            .limits
+            .samples_per_chunk(req.samples_per_chunk, sample_max_bytes())?;
+        let inner = req
+            .request
+            .ok_or_else(|| status::invalid("request", "is required"))?;
+        if let Some(t) = &inner.trajectory {
+            self.ctx
+                .limits
+                .check_trajectory("trajectory", t)
+                .map_err(|s| status::within("request", s))?;
+        }
+        let ctx = self.ctx.clone();
+        let evaluation = run_blocking(&self.ctx, STREAM_RPC, arrival, move |budget| {
+            let job = job_for(&inner, &ctx, Answer::Stream)?;
+            drop(inner);
+            let e = job.run_budgeted(budget)?;
+            Ok(e)
+        })
+        .await
+        .map_err(|s| status::within("request", s))?;
+        let summary = summary_to_pb(&evaluation);
+        if summary.encoded_len() + CHUNK_HEADROOM_BYTES > self.ctx.limits.max_stream_message_bytes {
+            return Err(summary_too_large(
+                summary.encoded_len(),
+                self.ctx.limits.max_stream_message_bytes,
+                "request.sampling.rate_hz",
+            ));
+        }
+        let chunks = send_chunks(
+            &self.ctx,
+            STREAM_RPC,
+            arrival,
+            evaluation.samples,
+            per_chunk,
+            |first, samples| pb::StreamFlatnessResponse {
+                message: Some(Out::Chunk(pb::FlatnessChunk {
+                    first_index: first,
+                    samples: samples.iter().map(sample_to_pb).collect(),
+                })),
+            },
+            pb::StreamFlatnessResponse {
+                message: Some(Out::Summary(summary)),
+            },
+            None,
+        );
+        Ok(Response::new(chunks))
     }
 }

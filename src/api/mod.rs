@@ -70,7 +70,8 @@ pub struct ServerLimits {
     pub max_plan_constraint_units: usize,
     /// Most obstacles in a planning request.
     pub max_obstacles: usize,
-    /// Most samples one flatness request may produce.
+    /// Most samples one StreamFlatness request may produce
+    /// (EvaluateFlatness is also bounded by `max_unary_response_bytes`).
     pub max_flatness_samples: usize,
     /// Most concurrent TrackControl sessions.
     pub max_control_sessions: usize,
@@ -78,14 +79,14 @@ pub struct ServerLimits {
     pub max_simulation_duration_s: f64,
     /// Most recorded samples in one evaluation request.
     pub max_recorded_samples: usize,
-    /// Largest request or response message, bytes. Responses made of many
-    /// samples (flatness samples, simulation traces) are also bounded by it:
-    /// see [`ServerLimits::items_per_response`].
+    /// Largest request message, bytes (also tonic's encoding limit).
     pub max_message_bytes: usize,
     /// Largest unary answer, bytes (4 MiB: gRPC's stock receive limit).
+    /// EvaluateFlatness and SimulateFlight refuse up front a request whose
+    /// samples would not fit: see [`ServerLimits::items_per_response`].
     pub max_unary_response_bytes: usize,
     /// Largest message of a server stream (StreamFlatness,
-    /// StreamSimulation), bytes.
+    /// StreamSimulation), bytes: see [`ServerLimits::items_per_chunk`].
     pub max_stream_message_bytes: usize,
     /// Most trace samples one StreamSimulation may produce.
     pub max_trace_samples: usize,
@@ -117,23 +118,68 @@ pub fn supported_features() -> Vec<String> {
         .collect()
 }
 
-/// Bytes of a response reserved for everything but its repeated samples.
+/// Bytes of a unary response reserved for everything but its repeated
+/// samples (the feasibility summary or tracking report, the reason):
+/// 1.6 % of the 4 MiB default. An answer whose summary is larger still (a
+/// pathological number of feasibility intervals) is refused after the work
+/// with the same error, so no answer exceeds the limit.
 pub const RESPONSE_HEADROOM_BYTES: usize = 64 * 1024;
+
+/// Bytes of a stream message reserved for everything but its samples: the
+/// `oneof` member's tag and length (at most 1 + 5) and `first_index` (at
+/// most 1 + 10).
+pub const CHUNK_HEADROOM_BYTES: usize = 32;
 
 impl ServerLimits {
     /// How many repeated items of at most `item_bytes` encoded bytes each fit
-    /// in one response of at most `max_message_bytes`, after
+    /// in one unary response of at most `max_unary_response_bytes`, after
     /// [`RESPONSE_HEADROOM_BYTES`] for the rest of the message.
     ///
     /// ```
     /// use fwav::api::ServerLimits;
-    /// let l = ServerLimits { max_message_bytes: 1 << 20, ..ServerLimits::default() };
-    /// assert_eq!(l.items_per_response(1000), ((1 << 20) - 64 * 1024) / 1000);
+    /// let l = ServerLimits::default();
+    /// assert_eq!(l.items_per_response(1000), ((4 << 20) - 64 * 1024) / 1000);
     /// ```
     pub fn items_per_response(&self, item_bytes: usize) -> usize {
-        self.max_message_bytes
+        self.max_unary_response_bytes
             .saturating_sub(RESPONSE_HEADROOM_BYTES)
             / item_bytes.max(1)
+    }
+
+    /// How many repeated items of at most `item_bytes` encoded bytes each fit
+    /// in one stream message of at most `max_stream_message_bytes`, after
+    /// [`CHUNK_HEADROOM_BYTES`] (at least 1).
+    ///
+    /// ```
+    /// use fwav::api::ServerLimits;
+    /// let l = ServerLimits::default();
+    /// assert_eq!(l.items_per_chunk(1000), ((1 << 20) - 32) / 1000);
+    /// ```
+    pub fn items_per_chunk(&self, item_bytes: usize) -> usize {
+        (self
+            .max_stream_message_bytes
+            .saturating_sub(CHUNK_HEADROOM_BYTES)
+            / item_bytes.max(1))
+        .max(1)
+    }
+
+    /// The samples per chunk of a stream request: `requested` (>= 1, else
+    /// `INVALID_ARGUMENT` naming `samples_per_chunk`), at most
+    /// [`ServerLimits::items_per_chunk`], which is also the default.
+    pub fn samples_per_chunk(
+        &self,
+        requested: Option<u32>,
+        item_bytes: usize,
+    ) -> Result<usize, tonic::Status> {
+        let most = self.items_per_chunk(item_bytes);
+        match requested {
+            None => Ok(most),
+            Some(0) => Err(status::invalid(
+                "samples_per_chunk",
+                &format!("must be >= 1 (absent: {most}, the most that fit in one message)"),
+            )),
+            Some(n) => Ok((n as usize).min(most)),
+        }
     }
 
     /// The most waypoints a planning request may have: `max_waypoints`, and
@@ -160,12 +206,13 @@ impl ServerLimits {
                 &format!("{field}.segments"),
                 t.segments.len(),
                 self.max_segments,
+                "max_segments",
             ));
         }
         for (i, s) in t.segments.iter().enumerate() {
             for (axis, c) in [("x", &s.x), ("y", &s.y), ("z", &s.z)] {
                 if c.len() > self.max_coefficients_per_segment {
-                    return Err(status::invalid(
+                    return Err(status::limit_exceeded(
                         &format!("{field}.segments[{i}].{axis}"),
                         &format!(
                             "has {} coefficients; this server accepts at most {} per segment and axis \
@@ -174,6 +221,7 @@ impl ServerLimits {
                             self.max_coefficients_per_segment,
                             self.max_coefficients_per_segment.saturating_sub(1)
                         ),
+                        "max_coefficients_per_segment",
                     ));
                 }
             }
@@ -330,7 +378,7 @@ impl Caller {
 }
 
 /// Token scopes. `plan` covers PlanTrajectory, EvaluateFlatness,
-/// SimulateFlight and EvaluateTracking; `control` covers TrackControl;
+/// StreamFlatness, SimulateFlight, StreamSimulation and EvaluateTracking; `control` covers TrackControl;
 /// `operator` covers fleet operations (listing and commanding other
 /// callers' sessions). GetServerInfo and reflection need any valid token;
 /// `grpc.health.v1` needs none.
@@ -366,10 +414,18 @@ pub const RPCS: &[(&str, bool)] = &[
         "fwav.v1.FlatnessService/EvaluateFlatness",
         flatness::IMPLEMENTED,
     ),
+    (
+        "fwav.v1.FlatnessService/StreamFlatness",
+        flatness::STREAM_IMPLEMENTED,
+    ),
     ("fwav.v1.ControlService/TrackControl", control::IMPLEMENTED),
     (
         "fwav.v1.SimulationService/SimulateFlight",
         simulation::IMPLEMENTED,
+    ),
+    (
+        "fwav.v1.SimulationService/StreamSimulation",
+        simulation::STREAM_IMPLEMENTED,
     ),
     (
         "fwav.v1.EvaluationService/EvaluateTracking",

@@ -52,6 +52,7 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
             "waypoints",
             req.waypoints.len(),
             max_waypoints,
+            "max_waypoints",
         ));
     }
     if req.obstacles.len() > limits.max_obstacles {
@@ -59,6 +60,7 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
             "obstacles",
             req.obstacles.len(),
             limits.max_obstacles,
+            "max_obstacles",
         ));
     }
     if req.segment_durations_s.len() > limits.max_segments {
@@ -66,6 +68,7 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
             "segment_durations_s",
             req.segment_durations_s.len(),
             limits.max_segments,
+            "max_segments",
         ));
     }
     let (segments, units) = constraint_units(req);
@@ -75,7 +78,7 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
         } else {
             "segment_durations_s"
         };
-        return Err(status::invalid(
+        return Err(status::limit_exceeded(
             field,
             &format!(
                 "{segments} segments x {} constraints (obstacles + limits) = {units} constraint units; \
@@ -84,6 +87,7 @@ pub fn check_limits(req: &pb::PlanTrajectoryRequest, limits: &ServerLimits) -> R
                 units / segments.max(1),
                 limits.max_plan_constraint_units
             ),
+            "max_plan_constraint_units",
         ));
     }
     Ok(())

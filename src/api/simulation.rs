@@ -1,7 +1,18 @@
-//! `SimulationService`: the SimulateFlight RPC (simulator + tracking
-//! controller in closed loop, in process), and the wire conversions of the
-//! controller's messages (`ControllerGains`, `OriginPolicy`, `ControlMode`),
-//! which the TrackControl service shares.
+//! `SimulationService`: the SimulateFlight and StreamSimulation RPCs
+//! (simulator + tracking controller in closed loop, in process), and the
+//! wire conversions of the controller's messages (`ControllerGains`,
+//! `OriginPolicy`, `ControlMode`), which the TrackControl service shares.
+//!
+//! SimulateFlight's trace must fit in one answer of
+//! `limits.max_unary_response_bytes` (else `INVALID_ARGUMENT`,
+//! `LIMIT_EXCEEDED`, naming `trace_rate_hz`, before any work);
+//! StreamSimulation's (`trace_rate_hz` > 0 required) is bounded by
+//! `limits.max_trace_samples`. StreamSimulation runs the whole flight as
+//! one job under the work limiter, deadline and cancellation of
+//! SimulateFlight ([`run_blocking`]), then sends the trace in chunks
+//! through a bounded channel ([`send_chunks`]) and the summary last, with
+//! the wall-clock time as the trailer [`WALL_TIME_HEADER`]; chunks and
+//! summary come from the same report as the unary answer.
 
 use std::sync::Arc;
 
@@ -10,20 +21,28 @@ use tonic::{Request, Response, Status};
 use super::control::gains_from_pb;
 use super::convert::{opt_vec3_from_pb, quat_to_pb, required_trajectory, vec3_to_pb};
 use super::evaluation::report_to_pb;
-use super::work::{Arrival, run_blocking};
-use super::{ServiceContext, convert, pb};
+use super::flatness::{Answer, check_answer_size, summary_too_large};
+use super::work::{Arrival, run_blocking, send_chunks};
+use super::{CHUNK_HEADROOM_BYTES, ServiceContext, convert, pb, status};
 use crate::control::Mode;
 use crate::control::flight::{
     Disturbances, FlightConfig, FlightReport, Rates, closed_loop_budgeted,
 };
 use crate::error::InvalidInput;
 use crate::vehicle::VehicleParams;
+use tonic::metadata::MetadataMap;
 
 /// Whether this build implements SimulateFlight.
 pub const IMPLEMENTED: bool = true;
 
+/// Whether this build implements StreamSimulation.
+pub const STREAM_IMPLEMENTED: bool = true;
+
 /// The fully qualified name of SimulateFlight (metrics label).
 pub const RPC: &str = "fwav.v1.SimulationService/SimulateFlight";
+
+/// The fully qualified name of StreamSimulation (metrics label).
+pub const STREAM_RPC: &str = "fwav.v1.SimulationService/StreamSimulation";
 
 /// A controller mode on the wire.
 pub fn mode_to_pb(m: Mode) -> pb::ControlMode {
@@ -51,8 +70,91 @@ fn opt_f64(field: &str, v: Option<f64>, default: f64) -> Result<f64, InvalidInpu
     }
 }
 
-/// The closed-loop configuration of a request, validated against `ctx`.
+/// The closed-loop configuration of a SimulateFlight request, validated
+/// against `ctx`'s limits (the trace must fit in one answer of
+/// `max_unary_response_bytes`); errors name the field.
 pub fn flight_from_pb(
+    req: &pb::SimulateFlightRequest,
+    ctx: &ServiceContext,
+) -> Result<FlightConfig, tonic::Status> {
+    flight_for(req, ctx, Answer::Unary)
+}
+
+/// The number of trace samples a configuration records (as
+/// `control::flight` decimates: every round(simulator_hz / trace_rate_hz)
+/// steps, both ends included); 0 without a trace.
+pub fn trace_samples(cfg: &FlightConfig) -> f64 {
+    if cfg.trace_rate_hz > 0.0 {
+        let steps = cfg.total_time_s() * cfg.rates.simulator_hz;
+        let every = (cfg.rates.simulator_hz / cfg.trace_rate_hz)
+            .round()
+            .max(1.0);
+        (steps / every).floor() + 1.0
+    } else {
+        0.0
+    }
+}
+
+/// The most trace samples for `answer` under `limits`, and the name of the
+/// limit that binds: `max_trace_samples`, or, for [`Answer::Unary`], the
+/// samples that fit in one answer of `max_unary_response_bytes`.
+pub fn max_trace(limits: &super::ServerLimits, answer: Answer) -> (usize, &'static str) {
+    let by_bytes = limits.items_per_response(trace_sample_max_bytes());
+    if answer == Answer::Unary && by_bytes < limits.max_trace_samples {
+        (by_bytes, "max_unary_response_bytes")
+    } else {
+        (limits.max_trace_samples, "max_trace_samples")
+    }
+}
+
+/// [`flight_from_pb`] for `answer`: a stream's trace is bounded by
+/// `max_trace_samples` only.
+pub fn flight_for(
+    req: &pb::SimulateFlightRequest,
+    ctx: &ServiceContext,
+    answer: Answer,
+) -> Result<FlightConfig, tonic::Status> {
+    let cfg = flight_fields(req, ctx)?;
+    let total = cfg.total_time_s();
+    if total.is_nan() || total > ctx.limits.max_simulation_duration_s {
+        return Err(status::limit_exceeded(
+            "trajectory",
+            &format!(
+                "stabilise + trajectory + hold = {total} s exceeds the limit of {} s \
+                 (GetServerInfo.limits.max_simulation_duration_s)",
+                ctx.limits.max_simulation_duration_s
+            ),
+            "max_simulation_duration_s",
+        ));
+    }
+    let steps = total * cfg.rates.simulator_hz;
+    if steps > 1e8 {
+        return Err(status::invalid(
+            "rates.simulator_hz",
+            &format!("{steps:.0} simulator steps exceed the limit of 1e8"),
+        ));
+    }
+    let trace = trace_samples(&cfg);
+    let (limit, name) = max_trace(&ctx.limits, answer);
+    if trace > limit as f64 {
+        let why = if name == "max_unary_response_bytes" {
+            "the trace samples that fit in one answer of GetServerInfo.limits.max_unary_response_bytes; \
+             StreamSimulation carries more"
+        } else {
+            "GetServerInfo.limits.max_trace_samples"
+        };
+        return Err(status::limit_exceeded(
+            "trace_rate_hz",
+            &format!("{trace:.0} trace samples exceed the limit of {limit} ({why})"),
+            name,
+        ));
+    }
+    Ok(cfg)
+}
+
+/// Validates the fields of a request (not the published limits on
+/// duration and trace: [`flight_for`]).
+fn flight_fields(
     req: &pb::SimulateFlightRequest,
     ctx: &ServiceContext,
 ) -> Result<FlightConfig, InvalidInput> {
@@ -157,51 +259,6 @@ pub fn flight_from_pb(
             "must not exceed rates.simulator_hz",
         ));
     }
-    let total = cfg.total_time_s();
-    if total.is_nan() || total > ctx.limits.max_simulation_duration_s {
-        return Err(InvalidInput::new(
-            "trajectory",
-            format!(
-                "stabilise + trajectory + hold = {total} s exceeds the limit of {} s",
-                ctx.limits.max_simulation_duration_s
-            ),
-        ));
-    }
-    let steps = total * cfg.rates.simulator_hz;
-    if steps > 1e8 {
-        return Err(InvalidInput::new(
-            "rates.simulator_hz",
-            format!("{steps:.0} simulator steps exceed the limit of 1e8"),
-        ));
-    }
-    // As `control::flight` decimates: every round(simulator_hz / trace_rate_hz)
-    // steps, both ends included.
-    let trace = if cfg.trace_rate_hz > 0.0 {
-        let every = (cfg.rates.simulator_hz / cfg.trace_rate_hz)
-            .round()
-            .max(1.0);
-        (steps / every).floor()
-    } else {
-        0.0
-    };
-    let by_bytes = ctx.limits.items_per_response(trace_sample_max_bytes());
-    let (limit, why) = if by_bytes < ctx.limits.max_recorded_samples {
-        (
-            by_bytes,
-            "the trace samples that fit in one response of GetServerInfo.limits.max_message_bytes",
-        )
-    } else {
-        (
-            ctx.limits.max_recorded_samples,
-            "GetServerInfo.limits.max_recorded_samples",
-        )
-    };
-    if trace > 0.0 && trace + 1.0 > limit as f64 {
-        return Err(InvalidInput::new(
-            "trace_rate_hz",
-            format!("{trace:.0} trace samples exceed the limit of {limit} ({why})"),
-        ));
-    }
     Ok(cfg)
 }
 
@@ -274,6 +331,28 @@ pub fn response_to_pb(r: &FlightReport) -> pb::SimulateFlightResponse {
 /// of the simulation, seconds as decimal text.
 pub const WALL_TIME_HEADER: &str = "fwav-wall-time-s";
 
+/// [`WALL_TIME_HEADER`] of `seconds`, as metadata.
+fn wall_time(seconds: f64) -> MetadataMap {
+    let mut md = MetadataMap::new();
+    if let Ok(v) = format!("{seconds:.9}").parse() {
+        md.insert(WALL_TIME_HEADER, v);
+    }
+    md
+}
+
+/// StreamSimulation's last message for a report: SimulateFlight's answer
+/// without the trace, and the number of trace samples.
+pub fn summary_to_pb(r: &FlightReport) -> pb::SimulationSummary {
+    let (status, reason) = status_to_pb(r);
+    pb::SimulationSummary {
+        status: status as i32,
+        reason,
+        report: Some(report_to_pb(&r.stats)),
+        stopped_at_s: r.simulated_s,
+        sample_count: r.trace.len() as u64,
+    }
+}
+
 /// The SimulationService implementation.
 #[derive(Debug, Clone)]
 pub struct SimulationApi {
@@ -300,18 +379,25 @@ impl pb::simulation_service_server::SimulationService for SimulationApi {
         }
         let ctx = self.ctx.clone();
         let answer = run_blocking(&self.ctx, RPC, arrival, move |budget| {
+            use prost::Message;
             let cfg = flight_from_pb(&req, &ctx)?;
             drop(req);
             let t0 = std::time::Instant::now();
             let report = closed_loop_budgeted(&cfg, budget)?;
-            Ok((response_to_pb(&report), t0.elapsed().as_secs_f64()))
+            let seconds = t0.elapsed().as_secs_f64();
+            let answer = response_to_pb(&report);
+            check_answer_size(
+                answer.encoded_len(),
+                ctx.limits.max_unary_response_bytes,
+                "trace_rate_hz",
+                "StreamSimulation",
+            )?;
+            Ok((answer, seconds))
         })
         .await?;
         let (answer, seconds) = answer;
         let mut response = Response::new(answer);
-        if let Ok(v) = format!("{seconds:.9}").parse() {
-            response.metadata_mut().insert(WALL_TIME_HEADER, v);
-        }
+        *response.metadata_mut() = wall_time(seconds);
         Ok(response)
     }
 
@@ -320,8 +406,66 @@ impl pb::simulation_service_server::SimulationService for SimulationApi {
 
     async fn stream_simulation(
         &self,
-        _request: Request<pb::StreamSimulationRequest>,
+        request: Request<pb::StreamSimulationRequest>,
     ) -> Result<Response<Self::StreamSimulationStream>, Status> {
-        Err(Status::unimplemented("StreamSimulation: not yet"))
+        use pb::stream_simulation_response::Message as Out;
+        use prost::Message;
+        let arrival = Arrival::of(&request);
+        let req = request.into_inner();
+        let per_chunk = self
+            .ctx
+            .limits
+            .samples_per_chunk(req.samples_per_chunk, trace_sample_max_bytes())?;
+        let inner = req
+            .request
+            .ok_or_else(|| status::invalid("request", "is required"))?;
+        if let Some(t) = &inner.trajectory {
+            self.ctx
+                .limits
+                .check_trajectory("trajectory", t)
+                .map_err(|s| status::within("request", s))?;
+        }
+        let ctx = self.ctx.clone();
+        let (report, seconds) = run_blocking(&self.ctx, STREAM_RPC, arrival, move |budget| {
+            let cfg = flight_for(&inner, &ctx, Answer::Stream)?;
+            drop(inner);
+            if cfg.trace_rate_hz <= 0.0 {
+                return Err(status::invalid(
+                    "trace_rate_hz",
+                    "must be > 0 for StreamSimulation (SimulateFlight answers without a trace)",
+                ));
+            }
+            let t0 = std::time::Instant::now();
+            let report = closed_loop_budgeted(&cfg, budget)?;
+            Ok((report, t0.elapsed().as_secs_f64()))
+        })
+        .await
+        .map_err(|s| status::within("request", s))?;
+        let summary = summary_to_pb(&report);
+        if summary.encoded_len() + CHUNK_HEADROOM_BYTES > self.ctx.limits.max_stream_message_bytes {
+            return Err(summary_too_large(
+                summary.encoded_len(),
+                self.ctx.limits.max_stream_message_bytes,
+                "request",
+            ));
+        }
+        let chunks = send_chunks(
+            &self.ctx,
+            STREAM_RPC,
+            arrival,
+            report.trace,
+            per_chunk,
+            |first, samples| pb::StreamSimulationResponse {
+                message: Some(Out::Chunk(pb::TraceChunk {
+                    first_index: first,
+                    samples: samples.iter().map(trace_sample_to_pb).collect(),
+                })),
+            },
+            pb::StreamSimulationResponse {
+                message: Some(Out::Summary(summary)),
+            },
+            Some(wall_time(seconds)),
+        );
+        Ok(Response::new(chunks))
     }
 }

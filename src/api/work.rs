@@ -326,8 +326,79 @@ where
     })
 }
 
+/// How many stream messages a StreamFlatness or StreamSimulation producer
+/// may have queued ahead of the transport: a slow reader holds it back.
+pub const CHUNK_QUEUE: usize = 2;
+
+/// A server stream of `items` in messages of at most `per_chunk` items
+/// (`make(first_index, items)`), then `last`, then (when given) `trailer`
+/// as the stream's trailing metadata. The messages are made one at a time
+/// by a task writing to a bounded channel of [`CHUNK_QUEUE`] messages: a
+/// slow reader holds it back, a reader that goes away (the stream is
+/// dropped) ends it and frees `items`. The call's deadline (as for its
+/// work: [`Arrival::deadline`]) bounds the whole stream: past it the stream
+/// ends with `DEADLINE_EXCEEDED` (`CALL_DEADLINE`) instead of the rest.
+pub fn send_chunks<S, M, F>(
+    ctx: &ServiceContext,
+    rpc: &'static str,
+    arrival: Arrival,
+    items: Vec<S>,
+    per_chunk: usize,
+    make: F,
+    last: M,
+    trailer: Option<tonic::metadata::MetadataMap>,
+) -> futures::stream::BoxStream<'static, Result<M, Status>>
+where
+    S: Send + 'static,
+    M: Send + 'static,
+    F: Fn(u64, &[S]) -> M + Send + 'static,
+{
+    use futures::StreamExt;
+    let deadline = arrival.deadline(ctx.work.call_timeout);
+    let (tx, rx) = tokio::sync::mpsc::channel::<M>(CHUNK_QUEUE);
+    let (end_tx, end_rx) = tokio::sync::oneshot::channel::<Status>();
+    let per_chunk = per_chunk.max(1);
+    tokio::spawn(async move {
+        let mut first = 0;
+        let mut last = Some(last);
+        loop {
+            let m = if first < items.len() {
+                let end = (first + per_chunk).min(items.len());
+                let m = make(first as u64, &items[first..end]);
+                first = end;
+                m
+            } else if let Some(m) = last.take() {
+                m
+            } else {
+                break;
+            };
+            match tokio::time::timeout_at(deadline.into(), tx.send(m)).await {
+                Ok(Ok(())) => {}
+                // the reader went away
+                Ok(Err(_)) => {
+                    count_interrupted(rpc, Interrupted::Cancelled);
+                    return;
+                }
+                Err(_elapsed) => {
+                    count_interrupted(rpc, Interrupted::DeadlineExceeded);
+                    let _ = end_tx.send(deadline_status(arrival, deadline));
+                    return;
+                }
+            }
+        }
+        if let Some(md) = trailer {
+            let _ = end_tx.send(Status::with_metadata(tonic::Code::Ok, "", md));
+        }
+    });
+    let end = futures::stream::once(end_rx).filter_map(|r| async move { r.ok().map(Err) });
+    tokio_stream::wrappers::ReceiverStream::new(rx)
+        .map(Ok)
+        .chain(end)
+        .boxed()
+}
+
 fn deadline_status(arrival: Arrival, deadline: Instant) -> Status {
-    Status::deadline_exceeded(format!(
+    status::call_deadline(format!(
         "deadline of {} ms exceeded (the shorter of the server's call timeout and the client's grpc-timeout)",
         deadline.saturating_duration_since(arrival.at).as_millis()
     ))

@@ -11,15 +11,16 @@
 //!
 //! | path | needs |
 //! |---|---|
-//! | `fwav.v1.PlanningService`, `FlatnessService`, `SimulationService`, `EvaluationService` | scope `plan` |
+//! | `fwav.v1.PlanningService`, `FlatnessService`, `SimulationService`, `EvaluationService` (streaming methods included) | scope `plan` |
 //! | `fwav.v1.ControlService` | scope `control` |
 //! | `fwav.v1.InfoService`, server reflection, any other path | any valid token |
 //! | `grpc.health.v1.Health` | nothing |
 //!
 //! A call without a valid token is answered `UNAUTHENTICATED` "missing or
-//! invalid credentials"; a valid token without the scope, `PERMISSION_DENIED`
-//! "this token may not call <rpc>"; nothing else (no token names, no
-//! details). A call let through carries a [`Caller`] in its request
+//! invalid credentials" (ErrorInfo reason `UNAUTHENTICATED`); a valid token
+//! without the scope, `PERMISSION_DENIED` "this token may not call <rpc>"
+//! (reason `SCOPE_MISSING`, metadata `scope` naming the scope); nothing else
+//! (no token names). A call let through carries a [`Caller`] in its request
 //! extensions. Without a tokens file every call is [`Caller::anonymous`].
 //!
 //! The tokens file (TOML):
@@ -337,6 +338,15 @@ impl Requirement {
         }
     }
 
+    /// The scope it needs, as a tokens file names it (`""` for none).
+    pub fn scope(self) -> &'static str {
+        match self {
+            Requirement::Nothing | Requirement::AnyToken => "",
+            Requirement::Plan => "plan",
+            Requirement::Control => "control",
+        }
+    }
+
     /// Whether `scopes` meet it.
     pub fn allows(self, scopes: &Scopes) -> bool {
         match self {
@@ -408,7 +418,7 @@ pub fn authorize(
         (_, Some(caller)) => {
             let rpc = rpc_name(path);
             tracing::info!(caller = %caller.name, rpc, "call outside the token's scopes refused");
-            Err(status::permission_denied(rpc))
+            Err(status::permission_denied(rpc, need.scope()))
         }
     }
 }
@@ -686,7 +696,9 @@ mod tests {
             ("/grpc.health.v1.Health/Watch", Nothing),
             ("/fwav.v1.PlanningService/PlanTrajectory", Plan),
             ("/fwav.v1.FlatnessService/EvaluateFlatness", Plan),
+            ("/fwav.v1.FlatnessService/StreamFlatness", Plan),
             ("/fwav.v1.SimulationService/SimulateFlight", Plan),
+            ("/fwav.v1.SimulationService/StreamSimulation", Plan),
             ("/fwav.v1.EvaluationService/EvaluateTracking", Plan),
             ("/fwav.v1.ControlService/TrackControl", Control),
             ("/fwav.v1.InfoService/GetServerInfo", AnyToken),
@@ -726,7 +738,8 @@ mod tests {
             let s = authorize(Some(&t), path, &headers).unwrap_err();
             assert_eq!(s.code(), tonic::Code::Unauthenticated);
             assert_eq!(s.message(), "missing or invalid credentials");
-            assert!(s.details().is_empty());
+            let (reason, _, meta) = status::error_info(&s).unwrap();
+            assert_eq!((reason.as_str(), meta.len()), ("UNAUTHENTICATED", 0));
         }
         let mut twice = headers("Bearer plan-secret-0123456789");
         twice.append(
@@ -745,6 +758,9 @@ mod tests {
             "this token may not call fwav.v1.ControlService/TrackControl"
         );
         assert!(!s.message().contains("planner"));
+        let (reason, _, meta) = status::error_info(&s).unwrap();
+        assert_eq!(reason, "SCOPE_MISSING");
+        assert_eq!(meta.get("scope").map(String::as_str), Some("control"));
         // an unknown method is not echoed
         let s = authorize(Some(&t), "/fwav.v1.ControlService/<script>", &planner).unwrap_err();
         assert_eq!(

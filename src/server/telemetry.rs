@@ -394,7 +394,8 @@ where
         let future = self.inner.call(request);
         Box::pin(async move {
             match future.await {
-                Ok(response) => {
+                Ok(mut response) => {
+                    add_error_info(response.headers_mut());
                     call.code = grpc_code(response.headers());
                     if call.code.is_some() && response.body().is_end_stream() {
                         // Trailers-only answer (most errors): complete now,
@@ -415,6 +416,24 @@ where
             }
         })
     }
+}
+
+/// Gives an error status without details in `headers` (trailers, or the
+/// headers of a trailers-only answer) the ErrorInfo of its code
+/// ([`crate::api::status::with_error_info`]): the statuses tonic makes
+/// itself (an unknown method, a request over the size limit, a
+/// transport-level timeout) get one like every status of ours.
+fn add_error_info(headers: &mut http::HeaderMap) {
+    if headers.contains_key("grpc-status-details-bin") {
+        return;
+    }
+    let Some(status) = tonic::Status::from_header_map(headers) else {
+        return;
+    };
+    if status.code() == Code::Ok {
+        return;
+    }
+    let _ = crate::api::status::with_error_info(status).add_header(headers);
 }
 
 /// The `grpc-status` in a header map, if any.
@@ -470,10 +489,15 @@ impl<B: Body> Body for MeteredBody<B> {
         cx: &mut Context<'_>,
     ) -> Poll<Option<Result<Frame<Self::Data>, Self::Error>>> {
         let this = &mut *self;
-        let frame = match this.inner.as_mut().poll_frame(cx) {
+        let mut frame = match this.inner.as_mut().poll_frame(cx) {
             Poll::Pending => return Poll::Pending,
             Poll::Ready(frame) => frame,
         };
+        if let Some(Ok(f)) = &mut frame
+            && let Some(trailers) = f.trailers_mut()
+        {
+            add_error_info(trailers);
+        }
         match &frame {
             Some(Ok(f)) => {
                 if let Some(trailers) = f.trailers_ref() {
