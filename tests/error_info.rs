@@ -123,7 +123,6 @@ async fn unary_errors_carry_their_reason() {
     })
     .await;
     let mut f = t.flatness().await;
-    let mut sim = t.simulation().await;
 
     // INVALID_FIELD, with BadRequest
     let e = f
@@ -171,14 +170,27 @@ async fn unary_errors_carry_their_reason() {
         .unwrap_err();
     assert_eq!(reason(&e, Code::Unimplemented).0, "NOT_IMPLEMENTED");
 
-    // CALL_DEADLINE: a client timeout shorter than the work
-    let mut req = tonic::Request::new(long_flight());
-    req.set_timeout(Duration::from_millis(200));
-    let e = sim.simulate_flight(req).await.unwrap_err();
+    // CALL_DEADLINE: the server's call timeout (not a client timer, whose
+    // own CANCELLED could win on a loaded machine)
+    let short = util::spawn_server_with(ServerConfig {
+        work: WorkLimits {
+            call_timeout: Duration::from_millis(300),
+            max_concurrent: 1,
+            max_queued: 0,
+        },
+        ..ServerConfig::default()
+    })
+    .await;
+    let e = short
+        .simulation()
+        .await
+        .simulate_flight(long_flight())
+        .await
+        .unwrap_err();
     assert_eq!(reason(&e, Code::DeadlineExceeded).0, "CALL_DEADLINE");
+    short.server.shutdown().await.unwrap();
 
     // WORK_QUEUE_FULL: one slot, no queue
-    tokio::time::sleep(Duration::from_millis(300)).await; // the slot frees
     let mut busy = t.simulation().await;
     let hold = tokio::spawn(async move {
         let mut r = tonic::Request::new(long_flight());

@@ -18,7 +18,8 @@
 //! a client that goes away while it runs cancels it), then sends the
 //! samples from it in chunks through a bounded channel ([`send_chunks`]: a
 //! slow reader holds the sender back, a reader gone ends it), and the
-//! summary last. Memory is bounded by `limits.max_flatness_samples`; the
+//! summary last. Memory is bounded by `limits.max_flatness_samples` per
+//! call, and a reader that stalls holds it until the call's deadline; the
 //! chunks and summary are built from the same evaluation as the unary
 //! answer, so they are the same samples and summary.
 
@@ -478,10 +479,12 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
                     samples: samples.iter().map(sample_to_pb).collect(),
                 })),
             },
-            pb::StreamFlatnessResponse {
-                message: Some(Out::Summary(summary)),
-            },
-            None,
+            (
+                pb::StreamFlatnessResponse {
+                    message: Some(Out::Summary(summary)),
+                },
+                None,
+            ),
         );
         Ok(Response::new(chunks))
     }

@@ -415,7 +415,7 @@ fn violation_to_pb(v: &Violation) -> pb::ConstraintViolation {
     // The core reports 0 for a constraint named by an infeasibility
     // certificate (binding, amount not measured): the oneof is then absent.
     let x = v.excess;
-    let excess_amount = (x != 0.0 && x.is_finite()).then(|| match v.kind {
+    let excess_amount = (x != 0.0 && x.is_finite()).then_some(match v.kind {
         ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed => E::ExcessMPerS(x),
         ConstraintKind::HeadingRate => E::ExcessRadPerS(x),
         ConstraintKind::Acceleration => E::ExcessMPerS2(x),

@@ -461,10 +461,12 @@ impl pb::simulation_service_server::SimulationService for SimulationApi {
                     samples: samples.iter().map(trace_sample_to_pb).collect(),
                 })),
             },
-            pb::StreamSimulationResponse {
-                message: Some(Out::Summary(summary)),
-            },
-            Some(wall_time(seconds)),
+            (
+                pb::StreamSimulationResponse {
+                    message: Some(Out::Summary(summary)),
+                },
+                Some(wall_time(seconds)),
+            ),
         );
         Ok(Response::new(chunks))
     }

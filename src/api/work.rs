@@ -6,8 +6,10 @@
 //! timeout, how many calls may work and wait at once), [`WorkLimiter`] (the
 //! shared semaphore with its queued-count), [`Arrival`] (when a call's
 //! headers arrived and the client's `grpc-timeout`, stamped by
-//! [`stamp_arrival`] before the body is decoded) and [`run_blocking`] (what
-//! every CPU-heavy handler calls).
+//! [`stamp_arrival`] before the body is decoded), [`run_blocking`] (what
+//! every CPU-heavy handler calls) and [`send_chunks`] (how StreamFlatness
+//! and StreamSimulation send the answer of their job: a bounded channel,
+//! within the same deadline).
 //!
 //! A call's deadline is `arrival + min(call_timeout, grpc-timeout)`, less
 //! [`ANSWER_MARGIN`] so that the handler's own `DEADLINE_EXCEEDED` answer
@@ -60,7 +62,8 @@ pub struct WorkLimits {
     /// is shorter.
     pub call_timeout: Duration,
     /// Most CPU-heavy calls (PlanTrajectory, EvaluateFlatness,
-    /// SimulateFlight, EvaluateTracking) working at once.
+    /// StreamFlatness, SimulateFlight, StreamSimulation, EvaluateTracking)
+    /// working at once.
     pub max_concurrent: usize,
     /// Most such calls waiting for a slot; beyond that a call is answered
     /// `RESOURCE_EXHAUSTED` at once.
@@ -331,8 +334,8 @@ where
 pub const CHUNK_QUEUE: usize = 2;
 
 /// A server stream of `items` in messages of at most `per_chunk` items
-/// (`make(first_index, items)`), then `last`, then (when given) `trailer`
-/// as the stream's trailing metadata. The messages are made one at a time
+/// (`make(first_index, items)`), then `end.0` (the summary), then (when
+/// given) `end.1` as the stream's trailing metadata. The messages are made one at a time
 /// by a task writing to a bounded channel of [`CHUNK_QUEUE`] messages: a
 /// slow reader holds it back, a reader that goes away (the stream is
 /// dropped) ends it and frees `items`. The call's deadline (as for its
@@ -345,8 +348,7 @@ pub fn send_chunks<S, M, F>(
     items: Vec<S>,
     per_chunk: usize,
     make: F,
-    last: M,
-    trailer: Option<tonic::metadata::MetadataMap>,
+    end: (M, Option<tonic::metadata::MetadataMap>),
 ) -> futures::stream::BoxStream<'static, Result<M, Status>>
 where
     S: Send + 'static,
@@ -354,6 +356,7 @@ where
     F: Fn(u64, &[S]) -> M + Send + 'static,
 {
     use futures::StreamExt;
+    let (last, trailer) = end;
     let deadline = arrival.deadline(ctx.work.call_timeout);
     let (tx, rx) = tokio::sync::mpsc::channel::<M>(CHUNK_QUEUE);
     let (end_tx, end_rx) = tokio::sync::oneshot::channel::<Status>();

@@ -10,7 +10,10 @@
 //!   code is read from the `grpc-status` of the response headers
 //!   (trailers-only answers) or of the trailers when the body ends; a body
 //!   dropped before its end (the client went away) counts as `CANCELLED`.
-//!   A stream's duration is its whole life.
+//!   A stream's duration is its whole life. An error status without
+//!   details (one tonic made itself: an unknown method, a message over the
+//!   size limit) gets its google.rpc.ErrorInfo here
+//!   ([`crate::api::status::with_error_info`]).
 //! - [`rpc_span`] makes the `grpc` span of each call: the RPC path, the
 //!   peer address and a request id (the caller's `x-request-id` when it is
 //!   short and plain, else one made here).
