@@ -384,25 +384,31 @@ pub fn unknown_features_status(required: &[String]) -> Option<Status> {
         names.join(", ")
     };
     let supported_list = supported.join(", ");
-    let mut details = tonic_types::ErrorDetails::new();
-    for (i, f) in unknown.iter().take(16) {
-        details.add_bad_request_violation(
-            format!("start.required_features[{i}]"),
-            format!(
-                "unknown feature {} (this server supports: {supported_list})",
-                shown(f)
-            ),
-        );
-    }
-    let field = unknown.first().map_or_else(String::new, |(i, _)| {
-        format!("start.required_features[{i}]")
-    });
-    Some(<Status as tonic_types::StatusExt>::with_error_details(
-        tonic::Code::InvalidArgument,
+    let violations: Vec<(String, String)> = unknown
+        .iter()
+        .take(16)
+        .map(|(i, f)| {
+            (
+                format!("start.required_features[{i}]"),
+                format!(
+                    "unknown feature {} (this server supports: {supported_list})",
+                    shown(f)
+                ),
+            )
+        })
+        .collect();
+    let field = violations.first().map_or_else(String::new, |v| v.0.clone());
+    let features: Vec<String> = unknown
+        .iter()
+        .take(16)
+        .map(|(_, f)| f.chars().take(64).collect())
+        .collect();
+    Some(status::unknown_features_at(
         format!(
             "{field}: this server does not support the required feature(s) {list} (it supports: {supported_list})"
         ),
-        details,
+        &features,
+        &violations,
     ))
 }
 
@@ -420,7 +426,7 @@ impl pb::control_service_server::ControlService for ControlApi {
     ) -> Result<Response<Self::TrackControlStream>, Status> {
         if self.ctx.shutdown.is_triggered() {
             refused("shutting_down");
-            return Err(Status::unavailable("server shutting down"));
+            return Err(status::shutting_down());
         }
         let caller = caller_key(&request);
         let slots = self.slots.clone();
@@ -561,7 +567,7 @@ async fn run_session(
         r = tokio::time::timeout(start_timeout, inbound.message()) => r,
         _ = ctx.shutdown.wait() => {
             refused("shutting_down");
-            send(&tx, Err(Status::unavailable("server shutting down"))).await;
+            send(&tx, Err(status::shutting_down())).await;
             return;
         }
     };
@@ -570,7 +576,7 @@ async fn run_session(
             refused("start_timeout");
             send(
                 &tx,
-                Err(Status::deadline_exceeded(format!(
+                Err(status::session_start_timeout(format!(
                     "no SessionStart within {} s",
                     start_timeout.as_secs_f64()
                 ))),
@@ -597,7 +603,7 @@ async fn run_session(
             refused("invalid_start");
             send(
                 &tx,
-                Err(status::invalid(
+                Err(status::protocol_violation(
                     "start",
                     "the first message must be a SessionStart",
                 )),
@@ -635,7 +641,7 @@ async fn run_session(
         Err((reason, message)) => {
             refused(reason);
             info!(%caller, reason, "session refused");
-            send(&tx, Err(status::exhausted(&message))).await;
+            send(&tx, Err(status::session_refused(reason, &message))).await;
             return;
         }
     };
@@ -672,7 +678,7 @@ async fn run_session(
                 let (cmd, end) = session.drain(ctx.streams.drain_mode, gap);
                 info!(mode = ?cmd.mode, "server shutting down: final command sent");
                 if out.command(&cmd, fired).await && out.end(&end).await {
-                    out.status(Status::unavailable("server shutting down")).await;
+                    out.status(status::shutting_down()).await;
                 }
                 return;
             }
@@ -688,8 +694,7 @@ async fn run_session(
                     && out.end(&end).await
                     && end.reason == EndReason::Watchdog
                 {
-                    out.status(Status::deadline_exceeded(end.message.clone()))
-                        .await;
+                    out.status(status::watchdog(end.message.clone())).await;
                 }
                 return;
             }
@@ -734,7 +739,7 @@ async fn run_session(
                     if end.reason == EndReason::BadStates {
                         warn!(bad_states = end.bad_states, "too many bad states");
                         if out.end(&end).await {
-                            out.status(status::invalid("state", &end.message)).await;
+                            out.status(status::bad_states(&end.message)).await;
                         }
                     } else {
                         info!(reason = ?end.reason, "session ended after a state");
@@ -751,7 +756,8 @@ async fn run_session(
                     );
                     let end = session.finish(EndReason::ProtocolError, message.clone());
                     if out.end(&end).await {
-                        out.status(status::invalid("command", &message)).await;
+                        out.status(status::protocol_violation("command", &message))
+                            .await;
                     }
                     return;
                 }
@@ -763,7 +769,8 @@ async fn run_session(
                 info!("second SessionStart");
                 let end = session.finish(EndReason::ProtocolError, message);
                 if out.end(&end).await {
-                    out.status(status::invalid("start", message)).await;
+                    out.status(status::protocol_violation("start", message))
+                        .await;
                 }
                 return;
             }
