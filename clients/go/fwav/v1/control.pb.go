@@ -491,8 +491,10 @@ const (
 	// Done: its effect shows from this message on (BEGIN_TRACKING, HOLD), or
 	// at the next state (ABORT).
 	ActionResultCode_ACTION_RESULT_CODE_ACCEPTED ActionResultCode = 1
-	// Not applicable now (e.g. BEGIN_TRACKING while already tracking); the
-	// message says why. The session goes on unchanged.
+	// Not applicable now (e.g. BEGIN_TRACKING while a HOLD waits for the
+	// next state, which the HOLD wins; BEGIN_TRACKING while tracking restarts
+	// tracking and is ACCEPTED); the message says why. The session goes on
+	// unchanged.
 	ActionResultCode_ACTION_RESULT_CODE_REJECTED ActionResultCode = 2
 	// After an abort: nothing more is done.
 	ActionResultCode_ACTION_RESULT_CODE_IGNORED ActionResultCode = 3
@@ -615,7 +617,8 @@ const (
 	// The state was bad (invalid, stale, out of the plausible envelope); see
 	// failsafe_reason.
 	FailsafeCause_FAILSAFE_CAUSE_BAD_STATE FailsafeCause = 1
-	// The state had a non-finite component.
+	// The state had a non-finite component (also a bad state, counted
+	// against max_bad_states), or the controller's output was not finite.
 	FailsafeCause_FAILSAFE_CAUSE_NON_FINITE_STATE FailsafeCause = 2
 	// The attitude is upside down (heading undefined).
 	FailsafeCause_FAILSAFE_CAUSE_UPSIDE_DOWN FailsafeCause = 3
@@ -1350,7 +1353,7 @@ type StateEstimation struct {
 	// Process noise: acceleration std per axis (what the model misses),
 	// m/s^2; > 0. Default 12 (model-aided), 20 is the tuned value without.
 	AccelerationNoiseMPerS2 *float64 `protobuf:"fixed64,5,opt,name=acceleration_noise_m_per_s2,json=accelerationNoiseMPerS2,proto3,oneof" json:"acceleration_noise_m_per_s2,omitempty"`
-	// Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg).
+	// Attitude noise std per body axis, rad; > 0. Default 0.008726646259971648 (0.5 deg).
 	AttitudeNoiseRad *float64 `protobuf:"fixed64,6,opt,name=attitude_noise_rad,json=attitudeNoiseRad,proto3,oneof" json:"attitude_noise_rad,omitempty"`
 	// Process noise: angular acceleration std per body axis (what the torque
 	// model misses), rad/s^2; > 0. Default 70 (model-aided), 100 is the tuned

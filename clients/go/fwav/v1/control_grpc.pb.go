@@ -63,7 +63,8 @@ type ControlServiceClient interface {
 	// | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
 	// | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
 	// | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
-	// |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+	// |                                      | BAD_STATE or NON_FINITE_STATE),       |                                         |
+	// |                                      | SessionEnd BAD_STATES                 |                                         |
 	// | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
 	// | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
 	// | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
@@ -71,6 +72,8 @@ type ControlServiceClient interface {
 	// |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
 	// | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
 	// | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | over 1024 ClientCommands waiting for | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | acknowledgement (no state between)   |                                       |                                         |
 	// | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
 	// | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
 	// | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
@@ -146,7 +149,8 @@ type ControlServiceServer interface {
 	// | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
 	// | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
 	// | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
-	// |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+	// |                                      | BAD_STATE or NON_FINITE_STATE),       |                                         |
+	// |                                      | SessionEnd BAD_STATES                 |                                         |
 	// | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
 	// | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
 	// | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
@@ -154,6 +158,8 @@ type ControlServiceServer interface {
 	// |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
 	// | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
 	// | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | over 1024 ClientCommands waiting for | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+	// | acknowledgement (no state between)   |                                       |                                         |
 	// | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
 	// | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
 	// | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |

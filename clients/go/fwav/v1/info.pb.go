@@ -93,9 +93,10 @@ type ServerLimits struct {
 	// counting one). Problems without limits or obstacles are bounded by
 	// max_segments only.
 	MaxPlanConstraintUnits uint32 `protobuf:"varint,10,opt,name=max_plan_constraint_units,json=maxPlanConstraintUnits,proto3" json:"max_plan_constraint_units,omitempty"`
-	// Deadline of every PlanTrajectory, EvaluateFlatness, SimulateFlight and
-	// EvaluateTracking call, s, unless the client's grpc-timeout is shorter;
-	// past it the call ends with DEADLINE_EXCEEDED.
+	// Deadline of every PlanTrajectory, EvaluateFlatness, StreamFlatness,
+	// SimulateFlight, StreamSimulation and EvaluateTracking call (a stream's
+	// whole life), s, unless the client's grpc-timeout is shorter; past it
+	// the call ends with DEADLINE_EXCEEDED.
 	CallTimeoutS float64 `protobuf:"fixed64,11,opt,name=call_timeout_s,json=callTimeoutS,proto3" json:"call_timeout_s,omitempty"`
 	// Most of those calls working at once.
 	MaxConcurrentWork uint32 `protobuf:"varint,12,opt,name=max_concurrent_work,json=maxConcurrentWork,proto3" json:"max_concurrent_work,omitempty"`

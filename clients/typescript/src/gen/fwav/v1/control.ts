@@ -448,8 +448,10 @@ export enum ActionResultCode {
    */
   ACTION_RESULT_CODE_ACCEPTED = 1,
   /**
-   * ACTION_RESULT_CODE_REJECTED - Not applicable now (e.g. BEGIN_TRACKING while already tracking); the
-   * message says why. The session goes on unchanged.
+   * ACTION_RESULT_CODE_REJECTED - Not applicable now (e.g. BEGIN_TRACKING while a HOLD waits for the
+   * next state, which the HOLD wins; BEGIN_TRACKING while tracking restarts
+   * tracking and is ACCEPTED); the message says why. The session goes on
+   * unchanged.
    */
   ACTION_RESULT_CODE_REJECTED = 2,
   /** ACTION_RESULT_CODE_IGNORED - After an abort: nothing more is done. */
@@ -568,7 +570,10 @@ export enum FailsafeCause {
    * failsafe_reason.
    */
   FAILSAFE_CAUSE_BAD_STATE = 1,
-  /** FAILSAFE_CAUSE_NON_FINITE_STATE - The state had a non-finite component. */
+  /**
+   * FAILSAFE_CAUSE_NON_FINITE_STATE - The state had a non-finite component (also a bad state, counted
+   * against max_bad_states), or the controller's output was not finite.
+   */
   FAILSAFE_CAUSE_NON_FINITE_STATE = 2,
   /** FAILSAFE_CAUSE_UPSIDE_DOWN - The attitude is upside down (heading undefined). */
   FAILSAFE_CAUSE_UPSIDE_DOWN = 3,
@@ -1013,7 +1018,7 @@ export interface StateEstimation {
   accelerationNoiseMPerS2?:
     | number
     | undefined;
-  /** Attitude noise std per body axis, rad; > 0. Default 0.0087 (0.5 deg). */
+  /** Attitude noise std per body axis, rad; > 0. Default 0.008726646259971648 (0.5 deg). */
   attitudeNoiseRad?:
     | number
     | undefined;
@@ -4573,7 +4578,8 @@ export const ControlServiceService = {
    * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
    * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
    * | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
-   * |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+   * |                                      | BAD_STATE or NON_FINITE_STATE),       |                                         |
+   * |                                      | SessionEnd BAD_STATES                 |                                         |
    * | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
    * | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
    * | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
@@ -4581,6 +4587,8 @@ export const ControlServiceService = {
    * |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
    * | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
    * | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | over 1024 ClientCommands waiting for | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | acknowledgement (no state between)   |                                       |                                         |
    * | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
    * | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
    * | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
@@ -4641,7 +4649,8 @@ export interface ControlServiceServer extends UntypedServiceImplementation {
    * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
    * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
    * | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
-   * |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+   * |                                      | BAD_STATE or NON_FINITE_STATE),       |                                         |
+   * |                                      | SessionEnd BAD_STATES                 |                                         |
    * | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
    * | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
    * | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
@@ -4649,6 +4658,8 @@ export interface ControlServiceServer extends UntypedServiceImplementation {
    * |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
    * | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
    * | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | over 1024 ClientCommands waiting for | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | acknowledgement (no state between)   |                                       |                                         |
    * | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
    * | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
    * | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |
@@ -4700,7 +4711,8 @@ export interface ControlServiceClient extends Client {
    * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
    * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
    * | the max_bad_states-th bad state      | failsafe command for it (cause        | INVALID_ARGUMENT [BAD_STATES]           |
-   * |                                      | BAD_STATE), SessionEnd BAD_STATES     |                                         |
+   * |                                      | BAD_STATE or NON_FINITE_STATE),       |                                         |
+   * |                                      | SessionEnd BAD_STATES                 |                                         |
    * | no state within watchdog_timeout_s   | watchdog command (cause WATCHDOG),    | DEADLINE_EXCEEDED [WATCHDOG]            |
    * | of the last one's arrival            | SessionEnd WATCHDOG                   |                                         |
    * | server shutdown (drain)              | shutdown command (HOLDING, or         | UNAVAILABLE [SHUTTING_DOWN]             |
@@ -4708,6 +4720,8 @@ export interface ControlServiceClient extends Client {
    * |                                      | SessionEnd SERVER_SHUTDOWN            |                                         |
    * | a later message that does not decode | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [UNDECODABLE_MESSAGE]  |
    * | a second SessionStart                | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | over 1024 ClientCommands waiting for | SessionEnd PROTOCOL_ERROR             | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
+   * | acknowledgement (no state between)   |                                       |                                         |
    * | first message not a SessionStart     | none                                  | INVALID_ARGUMENT [PROTOCOL_VIOLATION]   |
    * | invalid SessionStart                 | none                                  | INVALID_ARGUMENT [INVALID_FIELD]        |
    * | unknown required feature             | none                                  | INVALID_ARGUMENT [UNKNOWN_FEATURE]      |

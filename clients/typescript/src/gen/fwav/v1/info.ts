@@ -75,9 +75,10 @@ export interface ServerLimits {
    */
   maxPlanConstraintUnits: number;
   /**
-   * Deadline of every PlanTrajectory, EvaluateFlatness, SimulateFlight and
-   * EvaluateTracking call, s, unless the client's grpc-timeout is shorter;
-   * past it the call ends with DEADLINE_EXCEEDED.
+   * Deadline of every PlanTrajectory, EvaluateFlatness, StreamFlatness,
+   * SimulateFlight, StreamSimulation and EvaluateTracking call (a stream's
+   * whole life), s, unless the client's grpc-timeout is shorter; past it
+   * the call ends with DEADLINE_EXCEEDED.
    */
   callTimeoutS: number;
   /** Most of those calls working at once. */
