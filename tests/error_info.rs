@@ -197,11 +197,20 @@ async fn unary_errors_carry_their_reason() {
         r.set_timeout(Duration::from_secs(2));
         busy.simulate_flight(r).await
     });
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    let e = f
-        .evaluate_flatness(flatness(line(1.0), 10.0))
-        .await
-        .unwrap_err();
+    // until the long flight holds the slot, quick calls still succeed
+    let waiting = std::time::Instant::now();
+    let e = loop {
+        match f.evaluate_flatness(flatness(line(1.0), 10.0)).await {
+            Ok(_) => {
+                assert!(
+                    waiting.elapsed() < Duration::from_secs(1),
+                    "the long flight never took the slot"
+                );
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+            Err(e) => break e,
+        }
+    };
     assert_eq!(reason(&e, Code::ResourceExhausted).0, "WORK_QUEUE_FULL");
     hold.abort();
 
@@ -421,7 +430,7 @@ fn every_error_reason_is_catalogued() {
         .filter(|(_, _, sent)| !sent)
         .map(|(r, _, _)| reason_name(*r))
         .collect();
-    assert_eq!(not_produced, ["UNKNOWN_FEATURE", "CONNECTION_CLOSING"]);
+    assert_eq!(not_produced, ["CONNECTION_CLOSING"]);
     // the ones a client cannot provoke over the wire: built by status.rs
     use fwav::api::status;
     for (s, want, code) in [

@@ -427,8 +427,22 @@ async fn a_dropped_stream_cancels_its_work_and_frees_the_slot() {
         while s.message().await?.is_some() {}
         Ok::<_, tonic::Status>(())
     });
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    let busy = f.evaluate_flatness(quick.clone()).await.unwrap_err();
+    // Wait until the stream holds the one slot (on a loaded machine its
+    // start can take longer than any fixed sleep): quick calls succeed
+    // until then, and are refused after.
+    let waiting = Instant::now();
+    let busy = loop {
+        match f.evaluate_flatness(quick.clone()).await {
+            Ok(_) => {
+                assert!(
+                    waiting.elapsed() < Duration::from_secs(20),
+                    "the stream never took the slot"
+                );
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            Err(e) => break e,
+        }
+    };
     assert_eq!(busy.code(), Code::ResourceExhausted, "{busy:?}");
     assert_eq!(info_of(&busy).0, "WORK_QUEUE_FULL");
     slow.abort();
