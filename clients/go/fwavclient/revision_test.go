@@ -399,7 +399,7 @@ func TestActionAcknowledgedInSessionEnd(t *testing.T) {
 	if _, err := session.SendState(hoverState(10, 0)); err != nil {
 		t.Fatal(err)
 	}
-	// Already tracking: BEGIN_TRACKING is not applicable.
+	// Already tracking: BEGIN_TRACKING restarts tracking (ACCEPTED, with a message).
 	id, err := session.SendAction(fwavv1.ClientAction_CLIENT_ACTION_BEGIN_TRACKING)
 	if err != nil {
 		t.Fatal(err)
@@ -409,7 +409,7 @@ func TestActionAcknowledgedInSessionEnd(t *testing.T) {
 		t.Fatal(err)
 	}
 	r, ok := session.ActionResult(id)
-	if len(end.GetActionResults()) != 1 || !ok || r.GetResult() != fwavv1.ActionResultCode_ACTION_RESULT_CODE_REJECTED || r.GetMessage() == "" {
+	if len(end.GetActionResults()) != 1 || !ok || r.GetResult() != fwavv1.ActionResultCode_ACTION_RESULT_CODE_ACCEPTED || r.GetMessage() == "" {
 		t.Errorf("end %v; result %v (%v)", end, r, ok)
 	}
 }

@@ -171,13 +171,13 @@ def test_action_before_close_is_acknowledged_in_session_end(client):
     with client.track_control(session_start(), timeout_s=30) as session:
         seq, t = SEQUENCES[0]
         session.send_state(hover_state(seq, t))
-        # Already tracking: BEGIN_TRACKING is not applicable.
+        # Already tracking: BEGIN_TRACKING restarts tracking (ACCEPTED, with a message).
         command_id = session.send_action(control_pb2.CLIENT_ACTION_BEGIN_TRACKING)
         end = session.close()
     assert end is not None
     assert [r.command_id for r in end.action_results] == [command_id]
     result = session.action_result(command_id)
-    assert result is not None and result.result == control_pb2.ACTION_RESULT_CODE_REJECTED
+    assert result is not None and result.result == control_pb2.ACTION_RESULT_CODE_ACCEPTED
     assert result.message
     assert session.action_results == list(end.action_results)
 

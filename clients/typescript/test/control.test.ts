@@ -178,7 +178,7 @@ test("an action before close is acknowledged in the SessionEnd", async () => {
   const session = await client.trackControl(sessionStart(), { timeoutMs: 30_000 });
   const [seq, t] = SEQUENCES[0]!;
   await session.sendState(hoverState(seq, t));
-  // Already tracking: BEGIN_TRACKING is not applicable.
+  // Already tracking: BEGIN_TRACKING restarts tracking (ACCEPTED, with a message).
   const id = session.sendAction(control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);
   const acknowledged = session.actionResult(id); // awaited after the close
   const end = await session.close();
@@ -188,7 +188,7 @@ test("an action before close is acknowledged in the SessionEnd", async () => {
     end.actionResults.map((r) => r.commandId),
     [id],
   );
-  assert.equal(result.result, control.ActionResultCode.ACTION_RESULT_CODE_REJECTED);
+  assert.equal(result.result, control.ActionResultCode.ACTION_RESULT_CODE_ACCEPTED);
   assert.ok(result.message);
   assert.deepEqual(session.actionResults, end.actionResults);
 });
