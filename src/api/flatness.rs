@@ -441,15 +441,10 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
             .ctx
             .limits
             .samples_per_chunk(req.samples_per_chunk, sample_max_bytes())?;
-        let inner = req
-            .request
-            .ok_or_else(|| status::invalid("request", "is required"))?;
-        if let Some(t) = &inner.trajectory {
-            self.ctx
-                .limits
-                .check_trajectory("trajectory", t)
-                .map_err(|s| status::within("request", s))?;
-        }
+        let inner = self
+            .ctx
+            .limits
+            .stream_request(req.request, |r| r.trajectory.as_ref())?;
         let ctx = self.ctx.clone();
         let evaluation = run_blocking(&self.ctx, STREAM_RPC, arrival, move |budget| {
             let job = job_for(&inner, &ctx, Answer::Stream)?;

@@ -196,6 +196,22 @@ impl ServerLimits {
         self.max_waypoints.min(self.max_segments.saturating_sub(1))
     }
 
+    /// The unary request inside a streaming variant's (field `request`,
+    /// required), with its trajectory (from `trajectory`) checked by
+    /// [`Self::check_trajectory`]; errors name `request.…`.
+    pub fn stream_request<T>(
+        &self,
+        inner: Option<T>,
+        trajectory: impl Fn(&T) -> Option<&pb::Trajectory>,
+    ) -> Result<T, tonic::Status> {
+        let inner = inner.ok_or_else(|| status::invalid("request", "is required"))?;
+        if let Some(t) = trajectory(&inner) {
+            self.check_trajectory("trajectory", t)
+                .map_err(|s| status::within("request", s))?;
+        }
+        Ok(inner)
+    }
+
     /// Refuses a wire trajectory (request field `field`) with more than
     /// `max_segments` segments or more than `max_coefficients_per_segment`
     /// coefficients on an axis of a segment, naming the field

@@ -416,15 +416,10 @@ impl pb::simulation_service_server::SimulationService for SimulationApi {
             .ctx
             .limits
             .samples_per_chunk(req.samples_per_chunk, trace_sample_max_bytes())?;
-        let inner = req
-            .request
-            .ok_or_else(|| status::invalid("request", "is required"))?;
-        if let Some(t) = &inner.trajectory {
-            self.ctx
-                .limits
-                .check_trajectory("trajectory", t)
-                .map_err(|s| status::within("request", s))?;
-        }
+        let inner = self
+            .ctx
+            .limits
+            .stream_request(req.request, |r| r.trajectory.as_ref())?;
         let ctx = self.ctx.clone();
         let (report, seconds) = run_blocking(&self.ctx, STREAM_RPC, arrival, move |budget| {
             let cfg = flight_for(&inner, &ctx, Answer::Stream)?;
