@@ -4,6 +4,7 @@
 //! ErrorReason value is either sent or listed as not produced yet.
 
 mod util;
+use util::{flatness_request as flatness, line_pb as line};
 
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
@@ -29,28 +30,6 @@ fn reason(s: &tonic::Status, code: Code) -> (String, HashMap<String, String>) {
         fwav::api::status::error_info(s).unwrap_or_else(|| panic!("no ErrorInfo: {s:?}"));
     assert_eq!(domain, "fwav.v1", "{s:?}");
     (reason, meta)
-}
-
-fn line(duration: f64) -> pb::Trajectory {
-    pb::Trajectory {
-        segments: vec![pb::PolynomialSegment {
-            duration_s: duration,
-            x: vec![0.0, 0.4],
-            y: vec![],
-            z: vec![1.0],
-        }],
-    }
-}
-
-fn flatness(traj: pb::Trajectory, rate: f64) -> pb::EvaluateFlatnessRequest {
-    pb::EvaluateFlatnessRequest {
-        trajectory: Some(traj),
-        sampling: Some(pb::Sampling {
-            rate_hz: rate,
-            ..Default::default()
-        }),
-        ..Default::default()
-    }
 }
 
 fn long_flight() -> pb::SimulateFlightRequest {

@@ -1,37 +1,13 @@
 //! EvaluateFlatness over gRPC: answers, and precise INVALID_ARGUMENT refusals.
 
 mod util;
+use util::{flatness_request as request, line_pb};
 
 use std::path::PathBuf;
 
 use fwav::api::pb;
 use fwav::server::ServerConfig;
 use fwav::vehicle::VehicleParams;
-
-fn line_pb(duration: f64) -> pb::Trajectory {
-    pb::Trajectory {
-        segments: vec![pb::PolynomialSegment {
-            duration_s: duration,
-            x: vec![0.0, 0.4],
-            y: vec![],
-            z: vec![1.0],
-        }],
-    }
-}
-
-fn request(traj: pb::Trajectory, rate: f64) -> pb::EvaluateFlatnessRequest {
-    pb::EvaluateFlatnessRequest {
-        trajectory: Some(traj),
-        sampling: Some(pb::Sampling {
-            rate_hz: rate,
-            start_s: None,
-            end_s: None,
-        }),
-        vehicle: None,
-        initial_heading_rad: None,
-        heading_hold_speed_m_per_s: None,
-    }
-}
 
 /// The authors' trajectory files: `../shared/data` from the crate root (the
 /// main checkout) or `../../shared/data` (a worktree one level deeper).

@@ -4,6 +4,7 @@
 //! naming the field, and cancellation freeing the work slot.
 
 mod util;
+use util::{flatness_request as flatness, line_pb};
 
 use std::time::{Duration, Instant};
 
@@ -12,29 +13,6 @@ use fwav::api::work::WorkLimits;
 use fwav::server::ServerConfig;
 use prost::Message;
 use tonic::Code;
-
-fn line_pb(duration: f64) -> pb::Trajectory {
-    pb::Trajectory {
-        segments: vec![pb::PolynomialSegment {
-            duration_s: duration,
-            x: vec![0.0, 0.4],
-            y: vec![],
-            z: vec![1.0],
-        }],
-    }
-}
-
-fn flatness(traj: pb::Trajectory, rate: f64) -> pb::EvaluateFlatnessRequest {
-    pb::EvaluateFlatnessRequest {
-        trajectory: Some(traj),
-        sampling: Some(pb::Sampling {
-            rate_hz: rate,
-            start_s: None,
-            end_s: None,
-        }),
-        ..Default::default()
-    }
-}
 
 fn stream_req(r: pb::EvaluateFlatnessRequest, per_chunk: Option<u32>) -> pb::StreamFlatnessRequest {
     pb::StreamFlatnessRequest {

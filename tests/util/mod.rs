@@ -314,3 +314,28 @@ impl ControlStream {
         }
     }
 }
+
+/// A 0.4 m/s straight line along x at 1 m altitude lasting `duration` s,
+/// on the wire.
+pub fn line_pb(duration: f64) -> pb::Trajectory {
+    pb::Trajectory {
+        segments: vec![pb::PolynomialSegment {
+            duration_s: duration,
+            x: vec![0.0, 0.4],
+            y: vec![],
+            z: vec![1.0],
+        }],
+    }
+}
+
+/// A flatness request sampling `traj` at `rate` Hz, everything else default.
+pub fn flatness_request(traj: pb::Trajectory, rate: f64) -> pb::EvaluateFlatnessRequest {
+    pb::EvaluateFlatnessRequest {
+        trajectory: Some(traj),
+        sampling: Some(pb::Sampling {
+            rate_hz: rate,
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
