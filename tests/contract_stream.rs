@@ -6,6 +6,7 @@
 //! acknowledgement, server timing, and feature negotiation.
 
 mod util;
+use util::RawCodec;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -18,9 +19,7 @@ use fwav::api::pb::track_control_response::Message as Out;
 use fwav::server::ServerConfig;
 use fwav::session::DrainMode;
 use prost::Message;
-use prost::bytes::{Buf, BufMut};
 use tonic::Code;
-use tonic::codec::{Codec, DecodeBuf, Decoder, EncodeBuf, Encoder};
 use tonic::transport::Channel;
 
 type Client = pb::control_service_client::ControlServiceClient<Channel>;
@@ -304,41 +303,6 @@ async fn row_server_shutdown_shutdown_command_then_server_shutdown_and_unavailab
     assert!(c.failsafe_reason.starts_with("server shutting down"));
     assert_eq!(s.end().await.reason(), EndReason::ServerShutdown);
     assert_eq!(s.status().await.1.code(), Code::Unavailable);
-}
-
-/// A codec that sends and receives raw message bytes.
-#[derive(Debug, Clone, Copy, Default)]
-struct RawCodec;
-
-impl Codec for RawCodec {
-    type Encode = Vec<u8>;
-    type Decode = Vec<u8>;
-    type Encoder = RawCodec;
-    type Decoder = RawCodec;
-    fn encoder(&mut self) -> Self::Encoder {
-        RawCodec
-    }
-    fn decoder(&mut self) -> Self::Decoder {
-        RawCodec
-    }
-}
-
-impl Encoder for RawCodec {
-    type Item = Vec<u8>;
-    type Error = tonic::Status;
-    fn encode(&mut self, item: Vec<u8>, buf: &mut EncodeBuf<'_>) -> Result<(), tonic::Status> {
-        buf.put_slice(&item);
-        Ok(())
-    }
-}
-
-impl Decoder for RawCodec {
-    type Item = Vec<u8>;
-    type Error = tonic::Status;
-    fn decode(&mut self, buf: &mut DecodeBuf<'_>) -> Result<Option<Vec<u8>>, tonic::Status> {
-        let n = buf.remaining();
-        Ok(Some(buf.copy_to_bytes(n).to_vec()))
-    }
 }
 
 /// The next answer of a raw stream, decoded.

@@ -4,6 +4,7 @@
 //! ErrorReason value is either sent or listed as not produced yet.
 
 mod util;
+use util::RawCodec;
 use util::{flatness_request as flatness, line_pb as line};
 
 use std::collections::{HashMap, HashSet};
@@ -17,9 +18,7 @@ use fwav::api::work::WorkLimits;
 use fwav::server::ServerConfig;
 use fwav::server::auth::Tokens;
 use fwav::server::security::SecurityConfig;
-use prost::bytes::{Buf, BufMut};
 use tonic::Code;
-use tonic::codec::{Codec, DecodeBuf, Decoder, EncodeBuf, Encoder};
 use tonic::metadata::MetadataValue;
 use util::ControlStream;
 
@@ -37,40 +36,6 @@ fn long_flight() -> pb::SimulateFlightRequest {
         trajectory: Some(line(5.0)),
         hold_duration_s: Some(590.0),
         ..Default::default()
-    }
-}
-
-#[derive(Debug, Clone, Copy, Default)]
-struct RawCodec;
-
-impl Codec for RawCodec {
-    type Encode = Vec<u8>;
-    type Decode = Vec<u8>;
-    type Encoder = RawCodec;
-    type Decoder = RawCodec;
-    fn encoder(&mut self) -> Self::Encoder {
-        RawCodec
-    }
-    fn decoder(&mut self) -> Self::Decoder {
-        RawCodec
-    }
-}
-
-impl Encoder for RawCodec {
-    type Item = Vec<u8>;
-    type Error = tonic::Status;
-    fn encode(&mut self, item: Vec<u8>, buf: &mut EncodeBuf<'_>) -> Result<(), tonic::Status> {
-        buf.put_slice(&item);
-        Ok(())
-    }
-}
-
-impl Decoder for RawCodec {
-    type Item = Vec<u8>;
-    type Error = tonic::Status;
-    fn decode(&mut self, buf: &mut DecodeBuf<'_>) -> Result<Option<Vec<u8>>, tonic::Status> {
-        let n = buf.remaining();
-        Ok(Some(buf.copy_to_bytes(n).to_vec()))
     }
 }
 

@@ -9,6 +9,7 @@
 //! BENCHMARKS.md ("Hostile clients").
 
 mod util;
+use util::RawCodec;
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -16,45 +17,8 @@ use std::time::{Duration, Instant};
 use futures::StreamExt;
 use fwav::api::pb;
 use prost::Message;
-use prost::bytes::{Buf, BufMut};
 use tonic::Code;
-use tonic::codec::{Codec, DecodeBuf, Decoder, EncodeBuf, Encoder};
 use tonic::transport::Channel;
-
-/// A codec that sends and receives raw message bytes.
-#[derive(Debug, Clone, Copy, Default)]
-struct RawCodec;
-
-impl Codec for RawCodec {
-    type Encode = Vec<u8>;
-    type Decode = Vec<u8>;
-    type Encoder = RawCodec;
-    type Decoder = RawCodec;
-    fn encoder(&mut self) -> Self::Encoder {
-        RawCodec
-    }
-    fn decoder(&mut self) -> Self::Decoder {
-        RawCodec
-    }
-}
-
-impl Encoder for RawCodec {
-    type Item = Vec<u8>;
-    type Error = tonic::Status;
-    fn encode(&mut self, item: Vec<u8>, buf: &mut EncodeBuf<'_>) -> Result<(), tonic::Status> {
-        buf.put_slice(&item);
-        Ok(())
-    }
-}
-
-impl Decoder for RawCodec {
-    type Item = Vec<u8>;
-    type Error = tonic::Status;
-    fn decode(&mut self, buf: &mut DecodeBuf<'_>) -> Result<Option<Vec<u8>>, tonic::Status> {
-        let n = buf.remaining();
-        Ok(Some(buf.copy_to_bytes(n).to_vec()))
-    }
-}
 
 /// splitmix64: a small deterministic generator for the test's randomness.
 struct Rng(u64);
