@@ -1,7 +1,9 @@
 //! Generates the gRPC wire types from `proto/` without a system `protoc`:
 //! `protox` parses the protos, `tonic-prost-build` writes messages and
 //! services, and `pbjson-build` adds proto3 JSON (serde) for every message.
-//! The encoded descriptor set is written to `OUT_DIR` for server reflection.
+//! The encoded descriptor set is written to `OUT_DIR` for server reflection,
+//! and the list of every RPC it declares to `OUT_DIR/fwav_rpcs.rs` (the one
+//! list of RPC names: `fwav::api::RPCS`).
 
 use std::{env, fs, path::PathBuf};
 
@@ -40,6 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fds = protox::compile(PROTOS, ["proto"])?;
     let descriptor_path = out.join("fwav_descriptor.bin");
     fs::write(&descriptor_path, fds.encode_to_vec())?;
+    fs::write(out.join("fwav_rpcs.rs"), rpc_list(&fds))?;
 
     // Undecodable request bodies are INVALID_ARGUMENT (src/api/codec.rs).
     tonic_prost_build::configure()
@@ -54,4 +57,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .preserve_proto_field_names()
         .build(&[".fwav.v1"])?;
     Ok(())
+}
+
+/// `&[...]`: the fully qualified name (`fwav.v1.Service/Method`) of every
+/// method of every service in the fwav protos, in the order of `PROTOS` and
+/// of declaration.
+fn rpc_list(fds: &prost_types::FileDescriptorSet) -> String {
+    let mut names = Vec::new();
+    for proto in PROTOS {
+        let Some(file) = fds.file.iter().find(|f| f.name() == *proto) else {
+            continue;
+        };
+        for service in &file.service {
+            for method in &service.method {
+                names.push(format!(
+                    "    \"{}.{}/{}\",\n",
+                    file.package(),
+                    service.name(),
+                    method.name()
+                ));
+            }
+        }
+    }
+    format!("&[\n{}]\n", names.concat())
 }

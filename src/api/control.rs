@@ -149,9 +149,6 @@ use crate::session::{
     StartMode, StateEnvelope, StateEstimation, StateSample, validate_estimator_config,
 };
 
-/// Whether this build implements TrackControl.
-pub const IMPLEMENTED: bool = true;
-
 /// Capacity of each session's outbound queue (messages).
 pub const OUTBOUND_CAPACITY: usize = 16;
 

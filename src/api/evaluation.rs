@@ -20,9 +20,6 @@ use crate::budget::Budget;
 use crate::error::InvalidInput;
 use crate::metrics::{self, EvaluationOptions, Origin, RecordedSample, TrackingReport};
 
-/// Whether this build implements EvaluateTracking.
-pub const IMPLEMENTED: bool = true;
-
 /// The fully qualified name of EvaluateTracking (metrics label).
 pub const RPC: &str = "fwav.v1.EvaluationService/EvaluateTracking";
 

@@ -38,12 +38,6 @@ use crate::flatness::{
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
 
-/// Whether this build implements EvaluateFlatness.
-pub const IMPLEMENTED: bool = true;
-
-/// Whether this build implements StreamFlatness.
-pub const STREAM_IMPLEMENTED: bool = true;
-
 /// Which answer a request is validated for: its sample limits differ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Answer {

@@ -55,11 +55,7 @@ impl InfoApi {
             default_plan_options: Some(super::planning::default_options_pb()),
             default_heading_rate_min_speed_m_per_s:
                 super::planning::default_heading_rate_min_speed_m_per_s(),
-            implemented_rpcs: RPCS
-                .iter()
-                .filter(|(_, on)| *on)
-                .map(|(n, _)| (*n).to_owned())
-                .collect(),
+            implemented_rpcs: RPCS.iter().map(|n| (*n).to_owned()).collect(),
         }
     }
 }

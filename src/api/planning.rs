@@ -19,9 +19,6 @@ use crate::planner::{
     Shape, TimeAllocation, Violation, Waypoint,
 };
 
-/// Whether this build implements PlanTrajectory.
-pub const IMPLEMENTED: bool = true;
-
 /// Response header carrying the server's wall-clock solve time in seconds
 /// (decimal text, e.g. `0.000312457`), measured around validation, planning
 /// and certification.

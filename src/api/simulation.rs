@@ -32,12 +32,6 @@ use crate::error::InvalidInput;
 use crate::vehicle::VehicleParams;
 use tonic::metadata::MetadataMap;
 
-/// Whether this build implements SimulateFlight.
-pub const IMPLEMENTED: bool = true;
-
-/// Whether this build implements StreamSimulation.
-pub const STREAM_IMPLEMENTED: bool = true;
-
 /// The fully qualified name of SimulateFlight (metrics label).
 pub const RPC: &str = "fwav.v1.SimulationService/SimulateFlight";
 

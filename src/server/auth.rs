@@ -368,7 +368,7 @@ fn service_of(path: &str) -> &str {
 /// from the client and is not echoed).
 fn rpc_name(path: &str) -> &str {
     let full = path.strip_prefix('/').unwrap_or(path);
-    if RPCS.iter().any(|(name, _)| *name == full) {
+    if RPCS.contains(&full) {
         full
     } else {
         service_of(path)

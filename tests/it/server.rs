@@ -1,5 +1,6 @@
-//! The server as a whole: health, reflection, GetServerInfo, UNIMPLEMENTED
-//! answers, and graceful shutdown.
+//! The server as a whole: health, reflection, GetServerInfo, every RPC of
+//! the contract routed, and graceful shutdown. The RPC and service names come
+//! from the descriptor (`fwav::api::RPCS`), not from lists written here.
 
 use crate::util;
 
@@ -18,15 +19,12 @@ use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
 async fn health_reports_serving_overall_and_per_service() {
     let t = util::spawn_server().await;
     let mut health = HealthClient::new(t.channel().await);
-    for service in [
-        "",
-        "fwav.v1.PlanningService",
-        "fwav.v1.ControlService",
-        "fwav.v1.InfoService",
-    ] {
+    let mut services = vec![String::new()];
+    services.extend(contract_services());
+    for service in services {
         let r = health
             .check(HealthCheckRequest {
-                service: service.into(),
+                service: service.clone(),
             })
             .await
             .unwrap()
@@ -44,7 +42,7 @@ async fn health_reports_serving_overall_and_per_service() {
 }
 
 #[tokio::test]
-async fn reflection_lists_all_six_services() {
+async fn reflection_lists_every_service_of_the_contract() {
     let t = util::spawn_server().await;
     let mut client = ServerReflectionClient::new(t.channel().await);
     let req = ServerReflectionRequest {
@@ -61,15 +59,14 @@ async fn reflection_lists_all_six_services() {
         panic!("unexpected reflection answer {first:?}")
     };
     let names: BTreeSet<String> = list.service.into_iter().map(|s| s.name).collect();
-    for s in [
-        "fwav.v1.PlanningService",
-        "fwav.v1.FlatnessService",
-        "fwav.v1.ControlService",
-        "fwav.v1.SimulationService",
-        "fwav.v1.EvaluationService",
-        "fwav.v1.InfoService",
-        "grpc.health.v1.Health",
-    ] {
+    let mut expected = contract_services();
+    expected.insert("grpc.health.v1.Health".into());
+    assert_eq!(
+        expected.len(),
+        7,
+        "six fwav services and health: {expected:?}"
+    );
+    for s in &expected {
         assert!(names.contains(s), "{s} missing from {names:?}");
     }
     t.server.shutdown().await.unwrap();
@@ -95,61 +92,63 @@ async fn server_info_reports_versions_defaults_and_limits() {
     assert!(gains.position_gain_per_s.is_some() && gains.filter_damping_ratio.is_some());
     let limits = info.limits.expect("limits");
     assert!(limits.max_segments >= 10_000);
+    // every RPC the descriptor declares, in its order, and nothing else
+    assert_eq!(info.implemented_rpcs, fwav::api::RPCS);
     assert!(
         info.implemented_rpcs
             .contains(&"fwav.v1.InfoService/GetServerInfo".to_owned())
     );
-    for (name, on) in fwav::api::RPCS {
-        assert_eq!(
-            info.implemented_rpcs.contains(&(*name).to_owned()),
-            *on,
-            "{name}"
-        );
-    }
     t.server.shutdown().await.unwrap();
 }
 
+/// The service names of the contract (`fwav.v1.PlanningService`, ...), from
+/// the descriptor's RPC list.
+fn contract_services() -> BTreeSet<String> {
+    fwav::api::RPCS
+        .iter()
+        .map(|rpc| rpc.split_once('/').expect("Service/Method").0.to_owned())
+        .collect()
+}
+
+/// Every RPC of the descriptor has a handler: an empty body (sent as a
+/// one-message stream, which serves unary methods too) is answered with
+/// anything but UNIMPLEMENTED, while a method outside the contract is
+/// UNIMPLEMENTED (so the check can tell the two apart).
 #[tokio::test]
-async fn unimplemented_rpcs_say_what_is_missing() {
+async fn every_rpc_of_the_contract_is_served() {
     let t = util::spawn_server().await;
-    if !fwav::api::planning::IMPLEMENTED {
-        let e = t
-            .planning()
-            .await
-            .plan_trajectory(pb::PlanTrajectoryRequest::default())
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::Unimplemented);
-        assert!(e.message().contains("planner"), "{}", e.message());
+    assert!(fwav::api::RPCS.len() >= 8, "{:?}", fwav::api::RPCS);
+    for rpc in fwav::api::RPCS {
+        let code = empty_call(&t, &format!("/{rpc}")).await;
+        assert_ne!(code, tonic::Code::Unimplemented, "{rpc}");
     }
-    if !fwav::api::flatness::IMPLEMENTED {
-        let e = t
-            .flatness()
-            .await
-            .evaluate_flatness(pb::EvaluateFlatnessRequest::default())
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::Unimplemented);
-    }
-    if !fwav::api::simulation::IMPLEMENTED {
-        let e = t
-            .simulation()
-            .await
-            .simulate_flight(pb::SimulateFlightRequest::default())
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::Unimplemented);
-    }
-    if !fwav::api::evaluation::IMPLEMENTED {
-        let e = t
-            .evaluation()
-            .await
-            .evaluate_tracking(pb::EvaluateTrackingRequest::default())
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::Unimplemented);
-    }
+    let code = empty_call(&t, "/fwav.v1.PlanningService/NoSuchMethod").await;
+    assert_eq!(code, tonic::Code::Unimplemented);
     t.server.shutdown().await.unwrap();
+}
+
+/// The code of a call of `path` with one empty message (OK when it succeeds
+/// or streams an answer).
+async fn empty_call(t: &util::TestServer, path: &str) -> tonic::Code {
+    let mut grpc = tonic::client::Grpc::new(t.channel().await);
+    grpc.ready().await.expect("channel ready");
+    let path: http::uri::PathAndQuery = path.parse().expect("path");
+    let call = grpc.streaming(
+        tonic::Request::new(tokio_stream::iter(vec![Vec::new()])),
+        path,
+        util::RawCodec,
+    );
+    match tokio::time::timeout(std::time::Duration::from_secs(10), call).await {
+        Err(_) => panic!("no answer within 10 s"),
+        Ok(Err(status)) => status.code(),
+        Ok(Ok(response)) => {
+            let mut stream = response.into_inner();
+            match tokio::time::timeout(std::time::Duration::from_secs(10), stream.message()).await {
+                Ok(Err(status)) => status.code(),
+                _ => tonic::Code::Ok,
+            }
+        }
+    }
 }
 
 #[tokio::test]
