@@ -1104,6 +1104,14 @@ fn optimality_conditions_hold() {
 
 type Q = BigRational;
 
+/// Short durations near 1e-3, 1e-2 and 0.1 whose binary values are short
+/// rationals (3/2^11, 13/2^10, 13/2^7), so the exact elimination stays cheap
+/// (1e-3 itself is a 53-bit fraction over 2^62); not powers of two, so the
+/// f64 solves still round when they scale by them.
+const MILLI: f64 = 3.0 / 2048.0;
+const CENTI: f64 = 13.0 / 1024.0;
+const DECI: f64 = 13.0 / 128.0;
+
 fn qf(x: f64) -> Q {
     Q::from_float(x).expect("finite")
 }
@@ -1454,15 +1462,16 @@ fn exact_sweep(
 
 #[test]
 fn natural_matches_exact_rational_kkt() {
+    // MILLI ~ 1e-3, CENTI ~ 1e-2 (see their docs)
     let patterns: [&[f64]; 8] = [
         &[1.0],
-        &[1e-3],
-        &[1.0, 1e-3],
+        &[MILLI],
+        &[1.0, MILLI],
         &[1.0, 1e3, 1.0],
-        &[1e-2, 1.0, 1e2],
-        &[1.0, 1e-3, 1.0, 1e3],
+        &[CENTI, 1.0, 1e2],
+        &[1.0, MILLI, 1.0, 1e3],
         &[1.0, 1.0, 1.0, 1.0],
-        &[1e2, 1.0, 1e-2, 1e-2],
+        &[1e2, 1.0, CENTI, CENTI],
     ];
     // tolerances per class of the largest neighbouring ratio: 1, <= 1e2,
     // 1e3 (worst seen in the module docs)
@@ -1511,17 +1520,17 @@ fn septic_matches_exact_rational_kkt() {
     let ws = std::cell::RefCell::new(&mut ws);
     let patterns: [&[f64]; 12] = [
         &[1.0],
-        &[1e-3],
+        &[MILLI],
         &[1.0, 1.0],
         &[1.0, 1.0, 1.0, 1.0],
         &[1.0, 2.0],
         &[0.5, 2.0, 0.5, 1.0],
         &[1.0, 4.0, 1.0],
-        &[1.0, 10.0, 1.0, 0.1],
+        &[1.0, 10.0, 1.0, DECI],
         &[10.0, 1.0, 10.0],
-        &[1e-2, 1.0, 1e2],
+        &[CENTI, 1.0, 1e2],
         &[1.0, 1e3, 1.0],
-        &[1.0, 1e-3, 1.0, 1e3],
+        &[1.0, MILLI, 1.0, 1e3],
     ];
     let class = |ratio: f64| {
         if ratio < 1.5 {
