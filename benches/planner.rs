@@ -20,10 +20,12 @@
 //! Paper cases: `cargo bench --bench planner -- paper_cases --warm-up-time 1
 //! --measurement-time 3` runs `paper_cases_certified` (`plan`),
 //! `paper_cases_certified_round6` (`Strategy::ROUND6`: no rise rule, no
-//! coarse bracket; figures in BENCHMARKS.md, "Seventh round"),
+//! coarse bracket; figures in BENCHMARKS.md,
+//! "Constrained planning: the paper cases"),
 //! `paper_cases_certified_round4` (`Strategy::ROUND4`: every QP through
 //! clarabel, no coarse far planes, no per-loop QP cache; figures in
-//! BENCHMARKS.md, "Sixth round"), `paper_cases_certified_round2`,
+//! BENCHMARKS.md, "Constrained planning: the paper cases"),
+//! `paper_cases_certified_round2`,
 //! `paper_cases_certified_round1` (`plan_with(.., Strategy::ROUND1)`: the
 //! equality rows in the QP, clarabel's iterative refinement on) and
 //! `paper_cases_certified_baseline` (`Strategy::BASELINE`: every hull
