@@ -288,6 +288,13 @@ pub fn solve_equality_dense(form: &Form) -> EqSolve {
 }
 
 /// Unknowns per axis up to which the dense KKT path is used.
+///
+/// The same bound gates the dense machinery elsewhere: [`NullSpace`] (one
+/// SVD of the equality matrix) applies only up to it, and above it the QP
+/// keeps the equality rows and clarabel's tighter tolerances (1e-10 instead
+/// of 1e-8, no least-norm projection afterwards); equality-only problems
+/// that the closed form declines go to the sparse KKT solve, and
+/// `alloc::refine` leaves the durations as allocated.
 pub const DENSE_MAX: usize = 240;
 
 /// The equality rows eliminated: per axis, the Bernstein variables of all

@@ -9,7 +9,13 @@
 use super::basis::{split_bernstein, to_bernstein};
 use crate::trajectory::poly;
 
+/// Most halvings of [0, 1] in [`roots_unit`]; an interval still ambiguous
+/// there (or narrower than 1e-15, which comes first) is reported as a root
+/// at its midpoint (a multiple or clustered root).
 const MAX_DEPTH: usize = 52;
+/// Most intervals [`roots_unit`] visits before it reports each remaining
+/// ambiguous interval by its midpoint (bounds the work on nearly
+/// degenerate polynomials).
 const MAX_INTERVALS: usize = 20_000;
 
 fn sign_changes(b: &[f64], tol: f64) -> usize {
@@ -83,8 +89,9 @@ pub fn roots_unit(c: &[f64]) -> Vec<f64> {
     out
 }
 
-/// Width of the bracket (in s) down to which [`refine_root`] bisects
-/// before it takes secant steps.
+/// Width of the bracket (in the variable on [0, 1]) down to which
+/// [`refine_root`] bisects before it takes guarded Illinois (regula falsi)
+/// steps.
 const BISECT_TO: f64 = 1.0 / 1024.0;
 
 /// The single root in `(lo, hi)`: bisection down to [`BISECT_TO`], then

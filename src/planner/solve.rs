@@ -58,13 +58,25 @@ use crate::trajectory::poly;
 
 type V3 = Vector3<f64>;
 
-/// Internal shrink of the limits and growth of the margin so the
-/// certificate holds despite solver tolerances (relative / metres).
+/// Internal shrink of the limits so the certificate holds despite solver
+/// tolerances (relative). The QP's own tolerances sit well inside it (the
+/// dual active-set solver meets cones to 1e-9 of their limit, clarabel's
+/// working-set solves stop at 1e-8); OK is still decided only by the
+/// exact certificate.
 const LIMIT_BUFFER: f64 = 1e-6;
+/// Internal growth of the safety margin around obstacles, metres (the
+/// clearance counterpart of [`LIMIT_BUFFER`]).
 const MARGIN_BUFFER: f64 = 1e-6;
-/// Pieces per segment limit for the hull constraints.
+/// Pieces per segment limit for the hull constraints. With given
+/// durations an infeasible QP is retried at up to this many pieces
+/// (the hull restriction is less conservative on shorter pieces).
 const MAX_PIECES: usize = 64;
 /// Pieces per segment up to which a certified stationary iterate is refined.
+/// With [`Strategy::direct_pieces`] the loop starts here when there are
+/// hull constraints (not 8 -> 16 -> 32: each restart cost iterations);
+/// with [`Strategy::stretch_first`] and allocated durations, an infeasible
+/// QP at this count stretches the durations instead of retrying at
+/// [`MAX_PIECES`].
 const REFINE_PIECES: usize = 32;
 /// Undamped steps from certified iterates before the loop damps by 0.5.
 const FULL_STEPS: usize = 10;
@@ -427,6 +439,10 @@ fn plan_validated(
     }
     let mut out = None;
     let anchored = anchors[1..].iter().any(Option::is_some);
+    // Solves with allocated durations: the first, then up to 5 stretches of
+    // every duration by 1.5x while the answer is infeasible on a limit, not
+    // converged or a solver failure. Anchored windows are never stretched;
+    // with `stretch_first` only the last attempt keeps the 64-piece retry.
     const ATTEMPTS: usize = 6;
     for attempt in 0..ATTEMPTS {
         budget.check()?;
@@ -1151,6 +1167,11 @@ fn build_planes(
     let refine = strategy.full_step;
     let coarse_far = strategy.coarse_far_planes;
     let mut out = Vec::new();
+    // Intervals of the nearest-point search on a piece: 33 samples, then a
+    // golden-section refinement (25 steps) so planes move continuously with
+    // the reference; with `coarse_far_planes` 9 samples first, which alone
+    // give the plane of a far piece (and, with `coarse_bracket`, the
+    // bracket of a near one).
     const SAMPLES: usize = 32;
     const COARSE: usize = 8;
     for (oi, (body, _)) in bodies.iter().enumerate() {
@@ -1281,7 +1302,9 @@ fn build_planes(
 }
 
 /// Horizontal speeds (as multiples of the heading threshold) below which a
-/// heading sample is linearised in the product form (see [`heading_rows`]).
+/// heading sample is linearised in the product form (see [`heading_rows`]):
+/// the quotient form above 1.2x the threshold speed, the product form
+/// between 1x and 1.2x, and no row below the threshold.
 const HEADING_PRODUCT_BAND: f64 = 1.2;
 
 /// Linearised heading-rate rows at the sample points where the reference
