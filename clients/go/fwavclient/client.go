@@ -31,31 +31,56 @@ import (
 	healthpb "google.golang.org/grpc/health/grpc_health_v1"
 	"google.golang.org/grpc/metadata"
 	"google.golang.org/protobuf/proto"
+	"google.golang.org/protobuf/reflect/protoreflect"
 
 	fwavv1 "github.com/fwav/fwav/clients/go/fwav/v1"
 )
 
-// AllRPCs are the fully qualified names of every RPC of the v1 API, as
-// listed in GetServerInfoResponse.ImplementedRpcs.
-var AllRPCs = []string{
-	"fwav.v1.PlanningService/PlanTrajectory",
-	"fwav.v1.FlatnessService/EvaluateFlatness",
-	"fwav.v1.FlatnessService/StreamFlatness",
-	"fwav.v1.ControlService/TrackControl",
-	"fwav.v1.SimulationService/SimulateFlight",
-	"fwav.v1.SimulationService/StreamSimulation",
-	"fwav.v1.EvaluationService/EvaluateTracking",
-	"fwav.v1.InfoService/GetServerInfo",
+// protoFiles are the fwav.v1 files of the generated code, in the order the
+// API declares them (common, planning, flatness, control, simulation,
+// evaluation, info). AllRPCs and Services are read from their descriptors.
+var protoFiles = []protoreflect.FileDescriptor{
+	fwavv1.File_fwav_v1_common_proto,
+	fwavv1.File_fwav_v1_planning_proto,
+	fwavv1.File_fwav_v1_flatness_proto,
+	fwavv1.File_fwav_v1_control_proto,
+	fwavv1.File_fwav_v1_simulation_proto,
+	fwavv1.File_fwav_v1_evaluation_proto,
+	fwavv1.File_fwav_v1_info_proto,
 }
 
-// Services are the gRPC service names the server reports in grpc.health.v1.
-var Services = []string{
-	"fwav.v1.PlanningService",
-	"fwav.v1.FlatnessService",
-	"fwav.v1.ControlService",
-	"fwav.v1.SimulationService",
-	"fwav.v1.EvaluationService",
-	"fwav.v1.InfoService",
+// AllRPCs are the fully qualified names of every RPC of the v1 API
+// ("fwav.v1.PlanningService/PlanTrajectory", ...), as listed in
+// GetServerInfoResponse.ImplementedRpcs: from the descriptors of protoFiles,
+// in declaration order (file, service, method).
+var AllRPCs = rpcNames(protoFiles)
+
+// Services are the gRPC service names the server reports in grpc.health.v1
+// ("fwav.v1.PlanningService", ...): from the descriptors of protoFiles, in
+// declaration order.
+var Services = serviceNames(protoFiles)
+
+func serviceNames(files []protoreflect.FileDescriptor) []string {
+	var names []string
+	for _, f := range files {
+		for i := 0; i < f.Services().Len(); i++ {
+			names = append(names, string(f.Services().Get(i).FullName()))
+		}
+	}
+	return names
+}
+
+func rpcNames(files []protoreflect.FileDescriptor) []string {
+	var names []string
+	for _, f := range files {
+		for i := 0; i < f.Services().Len(); i++ {
+			s := f.Services().Get(i)
+			for j := 0; j < s.Methods().Len(); j++ {
+				names = append(names, string(s.FullName())+"/"+string(s.Methods().Get(j).Name()))
+			}
+		}
+	}
+	return names
 }
 
 // Client holds one connection and a client for every service on it.
