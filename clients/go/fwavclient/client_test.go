@@ -1,9 +1,9 @@
 package fwavclient_test
 
 // Tests against a real `fwav serve` named by FWAV_ADDR (clients/test.sh
-// starts one). RPCs are keyed on GetServerInfo.implemented_rpcs: a listed
-// RPC must keep its contract, an unlisted one must answer UNIMPLEMENTED
-// with a reason.
+// starts one). The server implements every RPC of fwav.v1
+// (implemented_rpcs equals fwavclient.AllRPCs, from the descriptors), and
+// each RPC must keep its contract.
 
 import (
 	"context"
@@ -48,28 +48,6 @@ func setup(t *testing.T) (*fwavclient.Client, context.Context) {
 	ctx, cancel := context.WithTimeout(context.Background(), 60*time.Second)
 	t.Cleanup(cancel)
 	return c, ctx
-}
-
-func implements(t *testing.T, c *fwavclient.Client, ctx context.Context, rpc string) bool {
-	t.Helper()
-	ok, err := c.Implements(ctx, rpc)
-	if err != nil {
-		t.Fatalf("GetServerInfo: %v", err)
-	}
-	return ok
-}
-
-func requireUnimplemented(t *testing.T, err error, rpc string) {
-	t.Helper()
-	st, _ := status.FromError(err)
-	if st.Code() != codes.Unimplemented {
-		t.Fatalf("want UNIMPLEMENTED, got %v", err)
-	}
-	msg := st.Message()
-	_, reason, found := strings.Cut(msg, ":")
-	if !strings.Contains(msg, rpc) || !strings.Contains(msg, "not implemented") || !found || strings.TrimSpace(reason) == "" {
-		t.Fatalf("UNIMPLEMENTED without rpc name and reason: %q", msg)
-	}
 }
 
 func requireInvalidArgument(t *testing.T, err error, fieldPart string) {
@@ -144,16 +122,9 @@ func TestServerInfo(t *testing.T) {
 	if !strings.HasSuffix(info.GetBuild(), "debug") && !strings.HasSuffix(info.GetBuild(), "release") {
 		t.Errorf("build = %q", info.GetBuild())
 	}
-	rpcs := info.GetImplementedRpcs()
-	if !slices.Contains(rpcs, "fwav.v1.InfoService/GetServerInfo") {
-		t.Errorf("implemented_rpcs lacks GetServerInfo: %v", rpcs)
-	}
-	seen := map[string]bool{}
-	for _, r := range rpcs {
-		if !slices.Contains(fwavclient.AllRPCs, r) || seen[r] {
-			t.Errorf("implemented_rpcs has unknown or repeated %q", r)
-		}
-		seen[r] = true
+	// The server implements every RPC of the descriptors, in their order.
+	if rpcs := info.GetImplementedRpcs(); !slices.Equal(rpcs, fwavclient.AllRPCs) {
+		t.Errorf("implemented_rpcs = %v, want every RPC of fwav.v1 in declaration order %v", rpcs, fwavclient.AllRPCs)
 	}
 	// Every field of the default vehicle is set.
 	v := info.GetDefaultVehicle().ProtoReflect()
@@ -188,8 +159,8 @@ func TestServerInfo(t *testing.T) {
 			t.Errorf("max_control_sessions = %s, server started with %s", got, want)
 		}
 	}
-	if implements(t, c, ctx, "TrackControl") && info.GetDefaultGains() == nil {
-		t.Error("TrackControl implemented but default_gains absent")
+	if info.GetDefaultGains() == nil {
+		t.Error("default_gains absent")
 	}
 }
 
@@ -223,10 +194,6 @@ func planRequest(duration float64) *fwavv1.PlanTrajectoryRequest {
 func TestPlanRestToRest(t *testing.T) {
 	c, ctx := setup(t)
 	resp, err := c.Planning.PlanTrajectory(ctx, planRequest(4))
-	if !implements(t, c, ctx, "PlanTrajectory") {
-		requireUnimplemented(t, err, "PlanTrajectory")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}
@@ -278,10 +245,6 @@ func TestPlanRestToRest(t *testing.T) {
 func TestPlanWithSolveTime(t *testing.T) {
 	c, ctx := setup(t)
 	resp, seconds, err := c.PlanWithSolveTime(ctx, planRequest(4))
-	if !implements(t, c, ctx, "PlanTrajectory") {
-		requireUnimplemented(t, err, "PlanTrajectory")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}
@@ -301,10 +264,6 @@ func TestPlanWithSolveTime(t *testing.T) {
 func TestPlanBadDuration(t *testing.T) {
 	c, ctx := setup(t)
 	_, err := c.Planning.PlanTrajectory(ctx, planRequest(-1))
-	if !implements(t, c, ctx, "PlanTrajectory") {
-		requireUnimplemented(t, err, "PlanTrajectory")
-		return
-	}
 	requireInvalidArgument(t, err, "segment_durations_s")
 }
 
@@ -315,10 +274,6 @@ func TestFlatnessOfHover(t *testing.T) {
 	resp, err := c.Flatness.EvaluateFlatness(ctx, &fwavv1.EvaluateFlatnessRequest{
 		Trajectory: hover(2), Sampling: &fwavv1.Sampling{RateHz: 10},
 	})
-	if !implements(t, c, ctx, "EvaluateFlatness") {
-		requireUnimplemented(t, err, "EvaluateFlatness")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}
@@ -358,10 +313,6 @@ func TestFlatnessZeroRate(t *testing.T) {
 	_, err := c.Flatness.EvaluateFlatness(ctx, &fwavv1.EvaluateFlatnessRequest{
 		Trajectory: hover(2), Sampling: &fwavv1.Sampling{RateHz: 0},
 	})
-	if !implements(t, c, ctx, "EvaluateFlatness") {
-		requireUnimplemented(t, err, "EvaluateFlatness")
-		return
-	}
 	requireInvalidArgument(t, err, "rate_hz")
 }
 
@@ -379,10 +330,6 @@ func TestTrackingKnownOffset(t *testing.T) {
 		req.Samples = append(req.Samples, &fwavv1.RecordedSample{TimeS: float64(k) / 10, PositionM: v3(0.05*float64(k), 0, 1.1)})
 	}
 	resp, err := c.Evaluation.EvaluateTracking(ctx, req)
-	if !implements(t, c, ctx, "EvaluateTracking") {
-		requireUnimplemented(t, err, "EvaluateTracking")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}
@@ -404,10 +351,6 @@ func TestSimulatedHover(t *testing.T) {
 		InitialPositionM: v3(0, 0, 1), OriginPolicy: fwavv1.OriginPolicy_ORIGIN_POLICY_ABSOLUTE, Seed: 7,
 	}
 	resp, err := c.Simulation.SimulateFlight(ctx, req)
-	if !implements(t, c, ctx, "SimulateFlight") {
-		requireUnimplemented(t, err, "SimulateFlight")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}
@@ -476,16 +419,9 @@ func TestTrackControlRawStream(t *testing.T) {
 			break
 		}
 		if err != nil {
-			if !implements(t, c, ctx, "TrackControl") {
-				requireUnimplemented(t, err, "TrackControl")
-				return
-			}
 			t.Fatal(err)
 		}
 		replies = append(replies, r)
-	}
-	if !implements(t, c, ctx, "TrackControl") {
-		t.Fatalf("TrackControl not listed as implemented but answered %v", replies)
 	}
 	if len(replies) != 5 || replies[0].GetAccepted() == nil || replies[4].GetEnd() == nil {
 		t.Fatalf("want accepted, 3 commands, end; got %v", replies)
@@ -505,10 +441,6 @@ func TestTrackControlRawStream(t *testing.T) {
 func TestTrackControlSession(t *testing.T) {
 	c, ctx := setup(t)
 	session, err := c.TrackControl(ctx, sessionStart(2))
-	if !implements(t, c, ctx, "TrackControl") {
-		requireUnimplemented(t, err, "TrackControl")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}
@@ -550,10 +482,6 @@ func TestTrackControlBadStart(t *testing.T) {
 	start := sessionStart(2)
 	start.Trajectory.Segments[0].DurationS = -1
 	_, err := c.TrackControl(ctx, start)
-	if !implements(t, c, ctx, "TrackControl") {
-		requireUnimplemented(t, err, "TrackControl")
-		return
-	}
 	requireInvalidArgument(t, err, "duration_s")
 }
 
@@ -562,10 +490,6 @@ func TestTrackControlWaitForBegin(t *testing.T) {
 	start := sessionStart(2)
 	start.StartMode = fwavv1.StartMode_START_MODE_WAIT_FOR_BEGIN
 	session, err := c.TrackControl(ctx, start)
-	if !implements(t, c, ctx, "TrackControl") {
-		requireUnimplemented(t, err, "TrackControl")
-		return
-	}
 	if err != nil {
 		t.Fatal(err)
 	}

@@ -4,12 +4,14 @@ import (
 	"bytes"
 	"os"
 	"path/filepath"
+	"slices"
 	"strings"
 	"testing"
 
 	"google.golang.org/protobuf/encoding/protojson"
 
 	fwavv1 "github.com/fwav/fwav/clients/go/fwav/v1"
+	"github.com/fwav/fwav/clients/go/fwavclient"
 )
 
 func addr(t *testing.T) string {
@@ -32,35 +34,14 @@ func TestInfo(t *testing.T) {
 	if info.GetApiVersion() != "fwav.v1" {
 		t.Errorf("api_version %q", info.GetApiVersion())
 	}
-}
-
-func implemented(t *testing.T, rpc string) bool {
-	var out, errOut bytes.Buffer
-	if code := run([]string{"-addr", addr(t), "-info"}, &out, &errOut); code != 0 {
-		t.Fatalf("exit %d: %s", code, errOut.String())
+	if !slices.Equal(info.GetImplementedRpcs(), fwavclient.AllRPCs) {
+		t.Errorf("implemented_rpcs %v, want %v", info.GetImplementedRpcs(), fwavclient.AllRPCs)
 	}
-	var info fwavv1.GetServerInfoResponse
-	if err := protojson.Unmarshal(out.Bytes(), &info); err != nil {
-		t.Fatal(err)
-	}
-	for _, r := range info.GetImplementedRpcs() {
-		if r == rpc {
-			return true
-		}
-	}
-	return false
 }
 
 func TestDefaultPlan(t *testing.T) {
 	var out, errOut bytes.Buffer
-	code := run([]string{"-addr", addr(t)}, &out, &errOut)
-	if !implemented(t, "fwav.v1.PlanningService/PlanTrajectory") {
-		if code != 1 || !strings.Contains(errOut.String(), "Unimplemented") {
-			t.Fatalf("want exit 1 with Unimplemented, got %d: %s", code, errOut.String())
-		}
-		return
-	}
-	if code != 0 {
+	if code := run([]string{"-addr", addr(t)}, &out, &errOut); code != 0 {
 		t.Fatalf("exit %d: %s", code, errOut.String())
 	}
 	var resp fwavv1.PlanTrajectoryResponse
@@ -94,11 +75,7 @@ func TestInvalidRequestShowsFieldViolation(t *testing.T) {
 	if code != 1 {
 		t.Fatalf("want exit 1, got %d: %s", code, errOut.String())
 	}
-	if implemented(t, "fwav.v1.PlanningService/PlanTrajectory") {
-		if !strings.Contains(errOut.String(), "InvalidArgument") || !strings.Contains(errOut.String(), "field segment_durations_s") {
-			t.Errorf("stderr lacks the field violation: %s", errOut.String())
-		}
-	} else if !strings.Contains(errOut.String(), "Unimplemented") {
-		t.Errorf("stderr: %s", errOut.String())
+	if !strings.Contains(errOut.String(), "InvalidArgument") || !strings.Contains(errOut.String(), "field segment_durations_s") {
+		t.Errorf("stderr lacks the field violation: %s", errOut.String())
 	}
 }
