@@ -37,6 +37,7 @@ from typing import (
 
 import grpc
 from google.protobuf import json_format
+from google.protobuf.descriptor import ServiceDescriptor
 from google.rpc import error_details_pb2, status_pb2
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
@@ -56,17 +57,35 @@ from fwav_client.v1 import (
     simulation_pb2_grpc,
 )
 
-#: Fully qualified names of every RPC of the v1 API (as in
-#: ``GetServerInfoResponse.implemented_rpcs``).
-ALL_RPCS = (
-    "fwav.v1.PlanningService/PlanTrajectory",
-    "fwav.v1.FlatnessService/EvaluateFlatness",
-    "fwav.v1.FlatnessService/StreamFlatness",
-    "fwav.v1.ControlService/TrackControl",
-    "fwav.v1.SimulationService/SimulateFlight",
-    "fwav.v1.SimulationService/StreamSimulation",
-    "fwav.v1.EvaluationService/EvaluateTracking",
-    "fwav.v1.InfoService/GetServerInfo",
+#: The generated modules of the v1 files, in the order the API declares
+#: them (common, planning, flatness, control, simulation, evaluation, info):
+#: :data:`ALL_RPCS` and :data:`SERVICES` are read from their descriptors.
+_PROTO_MODULES = (
+    common_pb2,
+    planning_pb2,
+    flatness_pb2,
+    control_pb2,
+    simulation_pb2,
+    evaluation_pb2,
+    info_pb2,
+)
+
+
+def _service_descriptors() -> Tuple[ServiceDescriptor, ...]:
+    """The services of :data:`_PROTO_MODULES`, in declaration order."""
+    return tuple(
+        s
+        for m in _PROTO_MODULES
+        for s in sorted(m.DESCRIPTOR.services_by_name.values(), key=lambda s: s.index)
+    )
+
+
+#: Fully qualified names of every RPC of the v1 API, as in
+#: ``GetServerInfoResponse.implemented_rpcs``
+#: (``"fwav.v1.PlanningService/PlanTrajectory"``, ...): from the generated
+#: descriptors, in declaration order (file, service, method).
+ALL_RPCS: Tuple[str, ...] = tuple(
+    f"{s.full_name}/{m.name}" for s in _service_descriptors() for m in s.methods
 )
 
 SOLVE_TIME_HEADER = "fwav-solve-time-s"
@@ -81,15 +100,10 @@ with the wall-clock time of the simulation in s."""
 ERROR_DOMAIN = "fwav.v1"
 """``google.rpc.ErrorInfo.domain`` of every error the fwav server sends."""
 
-#: gRPC service names the server reports in grpc.health.v1.
-SERVICES = (
-    "fwav.v1.PlanningService",
-    "fwav.v1.FlatnessService",
-    "fwav.v1.ControlService",
-    "fwav.v1.SimulationService",
-    "fwav.v1.EvaluationService",
-    "fwav.v1.InfoService",
-)
+#: gRPC service names the server reports in grpc.health.v1
+#: (``"fwav.v1.PlanningService"``, ...): from the generated descriptors, in
+#: declaration order.
+SERVICES: Tuple[str, ...] = tuple(s.full_name for s in _service_descriptors())
 
 _DETAILS_KEY = "grpc-status-details-bin"
 
