@@ -1,23 +1,9 @@
-"""The keying pattern: an RPC the server lists in
-GetServerInfo.implemented_rpcs must keep its contract; one it does not list
-must answer UNIMPLEMENTED with a reason."""
+"""Assertions shared by the tests against the server."""
 
 import grpc
 import pytest
 
 from fwav_client import FwavRpcError
-
-
-def assert_unimplemented(short_name, call):
-    """`call()` must fail with UNIMPLEMENTED naming `short_name` and a reason."""
-    with pytest.raises(FwavRpcError) as e:
-        call()
-    err = e.value
-    assert err.code == grpc.StatusCode.UNIMPLEMENTED, err
-    assert short_name in err.message, err.message
-    assert "not implemented" in err.message, err.message
-    reason = err.message.split(":", 1)
-    assert len(reason) == 2 and reason[1].strip(), f"no reason given: {err.message!r}"
 
 
 def assert_invalid_argument(call, field_part):

@@ -1,6 +1,6 @@
 """Shared fixtures: a client connected to the fwav server named by FWAV_ADDR
 (clients/test.sh starts one: `target/debug/fwav serve` on a free loopback
-port) and helpers that key expectations on GetServerInfo.implemented_rpcs."""
+port) and helpers that build requests and check answers."""
 
 import os
 

@@ -1,15 +1,15 @@
-"""The TrackControl bidirectional stream, keyed on implemented_rpcs: open a
-session, send a SessionStart and a few states; when implemented, expect
-SessionAccepted, one ActuatorCommand per state echoing its sequence number,
-and a SessionEnd after the client closes; otherwise UNIMPLEMENTED."""
+"""The TrackControl bidirectional stream: open a session, send a
+SessionStart and a few states; expect SessionAccepted, one ActuatorCommand
+per state echoing its sequence number, and a SessionEnd after the client
+closes."""
 
 import grpc
 import pytest
 
+from assertions import assert_invalid_argument
 from conftest import hover_trajectory
 from fwav_client import FwavRpcError, vec3
 from fwav_client.v1 import common_pb2, control_pb2
-from keyed import assert_invalid_argument, assert_unimplemented
 
 VALIDITY_S = 0.2
 
@@ -46,15 +46,6 @@ def test_raw_stream_start_and_states(client, info):
         control_pb2.TrackControlRequest(state=hover_state(s, t)) for s, t in SEQUENCES
     ]
     call = client.control.TrackControl(iter(requests), timeout=30)
-    if not client.implements("TrackControl"):
-        def drain():
-            try:
-                list(call)
-            except grpc.RpcError as e:
-                raise FwavRpcError.from_grpc(e) from e
-
-        assert_unimplemented("TrackControl", drain)
-        return
     replies = list(call)
     kinds = [r.WhichOneof("message") for r in replies]
     assert kinds == ["accepted", "command", "command", "command", "end"], kinds
@@ -69,9 +60,6 @@ def test_raw_stream_start_and_states(client, info):
 
 
 def test_session_helper_lock_step(client, info):
-    if not client.implements("TrackControl"):
-        assert_unimplemented("TrackControl", lambda: client.track_control(session_start()))
-        return
     v = info.default_vehicle
     with client.track_control(session_start(), timeout_s=30) as session:
         assert session.accepted.session_id
@@ -94,18 +82,12 @@ def test_session_helper_lock_step(client, info):
 def test_bad_session_start_is_invalid_argument_with_field(client):
     start = session_start()
     start.trajectory.segments[0].duration_s = -1.0
-    if not client.implements("TrackControl"):
-        assert_unimplemented("TrackControl", lambda: client.track_control(start))
-        return
     assert_invalid_argument(lambda: client.track_control(start, timeout_s=30), "duration_s")
 
 
 def test_wait_for_begin_stabilises_until_begin_tracking(client):
     start = session_start()
     start.start_mode = control_pb2.START_MODE_WAIT_FOR_BEGIN
-    if not client.implements("TrackControl"):
-        assert_unimplemented("TrackControl", lambda: client.track_control(start))
-        return
     with client.track_control(start, timeout_s=30) as session:
         for seq, t in SEQUENCES[:2]:
             cmd = session.send_state(hover_state(seq, t))

@@ -7,10 +7,10 @@ import pytest
 from google.protobuf import any_pb2
 from google.rpc import error_details_pb2, status_pb2
 
+from assertions import assert_invalid_argument
 from conftest import hover_trajectory
 from fwav_client import ERROR_DOMAIN, FwavRpcError, vec3
 from fwav_client.v1 import common_pb2, planning_pb2
-from keyed import assert_invalid_argument
 
 
 class FakeRpcError(grpc.RpcError):

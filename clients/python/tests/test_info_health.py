@@ -1,4 +1,4 @@
-"""GetServerInfo and grpc.health.v1: implemented by every build."""
+"""GetServerInfo and grpc.health.v1."""
 
 import os
 
@@ -17,11 +17,10 @@ def test_server_info_identifies_the_api(info):
     assert info.build.endswith(("debug", "release")), info.build
 
 
-def test_server_info_lists_only_known_rpcs_and_itself(info):
-    names = list(info.implemented_rpcs)
-    assert "fwav.v1.InfoService/GetServerInfo" in names
-    assert len(names) == len(set(names)), names
-    assert set(names) <= set(ALL_RPCS), names
+def test_server_info_lists_every_rpc_of_the_descriptors_in_order(info):
+    # The server implements every RPC of fwav.v1 and lists them in
+    # declaration order, as ALL_RPCS (read from the descriptors) does.
+    assert tuple(info.implemented_rpcs) == ALL_RPCS
 
 
 def test_default_vehicle_has_every_field_set(info):
@@ -47,9 +46,7 @@ def test_limits_are_positive_and_reflect_server_flags(info):
     assert limits.max_control_sessions == int(expected)
 
 
-def test_default_gains_present_once_control_lands(client, info):
-    if not client.implements("TrackControl"):
-        pytest.skip("TrackControl not implemented: default_gains not required yet")
+def test_default_gains_present(info):
     assert info.HasField("default_gains")
 
 

@@ -1,10 +1,13 @@
-"""PlanTrajectory, EvaluateFlatness, SimulateFlight and EvaluateTracking,
-each keyed on GetServerInfo.implemented_rpcs (see keyed.py)."""
+"""PlanTrajectory, EvaluateFlatness, SimulateFlight and EvaluateTracking:
+known answers, and INVALID_ARGUMENT with a field violation for a bad
+request. The server implements every RPC (test_info_health checks that
+implemented_rpcs equals ALL_RPCS), so none is skipped."""
 
 import math
 
 import pytest
 
+from assertions import assert_invalid_argument
 from conftest import hover_trajectory, poly_eval, position_at
 from fwav_client import vec3
 from fwav_client.v1 import (
@@ -14,7 +17,6 @@ from fwav_client.v1 import (
     planning_pb2,
     simulation_pb2,
 )
-from keyed import assert_invalid_argument, assert_unimplemented
 
 
 def rest_to_rest_request(duration_s=4.0):
@@ -34,9 +36,6 @@ def derivative(coeffs):
 
 def test_plan_rest_to_rest(client):
     request = rest_to_rest_request()
-    if not client.implements("PlanTrajectory"):
-        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
-        return
     answer = client.plan(request)
     assert answer.status == planning_pb2.PLAN_STATUS_OK, answer.reason
     traj = answer.trajectory
@@ -68,9 +67,6 @@ def test_plan_rest_to_rest(client):
 
 def test_plan_with_solve_time(client):
     request = rest_to_rest_request()
-    if not client.implements("PlanTrajectory"):
-        assert_unimplemented("PlanTrajectory", lambda: client.plan_with_solve_time(request))
-        return
     answer, seconds = client.plan_with_solve_time(request)
     # The same answer, byte for byte, as plan(); the time travels beside it.
     assert answer.SerializeToString() == client.plan(request).SerializeToString()
@@ -79,9 +75,6 @@ def test_plan_with_solve_time(client):
 
 def test_plan_bad_duration_is_invalid_argument_with_field(client):
     request = rest_to_rest_request(duration_s=-1.0)
-    if not client.implements("PlanTrajectory"):
-        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
-        return
     assert_invalid_argument(lambda: client.plan(request), "segment_durations_s")
 
 
@@ -90,9 +83,6 @@ def test_plan_bad_duration_is_invalid_argument_with_field(client):
 
 def test_flatness_of_hover_needs_weight_as_thrust(client, info):
     traj = hover_trajectory(duration_s=2.0)
-    if not client.implements("EvaluateFlatness"):
-        assert_unimplemented("EvaluateFlatness", lambda: client.evaluate_flatness(traj, 10.0))
-        return
     answer = client.evaluate_flatness(traj, 10.0)
     assert answer.status == flatness_pb2.FLATNESS_STATUS_FEASIBLE, answer.reason
     assert answer.reason == "" and not answer.feasibility.intervals
@@ -112,9 +102,6 @@ def test_flatness_of_hover_needs_weight_as_thrust(client, info):
 
 def test_flatness_zero_rate_is_invalid_argument_with_field(client):
     traj = hover_trajectory()
-    if not client.implements("EvaluateFlatness"):
-        assert_unimplemented("EvaluateFlatness", lambda: client.evaluate_flatness(traj, 0.0))
-        return
     assert_invalid_argument(lambda: client.evaluate_flatness(traj, 0.0), "rate_hz")
 
 
@@ -142,9 +129,6 @@ def tracking_request(dz):
 
 def test_tracking_errors_of_a_known_offset(client):
     request = tracking_request(dz=0.1)
-    if not client.implements("EvaluateTracking"):
-        assert_unimplemented("EvaluateTracking", lambda: client.evaluate_tracking(request))
-        return
     report = client.evaluate_tracking(request).report
     assert report.sample_count == 21
     assert report.duration_s == pytest.approx(2.0)
@@ -159,9 +143,6 @@ def test_tracking_errors_of_a_known_offset(client):
 def test_tracking_bad_trajectory_is_invalid_argument_with_field(client):
     request = tracking_request(dz=0.0)
     request.trajectory.segments[0].duration_s = -1.0
-    if not client.implements("EvaluateTracking"):
-        assert_unimplemented("EvaluateTracking", lambda: client.evaluate_tracking(request))
-        return
     assert_invalid_argument(lambda: client.evaluate_tracking(request), "duration_s")
 
 
@@ -181,9 +162,6 @@ def hover_simulation():
 
 def test_simulated_hover_stays_put(client):
     request = hover_simulation()
-    if not client.implements("SimulateFlight"):
-        assert_unimplemented("SimulateFlight", lambda: client.simulate_flight(request))
-        return
     answer = client.simulate_flight(request)
     assert answer.status == simulation_pb2.SIMULATION_STATUS_COMPLETED, answer.reason
     assert answer.reason == ""
@@ -197,9 +175,6 @@ def test_simulated_hover_stays_put(client):
 def test_simulation_bad_trajectory_is_invalid_argument_with_field(client):
     request = hover_simulation()
     request.trajectory.segments[0].duration_s = -1.0
-    if not client.implements("SimulateFlight"):
-        assert_unimplemented("SimulateFlight", lambda: client.simulate_flight(request))
-        return
     assert_invalid_argument(lambda: client.simulate_flight(request), "duration_s")
 
 
@@ -219,9 +194,6 @@ def test_plan_free_goal_velocity_is_a_oneof(client):
     request = rest_to_rest_request()
     request.goal.free_velocity.SetInParent()
     assert request.goal.WhichOneof("velocity") == "free_velocity"
-    if not client.implements("PlanTrajectory"):
-        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
-        return
     answer = client.plan(request)
     assert answer.status == planning_pb2.PLAN_STATUS_OK, answer.reason
     assert answer.HasField("trajectory") and not answer.HasField("best_attempt")
@@ -235,9 +207,6 @@ def test_infeasible_plan_has_best_attempt_not_trajectory(client):
     request = rest_to_rest_request()
     # 2 m in 4 s cannot stay under 0.1 m/s.
     request.limits.max_horizontal_speed_m_per_s = 0.1
-    if not client.implements("PlanTrajectory"):
-        assert_unimplemented("PlanTrajectory", lambda: client.plan(request))
-        return
     answer = client.plan(request)
     assert answer.status == planning_pb2.PLAN_STATUS_INFEASIBLE
     assert answer.reason

@@ -3,16 +3,15 @@ across chunks equal the unary answer's, then the summary; a stream without
 a summary (or with a gap) is an IncompleteStreamError.
 
 The tests against the server need a server with the streaming RPCs (feature
-"streaming_answers"); they are not keyed on implemented_rpcs: the streaming
-helpers must work."""
+"streaming_answers")."""
 
 import grpc
 import pytest
 
+from assertions import assert_invalid_argument
 from conftest import hover_trajectory
 from fwav_client import IncompleteStreamError, SampleStream, WALL_TIME_HEADER, vec3
 from fwav_client.v1 import common_pb2, flatness_pb2, simulation_pb2
-from keyed import assert_invalid_argument
 
 
 def hover_simulation(trace_rate_hz=50.0):
