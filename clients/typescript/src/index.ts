@@ -40,27 +40,49 @@ export type { ErrorInfo };
 
 export { common, control, evaluation, flatness, health, info, planning, simulation };
 
-/** Fully qualified names of every RPC of the v1 API (as in `implementedRpcs`). */
-export const ALL_RPCS = [
-  "fwav.v1.PlanningService/PlanTrajectory",
-  "fwav.v1.FlatnessService/EvaluateFlatness",
-  "fwav.v1.FlatnessService/StreamFlatness",
-  "fwav.v1.ControlService/TrackControl",
-  "fwav.v1.SimulationService/SimulateFlight",
-  "fwav.v1.SimulationService/StreamSimulation",
-  "fwav.v1.EvaluationService/EvaluateTracking",
-  "fwav.v1.InfoService/GetServerInfo",
+/**
+ * The generated service definitions of fwav.v1 (ts-proto, grpc-js), in the
+ * order the API declares them (planning, flatness, control, simulation,
+ * evaluation, info; common has none). `ALL_RPCS` and `SERVICES` are read
+ * from the `path` of their methods (`/fwav.v1.PlanningService/PlanTrajectory`).
+ */
+const SERVICE_DEFINITIONS = [
+  planning.PlanningServiceService,
+  flatness.FlatnessServiceService,
+  control.ControlServiceService,
+  simulation.SimulationServiceService,
+  evaluation.EvaluationServiceService,
+  info.InfoServiceService,
 ] as const;
 
-/** gRPC service names the server reports in grpc.health.v1. */
-export const SERVICES = [
-  "fwav.v1.PlanningService",
-  "fwav.v1.FlatnessService",
-  "fwav.v1.ControlService",
-  "fwav.v1.SimulationService",
-  "fwav.v1.EvaluationService",
-  "fwav.v1.InfoService",
-] as const;
+type MethodRpc<M> = M extends { readonly path: `/${infer Rpc}` } ? Rpc : never;
+type DefinitionRpcs<D> = D extends unknown ? MethodRpc<D[keyof D]> : never;
+type RpcService<R> = R extends `${infer Service}/${string}` ? Service : never;
+/** A fully qualified RPC name of the v1 API, e.g. `fwav.v1.PlanningService/PlanTrajectory`. */
+type RpcName = DefinitionRpcs<(typeof SERVICE_DEFINITIONS)[number]>;
+type ServiceNames<T extends readonly unknown[]> = { readonly [K in keyof T]: RpcService<DefinitionRpcs<T[K]>> };
+
+function definitionRpcs(definition: Readonly<Record<string, { readonly path: string }>>): string[] {
+  return Object.values(definition).map((m) => m.path.slice(1));
+}
+
+/**
+ * Fully qualified names of every RPC of the v1 API (as in `implementedRpcs`):
+ * from the generated service definitions, in declaration order (service,
+ * method). The element type is the union of the names; the tuple's order and
+ * length are not in the type.
+ */
+export const ALL_RPCS: readonly RpcName[] = SERVICE_DEFINITIONS.flatMap((d) => definitionRpcs(d) as RpcName[]);
+
+/**
+ * gRPC service names the server reports in grpc.health.v1
+ * (`fwav.v1.PlanningService`, ...): from the generated service definitions,
+ * in declaration order.
+ */
+export const SERVICES = SERVICE_DEFINITIONS.map((d) => {
+  const [first] = definitionRpcs(d);
+  return first!.slice(0, first!.indexOf("/"));
+}) as unknown as ServiceNames<typeof SERVICE_DEFINITIONS>;
 
 /** Default message size limit both ways (the server's default max_message_bytes). */
 export const MAX_MESSAGE_BYTES = 64 * 1024 * 1024;
