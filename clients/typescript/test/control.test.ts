@@ -1,13 +1,12 @@
-// The TrackControl bidirectional stream, keyed on implemented_rpcs: a
-// SessionStart and a few states; when implemented, SessionAccepted, one
-// ActuatorCommand per state echoing its sequence number, and a SessionEnd
-// after the client closes; otherwise UNIMPLEMENTED with a reason.
+// The TrackControl bidirectional stream: a SessionStart and a few states;
+// SessionAccepted, one ActuatorCommand per state echoing its sequence
+// number, and a SessionEnd after the client closes.
 import assert from "node:assert/strict";
 import { after, before, test } from "node:test";
 import * as grpc from "@grpc/grpc-js";
 
 import { FwavClient, FwavRpcError, common, control, vec3 } from "../src";
-import { assertInvalidArgument, assertUnimplemented, connect, hover, near } from "./helpers";
+import { assertInvalidArgument, connect, hover, near } from "./helpers";
 
 let client: FwavClient;
 before(async () => {
@@ -45,7 +44,6 @@ function hoverState(sequence: number, sampleTimeS: number): control.VehicleState
 }
 
 test("raw generated stream: start and states written up front", async () => {
-  const implemented = await client.implements("TrackControl");
   const stream = client.control.trackControl();
   const replies: control.TrackControlResponse[] = [];
   const done = new Promise<void>((resolve, reject) => {
@@ -56,7 +54,6 @@ test("raw generated stream: start and states written up front", async () => {
   stream.write({ message: { $case: "start", start: control.SessionStart.fromPartial(sessionStart()) } });
   for (const [seq, t] of SEQUENCES) stream.write({ message: { $case: "state", state: hoverState(seq, t) } });
   stream.end();
-  if (!implemented) return assertUnimplemented(done, "TrackControl");
   await done;
   assert.deepEqual(
     replies.map((r) => r.message?.$case),
@@ -76,9 +73,7 @@ test("raw generated stream: start and states written up front", async () => {
 });
 
 test("ControlSession: lock step", async () => {
-  const implemented = await client.implements("TrackControl");
   const opening = client.trackControl(sessionStart(), { timeoutMs: 30_000 });
-  if (!implemented) return assertUnimplemented(opening, "TrackControl");
   const session = await opening;
   const v = (await client.serverInfo()).defaultVehicle!;
   assert.ok(session.accepted?.sessionId);
@@ -99,19 +94,15 @@ test("ControlSession: lock step", async () => {
 });
 
 test("a bad SessionStart is INVALID_ARGUMENT with a field violation", async () => {
-  const implemented = await client.implements("TrackControl");
   const opening = client.trackControl({ ...sessionStart(), trajectory: hover(-1) }, { timeoutMs: 30_000 });
-  if (!implemented) return assertUnimplemented(opening, "TrackControl");
   await assertInvalidArgument(opening, "duration_s");
 });
 
 test("WAIT_FOR_BEGIN stabilises until BEGIN_TRACKING", async () => {
-  const implemented = await client.implements("TrackControl");
   const opening = client.trackControl(
     { ...sessionStart(), startMode: control.StartMode.START_MODE_WAIT_FOR_BEGIN },
     { timeoutMs: 30_000 },
   );
-  if (!implemented) return assertUnimplemented(opening, "TrackControl");
   const session = await opening;
   for (const [i, [seq, t]] of SEQUENCES.entries()) {
     if (i === 2) session.sendAction(control.ClientAction.CLIENT_ACTION_BEGIN_TRACKING);

@@ -1,5 +1,5 @@
-// Shared test helpers: the server address (FWAV_ADDR, set by clients/test.sh)
-// and the keying pattern on GetServerInfo.implemented_rpcs.
+// Shared test helpers: the server address (FWAV_ADDR, set by clients/test.sh),
+// the INVALID_ARGUMENT check and trajectory arithmetic.
 import assert from "node:assert/strict";
 import * as grpc from "@grpc/grpc-js";
 
@@ -15,17 +15,6 @@ export function address(): string {
 
 export function connect(): Promise<FwavClient> {
   return FwavClient.connect(address(), { timeoutMs: 120_000 });
-}
-
-/** `promise` must reject with UNIMPLEMENTED naming `rpc` and a reason. */
-export async function assertUnimplemented(promise: Promise<unknown>, rpc: string): Promise<void> {
-  const err = await promise.then(
-    () => assert.fail(`${rpc} answered but is not listed as implemented`),
-    (e: unknown) => e,
-  );
-  assert.ok(err instanceof FwavRpcError, String(err));
-  assert.equal(err.code, grpc.status.UNIMPLEMENTED, err.message);
-  assert.match(err.details, new RegExp(`${rpc}.*not implemented.*: \\S`));
 }
 
 /** `promise` must reject with INVALID_ARGUMENT carrying a BadRequest field violation naming `fieldPart`. */

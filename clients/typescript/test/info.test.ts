@@ -1,4 +1,4 @@
-// GetServerInfo and grpc.health.v1: implemented by every build.
+// GetServerInfo and grpc.health.v1.
 import assert from "node:assert/strict";
 import { after, before, test } from "node:test";
 import * as grpc from "@grpc/grpc-js";
@@ -17,9 +17,8 @@ test("server info identifies the API and build", async () => {
   assert.equal(info.apiVersion, "fwav.v1");
   assert.match(info.serverVersion, /^\d+\.\d+\.\d+$/);
   assert.match(info.build, /(debug|release)$/);
-  assert.ok(info.implementedRpcs.includes("fwav.v1.InfoService/GetServerInfo"));
-  assert.equal(new Set(info.implementedRpcs).size, info.implementedRpcs.length);
-  for (const r of info.implementedRpcs) assert.ok((ALL_RPCS as readonly string[]).includes(r), r);
+  // Every RPC of the descriptors, in declaration order, as ALL_RPCS lists them.
+  assert.deepEqual(info.implementedRpcs, [...ALL_RPCS]);
 });
 
 test("default vehicle has every field set", async () => {
@@ -41,7 +40,7 @@ test("limits are positive and follow the server flags", async () => {
   for (const [k, value] of Object.entries(limits)) assert.ok((value as number) > 0, `limits.${k}`);
   const expected = process.env.FWAV_EXPECT_MAX_CONTROL_SESSIONS;
   if (expected !== undefined) assert.equal(limits.maxControlSessions, Number(expected));
-  if (await client.implements("TrackControl")) assert.ok(info.defaultGains, "defaultGains once TrackControl lands");
+  assert.ok(info.defaultGains, "defaultGains");
 });
 
 test("health of the server and of each service", async () => {

@@ -1,10 +1,12 @@
-// PlanTrajectory, EvaluateFlatness, EvaluateTracking and SimulateFlight,
-// keyed on GetServerInfo.implemented_rpcs.
+// PlanTrajectory, EvaluateFlatness, EvaluateTracking and SimulateFlight:
+// known answers, and INVALID_ARGUMENT with a field violation for a bad
+// request. The server implements every RPC (info.test.ts checks that
+// implementedRpcs equals ALL_RPCS), so none is skipped.
 import assert from "node:assert/strict";
 import { after, before, test } from "node:test";
 
 import { FwavClient, common, flatness, planning, simulation, vec3 } from "../src";
-import { assertInvalidArgument, assertUnimplemented, connect, deriv, hover, near, polyEval } from "./helpers";
+import { assertInvalidArgument, connect, deriv, hover, near, polyEval } from "./helpers";
 
 let client: FwavClient;
 before(async () => {
@@ -21,9 +23,7 @@ function restToRest(durationS: number) {
 }
 
 test("PlanTrajectory: rest to rest", async () => {
-  const implemented = await client.implements("PlanTrajectory");
   const answer = client.plan(restToRest(4));
-  if (!implemented) return assertUnimplemented(answer, "PlanTrajectory");
   const res = await answer;
   assert.equal(res.status, planning.PlanStatus.PLAN_STATUS_OK, res.reason);
   const segs = res.trajectory!.segments;
@@ -52,9 +52,7 @@ test("PlanTrajectory: rest to rest", async () => {
 });
 
 test("PlanTrajectory with the solve time from the response header", async () => {
-  const implemented = await client.implements("PlanTrajectory");
   const answer = client.planWithSolveTime(restToRest(4));
-  if (!implemented) return assertUnimplemented(answer, "PlanTrajectory");
   const { response, solveTimeS } = await answer;
   assert.ok(solveTimeS !== undefined && solveTimeS > 0 && solveTimeS < 60, `solve time ${solveTimeS}`);
   // The same answer, byte for byte, as plan().
@@ -66,16 +64,12 @@ test("PlanTrajectory with the solve time from the response header", async () => 
 });
 
 test("PlanTrajectory: negative duration is INVALID_ARGUMENT with a field violation", async () => {
-  const implemented = await client.implements("PlanTrajectory");
   const answer = client.plan(restToRest(-1));
-  if (!implemented) return assertUnimplemented(answer, "PlanTrajectory");
   await assertInvalidArgument(answer, "segment_durations_s");
 });
 
 test("EvaluateFlatness: hovering needs the weight as thrust", async () => {
-  const implemented = await client.implements("EvaluateFlatness");
   const answer = client.evaluateFlatness({ trajectory: hover(2), sampling: { rateHz: 10 } });
-  if (!implemented) return assertUnimplemented(answer, "EvaluateFlatness");
   const res = await answer;
   const v = (await client.serverInfo()).defaultVehicle!;
   const weight = v.massKg! * v.gravityMPerS2!;
@@ -91,9 +85,7 @@ test("EvaluateFlatness: hovering needs the weight as thrust", async () => {
 });
 
 test("EvaluateFlatness: zero rate is INVALID_ARGUMENT with a field violation", async () => {
-  const implemented = await client.implements("EvaluateFlatness");
   const answer = client.evaluateFlatness({ trajectory: hover(2), sampling: { rateHz: 0 } });
-  if (!implemented) return assertUnimplemented(answer, "EvaluateFlatness");
   await assertInvalidArgument(answer, "rate_hz");
 });
 
@@ -106,9 +98,7 @@ function trackingRequest(dz: number, durationS = 2) {
 }
 
 test("EvaluateTracking: a constant altitude offset", async () => {
-  const implemented = await client.implements("EvaluateTracking");
   const answer = client.evaluateTracking(trackingRequest(0.1));
-  if (!implemented) return assertUnimplemented(answer, "EvaluateTracking");
   const r = (await answer).report!;
   assert.equal(r.sampleCount, 21);
   near(r.altitude!.maxM, 0.1, 1e-9, "altitude max");
@@ -119,7 +109,6 @@ test("EvaluateTracking: a constant altitude offset", async () => {
 });
 
 test("SimulateFlight: hover stays put", async () => {
-  const implemented = await client.implements("SimulateFlight");
   const request = {
     trajectory: hover(1),
     stabiliseDurationS: 0.5,
@@ -129,7 +118,6 @@ test("SimulateFlight: hover stays put", async () => {
     seed: 7,
   };
   const answer = client.simulateFlight(request);
-  if (!implemented) return assertUnimplemented(answer, "SimulateFlight");
   const res = await answer;
   assert.equal(res.status, simulation.SimulationStatus.SIMULATION_STATUS_COMPLETED, res.reason);
   assert.equal(res.reason, "");

@@ -1,8 +1,7 @@
 // StreamFlatness and StreamSimulation through SampleStream: the samples
 // across chunks equal the unary answer's, then the summary; a stream
 // without a summary (or with a gap) is an IncompleteStreamError. The server
-// tests need a server with the streaming RPCs (feature "streaming_answers");
-// they are not keyed on implementedRpcs: the helpers must work.
+// tests need a server with the streaming RPCs (feature "streaming_answers").
 import assert from "node:assert/strict";
 import { Readable } from "node:stream";
 import { after, before, test } from "node:test";
