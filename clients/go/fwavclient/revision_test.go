@@ -4,7 +4,7 @@ package fwavclient_test
 // the streaming helpers, command ids with their ActionResults, required
 // features and ErrorInfo. Those against the server that need streaming,
 // action acknowledgements, feature refusal or ErrorInfo are not keyed on
-// implemented_rpcs or supported_features: the helpers must work.
+// supported_features: the helpers must work.
 
 import (
 	"errors"
