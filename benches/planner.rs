@@ -57,8 +57,8 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use fwav::api::convert::planning::request_from_pb;
 use fwav::api::pb;
-use fwav::api::planning::request_from_pb;
 use fwav::planner::{PlanRequest, Strategy, Waypoint, plan, plan_with};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};

@@ -1,6 +1,7 @@
 //! `ControlService`: the TrackControl bidirectional stream.
 //!
-//! This file converts wire messages and runs the clock; the session logic
+//! This file runs the stream and its clock (the handler, [`ControlApi`]);
+//! the conversions are [`super::convert::control`]; the session logic
 //! (validation of states, sequencing, modes, failsafes, metrics) is
 //! [`crate::session::Session`] over the controller [`crate::control::Controller`].
 //!
@@ -22,7 +23,7 @@
 //!    `SessionStart` cannot lock a ground station out.
 //!    `SessionStart.required_features` is checked first: a name not in
 //!    [`super::supported_features`] refuses the start with `INVALID_ARGUMENT`
-//!    ([`unknown_features_status`]: one `google.rpc.BadRequest` violation
+//!    ([`status::unknown_required_features`]: one `google.rpc.BadRequest` violation
 //!    `start.required_features[i]` per unknown name, the message naming
 //!    them). `SessionAccepted` carries `supported_features` (as
 //!    GetServerInfo) and the server's wall-clock time.
@@ -35,7 +36,7 @@
 //!    time are the last good state's (0 when none came) and `valid_until_s =
 //!    sample_time_s + the server-measured gap since the last state's arrival
 //!    + command_validity_s`. A failsafe command carries its
-//!    `failsafe_cause` ([`failsafe_cause_to_pb`] of
+//!    `failsafe_cause` ([`ctl_pb::failsafe_cause_to_pb`] of
 //!    [`crate::session::FailsafeCause`]) and `failsafe_reason` in words;
 //!    every other command has neither. `server_received_s` (the state's
 //!    arrival, or when the watchdog or the drain fired) and `server_sent_s`
@@ -90,8 +91,8 @@
 //! `SessionStart.state_estimation` (absent or `STATE_ESTIMATION_MODE_NONE`:
 //! the states are used as sent) with `STATE_ESTIMATION_MODE_ESTIMATOR` runs
 //! the session's estimator on the poses (velocity ignored, may be absent):
-//! [`state_estimation_from_pb`] converts it (absent options: the model-aided
-//! preset [`EstimatorConfig::model_aided`]; errors name e.g.
+//! [`ctl_pb::state_estimation_from_pb`] converts it (absent options: the model-aided
+//! preset [`crate::control::EstimatorConfig::model_aided`]; errors name e.g.
 //! `start.state_estimation.lead_s`), [`crate::session`] runs it.
 //!
 //! During shutdown new streams are refused with `UNAVAILABLE` (and the
@@ -132,22 +133,25 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use futures::Stream;
-use nalgebra::{Quaternion, Vector3};
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
 use tracing::{Instrument, debug, info, info_span, warn};
 
-use super::evaluation::report_to_pb;
-use super::{Caller, ServiceContext, convert, pb, status};
-use crate::control::{Controller, EstimatorConfig, GainPreset, Gains, GammaYLaw};
-use crate::error::InvalidInput;
-use crate::session::{
-    ActionOutcome, BodyRate, ClientAction, CommandMode, CommandTrigger, DrainMode, EndReason,
-    FailsafeCause, OutputKind, OutputMapping, Session, SessionCommand, SessionConfig, SessionEnd,
-    StartMode, StateEnvelope, StateEstimation, StateSample, validate_estimator_config,
+use super::convert::control::{
+    self as ctl_pb, command_to_pb, end_to_pb, session_from_pb, state_from_pb,
 };
+use super::{Caller, ServiceContext, pb, status};
+use crate::control::Controller;
+use crate::session::{
+    CommandMode, DrainMode, EndReason, FailsafeCause, Session, SessionCommand, SessionEnd,
+    StateEnvelope,
+};
+
+// The shared gains conversions, also at their old path (tests/ uses
+// `gains_to_pb` here).
+pub use super::convert::{gains_from_pb, gains_to_pb};
 
 /// Whether this build implements TrackControl.
 pub const IMPLEMENTED: bool = true;
@@ -358,60 +362,6 @@ fn count_command(c: &SessionCommand) {
 /// (the acknowledgements must fit in one message).
 pub const MAX_PENDING_ACTIONS: usize = 1024;
 
-/// `INVALID_ARGUMENT` for a `SessionStart` whose `required_features` this
-/// server does not support: one `google.rpc.BadRequest` violation
-/// `start.required_features[i]` per unknown name (at most 16 listed, names
-/// cut to 64 characters), the message naming them and the supported ones.
-pub fn unknown_features_status(required: &[String]) -> Option<Status> {
-    let supported = super::supported_features();
-    let unknown: Vec<(usize, &String)> = required
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| !supported.contains(f))
-        .collect();
-    if unknown.is_empty() {
-        return None;
-    }
-    let shown = |f: &str| -> String {
-        let cut: String = f.chars().take(64).collect();
-        format!("{cut:?}")
-    };
-    let names: Vec<String> = unknown.iter().take(16).map(|(_, f)| shown(f)).collect();
-    let more = unknown.len().saturating_sub(16);
-    let list = if more > 0 {
-        format!("{} and {more} more", names.join(", "))
-    } else {
-        names.join(", ")
-    };
-    let supported_list = supported.join(", ");
-    let violations: Vec<(String, String)> = unknown
-        .iter()
-        .take(16)
-        .map(|(i, f)| {
-            (
-                format!("start.required_features[{i}]"),
-                format!(
-                    "unknown feature {} (this server supports: {supported_list})",
-                    shown(f)
-                ),
-            )
-        })
-        .collect();
-    let field = violations.first().map_or_else(String::new, |v| v.0.clone());
-    let features: Vec<String> = unknown
-        .iter()
-        .take(16)
-        .map(|(_, f)| f.chars().take(64).collect())
-        .collect();
-    Some(status::unknown_features_at(
-        format!(
-            "{field}: this server does not support the required feature(s) {list} (it supports: {supported_list})"
-        ),
-        &features,
-        &violations,
-    ))
-}
-
 /// The server half of a TrackControl stream.
 pub type TrackControlStream =
     Pin<Box<dyn Stream<Item = Result<pb::TrackControlResponse, Status>> + Send>>;
@@ -507,48 +457,16 @@ fn action_result(
     c: &pb::ClientCommand,
     pending: usize,
 ) -> pb::ActionResult {
-    use pb::ActionResultCode as Code;
-    let action = match pb::ClientAction::try_from(c.action) {
-        Ok(pb::ClientAction::BeginTracking) => Some(ClientAction::BeginTracking),
-        Ok(pb::ClientAction::Hold) => Some(ClientAction::Hold),
-        Ok(pb::ClientAction::Abort) => Some(ClientAction::Abort),
-        Ok(pb::ClientAction::Unspecified) | Err(_) => None,
-    };
-    let (result, message) = match action {
-        None => (
-            Code::Unsupported,
-            format!(
-                "unknown or unspecified ClientAction {}; nothing was done",
-                c.action
-            ),
-        ),
-        Some(a) => match session.on_action(a) {
-            ActionOutcome::Accepted => (
-                Code::Accepted,
-                match a {
-                    ClientAction::BeginTracking => "tracking (re)starts at the next good state",
-                    ClientAction::Hold => "holding from the next good state",
-                    ClientAction::Abort => "the next state is answered in failsafe, then the end",
-                }
-                .to_owned(),
-            ),
-            ActionOutcome::Rejected(why) => (Code::Rejected, why.to_owned()),
-            ActionOutcome::Ignored(why) => (Code::Ignored, why.to_owned()),
-        },
-    };
+    let taken = ctl_pb::client_action_from_pb(c.action).map(|a| (a, session.on_action(a)));
+    let ack = ctl_pb::action_result_to_pb(c, taken);
     debug!(
         action = c.action,
         command_id = c.command_id,
-        ?result,
+        result = ?ack.result(),
         pending,
         "client action"
     );
-    pb::ActionResult {
-        command_id: c.command_id,
-        action: c.action,
-        result: result as i32,
-        message,
-    }
+    ack
 }
 
 async fn run_session(
@@ -614,7 +532,9 @@ async fn run_session(
     };
     // Features first: a client that relies on one this server lacks would
     // misread the rest.
-    if let Some(status) = unknown_features_status(&start.required_features) {
+    if let Some(status) =
+        status::unknown_required_features(&start.required_features, &super::supported_features())
+    {
         refused("unknown_feature");
         info!("SessionStart refused: {}", status.message());
         send(&tx, Err(status)).await;
@@ -649,14 +569,7 @@ async fn run_session(
     // Validated finite and in (0, 3600] s, so this cannot fail; be safe anyway.
     let watchdog =
         Duration::try_from_secs_f64(config.watchdog_timeout_s).unwrap_or(Duration::from_secs(3600));
-    let accepted = pb::SessionAccepted {
-        session_id: id.clone(),
-        trajectory_duration_s: config.trajectory.duration(),
-        supported_features: super::supported_features(),
-        server_unix_time_s: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0.0, |d| d.as_secs_f64()),
-    };
+    let accepted = ctl_pb::accepted_to_pb(id.clone(), &config, std::time::SystemTime::now());
     info!(watchdog_s = config.watchdog_timeout_s, "session accepted");
     let mut session = Session::new(config, controller);
     let mut out = Outbound {
@@ -778,569 +691,6 @@ async fn run_session(
                 // No (or an unknown) oneof member: a newer client's message.
                 debug!("empty TrackControlRequest ignored");
             }
-        }
-    }
-}
-
-fn opt(dst: &mut f64, src: Option<f64>) {
-    if let Some(v) = src {
-        *dst = v;
-    }
-}
-
-/// Controller gains from the wire: the preset's values overridden by the
-/// fields present; validated (field paths relative to `ControllerGains`).
-pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidInput> {
-    let Some(g) = g else {
-        return Ok(Gains::preset(GainPreset::Paper));
-    };
-    let preset = match pb::GainPreset::try_from(g.preset) {
-        Ok(pb::GainPreset::Unspecified | pb::GainPreset::Paper) => GainPreset::Paper,
-        Ok(pb::GainPreset::Flown) => GainPreset::Flown,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "preset",
-                format!("unknown GainPreset {}", g.preset),
-            ));
-        }
-    };
-    let mut out = Gains::preset(preset);
-    if let Some(v) =
-        convert::opt_vec3_from_pb("position_gain_per_s", g.position_gain_per_s.as_ref())?
-    {
-        out.position_gain = v;
-    }
-    if let Some(v) =
-        convert::opt_vec3_from_pb("velocity_gain_per_s", g.velocity_gain_per_s.as_ref())?
-    {
-        out.velocity_gain = v;
-    }
-    opt(
-        &mut out.velocity_tanh_scale_per_m,
-        g.velocity_tanh_scale_per_m,
-    );
-    opt(
-        &mut out.acceleration_tanh_scale_per_m,
-        g.acceleration_tanh_scale_per_m,
-    );
-    opt(&mut out.hysteresis_delta, g.hysteresis_delta);
-    opt(&mut out.heading_gain, g.heading_gain_rad_per_s);
-    opt(&mut out.heading_rate_gain, g.heading_rate_gain_per_s);
-    opt(&mut out.gamma_bound_min, g.gamma_bound_min);
-    opt(&mut out.gamma_bound_max, g.gamma_bound_max);
-    match pb::GammaYLaw::try_from(g.gamma_y_law) {
-        Ok(pb::GammaYLaw::Unspecified) => {}
-        Ok(pb::GammaYLaw::Robust) => out.gamma_y_law = GammaYLaw::Robust,
-        Ok(pb::GammaYLaw::HeadingError) => out.gamma_y_law = GammaYLaw::HeadingError,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "gamma_y_law",
-                format!("unknown GammaYLaw {}", g.gamma_y_law),
-            ));
-        }
-    }
-    opt(&mut out.gamma_y_max, g.gamma_y_max);
-    opt(&mut out.gamma_x_min, g.gamma_x_min);
-    opt(&mut out.gamma_x_max, g.gamma_x_max);
-    opt(&mut out.rudder_gain, g.rudder_gain_rad);
-    opt(&mut out.elevator_gain, g.elevator_gain_rad);
-    opt(&mut out.rudder_rate_damping, g.rudder_rate_damping_s);
-    opt(&mut out.elevator_rate_damping, g.elevator_rate_damping_s);
-    opt(
-        &mut out.filter_natural_frequency_rad_per_s,
-        g.filter_natural_frequency_rad_per_s,
-    );
-    opt(&mut out.filter_damping, g.filter_damping_ratio);
-    opt(
-        &mut out.disturbance_observer_bandwidth_rad_per_s,
-        g.disturbance_observer_bandwidth_rad_per_s,
-    );
-    opt(
-        &mut out.disturbance_observer_limit_m_per_s2,
-        g.disturbance_observer_limit_m_per_s2,
-    );
-    opt(&mut out.hover_velocity_gain, g.hover_velocity_gain_per_s);
-    out.validate()?;
-    Ok(out)
-}
-
-/// Controller gains on the wire, every wire field set (as `preset`; the
-/// non-wire tuning fields of [`Gains`] are not part of the message).
-pub fn gains_to_pb(g: &Gains, preset: GainPreset) -> pb::ControllerGains {
-    pb::ControllerGains {
-        preset: match preset {
-            GainPreset::Paper => pb::GainPreset::Paper,
-            GainPreset::Flown => pb::GainPreset::Flown,
-        } as i32,
-        position_gain_per_s: Some(convert::vec3_to_pb(&g.position_gain)),
-        velocity_gain_per_s: Some(convert::vec3_to_pb(&g.velocity_gain)),
-        velocity_tanh_scale_per_m: Some(g.velocity_tanh_scale_per_m),
-        acceleration_tanh_scale_per_m: Some(g.acceleration_tanh_scale_per_m),
-        hysteresis_delta: Some(g.hysteresis_delta),
-        heading_gain_rad_per_s: Some(g.heading_gain),
-        heading_rate_gain_per_s: Some(g.heading_rate_gain),
-        gamma_bound_min: Some(g.gamma_bound_min),
-        gamma_bound_max: Some(g.gamma_bound_max),
-        gamma_y_law: match g.gamma_y_law {
-            GammaYLaw::Robust => pb::GammaYLaw::Robust,
-            GammaYLaw::HeadingError => pb::GammaYLaw::HeadingError,
-        } as i32,
-        gamma_y_max: Some(g.gamma_y_max),
-        gamma_x_min: Some(g.gamma_x_min),
-        gamma_x_max: Some(g.gamma_x_max),
-        rudder_gain_rad: Some(g.rudder_gain),
-        elevator_gain_rad: Some(g.elevator_gain),
-        rudder_rate_damping_s: Some(g.rudder_rate_damping),
-        elevator_rate_damping_s: Some(g.elevator_rate_damping),
-        filter_natural_frequency_rad_per_s: Some(g.filter_natural_frequency_rad_per_s),
-        filter_damping_ratio: Some(g.filter_damping),
-        disturbance_observer_bandwidth_rad_per_s: Some(g.disturbance_observer_bandwidth_rad_per_s),
-        disturbance_observer_limit_m_per_s2: Some(g.disturbance_observer_limit_m_per_s2),
-        hover_velocity_gain_per_s: Some(g.hover_velocity_gain),
-    }
-}
-
-/// Output mapping from the wire (defaults for absent fields; not yet validated).
-pub fn output_from_pb(o: Option<&pb::OutputMapping>) -> Result<OutputMapping, InvalidInput> {
-    let mut m = OutputMapping::default();
-    let Some(o) = o else { return Ok(m) };
-    m.kind = match pb::OutputKind::try_from(o.kind) {
-        Ok(pb::OutputKind::Unspecified | pb::OutputKind::Physical) => OutputKind::Physical,
-        Ok(pb::OutputKind::Normalized) => OutputKind::Normalized,
-        Ok(pb::OutputKind::Pwm) => OutputKind::Pwm,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "kind",
-                format!("unknown OutputKind {}", o.kind),
-            ));
-        }
-    };
-    opt(&mut m.channel_limit, o.channel_limit);
-    opt(&mut m.pwm_min_us, o.pwm_min_us);
-    opt(&mut m.pwm_max_us, o.pwm_max_us);
-    m.invert_roll = o.invert_roll;
-    m.invert_pitch = o.invert_pitch;
-    Ok(m)
-}
-
-/// Server-side state estimation from the wire (field paths relative to
-/// `state_estimation`). Absent: [`StateEstimation::None`]. The estimator
-/// options are validated whatever the mode; absent options take
-/// [`EstimatorConfig::model_aided`]'s values (documented in the proto).
-pub fn state_estimation_from_pb(
-    e: Option<&pb::StateEstimation>,
-) -> Result<StateEstimation, InvalidInput> {
-    let Some(e) = e else {
-        return Ok(StateEstimation::None);
-    };
-    let mut c = EstimatorConfig::model_aided();
-    opt(&mut c.period_s, e.period_s);
-    opt(&mut c.position_noise_m, e.position_noise_m);
-    opt(
-        &mut c.acceleration_noise_m_per_s2,
-        e.acceleration_noise_m_per_s2,
-    );
-    opt(&mut c.attitude_noise_rad, e.attitude_noise_rad);
-    opt(
-        &mut c.angular_acceleration_noise_rad_per_s2,
-        e.angular_acceleration_noise_rad_per_s2,
-    );
-    opt(&mut c.lead_s, e.lead_s);
-    match pb::PredictionModel::try_from(e.prediction_model) {
-        Ok(pb::PredictionModel::Unspecified | pb::PredictionModel::Vehicle) => c.model_aided = true,
-        Ok(pb::PredictionModel::Kinematic) => c.model_aided = false,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "prediction_model",
-                format!("unknown PredictionModel {}", e.prediction_model),
-            ));
-        }
-    }
-    validate_estimator_config(&c)?;
-    let body_rate = match pb::BodyRateSource::try_from(e.body_rate) {
-        Ok(pb::BodyRateSource::Unspecified | pb::BodyRateSource::Estimated) => BodyRate::Estimated,
-        Ok(pb::BodyRateSource::State) => BodyRate::Gyro,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "body_rate",
-                format!("unknown BodyRateSource {}", e.body_rate),
-            ));
-        }
-    };
-    match pb::StateEstimationMode::try_from(e.mode) {
-        Ok(pb::StateEstimationMode::Unspecified | pb::StateEstimationMode::None) => {
-            Ok(StateEstimation::None)
-        }
-        Ok(pb::StateEstimationMode::Estimator) => Ok(StateEstimation::Estimator {
-            config: c,
-            body_rate,
-        }),
-        Err(_) => Err(InvalidInput::new(
-            "mode",
-            format!("unknown StateEstimationMode {}", e.mode),
-        )),
-    }
-}
-
-/// The validated session configuration and its controller from a
-/// `SessionStart` (field paths relative to it; the caller prefixes `start`).
-pub fn session_from_pb(
-    s: &pb::SessionStart,
-    ctx: &ServiceContext,
-) -> Result<(SessionConfig, Controller), InvalidInput> {
-    let trajectory = convert::required_trajectory("trajectory", s.trajectory.as_ref())?;
-    let max_seg = ctx.limits.max_segments;
-    if trajectory.segments().len() > max_seg {
-        return Err(InvalidInput::new(
-            "trajectory.segments",
-            format!(
-                "has {} entries; this server accepts at most {max_seg}",
-                trajectory.segments().len()
-            ),
-        ));
-    }
-    let gains = gains_from_pb(s.gains.as_ref()).map_err(|e| e.within("gains"))?;
-    let vehicle = convert::vehicle_from_pb(s.vehicle.as_ref(), &ctx.default_vehicle)
-        .map_err(|e| e.within("vehicle"))?;
-    let start_mode = match pb::StartMode::try_from(s.start_mode) {
-        Ok(pb::StartMode::Unspecified | pb::StartMode::StabiliseThenTrack) => {
-            StartMode::StabiliseThenTrack(
-                s.stabilise_duration_s
-                    .unwrap_or(DEFAULT_STABILISE_DURATION_S),
-            )
-        }
-        Ok(pb::StartMode::TrackImmediately) => StartMode::TrackImmediately,
-        Ok(pb::StartMode::WaitForBegin) => StartMode::WaitForBegin,
-        Err(_) => {
-            return Err(InvalidInput::new(
-                "start_mode",
-                format!("unknown StartMode {}", s.start_mode),
-            ));
-        }
-    };
-    let origin = convert::origin_policy_from_pb(s.origin_policy)?;
-    let mut config = SessionConfig::new(trajectory);
-    config.envelope = ctx.streams.envelope;
-    config.vehicle = vehicle;
-    config.start_mode = start_mode;
-    config.origin = origin;
-    opt(&mut config.watchdog_timeout_s, s.watchdog_timeout_s);
-    opt(&mut config.command_validity_s, s.command_validity_s);
-    config.output = output_from_pb(s.output.as_ref()).map_err(|e| e.within("output"))?;
-    if let Some(n) = s.max_bad_states {
-        config.max_bad_states = n;
-    }
-    opt(
-        &mut config.quaternion_norm_tolerance,
-        s.quaternion_norm_tolerance,
-    );
-    config.label = s.session_label.chars().take(128).collect();
-    config.state_estimation = state_estimation_from_pb(s.state_estimation.as_ref())
-        .map_err(|e| e.within("state_estimation"))?;
-    if let Some(d) = s.stabilise_duration_s
-        && !matches!(start_mode, StartMode::StabiliseThenTrack(_))
-    {
-        // Accepted but unused; still must be a valid number.
-        crate::error::require_non_negative("stabilise_duration_s", d)?;
-    }
-    config.validate()?;
-    let controller = Controller::new(
-        Arc::new(config.trajectory.clone()),
-        gains,
-        config.vehicle.clone(),
-    )?;
-    Ok((config, controller))
-}
-
-/// Default stabilisation time of `START_MODE_STABILISE_THEN_TRACK`, s (as
-/// flown).
-pub const DEFAULT_STABILISE_DURATION_S: f64 = 3.0;
-
-/// The defaults of a `SessionStart` as GetServerInfo publishes them: every
-/// optional field set to the value an absent field takes (the estimator's
-/// options too), no trajectory. Built from the same values
-/// [`session_from_pb`] and [`state_estimation_from_pb`] fill in, so the
-/// published defaults cannot drift from the enforced ones.
-pub fn default_session_start_pb() -> pb::SessionStart {
-    // Any trajectory: only the defaults of the other fields are read.
-    let hover = crate::trajectory::Segment::new(1.0, [vec![0.0], vec![0.0], vec![0.0]]);
-    let c = SessionConfig::new(
-        crate::trajectory::Trajectory::new(vec![hover]).expect("a one-segment constant trajectory"),
-    );
-    let e = EstimatorConfig::model_aided();
-    let o = OutputMapping::default();
-    pb::SessionStart {
-        trajectory: None,
-        gains: Some(gains_to_pb(
-            &Gains::preset(GainPreset::Paper),
-            GainPreset::Paper,
-        )),
-        vehicle: None,
-        start_mode: pb::StartMode::StabiliseThenTrack as i32,
-        stabilise_duration_s: Some(DEFAULT_STABILISE_DURATION_S),
-        origin_policy: pb::OriginPolicy::CurrentPosition as i32,
-        watchdog_timeout_s: Some(c.watchdog_timeout_s),
-        command_validity_s: Some(c.command_validity_s),
-        output: Some(pb::OutputMapping {
-            kind: pb::OutputKind::Physical as i32,
-            channel_limit: Some(o.channel_limit),
-            pwm_min_us: Some(o.pwm_min_us),
-            pwm_max_us: Some(o.pwm_max_us),
-            invert_roll: o.invert_roll,
-            invert_pitch: o.invert_pitch,
-        }),
-        max_bad_states: Some(c.max_bad_states),
-        quaternion_norm_tolerance: Some(c.quaternion_norm_tolerance),
-        session_label: String::new(),
-        state_estimation: Some(pb::StateEstimation {
-            mode: pb::StateEstimationMode::None as i32,
-            body_rate: pb::BodyRateSource::Estimated as i32,
-            period_s: Some(e.period_s),
-            position_noise_m: Some(e.position_noise_m),
-            acceleration_noise_m_per_s2: Some(e.acceleration_noise_m_per_s2),
-            attitude_noise_rad: Some(e.attitude_noise_rad),
-            angular_acceleration_noise_rad_per_s2: Some(e.angular_acceleration_noise_rad_per_s2),
-            lead_s: Some(e.lead_s),
-            prediction_model: if e.model_aided {
-                pb::PredictionModel::Vehicle
-            } else {
-                pb::PredictionModel::Kinematic
-            } as i32,
-        }),
-        required_features: Vec::new(),
-    }
-}
-
-/// A state from the wire; missing and non-finite values are left for the
-/// session to judge.
-pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
-    let v = |v: &Option<pb::Vector3>| v.as_ref().map(|v| Vector3::new(v.x, v.y, v.z));
-    StateSample {
-        sequence: s.sequence,
-        sample_time_s: s.sample_time_s,
-        position: v(&s.position_m),
-        velocity: v(&s.velocity_m_per_s),
-        attitude: s
-            .attitude
-            .as_ref()
-            .map(|q| Quaternion::new(q.w, q.x, q.y, q.z)),
-        angular_velocity: v(&s.angular_velocity_rad_per_s),
-    }
-}
-
-fn mode_to_pb(m: CommandMode) -> pb::ControlMode {
-    match m {
-        CommandMode::Stabilising => pb::ControlMode::Stabilising,
-        CommandMode::Tracking => pb::ControlMode::Tracking,
-        CommandMode::Holding => pb::ControlMode::Holding,
-        CommandMode::Failsafe => pb::ControlMode::Failsafe,
-    }
-}
-
-/// A session command on the wire.
-pub fn command_to_pb(c: &SessionCommand) -> pb::ActuatorCommand {
-    let v = convert::vec3_to_pb;
-    pb::ActuatorCommand {
-        sequence: c.sequence,
-        sample_time_s: c.sample_time_s,
-        valid_until_s: c.valid_until_s,
-        mode: mode_to_pb(c.mode) as i32,
-        flap_frequency_hz: c.flap_frequency_hz,
-        rudder_rad: c.rudder_rad,
-        elevator_rad: c.elevator_rad,
-        normalized: c.normalized.map(|n| pb::NormalizedCommand {
-            throttle: n.throttle,
-            roll: n.roll,
-            pitch: n.pitch,
-            yaw: n.yaw,
-        }),
-        pwm: c.pwm.map(|p| pb::PwmCommand {
-            throttle_us: p.throttle_us,
-            roll_us: p.roll_us,
-            pitch_us: p.pitch_us,
-            yaw_us: p.yaw_us,
-        }),
-        reference: c.step.map(|s| pb::ReferenceState {
-            trajectory_time_s: s.trajectory_time_s,
-            position_m: Some(v(&s.reference_position)),
-            velocity_m_per_s: Some(v(&s.reference_velocity)),
-            heading_rad: s.reference_heading,
-            reduced_attitude: Some(v(&s.reference_reduced_attitude)),
-        }),
-        errors: c.step.map(|s| pb::TrackingErrors {
-            position_m: Some(v(&c.position_error)),
-            velocity_m_per_s: Some(v(&s.velocity_error)),
-            along_track_m: c.along_track_m,
-            cross_track_m: c.cross_track_m,
-            altitude_m: c.position_error.z,
-            heading_rad: s.heading_error,
-        }),
-        failsafe_reason: c.failsafe_reason.clone(),
-        failsafe_cause: match (c.mode, c.failsafe_cause) {
-            (CommandMode::Failsafe, Some(cause)) => failsafe_cause_to_pb(cause),
-            (CommandMode::Failsafe, None) => pb::FailsafeCause::BadState,
-            _ => pb::FailsafeCause::Unspecified,
-        } as i32,
-        trigger: match c.trigger {
-            CommandTrigger::State => pb::CommandTrigger::State,
-            CommandTrigger::Watchdog => pb::CommandTrigger::Watchdog,
-            CommandTrigger::Shutdown => pb::CommandTrigger::Shutdown,
-        } as i32,
-        // Filled in by the stream as the command is sent.
-        action_results: Vec::new(),
-        server_received_s: 0.0,
-        server_sent_s: 0.0,
-    }
-}
-
-/// A failsafe cause on the wire.
-pub fn failsafe_cause_to_pb(c: FailsafeCause) -> pb::FailsafeCause {
-    match c {
-        FailsafeCause::BadState => pb::FailsafeCause::BadState,
-        FailsafeCause::NonFiniteState => pb::FailsafeCause::NonFiniteState,
-        FailsafeCause::UpsideDown => pb::FailsafeCause::UpsideDown,
-        FailsafeCause::ClientAbort => pb::FailsafeCause::ClientAbort,
-        FailsafeCause::Watchdog => pb::FailsafeCause::Watchdog,
-        FailsafeCause::ServerShutdown => pb::FailsafeCause::ServerShutdown,
-        FailsafeCause::SessionEnded => pb::FailsafeCause::SessionEnded,
-    }
-}
-
-/// A session end on the wire.
-pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
-    pb::SessionEnd {
-        reason: match e.reason {
-            EndReason::ClientClosed => pb::SessionEndReason::ClientClosed,
-            EndReason::Aborted => pb::SessionEndReason::Aborted,
-            EndReason::Watchdog => pb::SessionEndReason::Watchdog,
-            EndReason::BadStates => pb::SessionEndReason::BadStates,
-            EndReason::ServerShutdown => pb::SessionEndReason::ServerShutdown,
-            EndReason::ProtocolError => pb::SessionEndReason::ProtocolError,
-        } as i32,
-        message: e.message.clone(),
-        report: Some(report_to_pb(&e.report)),
-        states_received: e.states_received,
-        commands_sent: e.commands_sent,
-        bad_states: e.bad_states,
-        // Filled in by the stream with the acknowledgements not yet sent.
-        action_results: Vec::new(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::control::OriginPolicy;
-
-    #[test]
-    fn gains_take_the_preset_then_the_fields_present() {
-        assert_eq!(
-            gains_from_pb(None).unwrap(),
-            Gains::preset(GainPreset::Paper)
-        );
-        let g = gains_from_pb(Some(&pb::ControllerGains {
-            preset: pb::GainPreset::Flown as i32,
-            heading_gain_rad_per_s: Some(2.5),
-            position_gain_per_s: Some(pb::Vector3 {
-                x: 0.5,
-                y: 0.6,
-                z: 0.7,
-            }),
-            ..Default::default()
-        }))
-        .unwrap();
-        let flown = Gains::preset(GainPreset::Flown);
-        assert_eq!(g.heading_gain, 2.5);
-        assert_eq!(g.position_gain, Vector3::new(0.5, 0.6, 0.7));
-        assert_eq!(g.velocity_gain, flown.velocity_gain);
-        assert_eq!(g.gamma_y_law, flown.gamma_y_law);
-        let law = gains_from_pb(Some(&pb::ControllerGains {
-            gamma_y_law: pb::GammaYLaw::Robust as i32,
-            preset: pb::GainPreset::Flown as i32,
-            ..Default::default()
-        }))
-        .unwrap();
-        assert_eq!(law.gamma_y_law, GammaYLaw::Robust);
-        let e = gains_from_pb(Some(&pb::ControllerGains {
-            preset: 7,
-            ..Default::default()
-        }))
-        .unwrap_err();
-        assert_eq!(e.field, "preset");
-        // the disturbance observer and hover damping can be switched off
-        let paper_law = gains_from_pb(Some(&pb::ControllerGains {
-            disturbance_observer_bandwidth_rad_per_s: Some(0.0),
-            hover_velocity_gain_per_s: Some(0.0),
-            ..Default::default()
-        }))
-        .unwrap();
-        assert_eq!(paper_law.disturbance_observer_bandwidth_rad_per_s, 0.0);
-        assert_eq!(paper_law.hover_velocity_gain, 0.0);
-        for (g, field) in [
-            (
-                pb::ControllerGains {
-                    disturbance_observer_bandwidth_rad_per_s: Some(-1.0),
-                    ..Default::default()
-                },
-                "disturbance_observer_bandwidth_rad_per_s",
-            ),
-            (
-                pb::ControllerGains {
-                    disturbance_observer_limit_m_per_s2: Some(f64::NAN),
-                    ..Default::default()
-                },
-                "disturbance_observer_limit_m_per_s2",
-            ),
-            (
-                pb::ControllerGains {
-                    hover_velocity_gain_per_s: Some(f64::INFINITY),
-                    ..Default::default()
-                },
-                "hover_velocity_gain_per_s",
-            ),
-        ] {
-            assert_eq!(gains_from_pb(Some(&g)).unwrap_err().field, field);
-        }
-    }
-
-    #[test]
-    fn start_defaults_and_modes() {
-        let ctx = ServiceContext::default();
-        let start = pb::SessionStart {
-            trajectory: Some(pb::Trajectory {
-                segments: vec![pb::PolynomialSegment {
-                    duration_s: 2.0,
-                    x: vec![0.0, 1.0],
-                    y: vec![],
-                    z: vec![],
-                }],
-            }),
-            ..Default::default()
-        };
-        let (cfg, _) = session_from_pb(&start, &ctx).unwrap();
-        assert_eq!(cfg.start_mode, StartMode::StabiliseThenTrack(3.0));
-        assert_eq!(cfg.origin, OriginPolicy::CurrentPosition);
-        assert_eq!((cfg.watchdog_timeout_s, cfg.command_validity_s), (0.5, 0.1));
-        assert_eq!(cfg.max_bad_states, 10);
-        assert_eq!(cfg.output.kind, OutputKind::Physical);
-        let abs = pb::SessionStart {
-            origin_policy: pb::OriginPolicy::Absolute as i32,
-            start_mode: pb::StartMode::WaitForBegin as i32,
-            ..start
-        };
-        let (cfg, _) = session_from_pb(&abs, &ctx).unwrap();
-        assert_eq!(
-            (cfg.start_mode, cfg.origin),
-            (StartMode::WaitForBegin, OriginPolicy::Absolute)
-        );
-    }
-
-    #[test]
-    fn gains_round_trip_through_the_wire() {
-        for preset in [GainPreset::Paper, GainPreset::Flown] {
-            let g = Gains::preset(preset);
-            let back = gains_from_pb(Some(&gains_to_pb(&g, preset))).unwrap();
-            assert_eq!(back, g, "{preset:?}");
         }
     }
 }

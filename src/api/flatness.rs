@@ -1,5 +1,7 @@
-//! `FlatnessService`: the EvaluateFlatness and StreamFlatness RPCs, and the
-//! conversions between their wire messages and [`crate::flatness`].
+//! `FlatnessService`: the EvaluateFlatness and StreamFlatness handlers
+//! ([`FlatnessApi`]) and their validated job ([`FlatnessJob`]: the request
+//! in [`crate::flatness`] types, within the server's limits). The
+//! conversions are [`super::convert::flatness`].
 //!
 //! Validation happens before any work, with `INVALID_ARGUMENT` naming the
 //! field: `trajectory` (required; `trajectory.segments[i].duration_s`,
@@ -27,14 +29,12 @@ use std::sync::Arc;
 
 use tonic::{Request, Response, Status};
 
+use super::convert::flatness::{self as flat_pb, response_to_pb, sample_to_pb, summary_to_pb};
 use super::work::{Arrival, run_blocking, send_chunks};
 use super::{CHUNK_HEADROOM_BYTES, ServiceContext, convert, pb, status};
 use crate::budget::Budget;
 use crate::error::{InvalidInput, WorkError};
-use crate::flatness::{
-    self, Feasibility, FeasibilityKind, FlatnessEvaluation, FlatnessOptions, FlatnessSample,
-    Sampling,
-};
+use crate::flatness::{self, FlatnessEvaluation, FlatnessOptions, Sampling};
 use crate::trajectory::Trajectory;
 use crate::vehicle::VehicleParams;
 
@@ -44,14 +44,8 @@ pub const IMPLEMENTED: bool = true;
 /// Whether this build implements StreamFlatness.
 pub const STREAM_IMPLEMENTED: bool = true;
 
-/// Which answer a request is validated for: its sample limits differ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Answer {
-    /// One unary message of at most `limits.max_unary_response_bytes`.
-    Unary,
-    /// A server stream (bounded by the sample-count limit only).
-    Stream,
-}
+// Shared by both services' limits; also at its old path (tests/ uses it).
+pub use super::Answer;
 
 /// The FlatnessService implementation.
 #[derive(Debug, Clone)]
@@ -102,15 +96,7 @@ pub fn job_for(
         .ok_or_else(|| status::invalid("trajectory", "is required"))?;
     ctx.limits.check_trajectory("trajectory", traj_pb)?;
     let trajectory = convert::trajectory_from_pb(traj_pb).map_err(|e| e.within("trajectory"))?;
-    let s = req
-        .sampling
-        .as_ref()
-        .ok_or_else(|| status::invalid("sampling", "is required (with rate_hz > 0)"))?;
-    let sampling = Sampling {
-        rate_hz: s.rate_hz,
-        start_s: s.start_s,
-        end_s: s.end_s,
-    };
+    let sampling = flat_pb::sampling_from_pb(req.sampling.as_ref())?;
     let (start, end) = sampling.resolve(trajectory.duration())?;
     let count = sampling.count(start, end);
     let (limit, name) = max_samples(&ctx.limits, answer);
@@ -126,19 +112,14 @@ pub fn job_for(
             &format!(
                 "{} Hz over [{start}, {end}] s gives {count} samples; this server accepts at most \
                  {limit} ({why}): lower the rate or shorten the window",
-                s.rate_hz
+                sampling.rate_hz
             ),
             name,
         ));
     }
     let vehicle = convert::vehicle_from_pb(req.vehicle.as_ref(), &ctx.default_vehicle)
         .map_err(|e| e.within("vehicle"))?;
-    let options = FlatnessOptions {
-        initial_heading_rad: req.initial_heading_rad.unwrap_or(0.0),
-        heading_hold_speed_m_per_s: req
-            .heading_hold_speed_m_per_s
-            .unwrap_or(flatness::DEFAULT_HEADING_HOLD_SPEED_MPS),
-    };
+    let options = flat_pb::options_from_pb(req);
     options.validate()?;
     Ok(FlatnessJob {
         trajectory,
@@ -246,157 +227,6 @@ pub fn max_samples(limits: &super::ServerLimits, answer: Answer) -> (usize, &'st
     }
 }
 
-/// Refuses (after the work) a unary answer that still exceeds
-/// `max_unary_response_bytes` although its samples fit: only a
-/// pathological number of feasibility intervals overruns the headroom.
-pub fn check_answer_size(
-    encoded_len: usize,
-    limit: usize,
-    field: &str,
-    stream: &str,
-) -> Result<(), Status> {
-    if encoded_len > limit {
-        return Err(status::limit_exceeded(
-            field,
-            &format!(
-                "the answer would be {encoded_len} bytes, over GetServerInfo.limits.max_unary_response_bytes \
-                 ({limit}); use {stream}"
-            ),
-            "max_unary_response_bytes",
-        ));
-    }
-    Ok(())
-}
-
-/// Refuses (after the work) a stream whose summary alone would exceed
-/// `max_stream_message_bytes`: only a pathological number of feasibility
-/// intervals gets there.
-pub fn summary_too_large(bytes: usize, limit: usize, field: &str) -> Status {
-    status::limit_exceeded(
-        field,
-        &format!(
-            "the summary would be {bytes} bytes, over GetServerInfo.limits.max_stream_message_bytes ({limit})"
-        ),
-        "max_stream_message_bytes",
-    )
-}
-
-/// One core sample on the wire.
-pub fn sample_to_pb(s: &FlatnessSample) -> pb::FlatnessSample {
-    let v = convert::vec3_to_pb;
-    pb::FlatnessSample {
-        time_s: s.flat.time,
-        position_m: Some(v(&s.flat.position)),
-        velocity_m_per_s: Some(v(&s.flat.velocity)),
-        acceleration_m_per_s2: Some(v(&s.flat.acceleration)),
-        jerk_m_per_s3: Some(v(&s.flat.jerk)),
-        snap_m_per_s4: Some(v(&s.flat.snap)),
-        vertical_velocity_m_per_s: Some(v(&s.vertical_velocity)),
-        vertical_acceleration_m_per_s2: Some(v(&s.vertical_acceleration)),
-        heading_rad: s.heading_rad,
-        heading_rate_rad_per_s: s.heading_rate_rad_per_s,
-        heading_acceleration_rad_per_s2: s.heading_acceleration_rad_per_s2,
-        heading_held: s.heading_held,
-        reduced_attitude: Some(v(&s.reduced_attitude)),
-        attitude: Some(convert::quat_to_pb(&s.attitude)),
-        angular_velocity_rad_per_s: Some(v(&s.angular_velocity)),
-        angular_acceleration_rad_per_s2: Some(v(&s.angular_acceleration)),
-        thrust_n: s.thrust_n,
-        flap_frequency_hz: s.flap_frequency_hz,
-        rudder_rad: s.rudder_rad,
-        elevator_rad: s.elevator_rad,
-    }
-}
-
-/// The wire enum of a feasibility kind.
-pub fn kind_to_pb(k: FeasibilityKind) -> pb::FeasibilityKind {
-    match k {
-        FeasibilityKind::FlapFrequencyLow => pb::FeasibilityKind::FlapFrequencyLow,
-        FeasibilityKind::FlapFrequencyHigh => pb::FeasibilityKind::FlapFrequencyHigh,
-        FeasibilityKind::Rudder => pb::FeasibilityKind::Rudder,
-        FeasibilityKind::Elevator => pb::FeasibilityKind::Elevator,
-        FeasibilityKind::NonPositiveThrust => pb::FeasibilityKind::NonPositiveThrust,
-    }
-}
-
-/// A feasibility summary on the wire.
-pub fn feasibility_to_pb(f: &Feasibility) -> pb::FeasibilitySummary {
-    use pb::feasibility_interval::MaxExcessAmount as E;
-    pb::FeasibilitySummary {
-        intervals: f
-            .intervals
-            .iter()
-            .map(|i| pb::FeasibilityInterval {
-                kind: kind_to_pb(i.kind) as i32,
-                start_s: i.start_s,
-                end_s: i.end_s,
-                // infinite in the core where a surface has no authority
-                max_excess_amount: Some(if !i.max_excess.is_finite() {
-                    E::NoTorqueAuthority(true)
-                } else {
-                    match i.kind {
-                        FeasibilityKind::FlapFrequencyLow | FeasibilityKind::FlapFrequencyHigh => {
-                            E::MaxExcessHz(i.max_excess)
-                        }
-                        FeasibilityKind::Rudder | FeasibilityKind::Elevator => {
-                            E::MaxExcessRad(i.max_excess)
-                        }
-                        FeasibilityKind::NonPositiveThrust => E::MaxExcessN(i.max_excess),
-                    }
-                }),
-                max_excess_time_s: i.max_excess_time_s,
-            })
-            .collect(),
-        max_heading_rate_rad_per_s: f.max_heading_rate_rad_per_s,
-        min_flap_frequency_hz: f.min_flap_frequency_hz,
-        max_flap_frequency_hz: f.max_flap_frequency_hz,
-        max_abs_rudder_rad: f.max_abs_rudder_rad,
-        max_abs_elevator_rad: f.max_abs_elevator_rad,
-    }
-}
-
-/// The outcome of a feasibility summary on the wire: status and reason
-/// (the first interval, in words).
-pub fn status_to_pb(f: &Feasibility) -> (pb::FlatnessStatus, String) {
-    if f.feasible {
-        return (pb::FlatnessStatus::Feasible, String::new());
-    }
-    let reason = match f.intervals.first() {
-        Some(i) => format!(
-            "{} from {:.3} s to {:.3} s (and {} more interval(s))",
-            kind_to_pb(i.kind).as_str_name(),
-            i.start_s,
-            i.end_s,
-            f.intervals.len() - 1
-        ),
-        None => "an input leaves its range".to_owned(),
-    };
-    (pb::FlatnessStatus::Infeasible, reason)
-}
-
-/// The summary of an evaluation on the wire (StreamFlatness's last
-/// message; also `fwav flatness --format summary`).
-pub fn summary_to_pb(e: &FlatnessEvaluation) -> pb::FlatnessSummary {
-    let (status, reason) = status_to_pb(&e.feasibility);
-    pb::FlatnessSummary {
-        status: status as i32,
-        reason,
-        feasibility: Some(feasibility_to_pb(&e.feasibility)),
-        sample_count: e.samples.len() as u64,
-    }
-}
-
-/// A whole evaluation on the wire.
-pub fn response_to_pb(e: &FlatnessEvaluation) -> pb::EvaluateFlatnessResponse {
-    let (status, reason) = status_to_pb(&e.feasibility);
-    pb::EvaluateFlatnessResponse {
-        samples: e.samples.iter().map(sample_to_pb).collect(),
-        feasibility: Some(feasibility_to_pb(&e.feasibility)),
-        status: status as i32,
-        reason,
-    }
-}
-
 #[tonic::async_trait]
 impl pb::flatness_service_server::FlatnessService for FlatnessApi {
     async fn evaluate_flatness(
@@ -414,7 +244,7 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
             let job = job_from_pb(&req, &ctx)?;
             drop(req);
             let answer = response_to_pb(&job.run_budgeted(budget)?);
-            check_answer_size(
+            status::check_answer_size(
                 answer.encoded_len(),
                 ctx.limits.max_unary_response_bytes,
                 "sampling.rate_hz",
@@ -456,7 +286,7 @@ impl pb::flatness_service_server::FlatnessService for FlatnessApi {
         .map_err(|s| status::within("request", s))?;
         let summary = summary_to_pb(&evaluation);
         if summary.encoded_len() + CHUNK_HEADROOM_BYTES > self.ctx.limits.max_stream_message_bytes {
-            return Err(summary_too_large(
+            return Err(status::summary_too_large(
                 summary.encoded_len(),
                 self.ctx.limits.max_stream_message_bytes,
                 "request.sampling.rate_hz",

@@ -1,7 +1,11 @@
-//! The wire layer: generated prost/tonic types ([`pb`]), conversions to and
-//! from the core types ([`convert`]), the error mapping ([`status`]), and one
-//! service implementation per file. No other module sees prost or tonic
-//! types; the numerical core never depends on this module.
+//! The wire layer: generated prost/tonic types ([`pb`]), every conversion
+//! to and from the core types ([`convert`], one submodule per service), the
+//! one mapping of errors to statuses ([`status`]), and one service's
+//! handlers per file ([`planning`], [`flatness`], [`simulation`],
+//! [`control`], [`evaluation`], [`info`]). No other module sees prost or
+//! tonic types; the numerical core never depends on this module, and
+//! validates the values (the edge translates shapes and enforces the
+//! published limits).
 //!
 //! Principal types: [`ServiceContext`] (read-only configuration shared by all
 //! services and sessions), [`ServerLimits`] (the request limits published
@@ -276,6 +280,15 @@ impl Default for ServerLimits {
             max_trace_samples: 1_000_000,
         }
     }
+}
+
+/// Which answer a request is validated for: its sample limits differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Answer {
+    /// One unary message of at most `limits.max_unary_response_bytes`.
+    Unary,
+    /// A server stream (bounded by the sample-count limit only).
+    Stream,
 }
 
 /// Read-only configuration shared by every service and session.

@@ -8,9 +8,9 @@
 //! | error | gRPC code | ErrorInfo.reason | other details |
 //! |---|---|---|---|
 //! | [`InvalidInput`] / [`invalid`] | `INVALID_ARGUMENT` | `INVALID_FIELD` | BadRequest field violation |
-//! | request over a published limit ([`over_limit`], [`limit_exceeded`]) | `INVALID_ARGUMENT` | `LIMIT_EXCEEDED` | field violation; metadata `limit` (e.g. `max_segments`) |
+//! | request over a published limit ([`over_limit`], [`limit_exceeded`]; an answer over one: [`check_answer_size`], [`summary_too_large`]) | `INVALID_ARGUMENT` | `LIMIT_EXCEEDED` | field violation; metadata `limit` (e.g. `max_segments`) |
 //! | body that does not decode ([`undecodable`]) | `INVALID_ARGUMENT` | `UNDECODABLE_MESSAGE` | |
-//! | unknown required features ([`unknown_features`]) | `INVALID_ARGUMENT` | `UNKNOWN_FEATURE` | metadata `features` |
+//! | unknown required features ([`unknown_features`], [`unknown_required_features`]) | `INVALID_ARGUMENT` | `UNKNOWN_FEATURE` | metadata `features` |
 //! | TrackControl message out of order ([`protocol_violation`]) | `INVALID_ARGUMENT` | `PROTOCOL_VIOLATION` | field violation |
 //! | too many bad states ([`bad_states`]) | `INVALID_ARGUMENT` | `BAD_STATES` | |
 //! | [`Interrupted::DeadlineExceeded`] / [`call_deadline`] | `DEADLINE_EXCEEDED` | `CALL_DEADLINE` | |
@@ -281,6 +281,60 @@ pub fn unknown_features_at(
     Status::with_error_details(code_of(ErrorReason::UnknownFeature), message, details)
 }
 
+/// `INVALID_ARGUMENT` for a `SessionStart` whose `required_features` this
+/// server does not support: one `google.rpc.BadRequest` violation
+/// `start.required_features[i]` per unknown name (at most 16 listed, names
+/// cut to 64 characters), the message naming them and the `supported`
+/// ones; `None` when every required feature is supported.
+pub fn unknown_required_features(required: &[String], supported: &[String]) -> Option<Status> {
+    let unknown: Vec<(usize, &String)> = required
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| !supported.contains(f))
+        .collect();
+    if unknown.is_empty() {
+        return None;
+    }
+    let shown = |f: &str| -> String {
+        let cut: String = f.chars().take(64).collect();
+        format!("{cut:?}")
+    };
+    let names: Vec<String> = unknown.iter().take(16).map(|(_, f)| shown(f)).collect();
+    let more = unknown.len().saturating_sub(16);
+    let list = if more > 0 {
+        format!("{} and {more} more", names.join(", "))
+    } else {
+        names.join(", ")
+    };
+    let supported_list = supported.join(", ");
+    let violations: Vec<(String, String)> = unknown
+        .iter()
+        .take(16)
+        .map(|(i, f)| {
+            (
+                format!("start.required_features[{i}]"),
+                format!(
+                    "unknown feature {} (this server supports: {supported_list})",
+                    shown(f)
+                ),
+            )
+        })
+        .collect();
+    let field = violations.first().map_or_else(String::new, |v| v.0.clone());
+    let features: Vec<String> = unknown
+        .iter()
+        .take(16)
+        .map(|(_, f)| f.chars().take(64).collect())
+        .collect();
+    Some(unknown_features_at(
+        format!(
+            "{field}: this server does not support the required feature(s) {list} (it supports: {supported_list})"
+        ),
+        &features,
+        &violations,
+    ))
+}
+
 /// `INVALID_ARGUMENT` for a TrackControl message out of order
 /// (`PROTOCOL_VIOLATION`, with a BadRequest naming `field`).
 pub fn protocol_violation(field: &str, message: &str) -> Status {
@@ -387,6 +441,41 @@ pub fn permission_denied(rpc: &str, scope: &str) -> Status {
         format!("this token may not call {rpc}"),
         &[("scope", scope.to_owned())],
         None,
+    )
+}
+
+/// Refuses (after the work) a unary answer that still exceeds
+/// `max_unary_response_bytes` although its samples fit: only a
+/// pathological number of feasibility intervals overruns the headroom.
+pub fn check_answer_size(
+    encoded_len: usize,
+    limit: usize,
+    field: &str,
+    stream: &str,
+) -> Result<(), Status> {
+    if encoded_len > limit {
+        return Err(limit_exceeded(
+            field,
+            &format!(
+                "the answer would be {encoded_len} bytes, over GetServerInfo.limits.max_unary_response_bytes \
+                 ({limit}); use {stream}"
+            ),
+            "max_unary_response_bytes",
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses (after the work) a stream whose summary alone would exceed
+/// `max_stream_message_bytes`: only a pathological number of feasibility
+/// intervals gets there.
+pub fn summary_too_large(bytes: usize, limit: usize, field: &str) -> Status {
+    limit_exceeded(
+        field,
+        &format!(
+            "the summary would be {bytes} bytes, over GetServerInfo.limits.max_stream_message_bytes ({limit})"
+        ),
+        "max_stream_message_bytes",
     )
 }
 

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::CliError;
-use crate::api::flatness::response_to_pb;
+use crate::api::convert::flatness::response_to_pb;
 use crate::flatness::{self, FlatnessEvaluation, FlatnessOptions, Sampling};
 use crate::vehicle::VehicleParams;
 
@@ -96,11 +96,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     match args.format {
         Format::Json => super::print_json(&response_to_pb(&eval)),
-        Format::Summary => super::print_json(&crate::api::flatness::summary_to_pb(&eval)),
+        Format::Summary => super::print_json(&crate::api::convert::flatness::summary_to_pb(&eval)),
         Format::Csv => {
             write_csv(&eval, std::io::stdout().lock())?;
-            let summary = serde_json::to_string_pretty(&crate::api::flatness::summary_to_pb(&eval))
-                .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
+            let summary =
+                serde_json::to_string_pretty(&crate::api::convert::flatness::summary_to_pb(&eval))
+                    .map_err(|e| CliError::Other(format!("cannot encode JSON: {e}")))?;
             eprintln!("{summary}");
             Ok(())
         }

@@ -46,7 +46,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let json = serde_json::to_string_pretty(&resp).map_err(|e| CliError::Other(e.to_string()))?;
     super::write_stdout(&json)?;
     if let Some(path) = &args.plot {
-        let core = planning::request_from_pb(&req)?;
+        let core = crate::api::convert::planning::request_from_pb(&req)?;
         let traj = resp
             .trajectory
             .as_ref()

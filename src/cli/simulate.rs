@@ -148,7 +148,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(path) = &args.plot {
         plot(path, &report).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
     }
-    let mut resp = simulation::response_to_pb(&report);
+    let mut resp = crate::api::convert::simulation::response_to_pb(&report);
     if args.trace_rate <= 0.0 {
         resp.trace.clear();
     }

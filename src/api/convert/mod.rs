@@ -1,16 +1,40 @@
-//! Conversions between wire types (`pb`) and core types shared by several
-//! services. Service-specific conversions live in the service's own file.
+//! Every conversion between the wire types ([`pb`]) and the core types:
+//! this module holds the ones several services share (vectors,
+//! quaternions, [`Trajectory`], [`VehicleParams`], controller [`Gains`],
+//! the origin policy, the tracking report), and one submodule per service
+//! holds that service's own messages ([`planning`], [`flatness`],
+//! [`simulation`], [`control`], [`evaluation`], [`info`]). The service
+//! files (`crate::api::planning`, ...) hold only the handlers.
 //!
-//! Every `*_from_pb` validates and reports bad input as [`InvalidInput`]
-//! naming the field in proto field names, relative to the message converted
-//! (callers prefix it with [`InvalidInput::within`]).
+//! Conversions translate shapes: a missing required message or an unknown
+//! enum number is refused here; value checks are the core's (its
+//! validators already name the request's own field paths). Every
+//! `*_from_pb` reports bad input as [`InvalidInput`] naming the field in
+//! proto field names, relative to the message converted (callers prefix it
+//! with [`InvalidInput::within`]).
+
+pub mod control;
+pub mod evaluation;
+pub mod flatness;
+pub mod info;
+pub mod planning;
+pub mod simulation;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use super::pb;
+use crate::control::{GainPreset, Gains, GammaYLaw};
 use crate::error::InvalidInput;
+use crate::metrics::{ErrorStats, TrackingReport};
 use crate::trajectory::{Segment, Trajectory};
 use crate::vehicle::VehicleParams;
+
+/// Overwrites `dst` with `src` when the optional wire field is present.
+fn opt(dst: &mut f64, src: Option<f64>) {
+    if let Some(v) = src {
+        *dst = v;
+    }
+}
 
 /// A required, finite 3-vector.
 pub fn vec3_from_pb(field: &str, v: Option<&pb::Vector3>) -> Result<Vector3<f64>, InvalidInput> {
@@ -250,6 +274,134 @@ pub fn origin_policy_from_pb(v: i32) -> Result<crate::control::OriginPolicy, Inv
     }
 }
 
+/// Controller gains from the wire: the preset's values overridden by the
+/// fields present; validated (field paths relative to `ControllerGains`).
+pub fn gains_from_pb(g: Option<&pb::ControllerGains>) -> Result<Gains, InvalidInput> {
+    let Some(g) = g else {
+        return Ok(Gains::preset(GainPreset::Paper));
+    };
+    let preset = match pb::GainPreset::try_from(g.preset) {
+        Ok(pb::GainPreset::Unspecified | pb::GainPreset::Paper) => GainPreset::Paper,
+        Ok(pb::GainPreset::Flown) => GainPreset::Flown,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "preset",
+                format!("unknown GainPreset {}", g.preset),
+            ));
+        }
+    };
+    let mut out = Gains::preset(preset);
+    if let Some(v) = opt_vec3_from_pb("position_gain_per_s", g.position_gain_per_s.as_ref())? {
+        out.position_gain = v;
+    }
+    if let Some(v) = opt_vec3_from_pb("velocity_gain_per_s", g.velocity_gain_per_s.as_ref())? {
+        out.velocity_gain = v;
+    }
+    opt(
+        &mut out.velocity_tanh_scale_per_m,
+        g.velocity_tanh_scale_per_m,
+    );
+    opt(
+        &mut out.acceleration_tanh_scale_per_m,
+        g.acceleration_tanh_scale_per_m,
+    );
+    opt(&mut out.hysteresis_delta, g.hysteresis_delta);
+    opt(&mut out.heading_gain, g.heading_gain_rad_per_s);
+    opt(&mut out.heading_rate_gain, g.heading_rate_gain_per_s);
+    opt(&mut out.gamma_bound_min, g.gamma_bound_min);
+    opt(&mut out.gamma_bound_max, g.gamma_bound_max);
+    match pb::GammaYLaw::try_from(g.gamma_y_law) {
+        Ok(pb::GammaYLaw::Unspecified) => {}
+        Ok(pb::GammaYLaw::Robust) => out.gamma_y_law = GammaYLaw::Robust,
+        Ok(pb::GammaYLaw::HeadingError) => out.gamma_y_law = GammaYLaw::HeadingError,
+        Err(_) => {
+            return Err(InvalidInput::new(
+                "gamma_y_law",
+                format!("unknown GammaYLaw {}", g.gamma_y_law),
+            ));
+        }
+    }
+    opt(&mut out.gamma_y_max, g.gamma_y_max);
+    opt(&mut out.gamma_x_min, g.gamma_x_min);
+    opt(&mut out.gamma_x_max, g.gamma_x_max);
+    opt(&mut out.rudder_gain, g.rudder_gain_rad);
+    opt(&mut out.elevator_gain, g.elevator_gain_rad);
+    opt(&mut out.rudder_rate_damping, g.rudder_rate_damping_s);
+    opt(&mut out.elevator_rate_damping, g.elevator_rate_damping_s);
+    opt(
+        &mut out.filter_natural_frequency_rad_per_s,
+        g.filter_natural_frequency_rad_per_s,
+    );
+    opt(&mut out.filter_damping, g.filter_damping_ratio);
+    opt(
+        &mut out.disturbance_observer_bandwidth_rad_per_s,
+        g.disturbance_observer_bandwidth_rad_per_s,
+    );
+    opt(
+        &mut out.disturbance_observer_limit_m_per_s2,
+        g.disturbance_observer_limit_m_per_s2,
+    );
+    opt(&mut out.hover_velocity_gain, g.hover_velocity_gain_per_s);
+    out.validate()?;
+    Ok(out)
+}
+
+/// Controller gains on the wire, every wire field set (as `preset`; the
+/// non-wire tuning fields of [`Gains`] are not part of the message).
+pub fn gains_to_pb(g: &Gains, preset: GainPreset) -> pb::ControllerGains {
+    pb::ControllerGains {
+        preset: match preset {
+            GainPreset::Paper => pb::GainPreset::Paper,
+            GainPreset::Flown => pb::GainPreset::Flown,
+        } as i32,
+        position_gain_per_s: Some(vec3_to_pb(&g.position_gain)),
+        velocity_gain_per_s: Some(vec3_to_pb(&g.velocity_gain)),
+        velocity_tanh_scale_per_m: Some(g.velocity_tanh_scale_per_m),
+        acceleration_tanh_scale_per_m: Some(g.acceleration_tanh_scale_per_m),
+        hysteresis_delta: Some(g.hysteresis_delta),
+        heading_gain_rad_per_s: Some(g.heading_gain),
+        heading_rate_gain_per_s: Some(g.heading_rate_gain),
+        gamma_bound_min: Some(g.gamma_bound_min),
+        gamma_bound_max: Some(g.gamma_bound_max),
+        gamma_y_law: match g.gamma_y_law {
+            GammaYLaw::Robust => pb::GammaYLaw::Robust,
+            GammaYLaw::HeadingError => pb::GammaYLaw::HeadingError,
+        } as i32,
+        gamma_y_max: Some(g.gamma_y_max),
+        gamma_x_min: Some(g.gamma_x_min),
+        gamma_x_max: Some(g.gamma_x_max),
+        rudder_gain_rad: Some(g.rudder_gain),
+        elevator_gain_rad: Some(g.elevator_gain),
+        rudder_rate_damping_s: Some(g.rudder_rate_damping),
+        elevator_rate_damping_s: Some(g.elevator_rate_damping),
+        filter_natural_frequency_rad_per_s: Some(g.filter_natural_frequency_rad_per_s),
+        filter_damping_ratio: Some(g.filter_damping),
+        disturbance_observer_bandwidth_rad_per_s: Some(g.disturbance_observer_bandwidth_rad_per_s),
+        disturbance_observer_limit_m_per_s2: Some(g.disturbance_observer_limit_m_per_s2),
+        hover_velocity_gain_per_s: Some(g.hover_velocity_gain),
+    }
+}
+
+/// One component's statistics on the wire.
+pub fn error_stats_to_pb(s: &ErrorStats) -> pb::ErrorStats {
+    pb::ErrorStats {
+        max_m: s.max,
+        rms_m: s.rms,
+    }
+}
+
+/// A tracking report on the wire (`sample_count` saturates at `u32::MAX`).
+pub fn tracking_report_to_pb(r: &TrackingReport) -> pb::TrackingReport {
+    pb::TrackingReport {
+        along_track: Some(error_stats_to_pb(&r.along_track)),
+        cross_track: Some(error_stats_to_pb(&r.cross_track)),
+        altitude: Some(error_stats_to_pb(&r.altitude)),
+        position: Some(error_stats_to_pb(&r.position)),
+        sample_count: u32::try_from(r.sample_count).unwrap_or(u32::MAX),
+        duration_s: r.duration_s,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -356,5 +508,85 @@ mod tests {
                 .field
                 .contains("mass_kg")
         );
+    }
+
+    #[test]
+    fn gains_take_the_preset_then_the_fields_present() {
+        assert_eq!(
+            gains_from_pb(None).unwrap(),
+            Gains::preset(GainPreset::Paper)
+        );
+        let g = gains_from_pb(Some(&pb::ControllerGains {
+            preset: pb::GainPreset::Flown as i32,
+            heading_gain_rad_per_s: Some(2.5),
+            position_gain_per_s: Some(pb::Vector3 {
+                x: 0.5,
+                y: 0.6,
+                z: 0.7,
+            }),
+            ..Default::default()
+        }))
+        .unwrap();
+        let flown = Gains::preset(GainPreset::Flown);
+        assert_eq!(g.heading_gain, 2.5);
+        assert_eq!(g.position_gain, Vector3::new(0.5, 0.6, 0.7));
+        assert_eq!(g.velocity_gain, flown.velocity_gain);
+        assert_eq!(g.gamma_y_law, flown.gamma_y_law);
+        let law = gains_from_pb(Some(&pb::ControllerGains {
+            gamma_y_law: pb::GammaYLaw::Robust as i32,
+            preset: pb::GainPreset::Flown as i32,
+            ..Default::default()
+        }))
+        .unwrap();
+        assert_eq!(law.gamma_y_law, GammaYLaw::Robust);
+        let e = gains_from_pb(Some(&pb::ControllerGains {
+            preset: 7,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert_eq!(e.field, "preset");
+        // the disturbance observer and hover damping can be switched off
+        let paper_law = gains_from_pb(Some(&pb::ControllerGains {
+            disturbance_observer_bandwidth_rad_per_s: Some(0.0),
+            hover_velocity_gain_per_s: Some(0.0),
+            ..Default::default()
+        }))
+        .unwrap();
+        assert_eq!(paper_law.disturbance_observer_bandwidth_rad_per_s, 0.0);
+        assert_eq!(paper_law.hover_velocity_gain, 0.0);
+        for (g, field) in [
+            (
+                pb::ControllerGains {
+                    disturbance_observer_bandwidth_rad_per_s: Some(-1.0),
+                    ..Default::default()
+                },
+                "disturbance_observer_bandwidth_rad_per_s",
+            ),
+            (
+                pb::ControllerGains {
+                    disturbance_observer_limit_m_per_s2: Some(f64::NAN),
+                    ..Default::default()
+                },
+                "disturbance_observer_limit_m_per_s2",
+            ),
+            (
+                pb::ControllerGains {
+                    hover_velocity_gain_per_s: Some(f64::INFINITY),
+                    ..Default::default()
+                },
+                "hover_velocity_gain_per_s",
+            ),
+        ] {
+            assert_eq!(gains_from_pb(Some(&g)).unwrap_err().field, field);
+        }
+    }
+
+    #[test]
+    fn gains_round_trip_through_the_wire() {
+        for preset in [GainPreset::Paper, GainPreset::Flown] {
+            let g = Gains::preset(preset);
+            let back = gains_from_pb(Some(&gains_to_pb(&g, preset))).unwrap();
+            assert_eq!(back, g, "{preset:?}");
+        }
     }
 }
