@@ -79,14 +79,7 @@ impl<U: Message + Default> Decoder for WireDecoder<U> {
 pub fn require_finite<M: Message>(name: &str, answer: &M) -> Result<(), Status> {
     match non_finite(name, &answer.encode_to_vec()) {
         None => Ok(()),
-        Some(at) => Err(super::status::error(
-            super::pb::ErrorReason::InvalidField,
-            format!(
-                "the answer would carry a non-finite number at {at}: the input overflows double precision"
-            ),
-            &[],
-            None,
-        )),
+        Some(at) => Err(super::status::non_finite_answer(&at)),
     }
 }
 

@@ -8,6 +8,7 @@
 //! | error | gRPC code | ErrorInfo.reason | other details |
 //! |---|---|---|---|
 //! | [`InvalidInput`] / [`invalid`] | `INVALID_ARGUMENT` | `INVALID_FIELD` | BadRequest field violation |
+//! | an answer that would carry a non-finite number ([`non_finite_answer`]) | `INVALID_ARGUMENT` | `INVALID_FIELD` | |
 //! | request over a published limit ([`over_limit`], [`limit_exceeded`]; an answer over one: [`check_answer_size`], [`summary_too_large`]) | `INVALID_ARGUMENT` | `LIMIT_EXCEEDED` | field violation; metadata `limit` (e.g. `max_segments`) |
 //! | body that does not decode ([`undecodable`]) | `INVALID_ARGUMENT` | `UNDECODABLE_MESSAGE` | |
 //! | unknown required features ([`unknown_features`], [`unknown_required_features`]) | `INVALID_ARGUMENT` | `UNKNOWN_FEATURE` | metadata `features` |
@@ -240,6 +241,20 @@ pub fn over_limit(field: &str, count: usize, limit: usize, limit_name: &str) -> 
     )
 }
 
+/// `INVALID_ARGUMENT` (`INVALID_FIELD`, no field violation) for an answer
+/// that would carry a non-finite number at `at` (a path in the answer,
+/// `crate::api::codec::non_finite`): the input overflows double precision.
+pub fn non_finite_answer(at: &str) -> Status {
+    error(
+        ErrorReason::InvalidField,
+        format!(
+            "the answer would carry a non-finite number at {at}: the input overflows double precision"
+        ),
+        &[],
+        None,
+    )
+}
+
 /// `INVALID_ARGUMENT` for a body that is not a valid `message`
 /// (`UNDECODABLE_MESSAGE`).
 pub fn undecodable(message: &str) -> Status {
@@ -416,6 +431,12 @@ pub fn unimplemented(rpc: &str, missing: &str) -> Status {
 /// (`INTERNAL`).
 pub fn internal(message: &str) -> Status {
     error(ErrorReason::Internal, message, &[], None)
+}
+
+/// `OK` carrying `metadata` as a server stream's trailers (the stream
+/// ends with it after its last message; not an error).
+pub fn ok_trailers(metadata: tonic::metadata::MetadataMap) -> Status {
+    Status::with_metadata(Code::Ok, "", metadata)
 }
 
 /// The only message of `UNAUTHENTICATED` answers.

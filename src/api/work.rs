@@ -390,7 +390,7 @@ where
             }
         }
         if let Some(md) = trailer {
-            let _ = end_tx.send(Status::with_metadata(tonic::Code::Ok, "", md));
+            let _ = end_tx.send(status::ok_trailers(md));
         }
     });
     let end = futures::stream::once(end_rx).filter_map(|r| async move { r.ok().map(Err) });
