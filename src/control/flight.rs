@@ -81,7 +81,47 @@ pub struct Disturbances {
     pub latency_s: f64,
 }
 
+/// Largest accepted [`Disturbances::parameter_mismatch`].
+pub const MAX_PARAMETER_MISMATCH: f64 = 0.9;
+
+/// Largest accepted [`Disturbances::latency_s`], s.
+pub const MAX_LATENCY_S: f64 = 1.0;
+
 impl Disturbances {
+    /// Checks every field; paths are the `SimulationDisturbances` wire
+    /// names (`gust_amplitude_m_per_s`, `parameter_mismatch`, ...; callers
+    /// prefix `disturbances`): the wind finite, amplitudes, noises and
+    /// latency finite and >= 0, the gust time constant > 0, the mismatch
+    /// at most [`MAX_PARAMETER_MISMATCH`] and the latency at most
+    /// [`MAX_LATENCY_S`].
+    pub fn validate(&self) -> Result<(), InvalidInput> {
+        use crate::error::{require_finite, require_non_negative, require_positive};
+        for (axis, c) in ["x", "y", "z"].iter().zip(self.wind_m_per_s.iter()) {
+            require_finite(&format!("wind_m_per_s.{axis}"), *c)?;
+        }
+        require_non_negative("gust_amplitude_m_per_s", self.gust_amplitude_m_per_s)?;
+        if let Some(t) = self.gust_time_constant_s {
+            require_positive("gust_time_constant_s", t)?;
+        }
+        require_non_negative("parameter_mismatch", self.parameter_mismatch)?;
+        require_non_negative("position_noise_m", self.position_noise_m)?;
+        require_non_negative("attitude_noise_rad", self.attitude_noise_rad)?;
+        require_non_negative("latency_s", self.latency_s)?;
+        if self.parameter_mismatch > MAX_PARAMETER_MISMATCH {
+            return Err(InvalidInput::new(
+                "parameter_mismatch",
+                format!("must be in [0, 0.9], got {}", self.parameter_mismatch),
+            ));
+        }
+        if self.latency_s > MAX_LATENCY_S {
+            return Err(InvalidInput::new(
+                "latency_s",
+                format!("must be <= 1 s, got {}", self.latency_s),
+            ));
+        }
+        Ok(())
+    }
+
     /// The "perturbed" case: parameters off by 20 %, gusts of
     /// 0.5 m/s, motion-capture noise 2 mm and 0.5 deg, 20 ms latency.
     pub fn perturbed() -> Self {
@@ -160,6 +200,44 @@ pub struct Rates {
     pub control_hz: f64,
     /// Motion-capture rate, Hz. Default 100.
     pub motion_capture_hz: f64,
+}
+
+/// The accepted range of [`Rates::simulator_hz`], Hz.
+pub const SIMULATOR_HZ_RANGE: std::ops::RangeInclusive<f64> = 100.0..=10_000.0;
+
+impl Rates {
+    /// Checks every rate; paths are the `SimulationRates` wire names
+    /// (`simulator_hz`, `control_hz`, `motion_capture_hz`; callers prefix
+    /// `rates`): each finite and > 0, the simulator's in
+    /// [`SIMULATOR_HZ_RANGE`], and neither the controller's nor the motion
+    /// capture's above the simulator's.
+    pub fn validate(&self) -> Result<(), InvalidInput> {
+        for (name, v) in [
+            ("simulator_hz", self.simulator_hz),
+            ("control_hz", self.control_hz),
+            ("motion_capture_hz", self.motion_capture_hz),
+        ] {
+            crate::error::require_positive(name, v)?;
+        }
+        if !SIMULATOR_HZ_RANGE.contains(&self.simulator_hz) {
+            return Err(InvalidInput::new(
+                "simulator_hz",
+                format!("must be in [100, 10000] Hz, got {}", self.simulator_hz),
+            ));
+        }
+        for (name, v) in [
+            ("control_hz", self.control_hz),
+            ("motion_capture_hz", self.motion_capture_hz),
+        ] {
+            if v > self.simulator_hz {
+                return Err(InvalidInput::new(
+                    name,
+                    "must not exceed rates.simulator_hz",
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for Rates {
@@ -301,18 +379,7 @@ pub fn closed_loop_budgeted(
 ) -> Result<FlightReport, WorkError> {
     budget.check()?;
     let r = &cfg.rates;
-    for (name, v) in [
-        ("rates.simulator_hz", r.simulator_hz),
-        ("rates.control_hz", r.control_hz),
-        ("rates.motion_capture_hz", r.motion_capture_hz),
-    ] {
-        crate::error::require_positive(name, v)?;
-    }
-    if r.control_hz > r.simulator_hz {
-        return Err(
-            InvalidInput::new("rates.control_hz", "must not exceed rates.simulator_hz").into(),
-        );
-    }
+    r.validate().map_err(|e| e.within("rates"))?;
     crate::error::require_non_negative("stabilise_duration_s", cfg.stabilise_s)?;
     crate::error::require_non_negative("hold_duration_s", cfg.hold_s)?;
     crate::error::require_non_negative("trace_rate_hz", cfg.trace_rate_hz)?;
@@ -326,6 +393,7 @@ pub fn closed_loop_budgeted(
     }
     crate::error::require_finite("initial_heading_rad", cfg.initial_heading_rad)?;
     let d = &cfg.disturbances;
+    d.validate().map_err(|e| e.within("disturbances"))?;
     let truth = cfg.truth.as_ref().unwrap_or(&cfg.model);
     truth
         .validate_fields()

@@ -31,13 +31,6 @@ fn vehicle_field(
     super::vehicle_from_pb(v, base).map_err(|e| e.within(field))
 }
 
-fn opt_f64(field: &str, v: Option<f64>, default: f64) -> Result<f64, InvalidInput> {
-    match v {
-        None => Ok(default),
-        Some(x) => crate::error::require_positive(field, x),
-    }
-}
-
 /// The closed-loop configuration of a SimulateFlight request, its fields
 /// validated (`max_segments` and the defaults from `ctx`; not the
 /// published limits on duration and trace: `crate::api::simulation::flight_for`).
@@ -64,64 +57,29 @@ pub fn flight_config_from_pb(
         Some(v) => Some(vehicle_field("simulated_vehicle", Some(v), &cfg.model)?),
     };
     if let Some(d) = &req.disturbances {
-        let nn =
-            |f: &str, x: f64| crate::error::require_non_negative(&format!("disturbances.{f}"), x);
         cfg.disturbances = Disturbances {
             wind_m_per_s: opt_vec3_from_pb("disturbances.wind_m_per_s", d.wind_m_per_s.as_ref())?
                 .unwrap_or_default(),
-            gust_amplitude_m_per_s: nn("gust_amplitude_m_per_s", d.gust_amplitude_m_per_s)?,
-            gust_time_constant_s: match d.gust_time_constant_s {
-                None => None,
-                Some(x) => Some(crate::error::require_positive(
-                    "disturbances.gust_time_constant_s",
-                    x,
-                )?),
-            },
-            parameter_mismatch: nn("parameter_mismatch", d.parameter_mismatch)?,
-            position_noise_m: nn("position_noise_m", d.position_noise_m)?,
-            attitude_noise_rad: nn("attitude_noise_rad", d.attitude_noise_rad)?,
-            latency_s: nn("latency_s", d.latency_s)?,
+            gust_amplitude_m_per_s: d.gust_amplitude_m_per_s,
+            gust_time_constant_s: d.gust_time_constant_s,
+            parameter_mismatch: d.parameter_mismatch,
+            position_noise_m: d.position_noise_m,
+            attitude_noise_rad: d.attitude_noise_rad,
+            latency_s: d.latency_s,
         };
-        if cfg.disturbances.parameter_mismatch > 0.9 {
-            return Err(InvalidInput::new(
-                "disturbances.parameter_mismatch",
-                format!("must be in [0, 0.9], got {}", d.parameter_mismatch),
-            ));
-        }
-        if cfg.disturbances.latency_s > 1.0 {
-            return Err(InvalidInput::new(
-                "disturbances.latency_s",
-                format!("must be <= 1 s, got {}", d.latency_s),
-            ));
-        }
+        cfg.disturbances
+            .validate()
+            .map_err(|e| e.within("disturbances"))?;
     }
-    let def = Rates::default();
     if let Some(r) = &req.rates {
+        let def = Rates::default();
         cfg.rates = Rates {
-            simulator_hz: opt_f64("rates.simulator_hz", r.simulator_hz, def.simulator_hz)?,
-            control_hz: opt_f64("rates.control_hz", r.control_hz, def.control_hz)?,
-            motion_capture_hz: opt_f64(
-                "rates.motion_capture_hz",
-                r.motion_capture_hz,
-                def.motion_capture_hz,
-            )?,
+            simulator_hz: r.simulator_hz.unwrap_or(def.simulator_hz),
+            control_hz: r.control_hz.unwrap_or(def.control_hz),
+            motion_capture_hz: r.motion_capture_hz.unwrap_or(def.motion_capture_hz),
         };
     }
-    let r = &cfg.rates;
-    if !(100.0..=10_000.0).contains(&r.simulator_hz) {
-        return Err(InvalidInput::new(
-            "rates.simulator_hz",
-            format!("must be in [100, 10000] Hz, got {}", r.simulator_hz),
-        ));
-    }
-    if r.control_hz > r.simulator_hz || r.motion_capture_hz > r.simulator_hz {
-        let f = if r.control_hz > r.simulator_hz {
-            "rates.control_hz"
-        } else {
-            "rates.motion_capture_hz"
-        };
-        return Err(InvalidInput::new(f, "must not exceed rates.simulator_hz"));
-    }
+    cfg.rates.validate().map_err(|e| e.within("rates"))?;
     cfg.seed = req.seed;
     if let Some(s) = req.stabilise_duration_s {
         cfg.stabilise_s = crate::error::require_non_negative("stabilise_duration_s", s)?;
