@@ -14,11 +14,11 @@
 # builds `fwav` on the host and passes `--build-arg FWAV_BUILD=prebuilt` with
 # a build context holding out/bin/fwav and out/config/: the same runtime stage
 # then copies that binary instead of the builder's.
-# tests/deploy_files.rs checks the invariants of this file statically
+# tests/it/deploy_files.rs checks the invariants of this file statically
 # (stages, user, ports, env names, health command, binary path).
 
 # The builder's Rust must be at least the highest `rust-version` of any locked
-# dependency (tests/deploy_files.rs computes it from `cargo metadata`).
+# dependency (tests/it/deploy_files.rs computes it from `cargo metadata`).
 ARG RUST_VERSION=1.95.0
 ARG DEBIAN_RELEASE=trixie
 # Where the runtime's binary comes from: "builder" (compiled below, the

@@ -8,8 +8,8 @@
 # and run without --build. The ports are published on the host's loopback
 # only; the commented variant below serves TLS with bearer tokens instead.
 #
-# tests/deploy_files.rs checks this file against the Dockerfile and the
-# server's documented environment variables; tests/container.rs runs the
+# tests/it/deploy_files.rs checks this file against the Dockerfile and the
+# server's documented environment variables; tests/it/container.rs runs the
 # image with exactly these settings (podman + runc).
 name: fwav
 

@@ -2,7 +2,7 @@
 # Renders the Helm chart's golden outputs in deploy/helm/rendered/:
 #   default.yaml       helm template fwav deploy/helm/fwav (chart defaults)
 #   all-features.yaml  the same with deploy/helm/fwav/ci/all-features-values.yaml
-# tests/deploy_files.rs checks these renders structurally and compares
+# tests/it/deploy_files.rs checks these renders structurally and compares
 # default.yaml with the plain manifests in deploy/k8s/.
 #   deploy/render.sh           rewrite the renders
 #   deploy/render.sh --check   fail if they differ from a fresh render

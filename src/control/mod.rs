@@ -45,7 +45,7 @@
 //! `u_pitch = k_ele (Gamma_zp Gamma_x - Gamma_xp Gamma_z) - k_omega,y omega_y`
 //! with body rates.
 //!
-//! ## Departures from the paper (each shown in closed loop, `tests/closed_loop.rs`, `docs/control.md`)
+//! ## Departures from the paper (each shown in closed loop, `tests/it/closed_loop.rs`, `docs/control.md`)
 //!
 //! - **Surface signs.** The paper's inner law is the reduced-attitude
 //!   torque law `tau = -k Gamma x Gamma_p - k_d omega` (Lyapunov

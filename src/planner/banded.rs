@@ -326,7 +326,7 @@ fn solve_dispatch<const N: usize>(
     ws: &mut Workspace,
     p: &BandedProblem,
 ) -> Result<Vec<Segment>, InvalidInput> {
-    // Which goes first: measured by the optimality conditions (tests/banded.rs,
+    // Which goes first: measured by the optimality conditions (tests/it/banded.rs,
     // `optimality_conditions_hold`): the Hermite variables are 10-1000x more
     // accurate for continuity >= 3, the monomials somewhat more for <= 2.
     let monomial_first = p.continuity <= 2;

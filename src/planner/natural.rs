@@ -94,7 +94,7 @@
 //! refinement step: the table. (Ruiz equilibration was tried and changes
 //! nothing: the rows and columns are already equilibrated.)
 //!
-//! Accuracy against an exact rational dense KKT solve (`tests/banded.rs`,
+//! Accuracy against an exact rational dense KKT solve (`tests/it/banded.rs`,
 //! `natural_matches_exact_rational_kkt`: M = 1..=4, C1..C6, degrees 7 and 9,
 //! three boundary patterns; worst seen), by the largest neighbouring ratio:
 //!
@@ -110,7 +110,7 @@
 //! ratios up to 756 the optimality conditions hold to 3.2e-14 relative
 //! (`natural_conditions_hold_at_extreme_ratios`). Not measured: ratios
 //! between 1 and 4 without refinement on the exact reference (the random
-//! problems of the other tests in `tests/banded.rs` cover them against the
+//! problems of the other tests in `tests/it/banded.rs` cover them against the
 //! f64 dense KKT), and neighbouring ratios beyond 1e3 (accepted up to the
 //! overall [`super::banded::MAX_DURATION_RATIO`]).
 

@@ -51,7 +51,7 @@
 //!
 //! # Accuracy
 //!
-//! Against an exact rational dense KKT solve (`tests/banded.rs`,
+//! Against an exact rational dense KKT solve (`tests/it/banded.rs`,
 //! `septic_matches_exact_rational_kkt`: M = 1..=4, C3..C6, degrees 7 and
 //! 9, three boundary patterns; worst seen), by the largest neighbouring
 //! duration ratio (coefficients relative to the largest of their segment
@@ -117,7 +117,7 @@ use crate::trajectory::Segment;
 
 /// Largest neighbouring duration ratio [`super::banded::solve`] sends to
 /// this path (larger ones go to [`super::natural`]); chosen from the
-/// accuracy measured in `tests/banded.rs` (see the module docs).
+/// accuracy measured in `tests/it/banded.rs` (see the module docs).
 pub const MAX_NEIGHBOUR_RATIO: f64 = 4.0;
 
 /// A Cholesky pivot below this fraction of its diagonal entry hands the

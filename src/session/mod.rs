@@ -96,7 +96,7 @@
 //!   [`ESTIMATOR_RESTART_GAP_S`] restarts it. The metrics then compare the
 //!   reference with the estimated position.
 //! - A good state is answered without heap allocation (failsafe answers
-//!   format their reason); `tests/metrics_alloc.rs` checks it.
+//!   format their reason); `tests/it/metrics_alloc.rs` checks it.
 //! - Metrics: every good state answered in tracking mode is pushed into a
 //!   [`TrackingAccumulator`] (reference position and velocity against the
 //!   measured position); the report is in [`SessionEnd`].

@@ -14,7 +14,8 @@ use crate::util;
 
 use std::time::{Duration, Instant};
 
-use fwav::api::planning::{check_limits, request_from_pb, response_to_pb, v3};
+use fwav::api::convert::planning::{request_from_pb, response_to_pb, v3};
+use fwav::api::planning::check_limits;
 use fwav::api::work::WorkLimits;
 use fwav::api::{ServerLimits, pb};
 use fwav::budget::{Budget, Interrupted};
@@ -529,7 +530,7 @@ fn a_cancelled_budget_interrupts_the_planner_mid_loop() {
 /// first `FWAV_STOP_SPAN_MS` (default 3000) ms of each of the worst inputs:
 /// an estimate of the longest gap between budget checks. For measurements
 /// (BENCHMARKS.md, "Bounded work"):
-/// `cargo test --release --test bounded_work -- --ignored stop_latency --nocapture`
+/// `cargo test --release --test it bounded_work::stop_latency -- --ignored --nocapture`
 #[test]
 #[ignore = "measurement; run with --release"]
 fn stop_latency() {
@@ -653,7 +654,7 @@ fn peak_rss_kib() -> u64 {
 /// `FWAV_MEM_HEADING=1` adds the heading limit, `FWAV_MEM_OBSTACLES` spheres
 /// off the path (default 0). One case per process (the peak is the
 /// process's): for BENCHMARKS.md ("Bounded work"),
-/// `FWAV_MEM_WAYPOINTS=500 FWAV_MEM_HEADING=1 cargo test --release --test bounded_work -- --ignored peak_memory --nocapture`
+/// `FWAV_MEM_WAYPOINTS=500 FWAV_MEM_HEADING=1 cargo test --release --test it bounded_work::peak_memory -- --ignored --nocapture`
 #[test]
 #[ignore = "measurement; run with --release, one case per process"]
 fn peak_memory() {

@@ -4,7 +4,7 @@
 //! server publishes for that field.
 //!
 //! A change of a default is a contract change: regenerate the table with
-//! `FWAV_BLESS_DEFAULTS=1 cargo test --test contract_defaults`, and record
+//! `FWAV_BLESS_DEFAULTS=1 cargo test --test it contract_defaults::`, and record
 //! the change and its reason in `proto/CHANGES.md`.
 
 use crate::util;

@@ -274,7 +274,7 @@ fn dockerfile_runtime_runs_only_the_built_binary_as_non_root() {
     // ... by default the build-output stage is the builder; with
     // FWAV_BUILD=prebuilt it is a context holding the same /out layout, made
     // by deploy/container/build-image.sh with the builder's export commands
-    // (what .ci/run builds and tests/container.rs runs) ...
+    // (what .ci/run builds and tests/it/container.rs runs) ...
     assert_eq!(df.global_args["FWAV_BUILD"], "builder");
     let output = df.stage("build-output");
     assert_eq!(

@@ -1,5 +1,5 @@
-//! Readers for the deployment files, shared by `tests/deploy_files.rs` and
-//! `tests/deploy_integration.rs`: a small Dockerfile parser, YAML loading,
+//! Readers for the deployment files, shared by `tests/it/deploy_files.rs` and
+//! `tests/it/deploy_integration.rs`: a small Dockerfile parser, YAML loading,
 //! the environment variable names and subcommands the built `fwav` binary
 //! documents in its `--help`, and a few parsers (ports, durations).
 

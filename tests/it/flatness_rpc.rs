@@ -129,7 +129,7 @@ async fn bad_requests_name_the_field() {
     refused(&mut c, request(line_pb(10.0), f64::NAN), "sampling.rate_hz").await;
 
     // 10 s at 1 MHz = 10^7 + 1 samples > the unary limit (about 10^4;
-    // StreamFlatness: 10^5, tests/streaming.rs)
+    // StreamFlatness: 10^5, tests/it/streaming.rs)
     let msg = refused(&mut c, request(line_pb(10.0), 1e6), "sampling.rate_hz").await;
     assert!(
         msg.contains("10000001") && msg.contains("max_unary_response_bytes"),
@@ -197,7 +197,8 @@ async fn the_published_limits_are_the_enforced_ones() {
 /// the largest unary answer fits in one message of the published size.
 #[test]
 fn default_sample_limits_fit_their_messages() {
-    use fwav::api::flatness::{Answer, max_samples, sample_max_bytes};
+    use fwav::api::Answer;
+    use fwav::api::flatness::{max_samples, sample_max_bytes};
     let l = fwav::api::ServerLimits::default();
     assert_eq!(l.max_unary_response_bytes, 4 << 20);
     let (unary, name) = max_samples(&l, Answer::Unary);
@@ -224,8 +225,7 @@ async fn answers_never_exceed_the_unary_limit() {
     let t = util::spawn_server_with(config.clone()).await;
     // tonic's stock client: 4 MiB decoding limit
     let mut c = t.flatness().await;
-    let (limit, name) =
-        fwav::api::flatness::max_samples(&config.limits, fwav::api::flatness::Answer::Unary);
+    let (limit, name) = fwav::api::flatness::max_samples(&config.limits, fwav::api::Answer::Unary);
     assert_eq!(name, "max_unary_response_bytes");
     // `limit` samples at 1 Hz: t = 0..=limit-1 s, answered and within 4 MiB
     let ans = c

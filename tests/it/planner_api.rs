@@ -4,9 +4,9 @@
 use crate::planner_check;
 use crate::util;
 
+use fwav::api::convert::planning::{request_from_pb, v3};
 use fwav::api::pb;
 use fwav::api::pb::boundary_state::Velocity;
-use fwav::api::planning::{request_from_pb, v3};
 use fwav::server::ServerConfig;
 
 fn example(name: &str) -> pb::PlanTrajectoryRequest {

@@ -3,7 +3,7 @@
 //! the authors' stored solutions in ../shared/data/trajectories/.
 //!
 //! Test report, before -> after the working-set QP and the undamped
-//! fixed-point SCP (`cargo test --test planner_cases -- --nocapture`):
+//! fixed-point SCP (`cargo test --test it planner_cases:: -- --nocapture`):
 //!
 //! | case | cost before | iterations before | cost after | iterations after |
 //! |---|---|---|---|---|
@@ -300,7 +300,7 @@ fn example(name: &str) -> PlanRequest {
     let p = util::root().join("examples").join(format!("{name}.json"));
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     let pb: fwav::api::pb::PlanTrajectoryRequest = serde_json::from_str(&text).unwrap();
-    fwav::api::planning::request_from_pb(&pb).unwrap()
+    fwav::api::convert::planning::request_from_pb(&pb).unwrap()
 }
 
 /// `plan` (the stall rule: stop after 3 certified iterations without

@@ -1078,7 +1078,7 @@ async fn server_shutdown_ends_sessions_with_a_reason_and_unavailable() {
     s.send(In::State(state(1, 0.0, 0))).await;
     s.command().await;
     server.server.shutdown_signal().trigger();
-    // The final command (HOLDING by default; tests/stream.rs checks it).
+    // The final command (HOLDING by default; tests/it/stream.rs checks it).
     let last = s.command().await;
     assert_eq!(last.mode(), pb::ControlMode::Holding);
     assert_eq!(last.trigger(), pb::CommandTrigger::Shutdown);

@@ -23,7 +23,7 @@
 //! after the trajectory. Entry velocities are the logged velocities at
 //! tracking start (first sample after t = 3 s) of the real flights.
 //!
-//! Figures when this was written (`cargo test --test track_control_planned
+//! Figures when this was written (`cargo test --test it track_control_planned::
 //! -- --nocapture`; RMS 3-D over the trajectory, m: session report /
 //! independent; the in-process figure equals the independent one):
 //!
@@ -199,7 +199,7 @@ async fn fly(
         // generous: debug builds on a shared machine
         watchdog_timeout_s: Some(10.0),
         command_validity_s: Some(0.1),
-        gains: Some(fwav::api::control::gains_to_pb(
+        gains: Some(fwav::api::convert::gains_to_pb(
             &cfg.gains,
             fwav::control::GainPreset::Paper,
         )),

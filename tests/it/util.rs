@@ -153,18 +153,18 @@ pub fn random_walk(n: usize, heading: bool) -> pb::PlanTrajectoryRequest {
         p[1] += 0.3 * th.sin();
         p[2] += dz;
         waypoints.push(pb::Waypoint {
-            position_m: Some(fwav::api::planning::v3(p[0], p[1], p[2])),
+            position_m: Some(fwav::api::convert::planning::v3(p[0], p[1], p[2])),
             time_s: None,
         });
     }
     let th = 2.0 * std::f64::consts::PI * r();
     pb::PlanTrajectoryRequest {
         start: Some(pb::BoundaryState {
-            position_m: Some(fwav::api::planning::v3(0.0, 0.0, 0.0)),
+            position_m: Some(fwav::api::convert::planning::v3(0.0, 0.0, 0.0)),
             ..Default::default()
         }),
         goal: Some(pb::BoundaryState {
-            position_m: Some(fwav::api::planning::v3(
+            position_m: Some(fwav::api::convert::planning::v3(
                 p[0] + 0.3 * th.cos(),
                 p[1] + 0.3 * th.sin(),
                 p[2],

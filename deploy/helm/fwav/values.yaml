@@ -1,6 +1,6 @@
 # Default values for the fwav chart. deploy/k8s/ holds the same objects as
 # plain manifests (what `helm template fwav deploy/helm/fwav` renders, minus
-# Helm's bookkeeping labels); tests/deploy_files.rs checks they agree.
+# Helm's bookkeeping labels); tests/it/deploy_files.rs checks they agree.
 
 # Ignored when autoscaling.enabled is true (the HPA owns the replica count).
 replicaCount: 2
