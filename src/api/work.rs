@@ -22,8 +22,9 @@
 //! [`crate::budget::CancelOnDrop`] guard: a client that goes away drops the
 //! handler's future, which cancels the work; an expired deadline answers at
 //! once and the work stops at its next budget check. The slot is released
-//! when the work itself returns (the core stops within milliseconds, see
-//! BENCHMARKS.md), not when the answer is sent.
+//! when the work itself returns (the core stops at its next budget check:
+//! up to 57-198 ms on the largest accepted plans, BENCHMARKS.md "Bounded
+//! work"), not when the answer is sent.
 //!
 //! ```
 //! use std::time::Duration;

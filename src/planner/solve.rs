@@ -109,9 +109,11 @@ pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
 /// convex iteration, every working-set round of each QP, every few steps of
 /// the dual active-set solver, between the separating-plane searches of
 /// each (obstacle, segment) and inside clarabel (its `time_limit` is set
-/// from [`Budget::remaining`]), so an interrupted plan stops within a few
-/// milliseconds (measured: BENCHMARKS.md, "Bounded work") and frees its
-/// memory as it returns.
+/// from [`Budget::remaining`]), so an interrupted plan stops at its next
+/// check and frees its memory as it returns. How soon that is grows with the
+/// plan: under a millisecond to tens of milliseconds on smaller plans,
+/// 57-198 ms on the largest the server accepts (release build;
+/// BENCHMARKS.md, "Bounded work").
 ///
 /// ```
 /// use std::time::Instant;
