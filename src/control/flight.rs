@@ -272,6 +272,10 @@ pub struct FlightReport {
     pub velocity_at_tracking_start: Vector3<f64>,
     /// Simulated time, s.
     pub simulated_s: f64,
+    /// Simulation times, s, of the first and last samples in `stats` (the
+    /// window the statistics cover: tracking, without stabilisation and
+    /// hold); `None` when no sample was tracked.
+    pub tracked_window_s: Option<(f64, f64)>,
 }
 
 /// Largest position error, m, before the flight counts as diverged.
@@ -547,5 +551,6 @@ pub fn closed_loop_budgeted(
         diverged,
         velocity_at_tracking_start: v_start,
         simulated_s: sim.time_s(),
+        tracked_window_s: acc.time_span(),
     })
 }

@@ -41,8 +41,8 @@ pub mod flight_log;
 mod recorded;
 
 pub use recorded::{
-    CHECK_EVERY_SAMPLES, EvaluationOptions, Origin, RecordedSample, TimeZero, accumulate_recorded,
-    evaluate_recorded, evaluate_recorded_budgeted, select_window,
+    CHECK_EVERY_SAMPLES, EvaluationOptions, Origin, Placement, RecordedSample, TimeZero,
+    accumulate_recorded, evaluate_recorded, evaluate_recorded_budgeted, placement, select_window,
 };
 
 use nalgebra::Vector3;
@@ -248,6 +248,12 @@ impl TrackingAccumulator {
 
     fn own_duration(&self) -> f64 {
         self.first_time.map_or(0.0, |t0| self.last_time - t0)
+    }
+
+    /// Times (s, as pushed) of the first and last accumulated samples of
+    /// this accumulator (not of merged ones); `None` when empty.
+    pub fn time_span(&self) -> Option<(f64, f64)> {
+        self.first_time.map(|t0| (t0, self.last_time))
     }
 
     /// Number of accumulated samples.

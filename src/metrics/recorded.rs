@@ -225,6 +225,59 @@ pub fn evaluate_recorded_budgeted(
     accumulate_recorded_budgeted(trajectory, samples, options, budget).map(|a| a.report())
 }
 
+/// Where the reference lies against a recording under some options: the
+/// window, reference time zero and the translation (the rules of the module
+/// docs), as [`evaluate_recorded`] uses them; for plots of the evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Index of the first window sample.
+    pub first: usize,
+    /// Index of the last window sample (included).
+    pub last: usize,
+    /// Recording time of reference time zero, s.
+    pub time_zero_s: f64,
+    /// Translation of the trajectory, m.
+    pub offset: Vector3<f64>,
+}
+
+impl Placement {
+    /// The desired position, m, at recording time `time_s`:
+    /// `offset + sigma(time_s - time_zero_s)`.
+    pub fn desired(&self, trajectory: &Trajectory, time_s: f64) -> Vector3<f64> {
+        self.offset + trajectory.position(time_s - self.time_zero_s)
+    }
+}
+
+/// The [`Placement`] of `trajectory` against `samples` under `options`
+/// (errors as [`evaluate_recorded`]).
+pub fn placement(
+    trajectory: &Trajectory,
+    samples: &[RecordedSample],
+    options: &EvaluationOptions,
+) -> Result<Placement, InvalidInput> {
+    let (first, last) = select_window(samples, options.start_s, options.end_s)?;
+    let time_zero_s = match (options.time_zero, options.start_s) {
+        (TimeZero::WindowBound, Some(f)) => f,
+        _ => samples[first].time_s,
+    };
+    let offset = match options.origin {
+        Origin::FirstSample => samples[first].position - trajectory.position(0.0),
+        Origin::Absolute => Vector3::zeros(),
+        Origin::Fixed(o) => {
+            if !o.iter().all(|v| v.is_finite()) {
+                return Err(InvalidInput::new("origin_m", "must be finite"));
+            }
+            o
+        }
+    };
+    Ok(Placement {
+        first,
+        last,
+        time_zero_s,
+        offset,
+    })
+}
+
 fn accumulate_recorded_budgeted(
     trajectory: &Trajectory,
     samples: &[RecordedSample],
@@ -232,22 +285,13 @@ fn accumulate_recorded_budgeted(
     budget: &Budget,
 ) -> Result<TrackingAccumulator, WorkError> {
     budget.check()?;
-    let (first, last) = select_window(samples, options.start_s, options.end_s)?;
+    let Placement {
+        first,
+        last,
+        time_zero_s: t0,
+        offset,
+    } = placement(trajectory, samples, options)?;
     let window = &samples[first..=last];
-    let t0 = match (options.time_zero, options.start_s) {
-        (TimeZero::WindowBound, Some(f)) => f,
-        _ => window[0].time_s,
-    };
-    let offset = match options.origin {
-        Origin::FirstSample => window[0].position - trajectory.position(0.0),
-        Origin::Absolute => Vector3::zeros(),
-        Origin::Fixed(o) => {
-            if !o.iter().all(|v| v.is_finite()) {
-                return Err(InvalidInput::new("origin_m", "must be finite").into());
-            }
-            o
-        }
-    };
     let mut acc = TrackingAccumulator::new();
     let mut prev_time = f64::NAN;
     for (i, s) in window.iter().enumerate() {
