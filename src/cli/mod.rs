@@ -15,6 +15,7 @@ pub mod evaluate;
 pub mod flatness;
 pub mod load;
 pub mod plan;
+pub mod plot;
 pub mod quickstart;
 pub mod serve;
 pub mod simulate;
@@ -394,6 +395,14 @@ pub fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
 
 /// Writes text to a file, naming it in errors.
 pub fn write_file(path: &Path, contents: &str) -> Result<(), CliError> {
+    std::fs::write(path, contents).map_err(|source| CliError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// Writes bytes to a file, naming it in errors.
+pub fn write_file_bytes(path: &Path, contents: &[u8]) -> Result<(), CliError> {
     std::fs::write(path, contents).map_err(|source| CliError::Io {
         path: path.to_owned(),
         source,
