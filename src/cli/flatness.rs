@@ -2,13 +2,12 @@
 //!
 //! Prints the per-sample states and inputs (proto3 JSON
 //! `EvaluateFlatnessResponse`, or CSV with the feasibility summary on
-//! stderr) and optionally plots the inputs against their limits (SVG).
+//! stderr) and optionally plots the inputs against their limits (SVG or
+//! PNG, see [`super::plot`]).
 
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
-
-use super::CliError;
+use super::{CliError, plot};
 use crate::api::flatness::response_to_pb;
 use crate::flatness::{self, FlatnessEvaluation, FlatnessOptions, Sampling};
 use crate::vehicle::VehicleParams;
@@ -38,7 +37,8 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
-    /// Draw the inputs against their limits to this SVG file.
+    /// Draw the inputs against their limits to this file: SVG, or PNG when
+    /// it ends in `.png`.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Vehicle parameters (TOML in the format of `config/vehicle.toml`);
@@ -67,6 +67,9 @@ fn read_vehicle(path: &Path) -> Result<VehicleParams, CliError> {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
+    if let Some(path) = &args.plot {
+        plot::format_for("--plot", path)?;
+    }
     let traj = super::read_trajectory(&args.trajectory)?;
     let vehicle = match &args.vehicle {
         Some(p) => read_vehicle(p)?,
@@ -92,7 +95,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let eval = flatness::evaluate(&traj, &sampling, &vehicle, &opts)?;
     if let Some(path) = &args.plot {
-        plot(&eval, &vehicle, path)?;
+        let title = plot::Title {
+            command: "fwav flatness".into(),
+            subject: plot::input_label(&args.trajectory),
+            conditions: vec![
+                match &args.vehicle {
+                    Some(v) => format!("vehicle {}", plot::input_label(v)),
+                    None => "default vehicle".into(),
+                },
+                format!("{} Hz", args.rate),
+                if eval.feasibility.feasible {
+                    "feasible".into()
+                } else {
+                    format!(
+                        "INFEASIBLE ({} intervals)",
+                        eval.feasibility.intervals.len()
+                    )
+                },
+            ],
+            seed: None,
+        };
+        plot(&eval, &vehicle, path, &title)?;
     }
     match args.format {
         Format::Json => super::print_json(&response_to_pb(&eval)),
@@ -206,12 +229,21 @@ pub fn write_csv<W: std::io::Write>(e: &FlatnessEvaluation, w: W) -> Result<(), 
 }
 
 /// Draws flapping frequency, rudder, elevator and heading rate against
-/// time, with the actuator limits as dashed lines, to an SVG file.
-pub fn plot(e: &FlatnessEvaluation, p: &VehicleParams, path: &Path) -> Result<(), CliError> {
-    let perr = |e: &dyn std::fmt::Display| CliError::Other(format!("plot {}: {e}", path.display()));
+/// time, with the actuator limits as dashed lines, to `path` (SVG, or PNG
+/// when it ends in `.png`); `title` heads the figure.
+pub fn plot(
+    e: &FlatnessEvaluation,
+    p: &VehicleParams,
+    path: &Path,
+    title: &plot::Title,
+) -> Result<(), CliError> {
     if e.samples.is_empty() {
         return Err(CliError::Other("nothing to plot".into()));
     }
+    plot::write("--plot", path, title, |area| draw(area, e, p))
+}
+
+fn draw(area: &plot::Area<'_>, e: &FlatnessEvaluation, p: &VehicleParams) -> plot::DrawResult {
     let t0 = e.samples[0].flat.time;
     let t1 = e
         .samples
@@ -219,71 +251,51 @@ pub fn plot(e: &FlatnessEvaluation, p: &VehicleParams, path: &Path) -> Result<()
         .map(|s| s.flat.time)
         .unwrap_or(t0)
         .max(t0 + 1e-9);
-    let root = SVGBackend::new(path, (1000, 1100)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| perr(&x))?;
-    let panels = root.split_evenly((4, 1));
+    let panels = area.split_evenly((2, 2));
     type Getter = fn(&flatness::FlatnessSample) -> f64;
-    type Row = (&'static str, Getter, Option<(f64, f64)>);
+    type Row = (&'static str, &'static str, Getter, Option<(f64, f64)>);
     let rows: [Row; 4] = [
         (
-            "flapping frequency (Hz)",
+            "flapping frequency",
+            "Hz",
             |s| s.flap_frequency_hz,
             Some((p.flap_frequency_min_hz, p.flap_frequency_max_hz)),
         ),
         (
-            "rudder (rad)",
+            "rudder",
+            "rad",
             |s| s.rudder_rad,
             Some((-p.rudder_max_rad, p.rudder_max_rad)),
         ),
         (
-            "elevator (rad)",
+            "elevator",
+            "rad",
             |s| s.elevator_rad,
             Some((-p.elevator_max_rad, p.elevator_max_rad)),
         ),
-        ("heading rate (rad/s)", |s| s.heading_rate_rad_per_s, None),
+        ("heading rate", "rad/s", |s| s.heading_rate_rad_per_s, None),
     ];
-    for (area, (title, get, limits)) in panels.iter().zip(rows) {
+    for (area, (name, unit, get, limits)) in panels.iter().zip(rows) {
         let vals: Vec<(f64, f64)> = e.samples.iter().map(|s| (s.flat.time, get(s))).collect();
-        let (mut lo, mut hi) = vals
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(_, y)| {
-                (a.min(y), b.max(y))
-            });
+        let y = plot::padded(plot::bounds(
+            vals.iter()
+                .map(|v| v.1)
+                .chain(limits.into_iter().flat_map(|(l, h)| [l, h])),
+            1e-9,
+        ));
+        let caption = match limits {
+            Some(_) => format!("{name} against its limits (dashed)"),
+            None => name.to_string(),
+        };
+        let area = plot::captioned(area, &caption)?;
+        let t = t0..t1;
+        let mut chart = plot::chart(&area, t.clone(), y, "t, s", unit)?;
+        plot::line(&mut chart, vals, plot::REFERENCE, name)?;
         if let Some((l, h)) = limits {
-            lo = lo.min(l);
-            hi = hi.max(h);
+            plot::limit(&mut chart, &t, h, "limit")?;
+            plot::limit(&mut chart, &t, l, "")?;
         }
-        // clip absurd excursions (e.g. near a singularity) to keep the plot readable
-        let span = (hi - lo).max(1e-9);
-        let (lo, hi) = (lo - 0.05 * span, hi + 0.05 * span);
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, ("sans-serif", 18))
-            .margin(8)
-            .x_label_area_size(28)
-            .y_label_area_size(60)
-            .build_cartesian_2d(t0..t1, lo..hi)
-            .map_err(|x| perr(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .draw()
-            .map_err(|x| perr(&x))?;
-        chart
-            .draw_series(LineSeries::new(vals, BLUE.stroke_width(2)))
-            .map_err(|x| perr(&x))?;
-        if let Some((l, h)) = limits {
-            for y in [l, h] {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        vec![(t0, y), (t1, y)],
-                        6,
-                        4,
-                        RED.stroke_width(1),
-                    ))
-                    .map_err(|x| perr(&x))?;
-            }
-        }
+        plot::legend(&mut chart)?;
     }
-    root.present().map_err(|x| perr(&x))?;
     Ok(())
 }

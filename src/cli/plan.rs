@@ -1,18 +1,19 @@
 //! `fwav plan`: plan a trajectory offline from a PlanTrajectoryRequest.
 //!
 //! Reads the request in proto3 JSON, prints the PlanTrajectoryResponse in
-//! proto3 JSON; `--plot plan.svg` draws top and side views with obstacles
-//! and waypoints, and speed and heading rate against time with the limits.
+//! proto3 JSON; `--plot plan.svg` (or `.png`) draws top and side views to
+//! scale with obstacles, waypoints, start and goal, and speed and heading
+//! rate against time with the limits (see [`super::plot`]).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use nalgebra::Vector3;
 use plotters::prelude::*;
 
-use super::CliError;
+use super::{CliError, plot};
 use crate::api::{ServerLimits, pb, planning};
+use crate::planner::PlanRequest;
 use crate::planner::geometry::Body;
-use crate::planner::{PlanRequest, Shape};
 use crate::trajectory::Trajectory;
 
 /// Arguments of `fwav plan`.
@@ -21,13 +22,18 @@ pub struct Args {
     /// PlanTrajectoryRequest in proto3 JSON; `-` reads standard input.
     #[arg(long)]
     pub request: PathBuf,
-    /// Draw the plan to this SVG file.
+    /// Draw the plan (top and side views to scale with obstacles, speed and
+    /// heading rate with limits) to this file: SVG, or PNG when it ends in
+    /// `.png`.
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
+    if let Some(path) = &args.plot {
+        plot::format_for("--plot", path)?;
+    }
     let text = super::read_input(&args.request)?;
     let req: pb::PlanTrajectoryRequest =
         serde_json::from_str(&text).map_err(|source| CliError::Json {
@@ -52,8 +58,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .as_ref()
             .map(crate::api::convert::trajectory_from_pb)
             .transpose()?;
-        draw(path, &core, traj.as_ref())
-            .map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
+        let title = plot::Title {
+            command: "fwav plan".into(),
+            subject: plot::input_label(&args.request),
+            conditions: vec![
+                format!("status {}", resp.status().as_str_name()),
+                format!(
+                    "{} obstacles, {} waypoints",
+                    core.obstacles.len(),
+                    core.waypoints.len()
+                ),
+            ],
+            seed: None,
+        };
+        plot::write("--plot", path, &title, |area| {
+            draw(area, &core, traj.as_ref())
+        })?;
     }
     Ok(())
 }
@@ -88,12 +108,10 @@ fn outline(body: &Body, i: usize, j: usize, clip: f64) -> Vec<(f64, f64)> {
 /// (time s, position m, velocity m/s, acceleration m/s^2).
 type Sample = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
 
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
-
-fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult {
-    let root = SVGBackend::new(path, (1200, 900)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let panels = root.split_evenly((2, 2));
+/// Top and side views to scale (obstacles, waypoints, start and end), speed
+/// and heading rate against time with the limits.
+fn draw(area: &plot::Area<'_>, req: &PlanRequest, traj: Option<&Trajectory>) -> plot::DrawResult {
+    let panels = area.split_evenly((2, 2));
     let samples: Vec<Sample> = traj.map_or(Vec::new(), |t| {
         (0..=2000)
             .map(|q| {
@@ -107,54 +125,51 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
     pts.push(req.start.position);
     pts.push(req.goal.position);
     pts.extend(req.waypoints.iter().map(|w| w.position));
-    let mut lo = pts[0];
-    let mut hi = pts[0];
-    for p in &pts {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    let pad = 0.15 * (hi - lo).amax().max(0.5);
-    lo -= Vector3::repeat(pad);
-    hi += Vector3::repeat(pad);
-    let clip = 1e3 * (hi - lo).amax().max(1.0) + lo.amax().abs() + hi.amax().abs();
     let bodies: Vec<Body> = req
         .obstacles
         .iter()
         .map(|o| Body::new(o.shape.clone()))
         .collect();
-    for (panel, (i, j, title)) in panels
-        .iter()
-        .zip([(0, 1, "top view (x, y)"), (0, 2, "side view (x, z)")])
-    {
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(40)
-            .build_cartesian_2d(lo[i]..hi[i], lo[j]..hi[j])?;
-        chart
-            .configure_mesh()
-            .x_desc(["x, m", "y, m", "z, m"][i])
-            .y_desc(["x, m", "y, m", "z, m"][j])
-            .draw()?;
-        for (b, o) in bodies.iter().zip(&req.obstacles) {
-            let poly = outline(b, i, j, clip);
-            let _: &Shape = &o.shape;
-            chart.draw_series(std::iter::once(Polygon::new(
-                poly,
-                RGBColor(220, 80, 80).mix(0.3),
-            )))?;
+    for (panel, (i, j, title)) in panels.iter().zip([
+        (0, 1, "top view (x, y), to scale"),
+        (0, 2, "side view (x, z), to scale"),
+    ]) {
+        let panel = plot::captioned(panel, title)?;
+        let names = ["x, m", "y, m", "z, m"];
+        let mut chart =
+            plot::chart_to_scale(&panel, pts.iter().map(|p| (p[i], p[j])), names[i], names[j])?;
+        let (xr, yr) = (chart.x_range(), chart.y_range());
+        let lo = Vector3::new(xr.start, yr.start, 0.0).abs().amax();
+        let hi = Vector3::new(xr.end, yr.end, 0.0).abs().amax();
+        let clip = 10.0 * (lo + hi + 1.0);
+        for (n, b) in bodies.iter().enumerate() {
+            let poly = plot::clip_polygon(&outline(b, i, j, clip), &xr, &yr);
+            if poly.len() < 3 {
+                continue;
+            }
+            let style = plot::OBSTACLE.mix(0.35).filled();
+            let s = chart.draw_series(std::iter::once(Polygon::new(poly, style)))?;
+            if n == 0 {
+                s.label("obstacle")
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], style));
+            }
         }
-        chart.draw_series(LineSeries::new(
-            samples.iter().map(|s| (s.1[i], s.1[j])),
-            BLUE.stroke_width(2),
-        ))?;
-        let marks: Vec<(f64, f64)> = std::iter::once(req.start.position)
-            .chain(req.waypoints.iter().map(|w| w.position))
-            .chain(std::iter::once(req.goal.position))
-            .map(|p| (p[i], p[j]))
+        let path: Vec<(f64, f64)> = samples.iter().map(|s| (s.1[i], s.1[j])).collect();
+        plot::line(&mut chart, path.iter().copied(), plot::REFERENCE, "plan")?;
+        let marks: Vec<(f64, f64)> = req
+            .waypoints
+            .iter()
+            .map(|w| (w.position[i], w.position[j]))
             .collect();
-        chart.draw_series(marks.iter().map(|&p| Circle::new(p, 4, BLACK.filled())))?;
+        if !marks.is_empty() {
+            chart
+                .draw_series(marks.iter().map(|&p| Circle::new(p, 4, BLACK.filled())))?
+                .label("waypoint")
+                .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.filled()));
+        }
+        let (s, g) = (req.start.position, req.goal.position);
+        plot::start_end(&mut chart, (s[i], s[j]), (g[i], g[j]), true)?;
+        plot::legend(&mut chart)?;
     }
     let tmax = traj.map_or(1.0, Trajectory::duration);
     let thr = req.limits.heading_rate_min_speed;
@@ -168,31 +183,18 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
         .chain(req.limits.max_vertical_speed)
         .fold(0.1_f64, f64::max)
         * 1.1;
-    let mut chart = ChartBuilder::on(&panels[2])
-        .caption(
-            "speed (horizontal blue, vertical green; limits dashed)",
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.0..tmax, 0.0..ymax)?;
-    chart.configure_mesh().x_desc("t, s").y_desc("m/s").draw()?;
-    chart.draw_series(LineSeries::new(vh, BLUE.stroke_width(2)))?;
-    chart.draw_series(LineSeries::new(vv, GREEN.stroke_width(2)))?;
-    for (lim, c) in [
-        (req.limits.max_horizontal_speed, BLUE),
-        (req.limits.max_vertical_speed, GREEN),
-    ] {
-        if let Some(l) = lim {
-            chart.draw_series(DashedLineSeries::new(
-                vec![(0.0, l), (tmax, l)],
-                6,
-                4,
-                c.stroke_width(1),
-            ))?;
-        }
+    let panel = plot::captioned(&panels[2], "speed against time (limits dashed)")?;
+    let t = 0.0..tmax;
+    let mut chart = plot::chart(&panel, t.clone(), 0.0..ymax, "t, s", "m/s")?;
+    plot::line(&mut chart, vh, plot::REFERENCE, "horizontal")?;
+    plot::line(&mut chart, vv, plot::SECOND, "vertical |v_z|")?;
+    if let Some(l) = req.limits.max_horizontal_speed {
+        plot::limit(&mut chart, &t, l, "horizontal limit")?;
     }
+    if let Some(l) = req.limits.max_vertical_speed {
+        plot::limit(&mut chart, &t, l, "vertical limit")?;
+    }
+    plot::legend(&mut chart)?;
     let psi: Vec<(f64, f64)> = samples
         .iter()
         .filter_map(|s| {
@@ -206,31 +208,22 @@ fn draw(path: &Path, req: &PlanRequest, traj: Option<&Trajectory>) -> DrawResult
         .chain(req.limits.max_heading_rate)
         .fold(0.1_f64, f64::max)
         * 1.1;
-    let mut chart = ChartBuilder::on(&panels[3])
-        .caption(
-            "heading rate (where horizontal speed > threshold)",
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.0..tmax, -pmax..pmax)?;
+    let panel = plot::captioned(
+        &panels[3],
+        &format!("heading rate where horizontal speed > {thr} m/s"),
+    )?;
+    let mut chart = plot::chart(&panel, t.clone(), -pmax..pmax, "t, s", "rad/s")?;
     chart
-        .configure_mesh()
-        .x_desc("t, s")
-        .y_desc("rad/s")
-        .draw()?;
-    chart.draw_series(psi.iter().map(|&p| Circle::new(p, 1, RED.filled())))?;
+        .draw_series(
+            psi.iter()
+                .map(|&p| Circle::new(p, 1, plot::REFERENCE.filled())),
+        )?
+        .label("heading rate")
+        .legend(|(x, y)| Circle::new((x + 10, y), 3, plot::REFERENCE.filled()));
     if let Some(l) = req.limits.max_heading_rate {
-        for v in [l, -l] {
-            chart.draw_series(DashedLineSeries::new(
-                vec![(0.0, v), (tmax, v)],
-                6,
-                4,
-                BLACK.stroke_width(1),
-            ))?;
-        }
+        plot::limit(&mut chart, &t, l, "limit")?;
+        plot::limit(&mut chart, &t, -l, "")?;
     }
-    root.present()?;
+    plot::legend(&mut chart)?;
     Ok(())
 }

@@ -2,13 +2,12 @@
 //! the same code as the SimulateFlight RPC). Prints the
 //! `SimulateFlightResponse` report as proto3 JSON; `--plot` draws the
 //! reference against the flown path (top view, altitude) and the errors over
-//! time to an SVG file.
+//! time, with the evaluated (tracking) window shaded, to an SVG or PNG file
+//! (see [`super::plot`]).
 
 use std::path::PathBuf;
 
-use plotters::prelude::*;
-
-use super::CliError;
+use super::{CliError, plot};
 use crate::api::{ServiceContext, pb, simulation};
 use crate::control::flight::{FlightReport, closed_loop};
 
@@ -20,7 +19,9 @@ pub struct Args {
     /// input.
     #[arg(long)]
     pub trajectory: PathBuf,
-    /// Draw reference against flown path to this SVG file.
+    /// Draw reference against flown path (top view to scale, altitude) and
+    /// the error over time, the evaluated window shaded, to this file: SVG,
+    /// or PNG when it ends in `.png`.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Gain preset: paper or flown.
@@ -141,12 +142,28 @@ pub fn request(args: &Args) -> Result<pb::SimulateFlightRequest, CliError> {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
+    if let Some(path) = &args.plot {
+        plot::format_for("--plot", path)?;
+    }
     let req = request(&args)?;
     let ctx = ServiceContext::default();
     let cfg = simulation::flight_from_pb(&req, &ctx)?;
     let report = closed_loop(&cfg)?;
     if let Some(path) = &args.plot {
-        plot(path, &report).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
+        let mut conditions = vec![
+            plot::disturbance_label(&cfg.disturbances),
+            format!("gains {}", args.gains),
+        ];
+        if let Some(why) = &report.diverged {
+            conditions.push(format!("DIVERGED: {why}"));
+        }
+        let title = plot::Title {
+            command: "fwav simulate".into(),
+            subject: plot::input_label(&args.trajectory),
+            conditions,
+            seed: Some(args.seed),
+        };
+        plot::write("--plot", path, &title, |area| draw(area, &report))?;
     }
     let mut resp = simulation::response_to_pb(&report);
     if args.trace_rate <= 0.0 {
@@ -155,91 +172,84 @@ pub fn run(args: Args) -> Result<(), CliError> {
     super::print_json(&resp)
 }
 
-type PlotResult = Result<(), Box<dyn std::error::Error>>;
-
-/// Reference vs flown path (top view and altitude) and the error norm over time.
-fn plot(path: &std::path::Path, r: &FlightReport) -> PlotResult {
+/// Reference against flown path (top view to scale, altitude over time)
+/// and the position error over time, with the evaluated (tracking) window
+/// shaded on the time axes.
+fn draw(area: &plot::Area<'_>, r: &FlightReport) -> plot::DrawResult {
     let tr = &r.trace;
     if tr.is_empty() {
         return Err("no trace samples".into());
     }
-    let root = SVGBackend::new(path, (1200, 900)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(520);
-    let (left, right) = top.split_horizontally(600);
-    let bounds = |f: &dyn Fn(&crate::control::flight::TraceSample) -> (f64, f64)| {
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        for s in tr {
-            let (a, b) = f(s);
-            lo = lo.min(a.min(b));
-            hi = hi.max(a.max(b));
-        }
-        let pad = ((hi - lo) * 0.05).max(0.05);
-        (lo - pad, hi + pad)
-    };
-    let (x0, x1) = bounds(&|s| (s.position.x, s.reference.x));
-    let (y0, y1) = bounds(&|s| (s.position.y, s.reference.y));
-    let mut c = ChartBuilder::on(&left)
-        .caption("top view (x, y), m", ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    c.configure_mesh().draw()?;
-    c.draw_series(LineSeries::new(
-        tr.iter().map(|s| (s.reference.x, s.reference.y)),
-        &BLUE,
-    ))?
-    .label("reference")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-    c.draw_series(LineSeries::new(
-        tr.iter().map(|s| (s.position.x, s.position.y)),
-        &RED,
-    ))?
-    .label("flown")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
-    c.configure_series_labels().border_style(BLACK).draw()?;
-    let t_end = tr.last().map(|s| s.time_s).unwrap_or(1.0).max(1e-3);
-    let (z0, z1) = bounds(&|s| (s.position.z, s.reference.z));
-    let mut c = ChartBuilder::on(&right)
-        .caption("altitude z, m, over time, s", ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.0..t_end, z0..z1)?;
-    c.configure_mesh().draw()?;
-    c.draw_series(LineSeries::new(
+    let (top, bottom) = area.split_vertically(area.dim_in_pixel().1 * 3 / 5);
+    let (left, right) = top.split_horizontally(area.dim_in_pixel().0 / 2);
+    let window = r.tracked_window_s;
+    let reference: Vec<(f64, f64)> = tr.iter().map(|s| (s.reference.x, s.reference.y)).collect();
+    let flown: Vec<(f64, f64)> = tr.iter().map(|s| (s.position.x, s.position.y)).collect();
+
+    let left = plot::captioned(&left, "top view, to scale")?;
+    let mut c = plot::chart_to_scale(
+        &left,
+        reference.iter().chain(&flown).copied(),
+        "x, m",
+        "y, m",
+    )?;
+    plot::line(
+        &mut c,
+        reference.iter().copied(),
+        plot::REFERENCE,
+        "reference",
+    )?;
+    plot::line(&mut c, flown.iter().copied(), plot::FLOWN, "flown")?;
+    plot::path_ends(&mut c, &reference, false)?;
+    plot::path_ends(&mut c, &flown, true)?;
+    plot::legend(&mut c)?;
+
+    let t = plot::padded(plot::bounds(tr.iter().map(|s| s.time_s), 1e-3));
+    let right = plot::captioned(&right, "altitude over time")?;
+    let z = plot::padded(plot::bounds(
+        tr.iter().flat_map(|s| [s.position.z, s.reference.z]),
+        0.05,
+    ));
+    let mut c = plot::chart(&right, t.clone(), z, "time, s", "z, m")?;
+    plot::shade_window(&mut c, window)?;
+    plot::line(
+        &mut c,
         tr.iter().map(|s| (s.time_s, s.reference.z)),
-        &BLUE,
-    ))?;
-    c.draw_series(LineSeries::new(
+        plot::REFERENCE,
+        "reference",
+    )?;
+    plot::line(
+        &mut c,
         tr.iter().map(|s| (s.time_s, s.position.z)),
-        &RED,
-    ))?;
-    let emax = tr
+        plot::FLOWN,
+        "flown",
+    )?;
+    plot::legend(&mut c)?;
+
+    let bottom = plot::captioned(
+        &bottom,
+        &format!(
+            "position error over time; over the evaluated window: RMS {:.3} m, max {:.3} m \
+             ({} samples)",
+            r.stats.position.rms, r.stats.position.max, r.stats.sample_count
+        ),
+    )?;
+    let norm: Vec<(f64, f64)> = tr
         .iter()
-        .map(|s| (s.reference - s.position).norm())
-        .fold(0.0, f64::max)
-        .max(1e-3);
-    let mut c = ChartBuilder::on(&bottom)
-        .caption(
-            format!(
-                "3-D position error ||p_d - p||, m (tracking RMS {:.3}, MAX {:.3})",
-                r.stats.position.rms, r.stats.position.max
-            ),
-            ("sans-serif", 20),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..t_end, 0.0..emax * 1.05)?;
-    c.configure_mesh().x_desc("time, s").draw()?;
-    c.draw_series(LineSeries::new(
-        tr.iter()
-            .map(|s| (s.time_s, (s.reference - s.position).norm())),
-        &BLACK,
-    ))?;
-    root.present()?;
+        .map(|s| (s.time_s, (s.reference - s.position).norm()))
+        .collect();
+    let alt: Vec<(f64, f64)> = tr
+        .iter()
+        .map(|s| (s.time_s, s.reference.z - s.position.z))
+        .collect();
+    let e = plot::padded(plot::bounds(
+        norm.iter().chain(&alt).map(|p| p.1).chain([0.0]),
+        1e-3,
+    ));
+    let mut c = plot::chart(&bottom, t, e, "time, s", "error, m")?;
+    plot::shade_window(&mut c, window)?;
+    plot::line(&mut c, norm, plot::ERROR, "||p_d - p||")?;
+    plot::line(&mut c, alt, plot::SECOND, "z_d - z")?;
+    plot::legend(&mut c)?;
     Ok(())
 }
