@@ -281,7 +281,8 @@ fn draw(area: &plot::Area<'_>, e: &FlatnessEvaluation, p: &VehicleParams) -> plo
             vals.iter()
                 .map(|v| v.1)
                 .chain(limits.into_iter().flat_map(|(l, h)| [l, h])),
-            1e-9,
+            // a constant input gets a readable axis around its value
+            0.1,
         ));
         let caption = match limits {
             Some(_) => format!("{name} against its limits (dashed)"),

@@ -64,7 +64,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             conditions: vec![
                 format!("status {}", resp.status().as_str_name()),
                 format!(
-                    "{} obstacles, {} waypoints",
+                    "obstacles: {}, waypoints: {}",
                     core.obstacles.len(),
                     core.waypoints.len()
                 ),
