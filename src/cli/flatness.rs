@@ -256,24 +256,29 @@ fn draw(area: &plot::Area<'_>, e: &FlatnessEvaluation, p: &VehicleParams) -> plo
     type Row = (&'static str, &'static str, Getter, Option<(f64, f64)>);
     let rows: [Row; 4] = [
         (
-            "flapping frequency",
+            "flapping frequency (Hz)",
             "Hz",
             |s| s.flap_frequency_hz,
             Some((p.flap_frequency_min_hz, p.flap_frequency_max_hz)),
         ),
         (
-            "rudder",
+            "rudder (rad)",
             "rad",
             |s| s.rudder_rad,
             Some((-p.rudder_max_rad, p.rudder_max_rad)),
         ),
         (
-            "elevator",
+            "elevator (rad)",
             "rad",
             |s| s.elevator_rad,
             Some((-p.elevator_max_rad, p.elevator_max_rad)),
         ),
-        ("heading rate", "rad/s", |s| s.heading_rate_rad_per_s, None),
+        (
+            "heading rate (rad/s)",
+            "rad/s",
+            |s| s.heading_rate_rad_per_s,
+            None,
+        ),
     ];
     for (area, (name, unit, get, limits)) in panels.iter().zip(rows) {
         let vals: Vec<(f64, f64)> = e.samples.iter().map(|s| (s.flat.time, get(s))).collect();
