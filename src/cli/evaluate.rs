@@ -138,7 +138,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let samples = evaluation::samples_from_pb(&req.samples)?;
         let options = evaluation::options_from_pb(&req)?;
         let placed = metrics::placement(&trajectory, &samples, &options)?;
-        let report = answer.report.clone().unwrap_or_default();
+        let report = answer.report.unwrap_or_default();
         let window = format!(
             "window {}..{} s",
             args.from.map_or("first sample".into(), |t| t.to_string()),
