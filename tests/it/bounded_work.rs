@@ -509,7 +509,11 @@ fn a_cancelled_budget_interrupts_the_planner_mid_loop() {
             "cancelled after {delay_ms} ms: planner returned {lag:?} later ({:?} in all)",
             returned - t0
         );
-        assert!(lag < Duration::from_millis(200), "{lag:?}");
+        // interrupted, not run to the end (this plan takes minutes): the
+        // bound leaves room for a loaded CI machine in the dev profile (it
+        // failed at 201 ms once); the stop latency itself is measured in
+        // release (BENCHMARKS.md, "Bounded work")
+        assert!(lag < Duration::from_secs(1), "{lag:?}");
     }
     // and a deadline
     let t0 = Instant::now();
