@@ -203,28 +203,13 @@ fn draw(
             (d.x, d.y)
         })
         .collect();
-    let left = plot::captioned(&left, "top view, to scale")?;
-    let mut c = plot::chart_to_scale(
+    plot::top_view_flown(
         &left,
-        flown.iter().chain(&reference).copied(),
-        "x, m",
-        "y, m",
-    )?;
-    plot::line(
-        &mut c,
-        reference.iter().copied(),
-        plot::REFERENCE,
+        &reference,
         "reference (window)",
-    )?;
-    plot::line(
-        &mut c,
-        flown.iter().copied(),
-        plot::FLOWN,
+        &flown,
         "flown (whole log)",
     )?;
-    plot::path_ends(&mut c, &reference, false)?;
-    plot::path_ends(&mut c, &flown, true)?;
-    plot::legend(&mut c)?;
 
     let t = plot::padded(plot::bounds(all.iter().map(|s| s.time_s), 1e-3));
     let zr: Vec<(f64, f64)> = inside

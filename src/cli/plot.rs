@@ -504,6 +504,36 @@ pub fn legend(c: &mut Chart<'_>) -> DrawResult {
     Ok(())
 }
 
+/// The top view of a reference and a flown path, to scale, in `area`
+/// (captioned "top view, to scale"): both lines with their labels, start and
+/// end markers on each (legend entries once) and the legend. Points are
+/// `(x, y)` in m.
+pub fn top_view_flown(
+    area: &Area<'_>,
+    reference: &[(f64, f64)],
+    reference_label: &str,
+    flown: &[(f64, f64)],
+    flown_label: &str,
+) -> DrawResult {
+    let area = captioned(area, "top view, to scale")?;
+    let mut c = chart_to_scale(
+        &area,
+        reference.iter().chain(flown).copied(),
+        "x, m",
+        "y, m",
+    )?;
+    line(
+        &mut c,
+        reference.iter().copied(),
+        REFERENCE,
+        reference_label,
+    )?;
+    line(&mut c, flown.iter().copied(), FLOWN, flown_label)?;
+    path_ends(&mut c, reference, false)?;
+    path_ends(&mut c, flown, true)?;
+    legend(&mut c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

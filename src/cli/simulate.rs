@@ -186,23 +186,7 @@ fn draw(area: &plot::Area<'_>, r: &FlightReport) -> plot::DrawResult {
     let reference: Vec<(f64, f64)> = tr.iter().map(|s| (s.reference.x, s.reference.y)).collect();
     let flown: Vec<(f64, f64)> = tr.iter().map(|s| (s.position.x, s.position.y)).collect();
 
-    let left = plot::captioned(&left, "top view, to scale")?;
-    let mut c = plot::chart_to_scale(
-        &left,
-        reference.iter().chain(&flown).copied(),
-        "x, m",
-        "y, m",
-    )?;
-    plot::line(
-        &mut c,
-        reference.iter().copied(),
-        plot::REFERENCE,
-        "reference",
-    )?;
-    plot::line(&mut c, flown.iter().copied(), plot::FLOWN, "flown")?;
-    plot::path_ends(&mut c, &reference, false)?;
-    plot::path_ends(&mut c, &flown, true)?;
-    plot::legend(&mut c)?;
+    plot::top_view_flown(&left, &reference, "reference", &flown, "flown")?;
 
     let t = plot::padded(plot::bounds(tr.iter().map(|s| s.time_s), 1e-3));
     let right = plot::captioned(&right, "altitude over time")?;
