@@ -10,9 +10,12 @@
 //! statistics cover, labelled "evaluated window" ([`shade_window`]).
 //!
 //! The figure is drawn as SVG by plotters; a path ending in `.png` gets it
-//! rasterised by resvg at the same size ([`Format`]). Text needs a font:
-//! system fonts are loaded through fontdb; without any, the PNG still has
-//! every line and marker, only no text.
+//! rasterised by resvg at the same size ([`Format`]). PNG output is the
+//! cargo feature `png` (off by default: resvg and its font stack are about a
+//! fifth of a fresh build); without it a `.png` name is refused before any
+//! work, with a message saying how to build it. Text needs a font: system
+//! fonts are loaded through fontdb; without any, the PNG still has every line
+//! and marker, only no text.
 //!
 //! ```
 //! use fwav::cli::plot::equal_aspect;
@@ -85,12 +88,13 @@ pub type Chart<'a> = ChartContext<'a, SVGBackend<'a>, Cartesian2d<RangedCoordf64
 pub enum Format {
     /// `.svg`, as plotters draws it.
     Svg,
-    /// `.png`, the SVG rasterised at [`SIZE`].
+    /// `.png`, the SVG rasterised at [`SIZE`] (cargo feature `png`).
     Png,
 }
 
 /// The format of `path` given to `flag` (`.svg` or `.png`, any case); other
-/// extensions are refused with a message naming the flag.
+/// extensions, and `.png` in a build without the `png` feature, are refused
+/// with a message naming the flag.
 pub fn format_for(flag: &str, path: &Path) -> Result<Format, CliError> {
     let ext = path
         .extension()
@@ -98,7 +102,13 @@ pub fn format_for(flag: &str, path: &Path) -> Result<Format, CliError> {
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("svg") => Ok(Format::Svg),
-        Some("png") => Ok(Format::Png),
+        Some("png") if cfg!(feature = "png") => Ok(Format::Png),
+        Some("png") => Err(CliError::Other(format!(
+            "{flag} {}: this fwav was built without PNG output; build it with \
+             `--features png` (e.g. `cargo run --release --features png -- ...`), \
+             or give a name ending in .svg",
+            path.display()
+        ))),
         _ => Err(CliError::Other(format!(
             "{flag} {}: unknown plot format; the file name must end in .svg or .png",
             path.display()
@@ -210,14 +220,28 @@ pub fn write(
     let svg = render(title, body).map_err(fail)?;
     let bytes = match format {
         Format::Svg => svg.into_bytes(),
-        Format::Png => to_png(&svg, &system_fonts()).map_err(fail)?,
+        Format::Png => png_bytes(&svg).map_err(fail)?,
     };
     super::write_file_bytes(path, &bytes)
+}
+
+/// The figure rasterised with the system fonts.
+#[cfg(feature = "png")]
+fn png_bytes(svg: &str) -> Result<Vec<u8>, String> {
+    to_png(svg, &system_fonts())
+}
+
+/// Without the `png` feature [`format_for`] never gives [`Format::Png`];
+/// this answers an error rather than panicking should that change.
+#[cfg(not(feature = "png"))]
+fn png_bytes(_svg: &str) -> Result<Vec<u8>, String> {
+    Err("this fwav was built without PNG output (feature `png`)".to_string())
 }
 
 /// The system fonts, with the generic families (`sans-serif`, the fallback
 /// `serif`) pointed at a font that is installed. Empty when none is found:
 /// a PNG then has no text, and a warning says so.
+#[cfg(feature = "png")]
 pub fn system_fonts() -> resvg::usvg::fontdb::Database {
     let mut db = resvg::usvg::fontdb::Database::new();
     db.load_system_fonts();
@@ -231,6 +255,7 @@ pub fn system_fonts() -> resvg::usvg::fontdb::Database {
 /// Points the generic `sans-serif` and `serif` families at a common
 /// sans-serif font if present, else at the first font there is (fontdb's
 /// defaults, Arial and Times New Roman, are often missing on Linux).
+#[cfg(feature = "png")]
 fn choose_generic_families(db: &mut resvg::usvg::fontdb::Database) {
     const PREFERRED: [&str; 6] = [
         "DejaVu Sans",
@@ -261,6 +286,7 @@ fn choose_generic_families(db: &mut resvg::usvg::fontdb::Database) {
 
 /// Rasterises an SVG to PNG bytes at its own size, with text from `fonts`
 /// (text is left out where no font matches).
+#[cfg(feature = "png")]
 pub fn to_png(svg: &str, fonts: &resvg::usvg::fontdb::Database) -> Result<Vec<u8>, String> {
     use resvg::usvg;
     let db = fonts.clone();
@@ -665,10 +691,16 @@ mod tests {
             format_for("--plot", Path::new("a.svg")).unwrap(),
             Format::Svg
         );
-        assert_eq!(
-            format_for("--plot", Path::new("a.PNG")).unwrap(),
-            Format::Png
-        );
+        let png = format_for("--plot", Path::new("a.PNG"));
+        if cfg!(feature = "png") {
+            assert_eq!(png.unwrap(), Format::Png);
+        } else {
+            let e = png.unwrap_err().to_string();
+            assert!(
+                e.contains("--plot a.PNG") && e.contains("--features png"),
+                "{e}"
+            );
+        }
         for bad in ["a.pdf", "a", "svg"] {
             let e = format_for("--plot", Path::new(bad))
                 .unwrap_err()
@@ -680,6 +712,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "png")]
     fn png_size(png: &[u8]) -> (u32, u32) {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
         assert_eq!(&png[12..16], b"IHDR");
@@ -688,6 +721,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "png")]
     fn png_without_fonts_still_has_the_shapes() {
         let svg = render(&title(Some(1)), |area| {
             let mut c = chart(area, 0.0..10.0, 0.0..1.0, "t, s", "m")?;

@@ -1,7 +1,8 @@
 //! `--plot` of `fwav plan`, `flatness`, `simulate` and `evaluate`, run as a
 //! user would on the examples and the shared flight logs: SVG by default,
-//! PNG for `.png` (the figure's size), a clear error for other extensions,
-//! and a title line naming what was plotted.
+//! PNG for `.png` (the figure's size; with the `png` feature, else a clear
+//! error before any work), a clear error for other extensions, and a title
+//! line naming what was plotted.
 
 use crate::util;
 
@@ -74,17 +75,21 @@ fn check_png(path: &Path) {
     assert!(png.len() > 10_000, "{} bytes: an empty image?", png.len());
 }
 
-/// Runs `args` with `--plot` to an SVG and a PNG in `dir` and checks both.
+/// Runs `args` with `--plot` to an SVG and (with the `png` feature) a PNG
+/// in `dir` and checks both.
 fn plot_both(dir: &Path, stem: &str, args: &[&str], texts: &[&str]) {
     let svg = dir.join(format!("{stem}.svg"));
-    let png = dir.join(format!("{stem}.png"));
-    for p in [&svg, &png] {
-        let mut c = fwav(args);
-        c.arg("--plot").arg(p);
-        run(c);
-    }
+    let mut c = fwav(args);
+    c.arg("--plot").arg(&svg);
+    run(c);
     check_svg(&svg, texts);
-    check_png(&png);
+    if cfg!(feature = "png") {
+        let png = dir.join(format!("{stem}.png"));
+        let mut c = fwav(args);
+        c.arg("--plot").arg(&png);
+        run(c);
+        check_png(&png);
+    }
 }
 
 #[test]
@@ -215,4 +220,23 @@ fn unknown_plot_extensions_are_refused_before_any_work() {
         assert!(out.stdout.is_empty(), "{args:?}: printed a result");
         assert!(!pdf.exists());
     }
+}
+
+#[test]
+#[cfg(not(feature = "png"))]
+fn without_the_png_feature_a_png_name_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let req = example("line.json");
+    let png = dir.path().join("plan.png");
+    let mut c = fwav(&["plan", "--request", s(&req)]);
+    c.arg("--plot").arg(&png);
+    let out = c.output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--plot") && err.contains("--features png") && err.contains(".svg"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty(), "printed a result");
+    assert!(!png.exists());
 }
