@@ -55,9 +55,14 @@ pub enum Mode {
     Stabilising,
     /// Tracking the reference trajectory.
     Tracking,
-    /// After the trajectory (or on request): reduced-attitude hold at the
-    /// hold point's altitude, as flown (horizontal velocity damped as in
-    /// [`Mode::Stabilising`]).
+    /// After the trajectory (or on request): with
+    /// `Gains::hold_reference_bandwidth_rad_per_s > 0` (the paper preset)
+    /// the hold point in 3-D (the final reference point after the
+    /// trajectory), flown by the tracking law along a smooth stop reference;
+    /// the heading is not held at hover (no yaw authority without airspeed,
+    /// see the module docs). With 0 (the flown preset), reduced-attitude
+    /// hold at the hold point's altitude, as flown (horizontal velocity
+    /// damped as in [`Mode::Stabilising`] when `hover_velocity_gain > 0`).
     Holding,
     /// Neutral surfaces and a descent thrust; latched.
     Failsafe,
@@ -187,6 +192,15 @@ pub struct Controller {
     origin: Vector3<f64>,
     track_start: f64,
     hold_point: Vector3<f64>,
+    // position hold (Holding with `hold_reference_bandwidth_rad_per_s` > 0):
+    // on for this hold, its start (global time, s), the reference velocity
+    // (m/s) and acceleration (m/s^2) handed over, inertial
+    hold_xy: bool,
+    hold_start: f64,
+    hold_velocity: Vector3<f64>,
+    hold_acceleration: Vector3<f64>,
+    // the last measured position, m, inertial (a hold from stabilising)
+    last_position: Vector3<f64>,
     last_time: Option<f64>,
     reset_filters: bool,
     vd_filter: VectorFilter,
@@ -212,6 +226,33 @@ fn sign_or_one(v: f64) -> f64 {
 
 fn tanh3(v: &Vector3<f64>, s: f64) -> Vector3<f64> {
     Vector3::new((s * v.x).tanh(), (s * v.y).tanh(), (s * v.z).tanh())
+}
+
+/// The stop reference of the position hold, relative to the hold point:
+/// offset (m), velocity (m/s) and acceleration (m/s^2), inertial, `tau` s
+/// after the hand-over, per axis
+/// `o(tau) = (v tau + c tau^2) e^(-w tau)`, `c = (a + 2 w v) / 2`: the
+/// response of the critically damped third-order system
+/// `o''' = -3 w o'' - 3 w^2 o' - w^3 o` from `(0, v, a)`, so position,
+/// velocity and acceleration are continuous at the hand-over and the offset
+/// returns to 0 (a reference still moving at the end overshoots the point by
+/// at most about `0.84 |v| / w` and comes back). `w` in rad/s, > 0;
+/// `tau >= 0` s.
+fn stop_reference(
+    v: &Vector3<f64>,
+    a: &Vector3<f64>,
+    w: f64,
+    tau: f64,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let e = (-w * tau).exp();
+    let c = (a + v * (2.0 * w)) * 0.5;
+    // o' = (v + b tau - w c tau^2) e, b = 2 c - w v
+    let b = c * 2.0 - v * w;
+    let o = (v * tau + c * (tau * tau)) * e;
+    let o1 = (v + b * tau - c * (w * tau * tau)) * e;
+    // o'' = (b - w v - (2 w c + w b) tau + w^2 c tau^2) e
+    let o2 = (b - v * w - (c * (2.0 * w) + b * w) * tau + c * (w * w * tau * tau)) * e;
+    (o, o1, o2)
 }
 
 impl Controller {
@@ -297,6 +338,11 @@ impl Controller {
             origin: Vector3::zeros(),
             track_start: 0.0,
             hold_point: Vector3::zeros(),
+            hold_xy: false,
+            hold_start: 0.0,
+            hold_velocity: Vector3::zeros(),
+            hold_acceleration: Vector3::zeros(),
+            last_position: Vector3::zeros(),
             last_time: None,
             reset_filters: true,
             vd_filter: VectorFilter::new(wn, zeta),
@@ -368,21 +414,53 @@ impl Controller {
         };
         self.track_start = time;
         self.mode = Mode::Tracking;
+        self.hold_xy = false;
         self.reset_filters = true;
     }
 
-    /// Holds at the current reference position (its altitude, attitude
-    /// level). Ignored in [`Mode::Failsafe`].
+    /// Holds at the current reference position (global time `time`, s).
+    /// With `hold_reference_bandwidth_rad_per_s > 0` (the paper preset) the
+    /// hold is in 3-D: from tracking, the reference point at `time`, reached
+    /// along the stop reference from the reference velocity and
+    /// acceleration at `time` (commands continuous, filters not reset);
+    /// from stabilising, the last measured horizontal position at the
+    /// altitude already held. With 0, the altitude of that point only
+    /// (attitude level, horizontal velocity damped). Ignored in
+    /// [`Mode::Failsafe`] and while already holding (the hold in progress
+    /// goes on).
     pub fn hold(&mut self, time: f64) {
-        if self.mode == Mode::Failsafe {
-            return;
+        match self.mode {
+            Mode::Failsafe | Mode::Holding => return,
+            Mode::Tracking => {
+                let t = (time - self.track_start).clamp(0.0, self.trajectory.duration());
+                let s = self.trajectory.eval(t);
+                self.enter_hold(time, s.position + self.origin, s.velocity, s.acceleration);
+            }
+            Mode::Stabilising => {
+                let mut p = self.hold_point;
+                if self.last_time.is_some() {
+                    p.x = self.last_position.x;
+                    p.y = self.last_position.y;
+                }
+                self.enter_hold(time, p, Vector3::zeros(), Vector3::zeros());
+                self.reset_filters = true;
+            }
         }
-        if self.mode == Mode::Tracking {
-            let t = (time - self.track_start).clamp(0.0, self.trajectory.duration());
-            self.hold_point = self.trajectory.position(t) + self.origin;
-        }
+    }
+
+    /// Switches to [`Mode::Holding`] at global time `time` (s) on `point`
+    /// (m) with the reference velocity `v` (m/s) and acceleration `a`
+    /// (m/s^2) handed over (inertial).
+    fn enter_hold(&mut self, time: f64, point: Vector3<f64>, v: Vector3<f64>, a: Vector3<f64>) {
+        self.hold_point = point;
+        self.hold_xy = self.gains.hold_reference_bandwidth_rad_per_s > 0.0;
+        self.hold_start = time;
+        self.hold_velocity = v;
+        self.hold_acceleration = a;
         self.mode = Mode::Holding;
-        self.reset_filters = true;
+        if !self.hold_xy {
+            self.reset_filters = true;
+        }
     }
 
     /// Latches the failsafe mode.
@@ -515,29 +593,46 @@ impl Controller {
             Some(t0) => (time - t0).max(0.0),
         };
         self.last_time = Some(time);
+        self.last_position = state.position;
         self.psi_meas = unwrap_angle(self.psi_meas, psi_wrapped);
         let psi = self.psi_meas;
         let thrust_axis = q.transform_vector(&Vector3::z());
         let d_hat = self.observe(state, &thrust_axis, dt);
+        // the hand-over to holding, at the trajectory's end time
+        let duration = self.trajectory.duration();
+        if self.mode == Mode::Tracking && time - self.track_start > duration {
+            let s = self.trajectory.eval(duration);
+            let t_end = self.track_start + duration;
+            self.enter_hold(t_end, s.position + self.origin, s.velocity, s.acceleration);
+        }
         let g = &self.gains;
         let v = &self.vehicle;
         let m = v.mass_kg;
 
-        // --- reference and mode transitions
-        let duration = self.trajectory.duration();
-        if self.mode == Mode::Tracking && time - self.track_start > duration {
-            self.hold_point = self.trajectory.position(duration) + self.origin;
-            self.mode = Mode::Holding;
-            self.reset_filters = true;
-        }
+        // --- reference
         let tracking = self.mode == Mode::Tracking;
+        // the position hold flies the tracking law on the stop reference
+        let hold_xy = self.mode == Mode::Holding && self.hold_xy;
+        let controlled = tracking || hold_xy;
         let (t_traj, p_d, sigma_dot, sigma_ddot, sigma_dot_lead) = if tracking {
             let t = (time - self.track_start).clamp(0.0, duration);
             let s = self.trajectory.eval(t);
-            let lead = if g.feedforward_lead_s > 0.0 {
-                self.trajectory.eval(t + g.feedforward_lead_s).velocity
-            } else {
+            let t_lead = t + g.feedforward_lead_s;
+            let lead = if g.feedforward_lead_s <= 0.0 {
                 s.velocity
+            } else if t_lead > duration && g.hold_reference_bandwidth_rad_per_s > 0.0 {
+                // the lead looks past the end into the position hold's stop
+                // reference, so the filter input is continuous at the hand-over
+                let end = self.trajectory.eval(duration);
+                stop_reference(
+                    &end.velocity,
+                    &end.acceleration,
+                    g.hold_reference_bandwidth_rad_per_s,
+                    t_lead - duration,
+                )
+                .1
+            } else {
+                self.trajectory.eval(t_lead).velocity
             };
             (
                 t,
@@ -546,6 +641,22 @@ impl Controller {
                 s.acceleration,
                 lead,
             )
+        } else if hold_xy {
+            let w = g.hold_reference_bandwidth_rad_per_s;
+            let tau = (time - self.hold_start).max(0.0);
+            let (o, o1, o2) = stop_reference(&self.hold_velocity, &self.hold_acceleration, w, tau);
+            let lead = if g.feedforward_lead_s > 0.0 {
+                stop_reference(
+                    &self.hold_velocity,
+                    &self.hold_acceleration,
+                    w,
+                    tau + g.feedforward_lead_s,
+                )
+                .1
+            } else {
+                o1
+            };
+            (duration, self.hold_point + o, o1, o2, lead)
         } else {
             let z = Vector3::zeros();
             (0.0, self.hold_point, z, z, z)
@@ -553,8 +664,8 @@ impl Controller {
 
         // --- outer loop (section IV-A), eqs. (ep), (vd), (ev), (dotv)
         let mut e_p = p_d - state.position;
-        if !tracking {
-            // stabilising / holding: altitude only
+        if !controlled {
+            // stabilising / the paper's holding: altitude only
             e_p.x = 0.0;
             e_p.y = 0.0;
         }
@@ -568,7 +679,7 @@ impl Controller {
             }));
             // rate of v_d = sigma_ddot + K_p s (1 - tanh^2) (sigma_dot - v)
             let mut e_v_dot = sigma_dot - state.velocity;
-            if !tracking {
+            if !controlled {
                 e_v_dot.x = 0.0;
                 e_v_dot.y = 0.0;
             }
@@ -581,7 +692,7 @@ impl Controller {
             .update(v_d + (sigma_dot_lead - sigma_dot), dt);
         let v_dot_d = self.vd_filter.rate();
         let mut e_v = v_d - state.velocity;
-        if !tracking {
+        if !controlled {
             e_v.x = 0.0;
             e_v.y = 0.0;
         }
@@ -592,8 +703,8 @@ impl Controller {
         // hover modes: the paper leaves the horizontal motion free; with
         // `hover_velocity_gain` > 0 the horizontal velocity is damped
         // (not in the paper)
-        let hover_damping = !tracking && g.hover_velocity_gain > 0.0;
-        if !tracking {
+        let hover_damping = !controlled && g.hover_velocity_gain > 0.0;
+        if !controlled {
             a_d.x = -g.hover_velocity_gain * state.velocity.x;
             a_d.y = -g.hover_velocity_gain * state.velocity.y;
         }
@@ -604,7 +715,7 @@ impl Controller {
         };
         self.z_integral = (self.z_integral + e_p.z * dt).clamp(-i_lim, i_lim);
         a_d.z += g.altitude_integral_gain * self.z_integral;
-        if tracking && g.horizontal_integral_gain > 0.0 {
+        if controlled && g.horizontal_integral_gain > 0.0 {
             let lim = g.altitude_integral_limit_m_per_s2 / g.horizontal_integral_gain;
             self.xy_integral.x = (self.xy_integral.x + e_p.x * dt).clamp(-lim, lim);
             self.xy_integral.y = (self.xy_integral.y + e_p.y * dt).clamp(-lim, lim);
@@ -619,7 +730,7 @@ impl Controller {
         // demand (horizontal only while tracking: the stabilising mode leaves
         // the horizontal position free)
         a_d.z -= d_hat.z;
-        if tracking || hover_damping {
+        if controlled || hover_damping {
             a_d.x -= d_hat.x;
             a_d.y -= d_hat.y;
         }
@@ -664,9 +775,10 @@ impl Controller {
                 self.psi_d = unwrap_angle(self.psi_d, t);
             }
         }
-        if !tracking {
+        if !controlled {
             self.psi_d = unwrap_angle(self.psi_d, psi);
         }
+        // (position hold: psi_d stays at its hand-over value)
         let psi_d = self.psi_d;
         if self.reset_filters {
             self.psi_filter.reset(psi_d, 0.0);
@@ -685,7 +797,7 @@ impl Controller {
         self.wpsi_filter.update(omega_psi_d, dt);
         let omega_dot_psi_d = self.wpsi_filter.rate();
         let e_omega = omega_psi_d - omega_psi;
-        let gamma_yd = if tracking {
+        let gamma_yd = if controlled {
             let raw = match g.gamma_y_law {
                 GammaYLaw::Robust => {
                     // yaw dynamics omega_psi_dot = -L Gamma_y, L in [l_min, l_max]
@@ -704,7 +816,19 @@ impl Controller {
             let (sh, ch) = psi.sin_cos();
             let lat = -sh * c_x + ch * c_y;
             let vcz = (a_d.z + v.gravity_m_per_s2).max(0.1 * v.gravity_m_per_s2);
-            (raw - g.lateral_feedforward * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
+            // position hold: the heading law fades out as (1 + w tau) e^(-w tau)
+            // (C1 at the hand-over) and the lateral tilt takes the whole
+            // lateral demand; at hover the wind vane has no airspeed, so
+            // Gamma_y moves the vehicle sideways and no longer turns it
+            let (heading_weight, lateral_weight) = if hold_xy {
+                let wt = g.hold_reference_bandwidth_rad_per_s * (time - self.hold_start).max(0.0);
+                let f = (1.0 + wt) * (-wt).exp();
+                (f, 1.0 - f * (1.0 - g.lateral_feedforward))
+            } else {
+                (1.0, g.lateral_feedforward)
+            };
+            (heading_weight * raw - lateral_weight * lat / vcz)
+                .clamp(-g.gamma_y_max, g.gamma_y_max)
         } else if hover_damping {
             // the lateral part of the damping demand, by the sideways tilt
             let (sh, ch) = psi.sin_cos();
@@ -719,7 +843,7 @@ impl Controller {
         let (sp, cp) = psi.sin_cos();
         let vvx = cp * state.velocity.x + sp * state.velocity.y;
         let vz = state.velocity.z;
-        let v_dot_cx = if tracking || hover_damping {
+        let v_dot_cx = if controlled || hover_damping {
             // eq. (vcx) with the signed projection of a_d on the measured heading
             let ax_v = cp * a_d.x + sp * a_d.y;
             ax_v + kdx * vvx.abs() * vvx

@@ -354,6 +354,11 @@ pub struct FlightReport {
     /// window the statistics cover: tracking, without stabilisation and
     /// hold); `None` when no sample was tracked.
     pub tracked_window_s: Option<(f64, f64)>,
+    /// The reference at the last simulated instant minus the true position
+    /// then, m, inertial: after the trajectory, the final reference point
+    /// minus where the hold left the vehicle (the hold error); `None` when
+    /// tracking never started.
+    pub final_error_m: Option<Vector3<f64>>,
 }
 
 /// Largest position error, m, before the flight counts as diverged.
@@ -613,6 +618,10 @@ pub fn closed_loop_budgeted(
             latest = Some(sense(&mut estimator, m));
         }
     }
+    let final_error = tracking_started.then(|| {
+        let tt = (sim.time_s() - ctrl.tracking_start()).clamp(0.0, traj.duration());
+        traj.position(tt) + ctrl.origin() - sim.state().position
+    });
     Ok(FlightReport {
         stats: acc.report(),
         trace,
@@ -620,5 +629,6 @@ pub fn closed_loop_budgeted(
         velocity_at_tracking_start: v_start,
         simulated_s: sim.time_s(),
         tracked_window_s: acc.time_span(),
+        final_error_m: final_error,
     })
 }

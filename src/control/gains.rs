@@ -154,6 +154,17 @@ pub struct Gains {
     /// stabilising mode (reduced attitude `e3` and altitude only, horizontal
     /// motion free). Not in the paper.
     pub hover_velocity_gain: f64,
+    /// (Not on the wire.) Position hold of [`crate::control::Mode::Holding`],
+    /// rad/s; >= 0. Above 0, holding flies the tracking law (same gains,
+    /// observer, lateral tilt) toward the hold point in 3-D, along a stop
+    /// reference that starts with the reference velocity and acceleration of
+    /// the hand-over and settles on the point as
+    /// `(v t + (a + 2 w v) t^2 / 2) e^(-w t)` with this `w`; the heading law
+    /// fades out as `(1 + w t) e^(-w t)` and the heading is free (see the
+    /// module docs of [`crate::control`], *Position hold*). 0 gives the
+    /// paper's hold: altitude only (with the hover velocity damping).
+    /// Paper preset 2 (chosen in closed loop, `docs/control.md`), flown 0.
+    pub hold_reference_bandwidth_rad_per_s: f64,
     /// (Not on the wire.) Failsafe thrust as a fraction of the model's
     /// weight (neutral surfaces, slow descent), in [0, 1].
     pub failsafe_thrust_fraction: f64,
@@ -215,6 +226,7 @@ impl Gains {
             disturbance_observer_bandwidth_rad_per_s: 12.0,
             disturbance_observer_limit_m_per_s2: 5.0,
             hover_velocity_gain: 2.0,
+            hold_reference_bandwidth_rad_per_s: 2.0,
         }
     }
 
@@ -250,6 +262,7 @@ impl Gains {
             // not in the flown code
             disturbance_observer_bandwidth_rad_per_s: 0.0,
             hover_velocity_gain: 0.0,
+            hold_reference_bandwidth_rad_per_s: 0.0,
             ..Self::paper()
         }
     }
@@ -338,6 +351,10 @@ impl Gains {
             self.disturbance_observer_bandwidth_rad_per_s,
         )?;
         non_negative("hover_velocity_gain_per_s", self.hover_velocity_gain)?;
+        non_negative(
+            "hold_reference_bandwidth_rad_per_s",
+            self.hold_reference_bandwidth_rad_per_s,
+        )?;
         non_negative(
             "disturbance_observer_limit_m_per_s2",
             self.disturbance_observer_limit_m_per_s2,

@@ -119,6 +119,33 @@
 //!   observer's compensation) through the same tilt channels as tracking
 //!   (signed `V v_dot_cx`, the lateral `Gamma_y` term), with the heading
 //!   held; `hover_velocity_damping_stops_the_drift`.
+//! - **Position hold** (issue 16; the paper's holding mode holds the
+//!   altitude only). With `hold_reference_bandwidth_rad_per_s` `w > 0`
+//!   (paper preset 2 rad/s, flown 0) [`Mode::Holding`] is a cascaded
+//!   position -> reduced-attitude hold: the *tracking* law (the same
+//!   `K_p`, `K_v`, observer, vertical-frame tilt `Gamma_x` and lateral tilt
+//!   `Gamma_y` channels) flown on a stop reference
+//!   `p_d = p_hold + (v t + (a + 2 w v) t^2 / 2) e^(-w t)`, `t` since the
+//!   hand-over, `v`, `a` the reference velocity and acceleration handed over
+//!   (a critically damped third-order settling, so position, velocity and
+//!   acceleration of the reference are continuous and nothing in the
+//!   controller is reset: the commands change no faster than in tracking).
+//!   A trajectory ending in motion (the line ends at 0.4 m/s) overshoots
+//!   the point by at most `0.84 |v| / w` (0.17 m) and comes back. Horizontal
+//!   position is held by tilting the thrust axis toward the error, resolved
+//!   in the vertical frame of the *measured* heading (forward through
+//!   `Gamma_x`, sideways through `Gamma_y`), so it works whatever the heading.
+//!   **The heading is not held** at hover: yaw torque comes only from the
+//!   wind vane (zero without airspeed) and from the rudder, whose yaw torque
+//!   is locked to its roll torque (`e_z = -e_x / 5`, eq. tau_theta); the
+//!   roll torque averages to zero while the attitude is held, and so does
+//!   the rudder's yaw torque. The heading law would need airspeed, i.e. a
+//!   motion the position hold forbids, so its `Gamma_y` term fades out as
+//!   `(1 + w t) e^(-w t)` and `psi_d` stays at its hand-over value (reported
+//!   as the heading error). Nominally the heading then stays where the
+//!   trajectory left it; gusts turn it into the relative wind.
+//!   `position_hold_*` in `tests/it/position_hold.rs`, figures in
+//!   `docs/control.md`.
 //! - **Retuned paper preset** (issue 5): with the observer the outer loop
 //!   is limited by the attitude loop's lag and by parameter mismatch (a
 //!   limit cycle in the along-track channel on some seeds), not by the
@@ -130,8 +157,10 @@
 //!
 //! [`Mode::Stabilising`] (first) -> [`Mode::Tracking`] on
 //! [`Controller::begin_tracking`] -> [`Mode::Holding`] automatically after the
-//! trajectory (at the final reference altitude) or on [`Controller::hold`]
-//! (both hover modes damp the horizontal velocity when `hover_velocity_gain > 0`);
+//! trajectory (the final reference point in 3-D with the position hold,
+//! else its altitude) or on [`Controller::hold`] (the stabilising mode, and
+//! the holding mode without the position hold, damp the horizontal velocity
+//! when `hover_velocity_gain > 0`);
 //! [`Controller::failsafe`] latches [`Mode::Failsafe`]. Non-finite or
 //! upside-down states give a failsafe command without changing the state.
 
