@@ -53,6 +53,9 @@ pub struct Args {
     /// Stabilisation before tracking, s.
     #[arg(long, default_value_t = 3.0)]
     pub stabilise: f64,
+    /// Time simulated after the trajectory ends (holding), s.
+    #[arg(long, default_value_t = 1.0)]
+    pub hold: f64,
     /// Initial velocity "vx,vy,vz", m/s.
     #[arg(long)]
     pub initial_velocity: Option<String>,
@@ -130,6 +133,7 @@ pub fn request(args: &Args) -> Result<pb::SimulateFlightRequest, CliError> {
         }),
         seed: args.seed,
         stabilise_duration_s: Some(args.stabilise),
+        hold_duration_s: Some(args.hold),
         initial_velocity_m_per_s: args
             .initial_velocity
             .as_deref()
