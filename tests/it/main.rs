@@ -43,6 +43,7 @@ mod planner_cases;
 mod planner_cli;
 mod planner_known;
 mod planner_robust;
+mod position_hold;
 mod plots;
 mod readme_figures;
 mod security;
