@@ -430,7 +430,7 @@ impl Controller {
     /// goes on).
     pub fn hold(&mut self, time: f64) {
         match self.mode {
-            Mode::Failsafe | Mode::Holding => return,
+            Mode::Failsafe | Mode::Holding => {}
             Mode::Tracking => {
                 let t = (time - self.track_start).clamp(0.0, self.trajectory.duration());
                 let s = self.trajectory.eval(t);
