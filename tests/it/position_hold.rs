@@ -222,8 +222,10 @@ fn position_hold_is_off_in_the_flown_preset() {
 
 /// The tuning table of docs/control.md: the hold error after 5 s (m) for
 /// stop-reference bandwidths `w` on the tuning flights (the line and (b),
-/// nominal and perturbed seeds 1-3); `w = 0` is the paper's altitude-only
-/// hold. Run with
+/// nominal and perturbed seeds 1-3), with the tracking RMS of each flight
+/// (`w` changes the tracking only in its last 0.15 s, through the
+/// feed-forward lead); `w = 0` is the paper's altitude-only hold, the
+/// controller before the position hold. Run with
 /// `cargo test --test it position_hold::hold_tuning_table -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -246,7 +248,10 @@ fn hold_tuning_table() {
                 let r = closed_loop(&cfg).unwrap();
                 let e = r.final_error_m.map_or(f64::NAN, |e| e.norm());
                 let label = seed.map_or("nom".to_string(), |s| format!("s{s}"));
-                row.push_str(&format!(" {name} {label} {e:.4} |"));
+                row.push_str(&format!(
+                    " {name} {label} {e:.4} (rms {:.4}) |",
+                    r.stats.position.rms
+                ));
             }
         }
         println!("{row}");
