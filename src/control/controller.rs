@@ -109,7 +109,8 @@ pub struct Reference {
     /// duration after it).
     pub trajectory_time: f64,
     /// Desired position `p_d`, m, inertial (origin applied). Outside
-    /// tracking: the hold point.
+    /// tracking: the hold point (not the position hold's internal stop
+    /// reference).
     pub position: Vector3<f64>,
     /// Reference velocity `sigma_dot_r`, m/s, inertial (zero outside tracking).
     pub velocity: Vector3<f64>,
@@ -122,7 +123,8 @@ pub struct Reference {
 /// Tracking errors at one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Errors {
-    /// `e_p = p_d - p`, m, inertial.
+    /// `e_p = p_d - p`, m, inertial (outside tracking: the hold point
+    /// minus `p`, the hold error).
     pub position: Vector3<f64>,
     /// `e_v = v_d - v`, m/s, inertial.
     pub velocity: Vector3<f64>,
@@ -880,6 +882,14 @@ impl Controller {
 
         self.obs_flap_command_hz = flap;
         self.reset_filters = false;
+        // outside tracking the reported reference is the hold point at rest
+        // (the position hold's stop reference shapes the law only), so the
+        // reported position error is the hold error
+        let (p_out, v_out) = if tracking {
+            (p_d, sigma_dot)
+        } else {
+            (self.hold_point, Vector3::zeros())
+        };
         Command {
             time,
             mode: self.mode,
@@ -888,13 +898,13 @@ impl Controller {
             elevator_rad: elevator,
             reference: Reference {
                 trajectory_time: t_traj,
-                position: p_d,
-                velocity: sigma_dot,
+                position: p_out,
+                velocity: v_out,
                 heading: psi_d,
                 reduced_attitude: gamma_p,
             },
             errors: Errors {
-                position: p_d - state.position,
+                position: p_out - state.position,
                 velocity: e_v,
                 heading: wrap_angle(delta),
             },

@@ -44,7 +44,21 @@ fn mode_transitions_and_origin() {
     let o = c.step(&level(p0), 2.0);
     assert!((o.reference.trajectory_time - 1.0).abs() < 1e-12);
     assert!((o.reference.position - (p0 + Vector3::new(0.4, 0.0, 0.0))).norm() < 1e-12);
-    // after the end: holding at the final reference
+    // after the end: holding at the final reference; the vehicle is 0.8 m
+    // behind it (heading 0), so the position hold tilts it forward
+    // (Gamma_x < 0, eq. thrustx)
+    let o = c.step(&level(p0), 3.5);
+    assert_eq!(o.mode, Mode::Holding);
+    assert!((o.reference.position - (p0 + Vector3::new(0.8, 0.0, 0.0))).norm() < 1e-12);
+    assert_eq!(o.reference.velocity, Vector3::zeros());
+    assert!((o.errors.position - Vector3::new(0.8, 0.0, 0.0)).norm() < 1e-12);
+    let g = o.reference.reduced_attitude;
+    assert!(g.x < -0.05 && g.y.abs() < 1e-6, "Gamma_p {g:?}");
+    // the flown preset keeps the paper's hold: altitude only, level
+    let mut c = controller(Gains::preset(GainPreset::Flown));
+    c.step(&level(p0), 0.0);
+    c.begin_tracking(1.0, p0);
+    c.step(&level(p0), 1.0);
     let o = c.step(&level(p0), 3.5);
     assert_eq!(o.mode, Mode::Holding);
     assert!((o.reference.position - (p0 + Vector3::new(0.8, 0.0, 0.0))).norm() < 1e-12);
@@ -122,7 +136,10 @@ fn commands_stay_in_the_actuator_ranges_and_tanh_bounds_hold() {
             assert!(o.rudder_rad.abs() <= v.rudder_max_rad);
             assert!(o.elevator_rad.abs() <= v.elevator_max_rad);
             assert!((o.reference.reduced_attitude.norm() - 1.0).abs() < 1e-12);
-            if o.mode == Mode::Tracking && k > 20 {
+            // (until the feed-forward lead reaches past the line's end into
+            // the position hold's stop reference: before, the line has no
+            // feed-forward and a_d is feedback only)
+            if o.mode == Mode::Tracking && k > 20 && t < 2.0 - g.feedforward_lead_s {
                 // v_d - sigma_dot is bounded by K_p (tanh saturation)
                 let vd = o.errors.velocity + st.velocity;
                 let fb = vd - o.reference.velocity;
