@@ -9,6 +9,8 @@
 //! fwav serve --listen 127.0.0.1:50051 &
 //! fwav load --addr http://127.0.0.1:50051 --rpc plan --concurrency 4 --requests 2000
 //! fwav load --addr http://127.0.0.1:50051 --rpc track --concurrency 8 --requests 4000
+//! # paced: 100 sessions at 100 Hz for 10 s after 1 s of warm-up (cli::paced)
+//! fwav load --addr http://127.0.0.1:50051 --rpc track --concurrency 100 --rate-hz 100 --duration-s 10
 //! # against a TLS server with tokens (README, "Securing the service")
 //! FWAV_TOKEN_FILE=planner.token fwav load --addr https://localhost:50051 --ca-cert ca.pem --rpc plan
 //! ```
@@ -39,7 +41,9 @@ pub enum LoadRpc {
     /// EvaluateFlatness on the authors' line (10 s) at 100 Hz.
     Flatness,
     /// TrackControl: each worker runs one session and sends its share of
-    /// states back to back, waiting for each command (round-trip latency).
+    /// states back to back, waiting for each command (round-trip latency);
+    /// with `--rate-hz`, paced sessions on a fixed schedule instead
+    /// ([`super::paced`]).
     Track,
 }
 
@@ -52,9 +56,30 @@ pub struct LoadArgs {
     /// RPC to load.
     #[arg(long, value_enum, default_value = "plan")]
     pub rpc: LoadRpc,
-    /// Concurrent workers (each with its own HTTP/2 connection).
+    /// Concurrent workers (each with its own HTTP/2 connection), 1..=4096;
+    /// with `--rate-hz`, the number of paced sessions.
     #[arg(long, default_value_t = 4)]
     pub concurrency: usize,
+    /// Paced mode (`--rpc track` only): every session sends one state every
+    /// 1/R s on a fixed schedule, without waiting for answers; in (0, 10000].
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// Paced mode: the measured window, s, in (0, 3600].
+    #[arg(long, default_value_t = 10.0)]
+    pub duration_s: f64,
+    /// Paced mode: states sent before the measured window (not measured),
+    /// s, in [0, 600].
+    #[arg(long, default_value_t = 1.0)]
+    pub warmup_s: f64,
+    /// Paced mode: HTTP/2 connections the sessions are spread over
+    /// (round-robin); default one per 100 sessions.
+    #[arg(long)]
+    pub connections: Option<usize>,
+    /// Paced mode: PID of the server (on this machine, Linux) whose
+    /// resident memory (`/proc/<pid>/status` VmRSS) is reported before and
+    /// after the sessions open.
+    #[arg(long)]
+    pub server_pid: Option<u32>,
     /// Total requests (states, for `track`), 1..=10,000,000.
     #[arg(long, default_value_t = 1000)]
     pub requests: usize,
@@ -88,6 +113,10 @@ pub struct LoadReport {
     pub throughput_per_s: f64,
     /// Latency percentiles of OK calls, microseconds.
     pub latency_us: Percentiles,
+    /// `track`: sessions the server drained (its shutdown command answers
+    /// no state, so it is neither an answer nor an error; the state in
+    /// flight then is not counted).
+    pub sessions_drained: usize,
 }
 
 /// Latency percentiles, microseconds.
@@ -99,6 +128,8 @@ pub struct Percentiles {
     pub p90: f64,
     /// 99th percentile.
     pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
     /// Largest.
     pub max: f64,
     /// Mean.
@@ -122,6 +153,7 @@ impl Percentiles {
             p50: at(0.5),
             p90: at(0.9),
             p99: at(0.99),
+            p999: at(0.999),
             max: at(1.0),
             mean,
         }
@@ -132,6 +164,7 @@ impl Percentiles {
 struct WorkerResult {
     latencies: Vec<Duration>,
     errors: BTreeMap<String, usize>,
+    drained: bool,
 }
 
 impl WorkerResult {
@@ -157,9 +190,9 @@ fn line_trajectory() -> pb::Trajectory {
 
 /// Runs the load generator.
 pub fn run(args: LoadArgs) -> Result<(), CliError> {
-    if args.concurrency == 0 || args.concurrency > 1024 {
+    if args.concurrency == 0 || args.concurrency > 4096 {
         return Err(CliError::Other(format!(
-            "--concurrency must be in 1..=1024, got {}",
+            "--concurrency must be in 1..=4096, got {}",
             args.concurrency
         )));
     }
@@ -175,6 +208,14 @@ pub fn run(args: LoadArgs) -> Result<(), CliError> {
             args.max_duration_s
         )));
     }
+    if let Some(rate_hz) = args.rate_hz {
+        let cfg = paced_config(&args, rate_hz)?;
+        let report = runtime()?.block_on(async {
+            let channels = connect(&args, connections(&args)).await?;
+            super::paced::run(cfg, channels).await
+        })?;
+        return print_json(&report);
+    }
     let plan_request: pb::PlanTrajectoryRequest = match &args.request {
         Some(path) => read_json(path, "PlanTrajectoryRequest")?,
         None => serde_json::from_str(super::quickstart::QUICKSTART_REQUEST)
@@ -182,6 +223,66 @@ pub fn run(args: LoadArgs) -> Result<(), CliError> {
     };
     let report = runtime()?.block_on(load(args, Arc::new(plan_request)))?;
     print_json(&report)
+}
+
+/// The paced run's settings from the flags, checked.
+pub fn paced_config(args: &LoadArgs, rate_hz: f64) -> Result<super::paced::PacedConfig, CliError> {
+    if args.rpc != LoadRpc::Track {
+        return Err(CliError::Other("--rate-hz needs --rpc track".into()));
+    }
+    if !(rate_hz > 0.0 && rate_hz <= 10_000.0) {
+        return Err(CliError::Other(format!(
+            "--rate-hz must be in (0, 10000], got {rate_hz}"
+        )));
+    }
+    if !(args.duration_s > 0.0 && args.duration_s <= 3600.0) {
+        return Err(CliError::Other(format!(
+            "--duration-s must be in (0, 3600], got {}",
+            args.duration_s
+        )));
+    }
+    if !(args.warmup_s >= 0.0 && args.warmup_s <= 600.0) {
+        return Err(CliError::Other(format!(
+            "--warmup-s must be in [0, 600], got {}",
+            args.warmup_s
+        )));
+    }
+    if matches!(args.connections, Some(k) if k == 0 || k > args.concurrency) {
+        return Err(CliError::Other(format!(
+            "--connections must be in 1..=--concurrency ({}), got {:?}",
+            args.concurrency, args.connections
+        )));
+    }
+    Ok(super::paced::PacedConfig {
+        sessions: args.concurrency,
+        rate_hz,
+        duration_s: args.duration_s,
+        warmup_s: args.warmup_s,
+        server_pid: args.server_pid,
+    })
+}
+
+/// Connections of a paced run: `--connections`, else one per
+/// [`super::paced::SESSIONS_PER_CONNECTION`] sessions.
+pub fn connections(args: &LoadArgs) -> usize {
+    args.connections.unwrap_or_else(|| {
+        args.concurrency
+            .div_ceil(super::paced::SESSIONS_PER_CONNECTION)
+    })
+}
+
+/// `n` channels (HTTP/2 connections, TCP_NODELAY) with the token.
+pub async fn connect(args: &LoadArgs, n: usize) -> Result<Vec<AuthChannel>, CliError> {
+    let mut channels = Vec::with_capacity(n);
+    let bearer = args.client.bearer()?;
+    for _ in 0..n {
+        let endpoint = args.client.endpoint(&args.addr)?.tcp_nodelay(true);
+        channels.push(InterceptedService::new(
+            connect_endpoint(endpoint, &args.addr).await?,
+            bearer.clone(),
+        ));
+    }
+    Ok(channels)
 }
 
 async fn load(
@@ -192,15 +293,7 @@ async fn load(
     let per_worker = |w: usize| {
         args.requests / args.concurrency + usize::from(w < args.requests % args.concurrency)
     };
-    let mut channels = Vec::with_capacity(args.concurrency);
-    let bearer = args.client.bearer()?;
-    for _ in 0..args.concurrency {
-        let endpoint = args.client.endpoint(&args.addr)?.tcp_nodelay(true);
-        channels.push(InterceptedService::new(
-            connect_endpoint(endpoint, &args.addr).await?,
-            bearer.clone(),
-        ));
-    }
+    let channels = connect(&args, args.concurrency).await?;
     let started = Instant::now();
     let mut tasks = Vec::with_capacity(args.concurrency);
     for (w, channel) in channels.into_iter().enumerate() {
@@ -213,10 +306,12 @@ async fn load(
     }
     let mut latencies = Vec::with_capacity(args.requests);
     let mut errors = BTreeMap::new();
+    let mut drained = 0;
     for t in tasks {
         let r = t
             .await
             .map_err(|e| CliError::Other(format!("worker failed: {e}")))?;
+        drained += usize::from(r.drained);
         latencies.extend(r.latencies);
         for (k, v) in r.errors {
             *errors.entry(k).or_default() += v;
@@ -234,6 +329,7 @@ async fn load(
         wall_time_s: wall,
         throughput_per_s: completed as f64 / wall.max(1e-9),
         latency_us: Percentiles::of(&mut latencies),
+        sessions_drained: drained,
     })
 }
 
@@ -298,22 +394,46 @@ async fn worker(
     out
 }
 
+/// The SessionStart of every load session: the line, tracking at once,
+/// a 5 s watchdog.
+pub fn track_session_start() -> pb::SessionStart {
+    pb::SessionStart {
+        trajectory: Some(line_trajectory()),
+        start_mode: pb::StartMode::TrackImmediately as i32,
+        watchdog_timeout_s: Some(5.0),
+        session_label: "fwav-load".into(),
+        ..Default::default()
+    }
+}
+
+/// A state hovering level at (0, 0, 1) m, at rest.
+pub fn hover_state(sequence: u64, sample_time_s: f64) -> pb::VehicleState {
+    pb::VehicleState {
+        sequence,
+        sample_time_s,
+        position_m: Some(pb::Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 1.0,
+        }),
+        velocity_m_per_s: Some(pb::Vector3::default()),
+        attitude: Some(pb::Quaternion {
+            w: 1.0,
+            ..Default::default()
+        }),
+        angular_velocity_rad_per_s: Some(pb::Vector3::default()),
+    }
+}
+
 /// One TrackControl session sending `n` hover states back to back.
 async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &mut WorkerResult) {
     use pb::track_control_request::Message as Req;
     use pb::track_control_response::Message as Resp;
     let mut c = pb::control_service_client::ControlServiceClient::new(channel);
     let (tx, rx) = mpsc::channel(4);
-    let start = pb::SessionStart {
-        trajectory: Some(line_trajectory()),
-        start_mode: pb::StartMode::TrackImmediately as i32,
-        watchdog_timeout_s: Some(5.0),
-        session_label: "fwav-load".into(),
-        ..Default::default()
-    };
     if tx
         .send(pb::TrackControlRequest {
-            message: Some(Req::Start(start)),
+            message: Some(Req::Start(track_session_start())),
         })
         .await
         .is_err()
@@ -337,21 +457,6 @@ async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &m
             );
         }
     }
-    let hover = |seq: u64| pb::VehicleState {
-        sequence: seq,
-        sample_time_s: seq as f64 * 0.01,
-        position_m: Some(pb::Vector3 {
-            x: 0.0,
-            y: 0.0,
-            z: 1.0,
-        }),
-        velocity_m_per_s: Some(pb::Vector3::default()),
-        attitude: Some(pb::Quaternion {
-            w: 1.0,
-            ..Default::default()
-        }),
-        angular_velocity_rad_per_s: Some(pb::Vector3::default()),
-    };
     for seq in 1..=n as u64 {
         if Instant::now() > deadline {
             break;
@@ -359,7 +464,7 @@ async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &m
         let t = Instant::now();
         if tx
             .send(pb::TrackControlRequest {
-                message: Some(Req::State(hover(seq))),
+                message: Some(Req::State(hover_state(seq, seq as f64 * 0.01))),
             })
             .await
             .is_err()
@@ -370,9 +475,10 @@ async fn track_worker(channel: AuthChannel, n: usize, deadline: Instant, out: &m
             Some(Ok(pb::TrackControlResponse {
                 message: Some(Resp::Command(cmd)),
             })) if cmd.trigger() == pb::CommandTrigger::Shutdown => {
-                Err(tonic::Status::unavailable(
-                    "the server drained the session (its shutdown command answers no state)",
-                ))
+                // The server drained the session: its final command answers
+                // no state; the state in flight stays unanswered.
+                out.drained = true;
+                break;
             }
             Some(Ok(pb::TrackControlResponse {
                 message: Some(Resp::Command(cmd)),

@@ -14,6 +14,7 @@ pub mod client;
 pub mod evaluate;
 pub mod flatness;
 pub mod load;
+pub mod paced;
 pub mod plan;
 pub mod plot;
 pub mod quickstart;

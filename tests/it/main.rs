@@ -36,6 +36,7 @@ mod flatness_map;
 mod flatness_rpc;
 mod flatness_sim;
 mod hostile;
+mod load;
 mod metrics_alloc;
 mod metrics_flights;
 mod planner_api;

@@ -1,0 +1,467 @@
+//! `fwav load --rpc track --rate-hz R`: paced (open-loop) TrackControl
+//! sessions, the way ground stations send states.
+//!
+//! N sessions, each on its own TrackControl stream, spread round-robin over
+//! K HTTP/2 connections. All sessions are opened (SessionStart, then
+//! SessionAccepted) before the schedule starts at a common instant `t0`;
+//! session `i` sends its state `k` at `t0 + (i / N + k) / R` (absolute
+//! deadlines, so the start phases are spread evenly across one period and a
+//! late wake-up does not shift later states: open loop, the schedule never
+//! waits for an answer). States due in the first `warmup_s` are sent but
+//! not measured; then states due in the next `duration_s` are measured.
+//!
+//! For each measured state: the round trip (state handed to the stream ->
+//! its command read back, client clock), and whether the command is
+//! **late**: it arrived after that session's next state was due
+//! (`due + 1/R`). A state whose command never comes within
+//! [`ANSWER_TIMEOUT`] after the schedule's end is **unanswered**. A state
+//! that cannot be queued because the stream's send queue is full (the
+//! transport is that far behind) is **skipped** (the schedule goes on).
+//!
+//! Memory per session: with `server_pid` (the server on this machine,
+//! Linux), the server's resident memory (`VmRSS` of `/proc/<pid>/status`)
+//! before connecting and after every session was accepted, divided by the
+//! sessions accepted. The admin listener's metrics have no process-memory
+//! metric, so the generator reads the kernel's figure.
+//!
+//! A server that drains (shutdown) sends each session one final command
+//! that answers no state (`COMMAND_TRIGGER_SHUTDOWN`): it is counted in
+//! `sessions_drained`, not as an error or an unexpected answer; the states
+//! in flight then are unanswered.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::Duration;
+
+use serde::Serialize;
+use tokio::sync::{mpsc, watch};
+use tokio::time::Instant;
+use tokio_stream::StreamExt;
+use tokio_stream::wrappers::ReceiverStream;
+
+use super::CliError;
+use super::client::AuthChannel;
+use super::load::{Percentiles, hover_state, track_session_start};
+use crate::api::pb;
+
+use pb::track_control_request::Message as Req;
+use pb::track_control_response::Message as Resp;
+
+/// How long after the schedule's end the generator waits for the last
+/// commands before counting them unanswered.
+pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Watchdog of the paced sessions, s: every session is opened before the
+/// first state of any is sent.
+pub const OPEN_WATCHDOG_S: f64 = 30.0;
+
+/// Capacity of each session's send queue (states not yet taken by the
+/// transport).
+pub const SEND_QUEUE: usize = 64;
+
+/// Sessions per HTTP/2 connection when `--connections` is not given (half
+/// of the common server default of 200 concurrent streams).
+pub const SESSIONS_PER_CONNECTION: usize = 100;
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct PacedConfig {
+    /// Sessions (streams).
+    pub sessions: usize,
+    /// States per second per session, Hz.
+    pub rate_hz: f64,
+    /// Measured time, s.
+    pub duration_s: f64,
+    /// Time before the measured window, s (states sent, not measured).
+    pub warmup_s: f64,
+    /// PID of the server process for the memory figures (Linux).
+    pub server_pid: Option<u32>,
+}
+
+/// The paced run's result (printed as JSON by `fwav load`).
+#[derive(Debug, Default, Serialize)]
+pub struct PacedReport {
+    /// Always `track`.
+    pub rpc: &'static str,
+    /// Always `paced`.
+    pub mode: &'static str,
+    /// Sessions requested.
+    pub sessions: usize,
+    /// HTTP/2 connections the sessions were spread over.
+    pub connections: usize,
+    /// States per second per session, Hz.
+    pub rate_hz: f64,
+    /// Warm-up, s.
+    pub warmup_s: f64,
+    /// Measured window, s.
+    pub duration_s: f64,
+    /// Sessions the server accepted.
+    pub sessions_accepted: usize,
+    /// Sessions that ended with the server's shutdown command.
+    pub sessions_drained: usize,
+    /// States due in the measured window over all sessions (the schedule).
+    pub states_scheduled: usize,
+    /// States of the window handed to the transport.
+    pub states_sent: usize,
+    /// States of the window not sent: the send queue was full.
+    pub states_skipped: usize,
+    /// Commands answering states of the window.
+    pub commands: usize,
+    /// Commands of the window that arrived after the session's next state
+    /// was due.
+    pub late: usize,
+    /// States of the window without a command (within [`ANSWER_TIMEOUT`]
+    /// after the schedule's end, or before the stream ended).
+    pub unanswered: usize,
+    /// Answers that match no state sent (should be 0).
+    pub unexpected: usize,
+    /// Failed sessions and streams by gRPC code name (or what went wrong).
+    pub errors: BTreeMap<String, usize>,
+    /// Commands of the window per second of the window.
+    pub throughput_per_s: f64,
+    /// Round trip state -> command of the window's states, microseconds.
+    pub latency_us: Percentiles,
+    /// How late the generator handed states to the transport after their
+    /// due time, microseconds (the generator's own scheduling delay).
+    pub send_lag_us: Percentiles,
+    /// Server memory, when `--server-pid` was given.
+    pub memory: Option<MemoryReport>,
+}
+
+/// The server's resident memory (`VmRSS`) around opening the sessions.
+#[derive(Debug, Default, Serialize)]
+pub struct MemoryReport {
+    /// PID read.
+    pub pid: u32,
+    /// Before the generator connected, KiB.
+    pub before_kib: u64,
+    /// With every session open, before the schedule, KiB.
+    pub sessions_open_kib: u64,
+    /// After the measured window, sessions still open, KiB.
+    pub after_run_kib: u64,
+    /// `(sessions_open - before) / sessions_accepted`, KiB.
+    pub per_session_kib: f64,
+}
+
+/// `VmRSS` of process `pid` in KiB, from `/proc/<pid>/status`.
+pub fn resident_kib(pid: u32) -> Result<u64, CliError> {
+    let path = format!("/proc/{pid}/status");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CliError::Other(format!("--server-pid {pid}: cannot read {path}: {e}")))?;
+    text.lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .ok_or_else(|| CliError::Other(format!("--server-pid {pid}: no VmRSS in {path}")))
+}
+
+/// What one session saw.
+#[derive(Default)]
+struct SessionResult {
+    accepted: bool,
+    drained: bool,
+    scheduled: usize,
+    sent: usize,
+    skipped: usize,
+    commands: usize,
+    late: usize,
+    unanswered: usize,
+    unexpected: usize,
+    error: Option<String>,
+    latencies: Vec<Duration>,
+    send_lags: Vec<Duration>,
+}
+
+/// One state in flight.
+struct InFlight {
+    sequence: u64,
+    sent: Instant,
+    next_due: Instant,
+    measured: bool,
+}
+
+/// The schedule of one session.
+#[derive(Clone, Copy)]
+struct Schedule {
+    first_due: Instant,
+    period: Duration,
+    measure_from: Instant,
+    end: Instant,
+}
+
+impl Schedule {
+    fn due(&self, k: u32) -> Instant {
+        self.first_due + self.period * k
+    }
+}
+
+/// Runs the paced load over `channels` (sessions round-robin).
+pub async fn run(cfg: PacedConfig, channels: Vec<AuthChannel>) -> Result<PacedReport, CliError> {
+    if channels.is_empty() {
+        return Err(CliError::Other("no connection".into()));
+    }
+    let before = cfg.server_pid.map(resident_kib).transpose()?;
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let (t0_tx, t0_rx) = watch::channel(None::<Instant>);
+    let (ready_tx, mut ready_rx) = mpsc::channel::<bool>(cfg.sessions.max(1));
+    let mut tasks = Vec::with_capacity(cfg.sessions);
+    for i in 0..cfg.sessions {
+        let channel = channels[i % channels.len()].clone();
+        let t0_rx = t0_rx.clone();
+        let ready_tx = ready_tx.clone();
+        let (n, warmup, duration) = (
+            cfg.sessions,
+            Duration::from_secs_f64(cfg.warmup_s),
+            Duration::from_secs_f64(cfg.duration_s),
+        );
+        tasks.push(tokio::spawn(async move {
+            session(channel, ready_tx, t0_rx, move |t0| Schedule {
+                first_due: t0 + period.mul_f64(i as f64 / n as f64),
+                period,
+                measure_from: t0 + warmup,
+                end: t0 + warmup + duration,
+            })
+            .await
+        }));
+    }
+    drop(ready_tx);
+    // Every session accepted (or failed) before the schedule starts.
+    let mut accepted = 0;
+    for _ in 0..cfg.sessions {
+        match ready_rx.recv().await {
+            Some(true) => accepted += 1,
+            Some(false) => {}
+            None => break,
+        }
+    }
+    let open = cfg.server_pid.map(resident_kib).transpose()?;
+    let t0 = Instant::now() + Duration::from_millis(100);
+    let _ = t0_tx.send(Some(t0));
+    let end = t0 + Duration::from_secs_f64(cfg.warmup_s + cfg.duration_s);
+    tokio::time::sleep_until(end).await;
+    let after = cfg.server_pid.map(resident_kib).transpose()?;
+
+    let mut report = PacedReport {
+        rpc: "track",
+        mode: "paced",
+        sessions: cfg.sessions,
+        connections: channels.len(),
+        rate_hz: cfg.rate_hz,
+        warmup_s: cfg.warmup_s,
+        duration_s: cfg.duration_s,
+        ..Default::default()
+    };
+    let mut latencies = Vec::new();
+    let mut lags = Vec::new();
+    for t in tasks {
+        let r = t
+            .await
+            .map_err(|e| CliError::Other(format!("session task failed: {e}")))?;
+        report.sessions_accepted += usize::from(r.accepted);
+        report.sessions_drained += usize::from(r.drained);
+        report.states_scheduled += r.scheduled;
+        report.states_sent += r.sent;
+        report.states_skipped += r.skipped;
+        report.commands += r.commands;
+        report.late += r.late;
+        report.unanswered += r.unanswered;
+        report.unexpected += r.unexpected;
+        if let Some(e) = r.error {
+            *report.errors.entry(e).or_default() += 1;
+        }
+        latencies.extend(r.latencies);
+        lags.extend(r.send_lags);
+    }
+    report.throughput_per_s = report.commands as f64 / cfg.duration_s;
+    report.latency_us = Percentiles::of(&mut latencies);
+    report.send_lag_us = Percentiles::of(&mut lags);
+    if let (Some(pid), Some(before), Some(open), Some(after)) =
+        (cfg.server_pid, before, open, after)
+    {
+        report.memory = Some(MemoryReport {
+            pid,
+            before_kib: before,
+            sessions_open_kib: open,
+            after_run_kib: after,
+            per_session_kib: (open as f64 - before as f64) / accepted.max(1) as f64,
+        });
+    }
+    Ok(report)
+}
+
+/// The gRPC code name of a status, as the report's error key.
+fn code_name(s: &tonic::Status) -> String {
+    format!("{:?}", s.code())
+}
+
+/// One paced session: open, say ready, wait for `t0`, run the schedule,
+/// collect the last answers, half-close.
+async fn session(
+    channel: AuthChannel,
+    ready: mpsc::Sender<bool>,
+    mut t0: watch::Receiver<Option<Instant>>,
+    schedule_at: impl FnOnce(Instant) -> Schedule,
+) -> SessionResult {
+    let mut out = SessionResult::default();
+    let mut c = pb::control_service_client::ControlServiceClient::new(channel);
+    let (tx, rx) = mpsc::channel(SEND_QUEUE);
+    let opened = async {
+        tx.send(pb::TrackControlRequest {
+            // Sessions wait for each other before their first state: a
+            // watchdog longer than opening a thousand of them takes.
+            message: Some(Req::Start(pb::SessionStart {
+                watchdog_timeout_s: Some(OPEN_WATCHDOG_S),
+                ..track_session_start()
+            })),
+        })
+        .await
+        .map_err(|_| "client queue closed".to_owned())?;
+        let mut responses = c
+            .track_control(ReceiverStream::new(rx))
+            .await
+            .map_err(|s| code_name(&s))?
+            .into_inner();
+        match responses.next().await {
+            Some(Ok(pb::TrackControlResponse {
+                message: Some(Resp::Accepted(_)),
+            })) => Ok(responses),
+            Some(Err(s)) => Err(code_name(&s)),
+            _ => Err("session not accepted".to_owned()),
+        }
+    };
+    let mut responses = match opened.await {
+        Ok(r) => r,
+        Err(e) => {
+            out.error = Some(e);
+            let _ = ready.send(false).await;
+            return out;
+        }
+    };
+    out.accepted = true;
+    let _ = ready.send(true).await;
+    drop(ready);
+    let t0 = loop {
+        if let Some(t) = *t0.borrow_and_update() {
+            break t;
+        }
+        if t0.changed().await.is_err() {
+            return out;
+        }
+    };
+    let sch = schedule_at(t0);
+    let mut in_flight: VecDeque<InFlight> = VecDeque::with_capacity(SEND_QUEUE);
+    let mut k: u32 = 0;
+    let mut next_due = sch.due(0);
+    let mut sending = next_due < sch.end;
+    let give_up = sch.end + ANSWER_TIMEOUT;
+    let mut ended = false;
+    while sending || !in_flight.is_empty() {
+        tokio::select! {
+            biased;
+            r = responses.next() => match r {
+                Some(Ok(pb::TrackControlResponse { message: Some(Resp::Command(cmd)) })) => {
+                    let now = Instant::now();
+                    match cmd.trigger() {
+                        pb::CommandTrigger::State => {
+                            // Answers come in order: anything older is lost.
+                            while in_flight.front().is_some_and(|f| f.sequence < cmd.sequence) {
+                                if in_flight.pop_front().is_some_and(|f| f.measured) {
+                                    out.unanswered += 1;
+                                }
+                            }
+                            match in_flight.front() {
+                                Some(f) if f.sequence == cmd.sequence => {
+                                    if f.measured {
+                                        out.commands += 1;
+                                        out.latencies.push(now - f.sent);
+                                        if now > f.next_due {
+                                            out.late += 1;
+                                        }
+                                    }
+                                    in_flight.pop_front();
+                                }
+                                _ => out.unexpected += 1,
+                            }
+                        }
+                        pb::CommandTrigger::Shutdown => out.drained = true,
+                        _ => {
+                            out.error = Some(format!("{:?} command", cmd.trigger()));
+                            break;
+                        }
+                    }
+                }
+                Some(Ok(pb::TrackControlResponse { message: Some(Resp::End(end)) })) => {
+                    ended = true;
+                    if !out.drained {
+                        out.error = Some(format!("session ended early: {:?}", end.reason()));
+                    }
+                    break;
+                }
+                Some(Ok(_)) => out.unexpected += 1,
+                Some(Err(s)) => {
+                    out.error = Some(code_name(&s));
+                    ended = true;
+                    break;
+                }
+                None => {
+                    out.error = Some("stream ended".into());
+                    ended = true;
+                    break;
+                }
+            },
+            _ = tokio::time::sleep_until(next_due), if sending => {
+                let measured = next_due >= sch.measure_from;
+                let sequence = u64::from(k) + 1;
+                let state = hover_state(sequence, sch.period.as_secs_f64() * f64::from(k));
+                let sent = Instant::now();
+                let queued = tx
+                    .try_send(pb::TrackControlRequest { message: Some(Req::State(state)) })
+                    .is_ok();
+                if measured {
+                    out.scheduled += 1;
+                    out.send_lags.push(sent.saturating_duration_since(next_due));
+                }
+                if queued {
+                    out.sent += usize::from(measured);
+                    in_flight.push_back(InFlight {
+                        sequence,
+                        sent,
+                        next_due: next_due + sch.period,
+                        measured,
+                    });
+                } else {
+                    out.skipped += usize::from(measured);
+                }
+                k += 1;
+                next_due = sch.due(k);
+                sending = next_due < sch.end;
+            }
+            _ = tokio::time::sleep_until(give_up), if !sending => break,
+        }
+    }
+    out.unanswered += in_flight.iter().filter(|f| f.measured).count();
+    drop(tx);
+    if !ended {
+        // Half-closed: the rest is the SessionEnd and the status.
+        let rest = async {
+            while let Some(r) = responses.next().await {
+                match r {
+                    Ok(pb::TrackControlResponse {
+                        message: Some(Resp::Command(cmd)),
+                    }) if cmd.trigger() == pb::CommandTrigger::Shutdown => out.drained = true,
+                    Ok(pb::TrackControlResponse {
+                        message: Some(Resp::End(_)),
+                    }) => {}
+                    Ok(_) => out.unexpected += 1,
+                    Err(_) if out.drained => {}
+                    Err(s) => {
+                        out.error.get_or_insert_with(|| code_name(&s));
+                    }
+                }
+            }
+        };
+        if tokio::time::timeout(ANSWER_TIMEOUT, rest).await.is_err() {
+            out.error
+                .get_or_insert_with(|| "no SessionEnd after close".into());
+        }
+    }
+    out
+}
