@@ -47,7 +47,7 @@
 //!    `command_id` and action in the next message the server sends (the
 //!    next command, whatever its trigger, or the `SessionEnd`), in arrival
 //!    order: `ACCEPTED` (begin-tracking and hold from the next good state,
-//!    abort at the next state), `REJECTED` with why (a begin-tracking while
+//!    abort from the next state on), `REJECTED` with why (a begin-tracking while
 //!    a hold waits for the next state: the hold wins; begin-tracking while
 //!    tracking is accepted, it restarts tracking), `IGNORED` after an abort,
 //!    `UNSUPPORTED` for `CLIENT_ACTION_UNSPECIFIED` or a number this server
@@ -63,7 +63,7 @@
 //! | what happens | last messages | status |
 //! |---|---|---|
 //! | client half-closes its stream | `SessionEnd` `CLIENT_CLOSED` | `OK` |
-//! | `CLIENT_ACTION_ABORT`, then a state | a failsafe command answering it (cause `CLIENT_ABORT`, reason `aborted by the client`), `SessionEnd` `ABORTED` | `OK` |
+//! | `CLIENT_ACTION_ABORT`, then states, then the client half-closes | a failsafe command answering every state (cause `CLIENT_ABORT`, reason `aborted by the client`), `SessionEnd` `ABORTED` at the half-close | `OK` |
 //! | `CLIENT_ACTION_ABORT`, then no state within the watchdog | the watchdog's command (cause `CLIENT_ABORT`), `SessionEnd` `ABORTED` | `OK` |
 //! | `CLIENT_ACTION_ABORT`, then the client half-closes | `SessionEnd` `ABORTED` (with the abort's acknowledgement), no command | `OK` |
 //! | `max_bad_states`-th bad state | its failsafe answer (cause `BAD_STATE`, or `NON_FINITE_STATE`), `SessionEnd` `BAD_STATES` | `INVALID_ARGUMENT`, field `state`: the client sent bad data; resending it would fail again |
@@ -105,9 +105,12 @@
 //! states (answered in failsafe, counted against `max_bad_states`).
 //!
 //! Only states reset the watchdog (a `ClientCommand` does not). An abort puts
-//! the vehicle in failsafe at its next state (see [`crate::session`] for why
-//! not by an unprompted command): a client that wants it without waiting for
-//! its next sample sends the abort followed by its latest state.
+//! the vehicle in failsafe from its next state on, every state answered in
+//! failsafe until the client half-closes (a vehicle in flight needs a fresh
+//! failsafe command at every step of its descent; see [`crate::session`]
+//! for the reasons, and for why not by an unprompted command): a client that
+//! wants it without waiting for its next sample sends the abort followed by
+//! its latest state.
 //!
 //! ## Resources
 //!

@@ -68,18 +68,33 @@
 //!   state's sequence and sample time (0 if none), `valid_until = sample
 //!   time + the server-measured gap + command_validity_s`.
 //! - Abort: after [`ClientAction::Abort`] nothing reaches the controller:
-//!   the next state (good or bad) is
-//!   answered with a failsafe command (reason `aborted by the client`) and
-//!   the session ends after it ([`EndReason::Aborted`]). If no state comes,
-//!   the watchdog's failsafe is that command and the end is still
-//!   [`EndReason::Aborted`]; if the client closes its stream instead, the
-//!   end is [`EndReason::Aborted`] without a command. A ground station that
-//!   wants the failsafe without waiting for its next sample sends the abort
-//!   followed by its latest state. Why not a command answering the abort
-//!   itself: every command must echo a state's sequence number and carry a
-//!   `valid_until` on the client's clock, which only a state provides (the
-//!   watchdog's failsafe is the one exception, when no state exists). Other
-//!   actions after an abort are ignored ([`ActionOutcome::Ignored`]).
+//!   every later state (good or bad) is answered with a failsafe command
+//!   (cause [`FailsafeCause::ClientAbort`], reason `aborted by the client`),
+//!   and the session stays open until the client closes its stream, which
+//!   ends it [`EndReason::Aborted`] (also with no state after the abort).
+//!   If no state comes within the watchdog timeout, the watchdog's failsafe
+//!   (cause [`FailsafeCause::ClientAbort`]) is sent and the end is still
+//!   [`EndReason::Aborted`]; a drain sends its failsafe
+//!   ([`FailsafeCause::ServerShutdown`]). States after an abort are not
+//!   counted as bad states (the vehicle is already in failsafe); one that
+//!   passes the checks moves the last good sequence and time on. Why the
+//!   session does not end after the first failsafe answer: a vehicle in
+//!   flight needs a failsafe command at every control step of its descent,
+//!   and each is valid only `command_validity_s` past its state's sample
+//!   time (default 0.1 s); a session that ended after one would leave the
+//!   vehicle on expired commands a tenth of a second after the abort, with
+//!   no way back to the server's failsafe (a new session starts
+//!   stabilising, not in failsafe), and the states already in flight at
+//!   100-500 Hz would go unanswered, against the rule that every state
+//!   gets exactly one command. The client knows when the vehicle is down
+//!   or another controller has it, so it ends the session. A ground station
+//!   that wants the failsafe without waiting for its next sample sends the
+//!   abort followed by its latest state. Why not a command answering the
+//!   abort itself: every command must echo a state's sequence number and
+//!   carry a `valid_until` on the client's clock, which only a state
+//!   provides (the watchdog's failsafe is the one exception, when no state
+//!   exists). Other actions after an abort are ignored
+//!   ([`ActionOutcome::Ignored`]).
 //! - [`Session::on_action`] says how each action was taken
 //!   ([`ActionOutcome`]): accepted, ignored after an abort, or rejected
 //!   where it would not apply (a begin-tracking while a hold waits for the
@@ -519,7 +534,7 @@ pub enum ClientAction {
     BeginTracking,
     /// Hold the current reference point.
     Hold,
-    /// Failsafe at the next state, then end the session.
+    /// Failsafe from the next state on, until the session ends.
     Abort,
 }
 
@@ -601,7 +616,8 @@ pub enum CommandTrigger {
 pub enum EndReason {
     /// The client closed its stream.
     ClientClosed,
-    /// The client aborted.
+    /// The client aborted (and then closed its stream, or its states
+    /// stopped for the watchdog timeout).
     Aborted,
     /// No state within the watchdog timeout.
     Watchdog,
@@ -809,6 +825,8 @@ pub struct Session<C> {
     begin_requested: bool,
     hold_requested: bool,
     abort_requested: bool,
+    /// States answered in failsafe since the abort.
+    abort_answers: u64,
     tracking_started: bool,
     states_received: u64,
     commands_sent: u64,
@@ -844,6 +862,7 @@ impl<C: ControlLaw> Session<C> {
             begin_requested: false,
             hold_requested: false,
             abort_requested: false,
+            abort_answers: 0,
             tracking_started: false,
             states_received: 0,
             commands_sent: 0,
@@ -867,8 +886,9 @@ impl<C: ControlLaw> Session<C> {
         self.ended
     }
 
-    /// Whether the client aborted and the session waits for the state it
-    /// answers in failsafe before ending.
+    /// Whether the client aborted and the session has not ended: every
+    /// state is answered in failsafe until the client closes, the watchdog
+    /// fires or the server drains.
     pub fn is_aborting(&self) -> bool {
         self.abort_requested && !self.ended
     }
@@ -1079,24 +1099,23 @@ impl<C: ControlLaw> Session<C> {
             };
         }
         if self.abort_requested {
+            // Every state after an abort is answered in failsafe and none
+            // reaches the controller; the session stays open (module rules).
+            // A state that passes the checks still moves the sequence and
+            // clock on, so a later watchdog or drain command carries it.
+            if let Ok(v) = self.check(s) {
+                self.last_sequence = Some(s.sequence);
+                self.last_time = Some(v.time);
+            }
             self.commands_sent += 1;
+            self.abort_answers += 1;
             let command = self.failsafe(
                 s.sequence,
                 time_for_answer,
                 FailsafeCause::ClientAbort,
                 ABORT_REASON.into(),
             );
-            let end = self.end(
-                EndReason::Aborted,
-                format!(
-                    "aborted by the client; state {} answered in failsafe",
-                    s.sequence
-                ),
-            );
-            return StateOutcome {
-                command,
-                end: Some(end),
-            };
+            return StateOutcome { command, end: None };
         }
         let state = match self.check(s) {
             Ok(v) => v,
@@ -1260,8 +1279,8 @@ impl<C: ControlLaw> Session<C> {
     }
 
     /// Applies a client action and says how it was taken. Begin-tracking
-    /// and hold take effect at the next good state; abort makes the next
-    /// state's answer a failsafe and ends the session after it (see the
+    /// and hold take effect at the next good state; abort makes the answer
+    /// to every later state a failsafe until the session ends (see the
     /// module rules). [`ActionOutcome::Ignored`] after the end or an abort;
     /// [`ActionOutcome::Rejected`] for a begin-tracking while a hold waits
     /// for the next good state (the hold would win); otherwise
@@ -1385,11 +1404,13 @@ impl<C: ControlLaw> Session<C> {
     }
 
     /// The session ends for an outside reason (client closed, shutdown).
-    /// After an abort, a client close ends it as [`EndReason::Aborted`].
+    /// After an abort, a client close ends it as [`EndReason::Aborted`]
+    /// (the regular end of an aborted session).
     pub fn finish(&mut self, reason: EndReason, message: impl Into<String>) -> SessionEnd {
         if self.abort_requested && reason == EndReason::ClientClosed {
             let message = format!(
-                "aborted by the client; no state came before the close ({})",
+                "aborted by the client; {} state(s) answered in failsafe before the close ({})",
+                self.abort_answers,
                 message.into()
             );
             return self.end(EndReason::Aborted, message);

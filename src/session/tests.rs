@@ -232,22 +232,26 @@ fn start_modes_and_client_actions() {
     );
     s.on_action(ClientAction::Abort);
     assert!(s.is_aborting() && !s.is_ended());
-    // The next state is answered in failsafe, then the session ends.
-    let out = s.on_state(&state(10, 10.0, 3.0));
-    assert_eq!(out.command.mode, CommandMode::Failsafe);
-    assert_eq!(out.command.sequence, 10);
-    assert_eq!(out.command.failsafe_reason, ABORT_REASON);
-    let end = out
-        .end
-        .expect("the abort ends the session after its failsafe");
-    assert_eq!(end.reason, EndReason::Aborted);
-    assert_eq!(end.report.sample_count, 1);
-    assert_eq!((end.states_received, end.commands_sent), (7, 7));
-    // The failsafe answer and everything after it never reach the controller.
-    let out = s.on_state(&state(11, 11.0, 3.0));
-    assert_eq!(out.command.mode, CommandMode::Failsafe);
-    assert!(out.end.is_none());
+    // Every later state is answered in failsafe; the session stays open.
+    for k in 10..13 {
+        let out = s.on_state(&state(k, k as f64, 3.0));
+        assert_eq!(out.command.mode, CommandMode::Failsafe);
+        assert_eq!(out.command.sequence, k);
+        assert_eq!(out.command.failsafe_reason, ABORT_REASON);
+        assert!(out.end.is_none(), "the client ends an aborted session");
+        assert!(s.is_aborting());
+    }
+    // The failsafe answers never reach the controller.
     assert_eq!(s.controller().steps, 6);
+    let end = s.finish(EndReason::ClientClosed, "closed");
+    assert_eq!(end.reason, EndReason::Aborted);
+    assert!(
+        end.message.contains("3 state(s) answered in failsafe"),
+        "{}",
+        end.message
+    );
+    assert_eq!(end.report.sample_count, 1);
+    assert_eq!((end.states_received, end.commands_sent), (9, 9));
 }
 
 #[test]
@@ -279,7 +283,14 @@ fn abort_is_answered_at_the_next_state_whatever_it_is() {
         (f, r, e)
     );
     assert!((out.command.valid_until_s - 1.12).abs() < 1e-12);
-    let end = out.end.unwrap();
+    assert!(out.end.is_none());
+    // A good state after it: failsafe too, and it moves the last good
+    // sequence and time on (the watchdog's command carries them).
+    let out = s.on_state(&state(3, 1.04, 0.0));
+    assert_eq!(out.command.failsafe_cause, Some(FailsafeCause::ClientAbort));
+    let (cmd, end) = s.on_watchdog(0.5);
+    assert_eq!((cmd.sequence, cmd.sample_time_s), (3, 1.04));
+    assert_eq!(cmd.failsafe_cause, Some(FailsafeCause::ClientAbort));
     assert_eq!((end.reason, end.bad_states), (EndReason::Aborted, 0));
     assert_eq!(s.controller().steps, 1);
     assert_eq!(s.controller().begins, 1);

@@ -130,25 +130,92 @@ async fn row_client_half_closes_session_end_client_closed_then_ok() {
     assert_eq!(status.code(), Code::Ok);
 }
 
+/// The abort rows of a lifecycle table: the lines from the first one
+/// whose first cell starts with `marker` up to the next row not about the
+/// abort, joined and with the table's spacing squeezed.
+fn abort_rows(text: &str, marker: &str) -> String {
+    let rows: Vec<&str> = text
+        .lines()
+        .map(|l| l.trim_start_matches([' ', '/', '!']).trim())
+        .skip_while(|l| !l.starts_with(marker))
+        .take_while(|l| l.starts_with('|') && !l.contains("bad state"))
+        .collect();
+    rows.join(" ")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The abort semantics as written (CLIENT_ACTION_ABORT's comment and the
+/// lifecycle tables of `control.proto` and `src/api/control.rs`) and as
+/// served: every state after an abort is answered in failsafe, the session
+/// stays open, and the client's half-close ends it ABORTED with status OK.
+/// If the docs go back to "the next state, then the end", or the server
+/// ends the session after the first failsafe answer, this fails.
 #[tokio::test]
-async fn row_abort_then_a_state_failsafe_for_it_then_aborted_and_ok() {
+async fn row_abort_then_states_then_half_close_every_state_failsafe_then_aborted_and_ok() {
+    let root = util::root();
+    let proto = std::fs::read_to_string(root.join("proto/fwav/v1/control.proto")).unwrap();
+    let rust = std::fs::read_to_string(root.join("src/api/control.rs")).unwrap();
+    let action = proto
+        .split("CLIENT_ACTION_HOLD = 2;")
+        .nth(1)
+        .and_then(|t| t.split("CLIENT_ACTION_ABORT = 3;").next())
+        .unwrap();
+    let action = action.split_whitespace().collect::<Vec<_>>().join(" ");
+    for phrase in [
+        "every later // VehicleState",
+        "the session stays open",
+        "its half-close gives SessionEnd (SESSION_END_REASON_ABORTED) // and status OK",
+    ] {
+        assert!(
+            action.contains(phrase),
+            "CLIENT_ACTION_ABORT: {phrase:?} in {action}"
+        );
+    }
+    let table = abort_rows(&proto, "| ABORT");
+    assert!(
+        table.contains(
+            "| ABORT, then states, then half-close | a failsafe command for every state | OK |"
+        ),
+        "control.proto's table: {table}"
+    );
+    assert!(
+        !table.contains("ABORT, then a state "),
+        "the old row: {table}"
+    );
+    let table = abort_rows(&rust, "| `CLIENT_ACTION_ABORT`");
+    assert!(
+        table.contains(
+            "`CLIENT_ACTION_ABORT`, then states, then the client half-closes | a failsafe command answering every state"
+        ) && table.contains("`SessionEnd` `ABORTED` at the half-close | `OK` |"),
+        "src/api/control.rs's table: {table}"
+    );
+
     let server = util::spawn_server().await;
     let (_c, mut s) = session_on(&server, start(5.0)).await;
     fly(&mut s, 1, 2).await;
     s.send(command(Action::Abort as i32, 7)).await;
-    s.send(In::State(state(3, 0.06))).await;
-    let c = s.command().await;
-    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
-    assert_eq!(c.failsafe_cause(), Cause::ClientAbort);
-    assert_eq!(c.trigger(), Trigger::State);
-    assert_eq!((c.sequence, c.sample_time_s), (3, 0.06), "echoes the state");
-    assert!((c.valid_until_s - (0.06 + VALIDITY_S)).abs() < 1e-12);
-    assert_eq!(
-        c.action_results.iter().map(ack).collect::<Vec<_>>(),
-        vec![(7, Action::Abort as i32, Ack::Accepted)]
-    );
+    for k in 3..=7u64 {
+        let t = 0.02 * k as f64;
+        s.send(In::State(state(k, t))).await;
+        let c = s.command().await;
+        assert_eq!(c.mode(), pb::ControlMode::Failsafe, "state {k}");
+        assert_eq!(c.failsafe_cause(), Cause::ClientAbort);
+        assert_eq!(c.trigger(), Trigger::State);
+        assert_eq!((c.sequence, c.sample_time_s), (k, t), "echoes the state");
+        assert!((c.valid_until_s - (t + VALIDITY_S)).abs() < 1e-12);
+        let acks = c.action_results.iter().map(ack).collect::<Vec<_>>();
+        if k == 3 {
+            assert_eq!(acks, vec![(7, Action::Abort as i32, Ack::Accepted)]);
+        } else {
+            assert!(acks.is_empty(), "acknowledged once");
+        }
+    }
+    s.close();
     let end = s.end().await;
     assert_eq!(end.reason(), EndReason::Aborted);
+    assert_eq!((end.states_received, end.commands_sent), (7, 7));
     assert!(end.action_results.is_empty(), "already acknowledged");
     let (rest, status) = s.status().await;
     assert!(rest.is_empty(), "{rest:?}");
@@ -605,6 +672,7 @@ async fn each_failsafe_cause_a_client_can_provoke() {
     s.send(command(Action::Abort as i32, 1)).await;
     s.send(In::State(state(4, 0.08))).await;
     assert_eq!(s.command().await.failsafe_cause(), Cause::ClientAbort);
+    s.close();
     assert_eq!(s.end().await.reason(), EndReason::Aborted);
 }
 

@@ -404,7 +404,7 @@ async fn watchdog_gives_one_failsafe_then_deadline_exceeded() {
 }
 
 #[tokio::test]
-async fn abort_answers_the_next_state_in_failsafe_and_hold_begin_change_modes() {
+async fn abort_answers_every_later_state_in_failsafe_and_hold_begin_change_modes() {
     let server = util::spawn_server().await;
     let mut client = server.control().await;
     let first = pb::SessionStart {
@@ -441,20 +441,24 @@ async fn abort_answers_the_next_state_in_failsafe_and_hold_begin_change_modes() 
         command_id: 4,
     }))
     .await;
-    // The vehicle is not left commandless: the next state is answered with
-    // a failsafe (echoing it, valid on the client's clock), then the end.
-    step(&s).await;
-    let c = s.command().await;
-    assert_eq!(c.mode(), pb::ControlMode::Failsafe);
-    assert_eq!(c.sequence, 4);
-    assert_eq!(c.failsafe_reason, fwav::session::ABORT_REASON);
-    assert_eq!(c.failsafe_cause(), pb::FailsafeCause::ClientAbort);
-    assert!((c.valid_until_s - (0.02 * 4.0 + 0.05)).abs() < 1e-12);
-    assert_eq!((c.rudder_rad, c.elevator_rad), (0.0, 0.0));
+    // The vehicle is not left commandless: every later state is answered
+    // with a failsafe (echoing it, valid on the client's clock) until the
+    // client closes.
+    for k in 4..=6 {
+        step(&s).await;
+        let c = s.command().await;
+        assert_eq!(c.mode(), pb::ControlMode::Failsafe);
+        assert_eq!(c.sequence, k);
+        assert_eq!(c.failsafe_reason, fwav::session::ABORT_REASON);
+        assert_eq!(c.failsafe_cause(), pb::FailsafeCause::ClientAbort);
+        assert!((c.valid_until_s - (0.02 * k as f64 + 0.05)).abs() < 1e-12);
+        assert_eq!((c.rudder_rad, c.elevator_rad), (0.0, 0.0));
+    }
+    s.close();
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
     assert_eq!(end.report.unwrap().sample_count, 1, "one state was tracked");
-    assert_eq!((end.states_received, end.commands_sent), (4, 4));
+    assert_eq!((end.states_received, end.commands_sent), (6, 6));
     assert!(s.next().await.unwrap().is_none(), "OK after abort");
 }
 

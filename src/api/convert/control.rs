@@ -52,7 +52,9 @@ pub fn action_result_to_pb(
                 match a {
                     ClientAction::BeginTracking => "tracking (re)starts at the next good state",
                     ClientAction::Hold => "holding from the next good state",
-                    ClientAction::Abort => "the next state is answered in failsafe, then the end",
+                    ClientAction::Abort => {
+                        "every later state is answered in failsafe until the stream is closed"
+                    }
                 }
                 .to_owned(),
             ),

@@ -427,15 +427,20 @@ const (
 	ClientAction_CLIENT_ACTION_BEGIN_TRACKING ClientAction = 1
 	// Hold the current reference position (stabilise there).
 	ClientAction_CLIENT_ACTION_HOLD ClientAction = 2
-	// Put the vehicle in failsafe and end the session: the next VehicleState
-	// (whatever it holds) is answered with a CONTROL_MODE_FAILSAFE command
-	// (failsafe_cause FAILSAFE_CAUSE_CLIENT_ABORT) that echoes it, then
-	// SessionEnd (SESSION_END_REASON_ABORTED) and status OK. If no state
-	// arrives within watchdog_timeout_s, the watchdog's failsafe command is
-	// that command (same end, status OK); if the client half-closes first,
-	// the session ends ABORTED without a command. Send the latest state right
-	// after the abort to get the failsafe without waiting for the next
-	// sample. Actions after an abort are acknowledged ACTION_RESULT_CODE_IGNORED.
+	// Put the vehicle in failsafe for the rest of the session: every later
+	// VehicleState (whatever it holds) is answered with a
+	// CONTROL_MODE_FAILSAFE command (failsafe_cause
+	// FAILSAFE_CAUSE_CLIENT_ABORT) that echoes it, and the session stays open,
+	// so a vehicle in flight gets a fresh failsafe command (each valid only
+	// command_validity_s) at every control step of its descent. The client
+	// ends it: its half-close gives SessionEnd (SESSION_END_REASON_ABORTED)
+	// and status OK (also when no state came after the abort). If no state
+	// arrives within watchdog_timeout_s, the watchdog's failsafe command
+	// (cause FAILSAFE_CAUSE_CLIENT_ABORT) is sent, then the same end and
+	// status OK. States after an abort never count as bad states. Send the
+	// latest state right after the abort to get the failsafe without waiting
+	// for the next sample. Actions after an abort are acknowledged
+	// ACTION_RESULT_CODE_IGNORED.
 	ClientAction_CLIENT_ACTION_ABORT ClientAction = 3
 )
 
@@ -489,7 +494,7 @@ const (
 	// Never sent.
 	ActionResultCode_ACTION_RESULT_CODE_UNSPECIFIED ActionResultCode = 0
 	// Done: its effect shows from this message on (BEGIN_TRACKING, HOLD), or
-	// at the next state (ABORT).
+	// from the next state on (ABORT).
 	ActionResultCode_ACTION_RESULT_CODE_ACCEPTED ActionResultCode = 1
 	// Not applicable now (e.g. BEGIN_TRACKING while a HOLD waits for the
 	// next state, which the HOLD wins; BEGIN_TRACKING while tracking restarts
@@ -753,8 +758,9 @@ const (
 	SessionEndReason_SESSION_END_REASON_UNSPECIFIED SessionEndReason = 0
 	// The client closed its stream.
 	SessionEndReason_SESSION_END_REASON_CLIENT_CLOSED SessionEndReason = 1
-	// The client sent CLIENT_ACTION_ABORT (and the following state, if any,
-	// was answered in failsafe).
+	// The client sent CLIENT_ACTION_ABORT (every state after it was answered
+	// in failsafe), then half-closed its stream or sent no state within the
+	// watchdog timeout.
 	SessionEndReason_SESSION_END_REASON_ABORTED SessionEndReason = 2
 	// No state arrived within the watchdog timeout.
 	SessionEndReason_SESSION_END_REASON_WATCHDOG SessionEndReason = 3

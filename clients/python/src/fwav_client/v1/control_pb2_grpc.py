@@ -74,8 +74,9 @@ class ControlServiceServicer:
         | what happens                         | last messages                         | status                                  |
         |--------------------------------------|---------------------------------------|-----------------------------------------|
         | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-        | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-        |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+        | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+        |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+        |                                      | ABORTED at the half-close             |                                         |
         | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
         | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
         | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |

@@ -61,8 +61,9 @@ class ControlServiceStub:
     | what happens                         | last messages                         | status                                  |
     |--------------------------------------|---------------------------------------|-----------------------------------------|
     | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-    | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-    |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+    | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+    |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+    |                                      | ABORTED at the half-close             |                                         |
     | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
     | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
     | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
@@ -125,8 +126,9 @@ class ControlServiceAsyncStub(ControlServiceStub):
     | what happens                         | last messages                         | status                                  |
     |--------------------------------------|---------------------------------------|-----------------------------------------|
     | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-    | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-    |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+    | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+    |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+    |                                      | ABORTED at the half-close             |                                         |
     | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
     | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
     | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
@@ -192,8 +194,9 @@ class ControlServiceServicer(metaclass=_abc_1.ABCMeta):
         | what happens                         | last messages                         | status                                  |
         |--------------------------------------|---------------------------------------|-----------------------------------------|
         | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-        | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-        |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+        | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+        |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+        |                                      | ABORTED at the half-close             |                                         |
         | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
         | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
         | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |

@@ -387,15 +387,20 @@ export enum ClientAction {
   /** CLIENT_ACTION_HOLD - Hold the current reference position (stabilise there). */
   CLIENT_ACTION_HOLD = 2,
   /**
-   * CLIENT_ACTION_ABORT - Put the vehicle in failsafe and end the session: the next VehicleState
-   * (whatever it holds) is answered with a CONTROL_MODE_FAILSAFE command
-   * (failsafe_cause FAILSAFE_CAUSE_CLIENT_ABORT) that echoes it, then
-   * SessionEnd (SESSION_END_REASON_ABORTED) and status OK. If no state
-   * arrives within watchdog_timeout_s, the watchdog's failsafe command is
-   * that command (same end, status OK); if the client half-closes first,
-   * the session ends ABORTED without a command. Send the latest state right
-   * after the abort to get the failsafe without waiting for the next
-   * sample. Actions after an abort are acknowledged ACTION_RESULT_CODE_IGNORED.
+   * CLIENT_ACTION_ABORT - Put the vehicle in failsafe for the rest of the session: every later
+   * VehicleState (whatever it holds) is answered with a
+   * CONTROL_MODE_FAILSAFE command (failsafe_cause
+   * FAILSAFE_CAUSE_CLIENT_ABORT) that echoes it, and the session stays open,
+   * so a vehicle in flight gets a fresh failsafe command (each valid only
+   * command_validity_s) at every control step of its descent. The client
+   * ends it: its half-close gives SessionEnd (SESSION_END_REASON_ABORTED)
+   * and status OK (also when no state came after the abort). If no state
+   * arrives within watchdog_timeout_s, the watchdog's failsafe command
+   * (cause FAILSAFE_CAUSE_CLIENT_ABORT) is sent, then the same end and
+   * status OK. States after an abort never count as bad states. Send the
+   * latest state right after the abort to get the failsafe without waiting
+   * for the next sample. Actions after an abort are acknowledged
+   * ACTION_RESULT_CODE_IGNORED.
    */
   CLIENT_ACTION_ABORT = 3,
   UNRECOGNIZED = -1,
@@ -444,7 +449,7 @@ export enum ActionResultCode {
   ACTION_RESULT_CODE_UNSPECIFIED = 0,
   /**
    * ACTION_RESULT_CODE_ACCEPTED - Done: its effect shows from this message on (BEGIN_TRACKING, HOLD), or
-   * at the next state (ABORT).
+   * from the next state on (ABORT).
    */
   ACTION_RESULT_CODE_ACCEPTED = 1,
   /**
@@ -712,8 +717,9 @@ export enum SessionEndReason {
   /** SESSION_END_REASON_CLIENT_CLOSED - The client closed its stream. */
   SESSION_END_REASON_CLIENT_CLOSED = 1,
   /**
-   * SESSION_END_REASON_ABORTED - The client sent CLIENT_ACTION_ABORT (and the following state, if any,
-   * was answered in failsafe).
+   * SESSION_END_REASON_ABORTED - The client sent CLIENT_ACTION_ABORT (every state after it was answered
+   * in failsafe), then half-closed its stream or sent no state within the
+   * watchdog timeout.
    */
   SESSION_END_REASON_ABORTED = 2,
   /** SESSION_END_REASON_WATCHDOG - No state arrived within the watchdog timeout. */
@@ -4572,8 +4578,9 @@ export const ControlServiceService = {
    * | what happens                         | last messages                         | status                                  |
    * |--------------------------------------|---------------------------------------|-----------------------------------------|
    * | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-   * | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-   * |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+   * | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+   * |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+   * |                                      | ABORTED at the half-close             |                                         |
    * | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
    * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
    * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
@@ -4643,8 +4650,9 @@ export interface ControlServiceServer extends UntypedServiceImplementation {
    * | what happens                         | last messages                         | status                                  |
    * |--------------------------------------|---------------------------------------|-----------------------------------------|
    * | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-   * | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-   * |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+   * | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+   * |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+   * |                                      | ABORTED at the half-close             |                                         |
    * | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
    * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
    * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
@@ -4705,8 +4713,9 @@ export interface ControlServiceClient extends Client {
    * | what happens                         | last messages                         | status                                  |
    * |--------------------------------------|---------------------------------------|-----------------------------------------|
    * | client half-closes                   | SessionEnd CLIENT_CLOSED              | OK                                      |
-   * | ABORT, then a state                  | failsafe command for it (cause        | OK                                      |
-   * |                                      | CLIENT_ABORT), SessionEnd ABORTED     |                                         |
+   * | ABORT, then states, then half-close  | a failsafe command for every state    | OK                                      |
+   * |                                      | (cause CLIENT_ABORT), SessionEnd      |                                         |
+   * |                                      | ABORTED at the half-close             |                                         |
    * | ABORT, then no state within the      | watchdog command (cause CLIENT_ABORT),| OK                                      |
    * | watchdog timeout                     | SessionEnd ABORTED                    |                                         |
    * | ABORT, then half-close               | SessionEnd ABORTED (with the ack)     | OK                                      |
