@@ -112,6 +112,9 @@ pub struct PacedReport {
     /// States of the window without a command (within [`ANSWER_TIMEOUT`]
     /// after the schedule's end, or before the stream ended).
     pub unanswered: usize,
+    /// Commands (of any state) that came after the answer timeout, while
+    /// the stream was closing; their states are counted unanswered.
+    pub answered_after_timeout: usize,
     /// Answers that match no state sent (should be 0).
     pub unexpected: usize,
     /// Failed sessions and streams by gRPC code name (or what went wrong).
@@ -164,6 +167,7 @@ struct SessionResult {
     commands: usize,
     late: usize,
     unanswered: usize,
+    after_timeout: usize,
     unexpected: usize,
     error: Option<String>,
     latencies: Vec<Duration>,
@@ -263,6 +267,7 @@ pub async fn run(cfg: PacedConfig, channels: Vec<AuthChannel>) -> Result<PacedRe
         report.commands += r.commands;
         report.late += r.late;
         report.unanswered += r.unanswered;
+        report.answered_after_timeout += r.after_timeout;
         report.unexpected += r.unexpected;
         if let Some(e) = r.error {
             *report.errors.entry(e).or_default() += 1;
@@ -450,6 +455,13 @@ async fn session(
                     Ok(pb::TrackControlResponse {
                         message: Some(Resp::End(_)),
                     }) => {}
+                    // The answer to a state given up on (counted
+                    // unanswered): it came after the answer timeout.
+                    Ok(pb::TrackControlResponse {
+                        message: Some(Resp::Command(cmd)),
+                    }) if cmd.trigger() == pb::CommandTrigger::State => {
+                        out.after_timeout += 1;
+                    }
                     Ok(_) => out.unexpected += 1,
                     Err(_) if out.drained => {}
                     Err(s) => {

@@ -66,6 +66,7 @@ async fn paced_sessions_send_on_schedule_and_report_late_and_percentiles() {
     // Every state sent is answered (the answer timeout is 2 s).
     assert_eq!(r.commands + r.unanswered, r.states_sent, "{json:#}");
     assert_eq!(r.unanswered, 0, "{json:#}");
+    assert_eq!(r.answered_after_timeout, 0, "{json:#}");
     assert!(r.late <= r.commands);
     assert!(
         (r.throughput_per_s - r.commands as f64).abs() < 1e-9,
