@@ -16,6 +16,7 @@ const PROTOS: &[&str] = &[
     "fwav/v1/control.proto",
     "fwav/v1/simulation.proto",
     "fwav/v1/evaluation.proto",
+    "fwav/v1/fleet.proto",
     "fwav/v1/info.proto",
 ];
 

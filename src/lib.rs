@@ -27,7 +27,8 @@
 //! ## Modules
 //!
 //! Numerical core (no wire types): [`trajectory`], [`planner`], [`vehicle`],
-//! [`sim`], [`flatness`], [`control`], [`session`], [`metrics`], and
+//! [`sim`], [`flatness`], [`control`], [`session`], [`fleet`] (the registry of
+//! open sessions), [`metrics`], and
 //! [`budget`] (deadlines and cancellation the long computations check). Edge: [`api`] (the only
 //! module that sees prost/tonic types), [`server`], [`cli`].
 #![warn(missing_docs)]
@@ -38,6 +39,7 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod flatness;
+pub mod fleet;
 pub mod metrics;
 pub mod planner;
 pub mod server;

@@ -144,9 +144,10 @@ use super::convert::control::{
 };
 use super::{Caller, ServiceContext, pb, status};
 use crate::control::Controller;
+use crate::fleet::{OperatorAction, OperatorCommand, OperatorReply, OperatorRequest, SessionHandle, SessionInfo};
 use crate::session::{
-    CommandMode, DrainMode, EndReason, FailsafeCause, Session, SessionCommand, SessionEnd,
-    StateEnvelope,
+    ABORT_REASON, ActionOutcome, ClientAction, CommandMode, DrainMode, EndReason, FailsafeCause,
+    Session, SessionCommand, SessionEnd, StateEnvelope,
 };
 
 /// Capacity of each session's outbound queue (messages).
@@ -406,6 +407,23 @@ struct Outbound {
     tx: Tx,
     accepted_at: Instant,
     acks: Vec<pb::ActionResult>,
+    /// The session's place in the fleet registry.
+    fleet: SessionHandle,
+    /// An operator's command taken since the last command sent (its
+    /// `operator_override`).
+    operator: Option<OperatorCommand>,
+    /// The operator's abort, once taken (its failsafe and end name it).
+    operator_abort: Option<OperatorCommand>,
+}
+
+/// The words of an operator's abort in place of the client's.
+fn operator_abort_words(c: &OperatorCommand) -> String {
+    format!(
+        "{} {}: {}",
+        crate::fleet::OPERATOR_ABORT_REASON,
+        c.operator,
+        c.reason
+    )
 }
 
 impl Outbound {
@@ -420,7 +438,25 @@ impl Outbound {
     /// client is gone.
     async fn command(&mut self, c: &SessionCommand, received: Instant) -> bool {
         count_command(c);
+        let rewritten;
+        let c = match &self.operator_abort {
+            Some(op) if c.failsafe_cause == Some(FailsafeCause::ClientAbort) => {
+                let mut r = c.clone();
+                r.failsafe_reason = r.failsafe_reason.replacen(ABORT_REASON, &operator_abort_words(op), 1);
+                rewritten = r;
+                &rewritten
+            }
+            _ => c,
+        };
+        self.fleet.on_command(c);
         let mut m = command_to_pb(c);
+        if self.operator_abort.is_some() && c.failsafe_cause == Some(FailsafeCause::ClientAbort) {
+            m.failsafe_cause = pb::FailsafeCause::OperatorAbort as i32;
+        }
+        m.operator_override = self
+            .operator
+            .take()
+            .map(|op| super::convert::fleet::operator_override_to_pb(&op));
         m.action_results = std::mem::take(&mut self.acks);
         m.server_received_s = self.since(received);
         m.server_sent_s = self.since(Instant::now()).max(m.server_received_s);
@@ -434,8 +470,47 @@ impl Outbound {
     /// Sends the SessionEnd with the acknowledgements not yet sent.
     async fn end(&mut self, end: &SessionEnd) -> bool {
         let mut m = end_to_pb(end);
+        if let Some(op) = &self.operator_abort {
+            if end.reason == EndReason::Aborted {
+                m.message = m
+                    .message
+                    .replacen("aborted by the client", &operator_abort_words(op), 1);
+            }
+        }
+        self.fleet.ended(end.reason, &m.message);
         m.action_results = std::mem::take(&mut self.acks);
         send(&self.tx, msg(pb::track_control_response::Message::End(m))).await
+    }
+
+    /// Takes an operator's request as the session's own client action
+    /// (RESUME as BEGIN_TRACKING, refused while tracking), publishes it and
+    /// answers it.
+    fn operator_request(&mut self, session: &mut Session<Controller>, r: OperatorRequest) {
+        let mode = self.fleet.mode();
+        let outcome = match r.command.action {
+            OperatorAction::Hold => session.on_action(ClientAction::Hold),
+            OperatorAction::Abort => session.on_action(ClientAction::Abort),
+            OperatorAction::Resume
+                if mode == Some(CommandMode::Tracking)
+                    && !session.is_aborting()
+                    && !session.is_ended() =>
+            {
+                ActionOutcome::Rejected(
+                    "the session is tracking; RESUME applies to a holding or stabilising session",
+                )
+            }
+            OperatorAction::Resume => session.on_action(ClientAction::BeginTracking),
+        };
+        info!(operator = %r.command.operator, action = ?r.command.action, reason = %r.command.reason, ?outcome, "operator command");
+        if outcome == ActionOutcome::Accepted {
+            if r.command.action == OperatorAction::Abort {
+                self.operator_abort = Some(r.command.clone());
+            }
+            self.operator = Some(r.command.clone());
+        }
+        self.fleet.on_operator(r.command, outcome);
+        // The operator may have gone (its call cancelled): nothing to do.
+        let _ = r.reply.send(OperatorReply { outcome, mode });
     }
 
     /// Sends the stream's final status.
@@ -564,15 +639,27 @@ async fn run_session(
         Duration::try_from_secs_f64(config.watchdog_timeout_s).unwrap_or(Duration::from_secs(3600));
     let accepted = ctl_pb::accepted_to_pb(id.clone(), &config, std::time::SystemTime::now());
     info!(watchdog_s = config.watchdog_timeout_s, "session accepted");
+    let info = SessionInfo::new(
+        id.clone(),
+        config.label.clone(),
+        caller.clone(),
+        config.trajectory.clone(),
+    );
     let mut session = Session::new(config, controller);
-    let mut out = Outbound {
-        tx,
-        accepted_at: Instant::now(),
-        acks: Vec::new(),
-    };
-    if !send(&out.tx, msg(Out::Accepted(accepted))).await {
+    let accepted_at = Instant::now();
+    if !send(&tx, msg(Out::Accepted(accepted))).await {
         return;
     }
+    // In the fleet view from acceptance to the end (the handle's drop).
+    let (fleet, mut operator_requests) = ctx.fleet.register(info);
+    let mut out = Outbound {
+        tx,
+        accepted_at,
+        acks: Vec::new(),
+        fleet,
+        operator: None,
+        operator_abort: None,
+    };
     let mut last_arrival = out.accepted_at;
     loop {
         let deadline = last_arrival + watchdog;
@@ -588,6 +675,10 @@ async fn run_session(
                 }
                 return;
             }
+            Some(r) = operator_requests.recv() => {
+                out.operator_request(&mut session, r);
+                continue;
+            }
         };
         let req = match next {
             Err(_) => {
@@ -595,6 +686,7 @@ async fn run_session(
                 let gap = fired.saturating_duration_since(last_arrival).as_secs_f64();
                 let (cmd, end) = session.on_watchdog(gap);
                 warn!(gap_s = gap, "watchdog expired");
+                out.fleet.on_watchdog(gap);
                 ::metrics::counter!("fwav_control_watchdog_expiries_total").increment(1);
                 if out.command(&cmd, fired).await
                     && out.end(&end).await

@@ -2,7 +2,7 @@
 //! to and from the core types ([`convert`], one submodule per service), the
 //! one mapping of errors to statuses ([`status`]), and one service's
 //! handlers per file ([`planning`], [`flatness`], [`simulation`],
-//! [`control`], [`evaluation`], [`info`]). No other module sees prost or
+//! [`control`], [`evaluation`], [`info`], [`fleet`]). No other module sees prost or
 //! tonic types; the numerical core never depends on this module, and
 //! validates the values (the edge translates shapes and enforces the
 //! published limits).
@@ -26,6 +26,7 @@ pub mod control;
 pub mod convert;
 pub mod evaluation;
 pub mod flatness;
+pub mod fleet;
 pub mod info;
 pub mod planning;
 pub mod simulation;
@@ -94,6 +95,8 @@ pub struct ServerLimits {
     pub max_stream_message_bytes: usize,
     /// Most trace samples one StreamSimulation may produce.
     pub max_trace_samples: usize,
+    /// Most FleetService.WatchSessions streams open at once.
+    pub max_fleet_watchers: usize,
 }
 
 /// The features this build supports ([`pb::Feature`] names without the
@@ -106,6 +109,7 @@ pub const SUPPORTED_FEATURES: &[pb::Feature] = &[
     pb::Feature::FailsafeCause,
     pb::Feature::StreamingAnswers,
     pb::Feature::DrainCommand,
+    pb::Feature::OperatorOverride,
 ];
 
 /// The wire name of a feature: `FEATURE_ACTION_ACK` -> `action_ack`.
@@ -278,6 +282,7 @@ impl Default for ServerLimits {
             max_unary_response_bytes: 4 * 1024 * 1024,
             max_stream_message_bytes: 1024 * 1024,
             max_trace_samples: 1_000_000,
+            max_fleet_watchers: 16,
         }
     }
 }
@@ -308,6 +313,9 @@ pub struct ServiceContext {
     pub work: work::WorkLimits,
     /// The slots of the CPU-heavy RPCs (made from `work`; shared by clones).
     pub limiter: work::WorkLimiter,
+    /// The open TrackControl sessions as FleetService sees them (shared by
+    /// clones).
+    pub fleet: crate::fleet::Registry,
 }
 
 impl ServiceContext {

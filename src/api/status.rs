@@ -19,6 +19,8 @@
 //! | watchdog ([`watchdog`]) | `DEADLINE_EXCEEDED` | `WATCHDOG` | |
 //! | work slots and queue full ([`exhausted`]) | `RESOURCE_EXHAUSTED` | `WORK_QUEUE_FULL` | |
 //! | session limits ([`session_refused`]) | `RESOURCE_EXHAUSTED` | `SESSION_LIMIT` / `CALLER_SESSION_LIMIT` | |
+//! | no open session with the id ([`session_not_found`]) | `NOT_FOUND` | `SESSION_NOT_FOUND` | metadata `session_id` |
+//! | fleet watchers at their limit ([`watcher_limit`]) | `RESOURCE_EXHAUSTED` | `WATCHER_LIMIT` | |
 //! | shutting down ([`shutting_down`]) | `UNAVAILABLE` | `SHUTTING_DOWN` | |
 //! | no valid bearer token ([`unauthenticated`]) | `UNAUTHENTICATED` | `UNAUTHENTICATED` | |
 //! | token without the RPC's scope ([`permission_denied`]) | `PERMISSION_DENIED` | `SCOPE_MISSING` | metadata `scope` |
@@ -89,6 +91,8 @@ pub const REASONS: &[(ErrorReason, Code, bool)] = &[
     // Idle close and drain are HTTP/2 GOAWAYs (crate::server::conn): the
     // client's transport reports them, no status is sent.
     (ErrorReason::ConnectionClosing, Code::Unavailable, false),
+    (ErrorReason::SessionNotFound, Code::NotFound, true),
+    (ErrorReason::WatcherLimit, Code::ResourceExhausted, true),
 ];
 
 /// The gRPC code `r` comes with (`UNKNOWN` for `UNSPECIFIED`).
@@ -404,6 +408,27 @@ pub fn session_refused(why: &str, message: &str) -> Status {
         ErrorReason::SessionLimit
     };
     error(reason, message, &[], None)
+}
+
+/// `NOT_FOUND`: no open TrackControl session has id `id`
+/// (`SESSION_NOT_FOUND`, metadata `session_id`).
+pub fn session_not_found(id: &str, message: &str) -> Status {
+    error(
+        ErrorReason::SessionNotFound,
+        message,
+        &[("session_id", id.to_owned())],
+        None,
+    )
+}
+
+/// `RESOURCE_EXHAUSTED`: `max` fleet watchers are open (`WATCHER_LIMIT`).
+pub fn watcher_limit(max: usize) -> Status {
+    error(
+        ErrorReason::WatcherLimit,
+        format!("{max} WatchSessions streams are open (limits.max_fleet_watchers); try later"),
+        &[],
+        None,
+    )
 }
 
 /// `UNAVAILABLE`: the server is shutting down (`SHUTTING_DOWN`).

@@ -13,6 +13,7 @@
 //! |---|---|
 //! | `fwav.v1.PlanningService`, `FlatnessService`, `SimulationService`, `EvaluationService` (streaming methods included) | scope `plan` |
 //! | `fwav.v1.ControlService` | scope `control` |
+//! | `fwav.v1.FleetService` (list, watch, command, trajectory: they show and steer other callers' sessions) | scope `operator` |
 //! | `fwav.v1.InfoService`, server reflection, any other path | any valid token |
 //! | `grpc.health.v1.Health` | nothing |
 //!
@@ -320,6 +321,8 @@ pub enum Requirement {
     Plan,
     /// A token with the `control` scope.
     Control,
+    /// A token with the `operator` scope.
+    Operator,
 }
 
 impl Requirement {
@@ -334,6 +337,7 @@ impl Requirement {
             | "fwav.v1.SimulationService"
             | "fwav.v1.EvaluationService" => Requirement::Plan,
             "fwav.v1.ControlService" => Requirement::Control,
+            "fwav.v1.FleetService" => Requirement::Operator,
             _ => Requirement::AnyToken,
         }
     }
@@ -344,6 +348,7 @@ impl Requirement {
             Requirement::Nothing | Requirement::AnyToken => "",
             Requirement::Plan => "plan",
             Requirement::Control => "control",
+            Requirement::Operator => "operator",
         }
     }
 
@@ -353,6 +358,7 @@ impl Requirement {
             Requirement::Nothing | Requirement::AnyToken => true,
             Requirement::Plan => scopes.plan,
             Requirement::Control => scopes.control,
+            Requirement::Operator => scopes.operator,
         }
     }
 }
@@ -701,6 +707,10 @@ mod tests {
             ("/fwav.v1.SimulationService/StreamSimulation", Plan),
             ("/fwav.v1.EvaluationService/EvaluateTracking", Plan),
             ("/fwav.v1.ControlService/TrackControl", Control),
+            ("/fwav.v1.FleetService/ListSessions", Operator),
+            ("/fwav.v1.FleetService/WatchSessions", Operator),
+            ("/fwav.v1.FleetService/CommandSession", Operator),
+            ("/fwav.v1.FleetService/GetSessionTrajectory", Operator),
             ("/fwav.v1.InfoService/GetServerInfo", AnyToken),
             (
                 "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",

@@ -1,4 +1,4 @@
-//! The gRPC server: all six fwav.v1 services plus `grpc.health.v1` and
+//! The gRPC server: all seven fwav.v1 services plus `grpc.health.v1` and
 //! server reflection (v1 and v1alpha), request tracing, message-size limits
 //! and a graceful shutdown bounded by a timeout.
 //!
@@ -58,6 +58,7 @@ use crate::api::codec::Finite;
 use crate::api::control::{ControlApi, StreamConfig};
 use crate::api::evaluation::EvaluationApi;
 use crate::api::flatness::FlatnessApi;
+use crate::api::fleet::FleetApi;
 use crate::api::info::InfoApi;
 use crate::api::pb;
 use crate::api::planning::PlanningApi;
@@ -285,6 +286,7 @@ pub async fn router(
     use pb::control_service_server::ControlServiceServer;
     use pb::evaluation_service_server::EvaluationServiceServer;
     use pb::flatness_service_server::FlatnessServiceServer;
+    use pb::fleet_service_server::FleetServiceServer;
     use pb::info_service_server::InfoServiceServer;
     use pb::planning_service_server::PlanningServiceServer;
     use pb::simulation_service_server::SimulationServiceServer;
@@ -315,6 +317,9 @@ pub async fn router(
         .await;
     health_reporter
         .set_serving::<InfoServiceServer<InfoApi>>()
+        .await;
+    health_reporter
+        .set_serving::<FleetServiceServer<FleetApi>>()
         .await;
     // On shutdown, report NOT_SERVING so load balancers drain this replica.
     {
@@ -388,6 +393,11 @@ pub async fn router(
                 .max_encoding_message_size(max),
             stamp_arrival,
         ))
+        .add_service(
+            FleetServiceServer::new(FleetApi::new(ctx.clone()))
+                .max_decoding_message_size(max)
+                .max_encoding_message_size(max),
+        )
         .add_service(
             InfoServiceServer::new(InfoApi::new(ctx))
                 .max_decoding_message_size(max)

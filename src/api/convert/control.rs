@@ -313,7 +313,8 @@ pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
     }
 }
 
-fn mode_to_pb(m: CommandMode) -> pb::ControlMode {
+/// A command mode on the wire.
+pub fn mode_to_pb(m: CommandMode) -> pb::ControlMode {
     match m {
         CommandMode::Stabilising => pb::ControlMode::Stabilising,
         CommandMode::Tracking => pb::ControlMode::Tracking,
@@ -375,6 +376,7 @@ pub fn command_to_pb(c: &SessionCommand) -> pb::ActuatorCommand {
         action_results: Vec::new(),
         server_received_s: 0.0,
         server_sent_s: 0.0,
+        operator_override: None,
     }
 }
 
@@ -391,17 +393,22 @@ pub fn failsafe_cause_to_pb(c: FailsafeCause) -> pb::FailsafeCause {
     }
 }
 
+/// An end reason on the wire.
+pub fn end_reason_to_pb(r: EndReason) -> pb::SessionEndReason {
+    match r {
+        EndReason::ClientClosed => pb::SessionEndReason::ClientClosed,
+        EndReason::Aborted => pb::SessionEndReason::Aborted,
+        EndReason::Watchdog => pb::SessionEndReason::Watchdog,
+        EndReason::BadStates => pb::SessionEndReason::BadStates,
+        EndReason::ServerShutdown => pb::SessionEndReason::ServerShutdown,
+        EndReason::ProtocolError => pb::SessionEndReason::ProtocolError,
+    }
+}
+
 /// A session end on the wire.
 pub fn end_to_pb(e: &SessionEnd) -> pb::SessionEnd {
     pb::SessionEnd {
-        reason: match e.reason {
-            EndReason::ClientClosed => pb::SessionEndReason::ClientClosed,
-            EndReason::Aborted => pb::SessionEndReason::Aborted,
-            EndReason::Watchdog => pb::SessionEndReason::Watchdog,
-            EndReason::BadStates => pb::SessionEndReason::BadStates,
-            EndReason::ServerShutdown => pb::SessionEndReason::ServerShutdown,
-            EndReason::ProtocolError => pb::SessionEndReason::ProtocolError,
-        } as i32,
+        reason: end_reason_to_pb(e.reason) as i32,
         message: e.message.clone(),
         report: Some(super::tracking_report_to_pb(&e.report)),
         states_received: e.states_received,

@@ -51,5 +51,6 @@ pub fn limits_to_pb(ctx: &ServiceContext) -> pb::ServerLimits {
         max_unary_response_bytes: clamp(l.max_unary_response_bytes),
         max_stream_message_bytes: clamp(l.max_stream_message_bytes),
         max_trace_samples: clamp(l.max_trace_samples),
+        max_fleet_watchers: clamp(l.max_fleet_watchers),
     }
 }

@@ -16,6 +16,7 @@
 pub mod control;
 pub mod evaluation;
 pub mod flatness;
+pub mod fleet;
 pub mod info;
 pub mod planning;
 pub mod simulation;
