@@ -1,4 +1,4 @@
-//! The `fwav` command line: `serve`, `quickstart`, `info`, and offline
+//! The `fwav` command line: `serve`, `quickstart`, `fleet-demo`, `info`, and offline
 //! front ends to the core (`plan`, `flatness`, `simulate`, `evaluate`) that
 //! read and write the same proto3 JSON as the wire.
 //!
@@ -13,6 +13,7 @@
 pub mod client;
 pub mod evaluate;
 pub mod flatness;
+pub mod fleet_demo;
 pub mod load;
 pub mod plan;
 pub mod plot;
@@ -85,6 +86,10 @@ pub enum Command {
     /// Load a running server with a bounded number of requests and report
     /// throughput and latency percentiles.
     Load(load::LoadArgs),
+    /// Start the server and fly N simulated vehicles over real TrackControl
+    /// streams on the planner's examples, looping, until Ctrl-C (a fleet
+    /// for FleetService).
+    FleetDemo(fleet_demo::Args),
 }
 
 /// Arguments of `fwav info`.
@@ -197,6 +202,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Simulate(a) => simulate::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Load(a) => load::run(a),
+        Command::FleetDemo(a) => fleet_demo::run(a),
     }
 }
 
