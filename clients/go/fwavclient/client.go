@@ -38,7 +38,7 @@ import (
 
 // protoFiles are the fwav.v1 files of the generated code, in the order the
 // API declares them (common, planning, flatness, control, simulation,
-// evaluation, info). AllRPCs and Services are read from their descriptors.
+// evaluation, fleet, info). AllRPCs and Services are read from their descriptors.
 var protoFiles = []protoreflect.FileDescriptor{
 	fwavv1.File_fwav_v1_common_proto,
 	fwavv1.File_fwav_v1_planning_proto,
@@ -46,6 +46,7 @@ var protoFiles = []protoreflect.FileDescriptor{
 	fwavv1.File_fwav_v1_control_proto,
 	fwavv1.File_fwav_v1_simulation_proto,
 	fwavv1.File_fwav_v1_evaluation_proto,
+	fwavv1.File_fwav_v1_fleet_proto,
 	fwavv1.File_fwav_v1_info_proto,
 }
 
@@ -91,6 +92,7 @@ type Client struct {
 	Control    fwavv1.ControlServiceClient
 	Simulation fwavv1.SimulationServiceClient
 	Evaluation fwavv1.EvaluationServiceClient
+	Fleet      fwavv1.FleetServiceClient
 	Info       fwavv1.InfoServiceClient
 	Health     healthpb.HealthClient
 
@@ -131,6 +133,7 @@ func New(conn *grpc.ClientConn) *Client {
 		Control:    fwavv1.NewControlServiceClient(conn),
 		Simulation: fwavv1.NewSimulationServiceClient(conn),
 		Evaluation: fwavv1.NewEvaluationServiceClient(conn),
+		Fleet:      fwavv1.NewFleetServiceClient(conn),
 		Info:       fwavv1.NewInfoServiceClient(conn),
 		Health:     healthpb.NewHealthClient(conn),
 	}

@@ -52,6 +52,7 @@ func TestDescriptorListsMatchTheGRPCServiceDescs(t *testing.T) {
 		fwavv1.ControlService_ServiceDesc,
 		fwavv1.SimulationService_ServiceDesc,
 		fwavv1.EvaluationService_ServiceDesc,
+		fwavv1.FleetService_ServiceDesc,
 		fwavv1.InfoService_ServiceDesc,
 	}
 	var services []string

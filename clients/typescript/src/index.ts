@@ -17,7 +17,7 @@
  *   `google.rpc.ErrorInfo` reason, domain and metadata, and the
  *   `google.rpc.BadRequest` field violations from `grpc-status-details-bin`.
  * - The generated messages, as namespaces: `common`, `planning`, `flatness`,
- *   `control`, `simulation`, `evaluation`, `info`, `health`.
+ *   `control`, `simulation`, `evaluation`, `fleet`, `info`, `health`.
  *
  * Units are SI and frames follow the API (inertial z up); see
  * proto/fwav/v1/common.proto.
@@ -29,6 +29,7 @@ import * as common from "./gen/fwav/v1/common";
 import * as control from "./gen/fwav/v1/control";
 import * as evaluation from "./gen/fwav/v1/evaluation";
 import * as flatness from "./gen/fwav/v1/flatness";
+import * as fleet from "./gen/fwav/v1/fleet";
 import * as info from "./gen/fwav/v1/info";
 import * as planning from "./gen/fwav/v1/planning";
 import * as simulation from "./gen/fwav/v1/simulation";
@@ -38,12 +39,12 @@ import { Status } from "./gen/google/rpc/status";
 
 export type { ErrorInfo };
 
-export { common, control, evaluation, flatness, health, info, planning, simulation };
+export { common, control, evaluation, flatness, fleet, health, info, planning, simulation };
 
 /**
  * The generated service definitions of fwav.v1 (ts-proto, grpc-js), in the
  * order the API declares them (planning, flatness, control, simulation,
- * evaluation, info; common has none). `ALL_RPCS` and `SERVICES` are read
+ * evaluation, fleet, info; common has none). `ALL_RPCS` and `SERVICES` are read
  * from the `path` of their methods (`/fwav.v1.PlanningService/PlanTrajectory`).
  */
 const SERVICE_DEFINITIONS = [
@@ -52,6 +53,7 @@ const SERVICE_DEFINITIONS = [
   control.ControlServiceService,
   simulation.SimulationServiceService,
   evaluation.EvaluationServiceService,
+  fleet.FleetServiceService,
   info.InfoServiceService,
 ] as const;
 
@@ -401,6 +403,7 @@ export class FwavClient {
   readonly control: control.ControlServiceClient;
   readonly simulation: simulation.SimulationServiceClient;
   readonly evaluation: evaluation.EvaluationServiceClient;
+  readonly fleet: fleet.FleetServiceClient;
   readonly info: info.InfoServiceClient;
   readonly healthClient: health.HealthClient;
   readonly timeoutMs: number;
@@ -423,6 +426,7 @@ export class FwavClient {
     this.control = new control.ControlServiceClient(address, creds, shared);
     this.simulation = new simulation.SimulationServiceClient(address, creds, shared);
     this.evaluation = new evaluation.EvaluationServiceClient(address, creds, shared);
+    this.fleet = new fleet.FleetServiceClient(address, creds, shared);
     this.healthClient = new health.HealthClient(address, creds, shared);
   }
 

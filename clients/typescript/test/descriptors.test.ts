@@ -5,11 +5,11 @@
 import assert from "node:assert/strict";
 import { test } from "node:test";
 
-import { ALL_RPCS, SERVICES, common, control, evaluation, flatness, info, planning, simulation } from "../src";
+import { ALL_RPCS, SERVICES, common, control, evaluation, flatness, fleet, info, planning, simulation } from "../src";
 
 /** Every generated service definition in the fwav.v1 modules: an object whose values are methods with a `path`. */
 function definitions(): Record<string, { path: string }>[] {
-  const modules: Record<string, unknown>[] = [common, planning, flatness, control, simulation, evaluation, info];
+  const modules: Record<string, unknown>[] = [common, planning, flatness, control, simulation, evaluation, fleet, info];
   const found: Record<string, { path: string }>[] = [];
   for (const m of modules) {
     for (const value of Object.values(m)) {
@@ -48,6 +48,7 @@ test("the grpc-js clients are constructed for the listed service names", () => {
     control.ControlServiceClient,
     simulation.SimulationServiceClient,
     evaluation.EvaluationServiceClient,
+    fleet.FleetServiceClient,
     info.InfoServiceClient,
   ];
   assert.deepEqual(

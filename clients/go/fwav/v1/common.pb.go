@@ -131,6 +131,12 @@ const (
 	ErrorReason_ERROR_REASON_INTERNAL ErrorReason = 18
 	// [UNAVAILABLE] The server is idle-closing or draining the connection.
 	ErrorReason_ERROR_REASON_CONNECTION_CLOSING ErrorReason = 19
+	// [NOT_FOUND] FleetService: no open TrackControl session has this id (it
+	// never existed or has ended); metadata "session_id" names it.
+	ErrorReason_ERROR_REASON_SESSION_NOT_FOUND ErrorReason = 20
+	// [RESOURCE_EXHAUSTED] FleetService.WatchSessions: limits.max_fleet_watchers
+	// watchers are open.
+	ErrorReason_ERROR_REASON_WATCHER_LIMIT ErrorReason = 21
 )
 
 // Enum value maps for ErrorReason.
@@ -156,6 +162,8 @@ var (
 		17: "ERROR_REASON_CANCELLED",
 		18: "ERROR_REASON_INTERNAL",
 		19: "ERROR_REASON_CONNECTION_CLOSING",
+		20: "ERROR_REASON_SESSION_NOT_FOUND",
+		21: "ERROR_REASON_WATCHER_LIMIT",
 	}
 	ErrorReason_value = map[string]int32{
 		"ERROR_REASON_UNSPECIFIED":           0,
@@ -178,6 +186,8 @@ var (
 		"ERROR_REASON_CANCELLED":             17,
 		"ERROR_REASON_INTERNAL":              18,
 		"ERROR_REASON_CONNECTION_CLOSING":    19,
+		"ERROR_REASON_SESSION_NOT_FOUND":     20,
+		"ERROR_REASON_WATCHER_LIMIT":         21,
 	}
 )
 
@@ -228,6 +238,9 @@ const (
 	Feature_FEATURE_STREAMING_ANSWERS Feature = 5
 	// The final HOLDING (or FAILSAFE) command of every session at shutdown.
 	Feature_FEATURE_DRAIN_COMMAND Feature = 6
+	// FleetService.CommandSession: ActuatorCommand.operator_override and
+	// FAILSAFE_CAUSE_OPERATOR_ABORT.
+	Feature_FEATURE_OPERATOR_OVERRIDE Feature = 7
 )
 
 // Enum value maps for Feature.
@@ -240,6 +253,7 @@ var (
 		4: "FEATURE_FAILSAFE_CAUSE",
 		5: "FEATURE_STREAMING_ANSWERS",
 		6: "FEATURE_DRAIN_COMMAND",
+		7: "FEATURE_OPERATOR_OVERRIDE",
 	}
 	Feature_value = map[string]int32{
 		"FEATURE_UNSPECIFIED":       0,
@@ -249,6 +263,7 @@ var (
 		"FEATURE_FAILSAFE_CAUSE":    4,
 		"FEATURE_STREAMING_ANSWERS": 5,
 		"FEATURE_DRAIN_COMMAND":     6,
+		"FEATURE_OPERATOR_OVERRIDE": 7,
 	}
 )
 
@@ -1022,7 +1037,7 @@ const file_fwav_v1_common_proto_rawDesc = "" +
 	"\bposition\x18\x04 \x01(\v2\x13.fwav.v1.ErrorStatsR\bposition\x12!\n" +
 	"\fsample_count\x18\x05 \x01(\rR\vsampleCount\x12\x1d\n" +
 	"\n" +
-	"duration_s\x18\x06 \x01(\x01R\tdurationS*\xa2\x05\n" +
+	"duration_s\x18\x06 \x01(\x01R\tdurationS*\xe6\x05\n" +
 	"\vErrorReason\x12\x1c\n" +
 	"\x18ERROR_REASON_UNSPECIFIED\x10\x00\x12\x1e\n" +
 	"\x1aERROR_REASON_INVALID_FIELD\x10\x01\x12\x1f\n" +
@@ -1044,7 +1059,9 @@ const file_fwav_v1_common_proto_rawDesc = "" +
 	"\x1cERROR_REASON_NOT_IMPLEMENTED\x10\x10\x12\x1a\n" +
 	"\x16ERROR_REASON_CANCELLED\x10\x11\x12\x19\n" +
 	"\x15ERROR_REASON_INTERNAL\x10\x12\x12#\n" +
-	"\x1fERROR_REASON_CONNECTION_CLOSING\x10\x13*\xc9\x01\n" +
+	"\x1fERROR_REASON_CONNECTION_CLOSING\x10\x13\x12\"\n" +
+	"\x1eERROR_REASON_SESSION_NOT_FOUND\x10\x14\x12\x1e\n" +
+	"\x1aERROR_REASON_WATCHER_LIMIT\x10\x15*\xe8\x01\n" +
 	"\aFeature\x12\x17\n" +
 	"\x13FEATURE_UNSPECIFIED\x10\x00\x12\x1c\n" +
 	"\x18FEATURE_STATE_ESTIMATION\x10\x01\x12\x16\n" +
@@ -1052,7 +1069,8 @@ const file_fwav_v1_common_proto_rawDesc = "" +
 	"\x15FEATURE_SERVER_TIMING\x10\x03\x12\x1a\n" +
 	"\x16FEATURE_FAILSAFE_CAUSE\x10\x04\x12\x1d\n" +
 	"\x19FEATURE_STREAMING_ANSWERS\x10\x05\x12\x19\n" +
-	"\x15FEATURE_DRAIN_COMMAND\x10\x06*\x86\x01\n" +
+	"\x15FEATURE_DRAIN_COMMAND\x10\x06\x12\x1d\n" +
+	"\x19FEATURE_OPERATOR_OVERRIDE\x10\a*\x86\x01\n" +
 	"\fOriginPolicy\x12\x1d\n" +
 	"\x19ORIGIN_POLICY_UNSPECIFIED\x10\x00\x12\"\n" +
 	"\x1eORIGIN_POLICY_CURRENT_POSITION\x10\x01\x12\x1a\n" +

@@ -631,6 +631,9 @@ const (
 	FailsafeCause_FAILSAFE_CAUSE_SERVER_SHUTDOWN FailsafeCause = 6
 	// The session had already ended (a state after the end).
 	FailsafeCause_FAILSAFE_CAUSE_SESSION_ENDED FailsafeCause = 7
+	// An operator aborted the session (FleetService.CommandSession); see
+	// operator_override.
+	FailsafeCause_FAILSAFE_CAUSE_OPERATOR_ABORT FailsafeCause = 8
 )
 
 // Enum value maps for FailsafeCause.
@@ -644,6 +647,7 @@ var (
 		5: "FAILSAFE_CAUSE_WATCHDOG",
 		6: "FAILSAFE_CAUSE_SERVER_SHUTDOWN",
 		7: "FAILSAFE_CAUSE_SESSION_ENDED",
+		8: "FAILSAFE_CAUSE_OPERATOR_ABORT",
 	}
 	FailsafeCause_value = map[string]int32{
 		"FAILSAFE_CAUSE_UNSPECIFIED":      0,
@@ -654,6 +658,7 @@ var (
 		"FAILSAFE_CAUSE_WATCHDOG":         5,
 		"FAILSAFE_CAUSE_SERVER_SHUTDOWN":  6,
 		"FAILSAFE_CAUSE_SESSION_ENDED":    7,
+		"FAILSAFE_CAUSE_OPERATOR_ABORT":   8,
 	}
 )
 
@@ -745,6 +750,70 @@ func (ControlMode) EnumDescriptor() ([]byte, []int) {
 	return file_fwav_v1_control_proto_rawDescGZIP(), []int{11}
 }
 
+// What an operator can make a session do (FleetService.CommandSession). Open.
+type OperatorAction int32
+
+const (
+	// Refused with INVALID_ARGUMENT.
+	OperatorAction_OPERATOR_ACTION_UNSPECIFIED OperatorAction = 0
+	// Hold the current reference point from the next good state (as
+	// CLIENT_ACTION_HOLD).
+	OperatorAction_OPERATOR_ACTION_HOLD OperatorAction = 1
+	// From HOLDING or STABILISING: track again from the next good state. The
+	// reference trajectory restarts from its beginning, placed by the
+	// session's origin policy at that state (as CLIENT_ACTION_BEGIN_TRACKING);
+	// it does not continue from the time along it where the hold began.
+	// REJECTED while tracking.
+	OperatorAction_OPERATOR_ACTION_RESUME OperatorAction = 2
+	// Failsafe and end, as CLIENT_ACTION_ABORT: the next state is answered
+	// with a FAILSAFE command (cause FAILSAFE_CAUSE_OPERATOR_ABORT), then
+	// SessionEnd ABORTED.
+	OperatorAction_OPERATOR_ACTION_ABORT OperatorAction = 3
+)
+
+// Enum value maps for OperatorAction.
+var (
+	OperatorAction_name = map[int32]string{
+		0: "OPERATOR_ACTION_UNSPECIFIED",
+		1: "OPERATOR_ACTION_HOLD",
+		2: "OPERATOR_ACTION_RESUME",
+		3: "OPERATOR_ACTION_ABORT",
+	}
+	OperatorAction_value = map[string]int32{
+		"OPERATOR_ACTION_UNSPECIFIED": 0,
+		"OPERATOR_ACTION_HOLD":        1,
+		"OPERATOR_ACTION_RESUME":      2,
+		"OPERATOR_ACTION_ABORT":       3,
+	}
+)
+
+func (x OperatorAction) Enum() *OperatorAction {
+	p := new(OperatorAction)
+	*p = x
+	return p
+}
+
+func (x OperatorAction) String() string {
+	return protoimpl.X.EnumStringOf(x.Descriptor(), protoreflect.EnumNumber(x))
+}
+
+func (OperatorAction) Descriptor() protoreflect.EnumDescriptor {
+	return file_fwav_v1_control_proto_enumTypes[12].Descriptor()
+}
+
+func (OperatorAction) Type() protoreflect.EnumType {
+	return &file_fwav_v1_control_proto_enumTypes[12]
+}
+
+func (x OperatorAction) Number() protoreflect.EnumNumber {
+	return protoreflect.EnumNumber(x)
+}
+
+// Deprecated: Use OperatorAction.Descriptor instead.
+func (OperatorAction) EnumDescriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
+}
+
 // Why a session ended (see the table on TrackControl).
 type SessionEndReason int32
 
@@ -801,11 +870,11 @@ func (x SessionEndReason) String() string {
 }
 
 func (SessionEndReason) Descriptor() protoreflect.EnumDescriptor {
-	return file_fwav_v1_control_proto_enumTypes[12].Descriptor()
+	return file_fwav_v1_control_proto_enumTypes[13].Descriptor()
 }
 
 func (SessionEndReason) Type() protoreflect.EnumType {
-	return &file_fwav_v1_control_proto_enumTypes[12]
+	return &file_fwav_v1_control_proto_enumTypes[13]
 }
 
 func (x SessionEndReason) Number() protoreflect.EnumNumber {
@@ -814,7 +883,7 @@ func (x SessionEndReason) Number() protoreflect.EnumNumber {
 
 // Deprecated: Use SessionEndReason.Descriptor instead.
 func (SessionEndReason) EnumDescriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{12}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
 }
 
 // Controller gains and clamps. Every field is optional; an absent field takes
@@ -2155,9 +2224,14 @@ type ActuatorCommand struct {
 	ServerReceivedS float64 `protobuf:"fixed64,16,opt,name=server_received_s,json=serverReceivedS,proto3" json:"server_received_s,omitempty"`
 	// When the server handed this command to the transport, s, same clock;
 	// server_sent_s - server_received_s is the server's latency.
-	ServerSentS   float64 `protobuf:"fixed64,17,opt,name=server_sent_s,json=serverSentS,proto3" json:"server_sent_s,omitempty"`
-	unknownFields protoimpl.UnknownFields
-	sizeCache     protoimpl.SizeCache
+	ServerSentS float64 `protobuf:"fixed64,17,opt,name=server_sent_s,json=serverSentS,proto3" json:"server_sent_s,omitempty"`
+	// Set on the first command after an operator's FleetService.CommandSession
+	// was taken by this session (the command's mode is the new one: HOLDING
+	// after a HOLD, TRACKING after a RESUME, FAILSAFE with
+	// FAILSAFE_CAUSE_OPERATOR_ABORT after an ABORT); absent otherwise.
+	OperatorOverride *OperatorOverride `protobuf:"bytes,18,opt,name=operator_override,json=operatorOverride,proto3" json:"operator_override,omitempty"`
+	unknownFields    protoimpl.UnknownFields
+	sizeCache        protoimpl.SizeCache
 }
 
 func (x *ActuatorCommand) Reset() {
@@ -2309,6 +2383,78 @@ func (x *ActuatorCommand) GetServerSentS() float64 {
 	return 0
 }
 
+func (x *ActuatorCommand) GetOperatorOverride() *OperatorOverride {
+	if x != nil {
+		return x.OperatorOverride
+	}
+	return nil
+}
+
+// An operator's command to a session (FleetService.CommandSession), as its
+// owning ground station sees it.
+type OperatorOverride struct {
+	state protoimpl.MessageState `protogen:"open.v1"`
+	// What the operator asked for.
+	Action OperatorAction `protobuf:"varint,1,opt,name=action,proto3,enum=fwav.v1.OperatorAction" json:"action,omitempty"`
+	// The operator's reason, as given.
+	Reason string `protobuf:"bytes,2,opt,name=reason,proto3" json:"reason,omitempty"`
+	// The operator: the token name, or "anonymous" without tokens.
+	Operator      string `protobuf:"bytes,3,opt,name=operator,proto3" json:"operator,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
+}
+
+func (x *OperatorOverride) Reset() {
+	*x = OperatorOverride{}
+	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+	ms.StoreMessageInfo(mi)
+}
+
+func (x *OperatorOverride) String() string {
+	return protoimpl.X.MessageStringOf(x)
+}
+
+func (*OperatorOverride) ProtoMessage() {}
+
+func (x *OperatorOverride) ProtoReflect() protoreflect.Message {
+	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	if x != nil {
+		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
+		if ms.LoadMessageInfo() == nil {
+			ms.StoreMessageInfo(mi)
+		}
+		return ms
+	}
+	return mi.MessageOf(x)
+}
+
+// Deprecated: Use OperatorOverride.ProtoReflect.Descriptor instead.
+func (*OperatorOverride) Descriptor() ([]byte, []int) {
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
+}
+
+func (x *OperatorOverride) GetAction() OperatorAction {
+	if x != nil {
+		return x.Action
+	}
+	return OperatorAction_OPERATOR_ACTION_UNSPECIFIED
+}
+
+func (x *OperatorOverride) GetReason() string {
+	if x != nil {
+		return x.Reason
+	}
+	return ""
+}
+
+func (x *OperatorOverride) GetOperator() string {
+	if x != nil {
+		return x.Operator
+	}
+	return ""
+}
+
 // Acknowledges a valid SessionStart.
 type SessionAccepted struct {
 	state protoimpl.MessageState `protogen:"open.v1"`
@@ -2327,7 +2473,7 @@ type SessionAccepted struct {
 
 func (x *SessionAccepted) Reset() {
 	*x = SessionAccepted{}
-	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	mi := &file_fwav_v1_control_proto_msgTypes[14]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -2339,7 +2485,7 @@ func (x *SessionAccepted) String() string {
 func (*SessionAccepted) ProtoMessage() {}
 
 func (x *SessionAccepted) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[13]
+	mi := &file_fwav_v1_control_proto_msgTypes[14]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -2352,7 +2498,7 @@ func (x *SessionAccepted) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use SessionAccepted.ProtoReflect.Descriptor instead.
 func (*SessionAccepted) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{13}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{14}
 }
 
 func (x *SessionAccepted) GetSessionId() string {
@@ -2406,7 +2552,7 @@ type SessionEnd struct {
 
 func (x *SessionEnd) Reset() {
 	*x = SessionEnd{}
-	mi := &file_fwav_v1_control_proto_msgTypes[14]
+	mi := &file_fwav_v1_control_proto_msgTypes[15]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -2418,7 +2564,7 @@ func (x *SessionEnd) String() string {
 func (*SessionEnd) ProtoMessage() {}
 
 func (x *SessionEnd) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[14]
+	mi := &file_fwav_v1_control_proto_msgTypes[15]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -2431,7 +2577,7 @@ func (x *SessionEnd) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use SessionEnd.ProtoReflect.Descriptor instead.
 func (*SessionEnd) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{14}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{15}
 }
 
 func (x *SessionEnd) GetReason() SessionEndReason {
@@ -2500,7 +2646,7 @@ type TrackControlResponse struct {
 
 func (x *TrackControlResponse) Reset() {
 	*x = TrackControlResponse{}
-	mi := &file_fwav_v1_control_proto_msgTypes[15]
+	mi := &file_fwav_v1_control_proto_msgTypes[16]
 	ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 	ms.StoreMessageInfo(mi)
 }
@@ -2512,7 +2658,7 @@ func (x *TrackControlResponse) String() string {
 func (*TrackControlResponse) ProtoMessage() {}
 
 func (x *TrackControlResponse) ProtoReflect() protoreflect.Message {
-	mi := &file_fwav_v1_control_proto_msgTypes[15]
+	mi := &file_fwav_v1_control_proto_msgTypes[16]
 	if x != nil {
 		ms := protoimpl.X.MessageStateOf(protoimpl.Pointer(x))
 		if ms.LoadMessageInfo() == nil {
@@ -2525,7 +2671,7 @@ func (x *TrackControlResponse) ProtoReflect() protoreflect.Message {
 
 // Deprecated: Use TrackControlResponse.ProtoReflect.Descriptor instead.
 func (*TrackControlResponse) Descriptor() ([]byte, []int) {
-	return file_fwav_v1_control_proto_rawDescGZIP(), []int{15}
+	return file_fwav_v1_control_proto_rawDescGZIP(), []int{16}
 }
 
 func (x *TrackControlResponse) GetMessage() isTrackControlResponse_Message {
@@ -2744,7 +2890,7 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\n" +
 	"altitude_m\x18\x05 \x01(\x01R\taltitudeM\x12\x1f\n" +
 	"\vheading_rad\x18\x06 \x01(\x01R\n" +
-	"headingRad\"\x81\x06\n" +
+	"headingRad\"\xc9\x06\n" +
 	"\x0fActuatorCommand\x12\x1a\n" +
 	"\bsequence\x18\x01 \x01(\x04R\bsequence\x12\"\n" +
 	"\rsample_time_s\x18\x02 \x01(\x01R\vsampleTimeS\x12\"\n" +
@@ -2766,7 +2912,12 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\atrigger\x18\x0e \x01(\x0e2\x17.fwav.v1.CommandTriggerR\atrigger\x12<\n" +
 	"\x0eaction_results\x18\x0f \x03(\v2\x15.fwav.v1.ActionResultR\ractionResults\x12*\n" +
 	"\x11server_received_s\x18\x10 \x01(\x01R\x0fserverReceivedS\x12\"\n" +
-	"\rserver_sent_s\x18\x11 \x01(\x01R\vserverSentS\"\xc0\x01\n" +
+	"\rserver_sent_s\x18\x11 \x01(\x01R\vserverSentS\x12F\n" +
+	"\x11operator_override\x18\x12 \x01(\v2\x19.fwav.v1.OperatorOverrideR\x10operatorOverride\"w\n" +
+	"\x10OperatorOverride\x12/\n" +
+	"\x06action\x18\x01 \x01(\x0e2\x17.fwav.v1.OperatorActionR\x06action\x12\x16\n" +
+	"\x06reason\x18\x02 \x01(\tR\x06reason\x12\x1a\n" +
+	"\boperator\x18\x03 \x01(\tR\boperator\"\xc0\x01\n" +
 	"\x0fSessionAccepted\x12\x1d\n" +
 	"\n" +
 	"session_id\x18\x01 \x01(\tR\tsessionId\x122\n" +
@@ -2835,7 +2986,7 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x1bCOMMAND_TRIGGER_UNSPECIFIED\x10\x00\x12\x19\n" +
 	"\x15COMMAND_TRIGGER_STATE\x10\x01\x12\x1c\n" +
 	"\x18COMMAND_TRIGGER_WATCHDOG\x10\x02\x12\x1c\n" +
-	"\x18COMMAND_TRIGGER_SHUTDOWN\x10\x03*\x96\x02\n" +
+	"\x18COMMAND_TRIGGER_SHUTDOWN\x10\x03*\xb9\x02\n" +
 	"\rFailsafeCause\x12\x1e\n" +
 	"\x1aFAILSAFE_CAUSE_UNSPECIFIED\x10\x00\x12\x1c\n" +
 	"\x18FAILSAFE_CAUSE_BAD_STATE\x10\x01\x12#\n" +
@@ -2844,13 +2995,19 @@ const file_fwav_v1_control_proto_rawDesc = "" +
 	"\x1bFAILSAFE_CAUSE_CLIENT_ABORT\x10\x04\x12\x1b\n" +
 	"\x17FAILSAFE_CAUSE_WATCHDOG\x10\x05\x12\"\n" +
 	"\x1eFAILSAFE_CAUSE_SERVER_SHUTDOWN\x10\x06\x12 \n" +
-	"\x1cFAILSAFE_CAUSE_SESSION_ENDED\x10\a*\x99\x01\n" +
+	"\x1cFAILSAFE_CAUSE_SESSION_ENDED\x10\a\x12!\n" +
+	"\x1dFAILSAFE_CAUSE_OPERATOR_ABORT\x10\b*\x99\x01\n" +
 	"\vControlMode\x12\x1c\n" +
 	"\x18CONTROL_MODE_UNSPECIFIED\x10\x00\x12\x1c\n" +
 	"\x18CONTROL_MODE_STABILISING\x10\x01\x12\x19\n" +
 	"\x15CONTROL_MODE_TRACKING\x10\x02\x12\x18\n" +
 	"\x14CONTROL_MODE_HOLDING\x10\x03\x12\x19\n" +
-	"\x15CONTROL_MODE_FAILSAFE\x10\x04*\x8f\x02\n" +
+	"\x15CONTROL_MODE_FAILSAFE\x10\x04*\x82\x01\n" +
+	"\x0eOperatorAction\x12\x1f\n" +
+	"\x1bOPERATOR_ACTION_UNSPECIFIED\x10\x00\x12\x18\n" +
+	"\x14OPERATOR_ACTION_HOLD\x10\x01\x12\x1a\n" +
+	"\x16OPERATOR_ACTION_RESUME\x10\x02\x12\x19\n" +
+	"\x15OPERATOR_ACTION_ABORT\x10\x03*\x8f\x02\n" +
 	"\x10SessionEndReason\x12\"\n" +
 	"\x1eSESSION_END_REASON_UNSPECIFIED\x10\x00\x12$\n" +
 	" SESSION_END_REASON_CLIENT_CLOSED\x10\x01\x12\x1e\n" +
@@ -2874,8 +3031,8 @@ func file_fwav_v1_control_proto_rawDescGZIP() []byte {
 	return file_fwav_v1_control_proto_rawDescData
 }
 
-var file_fwav_v1_control_proto_enumTypes = make([]protoimpl.EnumInfo, 13)
-var file_fwav_v1_control_proto_msgTypes = make([]protoimpl.MessageInfo, 16)
+var file_fwav_v1_control_proto_enumTypes = make([]protoimpl.EnumInfo, 14)
+var file_fwav_v1_control_proto_msgTypes = make([]protoimpl.MessageInfo, 17)
 var file_fwav_v1_control_proto_goTypes = []any{
 	(GainPreset)(0),              // 0: fwav.v1.GainPreset
 	(GammaYLaw)(0),               // 1: fwav.v1.GammaYLaw
@@ -2889,82 +3046,86 @@ var file_fwav_v1_control_proto_goTypes = []any{
 	(CommandTrigger)(0),          // 9: fwav.v1.CommandTrigger
 	(FailsafeCause)(0),           // 10: fwav.v1.FailsafeCause
 	(ControlMode)(0),             // 11: fwav.v1.ControlMode
-	(SessionEndReason)(0),        // 12: fwav.v1.SessionEndReason
-	(*ControllerGains)(nil),      // 13: fwav.v1.ControllerGains
-	(*OutputMapping)(nil),        // 14: fwav.v1.OutputMapping
-	(*SessionStart)(nil),         // 15: fwav.v1.SessionStart
-	(*StateEstimation)(nil),      // 16: fwav.v1.StateEstimation
-	(*VehicleState)(nil),         // 17: fwav.v1.VehicleState
-	(*ClientCommand)(nil),        // 18: fwav.v1.ClientCommand
-	(*ActionResult)(nil),         // 19: fwav.v1.ActionResult
-	(*TrackControlRequest)(nil),  // 20: fwav.v1.TrackControlRequest
-	(*NormalizedCommand)(nil),    // 21: fwav.v1.NormalizedCommand
-	(*PwmCommand)(nil),           // 22: fwav.v1.PwmCommand
-	(*ReferenceState)(nil),       // 23: fwav.v1.ReferenceState
-	(*TrackingErrors)(nil),       // 24: fwav.v1.TrackingErrors
-	(*ActuatorCommand)(nil),      // 25: fwav.v1.ActuatorCommand
-	(*SessionAccepted)(nil),      // 26: fwav.v1.SessionAccepted
-	(*SessionEnd)(nil),           // 27: fwav.v1.SessionEnd
-	(*TrackControlResponse)(nil), // 28: fwav.v1.TrackControlResponse
-	(*Vector3)(nil),              // 29: fwav.v1.Vector3
-	(*Trajectory)(nil),           // 30: fwav.v1.Trajectory
-	(*VehicleParameters)(nil),    // 31: fwav.v1.VehicleParameters
-	(OriginPolicy)(0),            // 32: fwav.v1.OriginPolicy
-	(*Quaternion)(nil),           // 33: fwav.v1.Quaternion
-	(*TrackingReport)(nil),       // 34: fwav.v1.TrackingReport
+	(OperatorAction)(0),          // 12: fwav.v1.OperatorAction
+	(SessionEndReason)(0),        // 13: fwav.v1.SessionEndReason
+	(*ControllerGains)(nil),      // 14: fwav.v1.ControllerGains
+	(*OutputMapping)(nil),        // 15: fwav.v1.OutputMapping
+	(*SessionStart)(nil),         // 16: fwav.v1.SessionStart
+	(*StateEstimation)(nil),      // 17: fwav.v1.StateEstimation
+	(*VehicleState)(nil),         // 18: fwav.v1.VehicleState
+	(*ClientCommand)(nil),        // 19: fwav.v1.ClientCommand
+	(*ActionResult)(nil),         // 20: fwav.v1.ActionResult
+	(*TrackControlRequest)(nil),  // 21: fwav.v1.TrackControlRequest
+	(*NormalizedCommand)(nil),    // 22: fwav.v1.NormalizedCommand
+	(*PwmCommand)(nil),           // 23: fwav.v1.PwmCommand
+	(*ReferenceState)(nil),       // 24: fwav.v1.ReferenceState
+	(*TrackingErrors)(nil),       // 25: fwav.v1.TrackingErrors
+	(*ActuatorCommand)(nil),      // 26: fwav.v1.ActuatorCommand
+	(*OperatorOverride)(nil),     // 27: fwav.v1.OperatorOverride
+	(*SessionAccepted)(nil),      // 28: fwav.v1.SessionAccepted
+	(*SessionEnd)(nil),           // 29: fwav.v1.SessionEnd
+	(*TrackControlResponse)(nil), // 30: fwav.v1.TrackControlResponse
+	(*Vector3)(nil),              // 31: fwav.v1.Vector3
+	(*Trajectory)(nil),           // 32: fwav.v1.Trajectory
+	(*VehicleParameters)(nil),    // 33: fwav.v1.VehicleParameters
+	(OriginPolicy)(0),            // 34: fwav.v1.OriginPolicy
+	(*Quaternion)(nil),           // 35: fwav.v1.Quaternion
+	(*TrackingReport)(nil),       // 36: fwav.v1.TrackingReport
 }
 var file_fwav_v1_control_proto_depIdxs = []int32{
 	0,  // 0: fwav.v1.ControllerGains.preset:type_name -> fwav.v1.GainPreset
-	29, // 1: fwav.v1.ControllerGains.position_gain_per_s:type_name -> fwav.v1.Vector3
-	29, // 2: fwav.v1.ControllerGains.velocity_gain_per_s:type_name -> fwav.v1.Vector3
+	31, // 1: fwav.v1.ControllerGains.position_gain_per_s:type_name -> fwav.v1.Vector3
+	31, // 2: fwav.v1.ControllerGains.velocity_gain_per_s:type_name -> fwav.v1.Vector3
 	1,  // 3: fwav.v1.ControllerGains.gamma_y_law:type_name -> fwav.v1.GammaYLaw
 	3,  // 4: fwav.v1.OutputMapping.kind:type_name -> fwav.v1.OutputKind
-	30, // 5: fwav.v1.SessionStart.trajectory:type_name -> fwav.v1.Trajectory
-	13, // 6: fwav.v1.SessionStart.gains:type_name -> fwav.v1.ControllerGains
-	31, // 7: fwav.v1.SessionStart.vehicle:type_name -> fwav.v1.VehicleParameters
+	32, // 5: fwav.v1.SessionStart.trajectory:type_name -> fwav.v1.Trajectory
+	14, // 6: fwav.v1.SessionStart.gains:type_name -> fwav.v1.ControllerGains
+	33, // 7: fwav.v1.SessionStart.vehicle:type_name -> fwav.v1.VehicleParameters
 	2,  // 8: fwav.v1.SessionStart.start_mode:type_name -> fwav.v1.StartMode
-	32, // 9: fwav.v1.SessionStart.origin_policy:type_name -> fwav.v1.OriginPolicy
-	14, // 10: fwav.v1.SessionStart.output:type_name -> fwav.v1.OutputMapping
-	16, // 11: fwav.v1.SessionStart.state_estimation:type_name -> fwav.v1.StateEstimation
+	34, // 9: fwav.v1.SessionStart.origin_policy:type_name -> fwav.v1.OriginPolicy
+	15, // 10: fwav.v1.SessionStart.output:type_name -> fwav.v1.OutputMapping
+	17, // 11: fwav.v1.SessionStart.state_estimation:type_name -> fwav.v1.StateEstimation
 	4,  // 12: fwav.v1.StateEstimation.mode:type_name -> fwav.v1.StateEstimationMode
 	5,  // 13: fwav.v1.StateEstimation.body_rate:type_name -> fwav.v1.BodyRateSource
 	6,  // 14: fwav.v1.StateEstimation.prediction_model:type_name -> fwav.v1.PredictionModel
-	29, // 15: fwav.v1.VehicleState.position_m:type_name -> fwav.v1.Vector3
-	29, // 16: fwav.v1.VehicleState.velocity_m_per_s:type_name -> fwav.v1.Vector3
-	33, // 17: fwav.v1.VehicleState.attitude:type_name -> fwav.v1.Quaternion
-	29, // 18: fwav.v1.VehicleState.angular_velocity_rad_per_s:type_name -> fwav.v1.Vector3
+	31, // 15: fwav.v1.VehicleState.position_m:type_name -> fwav.v1.Vector3
+	31, // 16: fwav.v1.VehicleState.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	35, // 17: fwav.v1.VehicleState.attitude:type_name -> fwav.v1.Quaternion
+	31, // 18: fwav.v1.VehicleState.angular_velocity_rad_per_s:type_name -> fwav.v1.Vector3
 	7,  // 19: fwav.v1.ClientCommand.action:type_name -> fwav.v1.ClientAction
 	7,  // 20: fwav.v1.ActionResult.action:type_name -> fwav.v1.ClientAction
 	8,  // 21: fwav.v1.ActionResult.result:type_name -> fwav.v1.ActionResultCode
-	15, // 22: fwav.v1.TrackControlRequest.start:type_name -> fwav.v1.SessionStart
-	17, // 23: fwav.v1.TrackControlRequest.state:type_name -> fwav.v1.VehicleState
-	18, // 24: fwav.v1.TrackControlRequest.command:type_name -> fwav.v1.ClientCommand
-	29, // 25: fwav.v1.ReferenceState.position_m:type_name -> fwav.v1.Vector3
-	29, // 26: fwav.v1.ReferenceState.velocity_m_per_s:type_name -> fwav.v1.Vector3
-	29, // 27: fwav.v1.ReferenceState.reduced_attitude:type_name -> fwav.v1.Vector3
-	29, // 28: fwav.v1.TrackingErrors.position_m:type_name -> fwav.v1.Vector3
-	29, // 29: fwav.v1.TrackingErrors.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	16, // 22: fwav.v1.TrackControlRequest.start:type_name -> fwav.v1.SessionStart
+	18, // 23: fwav.v1.TrackControlRequest.state:type_name -> fwav.v1.VehicleState
+	19, // 24: fwav.v1.TrackControlRequest.command:type_name -> fwav.v1.ClientCommand
+	31, // 25: fwav.v1.ReferenceState.position_m:type_name -> fwav.v1.Vector3
+	31, // 26: fwav.v1.ReferenceState.velocity_m_per_s:type_name -> fwav.v1.Vector3
+	31, // 27: fwav.v1.ReferenceState.reduced_attitude:type_name -> fwav.v1.Vector3
+	31, // 28: fwav.v1.TrackingErrors.position_m:type_name -> fwav.v1.Vector3
+	31, // 29: fwav.v1.TrackingErrors.velocity_m_per_s:type_name -> fwav.v1.Vector3
 	11, // 30: fwav.v1.ActuatorCommand.mode:type_name -> fwav.v1.ControlMode
-	21, // 31: fwav.v1.ActuatorCommand.normalized:type_name -> fwav.v1.NormalizedCommand
-	22, // 32: fwav.v1.ActuatorCommand.pwm:type_name -> fwav.v1.PwmCommand
-	23, // 33: fwav.v1.ActuatorCommand.reference:type_name -> fwav.v1.ReferenceState
-	24, // 34: fwav.v1.ActuatorCommand.errors:type_name -> fwav.v1.TrackingErrors
+	22, // 31: fwav.v1.ActuatorCommand.normalized:type_name -> fwav.v1.NormalizedCommand
+	23, // 32: fwav.v1.ActuatorCommand.pwm:type_name -> fwav.v1.PwmCommand
+	24, // 33: fwav.v1.ActuatorCommand.reference:type_name -> fwav.v1.ReferenceState
+	25, // 34: fwav.v1.ActuatorCommand.errors:type_name -> fwav.v1.TrackingErrors
 	10, // 35: fwav.v1.ActuatorCommand.failsafe_cause:type_name -> fwav.v1.FailsafeCause
 	9,  // 36: fwav.v1.ActuatorCommand.trigger:type_name -> fwav.v1.CommandTrigger
-	19, // 37: fwav.v1.ActuatorCommand.action_results:type_name -> fwav.v1.ActionResult
-	12, // 38: fwav.v1.SessionEnd.reason:type_name -> fwav.v1.SessionEndReason
-	34, // 39: fwav.v1.SessionEnd.report:type_name -> fwav.v1.TrackingReport
-	19, // 40: fwav.v1.SessionEnd.action_results:type_name -> fwav.v1.ActionResult
-	26, // 41: fwav.v1.TrackControlResponse.accepted:type_name -> fwav.v1.SessionAccepted
-	25, // 42: fwav.v1.TrackControlResponse.command:type_name -> fwav.v1.ActuatorCommand
-	27, // 43: fwav.v1.TrackControlResponse.end:type_name -> fwav.v1.SessionEnd
-	20, // 44: fwav.v1.ControlService.TrackControl:input_type -> fwav.v1.TrackControlRequest
-	28, // 45: fwav.v1.ControlService.TrackControl:output_type -> fwav.v1.TrackControlResponse
-	45, // [45:46] is the sub-list for method output_type
-	44, // [44:45] is the sub-list for method input_type
-	44, // [44:44] is the sub-list for extension type_name
-	44, // [44:44] is the sub-list for extension extendee
-	0,  // [0:44] is the sub-list for field type_name
+	20, // 37: fwav.v1.ActuatorCommand.action_results:type_name -> fwav.v1.ActionResult
+	27, // 38: fwav.v1.ActuatorCommand.operator_override:type_name -> fwav.v1.OperatorOverride
+	12, // 39: fwav.v1.OperatorOverride.action:type_name -> fwav.v1.OperatorAction
+	13, // 40: fwav.v1.SessionEnd.reason:type_name -> fwav.v1.SessionEndReason
+	36, // 41: fwav.v1.SessionEnd.report:type_name -> fwav.v1.TrackingReport
+	20, // 42: fwav.v1.SessionEnd.action_results:type_name -> fwav.v1.ActionResult
+	28, // 43: fwav.v1.TrackControlResponse.accepted:type_name -> fwav.v1.SessionAccepted
+	26, // 44: fwav.v1.TrackControlResponse.command:type_name -> fwav.v1.ActuatorCommand
+	29, // 45: fwav.v1.TrackControlResponse.end:type_name -> fwav.v1.SessionEnd
+	21, // 46: fwav.v1.ControlService.TrackControl:input_type -> fwav.v1.TrackControlRequest
+	30, // 47: fwav.v1.ControlService.TrackControl:output_type -> fwav.v1.TrackControlResponse
+	47, // [47:48] is the sub-list for method output_type
+	46, // [46:47] is the sub-list for method input_type
+	46, // [46:46] is the sub-list for extension type_name
+	46, // [46:46] is the sub-list for extension extendee
+	0,  // [0:46] is the sub-list for field type_name
 }
 
 func init() { file_fwav_v1_control_proto_init() }
@@ -2982,7 +3143,7 @@ func file_fwav_v1_control_proto_init() {
 		(*TrackControlRequest_State)(nil),
 		(*TrackControlRequest_Command)(nil),
 	}
-	file_fwav_v1_control_proto_msgTypes[15].OneofWrappers = []any{
+	file_fwav_v1_control_proto_msgTypes[16].OneofWrappers = []any{
 		(*TrackControlResponse_Accepted)(nil),
 		(*TrackControlResponse_Command)(nil),
 		(*TrackControlResponse_End)(nil),
@@ -2992,8 +3153,8 @@ func file_fwav_v1_control_proto_init() {
 		File: protoimpl.DescBuilder{
 			GoPackagePath: reflect.TypeOf(x{}).PkgPath(),
 			RawDescriptor: unsafe.Slice(unsafe.StringData(file_fwav_v1_control_proto_rawDesc), len(file_fwav_v1_control_proto_rawDesc)),
-			NumEnums:      13,
-			NumMessages:   16,
+			NumEnums:      14,
+			NumMessages:   17,
 			NumExtensions: 0,
 			NumServices:   1,
 		},

@@ -113,8 +113,11 @@ type ServerLimits struct {
 	MaxStreamMessageBytes uint32 `protobuf:"varint,15,opt,name=max_stream_message_bytes,json=maxStreamMessageBytes,proto3" json:"max_stream_message_bytes,omitempty"`
 	// Most trace samples a StreamSimulation may produce.
 	MaxTraceSamples uint32 `protobuf:"varint,16,opt,name=max_trace_samples,json=maxTraceSamples,proto3" json:"max_trace_samples,omitempty"`
-	unknownFields   protoimpl.UnknownFields
-	sizeCache       protoimpl.SizeCache
+	// Most FleetService.WatchSessions streams open at once; one more is
+	// refused with RESOURCE_EXHAUSTED [WATCHER_LIMIT].
+	MaxFleetWatchers uint32 `protobuf:"varint,17,opt,name=max_fleet_watchers,json=maxFleetWatchers,proto3" json:"max_fleet_watchers,omitempty"`
+	unknownFields    protoimpl.UnknownFields
+	sizeCache        protoimpl.SizeCache
 }
 
 func (x *ServerLimits) Reset() {
@@ -255,6 +258,13 @@ func (x *ServerLimits) GetMaxStreamMessageBytes() uint32 {
 func (x *ServerLimits) GetMaxTraceSamples() uint32 {
 	if x != nil {
 		return x.MaxTraceSamples
+	}
+	return 0
+}
+
+func (x *ServerLimits) GetMaxFleetWatchers() uint32 {
+	if x != nil {
+		return x.MaxFleetWatchers
 	}
 	return 0
 }
@@ -402,7 +412,7 @@ var File_fwav_v1_info_proto protoreflect.FileDescriptor
 const file_fwav_v1_info_proto_rawDesc = "" +
 	"\n" +
 	"\x12fwav/v1/info.proto\x12\afwav.v1\x1a\x14fwav/v1/common.proto\x1a\x15fwav/v1/control.proto\x1a\x16fwav/v1/planning.proto\"\x16\n" +
-	"\x14GetServerInfoRequest\"\x90\x06\n" +
+	"\x14GetServerInfoRequest\"\xbe\x06\n" +
 	"\fServerLimits\x12!\n" +
 	"\fmax_segments\x18\x01 \x01(\rR\vmaxSegments\x12#\n" +
 	"\rmax_waypoints\x18\x02 \x01(\rR\fmaxWaypoints\x12#\n" +
@@ -420,7 +430,8 @@ const file_fwav_v1_info_proto_rawDesc = "" +
 	"\x0fmax_queued_work\x18\r \x01(\rR\rmaxQueuedWork\x127\n" +
 	"\x18max_unary_response_bytes\x18\x0e \x01(\rR\x15maxUnaryResponseBytes\x127\n" +
 	"\x18max_stream_message_bytes\x18\x0f \x01(\rR\x15maxStreamMessageBytes\x12*\n" +
-	"\x11max_trace_samples\x18\x10 \x01(\rR\x0fmaxTraceSamples\"\xe6\x04\n" +
+	"\x11max_trace_samples\x18\x10 \x01(\rR\x0fmaxTraceSamples\x12,\n" +
+	"\x12max_fleet_watchers\x18\x11 \x01(\rR\x10maxFleetWatchers\"\xe6\x04\n" +
 	"\x15GetServerInfoResponse\x12%\n" +
 	"\x0eserver_version\x18\x01 \x01(\tR\rserverVersion\x12\x1f\n" +
 	"\vapi_version\x18\x02 \x01(\tR\n" +

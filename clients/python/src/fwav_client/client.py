@@ -49,6 +49,8 @@ from fwav_client.v1 import (
     evaluation_pb2_grpc,
     flatness_pb2,
     flatness_pb2_grpc,
+    fleet_pb2,
+    fleet_pb2_grpc,
     info_pb2,
     info_pb2_grpc,
     planning_pb2,
@@ -58,7 +60,8 @@ from fwav_client.v1 import (
 )
 
 #: The generated modules of the v1 files, in the order the API declares
-#: them (common, planning, flatness, control, simulation, evaluation, info):
+#: them (common, planning, flatness, control, simulation, evaluation, fleet,
+#: info):
 #: :data:`ALL_RPCS` and :data:`SERVICES` are read from their descriptors.
 _PROTO_MODULES = (
     common_pb2,
@@ -67,6 +70,7 @@ _PROTO_MODULES = (
     control_pb2,
     simulation_pb2,
     evaluation_pb2,
+    fleet_pb2,
     info_pb2,
 )
 
@@ -553,7 +557,7 @@ class FwavClient:
     'fwav.v1'
 
     The raw generated stubs are attributes (``planning``, ``flatness``,
-    ``control``, ``simulation``, ``evaluation``, ``info``, ``health``) for
+    ``control``, ``simulation``, ``evaluation``, ``fleet``, ``info``, ``health``) for
     anything the helpers do not cover. Every helper raises
     :class:`FwavRpcError` on a failed call.
     """
@@ -574,6 +578,7 @@ class FwavClient:
         self.control = control_pb2_grpc.ControlServiceStub(channel)
         self.simulation = simulation_pb2_grpc.SimulationServiceStub(channel)
         self.evaluation = evaluation_pb2_grpc.EvaluationServiceStub(channel)
+        self.fleet = fleet_pb2_grpc.FleetServiceStub(channel)
         self.info = info_pb2_grpc.InfoServiceStub(channel)
         self.health_stub = health_pb2_grpc.HealthStub(channel)
         self._info: Optional[info_pb2.GetServerInfoResponse] = None

@@ -29,6 +29,8 @@ class ErrorReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     ERROR_REASON_CANCELLED: _ClassVar[ErrorReason]
     ERROR_REASON_INTERNAL: _ClassVar[ErrorReason]
     ERROR_REASON_CONNECTION_CLOSING: _ClassVar[ErrorReason]
+    ERROR_REASON_SESSION_NOT_FOUND: _ClassVar[ErrorReason]
+    ERROR_REASON_WATCHER_LIMIT: _ClassVar[ErrorReason]
 
 class Feature(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -39,6 +41,7 @@ class Feature(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     FEATURE_FAILSAFE_CAUSE: _ClassVar[Feature]
     FEATURE_STREAMING_ANSWERS: _ClassVar[Feature]
     FEATURE_DRAIN_COMMAND: _ClassVar[Feature]
+    FEATURE_OPERATOR_OVERRIDE: _ClassVar[Feature]
 
 class OriginPolicy(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -66,6 +69,8 @@ ERROR_REASON_NOT_IMPLEMENTED: ErrorReason
 ERROR_REASON_CANCELLED: ErrorReason
 ERROR_REASON_INTERNAL: ErrorReason
 ERROR_REASON_CONNECTION_CLOSING: ErrorReason
+ERROR_REASON_SESSION_NOT_FOUND: ErrorReason
+ERROR_REASON_WATCHER_LIMIT: ErrorReason
 FEATURE_UNSPECIFIED: Feature
 FEATURE_STATE_ESTIMATION: Feature
 FEATURE_ACTION_ACK: Feature
@@ -73,6 +78,7 @@ FEATURE_SERVER_TIMING: Feature
 FEATURE_FAILSAFE_CAUSE: Feature
 FEATURE_STREAMING_ANSWERS: Feature
 FEATURE_DRAIN_COMMAND: Feature
+FEATURE_OPERATOR_OVERRIDE: Feature
 ORIGIN_POLICY_UNSPECIFIED: OriginPolicy
 ORIGIN_POLICY_CURRENT_POSITION: OriginPolicy
 ORIGIN_POLICY_ABSOLUTE: OriginPolicy

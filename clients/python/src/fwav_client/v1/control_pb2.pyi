@@ -84,6 +84,7 @@ class FailsafeCause(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     FAILSAFE_CAUSE_WATCHDOG: _ClassVar[FailsafeCause]
     FAILSAFE_CAUSE_SERVER_SHUTDOWN: _ClassVar[FailsafeCause]
     FAILSAFE_CAUSE_SESSION_ENDED: _ClassVar[FailsafeCause]
+    FAILSAFE_CAUSE_OPERATOR_ABORT: _ClassVar[FailsafeCause]
 
 class ControlMode(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -92,6 +93,13 @@ class ControlMode(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     CONTROL_MODE_TRACKING: _ClassVar[ControlMode]
     CONTROL_MODE_HOLDING: _ClassVar[ControlMode]
     CONTROL_MODE_FAILSAFE: _ClassVar[ControlMode]
+
+class OperatorAction(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    OPERATOR_ACTION_UNSPECIFIED: _ClassVar[OperatorAction]
+    OPERATOR_ACTION_HOLD: _ClassVar[OperatorAction]
+    OPERATOR_ACTION_RESUME: _ClassVar[OperatorAction]
+    OPERATOR_ACTION_ABORT: _ClassVar[OperatorAction]
 
 class SessionEndReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -146,11 +154,16 @@ FAILSAFE_CAUSE_CLIENT_ABORT: FailsafeCause
 FAILSAFE_CAUSE_WATCHDOG: FailsafeCause
 FAILSAFE_CAUSE_SERVER_SHUTDOWN: FailsafeCause
 FAILSAFE_CAUSE_SESSION_ENDED: FailsafeCause
+FAILSAFE_CAUSE_OPERATOR_ABORT: FailsafeCause
 CONTROL_MODE_UNSPECIFIED: ControlMode
 CONTROL_MODE_STABILISING: ControlMode
 CONTROL_MODE_TRACKING: ControlMode
 CONTROL_MODE_HOLDING: ControlMode
 CONTROL_MODE_FAILSAFE: ControlMode
+OPERATOR_ACTION_UNSPECIFIED: OperatorAction
+OPERATOR_ACTION_HOLD: OperatorAction
+OPERATOR_ACTION_RESUME: OperatorAction
+OPERATOR_ACTION_ABORT: OperatorAction
 SESSION_END_REASON_UNSPECIFIED: SessionEndReason
 SESSION_END_REASON_CLIENT_CLOSED: SessionEndReason
 SESSION_END_REASON_ABORTED: SessionEndReason
@@ -380,7 +393,7 @@ class TrackingErrors(_message.Message):
     def __init__(self, position_m: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., velocity_m_per_s: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., along_track_m: _Optional[float] = ..., cross_track_m: _Optional[float] = ..., altitude_m: _Optional[float] = ..., heading_rad: _Optional[float] = ...) -> None: ...
 
 class ActuatorCommand(_message.Message):
-    __slots__ = ("sequence", "sample_time_s", "valid_until_s", "mode", "flap_frequency_hz", "rudder_rad", "elevator_rad", "normalized", "pwm", "reference", "errors", "failsafe_reason", "failsafe_cause", "trigger", "action_results", "server_received_s", "server_sent_s")
+    __slots__ = ("sequence", "sample_time_s", "valid_until_s", "mode", "flap_frequency_hz", "rudder_rad", "elevator_rad", "normalized", "pwm", "reference", "errors", "failsafe_reason", "failsafe_cause", "trigger", "action_results", "server_received_s", "server_sent_s", "operator_override")
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
     SAMPLE_TIME_S_FIELD_NUMBER: _ClassVar[int]
     VALID_UNTIL_S_FIELD_NUMBER: _ClassVar[int]
@@ -398,6 +411,7 @@ class ActuatorCommand(_message.Message):
     ACTION_RESULTS_FIELD_NUMBER: _ClassVar[int]
     SERVER_RECEIVED_S_FIELD_NUMBER: _ClassVar[int]
     SERVER_SENT_S_FIELD_NUMBER: _ClassVar[int]
+    OPERATOR_OVERRIDE_FIELD_NUMBER: _ClassVar[int]
     sequence: int
     sample_time_s: float
     valid_until_s: float
@@ -415,7 +429,18 @@ class ActuatorCommand(_message.Message):
     action_results: _containers.RepeatedCompositeFieldContainer[ActionResult]
     server_received_s: float
     server_sent_s: float
-    def __init__(self, sequence: _Optional[int] = ..., sample_time_s: _Optional[float] = ..., valid_until_s: _Optional[float] = ..., mode: _Optional[_Union[ControlMode, str]] = ..., flap_frequency_hz: _Optional[float] = ..., rudder_rad: _Optional[float] = ..., elevator_rad: _Optional[float] = ..., normalized: _Optional[_Union[NormalizedCommand, _Mapping]] = ..., pwm: _Optional[_Union[PwmCommand, _Mapping]] = ..., reference: _Optional[_Union[ReferenceState, _Mapping]] = ..., errors: _Optional[_Union[TrackingErrors, _Mapping]] = ..., failsafe_reason: _Optional[str] = ..., failsafe_cause: _Optional[_Union[FailsafeCause, str]] = ..., trigger: _Optional[_Union[CommandTrigger, str]] = ..., action_results: _Optional[_Iterable[_Union[ActionResult, _Mapping]]] = ..., server_received_s: _Optional[float] = ..., server_sent_s: _Optional[float] = ...) -> None: ...
+    operator_override: OperatorOverride
+    def __init__(self, sequence: _Optional[int] = ..., sample_time_s: _Optional[float] = ..., valid_until_s: _Optional[float] = ..., mode: _Optional[_Union[ControlMode, str]] = ..., flap_frequency_hz: _Optional[float] = ..., rudder_rad: _Optional[float] = ..., elevator_rad: _Optional[float] = ..., normalized: _Optional[_Union[NormalizedCommand, _Mapping]] = ..., pwm: _Optional[_Union[PwmCommand, _Mapping]] = ..., reference: _Optional[_Union[ReferenceState, _Mapping]] = ..., errors: _Optional[_Union[TrackingErrors, _Mapping]] = ..., failsafe_reason: _Optional[str] = ..., failsafe_cause: _Optional[_Union[FailsafeCause, str]] = ..., trigger: _Optional[_Union[CommandTrigger, str]] = ..., action_results: _Optional[_Iterable[_Union[ActionResult, _Mapping]]] = ..., server_received_s: _Optional[float] = ..., server_sent_s: _Optional[float] = ..., operator_override: _Optional[_Union[OperatorOverride, _Mapping]] = ...) -> None: ...
+
+class OperatorOverride(_message.Message):
+    __slots__ = ("action", "reason", "operator")
+    ACTION_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    OPERATOR_FIELD_NUMBER: _ClassVar[int]
+    action: OperatorAction
+    reason: str
+    operator: str
+    def __init__(self, action: _Optional[_Union[OperatorAction, str]] = ..., reason: _Optional[str] = ..., operator: _Optional[str] = ...) -> None: ...
 
 class SessionAccepted(_message.Message):
     __slots__ = ("session_id", "trajectory_duration_s", "supported_features", "server_unix_time_s")

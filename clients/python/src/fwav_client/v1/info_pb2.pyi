@@ -14,7 +14,7 @@ class GetServerInfoRequest(_message.Message):
     def __init__(self) -> None: ...
 
 class ServerLimits(_message.Message):
-    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes", "max_coefficients_per_segment", "max_plan_constraint_units", "call_timeout_s", "max_concurrent_work", "max_queued_work", "max_unary_response_bytes", "max_stream_message_bytes", "max_trace_samples")
+    __slots__ = ("max_segments", "max_waypoints", "max_obstacles", "max_flatness_samples", "max_control_sessions", "max_simulation_duration_s", "max_recorded_samples", "max_message_bytes", "max_coefficients_per_segment", "max_plan_constraint_units", "call_timeout_s", "max_concurrent_work", "max_queued_work", "max_unary_response_bytes", "max_stream_message_bytes", "max_trace_samples", "max_fleet_watchers")
     MAX_SEGMENTS_FIELD_NUMBER: _ClassVar[int]
     MAX_WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
     MAX_OBSTACLES_FIELD_NUMBER: _ClassVar[int]
@@ -31,6 +31,7 @@ class ServerLimits(_message.Message):
     MAX_UNARY_RESPONSE_BYTES_FIELD_NUMBER: _ClassVar[int]
     MAX_STREAM_MESSAGE_BYTES_FIELD_NUMBER: _ClassVar[int]
     MAX_TRACE_SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    MAX_FLEET_WATCHERS_FIELD_NUMBER: _ClassVar[int]
     max_segments: int
     max_waypoints: int
     max_obstacles: int
@@ -47,7 +48,8 @@ class ServerLimits(_message.Message):
     max_unary_response_bytes: int
     max_stream_message_bytes: int
     max_trace_samples: int
-    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., max_coefficients_per_segment: _Optional[int] = ..., max_plan_constraint_units: _Optional[int] = ..., call_timeout_s: _Optional[float] = ..., max_concurrent_work: _Optional[int] = ..., max_queued_work: _Optional[int] = ..., max_unary_response_bytes: _Optional[int] = ..., max_stream_message_bytes: _Optional[int] = ..., max_trace_samples: _Optional[int] = ...) -> None: ...
+    max_fleet_watchers: int
+    def __init__(self, max_segments: _Optional[int] = ..., max_waypoints: _Optional[int] = ..., max_obstacles: _Optional[int] = ..., max_flatness_samples: _Optional[int] = ..., max_control_sessions: _Optional[int] = ..., max_simulation_duration_s: _Optional[float] = ..., max_recorded_samples: _Optional[int] = ..., max_message_bytes: _Optional[int] = ..., max_coefficients_per_segment: _Optional[int] = ..., max_plan_constraint_units: _Optional[int] = ..., call_timeout_s: _Optional[float] = ..., max_concurrent_work: _Optional[int] = ..., max_queued_work: _Optional[int] = ..., max_unary_response_bytes: _Optional[int] = ..., max_stream_message_bytes: _Optional[int] = ..., max_trace_samples: _Optional[int] = ..., max_fleet_watchers: _Optional[int] = ...) -> None: ...
 
 class GetServerInfoResponse(_message.Message):
     __slots__ = ("server_version", "api_version", "build", "default_vehicle", "default_gains", "limits", "implemented_rpcs", "supported_features", "default_session_start", "default_plan_options", "default_heading_rate_min_speed_m_per_s")

@@ -139,6 +139,16 @@ export enum ErrorReason {
   ERROR_REASON_INTERNAL = 18,
   /** ERROR_REASON_CONNECTION_CLOSING - [UNAVAILABLE] The server is idle-closing or draining the connection. */
   ERROR_REASON_CONNECTION_CLOSING = 19,
+  /**
+   * ERROR_REASON_SESSION_NOT_FOUND - [NOT_FOUND] FleetService: no open TrackControl session has this id (it
+   * never existed or has ended); metadata "session_id" names it.
+   */
+  ERROR_REASON_SESSION_NOT_FOUND = 20,
+  /**
+   * ERROR_REASON_WATCHER_LIMIT - [RESOURCE_EXHAUSTED] FleetService.WatchSessions: limits.max_fleet_watchers
+   * watchers are open.
+   */
+  ERROR_REASON_WATCHER_LIMIT = 21,
   UNRECOGNIZED = -1,
 }
 
@@ -204,6 +214,12 @@ export function errorReasonFromJSON(object: any): ErrorReason {
     case 19:
     case "ERROR_REASON_CONNECTION_CLOSING":
       return ErrorReason.ERROR_REASON_CONNECTION_CLOSING;
+    case 20:
+    case "ERROR_REASON_SESSION_NOT_FOUND":
+      return ErrorReason.ERROR_REASON_SESSION_NOT_FOUND;
+    case 21:
+    case "ERROR_REASON_WATCHER_LIMIT":
+      return ErrorReason.ERROR_REASON_WATCHER_LIMIT;
     case -1:
     case "UNRECOGNIZED":
     default:
@@ -253,6 +269,10 @@ export function errorReasonToJSON(object: ErrorReason): string {
       return "ERROR_REASON_INTERNAL";
     case ErrorReason.ERROR_REASON_CONNECTION_CLOSING:
       return "ERROR_REASON_CONNECTION_CLOSING";
+    case ErrorReason.ERROR_REASON_SESSION_NOT_FOUND:
+      return "ERROR_REASON_SESSION_NOT_FOUND";
+    case ErrorReason.ERROR_REASON_WATCHER_LIMIT:
+      return "ERROR_REASON_WATCHER_LIMIT";
     case ErrorReason.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";
@@ -279,6 +299,11 @@ export enum Feature {
   FEATURE_STREAMING_ANSWERS = 5,
   /** FEATURE_DRAIN_COMMAND - The final HOLDING (or FAILSAFE) command of every session at shutdown. */
   FEATURE_DRAIN_COMMAND = 6,
+  /**
+   * FEATURE_OPERATOR_OVERRIDE - FleetService.CommandSession: ActuatorCommand.operator_override and
+   * FAILSAFE_CAUSE_OPERATOR_ABORT.
+   */
+  FEATURE_OPERATOR_OVERRIDE = 7,
   UNRECOGNIZED = -1,
 }
 
@@ -305,6 +330,9 @@ export function featureFromJSON(object: any): Feature {
     case 6:
     case "FEATURE_DRAIN_COMMAND":
       return Feature.FEATURE_DRAIN_COMMAND;
+    case 7:
+    case "FEATURE_OPERATOR_OVERRIDE":
+      return Feature.FEATURE_OPERATOR_OVERRIDE;
     case -1:
     case "UNRECOGNIZED":
     default:
@@ -328,6 +356,8 @@ export function featureToJSON(object: Feature): string {
       return "FEATURE_STREAMING_ANSWERS";
     case Feature.FEATURE_DRAIN_COMMAND:
       return "FEATURE_DRAIN_COMMAND";
+    case Feature.FEATURE_OPERATOR_OVERRIDE:
+      return "FEATURE_OPERATOR_OVERRIDE";
     case Feature.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";

@@ -588,6 +588,11 @@ export enum FailsafeCause {
   FAILSAFE_CAUSE_SERVER_SHUTDOWN = 6,
   /** FAILSAFE_CAUSE_SESSION_ENDED - The session had already ended (a state after the end). */
   FAILSAFE_CAUSE_SESSION_ENDED = 7,
+  /**
+   * FAILSAFE_CAUSE_OPERATOR_ABORT - An operator aborted the session (FleetService.CommandSession); see
+   * operator_override.
+   */
+  FAILSAFE_CAUSE_OPERATOR_ABORT = 8,
   UNRECOGNIZED = -1,
 }
 
@@ -617,6 +622,9 @@ export function failsafeCauseFromJSON(object: any): FailsafeCause {
     case 7:
     case "FAILSAFE_CAUSE_SESSION_ENDED":
       return FailsafeCause.FAILSAFE_CAUSE_SESSION_ENDED;
+    case 8:
+    case "FAILSAFE_CAUSE_OPERATOR_ABORT":
+      return FailsafeCause.FAILSAFE_CAUSE_OPERATOR_ABORT;
     case -1:
     case "UNRECOGNIZED":
     default:
@@ -642,6 +650,8 @@ export function failsafeCauseToJSON(object: FailsafeCause): string {
       return "FAILSAFE_CAUSE_SERVER_SHUTDOWN";
     case FailsafeCause.FAILSAFE_CAUSE_SESSION_ENDED:
       return "FAILSAFE_CAUSE_SESSION_ENDED";
+    case FailsafeCause.FAILSAFE_CAUSE_OPERATOR_ABORT:
+      return "FAILSAFE_CAUSE_OPERATOR_ABORT";
     case FailsafeCause.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";
@@ -700,6 +710,69 @@ export function controlModeToJSON(object: ControlMode): string {
     case ControlMode.CONTROL_MODE_FAILSAFE:
       return "CONTROL_MODE_FAILSAFE";
     case ControlMode.UNRECOGNIZED:
+    default:
+      return "UNRECOGNIZED";
+  }
+}
+
+/** What an operator can make a session do (FleetService.CommandSession). Open. */
+export enum OperatorAction {
+  /** OPERATOR_ACTION_UNSPECIFIED - Refused with INVALID_ARGUMENT. */
+  OPERATOR_ACTION_UNSPECIFIED = 0,
+  /**
+   * OPERATOR_ACTION_HOLD - Hold the current reference point from the next good state (as
+   * CLIENT_ACTION_HOLD).
+   */
+  OPERATOR_ACTION_HOLD = 1,
+  /**
+   * OPERATOR_ACTION_RESUME - From HOLDING or STABILISING: track again from the next good state. The
+   * reference trajectory restarts from its beginning, placed by the
+   * session's origin policy at that state (as CLIENT_ACTION_BEGIN_TRACKING);
+   * it does not continue from the time along it where the hold began.
+   * REJECTED while tracking.
+   */
+  OPERATOR_ACTION_RESUME = 2,
+  /**
+   * OPERATOR_ACTION_ABORT - Failsafe and end, as CLIENT_ACTION_ABORT: the next state is answered
+   * with a FAILSAFE command (cause FAILSAFE_CAUSE_OPERATOR_ABORT), then
+   * SessionEnd ABORTED.
+   */
+  OPERATOR_ACTION_ABORT = 3,
+  UNRECOGNIZED = -1,
+}
+
+export function operatorActionFromJSON(object: any): OperatorAction {
+  switch (object) {
+    case 0:
+    case "OPERATOR_ACTION_UNSPECIFIED":
+      return OperatorAction.OPERATOR_ACTION_UNSPECIFIED;
+    case 1:
+    case "OPERATOR_ACTION_HOLD":
+      return OperatorAction.OPERATOR_ACTION_HOLD;
+    case 2:
+    case "OPERATOR_ACTION_RESUME":
+      return OperatorAction.OPERATOR_ACTION_RESUME;
+    case 3:
+    case "OPERATOR_ACTION_ABORT":
+      return OperatorAction.OPERATOR_ACTION_ABORT;
+    case -1:
+    case "UNRECOGNIZED":
+    default:
+      return OperatorAction.UNRECOGNIZED;
+  }
+}
+
+export function operatorActionToJSON(object: OperatorAction): string {
+  switch (object) {
+    case OperatorAction.OPERATOR_ACTION_UNSPECIFIED:
+      return "OPERATOR_ACTION_UNSPECIFIED";
+    case OperatorAction.OPERATOR_ACTION_HOLD:
+      return "OPERATOR_ACTION_HOLD";
+    case OperatorAction.OPERATOR_ACTION_RESUME:
+      return "OPERATOR_ACTION_RESUME";
+    case OperatorAction.OPERATOR_ACTION_ABORT:
+      return "OPERATOR_ACTION_ABORT";
+    case OperatorAction.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";
   }
@@ -1247,6 +1320,26 @@ export interface ActuatorCommand {
    * server_sent_s - server_received_s is the server's latency.
    */
   serverSentS: number;
+  /**
+   * Set on the first command after an operator's FleetService.CommandSession
+   * was taken by this session (the command's mode is the new one: HOLDING
+   * after a HOLD, TRACKING after a RESUME, FAILSAFE with
+   * FAILSAFE_CAUSE_OPERATOR_ABORT after an ABORT); absent otherwise.
+   */
+  operatorOverride?: OperatorOverride | undefined;
+}
+
+/**
+ * An operator's command to a session (FleetService.CommandSession), as its
+ * owning ground station sees it.
+ */
+export interface OperatorOverride {
+  /** What the operator asked for. */
+  action: OperatorAction;
+  /** The operator's reason, as given. */
+  reason: string;
+  /** The operator: the token name, or "anonymous" without tokens. */
+  operator: string;
 }
 
 /** Acknowledges a valid SessionStart. */
@@ -3725,6 +3818,7 @@ function createBaseActuatorCommand(): ActuatorCommand {
     actionResults: [],
     serverReceivedS: 0,
     serverSentS: 0,
+    operatorOverride: undefined,
   };
 }
 
@@ -3780,6 +3874,9 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
     }
     if (message.serverSentS !== 0) {
       writer.uint32(137).double(message.serverSentS);
+    }
+    if (message.operatorOverride !== undefined) {
+      OperatorOverride.encode(message.operatorOverride, writer.uint32(146).fork()).join();
     }
     return writer;
   },
@@ -3933,6 +4030,14 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
             message.serverSentS = reader.double();
             continue;
           }
+          case 18: {
+            if (tag !== 146) {
+              break;
+            }
+
+            message.operatorOverride = OperatorOverride.decode(reader, reader.uint32());
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -4004,6 +4109,11 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
         : isSet(object.server_sent_s)
         ? globalThis.Number(object.server_sent_s)
         : 0,
+      operatorOverride: isSet(object.operatorOverride)
+        ? OperatorOverride.fromJSON(object.operatorOverride)
+        : isSet(object.operator_override)
+        ? OperatorOverride.fromJSON(object.operator_override)
+        : undefined,
     };
   },
 
@@ -4060,6 +4170,9 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
     if (message.serverSentS !== 0) {
       obj.serverSentS = floatToJson(message.serverSentS);
     }
+    if (message.operatorOverride !== undefined) {
+      obj.operatorOverride = OperatorOverride.toJSON(message.operatorOverride);
+    }
     return obj;
   },
 
@@ -4091,6 +4204,110 @@ export const ActuatorCommand: MessageFns<ActuatorCommand> = {
     message.actionResults = object.actionResults?.map((e) => ActionResult.fromPartial(e)) || [];
     message.serverReceivedS = object.serverReceivedS ?? 0;
     message.serverSentS = object.serverSentS ?? 0;
+    message.operatorOverride = (object.operatorOverride !== undefined && object.operatorOverride !== null)
+      ? OperatorOverride.fromPartial(object.operatorOverride)
+      : undefined;
+    return message;
+  },
+};
+
+function createBaseOperatorOverride(): OperatorOverride {
+  return { action: 0, reason: "", operator: "" };
+}
+
+export const OperatorOverride: MessageFns<OperatorOverride> = {
+  encode(message: OperatorOverride, writer: BinaryWriter = new BinaryWriter()): BinaryWriter {
+    if (message.action !== 0) {
+      writer.uint32(8).int32(message.action);
+    }
+    if (message.reason !== "") {
+      writer.uint32(18).string(message.reason);
+    }
+    if (message.operator !== "") {
+      writer.uint32(26).string(message.operator);
+    }
+    return writer;
+  },
+
+  decode(input: BinaryReader | Uint8Array, length?: number): OperatorOverride {
+    const reader = input instanceof BinaryReader ? input : new BinaryReader(input);
+    const previousRecursionDepth = (reader as any).__tsProtoDecodeDepth ?? 0;
+    if (previousRecursionDepth >= 100) {
+      throw new globalThis.Error("protobuf decode recursion limit exceeded");
+    }
+    (reader as any).__tsProtoDecodeDepth = previousRecursionDepth + 1;
+    try {
+      const end = length === undefined ? reader.len : reader.pos + length;
+      const message = createBaseOperatorOverride();
+      while (reader.pos < end) {
+        const tag = reader.uint32();
+        switch (tag >>> 3) {
+          case 1: {
+            if (tag !== 8) {
+              break;
+            }
+
+            message.action = reader.int32() as any;
+            continue;
+          }
+          case 2: {
+            if (tag !== 18) {
+              break;
+            }
+
+            message.reason = reader.string();
+            continue;
+          }
+          case 3: {
+            if (tag !== 26) {
+              break;
+            }
+
+            message.operator = reader.string();
+            continue;
+          }
+        }
+        if ((tag & 7) === 4 || tag === 0) {
+          break;
+        }
+        reader.skip(tag & 7);
+      }
+      return message;
+    } finally {
+      (reader as any).__tsProtoDecodeDepth = previousRecursionDepth;
+    }
+  },
+
+  fromJSON(object: any): OperatorOverride {
+    return {
+      action: isSet(object.action) ? operatorActionFromJSON(object.action) : 0,
+      reason: isSet(object.reason) ? globalThis.String(object.reason) : "",
+      operator: isSet(object.operator) ? globalThis.String(object.operator) : "",
+    };
+  },
+
+  toJSON(message: OperatorOverride): unknown {
+    const obj: any = {};
+    if (message.action !== 0) {
+      obj.action = operatorActionToJSON(message.action);
+    }
+    if (message.reason !== "") {
+      obj.reason = message.reason;
+    }
+    if (message.operator !== "") {
+      obj.operator = message.operator;
+    }
+    return obj;
+  },
+
+  create(base?: DeepPartial<OperatorOverride>): OperatorOverride {
+    return OperatorOverride.fromPartial(base ?? {});
+  },
+  fromPartial(object: DeepPartial<OperatorOverride>): OperatorOverride {
+    const message = createBaseOperatorOverride();
+    message.action = object.action ?? 0;
+    message.reason = object.reason ?? "";
+    message.operator = object.operator ?? "";
     return message;
   },
 };

@@ -100,6 +100,11 @@ export interface ServerLimits {
   maxStreamMessageBytes: number;
   /** Most trace samples a StreamSimulation may produce. */
   maxTraceSamples: number;
+  /**
+   * Most FleetService.WatchSessions streams open at once; one more is
+   * refused with RESOURCE_EXHAUSTED [WATCHER_LIMIT].
+   */
+  maxFleetWatchers: number;
 }
 
 /** Server information. */
@@ -214,6 +219,7 @@ function createBaseServerLimits(): ServerLimits {
     maxUnaryResponseBytes: 0,
     maxStreamMessageBytes: 0,
     maxTraceSamples: 0,
+    maxFleetWatchers: 0,
   };
 }
 
@@ -266,6 +272,9 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     }
     if (message.maxTraceSamples !== 0) {
       writer.uint32(128).uint32(message.maxTraceSamples);
+    }
+    if (message.maxFleetWatchers !== 0) {
+      writer.uint32(136).uint32(message.maxFleetWatchers);
     }
     return writer;
   },
@@ -411,6 +420,14 @@ export const ServerLimits: MessageFns<ServerLimits> = {
             message.maxTraceSamples = reader.uint32();
             continue;
           }
+          case 17: {
+            if (tag !== 136) {
+              break;
+            }
+
+            message.maxFleetWatchers = reader.uint32();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -505,6 +522,11 @@ export const ServerLimits: MessageFns<ServerLimits> = {
         : isSet(object.max_trace_samples)
         ? globalThis.Number(object.max_trace_samples)
         : 0,
+      maxFleetWatchers: isSet(object.maxFleetWatchers)
+        ? globalThis.Number(object.maxFleetWatchers)
+        : isSet(object.max_fleet_watchers)
+        ? globalThis.Number(object.max_fleet_watchers)
+        : 0,
     };
   },
 
@@ -558,6 +580,9 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     if (message.maxTraceSamples !== 0) {
       obj.maxTraceSamples = Math.round(message.maxTraceSamples);
     }
+    if (message.maxFleetWatchers !== 0) {
+      obj.maxFleetWatchers = Math.round(message.maxFleetWatchers);
+    }
     return obj;
   },
 
@@ -582,6 +607,7 @@ export const ServerLimits: MessageFns<ServerLimits> = {
     message.maxUnaryResponseBytes = object.maxUnaryResponseBytes ?? 0;
     message.maxStreamMessageBytes = object.maxStreamMessageBytes ?? 0;
     message.maxTraceSamples = object.maxTraceSamples ?? 0;
+    message.maxFleetWatchers = object.maxFleetWatchers ?? 0;
     return message;
   },
 };
