@@ -144,7 +144,9 @@ use super::convert::control::{
 };
 use super::{Caller, ServiceContext, pb, status};
 use crate::control::Controller;
-use crate::fleet::{OperatorAction, OperatorCommand, OperatorReply, OperatorRequest, SessionHandle, SessionInfo};
+use crate::fleet::{
+    OperatorAction, OperatorCommand, OperatorReply, OperatorRequest, SessionHandle, SessionInfo,
+};
 use crate::session::{
     ABORT_REASON, ActionOutcome, ClientAction, CommandMode, DrainMode, EndReason, FailsafeCause,
     Session, SessionCommand, SessionEnd, StateEnvelope,
@@ -442,7 +444,9 @@ impl Outbound {
         let c = match &self.operator_abort {
             Some(op) if c.failsafe_cause == Some(FailsafeCause::ClientAbort) => {
                 let mut r = c.clone();
-                r.failsafe_reason = r.failsafe_reason.replacen(ABORT_REASON, &operator_abort_words(op), 1);
+                r.failsafe_reason =
+                    r.failsafe_reason
+                        .replacen(ABORT_REASON, &operator_abort_words(op), 1);
                 rewritten = r;
                 &rewritten
             }
@@ -472,9 +476,9 @@ impl Outbound {
         let mut m = end_to_pb(end);
         if let Some(op) = &self.operator_abort {
             if end.reason == EndReason::Aborted {
-                m.message = m
-                    .message
-                    .replacen("aborted by the client", &operator_abort_words(op), 1);
+                m.message =
+                    m.message
+                        .replacen("aborted by the client", &operator_abort_words(op), 1);
             }
         }
         self.fleet.ended(end.reason, &m.message);

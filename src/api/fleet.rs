@@ -74,7 +74,12 @@ struct Missed {
 /// Queues `m` without waiting; on a full queue counts it as missed (a
 /// snapshot when `snapshot`). A pending `MissedUpdates` goes first.
 /// `false` when the watcher is gone.
-fn offer(tx: &WatchTx, missed: &mut Missed, m: pb::watch_sessions_response::Message, snapshot: bool) -> bool {
+fn offer(
+    tx: &WatchTx,
+    missed: &mut Missed,
+    m: pb::watch_sessions_response::Message,
+    snapshot: bool,
+) -> bool {
     use mpsc::error::TrySendError;
     let count = |missed: &mut Missed| {
         if snapshot {
@@ -88,7 +93,9 @@ fn offer(tx: &WatchTx, missed: &mut Missed, m: pb::watch_sessions_response::Mess
             events: missed.events,
             snapshots: missed.snapshots,
         });
-        match tx.try_send(Ok(pb::WatchSessionsResponse { message: Some(note) })) {
+        match tx.try_send(Ok(pb::WatchSessionsResponse {
+            message: Some(note),
+        })) {
             Ok(()) => *missed = Missed::default(),
             Err(TrySendError::Full(_)) => {
                 count(missed);
@@ -195,10 +202,10 @@ impl pb::fleet_service_server::FleetService for FleetApi {
                 Ok(Response::new(pb::CommandSessionResponse {
                     status: st as i32,
                     reason,
-                    mode: reply
-                        .mode
-                        .map_or(pb::ControlMode::Unspecified, super::convert::control::mode_to_pb)
-                        as i32,
+                    mode: reply.mode.map_or(
+                        pb::ControlMode::Unspecified,
+                        super::convert::control::mode_to_pb,
+                    ) as i32,
                 }))
             }
             Err(e @ (CommandError::NotFound(_) | CommandError::Ended(_))) => {

@@ -32,8 +32,14 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "case-c-heading-limited",
         include_str!("../../examples/case-c-heading-limited.json"),
     ),
-    ("case-a-ball", include_str!("../../examples/case-a-ball.json")),
-    ("case-b-wall", include_str!("../../examples/case-b-wall.json")),
+    (
+        "case-a-ball",
+        include_str!("../../examples/case-a-ball.json"),
+    ),
+    (
+        "case-b-wall",
+        include_str!("../../examples/case-b-wall.json"),
+    ),
 ];
 
 /// Most vehicles a demo flies.
@@ -287,7 +293,12 @@ pub async fn fly(
                         end: Some(e.reason()),
                     });
                 }
-                _ => return Ok(Flight { commands, end: None }),
+                _ => {
+                    return Ok(Flight {
+                        commands,
+                        end: None,
+                    });
+                }
             }
         }
         if sim.step(&cmd).is_err() {

@@ -368,8 +368,7 @@ impl Registry {
             live: Mutex::new((LiveState::default(), String::new())),
             operator: tx,
         });
-        self.sessions()
-            .insert(entry.info.id.clone(), entry.clone());
+        self.sessions().insert(entry.info.id.clone(), entry.clone());
         self.publish(&entry.info, EventKind::Started(Box::new(entry.record())));
         (
             SessionHandle {
@@ -572,10 +571,8 @@ impl SessionHandle {
 
     /// An operator's command was taken with `outcome`.
     pub fn on_operator(&self, command: OperatorCommand, outcome: ActionOutcome) {
-        self.registry.publish(
-            &self.entry.info,
-            EventKind::Operator { command, outcome },
-        );
+        self.registry
+            .publish(&self.entry.info, EventKind::Operator { command, outcome });
     }
 
     /// Records how the session ended (published when the handle drops).

@@ -111,10 +111,7 @@ pub fn operator_command_from_pb(
     if r.reason.len() > MAX_REASON_BYTES {
         return Err(InvalidInput::new(
             "reason",
-            format!(
-                "has {} bytes; at most {MAX_REASON_BYTES}",
-                r.reason.len()
-            ),
+            format!("has {} bytes; at most {MAX_REASON_BYTES}", r.reason.len()),
         ));
     }
     Ok(OperatorCommand {
@@ -236,8 +233,8 @@ mod tests {
     #[test]
     fn watch_rates_outside_the_bounds_name_the_field() {
         for bad in [0.5, 21.0, f64::NAN, -1.0, 0.0] {
-            let e = watch_rate_from_pb(&pb::WatchSessionsRequest { rate_hz: Some(bad) })
-                .unwrap_err();
+            let e =
+                watch_rate_from_pb(&pb::WatchSessionsRequest { rate_hz: Some(bad) }).unwrap_err();
             assert_eq!(e.field, "rate_hz", "{bad}");
         }
         assert_eq!(
@@ -245,7 +242,10 @@ mod tests {
             Duration::from_millis(200)
         );
         assert_eq!(
-            watch_rate_from_pb(&pb::WatchSessionsRequest { rate_hz: Some(20.0) }).unwrap(),
+            watch_rate_from_pb(&pb::WatchSessionsRequest {
+                rate_hz: Some(20.0)
+            })
+            .unwrap(),
             Duration::from_millis(50)
         );
     }
@@ -261,12 +261,34 @@ mod tests {
             operator_command_from_pb(&ok, "op").unwrap().action,
             OperatorAction::Hold
         );
-        let field = |r: pb::CommandSessionRequest| operator_command_from_pb(&r, "op").unwrap_err().field;
-        assert_eq!(field(pb::CommandSessionRequest { session_id: String::new(), ..ok.clone() }), "session_id");
-        assert_eq!(field(pb::CommandSessionRequest { action: 0, ..ok.clone() }), "action");
-        assert_eq!(field(pb::CommandSessionRequest { action: 99, ..ok.clone() }), "action");
+        let field =
+            |r: pb::CommandSessionRequest| operator_command_from_pb(&r, "op").unwrap_err().field;
         assert_eq!(
-            field(pb::CommandSessionRequest { reason: "x".repeat(257), ..ok }),
+            field(pb::CommandSessionRequest {
+                session_id: String::new(),
+                ..ok.clone()
+            }),
+            "session_id"
+        );
+        assert_eq!(
+            field(pb::CommandSessionRequest {
+                action: 0,
+                ..ok.clone()
+            }),
+            "action"
+        );
+        assert_eq!(
+            field(pb::CommandSessionRequest {
+                action: 99,
+                ..ok.clone()
+            }),
+            "action"
+        );
+        assert_eq!(
+            field(pb::CommandSessionRequest {
+                reason: "x".repeat(257),
+                ..ok
+            }),
             "reason"
         );
     }
