@@ -35,6 +35,7 @@ mod flatness_cli;
 mod flatness_map;
 mod flatness_rpc;
 mod flatness_sim;
+mod fleet;
 mod hostile;
 mod metrics_alloc;
 mod metrics_flights;

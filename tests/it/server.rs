@@ -63,8 +63,8 @@ async fn reflection_lists_every_service_of_the_contract() {
     expected.insert("grpc.health.v1.Health".into());
     assert_eq!(
         expected.len(),
-        7,
-        "six fwav services and health: {expected:?}"
+        8,
+        "seven fwav services and health: {expected:?}"
     );
     for s in &expected {
         assert!(names.contains(s), "{s} missing from {names:?}");
