@@ -428,6 +428,9 @@ fn every_sent_reason_is_provoked_by_a_wire_test() {
         "CALLER_SESSION_LIMIT",
         "SHUTTING_DOWN",
         "SESSION_LIMIT",
+        // tests/it/fleet.rs
+        "SESSION_NOT_FOUND",
+        "WATCHER_LIMIT",
     ];
     // not provokable by a client: INTERNAL (a bug), CANCELLED (a client that
     // cancels sees no answer); both unit-checked above

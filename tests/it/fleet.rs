@@ -647,6 +647,7 @@ async fn a_watcher_that_never_reads_does_not_slow_control_and_is_told_what_it_mi
         x.end().await;
     }
     let after = median_round_trip(&mut s, 102, 100).await;
+    eprintln!("median round trip: {before:?} before the stalled watcher, {after:?} with it");
     assert!(
         after <= before * 3 + Duration::from_millis(20),
         "median round trip {before:?} without the watcher, {after:?} with it"
@@ -666,6 +667,7 @@ async fn a_watcher_that_never_reads_does_not_slow_control_and_is_told_what_it_mi
         }
     }
     let m = missed.expect("a MissedUpdates");
+    eprintln!("the stalled watcher was told: {m:?}");
     assert!(m.events > 0, "{m:?}");
     s.close();
     t.server.shutdown().await.unwrap();
