@@ -474,12 +474,12 @@ impl Outbound {
     /// Sends the SessionEnd with the acknowledgements not yet sent.
     async fn end(&mut self, end: &SessionEnd) -> bool {
         let mut m = end_to_pb(end);
-        if let Some(op) = &self.operator_abort {
-            if end.reason == EndReason::Aborted {
-                m.message =
-                    m.message
-                        .replacen("aborted by the client", &operator_abort_words(op), 1);
-            }
+        if let Some(op) = &self.operator_abort
+            && end.reason == EndReason::Aborted
+        {
+            m.message = m
+                .message
+                .replacen("aborted by the client", &operator_abort_words(op), 1);
         }
         self.fleet.ended(end.reason, &m.message);
         m.action_results = std::mem::take(&mut self.acks);

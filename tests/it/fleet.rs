@@ -190,7 +190,7 @@ async fn list_shows_each_open_session_and_its_end_removes_it() {
         "{}",
         r.trajectory_time_s
     );
-    let p = r.position_m.clone().expect("position");
+    let p = r.position_m.expect("position");
     assert!(
         (p.x - 0.4 * 0.12).abs() < 1e-9 && (p.y - 0.05).abs() < 1e-9,
         "{p:?}"
