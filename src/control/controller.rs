@@ -829,8 +829,7 @@ impl Controller {
             } else {
                 (1.0, g.lateral_feedforward)
             };
-            (heading_weight * raw - lateral_weight * lat / vcz)
-                .clamp(-g.gamma_y_max, g.gamma_y_max)
+            (heading_weight * raw - lateral_weight * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
         } else if hover_damping {
             // the lateral part of the damping demand, by the sideways tilt
             let (sh, ch) = psi.sin_cos();

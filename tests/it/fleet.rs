@@ -464,6 +464,13 @@ async fn hold_resume_and_abort_reach_the_owning_stream_and_every_watcher() {
         cmd.failsafe_reason
     );
     assert_eq!(cmd.operator_override.unwrap().action(), A::Abort);
+    // As after the client's own abort, every later state is answered in
+    // failsafe (the vehicle descends on them) until the station half-closes.
+    let cmd = next(&mut s, &mut seq).await;
+    assert_eq!(cmd.mode(), pb::ControlMode::Failsafe);
+    assert_eq!(cmd.failsafe_cause(), pb::FailsafeCause::OperatorAbort);
+    assert!(cmd.operator_override.is_none(), "only once");
+    s.close();
     let end = s.end().await;
     assert_eq!(end.reason(), pb::SessionEndReason::Aborted);
     assert!(

@@ -104,7 +104,10 @@ fn position_hold_nominal_within_5_cm() {
         ("(a)", authors("case-a-ball.json")),
         ("(b)", authors("case-b-wall.json")),
         ("quickstart", planned("quickstart-plan.json")),
-        ("(c) heading-limited", planned("case-c-heading-limited.json")),
+        (
+            "(c) heading-limited",
+            planned("case-c-heading-limited.json"),
+        ),
     ] {
         let r = fly(traj, 5.0, None);
         let e = hold_error(&r);
@@ -272,7 +275,10 @@ fn hold_results_table() {
         ("(b)", authors("case-b-wall.json")),
         ("(c) authors", authors("case-c-waypoints.json")),
         ("quickstart", planned("quickstart-plan.json")),
-        ("(c) heading-limited", planned("case-c-heading-limited.json")),
+        (
+            "(c) heading-limited",
+            planned("case-c-heading-limited.json"),
+        ),
     ];
     for (name, traj) in &cases {
         let nominal = fly(traj.clone(), 5.0, None);

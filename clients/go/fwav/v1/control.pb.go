@@ -770,8 +770,9 @@ const (
 	// it does not continue from the time along it where the hold began.
 	// REJECTED while tracking.
 	OperatorAction_OPERATOR_ACTION_RESUME OperatorAction = 2
-	// Failsafe and end, as CLIENT_ACTION_ABORT: the next state is answered
-	// with a FAILSAFE command (cause FAILSAFE_CAUSE_OPERATOR_ABORT), then
+	// Failsafe, as CLIENT_ACTION_ABORT: every state from the next one is
+	// answered with a FAILSAFE command (cause FAILSAFE_CAUSE_OPERATOR_ABORT)
+	// until the ground station half-closes or the watchdog fires, then
 	// SessionEnd ABORTED.
 	OperatorAction_OPERATOR_ACTION_ABORT OperatorAction = 3
 )

@@ -738,8 +738,9 @@ export enum OperatorAction {
    */
   OPERATOR_ACTION_RESUME = 2,
   /**
-   * OPERATOR_ACTION_ABORT - Failsafe and end, as CLIENT_ACTION_ABORT: the next state is answered
-   * with a FAILSAFE command (cause FAILSAFE_CAUSE_OPERATOR_ABORT), then
+   * OPERATOR_ACTION_ABORT - Failsafe, as CLIENT_ACTION_ABORT: every state from the next one is
+   * answered with a FAILSAFE command (cause FAILSAFE_CAUSE_OPERATOR_ABORT)
+   * until the ground station half-closes or the watchdog fires, then
    * SessionEnd ABORTED.
    */
   OPERATOR_ACTION_ABORT = 3,
