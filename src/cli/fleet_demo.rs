@@ -190,14 +190,6 @@ async fn plan_examples(channel: AuthChannel) -> Result<Vec<(String, pb::Trajecto
     Ok(out)
 }
 
-fn v3(v: &Vector3<f64>) -> Option<pb::Vector3> {
-    Some(pb::Vector3 {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    })
-}
-
 /// Flies one vehicle from `start` along `trajectory` over one TrackControl
 /// stream, paced to wall-clock time (see the module docs for its end).
 pub async fn fly(
@@ -257,21 +249,8 @@ pub async fn fly(
                 break;
             }
             tokio::time::sleep_until(wall0 + Duration::from_secs_f64(t)).await;
-            let q = m.attitude.quaternion();
             seq += 1;
-            let state = pb::VehicleState {
-                sequence: seq,
-                sample_time_s: m.time_s,
-                position_m: v3(&m.position),
-                velocity_m_per_s: v3(&m.velocity),
-                attitude: Some(pb::Quaternion {
-                    w: q.w,
-                    x: q.i,
-                    y: q.j,
-                    z: q.k,
-                }),
-                angular_velocity_rad_per_s: v3(&m.angular_velocity),
-            };
+            let state = crate::api::convert::control::measurement_to_pb(seq, &m);
             if tx.send(request(In::State(state))).await.is_err() {
                 break;
             }

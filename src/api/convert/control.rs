@@ -315,6 +315,33 @@ pub fn state_from_pb(s: &pb::VehicleState) -> StateSample {
     }
 }
 
+/// A motion-capture measurement as the VehicleState a ground station sends
+/// (SI units; inertial frame z up, attitude body -> inertial, angular
+/// velocity in the body frame), with its `sequence`.
+pub fn measurement_to_pb(sequence: u64, m: &crate::sim::Measurement) -> pb::VehicleState {
+    let v3 = |v: &Vector3<f64>| {
+        Some(pb::Vector3 {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        })
+    };
+    let q = m.attitude.quaternion();
+    pb::VehicleState {
+        sequence,
+        sample_time_s: m.time_s,
+        position_m: v3(&m.position),
+        velocity_m_per_s: v3(&m.velocity),
+        attitude: Some(pb::Quaternion {
+            w: q.w,
+            x: q.i,
+            y: q.j,
+            z: q.k,
+        }),
+        angular_velocity_rad_per_s: v3(&m.angular_velocity),
+    }
+}
+
 /// A command mode on the wire.
 pub fn mode_to_pb(m: CommandMode) -> pb::ControlMode {
     match m {
