@@ -110,6 +110,9 @@ pub struct LiveState {
     pub trajectory_time_s: f64,
     /// Position of the last good state, m (`None` before the first).
     pub position: Option<Vector3<f64>>,
+    /// Heading psi of the last good state, rad in (-pi, pi], about
+    /// inertial z from +x (`None` before the first).
+    pub heading_rad: Option<f64>,
     /// Along-track error of the last command, m.
     pub along_track_m: f64,
     /// Cross-track error of the last command, m.
@@ -520,6 +523,13 @@ impl SessionHandle {
             live.altitude_m = c.position_error.z;
             if let Some(step) = &c.step {
                 live.position = Some(step.reference_position - c.position_error);
+                // psi = psi_d - (psi_d - psi); a controller's own failsafe
+                // carries no heading error, so it keeps the last heading.
+                if step.failsafe_reason.is_none() {
+                    live.heading_rad = Some(crate::control::wrap_angle(
+                        step.reference_heading - step.heading_error,
+                    ));
+                }
                 if c.mode == CommandMode::Tracking {
                     live.trajectory_time_s = step.trajectory_time_s;
                     live.last_tracked_reference =

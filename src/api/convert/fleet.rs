@@ -53,6 +53,7 @@ pub fn record_to_pb(r: &SessionRecord) -> pb::SessionRecord {
         commands_sent: l.commands_sent,
         states_received: l.states_received,
         last_failsafe_reason: r.last_failsafe_reason.clone(),
+        heading_rad: l.heading_rad,
     }
 }
 

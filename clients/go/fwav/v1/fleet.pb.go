@@ -209,8 +209,12 @@ type SessionRecord struct {
 	StatesReceived uint64 `protobuf:"varint,14,opt,name=states_received,json=statesReceived,proto3" json:"states_received,omitempty"`
 	// failsafe_reason of the last failsafe command (empty if none yet).
 	LastFailsafeReason string `protobuf:"bytes,15,opt,name=last_failsafe_reason,json=lastFailsafeReason,proto3" json:"last_failsafe_reason,omitempty"`
-	unknownFields      protoimpl.UnknownFields
-	sizeCache          protoimpl.SizeCache
+	// Heading psi of the last good state (the estimate with state
+	// estimation), rad in (-pi, pi], measured about inertial z from +x toward
+	// +y; absent before the first good state.
+	HeadingRad    *float64 `protobuf:"fixed64,16,opt,name=heading_rad,json=headingRad,proto3,oneof" json:"heading_rad,omitempty"`
+	unknownFields protoimpl.UnknownFields
+	sizeCache     protoimpl.SizeCache
 }
 
 func (x *SessionRecord) Reset() {
@@ -346,6 +350,13 @@ func (x *SessionRecord) GetLastFailsafeReason() string {
 		return x.LastFailsafeReason
 	}
 	return ""
+}
+
+func (x *SessionRecord) GetHeadingRad() float64 {
+	if x != nil && x.HeadingRad != nil {
+		return *x.HeadingRad
+	}
+	return 0
 }
 
 // Request for WatchSessions.
@@ -1315,7 +1326,7 @@ const file_fwav_v1_fleet_proto_rawDesc = "" +
 	"\x13ListSessionsRequest\"w\n" +
 	"\x14ListSessionsResponse\x122\n" +
 	"\bsessions\x18\x01 \x03(\v2\x16.fwav.v1.SessionRecordR\bsessions\x12+\n" +
-	"\x12server_unix_time_s\x18\x02 \x01(\x01R\x0fserverUnixTimeS\"\xfe\x04\n" +
+	"\x12server_unix_time_s\x18\x02 \x01(\x01R\x0fserverUnixTimeS\"\xb4\x05\n" +
 	"\rSessionRecord\x12\x1d\n" +
 	"\n" +
 	"session_id\x18\x01 \x01(\tR\tsessionId\x12#\n" +
@@ -1334,7 +1345,10 @@ const file_fwav_v1_fleet_proto_rawDesc = "" +
 	"\x0efailsafe_count\x18\f \x01(\x04R\rfailsafeCount\x12#\n" +
 	"\rcommands_sent\x18\r \x01(\x04R\fcommandsSent\x12'\n" +
 	"\x0fstates_received\x18\x0e \x01(\x04R\x0estatesReceived\x120\n" +
-	"\x14last_failsafe_reason\x18\x0f \x01(\tR\x12lastFailsafeReason\"@\n" +
+	"\x14last_failsafe_reason\x18\x0f \x01(\tR\x12lastFailsafeReason\x12$\n" +
+	"\vheading_rad\x18\x10 \x01(\x01H\x00R\n" +
+	"headingRad\x88\x01\x01B\x0e\n" +
+	"\f_heading_rad\"@\n" +
 	"\x14WatchSessionsRequest\x12\x1c\n" +
 	"\arate_hz\x18\x01 \x01(\x01H\x00R\x06rateHz\x88\x01\x01B\n" +
 	"\n" +
@@ -1495,6 +1509,7 @@ func file_fwav_v1_fleet_proto_init() {
 	}
 	file_fwav_v1_common_proto_init()
 	file_fwav_v1_control_proto_init()
+	file_fwav_v1_fleet_proto_msgTypes[2].OneofWrappers = []any{}
 	file_fwav_v1_fleet_proto_msgTypes[3].OneofWrappers = []any{}
 	file_fwav_v1_fleet_proto_msgTypes[4].OneofWrappers = []any{
 		(*WatchSessionsResponse_Snapshot)(nil),

@@ -26,49 +26,49 @@ from fwav_client.v1 import common_pb2 as fwav_dot_v1_dot_common__pb2
 from fwav_client.v1 import control_pb2 as fwav_dot_v1_dot_control__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x13\x66wav/v1/fleet.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\x1a\x15\x66wav/v1/control.proto\"\x15\n\x13ListSessionsRequest\"\\\n\x14ListSessionsResponse\x12(\n\x08sessions\x18\x01 \x03(\x0b\x32\x16.fwav.v1.SessionRecord\x12\x1a\n\x12server_unix_time_s\x18\x02 \x01(\x01\"\xa2\x03\n\rSessionRecord\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x15\n\rsession_label\x18\x02 \x01(\t\x12\r\n\x05owner\x18\x03 \x01(\t\x12\x19\n\x11start_unix_time_s\x18\x04 \x01(\x01\x12\"\n\x04mode\x18\x05 \x01(\x0e\x32\x14.fwav.v1.ControlMode\x12\x19\n\x11trajectory_time_s\x18\x06 \x01(\x01\x12\x1d\n\x15trajectory_duration_s\x18\x07 \x01(\x01\x12$\n\nposition_m\x18\x08 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x1b\n\x13\x61long_track_error_m\x18\t \x01(\x01\x12\x1b\n\x13\x63ross_track_error_m\x18\n \x01(\x01\x12\x18\n\x10\x61ltitude_error_m\x18\x0b \x01(\x01\x12\x16\n\x0e\x66\x61ilsafe_count\x18\x0c \x01(\x04\x12\x15\n\rcommands_sent\x18\r \x01(\x04\x12\x17\n\x0fstates_received\x18\x0e \x01(\x04\x12\x1c\n\x14last_failsafe_reason\x18\x0f \x01(\t\"8\n\x14WatchSessionsRequest\x12\x14\n\x07rate_hz\x18\x01 \x01(\x01H\x00\x88\x01\x01\x42\n\n\x08_rate_hz\"\xa5\x01\n\x15WatchSessionsResponse\x12\x31\n\x08snapshot\x18\x01 \x01(\x0b\x32\x1d.fwav.v1.ListSessionsResponseH\x00\x12$\n\x05\x65vent\x18\x02 \x01(\x0b\x32\x13.fwav.v1.FleetEventH\x00\x12(\n\x06missed\x18\x03 \x01(\x0b\x32\x16.fwav.v1.MissedUpdatesH\x00\x42\t\n\x07message\"2\n\rMissedUpdates\x12\x0e\n\x06\x65vents\x18\x01 \x01(\x04\x12\x11\n\tsnapshots\x18\x02 \x01(\x04\"H\n\x0f\x46\x61ilsafeEntered\x12%\n\x05\x63\x61use\x18\x01 \x01(\x0e\x32\x16.fwav.v1.FailsafeCause\x12\x0e\n\x06reason\x18\x02 \x01(\t\"9\n\x0eSessionStarted\x12\'\n\x07session\x18\x01 \x01(\x0b\x32\x16.fwav.v1.SessionRecord\"J\n\x0cSessionEnded\x12)\n\x06reason\x18\x01 \x01(\x0e\x32\x19.fwav.v1.SessionEndReason\x12\x0f\n\x07message\x18\x02 \x01(\t\"S\n\x0bModeChanged\x12\"\n\x04\x66rom\x18\x01 \x01(\x0e\x32\x14.fwav.v1.ControlMode\x12 \n\x02to\x18\x02 \x01(\x0e\x32\x14.fwav.v1.ControlMode\" \n\x0fWatchdogExpired\x12\r\n\x05gap_s\x18\x01 \x01(\x01\"\x8b\x01\n\x0fOperatorCommand\x12\'\n\x06\x61\x63tion\x18\x01 \x01(\x0e\x32\x17.fwav.v1.OperatorAction\x12\x0e\n\x06reason\x18\x02 \x01(\t\x12\x10\n\x08operator\x18\x03 \x01(\t\x12-\n\x06status\x18\x04 \x01(\x0e\x32\x1d.fwav.v1.CommandSessionStatus\"\xef\x02\n\nFleetEvent\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x15\n\rsession_label\x18\x02 \x01(\t\x12\x1a\n\x12server_unix_time_s\x18\x03 \x01(\x01\x12*\n\x07started\x18\x04 \x01(\x0b\x32\x17.fwav.v1.SessionStartedH\x00\x12&\n\x05\x65nded\x18\x05 \x01(\x0b\x32\x15.fwav.v1.SessionEndedH\x00\x12,\n\x0cmode_changed\x18\x06 \x01(\x0b\x32\x14.fwav.v1.ModeChangedH\x00\x12,\n\x08\x66\x61ilsafe\x18\x07 \x01(\x0b\x32\x18.fwav.v1.FailsafeEnteredH\x00\x12,\n\x08watchdog\x18\x08 \x01(\x0b\x32\x18.fwav.v1.WatchdogExpiredH\x00\x12\x34\n\x10operator_command\x18\t \x01(\x0b\x32\x18.fwav.v1.OperatorCommandH\x00\x42\x06\n\x04kind\"d\n\x15\x43ommandSessionRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\'\n\x06\x61\x63tion\x18\x02 \x01(\x0e\x32\x17.fwav.v1.OperatorAction\x12\x0e\n\x06reason\x18\x03 \x01(\t\"{\n\x16\x43ommandSessionResponse\x12-\n\x06status\x18\x01 \x01(\x0e\x32\x1d.fwav.v1.CommandSessionStatus\x12\x0e\n\x06reason\x18\x02 \x01(\t\x12\"\n\x04mode\x18\x03 \x01(\x0e\x32\x14.fwav.v1.ControlMode\"1\n\x1bGetSessionTrajectoryRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\"\x7f\n\x1cGetSessionTrajectoryResponse\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\'\n\ntrajectory\x18\x02 \x01(\x0b\x32\x13.fwav.v1.Trajectory\x12\"\n\x08origin_m\x18\x03 \x01(\x0b\x32\x10.fwav.v1.Vector3*\xac\x01\n\x14\x43ommandSessionStatus\x12&\n\"COMMAND_SESSION_STATUS_UNSPECIFIED\x10\x00\x12#\n\x1f\x43OMMAND_SESSION_STATUS_ACCEPTED\x10\x01\x12#\n\x1f\x43OMMAND_SESSION_STATUS_REJECTED\x10\x02\x12\"\n\x1e\x43OMMAND_SESSION_STATUS_IGNORED\x10\x03\x32\xe5\x02\n\x0c\x46leetService\x12K\n\x0cListSessions\x12\x1c.fwav.v1.ListSessionsRequest\x1a\x1d.fwav.v1.ListSessionsResponse\x12P\n\rWatchSessions\x12\x1d.fwav.v1.WatchSessionsRequest\x1a\x1e.fwav.v1.WatchSessionsResponse0\x01\x12Q\n\x0e\x43ommandSession\x12\x1e.fwav.v1.CommandSessionRequest\x1a\x1f.fwav.v1.CommandSessionResponse\x12\x63\n\x14GetSessionTrajectory\x12$.fwav.v1.GetSessionTrajectoryRequest\x1a%.fwav.v1.GetSessionTrajectoryResponseb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x13\x66wav/v1/fleet.proto\x12\x07\x66wav.v1\x1a\x14\x66wav/v1/common.proto\x1a\x15\x66wav/v1/control.proto\"\x15\n\x13ListSessionsRequest\"\\\n\x14ListSessionsResponse\x12(\n\x08sessions\x18\x01 \x03(\x0b\x32\x16.fwav.v1.SessionRecord\x12\x1a\n\x12server_unix_time_s\x18\x02 \x01(\x01\"\xcc\x03\n\rSessionRecord\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x15\n\rsession_label\x18\x02 \x01(\t\x12\r\n\x05owner\x18\x03 \x01(\t\x12\x19\n\x11start_unix_time_s\x18\x04 \x01(\x01\x12\"\n\x04mode\x18\x05 \x01(\x0e\x32\x14.fwav.v1.ControlMode\x12\x19\n\x11trajectory_time_s\x18\x06 \x01(\x01\x12\x1d\n\x15trajectory_duration_s\x18\x07 \x01(\x01\x12$\n\nposition_m\x18\x08 \x01(\x0b\x32\x10.fwav.v1.Vector3\x12\x1b\n\x13\x61long_track_error_m\x18\t \x01(\x01\x12\x1b\n\x13\x63ross_track_error_m\x18\n \x01(\x01\x12\x18\n\x10\x61ltitude_error_m\x18\x0b \x01(\x01\x12\x16\n\x0e\x66\x61ilsafe_count\x18\x0c \x01(\x04\x12\x15\n\rcommands_sent\x18\r \x01(\x04\x12\x17\n\x0fstates_received\x18\x0e \x01(\x04\x12\x1c\n\x14last_failsafe_reason\x18\x0f \x01(\t\x12\x18\n\x0bheading_rad\x18\x10 \x01(\x01H\x00\x88\x01\x01\x42\x0e\n\x0c_heading_rad\"8\n\x14WatchSessionsRequest\x12\x14\n\x07rate_hz\x18\x01 \x01(\x01H\x00\x88\x01\x01\x42\n\n\x08_rate_hz\"\xa5\x01\n\x15WatchSessionsResponse\x12\x31\n\x08snapshot\x18\x01 \x01(\x0b\x32\x1d.fwav.v1.ListSessionsResponseH\x00\x12$\n\x05\x65vent\x18\x02 \x01(\x0b\x32\x13.fwav.v1.FleetEventH\x00\x12(\n\x06missed\x18\x03 \x01(\x0b\x32\x16.fwav.v1.MissedUpdatesH\x00\x42\t\n\x07message\"2\n\rMissedUpdates\x12\x0e\n\x06\x65vents\x18\x01 \x01(\x04\x12\x11\n\tsnapshots\x18\x02 \x01(\x04\"H\n\x0f\x46\x61ilsafeEntered\x12%\n\x05\x63\x61use\x18\x01 \x01(\x0e\x32\x16.fwav.v1.FailsafeCause\x12\x0e\n\x06reason\x18\x02 \x01(\t\"9\n\x0eSessionStarted\x12\'\n\x07session\x18\x01 \x01(\x0b\x32\x16.fwav.v1.SessionRecord\"J\n\x0cSessionEnded\x12)\n\x06reason\x18\x01 \x01(\x0e\x32\x19.fwav.v1.SessionEndReason\x12\x0f\n\x07message\x18\x02 \x01(\t\"S\n\x0bModeChanged\x12\"\n\x04\x66rom\x18\x01 \x01(\x0e\x32\x14.fwav.v1.ControlMode\x12 \n\x02to\x18\x02 \x01(\x0e\x32\x14.fwav.v1.ControlMode\" \n\x0fWatchdogExpired\x12\r\n\x05gap_s\x18\x01 \x01(\x01\"\x8b\x01\n\x0fOperatorCommand\x12\'\n\x06\x61\x63tion\x18\x01 \x01(\x0e\x32\x17.fwav.v1.OperatorAction\x12\x0e\n\x06reason\x18\x02 \x01(\t\x12\x10\n\x08operator\x18\x03 \x01(\t\x12-\n\x06status\x18\x04 \x01(\x0e\x32\x1d.fwav.v1.CommandSessionStatus\"\xef\x02\n\nFleetEvent\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x15\n\rsession_label\x18\x02 \x01(\t\x12\x1a\n\x12server_unix_time_s\x18\x03 \x01(\x01\x12*\n\x07started\x18\x04 \x01(\x0b\x32\x17.fwav.v1.SessionStartedH\x00\x12&\n\x05\x65nded\x18\x05 \x01(\x0b\x32\x15.fwav.v1.SessionEndedH\x00\x12,\n\x0cmode_changed\x18\x06 \x01(\x0b\x32\x14.fwav.v1.ModeChangedH\x00\x12,\n\x08\x66\x61ilsafe\x18\x07 \x01(\x0b\x32\x18.fwav.v1.FailsafeEnteredH\x00\x12,\n\x08watchdog\x18\x08 \x01(\x0b\x32\x18.fwav.v1.WatchdogExpiredH\x00\x12\x34\n\x10operator_command\x18\t \x01(\x0b\x32\x18.fwav.v1.OperatorCommandH\x00\x42\x06\n\x04kind\"d\n\x15\x43ommandSessionRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\'\n\x06\x61\x63tion\x18\x02 \x01(\x0e\x32\x17.fwav.v1.OperatorAction\x12\x0e\n\x06reason\x18\x03 \x01(\t\"{\n\x16\x43ommandSessionResponse\x12-\n\x06status\x18\x01 \x01(\x0e\x32\x1d.fwav.v1.CommandSessionStatus\x12\x0e\n\x06reason\x18\x02 \x01(\t\x12\"\n\x04mode\x18\x03 \x01(\x0e\x32\x14.fwav.v1.ControlMode\"1\n\x1bGetSessionTrajectoryRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\"\x7f\n\x1cGetSessionTrajectoryResponse\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\'\n\ntrajectory\x18\x02 \x01(\x0b\x32\x13.fwav.v1.Trajectory\x12\"\n\x08origin_m\x18\x03 \x01(\x0b\x32\x10.fwav.v1.Vector3*\xac\x01\n\x14\x43ommandSessionStatus\x12&\n\"COMMAND_SESSION_STATUS_UNSPECIFIED\x10\x00\x12#\n\x1f\x43OMMAND_SESSION_STATUS_ACCEPTED\x10\x01\x12#\n\x1f\x43OMMAND_SESSION_STATUS_REJECTED\x10\x02\x12\"\n\x1e\x43OMMAND_SESSION_STATUS_IGNORED\x10\x03\x32\xe5\x02\n\x0c\x46leetService\x12K\n\x0cListSessions\x12\x1c.fwav.v1.ListSessionsRequest\x1a\x1d.fwav.v1.ListSessionsResponse\x12P\n\rWatchSessions\x12\x1d.fwav.v1.WatchSessionsRequest\x1a\x1e.fwav.v1.WatchSessionsResponse0\x01\x12Q\n\x0e\x43ommandSession\x12\x1e.fwav.v1.CommandSessionRequest\x1a\x1f.fwav.v1.CommandSessionResponse\x12\x63\n\x14GetSessionTrajectory\x12$.fwav.v1.GetSessionTrajectoryRequest\x1a%.fwav.v1.GetSessionTrajectoryResponseb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'fwav.v1.fleet_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_COMMANDSESSIONSTATUS']._serialized_start=2141
-  _globals['_COMMANDSESSIONSTATUS']._serialized_end=2313
+  _globals['_COMMANDSESSIONSTATUS']._serialized_start=2183
+  _globals['_COMMANDSESSIONSTATUS']._serialized_end=2355
   _globals['_LISTSESSIONSREQUEST']._serialized_start=77
   _globals['_LISTSESSIONSREQUEST']._serialized_end=98
   _globals['_LISTSESSIONSRESPONSE']._serialized_start=100
   _globals['_LISTSESSIONSRESPONSE']._serialized_end=192
   _globals['_SESSIONRECORD']._serialized_start=195
-  _globals['_SESSIONRECORD']._serialized_end=613
-  _globals['_WATCHSESSIONSREQUEST']._serialized_start=615
-  _globals['_WATCHSESSIONSREQUEST']._serialized_end=671
-  _globals['_WATCHSESSIONSRESPONSE']._serialized_start=674
-  _globals['_WATCHSESSIONSRESPONSE']._serialized_end=839
-  _globals['_MISSEDUPDATES']._serialized_start=841
-  _globals['_MISSEDUPDATES']._serialized_end=891
-  _globals['_FAILSAFEENTERED']._serialized_start=893
-  _globals['_FAILSAFEENTERED']._serialized_end=965
-  _globals['_SESSIONSTARTED']._serialized_start=967
-  _globals['_SESSIONSTARTED']._serialized_end=1024
-  _globals['_SESSIONENDED']._serialized_start=1026
-  _globals['_SESSIONENDED']._serialized_end=1100
-  _globals['_MODECHANGED']._serialized_start=1102
-  _globals['_MODECHANGED']._serialized_end=1185
-  _globals['_WATCHDOGEXPIRED']._serialized_start=1187
-  _globals['_WATCHDOGEXPIRED']._serialized_end=1219
-  _globals['_OPERATORCOMMAND']._serialized_start=1222
-  _globals['_OPERATORCOMMAND']._serialized_end=1361
-  _globals['_FLEETEVENT']._serialized_start=1364
-  _globals['_FLEETEVENT']._serialized_end=1731
-  _globals['_COMMANDSESSIONREQUEST']._serialized_start=1733
-  _globals['_COMMANDSESSIONREQUEST']._serialized_end=1833
-  _globals['_COMMANDSESSIONRESPONSE']._serialized_start=1835
-  _globals['_COMMANDSESSIONRESPONSE']._serialized_end=1958
-  _globals['_GETSESSIONTRAJECTORYREQUEST']._serialized_start=1960
-  _globals['_GETSESSIONTRAJECTORYREQUEST']._serialized_end=2009
-  _globals['_GETSESSIONTRAJECTORYRESPONSE']._serialized_start=2011
-  _globals['_GETSESSIONTRAJECTORYRESPONSE']._serialized_end=2138
-  _globals['_FLEETSERVICE']._serialized_start=2316
-  _globals['_FLEETSERVICE']._serialized_end=2673
+  _globals['_SESSIONRECORD']._serialized_end=655
+  _globals['_WATCHSESSIONSREQUEST']._serialized_start=657
+  _globals['_WATCHSESSIONSREQUEST']._serialized_end=713
+  _globals['_WATCHSESSIONSRESPONSE']._serialized_start=716
+  _globals['_WATCHSESSIONSRESPONSE']._serialized_end=881
+  _globals['_MISSEDUPDATES']._serialized_start=883
+  _globals['_MISSEDUPDATES']._serialized_end=933
+  _globals['_FAILSAFEENTERED']._serialized_start=935
+  _globals['_FAILSAFEENTERED']._serialized_end=1007
+  _globals['_SESSIONSTARTED']._serialized_start=1009
+  _globals['_SESSIONSTARTED']._serialized_end=1066
+  _globals['_SESSIONENDED']._serialized_start=1068
+  _globals['_SESSIONENDED']._serialized_end=1142
+  _globals['_MODECHANGED']._serialized_start=1144
+  _globals['_MODECHANGED']._serialized_end=1227
+  _globals['_WATCHDOGEXPIRED']._serialized_start=1229
+  _globals['_WATCHDOGEXPIRED']._serialized_end=1261
+  _globals['_OPERATORCOMMAND']._serialized_start=1264
+  _globals['_OPERATORCOMMAND']._serialized_end=1403
+  _globals['_FLEETEVENT']._serialized_start=1406
+  _globals['_FLEETEVENT']._serialized_end=1773
+  _globals['_COMMANDSESSIONREQUEST']._serialized_start=1775
+  _globals['_COMMANDSESSIONREQUEST']._serialized_end=1875
+  _globals['_COMMANDSESSIONRESPONSE']._serialized_start=1877
+  _globals['_COMMANDSESSIONRESPONSE']._serialized_end=2000
+  _globals['_GETSESSIONTRAJECTORYREQUEST']._serialized_start=2002
+  _globals['_GETSESSIONTRAJECTORYREQUEST']._serialized_end=2051
+  _globals['_GETSESSIONTRAJECTORYRESPONSE']._serialized_start=2053
+  _globals['_GETSESSIONTRAJECTORYRESPONSE']._serialized_end=2180
+  _globals['_FLEETSERVICE']._serialized_start=2358
+  _globals['_FLEETSERVICE']._serialized_end=2715
 # @@protoc_insertion_point(module_scope)

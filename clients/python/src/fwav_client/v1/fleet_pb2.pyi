@@ -33,7 +33,7 @@ class ListSessionsResponse(_message.Message):
     def __init__(self, sessions: _Optional[_Iterable[_Union[SessionRecord, _Mapping]]] = ..., server_unix_time_s: _Optional[float] = ...) -> None: ...
 
 class SessionRecord(_message.Message):
-    __slots__ = ("session_id", "session_label", "owner", "start_unix_time_s", "mode", "trajectory_time_s", "trajectory_duration_s", "position_m", "along_track_error_m", "cross_track_error_m", "altitude_error_m", "failsafe_count", "commands_sent", "states_received", "last_failsafe_reason")
+    __slots__ = ("session_id", "session_label", "owner", "start_unix_time_s", "mode", "trajectory_time_s", "trajectory_duration_s", "position_m", "along_track_error_m", "cross_track_error_m", "altitude_error_m", "failsafe_count", "commands_sent", "states_received", "last_failsafe_reason", "heading_rad")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     SESSION_LABEL_FIELD_NUMBER: _ClassVar[int]
     OWNER_FIELD_NUMBER: _ClassVar[int]
@@ -49,6 +49,7 @@ class SessionRecord(_message.Message):
     COMMANDS_SENT_FIELD_NUMBER: _ClassVar[int]
     STATES_RECEIVED_FIELD_NUMBER: _ClassVar[int]
     LAST_FAILSAFE_REASON_FIELD_NUMBER: _ClassVar[int]
+    HEADING_RAD_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     session_label: str
     owner: str
@@ -64,7 +65,8 @@ class SessionRecord(_message.Message):
     commands_sent: int
     states_received: int
     last_failsafe_reason: str
-    def __init__(self, session_id: _Optional[str] = ..., session_label: _Optional[str] = ..., owner: _Optional[str] = ..., start_unix_time_s: _Optional[float] = ..., mode: _Optional[_Union[_control_pb2.ControlMode, str]] = ..., trajectory_time_s: _Optional[float] = ..., trajectory_duration_s: _Optional[float] = ..., position_m: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., along_track_error_m: _Optional[float] = ..., cross_track_error_m: _Optional[float] = ..., altitude_error_m: _Optional[float] = ..., failsafe_count: _Optional[int] = ..., commands_sent: _Optional[int] = ..., states_received: _Optional[int] = ..., last_failsafe_reason: _Optional[str] = ...) -> None: ...
+    heading_rad: float
+    def __init__(self, session_id: _Optional[str] = ..., session_label: _Optional[str] = ..., owner: _Optional[str] = ..., start_unix_time_s: _Optional[float] = ..., mode: _Optional[_Union[_control_pb2.ControlMode, str]] = ..., trajectory_time_s: _Optional[float] = ..., trajectory_duration_s: _Optional[float] = ..., position_m: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., along_track_error_m: _Optional[float] = ..., cross_track_error_m: _Optional[float] = ..., altitude_error_m: _Optional[float] = ..., failsafe_count: _Optional[int] = ..., commands_sent: _Optional[int] = ..., states_received: _Optional[int] = ..., last_failsafe_reason: _Optional[str] = ..., heading_rad: _Optional[float] = ...) -> None: ...
 
 class WatchSessionsRequest(_message.Message):
     __slots__ = ("rate_hz",)

@@ -150,6 +150,12 @@ export interface SessionRecord {
   statesReceived: number;
   /** failsafe_reason of the last failsafe command (empty if none yet). */
   lastFailsafeReason: string;
+  /**
+   * Heading psi of the last good state (the estimate with state
+   * estimation), rad in (-pi, pi], measured about inertial z from +x toward
+   * +y; absent before the first good state.
+   */
+  headingRad?: number | undefined;
 }
 
 /** Request for WatchSessions. */
@@ -471,6 +477,7 @@ function createBaseSessionRecord(): SessionRecord {
     commandsSent: 0,
     statesReceived: 0,
     lastFailsafeReason: "",
+    headingRad: undefined,
   };
 }
 
@@ -520,6 +527,9 @@ export const SessionRecord: MessageFns<SessionRecord> = {
     }
     if (message.lastFailsafeReason !== "") {
       writer.uint32(122).string(message.lastFailsafeReason);
+    }
+    if (message.headingRad !== undefined) {
+      writer.uint32(129).double(message.headingRad);
     }
     return writer;
   },
@@ -657,6 +667,14 @@ export const SessionRecord: MessageFns<SessionRecord> = {
             message.lastFailsafeReason = reader.string();
             continue;
           }
+          case 16: {
+            if (tag !== 129) {
+              break;
+            }
+
+            message.headingRad = reader.double();
+            continue;
+          }
         }
         if ((tag & 7) === 4 || tag === 0) {
           break;
@@ -738,6 +756,11 @@ export const SessionRecord: MessageFns<SessionRecord> = {
         : isSet(object.last_failsafe_reason)
         ? globalThis.String(object.last_failsafe_reason)
         : "",
+      headingRad: isSet(object.headingRad)
+        ? globalThis.Number(object.headingRad)
+        : isSet(object.heading_rad)
+        ? globalThis.Number(object.heading_rad)
+        : undefined,
     };
   },
 
@@ -788,6 +811,9 @@ export const SessionRecord: MessageFns<SessionRecord> = {
     if (message.lastFailsafeReason !== "") {
       obj.lastFailsafeReason = message.lastFailsafeReason;
     }
+    if (message.headingRad !== undefined) {
+      obj.headingRad = floatToJson(message.headingRad);
+    }
     return obj;
   },
 
@@ -813,6 +839,7 @@ export const SessionRecord: MessageFns<SessionRecord> = {
     message.commandsSent = object.commandsSent ?? 0;
     message.statesReceived = object.statesReceived ?? 0;
     message.lastFailsafeReason = object.lastFailsafeReason ?? "";
+    message.headingRad = object.headingRad ?? undefined;
     return message;
   },
 };
