@@ -121,7 +121,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 .join(", ")
         );
         if let Some(admin) = server.admin_addr() {
-            eprintln!("admin listener (metrics, health): http://{admin}/metrics");
+            eprintln!("fleet page: http://{admin}/ (metrics: http://{admin}/metrics)");
         }
         eprintln!(
             "watch them: grpcurl -plaintext -d '{{\"rate_hz\": 2}}' {} fwav.v1.FleetService/WatchSessions",

@@ -11,7 +11,10 @@
 //!   NOT_SERVING` from the moment its shutdown begins (so a load balancer
 //!   drains the replica during the grace period);
 //! - `grpc.health.v1.Health` (`Check`, `Watch`), sharing the main server's
-//!   health statuses, for Kubernetes gRPC probes.
+//!   health statuses, for Kubernetes gRPC probes;
+//! - `/` and `/api/...`: the operator's fleet page and its bridge to
+//!   `fwav.v1.FleetService` ([`super::fleet_page`]; the bridge checks the
+//!   server's tokens and the `operator` scope as the gRPC service does).
 //!
 //! Other paths get 404. The listener stops when the server stops.
 //!
@@ -43,6 +46,7 @@ use tonic_health::server::{HealthReporter, HealthService};
 use tracing::{info, warn};
 
 use super::ServerError;
+use super::fleet_page::FleetPage;
 use super::health::DrainingHealth;
 use super::telemetry;
 use crate::api::Shutdown;
@@ -63,13 +67,15 @@ pub struct AdminServer {
 }
 
 impl AdminServer {
-    /// Binds `addr` and serves `/metrics`, `/healthz` and gRPC health in a
-    /// background task. `health` is the main server's health reporter (its
-    /// statuses are served here too) and `shutdown` its shutdown signal.
+    /// Binds `addr` and serves `/metrics`, `/healthz`, gRPC health and the
+    /// fleet page `page` in a background task. `health` is the main
+    /// server's health reporter (its statuses are served here too) and
+    /// `shutdown` its shutdown signal.
     pub async fn start(
         addr: SocketAddr,
         health: HealthReporter,
         shutdown: Shutdown,
+        page: FleetPage,
     ) -> Result<Self, ServerError> {
         let listener = TcpListener::bind(addr)
             .await
@@ -79,7 +85,7 @@ impl AdminServer {
             .map_err(|source| ServerError::Bind { addr, source })?;
         // Install the recorder now, so the first scrape sees every description.
         let _ = telemetry::prometheus();
-        let app = app(health, shutdown);
+        let app = app(health, shutdown).merge(page.routes());
         let (stop, stopped) = oneshot::channel::<()>();
         let task = tokio::spawn(async move {
             let serve = axum::serve(listener, app).with_graceful_shutdown(async move {
@@ -89,7 +95,7 @@ impl AdminServer {
                 warn!(error = %e, "admin listener failed");
             }
         });
-        info!(addr = %bound, "admin listener (/metrics, /healthz, grpc.health.v1) listening");
+        info!(addr = %bound, "admin listener (/ fleet page, /metrics, /healthz, grpc.health.v1) listening");
         Ok(Self {
             addr: bound,
             stop: Some(stop),
@@ -161,6 +167,6 @@ fn healthz(serving: bool) -> (StatusCode, &'static str) {
 async fn not_found() -> (StatusCode, &'static str) {
     (
         StatusCode::NOT_FOUND,
-        "not found: the admin listener serves /metrics, /healthz and grpc.health.v1.Health\n",
+        "not found: the admin listener serves / (the fleet page), /api/sessions, /metrics, /healthz and grpc.health.v1.Health\n",
     )
 }

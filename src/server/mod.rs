@@ -36,6 +36,7 @@
 pub mod admin;
 pub mod auth;
 pub mod conn;
+pub mod fleet_page;
 pub mod health;
 pub mod security;
 pub mod telemetry;
@@ -177,6 +178,7 @@ impl RunningServer {
         );
         let (health_reporter, _) = tonic_health::server::health_reporter();
         let connections = conn::Connections::new();
+        let page = fleet_page::FleetPage::new(ctx.clone(), config.security.tokens.clone());
         let router = router(
             ctx,
             health_reporter.clone(),
@@ -185,7 +187,9 @@ impl RunningServer {
         )
         .await?;
         let admin = match config.admin {
-            Some(a) => Some(admin::AdminServer::start(a, health_reporter, shutdown.clone()).await?),
+            Some(a) => {
+                Some(admin::AdminServer::start(a, health_reporter, shutdown.clone(), page).await?)
+            }
             None => None,
         };
         let signal = shutdown.clone();

@@ -18,18 +18,18 @@ use tonic::Code;
 use tonic::metadata::MetadataValue;
 use tonic::transport::Channel;
 
-type Fleet = pb::fleet_service_client::FleetServiceClient<Channel>;
+pub(crate) type Fleet = pb::fleet_service_client::FleetServiceClient<Channel>;
 
 /// Generous bound for anything to show (debug build, loaded machine).
 const WAIT: Duration = Duration::from_secs(20);
 
-async fn fleet(t: &util::TestServer) -> Fleet {
+pub(crate) async fn fleet(t: &util::TestServer) -> Fleet {
     pb::fleet_service_client::FleetServiceClient::new(t.channel().await)
 }
 
 /// A good state on the 0.4 m/s line of `util::line_session_start`, 1 cm
 /// to its left.
-fn state(seq: u64, t: f64) -> In {
+pub(crate) fn state(seq: u64, t: f64) -> In {
     state_at(seq, t, 0.01)
 }
 
@@ -66,7 +66,7 @@ fn start(label: &str) -> In {
 }
 
 /// A session that answered `n` states (sequences 1..=n, 20 ms apart).
-async fn session(
+pub(crate) async fn session(
     c: &mut pb::control_service_client::ControlServiceClient<Channel>,
     label: &str,
     n: u64,
@@ -80,7 +80,7 @@ async fn session(
     (s, id)
 }
 
-async fn list(f: &mut Fleet) -> Vec<pb::SessionRecord> {
+pub(crate) async fn list(f: &mut Fleet) -> Vec<pb::SessionRecord> {
     f.list_sessions(pb::ListSessionsRequest {})
         .await
         .unwrap()
@@ -512,7 +512,7 @@ async fn hold_resume_and_abort_reach_the_owning_stream_and_every_watcher() {
     t.server.shutdown().await.unwrap();
 }
 
-const TOKENS: &str = r#"
+pub(crate) const TOKENS: &str = r#"
 [[token]]
 name = "planner"
 secret = "planner-secret-0123456789"
@@ -529,7 +529,7 @@ secret = "operator-secret-0123456789"
 scopes = ["operator"]
 "#;
 
-fn with_token<T>(message: T, secret: &str) -> tonic::Request<T> {
+pub(crate) fn with_token<T>(message: T, secret: &str) -> tonic::Request<T> {
     let mut r = tonic::Request::new(message);
     r.metadata_mut().insert(
         "authorization",

@@ -36,6 +36,7 @@ mod flatness_map;
 mod flatness_rpc;
 mod flatness_sim;
 mod fleet;
+mod fleet_page;
 mod hostile;
 mod load;
 mod metrics_alloc;
