@@ -80,6 +80,15 @@ pub struct LoadArgs {
     /// after the sessions open.
     #[arg(long)]
     pub server_pid: Option<u32>,
+    /// Paced mode: fleet watchers (FleetService/WatchSessions streams, on
+    /// their own connection) during the run, 0..=64 (the server refuses
+    /// more than its `max_fleet_watchers`, default 16). With tokens, the
+    /// token needs the `operator` scope too.
+    #[arg(long, default_value_t = 0)]
+    pub watchers: usize,
+    /// Paced mode: snapshot rate of each watcher, Hz, in [1, 20].
+    #[arg(long, default_value_t = 10.0)]
+    pub watch_rate_hz: f64,
     /// Total requests (states, for `track`), 1..=10,000,000.
     #[arg(long, default_value_t = 1000)]
     pub requests: usize,
@@ -212,7 +221,12 @@ pub fn run(args: LoadArgs) -> Result<(), CliError> {
         let cfg = paced_config(&args, rate_hz)?;
         let report = runtime()?.block_on(async {
             let channels = connect(&args, connections(&args)).await?;
-            super::paced::run(cfg, channels).await
+            let watch = if cfg.watchers > 0 {
+                connect(&args, 1).await?.pop()
+            } else {
+                None
+            };
+            super::paced::run(cfg, channels, watch).await
         })?;
         return print_json(&report);
     }
@@ -253,7 +267,21 @@ pub fn paced_config(args: &LoadArgs, rate_hz: f64) -> Result<super::paced::Paced
             args.concurrency, args.connections
         )));
     }
+    if args.watchers > 64 {
+        return Err(CliError::Other(format!(
+            "--watchers must be in 0..=64, got {}",
+            args.watchers
+        )));
+    }
+    if !(1.0..=20.0).contains(&args.watch_rate_hz) {
+        return Err(CliError::Other(format!(
+            "--watch-rate-hz must be in [1, 20], got {}",
+            args.watch_rate_hz
+        )));
+    }
     Ok(super::paced::PacedConfig {
+        watchers: args.watchers,
+        watch_rate_hz: args.watch_rate_hz,
         sessions: args.concurrency,
         rate_hz,
         duration_s: args.duration_s,

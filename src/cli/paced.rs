@@ -24,6 +24,14 @@
 //! sessions accepted. The admin listener's metrics have no process-memory
 //! metric, so the generator reads the kernel's figure.
 //!
+//! Fleet watchers: with `watchers > 0`, that many `FleetService/
+//! WatchSessions` streams at `watch_rate_hz` run on their own HTTP/2
+//! connection (as a fleet manager's would) from the moment every session is
+//! open until the schedule's end, reading everything they are sent; the
+//! report counts their snapshots, events and the updates the server says
+//! they missed. Comparing runs with and without watchers gives what the
+//! fleet view costs the control path (BENCHMARKS.md).
+//!
 //! A server that drains (shutdown) sends each session one final command
 //! that answers no state (`COMMAND_TRIGGER_SHUTDOWN`): it is counted in
 //! `sessions_drained`, not as an error or an unexpected answer; the states
@@ -75,6 +83,10 @@ pub struct PacedConfig {
     pub warmup_s: f64,
     /// PID of the server process for the memory figures (Linux).
     pub server_pid: Option<u32>,
+    /// Fleet watchers (WatchSessions streams) during the run.
+    pub watchers: usize,
+    /// Snapshot rate each watcher asks for, Hz.
+    pub watch_rate_hz: f64,
 }
 
 /// The paced run's result (printed as JSON by `fwav load`).
@@ -128,6 +140,91 @@ pub struct PacedReport {
     pub send_lag_us: Percentiles,
     /// Server memory, when `--server-pid` was given.
     pub memory: Option<MemoryReport>,
+    /// The fleet watchers, when there were any.
+    pub watch: Option<WatchReport>,
+}
+
+/// What the fleet watchers of a paced run received.
+#[derive(Debug, Default, Serialize)]
+pub struct WatchReport {
+    /// Watchers asked for.
+    pub watchers: usize,
+    /// Their snapshot rate, Hz.
+    pub rate_hz: f64,
+    /// Watchers whose stream opened.
+    pub opened: usize,
+    /// Snapshots received (all watchers).
+    pub snapshots: u64,
+    /// Session records in those snapshots.
+    pub records: u64,
+    /// Events received.
+    pub events: u64,
+    /// Snapshots the server said were missed (`MissedUpdates`).
+    pub missed_snapshots: u64,
+    /// Events the server said were missed.
+    pub missed_events: u64,
+    /// Failed watchers by gRPC code name.
+    pub errors: BTreeMap<String, usize>,
+}
+
+/// One watcher's counts.
+#[derive(Debug, Default)]
+struct WatchResult {
+    opened: bool,
+    snapshots: u64,
+    records: u64,
+    events: u64,
+    missed_snapshots: u64,
+    missed_events: u64,
+    error: Option<String>,
+}
+
+/// One fleet watcher: WatchSessions at `rate_hz` until `end`.
+async fn watcher(channel: AuthChannel, rate_hz: f64, end: Instant) -> WatchResult {
+    use pb::watch_sessions_response::Message as W;
+    let mut out = WatchResult::default();
+    let mut f = pb::fleet_service_client::FleetServiceClient::new(channel);
+    let mut stream = match f
+        .watch_sessions(pb::WatchSessionsRequest {
+            rate_hz: Some(rate_hz),
+        })
+        .await
+    {
+        Ok(s) => s.into_inner(),
+        Err(s) => {
+            out.error = Some(code_name(&s));
+            return out;
+        }
+    };
+    out.opened = true;
+    loop {
+        tokio::select! {
+            () = tokio::time::sleep_until(end) => break,
+            m = stream.next() => match m {
+                Some(Ok(pb::WatchSessionsResponse { message: Some(m) })) => match m {
+                    W::Snapshot(s) => {
+                        out.snapshots += 1;
+                        out.records += s.sessions.len() as u64;
+                    }
+                    W::Event(_) => out.events += 1,
+                    W::Missed(m) => {
+                        out.missed_snapshots += m.snapshots;
+                        out.missed_events += m.events;
+                    }
+                },
+                Some(Ok(_)) => {}
+                Some(Err(s)) => {
+                    out.error = Some(code_name(&s));
+                    break;
+                }
+                None => {
+                    out.error = Some("stream ended".into());
+                    break;
+                }
+            },
+        }
+    }
+    out
 }
 
 /// The server's resident memory (`VmRSS`) around opening the sessions.
@@ -197,8 +294,14 @@ impl Schedule {
     }
 }
 
-/// Runs the paced load over `channels` (sessions round-robin).
-pub async fn run(cfg: PacedConfig, channels: Vec<AuthChannel>) -> Result<PacedReport, CliError> {
+/// Runs the paced load over `channels` (sessions round-robin), with
+/// `cfg.watchers` fleet watchers on `watch_channel` (needed when there are
+/// watchers).
+pub async fn run(
+    cfg: PacedConfig,
+    channels: Vec<AuthChannel>,
+    watch_channel: Option<AuthChannel>,
+) -> Result<PacedReport, CliError> {
     if channels.is_empty() {
         return Err(CliError::Other("no connection".into()));
     }
@@ -238,8 +341,15 @@ pub async fn run(cfg: PacedConfig, channels: Vec<AuthChannel>) -> Result<PacedRe
     }
     let open = cfg.server_pid.map(resident_kib).transpose()?;
     let t0 = Instant::now() + Duration::from_millis(100);
-    let _ = t0_tx.send(Some(t0));
     let end = t0 + Duration::from_secs_f64(cfg.warmup_s + cfg.duration_s);
+    let watchers: Vec<_> = match (&watch_channel, cfg.watchers) {
+        (_, 0) => Vec::new(),
+        (Some(c), n) => (0..n)
+            .map(|_| tokio::spawn(watcher(c.clone(), cfg.watch_rate_hz, end)))
+            .collect(),
+        (None, _) => return Err(CliError::Other("watchers need a connection".into())),
+    };
+    let _ = t0_tx.send(Some(t0));
     tokio::time::sleep_until(end).await;
     let after = cfg.server_pid.map(resident_kib).transpose()?;
 
@@ -274,6 +384,28 @@ pub async fn run(cfg: PacedConfig, channels: Vec<AuthChannel>) -> Result<PacedRe
         }
         latencies.extend(r.latencies);
         lags.extend(r.send_lags);
+    }
+    if cfg.watchers > 0 {
+        let mut w = WatchReport {
+            watchers: cfg.watchers,
+            rate_hz: cfg.watch_rate_hz,
+            ..WatchReport::default()
+        };
+        for t in watchers {
+            let r = t
+                .await
+                .map_err(|e| CliError::Other(format!("watcher task failed: {e}")))?;
+            w.opened += usize::from(r.opened);
+            w.snapshots += r.snapshots;
+            w.records += r.records;
+            w.events += r.events;
+            w.missed_snapshots += r.missed_snapshots;
+            w.missed_events += r.missed_events;
+            if let Some(e) = r.error {
+                *w.errors.entry(e).or_default() += 1;
+            }
+        }
+        report.watch = Some(w);
     }
     report.throughput_per_s = report.commands as f64 / cfg.duration_s;
     report.latency_us = Percentiles::of(&mut latencies);

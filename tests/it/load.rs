@@ -29,7 +29,12 @@ async fn run_paced(args: &load::LoadArgs) -> paced::PacedReport {
     let channels = load::connect(args, load::connections(args))
         .await
         .expect("connects");
-    paced::run(cfg, channels).await.expect("runs")
+    let watch = if cfg.watchers > 0 {
+        load::connect(args, 1).await.expect("connects").pop()
+    } else {
+        None
+    };
+    paced::run(cfg, channels, watch).await.expect("runs")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -124,4 +129,50 @@ async fn a_drained_paced_session_is_counted_drained_not_unexpected_or_failed() {
     );
     // It stopped at the drain, not at the end of the 4 s schedule.
     assert!(r.states_scheduled < 3 * 200, "{json:#}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fleet_watchers_run_beside_the_paced_sessions_and_are_counted() {
+    let server = util::spawn_server().await;
+    let args = load_args(
+        &server,
+        &[
+            "--concurrency",
+            "3",
+            "--rate-hz",
+            "50",
+            "--duration-s",
+            "1",
+            "--warmup-s",
+            "0.2",
+            "--watchers",
+            "2",
+            "--watch-rate-hz",
+            "10",
+        ],
+    );
+    let r = run_paced(&args).await;
+    let json = serde_json::to_value(&r).unwrap();
+    assert_eq!(r.sessions_accepted, 3, "{json:#}");
+    assert!(r.errors.is_empty(), "{json:#}");
+    let w = r.watch.as_ref().expect("a watch report");
+    assert_eq!((w.watchers, w.opened), (2, 2), "{json:#}");
+    assert!(w.errors.is_empty(), "{json:#}");
+    // 1.3 s at 10 Hz, a snapshot at once: about 14 each; generous bounds.
+    assert!(
+        (2 * 5..=2 * 16).contains(&(w.snapshots + w.missed_snapshots)),
+        "{json:#}"
+    );
+    // Every session was open for the whole watch: 3 records a snapshot.
+    assert_eq!(w.records, 3 * w.snapshots, "{json:#}");
+    assert!(json["watch"]["missed_events"].is_number());
+
+    // Without watchers there is no watch report; out-of-range flags are refused.
+    let plain = load_args(&server, &["--rate-hz", "50"]);
+    assert_eq!(load::paced_config(&plain, 50.0).unwrap().watchers, 0);
+    for bad in [["--watchers", "65"], ["--watch-rate-hz", "0.5"]] {
+        let a = load_args(&server, &["--rate-hz", "50", bad[0], bad[1]]);
+        let e = load::paced_config(&a, 50.0).unwrap_err().to_string();
+        assert!(e.contains(bad[0]), "{e}");
+    }
 }
