@@ -48,7 +48,7 @@ pub enum LoadRpc {
 }
 
 /// Arguments of `fwav load`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct LoadArgs {
     /// Server address.
     #[arg(long, default_value = "http://127.0.0.1:50051")]
@@ -221,12 +221,7 @@ pub fn run(args: LoadArgs) -> Result<(), CliError> {
         let cfg = paced_config(&args, rate_hz)?;
         let report = runtime()?.block_on(async {
             let channels = connect(&args, connections(&args)).await?;
-            let watch = if cfg.watchers > 0 {
-                connect(&args, 1).await?.pop()
-            } else {
-                None
-            };
-            super::paced::run(cfg, channels, watch).await
+            super::paced::run(cfg, channels, Some(watch_connector(&args))).await
         })?;
         return print_json(&report);
     }
@@ -287,6 +282,19 @@ pub fn paced_config(args: &LoadArgs, rate_hz: f64) -> Result<super::paced::Paced
         duration_s: args.duration_s,
         warmup_s: args.warmup_s,
         server_pid: args.server_pid,
+    })
+}
+
+/// Opens one more connection like [`connect`]'s, for the fleet watchers.
+pub fn watch_connector(args: &LoadArgs) -> super::paced::WatchConnector {
+    let args = args.clone();
+    Box::new(move || {
+        Box::pin(async move {
+            connect(&args, 1)
+                .await?
+                .pop()
+                .ok_or_else(|| CliError::Other("no connection".into()))
+        })
     })
 }
 

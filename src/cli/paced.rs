@@ -26,10 +26,12 @@
 //!
 //! Fleet watchers: with `watchers > 0`, that many `FleetService/
 //! WatchSessions` streams at `watch_rate_hz` run on their own HTTP/2
-//! connection (as a fleet manager's would) from the moment every session is
-//! open until the schedule's end, reading everything they are sent; the
-//! report counts their snapshots, events and the updates the server says
-//! they missed. Comparing runs with and without watchers gives what the
+//! connection and their own runtime on their own thread (as a fleet
+//! manager's would run apart from the ground stations: decoding their
+//! snapshots must not delay the paced sessions' tasks), from the moment
+//! every session is open until the schedule's end, reading everything
+//! they are sent; the report counts their snapshots, events and the
+//! updates the server says they missed. Comparing runs with and without watchers gives what the
 //! fleet view costs the control path (BENCHMARKS.md).
 //!
 //! A server that drains (shutdown) sends each session one final command
@@ -40,8 +42,9 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Duration;
 
+use futures::future::BoxFuture;
 use serde::Serialize;
-use tokio::sync::{mpsc, watch};
+use tokio::sync::{mpsc, oneshot, watch};
 use tokio::time::Instant;
 use tokio_stream::StreamExt;
 use tokio_stream::wrappers::ReceiverStream;
@@ -294,17 +297,66 @@ impl Schedule {
     }
 }
 
+/// Opens the fleet watchers' connection; called on the watchers' own
+/// runtime (a tonic channel is driven by the runtime it was made on).
+pub type WatchConnector =
+    Box<dyn FnOnce() -> BoxFuture<'static, Result<AuthChannel, CliError>> + Send>;
+
+/// Starts the watchers' thread: it connects, waits for the schedule's
+/// `end` (sent once every session is open) and runs `n` watchers until
+/// then; their results come back on the returned receiver.
+fn start_watchers(
+    n: usize,
+    rate_hz: f64,
+    connector: WatchConnector,
+) -> Result<
+    (
+        oneshot::Sender<Instant>,
+        oneshot::Receiver<Result<Vec<WatchResult>, CliError>>,
+    ),
+    CliError,
+> {
+    let (go_tx, go_rx) = oneshot::channel::<Instant>();
+    let (done_tx, done_rx) = oneshot::channel();
+    std::thread::Builder::new()
+        .name("fwav-load-watchers".into())
+        .spawn(move || {
+            let result = tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+                .map_err(|e| CliError::Other(format!("watchers' runtime: {e}")))
+                .and_then(|rt| {
+                    rt.block_on(async move {
+                        let channel = connector().await?;
+                        let Ok(end) = go_rx.await else {
+                            return Ok(Vec::new());
+                        };
+                        let runs = (0..n).map(|_| watcher(channel.clone(), rate_hz, end));
+                        Ok(futures::future::join_all(runs).await)
+                    })
+                });
+            let _ = done_tx.send(result);
+        })
+        .map_err(|e| CliError::Other(format!("watchers' thread: {e}")))?;
+    Ok((go_tx, done_rx))
+}
+
 /// Runs the paced load over `channels` (sessions round-robin), with
-/// `cfg.watchers` fleet watchers on `watch_channel` (needed when there are
-/// watchers).
+/// `cfg.watchers` fleet watchers on a connection `watch` opens (needed when
+/// there are watchers).
 pub async fn run(
     cfg: PacedConfig,
     channels: Vec<AuthChannel>,
-    watch_channel: Option<AuthChannel>,
+    watch: Option<WatchConnector>,
 ) -> Result<PacedReport, CliError> {
     if channels.is_empty() {
         return Err(CliError::Other("no connection".into()));
     }
+    let watchers = match (watch, cfg.watchers) {
+        (_, 0) => None,
+        (Some(c), n) => Some(start_watchers(n, cfg.watch_rate_hz, c)?),
+        (None, _) => return Err(CliError::Other("watchers need a connection".into())),
+    };
     let before = cfg.server_pid.map(resident_kib).transpose()?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let (t0_tx, t0_rx) = watch::channel(None::<Instant>);
@@ -342,13 +394,10 @@ pub async fn run(
     let open = cfg.server_pid.map(resident_kib).transpose()?;
     let t0 = Instant::now() + Duration::from_millis(100);
     let end = t0 + Duration::from_secs_f64(cfg.warmup_s + cfg.duration_s);
-    let watchers: Vec<_> = match (&watch_channel, cfg.watchers) {
-        (_, 0) => Vec::new(),
-        (Some(c), n) => (0..n)
-            .map(|_| tokio::spawn(watcher(c.clone(), cfg.watch_rate_hz, end)))
-            .collect(),
-        (None, _) => return Err(CliError::Other("watchers need a connection".into())),
-    };
+    let watchers = watchers.map(|(go, done)| {
+        let _ = go.send(end);
+        done
+    });
     let _ = t0_tx.send(Some(t0));
     tokio::time::sleep_until(end).await;
     let after = cfg.server_pid.map(resident_kib).transpose()?;
@@ -385,16 +434,16 @@ pub async fn run(
         latencies.extend(r.latencies);
         lags.extend(r.send_lags);
     }
-    if cfg.watchers > 0 {
+    if let Some(done) = watchers {
         let mut w = WatchReport {
             watchers: cfg.watchers,
             rate_hz: cfg.watch_rate_hz,
             ..WatchReport::default()
         };
-        for t in watchers {
-            let r = t
-                .await
-                .map_err(|e| CliError::Other(format!("watcher task failed: {e}")))?;
+        let results = done
+            .await
+            .map_err(|_| CliError::Other("the watchers' thread failed".into()))??;
+        for r in results {
             w.opened += usize::from(r.opened);
             w.snapshots += r.snapshots;
             w.records += r.records;

@@ -83,6 +83,13 @@ impl AdminServer {
         let bound = listener
             .local_addr()
             .map_err(|source| ServerError::Bind { addr, source })?;
+        if page.checks_tokens() && !bound.ip().is_loopback() {
+            warn!(
+                addr = %bound,
+                "the admin listener has no TLS: on this non-loopback address the fleet page's \
+                 operator tokens cross the network in clear (put it behind a TLS proxy)"
+            );
+        }
         // Install the recorder now, so the first scrape sees every description.
         let _ = telemetry::prometheus();
         let app = app(health, shutdown).merge(page.routes());

@@ -114,6 +114,11 @@ impl FleetPage {
         }
     }
 
+    /// Whether the bridge checks tokens (a tokens file is configured).
+    pub fn checks_tokens(&self) -> bool {
+        self.tokens.is_some()
+    }
+
     /// The page's routes (see the module docs).
     pub fn routes(self) -> axum::Router {
         let page = Arc::new(self);

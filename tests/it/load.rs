@@ -29,12 +29,9 @@ async fn run_paced(args: &load::LoadArgs) -> paced::PacedReport {
     let channels = load::connect(args, load::connections(args))
         .await
         .expect("connects");
-    let watch = if cfg.watchers > 0 {
-        load::connect(args, 1).await.expect("connects").pop()
-    } else {
-        None
-    };
-    paced::run(cfg, channels, watch).await.expect("runs")
+    paced::run(cfg, channels, Some(load::watch_connector(args)))
+        .await
+        .expect("runs")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
