@@ -48,6 +48,7 @@ mod planner_robust;
 mod plots;
 mod position_hold;
 mod readme_figures;
+mod robust_tracking;
 mod security;
 mod server;
 mod sim_disturbances;

@@ -41,14 +41,14 @@ fn segments(v: &serde_json::Value) -> Arc<Trajectory> {
 }
 
 /// One of the authors' trajectories in `../shared/data/trajectories`.
-fn authors(name: &str) -> Arc<Trajectory> {
+pub(crate) fn authors(name: &str) -> Arc<Trajectory> {
     let path = util::shared_data("trajectories").join(name);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     segments(&serde_json::from_str(&text).unwrap())
 }
 
 /// `examples/<name>` planned by the built binary (`fwav plan`).
-fn planned(name: &str) -> Arc<Trajectory> {
+pub(crate) fn planned(name: &str) -> Arc<Trajectory> {
     let request = util::root().join("examples").join(name);
     let out = Command::new(env!("CARGO_BIN_EXE_fwav"))
         .args(["plan", "--request", request.to_str().unwrap()])
