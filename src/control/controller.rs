@@ -206,6 +206,9 @@ pub struct Controller {
     last_time: Option<f64>,
     reset_filters: bool,
     vd_filter: VectorFilter,
+    // command filter of the desired reduced attitude (its rate is the
+    // inner loop's rate feed-forward)
+    gamma_filter: VectorFilter,
     psi_filter: SecondOrderFilter,
     wpsi_filter: SecondOrderFilter,
     hysteresis: Hysteresis,
@@ -348,6 +351,7 @@ impl Controller {
             last_time: None,
             reset_filters: true,
             vd_filter: VectorFilter::new(wn, zeta),
+            gamma_filter: VectorFilter::new(wn, zeta),
             psi_filter: SecondOrderFilter::new(wn, zeta),
             wpsi_filter: SecondOrderFilter::new(wn, zeta),
             hysteresis: Hysteresis::new(delta, 1.0),
@@ -829,13 +833,13 @@ impl Controller {
             } else {
                 (1.0, g.lateral_feedforward)
             };
-            (heading_weight * raw - lateral_weight * lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
+            heading_weight * raw - lateral_weight * lat / vcz
         } else if hover_damping {
             // the lateral part of the damping demand, by the sideways tilt
             let (sh, ch) = psi.sin_cos();
             let lat = -sh * c_x + ch * c_y;
             let vcz = (a_d.z + v.gravity_m_per_s2).max(0.1 * v.gravity_m_per_s2);
-            (-lat / vcz).clamp(-g.gamma_y_max, g.gamma_y_max)
+            -lat / vcz
         } else {
             0.0
         };
@@ -857,6 +861,7 @@ impl Controller {
         let gamma_xd = -v_dot_cx / n;
         let gamma_zd = v_dot_cz / n;
         let gx = gamma_xd.clamp(g.gamma_x_min, g.gamma_x_max);
+        let gamma_yd = gamma_yd.clamp(-g.gamma_y_max, g.gamma_y_max);
         let gamma_raw = Vector3::new(gamma_xd, gamma_yd, gamma_zd);
         // normalisation (IV-D)
         let gamma_p = Vector3::new(gx, gamma_yd, gamma_zd).normalize();
@@ -871,7 +876,24 @@ impl Controller {
 
         // --- inner attitude law (IV-D) in torque space, mapped by the
         // deflection-to-torque sign of eq. (tau_theta)
-        let w = &state.angular_velocity;
+        // pitch-rate feed-forward (not in the paper): the pitch component of
+        // the body rate that turns the reduced attitude along Gamma_p,
+        // omega_d = Gamma_p_dot x Gamma_p, enters the elevator's damping
+        // term (the rudder's keeps the body rate alone)
+        if self.reset_filters {
+            self.gamma_filter.reset(gamma_p, Vector3::zeros());
+        }
+        self.gamma_filter.update(gamma_p, dt);
+        let pitch_rate_d = if g.attitude_rate_feedforward > 0.0 && (controlled || hover_damping) {
+            self.gamma_filter.rate().cross(&gamma_p).y * g.attitude_rate_feedforward
+        } else {
+            0.0
+        };
+        let w = Vector3::new(
+            state.angular_velocity.x,
+            state.angular_velocity.y - pitch_rate_d,
+            state.angular_velocity.z,
+        );
         let u_roll = g.rudder_gain * (gamma_p.y * gamma.z - gamma_p.z * gamma.y)
             - g.rudder_rate_damping * w.x;
         let u_pitch = g.elevator_gain * (gamma_p.z * gamma.x - gamma_p.x * gamma.z)

@@ -165,6 +165,15 @@ pub struct Gains {
     /// paper's hold: altitude only (with the hover velocity damping).
     /// Paper preset 2 (chosen in closed loop, `docs/control.md`), flown 0.
     pub hold_reference_bandwidth_rad_per_s: f64,
+    /// (Not on the wire.) Weight of the pitch-rate feed-forward of the
+    /// inner attitude law, in [0, 1]: the elevator's rate damping acts on
+    /// `omega_y - w omega_d,y`, `omega_d = Gamma_p_dot x Gamma_p` the body
+    /// rate that turns the reduced attitude along the desired one
+    /// (`Gamma_p_dot` from a command filter of `Gamma_p`, the `v_d`
+    /// filter's constants); the rudder's damping keeps the body rate alone.
+    /// 0 gives the paper's law. Paper preset 0.2 (chosen in closed loop,
+    /// `docs/control.md`, "Robust tracking"), flown 0. Not in the paper.
+    pub attitude_rate_feedforward: f64,
     /// (Not on the wire.) Failsafe thrust as a fraction of the model's
     /// weight (neutral surfaces, slow descent), in [0, 1].
     pub failsafe_thrust_fraction: f64,
@@ -227,6 +236,7 @@ impl Gains {
             disturbance_observer_limit_m_per_s2: 5.0,
             hover_velocity_gain: 2.0,
             hold_reference_bandwidth_rad_per_s: 2.0,
+            attitude_rate_feedforward: 0.2,
         }
     }
 
@@ -263,6 +273,7 @@ impl Gains {
             disturbance_observer_bandwidth_rad_per_s: 0.0,
             hover_velocity_gain: 0.0,
             hold_reference_bandwidth_rad_per_s: 0.0,
+            attitude_rate_feedforward: 0.0,
             ..Self::paper()
         }
     }
@@ -365,6 +376,14 @@ impl Gains {
             return Err(InvalidInput::new(
                 "lateral_feedforward",
                 format!("must be in [0, 1], got {}", self.lateral_feedforward),
+            ));
+        }
+        if !(self.attitude_rate_feedforward.is_finite()
+            && (0.0..=1.0).contains(&self.attitude_rate_feedforward))
+        {
+            return Err(InvalidInput::new(
+                "attitude_rate_feedforward",
+                format!("must be in [0, 1], got {}", self.attitude_rate_feedforward),
             ));
         }
         if !(self.failsafe_thrust_fraction.is_finite()
