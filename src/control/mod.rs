@@ -146,6 +146,18 @@
 //!   trajectory left it; gusts turn it into the relative wind.
 //!   `position_hold_*` in `tests/it/position_hold.rs`, figures in
 //!   `docs/control.md`.
+//! - **Pitch-rate feed-forward** (issue 16, robust tracking; not in the
+//!   paper). The inner law damps the body rate itself, `-k_omega,y omega_y`,
+//!   which also brakes every commanded pitch change (with `k_ele = 1.5`,
+//!   `k_omega,y = 0.3` the pitch loop is overdamped, slow pole ~4.7 rad/s).
+//!   With `attitude_rate_feedforward` `w > 0` (paper preset 0.2, flown 0)
+//!   the elevator damps `omega_y - w omega_d,y`, `omega_d = Gamma_p_dot x Gamma_p`
+//!   the body rate that turns the reduced attitude along the desired one
+//!   (`Gamma_p_dot` from a second-order command filter of `Gamma_p`). Roll
+//!   keeps the plain damping: the same term on the rudder made the
+//!   authors' case (c) worse (0.071 -> 0.114 m nominal at `w` = 0.1);
+//!   larger `w` makes the loop ring (on both axes, 0.5: 19 of the 50
+//!   tuning flights above 0.12 m). Figures in `docs/control.md`, "Robust tracking".
 //! - **Retuned paper preset** (issue 5): with the observer the outer loop
 //!   is limited by the attitude loop's lag and by parameter mismatch (a
 //!   limit cycle in the along-track channel on some seeds), not by the
