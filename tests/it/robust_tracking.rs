@@ -5,9 +5,10 @@
 //! quickstart examples: every flight at or below 0.12 m 3-D RMS, none
 //! diverged.
 //!
-//! Seeds: the controller was tuned on seeds 1-5 only (docs/control.md,
-//! "Robust tracking"); the table reports seeds 1001-1100 (held out) by
-//! default, and the asserted test flies held-out seeds 2001-2004.
+//! The target is not met on every seed (docs/control.md, "Robust
+//! tracking"). Seeds: tuned on seeds 1-10, candidates compared on the check
+//! set 501-520; the table reports seeds 1001-1100 (held out) by default,
+//! and the asserted test flies held-out seeds 2001-2010.
 
 use std::sync::Arc;
 
