@@ -45,6 +45,28 @@ use crate::fleet::{CommandError, OperatorAction, WatchItem};
 /// Capacity of each watcher's outbound queue (messages).
 pub const WATCH_QUEUE_CAPACITY: usize = 16;
 
+/// Session records a watcher converts between yields to the runtime while
+/// it builds a snapshot (so that a snapshot of a thousand sessions does not
+/// hold a worker thread that control sessions are waiting for).
+pub const SNAPSHOT_CHUNK: usize = 32;
+
+/// A snapshot of every open session, converted [`SNAPSHOT_CHUNK`] records
+/// at a time with a yield in between. (The records are read at once; only
+/// the conversion is spread.)
+async fn chunked_snapshot(registry: &crate::fleet::Registry) -> pb::ListSessionsResponse {
+    let records = registry.list();
+    let now = SystemTime::now();
+    let mut sessions = Vec::with_capacity(records.len());
+    for chunk in records.chunks(SNAPSHOT_CHUNK) {
+        tokio::task::yield_now().await;
+        sessions.extend(chunk.iter().map(fleet_pb::record_to_pb));
+    }
+    pb::ListSessionsResponse {
+        sessions,
+        server_unix_time_s: fleet_pb::unix_s(now),
+    }
+}
+
 /// The FleetService implementation.
 #[derive(Debug, Clone)]
 pub struct FleetApi {
@@ -162,8 +184,7 @@ impl pb::fleet_service_server::FleetService for FleetApi {
                             missed.snapshots += 1;
                             true
                         } else {
-                            let records = watcher.registry().list();
-                            let snap = fleet_pb::snapshot_to_pb(&records, SystemTime::now());
+                            let snap = chunked_snapshot(watcher.registry()).await;
                             offer(&tx, &mut missed, M::Snapshot(snap), true)
                         }
                     }
