@@ -302,6 +302,9 @@ impl Schedule {
 pub type WatchConnector =
     Box<dyn FnOnce() -> BoxFuture<'static, Result<AuthChannel, CliError>> + Send>;
 
+/// Where the watchers' thread sends their results.
+type WatchersDone = oneshot::Receiver<Result<Vec<WatchResult>, CliError>>;
+
 /// Starts the watchers' thread: it connects, waits for the schedule's
 /// `end` (sent once every session is open) and runs `n` watchers until
 /// then; their results come back on the returned receiver.
@@ -309,13 +312,7 @@ fn start_watchers(
     n: usize,
     rate_hz: f64,
     connector: WatchConnector,
-) -> Result<
-    (
-        oneshot::Sender<Instant>,
-        oneshot::Receiver<Result<Vec<WatchResult>, CliError>>,
-    ),
-    CliError,
-> {
+) -> Result<(oneshot::Sender<Instant>, WatchersDone), CliError> {
     let (go_tx, go_rx) = oneshot::channel::<Instant>();
     let (done_tx, done_rx) = oneshot::channel();
     std::thread::Builder::new()
