@@ -160,8 +160,11 @@ async fn fleet_watchers_run_beside_the_paced_sessions_and_are_counted() {
         (2 * 5..=2 * 16).contains(&(w.snapshots + w.missed_snapshots)),
         "{json:#}"
     );
-    // Every session was open for the whole watch: 3 records a snapshot.
-    assert_eq!(w.records, 3 * w.snapshots, "{json:#}");
+    // Every session was open for the whole watch: 3 records a snapshot
+    // (but for a snapshot or two per watcher taken at the schedule's end,
+    // as the sessions close).
+    assert!(w.records <= 3 * w.snapshots, "{json:#}");
+    assert!(w.records + 2 * 3 * 2 >= 3 * w.snapshots, "{json:#}");
     assert!(json["watch"]["missed_events"].is_number());
 
     // Without watchers there is no watch report; out-of-range flags are refused.
