@@ -182,17 +182,130 @@ struct WatchResult {
     error: Option<String>,
 }
 
+/// One WatchSessions message as a paced run's watcher reads it: its kind
+/// (the oneof's field number), the session records of a snapshot (counted
+/// by skipping over them, not decoded) and, for a `MissedUpdates`, its
+/// counts. A fleet manager on another machine decodes everything; on this
+/// one the generator must not spend the cores it shares with the server
+/// on that, so a watcher reads only what the report counts.
+#[derive(Debug, Default)]
+struct WatchFrame {
+    /// 1 snapshot, 2 event, 3 missed (WatchSessionsResponse's field numbers).
+    kind: u32,
+    /// Records of a snapshot.
+    records: u64,
+    /// A MissedUpdates' counts.
+    missed: Option<pb::MissedUpdates>,
+}
+
+/// The top-level fields of `buf` as (field number, length-delimited
+/// payload); other wire types are skipped.
+fn fields(mut buf: &[u8]) -> Result<Vec<(u32, &[u8])>, String> {
+    use prost::encoding::{WireType, decode_key, decode_varint};
+    let mut out = Vec::new();
+    while !buf.is_empty() {
+        let (tag, wire) = decode_key(&mut buf).map_err(|e| e.to_string())?;
+        match wire {
+            WireType::LengthDelimited => {
+                let n = decode_varint(&mut buf).map_err(|e| e.to_string())?;
+                let n = usize::try_from(n).map_err(|_| "length overflows".to_owned())?;
+                if n > buf.len() {
+                    return Err("truncated field".into());
+                }
+                let (payload, rest) = buf.split_at(n);
+                out.push((tag, payload));
+                buf = rest;
+            }
+            WireType::Varint => {
+                decode_varint(&mut buf).map_err(|e| e.to_string())?;
+            }
+            WireType::SixtyFourBit if buf.len() >= 8 => buf = &buf[8..],
+            WireType::ThirtyTwoBit if buf.len() >= 4 => buf = &buf[4..],
+            _ => return Err("unexpected wire type".into()),
+        }
+    }
+    Ok(out)
+}
+
+impl WatchFrame {
+    fn parse(body: &[u8]) -> Result<Self, String> {
+        let mut frame = WatchFrame::default();
+        if let Some(&(kind, payload)) = fields(body)?.first() {
+            frame.kind = kind;
+            match kind {
+                1 => {
+                    frame.records =
+                        fields(payload)?.iter().filter(|(tag, _)| *tag == 1).count() as u64;
+                }
+                3 => {
+                    frame.missed =
+                        Some(prost::Message::decode(payload).map_err(|e| e.to_string())?);
+                }
+                _ => {}
+            }
+        }
+        Ok(frame)
+    }
+}
+
+/// The watchers' codec: prost for the request, [`WatchFrame`] for answers.
+#[derive(Debug, Default, Clone, Copy)]
+struct WatchCodec;
+
+/// [`WatchCodec`]'s decoder.
+#[derive(Debug, Default, Clone, Copy)]
+struct WatchFrameDecoder;
+
+impl tonic::codec::Decoder for WatchFrameDecoder {
+    type Item = WatchFrame;
+    type Error = tonic::Status;
+
+    fn decode(
+        &mut self,
+        src: &mut tonic::codec::DecodeBuf<'_>,
+    ) -> Result<Option<WatchFrame>, tonic::Status> {
+        use prost::bytes::Buf;
+        let body = src.copy_to_bytes(src.remaining());
+        WatchFrame::parse(&body)
+            .map(Some)
+            .map_err(|e| tonic::Status::internal(format!("WatchSessionsResponse: {e}")))
+    }
+}
+
+impl tonic::codec::Codec for WatchCodec {
+    type Encode = pb::WatchSessionsRequest;
+    type Decode = WatchFrame;
+    type Encoder = tonic_prost::ProstEncoder<pb::WatchSessionsRequest>;
+    type Decoder = WatchFrameDecoder;
+
+    fn encoder(&mut self) -> Self::Encoder {
+        tonic_prost::ProstCodec::<pb::WatchSessionsRequest, pb::WatchSessionsResponse>::default()
+            .encoder()
+    }
+
+    fn decoder(&mut self) -> Self::Decoder {
+        WatchFrameDecoder
+    }
+}
+
 /// One fleet watcher: WatchSessions at `rate_hz` until `end`.
 async fn watcher(channel: AuthChannel, rate_hz: f64, end: Instant) -> WatchResult {
-    use pb::watch_sessions_response::Message as W;
     let mut out = WatchResult::default();
-    let mut f = pb::fleet_service_client::FleetServiceClient::new(channel);
-    let mut stream = match f
-        .watch_sessions(pb::WatchSessionsRequest {
-            rate_hz: Some(rate_hz),
-        })
+    let mut grpc = tonic::client::Grpc::new(channel);
+    let opened = async {
+        grpc.ready()
+            .await
+            .map_err(|e| tonic::Status::unavailable(e.to_string()))?;
+        grpc.server_streaming(
+            tonic::Request::new(pb::WatchSessionsRequest {
+                rate_hz: Some(rate_hz),
+            }),
+            http::uri::PathAndQuery::from_static("/fwav.v1.FleetService/WatchSessions"),
+            WatchCodec,
+        )
         .await
-    {
+    };
+    let mut stream = match opened.await {
         Ok(s) => s.into_inner(),
         Err(s) => {
             out.error = Some(code_name(&s));
@@ -204,18 +317,19 @@ async fn watcher(channel: AuthChannel, rate_hz: f64, end: Instant) -> WatchResul
         tokio::select! {
             () = tokio::time::sleep_until(end) => break,
             m = stream.next() => match m {
-                Some(Ok(pb::WatchSessionsResponse { message: Some(m) })) => match m {
-                    W::Snapshot(s) => {
+                Some(Ok(frame)) => match frame.kind {
+                    1 => {
                         out.snapshots += 1;
-                        out.records += s.sessions.len() as u64;
+                        out.records += frame.records;
                     }
-                    W::Event(_) => out.events += 1,
-                    W::Missed(m) => {
+                    2 => out.events += 1,
+                    3 => {
+                        let m = frame.missed.unwrap_or_default();
                         out.missed_snapshots += m.snapshots;
                         out.missed_events += m.events;
                     }
+                    _ => {}
                 },
-                Some(Ok(_)) => {}
                 Some(Err(s)) => {
                     out.error = Some(code_name(&s));
                     break;
@@ -654,4 +768,57 @@ async fn session(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prost::Message;
+
+    #[test]
+    fn a_watch_frame_counts_what_a_full_decode_finds() {
+        let record = |id: &str| pb::SessionRecord {
+            session_id: id.into(),
+            session_label: "a label".into(),
+            position_m: Some(pb::Vector3 {
+                x: 1.0,
+                y: -2.0,
+                z: 0.5,
+            }),
+            heading_rad: Some(0.3),
+            commands_sent: 300,
+            ..Default::default()
+        };
+        let snap = pb::WatchSessionsResponse {
+            message: Some(pb::watch_sessions_response::Message::Snapshot(
+                pb::ListSessionsResponse {
+                    sessions: vec![record("s1"), record("s2"), record("s3")],
+                    server_unix_time_s: 1.7e9,
+                },
+            )),
+        };
+        let f = WatchFrame::parse(&snap.encode_to_vec()).unwrap();
+        assert_eq!((f.kind, f.records), (1, 3));
+        let missed = pb::WatchSessionsResponse {
+            message: Some(pb::watch_sessions_response::Message::Missed(
+                pb::MissedUpdates {
+                    events: 7,
+                    snapshots: 2,
+                },
+            )),
+        };
+        let f = WatchFrame::parse(&missed.encode_to_vec()).unwrap();
+        assert_eq!(f.kind, 3);
+        assert_eq!(f.missed.unwrap().events, 7);
+        let event = pb::WatchSessionsResponse {
+            message: Some(pb::watch_sessions_response::Message::Event(
+                pb::FleetEvent {
+                    session_id: "s1".into(),
+                    ..Default::default()
+                },
+            )),
+        };
+        assert_eq!(WatchFrame::parse(&event.encode_to_vec()).unwrap().kind, 2);
+        assert!(WatchFrame::parse(&[0x0a, 0x05, 0x01]).is_err(), "truncated");
+    }
 }
