@@ -55,6 +55,7 @@ use serde::Serialize;
 use tonic::{Code, Request};
 
 use super::auth::{Tokens, authorize};
+use super::telemetry::code_name;
 use crate::api::fleet::FleetApi;
 use crate::api::pb;
 use crate::api::pb::fleet_service_server::FleetService;
@@ -321,29 +322,6 @@ pub fn http_status(code: Code) -> StatusCode {
     }
 }
 
-/// The gRPC code's name as in `google.rpc.Code` (`NOT_FOUND`).
-fn code_name(code: Code) -> &'static str {
-    match code {
-        Code::Ok => "OK",
-        Code::Cancelled => "CANCELLED",
-        Code::Unknown => "UNKNOWN",
-        Code::InvalidArgument => "INVALID_ARGUMENT",
-        Code::DeadlineExceeded => "DEADLINE_EXCEEDED",
-        Code::NotFound => "NOT_FOUND",
-        Code::AlreadyExists => "ALREADY_EXISTS",
-        Code::PermissionDenied => "PERMISSION_DENIED",
-        Code::ResourceExhausted => "RESOURCE_EXHAUSTED",
-        Code::FailedPrecondition => "FAILED_PRECONDITION",
-        Code::Aborted => "ABORTED",
-        Code::OutOfRange => "OUT_OF_RANGE",
-        Code::Unimplemented => "UNIMPLEMENTED",
-        Code::Internal => "INTERNAL",
-        Code::Unavailable => "UNAVAILABLE",
-        Code::DataLoss => "DATA_LOSS",
-        Code::Unauthenticated => "UNAUTHENTICATED",
-    }
-}
-
 /// The JSON error body: the gRPC code's name, its message, and the
 /// `google.rpc.ErrorInfo` reason and metadata when the status has them
 /// (e.g. `SCOPE_MISSING` with `scope: operator`).
@@ -391,41 +369,37 @@ fn json_response<T: Serialize>(code: StatusCode, value: &T) -> Response {
     }
 }
 
-async fn index() -> Response {
-    (
+/// An embedded file with its content type (and the page's CSP when
+/// `csp`), revalidated on every load.
+fn asset(content_type: &'static str, body: &'static str, csp: bool) -> Response {
+    let mut r = (
         [
-            (header::CONTENT_TYPE, "text/html; charset=utf-8"),
-            (header::CONTENT_SECURITY_POLICY, PAGE_CSP),
+            (header::CONTENT_TYPE, content_type),
             (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
             (header::CACHE_CONTROL, "no-cache"),
         ],
-        INDEX_HTML,
+        body,
     )
-        .into_response()
+        .into_response();
+    if csp {
+        r.headers_mut().insert(
+            header::CONTENT_SECURITY_POLICY,
+            header::HeaderValue::from_static(PAGE_CSP),
+        );
+    }
+    r
+}
+
+async fn index() -> Response {
+    asset("text/html; charset=utf-8", INDEX_HTML, true)
 }
 
 async fn script() -> Response {
-    (
-        [
-            (header::CONTENT_TYPE, "text/javascript; charset=utf-8"),
-            (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
-            (header::CACHE_CONTROL, "no-cache"),
-        ],
-        FLEET_JS,
-    )
-        .into_response()
+    asset("text/javascript; charset=utf-8", FLEET_JS, false)
 }
 
 async fn style() -> Response {
-    (
-        [
-            (header::CONTENT_TYPE, "text/css; charset=utf-8"),
-            (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
-            (header::CACHE_CONTROL, "no-cache"),
-        ],
-        FLEET_CSS,
-    )
-        .into_response()
+    asset("text/css; charset=utf-8", FLEET_CSS, false)
 }
 
 #[cfg(test)]

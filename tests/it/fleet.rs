@@ -538,16 +538,9 @@ pub(crate) fn with_token<T>(message: T, secret: &str) -> tonic::Request<T> {
     r
 }
 
-#[tokio::test]
-async fn commanding_and_listing_need_the_operator_scope() {
-    let t = util::spawn_server_with(ServerConfig {
-        security: SecurityConfig {
-            tokens: Some(Arc::new(Tokens::from_toml(TOKENS, "tokens.toml").unwrap())),
-            ..SecurityConfig::default()
-        },
-        ..ServerConfig::default()
-    })
-    .await;
+/// A session "station-1" opened with the station's token (of [`TOKENS`])
+/// that has answered one state.
+pub(crate) async fn station_session(t: &util::TestServer) -> (ControlStream, String) {
     let mut c = t.control().await;
     let (tx, rx) = tokio::sync::mpsc::channel(16);
     tx.send(pb::TrackControlRequest {
@@ -567,6 +560,20 @@ async fn commanding_and_listing_need_the_operator_scope() {
     let id = s.accepted().await.session_id;
     s.send(state(1, 0.02)).await;
     s.command().await;
+    (s, id)
+}
+
+#[tokio::test]
+async fn commanding_and_listing_need_the_operator_scope() {
+    let t = util::spawn_server_with(ServerConfig {
+        security: SecurityConfig {
+            tokens: Some(Arc::new(Tokens::from_toml(TOKENS, "tokens.toml").unwrap())),
+            ..SecurityConfig::default()
+        },
+        ..ServerConfig::default()
+    })
+    .await;
+    let (mut s, id) = station_session(&t).await;
 
     let mut f = fleet(&t).await;
     for secret in ["planner-secret-0123456789", "station-secret-0123456789"] {

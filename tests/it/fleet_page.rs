@@ -5,7 +5,7 @@
 //! and the operator scope. (The page itself is driven in headless Chromium
 //! by `tests/browser/`, run by `.ci/run`.)
 
-use crate::fleet::{TOKENS, fleet, list, session, state, with_token};
+use crate::fleet::{TOKENS, fleet, list, session, state, station_session};
 use crate::util;
 
 use std::net::SocketAddr;
@@ -226,28 +226,7 @@ async fn a_command_from_the_page_reaches_the_owning_stream() {
 #[tokio::test]
 async fn the_bridge_needs_the_operator_scope_the_page_does_not() {
     let (t, admin) = spawn(Some(TOKENS)).await;
-    let mut c = t.control().await;
-    let (tx, rx) = tokio::sync::mpsc::channel(16);
-    tx.send(pb::TrackControlRequest {
-        message: Some(In::Start(pb::SessionStart {
-            session_label: "station-1".into(),
-            ..util::line_session_start(10.0)
-        })),
-    })
-    .await
-    .unwrap();
-    let answers = c
-        .track_control(with_token(
-            tokio_stream::wrappers::ReceiverStream::new(rx),
-            "station-secret-0123456789",
-        ))
-        .await
-        .unwrap()
-        .into_inner();
-    let mut s = util::ControlStream::from_parts(tx, answers);
-    let id = s.accepted().await.session_id;
-    s.send(state(1, 0.02)).await;
-    s.command().await;
+    let (mut s, id) = station_session(&t).await;
 
     assert_eq!(util::http(admin, "GET", "/", &[], "").await.status, 200);
     let cmd_path = format!("/api/sessions/{id}/command");
