@@ -14,6 +14,9 @@
 //!
 //! Time is the monotonic clock ([`std::time::Instant`]); no unit conversions.
 //!
+//! For measurements, [`GapProbe`] records the longest stretch between two
+//! checks on one thread (the bound on how late work can stop).
+//!
 //! ```
 //! use std::time::{Duration, Instant};
 //! use fwav::budget::{Budget, Interrupted};
@@ -180,6 +183,7 @@ impl Budget {
     /// ancestor and, with a deadline, one clock read: call it per
     /// iteration of an outer loop, not per flop.
     pub fn check(&self) -> Result<(), Interrupted> {
+        probe_tick();
         if self.is_cancelled() {
             return Err(Interrupted::Cancelled);
         }
@@ -195,6 +199,90 @@ fn earlier(a: Option<Instant>, b: Option<Instant>) -> Option<Instant> {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, None) => a,
         (None, b) => b,
+    }
+}
+
+/// What a [`GapProbe`] has recorded on its thread.
+#[derive(Clone, Copy)]
+struct ProbeState {
+    clock: fn() -> Duration,
+    last: Duration,
+    longest: Duration,
+}
+
+thread_local! {
+    static PROBE: std::cell::Cell<Option<ProbeState>> = const { std::cell::Cell::new(None) };
+}
+
+/// Called by every [`Budget::check`]: one thread-local read when no probe
+/// is running.
+fn probe_tick() {
+    let _ = PROBE.try_with(|p| {
+        if let Some(mut s) = p.get() {
+            let now = (s.clock)();
+            s.longest = s.longest.max(now.saturating_sub(s.last));
+            s.last = now;
+            p.set(Some(s));
+        }
+    });
+}
+
+/// A measurement aid: while it lives, every [`Budget::check`] on the
+/// thread that started it records the time since the previous check (or
+/// since the start), by a clock the caller gives; [`GapProbe::longest`] is
+/// the longest such stretch, so an upper bound on how long after a
+/// cancellation the work on this thread could have gone on (plus the
+/// stretch after the last check). With a thread CPU-time clock the figure
+/// leaves out time the scheduler gave to other processes.
+/// `tests/it/bounded_work.rs` (`stop_latency`) uses it.
+///
+/// ```
+/// use std::time::{Duration, Instant};
+/// use fwav::budget::{Budget, GapProbe};
+///
+/// fn wall() -> Duration {
+///     static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+///     T0.get_or_init(Instant::now).elapsed()
+/// }
+/// let probe = GapProbe::start(wall);
+/// let b = Budget::unlimited();
+/// b.check().unwrap();
+/// std::thread::sleep(Duration::from_millis(20));
+/// b.check().unwrap();
+/// assert!(probe.longest() >= Duration::from_millis(20));
+/// ```
+#[derive(Debug)]
+pub struct GapProbe {
+    // Bound to the thread that started it (the state is thread-local).
+    _thread: std::marker::PhantomData<*const ()>,
+}
+
+impl GapProbe {
+    /// Starts recording on this thread (replacing a running probe's
+    /// record); `clock` is read at the start and at every check.
+    pub fn start(clock: fn() -> Duration) -> Self {
+        PROBE.with(|p| {
+            p.set(Some(ProbeState {
+                clock,
+                last: clock(),
+                longest: Duration::ZERO,
+            }))
+        });
+        Self {
+            _thread: std::marker::PhantomData,
+        }
+    }
+
+    /// The longest stretch between two checks so far (zero before the
+    /// first check).
+    pub fn longest(&self) -> Duration {
+        PROBE.with(|p| p.get().map_or(Duration::ZERO, |s| s.longest))
+    }
+}
+
+impl Drop for GapProbe {
+    fn drop(&mut self) {
+        let _ = PROBE.try_with(|p| p.set(None));
     }
 }
 
@@ -248,5 +336,49 @@ mod tests {
         let (b2, c2) = Budget::new(None);
         c2.on_drop().disarm();
         assert_eq!(b2.check(), Ok(()));
+    }
+
+    thread_local! {
+        static FAKE: std::cell::Cell<Duration> = const { std::cell::Cell::new(Duration::ZERO) };
+    }
+    fn fake() -> Duration {
+        FAKE.with(|f| f.get())
+    }
+    fn advance(ms: u64) {
+        FAKE.with(|f| f.set(f.get() + Duration::from_millis(ms)));
+    }
+
+    #[test]
+    fn the_probe_keeps_the_longest_stretch_between_checks_on_its_thread() {
+        let b = Budget::unlimited();
+        b.check().unwrap(); // no probe yet: nothing recorded
+        let probe = GapProbe::start(fake);
+        assert_eq!(probe.longest(), Duration::ZERO);
+        advance(5);
+        b.check().unwrap(); // 5 since the start
+        advance(30);
+        b.check().unwrap(); // 30
+        advance(10);
+        b.check().unwrap(); // 10
+        assert_eq!(probe.longest(), Duration::from_millis(30));
+        // another thread's checks are not this probe's
+        std::thread::spawn(|| {
+            std::thread::sleep(Duration::from_millis(50));
+            Budget::unlimited().check().unwrap();
+        })
+        .join()
+        .unwrap();
+        assert_eq!(probe.longest(), Duration::from_millis(30));
+        drop(probe);
+        advance(100);
+        b.check().unwrap();
+        let again = GapProbe::start(fake);
+        advance(1);
+        b.check().unwrap();
+        assert_eq!(
+            again.longest(),
+            Duration::from_millis(1),
+            "a new probe starts afresh"
+        );
     }
 }

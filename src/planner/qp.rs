@@ -1460,8 +1460,12 @@ fn solve_round(
             ));
         };
         if let Some(b) = spec.budget {
-            // checked at every interior-point iteration (cancellation; the
-            // deadline is also its `time_limit`)
+            // The set-up above (ordering and symbolic factorisation of the
+            // KKT matrix) is one uninterruptible stretch and the first
+            // factorisation and iteration another: check in between.
+            b.check().map_err(QpResult::Interrupted)?;
+            // Then checked at every interior-point iteration (cancellation;
+            // the deadline is also its `time_limit`).
             let b = b.clone();
             s.set_termination_callback(move |_| b.check().is_err());
         }
