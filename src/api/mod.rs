@@ -254,17 +254,19 @@ impl ServerLimits {
     }
 }
 
-/// Default of [`ServerLimits::max_plan_constraint_units`], set from the
-/// measurements in BENCHMARKS.md ("Bounded work"): the heaviest case found,
-/// a random walk with horizontal, vertical and heading-rate limits, grows
-/// to about 0.65 MiB per segment within the 30 s call timeout (333 segments:
-/// 218 MiB), so two such requests at the limit (266 segments, 798 units; the
-/// deploy files give 2 CPUs, hence 2 work slots) stay well inside 512 MiB.
-/// Not set by stop latency: a cancelled plan at this size stops within
-/// 57-198 ms in a release build (one clarabel iteration or set-up on the
-/// large QP is not interruptible), and at 600 units within 25-82 ms, so no
-/// nearby value meets the 50 ms target reliably (see BENCHMARKS.md).
-pub const DEFAULT_MAX_PLAN_CONSTRAINT_UNITS: usize = 800;
+/// Default of [`ServerLimits::max_plan_constraint_units`], set by stop
+/// latency (BENCHMARKS.md, "Bounded work"): a cancelled or expired plan
+/// must stop within 50 ms, and the longest stretch between two budget
+/// checks is one clarabel set-up or interior-point iteration on the
+/// largest QP, which grows with the units. On the heaviest case found (a
+/// random walk with horizontal, vertical and heading-rate limits) the
+/// longest stretch measured 32 ms of CPU time at 300 units, 44 ms at 402
+/// and 133 ms at 798 (release build, [`crate::budget::GapProbe`]). At 300
+/// units (100 segments with all three limits) such a plan peaks at about
+/// 67 MiB, so memory (512 MiB in the deploy files, 2 work slots) is not
+/// what binds. A server that can accept longer stops raises it with
+/// `fwav serve --max-plan-constraint-units`.
+pub const DEFAULT_MAX_PLAN_CONSTRAINT_UNITS: usize = 300;
 
 impl Default for ServerLimits {
     fn default() -> Self {

@@ -28,6 +28,14 @@ pub struct ServeArgs {
     /// Most concurrent TrackControl sessions.
     #[arg(long, env = "FWAV_MAX_SESSIONS", default_value_t = 64)]
     pub max_sessions: usize,
+    /// Largest planning request, in constraint units (segments x
+    /// (obstacles + limits set)); published in GetServerInfo. Larger
+    /// values allow bigger constrained plans at the price of a longer stop
+    /// when one is cancelled or expires (about 0.2 ms per unit beyond a few
+    /// hundred; BENCHMARKS.md, "Bounded work") and more memory (about
+    /// 0.2 MiB per unit).
+    #[arg(long, env = "FWAV_MAX_PLAN_CONSTRAINT_UNITS", default_value_t = crate::api::DEFAULT_MAX_PLAN_CONSTRAINT_UNITS)]
+    pub max_plan_constraint_units: usize,
     /// Seconds a TrackControl stream may take to send its SessionStart
     /// (then DEADLINE_EXCEEDED); only a valid SessionStart takes a slot.
     #[arg(long, env = "FWAV_SESSION_START_TIMEOUT_S", default_value_t = 2.0)]
@@ -161,6 +169,12 @@ impl ServeArgs {
             ..ServerConfig::default()
         };
         config.limits.max_control_sessions = self.max_sessions;
+        if self.max_plan_constraint_units == 0 {
+            return Err(CliError::Other(
+                "--max-plan-constraint-units must be at least 1".into(),
+            ));
+        }
+        config.limits.max_plan_constraint_units = self.max_plan_constraint_units;
         let s = &mut config.streams;
         s.session_start_timeout = secs("session-start-timeout-s", self.session_start_timeout_s)?;
         s.max_sessions_per_caller = self.max_sessions_per_caller;
@@ -290,5 +304,29 @@ mod tests {
         let err = parse_admin_listen("localhost").unwrap_err();
         assert!(err.contains("\"localhost\""), "{err}");
         assert!(Cli::try_parse_from(["fwav", "serve", "--admin-listen", "nope"]).is_err());
+    }
+
+    #[test]
+    fn max_plan_constraint_units_defaults_to_the_published_limit_and_is_settable() {
+        // (FWAV_MAX_PLAN_CONSTRAINT_UNITS unset in the test environment.)
+        let default = serve(&[]).config().unwrap();
+        assert_eq!(
+            default.limits.max_plan_constraint_units,
+            crate::api::DEFAULT_MAX_PLAN_CONSTRAINT_UNITS
+        );
+        let raised = serve(&["--max-plan-constraint-units", "1200"])
+            .config()
+            .unwrap();
+        assert_eq!(raised.limits.max_plan_constraint_units, 1200);
+        let zero = serve(&["--max-plan-constraint-units", "0"])
+            .config()
+            .unwrap_err();
+        assert!(
+            zero.to_string().contains("--max-plan-constraint-units"),
+            "{zero}"
+        );
+        assert!(
+            Cli::try_parse_from(["fwav", "serve", "--max-plan-constraint-units", "-1"]).is_err()
+        );
     }
 }

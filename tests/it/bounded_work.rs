@@ -18,7 +18,7 @@ use fwav::api::convert::planning::{request_from_pb, response_to_pb, v3};
 use fwav::api::planning::check_limits;
 use fwav::api::work::WorkLimits;
 use fwav::api::{ServerLimits, pb};
-use fwav::budget::{Budget, Interrupted};
+use fwav::budget::{Budget, GapProbe, Interrupted};
 use fwav::planner::{self, PlanError};
 use fwav::server::ServerConfig;
 use tonic::Code;
@@ -65,7 +65,7 @@ fn example(name: &str) -> pb::PlanTrajectoryRequest {
 async fn a_100_ms_grpc_timeout_ends_with_deadline_exceeded_promptly() {
     let t = util::spawn_server_with(config(1, 1)).await;
     let mut c = t.planning().await;
-    let slow = util::random_walk(200, true);
+    let slow = util::slow_plan();
     // warm the connection (the first call's set-up is not the server's work)
     c.plan_trajectory(quick_plan()).await.unwrap();
     let mut worst = Duration::ZERO;
@@ -108,10 +108,7 @@ async fn the_server_call_timeout_bounds_calls_without_grpc_timeout() {
     let mut c = t.planning().await;
     c.plan_trajectory(quick_plan()).await.unwrap();
     let t0 = Instant::now();
-    let e = c
-        .plan_trajectory(util::random_walk(200, true))
-        .await
-        .unwrap_err();
+    let e = c.plan_trajectory(util::slow_plan()).await.unwrap_err();
     let el = t0.elapsed();
     println!("call timeout 200 ms: answered after {el:?}");
     assert_eq!(e.code(), Code::DeadlineExceeded, "{e:?}");
@@ -122,10 +119,7 @@ async fn the_server_call_timeout_bounds_calls_without_grpc_timeout() {
     // a client's longer grpc-timeout does not extend it
     let t0 = Instant::now();
     let e = c
-        .plan_trajectory(with_timeout(
-            util::random_walk(200, true),
-            Duration::from_secs(10),
-        ))
+        .plan_trajectory(with_timeout(util::slow_plan(), Duration::from_secs(10)))
         .await
         .unwrap_err();
     assert_eq!(e.code(), Code::DeadlineExceeded);
@@ -144,11 +138,7 @@ async fn a_dropped_call_frees_its_slot() {
     let mut c = t.planning().await;
     c.plan_trajectory(quick_plan()).await.unwrap();
     let mut slow_client = c.clone();
-    let slow = tokio::spawn(async move {
-        slow_client
-            .plan_trajectory(util::random_walk(200, true))
-            .await
-    });
+    let slow = tokio::spawn(async move { slow_client.plan_trajectory(util::slow_plan()).await });
     tokio::time::sleep(Duration::from_millis(300)).await;
     let busy = c.plan_trajectory(quick_plan()).await.unwrap_err();
     assert_eq!(busy.code(), Code::ResourceExhausted, "{busy:?}");
@@ -185,11 +175,8 @@ async fn calls_beyond_the_slots_and_the_queue_are_shed_at_once() {
     c.plan_trajectory(quick_plan()).await.unwrap();
     let spawn_slow = |mut c: pb::planning_service_client::PlanningServiceClient<_>| {
         tokio::spawn(async move {
-            c.plan_trajectory(with_timeout(
-                util::random_walk(200, true),
-                Duration::from_secs(20),
-            ))
-            .await
+            c.plan_trajectory(with_timeout(util::slow_plan(), Duration::from_secs(20)))
+                .await
         })
     };
     let working = spawn_slow(c.clone());
@@ -234,11 +221,8 @@ async fn a_queued_call_gives_up_at_its_deadline() {
     c.plan_trajectory(quick_plan()).await.unwrap();
     let mut sc = c.clone();
     let working = tokio::spawn(async move {
-        sc.plan_trajectory(with_timeout(
-            util::random_walk(200, true),
-            Duration::from_secs(20),
-        ))
-        .await
+        sc.plan_trajectory(with_timeout(util::slow_plan(), Duration::from_secs(20)))
+            .await
     });
     tokio::time::sleep(Duration::from_millis(200)).await;
     let t0 = Instant::now();
@@ -532,8 +516,14 @@ fn a_cancelled_budget_interrupts_the_planner_mid_loop() {
 /// Stop latency (how long after a cancellation the work returns), sampled
 /// at `FWAV_STOP_TRIALS` (default 8) cancellation times spread over the
 /// first `FWAV_STOP_SPAN_MS` (default 3000) ms of each of the worst inputs:
-/// an estimate of the longest gap between budget checks. For measurements
-/// (BENCHMARKS.md, "Bounded work"):
+/// an estimate of the longest gap between budget checks. Reported as wall
+/// time and as the CPU time the working thread used after the cancel (the
+/// same on a quiet machine; the second is free of time the scheduler gave
+/// to other processes), with the longest stretch of CPU time between two
+/// budget checks over each run ([`GapProbe`]: what the sampled figures
+/// estimate from below). `FWAV_STOP_ONLY` keeps the cases whose name
+/// contains it; `FWAV_STOP_WAYPOINTS=50,100` adds heading-limited walks of
+/// those sizes. For measurements (BENCHMARKS.md, "Bounded work"):
 /// `cargo test --release --test it bounded_work::stop_latency -- --ignored --nocapture`
 #[test]
 #[ignore = "measurement; run with --release"]
@@ -589,56 +579,123 @@ fn stop_latency() {
             }
         })
     };
-    let cases: Vec<(&str, Work)> = vec![
+    // a random walk with all three limits has 3 units per segment (n + 1
+    // segments for n waypoints): the largest one the default limits allow
+    let units = |n: usize| 3 * (n + 1);
+    let largest = fwav::api::DEFAULT_MAX_PLAN_CONSTRAINT_UNITS / 3 - 1;
+    assert!(check_limits(&util::random_walk(largest, true), &ServerLimits::default()).is_ok());
+    assert!(
+        check_limits(
+            &util::random_walk(largest + 1, true),
+            &ServerLimits::default()
+        )
+        .is_err()
+    );
+    let walk = |n: usize, note: &str| -> (String, Work) {
         (
-            "plan: 2000-waypoint random walk, vh + vv",
+            format!(
+                "plan: {n}-waypoint random walk, vh + vv + heading ({} units{note})",
+                units(n)
+            ),
+            plan(n, true),
+        )
+    };
+    let mut cases: Vec<(String, Work)> = vec![
+        (
+            "plan: 2000-waypoint random walk, vh + vv".into(),
             plan(2000, false),
         ),
+        walk(largest, ", the largest allowed"),
+        walk(2 * largest, ", refused by the default limits"),
+        walk(265, ", refused by the default limits"),
         (
-            "plan: 265-waypoint random walk, vh + vv + heading (the largest allowed: 798 units)",
-            plan(265, true),
-        ),
-        (
-            "plan: 500-waypoint random walk, vh + vv + heading",
-            plan(500, true),
-        ),
-        (
-            "plan: 200-waypoint random walk, vh + vv + heading",
-            plan(200, true),
-        ),
-        (
-            "flatness: 10^4 segments x 16 coefficients, 10^5 samples",
+            "flatness: 10^4 segments x 16 coefficients, 10^5 samples".into(),
             flat,
         ),
     ];
+    // more walks by size, for the table in BENCHMARKS.md
+    if let Ok(ns) = std::env::var("FWAV_STOP_WAYPOINTS") {
+        for n in ns.split(',').filter_map(|v| v.trim().parse::<usize>().ok()) {
+            cases.push(walk(n, ""));
+        }
+    }
+    let only = std::env::var("FWAV_STOP_ONLY").unwrap_or_default();
     let mut r = util::rng(7);
-    for (name, work) in &cases {
+    for (name, work) in cases.iter().filter(|(n, _)| n.contains(only.as_str())) {
         let mut worst = Duration::ZERO;
+        let mut worst_cpu = Duration::ZERO;
+        let mut longest = Duration::ZERO;
         let mut finished = 0;
         for _ in 0..trials {
             let delay = Duration::from_micros((r() * span as f64 * 1000.0) as u64);
             let (budget, canceller) = Budget::new(None);
+            let worker = ThreadCpuClock::current();
+            let probe = GapProbe::start(this_thread_cpu);
             let stopper = std::thread::spawn(move || {
                 std::thread::sleep(delay);
+                let cpu = worker.now();
                 canceller.cancel();
-                Instant::now()
+                (Instant::now(), cpu)
             });
             let out = work(&budget);
             let returned = Instant::now();
-            let cancelled = stopper.join().unwrap();
+            let returned_cpu = ThreadCpuClock::current().now();
+            longest = longest.max(probe.longest());
+            drop(probe);
+            let (cancelled, cancelled_cpu) = stopper.join().unwrap();
             match out {
                 Ok(()) => finished += 1,
                 Err(i) => {
                     assert_eq!(i, Interrupted::Cancelled);
                     worst = worst.max(returned.saturating_duration_since(cancelled));
+                    worst_cpu = worst_cpu.max(returned_cpu.saturating_sub(cancelled_cpu));
                 }
             }
         }
         println!(
-            "{name}: worst stop latency {worst:?} over {} interrupted trials ({finished} finished first)",
+            "{name}: worst stop latency {worst:?} (the work's own CPU time {worst_cpu:?}) over {} interrupted trials ({finished} finished first); longest stretch between budget checks {longest:?} of CPU time",
             trials - finished
         );
     }
+}
+
+/// The CPU-time clock of one thread (`pthread_getcpuclockid`): readable
+/// from another thread, so a stop latency can be measured in the time the
+/// worker itself ran, apart from the time the scheduler gave to others.
+#[derive(Clone, Copy)]
+struct ThreadCpuClock(libc::clockid_t);
+
+// SAFETY: a clock id is a plain integer; reading it from another thread
+// is what `pthread_getcpuclockid` is for (valid while the thread lives,
+// and the worker outlives every read here).
+unsafe impl Send for ThreadCpuClock {}
+
+impl ThreadCpuClock {
+    /// The calling thread's clock.
+    fn current() -> Self {
+        let mut id: libc::clockid_t = 0;
+        // SAFETY: `pthread_self` is always valid; `id` is a valid out pointer.
+        let rc = unsafe { libc::pthread_getcpuclockid(libc::pthread_self(), &mut id) };
+        assert_eq!(rc, 0, "pthread_getcpuclockid");
+        Self(id)
+    }
+
+    /// CPU time the thread has used.
+    fn now(self) -> Duration {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid out pointer; the clock id came from a live thread.
+        let rc = unsafe { libc::clock_gettime(self.0, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime");
+        Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+    }
+}
+
+/// This thread's CPU time (the clock of the [`GapProbe`]s here).
+fn this_thread_cpu() -> Duration {
+    ThreadCpuClock::current().now()
 }
 
 /// `VmHWM` (peak resident set) of this process, KiB.

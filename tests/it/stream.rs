@@ -515,8 +515,7 @@ async fn fwav_serve_exits_within_grace_plus_one_second_after_sigterm() {
     // A long request within the published limits: the random walk
     // of 200 waypoints with speed and heading limits (seconds of planning).
     let mut plan = pb::planning_service_client::PlanningServiceClient::new(channel.clone());
-    let long =
-        tokio::spawn(async move { plan.plan_trajectory(util::random_walk(200, true)).await });
+    let long = tokio::spawn(async move { plan.plan_trajectory(util::slow_plan()).await });
     tokio::time::sleep(Duration::from_millis(1500)).await;
     assert!(!long.is_finished(), "the long request should still run");
     let t0 = Instant::now();
