@@ -340,19 +340,32 @@ fn refused(reason: &'static str) {
     ::metrics::counter!("fwav_control_sessions_refused_total", "reason" => reason).increment(1);
 }
 
-/// Records a command sent (by mode, and failsafes by cause: the
-/// `reason` label is [`FailsafeCause::label`]).
-fn count_command(c: &SessionCommand) {
-    let mode = match c.mode {
-        CommandMode::Stabilising => "STABILISING",
-        CommandMode::Tracking => "TRACKING",
-        CommandMode::Holding => "HOLDING",
-        CommandMode::Failsafe => "FAILSAFE",
-    };
-    ::metrics::counter!("fwav_control_commands_total", "mode" => mode).increment(1);
-    if c.mode == CommandMode::Failsafe {
-        let cause = c.failsafe_cause.map_or("other", FailsafeCause::label);
-        ::metrics::counter!("fwav_control_failsafes_total", "reason" => cause).increment(1);
+/// The commands-by-mode counters of one session, looked up once (a
+/// labelled `counter!` looks its key up in the registry at every call).
+#[derive(Debug)]
+struct CommandCounters([::metrics::Counter; 4]);
+
+impl CommandCounters {
+    fn new() -> Self {
+        let c =
+            |mode: &'static str| ::metrics::counter!("fwav_control_commands_total", "mode" => mode);
+        Self([c("STABILISING"), c("TRACKING"), c("HOLDING"), c("FAILSAFE")])
+    }
+
+    /// Records a command sent (by mode, and failsafes by cause: the
+    /// `reason` label is [`FailsafeCause::label`]).
+    fn count(&self, c: &SessionCommand) {
+        let i = match c.mode {
+            CommandMode::Stabilising => 0,
+            CommandMode::Tracking => 1,
+            CommandMode::Holding => 2,
+            CommandMode::Failsafe => 3,
+        };
+        self.0[i].increment(1);
+        if c.mode == CommandMode::Failsafe {
+            let cause = c.failsafe_cause.map_or("other", FailsafeCause::label);
+            ::metrics::counter!("fwav_control_failsafes_total", "reason" => cause).increment(1);
+        }
     }
 }
 
@@ -419,6 +432,8 @@ struct Outbound {
     operator: Option<OperatorCommand>,
     /// The operator's abort, once taken (its failsafe and end name it).
     operator_abort: Option<OperatorCommand>,
+    /// This session's command counters.
+    counters: CommandCounters,
 }
 
 /// The words of an operator's abort in place of the client's.
@@ -442,7 +457,7 @@ impl Outbound {
     /// arrival, or when the watchdog or the drain fired); `false` when the
     /// client is gone.
     async fn command(&mut self, c: &SessionCommand, received: Instant) -> bool {
-        count_command(c);
+        self.counters.count(c);
         let rewritten;
         let c = match &self.operator_abort {
             Some(op) if c.failsafe_cause == Some(FailsafeCause::ClientAbort) => {
@@ -666,13 +681,30 @@ async fn run_session(
         fleet,
         operator: None,
         operator_abort: None,
+        counters: CommandCounters::new(),
     };
     let mut last_arrival = out.accepted_at;
+    // One watchdog timer and one shutdown waiter for the whole session
+    // (re-armed, not re-made, per message: making them took a lock on the
+    // runtime's timer and one on the shutdown notifier's waiter list, shared
+    // by every session, at each state).
+    let watchdog_timer = tokio::time::sleep_until(last_arrival + watchdog);
+    tokio::pin!(watchdog_timer);
+    let shutdown = ctx.shutdown.wait();
+    tokio::pin!(shutdown);
     loop {
-        let deadline = last_arrival + watchdog;
+        watchdog_timer.as_mut().reset(last_arrival + watchdog);
         let next = tokio::select! {
-            r = tokio::time::timeout_at(deadline, inbound.message()) => r,
-            _ = ctx.shutdown.wait() => {
+            // A message that is there wins over the watchdog firing at the
+            // same instant.
+            r = async {
+                tokio::select! {
+                    biased;
+                    r = inbound.message() => Ok(r),
+                    () = watchdog_timer.as_mut() => Err(()),
+                }
+            } => r,
+            () = shutdown.as_mut() => {
                 let fired = Instant::now();
                 let gap = fired.saturating_duration_since(last_arrival).as_secs_f64();
                 let (cmd, end) = session.drain(ctx.streams.drain_mode, gap);
