@@ -2,18 +2,24 @@
 //! handlers, [`FleetApi`]; conversions in [`super::convert::fleet`]).
 //!
 //! - `ListSessions`: the registry's records now.
-//! - `WatchSessions`: one task per watcher. It sends a snapshot at once and
-//!   then every period (`rate_hz`, 1-20 Hz, default 5), and each event as
-//!   the registry publishes it, into a bounded queue of
-//!   [`WATCH_QUEUE_CAPACITY`] messages that the transport drains. It never
-//!   waits on that queue: a message that does not fit is dropped and
-//!   counted, and the next one that fits is preceded by a `MissedUpdates`
-//!   with the counts (events the registry's broadcast overwrote before the
-//!   task read them are counted too). Snapshot ticks missed while the task
-//!   was not scheduled are skipped, not bunched. So a watcher that never
-//!   reads costs the control sessions nothing but the events' broadcast
-//!   (which never waits) and one short lock per snapshot and session. At
-//!   most `limits.max_fleet_watchers` watchers are open
+//! - `WatchSessions`: one task per watcher. It sends a snapshot at once
+//!   (read for it alone) and then one every period (`rate_hz`, 1-20 Hz,
+//!   default 5), and each event as the registry publishes it, into a
+//!   bounded queue of [`WATCH_QUEUE_CAPACITY`] messages that the transport
+//!   drains. The periodic snapshots are shared: every watcher's ticks fall
+//!   on multiples of its period from one origin, so the watchers of a rate
+//!   tick together, and the first of a tick to ask reads the registry and
+//!   converts the records for all of them (a watcher that asks a period or
+//!   more after its tick reads its own, so none gets a snapshot older than
+//!   its period). A task never waits on its queue: a message that does not
+//!   fit is dropped and counted, and the next one that fits is preceded by
+//!   a `MissedUpdates` with the counts (events the registry's broadcast
+//!   overwrote before the task read them are counted too); a full queue
+//!   takes no snapshot. Snapshot ticks missed while the task was not
+//!   scheduled are skipped, not bunched. So a watcher that never reads
+//!   costs the control sessions nothing but the events' broadcast (which
+//!   never waits), and the watchers together one short lock per tick and
+//!   session. At most `limits.max_fleet_watchers` watchers are open
 //!   (`RESOURCE_EXHAUSTED` `WATCHER_LIMIT`); a watcher ends with
 //!   `UNAVAILABLE` when the server shuts down.
 //! - `CommandSession`: the command goes to the session's task, which takes
@@ -30,11 +36,12 @@
 //! Principal type: [`FleetApi`].
 
 use std::pin::Pin;
-use std::sync::Arc;
-use std::time::SystemTime;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, SystemTime};
 
 use futures::Stream;
-use tokio::sync::mpsc;
+use tokio::sync::{OnceCell, mpsc};
+use tokio::time::Instant;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
@@ -67,16 +74,92 @@ async fn chunked_snapshot(registry: &crate::fleet::Registry) -> pb::ListSessions
     }
 }
 
+/// The first tick after `now` of a watcher with `period`: the next multiple
+/// of `period` since `epoch`, so that every watcher of one rate ticks at
+/// the same instants (and those of rates with common multiples at those).
+fn first_tick(epoch: Instant, now: Instant, period: Duration) -> Instant {
+    let p = period.as_nanos().max(1);
+    let elapsed = now.saturating_duration_since(epoch).as_nanos();
+    let next = (elapsed / p + 1).saturating_mul(p);
+    u64::try_from(next)
+        .ok()
+        .and_then(|n| epoch.checked_add(Duration::from_nanos(n)))
+        .unwrap_or(now + period)
+}
+
+/// One tick's snapshot, built by the first watcher that asks for it.
+type TickCell = Arc<OnceCell<Arc<pb::ListSessionsResponse>>>;
+
+/// The snapshots of the ticks now current, shared by the watchers whose
+/// ticks fall at the same instant ([`first_tick`]): one registry read and
+/// one conversion per tick instead of one per watcher.
+#[derive(Debug)]
+struct SharedSnapshots {
+    /// Origin of every watcher's ticks.
+    epoch: Instant,
+    /// Each current tick: its instant, until when a watcher may still take
+    /// its snapshot (its instant plus the longest period of the watchers
+    /// that asked for it), and the snapshot.
+    ticks: Mutex<Vec<(Instant, Instant, TickCell)>>,
+}
+
+impl SharedSnapshots {
+    fn new() -> Self {
+        Self {
+            epoch: Instant::now(),
+            ticks: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The snapshot of the tick at `tick` for a watcher with `period`:
+    /// shared with every watcher of that tick, built (from the registry at
+    /// or after `tick`) by the first to ask. A watcher that comes a period
+    /// or more after its tick builds its own, so no watcher gets a snapshot
+    /// older than its period. Waits for nothing but the one build (never
+    /// on a watcher's queue).
+    async fn at(
+        &self,
+        registry: &crate::fleet::Registry,
+        tick: Instant,
+        period: Duration,
+    ) -> Arc<pb::ListSessionsResponse> {
+        let now = Instant::now();
+        let until = tick + period;
+        if now >= until {
+            return Arc::new(chunked_snapshot(registry).await);
+        }
+        let cell = {
+            let mut ticks = self.ticks.lock().unwrap_or_else(PoisonError::into_inner);
+            ticks.retain(|(_, kept_until, _)| *kept_until > now);
+            if let Some((_, kept_until, cell)) = ticks.iter_mut().find(|(t, _, _)| *t == tick) {
+                *kept_until = (*kept_until).max(until);
+                cell.clone()
+            } else {
+                let cell = TickCell::default();
+                ticks.push((tick, until, cell.clone()));
+                cell
+            }
+        };
+        cell.get_or_init(|| async { Arc::new(chunked_snapshot(registry).await) })
+            .await
+            .clone()
+    }
+}
+
 /// The FleetService implementation.
 #[derive(Debug, Clone)]
 pub struct FleetApi {
     ctx: Arc<ServiceContext>,
+    snapshots: Arc<SharedSnapshots>,
 }
 
 impl FleetApi {
     /// A service over the shared context (its registry is `ctx.fleet`).
     pub fn new(ctx: Arc<ServiceContext>) -> Self {
-        Self { ctx }
+        Self {
+            ctx,
+            snapshots: Arc::new(SharedSnapshots::new()),
+        }
     }
 }
 
@@ -166,11 +249,19 @@ impl pb::fleet_service_server::FleetService for FleetApi {
             .ok_or_else(|| status::watcher_limit(max))?;
         let (tx, rx) = mpsc::channel(WATCH_QUEUE_CAPACITY);
         let shutdown = self.ctx.shutdown.clone();
+        let shared = self.snapshots.clone();
         tokio::spawn(async move {
             use pb::watch_sessions_response::Message as M;
-            let mut ticks = tokio::time::interval(period);
-            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
             let mut missed = Missed::default();
+            // The first snapshot at once (its own, read now), then the
+            // shared one of each tick.
+            let first = chunked_snapshot(watcher.registry()).await;
+            if !offer(&tx, &mut missed, M::Snapshot(first), true) {
+                return;
+            }
+            let start = first_tick(shared.epoch, Instant::now(), period);
+            let mut ticks = tokio::time::interval_at(start, period);
+            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
             loop {
                 let alive = tokio::select! {
                     () = tx.closed() => false,
@@ -178,14 +269,14 @@ impl pb::fleet_service_server::FleetService for FleetApi {
                         let _ = tx.try_send(Err(status::shutting_down()));
                         false
                     }
-                    _ = ticks.tick() => {
+                    tick = ticks.tick() => {
                         if tx.capacity() == 0 {
-                            // Do not build a snapshot that cannot be queued.
+                            // Do not take a snapshot that cannot be queued.
                             missed.snapshots += 1;
                             true
                         } else {
-                            let snap = chunked_snapshot(watcher.registry()).await;
-                            offer(&tx, &mut missed, M::Snapshot(snap), true)
+                            let snap = shared.at(watcher.registry(), tick, period).await;
+                            offer(&tx, &mut missed, M::Snapshot((*snap).clone()), true)
                         }
                     }
                     item = watcher.next_event() => match item {
@@ -248,5 +339,74 @@ impl pb::fleet_service_server::FleetService for FleetApi {
                 &CommandError::NotFound(id.to_owned()).to_string(),
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fleet::{Registry, SessionInfo};
+    use crate::trajectory::{Segment, Trajectory};
+
+    fn info(id: &str) -> SessionInfo {
+        let line =
+            Trajectory::new(vec![Segment::new(10.0, [vec![0.0, 0.4], vec![], vec![]])]).unwrap();
+        SessionInfo::new(id, "l", "peer:x", line)
+    }
+
+    #[test]
+    fn ticks_of_one_rate_fall_on_the_same_instants() {
+        let epoch = Instant::now();
+        let period = Duration::from_millis(100);
+        let a = first_tick(epoch, epoch + Duration::from_millis(1234), period);
+        let b = first_tick(epoch, epoch + Duration::from_millis(1299), period);
+        assert_eq!(a, b);
+        assert_eq!(a - epoch, Duration::from_millis(1300));
+        // On a tick: the next one (the first snapshot is sent at once).
+        let c = first_tick(epoch, epoch + Duration::from_millis(1300), period);
+        assert_eq!(c - epoch, Duration::from_millis(1400));
+        // 5 Hz ticks are every other 10 Hz tick.
+        let d = first_tick(epoch, epoch + Duration::from_millis(1234), 2 * period);
+        assert_eq!(d - epoch, Duration::from_millis(1400));
+    }
+
+    #[tokio::test]
+    async fn watchers_of_one_tick_share_its_snapshot_and_a_late_one_reads_anew() {
+        let registry = Registry::default();
+        let shared = SharedSnapshots::new();
+        let period = Duration::from_secs(1);
+        let (_h1, _rx1) = registry.register(info("s1"));
+        let tick = Instant::now();
+        let a = shared.at(&registry, tick, period).await;
+        // A session that starts after the tick's snapshot was built: the
+        // tick's other watchers get the same snapshot (at most a period
+        // old), not a new one.
+        let (_h2, _rx2) = registry.register(info("s2"));
+        let b = shared.at(&registry, tick, period).await;
+        assert!(Arc::ptr_eq(&a, &b));
+        assert_eq!(a.sessions.len(), 1);
+        // Another tick: a new snapshot.
+        let c = shared
+            .at(&registry, tick + Duration::from_millis(1), period)
+            .await;
+        assert!(!Arc::ptr_eq(&a, &c));
+        assert_eq!(c.sessions.len(), 2);
+        // A watcher a period or more after its tick reads the registry
+        // itself (the tick's snapshot may be older than its period).
+        let late_tick = Instant::now().checked_sub(2 * period).unwrap();
+        let d = shared.at(&registry, late_tick, period).await;
+        let e = shared.at(&registry, late_tick, period).await;
+        assert!(!Arc::ptr_eq(&d, &e));
+        // Ticks whose every watcher's period is over are forgotten.
+        let now = Instant::now();
+        let ending = now.checked_sub(Duration::from_millis(950)).unwrap();
+        let _ = shared.at(&registry, ending, period).await;
+        let slow = now.checked_sub(Duration::from_millis(1500)).unwrap();
+        let _ = shared.at(&registry, slow, 2 * period).await;
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        let _ = shared.at(&registry, Instant::now(), period).await;
+        let kept: Vec<Instant> = shared.ticks.lock().unwrap().iter().map(|t| t.0).collect();
+        assert!(kept.contains(&slow), "{kept:?}");
+        assert!(!kept.contains(&ending) && kept.contains(&tick), "{kept:?}");
     }
 }

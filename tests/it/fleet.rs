@@ -1,5 +1,6 @@
 //! FleetService's contract: ListSessions, WatchSessions (events, snapshots,
-//! rate bounds, the watcher limit, a slow watcher that never reads),
+//! rate bounds, the watcher limit, a slow watcher that never reads, one
+//! snapshot per tick shared by the watchers of a rate),
 //! CommandSession (HOLD, RESUME, ABORT reaching the owning stream and the
 //! watchers; the operator scope), session end removing a session, and
 //! GetSessionTrajectory.
@@ -683,6 +684,59 @@ async fn a_watcher_that_never_reads_does_not_slow_control_and_is_told_what_it_mi
     let m = missed.expect("a MissedUpdates");
     eprintln!("the stalled watcher was told: {m:?}");
     assert!(m.events > 0, "{m:?}");
+    s.close();
+    t.server.shutdown().await.unwrap();
+}
+
+/// The server times of the next `n` snapshots of `w` (other messages
+/// skipped), within [`WAIT`].
+async fn snapshot_times(w: &mut tonic::Streaming<pb::WatchSessionsResponse>, n: usize) -> Vec<f64> {
+    let mut times = Vec::new();
+    while times.len() < n {
+        let m = tokio::time::timeout(WAIT, w.message())
+            .await
+            .expect("message in time")
+            .unwrap()
+            .expect("stream open");
+        if let Some(W::Snapshot(snap)) = m.message {
+            times.push(snap.server_unix_time_s);
+        }
+    }
+    times
+}
+
+#[tokio::test]
+async fn watchers_of_one_rate_share_each_ticks_snapshot_and_a_stalled_one_holds_none_back() {
+    let t = util::spawn_server().await;
+    let mut c = t.control().await;
+    let (mut s, _) = session(&mut c, "seen", 1).await;
+    // A watcher of the same rate on its own connection with a 1 KiB
+    // flow-control window, never read.
+    let slow_channel = Channel::from_shared(t.url())
+        .unwrap()
+        .initial_stream_window_size(Some(1024))
+        .initial_connection_window_size(Some(1024))
+        .connect()
+        .await
+        .unwrap();
+    let mut slow = pb::fleet_service_client::FleetServiceClient::new(slow_channel);
+    let stalled = watch(&mut slow, 10.0).await;
+    let mut f = fleet(&t).await;
+    let mut a = watch(&mut f, 10.0).await;
+    // Another phase of subscription: the ticks are the same.
+    tokio::time::sleep(Duration::from_millis(130)).await;
+    let mut b = watch(&mut f, 10.0).await;
+    let t0 = Instant::now();
+    let (ta, tb) = tokio::join!(snapshot_times(&mut a, 16), snapshot_times(&mut b, 11));
+    let elapsed = t0.elapsed();
+    // The first snapshot of each is its own (read at subscription); each
+    // of b's next ten is a tick's, the one a got (a watcher more than a
+    // period late reads its own: a loaded machine may make a few so).
+    let shared = tb[1..].iter().filter(|x| ta.contains(x)).count();
+    eprintln!("{shared} of b's 10 tick snapshots were a's too, in {elapsed:?}");
+    assert!(shared >= 5, "{shared} of 10 shared: a {ta:?}, b {tb:?}");
+    assert!(!ta[1..].contains(&tb[0]), "b's first snapshot is its own");
+    drop(stalled);
     s.close();
     t.server.shutdown().await.unwrap();
 }
