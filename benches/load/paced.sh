@@ -2,6 +2,7 @@
 # Paced TrackControl load against a release server, one line per run.
 #   benches/load/paced.sh 1x500 250x100 1000x100      # SESSIONSxHZ ...
 #   WATCHERS=10 REPS=4 benches/load/paced.sh 250x100   # each spec REPS times, alternating 0 and WATCHERS fleet watchers at 10 Hz
+#   BIN=/tmp/fwav-other benches/load/paced.sh 250x100   # another build of the server and generator
 # Server and generator run at nice -15 in an autogroup of nice -15: with
 # kernel autogroup scheduling (/proc/sys/kernel/sched_autogroup_enabled = 1)
 # `nice` alone does not win against other terminal sessions' builds.
@@ -9,7 +10,7 @@
 # reports are left in ${OUT:-target/load}.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-bin=target/release/fwav
+bin=${BIN:-target/release/fwav}
 [ -x "$bin" ] || { echo "build first: cargo build --release --locked"; exit 1; }
 out=${OUT:-target/load}; mkdir -p "$out"
 ulimit -n 20000

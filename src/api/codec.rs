@@ -12,16 +12,25 @@
 //! where it is (e.g. `samples[3].attitude.w`): only input that overflows
 //! double precision gets there.
 //!
-//! Principal types: [`WireCodec`], [`WireDecoder`] and [`Finite`].
+//! WatchSessions has a codec of its own, [`WatchCodec`]: its frames are
+//! messages or messages encoded already (a snapshot encoded once for every
+//! watcher of a tick, `crate::api::fleet`).
+//!
+//! Principal types: [`WireCodec`], [`WireDecoder`], [`WatchCodec`] and
+//! [`Finite`].
 
 use std::collections::HashMap;
 use std::marker::PhantomData;
 use std::sync::OnceLock;
 
 use prost::Message;
+use prost::bytes::BufMut;
 use tonic::Status;
-use tonic::codec::{BufferSettings, Codec, DecodeBuf, Decoder};
+use tonic::codec::{BufferSettings, Codec, DecodeBuf, Decoder, EncodeBuf, Encoder};
 use tonic_prost::{ProstCodec, ProstEncoder};
+
+use super::fleet::WatchFrame;
+use super::pb;
 
 /// [`ProstCodec`] with [`WireDecoder`] as its decoder.
 #[derive(Debug, Clone, Copy)]
@@ -49,6 +58,60 @@ where
 
     fn decoder(&mut self) -> Self::Decoder {
         WireDecoder(PhantomData)
+    }
+}
+
+/// The codec of WatchSessions as [`crate::api::fleet::FleetServer`] serves
+/// it: [`WireDecoder`] for the request, [`WatchEncoder`] for the frames.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WatchCodec;
+
+impl Codec for WatchCodec {
+    type Encode = WatchFrame;
+    type Decode = pb::WatchSessionsRequest;
+    type Encoder = WatchEncoder;
+    type Decoder = WireDecoder<pb::WatchSessionsRequest>;
+
+    fn encoder(&mut self) -> Self::Encoder {
+        WatchEncoder
+    }
+
+    fn decoder(&mut self) -> Self::Decoder {
+        WireDecoder(PhantomData)
+    }
+}
+
+/// Encodes a [`WatchFrame`]: a message as prost does, an encoded one by
+/// copying its bytes.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WatchEncoder;
+
+impl Encoder for WatchEncoder {
+    type Item = WatchFrame;
+    type Error = Status;
+
+    fn encode(&mut self, item: WatchFrame, dst: &mut EncodeBuf<'_>) -> Result<(), Status> {
+        encode_frame(item, dst)
+    }
+
+    fn buffer_settings(&self) -> BufferSettings {
+        BufferSettings::default()
+    }
+}
+
+/// [`WatchEncoder`]'s work, on any buffer.
+fn encode_frame(item: WatchFrame, dst: &mut impl BufMut) -> Result<(), Status> {
+    match item {
+        WatchFrame::Message(m) => m
+            .encode(dst)
+            .map_err(|e| Status::internal(format!("WatchSessionsResponse: {e}"))),
+        WatchFrame::Encoded(b) => {
+            if dst.remaining_mut() < b.len() {
+                return Err(Status::internal("WatchSessionsResponse: buffer too small"));
+            }
+            dst.put_slice(&b);
+            Ok(())
+        }
     }
 }
 
@@ -393,6 +456,30 @@ pub fn undecodable(message: &str) -> Status {
 mod tests {
     use super::*;
     use crate::api::pb;
+
+    #[test]
+    fn a_watch_frame_encoded_already_goes_out_as_its_message_would() {
+        use pb::watch_sessions_response::Message as M;
+        let m = pb::WatchSessionsResponse {
+            message: Some(M::Snapshot(pb::ListSessionsResponse {
+                sessions: vec![pb::SessionRecord {
+                    session_id: "s1".into(),
+                    commands_sent: 7,
+                    ..Default::default()
+                }],
+                server_unix_time_s: 12.5,
+            })),
+        };
+        let mut direct = Vec::new();
+        encode_frame(WatchFrame::Message(Box::new(m.clone())), &mut direct).unwrap();
+        assert_eq!(direct, m.encode_to_vec());
+        let mut copied = b"prefix".to_vec();
+        encode_frame(WatchFrame::Encoded(m.encode_to_vec().into()), &mut copied).unwrap();
+        assert_eq!(&copied[..6], b"prefix");
+        assert_eq!(copied[6..], direct[..]);
+        let back = WatchFrame::Encoded(direct.into()).into_message().unwrap();
+        assert_eq!(back, m);
+    }
 
     #[test]
     fn non_finite_numbers_in_answers_are_found_with_their_path() {

@@ -40,11 +40,15 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, SystemTime};
 
 use futures::Stream;
+use prost::Message;
+use prost::bytes::Bytes;
 use tokio::sync::{OnceCell, mpsc};
 use tokio::time::Instant;
 use tokio_stream::wrappers::ReceiverStream;
+use tonic::server::NamedService;
 use tonic::{Request, Response, Status};
 
+use super::codec::WatchCodec;
 use super::convert::fleet as fleet_pb;
 use super::{Caller, ServiceContext, pb, status};
 use crate::fleet::{CommandError, OperatorAction, WatchItem};
@@ -87,12 +91,21 @@ fn first_tick(epoch: Instant, now: Instant, period: Duration) -> Instant {
         .unwrap_or(now + period)
 }
 
-/// One tick's snapshot, built by the first watcher that asks for it.
-type TickCell = Arc<OnceCell<Arc<pb::ListSessionsResponse>>>;
+/// `snap` as the `WatchSessionsResponse` that carries it, encoded.
+fn encode_snapshot(snap: pb::ListSessionsResponse) -> Bytes {
+    let m = pb::WatchSessionsResponse {
+        message: Some(pb::watch_sessions_response::Message::Snapshot(snap)),
+    };
+    Bytes::from(m.encode_to_vec())
+}
+
+/// One tick's snapshot (encoded, [`encode_snapshot`]), built by the first
+/// watcher that asks for it.
+type TickCell = Arc<OnceCell<Bytes>>;
 
 /// The snapshots of the ticks now current, shared by the watchers whose
-/// ticks fall at the same instant ([`first_tick`]): one registry read and
-/// one conversion per tick instead of one per watcher.
+/// ticks fall at the same instant ([`first_tick`]): one registry read, one
+/// conversion and one encoding per tick instead of one per watcher.
 #[derive(Debug)]
 struct SharedSnapshots {
     /// Origin of every watcher's ticks.
@@ -111,9 +124,9 @@ impl SharedSnapshots {
         }
     }
 
-    /// The snapshot of the tick at `tick` for a watcher with `period`:
-    /// shared with every watcher of that tick, built (from the registry at
-    /// or after `tick`) by the first to ask. A watcher that comes a period
+    /// The snapshot of the tick at `tick` for a watcher with `period`,
+    /// encoded: shared with every watcher of that tick, built (from the
+    /// registry at or after `tick`) by the first to ask. A watcher that comes a period
     /// or more after its tick builds its own, so no watcher gets a snapshot
     /// older than its period. Waits for nothing but the one build (never
     /// on a watcher's queue).
@@ -122,11 +135,11 @@ impl SharedSnapshots {
         registry: &crate::fleet::Registry,
         tick: Instant,
         period: Duration,
-    ) -> Arc<pb::ListSessionsResponse> {
+    ) -> Bytes {
         let now = Instant::now();
         let until = tick + period;
         if now >= until {
-            return Arc::new(chunked_snapshot(registry).await);
+            return encode_snapshot(chunked_snapshot(registry).await);
         }
         let cell = {
             let mut ticks = self.ticks.lock().unwrap_or_else(PoisonError::into_inner);
@@ -140,7 +153,7 @@ impl SharedSnapshots {
                 cell
             }
         };
-        cell.get_or_init(|| async { Arc::new(chunked_snapshot(registry).await) })
+        cell.get_or_init(|| async { encode_snapshot(chunked_snapshot(registry).await) })
             .await
             .clone()
     }
@@ -161,13 +174,185 @@ impl FleetApi {
             snapshots: Arc::new(SharedSnapshots::new()),
         }
     }
+
+    /// WatchSessions: a new watcher's stream of frames (the module's doc
+    /// says what it sends when).
+    pub fn watch(&self, request: &pb::WatchSessionsRequest) -> Result<WatchFrameStream, Status> {
+        if self.ctx.shutdown.is_triggered() {
+            return Err(status::shutting_down());
+        }
+        let period = fleet_pb::watch_rate_from_pb(request)?;
+        let max = self.ctx.limits.max_fleet_watchers;
+        let mut watcher = self
+            .ctx
+            .fleet
+            .subscribe(max)
+            .ok_or_else(|| status::watcher_limit(max))?;
+        let (tx, rx) = mpsc::channel(WATCH_QUEUE_CAPACITY);
+        let shutdown = self.ctx.shutdown.clone();
+        let shared = self.snapshots.clone();
+        tokio::spawn(async move {
+            use pb::watch_sessions_response::Message as M;
+            let mut missed = Missed::default();
+            // The first snapshot at once (its own, read now), then the
+            // shared one of each tick.
+            let first = chunked_snapshot(watcher.registry()).await;
+            if !offer(&tx, &mut missed, message(M::Snapshot(first)), true) {
+                return;
+            }
+            let start = first_tick(shared.epoch, Instant::now(), period);
+            let mut ticks = tokio::time::interval_at(start, period);
+            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+            loop {
+                let alive = tokio::select! {
+                    () = tx.closed() => false,
+                    () = shutdown.wait() => {
+                        let _ = tx.try_send(Err(status::shutting_down()));
+                        false
+                    }
+                    tick = ticks.tick() => {
+                        if tx.capacity() == 0 {
+                            // Do not take a snapshot that cannot be queued.
+                            missed.snapshots += 1;
+                            true
+                        } else {
+                            let snap = shared.at(watcher.registry(), tick, period).await;
+                            offer(&tx, &mut missed, WatchFrame::Encoded(snap), true)
+                        }
+                    }
+                    item = watcher.next_event() => match item {
+                        WatchItem::Event(e) => {
+                            offer(&tx, &mut missed, message(M::Event(fleet_pb::event_to_pb(&e))), false)
+                        }
+                        WatchItem::Missed(n) => {
+                            missed.events += n;
+                            true
+                        }
+                        WatchItem::Closed => false,
+                    },
+                };
+                if !alive {
+                    break;
+                }
+            }
+        });
+        Ok(ReceiverStream::new(rx))
+    }
+}
+
+/// The path of WatchSessions.
+const WATCH_SESSIONS_PATH: &str = "/fwav.v1.FleetService/WatchSessions";
+
+/// FleetService's server: the generated one, except that WatchSessions is
+/// served with [`WatchCodec`] (its frames go to the wire as they are, so
+/// a tick's snapshot encoded once is not encoded again for each watcher).
+/// The generated server's `watch_sessions` ([`FleetApi`]'s, which decodes
+/// those frames back into messages) is then not called by the transport.
+#[derive(Clone)]
+pub struct FleetServer {
+    api: FleetApi,
+    inner: pb::fleet_service_server::FleetServiceServer<FleetApi>,
+    max_message_bytes: usize,
+}
+
+impl std::fmt::Debug for FleetServer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FleetServer")
+            .field("max_message_bytes", &self.max_message_bytes)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FleetServer {
+    /// `api` with messages of at most `max_message_bytes` either way.
+    pub fn new(api: FleetApi, max_message_bytes: usize) -> Self {
+        Self {
+            inner: pb::fleet_service_server::FleetServiceServer::new(api.clone())
+                .max_decoding_message_size(max_message_bytes)
+                .max_encoding_message_size(max_message_bytes),
+            api,
+            max_message_bytes,
+        }
+    }
+}
+
+impl NamedService for FleetServer {
+    const NAME: &'static str =
+        <pb::fleet_service_server::FleetServiceServer<FleetApi> as NamedService>::NAME;
+}
+
+/// WatchSessions for [`tonic::server::Grpc`] (with [`WatchCodec`]).
+struct WatchRoute(FleetApi);
+
+impl tonic::server::ServerStreamingService<pb::WatchSessionsRequest> for WatchRoute {
+    type Response = WatchFrame;
+    type ResponseStream = WatchFrameStream;
+    type Future = std::future::Ready<Result<Response<WatchFrameStream>, Status>>;
+
+    fn call(&mut self, request: Request<pb::WatchSessionsRequest>) -> Self::Future {
+        std::future::ready(self.0.watch(request.get_ref()).map(Response::new))
+    }
+}
+
+impl<B> tower::Service<http::Request<B>> for FleetServer
+where
+    B: http_body::Body + Send + 'static,
+    B::Error: Into<tonic::codegen::StdError> + Send + 'static,
+{
+    type Response = http::Response<tonic::body::Body>;
+    type Error = std::convert::Infallible;
+    type Future = tonic::codegen::BoxFuture<Self::Response, Self::Error>;
+
+    fn poll_ready(
+        &mut self,
+        _cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Result<(), Self::Error>> {
+        std::task::Poll::Ready(Ok(()))
+    }
+
+    fn call(&mut self, req: http::Request<B>) -> Self::Future {
+        if req.uri().path() != WATCH_SESSIONS_PATH {
+            return self.inner.call(req);
+        }
+        let route = WatchRoute(self.api.clone());
+        let max = self.max_message_bytes;
+        Box::pin(async move {
+            let mut grpc = tonic::server::Grpc::new(WatchCodec)
+                .apply_max_message_size_config(Some(max), Some(max));
+            Ok(grpc.server_streaming(route, req).await)
+        })
+    }
 }
 
 /// The server half of a WatchSessions stream.
 pub type WatchSessionsStream =
     Pin<Box<dyn Stream<Item = Result<pb::WatchSessionsResponse, Status>> + Send>>;
 
-type WatchTx = mpsc::Sender<Result<pb::WatchSessionsResponse, Status>>;
+/// One message of a WatchSessions stream on its way to the transport.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WatchFrame {
+    /// A message to encode.
+    Message(Box<pb::WatchSessionsResponse>),
+    /// A `WatchSessionsResponse` encoded already: a tick's snapshot,
+    /// encoded once for every watcher of the tick.
+    Encoded(Bytes),
+}
+
+impl WatchFrame {
+    /// The message (an [`WatchFrame::Encoded`] one decoded).
+    pub fn into_message(self) -> Result<pb::WatchSessionsResponse, Status> {
+        match self {
+            Self::Message(m) => Ok(*m),
+            Self::Encoded(b) => pb::WatchSessionsResponse::decode(b)
+                .map_err(|e| Status::internal(format!("encoded WatchSessionsResponse: {e}"))),
+        }
+    }
+}
+
+/// The server half of a WatchSessions stream as [`FleetServer`] sends it.
+pub type WatchFrameStream = ReceiverStream<Result<WatchFrame, Status>>;
+
+type WatchTx = mpsc::Sender<Result<WatchFrame, Status>>;
 
 /// What a watcher lost since it last said so.
 #[derive(Debug, Default)]
@@ -176,15 +361,15 @@ struct Missed {
     snapshots: u64,
 }
 
+/// `m` as a frame.
+fn message(m: pb::watch_sessions_response::Message) -> WatchFrame {
+    WatchFrame::Message(Box::new(pb::WatchSessionsResponse { message: Some(m) }))
+}
+
 /// Queues `m` without waiting; on a full queue counts it as missed (a
 /// snapshot when `snapshot`). A pending `MissedUpdates` goes first.
 /// `false` when the watcher is gone.
-fn offer(
-    tx: &WatchTx,
-    missed: &mut Missed,
-    m: pb::watch_sessions_response::Message,
-    snapshot: bool,
-) -> bool {
+fn offer(tx: &WatchTx, missed: &mut Missed, m: WatchFrame, snapshot: bool) -> bool {
     use mpsc::error::TrySendError;
     let count = |missed: &mut Missed| {
         if snapshot {
@@ -198,9 +383,7 @@ fn offer(
             events: missed.events,
             snapshots: missed.snapshots,
         });
-        match tx.try_send(Ok(pb::WatchSessionsResponse {
-            message: Some(note),
-        })) {
+        match tx.try_send(Ok(message(note))) {
             Ok(()) => *missed = Missed::default(),
             Err(TrySendError::Full(_)) => {
                 count(missed);
@@ -209,7 +392,7 @@ fn offer(
             Err(TrySendError::Closed(_)) => return false,
         }
     }
-    match tx.try_send(Ok(pb::WatchSessionsResponse { message: Some(m) })) {
+    match tx.try_send(Ok(m)) {
         Ok(()) => true,
         Err(TrySendError::Full(_)) => {
             count(missed);
@@ -237,63 +420,11 @@ impl pb::fleet_service_server::FleetService for FleetApi {
         &self,
         request: Request<pb::WatchSessionsRequest>,
     ) -> Result<Response<Self::WatchSessionsStream>, Status> {
-        if self.ctx.shutdown.is_triggered() {
-            return Err(status::shutting_down());
-        }
-        let period = fleet_pb::watch_rate_from_pb(request.get_ref())?;
-        let max = self.ctx.limits.max_fleet_watchers;
-        let mut watcher = self
-            .ctx
-            .fleet
-            .subscribe(max)
-            .ok_or_else(|| status::watcher_limit(max))?;
-        let (tx, rx) = mpsc::channel(WATCH_QUEUE_CAPACITY);
-        let shutdown = self.ctx.shutdown.clone();
-        let shared = self.snapshots.clone();
-        tokio::spawn(async move {
-            use pb::watch_sessions_response::Message as M;
-            let mut missed = Missed::default();
-            // The first snapshot at once (its own, read now), then the
-            // shared one of each tick.
-            let first = chunked_snapshot(watcher.registry()).await;
-            if !offer(&tx, &mut missed, M::Snapshot(first), true) {
-                return;
-            }
-            let start = first_tick(shared.epoch, Instant::now(), period);
-            let mut ticks = tokio::time::interval_at(start, period);
-            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-            loop {
-                let alive = tokio::select! {
-                    () = tx.closed() => false,
-                    () = shutdown.wait() => {
-                        let _ = tx.try_send(Err(status::shutting_down()));
-                        false
-                    }
-                    tick = ticks.tick() => {
-                        if tx.capacity() == 0 {
-                            // Do not take a snapshot that cannot be queued.
-                            missed.snapshots += 1;
-                            true
-                        } else {
-                            let snap = shared.at(watcher.registry(), tick, period).await;
-                            offer(&tx, &mut missed, M::Snapshot((*snap).clone()), true)
-                        }
-                    }
-                    item = watcher.next_event() => match item {
-                        WatchItem::Event(e) => offer(&tx, &mut missed, M::Event(fleet_pb::event_to_pb(&e)), false),
-                        WatchItem::Missed(n) => {
-                            missed.events += n;
-                            true
-                        }
-                        WatchItem::Closed => false,
-                    },
-                };
-                if !alive {
-                    break;
-                }
-            }
-        });
-        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+        use futures::StreamExt;
+        let frames = self.watch(request.get_ref())?;
+        Ok(Response::new(
+            frames.map(|f| f.and_then(WatchFrame::into_message)).boxed(),
+        ))
     }
 
     async fn command_session(
@@ -354,6 +485,18 @@ mod tests {
         SessionInfo::new(id, "l", "peer:x", line)
     }
 
+    /// The number of sessions in an encoded snapshot.
+    fn sessions(encoded: &Bytes) -> usize {
+        match WatchFrame::Encoded(encoded.clone())
+            .into_message()
+            .unwrap()
+            .message
+        {
+            Some(pb::watch_sessions_response::Message::Snapshot(s)) => s.sessions.len(),
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn ticks_of_one_rate_fall_on_the_same_instants() {
         let epoch = Instant::now();
@@ -383,20 +526,20 @@ mod tests {
         // old), not a new one.
         let (_h2, _rx2) = registry.register(info("s2"));
         let b = shared.at(&registry, tick, period).await;
-        assert!(Arc::ptr_eq(&a, &b));
-        assert_eq!(a.sessions.len(), 1);
+        assert_eq!(a.as_ptr(), b.as_ptr(), "one encoding, shared");
+        assert_eq!(sessions(&a), 1);
         // Another tick: a new snapshot.
         let c = shared
             .at(&registry, tick + Duration::from_millis(1), period)
             .await;
-        assert!(!Arc::ptr_eq(&a, &c));
-        assert_eq!(c.sessions.len(), 2);
+        assert_ne!(a.as_ptr(), c.as_ptr());
+        assert_eq!(sessions(&c), 2);
         // A watcher a period or more after its tick reads the registry
         // itself (the tick's snapshot may be older than its period).
         let late_tick = Instant::now().checked_sub(2 * period).unwrap();
         let d = shared.at(&registry, late_tick, period).await;
         let e = shared.at(&registry, late_tick, period).await;
-        assert!(!Arc::ptr_eq(&d, &e));
+        assert_ne!(d.as_ptr(), e.as_ptr());
         // Ticks whose every watcher's period is over are forgotten.
         let now = Instant::now();
         let ending = now.checked_sub(Duration::from_millis(950)).unwrap();

@@ -59,7 +59,7 @@ use crate::api::codec::Finite;
 use crate::api::control::{ControlApi, StreamConfig};
 use crate::api::evaluation::EvaluationApi;
 use crate::api::flatness::FlatnessApi;
-use crate::api::fleet::FleetApi;
+use crate::api::fleet::{FleetApi, FleetServer};
 use crate::api::info::InfoApi;
 use crate::api::pb;
 use crate::api::planning::PlanningApi;
@@ -397,11 +397,7 @@ pub async fn router(
                 .max_encoding_message_size(max),
             stamp_arrival,
         ))
-        .add_service(
-            FleetServiceServer::new(FleetApi::new(ctx.clone()))
-                .max_decoding_message_size(max)
-                .max_encoding_message_size(max),
-        )
+        .add_service(FleetServer::new(FleetApi::new(ctx.clone()), max))
         .add_service(
             InfoServiceServer::new(InfoApi::new(ctx))
                 .max_decoding_message_size(max)
