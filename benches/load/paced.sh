@@ -3,6 +3,7 @@
 #   benches/load/paced.sh 1x500 250x100 1000x100      # SESSIONSxHZ ...
 #   WATCHERS=10 REPS=4 benches/load/paced.sh 250x100   # each spec REPS times, alternating 0 and WATCHERS fleet watchers at 10 Hz
 #   BIN=/tmp/fwav-other benches/load/paced.sh 250x100   # another build of the server and generator
+#   DURATION=30 WATCHERS=10 benches/load/paced.sh 250x1   # 30 s runs (10 s by default); at 1 Hz the server CPU is mostly the fleet view
 # Server and generator run at nice -15 in an autogroup of nice -15: with
 # kernel autogroup scheduling (/proc/sys/kernel/sched_autogroup_enabled = 1)
 # `nice` alone does not win against other terminal sessions' builds.
@@ -29,7 +30,7 @@ for spec in "$@"; do
       f=$out/paced-$n-$hz-w$w-$rep.json
       c0=$(awk '{print $14+$15}' /proc/$server/stat)
       nice -n -15 "$bin" --log-filter warn load --addr http://127.0.0.1:$port --rpc track \
-        --concurrency "$n" --rate-hz "$hz" --duration-s 10 --warmup-s 1 --server-pid $server \
+        --concurrency "$n" --rate-hz "$hz" --duration-s "${DURATION:-10}" --warmup-s 1 --server-pid $server \
         --watchers "$w" --watch-rate-hz 10 >"$f"
       c1=$(awk '{print $14+$15}' /proc/$server/stat)
       python3 - "$f" "$((c1 - c0))" "$(getconf CLK_TCK)" <<'PY'
