@@ -8,10 +8,12 @@
 //!   bounded queue of [`WATCH_QUEUE_CAPACITY`] messages that the transport
 //!   drains. The periodic snapshots are shared: every watcher's ticks fall
 //!   on multiples of its period from one origin, so the watchers of a rate
-//!   tick together, and the first of a tick to ask reads the registry and
-//!   converts the records for all of them (a watcher that asks a period or
-//!   more after its tick reads its own, so none gets a snapshot older than
-//!   its period). A task never waits on its queue: a message that does not
+//!   tick together, and the first of a tick to ask reads the registry,
+//!   converts the records and encodes the message for all of them (a
+//!   watcher that asks a period or more after its tick reads its own, so
+//!   none gets a snapshot older than its period); [`FleetServer`] serves
+//!   WatchSessions with [`super::codec::WatchCodec`], which sends those
+//!   bytes as they are. A task never waits on its queue: a message that does not
 //!   fit is dropped and counted, and the next one that fits is preceded by
 //!   a `MissedUpdates` with the counts (events the registry's broadcast
 //!   overwrote before the task read them are counted too); a full queue
@@ -33,7 +35,8 @@
 //!
 //! Every RPC needs the `operator` scope ([`crate::server::auth`]).
 //!
-//! Principal type: [`FleetApi`].
+//! Principal types: [`FleetApi`] (the handlers) and [`FleetServer`] (the
+//! tonic service the server mounts).
 
 use std::pin::Pin;
 use std::sync::{Arc, Mutex, PoisonError};
@@ -126,10 +129,10 @@ impl SharedSnapshots {
 
     /// The snapshot of the tick at `tick` for a watcher with `period`,
     /// encoded: shared with every watcher of that tick, built (from the
-    /// registry at or after `tick`) by the first to ask. A watcher that comes a period
-    /// or more after its tick builds its own, so no watcher gets a snapshot
-    /// older than its period. Waits for nothing but the one build (never
-    /// on a watcher's queue).
+    /// registry at or after `tick`) by the first to ask. A watcher that
+    /// comes a period or more after its tick builds its own, so no watcher
+    /// gets a snapshot older than its period. Waits for nothing but the one
+    /// build (never on a watcher's queue).
     async fn at(
         &self,
         registry: &crate::fleet::Registry,
@@ -416,6 +419,9 @@ impl pb::fleet_service_server::FleetService for FleetApi {
 
     type WatchSessionsStream = WatchSessionsStream;
 
+    /// [`FleetApi::watch`] with its frames decoded into messages. The
+    /// server does not call it: [`FleetServer`] serves WatchSessions
+    /// with the frames as they are.
     async fn watch_sessions(
         &self,
         request: Request<pb::WatchSessionsRequest>,
