@@ -326,6 +326,11 @@ async fn undecodable_bodies_are_invalid_argument_with_a_short_message() {
             "EvaluateTrackingRequest",
         ),
         ("/fwav.v1.InfoService/GetServerInfo", "GetServerInfoRequest"),
+        // Served by its own route (api::fleet::FleetServer, WatchCodec).
+        (
+            "/fwav.v1.FleetService/WatchSessions",
+            "WatchSessionsRequest",
+        ),
     ] {
         let mut grpc = tonic::client::Grpc::new(channel.clone());
         grpc.ready().await.unwrap();
