@@ -482,14 +482,8 @@ impl pb::fleet_service_server::FleetService for FleetApi {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fleet::{Registry, SessionInfo};
-    use crate::trajectory::{Segment, Trajectory};
-
-    fn info(id: &str) -> SessionInfo {
-        let line =
-            Trajectory::new(vec![Segment::new(10.0, [vec![0.0, 0.4], vec![], vec![]])]).unwrap();
-        SessionInfo::new(id, "l", "peer:x", line)
-    }
+    use crate::fleet::Registry;
+    use crate::fleet::tests::info;
 
     /// The number of sessions in an encoded snapshot.
     fn sessions(encoded: &Bytes) -> usize {

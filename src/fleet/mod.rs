@@ -606,11 +606,13 @@ impl Drop for SessionHandle {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use crate::trajectory::Segment;
 
-    fn info(id: &str) -> SessionInfo {
+    /// A session `id` on a 10 s line at 0.4 m/s along x (label `l`, owner
+    /// `peer:x`): the fleet tests' fixture, here and in `api::fleet`.
+    pub(crate) fn info(id: &str) -> SessionInfo {
+        use crate::trajectory::Segment;
         let line =
             Trajectory::new(vec![Segment::new(10.0, [vec![0.0, 0.4], vec![], vec![]])]).unwrap();
         SessionInfo::new(id, "l", "peer:x", line)

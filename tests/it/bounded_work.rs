@@ -582,7 +582,7 @@ fn stop_latency() {
     // a random walk with all three limits has 3 units per segment (n + 1
     // segments for n waypoints): the largest one the default limits allow
     let units = |n: usize| 3 * (n + 1);
-    let largest = fwav::api::DEFAULT_MAX_PLAN_CONSTRAINT_UNITS / 3 - 1;
+    let largest = util::LARGEST_HEADING_WALK;
     assert!(check_limits(&util::random_walk(largest, true), &ServerLimits::default()).is_ok());
     assert!(
         check_limits(

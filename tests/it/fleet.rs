@@ -117,6 +117,27 @@ async fn watch(f: &mut Fleet, rate_hz: f64) -> tonic::Streaming<pb::WatchSession
     .into_inner()
 }
 
+/// A WatchSessions stream at `rate_hz` on its own connection with a 1 KiB
+/// flow-control window, for a watcher that does not read: the server's
+/// queue for it fills within a few messages.
+async fn stalled_watcher(
+    t: &util::TestServer,
+    rate_hz: f64,
+) -> tonic::Streaming<pb::WatchSessionsResponse> {
+    let channel = Channel::from_shared(t.url())
+        .unwrap()
+        .initial_stream_window_size(Some(1024))
+        .initial_connection_window_size(Some(1024))
+        .connect()
+        .await
+        .unwrap();
+    watch(
+        &mut pb::fleet_service_client::FleetServiceClient::new(channel),
+        rate_hz,
+    )
+    .await
+}
+
 /// The next event of `w` matching `want` (snapshots and other events are
 /// skipped), within [`WAIT`].
 async fn event(
@@ -644,17 +665,8 @@ async fn a_watcher_that_never_reads_does_not_slow_control_and_is_told_what_it_mi
     let (mut s, _) = session(&mut c, "timed", 1).await;
     let before = median_round_trip(&mut s, 2, 100).await;
 
-    // A watcher on its own connection with a 1 KiB flow-control window,
-    // never read: its queue fills within a few messages.
-    let slow_channel = Channel::from_shared(t.url())
-        .unwrap()
-        .initial_stream_window_size(Some(1024))
-        .initial_connection_window_size(Some(1024))
-        .connect()
-        .await
-        .unwrap();
-    let mut slow = pb::fleet_service_client::FleetServiceClient::new(slow_channel);
-    let mut stalled = watch(&mut slow, 20.0).await;
+    // A watcher that is never read: its queue fills within a few messages.
+    let mut stalled = stalled_watcher(&t, 20.0).await;
     // Events: 150 short sessions (start, mode change, end each).
     for i in 0..150 {
         let (mut x, _) = session(&mut c, &format!("churn-{i}-{}", "x".repeat(100)), 1).await;
@@ -710,17 +722,8 @@ async fn watchers_of_one_rate_share_each_ticks_snapshot_and_a_stalled_one_holds_
     let t = util::spawn_server().await;
     let mut c = t.control().await;
     let (mut s, _) = session(&mut c, "seen", 1).await;
-    // A watcher of the same rate on its own connection with a 1 KiB
-    // flow-control window, never read.
-    let slow_channel = Channel::from_shared(t.url())
-        .unwrap()
-        .initial_stream_window_size(Some(1024))
-        .initial_connection_window_size(Some(1024))
-        .connect()
-        .await
-        .unwrap();
-    let mut slow = pb::fleet_service_client::FleetServiceClient::new(slow_channel);
-    let stalled = watch(&mut slow, 10.0).await;
+    // A watcher of the same rate, never read.
+    let stalled = stalled_watcher(&t, 10.0).await;
     let mut f = fleet(&t).await;
     let mut a = watch(&mut f, 10.0).await;
     // Another phase of subscription: the ticks are the same.

@@ -145,8 +145,13 @@ pub fn rng(seed: u64) -> impl FnMut() -> f64 {
 /// (about 27 s for 100 waypoints in a release build), for tests of
 /// deadlines, cancellation and shutdown with work in flight.
 pub fn slow_plan() -> pb::PlanTrajectoryRequest {
-    random_walk(fwav::api::DEFAULT_MAX_PLAN_CONSTRAINT_UNITS / 3 - 1, true)
+    random_walk(LARGEST_HEADING_WALK, true)
 }
+
+/// Waypoints of the largest heading-limited [`random_walk`] the default
+/// limits accept: 3 constraint units per segment, one segment more than
+/// waypoints.
+pub const LARGEST_HEADING_WALK: usize = fwav::api::DEFAULT_MAX_PLAN_CONSTRAINT_UNITS / 3 - 1;
 
 /// The hard case: a random walk of `n` waypoints (0.3 m steps),
 /// allocated times, `vh 1.0, vv 0.5` and optionally `heading 1.5 rad/s`.
