@@ -121,8 +121,8 @@ fn equality(seed: u64) -> PlanRequest {
             time: None,
         })
         .collect();
-    let (degree, continuity) = [(7, 3), (8, 3), (9, 3), (11, 3), (5, 2), (6, 2), (9, 4)]
-        [(seed % 7) as usize];
+    let (degree, continuity) =
+        [(7, 3), (8, 3), (9, 3), (11, 3), (5, 2), (6, 2), (9, 4)][(seed % 7) as usize];
     req.options.degree = degree;
     req.options.continuity = continuity;
     if seed % 4 == 3 {
@@ -165,7 +165,7 @@ fn limited(seed: u64) -> PlanRequest {
             time: None,
         })
         .collect();
-    req.options.degree = if seed % 2 == 0 { 7 } else { 9 };
+    req.options.degree = if seed.is_multiple_of(2) { 7 } else { 9 };
     let bits = seed % 16 + 1;
     req.limits = Limits {
         max_horizontal_speed: (bits & 1 != 0).then(|| 0.6 + r()),
@@ -239,7 +239,11 @@ fn obstacles(seed: u64) -> PlanRequest {
     let w = (seed / 4 % 3) as usize;
     req.waypoints = (0..w)
         .map(|i| Waypoint {
-            position: V3::new(-1.0 + 2.0 * i as f64, if i % 2 == 0 { 0.9 } else { -0.9 }, 0.1),
+            position: V3::new(
+                -1.0 + 2.0 * i as f64,
+                if i % 2 == 0 { 0.9 } else { -0.9 },
+                0.1,
+            ),
             time: None,
         })
         .collect();
@@ -380,7 +384,10 @@ fn planner_answers_are_bit_identical_to_the_golden_file() {
     let mut lines = Vec::new();
     for (name, req) in corpus() {
         let (kind, it, cost, fp) = fingerprint(&req);
-        lines.push(format!("{name} {kind} {it} {cost:.12e} {:016x}", fnv64(&fp)));
+        lines.push(format!(
+            "{name} {kind} {it} {cost:.12e} {:016x}",
+            fnv64(&fp)
+        ));
     }
     let text = format!(
         "# planner answers on tests/it/planner_golden.rs's corpus: name kind iterations cost fnv64\n{}\n",
@@ -393,7 +400,10 @@ fn planner_answers_are_bit_identical_to_the_golden_file() {
         return;
     }
     let want = std::fs::read_to_string(&path).unwrap_or_else(|e| {
-        panic!("{}: {e} (bless with FWAV_BLESS_PLANNER_GOLDEN=1)", path.display())
+        panic!(
+            "{}: {e} (bless with FWAV_BLESS_PLANNER_GOLDEN=1)",
+            path.display()
+        )
     });
     let want: Vec<&str> = want.lines().skip(1).collect();
     let got: Vec<&str> = text.lines().skip(1).collect();
@@ -432,8 +442,14 @@ fn the_corpus_covers_every_outcome() {
     let iterating = text
         .lines()
         .skip(1)
-        .filter(|l| l.split_whitespace().nth(2).unwrap().parse::<usize>().unwrap() > 1)
+        .filter(|l| {
+            l.split_whitespace()
+                .nth(2)
+                .unwrap()
+                .parse::<usize>()
+                .unwrap()
+                > 1
+        })
         .count();
     assert!(iterating >= 10, "only {iterating} iterating answers");
 }
-
