@@ -9,10 +9,10 @@
 //! `planner::septic` for this snap-only problem, whose neighbouring
 //! durations are within 4x), `natural` (`planner::natural::solve`, the
 //! path it took before, now the one for wider ratios), `riccati`
-//! (`banded::solve_riccati`, the recursion it used before) and `before` (a
-//! verbatim copy of the solver as it was before the small-M work,
-//! `benches/baseline/banded_old.rs`), so the ratios are free of the
-//! machine's load; `banded_wide` is the same problem with durations
+//! (`banded::solve_riccati`, the recursion it used before), so the ratios
+//! are free of the machine's load (the solver as it was before the small-M
+//! work is compared by running this bench at an earlier revision, as
+//! BENCHMARKS.md records); `banded_wide` is the same problem with durations
 //! spread over 10^+-1.5 (neighbouring ratios up to ~1e3: the natural
 //! path with its refinement step). Figures are in `BENCHMARKS.md`. A same-machine C++ reference of
 //! MINCO's method (`benches/reference/minco_style.cpp`) runs with this
@@ -24,10 +24,6 @@ use fwav::planner::natural;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
-
-#[allow(dead_code, missing_docs, clippy::all)]
-#[path = "baseline/banded_old.rs"]
-mod before;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("minsnap_unconstrained");
@@ -54,16 +50,6 @@ fn bench(c: &mut Criterion) {
             snap_weight: 1.0,
             velocity_weight: 0.0,
         };
-        let q = before::BandedProblem {
-            degree: 7,
-            continuity: 3,
-            durations: &durations,
-            joints: &joints,
-            start: [rest, rest, rest],
-            goal: [rest, rest, rest],
-            snap_weight: 1.0,
-            velocity_weight: 0.0,
-        };
         group.bench_with_input(BenchmarkId::new("banded", m), &p, |b, p| {
             b.iter(|| solve(black_box(p)).unwrap())
         });
@@ -73,9 +59,6 @@ fn bench(c: &mut Criterion) {
         let mut ws = Workspace::default();
         group.bench_with_input(BenchmarkId::new("riccati", m), &p, |b, p| {
             b.iter(|| solve_riccati_with(&mut ws, black_box(p)).unwrap())
-        });
-        group.bench_with_input(BenchmarkId::new("before", m), &q, |b, q| {
-            b.iter(|| before::solve(black_box(q)).unwrap())
         });
         // The same waypoints with durations log-uniform over 10^+-1.5
         // (neighbouring ratios up to ~1e3): the natural path with its

@@ -18,22 +18,14 @@
 //! by Bernstein root isolation, ~21 us per segment) dominates `plan`.
 //!
 //! Paper cases: `cargo bench --bench planner -- paper_cases --warm-up-time 1
-//! --measurement-time 3` runs `paper_cases_certified` (`plan`),
-//! `paper_cases_certified_round6` (`Strategy::ROUND6`: no rise rule, no
-//! coarse bracket; figures in BENCHMARKS.md,
-//! "Constrained planning: the paper cases"),
-//! `paper_cases_certified_round4` (`Strategy::ROUND4`: every QP through
-//! clarabel, no coarse far planes, no per-loop QP cache; figures in
-//! BENCHMARKS.md, "Constrained planning: the paper cases"),
-//! `paper_cases_certified_round2`,
-//! `paper_cases_certified_round1` (`plan_with(.., Strategy::ROUND1)`: the
-//! equality rows in the QP, clarabel's iterative refinement on) and
-//! `paper_cases_certified_baseline` (`Strategy::BASELINE`: every hull
-//! constraint and plane in every QP, 8 -> 16 -> 32 pieces, damping 0.5) in
-//! one process. Before each case it prints a `work` line (SCP iterations,
-//! QPs, dual active-set solves, clarabel solves, IPM iterations, time in
-//! clarabel, cost) from
-//! `fwav::planner::qp::stats`.
+//! --measurement-time 3` runs `paper_cases_certified` (`plan`). Before each
+//! case it prints a `work` line (SCP iterations, QPs, dual active-set
+//! solves, clarabel solves, IPM iterations, time in clarabel, cost) from
+//! `fwav::planner::qp::stats`. The earlier loops (rounds 1-6 and the first
+//! fixed schedule, "baseline" below) are no longer in the tree: to compare
+//! with one, run this bench at revision a914879, whose `paper_cases_certified_*`
+//! groups ran them through `plan_with` and its `Strategy` presets, in the
+//! same sitting.
 //!
 //! Figures (2026-12-14 00:03 UTC, load 1.2-1.4, the first two groups of the
 //! same binary; baseline from the full run at load 3.4-5.1):
@@ -61,7 +53,7 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fwav::api::convert::planning::request_from_pb;
 use fwav::api::pb;
-use fwav::planner::{PlanRequest, Strategy, Waypoint, plan, plan_with};
+use fwav::planner::{PlanRequest, Waypoint, plan};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 
@@ -143,12 +135,12 @@ fn example(name: &str) -> PlanRequest {
     request_from_pb(&req).unwrap()
 }
 
-/// Plans once with `s` and prints the QP work (QP calls, clarabel solves,
+/// Plans once and prints the QP work (QP calls, clarabel solves,
 /// IPM iterations, time inside clarabel) and the cost, so the bench output
 /// says where a figure comes from.
-fn report_work(label: &str, name: &str, req: &PlanRequest, s: Strategy) {
+fn report_work(label: &str, name: &str, req: &PlanRequest) {
     fwav::planner::qp::stats::reset();
-    let out = plan_with(req, s).unwrap();
+    let out = plan(req).unwrap();
     let st = fwav::planner::qp::stats::read();
     let p = out.ok().unwrap_or_else(|| panic!("{label} {name}: not OK"));
     eprintln!(
@@ -178,78 +170,12 @@ fn constrained(c: &mut Criterion) {
     ] {
         let req = example(&format!("{name}.json"));
         assert!(plan(&req).unwrap().ok().is_some(), "{name}");
-        report_work("plan", name, &req, Strategy::FAST);
+        report_work("plan", name, &req);
         g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
             b.iter(|| plan(black_box(r)).unwrap())
         });
     }
     g.finish();
-    // The sixth speed round (no rise rule: the loop stops by the stall
-    // rule only; no coarse bracket), the fourth speed round (every QP through clarabel, no dual
-    // active-set solver), the second speed round's loop (run to the fixed point and answer with
-    // it; a 64-piece retry before each stretch), the first round's path
-    // (equality rows in the QP instead of the null-space elimination) and
-    // the earlier schedule (every hull constraint and plane in every QP,
-    // 8 -> 16 -> 32 pieces, damping 0.5), in the same run, for the ratios.
-    let earlier: [(&str, Strategy, usize, &[&str]); 5] = [
-        (
-            "round6",
-            Strategy::ROUND6,
-            20,
-            &["case-a-ball", "case-b-wall", "case-a-default"],
-        ),
-        (
-            "round4",
-            Strategy::ROUND4,
-            20,
-            &[
-                "case-a-ball",
-                "case-b-wall",
-                "case-a-default",
-                "case-c-heading-limited",
-            ],
-        ),
-        (
-            "round2",
-            Strategy::ROUND2,
-            20,
-            &[
-                "case-a-ball",
-                "case-b-wall",
-                "case-a-default",
-                "case-c-heading-limited",
-            ],
-        ),
-        (
-            "round1",
-            Strategy::ROUND1,
-            20,
-            &["case-a-ball", "case-b-wall", "case-a-default"],
-        ),
-        (
-            "baseline",
-            Strategy::BASELINE,
-            10,
-            &[
-                "case-a-ball",
-                "case-b-wall",
-                "case-c-waypoints",
-                "case-a-default",
-            ],
-        ),
-    ];
-    for (label, strategy, samples, names) in earlier {
-        let mut g = c.benchmark_group(format!("paper_cases_certified_{label}"));
-        g.sample_size(samples);
-        for name in names {
-            let req = example(&format!("{name}.json"));
-            report_work(label, name, &req, strategy);
-            g.bench_with_input(BenchmarkId::from_parameter(name), &req, |b, r| {
-                b.iter(|| plan_with(black_box(r), strategy).unwrap())
-            });
-        }
-        g.finish();
-    }
 }
 
 criterion_group!(benches, unconstrained, constrained);

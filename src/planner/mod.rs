@@ -48,7 +48,7 @@ mod solve;
 pub mod types;
 pub mod validate;
 
-pub use solve::{Strategy, plan, plan_budgeted, plan_with, plan_with_budget};
+pub use solve::{plan, plan_budgeted};
 
 /// Deterministic pseudo-random numbers in [0, 1) for the module tests
 /// (xorshift64 from `seed`, 53-bit mantissa).

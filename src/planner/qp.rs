@@ -13,8 +13,8 @@
 //! equality rows (least-norm correction), so boundary, waypoint and
 //! continuity conditions hold to rounding.
 //!
-//! With [`QpSpec::nullspace`] (the default path through
-//! `Strategy::FAST`) the equality rows are not given to clarabel at all:
+//! With [`QpSpec::nullspace`] (the path of the planner's
+//! loop) the equality rows are not given to clarabel at all:
 //! [`NullSpace`] writes the Bernstein variables of each axis as
 //! `x = x_p + N z` (least-norm particular solution and orthonormal
 //! null-space basis of the equality matrix, from one SVD per form), the

@@ -1,7 +1,7 @@
 //! Orchestration: timing, the equality-only solve, the sequential convex
 //! loop and the certificate.
 //!
-//! The sequential convex loop ([`Strategy::FAST`], used by [`plan`]): with
+//! The sequential convex loop: with
 //! hull constraints it starts at 32 pieces per segment (64 after an
 //! infeasible QP); each iteration builds one separating plane per (piece,
 //! obstacle) at the nearest point of the reference piece (best of 33
@@ -72,17 +72,20 @@ const MARGIN_BUFFER: f64 = 1e-6;
 /// (the hull restriction is less conservative on shorter pieces).
 const MAX_PIECES: usize = 64;
 /// Pieces per segment up to which a certified stationary iterate is refined.
-/// With [`Strategy::direct_pieces`] the loop starts here when there are
-/// hull constraints (not 8 -> 16 -> 32: each restart cost iterations);
-/// with [`Strategy::stretch_first`] and allocated durations, an infeasible
-/// QP at this count stretches the durations instead of retrying at
-/// [`MAX_PIECES`].
+/// The loop starts here when there are hull constraints (not 8 -> 16 -> 32:
+/// each restart cost iterations); with allocated durations that may still
+/// be stretched by 1.5x, an infeasible QP at this count stretches the
+/// durations at once instead of retrying at [`MAX_PIECES`] (the retry is
+/// kept for given durations, anchored windows and the last stretch).
 const REFINE_PIECES: usize = 32;
 /// Undamped steps from certified iterates before the loop damps by 0.5.
 const FULL_STEPS: usize = 10;
-/// With [`Strategy::stall_stop`]: certified iterations (at one piece count)
-/// without the best certified cost dropping by more than [`STALL_TOL`]
-/// (relative) after which the loop stops with that best iterate.
+/// Certified iterations (at one piece count) without the best certified
+/// cost dropping by more than [`STALL_TOL`] (relative) after which the loop
+/// stops with that best iterate: every certified iterate keeps all limits
+/// and clearances for all t, and a stationary iterate can cost more than an
+/// earlier one whose planes did not reproduce themselves (case (b): 10.8223
+/// at iteration 3, against 10.8360 at the fixed point, iteration 10).
 const STALL_ITERATIONS: usize = 3;
 /// Relative cost drop that counts as progress for [`STALL_ITERATIONS`].
 const STALL_TOL: f64 = 1e-7;
@@ -100,7 +103,13 @@ const STALL_TOL: f64 = 1e-7;
 /// assert!((ok.report.snap_energy - 100800.0 / 128.0).abs() < 1e-6 * 787.5);
 /// ```
 pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
-    plan_with(req, Strategy::FAST)
+    match plan_budgeted(req, &Budget::unlimited()) {
+        Ok(o) => Ok(o),
+        Err(PlanError::Invalid(e)) => Err(e),
+        Err(PlanError::Interrupted(i)) => {
+            unreachable!("an unlimited budget never interrupts ({i})")
+        }
+    }
 }
 
 /// [`plan`] under a work [`Budget`]: the same answer as [`plan`] (bit for
@@ -132,31 +141,10 @@ pub fn plan(req: &PlanRequest) -> Result<PlanOutcome, InvalidInput> {
 /// );
 /// ```
 pub fn plan_budgeted(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, PlanError> {
-    plan_with_budget(req, Strategy::FAST, budget)
-}
-
-/// [`plan`] with an explicit sequential-convex [`Strategy`] (for benchmarks
-/// and comparisons; [`plan`] uses [`Strategy::FAST`]).
-pub fn plan_with(req: &PlanRequest, strategy: Strategy) -> Result<PlanOutcome, InvalidInput> {
-    match plan_with_budget(req, strategy, &Budget::unlimited()) {
-        Ok(o) => Ok(o),
-        Err(PlanError::Invalid(e)) => Err(e),
-        Err(PlanError::Interrupted(i)) => {
-            unreachable!("an unlimited budget never interrupts ({i})")
-        }
-    }
-}
-
-/// [`plan_with`] under a work [`Budget`] (see [`plan_budgeted`]).
-pub fn plan_with_budget(
-    req: &PlanRequest,
-    strategy: Strategy,
-    budget: &Budget,
-) -> Result<PlanOutcome, PlanError> {
     let t_start = Instant::now();
     budget.check()?;
     validate(req)?;
-    let mut out = plan_validated(req, strategy, budget)?;
+    let mut out = plan_validated(req, budget)?;
     let el = t_start.elapsed().as_secs_f64();
     match &mut out {
         PlanOutcome::Ok(p) => p.report.solve_time_s = el,
@@ -374,11 +362,7 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
 /// Largest `segments x obstacles` the constrained path accepts.
 pub const MAX_SEGMENT_OBSTACLE_PAIRS: usize = 200_000;
 
-fn plan_validated(
-    req: &PlanRequest,
-    strategy: Strategy,
-    budget: &Budget,
-) -> Result<PlanOutcome, PlanError> {
+fn plan_validated(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, PlanError> {
     let segments = if req.durations.is_empty() {
         req.waypoints.len() + 1
     } else {
@@ -416,7 +400,7 @@ fn plan_validated(
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
-        return solve_fixed(&form, req, &bodies, strategy, MAX_PIECES, budget);
+        return solve_fixed(&form, req, &bodies, MAX_PIECES, budget);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.
     let mut joints = vec![req.start.position];
@@ -444,17 +428,17 @@ fn plan_validated(
     // Solves with allocated durations: the first, then up to 5 stretches of
     // every duration by 1.5x while the answer is infeasible on a limit, not
     // converged or a solver failure. Anchored windows are never stretched;
-    // with `stretch_first` only the last attempt keeps the 64-piece retry.
+    // only the last attempt keeps the 64-piece retry (see REFINE_PIECES).
     const ATTEMPTS: usize = 6;
     for attempt in 0..ATTEMPTS {
         budget.check()?;
         let form = base(durations.clone(), joints.clone(), Vec::new());
-        let max_pieces = if strategy.stretch_first && !anchored && attempt + 1 < ATTEMPTS {
+        let max_pieces = if !anchored && attempt + 1 < ATTEMPTS {
             REFINE_PIECES
         } else {
             MAX_PIECES
         };
-        let res = solve_fixed(&form, req, &bodies, strategy, max_pieces, budget)?;
+        let res = solve_fixed(&form, req, &bodies, max_pieces, budget)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
             || matches!(
@@ -578,156 +562,12 @@ fn equality_solve(form: &Form) -> EqSolve {
     }
 }
 
-/// Choices of the sequential convex loop (all on in [`plan`]; the bench
-/// compares with the earlier fixed schedule through [`plan_with`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Strategy {
-    /// Working-set generation of hull constraints and planes.
-    pub lazy: bool,
-    /// Start at the refined piece count when hull constraints exist
-    /// (instead of 8 -> 16 -> 32 after each convergence).
-    pub direct_pieces: bool,
-    /// The fixed-point loop: undamped steps from certified iterates (up to
-    /// `FULL_STEPS`), golden-section plane normals, the "no binding plane"
-    /// optimality test and the converged iterate as the answer (instead of
-    /// sampled normals, damping 0.5 always and the best iterate seen).
-    pub full_step: bool,
-    /// Eliminate the equality rows from every QP (a particular solution
-    /// plus an orthonormal null-space basis, from one SVD per form; see
-    /// [`super::qp::NullSpace`]) instead of passing them to clarabel; the
-    /// reduced QPs are solved without clarabel's iterative refinement.
-    pub nullspace: bool,
-    /// Stop once the lowest certified cost has not dropped by more than
-    /// 1e-7 (relative) over 3 certified iterations, and answer with the
-    /// lowest-cost certified iterate (also when the loop converges): every
-    /// certified iterate keeps all limits and clearances for all t, and a
-    /// stationary iterate can cost more than an earlier one whose planes did
-    /// not reproduce themselves (case (b): 10.8223 at iteration 3, against
-    /// 10.8360 at the fixed point, iteration 10).
-    pub stall_stop: bool,
-    /// With allocated durations that may still be stretched by 1.5x, an
-    /// infeasible QP at 32 pieces per segment stretches the durations at
-    /// once instead of retrying at 64 pieces (the retry is kept for given
-    /// durations, anchored windows and the last stretch).
-    pub stretch_first: bool,
-    /// Solve each working-set QP of the null-space path with the dense
-    /// dual active-set solver ([`super::dual`]; tangent cuts for the
-    /// cones), falling back to clarabel when it reports infeasibility or
-    /// fails, instead of always calling clarabel.
-    pub dual_active_set: bool,
-    /// Pieces farther from an obstacle than twice their own length get
-    /// their separating plane from 9 samples instead of 33 samples and a
-    /// golden-section search (any admissible normal is a valid plane; a
-    /// plane that far from the reference does not bind).
-    pub coarse_far_planes: bool,
-    /// Keep the hull candidate blocks (speed and acceleration cones, their
-    /// rows mapped to the QP variables) and the control-point matrices
-    /// across the QPs of one loop ([`super::qp::QpCache`]) instead of
-    /// rebuilding them for every QP.
-    pub qp_cache: bool,
-    /// Stop as soon as a certified iterate costs more (by over 1e-7
-    /// relative) than the certified iterate just before it, when that one
-    /// is the lowest so far, and answer with it. From a certified iterate
-    /// whose pieces' hulls clear the obstacles, the next QP contains that
-    /// iterate, so its cost cannot rise; a rise means the planes no longer
-    /// reproduce the iterate and the loop drifts (case (b): 10.8223 at
-    /// iteration 3, then 10.8268, 10.8309, 10.8354), which the stall rule
-    /// only notices 3 iterations later.
-    pub stop_on_rise: bool,
-    /// With [`Strategy::coarse_far_planes`], a near piece's golden-section
-    /// search brackets the best of the 9 coarse samples (a quarter of the
-    /// piece, 28 steps) instead of the best of 33 further samples (1/16 of
-    /// it, 25 steps): the same final bracket, 39 distance evaluations
-    /// instead of 69.
-    pub coarse_bracket: bool,
-}
-
-impl Strategy {
-    /// The default strategy of [`plan`].
-    pub const FAST: Strategy = Strategy {
-        lazy: true,
-        direct_pieces: true,
-        full_step: true,
-        nullspace: true,
-        stall_stop: true,
-        stretch_first: true,
-        dual_active_set: true,
-        coarse_far_planes: true,
-        qp_cache: true,
-        stop_on_rise: true,
-        coarse_bracket: true,
-    };
-    /// [`Strategy::FAST`] of the sixth speed round (the loop stops only by
-    /// the stall rule; every near piece's plane from 33 samples and a
-    /// golden-section search), kept for benchmarks.
-    pub const ROUND6: Strategy = Strategy {
-        stop_on_rise: false,
-        coarse_bracket: false,
-        ..Strategy::FAST
-    };
-    /// [`Strategy::FAST`] of the fourth speed round (every QP through
-    /// clarabel), kept for benchmarks.
-    pub const ROUND4: Strategy = Strategy {
-        dual_active_set: false,
-        coarse_far_planes: false,
-        qp_cache: false,
-        ..Strategy::ROUND6
-    };
-    /// [`Strategy::FAST`] of the second speed round (the loop runs to the
-    /// fixed point and answers with it; a 64-piece retry before each
-    /// stretch), kept for benchmarks.
-    pub const ROUND2: Strategy = Strategy {
-        lazy: true,
-        direct_pieces: true,
-        full_step: true,
-        nullspace: true,
-        stall_stop: false,
-        stretch_first: false,
-        dual_active_set: false,
-        coarse_far_planes: false,
-        qp_cache: false,
-        stop_on_rise: false,
-        coarse_bracket: false,
-    };
-    /// [`Strategy::FAST`] of the first speed round (equality rows in the
-    /// QP, clarabel's iterative refinement on), kept for benchmarks.
-    pub const ROUND1: Strategy = Strategy {
-        lazy: true,
-        direct_pieces: true,
-        full_step: true,
-        nullspace: false,
-        stall_stop: false,
-        stretch_first: false,
-        dual_active_set: false,
-        coarse_far_planes: false,
-        qp_cache: false,
-        stop_on_rise: false,
-        coarse_bracket: false,
-    };
-    /// The earlier fixed schedule (every constraint in every QP, 8 pieces
-    /// doubling, damping 0.5), kept for benchmarks.
-    pub const BASELINE: Strategy = Strategy {
-        lazy: false,
-        direct_pieces: false,
-        full_step: false,
-        nullspace: false,
-        stall_stop: false,
-        stretch_first: false,
-        dual_active_set: false,
-        coarse_far_planes: false,
-        qp_cache: false,
-        stop_on_rise: false,
-        coarse_bracket: false,
-    };
-}
-
 /// The sequential convex loop for fixed durations; an infeasible QP doubles
 /// the pieces per segment up to `max_pieces` before it is the answer.
 fn solve_fixed(
     form: &Form,
     req: &PlanRequest,
     bodies: &[(Body, String)],
-    strategy: Strategy,
     max_pieces: usize,
     budget: &Budget,
 ) -> Result<PlanOutcome, PlanError> {
@@ -796,13 +636,8 @@ fn solve_fixed(
         || l.max_horizontal_speed.is_some()
         || l.max_vertical_speed.is_some()
         || l.max_acceleration.is_some();
-    let mut pieces = if strategy.direct_pieces && hull {
-        REFINE_PIECES
-    } else if bodies.is_empty() {
-        4
-    } else {
-        8
-    };
+    // (without hull constraints there are no bodies either)
+    let mut pieces = if hull { REFINE_PIECES } else { 4 };
     let scale = {
         let mut lo = form.joints[0];
         let mut hi = lo;
@@ -829,17 +664,13 @@ fn solve_fixed(
     let mut stall = 0usize;
     // The previous iteration was certified and set the lowest cost.
     let mut last_was_best = false;
-    let nullspace = if strategy.nullspace {
-        NullSpace::new(form)
-    } else {
-        None
-    };
+    let nullspace = NullSpace::new(form);
     let qp_cache = QpCache::default();
     while it < max_it {
         budget.check()?;
         it += 1;
         let was_best = std::mem::replace(&mut last_was_best, false);
-        let planes = build_planes(form, &reference, pieces, bodies, margin, &strategy, budget)?;
+        let planes = build_planes(form, &reference, pieces, bodies, margin, budget)?;
         if l.max_heading_rate.is_some() {
             for v in &last_violations {
                 if v.kind == ConstraintKind::HeadingRate {
@@ -895,10 +726,10 @@ fn solve_fixed(
                 Some((1e-3 * j0 / (scale * scale), &reference))
             },
             reference: Some(&reference),
-            lazy: strategy.lazy,
+            lazy: true,
             nullspace: nullspace.as_ref(),
-            dual: strategy.dual_active_set,
-            cache: strategy.qp_cache.then_some(&qp_cache),
+            dual: true,
+            cache: Some(&qp_cache),
             budget: Some(budget),
         };
         let qp = solve_qp(&spec);
@@ -1019,16 +850,22 @@ fn solve_fixed(
                     "planner SCP iterate"
                 );
                 let converged = (cost - last_cost).abs() <= 1e-7 * cost.abs().max(1e-12)
-                    && (!strategy.full_step || step <= 1e-3 * scale);
+                    && step <= 1e-3 * scale;
                 // No plane shapes the optimum and no heading linearisation
                 // or proximal term is in: the QP answer is the global optimum
                 // of the obstacle-free hull restriction, so a certified one
                 // is stationary (optimal) for the obstacle problem too.
-                let planes_free =
-                    strategy.full_step && binding_planes == 0 && heading_samples.is_empty();
+                let planes_free = binding_planes == 0 && heading_samples.is_empty();
                 if vs.is_empty() {
-                    let rose = strategy.stop_on_rise
-                        && was_best
+                    // The rise rule: from a certified iterate whose pieces'
+                    // hulls clear the obstacles the next QP contains that
+                    // iterate, so its cost cannot rise; a rise (by over
+                    // 1e-7 relative) just after the lowest certified cost
+                    // means the planes no longer reproduce the iterate and
+                    // the loop drifts (case (b): 10.8223 at iteration 3,
+                    // then 10.8268, 10.8309, 10.8354), which the stall rule
+                    // only notices 3 iterations later.
+                    let rose = was_best
                         && best
                             .as_ref()
                             .is_some_and(|b| cost > b.report.cost * (1.0 + STALL_TOL));
@@ -1044,7 +881,7 @@ fn solve_fixed(
                         best = Some(p.clone());
                         last_was_best = true;
                     }
-                    let stalled = strategy.stall_stop && stall >= STALL_ITERATIONS;
+                    let stalled = stall >= STALL_ITERATIONS;
                     if converged || planes_free || step <= 1e-9 * scale || stalled || rose {
                         // Certified and stationary: subdivide to shrink the
                         // hull conservatism while iterations remain.
@@ -1054,12 +891,6 @@ fn solve_fixed(
                                 || l.max_acceleration.is_some())
                             || pieces >= REFINE_PIECES
                         {
-                            if strategy.full_step && !strategy.stall_stop {
-                                // The answer is the stationary iterate (an
-                                // earlier one may have had a lower cost from
-                                // planes that do not reproduce themselves).
-                                best = Some(p);
-                            }
                             break;
                         }
                         pieces *= 2;
@@ -1082,7 +913,7 @@ fn solve_fixed(
                 // A certified iterate is collision-free: take it as the new
                 // linearisation point (a fixed-point iteration), damping
                 // only after FULL_STEPS such steps in case it cycles.
-                if it == 1 || (strategy.full_step && vs.is_empty() && full_steps < FULL_STEPS) {
+                if it == 1 || (vs.is_empty() && full_steps < FULL_STEPS) {
                     if it > 1 {
                         full_steps += 1;
                     }
@@ -1154,27 +985,24 @@ fn deterministic_perpendicular(u: &V3) -> V3 {
     }
 }
 
-/// Separating planes for every (piece, obstacle), from the reference
-/// (golden-section normals with `strategy.full_step`; coarse planes for
-/// far pieces and the coarse bracket for near ones as `strategy` says).
+/// Separating planes for every (piece, obstacle), from the reference: a
+/// piece farther from an obstacle than twice its own length gets its plane
+/// from 9 samples (any admissible normal is a valid plane; a plane that far
+/// from the reference does not bind); a near piece's normal comes from a
+/// golden-section search that brackets the best of those 9 samples (a
+/// quarter of the piece, 28 steps), so planes move continuously with the
+/// reference.
 fn build_planes(
     form: &Form,
     a: &[f64],
     pieces: usize,
     bodies: &[(Body, String)],
     margin: f64,
-    strategy: &Strategy,
     budget: &Budget,
 ) -> Result<Vec<Plane>, crate::budget::Interrupted> {
-    let refine = strategy.full_step;
-    let coarse_far = strategy.coarse_far_planes;
     let mut out = Vec::new();
-    // Intervals of the nearest-point search on a piece: 33 samples, then a
-    // golden-section refinement (25 steps) so planes move continuously with
-    // the reference; with `coarse_far_planes` 9 samples first, which alone
-    // give the plane of a far piece (and, with `coarse_bracket`, the
-    // bracket of a near one).
-    const SAMPLES: usize = 32;
+    // Intervals of the nearest-point sampling of a piece: 9 samples, which
+    // alone give the plane of a far piece and the bracket of a near one.
     const COARSE: usize = 8;
     for (oi, (body, _)) in bodies.iter().enumerate() {
         for seg in 0..form.m() {
@@ -1213,42 +1041,30 @@ fn build_planes(
                     }
                     (best, path)
                 };
-                let mut best = (f64::INFINITY, 0.0, V3::zeros(), V3::zeros());
-                if coarse_far {
-                    // A piece farther from the body than twice its own
-                    // sampled length gets its plane from 9 samples: any
-                    // admissible normal gives a valid separating plane, and
-                    // one this far from the reference does not bind.
-                    let (coarse, path) = nearest(COARSE);
-                    best = coarse;
-                    if best.0 > 2.0 * path
-                        && let Some(n) = body.admissible_normal(best.3)
-                    {
-                        out.push(plane(n));
-                        continue;
-                    }
+                // A piece farther from the body than twice its own sampled
+                // length gets its plane from 9 samples: any admissible
+                // normal gives a valid separating plane, and one this far
+                // from the reference does not bind.
+                let (mut best, path) = nearest(COARSE);
+                if best.0 > 2.0 * path
+                    && let Some(n) = body.admissible_normal(best.3)
+                {
+                    out.push(plane(n));
+                    continue;
                 }
-                // With the coarse samples at hand, the golden-section search
-                // may bracket their best (a quarter of the piece) instead of
-                // the best of 33 samples (1/16 of it).
-                let bracket = coarse_far && strategy.coarse_bracket && refine;
-                let count = if bracket { COARSE } else { SAMPLES };
-                if !bracket {
-                    best = nearest(SAMPLES).0;
-                }
-                if refine {
-                    // Golden-section search around the best sample, so the
-                    // plane moves continuously with the reference (a
-                    // fixed-point iteration over sampled normals jitters).
-                    let h = (s1 - s0) / count as f64;
+                // Golden-section search in the bracket of the best sample (a
+                // quarter of the piece, 28 steps), so the plane moves
+                // continuously with the reference (a fixed-point iteration
+                // over sampled normals jitters).
+                {
+                    let h = (s1 - s0) / COARSE as f64;
                     let (mut lo, mut hi) = ((best.1 - h).max(s0), (best.1 + h).min(s1));
                     let f = |s: f64| body.signed_distance(&pos(form, a, seg, s)).0;
                     const G: f64 = 0.618_033_988_749_894_9;
                     let mut c = hi - G * (hi - lo);
                     let mut e = lo + G * (hi - lo);
                     let (mut fc, mut fe) = (f(c), f(e));
-                    // the same final bracket: (1/4) 0.618^28 ~ (1/16) 0.618^25
-                    for _ in 0..if bracket { 28 } else { 25 } {
+                    for _ in 0..28 {
                         if fc < fe {
                             hi = e;
                             e = c;

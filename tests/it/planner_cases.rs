@@ -14,15 +14,14 @@
 //!
 //! The stall rule (third round: stop after 3 certified iterations without
 //! progress, answer with the lowest-cost certified iterate): (a) unchanged,
-//! (b) 10.835989 in 10 iterations -> 10.822282 in 6
-//! (`stall_rule_answers_the_lowest_certified_cost_no_later`).
+//! (b) 10.835989 in 10 iterations -> 10.822282 in 6; the loops those
+//! figures came from are kept as recorded answers
+//! (`plan_keeps_the_earlier_loops_answers`).
 
 use crate::planner_check;
 use crate::util;
 
-use fwav::planner::{
-    BoundaryState, Obstacle, PlanOutcome, PlanRequest, Shape, Strategy, Waypoint, plan, plan_with,
-};
+use fwav::planner::{BoundaryState, Obstacle, PlanOutcome, PlanRequest, Shape, Waypoint, plan};
 use fwav::trajectory::{Segment, Trajectory};
 use nalgebra::Vector3;
 
@@ -245,36 +244,120 @@ fn case_b_wall() {
     );
 }
 
-/// The OK plan of `req` under `s` (panics naming `name` otherwise).
-fn planned(name: &str, req: &PlanRequest, s: Strategy) -> fwav::planner::Plan {
-    match plan_with(req, s).unwrap() {
-        PlanOutcome::Ok(p) => p,
-        o => panic!("{name} ({s:?}): expected OK, got {o:#?}"),
-    }
-}
+/// Answers of the sequential convex loops this one replaced, recorded at
+/// revision a914879 (`cargo test --test it planner_cases:: -- --nocapture`
+/// there printed them; the loops ran through `plan_with` and its `Strategy`
+/// presets, removed since): (name, loop, cost, SCP iterations).
+///
+/// - `baseline`: the first fixed schedule (every hull constraint and plane
+///   in every QP, 8 -> 16 -> 32 pieces, damping 0.5);
+/// - `fixed point`: the second round (run to the fixed point and answer
+///   with it; a 64-piece retry before each stretch);
+/// - `rows`: the equality rows given to clarabel instead of the null-space
+///   elimination;
+/// - `round 4`: every QP through clarabel, every plane from 33 samples and
+///   a golden-section search, no per-loop QP cache;
+/// - `round 6`: the dual active-set solver and coarse far planes, but no
+///   rise rule (the loop stopped by the stall rule only) and every near
+///   piece's plane search over 33 samples.
+///
+/// Each was an independent route to the same optimum (other QP solvers,
+/// other constraint schedules, other stop rules), so they stay as
+/// reference answers for the loop that is left.
+const EARLIER_LOOPS: [(&str, &str, f64, usize); 22] = [
+    ("case (a)", "baseline", 13.431195565, 7),
+    ("case (b)", "baseline", 10.947576841, 30),
+    ("case (a)", "fixed point", 13.431195557, 4),
+    ("case (b)", "fixed point", 10.835988233, 10),
+    ("case-a-ball", "fixed point", 13.431195557, 4),
+    ("case-b-wall", "fixed point", 10.835988233, 10),
+    ("case-a-default", "fixed point", 136.188827316, 4),
+    ("case-c-heading-limited", "fixed point", 74.187575422, 30),
+    ("case (a)", "rows", 13.431195565, 3),
+    ("case (b)", "rows", 10.822278466, 4),
+    ("case (a)", "round 4", 13.431193830, 4),
+    ("case (b)", "round 4", 10.822282275, 6),
+    ("case-a-ball", "round 4", 13.431193830, 4),
+    ("case-b-wall", "round 4", 10.822282275, 6),
+    ("case-a-default", "round 4", 135.911301521, 4),
+    ("case-c-heading-limited", "round 4", 74.187582861, 22),
+    ("case (a)", "round 6", 13.431195565, 3),
+    ("case (b)", "round 6", 10.822279377, 6),
+    ("case-a-ball", "round 6", 13.431195565, 3),
+    ("case-b-wall", "round 6", 10.822279377, 6),
+    ("case-a-default", "round 6", 135.911301593, 4),
+    ("case-c-heading-limited", "round 6", 74.187582998, 22),
+];
 
-fn ok_cost(req: &PlanRequest, s: Strategy) -> (f64, usize) {
-    let p = planned("", req, s);
-    (p.report.cost, p.report.iterations)
-}
-
-/// The working-set QP and fixed-point loop against the earlier schedule
-/// (every constraint in every QP, 8 -> 16 -> 32 pieces, damping 0.5): on
-/// Case (a), where both end converged at 32 pieces, the same optimum; on
-/// Case (b) (the old schedule stops at the iteration limit) no worse.
+/// `plan` against the earlier loops' answers ([`EARLIER_LOOPS`]) on the
+/// fixtures and examples that iterate; every answer is checked densely.
+///
+/// - against the first schedule: the same optimum (1e-6 relative) on case
+///   (a), where both converged at 32 pieces, in fewer iterations; no worse
+///   on case (b), where that schedule stopped at the iteration limit;
+/// - against the fixed point of round 2: never more than 1e-6 (relative)
+///   above it, never more iterations; on case (b) strictly cheaper (the
+///   fixed point, 10.8360, costs more than the certified iterate 3,
+///   10.8223) and sooner (the stall and rise rules);
+/// - against the equality-row QP: the same optimum to solver tolerance
+///   (1e-6) in the same iterations;
+/// - against every QP through clarabel (round 4): the same optimum to 1e-6
+///   relative in at most one iteration more or less (clarabel's answers
+///   are accurate to about 1e-8 relative, at the edge of the loop's 1e-7
+///   convergence test: case (a) through clarabel took 4 iterations, through
+///   the dual active-set solver 3), except where the stall and rise rules
+///   stop sooner (case (b): 4 against 6);
+/// - against round 6: the same optimum to 1e-6 in no more iterations; the
+///   rise rule saves the stall rule's 2 extra iterations on case (b) (the
+///   cost rises from iteration 3 on) and one on case-a-default.
 #[test]
-fn fast_strategy_matches_the_full_qp_schedule() {
-    let a = case_a();
-    let (fast, it_fast) = ok_cost(&a, Strategy::FAST);
-    let (base, it_base) = ok_cost(&a, Strategy::BASELINE);
-    println!("case (a): fast {fast:.9} ({it_fast} it), baseline {base:.9} ({it_base} it)");
-    assert!((fast - base).abs() <= 1e-6 * base, "{fast} vs {base}");
-    assert!(it_fast < it_base);
-    let b = case_b();
-    let (fast, it_fast) = ok_cost(&b, Strategy::FAST);
-    let (base, it_base) = ok_cost(&b, Strategy::BASELINE);
-    println!("case (b): fast {fast:.9} ({it_fast} it), baseline {base:.9} ({it_base} it)");
-    assert!(fast <= base * (1.0 + 1e-9), "{fast} vs {base}");
+fn plan_keeps_the_earlier_loops_answers() {
+    for (name, req) in &iterating_cases() {
+        let p = match plan(req).unwrap() {
+            PlanOutcome::Ok(p) => p,
+            o => panic!("{name}: expected OK, got {o:#?}"),
+        };
+        planner_check::assert_certified(&p, req);
+        let (c, it) = (p.report.cost, p.report.iterations);
+        for (_, label, cr, itr) in EARLIER_LOOPS.iter().filter(|e| e.0 == *name) {
+            println!("{name}: plan {c:.9} ({it} it), {label} {cr:.9} ({itr} it)");
+            let within = (c - cr).abs() <= 1e-6 * cr;
+            match *label {
+                "baseline" if *name == "case (a)" => {
+                    assert!(within, "{name} {label}: {c} vs {cr}");
+                    assert!(it < *itr, "{name} {label}: {it} vs {itr} iterations");
+                }
+                "baseline" => assert!(c <= cr * (1.0 + 1e-9), "{name} {label}: {c} vs {cr}"),
+                "fixed point" => {
+                    assert!(c <= cr * (1.0 + 1e-6), "{name} {label}: {c} > {cr}");
+                    assert!(it <= *itr, "{name} {label}: {it} > {itr} iterations");
+                    if name.contains("(b)") || *name == "case-b-wall" {
+                        assert!(c < cr * (1.0 - 1e-4), "{name} {label}: {c} vs {cr}");
+                        assert!(it < *itr, "{name} {label}: {it} vs {itr} iterations");
+                    }
+                }
+                "rows" => {
+                    assert!(within, "{name} {label}: {c} vs {cr}");
+                    assert_eq!(it, *itr, "{name} {label}");
+                }
+                "round 4" => {
+                    assert!(within, "{name} {label}: {c} vs {cr}");
+                    assert!(it <= itr + 1, "{name} {label}: {it} vs {itr} iterations");
+                }
+                "round 6" => {
+                    assert!(within, "{name} {label}: {c} vs {cr}");
+                    assert!(it <= *itr, "{name} {label}: {it} > {itr} iterations");
+                    if name.contains("(b)") || *name == "case-b-wall" {
+                        assert!(it + 2 <= *itr, "{name} {label}: {it} vs {itr} iterations");
+                    }
+                    if *name == "case-a-default" {
+                        assert!(it < *itr, "{name} {label}: {it} vs {itr} iterations");
+                    }
+                }
+                other => unreachable!("{other}"),
+            }
+        }
+    }
 }
 
 /// The fixtures and examples whose plans iterate (obstacles or a heading
@@ -290,73 +373,12 @@ fn iterating_cases() -> [(&'static str, PlanRequest); 6] {
     ]
 }
 
-/// Segment durations of a plan, s.
-fn durations(p: &fwav::planner::Plan) -> Vec<f64> {
-    p.trajectory.segments().iter().map(|s| s.duration).collect()
-}
-
 /// An example request (proto3 JSON in `examples/`), converted as the RPC does.
 fn example(name: &str) -> PlanRequest {
     let p = util::root().join("examples").join(format!("{name}.json"));
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     let pb: fwav::api::pb::PlanTrajectoryRequest = serde_json::from_str(&text).unwrap();
     fwav::api::convert::planning::request_from_pb(&pb).unwrap()
-}
-
-/// `plan` (the stall rule: stop after 3 certified iterations without
-/// progress and answer with the lowest-cost certified iterate; a stretch
-/// before a 64-piece retry) against the second round's loop
-/// (`Strategy::ROUND2`: run to the fixed point and answer with it) on the
-/// fixtures and examples that iterate. `plan` never costs more than 1e-6
-/// (relative) above it, never takes more iterations and keeps the
-/// durations; its answer is checked densely.
-/// On case (b) it is strictly cheaper and strictly sooner (the fixed point,
-/// 10.8360, costs more than the certified iterate 3, 10.8223).
-#[test]
-fn stall_rule_answers_the_lowest_certified_cost_no_later() {
-    for (name, req) in iterating_cases() {
-        let fast = match plan(&req).unwrap() {
-            PlanOutcome::Ok(p) => p,
-            o => panic!("{name}: expected OK, got {o:#?}"),
-        };
-        let fixed = match plan_with(&req, Strategy::ROUND2).unwrap() {
-            PlanOutcome::Ok(p) => p,
-            o => panic!("{name} (round 2): expected OK, got {o:#?}"),
-        };
-        planner_check::assert_certified(&fast, &req);
-        let (cf, cr) = (fast.report.cost, fixed.report.cost);
-        let (itf, itr) = (fast.report.iterations, fixed.report.iterations);
-        println!("{name}: plan {cf:.9} ({itf} it), fixed point {cr:.9} ({itr} it)");
-        // Where the fixed point is the cheaper answer, the stall rule stops
-        // within 1e-6 (relative) of it: the heading-limited loop converges
-        // linearly; it stops 1.0e-7 (relative) above its fixed point, 8 iterations sooner.
-        assert!(cf <= cr * (1.0 + 1e-6), "{name}: {cf} > {cr}");
-        assert!(itf <= itr, "{name}: {itf} > {itr} iterations");
-        assert_eq!(durations(&fast), durations(&fixed), "{name}: durations");
-        if name == "case (b)" {
-            assert!(cf < cr * (1.0 - 1e-4), "{name}: {cf} vs {cr}");
-            assert!(itf < itr, "{name}: {itf} vs {itr} iterations");
-        }
-    }
-}
-
-/// The QP over the null space of the equality rows (`plan`) against the
-/// same loop with the equality rows given to clarabel (`Strategy::FAST`
-/// with `nullspace` off): the same SCP iterations and the same optimum to
-/// solver tolerance on Cases (a) and (b).
-#[test]
-fn null_space_qp_matches_the_equality_row_path() {
-    let rows_path = Strategy {
-        nullspace: false,
-        ..Strategy::FAST
-    };
-    for (name, req) in [("a", case_a()), ("b", case_b())] {
-        let (ns, it_ns) = ok_cost(&req, Strategy::FAST);
-        let (rows, it_rows) = ok_cost(&req, rows_path);
-        println!("case ({name}): null space {ns:.9} ({it_ns} it), rows {rows:.9} ({it_rows} it)");
-        assert!((ns - rows).abs() <= 1e-6 * rows, "{name}: {ns} vs {rows}");
-        assert_eq!(it_ns, it_rows, "{name}");
-    }
 }
 
 #[test]
@@ -430,107 +452,5 @@ fn soundness_check_rejects_tampered_certificates() {
     tampered.push(("clearance at the wrong time".into(), c));
     for (what, c) in &tampered {
         assert!(rejects(c), "the check accepted a tampered claim: {what}");
-    }
-}
-
-/// The fifth and sixth speed rounds (`Strategy::ROUND6`) against the
-/// fourth (`Strategy::ROUND4`: every QP
-/// through clarabel, every plane from 33 samples and a golden-section
-/// search), one change at a time, on the fixtures and examples that
-/// iterate: the dual active-set QP solver and the coarse planes of far
-/// pieces each keep the answer (cost to 1e-6 relative, the same
-/// durations, SCP iterations within one), and both together too. Every
-/// answer is checked densely. Clarabel's answers are accurate to about
-/// 1e-8 relative, at the edge of the loop's 1e-7 convergence test: case
-/// (a) through clarabel takes 4 iterations, through the dual solver 3.
-#[test]
-fn dual_active_set_and_coarse_far_planes_keep_the_answer() {
-    let only_dual = Strategy {
-        coarse_far_planes: false,
-        ..Strategy::ROUND6
-    };
-    let only_coarse = Strategy {
-        dual_active_set: false,
-        ..Strategy::ROUND6
-    };
-    for (name, req) in iterating_cases() {
-        let run = |s: Strategy| planned(name, &req, s);
-        let reference = run(Strategy::ROUND4);
-        for (label, s) in [
-            ("dual", only_dual),
-            ("coarse", only_coarse),
-            ("both", Strategy::ROUND6),
-        ] {
-            let p = run(s);
-            planner_check::assert_certified(&p, &req);
-            let (c, cr) = (p.report.cost, reference.report.cost);
-            println!(
-                "{name} {label}: {c:.9} ({} it), round 4 {cr:.9} ({} it)",
-                p.report.iterations, reference.report.iterations
-            );
-            assert!((c - cr).abs() <= 1e-6 * cr, "{name} {label}: {c} vs {cr}");
-            assert!(
-                p.report.iterations.abs_diff(reference.report.iterations) <= 1,
-                "{name} {label}: {} vs {} iterations",
-                p.report.iterations,
-                reference.report.iterations
-            );
-            assert_eq!(durations(&p), durations(&reference), "{name} {label}");
-        }
-    }
-}
-
-/// The seventh speed round against the sixth (`Strategy::ROUND6`), one
-/// change at a time, on the fixtures and examples that iterate:
-///
-/// - the rise rule (`Strategy::stop_on_rise`: stop when a certified
-///   iterate costs more than the lowest-cost certified iterate just before
-///   it) gives the same answer (cost to 1e-9 relative) in no more
-///   iterations; on case (b) it saves the stall rule's 2 extra iterations
-///   (the cost rises from iteration 3 on), on case-a-default one;
-/// - the coarse bracket (`Strategy::coarse_bracket`: a near piece's plane
-///   search brackets the best coarse sample) keeps the answer to 1e-6
-///   relative in the same iterations;
-///
-/// and both together (`plan`) to 1e-6 in no more iterations. The same
-/// durations throughout; every answer is checked densely.
-#[test]
-fn seventh_round_keeps_the_answer() {
-    let only_rise = Strategy {
-        coarse_bracket: false,
-        ..Strategy::FAST
-    };
-    let only_bracket = Strategy {
-        stop_on_rise: false,
-        ..Strategy::FAST
-    };
-    for (name, req) in iterating_cases() {
-        let run = |s: Strategy| planned(name, &req, s);
-        let stall = run(Strategy::ROUND6);
-        let (cs, its) = (stall.report.cost, stall.report.iterations);
-        for (label, s, rtol) in [
-            ("rise", only_rise, 1e-9),
-            ("bracket", only_bracket, 1e-6),
-            ("both", Strategy::FAST, 1e-6),
-        ] {
-            let p = run(s);
-            planner_check::assert_certified(&p, &req);
-            let (c, it) = (p.report.cost, p.report.iterations);
-            println!("{name} {label}: {c:.9} ({it} it), round 6 {cs:.9} ({its} it)");
-            assert!((c - cs).abs() <= rtol * cs, "{name} {label}: {c} vs {cs}");
-            assert_eq!(durations(&p), durations(&stall), "{name} {label}");
-            if label == "bracket" {
-                assert_eq!(it, its, "{name} {label}");
-            } else {
-                assert!(it <= its, "{name} {label}: {it} > {its} iterations");
-            }
-            let case_b = name.contains("(b)") || name == "case-b-wall";
-            if label != "bracket" && case_b {
-                assert!(it + 2 <= its, "{name} {label}: {it} vs {its} iterations");
-            }
-            if label != "bracket" && name == "case-a-default" {
-                assert!(it < its, "{name} {label}: {it} vs {its} iterations");
-            }
-        }
     }
 }
