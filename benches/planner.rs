@@ -21,7 +21,7 @@
 //! --measurement-time 3` runs `paper_cases_certified` (`plan`). Before each
 //! case it prints a `work` line (SCP iterations, QPs, dual active-set
 //! solves, clarabel solves, IPM iterations, time in clarabel, cost) from
-//! `fwav::planner::qp::stats`. The earlier loops (rounds 1-6 and the first
+//! the plan's report (`PlanReport::work`). The earlier loops (rounds 1-6 and the first
 //! fixed schedule, "baseline" below) are no longer in the tree: to compare
 //! with one, run this bench at revision a914879, whose `paper_cases_certified_*`
 //! groups ran them through `plan_with` and its `Strategy` presets, in the
@@ -139,20 +139,19 @@ fn example(name: &str) -> PlanRequest {
 /// IPM iterations, time inside clarabel) and the cost, so the bench output
 /// says where a figure comes from.
 fn report_work(label: &str, name: &str, req: &PlanRequest) {
-    fwav::planner::qp::stats::reset();
     let out = plan(req).unwrap();
-    let st = fwav::planner::qp::stats::read();
     let p = out.ok().unwrap_or_else(|| panic!("{label} {name}: not OK"));
+    let w = &p.report.work;
     eprintln!(
         "work {label} {name}: {} SCP iterations, {} QPs, {} dual active-set solves ({} steps, {:.3} ms), {} clarabel solves, {} IPM iterations, {:.3} ms in clarabel, cost {:.9}",
         p.report.iterations,
-        st.qps,
-        st.dual_solves,
-        st.dual_steps,
-        st.dual_nanos as f64 * 1e-6,
-        st.solves,
-        st.ipm_iterations,
-        st.solver_nanos as f64 * 1e-6,
+        w.qps,
+        w.dual_solves,
+        w.dual_steps,
+        w.dual_time_s * 1e3,
+        w.clarabel_solves,
+        w.ipm_iterations,
+        w.clarabel_time_s * 1e3,
         p.report.cost
     );
 }

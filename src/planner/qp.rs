@@ -24,9 +24,9 @@
 //! system is correspondingly smaller, and it is solved without clarabel's
 //! iterative refinement (same IPM iterations, about half the time). The
 //! equalities hold by construction, and the least-norm projection still
-//! polishes them to rounding. [`stats`] counts QPs, solves, IPM iterations
-//! and time inside clarabel, and the dual active-set solves (the bench
-//! prints them per case).
+//! polishes them to rounding. A [`WorkTally`] ([`QpSpec::work`]) counts
+//! QPs, solves, IPM iterations and time inside clarabel, and the dual
+//! active-set solves, for the plan's report.
 //!
 //! With [`QpSpec::dual`] each working-set round of the null-space path goes
 //! first to the dense dual active-set solver ([`super::dual`]); clarabel
@@ -37,6 +37,8 @@
 //! equality rows.
 #![allow(clippy::needless_range_loop)] // index-heavy numerics read better with indices
 
+use std::cell::Cell;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -46,7 +48,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::basis::{control_point_matrix, energy_hessian, mono_to_bern};
 use super::dual;
 use super::problem::{EqRow, Form};
-use super::types::ConstraintKind;
+use super::types::{ConstraintKind, SolverWork};
 use crate::budget::{Budget, Interrupted};
 
 mod plane_rows;
@@ -54,86 +56,56 @@ use plane_rows::PlaneRows;
 
 type V3 = Vector3<f64>;
 
-/// Process-wide counters of clarabel work (for benches and tests that
-/// count solves; relaxed atomics, negligible cost).
-pub mod stats {
-    use std::sync::atomic::{AtomicU64, Ordering};
+/// A tally of the QP solvers' work, kept by the caller of [`solve_qp`]
+/// ([`QpSpec::work`]) for the QPs of one plan and read into
+/// [`crate::planner::SolverWork`]. Single-threaded (cells), no globals.
+#[derive(Debug, Clone, Default)]
+pub struct WorkTally {
+    qps: Cell<u64>,
+    solves: Cell<u64>,
+    ipm_iterations: Cell<u64>,
+    solver_nanos: Cell<u64>,
+    dual_solves: Cell<u64>,
+    dual_steps: Cell<u64>,
+    dual_nanos: Cell<u64>,
+}
 
-    static SOLVES: AtomicU64 = AtomicU64::new(0);
-    static QPS: AtomicU64 = AtomicU64::new(0);
-    static IPM_ITERS: AtomicU64 = AtomicU64::new(0);
-    static NANOS: AtomicU64 = AtomicU64::new(0);
-    static DUAL_SOLVES: AtomicU64 = AtomicU64::new(0);
-    static DUAL_STEPS: AtomicU64 = AtomicU64::new(0);
-    static DUAL_NANOS: AtomicU64 = AtomicU64::new(0);
-
-    /// Counters since the last [`reset`] (all threads).
-    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-    pub struct QpStats {
-        /// Calls of [`super::solve_qp`] (one per SCP iteration).
-        pub qps: u64,
-        /// clarabel solves (working-set rounds and tolerance retries).
-        pub solves: u64,
-        /// Interior-point iterations over all solves.
-        pub ipm_iterations: u64,
-        /// Wall time inside clarabel (setup + solve), ns.
-        pub solver_nanos: u64,
-        /// Solves answered by the dual active-set solver
-        /// ([`crate::planner::dual`]) without clarabel.
-        pub dual_solves: u64,
-        /// Active-set steps (additions plus drops) over those solves.
-        pub dual_steps: u64,
-        /// Wall time inside the dual active-set solver (including the
-        /// attempts that fell back to clarabel), ns.
-        pub dual_nanos: u64,
-    }
-
-    /// Reads the counters.
-    pub fn read() -> QpStats {
-        QpStats {
-            qps: QPS.load(Ordering::Relaxed),
-            solves: SOLVES.load(Ordering::Relaxed),
-            ipm_iterations: IPM_ITERS.load(Ordering::Relaxed),
-            solver_nanos: NANOS.load(Ordering::Relaxed),
-            dual_solves: DUAL_SOLVES.load(Ordering::Relaxed),
-            dual_steps: DUAL_STEPS.load(Ordering::Relaxed),
-            dual_nanos: DUAL_NANOS.load(Ordering::Relaxed),
+impl WorkTally {
+    /// The counts so far.
+    pub fn read(&self) -> SolverWork {
+        SolverWork {
+            qps: self.qps.get(),
+            clarabel_solves: self.solves.get(),
+            ipm_iterations: self.ipm_iterations.get(),
+            clarabel_time_s: self.solver_nanos.get() as f64 * 1e-9,
+            dual_solves: self.dual_solves.get(),
+            dual_steps: self.dual_steps.get(),
+            dual_time_s: self.dual_nanos.get() as f64 * 1e-9,
         }
     }
 
-    /// Sets the counters to zero.
-    pub fn reset() {
-        for c in [
-            &SOLVES,
-            &QPS,
-            &IPM_ITERS,
-            &NANOS,
-            &DUAL_SOLVES,
-            &DUAL_STEPS,
-            &DUAL_NANOS,
-        ] {
-            c.store(0, Ordering::Relaxed);
-        }
+    fn add(c: &Cell<u64>, x: u64) {
+        c.set(c.get() + x);
     }
 
-    pub(super) fn qp() {
-        QPS.fetch_add(1, Ordering::Relaxed);
+    fn qp(&self) {
+        Self::add(&self.qps, 1);
     }
 
-    pub(super) fn solve(iters: u32, nanos: u64) {
-        SOLVES.fetch_add(1, Ordering::Relaxed);
-        IPM_ITERS.fetch_add(u64::from(iters), Ordering::Relaxed);
-        NANOS.fetch_add(nanos, Ordering::Relaxed);
+    fn solve(&self, iters: u32, nanos: u64) {
+        Self::add(&self.solves, 1);
+        Self::add(&self.ipm_iterations, u64::from(iters));
+        Self::add(&self.solver_nanos, nanos);
     }
 
     /// One dual active-set attempt: `steps` if it answered, `None` if it
     /// fell back to clarabel.
-    pub(super) fn dual(steps: Option<usize>, nanos: u64) {
+    fn dual(&self, steps: Option<usize>, nanos: u64) {
         if let Some(steps) = steps {
-            DUAL_SOLVES.fetch_add(1, Ordering::Relaxed);
-            DUAL_STEPS.fetch_add(steps as u64, Ordering::Relaxed);
+            Self::add(&self.dual_solves, 1);
+            Self::add(&self.dual_steps, steps as u64);
         }
-        DUAL_NANOS.fetch_add(nanos, Ordering::Relaxed);
+        Self::add(&self.dual_nanos, nanos);
     }
 }
 
@@ -567,6 +539,8 @@ pub struct QpSpec<'a> {
     /// solvers (clarabel's `time_limit` is set from its remaining time);
     /// `None`: unlimited.
     pub budget: Option<&'a Budget>,
+    /// Where the work of this QP is counted (`None`: not counted).
+    pub work: Option<&'a WorkTally>,
 }
 
 /// Result of a QP.
@@ -820,7 +794,9 @@ fn check(budget: Option<&Budget>) -> Result<(), Interrupted> {
 /// satisfies every candidate and is optimal for a relaxation. An infeasible
 /// relaxation proves the full QP infeasible.
 pub fn solve_qp(spec: &QpSpec) -> QpResult {
-    stats::qp();
+    if let Some(w) = spec.work {
+        w.qp();
+    }
     let form = spec.form;
     let (m, nc, nv_axis) = (form.m(), form.nc(), form.nv_axis());
     let nv = 3 * nv_axis;
@@ -1422,7 +1398,9 @@ fn solve_round(
             dual::DualOutcome::Solved { steps, .. } => Some(*steps),
             _ => None,
         };
-        stats::dual(steps, t0.elapsed().as_nanos() as u64);
+        if let Some(w) = spec.work {
+            w.dual(steps, t0.elapsed().as_nanos() as u64);
+        }
         match out {
             dual::DualOutcome::Solved { x, .. } => {
                 let (a, ps, hs) = post(&x);
@@ -1470,7 +1448,9 @@ fn solve_round(
             s.set_termination_callback(move |_| b.check().is_err());
         }
         s.solve();
-        stats::solve(s.solution.iterations, t0.elapsed().as_nanos() as u64);
+        if let Some(w) = spec.work {
+            w.solve(s.solution.iterations, t0.elapsed().as_nanos() as u64);
+        }
         let done = matches!(
             s.solution.status,
             SolverStatus::Solved
@@ -1636,6 +1616,7 @@ pub fn solve_equality_sparse(form: &Form) -> EqSolve {
         dual: false,
         cache: None,
         budget: None,
+        work: None,
     };
     match solve_qp(&spec) {
         QpResult::Solved { a, .. } => EqSolve::Solved(a),
@@ -1695,6 +1676,7 @@ mod tests {
             dual: false,
             cache: None,
             budget: None,
+            work: None,
         }
     }
 

@@ -44,12 +44,12 @@ use super::certify::{certify, violations};
 use super::geometry::Body;
 use super::problem::{Form, Interior};
 use super::qp::{
-    DENSE_MAX, EqSolve, HeadingRow, NullSpace, Plane, QpCache, QpResult, QpSpec,
+    DENSE_MAX, EqSolve, HeadingRow, NullSpace, Plane, QpCache, QpResult, QpSpec, WorkTally,
     solve_equality_dense, solve_equality_sparse, solve_qp,
 };
 use super::types::{
-    ConstraintKind, Plan, PlanError, PlanOutcome, PlanReport, PlanRequest, TimeAllocation,
-    Violation,
+    ConstraintKind, Plan, PlanError, PlanOutcome, PlanReport, PlanRequest, SolverWork,
+    TimeAllocation, Violation,
 };
 use super::validate::validate;
 use crate::budget::Budget;
@@ -144,17 +144,18 @@ pub fn plan_budgeted(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, 
     let t_start = Instant::now();
     budget.check()?;
     validate(req)?;
-    let mut out = plan_validated(req, budget)?;
+    let work = WorkTally::default();
+    let mut out = plan_validated(req, budget, &work)?;
     let el = t_start.elapsed().as_secs_f64();
-    match &mut out {
-        PlanOutcome::Ok(p) => p.report.solve_time_s = el,
+    let best = match &mut out {
+        PlanOutcome::Ok(p) => Some(p),
         PlanOutcome::Infeasible { best, .. }
         | PlanOutcome::NotConverged { best, .. }
-        | PlanOutcome::SolverFailure { best, .. } => {
-            if let Some(p) = best {
-                p.report.solve_time_s = el;
-            }
-        }
+        | PlanOutcome::SolverFailure { best, .. } => best.as_mut(),
+    };
+    if let Some(p) = best {
+        p.report.solve_time_s = el;
+        p.report.work = work.read();
     }
     Ok(out)
 }
@@ -362,7 +363,11 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
 /// Largest `segments x obstacles` the constrained path accepts.
 pub const MAX_SEGMENT_OBSTACLE_PAIRS: usize = 200_000;
 
-fn plan_validated(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, PlanError> {
+fn plan_validated(
+    req: &PlanRequest,
+    budget: &Budget,
+    work: &WorkTally,
+) -> Result<PlanOutcome, PlanError> {
     let segments = if req.durations.is_empty() {
         req.waypoints.len() + 1
     } else {
@@ -400,7 +405,7 @@ fn plan_validated(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, Pla
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
-        return solve_fixed(&form, req, &bodies, MAX_PIECES, budget);
+        return solve_fixed(&form, req, &bodies, MAX_PIECES, budget, work);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.
     let mut joints = vec![req.start.position];
@@ -438,7 +443,7 @@ fn plan_validated(req: &PlanRequest, budget: &Budget) -> Result<PlanOutcome, Pla
         } else {
             MAX_PIECES
         };
-        let res = solve_fixed(&form, req, &bodies, max_pieces, budget)?;
+        let res = solve_fixed(&form, req, &bodies, max_pieces, budget, work)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
             || matches!(
@@ -476,6 +481,7 @@ fn make_plan(
             certificate,
             durations: form.durations.clone(),
             total_duration: trajectory.duration(),
+            work: SolverWork::default(),
         },
         trajectory,
     })
@@ -570,6 +576,7 @@ fn solve_fixed(
     bodies: &[(Body, String)],
     max_pieces: usize,
     budget: &Budget,
+    work: &WorkTally,
 ) -> Result<PlanOutcome, PlanError> {
     budget.check()?;
     let seed = match equality_solve(form) {
@@ -731,6 +738,7 @@ fn solve_fixed(
             dual: true,
             cache: Some(&qp_cache),
             budget: Some(budget),
+            work: Some(work),
         };
         let qp = solve_qp(&spec);
         tracing::debug!(

@@ -317,7 +317,8 @@ pub struct PlanReport {
     pub cost: f64,
     /// Sum over axes of the integral of snap^2, m^2/s^7.
     pub snap_energy: f64,
-    /// Wall-clock solve time, s (the only non-deterministic figure).
+    /// Wall-clock solve time, s (with the two times in [`PlanReport::work`],
+    /// the only non-deterministic figures).
     pub solve_time_s: f64,
     /// Sequential convex iterations (0 for a closed-form solve).
     pub iterations: usize,
@@ -327,6 +328,31 @@ pub struct PlanReport {
     pub durations: Vec<f64>,
     /// Total duration, s.
     pub total_duration: f64,
+    /// What the QP solvers did for the whole plan (all SCP iterations and
+    /// duration stretches; zero for a closed-form solve).
+    pub work: SolverWork,
+}
+
+/// The QP solvers' work for one plan ([`PlanReport::work`]). The counts
+/// are deterministic; the two times are wall clock.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolverWork {
+    /// QPs solved (one per SCP iteration).
+    pub qps: u64,
+    /// clarabel solves (working-set rounds and tolerance retries).
+    pub clarabel_solves: u64,
+    /// Interior-point iterations over those solves.
+    pub ipm_iterations: u64,
+    /// Wall time inside clarabel (set-up and solve), s.
+    pub clarabel_time_s: f64,
+    /// Working-set rounds answered by the dual active-set solver
+    /// ([`crate::planner::dual`]) without clarabel.
+    pub dual_solves: u64,
+    /// Active-set steps (additions plus drops) over those rounds.
+    pub dual_steps: u64,
+    /// Wall time inside the dual active-set solver, including the attempts
+    /// that fell back to clarabel, s.
+    pub dual_time_s: f64,
 }
 
 /// A trajectory with its report.

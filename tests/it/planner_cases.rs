@@ -454,3 +454,46 @@ fn soundness_check_rejects_tampered_certificates() {
         assert!(rejects(c), "the check accepted a tampered claim: {what}");
     }
 }
+
+/// The report counts the QP work of its own plan: none for a closed form;
+/// one QP per SCP iteration with given durations, each answered by the
+/// dual active-set solver or clarabel; and the same counts when two plans
+/// run at once on two threads (the counts belong to the plan, not to the
+/// process).
+#[test]
+fn the_report_counts_its_own_qp_work() {
+    let c = planned_ok("case (c)", &case_c());
+    assert_eq!(c.report.work, fwav::planner::SolverWork::default());
+    let b = planned_ok("case (b)", &case_b());
+    let w = b.report.work;
+    assert_eq!(w.qps, b.report.iterations as u64, "{w:?}");
+    assert!(w.dual_solves + w.clarabel_solves >= w.qps, "{w:?}");
+    assert!(w.dual_time_s > 0.0 || w.clarabel_time_s > 0.0, "{w:?}");
+    let counts = |p: &fwav::planner::Plan| {
+        let w = p.report.work;
+        (
+            w.qps,
+            w.clarabel_solves,
+            w.ipm_iterations,
+            w.dual_solves,
+            w.dual_steps,
+        )
+    };
+    let heading = example("case-c-heading-limited");
+    let alone = planned_ok("heading", &heading);
+    let (x, y) = std::thread::scope(|s| {
+        let x = s.spawn(|| planned_ok("case (b)", &case_b()));
+        let y = s.spawn(|| planned_ok("heading", &heading));
+        (x.join().unwrap(), y.join().unwrap())
+    });
+    assert_eq!(counts(&x), counts(&b));
+    assert_eq!(counts(&y), counts(&alone));
+    assert!(alone.report.work.qps >= alone.report.iterations as u64);
+}
+
+fn planned_ok(name: &str, req: &PlanRequest) -> fwav::planner::Plan {
+    match plan(req).unwrap() {
+        PlanOutcome::Ok(p) => p,
+        o => panic!("{name}: expected OK, got {o:#?}"),
+    }
+}

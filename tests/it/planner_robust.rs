@@ -320,7 +320,10 @@ fn deterministic() {
     let mut b = plan(&r).unwrap();
     for o in [&mut a, &mut b] {
         if let PlanOutcome::Ok(p) = o {
+            // the wall-clock figures; everything else is deterministic
             p.report.solve_time_s = 0.0;
+            p.report.work.clarabel_time_s = 0.0;
+            p.report.work.dual_time_s = 0.0;
         }
     }
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
