@@ -34,6 +34,7 @@
 //! ```
 
 pub mod alloc;
+mod answer;
 pub mod banded;
 pub mod basis;
 pub mod certify;
@@ -43,6 +44,7 @@ pub mod natural;
 pub mod problem;
 pub mod qp;
 pub mod roots;
+mod scp;
 pub mod septic;
 mod solve;
 pub mod types;
