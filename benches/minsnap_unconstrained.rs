@@ -1,15 +1,16 @@
-//! Unconstrained fixed-time minimum snap (`fwav::planner::banded::solve`):
+//! Unconstrained fixed-time minimum snap (`fwav::planner::equality::solve`):
 //! 3-D, degree 7, C3 at the joints, rest to rest (v = a = j = 0 at both
 //! ends), seeded random waypoints and durations, M = 2, 10, 128, 1000.
 //!
 //! Run: `cargo bench --bench minsnap_unconstrained -- --warm-up-time 1 --measurement-time 3`.
 //!
 //! Each size is measured in the same group as: `banded`
-//! (`banded::solve`, which takes the joint-derivative path
-//! `planner::septic` for this snap-only problem, whose neighbouring
-//! durations are within 4x), `natural` (`planner::natural::solve`, the
-//! path it took before, now the one for wider ratios), `riccati`
-//! (`banded::solve_riccati`, the recursion it used before) and `before` (a
+//! (`equality::solve`, which takes the joint-derivative path
+//! `equality::joint_derivatives` for this snap-only problem, whose
+//! neighbouring durations are within 4x), `natural`
+//! (`equality::natural_conditions::solve`, the path it took before, now the
+//! one for wider ratios), `riccati` (`equality::riccati::solve`, the
+//! recursion it used before) and `before` (a
 //! verbatim copy of the solver as it was before the small-M work,
 //! `benches/baseline/banded_old.rs`), so the ratios are free of the
 //! machine's load; `banded_wide` is the same problem with durations
@@ -19,8 +20,7 @@
 //! bench's `banded` rows from `benches/reference/run.sh`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use fwav::planner::banded::{BandedProblem, Workspace, solve, solve_riccati_with};
-use fwav::planner::natural;
+use fwav::planner::equality::{ClosedFormProblem, natural_conditions, riccati, solve};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
@@ -44,7 +44,7 @@ fn bench(c: &mut Criterion) {
             })
             .collect();
         let durations: Vec<f64> = (0..m).map(|_| rng.random_range(0.5..2.0)).collect();
-        let p = BandedProblem {
+        let p = ClosedFormProblem {
             degree: 7,
             continuity: 3,
             durations: &durations,
@@ -68,11 +68,11 @@ fn bench(c: &mut Criterion) {
             b.iter(|| solve(black_box(p)).unwrap())
         });
         group.bench_with_input(BenchmarkId::new("natural", m), &p, |b, p| {
-            b.iter(|| natural::solve(black_box(p)).unwrap())
+            b.iter(|| natural_conditions::solve(black_box(p)).unwrap())
         });
-        let mut ws = Workspace::default();
+        let mut ws = riccati::Workspace::default();
         group.bench_with_input(BenchmarkId::new("riccati", m), &p, |b, p| {
-            b.iter(|| solve_riccati_with(&mut ws, black_box(p)).unwrap())
+            b.iter(|| riccati::solve_with(&mut ws, black_box(p)).unwrap())
         });
         group.bench_with_input(BenchmarkId::new("before", m), &q, |b, q| {
             b.iter(|| before::solve(black_box(q)).unwrap())
@@ -83,7 +83,7 @@ fn bench(c: &mut Criterion) {
         let wide: Vec<f64> = (0..m)
             .map(|_| 10f64.powf(rng.random_range(-1.5..1.5)))
             .collect();
-        let pw = BandedProblem {
+        let pw = ClosedFormProblem {
             durations: &wide,
             ..p
         };

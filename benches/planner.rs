@@ -117,7 +117,7 @@ fn unconstrained(c: &mut Criterion) {
         let durations = req.durations.clone();
         g.bench_function(BenchmarkId::from_parameter(m), |b| {
             b.iter(|| {
-                let p = fwav::planner::banded::BandedProblem {
+                let p = fwav::planner::equality::ClosedFormProblem {
                     degree: 7,
                     continuity: 3,
                     durations: &durations,
@@ -127,7 +127,7 @@ fn unconstrained(c: &mut Criterion) {
                     snap_weight: 1.0,
                     velocity_weight: 0.0,
                 };
-                fwav::planner::banded::solve(black_box(&p)).unwrap()
+                fwav::planner::equality::solve(black_box(&p)).unwrap()
             })
         });
     }

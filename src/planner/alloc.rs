@@ -6,8 +6,8 @@
 
 use nalgebra::Vector3;
 
+use super::equality::form_cost;
 use super::problem::Form;
-use super::qp::{EqSolve, solve_equality_dense};
 use super::types::Limits;
 
 type V3 = Vector3<f64>;
@@ -61,25 +61,6 @@ pub fn allocate(joints: &[V3], anchors: &[Option<f64>], limits: &Limits) -> Vec<
         }
     }
     d
-}
-
-/// Cost of `form` (equality-only): the closed form of
-/// [`super::banded`] when it answers, else the dense KKT solve; `None`
-/// when neither does.
-fn equality_cost(form: &Form) -> Option<f64> {
-    if let Some(a) = super::solve::banded_solve(form) {
-        let c = form.cost(&a).0;
-        if c.is_finite() {
-            return Some(c);
-        }
-    }
-    if form.nv_axis() > super::qp::DENSE_MAX {
-        return None;
-    }
-    match solve_equality_dense(form) {
-        EqSolve::Solved(a) => Some(form.cost(&a).0),
-        _ => None,
-    }
 }
 
 /// The stretches of segments between anchored joints: `(first, end, sum)`
@@ -143,7 +124,7 @@ pub fn refine(form: &Form, time_weight: f64, anchors: &[Option<f64>]) -> Vec<f64
             return None;
         }
         let total: f64 = f.durations.iter().sum();
-        equality_cost(&f).map(|c| c + time_weight * total)
+        form_cost(&f).map(|c| c + time_weight * total)
     };
     // Only the segments of stretches with some freedom move.
     let movable: Vec<usize> = groups

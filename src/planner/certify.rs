@@ -460,7 +460,7 @@ mod tests {
                 mu_p: 1.0,
                 mu_v: if trial % 3 == 0 { 0.5 } else { 0.0 },
             };
-            let a = match super::super::solve::banded_solve(&form) {
+            let a = match super::super::equality::closed_form(&form) {
                 Some(a) => a,
                 None => continue,
             };

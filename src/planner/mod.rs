@@ -34,16 +34,14 @@
 //! ```
 
 pub mod alloc;
-pub mod banded;
 pub mod basis;
 pub mod certify;
 pub mod dual;
+pub mod equality;
 pub mod geometry;
-pub mod natural;
 pub mod problem;
 pub mod qp;
 pub mod roots;
-pub mod septic;
 mod solve;
 pub mod types;
 pub mod validate;

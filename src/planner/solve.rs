@@ -41,12 +41,10 @@ use nalgebra::Vector3;
 use super::alloc::allocate;
 use super::basis::derivative_row;
 use super::certify::{certify, violations};
+use super::equality::{EqSolve, solve_form};
 use super::geometry::Body;
 use super::problem::{Form, Interior};
-use super::qp::{
-    DENSE_MAX, EqSolve, HeadingRow, NullSpace, Plane, QpCache, QpResult, QpSpec,
-    solve_equality_dense, solve_equality_sparse, solve_qp,
-};
+use super::qp::{HeadingRow, NullSpace, Plane, QpCache, QpResult, QpSpec, solve_qp};
 use super::types::{
     ConstraintKind, Plan, PlanError, PlanOutcome, PlanReport, PlanRequest, TimeAllocation,
     Violation,
@@ -532,52 +530,6 @@ fn describe(v: &[Violation], req: &PlanRequest) -> String {
         .join("; ")
 }
 
-/// The O(M) closed-form solver of [`super::banded`] for problems without
-/// interior timed waypoints; `None` when it declines (the general path then
-/// answers, with its own diagnostics).
-///
-/// [`super::banded::solve`] takes the joint-derivative path
-/// ([`super::septic`]: block Cholesky on the joint derivatives) for snap
-/// weight only, degree >= 7, continuity 3..=6 and neighbouring durations
-/// within 4x; else the natural-conditions path ([`super::natural`]: one
-/// banded LU, any neighbouring duration ratio within 1e6 overall) whenever
-/// it applies (snap weight only, degree >= 7, continuity 1..=6), and the
-/// Riccati recursion otherwise (a positive
-/// velocity weight, degree < 7, continuity >= 7), which declines
-/// neighbouring ratios above 100x; [`equality_solve`] then falls back to the dense or sparse
-/// KKT solve.
-pub(crate) fn banded_solve(form: &Form) -> Option<Vec<f64>> {
-    if !form.interior.is_empty() {
-        return None;
-    }
-    let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();
-    let conv = |d: &[Option<V3>; 3]| d.map(|v| v.map(|v| [v.x, v.y, v.z]));
-    let p = super::banded::BandedProblem {
-        degree: form.n,
-        continuity: form.k,
-        durations: &form.durations,
-        joints: &joints,
-        start: conv(&form.start),
-        goal: conv(&form.goal),
-        snap_weight: form.mu_p,
-        velocity_weight: form.mu_v,
-    };
-    let segs = super::banded::solve(&p).ok()?;
-    let a = form.from_segments(&segs);
-    a.iter().all(|v| v.is_finite()).then_some(a)
-}
-
-fn equality_solve(form: &Form) -> EqSolve {
-    if let Some(a) = banded_solve(form) {
-        return EqSolve::Solved(a);
-    }
-    if form.nv_axis() <= DENSE_MAX {
-        solve_equality_dense(form)
-    } else {
-        solve_equality_sparse(form)
-    }
-}
-
 /// Choices of the sequential convex loop (all on in [`plan`]; the bench
 /// compares with the earlier fixed schedule through [`plan_with`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -732,7 +684,7 @@ fn solve_fixed(
     budget: &Budget,
 ) -> Result<PlanOutcome, PlanError> {
     budget.check()?;
-    let seed = match equality_solve(form) {
+    let seed = match solve_form(form) {
         EqSolve::Solved(a) => a,
         EqSolve::Inconsistent(r) => {
             return Ok(infeasible(

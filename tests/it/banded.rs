@@ -1,5 +1,7 @@
-//! Tests of the closed-form minimum-snap solver `fwav::planner::banded`
-//! (and its snap-only natural-conditions path `fwav::planner::natural`):
+//! Tests of the closed-form minimum-snap solvers of `fwav::planner::equality`
+//! (the chain `equality::solve`, its snap-only paths
+//! `equality::natural_conditions` and `equality::joint_derivatives`, and the
+//! recursion `equality::riccati`):
 //! known answers, the paper's Case (c), validation errors, a cross-check
 //! against an independent dense KKT solve (written here, with nalgebra) on
 //! seeded random problems, including duration ratios up to 1e3 between
@@ -9,7 +11,7 @@
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use fwav::planner::banded::{BandedProblem, solve};
+use fwav::planner::equality::{ClosedFormProblem, solve};
 use fwav::trajectory::{Segment, poly};
 use nalgebra::{DMatrix, DVector};
 use num_bigint::BigInt;
@@ -68,8 +70,8 @@ fn problem<'a>(
     joints: &'a [[f64; 3]],
     start: Bc,
     goal: Bc,
-) -> BandedProblem<'a> {
-    BandedProblem {
+) -> ClosedFormProblem<'a> {
+    ClosedFormProblem {
         degree,
         continuity,
         durations,
@@ -132,9 +134,9 @@ fn paper_case_c_six_segments() {
         let e = snap_energy(&segs);
         assert!(rel(e, 75.4651706) < 1e-6, "degree {degree}: {e}");
         check_feasible(&p, &segs, 1e-9);
-        // (banded::solve takes the natural path here; the recursion agrees)
-        let nat = snap_energy(&fwav::planner::natural::solve(&p).unwrap());
-        let ric = snap_energy(&fwav::planner::banded::solve_riccati(&p).unwrap());
+        // (equality::solve takes the natural-conditions path here; the recursion agrees)
+        let nat = snap_energy(&fwav::planner::equality::natural_conditions::solve(&p).unwrap());
+        let ric = snap_energy(&fwav::planner::equality::riccati::solve(&p).unwrap());
         assert!(
             rel(nat, 75.4651706) < 1e-6 && rel(ric, 75.4651706) < 1e-6,
             "{nat} {ric}"
@@ -194,12 +196,12 @@ fn invalid_input_names_the_field() {
     let dur = [1.0, 1.0];
     let ok = problem(7, 3, &dur, &joints, REST_JERK0, REST_JERK0);
     assert!(solve(&ok).is_ok());
-    let field = |p: &BandedProblem| solve(p).unwrap_err().field;
+    let field = |p: &ClosedFormProblem| solve(p).unwrap_err().field;
 
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let d = [1.0, bad];
         assert_eq!(
-            field(&BandedProblem {
+            field(&ClosedFormProblem {
                 durations: &d,
                 ..ok
             }),
@@ -208,14 +210,14 @@ fn invalid_input_names_the_field() {
     }
     let d3 = [1.0, 1.0, 1.0];
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             durations: &d3,
             ..ok
         }),
         "segment_durations_s"
     );
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             durations: &[],
             joints: &joints[..1],
             ..ok
@@ -225,65 +227,71 @@ fn invalid_input_names_the_field() {
     let mut j = joints;
     j[1][2] = f64::NAN;
     assert_eq!(
-        field(&BandedProblem { joints: &j, ..ok }),
+        field(&ClosedFormProblem { joints: &j, ..ok }),
         "waypoints[0].position_m"
     );
     let mut j = joints;
     j[0][0] = f64::INFINITY;
     assert_eq!(
-        field(&BandedProblem { joints: &j, ..ok }),
+        field(&ClosedFormProblem { joints: &j, ..ok }),
         "start.position_m"
     );
     let mut j = joints;
     j[2][1] = f64::NEG_INFINITY;
     assert_eq!(
-        field(&BandedProblem { joints: &j, ..ok }),
+        field(&ClosedFormProblem { joints: &j, ..ok }),
         "goal.position_m"
     );
     let mut s = REST_JERK0;
     s[1] = Some([0.0, f64::NAN, 0.0]);
     assert_eq!(
-        field(&BandedProblem { start: s, ..ok }),
+        field(&ClosedFormProblem { start: s, ..ok }),
         "start.acceleration_m_per_s2"
     );
     let mut g = REST_JERK0;
     g[2] = Some([f64::INFINITY, 0.0, 0.0]);
     assert_eq!(
-        field(&BandedProblem { goal: g, ..ok }),
+        field(&ClosedFormProblem { goal: g, ..ok }),
         "goal.jerk_m_per_s3"
     );
-    assert_eq!(field(&BandedProblem { degree: 0, ..ok }), "options.degree");
-    assert_eq!(field(&BandedProblem { degree: 99, ..ok }), "options.degree");
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem { degree: 0, ..ok }),
+        "options.degree"
+    );
+    assert_eq!(
+        field(&ClosedFormProblem { degree: 99, ..ok }),
+        "options.degree"
+    );
+    assert_eq!(
+        field(&ClosedFormProblem {
             continuity: 7,
             ..ok
         }),
         "options.continuity_order"
     );
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             snap_weight: -1.0,
             ..ok
         }),
         "options.snap_weight"
     );
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             snap_weight: f64::NAN,
             ..ok
         }),
         "options.snap_weight"
     );
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             velocity_weight: -1.0,
             ..ok
         }),
         "options.velocity_weight"
     );
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             snap_weight: 0.0,
             ..ok
         }),
@@ -301,7 +309,7 @@ fn invalid_input_names_the_field() {
     // Extreme duration ratios are refused, naming a duration.
     let d = [1e-200, 1e200];
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             durations: &d,
             ..ok
         }),
@@ -309,7 +317,7 @@ fn invalid_input_names_the_field() {
     );
     let d = [1.0, 1e-7];
     assert_eq!(
-        field(&BandedProblem {
+        field(&ClosedFormProblem {
             durations: &d,
             ..ok
         }),
@@ -318,7 +326,7 @@ fn invalid_input_names_the_field() {
     // Tiny or huge but commensurate durations are fine.
     for t in [1e-30, 1e30] {
         let d = [t, 2.0 * t];
-        let segs = solve(&BandedProblem {
+        let segs = solve(&ClosedFormProblem {
             durations: &d,
             ..ok
         })
@@ -345,7 +353,7 @@ struct Dense {
     h: DMatrix<f64>,
 }
 
-fn dense_system(p: &BandedProblem) -> Dense {
+fn dense_system(p: &ClosedFormProblem) -> Dense {
     let n = p.degree;
     let nn = n + 1;
     let m = p.durations.len();
@@ -438,7 +446,7 @@ fn dense_system(p: &BandedProblem) -> Dense {
 
 /// Solves the dense KKT (symmetric equilibration + full-pivot LU); None if
 /// singular.
-fn dense_solve(p: &BandedProblem) -> Option<Vec<Segment>> {
+fn dense_solve(p: &ClosedFormProblem) -> Option<Vec<Segment>> {
     let d = dense_system(p);
     let nt = d.kkt.nrows();
     let mut k = d.kkt.clone();
@@ -490,7 +498,7 @@ fn dense_solve(p: &BandedProblem) -> Option<Vec<Segment>> {
 
 /// Structural well-posedness (unit durations): the constraint matrix has full
 /// row rank and the Hessian is positive definite on its null space.
-fn dense_well_posed(p: &BandedProblem) -> Result<(), &'static str> {
+fn dense_well_posed(p: &ClosedFormProblem) -> Result<(), &'static str> {
     let d = dense_system(p);
     let svd = d.a.clone().svd(false, true);
     let sv = &svd.singular_values;
@@ -538,7 +546,7 @@ fn dense_well_posed(p: &BandedProblem) -> Result<(), &'static str> {
 
 /// Positions, continuity and boundary values, relative to the size of the
 /// derivative in question.
-fn check_feasible(p: &BandedProblem, segs: &[Segment], tol: f64) {
+fn check_feasible(p: &ClosedFormProblem, segs: &[Segment], tol: f64) {
     let m = segs.len();
     let span = p
         .joints
@@ -630,7 +638,7 @@ fn check_feasible(p: &BandedProblem, segs: &[Segment], tol: f64) {
 /// each derivative against the largest term of its own evaluation and its
 /// values at both ends of the segments; the coefficients above degree 7
 /// against the largest normalised coefficient.
-fn natural_violation(p: &BandedProblem, segs: &[Segment]) -> f64 {
+fn natural_violation(p: &ClosedFormProblem, segs: &[Segment]) -> f64 {
     natural_violation_with_floor(p, segs, 1e-9)
 }
 
@@ -639,7 +647,7 @@ fn natural_violation(p: &BandedProblem, segs: &[Segment]) -> f64 {
 /// (`span`: the largest joint coordinate): `floor_rel = 1` measures the
 /// conditions against the trajectory's physical scale instead of its
 /// rounding level.
-fn natural_violation_with_floor(p: &BandedProblem, segs: &[Segment], floor_rel: f64) -> f64 {
+fn natural_violation_with_floor(p: &ClosedFormProblem, segs: &[Segment], floor_rel: f64) -> f64 {
     let mut worst: f64 = 0.0;
     assert!(p.degree >= 7 && p.velocity_weight == 0.0 && (1..=6).contains(&p.continuity));
     let k = p.continuity;
@@ -1038,7 +1046,7 @@ fn extreme_neighbour_ratios_match_dense_kkt() {
             let e = solve(&p).unwrap_err();
             assert_eq!(e.field, "segment_durations_s[1]", "{e}");
         }
-        let e = fwav::planner::banded::solve_riccati(&p).unwrap_err();
+        let e = fwav::planner::equality::riccati::solve(&p).unwrap_err();
         assert_eq!(e.field, "segment_durations_s[1]", "{e}");
     }
     eprintln!(
@@ -1133,7 +1141,7 @@ fn ff_q(j: usize, r: usize) -> Q {
 /// right-hand sides). Returns per segment and axis the normalised
 /// coefficients, or None if the KKT matrix is singular. Written here,
 /// independent of the natural conditions and of both solvers.
-fn exact_kkt(p: &BandedProblem, n: usize) -> Option<Vec<[Vec<Q>; 3]>> {
+fn exact_kkt(p: &ClosedFormProblem, n: usize) -> Option<Vec<[Vec<Q>; 3]>> {
     let m = p.durations.len();
     let nc = n + 1;
     let nv = m * nc;
@@ -1286,7 +1294,7 @@ fn normalised_q(segs: &[Segment]) -> Vec<[Vec<Q>; 3]> {
 /// derivative `0..=6` at both ends of every segment relative to its term
 /// scale `max_j |a_j| ff(j, r) / T^r` (the size of the terms that make it
 /// up, in the exact solution).
-fn errors_vs_exact(p: &BandedProblem, got: &[Segment], ex: &[[Vec<Q>; 3]]) -> (f64, f64, f64) {
+fn errors_vs_exact(p: &ClosedFormProblem, got: &[Segment], ex: &[[Vec<Q>; 3]]) -> (f64, f64, f64) {
     let gq = normalised_q(got);
     let (ec, gc) = (
         exact_energy(ex, p.durations),
@@ -1362,7 +1370,7 @@ fn errors_vs_exact(p: &BandedProblem, got: &[Segment], ex: &[[Vec<Q>; 3]]) -> (f
 /// cost / coefficients / derivatives): 1: 1e-12 each (6.5e-14, 2.9e-14,
 /// 1.8e-14: rounding); 1e2: 1e-12 each (2.5e-15, 4.9e-14, 4.0e-14);
 /// 1e3: 1e-12, 1e-11, 1e-8 (3.3e-14, 9.2e-13, 1.1e-9). Without the
-/// refinement step of `planner::natural` the 1e3 figures were 5.9e-10,
+/// refinement step of `equality::natural_conditions` the 1e3 figures were 5.9e-10,
 /// 1.0e-4 and 6.2e-2 (the f64 dense KKT with full pivoting: 2.9e-8,
 /// 2.7e-5, 6.6e-5 at worst).
 ///
@@ -1397,7 +1405,7 @@ fn exact_sweep(
     seed: u64,
     patterns: &[&[f64]],
     ks: std::ops::RangeInclusive<usize>,
-    solver: impl Fn(&BandedProblem) -> Result<Option<Vec<Segment>>, fwav::error::InvalidInput>,
+    solver: impl Fn(&ClosedFormProblem) -> Result<Option<Vec<Segment>>, fwav::error::InvalidInput>,
     class: impl Fn(f64) -> usize,
     tol: &[[f64; 3]],
 ) -> (usize, usize, usize, Vec<[f64; 3]>) {
@@ -1493,7 +1501,7 @@ fn natural_matches_exact_rational_kkt() {
         31,
         &patterns,
         1..=6,
-        |p| fwav::planner::natural::solve(p).map(Some),
+        |p| fwav::planner::equality::natural_conditions::solve(p).map(Some),
         class,
         &TOL,
     );
@@ -1508,15 +1516,15 @@ fn natural_matches_exact_rational_kkt() {
     );
 }
 
-/// The joint-derivative path (`planner::septic`, continuity 3..=6) against
+/// The joint-derivative path (`equality::joint_derivatives`, continuity 3..=6) against
 /// the exact rational KKT, by the largest neighbouring ratio: 1, 2-4, 10,
-/// 1e2, 1e3. [`fwav::planner::septic::MAX_NEIGHBOUR_RATIO`] is chosen from
+/// 1e2, 1e3. [`fwav::planner::equality::joint_derivatives::MAX_NEIGHBOUR_RATIO`] is chosen from
 /// these figures (the table in the module docs): within it the path must
-/// be as accurate as the natural one; beyond it (where `banded::solve` does
+/// be as accurate as the natural one; beyond it (where `equality::solve` does
 /// not send problems) the errors are only bounded, to show why.
 #[test]
 fn septic_matches_exact_rational_kkt() {
-    let mut ws = fwav::planner::septic::Workspace::default();
+    let mut ws = fwav::planner::equality::joint_derivatives::Workspace::default();
     let ws = std::cell::RefCell::new(&mut ws);
     let patterns: [&[f64]; 12] = [
         &[1.0],
@@ -1560,7 +1568,7 @@ fn septic_matches_exact_rational_kkt() {
         37,
         &patterns,
         3..=6,
-        |p| fwav::planner::septic::solve_with(&mut ws.borrow_mut(), p),
+        |p| fwav::planner::equality::joint_derivatives::solve_with(&mut ws.borrow_mut(), p),
         class,
         &TOL,
     );
@@ -1580,7 +1588,7 @@ fn septic_matches_exact_rational_kkt() {
 #[test]
 fn septic_uniqueness_matches_dense_kkt() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let mut ws = fwav::planner::septic::Workspace::default();
+    let mut ws = fwav::planner::equality::joint_derivatives::Workspace::default();
     let (mut solved, mut refused) = (0, 0);
     for m in 1..=3usize {
         let joints = random_joints(&mut rng, m);
@@ -1593,11 +1601,12 @@ fn septic_uniqueness_matches_dense_kkt() {
                 let well_posed = dense_well_posed(&unit).is_ok();
                 for dur in [&ones, &graded] {
                     let p = problem(7, k, dur, &joints, start, goal);
-                    match fwav::planner::septic::solve_with(&mut ws, &p) {
+                    match fwav::planner::equality::joint_derivatives::solve_with(&mut ws, &p) {
                         Ok(Some(segs)) => {
                             assert!(well_posed, "M {m} C{k} {pattern:06b} {dur:?}");
                             check_feasible(&p, &segs, 1e-9);
-                            let nat = fwav::planner::natural::solve(&p).unwrap();
+                            let nat =
+                                fwav::planner::equality::natural_conditions::solve(&p).unwrap();
                             let (a, b) = (snap_energy(&segs), snap_energy(&nat));
                             assert!(
                                 (a - b).abs() <= 1e-12 * b.max(1.0),
@@ -1653,7 +1662,7 @@ fn natural_conditions_hold_at_extreme_ratios() {
         let p = problem(degree, k, &dur, &joints, start, goal);
         let ones = vec![1.0; m];
         let unit = problem(degree, k, &ones, &joints, start, goal);
-        match fwav::planner::natural::solve(&p) {
+        match fwav::planner::equality::natural_conditions::solve(&p) {
             Ok(segs) => {
                 assert!(dense_well_posed(&unit).is_ok(), "case {case}");
                 check_feasible(&p, &segs, 1e-7);
@@ -1713,7 +1722,7 @@ fn natural_uniqueness_rule_matches_dense_kkt() {
                 let well_posed = dense_well_posed(&unit).is_ok();
                 for dur in [&ones, &graded] {
                     let p = problem(7, k, dur, &joints, start, goal);
-                    match fwav::planner::natural::solve(&p) {
+                    match fwav::planner::equality::natural_conditions::solve(&p) {
                         Ok(segs) => {
                             assert!(well_posed, "M {m} C{k} {pattern:06b} {dur:?}");
                             check_feasible(&p, &segs, 1e-7);
@@ -1741,7 +1750,7 @@ fn natural_uniqueness_rule_matches_dense_kkt() {
 #[test]
 fn septic_agrees_with_natural_on_long_problems() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let mut ws = fwav::planner::septic::Workspace::default();
+    let mut ws = fwav::planner::equality::joint_derivatives::Workspace::default();
     let (mut worst_v, mut worst_c) = (0.0f64, 0.0f64);
     let mut solved = 0;
     for (case, &m) in [1usize, 2, 3, 7, 50, 500, 2000]
@@ -1757,11 +1766,11 @@ fn septic_agrees_with_natural_on_long_problems() {
         let start = random_bc(&mut rng, 0.3);
         let goal = random_bc(&mut rng, 0.3);
         let p = problem(degree, k, &dur, &joints, start, goal);
-        match fwav::planner::septic::solve_with(&mut ws, &p) {
+        match fwav::planner::equality::joint_derivatives::solve_with(&mut ws, &p) {
             Ok(Some(segs)) => {
                 check_feasible(&p, &segs, 1e-9);
                 let v = natural_violation_with_floor(&p, &segs, 1.0);
-                let nat = fwav::planner::natural::solve(&p).unwrap();
+                let nat = fwav::planner::equality::natural_conditions::solve(&p).unwrap();
                 // (a zero-snap optimum has a cost of rounding size)
                 let (a, b) = (snap_energy(&segs), snap_energy(&nat));
                 let c = (a - b).abs() / b.max(1.0);
@@ -1778,7 +1787,10 @@ fn septic_agrees_with_natural_on_long_problems() {
             Err(e) => {
                 // only the closed-form uniqueness rule may refuse
                 assert_eq!(e.field, "options.continuity_order", "case {case}: {e}");
-                assert!(fwav::planner::natural::solve(&p).is_err(), "case {case}");
+                assert!(
+                    fwav::planner::equality::natural_conditions::solve(&p).is_err(),
+                    "case {case}"
+                );
             }
         }
     }

@@ -194,8 +194,8 @@ fn timed_waypoints_inside_segments_are_met() {
 /// over random problems with duration ratios up to 1e2.
 #[test]
 fn banded_agrees_with_dense_kkt() {
+    use fwav::planner::equality::{EqSolve, kkt};
     use fwav::planner::problem::Form;
-    use fwav::planner::qp::{EqSolve, solve_equality_dense, solve_equality_sparse};
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for case in 0..12 {
@@ -226,7 +226,7 @@ fn banded_agrees_with_dense_kkt() {
             mu_p: 1.0,
             mu_v: if case % 5 == 0 { 0.5 } else { 0.0 },
         };
-        let dense = match solve_equality_dense(&form) {
+        let dense = match kkt::solve_dense(&form) {
             EqSolve::Solved(a) => a,
             other => {
                 // ill-posed combinations: nothing to compare
@@ -256,7 +256,7 @@ fn banded_agrees_with_dense_kkt() {
             resid(&dense)
         );
         // sparse clarabel path as a second reference
-        if let EqSolve::Solved(sp) = solve_equality_sparse(&form) {
+        if let EqSolve::Solved(sp) = kkt::solve_sparse(&form) {
             let (js, _) = form.cost(&sp);
             // clarabel's sparse path (fallback for large M with interior
             // waypoints) is accurate for moderate duration ratios only.

@@ -4,10 +4,10 @@
 //!
 //! Principal items: [`applies`] (which problems this path solves),
 //! [`solve`] / [`solve_with`] with a reusable [`Workspace`]. The problem is
-//! [`BandedProblem`] (see [`super::banded`]); [`super::banded::solve`] uses
+//! [`ClosedFormProblem`] (see [`super`]); [`super::solve`] uses
 //! this path whenever [`applies`] holds and the faster joint-derivative
-//! path [`super::septic`] does not take the problem (continuity 1 or 2,
-//! neighbouring durations more than [`super::septic::MAX_NEIGHBOUR_RATIO`]
+//! path [`super::joint_derivatives`] does not take the problem (continuity 1 or 2,
+//! neighbouring durations more than [`super::joint_derivatives::MAX_NEIGHBOUR_RATIO`]
 //! apart, or a weak pivot there).
 //!
 //! # Optimality conditions
@@ -112,12 +112,12 @@
 //! between 1 and 4 without refinement on the exact reference (the random
 //! problems of the other tests in `tests/it/banded.rs` cover them against the
 //! f64 dense KKT), and neighbouring ratios beyond 1e3 (accepted up to the
-//! overall [`super::banded::MAX_DURATION_RATIO`]).
+//! overall [`super::MAX_DURATION_RATIO`]).
 
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::banded::BandedProblem;
+use super::ClosedFormProblem;
 use crate::error::InvalidInput;
 use crate::trajectory::Segment;
 
@@ -165,8 +165,8 @@ const INV_FACT: [f64; 8] = [
 
 /// Whether this path solves `p`: snap weight only, degree >= 7, continuity
 /// 1..=6 (any durations, within the validation limits of
-/// [`super::banded`]).
-pub fn applies(p: &BandedProblem) -> bool {
+/// [`super`]).
+pub fn applies(p: &ClosedFormProblem) -> bool {
     p.velocity_weight == 0.0
         && p.snap_weight > 0.0
         && p.degree >= 7
@@ -201,12 +201,12 @@ impl std::fmt::Debug for Workspace {
 /// Solves `p` by the natural conditions; one [`Segment`] per duration with
 /// `degree + 1` coefficients per axis (those above 7 are zero).
 ///
-/// Errors: as [`super::banded::solve`] (except that neighbouring durations
-/// may differ by any factor within [`super::banded::MAX_DURATION_RATIO`]),
+/// Errors: as [`super::solve`] (except that neighbouring durations
+/// may differ by any factor within [`super::MAX_DURATION_RATIO`]),
 /// and `options.velocity_weight` / `options.degree` /
 /// `options.continuity_order` when [`applies`] does not hold.
-pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    super::banded::with_workspace(|ws| solve_with(&mut ws.natural, p))
+pub fn solve(p: &ClosedFormProblem) -> Result<Vec<Segment>, InvalidInput> {
+    super::with_workspace(|ws| solve_with(&mut ws.natural, p))
 }
 
 /// As [`solve`], reusing the buffers of `ws`.
@@ -219,8 +219,8 @@ pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
 /// durations re-factorises the same structure at unit durations, and a
 /// pivot below `1e-10` there is that error; if not, the original
 /// factorisation is used.
-pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    super::banded::validate(p, false)?;
+pub fn solve_with(ws: &mut Workspace, p: &ClosedFormProblem) -> Result<Vec<Segment>, InvalidInput> {
+    super::validate(p, false)?;
     if !applies(p) {
         return Err(outside(
             p,
@@ -235,7 +235,7 @@ pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>,
     if min_pivot.is_nan() || min_pivot < WEAK_TOL {
         if structural.is_none() {
             let ones = vec![1.0; p.durations.len()];
-            let unit = BandedProblem {
+            let unit = ClosedFormProblem {
                 durations: &ones,
                 ..*p
             };
@@ -294,7 +294,7 @@ pub(super) fn segment_from_normalised(
 
 /// The refusal of a snap-only path for a problem outside it, naming the
 /// first field that puts it there (velocity weight, degree, continuity).
-pub(super) fn outside(p: &BandedProblem, why: &str) -> InvalidInput {
+pub(super) fn outside(p: &ClosedFormProblem, why: &str) -> InvalidInput {
     let field = if p.velocity_weight != 0.0 {
         "options.velocity_weight"
     } else if p.degree < 7 {
@@ -322,7 +322,7 @@ pub(super) fn outside(p: &BandedProblem, why: &str) -> InvalidInput {
 /// start v `(0, -1)`, a `(-1, 1)`, j `(1, 0)`, goal v `(1, 1)`, a `(2, 1)`,
 /// j `(1, 0)` (up to positive factors, independent of `T`): unique iff two
 /// of them are independent.
-pub(super) fn structurally_unique(p: &BandedProblem) -> Option<bool> {
+pub(super) fn structurally_unique(p: &ClosedFormProblem) -> Option<bool> {
     let m = p.durations.len();
     if m == 1 {
         const START: [[f64; 2]; 3] = [[0.0, -1.0], [-1.0, 1.0], [1.0, 0.0]];
@@ -351,7 +351,7 @@ pub(super) fn structurally_unique(p: &BandedProblem) -> Option<bool> {
     None
 }
 
-pub(super) fn not_unique(p: &BandedProblem) -> InvalidInput {
+pub(super) fn not_unique(p: &ClosedFormProblem) -> InvalidInput {
     InvalidInput::new(
         "options.continuity_order",
         format!(
@@ -366,7 +366,7 @@ pub(super) fn not_unique(p: &BandedProblem) -> InvalidInput {
 /// Assembles the natural system of `p` into `ws`, factorises it and solves
 /// for the three axes (solution in `ws.rhs`, normalised coefficients).
 /// Returns the smallest pivot magnitude.
-fn factor_solve(ws: &mut Workspace, p: &BandedProblem) -> f64 {
+fn factor_solve(ws: &mut Workspace, p: &ClosedFormProblem) -> f64 {
     assemble(ws, p);
     let refine = p
         .durations
@@ -427,7 +427,7 @@ fn end_row(buf: &mut [(usize, f64); 9], c0: usize, r: usize, f: f64) -> usize {
     len
 }
 
-fn assemble(ws: &mut Workspace, p: &BandedProblem) {
+fn assemble(ws: &mut Workspace, p: &ClosedFormProblem) {
     let big_m = p.durations.len();
     let nrow = 8 * big_m;
     ws.band.clear();

@@ -5,14 +5,14 @@
 //!
 //! Principal items: [`applies`] (which problems this path takes),
 //! [`solve_with`] with a reusable [`Workspace`] (`Ok(None)` hands the
-//! problem to [`super::natural`]), and [`MAX_NEIGHBOUR_RATIO`] (the
-//! duration ratios [`super::banded::solve`] sends here). The problem is
-//! [`BandedProblem`].
+//! problem to [`super::natural_conditions`]), and [`MAX_NEIGHBOUR_RATIO`] (the
+//! duration ratios [`super::solve`] sends here). The problem is
+//! [`ClosedFormProblem`].
 //!
 //! # Method
 //!
 //! Snap weight only, degree `n >= 7`, continuity `k in 3..=6`. By the
-//! optimality conditions of [`super::natural`] the optimum is piecewise of
+//! optimality conditions of [`super::natural_conditions`] the optimum is piecewise of
 //! degree 7 and `C^6` at the joints (the interpolating septic spline), so a
 //! segment is fixed by its **Hermite data**: the position, velocity,
 //! acceleration and jerk at both ends. Positions are given; the unknowns are
@@ -73,8 +73,8 @@
 //! through the solve, not by construction. Beyond 4x the accuracy falls
 //! with the ratio (the conditioning of the joint system grows with it,
 //! which the natural path's pivoted LU with refinement does not suffer),
-//! so [`MAX_NEIGHBOUR_RATIO`] is 4 and [`super::banded::solve`] sends
-//! larger ratios to [`super::natural`]. Uniqueness is decided as there
+//! so [`MAX_NEIGHBOUR_RATIO`] is 4 and [`super::solve`] sends
+//! larger ratios to [`super::natural_conditions`]. Uniqueness is decided as there
 //! (`septic_uniqueness_matches_dense_kkt`: all 64 boundary patterns on
 //! 1..=3 segments, C3..C6).
 //!
@@ -87,10 +87,9 @@
 //! # Example
 //!
 //! ```
-//! use fwav::planner::banded::{energy, BandedProblem};
-//! use fwav::planner::septic;
+//! use fwav::planner::equality::{energy, joint_derivatives, ClosedFormProblem};
 //! let rest = Some([0.0; 3]);
-//! let p = BandedProblem {
+//! let p = ClosedFormProblem {
 //!     degree: 7,
 //!     continuity: 3,
 //!     durations: &[1.0, 2.0],
@@ -100,10 +99,10 @@
 //!     snap_weight: 1.0,
 //!     velocity_weight: 0.0,
 //! };
-//! assert!(septic::applies(&p));
-//! let mut ws = septic::Workspace::default();
-//! let segs = septic::solve_with(&mut ws, &p).unwrap().expect("well conditioned");
-//! let nat = fwav::planner::natural::solve(&p).unwrap();
+//! assert!(joint_derivatives::applies(&p));
+//! let mut ws = joint_derivatives::Workspace::default();
+//! let segs = joint_derivatives::solve_with(&mut ws, &p).unwrap().expect("well conditioned");
+//! let nat = fwav::planner::equality::natural_conditions::solve(&p).unwrap();
 //! let (a, b) = (energy(&segs, 4), energy(&nat, 4));
 //! assert!((a - b).abs() <= 1e-12 * b);
 //! ```
@@ -111,12 +110,12 @@
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::banded::BandedProblem;
+use super::ClosedFormProblem;
 use crate::error::InvalidInput;
 use crate::trajectory::Segment;
 
-/// Largest neighbouring duration ratio [`super::banded::solve`] sends to
-/// this path (larger ones go to [`super::natural`]); chosen from the
+/// Largest neighbouring duration ratio [`super::solve`] sends to
+/// this path (larger ones go to [`super::natural_conditions`]); chosen from the
 /// accuracy measured in `tests/it/banded.rs` (see the module docs).
 pub const MAX_NEIGHBOUR_RATIO: f64 = 4.0;
 
@@ -275,14 +274,14 @@ impl std::fmt::Debug for Workspace {
 
 /// Whether this path solves `p`: snap weight only, degree >= 7 and
 /// continuity 3..=6 (any durations within the validation limits of
-/// [`super::banded`]; see [`MAX_NEIGHBOUR_RATIO`] for where
-/// [`super::banded::solve`] uses it).
-pub fn applies(p: &BandedProblem) -> bool {
+/// [`super`]; see [`MAX_NEIGHBOUR_RATIO`] for where
+/// [`super::solve`] uses it).
+pub fn applies(p: &ClosedFormProblem) -> bool {
     p.velocity_weight == 0.0 && p.degree >= 7 && (3..=6).contains(&p.continuity)
 }
 
 /// Largest ratio of neighbouring durations of `p` (1 for one segment).
-pub fn neighbour_ratio(p: &BandedProblem) -> f64 {
+pub fn neighbour_ratio(p: &ClosedFormProblem) -> f64 {
     p.durations
         .windows(2)
         .map(|w| (w[0] / w[1]).max(w[1] / w[0]))
@@ -295,25 +294,25 @@ pub fn neighbour_ratio(p: &BandedProblem) -> f64 {
 ///
 /// `Ok(None)`: a Cholesky pivot fell below `1e-10` of its diagonal entry
 /// (rounding at extreme duration ratios); the caller solves with
-/// [`super::natural`], which decides such problems with pivoting.
+/// [`super::natural_conditions`], which decides such problems with pivoting.
 ///
-/// Errors: as [`super::banded::solve`]; a problem without a unique
-/// solution (decided in closed form, as in [`super::natural`]) is an
+/// Errors: as [`super::solve`]; a problem without a unique
+/// solution (decided in closed form, as in [`super::natural_conditions`]) is an
 /// [`InvalidInput`] naming `options.continuity_order`; `options.*` when
 /// [`applies`] does not hold.
 pub fn solve_with(
     ws: &mut Workspace,
-    p: &BandedProblem,
+    p: &ClosedFormProblem,
 ) -> Result<Option<Vec<Segment>>, InvalidInput> {
-    super::banded::validate(p, false)?;
+    super::validate(p, false)?;
     if !applies(p) {
-        return Err(super::natural::outside(
+        return Err(super::natural_conditions::outside(
             p,
             "the joint-derivative solve needs snap weight only, degree >= 7 and continuity 3..=6",
         ));
     }
-    if super::natural::structurally_unique(p) == Some(false) {
-        return Err(super::natural::not_unique(p));
+    if super::natural_conditions::structurally_unique(p) == Some(false) {
+        return Err(super::natural_conditions::not_unique(p));
     }
     let m = p.durations.len();
     let t = p.durations;
@@ -577,7 +576,7 @@ pub fn solve_with(
                     BINV[r][0] * d[0] + BINV[r][1] * d[1] + BINV[r][2] * d[2] + BINV[r][3] * d[3];
             }
         }
-        out.push(super::natural::segment_from_normalised(
+        out.push(super::natural_conditions::segment_from_normalised(
             i, ti, p.degree, &a,
         )?);
     }
@@ -611,7 +610,7 @@ mod tests {
 
     /// Extreme absolute durations (T^-7 overflowing or vanishing) are
     /// handed back (`Ok(None)`) or refused, never a panic or a non-finite
-    /// answer; `banded::solve` then answers from the natural path.
+    /// answer; `equality::solve` then answers from the natural-conditions path.
     #[test]
     fn extreme_durations_are_handed_back_or_refused() {
         let rest = Some([0.0; 3]);
@@ -619,7 +618,7 @@ mod tests {
         let mut ws = Workspace::default();
         for t in [1e-60, 1e-30, 1e30, 1e60, 1e150] {
             let durations = [t, 2.0 * t];
-            let p = BandedProblem {
+            let p = ClosedFormProblem {
                 degree: 7,
                 continuity: 3,
                 durations: &durations,
@@ -645,7 +644,7 @@ mod tests {
                 Ok(None) | Err(_) => assert!(!(1e-30..=1e30).contains(&t), "{t}"),
             }
             // the dispatching entry point never panics either
-            let _ = super::super::banded::solve(&p);
+            let _ = super::super::solve(&p);
         }
     }
 
@@ -653,7 +652,7 @@ mod tests {
     #[test]
     fn outside_the_path_names_the_field() {
         let rest = Some([0.0; 3]);
-        let base = BandedProblem {
+        let base = ClosedFormProblem {
             degree: 7,
             continuity: 3,
             durations: &[1.0],
@@ -666,15 +665,15 @@ mod tests {
         let mut ws = Workspace::default();
         for (p, field) in [
             (
-                BandedProblem {
+                ClosedFormProblem {
                     velocity_weight: 0.5,
                     ..base
                 },
                 "options.velocity_weight",
             ),
-            (BandedProblem { degree: 6, ..base }, "options.degree"),
+            (ClosedFormProblem { degree: 6, ..base }, "options.degree"),
             (
-                BandedProblem {
+                ClosedFormProblem {
                     continuity: 2,
                     ..base
                 },

@@ -1,47 +1,11 @@
-//! Closed-form, O(M) solver for the equality-only, fixed-time minimum-snap
-//! problem.
+//! The Riccati-style recursion of the equality family: the path for the
+//! problems the snap-only closed forms do not take (a positive velocity
+//! weight, degree below 7, continuity 0 or 7 and above; see the chain in
+//! [`super`]).
 //!
-//! Principal items: [`BandedProblem`] (the problem), [`solve`] (one-shot),
-//! [`Workspace`] with [`solve_with`] (reuse buffers across calls), and
-//! [`energy`] (exact integral of a squared derivative of a piecewise
-//! polynomial).
-//!
-//! # Problem
-//!
-//! For each axis independently (the three axes share every matrix; only the
-//! right-hand sides differ), find `M` polynomials `p_i` of degree `n` in local
-//! time `t in [0, T_i]` minimising
-//!
-//! ```text
-//! sum_i  snap_weight * int_0^T_i (p_i'''')^2 dt + velocity_weight * int_0^T_i (p_i')^2 dt
-//! ```
-//!
-//! subject to: `p_i(0) = q_i`, `p_i(T_i) = q_{i+1}` (all joint positions
-//! fixed), derivatives `1..=k` continuous at the interior joints (`k` =
-//! `continuity`), and the start/goal velocity, acceleration and jerk fixed
-//! where given (`Some`) and free otherwise (`None`); boundary derivatives
-//! above 3 are free.
-//!
-//! # Two paths
-//!
-//! [`solve`] / [`solve_with`] dispatch:
-//! - **snap weight only, degree >= 7, continuity 3..=6, neighbouring
-//!   durations within [`super::septic::MAX_NEIGHBOUR_RATIO`] (4x)**: the
-//!   joint-derivative solve of [`super::septic`] (the velocities,
-//!   accelerations and jerks at the joints as unknowns: one SPD
-//!   block-tridiagonal system with `3 x 3` blocks, block Cholesky; the
-//!   fastest path, see `BENCHMARKS.md`); a weak Cholesky pivot hands the
-//!   problem to the next path;
-//! - **snap weight only, degree >= 7, continuity 1..=6** otherwise: the
-//!   natural-conditions solve of [`super::natural`] (the optimum is
-//!   piecewise degree 7; its optimality conditions are one square banded
-//!   `8M x 8M` system, solved by banded LU with scaled partial pivoting).
-//!   Any neighbouring duration ratio is accepted there (the overall limit
-//!   [`MAX_DURATION_RATIO`] stays); accuracy and speed are in its docs and
-//!   `BENCHMARKS.md`.
-//! - everything else (a positive velocity weight, degree < 7, continuity 0
-//!   or 7 and above): the Riccati-style recursion below ([`solve_riccati`]), with its
-//!   [`MAX_NEIGHBOUR_RATIO`] refusal.
+//! Principal items: [`solve`] (one-shot), [`solve_with`] with a reusable
+//! [`Workspace`], and [`MAX_NEIGHBOUR_RATIO`] (its refusal). The problem
+//! is [`ClosedFormProblem`].
 //!
 //! # Method (the recursion)
 //!
@@ -128,56 +92,41 @@
 //! pattern are covered by the tests (those that are well posed solve, bar
 //! the ill-conditioned ones above; the others return the errors above).
 //!
-//! # Field names in errors
-//!
-//! `segment_durations_s[i]`, `start.position_m` (joint 0),
-//! `waypoints[i-1].position_m` (interior joint `i`), `goal.position_m`
-//! (joint `M`), `start.velocity_m_per_s`, `start.acceleration_m_per_s2`,
-//! `start.jerk_m_per_s3` (and `goal.*`), `options.degree`,
-//! `options.continuity_order`, `options.snap_weight`,
-//! `options.velocity_weight`. A caller whose joints are not the request's
-//! waypoints one to one remaps them.
-//!
 //! # Example
 //!
 //! ```
-//! use fwav::planner::banded::{solve, BandedProblem, energy};
-//! // 1-D rest to rest (v = a = j = 0) over D = 2 m in T = 1.5 s, degree 7.
+//! use fwav::planner::equality::{riccati, ClosedFormProblem};
+//! // 1-D rest to rest over 2 m in 1.5 s, degree 6 (below the snap-only
+//! // closed forms' degree 7), with a velocity weight.
 //! let rest = Some([0.0; 3]);
-//! let p = BandedProblem {
-//!     degree: 7,
-//!     continuity: 3,
+//! let p = ClosedFormProblem {
+//!     degree: 6,
+//!     continuity: 2,
 //!     durations: &[1.5],
 //!     joints: &[[0.0; 3], [2.0, 0.0, 0.0]],
-//!     start: [rest, rest, rest],
-//!     goal: [rest, rest, rest],
+//!     start: [rest, rest, None],
+//!     goal: [rest, rest, None],
 //!     snap_weight: 1.0,
-//!     velocity_weight: 0.0,
+//!     velocity_weight: 0.1,
 //! };
-//! let segs = solve(&p).unwrap();
-//! let j = energy(&segs, 4);
-//! let expect = 100800.0 * 2.0_f64.powi(2) / 1.5_f64.powi(7);
-//! assert!((j - expect).abs() < 1e-9 * expect);
+//! let segs = riccati::solve(&p).unwrap();
+//! assert_eq!(segs.len(), 1);
+//! assert!((segs[0].eval_local(1.5)[0] - nalgebra::Vector3::new(2.0, 0.0, 0.0)).norm() < 1e-9);
 //! ```
 
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+use super::{ClosedFormProblem, MAX_DEGREE, validate};
 use crate::error::InvalidInput;
 use crate::trajectory::Segment;
-
-/// Highest polynomial degree [`solve`] accepts.
-pub const MAX_DEGREE: usize = 15;
-
-/// Largest accepted ratio of the longest to the shortest segment duration.
-pub const MAX_DURATION_RATIO: f64 = 1e6;
 
 /// Largest accepted ratio of neighbouring segment durations on the
 /// recursion's path: beyond it the recursion (in either basis) was seen to
 /// return wrong optima (degrees 5 to 11 at 300x and 1000x, against a dense
 /// KKT solve and the optimality conditions), so it refuses; callers fall
 /// back to a dense solve. The natural-conditions path
-/// ([`super::natural`]) does not apply it.
+/// ([`super::natural_conditions`]) does not apply it.
 pub const MAX_NEIGHBOUR_RATIO: f64 = 100.0;
 
 /// Capacity of the per-stage scratch matrices (coefficients per segment).
@@ -194,63 +143,11 @@ const HESSIAN_TOL: f64 = 1e-12;
 /// checks uniqueness on the same structure at unit durations.
 const WEAK_TOL: f64 = 1e-9;
 
-/// An equality-only, fixed-time minimum-snap problem (see the module docs).
-#[derive(Debug, Clone, Copy)]
-pub struct BandedProblem<'a> {
-    /// Polynomial degree `n` of every segment and axis (`1..=MAX_DEGREE`).
-    pub degree: usize,
-    /// Continuity order `k` at interior joints: derivatives `1..=k` are
-    /// continuous (`k < degree`).
-    pub continuity: usize,
-    /// Segment durations `T_i`, s; `M >= 1` entries, each finite and > 0.
-    pub durations: &'a [f64],
-    /// Joint positions, m, inertial frame: `M + 1` entries, start and goal
-    /// included.
-    pub joints: &'a [[f64; 3]],
-    /// Start velocity (m/s), acceleration (m/s^2), jerk (m/s^3): `Some` =
-    /// fixed, `None` = free.
-    pub start: [Option<[f64; 3]>; 3],
-    /// Goal velocity, acceleration, jerk, as `start`.
-    pub goal: [Option<[f64; 3]>; 3],
-    /// Weight of `int ||snap||^2 dt` (>= 0).
-    pub snap_weight: f64,
-    /// Weight of `int ||velocity||^2 dt` (>= 0; not both weights zero).
-    pub velocity_weight: f64,
-}
-
-/// Solves `p`; one [`Segment`] per duration, coefficients in ascending powers
-/// of local time (`degree + 1` per axis).
-///
-/// Errors name the offending field (see the module docs).
-///
-/// Uses a thread-local [`Workspace`], so repeated calls allocate only the
-/// output.
-pub fn solve(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    with_workspace(|ws| solve_with(ws, p))
-}
-
-/// Runs `f` on this thread's [`Workspace`] (shared by [`solve`] and
-/// [`super::natural::solve`]); a re-entrant call (cannot happen today)
-/// gets a fresh one.
-pub(crate) fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
-    thread_local! {
-        static WS: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::default());
-    }
-    WS.with(|ws| match ws.try_borrow_mut() {
-        Ok(mut ws) => f(&mut ws),
-        Err(_) => f(&mut Workspace::default()),
-    })
-}
-
 /// Reusable buffers for [`solve_with`] (grow to the largest problem seen).
 #[derive(Default, Clone)]
 pub struct Workspace {
     /// Per-stage affine decision laws `D z + d`, packed.
     laws: Vec<f64>,
-    /// Buffers of the natural-conditions path.
-    pub(super) natural: super::natural::Workspace,
-    /// Buffers of the joint-derivative path.
-    septic: super::septic::Workspace,
     /// Fixed-size scratch, created on first use.
     scratch: Option<Box<Scratch>>,
 }
@@ -272,32 +169,15 @@ struct Scratch {
     tabs: Tables,
 }
 
-/// As [`solve`], reusing the buffers of `ws`.
-pub fn solve_with(ws: &mut Workspace, p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    if super::septic::applies(p)
-        && super::septic::neighbour_ratio(p) <= super::septic::MAX_NEIGHBOUR_RATIO
-        && let Some(segs) = super::septic::solve_with(&mut ws.septic, p)?
-    {
-        return Ok(segs);
-    }
-    if super::natural::applies(p) {
-        return super::natural::solve_with(&mut ws.natural, p);
-    }
-    solve_riccati_with(ws, p)
-}
-
 /// The Riccati-style recursion only (the path of [`solve_with`] where
-/// [`super::natural::applies`] does not hold), for any supported
+/// [`super::natural_conditions::applies`] does not hold), for any supported
 /// combination, with the [`MAX_NEIGHBOUR_RATIO`] refusal.
-pub fn solve_riccati(p: &BandedProblem) -> Result<Vec<Segment>, InvalidInput> {
-    solve_riccati_with(&mut Workspace::default(), p)
+pub fn solve(p: &ClosedFormProblem) -> Result<Vec<Segment>, InvalidInput> {
+    solve_with(&mut Workspace::default(), p)
 }
 
-/// As [`solve_riccati`], reusing the buffers of `ws`.
-pub fn solve_riccati_with(
-    ws: &mut Workspace,
-    p: &BandedProblem,
-) -> Result<Vec<Segment>, InvalidInput> {
+/// As [`solve`], reusing the buffers of `ws`.
+pub fn solve_with(ws: &mut Workspace, p: &ClosedFormProblem) -> Result<Vec<Segment>, InvalidInput> {
     validate(p, true)?;
     // Monomorphise on the degree so the small loops have constant bounds.
     match p.degree {
@@ -324,7 +204,7 @@ pub fn solve_riccati_with(
 /// Hessian, the other decides.
 fn solve_dispatch<const N: usize>(
     ws: &mut Workspace,
-    p: &BandedProblem,
+    p: &ClosedFormProblem,
 ) -> Result<Vec<Segment>, InvalidInput> {
     // Which goes first: measured by the optimality conditions (tests/it/banded.rs,
     // `optimality_conditions_hold`): the Hermite variables are 10-1000x more
@@ -343,7 +223,7 @@ fn solve_dispatch<const N: usize>(
 /// Hermite/bubble stage variables of [`decision_basis`].
 fn solve_impl<const N: usize>(
     ws: &mut Workspace,
-    p: &BandedProblem,
+    p: &ClosedFormProblem,
     monomial: bool,
 ) -> Result<Vec<Segment>, InvalidInput> {
     let n = N;
@@ -475,7 +355,7 @@ fn solve_impl<const N: usize>(
     // the monomial variables, whose zero-snap directions are exact.
     if weak && hermite {
         let ones = vec![1.0; big_m];
-        let unit = BandedProblem {
+        let unit = ClosedFormProblem {
             durations: &ones,
             ..*p
         };
@@ -570,167 +450,6 @@ fn solve_impl<const N: usize>(
         }
     }
     Ok(out)
-}
-
-/// Exact `sum over segments and axes of int_0^T (p^(order))^2 dt` of
-/// piecewise polynomials (ascending-power coefficients): `order = 4` is the
-/// snap energy, `order = 1` the velocity energy.
-pub fn energy(segments: &[Segment], order: usize) -> f64 {
-    let mut total = 0.0;
-    for s in segments {
-        let t = s.duration;
-        for c in &s.coeffs {
-            for (j, &cj) in c.iter().enumerate().skip(order) {
-                for (l, &cl) in c.iter().enumerate().skip(order) {
-                    let e = (j + l + 1 - 2 * order) as i32;
-                    total += cj
-                        * cl
-                        * crate::trajectory::poly::falling_factorial(j, order)
-                        * crate::trajectory::poly::falling_factorial(l, order)
-                        * t.powi(e)
-                        / e as f64;
-                }
-            }
-        }
-    }
-    total
-}
-
-/// Validates `p` (the errors of the module docs); `neighbours`: also refuse
-/// neighbouring duration ratios above [`MAX_NEIGHBOUR_RATIO`].
-pub(crate) fn validate(p: &BandedProblem, neighbours: bool) -> Result<(), InvalidInput> {
-    if p.degree == 0 || p.degree > MAX_DEGREE {
-        return Err(InvalidInput::new(
-            "options.degree",
-            format!("must be in 1..={MAX_DEGREE}, got {}", p.degree),
-        ));
-    }
-    if p.continuity >= p.degree {
-        return Err(InvalidInput::new(
-            "options.continuity_order",
-            format!(
-                "must be below the degree {}, got {}",
-                p.degree, p.continuity
-            ),
-        ));
-    }
-    let big_m = p.durations.len();
-    if big_m == 0 {
-        return Err(InvalidInput::new(
-            "segment_durations_s",
-            "at least one segment is required",
-        ));
-    }
-    if p.joints.len() != big_m + 1 {
-        return Err(InvalidInput::new(
-            "segment_durations_s",
-            format!(
-                "{} durations need {} joint positions, got {}",
-                big_m,
-                big_m + 1,
-                p.joints.len()
-            ),
-        ));
-    }
-    let (mut tmin, mut tmax) = (f64::INFINITY, 0.0f64);
-    let (mut imin, mut imax) = (0, 0);
-    for (i, &t) in p.durations.iter().enumerate() {
-        if !(t.is_finite() && t > 0.0) {
-            // (format the field name only on error: this loop is hot)
-            crate::error::require_positive(&format!("segment_durations_s[{i}]"), t)?;
-        }
-        if t < tmin {
-            (tmin, imin) = (t, i);
-        }
-        if t > tmax {
-            (tmax, imax) = (t, i);
-        }
-    }
-    for (i, w) in p.durations.windows(2).enumerate() {
-        if neighbours
-            && w[0].max(w[1]) > MAX_NEIGHBOUR_RATIO * w[0].min(w[1])
-            && w[0].is_finite()
-            && w[1].is_finite()
-        {
-            return Err(InvalidInput::new(
-                format!("segment_durations_s[{}]", i + 1),
-                format!(
-                    "neighbouring durations {} s and {} s differ by more than a factor \
-                     {MAX_NEIGHBOUR_RATIO}, beyond the accuracy of the closed form",
-                    w[0], w[1]
-                ),
-            ));
-        }
-    }
-    if tmax > MAX_DURATION_RATIO * tmin {
-        return Err(InvalidInput::new(
-            format!(
-                "segment_durations_s[{}]",
-                if imin > imax { imin } else { imax }
-            ),
-            format!(
-                "the longest and shortest durations ({tmax} s at [{imax}], {tmin} s at [{imin}]) \
-                 differ by more than a factor {MAX_DURATION_RATIO:e}"
-            ),
-        ));
-    }
-    for (i, q) in p.joints.iter().enumerate() {
-        if q.iter().any(|v| !v.is_finite()) {
-            return Err(InvalidInput::new(
-                joint_field(i, big_m),
-                format!("must be finite, got {q:?}"),
-            ));
-        }
-    }
-    const NAMES: [&str; 3] = ["velocity_m_per_s", "acceleration_m_per_s2", "jerk_m_per_s3"];
-    for (side, bc) in [("start", &p.start), ("goal", &p.goal)] {
-        for (d, v) in bc.iter().enumerate() {
-            if let Some(v) = v {
-                // (format the field name only on error: this runs per solve)
-                let field = || format!("{side}.{}", NAMES[d]);
-                if v.iter().any(|x| !x.is_finite()) {
-                    return Err(InvalidInput::new(
-                        field(),
-                        format!("must be finite, got {v:?}"),
-                    ));
-                }
-                if d + 1 > p.degree && v.iter().any(|&x| x != 0.0) {
-                    return Err(InvalidInput::new(
-                        "options.degree",
-                        format!(
-                            "degree {} cannot meet a non-zero {} (derivative {} is zero)",
-                            p.degree,
-                            field(),
-                            d + 1
-                        ),
-                    ));
-                }
-            }
-        }
-    }
-    for (name, w) in [
-        ("options.snap_weight", p.snap_weight),
-        ("options.velocity_weight", p.velocity_weight),
-    ] {
-        crate::error::require_non_negative(name, w)?;
-    }
-    if p.snap_weight == 0.0 && p.velocity_weight == 0.0 {
-        return Err(InvalidInput::new(
-            "options.snap_weight",
-            "snap and velocity weights cannot both be zero",
-        ));
-    }
-    Ok(())
-}
-
-fn joint_field(i: usize, big_m: usize) -> String {
-    if i == 0 {
-        "start.position_m".to_owned()
-    } else if i == big_m {
-        "goal.position_m".to_owned()
-    } else {
-        format!("waypoints[{}].position_m", i - 1)
-    }
 }
 
 /// Binomials, factorials and the normalised Hessians of one degree and
@@ -1024,7 +743,7 @@ enum StageError {
 }
 
 impl StageError {
-    fn into_input(self, stage: usize, p: &BandedProblem) -> InvalidInput {
+    fn into_input(self, stage: usize, p: &ClosedFormProblem) -> InvalidInput {
         match self {
             StageError::OverConstrained => InvalidInput::new(
                 "options.degree",
