@@ -461,8 +461,8 @@ mod tests {
                 mu_v: if trial % 3 == 0 { 0.5 } else { 0.0 },
             };
             let a = match super::super::equality::closed_form(&form) {
-                Some(a) => a,
-                None => continue,
+                super::super::equality::PathOutcome::Solved(a) => a,
+                super::super::equality::PathOutcome::Declined(_) => continue,
             };
             let limits = Limits {
                 heading_rate_min_speed: 0.05,

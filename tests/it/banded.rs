@@ -11,7 +11,7 @@
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use fwav::planner::equality::{ClosedFormProblem, solve};
+use fwav::planner::equality::{ClosedFormProblem, PathOutcome, solve};
 use fwav::trajectory::{Segment, poly};
 use nalgebra::{DMatrix, DVector};
 use num_bigint::BigInt;
@@ -1395,7 +1395,7 @@ fn max_neighbour_ratio(dur: &[f64]) -> f64 {
         .fold(1.0, f64::max)
 }
 
-/// Runs `solver` (`Ok(None)`: declined) over the duration `patterns`,
+/// Runs `solver` (`Ok(PathOutcome::Declined(_))`: declined) over the duration `patterns`,
 /// continuities `ks` and [`EXACT_BCS`] (degree 7, and 9 for C3 with the
 /// first two patterns) against [`exact_kkt`]; asserts the errors of each
 /// ratio class (`class(ratio)`) under `tol[class]`, that a refusal is
@@ -1405,7 +1405,7 @@ fn exact_sweep(
     seed: u64,
     patterns: &[&[f64]],
     ks: std::ops::RangeInclusive<usize>,
-    solver: impl Fn(&ClosedFormProblem) -> Result<Option<Vec<Segment>>, fwav::error::InvalidInput>,
+    solver: impl Fn(&ClosedFormProblem) -> Result<PathOutcome, fwav::error::InvalidInput>,
     class: impl Fn(f64) -> usize,
     tol: &[[f64; 3]],
 ) -> (usize, usize, usize, Vec<[f64; 3]>) {
@@ -1429,7 +1429,7 @@ fn exact_sweep(
                     let got = solver(&p);
                     let ex = exact_kkt(&p, degree);
                     match (got, ex) {
-                        (Ok(Some(segs)), Some(ex)) => {
+                        (Ok(PathOutcome::Solved(segs)), Some(ex)) => {
                             let (c, a, d) = errors_vs_exact(&p, &segs, &ex);
                             let dd = dense_solve(&p)
                                 .map(|s| errors_vs_exact(&p, &s, &ex))
@@ -1450,14 +1450,14 @@ fn exact_sweep(
                             }
                             compared += 1;
                         }
-                        (Ok(None), Some(_)) => declined += 1,
+                        (Ok(PathOutcome::Declined(_)), Some(_)) => declined += 1,
                         (Err(e), None) => {
                             assert_eq!(e.field, "options.continuity_order", "{e}");
                             singular += 1;
                         }
                         (g, e) => panic!(
                             "{dur:?} C{k} bc {bi}: solver {:?}, exact solvable {}",
-                            g.map(|s| s.is_some()),
+                            g.map(|s| matches!(s, PathOutcome::Solved(_))),
                             e.is_some()
                         ),
                     }
@@ -1501,7 +1501,7 @@ fn natural_matches_exact_rational_kkt() {
         31,
         &patterns,
         1..=6,
-        |p| fwav::planner::equality::natural_conditions::solve(p).map(Some),
+        |p| fwav::planner::equality::natural_conditions::solve(p).map(PathOutcome::Solved),
         class,
         &TOL,
     );
@@ -1602,7 +1602,7 @@ fn septic_uniqueness_matches_dense_kkt() {
                 for dur in [&ones, &graded] {
                     let p = problem(7, k, dur, &joints, start, goal);
                     match fwav::planner::equality::joint_derivatives::solve_with(&mut ws, &p) {
-                        Ok(Some(segs)) => {
+                        Ok(PathOutcome::Solved(segs)) => {
                             assert!(well_posed, "M {m} C{k} {pattern:06b} {dur:?}");
                             check_feasible(&p, &segs, 1e-9);
                             let nat =
@@ -1614,7 +1614,9 @@ fn septic_uniqueness_matches_dense_kkt() {
                             );
                             solved += 1;
                         }
-                        Ok(None) => panic!("declined M {m} C{k} {pattern:06b} {dur:?}"),
+                        Ok(PathOutcome::Declined(why)) => {
+                            panic!("declined ({why}) M {m} C{k} {pattern:06b} {dur:?}")
+                        }
                         Err(e) => {
                             assert!(!well_posed, "M {m} C{k} {pattern:06b} {dur:?}: {e}");
                             assert_eq!(e.field, "options.continuity_order");
@@ -1767,7 +1769,7 @@ fn septic_agrees_with_natural_on_long_problems() {
         let goal = random_bc(&mut rng, 0.3);
         let p = problem(degree, k, &dur, &joints, start, goal);
         match fwav::planner::equality::joint_derivatives::solve_with(&mut ws, &p) {
-            Ok(Some(segs)) => {
+            Ok(PathOutcome::Solved(segs)) => {
                 check_feasible(&p, &segs, 1e-9);
                 let v = natural_violation_with_floor(&p, &segs, 1.0);
                 let nat = fwav::planner::equality::natural_conditions::solve(&p).unwrap();
@@ -1783,7 +1785,7 @@ fn septic_agrees_with_natural_on_long_problems() {
                 worst_c = worst_c.max(c);
                 solved += 1;
             }
-            Ok(None) => panic!("case {case} M {m}: declined"),
+            Ok(PathOutcome::Declined(why)) => panic!("case {case} M {m}: declined ({why})"),
             Err(e) => {
                 // only the closed-form uniqueness rule may refuse
                 assert_eq!(e.field, "options.continuity_order", "case {case}: {e}");

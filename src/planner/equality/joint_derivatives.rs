@@ -4,8 +4,9 @@
 //! blocks, solved by block Cholesky.
 //!
 //! Principal items: [`applies`] (which problems this path takes),
-//! [`solve_with`] with a reusable [`Workspace`] (`Ok(None)` hands the
-//! problem to [`super::natural_conditions`]), and [`MAX_NEIGHBOUR_RATIO`] (the
+//! [`solve_with`] with a reusable [`Workspace`] (a [`PathOutcome`]:
+//! [`Declined::WeakPivot`] hands the problem to
+//! [`super::natural_conditions`]), and [`MAX_NEIGHBOUR_RATIO`] (the
 //! duration ratios [`super::solve`] sends here). The problem is
 //! [`ClosedFormProblem`].
 //!
@@ -87,7 +88,7 @@
 //! # Example
 //!
 //! ```
-//! use fwav::planner::equality::{energy, joint_derivatives, ClosedFormProblem};
+//! use fwav::planner::equality::{energy, joint_derivatives, ClosedFormProblem, PathOutcome};
 //! let rest = Some([0.0; 3]);
 //! let p = ClosedFormProblem {
 //!     degree: 7,
@@ -101,7 +102,9 @@
 //! };
 //! assert!(joint_derivatives::applies(&p));
 //! let mut ws = joint_derivatives::Workspace::default();
-//! let segs = joint_derivatives::solve_with(&mut ws, &p).unwrap().expect("well conditioned");
+//! let PathOutcome::Solved(segs) = joint_derivatives::solve_with(&mut ws, &p).unwrap() else {
+//!     panic!("well conditioned: not declined");
+//! };
 //! let nat = fwav::planner::equality::natural_conditions::solve(&p).unwrap();
 //! let (a, b) = (energy(&segs, 4), energy(&nat, 4));
 //! assert!((a - b).abs() <= 1e-12 * b);
@@ -110,9 +113,8 @@
 // Index loops over small matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::ClosedFormProblem;
+use super::{ClosedFormProblem, Declined, PathOutcome};
 use crate::error::InvalidInput;
-use crate::trajectory::Segment;
 
 /// Largest neighbouring duration ratio [`super::solve`] sends to
 /// this path (larger ones go to [`super::natural_conditions`]); chosen from the
@@ -289,21 +291,21 @@ pub fn neighbour_ratio(p: &ClosedFormProblem) -> f64 {
 }
 
 /// Solves `p` (which must satisfy [`applies`]) by block Cholesky; one
-/// [`Segment`] per duration, `degree + 1` coefficients per axis in ascending
+/// [`Segment`](crate::trajectory::Segment) per duration, `degree + 1` coefficients per axis in ascending
 /// powers of local time (those above 7 zero).
 ///
-/// `Ok(None)`: a Cholesky pivot fell below `1e-10` of its diagonal entry
-/// (rounding at extreme duration ratios); the caller solves with
-/// [`super::natural_conditions`], which decides such problems with pivoting.
+/// [`PathOutcome::Solved`], or [`PathOutcome::Declined`] with
+/// [`Declined::WeakPivot`]: a Cholesky pivot fell below `1e-10` of its
+/// diagonal entry (rounding at extreme duration ratios); the chain then
+/// solves with [`super::natural_conditions`], which decides such problems
+/// with pivoting. (It does not apply [`MAX_NEIGHBOUR_RATIO`]: the chain
+/// declines larger ratios before calling it.)
 ///
 /// Errors: as [`super::solve`]; a problem without a unique
 /// solution (decided in closed form, as in [`super::natural_conditions`]) is an
 /// [`InvalidInput`] naming `options.continuity_order`; `options.*` when
 /// [`applies`] does not hold.
-pub fn solve_with(
-    ws: &mut Workspace,
-    p: &ClosedFormProblem,
-) -> Result<Option<Vec<Segment>>, InvalidInput> {
+pub fn solve_with(ws: &mut Workspace, p: &ClosedFormProblem) -> Result<PathOutcome, InvalidInput> {
     super::validate(p, false)?;
     if !applies(p) {
         return Err(super::natural_conditions::outside(
@@ -469,7 +471,7 @@ pub fn solve_with(
                 v -= f[c][k] * f[c][k];
             }
             if v.is_nan() || v <= PIVOT_TOL * orig[c][c].abs() {
-                return Ok(None);
+                return Ok(PathOutcome::Declined(Declined::WeakPivot));
             }
             let inv = 1.0 / v.sqrt();
             f[c][c] = inv;
@@ -580,7 +582,7 @@ pub fn solve_with(
             i, ti, p.degree, &a,
         )?);
     }
-    Ok(Some(out))
+    Ok(PathOutcome::Solved(out))
 }
 
 #[cfg(test)]
@@ -609,7 +611,7 @@ mod tests {
     }
 
     /// Extreme absolute durations (T^-7 overflowing or vanishing) are
-    /// handed back (`Ok(None)`) or refused, never a panic or a non-finite
+    /// declined ([`Declined::WeakPivot`]) or refused, never a panic or a non-finite
     /// answer; `equality::solve` then answers from the natural-conditions path.
     #[test]
     fn extreme_durations_are_handed_back_or_refused() {
@@ -629,7 +631,7 @@ mod tests {
                 velocity_weight: 0.0,
             };
             match solve_with(&mut ws, &p) {
-                Ok(Some(segs)) => {
+                Ok(PathOutcome::Solved(segs)) => {
                     for s in &segs {
                         assert!(s.coeffs.iter().flatten().all(|c| c.is_finite()), "{t}");
                     }
@@ -641,7 +643,9 @@ mod tests {
                     );
                 }
                 // within range the path must answer
-                Ok(None) | Err(_) => assert!(!(1e-30..=1e30).contains(&t), "{t}"),
+                Ok(PathOutcome::Declined(_)) | Err(_) => {
+                    assert!(!(1e-30..=1e30).contains(&t), "{t}")
+                }
             }
             // the dispatching entry point never panics either
             let _ = super::super::solve(&p);
@@ -684,7 +688,10 @@ mod tests {
             let e = solve_with(&mut ws, &p).unwrap_err();
             assert_eq!(e.field, field);
         }
-        assert!(solve_with(&mut ws, &base).unwrap().is_some());
+        assert!(matches!(
+            solve_with(&mut ws, &base).unwrap(),
+            PathOutcome::Solved(_)
+        ));
     }
 
     /// `BINV` inverts the binomial block.

@@ -168,17 +168,109 @@ pub struct Workspace {
 }
 
 /// As [`solve`], reusing the buffers of `ws`.
+///
+/// The chain (see the module docs): [`joint_derivatives`], which may
+/// decline; [`natural_conditions`] where it applies; [`riccati`] for the
+/// rest. An error of a path that takes the problem is the answer (no later
+/// path is tried).
 pub fn solve_with(ws: &mut Workspace, p: &ClosedFormProblem) -> Result<Vec<Segment>, InvalidInput> {
-    if joint_derivatives::applies(p)
-        && joint_derivatives::neighbour_ratio(p) <= joint_derivatives::MAX_NEIGHBOUR_RATIO
-        && let Some(segs) = joint_derivatives::solve_with(&mut ws.joint, p)?
-    {
+    if let PathOutcome::Solved(segs) = joint_derivatives_step(&mut ws.joint, p)? {
         return Ok(segs);
     }
-    if natural_conditions::applies(p) {
-        return natural_conditions::solve_with(&mut ws.natural, p);
+    if let PathOutcome::Solved(segs) = natural_conditions_step(&mut ws.natural, p)? {
+        return Ok(segs);
     }
     riccati::solve_with(&mut ws.riccati, p)
+}
+
+/// Step 1 of the chain: [`joint_derivatives`] for the problems it applies
+/// to with neighbouring durations within its
+/// [`joint_derivatives::MAX_NEIGHBOUR_RATIO`]; declined otherwise, and
+/// where it finds a weak pivot.
+fn joint_derivatives_step(
+    ws: &mut joint_derivatives::Workspace,
+    p: &ClosedFormProblem,
+) -> Result<PathOutcome, InvalidInput> {
+    if !joint_derivatives::applies(p) {
+        return Ok(PathOutcome::Declined(Declined::NotApplicable));
+    }
+    // (never NaN: the largest ratio is folded from 1)
+    let ratio = joint_derivatives::neighbour_ratio(p);
+    let limit = joint_derivatives::MAX_NEIGHBOUR_RATIO;
+    if ratio > limit {
+        return Ok(PathOutcome::Declined(Declined::NeighbourRatio {
+            ratio,
+            limit,
+        }));
+    }
+    joint_derivatives::solve_with(ws, p)
+}
+
+/// Step 2 of the chain: [`natural_conditions`] where it applies (its
+/// errors are final); declined otherwise.
+fn natural_conditions_step(
+    ws: &mut natural_conditions::Workspace,
+    p: &ClosedFormProblem,
+) -> Result<PathOutcome, InvalidInput> {
+    if !natural_conditions::applies(p) {
+        return Ok(PathOutcome::Declined(Declined::NotApplicable));
+    }
+    natural_conditions::solve_with(ws, p).map(PathOutcome::Solved)
+}
+
+/// What a path of the family did with a problem it was offered: solved
+/// it, or declined it (not an error: the next path of the chain takes the
+/// problem). A problem that is really invalid is an [`InvalidInput`]
+/// beside this outcome (`Result<PathOutcome, InvalidInput>`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum PathOutcome<T = Vec<Segment>> {
+    /// The answer: one [`Segment`] per duration (for a path on a
+    /// [`ClosedFormProblem`]), or the normalised coefficients of a
+    /// [`Form`] (for the planner's closed-form step).
+    Solved(T),
+    /// Not answered, and why.
+    Declined(Declined),
+}
+
+/// Why a path declined a problem (see [`PathOutcome`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Declined {
+    /// The path does not take this kind of problem: weights, degree or
+    /// continuity outside its range (its `applies`), or, for the closed
+    /// forms on a planner [`Form`], interior timed waypoints.
+    NotApplicable,
+    /// Neighbouring durations further apart (`ratio`) than the path's
+    /// accuracy `limit` ([`joint_derivatives::MAX_NEIGHBOUR_RATIO`]).
+    NeighbourRatio {
+        /// Largest ratio of neighbouring durations of the problem.
+        ratio: f64,
+        /// The path's limit.
+        limit: f64,
+    },
+    /// A Cholesky pivot of the joint-derivative system fell below `1e-10`
+    /// of its diagonal entry (rounding at extreme duration ratios).
+    WeakPivot,
+    /// The closed-form answer has a non-finite coefficient in the planner's
+    /// [`Form`] layout.
+    NonFiniteCoefficients,
+    /// The closed forms refused the planner's [`Form`] with this error; the
+    /// KKT solves decide it (see `closed_form`).
+    Refused(InvalidInput),
+}
+
+impl std::fmt::Display for Declined {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Declined::NotApplicable => write!(f, "the path does not take this kind of problem"),
+            Declined::NeighbourRatio { ratio, limit } => write!(
+                f,
+                "neighbouring durations differ by a factor {ratio}, above the path's limit {limit}"
+            ),
+            Declined::WeakPivot => write!(f, "weak Cholesky pivot in the joint-derivative system"),
+            Declined::NonFiniteCoefficients => write!(f, "non-finite coefficients"),
+            Declined::Refused(e) => write!(f, "refused by the closed forms: {e}"),
+        }
+    }
 }
 
 /// Exact `sum over segments and axes of int_0^T (p^(order))^2 dt` of
@@ -355,12 +447,13 @@ pub enum EqSolve {
     Failed(String),
 }
 
-/// The O(M) closed-form chain ([`solve`]) for a planner form without
-/// interior timed waypoints; `None` when it declines (the KKT solves then
-/// answer, with their own diagnostics).
-pub(crate) fn closed_form(form: &Form) -> Option<Vec<f64>> {
+/// The closed-form chain ([`solve`]) on a planner form, in the form's
+/// coefficient layout: declined for interior timed waypoints, for a
+/// non-finite answer, and for every error of the closed forms (the KKT
+/// solves then answer, with their own diagnostics).
+pub(crate) fn closed_form(form: &Form) -> PathOutcome<Vec<f64>> {
     if !form.interior.is_empty() {
-        return None;
+        return PathOutcome::Declined(Declined::NotApplicable);
     }
     let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();
     let conv = |d: &[Option<V3>; 3]| d.map(|v| v.map(|v| [v.x, v.y, v.z]));
@@ -374,17 +467,34 @@ pub(crate) fn closed_form(form: &Form) -> Option<Vec<f64>> {
         snap_weight: form.mu_p,
         velocity_weight: form.mu_v,
     };
-    let segs = solve(&p).ok()?;
-    let a = form.from_segments(&segs);
-    a.iter().all(|v| v.is_finite()).then_some(a)
+    match solve(&p) {
+        Ok(segs) => {
+            let a = form.from_segments(&segs);
+            if a.iter().all(|v| v.is_finite()) {
+                PathOutcome::Solved(a)
+            } else {
+                PathOutcome::Declined(Declined::NonFiniteCoefficients)
+            }
+        }
+        // The one place where the planner falls back on an error of the
+        // closed forms, deliberately on every one of them: a refusal there
+        // (a neighbouring ratio beyond the recursion's accuracy, a problem
+        // too ill-conditioned for it, but also one that is really invalid)
+        // goes to the KKT solves, which decide the form with their own
+        // diagnostics (inconsistent rows, no unique solution).
+        Err(e) => PathOutcome::Declined(Declined::Refused(e)),
+    }
 }
 
-/// The planner's equality-only solve of `form`: the closed form, else the
-/// dense KKT solve up to [`DENSE_MAX`] unknowns per axis, else the sparse
-/// one.
+/// The planner's equality-only solve of `form`: the closed-form chain
+/// ([`closed_form`]), else the dense KKT solve up to [`DENSE_MAX`] unknowns
+/// per axis, else the sparse one.
 pub(crate) fn solve_form(form: &Form) -> EqSolve {
-    if let Some(a) = closed_form(form) {
-        return EqSolve::Solved(a);
+    match closed_form(form) {
+        PathOutcome::Solved(a) => return EqSolve::Solved(a),
+        PathOutcome::Declined(why) => {
+            tracing::debug!(%why, "closed form declined; KKT solve");
+        }
     }
     if form.nv_axis() <= DENSE_MAX {
         kkt::solve_dense(form)
@@ -393,10 +503,13 @@ pub(crate) fn solve_form(form: &Form) -> EqSolve {
     }
 }
 
-/// Cost of `form` (equality-only) for the duration refinement: the closed
-/// form when it answers, else the dense KKT solve; `None` when neither does.
+/// Cost of `form` (equality-only) for the duration refinement: the
+/// closed-form chain ([`closed_form`]) when it answers with a finite cost,
+/// else the dense KKT solve up to [`DENSE_MAX`] unknowns per axis; `None`
+/// when neither answers (no sparse solve here: the refinement leaves larger
+/// problems as allocated).
 pub(crate) fn form_cost(form: &Form) -> Option<f64> {
-    if let Some(a) = closed_form(form) {
+    if let PathOutcome::Solved(a) = closed_form(form) {
         let c = form.cost(&a).0;
         if c.is_finite() {
             return Some(c);

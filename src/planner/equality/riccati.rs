@@ -201,7 +201,9 @@ pub fn solve_with(ws: &mut Workspace, p: &ClosedFormProblem) -> Result<Vec<Segme
 
 /// One recursion (Hermite/bubble stage variables for continuity >= 3,
 /// monomials below); where it finds a (numerically) singular reduced
-/// Hessian, the other decides.
+/// Hessian, the other decides. If the other does not solve either (a
+/// singular reduced Hessian or an error), the first one's finding is the
+/// error (`options.continuity_order`).
 fn solve_dispatch<const N: usize>(
     ws: &mut Workspace,
     p: &ClosedFormProblem,
@@ -210,22 +212,40 @@ fn solve_dispatch<const N: usize>(
     // `optimality_conditions_hold`): the Hermite variables are 10-1000x more
     // accurate for continuity >= 3, the monomials somewhat more for <= 2.
     let monomial_first = p.continuity <= 2;
-    match solve_impl::<N>(ws, p, monomial_first) {
-        Err(e) if e.field == "options.continuity_order" => {
-            solve_impl::<N>(ws, p, !monomial_first).map_err(|_| e)
+    let segment = match solve_impl::<N>(ws, p, monomial_first)? {
+        Recursion::Solved(segs) => return Ok(segs),
+        Recursion::SingularReducedHessian { segment } => segment,
+    };
+    match solve_impl::<N>(ws, p, !monomial_first) {
+        Ok(Recursion::Solved(segs)) => Ok(segs),
+        Ok(Recursion::SingularReducedHessian { .. }) | Err(_) => {
+            Err(StageError::NotUnique.into_input(segment, p))
         }
-        r => r,
     }
+}
+
+/// What one run of the recursion (one stage basis) did: solved, or
+/// declined at a stage without a (numerically) regular reduced Hessian
+/// (the other basis then decides, see [`solve_dispatch`]).
+enum Recursion {
+    Solved(Vec<Segment>),
+    SingularReducedHessian {
+        /// The stage (segment) where it was found.
+        segment: usize,
+    },
 }
 
 /// `monomial`: monomial stage variables, weak pivots accepted (the
 /// fallback, and at unit durations the uniqueness check); otherwise the
-/// Hermite/bubble stage variables of [`decision_basis`].
+/// Hermite/bubble stage variables of [`decision_basis`]. A stage without a
+/// (numerically) regular reduced Hessian declines
+/// ([`Recursion::SingularReducedHessian`]); the other stage failures are
+/// errors.
 fn solve_impl<const N: usize>(
     ws: &mut Workspace,
     p: &ClosedFormProblem,
     monomial: bool,
-) -> Result<Vec<Segment>, InvalidInput> {
+) -> Result<Recursion, InvalidInput> {
     let n = N;
     debug_assert_eq!(n, p.degree);
     let k = p.continuity;
@@ -329,19 +349,23 @@ fn solve_impl<const N: usize>(
             (3 * n + (i - 1) * stride, stride)
         };
         let law = &mut ws.laws[off..off + len];
-        let weak_stage = st
-            .run::<N>(
-                k,
-                npar,
-                geo,
-                tabs,
-                alpha,
-                beta,
-                [qn[0] - qi[0], qn[1] - qi[1], qn[2] - qi[2]],
-                vf,
-                law,
-            )
-            .map_err(|e| e.into_input(i, p))?;
+        let weak_stage = match st.run::<N>(
+            k,
+            npar,
+            geo,
+            tabs,
+            alpha,
+            beta,
+            [qn[0] - qi[0], qn[1] - qi[1], qn[2] - qi[2]],
+            vf,
+            law,
+        ) {
+            Ok(weak_stage) => weak_stage,
+            Err(StageError::NotUnique) => {
+                return Ok(Recursion::SingularReducedHessian { segment: i });
+            }
+            Err(e) => return Err(e.into_input(i, p)),
+        };
         weak |= weak_stage;
     }
 
@@ -359,7 +383,11 @@ fn solve_impl<const N: usize>(
             durations: &ones,
             ..*p
         };
-        solve_impl::<N>(&mut Workspace::default(), &unit, true)?;
+        if let Recursion::SingularReducedHessian { segment } =
+            solve_impl::<N>(&mut Workspace::default(), &unit, true)?
+        {
+            return Ok(Recursion::SingularReducedHessian { segment });
+        }
     }
 
     // Forward pass.
@@ -449,7 +477,7 @@ fn solve_impl<const N: usize>(
             }
         }
     }
-    Ok(out)
+    Ok(Recursion::Solved(out))
 }
 
 /// Binomials, factorials and the normalised Hessians of one degree and
