@@ -19,6 +19,11 @@
 //! [`Certificate`] computed independently of the QP: exact extrema by
 //! root finding on derivative polynomials, clearances by branch and bound.
 //!
+//! Equality-only problems (no limits, no obstacles), and the first iterate
+//! of the convex loop, are solved by the family of [`equality`]: O(M)
+//! closed forms, then dense or sparse KKT solves, in the one chain
+//! documented there.
+//!
 //! ```
 //! use fwav::planner::{plan, PlanRequest, Limits};
 //! use nalgebra::Vector3;

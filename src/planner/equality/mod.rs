@@ -4,9 +4,11 @@
 //!
 //! Principal items: [`ClosedFormProblem`] (the problem of the closed
 //! forms), [`solve`] / [`solve_with`] with a reusable [`Workspace`] (the
-//! closed-form chain), [`EqSolve`] (the answer of a KKT solve and of the
-//! planner's solve of a [`Form`]), and [`energy`] (exact integral of a
-//! squared derivative of a piecewise polynomial). The paths:
+//! closed-form chain), [`PathOutcome`] with [`Declined`] (what a path that
+//! may decline did: solved, or declined and why), [`EqSolve`] (the answer
+//! of a KKT solve and of the planner's solve of a [`Form`]), and
+//! [`energy`] (exact integral of a squared derivative of a piecewise
+//! polynomial). The paths, each in its own module:
 //!
 //! - [`joint_derivatives`]: the joint velocities, accelerations and jerks
 //!   as unknowns, one SPD block-tridiagonal system, block Cholesky;
@@ -16,27 +18,57 @@
 //! - [`kkt`]: the dense and the sparse KKT solves of the planner's
 //!   [`Form`] (the fallback of the closed forms).
 //!
+//! The paths import only this module's types and helpers (the problem,
+//! the outcome, validation); none calls the chain.
+//!
+//! # Outcomes and errors
+//!
+//! A path that may leave a problem to the next one answers
+//! `Result<PathOutcome, InvalidInput>`: [`PathOutcome::Solved`], or
+//! [`PathOutcome::Declined`] with the reason ([`Declined::NotApplicable`],
+//! [`Declined::NeighbourRatio`], [`Declined::WeakPivot`]); declining is not
+//! an error. [`InvalidInput`] is kept for problems that are invalid for the
+//! path that takes them (fields out of range, too few coefficients for the
+//! boundary conditions, no unique solution, neighbouring durations beyond
+//! the recursion's accuracy), as in the field list below. The last path of
+//! a chain ([`natural_conditions`] where it applies, else [`riccati`])
+//! answers `Result<Vec<Segment>, InvalidInput>`: its error is the chain's.
+//!
 //! # The chain
 //!
 //! [`solve`] / [`solve_with`] (the closed forms, on a
-//! [`ClosedFormProblem`]):
+//! [`ClosedFormProblem`]), in this order:
 //! 1. **snap weight only, degree >= 7, continuity 3..=6, neighbouring
 //!    durations within [`joint_derivatives::MAX_NEIGHBOUR_RATIO`] (4x)**:
-//!    [`joint_derivatives`] (the fastest path, see `BENCHMARKS.md`); a weak
-//!    Cholesky pivot hands the problem to the next path;
-//! 2. **snap weight only, degree >= 7, continuity 1..=6** otherwise:
+//!    [`joint_derivatives`] (the fastest path, see `BENCHMARKS.md`).
+//!    Declined when it does not apply ([`Declined::NotApplicable`]), for a
+//!    larger neighbouring ratio ([`Declined::NeighbourRatio`], where its
+//!    accuracy falls) and for a weak Cholesky pivot
+//!    ([`Declined::WeakPivot`]); then step 2 or 3. Its errors (invalid
+//!    fields, no unique solution) are the answer.
+//! 2. **snap weight only, degree >= 7, continuity 1..=6**:
 //!    [`natural_conditions`] (any neighbouring duration ratio within the
-//!    overall [`MAX_DURATION_RATIO`]);
+//!    overall [`MAX_DURATION_RATIO`]); its answer or error is final.
 //! 3. everything else (a positive velocity weight, degree < 7, continuity
 //!    0 or 7 and above): [`riccati`], which refuses neighbouring ratios
-//!    above [`riccati::MAX_NEIGHBOUR_RATIO`] (100x).
+//!    above [`riccati::MAX_NEIGHBOUR_RATIO`] (100x) with an
+//!    [`InvalidInput`]; inside, a singular reduced Hessian in one stage
+//!    basis hands the problem to the other basis.
 //!
-//! The planner's equality-only solve of a [`Form`] (`solve_form`, and
-//! `form_cost` for the duration refinement): the closed-form chain when the
-//! form has no interior timed waypoints and the chain answers with finite
-//! coefficients; else the dense KKT solve ([`kkt::solve_dense`]) up to
-//! [`DENSE_MAX`] unknowns per axis; else the sparse KKT solve
-//! ([`kkt::solve_sparse`]; `form_cost` answers `None` there).
+//! The planner's equality-only solve of a [`Form`] (`solve_form`, called
+//! by the sequential convex loop in `solve.rs`, and `form_cost`, called by
+//! the duration refinement in `alloc.rs`), in this order:
+//! 1. the closed-form chain (`closed_form`), declined for a form with
+//!    interior timed waypoints ([`Declined::NotApplicable`]), for an answer
+//!    with a non-finite coefficient ([`Declined::NonFiniteCoefficients`];
+//!    for `form_cost` also a non-finite cost) and for **every** error of the
+//!    chain ([`Declined::Refused`], stated in `closed_form`: the KKT solves
+//!    then decide the form and report it with their own diagnostics);
+//! 2. the dense KKT solve ([`kkt::solve_dense`]) up to [`DENSE_MAX`]
+//!    unknowns per axis;
+//! 3. above it, the sparse KKT solve ([`kkt::solve_sparse`]) for
+//!    `solve_form`; `form_cost` answers `None` there (the refinement leaves
+//!    such durations as allocated).
 //!
 //! # Problem
 //!
@@ -84,6 +116,15 @@
 //! let j = energy(&segs, 4);
 //! let expect = 100800.0 * 2.0_f64.powi(2) / 1.5_f64.powi(7);
 //! assert!((j - expect).abs() < 1e-9 * expect);
+//!
+//! // The joint-derivative path alone: it solves this one, and leaves a
+//! // weak pivot to the chain as a declined outcome, not an error.
+//! use fwav::planner::equality::{joint_derivatives, PathOutcome};
+//! let mut ws = joint_derivatives::Workspace::default();
+//! match joint_derivatives::solve_with(&mut ws, &p).unwrap() {
+//!     PathOutcome::Solved(s) => assert!((energy(&s, 4) - expect).abs() < 1e-9 * expect),
+//!     PathOutcome::Declined(why) => panic!("declined: {why}"),
+//! }
 //! ```
 
 pub mod joint_derivatives;

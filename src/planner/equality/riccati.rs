@@ -169,7 +169,7 @@ struct Scratch {
     tabs: Tables,
 }
 
-/// The Riccati-style recursion only (the path of [`solve_with`] where
+/// The Riccati-style recursion only (the path of [`super::solve_with`] where
 /// [`super::natural_conditions::applies`] does not hold), for any supported
 /// combination, with the [`MAX_NEIGHBOUR_RATIO`] refusal.
 pub fn solve(p: &ClosedFormProblem) -> Result<Vec<Segment>, InvalidInput> {
