@@ -19,6 +19,11 @@
 //! [`Certificate`] computed independently of the QP: exact extrema by
 //! root finding on derivative polynomials, clearances by branch and bound.
 //!
+//! Equality-only problems (no limits, no obstacles), and the first iterate
+//! of the convex loop, are solved by the family of [`equality`]: O(M)
+//! closed forms, then dense or sparse KKT solves, in the one chain
+//! documented there.
+//!
 //! ```
 //! use fwav::planner::{plan, PlanRequest, Limits};
 //! use nalgebra::Vector3;
@@ -35,17 +40,15 @@
 
 pub mod alloc;
 mod answer;
-pub mod banded;
 pub mod basis;
 pub mod certify;
 pub mod dual;
+pub mod equality;
 pub mod geometry;
-pub mod natural;
 pub mod problem;
 pub mod qp;
 pub mod roots;
 mod scp;
-pub mod septic;
 mod solve;
 pub mod types;
 pub mod validate;

@@ -15,9 +15,10 @@ use nalgebra::Vector3;
 
 use super::alloc::allocate;
 use super::answer::{describe, make_plan, plan_violations};
+use super::equality::{EqSolve, solve_form};
 use super::geometry::Body;
 use super::problem::{Form, Interior};
-use super::qp::{DENSE_MAX, EqSolve, WorkTally, solve_equality_dense, solve_equality_sparse};
+use super::qp::WorkTally;
 use super::scp::{MAX_PIECES, REFINE_PIECES, Scp};
 use super::types::{
     ConstraintKind, PlanError, PlanOutcome, PlanRequest, TimeAllocation, Violation,
@@ -400,52 +401,6 @@ fn plan_validated(
     Ok(out.expect("loop runs at least once"))
 }
 
-/// The O(M) closed-form solver of [`super::banded`] for problems without
-/// interior timed waypoints; `None` when it declines (the general path then
-/// answers, with its own diagnostics).
-///
-/// [`super::banded::solve`] takes the joint-derivative path
-/// ([`super::septic`]: block Cholesky on the joint derivatives) for snap
-/// weight only, degree >= 7, continuity 3..=6 and neighbouring durations
-/// within 4x; else the natural-conditions path ([`super::natural`]: one
-/// banded LU, any neighbouring duration ratio within 1e6 overall) whenever
-/// it applies (snap weight only, degree >= 7, continuity 1..=6), and the
-/// Riccati recursion otherwise (a positive
-/// velocity weight, degree < 7, continuity >= 7), which declines
-/// neighbouring ratios above 100x; [`equality_solve`] then falls back to the dense or sparse
-/// KKT solve.
-pub(crate) fn banded_solve(form: &Form) -> Option<Vec<f64>> {
-    if !form.interior.is_empty() {
-        return None;
-    }
-    let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();
-    let conv = |d: &[Option<V3>; 3]| d.map(|v| v.map(|v| [v.x, v.y, v.z]));
-    let p = super::banded::BandedProblem {
-        degree: form.n,
-        continuity: form.k,
-        durations: &form.durations,
-        joints: &joints,
-        start: conv(&form.start),
-        goal: conv(&form.goal),
-        snap_weight: form.mu_p,
-        velocity_weight: form.mu_v,
-    };
-    let segs = super::banded::solve(&p).ok()?;
-    let a = form.from_segments(&segs);
-    a.iter().all(|v| v.is_finite()).then_some(a)
-}
-
-fn equality_solve(form: &Form) -> EqSolve {
-    if let Some(a) = banded_solve(form) {
-        return EqSolve::Solved(a);
-    }
-    if form.nv_axis() <= DENSE_MAX {
-        solve_equality_dense(form)
-    } else {
-        solve_equality_sparse(form)
-    }
-}
-
 /// The sequential convex loop for fixed durations; an infeasible QP doubles
 /// the pieces per segment up to `max_pieces` before it is the answer.
 fn solve_fixed(
@@ -457,7 +412,7 @@ fn solve_fixed(
     work: &WorkTally,
 ) -> Result<PlanOutcome, PlanError> {
     budget.check()?;
-    let seed = match equality_solve(form) {
+    let seed = match solve_form(form) {
         EqSolve::Solved(a) => a,
         EqSolve::Inconsistent(r) => {
             return Ok(infeasible(
