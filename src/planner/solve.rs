@@ -21,7 +21,8 @@ use super::problem::{Form, Interior};
 use super::qp::WorkTally;
 use super::scp::{MAX_PIECES, REFINE_PIECES, Scp};
 use super::types::{
-    ConstraintKind, PlanError, PlanOutcome, PlanRequest, TimeAllocation, Violation,
+    ConstraintKind, FASTEST_TOLERANCE, Plan, PlanError, PlanOutcome, PlanRequest, TimeAllocation,
+    Violation,
 };
 use super::validate::validate;
 use crate::budget::Budget;
@@ -358,8 +359,14 @@ fn plan_validated(
         TimeAllocation::TotalDuration(t) => Some(t),
         _ => None,
     });
-    let mut durations = allocate(&joints, &anchors, &req.limits);
-    if let TimeAllocation::Refined { time_weight } = o.time_allocation {
+    let trapezoidal = allocate(&joints, &anchors, &req.limits);
+    let mut durations = trapezoidal.clone();
+    let refine_weight = match o.time_allocation {
+        TimeAllocation::Refined { time_weight }
+        | TimeAllocation::TimeRegularised { time_weight } => Some(time_weight),
+        _ => None,
+    };
+    if let Some(time_weight) = refine_weight {
         // (anchored joint times are kept: see `alloc::refine`)
         durations = super::alloc::refine(
             &base(durations.clone(), joints.clone(), Vec::new()),
@@ -367,22 +374,48 @@ fn plan_validated(
             &anchors,
         );
     }
-    let mut out = None;
     let anchored = anchors[1..].iter().any(Option::is_some);
-    // Solves with allocated durations: the first, then up to 5 stretches of
-    // every duration by 1.5x while the answer is infeasible on a limit, not
-    // converged or a solver failure. Anchored windows are never stretched;
-    // only the last attempt keeps the 64-piece retry (see REFINE_PIECES).
+    // One certified attempt at `durations` with up to `max_pieces` pieces.
+    let solve_at = |durations: &[f64], max_pieces: usize| {
+        budget.check()?;
+        let form = base(durations.to_vec(), joints.clone(), Vec::new());
+        solve_fixed(&form, req, &bodies, max_pieces, budget, work)
+    };
+    let first = stretched(durations.clone(), anchored, &solve_at)?;
+    match o.time_allocation {
+        TimeAllocation::Fastest => match first {
+            PlanOutcome::Ok(p) => Ok(PlanOutcome::Ok(fastest(p, &solve_at)?.0)),
+            other => Ok(other),
+        },
+        TimeAllocation::TimeRegularised { time_weight } => {
+            time_regularised(first, &[&durations, &trapezoidal], time_weight, &solve_at)
+        }
+        _ => Ok(first),
+    }
+}
+
+/// One certified attempt at the given durations with up to the given
+/// pieces per segment (see `plan_validated`).
+type SolveAt<'a> = dyn Fn(&[f64], usize) -> Result<PlanOutcome, PlanError> + 'a;
+
+/// Solves with allocated `durations`: the first, then up to 5 stretches of
+/// every duration by 1.5x while the answer is infeasible on a limit, not
+/// converged or a solver failure. Anchored windows are never stretched;
+/// only the last attempt keeps the 64-piece retry (see REFINE_PIECES).
+fn stretched(
+    mut durations: Vec<f64>,
+    anchored: bool,
+    solve_at: &SolveAt,
+) -> Result<PlanOutcome, PlanError> {
+    let mut out = None;
     const ATTEMPTS: usize = 6;
     for attempt in 0..ATTEMPTS {
-        budget.check()?;
-        let form = base(durations.clone(), joints.clone(), Vec::new());
         let max_pieces = if !anchored && attempt + 1 < ATTEMPTS {
             REFINE_PIECES
         } else {
             MAX_PIECES
         };
-        let res = solve_fixed(&form, req, &bodies, max_pieces, budget, work)?;
+        let res = solve_at(&durations, max_pieces)?;
         let retry = matches!(&res, PlanOutcome::Infeasible { violations, .. }
             if violations.iter().any(|v| matches!(v.kind, ConstraintKind::HorizontalSpeed | ConstraintKind::VerticalSpeed | ConstraintKind::Acceleration | ConstraintKind::HeadingRate)))
             || matches!(
@@ -399,6 +432,158 @@ fn plan_validated(
         }
     }
     Ok(out.expect("loop runs at least once"))
+}
+
+/// The certified plan at `base` durations scaled by `scale`, if any.
+fn certified_at(
+    base: &[f64],
+    scale: f64,
+    solve_at: &SolveAt,
+) -> Result<Option<Plan>, PlanError> {
+    let d: Vec<f64> = base.iter().map(|t| t * scale).collect();
+    Ok(match solve_at(&d, MAX_PIECES)? {
+        PlanOutcome::Ok(p) => Some(p),
+        _ => None,
+    })
+}
+
+/// [`TimeAllocation::Fastest`]: from a certified plan (`best`), halve the uniform
+/// scale of its durations while a certified plan exists (at most 8 times),
+/// then bisect (geometric mean) between the last certified scale and the
+/// first refused one until they are within [`FASTEST_TOLERANCE`]. The
+/// answer is the certified plan at the smallest certified scale, with that
+/// scale relative to `best`'s durations.
+fn fastest(
+    mut best: Plan,
+    solve_at: &SolveAt,
+) -> Result<(Plan, f64), PlanError> {
+    let base = best.report.durations.clone();
+    let mut hi = 1.0;
+    let mut lo = None;
+    let mut scale = 1.0;
+    for _ in 0..8 {
+        scale *= 0.5;
+        match certified_at(&base, scale, solve_at)? {
+            Some(p) => {
+                hi = scale;
+                best = p;
+            }
+            None => {
+                lo = Some(scale);
+                break;
+            }
+        }
+    }
+    if let Some(mut lo) = lo {
+        while hi / lo > 1.0 + FASTEST_TOLERANCE {
+            let mid = (lo * hi).sqrt();
+            match certified_at(&base, mid, solve_at)? {
+                Some(p) => {
+                    hi = mid;
+                    best = p;
+                }
+                None => lo = mid,
+            }
+        }
+    }
+    Ok((best, hi))
+}
+
+/// Golden-section steps of [`TimeAllocation::TimeRegularised`]'s scale
+/// search (the bracket shrinks to 0.618^12 ~ 0.3% of its width).
+const REGULARISED_STEPS: usize = 12;
+
+/// [`TimeAllocation::TimeRegularised`]: `first` is the plan at the
+/// refined durations `shapes[0]` (or their stretches). When it is
+/// certified without iterating (no limit or clearance binds at the optimum
+/// without limits) it is the answer. Otherwise, for each shape (the
+/// refined durations, whose ratios are optimal without limits, and the
+/// trapezoidal ones, whose ratios follow the limits), the fastest certified
+/// scale `s_f` is found ([`fastest`]) and a golden-section search over the
+/// scale in `[s_f, 2 s_f]` minimises `cost + time_weight * total duration`
+/// over certified plans (a scale without a certified plan counts as
+/// infinitely costly). The answer is the lowest-cost certified plan seen.
+fn time_regularised(
+    first: PlanOutcome,
+    shapes: &[&[f64]],
+    time_weight: f64,
+    solve_at: &SolveAt,
+) -> Result<PlanOutcome, PlanError> {
+    let j = |p: &Plan| p.report.cost + time_weight * p.report.total_duration;
+    let PlanOutcome::Ok(p1) = first else {
+        return Ok(first);
+    };
+    if p1.report.iterations == 0 && p1.report.durations == shapes[0] {
+        return Ok(PlanOutcome::Ok(p1));
+    }
+    let mut best = p1.clone();
+    for shape in shapes {
+        scale_search(shape, &j, &mut best, solve_at)?;
+    }
+    Ok(PlanOutcome::Ok(best))
+}
+
+/// One shape of [`time_regularised`]: its fastest certified scale (from
+/// the first certified one of the shape and its stretches by 1.5x, up to
+/// 5; a shape without one is skipped), then the golden-section search;
+/// `best` keeps the lowest `j` seen.
+fn scale_search(
+    shape: &[f64],
+    j: &dyn Fn(&Plan) -> f64,
+    best: &mut Plan,
+    solve_at: &SolveAt,
+) -> Result<(), PlanError> {
+    let mut start = None;
+    let mut stretch = 1.0;
+    for _ in 0..6 {
+        if let Some(p) = certified_at(shape, stretch, solve_at)? {
+            start = Some(p);
+            break;
+        }
+        stretch *= 1.5;
+    }
+    let Some(start) = start else {
+        return Ok(());
+    };
+    let (fast, _) = fastest(start, solve_at)?;
+    let s_f = fast.report.total_duration / shape.iter().sum::<f64>();
+    if j(&fast) < j(best) {
+        *best = fast;
+    }
+    let refined = shape;
+    let eval = |scale: f64, best: &mut Plan| -> Result<f64, PlanError> {
+        Ok(match certified_at(refined, scale, solve_at)? {
+            Some(p) => {
+                let v = j(&p);
+                if v < j(best) {
+                    *best = p;
+                }
+                v
+            }
+            None => f64::INFINITY,
+        })
+    };
+    const G: f64 = 0.618_033_988_749_894_9;
+    let (mut lo, mut hi) = (s_f, 2.0 * s_f);
+    let mut c = hi - G * (hi - lo);
+    let mut e = lo + G * (hi - lo);
+    let (mut fc, mut fe) = (eval(c, best)?, eval(e, best)?);
+    for _ in 0..REGULARISED_STEPS {
+        if fc <= fe {
+            hi = e;
+            e = c;
+            fe = fc;
+            c = hi - G * (hi - lo);
+            fc = eval(c, best)?;
+        } else {
+            lo = c;
+            c = e;
+            fc = fe;
+            e = lo + G * (hi - lo);
+            fe = eval(e, best)?;
+        }
+    }
+    Ok(())
 }
 
 /// The sequential convex loop for fixed durations; an infeasible QP doubles

@@ -150,7 +150,28 @@ pub enum TimeAllocation {
         /// Weight of the total time.
         time_weight: f64,
     },
+    /// Fastest feasible: the trapezoidal allocation scaled uniformly by the
+    /// smallest factor (to [`FASTEST_TOLERANCE`] relative) at which the plan
+    /// is certified, found by bisection over certified plans. Not with
+    /// timed waypoints (their times are fixed).
+    Fastest,
+    /// Time-regularised: minimises `cost + time_weight * total time` over
+    /// the durations under every certified limit and clearance. The
+    /// per-segment ratios come from [`TimeAllocation::Refined`] (the
+    /// optimum without limits); when a limit or clearance binds there, the
+    /// overall scale is searched (golden section over certified plans,
+    /// from the fastest feasible scale up to twice it) for the lowest
+    /// regularised cost. Not with timed waypoints.
+    TimeRegularised {
+        /// Weight of the total time, cost units per second (> 0).
+        time_weight: f64,
+    },
 }
+
+/// Relative tolerance of [`TimeAllocation::Fastest`]'s scale: the answer's
+/// scale is within this factor of one at which no certified plan was
+/// found.
+pub const FASTEST_TOLERANCE: f64 = 0.005;
 
 /// Solver options (defaults: degree 7, C3, mu_p = 1, mu_v = 0, no margin,
 /// trapezoidal allocation, 30 iterations).

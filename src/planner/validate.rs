@@ -67,10 +67,22 @@ pub fn validate(req: &PlanRequest) -> Result<(), InvalidInput> {
         TimeAllocation::TotalDuration(t) => {
             require_positive("options.total_duration_s", t)?;
         }
-        TimeAllocation::Refined { time_weight } => {
+        TimeAllocation::Refined { time_weight }
+        | TimeAllocation::TimeRegularised { time_weight } => {
             require_positive("options.time_weight", time_weight)?;
         }
-        TimeAllocation::Trapezoidal => {}
+        TimeAllocation::Trapezoidal | TimeAllocation::Fastest => {}
+    }
+    if matches!(
+        o.time_allocation,
+        TimeAllocation::Fastest | TimeAllocation::TimeRegularised { .. }
+    ) && req.durations.is_empty()
+        && let Some(i) = req.waypoints.iter().position(|w| w.time.is_some())
+    {
+        return Err(InvalidInput::new(
+            format!("waypoints[{i}].time_s"),
+            "a timed waypoint fixes its time; the fastest and time-regularised allocations choose every duration (leave the time out, or use TIME_ALLOCATION_TRAPEZOIDAL)",
+        ));
     }
     if o.max_iterations == 0 || o.max_iterations > 1000 {
         return Err(InvalidInput::new(

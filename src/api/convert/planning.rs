@@ -165,6 +165,10 @@ pub fn request_from_pb(r: &pb::PlanTrajectoryRequest) -> Result<PlanRequest, Inv
                 Ok(pb::TimeAllocation::Refined) => TimeAllocation::Refined {
                     time_weight: o.time_weight.unwrap_or(DEFAULT_TIME_WEIGHT),
                 },
+                Ok(pb::TimeAllocation::Fastest) => TimeAllocation::Fastest,
+                Ok(pb::TimeAllocation::TimeRegularised) => TimeAllocation::TimeRegularised {
+                    time_weight: o.time_weight.unwrap_or(DEFAULT_TIME_WEIGHT),
+                },
                 Err(_) => {
                     return Err(InvalidInput::new(
                         "options.time_allocation",

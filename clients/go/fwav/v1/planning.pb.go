@@ -35,8 +35,18 @@ const (
 	// Trapezoidal, then scaled so the total equals total_duration_s.
 	TimeAllocation_TIME_ALLOCATION_TOTAL_DURATION TimeAllocation = 2
 	// Trapezoidal, then refined by gradient steps on the total cost
-	// (snap energy plus time_weight times the total time).
+	// (snap energy plus time_weight times the total time), without limits.
 	TimeAllocation_TIME_ALLOCATION_REFINED TimeAllocation = 3
+	// Fastest feasible: the trapezoidal allocation scaled uniformly by the
+	// smallest factor (to 0.5%) at which the plan is certified under every
+	// limit and clearance. Not with timed waypoints.
+	TimeAllocation_TIME_ALLOCATION_FASTEST TimeAllocation = 4
+	// Time-regularised: minimises the cost plus time_weight times the total
+	// time under every certified limit and clearance (segment ratios from
+	// TIME_ALLOCATION_REFINED, the overall scale searched over certified
+	// plans when a limit binds). The durations found are the report's
+	// segment durations. Not with timed waypoints.
+	TimeAllocation_TIME_ALLOCATION_TIME_REGULARISED TimeAllocation = 5
 )
 
 // Enum value maps for TimeAllocation.
@@ -46,12 +56,16 @@ var (
 		1: "TIME_ALLOCATION_TRAPEZOIDAL",
 		2: "TIME_ALLOCATION_TOTAL_DURATION",
 		3: "TIME_ALLOCATION_REFINED",
+		4: "TIME_ALLOCATION_FASTEST",
+		5: "TIME_ALLOCATION_TIME_REGULARISED",
 	}
 	TimeAllocation_value = map[string]int32{
-		"TIME_ALLOCATION_UNSPECIFIED":    0,
-		"TIME_ALLOCATION_TRAPEZOIDAL":    1,
-		"TIME_ALLOCATION_TOTAL_DURATION": 2,
-		"TIME_ALLOCATION_REFINED":        3,
+		"TIME_ALLOCATION_UNSPECIFIED":      0,
+		"TIME_ALLOCATION_TRAPEZOIDAL":      1,
+		"TIME_ALLOCATION_TOTAL_DURATION":   2,
+		"TIME_ALLOCATION_REFINED":          3,
+		"TIME_ALLOCATION_FASTEST":          4,
+		"TIME_ALLOCATION_TIME_REGULARISED": 5,
 	}
 )
 
@@ -1027,8 +1041,9 @@ type PlanOptions struct {
 	TimeAllocation TimeAllocation `protobuf:"varint,6,opt,name=time_allocation,json=timeAllocation,proto3,enum=fwav.v1.TimeAllocation" json:"time_allocation,omitempty"`
 	// Total duration for TIME_ALLOCATION_TOTAL_DURATION, s; > 0.
 	TotalDurationS *float64 `protobuf:"fixed64,7,opt,name=total_duration_s,json=totalDurationS,proto3,oneof" json:"total_duration_s,omitempty"`
-	// Weight of the total time for TIME_ALLOCATION_REFINED, in cost units per
-	// second (the snap energy's m^2/s^7 per s); > 0. Default 100.
+	// Weight of the total time for TIME_ALLOCATION_REFINED and
+	// TIME_ALLOCATION_TIME_REGULARISED, in cost units per second (the snap
+	// energy's m^2/s^7 per s); > 0. Default 100.
 	TimeWeight *float64 `protobuf:"fixed64,8,opt,name=time_weight,json=timeWeight,proto3,oneof" json:"time_weight,omitempty"`
 	// Maximum sequential convex iterations (obstacles, heading rate). Default 30.
 	MaxIterations *uint32 `protobuf:"varint,9,opt,name=max_iterations,json=maxIterations,proto3,oneof" json:"max_iterations,omitempty"`
@@ -1859,12 +1874,14 @@ const file_fwav_v1_planning_proto_rawDesc = "" +
 	"\n" +
 	"violations\x18\x05 \x03(\v2\x1c.fwav.v1.ConstraintViolationR\n" +
 	"violations\x126\n" +
-	"\fbest_attempt\x18\x06 \x01(\v2\x13.fwav.v1.TrajectoryR\vbestAttempt*\x93\x01\n" +
+	"\fbest_attempt\x18\x06 \x01(\v2\x13.fwav.v1.TrajectoryR\vbestAttempt*\xd6\x01\n" +
 	"\x0eTimeAllocation\x12\x1f\n" +
 	"\x1bTIME_ALLOCATION_UNSPECIFIED\x10\x00\x12\x1f\n" +
 	"\x1bTIME_ALLOCATION_TRAPEZOIDAL\x10\x01\x12\"\n" +
 	"\x1eTIME_ALLOCATION_TOTAL_DURATION\x10\x02\x12\x1b\n" +
-	"\x17TIME_ALLOCATION_REFINED\x10\x03*\x98\x01\n" +
+	"\x17TIME_ALLOCATION_REFINED\x10\x03\x12\x1b\n" +
+	"\x17TIME_ALLOCATION_FASTEST\x10\x04\x12$\n" +
+	" TIME_ALLOCATION_TIME_REGULARISED\x10\x05*\x98\x01\n" +
 	"\n" +
 	"PlanStatus\x12\x1b\n" +
 	"\x17PLAN_STATUS_UNSPECIFIED\x10\x00\x12\x12\n" +

@@ -14,6 +14,8 @@ class TimeAllocation(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     TIME_ALLOCATION_TRAPEZOIDAL: _ClassVar[TimeAllocation]
     TIME_ALLOCATION_TOTAL_DURATION: _ClassVar[TimeAllocation]
     TIME_ALLOCATION_REFINED: _ClassVar[TimeAllocation]
+    TIME_ALLOCATION_FASTEST: _ClassVar[TimeAllocation]
+    TIME_ALLOCATION_TIME_REGULARISED: _ClassVar[TimeAllocation]
 
 class PlanStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -36,6 +38,8 @@ TIME_ALLOCATION_UNSPECIFIED: TimeAllocation
 TIME_ALLOCATION_TRAPEZOIDAL: TimeAllocation
 TIME_ALLOCATION_TOTAL_DURATION: TimeAllocation
 TIME_ALLOCATION_REFINED: TimeAllocation
+TIME_ALLOCATION_FASTEST: TimeAllocation
+TIME_ALLOCATION_TIME_REGULARISED: TimeAllocation
 PLAN_STATUS_UNSPECIFIED: PlanStatus
 PLAN_STATUS_OK: PlanStatus
 PLAN_STATUS_INFEASIBLE: PlanStatus

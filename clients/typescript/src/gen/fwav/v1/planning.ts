@@ -39,9 +39,23 @@ export enum TimeAllocation {
   TIME_ALLOCATION_TOTAL_DURATION = 2,
   /**
    * TIME_ALLOCATION_REFINED - Trapezoidal, then refined by gradient steps on the total cost
-   * (snap energy plus time_weight times the total time).
+   * (snap energy plus time_weight times the total time), without limits.
    */
   TIME_ALLOCATION_REFINED = 3,
+  /**
+   * TIME_ALLOCATION_FASTEST - Fastest feasible: the trapezoidal allocation scaled uniformly by the
+   * smallest factor (to 0.5%) at which the plan is certified under every
+   * limit and clearance. Not with timed waypoints.
+   */
+  TIME_ALLOCATION_FASTEST = 4,
+  /**
+   * TIME_ALLOCATION_TIME_REGULARISED - Time-regularised: minimises the cost plus time_weight times the total
+   * time under every certified limit and clearance (segment ratios from
+   * TIME_ALLOCATION_REFINED, the overall scale searched over certified
+   * plans when a limit binds). The durations found are the report's
+   * segment durations. Not with timed waypoints.
+   */
+  TIME_ALLOCATION_TIME_REGULARISED = 5,
   UNRECOGNIZED = -1,
 }
 
@@ -59,6 +73,12 @@ export function timeAllocationFromJSON(object: any): TimeAllocation {
     case 3:
     case "TIME_ALLOCATION_REFINED":
       return TimeAllocation.TIME_ALLOCATION_REFINED;
+    case 4:
+    case "TIME_ALLOCATION_FASTEST":
+      return TimeAllocation.TIME_ALLOCATION_FASTEST;
+    case 5:
+    case "TIME_ALLOCATION_TIME_REGULARISED":
+      return TimeAllocation.TIME_ALLOCATION_TIME_REGULARISED;
     case -1:
     case "UNRECOGNIZED":
     default:
@@ -76,6 +96,10 @@ export function timeAllocationToJSON(object: TimeAllocation): string {
       return "TIME_ALLOCATION_TOTAL_DURATION";
     case TimeAllocation.TIME_ALLOCATION_REFINED:
       return "TIME_ALLOCATION_REFINED";
+    case TimeAllocation.TIME_ALLOCATION_FASTEST:
+      return "TIME_ALLOCATION_FASTEST";
+    case TimeAllocation.TIME_ALLOCATION_TIME_REGULARISED:
+      return "TIME_ALLOCATION_TIME_REGULARISED";
     case TimeAllocation.UNRECOGNIZED:
     default:
       return "UNRECOGNIZED";
@@ -419,8 +443,9 @@ export interface PlanOptions {
     | number
     | undefined;
   /**
-   * Weight of the total time for TIME_ALLOCATION_REFINED, in cost units per
-   * second (the snap energy's m^2/s^7 per s); > 0. Default 100.
+   * Weight of the total time for TIME_ALLOCATION_REFINED and
+   * TIME_ALLOCATION_TIME_REGULARISED, in cost units per second (the snap
+   * energy's m^2/s^7 per s); > 0. Default 100.
    */
   timeWeight?:
     | number
