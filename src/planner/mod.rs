@@ -48,6 +48,7 @@ pub mod geometry;
 pub mod problem;
 pub mod qp;
 pub mod roots;
+pub mod route;
 mod scp;
 mod solve;
 pub mod types;
