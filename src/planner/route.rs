@@ -50,10 +50,13 @@
 //!
 //! # Claims
 //!
-//! *Soundness.* Every segment of a returned polyline has passed
-//! [`segment_clear`], so every point of it (not only samples) has signed
-//! distance `>= c` from every obstacle, and it lies in the workspace (a
-//! convex box holding every node, start and goal). [`segment_clear`] proves
+//! *Soundness.* Every segment of a returned polyline is proved clear, so
+//! every point of it (not only samples) has signed distance `>= c` from
+//! every obstacle, and it lies in the workspace (a convex box holding every
+//! node, start and goal). A segment is proved clear by [`segment_clear`], or
+//! it is a union of collinear lattice edges each proved so by
+//! [`segment_clear`] or by the end-ball test (an edge of length `L` with an
+//! end at distance `>= c + L`). [`segment_clear`] proves
 //! a piece `[p, q]` of length `L` clear when the distance at its midpoint is
 //! `>= c + L/2`: the signed distance is 1-Lipschitz and every point of the
 //! piece is within `L/2` of the midpoint. Pieces that are not proved are
@@ -64,8 +67,10 @@
 //!
 //! *Completeness.* Let `s = max_i s_i <= h` be the largest spacing. If some
 //! path from start to goal inside the workspace keeps signed distance
-//! `>= c + (sqrt(3) + 1/128) s` (less than `c + 1.75 h`) from every
-//! obstacle, [`find_route`] returns a route. Reason: every point of a lattice
+//! `>= c + (sqrt(3) + 1/128) s` (less than `c + 1.75 h`; plus the rounding
+//! allowance) from every obstacle, [`find_route`] returns a route. In
+//! particular start and goal themselves need that distance: one exactly at
+//! distance `c` is valid input but may get `NoRoute`. Reason: every point of a lattice
 //! cell is within the cell diameter `sqrt(3) s` of any point of the path
 //! inside that cell, so all edges of every cell the path meets, and the
 //! segments from start and goal to the corners of their cells, have true
@@ -363,6 +368,7 @@ fn require_point(field: &str, p: &V3) -> Result<(), InvalidInput> {
 #[derive(Debug, Clone)]
 struct Grid {
     min: V3,
+    max: V3,
     /// Intervals per axis (nodes = intervals + 1).
     n: [usize; 3],
     /// Spacing per axis, m.
@@ -385,7 +391,12 @@ impl Grid {
             n[i] = intervals(e, h) as usize;
             s[i] = e / n[i] as f64;
         }
-        Self { min: ws.min, n, s }
+        Self {
+            min: ws.min,
+            max: ws.max,
+            n,
+            s,
+        }
     }
 
     /// Node count as f64 (no overflow for absurd resolutions).
@@ -413,6 +424,8 @@ impl Grid {
         [idx % nx, (idx / nx) % ny, idx / (nx * ny)]
     }
 
+    /// The node's position (clamped to the max corner, so rounding never
+    /// puts the last node outside the box).
     fn point(&self, idx: usize) -> V3 {
         let c = self.coords(idx);
         V3::new(
@@ -420,6 +433,7 @@ impl Grid {
             self.min.y + c[1] as f64 * self.s.y,
             self.min.z + c[2] as f64 * self.s.z,
         )
+        .inf(&self.max)
     }
 
     /// Per axis, the node range of the 4 x 4 x 4 block around the cell
@@ -586,6 +600,12 @@ pub fn find_route(
 ) -> Result<RouteOutcome, WorkError> {
     let h = validate(query)?;
     let (start, goal) = (query.start, query.goal);
+    if start == goal {
+        // Validated: the point keeps the clearance.
+        return Ok(RouteOutcome::Route {
+            points: vec![start, goal],
+        });
+    }
     let (obstacles, c) = (query.obstacles, query.clearance);
     let grid = Grid::new(&query.workspace, h);
     let tol = grid.spacing() / 64.0;
@@ -1122,6 +1142,83 @@ mod tests {
         q.resolution = Some(1e-3);
         assert!(
             matches!(find_route(&q, None), Err(WorkError::Invalid(e)) if e.field == "resolution")
+        );
+    }
+
+    #[test]
+    fn a_window_in_a_wall_is_found_in_3d() {
+        // A wall x in [0.9, 1.1] across the workspace with one square
+        // window y, z in [0.3, 0.7]: the route must climb and turn.
+        let (lo, hi) = (0.3, 0.7);
+        let obstacles = [
+            cuboid(v(0.9, -9.0, -9.0), v(1.1, lo, 9.0)),
+            cuboid(v(0.9, hi, -9.0), v(1.1, 9.0, 9.0)),
+            cuboid(v(0.9, lo, -9.0), v(1.1, hi, lo)),
+            cuboid(v(0.9, lo, hi), v(1.1, hi, 9.0)),
+        ];
+        let c = 0.05;
+        let (a, b) = (v(0.0, 0.0, 0.0), v(2.0, 0.0, 0.0));
+        let q = RouteQuery::new(a, b, &obstacles, c);
+        let points = expect_route("window", &q);
+        let through = points
+            .windows(2)
+            .filter(|w| (w[0].x - 1.0) * (w[1].x - 1.0) <= 0.0 && w[0].x != w[1].x)
+            .map(|w| w[0] + (w[1] - w[0]) * ((1.0 - w[0].x) / (w[1].x - w[0].x)))
+            .collect::<Vec<_>>();
+        assert!(!through.is_empty());
+        for p in through {
+            assert!(p.y >= lo + c - 1e-9 && p.y <= hi - c + 1e-9, "{p:?}");
+            assert!(p.z >= lo + c - 1e-9 && p.z <= hi - c + 1e-9, "{p:?}");
+        }
+        // The window is too small for clearance 0.21 m.
+        let q = RouteQuery::new(a, b, &obstacles, 0.21);
+        assert!(timed("window, clearance 0.21 m", &q).points().is_none());
+    }
+
+    #[test]
+    fn an_enclosed_goal_is_no_route_over_the_whole_default_workspace() {
+        // The goal inside a closed hollow cube: the search exhausts the
+        // default workspace (4 x 2 x 2 m at 0.05 m: 81 x 41 x 41 nodes).
+        let (g, r, t) = (v(2.0, 0.0, 0.0), 0.3, 0.05);
+        let mut shell = Vec::new();
+        for axis in 0..3 {
+            for side in [-1.0, 1.0] {
+                let (mut min, mut max) = (g - V3::repeat(r), g + V3::repeat(r));
+                if side > 0.0 {
+                    min[axis] = g[axis] + r - t;
+                } else {
+                    max[axis] = g[axis] - r + t;
+                }
+                shell.push(cuboid(min, max));
+            }
+        }
+        let q = RouteQuery::new(v(0.0, 0.0, 0.0), g, &shell, 0.05);
+        assert_eq!(
+            q.workspace,
+            Workspace::new(v(-1.0, -1.0, -1.0), v(3.0, 1.0, 1.0))
+        );
+        match timed("enclosed goal, default workspace", &q) {
+            RouteOutcome::NoRoute { reason } => assert_eq!(
+                reason,
+                "no route with clearance 0.05 m between start and goal within the \
+                 workspace [-1, -1, -1]..[3, 1, 1] m at resolution 0.05 m"
+            ),
+            RouteOutcome::Route { points } => panic!("{points:?}"),
+        }
+    }
+
+    #[test]
+    fn the_default_workspace_pads_by_a_metre_or_half_the_distance() {
+        let w = Workspace::around(&v(0.0, 0.0, 0.0), &v(1.0, 0.0, 0.0));
+        assert_eq!(w, Workspace::new(v(-1.0, -1.0, -1.0), v(2.0, 1.0, 1.0)));
+        let w = Workspace::around(&v(0.0, 4.0, 1.0), &v(6.0, 0.0, 1.0));
+        let pad = 0.5 * 52f64.sqrt();
+        assert_eq!(w.min, v(-pad, -pad, 1.0 - pad));
+        assert_eq!(w.max, v(6.0 + pad, 4.0 + pad, 1.0 + pad));
+        let q = RouteQuery::new(v(1.0, 1.0, 1.0), v(1.0, 1.0, 1.0), &[], 0.1);
+        assert_eq!(
+            find_route(&q, None).unwrap().points(),
+            Some(&[v(1.0, 1.0, 1.0); 2][..])
         );
     }
 
