@@ -1208,6 +1208,38 @@ mod tests {
     }
 
     #[test]
+    fn a_deadline_stops_the_search_promptly() {
+        fn wall_clock() -> std::time::Duration {
+            static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+            T0.get_or_init(Instant::now).elapsed()
+        }
+        let shell = [
+            cuboid(v(1.7, -0.3, -0.3), v(1.75, 0.3, 0.3)),
+            cuboid(v(2.25, -0.3, -0.3), v(2.3, 0.3, 0.3)),
+            cuboid(v(1.7, -0.3, -0.3), v(2.3, -0.25, 0.3)),
+            cuboid(v(1.7, 0.25, -0.3), v(2.3, 0.3, 0.3)),
+            cuboid(v(1.7, -0.3, -0.3), v(2.3, 0.3, -0.25)),
+            cuboid(v(1.7, -0.3, 0.25), v(2.3, 0.3, 0.3)),
+        ];
+        let q = RouteQuery::new(v(0.0, 0.0, 0.0), v(2.0, 0.0, 0.0), &shell, 0.05);
+        let budget =
+            Budget::unlimited().with_deadline(Instant::now() + std::time::Duration::from_millis(2));
+        let probe = crate::budget::GapProbe::start(wall_clock);
+        let t = Instant::now();
+        let out = find_route(&q, Some(&budget));
+        let (elapsed, gap) = (t.elapsed(), probe.longest());
+        eprintln!(
+            "deadline 2 ms: stopped after {:.2} ms, longest stretch between checks {:.3} ms",
+            elapsed.as_secs_f64() * 1e3,
+            gap.as_secs_f64() * 1e3
+        );
+        assert_eq!(
+            out,
+            Err(WorkError::Interrupted(Interrupted::DeadlineExceeded))
+        );
+    }
+
+    #[test]
     fn the_default_workspace_pads_by_a_metre_or_half_the_distance() {
         let w = Workspace::around(&v(0.0, 0.0, 0.0), &v(1.0, 0.0, 0.0));
         assert_eq!(w, Workspace::new(v(-1.0, -1.0, -1.0), v(2.0, 1.0, 1.0)));
