@@ -944,6 +944,10 @@ mod tests {
                 assert_eq!(*points.last().unwrap(), q.goal);
                 assert!(points.iter().all(|p| q.workspace.contains(p)));
                 let m = sampled_clearance(&points, q.obstacles, 10_000);
+                eprintln!(
+                    "scene {name}: sampled clearance {m:.5} m (required {})",
+                    q.clearance
+                );
                 assert!(
                     m >= q.clearance,
                     "{name}: sampled clearance {m} < {}",
