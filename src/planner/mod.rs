@@ -14,7 +14,12 @@
 //! polynomials of sub-intervals (pieces) of each segment, so they hold for
 //! all t by the convex-hull property. Obstacles are avoided by sequential
 //! convex steps with separating half-spaces on the position control points
-//! of each piece. The heading-rate limit (non-convex) is linearised at
+//! of each piece. A "start, goal, obstacles" request (no waypoints,
+//! allocated durations) whose straight problem is blocked is routed
+//! ([`route`]: a polyline keeping the margin, found by a grid search in a
+//! box around start and goal) and planned through the route's corners;
+//! when no route exists the answer is INFEASIBLE naming the clearance. The
+//! heading-rate limit (non-convex) is linearised at
 //! sample times and checked exactly. Every `Ok` answer carries a
 //! [`Certificate`] computed independently of the QP: exact extrema by
 //! root finding on derivative polynomials, clearances by branch and bound.

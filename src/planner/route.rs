@@ -1,8 +1,9 @@
 //! Route front end (issue 15, item 3): a polyline from start to goal that
 //! keeps a required clearance from every obstacle, found by a deterministic
-//! grid search inside a box, then shortcut to few corners. The optimiser
-//! places joints along it; this module is standalone (`plan` does not call it
-//! yet).
+//! grid search inside a box, then shortcut to few corners. `plan` calls it
+//! when a "start, goal, obstacles" request (no waypoints, allocated
+//! durations) is blocked: the route's corners become the waypoints (see
+//! [`super::plan`]).
 //!
 //! # Principal types
 //!

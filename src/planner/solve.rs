@@ -1,7 +1,8 @@
 //! Orchestration: validation, up-front checks, timing (given durations or
-//! the allocation with its stretches), the equality-only seed, and the
-//! sequential convex loop ([`super::scp::Scp`]) when the seed violates a
-//! limit or a clearance.
+//! the allocation with its stretches and time modes), the equality-only
+//! seed, the sequential convex loop ([`super::scp::Scp`]) when the seed
+//! violates a limit or a clearance, and routing ([`super::route`]) when a
+//! "start, goal, obstacles" request is blocked.
 //!
 //! With allocated durations, an infeasible QP at 32 pieces per segment
 //! stretches the durations by 1.5x (up to 5 times) instead of retrying at
@@ -22,7 +23,7 @@ use super::qp::WorkTally;
 use super::scp::{MAX_PIECES, REFINE_PIECES, Scp};
 use super::types::{
     ConstraintKind, FASTEST_TOLERANCE, Plan, PlanError, PlanOutcome, PlanRequest, TimeAllocation,
-    Violation,
+    Violation, Waypoint,
 };
 use super::validate::validate;
 use crate::budget::Budget;
@@ -330,6 +331,151 @@ fn plan_validated(
     if let Some(o) = upfront(req, &bodies) {
         return Ok(o);
     }
+    let out = plan_laid_out(req, &bodies, budget, work)?;
+    if routable(req, &out) {
+        return routed(req, &bodies, out, budget, work);
+    }
+    Ok(out)
+}
+
+/// Whether a blocked straight problem is handed to the route front end:
+/// a "start, goal, obstacles" request (no waypoints, allocated durations)
+/// whose answer is not OK and names an obstacle.
+fn routable(req: &PlanRequest, out: &PlanOutcome) -> bool {
+    let violations = match out {
+        PlanOutcome::Infeasible { violations, .. }
+        | PlanOutcome::NotConverged { violations, .. } => violations,
+        _ => return false,
+    };
+    req.waypoints.is_empty()
+        && req.durations.is_empty()
+        && !req.obstacles.is_empty()
+        && violations
+            .iter()
+            .any(|v| v.kind == ConstraintKind::Obstacle)
+}
+
+/// Extra clearance asked of the first route, m: a route that keeps a
+/// little more than the margin leaves the optimiser room between the
+/// corners. Without one, a route at the margin itself decides.
+const ROUTE_CUSHIONS: [f64; 2] = [0.1, 0.0];
+
+/// A blocked straight problem (`straight` is its answer): a route with
+/// clearance ([`super::route`], the margin plus a cushion, then the margin
+/// alone) around the obstacles, whose corners become the request's
+/// waypoints with allocated durations. The answer is that plan when it is
+/// OK; INFEASIBLE naming the clearance when no route exists; otherwise the
+/// routed plan's answer with the route named in its reason. Input the
+/// route search refuses (start or goal within the cushion) leaves the
+/// straight answer.
+fn routed(
+    req: &PlanRequest,
+    bodies: &[(Body, String)],
+    straight: PlanOutcome,
+    budget: &Budget,
+    work: &WorkTally,
+) -> Result<PlanOutcome, PlanError> {
+    use super::route::{RouteOutcome, RouteQuery, find_route};
+    let shapes: Vec<Body> = bodies.iter().map(|(b, _)| b.clone()).collect();
+    let margin = req.options.safety_margin;
+    let mut last = None;
+    for cushion in ROUTE_CUSHIONS {
+        let query = RouteQuery::new(
+            req.start.position,
+            req.goal.position,
+            &shapes,
+            margin + cushion,
+        );
+        let points = match find_route(&query, Some(budget)) {
+            Ok(RouteOutcome::Route { points }) => points,
+            Ok(RouteOutcome::NoRoute { reason }) => {
+                last = Some(PlanOutcome::Infeasible {
+                    reason,
+                    violations: straight_violations(&straight),
+                    best: None,
+                });
+                continue;
+            }
+            Err(PlanError::Interrupted(i)) => return Err(i.into()),
+            Err(PlanError::Invalid(_)) => continue,
+        };
+        let mut r = req.clone();
+        r.waypoints = points[1..points.len() - 1]
+            .iter()
+            .map(|p| Waypoint {
+                position: *p,
+                time: None,
+            })
+            .collect();
+        tracing::debug!(
+            corners = r.waypoints.len(),
+            cushion,
+            "planner: routed around the obstacles"
+        );
+        if let Some(o) = upfront(&r, bodies) {
+            last = Some(o);
+            continue;
+        }
+        let out = plan_laid_out(&r, bodies, budget, work)?;
+        if matches!(out, PlanOutcome::Ok(_)) {
+            return Ok(out);
+        }
+        last = Some(with_route_named(out, r.waypoints.len(), margin + cushion));
+    }
+    Ok(last.unwrap_or(straight))
+}
+
+/// The violations of a not-OK answer (empty for others).
+fn straight_violations(out: &PlanOutcome) -> Vec<Violation> {
+    match out {
+        PlanOutcome::Infeasible { violations, .. }
+        | PlanOutcome::NotConverged { violations, .. } => violations.clone(),
+        _ => Vec::new(),
+    }
+}
+
+/// `out` (a routed plan that is not OK) with its reason prefixed by the
+/// route it followed.
+fn with_route_named(out: PlanOutcome, corners: usize, clearance: f64) -> PlanOutcome {
+    let prefix = format!(
+        "the straight problem is blocked; routed around the obstacles with clearance {clearance} m via {corners} corner(s), the plan through them still fails: "
+    );
+    match out {
+        PlanOutcome::Infeasible {
+            reason,
+            violations,
+            best,
+        } => PlanOutcome::Infeasible {
+            reason: prefix + &reason,
+            violations,
+            best,
+        },
+        PlanOutcome::NotConverged {
+            reason,
+            violations,
+            best,
+        } => PlanOutcome::NotConverged {
+            reason: prefix + &reason,
+            violations,
+            best,
+        },
+        PlanOutcome::SolverFailure { reason, best } => PlanOutcome::SolverFailure {
+            reason: prefix + &reason,
+            best,
+        },
+        ok => ok,
+    }
+}
+
+/// Plans `req` (validated, up-front checks done) with its waypoints as
+/// given: given durations, or the allocation with its stretches and time
+/// modes.
+fn plan_laid_out(
+    req: &PlanRequest,
+    bodies: &[(Body, String)],
+    budget: &Budget,
+    work: &WorkTally,
+) -> Result<PlanOutcome, PlanError> {
     let o = &req.options;
     let base = |durations: Vec<f64>, joints: Vec<V3>, interior: Vec<Interior>| Form {
         n: o.degree,
@@ -345,7 +491,7 @@ fn plan_validated(
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
-        return solve_fixed(&form, req, &bodies, MAX_PIECES, budget, work);
+        return solve_fixed(&form, req, bodies, MAX_PIECES, budget, work);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.
     let mut joints = vec![req.start.position];
@@ -379,7 +525,7 @@ fn plan_validated(
     let solve_at = |durations: &[f64], max_pieces: usize| {
         budget.check()?;
         let form = base(durations.to_vec(), joints.clone(), Vec::new());
-        solve_fixed(&form, req, &bodies, max_pieces, budget, work)
+        solve_fixed(&form, req, bodies, max_pieces, budget, work)
     };
     let first = stretched(durations.clone(), anchored, &solve_at)?;
     match o.time_allocation {
@@ -435,11 +581,7 @@ fn stretched(
 }
 
 /// The certified plan at `base` durations scaled by `scale`, if any.
-fn certified_at(
-    base: &[f64],
-    scale: f64,
-    solve_at: &SolveAt,
-) -> Result<Option<Plan>, PlanError> {
+fn certified_at(base: &[f64], scale: f64, solve_at: &SolveAt) -> Result<Option<Plan>, PlanError> {
     let d: Vec<f64> = base.iter().map(|t| t * scale).collect();
     Ok(match solve_at(&d, MAX_PIECES)? {
         PlanOutcome::Ok(p) => Some(p),
@@ -453,10 +595,7 @@ fn certified_at(
 /// first refused one until they are within [`FASTEST_TOLERANCE`]. The
 /// answer is the certified plan at the smallest certified scale, with that
 /// scale relative to `best`'s durations.
-fn fastest(
-    mut best: Plan,
-    solve_at: &SolveAt,
-) -> Result<(Plan, f64), PlanError> {
+fn fastest(mut best: Plan, solve_at: &SolveAt) -> Result<(Plan, f64), PlanError> {
     let base = best.report.durations.clone();
     let mut hi = 1.0;
     let mut lo = None;

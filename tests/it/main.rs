@@ -47,6 +47,7 @@ mod planner_cli;
 mod planner_golden;
 mod planner_known;
 mod planner_robust;
+mod planner_routing;
 mod planner_time;
 mod plots;
 mod position_hold;

@@ -1156,7 +1156,13 @@ type PlanTrajectoryRequest struct {
 	// Durations of the segments between consecutive joints (start, untimed or
 	// joint waypoints, goal), s; each finite and > 0. Empty: allocated.
 	SegmentDurationsS []float64 `protobuf:"fixed64,4,rep,packed,name=segment_durations_s,json=segmentDurationsS,proto3" json:"segment_durations_s,omitempty"`
-	// Obstacles to keep clear of.
+	// Obstacles to keep clear of. With no waypoints and allocated durations
+	// ("start, goal, obstacles"), a straight problem that is blocked is
+	// routed: a polyline keeping the safety margin is searched (a grid of at
+	// most 0.05 m in a box around start and goal, padded by max(1 m, half
+	// their distance)) and the plan goes through its corners (the report's
+	// segments then join there); INFEASIBLE with "no route with clearance
+	// <margin> m between start and goal ..." when none exists.
 	Obstacles []*Obstacle `protobuf:"bytes,5,rep,name=obstacles,proto3" json:"obstacles,omitempty"`
 	// Kinodynamic limits.
 	Limits *PlanLimits `protobuf:"bytes,6,opt,name=limits,proto3" json:"limits,omitempty"`

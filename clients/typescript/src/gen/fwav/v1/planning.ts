@@ -471,7 +471,15 @@ export interface PlanTrajectoryRequest {
    * joint waypoints, goal), s; each finite and > 0. Empty: allocated.
    */
   segmentDurationsS: number[];
-  /** Obstacles to keep clear of. */
+  /**
+   * Obstacles to keep clear of. With no waypoints and allocated durations
+   * ("start, goal, obstacles"), a straight problem that is blocked is
+   * routed: a polyline keeping the safety margin is searched (a grid of at
+   * most 0.05 m in a box around start and goal, padded by max(1 m, half
+   * their distance)) and the plan goes through its corners (the report's
+   * segments then join there); INFEASIBLE with "no route with clearance
+   * <margin> m between start and goal ..." when none exists.
+   */
   obstacles: Obstacle[];
   /** Kinodynamic limits. */
   limits?:
