@@ -7,7 +7,9 @@
 //!
 //! Formulation: `M` segments of degree `n` (5..=11, default 7) per axis,
 //! continuity `C^k` at joints (default 3), boundary states with optional
-//! derivatives, waypoints at joints or at instants inside segments,
+//! derivatives, waypoints at joints or at instants inside segments, and,
+//! with given durations, free joints (interior joints without a waypoint,
+//! whose positions are optimised: see [`PlanRequest::durations`]),
 //! objective `mu_p int ||snap||^2 + mu_v int ||velocity||^2`. Limits on
 //! horizontal speed, vertical speed and acceleration are second-order-cone /
 //! box constraints on the Bernstein control points of the derivative

@@ -1,6 +1,14 @@
 //! The fixed-time formulation: joints, boundary derivatives, interior timed
 //! waypoints, the equality rows and the quadratic cost, in normalised
 //! coefficients (`a_k = c_k T^k`, see [`super::basis`]).
+//!
+//! A joint is fixed (its position pins the end of the segment before it and
+//! the start of the one after it: two [`EqTag::Joint`] rows) or free (a
+//! decision variable, as MINCO's intermediate points: one
+//! [`EqTag::FreeJoint`] row, position continuity between the two
+//! segments). A free joint is an interior joint whose entry in
+//! [`Form::joints`] is [`Form::free_joint`] (NaN on every axis); see
+//! [`Form::is_free`].
 
 use nalgebra::{DMatrix, Vector3};
 
@@ -31,7 +39,9 @@ pub struct Form {
     pub k: usize,
     /// Durations, s.
     pub durations: Vec<f64>,
-    /// Joint positions (M + 1), m.
+    /// Joint positions (M + 1), m. An interior joint may be free
+    /// ([`Form::free_joint`], NaN on every axis): its position is then a
+    /// decision variable. The start and the goal are always fixed.
     pub joints: Vec<V3>,
     /// Start velocity, acceleration, jerk (None = free).
     pub start: [Option<V3>; 3],
@@ -48,8 +58,11 @@ pub struct Form {
 /// Where an equality row comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum EqTag {
-    /// Position at a joint (index).
+    /// Position at a fixed joint (index).
     Joint(usize),
+    /// Position continuity at a free joint (index): the end of the segment
+    /// before it equals the start of the segment after it.
+    FreeJoint(usize),
     /// Continuity of derivative order at a joint.
     Continuity(usize, usize),
     /// Start derivative order.
@@ -73,6 +86,37 @@ pub struct EqRow {
 }
 
 impl Form {
+    /// The entry of [`Form::joints`] that marks a free joint (NaN on every
+    /// axis).
+    pub fn free_joint() -> V3 {
+        V3::repeat(f64::NAN)
+    }
+
+    /// True when joint `i` is free (a decision variable).
+    pub fn is_free(&self, i: usize) -> bool {
+        self.joints[i].iter().all(|v| v.is_nan())
+    }
+
+    /// True when any joint is free.
+    pub fn has_free_joints(&self) -> bool {
+        (0..self.joints.len()).any(|i| self.is_free(i))
+    }
+
+    /// Size of the problem: the diagonal of the bounding box of the fixed
+    /// joints (the start at least), at least 1 mm, m.
+    pub fn fixed_joint_scale(&self) -> f64 {
+        let mut lo = self.joints[0];
+        let mut hi = lo;
+        for (i, j) in self.joints.iter().enumerate() {
+            if self.is_free(i) {
+                continue;
+            }
+            lo = lo.inf(j);
+            hi = hi.sup(j);
+        }
+        (hi - lo).norm().max(1e-3)
+    }
+
     /// Number of segments.
     pub fn m(&self) -> usize {
         self.durations.len()
@@ -112,16 +156,30 @@ impl Form {
         let mut rows = Vec::new();
         let v3 = |v: &V3| [v.x, v.y, v.z];
         for i in 0..m {
-            rows.push(EqRow {
-                cols: vec![(i * nc, 1.0)],
-                rhs: v3(&self.joints[i]),
-                tag: EqTag::Joint(i),
-            });
-            rows.push(EqRow {
-                cols: (0..nc).map(|k| (i * nc + k, 1.0)).collect(),
-                rhs: v3(&self.joints[i + 1]),
-                tag: EqTag::Joint(i + 1),
-            });
+            if !self.is_free(i) {
+                rows.push(EqRow {
+                    cols: vec![(i * nc, 1.0)],
+                    rhs: v3(&self.joints[i]),
+                    tag: EqTag::Joint(i),
+                });
+            } else {
+                // p_{i-1}(T) - p_i(0) = 0 (the start is never free: i >= 1)
+                let mut cols: Vec<(usize, f64)> =
+                    (0..nc).map(|k| ((i - 1) * nc + k, 1.0)).collect();
+                cols.push((i * nc, -1.0));
+                rows.push(EqRow {
+                    cols,
+                    rhs: [0.0; 3],
+                    tag: EqTag::FreeJoint(i),
+                });
+            }
+            if !self.is_free(i + 1) {
+                rows.push(EqRow {
+                    cols: (0..nc).map(|k| (i * nc + k, 1.0)).collect(),
+                    rhs: v3(&self.joints[i + 1]),
+                    tag: EqTag::Joint(i + 1),
+                });
+            }
         }
         for i in 0..m.saturating_sub(1) {
             let (ta, tb) = (self.durations[i], self.durations[i + 1]);

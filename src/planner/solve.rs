@@ -222,7 +222,10 @@ fn upfront(req: &PlanRequest, bodies: &[(Body, String)]) -> Option<PlanOutcome> 
     None
 }
 
-/// Joints and interior waypoints for given durations.
+/// Joints and interior waypoints for given durations: untimed waypoints
+/// take the next joint in order, a waypoint timed at a joint's time takes
+/// that joint, one timed inside a segment is an interior waypoint; every
+/// interior joint left without a waypoint is free ([`Form::free_joint`]).
 fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidInput> {
     let m = req.durations.len();
     let mut joint_times = Vec::with_capacity(m + 1);
@@ -253,13 +256,30 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
                 next += 1;
             }
             Some(tw) => {
-                if next < m && (tw - joint_times[next]).abs() <= tol {
+                // joint next - 1 has a position (the start or a waypoint)
+                let last = next - 1;
+                if tw < joint_times[last] {
+                    return Err(InvalidInput::new(
+                        format!("waypoints[{i}].time_s"),
+                        format!(
+                            "{tw} s is before joint {last} at {} s, which an earlier waypoint already takes",
+                            joint_times[last]
+                        ),
+                    ));
+                }
+                if let Some(j) = (next..m).find(|&j| (tw - joint_times[j]).abs() <= tol) {
+                    // joints next..j are passed without a waypoint: free
+                    joints.resize(j, Form::free_joint());
                     joints.push(w.position);
-                    next += 1;
-                } else if tw < joint_times[next] {
-                    let seg = next - 1;
+                    next = j + 1;
+                } else {
+                    let seg = (last..m)
+                        .rev()
+                        .find(|&j| joint_times[j] <= tw)
+                        .expect("tw >= the time of joint `last`");
                     let s = (tw - joint_times[seg]) / req.durations[seg];
                     if s <= 1e-9 {
+                        // (seg == last: a free joint's time would match above)
                         return Err(InvalidInput::new(
                             format!("waypoints[{i}].time_s"),
                             format!(
@@ -267,34 +287,19 @@ fn layout_given(req: &PlanRequest) -> Result<(Vec<V3>, Vec<Interior>), InvalidIn
                             ),
                         ));
                     }
+                    joints.resize(seg + 1, Form::free_joint());
+                    next = seg + 1;
                     interior.push(Interior {
                         segment: seg,
                         s,
                         position: w.position,
                         waypoint: i,
                     });
-                } else {
-                    return Err(InvalidInput::new(
-                        format!("waypoints[{i}].time_s"),
-                        format!(
-                            "{tw} s is past joint {next} at {} s, which has no waypoint",
-                            joint_times[next]
-                        ),
-                    ));
                 }
             }
         }
     }
-    if next != m {
-        return Err(InvalidInput::new(
-            "segment_durations_s",
-            format!(
-                "{m} durations need {} joint waypoints (untimed, or timed at a joint), got {}",
-                m - 1,
-                next - 1
-            ),
-        ));
-    }
+    joints.resize(m, Form::free_joint());
     joints.push(req.goal.position);
     Ok((joints, interior))
 }

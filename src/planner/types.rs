@@ -195,7 +195,18 @@ pub struct PlanRequest {
     pub goal: BoundaryState,
     /// Intermediate waypoints in order.
     pub waypoints: Vec<Waypoint>,
-    /// Durations of the segments between joints, s; empty = allocate.
+    /// Durations of the segments between joints, s; empty = allocate (then
+    /// every waypoint is a joint).
+    ///
+    /// With `K` durations there are `K - 1` interior joints. Untimed
+    /// waypoints take the next joint in order; a waypoint timed at a
+    /// joint's time takes that joint; one timed inside a segment is an
+    /// interior waypoint of that segment. Every interior joint left without
+    /// a waypoint is free: its position is a decision variable of the
+    /// optimisation (as MINCO's intermediate points), so `K` durations and
+    /// no waypoints give `K - 1` free joints. More untimed waypoints than
+    /// interior joints, and a waypoint timed at (or before) a joint that
+    /// already has a position, are invalid.
     pub durations: Vec<f64>,
     /// Obstacles.
     pub obstacles: Vec<Obstacle>,

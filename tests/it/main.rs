@@ -44,6 +44,7 @@ mod metrics_flights;
 mod planner_api;
 mod planner_cases;
 mod planner_cli;
+mod planner_free_joints;
 mod planner_golden;
 mod planner_known;
 mod planner_robust;

@@ -76,8 +76,10 @@ fn bad_numbers_name_the_field() {
     let mut r = base();
     r.waypoints[0].time = Some(-1.0);
     assert_eq!(field(&r), "waypoints[0].time_s");
+    // (an extra duration is a free joint now, see planner_free_joints; an
+    // untimed waypoint without an interior joint is still refused)
     let mut r = base();
-    r.durations.push(1.0);
+    r.durations.pop();
     assert_eq!(field(&r), "segment_durations_s");
 }
 

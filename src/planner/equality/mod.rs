@@ -59,7 +59,7 @@
 //! by the sequential convex loop in `solve.rs`, and `form_cost`, called by
 //! the duration refinement in `alloc.rs`), in this order:
 //! 1. the closed-form chain (`closed_form`), declined for a form with
-//!    interior timed waypoints ([`Declined::NotApplicable`]), for an answer
+//!    interior timed waypoints or free joints ([`Declined::NotApplicable`]), for an answer
 //!    with a non-finite coefficient ([`Declined::NonFiniteCoefficients`];
 //!    for `form_cost` also a non-finite cost) and for **every** error of the
 //!    chain ([`Declined::Refused`], stated in `closed_form`: the KKT solves
@@ -278,7 +278,7 @@ pub enum PathOutcome<T = Vec<Segment>> {
 pub enum Declined {
     /// The path does not take this kind of problem: weights, degree or
     /// continuity outside its range (its `applies`), or, for the closed
-    /// forms on a planner [`Form`], interior timed waypoints.
+    /// forms on a planner [`Form`], interior timed waypoints or free joints.
     NotApplicable,
     /// Neighbouring durations further apart (`ratio`) than the path's
     /// accuracy `limit` ([`joint_derivatives::MAX_NEIGHBOUR_RATIO`]).
@@ -489,11 +489,12 @@ pub enum EqSolve {
 }
 
 /// The closed-form chain ([`solve`]) on a planner form, in the form's
-/// coefficient layout: declined for interior timed waypoints, for a
-/// non-finite answer, and for every error of the closed forms (the KKT
+/// coefficient layout: declined for interior timed waypoints, for free
+/// joints (the closed forms need every joint position), for a non-finite
+/// answer, and for every error of the closed forms (the KKT
 /// solves then answer, with their own diagnostics).
 pub(crate) fn closed_form(form: &Form) -> PathOutcome<Vec<f64>> {
-    if !form.interior.is_empty() {
+    if !form.interior.is_empty() || form.has_free_joints() {
         return PathOutcome::Declined(Declined::NotApplicable);
     }
     let joints: Vec<[f64; 3]> = form.joints.iter().map(|j| [j.x, j.y, j.z]).collect();

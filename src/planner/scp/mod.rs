@@ -237,7 +237,8 @@ pub(super) struct Scp<'a> {
     shrink: f64,
     /// Hull constraints exist (obstacles, speed or acceleration limits).
     hull: bool,
-    /// Size of the problem: diagonal of the joints' bounding box, m.
+    /// Size of the problem: diagonal of the fixed joints' bounding box, m
+    /// ([`Form::fixed_joint_scale`]).
     scale: f64,
     /// Cost of the seed (at least 1e-12).
     j0: f64,
@@ -279,15 +280,7 @@ impl<'a> Scp<'a> {
             || l.max_horizontal_speed.is_some()
             || l.max_vertical_speed.is_some()
             || l.max_acceleration.is_some();
-        let scale = {
-            let mut lo = form.joints[0];
-            let mut hi = lo;
-            for j in &form.joints {
-                lo = lo.inf(j);
-                hi = hi.sup(j);
-            }
-            (hi - lo).norm().max(1e-3)
-        };
+        let scale = form.fixed_joint_scale();
         let j0 = seed_plan.report.cost.max(1e-12);
         Self {
             form,

@@ -149,7 +149,12 @@ pub(in crate::planner) fn build_planes(
                     // Penetrating: push sideways from the local direction of travel.
                     let mut u = vel_s(form, a, seg, s);
                     if u.norm() < 1e-9 {
-                        u = form.joints[seg + 1] - form.joints[seg];
+                        u = if form.is_free(seg) || form.is_free(seg + 1) {
+                            // a free joint: the segment's ends in `a`
+                            pos(form, a, seg, 1.0) - pos(form, a, seg, 0.0)
+                        } else {
+                            form.joints[seg + 1] - form.joints[seg]
+                        };
                     }
                     if u.norm() < 1e-12 {
                         u = V3::x();

@@ -456,7 +456,8 @@ type Waypoint struct {
 	// Time from the start of the trajectory, s. When absent, the waypoint is a
 	// segment joint whose time comes from segment_durations_s or time
 	// allocation. When present, and it falls inside a segment, it constrains
-	// that instant (the paper's Case (c) midpoints).
+	// that instant (the paper's Case (c) midpoints); with segment_durations_s,
+	// joints it passes without a waypoint are free (see segment_durations_s).
 	TimeS         *float64 `protobuf:"fixed64,2,opt,name=time_s,json=timeS,proto3,oneof" json:"time_s,omitempty"`
 	unknownFields protoimpl.UnknownFields
 	sizeCache     protoimpl.SizeCache
@@ -1138,8 +1139,15 @@ type PlanTrajectoryRequest struct {
 	Goal *BoundaryState `protobuf:"bytes,2,opt,name=goal,proto3" json:"goal,omitempty"`
 	// Intermediate waypoints in order.
 	Waypoints []*Waypoint `protobuf:"bytes,3,rep,name=waypoints,proto3" json:"waypoints,omitempty"`
-	// Durations of the segments between consecutive joints (start, untimed or
-	// joint waypoints, goal), s; each finite and > 0. Empty: allocated.
+	// Durations of the segments between consecutive joints, s; each finite
+	// and > 0. Empty: allocated, and every waypoint is a joint. K durations
+	// give K - 1 interior joints: untimed waypoints take the next joint in
+	// order, a waypoint timed at a joint's time takes that joint, one timed
+	// inside a segment constrains that instant. Every interior joint left
+	// without a waypoint is free: its position is optimised (K durations and
+	// no waypoints: K - 1 free joints). More untimed waypoints than interior
+	// joints, or a waypoint timed at a joint that already has a position, is
+	// INVALID_ARGUMENT.
 	SegmentDurationsS []float64 `protobuf:"fixed64,4,rep,packed,name=segment_durations_s,json=segmentDurationsS,proto3" json:"segment_durations_s,omitempty"`
 	// Obstacles to keep clear of.
 	Obstacles []*Obstacle `protobuf:"bytes,5,rep,name=obstacles,proto3" json:"obstacles,omitempty"`

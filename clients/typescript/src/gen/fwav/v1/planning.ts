@@ -266,7 +266,8 @@ export interface Waypoint {
    * Time from the start of the trajectory, s. When absent, the waypoint is a
    * segment joint whose time comes from segment_durations_s or time
    * allocation. When present, and it falls inside a segment, it constrains
-   * that instant (the paper's Case (c) midpoints).
+   * that instant (the paper's Case (c) midpoints); with segment_durations_s,
+   * joints it passes without a waypoint are free (see segment_durations_s).
    */
   timeS?: number | undefined;
 }
@@ -442,8 +443,15 @@ export interface PlanTrajectoryRequest {
   /** Intermediate waypoints in order. */
   waypoints: Waypoint[];
   /**
-   * Durations of the segments between consecutive joints (start, untimed or
-   * joint waypoints, goal), s; each finite and > 0. Empty: allocated.
+   * Durations of the segments between consecutive joints, s; each finite
+   * and > 0. Empty: allocated, and every waypoint is a joint. K durations
+   * give K - 1 interior joints: untimed waypoints take the next joint in
+   * order, a waypoint timed at a joint's time takes that joint, one timed
+   * inside a segment constrains that instant. Every interior joint left
+   * without a waypoint is free: its position is optimised (K durations and
+   * no waypoints: K - 1 free joints). More untimed waypoints than interior
+   * joints, or a waypoint timed at a joint that already has a position, is
+   * INVALID_ARGUMENT.
    */
   segmentDurationsS: number[];
   /** Obstacles to keep clear of. */
