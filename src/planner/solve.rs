@@ -18,7 +18,7 @@ use super::answer::{describe, make_plan, plan_violations};
 use super::equality::{EqSolve, solve_form};
 use super::geometry::Body;
 use super::problem::{Form, Interior};
-use super::qp::WorkTally;
+use super::qp::{DENSE_MAX, WorkTally};
 use super::scp::{MAX_PIECES, REFINE_PIECES, Scp};
 use super::types::{
     ConstraintKind, PlanError, PlanOutcome, PlanRequest, TimeAllocation, Violation,
@@ -349,6 +349,17 @@ fn plan_validated(
     if !req.durations.is_empty() {
         let (joints, interior) = layout_given(req)?;
         let form = base(req.durations.clone(), joints, interior);
+        if form.has_free_joints() && form.nv_axis() > DENSE_MAX {
+            return Err(PlanError::Invalid(InvalidInput::new(
+                "segment_durations_s",
+                format!(
+                    "free joints (interior joints without a waypoint) are solved by the dense KKT solve, up to {DENSE_MAX} coefficients per axis; {} segments of degree {} have {}: give the joints waypoints or use fewer segments",
+                    form.m(),
+                    form.n,
+                    form.nv_axis()
+                ),
+            )));
+        }
         return solve_fixed(&form, req, &bodies, MAX_PIECES, budget, work);
     }
     // Allocation: every waypoint is a joint; timed ones anchor the times.

@@ -205,8 +205,10 @@ pub struct PlanRequest {
     /// a waypoint is free: its position is a decision variable of the
     /// optimisation (as MINCO's intermediate points), so `K` durations and
     /// no waypoints give `K - 1` free joints. More untimed waypoints than
-    /// interior joints, and a waypoint timed at (or before) a joint that
-    /// already has a position, are invalid.
+    /// interior joints, a waypoint timed at (or before) a joint that
+    /// already has a position, and free joints in a problem above the
+    /// dense KKT solve's size ([`crate::planner::qp::DENSE_MAX`]
+    /// coefficients per axis: 30 segments at degree 7) are invalid.
     pub durations: Vec<f64>,
     /// Obstacles.
     pub obstacles: Vec<Obstacle>,

@@ -73,11 +73,36 @@ fn free_joints_reproduce_the_one_segment_optimum() {
             "K = {k}: cost {:.3e} relative, positions {worst:.3e} relative",
             rel(p.report.cost, p1.report.cost)
         );
-        // (measured: 3e-12 relative at K = 2, 9e-10 at K = 3, 9e-9 at
-        // K = 4, about 1e-7 at K = 5 with its 5x duration ratio: the
-        // rounding of the dense KKT solve, whose cost agrees to 1e-12)
-        assert!(worst < 1e-6, "K = {k}: positions {worst:e} relative");
+        // (measured: below 2e-12 relative for K = 2..5, cost below 3e-13;
+        // without the dense KKT solve's iterative refinement for free
+        // joints, 5e-7 at K = 5)
+        assert!(worst < 1e-8, "K = {k}: positions {worst:e} relative");
     }
+}
+
+/// Free joints are solved by the dense KKT solve only: above its size
+/// (240 coefficients per axis, 30 segments at degree 7) they are refused.
+/// (Measured before the refusal: the sparse KKT solve missed the optimum by
+/// a factor 10^3 at 40 segments with a fixed joint every 8th; the dense one
+/// keeps 2e-6 m at 16 segments in a row joined by free joints, 2e-9 m at
+/// 12, 1e-12 at 5.)
+#[test]
+fn free_joints_beyond_the_dense_solve_are_refused() {
+    let mut req = PlanRequest::rest_to_rest(V3::zeros(), V3::new(3.0, -2.0, 1.0));
+    req.durations = vec![0.1; 30];
+    ok(&req);
+    req.durations = vec![0.1; 31];
+    let e = plan(&req).unwrap_err();
+    assert_eq!(e.field, "segment_durations_s", "{e}");
+    assert!(e.to_string().contains("free joints"), "{e}");
+    // the same segments with every joint fixed are fine
+    req.waypoints = (1..31)
+        .map(|j| Waypoint {
+            position: V3::new(0.1 * j as f64, 0.0, 0.0),
+            time: None,
+        })
+        .collect();
+    ok(&req);
 }
 
 /// One mixed case for known answer B: the request with its free joints,

@@ -4,7 +4,9 @@
 //!
 //! Principal items: [`solve_dense`] (one dense, equilibrated KKT system
 //! for the three axes, solved by SVD, with structural checks: inconsistent
-//! or redundant rows, uniqueness; up to [`DENSE_MAX`] unknowns per axis) and
+//! or redundant rows, uniqueness; up to [`DENSE_MAX`] unknowns per axis;
+//! three steps of iterative refinement for forms with free joints, whose
+//! systems lose up to 5e-7 relative without them) and
 //! [`solve_sparse`] (clarabel's sparse KKT through [`solve_qp`], for larger
 //! problems). Both answer with an [`EqSolve`]. Which problems reach them is
 //! the chain in [`super`].
@@ -161,6 +163,17 @@ pub fn solve_dense(form: &Form) -> EqSolve {
     let Ok(mut sol) = svd.solve(&rhs, 0.0) else {
         return EqSolve::Failed("KKT solve failed".into());
     };
+    if form.has_free_joints() {
+        // Iterative refinement (free joints only: other forms keep their
+        // bits): the residual of the equilibrated system, solved again.
+        for _ in 0..3 {
+            let res = &rhs - &kkt * &sol;
+            match svd.solve(&res, 0.0) {
+                Ok(d) => sol += d,
+                Err(_) => break,
+            }
+        }
+    }
     for i in 0..dim {
         sol.row_mut(i).scale_mut(dscale[i]);
     }

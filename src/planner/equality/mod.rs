@@ -530,7 +530,9 @@ pub(crate) fn closed_form(form: &Form) -> PathOutcome<Vec<f64>> {
 
 /// The planner's equality-only solve of `form`: the closed-form chain
 /// ([`closed_form`]), else the dense KKT solve up to [`DENSE_MAX`] unknowns
-/// per axis, else the sparse one.
+/// per axis, else the sparse one. (Forms with free joints above
+/// [`DENSE_MAX`] never get here: `solve.rs` refuses them, the sparse solve
+/// misses their optimum.)
 pub(crate) fn solve_form(form: &Form) -> EqSolve {
     match closed_form(form) {
         PathOutcome::Solved(a) => return EqSolve::Solved(a),

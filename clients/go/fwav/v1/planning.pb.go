@@ -1146,8 +1146,9 @@ type PlanTrajectoryRequest struct {
 	// inside a segment constrains that instant. Every interior joint left
 	// without a waypoint is free: its position is optimised (K durations and
 	// no waypoints: K - 1 free joints). More untimed waypoints than interior
-	// joints, or a waypoint timed at a joint that already has a position, is
-	// INVALID_ARGUMENT.
+	// joints, a waypoint timed at a joint that already has a position, or
+	// free joints with more than 240 coefficients per axis (K x (degree + 1):
+	// 30 segments at degree 7), is INVALID_ARGUMENT.
 	SegmentDurationsS []float64 `protobuf:"fixed64,4,rep,packed,name=segment_durations_s,json=segmentDurationsS,proto3" json:"segment_durations_s,omitempty"`
 	// Obstacles to keep clear of.
 	Obstacles []*Obstacle `protobuf:"bytes,5,rep,name=obstacles,proto3" json:"obstacles,omitempty"`

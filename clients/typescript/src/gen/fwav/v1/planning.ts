@@ -450,8 +450,9 @@ export interface PlanTrajectoryRequest {
    * inside a segment constrains that instant. Every interior joint left
    * without a waypoint is free: its position is optimised (K durations and
    * no waypoints: K - 1 free joints). More untimed waypoints than interior
-   * joints, or a waypoint timed at a joint that already has a position, is
-   * INVALID_ARGUMENT.
+   * joints, a waypoint timed at a joint that already has a position, or
+   * free joints with more than 240 coefficients per axis (K x (degree + 1):
+   * 30 segments at degree 7), is INVALID_ARGUMENT.
    */
   segmentDurationsS: number[];
   /** Obstacles to keep clear of. */
