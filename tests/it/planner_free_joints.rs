@@ -327,6 +327,38 @@ fn free_joints_give_the_freedom_to_avoid_an_obstacle() {
     );
 }
 
+/// Limits on free-joint plans: horizontal and vertical speed,
+/// acceleration and heading rate, through the constrained loop, certified.
+#[test]
+fn free_joints_under_limits() {
+    let mut req = PlanRequest::rest_to_rest(V3::zeros(), V3::new(4.0, 0.0, 0.0));
+    req.options.degree = 9;
+    req.durations = vec![2.0, 2.0, 2.0, 2.0];
+    req.waypoints = vec![Waypoint {
+        position: V3::new(2.0, 2.0, 0.5),
+        time: Some(3.0),
+    }];
+    let free = ok(&req);
+    let c = &free.report.certificate;
+    let (vh, psi) = (
+        0.9 * c.max_horizontal_speed.value,
+        0.8 * c.max_heading_rate.value,
+    );
+    req.limits.max_horizontal_speed = Some(vh);
+    req.limits.max_heading_rate = Some(psi);
+    req.limits.max_vertical_speed = Some(0.9 * c.max_vertical_speed.value);
+    req.limits.max_acceleration = Some(c.max_acceleration.value);
+    let p = ok(&req);
+    planner_check::assert_certified(&p, &req);
+    let c = &p.report.certificate;
+    assert!(c.max_horizontal_speed.value <= vh && c.max_heading_rate.value <= psi);
+    assert!(p.report.cost >= free.report.cost);
+    eprintln!(
+        "limits: cost {:.6} (free {:.6}), {} iterations",
+        p.report.cost, free.report.cost, p.report.iterations
+    );
+}
+
 /// Durations without waypoints are free joints: still refused when
 /// untimed waypoints outnumber the interior joints, and when a timed
 /// waypoint falls on a joint that already has a position.
