@@ -374,15 +374,8 @@ pub fn solve_qp(spec: &QpSpec) -> QpResult {
             size,
         }
     };
-    let scale = {
-        let mut lo = form.joints[0];
-        let mut hi = lo;
-        for j in &form.joints {
-            lo = lo.inf(j);
-            hi = hi.sup(j);
-        }
-        (hi - lo).norm().max(1e-3)
-    };
+    // (the fixed joints' box: a free joint has no position yet)
+    let scale = form.fixed_joint_scale();
     let planes = PlaneRows::new(
         form,
         &starts,
