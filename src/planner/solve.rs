@@ -417,6 +417,17 @@ fn routed(
             cushion,
             "planner: routed around the obstacles"
         );
+        let pairs = (r.waypoints.len() + 1) * r.obstacles.len();
+        if pairs > MAX_SEGMENT_OBSTACLE_PAIRS {
+            last = Some(infeasible(
+                format!(
+                    "the route around the obstacles has {} corners: {pairs} segment-obstacle pairs exceed the {MAX_SEGMENT_OBSTACLE_PAIRS} this planner accepts",
+                    r.waypoints.len()
+                ),
+                straight_violations(&straight),
+            ));
+            continue;
+        }
         if let Some(o) = upfront(&r, bodies) {
             last = Some(o);
             continue;
