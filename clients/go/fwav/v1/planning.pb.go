@@ -1171,7 +1171,7 @@ type PlanTrajectoryRequest struct {
 	// most 0.05 m in a box around start and goal, padded by max(1 m, half
 	// their distance)) and the plan goes through its corners (the report's
 	// segments then join there); INFEASIBLE with "no route with clearance
-	// <margin> m between start and goal ..." when none exists.
+	// 0.05 m between start and goal ..." (the safety margin) when none exists.
 	Obstacles []*Obstacle `protobuf:"bytes,5,rep,name=obstacles,proto3" json:"obstacles,omitempty"`
 	// Kinodynamic limits.
 	Limits *PlanLimits `protobuf:"bytes,6,opt,name=limits,proto3" json:"limits,omitempty"`

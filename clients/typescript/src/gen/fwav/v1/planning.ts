@@ -487,7 +487,7 @@ export interface PlanTrajectoryRequest {
    * most 0.05 m in a box around start and goal, padded by max(1 m, half
    * their distance)) and the plan goes through its corners (the report's
    * segments then join there); INFEASIBLE with "no route with clearance
-   * <margin> m between start and goal ..." when none exists.
+   * 0.05 m between start and goal ..." (the safety margin) when none exists.
    */
   obstacles: Obstacle[];
   /** Kinodynamic limits. */
