@@ -384,6 +384,7 @@ fn routed(
     let shapes: Vec<Body> = bodies.iter().map(|(b, _)| b.clone()).collect();
     let margin = req.options.safety_margin;
     let mut last = None;
+    let mut routed_any = false;
     for cushion in ROUTE_CUSHIONS {
         let query = RouteQuery::new(
             req.start.position,
@@ -394,16 +395,21 @@ fn routed(
         let points = match find_route(&query, Some(budget)) {
             Ok(RouteOutcome::Route { points }) => points,
             Ok(RouteOutcome::NoRoute { reason }) => {
-                last = Some(PlanOutcome::Infeasible {
-                    reason,
-                    violations: straight_violations(&straight),
-                    best: None,
-                });
+                // (a route found with the cushion keeps its answer: a
+                // route with more clearance is one with less)
+                if !routed_any {
+                    last = Some(PlanOutcome::Infeasible {
+                        reason,
+                        violations: straight_violations(&straight),
+                        best: None,
+                    });
+                }
                 continue;
             }
             Err(PlanError::Interrupted(i)) => return Err(i.into()),
             Err(PlanError::Invalid(_)) => continue,
         };
+        routed_any = true;
         let mut r = req.clone();
         r.waypoints = points[1..points.len() - 1]
             .iter()

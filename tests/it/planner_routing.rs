@@ -100,6 +100,18 @@ fn a_gap_wide_enough_is_flown_through() {
     assert!((0.45..=0.75).contains(&crossing.y), "{crossing:?}");
 }
 
+/// The wall with a 0.22 m gap: too narrow for the first route's cushion
+/// (0.05 m margin + 0.1 m on each side), wide enough for the margin alone;
+/// the second route is flown.
+#[test]
+fn a_gap_too_narrow_for_the_cushion_uses_the_margin_alone() {
+    let req = wall_with_gap(0.22);
+    let p = certified_ok("gap 0.22 m", &req);
+    for c in &p.report.certificate.clearances {
+        assert!(c.min_clearance >= 0.05, "{c:?}");
+    }
+}
+
 /// The wall with a 0.08 m gap, narrower than twice the 0.05 m margin: no
 /// route with clearance exists, and the answer says so, naming it.
 #[test]
