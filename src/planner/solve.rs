@@ -347,15 +347,10 @@ fn plan_validated(
 /// a "start, goal, obstacles" request (no waypoints, allocated durations)
 /// whose answer is not OK and names an obstacle.
 fn routable(req: &PlanRequest, out: &PlanOutcome) -> bool {
-    let violations = match out {
-        PlanOutcome::Infeasible { violations, .. }
-        | PlanOutcome::NotConverged { violations, .. } => violations,
-        _ => return false,
-    };
     req.waypoints.is_empty()
         && req.durations.is_empty()
         && !req.obstacles.is_empty()
-        && violations
+        && violations_of(out)
             .iter()
             .any(|v| v.kind == ConstraintKind::Obstacle)
 }
@@ -400,7 +395,7 @@ fn routed(
                 if !routed_any {
                     last = Some(PlanOutcome::Infeasible {
                         reason,
-                        violations: straight_violations(&straight),
+                        violations: violations_of(&straight).to_vec(),
                         best: None,
                     });
                 }
@@ -430,7 +425,7 @@ fn routed(
                     "the route around the obstacles has {} corners: {pairs} segment-obstacle pairs exceed the {MAX_SEGMENT_OBSTACLE_PAIRS} this planner accepts",
                     r.waypoints.len()
                 ),
-                straight_violations(&straight),
+                violations_of(&straight).to_vec(),
             ));
             continue;
         }
@@ -447,46 +442,28 @@ fn routed(
     Ok(last.unwrap_or(straight))
 }
 
-/// The violations of a not-OK answer (empty for others).
-fn straight_violations(out: &PlanOutcome) -> Vec<Violation> {
+/// The violations of an INFEASIBLE or NOT_CONVERGED answer (none for others).
+fn violations_of(out: &PlanOutcome) -> &[Violation] {
     match out {
         PlanOutcome::Infeasible { violations, .. }
-        | PlanOutcome::NotConverged { violations, .. } => violations.clone(),
-        _ => Vec::new(),
+        | PlanOutcome::NotConverged { violations, .. } => violations,
+        _ => &[],
     }
 }
 
 /// `out` (a routed plan that is not OK) with its reason prefixed by the
 /// route it followed.
-fn with_route_named(out: PlanOutcome, corners: usize, clearance: f64) -> PlanOutcome {
+fn with_route_named(mut out: PlanOutcome, corners: usize, clearance: f64) -> PlanOutcome {
     let prefix = format!(
         "the straight problem is blocked; routed around the obstacles with clearance {clearance} m via {corners} corner(s), the plan through them still fails: "
     );
-    match out {
-        PlanOutcome::Infeasible {
-            reason,
-            violations,
-            best,
-        } => PlanOutcome::Infeasible {
-            reason: prefix + &reason,
-            violations,
-            best,
-        },
-        PlanOutcome::NotConverged {
-            reason,
-            violations,
-            best,
-        } => PlanOutcome::NotConverged {
-            reason: prefix + &reason,
-            violations,
-            best,
-        },
-        PlanOutcome::SolverFailure { reason, best } => PlanOutcome::SolverFailure {
-            reason: prefix + &reason,
-            best,
-        },
-        ok => ok,
+    match &mut out {
+        PlanOutcome::Infeasible { reason, .. }
+        | PlanOutcome::NotConverged { reason, .. }
+        | PlanOutcome::SolverFailure { reason, .. } => reason.insert_str(0, &prefix),
+        PlanOutcome::Ok(_) => {}
     }
+    out
 }
 
 /// Plans `req` (validated, up-front checks done) with its waypoints as
@@ -722,9 +699,8 @@ fn scale_search(
     if j(&fast) < j(best) {
         *best = fast;
     }
-    let refined = shape;
     let eval = |scale: f64, best: &mut Plan| -> Result<f64, PlanError> {
-        Ok(match certified_at(refined, scale, solve_at)? {
+        Ok(match certified_at(shape, scale, solve_at)? {
             Some(p) => {
                 let v = j(&p);
                 if v < j(best) {

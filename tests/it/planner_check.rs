@@ -449,3 +449,16 @@ pub fn assert_certified(plan: &Plan, req: &PlanRequest) -> Dense {
     assert_sound(&Claimed::of(plan), &d, &plan.trajectory, req);
     d
 }
+
+/// Harness, not referee (the one function here that calls the planner):
+/// plans `req` and returns its OK plan after [`assert_certified`]; panics
+/// naming `name` on any other outcome.
+pub fn certified_plan(name: &str, req: &PlanRequest) -> Plan {
+    match fwav::planner::plan(req).unwrap() {
+        fwav::planner::PlanOutcome::Ok(p) => {
+            assert_certified(&p, req);
+            p
+        }
+        o => panic!("{name}: expected OK, got {o:#?}"),
+    }
+}

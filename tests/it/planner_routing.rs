@@ -40,16 +40,6 @@ fn wall_with_gap(gap: f64) -> PlanRequest {
     req
 }
 
-fn certified_ok(name: &str, req: &PlanRequest) -> fwav::planner::Plan {
-    match plan(req).unwrap() {
-        PlanOutcome::Ok(p) => {
-            planner_check::assert_certified(&p, req);
-            p
-        }
-        o => panic!("{name}: expected OK, got {o:#?}"),
-    }
-}
-
 /// A ball on the straight line, the default degree 7 (one rest-to-rest
 /// segment has no freedom: this was INFEASIBLE "no freedom") and a speed
 /// limit: routed, OK, certified.
@@ -66,7 +56,7 @@ fn a_ball_on_the_line_is_routed_around() {
     req.options.safety_margin = 0.05;
     req.limits.max_horizontal_speed = Some(1.0);
     req.limits.max_vertical_speed = Some(0.5);
-    let p = certified_ok("ball", &req);
+    let p = planner_check::certified_plan("ball", &req);
     let c = &p.report.certificate.clearances[0];
     println!(
         "ball: {} segments, clearance {:.4} m, cost {:.4}",
@@ -83,7 +73,7 @@ fn a_ball_on_the_line_is_routed_around() {
 #[test]
 fn a_gap_wide_enough_is_flown_through() {
     let req = wall_with_gap(0.4);
-    let p = certified_ok("gap 0.4 m", &req);
+    let p = planner_check::certified_plan("gap 0.4 m", &req);
     for c in &p.report.certificate.clearances {
         assert!(c.min_clearance >= 0.05, "{c:?}");
     }
@@ -106,7 +96,7 @@ fn a_gap_wide_enough_is_flown_through() {
 #[test]
 fn a_gap_too_narrow_for_the_cushion_uses_the_margin_alone() {
     let req = wall_with_gap(0.22);
-    let p = certified_ok("gap 0.22 m", &req);
+    let p = planner_check::certified_plan("gap 0.22 m", &req);
     for c in &p.report.certificate.clearances {
         assert!(c.min_clearance >= 0.05, "{c:?}");
     }
@@ -138,7 +128,7 @@ fn the_blocked_corpus_scenes_are_routed_and_certified() {
     for name in ["obstacles-0", "obstacles-3", "obstacles-12", "obstacles-15"] {
         let (_, req) = corpus.iter().find(|(n, _)| n == name).unwrap();
         assert!(req.waypoints.is_empty() && req.durations.is_empty());
-        certified_ok(name, req);
+        planner_check::certified_plan(name, req);
     }
 }
 

@@ -5,20 +5,9 @@ use crate::planner_check;
 use crate::util;
 
 use fwav::planner::{
-    FASTEST_TOLERANCE, Obstacle, Plan, PlanOutcome, PlanRequest, Shape, TimeAllocation, Waypoint,
-    plan,
+    FASTEST_TOLERANCE, Obstacle, Plan, PlanRequest, Shape, TimeAllocation, Waypoint, plan,
 };
 use nalgebra::Vector3;
-
-fn ok(name: &str, req: &PlanRequest) -> Plan {
-    match plan(req).unwrap() {
-        PlanOutcome::Ok(p) => {
-            planner_check::assert_certified(&p, req);
-            p
-        }
-        o => panic!("{name}: expected OK, got {o:#?}"),
-    }
-}
 
 /// `req` with its durations fixed to `d` (allocation off).
 fn at(req: &PlanRequest, d: &[f64]) -> PlanRequest {
@@ -40,7 +29,7 @@ fn fastest_one_segment_meets_the_closed_form_duration() {
     let mut req = PlanRequest::rest_to_rest(Vector3::zeros(), Vector3::new(d, 0.0, 0.0));
     req.limits.max_horizontal_speed = Some(v);
     req.options.time_allocation = TimeAllocation::Fastest;
-    let p = ok("fastest", &req);
+    let p = planner_check::certified_plan("fastest", &req);
     let t_star = 35.0 / 16.0 * d / v;
     let t = p.report.total_duration;
     println!("fastest one segment: T = {t:.6} s, closed form {t_star:.6} s");
@@ -72,9 +61,9 @@ fn fastest_is_certified_and_a_faster_scaling_is_not() {
     req.limits.max_horizontal_speed = Some(1.0);
     req.limits.max_vertical_speed = Some(0.5);
     req.limits.max_acceleration = Some(1.5);
-    let trapezoidal = ok("trapezoidal", &req);
+    let trapezoidal = planner_check::certified_plan("trapezoidal", &req);
     req.options.time_allocation = TimeAllocation::Fastest;
-    let fast = ok("fastest", &req);
+    let fast = planner_check::certified_plan("fastest", &req);
     let (tf, tt) = (
         fast.report.total_duration,
         trapezoidal.report.total_duration,
@@ -115,9 +104,9 @@ fn fastest_around_an_obstacle_keeps_the_clearance() {
     }];
     req.options.safety_margin = 0.05;
     req.limits.max_horizontal_speed = Some(1.0);
-    let trapezoidal = ok("trapezoidal", &req);
+    let trapezoidal = planner_check::certified_plan("trapezoidal", &req);
     req.options.time_allocation = TimeAllocation::Fastest;
-    let fast = ok("fastest", &req);
+    let fast = planner_check::certified_plan("fastest", &req);
     assert!(fast.report.total_duration <= trapezoidal.report.total_duration);
 }
 
@@ -139,18 +128,18 @@ fn time_regularised_minimises_cost_plus_time_under_the_limits() {
         time: None,
     }];
     free.options.time_allocation = TimeAllocation::Refined { time_weight: w };
-    let refined = ok("refined", &free);
+    let refined = planner_check::certified_plan("refined", &free);
     free.options.time_allocation = TimeAllocation::TimeRegularised { time_weight: w };
-    let reg = ok("regularised, no limits", &free);
+    let reg = planner_check::certified_plan("regularised, no limits", &free);
     assert_eq!(reg.trajectory, refined.trajectory);
 
     let mut lim = free.clone();
     lim.limits.max_horizontal_speed = Some(0.5);
-    let reg = ok("regularised", &lim);
+    let reg = planner_check::certified_plan("regularised", &lim);
     lim.options.time_allocation = TimeAllocation::Fastest;
-    let fast = ok("fastest", &lim);
+    let fast = planner_check::certified_plan("fastest", &lim);
     lim.options.time_allocation = TimeAllocation::Refined { time_weight: w };
-    let stretched = ok("refined, stretched", &lim);
+    let stretched = planner_check::certified_plan("refined, stretched", &lim);
     let (jr, jf, js) = (
         regularised(&reg, w),
         regularised(&fast, w),
